@@ -1,0 +1,165 @@
+//! Arimoto & Miyazaki, "Stability and robustness of PID feedback control for robot
+//! manipulators of sensory capability": PD and PID with gravity compensation,
+//! A = K_D (velocity gains), B = K_P, C = K_I, all diagonal.
+//!
+//! # PD + gravity compensation (Sec. 1)
+//! With u = g(θ) − Aθ̇ − B(θ − θ₀), the energy W (11) has Ẇ = −θ̇ᵀAθ̇ (14), so the
+//! target is asymptotically stable for any A > 0, B > 0 (LaSalle). Conditions
+//! `arimoto.pd_a_positive`, `arimoto.pd_b_positive`.
+//!
+//! # PID + gravity compensation (Sec. 2)
+//! The paper's conditions are (32): C > 0, A > R₀ with R₀ > R(θ) for all θ, and
+//! B > A + 2α⁻¹C, plus (34): α small enough that, on Ω = {‖θ − θ₀‖ < π},
+//!
+//! ```text
+//! A − (α/2)A − αR(θ) + (α/2)Σᵢ(θᵢ − θ₀ᵢ)∂R/∂θᵢ > ½A.                      (34)
+//! ```
+//!
+//! gaintune takes R₀ = λ_max{M}·I and evaluates this sufficient form of (34). Since A
+//! is diagonal and positive, for 0 < α < 1 the smallest eigenvalue of ((1 − α)/2)A is
+//! ((1 − α)/2)λ_m{A}; λ_max(R) ≤ λ_max{M}; and with k_m such that
+//! ‖Σᵢxᵢ∂R/∂θᵢ‖₂ ≤ k_m‖x‖, the sum is bounded by k_m‖θ − θ₀‖ < πk_m on Ω. So (34) holds
+//! on Ω whenever
+//!
+//! ```text
+//! ((1 − α)/2)·λ_m{A} − α·λ_max{M} − (α/2)·π·k_m ≥ 0
+//!   ⇔  α ≤ α_hi = λ_m{A} / (λ_m{A} + 2λ_max{M} + π·k_m)   (< 1).
+//! ```
+//!
+//! B > A + 2α⁻¹C holds joint by joint iff α > 2cᵢ/(bᵢ − aᵢ) with bᵢ > aᵢ, so an α exists
+//! in (α_lo, α_hi] with α_lo = maxᵢ 2cᵢ/(bᵢ − aᵢ) exactly when
+//!
+//! ```text
+//! minᵢ (bᵢ − aᵢ − 2cᵢ/α_hi) > 0,                         (`arimoto.alpha_exists`)
+//! ```
+//!
+//! which is finite for every input (it does not divide by bᵢ − aᵢ). The Lyapunov
+//! matrix (29) is then positive definite, as the paper states: by Schur complements it
+//! needs αC > 0, and B − α⁻¹C > α²R, which follows from B − α⁻¹C > A + α⁻¹C > A > R₀ ≥ R
+//! and α < 1. The certificate assumes exact gravity compensation and no friction or
+//! payload error (the disturbance g of (19)–(21) is zero); the paper's robustness
+//! argument (36)–(37) needs constants k₃…k₆ that bounds alone do not give.
+
+use crate::bounds::RobotBounds;
+use crate::gains::{GravityCompensatedGains, min_entry};
+use crate::report::{AlphaLimit, Condition, Law, StabilityReport};
+
+/// The region the PID certificate covers (Arimoto–Miyazaki (28)).
+pub const PID_DOMAIN: &str = "local: ‖θ − θ₀‖ < π (Arimoto–Miyazaki (28)), with exact gravity compensation";
+/// The region the PD certificate covers.
+pub const PD_DOMAIN: &str = "global, with exact gravity compensation (Arimoto–Miyazaki Sec. 1)";
+
+/// Radius of Ω in (28): ‖θ − θ₀‖ < π.
+const DOMAIN_RADIUS: f64 = std::f64::consts::PI;
+
+/// The largest α for which the sufficient form of (34) holds on Ω (module docs).
+pub fn alpha_upper(kd: &[f64], lambda_max: f64, k_m: f64) -> f64 {
+    let a_min = min_entry(kd);
+    a_min / (a_min + 2.0 * lambda_max + DOMAIN_RADIUS * k_m)
+}
+
+/// PID with gravity compensation. `k_m` is the bound on ∂M/∂q (module docs).
+pub fn pid_certificate(
+    bounds: &RobotBounds,
+    k_m: f64,
+    gains: &GravityCompensatedGains,
+) -> StabilityReport {
+    let lambda_max = bounds.mass_matrix_max_eigenvalue();
+    let alpha_hi = alpha_upper(&gains.kd, lambda_max, k_m);
+    let slack = gains
+        .kp
+        .iter()
+        .zip(&gains.kd)
+        .zip(&gains.ki)
+        .map(|((b, a), c)| b - a - 2.0 * c / alpha_hi)
+        .fold(f64::INFINITY, f64::min);
+    let conditions = vec![
+        Condition::greater(
+            "arimoto.eq32_c_positive",
+            "Arimoto–Miyazaki, eq. (32): C > 0",
+            "λ_m{C} = λ_m{K_I} > 0",
+            min_entry(&gains.ki),
+            0.0,
+        ),
+        Condition::greater(
+            "arimoto.eq32_a_exceeds_r0",
+            "Arimoto–Miyazaki, eq. (32): A > R₀, R₀ = λ_max{M}·I",
+            "λ_m{A} = λ_m{K_D} > λ_max{M}",
+            min_entry(&gains.kd),
+            lambda_max,
+        ),
+        Condition::greater(
+            "arimoto.alpha_exists",
+            "Arimoto–Miyazaki, eqs. (32) B > A + 2α⁻¹C and (34) on ‖θ − θ₀‖ < π",
+            "minᵢ(bᵢ − aᵢ − 2cᵢ/α_hi) > 0, α_hi = λ_m{A}/(λ_m{A} + 2λ_max{M} + π·k_m)",
+            slack,
+            0.0,
+        ),
+    ];
+    let mut report = StabilityReport::from_conditions(
+        Law::PidGravityCompensation,
+        bounds.method(),
+        PID_DOMAIN,
+        conditions,
+    );
+    report.alpha_limits.push(AlphaLimit {
+        kind: "upper",
+        value: alpha_hi,
+        source: "Arimoto–Miyazaki, eq. (34), sufficient form: α ≤ λ_m{A}/(λ_m{A} + 2λ_max{M} + π·k_m)",
+    });
+    if slack > 0.0 {
+        let alpha_lo = gains
+            .kp
+            .iter()
+            .zip(&gains.kd)
+            .zip(&gains.ki)
+            .map(|((b, a), c)| 2.0 * c / (b - a))
+            .fold(0.0, f64::max);
+        report.alpha_limits.push(AlphaLimit {
+            kind: "lower",
+            value: alpha_lo,
+            source: "Arimoto–Miyazaki, eq. (32): α > maxᵢ 2cᵢ/(bᵢ − aᵢ)",
+        });
+        report.alpha_interval = Some([alpha_lo, alpha_hi]);
+    } else {
+        report.notes.push(format!(
+            "no α in (0, {alpha_hi:.6}] makes B > A + 2α⁻¹C: raise K_P or lower K_I on the joint with the smallest slack"
+        ));
+    }
+    report.notes.push(
+        "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0)"
+            .to_string(),
+    );
+    report
+}
+
+/// PD with gravity compensation (Sec. 1): asymptotically stable for any A > 0, B > 0.
+pub fn pd_certificate(bounds: &RobotBounds, gains: &GravityCompensatedGains) -> StabilityReport {
+    let conditions = vec![
+        Condition::greater(
+            "arimoto.pd_a_positive",
+            "Arimoto–Miyazaki, Sec. 1, eq. (15): A > 0",
+            "λ_m{A} = λ_m{K_D} > 0",
+            min_entry(&gains.kd),
+            0.0,
+        ),
+        Condition::greater(
+            "arimoto.pd_b_positive",
+            "Arimoto–Miyazaki, Sec. 1, eq. (16): B > 0",
+            "λ_m{B} = λ_m{K_P} > 0",
+            min_entry(&gains.kp),
+            0.0,
+        ),
+    ];
+    let mut report = StabilityReport::from_conditions(
+        Law::PdGravityCompensation,
+        bounds.method(),
+        PD_DOMAIN,
+        conditions,
+    );
+    report.notes.push(
+        "assumes exact gravity compensation; any gravity or payload error leaves a steady-state offset that only the PID law removes"
+            .to_string(),
+    );
+    report
+}

@@ -1,0 +1,262 @@
+//! `tune` and `check` over validated problems. Pure: no I/O, no printing, and no
+//! panics on a problem that passed [`crate::contract`]'s validation.
+
+use crate::arimoto;
+use crate::contract::{
+    BoundsReport, CheckGains, CheckProblem, CrossCheckReport, GainsReport, OptimizerReport,
+    TorqueReport, TuneProblem, TuneResponse,
+};
+use crate::crosscheck::{self, CrossCheckSettings};
+use crate::gains::{SaturatedPidGains, max_entry, min_entry, spread};
+use crate::kasac::{self, FixedPointStatus, PerformanceBound, StepWeights};
+use crate::nearest;
+use crate::report::{Condition, Law, StabilityReport};
+
+/// Relative disagreement between the fixed point and argmin above which a note is added.
+const CROSS_CHECK_WARN: f64 = 1e-4;
+
+/// Î's problem data for saturated-PID gains with given spreads μ_D, μ_I.
+fn performance_bound(
+    problem_bounds: &crate::bounds::RobotBounds,
+    kp: &[f64],
+    kp_bar: &[f64],
+    saturation: crate::gains::Saturation,
+    mu: (f64, f64),
+    weights: StepWeights,
+    tau: f64,
+) -> PerformanceBound {
+    PerformanceBound {
+        k1: kasac::k1(problem_bounds, kp),
+        m_bar: kasac::effective_inertia(problem_bounds, saturation),
+        kp_sum: max_entry(kp) + max_entry(kp_bar),
+        k_g: problem_bounds.gravity_lipschitz(),
+        mu_d: mu.0,
+        mu_i: mu.1,
+        weights,
+        tau,
+    }
+}
+
+fn relative_difference(a: f64, b: f64) -> f64 {
+    let scale = a.abs().max(b.abs());
+    if scale == 0.0 { 0.0 } else { (a - b).abs() / scale }
+}
+
+/// Per-joint gains from the extreme eigenvalue and the ratios: K_D,i = k_Dm·ρᵢ/minρ,
+/// K_I,i = k_IM·ρᵢ/maxρ.
+fn spread_gains(kd_min: f64, ki_max: f64, kd_ratio: &[f64], ki_ratio: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let dmin = min_entry(kd_ratio);
+    let imax = max_entry(ki_ratio);
+    (
+        kd_ratio.iter().map(|r| kd_min * r / dmin).collect(),
+        ki_ratio.iter().map(|r| ki_max * r / imax).collect(),
+    )
+}
+
+/// Tunes K_D and K_I of Kasac's saturated PID by minimising Î (49) with the fixed point
+/// (54)–(55), cross-checks with argmin, and certifies the result with (34).
+pub fn tune(p: &TuneProblem) -> TuneResponse {
+    let mu_d = spread(&p.kd_ratio).unwrap_or(1.0);
+    let mu_i = spread(&p.ki_ratio).unwrap_or(1.0);
+    let weights = StepWeights::new(&p.q_d, &p.q0, p.saturation);
+    let bound = performance_bound(&p.bounds, &p.kp, &p.kp_bar, p.saturation, (mu_d, mu_i), weights, p.tau);
+    let outcome = bound.minimise(p.fixed_point);
+    let mut notes = Vec::new();
+
+    let feasible = outcome.status != FixedPointStatus::Infeasible;
+    let (kd, ki) = if feasible {
+        let (kd, ki) = spread_gains(outcome.kd_min, outcome.ki_max, &p.kd_ratio, &p.ki_ratio);
+        (Some(kd), Some(ki))
+    } else {
+        (None, None)
+    };
+
+    let stability = match (&kd, &ki) {
+        (Some(kd), Some(ki)) => kasac::certificate(
+            &p.bounds,
+            &SaturatedPidGains {
+                kp: p.kp.clone(),
+                kp_bar: p.kp_bar.clone(),
+                sigma_p: p.sigma_p,
+                saturation: p.saturation,
+                kd: kd.clone(),
+                ki: ki.clone(),
+            },
+        ),
+        _ => {
+            let mut report = StabilityReport::from_conditions(
+                Law::SaturatedPid,
+                p.bounds.method(),
+                kasac::DOMAIN,
+                vec![kasac::k1_condition(&p.bounds, &p.kp)],
+            );
+            report.notes.push(format!(
+                "infeasible: λ_m{{K_P}} = {} ≤ k_g = {}, so no K_D, K_I satisfy (34); raise K_P above k_g{}",
+                min_entry(&p.kp),
+                p.bounds.gravity_lipschitz(),
+                match p.u_max {
+                    Some(_) => " (a larger u_max allows a larger K_P by (57))",
+                    None => "",
+                }
+            ));
+            report
+        }
+    };
+
+    match outcome.status {
+        FixedPointStatus::DidNotConverge => notes.push(format!(
+            "did not converge: the fixed point (54)–(55) stopped after {} iterations with residual {:e}; the gains are certified if the stability report says so, but may not minimise Î",
+            outcome.iterations, outcome.residual
+        )),
+        FixedPointStatus::InfimumAtZeroIntegralGain => notes.push(
+            "k_g = 0: Î decreases as K_I → 0, so no integral gain is optimal; Kasac's certificate needs K_I > 0. Without gravity a PD law suffices (pd_gravity_compensation)"
+                .to_string(),
+        ),
+        _ => {}
+    }
+
+    let performance = if feasible { bound.value(outcome.kd_min, outcome.ki_max) } else { None };
+    let relative_gradient = if feasible { bound.relative_gradient(outcome.kd_min, outcome.ki_max) } else { None };
+
+    let cross_check = if p.cross_check && feasible && outcome.ki_max > 0.0 {
+        let start = crosscheck::default_start(&bound);
+        match crosscheck::minimise(&bound, start, CrossCheckSettings::default()) {
+            Some(result) => {
+                let (kd_x, ki_x) = spread_gains(result.kd_min, result.ki_max, &p.kd_ratio, &p.ki_ratio);
+                let diff = relative_difference(result.kd_min, outcome.kd_min)
+                    .max(relative_difference(result.ki_max, outcome.ki_max));
+                if diff > CROSS_CHECK_WARN {
+                    notes.push(format!(
+                        "the argmin cross-check disagrees with the fixed point by {diff:.2e} (relative): treat the optimum with care"
+                    ));
+                }
+                Some(CrossCheckReport::new(&result, start, kd_x, ki_x, diff))
+            }
+            None => {
+                notes.push("the argmin cross-check could not start (Î undefined at its start)".to_string());
+                None
+            }
+        }
+    } else {
+        None
+    };
+
+    let gains_for_torque = SaturatedPidGains {
+        kp: p.kp.clone(),
+        kp_bar: p.kp_bar.clone(),
+        sigma_p: p.sigma_p,
+        saturation: p.saturation,
+        kd: Vec::new(),
+        ki: Vec::new(),
+    };
+    let torque = torque_report(&gains_for_torque, &p.q_d, &p.q0, p.u_max.as_deref());
+    if torque.within_limit == Some(false) {
+        notes.push(
+            "the initial torque exceeds u_max on some joint: the actuator would saturate, which the certificate does not model"
+                .to_string(),
+        );
+    }
+
+    TuneResponse {
+        certified: stability.certified,
+        gains: GainsReport {
+            kp: p.kp.clone(),
+            kp_bar: p.kp_bar.clone(),
+            sigma_p: p.sigma_p,
+            s_max: p.saturation.level(),
+            kd,
+            ki,
+            mu_d,
+            mu_i,
+            kp_source: p.kp_source,
+        },
+        performance_bound: performance,
+        stability,
+        bounds: BoundsReport::from(&p.bounds),
+        optimizer: OptimizerReport {
+            method: "fixed point of Kasac (54)–(55)",
+            status: outcome.status,
+            converged: outcome.status == FixedPointStatus::Converged,
+            iterations: outcome.iterations,
+            tolerance: p.fixed_point.tolerance,
+            max_iterations: p.fixed_point.max_iterations,
+            residual: outcome.residual,
+            relative_gradient,
+            cross_check,
+        },
+        torque,
+        verification: None,
+        notes,
+    }
+}
+
+fn torque_report(gains: &SaturatedPidGains, q_d: &[f64], q0: &[f64], u_max: Option<&[f64]>) -> TorqueReport {
+    let initial_torque = kasac::initial_torque(gains, q_d, q0);
+    let within_limit = u_max.map(|u| {
+        initial_torque
+            .iter()
+            .zip(u)
+            .all(|(t, u)| *t <= u * (1.0 + 1e-12))
+    });
+    TorqueReport {
+        u_max: u_max.map(<[f64]>::to_vec),
+        initial_torque,
+        within_limit,
+    }
+}
+
+/// Evaluates the certificate of the request's law on its gains; for a saturated PID
+/// that fails (34), also the nearest certified K_D, K_I.
+pub fn check(p: &CheckProblem) -> StabilityReport {
+    match &p.gains {
+        CheckGains::SaturatedPid(gains) => check_saturated(p, gains),
+        CheckGains::PidGravityCompensation { k_m, gains } => arimoto::pid_certificate(&p.bounds, *k_m, gains),
+        CheckGains::PdGravityCompensation(gains) => arimoto::pd_certificate(&p.bounds, gains),
+    }
+}
+
+fn eq34_fails(report: &StabilityReport) -> bool {
+    report
+        .conditions
+        .iter()
+        .any(|c: &Condition| c.id == "kasac.eq34" && !c.holds)
+}
+
+fn check_saturated(p: &CheckProblem, gains: &SaturatedPidGains) -> StabilityReport {
+    let mut report = kasac::certificate(&p.bounds, gains);
+    let k1 = kasac::k1(&p.bounds, &gains.kp);
+    let m_bar = kasac::effective_inertia(&p.bounds, gains.saturation);
+
+    match &p.q_d {
+        Some(q_d) => {
+            let weights = StepWeights::new(q_d, &p.q0, gains.saturation);
+            let mu = (spread(&gains.kd), spread(&gains.ki));
+            match mu {
+                (Some(mu_d), Some(mu_i)) if report.certified && weights.ws > 0.0 => {
+                    let bound = performance_bound(&p.bounds, &gains.kp, &gains.kp_bar, gains.saturation, (mu_d, mu_i), weights, p.tau);
+                    report.performance_bound = bound.value(min_entry(&gains.kd), max_entry(&gains.ki));
+                }
+                _ if weights.ws == 0.0 => report.notes.push("performance_bound is null: q_d equals q0, so there is no step to bound".to_string()),
+                _ => report.notes.push("performance_bound is null: Î (49) is defined only for certified gains with K_D, K_I > 0".to_string()),
+            }
+            let torque = torque_report(gains, q_d, &p.q0, p.u_max.as_deref());
+            if torque.within_limit == Some(false) {
+                report.notes.push(format!(
+                    "at t = 0 the commanded torque |u| = {:?} exceeds u_max on some joint: the actuator saturates, which the certificate does not model",
+                    torque.initial_torque
+                ));
+            }
+        }
+        None => report
+            .notes
+            .push("performance_bound is null: give q_d to evaluate Kasac's Î (49)".to_string()),
+    }
+
+    if eq34_fails(&report) {
+        match nearest::nearest_certified(&gains.kd, &gains.ki, k1, m_bar, p.required_margin) {
+            Ok(n) => report.nearest_certified = Some(n),
+            Err(e) => report.notes.push(format!("nearest_certified is null: {e}")),
+        }
+    }
+    report
+}

@@ -1,0 +1,779 @@
+//! The JSON contract (`shared/reference/contract.md`): request types as they arrive,
+//! their validation into problems that carry the guarantees the core relies on, and
+//! the response types.
+//!
+//! Parsing happens once, here, at the edge (ripgrep's lowargs → hiargs): the raw
+//! types mirror the JSON exactly (unknown fields rejected), and [`tune_problem`] /
+//! [`check_problem`] turn them into [`TuneProblem`] / [`CheckProblem`], or an
+//! [`InvalidInput`] with one JSON pointer per offending field.
+
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+use serde::{Deserialize, Serialize};
+
+use crate::bounds::{
+    BoundsError, BoundsInput, BoundsMethod, MAX_DOF, MAX_MAGNITUDE, RobotBounds,
+};
+use crate::crosscheck::CrossCheck;
+use crate::error::{FieldError, InvalidInput};
+use crate::gains::{GravityCompensatedGains, SaturatedPidGains, Saturation};
+use crate::kasac::{self, FixedPointSettings, FixedPointStatus};
+use crate::report::StabilityReport;
+
+// ---------------------------------------------------------------- raw request types
+
+/// A per-joint value: one number for every joint, or an array of length `dof`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PerJoint {
+    Scalar(f64),
+    Array(Vec<f64>),
+}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct PerJointVisitor;
+        impl<'de> Visitor<'de> for PerJointVisitor {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v as f64))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerJoint, A::Error> {
+                let mut values = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if values.len() >= MAX_DOF {
+                        return Err(de::Error::custom(format!(
+                            "more than {MAX_DOF} entries (gaintune's joint limit)"
+                        )));
+                    }
+                    values.push(v);
+                }
+                Ok(PerJoint::Array(values))
+            }
+        }
+        deserializer.deserialize_any(PerJointVisitor)
+    }
+}
+
+/// The request body shared by `tune` and `check` (and, with `kind`, by `batch`).
+/// Every field is optional here so that a missing one is reported with its pointer.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRequest {
+    /// Only in batch requests: `tune`, `check` or `simulate`.
+    pub kind: Option<String>,
+    pub robot: Option<RawRobot>,
+    pub controller: Option<RawController>,
+    /// Target posture q_d, rad (per joint).
+    pub q_d: Option<PerJoint>,
+    /// Start posture q(0), rad (per joint), default 0.
+    pub q0: Option<PerJoint>,
+    /// τ, s: weight of I₂ in I = I₁ + τ²I₂ (Kasac (35)); default 0.01.
+    pub tau: Option<f64>,
+    /// Torque limit, N m (per joint).
+    pub u_max: Option<PerJoint>,
+    /// `check` only: relative margin ρ of the nearest certified gains, default 0.1.
+    pub required_margin: Option<f64>,
+    /// `tune` only: settings of the minimisation of Î.
+    pub optimizer: Option<RawOptimizer>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawRobot {
+    pub bounds: Option<RawBounds>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBounds {
+    pub dof: Option<f64>,
+    pub lambda_max: Option<f64>,
+    pub lambda_min: Option<f64>,
+    pub k_c: Option<f64>,
+    pub k_g: Option<f64>,
+    pub k_m: Option<f64>,
+}
+
+/// The control laws of the contract.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LawName {
+    SaturatedPid,
+    PidGravityCompensation,
+    PdGravityCompensation,
+    DecentralisedPd,
+    DecentralisedPid,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawController {
+    pub law: Option<LawName>,
+    pub kp: Option<PerJoint>,
+    pub kp_bar: Option<PerJoint>,
+    pub sigma_p: Option<f64>,
+    pub s_max: Option<f64>,
+    pub kd: Option<PerJoint>,
+    pub ki: Option<PerJoint>,
+    /// `tune`: relative K_D per joint (scaled so the smallest is λ_m{K_D}); sets μ_D.
+    pub kd_ratio: Option<PerJoint>,
+    /// `tune`: relative K_I per joint (scaled so the largest is λ_M{K_I}); sets μ_I.
+    pub ki_ratio: Option<PerJoint>,
+    pub pole: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawOptimizer {
+    pub tolerance: Option<f64>,
+    pub max_iterations: Option<f64>,
+    pub cross_check: Option<bool>,
+}
+
+/// Parses a request document. A body that is not JSON is `not_json`; a structural
+/// error (wrong type, unknown field) names its pointer.
+pub fn parse_request(text: &str) -> Result<RawRequest, InvalidInput> {
+    let value: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| InvalidInput::not_json(format!("not valid JSON: {e}")))?;
+    raw_request_from_value(&value)
+}
+
+/// Deserialises an already-parsed JSON value into a [`RawRequest`].
+pub fn raw_request_from_value(value: &serde_json::Value) -> Result<RawRequest, InvalidInput> {
+    if !value.is_object() {
+        return Err(InvalidInput::field(
+            "",
+            format!("the request must be a JSON object, got {}", json_kind(value)),
+        ));
+    }
+    serde_path_to_error::deserialize(value).map_err(|e| {
+        let pointer = path_to_pointer(e.path());
+        let detail = e.inner().to_string();
+        InvalidInput::field(pointer, detail)
+    })
+}
+
+fn json_kind(value: &serde_json::Value) -> &'static str {
+    match value {
+        serde_json::Value::Null => "null",
+        serde_json::Value::Bool(_) => "a boolean",
+        serde_json::Value::Number(_) => "a number",
+        serde_json::Value::String(_) => "a string",
+        serde_json::Value::Array(_) => "an array",
+        serde_json::Value::Object(_) => "an object",
+    }
+}
+
+fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
+    use serde_path_to_error::Segment;
+    let mut pointer = String::new();
+    for segment in path.iter() {
+        match segment {
+            Segment::Seq { index } => pointer.push_str(&format!("/{index}")),
+            Segment::Map { key } => {
+                pointer.push('/');
+                pointer.push_str(&key.replace('~', "~0").replace('/', "~1"));
+            }
+            Segment::Enum { .. } | Segment::Unknown => {}
+        }
+    }
+    pointer
+}
+
+// ---------------------------------------------------------------- validated problems
+
+/// Where K_P came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KpSource {
+    /// `controller.kp` in the request.
+    Given,
+    /// From `u_max` by Kasac (57).
+    TorqueLimitEq57,
+}
+
+/// A validated `tune` request: Kasac's saturated PID, K_D and K_I to be found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TuneProblem {
+    pub bounds: RobotBounds,
+    pub kp: Vec<f64>,
+    pub kp_source: KpSource,
+    pub kp_bar: Vec<f64>,
+    pub sigma_p: f64,
+    pub saturation: Saturation,
+    /// Relative K_D per joint, all > 0.
+    pub kd_ratio: Vec<f64>,
+    /// Relative K_I per joint, all > 0.
+    pub ki_ratio: Vec<f64>,
+    pub q_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    pub tau: f64,
+    pub u_max: Option<Vec<f64>>,
+    pub fixed_point: FixedPointSettings,
+    pub cross_check: bool,
+}
+
+/// The gains of a `check` request, by law.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CheckGains {
+    SaturatedPid(SaturatedPidGains),
+    PidGravityCompensation { k_m: f64, gains: GravityCompensatedGains },
+    PdGravityCompensation(GravityCompensatedGains),
+}
+
+/// A validated `check` request.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CheckProblem {
+    pub bounds: RobotBounds,
+    pub gains: CheckGains,
+    pub q_d: Option<Vec<f64>>,
+    pub q0: Vec<f64>,
+    pub tau: f64,
+    pub u_max: Option<Vec<f64>>,
+    /// ρ for the nearest certified gains.
+    pub required_margin: f64,
+}
+
+/// Default τ (Kasac Sec. 5).
+pub const DEFAULT_TAU: f64 = 0.01;
+/// Default σ_P, rad² (Kasac Sec. 5).
+pub const DEFAULT_SIGMA_P: f64 = 0.5;
+/// Default ρ of the nearest certified gains: 10 % above the (34) threshold.
+pub const DEFAULT_REQUIRED_MARGIN: f64 = 0.1;
+
+#[derive(Clone, Copy)]
+enum Sign {
+    /// > 0
+    Positive,
+    /// ≥ 0
+    NonNegative,
+    /// any finite value
+    Any,
+}
+
+/// Collects field errors while validating.
+struct Checker {
+    errors: Vec<FieldError>,
+}
+
+impl Checker {
+    fn new() -> Self {
+        Self { errors: Vec::new() }
+    }
+
+    fn push(&mut self, pointer: impl Into<String>, detail: impl Into<String>) {
+        self.errors.push(FieldError::new(pointer, detail));
+    }
+
+    fn value(&mut self, pointer: &str, v: f64, sign: Sign) -> Option<f64> {
+        let problem = if !v.is_finite() {
+            Some(format!("must be finite, got {v}"))
+        } else if matches!(sign, Sign::Positive) && v <= 0.0 {
+            Some(format!("must be > 0, got {v}"))
+        } else if matches!(sign, Sign::NonNegative) && v < 0.0 {
+            Some(format!("must be ≥ 0, got {v}"))
+        } else if v.abs() > MAX_MAGNITUDE {
+            Some(format!("magnitude must be ≤ {MAX_MAGNITUDE:e}, got {v}"))
+        } else {
+            None
+        };
+        match problem {
+            Some(p) => {
+                self.push(pointer, p);
+                None
+            }
+            None => Some(v),
+        }
+    }
+
+    fn optional(&mut self, pointer: &str, v: Option<f64>, sign: Sign, default: f64) -> Option<f64> {
+        match v {
+            None => Some(default),
+            Some(v) => self.value(pointer, v, sign),
+        }
+    }
+
+    fn per_joint(&mut self, pointer: &str, v: &PerJoint, dof: Option<usize>, sign: Sign) -> Option<Vec<f64>> {
+        match v {
+            PerJoint::Scalar(x) => {
+                let x = self.value(pointer, *x, sign)?;
+                dof.map(|n| vec![x; n])
+            }
+            PerJoint::Array(xs) => {
+                let mut ok = true;
+                for (i, x) in xs.iter().enumerate() {
+                    ok &= self.value(&format!("{pointer}/{i}"), *x, sign).is_some();
+                }
+                let n = dof?;
+                if xs.len() != n {
+                    self.push(
+                        pointer,
+                        format!("has {} entries; the robot has dof {n} (give one number or {n})", xs.len()),
+                    );
+                    return None;
+                }
+                ok.then(|| xs.clone())
+            }
+        }
+    }
+
+    fn per_joint_or(&mut self, pointer: &str, v: Option<&PerJoint>, dof: Option<usize>, sign: Sign, default: f64) -> Option<Vec<f64>> {
+        match v {
+            None => dof.map(|n| vec![default; n]),
+            Some(v) => self.per_joint(pointer, v, dof, sign),
+        }
+    }
+
+    fn forbid<T>(&mut self, pointer: &str, v: &Option<T>, why: &str) {
+        if v.is_some() {
+            self.push(pointer, why);
+        }
+    }
+
+    fn finish<T>(self, value: Option<T>) -> Result<T, InvalidInput> {
+        match value {
+            Some(v) if self.errors.is_empty() => Ok(v),
+            _ if self.errors.is_empty() => Err(InvalidInput::field("", "invalid request")),
+            _ => Err(InvalidInput::fields(self.errors)),
+        }
+    }
+}
+
+/// The validated bounds, and the number of joints whenever `dof` itself is valid (so
+/// that per-joint arrays are still checked when another bound is wrong).
+fn bounds_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotBounds>, Option<usize>) {
+    let Some(robot) = robot else {
+        c.push("/robot", "required: give {\"bounds\": {\"dof\", \"lambda_max\", \"k_c\", \"k_g\"}}");
+        return (None, None);
+    };
+    let Some(b) = &robot.bounds else {
+        c.push("/robot", "must contain \"bounds\" ({\"dof\", \"lambda_max\", \"k_c\", \"k_g\"})");
+        return (None, None);
+    };
+    let mut missing = |name: &str, v: Option<f64>| {
+        if v.is_none() {
+            c.push(format!("/robot/bounds/{name}"), "required");
+        }
+        v
+    };
+    let (dof, lambda_max, k_c, k_g) = (
+        missing("dof", b.dof),
+        missing("lambda_max", b.lambda_max),
+        missing("k_c", b.k_c),
+        missing("k_g", b.k_g),
+    );
+    let dof = dof.and_then(|d| {
+        if d.fract() == 0.0 && d >= 1.0 && d <= MAX_DOF as f64 {
+            Some(d as usize)
+        } else {
+            c.push("/robot/bounds/dof", format!("must be an integer from 1 to {MAX_DOF}, got {d}"));
+            None
+        }
+    });
+    let (Some(n), Some(lambda_max), Some(k_c), Some(k_g)) = (dof, lambda_max, k_c, k_g) else {
+        return (None, dof);
+    };
+    let input = BoundsInput {
+        dof: n,
+        lambda_max,
+        lambda_min: b.lambda_min,
+        k_c,
+        k_g,
+        k_m: b.k_m,
+    };
+    match RobotBounds::validate(input, BoundsMethod::Given) {
+        Ok(bounds) => (Some(bounds), dof),
+        Err(errors) => {
+            for e in errors {
+                c.push(format!("/robot/bounds/{}", e.field()), bounds_detail(&e));
+            }
+            (None, dof)
+        }
+    }
+}
+
+fn bounds_detail(e: &BoundsError) -> String {
+    let text = e.to_string();
+    match text.split_once(": ") {
+        Some((_, detail)) => detail.to_string(),
+        None => text,
+    }
+}
+
+fn reject_kind(c: &mut Checker, raw: &RawRequest) {
+    c.forbid("/kind", &raw.kind, "allowed only in batch requests (it selects the command there)");
+}
+
+/// Validates a `tune` request.
+pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
+    let mut c = Checker::new();
+    reject_kind(&mut c, raw);
+    c.forbid("/required_margin", &raw.required_margin, "used only by check (nearest certified gains)");
+    let (bounds, dof) = bounds_from(&mut c, raw.robot.as_ref());
+    let default_controller = RawController::default();
+    let ctl = match &raw.controller {
+        Some(ctl) => ctl,
+        None => {
+            c.push("/controller", "required: e.g. {\"law\": \"saturated_pid\", \"kp\": 500}");
+            &default_controller
+        }
+    };
+    match ctl.law.unwrap_or(LawName::SaturatedPid) {
+        LawName::SaturatedPid => {}
+        other => c.push(
+            "/controller/law",
+            format!(
+                "tune minimises Kasac's bound, which is defined for saturated_pid only; got {}: use check to evaluate given gains",
+                law_text(other)
+            ),
+        ),
+    }
+    c.forbid("/controller/kd", &ctl.kd, "computed by tune: remove it (use check to evaluate given gains)");
+    c.forbid("/controller/ki", &ctl.ki, "computed by tune: remove it (use check to evaluate given gains)");
+    c.forbid("/controller/pole", &ctl.pole, "used only by the decentralised laws");
+
+    let q_d = match &raw.q_d {
+        Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
+        None => {
+            c.push("/q_d", "required: the target posture (rad), one number or one per joint");
+            None
+        }
+    };
+    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
+    let tau = c.optional("/tau", raw.tau, Sign::NonNegative, DEFAULT_TAU);
+    let u_max = match &raw.u_max {
+        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
+        None => Some(None),
+    };
+    let kp_bar = c.per_joint_or("/controller/kp_bar", ctl.kp_bar.as_ref(), dof, Sign::NonNegative, 0.0);
+    let sigma_p = c.optional("/controller/sigma_p", ctl.sigma_p, Sign::Positive, DEFAULT_SIGMA_P);
+    let s_max = c.optional("/controller/s_max", ctl.s_max, Sign::Positive, Saturation::default().level());
+    let kd_ratio = c.per_joint_or("/controller/kd_ratio", ctl.kd_ratio.as_ref(), dof, Sign::Positive, 1.0);
+    let ki_ratio = c.per_joint_or("/controller/ki_ratio", ctl.ki_ratio.as_ref(), dof, Sign::Positive, 1.0);
+
+    let default_optimizer = RawOptimizer::default();
+    let opt = raw.optimizer.as_ref().unwrap_or(&default_optimizer);
+    let defaults = FixedPointSettings::default();
+    let tolerance = match opt.tolerance {
+        None => Some(defaults.tolerance),
+        Some(t) if t.is_finite() && (1e-15..=1e-2).contains(&t) => Some(t),
+        Some(t) => {
+            c.push("/optimizer/tolerance", format!("must be between 1e-15 and 1e-2, got {t}"));
+            None
+        }
+    };
+    let max_iterations = match opt.max_iterations {
+        None => Some(defaults.max_iterations),
+        Some(m) if m.fract() == 0.0 && (1.0..=100_000.0).contains(&m) => Some(m as u32),
+        Some(m) => {
+            c.push("/optimizer/max_iterations", format!("must be an integer from 1 to 100000, got {m}"));
+            None
+        }
+    };
+
+    let kp_given = match &ctl.kp {
+        Some(kp) => c.per_joint("/controller/kp", kp, dof, Sign::NonNegative).map(Some),
+        None => Some(None),
+    };
+    // K_P: given, or from u_max by (57).
+    let kp = match (kp_given, &u_max, &q_d, &q0) {
+        (Some(Some(kp)), _, _, _) => Some((kp, KpSource::Given)),
+        (Some(None), Some(Some(u)), Some(qd), Some(q0)) => {
+            match kasac::proportional_gain_from_torque_limit(u, qd, q0) {
+                Some(kp) => Some((kp, KpSource::TorqueLimitEq57)),
+                None => {
+                    c.push("/u_max", "K_P from u_max (Kasac (57)) needs a non-zero step q_d − q0");
+                    None
+                }
+            }
+        }
+        (Some(None), Some(None), _, _) => {
+            c.push("/controller/kp", "required unless u_max is given (then K_P = u_max/max|q_d − q0|, Kasac (57))");
+            None
+        }
+        _ => None,
+    };
+    if let (Some(qd), Some(q0)) = (&q_d, &q0)
+        && qd == q0
+    {
+        c.push("/q_d", "equals q0: with no step, Kasac's bound Î is zero for every gain and nothing can be tuned");
+    }
+
+    let problem = (|| {
+        let (kp, kp_source) = kp?;
+        Some(TuneProblem {
+            bounds: bounds?,
+            kp,
+            kp_source,
+            kp_bar: kp_bar?,
+            sigma_p: sigma_p?,
+            saturation: Saturation::new(s_max?)?,
+            kd_ratio: kd_ratio?,
+            ki_ratio: ki_ratio?,
+            q_d: q_d?,
+            q0: q0?,
+            tau: tau?,
+            u_max: u_max?,
+            fixed_point: FixedPointSettings {
+                tolerance: tolerance?,
+                max_iterations: max_iterations?,
+            },
+            cross_check: opt.cross_check.unwrap_or(true),
+        })
+    })();
+    c.finish(problem)
+}
+
+fn law_text(law: LawName) -> &'static str {
+    match law {
+        LawName::SaturatedPid => "saturated_pid",
+        LawName::PidGravityCompensation => "pid_gravity_compensation",
+        LawName::PdGravityCompensation => "pd_gravity_compensation",
+        LawName::DecentralisedPd => "decentralised_pd",
+        LawName::DecentralisedPid => "decentralised_pid",
+    }
+}
+
+/// Validates a `check` request.
+pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
+    let mut c = Checker::new();
+    reject_kind(&mut c, raw);
+    c.forbid("/optimizer", &raw.optimizer, "used only by tune");
+    let (bounds, dof) = bounds_from(&mut c, raw.robot.as_ref());
+    let default_controller = RawController::default();
+    let ctl = match &raw.controller {
+        Some(ctl) => ctl,
+        None => {
+            c.push("/controller", "required: the law and its gains, e.g. {\"kp\": 500, \"kd\": 37.4, \"ki\": 921.4}");
+            &default_controller
+        }
+    };
+    let law = ctl.law.unwrap_or(LawName::SaturatedPid);
+    c.forbid("/controller/kd_ratio", &ctl.kd_ratio, "used only by tune");
+    c.forbid("/controller/ki_ratio", &ctl.ki_ratio, "used only by tune");
+    c.forbid("/controller/pole", &ctl.pole, "used only by the decentralised laws");
+
+    let required = |c: &mut Checker, name: &str, v: Option<&PerJoint>| match v {
+        Some(v) => c.per_joint(&format!("/controller/{name}"), v, dof, Sign::NonNegative),
+        None => {
+            c.push(format!("/controller/{name}"), format!("required by {}", law_text(law)));
+            None
+        }
+    };
+    let q_d = match &raw.q_d {
+        Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
+        None => Some(None),
+    };
+    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
+    let tau = c.optional("/tau", raw.tau, Sign::NonNegative, DEFAULT_TAU);
+    let u_max = match &raw.u_max {
+        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
+        None => Some(None),
+    };
+    let required_margin = match raw.required_margin {
+        None => Some(DEFAULT_REQUIRED_MARGIN),
+        Some(r) if r.is_finite() && (1e-6..=10.0).contains(&r) => Some(r),
+        Some(r) => {
+            c.push("/required_margin", format!("must be between 1e-6 and 10 (a relative margin), got {r}"));
+            None
+        }
+    };
+    let gains = match law {
+        LawName::SaturatedPid => {
+            let kp = required(&mut c, "kp", ctl.kp.as_ref());
+            let kd = required(&mut c, "kd", ctl.kd.as_ref());
+            let ki = required(&mut c, "ki", ctl.ki.as_ref());
+            let kp_bar = c.per_joint_or("/controller/kp_bar", ctl.kp_bar.as_ref(), dof, Sign::NonNegative, 0.0);
+            let sigma_p = c.optional("/controller/sigma_p", ctl.sigma_p, Sign::Positive, DEFAULT_SIGMA_P);
+            let s_max = c.optional("/controller/s_max", ctl.s_max, Sign::Positive, Saturation::default().level());
+            (|| {
+                Some(CheckGains::SaturatedPid(SaturatedPidGains {
+                    kp: kp?,
+                    kp_bar: kp_bar?,
+                    sigma_p: sigma_p?,
+                    saturation: Saturation::new(s_max?)?,
+                    kd: kd?,
+                    ki: ki?,
+                }))
+            })()
+        }
+        LawName::PidGravityCompensation | LawName::PdGravityCompensation => {
+            let why = "used only by saturated_pid";
+            c.forbid("/controller/kp_bar", &ctl.kp_bar, why);
+            c.forbid("/controller/sigma_p", &ctl.sigma_p, why);
+            c.forbid("/controller/s_max", &ctl.s_max, why);
+            let kp = required(&mut c, "kp", ctl.kp.as_ref());
+            let kd = required(&mut c, "kd", ctl.kd.as_ref());
+            if law == LawName::PidGravityCompensation {
+                let ki = required(&mut c, "ki", ctl.ki.as_ref());
+                let k_m = bounds.as_ref().and_then(RobotBounds::inertia_derivative_bound);
+                if bounds.is_some() && k_m.is_none() {
+                    c.push(
+                        "/robot/bounds/k_m",
+                        "required by pid_gravity_compensation: Arimoto–Miyazaki (34) needs a bound on ∂M/∂q",
+                    );
+                }
+                (|| {
+                    Some(CheckGains::PidGravityCompensation {
+                        k_m: k_m?,
+                        gains: GravityCompensatedGains { kp: kp?, kd: kd?, ki: ki? },
+                    })
+                })()
+            } else {
+                c.forbid("/controller/ki", &ctl.ki, "pd_gravity_compensation has no integral gain (use pid_gravity_compensation)");
+                (|| {
+                    let kp = kp?;
+                    let n = kp.len();
+                    Some(CheckGains::PdGravityCompensation(GravityCompensatedGains {
+                        kp,
+                        kd: kd?,
+                        ki: vec![0.0; n],
+                    }))
+                })()
+            }
+        }
+        LawName::DecentralisedPd | LawName::DecentralisedPid => {
+            c.push(
+                "/controller/law",
+                format!("{}: Bestaoui's decentralised regulators are not available in this version", law_text(law)),
+            );
+            None
+        }
+    };
+    let problem = (|| {
+        Some(CheckProblem {
+            bounds: bounds?,
+            gains: gains?,
+            q_d: q_d?,
+            q0: q0?,
+            tau: tau?,
+            u_max: u_max?,
+            required_margin: required_margin?,
+        })
+    })();
+    c.finish(problem)
+}
+
+// ---------------------------------------------------------------- responses
+
+/// The bounds a result used, and how they were obtained.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundsReport {
+    pub dof: usize,
+    pub lambda_max: f64,
+    pub lambda_min: Option<f64>,
+    pub k_c: f64,
+    pub k_g: f64,
+    pub k_m: Option<f64>,
+    pub method: BoundsMethod,
+}
+
+impl From<&RobotBounds> for BoundsReport {
+    fn from(b: &RobotBounds) -> Self {
+        Self {
+            dof: b.dof(),
+            lambda_max: b.mass_matrix_max_eigenvalue(),
+            lambda_min: b.mass_matrix_min_eigenvalue(),
+            k_c: b.coriolis_bound(),
+            k_g: b.gravity_lipschitz(),
+            k_m: b.inertia_derivative_bound(),
+            method: b.method(),
+        }
+    }
+}
+
+/// The gains `tune` returns. `kd`/`ki` are null when no certified gains exist.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GainsReport {
+    pub kp: Vec<f64>,
+    pub kp_bar: Vec<f64>,
+    pub sigma_p: f64,
+    pub s_max: f64,
+    pub kd: Option<Vec<f64>>,
+    pub ki: Option<Vec<f64>>,
+    /// μ_D = λ_M{K_D}/λ_m{K_D}, from `kd_ratio`.
+    pub mu_d: f64,
+    /// μ_I = λ_M{K_I}/λ_m{K_I}, from `ki_ratio`.
+    pub mu_i: f64,
+    pub kp_source: KpSource,
+}
+
+/// The argmin cross-check of the fixed point.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CrossCheckReport {
+    pub method: &'static str,
+    pub start: [f64; 2],
+    pub kd: Vec<f64>,
+    pub ki: Vec<f64>,
+    pub performance_bound: f64,
+    /// max(|Δk_Dm|/k_Dm, |Δk_IM|/k_IM) between the fixed point and this minimiser.
+    pub relative_difference: f64,
+    pub iterations: u64,
+    pub termination: String,
+    pub converged: bool,
+}
+
+impl CrossCheckReport {
+    pub fn new(result: &CrossCheck, start: (f64, f64), kd: Vec<f64>, ki: Vec<f64>, relative_difference: f64) -> Self {
+        Self {
+            method: "argmin Nelder–Mead on (ln k_Dm, ln k_IM)",
+            start: [start.0, start.1],
+            kd,
+            ki,
+            performance_bound: result.performance_bound,
+            relative_difference,
+            iterations: result.iterations,
+            termination: result.termination.clone(),
+            converged: result.converged,
+        }
+    }
+}
+
+/// How the minimisation of Î went.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OptimizerReport {
+    pub method: &'static str,
+    pub status: FixedPointStatus,
+    pub converged: bool,
+    pub iterations: u32,
+    pub tolerance: f64,
+    pub max_iterations: u32,
+    /// Relative residual of (54)–(55) at the returned point.
+    pub residual: f64,
+    /// max(|∂Î/∂k_Dm|·k_Dm, |∂Î/∂k_IM|·k_IM)/Î at the returned point.
+    pub relative_gradient: Option<f64>,
+    pub cross_check: Option<CrossCheckReport>,
+}
+
+/// Torque at the start of the move, against the limit.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TorqueReport {
+    pub u_max: Option<Vec<f64>>,
+    /// |u(0)| = |ψ_P(q̃(0))·q̃(0)| per joint (Kasac (10), (56)).
+    pub initial_torque: Vec<f64>,
+    pub within_limit: Option<bool>,
+}
+
+/// The `tune` response.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TuneResponse {
+    pub certified: bool,
+    pub gains: GainsReport,
+    /// Î of Kasac (49) at the returned gains.
+    pub performance_bound: Option<f64>,
+    pub stability: StabilityReport,
+    pub bounds: BoundsReport,
+    pub optimizer: OptimizerReport,
+    pub torque: TorqueReport,
+    /// Simulation of the closed loop on a model; null for a bounds-only robot.
+    pub verification: Option<serde_json::Value>,
+    pub notes: Vec<String>,
+}

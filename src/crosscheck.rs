@@ -1,0 +1,103 @@
+//! An independent minimisation of Kasac's Î (49) with argmin's Nelder–Mead, from a
+//! different start than the fixed point, to cross-check (54)–(55).
+//!
+//! This is the only module that uses argmin.
+
+use argmin::core::{CostFunction, Error, Executor, State, TerminationReason, TerminationStatus};
+use argmin::solver::neldermead::NelderMead;
+
+use crate::kasac::PerformanceBound;
+
+/// Result of the cross-check.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CrossCheck {
+    pub kd_min: f64,
+    pub ki_max: f64,
+    pub performance_bound: f64,
+    pub iterations: u64,
+    /// argmin's termination reason, as text.
+    pub termination: String,
+    pub converged: bool,
+}
+
+/// Î over (ln k_Dm, ln k_IM): positivity is built in, and Î = +∞ where S_M ≤ 0.
+struct LogBound<'a>(&'a PerformanceBound);
+
+impl CostFunction for LogBound<'_> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
+        let (kd, ki) = (p[0].exp(), p[1].exp());
+        Ok(self.0.value(kd, ki).unwrap_or(f64::INFINITY))
+    }
+}
+
+/// Settings: Nelder–Mead stops when the standard deviation of the simplex's Î values
+/// falls below `sd_tolerance` (relative to Î at the start), or after `max_iterations`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CrossCheckSettings {
+    /// Default 1e-13.
+    pub sd_tolerance: f64,
+    /// Default 1000.
+    pub max_iterations: u64,
+}
+
+impl Default for CrossCheckSettings {
+    fn default() -> Self {
+        Self {
+            sd_tolerance: 1e-13,
+            max_iterations: 1000,
+        }
+    }
+}
+
+/// A start unrelated to the fixed point: k_Dm = 2√((k_PM + k̄_PM)·m̄) (twice the
+/// critical damping of a unit-inertia joint at the full proportional gain), and k_IM
+/// at half the stability limit of (34).
+pub fn default_start(bound: &PerformanceBound) -> (f64, f64) {
+    let kd = 2.0 * (bound.kp_sum.max(f64::MIN_POSITIVE) * bound.m_bar).sqrt();
+    let ki = 0.5 * bound.k1 * kd / bound.m_bar;
+    (kd, ki)
+}
+
+/// Minimises Î from `start` (k_Dm, k_IM). Returns `None` when Î is undefined at the
+/// start (k₁ ≤ 0 or S_M ≤ 0 there) or the solver fails to produce a finite point.
+pub fn minimise(
+    bound: &PerformanceBound,
+    start: (f64, f64),
+    settings: CrossCheckSettings,
+) -> Option<CrossCheck> {
+    let scale = bound.value(start.0, start.1)?;
+    let x0 = vec![start.0.ln(), start.1.ln()];
+    let simplex = vec![
+        x0.clone(),
+        vec![x0[0] + 0.3, x0[1]],
+        vec![x0[0], x0[1] + 0.3],
+    ];
+    let solver = NelderMead::new(simplex)
+        .with_sd_tolerance(settings.sd_tolerance * scale)
+        .ok()?;
+    let result = Executor::new(LogBound(bound), solver)
+        .configure(|state| state.max_iters(settings.max_iterations))
+        .run()
+        .ok()?;
+    let state = result.state();
+    let best = state.get_best_param()?;
+    let (kd, ki) = (best[0].exp(), best[1].exp());
+    let value = bound.value(kd, ki)?;
+    let (termination, converged) = match state.get_termination_status() {
+        TerminationStatus::Terminated(TerminationReason::SolverConverged) => {
+            ("solver converged".to_string(), true)
+        }
+        TerminationStatus::Terminated(reason) => (reason.text().to_string(), false),
+        TerminationStatus::NotTerminated => ("not terminated".to_string(), false),
+    };
+    Some(CrossCheck {
+        kd_min: kd,
+        ki_max: ki,
+        performance_bound: value,
+        iterations: state.get_iter(),
+        termination,
+        converged,
+    })
+}

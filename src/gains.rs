@@ -1,0 +1,136 @@
+//! Controller gains: diagonal matrices stored per joint, and the saturation s(x).
+//!
+//! A diagonal matrix's eigenvalues are its entries, so λ_m{K} and λ_M{K} (Kasac's
+//! notation) are [`min_entry`] and [`max_entry`].
+
+/// The saturation of Kasac's integral action (11): s(x) = s_max·tanh(x/s_max).
+///
+/// It meets the paper's requirements for every s_max > 0: s(x)x ≥ 0, |s(x)| ≤ s_max,
+/// 0 ≤ s′(x) ≤ 1. Kasac's example ½tanh(2x) is s_max = 0.5.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Saturation {
+    s_max: f64,
+}
+
+impl Saturation {
+    /// `s_max` in rad (Kasac's s_M), > 0 and finite. Default 0.5 (Kasac Sec. 5);
+    /// typical range 0.1–2 rad. Returns `None` otherwise.
+    pub fn new(s_max: f64) -> Option<Self> {
+        (s_max.is_finite() && s_max > 0.0).then_some(Self { s_max })
+    }
+    /// s_M, the saturation level (rad).
+    pub fn level(&self) -> f64 {
+        self.s_max
+    }
+    /// s(x) = s_max·tanh(x/s_max).
+    pub fn eval(&self, x: f64) -> f64 {
+        self.s_max * (x / self.s_max).tanh()
+    }
+    /// s′(x) = 1 − tanh²(x/s_max), in (0, 1].
+    pub fn derivative(&self, x: f64) -> f64 {
+        let t = (x / self.s_max).tanh();
+        1.0 - t * t
+    }
+    /// ∫₀ᶻ s(ξ) dξ = s_max²·ln cosh(z/s_max), evaluated without overflow.
+    pub fn integral(&self, z: f64) -> f64 {
+        let u = (z / self.s_max).abs();
+        // ln cosh u = u + ln(1 + e^{−2u}) − ln 2
+        self.s_max * self.s_max * (u + (-2.0 * u).exp().ln_1p() - std::f64::consts::LN_2)
+    }
+}
+
+impl Default for Saturation {
+    fn default() -> Self {
+        Self { s_max: 0.5 }
+    }
+}
+
+/// Gains of Kasac's saturated PID (10)–(12), (56):
+/// u = −Ψ_P(q̃)q̃ − K_D q̇ − K_I ν, ν̇ = s(q̃), ψ_P,i(x) = K_P,i + K̄_P,i·exp(−x²/(2σ_P)).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SaturatedPidGains {
+    /// K_P, N m/rad per joint (the constant part of Ψ_P).
+    pub kp: Vec<f64>,
+    /// K̄_P, N m/rad per joint (the shaped part of Ψ_P, eq. (56)); 0 disables shaping.
+    pub kp_bar: Vec<f64>,
+    /// σ_P, rad² (a variance: exp(−x²/(2σ_P))), eq. (56).
+    pub sigma_p: f64,
+    pub saturation: Saturation,
+    /// K_D, N m s/rad per joint.
+    pub kd: Vec<f64>,
+    /// K_I, N m/(rad s) per joint.
+    pub ki: Vec<f64>,
+}
+
+impl SaturatedPidGains {
+    /// ψ_P,i(x) = K_P,i + K̄_P,i·exp(−x²/(2σ_P)), Kasac eq. (56).
+    pub fn proportional_gain(&self, joint: usize, error: f64) -> f64 {
+        self.kp[joint] + self.kp_bar[joint] * (-error * error / (2.0 * self.sigma_p)).exp()
+    }
+}
+
+/// Gains of Arimoto–Miyazaki's PID with gravity compensation (24):
+/// v = −A θ̇ − B(θ − θ₀) − C∫(θ − θ₀), with A = K_D, B = K_P, C = K_I.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GravityCompensatedGains {
+    /// B = K_P, N m/rad per joint.
+    pub kp: Vec<f64>,
+    /// A = K_D, N m s/rad per joint.
+    pub kd: Vec<f64>,
+    /// C = K_I, N m/(rad s) per joint; all zero for PD + gravity compensation.
+    pub ki: Vec<f64>,
+}
+
+/// λ_m{K} of a diagonal K: its smallest entry (`+∞` for an empty slice).
+pub fn min_entry(diagonal: &[f64]) -> f64 {
+    diagonal.iter().copied().fold(f64::INFINITY, f64::min)
+}
+
+/// λ_M{K} of a diagonal K: its largest entry (`−∞` for an empty slice).
+pub fn max_entry(diagonal: &[f64]) -> f64 {
+    diagonal.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+}
+
+/// μ = λ_M{K}/λ_m{K} (Kasac Sec. 4), or `None` when λ_m{K} = 0.
+pub fn spread(diagonal: &[f64]) -> Option<f64> {
+    let lo = min_entry(diagonal);
+    (lo > 0.0).then(|| max_entry(diagonal) / lo)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn saturation_meets_kasac_requirements() {
+        let s = Saturation::new(0.5).unwrap();
+        for i in -200..=200 {
+            let x = i as f64 * 0.05;
+            assert!(s.eval(x) * x >= 0.0);
+            assert!(s.eval(x).abs() <= 0.5);
+            let d = s.derivative(x);
+            assert!((0.0..=1.0).contains(&d));
+        }
+        // Kasac Sec. 5: s(x) = ½ tanh(2x).
+        assert!((s.eval(0.3) - 0.5 * (0.6f64).tanh()).abs() < 1e-15);
+    }
+
+    #[test]
+    fn saturation_integral_matches_quadrature_and_kasac_14() {
+        let s = Saturation::new(0.5).unwrap();
+        for &z in &[-3.0, -0.4, 0.0, 0.2, 0.49, 1.0, 7.0, 800.0] {
+            let n = 20_000;
+            let h = z / n as f64;
+            let quad: f64 = (0..n)
+                .map(|k| {
+                    let a = k as f64 * h;
+                    h / 6.0 * (s.eval(a) + 4.0 * s.eval(a + h / 2.0) + s.eval(a + h))
+                })
+                .sum();
+            assert!((s.integral(z) - quad).abs() < 1e-9 * (1.0 + quad.abs()), "z={z}");
+            // Kasac (14): ∫ s ≤ ½z² below s_M, ≤ s_M|z| above.
+            let cap = if z.abs() < 0.5 { 0.5 * z * z } else { 0.5 * z.abs() };
+            assert!(s.integral(z) <= cap + 1e-15);
+        }
+    }
+}

@@ -1,0 +1,38 @@
+//! gaintune: PID gains for robot manipulators, with a stability certificate.
+//!
+//! From a robot's dynamic bounds (λ_max{M}, k_c, k_g, optionally k_m) and the
+//! controller's constraints, gaintune
+//! - evaluates the Lyapunov stability conditions of Kasac et al. (saturated PID,
+//!   [`kasac`]) and Arimoto–Miyazaki (PID/PD with gravity compensation, [`arimoto`]),
+//!   condition by condition, with margins ([`report`]);
+//! - minimises Kasac's performance-index bound Î (49) over K_D, K_I
+//!   ([`kasac::PerformanceBound::minimise`], cross-checked by [`crosscheck`]);
+//! - finds the nearest certified gains for a failing gain set ([`nearest`]).
+//!
+//! Requests and responses follow the JSON contract ([`contract`]); [`commands`] runs
+//! them. The library does no I/O.
+//!
+//! ```
+//! let request = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}},
+//!                   "controller": {"kp": 500}, "q_d": [0.7853981633974483, 1.0471975511965976]}"#;
+//! let raw = gaintune::contract::parse_request(request).unwrap();
+//! let problem = gaintune::contract::tune_problem(&raw).unwrap();
+//! let response = gaintune::commands::tune(&problem);
+//! assert!(response.certified);
+//! let kd = response.gains.kd.unwrap()[0];
+//! assert!((kd - 37.4).abs() / 37.4 < 0.015); // Kasac Sec. 5: K_D = 37.4
+//! ```
+
+pub mod arimoto;
+pub mod bounds;
+pub mod commands;
+pub mod contract;
+pub mod crosscheck;
+pub mod error;
+pub mod gains;
+pub mod kasac;
+pub mod nearest;
+pub mod report;
+pub mod text;
+
+pub use error::{FieldError, InvalidInput};

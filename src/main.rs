@@ -1,0 +1,135 @@
+//! The `gaintune` command line: reads a request, prints the response. All the work
+//! is in the library; this file only does I/O and exit statuses.
+
+use std::io::Read;
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand, ValueEnum};
+
+use gaintune::InvalidInput;
+use gaintune::{commands, contract, text};
+
+/// Exit statuses of the contract.
+const EXIT_OK: u8 = 0;
+const EXIT_NOT_CERTIFIED: u8 = 1;
+const EXIT_INVALID: u8 = 2;
+
+#[derive(Parser)]
+#[command(
+    name = "gaintune",
+    version,
+    about = "Tune PID gains for robot manipulators and certify their stability",
+    long_about = "Tune PID gains for robot manipulators and certify their stability.\n\n\
+        gaintune reads a JSON request (the contract in shared/reference/contract.md) from a \
+        file or standard input and prints the JSON response.\n\n\
+        Exit status: 0 certified, 1 valid input but not certified (or no certified gains \
+        exist), 2 invalid input.",
+    after_help = "Example:\n  gaintune tune examples/kasac_case1.json\n  \
+        echo '{\"robot\":{\"bounds\":{\"dof\":2,\"lambda_max\":1.33,\"k_c\":0.7,\"k_g\":75.46}},\
+        \"controller\":{\"kp\":500,\"kd\":37.4,\"ki\":921.4}}' | gaintune check --format text -"
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Format {
+    /// The contract's JSON (pretty-printed)
+    Json,
+    /// A readable summary: gains, and the conditions as a table with ✓/✗ and margins
+    Text,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Minimise Kasac's performance bound Î over K_D, K_I (K_P given or from u_max) and certify
+    #[command(after_help = "Example:\n  gaintune tune examples/kasac_case1.json\n  \
+        gaintune tune --format text examples/kasac_case2.json")]
+    Tune {
+        /// Request file, or - for standard input
+        file: String,
+        #[arg(long, value_enum, default_value = "json")]
+        format: Format,
+    },
+    /// Evaluate the stability conditions of given gains, condition by condition
+    #[command(after_help = "Example:\n  gaintune check examples/check_kasac_published.json\n  \
+        gaintune check --format text examples/check_failing.json")]
+    Check {
+        /// Request file, or - for standard input
+        file: String,
+        #[arg(long, value_enum, default_value = "json")]
+        format: Format,
+    },
+}
+
+fn read_input(file: &str) -> Result<String, String> {
+    if file == "-" {
+        let mut s = String::new();
+        std::io::stdin()
+            .read_to_string(&mut s)
+            .map_err(|e| format!("cannot read standard input: {e}"))?;
+        Ok(s)
+    } else {
+        std::fs::read_to_string(file).map_err(|e| format!("cannot read {file}: {e}"))
+    }
+}
+
+fn report_invalid(e: &InvalidInput) -> ExitCode {
+    eprintln!("error: invalid request");
+    for f in &e.errors {
+        let at = if f.pointer.is_empty() { "(document)" } else { &f.pointer };
+        eprintln!("  {at}: {}", f.detail);
+    }
+    ExitCode::from(EXIT_INVALID)
+}
+
+fn emit<T: serde::Serialize>(value: &T, format: Format, text: impl FnOnce() -> String) {
+    match format {
+        Format::Json => match serde_json::to_string_pretty(value) {
+            Ok(s) => println!("{s}"),
+            Err(e) => eprintln!("error: cannot serialise the response: {e}"),
+        },
+        Format::Text => print!("{}", text()),
+    }
+}
+
+fn status(certified: bool) -> ExitCode {
+    ExitCode::from(if certified { EXIT_OK } else { EXIT_NOT_CERTIFIED })
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let (file, format) = match &cli.command {
+        Command::Tune { file, format } | Command::Check { file, format } => (file, *format),
+    };
+    let input = match read_input(file) {
+        Ok(s) => s,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_INVALID);
+        }
+    };
+    let raw = match contract::parse_request(&input) {
+        Ok(raw) => raw,
+        Err(e) => return report_invalid(&e),
+    };
+    match cli.command {
+        Command::Tune { .. } => match contract::tune_problem(&raw) {
+            Ok(problem) => {
+                let response = commands::tune(&problem);
+                emit(&response, format, || text::tune(&response));
+                status(response.certified)
+            }
+            Err(e) => report_invalid(&e),
+        },
+        Command::Check { .. } => match contract::check_problem(&raw) {
+            Ok(problem) => {
+                let report = commands::check(&problem);
+                emit(&report, format, || text::stability(&report));
+                status(report.certified)
+            }
+            Err(e) => report_invalid(&e),
+        },
+    }
+}

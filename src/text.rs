@@ -1,0 +1,140 @@
+//! The readable summaries behind `--format text`: condition tables with ✓/✗ and
+//! margins. Strings only; the binary prints them.
+
+use std::fmt::Write;
+
+use crate::contract::{KpSource, TuneResponse};
+use crate::report::StabilityReport;
+
+fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if x.abs() >= 1e6 || x.abs() < 1e-3 {
+        format!("{x:.4e}")
+    } else {
+        format!("{:.6}", x).trim_end_matches('0').trim_end_matches('.').to_string()
+    }
+}
+
+fn row(out: &mut String, label: &str, values: &[f64]) {
+    let _ = write!(out, "  {label:<6}");
+    for v in values {
+        let _ = write!(out, " {:>12}", num(*v));
+    }
+    out.push('\n');
+}
+
+/// The stability report as a table.
+pub fn stability(report: &StabilityReport) -> String {
+    let mut out = String::new();
+    let verdict = if report.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
+    let _ = writeln!(out, "{verdict}: {} — bounds {:?}", report.law.name(), report.bounds_method);
+    let _ = writeln!(out, "  guarantee: {}", report.guarantee);
+    let _ = writeln!(out, "  domain:    {}", report.domain);
+    out.push_str("\nconditions (holds when margin = lhs − rhs > 0)\n");
+    let width = report.conditions.iter().map(|c| c.id.len()).max().unwrap_or(0);
+    let _ = writeln!(out, "     {:<width$} {:>12} {:>12} {:>12}  source", "id", "lhs", "rhs", "margin");
+    for c in &report.conditions {
+        let mark = if c.holds { '✓' } else { '✗' };
+        let _ = writeln!(
+            out,
+            "  {mark}  {:<width$} {:>12} {:>12} {:>12}  {}",
+            c.id,
+            num(c.lhs),
+            num(c.rhs),
+            num(c.margin),
+            c.source
+        );
+    }
+    match report.alpha_interval {
+        Some([lo, hi]) => {
+            let _ = writeln!(out, "\nfree Lyapunov parameter α ∈ ({}, {})", num(lo), num(hi));
+        }
+        None => out.push_str("\nfree Lyapunov parameter α: no admissible value\n"),
+    }
+    if let Some(s) = report.stability_margin {
+        let _ = writeln!(out, "stability margin S_M (Kasac (47)): {}", num(s));
+    }
+    if let Some(i) = report.performance_bound {
+        let _ = writeln!(out, "performance bound Î (Kasac (49)): {}", num(i));
+    }
+    if let Some(n) = &report.nearest_certified {
+        let _ = writeln!(
+            out,
+            "\nnearest certified gains (relative distance {}, margin {} ≥ {} required, {} {}):",
+            num(n.relative_distance),
+            num(n.achieved_margin),
+            num(n.required_margin),
+            n.solver,
+            n.solver_status
+        );
+        row(&mut out, "K_D", &n.kd);
+        row(&mut out, "K_I", &n.ki);
+    }
+    for note in &report.notes {
+        let _ = writeln!(out, "note: {note}");
+    }
+    out
+}
+
+/// The tune response: gains, bound, optimiser, then the stability table.
+pub fn tune(response: &TuneResponse) -> String {
+    let mut out = String::new();
+    let g = &response.gains;
+    let _ = write!(out, "gains  {:<6}", "");
+    for i in 0..g.kp.len() {
+        let _ = write!(out, " {:>12}", format!("joint {}", i + 1));
+    }
+    out.push('\n');
+    row(&mut out, "K_P", &g.kp);
+    row(&mut out, "K̄_P ", &g.kp_bar);
+    match (&g.kd, &g.ki) {
+        (Some(kd), Some(ki)) => {
+            row(&mut out, "K_D", kd);
+            row(&mut out, "K_I", ki);
+        }
+        _ => out.push_str("  K_D, K_I: none (infeasible)\n"),
+    }
+    let source = match g.kp_source {
+        KpSource::Given => "given",
+        KpSource::TorqueLimitEq57 => "from u_max by Kasac (57)",
+    };
+    let _ = writeln!(
+        out,
+        "  σ_P = {}, s_max = {}, μ_D = {}, μ_I = {}, K_P {source}",
+        num(g.sigma_p),
+        num(g.s_max),
+        num(g.mu_d),
+        num(g.mu_i)
+    );
+    if let Some(i) = response.performance_bound {
+        let _ = writeln!(out, "\nperformance bound Î (Kasac (49)): {}", num(i));
+    }
+    let o = &response.optimizer;
+    let _ = writeln!(
+        out,
+        "optimizer: {} — {:?} after {} iterations, residual {}, relative gradient {}",
+        o.method,
+        o.status,
+        o.iterations,
+        num(o.residual),
+        o.relative_gradient.map_or("-".to_string(), num)
+    );
+    if let Some(x) = &o.cross_check {
+        let _ = writeln!(
+            out,
+            "cross-check: {} — Î = {}, relative difference {} ({} iterations, {})",
+            x.method,
+            num(x.performance_bound),
+            num(x.relative_difference),
+            x.iterations,
+            x.termination
+        );
+    }
+    out.push('\n');
+    out.push_str(&stability(&response.stability));
+    for note in &response.notes {
+        let _ = writeln!(out, "note: {note}");
+    }
+    out
+}
