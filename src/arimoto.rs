@@ -45,7 +45,8 @@ use crate::gains::{GravityCompensatedGains, min_entry};
 use crate::report::{AlphaLimit, Condition, Law, StabilityReport};
 
 /// The region the PID certificate covers (Arimoto–Miyazaki (28)).
-pub const PID_DOMAIN: &str = "local: ‖θ − θ₀‖ < π (Arimoto–Miyazaki (28)), with exact gravity compensation";
+pub const PID_DOMAIN: &str =
+    "local: ‖θ − θ₀‖ < π (Arimoto–Miyazaki (28)), with exact gravity compensation";
 /// The region the PD certificate covers.
 pub const PD_DOMAIN: &str = "global, with exact gravity compensation (Arimoto–Miyazaki Sec. 1)";
 

@@ -32,6 +32,15 @@ pub enum BoundsMethod {
 }
 
 impl BoundsMethod {
+    /// The contract's name: `given`, `sound` or `sampled`.
+    pub fn name(self) -> &'static str {
+        match self {
+            BoundsMethod::Given => "given",
+            BoundsMethod::Sound => "sound",
+            BoundsMethod::Sampled => "sampled",
+        }
+    }
+
     /// What a certificate built on bounds of this kind means, in one sentence.
     pub fn guarantee(self) -> &'static str {
         match self {

@@ -39,12 +39,21 @@ fn performance_bound(
 
 fn relative_difference(a: f64, b: f64) -> f64 {
     let scale = a.abs().max(b.abs());
-    if scale == 0.0 { 0.0 } else { (a - b).abs() / scale }
+    if scale == 0.0 {
+        0.0
+    } else {
+        (a - b).abs() / scale
+    }
 }
 
 /// Per-joint gains from the extreme eigenvalue and the ratios: K_D,i = k_Dm·ρᵢ/minρ,
 /// K_I,i = k_IM·ρᵢ/maxρ.
-fn spread_gains(kd_min: f64, ki_max: f64, kd_ratio: &[f64], ki_ratio: &[f64]) -> (Vec<f64>, Vec<f64>) {
+fn spread_gains(
+    kd_min: f64,
+    ki_max: f64,
+    kd_ratio: &[f64],
+    ki_ratio: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
     let dmin = min_entry(kd_ratio);
     let imax = max_entry(ki_ratio);
     (
@@ -59,7 +68,15 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
     let mu_d = spread(&p.kd_ratio).unwrap_or(1.0);
     let mu_i = spread(&p.ki_ratio).unwrap_or(1.0);
     let weights = StepWeights::new(&p.q_d, &p.q0, p.saturation);
-    let bound = performance_bound(&p.bounds, &p.kp, &p.kp_bar, p.saturation, (mu_d, mu_i), weights, p.tau);
+    let bound = performance_bound(
+        &p.bounds,
+        &p.kp,
+        &p.kp_bar,
+        p.saturation,
+        (mu_d, mu_i),
+        weights,
+        p.tau,
+    );
     let outcome = bound.minimise(p.fixed_point);
     let mut notes = Vec::new();
 
@@ -115,14 +132,23 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
         _ => {}
     }
 
-    let performance = if feasible { bound.value(outcome.kd_min, outcome.ki_max) } else { None };
-    let relative_gradient = if feasible { bound.relative_gradient(outcome.kd_min, outcome.ki_max) } else { None };
+    let performance = if feasible {
+        bound.value(outcome.kd_min, outcome.ki_max)
+    } else {
+        None
+    };
+    let relative_gradient = if feasible {
+        bound.relative_gradient(outcome.kd_min, outcome.ki_max)
+    } else {
+        None
+    };
 
     let cross_check = if p.cross_check && feasible && outcome.ki_max > 0.0 {
         let start = crosscheck::default_start(&bound);
         match crosscheck::minimise(&bound, start, CrossCheckSettings::default()) {
             Some(result) => {
-                let (kd_x, ki_x) = spread_gains(result.kd_min, result.ki_max, &p.kd_ratio, &p.ki_ratio);
+                let (kd_x, ki_x) =
+                    spread_gains(result.kd_min, result.ki_max, &p.kd_ratio, &p.ki_ratio);
                 let diff = relative_difference(result.kd_min, outcome.kd_min)
                     .max(relative_difference(result.ki_max, outcome.ki_max));
                 if diff > CROSS_CHECK_WARN {
@@ -133,7 +159,9 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
                 Some(CrossCheckReport::new(&result, start, kd_x, ki_x, diff))
             }
             None => {
-                notes.push("the argmin cross-check could not start (Î undefined at its start)".to_string());
+                notes.push(
+                    "the argmin cross-check could not start (Î undefined at its start)".to_string(),
+                );
                 None
             }
         }
@@ -190,7 +218,12 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
     }
 }
 
-fn torque_report(gains: &SaturatedPidGains, q_d: &[f64], q0: &[f64], u_max: Option<&[f64]>) -> TorqueReport {
+fn torque_report(
+    gains: &SaturatedPidGains,
+    q_d: &[f64],
+    q0: &[f64],
+    u_max: Option<&[f64]>,
+) -> TorqueReport {
     let initial_torque = kasac::initial_torque(gains, q_d, q0);
     let within_limit = u_max.map(|u| {
         initial_torque
@@ -210,7 +243,9 @@ fn torque_report(gains: &SaturatedPidGains, q_d: &[f64], q0: &[f64], u_max: Opti
 pub fn check(p: &CheckProblem) -> StabilityReport {
     match &p.gains {
         CheckGains::SaturatedPid(gains) => check_saturated(p, gains),
-        CheckGains::PidGravityCompensation { k_m, gains } => arimoto::pid_certificate(&p.bounds, *k_m, gains),
+        CheckGains::PidGravityCompensation { k_m, gains } => {
+            arimoto::pid_certificate(&p.bounds, *k_m, gains)
+        }
         CheckGains::PdGravityCompensation(gains) => arimoto::pd_certificate(&p.bounds, gains),
     }
 }

@@ -10,9 +10,7 @@
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use crate::bounds::{
-    BoundsError, BoundsInput, BoundsMethod, MAX_DOF, MAX_MAGNITUDE, RobotBounds,
-};
+use crate::bounds::{BoundsError, BoundsInput, BoundsMethod, MAX_DOF, MAX_MAGNITUDE, RobotBounds};
 use crate::crosscheck::CrossCheck;
 use crate::error::{FieldError, InvalidInput};
 use crate::gains::{GravityCompensatedGains, SaturatedPidGains, Saturation};
@@ -151,7 +149,10 @@ pub fn raw_request_from_value(value: &serde_json::Value) -> Result<RawRequest, I
     if !value.is_object() {
         return Err(InvalidInput::field(
             "",
-            format!("the request must be a JSON object, got {}", json_kind(value)),
+            format!(
+                "the request must be a JSON object, got {}",
+                json_kind(value)
+            ),
         ));
     }
     serde_path_to_error::deserialize(value).map_err(|e| {
@@ -225,7 +226,10 @@ pub struct TuneProblem {
 #[derive(Debug, Clone, PartialEq)]
 pub enum CheckGains {
     SaturatedPid(SaturatedPidGains),
-    PidGravityCompensation { k_m: f64, gains: GravityCompensatedGains },
+    PidGravityCompensation {
+        k_m: f64,
+        gains: GravityCompensatedGains,
+    },
     PdGravityCompensation(GravityCompensatedGains),
 }
 
@@ -301,7 +305,13 @@ impl Checker {
         }
     }
 
-    fn per_joint(&mut self, pointer: &str, v: &PerJoint, dof: Option<usize>, sign: Sign) -> Option<Vec<f64>> {
+    fn per_joint(
+        &mut self,
+        pointer: &str,
+        v: &PerJoint,
+        dof: Option<usize>,
+        sign: Sign,
+    ) -> Option<Vec<f64>> {
         match v {
             PerJoint::Scalar(x) => {
                 let x = self.value(pointer, *x, sign)?;
@@ -316,7 +326,10 @@ impl Checker {
                 if xs.len() != n {
                     self.push(
                         pointer,
-                        format!("has {} entries; the robot has dof {n} (give one number or {n})", xs.len()),
+                        format!(
+                            "has {} entries; the robot has dof {n} (give one number or {n})",
+                            xs.len()
+                        ),
                     );
                     return None;
                 }
@@ -325,7 +338,14 @@ impl Checker {
         }
     }
 
-    fn per_joint_or(&mut self, pointer: &str, v: Option<&PerJoint>, dof: Option<usize>, sign: Sign, default: f64) -> Option<Vec<f64>> {
+    fn per_joint_or(
+        &mut self,
+        pointer: &str,
+        v: Option<&PerJoint>,
+        dof: Option<usize>,
+        sign: Sign,
+        default: f64,
+    ) -> Option<Vec<f64>> {
         match v {
             None => dof.map(|n| vec![default; n]),
             Some(v) => self.per_joint(pointer, v, dof, sign),
@@ -351,11 +371,17 @@ impl Checker {
 /// that per-joint arrays are still checked when another bound is wrong).
 fn bounds_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotBounds>, Option<usize>) {
     let Some(robot) = robot else {
-        c.push("/robot", "required: give {\"bounds\": {\"dof\", \"lambda_max\", \"k_c\", \"k_g\"}}");
+        c.push(
+            "/robot",
+            "required: give {\"bounds\": {\"dof\", \"lambda_max\", \"k_c\", \"k_g\"}}",
+        );
         return (None, None);
     };
     let Some(b) = &robot.bounds else {
-        c.push("/robot", "must contain \"bounds\" ({\"dof\", \"lambda_max\", \"k_c\", \"k_g\"})");
+        c.push(
+            "/robot",
+            "must contain \"bounds\" ({\"dof\", \"lambda_max\", \"k_c\", \"k_g\"})",
+        );
         return (None, None);
     };
     let mut missing = |name: &str, v: Option<f64>| {
@@ -374,7 +400,10 @@ fn bounds_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotBounds
         if d.fract() == 0.0 && d >= 1.0 && d <= MAX_DOF as f64 {
             Some(d as usize)
         } else {
-            c.push("/robot/bounds/dof", format!("must be an integer from 1 to {MAX_DOF}, got {d}"));
+            c.push(
+                "/robot/bounds/dof",
+                format!("must be an integer from 1 to {MAX_DOF}, got {d}"),
+            );
             None
         }
     });
@@ -409,20 +438,31 @@ fn bounds_detail(e: &BoundsError) -> String {
 }
 
 fn reject_kind(c: &mut Checker, raw: &RawRequest) {
-    c.forbid("/kind", &raw.kind, "allowed only in batch requests (it selects the command there)");
+    c.forbid(
+        "/kind",
+        &raw.kind,
+        "allowed only in batch requests (it selects the command there)",
+    );
 }
 
 /// Validates a `tune` request.
 pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
-    c.forbid("/required_margin", &raw.required_margin, "used only by check (nearest certified gains)");
+    c.forbid(
+        "/required_margin",
+        &raw.required_margin,
+        "used only by check (nearest certified gains)",
+    );
     let (bounds, dof) = bounds_from(&mut c, raw.robot.as_ref());
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
         None => {
-            c.push("/controller", "required: e.g. {\"law\": \"saturated_pid\", \"kp\": 500}");
+            c.push(
+                "/controller",
+                "required: e.g. {\"law\": \"saturated_pid\", \"kp\": 500}",
+            );
             &default_controller
         }
     };
@@ -436,14 +476,29 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
             ),
         ),
     }
-    c.forbid("/controller/kd", &ctl.kd, "computed by tune: remove it (use check to evaluate given gains)");
-    c.forbid("/controller/ki", &ctl.ki, "computed by tune: remove it (use check to evaluate given gains)");
-    c.forbid("/controller/pole", &ctl.pole, "used only by the decentralised laws");
+    c.forbid(
+        "/controller/kd",
+        &ctl.kd,
+        "computed by tune: remove it (use check to evaluate given gains)",
+    );
+    c.forbid(
+        "/controller/ki",
+        &ctl.ki,
+        "computed by tune: remove it (use check to evaluate given gains)",
+    );
+    c.forbid(
+        "/controller/pole",
+        &ctl.pole,
+        "used only by the decentralised laws",
+    );
 
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
         None => {
-            c.push("/q_d", "required: the target posture (rad), one number or one per joint");
+            c.push(
+                "/q_d",
+                "required: the target posture (rad), one number or one per joint",
+            );
             None
         }
     };
@@ -453,11 +508,39 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
         Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
         None => Some(None),
     };
-    let kp_bar = c.per_joint_or("/controller/kp_bar", ctl.kp_bar.as_ref(), dof, Sign::NonNegative, 0.0);
-    let sigma_p = c.optional("/controller/sigma_p", ctl.sigma_p, Sign::Positive, DEFAULT_SIGMA_P);
-    let s_max = c.optional("/controller/s_max", ctl.s_max, Sign::Positive, Saturation::default().level());
-    let kd_ratio = c.per_joint_or("/controller/kd_ratio", ctl.kd_ratio.as_ref(), dof, Sign::Positive, 1.0);
-    let ki_ratio = c.per_joint_or("/controller/ki_ratio", ctl.ki_ratio.as_ref(), dof, Sign::Positive, 1.0);
+    let kp_bar = c.per_joint_or(
+        "/controller/kp_bar",
+        ctl.kp_bar.as_ref(),
+        dof,
+        Sign::NonNegative,
+        0.0,
+    );
+    let sigma_p = c.optional(
+        "/controller/sigma_p",
+        ctl.sigma_p,
+        Sign::Positive,
+        DEFAULT_SIGMA_P,
+    );
+    let s_max = c.optional(
+        "/controller/s_max",
+        ctl.s_max,
+        Sign::Positive,
+        Saturation::default().level(),
+    );
+    let kd_ratio = c.per_joint_or(
+        "/controller/kd_ratio",
+        ctl.kd_ratio.as_ref(),
+        dof,
+        Sign::Positive,
+        1.0,
+    );
+    let ki_ratio = c.per_joint_or(
+        "/controller/ki_ratio",
+        ctl.ki_ratio.as_ref(),
+        dof,
+        Sign::Positive,
+        1.0,
+    );
 
     let default_optimizer = RawOptimizer::default();
     let opt = raw.optimizer.as_ref().unwrap_or(&default_optimizer);
@@ -466,7 +549,10 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
         None => Some(defaults.tolerance),
         Some(t) if t.is_finite() && (1e-15..=1e-2).contains(&t) => Some(t),
         Some(t) => {
-            c.push("/optimizer/tolerance", format!("must be between 1e-15 and 1e-2, got {t}"));
+            c.push(
+                "/optimizer/tolerance",
+                format!("must be between 1e-15 and 1e-2, got {t}"),
+            );
             None
         }
     };
@@ -474,13 +560,18 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
         None => Some(defaults.max_iterations),
         Some(m) if m.fract() == 0.0 && (1.0..=100_000.0).contains(&m) => Some(m as u32),
         Some(m) => {
-            c.push("/optimizer/max_iterations", format!("must be an integer from 1 to 100000, got {m}"));
+            c.push(
+                "/optimizer/max_iterations",
+                format!("must be an integer from 1 to 100000, got {m}"),
+            );
             None
         }
     };
 
     let kp_given = match &ctl.kp {
-        Some(kp) => c.per_joint("/controller/kp", kp, dof, Sign::NonNegative).map(Some),
+        Some(kp) => c
+            .per_joint("/controller/kp", kp, dof, Sign::NonNegative)
+            .map(Some),
         None => Some(None),
     };
     // K_P: given, or from u_max by (57).
@@ -490,13 +581,19 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
             match kasac::proportional_gain_from_torque_limit(u, qd, q0) {
                 Some(kp) => Some((kp, KpSource::TorqueLimitEq57)),
                 None => {
-                    c.push("/u_max", "K_P from u_max (Kasac (57)) needs a non-zero step q_d − q0");
+                    c.push(
+                        "/u_max",
+                        "K_P from u_max (Kasac (57)) needs a non-zero step q_d − q0",
+                    );
                     None
                 }
             }
         }
         (Some(None), Some(None), _, _) => {
-            c.push("/controller/kp", "required unless u_max is given (then K_P = u_max/max|q_d − q0|, Kasac (57))");
+            c.push(
+                "/controller/kp",
+                "required unless u_max is given (then K_P = u_max/max|q_d − q0|, Kasac (57))",
+            );
             None
         }
         _ => None,
@@ -552,19 +649,29 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
         None => {
-            c.push("/controller", "required: the law and its gains, e.g. {\"kp\": 500, \"kd\": 37.4, \"ki\": 921.4}");
+            c.push(
+                "/controller",
+                "required: the law and its gains, e.g. {\"kp\": 500, \"kd\": 37.4, \"ki\": 921.4}",
+            );
             &default_controller
         }
     };
     let law = ctl.law.unwrap_or(LawName::SaturatedPid);
     c.forbid("/controller/kd_ratio", &ctl.kd_ratio, "used only by tune");
     c.forbid("/controller/ki_ratio", &ctl.ki_ratio, "used only by tune");
-    c.forbid("/controller/pole", &ctl.pole, "used only by the decentralised laws");
+    c.forbid(
+        "/controller/pole",
+        &ctl.pole,
+        "used only by the decentralised laws",
+    );
 
     let required = |c: &mut Checker, name: &str, v: Option<&PerJoint>| match v {
         Some(v) => c.per_joint(&format!("/controller/{name}"), v, dof, Sign::NonNegative),
         None => {
-            c.push(format!("/controller/{name}"), format!("required by {}", law_text(law)));
+            c.push(
+                format!("/controller/{name}"),
+                format!("required by {}", law_text(law)),
+            );
             None
         }
     };
@@ -582,7 +689,10 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
         None => Some(DEFAULT_REQUIRED_MARGIN),
         Some(r) if r.is_finite() && (1e-6..=10.0).contains(&r) => Some(r),
         Some(r) => {
-            c.push("/required_margin", format!("must be between 1e-6 and 10 (a relative margin), got {r}"));
+            c.push(
+                "/required_margin",
+                format!("must be between 1e-6 and 10 (a relative margin), got {r}"),
+            );
             None
         }
     };
@@ -591,9 +701,25 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
             let kp = required(&mut c, "kp", ctl.kp.as_ref());
             let kd = required(&mut c, "kd", ctl.kd.as_ref());
             let ki = required(&mut c, "ki", ctl.ki.as_ref());
-            let kp_bar = c.per_joint_or("/controller/kp_bar", ctl.kp_bar.as_ref(), dof, Sign::NonNegative, 0.0);
-            let sigma_p = c.optional("/controller/sigma_p", ctl.sigma_p, Sign::Positive, DEFAULT_SIGMA_P);
-            let s_max = c.optional("/controller/s_max", ctl.s_max, Sign::Positive, Saturation::default().level());
+            let kp_bar = c.per_joint_or(
+                "/controller/kp_bar",
+                ctl.kp_bar.as_ref(),
+                dof,
+                Sign::NonNegative,
+                0.0,
+            );
+            let sigma_p = c.optional(
+                "/controller/sigma_p",
+                ctl.sigma_p,
+                Sign::Positive,
+                DEFAULT_SIGMA_P,
+            );
+            let s_max = c.optional(
+                "/controller/s_max",
+                ctl.s_max,
+                Sign::Positive,
+                Saturation::default().level(),
+            );
             (|| {
                 Some(CheckGains::SaturatedPid(SaturatedPidGains {
                     kp: kp?,
@@ -614,7 +740,9 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
             let kd = required(&mut c, "kd", ctl.kd.as_ref());
             if law == LawName::PidGravityCompensation {
                 let ki = required(&mut c, "ki", ctl.ki.as_ref());
-                let k_m = bounds.as_ref().and_then(RobotBounds::inertia_derivative_bound);
+                let k_m = bounds
+                    .as_ref()
+                    .and_then(RobotBounds::inertia_derivative_bound);
                 if bounds.is_some() && k_m.is_none() {
                     c.push(
                         "/robot/bounds/k_m",
@@ -624,11 +752,19 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
                 (|| {
                     Some(CheckGains::PidGravityCompensation {
                         k_m: k_m?,
-                        gains: GravityCompensatedGains { kp: kp?, kd: kd?, ki: ki? },
+                        gains: GravityCompensatedGains {
+                            kp: kp?,
+                            kd: kd?,
+                            ki: ki?,
+                        },
                     })
                 })()
             } else {
-                c.forbid("/controller/ki", &ctl.ki, "pd_gravity_compensation has no integral gain (use pid_gravity_compensation)");
+                c.forbid(
+                    "/controller/ki",
+                    &ctl.ki,
+                    "pd_gravity_compensation has no integral gain (use pid_gravity_compensation)",
+                );
                 (|| {
                     let kp = kp?;
                     let n = kp.len();
@@ -643,7 +779,10 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
         LawName::DecentralisedPd | LawName::DecentralisedPid => {
             c.push(
                 "/controller/law",
-                format!("{}: Bestaoui's decentralised regulators are not available in this version", law_text(law)),
+                format!(
+                    "{}: Bestaoui's decentralised regulators are not available in this version",
+                    law_text(law)
+                ),
             );
             None
         }
@@ -722,7 +861,13 @@ pub struct CrossCheckReport {
 }
 
 impl CrossCheckReport {
-    pub fn new(result: &CrossCheck, start: (f64, f64), kd: Vec<f64>, ki: Vec<f64>, relative_difference: f64) -> Self {
+    pub fn new(
+        result: &CrossCheck,
+        start: (f64, f64),
+        kd: Vec<f64>,
+        ki: Vec<f64>,
+        relative_difference: f64,
+    ) -> Self {
         Self {
             method: "argmin Nelder–Mead on (ln k_Dm, ln k_IM)",
             start: [start.0, start.1],

@@ -65,7 +65,11 @@ fn render(errors: &[FieldError]) -> String {
     let lines: Vec<String> = errors
         .iter()
         .map(|e| {
-            let at = if e.pointer.is_empty() { "(document)" } else { &e.pointer };
+            let at = if e.pointer.is_empty() {
+                "(document)"
+            } else {
+                &e.pointer
+            };
             format!("{at}: {}", e.detail)
         })
         .collect();

@@ -127,9 +127,16 @@ mod tests {
                     h / 6.0 * (s.eval(a) + 4.0 * s.eval(a + h / 2.0) + s.eval(a + h))
                 })
                 .sum();
-            assert!((s.integral(z) - quad).abs() < 1e-9 * (1.0 + quad.abs()), "z={z}");
+            assert!(
+                (s.integral(z) - quad).abs() < 1e-9 * (1.0 + quad.abs()),
+                "z={z}"
+            );
             // Kasac (14): ∫ s ≤ ½z² below s_M, ≤ s_M|z| above.
-            let cap = if z.abs() < 0.5 { 0.5 * z * z } else { 0.5 * z.abs() };
+            let cap = if z.abs() < 0.5 {
+                0.5 * z * z
+            } else {
+                0.5 * z.abs()
+            };
             assert!(s.integral(z) <= cap + 1e-15);
         }
     }

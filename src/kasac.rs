@@ -71,12 +71,8 @@ pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> Stability
             ki_max * m_bar,
         ),
     ];
-    let mut report = StabilityReport::from_conditions(
-        Law::SaturatedPid,
-        bounds.method(),
-        DOMAIN,
-        conditions,
-    );
+    let mut report =
+        StabilityReport::from_conditions(Law::SaturatedPid, bounds.method(), DOMAIN, conditions);
     report.stability_margin = Some(k1 * kd_min - ki_max * m_bar);
     let mut limits = Vec::new();
     if k1 > 0.0 {
@@ -136,11 +132,7 @@ impl StepWeights {
             .sqrt();
         let w2 = 0.5 * step_norm * step_norm;
         let s_m = saturation.level();
-        let ws = if step_norm < s_m {
-            w2
-        } else {
-            s_m * step_norm
-        };
+        let ws = if step_norm < s_m { w2 } else { s_m * step_norm };
         Self { w2, ws, step_norm }
     }
 }
@@ -303,12 +295,7 @@ impl PerformanceBound {
 
     /// k_Dm from (54) for a given k_IM: the positive root of (52).
     pub fn kd_update(&self, ki: f64) -> f64 {
-        let (ws, mu, mb, t2) = (
-            self.weights.ws,
-            self.mu_d,
-            self.m_bar,
-            self.tau * self.tau,
-        );
+        let (ws, mu, mb, t2) = (self.weights.ws, self.mu_d, self.m_bar, self.tau * self.tau);
         let w2b = self.w2_bar();
         let a = self.k1 * ws * mu;
         let b = 2.0 * mb * ws * mu * ki;
@@ -319,12 +306,7 @@ impl PerformanceBound {
     /// k_IM from (55) for a given k_Dm: the positive root of (53), written as
     /// 2c/(b + √(b² + 4ac)) (algebraically equal, without the cancellation of −b + √…).
     pub fn ki_update(&self, kd: f64) -> f64 {
-        let (ws, mu, mb, t2) = (
-            self.weights.ws,
-            self.mu_d,
-            self.m_bar,
-            self.tau * self.tau,
-        );
+        let (ws, mu, mb, t2) = (self.weights.ws, self.mu_d, self.m_bar, self.tau * self.tau);
         let w2b = self.w2_bar();
         let a = mb * (self.k_star() + w2b * t2) + ws * mu * (mb + self.k1 * t2) * kd * kd;
         let b = 2.0 * mb * w2b * kd;
@@ -369,7 +351,8 @@ impl PerformanceBound {
         if ki <= 0.0 {
             status = FixedPointStatus::InfimumAtZeroIntegralGain;
         }
-        let residual = relative_change(kd, self.kd_update(ki)).max(relative_change(ki, self.ki_update(kd)));
+        let residual =
+            relative_change(kd, self.kd_update(ki)).max(relative_change(ki, self.ki_update(kd)));
         FixedPointOutcome {
             status,
             kd_min: kd,

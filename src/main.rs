@@ -53,8 +53,10 @@ enum Command {
         format: Format,
     },
     /// Evaluate the stability conditions of given gains, condition by condition
-    #[command(after_help = "Example:\n  gaintune check examples/check_kasac_published.json\n  \
-        gaintune check --format text examples/check_failing.json")]
+    #[command(
+        after_help = "Example:\n  gaintune check examples/check_kasac_published.json\n  \
+        gaintune check --format text examples/check_failing.json"
+    )]
     Check {
         /// Request file, or - for standard input
         file: String,
@@ -78,7 +80,11 @@ fn read_input(file: &str) -> Result<String, String> {
 fn report_invalid(e: &InvalidInput) -> ExitCode {
     eprintln!("error: invalid request");
     for f in &e.errors {
-        let at = if f.pointer.is_empty() { "(document)" } else { &f.pointer };
+        let at = if f.pointer.is_empty() {
+            "(document)"
+        } else {
+            &f.pointer
+        };
         eprintln!("  {at}: {}", f.detail);
     }
     ExitCode::from(EXIT_INVALID)
@@ -95,7 +101,11 @@ fn emit<T: serde::Serialize>(value: &T, format: Format, text: impl FnOnce() -> S
 }
 
 fn status(certified: bool) -> ExitCode {
-    ExitCode::from(if certified { EXIT_OK } else { EXIT_NOT_CERTIFIED })
+    ExitCode::from(if certified {
+        EXIT_OK
+    } else {
+        EXIT_NOT_CERTIFIED
+    })
 }
 
 fn main() -> ExitCode {

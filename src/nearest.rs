@@ -66,17 +66,17 @@ pub fn nearest_certified(
     let mut rowval = Vec::new();
     let mut nzval = Vec::new();
     colptr.push(0);
-    for i in 0..n {
+    for (i, di) in d.iter().enumerate() {
         for j in 0..n {
             rowval.push(i * n + j);
-            nzval.push(-k1 * d[i] / norm(i, j));
+            nzval.push(-k1 * di / norm(i, j));
         }
         colptr.push(rowval.len());
     }
-    for j in 0..n {
+    for (j, cj) in c.iter().enumerate() {
         for i in 0..n {
             rowval.push(i * n + j);
-            nzval.push(factor * c[j] / norm(i, j));
+            nzval.push(factor * cj / norm(i, j));
         }
         rowval.push(n * n + j);
         nzval.push(-1.0);
@@ -121,7 +121,7 @@ pub fn nearest_certified(
     // The interior-point solution meets the constraints to the solver's tolerance
     // (~1e-8); lift K_D by that sliver so the required margin holds exactly.
     let achieved = margin_of(&kd);
-    if !(achieved >= required_margin) {
+    if achieved.is_nan() || achieved < required_margin {
         let lift = (1.0 + required_margin) / (1.0 + achieved);
         if lift.is_finite() && lift > 0.0 {
             kd.iter_mut().for_each(|g| *g *= lift);

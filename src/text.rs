@@ -12,7 +12,10 @@ fn num(x: f64) -> String {
     } else if x.abs() >= 1e6 || x.abs() < 1e-3 {
         format!("{x:.4e}")
     } else {
-        format!("{:.6}", x).trim_end_matches('0').trim_end_matches('.').to_string()
+        format!("{:.6}", x)
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
     }
 }
 
@@ -27,13 +30,31 @@ fn row(out: &mut String, label: &str, values: &[f64]) {
 /// The stability report as a table.
 pub fn stability(report: &StabilityReport) -> String {
     let mut out = String::new();
-    let verdict = if report.certified { "CERTIFIED" } else { "NOT CERTIFIED" };
-    let _ = writeln!(out, "{verdict}: {} — bounds {:?}", report.law.name(), report.bounds_method);
+    let verdict = if report.certified {
+        "CERTIFIED"
+    } else {
+        "NOT CERTIFIED"
+    };
+    let _ = writeln!(
+        out,
+        "{verdict}: {} — bounds: {}",
+        report.law.name(),
+        report.bounds_method.name()
+    );
     let _ = writeln!(out, "  guarantee: {}", report.guarantee);
     let _ = writeln!(out, "  domain:    {}", report.domain);
     out.push_str("\nconditions (holds when margin = lhs − rhs > 0)\n");
-    let width = report.conditions.iter().map(|c| c.id.len()).max().unwrap_or(0);
-    let _ = writeln!(out, "     {:<width$} {:>12} {:>12} {:>12}  source", "id", "lhs", "rhs", "margin");
+    let width = report
+        .conditions
+        .iter()
+        .map(|c| c.id.len())
+        .max()
+        .unwrap_or(0);
+    let _ = writeln!(
+        out,
+        "     {:<width$} {:>12} {:>12} {:>12}  source",
+        "id", "lhs", "rhs", "margin"
+    );
     for c in &report.conditions {
         let mark = if c.holds { '✓' } else { '✗' };
         let _ = writeln!(
@@ -48,7 +69,12 @@ pub fn stability(report: &StabilityReport) -> String {
     }
     match report.alpha_interval {
         Some([lo, hi]) => {
-            let _ = writeln!(out, "\nfree Lyapunov parameter α ∈ ({}, {})", num(lo), num(hi));
+            let _ = writeln!(
+                out,
+                "\nfree Lyapunov parameter α ∈ ({}, {})",
+                num(lo),
+                num(hi)
+            );
         }
         None => out.push_str("\nfree Lyapunov parameter α: no admissible value\n"),
     }

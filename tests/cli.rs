@@ -1,0 +1,376 @@
+//! The `gaintune` binary: exit statuses, output formats, and one test per class of
+//! bad input (each names the field by JSON pointer, exits 2, and does not panic).
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+const BOUNDS: &str = r#"{"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}"#;
+
+fn run(args: &[&str], stdin: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("binary starts");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(stdin.as_bytes())
+        .expect("write stdin");
+    child.wait_with_output().expect("binary finishes")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Runs `command -` on `body` and asserts exit 2 with every pointer in stderr.
+fn assert_invalid(command: &str, body: &str, pointers: &[&str]) {
+    let o = run(&[command, "-"], body);
+    let err = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "stderr: {err}");
+    assert!(!err.contains("panicked"), "panic: {err}");
+    assert!(o.stdout.is_empty(), "nothing on stdout for invalid input");
+    for p in pointers {
+        assert!(
+            err.contains(&format!("  {p}: ")),
+            "missing pointer {p} in:\n{err}"
+        );
+    }
+}
+
+fn tune_body(controller: &str, rest: &str) -> String {
+    format!(r#"{{"robot": {BOUNDS}, "controller": {controller}, "q_d": [0.78, 1.05]{rest}}}"#)
+}
+
+#[test]
+fn tune_on_the_paper_case_exits_0_with_the_contract_fields() {
+    let o = run(&["tune", "-"], &tune_body(r#"{"kp": 500}"#, ""));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    for field in [
+        "certified",
+        "gains",
+        "performance_bound",
+        "stability",
+        "bounds",
+        "optimizer",
+        "verification",
+    ] {
+        assert!(v.get(field).is_some(), "missing {field}");
+    }
+    for field in ["kp", "kp_bar", "sigma_p", "s_max", "kd", "ki"] {
+        assert!(v["gains"].get(field).is_some(), "missing gains.{field}");
+    }
+    for field in ["iterations", "residual", "converged", "cross_check"] {
+        assert!(
+            v["optimizer"].get(field).is_some(),
+            "missing optimizer.{field}"
+        );
+    }
+    for field in ["kd", "ki", "performance_bound", "relative_difference"] {
+        assert!(
+            v["optimizer"]["cross_check"].get(field).is_some(),
+            "missing cross_check.{field}"
+        );
+    }
+    assert_eq!(v["bounds"]["method"], "given");
+    assert_eq!(v["stability"]["conditions"][2]["id"], "kasac.eq34");
+    assert!(
+        v["gains"]["kd"].is_array(),
+        "per-joint fields are arrays in responses"
+    );
+}
+
+#[test]
+fn text_format_prints_a_condition_table() {
+    let o = run(
+        &["tune", "--format", "text", "-"],
+        &tune_body(r#"{"kp": 500}"#, ""),
+    );
+    assert_eq!(o.status.code(), Some(0));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("✓  kasac.eq34"), "{out}");
+    assert!(out.contains("CERTIFIED"));
+    assert!(out.contains("performance bound"));
+}
+
+#[test]
+fn kp_at_or_below_k_g_is_not_certified_not_an_error() {
+    let o = run(&["tune", "-"], &tune_body(r#"{"kp": 75.46}"#, ""));
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["certified"], false);
+    assert_eq!(v["optimizer"]["status"], "infeasible");
+    assert_eq!(v["stability"]["conditions"][0]["id"], "kasac.k1_positive");
+    assert_eq!(v["stability"]["conditions"][0]["holds"], false);
+    assert!(v["gains"]["kd"].is_null());
+
+    let check = r#"{"robot": BOUNDS, "controller": {"kp": 50, "kd": 40, "ki": 100}}"#
+        .replace("BOUNDS", BOUNDS);
+    let o = run(&["check", "-"], &check);
+    assert_eq!(o.status.code(), Some(1));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let failing: Vec<_> = v["conditions"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|c| c["holds"] == false)
+        .map(|c| c["id"].as_str().unwrap().to_string())
+        .collect();
+    assert_eq!(failing, ["kasac.k1_positive", "kasac.eq34"]);
+    assert!(
+        v["nearest_certified"].is_null(),
+        "no K_D, K_I certify K_P < k_g"
+    );
+}
+
+#[test]
+fn a_failing_check_exits_1_and_offers_the_nearest_certified_gains() {
+    let o = run(
+        &[
+            "check",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/examples/check_failing.json"),
+        ],
+        "",
+    );
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["certified"], false);
+    assert!(v["nearest_certified"]["kd"].is_array());
+    assert!(v["nearest_certified"]["ki"].is_array());
+}
+
+#[test]
+fn not_json_is_rejected() {
+    assert_invalid("tune", "{not json", &["(document)"]);
+    assert_invalid("tune", "[1, 2]", &["(document)"]);
+}
+
+#[test]
+fn an_out_of_range_number_is_rejected() {
+    // JSON has no NaN or infinity; 1e400 is the way a non-finite number arrives.
+    let o = run(&["tune", "-"], &tune_body(r#"{"kp": 1e400}"#, ""));
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("out of range"), "{}", stderr(&o));
+}
+
+#[test]
+fn a_number_beyond_the_numeric_range_names_its_field() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 1e300}"#, ""),
+        &["/controller/kp"],
+    );
+}
+
+#[test]
+fn negative_numbers_name_their_field() {
+    let body = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": -1, "k_c": -0.7, "k_g": 75.46}},
+                   "controller": {"kp": [500, -3], "kp_bar": -1, "sigma_p": -0.5}, "q_d": [0.7, 1], "tau": -1, "u_max": [0, 10]}"#;
+    assert_invalid(
+        "tune",
+        body,
+        &[
+            "/robot/bounds/lambda_max",
+            "/robot/bounds/k_c",
+            "/controller/kp/1",
+            "/controller/kp_bar",
+            "/controller/sigma_p",
+            "/tau",
+            "/u_max/0",
+        ],
+    );
+}
+
+#[test]
+fn arrays_of_the_wrong_length_name_their_field() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": [500, 500, 500]}"#, r#", "q0": [0]"#),
+        &["/controller/kp", "/q0"],
+    );
+    let body = r#"{"robot": BOUNDS, "controller": {"kp": 500, "kd": [1, 2, 3], "ki": 5}}"#
+        .replace("BOUNDS", BOUNDS);
+    assert_invalid("check", &body, &["/controller/kd"]);
+}
+
+#[test]
+fn kd_or_ki_given_to_tune_is_rejected() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500, "kd": 37.4, "ki": 921.4}"#, ""),
+        &["/controller/kd", "/controller/ki"],
+    );
+}
+
+#[test]
+fn unknown_fields_are_rejected() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500, "kpp": 3}"#, ""),
+        &["/controller/kpp"],
+    );
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500}"#, r#", "qd": 1"#),
+        &["/qd"],
+    );
+    let body = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46, "kg": 1}}, "controller": {"kp": 500}, "q_d": 1}"#;
+    assert_invalid("tune", body, &["/robot/bounds/kg"]);
+}
+
+#[test]
+fn a_missing_robot_is_rejected() {
+    assert_invalid(
+        "tune",
+        r#"{"controller": {"kp": 500}, "q_d": 1}"#,
+        &["/robot"],
+    );
+    assert_invalid(
+        "check",
+        r#"{"controller": {"kp": 500, "kd": 1, "ki": 1}}"#,
+        &["/robot"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {}, "controller": {"kp": 500}, "q_d": 1}"#,
+        &["/robot"],
+    );
+}
+
+#[test]
+fn missing_bounds_fields_and_gains_are_named() {
+    let body = r#"{"robot": {"bounds": {"lambda_max": 1.33}}, "controller": {}}"#;
+    assert_invalid(
+        "tune",
+        body,
+        &[
+            "/robot/bounds/dof",
+            "/robot/bounds/k_c",
+            "/robot/bounds/k_g",
+            "/q_d",
+        ],
+    );
+    let body = r#"{"robot": BOUNDS, "controller": {"kp": 500}}"#.replace("BOUNDS", BOUNDS);
+    assert_invalid("check", &body, &["/controller/kd", "/controller/ki"]);
+}
+
+#[test]
+fn a_wrong_type_names_its_field() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": "500"}"#, ""),
+        &["/controller/kp"],
+    );
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": [500, "x"]}"#, ""),
+        &["/controller/kp/1"],
+    );
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500, "law": "lqr"}"#, ""),
+        &["/controller/law"],
+    );
+    let body = r#"{"robot": {"bounds": {"dof": 2.5, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500}, "q_d": 1}"#;
+    assert_invalid("tune", body, &["/robot/bounds/dof"]);
+}
+
+#[test]
+fn lambda_min_above_lambda_max_is_rejected() {
+    let body = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "lambda_min": 2, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500}, "q_d": 1}"#;
+    assert_invalid("tune", body, &["/robot/bounds/lambda_min"]);
+}
+
+#[test]
+fn the_kind_field_is_only_for_batch() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500}"#, r#", "kind": "tune""#),
+        &["/kind"],
+    );
+}
+
+#[test]
+fn a_zero_step_cannot_be_tuned() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500}"#, r#", "q0": [0.78, 1.05]"#),
+        &["/q_d"],
+    );
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{}"#, r#", "q0": [0.78, 1.05], "u_max": 100"#),
+        &["/u_max"],
+    );
+}
+
+#[test]
+fn tune_needs_kp_or_a_torque_limit() {
+    assert_invalid("tune", &tune_body(r#"{}"#, ""), &["/controller/kp"]);
+    let o = run(&["tune", "-"], &tune_body(r#"{}"#, r#", "u_max": 300"#));
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["gains"]["kp_source"], "torque_limit_eq57");
+    // Kasac (57): k_P = u_max/q_d,max = 300/1.05.
+    let kp = v["gains"]["kp"][0].as_f64().unwrap();
+    assert!((kp - 300.0 / 1.05).abs() < 1e-9, "{kp}");
+}
+
+#[test]
+fn tune_refuses_laws_it_does_not_optimise() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500, "law": "pid_gravity_compensation"}"#, ""),
+        &["/controller/law"],
+    );
+}
+
+#[test]
+fn arimoto_pid_needs_k_m_and_pd_has_no_ki() {
+    let body = r#"{"robot": BOUNDS, "controller": {"law": "pid_gravity_compensation", "kp": 30, "kd": 5, "ki": 10, "s_max": 1}}"#.replace("BOUNDS", BOUNDS);
+    assert_invalid("check", &body, &["/robot/bounds/k_m", "/controller/s_max"]);
+    let body = r#"{"robot": BOUNDS, "controller": {"law": "pd_gravity_compensation", "kp": 30, "kd": 5, "ki": 10}}"#.replace("BOUNDS", BOUNDS);
+    assert_invalid("check", &body, &["/controller/ki"]);
+}
+
+#[test]
+fn options_of_the_other_command_are_rejected() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500}"#, r#", "required_margin": 0.1"#),
+        &["/required_margin"],
+    );
+    let body = r#"{"robot": BOUNDS, "controller": {"kp": 500, "kd": 40, "ki": 100}, "optimizer": {"tolerance": 1e-9}}"#.replace("BOUNDS", BOUNDS);
+    assert_invalid("check", &body, &["/optimizer"]);
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500}"#, r#", "optimizer": {"tolerance": 0}"#),
+        &["/optimizer/tolerance"],
+    );
+}
+
+#[test]
+fn a_missing_file_is_invalid_input() {
+    let o = run(&["tune", "/nonexistent/request.json"], "");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("cannot read"));
+}
+
+#[test]
+fn help_explains_each_subcommand_with_an_example() {
+    for args in [
+        vec!["--help"],
+        vec!["tune", "--help"],
+        vec!["check", "--help"],
+    ] {
+        let o = run(&args, "");
+        assert_eq!(o.status.code(), Some(0));
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains("Example"), "{args:?}: {out}");
+    }
+}

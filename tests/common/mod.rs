@@ -1,0 +1,39 @@
+//! Shared helpers for the integration tests.
+#![allow(dead_code)]
+
+use gaintune::commands;
+use gaintune::contract::{self, TuneResponse};
+use gaintune::report::StabilityReport;
+
+/// Kasac Sec. 5: λ_M{M} = 1.33 kg m², k_c = 0.7 kg m², k_g = 75.46 N m/rad.
+pub const KASAC_BOUNDS: &str =
+    r#"{"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}"#;
+
+/// q_d = (π/4, π/3): the paper does not print q_d; the reference notes show this one
+/// reproduces all four published gains.
+pub const KASAC_Q_D: [f64; 2] = [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3];
+
+pub fn tune_json(json: &str) -> TuneResponse {
+    let raw = contract::parse_request(json).expect("request parses");
+    let problem = contract::tune_problem(&raw).expect("request is valid");
+    commands::tune(&problem)
+}
+
+pub fn check_json(json: &str) -> StabilityReport {
+    let raw = contract::parse_request(json).expect("request parses");
+    let problem = contract::check_problem(&raw).expect("request is valid");
+    commands::check(&problem)
+}
+
+/// A tune request on Kasac's constants.
+pub fn kasac_tune(kp: f64, kp_bar: f64, tau: f64) -> String {
+    format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": {kp}, "kp_bar": {kp_bar}, "sigma_p": 0.5, "s_max": 0.5}},
+            "q_d": [{}, {}], "tau": {tau}}}"#,
+        KASAC_Q_D[0], KASAC_Q_D[1]
+    )
+}
+
+pub fn relative(a: f64, b: f64) -> f64 {
+    (a - b).abs() / b.abs()
+}

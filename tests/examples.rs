@@ -1,0 +1,49 @@
+//! Every request file in examples/ is valid and gets the documented exit status.
+
+use std::process::Command;
+
+fn status(command: &str, file: &str) -> Option<i32> {
+    let path = format!("{}/examples/{file}", env!("CARGO_MANIFEST_DIR"));
+    Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args([command, &path])
+        .output()
+        .expect("binary runs")
+        .status
+        .code()
+}
+
+#[test]
+fn example_requests_give_their_documented_status() {
+    assert_eq!(status("tune", "kasac_case1.json"), Some(0));
+    assert_eq!(status("tune", "kasac_case2.json"), Some(0));
+    assert_eq!(status("tune", "tune_torque_limit.json"), Some(0));
+    assert_eq!(status("check", "check_kasac_published.json"), Some(0));
+    assert_eq!(status("check", "check_arimoto_pid.json"), Some(0));
+    assert_eq!(status("check", "check_failing.json"), Some(1));
+}
+
+#[test]
+fn every_json_example_is_covered_above() {
+    let covered = [
+        "kasac_case1.json",
+        "kasac_case2.json",
+        "tune_torque_limit.json",
+        "check_kasac_published.json",
+        "check_arimoto_pid.json",
+        "check_failing.json",
+    ];
+    let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));
+    for entry in std::fs::read_dir(dir).expect("examples/ exists") {
+        let name = entry
+            .expect("entry")
+            .file_name()
+            .to_string_lossy()
+            .into_owned();
+        if name.ends_with(".json") {
+            assert!(
+                covered.contains(&name.as_str()),
+                "examples/{name} has no test"
+            );
+        }
+    }
+}
