@@ -88,18 +88,16 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
         (None, None)
     };
 
+    let gains = SaturatedPidGains {
+        kp: p.kp.clone(),
+        kp_bar: p.kp_bar.clone(),
+        sigma_p: p.sigma_p,
+        saturation: p.saturation,
+        kd: kd.clone().unwrap_or_default(),
+        ki: ki.clone().unwrap_or_default(),
+    };
     let stability = match (&kd, &ki) {
-        (Some(kd), Some(ki)) => kasac::certificate(
-            &p.bounds,
-            &SaturatedPidGains {
-                kp: p.kp.clone(),
-                kp_bar: p.kp_bar.clone(),
-                sigma_p: p.sigma_p,
-                saturation: p.saturation,
-                kd: kd.clone(),
-                ki: ki.clone(),
-            },
-        ),
+        (Some(_), Some(_)) => kasac::certificate(&p.bounds, &gains),
         _ => {
             let mut report = StabilityReport::from_conditions(
                 Law::SaturatedPid,
@@ -169,15 +167,7 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
         None
     };
 
-    let gains_for_torque = SaturatedPidGains {
-        kp: p.kp.clone(),
-        kp_bar: p.kp_bar.clone(),
-        sigma_p: p.sigma_p,
-        saturation: p.saturation,
-        kd: Vec::new(),
-        ki: Vec::new(),
-    };
-    let torque = torque_report(&gains_for_torque, &p.q_d, &p.q0, p.u_max.as_deref());
+    let torque = torque_report(&gains, &p.q_d, &p.q0, p.u_max.as_deref());
     if torque.within_limit == Some(false) {
         notes.push(
             "the initial torque exceeds u_max on some joint: the actuator would saturate, which the certificate does not model"

@@ -437,6 +437,50 @@ fn bounds_detail(e: &BoundsError) -> String {
     }
 }
 
+/// K̄_P, σ_P and s_max of Kasac's saturated PID (56), with their defaults.
+fn gain_shaping(
+    c: &mut Checker,
+    ctl: &RawController,
+    dof: Option<usize>,
+) -> (Option<Vec<f64>>, Option<f64>, Option<f64>) {
+    let kp_bar = c.per_joint_or(
+        "/controller/kp_bar",
+        ctl.kp_bar.as_ref(),
+        dof,
+        Sign::NonNegative,
+        0.0,
+    );
+    let sigma_p = c.optional(
+        "/controller/sigma_p",
+        ctl.sigma_p,
+        Sign::Positive,
+        DEFAULT_SIGMA_P,
+    );
+    let s_max = c.optional(
+        "/controller/s_max",
+        ctl.s_max,
+        Sign::Positive,
+        Saturation::default().level(),
+    );
+    (kp_bar, sigma_p, s_max)
+}
+
+/// The task fields q0 (default 0), τ (default 0.01) and the optional u_max.
+#[allow(clippy::type_complexity)]
+fn task_fields(
+    c: &mut Checker,
+    raw: &RawRequest,
+    dof: Option<usize>,
+) -> (Option<Vec<f64>>, Option<f64>, Option<Option<Vec<f64>>>) {
+    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
+    let tau = c.optional("/tau", raw.tau, Sign::NonNegative, DEFAULT_TAU);
+    let u_max = match &raw.u_max {
+        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
+        None => Some(None),
+    };
+    (q0, tau, u_max)
+}
+
 fn reject_kind(c: &mut Checker, raw: &RawRequest) {
     c.forbid(
         "/kind",
@@ -502,31 +546,8 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
             None
         }
     };
-    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
-    let tau = c.optional("/tau", raw.tau, Sign::NonNegative, DEFAULT_TAU);
-    let u_max = match &raw.u_max {
-        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
-        None => Some(None),
-    };
-    let kp_bar = c.per_joint_or(
-        "/controller/kp_bar",
-        ctl.kp_bar.as_ref(),
-        dof,
-        Sign::NonNegative,
-        0.0,
-    );
-    let sigma_p = c.optional(
-        "/controller/sigma_p",
-        ctl.sigma_p,
-        Sign::Positive,
-        DEFAULT_SIGMA_P,
-    );
-    let s_max = c.optional(
-        "/controller/s_max",
-        ctl.s_max,
-        Sign::Positive,
-        Saturation::default().level(),
-    );
+    let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
+    let (kp_bar, sigma_p, s_max) = gain_shaping(&mut c, ctl, dof);
     let kd_ratio = c.per_joint_or(
         "/controller/kd_ratio",
         ctl.kd_ratio.as_ref(),
@@ -679,12 +700,7 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
         None => Some(None),
     };
-    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
-    let tau = c.optional("/tau", raw.tau, Sign::NonNegative, DEFAULT_TAU);
-    let u_max = match &raw.u_max {
-        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
-        None => Some(None),
-    };
+    let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
     let required_margin = match raw.required_margin {
         None => Some(DEFAULT_REQUIRED_MARGIN),
         Some(r) if r.is_finite() && (1e-6..=10.0).contains(&r) => Some(r),
@@ -701,25 +717,7 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
             let kp = required(&mut c, "kp", ctl.kp.as_ref());
             let kd = required(&mut c, "kd", ctl.kd.as_ref());
             let ki = required(&mut c, "ki", ctl.ki.as_ref());
-            let kp_bar = c.per_joint_or(
-                "/controller/kp_bar",
-                ctl.kp_bar.as_ref(),
-                dof,
-                Sign::NonNegative,
-                0.0,
-            );
-            let sigma_p = c.optional(
-                "/controller/sigma_p",
-                ctl.sigma_p,
-                Sign::Positive,
-                DEFAULT_SIGMA_P,
-            );
-            let s_max = c.optional(
-                "/controller/s_max",
-                ctl.s_max,
-                Sign::Positive,
-                Saturation::default().level(),
-            );
+            let (kp_bar, sigma_p, s_max) = gain_shaping(&mut c, ctl, dof);
             (|| {
                 Some(CheckGains::SaturatedPid(SaturatedPidGains {
                     kp: kp?,

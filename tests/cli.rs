@@ -374,3 +374,20 @@ fn help_explains_each_subcommand_with_an_example() {
         assert!(out.contains("Example"), "{args:?}: {out}");
     }
 }
+
+#[test]
+fn zero_gravity_is_answered_with_an_explanation_not_an_error() {
+    // k_g = 0: Î (49) decreases as K_I → 0, so the optimum has no integral gain and
+    // Kasac's certificate (K_I > 0) cannot hold.
+    let body = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 0}}, "controller": {"kp": 500}, "q_d": [0.78, 1.05]}"#;
+    let o = run(&["tune", "-"], body);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["optimizer"]["status"], "infimum_at_zero_integral_gain");
+    assert_eq!(
+        v["stability"]["conditions"][0]["id"],
+        "kasac.ki_positive_definite"
+    );
+    assert_eq!(v["stability"]["conditions"][0]["holds"], false);
+    assert!(v["notes"][0].as_str().unwrap().contains("k_g = 0"));
+}
