@@ -31,6 +31,7 @@ pub mod crosscheck;
 pub mod error;
 pub mod gains;
 pub mod kasac;
+pub mod model;
 pub mod nearest;
 pub mod report;
 pub mod text;

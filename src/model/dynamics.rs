@@ -1,0 +1,241 @@
+//! Rigid-body algorithms over a [`Model`]: RNEA (inverse dynamics), CRBA (M(q)),
+//! g(q), the Coriolis matrix C(q, q̇) in Christoffel form (so Ṁ − 2C is
+//! skew-symmetric), and ABA (forward dynamics). Featherstone, "Rigid Body Dynamics
+//! Algorithms" (2008), Tables 5.1, 6.2 and 7.1.
+//!
+//! Each function takes the model and the state and allocates its own workspace.
+
+use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
+
+use super::spatial::{Force, Motion, Transform, inertia_matrix, inertia_times};
+use super::{Joint, JointKind, Model};
+
+/// Parent-to-child transform of joint `j` at position `q`.
+fn joint_transform(j: &Joint, q: f64) -> Transform {
+    let o = &j.origin;
+    match j.kind {
+        JointKind::Revolute => {
+            let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(j.axis), q);
+            let parent_r_child = o.rotation * r.matrix();
+            Transform {
+                e: parent_r_child.transpose(),
+                r: o.translation,
+            }
+        }
+        JointKind::Prismatic => Transform {
+            e: o.rotation.transpose(),
+            r: o.translation + o.rotation * j.axis * q,
+        },
+    }
+}
+
+/// The joint's motion subspace S (a unit twist in the child frame).
+fn motion_subspace(j: &Joint) -> Motion {
+    match j.kind {
+        JointKind::Revolute => Motion {
+            w: j.axis,
+            v: nalgebra::Vector3::zeros(),
+        },
+        JointKind::Prismatic => Motion {
+            w: nalgebra::Vector3::zeros(),
+            v: j.axis,
+        },
+    }
+}
+
+fn base_acceleration(model: &Model, with_gravity: bool) -> Motion {
+    // Gravity enters as a fictitious upward acceleration of the base (Featherstone 5.3).
+    let g = if with_gravity {
+        -model.gravity
+    } else {
+        nalgebra::Vector3::zeros()
+    };
+    Motion {
+        w: nalgebra::Vector3::zeros(),
+        v: g,
+    }
+}
+
+fn rnea_impl(
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    with_gravity: bool,
+) -> DVector<f64> {
+    let n = model.dof();
+    let mut v = vec![Motion::zero(); n];
+    let mut f = vec![Force::zero(); n];
+    let mut x = Vec::with_capacity(n);
+    let a0 = base_acceleration(model, with_gravity);
+    let mut a = vec![Motion::zero(); n];
+    for (i, j) in model.joints.iter().enumerate() {
+        let xi = joint_transform(j, q[i]);
+        let s = motion_subspace(j);
+        let vj = s.scale(qd[i]);
+        let (vp, ap) = match j.parent {
+            Some(p) => (v[p], a[p]),
+            None => (Motion::zero(), a0),
+        };
+        v[i] = xi.motion(&vp).add(&vj);
+        a[i] = xi
+            .motion(&ap)
+            .add(&s.scale(qdd[i]))
+            .add(&v[i].cross_motion(&vj));
+        let h = inertia_times(&j.body, &v[i]);
+        f[i] = inertia_times(&j.body, &a[i]).add(&v[i].cross_force(&h));
+        x.push(xi);
+    }
+    let mut tau = DVector::zeros(n);
+    for i in (0..n).rev() {
+        let j = &model.joints[i];
+        tau[i] = motion_subspace(j).dot(&f[i]);
+        if let Some(p) = j.parent {
+            let fp = x[i].force_to_parent(&f[i]);
+            f[p] = f[p].add(&fp);
+        }
+    }
+    tau
+}
+
+/// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) (RNEA).
+pub fn rnea(model: &Model, q: &[f64], qd: &[f64], qdd: &[f64]) -> DVector<f64> {
+    rnea_impl(model, q, qd, qdd, true)
+}
+
+/// The gravity torque g(q) = ∂U/∂q.
+pub fn gravity_torque(model: &Model, q: &[f64]) -> DVector<f64> {
+    let z = vec![0.0; model.dof()];
+    rnea_impl(model, q, &z, &z, true)
+}
+
+/// C(q, q̇)q̇: Coriolis and centrifugal torques.
+pub fn coriolis_times_velocity(model: &Model, q: &[f64], qd: &[f64]) -> DVector<f64> {
+    let z = vec![0.0; model.dof()];
+    rnea_impl(model, q, qd, &z, false)
+}
+
+/// The Coriolis matrix in Christoffel form, C_kj = Σᵢ Γ_kij q̇ᵢ with
+/// Γ_kij = ½(∂M_kj/∂qᵢ + ∂M_ki/∂q_j − ∂M_ij/∂q_k). Γ is symmetric in (i, j), so its
+/// bilinear form follows from the quadratic one, h(v) = C(q, v)v, by polarisation:
+/// C(q, u)w = ½[h(u + w) − h(u) − h(w)]. This choice makes Ṁ − 2C skew-symmetric
+/// (Kasac Property 2) and gives Ṁ(q, x) = C(q, x) + C(q, x)ᵀ.
+pub fn coriolis_matrix(model: &Model, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
+    let n = model.dof();
+    let h_u = coriolis_times_velocity(model, q, qd);
+    let mut c = DMatrix::zeros(n, n);
+    let mut e = vec![0.0; n];
+    let mut u_plus = qd.to_vec();
+    for col in 0..n {
+        e[col] = 1.0;
+        u_plus[col] += 1.0;
+        let h_w = coriolis_times_velocity(model, q, &e);
+        let h_sum = coriolis_times_velocity(model, q, &u_plus);
+        c.set_column(col, &((h_sum - &h_u - h_w) * 0.5));
+        e[col] = 0.0;
+        u_plus[col] -= 1.0;
+    }
+    c
+}
+
+/// The joint-space inertia matrix M(q) (CRBA).
+pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
+    let n = model.dof();
+    let x: Vec<Transform> = model
+        .joints
+        .iter()
+        .zip(q)
+        .map(|(j, &qi)| joint_transform(j, qi))
+        .collect();
+    let xm: Vec<Matrix6<f64>> = x.iter().map(Transform::motion_matrix).collect();
+    let mut ic: Vec<Matrix6<f64>> = model
+        .joints
+        .iter()
+        .map(|j| inertia_matrix(&j.body))
+        .collect();
+    for i in (0..n).rev() {
+        if let Some(p) = model.joints[i].parent {
+            let add = xm[i].transpose() * ic[i] * xm[i];
+            ic[p] += add;
+        }
+    }
+    let s: Vec<Vector6<f64>> = model
+        .joints
+        .iter()
+        .map(|j| motion_subspace(j).to_vector())
+        .collect();
+    let mut m = DMatrix::zeros(n, n);
+    for i in 0..n {
+        let mut f = ic[i] * s[i];
+        m[(i, i)] = s[i].dot(&f);
+        let mut j = i;
+        while let Some(p) = model.joints[j].parent {
+            f = xm[j].transpose() * f;
+            j = p;
+            let mij = s[j].dot(&f);
+            m[(i, j)] = mij;
+            m[(j, i)] = mij;
+        }
+    }
+    m
+}
+
+/// Forward dynamics q̈ = M⁻¹(τ − C q̇ − g) by the articulated-body algorithm (ABA).
+/// Returns `None` when an articulated inertia vanishes (a joint moves no mass).
+pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<f64>> {
+    let n = model.dof();
+    let mut x = Vec::with_capacity(n);
+    let mut v = vec![Motion::zero(); n];
+    let mut c = vec![Vector6::zeros(); n];
+    let mut ia: Vec<Matrix6<f64>> = Vec::with_capacity(n);
+    let mut pa: Vec<Vector6<f64>> = Vec::with_capacity(n);
+    for (i, j) in model.joints.iter().enumerate() {
+        let xi = joint_transform(j, q[i]);
+        let vj = motion_subspace(j).scale(qd[i]);
+        let vp = j.parent.map_or(Motion::zero(), |p| v[p]);
+        v[i] = xi.motion(&vp).add(&vj);
+        c[i] = v[i].cross_motion(&vj).to_vector();
+        ia.push(inertia_matrix(&j.body));
+        let h = inertia_times(&j.body, &v[i]);
+        let bias = v[i].cross_force(&h);
+        pa.push(Vector6::new(
+            bias.n.x, bias.n.y, bias.n.z, bias.f.x, bias.f.y, bias.f.z,
+        ));
+        x.push(xi);
+    }
+    let xm: Vec<Matrix6<f64>> = x.iter().map(Transform::motion_matrix).collect();
+    let s: Vec<Vector6<f64>> = model
+        .joints
+        .iter()
+        .map(|j| motion_subspace(j).to_vector())
+        .collect();
+    let mut u_vec = vec![Vector6::zeros(); n];
+    let mut d = vec![0.0; n];
+    let mut u = vec![0.0; n];
+    for i in (0..n).rev() {
+        u_vec[i] = ia[i] * s[i];
+        d[i] = s[i].dot(&u_vec[i]);
+        if !(d[i].is_finite() && d[i] > 0.0) {
+            return None;
+        }
+        u[i] = tau[i] - s[i].dot(&pa[i]);
+        if let Some(p) = model.joints[i].parent {
+            let ia_art = ia[i] - u_vec[i] * u_vec[i].transpose() / d[i];
+            let pa_art = pa[i] + ia_art * c[i] + u_vec[i] * (u[i] / d[i]);
+            let add_i = xm[i].transpose() * ia_art * xm[i];
+            let add_p = xm[i].transpose() * pa_art;
+            ia[p] += add_i;
+            pa[p] += add_p;
+        }
+    }
+    let a0 = base_acceleration(model, true).to_vector();
+    let mut a = vec![Vector6::zeros(); n];
+    let mut qdd = DVector::zeros(n);
+    for i in 0..n {
+        let ap = model.joints[i].parent.map_or(a0, |p| a[p]);
+        let a_prime = xm[i] * ap + c[i];
+        qdd[i] = (u[i] - u_vec[i].dot(&a_prime)) / d[i];
+        a[i] = a_prime + s[i] * qdd[i];
+    }
+    Some(qdd)
+}

@@ -1,0 +1,187 @@
+//! Robot models: immutable data (Pinocchio's model/data split); the algorithms over a
+//! model are free functions in [`dynamics`].
+//!
+//! A [`Model`] is a kinematic tree of revolute and prismatic joints in topological
+//! order (every joint's parent comes before it). Each joint carries the rigid body it
+//! moves. Frames follow URDF: joint `i`'s frame sits at `origin` in its parent body's
+//! frame, and the joint moves about (or along) `axis`, given in its own frame; body
+//! `i`'s frame is joint `i`'s frame after the motion.
+
+pub mod dynamics;
+pub mod presets;
+mod spatial;
+
+use nalgebra::{Matrix3, Vector3};
+
+/// The kind of a joint.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JointKind {
+    /// Rotation about the axis, q in rad.
+    Revolute,
+    /// Translation along the axis, q in m.
+    Prismatic,
+}
+
+/// A rigid transform: `rotation` maps child-frame coordinates to parent-frame ones and
+/// `translation` is the child origin in the parent frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Placement {
+    pub rotation: Matrix3<f64>,
+    pub translation: Vector3<f64>,
+}
+
+impl Placement {
+    pub fn identity() -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            translation: Vector3::zeros(),
+        }
+    }
+    /// A pure translation.
+    pub fn translation(x: f64, y: f64, z: f64) -> Self {
+        Self {
+            rotation: Matrix3::identity(),
+            translation: Vector3::new(x, y, z),
+        }
+    }
+    /// URDF's `<origin xyz rpy>`: R = Rz(yaw)·Ry(pitch)·Rx(roll).
+    pub fn from_xyz_rpy(xyz: [f64; 3], rpy: [f64; 3]) -> Self {
+        let rotation = nalgebra::Rotation3::from_euler_angles(rpy[0], rpy[1], rpy[2]);
+        Self {
+            rotation: *rotation.matrix(),
+            translation: Vector3::from(xyz),
+        }
+    }
+}
+
+/// Mass properties of a rigid body, in the body's frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Inertial {
+    /// Mass, kg.
+    pub mass: f64,
+    /// Centre of mass, m.
+    pub com: Vector3<f64>,
+    /// Rotational inertia about the centre of mass, kg m², symmetric positive semidefinite.
+    pub inertia: Matrix3<f64>,
+}
+
+impl Inertial {
+    /// A point mass at `com`.
+    pub fn point(mass: f64, com: Vector3<f64>) -> Self {
+        Self {
+            mass,
+            com,
+            inertia: Matrix3::zeros(),
+        }
+    }
+}
+
+/// One joint and the body it moves.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Joint {
+    pub name: String,
+    pub kind: JointKind,
+    /// Index of the parent joint, `None` for a joint on the base.
+    pub parent: Option<usize>,
+    /// The joint frame in the parent body's frame at q = 0.
+    pub origin: Placement,
+    /// Unit axis in the joint frame.
+    pub axis: Vector3<f64>,
+    /// Position limits `[lower, upper]`, or `None` for a continuous joint.
+    pub limits: Option<[f64; 2]>,
+    pub body: Inertial,
+}
+
+/// An immutable robot model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Model {
+    pub name: String,
+    pub joints: Vec<Joint>,
+    /// Gravitational acceleration in the base frame, m/s², e.g. (0, 0, −9.81).
+    pub gravity: Vector3<f64>,
+}
+
+/// Why a model was rejected.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum ModelError {
+    #[error("joint {joint}: parent {parent} does not come before it")]
+    Order { joint: String, parent: usize },
+    #[error("joint {joint}: axis must be a non-zero finite vector, got {axis:?}")]
+    Axis { joint: String, axis: [f64; 3] },
+    #[error("joint {joint}: {what}")]
+    Inertial { joint: String, what: String },
+    #[error("the model has no joints")]
+    Empty,
+}
+
+impl Model {
+    /// Validates the tree order, the axes (normalised here) and the inertials.
+    pub fn new(
+        name: impl Into<String>,
+        mut joints: Vec<Joint>,
+        gravity: Vector3<f64>,
+    ) -> Result<Self, ModelError> {
+        if joints.is_empty() {
+            return Err(ModelError::Empty);
+        }
+        for (i, j) in joints.iter_mut().enumerate() {
+            if let Some(p) = j.parent
+                && p >= i
+            {
+                return Err(ModelError::Order {
+                    joint: j.name.clone(),
+                    parent: p,
+                });
+            }
+            let norm = j.axis.norm();
+            if !(norm.is_finite() && norm > 0.0) {
+                return Err(ModelError::Axis {
+                    joint: j.name.clone(),
+                    axis: [j.axis.x, j.axis.y, j.axis.z],
+                });
+            }
+            j.axis /= norm;
+            let b = &j.body;
+            if !(b.mass.is_finite() && b.mass >= 0.0) {
+                return Err(ModelError::Inertial {
+                    joint: j.name.clone(),
+                    what: format!("mass must be finite and ≥ 0, got {}", b.mass),
+                });
+            }
+            if !(b.inertia.iter().all(|x| x.is_finite()) && b.com.iter().all(|x| x.is_finite())) {
+                return Err(ModelError::Inertial {
+                    joint: j.name.clone(),
+                    what: "inertia and centre of mass must be finite".into(),
+                });
+            }
+            if (b.inertia - b.inertia.transpose()).abs().max()
+                > 1e-9 * (1.0 + b.inertia.abs().max())
+            {
+                return Err(ModelError::Inertial {
+                    joint: j.name.clone(),
+                    what: "inertia must be symmetric".into(),
+                });
+            }
+            let eig = b.inertia.symmetric_eigenvalues();
+            if eig
+                .iter()
+                .any(|&e| e < -1e-12 * (1.0 + b.inertia.abs().max()))
+            {
+                return Err(ModelError::Inertial {
+                    joint: j.name.clone(),
+                    what: format!("inertia must be positive semidefinite, eigenvalues {eig:?}"),
+                });
+            }
+        }
+        Ok(Self {
+            name: name.into(),
+            joints,
+            gravity,
+        })
+    }
+
+    /// Number of joints n (= the length of q).
+    pub fn dof(&self) -> usize {
+        self.joints.len()
+    }
+}
