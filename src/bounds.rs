@@ -57,19 +57,25 @@ impl BoundsMethod {
 
 /// Why a bound was rejected. Carries the field name (as in the JSON contract) and the value.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{}: {}", self.field(), self.detail())]
 pub enum BoundsError {
-    #[error("{field}: must be finite, got {value}")]
     NotFinite { field: &'static str, value: f64 },
-    #[error("{field}: must be > 0, got {value}")]
     NotPositive { field: &'static str, value: f64 },
-    #[error("{field}: must be ≥ 0, got {value}")]
     Negative { field: &'static str, value: f64 },
-    #[error("{field}: must be ≤ {MAX_MAGNITUDE:e}, got {value}")]
     TooLarge { field: &'static str, value: f64 },
-    #[error("lambda_min: must be ≤ lambda_max = {lambda_max}, got {lambda_min}")]
     MinAboveMax { lambda_min: f64, lambda_max: f64 },
-    #[error("dof: must be between 1 and {MAX_DOF}, got {dof}")]
     Dof { dof: usize },
+}
+
+/// The sign a number must have.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Sign {
+    /// > 0
+    Positive,
+    /// ≥ 0
+    NonNegative,
+    /// any sign
+    Any,
 }
 
 impl BoundsError {
@@ -82,6 +88,23 @@ impl BoundsError {
             | BoundsError::TooLarge { field, .. } => field,
             BoundsError::MinAboveMax { .. } => "lambda_min",
             BoundsError::Dof { .. } => "dof",
+        }
+    }
+
+    /// Why the value is rejected, with the value, without the field name.
+    pub fn detail(&self) -> String {
+        match self {
+            BoundsError::NotFinite { value, .. } => format!("must be finite, got {value}"),
+            BoundsError::NotPositive { value, .. } => format!("must be > 0, got {value}"),
+            BoundsError::Negative { value, .. } => format!("must be ≥ 0, got {value}"),
+            BoundsError::TooLarge { value, .. } => {
+                format!("magnitude must be ≤ {MAX_MAGNITUDE:e}, got {value}")
+            }
+            BoundsError::MinAboveMax {
+                lambda_min,
+                lambda_max,
+            } => format!("must be ≤ lambda_max = {lambda_max}, got {lambda_min}"),
+            BoundsError::Dof { dof } => format!("must be between 1 and {MAX_DOF}, got {dof}"),
         }
     }
 }
@@ -132,7 +155,12 @@ impl RobotBounds {
             errors.push(BoundsError::Dof { dof: input.dof });
         }
         let mut check = |field: &'static str, value: f64, strictly_positive: bool| {
-            if let Err(e) = check_magnitude(field, value, strictly_positive) {
+            let sign = if strictly_positive {
+                Sign::Positive
+            } else {
+                Sign::NonNegative
+            };
+            if let Err(e) = check_number(field, value, sign) {
                 errors.push(e);
                 false
             } else {
@@ -200,20 +228,16 @@ impl RobotBounds {
     }
 }
 
-/// Checks that `value` is finite, ≥ 0 (or > 0 when `strictly_positive`) and at most
-/// [`MAX_MAGNITUDE`].
-pub fn check_magnitude(
-    field: &'static str,
-    value: f64,
-    strictly_positive: bool,
-) -> Result<(), BoundsError> {
+/// The one range rule for every input number: finite, of the given sign, and at most
+/// [`MAX_MAGNITUDE`] in magnitude.
+pub fn check_number(field: &'static str, value: f64, sign: Sign) -> Result<(), BoundsError> {
     if !value.is_finite() {
         Err(BoundsError::NotFinite { field, value })
-    } else if strictly_positive && value <= 0.0 {
+    } else if sign == Sign::Positive && value <= 0.0 {
         Err(BoundsError::NotPositive { field, value })
-    } else if value < 0.0 {
+    } else if sign == Sign::NonNegative && value < 0.0 {
         Err(BoundsError::Negative { field, value })
-    } else if value > MAX_MAGNITUDE {
+    } else if value.abs() > MAX_MAGNITUDE {
         Err(BoundsError::TooLarge { field, value })
     } else {
         Ok(())

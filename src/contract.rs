@@ -10,7 +10,7 @@
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use crate::bounds::{BoundsError, BoundsInput, BoundsMethod, MAX_DOF, MAX_MAGNITUDE, RobotBounds};
+use crate::bounds::{BoundsInput, BoundsMethod, MAX_DOF, RobotBounds, Sign, check_number};
 use crate::crosscheck::CrossCheck;
 use crate::error::{FieldError, InvalidInput};
 use crate::gains::{GravityCompensatedGains, SaturatedPidGains, Saturation};
@@ -253,16 +253,6 @@ pub const DEFAULT_SIGMA_P: f64 = 0.5;
 /// Default ρ of the nearest certified gains: 10 % above the (34) threshold.
 pub const DEFAULT_REQUIRED_MARGIN: f64 = 0.1;
 
-#[derive(Clone, Copy)]
-enum Sign {
-    /// > 0
-    Positive,
-    /// ≥ 0
-    NonNegative,
-    /// any finite value
-    Any,
-}
-
 /// Collects field errors while validating.
 struct Checker {
     errors: Vec<FieldError>,
@@ -278,23 +268,12 @@ impl Checker {
     }
 
     fn value(&mut self, pointer: &str, v: f64, sign: Sign) -> Option<f64> {
-        let problem = if !v.is_finite() {
-            Some(format!("must be finite, got {v}"))
-        } else if matches!(sign, Sign::Positive) && v <= 0.0 {
-            Some(format!("must be > 0, got {v}"))
-        } else if matches!(sign, Sign::NonNegative) && v < 0.0 {
-            Some(format!("must be ≥ 0, got {v}"))
-        } else if v.abs() > MAX_MAGNITUDE {
-            Some(format!("magnitude must be ≤ {MAX_MAGNITUDE:e}, got {v}"))
-        } else {
-            None
-        };
-        match problem {
-            Some(p) => {
-                self.push(pointer, p);
+        match check_number("", v, sign) {
+            Ok(()) => Some(v),
+            Err(e) => {
+                self.push(pointer, e.detail());
                 None
             }
-            None => Some(v),
         }
     }
 
@@ -422,18 +401,10 @@ fn bounds_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotBounds
         Ok(bounds) => (Some(bounds), dof),
         Err(errors) => {
             for e in errors {
-                c.push(format!("/robot/bounds/{}", e.field()), bounds_detail(&e));
+                c.push(format!("/robot/bounds/{}", e.field()), e.detail());
             }
             (None, dof)
         }
-    }
-}
-
-fn bounds_detail(e: &BoundsError) -> String {
-    let text = e.to_string();
-    match text.split_once(": ") {
-        Some((_, detail)) => detail.to_string(),
-        None => text,
     }
 }
 

@@ -198,9 +198,7 @@ pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<
         ia.push(inertia_matrix(&j.body));
         let h = inertia_times(&j.body, &v[i]);
         let bias = v[i].cross_force(&h);
-        pa.push(Vector6::new(
-            bias.n.x, bias.n.y, bias.n.z, bias.f.x, bias.f.y, bias.f.z,
-        ));
+        pa.push(bias.to_vector());
         x.push(xi);
     }
     let xm: Vec<Matrix6<f64>> = x.iter().map(Transform::motion_matrix).collect();

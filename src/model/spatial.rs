@@ -75,6 +75,9 @@ impl Force {
             f: self.f + o.f,
         }
     }
+    pub fn to_vector(self) -> Vector6<f64> {
+        Vector6::new(self.n.x, self.n.y, self.n.z, self.f.x, self.f.y, self.f.z)
+    }
 }
 
 /// A Plücker transform from frame A (parent) to frame B (child): `e` = B_R_A (A
@@ -119,8 +122,8 @@ pub fn skew(a: &Vector3<f64>) -> Matrix3<f64> {
 
 /// Applies a body's spatial inertia (about its frame origin) to a motion: the momentum.
 pub fn inertia_times(b: &Inertial, m: &Motion) -> Force {
-    // Featherstone (2.63): n = Ic ω + m c × (v − c × ω)... written as
-    // h = m (v + ω × c)... n = Ic ω + c × h, f = h, with h = m(v − c × ω).
+    // Featherstone (2.63) with the inertia about the centre of mass c:
+    // linear momentum h = m(v − c × ω), angular momentum n = Ic ω + c × h.
     let h = (m.v - b.com.cross(&m.w)) * b.mass;
     Force {
         n: b.inertia * m.w + b.com.cross(&h),
