@@ -190,7 +190,7 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
         },
         performance_bound: performance,
         stability,
-        bounds: BoundsReport::from(&p.bounds),
+        bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref()),
         optimizer: OptimizerReport {
             method: "fixed point of Kasac (54)–(55)",
             status: outcome.status,
@@ -284,4 +284,13 @@ fn check_saturated(p: &CheckProblem, gains: &SaturatedPidGains) -> StabilityRepo
         }
     }
     report
+}
+
+/// `bounds`: the dynamic bounds of a model robot (the expensive step).
+pub fn bounds(robot: &crate::robot::ModelRobot) -> Result<BoundsReport, String> {
+    let (b, detail) = robot.bounds()?;
+    Ok(BoundsReport {
+        detail: Some(crate::robot::BoundsDetail::new(robot, &detail)),
+        ..BoundsReport::from(&b)
+    })
 }

@@ -87,6 +87,45 @@ pub struct RawRequest {
 #[serde(deny_unknown_fields)]
 pub struct RawRobot {
     pub bounds: Option<RawBounds>,
+    /// A built-in model: `pelican`, `kasac_2r`, `stanford_arm_3`, `planar_2r`, `arimoto_3dof`.
+    pub preset: Option<String>,
+    /// Parameters of `planar_2r` and `arimoto_3dof`.
+    pub params: Option<serde_json::Map<String, serde_json::Value>>,
+    /// A URDF document as text.
+    pub urdf: Option<String>,
+    /// The URDF link that ends the chain.
+    pub tip: Option<String>,
+    /// Gravity in the URDF base frame, m/s²; default [0, 0, −9.81].
+    pub gravity: Option<Vec<f64>>,
+    pub payload: Option<crate::robot::RawPayload>,
+    /// `sound` (default) or `sampled`.
+    pub bounds_method: Option<String>,
+    pub bounds_options: Option<crate::robot::RawBoundsOptions>,
+}
+
+impl RawRobot {
+    fn model_fields(&self) -> crate::robot::RawModelFields<'_> {
+        crate::robot::RawModelFields {
+            preset: self.preset.as_deref(),
+            params: self.params.as_ref(),
+            urdf: self.urdf.as_deref(),
+            tip: self.tip.as_deref(),
+            gravity: self.gravity.as_deref(),
+            payload: self.payload.as_ref(),
+            bounds_method: self.bounds_method.as_deref(),
+            bounds_options: self.bounds_options.as_ref(),
+        }
+    }
+    fn has_model_fields(&self) -> bool {
+        self.preset.is_some()
+            || self.params.is_some()
+            || self.urdf.is_some()
+            || self.tip.is_some()
+            || self.gravity.is_some()
+            || self.payload.is_some()
+            || self.bounds_method.is_some()
+            || self.bounds_options.is_some()
+    }
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -205,6 +244,8 @@ pub enum KpSource {
 #[derive(Debug, Clone, PartialEq)]
 pub struct TuneProblem {
     pub bounds: RobotBounds,
+    /// The model and its bounds' detail, for a preset or URDF robot.
+    pub model: Option<ModelContext>,
     pub kp: Vec<f64>,
     pub kp_source: KpSource,
     pub kp_bar: Vec<f64>,
@@ -237,6 +278,8 @@ pub enum CheckGains {
 #[derive(Debug, Clone, PartialEq)]
 pub struct CheckProblem {
     pub bounds: RobotBounds,
+    /// The model and its bounds' detail, for a preset or URDF robot.
+    pub model: Option<ModelContext>,
     pub gains: CheckGains,
     pub q_d: Option<Vec<f64>>,
     pub q0: Vec<f64>,
@@ -346,21 +389,78 @@ impl Checker {
     }
 }
 
-/// The validated bounds, and the number of joints whenever `dof` itself is valid (so
-/// that per-joint arrays are still checked when another bound is wrong).
-fn bounds_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotBounds>, Option<usize>) {
+/// A validated robot: given bounds, or a model whose bounds are still to compute.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RobotSource {
+    Given(RobotBounds),
+    Model(crate::robot::ModelRobot),
+}
+
+/// A model robot with the bounds computed from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelContext {
+    pub robot: crate::robot::ModelRobot,
+    pub detail: crate::robot::BoundsDetail,
+}
+
+/// The validated robot, and the number of joints whenever it is known (so that
+/// per-joint arrays are still checked when another robot field is wrong).
+fn robot_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotSource>, Option<usize>) {
     let Some(robot) = robot else {
         c.push(
             "/robot",
-            "required: give {\"bounds\": {\"dof\", \"lambda_max\", \"k_c\", \"k_g\"}}",
+            "required: give {\"bounds\": {\"dof\", \"lambda_max\", \"k_c\", \"k_g\"}}, {\"preset\": ..} or {\"urdf\": ..}",
         );
         return (None, None);
     };
-    let Some(b) = &robot.bounds else {
+    if robot.bounds.is_some() && robot.has_model_fields() {
         c.push(
             "/robot",
-            "must contain \"bounds\" ({\"dof\", \"lambda_max\", \"k_c\", \"k_g\"})",
+            "give either \"bounds\" or a model (\"preset\"/\"urdf\" and their options), not both",
         );
+        return (None, None);
+    }
+    if robot.bounds.is_none() {
+        return match crate::robot::model_robot(&robot.model_fields()) {
+            Ok(m) => {
+                let n = m.bare.dof();
+                (Some(RobotSource::Model(m)), Some(n))
+            }
+            Err(errors) => {
+                c.errors.extend(errors);
+                (None, None)
+            }
+        };
+    }
+    let (b, dof) = bounds_from(c, robot);
+    (b.map(RobotSource::Given), dof)
+}
+
+/// Computes the bounds of a model robot once every other field is valid.
+fn resolve_robot(
+    c: &mut Checker,
+    source: Option<RobotSource>,
+) -> Option<(RobotBounds, Option<ModelContext>)> {
+    if !c.errors.is_empty() {
+        return None;
+    }
+    match source? {
+        RobotSource::Given(b) => Some((b, None)),
+        RobotSource::Model(robot) => match robot.bounds() {
+            Ok((bounds, detail)) => {
+                let detail = crate::robot::BoundsDetail::new(&robot, &detail);
+                Some((bounds, Some(ModelContext { robot, detail })))
+            }
+            Err(e) => {
+                c.push("/robot", e);
+                None
+            }
+        },
+    }
+}
+
+fn bounds_from(c: &mut Checker, robot: &RawRobot) -> (Option<RobotBounds>, Option<usize>) {
+    let Some(b) = &robot.bounds else {
         return (None, None);
     };
     let mut missing = |name: &str, v: Option<f64>| {
@@ -469,7 +569,7 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
         &raw.required_margin,
         "used only by check (nearest certified gains)",
     );
-    let (bounds, dof) = bounds_from(&mut c, raw.robot.as_ref());
+    let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -596,10 +696,13 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
         c.push("/q_d", "equals q0: with no step, Kasac's bound Î is zero for every gain and nothing can be tuned");
     }
 
+    let resolved = resolve_robot(&mut c, source);
     let problem = (|| {
         let (kp, kp_source) = kp?;
+        let (bounds, model) = resolved?;
         Some(TuneProblem {
-            bounds: bounds?,
+            bounds,
+            model,
             kp,
             kp_source,
             kp_bar: kp_bar?,
@@ -636,7 +739,12 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
-    let (bounds, dof) = bounds_from(&mut c, raw.robot.as_ref());
+    let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
+    let given_bounds = match &source {
+        Some(RobotSource::Given(b)) => Some(b.clone()),
+        _ => None,
+    };
+    let model_source = matches!(source, Some(RobotSource::Model(_)));
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -709,10 +817,12 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
             let kd = required(&mut c, "kd", ctl.kd.as_ref());
             if law == LawName::PidGravityCompensation {
                 let ki = required(&mut c, "ki", ctl.ki.as_ref());
-                let k_m = bounds
+                let k_m = given_bounds
                     .as_ref()
-                    .and_then(RobotBounds::inertia_derivative_bound);
-                if bounds.is_some() && k_m.is_none() {
+                    .and_then(RobotBounds::inertia_derivative_bound)
+                    // A model's k_m is computed with its bounds, below.
+                    .or(model_source.then_some(0.0));
+                if given_bounds.is_some() && k_m.is_none() {
                     c.push(
                         "/robot/bounds/k_m",
                         "required by pid_gravity_compensation: Arimoto–Miyazaki (34) needs a bound on ∂M/∂q",
@@ -756,10 +866,19 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
             None
         }
     };
+    let resolved = resolve_robot(&mut c, source);
     let problem = (|| {
+        let (bounds, model) = resolved?;
+        let mut gains = gains?;
+        if let CheckGains::PidGravityCompensation { k_m, .. } = &mut gains
+            && model.is_some()
+        {
+            *k_m = bounds.inertia_derivative_bound().unwrap_or(*k_m);
+        }
         Some(CheckProblem {
-            bounds: bounds?,
-            gains: gains?,
+            bounds,
+            model,
+            gains,
             q_d: q_d?,
             q0: q0?,
             tau: tau?,
@@ -782,6 +901,18 @@ pub struct BoundsReport {
     pub k_g: f64,
     pub k_m: Option<f64>,
     pub method: BoundsMethod,
+    /// For a model robot: how each bound was found (null for given bounds).
+    pub detail: Option<crate::robot::BoundsDetail>,
+}
+
+impl BoundsReport {
+    /// The report of bounds computed from a model.
+    pub fn with_detail(b: &RobotBounds, model: Option<&ModelContext>) -> Self {
+        Self {
+            detail: model.map(|m| m.detail.clone()),
+            ..Self::from(b)
+        }
+    }
 }
 
 impl From<&RobotBounds> for BoundsReport {
@@ -794,6 +925,7 @@ impl From<&RobotBounds> for BoundsReport {
             k_g: b.gravity_lipschitz(),
             k_m: b.inertia_derivative_bound(),
             method: b.method(),
+            detail: None,
         }
     }
 }
@@ -890,4 +1022,48 @@ pub struct TuneResponse {
     /// Simulation of the closed loop on a model; null for a bounds-only robot.
     pub verification: Option<serde_json::Value>,
     pub notes: Vec<String>,
+}
+
+/// A `bounds` request: `{"robot": <a preset or URDF model>}`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBoundsRequest {
+    pub robot: Option<RawRobot>,
+}
+
+/// Validates a `bounds` request document into the model robot to bound.
+pub fn bounds_request(text: &str) -> Result<crate::robot::ModelRobot, InvalidInput> {
+    let value: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| InvalidInput::not_json(format!("not valid JSON: {e}")))?;
+    bounds_request_from_value(&value)
+}
+
+/// [`bounds_request`] over an already-parsed JSON value.
+pub fn bounds_request_from_value(
+    value: &serde_json::Value,
+) -> Result<crate::robot::ModelRobot, InvalidInput> {
+    if !value.is_object() {
+        return Err(InvalidInput::field(
+            "",
+            format!(
+                "the request must be a JSON object, got {}",
+                json_kind(value)
+            ),
+        ));
+    }
+    let raw: RawBoundsRequest = serde_path_to_error::deserialize(value)
+        .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))?;
+    let Some(robot) = raw.robot else {
+        return Err(InvalidInput::field(
+            "/robot",
+            "required: {\"preset\": ..} or {\"urdf\": ..}",
+        ));
+    };
+    if robot.bounds.is_some() {
+        return Err(InvalidInput::field(
+            "/robot/bounds",
+            "bounds computes bounds from a model: give \"preset\" or \"urdf\"",
+        ));
+    }
+    crate::robot::model_robot(&robot.model_fields()).map_err(InvalidInput::fields)
 }

@@ -1,5 +1,6 @@
-//! An independent minimisation of Kasac's Î (49) with argmin's Nelder–Mead, from a
-//! different start than the fixed point, to cross-check (54)–(55).
+//! argmin's Nelder–Mead, for two jobs: an independent minimisation of Kasac's Î (49)
+//! from a different start than the fixed point, to cross-check (54)–(55); and the
+//! local refinement of `sampled` model bounds ([`local_maximise`]).
 //!
 //! This is the only module that uses argmin.
 
@@ -100,4 +101,55 @@ pub fn minimise(
         termination,
         converged,
     })
+}
+
+struct Negated<'a, F>(&'a F);
+
+impl<F: Fn(&[f64]) -> f64> CostFunction for Negated<'_, F> {
+    type Param = Vec<f64>;
+    type Output = f64;
+    fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
+        let v = (self.0)(p);
+        Ok(if v.is_finite() { -v } else { f64::INFINITY })
+    }
+}
+
+/// Maximises `f` locally by Nelder–Mead from `start`, with an initial simplex of
+/// edge `step` along each coordinate, for at most `max_iterations`. Returns the best
+/// point and value found (never worse than the start); `f` should clamp its
+/// argument to its domain itself.
+pub fn local_maximise<F: Fn(&[f64]) -> f64>(
+    f: &F,
+    start: &[f64],
+    step: f64,
+    max_iterations: u64,
+) -> (Vec<f64>, f64) {
+    let start_value = f(start);
+    let mut simplex = vec![start.to_vec()];
+    for i in 0..start.len() {
+        let mut p = start.to_vec();
+        p[i] += step;
+        simplex.push(p);
+    }
+    let fallback = (start.to_vec(), start_value);
+    let Ok(solver) = NelderMead::new(simplex).with_sd_tolerance(1e-15) else {
+        return fallback;
+    };
+    let Ok(result) = Executor::new(Negated(f), solver)
+        .configure(|state| state.max_iters(max_iterations))
+        .run()
+    else {
+        return fallback;
+    };
+    match result.state().get_best_param() {
+        Some(best) => {
+            let value = f(best);
+            if value > start_value {
+                (best.clone(), value)
+            } else {
+                fallback
+            }
+        }
+        None => fallback,
+    }
 }

@@ -34,6 +34,7 @@ pub mod kasac;
 pub mod model;
 pub mod nearest;
 pub mod report;
+pub mod robot;
 pub mod text;
 
 pub use error::{FieldError, InvalidInput};

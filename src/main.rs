@@ -63,6 +63,22 @@ enum Command {
         #[arg(long, value_enum, default_value = "json")]
         format: Format,
     },
+    /// Compute λ_max{M}, λ_min{M}, k_c, k_g, k_m of a preset or URDF model (sound or sampled)
+    #[command(
+        after_help = "Example:\n  gaintune bounds examples/bounds_pelican.json\n  \
+        gaintune bounds --format text examples/bounds_urdf_3dof.json"
+    )]
+    Bounds {
+        /// Request file ({"robot": {"preset": ..} | {"urdf": ..}}), or - for standard input
+        file: String,
+        #[arg(long, value_enum, default_value = "json")]
+        format: Format,
+    },
+    /// List the built-in robot models with their parameters, conventions and sources
+    Presets {
+        #[arg(long, value_enum, default_value = "json")]
+        format: Format,
+    },
 }
 
 fn read_input(file: &str) -> Result<String, String> {
@@ -111,7 +127,14 @@ fn status(certified: bool) -> ExitCode {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let (file, format) = match &cli.command {
-        Command::Tune { file, format } | Command::Check { file, format } => (file, *format),
+        Command::Tune { file, format }
+        | Command::Check { file, format }
+        | Command::Bounds { file, format } => (file, *format),
+        Command::Presets { format } => {
+            let list = gaintune::robot::presets();
+            emit(&list, *format, || text::presets(&list));
+            return ExitCode::from(EXIT_OK);
+        }
     };
     let input = match read_input(file) {
         Ok(s) => s,
@@ -120,6 +143,21 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_INVALID);
         }
     };
+    if let Command::Bounds { .. } = cli.command {
+        return match contract::bounds_request(&input) {
+            Ok(robot) => match commands::bounds(&robot) {
+                Ok(report) => {
+                    emit(&report, format, || text::bounds(&report));
+                    ExitCode::from(EXIT_OK)
+                }
+                Err(e) => {
+                    eprintln!("error: {e}");
+                    ExitCode::from(EXIT_NOT_CERTIFIED)
+                }
+            },
+            Err(e) => report_invalid(&e),
+        };
+    }
     let raw = match contract::parse_request(&input) {
         Ok(raw) => raw,
         Err(e) => return report_invalid(&e),
@@ -141,5 +179,6 @@ fn main() -> ExitCode {
             }
             Err(e) => report_invalid(&e),
         },
+        Command::Bounds { .. } | Command::Presets { .. } => ExitCode::from(EXIT_OK),
     }
 }

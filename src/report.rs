@@ -95,6 +95,9 @@ pub struct NearestCertified {
 pub struct StabilityReport {
     /// True exactly when every condition holds (every margin > 0).
     pub certified: bool,
+    /// Every condition holds on the bounds used (`certified` also needs bounds that
+    /// are not `sampled`).
+    pub conditions_hold: bool,
     pub law: Law,
     /// The kind of bounds the conditions were evaluated with.
     pub bounds_method: BoundsMethod,
@@ -124,9 +127,16 @@ impl StabilityReport {
         domain: &'static str,
         conditions: Vec<Condition>,
     ) -> Self {
-        let certified = conditions.iter().all(|c| c.holds);
+        let conditions_hold = conditions.iter().all(|c| c.holds);
+        // A certificate is only as good as its bounds: sampled ones are estimates.
+        let certified = conditions_hold && bounds_method != BoundsMethod::Sampled;
+        let mut notes = Vec::new();
+        if conditions_hold && !certified {
+            notes.push("not certified: the conditions hold on sampled bounds, which may under-estimate the robot's suprema; use bounds_method \"sound\" for a certificate".to_string());
+        }
         Self {
             certified,
+            conditions_hold,
             law,
             bounds_method,
             guarantee: bounds_method.guarantee(),
@@ -137,7 +147,7 @@ impl StabilityReport {
             stability_margin: None,
             performance_bound: None,
             nearest_certified: None,
-            notes: Vec::new(),
+            notes,
         }
     }
 

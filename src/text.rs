@@ -164,3 +164,71 @@ pub fn tune(response: &TuneResponse) -> String {
     }
     out
 }
+
+/// The `bounds` report as a table: value, estimate, gap and status per quantity.
+pub fn bounds(report: &crate::contract::BoundsReport) -> String {
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "bounds ({}) of a {}-joint model",
+        report.method.name(),
+        report.dof
+    );
+    match &report.detail {
+        Some(d) => {
+            let _ = writeln!(out, "source: {}; {:.3} s", d.source, d.elapsed_s);
+            let _ = writeln!(
+                out,
+                "{:12} {:>14} {:>14} {:>9}  status",
+                "quantity", "value", "estimate", "gap"
+            );
+            for (name, q) in [
+                ("lambda_max", &d.lambda_max),
+                ("lambda_min", &d.lambda_min),
+                ("k_c", &d.k_c),
+                ("k_g", &d.k_g),
+                ("k_m", &d.k_m),
+            ] {
+                let _ = writeln!(
+                    out,
+                    "{name:12} {:>14.6} {:>14.6} {:>8.2}%  {}",
+                    q.value,
+                    q.estimate,
+                    100.0 * q.relative_gap,
+                    q.status
+                );
+            }
+            let _ = writeln!(out, "{}", d.guarantee);
+        }
+        None => {
+            let _ = writeln!(
+                out,
+                "lambda_max {} k_c {} k_g {}",
+                report.lambda_max, report.k_c, report.k_g
+            );
+        }
+    }
+    out
+}
+
+/// The preset list: name, joints, description.
+pub fn presets(list: &[crate::robot::PresetInfo]) -> String {
+    let mut out = String::new();
+    for p in list {
+        let _ = writeln!(out, "{} ({} joints): {}", p.name, p.dof, p.description);
+        let _ = writeln!(out, "    angles: {}", p.angle_convention);
+        let _ = writeln!(out, "    source: {}", p.source);
+        if !p.params.is_empty() {
+            let names: Vec<String> = p
+                .params
+                .iter()
+                .map(|q| match &q.default {
+                    Some(d) => format!("{}={d}", q.name),
+                    None => q.name.to_string(),
+                })
+                .collect();
+            let _ = writeln!(out, "    params: {}", names.join(", "));
+        }
+    }
+    out
+}

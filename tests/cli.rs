@@ -391,3 +391,157 @@ fn zero_gravity_is_answered_with_an_explanation_not_an_error() {
     assert_eq!(v["stability"]["conditions"][0]["holds"], false);
     assert!(v["notes"][0].as_str().unwrap().contains("k_g = 0"));
 }
+
+// ------------------------------------------------------------------ model robots
+
+const KASAC_2R_TUNE: &str = r#"{"robot": {"preset": "kasac_2r"}, "controller": {"kp": 500},
+    "q_d": [0.7853981633974483, 1.0471975511965976]}"#;
+
+#[test]
+fn tune_on_a_preset_reports_sound_bounds_with_their_detail() {
+    let o = run(&["tune", "-"], KASAC_2R_TUNE);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["bounds"]["method"], "sound");
+    assert_eq!(v["stability"]["bounds_method"], "sound");
+    assert_eq!(v["bounds"]["detail"]["source"], "preset kasac_2r");
+    let lambda = v["bounds"]["lambda_max"].as_f64().expect("number");
+    let estimate = v["bounds"]["detail"]["lambda_max"]["estimate"]
+        .as_f64()
+        .expect("number");
+    // Reference notes: the arm's λ_max{M} is 1.33; the sound bound is at or above it.
+    assert!(lambda >= estimate && estimate > 1.32 && estimate <= 1.33 + 1e-4);
+}
+
+#[test]
+fn sampled_bounds_never_certify() {
+    let body = KASAC_2R_TUNE.replace(
+        r#""preset": "kasac_2r""#,
+        r#""preset": "kasac_2r", "bounds_method": "sampled""#,
+    );
+    let o = run(&["tune", "-"], &body);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["certified"], false);
+    assert_eq!(v["stability"]["conditions_hold"], true);
+    assert_eq!(v["bounds"]["method"], "sampled");
+    assert!(
+        v["stability"]["guarantee"]
+            .as_str()
+            .expect("text")
+            .contains("not a guarantee")
+    );
+}
+
+#[test]
+fn model_robot_errors_name_their_fields() {
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"preset": "puma"}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot/preset"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"preset": "planar_2r", "params": {"l1": -1, "mass": 2}}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot/params/l1", "/robot/params/mass", "/robot/params/l2"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"preset": "pelican", "params": {"l1": 1}}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot/params"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"preset": "pelican", "payload": {"mass": 3, "range": [0, 1]}, "bounds_method": "guess"}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot/payload/mass", "/robot/bounds_method"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"preset": "pelican", "bounds": {"dof": 2, "lambda_max": 1, "k_c": 1, "k_g": 1}}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"urdf": "<robot name='x'><link name='a'/></robot>"}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot/urdf"],
+    );
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"urdf": "<robot name='x'><link name='a'/></robot>", "tip": "b", "gravity": [0, 0]}, "controller": {"kp": 500}, "q_d": 0.5}"#,
+        &["/robot/gravity"],
+    );
+    // Per-joint fields are checked against the model's dof.
+    assert_invalid(
+        "tune",
+        r#"{"robot": {"preset": "pelican"}, "controller": {"kp": 500}, "q_d": [0.1, 0.2, 0.3]}"#,
+        &["/q_d"],
+    );
+    assert_invalid(
+        "bounds",
+        r#"{"robot": {"bounds": {"dof": 2}}}"#,
+        &["/robot/bounds"],
+    );
+    assert_invalid(
+        "bounds",
+        r#"{"robot": {"preset": "pelican"}, "extra": 1}"#,
+        &["/extra"],
+    );
+}
+
+#[test]
+fn bounds_of_a_preset_with_the_sampled_method() {
+    let o = run(
+        &["bounds", "-"],
+        r#"{"robot": {"preset": "pelican", "bounds_method": "sampled"}}"#,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    for key in [
+        "dof",
+        "lambda_max",
+        "lambda_min",
+        "k_c",
+        "k_g",
+        "k_m",
+        "method",
+    ] {
+        assert!(v.get(key).is_some(), "bounds response lacks {key}");
+    }
+    assert_eq!(v["method"], "sampled");
+    // Reference notes: the Pelican's λ_max{M} = 0.36143.
+    let l = v["lambda_max"].as_f64().expect("number");
+    assert!((l - 0.36143).abs() < 1e-4);
+    assert!(v["detail"]["lambda_max"]["at_q"].is_array());
+}
+
+#[test]
+fn presets_lists_every_contract_preset_with_its_source() {
+    let o = run(&["presets"], "");
+    assert_eq!(o.status.code(), Some(0));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let names: Vec<&str> = v
+        .as_array()
+        .expect("list")
+        .iter()
+        .map(|p| p["name"].as_str().expect("name"))
+        .collect();
+    assert_eq!(
+        names,
+        [
+            "pelican",
+            "kasac_2r",
+            "stanford_arm_3",
+            "planar_2r",
+            "arimoto_3dof"
+        ]
+    );
+    for p in v.as_array().expect("list") {
+        assert!(!p["source"].as_str().expect("source").is_empty());
+        assert!(
+            !p["angle_convention"]
+                .as_str()
+                .expect("convention")
+                .is_empty()
+        );
+    }
+}

@@ -20,6 +20,10 @@ fn example_requests_give_their_documented_status() {
     assert_eq!(status("check", "check_kasac_published.json"), Some(0));
     assert_eq!(status("check", "check_arimoto_pid.json"), Some(0));
     assert_eq!(status("check", "check_failing.json"), Some(1));
+    assert_eq!(status("tune", "tune_kasac_2r_preset.json"), Some(0));
+    assert_eq!(status("tune", "tune_pelican_payload.json"), Some(0));
+    assert_eq!(status("bounds", "bounds_pelican.json"), Some(0));
+    assert_eq!(status("bounds", "bounds_urdf_3dof.json"), Some(0));
 }
 
 #[test]
@@ -31,6 +35,10 @@ fn every_json_example_is_covered_above() {
         "check_kasac_published.json",
         "check_arimoto_pid.json",
         "check_failing.json",
+        "tune_kasac_2r_preset.json",
+        "tune_pelican_payload.json",
+        "bounds_pelican.json",
+        "bounds_urdf_3dof.json",
     ];
     let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));
     for entry in std::fs::read_dir(dir).expect("examples/ exists") {

@@ -5,73 +5,86 @@
 //!
 //! Each function takes the model and the state and allocates its own workspace.
 
-use nalgebra::{DMatrix, DVector, Matrix6, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
-use super::spatial::{Force, Motion, Transform, inertia_matrix, inertia_times};
+use super::scalar::Real;
+use super::spatial::{BodyInertia, Force, Motion, Transform, inertia_matrix, inertia_times, skew};
 use super::{Joint, JointKind, Model};
 
-/// Parent-to-child transform of joint `j` at position `q`.
-fn joint_transform(j: &Joint, q: f64) -> Transform {
+/// Parent-to-child transform of joint `j` at position `q`. The rotation about the
+/// unit axis a is Rodrigues' R = I + sin q·[a]× + (1 − cos q)·[a]×².
+fn joint_transform<T: Real>(j: &Joint, q: T) -> Transform<T> {
     let o = &j.origin;
+    let origin_t: Matrix3<T> = o.rotation.transpose().map(T::from_f64);
+    let translation: Vector3<T> = o.translation.map(T::from_f64);
     match j.kind {
         JointKind::Revolute => {
-            let r = nalgebra::Rotation3::from_axis_angle(&nalgebra::Unit::new_unchecked(j.axis), q);
-            let parent_r_child = o.rotation * r.matrix();
+            // For a unit axis, [a]×² = a aᵀ − I.
+            let k = skew(&j.axis);
+            let k2 = j.axis * j.axis.transpose() - Matrix3::identity();
+            let (s, c) = q.sin_cos();
+            let r: Matrix3<T> =
+                Matrix3::identity() + k.map(T::from_f64) * s + k2.map(T::from_f64) * (T::one() - c);
             Transform {
-                e: parent_r_child.transpose(),
-                r: o.translation,
+                e: r.transpose() * origin_t,
+                r: translation,
             }
         }
         JointKind::Prismatic => Transform {
-            e: o.rotation.transpose(),
-            r: o.translation + o.rotation * j.axis * q,
+            e: origin_t,
+            r: translation + (o.rotation * j.axis).map(T::from_f64) * q,
         },
     }
 }
 
 /// The joint's motion subspace S (a unit twist in the child frame).
-fn motion_subspace(j: &Joint) -> Motion {
+fn motion_subspace<T: Real>(j: &Joint) -> Motion<T> {
+    let axis = j.axis.map(T::from_f64);
     match j.kind {
         JointKind::Revolute => Motion {
-            w: j.axis,
-            v: nalgebra::Vector3::zeros(),
+            w: axis,
+            v: Vector3::zeros(),
         },
         JointKind::Prismatic => Motion {
-            w: nalgebra::Vector3::zeros(),
-            v: j.axis,
+            w: Vector3::zeros(),
+            v: axis,
         },
     }
 }
 
-fn base_acceleration(model: &Model, with_gravity: bool) -> Motion {
+fn base_acceleration<T: Real>(model: &Model, with_gravity: bool) -> Motion<T> {
     // Gravity enters as a fictitious upward acceleration of the base (Featherstone 5.3).
     let g = if with_gravity {
-        -model.gravity
+        (-model.gravity).map(T::from_f64)
     } else {
-        nalgebra::Vector3::zeros()
+        Vector3::zeros()
     };
     Motion {
-        w: nalgebra::Vector3::zeros(),
+        w: Vector3::zeros(),
         v: g,
     }
 }
 
-fn rnea_impl(
+/// RNEA over any scalar: τ = M(q)q̈ + C(q, q̇)q̇ + [g(q) if `with_gravity`]. With
+/// [`Interval`](super::scalar::Interval) arguments it encloses τ over a box of
+/// states; with [`Dual`](super::scalar::Dual) ones it also gives a directional
+/// derivative. The slices have length `model.dof()` (callers check).
+pub fn rnea_generic<T: Real>(
     model: &Model,
-    q: &[f64],
-    qd: &[f64],
-    qdd: &[f64],
+    q: &[T],
+    qd: &[T],
+    qdd: &[T],
     with_gravity: bool,
-) -> DVector<f64> {
+) -> Vec<T> {
     let n = model.dof();
-    let mut v = vec![Motion::zero(); n];
-    let mut f = vec![Force::zero(); n];
+    let mut v = vec![Motion::<T>::zero(); n];
+    let mut f = vec![Force::<T>::zero(); n];
     let mut x = Vec::with_capacity(n);
-    let a0 = base_acceleration(model, with_gravity);
-    let mut a = vec![Motion::zero(); n];
+    let a0 = base_acceleration::<T>(model, with_gravity);
+    let mut a = vec![Motion::<T>::zero(); n];
     for (i, j) in model.joints.iter().enumerate() {
         let xi = joint_transform(j, q[i]);
-        let s = motion_subspace(j);
+        let s = motion_subspace::<T>(j);
         let vj = s.scale(qd[i]);
         let (vp, ap) = match j.parent {
             Some(p) => (v[p], a[p]),
@@ -86,16 +99,26 @@ fn rnea_impl(
         f[i] = inertia_times(&j.body, &a[i]).add(&v[i].cross_force(&h));
         x.push(xi);
     }
-    let mut tau = DVector::zeros(n);
+    let mut tau = vec![T::zero(); n];
     for i in (0..n).rev() {
         let j = &model.joints[i];
-        tau[i] = motion_subspace(j).dot(&f[i]);
+        tau[i] = motion_subspace::<T>(j).dot(&f[i]);
         if let Some(p) = j.parent {
             let fp = x[i].force_to_parent(&f[i]);
             f[p] = f[p].add(&fp);
         }
     }
     tau
+}
+
+fn rnea_impl(
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    qdd: &[f64],
+    with_gravity: bool,
+) -> DVector<f64> {
+    DVector::from_vec(rnea_generic(model, q, qd, qdd, with_gravity))
 }
 
 /// Inverse dynamics τ = M(q)q̈ + C(q, q̇)q̇ + g(q) (RNEA).
@@ -138,7 +161,8 @@ pub fn coriolis_matrix(model: &Model, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
     c
 }
 
-/// The joint-space inertia matrix M(q) (CRBA).
+/// The joint-space inertia matrix M(q) (CRBA, Featherstone Table 6.2), with
+/// composite inertias kept as (m, h, Ī) parameters.
 pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     let n = model.dof();
     let x: Vec<Transform> = model
@@ -147,30 +171,25 @@ pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
         .zip(q)
         .map(|(j, &qi)| joint_transform(j, qi))
         .collect();
-    let xm: Vec<Matrix6<f64>> = x.iter().map(Transform::motion_matrix).collect();
-    let mut ic: Vec<Matrix6<f64>> = model
+    let mut ic: Vec<BodyInertia> = model
         .joints
         .iter()
-        .map(|j| inertia_matrix(&j.body))
+        .map(|j| BodyInertia::from_inertial(&j.body))
         .collect();
     for i in (0..n).rev() {
         if let Some(p) = model.joints[i].parent {
-            let add = xm[i].transpose() * ic[i] * xm[i];
-            ic[p] += add;
+            let add = ic[i].in_parent_frame(&x[i]);
+            ic[p] = ic[p].add(&add);
         }
     }
-    let s: Vec<Vector6<f64>> = model
-        .joints
-        .iter()
-        .map(|j| motion_subspace(j).to_vector())
-        .collect();
+    let s: Vec<Motion> = model.joints.iter().map(motion_subspace::<f64>).collect();
     let mut m = DMatrix::zeros(n, n);
     for i in 0..n {
-        let mut f = ic[i] * s[i];
+        let mut f = ic[i].times(&s[i]);
         m[(i, i)] = s[i].dot(&f);
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
-            f = xm[j].transpose() * f;
+            f = x[j].force_to_parent(&f);
             j = p;
             let mij = s[j].dot(&f);
             m[(i, j)] = mij;
@@ -191,7 +210,7 @@ pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<
     let mut pa: Vec<Vector6<f64>> = Vec::with_capacity(n);
     for (i, j) in model.joints.iter().enumerate() {
         let xi = joint_transform(j, q[i]);
-        let vj = motion_subspace(j).scale(qd[i]);
+        let vj = motion_subspace::<f64>(j).scale(qd[i]);
         let vp = j.parent.map_or(Motion::zero(), |p| v[p]);
         v[i] = xi.motion(&vp).add(&vj);
         c[i] = v[i].cross_motion(&vj).to_vector();
@@ -205,7 +224,7 @@ pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<
     let s: Vec<Vector6<f64>> = model
         .joints
         .iter()
-        .map(|j| motion_subspace(j).to_vector())
+        .map(|j| motion_subspace::<f64>(j).to_vector())
         .collect();
     let mut u_vec = vec![Vector6::zeros(); n];
     let mut d = vec![0.0; n];
@@ -226,7 +245,7 @@ pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<
             pa[p] += add_p;
         }
     }
-    let a0 = base_acceleration(model, true).to_vector();
+    let a0 = base_acceleration::<f64>(model, true).to_vector();
     let mut a = vec![Vector6::zeros(); n];
     let mut qdd = DVector::zeros(n);
     for i in 0..n {

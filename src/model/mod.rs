@@ -7,9 +7,12 @@
 //! frame, and the joint moves about (or along) `axis`, given in its own frame; body
 //! `i`'s frame is joint `i`'s frame after the motion.
 
+pub mod bounds;
 pub mod dynamics;
 pub mod presets;
+pub mod scalar;
 mod spatial;
+pub mod urdf;
 
 use nalgebra::{Matrix3, Vector3};
 
@@ -99,6 +102,10 @@ pub struct Model {
     pub joints: Vec<Joint>,
     /// Gravitational acceleration in the base frame, m/s², e.g. (0, 0, −9.81).
     pub gravity: Vector3<f64>,
+    /// The body that carries the tip (where a payload goes), a joint index.
+    pub tip_body: usize,
+    /// The tip point in that body's frame, m.
+    pub tip_point: Vector3<f64>,
 }
 
 /// Why a model was rejected.
@@ -112,6 +119,10 @@ pub enum ModelError {
     Inertial { joint: String, what: String },
     #[error("the model has no joints")]
     Empty,
+    #[error("joint {joint} moves no mass: M(q) is singular")]
+    NoMass { joint: String },
+    #[error("payload mass must be finite and ≥ 0, got {0}")]
+    Payload(f64),
 }
 
 impl Model {
@@ -173,10 +184,52 @@ impl Model {
                 });
             }
         }
+        let tip_body = joints.len() - 1;
         Ok(Self {
             name: name.into(),
             joints,
             gravity,
+            tip_body,
+            tip_point: Vector3::zeros(),
+        })
+    }
+
+    /// The same model with its tip at `point` in body `body`'s frame (clamped to a
+    /// valid body index).
+    pub fn with_tip(mut self, body: usize, point: Vector3<f64>) -> Self {
+        self.tip_body = body.min(self.joints.len() - 1);
+        self.tip_point = point;
+        self
+    }
+
+    /// The same model carrying a point mass `mass` (kg) at the tip.
+    pub fn with_payload(&self, mass: f64) -> Result<Self, ModelError> {
+        if !(mass.is_finite() && mass >= 0.0) {
+            return Err(ModelError::Payload(mass));
+        }
+        let mut m = self.clone();
+        let body = &mut m.joints[self.tip_body].body;
+        *body = urdf::merge_inertial(
+            body,
+            &Inertial::point(mass, Vector3::zeros()),
+            &Placement::translation(self.tip_point.x, self.tip_point.y, self.tip_point.z),
+        );
+        Ok(m)
+    }
+
+    /// Errors when some joint moves no mass (its articulated inertia vanishes at
+    /// q = 0, so M(q) is singular there).
+    pub fn check_moves_mass(&self) -> Result<(), ModelError> {
+        let z = vec![0.0; self.dof()];
+        if dynamics::aba(self, &z, &z, &z).is_some() {
+            return Ok(());
+        }
+        let m = dynamics::mass_matrix(self, &z);
+        let i = (0..self.dof())
+            .min_by(|&a, &b| m[(a, a)].total_cmp(&m[(b, b)]))
+            .unwrap_or(0);
+        Err(ModelError::NoMass {
+            joint: self.joints[i].name.clone(),
         })
     }
 

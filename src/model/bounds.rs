@@ -1,0 +1,879 @@
+//! The dynamic bounds of a model over its joint domain: λ_max{M}, λ_min{M}, k_c, k_g
+//! and k_m, by two methods.
+//!
+//! Definitions (Q is the box of joint limits, a continuous joint's range is [−π, π]):
+//! - λ_max{M} = sup_Q λ_max(M(q)), λ_min{M} = inf_Q λ_min(M(q));
+//! - k_c = sup_{q∈Q, ‖x‖=1} ‖C(q, x)x‖ (Kasac Property 3, eq. (6));
+//! - k_g = sup_Q ‖∂g/∂q‖₂ (a Lipschitz constant of g on the convex Q, Property 4);
+//! - k_m = sup_{q∈Q, ‖x‖=1} ‖Ṁ(q, x)‖₂ with Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ (Arimoto–Miyazaki's
+//!   bound on ∂R/∂θ, see [`crate::arimoto`]).
+//!
+//! # `sound`: branch and bound over boxes with rigorous enclosures
+//! The domain (q, and for k_c and k_m the direction x) is split into boxes kept in a
+//! priority queue by their upper bound. For each box:
+//! 1. the dynamics are evaluated once in interval arithmetic ([`Interval`], outward
+//!    rounding on every operation): M(q) column by column as RNEA(q, 0, eⱼ) without
+//!    gravity; ∂g/∂q as RNEA over [`Dual`]`<Interval>` seeded on each qₖ; C(q, x)x as
+//!    RNEA(q, x, 0) without gravity; Ṁ(q, x) as the dual part of M(q + εx). By the
+//!    inclusion property of interval arithmetic, the true value at every point of
+//!    the box lies in the computed intervals.
+//! 2. the enclosure of a matrix A ∈ [A_c − R, A_c + R] (entrywise) bounds its
+//!    eigenvalues by Weyl's inequality: |λₖ(A) − λₖ(A_c)| ≤ ‖A − A_c‖₂ ≤ ‖R‖₂, and
+//!    likewise its singular values. So λ_max ≤ λ_max(A_c) + ‖R‖₂ and
+//!    λ_min ≥ λ_min(A_c) − ‖R‖₂ on the box, and ‖A‖₂ ≤ ‖A_c‖₂ + ‖R‖₂.
+//! 3. directions: ‖C(q, x)x‖/‖x‖² and ‖Ṁ(q, x)‖₂/‖x‖ do not change when x is scaled
+//!    or negated, so the unit sphere can be replaced by the faces xₖ = 1, |xᵢ| ≤ 1 of
+//!    the cube (every direction meets one of them after a sign flip); on a face box
+//!    ‖x‖² ≥ 1 + Σᵢ≠ₖ min xᵢ², which divides the enclosure of the numerator.
+//! 4. the value at the box centre (plain f64) is a point of the true function, so
+//!    the best of them is a lower bound of the supremum (the `estimate`).
+//!
+//! The search pops the box with the largest upper bound, which is therefore an upper
+//! bound over the whole domain, and stops when it is within `tolerance` (relative)
+//! of the estimate: the true supremum lies in [estimate, bound]. When the box or time
+//! budget runs out first, the bound is still an upper bound, only looser; the result
+//! says so. Rounding: intervals round outward; the eigenvalues and singular values
+//! of the f64 centre and radius matrices come from backward-stable solvers, and a
+//! slack of 1e-10·(‖A_c‖_F + ‖R‖_F) is added to cover their error.
+//!
+//! M(q), C and Ṁ do not depend on the coordinates of joints on the base (the whole
+//! subtree moves rigidly, which leaves kinetic energy unchanged), so those are fixed
+//! at 0 for λ, k_c and k_m.
+//!
+//! A payload range [m_lo, m_hi] is certified as a whole: M(q), C and ∂g/∂q are affine
+//! in the payload mass, so λ_max, ‖C(q,x)x‖, ‖∂g/∂q‖₂ and ‖Ṁ‖₂ are convex in it (a
+//! maximum of affine functions) and λ_min concave; each extremum over the range is
+//! attained at an end, and the bounds are the worse of the two ends.
+//!
+//! # `sampled`: an estimate
+//! Quasi-random points (a fixed-seed generator), then argmin's Nelder–Mead from the
+//! best few ([`crate::crosscheck::local_maximise`]). Tight and fast, but a sampled
+//! maximum under-estimates the supremum: it is never labelled a guarantee.
+
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+use std::time::{Duration, Instant};
+
+use nalgebra::DMatrix;
+
+use super::dynamics::{coriolis_times_velocity, mass_matrix, rnea_generic};
+use super::scalar::{Dual, Interval, Real};
+use super::{JointKind, Model};
+
+/// How the bounds were computed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Method {
+    Sound,
+    Sampled,
+}
+
+/// Settings of the bound computation. Every field has a default
+/// ([`BoundsSettings::default`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundsSettings {
+    /// `sound`: stop when (bound − estimate) ≤ tolerance·|estimate| (+ a 1e-12
+    /// absolute floor for quantities that vanish). Dimensionless; default 0.05;
+    /// typical 0.01–0.2.
+    pub tolerance: f64,
+    /// `sound`: most boxes evaluated per quantity; default 200 000.
+    pub max_boxes: usize,
+    /// Wall-clock budget for the whole computation; default 30 s.
+    pub time_budget: Duration,
+    /// `sampled`: number of quasi-random points per quantity; default 4000.
+    pub samples: usize,
+}
+
+impl Default for BoundsSettings {
+    fn default() -> Self {
+        Self {
+            tolerance: 0.05,
+            max_boxes: 200_000,
+            time_budget: Duration::from_secs(30),
+            samples: 4000,
+        }
+    }
+}
+
+/// Whether a sound search met its tolerance.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SearchStatus {
+    /// bound − estimate within the tolerance.
+    ToleranceReached,
+    /// The box or time budget ran out: the bound is valid but looser.
+    BudgetExhausted,
+    /// Sampled: no tolerance applies.
+    Sampled,
+}
+
+impl SearchStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::ToleranceReached => "tolerance_reached",
+            Self::BudgetExhausted => "budget_exhausted",
+            Self::Sampled => "sampled",
+        }
+    }
+}
+
+/// One quantity's result.
+#[derive(Debug, Clone, PartialEq)]
+pub struct QuantityBound {
+    /// The reported value: an upper bound (a lower bound for λ_min) when sound, the
+    /// best sampled value when sampled.
+    pub value: f64,
+    /// The best value found at a point: a lower bound of a supremum (upper of an
+    /// infimum).
+    pub estimate: f64,
+    /// |value − estimate| / |estimate| (0 when both vanish).
+    pub relative_gap: f64,
+    /// Where the estimate was found.
+    pub at_q: Vec<f64>,
+    /// The unit direction x of the estimate, for k_c and k_m.
+    pub at_x: Option<Vec<f64>>,
+    /// The payload mass of the estimate, kg (when the model has a payload).
+    pub at_payload: Option<f64>,
+    /// Boxes (sound) or points (sampled) evaluated.
+    pub evaluations: usize,
+    pub status: SearchStatus,
+}
+
+/// All five bounds of a model.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelBounds {
+    pub dof: usize,
+    pub method: Method,
+    pub lambda_max: QuantityBound,
+    pub lambda_min: QuantityBound,
+    pub k_c: QuantityBound,
+    pub k_g: QuantityBound,
+    pub k_m: QuantityBound,
+    /// The joint domain used, per joint.
+    pub domain: Vec<[f64; 2]>,
+    pub tolerance: f64,
+    pub elapsed: Duration,
+}
+
+/// Why bounds cannot be computed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum BoundsFromModelError {
+    #[error("joint {joint}: a prismatic joint needs finite limits")]
+    UnlimitedPrismatic { joint: String },
+    #[error("joint {joint}: limits must be finite with lower < upper, got {limits:?}")]
+    BadLimits { joint: String, limits: [f64; 2] },
+    #[error("the model set is empty")]
+    NoModel,
+}
+
+/// The joint domain: limits, or [−π, π] for a continuous joint.
+pub fn joint_domain(model: &Model) -> Result<Vec<[f64; 2]>, BoundsFromModelError> {
+    model
+        .joints
+        .iter()
+        .map(|j| match (j.limits, j.kind) {
+            (Some([lo, hi]), _) if lo.is_finite() && hi.is_finite() && lo < hi => Ok([lo, hi]),
+            (Some(l), _) => Err(BoundsFromModelError::BadLimits {
+                joint: j.name.clone(),
+                limits: l,
+            }),
+            (None, JointKind::Revolute) => Ok([-std::f64::consts::PI, std::f64::consts::PI]),
+            (None, JointKind::Prismatic) => Err(BoundsFromModelError::UnlimitedPrismatic {
+                joint: j.name.clone(),
+            }),
+        })
+        .collect()
+}
+
+// ---------------------------------------------------------------------------------
+// Point (f64) evaluations.
+
+fn gravity_jacobian(model: &Model, q: &[f64]) -> DMatrix<f64> {
+    let n = model.dof();
+    DMatrix::from_row_slice(n, n, &GravityJacobianFn.eval(model, q))
+}
+
+/// Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ.
+fn mass_matrix_derivative(model: &Model, q: &[f64], x: &[f64]) -> DMatrix<f64> {
+    let n = model.dof();
+    let p: Vec<f64> = q.iter().chain(x).copied().collect();
+    DMatrix::from_row_slice(n, n, &MassMatrixDerivativeFn.eval(model, &p))
+}
+
+fn spectral_norm(a: &DMatrix<f64>) -> f64 {
+    a.singular_values().max()
+}
+
+fn symmetric_extremes(a: &DMatrix<f64>) -> (f64, f64) {
+    let sym = (a + a.transpose()) * 0.5;
+    let e = sym.symmetric_eigenvalues();
+    (e.min(), e.max())
+}
+
+/// Which of the five quantities.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Quantity {
+    LambdaMax,
+    LambdaMin,
+    Kc,
+    Kg,
+    Km,
+}
+
+impl Quantity {
+    fn has_direction(self) -> bool {
+        matches!(self, Self::Kc | Self::Km)
+    }
+    /// Quantities of M, C, Ṁ ignore the base joints.
+    fn ignores_base_joints(self) -> bool {
+        !matches!(self, Self::Kg)
+    }
+}
+
+/// The quantity at a point (x is normalised here), signed so that larger is worse:
+/// λ_min is returned negated.
+fn point_value(model: &Model, q: Quantity, qv: &[f64], x: &[f64]) -> f64 {
+    match q {
+        Quantity::LambdaMax => symmetric_extremes(&mass_matrix(model, qv)).1,
+        Quantity::LambdaMin => -symmetric_extremes(&mass_matrix(model, qv)).0,
+        Quantity::Kg => spectral_norm(&gravity_jacobian(model, qv)),
+        Quantity::Kc => {
+            let norm2: f64 = x.iter().map(|v| v * v).sum();
+            if norm2 <= 0.0 {
+                return 0.0;
+            }
+            coriolis_times_velocity(model, qv, x).norm() / norm2
+        }
+        Quantity::Km => {
+            let norm = x.iter().map(|v| v * v).sum::<f64>().sqrt();
+            if norm <= 0.0 {
+                return 0.0;
+            }
+            spectral_norm(&mass_matrix_derivative(model, qv, x)) / norm
+        }
+    }
+}
+
+// ---------------------------------------------------------------------------------
+// Box (interval) evaluations.
+
+/// A function of the box coordinates p = (q, x), written once over any [`Real`]: it
+/// is evaluated in f64, enclosed over a box in intervals, and differentiated with
+/// duals (for the mean-value form).
+trait BoxFunction {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T>;
+}
+
+/// M(q), row-major; p = (q, ·).
+struct MassMatrixFn;
+impl BoxFunction for MassMatrixFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let q = &p[..n];
+        let zero = vec![T::zero(); n];
+        let mut e = zero.clone();
+        let mut out = vec![T::zero(); n * n];
+        for j in 0..n {
+            e[j] = T::one();
+            let col = rnea_generic(model, q, &zero, &e, false);
+            for (i, c) in col.into_iter().enumerate() {
+                out[i * n + j] = c;
+            }
+            e[j] = T::zero();
+        }
+        out
+    }
+}
+
+/// ∂g/∂q, row-major (row i = ∂gᵢ); p = (q, ·).
+struct GravityJacobianFn;
+impl BoxFunction for GravityJacobianFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let zero = vec![Dual::constant(T::zero()); n];
+        let mut out = vec![T::zero(); n * n];
+        for k in 0..n {
+            let qk: Vec<Dual<T>> = p[..n]
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| Dual::new(v, if i == k { T::one() } else { T::zero() }))
+                .collect();
+            let t = rnea_generic(model, &qk, &zero, &zero, true);
+            for (i, ti) in t.into_iter().enumerate() {
+                out[i * n + k] = ti.du;
+            }
+        }
+        out
+    }
+}
+
+/// C(q, x)x; p = (q, x).
+struct CoriolisFn;
+impl BoxFunction for CoriolisFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let zero = vec![T::zero(); n];
+        rnea_generic(model, &p[..n], &p[n..], &zero, false)
+    }
+}
+
+/// Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ, row-major; p = (q, x).
+struct MassMatrixDerivativeFn;
+impl BoxFunction for MassMatrixDerivativeFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let qd: Vec<Dual<T>> = p[..n]
+            .iter()
+            .zip(&p[n..])
+            .map(|(&a, &b)| Dual::new(a, b))
+            .collect();
+        let zero = vec![Dual::constant(T::zero()); n];
+        let mut e = zero.clone();
+        let mut out = vec![T::zero(); n * n];
+        for j in 0..n {
+            e[j] = Dual::constant(T::one());
+            let col = rnea_generic(model, &qd, &zero, &e, false);
+            for (i, c) in col.into_iter().enumerate() {
+                out[i * n + j] = c.du;
+            }
+            e[j] = Dual::constant(T::zero());
+        }
+        out
+    }
+}
+
+fn intersect(a: Interval, b: Interval) -> Interval {
+    let lo = a.lo.max(b.lo);
+    let hi = a.hi.min(b.hi);
+    if lo <= hi { Interval::new(lo, hi) } else { a }
+}
+
+/// Encloses `f` over box `b` by the natural interval extension intersected with the
+/// mean-value form f(c) + Σₖ ∂f/∂pₖ(B)·[−rₖ, rₖ] (∂f/∂pₖ over the whole box by
+/// dual-interval evaluation). Also returns, per coordinate, its share of the width
+/// (Σ over outputs of |∂f/∂pₖ(B)|·rₖ), which picks the coordinate to split.
+fn enclose<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> (Vec<Interval>, Vec<f64>) {
+    let natural = f.eval::<Interval>(model, b);
+    let c: Vec<Interval> = b.iter().map(|i| Interval::point(i.mid())).collect();
+    let mut mv = f.eval::<Interval>(model, &c);
+    let mut share = vec![0.0; b.len()];
+    for k in 0..b.len() {
+        let r = b[k].radius();
+        if r <= 0.0 {
+            continue;
+        }
+        let seeded: Vec<Dual<Interval>> = b
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| Dual::new(v, Interval::point(if i == k { 1.0 } else { 0.0 })))
+            .collect();
+        // The mid-point may round: widen the offset a little so c ± r covers the box.
+        let offset = Interval::new(-r * (1.0 + 1e-12), r * (1.0 + 1e-12));
+        for (o, d) in mv.iter_mut().zip(f.eval::<Dual<Interval>>(model, &seeded)) {
+            *o += d.du * offset;
+            share[k] += d.du.mag() * r;
+        }
+    }
+    let out = natural
+        .into_iter()
+        .zip(mv)
+        .map(|(a, b)| intersect(a, b))
+        .collect();
+    (out, share)
+}
+
+fn centre_radius(n: usize, entries: &[Interval], symmetric: bool) -> (DMatrix<f64>, DMatrix<f64>) {
+    let mut c = DMatrix::from_fn(n, n, |i, j| entries[i * n + j].mid());
+    let mut r = DMatrix::from_fn(n, n, |i, j| {
+        let e = entries[i * n + j];
+        (e.hi - e.mid()).max(e.mid() - e.lo)
+    });
+    if symmetric {
+        // The true matrix is symmetric: centre on the symmetric part and widen the
+        // radius by the asymmetry of the centres, so the box still contains it.
+        let cs = (&c + c.transpose()) * 0.5;
+        let asym = (&c - &cs).abs();
+        r = r.zip_map(&r.transpose(), f64::max) + asym;
+        c = cs;
+    }
+    (c, r)
+}
+
+fn slack(c: &DMatrix<f64>, r: &DMatrix<f64>) -> f64 {
+    1e-10 * (c.norm() + r.norm())
+}
+
+/// An upper bound of the (signed) quantity over the box `b` = (q, x), and each
+/// coordinate's share of the enclosure width.
+fn box_upper_bound(model: &Model, q: Quantity, b: &[Interval], face: usize) -> (f64, Vec<f64>) {
+    let n = model.dof();
+    let xb = &b[n..];
+    // inf ‖x‖² over a face box: x_face = 1 and the others' smallest squares.
+    let min_norm2 = || -> f64 {
+        xb.iter()
+            .enumerate()
+            .map(|(i, x)| if i == face { 1.0 } else { x.mig() * x.mig() })
+            .sum::<f64>()
+            * (1.0 - 4.0 * f64::EPSILON)
+    };
+    match q {
+        Quantity::LambdaMax => {
+            let (e, share) = enclose(&MassMatrixFn, model, b);
+            let (c, r) = centre_radius(n, &e, true);
+            let ub = symmetric_extremes(&c).1 + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r);
+            (ub, share)
+        }
+        Quantity::LambdaMin => {
+            let (e, share) = enclose(&MassMatrixFn, model, b);
+            let (c, r) = centre_radius(n, &e, true);
+            let lb = symmetric_extremes(&c).0 - symmetric_extremes(&r).1.max(0.0) - slack(&c, &r);
+            (-lb, share)
+        }
+        Quantity::Kg => {
+            let (e, share) = enclose(&GravityJacobianFn, model, b);
+            let (c, r) = centre_radius(n, &e, false);
+            (spectral_norm(&c) + spectral_norm(&r) + slack(&c, &r), share)
+        }
+        Quantity::Kc => {
+            let (h, share) = enclose(&CoriolisFn, model, b);
+            let sup2: f64 = h.iter().map(|v| v.mag() * v.mag()).sum();
+            (
+                sup2.sqrt() * (1.0 + 4.0 * f64::EPSILON) / min_norm2(),
+                share,
+            )
+        }
+        Quantity::Km => {
+            let (e, share) = enclose(&MassMatrixDerivativeFn, model, b);
+            let (c, r) = centre_radius(n, &e, true);
+            let (lo, hi) = symmetric_extremes(&c);
+            let norm = lo.abs().max(hi.abs()) + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r);
+            (norm / min_norm2().sqrt(), share)
+        }
+    }
+}
+
+struct Node {
+    upper: f64,
+    face: usize,
+    b: Vec<Interval>,
+    share: Vec<f64>,
+}
+
+impl PartialEq for Node {
+    fn eq(&self, o: &Self) -> bool {
+        self.upper.total_cmp(&o.upper) == Ordering::Equal
+    }
+}
+impl Eq for Node {}
+impl PartialOrd for Node {
+    fn partial_cmp(&self, o: &Self) -> Option<Ordering> {
+        Some(self.cmp(o))
+    }
+}
+impl Ord for Node {
+    fn cmp(&self, o: &Self) -> Ordering {
+        self.upper.total_cmp(&o.upper)
+    }
+}
+
+fn centre(b: &[Interval]) -> Vec<f64> {
+    b.iter().map(Interval::mid).collect()
+}
+
+/// The coordinate to split: the largest share of the enclosure width, or the
+/// relatively widest when no share is positive.
+fn split_coordinate(b: &[Interval], share: &[f64], initial: &[f64]) -> Option<usize> {
+    let pick = |score: &dyn Fn(usize) -> f64| {
+        (0..b.len())
+            .filter(|&i| b[i].hi > b[i].lo)
+            .map(|i| (i, score(i)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+    };
+    match pick(&|i| share[i]) {
+        Some((i, s)) if s > 0.0 => Some(i),
+        _ => pick(&|i| (b[i].hi - b[i].lo) / initial[i]).map(|(i, _)| i),
+    }
+}
+
+/// Branch and bound for one quantity on one model; returns (bound, estimate, point,
+/// boxes, status) with the signed convention of [`point_value`].
+fn sound_search(
+    model: &Model,
+    q: Quantity,
+    domain: &[[f64; 2]],
+    settings: &BoundsSettings,
+    deadline: Instant,
+) -> (f64, f64, Vec<f64>, usize, SearchStatus) {
+    let n = model.dof();
+    let qbox: Vec<Interval> = model
+        .joints
+        .iter()
+        .zip(domain)
+        .map(|(j, d)| {
+            if q.ignores_base_joints() && j.parent.is_none() {
+                Interval::point(0.0)
+            } else {
+                Interval::new(d[0], d[1])
+            }
+        })
+        .collect();
+    let faces: Vec<usize> = if q.has_direction() {
+        (0..n).collect()
+    } else {
+        vec![0]
+    };
+    let mut heap = BinaryHeap::new();
+    let mut best = (f64::NEG_INFINITY, vec![0.0; 2 * n]);
+    let mut evaluations = 0usize;
+    let mut initial_widths = Vec::new();
+    for &face in &faces {
+        let mut b = qbox.clone();
+        if q.has_direction() {
+            b.extend((0..n).map(|i| {
+                if i == face {
+                    Interval::point(1.0)
+                } else {
+                    Interval::new(-1.0, 1.0)
+                }
+            }));
+        } else {
+            b.extend((0..n).map(|_| Interval::point(0.0)));
+        }
+        if initial_widths.is_empty() {
+            initial_widths = b.iter().map(|i| (i.hi - i.lo).max(1.0)).collect();
+        }
+        let c = centre(&b);
+        let v = point_value(model, q, &c[..n], &c[n..]);
+        if v > best.0 {
+            best = (v, c);
+        }
+        let (upper, share) = box_upper_bound(model, q, &b, face);
+        evaluations += 1;
+        heap.push(Node {
+            upper,
+            face,
+            b,
+            share,
+        });
+    }
+    let floor = 1e-12;
+    loop {
+        let Some(top) = heap.pop() else {
+            return (
+                best.0,
+                best.0,
+                best.1,
+                evaluations,
+                SearchStatus::ToleranceReached,
+            );
+        };
+        let gap = top.upper - best.0;
+        if gap <= settings.tolerance * best.0.abs() + floor {
+            return (
+                top.upper,
+                best.0,
+                best.1,
+                evaluations,
+                SearchStatus::ToleranceReached,
+            );
+        }
+        if evaluations >= settings.max_boxes || Instant::now() >= deadline {
+            return (
+                top.upper,
+                best.0,
+                best.1,
+                evaluations,
+                SearchStatus::BudgetExhausted,
+            );
+        }
+        let Some(axis) = split_coordinate(&top.b, &top.share, &initial_widths) else {
+            // A point box: its bound is exact up to rounding.
+            return (
+                top.upper,
+                best.0,
+                best.1,
+                evaluations,
+                SearchStatus::ToleranceReached,
+            );
+        };
+        let mid = top.b[axis].mid();
+        for half in [
+            Interval::new(top.b[axis].lo, mid),
+            Interval::new(mid, top.b[axis].hi),
+        ] {
+            let mut b = top.b.clone();
+            b[axis] = half;
+            let c = centre(&b);
+            let v = point_value(model, q, &c[..n], &c[n..]);
+            if v > best.0 {
+                best = (v, c);
+            }
+            let (upper, share) = box_upper_bound(model, q, &b, top.face);
+            // A sub-box's bound never exceeds its parent's.
+            let upper = upper.min(top.upper);
+            evaluations += 1;
+            heap.push(Node {
+                upper,
+                face: top.face,
+                b,
+                share,
+            });
+        }
+    }
+}
+
+/// A small deterministic generator (SplitMix64) for the sampled method.
+struct SplitMix(u64);
+
+impl SplitMix {
+    fn next_unit(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+fn sampled_search(
+    model: &Model,
+    q: Quantity,
+    domain: &[[f64; 2]],
+    settings: &BoundsSettings,
+) -> (f64, Vec<f64>, usize) {
+    let n = model.dof();
+    let dims = if q.has_direction() { 2 * n } else { n };
+    let clamp = |p: &[f64]| -> Vec<f64> {
+        p.iter()
+            .enumerate()
+            .map(|(i, &v)| {
+                if i < n {
+                    v.clamp(domain[i][0], domain[i][1])
+                } else {
+                    v
+                }
+            })
+            .collect()
+    };
+    let eval = |p: &[f64]| -> f64 {
+        let p = clamp(p);
+        let (pq, px) = p.split_at(n);
+        let x: Vec<f64> = if q.has_direction() {
+            px.to_vec()
+        } else {
+            vec![0.0; n]
+        };
+        point_value(model, q, pq, &x)
+    };
+    let mut rng = SplitMix(0x6761_696E_7475_6E65);
+    let mut top: Vec<(f64, Vec<f64>)> = Vec::new();
+    let keep = 6;
+    let samples = settings.samples.max(1);
+    for s in 0..samples {
+        let p: Vec<f64> = (0..dims)
+            .map(|i| {
+                if i < n {
+                    // The first sample is the domain centre, then uniform points.
+                    let u = if s == 0 { 0.5 } else { rng.next_unit() };
+                    domain[i][0] + u * (domain[i][1] - domain[i][0])
+                } else {
+                    2.0 * rng.next_unit() - 1.0
+                }
+            })
+            .collect();
+        let v = eval(&p);
+        if !v.is_finite() {
+            continue;
+        }
+        top.push((v, p));
+        top.sort_by(|a, b| b.0.total_cmp(&a.0));
+        top.truncate(keep);
+    }
+    let mut best = top
+        .first()
+        .cloned()
+        .unwrap_or((f64::NEG_INFINITY, vec![0.0; dims]));
+    let mut evaluations = samples;
+    for (_, start) in &top {
+        let (p, v) = crate::crosscheck::local_maximise(&eval, start, 0.05, 400);
+        evaluations += 400;
+        if v > best.0 {
+            best = (v, p);
+        }
+    }
+    let mut p = clamp(&best.1);
+    if !q.has_direction() {
+        p.extend(std::iter::repeat_n(0.0, n));
+    }
+    (best.0, p, evaluations)
+}
+
+/// One search on one model: (bound, estimate, point, evaluations, status, payload),
+/// in the signed convention of [`point_value`].
+type SearchRun = (f64, f64, Vec<f64>, usize, SearchStatus, Option<f64>);
+
+fn finish(q: Quantity, n: usize, runs: Vec<SearchRun>) -> QuantityBound {
+    // Worst over the payload ends (signed: larger is worse).
+    let value = runs.iter().map(|r| r.0).fold(f64::NEG_INFINITY, f64::max);
+    let best = runs
+        .iter()
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .cloned()
+        .unwrap_or((0.0, 0.0, vec![0.0; 2 * n], 0, SearchStatus::Sampled, None));
+    let status = if runs.iter().any(|r| r.4 == SearchStatus::BudgetExhausted) {
+        SearchStatus::BudgetExhausted
+    } else {
+        best.4
+    };
+    let evaluations = runs.iter().map(|r| r.3).sum();
+    let sign = if q == Quantity::LambdaMin { -1.0 } else { 1.0 };
+    let (value, estimate) = (sign * value, sign * best.1);
+    let relative_gap = if estimate.abs() > 0.0 {
+        (value - estimate).abs() / estimate.abs()
+    } else {
+        0.0
+    };
+    let (qv, xv) = best.2.split_at(n);
+    let at_x = q.has_direction().then(|| {
+        let norm = xv.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+        xv.iter().map(|v| v / norm).collect()
+    });
+    QuantityBound {
+        value,
+        estimate,
+        relative_gap,
+        at_q: qv.to_vec(),
+        at_x,
+        at_payload: best.5,
+        evaluations,
+        status,
+    }
+}
+
+/// The bounds of a model, valid for every payload in `payloads` (the models given
+/// are the ends of the payload range, or a single model). All models share the
+/// joint structure and domain.
+pub fn model_bounds(
+    models: &[(Model, Option<f64>)],
+    method: Method,
+    settings: &BoundsSettings,
+) -> Result<ModelBounds, BoundsFromModelError> {
+    let start = Instant::now();
+    let end = start + settings.time_budget;
+    let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
+    let domain = joint_domain(first)?;
+    let n = first.dof();
+    let quantities_left = std::cell::Cell::new(5u32);
+    let run = |q: Quantity| -> QuantityBound {
+        // Each quantity gets an equal share of the time that is left.
+        let now = Instant::now();
+        let left = quantities_left.get().max(1);
+        quantities_left.set(left - 1);
+        let deadline = now + end.saturating_duration_since(now) / left;
+        let runs = models
+            .iter()
+            .map(|(m, payload)| match method {
+                Method::Sound => {
+                    let (b, e, p, evals, s) = sound_search(m, q, &domain, settings, deadline);
+                    (b, e, p, evals, s, *payload)
+                }
+                Method::Sampled => {
+                    let (v, p, evals) = sampled_search(m, q, &domain, settings);
+                    (v, v, p, evals, SearchStatus::Sampled, *payload)
+                }
+            })
+            .collect();
+        finish(q, n, runs)
+    };
+    let lambda_max = run(Quantity::LambdaMax);
+    let lambda_min = run(Quantity::LambdaMin);
+    let k_c = run(Quantity::Kc);
+    let k_g = run(Quantity::Kg);
+    let k_m = run(Quantity::Km);
+    Ok(ModelBounds {
+        dof: n,
+        method,
+        lambda_max,
+        lambda_min,
+        k_c,
+        k_g,
+        k_m,
+        domain,
+        tolerance: settings.tolerance,
+        elapsed: start.elapsed(),
+    })
+}
+
+/// The quantities at one state (q, unit x), for tests and soundness checks:
+/// (λ_max(M), λ_min(M), ‖C(q,x)x‖/‖x‖², ‖∂g/∂q‖₂, ‖Ṁ(q,x)‖₂/‖x‖).
+pub fn quantities_at(model: &Model, q: &[f64], x: &[f64]) -> [f64; 5] {
+    [
+        point_value(model, Quantity::LambdaMax, q, x),
+        -point_value(model, Quantity::LambdaMin, q, x),
+        point_value(model, Quantity::Kc, q, x),
+        point_value(model, Quantity::Kg, q, x),
+        point_value(model, Quantity::Km, q, x),
+    ]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::presets::{Planar2r, stanford_arm_3};
+
+    /// The invariant the search rests on: a box's upper bound is at or above the
+    /// quantity at every point of the box. Small boxes make the enclosure tight, so
+    /// a bound that is a few per cent too low anywhere fails here.
+    #[test]
+    fn box_bounds_cover_every_point_of_their_box() {
+        let models = [
+            Planar2r::PELICAN.model("pelican").expect("preset"),
+            stanford_arm_3().expect("preset"),
+        ];
+        let mut rng = SplitMix(7);
+        for m in &models {
+            let n = m.dof();
+            let domain = joint_domain(m).expect("domain");
+            for q in [
+                Quantity::LambdaMax,
+                Quantity::LambdaMin,
+                Quantity::Kc,
+                Quantity::Kg,
+                Quantity::Km,
+            ] {
+                for width in [1e-3, 3e-2, 0.3] {
+                    for _ in 0..10 {
+                        let face = (rng.next_unit() * n as f64) as usize % n;
+                        let mut b: Vec<Interval> = domain
+                            .iter()
+                            .map(|d| {
+                                let c = d[0] + rng.next_unit() * (d[1] - d[0]);
+                                Interval::new(c - width, c + width)
+                            })
+                            .collect();
+                        b.extend((0..n).map(|i| {
+                            if i == face {
+                                Interval::point(1.0)
+                            } else {
+                                let c = 2.0 * rng.next_unit() - 1.0;
+                                Interval::new(c - width, c + width)
+                            }
+                        }));
+                        let (upper, _) = box_upper_bound(m, q, &b, face);
+                        for _ in 0..20 {
+                            let p: Vec<f64> = b
+                                .iter()
+                                .map(|iv| iv.lo + rng.next_unit() * (iv.hi - iv.lo))
+                                .collect();
+                            let v = point_value(m, q, &p[..n], &p[n..]);
+                            assert!(
+                                v <= upper + 1e-12 * (1.0 + upper.abs()),
+                                "{}: {q:?} {v} above its box bound {upper} (width {width})",
+                                m.name
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,463 @@
+//! URDF documents to [`Model`]s, through the `urdf-rs` parser (the only module that
+//! uses it).
+//!
+//! What is read: links' `<inertial>` (origin, mass, inertia) and joints' type, origin,
+//! axis and limits. Visual and collision elements and meshes are ignored.
+//!
+//! The model is the chain from the root link to the tip link:
+//! - each revolute, continuous or prismatic joint on the chain is a degree of freedom;
+//! - fixed joints are merged: the child's inertial joins the moving body it hangs from;
+//! - everything off the chain (any joint type) is held at q = 0 and rides along as
+//!   rigid mass of the chain body it hangs from;
+//! - what is fixed to the root link moves with the base and is dropped.
+//!
+//! Hostile input: the text is capped at [`MAX_URDF_BYTES`], element nesting at
+//! [`MAX_XML_DEPTH`], and `<!DOCTYPE`/`<!ENTITY` declarations are refused before
+//! parsing (URDF needs none, and they are how entity-expansion attacks start), so no
+//! document can make the parser expand entities or recurse deeply.
+
+use std::collections::HashMap;
+
+use nalgebra::{Matrix3, Vector3};
+
+use super::{Inertial, Joint, JointKind, Model, ModelError, Placement};
+
+/// Largest accepted URDF text, bytes (4 MiB: a detailed URDF without meshes is < 1 MiB).
+pub const MAX_URDF_BYTES: usize = 4 << 20;
+/// Deepest accepted element nesting (a URDF needs about 4).
+pub const MAX_XML_DEPTH: usize = 32;
+/// Most links (and most joints) accepted.
+pub const MAX_LINKS: usize = 1000;
+
+/// Why a URDF was refused. Each names what it is about.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum UrdfError {
+    #[error("the URDF is {bytes} bytes; at most {max} are accepted")]
+    TooLarge { bytes: usize, max: usize },
+    #[error("the URDF nests elements {depth} deep; at most {max} are accepted")]
+    TooDeep { depth: usize, max: usize },
+    #[error("the URDF has {what} declarations; they are not accepted (no entity expansion)")]
+    Declaration { what: &'static str },
+    #[error("not a valid URDF: {0}")]
+    Parse(String),
+    #[error("the URDF has {count} {what}; at most {max} are accepted")]
+    TooMany {
+        what: &'static str,
+        count: usize,
+        max: usize,
+    },
+    #[error("joint {joint}: {detail}")]
+    Joint { joint: String, detail: String },
+    #[error("link {link}: {detail}")]
+    Link { link: String, detail: String },
+    #[error("tip link {tip:?} is not in the URDF (links: {known})")]
+    UnknownTip { tip: String, known: String },
+    #[error("{0}")]
+    Structure(String),
+    #[error(transparent)]
+    Model(#[from] ModelError),
+}
+
+/// Refuses oversized, deeply nested or declaration-carrying text before any parsing.
+fn screen(text: &str) -> Result<(), UrdfError> {
+    if text.len() > MAX_URDF_BYTES {
+        return Err(UrdfError::TooLarge {
+            bytes: text.len(),
+            max: MAX_URDF_BYTES,
+        });
+    }
+    let upper = text.to_ascii_uppercase();
+    if upper.contains("<!DOCTYPE") {
+        return Err(UrdfError::Declaration { what: "<!DOCTYPE" });
+    }
+    if upper.contains("<!ENTITY") {
+        return Err(UrdfError::Declaration { what: "<!ENTITY" });
+    }
+    // Element depth: scan tags, skipping quoted attribute values, comments, <? ?>.
+    let bytes = text.as_bytes();
+    let (mut i, mut depth, mut max_depth) = (0usize, 0usize, 0usize);
+    while i < bytes.len() {
+        if bytes[i] != b'<' {
+            i += 1;
+            continue;
+        }
+        if text[i..].starts_with("<!--") {
+            i = text[i..].find("-->").map_or(bytes.len(), |e| i + e + 3);
+            continue;
+        }
+        let closing = bytes.get(i + 1) == Some(&b'/');
+        let special = matches!(bytes.get(i + 1), Some(b'?') | Some(b'!'));
+        let mut j = i + 1;
+        let mut quote: Option<u8> = None;
+        while j < bytes.len() {
+            let b = bytes[j];
+            match quote {
+                Some(qc) if b == qc => quote = None,
+                Some(_) => {}
+                None if b == b'"' || b == b'\'' => quote = Some(b),
+                None if b == b'>' => break,
+                None => {}
+            }
+            j += 1;
+        }
+        let self_closing = j > 0 && j < bytes.len() && bytes[j - 1] == b'/';
+        if !special {
+            if closing {
+                depth = depth.saturating_sub(1);
+            } else if !self_closing {
+                depth += 1;
+                max_depth = max_depth.max(depth);
+                if max_depth > MAX_XML_DEPTH {
+                    return Err(UrdfError::TooDeep {
+                        depth: max_depth,
+                        max: MAX_XML_DEPTH,
+                    });
+                }
+            }
+        }
+        i = j + 1;
+    }
+    Ok(())
+}
+
+fn placement(p: &urdf_rs::Pose) -> Placement {
+    Placement::from_xyz_rpy(p.xyz.0, p.rpy.0)
+}
+
+fn compose(a: &Placement, b: &Placement) -> Placement {
+    Placement {
+        rotation: a.rotation * b.rotation,
+        translation: a.translation + a.rotation * b.translation,
+    }
+}
+
+/// A link's inertial in its own frame (URDF gives the tensor in the inertial frame).
+fn link_inertial(link: &urdf_rs::Link) -> Result<Inertial, UrdfError> {
+    let i = &link.inertial;
+    let t = &i.inertia;
+    let values = [i.mass.value, t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
+    if values.iter().any(|v| !v.is_finite()) {
+        return Err(UrdfError::Link {
+            link: link.name.clone(),
+            detail: "inertial has a non-finite number".into(),
+        });
+    }
+    if i.mass.value < 0.0 {
+        return Err(UrdfError::Link {
+            link: link.name.clone(),
+            detail: format!("mass must be ≥ 0, got {}", i.mass.value),
+        });
+    }
+    let frame = placement(&i.origin);
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    Ok(Inertial {
+        mass: i.mass.value,
+        com: frame.translation,
+        inertia: frame.rotation * tensor * frame.rotation.transpose(),
+    })
+}
+
+/// Inertial `b` (in a frame placed at `at` in the body frame) added to `a`.
+pub(crate) fn merge_inertial(a: &Inertial, b: &Inertial, at: &Placement) -> Inertial {
+    let b_com = at.translation + at.rotation * b.com;
+    let b_inertia = at.rotation * b.inertia * at.rotation.transpose();
+    let mass = a.mass + b.mass;
+    if mass <= 0.0 {
+        return Inertial {
+            mass: 0.0,
+            com: Vector3::zeros(),
+            inertia: a.inertia + b_inertia,
+        };
+    }
+    let com = (a.com * a.mass + b_com * b.mass) / mass;
+    let shift = |m: f64, d: Vector3<f64>| (Matrix3::identity() * d.dot(&d) - d * d.transpose()) * m;
+    Inertial {
+        mass,
+        com,
+        inertia: a.inertia + shift(a.mass, a.com - com) + b_inertia + shift(b.mass, b_com - com),
+    }
+}
+
+/// A movable joint's kind and limits (None: the whole circle).
+type Movable = (JointKind, Option<[f64; 2]>);
+
+/// How a URDF joint is used: None for a fixed joint.
+fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<Movable>, UrdfError> {
+    let err = |detail: String| UrdfError::Joint {
+        joint: j.name.clone(),
+        detail,
+    };
+    let limits = |kind: &str| -> Result<Option<[f64; 2]>, UrdfError> {
+        let (lo, hi) = (j.limit.lower, j.limit.upper);
+        if lo.is_nan() || hi.is_nan() {
+            return Err(err(format!("{kind} limits must be numbers")));
+        }
+        if lo.is_infinite() || hi.is_infinite() {
+            return Ok(None);
+        }
+        if lo >= hi {
+            return Err(err(format!(
+                "a {kind} joint needs <limit lower=.. upper=..> with lower < upper, got lower {lo}, upper {hi}{}",
+                if kind == "revolute" {
+                    " (use type=\"continuous\" for an unlimited joint)"
+                } else {
+                    ""
+                }
+            )));
+        }
+        Ok(Some([lo, hi]))
+    };
+    match j.joint_type {
+        urdf_rs::JointType::Fixed => Ok(None),
+        urdf_rs::JointType::Continuous => Ok(Some((JointKind::Revolute, None))),
+        urdf_rs::JointType::Revolute => {
+            let l = limits("revolute")?;
+            // A revolute joint with a range of 2π or more covers the whole circle.
+            let l = l.filter(|[lo, hi]| hi - lo < std::f64::consts::TAU);
+            Ok(Some((JointKind::Revolute, l)))
+        }
+        urdf_rs::JointType::Prismatic => match limits("prismatic")? {
+            Some(l) => Ok(Some((JointKind::Prismatic, Some(l)))),
+            None => Err(err(
+                "a prismatic joint needs finite limits (bounds are computed over them)".into(),
+            )),
+        },
+        ref other => Err(err(format!(
+            "type {other:?} is not supported (revolute, continuous, prismatic and fixed are)"
+        ))),
+    }
+}
+
+/// Reads a URDF document (text, never a path) into the model of the chain from the
+/// root link to `tip`. Without `tip`, the leaf with the most movable joints above it
+/// is used when it is unique. `gravity` is in the root link's frame, m/s².
+pub fn model_from_urdf(
+    text: &str,
+    tip: Option<&str>,
+    gravity: Vector3<f64>,
+) -> Result<Model, UrdfError> {
+    screen(text)?;
+    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
+        if count > MAX_LINKS {
+            return Err(UrdfError::TooMany {
+                what,
+                count,
+                max: MAX_LINKS,
+            });
+        }
+    }
+    let mut link_index: HashMap<&str, usize> = HashMap::new();
+    for (i, l) in robot.links.iter().enumerate() {
+        if link_index.insert(l.name.as_str(), i).is_some() {
+            return Err(UrdfError::Link {
+                link: l.name.clone(),
+                detail: "defined twice".into(),
+            });
+        }
+    }
+    // The joint that has each link as its child.
+    let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
+    let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
+    for (ji, j) in robot.joints.iter().enumerate() {
+        let lookup = |name: &str, role: &str| {
+            link_index
+                .get(name)
+                .copied()
+                .ok_or_else(|| UrdfError::Joint {
+                    joint: j.name.clone(),
+                    detail: format!("{role} link {name:?} is not defined"),
+                })
+        };
+        let p = lookup(&j.parent.link, "parent")?;
+        let c = lookup(&j.child.link, "child")?;
+        if parent_joint[c].is_some() {
+            return Err(UrdfError::Joint {
+                joint: j.name.clone(),
+                detail: format!("link {:?} already has a parent joint", j.child.link),
+            });
+        }
+        parent_joint[c] = Some(ji);
+        children[p].push(ji);
+    }
+    let roots: Vec<usize> = (0..robot.links.len())
+        .filter(|&l| parent_joint[l].is_none())
+        .collect();
+    let root = match roots.as_slice() {
+        [r] => *r,
+        [] => {
+            return Err(UrdfError::Structure(
+                "the URDF has no root link (the joints form a cycle)".into(),
+            ));
+        }
+        many => {
+            let names: Vec<&str> = many.iter().map(|&l| robot.links[l].name.as_str()).collect();
+            return Err(UrdfError::Structure(format!(
+                "the URDF has several root links ({}); it must be one tree",
+                names.join(", ")
+            )));
+        }
+    };
+    // Reject cycles (a link reachable twice) and find depths of movable joints.
+    let mut movable_above = vec![usize::MAX; robot.links.len()];
+    movable_above[root] = 0;
+    let mut stack = vec![root];
+    let mut visited = 1usize;
+    while let Some(l) = stack.pop() {
+        for &ji in &children[l] {
+            let j = &robot.joints[ji];
+            let c = link_index[j.child.link.as_str()];
+            let is_movable = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
+            movable_above[c] = movable_above[l] + usize::from(is_movable);
+            visited += 1;
+            stack.push(c);
+        }
+    }
+    if visited != robot.links.len() {
+        return Err(UrdfError::Structure(
+            "some links are not reachable from the root (the joints form a cycle)".into(),
+        ));
+    }
+    let tip_link = match tip {
+        Some(name) => *link_index.get(name).ok_or_else(|| UrdfError::UnknownTip {
+            tip: name.into(),
+            known: robot
+                .links
+                .iter()
+                .map(|l| l.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", "),
+        })?,
+        None => {
+            let leaves: Vec<usize> = (0..robot.links.len())
+                .filter(|&l| children[l].is_empty())
+                .collect();
+            let best = leaves.iter().map(|&l| movable_above[l]).max().unwrap_or(0);
+            let candidates: Vec<usize> = leaves
+                .into_iter()
+                .filter(|&l| movable_above[l] == best)
+                .collect();
+            // Several leaves under the same last movable joint are one chain.
+            let last_movable = |mut l: usize| -> Option<usize> {
+                while let Some(ji) = parent_joint[l] {
+                    let j = &robot.joints[ji];
+                    if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+                        return Some(ji);
+                    }
+                    l = link_index[j.parent.link.as_str()];
+                }
+                None
+            };
+            let first = candidates.first().copied().unwrap_or(root);
+            if candidates
+                .iter()
+                .any(|&l| last_movable(l) != last_movable(first))
+            {
+                let names: Vec<&str> = candidates
+                    .iter()
+                    .map(|&l| robot.links[l].name.as_str())
+                    .collect();
+                return Err(UrdfError::Structure(format!(
+                    "the tree has several chains of {best} movable joints (tips {}); give \"tip\"",
+                    names.join(", ")
+                )));
+            }
+            first
+        }
+    };
+    // The chain of joints from the root to the tip.
+    let mut chain: Vec<usize> = Vec::new();
+    let mut l = tip_link;
+    while let Some(ji) = parent_joint[l] {
+        chain.push(ji);
+        l = link_index[robot.joints[ji].parent.link.as_str()];
+    }
+    chain.reverse();
+    let on_chain: Vec<bool> = {
+        let mut v = vec![false; robot.joints.len()];
+        for &ji in &chain {
+            v[ji] = true;
+        }
+        v
+    };
+
+    // Walk the chain. `pending` is the placement of the current link's frame in the
+    // current moving body's frame (the child frame of the last movable joint).
+    let mut joints: Vec<Joint> = Vec::new();
+    let mut pending = Placement::identity();
+    let mut current_link = root;
+    let mut tip_point = Vector3::zeros();
+    let mut chain_iter = chain.iter().peekable();
+    loop {
+        // Rigid mass of the current link and of the off-chain subtrees hanging from it.
+        if !joints.is_empty() {
+            let mut extra = vec![(current_link, pending)];
+            while let Some((link, at)) = extra.pop() {
+                let inertial = link_inertial(&robot.links[link])?;
+                if let Some(body) = joints.last_mut().map(|j| &mut j.body) {
+                    *body = merge_inertial(body, &inertial, &at);
+                }
+                for &ji in &children[link] {
+                    if on_chain[ji] {
+                        continue;
+                    }
+                    let j = &robot.joints[ji];
+                    let c = link_index[j.child.link.as_str()];
+                    extra.push((c, compose(&at, &placement(&j.origin))));
+                }
+            }
+        }
+        if current_link == tip_link {
+            tip_point = pending.translation;
+        }
+        let Some(&ji) = chain_iter.next() else {
+            break;
+        };
+        let j = &robot.joints[ji];
+        if j.mimic.is_some() {
+            return Err(UrdfError::Joint {
+                joint: j.name.clone(),
+                detail: "mimic joints are not supported on the chain".into(),
+            });
+        }
+        let origin = compose(&pending, &placement(&j.origin));
+        match joint_kind(j)? {
+            None => pending = origin,
+            Some((kind, limits)) => {
+                if joints.len() >= crate::bounds::MAX_DOF {
+                    return Err(UrdfError::Joint {
+                        joint: j.name.clone(),
+                        detail: format!(
+                            "the chain has more than {} movable joints",
+                            crate::bounds::MAX_DOF
+                        ),
+                    });
+                }
+                let parent = joints.len().checked_sub(1);
+                joints.push(Joint {
+                    name: j.name.clone(),
+                    kind,
+                    parent,
+                    origin,
+                    axis: Vector3::from(j.axis.xyz.0),
+                    limits,
+                    body: Inertial::point(0.0, Vector3::zeros()),
+                });
+                pending = Placement::identity();
+            }
+        }
+        current_link = link_index[j.child.link.as_str()];
+    }
+    if joints.is_empty() {
+        return Err(UrdfError::Structure(format!(
+            "the chain from {} to {} has no movable joint",
+            robot.links[root].name, robot.links[tip_link].name
+        )));
+    }
+    let last = joints.len() - 1;
+    let model = Model::new(robot.name.clone(), joints, gravity)?.with_tip(last, tip_point);
+    model.check_moves_mass()?;
+    Ok(model)
+}

@@ -1,0 +1,659 @@
+//! Robots given as models (a preset or a URDF) in the contract: the preset catalogue
+//! (`gaintune presets`, `GET /v1/presets`), the validation of `robot.preset`,
+//! `robot.params`, `robot.urdf`, `robot.tip`, `robot.gravity`, `robot.payload`,
+//! `robot.bounds_method` and `robot.bounds_options` into a [`ModelRobot`], and the
+//! computation of its bounds ([`ModelRobot::bounds`]) with their report.
+
+use std::time::Duration;
+
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+use crate::bounds::{BoundsInput, BoundsMethod, RobotBounds, Sign, check_number};
+use crate::error::FieldError;
+use crate::model::Model;
+use crate::model::bounds::{BoundsSettings, Method, ModelBounds, QuantityBound, model_bounds};
+use crate::model::presets::{AngleZero, Arimoto3dof, Planar2r, stanford_arm_3};
+use crate::model::urdf::model_from_urdf;
+
+/// `robot.payload`: a point mass at the tip.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPayload {
+    /// Nominal payload mass, kg (the simulated arm carries it).
+    pub mass: Option<f64>,
+    /// [lo, hi], kg: the bounds hold for every payload in it. Default [mass, mass].
+    pub range: Option<Vec<f64>>,
+}
+
+/// `robot.bounds_options`: how model bounds are computed.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBoundsOptions {
+    /// `sound`: relative gap between bound and estimate to stop at; default 0.05.
+    pub tolerance: Option<f64>,
+    /// `sound`: most boxes per quantity; default 200000.
+    pub max_boxes: Option<f64>,
+    /// Wall-clock budget, s; default 30.
+    pub time_limit: Option<f64>,
+    /// `sampled`: points per quantity; default 4000.
+    pub samples: Option<f64>,
+}
+
+/// A parameter of a parametric preset.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PresetParam {
+    pub name: &'static str,
+    pub unit: &'static str,
+    /// None: required.
+    pub default: Option<serde_json::Value>,
+    pub doc: &'static str,
+}
+
+/// One entry of `gaintune presets`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PresetInfo {
+    pub name: &'static str,
+    pub dof: usize,
+    pub description: &'static str,
+    pub angle_convention: &'static str,
+    pub source: &'static str,
+    /// Empty for a fixed preset: `params` must then be absent.
+    pub params: Vec<PresetParam>,
+    /// Joint domain used for bounds, per joint [lo, hi] (rad or m).
+    pub joint_domain: Vec<[f64; 2]>,
+}
+
+const PLANAR_2R_PARAMS: [(&str, &str, &str); 8] = [
+    ("l1", "m", "length of link 1"),
+    ("l2", "m", "length of link 2 (the tip is at its end)"),
+    ("lc1", "m", "joint 1 to the centre of mass of link 1"),
+    ("lc2", "m", "joint 2 to the centre of mass of link 2"),
+    ("m1", "kg", "mass of link 1"),
+    ("m2", "kg", "mass of link 2"),
+    ("I1", "kg m²", "inertia of link 1 about its centre of mass"),
+    ("I2", "kg m²", "inertia of link 2 about its centre of mass"),
+];
+
+const ARIMOTO_PARAMS: [(&str, &str, &str); 13] = [
+    ("m2", "kg", "mass of link 2"),
+    ("m3", "kg", "mass of link 3"),
+    ("l2", "m", "length of link 2 (joint 1 to joint 2)"),
+    ("l3", "m", "length of link 3 (where a payload sits)"),
+    ("s2", "m", "joint 1 to the centre of mass of link 2"),
+    ("s3", "m", "joint 2 to the centre of mass of link 3"),
+    ("I1z", "kg m²", "link 1 about the vertical axis"),
+    ("I2x", "kg m²", "link 2 about the joint axis"),
+    ("I2y", "kg m²", "link 2 about the other normal axis"),
+    ("I2z", "kg m²", "link 2 about its length"),
+    ("I3x", "kg m²", "link 3 about the joint axis"),
+    ("I3y", "kg m²", "link 3 about the other normal axis"),
+    ("I3z", "kg m²", "link 3 about its length"),
+];
+
+fn required(list: &[(&'static str, &'static str, &'static str)]) -> Vec<PresetParam> {
+    list.iter()
+        .map(|&(name, unit, doc)| PresetParam {
+            name,
+            unit,
+            default: None,
+            doc,
+        })
+        .collect()
+}
+
+fn g_param() -> PresetParam {
+    PresetParam {
+        name: "g",
+        unit: "m/s²",
+        default: Some(serde_json::json!(9.81)),
+        doc: "gravitational acceleration",
+    }
+}
+
+/// The built-in models.
+pub fn presets() -> Vec<PresetInfo> {
+    let torus2 = vec![[-std::f64::consts::PI, std::f64::consts::PI]; 2];
+    let mut planar = required(&PLANAR_2R_PARAMS);
+    planar.push(g_param());
+    planar.push(PresetParam {
+        name: "angle_zero",
+        unit: "",
+        default: Some(serde_json::json!("horizontal")),
+        doc: "\"horizontal\" (q₁ from the horizontal, gravity terms in cos) or \"down\" (q₁ from the downward vertical, terms in sin)",
+    });
+    let mut arimoto = required(&ARIMOTO_PARAMS);
+    arimoto.push(g_param());
+    let stanford_domain = stanford_arm_3()
+        .ok()
+        .and_then(|m| crate::model::bounds::joint_domain(&m).ok())
+        .unwrap_or_default();
+    vec![
+        PresetInfo {
+            name: "pelican",
+            dof: 2,
+            description: "Kelly–Santibáñez–Loría's Pelican: planar 2R arm in a vertical plane, direct drive",
+            angle_convention: "q₁ from the downward vertical, q₂ relative; gravity terms in sin",
+            source: "Kelly, Santibáñez, Loría, Control of Robot Manipulators in Joint Space, Springer 2005, Table 5.1",
+            params: vec![],
+            joint_domain: torus2.clone(),
+        },
+        PresetInfo {
+            name: "kasac_2r",
+            dof: 2,
+            description: "A synthetic 2R arm of uniform rods consistent with Kasac's constants (λ_max{M} = 1.33; entry-wise k_c = 0.7, k_g = 75.46)",
+            angle_convention: "q₁ from the horizontal, q₂ relative; gravity terms in cos (Spong & Vidyasagar)",
+            source: "shared/reference/README.md (built to match Kasac et al. Sec. 5)",
+            params: vec![],
+            joint_domain: torus2.clone(),
+        },
+        PresetInfo {
+            name: "stanford_arm_3",
+            dof: 3,
+            description: "The Stanford (Scheinman) arm's first three joints (R R P), wrist left out; centre-of-mass offsets of links 2 and 3 read as −0.1054 m and −0.6447 m (the toolbox's −1.054 and −6.447 are ten times too large)",
+            angle_convention: "standard DH from the toolbox's zero pose; gravity along −z₀",
+            source: "Corke, Robotics Toolbox for Python, models/DH/Stanford.py (Paul 1981, Tables 6.5–6.6; Stanford AIM-177)",
+            params: vec![],
+            joint_domain: stanford_domain,
+        },
+        PresetInfo {
+            name: "planar_2r",
+            dof: 2,
+            description: "A planar 2R arm in a vertical plane with your parameters",
+            angle_convention: "selectable by angle_zero",
+            source: "closed forms of shared/reference/README.md",
+            params: planar,
+            joint_domain: torus2,
+        },
+        PresetInfo {
+            name: "arimoto_3dof",
+            dof: 3,
+            description: "Arimoto & Miyazaki's 3-DOF standard manipulator (base about the vertical, two links in a vertical plane) with your parameters; no numbers are published",
+            angle_convention: "θ₁ about the vertical, θ₂ from the upward vertical, θ₃ relative",
+            source: "Arimoto & Miyazaki, Sec. 1: R(θ) and P(θ) of eq. (2) (first coefficient read as m₂s₂ + m₃l₂)",
+            params: arimoto,
+            joint_domain: vec![[-std::f64::consts::PI, std::f64::consts::PI]; 3],
+        },
+    ]
+}
+
+/// A validated model robot: the nominal model, the payload range, and how to bound it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelRobot {
+    /// The model without payload.
+    pub bare: Model,
+    /// Nominal payload, kg (0 without one).
+    pub payload_mass: f64,
+    /// Certified payload range, kg.
+    pub payload_range: [f64; 2],
+    pub method: Method,
+    pub settings: BoundsSettings,
+    /// "preset pelican" or "urdf <robot name>".
+    pub source: String,
+}
+
+impl ModelRobot {
+    /// The nominal model (with the nominal payload).
+    pub fn nominal(&self) -> Model {
+        self.bare
+            .with_payload(self.payload_mass)
+            .unwrap_or_else(|_| self.bare.clone())
+    }
+
+    /// Computes the bounds (the expensive step: seconds for `sound` on 3+ joints).
+    /// Fails only if the model yields bounds outside gaintune's number range.
+    pub fn bounds(&self) -> Result<(RobotBounds, ModelBounds), String> {
+        let [lo, hi] = self.payload_range;
+        let mut ends = vec![lo];
+        if hi > lo {
+            ends.push(hi);
+        }
+        let with_payload = self.payload_range != [0.0, 0.0];
+        let models = ends
+            .into_iter()
+            .map(|m| Ok((self.bare.with_payload(m)?, with_payload.then_some(m))))
+            .collect::<Result<Vec<_>, crate::model::ModelError>>()
+            .map_err(|e| e.to_string())?;
+        let detail =
+            model_bounds(&models, self.method, &self.settings).map_err(|e| e.to_string())?;
+        let method = match self.method {
+            Method::Sound => BoundsMethod::Sound,
+            Method::Sampled => BoundsMethod::Sampled,
+        };
+        let input = BoundsInput {
+            dof: detail.dof,
+            lambda_max: detail.lambda_max.value,
+            lambda_min: Some(detail.lambda_min.value).filter(|v| *v > 0.0),
+            k_c: detail.k_c.value.max(0.0),
+            k_g: detail.k_g.value.max(0.0),
+            k_m: Some(detail.k_m.value.max(0.0)),
+        };
+        let bounds = RobotBounds::new(input, method)
+            .map_err(|e| format!("the model's bounds are out of range: {e}"))?;
+        Ok((bounds, detail))
+    }
+}
+
+/// The raw model fields of `robot` (everything but `bounds`).
+#[derive(Debug, Clone, Default)]
+pub struct RawModelFields<'a> {
+    pub preset: Option<&'a str>,
+    pub params: Option<&'a serde_json::Map<String, serde_json::Value>>,
+    pub urdf: Option<&'a str>,
+    pub tip: Option<&'a str>,
+    pub gravity: Option<&'a [f64]>,
+    pub payload: Option<&'a RawPayload>,
+    pub bounds_method: Option<&'a str>,
+    pub bounds_options: Option<&'a RawBoundsOptions>,
+}
+
+fn number_param(
+    errors: &mut Vec<FieldError>,
+    params: Option<&serde_json::Map<String, serde_json::Value>>,
+    name: &str,
+    sign: Sign,
+    default: Option<f64>,
+) -> f64 {
+    let pointer = format!("/robot/params/{name}");
+    match params.and_then(|p| p.get(name)) {
+        None => match default {
+            Some(d) => d,
+            None => {
+                errors.push(FieldError::new(pointer, "required"));
+                f64::NAN
+            }
+        },
+        Some(v) => match v.as_f64() {
+            Some(x) => match check_number("", x, sign) {
+                Ok(()) => x,
+                Err(e) => {
+                    errors.push(FieldError::new(pointer, e.detail()));
+                    f64::NAN
+                }
+            },
+            None => {
+                errors.push(FieldError::new(
+                    pointer,
+                    format!("must be a number, got {v}"),
+                ));
+                f64::NAN
+            }
+        },
+    }
+}
+
+fn check_param_names(
+    errors: &mut Vec<FieldError>,
+    params: Option<&serde_json::Map<String, serde_json::Value>>,
+    allowed: &[&str],
+) {
+    for key in params.into_iter().flat_map(|p| p.keys()) {
+        if !allowed.contains(&key.as_str()) {
+            errors.push(FieldError::new(
+                format!(
+                    "/robot/params/{}",
+                    key.replace('~', "~0").replace('/', "~1")
+                ),
+                format!("unknown parameter; expected one of {}", allowed.join(", ")),
+            ));
+        }
+    }
+}
+
+fn preset_model(
+    errors: &mut Vec<FieldError>,
+    name: &str,
+    params: Option<&serde_json::Map<String, serde_json::Value>>,
+) -> Option<Model> {
+    let fixed = |errors: &mut Vec<FieldError>| {
+        if params.is_some() {
+            errors.push(FieldError::new(
+                "/robot/params",
+                format!("preset {name} has fixed parameters; remove params"),
+            ));
+        }
+    };
+    let model = match name {
+        "pelican" => {
+            fixed(errors);
+            Planar2r::PELICAN.model(name)
+        }
+        "kasac_2r" => {
+            fixed(errors);
+            Planar2r::KASAC_2R.model(name)
+        }
+        "stanford_arm_3" => {
+            fixed(errors);
+            stanford_arm_3()
+        }
+        "planar_2r" => {
+            let mut names: Vec<&str> = PLANAR_2R_PARAMS.iter().map(|p| p.0).collect();
+            names.extend(["g", "angle_zero"]);
+            check_param_names(errors, params, &names);
+            let before = errors.len();
+            let mut v = |n: &str, sign: Sign| number_param(errors, params, n, sign, None);
+            let (l1, l2) = (v("l1", Sign::Positive), v("l2", Sign::Positive));
+            let (lc1, lc2) = (v("lc1", Sign::NonNegative), v("lc2", Sign::NonNegative));
+            let (m1, m2) = (v("m1", Sign::NonNegative), v("m2", Sign::Positive));
+            let (i1, i2) = (v("I1", Sign::NonNegative), v("I2", Sign::NonNegative));
+            let g = number_param(errors, params, "g", Sign::NonNegative, Some(9.81));
+            let angle_zero = match params.and_then(|p| p.get("angle_zero")) {
+                None => AngleZero::Horizontal,
+                Some(serde_json::Value::String(s)) if s == "horizontal" => AngleZero::Horizontal,
+                Some(serde_json::Value::String(s)) if s == "down" => AngleZero::Down,
+                Some(other) => {
+                    errors.push(FieldError::new(
+                        "/robot/params/angle_zero",
+                        format!("must be \"horizontal\" or \"down\", got {other}"),
+                    ));
+                    AngleZero::Horizontal
+                }
+            };
+            if errors.len() > before {
+                return None;
+            }
+            Planar2r {
+                l1,
+                l2,
+                lc1,
+                lc2,
+                m1,
+                m2,
+                i1,
+                i2,
+                g,
+                angle_zero,
+            }
+            .model(name)
+        }
+        "arimoto_3dof" => {
+            let mut names: Vec<&str> = ARIMOTO_PARAMS.iter().map(|p| p.0).collect();
+            names.push("g");
+            check_param_names(errors, params, &names);
+            let before = errors.len();
+            let mut v = |n: &str, sign: Sign| number_param(errors, params, n, sign, None);
+            let p = Arimoto3dof {
+                m2: v("m2", Sign::NonNegative),
+                m3: v("m3", Sign::Positive),
+                l2: v("l2", Sign::Positive),
+                l3: v("l3", Sign::Positive),
+                s2: v("s2", Sign::NonNegative),
+                s3: v("s3", Sign::NonNegative),
+                i1z: v("I1z", Sign::Positive),
+                i2: [
+                    v("I2x", Sign::NonNegative),
+                    v("I2y", Sign::NonNegative),
+                    v("I2z", Sign::NonNegative),
+                ],
+                i3: [
+                    v("I3x", Sign::Positive),
+                    v("I3y", Sign::NonNegative),
+                    v("I3z", Sign::NonNegative),
+                ],
+                g: number_param(errors, params, "g", Sign::NonNegative, Some(9.81)),
+            };
+            if errors.len() > before {
+                return None;
+            }
+            p.model(name)
+        }
+        other => {
+            let names: Vec<&str> = presets().iter().map(|p| p.name).collect();
+            errors.push(FieldError::new(
+                "/robot/preset",
+                format!(
+                    "unknown preset {other:?}; expected one of {}",
+                    names.join(", ")
+                ),
+            ));
+            return None;
+        }
+    };
+    match model.and_then(|m| m.check_moves_mass().map(|()| m)) {
+        Ok(m) => Some(m),
+        Err(e) => {
+            errors.push(FieldError::new("/robot/params", e.to_string()));
+            None
+        }
+    }
+}
+
+/// Validates the model fields of `robot` into a [`ModelRobot`], or field errors.
+pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldError>> {
+    let mut errors = Vec::new();
+    let gravity = match raw.gravity {
+        None => Vector3::new(0.0, 0.0, -9.81),
+        Some(g) if g.len() == 3 => {
+            for (i, v) in g.iter().enumerate() {
+                if let Err(e) = check_number("", *v, Sign::Any) {
+                    errors.push(FieldError::new(format!("/robot/gravity/{i}"), e.detail()));
+                }
+            }
+            Vector3::new(g[0], g[1], g[2])
+        }
+        Some(g) => {
+            errors.push(FieldError::new(
+                "/robot/gravity",
+                format!("must have 3 entries [x, y, z] (m/s²), got {}", g.len()),
+            ));
+            Vector3::zeros()
+        }
+    };
+    let (model, source) = match (raw.preset, raw.urdf) {
+        (Some(name), None) => {
+            if raw.gravity.is_some() {
+                errors.push(FieldError::new(
+                    "/robot/gravity",
+                    "applies to urdf robots; a preset sets its own gravity (planar_2r and arimoto_3dof take params.g)",
+                ));
+            }
+            if raw.tip.is_some() {
+                errors.push(FieldError::new("/robot/tip", "applies to urdf robots only"));
+            }
+            (
+                preset_model(&mut errors, name, raw.params),
+                format!("preset {name}"),
+            )
+        }
+        (None, Some(text)) => {
+            if raw.params.is_some() {
+                errors.push(FieldError::new("/robot/params", "applies to presets only"));
+            }
+            match model_from_urdf(text, raw.tip, gravity) {
+                Ok(m) => {
+                    let s = format!("urdf {}", m.name);
+                    (Some(m), s)
+                }
+                Err(e) => {
+                    let pointer = match e {
+                        crate::model::urdf::UrdfError::UnknownTip { .. } => "/robot/tip",
+                        _ => "/robot/urdf",
+                    };
+                    errors.push(FieldError::new(pointer, e.to_string()));
+                    (None, String::new())
+                }
+            }
+        }
+        _ => {
+            errors.push(FieldError::new(
+                "/robot",
+                "give exactly one of \"bounds\", \"preset\" or \"urdf\"",
+            ));
+            (None, String::new())
+        }
+    };
+    let method = match raw.bounds_method {
+        None | Some("sound") => Method::Sound,
+        Some("sampled") => Method::Sampled,
+        Some(other) => {
+            errors.push(FieldError::new(
+                "/robot/bounds_method",
+                format!("must be \"sound\" or \"sampled\", got {other:?}"),
+            ));
+            Method::Sound
+        }
+    };
+    let mut settings = BoundsSettings::default();
+    if let Some(o) = raw.bounds_options {
+        let mut num = |name: &str, v: Option<f64>, lo: f64, hi: f64| -> Option<f64> {
+            let v = v?;
+            if v.is_finite() && v >= lo && v <= hi {
+                Some(v)
+            } else {
+                errors.push(FieldError::new(
+                    format!("/robot/bounds_options/{name}"),
+                    format!("must be from {lo} to {hi}, got {v}"),
+                ));
+                None
+            }
+        };
+        if let Some(t) = num("tolerance", o.tolerance, 1e-4, 10.0) {
+            settings.tolerance = t;
+        }
+        if let Some(b) = num("max_boxes", o.max_boxes, 1.0, 1e7) {
+            settings.max_boxes = b as usize;
+        }
+        if let Some(t) = num("time_limit", o.time_limit, 0.001, 600.0) {
+            settings.time_budget = Duration::from_secs_f64(t);
+        }
+        if let Some(s) = num("samples", o.samples, 1.0, 1e6) {
+            settings.samples = s as usize;
+        }
+    }
+    let (mut payload_mass, mut payload_range) = (0.0, [0.0, 0.0]);
+    if let Some(p) = raw.payload {
+        let mass = p.mass.unwrap_or(0.0);
+        if let Err(e) = check_number("", mass, Sign::NonNegative) {
+            errors.push(FieldError::new("/robot/payload/mass", e.detail()));
+        }
+        payload_mass = mass;
+        payload_range = [mass, mass];
+        match p.range.as_deref() {
+            None => {}
+            Some([lo, hi]) => {
+                let ok_lo = check_number("", *lo, Sign::NonNegative);
+                let ok_hi = check_number("", *hi, Sign::NonNegative);
+                if let Err(e) = &ok_lo {
+                    errors.push(FieldError::new("/robot/payload/range/0", e.detail()));
+                }
+                if let Err(e) = &ok_hi {
+                    errors.push(FieldError::new("/robot/payload/range/1", e.detail()));
+                }
+                if ok_lo.is_ok() && ok_hi.is_ok() {
+                    if lo > hi {
+                        errors.push(FieldError::new(
+                            "/robot/payload/range",
+                            format!("must be [lo, hi] with lo ≤ hi, got [{lo}, {hi}]"),
+                        ));
+                    } else if p.mass.is_some() && !(lo <= &mass && &mass <= hi) {
+                        errors.push(FieldError::new(
+                            "/robot/payload/mass",
+                            format!("must lie in range [{lo}, {hi}], got {mass}"),
+                        ));
+                    } else {
+                        payload_range = [*lo, *hi];
+                        if p.mass.is_none() {
+                            payload_mass = *lo;
+                        }
+                    }
+                }
+            }
+            Some(other) => errors.push(FieldError::new(
+                "/robot/payload/range",
+                format!("must have 2 entries [lo, hi] (kg), got {}", other.len()),
+            )),
+        }
+    }
+    if let Some(m) = &model
+        && let Err(e) = crate::model::bounds::joint_domain(m)
+    {
+        errors.push(FieldError::new("/robot", e.to_string()));
+    }
+    match model {
+        Some(bare) if errors.is_empty() => Ok(ModelRobot {
+            bare,
+            payload_mass,
+            payload_range,
+            method,
+            settings,
+            source,
+        }),
+        _ => Err(errors),
+    }
+}
+
+/// One quantity in the bounds report.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct QuantityReport {
+    /// The value used: a guaranteed bound (`sound`) or the best sample (`sampled`).
+    pub value: f64,
+    /// The best value found at a state (a lower bound of a supremum).
+    pub estimate: f64,
+    pub relative_gap: f64,
+    /// Where the estimate was found.
+    pub at_q: Vec<f64>,
+    pub at_x: Option<Vec<f64>>,
+    pub at_payload: Option<f64>,
+    /// Boxes (sound) or points (sampled) evaluated.
+    pub evaluations: usize,
+    /// `tolerance_reached`, `budget_exhausted` (still a valid bound, looser), `sampled`.
+    pub status: &'static str,
+}
+
+impl From<&QuantityBound> for QuantityReport {
+    fn from(q: &QuantityBound) -> Self {
+        Self {
+            value: q.value,
+            estimate: q.estimate,
+            relative_gap: q.relative_gap,
+            at_q: q.at_q.clone(),
+            at_x: q.at_x.clone(),
+            at_payload: q.at_payload,
+            evaluations: q.evaluations,
+            status: q.status.name(),
+        }
+    }
+}
+
+/// How model bounds were obtained: the detail of the `bounds` response.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoundsDetail {
+    pub source: String,
+    pub tolerance: f64,
+    pub elapsed_s: f64,
+    /// Joint domain the suprema are over, per joint.
+    pub domain: Vec<[f64; 2]>,
+    pub payload_range: [f64; 2],
+    pub lambda_max: QuantityReport,
+    pub lambda_min: QuantityReport,
+    pub k_c: QuantityReport,
+    pub k_g: QuantityReport,
+    pub k_m: QuantityReport,
+    /// What the numbers mean.
+    pub guarantee: &'static str,
+}
+
+impl BoundsDetail {
+    pub fn new(robot: &ModelRobot, b: &ModelBounds) -> Self {
+        Self {
+            source: robot.source.clone(),
+            tolerance: b.tolerance,
+            elapsed_s: b.elapsed.as_secs_f64(),
+            domain: b.domain.clone(),
+            payload_range: robot.payload_range,
+            lambda_max: (&b.lambda_max).into(),
+            lambda_min: (&b.lambda_min).into(),
+            k_c: (&b.k_c).into(),
+            k_g: (&b.k_g).into(),
+            k_m: (&b.k_m).into(),
+            guarantee: match b.method {
+                Method::Sound => {
+                    "sound: each value is a proved upper bound (lower for lambda_min) over the joint domain and payload range; the true value lies between estimate and value"
+                }
+                Method::Sampled => {
+                    "sampled: each value is the best sample found; it may under-estimate the supremum and is not a guarantee"
+                }
+            },
+        }
+    }
+}

@@ -1,0 +1,336 @@
+//! Bounds from models: the Pelican's published numbers, soundness of `sound` bounds
+//! against dense sampling on every preset and fixture URDF, payload ranges, and the
+//! interval enclosure the sound method rests on.
+
+use gaintune::model::Model;
+use gaintune::model::bounds::{
+    BoundsSettings, Method, ModelBounds, SearchStatus, joint_domain, model_bounds, quantities_at,
+};
+use gaintune::model::dynamics::{gravity_torque, mass_matrix, rnea_generic};
+use gaintune::model::presets::{Arimoto3dof, Planar2r, stanford_arm_3};
+use gaintune::model::scalar::Interval;
+use gaintune::model::urdf::model_from_urdf;
+use nalgebra::Vector3;
+use proptest::prelude::*;
+
+fn bounds(model: &Model, method: Method, settings: &BoundsSettings) -> ModelBounds {
+    model_bounds(&[(model.clone(), None)], method, settings).expect("bounds")
+}
+
+/// shared/reference/README.md, "Pelican": λ_max{M} = 0.36143, λ_min{M} = 0.01090
+/// (both at q₂ = 0), tight k_c = sup‖C(q,x)x‖ = 0.02003, tight k_g = sup‖∂g/∂q‖₂ = 11.986.
+const PELICAN_REFERENCE: [f64; 4] = [0.36143, 0.01090, 0.02003, 11.986];
+
+#[test]
+fn pelican_sampled_bounds_match_the_reference_notes() {
+    let m = Planar2r::PELICAN.model("pelican").expect("preset");
+    let b = bounds(&m, Method::Sampled, &BoundsSettings::default());
+    let got = [
+        b.lambda_max.value,
+        b.lambda_min.value,
+        b.k_c.value,
+        b.k_g.value,
+    ];
+    for (g, r) in got.iter().zip(PELICAN_REFERENCE) {
+        // The reference values carry 5 significant digits.
+        assert!(
+            (g - r).abs() / r < 1e-4 + 5e-6 / r,
+            "sampled {g} vs reference {r}"
+        );
+    }
+    assert_eq!(b.lambda_max.status, SearchStatus::Sampled);
+}
+
+#[test]
+fn pelican_sound_bounds_enclose_the_reference_within_tolerance() {
+    let m = Planar2r::PELICAN.model("pelican").expect("preset");
+    let settings = BoundsSettings {
+        tolerance: 0.05,
+        ..BoundsSettings::default()
+    };
+    let b = bounds(&m, Method::Sound, &settings);
+    let [lmax, lmin, kc, kg] = PELICAN_REFERENCE;
+    let half_digit = |r: f64| r * (1.0 + 1e-4);
+    for (name, q, r) in [
+        ("lambda_max", &b.lambda_max, lmax),
+        ("k_c", &b.k_c, kc),
+        ("k_g", &b.k_g, kg),
+    ] {
+        assert_eq!(q.status, SearchStatus::ToleranceReached, "{name}");
+        assert!(
+            q.value >= r * (1.0 - 1e-4),
+            "{name}: sound {} below the true {r}",
+            q.value
+        );
+        assert!(
+            q.value <= half_digit(r) * 1.05,
+            "{name}: sound {} not within 5 % of {r}",
+            q.value
+        );
+    }
+    assert!(
+        b.lambda_min.value <= half_digit(lmin),
+        "λ_min sound {} above {lmin}",
+        b.lambda_min.value
+    );
+    assert!(
+        b.lambda_min.value >= lmin * (1.0 - 1e-4) * 0.95,
+        "λ_min not within 5 %"
+    );
+    assert!(b.lambda_min.value > 0.0);
+}
+
+#[test]
+fn kasac_2r_sound_bounds_cover_its_constants() {
+    // Reference notes: λ_max{M} = 1.33; tight k_c = 0.2878, k_g = 38.66 (below Kasac's
+    // entry-wise 0.7 and 75.46, so gains tuned on those are certified for this arm).
+    let m = Planar2r::KASAC_2R.model("kasac_2r").expect("preset");
+    let b = bounds(&m, Method::Sound, &BoundsSettings::default());
+    assert!(b.lambda_max.value >= 1.33 * (1.0 - 1e-4) && b.lambda_max.value <= 1.33 * 1.06);
+    assert!(b.k_c.value >= 0.2878 * (1.0 - 2e-4) && b.k_c.value < 0.7);
+    assert!(b.k_g.value >= 38.66 * (1.0 - 2e-4) && b.k_g.value < 75.46);
+}
+
+fn halton(index: usize, base: usize) -> f64 {
+    let (mut f, mut r, mut i) = (1.0, 0.0, index);
+    while i > 0 {
+        f /= base as f64;
+        r += f * (i % base) as f64;
+        i /= base;
+    }
+    r
+}
+
+/// Dense quasi-random states (q in the domain, x on the sphere) never beat a sound bound.
+fn assert_sound(model: &Model, b: &ModelBounds, samples: usize) {
+    let domain = joint_domain(model).expect("domain");
+    let n = model.dof();
+    let primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41];
+    for s in 1..=samples {
+        let q: Vec<f64> = (0..n)
+            .map(|i| domain[i][0] + halton(s, primes[i]) * (domain[i][1] - domain[i][0]))
+            .collect();
+        let x: Vec<f64> = (0..n)
+            .map(|i| 2.0 * halton(s, primes[n + i]) - 1.0)
+            .collect();
+        let [lmax, lmin, kc, kg, km] = quantities_at(model, &q, &x);
+        let slack = 1e-12;
+        assert!(
+            lmax <= b.lambda_max.value + slack,
+            "{}: λ_max {lmax} > {} at {q:?}",
+            model.name,
+            b.lambda_max.value
+        );
+        assert!(
+            lmin >= b.lambda_min.value - slack,
+            "{}: λ_min {lmin} < {} at {q:?}",
+            model.name,
+            b.lambda_min.value
+        );
+        assert!(
+            kc <= b.k_c.value + slack,
+            "{}: k_c {kc} > {} at {q:?} {x:?}",
+            model.name,
+            b.k_c.value
+        );
+        assert!(
+            kg <= b.k_g.value + slack,
+            "{}: k_g {kg} > {} at {q:?}",
+            model.name,
+            b.k_g.value
+        );
+        assert!(
+            km <= b.k_m.value + slack,
+            "{}: k_m {km} > {} at {q:?} {x:?}",
+            model.name,
+            b.k_m.value
+        );
+    }
+    // The sampled method's best points are states too.
+    let sampled = bounds(
+        model,
+        Method::Sampled,
+        &BoundsSettings {
+            samples: 300,
+            ..Default::default()
+        },
+    );
+    for (s, v) in [
+        (sampled.lambda_max.value, b.lambda_max.value),
+        (sampled.k_c.value, b.k_c.value),
+        (sampled.k_g.value, b.k_g.value),
+        (sampled.k_m.value, b.k_m.value),
+    ] {
+        assert!(
+            s <= v + 1e-12,
+            "{}: sampled {s} beats sound {v}",
+            model.name
+        );
+    }
+    assert!(sampled.lambda_min.value >= b.lambda_min.value - 1e-12);
+}
+
+#[test]
+fn no_sampled_state_beats_a_sound_bound_on_any_preset_or_fixture() {
+    let arm3 = model_from_urdf(
+        include_str!("fixtures/arm3.urdf"),
+        None,
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("arm3");
+    let arm6 = model_from_urdf(
+        include_str!("fixtures/arm6.urdf"),
+        None,
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("arm6");
+    let models = [
+        (Planar2r::PELICAN.model("pelican").expect("preset"), 400),
+        (Planar2r::KASAC_2R.model("kasac_2r").expect("preset"), 400),
+        (stanford_arm_3().expect("preset"), 60),
+        (
+            Arimoto3dof::EXAMPLE.model("arimoto_3dof").expect("preset"),
+            60,
+        ),
+        (arm3, 60),
+        (arm6, 8),
+    ];
+    for (m, boxes) in models {
+        // A small box budget: the bound is looser but must still be sound.
+        let settings = BoundsSettings {
+            max_boxes: boxes,
+            ..Default::default()
+        };
+        let b = bounds(&m, Method::Sound, &settings);
+        assert_sound(&m, &b, 400);
+    }
+}
+
+#[test]
+fn a_payload_range_is_bounded_as_a_whole() {
+    let m = Planar2r::PELICAN.model("pelican").expect("preset");
+    let ends = [
+        (m.with_payload(0.0).expect("payload"), Some(0.0)),
+        (m.with_payload(2.0).expect("payload"), Some(2.0)),
+    ];
+    let settings = BoundsSettings {
+        max_boxes: 300,
+        ..Default::default()
+    };
+    let b = model_bounds(&ends, Method::Sound, &settings).expect("bounds");
+    for mass in [0.0, 0.5, 1.0, 1.7, 2.0] {
+        let loaded = m.with_payload(mass).expect("payload");
+        assert_sound(&loaded, &b, 100);
+    }
+    // A heavier tip raises λ_max: the range's bound exceeds the bare arm's value.
+    let bare = bounds(&m, Method::Sampled, &BoundsSettings::default());
+    assert!(b.lambda_max.estimate > bare.lambda_max.value);
+    assert_eq!(b.lambda_max.at_payload, Some(2.0));
+}
+
+#[test]
+fn arimoto_preset_reproduces_the_printed_inertia_and_potential() {
+    // Arimoto & Miyazaki Sec. 1: R(θ) entries r11, r22, r23, r33 and P(θ) (2), with
+    // the first coefficient of P read as (m2 s2 + m3 l2) (see the preset's docs).
+    let p = Arimoto3dof::EXAMPLE;
+    let m = p.model("arimoto_3dof").expect("preset");
+    for th in [[0.3_f64, 0.7, -1.1], [-2.0, 1.9, 0.4], [1.0, -0.5, 2.5]] {
+        let (s2, s23) = (th[1].sin(), (th[1] + th[2]).sin());
+        let (c2, c23) = (th[1].cos(), (th[1] + th[2]).cos());
+        let r11 = p.i1z
+            + p.m2 * (p.s2 * s2).powi(2)
+            + p.m3 * (p.l2 * s2 + p.s3 * s23).powi(2)
+            + p.i2[1] * s2 * s2
+            + p.i3[1] * s23 * s23
+            + p.i2[2] * c2 * c2
+            + p.i3[2] * c23 * c23;
+        let r33 = p.m3 * p.s3 * p.s3 + p.i3[0];
+        let r23 = r33 + p.m3 * p.l2 * p.s3 * th[2].cos();
+        let r22 = p.m2 * p.s2 * p.s2
+            + p.m3 * p.l2 * p.l2
+            + p.i2[0]
+            + r33
+            + 2.0 * p.m3 * p.l2 * p.s3 * th[2].cos();
+        let mm = mass_matrix(&m, &th);
+        let expected = [[r11, 0.0, 0.0], [0.0, r22, r23], [0.0, r23, r33]];
+        for i in 0..3 {
+            for j in 0..3 {
+                assert!(
+                    (mm[(i, j)] - expected[i][j]).abs() < 1e-12,
+                    "R[{i}][{j}] at {th:?}"
+                );
+            }
+        }
+        // g = ∂P/∂θ with P = (m2 s2 + m3 l2) g cos θ2 + m3 s3 g cos(θ2 + θ3).
+        let a = (p.m2 * p.s2 + p.m3 * p.l2) * p.g;
+        let b = p.m3 * p.s3 * p.g;
+        let g = gravity_torque(&m, &th);
+        let expected_g = [0.0, -a * s2 - b * s23, -b * s23];
+        for i in 0..3 {
+            assert!((g[i] - expected_g[i]).abs() < 1e-12, "g[{i}] at {th:?}");
+        }
+    }
+}
+
+fn random_chain() -> impl Strategy<Value = Model> {
+    use gaintune::model::{Inertial, Joint, JointKind, Placement};
+    let joint = (
+        prop::array::uniform3(-0.5..0.5f64),
+        prop::array::uniform3(-1.0..1.0f64),
+        prop::array::uniform3(-1.0..1.0f64),
+        0.1..5.0f64,
+        prop::array::uniform3(-0.3..0.3f64),
+        prop::bool::ANY,
+    );
+    prop::collection::vec(joint, 1..5).prop_map(|js| {
+        let joints = js
+            .into_iter()
+            .enumerate()
+            .map(|(i, (xyz, rpy, axis, mass, com, prismatic))| Joint {
+                name: format!("j{i}"),
+                kind: if prismatic {
+                    JointKind::Prismatic
+                } else {
+                    JointKind::Revolute
+                },
+                parent: i.checked_sub(1),
+                origin: Placement::from_xyz_rpy(xyz, rpy),
+                axis: Vector3::from(axis) + Vector3::new(0.0, 0.0, 1.5),
+                limits: Some([-1.0, 1.0]),
+                body: Inertial {
+                    mass,
+                    com: Vector3::from(com),
+                    inertia: nalgebra::Matrix3::from_diagonal(&Vector3::new(0.02, 0.03, 0.04))
+                        * mass,
+                },
+            })
+            .collect();
+        Model::new("random", joints, Vector3::new(0.0, 0.0, -9.81)).expect("valid")
+    })
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+    /// The foundation of `sound`: RNEA in interval arithmetic over a box contains RNEA
+    /// in f64 at every point of the box.
+    #[test]
+    fn interval_rnea_encloses_point_rnea(
+        model in random_chain(),
+        centre in prop::collection::vec(-0.8..0.8f64, 4),
+        vel in prop::collection::vec(-1.0..1.0f64, 4),
+        acc in prop::collection::vec(-1.0..1.0f64, 4),
+        width in 0.0..0.4f64,
+        t in prop::collection::vec(0.0..1.0f64, 12),
+    ) {
+        let n = model.dof();
+        let boxed = |c: &[f64], w: f64| -> Vec<Interval> { c[..n].iter().map(|&x| Interval::new(x - w, x + w)).collect() };
+        let (qb, vb, ab) = (boxed(&centre, width), boxed(&vel, width), boxed(&acc, width));
+        let enclosure = rnea_generic(&model, &qb, &vb, &ab, true);
+        let pick = |b: &[Interval], k: usize| -> Vec<f64> { b.iter().enumerate().map(|(i, iv)| iv.lo + t[(k * 4 + i) % 12] * (iv.hi - iv.lo)).collect() };
+        let (q, v, a) = (pick(&qb, 0), pick(&vb, 1), pick(&ab, 2));
+        let point = rnea_generic(&model, &q, &v, &a, true);
+        for (e, p) in enclosure.iter().zip(&point) {
+            prop_assert!(e.lo <= *p && *p <= e.hi, "{p} not in [{}, {}]", e.lo, e.hi);
+        }
+    }
+}
