@@ -175,8 +175,56 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
         );
     }
 
+    // On a model, verify the tuned gains by simulating the closed loop (5 s, dopri5).
+    let mut certified = stability.certified;
+    let verification = match (&p.model, &kd, &ki) {
+        (Some(model), Some(kd), Some(ki)) => {
+            let law = crate::sim::Law::SaturatedPid {
+                kp: p.kp.clone(),
+                kp_bar: p.kp_bar.clone(),
+                sigma_p: p.sigma_p,
+                kd: kd.clone(),
+                ki: ki.clone(),
+            };
+            let settings = crate::contract::SimulationSettings::verification(p.kp.len());
+            let mut report_for_sim = stability.clone();
+            report_for_sim.performance_bound = performance;
+            let problem = sim_problem(
+                model,
+                law,
+                p.saturation,
+                &p.q_d,
+                &p.q0,
+                p.tau,
+                p.u_max.as_deref(),
+                &settings,
+                &report_for_sim,
+            );
+            match crate::sim::simulate(&problem) {
+                Ok(r) => {
+                    let ok =
+                        r.status == crate::sim::Status::Settled && !r.metrics.torque_limit_exceeded;
+                    if certified && !ok {
+                        notes.push(format!(
+                            "not certified: the verification simulation {} (status {:?}, torque limit exceeded: {})",
+                            if r.metrics.torque_limit_exceeded { "exceeded the torque limit" } else { "did not settle within 2 % in 5 s" },
+                            r.status,
+                            r.metrics.torque_limit_exceeded
+                        ));
+                    }
+                    certified &= ok;
+                    Some(r)
+                }
+                Err(e) => {
+                    notes.push(format!("verification not run: {e}"));
+                    None
+                }
+            }
+        }
+        _ => None,
+    };
     TuneResponse {
-        certified: stability.certified,
+        certified,
         gains: GainsReport {
             kp: p.kp.clone(),
             kp_bar: p.kp_bar.clone(),
@@ -203,7 +251,7 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
             cross_check,
         },
         torque,
-        verification: None,
+        verification,
         notes,
     }
 }
@@ -293,4 +341,121 @@ pub fn bounds(robot: &crate::robot::ModelRobot) -> Result<BoundsReport, String> 
         detail: Some(crate::robot::BoundsDetail::new(robot, &detail)),
         ..BoundsReport::from(&b)
     })
+}
+
+/// The closed-loop problem for gains on a model robot.
+#[allow(clippy::too_many_arguments)]
+fn sim_problem(
+    model: &crate::contract::ModelContext,
+    law: crate::sim::Law,
+    saturation: crate::gains::Saturation,
+    q_d: &[f64],
+    q0: &[f64],
+    tau: f64,
+    u_max: Option<&[f64]>,
+    settings: &crate::contract::SimulationSettings,
+    report: &StabilityReport,
+) -> crate::sim::SimProblem {
+    use crate::contract::IntegratorChoice;
+    let controller_model = model.robot.nominal();
+    let plant = match settings.plant_payload {
+        Some(m) => model
+            .robot
+            .bare
+            .with_payload(m)
+            .unwrap_or_else(|_| controller_model.clone()),
+        None => controller_model.clone(),
+    };
+    let alpha = report
+        .certified
+        .then_some(report.alpha_interval)
+        .flatten()
+        .map(|[lo, hi]| (lo * hi).sqrt());
+    let mut problem = crate::sim::SimProblem {
+        plant,
+        controller_model,
+        law,
+        saturation,
+        q_d: q_d.to_vec(),
+        q0: q0.to_vec(),
+        tau,
+        u_max: u_max.map(<[f64]>::to_vec),
+        viscous: settings.viscous.clone(),
+        coulomb: settings.coulomb.clone(),
+        controller_rate: settings.controller_rate,
+        t_final: settings.t_final,
+        method: crate::sim::Method::Dopri5 {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+        samples: settings.samples,
+        performance_bound: report.performance_bound,
+        alpha,
+        max_steps: settings.max_steps,
+        time_limit: settings.time_limit,
+    };
+    problem.method = match settings.method {
+        IntegratorChoice::Dopri5 { rtol, atol } => crate::sim::Method::Dopri5 { rtol, atol },
+        IntegratorChoice::Rk4 { dt: Some(dt) } => crate::sim::Method::Rk4 { dt },
+        IntegratorChoice::Rk4 { dt: None } => {
+            // Half the stability limit of the estimated fastest pole, at most 1 ms.
+            let pole = crate::sim::fastest_pole(&problem).max(1e-9);
+            crate::sim::Method::Rk4 {
+                dt: (0.5 * crate::sim::RK4_STABILITY / pole).min(1e-3),
+            }
+        }
+    };
+    problem
+}
+
+/// `simulate`: the closed loop of given gains on a model robot. An unstable fixed
+/// RK4 step is refused (the caller reports it as invalid input at /integrator/dt).
+pub fn simulate(
+    p: &crate::contract::SimulateProblem,
+) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
+    let c = &p.check;
+    let report = check(c);
+    let n = c.bounds.dof();
+    let (law, saturation) = match &c.gains {
+        CheckGains::SaturatedPid(g) => (
+            crate::sim::Law::SaturatedPid {
+                kp: g.kp.clone(),
+                kp_bar: g.kp_bar.clone(),
+                sigma_p: g.sigma_p,
+                kd: g.kd.clone(),
+                ki: g.ki.clone(),
+            },
+            g.saturation,
+        ),
+        CheckGains::PidGravityCompensation { gains, .. }
+        | CheckGains::PdGravityCompensation(gains) => (
+            crate::sim::Law::GravityCompensated {
+                kp: gains.kp.clone(),
+                kd: gains.kd.clone(),
+                ki: gains.ki.clone(),
+            },
+            crate::gains::Saturation::default(),
+        ),
+    };
+    let Some(model) = &c.model else {
+        // Validation requires a model; keep the function total anyway.
+        return Err(crate::sim::UnstableStep {
+            dt: 0.0,
+            pole: 0.0,
+            suggested: 0.0,
+        });
+    };
+    let q_d = c.q_d.clone().unwrap_or_else(|| vec![0.0; n]);
+    let problem = sim_problem(
+        model,
+        law,
+        saturation,
+        &q_d,
+        &c.q0,
+        c.tau,
+        c.u_max.as_deref(),
+        &p.settings,
+        &report,
+    );
+    crate::sim::simulate(&problem)
 }

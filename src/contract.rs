@@ -81,6 +81,57 @@ pub struct RawRequest {
     pub required_margin: Option<f64>,
     /// `tune` only: settings of the minimisation of Î.
     pub optimizer: Option<RawOptimizer>,
+    /// `simulate` only: simulated time, s (default 5).
+    pub t_final: Option<f64>,
+    /// `simulate` only: the integrator.
+    pub integrator: Option<RawIntegrator>,
+    /// `simulate` only: plant friction.
+    pub friction: Option<RawFriction>,
+    /// `simulate` only: trajectory points returned (default 500).
+    pub samples: Option<f64>,
+    /// `simulate` only: controller rate, Hz, with zero-order hold (default continuous).
+    pub controller_rate: Option<f64>,
+    /// `simulate` only: the simulated arm, where it differs from the controller's model.
+    pub plant: Option<RawPlant>,
+    /// `simulate` only: step and wall-clock budget.
+    pub budget: Option<RawBudget>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawIntegrator {
+    /// `dopri5` (default) or `rk4`.
+    pub method: Option<String>,
+    /// rk4 step, s (default: 0.5 of the stability limit 2.785/|λ_fast|).
+    pub dt: Option<f64>,
+    /// dopri5 tolerances (default 1e-8, 1e-10).
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawFriction {
+    /// N m s/rad, per joint.
+    pub viscous: Option<PerJoint>,
+    /// N m, per joint (smoothed as F_c·tanh(q̇/1e-3)).
+    pub coulomb: Option<PerJoint>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlant {
+    /// The payload the simulated arm actually carries, kg (default: robot.payload.mass).
+    pub payload_mass: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawBudget {
+    /// Most integrator steps (default 2000000).
+    pub max_steps: Option<f64>,
+    /// Wall-clock limit, s (default 10).
+    pub time_limit: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]
@@ -552,6 +603,17 @@ fn task_fields(
     (q0, tau, u_max)
 }
 
+fn reject_simulation_fields(c: &mut Checker, raw: &RawRequest) {
+    let why = "used only by simulate";
+    c.forbid("/t_final", &raw.t_final, why);
+    c.forbid("/integrator", &raw.integrator, why);
+    c.forbid("/friction", &raw.friction, why);
+    c.forbid("/samples", &raw.samples, why);
+    c.forbid("/controller_rate", &raw.controller_rate, why);
+    c.forbid("/plant", &raw.plant, why);
+    c.forbid("/budget", &raw.budget, why);
+}
+
 fn reject_kind(c: &mut Checker, raw: &RawRequest) {
     c.forbid(
         "/kind",
@@ -564,6 +626,7 @@ fn reject_kind(c: &mut Checker, raw: &RawRequest) {
 pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
+    reject_simulation_fields(&mut c, raw);
     c.forbid(
         "/required_margin",
         &raw.required_margin,
@@ -738,6 +801,7 @@ fn law_text(law: LawName) -> &'static str {
 pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
+    reject_simulation_fields(&mut c, raw);
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
     let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
     let given_bounds = match &source {
@@ -1020,7 +1084,7 @@ pub struct TuneResponse {
     pub optimizer: OptimizerReport,
     pub torque: TorqueReport,
     /// Simulation of the closed loop on a model; null for a bounds-only robot.
-    pub verification: Option<serde_json::Value>,
+    pub verification: Option<crate::sim::SimulationReport>,
     pub notes: Vec<String>,
 }
 
@@ -1066,4 +1130,238 @@ pub fn bounds_request_from_value(
         ));
     }
     crate::robot::model_robot(&robot.model_fields()).map_err(InvalidInput::fields)
+}
+
+/// A validated `simulate` request: the check problem (robot, gains, task) plus the
+/// simulation settings. `integrator_method` is `None` until the gains are known.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulateProblem {
+    pub check: CheckProblem,
+    pub settings: SimulationSettings,
+}
+
+/// The simulation fields of a request, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationSettings {
+    pub t_final: f64,
+    /// `dopri5` (rtol, atol) or `rk4` (dt, None for the default step).
+    pub method: IntegratorChoice,
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
+    pub samples: usize,
+    pub controller_rate: Option<f64>,
+    pub plant_payload: Option<f64>,
+    pub max_steps: usize,
+    pub time_limit: std::time::Duration,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IntegratorChoice {
+    Dopri5 { rtol: f64, atol: f64 },
+    Rk4 { dt: Option<f64> },
+}
+
+impl SimulationSettings {
+    /// The defaults `tune` verifies with: 5 s, dopri5 at rtol 1e-8, 200 samples.
+    pub fn verification(n: usize) -> Self {
+        Self {
+            t_final: 5.0,
+            method: IntegratorChoice::Dopri5 {
+                rtol: 1e-8,
+                atol: 1e-10,
+            },
+            viscous: vec![0.0; n],
+            coulomb: vec![0.0; n],
+            samples: 200,
+            controller_rate: None,
+            plant_payload: None,
+            max_steps: 2_000_000,
+            time_limit: std::time::Duration::from_secs(10),
+        }
+    }
+}
+
+/// Validates a `simulate` request.
+pub fn simulate_problem(raw: &RawRequest) -> Result<SimulateProblem, InvalidInput> {
+    let mut c = Checker::new();
+    reject_kind(&mut c, raw);
+    c.forbid("/optimizer", &raw.optimizer, "used only by tune");
+    c.forbid(
+        "/required_margin",
+        &raw.required_margin,
+        "used only by check (nearest certified gains)",
+    );
+    if raw.robot.as_ref().is_some_and(|r| r.bounds.is_some()) {
+        c.push(
+            "/robot/bounds",
+            "simulate needs a model: give \"preset\" or \"urdf\"",
+        );
+    }
+    if raw.q_d.is_none() {
+        c.push("/q_d", "required: the target posture");
+    }
+    let dof = raw.robot.as_ref().and_then(|r| {
+        crate::robot::model_robot(&r.model_fields())
+            .ok()
+            .map(|m| m.bare.dof())
+    });
+    let t_final = c.optional("/t_final", raw.t_final, Sign::Positive, 5.0);
+    let t_final = t_final.filter(|t| {
+        let ok = *t <= 3600.0;
+        if !ok {
+            c.push("/t_final", format!("must be at most 3600 s, got {t}"));
+        }
+        ok
+    });
+    let integ = raw.integrator.clone().unwrap_or_default();
+    let method = match integ.method.as_deref() {
+        None | Some("dopri5") => {
+            c.forbid("/integrator/dt", &integ.dt, "used only by rk4");
+            let rtol = c.optional("/integrator/rtol", integ.rtol, Sign::Positive, 1e-8);
+            let atol = c.optional("/integrator/atol", integ.atol, Sign::Positive, 1e-10);
+            for (name, v) in [("rtol", rtol), ("atol", atol)] {
+                if let Some(v) = v
+                    && !(1e-14..=0.1).contains(&v)
+                {
+                    c.push(
+                        format!("/integrator/{name}"),
+                        format!("must be from 1e-14 to 0.1, got {v}"),
+                    );
+                }
+            }
+            match (rtol, atol) {
+                (Some(rtol), Some(atol)) => Some(IntegratorChoice::Dopri5 { rtol, atol }),
+                _ => None,
+            }
+        }
+        Some("rk4") => {
+            c.forbid("/integrator/rtol", &integ.rtol, "used only by dopri5");
+            c.forbid("/integrator/atol", &integ.atol, "used only by dopri5");
+            match integ.dt {
+                None => Some(IntegratorChoice::Rk4 { dt: None }),
+                Some(dt) => c
+                    .value("/integrator/dt", dt, Sign::Positive)
+                    .map(|dt| IntegratorChoice::Rk4 { dt: Some(dt) }),
+            }
+        }
+        Some(other) => {
+            c.push(
+                "/integrator/method",
+                format!("must be \"dopri5\" or \"rk4\", got {other:?}"),
+            );
+            None
+        }
+    };
+    let friction = raw.friction.clone().unwrap_or_default();
+    let viscous = c.per_joint_or(
+        "/friction/viscous",
+        friction.viscous.as_ref(),
+        dof,
+        Sign::NonNegative,
+        0.0,
+    );
+    let coulomb = c.per_joint_or(
+        "/friction/coulomb",
+        friction.coulomb.as_ref(),
+        dof,
+        Sign::NonNegative,
+        0.0,
+    );
+    let samples = match raw.samples {
+        None => Some(500),
+        Some(s) if s.fract() == 0.0 && (2.0..=100_000.0).contains(&s) => Some(s as usize),
+        Some(s) => {
+            c.push(
+                "/samples",
+                format!("must be an integer from 2 to 100000, got {s}"),
+            );
+            None
+        }
+    };
+    let controller_rate = match raw.controller_rate {
+        None => Some(None),
+        Some(r) => c
+            .value("/controller_rate", r, Sign::Positive)
+            .filter(|r| {
+                let ok = *r <= 1e6;
+                if !ok {
+                    c.push(
+                        "/controller_rate",
+                        format!("must be at most 1e6 Hz, got {r}"),
+                    );
+                }
+                ok
+            })
+            .map(Some),
+    };
+    let plant_payload = match raw.plant.as_ref().and_then(|p| p.payload_mass) {
+        None => Some(None),
+        Some(m) => c
+            .value("/plant/payload_mass", m, Sign::NonNegative)
+            .map(Some),
+    };
+    let budget = raw.budget.clone().unwrap_or_default();
+    let max_steps = match budget.max_steps {
+        None => Some(2_000_000),
+        Some(s) if s.fract() == 0.0 && (1.0..=1e8).contains(&s) => Some(s as usize),
+        Some(s) => {
+            c.push(
+                "/budget/max_steps",
+                format!("must be an integer from 1 to 1e8, got {s}"),
+            );
+            None
+        }
+    };
+    let time_limit = match budget.time_limit {
+        None => Some(std::time::Duration::from_secs(10)),
+        Some(t) if t.is_finite() && (0.001..=600.0).contains(&t) => {
+            Some(std::time::Duration::from_secs_f64(t))
+        }
+        Some(t) => {
+            c.push(
+                "/budget/time_limit",
+                format!("must be from 0.001 to 600 s, got {t}"),
+            );
+            None
+        }
+    };
+    // The rest (robot, controller, task) is a check problem.
+    let mut rest = raw.clone();
+    rest.t_final = None;
+    rest.integrator = None;
+    rest.friction = None;
+    rest.samples = None;
+    rest.controller_rate = None;
+    rest.plant = None;
+    rest.budget = None;
+    rest.optimizer = None;
+    rest.required_margin = None;
+    let check = if c.errors.is_empty() {
+        match check_problem(&rest) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                c.errors.extend(e.errors);
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let problem = (|| {
+        Some(SimulateProblem {
+            check: check?,
+            settings: SimulationSettings {
+                t_final: t_final?,
+                method: method?,
+                viscous: viscous?,
+                coulomb: coulomb?,
+                samples: samples?,
+                controller_rate: controller_rate?,
+                plant_payload: plant_payload?,
+                max_steps: max_steps?,
+                time_limit: time_limit?,
+            },
+        })
+    })();
+    c.finish(problem)
 }

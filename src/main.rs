@@ -63,6 +63,17 @@ enum Command {
         #[arg(long, value_enum, default_value = "json")]
         format: Format,
     },
+    /// Simulate the closed loop of given gains on a preset or URDF model
+    #[command(
+        after_help = "Example:\n  gaintune simulate examples/simulate_kasac_2r.json\n  \
+        gaintune simulate --format text examples/simulate_pelican_payload_mismatch.json"
+    )]
+    Simulate {
+        /// Request file, or - for standard input
+        file: String,
+        #[arg(long, value_enum, default_value = "json")]
+        format: Format,
+    },
     /// Compute λ_max{M}, λ_min{M}, k_c, k_g, k_m of a preset or URDF model (sound or sampled)
     #[command(
         after_help = "Example:\n  gaintune bounds examples/bounds_pelican.json\n  \
@@ -129,7 +140,8 @@ fn main() -> ExitCode {
     let (file, format) = match &cli.command {
         Command::Tune { file, format }
         | Command::Check { file, format }
-        | Command::Bounds { file, format } => (file, *format),
+        | Command::Bounds { file, format }
+        | Command::Simulate { file, format } => (file, *format),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
             emit(&list, *format, || text::presets(&list));
@@ -177,6 +189,19 @@ fn main() -> ExitCode {
                 emit(&report, format, || text::stability(&report));
                 status(report.certified)
             }
+            Err(e) => report_invalid(&e),
+        },
+        Command::Simulate { .. } => match contract::simulate_problem(&raw) {
+            Ok(problem) => match commands::simulate(&problem) {
+                Ok(report) => {
+                    emit(&report, format, || text::simulation(&report));
+                    status(report.status == gaintune::sim::Status::Settled)
+                }
+                Err(e) => report_invalid(&gaintune::InvalidInput::field(
+                    "/integrator/dt",
+                    e.to_string(),
+                )),
+            },
             Err(e) => report_invalid(&e),
         },
         Command::Bounds { .. } | Command::Presets { .. } => ExitCode::from(EXIT_OK),

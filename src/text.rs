@@ -159,8 +159,15 @@ pub fn tune(response: &TuneResponse) -> String {
     }
     out.push('\n');
     out.push_str(&stability(&response.stability));
+    if let Some(v) = &response.verification {
+        out.push_str("\nverification (closed loop on the model):\n");
+        out.push_str(&simulation(v));
+    }
     for note in &response.notes {
         let _ = writeln!(out, "note: {note}");
+    }
+    if response.certified != response.stability.certified {
+        let _ = writeln!(out, "overall: NOT CERTIFIED (see the notes)");
     }
     out
 }
@@ -229,6 +236,47 @@ pub fn presets(list: &[crate::robot::PresetInfo]) -> String {
                 .collect();
             let _ = writeln!(out, "    params: {}", names.join(", "));
         }
+    }
+    out
+}
+
+/// The `simulate` report: status, metrics per joint, integrator statistics.
+pub fn simulation(r: &crate::sim::SimulationReport) -> String {
+    let mut out = String::new();
+    let m = &r.metrics;
+    let _ = writeln!(out, "status: {:?}", r.status);
+    let _ = writeln!(
+        out,
+        "I1 = {:.6}, I2 = {:.6}, index I1 + tau^2 I2 = {:.6}",
+        m.i1, m.i2, m.index
+    );
+    for i in 0..m.final_error.len() {
+        let settle = m.settling_time[i].map_or("—".to_string(), |t| format!("{t:.4} s"));
+        let _ = writeln!(
+            out,
+            "  joint {}: overshoot {:.5} rad, settling {settle}, final error {:.3e} rad, peak torque {:.3} N m",
+            i + 1,
+            m.overshoot[i],
+            m.final_error[i],
+            m.peak_torque[i]
+        );
+    }
+    let _ = writeln!(out, "torque limit exceeded: {}", m.torque_limit_exceeded);
+    let show = |b: Option<bool>| b.map_or("n/a".to_string(), |b| b.to_string());
+    let _ = writeln!(out, "index ≤ Î: {}", show(r.bound_holds));
+    let _ = writeln!(
+        out,
+        "Lyapunov function nonincreasing: {}",
+        show(r.lyapunov_nonincreasing)
+    );
+    let g = &r.integrator;
+    let _ = writeln!(
+        out,
+        "integrator {}: {} steps ({} rejected), {} evaluations, fastest pole ≈ −{:.1} 1/s, {:.3} s wall",
+        g.method, g.steps, g.rejected_steps, g.evaluations, g.fastest_pole, g.wall_time_s
+    );
+    for n in &r.notes {
+        let _ = writeln!(out, "note: {n}");
     }
     out
 }

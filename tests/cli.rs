@@ -545,3 +545,88 @@ fn presets_lists_every_contract_preset_with_its_source() {
         );
     }
 }
+
+// ------------------------------------------------------------------ simulate
+
+const SIMULATE_KASAC_2R: &str = r#"{"robot": {"preset": "kasac_2r"},
+    "controller": {"kp": 500, "kd": 37.848, "ki": 916.47},
+    "q_d": [0.7853981633974483, 1.0471975511965976], "t_final": 3, "samples": 50}"#;
+
+#[test]
+fn simulate_returns_the_contract_report() {
+    let o = run(&["simulate", "-"], SIMULATE_KASAC_2R);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["status"], "settled");
+    for key in [
+        "i1",
+        "i2",
+        "index",
+        "overshoot",
+        "settling_time",
+        "final_error",
+        "peak_torque",
+        "torque_limit_exceeded",
+    ] {
+        assert!(v["metrics"].get(key).is_some(), "metrics lacks {key}");
+    }
+    assert_eq!(v["bound_holds"], true);
+    assert_eq!(v["lyapunov_nonincreasing"], true);
+    assert_eq!(v["integrator"]["method"], "dopri5");
+    assert_eq!(v["trajectory"]["t"].as_array().expect("t").len(), 50);
+    assert_eq!(v["trajectory"]["q"][0].as_array().expect("q row").len(), 2);
+}
+
+#[test]
+fn an_unstable_rk4_step_is_invalid_input_with_the_step_that_works() {
+    let body = SIMULATE_KASAC_2R.replace(
+        r#""t_final": 3"#,
+        r#""t_final": 3, "integrator": {"method": "rk4", "dt": 0.01}"#,
+    );
+    let o = run(&["simulate", "-"], &body);
+    assert_eq!(o.status.code(), Some(2));
+    let err = stderr(&o);
+    assert!(
+        err.contains("/integrator/dt") && err.contains("use dt ≤"),
+        "{err}"
+    );
+}
+
+#[test]
+fn simulate_field_errors_name_their_pointers() {
+    assert_invalid(
+        "simulate",
+        r#"{"robot": {"preset": "kasac_2r"}, "controller": {"kp": 500, "kd": 37.8, "ki": 916},
+            "q_d": [0.78, 1.04], "t_final": -1, "samples": 1.5, "friction": {"viscous": [1, 2, 3]},
+            "integrator": {"method": "euler"}}"#,
+        &[
+            "/t_final",
+            "/samples",
+            "/friction/viscous",
+            "/integrator/method",
+        ],
+    );
+    assert_invalid(
+        "simulate",
+        r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1, "k_c": 1, "k_g": 1}}, "controller": {"kp": 1, "kd": 1, "ki": 1}, "q_d": 0.5}"#,
+        &["/robot/bounds"],
+    );
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500}"#, r#", "t_final": 2"#),
+        &["/t_final"],
+    );
+}
+
+#[test]
+fn tune_on_a_model_attaches_a_verification_that_confirms_the_certificate() {
+    let o = run(&["tune", "-"], KASAC_2R_TUNE);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let ver = &v["verification"];
+    assert_eq!(ver["status"], "settled");
+    assert_eq!(ver["bound_holds"], true, "index ≤ Î (Kasac (49))");
+    assert_eq!(ver["lyapunov_nonincreasing"], true);
+    let index = ver["metrics"]["index"].as_f64().expect("index");
+    assert!(index <= v["performance_bound"].as_f64().expect("Î"));
+}

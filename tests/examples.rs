@@ -21,7 +21,14 @@ fn example_requests_give_their_documented_status() {
     assert_eq!(status("check", "check_arimoto_pid.json"), Some(0));
     assert_eq!(status("check", "check_failing.json"), Some(1));
     assert_eq!(status("tune", "tune_kasac_2r_preset.json"), Some(0));
-    assert_eq!(status("tune", "tune_pelican_payload.json"), Some(0));
+    // K_P from u_max by (57) bounds the proportional torque only: during the move
+    // K_D q̇ pushes past the limit, which the verification simulation catches.
+    assert_eq!(status("tune", "tune_pelican_payload.json"), Some(1));
+    assert_eq!(status("simulate", "simulate_kasac_2r.json"), Some(0));
+    assert_eq!(
+        status("simulate", "simulate_pelican_payload_mismatch.json"),
+        Some(0)
+    );
     assert_eq!(status("bounds", "bounds_pelican.json"), Some(0));
     assert_eq!(status("bounds", "bounds_urdf_3dof.json"), Some(0));
 }
@@ -39,6 +46,8 @@ fn every_json_example_is_covered_above() {
         "tune_pelican_payload.json",
         "bounds_pelican.json",
         "bounds_urdf_3dof.json",
+        "simulate_kasac_2r.json",
+        "simulate_pelican_payload_mismatch.json",
     ];
     let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));
     for entry in std::fs::read_dir(dir).expect("examples/ exists") {

@@ -1,0 +1,84 @@
+//! Simulation throughput (issue #4): simulated seconds per wall second for the
+//! Pelican under Kasac's case-1 gains (RK4 at half its stability limit, DOPRI5 at
+//! rtol 1e-8), and the wall time of 1000 five-second verifications of the
+//! Kasac-consistent 2R arm. `cargo run --release --example sim_throughput`
+//! (benches/sim_compare.sh runs it beside the NumPy/SciPy loop).
+use std::time::{Duration, Instant};
+
+use gaintune::gains::Saturation;
+use gaintune::model::Model;
+use gaintune::model::presets::Planar2r;
+use gaintune::sim::{Law, Method, RK4_STABILITY, SimProblem, fastest_pole, simulate};
+
+fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
+    SimProblem {
+        plant: model.clone(),
+        controller_model: model,
+        law: Law::SaturatedPid {
+            kp: vec![500.0; 2],
+            kp_bar: vec![0.0; 2],
+            sigma_p: 0.5,
+            kd: vec![37.4; 2],
+            ki: vec![921.4; 2],
+        },
+        saturation: Saturation::new(0.5).expect("s_max"),
+        q_d: vec![std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3],
+        q0: vec![0.0; 2],
+        tau: 0.01,
+        u_max: None,
+        viscous: vec![0.0; 2],
+        coulomb: vec![0.0; 2],
+        controller_rate: None,
+        t_final,
+        method,
+        samples: 200,
+        performance_bound: None,
+        alpha: None,
+        max_steps: 50_000_000,
+        time_limit: Duration::from_secs(600),
+    }
+}
+
+fn rate(p: &SimProblem, repeats: u32) -> (f64, usize) {
+    let start = Instant::now();
+    let mut steps = 0;
+    for _ in 0..repeats {
+        steps = simulate(p).expect("stable").integrator.steps;
+    }
+    let wall = start.elapsed().as_secs_f64() / f64::from(repeats);
+    (p.t_final / wall, steps)
+}
+
+fn main() {
+    let pelican = Planar2r::PELICAN.model("pelican").expect("preset");
+    let probe = problem(
+        pelican.clone(),
+        Method::Dopri5 {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+        5.0,
+    );
+    let dt = 0.5 * RK4_STABILITY / fastest_pole(&probe);
+    let (r, s) = rate(&problem(pelican.clone(), Method::Rk4 { dt }, 5.0), 5);
+    println!("pelican rk4 dt={dt:.3e}: {r:.1} simulated s per wall s ({s} steps)");
+    let (r, s) = rate(&probe, 5);
+    println!("pelican dopri5 rtol 1e-8: {r:.1} simulated s per wall s ({s} steps)");
+    let arm = Planar2r::KASAC_2R.model("kasac_2r").expect("preset");
+    let p = problem(
+        arm,
+        Method::Dopri5 {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+        5.0,
+    );
+    let start = Instant::now();
+    for _ in 0..1000 {
+        std::hint::black_box(simulate(&p).expect("runs"));
+    }
+    println!(
+        "1000 five-second verifications of kasac_2r (dopri5 1e-8): {:.2} s",
+        start.elapsed().as_secs_f64()
+    );
+}

@@ -1,0 +1,710 @@
+//! Closed-loop simulation of a tuned controller on a model: the evidence beside the
+//! certificate.
+//!
+//! State x = (q, q̇, ν, I₁, I₂) with ν the integral state and I₁ = ∫q̃ᵀs(q̃)dt,
+//! I₂ = ∫‖q̇‖²dt integrated with the same scheme. The plant is the model's forward
+//! dynamics (ABA) with, if asked, actuator saturation at `u_max`, viscous and Coulomb
+//! friction (Coulomb smoothed as F_c·tanh(q̇/v_s), v_s = 1e-3 rad/s, so the right-hand
+//! side stays Lipschitz), a payload different from the controller's model, and a
+//! discrete-time controller held between samples (zero-order hold).
+//!
+//! Laws:
+//! - Kasac's saturated PID (10)–(12) with Ψ_P of (56): u = −Ψ_P(q̃)q̃ − K_D q̇ − K_I ν,
+//!   ν̇ = s(q̃), no gravity compensation;
+//! - Arimoto–Miyazaki's PD and PID with gravity compensation (7), (24):
+//!   u = ĝ(q) − A q̇ − B q̃ − C ν, ν̇ = q̃, where ĝ is the controller model's gravity.
+//!
+//! Lyapunov functions evaluated along the trajectory (`lyapunov_nonincreasing`):
+//! Kasac's V = V₁ + V₂ of (20)–(21) in the shifted integral z = ν + K_I⁻¹g(q_d), with α
+//! the geometric mean of the certified interval, U(q) − U(q_d) by Gauss–Legendre
+//! quadrature of g along the segment from q_d to q (g = ∂U/∂q); for the PD law with
+//! exact compensation, V = ½q̇ᵀMq̇ + ½q̃ᵀBq̃; for Arimoto's PID, W of (29) with its α,
+//! in ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) (the bias of a wrong payload).
+
+pub mod integrate;
+
+use std::time::{Duration, Instant};
+
+use nalgebra::DVector;
+
+use crate::gains::Saturation;
+use crate::model::Model;
+use crate::model::dynamics::{aba, gravity_torque, mass_matrix};
+use integrate::{Budget, Interpolant, StopReason, Tolerance};
+
+/// The control law being simulated.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Law {
+    /// Kasac et al. (10)–(12), (56).
+    SaturatedPid {
+        kp: Vec<f64>,
+        kp_bar: Vec<f64>,
+        sigma_p: f64,
+        kd: Vec<f64>,
+        ki: Vec<f64>,
+    },
+    /// Arimoto–Miyazaki: u = ĝ(q) − A q̇ − B q̃ − C ν (C = 0 for PD).
+    GravityCompensated {
+        kp: Vec<f64>,
+        kd: Vec<f64>,
+        ki: Vec<f64>,
+    },
+}
+
+/// Which integrator, with its settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Method {
+    /// Adaptive Dormand–Prince 5(4) with dense output.
+    Dopri5 { rtol: f64, atol: f64 },
+    /// Fixed-step classical RK4.
+    Rk4 { dt: f64 },
+}
+
+/// A validated simulation problem.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimProblem {
+    /// The simulated arm (with its actual payload).
+    pub plant: Model,
+    /// The controller's model (gravity compensation uses its g).
+    pub controller_model: Model,
+    pub law: Law,
+    /// s(x) of I₁ (and of Kasac's integral action).
+    pub saturation: Saturation,
+    pub q_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    pub tau: f64,
+    pub u_max: Option<Vec<f64>>,
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
+    /// Controller rate, Hz (None: continuous).
+    pub controller_rate: Option<f64>,
+    pub t_final: f64,
+    pub method: Method,
+    pub samples: usize,
+    /// Kasac's Î (49) when known, for `bound_holds`.
+    pub performance_bound: Option<f64>,
+    /// α for the Lyapunov function (from the certificate), when known.
+    pub alpha: Option<f64>,
+    pub max_steps: usize,
+    pub time_limit: Duration,
+}
+
+/// Smoothing velocity of Coulomb friction, rad/s.
+pub const COULOMB_SMOOTHING: f64 = 1e-3;
+/// |x|∞ beyond which a run is diverged.
+pub const DIVERGENCE_LIMIT: f64 = 1e6;
+/// RK4's stability limit on the negative real axis, |λ|·dt ≤ 2.785.
+pub const RK4_STABILITY: f64 = 2.785;
+
+/// Outcome of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Every joint within 2 % of its step at t_final (and after its settling time).
+    Settled,
+    NotSettled,
+    Diverged,
+    /// The step or wall-clock budget ran out before t_final.
+    BudgetExhausted,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Metrics {
+    pub i1: f64,
+    pub i2: f64,
+    pub index: f64,
+    pub overshoot: Vec<f64>,
+    pub settling_time: Vec<Option<f64>>,
+    pub final_error: Vec<f64>,
+    pub peak_torque: Vec<f64>,
+    pub torque_limit_exceeded: bool,
+}
+
+/// V along the trajectory (at the resampled points).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct LyapunovReport {
+    /// Which function: Kasac (20)–(21), Arimoto (29), or the PD energy.
+    pub function: &'static str,
+    pub alpha: f64,
+    pub initial: f64,
+    pub last: f64,
+    /// max over consecutive samples of V(t_{k+1}) − V(t_k) (≤ 0 when nonincreasing).
+    pub largest_increase: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct IntegratorReport {
+    pub method: &'static str,
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub evaluations: usize,
+    pub dt_min: Option<f64>,
+    pub dt_max: Option<f64>,
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+    /// The estimated fastest closed-loop pole, 1/s (|λ| ≈ λ_max(M⁻¹K_D) + √λ_max(M⁻¹K_P)).
+    pub fastest_pole: f64,
+    pub wall_time_s: f64,
+}
+
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Trajectory {
+    pub t: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub qdot: Vec<Vec<f64>>,
+    pub u: Vec<Vec<f64>>,
+}
+
+/// The contract's `SimulationReport`.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct SimulationReport {
+    pub status: Status,
+    pub metrics: Metrics,
+    pub bound_holds: Option<bool>,
+    pub lyapunov_nonincreasing: Option<bool>,
+    /// The Lyapunov function along the run, when one was evaluated.
+    pub lyapunov: Option<LyapunovReport>,
+    pub integrator: IntegratorReport,
+    pub trajectory: Trajectory,
+    pub notes: Vec<String>,
+}
+
+/// A fixed RK4 step that would be unstable, with the step that would work.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+#[error(
+    "rk4 step dt = {dt} s is unstable for the fastest closed-loop pole ≈ −{pole:.1} 1/s (RK4 needs |λ|·dt ≤ {RK4_STABILITY}); use dt ≤ {suggested:.3e} s or dopri5"
+)]
+pub struct UnstableStep {
+    pub dt: f64,
+    pub pole: f64,
+    pub suggested: f64,
+}
+
+impl Law {
+    fn torque(&self, problem: &SimProblem, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
+        let n = q.len();
+        match self {
+            Law::SaturatedPid {
+                kp,
+                kp_bar,
+                sigma_p,
+                kd,
+                ki,
+            } => (0..n)
+                .map(|i| {
+                    let e = q[i] - problem.q_d[i];
+                    let psi = kp[i] + kp_bar[i] * (-e * e / (2.0 * sigma_p)).exp();
+                    -psi * e - kd[i] * qd[i] - ki[i] * nu[i]
+                })
+                .collect(),
+            Law::GravityCompensated { kp, kd, ki } => {
+                let g = gravity_torque(&problem.controller_model, q);
+                (0..n)
+                    .map(|i| g[i] - kd[i] * qd[i] - kp[i] * (q[i] - problem.q_d[i]) - ki[i] * nu[i])
+                    .collect()
+            }
+        }
+    }
+    fn integrand(&self, s: &Saturation, e: f64) -> f64 {
+        match self {
+            Law::SaturatedPid { .. } => s.eval(e),
+            Law::GravityCompensated { .. } => e,
+        }
+    }
+    fn kd(&self) -> &[f64] {
+        match self {
+            Law::SaturatedPid { kd, .. } | Law::GravityCompensated { kd, .. } => kd,
+        }
+    }
+    fn kp_total(&self) -> Vec<f64> {
+        match self {
+            Law::SaturatedPid { kp, kp_bar, .. } => {
+                kp.iter().zip(kp_bar).map(|(a, b)| a + b).collect()
+            }
+            Law::GravityCompensated { kp, .. } => kp.clone(),
+        }
+    }
+}
+
+/// |λ| of the fastest closed-loop pole, estimated at q0 and q_d from the linearised
+/// loop M q̈ + K_D q̇ + K_P q̃ = 0: λ_max(M⁻¹(K_D + viscous)) + √λ_max(M⁻¹K_P).
+pub fn fastest_pole(problem: &SimProblem) -> f64 {
+    let kd: Vec<f64> = problem
+        .law
+        .kd()
+        .iter()
+        .zip(&problem.viscous)
+        .map(|(a, b)| a + b)
+        .collect();
+    let kp = problem.law.kp_total();
+    let mut worst: f64 = 0.0;
+    for q in [&problem.q0, &problem.q_d] {
+        let m = mass_matrix(&problem.plant, q);
+        let Some(chol) = m.clone().cholesky() else {
+            continue;
+        };
+        // λ_max(M⁻¹K) for diagonal K ≥ 0 = λ_max(K^{1/2} M⁻¹ K^{1/2}).
+        let lam = |k: &[f64]| -> f64 {
+            let minv = chol.inverse();
+            let s = nalgebra::DMatrix::from_fn(k.len(), k.len(), |i, j| {
+                k[i].sqrt() * minv[(i, j)] * k[j].sqrt()
+            });
+            s.symmetric_eigenvalues().max().max(0.0)
+        };
+        worst = worst.max(lam(&kd) + lam(&kp).sqrt());
+    }
+    worst
+}
+
+/// Checks an RK4 step against the fastest pole.
+pub fn check_rk4_step(problem: &SimProblem, dt: f64) -> Result<(), UnstableStep> {
+    let pole = fastest_pole(problem);
+    if pole * dt > RK4_STABILITY {
+        return Err(UnstableStep {
+            dt,
+            pole,
+            suggested: 0.9 * RK4_STABILITY / pole,
+        });
+    }
+    Ok(())
+}
+
+fn gauss_legendre_8() -> ([f64; 8], [f64; 8]) {
+    // Nodes and weights on [−1, 1].
+    let x = [
+        -0.960_289_856_497_536_3,
+        -0.796_666_477_413_626_7,
+        -0.525_532_409_916_329,
+        -0.183_434_642_495_649_8,
+        0.183_434_642_495_649_8,
+        0.525_532_409_916_329,
+        0.796_666_477_413_626_7,
+        0.960_289_856_497_536_3,
+    ];
+    let w = [
+        0.101_228_536_290_376_26,
+        0.222_381_034_453_374_47,
+        0.313_706_645_877_887_3,
+        0.362_683_783_378_362,
+        0.362_683_783_378_362,
+        0.313_706_645_877_887_3,
+        0.222_381_034_453_374_47,
+        0.101_228_536_290_376_26,
+    ];
+    (x, w)
+}
+
+/// U(q) − U(q_d) = ∫₀¹ g(q_d + t·q̃)·q̃ dt (g = ∂U/∂q), by 2 × 8-point Gauss–Legendre.
+fn potential_difference(model: &Model, q_d: &[f64], q: &[f64]) -> f64 {
+    let (x, w) = gauss_legendre_8();
+    let e: Vec<f64> = q.iter().zip(q_d).map(|(a, b)| a - b).collect();
+    let mut total = 0.0;
+    for half in [0.0, 0.5] {
+        for (xi, wi) in x.iter().zip(&w) {
+            let t = half + 0.25 * (xi + 1.0);
+            let p: Vec<f64> = q_d.iter().zip(&e).map(|(a, b)| a + t * b).collect();
+            let g = gravity_torque(model, &p);
+            total += 0.25 * wi * g.iter().zip(&e).map(|(a, b)| a * b).sum::<f64>();
+        }
+    }
+    total
+}
+
+/// The law's Lyapunov function at state (q, q̇, ν), when it has one here.
+fn lyapunov(problem: &SimProblem, alpha: f64, q: &[f64], qd: &[f64], nu: &[f64]) -> Option<f64> {
+    let n = q.len();
+    let e: Vec<f64> = q.iter().zip(&problem.q_d).map(|(a, b)| a - b).collect();
+    let m = mass_matrix(&problem.plant, q);
+    let qdv = DVector::from_column_slice(qd);
+    let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
+    match &problem.law {
+        Law::SaturatedPid {
+            kp,
+            kp_bar,
+            sigma_p,
+            kd,
+            ki,
+        } => {
+            let s = &problem.saturation;
+            let sv = DVector::from_iterator(n, e.iter().map(|&x| s.eval(x)));
+            let g_d = gravity_torque(&problem.plant, &problem.q_d);
+            if ki.iter().any(|&k| k <= 0.0) {
+                return None;
+            }
+            // Equilibrium: K_I ν* = −g(q_d), so z = ν − ν* = ν + K_I⁻¹g(q_d) (Kasac (16)–(18)).
+            let z: Vec<f64> = (0..n).map(|i| nu[i] + g_d[i] / ki[i]).collect();
+            let v1 = kinetic
+                + alpha * sv.dot(&(&m * &qdv))
+                + alpha * (0..n).map(|i| kd[i] * s.integral(e[i])).sum::<f64>();
+            let du = potential_difference(&problem.plant, &problem.q_d, q);
+            let v2 = (0..n)
+                .map(|i| {
+                    0.5 * kp[i] * e[i] * e[i] - e[i] * g_d[i]
+                        + kp_bar[i] * sigma_p * (1.0 - (-e[i] * e[i] / (2.0 * sigma_p)).exp())
+                        + e[i] * ki[i] * z[i]
+                        + 0.5 * alpha * ki[i] * z[i] * z[i]
+                })
+                .sum::<f64>()
+                + du;
+            Some(v1 + v2)
+        }
+        Law::GravityCompensated { kp, ki, .. } => {
+            // With exact compensation (ĝ = g) both PD and Arimoto's PID functions hold.
+            let d: Vec<f64> = {
+                let g = gravity_torque(&problem.plant, &problem.q_d);
+                let gh = gravity_torque(&problem.controller_model, &problem.q_d);
+                (0..n).map(|i| g[i] - gh[i]).collect()
+            };
+            if ki.iter().all(|&c| c == 0.0) {
+                // PD: V = ½q̇ᵀMq̇ + ½q̃ᵀBq̃ + [U − Û](q) − [U − Û](q_d) − q̃ᵀd is exact only
+                // when ĝ = g; report it only then.
+                if d.iter().any(|v| v.abs() > 1e-12) {
+                    return None;
+                }
+                return Some(kinetic + 0.5 * (0..n).map(|i| kp[i] * e[i] * e[i]).sum::<f64>());
+            }
+            if d.iter().any(|v| v.abs() > 1e-12) && ki.iter().any(|&c| c <= 0.0) {
+                return None;
+            }
+            // Arimoto (29): W = ½pᵀR⁻¹p + α pᵀe + ½eᵀBe + eᵀCξ + ½α ξᵀCξ, p = Mq̇,
+            // ξ = ν − C⁻¹d. Valid on Ω (|e| < π) under (32)–(34).
+            let p = &m * &qdv;
+            // Equilibrium: C ν* = −d, so ξ = ν + C⁻¹d.
+            let xi: Vec<f64> = (0..n).map(|i| nu[i] + d[i] / ki[i]).collect();
+            Some(
+                kinetic
+                    + alpha * (0..n).map(|i| p[i] * e[i]).sum::<f64>()
+                    + (0..n)
+                        .map(|i| {
+                            0.5 * kp[i] * e[i] * e[i]
+                                + e[i] * ki[i] * xi[i]
+                                + 0.5 * alpha * ki[i] * xi[i] * xi[i]
+                        })
+                        .sum::<f64>(),
+            )
+        }
+    }
+}
+
+/// Runs the closed loop. Never panics on a validated problem; an unstable RK4 step is
+/// refused before running.
+pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> {
+    let n = problem.plant.dof();
+    let pole = fastest_pole(problem);
+    if let Method::Rk4 { dt } = problem.method {
+        check_rk4_step(problem, dt)?;
+    }
+    let start = Instant::now();
+    let budget = Budget {
+        max_steps: problem.max_steps,
+        deadline: Some(start + problem.time_limit),
+        divergence_limit: DIVERGENCE_LIMIT,
+    };
+    let mut x = DVector::zeros(3 * n + 2);
+    for i in 0..n {
+        x[i] = problem.q0[i];
+    }
+    let samples = problem.samples.max(2);
+    let times: Vec<f64> = (0..samples)
+        .map(|k| problem.t_final * k as f64 / (samples - 1) as f64)
+        .collect();
+    let mut traj = Trajectory {
+        t: Vec::with_capacity(samples),
+        q: Vec::with_capacity(samples),
+        qdot: Vec::with_capacity(samples),
+        u: Vec::with_capacity(samples),
+    };
+    let delta: Vec<f64> = (0..n).map(|i| problem.q_d[i] - problem.q0[i]).collect();
+    let mut peak = vec![0.0f64; n];
+    let mut overshoot = vec![0.0f64; n];
+    let mut last_outside: Vec<Option<f64>> = vec![Some(0.0); n];
+    let mut lyap_ok = true;
+    let mut lyap_prev: Option<f64> = None;
+    let mut lyap_scale = 0.0f64;
+    let mut lyap_first: Option<f64> = None;
+    let mut lyap_increase = f64::NEG_INFINITY;
+    let alpha = problem.alpha;
+
+    let mut held: Option<Vec<f64>> = None;
+    let rate_period = problem.controller_rate.map(|r| 1.0 / r);
+    // The commanded torque at a state (the held one under zero-order hold).
+    let command = |x: &DVector<f64>, held: &Option<Vec<f64>>| -> Vec<f64> {
+        match held {
+            Some(u) => u.clone(),
+            None => {
+                let s = x.as_slice();
+                problem
+                    .law
+                    .torque(problem, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+            }
+        }
+    };
+    let mut next_sample = 1usize;
+    let mut record = |t: f64, x: &DVector<f64>, u: &[f64], traj: &mut Trajectory| {
+        let s = x.as_slice();
+        let (q, qd, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
+        traj.t.push(t);
+        traj.q.push(q.to_vec());
+        traj.qdot.push(qd.to_vec());
+        traj.u.push(u.to_vec());
+        if let Some(a) = alpha
+            && let Some(v) = lyapunov(problem, a, q, qd, nu)
+        {
+            lyap_scale = lyap_scale.max(v.abs());
+            lyap_first.get_or_insert(v);
+            if let Some(prev) = lyap_prev {
+                lyap_increase = lyap_increase.max(v - prev);
+            }
+            if let Some(prev) = lyap_prev
+                // Tolerance for integration error: relative to V here, plus a floor
+                // relative to V's largest value.
+                && v > prev + 1e-6 * prev.abs() + 1e-10 * lyap_scale
+            {
+                lyap_ok = false;
+            }
+            lyap_prev = Some(v);
+        }
+    };
+    let mut observe = |t: f64, x: &DVector<f64>, u: &[f64]| {
+        for i in 0..n {
+            let e = x[i] - problem.q_d[i];
+            peak[i] = peak[i].max(u[i].abs());
+            overshoot[i] = overshoot[i].max((x[i] - problem.q_d[i]) * delta[i].signum());
+            if e.abs() > 0.02 * delta[i].abs() {
+                last_outside[i] = Some(t);
+            }
+        }
+    };
+
+    let mut t = 0.0;
+    let mut stats_total = (0usize, 0usize, 0usize, f64::INFINITY, 0.0f64);
+    let mut stop = StopReason::Finished;
+    let mut h_next = 1e-4;
+    let mut t_reached = 0.0;
+    // Sample at t = 0.
+    {
+        let u0 = command(&x, &held);
+        observe(0.0, &x, &u0);
+        record(0.0, &x, &u0, &mut traj);
+    }
+    while t < problem.t_final && stop == StopReason::Finished {
+        let t_seg = match rate_period {
+            Some(p) => {
+                held = Some({
+                    let s = x.as_slice();
+                    problem
+                        .law
+                        .torque(problem, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+                });
+                (t + p).min(problem.t_final)
+            }
+            None => problem.t_final,
+        };
+        let held_now = held.clone();
+        let mut rhs = |_t: f64, x: &DVector<f64>| -> DVector<f64> {
+            let s = x.as_slice();
+            let (q, qd) = (&s[..n], &s[n..2 * n]);
+            let u = command(x, &held_now);
+            let tau: Vec<f64> = (0..n)
+                .map(|i| {
+                    let applied = match &problem.u_max {
+                        Some(l) => u[i].clamp(-l[i], l[i]),
+                        None => u[i],
+                    };
+                    applied
+                        - problem.viscous[i] * qd[i]
+                        - problem.coulomb[i] * (qd[i] / COULOMB_SMOOTHING).tanh()
+                })
+                .collect();
+            let mut dx = DVector::zeros(3 * n + 2);
+            let qdd = aba(&problem.plant, q, qd, &tau);
+            let Some(qdd) = qdd else {
+                dx.fill(f64::NAN);
+                return dx;
+            };
+            let mut i1 = 0.0;
+            for i in 0..n {
+                let e = q[i] - problem.q_d[i];
+                dx[i] = qd[i];
+                dx[n + i] = qdd[i];
+                dx[2 * n + i] = problem.law.integrand(&problem.saturation, e);
+                i1 += e * problem.saturation.eval(e);
+            }
+            dx[3 * n] = i1;
+            dx[3 * n + 1] = qd.iter().map(|v| v * v).sum();
+            dx
+        };
+        let held_for_dense = held.clone();
+        let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
+            let end = p.at(1.0);
+            let u_end = command(&end, &held_for_dense);
+            observe(t1, &end, &u_end);
+            while next_sample < times.len() && times[next_sample] <= t1 + 1e-12 {
+                let ts = times[next_sample];
+                let theta = if t1 > t0 {
+                    ((ts - t0) / (t1 - t0)).clamp(0.0, 1.0)
+                } else {
+                    1.0
+                };
+                let xs = p.at(theta);
+                let us = command(&xs, &held_for_dense);
+                observe(ts, &xs, &us);
+                record(ts, &xs, &us, &mut traj);
+                next_sample += 1;
+            }
+        };
+        let stats = match problem.method {
+            Method::Rk4 { dt } => {
+                integrate::rk4(&mut rhs, t, t_seg, &mut x, dt, &budget, &mut dense)
+            }
+            Method::Dopri5 { rtol, atol } => {
+                let (s, h) = integrate::dopri5(
+                    &mut rhs,
+                    t,
+                    t_seg,
+                    &mut x,
+                    Tolerance { rtol, atol },
+                    h_next,
+                    &budget,
+                    &mut dense,
+                );
+                h_next = h;
+                s
+            }
+        };
+        stats_total.0 += stats.steps;
+        stats_total.1 += stats.rejected;
+        stats_total.2 += stats.evaluations;
+        if stats.steps > 0 {
+            stats_total.3 = stats_total.3.min(stats.dt_min);
+            stats_total.4 = stats_total.4.max(stats.dt_max);
+        }
+        stop = stats.stop;
+        t_reached = stats.t_end;
+        t = t_seg;
+    }
+    let wall = start.elapsed();
+    let status = match stop {
+        StopReason::Diverged | StopReason::StepTooSmall => Status::Diverged,
+        StopReason::Budget => Status::BudgetExhausted,
+        StopReason::Finished => {
+            let inside = (0..n).all(|i| (x[i] - problem.q_d[i]).abs() <= 0.02 * delta[i].abs());
+            if inside {
+                Status::Settled
+            } else {
+                Status::NotSettled
+            }
+        }
+    };
+    let finished = stop == StopReason::Finished;
+    let i1 = x[3 * n];
+    let i2 = x[3 * n + 1];
+    let index = i1 + problem.tau * problem.tau * i2;
+    let settling_time = (0..n)
+        .map(|i| {
+            let inside_now = (x[i] - problem.q_d[i]).abs() <= 0.02 * delta[i].abs();
+            if finished && inside_now {
+                last_outside[i]
+            } else {
+                None
+            }
+        })
+        .collect();
+    let torque_limit_exceeded = problem
+        .u_max
+        .as_ref()
+        .is_some_and(|l| peak.iter().zip(l).any(|(p, l)| p > l));
+    let mut notes = Vec::new();
+    match stop {
+        StopReason::Diverged => notes.push(format!(
+            "diverged at t = {t_reached:.6} s: the state left |x| ≤ {DIVERGENCE_LIMIT:e} or became non-finite"
+        )),
+        StopReason::StepTooSmall => notes.push(format!(
+            "diverged at t = {t_reached:.6} s: dopri5's step fell below its minimum"
+        )),
+        StopReason::Budget => notes.push(format!(
+            "stopped at t = {t_reached:.6} s: the step or time budget ran out"
+        )),
+        StopReason::Finished => {}
+    }
+    let lyapunov_nonincreasing = match (alpha, &problem.law) {
+        (None, _) => {
+            notes.push(
+                "lyapunov_nonincreasing is null: no certified α (the gains are not certified)"
+                    .into(),
+            );
+            None
+        }
+        (Some(_), _) if !finished => None,
+        (Some(a), _) => {
+            let s = x.as_slice();
+            if lyapunov(problem, a, &s[..n], &s[n..2 * n], &s[2 * n..3 * n]).is_some() {
+                if problem.u_max.is_some() && torque_limit_exceeded {
+                    notes.push("the torque limit saturated the actuators: the Lyapunov argument assumes the commanded torque is applied".into());
+                }
+                Some(lyap_ok)
+            } else {
+                notes.push("lyapunov_nonincreasing is null: the law's Lyapunov function needs exact gravity compensation or K_I > 0".into());
+                None
+            }
+        }
+    };
+    let lyapunov_detail = match (alpha, lyap_first, lyap_prev, lyapunov_nonincreasing) {
+        (Some(a), Some(first), Some(last), Some(_)) => Some(LyapunovReport {
+            function: match &problem.law {
+                Law::SaturatedPid { .. } => "Kasac et al. (20)–(21)",
+                Law::GravityCompensated { ki, .. } if ki.iter().all(|&c| c == 0.0) => {
+                    "energy ½q̇ᵀMq̇ + ½q̃ᵀK_Pq̃ (PD with exact gravity compensation)"
+                }
+                Law::GravityCompensated { .. } => "Arimoto–Miyazaki (29)",
+            },
+            alpha: a,
+            initial: first,
+            last,
+            largest_increase: if lyap_increase.is_finite() {
+                lyap_increase
+            } else {
+                0.0
+            },
+        }),
+        _ => None,
+    };
+    let bound_holds = match problem.performance_bound {
+        Some(b) if finished => Some(index <= b),
+        _ => None,
+    };
+    let (method, rtol, atol) = match problem.method {
+        Method::Dopri5 { rtol, atol } => ("dopri5", Some(rtol), Some(atol)),
+        Method::Rk4 { .. } => ("rk4", None, None),
+    };
+    Ok(SimulationReport {
+        status,
+        metrics: Metrics {
+            i1,
+            i2,
+            index,
+            overshoot,
+            settling_time,
+            final_error: (0..n).map(|i| x[i] - problem.q_d[i]).collect(),
+            peak_torque: peak,
+            torque_limit_exceeded,
+        },
+        bound_holds,
+        lyapunov_nonincreasing,
+        lyapunov: lyapunov_detail,
+        integrator: IntegratorReport {
+            method,
+            steps: stats_total.0,
+            rejected_steps: stats_total.1,
+            evaluations: stats_total.2,
+            dt_min: stats_total.3.is_finite().then_some(stats_total.3),
+            dt_max: (stats_total.4 > 0.0).then_some(stats_total.4),
+            rtol,
+            atol,
+            fastest_pole: pole,
+            wall_time_s: wall.as_secs_f64(),
+        },
+        trajectory: traj,
+        notes,
+    })
+}

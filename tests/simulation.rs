@@ -1,0 +1,227 @@
+//! Closed-loop simulation against SciPy (fixtures from
+//! tests/fixtures/generate_scipy_sim.py: solve_ivp DOP853, rtol 1e-10, atol 1e-12,
+//! SciPy 1.17.1), RK4's order, the performance bound and the Lyapunov function on the
+//! Kasac-consistent arm, and divergence as a result.
+
+use std::time::Duration;
+
+use gaintune::gains::Saturation;
+use gaintune::model::Model;
+use gaintune::model::presets::Planar2r;
+use gaintune::sim::{Law, Method, SimProblem, Status, check_rk4_step, simulate};
+
+mod common;
+
+const FIXTURES: &str = include_str!("fixtures/scipy_sim_fixtures.json");
+const Q_D: [f64; 2] = [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3];
+
+fn arm(name: &str) -> Model {
+    match name {
+        "pelican" => Planar2r::PELICAN.model("pelican"),
+        _ => Planar2r::KASAC_2R.model("kasac_2r"),
+    }
+    .expect("preset")
+}
+
+fn kasac_problem(
+    model: Model,
+    kp: f64,
+    kp_bar: f64,
+    kd: f64,
+    ki: f64,
+    method: Method,
+) -> SimProblem {
+    SimProblem {
+        plant: model.clone(),
+        controller_model: model,
+        law: Law::SaturatedPid {
+            kp: vec![kp; 2],
+            kp_bar: vec![kp_bar; 2],
+            sigma_p: 0.5,
+            kd: vec![kd; 2],
+            ki: vec![ki; 2],
+        },
+        saturation: Saturation::new(0.5).expect("s_max"),
+        q_d: Q_D.to_vec(),
+        q0: vec![0.0; 2],
+        tau: 0.01,
+        u_max: None,
+        viscous: vec![0.0; 2],
+        coulomb: vec![0.0; 2],
+        controller_rate: None,
+        t_final: 2.0,
+        method,
+        samples: 41,
+        performance_bound: None,
+        alpha: None,
+        max_steps: 5_000_000,
+        time_limit: Duration::from_secs(60),
+    }
+}
+
+#[test]
+fn dopri5_matches_scipy_dop853_on_both_arms_and_both_gain_sets() {
+    let doc: serde_json::Value = serde_json::from_str(FIXTURES).expect("fixture JSON");
+    let cases = doc["cases"].as_array().expect("cases");
+    assert_eq!(cases.len(), 4);
+    for c in cases {
+        let f = |k: &str| c[k].as_f64().expect("number");
+        let p = kasac_problem(
+            arm(c["arm"].as_str().expect("arm")),
+            f("kp"),
+            f("kp_bar"),
+            f("kd"),
+            f("ki"),
+            Method::Dopri5 {
+                rtol: 1e-10,
+                atol: 1e-12,
+            },
+        );
+        let r = simulate(&p).expect("runs");
+        assert_eq!(r.trajectory.t.len(), 41);
+        let mut worst: f64 = 0.0;
+        for (ours, theirs) in r.trajectory.q.iter().zip(c["q"].as_array().expect("q")) {
+            for (a, b) in ours.iter().zip(theirs.as_array().expect("row")) {
+                worst = worst.max((a - b.as_f64().expect("number")).abs());
+            }
+        }
+        let label = format!("{} {}", c["arm"], c["gains"]);
+        assert!(worst < 1e-6, "{label}: trajectory differs by {worst} rad");
+        let rel = |a: f64, b: f64| (a - b).abs() / b.abs();
+        assert!(
+            rel(r.metrics.i1, f("i1")) < 1e-6,
+            "{label}: i1 {} vs {}",
+            r.metrics.i1,
+            f("i1")
+        );
+        assert!(
+            rel(r.metrics.i2, f("i2")) < 1e-6,
+            "{label}: i2 {} vs {}",
+            r.metrics.i2,
+            f("i2")
+        );
+    }
+}
+
+#[test]
+fn rk4_converges_at_fourth_order() {
+    let base = |method| {
+        let mut p = kasac_problem(arm("kasac_2r"), 500.0, 0.0, 37.4, 921.4, method);
+        p.t_final = 0.5;
+        p.samples = 2;
+        p
+    };
+    let reference = simulate(&base(Method::Dopri5 {
+        rtol: 1e-12,
+        atol: 1e-14,
+    }))
+    .expect("runs");
+    let error = |dt: f64| {
+        let r = simulate(&base(Method::Rk4 { dt })).expect("stable step");
+        let last = r.trajectory.q.len() - 1;
+        (0..2)
+            .map(|i| (r.trajectory.q[last][i] - reference.trajectory.q[last][i]).abs())
+            .fold(0.0, f64::max)
+    };
+    let (e1, e2) = (error(4e-4), error(2e-4));
+    let ratio = e1 / e2;
+    assert!(
+        (13.0..19.0).contains(&ratio),
+        "error ratio {ratio} (errors {e1}, {e2})"
+    );
+}
+
+#[test]
+fn tuned_gains_keep_the_index_under_the_bound_and_the_lyapunov_function_falls() {
+    // Gains tuned on Kasac's constants (λ_M{M} = 1.33, k_c = 0.7, k_g = 75.46) are
+    // certified for the Kasac-consistent arm (reference notes): its simulated index
+    // must satisfy I ≤ Î (Kasac (49)) and V of (20)–(21) must not increase.
+    let tuned = common::tune_json(&common::kasac_tune(500.0, 0.0, 0.01));
+    let (kd, ki) = (
+        tuned.gains.kd.expect("kd")[0],
+        tuned.gains.ki.expect("ki")[0],
+    );
+    let bound = tuned.performance_bound.expect("Î");
+    let [lo, hi] = tuned.stability.alpha_interval.expect("α interval");
+    let mut p = kasac_problem(
+        arm("kasac_2r"),
+        500.0,
+        0.0,
+        kd,
+        ki,
+        Method::Dopri5 {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+    );
+    p.t_final = 5.0;
+    p.samples = 500;
+    p.performance_bound = Some(bound);
+    p.alpha = Some((lo * hi).sqrt());
+    let r = simulate(&p).expect("runs");
+    assert_eq!(r.status, Status::Settled, "{:?}", r.notes);
+    assert!(
+        r.metrics.index <= bound,
+        "I = {} > Î = {bound}",
+        r.metrics.index
+    );
+    assert_eq!(r.bound_holds, Some(true));
+    assert_eq!(r.lyapunov_nonincreasing, Some(true), "{:?}", r.notes);
+    // V vanishes at the equilibrium (q̃, q̇, z) = 0, which the arm has nearly reached.
+    let v = r.lyapunov.expect("evaluated");
+    assert!(
+        v.last >= 0.0 && v.last < 1e-6 * v.initial,
+        "V: {} → {}",
+        v.initial,
+        v.last
+    );
+}
+
+#[test]
+fn an_unstable_rk4_step_is_refused_with_one_that_works() {
+    // Reference notes: the Pelican with K_D = 37.4 has a pole near −3300 1/s, and RK4
+    // at 1 ms diverges.
+    let p = kasac_problem(
+        arm("pelican"),
+        500.0,
+        0.0,
+        37.4,
+        921.4,
+        Method::Rk4 { dt: 1e-3 },
+    );
+    let err = check_rk4_step(&p, 1e-3).expect_err("1 ms is unstable");
+    assert!(err.pole > 2500.0 && err.pole < 5000.0, "pole {}", err.pole);
+    assert!(simulate(&p).is_err());
+    let ok = kasac_problem(
+        arm("pelican"),
+        500.0,
+        0.0,
+        37.4,
+        921.4,
+        Method::Rk4 { dt: err.suggested },
+    );
+    let r = simulate(&ok).expect("suggested step accepted");
+    assert_ne!(r.status, Status::Diverged);
+}
+
+#[test]
+fn a_divergent_loop_ends_as_diverged_not_a_hang() {
+    // A 50 Hz zero-order-hold controller on the Pelican's −3300 1/s loop is unstable.
+    let mut p = kasac_problem(
+        arm("pelican"),
+        500.0,
+        0.0,
+        37.4,
+        921.4,
+        Method::Dopri5 {
+            rtol: 1e-8,
+            atol: 1e-10,
+        },
+    );
+    p.controller_rate = Some(50.0);
+    p.t_final = 5.0;
+    let r = simulate(&p).expect("runs");
+    assert_eq!(r.status, Status::Diverged, "{:?}", r.notes);
+    assert!(r.metrics.i1.is_finite() && r.metrics.i2.is_finite());
+    assert!(r.trajectory.t.len() < 500, "stopped early");
+}
