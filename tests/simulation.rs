@@ -225,3 +225,80 @@ fn a_divergent_loop_ends_as_diverged_not_a_hang() {
     assert!(r.metrics.i1.is_finite() && r.metrics.i2.is_finite());
     assert!(r.trajectory.t.len() < 500, "stopped early");
 }
+
+fn gravity_compensated(ki: f64, plant_payload: f64) -> SimProblem {
+    let model = arm("pelican");
+    let mut p = kasac_problem(
+        model.clone(),
+        0.0,
+        0.0,
+        0.0,
+        0.0,
+        Method::Dopri5 {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+    );
+    p.law = Law::GravityCompensated {
+        kp: vec![80.0, 20.0],
+        kd: vec![6.0, 1.5],
+        ki: vec![ki * 80.0, ki * 20.0],
+    };
+    p.plant = model.with_payload(plant_payload).expect("payload");
+    p.q_d = vec![std::f64::consts::PI / 10.0, std::f64::consts::PI / 30.0];
+    p.t_final = 15.0;
+    p
+}
+
+#[test]
+fn a_wrong_payload_leaves_the_pd_offset_that_the_integral_action_removes() {
+    // Arimoto–Miyazaki Sec. 2: with the gravity model off by a bias d, PD settles at
+    // B q̃ = −d (an offset), and the PID's integral removes it.
+    let exact = simulate(&gravity_compensated(0.0, 0.0)).expect("runs");
+    assert!(
+        exact.metrics.final_error.iter().all(|e| e.abs() < 1e-6),
+        "{:?}",
+        exact.metrics.final_error
+    );
+    assert_eq!(exact.lyapunov_nonincreasing, None, "no α given");
+    let pd = simulate(&gravity_compensated(0.0, 0.5)).expect("runs");
+    let pid = simulate(&gravity_compensated(0.5, 0.5)).expect("runs");
+    // Predicted PD offset on joint 1: the payload's gravity torque at q_d over K_P.
+    let pelican = arm("pelican");
+    let loaded = pelican.with_payload(0.5).expect("payload");
+    let bias = gaintune::model::dynamics::gravity_torque(&loaded, &pd_target())
+        - gaintune::model::dynamics::gravity_torque(&pelican, &pd_target());
+    let offset = pd.metrics.final_error[0];
+    assert!(offset.abs() > 1e-3, "a visible offset: {offset}");
+    // B q̃ + (g_plant(q) − ĝ(q)) = 0 at rest; to first order q̃₁ ≈ −d₁/B₁ (B₂ couples weakly).
+    assert!(
+        (offset + bias[0] / 80.0).abs() < 0.3 * offset.abs(),
+        "offset {offset} vs −d/B {}",
+        -bias[0] / 80.0
+    );
+    assert!(
+        pid.metrics
+            .final_error
+            .iter()
+            .all(|e| e.abs() < 0.02 * offset.abs()),
+        "PID leaves {:?}",
+        pid.metrics.final_error
+    );
+}
+
+fn pd_target() -> Vec<f64> {
+    vec![std::f64::consts::PI / 10.0, std::f64::consts::PI / 30.0]
+}
+
+#[test]
+fn friction_slows_the_loop_and_dissipates_energy() {
+    let mut damped = gravity_compensated(0.0, 0.0);
+    damped.viscous = vec![2.0, 0.5];
+    let free = simulate(&gravity_compensated(0.0, 0.0)).expect("runs");
+    let with = simulate(&damped).expect("runs");
+    assert!(
+        with.metrics.i2 < free.metrics.i2,
+        "viscous friction lowers ∫‖q̇‖²"
+    );
+    assert!(with.metrics.overshoot[0] <= free.metrics.overshoot[0] + 1e-12);
+}
