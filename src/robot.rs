@@ -582,39 +582,6 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
     }
 }
 
-/// One quantity in the bounds report.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct QuantityReport {
-    /// The value used: a guaranteed bound (`sound`) or the best sample (`sampled`).
-    pub value: f64,
-    /// The best value found at a state (a lower bound of a supremum).
-    pub estimate: f64,
-    pub relative_gap: f64,
-    /// Where the estimate was found.
-    pub at_q: Vec<f64>,
-    pub at_x: Option<Vec<f64>>,
-    pub at_payload: Option<f64>,
-    /// Boxes (sound) or points (sampled) evaluated.
-    pub evaluations: usize,
-    /// `tolerance_reached`, `budget_exhausted` (still a valid bound, looser), `sampled`.
-    pub status: &'static str,
-}
-
-impl From<&QuantityBound> for QuantityReport {
-    fn from(q: &QuantityBound) -> Self {
-        Self {
-            value: q.value,
-            estimate: q.estimate,
-            relative_gap: q.relative_gap,
-            at_q: q.at_q.clone(),
-            at_x: q.at_x.clone(),
-            at_payload: q.at_payload,
-            evaluations: q.evaluations,
-            status: q.status.name(),
-        }
-    }
-}
-
 /// How model bounds were obtained: the detail of the `bounds` response.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct BoundsDetail {
@@ -624,11 +591,11 @@ pub struct BoundsDetail {
     /// Joint domain the suprema are over, per joint.
     pub domain: Vec<[f64; 2]>,
     pub payload_range: [f64; 2],
-    pub lambda_max: QuantityReport,
-    pub lambda_min: QuantityReport,
-    pub k_c: QuantityReport,
-    pub k_g: QuantityReport,
-    pub k_m: QuantityReport,
+    pub lambda_max: QuantityBound,
+    pub lambda_min: QuantityBound,
+    pub k_c: QuantityBound,
+    pub k_g: QuantityBound,
+    pub k_m: QuantityBound,
     /// What the numbers mean.
     pub guarantee: &'static str,
 }
@@ -641,11 +608,11 @@ impl BoundsDetail {
             elapsed_s: b.elapsed.as_secs_f64(),
             domain: b.domain.clone(),
             payload_range: robot.payload_range,
-            lambda_max: (&b.lambda_max).into(),
-            lambda_min: (&b.lambda_min).into(),
-            k_c: (&b.k_c).into(),
-            k_g: (&b.k_g).into(),
-            k_m: (&b.k_m).into(),
+            lambda_max: b.lambda_max.clone(),
+            lambda_min: b.lambda_min.clone(),
+            k_c: b.k_c.clone(),
+            k_g: b.k_g.clone(),
+            k_m: b.k_m.clone(),
             guarantee: match b.method {
                 Method::Sound => {
                     "sound: each value is a proved upper bound (lower for lambda_min) over the joint domain and payload range; the true value lies between estimate and value"

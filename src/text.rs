@@ -202,7 +202,7 @@ pub fn bounds(report: &crate::contract::BoundsReport) -> String {
                     q.value,
                     q.estimate,
                     100.0 * q.relative_gap,
-                    q.status
+                    q.status.name()
                 );
             }
             let _ = writeln!(out, "{}", d.guarantee);

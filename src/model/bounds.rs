@@ -95,7 +95,8 @@ impl Default for BoundsSettings {
 }
 
 /// Whether a sound search met its tolerance.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum SearchStatus {
     /// bound − estimate within the tolerance.
     ToleranceReached,
@@ -115,8 +116,8 @@ impl SearchStatus {
     }
 }
 
-/// One quantity's result.
-#[derive(Debug, Clone, PartialEq)]
+/// One quantity's result (serialised as is in the `bounds` report's detail).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct QuantityBound {
     /// The reported value: an upper bound (a lower bound for λ_min) when sound, the
     /// best sampled value when sampled.
@@ -134,6 +135,7 @@ pub struct QuantityBound {
     pub at_payload: Option<f64>,
     /// Boxes (sound) or points (sampled) evaluated.
     pub evaluations: usize,
+    /// `tolerance_reached`, `budget_exhausted` (still a valid bound, looser), `sampled`.
     pub status: SearchStatus,
 }
 

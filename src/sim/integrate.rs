@@ -39,6 +39,20 @@ pub struct Stats {
     pub t_end: f64,
 }
 
+impl Stats {
+    fn starting_at(t0: f64) -> Self {
+        Self {
+            steps: 0,
+            rejected: 0,
+            evaluations: 0,
+            dt_min: f64::INFINITY,
+            dt_max: 0.0,
+            stop: StopReason::Finished,
+            t_end: t0,
+        }
+    }
+}
+
 /// Limits shared by both integrators.
 #[derive(Debug, Clone, Copy)]
 pub struct Budget {
@@ -109,15 +123,7 @@ where
     D: FnMut(f64, f64, &Interpolant<'_>),
 {
     let mut t = t0;
-    let mut stats = Stats {
-        steps: 0,
-        rejected: 0,
-        evaluations: 0,
-        dt_min: f64::INFINITY,
-        dt_max: 0.0,
-        stop: StopReason::Finished,
-        t_end: t0,
-    };
+    let mut stats = Stats::starting_at(t0);
     let mut k1 = f(t, x);
     stats.evaluations += 1;
     while t < t1 {
@@ -225,15 +231,7 @@ where
 {
     let mut t = t0;
     let mut h = h0.min(t1 - t0).max(1e-14);
-    let mut stats = Stats {
-        steps: 0,
-        rejected: 0,
-        evaluations: 0,
-        dt_min: f64::INFINITY,
-        dt_max: 0.0,
-        stop: StopReason::Finished,
-        t_end: t0,
-    };
+    let mut stats = Stats::starting_at(t0);
     let h_min = 1e-14 * (t1 - t0).abs().max(1.0);
     let mut k1 = f(t, x);
     stats.evaluations += 1;
