@@ -35,6 +35,7 @@ pub mod model;
 pub mod nearest;
 pub mod report;
 pub mod robot;
+pub mod service;
 pub mod sim;
 pub mod text;
 

@@ -85,6 +85,12 @@ enum Command {
         #[arg(long, value_enum, default_value = "json")]
         format: Format,
     },
+    /// Serve the JSON API over HTTP (POST /v1/tune, /v1/check, /v1/simulate, /v1/bounds; GET /v1/presets, /healthz)
+    Serve {
+        /// Address to listen on
+        #[arg(long, default_value = "127.0.0.1:8080")]
+        addr: String,
+    },
     /// List the built-in robot models with their parameters, conventions and sources
     Presets {
         #[arg(long, value_enum, default_value = "json")]
@@ -142,6 +148,7 @@ fn main() -> ExitCode {
         | Command::Check { file, format }
         | Command::Bounds { file, format }
         | Command::Simulate { file, format } => (file, *format),
+        Command::Serve { addr } => return serve(addr),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
             emit(&list, *format, || text::presets(&list));
@@ -204,6 +211,64 @@ fn main() -> ExitCode {
             },
             Err(e) => report_invalid(&e),
         },
-        Command::Bounds { .. } | Command::Presets { .. } => ExitCode::from(EXIT_OK),
+        Command::Bounds { .. } | Command::Presets { .. } | Command::Serve { .. } => {
+            ExitCode::from(EXIT_OK)
+        }
     }
+}
+
+/// Resolves on SIGINT or SIGTERM.
+async fn shutdown_signal() {
+    let ctrl_c = async {
+        let _ = tokio::signal::ctrl_c().await;
+    };
+    #[cfg(unix)]
+    let term = async {
+        match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+            Ok(mut s) => {
+                s.recv().await;
+            }
+            Err(_) => std::future::pending::<()>().await,
+        }
+    };
+    #[cfg(not(unix))]
+    let term = std::future::pending::<()>();
+    tokio::select! {
+        () = ctrl_c => {},
+        () = term => {},
+    }
+    eprintln!("gaintune: shutting down (finishing requests in flight)");
+}
+
+fn serve(addr: &str) -> ExitCode {
+    let runtime = match tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+    {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: cannot start the runtime: {e}");
+            return ExitCode::from(EXIT_NOT_CERTIFIED);
+        }
+    };
+    runtime.block_on(async {
+        let listener = match tokio::net::TcpListener::bind(addr).await {
+            Ok(l) => l,
+            Err(e) => {
+                eprintln!("error: cannot listen on {addr}: {e}");
+                return ExitCode::from(EXIT_INVALID);
+            }
+        };
+        let shown = listener
+            .local_addr()
+            .map_or(addr.to_string(), |a| a.to_string());
+        eprintln!("gaintune listening on http://{shown}");
+        match gaintune::service::serve(listener, shutdown_signal()).await {
+            Ok(()) => ExitCode::from(EXIT_OK),
+            Err(e) => {
+                eprintln!("error: server failed: {e}");
+                ExitCode::from(EXIT_NOT_CERTIFIED)
+            }
+        }
+    })
 }
