@@ -20,7 +20,7 @@ pub const MAX_MAGNITUDE: f64 = 1e12;
 pub const MAX_DOF: usize = 64;
 
 /// How a set of bounds was obtained. Reported with every result.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum BoundsMethod {
     /// Supplied by the user: the certificate holds if they are true bounds.

@@ -26,6 +26,25 @@ pub enum PerJoint {
     Array(Vec<f64>),
 }
 
+impl utoipa::PartialSchema for PerJoint {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, OneOfBuilder, Type};
+        OneOfBuilder::new()
+            .item(ObjectBuilder::new().schema_type(Type::Number))
+            .item(
+                ArrayBuilder::new()
+                    .items(ObjectBuilder::new().schema_type(Type::Number))
+                    .max_items(Some(MAX_DOF)),
+            )
+            .description(Some(
+                "per joint: one number for every joint, or an array of length dof",
+            ))
+            .into()
+    }
+}
+
+impl utoipa::ToSchema for PerJoint {}
+
 impl<'de> Deserialize<'de> for PerJoint {
     fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
         struct PerJointVisitor;
@@ -62,7 +81,7 @@ impl<'de> Deserialize<'de> for PerJoint {
 
 /// The request body shared by `tune` and `check` (and, with `kind`, by `batch`).
 /// Every field is optional here so that a missing one is reported with its pointer.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawRequest {
     /// Only in batch requests: `tune`, `check` or `simulate`.
@@ -97,7 +116,7 @@ pub struct RawRequest {
     pub budget: Option<RawBudget>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawIntegrator {
     /// `dopri5` (default) or `rk4`.
@@ -109,7 +128,7 @@ pub struct RawIntegrator {
     pub atol: Option<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawFriction {
     /// N m s/rad, per joint.
@@ -118,14 +137,14 @@ pub struct RawFriction {
     pub coulomb: Option<PerJoint>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawPlant {
     /// The payload the simulated arm actually carries, kg (default: robot.payload.mass).
     pub payload_mass: Option<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawBudget {
     /// Most integrator steps (default 2000000).
@@ -134,13 +153,14 @@ pub struct RawBudget {
     pub time_limit: Option<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawRobot {
     pub bounds: Option<RawBounds>,
     /// A built-in model: `pelican`, `kasac_2r`, `stanford_arm_3`, `planar_2r`, `arimoto_3dof`.
     pub preset: Option<String>,
     /// Parameters of `planar_2r` and `arimoto_3dof`.
+    #[schema(value_type = Option<Object>)]
     pub params: Option<serde_json::Map<String, serde_json::Value>>,
     /// A URDF document as text.
     pub urdf: Option<String>,
@@ -179,7 +199,7 @@ impl RawRobot {
     }
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawBounds {
     pub dof: Option<f64>,
@@ -191,7 +211,7 @@ pub struct RawBounds {
 }
 
 /// The control laws of the contract.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum LawName {
     SaturatedPid,
@@ -201,7 +221,7 @@ pub enum LawName {
     DecentralisedPid,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawController {
     pub law: Option<LawName>,
@@ -218,7 +238,7 @@ pub struct RawController {
     pub pole: Option<f64>,
 }
 
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawOptimizer {
     pub tolerance: Option<f64>,
@@ -226,12 +246,67 @@ pub struct RawOptimizer {
     pub cross_check: Option<bool>,
 }
 
+/// Deepest JSON nesting accepted (a request needs 4).
+pub const MAX_JSON_DEPTH: usize = 16;
+/// Longest JSON array accepted (per-joint arrays have at most 64 entries).
+pub const MAX_JSON_ARRAY: usize = 1024;
+
+/// Parses JSON text and enforces [`MAX_JSON_DEPTH`] and [`MAX_JSON_ARRAY`], naming the
+/// first offending pointer. serde_json's own recursion limit (128) guards the parse.
+pub fn parse_json(text: &str) -> Result<serde_json::Value, InvalidInput> {
+    let value: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| InvalidInput::not_json(format!("not valid JSON: {e}")))?;
+    check_shape(&value, &mut String::new(), 0)?;
+    Ok(value)
+}
+
+fn check_shape(
+    v: &serde_json::Value,
+    pointer: &mut String,
+    depth: usize,
+) -> Result<(), InvalidInput> {
+    if depth > MAX_JSON_DEPTH {
+        return Err(InvalidInput::field(
+            pointer.clone(),
+            format!("nested deeper than {MAX_JSON_DEPTH} levels"),
+        ));
+    }
+    match v {
+        serde_json::Value::Array(items) => {
+            if items.len() > MAX_JSON_ARRAY {
+                return Err(InvalidInput::field(
+                    pointer.clone(),
+                    format!(
+                        "has {} entries; at most {MAX_JSON_ARRAY} are accepted",
+                        items.len()
+                    ),
+                ));
+            }
+            for (i, item) in items.iter().enumerate() {
+                let len = pointer.len();
+                pointer.push_str(&format!("/{i}"));
+                check_shape(item, pointer, depth + 1)?;
+                pointer.truncate(len);
+            }
+        }
+        serde_json::Value::Object(map) => {
+            for (k, item) in map {
+                let len = pointer.len();
+                pointer.push('/');
+                pointer.push_str(&k.replace('~', "~0").replace('/', "~1"));
+                check_shape(item, pointer, depth + 1)?;
+                pointer.truncate(len);
+            }
+        }
+        _ => {}
+    }
+    Ok(())
+}
+
 /// Parses a request document. A body that is not JSON is `not_json`; a structural
 /// error (wrong type, unknown field) names its pointer.
 pub fn parse_request(text: &str) -> Result<RawRequest, InvalidInput> {
-    let value: serde_json::Value = serde_json::from_str(text)
-        .map_err(|e| InvalidInput::not_json(format!("not valid JSON: {e}")))?;
-    raw_request_from_value(&value)
+    raw_request_from_value(&parse_json(text)?)
 }
 
 /// Deserialises an already-parsed JSON value into a [`RawRequest`].
@@ -282,7 +357,7 @@ fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
 // ---------------------------------------------------------------- validated problems
 
 /// Where K_P came from.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum KpSource {
     /// `controller.kp` in the request.
@@ -956,7 +1031,7 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
 // ---------------------------------------------------------------- responses
 
 /// The bounds a result used, and how they were obtained.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct BoundsReport {
     pub dof: usize,
     pub lambda_max: f64,
@@ -995,7 +1070,7 @@ impl From<&RobotBounds> for BoundsReport {
 }
 
 /// The gains `tune` returns. `kd`/`ki` are null when no certified gains exist.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct GainsReport {
     pub kp: Vec<f64>,
     pub kp_bar: Vec<f64>,
@@ -1011,7 +1086,7 @@ pub struct GainsReport {
 }
 
 /// The argmin cross-check of the fixed point.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct CrossCheckReport {
     pub method: &'static str,
     pub start: [f64; 2],
@@ -1048,7 +1123,7 @@ impl CrossCheckReport {
 }
 
 /// How the minimisation of Î went.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct OptimizerReport {
     pub method: &'static str,
     pub status: FixedPointStatus,
@@ -1064,7 +1139,7 @@ pub struct OptimizerReport {
 }
 
 /// Torque at the start of the move, against the limit.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TorqueReport {
     pub u_max: Option<Vec<f64>>,
     /// |u(0)| = |ψ_P(q̃(0))·q̃(0)| per joint (Kasac (10), (56)).
@@ -1073,7 +1148,7 @@ pub struct TorqueReport {
 }
 
 /// The `tune` response.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TuneResponse {
     pub certified: bool,
     pub gains: GainsReport,
@@ -1089,17 +1164,57 @@ pub struct TuneResponse {
 }
 
 /// A `bounds` request: `{"robot": <a preset or URDF model>}`.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawBoundsRequest {
     pub robot: Option<RawRobot>,
 }
 
+/// Parses a `bounds` request document (shape limits and unknown fields checked).
+pub fn parse_bounds_request(text: &str) -> Result<RawBoundsRequest, InvalidInput> {
+    let value = parse_json(text)?;
+    if !value.is_object() {
+        return Err(InvalidInput::field(
+            "",
+            format!(
+                "the request must be a JSON object, got {}",
+                json_kind(&value)
+            ),
+        ));
+    }
+    serde_path_to_error::deserialize(&value)
+        .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))
+}
+
+/// Caps the wall-clock budgets a request asks for (model bounds and simulation) at
+/// `limit`, so a server's setting bounds every request. Values that are not valid
+/// budgets are left for validation to report.
+pub fn cap_budgets(
+    robot: Option<&mut RawRobot>,
+    budget: Option<&mut Option<RawBudget>>,
+    limit: f64,
+) {
+    let cap = |v: &mut Option<f64>, default: f64| {
+        let current = v.unwrap_or(default);
+        if current.is_finite() && current > 0.0 {
+            *v = Some(current.min(limit));
+        }
+    };
+    if let Some(r) = robot
+        && r.bounds.is_none()
+    {
+        let o = r.bounds_options.get_or_insert_with(Default::default);
+        cap(&mut o.time_limit, 30.0);
+    }
+    if let Some(b) = budget {
+        let b = b.get_or_insert_with(Default::default);
+        cap(&mut b.time_limit, 10.0);
+    }
+}
+
 /// Validates a `bounds` request document into the model robot to bound.
 pub fn bounds_request(text: &str) -> Result<crate::robot::ModelRobot, InvalidInput> {
-    let value: serde_json::Value = serde_json::from_str(text)
-        .map_err(|e| InvalidInput::not_json(format!("not valid JSON: {e}")))?;
-    bounds_request_from_value(&value)
+    bounds_request_from_value(&parse_json(text)?)
 }
 
 /// [`bounds_request`] over an already-parsed JSON value.
@@ -1117,7 +1232,14 @@ pub fn bounds_request_from_value(
     }
     let raw: RawBoundsRequest = serde_path_to_error::deserialize(value)
         .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))?;
-    let Some(robot) = raw.robot else {
+    bounds_request_from_raw(&raw)
+}
+
+/// Validates a parsed `bounds` request.
+pub fn bounds_request_from_raw(
+    raw: &RawBoundsRequest,
+) -> Result<crate::robot::ModelRobot, InvalidInput> {
+    let Some(robot) = &raw.robot else {
         return Err(InvalidInput::field(
             "/robot",
             "required: {\"preset\": ..} or {\"urdf\": ..}",
@@ -1133,7 +1255,7 @@ pub fn bounds_request_from_value(
 }
 
 /// A validated `simulate` request: the check problem (robot, gains, task) plus the
-/// simulation settings. `integrator_method` is `None` until the gains are known.
+/// simulation settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulateProblem {
     pub check: CheckProblem,

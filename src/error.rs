@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 /// One offending field.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct FieldError {
     /// JSON pointer of the field in the request, e.g. `/robot/bounds/lambda_max`
     /// (the empty string for the document itself).
@@ -36,7 +36,7 @@ pub struct InvalidInput {
 }
 
 /// Whether the request could not be read as JSON at all (HTTP 400) or had bad fields (422).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum InvalidKind {
     NotJson,

@@ -195,7 +195,7 @@ pub struct PerformanceBound {
 }
 
 /// How the fixed-point iteration ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum FixedPointStatus {
     /// Successive iterates agree to the tolerance.

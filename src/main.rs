@@ -41,6 +41,38 @@ enum Format {
     Text,
 }
 
+#[derive(clap::Args)]
+struct ServeArgs {
+    /// Address to listen on (use 0.0.0.0:8080 inside a container)
+    #[arg(long, default_value = "127.0.0.1:8080")]
+    addr: String,
+    /// File holding the bearer token every route but /healthz then requires
+    /// (or set GAINTUNE_TOKEN)
+    #[arg(long)]
+    token_file: Option<String>,
+    /// An origin CORS allows (repeat for several; * for any). Default: CORS off
+    #[arg(long = "cors-origin")]
+    cors_origins: Vec<String>,
+    /// Requests computing at once (default: the number of cores)
+    #[arg(long)]
+    max_concurrent: Option<usize>,
+    /// Requests waiting beyond those before the service answers 503
+    #[arg(long, default_value_t = 64)]
+    max_queue: usize,
+    /// Cap on the wall-clock budget of model bounds and simulation, s
+    #[arg(long, default_value_t = 30.0)]
+    work_time_limit: f64,
+    /// Deadline of every request, s (503 past it)
+    #[arg(long, default_value_t = 120.0)]
+    request_timeout: f64,
+    /// Log lines as JSON instead of text
+    #[arg(long)]
+    log_json: bool,
+    /// Mount POST /v1/echo (returns its body), for the benchmark
+    #[arg(long, hide = true)]
+    echo_route: bool,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Minimise Kasac's performance bound Î over K_D, K_I (K_P given or from u_max) and certify
@@ -86,11 +118,7 @@ enum Command {
         format: Format,
     },
     /// Serve the JSON API over HTTP (POST /v1/tune, /v1/check, /v1/simulate, /v1/bounds; GET /v1/presets, /healthz)
-    Serve {
-        /// Address to listen on
-        #[arg(long, default_value = "127.0.0.1:8080")]
-        addr: String,
-    },
+    Serve(ServeArgs),
     /// List the built-in robot models with their parameters, conventions and sources
     Presets {
         #[arg(long, value_enum, default_value = "json")]
@@ -148,7 +176,7 @@ fn main() -> ExitCode {
         | Command::Check { file, format }
         | Command::Bounds { file, format }
         | Command::Simulate { file, format } => (file, *format),
-        Command::Serve { addr } => return serve(addr),
+        Command::Serve(args) => return serve(args),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
             emit(&list, *format, || text::presets(&list));
@@ -211,7 +239,7 @@ fn main() -> ExitCode {
             },
             Err(e) => report_invalid(&e),
         },
-        Command::Bounds { .. } | Command::Presets { .. } | Command::Serve { .. } => {
+        Command::Bounds { .. } | Command::Presets { .. } | Command::Serve(_) => {
             ExitCode::from(EXIT_OK)
         }
     }
@@ -237,10 +265,70 @@ async fn shutdown_signal() {
         () = ctrl_c => {},
         () = term => {},
     }
-    eprintln!("gaintune: shutting down (finishing requests in flight)");
+    tracing::info!("shutting down: finishing requests in flight");
 }
 
-fn serve(addr: &str) -> ExitCode {
+fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, String> {
+    let token = match (&args.token_file, std::env::var("GAINTUNE_TOKEN").ok()) {
+        (Some(path), _) => Some(
+            std::fs::read_to_string(path)
+                .map_err(|e| format!("cannot read --token-file {path}: {e}"))?
+                .trim()
+                .to_string(),
+        ),
+        (None, Some(t)) => Some(t.trim().to_string()),
+        (None, None) => None,
+    };
+    if token.as_deref() == Some("") {
+        return Err("the bearer token is empty".into());
+    }
+    if !(args.work_time_limit.is_finite() && args.work_time_limit > 0.0) {
+        return Err(format!(
+            "--work-time-limit must be > 0, got {}",
+            args.work_time_limit
+        ));
+    }
+    if !(args.request_timeout.is_finite() && args.request_timeout > 0.0) {
+        return Err(format!(
+            "--request-timeout must be > 0, got {}",
+            args.request_timeout
+        ));
+    }
+    let defaults = gaintune::service::ServiceConfig::default();
+    Ok(gaintune::service::ServiceConfig {
+        token,
+        cors_origins: args.cors_origins.clone(),
+        max_concurrent: args
+            .max_concurrent
+            .unwrap_or(defaults.max_concurrent)
+            .max(1),
+        max_queue: args.max_queue,
+        work_time_limit: args.work_time_limit,
+        request_timeout: std::time::Duration::from_secs_f64(args.request_timeout),
+        echo_route: args.echo_route,
+    })
+}
+
+fn serve(args: &ServeArgs) -> ExitCode {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let builder = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()));
+    if args.log_json {
+        builder.json().init();
+    } else {
+        builder.init();
+    }
+    let config = match service_config(args) {
+        Ok(c) => c,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_INVALID);
+        }
+    };
+    let addr = args.addr.as_str();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
         .build()
@@ -262,9 +350,18 @@ fn serve(addr: &str) -> ExitCode {
         let shown = listener
             .local_addr()
             .map_or(addr.to_string(), |a| a.to_string());
-        eprintln!("gaintune listening on http://{shown}");
-        match gaintune::service::serve(listener, shutdown_signal()).await {
-            Ok(()) => ExitCode::from(EXIT_OK),
+        tracing::info!(
+            address = %shown,
+            auth = config.token.is_some(),
+            max_concurrent = config.max_concurrent,
+            "gaintune listening on http://{shown}"
+        );
+        let router = gaintune::service::app_with(config);
+        match gaintune::service::serve(listener, router, shutdown_signal()).await {
+            Ok(()) => {
+                tracing::info!("stopped");
+                ExitCode::from(EXIT_OK)
+            }
             Err(e) => {
                 eprintln!("error: server failed: {e}");
                 ExitCode::from(EXIT_NOT_CERTIFIED)

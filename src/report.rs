@@ -5,7 +5,7 @@ use serde::Serialize;
 use crate::bounds::BoundsMethod;
 
 /// The control law a certificate is about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Law {
     /// Kasac et al.: saturated PID without gravity compensation.
@@ -27,7 +27,7 @@ impl Law {
 }
 
 /// One sufficient condition of a certificate, as an inequality lhs > rhs.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct Condition {
     /// Stable identifier, e.g. `kasac.eq34`.
     pub id: &'static str,
@@ -65,7 +65,7 @@ impl Condition {
 }
 
 /// One end of the interval of a free Lyapunov parameter α, and the equation that sets it.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct AlphaLimit {
     /// `lower` (α > value) or `upper` (α < value).
     pub kind: &'static str,
@@ -74,7 +74,7 @@ pub struct AlphaLimit {
 }
 
 /// The least-squares-nearest gains that satisfy a failed condition with a margin.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct NearestCertified {
     pub kd: Vec<f64>,
     pub ki: Vec<f64>,
@@ -91,7 +91,7 @@ pub struct NearestCertified {
 }
 
 /// A certificate: every condition, and whether all of them hold.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct StabilityReport {
     /// True exactly when every condition holds (every margin > 0).
     pub certified: bool,

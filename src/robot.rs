@@ -17,7 +17,7 @@ use crate::model::presets::{AngleZero, Arimoto3dof, Planar2r, stanford_arm_3};
 use crate::model::urdf::model_from_urdf;
 
 /// `robot.payload`: a point mass at the tip.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawPayload {
     /// Nominal payload mass, kg (the simulated arm carries it).
@@ -27,7 +27,7 @@ pub struct RawPayload {
 }
 
 /// `robot.bounds_options`: how model bounds are computed.
-#[derive(Debug, Clone, Default, Deserialize)]
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct RawBoundsOptions {
     /// `sound`: relative gap between bound and estimate to stop at; default 0.05.
@@ -41,17 +41,17 @@ pub struct RawBoundsOptions {
 }
 
 /// A parameter of a parametric preset.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct PresetParam {
     pub name: &'static str,
     pub unit: &'static str,
-    /// None: required.
+    /// The default (a number or a string), or null when the parameter is required.
     pub default: Option<serde_json::Value>,
     pub doc: &'static str,
 }
 
 /// One entry of `gaintune presets`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct PresetInfo {
     pub name: &'static str,
     pub dof: usize,
@@ -583,7 +583,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
 }
 
 /// How model bounds were obtained: the detail of the `bounds` response.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct BoundsDetail {
     pub source: String,
     pub tolerance: f64,

@@ -1,126 +1,321 @@
 //! The HTTP service: the router driven without a socket (axum's testing pattern), and
-//! one end-to-end exchange over a real socket on 127.0.0.1 with graceful shutdown.
+//! end-to-end tests against a real server on 127.0.0.1 (ephemeral port): every route,
+//! every error class (400, 422 with pointers, 413, 401, 503 under overload), equality
+//! with the CLI, and graceful shutdown with a request in flight.
+
+use std::time::Duration;
 
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
-use gaintune::service::app;
+use gaintune::service::{ServiceConfig, app, app_with};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tower::ServiceExt;
 
-mod common;
+fn example(name: &str) -> String {
+    std::fs::read_to_string(format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR")))
+        .expect("example file")
+}
 
-async fn call(method: &str, uri: &str, body: &str) -> (StatusCode, String, serde_json::Value) {
+async fn call(
+    router: axum::Router,
+    method: &str,
+    uri: &str,
+    body: &str,
+) -> (StatusCode, axum::http::HeaderMap, serde_json::Value) {
     let request = Request::builder()
         .method(method)
         .uri(uri)
         .header("content-type", "application/json")
         .body(Body::from(body.to_string()))
         .expect("request");
-    let response = app().oneshot(request).await.expect("router answers");
+    let response = router.oneshot(request).await.expect("router answers");
     let status = response.status();
-    let content_type = response
-        .headers()
-        .get("content-type")
-        .and_then(|v| v.to_str().ok())
-        .unwrap_or("")
-        .to_string();
+    let headers = response.headers().clone();
     let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
         .await
         .expect("body");
     let value = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
-    (status, content_type, value)
+    (status, headers, value)
 }
 
-fn kasac_case1() -> String {
-    std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/kasac_case1.json"
-    ))
-    .expect("example")
+/// A server on an ephemeral port; drop the sender to stop it.
+struct Server {
+    addr: std::net::SocketAddr,
+    stop: Option<tokio::sync::oneshot::Sender<()>>,
+    handle: tokio::task::JoinHandle<std::io::Result<()>>,
 }
 
-#[tokio::test]
-async fn tune_over_http_returns_the_same_json_as_the_library() {
-    let (status, ct, v) = call("POST", "/v1/tune", &kasac_case1()).await;
-    assert_eq!(status, StatusCode::OK);
-    assert_eq!(ct, "application/json");
-    let direct = serde_json::to_value(common::tune_json(&kasac_case1())).expect("JSON");
-    assert_eq!(v, direct);
-    assert_eq!(v["certified"], true);
-}
-
-#[tokio::test]
-async fn errors_are_problem_json_with_pointers() {
-    let (status, ct, v) = call("POST", "/v1/tune", "{not json").await;
-    assert_eq!(status, StatusCode::BAD_REQUEST);
-    assert_eq!(ct, "application/problem+json");
-    assert_eq!(v["status"], 400);
-    let body = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": -1, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500}, "q_d": [0.7, 1.0]}"#;
-    let (status, ct, v) = call("POST", "/v1/tune", body).await;
-    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
-    assert_eq!(ct, "application/problem+json");
-    assert_eq!(v["errors"][0]["pointer"], "/robot/bounds/lambda_max");
-    let (status, _, _) = call("GET", "/nowhere", "").await;
-    assert_eq!(status, StatusCode::NOT_FOUND);
-    let huge = format!(
-        "{{\"pad\": \"{}\"}}",
-        "x".repeat(gaintune::service::MAX_BODY_BYTES + 1)
-    );
-    let (status, _, _) = call("POST", "/v1/check", &huge).await;
-    assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE);
-}
-
-#[tokio::test]
-async fn every_route_answers() {
-    let (s, _, v) = call("GET", "/healthz", "").await;
-    assert_eq!((s, v["status"].as_str()), (StatusCode::OK, Some("ok")));
-    let (s, _, v) = call("GET", "/v1/presets", "").await;
-    assert_eq!(s, StatusCode::OK);
-    assert_eq!(v.as_array().map(Vec::len), Some(5));
-    let check = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/check_failing.json"
-    ))
-    .expect("example");
-    let (s, _, v) = call("POST", "/v1/check", &check).await;
-    assert_eq!((s, v["certified"].as_bool()), (StatusCode::OK, Some(false)));
-    let (s, _, v) = call(
-        "POST",
-        "/v1/bounds",
-        r#"{"robot": {"preset": "pelican", "bounds_method": "sampled"}}"#,
-    )
-    .await;
-    assert_eq!((s, v["method"].as_str()), (StatusCode::OK, Some("sampled")));
-    let sim = std::fs::read_to_string(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/examples/simulate_kasac_2r.json"
-    ))
-    .expect("example");
-    let (s, _, v) = call("POST", "/v1/simulate", &sim).await;
-    assert_eq!((s, v["status"].as_str()), (StatusCode::OK, Some("settled")));
-}
-
-#[tokio::test]
-async fn end_to_end_on_a_real_socket_with_graceful_shutdown() {
-    use tokio::io::{AsyncReadExt, AsyncWriteExt};
+async fn start(config: ServiceConfig) -> Server {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
         .await
         .expect("bind");
     let addr = listener.local_addr().expect("addr");
-    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
-    let server = tokio::spawn(gaintune::service::serve(listener, async {
-        let _ = stop_rx.await;
-    }));
-    let body = kasac_case1();
+    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
+    let handle = tokio::spawn(gaintune::service::serve(
+        listener,
+        app_with(config),
+        async {
+            let _ = rx.await;
+        },
+    ));
+    Server {
+        addr,
+        stop: Some(tx),
+        handle,
+    }
+}
+
+impl Server {
+    async fn stop(mut self) {
+        if let Some(tx) = self.stop.take() {
+            let _ = tx.send(());
+        }
+        self.handle.await.expect("joined").expect("served cleanly");
+    }
+}
+
+/// One HTTP/1.1 exchange over a fresh connection: (status, headers text, body).
+async fn http(
+    addr: std::net::SocketAddr,
+    method: &str,
+    path: &str,
+    headers: &str,
+    body: &str,
+) -> (u16, String, String) {
     let mut stream = tokio::net::TcpStream::connect(addr).await.expect("connect");
     let request = format!(
-        "POST /v1/tune HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{headers}\r\n{body}",
         body.len()
     );
     stream.write_all(request.as_bytes()).await.expect("write");
-    let mut response = String::new();
-    stream.read_to_string(&mut response).await.expect("read");
-    assert!(response.starts_with("HTTP/1.1 200"), "{response}");
-    assert!(response.contains("\"certified\":true"));
-    stop_tx.send(()).expect("signal");
-    server.await.expect("joined").expect("served cleanly");
+    let mut response = Vec::new();
+    stream.read_to_end(&mut response).await.expect("read");
+    let text = String::from_utf8_lossy(&response).into_owned();
+    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
+    let status = head
+        .split_whitespace()
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(0);
+    (status, head.to_string(), body.to_string())
+}
+
+#[tokio::test]
+async fn tune_over_http_returns_the_same_json_as_the_cli() {
+    let path = format!("{}/examples/kasac_case1.json", env!("CARGO_MANIFEST_DIR"));
+    let cli = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args(["tune", &path])
+        .output()
+        .expect("cli runs");
+    let cli_json: serde_json::Value = serde_json::from_slice(&cli.stdout).expect("cli JSON");
+    let (status, headers, v) = call(app(), "POST", "/v1/tune", &example("kasac_case1.json")).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(headers["content-type"], "application/json");
+    assert!(headers.contains_key("x-request-id"));
+    assert_eq!(v, cli_json);
+}
+
+#[tokio::test]
+async fn every_route_answers_on_a_real_socket() {
+    let server = start(ServiceConfig::default()).await;
+    let a = server.addr;
+    for (method, path, file, want) in [
+        (
+            "POST",
+            "/v1/tune",
+            Some("kasac_case1.json"),
+            "\"certified\":true",
+        ),
+        (
+            "POST",
+            "/v1/check",
+            Some("check_failing.json"),
+            "\"nearest_certified\"",
+        ),
+        (
+            "POST",
+            "/v1/simulate",
+            Some("simulate_kasac_2r.json"),
+            "\"status\":\"settled\"",
+        ),
+        (
+            "POST",
+            "/v1/bounds",
+            Some("bounds_pelican.json"),
+            "\"method\":\"sound\"",
+        ),
+        ("GET", "/v1/presets", None, "\"stanford_arm_3\""),
+        ("GET", "/healthz", None, "\"ok\""),
+        ("GET", "/openapi.json", None, "\"3.1.0\""),
+        ("GET", "/docs/", None, "swagger"),
+    ] {
+        let body = file.map(example).unwrap_or_default();
+        let (status, _, text) = http(a, method, path, "", &body).await;
+        assert_eq!(status, 200, "{path}: {text}");
+        assert!(text.contains(want), "{path} lacks {want}");
+    }
+    let (status, head, text) = http(a, "GET", "/metrics", "", "").await;
+    assert_eq!(status, 200);
+    assert!(head.contains("text/plain"));
+    assert!(
+        text.contains("gaintune_requests_total{route=\"/v1/tune\",status=\"200\"} 1"),
+        "{text}"
+    );
+    assert!(text.contains("gaintune_request_duration_seconds_count{route=\"/v1/bounds\"} 1"));
+    assert!(text.contains("gaintune_work_queue_depth 0"));
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn every_error_class_is_problem_json() {
+    let server = start(ServiceConfig::default()).await;
+    let a = server.addr;
+    let (status, head, body) = http(a, "POST", "/v1/tune", "", "{not json").await;
+    assert_eq!(status, 400);
+    assert!(head.contains("application/problem+json"));
+    let v: serde_json::Value = serde_json::from_str(&body).expect("problem JSON");
+    assert_eq!(v["status"], 400);
+
+    let bad = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": -1, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "kd": 3}, "q_d": [0.7, 1.0]}"#;
+    let (status, _, body) = http(a, "POST", "/v1/tune", "", bad).await;
+    assert_eq!(status, 422);
+    let v: serde_json::Value = serde_json::from_str(&body).expect("problem JSON");
+    let pointers: Vec<&str> = v["errors"]
+        .as_array()
+        .expect("errors")
+        .iter()
+        .filter_map(|e| e["pointer"].as_str())
+        .collect();
+    assert!(
+        pointers.contains(&"/robot/bounds/lambda_max") && pointers.contains(&"/controller/kd"),
+        "{pointers:?}"
+    );
+
+    let deep = format!("{}1{}", "[".repeat(40), "]".repeat(40));
+    let (status, _, _) = http(a, "POST", "/v1/check", "", &deep).await;
+    assert_eq!(status, 422, "nesting deeper than the limit");
+
+    let huge = format!(
+        "{{\"pad\": \"{}\"}}",
+        "x".repeat(gaintune::service::MAX_BODY_BYTES + 10)
+    );
+    let (status, head, _) = http(a, "POST", "/v1/check", "", &huge).await;
+    assert_eq!(status, 413);
+    assert!(head.contains("application/problem+json"));
+
+    let (status, _, _) = http(a, "GET", "/v1/nothing", "", "").await;
+    assert_eq!(status, 404);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn a_token_guards_every_route_but_healthz() {
+    let server = start(ServiceConfig {
+        token: Some("s3cret".into()),
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    let (status, head, _) = http(a, "GET", "/v1/presets", "", "").await;
+    assert_eq!(status, 401);
+    assert!(
+        head.to_ascii_lowercase()
+            .contains("www-authenticate: bearer")
+    );
+    let (status, _, _) = http(
+        a,
+        "GET",
+        "/v1/presets",
+        "Authorization: Bearer wrong\r\n",
+        "",
+    )
+    .await;
+    assert_eq!(status, 401);
+    let (status, _, _) = http(
+        a,
+        "GET",
+        "/v1/presets",
+        "Authorization: Bearer s3cret\r\n",
+        "",
+    )
+    .await;
+    assert_eq!(status, 200);
+    let (status, _, _) = http(a, "GET", "/healthz", "", "").await;
+    assert_eq!(status, 200);
+    let (status, _, _) = http(a, "GET", "/metrics", "", "").await;
+    assert_eq!(status, 401);
+    server.stop().await;
+}
+
+/// A request that computes for about a second: sound bounds of a 3-joint arm under a
+/// 1 s budget (the budget ends it; the bound stays sound).
+fn slow_bounds() -> String {
+    r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 1.0, "tolerance": 0.0001}}}"#.to_string()
+}
+
+#[tokio::test]
+async fn past_the_queue_bound_the_answer_is_503_with_retry_after() {
+    let server = start(ServiceConfig {
+        max_concurrent: 1,
+        max_queue: 0,
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &slow_bounds()).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    // Work that needs the pool (a model robot) is refused while the slot is taken...
+    let (status, head, _) = http(
+        a,
+        "POST",
+        "/v1/tune",
+        "",
+        &example("tune_kasac_2r_preset.json"),
+    )
+    .await;
+    assert_eq!(status, 503);
+    assert!(
+        head.to_ascii_lowercase().contains("retry-after: 1"),
+        "{head}"
+    );
+    let (status, _, _) = slow.await.expect("joined");
+    assert_eq!(status, 200, "the running request still completes");
+    // ...while cheap requests never queue: given bounds are answered at once.
+    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &slow_bounds()).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (status, _, _) = http(a, "POST", "/v1/tune", "", &example("kasac_case1.json")).await;
+    assert_eq!(status, 200);
+    let (status, _, _) = http(a, "GET", "/healthz", "", "").await;
+    assert_eq!(status, 200);
+    let (status, _, _) = slow.await.expect("joined");
+    assert_eq!(status, 200);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn shutdown_completes_requests_in_flight() {
+    let server = start(ServiceConfig::default()).await;
+    let a = server.addr;
+    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &slow_bounds()).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let stopping = tokio::spawn(server.stop());
+    let (status, _, body) = slow.await.expect("joined");
+    assert_eq!(status, 200, "{body}");
+    assert!(body.contains("budget_exhausted") || body.contains("tolerance_reached"));
+    stopping.await.expect("server stopped cleanly");
+}
+
+#[tokio::test]
+async fn the_work_budget_is_capped_by_the_server() {
+    // The request asks for 30 s of bounds; the server allows 0.3 s.
+    let router = app_with(ServiceConfig {
+        work_time_limit: 0.3,
+        ..ServiceConfig::default()
+    });
+    let body = r#"{"robot": {"preset": "arimoto_3dof", "params": {"m2": 10, "m3": 5, "l2": 0.5, "l3": 0.5, "s2": 0.25, "s3": 0.25, "I1z": 0.5, "I2x": 0.21, "I2y": 0.21, "I2z": 0.02, "I3x": 0.1, "I3y": 0.1, "I3z": 0.01}, "bounds_options": {"time_limit": 30, "tolerance": 0.0001}}}"#;
+    let (status, _, v) = call(router, "POST", "/v1/bounds", body).await;
+    assert_eq!(status, StatusCode::OK, "{v}");
+    // The reported budget use, not a timing of the test: the search stopped at the cap.
+    assert!(v["detail"]["elapsed_s"].as_f64().expect("elapsed") < 1.0);
+    assert_eq!(v["detail"]["k_c"]["status"], "budget_exhausted");
 }

@@ -95,7 +95,7 @@ impl Default for BoundsSettings {
 }
 
 /// Whether a sound search met its tolerance.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum SearchStatus {
     /// bound − estimate within the tolerance.
@@ -117,7 +117,7 @@ impl SearchStatus {
 }
 
 /// One quantity's result (serialised as is in the `bounds` report's detail).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct QuantityBound {
     /// The reported value: an upper bound (a lower bound for λ_min) when sound, the
     /// best sampled value when sampled.

@@ -97,7 +97,7 @@ pub const DIVERGENCE_LIMIT: f64 = 1e6;
 pub const RK4_STABILITY: f64 = 2.785;
 
 /// Outcome of a run.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
     /// Every joint within 2 % of its step at t_final (and after its settling time).
@@ -108,7 +108,7 @@ pub enum Status {
     BudgetExhausted,
 }
 
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct Metrics {
     pub i1: f64,
     pub i2: f64,
@@ -121,7 +121,7 @@ pub struct Metrics {
 }
 
 /// V along the trajectory (at the resampled points).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct LyapunovReport {
     /// Which function: Kasac (20)–(21), Arimoto (29), or the PD energy.
     pub function: &'static str,
@@ -132,7 +132,7 @@ pub struct LyapunovReport {
     pub largest_increase: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct IntegratorReport {
     pub method: &'static str,
     pub steps: usize,
@@ -147,7 +147,7 @@ pub struct IntegratorReport {
     pub wall_time_s: f64,
 }
 
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct Trajectory {
     pub t: Vec<f64>,
     pub q: Vec<Vec<f64>>,
@@ -156,7 +156,7 @@ pub struct Trajectory {
 }
 
 /// The contract's `SimulationReport`.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct SimulationReport {
     pub status: Status,
     pub metrics: Metrics,
