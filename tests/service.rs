@@ -154,6 +154,20 @@ async fn every_route_answers_on_a_real_socket() {
         assert_eq!(status, 200, "{path}: {text}");
         assert!(text.contains(want), "{path} lacks {want}");
     }
+    // The docs page works offline: its scripts and styles are served here, not from a CDN.
+    let (_, _, page) = http(a, "GET", "/docs/", "", "").await;
+    assert!(
+        !page.contains("src=\"http") && !page.contains("href=\"http"),
+        "external asset in {page}"
+    );
+    for asset in [
+        "/docs/swagger-ui-bundle.js",
+        "/docs/swagger-ui.css",
+        "/docs/swagger-initializer.js",
+    ] {
+        let (status, _, _) = http(a, "GET", asset, "", "").await;
+        assert_eq!(status, 200, "{asset}");
+    }
     let (status, head, text) = http(a, "GET", "/metrics", "", "").await;
     assert_eq!(status, 200);
     assert!(head.contains("text/plain"));

@@ -193,7 +193,12 @@ impl Law {
             } => (0..n)
                 .map(|i| {
                     let e = q[i] - problem.q_d[i];
-                    let psi = kp[i] + kp_bar[i] * (-e * e / (2.0 * sigma_p)).exp();
+                    let shaping = if kp_bar[i] == 0.0 {
+                        0.0
+                    } else {
+                        kp_bar[i] * (-e * e / (2.0 * sigma_p)).exp()
+                    };
+                    let psi = kp[i] + shaping;
                     -psi * e - kd[i] * qd[i] - ki[i] * nu[i]
                 })
                 .collect(),
@@ -203,12 +208,6 @@ impl Law {
                     .map(|i| g[i] - kd[i] * qd[i] - kp[i] * (q[i] - problem.q_d[i]) - ki[i] * nu[i])
                     .collect()
             }
-        }
-    }
-    fn integrand(&self, s: &Saturation, e: f64) -> f64 {
-        match self {
-            Law::SaturatedPid { .. } => s.eval(e),
-            Law::GravityCompensated { .. } => e,
         }
     }
     fn kd(&self) -> &[f64] {
@@ -511,9 +510,12 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                         Some(l) => u[i].clamp(-l[i], l[i]),
                         None => u[i],
                     };
-                    applied
-                        - problem.viscous[i] * qd[i]
-                        - problem.coulomb[i] * (qd[i] / COULOMB_SMOOTHING).tanh()
+                    let coulomb = if problem.coulomb[i] == 0.0 {
+                        0.0
+                    } else {
+                        problem.coulomb[i] * (qd[i] / COULOMB_SMOOTHING).tanh()
+                    };
+                    applied - problem.viscous[i] * qd[i] - coulomb
                 })
                 .collect();
             let mut dx = DVector::zeros(3 * n + 2);
@@ -525,10 +527,14 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             let mut i1 = 0.0;
             for i in 0..n {
                 let e = q[i] - problem.q_d[i];
+                let s = problem.saturation.eval(e);
                 dx[i] = qd[i];
                 dx[n + i] = qdd[i];
-                dx[2 * n + i] = problem.law.integrand(&problem.saturation, e);
-                i1 += e * problem.saturation.eval(e);
+                dx[2 * n + i] = match problem.law {
+                    Law::SaturatedPid { .. } => s,
+                    Law::GravityCompensated { .. } => e,
+                };
+                i1 += e * s;
             }
             dx[3 * n] = i1;
             dx[3 * n + 1] = qd.iter().map(|v| v * v).sum();
