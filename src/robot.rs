@@ -598,6 +598,8 @@ pub struct BoundsDetail {
     pub k_m: QuantityBound,
     /// What the numbers mean.
     pub guarantee: &'static str,
+    /// What to know before relying on them (budget ran out, no positive λ_min, ...).
+    pub notes: Vec<String>,
 }
 
 impl BoundsDetail {
@@ -613,6 +615,7 @@ impl BoundsDetail {
             k_c: b.k_c.clone(),
             k_g: b.k_g.clone(),
             k_m: b.k_m.clone(),
+            notes: bound_notes(b),
             guarantee: match b.method {
                 Method::Sound => {
                     "sound: each value is a proved upper bound (lower for lambda_min) over the joint domain and payload range; the true value lies between estimate and value"
@@ -623,4 +626,30 @@ impl BoundsDetail {
             },
         }
     }
+}
+
+fn bound_notes(b: &ModelBounds) -> Vec<String> {
+    let mut notes = Vec::new();
+    for (name, q) in [
+        ("lambda_max", &b.lambda_max),
+        ("lambda_min", &b.lambda_min),
+        ("k_c", &b.k_c),
+        ("k_g", &b.k_g),
+        ("k_m", &b.k_m),
+    ] {
+        if q.status == crate::model::bounds::SearchStatus::BudgetExhausted {
+            notes.push(format!(
+                "{name}: the budget ran out {:.1} % above the best state found ({}); the bound is sound but loose, so a certificate on it is conservative. Raise bounds_options.time_limit or max_boxes (a server may cap the time), or compare with bounds_method \"sampled\"",
+                100.0 * q.relative_gap,
+                q.estimate
+            ));
+        }
+    }
+    if b.method == Method::Sound && b.lambda_min.value <= 0.0 {
+        notes.push(format!(
+            "lambda_min: no positive lower bound was proved (best so far {}), so it is not used (null in the bounds); laws that need it cannot be certified on these bounds",
+            b.lambda_min.value
+        ));
+    }
+    notes
 }

@@ -165,33 +165,34 @@ pub fn coriolis_matrix(model: &Model, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
 /// composite inertias kept as (m, h, Ī) parameters.
 pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     let n = model.dof();
-    let x: Vec<Transform> = model
+    // One allocation for the per-joint work: transform, composite inertia, subspace.
+    let mut work: Vec<(Transform, BodyInertia, Motion)> = model
         .joints
         .iter()
         .zip(q)
-        .map(|(j, &qi)| joint_transform(j, qi))
-        .collect();
-    let mut ic: Vec<BodyInertia> = model
-        .joints
-        .iter()
-        .map(|j| BodyInertia::from_inertial(&j.body))
+        .map(|(j, &qi)| {
+            (
+                joint_transform(j, qi),
+                BodyInertia::from_inertial(&j.body),
+                motion_subspace::<f64>(j),
+            )
+        })
         .collect();
     for i in (0..n).rev() {
         if let Some(p) = model.joints[i].parent {
-            let add = ic[i].in_parent_frame(&x[i]);
-            ic[p] = ic[p].add(&add);
+            let add = work[i].1.in_parent_frame(&work[i].0);
+            work[p].1 = work[p].1.add(&add);
         }
     }
-    let s: Vec<Motion> = model.joints.iter().map(motion_subspace::<f64>).collect();
     let mut m = DMatrix::zeros(n, n);
     for i in 0..n {
-        let mut f = ic[i].times(&s[i]);
-        m[(i, i)] = s[i].dot(&f);
+        let mut f = work[i].1.times(&work[i].2);
+        m[(i, i)] = work[i].2.dot(&f);
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
-            f = x[j].force_to_parent(&f);
+            f = work[j].0.force_to_parent(&f);
             j = p;
-            let mij = s[j].dot(&f);
+            let mij = work[j].2.dot(&f);
             m[(i, j)] = mij;
             m[(j, i)] = mij;
         }
