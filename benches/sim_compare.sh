@@ -5,5 +5,5 @@ set -e
 cd "$(dirname "$0")/.."
 out=$(cargo run --quiet --release --example sim_throughput)
 echo "$out"
-dt=$(echo "$out" | sed -n 's/^pelican rk4 dt=\([^:]*\):.*/\1/p')
+dt=$(echo "$out" | sed -n 's/^pelican closed-form rk4 dt=\([^:]*\):.*/\1/p')
 python3 benches/sim_numpy.py "$dt"

@@ -13,6 +13,7 @@ use gaintune::sim::{Law, Method, RK4_STABILITY, SimProblem, fastest_pole, simula
 fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
     SimProblem {
         plant: model.clone(),
+        closed_form: None,
         controller_model: model,
         law: Law::SaturatedPid {
             kp: vec![500.0; 2],
@@ -51,34 +52,40 @@ fn rate(p: &SimProblem, repeats: u32) -> (f64, usize) {
 
 fn main() {
     let pelican = Planar2r::PELICAN.model("pelican").expect("preset");
-    let probe = problem(
-        pelican.clone(),
-        Method::Dopri5 {
-            rtol: 1e-8,
-            atol: 1e-10,
-        },
-        5.0,
-    );
-    let dt = 0.5 * RK4_STABILITY / fastest_pole(&probe);
-    let (r, s) = rate(&problem(pelican.clone(), Method::Rk4 { dt }, 5.0), 5);
-    println!("pelican rk4 dt={dt:.3e}: {r:.1} simulated s per wall s ({s} steps)");
-    let (r, s) = rate(&probe, 5);
-    println!("pelican dopri5 rtol 1e-8: {r:.1} simulated s per wall s ({s} steps)");
+    let dopri = Method::Dopri5 {
+        rtol: 1e-8,
+        atol: 1e-10,
+    };
+    let dt = 0.5 * RK4_STABILITY / fastest_pole(&problem(pelican.clone(), dopri, 5.0));
+    let urdf = gaintune::model::urdf::model_from_urdf(
+        include_str!("../tests/fixtures/pelican.urdf"),
+        None,
+        nalgebra::Vector3::new(9.81, 0.0, 0.0),
+    )
+    .expect("pelican URDF");
+    for (label, model, closed) in [
+        ("closed-form", pelican.clone(), Some(Planar2r::PELICAN)),
+        ("URDF (ABA)", urdf, None),
+    ] {
+        for (name, method) in [
+            (format!("rk4 dt={dt:.3e}"), Method::Rk4 { dt }),
+            ("dopri5 rtol 1e-8".to_string(), dopri),
+        ] {
+            let mut p = problem(model.clone(), method, 5.0);
+            p.closed_form = closed;
+            let (r, s) = rate(&p, 5);
+            println!("pelican {label} {name}: {r:.1} simulated s per wall s ({s} steps)");
+        }
+    }
     let arm = Planar2r::KASAC_2R.model("kasac_2r").expect("preset");
-    let p = problem(
-        arm,
-        Method::Dopri5 {
-            rtol: 1e-8,
-            atol: 1e-10,
-        },
-        5.0,
-    );
+    let mut p = problem(arm, dopri, 5.0);
+    p.closed_form = Some(Planar2r::KASAC_2R);
     let start = Instant::now();
     for _ in 0..1000 {
         std::hint::black_box(simulate(&p).expect("runs"));
     }
     println!(
-        "1000 five-second verifications of kasac_2r (dopri5 1e-8): {:.2} s",
+        "1000 five-second verifications of kasac_2r (closed form, dopri5 1e-8): {:.2} s",
         start.elapsed().as_secs_f64()
     );
 }

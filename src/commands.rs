@@ -358,6 +358,11 @@ fn sim_problem(
 ) -> crate::sim::SimProblem {
     use crate::contract::IntegratorChoice;
     let controller_model = model.robot.nominal();
+    let plant_payload = settings.plant_payload.unwrap_or(model.robot.payload_mass);
+    let closed_form = model
+        .robot
+        .planar
+        .map(|p| p.with_tip_payload(plant_payload));
     let plant = match settings.plant_payload {
         Some(m) => model
             .robot
@@ -373,6 +378,7 @@ fn sim_problem(
         .map(|[lo, hi]| (lo * hi).sqrt());
     let mut problem = crate::sim::SimProblem {
         plant,
+        closed_form,
         controller_model,
         law,
         saturation,

@@ -190,6 +190,8 @@ pub struct ModelRobot {
     pub settings: BoundsSettings,
     /// "preset pelican" or "urdf <robot name>".
     pub source: String,
+    /// The closed form of a planar 2R preset (without payload), for fast simulation.
+    pub planar: Option<Planar2r>,
 }
 
 impl ModelRobot {
@@ -304,6 +306,7 @@ fn preset_model(
     errors: &mut Vec<FieldError>,
     name: &str,
     params: Option<&serde_json::Map<String, serde_json::Value>>,
+    planar_out: &mut Option<Planar2r>,
 ) -> Option<Model> {
     let fixed = |errors: &mut Vec<FieldError>| {
         if params.is_some() {
@@ -316,10 +319,12 @@ fn preset_model(
     let model = match name {
         "pelican" => {
             fixed(errors);
+            *planar_out = Some(Planar2r::PELICAN);
             Planar2r::PELICAN.model(name)
         }
         "kasac_2r" => {
             fixed(errors);
+            *planar_out = Some(Planar2r::KASAC_2R);
             Planar2r::KASAC_2R.model(name)
         }
         "stanford_arm_3" => {
@@ -352,7 +357,7 @@ fn preset_model(
             if errors.len() > before {
                 return None;
             }
-            Planar2r {
+            let arm = Planar2r {
                 l1,
                 l2,
                 lc1,
@@ -363,8 +368,9 @@ fn preset_model(
                 i2,
                 g,
                 angle_zero,
-            }
-            .model(name)
+            };
+            *planar_out = Some(arm);
+            arm.model(name)
         }
         "arimoto_3dof" => {
             let mut names: Vec<&str> = ARIMOTO_PARAMS.iter().map(|p| p.0).collect();
@@ -439,6 +445,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
             Vector3::zeros()
         }
     };
+    let mut planar = None;
     let (model, source) = match (raw.preset, raw.urdf) {
         (Some(name), None) => {
             if raw.gravity.is_some() {
@@ -451,7 +458,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
                 errors.push(FieldError::new("/robot/tip", "applies to urdf robots only"));
             }
             (
-                preset_model(&mut errors, name, raw.params),
+                preset_model(&mut errors, name, raw.params, &mut planar),
                 format!("preset {name}"),
             )
         }
@@ -577,6 +584,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
             method,
             settings,
             source,
+            planar,
         }),
         _ => Err(errors),
     }

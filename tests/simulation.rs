@@ -33,6 +33,7 @@ fn kasac_problem(
 ) -> SimProblem {
     SimProblem {
         plant: model.clone(),
+        closed_form: None,
         controller_model: model,
         law: Law::SaturatedPid {
             kp: vec![kp; 2],
@@ -301,4 +302,55 @@ fn friction_slows_the_loop_and_dissipates_energy() {
         "viscous friction lowers ∫‖q̇‖²"
     );
     assert!(with.metrics.overshoot[0] <= free.metrics.overshoot[0] + 1e-12);
+}
+
+#[test]
+fn the_closed_form_plant_matches_aba_on_both_conventions_and_with_a_payload() {
+    use gaintune::model::dynamics::aba;
+    for (arm, mass) in [
+        (Planar2r::PELICAN, 0.0),
+        (Planar2r::KASAC_2R, 0.0),
+        (Planar2r::PELICAN, 1.3),
+        (Planar2r::KASAC_2R, 0.7),
+    ] {
+        let closed = arm.with_tip_payload(mass);
+        let model = arm
+            .model("arm")
+            .expect("preset")
+            .with_payload(mass)
+            .expect("payload");
+        for (q, qd, tau) in [
+            ([0.3, -1.2], [0.5, 2.0], [3.0, -1.0]),
+            ([2.5, 0.4], [-1.5, 0.3], [-10.0, 4.0]),
+        ] {
+            let a = closed.forward_dynamics(q, qd, tau).expect("regular");
+            let b = aba(&model, &q, &qd, &tau).expect("regular");
+            for i in 0..2 {
+                assert!(
+                    (a[i] - b[i]).abs() < 1e-9 * (1.0 + b[i].abs()),
+                    "joint {i}: {} vs {}",
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+    }
+    // And a whole run: the same trajectory either way.
+    let mut p = kasac_problem(
+        arm("pelican"),
+        500.0,
+        0.0,
+        37.4,
+        921.4,
+        Method::Dopri5 {
+            rtol: 1e-10,
+            atol: 1e-12,
+        },
+    );
+    let generic = simulate(&p).expect("runs");
+    p.closed_form = Some(Planar2r::PELICAN);
+    let fast = simulate(&p).expect("runs");
+    for (a, b) in generic.trajectory.q.iter().zip(&fast.trajectory.q) {
+        assert!((a[0] - b[0]).abs() < 1e-8 && (a[1] - b[1]).abs() < 1e-8);
+    }
 }

@@ -61,6 +61,58 @@ impl Planar2r {
         angle_zero: AngleZero::Horizontal,
     };
 
+    /// The same arm carrying a point mass `mass` (kg) at the tip (the end of link 2):
+    /// link 2's mass, centre of mass and inertia absorb it.
+    pub fn with_tip_payload(&self, mass: f64) -> Planar2r {
+        let m2 = self.m2 + mass;
+        if m2 <= 0.0 {
+            return *self;
+        }
+        let lc2 = (self.m2 * self.lc2 + mass * self.l2) / m2;
+        let i2 = self.i2 + self.m2 * (self.lc2 - lc2).powi(2) + mass * (self.l2 - lc2).powi(2);
+        Planar2r {
+            m2,
+            lc2,
+            i2,
+            ..*self
+        }
+    }
+
+    /// Closed-form forward dynamics q̈ = M⁻¹(τ − C(q, q̇)q̇ − g(q)) with the formulas of
+    /// the reference notes (Spong & Vidyasagar form; g in cos or sin by `angle_zero`).
+    /// `None` when M is singular.
+    pub fn forward_dynamics(&self, q: [f64; 2], qd: [f64; 2], tau: [f64; 2]) -> Option<[f64; 2]> {
+        let (s2, c2) = q[1].sin_cos();
+        let m2lc2 = self.m2 * self.lc2;
+        let m11 = self.m1 * self.lc1 * self.lc1
+            + self.m2 * (self.l1 * self.l1 + self.lc2 * self.lc2 + 2.0 * self.l1 * self.lc2 * c2)
+            + self.i1
+            + self.i2;
+        let m12 = m2lc2 * self.lc2 + self.m2 * self.l1 * self.lc2 * c2 + self.i2;
+        let m22 = m2lc2 * self.lc2 + self.i2;
+        let h = -self.m2 * self.l1 * self.lc2 * s2;
+        let c = [
+            h * (2.0 * qd[0] * qd[1] + qd[1] * qd[1]),
+            -h * qd[0] * qd[0],
+        ];
+        let a = (self.m1 * self.lc1 + self.m2 * self.l1) * self.g;
+        let b = m2lc2 * self.g;
+        let (t1, t12) = match self.angle_zero {
+            AngleZero::Horizontal => (q[0].cos(), (q[0] + q[1]).cos()),
+            AngleZero::Down => (q[0].sin(), (q[0] + q[1]).sin()),
+        };
+        let g = [a * t1 + b * t12, b * t12];
+        let r = [tau[0] - c[0] - g[0], tau[1] - c[1] - g[1]];
+        let det = m11 * m22 - m12 * m12;
+        if !(det.is_finite() && det > 0.0) {
+            return None;
+        }
+        Some([
+            (m22 * r[0] - m12 * r[1]) / det,
+            (m11 * r[1] - m12 * r[0]) / det,
+        ])
+    }
+
     /// The model: both joints about z, links along x; gravity along −y (horizontal
     /// zero) or +x (downward zero), so that the closed forms of the reference notes hold.
     pub fn model(&self, name: &str) -> Result<Model, super::ModelError> {

@@ -65,6 +65,9 @@ pub enum Method {
 pub struct SimProblem {
     /// The simulated arm (with its actual payload).
     pub plant: Model,
+    /// The same plant in closed form (a planar 2R arm): its forward dynamics replace
+    /// ABA when given. It must describe the same arm as `plant` (tests check this).
+    pub closed_form: Option<crate::model::presets::Planar2r>,
     /// The controller's model (gravity compensation uses its g).
     pub controller_model: Model,
     pub law: Law,
@@ -519,7 +522,12 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                 })
                 .collect();
             let mut dx = DVector::zeros(3 * n + 2);
-            let qdd = aba(&problem.plant, q, qd, &tau);
+            let qdd = match (&problem.closed_form, n) {
+                (Some(cf), 2) => cf
+                    .forward_dynamics([q[0], q[1]], [qd[0], qd[1]], [tau[0], tau[1]])
+                    .map(|a| DVector::from_column_slice(&a)),
+                _ => aba(&problem.plant, q, qd, &tau),
+            };
             let Some(qdd) = qdd else {
                 dx.fill(f64::NAN);
                 return dx;
