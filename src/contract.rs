@@ -519,7 +519,7 @@ impl Checker {
 #[derive(Debug, Clone, PartialEq)]
 pub enum RobotSource {
     Given(RobotBounds),
-    Model(crate::robot::ModelRobot),
+    Model(Box<crate::robot::ModelRobot>),
 }
 
 /// A model robot with the bounds computed from it.
@@ -550,7 +550,7 @@ fn robot_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotSource>
         return match crate::robot::model_robot(&robot.model_fields()) {
             Ok(m) => {
                 let n = m.bare.dof();
-                (Some(RobotSource::Model(m)), Some(n))
+                (Some(RobotSource::Model(Box::new(m))), Some(n))
             }
             Err(errors) => {
                 c.errors.extend(errors);
@@ -575,7 +575,13 @@ fn resolve_robot(
         RobotSource::Model(robot) => match robot.bounds() {
             Ok((bounds, detail)) => {
                 let detail = crate::robot::BoundsDetail::new(&robot, &detail);
-                Some((bounds, Some(ModelContext { robot, detail })))
+                Some((
+                    bounds,
+                    Some(ModelContext {
+                        robot: *robot,
+                        detail,
+                    }),
+                ))
             }
             Err(e) => {
                 c.push("/robot", e);
