@@ -437,19 +437,91 @@ fn box_upper_bound(model: &Model, q: Quantity, b: &[Interval], face: usize) -> (
         Quantity::Kc => {
             let (h, share) = enclose(&CoriolisFn, model, b);
             let sup2: f64 = h.iter().map(|v| v.mag() * v.mag()).sum();
-            (
-                sup2.sqrt() * (1.0 + 4.0 * f64::EPSILON) / min_norm2(),
-                share,
-            )
+            let product = sup2.sqrt() * (1.0 + 4.0 * f64::EPSILON) / min_norm2();
+            (product.min(direction_free_if_wide(model, b, q)), share)
         }
         Quantity::Km => {
             let (e, share) = enclose(&MassMatrixDerivativeFn, model, b);
             let (c, r) = centre_radius(n, &e, true);
             let (lo, hi) = symmetric_extremes(&c);
             let norm = lo.abs().max(hi.abs()) + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r);
-            (norm / min_norm2().sqrt(), share)
+            let product = norm / min_norm2().sqrt();
+            (product.min(direction_free_if_wide(model, b, q)), share)
         }
     }
+}
+
+/// [`direction_free_bound`] while the direction box is still wide (some |xᵢ| range
+/// ≥ 0.5), where it can beat the product-space bound; +∞ (no help) afterwards, to
+/// keep the cost of refined boxes down.
+fn direction_free_if_wide(model: &Model, b: &[Interval], q: Quantity) -> f64 {
+    let n = model.dof();
+    if b[n..].iter().any(|x| x.hi - x.lo >= 0.5) {
+        direction_free_bound(model, &b[..n], q)
+    } else {
+        f64::INFINITY
+    }
+}
+
+/// A bound of k_c or k_m over a q-box that holds for every direction x at once, from
+/// enclosures of the partial derivatives Dᵢ = ∂M/∂qᵢ (dual-interval RNEA):
+/// - ‖Ṁ(q, x)‖₂ = ‖Σᵢ xᵢDᵢ‖₂ ≤ ‖x‖·(Σᵢ‖Dᵢ‖₂²)^½ (Cauchy–Schwarz);
+/// - C(q, x)x has entries xᵀΓₖx with the Christoffel matrices
+///   Γₖ[i][j] = ½(Dᵢ[k][j] + Dⱼ[k][i] − Dₖ[i][j]), so ‖C(q, x)x‖ ≤ ‖x‖²·(Σₖ‖Γₖ‖₂²)^½.
+///
+/// Looser than the product-space bound on small boxes, far tighter on wide ones
+/// (many joints), where the direction coordinates have not been split yet; the
+/// search uses the smaller of the two.
+fn direction_free_bound(model: &Model, qb: &[Interval], q: Quantity) -> f64 {
+    let n = model.dof();
+    let zero = vec![Dual::constant(Interval::point(0.0)); n];
+    // d[i][(r, c)]: ∂M_rc/∂q_i over the box.
+    let mut d: Vec<Vec<Interval>> = Vec::with_capacity(n);
+    for i in 0..n {
+        let seeded: Vec<Dual<Interval>> = qb
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| Dual::new(v, Interval::point(if k == i { 1.0 } else { 0.0 })))
+            .collect();
+        let mut e = zero.clone();
+        let mut di = vec![Interval::point(0.0); n * n];
+        if qb[i].lo == qb[i].hi && model.joints[i].parent.is_none() {
+            // M does not depend on a base joint: ∂M/∂qᵢ = 0 exactly.
+            d.push(di);
+            continue;
+        }
+        for c in 0..n {
+            e[c] = Dual::constant(Interval::point(1.0));
+            for (r, v) in rnea_generic(model, &seeded, &zero, &e, false)
+                .into_iter()
+                .enumerate()
+            {
+                di[r * n + c] = v.du;
+            }
+            e[c] = Dual::constant(Interval::point(0.0));
+        }
+        d.push(di);
+    }
+    let norm_of = |entries: &[Interval]| -> f64 {
+        let (c, r) = centre_radius(n, entries, true);
+        let (lo, hi) = symmetric_extremes(&c);
+        lo.abs().max(hi.abs()) + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r)
+    };
+    let sum_sq: f64 = match q {
+        Quantity::Km => d.iter().map(|di| norm_of(di).powi(2)).sum(),
+        _ => (0..n)
+            .map(|k| {
+                let gamma: Vec<Interval> = (0..n * n)
+                    .map(|ij| {
+                        let (i, j) = (ij / n, ij % n);
+                        (d[i][k * n + j] + d[j][k * n + i] - d[k][i * n + j]) * Interval::point(0.5)
+                    })
+                    .collect();
+                norm_of(&gamma).powi(2)
+            })
+            .sum(),
+    };
+    sum_sq.sqrt() * (1.0 + 8.0 * f64::EPSILON)
 }
 
 struct Node {
