@@ -354,3 +354,27 @@ fn the_closed_form_plant_matches_aba_on_both_conventions_and_with_a_payload() {
         assert!((a[0] - b[0]).abs() < 1e-8 && (a[1] - b[1]).abs() < 1e-8);
     }
 }
+
+#[test]
+fn arimoto_pid_lyapunov_function_falls_to_zero_despite_a_wrong_payload() {
+    // Arimoto–Miyazaki (29): W with ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) the bias of a
+    // 0.3 kg payload the controller does not know. The gains pass (32)–(34) on the
+    // Pelican's sound bounds, so W must not increase and must vanish at rest.
+    let body = r#"{"robot": {"preset": "pelican"},
+        "controller": {"law": "pid_gravity_compensation", "kp": 30, "kd": 5, "ki": 10},
+        "q_d": [0.3141592653589793, 0.10471975511965977],
+        "plant": {"payload_mass": 0.3}, "t_final": 20, "samples": 400}"#;
+    let raw = gaintune::contract::parse_request(body).expect("parses");
+    let problem = gaintune::contract::simulate_problem(&raw).expect("valid");
+    let r = gaintune::commands::simulate(&problem).expect("runs");
+    assert_eq!(r.status, Status::Settled, "{:?}", r.notes);
+    assert_eq!(r.lyapunov_nonincreasing, Some(true), "{:?}", r.notes);
+    let w = r.lyapunov.expect("evaluated");
+    assert_eq!(w.function, "Arimoto–Miyazaki (29)");
+    assert!(
+        w.last >= 0.0 && w.last < 1e-6 * w.initial,
+        "W: {} → {}",
+        w.initial,
+        w.last
+    );
+}
