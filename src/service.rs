@@ -240,6 +240,70 @@ fn needs_pool(raw: &contract::RawRequest) -> bool {
     raw.robot.as_ref().is_some_and(|r| r.bounds.is_none())
 }
 
+/// A request body type a handler accepts: how to parse it, cap its work budgets, and
+/// whether its work may be slow.
+trait Parsed: Sized + Send + 'static {
+    fn parse(text: &str) -> Result<Self, InvalidInput>;
+    /// Caps the bounds budget, and the simulation budget for a simulate request.
+    fn cap(&mut self, limit: f64, simulate: bool);
+    fn needs_pool(&self, simulate: bool) -> bool;
+}
+
+impl Parsed for contract::RawRequest {
+    fn parse(text: &str) -> Result<Self, InvalidInput> {
+        contract::parse_request(text)
+    }
+    fn cap(&mut self, limit: f64, simulate: bool) {
+        let budget = if simulate {
+            Some(&mut self.budget)
+        } else {
+            None
+        };
+        contract::cap_budgets(self.robot.as_mut(), budget, limit);
+    }
+    fn needs_pool(&self, simulate: bool) -> bool {
+        simulate || needs_pool(self)
+    }
+}
+
+impl Parsed for contract::RawBoundsRequest {
+    fn parse(text: &str) -> Result<Self, InvalidInput> {
+        contract::parse_bounds_request(text)
+    }
+    fn cap(&mut self, limit: f64, _simulate: bool) {
+        contract::cap_budgets(self.robot.as_mut(), None, limit);
+    }
+    fn needs_pool(&self, _simulate: bool) -> bool {
+        true
+    }
+}
+
+/// The shape of every POST handler: read the body, parse it, cap its budgets, then
+/// run it inline (given bounds: microseconds) or on the blocking pool.
+async fn answer<R: Parsed>(
+    state: AppState,
+    body: Result<Bytes, BytesRejection>,
+    simulate: bool,
+    run: impl FnOnce(R) -> Result<Response, InvalidInput> + Send + 'static,
+) -> Response {
+    let text = match body_text(body) {
+        Ok(t) => t,
+        Err(r) => return r,
+    };
+    let mut raw = match R::parse(&text) {
+        Ok(raw) => raw,
+        Err(e) => return invalid(e),
+    };
+    raw.cap(state.config.work_time_limit, simulate);
+    let pool = raw.needs_pool(simulate);
+    let work = move || run(raw).unwrap_or_else(invalid);
+    if pool {
+        compute(&state, work).await
+    } else {
+        work()
+    }
+}
+
 fn example(text: &str) -> serde_json::Value {
     serde_json::from_str(text).unwrap_or(serde_json::Value::Null)
 }
@@ -272,25 +336,11 @@ fn bounds_example() -> serde_json::Value {
     security((), ("bearer" = []))
 )]
 async fn tune(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    let text = match body_text(body) {
-        Ok(t) => t,
-        Err(r) => return r,
-    };
-    let mut raw = match contract::parse_request(&text) {
-        Ok(raw) => raw,
-        Err(e) => return invalid(e),
-    };
-    contract::cap_budgets(raw.robot.as_mut(), None, state.config.work_time_limit);
-    let pool = needs_pool(&raw);
-    let work = move || match contract::tune_problem(&raw) {
-        Ok(p) => json_response(StatusCode::OK, &commands::tune(&p)),
-        Err(e) => invalid(e),
-    };
-    if pool {
-        compute(&state, work).await
-    } else {
-        work()
-    }
+    answer(state, body, false, |raw: contract::RawRequest| {
+        let p = contract::tune_problem(&raw)?;
+        Ok(json_response(StatusCode::OK, &commands::tune(&p)))
+    })
+    .await
 }
 
 /// Evaluate the stability conditions of given gains, condition by condition.
@@ -308,25 +358,11 @@ async fn tune(State(state): State<AppState>, body: Result<Bytes, BytesRejection>
     security((), ("bearer" = []))
 )]
 async fn check(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    let text = match body_text(body) {
-        Ok(t) => t,
-        Err(r) => return r,
-    };
-    let mut raw = match contract::parse_request(&text) {
-        Ok(raw) => raw,
-        Err(e) => return invalid(e),
-    };
-    contract::cap_budgets(raw.robot.as_mut(), None, state.config.work_time_limit);
-    let pool = needs_pool(&raw);
-    let work = move || match contract::check_problem(&raw) {
-        Ok(p) => json_response(StatusCode::OK, &commands::check(&p)),
-        Err(e) => invalid(e),
-    };
-    if pool {
-        compute(&state, work).await
-    } else {
-        work()
-    }
+    answer(state, body, false, |raw: contract::RawRequest| {
+        let p = contract::check_problem(&raw)?;
+        Ok(json_response(StatusCode::OK, &commands::check(&p)))
+    })
+    .await
 }
 
 /// Simulate given gains on a preset or URDF model.
@@ -344,22 +380,11 @@ async fn check(State(state): State<AppState>, body: Result<Bytes, BytesRejection
     security((), ("bearer" = []))
 )]
 async fn simulate(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    let text = match body_text(body) {
-        Ok(t) => t,
-        Err(r) => return r,
-    };
-    let limit = state.config.work_time_limit;
-    compute(&state, move || {
-        let run = || -> Result<Response, InvalidInput> {
-            let mut raw = contract::parse_request(&text)?;
-            contract::cap_budgets(raw.robot.as_mut(), Some(&mut raw.budget), limit);
-            let p = contract::simulate_problem(&raw)?;
-            match commands::simulate(&p) {
-                Ok(r) => Ok(json_response(StatusCode::OK, &r)),
-                Err(e) => Err(InvalidInput::field("/integrator/dt", e.to_string())),
-            }
-        };
-        run().unwrap_or_else(invalid)
+    answer(state, body, true, |raw: contract::RawRequest| {
+        let p = contract::simulate_problem(&raw)?;
+        commands::simulate(&p)
+            .map(|r| json_response(StatusCode::OK, &r))
+            .map_err(|e| InvalidInput::field("/integrator/dt", e.to_string()))
     })
     .await
 }
@@ -379,21 +404,11 @@ async fn simulate(State(state): State<AppState>, body: Result<Bytes, BytesReject
     security((), ("bearer" = []))
 )]
 async fn bounds(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    let text = match body_text(body) {
-        Ok(t) => t,
-        Err(r) => return r,
-    };
-    let limit = state.config.work_time_limit;
-    compute(&state, move || {
-        let run = || -> Result<Response, InvalidInput> {
-            let mut raw = contract::parse_bounds_request(&text)?;
-            contract::cap_budgets(raw.robot.as_mut(), None, limit);
-            let robot = contract::bounds_request_from_raw(&raw)?;
-            commands::bounds(&robot)
-                .map(|r| json_response(StatusCode::OK, &r))
-                .map_err(|e| InvalidInput::field("/robot", e))
-        };
-        run().unwrap_or_else(invalid)
+    answer(state, body, false, |raw: contract::RawBoundsRequest| {
+        let robot = contract::bounds_request_from_raw(&raw)?;
+        commands::bounds(&robot)
+            .map(|r| json_response(StatusCode::OK, &r))
+            .map_err(|e| InvalidInput::field("/robot", e))
     })
     .await
 }
