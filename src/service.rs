@@ -33,7 +33,6 @@ use tower_http::cors::{AllowOrigin, CorsLayer};
 use tower_http::request_id::{
     MakeRequestId, PropagateRequestIdLayer, RequestId, SetRequestIdLayer,
 };
-use tower_http::timeout::TimeoutLayer;
 use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 
@@ -635,6 +634,18 @@ async fn record_metrics(State(state): State<AppState>, request: Request, next: N
     response
 }
 
+/// Every request's deadline: past `request_timeout`, 503 (problem+json, Retry-After).
+/// Blocking work already running finishes within its capped budget; its answer is
+/// dropped.
+async fn deadline(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    match tokio::time::timeout(state.config.request_timeout, next.run(request)).await {
+        Ok(r) => r,
+        Err(_) => {
+            overloaded("the request passed the server's deadline; retry later or ask for less work")
+        }
+    }
+}
+
 async fn not_found() -> Response {
     problem(
         StatusCode::NOT_FOUND,
@@ -652,7 +663,6 @@ pub fn app() -> Router {
 /// The whole router with `config`.
 pub fn app_with(config: ServiceConfig) -> Router {
     let cors = cors_layer(&config.cors_origins);
-    let timeout = config.request_timeout;
     let state: AppState = Arc::new(Shared {
         slots: tokio::sync::Semaphore::new(config.max_concurrent.max(1)),
         routes: Mutex::new(BTreeMap::new()),
@@ -682,10 +692,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         .merge(docs)
         .fallback(not_found)
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
-        .layer(TimeoutLayer::with_status_code(
-            StatusCode::SERVICE_UNAVAILABLE,
-            timeout,
-        ))
+        .layer(middleware::from_fn_with_state(state.clone(), deadline))
         .layer(middleware::from_fn_with_state(state.clone(), auth))
         .layer(middleware::from_fn_with_state(
             state.clone(),

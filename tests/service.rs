@@ -333,3 +333,16 @@ async fn the_work_budget_is_capped_by_the_server() {
     assert!(v["detail"]["elapsed_s"].as_f64().expect("elapsed") < 1.0);
     assert_eq!(v["detail"]["k_c"]["status"], "budget_exhausted");
 }
+
+#[tokio::test]
+async fn past_its_deadline_a_request_gets_503_problem_json() {
+    let router = app_with(ServiceConfig {
+        request_timeout: Duration::from_millis(50),
+        ..ServiceConfig::default()
+    });
+    let (status, headers, v) = call(router, "POST", "/v1/bounds", &slow_bounds()).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+    assert_eq!(headers["content-type"], "application/problem+json");
+    assert_eq!(headers["retry-after"], "1");
+    assert_eq!(v["status"], 503);
+}
