@@ -645,7 +645,14 @@ fn bound_notes(b: &ModelBounds) -> Vec<String> {
         ("k_g", &b.k_g),
         ("k_m", &b.k_m),
     ] {
-        if q.status == crate::model::bounds::SearchStatus::BudgetExhausted {
+        if q.status == crate::model::bounds::SearchStatus::BudgetExhausted
+            && b.method == Method::Sampled
+        {
+            notes.push(format!(
+                "{name}: the time budget ran out after {} evaluations, fewer than asked; the estimate explored less of the domain",
+                q.evaluations
+            ));
+        } else if q.status == crate::model::bounds::SearchStatus::BudgetExhausted {
             notes.push(format!(
                 "{name}: the budget ran out {:.1} % above the best state found ({}); the bound is sound but loose, so a certificate on it is conservative. Raise bounds_options.time_limit or max_boxes (a server may cap the time), or compare with bounds_method \"sampled\"",
                 100.0 * q.relative_gap,

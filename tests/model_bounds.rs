@@ -334,3 +334,22 @@ proptest! {
         }
     }
 }
+
+#[test]
+fn the_time_budget_also_stops_sampling() {
+    let arm6 = model_from_urdf(
+        include_str!("fixtures/arm6.urdf"),
+        None,
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("arm6");
+    let settings = BoundsSettings {
+        time_budget: std::time::Duration::from_millis(20),
+        samples: 1_000_000,
+        ..Default::default()
+    };
+    let b = bounds(&arm6, Method::Sampled, &settings);
+    assert_eq!(b.k_m.status, SearchStatus::BudgetExhausted);
+    assert!(b.k_m.evaluations < 1_000_000);
+    assert!(b.k_m.value.is_finite() && b.k_m.value > 0.0);
+}

@@ -100,7 +100,8 @@ impl Default for BoundsSettings {
 pub enum SearchStatus {
     /// bound − estimate within the tolerance.
     ToleranceReached,
-    /// The box or time budget ran out: the bound is valid but looser.
+    /// The box or time budget ran out: a sound bound is valid but looser; a sampled
+    /// estimate explored fewer points than asked.
     BudgetExhausted,
     /// Sampled: no tolerance applies.
     Sampled,
@@ -135,7 +136,8 @@ pub struct QuantityBound {
     pub at_payload: Option<f64>,
     /// Boxes (sound) or points (sampled) evaluated.
     pub evaluations: usize,
-    /// `tolerance_reached`, `budget_exhausted` (still a valid bound, looser), `sampled`.
+    /// `tolerance_reached`, `budget_exhausted` (sound: still a valid bound, looser;
+    /// sampled: fewer points than asked), `sampled`.
     pub status: SearchStatus,
 }
 
@@ -713,7 +715,8 @@ fn sampled_search(
     q: Quantity,
     domain: &[[f64; 2]],
     settings: &BoundsSettings,
-) -> (f64, Vec<f64>, usize) {
+    deadline: Instant,
+) -> (f64, Vec<f64>, usize, bool) {
     let n = model.dof();
     let dims = if q.has_direction() { 2 * n } else { n };
     let clamp = |p: &[f64]| -> Vec<f64> {
@@ -742,7 +745,15 @@ fn sampled_search(
     let mut top: Vec<(f64, Vec<f64>)> = Vec::new();
     let keep = 6;
     let samples = settings.samples.max(1);
+    let mut out_of_time = false;
+    let mut evaluations = 0;
     for s in 0..samples {
+        // The first point is always evaluated; after that the deadline stops sampling.
+        if s > 0 && Instant::now() >= deadline {
+            out_of_time = true;
+            break;
+        }
+        evaluations += 1;
         let p: Vec<f64> = (0..dims)
             .map(|i| {
                 if i < n {
@@ -766,8 +777,11 @@ fn sampled_search(
         .first()
         .cloned()
         .unwrap_or((f64::NEG_INFINITY, vec![0.0; dims]));
-    let mut evaluations = samples;
     for (_, start) in &top {
+        if Instant::now() >= deadline {
+            out_of_time = true;
+            break;
+        }
         let (p, v) = crate::crosscheck::local_maximise(&eval, start, 0.05, 400);
         evaluations += 400;
         if v > best.0 {
@@ -778,7 +792,7 @@ fn sampled_search(
     if !q.has_direction() {
         p.extend(std::iter::repeat_n(0.0, n));
     }
-    (best.0, p, evaluations)
+    (best.0, p, evaluations, out_of_time)
 }
 
 /// One search on one model: (bound, estimate, point, evaluations, status, payload),
@@ -851,8 +865,15 @@ pub fn model_bounds(
                     (b, e, p, evals, s, *payload)
                 }
                 Method::Sampled => {
-                    let (v, p, evals) = sampled_search(m, q, &domain, settings);
-                    (v, v, p, evals, SearchStatus::Sampled, *payload)
+                    let (v, p, evals, out_of_time) =
+                        sampled_search(m, q, &domain, settings, deadline);
+                    // Out of time: fewer points than asked (still an estimate).
+                    let status = if out_of_time {
+                        SearchStatus::BudgetExhausted
+                    } else {
+                        SearchStatus::Sampled
+                    };
+                    (v, v, p, evals, status, *payload)
                 }
             })
             .collect();
