@@ -193,6 +193,16 @@ proptest! {
     }
 
     #[test]
+    fn composite_gravity_equals_rnea_gravity((model, (q, _, _)) in chain_and_state()) {
+        // gravity_generic (composite bodies, used by the sound bounds) against RNEA.
+        let g = gravity_torque(&model, &q);
+        let composite = gaintune::model::dynamics::gravity_generic(&model, &q);
+        for (a, b) in g.iter().zip(&composite) {
+            prop_assert!((a - b).abs() <= 1e-10 * (1.0 + g.abs().max()), "{a} vs {b}");
+        }
+    }
+
+    #[test]
     fn rnea_inverts_aba((model, (q, qd, tau)) in chain_and_state()) {
         let qdd = aba(&model, &q, &qd, &tau).expect("every joint moves mass");
         let back = rnea(&model, &q, &qd, qdd.as_slice());

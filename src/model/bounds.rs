@@ -56,7 +56,9 @@ use std::time::{Duration, Instant};
 
 use nalgebra::DMatrix;
 
-use super::dynamics::{coriolis_times_velocity, mass_matrix, rnea_generic};
+use super::dynamics::{
+    coriolis_times_velocity, gravity_generic, mass_matrix, mass_matrix_generic, rnea_generic,
+};
 use super::scalar::{Dual, Interval, Real};
 use super::{JointKind, Model};
 
@@ -266,33 +268,20 @@ trait BoxFunction {
     fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T>;
 }
 
-/// M(q), row-major; p = (q, ·).
+/// M(q), row-major; p = (q, ·). One CRBA pass.
 struct MassMatrixFn;
 impl BoxFunction for MassMatrixFn {
     fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
-        let n = model.dof();
-        let q = &p[..n];
-        let zero = vec![T::zero(); n];
-        let mut e = zero.clone();
-        let mut out = vec![T::zero(); n * n];
-        for j in 0..n {
-            e[j] = T::one();
-            let col = rnea_generic(model, q, &zero, &e, false);
-            for (i, c) in col.into_iter().enumerate() {
-                out[i * n + j] = c;
-            }
-            e[j] = T::zero();
-        }
-        out
+        mass_matrix_generic(model, &p[..model.dof()])
     }
 }
 
-/// ∂g/∂q, row-major (row i = ∂gᵢ); p = (q, ·).
+/// ∂g/∂q, row-major (row i = ∂gᵢ); p = (q, ·). Dual parts of the composite-body
+/// gravity (`gravity_generic`), one seeded pass per column.
 struct GravityJacobianFn;
 impl BoxFunction for GravityJacobianFn {
     fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
         let n = model.dof();
-        let zero = vec![Dual::constant(T::zero()); n];
         let mut out = vec![T::zero(); n * n];
         for k in 0..n {
             let qk: Vec<Dual<T>> = p[..n]
@@ -300,8 +289,7 @@ impl BoxFunction for GravityJacobianFn {
                 .enumerate()
                 .map(|(i, &v)| Dual::new(v, if i == k { T::one() } else { T::zero() }))
                 .collect();
-            let t = rnea_generic(model, &qk, &zero, &zero, true);
-            for (i, ti) in t.into_iter().enumerate() {
+            for (i, ti) in gravity_generic(model, &qk).into_iter().enumerate() {
                 out[i * n + k] = ti.du;
             }
         }
@@ -319,7 +307,7 @@ impl BoxFunction for CoriolisFn {
     }
 }
 
-/// Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ, row-major; p = (q, x).
+/// Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ, row-major; p = (q, x): the dual part of CRBA at q + εx.
 struct MassMatrixDerivativeFn;
 impl BoxFunction for MassMatrixDerivativeFn {
     fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
@@ -329,18 +317,10 @@ impl BoxFunction for MassMatrixDerivativeFn {
             .zip(&p[n..])
             .map(|(&a, &b)| Dual::new(a, b))
             .collect();
-        let zero = vec![Dual::constant(T::zero()); n];
-        let mut e = zero.clone();
-        let mut out = vec![T::zero(); n * n];
-        for j in 0..n {
-            e[j] = Dual::constant(T::one());
-            let col = rnea_generic(model, &qd, &zero, &e, false);
-            for (i, c) in col.into_iter().enumerate() {
-                out[i * n + j] = c.du;
-            }
-            e[j] = Dual::constant(T::zero());
-        }
-        out
+        mass_matrix_generic(model, &qd)
+            .into_iter()
+            .map(|v| v.du)
+            .collect()
     }
 }
 
@@ -476,7 +456,6 @@ fn direction_free_if_wide(model: &Model, b: &[Interval], q: Quantity) -> f64 {
 /// search uses the smaller of the two.
 fn direction_free_bound(model: &Model, qb: &[Interval], q: Quantity) -> f64 {
     let n = model.dof();
-    let zero = vec![Dual::constant(Interval::point(0.0)); n];
     // d[i][(r, c)]: ∂M_rc/∂q_i over the box.
     let mut d: Vec<Vec<Interval>> = Vec::with_capacity(n);
     for i in 0..n {
@@ -485,24 +464,17 @@ fn direction_free_bound(model: &Model, qb: &[Interval], q: Quantity) -> f64 {
             .enumerate()
             .map(|(k, &v)| Dual::new(v, Interval::point(if k == i { 1.0 } else { 0.0 })))
             .collect();
-        let mut e = zero.clone();
-        let mut di = vec![Interval::point(0.0); n * n];
         if qb[i].lo == qb[i].hi && model.joints[i].parent.is_none() {
             // M does not depend on a base joint: ∂M/∂qᵢ = 0 exactly.
-            d.push(di);
+            d.push(vec![Interval::point(0.0); n * n]);
             continue;
         }
-        for c in 0..n {
-            e[c] = Dual::constant(Interval::point(1.0));
-            for (r, v) in rnea_generic(model, &seeded, &zero, &e, false)
+        d.push(
+            mass_matrix_generic(model, &seeded)
                 .into_iter()
-                .enumerate()
-            {
-                di[r * n + c] = v.du;
-            }
-            e[c] = Dual::constant(Interval::point(0.0));
-        }
-        d.push(di);
+                .map(|v| v.du)
+                .collect(),
+        );
     }
     let norm_of = |entries: &[Interval]| -> f64 {
         let (c, r) = centre_radius(n, entries, true);

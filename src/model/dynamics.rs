@@ -165,8 +165,26 @@ pub fn coriolis_matrix(model: &Model, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
 /// composite inertias kept as (m, h, Ī) parameters.
 pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     let n = model.dof();
+    let mut m = DMatrix::zeros(n, n);
+    // M is symmetric, so its row-major and column-major layouts coincide.
+    crba_into(model, q, m.as_mut_slice());
+    m
+}
+
+/// CRBA over any scalar ([`Real`]): M(q) row-major. With intervals it encloses M over
+/// a box in one pass; with duals it also gives a directional derivative of M.
+pub fn mass_matrix_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {
+    let n = model.dof();
+    let mut m = vec![T::zero(); n * n];
+    crba_into(model, q, &mut m);
+    m
+}
+
+/// CRBA into `m` (n × n, row-major, zero-initialised by the caller).
+fn crba_into<T: Real>(model: &Model, q: &[T], m: &mut [T]) {
+    let n = model.dof();
     // One allocation for the per-joint work: transform, composite inertia, subspace.
-    let mut work: Vec<(Transform, BodyInertia, Motion)> = model
+    let mut work: Vec<(Transform<T>, BodyInertia<T>, Motion<T>)> = model
         .joints
         .iter()
         .zip(q)
@@ -174,7 +192,7 @@ pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
             (
                 joint_transform(j, qi),
                 BodyInertia::from_inertial(&j.body),
-                motion_subspace::<f64>(j),
+                motion_subspace::<T>(j),
             )
         })
         .collect();
@@ -184,20 +202,54 @@ pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
             work[p].1 = work[p].1.add(&add);
         }
     }
-    let mut m = DMatrix::zeros(n, n);
     for i in 0..n {
         let mut f = work[i].1.times(&work[i].2);
-        m[(i, i)] = work[i].2.dot(&f);
+        m[i * n + i] = work[i].2.dot(&f);
         let mut j = i;
         while let Some(p) = model.joints[j].parent {
             f = work[j].0.force_to_parent(&f);
             j = p;
             let mij = work[j].2.dot(&f);
-            m[(i, j)] = mij;
-            m[(j, i)] = mij;
+            m[i * n + j] = mij;
+            m[j * n + i] = mij;
         }
     }
-    m
+}
+
+/// g(q) by composite bodies, over any scalar: with q̇ = q̈ = 0 only gravity acts, so
+/// τᵢ = Sᵢ·(hᵢ × aᵢ, mᵢaᵢ) with (mᵢ, hᵢ) the mass and first moment of the subtree of
+/// joint i (accumulated upward as in the CRBA) and aᵢ the fictitious base acceleration
+/// −g rotated into body i. Equal to RNEA's g(q); over intervals it wraps less (one
+/// upward pass of composite inertias instead of RNEA's force accumulation).
+pub fn gravity_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {
+    let n = model.dof();
+    let mut work: Vec<(Transform<T>, BodyInertia<T>)> = model
+        .joints
+        .iter()
+        .zip(q)
+        .map(|(j, &qi)| (joint_transform(j, qi), BodyInertia::from_inertial(&j.body)))
+        .collect();
+    for i in (0..n).rev() {
+        if let Some(p) = model.joints[i].parent {
+            let add = work[i].1.in_parent_frame(&work[i].0);
+            work[p].1 = work[p].1.add(&add);
+        }
+    }
+    let base: Vector3<T> = (-model.gravity).map(T::from_f64);
+    let mut a: Vec<Vector3<T>> = Vec::with_capacity(n);
+    let mut tau = vec![T::zero(); n];
+    for i in 0..n {
+        let parent = model.joints[i].parent.map_or(base, |p| a[p]);
+        let ai = work[i].0.e * parent;
+        let b = &work[i].1;
+        let f = Force {
+            n: b.h.cross(&ai),
+            f: ai * b.m,
+        };
+        tau[i] = motion_subspace::<T>(&model.joints[i]).dot(&f);
+        a.push(ai);
+    }
+    tau
 }
 
 /// Forward dynamics q̈ = M⁻¹(τ − C q̇ − g) by the articulated-body algorithm (ABA).

@@ -162,23 +162,31 @@ pub fn inertia_matrix(b: &Inertial) -> Matrix6<f64> {
 /// moment h = m·c, and rotational inertia Ī about the origin (Featherstone (2.62)).
 /// Transforming it costs a few 3×3 products instead of two 6×6 ones.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub struct BodyInertia {
-    pub m: f64,
-    pub h: Vector3<f64>,
-    pub i: Matrix3<f64>,
+pub struct BodyInertia<T: Real = f64> {
+    pub m: T,
+    pub h: Vector3<T>,
+    pub i: Matrix3<T>,
 }
 
-impl BodyInertia {
+/// The matrix of a × (·), over any scalar.
+#[inline]
+fn skew_of<T: Real>(a: &Vector3<T>) -> Matrix3<T> {
+    let z = T::zero();
+    Matrix3::new(z, -a.z, a.y, a.z, z, -a.x, -a.y, a.x, z)
+}
+
+impl<T: Real> BodyInertia<T> {
     pub fn from_inertial(b: &Inertial) -> Self {
         let cx = skew(&b.com);
         Self {
-            m: b.mass,
-            h: b.com * b.mass,
-            i: b.inertia - cx * cx * b.mass,
+            m: T::from_f64(b.mass),
+            h: (b.com * b.mass).map(T::from_f64),
+            i: (b.inertia - cx * cx * b.mass).map(T::from_f64),
         }
     }
     /// The momentum of motion `v`: (Ī ω + h × v, m v − h × ω).
-    pub fn times(&self, v: &Motion) -> Force {
+    #[inline]
+    pub fn times(&self, v: &Motion<T>) -> Force<T> {
         Force {
             n: self.i * v.w + self.h.cross(&v.v),
             f: v.v * self.m - self.h.cross(&v.w),
@@ -187,17 +195,19 @@ impl BodyInertia {
     /// This inertia (in frame B) expressed in frame A, for the transform A → B
     /// `x`: h_A = Eᵀh + m r, Ī_A = EᵀĪE − r×(Eᵀh)× − (Eᵀh + m r)×r× (Featherstone
     /// Table 2.5, X* I X⁻¹).
-    pub fn in_parent_frame(self, x: &Transform) -> Self {
+    #[inline]
+    pub fn in_parent_frame(self, x: &Transform<T>) -> Self {
         let et = x.e.transpose();
         let h_rot = et * self.h;
         let h_a = h_rot + x.r * self.m;
-        let rx = skew(&x.r);
+        let rx = skew_of(&x.r);
         Self {
             m: self.m,
             h: h_a,
-            i: et * self.i * x.e - rx * skew(&h_rot) - skew(&h_a) * rx,
+            i: et * self.i * x.e - rx * skew_of(&h_rot) - skew_of(&h_a) * rx,
         }
     }
+    #[inline]
     pub fn add(&self, o: &Self) -> Self {
         Self {
             m: self.m + o.m,
