@@ -443,14 +443,7 @@ pub fn simulate(
             crate::gains::Saturation::default(),
         ),
     };
-    let Some(model) = &c.model else {
-        // Validation requires a model; keep the function total anyway.
-        return Err(crate::sim::UnstableStep {
-            dt: 0.0,
-            pole: 0.0,
-            suggested: 0.0,
-        });
-    };
+    let model = &p.model;
     let q_d = c.q_d.clone().unwrap_or_else(|| vec![0.0; n]);
     let problem = sim_problem(
         model,

@@ -1220,25 +1220,7 @@ pub fn cap_budgets(
 
 /// Validates a `bounds` request document into the model robot to bound.
 pub fn bounds_request(text: &str) -> Result<crate::robot::ModelRobot, InvalidInput> {
-    bounds_request_from_value(&parse_json(text)?)
-}
-
-/// [`bounds_request`] over an already-parsed JSON value.
-pub fn bounds_request_from_value(
-    value: &serde_json::Value,
-) -> Result<crate::robot::ModelRobot, InvalidInput> {
-    if !value.is_object() {
-        return Err(InvalidInput::field(
-            "",
-            format!(
-                "the request must be a JSON object, got {}",
-                json_kind(value)
-            ),
-        ));
-    }
-    let raw: RawBoundsRequest = serde_path_to_error::deserialize(value)
-        .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))?;
-    bounds_request_from_raw(&raw)
+    bounds_request_from_raw(&parse_bounds_request(text)?)
 }
 
 /// Validates a parsed `bounds` request.
@@ -1264,7 +1246,10 @@ pub fn bounds_request_from_raw(
 /// simulation settings.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SimulateProblem {
+    /// Robot bounds, gains and task; its `model` is moved out into `model`.
     pub check: CheckProblem,
+    /// The model robot to simulate (simulate accepts no bounds-only robot).
+    pub model: ModelContext,
     pub settings: SimulationSettings,
 }
 
@@ -1476,8 +1461,11 @@ pub fn simulate_problem(raw: &RawRequest) -> Result<SimulateProblem, InvalidInpu
         None
     };
     let problem = (|| {
+        let mut check = check?;
+        let model = check.model.take()?;
         Some(SimulateProblem {
-            check: check?,
+            check,
+            model,
             settings: SimulationSettings {
                 t_final: t_final?,
                 method: method?,

@@ -113,6 +113,42 @@ pub struct ProblemDetails {
     pub errors: Vec<FieldError>,
 }
 
+/// The error responses every POST operation can give, documented once.
+#[derive(utoipa::IntoResponses)]
+#[allow(dead_code)]
+enum ProblemResponses {
+    #[response(
+        status = 400,
+        description = "the body is not JSON",
+        content_type = "application/problem+json"
+    )]
+    NotJson(ProblemDetails),
+    #[response(
+        status = 401,
+        description = "missing or wrong bearer token",
+        content_type = "application/problem+json"
+    )]
+    Unauthorized(ProblemDetails),
+    #[response(
+        status = 413,
+        description = "body too large",
+        content_type = "application/problem+json"
+    )]
+    TooLarge(ProblemDetails),
+    #[response(
+        status = 422,
+        description = "invalid fields, each with its JSON pointer (for simulate, an unstable rk4 step too)",
+        content_type = "application/problem+json"
+    )]
+    Invalid(ProblemDetails),
+    #[response(
+        status = 503,
+        description = "overloaded or past the deadline; see Retry-After",
+        content_type = "application/problem+json"
+    )]
+    Unavailable(ProblemDetails),
+}
+
 fn json_response<T: serde::Serialize>(status: StatusCode, value: &T) -> Response {
     match serde_json::to_vec(value) {
         Ok(body) => (status, [(header::CONTENT_TYPE, "application/json")], body).into_response(),
@@ -326,11 +362,7 @@ fn bounds_example() -> serde_json::Value {
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(tune_example())),
     responses(
         (status = 200, description = "tuned (certified or not: see `certified`)", body = contract::TuneResponse),
-        (status = 400, description = "the body is not JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "missing or wrong bearer token", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "invalid fields, each with its JSON pointer", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "overloaded or past the deadline; see Retry-After", body = ProblemDetails, content_type = "application/problem+json"),
+        ProblemResponses,
     ),
     security((), ("bearer" = []))
 )]
@@ -348,11 +380,7 @@ async fn tune(State(state): State<AppState>, body: Result<Bytes, BytesRejection>
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(check_example())),
     responses(
         (status = 200, description = "the stability report", body = crate::report::StabilityReport),
-        (status = 400, description = "the body is not JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "missing or wrong bearer token", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "invalid fields", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "overloaded or past the deadline", body = ProblemDetails, content_type = "application/problem+json"),
+        ProblemResponses,
     ),
     security((), ("bearer" = []))
 )]
@@ -370,11 +398,7 @@ async fn check(State(state): State<AppState>, body: Result<Bytes, BytesRejection
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(simulate_example())),
     responses(
         (status = 200, description = "the simulation report", body = crate::sim::SimulationReport),
-        (status = 400, description = "the body is not JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "missing or wrong bearer token", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "invalid fields (an unstable rk4 step included)", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "overloaded or past the deadline", body = ProblemDetails, content_type = "application/problem+json"),
+        ProblemResponses,
     ),
     security((), ("bearer" = []))
 )]
@@ -394,11 +418,7 @@ async fn simulate(State(state): State<AppState>, body: Result<Bytes, BytesReject
     request_body(content = contract::RawBoundsRequest, content_type = "application/json", example = json!(bounds_example())),
     responses(
         (status = 200, description = "the bounds and how they were found", body = contract::BoundsReport),
-        (status = 400, description = "the body is not JSON", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 401, description = "missing or wrong bearer token", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 413, description = "body too large", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 422, description = "invalid fields", body = ProblemDetails, content_type = "application/problem+json"),
-        (status = 503, description = "overloaded or past the deadline", body = ProblemDetails, content_type = "application/problem+json"),
+        ProblemResponses,
     ),
     security((), ("bearer" = []))
 )]
