@@ -6,6 +6,7 @@ use std::time::Duration;
 use gaintune::model::bounds::{BoundsSettings, Method, model_bounds};
 use gaintune::model::presets::{Arimoto3dof, Planar2r, stanford_arm_3};
 use gaintune::model::urdf::model_from_urdf;
+use gaintune::work::WorkLimit;
 use nalgebra::Vector3;
 
 fn main() {
@@ -46,9 +47,22 @@ fn main() {
         ..BoundsSettings::default()
     };
     for (name, m) in models {
-        let sampled =
-            model_bounds(&[(m.clone(), None)], Method::Sampled, &settings).expect("bounds");
-        let sound = model_bounds(&[(m.clone(), None)], Method::Sound, &settings).expect("bounds");
+        let sampled = model_bounds(
+            &[(m.clone(), None)],
+            Method::Sampled,
+            &settings,
+            &WorkLimit::none(),
+            1.0,
+        )
+        .expect("bounds");
+        let sound = model_bounds(
+            &[(m.clone(), None)],
+            Method::Sound,
+            &settings,
+            &WorkLimit::none(),
+            1.0,
+        )
+        .expect("bounds");
         println!(
             "{name}: sound {:.2} s, sampled {:.3} s",
             sound.elapsed.as_secs_f64(),

@@ -37,6 +37,7 @@ fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
         alpha: None,
         max_steps: 50_000_000,
         time_limit: Duration::from_secs(600),
+        limit: gaintune::work::WorkLimit::none(),
     }
 }
 

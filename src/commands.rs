@@ -11,6 +11,7 @@ use crate::gains::{SaturatedPidGains, max_entry, min_entry, spread};
 use crate::kasac::{self, FixedPointStatus, PerformanceBound, StepWeights};
 use crate::nearest;
 use crate::report::{Condition, Law, StabilityReport};
+use crate::work::WorkLimit;
 
 /// Relative disagreement between the fixed point and argmin above which a note is added.
 const CROSS_CHECK_WARN: f64 = 1e-4;
@@ -65,6 +66,11 @@ fn spread_gains(
 /// Tunes K_D and K_I of Kasac's saturated PID by minimising Î (49) with the fixed point
 /// (54)–(55), cross-checks with argmin, and certifies the result with (34).
 pub fn tune(p: &TuneProblem) -> TuneResponse {
+    tune_within(p, &WorkLimit::none())
+}
+
+/// [`tune`] with its verification run inside the request's work limit.
+pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     let mu_d = spread(&p.kd_ratio).unwrap_or(1.0);
     let mu_i = spread(&p.ki_ratio).unwrap_or(1.0);
     let weights = StepWeights::new(&p.q_d, &p.q0, p.saturation);
@@ -199,17 +205,26 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
                 p.u_max.as_deref(),
                 &settings,
                 &report_for_sim,
+                limit,
             );
             match crate::sim::simulate(&problem) {
                 Ok(r) => {
                     let ok =
                         r.status == crate::sim::Status::Settled && !r.metrics.torque_limit_exceeded;
                     if certified && !ok {
+                        let why = if r.metrics.torque_limit_exceeded {
+                            "exceeded the torque limit".to_string()
+                        } else if r.status == crate::sim::Status::BudgetExhausted {
+                            format!(
+                                "did not reach t_final ({})",
+                                r.notes.first().map_or("its budget ran out", String::as_str)
+                            )
+                        } else {
+                            "did not settle within 2 % in 5 s".to_string()
+                        };
                         notes.push(format!(
-                            "not certified: the verification simulation {} (status {:?}, torque limit exceeded: {})",
-                            if r.metrics.torque_limit_exceeded { "exceeded the torque limit" } else { "did not settle within 2 % in 5 s" },
-                            r.status,
-                            r.metrics.torque_limit_exceeded
+                            "not certified: the verification simulation {why} (status {:?}, torque limit exceeded: {})",
+                            r.status, r.metrics.torque_limit_exceeded
                         ));
                     }
                     certified &= ok;
@@ -336,7 +351,15 @@ fn check_saturated(p: &CheckProblem, gains: &SaturatedPidGains) -> StabilityRepo
 
 /// `bounds`: the dynamic bounds of a model robot (the expensive step).
 pub fn bounds(robot: &crate::robot::ModelRobot) -> Result<BoundsReport, String> {
-    let (b, detail) = robot.bounds()?;
+    bounds_within(robot, &WorkLimit::none())
+}
+
+/// [`bounds`] within a request's work limit.
+pub fn bounds_within(
+    robot: &crate::robot::ModelRobot,
+    limit: &WorkLimit,
+) -> Result<BoundsReport, String> {
+    let (b, detail) = robot.bounds_within(limit, 1.0)?;
     Ok(BoundsReport {
         detail: Some(crate::robot::BoundsDetail::new(robot, &detail)),
         ..BoundsReport::from(&b)
@@ -355,6 +378,7 @@ fn sim_problem(
     u_max: Option<&[f64]>,
     settings: &crate::contract::SimulationSettings,
     report: &StabilityReport,
+    limit: &WorkLimit,
 ) -> crate::sim::SimProblem {
     use crate::contract::IntegratorChoice;
     let controller_model = model.robot.nominal();
@@ -399,6 +423,7 @@ fn sim_problem(
         alpha,
         max_steps: settings.max_steps,
         time_limit: settings.time_limit,
+        limit: limit.clone(),
     };
     problem.method = match settings.method {
         IntegratorChoice::Dopri5 { rtol, atol } => crate::sim::Method::Dopri5 { rtol, atol },
@@ -418,6 +443,14 @@ fn sim_problem(
 /// RK4 step is refused (the caller reports it as invalid input at /integrator/dt).
 pub fn simulate(
     p: &crate::contract::SimulateProblem,
+) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
+    simulate_within(p, &WorkLimit::none())
+}
+
+/// [`simulate`] inside the request's work limit.
+pub fn simulate_within(
+    p: &crate::contract::SimulateProblem,
+    limit: &WorkLimit,
 ) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
     let c = &p.check;
     let report = check(c);
@@ -455,6 +488,7 @@ pub fn simulate(
         c.u_max.as_deref(),
         &p.settings,
         &report,
+        limit,
     );
     crate::sim::simulate(&problem)
 }

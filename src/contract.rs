@@ -16,6 +16,7 @@ use crate::error::{FieldError, InvalidInput};
 use crate::gains::{GravityCompensatedGains, SaturatedPidGains, Saturation};
 use crate::kasac::{self, FixedPointSettings, FixedPointStatus};
 use crate::report::StabilityReport;
+use crate::work::WorkLimit;
 
 // ---------------------------------------------------------------- raw request types
 
@@ -566,13 +567,15 @@ fn robot_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotSource>
 fn resolve_robot(
     c: &mut Checker,
     source: Option<RobotSource>,
+    limit: &WorkLimit,
+    share: f64,
 ) -> Option<(RobotBounds, Option<ModelContext>)> {
     if !c.errors.is_empty() {
         return None;
     }
     match source? {
         RobotSource::Given(b) => Some((b, None)),
-        RobotSource::Model(robot) => match robot.bounds() {
+        RobotSource::Model(robot) => match robot.bounds_within(limit, share) {
             Ok((bounds, detail)) => {
                 let detail = crate::robot::BoundsDetail::new(&robot, &detail);
                 Some((
@@ -705,6 +708,19 @@ fn reject_kind(c: &mut Checker, raw: &RawRequest) {
 
 /// Validates a `tune` request.
 pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
+    tune_problem_within(raw, &WorkLimit::none())
+}
+
+/// The share of a request's time left that a model's bounds may use when a
+/// simulation follows (tune's verification, simulate's run): the rest is the run's.
+pub const BOUNDS_SHARE_BEFORE_SIMULATION: f64 = 0.75;
+
+/// [`tune_problem`] within a request's work limit: a model's bounds use at most
+/// [`BOUNDS_SHARE_BEFORE_SIMULATION`] of it, leaving the rest to the verification.
+pub fn tune_problem_within(
+    raw: &RawRequest,
+    limit: &WorkLimit,
+) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
     reject_simulation_fields(&mut c, raw);
@@ -840,7 +856,7 @@ pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
         c.push("/q_d", "equals q0: with no step, Kasac's bound Î is zero for every gain and nothing can be tuned");
     }
 
-    let resolved = resolve_robot(&mut c, source);
+    let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
     let problem = (|| {
         let (kp, kp_source) = kp?;
         let (bounds, model) = resolved?;
@@ -880,6 +896,16 @@ fn law_text(law: LawName) -> &'static str {
 
 /// Validates a `check` request.
 pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
+    check_problem_within(raw, &WorkLimit::none(), 1.0)
+}
+
+/// [`check_problem`] within a request's work limit, a model's bounds using at most
+/// `share` of the time left.
+pub fn check_problem_within(
+    raw: &RawRequest,
+    limit: &WorkLimit,
+    share: f64,
+) -> Result<CheckProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
     reject_simulation_fields(&mut c, raw);
@@ -1011,7 +1037,7 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
             None
         }
     };
-    let resolved = resolve_robot(&mut c, source);
+    let resolved = resolve_robot(&mut c, source, limit, share);
     let problem = (|| {
         let (bounds, model) = resolved?;
         let mut gains = gains?;
@@ -1192,32 +1218,6 @@ pub fn parse_bounds_request(text: &str) -> Result<RawBoundsRequest, InvalidInput
         .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))
 }
 
-/// Caps the wall-clock budgets a request asks for (model bounds and simulation) at
-/// `limit`, so a server's setting bounds every request. Values that are not valid
-/// budgets are left for validation to report.
-pub fn cap_budgets(
-    robot: Option<&mut RawRobot>,
-    budget: Option<&mut Option<RawBudget>>,
-    limit: f64,
-) {
-    let cap = |v: &mut Option<f64>, default: f64| {
-        let current = v.unwrap_or(default);
-        if current.is_finite() && current > 0.0 {
-            *v = Some(current.min(limit));
-        }
-    };
-    if let Some(r) = robot
-        && r.bounds.is_none()
-    {
-        let o = r.bounds_options.get_or_insert_with(Default::default);
-        cap(&mut o.time_limit, 30.0);
-    }
-    if let Some(b) = budget {
-        let b = b.get_or_insert_with(Default::default);
-        cap(&mut b.time_limit, 10.0);
-    }
-}
-
 /// Validates a `bounds` request document into the model robot to bound.
 pub fn bounds_request(text: &str) -> Result<crate::robot::ModelRobot, InvalidInput> {
     bounds_request_from_raw(&parse_bounds_request(text)?)
@@ -1241,6 +1241,10 @@ pub fn bounds_request_from_raw(
     }
     crate::robot::model_robot(&robot.model_fields()).map_err(InvalidInput::fields)
 }
+
+/// Most numbers in one trajectory series (samples × dof) a simulate response
+/// carries: q, q̇ and u each hold this many, so a response stays a few MB at most.
+pub const MAX_TRAJECTORY_VALUES: usize = 100_000;
 
 /// A validated `simulate` request: the check problem (robot, gains, task) plus the
 /// simulation settings.
@@ -1296,6 +1300,15 @@ impl SimulationSettings {
 
 /// Validates a `simulate` request.
 pub fn simulate_problem(raw: &RawRequest) -> Result<SimulateProblem, InvalidInput> {
+    simulate_problem_within(raw, &WorkLimit::none())
+}
+
+/// [`simulate_problem`] within a request's work limit (the model's bounds use at
+/// most [`BOUNDS_SHARE_BEFORE_SIMULATION`] of it).
+pub fn simulate_problem_within(
+    raw: &RawRequest,
+    limit: &WorkLimit,
+) -> Result<SimulateProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
@@ -1391,6 +1404,22 @@ pub fn simulate_problem(raw: &RawRequest) -> Result<SimulateProblem, InvalidInpu
             None
         }
     };
+    // The trajectory holds samples × dof numbers in each of q, q̇ and u: bound the body.
+    let samples = samples.filter(|&s| {
+        let n = dof.unwrap_or(1);
+        let ok = s.saturating_mul(n) <= MAX_TRAJECTORY_VALUES;
+        if !ok {
+            c.push(
+                "/samples",
+                format!(
+                    "{s} samples × {n} joints = {} values per trajectory series; at most {MAX_TRAJECTORY_VALUES} are returned (at most {} samples for this robot)",
+                    s.saturating_mul(n),
+                    MAX_TRAJECTORY_VALUES / n.max(1)
+                ),
+            );
+        }
+        ok
+    });
     let controller_rate = match raw.controller_rate {
         None => Some(None),
         Some(r) => c
@@ -1450,7 +1479,7 @@ pub fn simulate_problem(raw: &RawRequest) -> Result<SimulateProblem, InvalidInpu
     rest.optimizer = None;
     rest.required_margin = None;
     let check = if c.errors.is_empty() {
-        match check_problem(&rest) {
+        match check_problem_within(&rest, limit, BOUNDS_SHARE_BEFORE_SIMULATION) {
             Ok(p) => Some(p),
             Err(e) => {
                 c.errors.extend(e.errors);

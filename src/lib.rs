@@ -38,5 +38,6 @@ pub mod robot;
 pub mod service;
 pub mod sim;
 pub mod text;
+pub mod work;
 
 pub use error::{FieldError, InvalidInput};

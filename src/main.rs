@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use gaintune::InvalidInput;
-use gaintune::{commands, contract, text};
+use gaintune::{commands, contract, service, text};
 
 /// Exit statuses of the contract.
 const EXIT_OK: u8 = 0;
@@ -46,8 +46,8 @@ struct ServeArgs {
     /// Address to listen on (use 0.0.0.0:8080 inside a container)
     #[arg(long, default_value = "127.0.0.1:8080")]
     addr: String,
-    /// File holding the bearer token every route but /healthz then requires
-    /// (or set GAINTUNE_TOKEN)
+    /// File holding the bearer token every computing route then requires
+    /// (or set GAINTUNE_TOKEN); /healthz, /readyz, /docs and /openapi.json stay open
     #[arg(long)]
     token_file: Option<String>,
     /// An origin CORS allows (repeat for several; * for any). Default: CORS off
@@ -57,14 +57,27 @@ struct ServeArgs {
     #[arg(long)]
     max_concurrent: Option<usize>,
     /// Requests waiting beyond those before the service answers 503
-    #[arg(long, default_value_t = 64)]
+    #[arg(long, default_value_t = service::DEFAULT_MAX_QUEUE)]
     max_queue: usize,
-    /// Cap on the wall-clock budget of model bounds and simulation, s
-    #[arg(long, default_value_t = 30.0)]
+    /// Wall-clock budget of all the work of one request together, s
+    #[arg(long, default_value_t = service::DEFAULT_WORK_TIME_LIMIT)]
     work_time_limit: f64,
-    /// Deadline of every request, s (503 past it)
-    #[arg(long, default_value_t = 120.0)]
+    /// Deadline of every request, s (503 past it; its work is cancelled)
+    #[arg(long, default_value_t = service::DEFAULT_REQUEST_TIMEOUT)]
     request_timeout: f64,
+    /// Time a client has to send a request's head, s; also the idle keep-alive timeout
+    #[arg(long, default_value_t = service::DEFAULT_HEADER_TIMEOUT)]
+    header_timeout: f64,
+    /// Time a client has to send a request's body once its head is in, s (408 past it)
+    #[arg(long, default_value_t = service::DEFAULT_BODY_TIMEOUT)]
+    body_timeout: f64,
+    /// Connections open at once; past it no more are accepted until one closes
+    #[arg(long, default_value_t = service::DEFAULT_MAX_CONNECTIONS)]
+    max_connections: usize,
+    /// On SIGTERM/SIGINT: how long requests in flight may finish, s; then their work
+    /// is cancelled and the process exits 0
+    #[arg(long, default_value_t = service::DEFAULT_SHUTDOWN_GRACE)]
+    shutdown_grace: f64,
     /// Log lines as JSON instead of text
     #[arg(long)]
     log_json: bool,
@@ -126,15 +139,48 @@ enum Command {
     },
 }
 
+/// Reads a request from a file or standard input, at most the service's body limit
+/// ([`service::MAX_BODY_BYTES`]): a larger input (or an endless one, `/dev/zero`) is
+/// refused after that many bytes, never read whole.
 fn read_input(file: &str) -> Result<String, String> {
-    if file == "-" {
-        let mut s = String::new();
+    let limit = service::MAX_BODY_BYTES;
+    let mut bytes = Vec::new();
+    let taken = if file == "-" {
         std::io::stdin()
-            .read_to_string(&mut s)
-            .map_err(|e| format!("cannot read standard input: {e}"))?;
-        Ok(s)
+            .lock()
+            .take(limit as u64 + 1)
+            .read_to_end(&mut bytes)
+            .map_err(|e| format!("cannot read standard input: {e}"))?
     } else {
-        std::fs::read_to_string(file).map_err(|e| format!("cannot read {file}: {e}"))
+        std::fs::File::open(file)
+            .and_then(|f| f.take(limit as u64 + 1).read_to_end(&mut bytes))
+            .map_err(|e| format!("cannot read {file}: {e}"))?
+    };
+    let name = if file == "-" { "standard input" } else { file };
+    if taken > limit {
+        return Err(format!(
+            "{name} is larger than {limit} bytes, the request size limit (the service's too)"
+        ));
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        format!(
+            "{name} is not UTF-8 text (invalid byte at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
+/// Writes to standard output. A closed pipe (`gaintune presets | head`) ends the
+/// program quietly with status 0, as it does for other Unix tools; any other write
+/// error is reported on stderr.
+fn write_stdout(text: &str) {
+    use std::io::Write;
+    let mut out = std::io::stdout().lock();
+    if let Err(e) = out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        if e.kind() == std::io::ErrorKind::BrokenPipe {
+            std::process::exit(0);
+        }
+        eprintln!("error: cannot write the response: {e}");
     }
 }
 
@@ -154,10 +200,10 @@ fn report_invalid(e: &InvalidInput) -> ExitCode {
 fn emit<T: serde::Serialize>(value: &T, format: Format, text: impl FnOnce() -> String) {
     match format {
         Format::Json => match serde_json::to_string_pretty(value) {
-            Ok(s) => println!("{s}"),
+            Ok(s) => write_stdout(&(s + "\n")),
             Err(e) => eprintln!("error: cannot serialise the response: {e}"),
         },
-        Format::Text => print!("{}", text()),
+        Format::Text => write_stdout(&text()),
     }
 }
 
@@ -282,20 +328,16 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
     if token.as_deref() == Some("") {
         return Err("the bearer token is empty".into());
     }
-    if !(args.work_time_limit.is_finite() && args.work_time_limit > 0.0) {
-        return Err(format!(
-            "--work-time-limit must be > 0, got {}",
-            args.work_time_limit
-        ));
-    }
-    if !(args.request_timeout.is_finite() && args.request_timeout > 0.0) {
-        return Err(format!(
-            "--request-timeout must be > 0, got {}",
-            args.request_timeout
-        ));
-    }
-    let defaults = gaintune::service::ServiceConfig::default();
-    Ok(gaintune::service::ServiceConfig {
+    let seconds = |flag: &str, v: f64| -> Result<std::time::Duration, String> {
+        if v.is_finite() && v > 0.0 && v <= 1e6 {
+            Ok(std::time::Duration::from_secs_f64(v))
+        } else {
+            Err(format!("--{flag} must be > 0 and at most 1e6 s, got {v}"))
+        }
+    };
+    seconds("work-time-limit", args.work_time_limit)?;
+    let defaults = service::ServiceConfig::default();
+    Ok(service::ServiceConfig {
         token,
         cors_origins: args.cors_origins.clone(),
         max_concurrent: args
@@ -304,8 +346,32 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
             .max(1),
         max_queue: args.max_queue,
         work_time_limit: args.work_time_limit,
-        request_timeout: std::time::Duration::from_secs_f64(args.request_timeout),
+        request_timeout: seconds("request-timeout", args.request_timeout)?,
+        body_timeout: seconds("body-timeout", args.body_timeout)?,
+        stop_work: defaults.stop_work,
         echo_route: args.echo_route,
+    })
+}
+
+fn serve_options(
+    args: &ServeArgs,
+    config: &service::ServiceConfig,
+) -> Result<service::ServeOptions, String> {
+    let seconds = |flag: &str, v: f64| -> Result<std::time::Duration, String> {
+        if v.is_finite() && v > 0.0 && v <= 1e6 {
+            Ok(std::time::Duration::from_secs_f64(v))
+        } else {
+            Err(format!("--{flag} must be > 0 and at most 1e6 s, got {v}"))
+        }
+    };
+    if args.max_connections == 0 {
+        return Err("--max-connections must be at least 1".into());
+    }
+    Ok(service::ServeOptions {
+        header_timeout: seconds("header-timeout", args.header_timeout)?,
+        max_connections: args.max_connections,
+        shutdown_grace: seconds("shutdown-grace", args.shutdown_grace)?,
+        stop_work: config.stop_work.clone(),
     })
 }
 
@@ -321,13 +387,14 @@ fn serve(args: &ServeArgs) -> ExitCode {
     } else {
         builder.init();
     }
-    let config = match service_config(args) {
-        Ok(c) => c,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_INVALID);
-        }
-    };
+    let (config, options) =
+        match service_config(args).and_then(|c| serve_options(args, &c).map(|o| (c, o))) {
+            Ok(c) => c,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(EXIT_INVALID);
+            }
+        };
     let addr = args.addr.as_str();
     let runtime = match tokio::runtime::Builder::new_multi_thread()
         .enable_all()
@@ -339,7 +406,7 @@ fn serve(args: &ServeArgs) -> ExitCode {
             return ExitCode::from(EXIT_NOT_CERTIFIED);
         }
     };
-    runtime.block_on(async {
+    let code = runtime.block_on(async {
         let listener = match tokio::net::TcpListener::bind(addr).await {
             Ok(l) => l,
             Err(e) => {
@@ -356,8 +423,8 @@ fn serve(args: &ServeArgs) -> ExitCode {
             max_concurrent = config.max_concurrent,
             "gaintune listening on http://{shown}"
         );
-        let router = gaintune::service::app_with(config);
-        match gaintune::service::serve(listener, router, shutdown_signal()).await {
+        let router = service::app_with(config);
+        match service::serve_with(listener, router, shutdown_signal(), options).await {
             Ok(()) => {
                 tracing::info!("stopped");
                 ExitCode::from(EXIT_OK)
@@ -367,5 +434,9 @@ fn serve(args: &ServeArgs) -> ExitCode {
                 ExitCode::from(EXIT_NOT_CERTIFIED)
             }
         }
-    })
+    });
+    // Work still running was cancelled when the grace period ran out: it stops at its
+    // next budget check. Do not wait for it for ever.
+    runtime.shutdown_timeout(std::time::Duration::from_secs(2));
+    code
 }

@@ -205,6 +205,16 @@ impl ModelRobot {
     /// Computes the bounds (the expensive step: seconds for `sound` on 3+ joints).
     /// Fails only if the model yields bounds outside gaintune's number range.
     pub fn bounds(&self) -> Result<(RobotBounds, ModelBounds), String> {
+        self.bounds_within(&crate::work::WorkLimit::none(), 1.0)
+    }
+
+    /// [`Self::bounds`] within a request's work limit, using at most `share` of the
+    /// time it has left (the rest is for the phases after, e.g. tune's verification).
+    pub fn bounds_within(
+        &self,
+        limit: &crate::work::WorkLimit,
+        share: f64,
+    ) -> Result<(RobotBounds, ModelBounds), String> {
         let [lo, hi] = self.payload_range;
         let mut ends = vec![lo];
         if hi > lo {
@@ -216,8 +226,8 @@ impl ModelRobot {
             .map(|m| Ok((self.bare.with_payload(m)?, with_payload.then_some(m))))
             .collect::<Result<Vec<_>, crate::model::ModelError>>()
             .map_err(|e| e.to_string())?;
-        let detail =
-            model_bounds(&models, self.method, &self.settings).map_err(|e| e.to_string())?;
+        let detail = model_bounds(&models, self.method, &self.settings, limit, share)
+            .map_err(|e| e.to_string())?;
         let method = match self.method {
             Method::Sound => BoundsMethod::Sound,
             Method::Sampled => BoundsMethod::Sampled,
@@ -659,6 +669,9 @@ fn bound_notes(b: &ModelBounds) -> Vec<String> {
                 q.estimate
             ));
         }
+    }
+    if let Some(cut) = &b.cut {
+        notes.push(cut.clone());
     }
     if b.method == Method::Sound && b.lambda_min.value <= 0.0 {
         notes.push(format!(

@@ -37,6 +37,7 @@ use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 
 use crate::error::{FieldError, InvalidInput, InvalidKind};
+use crate::work::{Cancel, WorkLimit};
 use crate::{commands, contract};
 
 /// Largest request body accepted, bytes (URDFs included).
@@ -45,7 +46,8 @@ pub const MAX_BODY_BYTES: usize = 2 << 20;
 /// Server settings. [`ServiceConfig::default`] gives the documented defaults.
 #[derive(Debug, Clone)]
 pub struct ServiceConfig {
-    /// Bearer token required on every route but `/healthz`; None: no auth.
+    /// Bearer token required on every route but `/healthz`, `/readyz`, `/docs` and
+    /// `/openapi.json` (they describe, they compute nothing); None: no auth.
     pub token: Option<String>,
     /// Origins allowed by CORS; empty: CORS off; `*`: any origin.
     pub cors_origins: Vec<String>,
@@ -53,13 +55,31 @@ pub struct ServiceConfig {
     pub max_concurrent: usize,
     /// Requests waiting for a slot before the service answers 503 (default 64).
     pub max_queue: usize,
-    /// Cap on the wall-clock budget of model bounds and simulation, s (default 30).
+    /// Wall-clock budget of all the work of one request together (bounds, then
+    /// verification or simulation), s (default 30). Each phase keeps its own budget
+    /// too; the response says when this limit cut one short.
     pub work_time_limit: f64,
-    /// Deadline of every request (default 120 s): past it, 503.
+    /// Deadline of every request (default 120 s): past it, 503, and its work is
+    /// cancelled.
     pub request_timeout: Duration,
+    /// Time a client has to send a request body once its head is in (default 30 s):
+    /// past it, 408.
+    pub body_timeout: Duration,
+    /// Set to stop all work in flight (the server sets it when graceful shutdown
+    /// runs out of time); every request's work also stops on its own cancellation.
+    pub stop_work: Cancel,
     /// Mount `POST /v1/echo` (returns its body), for the benchmark only.
     pub echo_route: bool,
 }
+
+/// Default of [`ServiceConfig::max_queue`].
+pub const DEFAULT_MAX_QUEUE: usize = 64;
+/// Default of [`ServiceConfig::work_time_limit`], s.
+pub const DEFAULT_WORK_TIME_LIMIT: f64 = 30.0;
+/// Default of [`ServiceConfig::request_timeout`], s.
+pub const DEFAULT_REQUEST_TIMEOUT: f64 = 120.0;
+/// Default of [`ServiceConfig::body_timeout`], s.
+pub const DEFAULT_BODY_TIMEOUT: f64 = 30.0;
 
 impl Default for ServiceConfig {
     fn default() -> Self {
@@ -67,9 +87,11 @@ impl Default for ServiceConfig {
             token: None,
             cors_origins: Vec::new(),
             max_concurrent: std::thread::available_parallelism().map_or(2, |n| n.get()),
-            max_queue: 64,
-            work_time_limit: 30.0,
-            request_timeout: Duration::from_secs(120),
+            max_queue: DEFAULT_MAX_QUEUE,
+            work_time_limit: DEFAULT_WORK_TIME_LIMIT,
+            request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT),
+            body_timeout: Duration::from_secs_f64(DEFAULT_BODY_TIMEOUT),
+            stop_work: Cancel::new(),
             echo_route: false,
         }
     }
@@ -91,9 +113,15 @@ struct RouteStats {
 struct Shared {
     config: ServiceConfig,
     routes: Mutex<BTreeMap<String, RouteStats>>,
-    /// Requests waiting for or holding a compute slot.
+    /// Requests waiting for or holding a compute slot ([`InWork`] counts them).
     in_work: AtomicUsize,
-    slots: tokio::sync::Semaphore,
+    /// Blocking tasks running a request's work now (at most `max_concurrent`).
+    running: AtomicUsize,
+    /// Requests whose work was cancelled (client gone or deadline passed).
+    cancelled: AtomicUsize,
+    slots: Arc<tokio::sync::Semaphore>,
+    /// SHA-256 of the token, compared in constant time.
+    token_digest: Option<[u8; 32]>,
 }
 
 type AppState = Arc<Shared>;
@@ -130,11 +158,23 @@ enum ProblemResponses {
     )]
     Unauthorized(ProblemDetails),
     #[response(
+        status = 408,
+        description = "the body did not arrive within the body timeout",
+        content_type = "application/problem+json"
+    )]
+    BodyTimeout(ProblemDetails),
+    #[response(
         status = 413,
         description = "body too large",
         content_type = "application/problem+json"
     )]
     TooLarge(ProblemDetails),
+    #[response(
+        status = 415,
+        description = "the body is not sent as Content-Type: application/json",
+        content_type = "application/problem+json"
+    )]
+    NotJsonContentType(ProblemDetails),
     #[response(
         status = 422,
         description = "invalid fields, each with its JSON pointer (for simulate, an unstable rk4 step too)",
@@ -244,25 +284,155 @@ fn body_text(body: Result<Bytes, BytesRejection>) -> Result<String, Response> {
     })
 }
 
+/// Whether a Content-Type is JSON: `application/json`, with any parameters.
+fn is_json_content_type(value: Option<&HeaderValue>) -> bool {
+    value
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.split(';').next())
+        .is_some_and(|essence| essence.trim().eq_ignore_ascii_case("application/json"))
+}
+
+/// The body of a POST route: JSON text, read within the body timeout.
+///
+/// Anything but `Content-Type: application/json` is 415: a web page can send a
+/// form or `text/plain` to a token-less server on localhost without a CORS
+/// preflight, but not JSON. A body still arriving after `body_timeout` is 408.
+struct JsonText(String);
+
+impl axum::extract::FromRequest<AppState> for JsonText {
+    type Rejection = Response;
+
+    async fn from_request(request: Request, state: &AppState) -> Result<Self, Response> {
+        let content_type = request.headers().get(header::CONTENT_TYPE);
+        if !is_json_content_type(content_type) {
+            let got = content_type
+                .and_then(|v| v.to_str().ok())
+                .map_or("none".to_string(), |v| format!("{v:?}"));
+            let mut r = problem(
+                StatusCode::UNSUPPORTED_MEDIA_TYPE,
+                "unsupported media type",
+                &format!("the body must be sent as Content-Type: application/json, got {got}"),
+                Vec::new(),
+            );
+            r.headers_mut()
+                .insert(header::ACCEPT, HeaderValue::from_static("application/json"));
+            return Err(r);
+        }
+        let timeout = state.config.body_timeout;
+        match tokio::time::timeout(timeout, Bytes::from_request(request, state)).await {
+            Ok(body) => body_text(body).map(JsonText),
+            Err(_) => Err(problem(
+                StatusCode::REQUEST_TIMEOUT,
+                "request timeout",
+                &format!("the body did not arrive within {} s", timeout.as_secs_f64()),
+                Vec::new(),
+            )),
+        }
+    }
+}
+
+/// One request counted in work from its admission until its work has stopped: the
+/// count comes down when this is dropped, however the request ends (answered,
+/// cancelled by a client that went away, or past its deadline).
+struct InWork(AppState);
+
+impl InWork {
+    /// Admits a request unless `max_concurrent + max_queue` are in work already.
+    fn admit(state: &AppState) -> Option<Self> {
+        let limit = state.config.max_concurrent + state.config.max_queue;
+        let admitted = state
+            .in_work
+            .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| {
+                (n < limit).then_some(n + 1)
+            })
+            .is_ok();
+        admitted.then(|| Self(state.clone()))
+    }
+}
+
+impl Drop for InWork {
+    fn drop(&mut self) {
+        self.0.in_work.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Counts a blocking task while it runs a request's work.
+struct Running(AppState);
+
+impl Running {
+    fn enter(state: &AppState) -> Self {
+        state.running.fetch_add(1, Ordering::SeqCst);
+        Self(state.clone())
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        self.0.running.fetch_sub(1, Ordering::SeqCst);
+    }
+}
+
+/// Cancels a request's work when the request's future is dropped before it has its
+/// answer (the client disconnected, or the deadline middleware gave up on it).
+struct CancelOnDrop {
+    flag: Cancel,
+    state: AppState,
+    answered: bool,
+}
+
+impl Drop for CancelOnDrop {
+    fn drop(&mut self) {
+        if !self.answered {
+            self.flag.cancel();
+            self.state.cancelled.fetch_add(1, Ordering::SeqCst);
+            tracing::info!("request cancelled: its work stops at the next check");
+        }
+    }
+}
+
 /// Runs `work` on the blocking pool behind the concurrency limit. More than
 /// `max_concurrent + max_queue` requests in work: 503 with Retry-After.
-async fn compute(state: &AppState, work: impl FnOnce() -> Response + Send + 'static) -> Response {
-    let limit = state.config.max_concurrent + state.config.max_queue;
-    if state.in_work.fetch_add(1, Ordering::SeqCst) >= limit {
-        state.in_work.fetch_sub(1, Ordering::SeqCst);
+///
+/// The admission ticket and the slot's permit move into the blocking task, so a
+/// slot is free exactly when its work has stopped; dropping this future (client gone,
+/// deadline) cancels the work, which stops at its next budget check.
+async fn compute(
+    state: &AppState,
+    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
+) -> Response {
+    let Some(ticket) = InWork::admit(state) else {
         return overloaded("the work queue is full; retry shortly");
-    }
-    let response = match state.slots.acquire().await {
-        Ok(_permit) => {
-            let span = tracing::Span::current();
-            match tokio::task::spawn_blocking(move || span.in_scope(work)).await {
-                Ok(r) => r,
-                Err(e) => internal_error(&format!("the work task failed: {e}")),
-            }
-        }
-        Err(_) => overloaded("the service is shutting down"),
     };
-    state.in_work.fetch_sub(1, Ordering::SeqCst);
+    let flag = Cancel::new();
+    let mut guard = CancelOnDrop {
+        flag: flag.clone(),
+        state: state.clone(),
+        answered: false,
+    };
+    let Ok(permit) = state.slots.clone().acquire_owned().await else {
+        guard.answered = true;
+        return overloaded("the service is shutting down");
+    };
+    let limit = WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
+        .cancelled_by(flag)
+        .cancelled_by(state.config.stop_work.clone());
+    let span = tracing::Span::current();
+    let task_state = state.clone();
+    let handle = tokio::task::spawn_blocking(move || {
+        let _ticket = ticket;
+        let _permit = permit;
+        let _running = Running::enter(&task_state);
+        if limit.is_cancelled() {
+            // Cancelled while it waited for the slot: nobody reads the answer.
+            return overloaded("cancelled");
+        }
+        span.in_scope(|| work(&limit))
+    });
+    let response = match handle.await {
+        Ok(r) => r,
+        Err(e) => internal_error(&format!("the work task failed: {e}")),
+    };
+    guard.answered = true;
     response
 }
 
@@ -275,26 +445,16 @@ fn needs_pool(raw: &contract::RawRequest) -> bool {
     raw.robot.as_ref().is_some_and(|r| r.bounds.is_none())
 }
 
-/// A request body type a handler accepts: how to parse it, cap its work budgets, and
-/// whether its work may be slow.
+/// A request body type a handler accepts: how to parse it, and whether its work may
+/// be slow.
 trait Parsed: Sized + Send + 'static {
     fn parse(text: &str) -> Result<Self, InvalidInput>;
-    /// Caps the bounds budget, and the simulation budget for a simulate request.
-    fn cap(&mut self, limit: f64, simulate: bool);
     fn needs_pool(&self, simulate: bool) -> bool;
 }
 
 impl Parsed for contract::RawRequest {
     fn parse(text: &str) -> Result<Self, InvalidInput> {
         contract::parse_request(text)
-    }
-    fn cap(&mut self, limit: f64, simulate: bool) {
-        let budget = if simulate {
-            Some(&mut self.budget)
-        } else {
-            None
-        };
-        contract::cap_budgets(self.robot.as_mut(), budget, limit);
     }
     fn needs_pool(&self, simulate: bool) -> bool {
         simulate || needs_pool(self)
@@ -305,37 +465,27 @@ impl Parsed for contract::RawBoundsRequest {
     fn parse(text: &str) -> Result<Self, InvalidInput> {
         contract::parse_bounds_request(text)
     }
-    fn cap(&mut self, limit: f64, _simulate: bool) {
-        contract::cap_budgets(self.robot.as_mut(), None, limit);
-    }
     fn needs_pool(&self, _simulate: bool) -> bool {
         true
     }
 }
 
-/// The shape of every POST handler: read the body, parse it, cap its budgets, then
-/// run it inline (given bounds: microseconds) or on the blocking pool.
+/// The shape of every POST handler: parse the body, then run it inline (given
+/// bounds: microseconds) or on the blocking pool within the request's work limit.
 async fn answer<R: Parsed>(
     state: AppState,
-    body: Result<Bytes, BytesRejection>,
+    JsonText(text): JsonText,
     simulate: bool,
-    run: impl FnOnce(R) -> Result<Response, InvalidInput> + Send + 'static,
+    run: impl FnOnce(R, &WorkLimit) -> Result<Response, InvalidInput> + Send + 'static,
 ) -> Response {
-    let text = match body_text(body) {
-        Ok(t) => t,
-        Err(r) => return r,
-    };
-    let mut raw = match R::parse(&text) {
+    let raw = match R::parse(&text) {
         Ok(raw) => raw,
         Err(e) => return invalid(e),
     };
-    raw.cap(state.config.work_time_limit, simulate);
-    let pool = raw.needs_pool(simulate);
-    let work = move || run(raw).unwrap_or_else(invalid);
-    if pool {
-        compute(&state, work).await
+    if raw.needs_pool(simulate) {
+        compute(&state, move |limit| run(raw, limit).unwrap_or_else(invalid)).await
     } else {
-        work()
+        run(raw, &WorkLimit::none()).unwrap_or_else(invalid)
     }
 }
 
@@ -366,10 +516,13 @@ fn bounds_example() -> serde_json::Value {
     ),
     security((), ("bearer" = []))
 )]
-async fn tune(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    answer(state, body, false, |raw: contract::RawRequest| {
-        let p = contract::tune_problem(&raw)?;
-        Ok(json_response(StatusCode::OK, &commands::tune(&p)))
+async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
+    answer(state, body, false, |raw: contract::RawRequest, limit| {
+        let p = contract::tune_problem_within(&raw, limit)?;
+        Ok(json_response(
+            StatusCode::OK,
+            &commands::tune_within(&p, limit),
+        ))
     })
     .await
 }
@@ -384,9 +537,9 @@ async fn tune(State(state): State<AppState>, body: Result<Bytes, BytesRejection>
     ),
     security((), ("bearer" = []))
 )]
-async fn check(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    answer(state, body, false, |raw: contract::RawRequest| {
-        let p = contract::check_problem(&raw)?;
+async fn check(State(state): State<AppState>, body: JsonText) -> Response {
+    answer(state, body, false, |raw: contract::RawRequest, limit| {
+        let p = contract::check_problem_within(&raw, limit, 1.0)?;
         Ok(json_response(StatusCode::OK, &commands::check(&p)))
     })
     .await
@@ -402,10 +555,10 @@ async fn check(State(state): State<AppState>, body: Result<Bytes, BytesRejection
     ),
     security((), ("bearer" = []))
 )]
-async fn simulate(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    answer(state, body, true, |raw: contract::RawRequest| {
-        let p = contract::simulate_problem(&raw)?;
-        commands::simulate(&p)
+async fn simulate(State(state): State<AppState>, body: JsonText) -> Response {
+    answer(state, body, true, |raw: contract::RawRequest, limit| {
+        let p = contract::simulate_problem_within(&raw, limit)?;
+        commands::simulate_within(&p, limit)
             .map(|r| json_response(StatusCode::OK, &r))
             .map_err(|e| InvalidInput::field("/integrator/dt", e.to_string()))
     })
@@ -422,13 +575,18 @@ async fn simulate(State(state): State<AppState>, body: Result<Bytes, BytesReject
     ),
     security((), ("bearer" = []))
 )]
-async fn bounds(State(state): State<AppState>, body: Result<Bytes, BytesRejection>) -> Response {
-    answer(state, body, false, |raw: contract::RawBoundsRequest| {
-        let robot = contract::bounds_request_from_raw(&raw)?;
-        commands::bounds(&robot)
-            .map(|r| json_response(StatusCode::OK, &r))
-            .map_err(|e| InvalidInput::field("/robot", e))
-    })
+async fn bounds(State(state): State<AppState>, body: JsonText) -> Response {
+    answer(
+        state,
+        body,
+        false,
+        |raw: contract::RawBoundsRequest, limit| {
+            let robot = contract::bounds_request_from_raw(&raw)?;
+            commands::bounds_within(&robot, limit)
+                .map(|r| json_response(StatusCode::OK, &r))
+                .map_err(|e| InvalidInput::field("/robot", e))
+        },
+    )
     .await
 }
 
@@ -450,6 +608,32 @@ async fn presets() -> Response {
     responses((status = 200, description = "alive", body = Object, example = json!({"status": "ok"}))))]
 async fn healthz() -> Response {
     json_response(StatusCode::OK, &serde_json::json!({"status": "ok"}))
+}
+
+/// Readiness: 200 while the service can take work, 503 while its work queue is
+/// full or it is stopping (no auth). An orchestrator routes traffic by this and
+/// restarts by `/healthz`.
+#[utoipa::path(get, path = "/readyz", tag = "operations",
+    responses(
+        (status = 200, description = "ready: a compute request would be admitted", body = Object,
+         example = json!({"status": "ready", "in_work": 0, "capacity": 66})),
+        (status = 503, description = "not ready: the work queue is full or the server is stopping", body = Object,
+         example = json!({"status": "busy", "in_work": 66, "capacity": 66})),
+    ))]
+async fn readyz(State(state): State<AppState>) -> Response {
+    let capacity = state.config.max_concurrent + state.config.max_queue;
+    let in_work = state.in_work.load(Ordering::SeqCst);
+    let (status, word) = if state.config.stop_work.is_cancelled() {
+        (StatusCode::SERVICE_UNAVAILABLE, "stopping")
+    } else if in_work >= capacity {
+        (StatusCode::SERVICE_UNAVAILABLE, "busy")
+    } else {
+        (StatusCode::OK, "ready")
+    };
+    json_response(
+        status,
+        &serde_json::json!({"status": word, "in_work": in_work, "capacity": capacity}),
+    )
 }
 
 /// Prometheus text: request counts by route and status, latency histograms, queue depth.
@@ -525,6 +709,26 @@ async fn metrics(State(state): State<AppState>) -> Response {
     );
     let _ = writeln!(out, "# TYPE gaintune_work_slots gauge");
     let _ = writeln!(out, "gaintune_work_slots {}", state.config.max_concurrent);
+    let _ = writeln!(
+        out,
+        "# HELP gaintune_work_running Blocking tasks running a request's work now."
+    );
+    let _ = writeln!(out, "# TYPE gaintune_work_running gauge");
+    let _ = writeln!(
+        out,
+        "gaintune_work_running {}",
+        state.running.load(Ordering::SeqCst)
+    );
+    let _ = writeln!(
+        out,
+        "# HELP gaintune_work_cancelled_total Requests whose work was cancelled (client gone or deadline passed)."
+    );
+    let _ = writeln!(out, "# TYPE gaintune_work_cancelled_total counter");
+    let _ = writeln!(
+        out,
+        "gaintune_work_cancelled_total {}",
+        state.cancelled.load(Ordering::SeqCst)
+    );
     (
         StatusCode::OK,
         [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
@@ -536,8 +740,11 @@ async fn metrics(State(state): State<AppState>) -> Response {
 /// The OpenAPI 3.1 document of this service.
 #[utoipa::path(get, path = "/openapi.json", tag = "operations",
     responses((status = 200, description = "this document", body = Object)))]
-async fn openapi_json() -> Response {
-    json_response(StatusCode::OK, &ApiDoc::openapi())
+async fn openapi_json(State(state): State<AppState>) -> Response {
+    json_response(
+        StatusCode::OK,
+        &served_openapi(state.config.token.is_some()),
+    )
 }
 
 async fn echo(body: Bytes) -> Response {
@@ -550,7 +757,9 @@ async fn echo(body: Bytes) -> Response {
 }
 
 /// The service's OpenAPI document (generated from the code by utoipa; committed as
-/// `api/openapi.json`, and a test keeps the two equal).
+/// `api/openapi.json`, and a test keeps the two equal). Its operations say "bearer
+/// token or none", since that depends on the server; [`served_openapi`] is what a
+/// running server publishes.
 #[derive(OpenApi)]
 #[openapi(
     info(
@@ -558,11 +767,11 @@ async fn echo(body: Bytes) -> Response {
         description = "Tunes PID gains for robot manipulators and hands back a stability certificate (Kasac et al.; Arimoto–Miyazaki) and a simulation that confirms it. Bodies follow the gaintune JSON contract; SI units, angles in radians; a per-joint field takes one number or an array of length dof.",
         license(name = "MIT OR Apache-2.0")
     ),
-    paths(tune, check, simulate, bounds, presets, healthz, metrics, openapi_json),
+    paths(tune, check, simulate, bounds, presets, healthz, readyz, metrics, openapi_json),
     components(schemas(ProblemDetails)),
     modifiers(&BearerAuth),
     tags((name = "gaintune", description = "tuning, certificates, simulation, model bounds"),
-         (name = "operations", description = "health, metrics, this document"))
+         (name = "operations", description = "health, readiness, metrics, this document"))
 )]
 pub struct ApiDoc;
 
@@ -579,7 +788,45 @@ impl utoipa::Modify for BearerAuth {
     }
 }
 
+/// The document a server publishes: with a token, every operation that needs it
+/// requires the bearer scheme (Swagger UI then shows its Authorize button and a lock
+/// on those operations only); without one, no security at all (no locks).
+pub fn served_openapi(auth: bool) -> utoipa::openapi::OpenApi {
+    use utoipa::openapi::security::SecurityRequirement;
+    let mut doc = ApiDoc::openapi();
+    for (path, item) in doc.paths.paths.iter_mut() {
+        let public = is_public_path(path);
+        for op in [
+            &mut item.get,
+            &mut item.post,
+            &mut item.put,
+            &mut item.delete,
+            &mut item.patch,
+        ]
+        .into_iter()
+        .flatten()
+        {
+            op.security = (auth && !public)
+                .then(|| vec![SecurityRequirement::new("bearer", Vec::<String>::new())]);
+            if !auth {
+                op.responses.responses.remove("401");
+            }
+        }
+    }
+    if !auth && let Some(c) = doc.components.as_mut() {
+        c.security_schemes.clear();
+    }
+    doc
+}
+
 // ------------------------------------------------------------------ middleware
+
+/// Routes that never need the token: liveness, readiness and the API's description.
+fn is_public_path(path: &str) -> bool {
+    matches!(path, "/healthz" | "/readyz" | "/openapi.json")
+        || path == "/docs"
+        || path.starts_with("/docs/")
+}
 
 /// Request ids: a process-unique counter with a per-process prefix.
 #[derive(Clone)]
@@ -597,11 +844,52 @@ impl MakeRequestId for CountingId {
     }
 }
 
+/// Longest client request id kept.
+pub const MAX_REQUEST_ID_LEN: usize = 64;
+
+/// Whether a client's `x-request-id` is safe to log and echo: 1 to
+/// [`MAX_REQUEST_ID_LEN`] characters of `A–Z a–z 0–9 . _ : -` (no spaces, quotes or
+/// line breaks, so it cannot forge a log line).
+fn is_safe_request_id(v: &HeaderValue) -> bool {
+    let b = v.as_bytes();
+    !b.is_empty()
+        && b.len() <= MAX_REQUEST_ID_LEN
+        && b.iter()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, b'.' | b'_' | b':' | b'-'))
+}
+
+/// Drops a client `x-request-id` that is not [`is_safe_request_id`], so that one is
+/// generated instead.
+async fn sanitize_request_id(mut request: Request, next: Next) -> Response {
+    let unsafe_id = request
+        .headers()
+        .get_all("x-request-id")
+        .iter()
+        .any(|v| !is_safe_request_id(v))
+        || request.headers().get_all("x-request-id").iter().count() > 1;
+    if unsafe_id {
+        request.headers_mut().remove("x-request-id");
+    }
+    next.run(request).await
+}
+
+/// SHA-256 of a token.
+fn digest(token: &[u8]) -> [u8; 32] {
+    use sha2::Digest;
+    sha2::Sha256::digest(token).into()
+}
+
+/// Equality of two digests in time independent of where they differ.
+fn digests_equal(a: &[u8; 32], b: &[u8; 32]) -> bool {
+    let diff = a.iter().zip(b).fold(0u8, |acc, (x, y)| acc | (x ^ y));
+    std::hint::black_box(diff) == 0
+}
+
 async fn auth(State(state): State<AppState>, request: Request, next: Next) -> Response {
-    let Some(token) = &state.config.token else {
+    let Some(expected) = &state.token_digest else {
         return next.run(request).await;
     };
-    if request.uri().path() == "/healthz" {
+    if is_public_path(request.uri().path()) {
         return next.run(request).await;
     }
     let given = request
@@ -609,15 +897,9 @@ async fn auth(State(state): State<AppState>, request: Request, next: Next) -> Re
         .get(header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
         .and_then(|v| v.strip_prefix("Bearer "));
-    // Constant-time comparison of equal-length strings.
-    let ok = given.is_some_and(|g| {
-        g.len() == token.len()
-            && g.bytes()
-                .zip(token.bytes())
-                .fold(0u8, |acc, (a, b)| acc | (a ^ b))
-                == 0
-    });
-    if ok {
+    // Both sides are hashed first, so the comparison's time depends neither on the
+    // token's length nor on where a guess goes wrong.
+    if given.is_some_and(|g| digests_equal(&digest(g.as_bytes()), expected)) {
         return next.run(request).await;
     }
     let mut r = problem(
@@ -655,8 +937,8 @@ async fn record_metrics(State(state): State<AppState>, request: Request, next: N
 }
 
 /// Every request's deadline: past `request_timeout`, 503 (problem+json, Retry-After).
-/// Blocking work already running finishes within its capped budget; its answer is
-/// dropped.
+/// Dropping the request's future cancels its work ([`compute`]), which stops at its
+/// next budget check and frees its slot.
 async fn deadline(State(state): State<AppState>, request: Request, next: Next) -> Response {
     match tokio::time::timeout(state.config.request_timeout, next.run(request)).await {
         Ok(r) => r,
@@ -675,6 +957,19 @@ async fn not_found() -> Response {
     )
 }
 
+async fn method_not_allowed(request: Request) -> Response {
+    problem(
+        StatusCode::METHOD_NOT_ALLOWED,
+        "method not allowed",
+        &format!(
+            "{} is not allowed on {}; the Allow header lists the methods that are",
+            request.method(),
+            request.uri().path()
+        ),
+        Vec::new(),
+    )
+}
+
 /// The router with default settings.
 pub fn app() -> Router {
     app_with(ServiceConfig::default())
@@ -683,10 +978,14 @@ pub fn app() -> Router {
 /// The whole router with `config`.
 pub fn app_with(config: ServiceConfig) -> Router {
     let cors = cors_layer(&config.cors_origins);
+    let auth_on = config.token.is_some();
     let state: AppState = Arc::new(Shared {
-        slots: tokio::sync::Semaphore::new(config.max_concurrent.max(1)),
+        slots: Arc::new(tokio::sync::Semaphore::new(config.max_concurrent.max(1))),
         routes: Mutex::new(BTreeMap::new()),
         in_work: AtomicUsize::new(0),
+        running: AtomicUsize::new(0),
+        cancelled: AtomicUsize::new(0),
+        token_digest: config.token.as_deref().map(|t| digest(t.as_bytes())),
         config,
     });
     let mut router = Router::new()
@@ -696,13 +995,14 @@ pub fn app_with(config: ServiceConfig) -> Router {
         .route("/v1/bounds", post(bounds))
         .route("/v1/presets", get(presets))
         .route("/healthz", get(healthz))
+        .route("/readyz", get(readyz))
         .route("/metrics", get(metrics))
         .route("/openapi.json", get(openapi_json));
     if state.config.echo_route {
         router = router.route("/v1/echo", post(echo));
     }
     let docs: Router<AppState> = utoipa_swagger_ui::SwaggerUi::new("/docs")
-        .url("/docs/openapi.json", ApiDoc::openapi())
+        .url("/docs/openapi.json", served_openapi(auth_on))
         .into();
     let request_id = CountingId {
         prefix: std::process::id(),
@@ -711,6 +1011,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
     let router = router
         .merge(docs)
         .fallback(not_found)
+        .method_not_allowed_fallback(method_not_allowed)
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .layer(middleware::from_fn_with_state(state.clone(), deadline))
         .layer(middleware::from_fn_with_state(state.clone(), auth))
@@ -741,6 +1042,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         )
         .layer(PropagateRequestIdLayer::x_request_id())
         .layer(SetRequestIdLayer::x_request_id(request_id))
+        .layer(middleware::from_fn(sanitize_request_id))
         .with_state(state)
 }
 
@@ -761,14 +1063,120 @@ fn cors_layer(origins: &[String]) -> Option<CorsLayer> {
     )
 }
 
-/// Serves `router` on `listener` until `shutdown` resolves, finishing requests in
-/// flight (graceful shutdown).
+// ------------------------------------------------------------------ connections
+
+/// How the server treats connections ([`ServeOptions::default`]: the documented
+/// defaults, also the CLI's).
+#[derive(Debug, Clone)]
+pub struct ServeOptions {
+    /// A client must send a request's whole head within this (default 10 s), or the
+    /// connection is closed. hyper starts the timer whenever it waits for a head, so
+    /// this is also the idle timeout of a kept-alive connection.
+    pub header_timeout: Duration,
+    /// Connections open at once (default 512, below the usual 1024 file
+    /// descriptors); past it the server accepts no more until one closes.
+    pub max_connections: usize,
+    /// After the shutdown signal: how long requests in flight may still take
+    /// (default 30 s). Then their work is cancelled (`stop_work`) and `serve`
+    /// returns; the process exits 0.
+    pub shutdown_grace: Duration,
+    /// Set when the grace period runs out: pass [`ServiceConfig::stop_work`].
+    pub stop_work: Cancel,
+}
+
+/// Default of [`ServeOptions::header_timeout`], s.
+pub const DEFAULT_HEADER_TIMEOUT: f64 = 10.0;
+/// Default of [`ServeOptions::max_connections`].
+pub const DEFAULT_MAX_CONNECTIONS: usize = 512;
+/// Default of [`ServeOptions::shutdown_grace`], s.
+pub const DEFAULT_SHUTDOWN_GRACE: f64 = 30.0;
+
+impl Default for ServeOptions {
+    fn default() -> Self {
+        Self {
+            header_timeout: Duration::from_secs_f64(DEFAULT_HEADER_TIMEOUT),
+            max_connections: DEFAULT_MAX_CONNECTIONS,
+            shutdown_grace: Duration::from_secs_f64(DEFAULT_SHUTDOWN_GRACE),
+            stop_work: Cancel::new(),
+        }
+    }
+}
+
+/// Serves `router` on `listener` with [`ServeOptions::default`] until `shutdown`
+/// resolves (graceful shutdown, bounded by the grace period).
 pub async fn serve(
     listener: tokio::net::TcpListener,
     router: Router,
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> std::io::Result<()> {
-    axum::serve(listener, router)
-        .with_graceful_shutdown(shutdown)
+    serve_with(listener, router, shutdown, ServeOptions::default()).await
+}
+
+/// Serves `router` on `listener` (HTTP/1.1) until `shutdown` resolves.
+///
+/// Each connection gets the header-read timeout; at most `max_connections` are open
+/// at once. On shutdown the listener closes, connections finish the request they
+/// are serving (kept-alive ones close), and after `shutdown_grace` whatever is left
+/// is cancelled and this returns `Ok`.
+pub async fn serve_with(
+    listener: tokio::net::TcpListener,
+    router: Router,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+    options: ServeOptions,
+) -> std::io::Result<()> {
+    use hyper_util::rt::{TokioIo, TokioTimer};
+    use hyper_util::service::TowerToHyperService;
+
+    let connections = Arc::new(tokio::sync::Semaphore::new(options.max_connections.max(1)));
+    let graceful = hyper_util::server::graceful::GracefulShutdown::new();
+    let mut builder = hyper::server::conn::http1::Builder::new();
+    builder
+        .timer(TokioTimer::new())
+        .header_read_timeout(options.header_timeout)
+        .keep_alive(true);
+    let shutdown = std::pin::pin!(shutdown);
+    let mut shutdown = shutdown;
+    loop {
+        let permit = tokio::select! {
+            () = &mut shutdown => break,
+            p = connections.clone().acquire_owned() => match p {
+                Ok(p) => p,
+                Err(_) => break,
+            },
+        };
+        let stream = tokio::select! {
+            () = &mut shutdown => break,
+            accepted = listener.accept() => match accepted {
+                Ok((stream, _)) => stream,
+                Err(e) => {
+                    // Out of file descriptors and the like: back off, keep serving.
+                    tracing::warn!(error = %e, "accept failed");
+                    tokio::time::sleep(Duration::from_millis(50)).await;
+                    continue;
+                }
+            },
+        };
+        let _ = stream.set_nodelay(true);
+        let service = TowerToHyperService::new(router.clone());
+        let connection = graceful.watch(builder.serve_connection(TokioIo::new(stream), service));
+        tokio::spawn(async move {
+            let _permit = permit;
+            if let Err(e) = connection.await {
+                tracing::debug!(error = %e, "connection ended with an error");
+            }
+        });
+    }
+    drop(listener);
+    tracing::info!(
+        grace_s = options.shutdown_grace.as_secs_f64(),
+        "stopped accepting; finishing requests in flight"
+    );
+    if tokio::time::timeout(options.shutdown_grace, graceful.shutdown())
         .await
+        .is_err()
+    {
+        tracing::warn!("the shutdown grace period ran out: cancelling the work still running");
+        options.stop_work.cancel();
+    }
+    Ok(())
 }

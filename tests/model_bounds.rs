@@ -10,11 +10,19 @@ use gaintune::model::dynamics::{gravity_torque, mass_matrix, rnea_generic};
 use gaintune::model::presets::{Arimoto3dof, Planar2r, stanford_arm_3};
 use gaintune::model::scalar::Interval;
 use gaintune::model::urdf::model_from_urdf;
+use gaintune::work::WorkLimit;
 use nalgebra::Vector3;
 use proptest::prelude::*;
 
 fn bounds(model: &Model, method: Method, settings: &BoundsSettings) -> ModelBounds {
-    model_bounds(&[(model.clone(), None)], method, settings).expect("bounds")
+    model_bounds(
+        &[(model.clone(), None)],
+        method,
+        settings,
+        &WorkLimit::none(),
+        1.0,
+    )
+    .expect("bounds")
 }
 
 /// shared/reference/README.md, "Pelican": λ_max{M} = 0.36143, λ_min{M} = 0.01090
@@ -217,7 +225,7 @@ fn a_payload_range_is_bounded_as_a_whole() {
         max_boxes: 300,
         ..Default::default()
     };
-    let b = model_bounds(&ends, Method::Sound, &settings).expect("bounds");
+    let b = model_bounds(&ends, Method::Sound, &settings, &WorkLimit::none(), 1.0).expect("bounds");
     for mass in [0.0, 0.5, 1.0, 1.7, 2.0] {
         let loaded = m.with_payload(mass).expect("payload");
         assert_sound(&loaded, &b, 100);

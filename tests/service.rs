@@ -8,8 +8,10 @@ use std::time::Duration;
 use axum::body::Body;
 use axum::http::{Request, StatusCode};
 use gaintune::service::{ServiceConfig, app, app_with};
-use tokio::io::{AsyncReadExt, AsyncWriteExt};
 use tower::ServiceExt;
+
+mod common;
+use common::server::{http, start};
 
 fn example(name: &str) -> String {
     std::fs::read_to_string(format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR")))
@@ -36,68 +38,6 @@ async fn call(
         .expect("body");
     let value = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
     (status, headers, value)
-}
-
-/// A server on an ephemeral port; drop the sender to stop it.
-struct Server {
-    addr: std::net::SocketAddr,
-    stop: Option<tokio::sync::oneshot::Sender<()>>,
-    handle: tokio::task::JoinHandle<std::io::Result<()>>,
-}
-
-async fn start(config: ServiceConfig) -> Server {
-    let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
-        .await
-        .expect("bind");
-    let addr = listener.local_addr().expect("addr");
-    let (tx, rx) = tokio::sync::oneshot::channel::<()>();
-    let handle = tokio::spawn(gaintune::service::serve(
-        listener,
-        app_with(config),
-        async {
-            let _ = rx.await;
-        },
-    ));
-    Server {
-        addr,
-        stop: Some(tx),
-        handle,
-    }
-}
-
-impl Server {
-    async fn stop(mut self) {
-        if let Some(tx) = self.stop.take() {
-            let _ = tx.send(());
-        }
-        self.handle.await.expect("joined").expect("served cleanly");
-    }
-}
-
-/// One HTTP/1.1 exchange over a fresh connection: (status, headers text, body).
-async fn http(
-    addr: std::net::SocketAddr,
-    method: &str,
-    path: &str,
-    headers: &str,
-    body: &str,
-) -> (u16, String, String) {
-    let mut stream = tokio::net::TcpStream::connect(addr).await.expect("connect");
-    let request = format!(
-        "{method} {path} HTTP/1.1\r\nHost: {addr}\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n{headers}\r\n{body}",
-        body.len()
-    );
-    stream.write_all(request.as_bytes()).await.expect("write");
-    let mut response = Vec::new();
-    stream.read_to_end(&mut response).await.expect("read");
-    let text = String::from_utf8_lossy(&response).into_owned();
-    let (head, body) = text.split_once("\r\n\r\n").unwrap_or((&text, ""));
-    let status = head
-        .split_whitespace()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(0);
-    (status, head.to_string(), body.to_string())
 }
 
 #[tokio::test]
@@ -223,7 +163,7 @@ async fn every_error_class_is_problem_json() {
 }
 
 #[tokio::test]
-async fn a_token_guards_every_route_but_healthz() {
+async fn a_token_guards_every_computing_route() {
     let server = start(ServiceConfig {
         token: Some("s3cret".into()),
         ..ServiceConfig::default()
@@ -258,7 +198,63 @@ async fn a_token_guards_every_route_but_healthz() {
     assert_eq!(status, 200);
     let (status, _, _) = http(a, "GET", "/metrics", "", "").await;
     assert_eq!(status, 401);
+    // What describes the API and computes nothing stays open, so /docs works in a
+    // browser before the token is entered in its Authorize dialog.
+    for path in ["/readyz", "/openapi.json", "/docs/", "/docs/openapi.json"] {
+        let (status, _, _) = http(a, "GET", path, "", "").await;
+        assert_eq!(status, 200, "{path}");
+    }
+    // A wrong token of any length, or the right one with a suffix, is refused.
+    for wrong in [
+        "s",
+        "s3cre",
+        "s3cret!",
+        "s3cretttttttttttttttttttttt",
+        "S3CRET",
+    ] {
+        let (status, _, _) = http(
+            a,
+            "GET",
+            "/v1/presets",
+            &format!("Authorization: Bearer {wrong}\r\n"),
+            "",
+        )
+        .await;
+        assert_eq!(status, 401, "{wrong}");
+    }
     server.stop().await;
+}
+
+#[tokio::test]
+async fn the_served_document_shows_locks_only_when_auth_is_on() {
+    let doc = |router| async move {
+        let (status, _, v) = call(router, "GET", "/openapi.json", "").await;
+        assert_eq!(status, StatusCode::OK);
+        v
+    };
+    let open = doc(app()).await;
+    assert!(open["paths"]["/v1/tune"]["post"].get("security").is_none());
+    assert!(
+        open["components"]
+            .get("securitySchemes")
+            .is_none_or(|s| s.as_object().is_none_or(|m| m.is_empty())),
+        "{}",
+        open["components"]
+    );
+    let locked = doc(app_with(ServiceConfig {
+        token: Some("t".into()),
+        ..ServiceConfig::default()
+    }))
+    .await;
+    assert_eq!(
+        locked["paths"]["/v1/tune"]["post"]["security"],
+        serde_json::json!([{"bearer": []}])
+    );
+    assert!(locked["paths"]["/healthz"]["get"].get("security").is_none());
+    assert_eq!(
+        locked["components"]["securitySchemes"]["bearer"]["scheme"],
+        "bearer"
+    );
 }
 
 /// A request that computes for about a second: sound bounds of a 3-joint arm under a
@@ -332,6 +328,9 @@ async fn the_work_budget_is_capped_by_the_server() {
     // The reported budget use, not a timing of the test: the search stopped at the cap.
     assert!(v["detail"]["elapsed_s"].as_f64().expect("elapsed") < 1.0);
     assert_eq!(v["detail"]["k_c"]["status"], "budget_exhausted");
+    // The response says what cut it.
+    let notes = v["detail"]["notes"].to_string();
+    assert!(notes.contains("work-time limit (0.3 s"), "{notes}");
 }
 
 #[tokio::test]

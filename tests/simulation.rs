@@ -57,6 +57,7 @@ fn kasac_problem(
         alpha: None,
         max_steps: 5_000_000,
         time_limit: Duration::from_secs(60),
+        limit: gaintune::work::WorkLimit::none(),
     }
 }
 

@@ -61,6 +61,7 @@ use super::dynamics::{
 };
 use super::scalar::{Dual, Interval, Real};
 use super::{JointKind, Model};
+use crate::work::{Cut, Phase, WorkLimit};
 
 /// How the bounds were computed.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -157,6 +158,9 @@ pub struct ModelBounds {
     pub domain: Vec<[f64; 2]>,
     pub tolerance: f64,
     pub elapsed: Duration,
+    /// Set when the request (its work-time limit, or a cancellation) stopped a
+    /// search before its own budget did: a sentence for the report.
+    pub cut: Option<String>,
 }
 
 /// Why bounds cannot be computed.
@@ -548,7 +552,7 @@ fn sound_search(
     q: Quantity,
     domain: &[[f64; 2]],
     settings: &BoundsSettings,
-    deadline: Instant,
+    phase: &Phase<'_>,
 ) -> (f64, f64, Vec<f64>, usize, SearchStatus) {
     let n = model.dof();
     let qbox: Vec<Interval> = model
@@ -623,7 +627,7 @@ fn sound_search(
                 SearchStatus::ToleranceReached,
             );
         }
-        if evaluations >= settings.max_boxes || Instant::now() >= deadline {
+        if evaluations >= settings.max_boxes || phase.should_stop() {
             return (
                 top.upper,
                 best.0,
@@ -687,7 +691,7 @@ fn sampled_search(
     q: Quantity,
     domain: &[[f64; 2]],
     settings: &BoundsSettings,
-    deadline: Instant,
+    phase: &Phase<'_>,
 ) -> (f64, Vec<f64>, usize, bool) {
     let n = model.dof();
     let dims = if q.has_direction() { 2 * n } else { n };
@@ -721,7 +725,7 @@ fn sampled_search(
     let mut evaluations = 0;
     for s in 0..samples {
         // The first point is always evaluated; after that the deadline stops sampling.
-        if s > 0 && Instant::now() >= deadline {
+        if s > 0 && phase.should_stop() {
             out_of_time = true;
             break;
         }
@@ -750,7 +754,7 @@ fn sampled_search(
         .cloned()
         .unwrap_or((f64::NEG_INFINITY, vec![0.0; dims]));
     for (_, start) in &top {
-        if Instant::now() >= deadline {
+        if phase.should_stop() {
             out_of_time = true;
             break;
         }
@@ -816,29 +820,31 @@ pub fn model_bounds(
     models: &[(Model, Option<f64>)],
     method: Method,
     settings: &BoundsSettings,
+    limit: &WorkLimit,
+    share: f64,
 ) -> Result<ModelBounds, BoundsFromModelError> {
     let start = Instant::now();
-    let end = start + settings.time_budget;
+    let whole = limit.phase_share(settings.time_budget, share);
     let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
     let domain = joint_domain(first)?;
     let n = first.dof();
     let quantities_left = std::cell::Cell::new(5u32);
+    let cut = std::cell::Cell::new(None);
     let run = |q: Quantity| -> QuantityBound {
         // Each quantity gets an equal share of the time that is left.
-        let now = Instant::now();
         let left = quantities_left.get().max(1);
         quantities_left.set(left - 1);
-        let deadline = now + end.saturating_duration_since(now) / left;
-        let runs = models
+        let phase = whole.split(left);
+        let runs: Vec<SearchRun> = models
             .iter()
             .map(|(m, payload)| match method {
                 Method::Sound => {
-                    let (b, e, p, evals, s) = sound_search(m, q, &domain, settings, deadline);
+                    let (b, e, p, evals, s) = sound_search(m, q, &domain, settings, &phase);
                     (b, e, p, evals, s, *payload)
                 }
                 Method::Sampled => {
                     let (v, p, evals, out_of_time) =
-                        sampled_search(m, q, &domain, settings, deadline);
+                        sampled_search(m, q, &domain, settings, &phase);
                     // Out of time: fewer points than asked (still an estimate).
                     let status = if out_of_time {
                         SearchStatus::BudgetExhausted
@@ -849,6 +855,15 @@ pub fn model_bounds(
                 }
             })
             .collect();
+        if cut.get().is_none() && runs.iter().any(|r| r.4 == SearchStatus::BudgetExhausted) {
+            cut.set(if limit.is_cancelled() {
+                Some(Cut::Cancelled)
+            } else if phase.bound_by_request() && phase.should_stop() {
+                Some(Cut::RequestLimit)
+            } else {
+                None
+            });
+        }
         finish(q, n, runs)
     };
     let lambda_max = run(Quantity::LambdaMax);
@@ -867,6 +882,12 @@ pub fn model_bounds(
         domain,
         tolerance: settings.tolerance,
         elapsed: start.elapsed(),
+        cut: cut.get().map(|c| {
+            format!(
+                "{}: the searches stopped early; every sound value is still a proved bound, only looser",
+                whole.note_for(c)
+            )
+        }),
     })
 }
 

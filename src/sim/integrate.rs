@@ -8,7 +8,7 @@
 //! `divergence_limit`, and with [`StopReason::Budget`] when the step or time budget
 //! runs out: outcomes are values, never panics or hangs.
 
-use std::time::Instant;
+use crate::work::Phase;
 
 use nalgebra::DVector;
 
@@ -55,11 +55,18 @@ impl Stats {
 
 /// Limits shared by both integrators.
 #[derive(Debug, Clone, Copy)]
-pub struct Budget {
+pub struct Budget<'a> {
     pub max_steps: usize,
-    pub deadline: Option<Instant>,
+    /// The wall-clock deadline and cancellation of the run (None: steps only).
+    pub phase: Option<Phase<'a>>,
     /// ‖x‖∞ above which the run counts as diverged.
     pub divergence_limit: f64,
+}
+
+impl Budget<'_> {
+    fn out_of_time(&self) -> bool {
+        self.phase.as_ref().is_some_and(Phase::should_stop)
+    }
 }
 
 fn diverged(x: &DVector<f64>, limit: f64) -> bool {
@@ -127,7 +134,7 @@ where
     let mut k1 = f(t, x);
     stats.evaluations += 1;
     while t < t1 {
-        if stats.steps >= budget.max_steps || budget.deadline.is_some_and(|d| Instant::now() >= d) {
+        if stats.steps >= budget.max_steps || budget.out_of_time() {
             stats.stop = StopReason::Budget;
             break;
         }
@@ -236,9 +243,7 @@ where
     let mut k1 = f(t, x);
     stats.evaluations += 1;
     while t < t1 {
-        if stats.steps + stats.rejected >= budget.max_steps
-            || budget.deadline.is_some_and(|d| Instant::now() >= d)
-        {
+        if stats.steps + stats.rejected >= budget.max_steps || budget.out_of_time() {
             stats.stop = StopReason::Budget;
             break;
         }
@@ -322,10 +327,10 @@ where
 mod tests {
     use super::*;
 
-    fn budget() -> Budget {
+    fn budget() -> Budget<'static> {
         Budget {
             max_steps: 1_000_000,
-            deadline: None,
+            phase: None,
             divergence_limit: 1e12,
         }
     }

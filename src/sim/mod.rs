@@ -89,7 +89,10 @@ pub struct SimProblem {
     /// α for the Lyapunov function (from the certificate), when known.
     pub alpha: Option<f64>,
     pub max_steps: usize,
+    /// The run's own wall-clock budget.
     pub time_limit: Duration,
+    /// The request's limit (deadline and cancellation) the run also stops at.
+    pub limit: crate::work::WorkLimit,
 }
 
 /// Smoothing velocity of Coulomb friction, rad/s.
@@ -397,9 +400,10 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         check_rk4_step(problem, dt)?;
     }
     let start = Instant::now();
+    let phase = problem.limit.phase(problem.time_limit);
     let budget = Budget {
         max_steps: problem.max_steps,
-        deadline: Some(start + problem.time_limit),
+        phase: Some(phase),
         divergence_limit: DIVERGENCE_LIMIT,
     };
     let mut x = DVector::zeros(3 * n + 2);
@@ -636,9 +640,10 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         StopReason::StepTooSmall => notes.push(format!(
             "diverged at t = {t_reached:.6} s: dopri5's step fell below its minimum"
         )),
-        StopReason::Budget => notes.push(format!(
-            "stopped at t = {t_reached:.6} s: the step or time budget ran out"
-        )),
+        StopReason::Budget => notes.push(match phase.cut_note() {
+            Some(cut) => format!("stopped at t = {t_reached:.6} s: {cut}"),
+            None => format!("stopped at t = {t_reached:.6} s: the step or time budget ran out"),
+        }),
         StopReason::Finished => {}
     }
     let lyapunov_nonincreasing = match (alpha, &problem.law) {

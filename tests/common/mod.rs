@@ -1,6 +1,8 @@
 //! Shared helpers for the integration tests.
 #![allow(dead_code)]
 
+pub mod server;
+
 use gaintune::commands;
 use gaintune::contract::{self, TuneResponse};
 use gaintune::report::StabilityReport;

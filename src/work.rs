@@ -1,0 +1,260 @@
+//! A request's work limit: one wall-clock deadline shared by every phase of the
+//! request (model bounds, the verification run, a simulation) and the cancellation
+//! flags that the edge sets when nobody waits for the answer any more (the client
+//! went away, the request passed its deadline, the server is stopping).
+//!
+//! The long loops of gaintune (the bounds search, both integrators) ask
+//! [`Phase::should_stop`] between units of work, so a cancelled request frees its
+//! thread within one box or one step, and a phase never runs past the request's
+//! deadline. A phase cut short says so in its result ([`Phase::cut_by_request`]):
+//! a sound bound stays sound (only looser), a simulation ends `budget_exhausted`.
+//!
+//! [`WorkLimit::none`] (the CLI and the library's plain entry points) has no deadline
+//! and is never cancelled: each phase then keeps only its own budget.
+
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+/// A flag set once, from any thread, to ask work to stop. Clones share the flag.
+#[derive(Debug, Clone, Default)]
+pub struct Cancel(Arc<AtomicBool>);
+
+impl Cancel {
+    pub fn new() -> Self {
+        Self::default()
+    }
+    /// Asks every holder of this flag to stop.
+    pub fn cancel(&self) {
+        self.0.store(true, Ordering::Release);
+    }
+    pub fn is_cancelled(&self) -> bool {
+        self.0.load(Ordering::Acquire)
+    }
+}
+
+/// Why work stopped early.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Cut {
+    /// The request's own deadline ([`WorkLimit::within`]) passed.
+    RequestLimit,
+    /// A [`Cancel`] flag was set: nobody will read the answer.
+    Cancelled,
+}
+
+/// The limit of one request: an optional deadline and any number of cancellation
+/// flags. Cheap to clone (the flags are shared).
+#[derive(Debug, Clone, Default)]
+pub struct WorkLimit {
+    deadline: Option<Instant>,
+    /// The duration the deadline was set from, for messages.
+    limit: Option<Duration>,
+    cancels: Vec<Cancel>,
+}
+
+/// Two limits are equal when they share deadline and flags (problems that carry a
+/// limit compare by it).
+impl PartialEq for WorkLimit {
+    fn eq(&self, other: &Self) -> bool {
+        self.deadline == other.deadline
+            && self.limit == other.limit
+            && self.cancels.len() == other.cancels.len()
+            && self
+                .cancels
+                .iter()
+                .zip(&other.cancels)
+                .all(|(a, b)| Arc::ptr_eq(&a.0, &b.0))
+    }
+}
+
+impl WorkLimit {
+    /// No deadline, never cancelled.
+    pub fn none() -> Self {
+        Self::default()
+    }
+
+    /// Every phase of the request together ends within `limit` from now.
+    pub fn within(limit: Duration) -> Self {
+        Self {
+            deadline: Instant::now().checked_add(limit),
+            limit: Some(limit),
+            cancels: Vec::new(),
+        }
+    }
+
+    /// The same limit, also stopped by `flag`.
+    pub fn cancelled_by(mut self, flag: Cancel) -> Self {
+        self.cancels.push(flag);
+        self
+    }
+
+    /// The duration of the request's deadline, if it has one.
+    pub fn limit(&self) -> Option<Duration> {
+        self.limit
+    }
+
+    pub fn is_cancelled(&self) -> bool {
+        self.cancels.iter().any(Cancel::is_cancelled)
+    }
+
+    /// Time left before the request's deadline (None: no deadline).
+    pub fn remaining(&self) -> Option<Duration> {
+        self.deadline
+            .map(|d| d.saturating_duration_since(Instant::now()))
+    }
+
+    /// A phase that may use `budget` (its own setting), cut at the request's deadline.
+    pub fn phase(&self, budget: Duration) -> Phase<'_> {
+        self.phase_share(budget, 1.0)
+    }
+
+    /// A phase that may use `budget`, and at most `share` (0 < share ≤ 1) of the
+    /// time left to the request, leaving the rest to the phases after it (tune's
+    /// verification runs after its bounds).
+    pub fn phase_share(&self, budget: Duration, share: f64) -> Phase<'_> {
+        let now = Instant::now();
+        let own = now.checked_add(budget);
+        let request = self.remaining().and_then(|left| {
+            let share = if share.is_finite() {
+                share.clamp(0.0, 1.0)
+            } else {
+                1.0
+            };
+            now.checked_add(left.mul_f64(share))
+        });
+        let (at, by_request) = match (own, request) {
+            (Some(o), Some(r)) if r < o => (Some(r), true),
+            (None, Some(r)) => (Some(r), true),
+            (o, _) => (o, false),
+        };
+        Phase {
+            at,
+            by_request,
+            limit: self,
+        }
+    }
+}
+
+/// One phase's stopping rule: its deadline (the earlier of its own budget and the
+/// request's) and the request's cancellation flags.
+#[derive(Debug, Clone, Copy)]
+pub struct Phase<'a> {
+    at: Option<Instant>,
+    /// Whether `at` is the request's deadline rather than the phase's own budget.
+    by_request: bool,
+    limit: &'a WorkLimit,
+}
+
+impl Phase<'_> {
+    /// Whether the phase must stop now (deadline passed or cancelled).
+    pub fn should_stop(&self) -> bool {
+        self.limit.is_cancelled() || self.at.is_some_and(|d| Instant::now() >= d)
+    }
+
+    /// The phase's deadline, if any.
+    pub fn deadline(&self) -> Option<Instant> {
+        self.at
+    }
+
+    /// Once the phase has stopped early: whether the request (its deadline or a
+    /// cancellation) cut it, rather than the phase's own budget.
+    pub fn cut_by_request(&self) -> Option<Cut> {
+        if self.limit.is_cancelled() {
+            Some(Cut::Cancelled)
+        } else if self.by_request && self.at.is_some_and(|d| Instant::now() >= d) {
+            Some(Cut::RequestLimit)
+        } else {
+            None
+        }
+    }
+
+    /// A part of this phase: `1/parts` of the time left to its deadline (the same
+    /// flags; a cut of the part is a cut of the request when the phase's was).
+    pub fn split(&self, parts: u32) -> Self {
+        let now = Instant::now();
+        let at = self
+            .at
+            .map(|d| now + d.saturating_duration_since(now) / parts.max(1));
+        Self { at, ..*self }
+    }
+
+    /// Whether the phase's deadline is the request's (so running out is a cut).
+    pub fn bound_by_request(&self) -> bool {
+        self.by_request
+    }
+
+    /// The note for a cut `cut` of this phase's request.
+    pub fn note_for(&self, cut: Cut) -> String {
+        match cut {
+            Cut::Cancelled => "the request was cancelled".to_string(),
+            Cut::RequestLimit => format!(
+                "the request's work-time limit ({} s, the server's --work-time-limit) ran out",
+                self.limit.limit.map_or(0.0, |d| d.as_secs_f64())
+            ),
+        }
+    }
+
+    /// A sentence for a report when the request cut the phase, e.g. "the request's
+    /// work-time limit (5 s) ran out".
+    pub fn cut_note(&self) -> Option<String> {
+        self.cut_by_request().map(|cut| self.note_for(cut))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn no_limit_never_stops_a_phase_without_a_budget_of_its_own() {
+        let limit = WorkLimit::none();
+        let phase = limit.phase(Duration::from_secs(3600));
+        assert!(!phase.should_stop());
+        assert_eq!(phase.cut_by_request(), None);
+    }
+
+    #[test]
+    fn the_request_deadline_cuts_a_longer_phase_and_says_so() {
+        let limit = WorkLimit::within(Duration::from_millis(20));
+        let phase = limit.phase(Duration::from_secs(60));
+        assert!(!phase.should_stop());
+        std::thread::sleep(Duration::from_millis(30));
+        assert!(phase.should_stop());
+        assert_eq!(phase.cut_by_request(), Some(Cut::RequestLimit));
+        assert!(phase.cut_note().is_some_and(|n| n.contains("0.02 s")));
+    }
+
+    #[test]
+    fn a_phase_budget_shorter_than_the_request_is_not_a_cut() {
+        let limit = WorkLimit::within(Duration::from_secs(60));
+        let phase = limit.phase(Duration::from_millis(5));
+        std::thread::sleep(Duration::from_millis(10));
+        assert!(phase.should_stop());
+        assert_eq!(phase.cut_by_request(), None);
+    }
+
+    #[test]
+    fn a_share_leaves_time_for_later_phases() {
+        let limit = WorkLimit::within(Duration::from_secs(10));
+        let phase = limit.phase_share(Duration::from_secs(60), 0.5);
+        let left = phase
+            .deadline()
+            .map(|d| d.saturating_duration_since(Instant::now()))
+            .unwrap_or_default();
+        assert!(left <= Duration::from_secs(5) && left > Duration::from_secs(4));
+    }
+
+    #[test]
+    fn cancelling_any_flag_stops_every_phase() {
+        let request = Cancel::new();
+        let server = Cancel::new();
+        let limit = WorkLimit::none()
+            .cancelled_by(request.clone())
+            .cancelled_by(server.clone());
+        let phase = limit.phase(Duration::from_secs(60));
+        assert!(!phase.should_stop());
+        server.cancel();
+        assert!(phase.should_stop());
+        assert_eq!(phase.cut_by_request(), Some(Cut::Cancelled));
+    }
+}

@@ -1,0 +1,607 @@
+//! The service under faults, as a hostile or unlucky client would try it on loopback
+//! (issue #9): abort storms and timeouts must not leak work slots or threads, slow
+//! clients must not hold connections or shutdown, one limit bounds all of a request's
+//! work, and bodies, formats and headers are checked at the edge. Each test here
+//! failed on the code before the fix it guards.
+
+use std::net::SocketAddr;
+use std::time::{Duration, Instant};
+
+use gaintune::service::{ServeOptions, ServiceConfig, app_with};
+use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tower::ServiceExt;
+
+mod common;
+use common::server::{http, metric, raw_http, split_response, start, start_with};
+
+/// Sound bounds that would compute for 30 s (a 3-joint arm at a 1e-4 tolerance):
+/// only a cancellation or the server's limit ends them early.
+fn long_bounds() -> String {
+    r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001}}}"#.to_string()
+}
+
+/// Polls `cond` every 20 ms for at most `within`; true once it holds.
+async fn eventually(within: Duration, mut cond: impl AsyncFnMut() -> bool) -> bool {
+    let start = Instant::now();
+    while start.elapsed() < within {
+        if cond().await {
+            return true;
+        }
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+    cond().await
+}
+
+/// Sends a request and closes the connection after `after`, before any answer.
+async fn abort_after(addr: SocketAddr, body: &str, after: Duration) {
+    let mut stream = tokio::net::TcpStream::connect(addr).await.expect("connect");
+    let request = format!(
+        "POST /v1/bounds HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    stream.write_all(request.as_bytes()).await.expect("write");
+    tokio::time::sleep(after).await;
+    drop(stream);
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn aborted_and_timed_out_requests_free_their_work_slots() {
+    // The issue's setting: one slot, a queue of one, a 1 s request deadline.
+    let server = start(ServiceConfig {
+        max_concurrent: 1,
+        max_queue: 1,
+        request_timeout: Duration::from_secs(1),
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    // Watch the running tasks while the storm goes on: never more than the one slot.
+    let watcher = tokio::spawn(async move {
+        let mut most = 0.0f64;
+        for _ in 0..60 {
+            most = most.max(metric(a, "gaintune_work_running").await);
+            tokio::time::sleep(Duration::from_millis(25)).await;
+        }
+        most
+    });
+    // N clients give up after 100 ms...
+    let aborts: Vec<_> = (0..6)
+        .map(|_| {
+            tokio::spawn(
+                async move { abort_after(a, &long_bounds(), Duration::from_millis(100)).await },
+            )
+        })
+        .collect();
+    for t in aborts {
+        t.await.expect("abort");
+    }
+    // ...and M wait until the server's deadline answers 503 (or the queue is full).
+    let timeouts: Vec<_> = (0..2)
+        .map(|_| {
+            tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &long_bounds()).await })
+        })
+        .collect();
+    for t in timeouts {
+        let (status, _, _) = t.await.expect("timed out");
+        assert_eq!(status, 503);
+    }
+    assert!(
+        watcher.await.expect("watcher") <= 1.0,
+        "more tasks ran than slots"
+    );
+    // Cancelled work stops early: the queue is empty within a second, not after the
+    // 30 s each search asked for.
+    assert!(
+        eventually(Duration::from_secs(2), async || {
+            metric(a, "gaintune_work_queue_depth").await == 0.0
+                && metric(a, "gaintune_work_running").await == 0.0
+        })
+        .await,
+        "queue depth {} running {}",
+        metric(a, "gaintune_work_queue_depth").await,
+        metric(a, "gaintune_work_running").await
+    );
+    // The admitted ones (a slot and a queue place) were cancelled; the rest got 503.
+    assert!(metric(a, "gaintune_work_cancelled_total").await >= 2.0);
+    let (status, _, body) = http(a, "GET", "/readyz", "", "").await;
+    assert_eq!(status, 200, "{body}");
+    // A cheap request on the pool is served again.
+    let (status, _, body) = http(
+        a,
+        "POST",
+        "/v1/bounds",
+        "",
+        &std::fs::read_to_string(format!(
+            "{}/examples/bounds_pelican.json",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .expect("example"),
+    )
+    .await;
+    assert_eq!(status, 200, "{body}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn readiness_is_503_while_the_queue_is_full_and_liveness_stays_200() {
+    let server = start(ServiceConfig {
+        max_concurrent: 1,
+        max_queue: 0,
+        work_time_limit: 1.5,
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &long_bounds()).await });
+    assert!(
+        eventually(Duration::from_secs(1), async || {
+            http(a, "GET", "/readyz", "", "").await.0 == 503
+        })
+        .await
+    );
+    let (_, _, body) = http(a, "GET", "/readyz", "", "").await;
+    assert!(body.contains("\"busy\""), "{body}");
+    assert_eq!(http(a, "GET", "/healthz", "", "").await.0, 200);
+    let (status, _, _) = slow.await.expect("slow");
+    assert_eq!(status, 200, "the limit ends the work with an answer");
+    assert_eq!(http(a, "GET", "/readyz", "", "").await.0, 200);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn a_client_that_never_finishes_its_headers_is_disconnected() {
+    let server = start_with(
+        ServiceConfig::default(),
+        ServeOptions {
+            header_timeout: Duration::from_millis(500),
+            ..ServeOptions::default()
+        },
+    )
+    .await;
+    let mut stream = tokio::net::TcpStream::connect(server.addr)
+        .await
+        .expect("connect");
+    stream
+        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ")
+        .await
+        .expect("write");
+    let mut buf = Vec::new();
+    let read = tokio::time::timeout(Duration::from_secs(5), stream.read_to_end(&mut buf)).await;
+    assert!(read.is_ok(), "the server kept the connection open");
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn an_idle_kept_alive_connection_is_closed() {
+    let server = start_with(
+        ServiceConfig::default(),
+        ServeOptions {
+            header_timeout: Duration::from_millis(500),
+            ..ServeOptions::default()
+        },
+    )
+    .await;
+    let mut stream = tokio::net::TcpStream::connect(server.addr)
+        .await
+        .expect("connect");
+    stream
+        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n")
+        .await
+        .expect("write");
+    let mut buf = vec![0u8; 4096];
+    let n = stream.read(&mut buf).await.expect("answer");
+    assert_eq!(split_response(&buf[..n]).0, 200);
+    // Kept alive, then idle: closed after the timeout (read returns end of stream).
+    let rest = tokio::time::timeout(Duration::from_secs(5), stream.read(&mut buf)).await;
+    assert!(matches!(rest, Ok(Ok(0)) | Ok(Err(_))), "{rest:?}");
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn many_slow_connections_cannot_lock_out_liveness() {
+    let server = start_with(
+        ServiceConfig::default(),
+        ServeOptions {
+            header_timeout: Duration::from_millis(500),
+            max_connections: 32,
+            ..ServeOptions::default()
+        },
+    )
+    .await;
+    let a = server.addr;
+    // 300 connections that never send a byte: past the cap they wait in the
+    // kernel's backlog, and the header timeout clears them in rounds of 32.
+    let mut idle = Vec::new();
+    for _ in 0..300 {
+        idle.push(tokio::net::TcpStream::connect(a).await.expect("connect"));
+    }
+    let answered =
+        tokio::time::timeout(Duration::from_secs(10), http(a, "GET", "/healthz", "", "")).await;
+    assert_eq!(answered.expect("liveness answered").0, 200);
+    drop(idle);
+    server.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn shutdown_ends_within_the_grace_period_despite_slow_clients_and_long_work() {
+    let config = ServiceConfig::default();
+    let stop_work = config.stop_work.clone();
+    let server = start_with(
+        config,
+        ServeOptions {
+            shutdown_grace: Duration::from_millis(800),
+            ..ServeOptions::default()
+        },
+    )
+    .await;
+    let a = server.addr;
+    let mut slow_header = tokio::net::TcpStream::connect(a).await.expect("connect");
+    slow_header
+        .write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\n")
+        .await
+        .expect("write");
+    let long = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &long_bounds()).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let started = Instant::now();
+    tokio::time::timeout(Duration::from_secs(5), server.stop())
+        .await
+        .expect("serve returned within the grace period (plus slack)");
+    assert!(started.elapsed() < Duration::from_secs(3));
+    assert!(stop_work.is_cancelled(), "the work left was cancelled");
+    drop(long);
+    drop(slow_header);
+}
+
+#[tokio::test]
+async fn one_limit_bounds_all_of_a_tune_request_and_the_response_says_what_it_cut() {
+    // Sound bounds that want 30 s, then a verification: 1 s for both together.
+    let router = app_with(ServiceConfig {
+        work_time_limit: 1.0,
+        ..ServiceConfig::default()
+    });
+    let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001}},
+                   "controller": {"s_max": 0.5}, "q_d": [0.3, 0.2, 0.1], "u_max": [300, 300, 300]}"#;
+    let request = axum::http::Request::post("/v1/tune")
+        .header("content-type", "application/json")
+        .body(axum::body::Body::from(body))
+        .expect("request");
+    let response = router.oneshot(request).await.expect("answer");
+    assert_eq!(response.status(), 200);
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    let bounds_s = v["bounds"]["detail"]["elapsed_s"]
+        .as_f64()
+        .expect("elapsed");
+    let sim_s = v["verification"]["integrator"]["wall_time_s"]
+        .as_f64()
+        .unwrap_or(0.0);
+    // The reported work, not a timing of the test: within the limit (+ rounding).
+    assert!(
+        bounds_s + sim_s <= 1.05,
+        "bounds {bounds_s} s + verification {sim_s} s"
+    );
+    assert!(
+        bounds_s <= 0.8,
+        "bounds leave time for the verification: {bounds_s}"
+    );
+    let notes = v["bounds"]["detail"]["notes"].to_string();
+    assert!(notes.contains("work-time limit (1 s"), "{notes}");
+}
+
+#[tokio::test]
+async fn a_simulation_cannot_spend_the_limit_twice() {
+    let router = app_with(ServiceConfig {
+        work_time_limit: 1.0,
+        ..ServiceConfig::default()
+    });
+    // Bounds at a 1e-4 tolerance, then an hour of simulated time with a tight rk4 step.
+    let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"tolerance": 0.0001}},
+                   "controller": {"law": "pd_gravity_compensation", "kp": 100, "kd": 20},
+                   "q_d": [0.3, 0.2, 0.1], "t_final": 3600, "integrator": {"method": "rk4", "dt": 0.00001}}"#;
+    let request = axum::http::Request::post("/v1/simulate")
+        .header("content-type", "application/json")
+        .body(axum::body::Body::from(body))
+        .expect("request");
+    let response = router.oneshot(request).await.expect("answer");
+    let status = response.status();
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    assert_eq!(status, 200, "{v}");
+    assert_eq!(v["status"], "budget_exhausted");
+    let wall = v["integrator"]["wall_time_s"].as_f64().expect("wall");
+    assert!(wall <= 1.0, "{wall}");
+    assert!(
+        v["notes"].to_string().contains("work-time limit (1 s"),
+        "{}",
+        v["notes"]
+    );
+}
+
+/// A chain of `n` revolute joints, each link 0.1 m and 1 kg.
+fn chain_urdf(n: usize) -> String {
+    let mut s = String::from(r#"<robot name="chain"><link name="l0"/>"#);
+    for i in 1..=n {
+        s.push_str(&format!(
+            r#"<link name="l{i}"><inertial><origin xyz="0.05 0 0"/><mass value="1"/><inertia ixx="0.01" iyy="0.01" izz="0.01" ixy="0" ixz="0" iyz="0"/></inertial></link>
+               <joint name="j{i}" type="continuous"><parent link="l{p}"/><child link="l{i}"/><origin xyz="0.1 0 0"/><axis xyz="0 0 1"/></joint>"#,
+            p = i - 1
+        ));
+    }
+    s.push_str("</robot>");
+    s
+}
+
+#[tokio::test]
+async fn a_simulation_cannot_ask_for_an_unbounded_response() {
+    let urdf = serde_json::to_string(&chain_urdf(64)).expect("urdf");
+    let body = format!(
+        r#"{{"robot": {{"urdf": {urdf}, "bounds_method": "sampled"}}, "controller": {{"law": "pd_gravity_compensation", "kp": 10, "kd": 5}},
+            "q_d": 0.1, "samples": 100000, "t_final": 0.01}}"#
+    );
+    let request = axum::http::Request::post("/v1/simulate")
+        .header("content-type", "application/json")
+        .body(axum::body::Body::from(body))
+        .expect("request");
+    let response = gaintune::service::app()
+        .oneshot(request)
+        .await
+        .expect("answer");
+    assert_eq!(response.status(), 422);
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    assert_eq!(v["errors"][0]["pointer"], "/samples", "{v}");
+    assert!(
+        v["errors"][0]["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains("at most 1562 samples")),
+        "{v}"
+    );
+}
+
+#[tokio::test]
+async fn a_body_that_is_not_declared_json_is_415() {
+    let server = start(ServiceConfig::default()).await;
+    let a = server.addr;
+    let body = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500}, "q_d": [0.7, 1.0]}"#;
+    for content_type in [
+        None,
+        Some("text/plain"),
+        Some("application/x-www-form-urlencoded"),
+        Some("multipart/form-data; boundary=x"),
+    ] {
+        let header = content_type.map_or(String::new(), |c| format!("Content-Type: {c}\r\n"));
+        let (status, head, text) = raw_http(
+            a,
+            &format!(
+                "POST /v1/tune HTTP/1.1\r\nHost: x\r\n{header}Content-Length: {}\r\nConnection: close\r\n\r\n{body}",
+                body.len()
+            ),
+        )
+        .await;
+        assert_eq!(status, 415, "{content_type:?}");
+        assert!(head.contains("application/problem+json"), "{head}");
+        assert!(text.contains("application/json"), "{text}");
+    }
+    let (status, _, text) = raw_http(
+        a,
+        &format!(
+            "POST /v1/tune HTTP/1.1\r\nHost: x\r\nContent-Type: Application/JSON; charset=utf-8\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+            body.len()
+        ),
+    )
+    .await;
+    assert_eq!(status, 200, "{text}");
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn a_body_that_never_arrives_is_408() {
+    let server = start(ServiceConfig {
+        body_timeout: Duration::from_millis(300),
+        ..ServiceConfig::default()
+    })
+    .await;
+    let mut stream = tokio::net::TcpStream::connect(server.addr)
+        .await
+        .expect("connect");
+    stream
+        .write_all(b"POST /v1/tune HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: 100\r\nConnection: close\r\n\r\n{\"robot\"")
+        .await
+        .expect("write");
+    let mut buf = Vec::new();
+    tokio::time::timeout(Duration::from_secs(5), stream.read_to_end(&mut buf))
+        .await
+        .expect("answered")
+        .expect("read");
+    let (status, head, _) = split_response(&buf);
+    assert_eq!(status, 408, "{head}");
+    assert!(head.contains("application/problem+json"));
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn a_wrong_method_is_405_problem_json_with_allow() {
+    let server = start(ServiceConfig::default()).await;
+    let (status, head, body) = http(server.addr, "GET", "/v1/tune", "", "").await;
+    assert_eq!(status, 405);
+    let head = head.to_ascii_lowercase();
+    assert!(
+        head.contains("content-type: application/problem+json"),
+        "{head}"
+    );
+    assert!(head.contains("allow: post"), "{head}");
+    let v: serde_json::Value = serde_json::from_str(&body).expect("problem json");
+    assert_eq!(v["status"], 405);
+    server.stop().await;
+}
+
+#[tokio::test]
+async fn an_unsafe_client_request_id_is_replaced_and_a_safe_one_kept() {
+    let server = start(ServiceConfig::default()).await;
+    let a = server.addr;
+    let id_of = |head: &str| {
+        head.lines()
+            .find_map(|l| {
+                l.to_ascii_lowercase()
+                    .starts_with("x-request-id:")
+                    .then(|| l["x-request-id:".len()..].trim().to_string())
+            })
+            .unwrap_or_default()
+    };
+    let (_, head, _) = http(
+        a,
+        "GET",
+        "/healthz",
+        "x-request-id: ci-build.42_a:b\r\n",
+        "",
+    )
+    .await;
+    assert_eq!(id_of(&head), "ci-build.42_a:b");
+    let long = "a".repeat(65);
+    for bad in [
+        "abc def",
+        "\"forged\" level=error",
+        "x%0aINFO",
+        long.as_str(),
+    ] {
+        let (status, head, _) = http(
+            a,
+            "GET",
+            "/healthz",
+            &format!("x-request-id: {bad}\r\n"),
+            "",
+        )
+        .await;
+        assert_eq!(status, 200);
+        let id = id_of(&head);
+        assert_ne!(id, bad);
+        assert!(!id.is_empty() && id.len() <= 64, "{id}");
+    }
+    server.stop().await;
+}
+
+// ------------------------------------------------------------------ the CLI
+
+fn gaintune() -> std::process::Command {
+    std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+}
+
+#[test]
+fn the_cli_refuses_an_endless_input_after_the_size_limit() {
+    let out = gaintune()
+        .args(["check", "/dev/zero"])
+        .output()
+        .expect("runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("larger than 2097152 bytes"), "{err}");
+}
+
+#[test]
+fn the_cli_refuses_oversized_standard_input() {
+    use std::io::Write;
+    let mut child = gaintune()
+        .args(["tune", "-"])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    if let Some(mut stdin) = child.stdin.take() {
+        // Written from a thread: the CLI stops reading at the limit.
+        std::thread::spawn(move || {
+            let chunk = vec![b' '; 1 << 16];
+            for _ in 0..64 {
+                if stdin.write_all(&chunk).is_err() {
+                    break;
+                }
+            }
+        });
+    }
+    let out = child.wait_with_output().expect("waits");
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("standard input is larger"));
+}
+
+#[test]
+fn a_closed_output_pipe_ends_the_cli_quietly() {
+    let mut child = gaintune()
+        .args(["presets", "--format", "text"])
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    // `gaintune presets | head -c 0`: the reader is gone before the first write.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().expect("waits");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(0), "{err}");
+}
+
+#[test]
+fn sigterm_with_work_in_flight_exits_0_within_the_grace_period() {
+    use std::io::BufRead;
+    let mut child = gaintune()
+        .args(["serve", "--addr", "127.0.0.1:0", "--shutdown-grace", "1"])
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("spawn");
+    let stderr = child.stderr.take().expect("stderr");
+    let (tx, rx) = std::sync::mpsc::channel();
+    std::thread::spawn(move || {
+        for line in std::io::BufReader::new(stderr)
+            .lines()
+            .map_while(Result::ok)
+        {
+            if let Some(rest) = line.split("listening on http://").nth(1) {
+                let addr = rest.split_whitespace().next().unwrap_or_default();
+                let _ = tx.send(addr.to_string());
+            }
+        }
+    });
+    let addr: SocketAddr = rx
+        .recv_timeout(Duration::from_secs(20))
+        .expect("the server logs its address")
+        .parse()
+        .expect("an address");
+    let runtime = tokio::runtime::Runtime::new().expect("runtime");
+    // Work in flight (30 s of bounds) and a client stuck in its headers.
+    let _stuck = std::net::TcpStream::connect(addr).and_then(|mut s| {
+        std::io::Write::write_all(&mut s, b"GET /healthz HTTP/1.1\r\nHost: x\r\n")?;
+        Ok(s)
+    });
+    let long =
+        runtime.spawn(async move { http(addr, "POST", "/v1/bounds", "", &long_bounds()).await });
+    std::thread::sleep(Duration::from_millis(300));
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .expect("kill");
+    assert!(killed.success());
+    let started = Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().expect("wait") {
+            break s;
+        }
+        if started.elapsed() > Duration::from_secs(10) {
+            let _ = child.kill();
+            panic!("the server did not exit within 10 s of SIGTERM");
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    };
+    assert_eq!(status.code(), Some(0));
+    assert!(
+        started.elapsed() < Duration::from_secs(5),
+        "{:?}",
+        started.elapsed()
+    );
+    long.abort();
+}
