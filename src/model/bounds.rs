@@ -204,13 +204,68 @@ fn mass_matrix_derivative(model: &Model, q: &[f64], x: &[f64]) -> DMatrix<f64> {
     DMatrix::from_row_slice(n, n, &MassMatrixDerivativeFn.eval(model, &p))
 }
 
+/// Most sweeps the SVD may take before [`spectral_norm`] gives up (it converges in
+/// a few per singular value; the cap only stops a pathological input).
+const MAX_SVD_ITERATIONS: usize = 10_000;
+
+/// ‖A‖₂, the largest singular value; 0 for an empty matrix.
+///
+/// Never panics: nalgebra's ordered SVD panics on a NaN singular value ("Singular
+/// value was NaN") and may iterate forever on non-finite input, so a matrix with a
+/// NaN or ∞ entry gives +∞ without calling it, and so does an SVD that does not
+/// converge or yields a NaN. +∞ is a sound (useless) upper bound of the norm, and
+/// the searches skip non-finite point values. Validated models are finite and
+/// capped (see [`crate::model::urdf::MAX_LENGTH`]), so this is a safety net.
 fn spectral_norm(a: &DMatrix<f64>) -> f64 {
-    a.singular_values().max()
+    if a.is_empty() {
+        return 0.0;
+    }
+    if !a.iter().all(|x| x.is_finite()) {
+        return f64::INFINITY;
+    }
+    let svd = nalgebra::SVD::try_new_unordered(
+        a.clone(),
+        false,
+        false,
+        5.0 * f64::EPSILON,
+        MAX_SVD_ITERATIONS,
+    );
+    match svd {
+        Some(svd) => {
+            svd.singular_values.iter().fold(
+                0.0,
+                |m, &s| {
+                    if s.is_nan() { f64::INFINITY } else { m.max(s) }
+                },
+            )
+        }
+        None => f64::INFINITY,
+    }
 }
 
+/// (λ_min, λ_max) of the symmetric part of `a`.
+///
+/// Never panics: a matrix with a NaN or ∞ entry (on which nalgebra's symmetric
+/// eigen-solver may loop or return NaN) gives (−∞, +∞) without calling the solver,
+/// a sound enclosure of both (a lower bound of λ_min, an upper bound of λ_max), and
+/// so do a NaN eigenvalue and a non-square matrix; an empty matrix gives (0, 0). On finite input the
+/// implicit QR iteration converges (the solver scales by the largest entry first).
 fn symmetric_extremes(a: &DMatrix<f64>) -> (f64, f64) {
+    if a.is_empty() {
+        return (0.0, 0.0);
+    }
+    if !a.is_square() || !a.iter().all(|x| x.is_finite()) {
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
     let sym = (a + a.transpose()) * 0.5;
+    if !sym.iter().all(|x| x.is_finite()) {
+        // (a + aᵀ) overflowed: entries near f64::MAX.
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
     let e = sym.symmetric_eigenvalues();
+    if e.iter().any(|x| x.is_nan()) {
+        return (f64::NEG_INFINITY, f64::INFINITY);
+    }
     (e.min(), e.max())
 }
 
@@ -886,6 +941,48 @@ pub fn quantities_at(model: &Model, q: &[f64], x: &[f64]) -> [f64; 5] {
 mod tests {
     use super::*;
     use crate::model::presets::{Planar2r, stanford_arm_3};
+
+    #[test]
+    fn spectral_norm_of_a_nan_or_infinite_matrix_is_infinite_not_a_panic() {
+        // Was: nalgebra's SVD panicked "Singular value was NaN" (a NaN rpy in a URDF).
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for n in [1, 2, 3, 4] {
+                let mut a = DMatrix::from_element(n, n, 0.5);
+                a[(0, n - 1)] = bad;
+                assert_eq!(spectral_norm(&a), f64::INFINITY, "{bad} in {n}×{n}");
+            }
+        }
+        let huge = DMatrix::from_element(4, 4, f64::MAX);
+        assert!(
+            spectral_norm(&huge) >= f64::MAX,
+            "sound at the edge of the range"
+        );
+        assert_eq!(spectral_norm(&DMatrix::zeros(0, 0)), 0.0);
+        let a = DMatrix::from_row_slice(2, 2, &[3.0, 0.0, 0.0, -4.0]);
+        assert!((spectral_norm(&a) - 4.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn symmetric_extremes_of_a_nan_or_infinite_matrix_enclose_everything_not_a_panic() {
+        for bad in [f64::NAN, f64::INFINITY, f64::NEG_INFINITY] {
+            for n in [1, 2, 3, 5] {
+                let mut a = DMatrix::identity(n, n);
+                a[(n - 1, 0)] = bad;
+                assert_eq!(
+                    symmetric_extremes(&a),
+                    (f64::NEG_INFINITY, f64::INFINITY),
+                    "{bad} in {n}×{n}"
+                );
+            }
+        }
+        // a + aᵀ overflows: still an enclosure, no NaN.
+        let huge = DMatrix::from_element(3, 3, f64::MAX);
+        let (lo, hi) = symmetric_extremes(&huge);
+        assert!(lo == f64::NEG_INFINITY && hi == f64::INFINITY);
+        let a = DMatrix::from_row_slice(2, 2, &[2.0, 1.0, 1.0, 2.0]);
+        let (lo, hi) = symmetric_extremes(&a);
+        assert!((lo - 1.0).abs() < 1e-12 && (hi - 3.0).abs() < 1e-12);
+    }
 
     /// The invariant the search rests on: a box's upper bound is at or above the
     /// quantity at every point of the box. Small boxes make the enclosure tight, so

@@ -251,6 +251,10 @@ pub fn fastest_pole(problem: &SimProblem) -> f64 {
             let s = nalgebra::DMatrix::from_fn(k.len(), k.len(), |i, j| {
                 k[i].sqrt() * minv[(i, j)] * k[j].sqrt()
             });
+            // A nearly singular M can overflow M⁻¹; the eigen-solver must not see ∞.
+            if !s.iter().all(|x| x.is_finite()) {
+                return f64::INFINITY;
+            }
             s.symmetric_eigenvalues().max().max(0.0)
         };
         worst = worst.max(lam(&kd) + lam(&kp).sqrt());
