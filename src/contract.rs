@@ -1409,9 +1409,18 @@ pub fn simulate_problem(raw: &RawRequest) -> Result<SimulateProblem, InvalidInpu
     };
     let plant_payload = match raw.plant.as_ref().and_then(|p| p.payload_mass) {
         None => Some(None),
-        Some(m) => c
-            .value("/plant/payload_mass", m, Sign::NonNegative)
-            .map(Some),
+        Some(m) => match crate::robot::check_physical(
+            m,
+            Sign::NonNegative,
+            crate::robot::MAX_PAYLOAD,
+            "kg",
+        ) {
+            Ok(m) => Some(Some(m)),
+            Err(e) => {
+                c.push("/plant/payload_mass", e);
+                None
+            }
+        },
     };
     let budget = raw.budget.clone().unwrap_or_default();
     let max_steps = match budget.max_steps {

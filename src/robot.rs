@@ -16,6 +16,24 @@ use crate::model::bounds::{BoundsSettings, Method, ModelBounds, QuantityBound, m
 use crate::model::presets::{AngleZero, Arimoto3dof, Planar2r, stanford_arm_3};
 use crate::model::urdf::model_from_urdf;
 
+/// Largest accepted |gravity component|, m/s² (about 100 g). Like the URDF caps
+/// ([`crate::model::urdf::MAX_LENGTH`]), it keeps every product of the dynamics far
+/// from overflow; no arm is tuned under more.
+pub const MAX_GRAVITY: f64 = 1e3;
+/// Largest accepted payload mass, kg: the URDF cap on a link's mass
+/// ([`crate::model::urdf::MAX_MASS`]).
+pub const MAX_PAYLOAD: f64 = crate::model::urdf::MAX_MASS;
+
+/// A number of the robot's physical fields: finite, of the sign, and at most `max`
+/// in magnitude; the reason otherwise.
+pub fn check_physical(value: f64, sign: Sign, max: f64, unit: &str) -> Result<f64, String> {
+    check_number("", value, sign).map_err(|e| e.detail())?;
+    if value.abs() > max {
+        return Err(format!("magnitude must be ≤ {max:e} {unit}, got {value}"));
+    }
+    Ok(value)
+}
+
 /// `robot.payload`: a point mass at the tip.
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
 #[serde(deny_unknown_fields)]
@@ -431,8 +449,8 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
         None => Vector3::new(0.0, 0.0, -9.81),
         Some(g) if g.len() == 3 => {
             for (i, v) in g.iter().enumerate() {
-                if let Err(e) = check_number("", *v, Sign::Any) {
-                    errors.push(FieldError::new(format!("/robot/gravity/{i}"), e.detail()));
+                if let Err(e) = check_physical(*v, Sign::Any, MAX_GRAVITY, "m/s²") {
+                    errors.push(FieldError::new(format!("/robot/gravity/{i}"), e));
                 }
             }
             Vector3::new(g[0], g[1], g[2])
@@ -530,21 +548,21 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
     let (mut payload_mass, mut payload_range) = (0.0, [0.0, 0.0]);
     if let Some(p) = raw.payload {
         let mass = p.mass.unwrap_or(0.0);
-        if let Err(e) = check_number("", mass, Sign::NonNegative) {
-            errors.push(FieldError::new("/robot/payload/mass", e.detail()));
+        if let Err(e) = check_physical(mass, Sign::NonNegative, MAX_PAYLOAD, "kg") {
+            errors.push(FieldError::new("/robot/payload/mass", e));
         }
         payload_mass = mass;
         payload_range = [mass, mass];
         match p.range.as_deref() {
             None => {}
             Some([lo, hi]) => {
-                let ok_lo = check_number("", *lo, Sign::NonNegative);
-                let ok_hi = check_number("", *hi, Sign::NonNegative);
+                let ok_lo = check_physical(*lo, Sign::NonNegative, MAX_PAYLOAD, "kg");
+                let ok_hi = check_physical(*hi, Sign::NonNegative, MAX_PAYLOAD, "kg");
                 if let Err(e) = &ok_lo {
-                    errors.push(FieldError::new("/robot/payload/range/0", e.detail()));
+                    errors.push(FieldError::new("/robot/payload/range/0", e.clone()));
                 }
                 if let Err(e) = &ok_hi {
-                    errors.push(FieldError::new("/robot/payload/range/1", e.detail()));
+                    errors.push(FieldError::new("/robot/payload/range/1", e.clone()));
                 }
                 if ok_lo.is_ok() && ok_hi.is_ok() {
                     if lo > hi {

@@ -630,3 +630,17 @@ fn tune_on_a_model_attaches_a_verification_that_confirms_the_certificate() {
     let index = ver["metrics"]["index"].as_f64().expect("index");
     assert!(index <= v["performance_bound"].as_f64().expect("Î"));
 }
+
+#[test]
+fn a_nan_rpy_in_a_urdf_exits_2_naming_the_joint_not_101() {
+    // Was: nalgebra's SVD panicked ("Singular value was NaN") in the bounds: exit 101.
+    let urdf =
+        include_str!("fixtures/arm3.urdf").replace(r#"rpy="0.05 0.1 -0.2""#, r#"rpy="NaN 0 0""#);
+    let body = serde_json::json!({"robot": {"urdf": urdf}}).to_string();
+    assert_invalid("bounds", &body, &["/robot/urdf"]);
+    let err = stderr(&run(&["bounds", "-"], &body));
+    assert!(
+        err.contains("joint shoulder_pitch: origin rpy[0] must be finite, got NaN"),
+        "{err}"
+    );
+}

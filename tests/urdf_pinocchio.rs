@@ -172,3 +172,369 @@ fn massless_chain_is_refused_naming_the_joint() {
     let err = model_from_urdf(text, None, earth()).expect_err("no mass");
     assert!(err.to_string().contains("spin"), "{err}");
 }
+
+// ------------------------------------------------------------- every number checked
+
+/// One class of URDF number in ARM3: the text to replace, the replacement with `{v}`
+/// for the bad value, whether a joint or a link is at fault, its name, and the
+/// attribute the error names.
+struct NumberClass {
+    original: &'static str,
+    template: &'static str,
+    is_joint: bool,
+    owner: &'static str,
+    attribute: &'static str,
+}
+
+const NUMBER_CLASSES: &[NumberClass] = &[
+    NumberClass {
+        original: r#"<origin xyz="0 0 0.3" rpy="0.05 0.1 -0.2"/>"#,
+        template: r#"<origin xyz="0 {v} 0.3" rpy="0.05 0.1 -0.2"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "origin xyz[1]",
+    },
+    NumberClass {
+        original: r#"<origin xyz="0 0 0.3" rpy="0.05 0.1 -0.2"/>"#,
+        template: r#"<origin xyz="0 0 0.3" rpy="{v} 0.1 -0.2"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "origin rpy[0]",
+    },
+    NumberClass {
+        original: r#"<origin xyz="0.2 0 0" rpy="0 0.2 0"/>"#,
+        template: r#"<origin xyz="0.2 0 0" rpy="0 0.2 {v}"/>"#,
+        is_joint: true,
+        owner: "tool_mount",
+        attribute: "origin rpy[2]",
+    },
+    NumberClass {
+        original: r#"<axis xyz="0 1 0"/>"#,
+        template: r#"<axis xyz="0 {v} 0"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "axis xyz[1]",
+    },
+    NumberClass {
+        original: r#"<limit lower="-1.8" upper="1.8" effort="60" velocity="2"/>"#,
+        template: r#"<limit lower="{v}" upper="1.8" effort="60" velocity="2"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "limit lower",
+    },
+    NumberClass {
+        original: r#"<limit lower="-1.8" upper="1.8" effort="60" velocity="2"/>"#,
+        template: r#"<limit lower="-1.8" upper="{v}" effort="60" velocity="2"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "limit upper",
+    },
+    NumberClass {
+        original: r#"<limit lower="-1.8" upper="1.8" effort="60" velocity="2"/>"#,
+        template: r#"<limit lower="-1.8" upper="1.8" effort="{v}" velocity="2"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "limit effort",
+    },
+    NumberClass {
+        original: r#"<limit lower="-1.8" upper="1.8" effort="60" velocity="2"/>"#,
+        template: r#"<limit lower="-1.8" upper="1.8" effort="60" velocity="{v}"/>"#,
+        is_joint: true,
+        owner: "shoulder_pitch",
+        attribute: "limit velocity",
+    },
+    NumberClass {
+        original: r#"<origin xyz="0.2 0.0 0.01" rpy="0 0.3 0"/>"#,
+        template: r#"<origin xyz="{v} 0.0 0.01" rpy="0 0.3 0"/>"#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertial origin xyz[0]",
+    },
+    NumberClass {
+        original: r#"<origin xyz="0.2 0.0 0.01" rpy="0 0.3 0"/>"#,
+        template: r#"<origin xyz="0.2 0.0 0.01" rpy="0 {v} 0"/>"#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertial origin rpy[1]",
+    },
+    NumberClass {
+        original: r#"<mass value="2.1"/>"#,
+        template: r#"<mass value="{v}"/>"#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertial mass",
+    },
+    NumberClass {
+        original: r#"ixx="0.004""#,
+        template: r#"ixx="{v}""#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertia ixx",
+    },
+    NumberClass {
+        original: r#"ixy="0.0002""#,
+        template: r#"ixy="{v}""#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertia ixy",
+    },
+    NumberClass {
+        original: r#"ixz="0.0001" iyy="0.035""#,
+        template: r#"ixz="{v}" iyy="0.035""#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertia ixz",
+    },
+    NumberClass {
+        original: r#"iyy="0.035""#,
+        template: r#"iyy="{v}""#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertia iyy",
+    },
+    NumberClass {
+        original: r#"iyz="-0.0003""#,
+        template: r#"iyz="{v}""#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertia iyz",
+    },
+    NumberClass {
+        original: r#"izz="0.033""#,
+        template: r#"izz="{v}""#,
+        is_joint: false,
+        owner: "link2",
+        attribute: "inertia izz",
+    },
+];
+
+/// Non-finite spellings Rust's f64 parser accepts (so urdf-rs does), and magnitudes
+/// beyond every physical cap (1e400 parses to ∞).
+const BAD_NUMBERS: &[&str] = &[
+    "NaN",
+    "nan",
+    "inf",
+    "-inf",
+    "+Infinity",
+    "1e400",
+    "1e300",
+    "-1e300",
+];
+
+fn with_bad_number(class: &NumberClass, bad: &str) -> String {
+    assert_eq!(
+        ARM3.matches(class.original).count(),
+        1,
+        "{} is unique in the fixture",
+        class.original
+    );
+    ARM3.replace(class.original, &class.template.replace("{v}", bad))
+}
+
+fn assert_names_owner(class: &NumberClass, bad: &str, err: &UrdfError) {
+    match (class.is_joint, err) {
+        (true, UrdfError::Joint { joint, detail }) => {
+            assert_eq!(joint, class.owner, "{bad}: {err}");
+            assert!(detail.contains(class.attribute), "{bad}: {err}");
+        }
+        (false, UrdfError::Link { link, detail }) => {
+            assert_eq!(link, class.owner, "{bad}: {err}");
+            assert!(detail.contains(class.attribute), "{bad}: {err}");
+        }
+        _ => panic!("{} = {bad}: wrong error {err:?}", class.attribute),
+    }
+}
+
+#[test]
+fn nan_in_a_joint_origin_is_an_error_naming_the_joint_not_a_panic() {
+    // Was: accepted, then nalgebra's SVD panicked "Singular value was NaN" in the bounds.
+    let text = ARM3.replace(r#"rpy="0.05 0.1 -0.2""#, r#"rpy="NaN 0.1 -0.2""#);
+    let err = model_from_urdf(&text, None, earth()).expect_err("NaN rpy");
+    assert_eq!(
+        err.to_string(),
+        "joint shoulder_pitch: origin rpy[0] must be finite, got NaN"
+    );
+}
+
+#[test]
+fn non_finite_or_huge_numbers_in_every_urdf_number_class_are_errors_naming_the_joint_or_link() {
+    // Was: NaN xyz accepted silently, 1e300 or inf reported as "moves no mass", NaN
+    // inertia as "a non-finite number" without the attribute, a NaN rpy a panic.
+    for class in NUMBER_CLASSES {
+        for bad in BAD_NUMBERS {
+            let text = with_bad_number(class, bad);
+            let err = model_from_urdf(&text, None, earth())
+                .expect_err(&format!("{} = {bad} is refused", class.attribute));
+            assert_names_owner(class, bad, &err);
+        }
+    }
+}
+
+#[test]
+fn every_urdf_number_class_is_refused_through_the_contract_at_robot_urdf() {
+    use gaintune::contract;
+    for class in NUMBER_CLASSES {
+        for bad in ["NaN", "-inf", "1e300"] {
+            let urdf = with_bad_number(class, bad);
+            let owner = format!(
+                "{} {}: ",
+                if class.is_joint { "joint" } else { "link" },
+                class.owner
+            );
+            let request = |controller: serde_json::Value| {
+                let body = serde_json::json!({
+                    "robot": {"urdf": urdf.clone(), "bounds_method": "sampled"},
+                    "controller": controller, "q_d": 0.5
+                });
+                contract::parse_request(&body.to_string()).expect("parses")
+            };
+            let tune = request(serde_json::json!({"kp": 500}));
+            let check = request(serde_json::json!({"kp": 500, "kd": 50, "ki": 10}));
+            for err in [
+                contract::tune_problem(&tune).expect_err("tune"),
+                contract::check_problem(&check).expect_err("check"),
+                contract::simulate_problem(&check).expect_err("simulate"),
+            ] {
+                assert_eq!(err.errors.len(), 1, "{err}");
+                assert_eq!(err.errors[0].pointer, "/robot/urdf", "{err}");
+                let detail = &err.errors[0].detail;
+                assert!(
+                    detail.starts_with(&owner) && detail.contains(class.attribute),
+                    "{bad}: {detail}"
+                );
+            }
+            let bounds = serde_json::json!({"robot": {"urdf": with_bad_number(class, bad)}});
+            let err = contract::bounds_request(&bounds.to_string()).expect_err("bounds");
+            assert_eq!(err.errors[0].pointer, "/robot/urdf", "{err}");
+            assert!(err.errors[0].detail.starts_with(&owner), "{err}");
+        }
+    }
+}
+
+#[test]
+fn an_inertia_that_is_no_rigid_bodys_is_refused_naming_the_link() {
+    // Was: a tensor breaking the triangle inequality was accepted (it is positive
+    // definite but no mass distribution has it).
+    let triangle = ARM3.replace(r#"ixx="0.004""#, r#"ixx="0.1""#);
+    let err = model_from_urdf(&triangle, None, earth()).expect_err("triangle");
+    assert!(
+        matches!(&err, UrdfError::Link { link, detail } if link == "link2" && detail.contains("sum of the other two")),
+        "{err}"
+    );
+    let indefinite = ARM3.replace(r#"ixx="0.004""#, r#"ixx="-0.004""#);
+    let err = model_from_urdf(&indefinite, None, earth()).expect_err("indefinite");
+    assert!(
+        matches!(&err, UrdfError::Link { link, detail } if link == "link2" && detail.contains("positive semidefinite")),
+        "{err}"
+    );
+    let negative_mass = ARM3.replace(r#"<mass value="2.1"/>"#, r#"<mass value="-2.1"/>"#);
+    let err = model_from_urdf(&negative_mass, None, earth()).expect_err("negative mass");
+    assert_eq!(
+        err.to_string(),
+        "link link2: inertial mass must be finite and from 0 to 1e6 kg, got -2.1"
+    );
+    // A thin rod (ixx + iyy = izz up to rounding) is a rigid body.
+    let rod = ARM3.replace(
+        r#"ixx="0.004" ixy="0.0002" ixz="0.0001" iyy="0.035" iyz="-0.0003" izz="0.033""#,
+        r#"ixx="0" ixy="0" ixz="0" iyy="0.0333333" iyz="0" izz="0.0333333""#,
+    );
+    model_from_urdf(&rod, None, earth()).expect("a rod loads");
+}
+
+#[test]
+fn a_bad_number_off_the_chain_or_on_the_base_is_still_refused() {
+    // The base link's inertial is dropped and the tool is merged, but a NaN there is
+    // still a broken document.
+    let base = ARM3.replace(r#"<mass value="5.0"/>"#, r#"<mass value="NaN"/>"#);
+    let err = model_from_urdf(&base, None, earth()).expect_err("base mass");
+    assert!(
+        err.to_string().starts_with("link base_link: inertial mass"),
+        "{err}"
+    );
+    let tool = ARM3.replace(
+        r#"<origin xyz="0.03 0 0" rpy="0 0 0"/>"#,
+        r#"<origin xyz="0.03 inf 0" rpy="0 0 0"/>"#,
+    );
+    let err = model_from_urdf(&tool, None, earth()).expect_err("tool com");
+    assert!(
+        err.to_string()
+            .starts_with("link tool: inertial origin xyz[1]"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_zero_axis_and_reversed_limits_name_the_joint() {
+    let zero = ARM3.replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 0 0"/>"#);
+    let err = model_from_urdf(&zero, None, earth()).expect_err("zero axis");
+    assert!(
+        err.to_string()
+            .starts_with("joint shoulder_pitch: axis xyz must be a direction"),
+        "{err}"
+    );
+    let tiny = ARM3.replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 1e-320 0"/>"#);
+    assert!(
+        model_from_urdf(&tiny, None, earth()).is_err(),
+        "subnormal axis"
+    );
+    let reversed = ARM3.replace(
+        r#"<limit lower="-1.8" upper="1.8""#,
+        r#"<limit lower="1.8" upper="-1.8""#,
+    );
+    let err = model_from_urdf(&reversed, None, earth()).expect_err("reversed");
+    assert!(
+        err.to_string()
+            .contains("joint shoulder_pitch: limit lower must be ≤ upper"),
+        "{err}"
+    );
+}
+
+#[test]
+fn gravity_and_payload_out_of_the_physical_range_name_their_pointer() {
+    use gaintune::contract;
+    let urdf = ARM3;
+    for (robot_extra, pointer) in [
+        (
+            serde_json::json!({"gravity": [0, 0, -1e5]}),
+            "/robot/gravity/2",
+        ),
+        (
+            serde_json::json!({"gravity": [1e300, 0, 0]}),
+            "/robot/gravity/0",
+        ),
+        (
+            serde_json::json!({"payload": {"mass": 1e9}}),
+            "/robot/payload/mass",
+        ),
+        (
+            serde_json::json!({"payload": {"range": [0, 1e7]}}),
+            "/robot/payload/range/1",
+        ),
+    ] {
+        let mut robot = serde_json::json!({"urdf": urdf, "bounds_method": "sampled"});
+        for (k, v) in robot_extra.as_object().expect("object") {
+            robot[k] = v.clone();
+        }
+        let body = serde_json::json!({"robot": robot}).to_string();
+        let err = contract::bounds_request(&body).expect_err("out of range");
+        assert_eq!(err.errors.len(), 1, "{err}");
+        assert_eq!(err.errors[0].pointer, pointer, "{err}");
+        assert!(
+            err.errors[0].detail.contains("magnitude must be ≤"),
+            "{err}"
+        );
+    }
+    let simulate = serde_json::json!({
+        "robot": {"preset": "pelican"}, "controller": {"kp": 500, "kd": 50, "ki": 1},
+        "q_d": 0.5, "plant": {"payload_mass": 1e9}
+    })
+    .to_string();
+    let raw = contract::parse_request(&simulate).expect("parses");
+    let err = contract::simulate_problem(&raw).expect_err("plant payload");
+    assert!(
+        err.errors
+            .iter()
+            .any(|e| e.pointer == "/plant/payload_mass"),
+        "{err}"
+    );
+}

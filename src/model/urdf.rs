@@ -15,6 +15,22 @@
 //! [`MAX_XML_DEPTH`], and `<!DOCTYPE`/`<!ENTITY` declarations are refused before
 //! parsing (URDF needs none, and they are how entity-expansion attacks start), so no
 //! document can make the parser expand entities or recurse deeply.
+//!
+//! Every number is checked after parsing, before any is used ([`check_numbers`]):
+//! urdf-rs reads numbers with Rust's `f64` parser, which accepts `NaN`, `inf` and
+//! `infinity` (any case) and turns `1e400` into ∞, so those arrive here as values and
+//! are refused with the joint or link they belong to and the attribute, e.g.
+//! `joint shoulder: origin rpy[0] must be finite, got NaN`. Checked on every joint
+//! and link of the document (not only the chain): joint origins (xyz, rpy), axes
+//! (finite, norm in [[`MIN_AXIS_NORM`], [`MAX_LENGTH`]]), limits (lower, upper, effort,
+//! velocity finite; lower ≤ upper for revolute and prismatic joints), and link
+//! inertials (origin xyz and rpy, mass finite in [0, [`MAX_MASS`]], inertia entries
+//! finite and at most [`MAX_INERTIA`], the tensor positive semidefinite with
+//! principal moments obeying the triangle inequality, up to [`INERTIA_TOLERANCE`]).
+//! Numbers urdf-rs parses but the loader never reads are not checked: `<mimic>`
+//! (a mimic joint on the chain is refused; off the chain it is held at 0),
+//! `<dynamics>`, `<calibration>`, `<safety_controller>`, the URDF 1.2 limits
+//! `acceleration`/`deceleration`/`jerk` (∞ by default) and geometry sizes.
 
 use std::collections::HashMap;
 
@@ -28,6 +44,33 @@ pub const MAX_URDF_BYTES: usize = 4 << 20;
 pub const MAX_XML_DEPTH: usize = 32;
 /// Most links (and most joints) accepted.
 pub const MAX_LINKS: usize = 1000;
+
+/// Largest accepted |length|, m (origins, centres of mass, prismatic limits), and
+/// |angle|, rad (rpy, revolute limits: 1000 rad is 159 turns, far beyond any joint).
+///
+/// Why caps at all: with every length ≤ 1e3 m, mass ≤ [`MAX_MASS`], inertia ≤
+/// [`MAX_INERTIA`] and at most [`MAX_LINKS`] links, the composite inertias are below
+/// about 1e3 · (1e6 + 1e6 · (6.4e4 m of reach)²) ≈ 4e21, and the products the
+/// dynamics form from them (RNEA, CRBA, their interval and dual versions over unit
+/// velocities, gravity ≤ [`crate::robot::MAX_GRAVITY`]) stay hundreds of orders of
+/// magnitude below f64's 1.8e308: no overflow to ∞ and so no NaN (∞ − ∞) can reach
+/// the eigenvalue and singular-value solvers. A model whose bounds exceed gaintune's
+/// 1e12 number range is refused later with a message (`RobotBounds::new`), not a
+/// wrong number. The caps are physical: the largest industrial robots reach a few
+/// metres and carry a few tonnes.
+pub const MAX_LENGTH: f64 = 1e3;
+/// Largest accepted link mass, kg (see [`MAX_LENGTH`] for why there is a cap).
+pub const MAX_MASS: f64 = 1e6;
+/// Largest accepted |inertia entry|, kg m² (see [`MAX_LENGTH`]).
+pub const MAX_INERTIA: f64 = 1e6;
+/// Shortest accepted joint axis before it is normalised: a shorter one is almost
+/// surely a typo, and dividing by it would amplify its rounding error.
+pub const MIN_AXIS_NORM: f64 = 1e-9;
+/// Relative tolerance of the inertia checks: the smallest principal moment may be
+/// −tol and each moment may exceed the sum of the other two by tol, with tol =
+/// `INERTIA_TOLERANCE` · (largest moment) + 1e-12 kg m², so tensors rounded to six
+/// significant digits pass (a thin rod has ixx + iyy = izz exactly).
+pub const INERTIA_TOLERANCE: f64 = 1e-6;
 
 /// Why a URDF was refused. Each names what it is about.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -131,23 +174,135 @@ fn compose(a: &Placement, b: &Placement) -> Placement {
     }
 }
 
+/// `what` must be finite and |value| ≤ `max`.
+fn check_value(what: &str, v: f64, max: f64) -> Result<(), String> {
+    if !v.is_finite() {
+        Err(format!("{what} must be finite, got {v}"))
+    } else if v.abs() > max {
+        Err(format!(
+            "{what} must be at most {max:e} in magnitude, got {v}"
+        ))
+    } else {
+        Ok(())
+    }
+}
+
+/// `<origin xyz rpy>` of `what` ("origin" or "inertial origin").
+fn check_pose(what: &str, p: &urdf_rs::Pose) -> Result<(), String> {
+    for (attr, v) in [("xyz", &p.xyz.0), ("rpy", &p.rpy.0)] {
+        for (i, x) in v.iter().enumerate() {
+            check_value(&format!("{what} {attr}[{i}]"), *x, MAX_LENGTH)?;
+        }
+    }
+    Ok(())
+}
+
+/// The numbers of one joint that the loader reads (see the module doc).
+fn check_joint_numbers(j: &urdf_rs::Joint) -> Result<(), String> {
+    check_pose("origin", &j.origin)?;
+    let axis = &j.axis.xyz.0;
+    for (i, x) in axis.iter().enumerate() {
+        check_value(&format!("axis xyz[{i}]"), *x, MAX_LENGTH)?;
+    }
+    let norm = Vector3::from(*axis).norm();
+    if norm < MIN_AXIS_NORM {
+        return Err(format!(
+            "axis xyz must be a direction (norm ≥ {MIN_AXIS_NORM:e}), got {axis:?}"
+        ));
+    }
+    let l = &j.limit;
+    for (attr, v) in [
+        ("lower", l.lower),
+        ("upper", l.upper),
+        ("effort", l.effort),
+        ("velocity", l.velocity),
+    ] {
+        let max = if matches!(attr, "lower" | "upper") {
+            MAX_LENGTH
+        } else {
+            crate::bounds::MAX_MAGNITUDE
+        };
+        check_value(&format!("limit {attr}"), v, max)?;
+    }
+    if matches!(
+        j.joint_type,
+        urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
+    ) && l.lower > l.upper
+    {
+        return Err(format!(
+            "limit lower must be ≤ upper, got lower {}, upper {}",
+            l.lower, l.upper
+        ));
+    }
+    Ok(())
+}
+
+/// The numbers of one link's inertial, and that it is a physical rigid body.
+fn check_link_numbers(link: &urdf_rs::Link) -> Result<(), String> {
+    let i = &link.inertial;
+    check_pose("inertial origin", &i.origin)?;
+    let m = i.mass.value;
+    if !(m.is_finite() && (0.0..=MAX_MASS).contains(&m)) {
+        return Err(format!(
+            "inertial mass must be finite and from 0 to {MAX_MASS:e} kg, got {m}"
+        ));
+    }
+    let t = &i.inertia;
+    for (attr, v) in [
+        ("ixx", t.ixx),
+        ("ixy", t.ixy),
+        ("ixz", t.ixz),
+        ("iyy", t.iyy),
+        ("iyz", t.iyz),
+        ("izz", t.izz),
+    ] {
+        check_value(&format!("inertia {attr}"), v, MAX_INERTIA)?;
+    }
+    // Finite and capped: the symmetric eigen-solver is safe on it.
+    let tensor = Matrix3::new(
+        t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+    );
+    let e = tensor.symmetric_eigenvalues();
+    let (lo, hi) = (e.min(), e.max());
+    let tol = INERTIA_TOLERANCE * hi.abs() + 1e-12;
+    if lo < -tol {
+        return Err(format!(
+            "inertia must be positive semidefinite, principal moments {:?}",
+            [e[0], e[1], e[2]]
+        ));
+    }
+    let sum: f64 = e.iter().sum();
+    if e.iter().any(|&k| k > sum - k + tol) {
+        return Err(format!(
+            "inertia is not a rigid body's: each principal moment must be at most the sum of the other two, got {:?}",
+            [e[0], e[1], e[2]]
+        ));
+    }
+    Ok(())
+}
+
+/// Checks every number of the document the loader reads, naming the joint or link.
+fn check_numbers(robot: &urdf_rs::Robot) -> Result<(), UrdfError> {
+    for link in &robot.links {
+        check_link_numbers(link).map_err(|detail| UrdfError::Link {
+            link: link.name.clone(),
+            detail,
+        })?;
+    }
+    for j in &robot.joints {
+        check_joint_numbers(j).map_err(|detail| UrdfError::Joint {
+            joint: j.name.clone(),
+            detail,
+        })?;
+    }
+    Ok(())
+}
+
 /// A link's inertial in its own frame (URDF gives the tensor in the inertial frame).
+/// Its numbers have passed [`check_numbers`].
 fn link_inertial(link: &urdf_rs::Link) -> Result<Inertial, UrdfError> {
     let i = &link.inertial;
     let t = &i.inertia;
-    let values = [i.mass.value, t.ixx, t.ixy, t.ixz, t.iyy, t.iyz, t.izz];
-    if values.iter().any(|v| !v.is_finite()) {
-        return Err(UrdfError::Link {
-            link: link.name.clone(),
-            detail: "inertial has a non-finite number".into(),
-        });
-    }
-    if i.mass.value < 0.0 {
-        return Err(UrdfError::Link {
-            link: link.name.clone(),
-            detail: format!("mass must be ≥ 0, got {}", i.mass.value),
-        });
-    }
     let frame = placement(&i.origin);
     let tensor = Matrix3::new(
         t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
@@ -249,6 +404,7 @@ pub fn model_from_urdf(
             });
         }
     }
+    check_numbers(&robot)?;
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
         if link_index.insert(l.name.as_str(), i).is_some() {
