@@ -644,3 +644,12 @@ fn a_nan_rpy_in_a_urdf_exits_2_naming_the_joint_not_101() {
         "{err}"
     );
 }
+
+#[test]
+fn a_duplicate_json_key_exits_2_naming_its_pointer() {
+    // Was: the last "kp" silently won.
+    let body = tune_body(r#"{"kp": 500, "kp_bar": 100, "kp": 5}"#, "");
+    assert_invalid("tune", &body, &["/controller/kp"]);
+    let err = stderr(&run(&["tune", "-"], &body));
+    assert!(err.contains(r#"duplicate key "kp""#), "{err}");
+}
