@@ -538,3 +538,23 @@ fn gravity_and_payload_out_of_the_physical_range_name_their_pointer() {
         "{err}"
     );
 }
+
+#[test]
+fn a_nan_rpy_on_the_base_joint_is_an_error_not_a_hang_in_the_bounds() {
+    // Was: M(q) does not depend on the base joint's placement, so the model passed
+    // "moves no mass"; the NaN reached ∂g/∂q and nalgebra's SVD, which never returned
+    // (found with the URDF fuzz of tests/fuzz_requests.rs, validation switched off).
+    use gaintune::contract;
+    let text = ARM3.replace(
+        r#"<origin xyz="0 0 0.1" rpy="0 0 0"/>"#,
+        r#"<origin xyz="0 0 0.1" rpy="NaN 0 0"/>"#,
+    );
+    let body = serde_json::json!({"robot": {"urdf": text, "bounds_method": "sampled",
+        "bounds_options": {"samples": 20, "time_limit": 0.05}}});
+    let err = contract::bounds_request(&body.to_string()).expect_err("NaN rpy");
+    assert_eq!(err.errors[0].pointer, "/robot/urdf");
+    assert_eq!(
+        err.errors[0].detail,
+        "joint shoulder_yaw: origin rpy[0] must be finite, got NaN"
+    );
+}
