@@ -605,3 +605,43 @@ fn sigterm_with_work_in_flight_exits_0_within_the_grace_period() {
     );
     long.abort();
 }
+
+#[tokio::test]
+async fn a_non_finite_number_in_a_urdf_is_422_over_http_not_500() {
+    let urdf = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/pelican.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    // An rpy on joint2's origin, as the issue found it.
+    let origin = r#"<origin xyz="0.26 0 0"/><axis xyz="0 0 1"/></joint>"#;
+    assert!(urdf.contains(origin), "the fixture's joint2 origin");
+    for bad in ["NaN 0 0", "inf 0 0", "1e300 0 0"] {
+        let hostile = urdf.replacen(
+            origin,
+            &format!(r#"<origin xyz="0.26 0 0" rpy="{bad}"/><axis xyz="0 0 1"/></joint>"#),
+            1,
+        );
+        let body = serde_json::json!({"robot": {"urdf": hostile}}).to_string();
+        let request = axum::http::Request::post("/v1/bounds")
+            .header("content-type", "application/json")
+            .body(axum::body::Body::from(body))
+            .expect("request");
+        let response = gaintune::service::app()
+            .oneshot(request)
+            .await
+            .expect("answer");
+        assert_eq!(response.status(), 422, "{bad}");
+        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+            .await
+            .expect("body");
+        let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+        assert_eq!(v["errors"][0]["pointer"], "/robot/urdf", "{v}");
+        assert!(
+            v["errors"][0]["detail"]
+                .as_str()
+                .is_some_and(|d| d.contains("joint")),
+            "{v}"
+        );
+    }
+}

@@ -7,16 +7,17 @@
 //! and names a field of the document or a missing member of one.
 //!
 //! Budgets: a valid model robot computes its bounds during validation (seconds for
-//! `sound`), so every request has its wall-clock budgets capped with
-//! `contract::cap_budgets` as the service does, at [`BUDGET_S`]; the URDF mutations
+//! `sound`), so every request runs within a `WorkLimit` of [`BUDGET_S`], as the
+//! service runs it within its work-time limit; the URDF mutations
 //! run sampled and sound bounds with a few samples or boxes. The whole file runs in
 //! seconds in the dev profile. The seed is fixed (runs are reproducible); set
 //! `PROPTEST_CASES` to run more cases (each property scales from its default) and
 //! `PROPTEST_RNG_SEED` to explore other inputs.
 
-use gaintune::contract::{self, RawRequest};
+use gaintune::contract;
 use gaintune::error::{InvalidInput, InvalidKind};
 use gaintune::model::urdf::model_from_urdf;
+use gaintune::work::WorkLimit;
 use nalgebra::Vector3;
 use proptest::prelude::*;
 use proptest::sample::Index;
@@ -433,12 +434,10 @@ fn check_error(doc: Option<&Value>, e: &InvalidInput, what: &str) -> Result<(), 
     Ok(())
 }
 
-/// Caps the budgets of a parsed request as the service does (the simulation budget
-/// only for `simulate`, the one command that accepts it).
-fn capped(mut raw: RawRequest, simulate: bool) -> RawRequest {
-    let budget = simulate.then_some(&mut raw.budget);
-    contract::cap_budgets(raw.robot.as_mut(), budget, BUDGET_S);
-    raw
+/// The limit every request of the fuzz runs within (the service's is its
+/// `--work-time-limit`).
+fn limit() -> WorkLimit {
+    WorkLimit::within(std::time::Duration::from_secs_f64(BUDGET_S))
 }
 
 /// Everything the request path does with one document's text.
@@ -448,38 +447,35 @@ fn exercise(text: &str) -> Result<(), TestCaseError> {
         Ok(raw) => raw,
         Err(e) => return check_error(doc.as_ref(), &e, "parse_request"),
     };
-    let raw = capped(parsed.clone(), false);
-    if let Err(e) = contract::tune_problem(&raw) {
+    let raw = parsed.clone();
+    if let Err(e) = contract::tune_problem_within(&raw, &limit()) {
         check_error(doc.as_ref(), &e, "tune_problem")?;
     }
-    match contract::check_problem(&raw) {
+    match contract::check_problem_within(&raw, &limit(), 1.0) {
         // A validated problem cannot make the core panic (ARCHITECTURE.md).
         Ok(problem) => {
             let _ = gaintune::commands::check(&problem);
         }
         Err(e) => check_error(doc.as_ref(), &e, "check_problem")?,
     }
-    if let Err(e) = contract::simulate_problem(&capped(parsed, true)) {
+    if let Err(e) = contract::simulate_problem_within(&parsed, &limit()) {
         check_error(doc.as_ref(), &e, "simulate_problem")?;
     }
     // The same document as a bounds request (its robot member only).
     if let Some(robot) = doc.as_ref().and_then(|d| d.get("robot")) {
         let body = serde_json::json!({"robot": robot}).to_string();
         match contract::parse_bounds_request(&body) {
-            Ok(mut b) => {
-                contract::cap_budgets(b.robot.as_mut(), None, BUDGET_S);
-                match contract::bounds_request_from_raw(&b) {
-                    Ok(robot) => {
-                        if let Err(e) = robot.bounds() {
-                            prop_assert!(!e.is_empty(), "bounds: empty error");
-                        }
-                    }
-                    Err(e) => {
-                        let bdoc: Value = serde_json::from_str(&body).ok().unwrap_or_default();
-                        check_error(Some(&bdoc), &e, "bounds_request")?;
+            Ok(b) => match contract::bounds_request_from_raw(&b) {
+                Ok(robot) => {
+                    if let Err(e) = robot.bounds_within(&limit(), 1.0) {
+                        prop_assert!(!e.is_empty(), "bounds: empty error");
                     }
                 }
-            }
+                Err(e) => {
+                    let bdoc: Value = serde_json::from_str(&body).ok().unwrap_or_default();
+                    check_error(Some(&bdoc), &e, "bounds_request")?;
+                }
+            },
             Err(e) => {
                 let bdoc: Value = serde_json::from_str(&body).ok().unwrap_or_default();
                 check_error(Some(&bdoc), &e, "parse_bounds_request")?;
@@ -528,11 +524,11 @@ proptest! {
 fn every_template_is_a_valid_request() {
     for (i, t) in templates().iter().enumerate() {
         let parsed = contract::parse_request(&t.to_string()).expect("parses");
-        let raw = capped(parsed.clone(), false);
+        let raw = parsed.clone();
         let results = [
-            contract::tune_problem(&raw).err(),
-            contract::check_problem(&raw).err(),
-            contract::simulate_problem(&capped(parsed, true)).err(),
+            contract::tune_problem_within(&raw, &limit()).err(),
+            contract::check_problem_within(&raw, &limit(), 1.0).err(),
+            contract::simulate_problem_within(&parsed, &limit()).err(),
         ];
         assert!(
             results.iter().any(Option::is_none),
@@ -707,7 +703,7 @@ fn exercise_urdf(text: &str, gravity: Vector3<f64>) -> Result<(), TestCaseError>
         let body = serde_json::json!({"robot": robot});
         match contract::bounds_request(&body.to_string()) {
             Ok(robot) => {
-                if let Err(e) = robot.bounds() {
+                if let Err(e) = robot.bounds_within(&limit(), 1.0) {
                     prop_assert!(!e.trim().is_empty(), "empty bounds error");
                 }
             }
