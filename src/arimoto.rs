@@ -39,6 +39,33 @@
 //! and α < 1. The certificate assumes exact gravity compensation and no friction or
 //! payload error (the disturbance g of (19)–(21) is zero); the paper's robustness
 //! argument (36)–(37) needs constants k₃…k₆ that bounds alone do not give.
+//!
+//! # The region of attraction (`arimoto.initial_state_in_domain`)
+//!
+//! The theorem is local: Ẇ ≤ 0 is shown only on Ω = {‖θ − θ₀‖ < π}, and convergence
+//! holds from some Ω₀ ⊂ Ω. gaintune proves the start is in such an Ω₀. With exact
+//! compensation (d = 0, ξ = η) a run from rest at q0 with a zero integral starts at
+//! x(0) = (p, θ − θ₀, ξ) = (0, e₀, 0), e₀ = q0 − q_d, where (29) gives
+//! W(x(0)) = ½e₀ᵀBe₀ ≤ ½λ_M{B}‖e₀‖². For any x, minimising W over ξ (ξ = −e/α) and
+//! over p (p = −αRe) leaves
+//!
+//! ```text
+//! W(x) ≥ ½ eᵀ(B − α⁻¹C − α²R(θ))e ≥ ½ c(α)‖e‖²,   c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max{M}.
+//! ```
+//!
+//! For α in the certified interval c(α) > λ_max{M}(1 − α²) > 0 (B − α⁻¹C > A > R₀),
+//! so W is bounded below by a positive definite quadratic and its sublevel sets are
+//! compact. If ½λ_M{B}‖e₀‖² < ½c(α)π², the sublevel set {W ≤ W(x(0))} ∩ Ω stays away
+//! from the boundary ‖e‖ = π (where W ≥ ½c(α)π²), so the trajectory, along which W
+//! cannot increase inside Ω, never leaves it, and LaSalle applies there. The start
+//! is therefore certified when
+//!
+//! ```text
+//! ‖q0 − q_d‖ < r = π·√(c(α)/λ_M{B}),
+//! ```
+//!
+//! with α chosen in the interval to maximise c (a concave function of α; golden
+//! section). The report gives r and that α.
 
 use crate::bounds::RobotBounds;
 use crate::gains::{GravityCompensatedGains, min_entry};
@@ -64,6 +91,8 @@ pub fn pid_certificate(
     bounds: &RobotBounds,
     k_m: f64,
     gains: &GravityCompensatedGains,
+    q_d: Option<&[f64]>,
+    q0: &[f64],
 ) -> StabilityReport {
     let lambda_max = bounds.mass_matrix_max_eigenvalue();
     let alpha_hi = alpha_upper(&gains.kd, lambda_max, k_m);
@@ -122,6 +151,25 @@ pub fn pid_certificate(
             source: "Arimoto–Miyazaki, eq. (32): α > maxᵢ 2cᵢ/(bᵢ − aᵢ)",
         });
         report.alpha_interval = Some([alpha_lo, alpha_hi]);
+        let (alpha, radius) = attraction_radius(gains, lambda_max, alpha_lo, alpha_hi);
+        report.domain = format!(
+            "local: from rest with ‖q0 − q_d‖ < r = {radius:.6} rad (a sublevel set of W (29) inside ‖θ − θ₀‖ < π, α = {alpha:.6}), with exact gravity compensation"
+        );
+        if let Some(q_d) = q_d {
+            let step = q0
+                .iter()
+                .zip(q_d)
+                .map(|(a, b)| (a - b) * (a - b))
+                .sum::<f64>()
+                .sqrt();
+            report.push_condition(Condition::greater(
+                "arimoto.initial_state_in_domain",
+                "Arimoto–Miyazaki, Ω₀ ⊂ Ω of (28): the start lies in a sublevel set of W (29) inside ‖θ − θ₀‖ < π",
+                "r = π·√(c(α)/λ_M{B}) > ‖q0 − q_d‖, c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max{M}",
+                radius,
+                step,
+            ));
+        }
     } else {
         report.notes.push(format!(
             "no α in (0, {alpha_hi:.6}] makes B > A + 2α⁻¹C: raise K_P or lower K_I on the joint with the smallest slack"
@@ -132,6 +180,49 @@ pub fn pid_certificate(
             .to_string(),
     );
     report
+}
+
+/// c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max (module docs).
+fn sublevel_curvature(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> f64 {
+    gains
+        .kp
+        .iter()
+        .zip(&gains.ki)
+        .map(|(b, c)| b - c / alpha)
+        .fold(f64::INFINITY, f64::min)
+        - alpha * alpha * lambda_max
+}
+
+/// The α in [lo, hi] that maximises c(α) (concave: golden section), and the radius
+/// r = π·√(c(α)/λ_M{B}) of the certified starts from rest (module docs).
+fn attraction_radius(
+    gains: &GravityCompensatedGains,
+    lambda_max: f64,
+    lo: f64,
+    hi: f64,
+) -> (f64, f64) {
+    let c = |a: f64| sublevel_curvature(gains, lambda_max, a);
+    let ratio = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (lo, hi);
+    for _ in 0..100 {
+        let x1 = b - ratio * (b - a);
+        let x2 = a + ratio * (b - a);
+        if c(x1) < c(x2) {
+            a = x1;
+        } else {
+            b = x2;
+        }
+    }
+    let alpha = [lo, hi, 0.5 * (a + b)]
+        .into_iter()
+        .fold(
+            (lo, c(lo)),
+            |best, x| if c(x) > best.1 { (x, c(x)) } else { best },
+        )
+        .0;
+    let b_max = gains.kp.iter().copied().fold(0.0, f64::max);
+    let radius = DOMAIN_RADIUS * (c(alpha).max(0.0) / b_max).sqrt();
+    (alpha, if radius.is_finite() { radius } else { 0.0 })
 }
 
 /// PD with gravity compensation (Sec. 1): asymptotically stable for any A > 0, B > 0.

@@ -8,15 +8,55 @@ use crate::contract::{
 };
 use crate::crosscheck::{self, CrossCheckSettings};
 use crate::gains::{SaturatedPidGains, max_entry, min_entry, spread};
-use crate::kasac::{self, FixedPointStatus, PerformanceBound, StepWeights};
+use crate::kasac::{self, FixedPointStatus, Formulas, PerformanceBound, StepWeights};
 use crate::nearest;
 use crate::report::{Condition, Law, StabilityReport};
 use crate::work::WorkLimit;
+
+/// A proved upper bound of Kasac's index (35) on a model ([`kasac::proved_index_bound`]),
+/// valid for every payload of the range (A is affine and B convex in the payload mass,
+/// so their largest values over the range are at its ends). On given bounds g(q_d) and
+/// U(q0) − U(q_d) are unknown: `None`, with the reason in `notes`.
+#[allow(clippy::too_many_arguments)]
+fn proved_bound(
+    model: Option<&crate::contract::ModelContext>,
+    bounds: &crate::bounds::RobotBounds,
+    gains: &SaturatedPidGains,
+    q_d: &[f64],
+    q0: &[f64],
+    tau: f64,
+    notes: &mut Vec<String>,
+) -> Option<f64> {
+    let Some(model) = model else {
+        notes.push("performance_bound is null: on given bounds the index bound needs g(q_d) and U(q0) − U(q_d), which (41)–(42) only estimate (they assume g(0) = 0 and drop U); give a model robot for a proved bound. performance_estimate is the printed Î (49)".to_string());
+        return None;
+    };
+    let [lo, hi] = model.robot.payload_range;
+    let mut rise = f64::NEG_INFINITY;
+    let mut gravity = vec![0.0f64; q_d.len()];
+    for mass in [lo, hi] {
+        let Ok(m) = model.robot.bare.with_payload(mass) else {
+            notes.push("performance_bound is null: the payload model could not be built".into());
+            return None;
+        };
+        rise = rise.max(crate::model::dynamics::potential_rise_bound(&m, q_d, q0));
+        let g = crate::model::dynamics::gravity_torque(&m, q_d);
+        for (acc, gi) in gravity.iter_mut().zip(g.iter()) {
+            *acc = acc.max(gi.abs());
+        }
+    }
+    let terms = kasac::ProvedTerms {
+        potential_rise: rise,
+        gravity_at_target: &gravity,
+    };
+    kasac::proved_index_bound(bounds, gains, q_d, q0, tau, terms)
+}
 
 /// Relative disagreement between the fixed point and argmin above which a note is added.
 const CROSS_CHECK_WARN: f64 = 1e-4;
 
 /// Î's problem data for saturated-PID gains with given spreads μ_D, μ_I.
+#[allow(clippy::too_many_arguments)]
 fn performance_bound(
     problem_bounds: &crate::bounds::RobotBounds,
     kp: &[f64],
@@ -25,10 +65,11 @@ fn performance_bound(
     mu: (f64, f64),
     weights: StepWeights,
     tau: f64,
+    formulas: Formulas,
 ) -> PerformanceBound {
     PerformanceBound {
-        k1: kasac::k1(problem_bounds, kp),
-        m_bar: kasac::effective_inertia(problem_bounds, saturation),
+        k1: kasac::k1(problem_bounds, kp, formulas),
+        m_bar: kasac::effective_inertia(problem_bounds, saturation, formulas),
         kp_sum: max_entry(kp) + max_entry(kp_bar),
         k_g: problem_bounds.gravity_lipschitz(),
         mu_d: mu.0,
@@ -82,6 +123,7 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
         (mu_d, mu_i),
         weights,
         p.tau,
+        p.formulas,
     );
     let outcome = bound.minimise(p.fixed_point);
     let mut notes = Vec::new();
@@ -112,7 +154,7 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
                 vec![kasac::k1_condition(&p.bounds, &p.kp)],
             );
             report.notes.push(format!(
-                "infeasible: λ_m{{K_P}} = {} ≤ k_g = {}, so no K_D, K_I satisfy (34); raise K_P above k_g{}",
+                "infeasible: λ_m{{K_P}} = {} ≤ k_g = {} (the printed k₁ = λ_m{{K_P}} − k_g ≤ 0), so no K_D, K_I minimise Î; raise K_P{}",
                 min_entry(&p.kp),
                 p.bounds.gravity_lipschitz(),
                 match p.u_max {
@@ -123,6 +165,17 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
             report
         }
     };
+
+    let mut stability = stability;
+    finish_certificate(
+        &mut stability,
+        &p.bounds,
+        p.model.as_ref(),
+        Some(&gains).filter(|_| feasible),
+        Some(&p.q_d),
+        &p.q0,
+        p.u_max.as_deref(),
+    );
 
     match outcome.status {
         FixedPointStatus::DidNotConverge => notes.push(format!(
@@ -136,8 +189,21 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
         _ => {}
     }
 
-    let performance = if feasible {
+    let estimate = if feasible {
         bound.value(outcome.kd_min, outcome.ki_max)
+    } else {
+        None
+    };
+    let performance = if stability.conditions_hold {
+        proved_bound(
+            p.model.as_ref(),
+            &p.bounds,
+            &gains,
+            &p.q_d,
+            &p.q0,
+            p.tau,
+            &mut notes,
+        )
     } else {
         None
     };
@@ -182,7 +248,7 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     }
 
     // On a model, verify the tuned gains by simulating the closed loop (5 s, dopri5).
-    let mut certified = stability.certified;
+    let mut reasons = stability.reasons.clone();
     let verification = match (&p.model, &kd, &ki) {
         (Some(model), Some(kd), Some(ki)) => {
             let law = crate::sim::Law::SaturatedPid {
@@ -209,9 +275,13 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
             );
             match crate::sim::simulate(&problem) {
                 Ok(r) => {
-                    let ok =
-                        r.status == crate::sim::Status::Settled && !r.metrics.torque_limit_exceeded;
-                    if certified && !ok {
+                    let ok = r.passed;
+                    if r.metrics.torque_limit_exceeded {
+                        reasons.push("verification.torque_limit_exceeded".into());
+                    } else if !ok {
+                        reasons.push(format!("verification.{}", r.status.name()));
+                    }
+                    if stability.certified && !ok {
                         let why = if r.metrics.torque_limit_exceeded {
                             "exceeded the torque limit".to_string()
                         } else if r.status == crate::sim::Status::BudgetExhausted {
@@ -227,10 +297,10 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
                             r.status, r.metrics.torque_limit_exceeded
                         ));
                     }
-                    certified &= ok;
                     Some(r)
                 }
                 Err(e) => {
+                    reasons.push("verification.not_run".into());
                     notes.push(format!("verification not run: {e}"));
                     None
                 }
@@ -239,7 +309,8 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
         _ => None,
     };
     TuneResponse {
-        certified,
+        certified: reasons.is_empty(),
+        reasons,
         gains: GainsReport {
             kp: p.kp.clone(),
             kp_bar: p.kp_bar.clone(),
@@ -252,6 +323,7 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
             kp_source: p.kp_source,
         },
         performance_bound: performance,
+        performance_estimate: estimate,
         stability,
         bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref()),
         optimizer: OptimizerReport {
@@ -264,6 +336,7 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
             residual: outcome.residual,
             relative_gradient,
             cross_check,
+            formulas: p.formulas,
         },
         torque,
         verification,
@@ -294,13 +367,100 @@ fn torque_report(
 /// Evaluates the certificate of the request's law on its gains; for a saturated PID
 /// that fails (34), also the nearest certified K_D, K_I.
 pub fn check(p: &CheckProblem) -> StabilityReport {
-    match &p.gains {
-        CheckGains::SaturatedPid(gains) => check_saturated(p, gains),
-        CheckGains::PidGravityCompensation { k_m, gains } => {
-            arimoto::pid_certificate(&p.bounds, *k_m, gains)
+    let (mut report, kasac_gains) = match &p.gains {
+        CheckGains::SaturatedPid(gains) => (check_saturated(p, gains), Some(gains)),
+        CheckGains::PidGravityCompensation { k_m, gains } => (
+            arimoto::pid_certificate(&p.bounds, *k_m, gains, p.q_d.as_deref(), &p.q0),
+            None,
+        ),
+        CheckGains::PdGravityCompensation(gains) => {
+            (arimoto::pd_certificate(&p.bounds, gains), None)
         }
-        CheckGains::PdGravityCompensation(gains) => arimoto::pd_certificate(&p.bounds, gains),
+    };
+    finish_certificate(
+        &mut report,
+        &p.bounds,
+        p.model.as_ref(),
+        kasac_gains,
+        p.q_d.as_deref(),
+        &p.q0,
+        p.u_max.as_deref(),
+    );
+    report
+}
+
+/// What every certificate needs beyond its law's conditions (issue #10):
+/// - Kasac with `u_max`: the torque at t = 0 within the limit, a condition;
+/// - on a model: M ≻ 0 proved on the domain (a condition on the sound lower bound of
+///   λ_min{M}), bounds over a full turn (`joint_limits` bounds never certify), and
+///   revolute joints only (both theorems assume them);
+/// - on given bounds: λ_min{M} > 0 when given, else an assumption;
+/// - the assumptions the theorems make and gaintune does not check.
+#[allow(clippy::too_many_arguments)]
+fn finish_certificate(
+    report: &mut StabilityReport,
+    bounds: &crate::bounds::RobotBounds,
+    model: Option<&crate::contract::ModelContext>,
+    kasac_gains: Option<&SaturatedPidGains>,
+    q_d: Option<&[f64]>,
+    q0: &[f64],
+    u_max: Option<&[f64]>,
+) {
+    report.assumptions.push(
+        "the commanded torque is delivered at every instant (no actuator saturation or dynamics)",
+    );
+    if let (Some(gains), Some(q_d), Some(u_max)) = (kasac_gains, q_d, u_max) {
+        let initial = kasac::initial_torque(gains, q_d, q0);
+        report.push_condition(kasac::initial_torque_condition(&initial, u_max));
+        report.assumptions.push("Kasac's theorem bounds no torque after t = 0: |u(0)| ≤ u_max is checked here, later torques only by a model's verification run");
     }
+    match model {
+        Some(m) => {
+            report.push_condition(Condition::greater(
+                "model.mass_matrix_positive_definite",
+                "Kasac et al. Property 1 / Arimoto–Miyazaki (29): M(q) ≻ 0 on the domain",
+                "a proved lower bound of λ_min{M} over the domain > 0",
+                m.detail.lambda_min.value,
+                0.0,
+            ));
+            if m.detail.domain_kind == crate::model::bounds::BoundsDomain::JointLimits {
+                report.block(
+                    "bounds.domain_joint_limits",
+                    "not certified: the bounds are over the joint limits (bounds_options.domain \"joint_limits\"), but nothing keeps the state inside them; the theorems need bounds over a full turn of every revolute joint (\"full_turn\", the default)",
+                );
+            }
+            if let Some(j) = m
+                .robot
+                .bare
+                .joints
+                .iter()
+                .find(|j| j.kind == crate::model::JointKind::Prismatic)
+            {
+                report.block(
+                    "model.prismatic_joint",
+                    format!(
+                        "not certified: joint {} is prismatic; both theorems assume revolute joints (λ_max{{M}} grows without bound along a prismatic axis)",
+                        j.name
+                    ),
+                );
+            }
+        }
+        None => match bounds.mass_matrix_min_eigenvalue() {
+            Some(l) => report.push_condition(Condition::greater(
+                "model.mass_matrix_positive_definite",
+                "Kasac et al. Property 1 / Arimoto–Miyazaki (29): M(q) ≻ 0",
+                "λ_min{M} (given) > 0",
+                l,
+                0.0,
+            )),
+            None => report
+                .assumptions
+                .push("M(q) ≻ 0 for every q (give robot.bounds.lambda_min to have it checked)"),
+        },
+    }
+    report
+        .assumptions
+        .push("revolute joints, no friction or other disturbance");
 }
 
 fn eq34_fails(report: &StabilityReport) -> bool {
@@ -312,17 +472,20 @@ fn eq34_fails(report: &StabilityReport) -> bool {
 
 fn check_saturated(p: &CheckProblem, gains: &SaturatedPidGains) -> StabilityReport {
     let mut report = kasac::certificate(&p.bounds, gains);
-    let k1 = kasac::k1(&p.bounds, &gains.kp);
-    let m_bar = kasac::effective_inertia(&p.bounds, gains.saturation);
+    let k1 = kasac::k1(&p.bounds, &gains.kp, Formulas::Sufficient);
+    let m_bar = kasac::effective_inertia(&p.bounds, gains.saturation, Formulas::Sufficient);
 
     match &p.q_d {
         Some(q_d) => {
             let weights = StepWeights::new(q_d, &p.q0, gains.saturation);
             let mu = (spread(&gains.kd), spread(&gains.ki));
             match mu {
-                (Some(mu_d), Some(mu_i)) if report.certified && weights.ws > 0.0 => {
-                    let bound = performance_bound(&p.bounds, &gains.kp, &gains.kp_bar, gains.saturation, (mu_d, mu_i), weights, p.tau);
-                    report.performance_bound = bound.value(min_entry(&gains.kd), max_entry(&gains.ki));
+                (Some(mu_d), Some(mu_i)) if report.conditions_hold && weights.ws > 0.0 => {
+                    let bound = performance_bound(&p.bounds, &gains.kp, &gains.kp_bar, gains.saturation, (mu_d, mu_i), weights, p.tau, Formulas::Sufficient);
+                    report.performance_estimate = bound.value(min_entry(&gains.kd), max_entry(&gains.ki));
+                    let mut notes = Vec::new();
+                    report.performance_bound = proved_bound(p.model.as_ref(), &p.bounds, gains, q_d, &p.q0, p.tau, &mut notes);
+                    report.notes.extend(notes);
                 }
                 _ if weights.ws == 0.0 => report.notes.push("performance_bound is null: q_d equals q0, so there is no step to bound".to_string()),
                 _ => report.notes.push("performance_bound is null: Î (49) is defined only for certified gains with K_D, K_I > 0".to_string()),
@@ -452,7 +615,13 @@ pub fn simulate_within(
     p: &crate::contract::SimulateProblem,
     limit: &WorkLimit,
 ) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
-    let c = &p.check;
+    // The certificate of the simulated gains, on the model (its proved index bound
+    // and α feed bound_holds and the Lyapunov function).
+    let with_model = crate::contract::CheckProblem {
+        model: Some(p.model.clone()),
+        ..p.check.clone()
+    };
+    let c = &with_model;
     let report = check(c);
     let n = c.bounds.dof();
     let (law, saturation) = match &c.gains {

@@ -245,6 +245,10 @@ pub struct RawOptimizer {
     pub tolerance: Option<f64>,
     pub max_iterations: Option<f64>,
     pub cross_check: Option<bool>,
+    /// `sufficient` (default: m̄ = λ_M{M} + √n·k_c·s_M, k₁ = λ_m{K_P} − √n·k_g, proved)
+    /// or `as_printed` (the paper's m̄ and k₁, to reproduce its table). The
+    /// certificate always uses the sufficient forms.
+    pub formulas: Option<String>,
 }
 
 /// Deepest JSON nesting accepted (a request needs 4).
@@ -494,7 +498,8 @@ fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
 pub enum KpSource {
     /// `controller.kp` in the request.
     Given,
-    /// From `u_max` by Kasac (57).
+    /// From `u_max` by Kasac (57), shaped so that u(0) ≤ u_max with K̄_P
+    /// (`kasac::proportional_gain_from_torque_limit`).
     TorqueLimitEq57,
 }
 
@@ -519,6 +524,9 @@ pub struct TuneProblem {
     pub u_max: Option<Vec<f64>>,
     pub fixed_point: FixedPointSettings,
     pub cross_check: bool,
+    /// The constants the optimiser minimises Î with (the certificate always uses
+    /// the sufficient ones).
+    pub formulas: kasac::Formulas,
 }
 
 /// The gains of a `check` request, by law.
@@ -632,6 +640,27 @@ impl Checker {
         }
     }
 
+    /// `v` (already checked) within [lo, hi], in `unit`.
+    fn within(
+        &mut self,
+        pointer: &str,
+        v: Option<f64>,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Option<f64> {
+        let v = v?;
+        if (lo..=hi).contains(&v) {
+            Some(v)
+        } else {
+            self.push(
+                pointer,
+                format!("must be from {lo:e} to {hi:e} {unit}, got {v}"),
+            );
+            None
+        }
+    }
+
     fn forbid<T>(&mut self, pointer: &str, v: &Option<T>, why: &str) {
         if v.is_some() {
             self.push(pointer, why);
@@ -692,6 +721,43 @@ fn robot_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotSource>
     }
     let (b, dof) = bounds_from(c, robot);
     (b.map(RobotSource::Given), dof)
+}
+
+/// On a model, the target and the start must lie within the joint limits (a
+/// continuous joint has none): a posture the arm cannot take is invalid input, with
+/// the element's pointer and the limit in the message.
+fn within_joint_limits(
+    c: &mut Checker,
+    source: Option<&RobotSource>,
+    raw: &RawRequest,
+    q_d: Option<&[f64]>,
+    q0: Option<&[f64]>,
+) {
+    let Some(RobotSource::Model(robot)) = source else {
+        return;
+    };
+    for (name, values, given) in [("q_d", q_d, &raw.q_d), ("q0", q0, &raw.q0)] {
+        let Some(values) = values else { continue };
+        for (i, (v, joint)) in values.iter().zip(&robot.bare.joints).enumerate() {
+            let Some([lo, hi]) = joint.limits else {
+                continue;
+            };
+            if *v < lo || *v > hi {
+                let pointer = match given {
+                    Some(PerJoint::Array(_)) => format!("/{name}/{i}"),
+                    _ => format!("/{name}"),
+                };
+                c.push(
+                    pointer,
+                    format!(
+                        "joint {} ({}): {v} rad is outside its limits [{lo}, {hi}]",
+                        i + 1,
+                        joint.name
+                    ),
+                );
+            }
+        }
+    }
 }
 
 /// Computes the bounds of a model robot once every other field is valid.
@@ -799,7 +865,34 @@ fn gain_shaping(
         Sign::Positive,
         Saturation::default().level(),
     );
+    // Physical ranges: below them the gains' arithmetic leaves f64 (e^{−x²/2σ} and
+    // tanh(x/s_max) at 1e-300 give NaN gains), and no real controller is there.
+    let sigma_p = c.within("/controller/sigma_p", sigma_p, MIN_SHAPING, 1e6, "rad²");
+    let s_max = c.within("/controller/s_max", s_max, MIN_SHAPING, 1e3, "rad");
     (kp_bar, sigma_p, s_max)
+}
+
+/// Smallest σ_P (rad²) and s_max (rad) accepted: 1e-6.
+pub const MIN_SHAPING: f64 = 1e-6;
+/// Largest spread of `kd_ratio` / `ki_ratio` entries (max/min) accepted.
+pub const MAX_RATIO_SPREAD: f64 = 1e6;
+
+/// A per-joint ratio vector whose spread max/min is at most [`MAX_RATIO_SPREAD`].
+fn ratio_spread(c: &mut Checker, pointer: &str, v: Option<Vec<f64>>) -> Option<Vec<f64>> {
+    let v = v?;
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(0.0, f64::max);
+    if hi / lo <= MAX_RATIO_SPREAD {
+        Some(v)
+    } else {
+        c.push(
+            pointer,
+            format!(
+                "the entries span {lo} to {hi}; their ratio must be at most {MAX_RATIO_SPREAD:e}"
+            ),
+        );
+        None
+    }
 }
 
 /// The task fields q0 (default 0), τ (default 0.01) and the optional u_max.
@@ -924,6 +1017,8 @@ pub fn tune_problem_within(
         Sign::Positive,
         1.0,
     );
+    let kd_ratio = ratio_spread(&mut c, "/controller/kd_ratio", kd_ratio);
+    let ki_ratio = ratio_spread(&mut c, "/controller/ki_ratio", ki_ratio);
 
     let default_optimizer = RawOptimizer::default();
     let opt = raw.optimizer.as_ref().unwrap_or(&default_optimizer);
@@ -961,8 +1056,12 @@ pub fn tune_problem_within(
     let kp = match (kp_given, &u_max, &q_d, &q0) {
         (Some(Some(kp)), _, _, _) => Some((kp, KpSource::Given)),
         (Some(None), Some(Some(u)), Some(qd), Some(q0)) => {
-            match kasac::proportional_gain_from_torque_limit(u, qd, q0) {
+            let shaping = kp_bar.as_ref().zip(sigma_p);
+            match shaping.and_then(|(bar, sigma)| {
+                kasac::proportional_gain_from_torque_limit(u, qd, q0, bar, sigma)
+            }) {
                 Some(kp) => Some((kp, KpSource::TorqueLimitEq57)),
+                None if shaping.is_none() => None,
                 None => {
                     c.push(
                         "/u_max",
@@ -987,6 +1086,18 @@ pub fn tune_problem_within(
         c.push("/q_d", "equals q0: with no step, Kasac's bound Î is zero for every gain and nothing can be tuned");
     }
 
+    let formulas = match opt.formulas.as_deref() {
+        None | Some("sufficient") => Some(kasac::Formulas::Sufficient),
+        Some("as_printed") => Some(kasac::Formulas::AsPrinted),
+        Some(other) => {
+            c.push(
+                "/optimizer/formulas",
+                format!("must be \"sufficient\" or \"as_printed\", got {other:?}"),
+            );
+            None
+        }
+    };
+    within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
     let problem = (|| {
         let (kp, kp_source) = kp?;
@@ -1010,6 +1121,7 @@ pub fn tune_problem_within(
                 max_iterations: max_iterations?,
             },
             cross_check: opt.cross_check.unwrap_or(true),
+            formulas: formulas?,
         })
     })();
     c.finish(problem)
@@ -1168,6 +1280,13 @@ pub fn check_problem_within(
             None
         }
     };
+    within_joint_limits(
+        &mut c,
+        source.as_ref(),
+        raw,
+        q_d.as_ref().and_then(|q| q.as_deref()),
+        q0.as_deref(),
+    );
     let resolved = resolve_robot(&mut c, source, limit, share);
     let problem = (|| {
         let (bounds, model) = resolved?;
@@ -1299,6 +1418,8 @@ pub struct OptimizerReport {
     /// max(|∂Î/∂k_Dm|·k_Dm, |∂Î/∂k_IM|·k_IM)/Î at the returned point.
     pub relative_gradient: Option<f64>,
     pub cross_check: Option<CrossCheckReport>,
+    /// The constants Î was minimised with (`optimizer.formulas`).
+    pub formulas: kasac::Formulas,
 }
 
 /// Torque at the start of the move, against the limit.
@@ -1313,10 +1434,22 @@ pub struct TorqueReport {
 /// The `tune` response.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TuneResponse {
+    /// The verdict: the certificate's conditions and assumptions, its bounds, and on a
+    /// model the verification run. True exactly when `reasons` is empty.
     pub certified: bool,
+    /// What stands in the way, by id: failing conditions (`kasac.eq34`, ...),
+    /// `bounds.sampled`, `model.*`, and `verification.*` (`not_settled`, `diverged`,
+    /// `budget_exhausted`, `torque_limit_exceeded`, `not_run`).
+    pub reasons: Vec<String>,
     pub gains: GainsReport,
-    /// Î of Kasac (49) at the returned gains.
+    /// A proved upper bound of the index I (35) at the returned gains, for a start
+    /// at rest at q0 (Kasac Sec. 4 with the exact V(0); `kasac::proved_index_bound`):
+    /// on a model robot whose certificate conditions hold; otherwise null (`notes`
+    /// says why).
     pub performance_bound: Option<f64>,
+    /// Kasac's Î (49) as printed, at the returned gains: the quantity the optimiser
+    /// minimises, an estimate of I (a bound only where (41)–(42) are).
+    pub performance_estimate: Option<f64>,
     pub stability: StabilityReport,
     pub bounds: BoundsReport,
     pub optimizer: OptimizerReport,

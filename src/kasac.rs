@@ -4,7 +4,52 @@
 //! torque limit (57).
 //!
 //! Notation (paper, Sec. 4): k_jm = λ_m{K_j}, k_jM = λ_M{K_j}, μ_j = k_jM/k_jm,
-//! m̄ = λ_M{M} + k_c·s_M, k₁ = λ_m{K_P} − k_g.
+//! n joints, s(x) = s_M·tanh(x/s_M) componentwise.
+//!
+//! # Two steps of the printed proof, and the sufficient forms gaintune certifies
+//!
+//! The paper prints m̄ = λ_M{M} + k_c·s_M and k₁ = λ_m{K_P} − k_g. Neither step
+//! that leads to them holds for n ≥ 2 (reference notes, "Gaps"), so a certificate
+//! uses [`Formulas::Sufficient`]:
+//!
+//! ```text
+//! m̄ = λ_M{M} + √n·k_c·s_M,        k₁ = λ_m{K_P} − √n·k_g.
+//! ```
+//!
+//! **The cross term of (30).** W₁ contains α·s(q̃)ᵀ(Ṁ − C)q̇ = α·q̇ᵀC(q,q̇)s(q̃),
+//! with C in Christoffel form (Ṁq̇ and C(q,q̇)q̇ do not depend on the factorisation,
+//! and Ṁ − C = Cᵀ for the Christoffel C). C(q,x)y is then a symmetric bilinear map
+//! of (x, y), and for a symmetric bilinear map on a Hilbert space sup‖B(x,y)‖ over
+//! unit x, y equals sup‖B(x,x)‖ over unit x (apply the scalar polarisation theorem to
+//! wᵀB for each unit w). So ‖C(q,x)y‖ ≤ k_c‖x‖‖y‖ with the k_c of Property 3, and
+//! |q̇ᵀC(q,q̇)s| ≤ k_c‖q̇‖²‖s‖₂ ≤ √n·k_c·s_M‖q̇‖², since ‖s‖₂ ≤ √n·s_M for a
+//! componentwise saturation (the paper uses s_M, which bounds ‖s‖∞ only). Hence
+//! (30)–(31) hold with m̄ = λ_M{M} + √n·k_c·s_M.
+//!
+//! **Property 5, (8).** With k₁ = λ_m{K_P} − k_g, (8) needs s(q̃)ᵀ(g(q) − g(q_d)) ≥
+//! −k_g·s(q̃)ᵀq̃, which fails for n ≥ 2 (a potential with Hessian 2k·vvᵀ/‖v‖² − kI
+//! and one joint saturated is a counterexample). What does hold: Cauchy–Schwarz and
+//! (7) give s(q̃)ᵀ(g(q) − g(q_d)) ≥ −k_g‖s(q̃)‖‖q̃‖, and for s = s_M tanh(x/s_M)
+//!
+//! ```text
+//! ‖s(q̃)‖₂·‖q̃‖₂ ≤ √n · s(q̃)ᵀq̃.                                            (★)
+//! ```
+//!
+//! Proof of (★): write aᵢ = |q̃ᵢ|, bᵢ = |s(q̃ᵢ)| (s is odd), so s(q̃)ᵀq̃ = Σaᵢbᵢ. |s| is
+//! nondecreasing in |x| and s(x)/x is nonincreasing in |x| (tanh is concave on
+//! [0, ∞)). Let j maximise aⱼ; then bᵢ ≤ bⱼ and bᵢ ≥ (bⱼ/aⱼ)aᵢ for every i. Hence
+//! Σbᵢ² ≤ n·bⱼ² and Σaᵢbᵢ ≥ (bⱼ/aⱼ)Σaᵢ², so
+//! Σbᵢ²·Σaᵢ² ≤ n(bⱼ/aⱼ)²·aⱼ²·Σaᵢ² ≤ n(bⱼ/aⱼ)²(Σaᵢ²)² ≤ n(Σaᵢbᵢ)², using aⱼ² ≤ Σaᵢ².
+//! (The constant is attained in the limit q̃ = (X, Y, …, Y), s_M ≪ Y ≪ X.) With
+//! Ψ_P ≥ K_P (13), s(q̃)ᵀΨ_P q̃ + s(q̃)ᵀ(g(q) − g(q_d)) ≥ (λ_m{K_P} − √n·k_g)·s(q̃)ᵀq̃,
+//! which is (8) with k₁ = λ_m{K_P} − √n·k_g. (9) holds for it too: U(q) − U(q_d) −
+//! q̃ᵀg(q_d) = ∫₀¹(g(q_d + tq̃) − g(q_d))ᵀq̃ dt ≥ −½k_g‖q̃‖², so the left side of (9) is
+//! ≥ ½(λ_m{K_P} − k_g)‖q̃‖² ≥ ½k₁‖q̃‖².
+//!
+//! With these m̄ and k₁ the rest of Sec. 3 goes through as printed: (26)–(34) and
+//! LaSalle. The theorem is global, so the bounds must hold on all of Rⁿ (for
+//! revolute joints a full turn); it assumes revolute joints, M ≻ 0, and that the
+//! commanded torque is delivered.
 //!
 //! Everything here is pure arithmetic on validated inputs: no I/O, no panics.
 
@@ -15,24 +60,50 @@ use crate::report::{AlphaLimit, Condition, Law, StabilityReport};
 /// The region Kasac's certificate covers.
 pub const DOMAIN: &str = "global: every initial state (q, q̇, ν)";
 
-/// m̄ = λ_M{M} + k_c·s_M (Kasac Sec. 4, from (31)), kg m².
-pub fn effective_inertia(bounds: &RobotBounds, saturation: Saturation) -> f64 {
-    bounds.mass_matrix_max_eigenvalue() + bounds.coriolis_bound() * saturation.level()
+/// Which form of Kasac's constants m̄ and k₁ to use (module docs).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Formulas {
+    /// m̄ = λ_M{M} + √n·k_c·s_M, k₁ = λ_m{K_P} − √n·k_g: proved sufficient (module
+    /// docs). Certificates always use these; `tune` by default.
+    #[default]
+    Sufficient,
+    /// m̄ = λ_M{M} + k_c·s_M, k₁ = λ_m{K_P} − k_g, as the paper prints them: reproduces
+    /// its table (Sec. 5); a certificate is still evaluated with the sufficient forms.
+    AsPrinted,
 }
 
-/// k₁ = λ_m{K_P} − k_g (Kasac Property 5), N m/rad. Must be > 0.
-pub fn k1(bounds: &RobotBounds, kp: &[f64]) -> f64 {
-    min_entry(kp) - bounds.gravity_lipschitz()
+impl Formulas {
+    /// The factor on k_c and k_g: √n, or 1 as printed.
+    pub fn factor(self, dof: usize) -> f64 {
+        match self {
+            Self::Sufficient => (dof as f64).sqrt(),
+            Self::AsPrinted => 1.0,
+        }
+    }
 }
 
-/// The condition k₁ > 0, i.e. λ_m{K_P} > k_g (Property 5, needed by (28)).
+/// m̄ = λ_M{M} + √n·k_c·s_M (sufficient form of Kasac (31); module docs), kg m².
+pub fn effective_inertia(bounds: &RobotBounds, saturation: Saturation, formulas: Formulas) -> f64 {
+    bounds.mass_matrix_max_eigenvalue()
+        + formulas.factor(bounds.dof()) * bounds.coriolis_bound() * saturation.level()
+}
+
+/// k₁ = λ_m{K_P} − √n·k_g (sufficient form of Kasac Property 5; module docs), N m/rad.
+/// Must be > 0.
+pub fn k1(bounds: &RobotBounds, kp: &[f64], formulas: Formulas) -> f64 {
+    min_entry(kp) - formulas.factor(bounds.dof()) * bounds.gravity_lipschitz()
+}
+
+/// The condition k₁ > 0, i.e. λ_m{K_P} > √n·k_g (Property 5 in its sufficient form,
+/// needed by (28)).
 pub fn k1_condition(bounds: &RobotBounds, kp: &[f64]) -> Condition {
     Condition::greater(
         "kasac.k1_positive",
-        "Kasac et al., Property 5 / eq. (28)",
-        "k₁ = λ_m{K_P} − k_g > 0: lhs λ_m{K_P}, rhs k_g",
+        "Kasac et al., Property 5 / eq. (28), sufficient form (8) for n joints",
+        "k₁ = λ_m{K_P} − √n·k_g > 0: lhs λ_m{K_P}, rhs √n·k_g",
         min_entry(kp),
-        bounds.gravity_lipschitz(),
+        Formulas::Sufficient.factor(bounds.dof()) * bounds.gravity_lipschitz(),
     )
 }
 
@@ -41,19 +112,20 @@ pub fn k1_condition(bounds: &RobotBounds, kp: &[f64]) -> Condition {
 /// Conditions, all strict:
 /// - `kasac.ki_positive_definite`: λ_m{K_I} > 0 (Sec. 2.2 requires K_I positive
 ///   definite; without it ν* = −K_I⁻¹g(q_d) does not exist).
-/// - `kasac.k1_positive`: k₁ = λ_m{K_P} − k_g > 0 (Property 5).
-/// - `kasac.eq34`: k₁·λ_m{K_D} > λ_M{K_I}·(λ_M{M} + k_c s_M); its margin is S_M (47).
+/// - `kasac.k1_positive`: k₁ = λ_m{K_P} − √n·k_g > 0 (Property 5, sufficient form).
+/// - `kasac.eq34`: k₁·λ_m{K_D} > λ_M{K_I}·m̄ with m̄ = λ_M{M} + √n·k_c·s_M; its margin
+///   is S_M (47).
 ///
 /// The free parameter α of the Lyapunov function (20)–(21) must satisfy
 /// λ_M{K_I}/k₁ < α (28), (33) and α < λ_m{K_D}/λ_M{M} (26), α < λ_m{K_D}/m̄ (31);
 /// the report gives that interval when (34) holds. (29) is implied by (34) and is
 /// not listed separately.
 pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> StabilityReport {
-    let m_bar = effective_inertia(bounds, gains.saturation);
+    let m_bar = effective_inertia(bounds, gains.saturation, Formulas::Sufficient);
     let kd_min = min_entry(&gains.kd);
     let ki_min = min_entry(&gains.ki);
     let ki_max = max_entry(&gains.ki);
-    let k1 = k1(bounds, &gains.kp);
+    let k1 = k1(bounds, &gains.kp, Formulas::Sufficient);
     let conditions = vec![
         Condition::greater(
             "kasac.ki_positive_definite",
@@ -65,8 +137,8 @@ pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> Stability
         k1_condition(bounds, &gains.kp),
         Condition::greater(
             "kasac.eq34",
-            "Kasac et al., eq. (34)",
-            "k₁·λ_m{K_D} > λ_M{K_I}·(λ_M{M} + k_c·s_M)",
+            "Kasac et al., eq. (34), sufficient form for n joints",
+            "k₁·λ_m{K_D} > λ_M{K_I}·m̄, k₁ = λ_m{K_P} − √n·k_g, m̄ = λ_M{M} + √n·k_c·s_M",
             k1 * kd_min,
             ki_max * m_bar,
         ),
@@ -79,7 +151,7 @@ pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> Stability
         limits.push(AlphaLimit {
             kind: "lower",
             value: ki_max / k1,
-            source: "Kasac et al., eqs. (28), (33): α > λ_M{K_I}/k₁",
+            source: "Kasac et al., eqs. (28), (33): α > λ_M{K_I}/k₁ (k₁ = λ_m{K_P} − √n·k_g)",
         });
     }
     limits.push(AlphaLimit {
@@ -90,7 +162,7 @@ pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> Stability
     limits.push(AlphaLimit {
         kind: "upper",
         value: kd_min / m_bar,
-        source: "Kasac et al., eq. (31): α < λ_m{K_D}/(λ_M{M} + k_c s_M)",
+        source: "Kasac et al., eq. (31): α < λ_m{K_D}/m̄, m̄ = λ_M{M} + √n·k_c·s_M",
     });
     if k1 > 0.0 {
         let lo = ki_max / k1;
@@ -100,9 +172,9 @@ pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> Stability
         }
     } else {
         report.notes.push(format!(
-            "λ_m{{K_P}} = {} does not exceed k_g = {}: no K_D, K_I certify this K_P; raise K_P above k_g",
+            "λ_m{{K_P}} = {} does not exceed √n·k_g = {}: no K_D, K_I certify this K_P; raise K_P above it",
             min_entry(&gains.kp),
-            bounds.gravity_lipschitz()
+            Formulas::Sufficient.factor(bounds.dof()) * bounds.gravity_lipschitz()
         ));
     }
     report.alpha_limits = limits;
@@ -137,20 +209,68 @@ impl StepWeights {
     }
 }
 
-/// K_P from a torque limit, Kasac (57): k_P,i = u_max,i / q_d,max with
-/// q_d,max = maxᵢ|q_d,i − q0,i|, the largest step. With a scalar limit this is the
-/// paper's k_PM = |u_max/q_d,max|. Returns `None` for a zero step.
+/// K_P from a torque limit: Kasac (57), shaped so that the torque at t = 0 stays
+/// within the limit when K̄_P > 0.
+///
+/// At t = 0 (rest, ν = 0) the law (10), (56) commands |uᵢ(0)| = (K_P,i +
+/// K̄_P,i·e^{−Δᵢ²/(2σ_P)})·|Δᵢ| with Δ = q_d − q0. (57) alone, k_P,i = u_max,i/q_d,max
+/// (q_d,max = maxᵢ|Δᵢ|, the paper's k_PM ≤ |u_max/q_d,max|), ignores K̄_P; gaintune
+/// takes the largest K_P,i that meets both:
+///
+/// ```text
+/// K_P,i = min( u_max,i/q_d,max,  u_max,i/|Δᵢ| − K̄_P,i·e^{−Δᵢ²/(2σ_P)} )   (second term: ∞ when Δᵢ = 0)
+/// ```
+///
+/// clamped at 0 (then K̄_P alone exceeds the limit, and the torque condition fails).
+/// With K̄_P = 0 this is (57). Returns `None` for a zero step.
 pub fn proportional_gain_from_torque_limit(
     u_max: &[f64],
     q_d: &[f64],
     q0: &[f64],
+    kp_bar: &[f64],
+    sigma_p: f64,
 ) -> Option<Vec<f64>> {
-    let step_max = q_d
+    let steps: Vec<f64> = q_d.iter().zip(q0).map(|(d, s)| (d - s).abs()).collect();
+    let step_max = steps.iter().copied().fold(0.0, f64::max);
+    (step_max > 0.0).then(|| {
+        u_max
+            .iter()
+            .zip(&steps)
+            .zip(kp_bar)
+            .map(|((u, step), bar)| {
+                let eq57 = u / step_max;
+                let initial = if *step > 0.0 {
+                    u / step - bar * (-(step * step) / (2.0 * sigma_p)).exp()
+                } else {
+                    f64::INFINITY
+                };
+                eq57.min(initial).max(0.0)
+            })
+            .collect()
+    })
+}
+
+/// The condition |uᵢ(0)| ≤ u_max,i on every joint, as the fraction of the limit used
+/// at t = 0: lhs 1, rhs maxᵢ|uᵢ(0)|/u_max,i. Non-strict (K_P from
+/// [`proportional_gain_from_torque_limit`] meets it with equality): it holds when the
+/// margin is finite and ≥ −1e-12 (rounding). Kasac's theorem assumes the commanded
+/// torque is delivered; this checks it at the start, where the step is largest, and
+/// does not bound later torques (a model's verification run does).
+pub fn initial_torque_condition(initial_torque: &[f64], u_max: &[f64]) -> Condition {
+    let used = initial_torque
         .iter()
-        .zip(q0)
-        .map(|(d, s)| (d - s).abs())
+        .zip(u_max)
+        .map(|(t, u)| t / u)
         .fold(0.0, f64::max);
-    (step_max > 0.0).then(|| u_max.iter().map(|u| u / step_max).collect())
+    let mut c = Condition::greater(
+        "kasac.initial_torque_within_limit",
+        "Kasac et al., (57): the torque at t = 0 within u_max (the theorem assumes the torque is delivered)",
+        "maxᵢ |uᵢ(0)|/u_max,i ≤ 1, |uᵢ(0)| = (K_P,i + K̄_P,i e^{−Δᵢ²/(2σ_P)})|Δᵢ|: lhs 1, rhs the fraction used",
+        1.0,
+        used,
+    );
+    c.holds = c.margin.is_finite() && c.margin >= -1e-12;
+    c
 }
 
 /// |u(0)| per joint: at t = 0, q̃ = q0 − q_d, q̇ = 0, ν = 0, so u = −Ψ_P(q̃)q̃ (10).
@@ -177,9 +297,9 @@ pub fn initial_torque(gains: &SaturatedPidGains, q_d: &[f64], q0: &[f64]) -> Vec
 /// bound as printed and reports it as the paper's estimate.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PerformanceBound {
-    /// k₁ = λ_m{K_P} − k_g.
+    /// k₁ (λ_m{K_P} − √n·k_g, or as printed λ_m{K_P} − k_g: [`Formulas`]).
     pub k1: f64,
-    /// m̄ = λ_M{M} + k_c s_M.
+    /// m̄ (λ_M{M} + √n·k_c·s_M, or as printed λ_M{M} + k_c·s_M: [`Formulas`]).
     pub m_bar: f64,
     /// k_PM + k̄_PM.
     pub kp_sum: f64,
@@ -192,6 +312,76 @@ pub struct PerformanceBound {
     pub weights: StepWeights,
     /// τ, s: the weight of I₂ in I = I₁ + τ²I₂ (35). Default 0.01 (Kasac Sec. 5).
     pub tau: f64,
+}
+
+/// The terms of V(0) that the printed Î (41)–(42) estimates from k_g alone, known
+/// exactly (up to a proved upper bound) on a model: the rise of the potential energy
+/// and the gravity torque at the target. On given bounds they are unknown, and Î is
+/// only an estimate.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProvedTerms<'a> {
+    /// An upper bound of U(q0) − U(q_d), J.
+    pub potential_rise: f64,
+    /// g(q_d) per joint, N m (each entry an upper bound of |g_i(q_d)| suffices).
+    pub gravity_at_target: &'a [f64],
+}
+
+/// A proved upper bound of the index I = I₁ + τ²I₂ (35) of a run from rest at `q0`
+/// with ν(0) = 0, for certified gains (`None` when (34) in its sufficient form fails).
+///
+/// Derivation (Kasac Sec. 4 with the exact V(0)): along the run V(T) ≥ 0 and
+/// V(0) − V(T) = ∫₀ᵀW, so (39) holds for every α in [k_IM/k₁, k_Dm/m̄] (V ≥ 0 and the
+/// bounds (30), (32) on W hold on that closed interval). At t = 0, q̃ = −Δ (Δ = q_d − q0),
+/// q̇ = 0, z = ν − ν* = K_I⁻¹g(q_d), and (20)–(21) give exactly
+///
+/// ```text
+/// V(0) = A + αB,  A = ½ΣK_P,iΔᵢ² + ΣK̄_P,i σ_P(1 − e^{−Δᵢ²/(2σ_P)}) + U(q0) − U(q_d),
+///                 B = ½Σ g_i(q_d)²/K_I,i + ΣK_D,i S(Δᵢ),   S(x) = ∫₀ˣ s = s_M² ln cosh(x/s_M)
+/// ```
+///
+/// (the cross terms q̃ᵀK_I z and −q̃ᵀg(q_d) cancel). α = k_Dm/m̄ in (39) bounds I₁,
+/// α = k_IM/k₁ bounds I₂, and adding them:
+///
+/// ```text
+/// I ≤ [A(m̄ + τ²k₁) + B(k_Dm + τ²k_IM)] / S_M,   S_M = k₁k_Dm − k_IM m̄ > 0.
+/// ```
+///
+/// With A, B replaced by the paper's estimates (‖g(q_d)‖ ≤ k_g‖q_d‖, U dropped) this
+/// is (49) exactly, which is how the printed Î arises; (49) is a bound only when those
+/// estimates are upper bounds (g(0) = 0 and U(q0) ≤ U(q_d) for q0 = 0).
+pub fn proved_index_bound(
+    bounds: &RobotBounds,
+    gains: &SaturatedPidGains,
+    q_d: &[f64],
+    q0: &[f64],
+    tau: f64,
+    terms: ProvedTerms<'_>,
+) -> Option<f64> {
+    let m_bar = effective_inertia(bounds, gains.saturation, Formulas::Sufficient);
+    let k1 = k1(bounds, &gains.kp, Formulas::Sufficient);
+    let kd_min = min_entry(&gains.kd);
+    let ki_max = max_entry(&gains.ki);
+    let s_m = k1 * kd_min - ki_max * m_bar;
+    if !(s_m > 0.0 && min_entry(&gains.ki) > 0.0 && k1 > 0.0) {
+        return None;
+    }
+    let sigma = gains.sigma_p;
+    let mut a = terms.potential_rise;
+    let mut b = 0.0;
+    for i in 0..q_d.len().min(q0.len()) {
+        let step = q_d[i] - q0[i];
+        let kp = gains.kp.get(i).copied().unwrap_or(0.0);
+        let kp_bar = gains.kp_bar.get(i).copied().unwrap_or(0.0);
+        let kd = gains.kd.get(i).copied().unwrap_or(0.0);
+        let ki = gains.ki.get(i).copied().unwrap_or(f64::INFINITY);
+        let g = terms.gravity_at_target.get(i).copied().unwrap_or(0.0);
+        a += 0.5 * kp * step * step
+            + kp_bar * sigma * (-(step * step / (2.0 * sigma))).exp_m1().abs();
+        b += 0.5 * g * g / ki + kd * gains.saturation.integral(step);
+    }
+    let t2 = tau * tau;
+    let value = (a * (m_bar + t2 * k1) + b * (kd_min + t2 * ki_max)) / s_m;
+    value.is_finite().then_some(value.max(0.0))
 }
 
 /// How the fixed-point iteration ended.

@@ -13,12 +13,15 @@
 //! them. The library does no I/O.
 //!
 //! ```
+//! // Kasac Sec. 5, with the paper's printed constants to reproduce its table.
 //! let request = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}},
-//!                   "controller": {"kp": 500}, "q_d": [0.7853981633974483, 1.0471975511965976]}"#;
+//!                   "controller": {"kp": 500}, "q_d": [0.7853981633974483, 1.0471975511965976],
+//!                   "optimizer": {"formulas": "as_printed"}}"#;
 //! let raw = gaintune::contract::parse_request(request).unwrap();
 //! let problem = gaintune::contract::tune_problem(&raw).unwrap();
 //! let response = gaintune::commands::tune(&problem);
-//! assert!(response.certified);
+//! // Certified with the sufficient forms, which gaintune always checks.
+//! assert!(response.certified, "{:?}", response.reasons);
 //! let kd = response.gains.kd.unwrap()[0];
 //! assert!((kd - 37.4).abs() / 37.4 < 0.015); // Kasac Sec. 5: K_D = 37.4
 //! ```

@@ -267,7 +267,8 @@ fn main() -> ExitCode {
         Command::Check { .. } => match contract::check_problem(&raw) {
             Ok(problem) => {
                 let report = commands::check(&problem);
-                emit(&report, format, || text::stability(&report));
+                let response = gaintune::report::CheckResponse::from(report.clone());
+                emit(&response, format, || text::check(&report));
                 status(report.certified)
             }
             Err(e) => report_invalid(&e),

@@ -37,7 +37,8 @@ pub struct Condition {
     pub statement: &'static str,
     pub lhs: f64,
     pub rhs: f64,
-    /// lhs − rhs: positive exactly when the condition holds.
+    /// lhs − rhs: finite and positive exactly when the condition holds (a non-strict
+    /// condition, e.g. the torque limit, says so in its doc).
     pub margin: f64,
     pub holds: bool,
 }
@@ -59,7 +60,8 @@ impl Condition {
             lhs,
             rhs,
             margin,
-            holds: margin > 0.0,
+            // A condition on a non-finite number never holds.
+            holds: lhs.is_finite() && rhs.is_finite() && margin.is_finite() && margin > 0.0,
         }
     }
 }
@@ -90,21 +92,35 @@ pub struct NearestCertified {
     pub solver_iterations: u32,
 }
 
-/// A certificate: every condition, and whether all of them hold.
+/// A certificate: every condition, whether all of them hold, and what else stands in
+/// the way of a verdict.
+///
+/// `certified` and `reasons` are the verdict; they are not serialised here, because a
+/// response states its verdict once, at its top level (`check`: [`CheckResponse`];
+/// `tune`: its own `certified` and `reasons`).
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct StabilityReport {
-    /// True exactly when every condition holds (every margin > 0).
+    /// True exactly when `reasons` is empty: every condition holds with a finite
+    /// positive margin, the bounds are not `sampled`, and no assumption is broken.
+    #[serde(skip)]
     pub certified: bool,
-    /// Every condition holds on the bounds used (`certified` also needs bounds that
-    /// are not `sampled`).
+    /// What stands in the way of a certificate, by id: each failing condition, then
+    /// `bounds.sampled`, `bounds.domain_joint_limits`, `model.prismatic_joint`,
+    /// `model.mass_matrix_not_proved_positive`, ... (empty when certified).
+    #[serde(skip)]
+    pub reasons: Vec<String>,
+    /// Every condition holds on the bounds used (the conditions alone; the verdict
+    /// also needs bounds that are not `sampled` and the theorem's assumptions).
     pub conditions_hold: bool,
     pub law: Law,
     /// The kind of bounds the conditions were evaluated with.
     pub bounds_method: BoundsMethod,
-    /// What `certified` means given `bounds_method`.
+    /// What a certificate means given `bounds_method`.
     pub guarantee: &'static str,
     /// The region of the state space the certificate covers.
-    pub domain: &'static str,
+    pub domain: String,
+    /// What the theorem assumes and gaintune does not check (the caller's to ensure).
+    pub assumptions: Vec<&'static str>,
     pub conditions: Vec<Condition>,
     /// The open interval of the free Lyapunov parameter α that the conditions leave,
     /// when it is non-empty.
@@ -113,42 +129,107 @@ pub struct StabilityReport {
     pub alpha_limits: Vec<AlphaLimit>,
     /// Kasac's S_M (47) = k₁λ_m{K_D} − λ_M{K_I}·m̄, for `saturated_pid`.
     pub stability_margin: Option<f64>,
-    /// Kasac's Î (49) at these gains, when it is defined (saturated_pid, certified, q_d given).
+    /// A proved upper bound of Kasac's index I (35) at these gains (saturated_pid on a
+    /// model, conditions holding, q_d given); null otherwise, with the reason in `notes`.
     pub performance_bound: Option<f64>,
+    /// Kasac's Î (49) as printed (sufficient m̄ and k₁): an estimate of I.
+    pub performance_estimate: Option<f64>,
     pub nearest_certified: Option<NearestCertified>,
     /// Explanations: why something is null, what a failure means.
     pub notes: Vec<String>,
+    /// Reasons other than failing conditions (set by [`Self::block`]).
+    #[serde(skip)]
+    blockers: Vec<String>,
+}
+
+/// The `check` response: the verdict, then the certificate.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct CheckResponse {
+    /// The verdict: true exactly when `reasons` is empty.
+    pub certified: bool,
+    /// What stands in the way of a certificate, by id (see `StabilityReport`).
+    pub reasons: Vec<String>,
+    #[serde(flatten)]
+    pub report: StabilityReport,
+}
+
+impl From<StabilityReport> for CheckResponse {
+    fn from(report: StabilityReport) -> Self {
+        Self {
+            certified: report.certified,
+            reasons: report.reasons.clone(),
+            report,
+        }
+    }
 }
 
 impl StabilityReport {
     pub(crate) fn from_conditions(
         law: Law,
         bounds_method: BoundsMethod,
-        domain: &'static str,
+        domain: impl Into<String>,
         conditions: Vec<Condition>,
     ) -> Self {
-        let conditions_hold = conditions.iter().all(|c| c.holds);
-        // A certificate is only as good as its bounds: sampled ones are estimates.
-        let certified = conditions_hold && bounds_method != BoundsMethod::Sampled;
-        let mut notes = Vec::new();
-        if conditions_hold && !certified {
-            notes.push("not certified: the conditions hold on sampled bounds, which may under-estimate the robot's suprema; use bounds_method \"sound\" for a certificate".to_string());
-        }
-        Self {
-            certified,
-            conditions_hold,
+        let mut report = Self {
+            certified: false,
+            reasons: Vec::new(),
+            conditions_hold: false,
             law,
             bounds_method,
             guarantee: bounds_method.guarantee(),
-            domain,
+            domain: domain.into(),
+            assumptions: Vec::new(),
             conditions,
             alpha_interval: None,
             alpha_limits: Vec::new(),
             stability_margin: None,
             performance_bound: None,
+            performance_estimate: None,
             nearest_certified: None,
-            notes,
+            notes: Vec::new(),
+            blockers: Vec::new(),
+        };
+        report.refresh();
+        if report.conditions_hold && bounds_method == BoundsMethod::Sampled {
+            report.notes.push("not certified: the conditions hold on sampled bounds, which may under-estimate the robot's suprema; use bounds_method \"sound\" for a certificate".to_string());
         }
+        report
+    }
+
+    /// Recomputes `conditions_hold`, `reasons` and `certified`.
+    fn refresh(&mut self) {
+        self.conditions_hold = self.conditions.iter().all(|c| c.holds);
+        let mut reasons: Vec<String> = self
+            .conditions
+            .iter()
+            .filter(|c| !c.holds)
+            .map(|c| c.id.to_string())
+            .collect();
+        if self.bounds_method == BoundsMethod::Sampled {
+            reasons.push("bounds.sampled".into());
+        }
+        for b in &self.blockers {
+            if !reasons.contains(b) {
+                reasons.push(b.clone());
+            }
+        }
+        self.certified = reasons.is_empty();
+        self.reasons = reasons;
+    }
+
+    /// Adds a condition to the certificate (and to the verdict).
+    pub fn push_condition(&mut self, condition: Condition) {
+        self.conditions.push(condition);
+        self.refresh();
+    }
+
+    /// Withholds the certificate for `reason` (an id), explained by `note`.
+    pub fn block(&mut self, reason: &str, note: impl Into<String>) {
+        if !self.blockers.iter().any(|b| b == reason) {
+            self.blockers.push(reason.to_string());
+        }
+        self.notes.push(note.into());
+        self.refresh();
     }
 
     /// The first condition that fails, if any.

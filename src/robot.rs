@@ -12,7 +12,9 @@ use serde::{Deserialize, Serialize};
 use crate::bounds::{BoundsInput, BoundsMethod, RobotBounds, Sign, check_number};
 use crate::error::FieldError;
 use crate::model::Model;
-use crate::model::bounds::{BoundsSettings, Method, ModelBounds, QuantityBound, model_bounds};
+use crate::model::bounds::{
+    BoundsDomain, BoundsSettings, Method, ModelBounds, QuantityBound, model_bounds,
+};
 use crate::model::presets::{AngleZero, Arimoto3dof, Planar2r, stanford_arm_3};
 use crate::model::urdf::model_from_urdf;
 
@@ -56,6 +58,9 @@ pub struct RawBoundsOptions {
     pub time_limit: Option<f64>,
     /// `sampled`: points per quantity; default 4000.
     pub samples: Option<f64>,
+    /// `full_turn` (default: every revolute joint over [−π, π], what a certificate
+    /// needs) or `joint_limits` (the URDF limits: information only, never certifies).
+    pub domain: Option<String>,
 }
 
 /// A parameter of a parametric preset.
@@ -144,7 +149,7 @@ pub fn presets() -> Vec<PresetInfo> {
     arimoto.push(g_param());
     let stanford_domain = stanford_arm_3()
         .ok()
-        .and_then(|m| crate::model::bounds::joint_domain(&m).ok())
+        .and_then(|m| crate::model::bounds::joint_domain(&m, BoundsDomain::FullTurn).ok())
         .unwrap_or_default();
     vec![
         PresetInfo {
@@ -554,6 +559,14 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
         if let Some(s) = num("samples", o.samples, 1.0, 1e6) {
             settings.samples = s as usize;
         }
+        match o.domain.as_deref() {
+            None | Some("full_turn") => {}
+            Some("joint_limits") => settings.domain = BoundsDomain::JointLimits,
+            Some(other) => errors.push(FieldError::new(
+                "/robot/bounds_options/domain",
+                format!("must be \"full_turn\" or \"joint_limits\", got {other:?}"),
+            )),
+        }
     }
     let (mut payload_mass, mut payload_range) = (0.0, [0.0, 0.0]);
     if let Some(p) = raw.payload {
@@ -600,7 +613,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
         }
     }
     if let Some(m) = &model
-        && let Err(e) = crate::model::bounds::joint_domain(m)
+        && let Err(e) = crate::model::bounds::joint_domain(m, settings.domain)
     {
         errors.push(FieldError::new("/robot", e.to_string()));
     }
@@ -626,6 +639,9 @@ pub struct BoundsDetail {
     pub elapsed_s: f64,
     /// Joint domain the suprema are over, per joint.
     pub domain: Vec<[f64; 2]>,
+    /// Which domain: `full_turn` (what certificates need) or `joint_limits`
+    /// (information only).
+    pub domain_kind: BoundsDomain,
     pub payload_range: [f64; 2],
     pub lambda_max: QuantityBound,
     pub lambda_min: QuantityBound,
@@ -645,6 +661,7 @@ impl BoundsDetail {
             tolerance: b.tolerance,
             elapsed_s: b.elapsed.as_secs_f64(),
             domain: b.domain.clone(),
+            domain_kind: b.domain_kind,
             payload_range: robot.payload_range,
             lambda_max: b.lambda_max.clone(),
             lambda_min: b.lambda_min.clone(),

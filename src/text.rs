@@ -27,22 +27,37 @@ fn row(out: &mut String, label: &str, values: &[f64]) {
     out.push('\n');
 }
 
-/// The stability report as a table.
+/// The verdict, said once: CERTIFIED, or NOT CERTIFIED with the ids in the way.
+fn verdict(out: &mut String, certified: bool, reasons: &[String]) {
+    if certified {
+        out.push_str("CERTIFIED\n");
+    } else {
+        let _ = writeln!(out, "NOT CERTIFIED: {}", reasons.join(", "));
+    }
+}
+
+/// The `check` response: the verdict, then the certificate.
+pub fn check(report: &StabilityReport) -> String {
+    let mut out = String::new();
+    verdict(&mut out, report.certified, &report.reasons);
+    out.push_str(&stability(report));
+    out
+}
+
+/// The certificate as a table (no verdict: the caller states it once).
 pub fn stability(report: &StabilityReport) -> String {
     let mut out = String::new();
-    let verdict = if report.certified {
-        "CERTIFIED"
-    } else {
-        "NOT CERTIFIED"
-    };
     let _ = writeln!(
         out,
-        "{verdict}: {} — bounds: {}",
+        "certificate: {} — bounds: {}",
         report.law.name(),
         report.bounds_method.name()
     );
     let _ = writeln!(out, "  guarantee: {}", report.guarantee);
     let _ = writeln!(out, "  domain:    {}", report.domain);
+    for a in &report.assumptions {
+        let _ = writeln!(out, "  assumes:   {a}");
+    }
     out.push_str("\nconditions (holds when margin = lhs − rhs > 0)\n");
     let width = report
         .conditions
@@ -106,6 +121,8 @@ pub fn stability(report: &StabilityReport) -> String {
 /// The tune response: gains, bound, optimiser, then the stability table.
 pub fn tune(response: &TuneResponse) -> String {
     let mut out = String::new();
+    verdict(&mut out, response.certified, &response.reasons);
+    out.push('\n');
     let g = &response.gains;
     let _ = write!(out, "gains  {:<6}", "");
     for i in 0..g.kp.len() {
@@ -133,8 +150,14 @@ pub fn tune(response: &TuneResponse) -> String {
         num(g.mu_d),
         num(g.mu_i)
     );
-    if let Some(i) = response.performance_bound {
-        let _ = writeln!(out, "\nperformance bound Î (Kasac (49)): {}", num(i));
+    match response.performance_bound {
+        Some(i) => {
+            let _ = writeln!(out, "\nperformance bound (proved, I ≤): {}", num(i));
+        }
+        None => out.push_str("\nperformance bound (proved): none (see the notes)\n"),
+    }
+    if let Some(i) = response.performance_estimate {
+        let _ = writeln!(out, "performance estimate Î (Kasac (49)): {}", num(i));
     }
     let o = &response.optimizer;
     let _ = writeln!(
@@ -158,6 +181,21 @@ pub fn tune(response: &TuneResponse) -> String {
         );
     }
     out.push('\n');
+    let b = &response.bounds;
+    let _ = writeln!(
+        out,
+        "bounds ({}{}): λ_max{{M}} {}, λ_min{{M}} {}, k_c {}, k_g {}, k_m {}",
+        b.method.name(),
+        b.detail.as_ref().map_or(String::new(), |d| format!(
+            ", domain {}",
+            d.domain_kind.name()
+        )),
+        num(b.lambda_max),
+        b.lambda_min.map_or("-".to_string(), num),
+        num(b.k_c),
+        num(b.k_g),
+        b.k_m.map_or("-".to_string(), num),
+    );
     out.push_str(&stability(&response.stability));
     if let Some(v) = &response.verification {
         out.push_str("\nverification (closed loop on the model):\n");
@@ -165,9 +203,6 @@ pub fn tune(response: &TuneResponse) -> String {
     }
     for note in &response.notes {
         let _ = writeln!(out, "note: {note}");
-    }
-    if response.certified != response.stability.certified {
-        let _ = writeln!(out, "overall: NOT CERTIFIED (see the notes)");
     }
     out
 }

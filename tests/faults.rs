@@ -260,7 +260,7 @@ async fn one_limit_bounds_all_of_a_tune_request_and_the_response_says_what_it_cu
         ..ServiceConfig::default()
     });
     let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001}},
-                   "controller": {"s_max": 0.5}, "q_d": [0.3, 0.2, 0.1], "u_max": [300, 300, 300]}"#;
+                   "controller": {"s_max": 0.5}, "q_d": [0.3, 0.2, 0.5], "q0": [0, 0, 0.5], "u_max": [300, 300, 300]}"#;
     let request = axum::http::Request::post("/v1/tune")
         .header("content-type", "application/json")
         .body(axum::body::Body::from(body))
@@ -299,7 +299,7 @@ async fn a_simulation_cannot_spend_the_limit_twice() {
     // Bounds at a 1e-4 tolerance, then an hour of simulated time with a tight rk4 step.
     let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"tolerance": 0.0001}},
                    "controller": {"law": "pd_gravity_compensation", "kp": 100, "kd": 20},
-                   "q_d": [0.3, 0.2, 0.1], "t_final": 3600, "integrator": {"method": "rk4", "dt": 0.00001}}"#;
+                   "q_d": [0.3, 0.2, 0.5], "q0": [0, 0, 0.5], "t_final": 3600, "integrator": {"method": "rk4", "dt": 0.00001}}"#;
     let request = axum::http::Request::post("/v1/simulate")
         .header("content-type", "application/json")
         .body(axum::body::Body::from(body))

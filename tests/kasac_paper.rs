@@ -131,7 +131,7 @@ fn a_grid_around_the_fixed_point_finds_no_lower_bound() {
     for (kp, kp_bar) in [(500.0, 0.0), (150.0, 350.0)] {
         let (kd, ki, parts) = gains(kp, kp_bar, 0.01);
         let b = kasac_bound(kp, kp_bar, 0.01);
-        let best = parts.performance_bound.unwrap();
+        let best = parts.performance_estimate.unwrap();
         for i in -20..=20 {
             for j in -20..=20 {
                 let x = kd * (1.0 + 0.02 * i as f64);
@@ -153,7 +153,7 @@ fn the_fixed_point_and_the_argmin_minimiser_agree() {
         assert!(relative(x.kd[0], kd) < 1e-5, "K_D {} vs {kd}", x.kd[0]);
         assert!(relative(x.ki[0], ki) < 1e-5, "K_I {} vs {ki}", x.ki[0]);
         assert!(x.relative_difference < 1e-5);
-        let best = parts.performance_bound.unwrap();
+        let best = parts.performance_estimate.unwrap();
         assert!(relative(x.performance_bound, best) < 1e-9);
         // The fixed point is at least as low as what argmin found.
         assert!(best <= x.performance_bound * (1.0 + 1e-12));
@@ -175,17 +175,21 @@ fn the_optimiser_reports_convergence_and_a_tiny_residual() {
 
 #[test]
 fn the_published_gains_are_certified_and_no_better_than_the_optimum() {
+    // Certified with the sufficient forms (m̄ = λ_M + √2·k_c·s_M, k₁ = K_P − √2·k_g), and
+    // their estimate Î (49) with those forms is no lower than the optimum of the same Î.
     let published = format!(
         r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": 500, "kd": 37.4, "ki": 921.4}}, "q_d": [{}, {}]}}"#,
         KASAC_Q_D[0], KASAC_Q_D[1]
     );
     let report = check_json(&published);
-    assert!(report.certified);
-    let (_, _, parts) = gains(500.0, 0.0, 0.01);
-    let optimum = parts.performance_bound.unwrap();
-    let at_published = report.performance_bound.unwrap();
-    assert!(at_published >= optimum, "{at_published} < {optimum}");
-    assert!(relative(at_published, optimum) < 1e-3);
+    assert!(report.certified, "{:?}", report.reasons);
+    let optimum = tune_json(&kasac_tune_with(500.0, 0.0, 0.01, "sufficient"));
+    assert!(optimum.stability.certified);
+    let best = optimum.performance_estimate.unwrap();
+    let at_published = report.performance_estimate.unwrap();
+    assert!(at_published >= best, "{at_published} < {best}");
+    // On given bounds no proved bound exists: g(q_d) and U are unknown.
+    assert!(report.performance_bound.is_none());
 }
 
 #[test]

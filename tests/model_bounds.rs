@@ -4,7 +4,8 @@
 
 use gaintune::model::Model;
 use gaintune::model::bounds::{
-    BoundsSettings, Method, ModelBounds, SearchStatus, joint_domain, model_bounds, quantities_at,
+    BoundsDomain, BoundsSettings, Method, ModelBounds, SearchStatus, joint_domain, model_bounds,
+    quantities_at,
 };
 use gaintune::model::dynamics::{gravity_torque, mass_matrix, rnea_generic};
 use gaintune::model::presets::{Arimoto3dof, Planar2r, stanford_arm_3};
@@ -111,7 +112,7 @@ fn halton(index: usize, base: usize) -> f64 {
 
 /// Dense quasi-random states (q in the domain, x on the sphere) never beat a sound bound.
 fn assert_sound(model: &Model, b: &ModelBounds, samples: usize) {
-    let domain = joint_domain(model).expect("domain");
+    let domain = joint_domain(model, BoundsDomain::JointLimits).expect("domain");
     let n = model.dof();
     let primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41];
     for s in 1..=samples {

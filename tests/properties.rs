@@ -73,7 +73,7 @@ fn eq34_holds(r: &StabilityReport) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(256))]
+    #![proptest_config(ProptestConfig { cases: 256, max_global_rejects: 65536, ..ProptestConfig::default() })]
 
     #[test]
     fn kasac_certified_iff_every_margin_is_positive((b, g) in bounds_and_gains()) {
@@ -88,7 +88,7 @@ proptest! {
     fn arimoto_certified_iff_every_margin_is_positive((b, g) in bounds_and_gains()) {
         let gains = GravityCompensatedGains { kp: g.kp.clone(), kd: g.kd.clone(), ki: g.ki.clone() };
         let k_m = b.inertia_derivative_bound().unwrap();
-        let pid = arimoto::pid_certificate(&b, k_m, &gains);
+        let pid = arimoto::pid_certificate(&b, k_m, &gains, None, &vec![0.0; gains.kp.len()]);
         prop_assert!(certified_iff_all_margins_positive(&pid));
         if let Some([lo, hi]) = pid.alpha_interval {
             // Every α in the interval satisfies B > A + 2α⁻¹C on every joint.
@@ -126,8 +126,8 @@ proptest! {
         margin in 0.01f64..0.5,
         samples in prop::collection::vec((prop::collection::vec(0.5f64..2.0, 6), prop::collection::vec(0.05f64..1.5, 6)), 64),
     ) {
-        let k1 = kasac::k1(&b, &g.kp);
-        let m_bar = kasac::effective_inertia(&b, g.saturation);
+        let k1 = kasac::k1(&b, &g.kp, kasac::Formulas::Sufficient);
+        let m_bar = kasac::effective_inertia(&b, g.saturation, kasac::Formulas::Sufficient);
         let before = kasac::certificate(&b, &g);
         prop_assume!(k1 > 0.0 && !eq34_holds(&before) && min_entry(&g.kd) > 0.0 && min_entry(&g.ki) > 0.0);
         let n = nearest::nearest_certified(&g.kd, &g.ki, k1, m_bar, margin).unwrap();
@@ -164,11 +164,12 @@ proptest! {
         prop_assume!(b.gravity_lipschitz() > 0.0);
         let n = b.dof();
         let sat = Saturation::default();
-        let kp = vec![b.gravity_lipschitz() + kp_excess; n];
+        // k₁ > 0 in the sufficient form: λ_m{K_P} > √n·k_g.
+        let kp = vec![(n as f64).sqrt() * b.gravity_lipschitz() + kp_excess; n];
         let q_d = vec![step / (n as f64).sqrt(); n];
         let bound = PerformanceBound {
-            k1: kasac::k1(&b, &kp),
-            m_bar: kasac::effective_inertia(&b, sat),
+            k1: kasac::k1(&b, &kp, kasac::Formulas::Sufficient),
+            m_bar: kasac::effective_inertia(&b, sat, kasac::Formulas::Sufficient),
             kp_sum: kp[0] + kp_bar,
             k_g: b.gravity_lipschitz(),
             mu_d: 1.0,

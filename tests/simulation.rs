@@ -137,14 +137,24 @@ fn rk4_converges_at_fourth_order() {
 fn tuned_gains_keep_the_index_under_the_bound_and_the_lyapunov_function_falls() {
     // Gains tuned on Kasac's constants (λ_M{M} = 1.33, k_c = 0.7, k_g = 75.46) are
     // certified for the Kasac-consistent arm (reference notes): its simulated index
-    // must satisfy I ≤ Î (Kasac (49)) and V of (20)–(21) must not increase.
+    // must satisfy I ≤ the proved bound of these gains on that model
+    // (kasac::proved_index_bound) and V of (20)–(21) must not increase.
     let tuned = common::tune_json(&common::kasac_tune(500.0, 0.0, 0.01));
     let (kd, ki) = (
         tuned.gains.kd.expect("kd")[0],
         tuned.gains.ki.expect("ki")[0],
     );
-    let bound = tuned.performance_bound.expect("Î");
-    let [lo, hi] = tuned.stability.alpha_interval.expect("α interval");
+    let on_model = common::check_json(&format!(
+        r#"{{"robot": {{"preset": "kasac_2r"}}, "controller": {{"kp": 500, "kd": {kd}, "ki": {ki}, "s_max": 0.5}},
+            "q_d": [{}, {}], "tau": 0.01}}"#,
+        common::KASAC_Q_D[0],
+        common::KASAC_Q_D[1]
+    ));
+    assert!(on_model.certified, "{:?}", on_model.reasons);
+    let bound = on_model
+        .performance_bound
+        .expect("a proved bound on the model");
+    let [lo, hi] = on_model.alpha_interval.expect("α interval");
     let mut p = kasac_problem(
         arm("kasac_2r"),
         500.0,

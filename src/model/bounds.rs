@@ -84,6 +84,8 @@ pub struct BoundsSettings {
     pub time_budget: Duration,
     /// `sampled`: number of quasi-random points per quantity; default 4000.
     pub samples: usize,
+    /// The joint box the suprema are over; default [`BoundsDomain::FullTurn`].
+    pub domain: BoundsDomain,
 }
 
 impl Default for BoundsSettings {
@@ -93,6 +95,7 @@ impl Default for BoundsSettings {
             max_boxes: 200_000,
             time_budget: Duration::from_secs(30),
             samples: 4000,
+            domain: BoundsDomain::FullTurn,
         }
     }
 }
@@ -156,6 +159,8 @@ pub struct ModelBounds {
     pub k_m: QuantityBound,
     /// The joint domain used, per joint.
     pub domain: Vec<[f64; 2]>,
+    /// Which domain that is.
+    pub domain_kind: BoundsDomain,
     pub tolerance: f64,
     pub elapsed: Duration,
     /// Set when the request (its work-time limit, or a cancellation) stopped a
@@ -174,19 +179,48 @@ pub enum BoundsFromModelError {
     NoModel,
 }
 
-/// The joint domain: limits, or [−π, π] for a continuous joint.
-pub fn joint_domain(model: &Model) -> Result<Vec<[f64; 2]>, BoundsFromModelError> {
+/// The joint domain the bounds are taken over.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum BoundsDomain {
+    /// Every revolute joint over a full turn [−π, π], whatever its limits: M, C and g
+    /// are 2π-periodic in a revolute angle, so these bounds hold on all of Rⁿ, as
+    /// Kasac's global theorem and Arimoto's Ω = {‖θ − θ₀‖ < π} need (nothing keeps
+    /// the state inside the joint limits). Prismatic joints over their limits.
+    #[default]
+    FullTurn,
+    /// The URDF joint limits (a full turn for continuous joints): information only,
+    /// never the basis of a certificate.
+    JointLimits,
+}
+
+impl BoundsDomain {
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::FullTurn => "full_turn",
+            Self::JointLimits => "joint_limits",
+        }
+    }
+}
+
+/// The box the bounds are taken over, per joint ([`BoundsDomain`]).
+pub fn joint_domain(
+    model: &Model,
+    domain: BoundsDomain,
+) -> Result<Vec<[f64; 2]>, BoundsFromModelError> {
+    let turn = [-std::f64::consts::PI, std::f64::consts::PI];
     model
         .joints
         .iter()
-        .map(|j| match (j.limits, j.kind) {
-            (Some([lo, hi]), _) if lo.is_finite() && hi.is_finite() && lo < hi => Ok([lo, hi]),
-            (Some(l), _) => Err(BoundsFromModelError::BadLimits {
+        .map(|j| match (j.limits, j.kind, domain) {
+            (_, JointKind::Revolute, BoundsDomain::FullTurn) => Ok(turn),
+            (Some([lo, hi]), _, _) if lo.is_finite() && hi.is_finite() && lo < hi => Ok([lo, hi]),
+            (Some(l), _, _) => Err(BoundsFromModelError::BadLimits {
                 joint: j.name.clone(),
                 limits: l,
             }),
-            (None, JointKind::Revolute) => Ok([-std::f64::consts::PI, std::f64::consts::PI]),
-            (None, JointKind::Prismatic) => Err(BoundsFromModelError::UnlimitedPrismatic {
+            (None, JointKind::Revolute, _) => Ok(turn),
+            (None, JointKind::Prismatic, _) => Err(BoundsFromModelError::UnlimitedPrismatic {
                 joint: j.name.clone(),
             }),
         })
@@ -881,7 +915,7 @@ pub fn model_bounds(
     let start = Instant::now();
     let whole = limit.phase_share(settings.time_budget, share);
     let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
-    let domain = joint_domain(first)?;
+    let domain = joint_domain(first, settings.domain)?;
     let n = first.dof();
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
@@ -935,6 +969,7 @@ pub fn model_bounds(
         k_g,
         k_m,
         domain,
+        domain_kind: settings.domain,
         tolerance: settings.tolerance,
         elapsed: start.elapsed(),
         cut: cut.get().map(|c| {
@@ -1017,7 +1052,7 @@ mod tests {
         let mut rng = SplitMix(7);
         for m in &models {
             let n = m.dof();
-            let domain = joint_domain(m).expect("domain");
+            let domain = joint_domain(m, BoundsDomain::JointLimits).expect("domain");
             for q in [
                 Quantity::LambdaMax,
                 Quantity::LambdaMin,

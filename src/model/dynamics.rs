@@ -7,7 +7,7 @@
 
 use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
 
-use super::scalar::Real;
+use super::scalar::{Interval, Real};
 use super::spatial::{BodyInertia, Force, Motion, Transform, inertia_matrix, inertia_times, skew};
 use super::{Joint, JointKind, Model};
 
@@ -308,4 +308,38 @@ pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<
         a[i] = a_prime + s[i] * qdd[i];
     }
     Some(qdd)
+}
+
+/// Sub-intervals of the segment in [`potential_rise_bound`].
+const POTENTIAL_PIECES: usize = 64;
+
+/// A proved upper bound of U(to) − U(from), the rise of the potential energy (J) from
+/// `from` to `to`.
+///
+/// U(to) − U(from) = ∫₀¹ g(from + t·e)ᵀe dt with e = to − from (g = ∂U/∂q). The
+/// segment is cut into 64 pieces; on each, g is enclosed by interval arithmetic
+/// over the piece (outward rounding), so the sum of the pieces' upper ends is an
+/// upper bound of the integral, not an estimate. Its excess over the true value is
+/// at most about k_g‖e‖²/64.
+pub fn potential_rise_bound(model: &Model, from: &[f64], to: &[f64]) -> f64 {
+    let e: Vec<f64> = to.iter().zip(from).map(|(a, b)| a - b).collect();
+    let h = 1.0 / POTENTIAL_PIECES as f64;
+    let mut total = Interval::point(0.0);
+    for k in 0..POTENTIAL_PIECES {
+        let t = Interval::new(k as f64 * h, (k + 1) as f64 * h);
+        let q: Vec<Interval> = from
+            .iter()
+            .zip(&e)
+            .map(|(a, b)| Interval::point(*a) + t * Interval::point(*b))
+            .collect();
+        let g = gravity_generic(model, &q);
+        let dot = g
+            .iter()
+            .zip(&e)
+            .fold(Interval::point(0.0), |acc, (gi, ei)| {
+                acc + *gi * Interval::point(*ei)
+            });
+        total += dot * Interval::point(h);
+    }
+    total.hi
 }

@@ -114,6 +114,18 @@ pub enum Status {
     BudgetExhausted,
 }
 
+impl Status {
+    /// The contract's name (`settled`, `not_settled`, `diverged`, `budget_exhausted`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Settled => "settled",
+            Self::NotSettled => "not_settled",
+            Self::Diverged => "diverged",
+            Self::BudgetExhausted => "budget_exhausted",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct Metrics {
     pub i1: f64,
@@ -165,6 +177,8 @@ pub struct Trajectory {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct SimulationReport {
     pub status: Status,
+    /// Whether the run verifies the gains: settled, within the torque limit.
+    pub passed: bool,
     pub metrics: Metrics,
     pub bound_holds: Option<bool>,
     pub lyapunov_nonincreasing: Option<bool>,
@@ -701,6 +715,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         Method::Rk4 { .. } => ("rk4", None, None),
     };
     Ok(SimulationReport {
+        passed: status == Status::Settled && !torque_limit_exceeded,
         status,
         metrics: Metrics {
             i1,

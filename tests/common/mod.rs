@@ -27,11 +27,17 @@ pub fn check_json(json: &str) -> StabilityReport {
     commands::check(&problem)
 }
 
-/// A tune request on Kasac's constants.
+/// A tune request on Kasac's constants with the paper's printed m̄ and k₁
+/// (`optimizer.formulas: "as_printed"`), which reproduce its table.
 pub fn kasac_tune(kp: f64, kp_bar: f64, tau: f64) -> String {
+    kasac_tune_with(kp, kp_bar, tau, "as_printed")
+}
+
+/// A tune request on Kasac's constants with `formulas` (`sufficient` or `as_printed`).
+pub fn kasac_tune_with(kp: f64, kp_bar: f64, tau: f64, formulas: &str) -> String {
     format!(
         r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": {kp}, "kp_bar": {kp_bar}, "sigma_p": 0.5, "s_max": 0.5}},
-            "q_d": [{}, {}], "tau": {tau}}}"#,
+            "q_d": [{}, {}], "tau": {tau}, "optimizer": {{"formulas": "{formulas}"}}}}"#,
         KASAC_Q_D[0], KASAC_Q_D[1]
     )
 }
