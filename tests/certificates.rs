@@ -1,0 +1,358 @@
+//! Certificates that cannot lie (issue #10): one regression test per gap the review
+//! found, each failing on the code before its fix, plus the inequality the sufficient
+//! form of Kasac's Property 5 rests on, as a property test.
+
+mod common;
+
+use common::*;
+use gaintune::commands;
+use gaintune::contract;
+use gaintune::gains::Saturation;
+use gaintune::report::Condition;
+use proptest::prelude::*;
+
+fn invalid(json: &str) -> gaintune::InvalidInput {
+    let raw = contract::parse_request(json).expect("parses");
+    match contract::check_problem(&raw) {
+        Err(e) => e,
+        Ok(_) => panic!("accepted: {json}"),
+    }
+}
+
+/// The Pelican URDF with both joints revolute and limited to ±0.3 rad, gravity in
+/// the links' plane (the issue's demonstration).
+fn limited_pelican() -> String {
+    let urdf = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/pelican.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    let limit = r#"<limit lower="-0.3" upper="0.3" effort="100" velocity="10"/>"#;
+    urdf.replace(r#"type="continuous""#, r#"type="revolute""#)
+        .replace(
+            r#"<axis xyz="0 0 1"/></joint>"#,
+            &format!(r#"<axis xyz="0 0 1"/>{limit}</joint>"#),
+        )
+}
+
+fn pelican_robot(domain: &str) -> String {
+    format!(
+        r#"{{"urdf": {}, "gravity": [0, -9.81, 0], "bounds_options": {{"domain": "{domain}"}}}}"#,
+        serde_json::to_string(&limited_pelican()).expect("json")
+    )
+}
+
+fn bounds_of(robot: &str) -> contract::BoundsReport {
+    let robot = contract::bounds_request(&format!(r#"{{"robot": {robot}}}"#)).expect("valid");
+    commands::bounds(&robot).expect("bounds")
+}
+
+#[test]
+fn bounds_cover_a_full_turn_whatever_the_joint_limits() {
+    let full = bounds_of(&pelican_robot("full_turn"));
+    let limited = bounds_of(&pelican_robot("joint_limits"));
+    // Reference notes: the Pelican's tight k_g over all postures is 11.986.
+    assert!(full.k_g >= 11.986, "full turn k_g {}", full.k_g);
+    assert!(limited.k_g < 5.0, "joint-limit k_g {}", limited.k_g);
+    let d = full.detail.expect("detail");
+    assert_eq!(d.domain_kind.name(), "full_turn");
+    assert!(d.domain.iter().all(|[lo, hi]| *lo <= -3.14 && *hi >= 3.14));
+}
+
+#[test]
+fn bounds_over_the_joint_limits_never_certify() {
+    // The issue's gains: certified, "global", on the ±0.3 rad box, and a limit cycle
+    // in simulation. Over a full turn they fail k₁; over the box they are refused.
+    let task = r#""controller": {"kp": 6, "kd": 5, "ki": 10}, "q_d": [0.25, 0]"#;
+    let limits = check_json(&format!(
+        r#"{{"robot": {}, {task}}}"#,
+        pelican_robot("joint_limits")
+    ));
+    assert!(!limits.certified);
+    assert!(
+        limits
+            .reasons
+            .iter()
+            .any(|r| r == "bounds.domain_joint_limits")
+    );
+    let full = check_json(&format!(
+        r#"{{"robot": {}, {task}}}"#,
+        pelican_robot("full_turn")
+    ));
+    assert!(!full.certified);
+    assert!(
+        full.reasons.iter().any(|r| r == "kasac.k1_positive"),
+        "{:?}",
+        full.reasons
+    );
+}
+
+#[test]
+fn a_target_outside_the_joint_limits_is_invalid_input() {
+    let e = invalid(&format!(
+        r#"{{"robot": {}, "controller": {{"kp": 6, "kd": 5, "ki": 10}}, "q_d": [1.45, 0]}}"#,
+        pelican_robot("full_turn")
+    ));
+    assert_eq!(e.errors[0].pointer, "/q_d/0", "{e}");
+    assert!(e.errors[0].detail.contains("[-0.3, 0.3]"), "{e}");
+    let e = invalid(&format!(
+        r#"{{"robot": {}, "controller": {{"kp": 6, "kd": 5, "ki": 10}}, "q_d": [0.1, 0], "q0": [0, -0.5]}}"#,
+        pelican_robot("full_turn")
+    ));
+    assert_eq!(e.errors[0].pointer, "/q0/1", "{e}");
+}
+
+#[test]
+fn a_model_with_a_prismatic_joint_is_not_certified() {
+    let r = check_json(
+        r#"{"robot": {"preset": "stanford_arm_3", "bounds_method": "sound", "bounds_options": {"time_limit": 2}},
+            "controller": {"kp": 5000, "kd": 500, "ki": 10}, "q_d": [0.2, 0.2, 0.6], "q0": [0, 0, 0.6]}"#,
+    );
+    assert!(!r.certified);
+    assert!(
+        r.reasons.iter().any(|x| x == "model.prismatic_joint"),
+        "{:?}",
+        r.reasons
+    );
+}
+
+#[test]
+fn k_p_from_u_max_keeps_the_initial_torque_within_the_limit_with_kp_bar() {
+    // Paper constants with K̄_P = 350 (Kasac Sec. 5, case 2) and u_max = 400 N m:
+    // (57) alone would command (K_P + K̄_P e^{−Δ²/(2σ_P)})|Δ| > u_max at t = 0.
+    let r = tune_json(&format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp_bar": 350, "sigma_p": 0.5, "s_max": 0.5}},
+            "q_d": [{}, {}], "u_max": 400}}"#,
+        KASAC_Q_D[0], KASAC_Q_D[1]
+    ));
+    let worst = r.torque.initial_torque.iter().copied().fold(0.0, f64::max);
+    assert!(
+        worst <= 400.0 * (1.0 + 1e-12),
+        "u(0) = {:?}",
+        r.torque.initial_torque
+    );
+    assert!(worst >= 400.0 * (1.0 - 1e-9), "the limit is used: {worst}");
+    let c = r
+        .stability
+        .conditions
+        .iter()
+        .find(|c| c.id == "kasac.initial_torque_within_limit")
+        .expect("the torque condition");
+    assert!(c.holds);
+    assert!(r.certified, "{:?}", r.reasons);
+}
+
+#[test]
+fn given_gains_whose_initial_torque_exceeds_u_max_are_not_certified() {
+    // The issue's case: paper gains of case 2 with u_max 160: u(0) = 268 and 282 N m.
+    let r = check_json(&format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": 150, "kp_bar": 350, "sigma_p": 0.5, "kd": 44.8, "ki": 367.1}},
+            "q_d": [{}, {}], "u_max": 160}}"#,
+        KASAC_Q_D[0], KASAC_Q_D[1]
+    ));
+    assert!(!r.certified);
+    assert_eq!(
+        r.reasons,
+        vec!["kasac.initial_torque_within_limit".to_string()]
+    );
+}
+
+#[test]
+fn kasacs_cross_term_carries_sqrt_n() {
+    // k_g = 0 (k₁ = K_P) and a large k_c: K_P·K_D = 100 > 14·(1 + 10·0.5) = 84 (the
+    // printed (34)) but < 14·(1 + √2·10·0.5) = 113 (the sufficient form).
+    let r = check_json(
+        r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1, "k_c": 10, "k_g": 0}},
+            "controller": {"kp": 100, "kd": 1, "ki": 14, "s_max": 0.5}}"#,
+    );
+    assert!(!r.certified);
+    assert_eq!(r.reasons, vec!["kasac.eq34".to_string()]);
+}
+
+#[test]
+fn property_5_needs_sqrt_n_k_g() {
+    // k_g = 75.46 < K_P = 100 < √2·k_g = 106.7: the printed k₁ > 0, the sufficient one not.
+    let r = check_json(&format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": 100, "kd": 1000, "ki": 1}}, "q_d": [0.1, 0.1]}}"#
+    ));
+    assert!(!r.certified);
+    assert!(
+        r.reasons.iter().any(|x| x == "kasac.k1_positive"),
+        "{:?}",
+        r.reasons
+    );
+}
+
+/// Kasac's (8) with the printed k₁ = λ_m{K_P} − k_g fails for n = 2: g(q) = Hq with
+/// H = k(2vvᵀ − I), ‖H‖ = k, v at 112.5°, and one joint far in saturation.
+#[test]
+fn the_printed_property_5_fails_for_two_joints() {
+    let (k, kp, s_m) = (10.0, 10.5, 0.5);
+    let sat = Saturation::new(s_m).expect("s_max");
+    let t = 2.0 * 112.5f64.to_radians();
+    let h = [[k * t.cos(), k * t.sin()], [k * t.sin(), -k * t.cos()]];
+    let e = [100.0, 2.0];
+    let s = [sat.eval(e[0]), sat.eval(e[1])];
+    let he = [
+        h[0][0] * e[0] + h[0][1] * e[1],
+        h[1][0] * e[0] + h[1][1] * e[1],
+    ];
+    let s_e = s[0] * e[0] + s[1] * e[1];
+    let lhs = kp * s_e + s[0] * he[0] + s[1] * he[1];
+    // Printed: lhs ≥ (K_P − k)·sᵀq̃ is claimed, and is false here.
+    assert!(lhs < (kp - k) * s_e, "{lhs} vs {}", (kp - k) * s_e);
+    // Sufficient: (K_P − √2·k)·sᵀq̃ ≤ lhs.
+    assert!(lhs >= (kp - 2f64.sqrt() * k) * s_e);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(512))]
+
+    /// (★) of kasac.rs: ‖s(q̃)‖₂‖q̃‖₂ ≤ √n·s(q̃)ᵀq̃ for s = s_M tanh(x/s_M).
+    #[test]
+    fn the_saturation_inequality_behind_property_5_holds(
+        e in prop::collection::vec((-6.0f64..3.0, prop::bool::ANY), 1..8),
+        s_m in 0.01f64..2.0,
+    ) {
+        let sat = Saturation::new(s_m).expect("s_max");
+        let q: Vec<f64> = e.iter().map(|(l, neg)| if *neg { -(10f64.powf(*l)) } else { 10f64.powf(*l) }).collect();
+        let s: Vec<f64> = q.iter().map(|x| sat.eval(*x)).collect();
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let dot: f64 = s.iter().zip(&q).map(|(a, b)| a * b).sum();
+        let n = q.len() as f64;
+        prop_assert!(norm(&s) * norm(&q) <= n.sqrt() * dot * (1.0 + 1e-12));
+    }
+}
+
+#[test]
+fn arimotos_pid_is_not_certified_from_outside_its_region_of_attraction() {
+    // The issue's case: Pelican, K_P 60, K_D 6, K_I 5, ‖q_d − q0‖ = 4.95 rad.
+    let check = |q_d: &str| {
+        check_json(&format!(
+            r#"{{"robot": {{"preset": "pelican"}}, "controller": {{"law": "pid_gravity_compensation", "kp": 60, "kd": 6, "ki": 5}}, "q_d": {q_d}}}"#
+        ))
+    };
+    let far = check("[3.5, 3.5]");
+    assert!(!far.certified);
+    assert_eq!(
+        far.reasons,
+        vec!["arimoto.initial_state_in_domain".to_string()]
+    );
+    let c = far
+        .conditions
+        .iter()
+        .find(|c| c.id == "arimoto.initial_state_in_domain")
+        .expect("condition");
+    assert!(
+        c.lhs > 1.0 && c.lhs < std::f64::consts::PI,
+        "radius {}",
+        c.lhs
+    );
+    let near = check("[0.3, 0.1]");
+    assert!(near.certified, "{:?}", near.reasons);
+    assert!(near.domain.contains("‖q0 − q_d‖ <"), "{}", near.domain);
+}
+
+#[test]
+fn the_index_bound_is_a_number_only_where_it_is_proved() {
+    // The issue's case: kasac_2r, K_P 150, q_d (0.05, 0.05): the printed Î was 0.00103
+    // against a simulated index of 0.0232.
+    let r = tune_json(
+        r#"{"robot": {"preset": "kasac_2r"}, "controller": {"kp": 150, "s_max": 0.5}, "q_d": [0.05, 0.05]}"#,
+    );
+    assert!(r.certified, "{:?}", r.reasons);
+    let v = r.verification.as_ref().expect("verification");
+    let index = v.metrics.index;
+    let bound = r.performance_bound.expect("proved on a model");
+    let estimate = r.performance_estimate.expect("estimate");
+    assert!(index <= bound, "I = {index} > bound {bound}");
+    assert!(
+        estimate < index,
+        "the printed Î is no bound here: {estimate} vs {index}"
+    );
+    assert_eq!(v.bound_holds, Some(true));
+    // On given bounds only the estimate is a number.
+    let given = tune_json(&kasac_tune_with(500.0, 0.0, 0.01, "sufficient"));
+    assert!(given.performance_bound.is_none());
+    assert!(given.performance_estimate.is_some());
+    assert!(
+        given
+            .notes
+            .iter()
+            .any(|n| n.contains("performance_bound is null"))
+    );
+}
+
+#[test]
+fn an_unproved_positive_mass_matrix_is_not_certified() {
+    // The 6-DOF fixture: in 2 s the sound lower bound of λ_min{M} stays ≤ 0.
+    let urdf = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/arm6.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    let r = check_json(&format!(
+        r#"{{"robot": {{"urdf": {}, "bounds_options": {{"time_limit": 2}}}},
+            "controller": {{"law": "pd_gravity_compensation", "kp": 100, "kd": 20}}, "q_d": 0.1}}"#,
+        serde_json::to_string(&urdf).expect("json")
+    ));
+    assert!(!r.certified);
+    assert!(
+        r.reasons
+            .iter()
+            .any(|x| x == "model.mass_matrix_positive_definite"),
+        "{:?}",
+        r.reasons
+    );
+}
+
+#[test]
+fn tiny_shaping_parameters_are_invalid_not_nan_gains() {
+    let e = invalid(&format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": 500, "kd": 37, "ki": 900, "s_max": 1e-300}}}}"#
+    ));
+    assert_eq!(e.errors[0].pointer, "/controller/s_max", "{e}");
+    let raw = contract::parse_request(&format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"ki_ratio": [1e-200, 0.5]}}, "q_d": [0.7, 1.0], "u_max": 200}}"#
+    ))
+    .expect("parses");
+    let e = contract::tune_problem(&raw).expect_err("refused");
+    assert!(
+        e.errors.iter().any(|f| f.pointer == "/controller/ki_ratio"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_condition_on_a_non_finite_number_never_holds() {
+    for (lhs, rhs) in [
+        (f64::NAN, 0.0),
+        (f64::INFINITY, 1.0),
+        (1.0, f64::NEG_INFINITY),
+    ] {
+        assert!(
+            !Condition::greater("x", "y", "z", lhs, rhs).holds,
+            "{lhs} > {rhs}"
+        );
+    }
+}
+
+#[test]
+fn the_verdict_is_said_once() {
+    let tune: serde_json::Value =
+        serde_json::to_value(tune_json(&kasac_tune(500.0, 0.0, 0.01))).expect("json");
+    assert_eq!(tune["certified"], true);
+    assert_eq!(tune["reasons"], serde_json::json!([]));
+    assert!(tune["stability"].get("certified").is_none());
+    assert_eq!(tune["stability"]["conditions_hold"], true);
+    let report = check_json(
+        r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "kd": 3, "ki": 1500}}"#,
+    );
+    let check: serde_json::Value =
+        serde_json::to_value(gaintune::report::CheckResponse::from(report.clone())).expect("json");
+    assert_eq!(check["certified"], false);
+    assert_eq!(check["reasons"], serde_json::json!(["kasac.eq34"]));
+    let text = gaintune::text::check(&report);
+    assert_eq!(text.matches("CERTIFIED").count(), 1, "{text}");
+    assert!(text.starts_with("NOT CERTIFIED: kasac.eq34"), "{text}");
+}
