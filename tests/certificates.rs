@@ -56,7 +56,8 @@ fn bounds_cover_a_full_turn_whatever_the_joint_limits() {
     assert!(limited.k_g < 5.0, "joint-limit k_g {}", limited.k_g);
     let d = full.detail.expect("detail");
     assert_eq!(d.domain_kind.name(), "full_turn");
-    assert!(d.domain.iter().all(|[lo, hi]| *lo <= -3.14 && *hi >= 3.14));
+    let pi = std::f64::consts::PI;
+    assert!(d.domain.iter().all(|[lo, hi]| *lo <= -pi + 1e-12 && *hi >= pi - 1e-12));
 }
 
 #[test]
