@@ -389,6 +389,17 @@ pub fn check(p: &CheckProblem) -> StabilityReport {
     report
 }
 
+/// [`check`] as the `check` response: the verdict, the bounds used, the certificate.
+pub fn check_response(p: &CheckProblem) -> crate::contract::CheckResponse {
+    let stability = check(p);
+    crate::contract::CheckResponse {
+        certified: stability.certified,
+        reasons: stability.reasons.clone(),
+        bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref()),
+        stability,
+    }
+}
+
 /// What every certificate needs beyond its law's conditions (issue #10):
 /// - Kasac with `u_max`: the torque at t = 0 within the limit, a condition;
 /// - on a model: M ≻ 0 proved on the domain (a condition on the sound lower bound of

@@ -1431,6 +1431,21 @@ pub struct TorqueReport {
     pub within_limit: Option<bool>,
 }
 
+/// The `check` response: the verdict, the bounds used, then the certificate.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct CheckResponse {
+    /// The verdict: true exactly when `reasons` is empty.
+    pub certified: bool,
+    /// What stands in the way of a certificate, by id: failing conditions, then
+    /// `bounds.sampled`, `bounds.domain_joint_limits`, `model.prismatic_joint`, ...
+    pub reasons: Vec<String>,
+    /// The bounds the conditions were evaluated with (for a model robot, with how
+    /// each was found: method, domain, gaps).
+    pub bounds: BoundsReport,
+    #[serde(flatten)]
+    pub stability: StabilityReport,
+}
+
 /// The `tune` response.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TuneResponse {

@@ -266,10 +266,9 @@ fn main() -> ExitCode {
         },
         Command::Check { .. } => match contract::check_problem(&raw) {
             Ok(problem) => {
-                let report = commands::check(&problem);
-                let response = gaintune::report::CheckResponse::from(report.clone());
-                emit(&response, format, || text::check(&report));
-                status(report.certified)
+                let response = commands::check_response(&problem);
+                emit(&response, format, || text::check(&response));
+                status(response.certified)
             }
             Err(e) => report_invalid(&e),
         },

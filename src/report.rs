@@ -96,8 +96,8 @@ pub struct NearestCertified {
 /// the way of a verdict.
 ///
 /// `certified` and `reasons` are the verdict; they are not serialised here, because a
-/// response states its verdict once, at its top level (`check`: [`CheckResponse`];
-/// `tune`: its own `certified` and `reasons`).
+/// response states its verdict once, at its top level (`check`:
+/// `contract::CheckResponse`; `tune`: its own `certified` and `reasons`).
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct StabilityReport {
     /// True exactly when `reasons` is empty: every condition holds with a finite
@@ -140,27 +140,6 @@ pub struct StabilityReport {
     /// Reasons other than failing conditions (set by [`Self::block`]).
     #[serde(skip)]
     blockers: Vec<String>,
-}
-
-/// The `check` response: the verdict, then the certificate.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct CheckResponse {
-    /// The verdict: true exactly when `reasons` is empty.
-    pub certified: bool,
-    /// What stands in the way of a certificate, by id (see `StabilityReport`).
-    pub reasons: Vec<String>,
-    #[serde(flatten)]
-    pub report: StabilityReport,
-}
-
-impl From<StabilityReport> for CheckResponse {
-    fn from(report: StabilityReport) -> Self {
-        Self {
-            certified: report.certified,
-            reasons: report.reasons.clone(),
-            report,
-        }
-    }
 }
 
 impl StabilityReport {

@@ -532,7 +532,7 @@ async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
     post, path = "/v1/check", tag = "gaintune",
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(check_example())),
     responses(
-        (status = 200, description = "the verdict and the certificate", body = crate::report::CheckResponse),
+        (status = 200, description = "the verdict and the certificate", body = contract::CheckResponse),
         ProblemResponses,
     ),
     security((), ("bearer" = []))
@@ -540,10 +540,7 @@ async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
 async fn check(State(state): State<AppState>, body: JsonText) -> Response {
     answer(state, body, false, |raw: contract::RawRequest, limit| {
         let p = contract::check_problem_within(&raw, limit, 1.0)?;
-        Ok(json_response(
-            StatusCode::OK,
-            &crate::report::CheckResponse::from(commands::check(&p)),
-        ))
+        Ok(json_response(StatusCode::OK, &commands::check_response(&p)))
     })
     .await
 }

@@ -36,12 +36,30 @@ fn verdict(out: &mut String, certified: bool, reasons: &[String]) {
     }
 }
 
-/// The `check` response: the verdict, then the certificate.
-pub fn check(report: &StabilityReport) -> String {
+/// The `check` response: the verdict, the bounds used, then the certificate.
+pub fn check(response: &crate::contract::CheckResponse) -> String {
     let mut out = String::new();
-    verdict(&mut out, report.certified, &report.reasons);
-    out.push_str(&stability(report));
+    verdict(&mut out, response.certified, &response.reasons);
+    out.push_str(&bounds_line(&response.bounds));
+    out.push_str(&stability(&response.stability));
     out
+}
+
+/// One line: the bounds a certificate was evaluated with.
+fn bounds_line(b: &crate::contract::BoundsReport) -> String {
+    format!(
+        "bounds ({}{}): λ_max{{M}} {}, λ_min{{M}} {}, k_c {}, k_g {}, k_m {}\n",
+        b.method.name(),
+        b.detail.as_ref().map_or(String::new(), |d| format!(
+            ", domain {}",
+            d.domain_kind.name()
+        )),
+        num(b.lambda_max),
+        b.lambda_min.map_or("-".to_string(), num),
+        num(b.k_c),
+        num(b.k_g),
+        b.k_m.map_or("-".to_string(), num),
+    )
 }
 
 /// The certificate as a table (no verdict: the caller states it once).
@@ -181,21 +199,7 @@ pub fn tune(response: &TuneResponse) -> String {
         );
     }
     out.push('\n');
-    let b = &response.bounds;
-    let _ = writeln!(
-        out,
-        "bounds ({}{}): λ_max{{M}} {}, λ_min{{M}} {}, k_c {}, k_g {}, k_m {}",
-        b.method.name(),
-        b.detail.as_ref().map_or(String::new(), |d| format!(
-            ", domain {}",
-            d.domain_kind.name()
-        )),
-        num(b.lambda_max),
-        b.lambda_min.map_or("-".to_string(), num),
-        num(b.k_c),
-        num(b.k_g),
-        b.k_m.map_or("-".to_string(), num),
-    );
+    out.push_str(&bounds_line(&response.bounds));
     out.push_str(&stability(&response.stability));
     if let Some(v) = &response.verification {
         out.push_str("\nverification (closed loop on the model):\n");

@@ -57,7 +57,11 @@ fn bounds_cover_a_full_turn_whatever_the_joint_limits() {
     let d = full.detail.expect("detail");
     assert_eq!(d.domain_kind.name(), "full_turn");
     let pi = std::f64::consts::PI;
-    assert!(d.domain.iter().all(|[lo, hi]| *lo <= -pi + 1e-12 && *hi >= pi - 1e-12));
+    assert!(
+        d.domain
+            .iter()
+            .all(|[lo, hi]| *lo <= -pi + 1e-12 && *hi >= pi - 1e-12)
+    );
 }
 
 #[test]
@@ -349,11 +353,21 @@ fn the_verdict_is_said_once() {
     let report = check_json(
         r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "kd": 3, "ki": 1500}}"#,
     );
-    let check: serde_json::Value =
-        serde_json::to_value(gaintune::report::CheckResponse::from(report.clone())).expect("json");
+    let raw = contract::parse_request(
+        r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "kd": 3, "ki": 1500}}"#,
+    )
+    .expect("parses");
+    let response = commands::check_response(&contract::check_problem(&raw).expect("valid"));
+    assert_eq!(response.certified, report.certified);
+    let check: serde_json::Value = serde_json::to_value(&response).expect("json");
     assert_eq!(check["certified"], false);
     assert_eq!(check["reasons"], serde_json::json!(["kasac.eq34"]));
-    let text = gaintune::text::check(&report);
+    assert_eq!(check["bounds"]["method"], "given");
+    assert!(
+        check.get("conditions").is_some(),
+        "the certificate is flattened in"
+    );
+    let text = gaintune::text::check(&response);
     assert_eq!(text.matches("CERTIFIED").count(), 1, "{text}");
     assert!(text.starts_with("NOT CERTIFIED: kasac.eq34"), "{text}");
 }

@@ -1,0 +1,169 @@
+//! A certificate is a promise; this test tries to break it (issue #10, item 10).
+//!
+//! Seeded draws of planar 2R arms (the parametric `planar_2r` preset: lengths,
+//! centres of mass, masses, inertias, angle convention), targets and starts anywhere
+//! on the torus, and gains built to satisfy each law's certificate on the arm's sound
+//! bounds. Each case asserts that `check` certifies the gains (on the model, from
+//! that start), then simulates 30 s (DOPRI5) and asserts the run settles, V never
+//! rises, and for Kasac's law that the index stays under the proved bound.
+//!
+//! `cargo test` runs a few cases per law; `PROPTEST_CASES=N` scales them (N/256 of
+//! the default... see `config`), `PROPTEST_RNG_SEED=1` explores other draws. The
+//! longer run and its result are in BENCHMARKS.md.
+
+mod common;
+
+use gaintune::{commands, contract};
+use proptest::prelude::*;
+use proptest::test_runner::{Config, RngSeed};
+
+/// `default_cases`, or `PROPTEST_CASES` when it is set.
+fn config(default_cases: u32) -> Config {
+    let cases = std::env::var("PROPTEST_CASES")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(default_cases);
+    let rng_seed = if std::env::var_os("PROPTEST_RNG_SEED").is_some() {
+        Config::default().rng_seed
+    } else {
+        RngSeed::Fixed(0x6661_6c73_6966_7921)
+    };
+    Config {
+        cases,
+        rng_seed,
+        failure_persistence: None,
+        max_shrink_iters: 32,
+        ..Config::default()
+    }
+}
+
+/// A planar 2R arm: (l1, l2, lc1/l1, lc2/l2, m1, m2, I1/(m1 l1²), I2/(m2 l2²), down).
+fn arm() -> impl Strategy<Value = String> {
+    (
+        (0.2f64..1.0, 0.2f64..1.0, 0.1f64..0.9, 0.1f64..0.9),
+        (0.5f64..20.0, 0.5f64..10.0, 0.02f64..0.3, 0.02f64..0.3),
+        prop::bool::ANY,
+    )
+        .prop_map(|((l1, l2, c1, c2), (m1, m2, i1, i2), down)| {
+            format!(
+                r#"{{"preset": "planar_2r", "params": {{"l1": {l1}, "l2": {l2}, "lc1": {}, "lc2": {}, "m1": {m1}, "m2": {m2}, "I1": {}, "I2": {}, "angle_zero": "{}"}}}}"#,
+                c1 * l1,
+                c2 * l2,
+                i1 * m1 * l1 * l1,
+                i2 * m2 * l2 * l2,
+                if down { "down" } else { "horizontal" }
+            )
+        })
+}
+
+fn posture() -> impl Strategy<Value = [f64; 2]> {
+    let pi = std::f64::consts::PI;
+    (-pi..pi, -pi..pi).prop_map(|(a, b)| [a, b])
+}
+
+/// The arm's sound bounds (λ_max, k_c, k_g, k_m).
+fn bounds(robot: &str) -> contract::BoundsReport {
+    let m = contract::bounds_request(&format!(r#"{{"robot": {robot}}}"#)).expect("valid arm");
+    commands::bounds(&m).expect("bounds")
+}
+
+fn simulate(json: &str) -> gaintune::sim::SimulationReport {
+    let raw = contract::parse_request(json).expect("parses");
+    let p = contract::simulate_problem(&raw).expect("valid");
+    commands::simulate(&p).expect("runs")
+}
+
+fn settles(r: &gaintune::sim::SimulationReport, case: &str) -> Result<(), TestCaseError> {
+    prop_assert_eq!(
+        r.status,
+        gaintune::sim::Status::Settled,
+        "{}: {:?} final error {:?}",
+        case,
+        r.notes,
+        r.metrics.final_error
+    );
+    prop_assert_eq!(
+        r.lyapunov_nonincreasing,
+        Some(true),
+        "{}: {:?}",
+        case,
+        r.notes
+    );
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(config(4))]
+
+    #[test]
+    fn kasac_certificates_survive_30_s_of_simulation(
+        robot in arm(),
+        q_d in posture(),
+        q0 in posture(),
+        (kp_excess, kd_rate, eq34_excess, s_max) in (1.2f64..4.0, 5.0f64..60.0, 1.2f64..10.0, 0.1f64..1.0),
+    ) {
+        let b = bounds(&robot);
+        let root2 = 2f64.sqrt();
+        // k₁ = K_P − √2·k_g > 0 and K_P·... (34) with the sufficient m̄, by construction.
+        let kp = root2 * b.k_g * kp_excess + 1.0;
+        let k1 = kp - root2 * b.k_g;
+        let m_bar = b.lambda_max + root2 * b.k_c * s_max;
+        let kd = b.lambda_max * kd_rate;
+        let ki = k1 * kd / (m_bar * eq34_excess);
+        let body = format!(
+            r#""robot": {robot}, "controller": {{"kp": {kp}, "kd": {kd}, "ki": {ki}, "s_max": {s_max}}},
+                "q_d": [{}, {}], "q0": [{}, {}]"#,
+            q_d[0], q_d[1], q0[0], q0[1]
+        );
+        let report = common::check_json(&format!("{{{body}}}"));
+        prop_assert!(report.certified, "{body}: {:?}", report.reasons);
+        let r = simulate(&format!(r#"{{{body}, "t_final": 30, "samples": 50}}"#));
+        settles(&r, &body)?;
+        if let Some(bound) = report.performance_bound {
+            prop_assert!(r.metrics.index <= bound, "{body}: I = {} > {bound}", r.metrics.index);
+        }
+    }
+
+    #[test]
+    fn arimoto_pid_certificates_survive_30_s_of_simulation(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, reach) in (5.0f64..60.0, 1.5f64..20.0, 0.05f64..0.9, 0.05f64..0.95),
+    ) {
+        let b = bounds(&robot);
+        let k_m = b.k_m.unwrap_or(0.0);
+        let kd = b.lambda_max * kd_rate;
+        let kp = kd * kp_excess;
+        // B > A + 2C/α_hi with the sufficient α_hi of (34) (arimoto.rs).
+        let alpha_hi = kd / (kd + 2.0 * b.lambda_max + std::f64::consts::PI * k_m);
+        let ki = ki_share * (kp - kd) * alpha_hi / 2.0;
+        // The radius of the certified starts: from the certificate on the same bounds
+        // (given, microseconds), then a start inside it.
+        let given = format!(
+            r#"{{"bounds": {{"dof": 2, "lambda_max": {}, "k_c": {}, "k_g": {}, "k_m": {k_m}}}}}"#,
+            b.lambda_max, b.k_c, b.k_g
+        );
+        let gains = format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#);
+        let probe = common::check_json(&format!(
+            r#"{{"robot": {given}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]}}"#,
+            q_d[0], q_d[1], q_d[0], q_d[1]
+        ));
+        let radius = probe
+            .conditions
+            .iter()
+            .find(|c| c.id == "arimoto.initial_state_in_domain")
+            .map(|c| c.lhs);
+        prop_assert!(radius.is_some(), "{gains}: {:?}", probe.reasons);
+        let step = reach * radius.unwrap_or(0.0);
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let body = format!(
+            r#""robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]"#,
+            q_d[0], q_d[1], q0[0], q0[1]
+        );
+        let report = common::check_json(&format!("{{{body}}}"));
+        prop_assert!(report.certified, "{body}: {:?}", report.reasons);
+        let r = simulate(&format!(r#"{{{body}, "t_final": 30, "samples": 50}}"#));
+        settles(&r, &body)?;
+    }
+}
