@@ -1,4 +1,4 @@
-//! The JSON contract (`shared/reference/contract.md`): request types as they arrive,
+//! The JSON contract (`docs/contract.md`): request types as they arrive,
 //! their validation into problems that carry the guarantees the core relies on, and
 //! the response types.
 //!

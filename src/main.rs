@@ -20,7 +20,7 @@ const EXIT_INVALID: u8 = 2;
     version,
     about = "Tune PID gains for robot manipulators and certify their stability",
     long_about = "Tune PID gains for robot manipulators and certify their stability.\n\n\
-        gaintune reads a JSON request (the contract in shared/reference/contract.md) from a \
+        gaintune reads a JSON request (the contract in docs/contract.md of the source, also at /openapi.json of a running server) from a \
         file or standard input and prints the JSON response.\n\n\
         Exit status: 0 certified, 1 valid input but not certified (or no certified gains \
         exist), 2 invalid input.",

@@ -302,7 +302,7 @@ pub fn simulation(r: &crate::sim::SimulationReport) -> String {
     }
     let _ = writeln!(out, "torque limit exceeded: {}", m.torque_limit_exceeded);
     let show = |b: Option<bool>| b.map_or("n/a".to_string(), |b| b.to_string());
-    let _ = writeln!(out, "index ≤ Î: {}", show(r.bound_holds));
+    let _ = writeln!(out, "index ≤ performance bound: {}", show(r.bound_holds));
     let _ = writeln!(
         out,
         "Lyapunov function nonincreasing: {}",
