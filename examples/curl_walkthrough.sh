@@ -9,6 +9,9 @@ json='Content-Type: application/json'
 echo "== alive?"
 curl -s "$base/healthz"; echo
 
+echo "== readiness (503 while the work queue is full)"
+curl -s "$base/readyz"; echo
+
 echo "== the built-in robots (names, parameters, sources)"
 curl -s "$base/v1/presets" | head -c 400; echo " ..."
 

@@ -558,3 +558,35 @@ fn a_nan_rpy_on_the_base_joint_is_an_error_not_a_hang_in_the_bounds() {
         "joint shoulder_yaw: origin rpy[0] must be finite, got NaN"
     );
 }
+
+#[test]
+fn an_unreadable_token_in_a_number_list_is_refused_not_skipped() {
+    // urdf-rs alone reads xyz="0.26 abc 0 0" as [0.26, 0, 0].
+    let urdf = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/pelican.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    for (bad, why) in [
+        (r#"xyz="0.26 abc 0 0""#, "is not a number"),
+        (r#"xyz="0.26 0""#, "needs 3 numbers"),
+    ] {
+        let hostile = urdf.replacen(
+            r#"<origin xyz="0.26 0 0"/><axis"#,
+            &format!("<origin {bad}/><axis"),
+            1,
+        );
+        assert_ne!(hostile, urdf);
+        let e = gaintune::model::urdf::model_from_urdf(
+            &hostile,
+            None,
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        )
+        .expect_err("refused");
+        let text = e.to_string();
+        assert!(
+            text.contains("joint joint2") && text.contains(why),
+            "{text}"
+        );
+    }
+}

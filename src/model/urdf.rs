@@ -119,6 +119,7 @@ fn screen(text: &str) -> Result<(), UrdfError> {
     // Element depth: scan tags, skipping quoted attribute values, comments, <? ?>.
     let bytes = text.as_bytes();
     let (mut i, mut depth, mut max_depth) = (0usize, 0usize, 0usize);
+    let mut owner = String::new();
     while i < bytes.len() {
         if bytes[i] != b'<' {
             i += 1;
@@ -158,7 +159,80 @@ fn screen(text: &str) -> Result<(), UrdfError> {
                 }
             }
         }
+        if !special && !closing {
+            check_tag_numbers(&text[i + 1..j.min(bytes.len())], &mut owner)?;
+        }
         i = j + 1;
+    }
+    Ok(())
+}
+
+/// The numeric attributes the loader reads, by element, and how many numbers each
+/// holds.
+const NUMERIC_ATTRIBUTES: [(&str, &str, usize); 15] = [
+    ("origin", "xyz", 3),
+    ("origin", "rpy", 3),
+    ("axis", "xyz", 3),
+    ("mass", "value", 1),
+    ("inertia", "ixx", 1),
+    ("inertia", "ixy", 1),
+    ("inertia", "ixz", 1),
+    ("inertia", "iyy", 1),
+    ("inertia", "iyz", 1),
+    ("inertia", "izz", 1),
+    ("limit", "lower", 1),
+    ("limit", "upper", 1),
+    ("limit", "effort", 1),
+    ("limit", "velocity", 1),
+    ("dynamics", "damping", 1),
+];
+
+/// Every token of a numeric attribute of one tag must be a number, and as many as
+/// the attribute holds: urdf-rs would skip a token it cannot read (`xyz="1 abc 2 3"`
+/// read as [1, 2, 3]). `owner` tracks the joint or link being read, to name it.
+fn check_tag_numbers(tag: &str, owner: &mut String) -> Result<(), UrdfError> {
+    let tag = tag.trim_end_matches('/');
+    let (name, mut rest) = tag.split_once(char::is_whitespace).unwrap_or((tag, ""));
+    let mut attributes = Vec::new();
+    while let Some(eq) = rest.find('=') {
+        let key = rest[..eq].trim();
+        let after = rest[eq + 1..].trim_start();
+        let Some(quote) = after.chars().next().filter(|c| *c == '"' || *c == '\'') else {
+            break;
+        };
+        let Some(end) = after[1..].find(quote) else {
+            break;
+        };
+        attributes.push((key, &after[1..1 + end]));
+        rest = &after[end + 2..];
+    }
+    if matches!(name, "joint" | "link")
+        && let Some((_, n)) = attributes.iter().find(|(k, _)| *k == "name")
+    {
+        *owner = format!("{name} {n}");
+    }
+    for (key, value) in attributes {
+        let Some((_, _, count)) = NUMERIC_ATTRIBUTES
+            .iter()
+            .find(|(element, k, _)| *element == name && *k == key)
+        else {
+            continue;
+        };
+        let tokens: Vec<&str> = value.split_whitespace().collect();
+        let at = if owner.is_empty() {
+            "the URDF"
+        } else {
+            owner.as_str()
+        };
+        let bad = |detail: String| {
+            UrdfError::Structure(format!("{at}: <{name} {key}=\"{value}\">: {detail}"))
+        };
+        if let Some(t) = tokens.iter().find(|t| t.parse::<f64>().is_err()) {
+            return Err(bad(format!("{t:?} is not a number")));
+        }
+        if tokens.len() != *count {
+            return Err(bad(format!("needs {count} numbers, got {}", tokens.len())));
+        }
     }
     Ok(())
 }
