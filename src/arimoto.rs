@@ -53,9 +53,10 @@
 //! W(x) ≥ ½ eᵀ(B − α⁻¹C − α²R(θ))e ≥ ½ c(α)‖e‖²,   c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max{M}.
 //! ```
 //!
-//! For α in the certified interval c(α) > λ_max{M}(1 − α²) > 0 (B − α⁻¹C > A > R₀),
-//! so W is bounded below by a positive definite quadratic and its sublevel sets are
-//! compact. If ½λ_M{B}‖e₀‖² < ½c(α)π², the sublevel set {W ≤ W(x(0))} ∩ Ω stays away
+//! For α in the certified interval c(α) > λ_max{M}(1 − α²) > 0 (B − α⁻¹C > A > R₀).
+//! The sublevel sets of W are compact: W ≥ ½xᵀP̄x with R⁻¹(θ) replaced by
+//! λ_max{M}⁻¹I in (29), and P̄ ≻ 0 exactly when c(α) > 0 (Schur complements: αC > 0,
+//! then B − α⁻¹C − α²λ_max{M} > 0, then λ_max{M}⁻¹ > 0). If ½λ_M{B}‖e₀‖² < ½c(α)π², the sublevel set {W ≤ W(x(0))} ∩ Ω stays away
 //! from the boundary ‖e‖ = π (where W ≥ ½c(α)π²), so the trajectory, along which W
 //! cannot increase inside Ω, never leaves it, and LaSalle applies there. The start
 //! is therefore certified when
@@ -155,20 +156,26 @@ pub fn pid_certificate(
         report.domain = format!(
             "local: from rest with ‖q0 − q_d‖ < r = {radius:.6} rad (a sublevel set of W (29) inside ‖θ − θ₀‖ < π, α = {alpha:.6}), with exact gravity compensation"
         );
-        if let Some(q_d) = q_d {
-            let step = q0
-                .iter()
-                .zip(q_d)
-                .map(|(a, b)| (a - b) * (a - b))
-                .sum::<f64>()
-                .sqrt();
-            report.push_condition(Condition::greater(
-                "arimoto.initial_state_in_domain",
-                "Arimoto–Miyazaki, Ω₀ ⊂ Ω of (28): the start lies in a sublevel set of W (29) inside ‖θ − θ₀‖ < π",
-                "r = π·√(c(α)/λ_M{B}) > ‖q0 − q_d‖, c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max{M}",
-                radius,
-                step,
-            ));
+        match q_d {
+            None => report.block(
+                "arimoto.initial_state_unknown",
+                format!("not certified: the PID theorem is local; give q_d (and q0, default 0) to have the start checked against the region ‖q0 − q_d‖ < {radius:.6} rad"),
+            ),
+            Some(q_d) => {
+                let step = q0
+                    .iter()
+                    .zip(q_d)
+                    .map(|(a, b)| (a - b) * (a - b))
+                    .sum::<f64>()
+                    .sqrt();
+                report.push_condition(Condition::greater(
+                    "arimoto.initial_state_in_domain",
+                    "Arimoto–Miyazaki, Ω₀ ⊂ Ω of (28): the start lies in a sublevel set of W (29) inside ‖θ − θ₀‖ < π",
+                    "r = π·√(c(α)/λ_M{B}) > ‖q0 − q_d‖, c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max{M}",
+                    radius,
+                    step,
+                ));
+            }
         }
     } else {
         report.notes.push(format!(

@@ -45,7 +45,7 @@ impl BoundsMethod {
     pub fn guarantee(self) -> &'static str {
         match self {
             BoundsMethod::Given => {
-                "conditional: holds if the given bounds are true bounds of the robot"
+                "conditional: holds if the given bounds are true bounds of the robot over every configuration (a full turn of each joint, all revolute)"
             }
             BoundsMethod::Sound => "guaranteed: the bounds are proved upper bounds of the model",
             BoundsMethod::Sampled => {

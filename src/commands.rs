@@ -401,7 +401,8 @@ pub fn check_response(p: &CheckProblem) -> crate::contract::CheckResponse {
 }
 
 /// What every certificate needs beyond its law's conditions (issue #10):
-/// - Kasac with `u_max`: the torque at t = 0 within the limit, a condition;
+/// - Kasac with `u_max`: the proportional torque from start to target (u(0)
+///   included) within the limit, a condition;
 /// - on a model: M ≻ 0 proved on the domain (a condition on the sound lower bound of
 ///   λ_min{M}), bounds over a full turn (`joint_limits` bounds never certify), and
 ///   revolute joints only (both theorems assume them);
@@ -421,9 +422,9 @@ fn finish_certificate(
         "the commanded torque is delivered at every instant (no actuator saturation or dynamics)",
     );
     if let (Some(gains), Some(q_d), Some(u_max)) = (kasac_gains, q_d, u_max) {
-        let initial = kasac::initial_torque(gains, q_d, q0);
-        report.push_condition(kasac::initial_torque_condition(&initial, u_max));
-        report.assumptions.push("Kasac's theorem bounds no torque after t = 0: |u(0)| ≤ u_max is checked here, later torques only by a model's verification run");
+        let peak = kasac::proportional_torque_peak(gains, q_d, q0);
+        report.push_condition(kasac::torque_condition(&peak, u_max));
+        report.assumptions.push("Kasac's theorem bounds no torque: the proportional torque from start to target (u(0) included) is checked against u_max here; the damping and integral torques, and any overshoot past the target, only by a model's verification run");
     }
     match model {
         Some(m) => {

@@ -209,16 +209,45 @@ impl StepWeights {
     }
 }
 
-/// K_P from a torque limit: Kasac (57), shaped so that the torque at t = 0 stays
-/// within the limit when K̄_P > 0.
+/// sup over 0 ≤ x ≤ d of x·e^{−x²/(2σ_P)}: the shaped part of the proportional torque
+/// per unit K̄_P along an approach of length d (the function peaks at x = √σ_P).
+pub fn shaped_peak(d: f64, sigma_p: f64) -> f64 {
+    let knee = sigma_p.sqrt();
+    if d <= knee {
+        d * (-(d * d) / (2.0 * sigma_p)).exp()
+    } else {
+        knee * (-0.5f64).exp()
+    }
+}
+
+/// The largest proportional torque the law (10), (56) commands while |q̃ᵢ| ≤ |Δᵢ|
+/// (from the start to the target), per joint: sup over |x| ≤ |Δᵢ| of ψ_P,i(x)|x| ≤
+/// K_P,i|Δᵢ| + K̄_P,i·[`shaped_peak`](|Δᵢ|, σ_P), with equality when |Δᵢ| ≤ √σ_P. At
+/// t = 0 the whole torque is this term (rest, ν = 0), so it bounds |u(0)| too.
+pub fn proportional_torque_peak(gains: &SaturatedPidGains, q_d: &[f64], q0: &[f64]) -> Vec<f64> {
+    q_d.iter()
+        .zip(q0)
+        .enumerate()
+        .map(|(i, (d, s))| {
+            let step = (d - s).abs();
+            let kp = gains.kp.get(i).copied().unwrap_or(0.0);
+            let bar = gains.kp_bar.get(i).copied().unwrap_or(0.0);
+            kp * step + bar * shaped_peak(step, gains.sigma_p)
+        })
+        .collect()
+}
+
+/// K_P from a torque limit: Kasac (57), shaped so that the proportional torque stays
+/// within the limit all the way from the start to the target when K̄_P > 0.
 ///
-/// At t = 0 (rest, ν = 0) the law (10), (56) commands |uᵢ(0)| = (K_P,i +
-/// K̄_P,i·e^{−Δᵢ²/(2σ_P)})·|Δᵢ| with Δ = q_d − q0. (57) alone, k_P,i = u_max,i/q_d,max
-/// (q_d,max = maxᵢ|Δᵢ|, the paper's k_PM ≤ |u_max/q_d,max|), ignores K̄_P; gaintune
-/// takes the largest K_P,i that meets both:
+/// (57) alone, k_P,i = u_max,i/q_d,max (q_d,max = maxᵢ|Δᵢ|, Δ = q_d − q0, the paper's
+/// k_PM ≤ |u_max/q_d,max|), ignores K̄_P: at t = 0 the law commands
+/// (K_P,i + K̄_P,i e^{−Δᵢ²/(2σ_P)})|Δᵢ|, and with K̄_P ≫ K_P the proportional torque
+/// peaks later, near |q̃| = √σ_P. gaintune takes the largest K_P,i with
+/// K_P,i|Δᵢ| + K̄_P,i·shaped_peak(|Δᵢ|) ≤ u_max,i ([`proportional_torque_peak`]):
 ///
 /// ```text
-/// K_P,i = min( u_max,i/q_d,max,  u_max,i/|Δᵢ| − K̄_P,i·e^{−Δᵢ²/(2σ_P)} )   (second term: ∞ when Δᵢ = 0)
+/// K_P,i = min( u_max,i/q_d,max,  (u_max,i − K̄_P,i·shaped_peak(|Δᵢ|, σ_P))/|Δᵢ| )   (second: ∞ when Δᵢ = 0)
 /// ```
 ///
 /// clamped at 0 (then K̄_P alone exceeds the limit, and the torque condition fails).
@@ -239,33 +268,34 @@ pub fn proportional_gain_from_torque_limit(
             .zip(kp_bar)
             .map(|((u, step), bar)| {
                 let eq57 = u / step_max;
-                let initial = if *step > 0.0 {
-                    u / step - bar * (-(step * step) / (2.0 * sigma_p)).exp()
+                let shaped = if *step > 0.0 {
+                    (u - bar * shaped_peak(*step, sigma_p)) / step
                 } else {
                     f64::INFINITY
                 };
-                eq57.min(initial).max(0.0)
+                eq57.min(shaped).max(0.0)
             })
             .collect()
     })
 }
 
-/// The condition |uᵢ(0)| ≤ u_max,i on every joint, as the fraction of the limit used
-/// at t = 0: lhs 1, rhs maxᵢ|uᵢ(0)|/u_max,i. Non-strict (K_P from
-/// [`proportional_gain_from_torque_limit`] meets it with equality): it holds when the
-/// margin is finite and ≥ −1e-12 (rounding). Kasac's theorem assumes the commanded
-/// torque is delivered; this checks it at the start, where the step is largest, and
-/// does not bound later torques (a model's verification run does).
-pub fn initial_torque_condition(initial_torque: &[f64], u_max: &[f64]) -> Condition {
-    let used = initial_torque
+/// The condition that the proportional torque stays within u_max from the start to
+/// the target, as the fraction of the limit used: lhs 1, rhs
+/// maxᵢ [`proportional_torque_peak`]ᵢ/u_max,i. It covers |u(0)| ≤ u_max. Non-strict
+/// (K_P from [`proportional_gain_from_torque_limit`] meets it with equality): it
+/// holds when the margin is finite and ≥ −1e-12 (rounding). Kasac's theorem assumes
+/// the commanded torque is delivered; the damping and integral torques of later
+/// times are not bounded by it (a model's verification run checks them).
+pub fn torque_condition(peak: &[f64], u_max: &[f64]) -> Condition {
+    let used = peak
         .iter()
         .zip(u_max)
         .map(|(t, u)| t / u)
         .fold(0.0, f64::max);
     let mut c = Condition::greater(
-        "kasac.initial_torque_within_limit",
-        "Kasac et al., (57): the torque at t = 0 within u_max (the theorem assumes the torque is delivered)",
-        "maxᵢ |uᵢ(0)|/u_max,i ≤ 1, |uᵢ(0)| = (K_P,i + K̄_P,i e^{−Δᵢ²/(2σ_P)})|Δᵢ|: lhs 1, rhs the fraction used",
+        "kasac.proportional_torque_within_limit",
+        "Kasac et al., (56)–(57): the proportional torque within u_max from start to target, u(0) included (the theorem assumes the torque is delivered)",
+        "maxᵢ supₓ ψ_P,i(x)|x| / u_max,i ≤ 1 over |x| ≤ |Δᵢ|, bounded by (K_P,i|Δᵢ| + K̄_P,i·sup x e^{−x²/(2σ_P)})/u_max,i: lhs 1, rhs the fraction used",
         1.0,
         used,
     );

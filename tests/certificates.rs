@@ -136,15 +136,58 @@ fn k_p_from_u_max_keeps_the_initial_torque_within_the_limit_with_kp_bar() {
         "u(0) = {:?}",
         r.torque.initial_torque
     );
-    assert!(worst >= 400.0 * (1.0 - 1e-9), "the limit is used: {worst}");
+    // The proportional torque along the approach, not only at t = 0, meets the limit.
+    let gains = gaintune::gains::SaturatedPidGains {
+        kp: r.gains.kp.clone(),
+        kp_bar: r.gains.kp_bar.clone(),
+        sigma_p: 0.5,
+        saturation: Saturation::new(0.5).expect("s_max"),
+        kd: vec![],
+        ki: vec![],
+    };
+    let peak = gaintune::kasac::proportional_torque_peak(&gains, &KASAC_Q_D, &[0.0, 0.0]);
+    let used = peak.iter().fold(0.0f64, |m, p| m.max(p / 400.0));
+    assert!(used <= 1.0 + 1e-12 && used >= 1.0 - 1e-9, "{peak:?}");
+    // Dense check of ψ_P(x)|x| along each approach.
+    for (i, q) in KASAC_Q_D.iter().enumerate() {
+        for k in 0..=1000 {
+            let x = q * k as f64 / 1000.0;
+            let torque = gains.proportional_gain(i, x) * x;
+            assert!(
+                torque.abs() <= 400.0 * (1.0 + 1e-9),
+                "joint {i} at {x}: {torque}"
+            );
+        }
+    }
     let c = r
         .stability
         .conditions
         .iter()
-        .find(|c| c.id == "kasac.initial_torque_within_limit")
+        .find(|c| c.id == "kasac.proportional_torque_within_limit")
         .expect("the torque condition");
     assert!(c.holds);
     assert!(r.certified, "{:?}", r.reasons);
+}
+
+#[test]
+fn a_proportional_torque_that_peaks_after_the_start_is_caught() {
+    // The review's case: u_max 100, Δ = 1, K̄_P = 5000, σ_P = 0.05: u(0) ≈ 100 with
+    // K_P = 99.77, but ψ_P(x)x reaches ~700 at x ≈ 0.22.
+    let r = check_json(
+        r#"{"robot": {"bounds": {"dof": 1, "lambda_max": 1, "k_c": 0, "k_g": 1}},
+            "controller": {"kp": 99.77, "kp_bar": 5000, "sigma_p": 0.05, "kd": 100, "ki": 1}, "q_d": 1, "u_max": 100}"#,
+    );
+    assert!(!r.certified);
+    assert_eq!(
+        r.reasons,
+        vec!["kasac.proportional_torque_within_limit".to_string()]
+    );
+    // K_P from u_max is shaped for the peak: then the condition holds.
+    let t = tune_json(
+        r#"{"robot": {"bounds": {"dof": 1, "lambda_max": 1, "k_c": 0, "k_g": 1}},
+            "controller": {"kp_bar": 50, "sigma_p": 0.05}, "q_d": 1, "u_max": 100}"#,
+    );
+    assert!(t.certified, "{:?}", t.reasons);
 }
 
 #[test]
@@ -158,7 +201,7 @@ fn given_gains_whose_initial_torque_exceeds_u_max_are_not_certified() {
     assert!(!r.certified);
     assert_eq!(
         r.reasons,
-        vec!["kasac.initial_torque_within_limit".to_string()]
+        vec!["kasac.proportional_torque_within_limit".to_string()]
     );
 }
 
@@ -256,6 +299,14 @@ fn arimotos_pid_is_not_certified_from_outside_its_region_of_attraction() {
     let near = check("[0.3, 0.1]");
     assert!(near.certified, "{:?}", near.reasons);
     assert!(near.domain.contains("‖q0 − q_d‖ <"), "{}", near.domain);
+    // Without a target the start cannot be checked: not certified, with the radius.
+    let unknown = common::check_json(
+        r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": 60, "kd": 6, "ki": 5}}"#,
+    );
+    assert_eq!(
+        unknown.reasons,
+        vec!["arimoto.initial_state_unknown".to_string()]
+    );
 }
 
 #[test]
