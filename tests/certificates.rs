@@ -147,7 +147,7 @@ fn k_p_from_u_max_keeps_the_initial_torque_within_the_limit_with_kp_bar() {
     };
     let peak = gaintune::kasac::proportional_torque_peak(&gains, &KASAC_Q_D, &[0.0, 0.0]);
     let used = peak.iter().fold(0.0f64, |m, p| m.max(p / 400.0));
-    assert!(used <= 1.0 + 1e-12 && used >= 1.0 - 1e-9, "{peak:?}");
+    assert!((1.0 - 1e-9..=1.0 + 1e-12).contains(&used), "{peak:?}");
     // Dense check of ψ_P(x)|x| along each approach.
     for (i, q) in KASAC_Q_D.iter().enumerate() {
         for k in 0..=1000 {
