@@ -7,9 +7,9 @@
 //! that start), then simulates 30 s (DOPRI5) and asserts the run settles, V never
 //! rises, and for Kasac's law that the index stays under the proved bound.
 //!
-//! `cargo test` runs a few cases per law; `PROPTEST_CASES=N` scales them (N/256 of
-//! the default... see `config`), `PROPTEST_RNG_SEED=1` explores other draws. The
-//! longer run and its result are in BENCHMARKS.md.
+//! `cargo test` runs 4 cases per law; `PROPTEST_CASES=N` runs N per law, and
+//! `PROPTEST_RNG_SEED=1` explores other draws. The longer run and its result are in
+//! BENCHMARKS.md.
 
 mod common;
 

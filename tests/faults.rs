@@ -9,10 +9,12 @@ use std::time::{Duration, Instant};
 
 use gaintune::service::{ServeOptions, ServiceConfig, app_with};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
-use tower::ServiceExt;
 
 mod common;
-use common::server::{http, metric, raw_http, split_response, start, start_with};
+use common::server::{
+    call, http, metric, raw_http, split_response, start, start_with,
+    start_with_short_header_timeout,
+};
 
 /// Sound bounds that would compute for 30 s (a 3-joint arm at a 1e-4 tolerance):
 /// only a cancellation or the server's limit ends them early.
@@ -150,14 +152,7 @@ async fn readiness_is_503_while_the_queue_is_full_and_liveness_stays_200() {
 
 #[tokio::test]
 async fn a_client_that_never_finishes_its_headers_is_disconnected() {
-    let server = start_with(
-        ServiceConfig::default(),
-        ServeOptions {
-            header_timeout: Duration::from_millis(500),
-            ..ServeOptions::default()
-        },
-    )
-    .await;
+    let server = start_with_short_header_timeout().await;
     let mut stream = tokio::net::TcpStream::connect(server.addr)
         .await
         .expect("connect");
@@ -173,14 +168,7 @@ async fn a_client_that_never_finishes_its_headers_is_disconnected() {
 
 #[tokio::test]
 async fn an_idle_kept_alive_connection_is_closed() {
-    let server = start_with(
-        ServiceConfig::default(),
-        ServeOptions {
-            header_timeout: Duration::from_millis(500),
-            ..ServeOptions::default()
-        },
-    )
-    .await;
+    let server = start_with_short_header_timeout().await;
     let mut stream = tokio::net::TcpStream::connect(server.addr)
         .await
         .expect("connect");
@@ -261,16 +249,8 @@ async fn one_limit_bounds_all_of_a_tune_request_and_the_response_says_what_it_cu
     });
     let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001}},
                    "controller": {"s_max": 0.5}, "q_d": [0.3, 0.2, 0.5], "q0": [0, 0, 0.5], "u_max": [300, 300, 300]}"#;
-    let request = axum::http::Request::post("/v1/tune")
-        .header("content-type", "application/json")
-        .body(axum::body::Body::from(body))
-        .expect("request");
-    let response = router.oneshot(request).await.expect("answer");
-    assert_eq!(response.status(), 200);
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body");
-    let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    let (status, _, v) = call(router, "POST", "/v1/tune", body).await;
+    assert_eq!(status, 200, "{v}");
     let bounds_s = v["bounds"]["detail"]["elapsed_s"]
         .as_f64()
         .expect("elapsed");
@@ -300,16 +280,7 @@ async fn a_simulation_cannot_spend_the_limit_twice() {
     let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"tolerance": 0.0001}},
                    "controller": {"law": "pd_gravity_compensation", "kp": 100, "kd": 20},
                    "q_d": [0.3, 0.2, 0.5], "q0": [0, 0, 0.5], "t_final": 3600, "integrator": {"method": "rk4", "dt": 0.00001}}"#;
-    let request = axum::http::Request::post("/v1/simulate")
-        .header("content-type", "application/json")
-        .body(axum::body::Body::from(body))
-        .expect("request");
-    let response = router.oneshot(request).await.expect("answer");
-    let status = response.status();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body");
-    let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    let (status, _, v) = call(router, "POST", "/v1/simulate", body).await;
     assert_eq!(status, 200, "{v}");
     assert_eq!(v["status"], "budget_exhausted");
     let wall = v["integrator"]["wall_time_s"].as_f64().expect("wall");
@@ -342,19 +313,8 @@ async fn a_simulation_cannot_ask_for_an_unbounded_response() {
         r#"{{"robot": {{"urdf": {urdf}, "bounds_method": "sampled"}}, "controller": {{"law": "pd_gravity_compensation", "kp": 10, "kd": 5}},
             "q_d": 0.1, "samples": 100000, "t_final": 0.01}}"#
     );
-    let request = axum::http::Request::post("/v1/simulate")
-        .header("content-type", "application/json")
-        .body(axum::body::Body::from(body))
-        .expect("request");
-    let response = gaintune::service::app()
-        .oneshot(request)
-        .await
-        .expect("answer");
-    assert_eq!(response.status(), 422);
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body");
-    let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+    let (status, _, v) = call(gaintune::service::app(), "POST", "/v1/simulate", &body).await;
+    assert_eq!(status, 422);
     assert_eq!(v["errors"][0]["pointer"], "/samples", "{v}");
     assert!(
         v["errors"][0]["detail"]
@@ -623,19 +583,8 @@ async fn a_non_finite_number_in_a_urdf_is_422_over_http_not_500() {
             1,
         );
         let body = serde_json::json!({"robot": {"urdf": hostile}}).to_string();
-        let request = axum::http::Request::post("/v1/bounds")
-            .header("content-type", "application/json")
-            .body(axum::body::Body::from(body))
-            .expect("request");
-        let response = gaintune::service::app()
-            .oneshot(request)
-            .await
-            .expect("answer");
-        assert_eq!(response.status(), 422, "{bad}");
-        let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-            .await
-            .expect("body");
-        let v: serde_json::Value = serde_json::from_slice(&bytes).expect("json");
+        let (status, _, v) = call(gaintune::service::app(), "POST", "/v1/bounds", &body).await;
+        assert_eq!(status, 422, "{bad}");
         assert_eq!(v["errors"][0]["pointer"], "/robot/urdf", "{v}");
         assert!(
             v["errors"][0]["detail"]

@@ -5,39 +5,15 @@
 
 use std::time::Duration;
 
-use axum::body::Body;
-use axum::http::{Request, StatusCode};
+use axum::http::StatusCode;
 use gaintune::service::{ServiceConfig, app, app_with};
-use tower::ServiceExt;
 
 mod common;
-use common::server::{http, start};
+use common::server::{call, http, start};
 
 fn example(name: &str) -> String {
     std::fs::read_to_string(format!("{}/examples/{name}", env!("CARGO_MANIFEST_DIR")))
         .expect("example file")
-}
-
-async fn call(
-    router: axum::Router,
-    method: &str,
-    uri: &str,
-    body: &str,
-) -> (StatusCode, axum::http::HeaderMap, serde_json::Value) {
-    let request = Request::builder()
-        .method(method)
-        .uri(uri)
-        .header("content-type", "application/json")
-        .body(Body::from(body.to_string()))
-        .expect("request");
-    let response = router.oneshot(request).await.expect("router answers");
-    let status = response.status();
-    let headers = response.headers().clone();
-    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
-        .await
-        .expect("body");
-    let value = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
-    (status, headers, value)
 }
 
 #[tokio::test]

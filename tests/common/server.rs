@@ -2,8 +2,11 @@
 
 use std::net::SocketAddr;
 
+use axum::body::Body;
+use axum::http::{Request, StatusCode};
 use gaintune::service::{ServeOptions, ServiceConfig, app_with};
 use tokio::io::{AsyncReadExt, AsyncWriteExt};
+use tower::ServiceExt;
 
 /// A server on an ephemeral port; `stop` ends it.
 pub struct Server {
@@ -100,4 +103,41 @@ pub async fn metric(addr: SocketAddr, name: &str) -> f64 {
         .find_map(|l| l.strip_prefix(&format!("{name} ")))
         .and_then(|v| v.trim().parse().ok())
         .unwrap_or(f64::NAN)
+}
+
+/// One request through the router without a socket (axum's testing pattern):
+/// (status, headers, JSON body or null).
+pub async fn call(
+    router: axum::Router,
+    method: &str,
+    uri: &str,
+    body: &str,
+) -> (StatusCode, axum::http::HeaderMap, serde_json::Value) {
+    let request = Request::builder()
+        .method(method)
+        .uri(uri)
+        .header("content-type", "application/json")
+        .body(Body::from(body.to_string()))
+        .expect("request");
+    let response = router.oneshot(request).await.expect("router answers");
+    let status = response.status();
+    let headers = response.headers().clone();
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    let value = serde_json::from_slice(&bytes).unwrap_or(serde_json::Value::Null);
+    (status, headers, value)
+}
+
+/// A server whose connections must send a request head within 0.5 s (also the idle
+/// keep-alive timeout).
+pub async fn start_with_short_header_timeout() -> Server {
+    start_with(
+        ServiceConfig::default(),
+        ServeOptions {
+            header_timeout: std::time::Duration::from_millis(500),
+            ..ServeOptions::default()
+        },
+    )
+    .await
 }
