@@ -6,10 +6,10 @@ use crate::contract::{
     BoundsReport, CheckGains, CheckProblem, CrossCheckReport, GainsReport, OptimizerReport,
     TorqueReport, TuneProblem, TuneResponse,
 };
-use crate::crosscheck::{self, CrossCheckSettings};
 use crate::gains::{SaturatedPidGains, max_entry, min_entry, spread};
 use crate::kasac::{self, FixedPointStatus, Formulas, PerformanceBound, StepWeights};
 use crate::nearest;
+use crate::optim::{self, CrossCheckSettings};
 use crate::report::{Condition, Law, StabilityReport};
 use crate::work::WorkLimit;
 
@@ -214,8 +214,8 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     };
 
     let cross_check = if p.cross_check && feasible && outcome.ki_max > 0.0 {
-        let start = crosscheck::default_start(&bound);
-        match crosscheck::minimise(&bound, start, CrossCheckSettings::default()) {
+        let start = optim::default_start(&bound);
+        match optim::minimise(&bound, start, CrossCheckSettings::default()) {
             Some(result) => {
                 let (kd_x, ki_x) =
                     spread_gains(result.kd_min, result.ki_max, &p.kd_ratio, &p.ki_ratio);

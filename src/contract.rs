@@ -11,10 +11,10 @@ use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
 use crate::bounds::{BoundsInput, BoundsMethod, MAX_DOF, RobotBounds, Sign, check_number};
-use crate::crosscheck::CrossCheck;
 use crate::error::{FieldError, InvalidInput};
 use crate::gains::{GravityCompensatedGains, SaturatedPidGains, Saturation};
 use crate::kasac::{self, FixedPointSettings, FixedPointStatus};
+use crate::optim::CrossCheck;
 use crate::report::StabilityReport;
 use crate::work::WorkLimit;
 

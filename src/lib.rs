@@ -6,7 +6,7 @@
 //!   [`kasac`]) and Arimoto–Miyazaki (PID/PD with gravity compensation, [`arimoto`]),
 //!   condition by condition, with margins ([`report`]);
 //! - minimises Kasac's performance-index bound Î (49) over K_D, K_I
-//!   ([`kasac::PerformanceBound::minimise`], cross-checked by [`crosscheck`]);
+//!   ([`kasac::PerformanceBound::minimise`], cross-checked through [`optim`]);
 //! - finds the nearest certified gains for a failing gain set ([`nearest`]).
 //!
 //! Requests and responses follow the JSON contract ([`contract`]); [`commands`] runs
@@ -30,12 +30,12 @@ pub mod arimoto;
 pub mod bounds;
 pub mod commands;
 pub mod contract;
-pub mod crosscheck;
 pub mod error;
 pub mod gains;
 pub mod kasac;
 pub mod model;
 pub mod nearest;
+pub mod optim;
 pub mod report;
 pub mod robot;
 pub mod service;

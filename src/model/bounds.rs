@@ -47,7 +47,7 @@
 //!
 //! # `sampled`: an estimate
 //! Quasi-random points (a fixed-seed generator), then argmin's Nelder–Mead from the
-//! best few ([`crate::crosscheck::local_maximise`]). Tight and fast, but a sampled
+//! best few ([`crate::optim::local_maximise`]). Tight and fast, but a sampled
 //! maximum under-estimates the supremum: it is never labelled a guarantee.
 
 use std::cmp::Ordering;
@@ -847,7 +847,7 @@ fn sampled_search(
             out_of_time = true;
             break;
         }
-        let (p, v) = crate::crosscheck::local_maximise(&eval, start, 0.05, 400);
+        let (p, v) = crate::optim::local_maximise(&eval, start, 0.05, 400);
         evaluations += 400;
         if v > best.0 {
             best = (v, p);

@@ -1,4 +1,5 @@
-//! argmin's Nelder–Mead, for two jobs: an independent minimisation of Kasac's Î (49)
+//! The law-neutral optimisation adaptor: argmin's Nelder–Mead, for two jobs today:
+//! an independent minimisation of Kasac's Î (49)
 //! from a different start than the fixed point, to cross-check (54)–(55); and the
 //! local refinement of `sampled` model bounds ([`local_maximise`]).
 //!
