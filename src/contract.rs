@@ -262,7 +262,7 @@ pub const MAX_JSON_ARRAY: usize = 1024;
 /// A duplicate key in an object is refused (`invalid`, the pointer of the repeated
 /// key): serde_json would keep the last one silently, so `{"kp": 1, "kp": 1e6}` would
 /// mean something other than what a reader of the first line sees. The parser is
-/// serde_json's; only the tree is built by [`ValueSeed`], which notices repeats.
+/// serde_json's; only the tree is built by `ValueSeed`, which notices repeats.
 pub fn parse_json(text: &str) -> Result<serde_json::Value, InvalidInput> {
     let duplicate = std::cell::RefCell::new(None);
     let seed = ValueSeed {

@@ -211,7 +211,7 @@ pub struct ModelRobot {
     pub payload_range: [f64; 2],
     pub method: Method,
     pub settings: BoundsSettings,
-    /// "preset pelican" or "urdf <robot name>".
+    /// "preset pelican" or "urdf `<robot name>`".
     pub source: String,
     /// The closed form of a planar 2R preset (without payload), for fast simulation.
     pub planar: Option<Planar2r>,

@@ -66,7 +66,7 @@ fn base_acceleration<T: Real>(model: &Model, with_gravity: bool) -> Motion<T> {
 }
 
 /// RNEA over any scalar: τ = M(q)q̈ + C(q, q̇)q̇ + [g(q) if `with_gravity`]. With
-/// [`Interval`](super::scalar::Interval) arguments it encloses τ over a box of
+/// [`Interval`] arguments it encloses τ over a box of
 /// states; with [`Dual`](super::scalar::Dual) ones it also gives a directional
 /// derivative. The slices have length `model.dof()` (callers check).
 pub fn rnea_generic<T: Real>(

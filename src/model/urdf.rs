@@ -16,7 +16,7 @@
 //! parsing (URDF needs none, and they are how entity-expansion attacks start), so no
 //! document can make the parser expand entities or recurse deeply.
 //!
-//! Every number is checked after parsing, before any is used ([`check_numbers`]):
+//! Every number is checked after parsing, before any is used (`check_numbers`):
 //! urdf-rs reads numbers with Rust's `f64` parser, which accepts `NaN`, `inf` and
 //! `infinity` (any case) and turns `1e400` into ∞, so those arrive here as values and
 //! are refused with the joint or link they belong to and the attribute, e.g.
