@@ -40,9 +40,9 @@ fn proved_bound(
             return None;
         };
         rise = rise.max(crate::model::dynamics::potential_rise_bound(&m, q_d, q0));
-        let g = crate::model::dynamics::gravity_torque(&m, q_d);
-        for (acc, gi) in gravity.iter_mut().zip(g.iter()) {
-            *acc = acc.max(gi.abs());
+        let g = crate::model::dynamics::gravity_magnitude_bound(&m, q_d);
+        for (acc, gi) in gravity.iter_mut().zip(&g) {
+            *acc = acc.max(*gi);
         }
     }
     let terms = kasac::ProvedTerms {

@@ -422,3 +422,30 @@ fn the_verdict_is_said_once() {
     assert_eq!(text.matches("CERTIFIED").count(), 1, "{text}");
     assert!(text.starts_with("NOT CERTIFIED: kasac.eq34"), "{text}");
 }
+
+#[test]
+fn the_potential_rise_bound_is_an_upper_bound_and_tight() {
+    // The Pelican (reference notes, Kelly et al. Table 5.1; angles from the downward
+    // vertical): U(q) = −(m₁l_c1 + m₂l₁)g cos q₁ − m₂l_c2 g cos(q₁ + q₂) + const.
+    let model = gaintune::model::presets::Planar2r::PELICAN
+        .model("pelican")
+        .expect("preset");
+    let (l1, lc1, lc2, m1, m2, g) = (0.26, 0.0983, 0.0229, 6.5225, 2.0458, 9.81);
+    let u =
+        |q: [f64; 2]| -(m1 * lc1 + m2 * l1) * g * q[0].cos() - m2 * lc2 * g * (q[0] + q[1]).cos();
+    for (from, to) in [
+        ([0.0, 0.0], [1.0, -0.5]),
+        ([2.5, 1.0], [-3.0, 0.2]),
+        ([0.3, 0.1], [0.3, 0.1]),
+    ] {
+        let exact = u(to) - u(from);
+        let bound = gaintune::model::dynamics::potential_rise_bound(&model, &from, &to);
+        let step2 = (to[0] - from[0]).powi(2) + (to[1] - from[1]).powi(2);
+        // k_g of the Pelican ≈ 12 (reference notes): the excess is about k_g‖e‖²/64.
+        assert!(bound >= exact, "{from:?} → {to:?}: {bound} < {exact}");
+        assert!(
+            bound <= exact + 13.0 * step2 / 64.0 + 1e-9,
+            "{from:?} → {to:?}: {bound} vs {exact}"
+        );
+    }
+}

@@ -319,10 +319,17 @@ const POTENTIAL_PIECES: usize = 64;
 /// U(to) − U(from) = ∫₀¹ g(from + t·e)ᵀe dt with e = to − from (g = ∂U/∂q). The
 /// segment is cut into 64 pieces; on each, g is enclosed by interval arithmetic
 /// over the piece (outward rounding), so the sum of the pieces' upper ends is an
-/// upper bound of the integral, not an estimate. Its excess over the true value is
-/// at most about k_g‖e‖²/64.
+/// upper bound of the integral, not an estimate (e itself is enclosed, so rounding
+/// of to − from cannot move the segment). Its excess over the true value is at most
+/// about k_g‖e‖²/64.
 pub fn potential_rise_bound(model: &Model, from: &[f64], to: &[f64]) -> f64 {
-    let e: Vec<f64> = to.iter().zip(from).map(|(a, b)| a - b).collect();
+    // e = to − from as an enclosure (outward rounded), so the pieces cover the exact
+    // segment and the products its exact direction.
+    let e: Vec<Interval> = to
+        .iter()
+        .zip(from)
+        .map(|(a, b)| Interval::point(*a) - Interval::point(*b))
+        .collect();
     let h = 1.0 / POTENTIAL_PIECES as f64;
     let mut total = Interval::point(0.0);
     for k in 0..POTENTIAL_PIECES {
@@ -330,16 +337,24 @@ pub fn potential_rise_bound(model: &Model, from: &[f64], to: &[f64]) -> f64 {
         let q: Vec<Interval> = from
             .iter()
             .zip(&e)
-            .map(|(a, b)| Interval::point(*a) + t * Interval::point(*b))
+            .map(|(a, b)| Interval::point(*a) + t * *b)
             .collect();
         let g = gravity_generic(model, &q);
         let dot = g
             .iter()
             .zip(&e)
-            .fold(Interval::point(0.0), |acc, (gi, ei)| {
-                acc + *gi * Interval::point(*ei)
-            });
+            .fold(Interval::point(0.0), |acc, (gi, ei)| acc + *gi * *ei);
         total += dot * Interval::point(h);
     }
     total.hi
+}
+
+/// An enclosure of |gᵢ(q)| per joint: the upper end of the interval evaluation of g
+/// at the point q (outward rounding), N m.
+pub fn gravity_magnitude_bound(model: &Model, q: &[f64]) -> Vec<f64> {
+    let q: Vec<Interval> = q.iter().map(|v| Interval::point(*v)).collect();
+    gravity_generic(model, &q)
+        .iter()
+        .map(Interval::mag)
+        .collect()
 }
