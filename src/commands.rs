@@ -239,13 +239,9 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
         None
     };
 
+    // With u_max, the torque limit is a condition of the certificate
+    // (`kasac.proportional_torque_within_limit`, from `finish_certificate`).
     let torque = torque_report(&gains, &p.q_d, &p.q0, p.u_max.as_deref());
-    if torque.within_limit == Some(false) {
-        notes.push(
-            "the initial torque exceeds u_max on some joint: the actuator would saturate, which the certificate does not model"
-                .to_string(),
-        );
-    }
 
     // On a model, verify the tuned gains by simulating the closed loop (5 s, dopri5).
     let mut reasons = stability.reasons.clone();
@@ -501,13 +497,6 @@ fn check_saturated(p: &CheckProblem, gains: &SaturatedPidGains) -> StabilityRepo
                 }
                 _ if weights.ws == 0.0 => report.notes.push("performance_bound is null: q_d equals q0, so there is no step to bound".to_string()),
                 _ => report.notes.push("performance_bound is null: Î (49) is defined only for certified gains with K_D, K_I > 0".to_string()),
-            }
-            let torque = torque_report(gains, q_d, &p.q0, p.u_max.as_deref());
-            if torque.within_limit == Some(false) {
-                report.notes.push(format!(
-                    "at t = 0 the commanded torque |u| = {:?} exceeds u_max on some joint: the actuator saturates, which the certificate does not model",
-                    torque.initial_torque
-                ));
             }
         }
         None => report

@@ -328,13 +328,6 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
     if token.as_deref() == Some("") {
         return Err("the bearer token is empty".into());
     }
-    let seconds = |flag: &str, v: f64| -> Result<std::time::Duration, String> {
-        if v.is_finite() && v > 0.0 && v <= 1e6 {
-            Ok(std::time::Duration::from_secs_f64(v))
-        } else {
-            Err(format!("--{flag} must be > 0 and at most 1e6 s, got {v}"))
-        }
-    };
     seconds("work-time-limit", args.work_time_limit)?;
     let defaults = service::ServiceConfig::default();
     Ok(service::ServiceConfig {
@@ -353,17 +346,19 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
     })
 }
 
+/// A duration flag in seconds: finite, > 0 and at most 1e6 s.
+fn seconds(flag: &str, v: f64) -> Result<std::time::Duration, String> {
+    if v.is_finite() && v > 0.0 && v <= 1e6 {
+        Ok(std::time::Duration::from_secs_f64(v))
+    } else {
+        Err(format!("--{flag} must be > 0 and at most 1e6 s, got {v}"))
+    }
+}
+
 fn serve_options(
     args: &ServeArgs,
     config: &service::ServiceConfig,
 ) -> Result<service::ServeOptions, String> {
-    let seconds = |flag: &str, v: f64| -> Result<std::time::Duration, String> {
-        if v.is_finite() && v > 0.0 && v <= 1e6 {
-            Ok(std::time::Duration::from_secs_f64(v))
-        } else {
-            Err(format!("--{flag} must be > 0 and at most 1e6 s, got {v}"))
-        }
-    };
     if args.max_connections == 0 {
         return Err("--max-connections must be at least 1".into());
     }

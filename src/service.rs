@@ -861,13 +861,10 @@ fn is_safe_request_id(v: &HeaderValue) -> bool {
 /// Drops a client `x-request-id` that is not [`is_safe_request_id`], so that one is
 /// generated instead.
 async fn sanitize_request_id(mut request: Request, next: Next) -> Response {
-    let unsafe_id = request
-        .headers()
-        .get_all("x-request-id")
-        .iter()
-        .any(|v| !is_safe_request_id(v))
-        || request.headers().get_all("x-request-id").iter().count() > 1;
-    if unsafe_id {
+    // Exactly one safe value is kept; none, several or an unsafe one: generated.
+    let ids: Vec<&HeaderValue> = request.headers().get_all("x-request-id").iter().collect();
+    let keep = matches!(ids.as_slice(), [v] if is_safe_request_id(v));
+    if !keep {
         request.headers_mut().remove("x-request-id");
     }
     next.run(request).await
