@@ -6,22 +6,24 @@
 use std::time::{Duration, Instant};
 
 use gaintune::gains::Saturation;
+use gaintune::laws::kasac::SaturatedPidGains;
 use gaintune::model::Model;
 use gaintune::model::presets::Planar2r;
-use gaintune::sim::{Law, Method, RK4_STABILITY, SimProblem, fastest_pole, simulate};
+use gaintune::sim::{Method, RK4_STABILITY, SimProblem, fastest_pole, simulate};
 
 fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
     SimProblem {
         plant: model.clone(),
         closed_form: None,
         controller_model: model,
-        law: Law::SaturatedPid {
+        law: std::sync::Arc::new(SaturatedPidGains {
             kp: vec![500.0; 2],
             kp_bar: vec![0.0; 2],
             sigma_p: 0.5,
+            saturation: Saturation::new(0.5).expect("s_max"),
             kd: vec![37.4; 2],
             ki: vec![921.4; 2],
-        },
+        }),
         saturation: Saturation::new(0.5).expect("s_max"),
         q_d: vec![std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3],
         q0: vec![0.0; 2],

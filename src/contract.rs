@@ -10,12 +10,15 @@
 use serde::de::{self, Deserializer, SeqAccess, Visitor};
 use serde::{Deserialize, Serialize};
 
-use crate::bounds::{BoundsInput, BoundsMethod, MAX_DOF, RobotBounds, Sign, check_number};
+use crate::bounds::{BoundsInput, BoundsMethod, MAX_DOF, RobotBounds, Sign};
 use crate::error::{FieldError, InvalidInput};
-use crate::gains::{GravityCompensatedGains, SaturatedPidGains, Saturation};
-use crate::kasac::{self, FixedPointSettings, FixedPointStatus};
+use crate::gains::Saturation;
+use crate::laws::kasac::{self, FixedPointSettings, FixedPointStatus};
+use crate::laws::{ControllerFields, Gains, LawName};
 use crate::optim::CrossCheck;
 use crate::report::StabilityReport;
+use crate::robot::ModelContext;
+use crate::validate::Checker;
 use crate::work::WorkLimit;
 
 // ---------------------------------------------------------------- raw request types
@@ -209,17 +212,6 @@ pub struct RawBounds {
     pub k_c: Option<f64>,
     pub k_g: Option<f64>,
     pub k_m: Option<f64>,
-}
-
-/// The control laws of the contract.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum LawName {
-    SaturatedPid,
-    PidGravityCompensation,
-    PdGravityCompensation,
-    DecentralisedPd,
-    DecentralisedPid,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
@@ -529,24 +521,14 @@ pub struct TuneProblem {
     pub formulas: kasac::Formulas,
 }
 
-/// The gains of a `check` request, by law.
-#[derive(Debug, Clone, PartialEq)]
-pub enum CheckGains {
-    SaturatedPid(SaturatedPidGains),
-    PidGravityCompensation {
-        k_m: f64,
-        gains: GravityCompensatedGains,
-    },
-    PdGravityCompensation(GravityCompensatedGains),
-}
-
 /// A validated `check` request.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct CheckProblem {
     pub bounds: RobotBounds,
     /// The model and its bounds' detail, for a preset or URDF robot.
     pub model: Option<ModelContext>,
-    pub gains: CheckGains,
+    /// The gains of the request's law (which law: `gains.law()`).
+    pub gains: Gains,
     pub q_d: Option<Vec<f64>>,
     pub q0: Vec<f64>,
     pub tau: f64,
@@ -562,132 +544,11 @@ pub const DEFAULT_SIGMA_P: f64 = 0.5;
 /// Default ρ of the nearest certified gains: 10 % above the (34) threshold.
 pub const DEFAULT_REQUIRED_MARGIN: f64 = 0.1;
 
-/// Collects field errors while validating.
-struct Checker {
-    errors: Vec<FieldError>,
-}
-
-impl Checker {
-    fn new() -> Self {
-        Self { errors: Vec::new() }
-    }
-
-    fn push(&mut self, pointer: impl Into<String>, detail: impl Into<String>) {
-        self.errors.push(FieldError::new(pointer, detail));
-    }
-
-    fn value(&mut self, pointer: &str, v: f64, sign: Sign) -> Option<f64> {
-        match check_number("", v, sign) {
-            Ok(()) => Some(v),
-            Err(e) => {
-                self.push(pointer, e.detail());
-                None
-            }
-        }
-    }
-
-    fn optional(&mut self, pointer: &str, v: Option<f64>, sign: Sign, default: f64) -> Option<f64> {
-        match v {
-            None => Some(default),
-            Some(v) => self.value(pointer, v, sign),
-        }
-    }
-
-    fn per_joint(
-        &mut self,
-        pointer: &str,
-        v: &PerJoint,
-        dof: Option<usize>,
-        sign: Sign,
-    ) -> Option<Vec<f64>> {
-        match v {
-            PerJoint::Scalar(x) => {
-                let x = self.value(pointer, *x, sign)?;
-                dof.map(|n| vec![x; n])
-            }
-            PerJoint::Array(xs) => {
-                let mut ok = true;
-                for (i, x) in xs.iter().enumerate() {
-                    ok &= self.value(&format!("{pointer}/{i}"), *x, sign).is_some();
-                }
-                let n = dof?;
-                if xs.len() != n {
-                    self.push(
-                        pointer,
-                        format!(
-                            "has {} entries; the robot has dof {n} (give one number or {n})",
-                            xs.len()
-                        ),
-                    );
-                    return None;
-                }
-                ok.then(|| xs.clone())
-            }
-        }
-    }
-
-    fn per_joint_or(
-        &mut self,
-        pointer: &str,
-        v: Option<&PerJoint>,
-        dof: Option<usize>,
-        sign: Sign,
-        default: f64,
-    ) -> Option<Vec<f64>> {
-        match v {
-            None => dof.map(|n| vec![default; n]),
-            Some(v) => self.per_joint(pointer, v, dof, sign),
-        }
-    }
-
-    /// `v` (already checked) within [lo, hi], in `unit`.
-    fn within(
-        &mut self,
-        pointer: &str,
-        v: Option<f64>,
-        lo: f64,
-        hi: f64,
-        unit: &str,
-    ) -> Option<f64> {
-        let v = v?;
-        if (lo..=hi).contains(&v) {
-            Some(v)
-        } else {
-            self.push(
-                pointer,
-                format!("must be from {lo:e} to {hi:e} {unit}, got {v}"),
-            );
-            None
-        }
-    }
-
-    fn forbid<T>(&mut self, pointer: &str, v: &Option<T>, why: &str) {
-        if v.is_some() {
-            self.push(pointer, why);
-        }
-    }
-
-    fn finish<T>(self, value: Option<T>) -> Result<T, InvalidInput> {
-        match value {
-            Some(v) if self.errors.is_empty() => Ok(v),
-            _ if self.errors.is_empty() => Err(InvalidInput::field("", "invalid request")),
-            _ => Err(InvalidInput::fields(self.errors)),
-        }
-    }
-}
-
 /// A validated robot: given bounds, or a model whose bounds are still to compute.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RobotSource {
     Given(RobotBounds),
     Model(Box<crate::robot::ModelRobot>),
-}
-
-/// A model robot with the bounds computed from it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct ModelContext {
-    pub robot: crate::robot::ModelRobot,
-    pub detail: crate::robot::BoundsDetail,
 }
 
 /// The validated robot, and the number of joints whenever it is known (so that
@@ -714,7 +575,7 @@ fn robot_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotSource>
                 (Some(RobotSource::Model(Box::new(m))), Some(n))
             }
             Err(errors) => {
-                c.errors.extend(errors);
+                c.absorb(errors);
                 (None, None)
             }
         };
@@ -767,7 +628,7 @@ fn resolve_robot(
     limit: &WorkLimit,
     share: f64,
 ) -> Option<(RobotBounds, Option<ModelContext>)> {
-    if !c.errors.is_empty() {
+    if !c.is_clean() {
         return None;
     }
     match source? {
@@ -838,38 +699,6 @@ fn bounds_from(c: &mut Checker, robot: &RawRobot) -> (Option<RobotBounds>, Optio
             (None, dof)
         }
     }
-}
-
-/// K̄_P, σ_P and s_max of Kasac's saturated PID (56), with their defaults.
-fn gain_shaping(
-    c: &mut Checker,
-    ctl: &RawController,
-    dof: Option<usize>,
-) -> (Option<Vec<f64>>, Option<f64>, Option<f64>) {
-    let kp_bar = c.per_joint_or(
-        "/controller/kp_bar",
-        ctl.kp_bar.as_ref(),
-        dof,
-        Sign::NonNegative,
-        0.0,
-    );
-    let sigma_p = c.optional(
-        "/controller/sigma_p",
-        ctl.sigma_p,
-        Sign::Positive,
-        DEFAULT_SIGMA_P,
-    );
-    let s_max = c.optional(
-        "/controller/s_max",
-        ctl.s_max,
-        Sign::Positive,
-        Saturation::default().level(),
-    );
-    // Physical ranges: below them the gains' arithmetic leaves f64 (e^{−x²/2σ} and
-    // tanh(x/s_max) at 1e-300 give NaN gains), and no real controller is there.
-    let sigma_p = c.within("/controller/sigma_p", sigma_p, MIN_SHAPING, 1e6, "rad²");
-    let s_max = c.within("/controller/s_max", s_max, MIN_SHAPING, 1e3, "rad");
-    (kp_bar, sigma_p, s_max)
 }
 
 /// Smallest σ_P (rad²) and s_max (rad) accepted: 1e-6.
@@ -965,15 +794,15 @@ pub fn tune_problem_within(
             &default_controller
         }
     };
-    match ctl.law.unwrap_or(LawName::SaturatedPid) {
-        LawName::SaturatedPid => {}
-        other => c.push(
+    let law = ctl.law.unwrap_or(LawName::SaturatedPid);
+    if !law.law().is_some_and(|l| l.tunes()) {
+        c.push(
             "/controller/law",
             format!(
                 "tune minimises Kasac's bound, which is defined for saturated_pid only; got {}: use check to evaluate given gains",
-                law_text(other)
+                law.name()
             ),
-        ),
+        );
     }
     c.forbid(
         "/controller/kd",
@@ -1002,7 +831,7 @@ pub fn tune_problem_within(
         }
     };
     let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
-    let (kp_bar, sigma_p, s_max) = gain_shaping(&mut c, ctl, dof);
+    let (kp_bar, sigma_p, s_max) = kasac::gain_shaping(&mut c, ctl, dof);
     let kd_ratio = c.per_joint_or(
         "/controller/kd_ratio",
         ctl.kd_ratio.as_ref(),
@@ -1127,16 +956,6 @@ pub fn tune_problem_within(
     c.finish(problem)
 }
 
-fn law_text(law: LawName) -> &'static str {
-    match law {
-        LawName::SaturatedPid => "saturated_pid",
-        LawName::PidGravityCompensation => "pid_gravity_compensation",
-        LawName::PdGravityCompensation => "pd_gravity_compensation",
-        LawName::DecentralisedPd => "decentralised_pd",
-        LawName::DecentralisedPid => "decentralised_pid",
-    }
-}
-
 /// Validates a `check` request.
 pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
     check_problem_within(raw, &WorkLimit::none(), 1.0)
@@ -1158,7 +977,6 @@ pub fn check_problem_within(
         Some(RobotSource::Given(b)) => Some(b.clone()),
         _ => None,
     };
-    let model_source = matches!(source, Some(RobotSource::Model(_)));
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -1179,16 +997,6 @@ pub fn check_problem_within(
         "used only by the decentralised laws",
     );
 
-    let required = |c: &mut Checker, name: &str, v: Option<&PerJoint>| match v {
-        Some(v) => c.per_joint(&format!("/controller/{name}"), v, dof, Sign::NonNegative),
-        None => {
-            c.push(
-                format!("/controller/{name}"),
-                format!("required by {}", law_text(law)),
-            );
-            None
-        }
-    };
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
         None => Some(None),
@@ -1205,76 +1013,19 @@ pub fn check_problem_within(
             None
         }
     };
-    let gains = match law {
-        LawName::SaturatedPid => {
-            let kp = required(&mut c, "kp", ctl.kp.as_ref());
-            let kd = required(&mut c, "kd", ctl.kd.as_ref());
-            let ki = required(&mut c, "ki", ctl.ki.as_ref());
-            let (kp_bar, sigma_p, s_max) = gain_shaping(&mut c, ctl, dof);
-            (|| {
-                Some(CheckGains::SaturatedPid(SaturatedPidGains {
-                    kp: kp?,
-                    kp_bar: kp_bar?,
-                    sigma_p: sigma_p?,
-                    saturation: Saturation::new(s_max?)?,
-                    kd: kd?,
-                    ki: ki?,
-                }))
-            })()
-        }
-        LawName::PidGravityCompensation | LawName::PdGravityCompensation => {
-            let why = "used only by saturated_pid";
-            c.forbid("/controller/kp_bar", &ctl.kp_bar, why);
-            c.forbid("/controller/sigma_p", &ctl.sigma_p, why);
-            c.forbid("/controller/s_max", &ctl.s_max, why);
-            let kp = required(&mut c, "kp", ctl.kp.as_ref());
-            let kd = required(&mut c, "kd", ctl.kd.as_ref());
-            if law == LawName::PidGravityCompensation {
-                let ki = required(&mut c, "ki", ctl.ki.as_ref());
-                let k_m = given_bounds
-                    .as_ref()
-                    .and_then(RobotBounds::inertia_derivative_bound)
-                    // A model's k_m is computed with its bounds, below.
-                    .or(model_source.then_some(0.0));
-                if given_bounds.is_some() && k_m.is_none() {
-                    c.push(
-                        "/robot/bounds/k_m",
-                        "required by pid_gravity_compensation: Arimoto–Miyazaki (34) needs a bound on ∂M/∂q",
-                    );
-                }
-                (|| {
-                    Some(CheckGains::PidGravityCompensation {
-                        k_m: k_m?,
-                        gains: GravityCompensatedGains {
-                            kp: kp?,
-                            kd: kd?,
-                            ki: ki?,
-                        },
-                    })
-                })()
-            } else {
-                c.forbid(
-                    "/controller/ki",
-                    &ctl.ki,
-                    "pd_gravity_compensation has no integral gain (use pid_gravity_compensation)",
-                );
-                (|| {
-                    let kp = kp?;
-                    let n = kp.len();
-                    Some(CheckGains::PdGravityCompensation(GravityCompensatedGains {
-                        kp,
-                        kd: kd?,
-                        ki: vec![0.0; n],
-                    }))
-                })()
-            }
-        }
-        LawName::DecentralisedPd | LawName::DecentralisedPid => {
+    let gains = match law.law() {
+        Some(entry) => entry.gains_from(&mut ControllerFields {
+            checker: &mut c,
+            controller: ctl,
+            dof,
+            given_bounds: given_bounds.as_ref(),
+        }),
+        None => {
             c.push(
                 "/controller/law",
                 format!(
                     "{}: Bestaoui's decentralised regulators are not available in this version",
-                    law_text(law)
+                    law.name()
                 ),
             );
             None
@@ -1290,12 +1041,7 @@ pub fn check_problem_within(
     let resolved = resolve_robot(&mut c, source, limit, share);
     let problem = (|| {
         let (bounds, model) = resolved?;
-        let mut gains = gains?;
-        if let CheckGains::PidGravityCompensation { k_m, .. } = &mut gains
-            && model.is_some()
-        {
-            *k_m = bounds.inertia_derivative_bound().unwrap_or(*k_m);
-        }
+        let gains = gains?;
         Some(CheckProblem {
             bounds,
             model,
@@ -1527,7 +1273,7 @@ pub const MAX_TRAJECTORY_VALUES: usize = 100_000;
 
 /// A validated `simulate` request: the check problem (robot, gains, task) plus the
 /// simulation settings.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SimulateProblem {
     /// Robot bounds, gains and task; its `model` is moved out into `model`.
     pub check: CheckProblem,
@@ -1766,11 +1512,11 @@ pub fn simulate_problem_within(
     rest.budget = None;
     rest.optimizer = None;
     rest.required_margin = None;
-    let check = if c.errors.is_empty() {
+    let check = if c.is_clean() {
         match check_problem_within(&rest, limit, BOUNDS_SHARE_BEFORE_SIMULATION) {
             Ok(p) => Some(p),
             Err(e) => {
-                c.errors.extend(e.errors);
+                c.absorb(e.errors);
                 None
             }
         }

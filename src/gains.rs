@@ -1,4 +1,5 @@
-//! Controller gains: diagonal matrices stored per joint, and the saturation s(x).
+//! Law-neutral pieces of controller gains: diagonal matrices stored per joint, and
+//! the saturation s(x) (each law's gains live in its folder under `laws/`).
 //!
 //! A diagonal matrix's eigenvalues are its entries, so λ_m{K} and λ_M{K} (Kasac's
 //! notation) are [`min_entry`] and [`max_entry`].
@@ -43,42 +44,6 @@ impl Default for Saturation {
     fn default() -> Self {
         Self { s_max: 0.5 }
     }
-}
-
-/// Gains of Kasac's saturated PID (10)–(12), (56):
-/// u = −Ψ_P(q̃)q̃ − K_D q̇ − K_I ν, ν̇ = s(q̃), ψ_P,i(x) = K_P,i + K̄_P,i·exp(−x²/(2σ_P)).
-#[derive(Debug, Clone, PartialEq)]
-pub struct SaturatedPidGains {
-    /// K_P, N m/rad per joint (the constant part of Ψ_P).
-    pub kp: Vec<f64>,
-    /// K̄_P, N m/rad per joint (the shaped part of Ψ_P, eq. (56)); 0 disables shaping.
-    pub kp_bar: Vec<f64>,
-    /// σ_P, rad² (a variance: exp(−x²/(2σ_P))), eq. (56).
-    pub sigma_p: f64,
-    pub saturation: Saturation,
-    /// K_D, N m s/rad per joint.
-    pub kd: Vec<f64>,
-    /// K_I, N m/(rad s) per joint.
-    pub ki: Vec<f64>,
-}
-
-impl SaturatedPidGains {
-    /// ψ_P,i(x) = K_P,i + K̄_P,i·exp(−x²/(2σ_P)), Kasac eq. (56).
-    pub fn proportional_gain(&self, joint: usize, error: f64) -> f64 {
-        self.kp[joint] + self.kp_bar[joint] * (-error * error / (2.0 * self.sigma_p)).exp()
-    }
-}
-
-/// Gains of Arimoto–Miyazaki's PID with gravity compensation (24):
-/// v = −A θ̇ − B(θ − θ₀) − C∫(θ − θ₀), with A = K_D, B = K_P, C = K_I.
-#[derive(Debug, Clone, PartialEq)]
-pub struct GravityCompensatedGains {
-    /// B = K_P, N m/rad per joint.
-    pub kp: Vec<f64>,
-    /// A = K_D, N m s/rad per joint.
-    pub kd: Vec<f64>,
-    /// C = K_I, N m/(rad s) per joint; all zero for PD + gravity compensation.
-    pub ki: Vec<f64>,
 }
 
 /// λ_m{K} of a diagonal K: its smallest entry (`+∞` for an empty slice).

@@ -3,12 +3,13 @@
 //! From a robot's dynamic bounds (λ_max{M}, k_c, k_g, optionally k_m) and the
 //! controller's constraints, gaintune
 //! - evaluates the Lyapunov stability conditions of Kasac et al. (saturated PID,
-//!   [`kasac`]) and Arimoto–Miyazaki (PID/PD with gravity compensation, [`arimoto`]),
+//!   [`laws::kasac`]) and Arimoto–Miyazaki (PID/PD with gravity compensation, [`laws::arimoto`]),
 //!   condition by condition, with margins ([`report`]);
 //! - minimises Kasac's performance-index bound Î (49) over K_D, K_I
-//!   ([`kasac::PerformanceBound::minimise`], cross-checked through [`optim`]);
+//!   ([`laws::kasac::PerformanceBound::minimise`], cross-checked through [`optim`]);
 //! - finds the nearest certified gains for a failing gain set ([`nearest`]).
 //!
+//! Each law lives in its folder under [`laws`], reached through one registry.
 //! Requests and responses follow the JSON contract ([`contract`]); [`commands`] runs
 //! them. The library does no I/O.
 //!
@@ -26,13 +27,12 @@
 //! assert!((kd - 37.4).abs() / 37.4 < 0.015); // Kasac Sec. 5: K_D = 37.4
 //! ```
 
-pub mod arimoto;
 pub mod bounds;
 pub mod commands;
 pub mod contract;
 pub mod error;
 pub mod gains;
-pub mod kasac;
+pub mod laws;
 pub mod model;
 pub mod nearest;
 pub mod optim;
@@ -41,6 +41,7 @@ pub mod robot;
 pub mod service;
 pub mod sim;
 pub mod text;
+pub mod validate;
 pub mod work;
 
 pub use error::{FieldError, InvalidInput};

@@ -17,7 +17,7 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use crate::report::NearestCertified;
+use crate::laws::kasac::NearestCertified;
 
 /// Lower limit of z = K_I/K⁰_I.
 const MIN_INTEGRAL_RATIO: f64 = 1e-6;

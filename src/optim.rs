@@ -8,7 +8,7 @@
 use argmin::core::{CostFunction, Error, Executor, State, TerminationReason, TerminationStatus};
 use argmin::solver::neldermead::NelderMead;
 
-use crate::kasac::PerformanceBound;
+use crate::laws::kasac::PerformanceBound;
 
 /// Result of the cross-check.
 #[derive(Debug, Clone, PartialEq)]

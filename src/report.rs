@@ -1,30 +1,9 @@
-//! Outcomes as values: stability conditions, reports, laws.
+//! Outcomes as values: stability conditions and the certificate's report.
 
 use serde::Serialize;
 
 use crate::bounds::BoundsMethod;
-
-/// The control law a certificate is about.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Law {
-    /// Kasac et al.: saturated PID without gravity compensation.
-    SaturatedPid,
-    /// Arimoto–Miyazaki: PID with gravity compensation.
-    PidGravityCompensation,
-    /// Arimoto–Miyazaki Sec. 1: PD with gravity compensation.
-    PdGravityCompensation,
-}
-
-impl Law {
-    pub fn name(self) -> &'static str {
-        match self {
-            Law::SaturatedPid => "saturated_pid",
-            Law::PidGravityCompensation => "pid_gravity_compensation",
-            Law::PdGravityCompensation => "pd_gravity_compensation",
-        }
-    }
-}
+use crate::laws::{LawName, kasac};
 
 /// One sufficient condition of a certificate, as an inequality lhs > rhs.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -75,23 +54,6 @@ pub struct AlphaLimit {
     pub source: &'static str,
 }
 
-/// The least-squares-nearest gains that satisfy a failed condition with a margin.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct NearestCertified {
-    pub kd: Vec<f64>,
-    pub ki: Vec<f64>,
-    /// √(Σ((K_D,i − K⁰_D,i)/K⁰_D,i)² + Σ((K_I,i − K⁰_I,i)/K⁰_I,i)²).
-    pub relative_distance: f64,
-    /// The relative margin asked for: k₁λ_m{K_D} ≥ (1 + margin)·λ_M{K_I}·m̄.
-    pub required_margin: f64,
-    /// k₁λ_m{K_D}/(λ_M{K_I}·m̄) − 1 at the returned gains.
-    pub achieved_margin: f64,
-    /// Solver used and its status.
-    pub solver: String,
-    pub solver_status: String,
-    pub solver_iterations: u32,
-}
-
 /// A certificate: every condition, whether all of them hold, and what else stands in
 /// the way of a verdict.
 ///
@@ -112,7 +74,7 @@ pub struct StabilityReport {
     /// Every condition holds on the bounds used (the conditions alone; the verdict
     /// also needs bounds that are not `sampled` and the theorem's assumptions).
     pub conditions_hold: bool,
-    pub law: Law,
+    pub law: LawName,
     /// The kind of bounds the conditions were evaluated with.
     pub bounds_method: BoundsMethod,
     /// What a certificate means given `bounds_method`.
@@ -127,14 +89,12 @@ pub struct StabilityReport {
     pub alpha_interval: Option<[f64; 2]>,
     /// The limits that make up `alpha_interval`, each with its equation.
     pub alpha_limits: Vec<AlphaLimit>,
-    /// Kasac's S_M (47) = k₁λ_m{K_D} − λ_M{K_I}·m̄, for `saturated_pid`.
-    pub stability_margin: Option<f64>,
-    /// A proved upper bound of Kasac's index I (35) at these gains (saturated_pid on a
-    /// model, conditions holding, q_d given); null otherwise, with the reason in `notes`.
-    pub performance_bound: Option<f64>,
-    /// Kasac's Î (49) as printed (sufficient m̄ and k₁): an estimate of I.
-    pub performance_estimate: Option<f64>,
-    pub nearest_certified: Option<NearestCertified>,
+    /// The fields only Kasac's law has (`stability_margin`, `performance_bound`,
+    /// `performance_estimate`, `nearest_certified`), at this level of the JSON;
+    /// absent for the other laws.
+    #[serde(flatten)]
+    #[schema(value_type = kasac::ReportFields)]
+    pub kasac: Option<kasac::ReportFields>,
     /// Explanations: why something is null, what a failure means.
     pub notes: Vec<String>,
     /// Reasons other than failing conditions (set by [`Self::block`]).
@@ -144,7 +104,7 @@ pub struct StabilityReport {
 
 impl StabilityReport {
     pub(crate) fn from_conditions(
-        law: Law,
+        law: LawName,
         bounds_method: BoundsMethod,
         domain: impl Into<String>,
         conditions: Vec<Condition>,
@@ -161,10 +121,7 @@ impl StabilityReport {
             conditions,
             alpha_interval: None,
             alpha_limits: Vec::new(),
-            stability_margin: None,
-            performance_bound: None,
-            performance_estimate: None,
-            nearest_certified: None,
+            kasac: None,
             notes: Vec::new(),
             blockers: Vec::new(),
         };
@@ -209,6 +166,12 @@ impl StabilityReport {
         }
         self.notes.push(note.into());
         self.refresh();
+    }
+
+    /// The proved upper bound of the index I (35) the certificate carries, if any
+    /// (Kasac's, on a model).
+    pub fn proved_index_bound(&self) -> Option<f64> {
+        self.kasac.as_ref().and_then(|k| k.performance_bound)
     }
 
     /// The first condition that fails, if any.

@@ -716,3 +716,10 @@ fn bound_notes(b: &ModelBounds) -> Vec<String> {
     }
     notes
 }
+
+/// A model robot with the bounds computed from it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ModelContext {
+    pub robot: ModelRobot,
+    pub detail: BoundsDetail,
+}

@@ -6,7 +6,7 @@ use std::fmt::Write;
 use crate::contract::{KpSource, TuneResponse};
 use crate::report::StabilityReport;
 
-fn num(x: f64) -> String {
+pub(crate) fn num(x: f64) -> String {
     if x == 0.0 {
         "0".to_string()
     } else if x.abs() >= 1e6 || x.abs() < 1e-3 {
@@ -19,7 +19,7 @@ fn num(x: f64) -> String {
     }
 }
 
-fn row(out: &mut String, label: &str, values: &[f64]) {
+pub(crate) fn row(out: &mut String, label: &str, values: &[f64]) {
     let _ = write!(out, "  {label:<6}");
     for v in values {
         let _ = write!(out, " {:>12}", num(*v));
@@ -111,24 +111,8 @@ pub fn stability(report: &StabilityReport) -> String {
         }
         None => out.push_str("\nfree Lyapunov parameter α: no admissible value\n"),
     }
-    if let Some(s) = report.stability_margin {
-        let _ = writeln!(out, "stability margin S_M (Kasac (47)): {}", num(s));
-    }
-    if let Some(i) = report.performance_bound {
-        let _ = writeln!(out, "performance bound Î (Kasac (49)): {}", num(i));
-    }
-    if let Some(n) = &report.nearest_certified {
-        let _ = writeln!(
-            out,
-            "\nnearest certified gains (relative distance {}, margin {} ≥ {} required, {} {}):",
-            num(n.relative_distance),
-            num(n.achieved_margin),
-            num(n.required_margin),
-            n.solver,
-            n.solver_status
-        );
-        row(&mut out, "K_D", &n.kd);
-        row(&mut out, "K_I", &n.ki);
+    if let Some(fields) = &report.kasac {
+        fields.write_text(&mut out);
     }
     for note in &report.notes {
         let _ = writeln!(out, "note: {note}");

@@ -137,7 +137,7 @@ fn k_p_from_u_max_keeps_the_initial_torque_within_the_limit_with_kp_bar() {
         r.torque.initial_torque
     );
     // The proportional torque along the approach, not only at t = 0, meets the limit.
-    let gains = gaintune::gains::SaturatedPidGains {
+    let gains = gaintune::laws::kasac::SaturatedPidGains {
         kp: r.gains.kp.clone(),
         kp_bar: r.gains.kp_bar.clone(),
         sigma_p: 0.5,
@@ -145,7 +145,7 @@ fn k_p_from_u_max_keeps_the_initial_torque_within_the_limit_with_kp_bar() {
         kd: vec![],
         ki: vec![],
     };
-    let peak = gaintune::kasac::proportional_torque_peak(&gains, &KASAC_Q_D, &[0.0, 0.0]);
+    let peak = gaintune::laws::kasac::proportional_torque_peak(&gains, &KASAC_Q_D, &[0.0, 0.0]);
     let used = peak.iter().fold(0.0f64, |m, p| m.max(p / 400.0));
     assert!((1.0 - 1e-9..=1.0 + 1e-12).contains(&used), "{peak:?}");
     // Dense check of ψ_P(x)|x| along each approach.
@@ -448,4 +448,59 @@ fn the_potential_rise_bound_is_an_upper_bound_and_tight() {
             "{from:?} → {to:?}: {bound} vs {exact}"
         );
     }
+}
+
+/// One home per law (issue #10 item 9): Kasac's report fields belong to Kasac's law.
+#[test]
+fn only_kasac_reports_carry_kasac_fields() {
+    let arimoto = contract::parse_request(
+        r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 0.4, "k_c": 0.1, "k_g": 20, "k_m": 0.03}},
+            "controller": {"law": "pid_gravity_compensation", "kp": 60, "kd": 6, "ki": 5}, "q_d": [0.1, 0.1]}"#,
+    )
+    .expect("parses");
+    let problem = contract::check_problem(&arimoto).expect("valid");
+    let json = serde_json::to_value(commands::check_response(&problem)).expect("json");
+    for key in [
+        "stability_margin",
+        "performance_bound",
+        "performance_estimate",
+        "nearest_certified",
+    ] {
+        assert!(json.get(key).is_none(), "{key} in an Arimoto report");
+    }
+    assert_eq!(json["law"], "pid_gravity_compensation");
+    let kasac = contract::parse_request(&format!(
+        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": 500, "kd": 37.4, "ki": 921.4}}, "q_d": [{}, {}]}}"#,
+        KASAC_Q_D[0], KASAC_Q_D[1]
+    ))
+    .expect("parses");
+    let problem = contract::check_problem(&kasac).expect("valid");
+    let json = serde_json::to_value(commands::check_response(&problem)).expect("json");
+    assert!(json["stability_margin"].as_f64().is_some_and(|m| m > 0.0));
+    // Given bounds: no proved bound (null, present), the printed Î as the estimate.
+    assert!(json["performance_bound"].is_null());
+    assert!(json["performance_estimate"].as_f64().is_some());
+}
+
+/// Found while moving each law to its folder: `check` computed the proved index
+/// bound from the law's conditions alone, before the torque condition and M ≻ 0
+/// were added, so a run whose torque is not delivered still got a "proved" bound.
+#[test]
+fn a_check_gives_no_proved_index_bound_when_the_torque_condition_fails() {
+    let request = |u_max: f64| {
+        format!(
+            r#"{{"robot": {{"preset": "kasac_2r"}}, "controller": {{"kp": 500, "kd": 60, "ki": 900}},
+                "q_d": [{}, {}], "u_max": {u_max}}}"#,
+            KASAC_Q_D[0], KASAC_Q_D[1]
+        )
+    };
+    let within = check_json(&request(1000.0));
+    assert!(within.certified, "{:?}", within.reasons);
+    assert!(within.proved_index_bound().is_some());
+    let beyond = check_json(&request(100.0));
+    assert_eq!(
+        beyond.reasons,
+        vec!["kasac.proportional_torque_within_limit".to_string()]
+    );
+    assert!(beyond.proved_index_bound().is_none());
 }

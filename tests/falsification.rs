@@ -119,7 +119,7 @@ proptest! {
         prop_assert!(report.certified, "{body}: {:?}", report.reasons);
         let r = simulate(&format!(r#"{{{body}, "t_final": 30, "samples": 50}}"#));
         settles(&r, &body)?;
-        if let Some(bound) = report.performance_bound {
+        if let Some(bound) = report.proved_index_bound() {
             prop_assert!(r.metrics.index <= bound, "{body}: I = {} > {bound}", r.metrics.index);
         }
     }

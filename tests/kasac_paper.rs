@@ -13,7 +13,7 @@ mod common;
 use common::*;
 use gaintune::contract::TuneResponse;
 use gaintune::gains::Saturation;
-use gaintune::kasac::{PerformanceBound, StepWeights};
+use gaintune::laws::kasac::{PerformanceBound, StepWeights};
 
 /// The printed formulas (42)–(43), (50), (52)–(55), evaluated independently of the
 /// library: plain scalars, the printed −b + √(b² + 4ac) form of (55), iterated to a
@@ -186,10 +186,11 @@ fn the_published_gains_are_certified_and_no_better_than_the_optimum() {
     let optimum = tune_json(&kasac_tune_with(500.0, 0.0, 0.01, "sufficient"));
     assert!(optimum.stability.certified);
     let best = optimum.performance_estimate.unwrap();
-    let at_published = report.performance_estimate.unwrap();
+    let kasac = report.kasac.as_ref().expect("Kasac's report fields");
+    let at_published = kasac.performance_estimate.unwrap();
     assert!(at_published >= best, "{at_published} < {best}");
     // On given bounds no proved bound exists: g(q_d) and U are unknown.
-    assert!(report.performance_bound.is_none());
+    assert!(kasac.performance_bound.is_none());
 }
 
 #[test]

@@ -2,12 +2,14 @@
 
 mod common;
 
-use gaintune::arimoto;
 use gaintune::bounds::{BoundsInput, BoundsMethod, RobotBounds};
-use gaintune::gains::{
-    GravityCompensatedGains, SaturatedPidGains, Saturation, max_entry, min_entry,
+use gaintune::gains::{Saturation, max_entry, min_entry};
+use gaintune::laws::arimoto;
+use gaintune::laws::arimoto::GravityCompensatedGains;
+use gaintune::laws::kasac::SaturatedPidGains;
+use gaintune::laws::kasac::{
+    self, FixedPointSettings, FixedPointStatus, PerformanceBound, StepWeights,
 };
-use gaintune::kasac::{self, FixedPointSettings, FixedPointStatus, PerformanceBound, StepWeights};
 use gaintune::nearest;
 use gaintune::report::StabilityReport;
 use proptest::prelude::*;

@@ -6,9 +6,11 @@
 use std::time::Duration;
 
 use gaintune::gains::Saturation;
+use gaintune::laws::arimoto::{GravityCompensatedGains, Pd, Pid};
+use gaintune::laws::kasac::SaturatedPidGains;
 use gaintune::model::Model;
 use gaintune::model::presets::Planar2r;
-use gaintune::sim::{Law, Method, SimProblem, Status, check_rk4_step, simulate};
+use gaintune::sim::{Method, SimProblem, Status, check_rk4_step, simulate};
 
 mod common;
 
@@ -35,13 +37,14 @@ fn kasac_problem(
         plant: model.clone(),
         closed_form: None,
         controller_model: model,
-        law: Law::SaturatedPid {
+        law: std::sync::Arc::new(SaturatedPidGains {
             kp: vec![kp; 2],
             kp_bar: vec![kp_bar; 2],
             sigma_p: 0.5,
+            saturation: Saturation::new(0.5).expect("s_max"),
             kd: vec![kd; 2],
             ki: vec![ki; 2],
-        },
+        }),
         saturation: Saturation::new(0.5).expect("s_max"),
         q_d: Q_D.to_vec(),
         q0: vec![0.0; 2],
@@ -152,7 +155,7 @@ fn tuned_gains_keep_the_index_under_the_bound_and_the_lyapunov_function_falls() 
     ));
     assert!(on_model.certified, "{:?}", on_model.reasons);
     let bound = on_model
-        .performance_bound
+        .proved_index_bound()
         .expect("a proved bound on the model");
     let [lo, hi] = on_model.alpha_interval.expect("α interval");
     let mut p = kasac_problem(
@@ -251,10 +254,16 @@ fn gravity_compensated(ki: f64, plant_payload: f64) -> SimProblem {
             atol: 1e-11,
         },
     );
-    p.law = Law::GravityCompensated {
+    let gains = GravityCompensatedGains {
         kp: vec![80.0, 20.0],
         kd: vec![6.0, 1.5],
         ki: vec![ki * 80.0, ki * 20.0],
+    };
+    // PD when K_I = 0, PID otherwise (the closed loop is the same law family).
+    p.law = if ki == 0.0 {
+        std::sync::Arc::new(Pd(gains))
+    } else {
+        std::sync::Arc::new(Pid(gains))
     };
     p.plant = model.with_payload(plant_payload).expect("payload");
     p.q_d = vec![std::f64::consts::PI / 10.0, std::f64::consts::PI / 30.0];

@@ -28,28 +28,10 @@ use std::time::{Duration, Instant};
 use nalgebra::DVector;
 
 use crate::gains::Saturation;
+use crate::laws::{ClosedLoop, Gains};
 use crate::model::Model;
-use crate::model::dynamics::{aba, gravity_torque, mass_matrix};
+use crate::model::dynamics::{aba, mass_matrix};
 use integrate::{Budget, Interpolant, StopReason, Tolerance};
-
-/// The control law being simulated.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Law {
-    /// Kasac et al. (10)–(12), (56).
-    SaturatedPid {
-        kp: Vec<f64>,
-        kp_bar: Vec<f64>,
-        sigma_p: f64,
-        kd: Vec<f64>,
-        ki: Vec<f64>,
-    },
-    /// Arimoto–Miyazaki: u = ĝ(q) − A q̇ − B q̃ − C ν (C = 0 for PD).
-    GravityCompensated {
-        kp: Vec<f64>,
-        kd: Vec<f64>,
-        ki: Vec<f64>,
-    },
-}
 
 /// Which integrator, with its settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -61,7 +43,7 @@ pub enum Method {
 }
 
 /// A validated simulation problem.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone)]
 pub struct SimProblem {
     /// The simulated arm (with its actual payload).
     pub plant: Model,
@@ -70,7 +52,8 @@ pub struct SimProblem {
     pub closed_form: Option<crate::model::presets::Planar2r>,
     /// The controller's model (gravity compensation uses its g).
     pub controller_model: Model,
-    pub law: Law,
+    /// The controller: a law's validated gains ([`crate::laws::Controller`]).
+    pub law: Gains,
     /// s(x) of I₁ (and of Kasac's integral action).
     pub saturation: Saturation,
     pub q_d: Vec<f64>,
@@ -200,47 +183,13 @@ pub struct UnstableStep {
     pub suggested: f64,
 }
 
-impl Law {
-    fn torque(&self, problem: &SimProblem, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
-        let n = q.len();
-        match self {
-            Law::SaturatedPid {
-                kp,
-                kp_bar,
-                sigma_p,
-                kd,
-                ki,
-            } => (0..n)
-                .map(|i| {
-                    let e = q[i] - problem.q_d[i];
-                    let shaping = if kp_bar[i] == 0.0 {
-                        0.0
-                    } else {
-                        kp_bar[i] * (-e * e / (2.0 * sigma_p)).exp()
-                    };
-                    let psi = kp[i] + shaping;
-                    -psi * e - kd[i] * qd[i] - ki[i] * nu[i]
-                })
-                .collect(),
-            Law::GravityCompensated { kp, kd, ki } => {
-                let g = gravity_torque(&problem.controller_model, q);
-                (0..n)
-                    .map(|i| g[i] - kd[i] * qd[i] - kp[i] * (q[i] - problem.q_d[i]) - ki[i] * nu[i])
-                    .collect()
-            }
-        }
-    }
-    fn kd(&self) -> &[f64] {
-        match self {
-            Law::SaturatedPid { kd, .. } | Law::GravityCompensated { kd, .. } => kd,
-        }
-    }
-    fn kp_total(&self) -> Vec<f64> {
-        match self {
-            Law::SaturatedPid { kp, kp_bar, .. } => {
-                kp.iter().zip(kp_bar).map(|(a, b)| a + b).collect()
-            }
-            Law::GravityCompensated { kp, .. } => kp.clone(),
+impl SimProblem {
+    /// The closed loop the law's torque and Lyapunov function are evaluated on.
+    fn closed_loop(&self) -> ClosedLoop<'_> {
+        ClosedLoop {
+            plant: &self.plant,
+            controller_model: &self.controller_model,
+            q_d: &self.q_d,
         }
     }
 }
@@ -250,12 +199,12 @@ impl Law {
 pub fn fastest_pole(problem: &SimProblem) -> f64 {
     let kd: Vec<f64> = problem
         .law
-        .kd()
+        .damping()
         .iter()
         .zip(&problem.viscous)
         .map(|(a, b)| a + b)
         .collect();
-    let kp = problem.law.kp_total();
+    let kp = problem.law.stiffness();
     let mut worst: f64 = 0.0;
     for q in [&problem.q0, &problem.q_d] {
         let m = mass_matrix(&problem.plant, q);
@@ -290,123 +239,6 @@ pub fn check_rk4_step(problem: &SimProblem, dt: f64) -> Result<(), UnstableStep>
         });
     }
     Ok(())
-}
-
-fn gauss_legendre_8() -> ([f64; 8], [f64; 8]) {
-    // Nodes and weights on [−1, 1].
-    let x = [
-        -0.960_289_856_497_536_3,
-        -0.796_666_477_413_626_7,
-        -0.525_532_409_916_329,
-        -0.183_434_642_495_649_8,
-        0.183_434_642_495_649_8,
-        0.525_532_409_916_329,
-        0.796_666_477_413_626_7,
-        0.960_289_856_497_536_3,
-    ];
-    let w = [
-        0.101_228_536_290_376_26,
-        0.222_381_034_453_374_47,
-        0.313_706_645_877_887_3,
-        0.362_683_783_378_362,
-        0.362_683_783_378_362,
-        0.313_706_645_877_887_3,
-        0.222_381_034_453_374_47,
-        0.101_228_536_290_376_26,
-    ];
-    (x, w)
-}
-
-/// U(q) − U(q_d) = ∫₀¹ g(q_d + t·q̃)·q̃ dt (g = ∂U/∂q), by 2 × 8-point Gauss–Legendre.
-fn potential_difference(model: &Model, q_d: &[f64], q: &[f64]) -> f64 {
-    let (x, w) = gauss_legendre_8();
-    let e: Vec<f64> = q.iter().zip(q_d).map(|(a, b)| a - b).collect();
-    let mut total = 0.0;
-    for half in [0.0, 0.5] {
-        for (xi, wi) in x.iter().zip(&w) {
-            let t = half + 0.25 * (xi + 1.0);
-            let p: Vec<f64> = q_d.iter().zip(&e).map(|(a, b)| a + t * b).collect();
-            let g = gravity_torque(model, &p);
-            total += 0.25 * wi * g.iter().zip(&e).map(|(a, b)| a * b).sum::<f64>();
-        }
-    }
-    total
-}
-
-/// The law's Lyapunov function at state (q, q̇, ν), when it has one here.
-fn lyapunov(problem: &SimProblem, alpha: f64, q: &[f64], qd: &[f64], nu: &[f64]) -> Option<f64> {
-    let n = q.len();
-    let e: Vec<f64> = q.iter().zip(&problem.q_d).map(|(a, b)| a - b).collect();
-    let m = mass_matrix(&problem.plant, q);
-    let qdv = DVector::from_column_slice(qd);
-    let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
-    match &problem.law {
-        Law::SaturatedPid {
-            kp,
-            kp_bar,
-            sigma_p,
-            kd,
-            ki,
-        } => {
-            let s = &problem.saturation;
-            let sv = DVector::from_iterator(n, e.iter().map(|&x| s.eval(x)));
-            let g_d = gravity_torque(&problem.plant, &problem.q_d);
-            if ki.iter().any(|&k| k <= 0.0) {
-                return None;
-            }
-            // Equilibrium: K_I ν* = −g(q_d), so z = ν − ν* = ν + K_I⁻¹g(q_d) (Kasac (16)–(18)).
-            let z: Vec<f64> = (0..n).map(|i| nu[i] + g_d[i] / ki[i]).collect();
-            let v1 = kinetic
-                + alpha * sv.dot(&(&m * &qdv))
-                + alpha * (0..n).map(|i| kd[i] * s.integral(e[i])).sum::<f64>();
-            let du = potential_difference(&problem.plant, &problem.q_d, q);
-            let v2 = (0..n)
-                .map(|i| {
-                    0.5 * kp[i] * e[i] * e[i] - e[i] * g_d[i]
-                        + kp_bar[i] * sigma_p * (1.0 - (-e[i] * e[i] / (2.0 * sigma_p)).exp())
-                        + e[i] * ki[i] * z[i]
-                        + 0.5 * alpha * ki[i] * z[i] * z[i]
-                })
-                .sum::<f64>()
-                + du;
-            Some(v1 + v2)
-        }
-        Law::GravityCompensated { kp, ki, .. } => {
-            // With exact compensation (ĝ = g) both PD and Arimoto's PID functions hold.
-            let d: Vec<f64> = {
-                let g = gravity_torque(&problem.plant, &problem.q_d);
-                let gh = gravity_torque(&problem.controller_model, &problem.q_d);
-                (0..n).map(|i| g[i] - gh[i]).collect()
-            };
-            if ki.iter().all(|&c| c == 0.0) {
-                // PD: V = ½q̇ᵀMq̇ + ½q̃ᵀBq̃ + [U − Û](q) − [U − Û](q_d) − q̃ᵀd is exact only
-                // when ĝ = g; report it only then.
-                if d.iter().any(|v| v.abs() > 1e-12) {
-                    return None;
-                }
-                return Some(kinetic + 0.5 * (0..n).map(|i| kp[i] * e[i] * e[i]).sum::<f64>());
-            }
-            if d.iter().any(|v| v.abs() > 1e-12) && ki.iter().any(|&c| c <= 0.0) {
-                return None;
-            }
-            // Arimoto (29): W = ½pᵀR⁻¹p + α pᵀe + ½eᵀBe + eᵀCξ + ½α ξᵀCξ, p = Mq̇,
-            // ξ = ν − C⁻¹d. Valid on Ω (|e| < π) under (32)–(34).
-            let p = &m * &qdv;
-            // Equilibrium: C ν* = −d, so ξ = ν + C⁻¹d.
-            let xi: Vec<f64> = (0..n).map(|i| nu[i] + d[i] / ki[i]).collect();
-            Some(
-                kinetic
-                    + alpha * (0..n).map(|i| p[i] * e[i]).sum::<f64>()
-                    + (0..n)
-                        .map(|i| {
-                            0.5 * kp[i] * e[i] * e[i]
-                                + e[i] * ki[i] * xi[i]
-                                + 0.5 * alpha * ki[i] * xi[i] * xi[i]
-                        })
-                        .sum::<f64>(),
-            )
-        }
-    }
 }
 
 /// Runs the closed loop. Never panics on a validated problem; an unstable RK4 step is
@@ -451,6 +283,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
 
     let mut held: Option<Vec<f64>> = None;
     let rate_period = problem.controller_rate.map(|r| 1.0 / r);
+    let cl = problem.closed_loop();
     // The commanded torque at a state (the held one under zero-order hold).
     let command = |x: &DVector<f64>, held: &Option<Vec<f64>>| -> Vec<f64> {
         match held {
@@ -459,7 +292,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                 let s = x.as_slice();
                 problem
                     .law
-                    .torque(problem, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+                    .torque(&cl, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
             }
         }
     };
@@ -472,7 +305,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         traj.qdot.push(qd.to_vec());
         traj.u.push(u.to_vec());
         if let Some(a) = alpha
-            && let Some(v) = lyapunov(problem, a, q, qd, nu)
+            && let Some(v) = problem.law.lyapunov(&cl, a, q, qd, nu)
         {
             lyap_scale = lyap_scale.max(v.abs());
             lyap_first.get_or_insert(v);
@@ -518,7 +351,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                     let s = x.as_slice();
                     problem
                         .law
-                        .torque(problem, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+                        .torque(&cl, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
                 });
                 (t + p).min(problem.t_final)
             }
@@ -560,10 +393,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                 let s = problem.saturation.eval(e);
                 dx[i] = qd[i];
                 dx[n + i] = qdd[i];
-                dx[2 * n + i] = match problem.law {
-                    Law::SaturatedPid { .. } => s,
-                    Law::GravityCompensated { .. } => e,
-                };
+                dx[2 * n + i] = problem.law.integral_rate(e);
                 i1 += e * s;
             }
             dx[3 * n] = i1;
@@ -664,7 +494,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         }),
         StopReason::Finished => {}
     }
-    let lyapunov_nonincreasing = match (alpha, &problem.law) {
+    let lyapunov_nonincreasing = match (alpha, ()) {
         (None, _) => {
             notes.push(
                 "lyapunov_nonincreasing is null: no certified α (the gains are not certified)"
@@ -675,7 +505,11 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         (Some(_), _) if !finished => None,
         (Some(a), _) => {
             let s = x.as_slice();
-            if lyapunov(problem, a, &s[..n], &s[n..2 * n], &s[2 * n..3 * n]).is_some() {
+            if problem
+                .law
+                .lyapunov(&cl, a, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+                .is_some()
+            {
                 if problem.u_max.is_some() && torque_limit_exceeded {
                     notes.push("the torque limit saturated the actuators: the Lyapunov argument assumes the commanded torque is applied".into());
                 }
@@ -688,13 +522,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     };
     let lyapunov_detail = match (alpha, lyap_first, lyap_prev, lyapunov_nonincreasing) {
         (Some(a), Some(first), Some(last), Some(_)) => Some(LyapunovReport {
-            function: match &problem.law {
-                Law::SaturatedPid { .. } => "Kasac et al. (20)–(21)",
-                Law::GravityCompensated { ki, .. } if ki.iter().all(|&c| c == 0.0) => {
-                    "energy ½q̇ᵀMq̇ + ½q̃ᵀK_Pq̃ (PD with exact gravity compensation)"
-                }
-                Law::GravityCompensated { .. } => "Arimoto–Miyazaki (29)",
-            },
+            function: problem.law.lyapunov_function(),
             alpha: a,
             initial: first,
             last,

@@ -68,9 +68,16 @@
 //! with α chosen in the interval to maximise c (a concave function of α; golden
 //! section). The report gives r and that α.
 
+mod gains;
+mod request;
+
+pub use gains::{GravityCompensatedGains, Pd, Pid};
+pub use request::{PdGravityCompensation, PidGravityCompensation};
+
 use crate::bounds::RobotBounds;
-use crate::gains::{GravityCompensatedGains, min_entry};
-use crate::report::{AlphaLimit, Condition, Law, StabilityReport};
+use crate::gains::min_entry;
+use crate::laws::LawName;
+use crate::report::{AlphaLimit, Condition, StabilityReport};
 
 /// The region the PID certificate covers (Arimoto–Miyazaki (28)).
 pub const PID_DOMAIN: &str =
@@ -128,7 +135,7 @@ pub fn pid_certificate(
         ),
     ];
     let mut report = StabilityReport::from_conditions(
-        Law::PidGravityCompensation,
+        LawName::PidGravityCompensation,
         bounds.method(),
         PID_DOMAIN,
         conditions,
@@ -251,7 +258,7 @@ pub fn pd_certificate(bounds: &RobotBounds, gains: &GravityCompensatedGains) -> 
         ),
     ];
     let mut report = StabilityReport::from_conditions(
-        Law::PdGravityCompensation,
+        LawName::PdGravityCompensation,
         bounds.method(),
         PD_DOMAIN,
         conditions,

@@ -53,9 +53,19 @@
 //!
 //! Everything here is pure arithmetic on validated inputs: no I/O, no panics.
 
+pub mod check;
+mod gains;
+mod request;
+pub mod tune;
+
+pub use check::{NearestCertified, ReportFields};
+pub use gains::SaturatedPidGains;
+pub use request::{SaturatedPid, gain_shaping};
+
 use crate::bounds::RobotBounds;
-use crate::gains::{SaturatedPidGains, Saturation, max_entry, min_entry};
-use crate::report::{AlphaLimit, Condition, Law, StabilityReport};
+use crate::gains::{Saturation, max_entry, min_entry};
+use crate::laws::LawName;
+use crate::report::{AlphaLimit, Condition, StabilityReport};
 
 /// The region Kasac's certificate covers.
 pub const DOMAIN: &str = "global: every initial state (q, q̇, ν)";
@@ -143,9 +153,16 @@ pub fn certificate(bounds: &RobotBounds, gains: &SaturatedPidGains) -> Stability
             ki_max * m_bar,
         ),
     ];
-    let mut report =
-        StabilityReport::from_conditions(Law::SaturatedPid, bounds.method(), DOMAIN, conditions);
-    report.stability_margin = Some(k1 * kd_min - ki_max * m_bar);
+    let mut report = StabilityReport::from_conditions(
+        LawName::SaturatedPid,
+        bounds.method(),
+        DOMAIN,
+        conditions,
+    );
+    report.kasac = Some(ReportFields {
+        stability_margin: Some(k1 * kd_min - ki_max * m_bar),
+        ..ReportFields::default()
+    });
     let mut limits = Vec::new();
     if k1 > 0.0 {
         limits.push(AlphaLimit {

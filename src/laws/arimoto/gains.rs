@@ -1,0 +1,164 @@
+//! Arimoto–Miyazaki's PD and PID with gravity compensation as [`Controller`]s: the
+//! torque (7), (24) and the Lyapunov functions (the PD energy, W of (29)).
+
+use nalgebra::DVector;
+
+use crate::laws::{ClosedLoop, Controller, LawName, Task};
+use crate::model::dynamics::{gravity_torque, mass_matrix};
+use crate::report::StabilityReport;
+
+/// Gains of Arimoto–Miyazaki's PID with gravity compensation (24):
+/// v = −A θ̇ − B(θ − θ₀) − C∫(θ − θ₀), with A = K_D, B = K_P, C = K_I.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GravityCompensatedGains {
+    /// B = K_P, N m/rad per joint.
+    pub kp: Vec<f64>,
+    /// A = K_D, N m s/rad per joint.
+    pub kd: Vec<f64>,
+    /// C = K_I, N m/(rad s) per joint; all zero for PD + gravity compensation.
+    pub ki: Vec<f64>,
+}
+
+/// The PID law with gravity compensation (Sec. 2), certified by (32)–(34).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pid(pub GravityCompensatedGains);
+
+/// The PD law with gravity compensation (Sec. 1): K_I is zero.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Pd(pub GravityCompensatedGains);
+
+impl GravityCompensatedGains {
+    /// u = ĝ(q) − A q̇ − B q̃ − C ν, ĝ the controller model's gravity.
+    fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
+        let g = gravity_torque(cl.controller_model, q);
+        (0..q.len())
+            .map(|i| {
+                g[i] - self.kd[i] * qd[i] - self.kp[i] * (q[i] - cl.q_d[i]) - self.ki[i] * nu[i]
+            })
+            .collect()
+    }
+
+    /// The PD energy V = ½q̇ᵀMq̇ + ½q̃ᵀBq̃ when K_I = 0 (exact only with ĝ = g), else
+    /// Arimoto's W (29) = ½pᵀR⁻¹p + α pᵀe + ½eᵀBe + eᵀCξ + ½α ξᵀCξ with p = Mq̇ and
+    /// ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) (the equilibrium C ν* = −d).
+    fn lyapunov(
+        &self,
+        cl: &ClosedLoop<'_>,
+        alpha: f64,
+        q: &[f64],
+        qd: &[f64],
+        nu: &[f64],
+    ) -> Option<f64> {
+        let n = q.len();
+        let e: Vec<f64> = q.iter().zip(cl.q_d).map(|(a, b)| a - b).collect();
+        let m = mass_matrix(cl.plant, q);
+        let qdv = DVector::from_column_slice(qd);
+        let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
+        let d: Vec<f64> = {
+            let g = gravity_torque(cl.plant, cl.q_d);
+            let gh = gravity_torque(cl.controller_model, cl.q_d);
+            (0..n).map(|i| g[i] - gh[i]).collect()
+        };
+        let exact = d.iter().all(|v| v.abs() <= 1e-12);
+        if self.ki.iter().all(|&c| c == 0.0) {
+            return exact
+                .then(|| kinetic + 0.5 * (0..n).map(|i| self.kp[i] * e[i] * e[i]).sum::<f64>());
+        }
+        if !exact && self.ki.iter().any(|&c| c <= 0.0) {
+            return None;
+        }
+        let p = &m * &qdv;
+        let xi: Vec<f64> = (0..n).map(|i| nu[i] + d[i] / self.ki[i]).collect();
+        Some(
+            kinetic
+                + alpha * (0..n).map(|i| p[i] * e[i]).sum::<f64>()
+                + (0..n)
+                    .map(|i| {
+                        0.5 * self.kp[i] * e[i] * e[i]
+                            + e[i] * self.ki[i] * xi[i]
+                            + 0.5 * alpha * self.ki[i] * xi[i] * xi[i]
+                    })
+                    .sum::<f64>(),
+        )
+    }
+
+    fn lyapunov_function(&self) -> &'static str {
+        if self.ki.iter().all(|&c| c == 0.0) {
+            "energy ½q̇ᵀMq̇ + ½q̃ᵀK_Pq̃ (PD with exact gravity compensation)"
+        } else {
+            "Arimoto–Miyazaki (29)"
+        }
+    }
+
+    fn stiffness(&self) -> Vec<f64> {
+        self.kp.clone()
+    }
+}
+
+/// The closed-loop part of [`Controller`], the same for PD and PID.
+macro_rules! gravity_compensated_loop {
+    () => {
+        fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
+            self.0.torque(cl, q, qd, nu)
+        }
+        fn integral_rate(&self, error: f64) -> f64 {
+            error
+        }
+        fn damping(&self) -> &[f64] {
+            &self.0.kd
+        }
+        fn stiffness(&self) -> Vec<f64> {
+            self.0.stiffness()
+        }
+        fn lyapunov(
+            &self,
+            cl: &ClosedLoop<'_>,
+            alpha: f64,
+            q: &[f64],
+            qd: &[f64],
+            nu: &[f64],
+        ) -> Option<f64> {
+            self.0.lyapunov(cl, alpha, q, qd, nu)
+        }
+        fn lyapunov_function(&self) -> &'static str {
+            self.0.lyapunov_function()
+        }
+    };
+}
+
+impl Controller for Pid {
+    fn law(&self) -> LawName {
+        LawName::PidGravityCompensation
+    }
+
+    /// (32)–(34) with the k_m of the bounds (a `check` on given bounds requires it; a
+    /// model's bounds always have it).
+    fn certificate(&self, task: &Task<'_>) -> StabilityReport {
+        match task.bounds.inertia_derivative_bound() {
+            Some(k_m) => super::pid_certificate(task.bounds, k_m, &self.0, task.q_d, task.q0),
+            None => {
+                let mut report =
+                    super::pid_certificate(task.bounds, f64::INFINITY, &self.0, task.q_d, task.q0);
+                report.block(
+                    "bounds.k_m_missing",
+                    "not certified: Arimoto–Miyazaki (34) needs k_m, a bound on ∂M/∂q",
+                );
+                report
+            }
+        }
+    }
+
+    gravity_compensated_loop!();
+}
+
+impl Controller for Pd {
+    fn law(&self) -> LawName {
+        LawName::PdGravityCompensation
+    }
+
+    fn certificate(&self, task: &Task<'_>) -> StabilityReport {
+        super::pd_certificate(task.bounds, &self.0)
+    }
+
+    gravity_compensated_loop!();
+}

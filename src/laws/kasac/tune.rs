@@ -1,0 +1,276 @@
+//! Tuning Kasac's saturated PID: K_D and K_I minimise Î (49) by the fixed point
+//! (54)–(55), cross-checked with argmin ([`crate::optim`]); K_P is given or comes
+//! from the torque limit (57). `commands::tune` runs these steps around the
+//! law-neutral ones (the certificate's model conditions, the verification run).
+
+use super::check::{performance_bound, proved_bound, push_torque_condition};
+use super::{
+    FixedPointOutcome, FixedPointStatus, PerformanceBound, SaturatedPidGains, StepWeights,
+    initial_torque,
+};
+use crate::contract::{
+    BoundsReport, CrossCheckReport, GainsReport, OptimizerReport, TorqueReport, TuneProblem,
+    TuneResponse,
+};
+use crate::gains::{max_entry, min_entry, spread};
+use crate::laws::{LawName, Task};
+use crate::optim::{self, CrossCheckSettings};
+use crate::report::StabilityReport;
+
+/// Relative disagreement between the fixed point and argmin above which a note is added.
+const CROSS_CHECK_WARN: f64 = 1e-4;
+
+/// The task of a `tune` problem, as the certificate sees it.
+pub fn task(p: &TuneProblem) -> Task<'_> {
+    Task {
+        bounds: &p.bounds,
+        model: p.model.as_ref(),
+        q_d: Some(&p.q_d),
+        q0: &p.q0,
+        tau: p.tau,
+        u_max: p.u_max.as_deref(),
+        required_margin: crate::contract::DEFAULT_REQUIRED_MARGIN,
+    }
+}
+
+/// The minimisation and the law's certificate of its result.
+#[derive(Debug, Clone)]
+pub struct Tuned {
+    /// The gains, when the problem is feasible (k₁ > 0).
+    pub gains: Option<SaturatedPidGains>,
+    /// The law's certificate (the law-neutral conditions still to add).
+    pub stability: StabilityReport,
+    bound: PerformanceBound,
+    outcome: FixedPointOutcome,
+    mu: (f64, f64),
+    cross_check: Option<CrossCheckReport>,
+    pub notes: Vec<String>,
+}
+
+/// Per-joint gains from the extreme eigenvalue and the ratios: K_D,i = k_Dm·ρᵢ/minρ,
+/// K_I,i = k_IM·ρᵢ/maxρ.
+fn spread_gains(
+    kd_min: f64,
+    ki_max: f64,
+    kd_ratio: &[f64],
+    ki_ratio: &[f64],
+) -> (Vec<f64>, Vec<f64>) {
+    let dmin = min_entry(kd_ratio);
+    let imax = max_entry(ki_ratio);
+    (
+        kd_ratio.iter().map(|r| kd_min * r / dmin).collect(),
+        ki_ratio.iter().map(|r| ki_max * r / imax).collect(),
+    )
+}
+
+fn relative_difference(a: f64, b: f64) -> f64 {
+    let scale = a.abs().max(b.abs());
+    if scale == 0.0 {
+        0.0
+    } else {
+        (a - b).abs() / scale
+    }
+}
+
+/// Minimises Î (49), cross-checks the optimum, and evaluates the law's certificate
+/// (34) with the torque condition at the result.
+pub fn minimise(p: &TuneProblem) -> Tuned {
+    let mu = (
+        spread(&p.kd_ratio).unwrap_or(1.0),
+        spread(&p.ki_ratio).unwrap_or(1.0),
+    );
+    let weights = StepWeights::new(&p.q_d, &p.q0, p.saturation);
+    let bound = performance_bound(
+        &p.bounds,
+        &p.kp,
+        &p.kp_bar,
+        p.saturation,
+        mu,
+        weights,
+        p.tau,
+        p.formulas,
+    );
+    let outcome = bound.minimise(p.fixed_point);
+    let mut notes = Vec::new();
+    let feasible = outcome.status != FixedPointStatus::Infeasible;
+    let gains = feasible.then(|| {
+        let (kd, ki) = spread_gains(outcome.kd_min, outcome.ki_max, &p.kd_ratio, &p.ki_ratio);
+        SaturatedPidGains {
+            kp: p.kp.clone(),
+            kp_bar: p.kp_bar.clone(),
+            sigma_p: p.sigma_p,
+            saturation: p.saturation,
+            kd,
+            ki,
+        }
+    });
+    let task = task(p);
+    let stability = match &gains {
+        Some(g) => {
+            let mut report = super::certificate(&p.bounds, g);
+            push_torque_condition(&mut report, g, &task);
+            report
+        }
+        None => {
+            let mut report = StabilityReport::from_conditions(
+                LawName::SaturatedPid,
+                p.bounds.method(),
+                super::DOMAIN,
+                vec![super::k1_condition(&p.bounds, &p.kp)],
+            );
+            report.notes.push(format!(
+                "infeasible: λ_m{{K_P}} = {} ≤ k_g = {} (the printed k₁ = λ_m{{K_P}} − k_g ≤ 0), so no K_D, K_I minimise Î; raise K_P{}",
+                min_entry(&p.kp),
+                p.bounds.gravity_lipschitz(),
+                match p.u_max {
+                    Some(_) => " (a larger u_max allows a larger K_P by (57))",
+                    None => "",
+                }
+            ));
+            report
+        }
+    };
+    match outcome.status {
+        FixedPointStatus::DidNotConverge => notes.push(format!(
+            "did not converge: the fixed point (54)–(55) stopped after {} iterations with residual {:e}; the gains are certified if the stability report says so, but may not minimise Î",
+            outcome.iterations, outcome.residual
+        )),
+        FixedPointStatus::InfimumAtZeroIntegralGain => notes.push(
+            "k_g = 0: Î decreases as K_I → 0, so no integral gain is optimal; Kasac's certificate needs K_I > 0. Without gravity a PD law suffices (pd_gravity_compensation)"
+                .to_string(),
+        ),
+        _ => {}
+    }
+    let cross_check = if p.cross_check && feasible && outcome.ki_max > 0.0 {
+        let start = optim::default_start(&bound);
+        match optim::minimise(&bound, start, CrossCheckSettings::default()) {
+            Some(result) => {
+                let (kd_x, ki_x) =
+                    spread_gains(result.kd_min, result.ki_max, &p.kd_ratio, &p.ki_ratio);
+                let diff = relative_difference(result.kd_min, outcome.kd_min)
+                    .max(relative_difference(result.ki_max, outcome.ki_max));
+                if diff > CROSS_CHECK_WARN {
+                    notes.push(format!(
+                        "the argmin cross-check disagrees with the fixed point by {diff:.2e} (relative): treat the optimum with care"
+                    ));
+                }
+                Some(CrossCheckReport::new(&result, start, kd_x, ki_x, diff))
+            }
+            None => {
+                notes.push(
+                    "the argmin cross-check could not start (Î undefined at its start)".to_string(),
+                );
+                None
+            }
+        }
+    } else {
+        None
+    };
+    Tuned {
+        gains,
+        stability,
+        bound,
+        outcome,
+        mu,
+        cross_check,
+        notes,
+    }
+}
+
+impl Tuned {
+    /// The proved index bound at the gains, once the whole certificate stands (it is a
+    /// bound only where every condition holds).
+    pub fn proved_performance(&mut self, p: &TuneProblem) -> Option<f64> {
+        let gains = self.gains.as_ref()?;
+        if !self.stability.conditions_hold {
+            return None;
+        }
+        proved_bound(&task(p), gains, &p.q_d, &mut self.notes)
+    }
+
+    /// The `tune` response: the verdict given by `reasons`, the law's reports, and
+    /// the verification run when there was one.
+    pub fn response(
+        self,
+        p: &TuneProblem,
+        performance: Option<f64>,
+        reasons: Vec<String>,
+        verification: Option<crate::sim::SimulationReport>,
+    ) -> TuneResponse {
+        let feasible = self.gains.is_some();
+        let (kd_min, ki_max) = (self.outcome.kd_min, self.outcome.ki_max);
+        let estimate = feasible.then(|| self.bound.value(kd_min, ki_max)).flatten();
+        let relative_gradient = feasible
+            .then(|| self.bound.relative_gradient(kd_min, ki_max))
+            .flatten();
+        // |u(0)| needs only the proportional part, which an infeasible problem has too.
+        let proportional = self.gains.clone().unwrap_or_else(|| SaturatedPidGains {
+            kp: p.kp.clone(),
+            kp_bar: p.kp_bar.clone(),
+            sigma_p: p.sigma_p,
+            saturation: p.saturation,
+            kd: Vec::new(),
+            ki: Vec::new(),
+        });
+        let torque = torque_report(&proportional, &p.q_d, &p.q0, p.u_max.as_deref());
+        let (kd, ki) = match self.gains {
+            Some(g) => (Some(g.kd), Some(g.ki)),
+            None => (None, None),
+        };
+        TuneResponse {
+            certified: reasons.is_empty(),
+            reasons,
+            gains: GainsReport {
+                kp: p.kp.clone(),
+                kp_bar: p.kp_bar.clone(),
+                sigma_p: p.sigma_p,
+                s_max: p.saturation.level(),
+                kd,
+                ki,
+                mu_d: self.mu.0,
+                mu_i: self.mu.1,
+                kp_source: p.kp_source,
+            },
+            performance_bound: performance,
+            performance_estimate: estimate,
+            stability: self.stability,
+            bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref()),
+            optimizer: OptimizerReport {
+                method: "fixed point of Kasac (54)–(55)",
+                status: self.outcome.status,
+                converged: self.outcome.status == FixedPointStatus::Converged,
+                iterations: self.outcome.iterations,
+                tolerance: p.fixed_point.tolerance,
+                max_iterations: p.fixed_point.max_iterations,
+                residual: self.outcome.residual,
+                relative_gradient,
+                cross_check: self.cross_check,
+                formulas: p.formulas,
+            },
+            torque,
+            verification,
+            notes: self.notes,
+        }
+    }
+}
+
+/// |u(0)| per joint against the limit.
+fn torque_report(
+    gains: &SaturatedPidGains,
+    q_d: &[f64],
+    q0: &[f64],
+    u_max: Option<&[f64]>,
+) -> TorqueReport {
+    let initial_torque = initial_torque(gains, q_d, q0);
+    let within_limit = u_max.map(|u| {
+        initial_torque
+            .iter()
+            .zip(u)
+            .all(|(t, u)| *t <= u * (1.0 + 1e-12))
+    });
+    TorqueReport {
+        u_max: u_max.map(<[f64]>::to_vec),
+        initial_torque,
+        within_limit,
+    }
+}

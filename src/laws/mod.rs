@@ -1,0 +1,323 @@
+//! Control laws: one folder per law, one registry.
+//!
+//! A law lives in its folder ([`kasac`], [`arimoto`]): its gains, its certificate
+//! (the theorem's conditions, proved in the folder's module doc), its tuning, its
+//! closed loop (the torque it commands and its Lyapunov function) and the report
+//! fields only it has. The rest of gaintune reaches a law only through this module:
+//!
+//! - [`LawName`]: the one list of law names (`controller.law` in a request, `law` in
+//!   a report);
+//! - [`Law`], found by [`LawName::law`] in [`REGISTRY`]: what the contract asks of a
+//!   law (turn the request's `controller` fields into gains, each error with its
+//!   pointer; whether `tune` supports it);
+//! - [`Controller`] (validated gains of one law, shared as [`Gains`]): what the
+//!   commands ask ([`Controller::certificate`]) and what the simulator asks
+//!   ([`Controller::torque`], [`Controller::integral_rate`],
+//!   [`Controller::lyapunov`]).
+//!
+//! Adding a law (Bestaoui's decentralised regulators, issue #15) is a folder with a
+//! type implementing [`Controller`] and a unit implementing [`Law`], plus its entry
+//! in [`REGISTRY`]; its name is already in [`LawName`]. Nothing outside this module
+//! matches on a law.
+//!
+//! Invariant: the law-neutral parts of a certificate (M ≻ 0 proved on the domain,
+//! bounds over a full turn, revolute joints, the assumption that the commanded
+//! torque is delivered) are added by `commands`, never by a law, so that no law can
+//! forget them.
+
+pub mod arimoto;
+pub mod kasac;
+
+use std::fmt::Debug;
+use std::sync::Arc;
+
+use serde::{Deserialize, Serialize};
+
+use crate::bounds::{RobotBounds, Sign};
+use crate::contract::{PerJoint, RawController};
+use crate::gains::Saturation;
+use crate::model::Model;
+use crate::report::StabilityReport;
+use crate::robot::ModelContext;
+use crate::validate::Checker;
+
+/// The control laws of the contract (`controller.law`, and `law` in a report).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum LawName {
+    /// Kasac et al.: saturated PID without gravity compensation ([`kasac`]).
+    SaturatedPid,
+    /// Arimoto–Miyazaki: PID with gravity compensation ([`arimoto`]).
+    PidGravityCompensation,
+    /// Arimoto–Miyazaki Sec. 1: PD with gravity compensation ([`arimoto`]).
+    PdGravityCompensation,
+    /// Bestaoui: decentralised pole-placement PD (not available yet).
+    DecentralisedPd,
+    /// Bestaoui: decentralised pole-placement PID (not available yet).
+    DecentralisedPid,
+}
+
+impl LawName {
+    /// The contract's name, e.g. `saturated_pid`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::SaturatedPid => "saturated_pid",
+            Self::PidGravityCompensation => "pid_gravity_compensation",
+            Self::PdGravityCompensation => "pd_gravity_compensation",
+            Self::DecentralisedPd => "decentralised_pd",
+            Self::DecentralisedPid => "decentralised_pid",
+        }
+    }
+
+    /// The law's entry in [`REGISTRY`], or `None` for a law this version lacks.
+    pub fn law(self) -> Option<&'static dyn Law> {
+        REGISTRY.iter().copied().find(|l| l.name() == self)
+    }
+}
+
+/// Every law gaintune can certify, in the order the documentation lists them.
+pub static REGISTRY: [&dyn Law; 3] = [
+    &kasac::SaturatedPid,
+    &arimoto::PidGravityCompensation,
+    &arimoto::PdGravityCompensation,
+];
+
+/// A law as the contract sees it.
+pub trait Law: Sync {
+    fn name(&self) -> LawName;
+
+    /// Validates the `controller` fields of a `check` or `simulate` request into the
+    /// law's gains; every error is pushed with its pointer (`None` if any).
+    fn gains_from(&self, fields: &mut ControllerFields<'_>) -> Option<Gains>;
+
+    /// Whether `tune` can tune this law (today only Kasac's saturated PID: its
+    /// performance bound is what `tune` minimises).
+    fn tunes(&self) -> bool {
+        false
+    }
+}
+
+/// The validated gains of one law, shared by the check, the certificate and the
+/// simulation.
+pub type Gains = Arc<dyn Controller>;
+
+/// Validated gains of one law: what the commands and the simulator ask of it.
+///
+/// Implementations never panic on gains their [`Law::gains_from`] produced (every
+/// per-joint vector has the robot's `dof`, every number is finite and of its sign).
+pub trait Controller: Debug + Send + Sync {
+    fn law(&self) -> LawName;
+
+    /// The law's certificate for `task`: the theorem's conditions with margins, the
+    /// free-parameter interval, what only this law reports (for Kasac the margin S_M
+    /// (47), the index bound and the nearest certified gains), and the law's own
+    /// assumptions. The law-neutral conditions are added by `commands`.
+    fn certificate(&self, task: &Task<'_>) -> StabilityReport;
+
+    /// What the law adds once the whole certificate stands (the law-neutral
+    /// conditions included), e.g. Kasac's proved index bound, which holds only where
+    /// every condition does. Default: nothing.
+    fn complete(&self, _report: &mut StabilityReport, _task: &Task<'_>) {}
+
+    /// The commanded torque u(q, q̇, ν), N m per joint.
+    fn torque(&self, closed_loop: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64>;
+
+    /// ν̇ᵢ for the joint error q̃ᵢ = qᵢ − q_d,ᵢ: s(q̃ᵢ) for Kasac (11), q̃ᵢ for
+    /// Arimoto–Miyazaki (24).
+    fn integral_rate(&self, error: f64) -> f64;
+
+    /// K_D (A for Arimoto–Miyazaki), N m s/rad per joint: the damping of the loop.
+    fn damping(&self) -> &[f64];
+
+    /// The largest proportional gain per joint (K_P + K̄_P for Kasac), N m/rad: the
+    /// stiffness that sets the fastest pole.
+    fn stiffness(&self) -> Vec<f64>;
+
+    /// The law's Lyapunov function at (q, q̇, ν) with the free parameter `alpha` (from
+    /// the certificate), when it has one for this closed loop (e.g. Arimoto's W needs
+    /// K_I > 0 when the controller's gravity model is wrong).
+    fn lyapunov(
+        &self,
+        closed_loop: &ClosedLoop<'_>,
+        alpha: f64,
+        q: &[f64],
+        qd: &[f64],
+        nu: &[f64],
+    ) -> Option<f64>;
+
+    /// The name and equation of the function [`Controller::lyapunov`] evaluates.
+    fn lyapunov_function(&self) -> &'static str;
+
+    /// The saturation s of the law (Kasac's integral action), which the index
+    /// I₁ = ∫q̃ᵀs(q̃)dt (35) also uses; laws without one use the default s_max 0.5 rad.
+    fn saturation(&self) -> Saturation {
+        Saturation::default()
+    }
+}
+
+/// What a certificate is evaluated for: the bounds, the model when there is one, and
+/// the task. Every per-joint slice has the robot's `dof`.
+#[derive(Debug, Clone, Copy)]
+pub struct Task<'a> {
+    pub bounds: &'a RobotBounds,
+    pub model: Option<&'a ModelContext>,
+    /// The target posture, rad (a `check` may omit it).
+    pub q_d: Option<&'a [f64]>,
+    /// The start posture, rad (at rest, zero integral state).
+    pub q0: &'a [f64],
+    /// τ of the index I = I₁ + τ²I₂ (Kasac (35)), s.
+    pub tau: f64,
+    /// The torque limit, N m per joint.
+    pub u_max: Option<&'a [f64]>,
+    /// ρ of the nearest certified gains (Kasac).
+    pub required_margin: f64,
+}
+
+/// The closed loop a law's torque and Lyapunov function are evaluated on.
+#[derive(Debug, Clone, Copy)]
+pub struct ClosedLoop<'a> {
+    /// The simulated arm (its actual payload).
+    pub plant: &'a Model,
+    /// The controller's model (gravity compensation uses its g).
+    pub controller_model: &'a Model,
+    /// The target posture, rad.
+    pub q_d: &'a [f64],
+}
+
+/// The `controller` fields of a request as a law validates them.
+pub struct ControllerFields<'a> {
+    pub checker: &'a mut Checker,
+    pub controller: &'a RawController,
+    /// The number of joints, when the robot is valid enough to know it.
+    pub dof: Option<usize>,
+    /// The robot's bounds when given in the request (a model's are computed later).
+    pub given_bounds: Option<&'a RobotBounds>,
+}
+
+impl ControllerFields<'_> {
+    /// `controller.<name>`: required by the law, per joint, ≥ 0.
+    pub fn required(&mut self, law: LawName, name: &str, v: Option<&PerJoint>) -> Option<Vec<f64>> {
+        let pointer = format!("/controller/{name}");
+        match v {
+            Some(v) => self
+                .checker
+                .per_joint(&pointer, v, self.dof, Sign::NonNegative),
+            None => {
+                self.checker
+                    .push(pointer, format!("required by {}", law.name()));
+                None
+            }
+        }
+    }
+
+    /// `controller.<name>` must be absent, because `why`.
+    pub fn forbid<T>(&mut self, name: &str, v: &Option<T>, why: &str) {
+        self.checker.forbid(&format!("/controller/{name}"), v, why);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::bounds::{BoundsInput, BoundsMethod};
+
+    fn bounds() -> RobotBounds {
+        RobotBounds::new(
+            BoundsInput {
+                dof: 2,
+                lambda_max: 1.33,
+                lambda_min: None,
+                k_c: 0.7,
+                k_g: 75.46,
+                k_m: Some(0.5),
+            },
+            BoundsMethod::Given,
+        )
+        .expect("bounds")
+    }
+
+    #[test]
+    fn every_law_name_is_registered_once_or_reported_missing() {
+        let all = [
+            LawName::SaturatedPid,
+            LawName::PidGravityCompensation,
+            LawName::PdGravityCompensation,
+            LawName::DecentralisedPd,
+            LawName::DecentralisedPid,
+        ];
+        for name in all {
+            let entries = REGISTRY.iter().filter(|l| l.name() == name).count();
+            assert!(entries <= 1, "{} registered {entries} times", name.name());
+            assert_eq!(name.law().is_some(), entries == 1);
+            // The serde name is the contract's name.
+            let json = serde_json::to_value(name).expect("json");
+            assert_eq!(json, name.name());
+        }
+        assert_eq!(REGISTRY.len(), 3);
+    }
+
+    #[test]
+    fn each_registered_law_builds_gains_of_its_own_law() {
+        let b = bounds();
+        for law in REGISTRY {
+            let mut checker = Checker::new();
+            let controller = RawController {
+                law: Some(law.name()),
+                kp: Some(PerJoint::Scalar(500.0)),
+                kd: Some(PerJoint::Scalar(40.0)),
+                ki: (law.name() != LawName::PdGravityCompensation)
+                    .then_some(PerJoint::Scalar(900.0)),
+                ..RawController::default()
+            };
+            let gains = law
+                .gains_from(&mut ControllerFields {
+                    checker: &mut checker,
+                    controller: &controller,
+                    dof: Some(2),
+                    given_bounds: Some(&b),
+                })
+                .unwrap_or_else(|| panic!("{}: {checker:?}", law.name().name()));
+            assert!(checker.is_clean());
+            assert_eq!(gains.law(), law.name());
+            let q0 = [0.0, 0.0];
+            let task = Task {
+                bounds: &b,
+                model: None,
+                q_d: Some(&[0.5, 0.5]),
+                q0: &q0,
+                tau: 0.01,
+                u_max: None,
+                required_margin: 0.1,
+            };
+            let report = gains.certificate(&task);
+            assert_eq!(report.law, law.name());
+            assert!(!report.conditions.is_empty());
+            assert_eq!(gains.damping(), &[40.0, 40.0]);
+        }
+    }
+
+    #[test]
+    fn a_law_reports_every_missing_gain_with_its_pointer() {
+        for law in REGISTRY {
+            let mut checker = Checker::new();
+            let controller = RawController::default();
+            let gains = law.gains_from(&mut ControllerFields {
+                checker: &mut checker,
+                controller: &controller,
+                dof: Some(2),
+                given_bounds: None,
+            });
+            assert!(gains.is_none());
+            let errors = checker.finish::<()>(None).expect_err("errors");
+            let pointers: Vec<_> = errors.errors.iter().map(|e| e.pointer.clone()).collect();
+            assert!(
+                pointers.contains(&"/controller/kp".to_string()),
+                "{pointers:?}"
+            );
+            assert!(
+                pointers.contains(&"/controller/kd".to_string()),
+                "{pointers:?}"
+            );
+        }
+    }
+}

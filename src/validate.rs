@@ -1,0 +1,138 @@
+//! The field checker every validator uses: it collects one error per offending field
+//! (a JSON pointer and the reason), so that a request with several mistakes is
+//! answered with all of them, and it never stops at the first.
+
+use crate::bounds::{Sign, check_number};
+use crate::contract::PerJoint;
+use crate::error::{FieldError, InvalidInput};
+
+/// Collects field errors while validating.
+#[derive(Debug, Default)]
+pub struct Checker {
+    errors: Vec<FieldError>,
+}
+
+impl Checker {
+    pub fn new() -> Self {
+        Self { errors: Vec::new() }
+    }
+
+    pub fn push(&mut self, pointer: impl Into<String>, detail: impl Into<String>) {
+        self.errors.push(FieldError::new(pointer, detail));
+    }
+
+    pub fn value(&mut self, pointer: &str, v: f64, sign: Sign) -> Option<f64> {
+        match check_number("", v, sign) {
+            Ok(()) => Some(v),
+            Err(e) => {
+                self.push(pointer, e.detail());
+                None
+            }
+        }
+    }
+
+    pub fn optional(
+        &mut self,
+        pointer: &str,
+        v: Option<f64>,
+        sign: Sign,
+        default: f64,
+    ) -> Option<f64> {
+        match v {
+            None => Some(default),
+            Some(v) => self.value(pointer, v, sign),
+        }
+    }
+
+    pub fn per_joint(
+        &mut self,
+        pointer: &str,
+        v: &PerJoint,
+        dof: Option<usize>,
+        sign: Sign,
+    ) -> Option<Vec<f64>> {
+        match v {
+            PerJoint::Scalar(x) => {
+                let x = self.value(pointer, *x, sign)?;
+                dof.map(|n| vec![x; n])
+            }
+            PerJoint::Array(xs) => {
+                let mut ok = true;
+                for (i, x) in xs.iter().enumerate() {
+                    ok &= self.value(&format!("{pointer}/{i}"), *x, sign).is_some();
+                }
+                let n = dof?;
+                if xs.len() != n {
+                    self.push(
+                        pointer,
+                        format!(
+                            "has {} entries; the robot has dof {n} (give one number or {n})",
+                            xs.len()
+                        ),
+                    );
+                    return None;
+                }
+                ok.then(|| xs.clone())
+            }
+        }
+    }
+
+    pub fn per_joint_or(
+        &mut self,
+        pointer: &str,
+        v: Option<&PerJoint>,
+        dof: Option<usize>,
+        sign: Sign,
+        default: f64,
+    ) -> Option<Vec<f64>> {
+        match v {
+            None => dof.map(|n| vec![default; n]),
+            Some(v) => self.per_joint(pointer, v, dof, sign),
+        }
+    }
+
+    /// `v` (already checked) within [lo, hi], in `unit`.
+    pub fn within(
+        &mut self,
+        pointer: &str,
+        v: Option<f64>,
+        lo: f64,
+        hi: f64,
+        unit: &str,
+    ) -> Option<f64> {
+        let v = v?;
+        if (lo..=hi).contains(&v) {
+            Some(v)
+        } else {
+            self.push(
+                pointer,
+                format!("must be from {lo:e} to {hi:e} {unit}, got {v}"),
+            );
+            None
+        }
+    }
+
+    pub fn forbid<T>(&mut self, pointer: &str, v: &Option<T>, why: &str) {
+        if v.is_some() {
+            self.push(pointer, why);
+        }
+    }
+
+    /// No error so far.
+    pub fn is_clean(&self) -> bool {
+        self.errors.is_empty()
+    }
+
+    /// Adds the errors of a nested validation.
+    pub fn absorb(&mut self, errors: impl IntoIterator<Item = FieldError>) {
+        self.errors.extend(errors);
+    }
+
+    pub fn finish<T>(self, value: Option<T>) -> Result<T, InvalidInput> {
+        match value {
+            Some(v) if self.errors.is_empty() => Ok(v),
+            _ if self.errors.is_empty() => Err(InvalidInput::field("", "invalid request")),
+            _ => Err(InvalidInput::fields(self.errors)),
+        }
+    }
+}
