@@ -1,56 +1,81 @@
-//! Times the `sound` bounds (5 % tolerance) of 2-, 3- and 6-joint models and prints
-//! each quantity's bound, estimate and box count, beside the `sampled` values:
-//! `cargo run --release --example model_bounds [time_limit_s]`.
+//! Times the `sound` bounds of the presets, the fixture arms and the real arms (UR5,
+//! Panda) and prints, per arm and per quantity, the time, the sound bound, the best
+//! state found (the sound search's own estimate, or the `sampled` method with many
+//! points and local ascent, whichever is worse) and their ratio:
+//!
+//! `cargo run --release --example model_bounds [time_limit_s] [tolerance] [arm ...]`
+//!
+//! `time_limit_s` is the whole budget of one arm's five sound searches (default 30);
+//! `tolerance` the relative stop gap (default 0.1); arms are any of `pelican`,
+//! `kasac_2r`, `stanford_arm_3`, `arimoto_3dof`, `arm3`, `arm6`, `ur5`, `panda`, or
+//! `small` (the first six); default `arm6 ur5 panda`.
 use std::time::Duration;
 
+use gaintune::model::Model;
 use gaintune::model::bounds::{BoundsSettings, Method, model_bounds};
 use gaintune::model::presets::{Arimoto3dof, Planar2r, stanford_arm_3};
 use gaintune::model::urdf::model_from_urdf;
 use gaintune::work::WorkLimit;
 use nalgebra::Vector3;
 
-fn main() {
-    let limit: f64 = std::env::args()
-        .nth(1)
-        .and_then(|s| s.parse().ok())
-        .unwrap_or(60.0);
+fn arm(name: &str) -> Option<Model> {
     let earth = Vector3::new(0.0, 0.0, -9.81);
-    let models = vec![
-        (
-            "pelican (2)",
-            Planar2r::PELICAN.model("pelican").expect("preset"),
+    let urdf = |text: &str, tip: Option<&str>| model_from_urdf(text, tip, earth).ok();
+    match name {
+        "pelican" => Planar2r::PELICAN.model("pelican").ok(),
+        "kasac_2r" => Planar2r::KASAC_2R.model("kasac_2r").ok(),
+        "stanford_arm_3" => stanford_arm_3().ok(),
+        "arimoto_3dof" => Arimoto3dof::EXAMPLE.model("arimoto_3dof").ok(),
+        "arm3" => urdf(include_str!("../tests/fixtures/arm3.urdf"), None),
+        "arm6" => urdf(include_str!("../tests/fixtures/arm6.urdf"), None),
+        "ur5" => urdf(include_str!("../tests/fixtures/ur5.urdf"), Some("tool0")),
+        "panda" => urdf(
+            include_str!("../tests/fixtures/panda.urdf"),
+            Some("panda_link8"),
         ),
-        (
-            "kasac_2r (2)",
-            Planar2r::KASAC_2R.model("kasac_2r").expect("preset"),
-        ),
-        ("stanford_arm_3 (3)", stanford_arm_3().expect("preset")),
-        (
-            "arimoto_3dof example (3)",
-            Arimoto3dof::EXAMPLE.model("arimoto_3dof").expect("preset"),
-        ),
-        (
-            "arm3.urdf (3)",
-            model_from_urdf(include_str!("../tests/fixtures/arm3.urdf"), None, earth)
-                .expect("urdf"),
-        ),
-        (
-            "arm6.urdf (6)",
-            model_from_urdf(include_str!("../tests/fixtures/arm6.urdf"), None, earth)
-                .expect("urdf"),
-        ),
-    ];
+        _ => None,
+    }
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let limit: f64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(30.0);
+    let tolerance: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0.1);
+    let mut names: Vec<String> = args.iter().skip(2).cloned().collect();
+    if names.is_empty() {
+        names = ["arm6", "ur5", "panda"].map(String::from).to_vec();
+    }
+    if names.iter().any(|n| n == "small") {
+        names = [
+            "pelican",
+            "kasac_2r",
+            "stanford_arm_3",
+            "arimoto_3dof",
+            "arm3",
+        ]
+        .map(String::from)
+        .to_vec();
+    }
     let settings = BoundsSettings {
-        tolerance: 0.05,
-        max_boxes: 10_000_000,
+        tolerance,
+        max_boxes: 100_000_000,
         time_budget: Duration::from_secs_f64(limit),
         ..BoundsSettings::default()
     };
-    for (name, m) in models {
+    println!("budget {limit} s per arm, tolerance {tolerance}");
+    for name in names {
+        let Some(m) = arm(&name) else {
+            println!("{name}: unknown arm");
+            continue;
+        };
         let sampled = model_bounds(
             &[(m.clone(), None)],
             Method::Sampled,
-            &settings,
+            &BoundsSettings {
+                samples: 40_000,
+                time_budget: Duration::from_secs(600),
+                ..settings
+            },
             &WorkLimit::none(),
             1.0,
         )
@@ -64,25 +89,44 @@ fn main() {
         )
         .expect("bounds");
         println!(
-            "{name}: sound {:.2} s, sampled {:.3} s",
+            "{name} ({} joints): sound {:.2} s in all, sampled {:.2} s",
+            m.dof(),
             sound.elapsed.as_secs_f64(),
             sampled.elapsed.as_secs_f64()
         );
-        for (q, s, p) in [
+        println!(
+            "    {:10} {:>8} {:>12} {:>12} {:>8} {:>10}  status",
+            "quantity", "time s", "sound", "best state", "ratio", "boxes"
+        );
+        for (i, (q, s, p)) in [
             ("lambda_max", &sound.lambda_max, &sampled.lambda_max),
             ("lambda_min", &sound.lambda_min, &sampled.lambda_min),
             ("k_c", &sound.k_c, &sampled.k_c),
             ("k_g", &sound.k_g, &sampled.k_g),
             ("k_m", &sound.k_m, &sampled.k_m),
-        ] {
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            // The best state: the largest point value found (the smallest for λ_min).
+            let best = if i == 1 {
+                s.estimate.min(p.value)
+            } else {
+                s.estimate.max(p.value)
+            };
+            let ratio = if i == 1 {
+                best / s.value
+            } else {
+                s.value / best
+            };
             println!(
-                "    {q:10} sound {:12.6} (estimate {:12.6}, gap {:6.2} %, {:7} boxes, {}), sampled {:12.6}",
+                "    {q:10} {:8.2} {:12.6} {:12.6} {:8.4} {:10}  {}",
+                sound.quantity_elapsed[i].as_secs_f64(),
                 s.value,
-                s.estimate,
-                100.0 * s.relative_gap,
+                best,
+                ratio,
                 s.evaluations,
                 s.status.name(),
-                p.value
             );
         }
     }

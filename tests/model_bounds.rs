@@ -110,11 +110,25 @@ fn halton(index: usize, base: usize) -> f64 {
     r
 }
 
-/// Dense quasi-random states (q in the domain, x on the sphere) never beat a sound bound.
+/// Dense quasi-random states (q in the domain, x on the sphere) and the sampled
+/// method's local ascents never beat a sound bound.
 fn assert_sound(model: &Model, b: &ModelBounds, samples: usize) {
+    let worst = worst_excess(model, b, samples);
+    assert!(
+        worst <= 1e-12,
+        "{}: a state beats a sound bound by {worst:e} (relative)",
+        model.name
+    );
+}
+
+/// The largest relative amount by which a state (dense quasi-random points, then the
+/// sampled method's local ascents) beats a bound of `b`: ≤ 0 when none does.
+fn worst_excess(model: &Model, b: &ModelBounds, samples: usize) -> f64 {
     let domain = joint_domain(model, BoundsDomain::JointLimits).expect("domain");
     let n = model.dof();
-    let primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41];
+    let primes = [2, 3, 5, 7, 11, 13, 17, 19, 23, 29, 31, 37, 41, 43, 47];
+    let excess = |v: f64, bound: f64| (v - bound) / bound.abs().max(1e-300);
+    let mut worst = f64::NEG_INFINITY;
     for s in 1..=samples {
         let q: Vec<f64> = (0..n)
             .map(|i| domain[i][0] + halton(s, primes[i]) * (domain[i][1] - domain[i][0]))
@@ -123,39 +137,13 @@ fn assert_sound(model: &Model, b: &ModelBounds, samples: usize) {
             .map(|i| 2.0 * halton(s, primes[n + i]) - 1.0)
             .collect();
         let [lmax, lmin, kc, kg, km] = quantities_at(model, &q, &x);
-        let slack = 1e-12;
-        assert!(
-            lmax <= b.lambda_max.value + slack,
-            "{}: λ_max {lmax} > {} at {q:?}",
-            model.name,
-            b.lambda_max.value
-        );
-        assert!(
-            lmin >= b.lambda_min.value - slack,
-            "{}: λ_min {lmin} < {} at {q:?}",
-            model.name,
-            b.lambda_min.value
-        );
-        assert!(
-            kc <= b.k_c.value + slack,
-            "{}: k_c {kc} > {} at {q:?} {x:?}",
-            model.name,
-            b.k_c.value
-        );
-        assert!(
-            kg <= b.k_g.value + slack,
-            "{}: k_g {kg} > {} at {q:?}",
-            model.name,
-            b.k_g.value
-        );
-        assert!(
-            km <= b.k_m.value + slack,
-            "{}: k_m {km} > {} at {q:?} {x:?}",
-            model.name,
-            b.k_m.value
-        );
+        worst = worst
+            .max(excess(lmax, b.lambda_max.value))
+            .max(excess(-lmin, -b.lambda_min.value))
+            .max(excess(kc, b.k_c.value))
+            .max(excess(kg, b.k_g.value))
+            .max(excess(km, b.k_m.value));
     }
-    // The sampled method's best points are states too.
     let sampled = bounds(
         model,
         Method::Sampled,
@@ -166,17 +154,49 @@ fn assert_sound(model: &Model, b: &ModelBounds, samples: usize) {
     );
     for (s, v) in [
         (sampled.lambda_max.value, b.lambda_max.value),
+        (-sampled.lambda_min.value, -b.lambda_min.value),
         (sampled.k_c.value, b.k_c.value),
         (sampled.k_g.value, b.k_g.value),
         (sampled.k_m.value, b.k_m.value),
     ] {
+        worst = worst.max(excess(s, v));
+    }
+    worst
+}
+
+#[test]
+fn a_three_per_cent_under_estimate_is_caught() {
+    // The mutation check of the soundness test: Pelican bounds proved to 0.1 %, then
+    // each lowered by 3 % (λ_min raised), must be beaten by some state.
+    let m = Planar2r::PELICAN.model("pelican").expect("preset");
+    let b = bounds(
+        &m,
+        Method::Sound,
+        &BoundsSettings {
+            tolerance: 1e-3,
+            ..Default::default()
+        },
+    );
+    assert!(
+        worst_excess(&m, &b, 400) <= 1e-12,
+        "the tight bounds are sound"
+    );
+    for k in 0..5 {
+        let mut low = b.clone();
+        let q = [
+            &mut low.lambda_max,
+            &mut low.lambda_min,
+            &mut low.k_c,
+            &mut low.k_g,
+            &mut low.k_m,
+        ];
+        let f = if k == 1 { 1.03 } else { 0.97 };
+        q.into_iter().nth(k).expect("five").value *= f;
         assert!(
-            s <= v + 1e-12,
-            "{}: sampled {s} beats sound {v}",
-            model.name
+            worst_excess(&m, &low, 400) > 0.01,
+            "quantity {k}: a 3 % under-estimate went unnoticed"
         );
     }
-    assert!(sampled.lambda_min.value >= b.lambda_min.value - 1e-12);
 }
 
 #[test]
@@ -193,6 +213,18 @@ fn no_sampled_state_beats_a_sound_bound_on_any_preset_or_fixture() {
         Vector3::new(0.0, 0.0, -9.81),
     )
     .expect("arm6");
+    let ur5 = model_from_urdf(
+        include_str!("fixtures/ur5.urdf"),
+        Some("tool0"),
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("ur5");
+    let panda = model_from_urdf(
+        include_str!("fixtures/panda.urdf"),
+        Some("panda_link8"),
+        Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("panda");
     let models = [
         (Planar2r::PELICAN.model("pelican").expect("preset"), 400),
         (Planar2r::KASAC_2R.model("kasac_2r").expect("preset"), 400),
@@ -203,6 +235,8 @@ fn no_sampled_state_beats_a_sound_bound_on_any_preset_or_fixture() {
         ),
         (arm3, 60),
         (arm6, 8),
+        (ur5, 8),
+        (panda, 8),
     ];
     for (m, boxes) in models {
         // A small box budget: the bound is looser but must still be sound.

@@ -10,35 +10,73 @@
 //!
 //! # `sound`: branch and bound over boxes with rigorous enclosures
 //! The domain (q, and for k_c and k_m the direction x) is split into boxes kept in a
-//! priority queue by their upper bound. For each box:
-//! 1. the dynamics are evaluated once in interval arithmetic ([`Interval`], outward
-//!    rounding on every operation): M(q) column by column as RNEA(q, 0, eⱼ) without
-//!    gravity; ∂g/∂q as RNEA over [`Dual`]`<Interval>` seeded on each qₖ; C(q, x)x as
-//!    RNEA(q, x, 0) without gravity; Ṁ(q, x) as the dual part of M(q + εx). By the
-//!    inclusion property of interval arithmetic, the true value at every point of
-//!    the box lies in the computed intervals.
-//! 2. the enclosure of a matrix A ∈ [A_c − R, A_c + R] (entrywise) bounds its
-//!    eigenvalues by Weyl's inequality: |λₖ(A) − λₖ(A_c)| ≤ ‖A − A_c‖₂ ≤ ‖R‖₂, and
-//!    likewise its singular values. So λ_max ≤ λ_max(A_c) + ‖R‖₂ and
-//!    λ_min ≥ λ_min(A_c) − ‖R‖₂ on the box, and ‖A‖₂ ≤ ‖A_c‖₂ + ‖R‖₂.
+//! priority queue by their upper bound. Each box bound is the smaller of two
+//! enclosures of one function f of the box coordinates p (a matrix or vector: M(q);
+//! ∂g/∂q; C(q, x)x/‖x‖²; Ṁ(q, x)/‖x‖; or the unfoldings of step 4), built from the
+//! same evaluations ([`Interval`]: outward rounding on every operation; [`Dual`]:
+//! exact derivatives, nestable, also over intervals). Let B be the box, c its f64
+//! centre and rₖ ≥ |pₖ − cₖ| on B (rounded up). By the inclusion property, the
+//! interval evaluation at the point c encloses f(c), a dual-interval evaluation over
+//! B seeded on pₖ encloses ∂f/∂pₖ(B) (its real parts are the natural extension
+//! f(B)), and any f64 matrix Aₖ (taken as ∂f/∂pₖ(c) by f64 duals) may serve as the
+//! linear term.
+//! 1. first order, entrywise: f(B) ∩ [f(c) + Σₖ ∂f/∂pₖ(B)·[−rₖ, rₖ]] (mean-value
+//!    theorem entry by entry) is an enclosure [C − R, C + R] of every entry, and by
+//!    Weyl's inequality |λₖ(A) − λₖ(C)| ≤ ‖A − C‖₂ ≤ ‖R‖₂ (‖E‖₂ ≤ ‖R‖₂ for |E| ≤ R
+//!    entrywise: a non-negative matrix's norm bounds every matrix it dominates), so
+//!    λ_max ≤ λ_max(C) + ‖R‖₂, λ_min ≥ λ_min(C) − ‖R‖₂, ‖A‖₂ ≤ ‖C‖₂ + ‖R‖₂ on B.
+//! 2. second order, by vertices: for each entry e, the mean-value theorem on the
+//!    segment from c to p ∈ B (inside the convex box) gives
+//!    fₑ(p) = fₑ(c) + Σₖ δₖ ∂ₖfₑ(ξₑ) = f0ₑ + Σₖ δₖAₖₑ + Eₑ with δₖ = pₖ − cₖ and
+//!    |Eₑ| ≤ remₑ = |fₑ(c) − f0ₑ| + Σₖ rₖ·sup_B |∂ₖfₑ − Aₖₑ| (the sup read off the
+//!    dual-interval enclosure). So f(p) = S(δ) + E with S(δ) = f0 + Σₖ δₖAₖ affine
+//!    in δ ∈ ∏[−rₖ, rₖ]. Every quantity φ used (λ_max and −λ_min of the symmetric
+//!    part, spectral and Euclidean norms) is convex, so φ∘S is convex in δ and its
+//!    supremum over the box is attained at a vertex δ ∈ {±rₖ}: the bound is
+//!    max over vertices of φ(S(δ)) + ‖rem‖ (as in step 1). At most 2⁶ vertices are
+//!    enumerated (2¹⁰ for a vector); the smaller linear terms are moved into the
+//!    remainder (|δₖAₖ| ≤ rₖ|Aₖ|). The remainder is the product of rₖ and the width
+//!    of an enclosure of ∂f/∂pₖ over B, both O(r), so the bound converges
+//!    quadratically in the box width where step 1 converges linearly; it is only
+//!    computed when φ(f0) + ‖rem‖ (a lower bound of it) beats step 1.
 //! 3. directions: ‖C(q, x)x‖/‖x‖² and ‖Ṁ(q, x)‖₂/‖x‖ do not change when x is scaled
 //!    or negated, so the unit sphere can be replaced by the faces xₖ = 1, |xᵢ| ≤ 1 of
-//!    the cube (every direction meets one of them after a sign flip); on a face box
-//!    ‖x‖² ≥ 1 + Σᵢ≠ₖ min xᵢ², which divides the enclosure of the numerator.
-//! 4. the value at the box centre (plain f64) is a point of the true function, so
-//!    the best of them is a lower bound of the supremum (the `estimate`).
+//!    the cube (every direction meets one of them after a sign flip); on a face
+//!    ‖x‖² ≥ 1, so the normalised functions are smooth there and steps 1–2 apply
+//!    to them over (q, x) (the interval reciprocal and square root round outward).
+//! 4. direction-free first: k_c and k_m start over q alone. With Dᵢ = ∂M/∂qᵢ,
+//!    C(q, x)x = Γ₍₁₎(x ⊗ x) with the mode-1 unfolding Γ₍₁₎[k, (i, j)] = Γₖᵢⱼ =
+//!    ½(Dᵢ[k][j] + Dⱼ[k][i] − Dₖ[i][j]), so ‖C(q, x)x‖ ≤ ‖Γ₍₁₎‖₂‖x‖²; and
+//!    Ṁ(q, x)v = T₍₁₎(v ⊗ x) with T₍₁₎[r, (c, i)] = Dᵢ[r][c], so ‖Ṁ(q, x)‖₂ ≤
+//!    ‖T₍₁₎‖₂‖x‖. Steps 1–2 bound these norms over a q-box (their derivatives in q
+//!    are second derivatives of M, from nested duals); the norm of an n × n² matrix
+//!    is √λ_max(SSᵀ), plus 1e-12‖S‖_F² under the root for the rounding of the
+//!    Gram matrix. A q-box whose bound is within a quarter of the tolerance of its
+//!    centre term (splitting q cannot help more) is replaced by its n face boxes
+//!    (step 3), each bounded by the smaller of its own bound and its parent's.
+//! 5. the incumbent (the `estimate`) is the best of: the `sampled` method's points
+//!    (quasi-random, then Nelder–Mead), the box centres, and a local ascent from the
+//!    incumbent every 1024 boxes. Each is the quantity at a state (f64), so their
+//!    best is a lower bound of the supremum; it only decides when to stop.
 //!
-//! The search pops the box with the largest upper bound, which is therefore an upper
-//! bound over the whole domain, and stops when it is within `tolerance` (relative)
-//! of the estimate: the true supremum lies in [estimate, bound]. When the box or time
-//! budget runs out first, the bound is still an upper bound, only looser; the result
-//! says so. Rounding: intervals round outward; the eigenvalues and singular values
-//! of the f64 centre and radius matrices come from backward-stable solvers, and a
-//! slack of 1e-10·(‖A_c‖_F + ‖R‖_F) is added to cover their error.
+//! The search pops the boxes with the largest upper bounds (a batch of 8, evaluated
+//! in parallel with rayon; the order of evaluation cannot change a box's bound), so
+//! the largest bound in the queue is an upper bound over the whole domain, and it
+//! stops when that is within `tolerance` (relative) of the estimate: the true
+//! supremum lies in [estimate, bound]. When the box or time budget runs out first,
+//! the bound is still an upper bound, only looser; the result says so. Rounding:
+//! intervals round outward; the eigenvalues and singular values of the f64
+//! matrices come from backward-stable solvers, and a slack of 1e-10·(the Frobenius
+//! norms of the centre, the enumerated linear terms and the radius) is added to
+//! cover their error and that of the f64 vertex sums (≤ 20ε relative).
 //!
 //! M(q), C and Ṁ do not depend on the coordinates of joints on the base (the whole
 //! subtree moves rigidly, which leaves kinetic energy unchanged), so those are fixed
-//! at 0 for λ, k_c and k_m.
+//! at 0 for λ, k_c and k_m, and their ∂M/∂qᵢ is exactly 0. g and ∂g/∂q do not depend
+//! on a revolute base joint whose axis (in the root frame) is exactly parallel to
+//! gravity (turning the whole arm about the vertical changes no height; checked in
+//! interval arithmetic, so a nearly parallel axis does not qualify): it is fixed at
+//! 0 for k_g.
 //!
 //! A payload range [m_lo, m_hi] is certified as a whole: M(q), C and ∂g/∂q are affine
 //! in the payload mass, so λ_max, ‖C(q,x)x‖, ‖∂g/∂q‖₂ and ‖Ṁ‖₂ are convex in it (a
@@ -55,6 +93,7 @@ use std::collections::BinaryHeap;
 use std::time::{Duration, Instant};
 
 use nalgebra::DMatrix;
+use rayon::prelude::*;
 
 use super::dynamics::{
     coriolis_times_velocity, gravity_generic, mass_matrix, mass_matrix_generic, rnea_generic,
@@ -163,6 +202,9 @@ pub struct ModelBounds {
     pub domain_kind: BoundsDomain,
     pub tolerance: f64,
     pub elapsed: Duration,
+    /// Wall-clock time of each quantity's search, in the order λ_max, λ_min, k_c,
+    /// k_g, k_m (searches may overlap when they run in parallel).
+    pub quantity_elapsed: [Duration; 5],
     /// Set when the request (its work-time limit, or a cancellation) stopped a
     /// search before its own budget did: a sentence for the report.
     pub cut: Option<String>,
@@ -390,16 +432,6 @@ impl BoxFunction for GravityJacobianFn {
     }
 }
 
-/// C(q, x)x; p = (q, x).
-struct CoriolisFn;
-impl BoxFunction for CoriolisFn {
-    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
-        let n = model.dof();
-        let zero = vec![T::zero(); n];
-        rnea_generic(model, &p[..n], &p[n..], &zero, false)
-    }
-}
-
 /// Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ, row-major; p = (q, x): the dual part of CRBA at q + εx.
 struct MassMatrixDerivativeFn;
 impl BoxFunction for MassMatrixDerivativeFn {
@@ -417,185 +449,409 @@ impl BoxFunction for MassMatrixDerivativeFn {
     }
 }
 
+/// C(q, x)x/‖x‖²; p = (q, x). On a face box ‖x‖² ≥ 1, so the reciprocal is finite.
+struct NormalisedCoriolisFn;
+impl BoxFunction for NormalisedCoriolisFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let zero = vec![T::zero(); n];
+        let s = p[n..]
+            .iter()
+            .fold(T::zero(), |a, &x| a + x.square())
+            .recip();
+        rnea_generic(model, &p[..n], &p[n..], &zero, false)
+            .into_iter()
+            .map(|h| h * s)
+            .collect()
+    }
+}
+
+/// Ṁ(q, x)/‖x‖, row-major; p = (q, x).
+struct NormalisedMassMatrixDerivativeFn;
+impl BoxFunction for NormalisedMassMatrixDerivativeFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let s = p[n..]
+            .iter()
+            .fold(T::zero(), |a, &x| a + x.square())
+            .sqrt()
+            .recip();
+        MassMatrixDerivativeFn
+            .eval(model, p)
+            .into_iter()
+            .map(|v| v * s)
+            .collect()
+    }
+}
+
+/// Dᵢ = ∂M/∂qᵢ (row-major) for every joint i, one dual CRBA pass each; 0 exactly for
+/// a joint on the base, on which M does not depend (module doc).
+fn mass_matrix_partials<T: Real>(model: &Model, q: &[T]) -> Vec<Vec<T>> {
+    let n = model.dof();
+    (0..n)
+        .map(|i| {
+            if model.joints[i].parent.is_none() {
+                return vec![T::zero(); n * n];
+            }
+            let seeded: Vec<Dual<T>> = q
+                .iter()
+                .enumerate()
+                .map(|(k, &v)| Dual::new(v, if k == i { T::one() } else { T::zero() }))
+                .collect();
+            mass_matrix_generic(model, &seeded)
+                .into_iter()
+                .map(|v| v.du)
+                .collect()
+        })
+        .collect()
+}
+
+/// The mode-1 unfolding of the Christoffel tensor, n × n² row-major: row k, column
+/// (i, j) holds Γₖᵢⱼ = ½(∂M_kj/∂qᵢ + ∂M_ki/∂qⱼ − ∂M_ij/∂qₖ); p = (q, ·).
+struct ChristoffelUnfoldingFn;
+impl BoxFunction for ChristoffelUnfoldingFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let d = mass_matrix_partials(model, &p[..n]);
+        let half = T::from_f64(0.5);
+        let mut out = Vec::with_capacity(n * n * n);
+        for k in 0..n {
+            for i in 0..n {
+                for j in 0..n {
+                    out.push((d[i][k * n + j] + d[j][k * n + i] - d[k][i * n + j]) * half);
+                }
+            }
+        }
+        out
+    }
+}
+
+/// The mode-1 unfolding of ∂M/∂q, n × n² row-major: row r, column (c, i) holds
+/// ∂M_rc/∂qᵢ; p = (q, ·).
+struct MassDerivativeUnfoldingFn;
+impl BoxFunction for MassDerivativeUnfoldingFn {
+    fn eval<T: Real>(&self, model: &Model, p: &[T]) -> Vec<T> {
+        let n = model.dof();
+        let d = mass_matrix_partials(model, &p[..n]);
+        let mut out = Vec::with_capacity(n * n * n);
+        for r in 0..n {
+            for c in 0..n {
+                for di in &d {
+                    out.push(di[r * n + c]);
+                }
+            }
+        }
+        out
+    }
+}
+
 fn intersect(a: Interval, b: Interval) -> Interval {
     let lo = a.lo.max(b.lo);
     let hi = a.hi.min(b.hi);
     if lo <= hi { Interval::new(lo, hi) } else { a }
 }
 
-/// Encloses `f` over box `b` by the natural interval extension intersected with the
-/// mean-value form f(c) + Σₖ ∂f/∂pₖ(B)·[−rₖ, rₖ] (∂f/∂pₖ over the whole box by
-/// dual-interval evaluation). Also returns, per coordinate, its share of the width
-/// (Σ over outputs of |∂f/∂pₖ(B)|·rₖ), which picks the coordinate to split.
-fn enclose<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> (Vec<Interval>, Vec<f64>) {
-    let natural = f.eval::<Interval>(model, b);
-    let c: Vec<Interval> = b.iter().map(|i| Interval::point(i.mid())).collect();
-    let mut mv = f.eval::<Interval>(model, &c);
+/// A first-order Taylor form of `f` over a box B with centre c (module doc, step 2):
+/// for every p ∈ B and output e, fₑ(p) = f0ₑ + Σₖ δₖ·Aₖₑ + Eₑ with δₖ = pₖ − cₖ ∈
+/// [−rₖ, rₖ] and |Eₑ| ≤ remₑ.
+struct Taylor {
+    /// f(B) ∩ [f(c) + Σₖ ∂f/∂pₖ(B)·[−rₖ, rₖ]]: the first-order enclosure, entrywise.
+    mean_value: Vec<Interval>,
+    /// The midpoints of the enclosure of f(c).
+    f0: Vec<f64>,
+    /// (rₖ, Aₖ) per coordinate of positive width, Aₖ = ∂f/∂pₖ(c) in f64 (any f64
+    /// matrix would do: the remainder is measured against it).
+    lin: Vec<(f64, Vec<f64>)>,
+    /// remₑ ≥ |f(c)ₑ − f0ₑ| + Σₖ rₖ·sup_B |∂fₑ/∂pₖ − Aₖₑ|.
+    rem: Vec<f64>,
+    /// Per coordinate, its part of the remainder (Σₑ rₖ·sup_B |∂fₑ/∂pₖ − Aₖₑ|): the
+    /// coordinate to split when the second-order bound is the tighter one.
+    share: Vec<f64>,
+    /// Per coordinate, its part of the first-order width (Σₑ rₖ·sup_B |∂fₑ/∂pₖ|):
+    /// the coordinate to split when the entrywise bound is the tighter one.
+    width_share: Vec<f64>,
+}
+
+fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
+    let c: Vec<f64> = b.iter().map(Interval::mid).collect();
+    let cpt: Vec<Interval> = c.iter().map(|&v| Interval::point(v)).collect();
+    let fc = f.eval::<Interval>(model, &cpt);
+    let len = fc.len();
+    let f0: Vec<f64> = fc.iter().map(Interval::mid).collect();
+    let mut rem: Vec<f64> = fc
+        .iter()
+        .zip(&f0)
+        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .collect();
+    let mut mv = fc.clone();
+    let mut natural: Option<Vec<Interval>> = None;
+    let mut lin = Vec::new();
     let mut share = vec![0.0; b.len()];
+    let mut width_share = vec![0.0; b.len()];
     for k in 0..b.len() {
-        let r = b[k].radius();
-        if r <= 0.0 {
+        if b[k].hi <= b[k].lo {
             continue;
         }
+        // The mid-point may round: rₖ is rounded up so c ± rₖ covers the box.
+        let r = (b[k].hi - c[k]).max(c[k] - b[k].lo).next_up();
         let seeded: Vec<Dual<Interval>> = b
             .iter()
             .enumerate()
             .map(|(i, &v)| Dual::new(v, Interval::point(if i == k { 1.0 } else { 0.0 })))
             .collect();
-        // The mid-point may round: widen the offset a little so c ± r covers the box.
-        let offset = Interval::new(-r * (1.0 + 1e-12), r * (1.0 + 1e-12));
-        for (o, d) in mv.iter_mut().zip(f.eval::<Dual<Interval>>(model, &seeded)) {
-            *o += d.du * offset;
-            share[k] += d.du.mag() * r;
+        let d_box = f.eval::<Dual<Interval>>(model, &seeded);
+        if natural.is_none() {
+            // The real parts of a dual-interval pass are the natural extension f(B).
+            natural = Some(d_box.iter().map(|d| d.re).collect());
+        }
+        let seeded_c: Vec<Dual<f64>> = c
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| Dual::new(v, if i == k { 1.0 } else { 0.0 }))
+            .collect();
+        let a: Vec<f64> = f
+            .eval::<Dual<f64>>(model, &seeded_c)
+            .into_iter()
+            .map(|d| d.du)
+            .collect();
+        let offset = Interval::new(-r, r);
+        for e in 0..len {
+            let term = r * (d_box[e].du - Interval::point(a[e])).mag();
+            rem[e] += term;
+            share[k] += term;
+            width_share[k] += r * d_box[e].du.mag();
+            mv[e] += d_box[e].du * offset;
+        }
+        lin.push((r, a));
+    }
+    // rem is a sum of non-negative f64 products (relative rounding ≤ (d + 2)ε); the
+    // factor and the absolute term cover it, and the rounding of the vertex sums
+    // f0 + Σ ±rₖAₖ in `vertex_bound`. A NaN or ∞ anywhere gives an infinite remainder.
+    for (e, v) in rem.iter_mut().enumerate() {
+        let scale = f0[e].abs() + lin.iter().map(|(r, a)| r * a[e].abs()).sum::<f64>();
+        *v = *v * (1.0 + 1e-12) + 1e-12 * scale;
+        if !v.is_finite() {
+            *v = f64::INFINITY;
         }
     }
-    let out = natural
+    let natural = natural.unwrap_or_else(|| fc.clone());
+    let mean_value = natural
         .into_iter()
         .zip(mv)
         .map(|(a, b)| intersect(a, b))
         .collect();
-    (out, share)
-}
-
-fn centre_radius(n: usize, entries: &[Interval], symmetric: bool) -> (DMatrix<f64>, DMatrix<f64>) {
-    let mut c = DMatrix::from_fn(n, n, |i, j| entries[i * n + j].mid());
-    let mut r = DMatrix::from_fn(n, n, |i, j| {
-        let e = entries[i * n + j];
-        (e.hi - e.mid()).max(e.mid() - e.lo)
-    });
-    if symmetric {
-        // The true matrix is symmetric: centre on the symmetric part and widen the
-        // radius by the asymmetry of the centres, so the box still contains it.
-        let cs = (&c + c.transpose()) * 0.5;
-        let asym = (&c - &cs).abs();
-        r = r.zip_map(&r.transpose(), f64::max) + asym;
-        c = cs;
+    Taylor {
+        mean_value,
+        f0,
+        lin,
+        rem,
+        share,
+        width_share,
     }
-    (c, r)
 }
 
-fn slack(c: &DMatrix<f64>, r: &DMatrix<f64>) -> f64 {
-    1e-10 * (c.norm() + r.norm())
+/// How a quantity is read off a matrix or vector of enclosures.
+#[derive(Clone, Copy)]
+enum Shape {
+    /// λ_max of the symmetric part of an n × n matrix.
+    LambdaMax,
+    /// −λ_min of the symmetric part.
+    NegLambdaMin,
+    /// The spectral norm of a symmetric n × n matrix (max |λ|).
+    SymmetricNorm,
+    /// The spectral norm of an n × n matrix.
+    Norm,
+    /// The Euclidean norm of a vector.
+    VectorNorm,
+    /// The spectral norm of an n × n² matrix (through its n × n Gram matrix).
+    WideNorm,
 }
 
-/// An upper bound of the (signed) quantity over the box `b` = (q, x), and each
-/// coordinate's share of the enclosure width.
-fn box_upper_bound(model: &Model, q: Quantity, b: &[Interval], face: usize) -> (f64, Vec<f64>) {
-    let n = model.dof();
-    let xb = &b[n..];
-    // inf ‖x‖² over a face box: x_face = 1 and the others' smallest squares.
-    let min_norm2 = || -> f64 {
-        xb.iter()
-            .enumerate()
-            .map(|(i, x)| if i == face { 1.0 } else { x.mig() * x.mig() })
+impl Shape {
+    /// The quantity of the matrix (or vector) `s`; convex in `s` for every shape.
+    fn of(self, n: usize, s: &[f64]) -> f64 {
+        let v = match self {
+            Self::LambdaMax => symmetric_extremes(&DMatrix::from_row_slice(n, n, s)).1,
+            Self::NegLambdaMin => -symmetric_extremes(&DMatrix::from_row_slice(n, n, s)).0,
+            Self::SymmetricNorm => {
+                let (lo, hi) = symmetric_extremes(&DMatrix::from_row_slice(n, n, s));
+                lo.abs().max(hi.abs())
+            }
+            Self::Norm => spectral_norm(&DMatrix::from_row_slice(n, n, s)),
+            Self::VectorNorm => s.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            Self::WideNorm => wide_norm(n, s),
+        };
+        if v.is_nan() { f64::INFINITY } else { v }
+    }
+    /// An upper bound of the quantity's change from adding any E with |E| ≤ `r`
+    /// entrywise: ‖E‖₂ ≤ ‖ |E| ‖₂ ≤ ‖r‖₂ (a non-negative matrix's norm grows with its
+    /// entries), and for the symmetric shapes ‖sym E‖₂ ≤ λ_max(sym r) (Perron).
+    fn of_radius(self, n: usize, r: &[f64]) -> f64 {
+        let v = match self {
+            Self::LambdaMax | Self::NegLambdaMin | Self::SymmetricNorm => {
+                symmetric_extremes(&DMatrix::from_row_slice(n, n, r))
+                    .1
+                    .max(0.0)
+            }
+            Self::Norm => spectral_norm(&DMatrix::from_row_slice(n, n, r)),
+            Self::VectorNorm => r.iter().map(|v| v * v).sum::<f64>().sqrt(),
+            Self::WideNorm => wide_norm(n, r),
+        };
+        if v.is_nan() { f64::INFINITY } else { v }
+    }
+    /// How many linear terms `vertex_bound` enumerates (2^this vertices).
+    fn enumerated_terms(self) -> usize {
+        match self {
+            Self::VectorNorm => 10,
+            _ => 6,
+        }
+    }
+}
+
+/// ‖S‖₂ of an n × m matrix (row-major, m = len/n) as √λ_max(SSᵀ). The Gram matrix and
+/// its eigenvalue are computed in f64; the added 1e-12·‖S‖_F² covers their rounding
+/// (relative error of SSᵀ ≤ mε, backward-stable eigen-solver), so the result is an
+/// upper bound.
+fn wide_norm(n: usize, s: &[f64]) -> f64 {
+    if n == 0 || s.is_empty() {
+        return 0.0;
+    }
+    let m = s.len() / n;
+    let a = DMatrix::from_row_slice(n, m, s);
+    let gram = &a * a.transpose();
+    let top = symmetric_extremes(&gram).1;
+    let frob2: f64 = s.iter().map(|v| v * v).sum();
+    let v = (top.max(0.0) + 1e-12 * frob2).sqrt();
+    if v.is_nan() { f64::INFINITY } else { v }
+}
+
+/// The second-order bound of the module doc (step 2): the quantity φ is convex in the
+/// matrix, so sup over δ ∈ ∏[−rₖ, rₖ] of φ(f0 + Σ δₖAₖ) is attained at a vertex; the
+/// largest `Shape::enumerated_terms` linear terms are enumerated, the others folded
+/// into the remainder (|δₖAₖ| ≤ rₖ|Aₖ|), and the remainder adds its norm.
+fn vertex_bound(t: &Taylor, n: usize, shape: Shape) -> f64 {
+    let len = t.f0.len();
+    let size = |k: usize| t.lin[k].0 * t.lin[k].1.iter().map(|a| a.abs()).sum::<f64>();
+    let mut order: Vec<usize> = (0..t.lin.len()).collect();
+    order.sort_by(|&a, &b| size(b).total_cmp(&size(a)));
+    let (keep, fold) = order.split_at(order.len().min(shape.enumerated_terms()));
+    let mut rem = t.rem.clone();
+    for &k in fold {
+        let (r, a) = &t.lin[k];
+        for (re, ae) in rem.iter_mut().zip(a) {
+            *re += r * ae.abs();
+        }
+    }
+    if !fold.is_empty() {
+        // Sums of non-negative products: relative rounding below 1e-12.
+        rem.iter_mut().for_each(|v| *v *= 1.0 + 1e-12);
+    }
+    let mut best = f64::NEG_INFINITY;
+    let mut s = vec![0.0; len];
+    for mask in 0u32..(1u32 << keep.len()) {
+        s.copy_from_slice(&t.f0);
+        for (bit, &k) in keep.iter().enumerate() {
+            let (r, a) = &t.lin[k];
+            let d = if (mask >> bit) & 1 == 1 { *r } else { -*r };
+            for (se, ae) in s.iter_mut().zip(a) {
+                *se += d * ae;
+            }
+        }
+        best = best.max(shape.of(n, &s));
+    }
+    let frob = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let scale = frob(&t.f0)
+        + keep
+            .iter()
+            .map(|&k| t.lin[k].0 * frob(&t.lin[k].1))
             .sum::<f64>()
-            * (1.0 - 4.0 * f64::EPSILON)
-    };
-    match q {
-        Quantity::LambdaMax => {
-            let (e, share) = enclose(&MassMatrixFn, model, b);
-            let (c, r) = centre_radius(n, &e, true);
-            let ub = symmetric_extremes(&c).1 + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r);
-            (ub, share)
-        }
-        Quantity::LambdaMin => {
-            let (e, share) = enclose(&MassMatrixFn, model, b);
-            let (c, r) = centre_radius(n, &e, true);
-            let lb = symmetric_extremes(&c).0 - symmetric_extremes(&r).1.max(0.0) - slack(&c, &r);
-            (-lb, share)
-        }
-        Quantity::Kg => {
-            let (e, share) = enclose(&GravityJacobianFn, model, b);
-            let (c, r) = centre_radius(n, &e, false);
-            (spectral_norm(&c) + spectral_norm(&r) + slack(&c, &r), share)
-        }
-        Quantity::Kc => {
-            let (h, share) = enclose(&CoriolisFn, model, b);
-            let sup2: f64 = h.iter().map(|v| v.mag() * v.mag()).sum();
-            let product = sup2.sqrt() * (1.0 + 4.0 * f64::EPSILON) / min_norm2();
-            (product.min(direction_free_if_wide(model, b, q)), share)
-        }
-        Quantity::Km => {
-            let (e, share) = enclose(&MassMatrixDerivativeFn, model, b);
-            let (c, r) = centre_radius(n, &e, true);
-            let (lo, hi) = symmetric_extremes(&c);
-            let norm = lo.abs().max(hi.abs()) + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r);
-            let product = norm / min_norm2().sqrt();
-            (product.min(direction_free_if_wide(model, b, q)), share)
-        }
-    }
+        + frob(&rem);
+    let v = best + shape.of_radius(n, &rem) + 1e-10 * scale;
+    if v.is_nan() { f64::INFINITY } else { v }
 }
 
-/// [`direction_free_bound`] while the direction box is still wide (some |xᵢ| range
-/// ≥ 0.5), where it can beat the product-space bound; +∞ (no help) afterwards, to
-/// keep the cost of refined boxes down.
-fn direction_free_if_wide(model: &Model, b: &[Interval], q: Quantity) -> f64 {
+/// The first-order bound from the entrywise enclosure [C − R, C + R] (module doc,
+/// step 1): φ(C) + φ-norm of R, by Weyl's inequality.
+fn entrywise_bound(t: &Taylor, n: usize, shape: Shape) -> f64 {
+    let c: Vec<f64> = t.mean_value.iter().map(Interval::mid).collect();
+    let r: Vec<f64> = t
+        .mean_value
+        .iter()
+        .zip(&c)
+        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .collect();
+    let frob = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+    let v = shape.of(n, &c) + shape.of_radius(n, &r) + 1e-10 * (frob(&c) + frob(&r));
+    if v.is_nan() { f64::INFINITY } else { v }
+}
+
+/// What a search box stands for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// A box of q (and nothing else) for a quantity without direction.
+    Plain,
+    /// k_c or k_m over a q-box for every direction at once (the unfoldings).
+    DirectionFree,
+    /// k_c or k_m over a (q, x) box on the face x_face = 1 of the cube.
+    Face(usize),
+}
+
+/// One box's evaluation: the upper bound, the split shares, and for a
+/// direction-free box the value of its bound's centre term (how far splitting q
+/// alone can bring it down).
+struct BoxBound {
+    upper: f64,
+    share: Vec<f64>,
+    centre_term: f64,
+}
+
+/// An upper bound of the (signed) quantity over the box `b` = (q, x).
+fn box_bound(model: &Model, q: Quantity, b: &[Interval], mode: Mode) -> BoxBound {
     let n = model.dof();
-    if b[n..].iter().any(|x| x.hi - x.lo >= 0.5) {
-        direction_free_bound(model, &b[..n], q)
+    let (t, shape) = match (q, mode) {
+        (Quantity::LambdaMax, _) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
+        (Quantity::LambdaMin, _) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
+        (Quantity::Kg, _) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
+        (Quantity::Kc, Mode::Face(_)) => {
+            (taylor(&NormalisedCoriolisFn, model, b), Shape::VectorNorm)
+        }
+        (Quantity::Km, Mode::Face(_)) => (
+            taylor(&NormalisedMassMatrixDerivativeFn, model, b),
+            Shape::SymmetricNorm,
+        ),
+        (Quantity::Kc, _) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
+        (Quantity::Km, _) => (
+            taylor(&MassDerivativeUnfoldingFn, model, b),
+            Shape::WideNorm,
+        ),
+    };
+    let first = entrywise_bound(&t, n, shape);
+    let centre_term = shape.of(n, &t.f0);
+    // The vertex bound is at least φ(f0) + ‖rem‖ (its centre term and remainder):
+    // when that already exceeds the entrywise bound (wide boxes), skip its 2^k
+    // eigen-problems.
+    let second = if centre_term + shape.of_radius(n, &t.rem) < first {
+        vertex_bound(&t, n, shape)
     } else {
         f64::INFINITY
-    }
-}
-
-/// A bound of k_c or k_m over a q-box that holds for every direction x at once, from
-/// enclosures of the partial derivatives Dᵢ = ∂M/∂qᵢ (dual-interval RNEA):
-/// - ‖Ṁ(q, x)‖₂ = ‖Σᵢ xᵢDᵢ‖₂ ≤ ‖x‖·(Σᵢ‖Dᵢ‖₂²)^½ (Cauchy–Schwarz);
-/// - C(q, x)x has entries xᵀΓₖx with the Christoffel matrices
-///   Γₖ[i][j] = ½(Dᵢ[k][j] + Dⱼ[k][i] − Dₖ[i][j]), so ‖C(q, x)x‖ ≤ ‖x‖²·(Σₖ‖Γₖ‖₂²)^½.
-///
-/// Looser than the product-space bound on small boxes, far tighter on wide ones
-/// (many joints), where the direction coordinates have not been split yet; the
-/// search uses the smaller of the two.
-fn direction_free_bound(model: &Model, qb: &[Interval], q: Quantity) -> f64 {
-    let n = model.dof();
-    // d[i][(r, c)]: ∂M_rc/∂q_i over the box.
-    let mut d: Vec<Vec<Interval>> = Vec::with_capacity(n);
-    for i in 0..n {
-        let seeded: Vec<Dual<Interval>> = qb
-            .iter()
-            .enumerate()
-            .map(|(k, &v)| Dual::new(v, Interval::point(if k == i { 1.0 } else { 0.0 })))
-            .collect();
-        if qb[i].lo == qb[i].hi && model.joints[i].parent.is_none() {
-            // M does not depend on a base joint: ∂M/∂qᵢ = 0 exactly.
-            d.push(vec![Interval::point(0.0); n * n]);
-            continue;
-        }
-        d.push(
-            mass_matrix_generic(model, &seeded)
-                .into_iter()
-                .map(|v| v.du)
-                .collect(),
-        );
-    }
-    let norm_of = |entries: &[Interval]| -> f64 {
-        let (c, r) = centre_radius(n, entries, true);
-        let (lo, hi) = symmetric_extremes(&c);
-        lo.abs().max(hi.abs()) + symmetric_extremes(&r).1.max(0.0) + slack(&c, &r)
     };
-    let sum_sq: f64 = match q {
-        Quantity::Km => d.iter().map(|di| norm_of(di).powi(2)).sum(),
-        _ => (0..n)
-            .map(|k| {
-                let gamma: Vec<Interval> = (0..n * n)
-                    .map(|ij| {
-                        let (i, j) = (ij / n, ij % n);
-                        (d[i][k * n + j] + d[j][k * n + i] - d[k][i * n + j]) * Interval::point(0.5)
-                    })
-                    .collect();
-                norm_of(&gamma).powi(2)
-            })
-            .sum(),
-    };
-    sum_sq.sqrt() * (1.0 + 8.0 * f64::EPSILON)
+    BoxBound {
+        upper: first.min(second),
+        centre_term,
+        share: if second < first {
+            t.share
+        } else {
+            t.width_share
+        },
+    }
 }
 
 struct Node {
     upper: f64,
-    face: usize,
+    mode: Mode,
     b: Vec<Interval>,
     share: Vec<f64>,
+    centre_term: f64,
 }
 
 impl PartialEq for Node {
@@ -619,8 +875,8 @@ fn centre(b: &[Interval]) -> Vec<f64> {
     b.iter().map(Interval::mid).collect()
 }
 
-/// The coordinate to split: the largest share of the enclosure width, or the
-/// relatively widest when no share is positive.
+/// The coordinate to split: the largest share of the remainder, or the relatively
+/// widest when no share is positive.
 fn split_coordinate(b: &[Interval], share: &[f64], initial: &[f64]) -> Option<usize> {
     let pick = |score: &dyn Fn(usize) -> f64| {
         (0..b.len())
@@ -633,6 +889,37 @@ fn split_coordinate(b: &[Interval], share: &[f64], initial: &[f64]) -> Option<us
         _ => pick(&|i| (b[i].hi - b[i].lo) / initial[i]).map(|(i, _)| i),
     }
 }
+
+/// Whether the gravity potential, hence g and ∂g/∂q, does not depend on joint `j`:
+/// a revolute joint on the base whose axis, in the root frame, is parallel to
+/// gravity (turning the whole arm about the vertical leaves every height unchanged).
+/// Decided in interval arithmetic, so only an exactly parallel axis qualifies.
+fn gravity_ignores(model: &Model, j: &super::Joint) -> bool {
+    if j.parent.is_some() || j.kind != JointKind::Revolute {
+        return false;
+    }
+    let r = &j.origin.rotation;
+    let world: Vec<Interval> = (0..3)
+        .map(|i| {
+            (0..3).fold(Interval::point(0.0), |acc, k| {
+                acc + Interval::point(r[(i, k)]) * Interval::point(j.axis[k])
+            })
+        })
+        .collect();
+    let g: Vec<Interval> = (0..3).map(|i| Interval::point(model.gravity[i])).collect();
+    (0..3).all(|i| {
+        let (a, b) = ((i + 1) % 3, (i + 2) % 3);
+        let c = world[a] * g[b] - world[b] * g[a];
+        c.lo == 0.0 && c.hi == 0.0
+    })
+}
+
+/// Boxes evaluated in parallel per step of the search (two per core is enough to
+/// keep both cores of the target machine busy without splitting far below the top).
+const BATCH: usize = 8;
+
+/// Local ascents from the incumbent: every this many box evaluations, when it moved.
+const ASCENT_EVERY: usize = 1024;
 
 /// Branch and bound for one quantity on one model; returns (bound, estimate, point,
 /// boxes, status) with the signed convention of [`point_value`].
@@ -649,55 +936,72 @@ fn sound_search(
         .iter()
         .zip(domain)
         .map(|(j, d)| {
-            if q.ignores_base_joints() && j.parent.is_none() {
+            let fixed = if q.ignores_base_joints() {
+                j.parent.is_none()
+            } else {
+                gravity_ignores(model, j)
+            };
+            if fixed {
                 Interval::point(0.0)
             } else {
                 Interval::new(d[0], d[1])
             }
         })
         .collect();
-    let faces: Vec<usize> = if q.has_direction() {
-        (0..n).collect()
+    let mut initial_widths: Vec<f64> = qbox.iter().map(|i| (i.hi - i.lo).max(1.0)).collect();
+    initial_widths.extend(std::iter::repeat_n(2.0, n));
+    // The incumbent starts from the sampled search (points of the true function).
+    let (v0, p0, _, _) = sampled_search(model, q, domain, settings, phase);
+    let mut best = if v0.is_finite() {
+        (v0, p0)
     } else {
-        vec![0]
+        (f64::NEG_INFINITY, vec![0.0; 2 * n])
     };
-    let mut heap = BinaryHeap::new();
-    let mut best = (f64::NEG_INFINITY, vec![0.0; 2 * n]);
     let mut evaluations = 0usize;
-    let mut initial_widths = Vec::new();
-    for &face in &faces {
-        let mut b = qbox.clone();
-        if q.has_direction() {
-            b.extend((0..n).map(|i| {
-                if i == face {
-                    Interval::point(1.0)
-                } else {
-                    Interval::new(-1.0, 1.0)
-                }
-            }));
-        } else {
-            b.extend((0..n).map(|_| Interval::point(0.0)));
-        }
-        if initial_widths.is_empty() {
-            initial_widths = b.iter().map(|i| (i.hi - i.lo).max(1.0)).collect();
-        }
-        let c = centre(&b);
-        let v = point_value(model, q, &c[..n], &c[n..]);
-        if v > best.0 {
-            best = (v, c);
-        }
-        let (upper, share) = box_upper_bound(model, q, &b, face);
-        evaluations += 1;
-        heap.push(Node {
-            upper,
-            face,
-            b,
-            share,
-        });
-    }
+    // A local ascent (Nelder–Mead) from a point: its value is the quantity at a state.
+    let ascend = |start: &[f64]| -> (Vec<f64>, f64) {
+        let dims = if q.has_direction() { 2 * n } else { n };
+        let clamp = |p: &[f64]| -> Vec<f64> {
+            let mut v: Vec<f64> = p[..n]
+                .iter()
+                .zip(domain)
+                .map(|(v, d)| v.clamp(d[0], d[1]))
+                .collect();
+            if q.has_direction() {
+                v.extend_from_slice(&p[n..]);
+            } else {
+                v.extend(std::iter::repeat_n(0.0, n));
+            }
+            v
+        };
+        let eval = |p: &[f64]| -> f64 {
+            let p = clamp(p);
+            point_value(model, q, &p[..n], &p[n..])
+        };
+        let (p, v) = crate::optim::local_maximise(&eval, &start[..dims], 0.02, 300);
+        (clamp(&p), v)
+    };
+    let mut b0 = qbox.clone();
+    b0.extend((0..n).map(|_| Interval::point(0.0)));
+    let mode0 = if q.has_direction() {
+        Mode::DirectionFree
+    } else {
+        Mode::Plain
+    };
+    let e0 = box_bound(model, q, &b0, mode0);
+    evaluations += 1;
+    let mut heap = BinaryHeap::new();
+    heap.push(Node {
+        upper: e0.upper,
+        mode: mode0,
+        b: b0,
+        share: e0.share,
+        centre_term: e0.centre_term,
+    });
     let floor = 1e-12;
+    let mut last_ascent = (evaluations, f64::NEG_INFINITY);
     loop {
-        let Some(top) = heap.pop() else {
+        let Some(top_upper) = heap.peek().map(|t| t.upper) else {
             return (
                 best.0,
                 best.0,
@@ -706,10 +1010,11 @@ fn sound_search(
                 SearchStatus::ToleranceReached,
             );
         };
-        let gap = top.upper - best.0;
-        if gap <= settings.tolerance * best.0.abs() + floor {
+        let within =
+            |upper: f64, best: f64| upper - best <= settings.tolerance * best.abs() + floor;
+        if within(top_upper, best.0) {
             return (
-                top.upper,
+                top_upper,
                 best.0,
                 best.1,
                 evaluations,
@@ -718,45 +1023,101 @@ fn sound_search(
         }
         if evaluations >= settings.max_boxes || phase.should_stop() {
             return (
-                top.upper,
+                top_upper,
                 best.0,
                 best.1,
                 evaluations,
                 SearchStatus::BudgetExhausted,
             );
         }
-        let Some(axis) = split_coordinate(&top.b, &top.share, &initial_widths) else {
-            // A point box: its bound is exact up to rounding.
-            return (
-                top.upper,
-                best.0,
-                best.1,
-                evaluations,
-                SearchStatus::ToleranceReached,
-            );
-        };
-        let mid = top.b[axis].mid();
-        for half in [
-            Interval::new(top.b[axis].lo, mid),
-            Interval::new(mid, top.b[axis].hi),
-        ] {
-            let mut b = top.b.clone();
-            b[axis] = half;
-            let c = centre(&b);
-            let v = point_value(model, q, &c[..n], &c[n..]);
+        // Pop a batch of the worst boxes and split each (or, for a direction-free
+        // box resolved in q, open its direction faces).
+        let mut jobs: Vec<(Vec<Interval>, Mode, f64)> = Vec::new();
+        while jobs.len() < BATCH {
+            let take = heap
+                .peek()
+                .is_some_and(|t| jobs.is_empty() || !within(t.upper, best.0));
+            if !take {
+                break;
+            }
+            let Some(top) = heap.pop() else { break };
+            let resolved = top.mode == Mode::DirectionFree
+                && top.upper - top.centre_term <= 0.25 * settings.tolerance * best.0.abs();
+            let axis = split_coordinate(&top.b, &top.share, &initial_widths);
+            match (top.mode, axis) {
+                (Mode::DirectionFree, axis) if resolved || axis.is_none() => {
+                    for face in 0..n {
+                        let mut b = top.b.clone();
+                        for (i, x) in b[n..].iter_mut().enumerate() {
+                            *x = if i == face {
+                                Interval::point(1.0)
+                            } else {
+                                Interval::new(-1.0, 1.0)
+                            };
+                        }
+                        jobs.push((b, Mode::Face(face), top.upper));
+                    }
+                }
+                (mode, Some(axis)) => {
+                    let mid = top.b[axis].mid();
+                    for half in [
+                        Interval::new(top.b[axis].lo, mid),
+                        Interval::new(mid, top.b[axis].hi),
+                    ] {
+                        let mut b = top.b.clone();
+                        b[axis] = half;
+                        jobs.push((b, mode, top.upper));
+                    }
+                }
+                (_, None) => {
+                    // A point box: its bound is exact up to rounding.
+                    if jobs.is_empty() {
+                        return (
+                            top.upper,
+                            best.0,
+                            best.1,
+                            evaluations,
+                            SearchStatus::ToleranceReached,
+                        );
+                    }
+                    heap.push(top);
+                    break;
+                }
+            }
+        }
+        evaluations += jobs.len();
+        let done: Vec<(Node, f64, Vec<f64>)> = jobs
+            .into_par_iter()
+            .map(|(b, mode, parent)| {
+                let e = box_bound(model, q, &b, mode);
+                let c = centre(&b);
+                let v = match mode {
+                    Mode::DirectionFree => f64::NEG_INFINITY,
+                    _ => point_value(model, q, &c[..n], &c[n..]),
+                };
+                let node = Node {
+                    // A sub-box's bound never exceeds its parent's.
+                    upper: e.upper.min(parent),
+                    mode,
+                    b,
+                    share: e.share,
+                    centre_term: e.centre_term,
+                };
+                (node, v, c)
+            })
+            .collect();
+        for (node, v, c) in done {
             if v > best.0 {
                 best = (v, c);
             }
-            let (upper, share) = box_upper_bound(model, q, &b, top.face);
-            // A sub-box's bound never exceeds its parent's.
-            let upper = upper.min(top.upper);
-            evaluations += 1;
-            heap.push(Node {
-                upper,
-                face: top.face,
-                b,
-                share,
-            });
+            heap.push(node);
+        }
+        if evaluations >= last_ascent.0 + ASCENT_EVERY && best.0 > last_ascent.1 {
+            let (p, v) = ascend(&best.1);
+            if v > best.0 {
+                best = (v, p);
+            }
+            last_ascent = (evaluations, best.0);
         }
     }
 }
@@ -919,7 +1280,8 @@ pub fn model_bounds(
     let n = first.dof();
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
-    let run = |q: Quantity| -> QuantityBound {
+    let run = |q: Quantity| -> (QuantityBound, Duration) {
+        let started = Instant::now();
         // Each quantity gets an equal share of the time that is left.
         let left = quantities_left.get().max(1);
         quantities_left.set(left - 1);
@@ -953,13 +1315,13 @@ pub fn model_bounds(
                 None
             });
         }
-        finish(q, n, runs)
+        (finish(q, n, runs), started.elapsed())
     };
-    let lambda_max = run(Quantity::LambdaMax);
-    let lambda_min = run(Quantity::LambdaMin);
-    let k_c = run(Quantity::Kc);
-    let k_g = run(Quantity::Kg);
-    let k_m = run(Quantity::Km);
+    let (lambda_max, t_lmax) = run(Quantity::LambdaMax);
+    let (lambda_min, t_lmin) = run(Quantity::LambdaMin);
+    let (k_c, t_kc) = run(Quantity::Kc);
+    let (k_g, t_kg) = run(Quantity::Kg);
+    let (k_m, t_km) = run(Quantity::Km);
     Ok(ModelBounds {
         dof: n,
         method,
@@ -972,6 +1334,7 @@ pub fn model_bounds(
         domain_kind: settings.domain,
         tolerance: settings.tolerance,
         elapsed: start.elapsed(),
+        quantity_elapsed: [t_lmax, t_lmin, t_kc, t_kg, t_km],
         cut: cut.get().map(|c| {
             format!(
                 "{}: the searches stopped early; every sound value is still a proved bound, only looser",
@@ -1048,6 +1411,12 @@ mod tests {
         let models = [
             Planar2r::PELICAN.model("pelican").expect("preset"),
             stanford_arm_3().expect("preset"),
+            crate::model::urdf::model_from_urdf(
+                include_str!("../../tests/fixtures/ur5.urdf"),
+                Some("tool0"),
+                nalgebra::Vector3::new(0.0, 0.0, -9.81),
+            )
+            .expect("ur5"),
         ];
         let mut rng = SplitMix(7);
         for m in &models {
@@ -1078,7 +1447,29 @@ mod tests {
                                 Interval::new(c - width, c + width)
                             }
                         }));
-                        let (upper, _) = box_upper_bound(m, q, &b, face);
+                        let mode = if q.has_direction() {
+                            Mode::Face(face)
+                        } else {
+                            Mode::Plain
+                        };
+                        let upper = box_bound(m, q, &b, mode).upper;
+                        // The direction-free bound holds for every direction.
+                        let free = q.has_direction().then(|| {
+                            let mut bq = b.clone();
+                            bq[n..].iter_mut().for_each(|x| *x = Interval::point(0.0));
+                            box_bound(m, q, &bq, Mode::DirectionFree).upper
+                        });
+                        // The mutation check: on the smallest boxes the bound is
+                        // tight, so 3 % less would be beaten at the centre.
+                        if width <= 1e-3 {
+                            let c: Vec<f64> = b.iter().map(Interval::mid).collect();
+                            let v = point_value(m, q, &c[..n], &c[n..]);
+                            assert!(
+                                upper - v <= 0.03 * upper.abs(),
+                                "{}: {q:?} bound {upper} not tight at {v} (width {width})",
+                                m.name
+                            );
+                        }
                         for _ in 0..20 {
                             let p: Vec<f64> = b
                                 .iter()
@@ -1090,6 +1481,13 @@ mod tests {
                                 "{}: {q:?} {v} above its box bound {upper} (width {width})",
                                 m.name
                             );
+                            if let Some(free) = free {
+                                assert!(
+                                    v <= free + 1e-12 * (1.0 + free.abs()),
+                                    "{}: {q:?} {v} above its direction-free bound {free} (width {width})",
+                                    m.name
+                                );
+                            }
                         }
                     }
                 }

@@ -26,6 +26,17 @@ pub trait Real:
     fn from_f64(x: f64) -> Self;
     /// (sin x, cos x).
     fn sin_cos(self) -> (Self, Self);
+    /// x², which an interval encloses more tightly than x·x (never below 0).
+    #[inline]
+    fn square(self) -> Self {
+        self * self
+    }
+    /// 1/x, for x away from 0 (the bounds use it on ‖x‖² ≥ 1). An interval that
+    /// contains 0 gives (−∞, +∞).
+    fn recip(self) -> Self;
+    /// √x, for x > 0 (the bounds use it on ‖x‖² ≥ 1); an interval's negative part is
+    /// cut off (√ of a negative end is taken as 0).
+    fn sqrt(self) -> Self;
 }
 
 impl Real for f64 {
@@ -36,6 +47,14 @@ impl Real for f64 {
     #[inline]
     fn sin_cos(self) -> (Self, Self) {
         f64::sin_cos(self)
+    }
+    #[inline]
+    fn recip(self) -> Self {
+        1.0 / self
+    }
+    #[inline]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
     }
 }
 
@@ -247,6 +266,24 @@ impl Real for Interval {
             interval_sin_shifted(self, std::f64::consts::FRAC_PI_2),
         )
     }
+    fn square(self) -> Self {
+        Interval::square(self)
+    }
+    /// Division is correctly rounded in IEEE 754, so one ulp outward encloses 1/x
+    /// over the interval (1/x is monotone on each side of 0).
+    fn recip(self) -> Self {
+        if self.lo > 0.0 || self.hi < 0.0 {
+            Self::outward(1.0 / self.hi, 1.0 / self.lo)
+        } else {
+            Self::new(f64::NEG_INFINITY, f64::INFINITY)
+        }
+    }
+    /// √ is correctly rounded in IEEE 754 and monotone: one ulp outward encloses it.
+    fn sqrt(self) -> Self {
+        let lo = self.lo.max(0.0).sqrt();
+        let hi = self.hi.max(0.0).sqrt();
+        Self::outward(lo, hi).clamp_below_zero()
+    }
 }
 
 /// A dual number re + du·ε with ε² = 0: carries one directional derivative exactly
@@ -330,6 +367,17 @@ impl<T: Real> Real for Dual<T> {
         let (s, c) = self.re.sin_cos();
         (Self::new(s, c * self.du), Self::new(c, -(s * self.du)))
     }
+    fn square(self) -> Self {
+        Self::new(self.re.square(), T::from_f64(2.0) * self.re * self.du)
+    }
+    fn recip(self) -> Self {
+        let r = self.re.recip();
+        Self::new(r, -(self.du * r.square()))
+    }
+    fn sqrt(self) -> Self {
+        let s = self.re.sqrt();
+        Self::new(s, self.du * s.recip() * T::from_f64(0.5))
+    }
 }
 
 #[cfg(test)]
@@ -364,6 +412,32 @@ mod tests {
         assert!(p.lo > -6.0 - 1e-12 && p.hi < 3.0 + 1e-12);
         let sq = a.square();
         assert!(sq.lo <= 0.0 && sq.hi >= 4.0 && sq.lo >= 0.0);
+    }
+
+    #[test]
+    fn interval_recip_and_sqrt_enclose_samples() {
+        for (lo, hi) in [(1.0, 6.0), (0.3, 0.31), (-4.0, -0.5), (2.0, 2.0)] {
+            let iv = Interval::new(lo, hi);
+            let (r, s) = (
+                Real::recip(iv),
+                Real::sqrt(Interval::new(
+                    lo.abs().min(hi.abs()),
+                    lo.abs().max(hi.abs()),
+                )),
+            );
+            for k in 0..=50 {
+                let x: f64 = lo + (hi - lo) * f64::from(k) / 50.0;
+                assert!(r.lo <= 1.0 / x && 1.0 / x <= r.hi, "1/{x} in {r:?}");
+                let y = x.abs();
+                assert!(s.lo <= y.sqrt() && y.sqrt() <= s.hi, "sqrt {y} in {s:?}");
+            }
+        }
+        let z = Real::recip(Interval::new(-1.0, 1.0));
+        assert!(z.lo == f64::NEG_INFINITY && z.hi == f64::INFINITY);
+        // d/dx 1/√(x²) = −x/|x|³ at x = 2: −1/4.
+        let x = Dual::new(2.0_f64, 1.0);
+        let v = Real::sqrt(Real::square(x)).recip();
+        assert!((v.re - 0.5).abs() < 1e-15 && (v.du + 0.25).abs() < 1e-15);
     }
 
     #[test]
