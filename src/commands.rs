@@ -212,9 +212,12 @@ pub fn bounds_within(
     robot: &crate::robot::ModelRobot,
     limit: &WorkLimit,
 ) -> Result<BoundsReport, String> {
-    let (b, detail) = robot.bounds_within(limit, 1.0)?;
+    let (b, detail, from_cache) = robot.bounds_cached(limit, 1.0)?;
     Ok(BoundsReport {
-        detail: Some(crate::robot::BoundsDetail::new(robot, &detail)),
+        detail: Some(crate::robot::BoundsDetail {
+            from_cache,
+            ..crate::robot::BoundsDetail::new(robot, &detail)
+        }),
         ..BoundsReport::from(&b)
     })
 }

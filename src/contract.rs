@@ -633,9 +633,12 @@ fn resolve_robot(
     }
     match source? {
         RobotSource::Given(b) => Some((b, None)),
-        RobotSource::Model(robot) => match robot.bounds_within(limit, share) {
-            Ok((bounds, detail)) => {
-                let detail = crate::robot::BoundsDetail::new(&robot, &detail);
+        RobotSource::Model(robot) => match robot.bounds_cached(limit, share) {
+            Ok((bounds, detail, from_cache)) => {
+                let detail = crate::robot::BoundsDetail {
+                    from_cache,
+                    ..crate::robot::BoundsDetail::new(&robot, &detail)
+                };
                 Some((
                     bounds,
                     Some(ModelContext {

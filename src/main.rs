@@ -78,6 +78,10 @@ struct ServeArgs {
     /// is cancelled and the process exits 0
     #[arg(long, default_value_t = service::DEFAULT_SHUTDOWN_GRACE)]
     shutdown_grace: f64,
+    /// Model bounds kept in memory for later requests of the same model and
+    /// settings (least recently used out first; 0: no cache)
+    #[arg(long, default_value_t = gaintune::robot::DEFAULT_BOUNDS_CACHE_ENTRIES)]
+    bounds_cache_entries: usize,
     /// Log lines as JSON instead of text
     #[arg(long)]
     log_json: bool,
@@ -343,6 +347,7 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
         body_timeout: seconds("body-timeout", args.body_timeout)?,
         stop_work: defaults.stop_work,
         echo_route: args.echo_route,
+        bounds_cache_entries: args.bounds_cache_entries,
     })
 }
 

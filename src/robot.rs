@@ -238,6 +238,66 @@ impl ModelRobot {
         limit: &crate::work::WorkLimit,
         share: f64,
     ) -> Result<(RobotBounds, ModelBounds), String> {
+        self.bounds_cached(limit, share).map(|(b, d, _)| (b, d))
+    }
+
+    /// [`Self::bounds_within`], answered from the request's [`BoundsCache`] when it
+    /// has these bounds (the flag says so). Only complete results are stored: a
+    /// search the request cut short is sound but looser, and is not kept.
+    pub fn bounds_cached(
+        &self,
+        limit: &crate::work::WorkLimit,
+        share: f64,
+    ) -> Result<(RobotBounds, ModelBounds, bool), String> {
+        let cache = limit.bounds_cache();
+        let key = cache.map(|_| self.cache_key());
+        if let (Some(cache), Some(key)) = (cache, &key)
+            && let Some((b, d)) = cache.get(key)
+        {
+            return Ok((b, d, true));
+        }
+        let (bounds, detail) = self.compute_bounds(limit, share)?;
+        if let (Some(cache), Some(key)) = (cache, key)
+            && detail.cut.is_none()
+        {
+            cache.insert(key, (bounds.clone(), detail.clone()));
+        }
+        Ok((bounds, detail, false))
+    }
+
+    /// SHA-256 (hex) of what a model's bounds depend on: the model without payload
+    /// (every joint, placement, axis, limit and inertial, the gravity vector and the
+    /// tip, as exact f64 values), the payload range, the domain, the method, and
+    /// gaintune's version. A sound result for this hash is sound whatever search
+    /// settings found it; the settings only make it tighter or looser.
+    pub fn model_hash(&self) -> String {
+        use sha2::Digest;
+        // `{:?}` of an f64 prints the shortest decimal that reads back to the same
+        // bits, so equal models give equal text and different ones different text.
+        let text = format!(
+            "gaintune {} bounds v1\n{:?}\n{:?}\n{:?}\n{:?}",
+            env!("CARGO_PKG_VERSION"),
+            self.bare,
+            self.payload_range,
+            self.settings.domain,
+            self.method
+        );
+        sha2::Sha256::digest(text.as_bytes())
+            .iter()
+            .map(|b| format!("{b:02x}"))
+            .collect()
+    }
+
+    /// The [`BoundsCache`] key: the model hash and the search settings.
+    fn cache_key(&self) -> String {
+        format!("{}:{:?}", self.model_hash(), self.settings)
+    }
+
+    fn compute_bounds(
+        &self,
+        limit: &crate::work::WorkLimit,
+        share: f64,
+    ) -> Result<(RobotBounds, ModelBounds), String> {
         let [lo, hi] = self.payload_range;
         let mut ends = vec![lo];
         if hi > lo {
@@ -635,6 +695,13 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct BoundsDetail {
     pub source: String,
+    /// SHA-256 of the model, payload range, domain, method and gaintune version
+    /// ([`ModelRobot::model_hash`]): what these bounds are bounds of.
+    pub model_hash: String,
+    /// True when the bounds were not computed for this request but taken from the
+    /// service's cache of earlier results for the same model and settings
+    /// (`elapsed_s` is then the original computation's).
+    pub from_cache: bool,
     pub tolerance: f64,
     pub elapsed_s: f64,
     /// Joint domain the suprema are over, per joint.
@@ -658,6 +725,8 @@ impl BoundsDetail {
     pub fn new(robot: &ModelRobot, b: &ModelBounds) -> Self {
         Self {
             source: robot.source.clone(),
+            model_hash: robot.model_hash(),
+            from_cache: false,
             tolerance: b.tolerance,
             elapsed_s: b.elapsed.as_secs_f64(),
             domain: b.domain.clone(),
@@ -715,6 +784,85 @@ fn bound_notes(b: &ModelBounds) -> Vec<String> {
         ));
     }
     notes
+}
+
+/// Computed model bounds kept in memory for later requests of the same model and
+/// settings (the service's; the CLI has none). Bounded: past `capacity` entries the
+/// least recently used one goes. A hit returns exactly what was computed, with
+/// `detail.from_cache` set.
+#[derive(Debug)]
+pub struct BoundsCache {
+    capacity: usize,
+    entries: std::sync::Mutex<std::collections::VecDeque<(String, (RobotBounds, ModelBounds))>>,
+    hits: std::sync::atomic::AtomicU64,
+    misses: std::sync::atomic::AtomicU64,
+}
+
+/// Default number of models a [`BoundsCache`] keeps (a few KB each).
+pub const DEFAULT_BOUNDS_CACHE_ENTRIES: usize = 64;
+
+impl BoundsCache {
+    /// A cache of at most `capacity` results (0 keeps none).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity,
+            entries: std::sync::Mutex::new(std::collections::VecDeque::new()),
+            hits: std::sync::atomic::AtomicU64::new(0),
+            misses: std::sync::atomic::AtomicU64::new(0),
+        }
+    }
+
+    fn get(&self, key: &str) -> Option<(RobotBounds, ModelBounds)> {
+        use std::sync::atomic::Ordering;
+        // A poisoned lock only means another request panicked mid-update of a
+        // plain list; its contents are still whole entries.
+        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        match entries.iter().position(|(k, _)| k == key) {
+            Some(i) => {
+                let entry = entries.remove(i)?;
+                let value = entry.1.clone();
+                entries.push_back(entry);
+                self.hits.fetch_add(1, Ordering::Relaxed);
+                Some(value)
+            }
+            None => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                None
+            }
+        }
+    }
+
+    fn insert(&self, key: String, value: (RobotBounds, ModelBounds)) {
+        if self.capacity == 0 {
+            return;
+        }
+        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        entries.retain(|(k, _)| *k != key);
+        while entries.len() >= self.capacity {
+            entries.pop_front();
+        }
+        entries.push_back((key, value));
+    }
+
+    /// Requests answered from the cache so far.
+    pub fn hits(&self) -> u64 {
+        self.hits.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Requests that computed their bounds (and offered them to the cache).
+    pub fn misses(&self) -> u64 {
+        self.misses.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Entries held now.
+    pub fn len(&self) -> usize {
+        self.entries.lock().map_or(0, |e| e.len())
+    }
+
+    /// No entry held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// A model robot with the bounds computed from it.

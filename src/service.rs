@@ -70,6 +70,10 @@ pub struct ServiceConfig {
     pub stop_work: Cancel,
     /// Mount `POST /v1/echo` (returns its body), for the benchmark only.
     pub echo_route: bool,
+    /// Model bounds kept for later requests of the same model and settings
+    /// (default [`crate::robot::DEFAULT_BOUNDS_CACHE_ENTRIES`] = 64, least recently
+    /// used out first; 0 turns the cache off). An entry is a few KB.
+    pub bounds_cache_entries: usize,
 }
 
 /// Default of [`ServiceConfig::max_queue`].
@@ -93,6 +97,7 @@ impl Default for ServiceConfig {
             body_timeout: Duration::from_secs_f64(DEFAULT_BODY_TIMEOUT),
             stop_work: Cancel::new(),
             echo_route: false,
+            bounds_cache_entries: crate::robot::DEFAULT_BOUNDS_CACHE_ENTRIES,
         }
     }
 }
@@ -122,6 +127,8 @@ struct Shared {
     slots: Arc<tokio::sync::Semaphore>,
     /// SHA-256 of the token, compared in constant time.
     token_digest: Option<[u8; 32]>,
+    /// Model bounds computed by earlier requests ([`ServiceConfig::bounds_cache_entries`]).
+    bounds_cache: Arc<crate::robot::BoundsCache>,
 }
 
 type AppState = Arc<Shared>;
@@ -415,7 +422,8 @@ async fn compute(
     };
     let limit = WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
         .cancelled_by(flag)
-        .cancelled_by(state.config.stop_work.clone());
+        .cancelled_by(state.config.stop_work.clone())
+        .with_bounds_cache(state.bounds_cache.clone());
     let span = tracing::Span::current();
     let task_state = state.clone();
     let handle = tokio::task::spawn_blocking(move || {
@@ -729,6 +737,31 @@ async fn metrics(State(state): State<AppState>) -> Response {
         "gaintune_work_cancelled_total {}",
         state.cancelled.load(Ordering::SeqCst)
     );
+    let cache = &state.bounds_cache;
+    for (name, help, kind, value) in [
+        (
+            "gaintune_bounds_cache_hits_total",
+            "Model bounds answered from the cache.",
+            "counter",
+            cache.hits(),
+        ),
+        (
+            "gaintune_bounds_cache_misses_total",
+            "Model bounds computed (not in the cache).",
+            "counter",
+            cache.misses(),
+        ),
+        (
+            "gaintune_bounds_cache_entries",
+            "Model bounds held in the cache.",
+            "gauge",
+            cache.len() as u64,
+        ),
+    ] {
+        let _ = writeln!(out, "# HELP {name} {help}");
+        let _ = writeln!(out, "# TYPE {name} {kind}");
+        let _ = writeln!(out, "{name} {value}");
+    }
     (
         StatusCode::OK,
         [(header::CONTENT_TYPE, "text/plain; version=0.0.4")],
@@ -983,6 +1016,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         running: AtomicUsize::new(0),
         cancelled: AtomicUsize::new(0),
         token_digest: config.token.as_deref().map(|t| digest(t.as_bytes())),
+        bounds_cache: Arc::new(crate::robot::BoundsCache::new(config.bounds_cache_entries)),
         config,
     });
     let mut router = Router::new()

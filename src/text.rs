@@ -51,8 +51,9 @@ fn bounds_line(b: &crate::contract::BoundsReport) -> String {
         "bounds ({}{}): λ_max{{M}} {}, λ_min{{M}} {}, k_c {}, k_g {}, k_m {}\n",
         b.method.name(),
         b.detail.as_ref().map_or(String::new(), |d| format!(
-            ", domain {}",
-            d.domain_kind.name()
+            ", domain {}{}",
+            d.domain_kind.name(),
+            if d.from_cache { ", from the cache" } else { "" }
         )),
         num(b.lambda_max),
         b.lambda_min.map_or("-".to_string(), num),
@@ -206,7 +207,18 @@ pub fn bounds(report: &crate::contract::BoundsReport) -> String {
     );
     match &report.detail {
         Some(d) => {
-            let _ = writeln!(out, "source: {}; {:.3} s", d.source, d.elapsed_s);
+            let _ = writeln!(
+                out,
+                "source: {}; {:.3} s{}",
+                d.source,
+                d.elapsed_s,
+                if d.from_cache {
+                    " (from the cache)"
+                } else {
+                    ""
+                }
+            );
+            let _ = writeln!(out, "model hash: {}", d.model_hash);
             let _ = writeln!(
                 out,
                 "{:12} {:>14} {:>14} {:>9}  status",

@@ -43,13 +43,16 @@ pub enum Cut {
 }
 
 /// The limit of one request: an optional deadline and any number of cancellation
-/// flags. Cheap to clone (the flags are shared).
+/// flags, and the resources it may share with other requests (a cache of model
+/// bounds). Cheap to clone (the flags and the cache are shared).
 #[derive(Debug, Clone, Default)]
 pub struct WorkLimit {
     deadline: Option<Instant>,
     /// The duration the deadline was set from, for messages.
     limit: Option<Duration>,
     cancels: Vec<Cancel>,
+    /// Where the request may find (and leave) model bounds computed before.
+    bounds_cache: Option<Arc<crate::robot::BoundsCache>>,
 }
 
 /// Two limits are equal when they share deadline and flags (problems that carry a
@@ -64,6 +67,11 @@ impl PartialEq for WorkLimit {
                 .iter()
                 .zip(&other.cancels)
                 .all(|(a, b)| Arc::ptr_eq(&a.0, &b.0))
+            && match (&self.bounds_cache, &other.bounds_cache) {
+                (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+                (None, None) => true,
+                _ => false,
+            }
     }
 }
 
@@ -79,7 +87,20 @@ impl WorkLimit {
             deadline: Instant::now().checked_add(limit),
             limit: Some(limit),
             cancels: Vec::new(),
+            bounds_cache: None,
         }
+    }
+
+    /// The same limit, with a cache of model bounds the request may use (the
+    /// service's; results are keyed by model hash and search settings).
+    pub fn with_bounds_cache(mut self, cache: Arc<crate::robot::BoundsCache>) -> Self {
+        self.bounds_cache = Some(cache);
+        self
+    }
+
+    /// The request's cache of model bounds, if it has one.
+    pub fn bounds_cache(&self) -> Option<&crate::robot::BoundsCache> {
+        self.bounds_cache.as_deref()
     }
 
     /// The same limit, also stopped by `flag`.

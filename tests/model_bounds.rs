@@ -396,3 +396,49 @@ fn the_time_budget_also_stops_sampling() {
     assert!(b.k_m.evaluations < 1_000_000);
     assert!(b.k_m.value.is_finite() && b.k_m.value > 0.0);
 }
+
+/// Issue #11, reuse: the cache keeps only complete results (a search the request cut
+/// short is sound but looser), answers a repeat exactly, and the model hash changes
+/// with anything the bounds depend on.
+#[test]
+fn the_bounds_cache_keeps_complete_results_only_and_the_hash_tracks_the_model() {
+    use gaintune::robot::{BoundsCache, RawModelFields, model_robot};
+    use gaintune::work::WorkLimit;
+    use std::sync::Arc;
+    let robot = |payload: Option<f64>, domain: Option<&str>| {
+        let mut fields = RawModelFields {
+            preset: Some("pelican"),
+            ..RawModelFields::default()
+        };
+        let payload_json = payload.map(|m| serde_json::json!({"mass": m}));
+        let options_json = domain.map(|d| serde_json::json!({"domain": d}));
+        let payload_raw = payload_json.map(|v| serde_json::from_value(v).expect("payload"));
+        let options_raw = options_json.map(|v| serde_json::from_value(v).expect("options"));
+        fields.payload = payload_raw.as_ref();
+        fields.bounds_options = options_raw.as_ref();
+        model_robot(&fields).expect("robot")
+    };
+    let base = robot(None, None);
+    assert_eq!(base.model_hash(), robot(None, None).model_hash());
+    assert_ne!(base.model_hash(), robot(Some(1.0), None).model_hash());
+    assert_ne!(
+        base.model_hash(),
+        robot(None, Some("joint_limits")).model_hash()
+    );
+
+    let cache = Arc::new(BoundsCache::new(4));
+    let cut =
+        WorkLimit::within(std::time::Duration::from_micros(1)).with_bounds_cache(cache.clone());
+    std::thread::sleep(std::time::Duration::from_millis(2));
+    let (_, _, hit) = base.bounds_cached(&cut, 1.0).expect("bounds");
+    assert!(!hit);
+    assert!(cache.is_empty(), "a cut search must not be cached");
+    let whole = WorkLimit::none().with_bounds_cache(cache.clone());
+    let (b1, d1, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
+    assert!(!hit);
+    assert_eq!(cache.len(), 1);
+    let (b2, d2, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
+    assert!(hit);
+    assert_eq!((b1, d1), (b2, d2));
+    assert_eq!((cache.hits(), cache.misses()), (1, 2));
+}

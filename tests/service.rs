@@ -321,3 +321,69 @@ async fn past_its_deadline_a_request_gets_503_problem_json() {
     assert_eq!(headers["retry-after"], "1");
     assert_eq!(v["status"], 503);
 }
+
+/// Issue #11, reuse: a repeated model is answered from the service's bounds cache,
+/// with the same numbers and `from_cache` set; a cache of 0 entries never answers.
+#[tokio::test]
+async fn a_repeated_model_is_answered_from_the_bounds_cache() {
+    let router = app();
+    let body = r#"{"robot": {"preset": "pelican"}}"#;
+    let (status, _, first) = call(router.clone(), "POST", "/v1/bounds", body).await;
+    assert_eq!(status, StatusCode::OK, "{first}");
+    assert_eq!(first["detail"]["from_cache"], false);
+    let hash = first["detail"]["model_hash"]
+        .as_str()
+        .expect("hash")
+        .to_string();
+    assert_eq!(hash.len(), 64);
+    let (_, _, second) = call(router.clone(), "POST", "/v1/bounds", body).await;
+    assert_eq!(second["detail"]["from_cache"], true);
+    for key in ["lambda_max", "lambda_min", "k_c", "k_g", "k_m"] {
+        assert_eq!(first[key], second[key], "{key}");
+    }
+    assert_eq!(second["detail"]["model_hash"], hash.as_str());
+    // A check on the same model and settings reuses them too.
+    let check = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pd_gravity_compensation", "kp": 60, "kd": 6}, "q_d": [0.1, 0.1]}"#;
+    let (status, _, v) = call(router.clone(), "POST", "/v1/check", check).await;
+    assert_eq!(status, StatusCode::OK, "{v}");
+    assert_eq!(v["bounds"]["detail"]["from_cache"], true);
+    // Other settings are another entry.
+    let tighter = r#"{"robot": {"preset": "pelican", "bounds_options": {"tolerance": 0.02}}}"#;
+    let (_, _, v) = call(router.clone(), "POST", "/v1/bounds", tighter).await;
+    assert_eq!(v["detail"]["from_cache"], false);
+    assert_eq!(
+        v["detail"]["model_hash"],
+        hash.as_str(),
+        "same model, same hash"
+    );
+    let metrics = axum::body::to_bytes(
+        tower::ServiceExt::oneshot(
+            router.clone(),
+            axum::http::Request::get("/metrics")
+                .body(axum::body::Body::empty())
+                .expect("request"),
+        )
+        .await
+        .expect("response")
+        .into_body(),
+        1 << 20,
+    )
+    .await
+    .expect("body");
+    let metrics = String::from_utf8_lossy(&metrics);
+    assert!(
+        metrics.contains("gaintune_bounds_cache_hits_total 2"),
+        "{metrics}"
+    );
+    assert!(
+        metrics.contains("gaintune_bounds_cache_entries 2"),
+        "{metrics}"
+    );
+    let off = app_with(ServiceConfig {
+        bounds_cache_entries: 0,
+        ..ServiceConfig::default()
+    });
+    call(off.clone(), "POST", "/v1/bounds", body).await;
+    let (_, _, again) = call(off, "POST", "/v1/bounds", body).await;
+    assert_eq!(again["detail"]["from_cache"], false);
+}
