@@ -249,11 +249,13 @@ fn sim_problem(
             .unwrap_or_else(|_| controller_model.clone()),
         None => controller_model.clone(),
     };
-    let alpha = report
-        .certified
-        .then_some(report.alpha_interval)
-        .flatten()
-        .map(|[lo, hi]| (lo * hi).sqrt());
+    // The Lyapunov function's α: the geometric mean of the certified interval; a
+    // certified law without a free α (PD: the energy) gets 0, which it ignores.
+    let alpha = report.certified.then(|| {
+        report
+            .alpha_interval
+            .map_or(0.0, |[lo, hi]| (lo * hi).sqrt())
+    });
     let saturation = gains.saturation();
     let mut problem = crate::sim::SimProblem {
         plant,

@@ -504,3 +504,51 @@ fn a_check_gives_no_proved_index_bound_when_the_torque_condition_fails() {
     );
     assert!(beyond.proved_index_bound().is_none());
 }
+
+/// Review of item 9: `performance_bound` was a number on sampled bounds (certified
+/// false, reason `bounds.sampled`): a bound is proved only where the whole
+/// certificate is.
+#[test]
+fn sampled_bounds_give_no_proved_index_bound() {
+    let r = check_json(&format!(
+        r#"{{"robot": {{"preset": "kasac_2r", "bounds_method": "sampled"}}, "controller": {{"kp": 500, "kd": 60, "ki": 900}},
+            "q_d": [{}, {}]}}"#,
+        KASAC_Q_D[0], KASAC_Q_D[1]
+    ));
+    assert!(r.conditions_hold);
+    assert_eq!(r.reasons, vec!["bounds.sampled".to_string()]);
+    assert!(r.proved_index_bound().is_none());
+    let kasac = r.kasac.as_ref().expect("Kasac's fields");
+    assert!(
+        kasac.performance_estimate.is_some(),
+        "Î is an estimate, still given"
+    );
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("bounds.sampled stands in the way")),
+        "{:?}",
+        r.notes
+    );
+}
+
+/// Review of item 9: an infeasible `tune` lost Kasac's keys (they are in every
+/// saturated_pid report, null when unknown).
+#[test]
+fn an_infeasible_tune_still_carries_kasacs_keys() {
+    let raw = contract::parse_request(
+        r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 50}, "q_d": [0.785, 1.047]}"#,
+    )
+    .expect("parses");
+    let r = commands::tune(&contract::tune_problem(&raw).expect("valid"));
+    assert!(!r.certified);
+    let json = serde_json::to_value(&r.stability).expect("json");
+    for key in [
+        "stability_margin",
+        "performance_bound",
+        "performance_estimate",
+        "nearest_certified",
+    ] {
+        assert!(json.get(key).is_some_and(|v| v.is_null()), "{key}: {json}");
+    }
+}

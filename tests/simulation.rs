@@ -398,3 +398,20 @@ fn arimoto_pid_lyapunov_function_falls_to_zero_despite_a_wrong_payload() {
         w.last
     );
 }
+
+/// Review of item 9: a certified PD law has no free α, and `simulate` said "no
+/// certified α (the gains are not certified)"; its energy is now checked.
+#[test]
+fn a_certified_pd_law_has_its_energy_checked_along_the_run() {
+    let raw = gaintune::contract::parse_request(
+        r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pd_gravity_compensation", "kp": 60, "kd": 6},
+            "q_d": [0.3, 0.2], "t_final": 5}"#,
+    )
+    .expect("parses");
+    let p = gaintune::contract::simulate_problem(&raw).expect("valid");
+    let r = gaintune::commands::simulate(&p).expect("runs");
+    assert_eq!(r.lyapunov_nonincreasing, Some(true), "{:?}", r.notes);
+    let l = r.lyapunov.as_ref().expect("detail");
+    assert!(l.function.starts_with("energy"), "{}", l.function);
+    assert!(l.last < l.initial);
+}

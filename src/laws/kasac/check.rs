@@ -100,17 +100,27 @@ pub fn push_torque_condition(
     }
 }
 
-/// What `check` adds once the whole certificate stands: the proved index bound and
-/// Î (only where every condition holds), and the nearest certified gains when (34)
-/// fails.
+/// What `check` adds once the whole certificate stands: Î (49) where Kasac's own
+/// conditions hold, the proved index bound only where the whole certificate does
+/// (every condition, and no blocker such as sampled bounds), and the nearest
+/// certified gains when (34) fails.
 pub fn complete(gains: &SaturatedPidGains, report: &mut StabilityReport, task: &Task<'_>) {
     let mut fields = report.kasac.take().unwrap_or_default();
     match task.q_d {
         Some(q_d) => {
             let weights = StepWeights::new(q_d, task.q0, gains.saturation);
             let mu = (spread(&gains.kd), spread(&gains.ki));
+            // Î needs (34) with S_M > 0 (Kasac's own conditions); the proved bound
+            // needs the whole certificate.
+            let kasac_holds = report
+                .conditions
+                .iter()
+                .filter(|c| {
+                    c.id.starts_with("kasac.") && c.id != "kasac.proportional_torque_within_limit"
+                })
+                .all(|c| c.holds);
             match mu {
-                (Some(mu_d), Some(mu_i)) if report.conditions_hold && weights.ws > 0.0 => {
+                (Some(mu_d), Some(mu_i)) if kasac_holds && weights.ws > 0.0 => {
                     let bound = performance_bound(
                         task.bounds,
                         &gains.kp,
@@ -123,8 +133,15 @@ pub fn complete(gains: &SaturatedPidGains, report: &mut StabilityReport, task: &
                     );
                     fields.performance_estimate =
                         bound.value(min_entry(&gains.kd), max_entry(&gains.ki));
-                    fields.performance_bound =
-                        proved_bound(task, gains, q_d, &mut report.notes);
+                    fields.performance_bound = if report.certified {
+                        proved_bound(task, gains, q_d, &mut report.notes)
+                    } else {
+                        report.notes.push(format!(
+                            "performance_bound is null: the index bound is proved only for certified gains, and {} stands in the way",
+                            report.reasons.join(", ")
+                        ));
+                        None
+                    };
                 }
                 _ if weights.ws == 0.0 => report.notes.push(
                     "performance_bound is null: q_d equals q0, so there is no step to bound"

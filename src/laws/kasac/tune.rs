@@ -118,6 +118,8 @@ pub fn minimise(p: &TuneProblem) -> Tuned {
                 super::DOMAIN,
                 vec![super::k1_condition(&p.bounds, &p.kp)],
             );
+            // Kasac's keys are in every saturated_pid report, null when unknown.
+            report.kasac = Some(super::ReportFields::default());
             report.notes.push(format!(
                 "infeasible: λ_m{{K_P}} = {} ≤ k_g = {} (the printed k₁ = λ_m{{K_P}} − k_g ≤ 0), so no K_D, K_I minimise Î; raise K_P{}",
                 min_entry(&p.kp),
@@ -182,7 +184,9 @@ impl Tuned {
     /// bound only where every condition holds).
     pub fn proved_performance(&mut self, p: &TuneProblem) -> Option<f64> {
         let gains = self.gains.as_ref()?;
-        if !self.stability.conditions_hold {
+        // A bound only where the theorem applies: every condition holds and nothing
+        // else (sampled bounds, joint-limit domain, a prismatic joint) blocks it.
+        if !self.stability.certified {
             return None;
         }
         proved_bound(&task(p), gains, &p.q_d, &mut self.notes)
