@@ -240,9 +240,11 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_INVALID);
         }
     };
+    let progress = StatusLine::new();
+    let limit = progress.limit();
     if let Command::Bounds { .. } = cli.command {
         return match contract::bounds_request(&input) {
-            Ok(robot) => match commands::bounds(&robot) {
+            Ok(robot) => match progress.done(commands::bounds_within(&robot, &limit)) {
                 Ok(report) => {
                     emit(&report, format, || text::bounds(&report));
                     ExitCode::from(EXIT_OK)
@@ -260,38 +262,93 @@ fn main() -> ExitCode {
         Err(e) => return report_invalid(&e),
     };
     match cli.command {
-        Command::Tune { .. } => match contract::tune_problem(&raw) {
+        Command::Tune { .. } => match progress.done(contract::tune_problem_within(&raw, &limit)) {
             Ok(problem) => {
-                let response = commands::tune(&problem);
+                let response = progress.done(commands::tune_within(&problem, &limit));
                 emit(&response, format, || text::tune(&response));
                 status(response.certified)
             }
             Err(e) => report_invalid(&e),
         },
-        Command::Check { .. } => match contract::check_problem(&raw) {
-            Ok(problem) => {
-                let response = commands::check_response(&problem);
-                emit(&response, format, || text::check(&response));
-                status(response.certified)
-            }
-            Err(e) => report_invalid(&e),
-        },
-        Command::Simulate { .. } => match contract::simulate_problem(&raw) {
-            Ok(problem) => match commands::simulate(&problem) {
-                Ok(report) => {
-                    emit(&report, format, || text::simulation(&report));
-                    status(report.status == gaintune::sim::Status::Settled)
+        Command::Check { .. } => {
+            match progress.done(contract::check_problem_within(&raw, &limit, 1.0)) {
+                Ok(problem) => {
+                    let response = commands::check_response(&problem);
+                    emit(&response, format, || text::check(&response));
+                    status(response.certified)
                 }
-                Err(e) => report_invalid(&gaintune::InvalidInput::field(
-                    "/integrator/dt",
-                    e.to_string(),
-                )),
-            },
-            Err(e) => report_invalid(&e),
-        },
+                Err(e) => report_invalid(&e),
+            }
+        }
+        Command::Simulate { .. } => {
+            match progress.done(contract::simulate_problem_within(&raw, &limit)) {
+                Ok(problem) => match progress.done(commands::simulate_within(&problem, &limit)) {
+                    Ok(report) => {
+                        emit(&report, format, || text::simulation(&report));
+                        status(report.status == gaintune::sim::Status::Settled)
+                    }
+                    Err(e) => report_invalid(&gaintune::InvalidInput::field(
+                        "/integrator/dt",
+                        e.to_string(),
+                    )),
+                },
+                Err(e) => report_invalid(&e),
+            }
+        }
         Command::Bounds { .. } | Command::Presets { .. } | Command::Serve(_) => {
             ExitCode::from(EXIT_OK)
         }
+    }
+}
+
+/// Progress of long work on stderr: on a terminal one status line rewritten in
+/// place (and cleared when the work ends), otherwise a plain line per period, so a
+/// CI log shows that a 30 s bounds search is alive. Nothing is printed for work
+/// that ends within the first period; stdout carries only the result.
+struct StatusLine {
+    terminal: bool,
+    shown: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+impl StatusLine {
+    fn new() -> Self {
+        use std::io::IsTerminal;
+        Self {
+            terminal: std::io::stderr().is_terminal(),
+            shown: std::sync::Arc::default(),
+        }
+    }
+
+    /// A limit with no deadline that reports to this status line.
+    fn limit(&self) -> gaintune::work::WorkLimit {
+        let terminal = self.terminal;
+        let shown = self.shown.clone();
+        let period = std::time::Duration::from_secs(if terminal { 1 } else { 5 });
+        gaintune::work::WorkLimit::none().with_progress(period, move |p| {
+            use std::io::Write;
+            let line = format!(
+                "gaintune: working, {:.0} s, {} checks (bounds boxes, integrator steps)",
+                p.elapsed.as_secs_f64(),
+                p.checks
+            );
+            let mut err = std::io::stderr().lock();
+            let _ = if terminal {
+                write!(err, "\r\x1b[2K{line}")
+            } else {
+                writeln!(err, "{line}")
+            };
+            let _ = err.flush();
+            shown.store(true, std::sync::atomic::Ordering::Relaxed);
+        })
+    }
+
+    /// Clears the status line (on a terminal) once a step is done, and passes its
+    /// result on.
+    fn done<T>(&self, result: T) -> T {
+        if self.terminal && self.shown.swap(false, std::sync::atomic::Ordering::Relaxed) {
+            eprint!("\r\x1b[2K");
+        }
+        result
     }
 }
 

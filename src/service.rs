@@ -102,6 +102,9 @@ impl Default for ServiceConfig {
     }
 }
 
+/// How often long work logs that it is still running (with its request id).
+const PROGRESS_LOG_PERIOD: Duration = Duration::from_secs(10);
+
 /// Latency histogram buckets, s.
 const BUCKETS: [f64; 12] = [
     0.0005, 0.001, 0.0025, 0.005, 0.01, 0.025, 0.05, 0.1, 0.5, 1.0, 5.0, 30.0,
@@ -423,7 +426,15 @@ async fn compute(
     let limit = WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
         .cancelled_by(flag)
         .cancelled_by(state.config.stop_work.clone())
-        .with_bounds_cache(state.bounds_cache.clone());
+        .with_bounds_cache(state.bounds_cache.clone())
+        // Long work says it is alive, in the request's span (its id is on the line).
+        .with_progress(PROGRESS_LOG_PERIOD, |p| {
+            tracing::info!(
+                elapsed_s = p.elapsed.as_secs_f64(),
+                checks = p.checks,
+                "work in progress"
+            );
+        });
     let span = tracing::Span::current();
     let task_state = state.clone();
     let handle = tokio::task::spawn_blocking(move || {

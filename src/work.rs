@@ -53,6 +53,55 @@ pub struct WorkLimit {
     cancels: Vec<Cancel>,
     /// Where the request may find (and leave) model bounds computed before.
     bounds_cache: Option<Arc<crate::robot::BoundsCache>>,
+    /// Who hears how far the work has got (the CLI's status line, the service's log).
+    progress: Option<Arc<ProgressHook>>,
+}
+
+/// How far a request's work has got: what a progress display or a log line shows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Progress {
+    /// Time since the progress hook was installed (the work's start).
+    pub elapsed: Duration,
+    /// Checks the work has made so far: boxes of a bounds search, integrator steps.
+    pub checks: u64,
+}
+
+/// A progress sink called at most once per period, from the thread doing the work.
+pub struct ProgressHook {
+    sink: Box<dyn Fn(Progress) + Send + Sync>,
+    started: Instant,
+    period: Duration,
+    /// Nanoseconds since `started` at which the next report is due.
+    next_due: std::sync::atomic::AtomicU64,
+    checks: std::sync::atomic::AtomicU64,
+}
+
+impl std::fmt::Debug for ProgressHook {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ProgressHook")
+            .field("period", &self.period)
+            .finish_non_exhaustive()
+    }
+}
+
+impl ProgressHook {
+    fn tick(&self) {
+        use std::sync::atomic::Ordering::Relaxed;
+        let checks = self.checks.fetch_add(1, Relaxed) + 1;
+        let elapsed = self.started.elapsed();
+        let now = u64::try_from(elapsed.as_nanos()).unwrap_or(u64::MAX);
+        let due = self.next_due.load(Relaxed);
+        let next = now.saturating_add(u64::try_from(self.period.as_nanos()).unwrap_or(u64::MAX));
+        // One caller wins each period, so the sink is never called twice at once.
+        if now >= due
+            && self
+                .next_due
+                .compare_exchange(due, next, Relaxed, Relaxed)
+                .is_ok()
+        {
+            (self.sink)(Progress { elapsed, checks });
+        }
+    }
 }
 
 /// Two limits are equal when they share deadline and flags (problems that carry a
@@ -68,6 +117,11 @@ impl PartialEq for WorkLimit {
                 .zip(&other.cancels)
                 .all(|(a, b)| Arc::ptr_eq(&a.0, &b.0))
             && match (&self.bounds_cache, &other.bounds_cache) {
+                (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+                (None, None) => true,
+                _ => false,
+            }
+            && match (&self.progress, &other.progress) {
                 (Some(a), Some(b)) => Arc::ptr_eq(a, b),
                 (None, None) => true,
                 _ => false,
@@ -88,7 +142,28 @@ impl WorkLimit {
             limit: Some(limit),
             cancels: Vec::new(),
             bounds_cache: None,
+            progress: None,
         }
+    }
+
+    /// The same limit, reporting progress to `sink` every `period` (the first
+    /// report after one period): from the thread doing the work, between its checks,
+    /// so a sink must be quick (print a line, log an event).
+    pub fn with_progress(
+        mut self,
+        period: Duration,
+        sink: impl Fn(Progress) + Send + Sync + 'static,
+    ) -> Self {
+        self.progress = Some(Arc::new(ProgressHook {
+            sink: Box::new(sink),
+            started: Instant::now(),
+            period,
+            next_due: std::sync::atomic::AtomicU64::new(
+                u64::try_from(period.as_nanos()).unwrap_or(u64::MAX),
+            ),
+            checks: std::sync::atomic::AtomicU64::new(0),
+        }));
+        self
     }
 
     /// The same limit, with a cache of model bounds the request may use (the
@@ -169,6 +244,9 @@ pub struct Phase<'a> {
 impl Phase<'_> {
     /// Whether the phase must stop now (deadline passed or cancelled).
     pub fn should_stop(&self) -> bool {
+        if let Some(hook) = &self.limit.progress {
+            hook.tick();
+        }
         self.limit.is_cancelled() || self.at.is_some_and(|d| Instant::now() >= d)
     }
 
@@ -225,6 +303,25 @@ impl Phase<'_> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn progress_is_reported_once_per_period_with_the_checks_made() {
+        let seen = Arc::new(std::sync::Mutex::new(Vec::new()));
+        let sink = seen.clone();
+        let limit = WorkLimit::none().with_progress(Duration::from_millis(20), move |p| {
+            sink.lock().expect("lock").push(p)
+        });
+        let phase = limit.phase(Duration::from_secs(60));
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_millis(70) {
+            assert!(!phase.should_stop());
+        }
+        let seen = seen.lock().expect("lock");
+        // 70 ms at one report per 20 ms: 3 reports (none before the first period).
+        assert!((1..=4).contains(&seen.len()), "{seen:?}");
+        assert!(seen.windows(2).all(|w| w[0].checks < w[1].checks));
+        assert!(seen[0].elapsed >= Duration::from_millis(20));
+    }
 
     #[test]
     fn no_limit_never_stops_a_phase_without_a_budget_of_its_own() {

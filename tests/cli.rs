@@ -653,3 +653,25 @@ fn a_duplicate_json_key_exits_2_naming_its_pointer() {
     let err = stderr(&run(&["tune", "-"], &body));
     assert!(err.contains(r#"duplicate key "kp""#), "{err}");
 }
+
+/// Issue #11: a long bounds run says on stderr that it is alive (plain lines when
+/// stderr is not a terminal), and stdout carries only the result.
+#[test]
+fn a_long_bounds_run_reports_progress_on_stderr_only() {
+    let urdf = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/arm6.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    let body = format!(
+        r#"{{"robot": {{"urdf": {}, "bounds_options": {{"time_limit": 6, "tolerance": 0.0001}}}}}}"#,
+        serde_json::to_string(&urdf).expect("json")
+    );
+    let out = run(&["bounds", "-"], &body);
+    assert_eq!(out.status.code(), Some(0));
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(stderr.contains("gaintune: working, 5 s"), "{stderr}");
+    let report: serde_json::Value =
+        serde_json::from_slice(&out.stdout).expect("stdout is JSON only");
+    assert_eq!(report["dof"], 6);
+}
