@@ -184,6 +184,27 @@ pub struct ClosedLoop<'a> {
     pub q_d: &'a [f64],
 }
 
+impl ClosedLoop<'_> {
+    /// The state's terms every law's Lyapunov function starts from: the error
+    /// q̃ = q − q_d, the plant's M(q), q̇ as a vector, and the kinetic energy ½q̇ᵀMq̇.
+    pub fn kinetic_terms(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+    ) -> (
+        Vec<f64>,
+        nalgebra::DMatrix<f64>,
+        nalgebra::DVector<f64>,
+        f64,
+    ) {
+        let e: Vec<f64> = q.iter().zip(self.q_d).map(|(a, b)| a - b).collect();
+        let m = crate::model::dynamics::mass_matrix(self.plant, q);
+        let qdv = nalgebra::DVector::from_column_slice(qd);
+        let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
+        (e, m, qdv, kinetic)
+    }
+}
+
 /// The `controller` fields of a request as a law validates them.
 pub struct ControllerFields<'a> {
     pub checker: &'a mut Checker,

@@ -1,10 +1,8 @@
 //! Arimoto–Miyazaki's PD and PID with gravity compensation as [`Controller`]s: the
 //! torque (7), (24) and the Lyapunov functions (the PD energy, W of (29)).
 
-use nalgebra::DVector;
-
 use crate::laws::{ClosedLoop, Controller, LawName, Task};
-use crate::model::dynamics::{gravity_torque, mass_matrix};
+use crate::model::dynamics::gravity_torque;
 use crate::report::StabilityReport;
 
 /// Gains of Arimoto–Miyazaki's PID with gravity compensation (24):
@@ -50,10 +48,7 @@ impl GravityCompensatedGains {
         nu: &[f64],
     ) -> Option<f64> {
         let n = q.len();
-        let e: Vec<f64> = q.iter().zip(cl.q_d).map(|(a, b)| a - b).collect();
-        let m = mass_matrix(cl.plant, q);
-        let qdv = DVector::from_column_slice(qd);
-        let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
+        let (e, m, qdv, kinetic) = cl.kinetic_terms(q, qd);
         let d: Vec<f64> = {
             let g = gravity_torque(cl.plant, cl.q_d);
             let gh = gravity_torque(cl.controller_model, cl.q_d);

@@ -6,7 +6,7 @@ use nalgebra::DVector;
 use crate::gains::Saturation;
 use crate::laws::{ClosedLoop, Controller, LawName, Task};
 use crate::model::Model;
-use crate::model::dynamics::{gravity_torque, mass_matrix};
+use crate::model::dynamics::gravity_torque;
 use crate::report::StabilityReport;
 
 /// Gains of Kasac's saturated PID (10)–(12), (56):
@@ -86,10 +86,7 @@ impl Controller for SaturatedPidGains {
         if self.ki.iter().any(|&k| k <= 0.0) {
             return None;
         }
-        let e: Vec<f64> = q.iter().zip(cl.q_d).map(|(a, b)| a - b).collect();
-        let m = mass_matrix(cl.plant, q);
-        let qdv = DVector::from_column_slice(qd);
-        let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
+        let (e, m, qdv, kinetic) = cl.kinetic_terms(q, qd);
         let s = &self.saturation;
         let sv = DVector::from_iterator(n, e.iter().map(|&x| s.eval(x)));
         let g_d = gravity_torque(cl.plant, cl.q_d);
