@@ -212,6 +212,11 @@ pub struct RawBounds {
     pub k_c: Option<f64>,
     pub k_g: Option<f64>,
     pub k_m: Option<f64>,
+    /// With a model (`preset`/`urdf`): the `detail.model_hash` of the `bounds` run
+    /// these numbers come from. The model is loaded (for the model's conditions and
+    /// the verification) but its bounds are not recomputed; a hash that does not
+    /// match the model is refused.
+    pub model_hash: Option<String>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
@@ -549,6 +554,8 @@ pub const DEFAULT_REQUIRED_MARGIN: f64 = 0.1;
 pub enum RobotSource {
     Given(RobotBounds),
     Model(Box<crate::robot::ModelRobot>),
+    /// A model with bounds recorded by an earlier `bounds` run, and the hash given.
+    Recorded(Box<crate::robot::ModelRobot>, RobotBounds, String),
 }
 
 /// The validated robot, and the number of joints whenever it is known (so that
@@ -561,12 +568,44 @@ fn robot_from(c: &mut Checker, robot: Option<&RawRobot>) -> (Option<RobotSource>
         );
         return (None, None);
     };
-    if robot.bounds.is_some() && robot.has_model_fields() {
+    let recorded_hash = robot.bounds.as_ref().and_then(|b| b.model_hash.clone());
+    if robot.bounds.is_some() && robot.has_model_fields() && recorded_hash.is_none() {
         c.push(
             "/robot",
-            "give either \"bounds\" or a model (\"preset\"/\"urdf\" and their options), not both",
+            "give either \"bounds\" or a model (\"preset\"/\"urdf\" and their options), not both; to reuse a model's bounds from `gaintune bounds`, give them with its \"model_hash\"",
         );
         return (None, None);
+    }
+    if let Some(hash) = recorded_hash {
+        if !robot.has_model_fields() {
+            c.push(
+                "/robot/bounds/model_hash",
+                "names a model: give the model too (\"preset\"/\"urdf\" and their options), or drop model_hash",
+            );
+            return (None, None);
+        }
+        let (b, _) = bounds_from(c, robot);
+        return match crate::robot::model_robot(&robot.model_fields()) {
+            Ok(m) => {
+                let n = m.bare.dof();
+                if let Some(b) = &b
+                    && b.dof() != n
+                {
+                    c.push(
+                        "/robot/bounds/dof",
+                        format!("is {}; the model has {n} joints", b.dof()),
+                    );
+                }
+                (
+                    b.map(|b| RobotSource::Recorded(Box::new(m), b, hash)),
+                    Some(n),
+                )
+            }
+            Err(errors) => {
+                c.absorb(errors);
+                (None, None)
+            }
+        };
     }
     if robot.bounds.is_none() {
         return match crate::robot::model_robot(&robot.model_fields()) {
@@ -594,7 +633,7 @@ fn within_joint_limits(
     q_d: Option<&[f64]>,
     q0: Option<&[f64]>,
 ) {
-    let Some(RobotSource::Model(robot)) = source else {
+    let (Some(RobotSource::Model(robot)) | Some(RobotSource::Recorded(robot, ..))) = source else {
         return;
     };
     for (name, values, given) in [("q_d", q_d, &raw.q_d), ("q0", q0, &raw.q0)] {
@@ -633,6 +672,26 @@ fn resolve_robot(
     }
     match source? {
         RobotSource::Given(b) => Some((b, None)),
+        RobotSource::Recorded(robot, b, hash) => {
+            let actual = robot.model_hash();
+            if hash != actual {
+                c.push(
+                    "/robot/bounds/model_hash",
+                    format!(
+                        "does not match the model ({actual}): these bounds are of another model, payload range, domain, method or gaintune version; run `gaintune bounds` on this model"
+                    ),
+                );
+                return None;
+            }
+            let detail = crate::robot::BoundsDetail::recorded(&robot, &b);
+            Some((
+                b,
+                Some(ModelContext {
+                    robot: *robot,
+                    detail,
+                }),
+            ))
+        }
         RobotSource::Model(robot) => match robot.bounds_cached(limit, share) {
             Ok((bounds, detail, from_cache)) => {
                 let detail = crate::robot::BoundsDetail {
@@ -977,7 +1036,7 @@ pub fn check_problem_within(
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
     let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
     let given_bounds = match &source {
-        Some(RobotSource::Given(b)) => Some(b.clone()),
+        Some(RobotSource::Given(b) | RobotSource::Recorded(_, b, _)) => Some(b.clone()),
         _ => None,
     };
     let default_controller = RawController::default();

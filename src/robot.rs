@@ -750,6 +750,48 @@ impl BoundsDetail {
     }
 }
 
+impl BoundsDetail {
+    /// The detail of bounds given back with the model's hash (not recomputed): each
+    /// quantity the recorded value (status `recorded`), a missing λ_min or k_m as 0.
+    pub fn recorded(robot: &ModelRobot, b: &RobotBounds) -> Self {
+        let quantity = |value: f64| QuantityBound {
+            value,
+            estimate: value,
+            relative_gap: 0.0,
+            at_q: Vec::new(),
+            at_x: None,
+            at_payload: None,
+            evaluations: 0,
+            status: crate::model::bounds::SearchStatus::Recorded,
+        };
+        let mut notes = vec![format!(
+            "recorded: these bounds were given with this model's hash and not recomputed; a certificate on them holds if they are true bounds (as `gaintune bounds` computed them for {})",
+            robot.source
+        )];
+        if b.mass_matrix_min_eigenvalue().is_none() {
+            notes.push("lambda_min: not in the record, so M ≻ 0 is not proved".to_string());
+        }
+        Self {
+            source: robot.source.clone(),
+            model_hash: robot.model_hash(),
+            from_cache: false,
+            tolerance: robot.settings.tolerance,
+            elapsed_s: 0.0,
+            domain: crate::model::bounds::joint_domain(&robot.bare, robot.settings.domain)
+                .unwrap_or_default(),
+            domain_kind: robot.settings.domain,
+            payload_range: robot.payload_range,
+            lambda_max: quantity(b.mass_matrix_max_eigenvalue()),
+            lambda_min: quantity(b.mass_matrix_min_eigenvalue().unwrap_or(0.0)),
+            k_c: quantity(b.coriolis_bound()),
+            k_g: quantity(b.gravity_lipschitz()),
+            k_m: quantity(b.inertia_derivative_bound().unwrap_or(0.0)),
+            guarantee: "recorded: the values of an earlier bounds run of this model (same model hash), not recomputed; a certificate on them is conditional on the record",
+            notes,
+        }
+    }
+}
+
 fn bound_notes(b: &ModelBounds) -> Vec<String> {
     let mut notes = Vec::new();
     for (name, q) in [

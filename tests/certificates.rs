@@ -552,3 +552,55 @@ fn an_infeasible_tune_still_carries_kasacs_keys() {
         assert!(json.get(key).is_some_and(|v| v.is_null()), "{key}: {json}");
     }
 }
+
+/// Issue #11, reuse: `gaintune bounds` output given back with its model hash is
+/// used without recomputing (the certificate is then conditional on the record, as
+/// for given bounds); a hash of another model, payload or domain is refused.
+#[test]
+fn recorded_bounds_are_reused_only_for_the_model_they_were_computed_for() {
+    let robot = contract::bounds_request(r#"{"robot": {"preset": "pelican"}}"#).expect("valid");
+    let computed = commands::bounds(&robot).expect("bounds");
+    let hash = computed.detail.as_ref().expect("detail").model_hash.clone();
+    let record = format!(
+        r#"{{"dof": 2, "lambda_max": {}, "lambda_min": {}, "k_c": {}, "k_g": {}, "k_m": {}, "model_hash": "{hash}"}}"#,
+        computed.lambda_max,
+        computed.lambda_min.expect("lambda_min"),
+        computed.k_c,
+        computed.k_g,
+        computed.k_m.expect("k_m"),
+    );
+    let check = |robot: &str| {
+        format!(
+            r#"{{"robot": {robot}, "controller": {{"law": "pid_gravity_compensation", "kp": 60, "kd": 6, "ki": 5}}, "q_d": [0.3, 0.2]}}"#
+        )
+    };
+    let raw = contract::parse_request(&check(&format!(
+        r#"{{"preset": "pelican", "bounds": {record}}}"#
+    )))
+    .expect("parses");
+    let problem = contract::check_problem(&raw).expect("valid");
+    let response = commands::check_response(&problem);
+    assert!(response.certified, "{:?}", response.reasons);
+    let detail = response.bounds.detail.as_ref().expect("a model's detail");
+    assert_eq!(detail.model_hash, hash);
+    assert_eq!(detail.k_c.status.name(), "recorded");
+    assert_eq!(response.bounds.k_c, computed.k_c);
+    assert_eq!(response.stability.bounds_method.name(), "given");
+    // Another payload is another model: refused at the hash, naming it.
+    let wrong = invalid(&check(&format!(
+        r#"{{"preset": "pelican", "payload": {{"mass": 1}}, "bounds": {record}}}"#
+    )));
+    assert_eq!(wrong.errors[0].pointer, "/robot/bounds/model_hash");
+    assert!(
+        wrong.errors[0].detail.contains("does not match"),
+        "{}",
+        wrong.errors[0].detail
+    );
+    // A hash without a model, and a model with bounds but no hash.
+    let alone = invalid(&check(&format!(r#"{{"bounds": {record}}}"#)));
+    assert_eq!(alone.errors[0].pointer, "/robot/bounds/model_hash");
+    let unhashed = invalid(&check(
+        r#"{"preset": "pelican", "bounds": {"dof": 2, "lambda_max": 0.37, "k_c": 0.03, "k_g": 12.5}}"#,
+    ));
+    assert_eq!(unhashed.errors[0].pointer, "/robot");
+}

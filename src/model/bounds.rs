@@ -150,6 +150,8 @@ pub enum SearchStatus {
     BudgetExhausted,
     /// Sampled: no tolerance applies.
     Sampled,
+    /// Not searched: taken from a bounds record given with the model's hash.
+    Recorded,
 }
 
 impl SearchStatus {
@@ -158,6 +160,7 @@ impl SearchStatus {
             Self::ToleranceReached => "tolerance_reached",
             Self::BudgetExhausted => "budget_exhausted",
             Self::Sampled => "sampled",
+            Self::Recorded => "recorded",
         }
     }
 }
