@@ -9,10 +9,13 @@
 //! `tolerance` the relative stop gap (default 0.1); arms are any of `pelican`,
 //! `kasac_2r`, `stanford_arm_3`, `arimoto_3dof`, `arm3`, `arm6`, `ur5`, `panda`, or
 //! `small` (the first six); default `arm6 ur5 panda`.
+//!
+//! `cargo run --release --example model_bounds compare [arm ...]` compares the box
+//! bounds of the interval CRBA and of the trigonometric forms on random boxes.
 use std::time::Duration;
 
 use gaintune::model::Model;
-use gaintune::model::bounds::{BoundsSettings, Method, model_bounds};
+use gaintune::model::bounds::{BoundsSettings, Method, compare_enclosures, model_bounds};
 use gaintune::model::presets::{Arimoto3dof, Planar2r, stanford_arm_3};
 use gaintune::model::urdf::model_from_urdf;
 use gaintune::work::WorkLimit;
@@ -37,8 +40,66 @@ fn arm(name: &str) -> Option<Model> {
     }
 }
 
+/// `compare [arm]`: the box bounds of λ_max, λ_min and k_g by the interval CRBA and
+/// by the trigonometric form on random boxes of widths 2π, 1 and 0.3 rad.
+fn compare(name: &str) {
+    let Some(m) = arm(name) else {
+        println!("{name}: unknown arm");
+        return;
+    };
+    println!(
+        "{name}: box bounds, interval CRBA vs trigonometric form (5 random boxes per width, 2000 samples each)"
+    );
+    println!(
+        "    {:6} {:10} {:>12} {:>12} {:>12} {:>9} {:>9}",
+        "width", "quantity", "crba", "trig", "sampled", "w crba", "w trig"
+    );
+    let mut seed = 0x1234_5678_u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for width in [std::f64::consts::TAU, 1.0, 0.3] {
+        for _ in 0..5 {
+            let b: Vec<[f64; 2]> = (0..m.dof())
+                .map(|_| {
+                    let c = if width >= 6.0 {
+                        0.0
+                    } else {
+                        -3.0 + 6.0 * next()
+                    };
+                    [c - width / 2.0, c + width / 2.0]
+                })
+                .collect();
+            for r in compare_enclosures(&m, &b, 2000) {
+                println!(
+                    "    {:6.2} {:10} {:12.5} {:>12} {:12.5} {:9.2} {:>9}",
+                    width,
+                    r.quantity,
+                    r.crba,
+                    r.trig.map_or("-".into(), |v| format!("{v:.5}")),
+                    r.sampled,
+                    r.entry_widths.0,
+                    r.entry_widths.1.map_or("-".into(), |v| format!("{v:.2}")),
+                );
+            }
+            if width >= 6.0 {
+                break;
+            }
+        }
+    }
+}
+
 fn main() {
     let args: Vec<String> = std::env::args().skip(1).collect();
+    if args.first().is_some_and(|a| a == "compare") {
+        for name in args.iter().skip(1) {
+            compare(name);
+        }
+        return;
+    }
     let limit: f64 = args.first().and_then(|s| s.parse().ok()).unwrap_or(30.0);
     let tolerance: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(0.1);
     let mut names: Vec<String> = args.iter().skip(2).cloned().collect();

@@ -99,6 +99,7 @@ use super::dynamics::{
     coriolis_times_velocity, gravity_generic, mass_matrix, mass_matrix_generic, rnea_generic,
 };
 use super::scalar::{Dual, Interval, Real};
+use super::trig::{TrigForm, TrigForms, basis, trig_forms};
 use super::{JointKind, Model};
 use crate::work::{Cut, Phase, WorkLimit};
 
@@ -650,6 +651,93 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     }
 }
 
+/// The Taylor form of step 2 from the exact trigonometric form of f (step 6 of the
+/// module doc): f(c), ∂f/∂qₖ(c) and ∂f/∂qₖ(B) come from the coefficients, with exact
+/// ranges of every harmonic over the box; the coordinates of `b` past the joints
+/// (directions) must be points.
+fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
+    let c: Vec<f64> = b.iter().map(Interval::mid).collect();
+    let at = |t: Interval, order: usize| basis(t, 2, order);
+    let pt0: Vec<Vec<Interval>> = (0..n).map(|j| at(Interval::point(c[j]), 0)).collect();
+    let pt1: Vec<Vec<Interval>> = (0..n).map(|j| at(Interval::point(c[j]), 1)).collect();
+    let bx0: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 0)).collect();
+    let bx1: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 1)).collect();
+    let spread = |u: Vec<Interval>| -> Vec<Interval> { form.index.iter().map(|&i| u[i]).collect() };
+    let fc = spread(
+        form.polys
+            .iter()
+            .map(|p| p.enclose(&pt0, &pt1, None))
+            .collect(),
+    );
+    let natural = spread(
+        form.polys
+            .iter()
+            .map(|p| p.enclose(&bx0, &bx1, None))
+            .collect(),
+    );
+    let len = fc.len();
+    let f0: Vec<f64> = fc.iter().map(Interval::mid).collect();
+    let mut rem: Vec<f64> = fc
+        .iter()
+        .zip(&f0)
+        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .collect();
+    let mut mv = fc.clone();
+    let mut lin = Vec::new();
+    let mut share = vec![0.0; b.len()];
+    let mut width_share = vec![0.0; b.len()];
+    for k in 0..n {
+        if b[k].hi <= b[k].lo {
+            continue;
+        }
+        let r = (b[k].hi - c[k]).max(c[k] - b[k].lo).next_up();
+        let a: Vec<f64> = spread(
+            form.polys
+                .iter()
+                .map(|p| p.enclose(&pt0, &pt1, Some(k)))
+                .collect(),
+        )
+        .iter()
+        .map(Interval::mid)
+        .collect();
+        let d_box = spread(
+            form.polys
+                .iter()
+                .map(|p| p.enclose(&bx0, &bx1, Some(k)))
+                .collect(),
+        );
+        let offset = Interval::new(-r, r);
+        for e in 0..len {
+            let term = r * (d_box[e] - Interval::point(a[e])).mag();
+            rem[e] += term;
+            share[k] += term;
+            width_share[k] += r * d_box[e].mag();
+            mv[e] += d_box[e] * offset;
+        }
+        lin.push((r, a));
+    }
+    for (e, v) in rem.iter_mut().enumerate() {
+        let scale = f0[e].abs() + lin.iter().map(|(r, a)| r * a[e].abs()).sum::<f64>();
+        *v = *v * (1.0 + 1e-12) + 1e-12 * scale;
+        if !v.is_finite() {
+            *v = f64::INFINITY;
+        }
+    }
+    let mean_value = natural
+        .into_iter()
+        .zip(mv)
+        .map(|(a, b)| intersect(a, b))
+        .collect();
+    Taylor {
+        mean_value,
+        f0,
+        lin,
+        rem,
+        share,
+        width_share,
+    }
+}
+
 /// How a quantity is read off a matrix or vector of enclosures.
 #[derive(Clone, Copy)]
 enum Shape {
@@ -806,21 +894,30 @@ struct BoxBound {
 }
 
 /// An upper bound of the (signed) quantity over the box `b` = (q, x).
-fn box_bound(model: &Model, q: Quantity, b: &[Interval], mode: Mode) -> BoxBound {
+fn box_bound(
+    model: &Model,
+    q: Quantity,
+    b: &[Interval],
+    mode: Mode,
+    trig: Option<&TrigForms>,
+) -> BoxBound {
     let n = model.dof();
-    let (t, shape) = match (q, mode) {
-        (Quantity::LambdaMax, _) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
-        (Quantity::LambdaMin, _) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
-        (Quantity::Kg, _) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
-        (Quantity::Kc, Mode::Face(_)) => {
+    let (t, shape) = match (q, mode, trig) {
+        (Quantity::LambdaMax, _, Some(f)) => (trig_taylor(&f.mass, n, b), Shape::LambdaMax),
+        (Quantity::LambdaMin, _, Some(f)) => (trig_taylor(&f.mass, n, b), Shape::NegLambdaMin),
+        (Quantity::Kg, _, Some(f)) => (trig_taylor(&f.gravity_jacobian, n, b), Shape::Norm),
+        (Quantity::LambdaMax, _, None) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
+        (Quantity::LambdaMin, _, None) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
+        (Quantity::Kg, _, None) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
+        (Quantity::Kc, Mode::Face(_), _) => {
             (taylor(&NormalisedCoriolisFn, model, b), Shape::VectorNorm)
         }
-        (Quantity::Km, Mode::Face(_)) => (
+        (Quantity::Km, Mode::Face(_), _) => (
             taylor(&NormalisedMassMatrixDerivativeFn, model, b),
             Shape::SymmetricNorm,
         ),
-        (Quantity::Kc, _) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
-        (Quantity::Km, _) => (
+        (Quantity::Kc, _, _) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
+        (Quantity::Km, _, _) => (
             taylor(&MassDerivativeUnfoldingFn, model, b),
             Shape::WideNorm,
         ),
@@ -914,6 +1011,15 @@ fn gravity_ignores(model: &Model, j: &super::Joint) -> bool {
     })
 }
 
+/// Per joint, whether g does not depend on it ([`gravity_ignores`]).
+fn gravity_fixed_joints(model: &Model) -> Vec<bool> {
+    model
+        .joints
+        .iter()
+        .map(|j| gravity_ignores(model, j))
+        .collect()
+}
+
 /// Boxes evaluated in parallel per step of the search (two per core is enough to
 /// keep both cores of the target machine busy without splitting far below the top).
 const BATCH: usize = 8;
@@ -929,6 +1035,7 @@ fn sound_search(
     domain: &[[f64; 2]],
     settings: &BoundsSettings,
     phase: &Phase<'_>,
+    trig: Option<&TrigForms>,
 ) -> (f64, f64, Vec<f64>, usize, SearchStatus) {
     let n = model.dof();
     let qbox: Vec<Interval> = model
@@ -988,7 +1095,7 @@ fn sound_search(
     } else {
         Mode::Plain
     };
-    let e0 = box_bound(model, q, &b0, mode0);
+    let e0 = box_bound(model, q, &b0, mode0, trig);
     evaluations += 1;
     let mut heap = BinaryHeap::new();
     heap.push(Node {
@@ -1089,7 +1196,7 @@ fn sound_search(
         let done: Vec<(Node, f64, Vec<f64>)> = jobs
             .into_par_iter()
             .map(|(b, mode, parent)| {
-                let e = box_bound(model, q, &b, mode);
+                let e = box_bound(model, q, &b, mode, trig);
                 let c = centre(&b);
                 let v = match mode {
                     Mode::DirectionFree => f64::NEG_INFINITY,
@@ -1278,6 +1385,15 @@ pub fn model_bounds(
     let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
     let domain = joint_domain(first, settings.domain)?;
     let n = first.dof();
+    // The exact trigonometric forms (step 6), once per model; `None` for a model with
+    // a prismatic joint or too many joints (the interval CRBA enclosures then).
+    let forms: Vec<Option<TrigForms>> = match method {
+        Method::Sound => models
+            .iter()
+            .map(|(m, _)| trig_forms(m, &gravity_fixed_joints(m)))
+            .collect(),
+        Method::Sampled => vec![None; models.len()],
+    };
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
     let run = |q: Quantity| -> (QuantityBound, Duration) {
@@ -1288,9 +1404,11 @@ pub fn model_bounds(
         let phase = whole.split(left);
         let runs: Vec<SearchRun> = models
             .iter()
-            .map(|(m, payload)| match method {
+            .zip(&forms)
+            .map(|((m, payload), trig)| match method {
                 Method::Sound => {
-                    let (b, e, p, evals, s) = sound_search(m, q, &domain, settings, &phase);
+                    let (b, e, p, evals, s) =
+                        sound_search(m, q, &domain, settings, &phase, trig.as_ref());
                     (b, e, p, evals, s, *payload)
                 }
                 Method::Sampled => {
@@ -1342,6 +1460,122 @@ pub fn model_bounds(
             )
         }),
     })
+}
+
+/// One row of [`compare_enclosures`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnclosureComparison {
+    /// `lambda_max`, `lambda_min` or `k_g`.
+    pub quantity: &'static str,
+    /// The box bound from the interval CRBA (interval gravity) Taylor form.
+    pub crba: f64,
+    /// The box bound from the trigonometric form (`None`: no form for the model).
+    pub trig: Option<f64>,
+    /// The best value at the sampled points of the box (a lower bound of the
+    /// supremum; an upper bound of the infimum for λ_min).
+    pub sampled: f64,
+    /// Mean over the entries of (first-order enclosure width) / (sampled range),
+    /// CRBA then trigonometric.
+    pub entry_widths: (f64, Option<f64>),
+}
+
+/// Diagnostics (the `model_bounds` example): the box bounds of λ_max, λ_min and k_g
+/// on one box `b` (per joint [lo, hi]) by the interval CRBA and by the
+/// trigonometric form, against `samples` sampled points of the box. Base joints are
+/// fixed at 0 as in the search.
+#[doc(hidden)]
+pub fn compare_enclosures(
+    model: &Model,
+    b: &[[f64; 2]],
+    samples: usize,
+) -> Vec<EnclosureComparison> {
+    let n = model.dof();
+    let forms = trig_forms(model, &gravity_fixed_joints(model));
+    let mut rng = SplitMix(3);
+    let mut out = Vec::new();
+    for (name, q) in [
+        ("lambda_max", Quantity::LambdaMax),
+        ("lambda_min", Quantity::LambdaMin),
+        ("k_g", Quantity::Kg),
+    ] {
+        let mut bx: Vec<Interval> = model
+            .joints
+            .iter()
+            .zip(b)
+            .map(|(j, d)| {
+                let fixed = if q.ignores_base_joints() {
+                    j.parent.is_none()
+                } else {
+                    gravity_ignores(model, j)
+                };
+                if fixed {
+                    Interval::point(0.0)
+                } else {
+                    Interval::new(d[0], d[1])
+                }
+            })
+            .collect();
+        bx.extend((0..n).map(|_| Interval::point(0.0)));
+        let points: Vec<Vec<f64>> = (0..samples.max(1))
+            .map(|_| {
+                bx[..n]
+                    .iter()
+                    .map(|t| t.lo + rng.next_unit() * (t.hi - t.lo))
+                    .collect()
+            })
+            .collect();
+        let zero = vec![0.0; n];
+        let sampled = points
+            .iter()
+            .map(|p| point_value(model, q, p, &zero))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let entries: Vec<Vec<f64>> = points
+            .iter()
+            .map(|p| match q {
+                Quantity::Kg => GravityJacobianFn.eval(model, p),
+                _ => MassMatrixFn.eval(model, p),
+            })
+            .collect();
+        let width_ratio = |t: &Taylor| -> f64 {
+            let mut sum = 0.0;
+            let mut count = 0;
+            for (e, enc) in t.mean_value.iter().enumerate() {
+                let (lo, hi) = entries
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v[e]), b.max(v[e]))
+                    });
+                if hi - lo > 1e-9 * (1.0 + hi.abs()) {
+                    sum += (enc.hi - enc.lo) / (hi - lo);
+                    count += 1;
+                }
+            }
+            if count > 0 {
+                sum / f64::from(count)
+            } else {
+                1.0
+            }
+        };
+        let crba_t = match q {
+            Quantity::Kg => taylor(&GravityJacobianFn, model, &bx),
+            _ => taylor(&MassMatrixFn, model, &bx),
+        };
+        let trig_t = forms.as_ref().map(|f| match q {
+            Quantity::Kg => trig_taylor(&f.gravity_jacobian, n, &bx),
+            _ => trig_taylor(&f.mass, n, &bx),
+        });
+        let sign = if q == Quantity::LambdaMin { -1.0 } else { 1.0 };
+        out.push(EnclosureComparison {
+            quantity: name,
+            crba: sign * box_bound(model, q, &bx, Mode::Plain, None).upper,
+            trig: forms
+                .as_ref()
+                .map(|f| sign * box_bound(model, q, &bx, Mode::Plain, Some(f)).upper),
+            sampled: sign * sampled,
+            entry_widths: (width_ratio(&crba_t), trig_t.as_ref().map(width_ratio)),
+        });
+    }
+    out
 }
 
 /// The quantities at one state (q, unit x), for tests and soundness checks:
@@ -1419,7 +1653,14 @@ mod tests {
             .expect("ur5"),
         ];
         let mut rng = SplitMix(7);
-        for m in &models {
+        // The interval CRBA enclosures, then the trigonometric forms (step 6) for the
+        // quantities that use them.
+        let runs = models.iter().map(|m| (m, None)).chain(
+            models
+                .iter()
+                .map(|m| (m, trig_forms(m, &gravity_fixed_joints(m)))),
+        );
+        for (m, trig) in runs {
             let n = m.dof();
             let domain = joint_domain(m, BoundsDomain::JointLimits).expect("domain");
             for q in [
@@ -1429,7 +1670,18 @@ mod tests {
                 Quantity::Kg,
                 Quantity::Km,
             ] {
-                for width in [1e-3, 3e-2, 0.3] {
+                if trig.is_some() && q.has_direction() {
+                    continue;
+                }
+                // The trigonometric forms also on full turns; their tightness check
+                // on smaller boxes, since a quantity near 0 (the Pelican's k_g) moves
+                // by more than 3 % across a 1e-3 box.
+                let widths: &[f64] = if trig.is_some() {
+                    &[1e-5, 3e-2, 0.3, 1.0, std::f64::consts::PI]
+                } else {
+                    &[1e-3, 3e-2, 0.3]
+                };
+                for &width in widths {
                     for _ in 0..10 {
                         let face = (rng.next_unit() * n as f64) as usize % n;
                         let mut b: Vec<Interval> = domain
@@ -1452,12 +1704,12 @@ mod tests {
                         } else {
                             Mode::Plain
                         };
-                        let upper = box_bound(m, q, &b, mode).upper;
+                        let upper = box_bound(m, q, &b, mode, trig.as_ref()).upper;
                         // The direction-free bound holds for every direction.
                         let free = q.has_direction().then(|| {
                             let mut bq = b.clone();
                             bq[n..].iter_mut().for_each(|x| *x = Interval::point(0.0));
-                            box_bound(m, q, &bq, Mode::DirectionFree).upper
+                            box_bound(m, q, &bq, Mode::DirectionFree, trig.as_ref()).upper
                         });
                         // The mutation check: on the smallest boxes the bound is
                         // tight, so 3 % less would be beaten at the centre.

@@ -12,6 +12,7 @@ pub mod dynamics;
 pub mod presets;
 pub mod scalar;
 mod spatial;
+mod trig;
 pub mod urdf;
 
 use nalgebra::{Matrix3, Vector3};

@@ -1,0 +1,578 @@
+//! Exact trigonometric forms of M(q) and ∂g/∂q for all-revolute models, from which
+//! the `sound` bounds take box enclosures that stay tight on wide boxes.
+//!
+//! # The structure
+//! A revolute joint's transform is affine in (cos qₖ, sin qₖ) (Rodrigues,
+//! `dynamics::joint_transform`), and a product of joint transforms is affine in each
+//! factor. So:
+//! - every body's position (and centre of mass) is of degree ≤ 1 in each angle, the
+//!   potential U(q) = −Σ m_b gᵀp_b(q) too, and so are g = ∂U/∂q and ∂g/∂q
+//!   (differentiation keeps the harmonics of a trigonometric polynomial);
+//! - CRBA gives, for j an ancestor of i or j = i, M_ij = S_iᵀ I_iᶜ X_{i←j} S_j, where
+//!   the composite inertia I_iᶜ = Σ_{b ⪰ i} X_{b←i}ᵀ I_b X_{b←i} (in frame i) is a sum
+//!   of quadratic forms in the transforms of the joints strictly below i, and the
+//!   motion transform X_{i←j} is a product of the transforms of the joints on the path
+//!   (j, i]. So M_ij is a trigonometric polynomial of degree ≤ 2 in each angle, it does
+//!   not depend on the joints outside (j, i] ∪ {strict descendants of i} (in particular
+//!   not on j nor on a base joint), and M_ij = 0 when neither joint is an ancestor of
+//!   the other.
+//!
+//! These claims are checked numerically in the tests (the forms below reproduce the
+//! interval CRBA and the interval gravity at random points of arm6, the UR5 and the
+//! Panda, which would fail if a degree were higher).
+//!
+//! # Exact coefficients, rigorously
+//! A trigonometric polynomial of degree ≤ d in one angle is interpolated exactly by
+//! its values at the N = 2d + 1 nodes θₘ = 2πm/N, m = 0..N: with vₘ its values,
+//! a₀ = (1/N)Σ vₘ, a_k = (2/N)Σ vₘ cos kθₘ, b_k = (2/N)Σ vₘ sin kθₘ (k = 1..d), by the
+//! discrete orthogonality of the harmonics of order ≤ d on N > 2d nodes. In several
+//! angles the same transform is applied along each axis in turn (the tensor-product
+//! basis). The nodes are enclosed in intervals (θₘ is not a float), the samples are the
+//! interval CRBA (interval gravity) on those enclosures, the weights are interval
+//! cosines and sines of enclosures of kθₘ, and every sum and product rounds outward:
+//! so each computed interval coefficient contains the exact coefficient of the exact
+//! function of the model's (f64) parameters.
+//!
+//! # Enclosures over a box
+//! With c_α the coefficients and φ_h the basis (1, cos kθ, sin kθ), f(q) =
+//! Σ_α c_α Πⱼ φ_{αⱼ}(qⱼ). Over a box, each φ_h(qⱼ) (and its derivatives, which are ±k,
+//! ±k² times a basis function) is enclosed by the interval cosine and sine of kqⱼ,
+//! which are exact ranges up to rounding; the sum is contracted one axis at a time
+//! (last axis first: Σ_{α'} Π φ(·) Σ_h c_{α',h}Φ_h), which by the inclusion property
+//! encloses f over the box. The same holds at a point (point intervals), and for
+//! ∂f/∂qₖ (the basis of axis k replaced by its derivative). Differentiating the
+//! coefficients instead (a cos kθ + b sin kθ ↦ k(b cos kθ − a sin kθ)) gives the
+//! forms of ∂M/∂qᵢ exactly.
+
+use rayon::prelude::*;
+
+use super::dynamics::{gravity_generic, mass_matrix_generic};
+use super::scalar::{Interval, Real};
+use super::{JointKind, Model};
+
+/// Most samples (interval CRBA passes) a form may take: 5⁷ = 78 125, seven angles
+/// of degree 2 (an 8-joint arm with a base joint). Larger models fall back to the
+/// interval CRBA enclosures.
+pub(crate) const MAX_SAMPLES: usize = 78_125;
+
+/// A real trigonometric polynomial of degree ≤ `degree` in each of the angles
+/// q_{axes[0]}, q_{axes[1]}, …, with interval coefficients that contain the exact ones.
+#[derive(Debug, Clone, PartialEq)]
+pub(crate) struct TrigPoly {
+    /// Joint indices, ascending.
+    axes: Vec<usize>,
+    degree: usize,
+    /// Row-major over the axes (the first axis most significant); along each axis the
+    /// harmonic index h: 0 ↦ 1, 2k − 1 ↦ cos kθ, 2k ↦ sin kθ (k = 1..=degree).
+    coef: Vec<Interval>,
+}
+
+/// The basis (1, cos θ, sin θ, cos 2θ, …) of degree `degree` or its `order`-th
+/// derivative (order ≤ 2), enclosed over the interval `t`.
+pub(crate) fn basis(t: Interval, degree: usize, order: usize) -> Vec<Interval> {
+    let mut out = Vec::with_capacity(2 * degree + 1);
+    out.push(Interval::point(if order == 0 { 1.0 } else { 0.0 }));
+    for k in 1..=degree {
+        let kf = k as f64;
+        let (s, c) = (Interval::point(kf) * t).sin_cos();
+        match order {
+            0 => {
+                out.push(c);
+                out.push(s);
+            }
+            1 => {
+                out.push(-(Interval::point(kf) * s));
+                out.push(Interval::point(kf) * c);
+            }
+            _ => {
+                let k2 = Interval::point(kf * kf);
+                out.push(-(k2 * c));
+                out.push(-(k2 * s));
+            }
+        }
+    }
+    out
+}
+
+impl TrigPoly {
+    fn width(&self) -> usize {
+        2 * self.degree + 1
+    }
+
+    /// The zero polynomial (no axes).
+    pub(crate) fn zero(degree: usize) -> Self {
+        Self {
+            axes: Vec::new(),
+            degree,
+            coef: vec![Interval::point(0.0)],
+        }
+    }
+
+    /// An enclosure of f, or of ∂f/∂q_{deriv}, where `bases[j]` (for every joint j
+    /// among the axes) holds the enclosures of the basis functions of q_j and
+    /// `dbases[j]` those of their derivatives. A derivative along a joint that is not
+    /// an axis is exactly 0.
+    pub(crate) fn enclose(
+        &self,
+        bases: &[Vec<Interval>],
+        dbases: &[Vec<Interval>],
+        deriv: Option<usize>,
+    ) -> Interval {
+        if let Some(k) = deriv
+            && !self.axes.contains(&k)
+        {
+            return Interval::point(0.0);
+        }
+        let w = self.width();
+        let mut cur: Vec<Interval> = self.coef.clone();
+        for &j in self.axes.iter().rev() {
+            let phi = if deriv == Some(j) {
+                &dbases[j]
+            } else {
+                &bases[j]
+            };
+            let next: Vec<Interval> = cur
+                .chunks(w)
+                .map(|c| {
+                    c.iter()
+                        .zip(phi)
+                        .fold(Interval::point(0.0), |acc, (&a, &p)| acc + a * p)
+                })
+                .collect();
+            cur = next;
+        }
+        cur.first().copied().unwrap_or(Interval::point(0.0))
+    }
+
+    /// ∂f/∂q_joint, exactly (on the coefficients).
+    pub(crate) fn derivative(&self, joint: usize) -> Self {
+        let Some(pos) = self.axes.iter().position(|&a| a == joint) else {
+            return Self::zero(self.degree);
+        };
+        let w = self.width();
+        let stride = w.pow((self.axes.len() - 1 - pos) as u32);
+        let mut coef = vec![Interval::point(0.0); self.coef.len()];
+        for (idx, out) in coef.iter_mut().enumerate() {
+            let h = (idx / stride) % w;
+            if h == 0 {
+                continue;
+            }
+            let k = h.div_ceil(2) as f64;
+            // d/dθ (a cos kθ + b sin kθ) = k b cos kθ − k a sin kθ.
+            *out = if h % 2 == 1 {
+                Interval::point(k) * self.coef[idx + stride]
+            } else {
+                -(Interval::point(k) * self.coef[idx - stride])
+            };
+        }
+        Self {
+            axes: self.axes.clone(),
+            degree: self.degree,
+            coef,
+        }
+    }
+}
+
+/// The nodes θₘ = 2πm/N enclosed in intervals (2π·m/N in f64 is within 3 ulps).
+fn nodes(count: usize) -> Vec<Interval> {
+    (0..count)
+        .map(|m| {
+            let x = std::f64::consts::TAU * m as f64 / count as f64;
+            let e = 4.0 * f64::EPSILON * (1.0 + x.abs());
+            if m == 0 {
+                Interval::point(0.0)
+            } else {
+                Interval::new(x - e, x + e)
+            }
+        })
+        .collect()
+}
+
+/// The 1-D interpolation weights w[h][m] with coefficient_h = Σₘ w[h][m]·vₘ.
+fn dft_weights(degree: usize) -> Vec<Vec<Interval>> {
+    let count = 2 * degree + 1;
+    let theta = nodes(count);
+    let inv = Real::recip(Interval::point(count as f64));
+    let two_inv = Interval::point(2.0) * inv;
+    let mut w = vec![vec![inv; count]];
+    for k in 1..=degree {
+        let (mut cs, mut ss) = (Vec::new(), Vec::new());
+        for t in &theta {
+            let (s, c) = (Interval::point(k as f64) * *t).sin_cos();
+            cs.push(two_inv * c);
+            ss.push(two_inv * s);
+        }
+        w.push(cs);
+        w.push(ss);
+    }
+    w
+}
+
+/// Samples of `f` on the grid of nodes over `axes` (other joints at 0): one vector of
+/// outputs per grid point, the first axis most significant.
+fn sample_grid<F>(model: &Model, axes: &[usize], degree: usize, f: F) -> Vec<Vec<Interval>>
+where
+    F: Fn(&Model, &[Interval]) -> Vec<Interval> + Sync,
+{
+    let n = model.dof();
+    let count = 2 * degree + 1;
+    let theta = nodes(count);
+    let total = count.pow(axes.len() as u32);
+    (0..total)
+        .into_par_iter()
+        .map(|idx| {
+            let mut q = vec![Interval::point(0.0); n];
+            let mut rest = idx;
+            for &a in axes.iter().rev() {
+                q[a] = theta[rest % count];
+                rest /= count;
+            }
+            f(model, &q)
+        })
+        .collect()
+}
+
+/// The coefficients of output `out` over `sub` ⊂ `axes` from the grid: the slice with
+/// the other axes at node 0 (the output does not depend on them), transformed along
+/// each axis of `sub`.
+fn coefficients(
+    grid: &[Vec<Interval>],
+    axes: &[usize],
+    sub: &[usize],
+    degree: usize,
+    out: usize,
+    weights: &[Vec<Interval>],
+) -> TrigPoly {
+    let count = 2 * degree + 1;
+    let len = count.pow(sub.len() as u32);
+    // Grid index of a sub-index: the position of each sub axis among the axes.
+    let strides: Vec<usize> = sub
+        .iter()
+        .map(|s| {
+            let pos = axes.iter().position(|a| a == s).unwrap_or(0);
+            count.pow((axes.len() - 1 - pos) as u32)
+        })
+        .collect();
+    let mut vals: Vec<Interval> = (0..len)
+        .map(|idx| {
+            let mut rest = idx;
+            let mut g = 0;
+            for st in strides.iter().rev() {
+                g += (rest % count) * st;
+                rest /= count;
+            }
+            grid[g][out]
+        })
+        .collect();
+    // Transform along each sub axis (stride of position p).
+    for p in 0..sub.len() {
+        let stride = count.pow((sub.len() - 1 - p) as u32);
+        let mut next = vec![Interval::point(0.0); len];
+        for (idx, slot) in next.iter_mut().enumerate() {
+            let h = (idx / stride) % count;
+            let base = idx - h * stride;
+            *slot = (0..count).fold(Interval::point(0.0), |acc, m| {
+                acc + weights[h][m] * vals[base + m * stride]
+            });
+        }
+        vals = next;
+    }
+    TrigPoly {
+        axes: sub.to_vec(),
+        degree,
+        coef: vals,
+    }
+}
+
+/// A matrix (or vector) of trigonometric polynomials, with equal entries shared:
+/// output e is `polys[index[e]]`.
+#[derive(Debug, Clone)]
+pub(crate) struct TrigForm {
+    pub(crate) polys: Vec<TrigPoly>,
+    pub(crate) index: Vec<usize>,
+}
+
+/// The trigonometric forms of one model: M(q) (row-major, symmetric entries shared)
+/// and ∂g/∂q (row-major, row i = ∂gᵢ).
+#[derive(Debug, Clone)]
+pub(crate) struct TrigForms {
+    pub(crate) mass: TrigForm,
+    pub(crate) gravity_jacobian: TrigForm,
+}
+
+fn is_ancestor(model: &Model, a: usize, mut b: usize) -> bool {
+    // Whether a is b or an ancestor of b.
+    loop {
+        if a == b {
+            return true;
+        }
+        match model.joints[b].parent {
+            Some(p) => b = p,
+            None => return false,
+        }
+    }
+}
+
+/// The joints M_ij depends on (module doc): for j ⪯ i, the path (j, i] and the strict
+/// descendants of i; `None` when neither is an ancestor of the other (M_ij = 0).
+fn mass_entry_axes(model: &Model, i: usize, j: usize) -> Option<Vec<usize>> {
+    let (lo, hi) = if is_ancestor(model, j, i) {
+        (j, i)
+    } else if is_ancestor(model, i, j) {
+        (i, j)
+    } else {
+        return None;
+    };
+    let n = model.dof();
+    Some(
+        (0..n)
+            .filter(|&k| {
+                let on_path = k != lo && is_ancestor(model, lo, k) && is_ancestor(model, k, hi);
+                let below = k != hi && is_ancestor(model, hi, k);
+                on_path || below
+            })
+            .collect(),
+    )
+}
+
+/// The forms of a model whose joints are all revolute; `None` otherwise, or when a
+/// form would take more than [`MAX_SAMPLES`] samples. `gravity_fixed[j]` marks the
+/// joints g does not depend on (a base joint about the vertical).
+pub(crate) fn trig_forms(model: &Model, gravity_fixed: &[bool]) -> Option<TrigForms> {
+    let n = model.dof();
+    if model.joints.iter().any(|j| j.kind != JointKind::Revolute) {
+        return None;
+    }
+    // M: every joint that is not on the base.
+    let m_axes: Vec<usize> = (0..n)
+        .filter(|&k| model.joints[k].parent.is_some())
+        .collect();
+    let g_axes: Vec<usize> = (0..n).filter(|&k| !gravity_fixed[k]).collect();
+    if 5usize.checked_pow(m_axes.len() as u32)? > MAX_SAMPLES
+        || 3usize.checked_pow(g_axes.len() as u32)? > MAX_SAMPLES
+    {
+        return None;
+    }
+    let w2 = dft_weights(2);
+    let grid = sample_grid(model, &m_axes, 2, |m, q| mass_matrix_generic(m, q));
+    let mut polys = Vec::new();
+    let mut index = vec![0; n * n];
+    for i in 0..n {
+        for j in 0..=i {
+            let p = match mass_entry_axes(model, i, j) {
+                Some(sub) => coefficients(&grid, &m_axes, &sub, 2, i * n + j, &w2),
+                None => TrigPoly::zero(2),
+            };
+            index[i * n + j] = polys.len();
+            index[j * n + i] = polys.len();
+            polys.push(p);
+        }
+    }
+    let mass = TrigForm { polys, index };
+    let w1 = dft_weights(1);
+    let ggrid = sample_grid(model, &g_axes, 1, |m, q| gravity_generic(m, q));
+    let g: Vec<TrigPoly> = (0..n)
+        .map(|i| coefficients(&ggrid, &g_axes, &g_axes, 1, i, &w1))
+        .collect();
+    let mut jpolys = Vec::with_capacity(n * n);
+    for gi in &g {
+        for k in 0..n {
+            jpolys.push(gi.derivative(k));
+        }
+    }
+    let gravity_jacobian = TrigForm {
+        index: (0..n * n).collect(),
+        polys: jpolys,
+    };
+    Some(TrigForms {
+        mass,
+        gravity_jacobian,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn derivative_of_a_one_axis_polynomial() {
+        // f = 1 + 2 cos θ + 3 sin θ − cos 2θ + 0.5 sin 2θ.
+        let c = [1.0, 2.0, 3.0, -1.0, 0.5];
+        let p = TrigPoly {
+            axes: vec![0],
+            degree: 2,
+            coef: c.iter().map(|&v| Interval::point(v)).collect(),
+        };
+        let t = 0.7_f64;
+        let f =
+            |t: f64| 1.0 + 2.0 * t.cos() + 3.0 * t.sin() - (2.0 * t).cos() + 0.5 * (2.0 * t).sin();
+        let df = |t: f64| -2.0 * t.sin() + 3.0 * t.cos() + 2.0 * (2.0 * t).sin() + (2.0 * t).cos();
+        let b0 = vec![basis(Interval::point(t), 2, 0)];
+        let b1 = vec![basis(Interval::point(t), 2, 1)];
+        let v = p.enclose(&b0, &b1, None);
+        let d = p.enclose(&b0, &b1, Some(0));
+        let dd = p.derivative(0).enclose(&b0, &b1, None);
+        assert!(v.lo <= f(t) + 1e-14 && f(t) - 1e-14 <= v.hi);
+        assert!(d.lo <= df(t) + 1e-14 && df(t) - 1e-14 <= d.hi);
+        assert!(dd.lo <= df(t) + 1e-14 && df(t) - 1e-14 <= dd.hi);
+        // Over a box, the enclosure contains sampled values.
+        let bx = Interval::new(-0.4, 1.9);
+        let e = p.enclose(&[basis(bx, 2, 0)], &[basis(bx, 2, 1)], None);
+        for k in 0..=100 {
+            let t = -0.4 + 2.3 * f64::from(k) / 100.0;
+            assert!(e.lo <= f(t) && f(t) <= e.hi);
+        }
+    }
+}
+
+#[cfg(test)]
+mod model_tests {
+    use super::*;
+    use crate::model::scalar::Dual;
+    use crate::model::urdf::model_from_urdf;
+    use nalgebra::Vector3;
+
+    fn arms() -> Vec<Model> {
+        let earth = Vector3::new(0.0, 0.0, -9.81);
+        [
+            (include_str!("../../tests/fixtures/arm6.urdf"), None),
+            (include_str!("../../tests/fixtures/ur5.urdf"), Some("tool0")),
+            (
+                include_str!("../../tests/fixtures/panda.urdf"),
+                Some("panda_link8"),
+            ),
+        ]
+        .into_iter()
+        .map(|(text, tip)| model_from_urdf(text, tip, earth).expect("fixture"))
+        .collect()
+    }
+
+    struct Lcg(u64);
+    impl Lcg {
+        fn next(&mut self) -> f64 {
+            self.0 = self
+                .0
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    fn gravity_jacobian_interval(model: &Model, q: &[Interval]) -> Vec<Interval> {
+        let n = model.dof();
+        let mut out = vec![Interval::point(0.0); n * n];
+        for k in 0..n {
+            let qk: Vec<Dual<Interval>> = q
+                .iter()
+                .enumerate()
+                .map(|(i, &v)| Dual::new(v, Interval::point(if i == k { 1.0 } else { 0.0 })))
+                .collect();
+            for (i, t) in gravity_generic(model, &qk).into_iter().enumerate() {
+                out[i * n + k] = t.du;
+            }
+        }
+        out
+    }
+
+    fn eval(form: &TrigForm, b: &[Interval]) -> Vec<Interval> {
+        let b0: Vec<Vec<Interval>> = b.iter().map(|&t| basis(t, 2, 0)).collect();
+        let b1: Vec<Vec<Interval>> = b.iter().map(|&t| basis(t, 2, 1)).collect();
+        form.index
+            .iter()
+            .map(|&i| form.polys[i].enclose(&b0, &b1, None))
+            .collect()
+    }
+
+    /// The degree claims of the module doc, and the rigour of the coefficients: at
+    /// random q, the form's enclosure of M(q) (of ∂g/∂q) meets the interval CRBA's
+    /// (the interval gravity's), and both are within rounding of each other. A
+    /// missing harmonic (a degree above 2, resp. 1) would show as an O(1) residual.
+    #[test]
+    fn forms_reproduce_the_mass_matrix_and_gravity_jacobian_at_random_points() {
+        let mut rng = Lcg(11);
+        for m in arms() {
+            let n = m.dof();
+            // g over every joint (no joint is taken as one g ignores).
+            let fixed = vec![false; n];
+            let forms = trig_forms(&m, &fixed).expect("all revolute");
+            let mut worst = [0.0_f64; 2];
+            for _ in 0..40 {
+                let q: Vec<f64> = (0..n).map(|_| -4.0 + 8.0 * rng.next()).collect();
+                let qi: Vec<Interval> = q.iter().map(|&v| Interval::point(v)).collect();
+                for (w, (form, reference)) in [
+                    (&forms.mass, mass_matrix_generic(&m, &qi)),
+                    (&forms.gravity_jacobian, gravity_jacobian_interval(&m, &qi)),
+                ]
+                .into_iter()
+                .enumerate()
+                {
+                    let got = eval(form, &qi);
+                    for (g, r) in got.iter().zip(&reference) {
+                        assert!(
+                            g.lo <= r.hi && r.lo <= g.hi,
+                            "{}: form {g:?} misses the interval dynamics {r:?} at {q:?}",
+                            m.name
+                        );
+                        assert!(
+                            g.hi - g.lo < 1e-8 * (1.0 + g.mid().abs()),
+                            "{}: form too wide {g:?}",
+                            m.name
+                        );
+                        worst[w] = worst[w].max((g.mid() - r.mid()).abs());
+                    }
+                }
+            }
+            eprintln!(
+                "{}: largest |form − dynamics| at random points: M {:.1e}, dg/dq {:.1e}",
+                m.name, worst[0], worst[1]
+            );
+            assert!(worst[0] < 1e-9 && worst[1] < 1e-8, "{}: {worst:?}", m.name);
+        }
+    }
+
+    /// Box enclosures contain the sampled values of every entry.
+    #[test]
+    fn box_enclosures_contain_sampled_values() {
+        let mut rng = Lcg(5);
+        for m in arms() {
+            let n = m.dof();
+            let forms = trig_forms(&m, &vec![false; n]).expect("all revolute");
+            for half in [std::f64::consts::PI, 0.5, 0.15] {
+                for _ in 0..4 {
+                    let b: Vec<Interval> = (0..n)
+                        .map(|_| {
+                            let c = -3.0 + 6.0 * rng.next();
+                            Interval::new(c - half, c + half)
+                        })
+                        .collect();
+                    let mb = eval(&forms.mass, &b);
+                    let gb = eval(&forms.gravity_jacobian, &b);
+                    for _ in 0..30 {
+                        let q: Vec<f64> = b
+                            .iter()
+                            .map(|t| t.lo + rng.next() * (t.hi - t.lo))
+                            .collect();
+                        let mq = crate::model::dynamics::mass_matrix(&m, &q);
+                        let qi: Vec<Interval> = q.iter().map(|&v| Interval::point(v)).collect();
+                        let gq = gravity_jacobian_interval(&m, &qi);
+                        for (e, enc) in mb.iter().enumerate() {
+                            let v = mq[(e / n, e % n)];
+                            assert!(
+                                enc.lo - 1e-12 <= v && v <= enc.hi + 1e-12,
+                                "{}: M {v} not in {enc:?}",
+                                m.name
+                            );
+                        }
+                        for (enc, v) in gb.iter().zip(&gq) {
+                            assert!(
+                                enc.lo <= v.hi && v.lo <= enc.hi,
+                                "{}: dg/dq {v:?} not in {enc:?}",
+                                m.name
+                            );
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
