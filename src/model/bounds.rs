@@ -58,6 +58,41 @@
 //!    (quasi-random, then Nelder–Mead), the box centres, and a local ascent from the
 //!    incumbent every 1024 boxes. Each is the quantity at a state (f64), so their
 //!    best is a lower bound of the supremum; it only decides when to stop.
+//! 6. trigonometric forms (all-revolute models, `src/model/trig.rs`): M(q) and ∂g/∂q are
+//!    trigonometric polynomials of degree ≤ 2 (M) and ≤ 1 (g) in each angle, with
+//!    interval coefficients that contain the exact ones (interval DFT of interval
+//!    CRBA samples at enclosures of the nodes; the argument is that module's doc).
+//!    For λ_max, λ_min and k_g the Taylor form of step 2 is built from them instead
+//!    of from the interval CRBA: f(c) and ∂f/∂pₖ(c) are the forms evaluated at point
+//!    intervals, ∂f/∂pₖ(B) and the natural f(B) the forms evaluated with the exact
+//!    (outward-rounded) ranges of cos kqⱼ, sin kqⱼ over the box, contracted one axis
+//!    at a time. Each is an enclosure of the same quantity that step 2 asks for, so
+//!    steps 1–2 hold unchanged. The harmonics of one angle are enclosed as a whole,
+//!    not through a chain of interval rotations, which is what keeps them tight on
+//!    wide boxes (`cargo run --release --example model_bounds compare ur5`). A model
+//!    with a prismatic joint, or more than 5⁷ samples, keeps the CRBA enclosures.
+//! 7. λ_min by a diagonal congruence: for any positive diagonal D (here D⁻¹ᐟ² =
+//!    diag(s), sᵢ = 1/√f0ᵢᵢ in f64) and B = D⁻¹ᐟ²MD⁻¹ᐟ², with y = D¹ᐟ²x,
+//!    xᵀMx = yᵀBy and d_min‖x‖² ≤ ‖y‖² ≤ d_max‖x‖², so λ_min(B) ≥ β on the box
+//!    gives λ_min(M) ≥ β·d_min when β ≥ 0 and ≥ β·d_max when β < 0. B's Taylor
+//!    form is s·f0·s, s·Aₖ·s with the remainder s·rem·s (rounded up) plus 4ε of the
+//!    scaled centre and linear terms for the rounding of the products; β is read
+//!    off it by steps 1–2. The better of the scaled and unscaled bounds is kept.
+//! 8. λ_min by interval Cholesky: if the Cholesky factorisation of an interval
+//!    matrix [A] − tI, in interval arithmetic, meets only pivots with positive lower
+//!    ends, then every symmetric A in [A] has A − tI ≻ 0 (each pivot of the point
+//!    factorisation lies in its interval pivot, by inclusion), so λ_min > t. Applied
+//!    (a) to the entrywise enclosure of step 1, and (b) to the matrices S(v) ± rem
+//!    at the vertices v of the second-order form of step 2: for p in the box with
+//!    remainder E_p (|E_p| ≤ rem), δ ↦ λ_min(S(δ) + E_p) is concave (S is affine),
+//!    so λ_min(M(p)) ≥ min over vertices of λ_min(S(v) + E_p), and S(v) + E_p lies in
+//!    [S(v) − rem, S(v) + rem] (rem widened by 1e-12 relative and of the terms for
+//!    the f64 vertex sums). t is the largest value found by bisection between 0 and
+//!    λ_min at the centre for which the test passes at every vertex (any passing t
+//!    is a bound; none passing gives no bound from this step). The pivots are taken
+//!    from the last joint to the first (a symmetric permutation keeps the
+//!    eigenvalues), so the small wrist pivots see little of the over-estimation the
+//!    large entries accumulate.
 //!
 //! The search pops the boxes with the largest upper bounds (a batch of 8, evaluated
 //! in parallel with rayon; the order of evaluation cannot change a box's bound), so
@@ -571,6 +606,9 @@ struct Taylor {
     /// Per coordinate, its part of the first-order width (Σₑ rₖ·sup_B |∂fₑ/∂pₖ|):
     /// the coordinate to split when the entrywise bound is the tighter one.
     width_share: Vec<f64>,
+    /// Per coordinate k and output e, rₖ·sup_B |∂fₑ/∂pₖ − Aₖₑ| and rₖ·sup_B |∂fₑ/∂pₖ|
+    /// (empty for a coordinate of zero width): the shares of a rescaled form.
+    terms: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
@@ -589,6 +627,7 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     let mut lin = Vec::new();
     let mut share = vec![0.0; b.len()];
     let mut width_share = vec![0.0; b.len()];
+    let mut terms = vec![(Vec::new(), Vec::new()); b.len()];
     for k in 0..b.len() {
         if b[k].hi <= b[k].lo {
             continue;
@@ -621,6 +660,8 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
             rem[e] += term;
             share[k] += term;
             width_share[k] += r * d_box[e].du.mag();
+            terms[k].0.push(term);
+            terms[k].1.push(r * d_box[e].du.mag());
             mv[e] += d_box[e].du * offset;
         }
         lin.push((r, a));
@@ -648,6 +689,7 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
         rem,
         share,
         width_share,
+        terms,
     }
 }
 
@@ -662,19 +704,28 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
     let pt1: Vec<Vec<Interval>> = (0..n).map(|j| at(Interval::point(c[j]), 1)).collect();
     let bx0: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 0)).collect();
     let bx1: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 1)).collect();
-    let spread = |u: Vec<Interval>| -> Vec<Interval> { form.index.iter().map(|&i| u[i]).collect() };
-    let fc = spread(
-        form.polys
-            .iter()
-            .map(|p| p.enclose(&pt0, &pt1, None))
-            .collect(),
-    );
-    let natural = spread(
-        form.polys
-            .iter()
-            .map(|p| p.enclose(&bx0, &bx1, None))
-            .collect(),
-    );
+    // Per distinct polynomial: the value and the derivative along each of its axes,
+    // at the centre and over the box (derivatives along other joints are 0).
+    let at_c: Vec<(Interval, Vec<(usize, Interval)>)> = form
+        .polys
+        .iter()
+        .map(|p| p.enclose_all(&pt0, &pt1))
+        .collect();
+    let over_b: Vec<(Interval, Vec<(usize, Interval)>)> = form
+        .polys
+        .iter()
+        .map(|p| p.enclose_all(&bx0, &bx1))
+        .collect();
+    let deriv = |v: &(Interval, Vec<(usize, Interval)>), k: usize| -> Interval {
+        v.1.iter()
+            .find(|(j, _)| *j == k)
+            .map_or(Interval::point(0.0), |(_, d)| *d)
+    };
+    let spread = |f: &dyn Fn(usize) -> Interval| -> Vec<Interval> {
+        form.index.iter().map(|&i| f(i)).collect()
+    };
+    let fc = spread(&|i| at_c[i].0);
+    let natural = spread(&|i| over_b[i].0);
     let len = fc.len();
     let f0: Vec<f64> = fc.iter().map(Interval::mid).collect();
     let mut rem: Vec<f64> = fc
@@ -686,32 +737,25 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
     let mut lin = Vec::new();
     let mut share = vec![0.0; b.len()];
     let mut width_share = vec![0.0; b.len()];
+    let mut terms = vec![(Vec::new(), Vec::new()); b.len()];
     for k in 0..n {
         if b[k].hi <= b[k].lo {
             continue;
         }
         let r = (b[k].hi - c[k]).max(c[k] - b[k].lo).next_up();
-        let a: Vec<f64> = spread(
-            form.polys
-                .iter()
-                .map(|p| p.enclose(&pt0, &pt1, Some(k)))
-                .collect(),
-        )
-        .iter()
-        .map(Interval::mid)
-        .collect();
-        let d_box = spread(
-            form.polys
-                .iter()
-                .map(|p| p.enclose(&bx0, &bx1, Some(k)))
-                .collect(),
-        );
+        let a: Vec<f64> = spread(&|i| deriv(&at_c[i], k))
+            .iter()
+            .map(Interval::mid)
+            .collect();
+        let d_box = spread(&|i| deriv(&over_b[i], k));
         let offset = Interval::new(-r, r);
         for e in 0..len {
             let term = r * (d_box[e] - Interval::point(a[e])).mag();
             rem[e] += term;
             share[k] += term;
             width_share[k] += r * d_box[e].mag();
+            terms[k].0.push(term);
+            terms[k].1.push(r * d_box[e].mag());
             mv[e] += d_box[e] * offset;
         }
         lin.push((r, a));
@@ -735,6 +779,7 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
         rem,
         share,
         width_share,
+        terms,
     }
 }
 
@@ -922,25 +967,223 @@ fn box_bound(
             Shape::WideNorm,
         ),
     };
-    let first = entrywise_bound(&t, n, shape);
+    let centre_term = shape.of(n, &t.f0);
+    let (mut upper, mut share) = bound_of(&t, n, shape);
+    let scaled_form = match q {
+        Quantity::LambdaMin => congruence(&t, n),
+        _ => None,
+    };
+    if let Some((scaled, d_min, d_max)) = &scaled_form {
+        let (d_min, d_max) = (*d_min, *d_max);
+        // Step 7: β ≤ λ_min(D^{-1/2} M D^{-1/2}) on the box gives λ_min(M) ≥ β·d_min
+        // (β ≥ 0) or β·d_max (β < 0).
+        let (neg_beta, scaled_share) = bound_of(scaled, n, Shape::NegLambdaMin);
+        let beta = -neg_beta;
+        let lower = if beta >= 0.0 {
+            beta * d_min
+        } else {
+            beta * d_max
+        };
+        if -lower < upper {
+            upper = -lower;
+            share = scaled_share;
+        }
+    }
+    if q == Quantity::LambdaMin {
+        // Step 8: interval Cholesky, entrywise and at the vertices; it is invariant
+        // under a diagonal scaling, so the coordinate to split is the one with the
+        // largest relative (congruence-scaled) width.
+        let lower = cholesky_lambda_min(&t, n);
+        if -lower < upper {
+            upper = -lower;
+            if let Some((scaled, _, _)) = &scaled_form {
+                share = scaled.width_share.clone();
+            }
+        }
+    }
+    BoxBound {
+        upper,
+        centre_term,
+        share,
+    }
+}
+
+/// Whether every symmetric matrix A with Aᵢⱼ ∈ `a`ᵢⱼ (lower triangle read) has
+/// A − tI ≻ 0: the interval Cholesky factorisation of [a] − tI has positive pivots
+/// (step 8).
+fn interval_cholesky_positive(a: &[Interval], n: usize, t: f64) -> bool {
+    // Pivot on the last joint first: the small wrist pivots then carry little of
+    // the over-estimation that the large entries accumulate (a symmetric
+    // permutation PAPᵀ has the eigenvalues of A).
+    let a: Vec<Interval> = (0..n * n)
+        .map(|e| a[(n - 1 - e / n) * n + (n - 1 - e % n)])
+        .collect();
+    let mut l = vec![Interval::point(0.0); n * n];
+    for j in 0..n {
+        let mut d = a[j * n + j] - Interval::point(t);
+        for k in 0..j {
+            d -= l[j * n + k].square();
+        }
+        if d.lo.is_nan() || d.lo <= 0.0 {
+            return false;
+        }
+        let root = Real::sqrt(d);
+        let inv = Real::recip(root);
+        l[j * n + j] = root;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= l[i * n + k] * l[j * n + k];
+            }
+            l[i * n + j] = v * inv;
+        }
+    }
+    true
+}
+
+/// A lower bound of λ_min(M) over the box from interval Cholesky (step 8): the
+/// largest t found by bisection between the Weyl bound and λ_min at the centre for
+/// which (a) the entrywise enclosure, or (b) every vertex matrix S(v) ± rem of the
+/// second-order form, passes [`interval_cholesky_positive`].
+fn cholesky_lambda_min(t: &Taylor, n: usize) -> f64 {
+    let hi0 = symmetric_extremes(&DMatrix::from_row_slice(n, n, &t.f0)).0;
+    if !hi0.is_finite() || hi0 <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    let bisect = |pass: &dyn Fn(f64) -> bool| -> f64 {
+        if !pass(0.0) {
+            return f64::NEG_INFINITY;
+        }
+        let (mut lo, mut hi) = (0.0, hi0);
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            if pass(mid) { lo = mid } else { hi = mid }
+        }
+        lo
+    };
+    let entrywise = bisect(&|x| interval_cholesky_positive(&t.mean_value, n, x));
+    // (b): the largest linear terms at their vertices, the others and the remainder
+    // as intervals (as in `vertex_bound`).
+    let size = |k: usize| t.lin[k].0 * t.lin[k].1.iter().map(|a| a.abs()).sum::<f64>();
+    let mut order: Vec<usize> = (0..t.lin.len()).collect();
+    order.sort_by(|&a, &b| size(b).total_cmp(&size(a)));
+    let (keep, fold) = order.split_at(order.len().min(6));
+    let mut rem = t.rem.clone();
+    for &k in fold {
+        let (r, a) = &t.lin[k];
+        for (re, ae) in rem.iter_mut().zip(a) {
+            *re += r * ae.abs();
+        }
+    }
+    // Sums of non-negative products, and the f64 vertex sums below (≤ 8 terms):
+    // 1e-12 relative and of the terms covers their rounding.
+    let len = t.f0.len();
+    let vertices: Vec<Vec<Interval>> = (0u32..(1u32 << keep.len()))
+        .map(|mask| {
+            let mut s = t.f0.clone();
+            let mut mag: Vec<f64> = t.f0.iter().map(|v| v.abs()).collect();
+            for (bit, &k) in keep.iter().enumerate() {
+                let (r, a) = &t.lin[k];
+                let d = if (mask >> bit) & 1 == 1 { *r } else { -*r };
+                for e in 0..len {
+                    s[e] += d * a[e];
+                    mag[e] += r * a[e].abs();
+                }
+            }
+            (0..len)
+                .map(|e| {
+                    let w = rem[e] * (1.0 + 1e-12) + 1e-12 * mag[e];
+                    Interval::new((s[e] - w).next_down(), (s[e] + w).next_up())
+                })
+                .collect()
+        })
+        .collect();
+    let at_vertices = if rem.iter().all(|v| v.is_finite()) {
+        bisect(&|x| vertices.iter().all(|v| interval_cholesky_positive(v, n, x)))
+    } else {
+        f64::NEG_INFINITY
+    };
+    entrywise.max(at_vertices)
+}
+
+/// The better of steps 1 and 2 for one Taylor form, and the split shares that go
+/// with it.
+fn bound_of(t: &Taylor, n: usize, shape: Shape) -> (f64, Vec<f64>) {
+    let first = entrywise_bound(t, n, shape);
     let centre_term = shape.of(n, &t.f0);
     // The vertex bound is at least φ(f0) + ‖rem‖ (its centre term and remainder):
     // when that already exceeds the entrywise bound (wide boxes), skip its 2^k
     // eigen-problems.
     let second = if centre_term + shape.of_radius(n, &t.rem) < first {
-        vertex_bound(&t, n, shape)
+        vertex_bound(t, n, shape)
     } else {
         f64::INFINITY
     };
-    BoxBound {
-        upper: first.min(second),
-        centre_term,
-        share: if second < first {
-            t.share
-        } else {
-            t.width_share
-        },
+    if second < first {
+        (second, t.share.clone())
+    } else {
+        (first, t.width_share.clone())
     }
+}
+
+/// The Taylor form of M′ = D^{-1/2} M D^{-1/2} (step 7) with D^{-1/2} = diag(s),
+/// sᵢ = 1/√f0ᵢᵢ in f64 (any positive s defines a D), and the ends (d_min, d_max)
+/// of D's diagonal 1/sᵢ² rounded outward; `None` when a diagonal entry of the
+/// centre is not positive.
+fn congruence(t: &Taylor, n: usize) -> Option<(Taylor, f64, f64)> {
+    let s: Vec<f64> = (0..n)
+        .map(|i| {
+            let d = t.f0[i * n + i];
+            (d > 0.0 && d.is_finite()).then(|| 1.0 / d.sqrt())
+        })
+        .collect::<Option<_>>()?;
+    let w = |e: usize| s[e / n] * s[e % n];
+    let len = t.f0.len();
+    let f0: Vec<f64> = (0..len).map(|e| t.f0[e] * w(e)).collect();
+    let lin: Vec<(f64, Vec<f64>)> = t
+        .lin
+        .iter()
+        .map(|(r, a)| (*r, a.iter().enumerate().map(|(e, v)| v * w(e)).collect()))
+        .collect();
+    // The products sᵢ·x·sⱼ round (≤ 2ε relative each): 4ε of the centre and the
+    // linear terms join the remainder, and the scaled remainder is rounded up.
+    let rem: Vec<f64> = (0..len)
+        .map(|e| {
+            let lin_mag: f64 = lin.iter().map(|(r, a)| r * a[e].abs()).sum();
+            let v = t.rem[e] * w(e) * (1.0 + 8.0 * f64::EPSILON)
+                + 4.0 * f64::EPSILON * (f0[e].abs() + lin_mag) * (1.0 + 1e-12);
+            if v.is_finite() { v } else { f64::INFINITY }
+        })
+        .collect();
+    let mean_value: Vec<Interval> = t
+        .mean_value
+        .iter()
+        .enumerate()
+        .map(|(e, iv)| {
+            let (a, b) = (iv.lo * w(e), iv.hi * w(e));
+            let slack = 4.0 * f64::EPSILON * (a.abs().max(b.abs()));
+            Interval::new((a - slack).next_down(), (b + slack).next_up())
+        })
+        .collect();
+    let scaled_sum = |v: &[f64]| v.iter().enumerate().map(|(e, x)| x * w(e)).sum::<f64>();
+    let share = t.terms.iter().map(|(a, _)| scaled_sum(a)).collect();
+    let width_share = t.terms.iter().map(|(_, b)| scaled_sum(b)).collect();
+    let d = |i: usize| 1.0 / (s[i] * s[i]);
+    let d_min = (0..n).map(d).fold(f64::INFINITY, f64::min) * (1.0 - 8.0 * f64::EPSILON);
+    let d_max = (0..n).map(d).fold(0.0, f64::max) * (1.0 + 8.0 * f64::EPSILON);
+    Some((
+        Taylor {
+            mean_value,
+            f0,
+            lin,
+            rem,
+            share,
+            width_share,
+            terms: Vec::new(),
+        },
+        d_min,
+        d_max,
+    ))
 }
 
 struct Node {

@@ -17,6 +17,10 @@
 //!   not on j nor on a base joint), and M_ij = 0 when neither joint is an ancestor of
 //!   the other.
 //!
+//! The entry's polynomial is stored over the joints it depends on only, with the
+//! harmonics of order 2 dropped along the path (j, i] (exactly 0 by the above): on a
+//! 7-joint arm this keeps about 47 000 of the 130 000 coefficients.
+//!
 //! These claims are checked numerically in the tests (the forms below reproduce the
 //! interval CRBA and the interval gravity at random points of arm6, the UR5 and the
 //! Panda, which would fail if a degree were higher).
@@ -42,7 +46,10 @@
 //! encloses f over the box. The same holds at a point (point intervals), and for
 //! ∂f/∂qₖ (the basis of axis k replaced by its derivative). Differentiating the
 //! coefficients instead (a cos kθ + b sin kθ ↦ k(b cos kθ − a sin kθ)) gives the
-//! forms of ∂M/∂qᵢ exactly.
+//! forms of ∂M/∂qᵢ (and of ∂g/∂q from g) exactly. The value contractions of the
+//! last axes are shared by the derivatives along the earlier ones
+//! ([`TrigPoly::enclose_all`]), so f and its whole gradient over a box cost about
+//! three contractions of the full tensor.
 
 use rayon::prelude::*;
 
@@ -55,15 +62,17 @@ use super::{JointKind, Model};
 /// interval CRBA enclosures.
 pub(crate) const MAX_SAMPLES: usize = 78_125;
 
-/// A real trigonometric polynomial of degree ≤ `degree` in each of the angles
-/// q_{axes[0]}, q_{axes[1]}, …, with interval coefficients that contain the exact ones.
+/// A real trigonometric polynomial in the angles q_{axes[0]}, q_{axes[1]}, …, of
+/// degree ≤ (widths[p] − 1)/2 in axis p, with interval coefficients that contain the
+/// exact ones.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct TrigPoly {
     /// Joint indices, ascending.
     axes: Vec<usize>,
-    degree: usize,
+    /// 2d + 1 per axis (d ≤ 2).
+    widths: Vec<usize>,
     /// Row-major over the axes (the first axis most significant); along each axis the
-    /// harmonic index h: 0 ↦ 1, 2k − 1 ↦ cos kθ, 2k ↦ sin kθ (k = 1..=degree).
+    /// harmonic index h: 0 ↦ 1, 2k − 1 ↦ cos kθ, 2k ↦ sin kθ (k = 1..=d).
     coef: Vec<Interval>,
 }
 
@@ -94,52 +103,64 @@ pub(crate) fn basis(t: Interval, degree: usize, order: usize) -> Vec<Interval> {
     out
 }
 
-impl TrigPoly {
-    fn width(&self) -> usize {
-        2 * self.degree + 1
-    }
+/// Contracts the last axis (of width `w`) of a row-major tensor with `phi`.
+fn contract(cur: &[Interval], w: usize, phi: &[Interval]) -> Vec<Interval> {
+    cur.chunks(w)
+        .map(|c| {
+            c.iter()
+                .zip(phi)
+                .fold(Interval::point(0.0), |acc, (&a, &p)| acc + a * p)
+        })
+        .collect()
+}
 
+impl TrigPoly {
     /// The zero polynomial (no axes).
-    pub(crate) fn zero(degree: usize) -> Self {
+    pub(crate) fn zero() -> Self {
         Self {
             axes: Vec::new(),
-            degree,
+            widths: Vec::new(),
             coef: vec![Interval::point(0.0)],
         }
     }
 
-    /// An enclosure of f, or of ∂f/∂q_{deriv}, where `bases[j]` (for every joint j
-    /// among the axes) holds the enclosures of the basis functions of q_j and
-    /// `dbases[j]` those of their derivatives. A derivative along a joint that is not
-    /// an axis is exactly 0.
-    pub(crate) fn enclose(
+    /// Enclosures of f and of ∂f/∂q_j for each axis j (in the order of the axes),
+    /// where `bases[j]` holds the enclosures of the basis functions of q_j (at least
+    /// as many as its width) and `dbases[j]` those of their derivatives. The value
+    /// contractions are shared: the suffix contractions of the last axes serve every
+    /// derivative along an earlier axis.
+    pub(crate) fn enclose_all(
         &self,
         bases: &[Vec<Interval>],
         dbases: &[Vec<Interval>],
-        deriv: Option<usize>,
-    ) -> Interval {
-        if let Some(k) = deriv
-            && !self.axes.contains(&k)
-        {
-            return Interval::point(0.0);
+    ) -> (Interval, Vec<(usize, Interval)>) {
+        let a = self.axes.len();
+        // suffix[p]: axes p.. contracted with the value bases.
+        let mut suffix: Vec<Vec<Interval>> = vec![Vec::new(); a + 1];
+        suffix[a] = self.coef.clone();
+        for p in (0..a).rev() {
+            suffix[p] = contract(&suffix[p + 1], self.widths[p], &bases[self.axes[p]]);
         }
-        let w = self.width();
-        let mut cur: Vec<Interval> = self.coef.clone();
-        for &j in self.axes.iter().rev() {
-            let phi = if deriv == Some(j) {
-                &dbases[j]
-            } else {
-                &bases[j]
-            };
-            let next: Vec<Interval> = cur
-                .chunks(w)
-                .map(|c| {
-                    c.iter()
-                        .zip(phi)
-                        .fold(Interval::point(0.0), |acc, (&a, &p)| acc + a * p)
-                })
-                .collect();
-            cur = next;
+        let first = |v: &[Interval]| v.first().copied().unwrap_or(Interval::point(0.0));
+        let value = first(&suffix[0]);
+        let derivs = (0..a)
+            .map(|p| {
+                let mut cur = contract(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]]);
+                for q in (0..p).rev() {
+                    cur = contract(&cur, self.widths[q], &bases[self.axes[q]]);
+                }
+                (self.axes[p], first(&cur))
+            })
+            .collect();
+        (value, derivs)
+    }
+
+    /// An enclosure of f (see [`TrigPoly::enclose_all`]).
+    #[cfg(test)]
+    pub(crate) fn enclose(&self, bases: &[Vec<Interval>]) -> Interval {
+        let mut cur = self.coef.clone();
+        for p in (0..self.axes.len()).rev() {
+            cur = contract(&cur, self.widths[p], &bases[self.axes[p]]);
         }
         cur.first().copied().unwrap_or(Interval::point(0.0))
     }
@@ -147,10 +168,10 @@ impl TrigPoly {
     /// ∂f/∂q_joint, exactly (on the coefficients).
     pub(crate) fn derivative(&self, joint: usize) -> Self {
         let Some(pos) = self.axes.iter().position(|&a| a == joint) else {
-            return Self::zero(self.degree);
+            return Self::zero();
         };
-        let w = self.width();
-        let stride = w.pow((self.axes.len() - 1 - pos) as u32);
+        let w = self.widths[pos];
+        let stride: usize = self.widths[pos + 1..].iter().product();
         let mut coef = vec![Interval::point(0.0); self.coef.len()];
         for (idx, out) in coef.iter_mut().enumerate() {
             let h = (idx / stride) % w;
@@ -167,7 +188,36 @@ impl TrigPoly {
         }
         Self {
             axes: self.axes.clone(),
-            degree: self.degree,
+            widths: self.widths.clone(),
+            coef,
+        }
+    }
+
+    /// The same polynomial with the harmonics above 1 dropped along the axes in
+    /// `linear` (their coefficients are exactly 0 by the module doc's structure).
+    fn truncate(&self, linear: &[usize]) -> Self {
+        let widths: Vec<usize> = self
+            .axes
+            .iter()
+            .zip(&self.widths)
+            .map(|(a, &w)| if linear.contains(a) { w.min(3) } else { w })
+            .collect();
+        let len: usize = widths.iter().product();
+        let coef = (0..len)
+            .map(|idx| {
+                // Same harmonic indices, old strides.
+                let (mut rest, mut old, mut stride) = (idx, 0, 1);
+                for p in (0..widths.len()).rev() {
+                    old += (rest % widths[p]) * stride;
+                    rest /= widths[p];
+                    stride *= self.widths[p];
+                }
+                self.coef[old]
+            })
+            .collect();
+        Self {
+            axes: self.axes.clone(),
+            widths,
             coef,
         }
     }
@@ -279,7 +329,7 @@ fn coefficients(
     }
     TrigPoly {
         axes: sub.to_vec(),
-        degree,
+        widths: vec![count; sub.len()],
         coef: vals,
     }
 }
@@ -313,9 +363,10 @@ fn is_ancestor(model: &Model, a: usize, mut b: usize) -> bool {
     }
 }
 
-/// The joints M_ij depends on (module doc): for j ⪯ i, the path (j, i] and the strict
-/// descendants of i; `None` when neither is an ancestor of the other (M_ij = 0).
-fn mass_entry_axes(model: &Model, i: usize, j: usize) -> Option<Vec<usize>> {
+/// The joints M_ij depends on (module doc): for j ⪯ i, the path (j, i] (of degree 1,
+/// the second list) and the strict descendants of i; `None` when neither is an
+/// ancestor of the other (M_ij = 0).
+fn mass_entry_axes(model: &Model, i: usize, j: usize) -> Option<(Vec<usize>, Vec<usize>)> {
     let (lo, hi) = if is_ancestor(model, j, i) {
         (j, i)
     } else if is_ancestor(model, i, j) {
@@ -324,15 +375,12 @@ fn mass_entry_axes(model: &Model, i: usize, j: usize) -> Option<Vec<usize>> {
         return None;
     };
     let n = model.dof();
-    Some(
-        (0..n)
-            .filter(|&k| {
-                let on_path = k != lo && is_ancestor(model, lo, k) && is_ancestor(model, k, hi);
-                let below = k != hi && is_ancestor(model, hi, k);
-                on_path || below
-            })
-            .collect(),
-    )
+    let on_path = |k: usize| k != lo && is_ancestor(model, lo, k) && is_ancestor(model, k, hi);
+    let below = |k: usize| k != hi && is_ancestor(model, hi, k);
+    Some((
+        (0..n).filter(|&k| on_path(k) || below(k)).collect(),
+        (0..n).filter(|&k| on_path(k)).collect(),
+    ))
 }
 
 /// The forms of a model whose joints are all revolute; `None` otherwise, or when a
@@ -354,14 +402,16 @@ pub(crate) fn trig_forms(model: &Model, gravity_fixed: &[bool]) -> Option<TrigFo
         return None;
     }
     let w2 = dft_weights(2);
-    let grid = sample_grid(model, &m_axes, 2, |m, q| mass_matrix_generic(m, q));
+    let grid = sample_grid(model, &m_axes, 2, mass_matrix_generic::<Interval>);
     let mut polys = Vec::new();
     let mut index = vec![0; n * n];
     for i in 0..n {
         for j in 0..=i {
             let p = match mass_entry_axes(model, i, j) {
-                Some(sub) => coefficients(&grid, &m_axes, &sub, 2, i * n + j, &w2),
-                None => TrigPoly::zero(2),
+                Some((sub, linear)) => {
+                    coefficients(&grid, &m_axes, &sub, 2, i * n + j, &w2).truncate(&linear)
+                }
+                None => TrigPoly::zero(),
             };
             index[i * n + j] = polys.len();
             index[j * n + i] = polys.len();
@@ -370,7 +420,7 @@ pub(crate) fn trig_forms(model: &Model, gravity_fixed: &[bool]) -> Option<TrigFo
     }
     let mass = TrigForm { polys, index };
     let w1 = dft_weights(1);
-    let ggrid = sample_grid(model, &g_axes, 1, |m, q| gravity_generic(m, q));
+    let ggrid = sample_grid(model, &g_axes, 1, gravity_generic::<Interval>);
     let g: Vec<TrigPoly> = (0..n)
         .map(|i| coefficients(&ggrid, &g_axes, &g_axes, 1, i, &w1))
         .collect();
@@ -400,7 +450,7 @@ mod tests {
         let c = [1.0, 2.0, 3.0, -1.0, 0.5];
         let p = TrigPoly {
             axes: vec![0],
-            degree: 2,
+            widths: vec![5],
             coef: c.iter().map(|&v| Interval::point(v)).collect(),
         };
         let t = 0.7_f64;
@@ -409,15 +459,15 @@ mod tests {
         let df = |t: f64| -2.0 * t.sin() + 3.0 * t.cos() + 2.0 * (2.0 * t).sin() + (2.0 * t).cos();
         let b0 = vec![basis(Interval::point(t), 2, 0)];
         let b1 = vec![basis(Interval::point(t), 2, 1)];
-        let v = p.enclose(&b0, &b1, None);
-        let d = p.enclose(&b0, &b1, Some(0));
-        let dd = p.derivative(0).enclose(&b0, &b1, None);
+        let (v, d) = p.enclose_all(&b0, &b1);
+        let d = d[0].1;
+        let dd = p.derivative(0).enclose(&b0);
         assert!(v.lo <= f(t) + 1e-14 && f(t) - 1e-14 <= v.hi);
         assert!(d.lo <= df(t) + 1e-14 && df(t) - 1e-14 <= d.hi);
         assert!(dd.lo <= df(t) + 1e-14 && df(t) - 1e-14 <= dd.hi);
         // Over a box, the enclosure contains sampled values.
         let bx = Interval::new(-0.4, 1.9);
-        let e = p.enclose(&[basis(bx, 2, 0)], &[basis(bx, 2, 1)], None);
+        let e = p.enclose(&[basis(bx, 2, 0)]);
         for k in 0..=100 {
             let t = -0.4 + 2.3 * f64::from(k) / 100.0;
             assert!(e.lo <= f(t) && f(t) <= e.hi);
@@ -476,10 +526,9 @@ mod model_tests {
 
     fn eval(form: &TrigForm, b: &[Interval]) -> Vec<Interval> {
         let b0: Vec<Vec<Interval>> = b.iter().map(|&t| basis(t, 2, 0)).collect();
-        let b1: Vec<Vec<Interval>> = b.iter().map(|&t| basis(t, 2, 1)).collect();
         form.index
             .iter()
-            .map(|&i| form.polys[i].enclose(&b0, &b1, None))
+            .map(|&i| form.polys[i].enclose(&b0))
             .collect()
     }
 
