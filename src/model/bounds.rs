@@ -961,8 +961,10 @@ fn box_bound(
             taylor(&NormalisedMassMatrixDerivativeFn, model, b),
             Shape::SymmetricNorm,
         ),
-        (Quantity::Kc, _, _) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
-        (Quantity::Km, _, _) => (
+        (Quantity::Kc, _, Some(f)) => (trig_taylor(&f.christoffel, n, b), Shape::WideNorm),
+        (Quantity::Km, _, Some(f)) => (trig_taylor(&f.mass_derivative, n, b), Shape::WideNorm),
+        (Quantity::Kc, _, None) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
+        (Quantity::Km, _, None) => (
             taylor(&MassDerivativeUnfoldingFn, model, b),
             Shape::WideNorm,
         ),
@@ -1880,6 +1882,57 @@ mod tests {
         assert!((lo - 1.0).abs() < 1e-12 && (hi - 3.0).abs() < 1e-12);
     }
 
+    /// The trigonometric forms of the unfoldings (step 6) meet the nested-dual
+    /// interval CRBA ones at random points, and so do M and ∂g/∂q.
+    #[test]
+    fn trigonometric_unfoldings_agree_with_the_crba_at_points() {
+        let m = crate::model::urdf::model_from_urdf(
+            include_str!("../../tests/fixtures/ur5.urdf"),
+            Some("tool0"),
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        )
+        .expect("ur5");
+        let n = m.dof();
+        let forms = trig_forms(&m, &gravity_fixed_joints(&m)).expect("revolute");
+        let mut rng = SplitMix(19);
+        for _ in 0..10 {
+            let mut b: Vec<Interval> = (0..n)
+                .map(|i| {
+                    let v = if i == 0 {
+                        0.0
+                    } else {
+                        6.0 * rng.next_unit() - 3.0
+                    };
+                    Interval::point(v)
+                })
+                .collect();
+            b.extend((0..n).map(|_| Interval::point(0.0)));
+            for (form, reference) in [
+                (
+                    &forms.christoffel,
+                    ChristoffelUnfoldingFn.eval::<Interval>(&m, &b),
+                ),
+                (
+                    &forms.mass_derivative,
+                    MassDerivativeUnfoldingFn.eval::<Interval>(&m, &b),
+                ),
+                (&forms.mass, MassMatrixFn.eval::<Interval>(&m, &b)),
+                (
+                    &forms.gravity_jacobian,
+                    GravityJacobianFn.eval::<Interval>(&m, &b),
+                ),
+            ] {
+                let t = trig_taylor(form, n, &b);
+                for (g, r) in t.mean_value.iter().zip(&reference) {
+                    assert!(
+                        g.lo <= r.hi + 1e-12 && r.lo - 1e-12 <= g.hi,
+                        "form {g:?} misses {r:?}"
+                    );
+                }
+            }
+        }
+    }
+
     /// The invariant the search rests on: a box's upper bound is at or above the
     /// quantity at every point of the box. Small boxes make the enclosure tight, so
     /// a bound that is a few per cent too low anywhere fails here.
@@ -1913,9 +1966,6 @@ mod tests {
                 Quantity::Kg,
                 Quantity::Km,
             ] {
-                if trig.is_some() && q.has_direction() {
-                    continue;
-                }
                 // The trigonometric forms also on full turns; their tightness check
                 // on smaller boxes, since a quantity near 0 (the Pelican's k_g) moves
                 // by more than 3 % across a 1e-3 box.

@@ -193,6 +193,39 @@ impl TrigPoly {
         }
     }
 
+    /// Σ cₜ·pₜ over the union of the axes (each at its largest width).
+    pub(crate) fn combine(terms: &[(f64, &TrigPoly)]) -> Self {
+        let mut union: Vec<(usize, usize)> = Vec::new();
+        for (_, p) in terms {
+            for (&a, &w) in p.axes.iter().zip(&p.widths) {
+                match union.iter_mut().find(|(b, _)| *b == a) {
+                    Some(slot) => slot.1 = slot.1.max(w),
+                    None => union.push((a, w)),
+                }
+            }
+        }
+        union.sort_unstable();
+        let axes: Vec<usize> = union.iter().map(|u| u.0).collect();
+        let widths: Vec<usize> = union.iter().map(|u| u.1).collect();
+        let stride_of = |a: usize| -> usize {
+            let pos = axes.iter().position(|&b| b == a).unwrap_or(axes.len());
+            widths[(pos + 1).min(widths.len())..].iter().product()
+        };
+        let mut coef = vec![Interval::point(0.0); widths.iter().product()];
+        for (c, p) in terms {
+            let strides: Vec<usize> = p.axes.iter().map(|&a| stride_of(a)).collect();
+            for (idx, v) in p.coef.iter().enumerate() {
+                let (mut rest, mut target) = (idx, 0);
+                for q in (0..p.axes.len()).rev() {
+                    target += (rest % p.widths[q]) * strides[q];
+                    rest /= p.widths[q];
+                }
+                coef[target] += Interval::point(*c) * *v;
+            }
+        }
+        Self { axes, widths, coef }
+    }
+
     /// The same polynomial with the harmonics above 1 dropped along the axes in
     /// `linear` (their coefficients are exactly 0 by the module doc's structure).
     fn truncate(&self, linear: &[usize]) -> Self {
@@ -348,6 +381,11 @@ pub(crate) struct TrigForm {
 pub(crate) struct TrigForms {
     pub(crate) mass: TrigForm,
     pub(crate) gravity_jacobian: TrigForm,
+    /// The mode-1 unfolding of the Christoffel tensor, n × n² (Γₖᵢⱼ at row k,
+    /// column (i, j), shared between (i, j) and (j, i)).
+    pub(crate) christoffel: TrigForm,
+    /// The mode-1 unfolding of ∂M/∂q, n × n² (∂M_rc/∂qᵢ at row r, column (c, i)).
+    pub(crate) mass_derivative: TrigForm,
 }
 
 fn is_ancestor(model: &Model, a: usize, mut b: usize) -> bool {
@@ -434,9 +472,44 @@ pub(crate) fn trig_forms(model: &Model, gravity_fixed: &[bool]) -> Option<TrigFo
         index: (0..n * n).collect(),
         polys: jpolys,
     };
+    // Dᵢ[r][c] = ∂M_rc/∂qᵢ, per distinct entry of M and joint i.
+    let d_index = |r: usize, c: usize, i: usize| mass.index[r * n + c] * n + i;
+    let d: Vec<TrigPoly> = mass
+        .polys
+        .iter()
+        .flat_map(|p| (0..n).map(move |i| p.derivative(i)))
+        .collect();
+    let mass_derivative = TrigForm {
+        index: (0..n * n * n)
+            .map(|e| d_index(e / (n * n), (e / n) % n, e % n))
+            .collect(),
+        polys: d.clone(),
+    };
+    let mut cpolys = Vec::new();
+    let mut cindex = vec![0; n * n * n];
+    for k in 0..n {
+        for i in 0..n {
+            for j in 0..=i {
+                let g = TrigPoly::combine(&[
+                    (0.5, &d[d_index(k, j, i)]),
+                    (0.5, &d[d_index(k, i, j)]),
+                    (-0.5, &d[d_index(i, j, k)]),
+                ]);
+                cindex[k * n * n + i * n + j] = cpolys.len();
+                cindex[k * n * n + j * n + i] = cpolys.len();
+                cpolys.push(g);
+            }
+        }
+    }
+    let christoffel = TrigForm {
+        polys: cpolys,
+        index: cindex,
+    };
     Some(TrigForms {
         mass,
         gravity_jacobian,
+        christoffel,
+        mass_derivative,
     })
 }
 
