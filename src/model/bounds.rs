@@ -62,8 +62,10 @@
 //!    trigonometric polynomials of degree ≤ 2 (M) and ≤ 1 (g) in each angle, with
 //!    interval coefficients that contain the exact ones (interval DFT of interval
 //!    CRBA samples at enclosures of the nodes; the argument is that module's doc).
-//!    For λ_max, λ_min and k_g the Taylor form of step 2 is built from them instead
-//!    of from the interval CRBA: f(c) and ∂f/∂pₖ(c) are the forms evaluated at point
+//!    For λ_max, λ_min, k_g and the direction-free k_c and k_m (step 4: Dᵢ = ∂M/∂qᵢ
+//!    is the exact derivative of M's form, and Γₖᵢⱼ an exact combination of three
+//!    of them, so both unfoldings are forms too, with their derivatives in q) the
+//!    Taylor form of step 2 is built from them instead of from the interval CRBA: f(c) and ∂f/∂pₖ(c) are the forms evaluated at point
 //!    intervals, ∂f/∂pₖ(B) and the natural f(B) the forms evaluated with the exact
 //!    (outward-rounded) ranges of cos kqⱼ, sin kqⱼ over the box, contracted one axis
 //!    at a time. Each is an enclosure of the same quantity that step 2 asks for, so
