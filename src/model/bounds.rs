@@ -136,7 +136,7 @@ use super::dynamics::{
     coriolis_times_velocity, gravity_generic, mass_matrix, mass_matrix_generic, rnea_generic,
 };
 use super::scalar::{Dual, Interval, Real};
-use super::trig::{TrigForm, TrigForms, basis, trig_forms};
+use super::trig::{TrigForm, TrigForms, basis, basis_f64, trig_forms};
 use super::{JointKind, Model};
 use crate::work::{Cut, Phase, WorkLimit};
 
@@ -702,16 +702,16 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
 fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
     let c: Vec<f64> = b.iter().map(Interval::mid).collect();
     let at = |t: Interval, order: usize| basis(t, 2, order);
-    let pt0: Vec<Vec<Interval>> = (0..n).map(|j| at(Interval::point(c[j]), 0)).collect();
-    let pt1: Vec<Vec<Interval>> = (0..n).map(|j| at(Interval::point(c[j]), 1)).collect();
+    let pt0: Vec<Vec<f64>> = (0..n).map(|j| basis_f64(c[j], 0)).collect();
+    let pt1: Vec<Vec<f64>> = (0..n).map(|j| basis_f64(c[j], 1)).collect();
     let bx0: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 0)).collect();
     let bx1: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 1)).collect();
     // Per distinct polynomial: the value and the derivative along each of its axes,
     // at the centre and over the box (derivatives along other joints are 0).
-    let at_c: Vec<(Interval, Vec<(usize, Interval)>)> = form
+    let at_c: Vec<(Interval, Vec<(usize, f64)>)> = form
         .polys
         .iter()
-        .map(|p| p.enclose_all(&pt0, &pt1))
+        .map(|p| p.point_all(&pt0, &pt1, &c))
         .collect();
     let over_b: Vec<(Interval, Vec<(usize, Interval)>)> = form
         .polys
@@ -745,9 +745,16 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
             continue;
         }
         let r = (b[k].hi - c[k]).max(c[k] - b[k].lo).next_up();
-        let a: Vec<f64> = spread(&|i| deriv(&at_c[i], k))
+        let a: Vec<f64> = form
+            .index
             .iter()
-            .map(Interval::mid)
+            .map(|&i| {
+                at_c[i]
+                    .1
+                    .iter()
+                    .find(|(j, _)| *j == k)
+                    .map_or(0.0, |(_, d)| *d)
+            })
             .collect();
         let d_box = spread(&|i| deriv(&over_b[i], k));
         let offset = Interval::new(-r, r);

@@ -103,6 +103,17 @@ pub(crate) fn basis(t: Interval, degree: usize, order: usize) -> Vec<Interval> {
     out
 }
 
+/// The f64 basis (1, cos c, sin c, cos 2c, sin 2c) at c, or its derivative.
+pub(crate) fn basis_f64(c: f64, order: usize) -> Vec<f64> {
+    let (s1, c1) = c.sin_cos();
+    let (s2, c2) = (2.0 * c).sin_cos();
+    if order == 0 {
+        vec![1.0, c1, s1, c2, s2]
+    } else {
+        vec![0.0, -s1, c1, -2.0 * s2, 2.0 * c2]
+    }
+}
+
 /// Contracts the last axis (of width `w`) of a row-major tensor with `phi`.
 fn contract(cur: &[Interval], w: usize, phi: &[Interval]) -> Vec<Interval> {
     cur.chunks(w)
@@ -152,6 +163,67 @@ impl TrigPoly {
                 (self.axes[p], first(&cur))
             })
             .collect();
+        (value, derivs)
+    }
+
+    /// f at a point c in f64, enclosed, and the f64 derivatives along each axis (any
+    /// f64 numbers serve as the linear terms of the Taylor form, so only the value
+    /// needs a bound). `bases[j]`, `dbases[j]` are the f64 basis (1, cos kc_j,
+    /// sin kc_j, …) and its derivative. The value is the nested contraction of the
+    /// mid-points m_α of the coefficients; with ρ_α their radii, |f(c) − f̃| ≤
+    /// Σ ρ_α (1 + δ)^a + (L u + a δ(1 + δ)^a) Σ |m_α|, where a ≤ 10 axes, L ≤ 6a
+    /// roundings on each term's path (one product and ≤ 5 sums per axis), u = ε/2,
+    /// and δ ≤ ε(2|c_j| + 2) the error of a computed cos kc_j, sin kc_j (the rounding
+    /// of k·c_j, then ≤ 1 ulp). 1e-12·(1 + Σ|c_j|)·Σ|m_α| + 1.01·Σρ_α is more than
+    /// that at every point (Σ|c_j| covers the δ terms, 1e-12 ≥ 100·L·u), and
+    /// covers the f64 rounding of the two sums (relative ≤ 78 125·u < 1e-9).
+    pub(crate) fn point_all(
+        &self,
+        bases: &[Vec<f64>],
+        dbases: &[Vec<f64>],
+        c: &[f64],
+    ) -> (Interval, Vec<(usize, f64)>) {
+        let a = self.axes.len();
+        let mut abs_sum = 0.0;
+        let mut rad_sum = 0.0;
+        let mid: Vec<f64> = self
+            .coef
+            .iter()
+            .map(|iv| {
+                let m = iv.mid();
+                abs_sum += m.abs();
+                rad_sum += (iv.hi - m).max(m - iv.lo);
+                m
+            })
+            .collect();
+        let contract_f = |cur: &[f64], w: usize, phi: &[f64]| -> Vec<f64> {
+            cur.chunks(w)
+                .map(|ch| ch.iter().zip(phi).map(|(x, p)| x * p).sum())
+                .collect()
+        };
+        let mut suffix: Vec<Vec<f64>> = vec![Vec::new(); a + 1];
+        suffix[a] = mid;
+        for p in (0..a).rev() {
+            suffix[p] = contract_f(&suffix[p + 1], self.widths[p], &bases[self.axes[p]]);
+        }
+        let first = |v: &[f64]| v.first().copied().unwrap_or(0.0);
+        let value = first(&suffix[0]);
+        let derivs = (0..a)
+            .map(|p| {
+                let mut cur = contract_f(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]]);
+                for q in (0..p).rev() {
+                    cur = contract_f(&cur, self.widths[q], &bases[self.axes[q]]);
+                }
+                (self.axes[p], first(&cur))
+            })
+            .collect();
+        let spread: f64 = self.axes.iter().map(|&j| c[j].abs()).sum();
+        let err = (1e-12 * (1.0 + spread) * abs_sum + 1.01 * rad_sum) * (1.0 + 1e-9);
+        let value = if value.is_finite() && err.is_finite() {
+            Interval::new((value - err).next_down(), (value + err).next_up())
+        } else {
+            Interval::new(f64::NEG_INFINITY, f64::INFINITY)
+        };
         (value, derivs)
     }
 
@@ -629,6 +701,19 @@ mod model_tests {
                 .enumerate()
                 {
                     let got = eval(form, &qi);
+                    // The f64 evaluation with its a-priori error bound, too.
+                    let b0: Vec<Vec<f64>> = q.iter().map(|&v| basis_f64(v, 0)).collect();
+                    let b1: Vec<Vec<f64>> = q.iter().map(|&v| basis_f64(v, 1)).collect();
+                    for (e, r) in reference.iter().enumerate() {
+                        let (v, _) = form.polys[form.index[e]].point_all(&b0, &b1, &q);
+                        assert!(
+                            v.lo <= r.hi
+                                && r.lo <= v.hi
+                                && v.hi - v.lo < 1e-8 * (1.0 + v.mid().abs()),
+                            "{}: f64 form {v:?} misses {r:?}",
+                            m.name
+                        );
+                    }
                     for (g, r) in got.iter().zip(&reference) {
                         assert!(
                             g.lo <= r.hi && r.lo <= g.hi,
