@@ -58,6 +58,43 @@
 //!    (quasi-random, then Nelder–Mead), the box centres, and a local ascent from the
 //!    incumbent every 1024 boxes. Each is the quantity at a state (f64), so their
 //!    best is a lower bound of the supremum; it only decides when to stop.
+//! 6. trigonometric forms (all-revolute models, `src/model/trig.rs`): M(q) and ∂g/∂q are
+//!    trigonometric polynomials of degree ≤ 2 (M) and ≤ 1 (g) in each angle, with
+//!    interval coefficients that contain the exact ones (interval DFT of interval
+//!    CRBA samples at enclosures of the nodes; the argument is that module's doc).
+//!    For λ_max, λ_min, k_g and the direction-free k_c and k_m (step 4: Dᵢ = ∂M/∂qᵢ
+//!    is the exact derivative of M's form, and Γₖᵢⱼ an exact combination of three
+//!    of them, so both unfoldings are forms too, with their derivatives in q) the
+//!    Taylor form of step 2 is built from them instead of from the interval CRBA: f(c) and ∂f/∂pₖ(c) are the forms evaluated at point
+//!    intervals, ∂f/∂pₖ(B) and the natural f(B) the forms evaluated with the exact
+//!    (outward-rounded) ranges of cos kqⱼ, sin kqⱼ over the box, contracted one axis
+//!    at a time. Each is an enclosure of the same quantity that step 2 asks for, so
+//!    steps 1–2 hold unchanged. The harmonics of one angle are enclosed as a whole,
+//!    not through a chain of interval rotations, which is what keeps them tight on
+//!    wide boxes (`cargo run --release --example model_bounds compare ur5`). A model
+//!    with a prismatic joint, or more than 5⁷ samples, keeps the CRBA enclosures.
+//! 7. λ_min by a diagonal congruence: for any positive diagonal D (here D⁻¹ᐟ² =
+//!    diag(s), sᵢ = 1/√f0ᵢᵢ in f64) and B = D⁻¹ᐟ²MD⁻¹ᐟ², with y = D¹ᐟ²x,
+//!    xᵀMx = yᵀBy and d_min‖x‖² ≤ ‖y‖² ≤ d_max‖x‖², so λ_min(B) ≥ β on the box
+//!    gives λ_min(M) ≥ β·d_min when β ≥ 0 and ≥ β·d_max when β < 0. B's Taylor
+//!    form is s·f0·s, s·Aₖ·s with the remainder s·rem·s (rounded up) plus 4ε of the
+//!    scaled centre and linear terms for the rounding of the products; β is read
+//!    off it by steps 1–2. The better of the scaled and unscaled bounds is kept.
+//! 8. λ_min by interval Cholesky: if the Cholesky factorisation of an interval
+//!    matrix [A] − tI, in interval arithmetic, meets only pivots with positive lower
+//!    ends, then every symmetric A in [A] has A − tI ≻ 0 (each pivot of the point
+//!    factorisation lies in its interval pivot, by inclusion), so λ_min > t. Applied
+//!    (a) to the entrywise enclosure of step 1, and (b) to the matrices S(v) ± rem
+//!    at the vertices v of the second-order form of step 2: for p in the box with
+//!    remainder E_p (|E_p| ≤ rem), δ ↦ λ_min(S(δ) + E_p) is concave (S is affine),
+//!    so λ_min(M(p)) ≥ min over vertices of λ_min(S(v) + E_p), and S(v) + E_p lies in
+//!    [S(v) − rem, S(v) + rem] (rem widened by 1e-12 relative and of the terms for
+//!    the f64 vertex sums). t is the largest value found by bisection between 0 and
+//!    λ_min at the centre for which the test passes at every vertex (any passing t
+//!    is a bound; none passing gives no bound from this step). The pivots are taken
+//!    from the last joint to the first (a symmetric permutation keeps the
+//!    eigenvalues), so the small wrist pivots see little of the over-estimation the
+//!    large entries accumulate.
 //!
 //! The search pops the boxes with the largest upper bounds (a batch of 8, evaluated
 //! in parallel with rayon; the order of evaluation cannot change a box's bound), so
@@ -99,6 +136,7 @@ use super::dynamics::{
     coriolis_times_velocity, gravity_generic, mass_matrix, mass_matrix_generic, rnea_generic,
 };
 use super::scalar::{Dual, Interval, Real};
+use super::trig::{TrigForm, TrigForms, basis, basis_f64, trig_forms};
 use super::{JointKind, Model};
 use crate::work::{Cut, Phase, WorkLimit};
 
@@ -573,6 +611,9 @@ struct Taylor {
     /// Per coordinate, its part of the first-order width (Σₑ rₖ·sup_B |∂fₑ/∂pₖ|):
     /// the coordinate to split when the entrywise bound is the tighter one.
     width_share: Vec<f64>,
+    /// Per coordinate k and output e, rₖ·sup_B |∂fₑ/∂pₖ − Aₖₑ| and rₖ·sup_B |∂fₑ/∂pₖ|
+    /// (empty for a coordinate of zero width): the shares of a rescaled form.
+    terms: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
 fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
@@ -591,6 +632,7 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     let mut lin = Vec::new();
     let mut share = vec![0.0; b.len()];
     let mut width_share = vec![0.0; b.len()];
+    let mut terms = vec![(Vec::new(), Vec::new()); b.len()];
     for k in 0..b.len() {
         if b[k].hi <= b[k].lo {
             continue;
@@ -623,6 +665,8 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
             rem[e] += term;
             share[k] += term;
             width_share[k] += r * d_box[e].du.mag();
+            terms[k].0.push(term);
+            terms[k].1.push(r * d_box[e].du.mag());
             mv[e] += d_box[e].du * offset;
         }
         lin.push((r, a));
@@ -650,6 +694,104 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
         rem,
         share,
         width_share,
+        terms,
+    }
+}
+
+/// The Taylor form of step 2 from the exact trigonometric form of f (step 6 of the
+/// module doc): f(c), ∂f/∂qₖ(c) and ∂f/∂qₖ(B) come from the coefficients, with exact
+/// ranges of every harmonic over the box; the coordinates of `b` past the joints
+/// (directions) must be points.
+fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
+    let c: Vec<f64> = b.iter().map(Interval::mid).collect();
+    let at = |t: Interval, order: usize| basis(t, 2, order);
+    let pt0: Vec<Vec<f64>> = (0..n).map(|j| basis_f64(c[j], 0)).collect();
+    let pt1: Vec<Vec<f64>> = (0..n).map(|j| basis_f64(c[j], 1)).collect();
+    let bx0: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 0)).collect();
+    let bx1: Vec<Vec<Interval>> = (0..n).map(|j| at(b[j], 1)).collect();
+    // Per distinct polynomial: the value and the derivative along each of its axes,
+    // at the centre and over the box (derivatives along other joints are 0).
+    let at_c: Vec<(Interval, Vec<(usize, f64)>)> = form
+        .polys
+        .iter()
+        .map(|p| p.point_all(&pt0, &pt1, &c))
+        .collect();
+    let over_b: Vec<(Interval, Vec<(usize, Interval)>)> = form
+        .polys
+        .iter()
+        .map(|p| p.enclose_all(&bx0, &bx1))
+        .collect();
+    let deriv = |v: &(Interval, Vec<(usize, Interval)>), k: usize| -> Interval {
+        v.1.iter()
+            .find(|(j, _)| *j == k)
+            .map_or(Interval::point(0.0), |(_, d)| *d)
+    };
+    let spread = |f: &dyn Fn(usize) -> Interval| -> Vec<Interval> {
+        form.index.iter().map(|&i| f(i)).collect()
+    };
+    let fc = spread(&|i| at_c[i].0);
+    let natural = spread(&|i| over_b[i].0);
+    let len = fc.len();
+    let f0: Vec<f64> = fc.iter().map(Interval::mid).collect();
+    let mut rem: Vec<f64> = fc
+        .iter()
+        .zip(&f0)
+        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .collect();
+    let mut mv = fc.clone();
+    let mut lin = Vec::new();
+    let mut share = vec![0.0; b.len()];
+    let mut width_share = vec![0.0; b.len()];
+    let mut terms = vec![(Vec::new(), Vec::new()); b.len()];
+    for k in 0..n {
+        if b[k].hi <= b[k].lo {
+            continue;
+        }
+        let r = (b[k].hi - c[k]).max(c[k] - b[k].lo).next_up();
+        let a: Vec<f64> = form
+            .index
+            .iter()
+            .map(|&i| {
+                at_c[i]
+                    .1
+                    .iter()
+                    .find(|(j, _)| *j == k)
+                    .map_or(0.0, |(_, d)| *d)
+            })
+            .collect();
+        let d_box = spread(&|i| deriv(&over_b[i], k));
+        let offset = Interval::new(-r, r);
+        for e in 0..len {
+            let term = r * (d_box[e] - Interval::point(a[e])).mag();
+            rem[e] += term;
+            share[k] += term;
+            width_share[k] += r * d_box[e].mag();
+            terms[k].0.push(term);
+            terms[k].1.push(r * d_box[e].mag());
+            mv[e] += d_box[e] * offset;
+        }
+        lin.push((r, a));
+    }
+    for (e, v) in rem.iter_mut().enumerate() {
+        let scale = f0[e].abs() + lin.iter().map(|(r, a)| r * a[e].abs()).sum::<f64>();
+        *v = *v * (1.0 + 1e-12) + 1e-12 * scale;
+        if !v.is_finite() {
+            *v = f64::INFINITY;
+        }
+    }
+    let mean_value = natural
+        .into_iter()
+        .zip(mv)
+        .map(|(a, b)| intersect(a, b))
+        .collect();
+    Taylor {
+        mean_value,
+        f0,
+        lin,
+        rem,
+        share,
+        width_share,
+        terms,
     }
 }
 
@@ -809,44 +951,253 @@ struct BoxBound {
 }
 
 /// An upper bound of the (signed) quantity over the box `b` = (q, x).
-fn box_bound(model: &Model, q: Quantity, b: &[Interval], mode: Mode) -> BoxBound {
+fn box_bound(
+    model: &Model,
+    q: Quantity,
+    b: &[Interval],
+    mode: Mode,
+    trig: Option<&TrigForms>,
+) -> BoxBound {
     let n = model.dof();
-    let (t, shape) = match (q, mode) {
-        (Quantity::LambdaMax, _) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
-        (Quantity::LambdaMin, _) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
-        (Quantity::Kg, _) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
-        (Quantity::Kc, Mode::Face(_)) => {
+    let (t, shape) = match (q, mode, trig) {
+        (Quantity::LambdaMax, _, Some(f)) => (trig_taylor(&f.mass, n, b), Shape::LambdaMax),
+        (Quantity::LambdaMin, _, Some(f)) => (trig_taylor(&f.mass, n, b), Shape::NegLambdaMin),
+        (Quantity::Kg, _, Some(f)) => (trig_taylor(&f.gravity_jacobian, n, b), Shape::Norm),
+        (Quantity::LambdaMax, _, None) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
+        (Quantity::LambdaMin, _, None) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
+        (Quantity::Kg, _, None) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
+        (Quantity::Kc, Mode::Face(_), _) => {
             (taylor(&NormalisedCoriolisFn, model, b), Shape::VectorNorm)
         }
-        (Quantity::Km, Mode::Face(_)) => (
+        (Quantity::Km, Mode::Face(_), _) => (
             taylor(&NormalisedMassMatrixDerivativeFn, model, b),
             Shape::SymmetricNorm,
         ),
-        (Quantity::Kc, _) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
-        (Quantity::Km, _) => (
+        (Quantity::Kc, _, Some(f)) => (trig_taylor(&f.christoffel, n, b), Shape::WideNorm),
+        (Quantity::Km, _, Some(f)) => (trig_taylor(&f.mass_derivative, n, b), Shape::WideNorm),
+        (Quantity::Kc, _, None) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
+        (Quantity::Km, _, None) => (
             taylor(&MassDerivativeUnfoldingFn, model, b),
             Shape::WideNorm,
         ),
     };
-    let first = entrywise_bound(&t, n, shape);
+    let centre_term = shape.of(n, &t.f0);
+    let (mut upper, mut share) = bound_of(&t, n, shape);
+    let scaled_form = match q {
+        Quantity::LambdaMin => congruence(&t, n),
+        _ => None,
+    };
+    if let Some((scaled, d_min, d_max)) = &scaled_form {
+        let (d_min, d_max) = (*d_min, *d_max);
+        // Step 7: β ≤ λ_min(D^{-1/2} M D^{-1/2}) on the box gives λ_min(M) ≥ β·d_min
+        // (β ≥ 0) or β·d_max (β < 0).
+        let (neg_beta, scaled_share) = bound_of(scaled, n, Shape::NegLambdaMin);
+        let beta = -neg_beta;
+        let lower = if beta >= 0.0 {
+            beta * d_min
+        } else {
+            beta * d_max
+        };
+        if -lower < upper {
+            upper = -lower;
+            share = scaled_share;
+        }
+    }
+    if q == Quantity::LambdaMin {
+        // Step 8: interval Cholesky, entrywise and at the vertices; it is invariant
+        // under a diagonal scaling, so the coordinate to split is the one with the
+        // largest relative (congruence-scaled) width.
+        let lower = cholesky_lambda_min(&t, n);
+        if -lower < upper {
+            upper = -lower;
+            if let Some((scaled, _, _)) = &scaled_form {
+                share = scaled.width_share.clone();
+            }
+        }
+    }
+    BoxBound {
+        upper,
+        centre_term,
+        share,
+    }
+}
+
+/// Whether every symmetric matrix A with Aᵢⱼ ∈ `a`ᵢⱼ (lower triangle read) has
+/// A − tI ≻ 0: the interval Cholesky factorisation of [a] − tI has positive pivots
+/// (step 8).
+fn interval_cholesky_positive(a: &[Interval], n: usize, t: f64) -> bool {
+    // Pivot on the last joint first: the small wrist pivots then carry little of
+    // the over-estimation that the large entries accumulate (a symmetric
+    // permutation PAPᵀ has the eigenvalues of A).
+    let a: Vec<Interval> = (0..n * n)
+        .map(|e| a[(n - 1 - e / n) * n + (n - 1 - e % n)])
+        .collect();
+    let mut l = vec![Interval::point(0.0); n * n];
+    for j in 0..n {
+        let mut d = a[j * n + j] - Interval::point(t);
+        for k in 0..j {
+            d -= l[j * n + k].square();
+        }
+        if d.lo.is_nan() || d.lo <= 0.0 {
+            return false;
+        }
+        let root = Real::sqrt(d);
+        let inv = Real::recip(root);
+        l[j * n + j] = root;
+        for i in j + 1..n {
+            let mut v = a[i * n + j];
+            for k in 0..j {
+                v -= l[i * n + k] * l[j * n + k];
+            }
+            l[i * n + j] = v * inv;
+        }
+    }
+    true
+}
+
+/// A lower bound of λ_min(M) over the box from interval Cholesky (step 8): the
+/// largest t found by bisection between the Weyl bound and λ_min at the centre for
+/// which (a) the entrywise enclosure, or (b) every vertex matrix S(v) ± rem of the
+/// second-order form, passes [`interval_cholesky_positive`].
+fn cholesky_lambda_min(t: &Taylor, n: usize) -> f64 {
+    let hi0 = symmetric_extremes(&DMatrix::from_row_slice(n, n, &t.f0)).0;
+    if !hi0.is_finite() || hi0 <= 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    let bisect = |pass: &dyn Fn(f64) -> bool| -> f64 {
+        if !pass(0.0) {
+            return f64::NEG_INFINITY;
+        }
+        let (mut lo, mut hi) = (0.0, hi0);
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            if pass(mid) { lo = mid } else { hi = mid }
+        }
+        lo
+    };
+    let entrywise = bisect(&|x| interval_cholesky_positive(&t.mean_value, n, x));
+    // (b): the largest linear terms at their vertices, the others and the remainder
+    // as intervals (as in `vertex_bound`).
+    let size = |k: usize| t.lin[k].0 * t.lin[k].1.iter().map(|a| a.abs()).sum::<f64>();
+    let mut order: Vec<usize> = (0..t.lin.len()).collect();
+    order.sort_by(|&a, &b| size(b).total_cmp(&size(a)));
+    let (keep, fold) = order.split_at(order.len().min(6));
+    let mut rem = t.rem.clone();
+    for &k in fold {
+        let (r, a) = &t.lin[k];
+        for (re, ae) in rem.iter_mut().zip(a) {
+            *re += r * ae.abs();
+        }
+    }
+    // Sums of non-negative products, and the f64 vertex sums below (≤ 8 terms):
+    // 1e-12 relative and of the terms covers their rounding.
+    let len = t.f0.len();
+    let vertices: Vec<Vec<Interval>> = (0u32..(1u32 << keep.len()))
+        .map(|mask| {
+            let mut s = t.f0.clone();
+            let mut mag: Vec<f64> = t.f0.iter().map(|v| v.abs()).collect();
+            for (bit, &k) in keep.iter().enumerate() {
+                let (r, a) = &t.lin[k];
+                let d = if (mask >> bit) & 1 == 1 { *r } else { -*r };
+                for e in 0..len {
+                    s[e] += d * a[e];
+                    mag[e] += r * a[e].abs();
+                }
+            }
+            (0..len)
+                .map(|e| {
+                    let w = rem[e] * (1.0 + 1e-12) + 1e-12 * mag[e];
+                    Interval::new((s[e] - w).next_down(), (s[e] + w).next_up())
+                })
+                .collect()
+        })
+        .collect();
+    let at_vertices = if rem.iter().all(|v| v.is_finite()) {
+        bisect(&|x| vertices.iter().all(|v| interval_cholesky_positive(v, n, x)))
+    } else {
+        f64::NEG_INFINITY
+    };
+    entrywise.max(at_vertices)
+}
+
+/// The better of steps 1 and 2 for one Taylor form, and the split shares that go
+/// with it.
+fn bound_of(t: &Taylor, n: usize, shape: Shape) -> (f64, Vec<f64>) {
+    let first = entrywise_bound(t, n, shape);
     let centre_term = shape.of(n, &t.f0);
     // The vertex bound is at least φ(f0) + ‖rem‖ (its centre term and remainder):
     // when that already exceeds the entrywise bound (wide boxes), skip its 2^k
     // eigen-problems.
     let second = if centre_term + shape.of_radius(n, &t.rem) < first {
-        vertex_bound(&t, n, shape)
+        vertex_bound(t, n, shape)
     } else {
         f64::INFINITY
     };
-    BoxBound {
-        upper: first.min(second),
-        centre_term,
-        share: if second < first {
-            t.share
-        } else {
-            t.width_share
-        },
+    if second < first {
+        (second, t.share.clone())
+    } else {
+        (first, t.width_share.clone())
     }
+}
+
+/// The Taylor form of M′ = D^{-1/2} M D^{-1/2} (step 7) with D^{-1/2} = diag(s),
+/// sᵢ = 1/√f0ᵢᵢ in f64 (any positive s defines a D), and the ends (d_min, d_max)
+/// of D's diagonal 1/sᵢ² rounded outward; `None` when a diagonal entry of the
+/// centre is not positive.
+fn congruence(t: &Taylor, n: usize) -> Option<(Taylor, f64, f64)> {
+    let s: Vec<f64> = (0..n)
+        .map(|i| {
+            let d = t.f0[i * n + i];
+            (d > 0.0 && d.is_finite()).then(|| 1.0 / d.sqrt())
+        })
+        .collect::<Option<_>>()?;
+    let w = |e: usize| s[e / n] * s[e % n];
+    let len = t.f0.len();
+    let f0: Vec<f64> = (0..len).map(|e| t.f0[e] * w(e)).collect();
+    let lin: Vec<(f64, Vec<f64>)> = t
+        .lin
+        .iter()
+        .map(|(r, a)| (*r, a.iter().enumerate().map(|(e, v)| v * w(e)).collect()))
+        .collect();
+    // The products sᵢ·x·sⱼ round (≤ 2ε relative each): 4ε of the centre and the
+    // linear terms join the remainder, and the scaled remainder is rounded up.
+    let rem: Vec<f64> = (0..len)
+        .map(|e| {
+            let lin_mag: f64 = lin.iter().map(|(r, a)| r * a[e].abs()).sum();
+            let v = t.rem[e] * w(e) * (1.0 + 8.0 * f64::EPSILON)
+                + 4.0 * f64::EPSILON * (f0[e].abs() + lin_mag) * (1.0 + 1e-12);
+            if v.is_finite() { v } else { f64::INFINITY }
+        })
+        .collect();
+    let mean_value: Vec<Interval> = t
+        .mean_value
+        .iter()
+        .enumerate()
+        .map(|(e, iv)| {
+            let (a, b) = (iv.lo * w(e), iv.hi * w(e));
+            let slack = 4.0 * f64::EPSILON * (a.abs().max(b.abs()));
+            Interval::new((a - slack).next_down(), (b + slack).next_up())
+        })
+        .collect();
+    let scaled_sum = |v: &[f64]| v.iter().enumerate().map(|(e, x)| x * w(e)).sum::<f64>();
+    let share = t.terms.iter().map(|(a, _)| scaled_sum(a)).collect();
+    let width_share = t.terms.iter().map(|(_, b)| scaled_sum(b)).collect();
+    let d = |i: usize| 1.0 / (s[i] * s[i]);
+    let d_min = (0..n).map(d).fold(f64::INFINITY, f64::min) * (1.0 - 8.0 * f64::EPSILON);
+    let d_max = (0..n).map(d).fold(0.0, f64::max) * (1.0 + 8.0 * f64::EPSILON);
+    Some((
+        Taylor {
+            mean_value,
+            f0,
+            lin,
+            rem,
+            share,
+            width_share,
+            terms: Vec::new(),
+        },
+        d_min,
+        d_max,
+    ))
 }
 
 struct Node {
@@ -917,6 +1268,15 @@ fn gravity_ignores(model: &Model, j: &super::Joint) -> bool {
     })
 }
 
+/// Per joint, whether g does not depend on it ([`gravity_ignores`]).
+fn gravity_fixed_joints(model: &Model) -> Vec<bool> {
+    model
+        .joints
+        .iter()
+        .map(|j| gravity_ignores(model, j))
+        .collect()
+}
+
 /// Boxes evaluated in parallel per step of the search (two per core is enough to
 /// keep both cores of the target machine busy without splitting far below the top).
 const BATCH: usize = 8;
@@ -932,6 +1292,7 @@ fn sound_search(
     domain: &[[f64; 2]],
     settings: &BoundsSettings,
     phase: &Phase<'_>,
+    trig: Option<&TrigForms>,
 ) -> (f64, f64, Vec<f64>, usize, SearchStatus) {
     let n = model.dof();
     let qbox: Vec<Interval> = model
@@ -991,7 +1352,7 @@ fn sound_search(
     } else {
         Mode::Plain
     };
-    let e0 = box_bound(model, q, &b0, mode0);
+    let e0 = box_bound(model, q, &b0, mode0, trig);
     evaluations += 1;
     let mut heap = BinaryHeap::new();
     heap.push(Node {
@@ -1092,7 +1453,7 @@ fn sound_search(
         let done: Vec<(Node, f64, Vec<f64>)> = jobs
             .into_par_iter()
             .map(|(b, mode, parent)| {
-                let e = box_bound(model, q, &b, mode);
+                let e = box_bound(model, q, &b, mode, trig);
                 let c = centre(&b);
                 let v = match mode {
                     Mode::DirectionFree => f64::NEG_INFINITY,
@@ -1281,6 +1642,15 @@ pub fn model_bounds(
     let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
     let domain = joint_domain(first, settings.domain)?;
     let n = first.dof();
+    // The exact trigonometric forms (step 6), once per model; `None` for a model with
+    // a prismatic joint or too many joints (the interval CRBA enclosures then).
+    let forms: Vec<Option<TrigForms>> = match method {
+        Method::Sound => models
+            .iter()
+            .map(|(m, _)| trig_forms(m, &gravity_fixed_joints(m)))
+            .collect(),
+        Method::Sampled => vec![None; models.len()],
+    };
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
     let run = |q: Quantity| -> (QuantityBound, Duration) {
@@ -1291,9 +1661,11 @@ pub fn model_bounds(
         let phase = whole.split(left);
         let runs: Vec<SearchRun> = models
             .iter()
-            .map(|(m, payload)| match method {
+            .zip(&forms)
+            .map(|((m, payload), trig)| match method {
                 Method::Sound => {
-                    let (b, e, p, evals, s) = sound_search(m, q, &domain, settings, &phase);
+                    let (b, e, p, evals, s) =
+                        sound_search(m, q, &domain, settings, &phase, trig.as_ref());
                     (b, e, p, evals, s, *payload)
                 }
                 Method::Sampled => {
@@ -1345,6 +1717,122 @@ pub fn model_bounds(
             )
         }),
     })
+}
+
+/// One row of [`compare_enclosures`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct EnclosureComparison {
+    /// `lambda_max`, `lambda_min` or `k_g`.
+    pub quantity: &'static str,
+    /// The box bound from the interval CRBA (interval gravity) Taylor form.
+    pub crba: f64,
+    /// The box bound from the trigonometric form (`None`: no form for the model).
+    pub trig: Option<f64>,
+    /// The best value at the sampled points of the box (a lower bound of the
+    /// supremum; an upper bound of the infimum for λ_min).
+    pub sampled: f64,
+    /// Mean over the entries of (first-order enclosure width) / (sampled range),
+    /// CRBA then trigonometric.
+    pub entry_widths: (f64, Option<f64>),
+}
+
+/// Diagnostics (the `model_bounds` example): the box bounds of λ_max, λ_min and k_g
+/// on one box `b` (per joint [lo, hi]) by the interval CRBA and by the
+/// trigonometric form, against `samples` sampled points of the box. Base joints are
+/// fixed at 0 as in the search.
+#[doc(hidden)]
+pub fn compare_enclosures(
+    model: &Model,
+    b: &[[f64; 2]],
+    samples: usize,
+) -> Vec<EnclosureComparison> {
+    let n = model.dof();
+    let forms = trig_forms(model, &gravity_fixed_joints(model));
+    let mut rng = SplitMix(3);
+    let mut out = Vec::new();
+    for (name, q) in [
+        ("lambda_max", Quantity::LambdaMax),
+        ("lambda_min", Quantity::LambdaMin),
+        ("k_g", Quantity::Kg),
+    ] {
+        let mut bx: Vec<Interval> = model
+            .joints
+            .iter()
+            .zip(b)
+            .map(|(j, d)| {
+                let fixed = if q.ignores_base_joints() {
+                    j.parent.is_none()
+                } else {
+                    gravity_ignores(model, j)
+                };
+                if fixed {
+                    Interval::point(0.0)
+                } else {
+                    Interval::new(d[0], d[1])
+                }
+            })
+            .collect();
+        bx.extend((0..n).map(|_| Interval::point(0.0)));
+        let points: Vec<Vec<f64>> = (0..samples.max(1))
+            .map(|_| {
+                bx[..n]
+                    .iter()
+                    .map(|t| t.lo + rng.next_unit() * (t.hi - t.lo))
+                    .collect()
+            })
+            .collect();
+        let zero = vec![0.0; n];
+        let sampled = points
+            .iter()
+            .map(|p| point_value(model, q, p, &zero))
+            .fold(f64::NEG_INFINITY, f64::max);
+        let entries: Vec<Vec<f64>> = points
+            .iter()
+            .map(|p| match q {
+                Quantity::Kg => GravityJacobianFn.eval(model, p),
+                _ => MassMatrixFn.eval(model, p),
+            })
+            .collect();
+        let width_ratio = |t: &Taylor| -> f64 {
+            let mut sum = 0.0;
+            let mut count = 0;
+            for (e, enc) in t.mean_value.iter().enumerate() {
+                let (lo, hi) = entries
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), v| {
+                        (a.min(v[e]), b.max(v[e]))
+                    });
+                if hi - lo > 1e-9 * (1.0 + hi.abs()) {
+                    sum += (enc.hi - enc.lo) / (hi - lo);
+                    count += 1;
+                }
+            }
+            if count > 0 {
+                sum / f64::from(count)
+            } else {
+                1.0
+            }
+        };
+        let crba_t = match q {
+            Quantity::Kg => taylor(&GravityJacobianFn, model, &bx),
+            _ => taylor(&MassMatrixFn, model, &bx),
+        };
+        let trig_t = forms.as_ref().map(|f| match q {
+            Quantity::Kg => trig_taylor(&f.gravity_jacobian, n, &bx),
+            _ => trig_taylor(&f.mass, n, &bx),
+        });
+        let sign = if q == Quantity::LambdaMin { -1.0 } else { 1.0 };
+        out.push(EnclosureComparison {
+            quantity: name,
+            crba: sign * box_bound(model, q, &bx, Mode::Plain, None).upper,
+            trig: forms
+                .as_ref()
+                .map(|f| sign * box_bound(model, q, &bx, Mode::Plain, Some(f)).upper),
+            sampled: sign * sampled,
+            entry_widths: (width_ratio(&crba_t), trig_t.as_ref().map(width_ratio)),
+        });
+    }
+    out
 }
 
 /// The quantities at one state (q, unit x), for tests and soundness checks:
@@ -1406,6 +1894,57 @@ mod tests {
         assert!((lo - 1.0).abs() < 1e-12 && (hi - 3.0).abs() < 1e-12);
     }
 
+    /// The trigonometric forms of the unfoldings (step 6) meet the nested-dual
+    /// interval CRBA ones at random points, and so do M and ∂g/∂q.
+    #[test]
+    fn trigonometric_unfoldings_agree_with_the_crba_at_points() {
+        let m = crate::model::urdf::model_from_urdf(
+            include_str!("../../tests/fixtures/ur5.urdf"),
+            Some("tool0"),
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        )
+        .expect("ur5");
+        let n = m.dof();
+        let forms = trig_forms(&m, &gravity_fixed_joints(&m)).expect("revolute");
+        let mut rng = SplitMix(19);
+        for _ in 0..10 {
+            let mut b: Vec<Interval> = (0..n)
+                .map(|i| {
+                    let v = if i == 0 {
+                        0.0
+                    } else {
+                        6.0 * rng.next_unit() - 3.0
+                    };
+                    Interval::point(v)
+                })
+                .collect();
+            b.extend((0..n).map(|_| Interval::point(0.0)));
+            for (form, reference) in [
+                (
+                    &forms.christoffel,
+                    ChristoffelUnfoldingFn.eval::<Interval>(&m, &b),
+                ),
+                (
+                    &forms.mass_derivative,
+                    MassDerivativeUnfoldingFn.eval::<Interval>(&m, &b),
+                ),
+                (&forms.mass, MassMatrixFn.eval::<Interval>(&m, &b)),
+                (
+                    &forms.gravity_jacobian,
+                    GravityJacobianFn.eval::<Interval>(&m, &b),
+                ),
+            ] {
+                let t = trig_taylor(form, n, &b);
+                for (g, r) in t.mean_value.iter().zip(&reference) {
+                    assert!(
+                        g.lo <= r.hi + 1e-12 && r.lo - 1e-12 <= g.hi,
+                        "form {g:?} misses {r:?}"
+                    );
+                }
+            }
+        }
+    }
+
     /// The invariant the search rests on: a box's upper bound is at or above the
     /// quantity at every point of the box. Small boxes make the enclosure tight, so
     /// a bound that is a few per cent too low anywhere fails here.
@@ -1422,7 +1961,14 @@ mod tests {
             .expect("ur5"),
         ];
         let mut rng = SplitMix(7);
-        for m in &models {
+        // The interval CRBA enclosures, then the trigonometric forms (step 6) for the
+        // quantities that use them.
+        let runs = models.iter().map(|m| (m, None)).chain(
+            models
+                .iter()
+                .map(|m| (m, trig_forms(m, &gravity_fixed_joints(m)))),
+        );
+        for (m, trig) in runs {
             let n = m.dof();
             let domain = joint_domain(m, BoundsDomain::JointLimits).expect("domain");
             for q in [
@@ -1432,7 +1978,15 @@ mod tests {
                 Quantity::Kg,
                 Quantity::Km,
             ] {
-                for width in [1e-3, 3e-2, 0.3] {
+                // The trigonometric forms also on full turns; their tightness check
+                // on smaller boxes, since a quantity near 0 (the Pelican's k_g) moves
+                // by more than 3 % across a 1e-3 box.
+                let widths: &[f64] = if trig.is_some() {
+                    &[1e-5, 3e-2, 0.3, 1.0, std::f64::consts::PI]
+                } else {
+                    &[1e-3, 3e-2, 0.3]
+                };
+                for &width in widths {
                     for _ in 0..10 {
                         let face = (rng.next_unit() * n as f64) as usize % n;
                         let mut b: Vec<Interval> = domain
@@ -1455,12 +2009,12 @@ mod tests {
                         } else {
                             Mode::Plain
                         };
-                        let upper = box_bound(m, q, &b, mode).upper;
+                        let upper = box_bound(m, q, &b, mode, trig.as_ref()).upper;
                         // The direction-free bound holds for every direction.
                         let free = q.has_direction().then(|| {
                             let mut bq = b.clone();
                             bq[n..].iter_mut().for_each(|x| *x = Interval::point(0.0));
-                            box_bound(m, q, &bq, Mode::DirectionFree).upper
+                            box_bound(m, q, &bq, Mode::DirectionFree, trig.as_ref()).upper
                         });
                         // The mutation check: on the smallest boxes the bound is
                         // tight, so 3 % less would be beaten at the centre.
