@@ -1295,23 +1295,7 @@ fn sound_search(
     trig: Option<&TrigForms>,
 ) -> (f64, f64, Vec<f64>, usize, SearchStatus) {
     let n = model.dof();
-    let qbox: Vec<Interval> = model
-        .joints
-        .iter()
-        .zip(domain)
-        .map(|(j, d)| {
-            let fixed = if q.ignores_base_joints() {
-                j.parent.is_none()
-            } else {
-                gravity_ignores(model, j)
-            };
-            if fixed {
-                Interval::point(0.0)
-            } else {
-                Interval::new(d[0], d[1])
-            }
-        })
-        .collect();
+    let qbox = joint_box(model, domain, q);
     let mut initial_widths: Vec<f64> = qbox.iter().map(|i| (i.hi - i.lo).max(1.0)).collect();
     initial_widths.extend(std::iter::repeat_n(2.0, n));
     // The incumbent starts from the sampled search (points of the true function).
@@ -1755,23 +1739,7 @@ pub fn compare_enclosures(
         ("lambda_min", Quantity::LambdaMin),
         ("k_g", Quantity::Kg),
     ] {
-        let mut bx: Vec<Interval> = model
-            .joints
-            .iter()
-            .zip(b)
-            .map(|(j, d)| {
-                let fixed = if q.ignores_base_joints() {
-                    j.parent.is_none()
-                } else {
-                    gravity_ignores(model, j)
-                };
-                if fixed {
-                    Interval::point(0.0)
-                } else {
-                    Interval::new(d[0], d[1])
-                }
-            })
-            .collect();
+        let mut bx = joint_box(model, b, q);
         bx.extend((0..n).map(|_| Interval::point(0.0)));
         let points: Vec<Vec<f64>> = (0..samples.max(1))
             .map(|_| {
@@ -1845,6 +1813,29 @@ pub fn quantities_at(model: &Model, q: &[f64], x: &[f64]) -> [f64; 5] {
         point_value(model, Quantity::Kg, q, x),
         point_value(model, Quantity::Km, q, x),
     ]
+}
+
+/// The joint box a quantity's search starts from: the domain, with the joints that
+/// cannot matter fixed at 0 (base joints for λ, k_c, k_m; for k_g those whose axis
+/// is parallel to gravity, [`gravity_ignores`]).
+fn joint_box(model: &Model, domain: &[[f64; 2]], q: Quantity) -> Vec<Interval> {
+    model
+        .joints
+        .iter()
+        .zip(domain)
+        .map(|(j, d)| {
+            let fixed = if q.ignores_base_joints() {
+                j.parent.is_none()
+            } else {
+                gravity_ignores(model, j)
+            };
+            if fixed {
+                Interval::point(0.0)
+            } else {
+                Interval::new(d[0], d[1])
+            }
+        })
+        .collect()
 }
 
 #[cfg(test)]
