@@ -173,10 +173,13 @@ impl TrigPoly {
     /// mid-points m_α of the coefficients; with ρ_α their radii, |f(c) − f̃| ≤
     /// Σ ρ_α (1 + δ)^a + (L u + a δ(1 + δ)^a) Σ |m_α|, where a ≤ 10 axes, L ≤ 6a
     /// roundings on each term's path (one product and ≤ 5 sums per axis), u = ε/2,
-    /// and δ ≤ ε(2|c_j| + 2) the error of a computed cos kc_j, sin kc_j (the rounding
-    /// of k·c_j, then ≤ 1 ulp). 1e-12·(1 + Σ|c_j|)·Σ|m_α| + 1.01·Σρ_α is more than
-    /// that at every point (Σ|c_j| covers the δ terms, 1e-12 ≥ 100·L·u), and
-    /// covers the f64 rounding of the two sums (relative ≤ 78 125·u < 1e-9).
+    /// and δ ≤ 1 ulp the error of a computed cos kc_j, sin kc_j (2c_j is exact; the
+    /// libm accuracy that [`Interval`] also assumes). 1e-12·(1 + Σ|c_j|)·Σ|m_α| +
+    /// 1.01·Σρ_α is more than that at every point (1e-12 ≥ 100·L·u; the Σ|c_j| term
+    /// is margin of about 900 ulp per basis value against a worse libm), and covers
+    /// the f64 rounding of the two sums (relative ≤ 78 125·u < 1e-9). An absolute
+    /// 1e-300 covers underflow in the products (the bound is otherwise relative).
+    /// Reviewed (issue #11): sound, with ~100× headroom in the constants.
     pub(crate) fn point_all(
         &self,
         bases: &[Vec<f64>],
@@ -218,7 +221,7 @@ impl TrigPoly {
             })
             .collect();
         let spread: f64 = self.axes.iter().map(|&j| c[j].abs()).sum();
-        let err = (1e-12 * (1.0 + spread) * abs_sum + 1.01 * rad_sum) * (1.0 + 1e-9);
+        let err = (1e-12 * (1.0 + spread) * abs_sum + 1.01 * rad_sum) * (1.0 + 1e-9) + 1e-300;
         let value = if value.is_finite() && err.is_finite() {
             Interval::new((value - err).next_down(), (value + err).next_up())
         } else {
