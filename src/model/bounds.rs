@@ -46,8 +46,8 @@
 //!    to them over (q, x) (the interval reciprocal and square root round outward).
 //! 4. direction-free first: k_c and k_m start over q alone. With Dᵢ = ∂M/∂qᵢ,
 //!    C(q, x)x = Γ₍₁₎(x ⊗ x) with the mode-1 unfolding Γ₍₁₎[k, (i, j)] = Γₖᵢⱼ =
-//!    ½(Dᵢ[k][j] + Dⱼ[k][i] − Dₖ[i][j]), so ‖C(q, x)x‖ ≤ ‖Γ₍₁₎‖₂‖x‖²; and
-//!    Ṁ(q, x)v = T₍₁₎(v ⊗ x) with T₍₁₎[r, (c, i)] = Dᵢ[r][c], so ‖Ṁ(q, x)‖₂ ≤
+//!    ½(Dᵢ\[k\]\[j\] + Dⱼ\[k\]\[i\] − Dₖ\[i\]\[j\]), so ‖C(q, x)x‖ ≤ ‖Γ₍₁₎‖₂‖x‖²; and
+//!    Ṁ(q, x)v = T₍₁₎(v ⊗ x) with T₍₁₎\[r, (c, i)\] = Dᵢ\[r\]\[c\], so ‖Ṁ(q, x)‖₂ ≤
 //!    ‖T₍₁₎‖₂‖x‖. Steps 1–2 bound these norms over a q-box (their derivatives in q
 //!    are second derivatives of M, from nested duals); the norm of an n × n² matrix
 //!    is √λ_max(SSᵀ), plus 1e-12‖S‖_F² under the root for the rounding of the
@@ -81,8 +81,8 @@
 //!    scaled centre and linear terms for the rounding of the products; β is read
 //!    off it by steps 1–2. The better of the scaled and unscaled bounds is kept.
 //! 8. λ_min by interval Cholesky: if the Cholesky factorisation of an interval
-//!    matrix [A] − tI, in interval arithmetic, meets only pivots with positive lower
-//!    ends, then every symmetric A in [A] has A − tI ≻ 0 (each pivot of the point
+//!    matrix \[A\] − tI, in interval arithmetic, meets only pivots with positive lower
+//!    ends, then every symmetric A in \[A\] has A − tI ≻ 0 (each pivot of the point
 //!    factorisation lies in its interval pivot, by inclusion), so λ_min > t. Applied
 //!    (a) to the entrywise enclosure of step 1, and (b) to the matrices S(v) ± rem
 //!    at the vertices v of the second-order form of step 2: for p in the box with
