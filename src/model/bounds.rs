@@ -616,6 +616,45 @@ struct Taylor {
     terms: Vec<(Vec<f64>, Vec<f64>)>,
 }
 
+impl Taylor {
+    /// The form from its parts: the remainder widened for the f64 rounding of the
+    /// vertex sums f0 + Σ ±rₖAₖ (a NaN or ∞ gives an infinite remainder), and the
+    /// mean-value enclosure intersected with the natural one.
+    #[allow(clippy::too_many_arguments)]
+    fn assemble(
+        f0: Vec<f64>,
+        lin: Vec<(f64, Vec<f64>)>,
+        mut rem: Vec<f64>,
+        natural: Vec<Interval>,
+        mv: Vec<Interval>,
+        share: Vec<f64>,
+        width_share: Vec<f64>,
+        terms: Vec<(Vec<f64>, Vec<f64>)>,
+    ) -> Self {
+        for (e, v) in rem.iter_mut().enumerate() {
+            let scale = f0[e].abs() + lin.iter().map(|(r, a)| r * a[e].abs()).sum::<f64>();
+            *v = *v * (1.0 + 1e-12) + 1e-12 * scale;
+            if !v.is_finite() {
+                *v = f64::INFINITY;
+            }
+        }
+        let mean_value = natural
+            .into_iter()
+            .zip(mv)
+            .map(|(a, b)| intersect(a, b))
+            .collect();
+        Self {
+            mean_value,
+            f0,
+            lin,
+            rem,
+            share,
+            width_share,
+            terms,
+        }
+    }
+}
+
 fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     let c: Vec<f64> = b.iter().map(Interval::mid).collect();
     let cpt: Vec<Interval> = c.iter().map(|&v| Interval::point(v)).collect();
@@ -674,28 +713,8 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     // rem is a sum of non-negative f64 products (relative rounding ≤ (d + 2)ε); the
     // factor and the absolute term cover it, and the rounding of the vertex sums
     // f0 + Σ ±rₖAₖ in `vertex_bound`. A NaN or ∞ anywhere gives an infinite remainder.
-    for (e, v) in rem.iter_mut().enumerate() {
-        let scale = f0[e].abs() + lin.iter().map(|(r, a)| r * a[e].abs()).sum::<f64>();
-        *v = *v * (1.0 + 1e-12) + 1e-12 * scale;
-        if !v.is_finite() {
-            *v = f64::INFINITY;
-        }
-    }
     let natural = natural.unwrap_or_else(|| fc.clone());
-    let mean_value = natural
-        .into_iter()
-        .zip(mv)
-        .map(|(a, b)| intersect(a, b))
-        .collect();
-    Taylor {
-        mean_value,
-        f0,
-        lin,
-        rem,
-        share,
-        width_share,
-        terms,
-    }
+    Taylor::assemble(f0, lin, rem, natural, mv, share, width_share, terms)
 }
 
 /// The Taylor form of step 2 from the exact trigonometric form of f (step 6 of the
@@ -772,27 +791,7 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
         }
         lin.push((r, a));
     }
-    for (e, v) in rem.iter_mut().enumerate() {
-        let scale = f0[e].abs() + lin.iter().map(|(r, a)| r * a[e].abs()).sum::<f64>();
-        *v = *v * (1.0 + 1e-12) + 1e-12 * scale;
-        if !v.is_finite() {
-            *v = f64::INFINITY;
-        }
-    }
-    let mean_value = natural
-        .into_iter()
-        .zip(mv)
-        .map(|(a, b)| intersect(a, b))
-        .collect();
-    Taylor {
-        mean_value,
-        f0,
-        lin,
-        rem,
-        share,
-        width_share,
-        terms,
-    }
+    Taylor::assemble(f0, lin, rem, natural, mv, share, width_share, terms)
 }
 
 /// How a quantity is read off a matrix or vector of enclosures.
