@@ -242,6 +242,8 @@ mod tests {
     use super::*;
     use crate::bounds::{BoundsInput, BoundsMethod};
 
+    /// Kasac et al. Sec. 5's bounds of their 2R arm (λ_max 1.33, k_c 0.7, k_g 75.46),
+    /// with a k_m for Arimoto's PID.
     fn bounds() -> RobotBounds {
         RobotBounds::new(
             BoundsInput {

@@ -664,7 +664,7 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     let mut rem: Vec<f64> = fc
         .iter()
         .zip(&f0)
-        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .map(|(e, &m)| e.radius_about(m))
         .collect();
     let mut mv = fc.clone();
     let mut natural: Option<Vec<Interval>> = None;
@@ -755,7 +755,7 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
     let mut rem: Vec<f64> = fc
         .iter()
         .zip(&f0)
-        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .map(|(e, &m)| e.radius_about(m))
         .collect();
     let mut mv = fc.clone();
     let mut lin = Vec::new();
@@ -922,7 +922,7 @@ fn entrywise_bound(t: &Taylor, n: usize, shape: Shape) -> f64 {
         .mean_value
         .iter()
         .zip(&c)
-        .map(|(e, &m)| (e.hi - m).max(m - e.lo))
+        .map(|(e, &m)| e.radius_about(m))
         .collect();
     let frob = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
     let v = shape.of(n, &c) + shape.of_radius(n, &r) + 1e-10 * (frob(&c) + frob(&r));

@@ -83,6 +83,12 @@ impl Interval {
     pub fn mid(&self) -> f64 {
         0.5 * (self.lo + self.hi)
     }
+    /// The distance from `m` (e.g. the rounded [`Self::mid`]) to the farther end, so
+    /// that the interval lies in [m − r, m + r] up to the rounding of r itself (the
+    /// callers widen their sums for it).
+    pub fn radius_about(&self, m: f64) -> f64 {
+        (self.hi - m).max(m - self.lo)
+    }
     /// Half the width.
     pub fn radius(&self) -> f64 {
         0.5 * (self.hi - self.lo)

@@ -195,7 +195,7 @@ impl TrigPoly {
             .map(|iv| {
                 let m = iv.mid();
                 abs_sum += m.abs();
-                rad_sum += (iv.hi - m).max(m - iv.lo);
+                rad_sum += iv.radius_about(m);
                 m
             })
             .collect();
