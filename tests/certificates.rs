@@ -341,12 +341,20 @@ fn the_index_bound_is_a_number_only_where_it_is_proved() {
 
 #[test]
 fn an_unproved_positive_mass_matrix_is_not_certified() {
-    // The 6-DOF fixture: in 2 s the sound lower bound of λ_min{M} stays ≤ 0.
+    // The 6-DOF fixture with link4 made a point mass (on joint 4's axis; M(q) stays
+    // positive definite through the links after it): the kinetic-energy bound needs
+    // every body's rotational inertia ≻ 0, so it gives nothing, and in 2 s the box
+    // search's lower bound of λ_min{M} stays ≤ 0.
     let urdf = std::fs::read_to_string(format!(
         "{}/tests/fixtures/arm6.urdf",
         env!("CARGO_MANIFEST_DIR")
     ))
-    .expect("fixture");
+    .expect("fixture")
+    .replace(
+        r#"<inertia ixx="0.004" ixy="0.0" ixz="0.0" iyy="0.004" iyz="0.0" izz="0.0015"/>"#,
+        r#"<inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>"#,
+    );
+    assert!(urdf.contains(r#"izz="0"/>"#), "the edit must apply");
     let r = check_json(&format!(
         r#"{{"robot": {{"urdf": {}, "bounds_options": {{"time_limit": 2}}}},
             "controller": {{"law": "pd_gravity_compensation", "kp": 100, "kd": 20}}, "q_d": 0.1}}"#,
@@ -360,6 +368,45 @@ fn an_unproved_positive_mass_matrix_is_not_certified() {
         "{:?}",
         r.reasons
     );
+}
+
+#[test]
+fn the_kinetic_energy_bound_proves_the_mass_matrix_positive_on_real_arms() {
+    // Before the bound (issue #11), no 6- or 7-joint arm got λ_min{M} > 0 proved, so
+    // none could be certified. Now the UR5 and the Panda do, within a 1 s budget.
+    for (file, tip, floor, posture) in [
+        ("ur5.urdf", "tool0", 6e-3, r#""q_d": 0.1"#),
+        (
+            "panda.urdf",
+            "panda_link8",
+            1.2e-3,
+            r#""q_d": [0, 0, 0, -1.5, 0, 1.5, 0.5], "q0": [0, 0, 0, -1.4, 0, 1.4, 0.4]"#,
+        ),
+    ] {
+        let urdf = std::fs::read_to_string(format!(
+            "{}/tests/fixtures/{file}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .expect("fixture");
+        let r = check_json(&format!(
+            r#"{{"robot": {{"urdf": {}, "tip": "{tip}", "bounds_options": {{"time_limit": 1}}}},
+                "controller": {{"law": "pd_gravity_compensation", "kp": 100, "kd": 20}}, {posture}}}"#,
+            serde_json::to_string(&urdf).expect("json")
+        ));
+        assert!(
+            !r.reasons
+                .iter()
+                .any(|x| x == "model.mass_matrix_positive_definite"),
+            "{file}: {:?}",
+            r.reasons
+        );
+        let c = r
+            .conditions
+            .iter()
+            .find(|c| c.id == "model.mass_matrix_positive_definite")
+            .expect("the condition is reported");
+        assert!(c.holds && c.lhs >= floor, "{file}: {c:?}");
+    }
 }
 
 #[test]

@@ -95,6 +95,13 @@
 //!    from the last joint to the first (a symmetric permutation keeps the
 //!    eigenvalues), so the small wrist pivots see little of the over-estimation the
 //!    large entries accumulate.
+//! 9. λ_min from the kinetic energy, for every q at once ([`super::kinetic`]): with
+//!    v the stacked body velocities, q̇ᵀMq̇ = vᵀ𝕀v and q̇ = Av (+ a rounding-sized
+//!    term) with a constant A, because a joint's motion subspace is fixed by its own
+//!    motion; so 𝕀 − tAᵀA ⪰ 0 (checked by interval Cholesky) gives λ_min(M(q)) ≥ t on
+//!    the whole configuration space. Every box of the search is capped by it, so the
+//!    search only has to improve on it. It needs every body's spatial inertia ≻ 0,
+//!    and is 0.3–0.8 of the true λ_min on the real arms (0.96 on the Pelican).
 //!
 //! The search pops the boxes with the largest upper bounds (a batch of 8, evaluated
 //! in parallel with rayon; the order of evaluation cannot change a box's bound), so
@@ -135,6 +142,7 @@ use rayon::prelude::*;
 use super::dynamics::{
     coriolis_times_velocity, gravity_generic, mass_matrix, mass_matrix_generic, rnea_generic,
 };
+use super::kinetic::kinetic_lambda_min;
 use super::scalar::{Dual, Interval, Real};
 use super::trig::{TrigForm, TrigForms, basis, basis_f64, trig_forms};
 use super::{JointKind, Model};
@@ -586,12 +594,6 @@ impl BoxFunction for MassDerivativeUnfoldingFn {
     }
 }
 
-fn intersect(a: Interval, b: Interval) -> Interval {
-    let lo = a.lo.max(b.lo);
-    let hi = a.hi.min(b.hi);
-    if lo <= hi { Interval::new(lo, hi) } else { a }
-}
-
 /// A first-order Taylor form of `f` over a box B with centre c (module doc, step 2):
 /// for every p ∈ B and output e, fₑ(p) = f0ₑ + Σₖ δₖ·Aₖₑ + Eₑ with δₖ = pₖ − cₖ ∈
 /// [−rₖ, rₖ] and |Eₑ| ≤ remₑ.
@@ -641,7 +643,7 @@ impl Taylor {
         let mean_value = natural
             .into_iter()
             .zip(mv)
-            .map(|(a, b)| intersect(a, b))
+            .map(|(a, b)| a.intersect(b))
             .collect();
         Self {
             mean_value,
@@ -1024,7 +1026,7 @@ fn box_bound(
 /// Whether every symmetric matrix A with Aᵢⱼ ∈ `a`ᵢⱼ (lower triangle read) has
 /// A − tI ≻ 0: the interval Cholesky factorisation of [a] − tI has positive pivots
 /// (step 8).
-fn interval_cholesky_positive(a: &[Interval], n: usize, t: f64) -> bool {
+pub(super) fn interval_cholesky_positive(a: &[Interval], n: usize, t: f64) -> bool {
     // Pivot on the last joint first: the small wrist pivots then carry little of
     // the over-estimation that the large entries accumulate (a symmetric
     // permutation PAPᵀ has the eigenvalues of A).
@@ -1335,7 +1337,13 @@ fn sound_search(
     } else {
         Mode::Plain
     };
-    let e0 = box_bound(model, q, &b0, mode0, trig);
+    // Step 9: λ_min ≥ the kinetic-energy bound on every box (it holds for every q).
+    let cap = match q {
+        Quantity::LambdaMin => kinetic_lambda_min(model).map_or(f64::INFINITY, |t| -t),
+        _ => f64::INFINITY,
+    };
+    let mut e0 = box_bound(model, q, &b0, mode0, trig);
+    e0.upper = e0.upper.min(cap);
     evaluations += 1;
     let mut heap = BinaryHeap::new();
     heap.push(Node {
@@ -1444,7 +1452,7 @@ fn sound_search(
                 };
                 let node = Node {
                     // A sub-box's bound never exceeds its parent's.
-                    upper: e.upper.min(parent),
+                    upper: e.upper.min(parent).min(cap),
                     mode,
                     b,
                     share: e.share,

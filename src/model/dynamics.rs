@@ -13,7 +13,7 @@ use super::{Joint, JointKind, Model};
 
 /// Parent-to-child transform of joint `j` at position `q`. The rotation about the
 /// unit axis a is Rodrigues' R = I + sin q·[a]× + (1 − cos q)·[a]×².
-fn joint_transform<T: Real>(j: &Joint, q: T) -> Transform<T> {
+pub(super) fn joint_transform<T: Real>(j: &Joint, q: T) -> Transform<T> {
     let o = &j.origin;
     let origin_t: Matrix3<T> = o.rotation.transpose().map(T::from_f64);
     let translation: Vector3<T> = o.translation.map(T::from_f64);

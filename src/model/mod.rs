@@ -9,6 +9,7 @@
 
 pub mod bounds;
 pub mod dynamics;
+mod kinetic;
 pub mod presets;
 pub mod scalar;
 mod spatial;

@@ -97,6 +97,13 @@ impl Interval {
     pub fn mag(&self) -> f64 {
         self.lo.abs().max(self.hi.abs())
     }
+    /// The intersection with `o` when both enclose the same quantity; `self` if they
+    /// are disjoint (only rounding can make two enclosures of one value disjoint).
+    pub fn intersect(self, o: Self) -> Self {
+        let lo = self.lo.max(o.lo);
+        let hi = self.hi.min(o.hi);
+        if lo <= hi { Self::new(lo, hi) } else { self }
+    }
     /// min |x| over the interval.
     pub fn mig(&self) -> f64 {
         if self.lo <= 0.0 && self.hi >= 0.0 {
