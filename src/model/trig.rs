@@ -74,6 +74,11 @@ pub(crate) struct TrigPoly {
     /// Row-major over the axes (the first axis most significant); along each axis the
     /// harmonic index h: 0 ↦ 1, 2k − 1 ↦ cos kθ, 2k ↦ sin kθ (k = 1..=d).
     coef: Vec<Interval>,
+    /// The f64 midpoints m_α of `coef`, and ρ ≥ Σ_α |c_α − m_α| for every c_α in
+    /// `coef` (rounded up): the box enclosures contract the midpoints and add ρ
+    /// times a bound of |Π φ| at the end ([`TrigPoly::enclose_all`]).
+    mid: Vec<f64>,
+    rad: f64,
 }
 
 /// The basis (1, cos θ, sin θ, cos 2θ, …) of degree `degree` or its `order`-th
@@ -116,28 +121,101 @@ pub(crate) fn basis_f64(c: f64, order: usize) -> Vec<f64> {
 
 /// Contracts the last axis (of width `w`) of a row-major tensor with `phi`.
 fn contract(cur: &[Interval], w: usize, phi: &[Interval]) -> Vec<Interval> {
+    cur.chunks(w).map(|c| dot_enclosure(c, phi)).collect()
+}
+
+/// Contracts the last axis of a row-major f64 tensor (the coefficient midpoints)
+/// with interval basis values: [`dot_enclosure`] with point left factors, whose
+/// products are the two ends m·φ.lo, m·φ.hi (ordered by the sign of m).
+fn contract_mid(cur: &[f64], w: usize, phi: &[Interval]) -> Vec<Interval> {
     cur.chunks(w)
         .map(|c| {
-            c.iter()
-                .zip(phi)
-                .fold(Interval::point(0.0), |acc, (&a, &p)| acc + a * p)
+            let (mut lo, mut hi, mut mag) = (0.0_f64, 0.0_f64, 0.0_f64);
+            for (&m, p) in c.iter().zip(phi) {
+                let (a, b) = (m * p.lo, m * p.hi);
+                let (l, h) = if m >= 0.0 { (a, b) } else { (b, a) };
+                lo += l;
+                hi += h;
+                mag += l.abs().max(h.abs());
+            }
+            finish_dot(lo, hi, mag, c.len().min(phi.len()))
         })
         .collect()
 }
 
+/// The rounding bound of [`dot_enclosure`] applied to computed sums of `w` terms.
+#[inline]
+fn finish_dot(lo: f64, hi: f64, mag: f64, w: usize) -> Interval {
+    let w = w as f64;
+    let err = 4.0 * (w + 2.0) * f64::EPSILON * mag + (w + 1.0) * 1e-300;
+    if !(lo.is_finite() && hi.is_finite() && err.is_finite()) {
+        return Interval::new(f64::NEG_INFINITY, f64::INFINITY);
+    }
+    Interval::new((lo - err).next_down(), (hi + err).next_up())
+}
+
+/// An enclosure of Σₕ aₕφₕ over intervals, with one rounding bound for the whole sum
+/// instead of outward rounding at every operation (the contractions are most of the
+/// cost of a box). Each product's ends are the min and max of its four corner
+/// products, computed in f64 (round to nearest): a corner has relative error ≤ u
+/// (u = ε/2) plus an absolute 2⁻¹⁰⁷⁵ below the normal range, and rounding is
+/// monotone, so the computed ends are within u·|end| + 2⁻¹⁰⁷⁵ of the exact ends of
+/// the corner products. Recursive summation of the w terms adds at most
+/// γ_w = wu/(1 − wu) times the sum of their magnitudes. So with S the computed
+/// Σ max(|loₕ|, |hiₕ|), widening both ends by 4(w + 2)ε·S + (w + 1)·1e-300 (more than
+/// (w + 1)u·S(1 + 2γ_w) + (w + 1)2⁻¹⁰⁷⁵, for w ≤ 10⁶) and rounding outward once
+/// encloses the exact sum of the exact interval products. A NaN corner is dropped by
+/// f64::min/max only when another corner is a number; then the factor with an
+/// infinite end meets a zero end of the other, whose true product (of finite
+/// values) is 0, and the number is that; a NaN or infinite result gives (−∞, ∞).
+#[inline]
+fn dot_enclosure(a: &[Interval], phi: &[Interval]) -> Interval {
+    let (mut lo, mut hi, mut mag) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for (x, p) in a.iter().zip(phi) {
+        let (c1, c2, c3, c4) = (x.lo * p.lo, x.lo * p.hi, x.hi * p.lo, x.hi * p.hi);
+        let l = c1.min(c2).min(c3.min(c4));
+        let h = c1.max(c2).max(c3.max(c4));
+        lo += l;
+        hi += h;
+        mag += l.abs().max(h.abs());
+    }
+    finish_dot(lo, hi, mag, a.len().min(phi.len()))
+}
+
 impl TrigPoly {
+    /// The polynomial of these coefficients, with their midpoints and total radius.
+    fn new(axes: Vec<usize>, widths: Vec<usize>, coef: Vec<Interval>) -> Self {
+        let mid: Vec<f64> = coef.iter().map(Interval::mid).collect();
+        // A sum of non-negative terms: relative rounding ≤ len·u, covered by the factor.
+        let rad: f64 = coef
+            .iter()
+            .zip(&mid)
+            .map(|(c, &m)| c.radius_about(m))
+            .sum::<f64>()
+            * (1.0 + 1e-9);
+        let rad = if rad.is_finite() {
+            rad.next_up()
+        } else {
+            f64::INFINITY
+        };
+        Self {
+            axes,
+            widths,
+            coef,
+            mid,
+            rad,
+        }
+    }
+
     /// The zero polynomial (no axes).
     pub(crate) fn zero() -> Self {
-        Self {
-            axes: Vec::new(),
-            widths: Vec::new(),
-            coef: vec![Interval::point(0.0)],
-        }
+        Self::new(Vec::new(), Vec::new(), vec![Interval::point(0.0)])
     }
 
     /// Enclosures of f and of ∂f/∂q_j for each axis j (in the order of the axes),
     /// where `bases[j]` holds the enclosures of the basis functions of q_j (at least
-    /// as many as its width) and `dbases[j]` those of their derivatives. The value
+    /// as many as its width) and `dbases[j]` those of their first derivatives (the
+    /// coefficients' spread is added with |φ′| ≤ 2, which holds for degree ≤ 2). The value
     /// contractions are shared: the suffix contractions of the last axes serve every
     /// derivative along an earlier axis.
     pub(crate) fn enclose_all(
@@ -146,21 +224,35 @@ impl TrigPoly {
         dbases: &[Vec<Interval>],
     ) -> (Interval, Vec<(usize, Interval)>) {
         let a = self.axes.len();
-        // suffix[p]: axes p.. contracted with the value bases.
-        let mut suffix: Vec<Vec<Interval>> = vec![Vec::new(); a + 1];
-        suffix[a] = self.coef.clone();
-        for p in (0..a).rev() {
+        if a == 0 {
+            let c = self.coef.first().copied().unwrap_or(Interval::point(0.0));
+            return (c, Vec::new());
+        }
+        // The midpoints are contracted, and the coefficients' spread ρ added at the
+        // end: |Σ_α (c_α − m_α) Πφ(q)| ≤ ρ·max|Πφ| ≤ ρ for the values (|1|, |cos|,
+        // |sin| ≤ 1) and ≤ 2ρ with one derivative factor (|k| ≤ 2).
+        let spread =
+            |v: Interval, factor: f64| v + Interval::new(-factor * self.rad, factor * self.rad);
+        let last = a - 1;
+        // suffix[p]: axes p.. contracted with the value bases (midpoints).
+        let mut suffix: Vec<Vec<Interval>> = vec![Vec::new(); a];
+        suffix[last] = contract_mid(&self.mid, self.widths[last], &bases[self.axes[last]]);
+        for p in (0..last).rev() {
             suffix[p] = contract(&suffix[p + 1], self.widths[p], &bases[self.axes[p]]);
         }
         let first = |v: &[Interval]| v.first().copied().unwrap_or(Interval::point(0.0));
-        let value = first(&suffix[0]);
+        let value = spread(first(&suffix[0]), 1.0);
         let derivs = (0..a)
             .map(|p| {
-                let mut cur = contract(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]]);
+                let mut cur = if p == last {
+                    contract_mid(&self.mid, self.widths[p], &dbases[self.axes[p]])
+                } else {
+                    contract(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]])
+                };
                 for q in (0..p).rev() {
                     cur = contract(&cur, self.widths[q], &bases[self.axes[q]]);
                 }
-                (self.axes[p], first(&cur))
+                (self.axes[p], spread(first(&cur), 2.0))
             })
             .collect();
         (value, derivs)
@@ -261,11 +353,7 @@ impl TrigPoly {
                 -(Interval::point(k) * self.coef[idx - stride])
             };
         }
-        Self {
-            axes: self.axes.clone(),
-            widths: self.widths.clone(),
-            coef,
-        }
+        Self::new(self.axes.clone(), self.widths.clone(), coef)
     }
 
     /// Σ cₜ·pₜ over the union of the axes (each at its largest width).
@@ -298,7 +386,7 @@ impl TrigPoly {
                 coef[target] += Interval::point(*c) * *v;
             }
         }
-        Self { axes, widths, coef }
+        Self::new(axes, widths, coef)
     }
 
     /// The same polynomial with the harmonics above 1 dropped along the axes in
@@ -323,11 +411,7 @@ impl TrigPoly {
                 self.coef[old]
             })
             .collect();
-        Self {
-            axes: self.axes.clone(),
-            widths,
-            coef,
-        }
+        Self::new(self.axes.clone(), widths, coef)
     }
 }
 
@@ -435,11 +519,7 @@ fn coefficients(
         }
         vals = next;
     }
-    TrigPoly {
-        axes: sub.to_vec(),
-        widths: vec![count; sub.len()],
-        coef: vals,
-    }
+    TrigPoly::new(sub.to_vec(), vec![count; sub.len()], vals)
 }
 
 /// A matrix (or vector) of trigonometric polynomials, with equal entries shared:
@@ -593,14 +673,71 @@ mod tests {
     use super::*;
 
     #[test]
+    fn dot_enclosures_contain_every_point_sum_and_stay_tight() {
+        let mut seed = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for trial in 0..2000 {
+            let w = 1 + trial % 9;
+            let scale = 10f64.powi((trial % 7) as i32 - 3);
+            let iv = |c: f64, r: f64| Interval::new(c - r, c + r);
+            let a: Vec<Interval> = (0..w)
+                .map(|_| iv(scale * (2.0 * next() - 1.0), scale * next() * 0.3))
+                .collect();
+            let phi: Vec<Interval> = (0..w)
+                .map(|_| iv(2.0 * next() - 1.0, next() * 0.5))
+                .collect();
+            let mid: Vec<f64> = a.iter().map(Interval::mid).collect();
+            let e = dot_enclosure(&a, &phi);
+            let m = contract_mid(&mid, w, &phi)[0];
+            for _ in 0..20 {
+                let pick = |v: &Interval, t: f64| v.lo + t * (v.hi - v.lo);
+                let (x, p): (Vec<f64>, Vec<f64>) = a
+                    .iter()
+                    .zip(&phi)
+                    .map(|(x, p)| (pick(x, next()), pick(p, next())))
+                    .unzip();
+                let sum: f64 = x.iter().zip(&p).map(|(x, p)| x * p).sum();
+                assert!(e.lo <= sum && sum <= e.hi, "{sum} outside {e:?}");
+                let at_mid: f64 = mid.iter().zip(&p).map(|(x, p)| x * p).sum();
+                assert!(m.lo <= at_mid && at_mid <= m.hi, "{at_mid} outside {m:?}");
+            }
+        }
+        // Point factors: the enclosure is the f64 sum to within ~1e-14 relative.
+        let a = [
+            Interval::point(0.1),
+            Interval::point(-0.3),
+            Interval::point(0.7),
+        ];
+        let phi = [
+            Interval::point(0.2),
+            Interval::point(0.9),
+            Interval::point(-0.4),
+        ];
+        let e = dot_enclosure(&a, &phi);
+        assert!(e.hi - e.lo < 1e-14, "{e:?}");
+        // Non-finite input encloses everything rather than a wrong number.
+        let bad = [Interval::new(f64::NAN, f64::NAN)];
+        let r = dot_enclosure(&bad, &[Interval::new(-1.0, 1.0)]);
+        assert!(r.lo == f64::NEG_INFINITY && r.hi == f64::INFINITY);
+        let inf = [Interval::new(f64::NEG_INFINITY, 1.0)];
+        let r = dot_enclosure(&inf, &[Interval::new(0.5, 1.0)]);
+        assert!(r.lo == f64::NEG_INFINITY);
+    }
+
+    #[test]
     fn derivative_of_a_one_axis_polynomial() {
         // f = 1 + 2 cos θ + 3 sin θ − cos 2θ + 0.5 sin 2θ.
         let c = [1.0, 2.0, 3.0, -1.0, 0.5];
-        let p = TrigPoly {
-            axes: vec![0],
-            widths: vec![5],
-            coef: c.iter().map(|&v| Interval::point(v)).collect(),
-        };
+        let p = TrigPoly::new(
+            vec![0],
+            vec![5],
+            c.iter().map(|&v| Interval::point(v)).collect(),
+        );
         let t = 0.7_f64;
         let f =
             |t: f64| 1.0 + 2.0 * t.cos() + 3.0 * t.sin() - (2.0 * t).cos() + 0.5 * (2.0 * t).sin();
