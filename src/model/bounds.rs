@@ -1642,6 +1642,11 @@ pub fn model_bounds(
             .collect(),
         Method::Sampled => vec![None; models.len()],
     };
+    // When the kinetic-energy bound (step 9) already proves λ_min > 0 on every model,
+    // the λ_min search only sharpens it: it gets a quarter of an equal share, and
+    // the rest goes to the quantities after it.
+    let lambda_min_floored = method == Method::Sound
+        && models.iter().all(|(m, _)| kinetic_lambda_min(m).is_some());
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
     let run = |q: Quantity| -> (QuantityBound, Duration) {
@@ -1649,7 +1654,11 @@ pub fn model_bounds(
         // Each quantity gets an equal share of the time that is left.
         let left = quantities_left.get().max(1);
         quantities_left.set(left - 1);
-        let phase = whole.split(left);
+        let phase = if q == Quantity::LambdaMin && lambda_min_floored {
+            whole.split(4 * left)
+        } else {
+            whole.split(left)
+        };
         let runs: Vec<SearchRun> = models
             .iter()
             .zip(&forms)
