@@ -167,3 +167,70 @@ proptest! {
         settles(&r, &body)?;
     }
 }
+
+/// A real arm (its URDF, tip and joint limits) for the gravity-compensated laws.
+fn real_arm() -> impl Strategy<Value = (&'static str, &'static str, Vec<[f64; 2]>)> {
+    let ur5 = ("ur5.urdf", "tool0", vec![[-3.1, 3.1]; 6]);
+    // The Panda's limits, from its URDF, 0.05 rad inside.
+    let panda = (
+        "panda.urdf",
+        "panda_link8",
+        vec![
+            [-2.84, 2.84],
+            [-1.71, 1.71],
+            [-2.84, 2.84],
+            [-3.02, -0.12],
+            [-2.84, 2.84],
+            [0.03, 3.70],
+            [-2.84, 2.84],
+        ],
+    );
+    prop_oneof![Just(ur5), Just(panda)]
+}
+
+fn vector(v: &[f64]) -> String {
+    format!(
+        "[{}]",
+        v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+    )
+}
+
+proptest! {
+    #![proptest_config(config(2))]
+
+    /// The kinetic-energy bound (issue #11) made M ≻ 0 provable on 6- and 7-joint
+    /// arms, so PD with gravity compensation is now certified on them: try to break
+    /// that certificate from random targets and starts inside the joint limits, with
+    /// gains across two decades.
+    #[test]
+    fn pd_gravity_compensation_certificates_on_real_arms_survive_simulation(
+        (file, tip, limits) in real_arm(),
+        draws in prop::collection::vec((0.0f64..1.0, 0.0f64..1.0), 7),
+        // K_D up to 50: the fastest pole ≈ K_D/λ_min{M} is then ~11 000 1/s on the
+        // Panda, which DOPRI5 crosses in 30 s within its step budget (stiffer loops
+        // end `budget_exhausted`, which neither confirms nor refutes).
+        (kp, kd) in (10.0f64..1000.0, 0.5f64..50.0),
+    ) {
+        let urdf = std::fs::read_to_string(format!(
+            "{}/tests/fixtures/{file}",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .expect("fixture");
+        let at = |t: f64, l: &[f64; 2]| l[0] + t * (l[1] - l[0]);
+        let q_d: Vec<f64> = limits.iter().zip(&draws).map(|(l, d)| at(d.0, l)).collect();
+        let q0: Vec<f64> = limits.iter().zip(&draws).map(|(l, d)| at(d.1, l)).collect();
+        let body = format!(
+            r#""robot": {{"urdf": {}, "tip": "{tip}", "bounds_options": {{"time_limit": 1}}}},
+                "controller": {{"law": "pd_gravity_compensation", "kp": {kp}, "kd": {kd}}},
+                "q_d": {}, "q0": {}"#,
+            serde_json::to_string(&urdf).expect("json"),
+            vector(&q_d),
+            vector(&q0)
+        );
+        let case = format!("{file}: kp {kp}, kd {kd}, q_d {q_d:?}, q0 {q0:?}");
+        let report = common::check_json(&format!("{{{body}}}"));
+        prop_assert!(report.certified, "{case}: {:?}", report.reasons);
+        let r = simulate(&format!(r#"{{{body}, "t_final": 30, "samples": 50}}"#));
+        settles(&r, &case)?;
+    }
+}

@@ -415,3 +415,44 @@ fn a_certified_pd_law_has_its_energy_checked_along_the_run() {
     assert!(l.function.starts_with("energy"), "{}", l.function);
     assert!(l.last < l.initial);
 }
+
+/// Regression (found by `tests/falsification.rs` on the UR5): a joint that starts at
+/// its target had a settling band of 0 (2 % of a zero step), so a residue of 1e-11
+/// rad, left by the other joints' coupling, read as `not_settled`.
+#[test]
+fn a_run_that_starts_at_its_target_settles() {
+    let body = r#""robot": {"preset": "pelican"},
+        "controller": {"law": "pd_gravity_compensation", "kp": 30, "kd": 5},
+        "q_d": [0.4, -0.2], "q0": [0.0, -0.2], "t_final": 30"#;
+    let raw = gaintune::contract::parse_request(&format!("{{{body}}}")).expect("parses");
+    let p = gaintune::contract::simulate_problem(&raw).expect("valid");
+    let r = gaintune::commands::simulate(&p).expect("runs");
+    assert_eq!(r.status, Status::Settled, "{:?}", r.metrics.final_error);
+    // The joint that started at its target moved (coupling) and came back, not exactly.
+    let residue = r.metrics.final_error[1].abs();
+    assert!(residue > 0.0 && residue <= gaintune::sim::SETTLE_BAND_FLOOR, "{residue}");
+}
+
+/// Regression (found by `tests/falsification.rs` on the UR5): a run at rest on its
+/// target has V ≈ 0, and rounding alone (the gravity compensation through RNEA
+/// against the plant through ABA) moved it up by ~1e-25, which read as "V rises".
+#[test]
+fn a_run_at_rest_on_its_target_keeps_its_lyapunov_function() {
+    let urdf = std::fs::read_to_string(format!(
+        "{}/tests/fixtures/ur5.urdf",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture");
+    let q = "[-3.1, -3.1, -3.1, -3.1, -3.1, -3.1]";
+    let body = format!(
+        r#""robot": {{"urdf": {}, "tip": "tool0", "bounds_options": {{"time_limit": 0.5}}}},
+        "controller": {{"law": "pd_gravity_compensation", "kp": 10, "kd": 0.5}},
+        "q_d": {q}, "q0": {q}, "t_final": 30"#,
+        serde_json::to_string(&urdf).expect("json")
+    );
+    let raw = gaintune::contract::parse_request(&format!("{{{body}}}")).expect("parses");
+    let p = gaintune::contract::simulate_problem(&raw).expect("valid");
+    let r = gaintune::commands::simulate(&p).expect("runs");
+    assert_eq!(r.lyapunov_nonincreasing, Some(true), "{:?}", r.notes);
+    assert_eq!(r.status, Status::Settled, "{:?}", r.metrics.final_error);
+}

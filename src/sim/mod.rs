@@ -85,11 +85,23 @@ pub const DIVERGENCE_LIMIT: f64 = 1e6;
 /// RK4's stability limit on the negative real axis, |λ|·dt ≤ 2.785.
 pub const RK4_STABILITY: f64 = 2.785;
 
+/// The settling band of a joint whose step is `delta` (q_d − q0, rad or m): 2 % of
+/// the step, and at least [`SETTLE_BAND_FLOOR`], so that a joint that starts at its
+/// target (step 0) can settle: without the floor its band was 0 and any rounding
+/// residue read as "not settled".
+pub fn settle_band(delta: f64) -> f64 {
+    (0.02 * delta.abs()).max(SETTLE_BAND_FLOOR)
+}
+
+/// The least settling band, rad (m for a prismatic joint): 1e-6.
+pub const SETTLE_BAND_FLOOR: f64 = 1e-6;
+
 /// Outcome of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Status {
-    /// Every joint within 2 % of its step at t_final (and after its settling time).
+    /// Every joint within its settling band ([`settle_band`]: 2 % of its step, at
+    /// least 1e-6) at t_final (and after its settling time).
     Settled,
     NotSettled,
     Diverged,
@@ -271,10 +283,19 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         u: Vec::with_capacity(samples),
     };
     let delta: Vec<f64> = (0..n).map(|i| problem.q_d[i] - problem.q0[i]).collect();
+    let band: Vec<f64> = delta.iter().map(|d| settle_band(*d)).collect();
     let mut peak = vec![0.0f64; n];
     let mut overshoot = vec![0.0f64; n];
     let mut last_outside: Vec<Option<f64>> = vec![Some(0.0); n];
     let mut lyap_ok = true;
+    // The energy ½K_P·b² of an error of one settling-band floor on every joint, times
+    // 1e-6: below anything the run resolves. A run at rest on its target has V ≈ 0,
+    // and the rounding of the gravity compensation alone moves it by ~1e-25.
+    let lyap_floor = 1e-6
+        * 0.5
+        * problem.law.stiffness().iter().map(|k| k.abs()).sum::<f64>()
+        * SETTLE_BAND_FLOOR
+        * SETTLE_BAND_FLOOR;
     let mut lyap_prev: Option<f64> = None;
     let mut lyap_scale = 0.0f64;
     let mut lyap_first: Option<f64> = None;
@@ -314,8 +335,9 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             }
             if let Some(prev) = lyap_prev
                 // Tolerance for integration error: relative to V here, plus a floor
-                // relative to V's largest value.
-                && v > prev + 1e-6 * prev.abs() + 1e-10 * lyap_scale
+                // relative to V's largest value, and an absolute one (`lyap_floor`)
+                // for a run that starts at rest on its target (V ≈ 0 throughout).
+                && v > prev + 1e-6 * prev.abs() + 1e-10 * lyap_scale + lyap_floor
             {
                 lyap_ok = false;
             }
@@ -327,7 +349,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             let e = x[i] - problem.q_d[i];
             peak[i] = peak[i].max(u[i].abs());
             overshoot[i] = overshoot[i].max((x[i] - problem.q_d[i]) * delta[i].signum());
-            if e.abs() > 0.02 * delta[i].abs() {
+            if e.abs() > band[i] {
                 last_outside[i] = Some(t);
             }
         }
@@ -454,7 +476,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         StopReason::Diverged | StopReason::StepTooSmall => Status::Diverged,
         StopReason::Budget => Status::BudgetExhausted,
         StopReason::Finished => {
-            let inside = (0..n).all(|i| (x[i] - problem.q_d[i]).abs() <= 0.02 * delta[i].abs());
+            let inside = (0..n).all(|i| (x[i] - problem.q_d[i]).abs() <= band[i]);
             if inside {
                 Status::Settled
             } else {
@@ -468,7 +490,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     let index = i1 + problem.tau * problem.tau * i2;
     let settling_time = (0..n)
         .map(|i| {
-            let inside_now = (x[i] - problem.q_d[i]).abs() <= 0.02 * delta[i].abs();
+            let inside_now = (x[i] - problem.q_d[i]).abs() <= band[i];
             if finished && inside_now {
                 last_outside[i]
             } else {
