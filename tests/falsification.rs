@@ -191,7 +191,10 @@ fn real_arm() -> impl Strategy<Value = (&'static str, &'static str, Vec<[f64; 2]
 fn vector(v: &[f64]) -> String {
     format!(
         "[{}]",
-        v.iter().map(|x| x.to_string()).collect::<Vec<_>>().join(", ")
+        v.iter()
+            .map(|x| x.to_string())
+            .collect::<Vec<_>>()
+            .join(", ")
     )
 }
 

@@ -430,7 +430,10 @@ fn a_run_that_starts_at_its_target_settles() {
     assert_eq!(r.status, Status::Settled, "{:?}", r.metrics.final_error);
     // The joint that started at its target moved (coupling) and came back, not exactly.
     let residue = r.metrics.final_error[1].abs();
-    assert!(residue > 0.0 && residue <= gaintune::sim::SETTLE_BAND_FLOOR, "{residue}");
+    assert!(
+        residue > 0.0 && residue <= gaintune::sim::SETTLE_BAND_FLOOR,
+        "{residue}"
+    );
 }
 
 /// Regression (found by `tests/falsification.rs` on the UR5): a run at rest on its

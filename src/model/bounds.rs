@@ -1645,8 +1645,8 @@ pub fn model_bounds(
     // When the kinetic-energy bound (step 9) already proves λ_min > 0 on every model,
     // the λ_min search only sharpens it: it gets a quarter of an equal share, and
     // the rest goes to the quantities after it.
-    let lambda_min_floored = method == Method::Sound
-        && models.iter().all(|(m, _)| kinetic_lambda_min(m).is_some());
+    let lambda_min_floored =
+        method == Method::Sound && models.iter().all(|(m, _)| kinetic_lambda_min(m).is_some());
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
     let run = |q: Quantity| -> (QuantityBound, Duration) {
