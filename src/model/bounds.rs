@@ -1342,7 +1342,16 @@ fn sound_search(
         Quantity::LambdaMin => kinetic_lambda_min(model).map_or(f64::INFINITY, |t| -t),
         _ => f64::INFINITY,
     };
+    let mut cap = cap;
+    // A state below the cap contradicts it (a model the argument does not cover):
+    // then it is not used. A NaN box bound counts as +∞, never as "below the cap".
+    if best.0 > cap {
+        cap = f64::INFINITY;
+    }
     let mut e0 = box_bound(model, q, &b0, mode0, trig);
+    if e0.upper.is_nan() {
+        e0.upper = f64::INFINITY;
+    }
     e0.upper = e0.upper.min(cap);
     evaluations += 1;
     let mut heap = BinaryHeap::new();
@@ -1452,7 +1461,13 @@ fn sound_search(
                 };
                 let node = Node {
                     // A sub-box's bound never exceeds its parent's.
-                    upper: e.upper.min(parent).min(cap),
+                    upper: if e.upper.is_nan() {
+                        f64::INFINITY
+                    } else {
+                        e.upper
+                    }
+                    .min(parent)
+                    .min(cap),
                     mode,
                     b,
                     share: e.share,

@@ -7,18 +7,18 @@
 //! spatial inertia about its frame origin and 𝕀 = blockdiag(Iᵦ) (this is how CRBA
 //! defines M). The velocities obey vᵦ = Xᵦ(qᵦ)v_p + Sᵦq̇ᵦ (p the parent body, v_p = 0
 //! on the base), with Xᵦ(q) = X_J(q)X_T: the fixed placement X_T, then the joint's
-//! motion X_J(q). Pairing with Sᵦ:
-//! - revolute, Sᵦ = (a, 0): X_J(q) is the rotation R(q)ᵀ, and Rodrigues' R (as
-//!   `dynamics::joint_transform` builds it, with [a]×² taken as aaᵀ − I) maps a to
-//!   γ(q)·a with γ(q) = 1 + (1 − cos q)(‖a‖² − 1), so Sᵦᵀ Xᵦ(q) = γ(q)·Sᵦᵀ X_T. For an
-//!   exactly unit axis γ = 1: the axis is fixed by a rotation about itself;
-//! - prismatic, Sᵦ = (0, a): X_J(q) translates along a, which leaves Sᵦᵀ unchanged,
-//!   so Sᵦᵀ Xᵦ(q) = Sᵦᵀ X_T exactly.
+//! motion X_J(q). Pairing with Sᵦ = (a, 0) (revolute joints only: a model with a
+//! prismatic joint gets no bound here, and cannot be certified anyway): X_J(q) is the
+//! rotation R(q)ᵀ, and Rodrigues' R = I + sin q·K + (1 − cos q)·K₂ as
+//! `dynamics::joint_transform` builds it (K = [a]×, so Ka = 0 exactly; K₂ = fl(aaᵀ − I)
+//! = aaᵀ − I + Δ with ‖Δ‖_F ≤ 2u(‖a‖² + √3), so ‖Δa‖ ≤ 4ε‖a‖) maps a to
+//! a + (1 − cos q)·((‖a‖² − 1)a + Δa). For an exact unit axis and exact K₂ this is a:
+//! the axis is fixed by a rotation about itself.
 //!
-//! Hence ‖a‖²q̇ᵦ = Sᵦᵀvᵦ − Sᵦᵀ X_T v_p + (1 − γ)Sᵦᵀ X_T v_p: q̇ = Av + Ev with a
-//! *constant* matrix A (row b: Sᵦᵀ/‖a‖² at block b, −(X_TᵀSᵦ)ᵀ/‖a‖² at block p) and an
-//! error E whose row b has norm ≤ ηᵦ = 2|‖a‖² − 1|·‖X_TᵀSᵦ‖/‖a‖² (|1 − γ| ≤ 2|‖a‖² − 1|;
-//! ηᵦ = 0 for a prismatic joint), so ‖E‖₂ ≤ η = (Σηᵦ²)^½, of the order of 1e-16.
+//! Hence ‖a‖²q̇ᵦ = Sᵦᵀvᵦ − Sᵦᵀ X_T v_p − dᵦ(q)ᵀX_T v_p with ‖dᵦ‖ ≤ 2(|‖a‖² − 1| + 4ε)‖a‖:
+//! q̇ = Av + Ev with a *constant* matrix A (row b: Sᵦᵀ/‖a‖² at block b, −(X_TᵀSᵦ)ᵀ/‖a‖²
+//! at block p) and an error E whose row b has norm ≤ ηᵦ = ‖dᵦ‖·‖X_T‖₂/‖a‖² (‖X_T‖₂ ≤
+//! its Frobenius norm ‖E_T‖_F(2 + 2‖r_T‖²)^½), so ‖E‖₂ ≤ η = (Σηᵦ²)^½, about 1e-15.
 //! With (u + w)² ≤ (1 + δ)u² + (1 + 1/δ)w² for any δ > 0,
 //!
 //!   ‖q̇‖² ≤ (1 + δ)‖Av‖² + (1 + 1/δ)η²‖v‖².
@@ -29,7 +29,13 @@
 //! tested by interval Cholesky (positive pivots prove H(t) ≻ 0; every entry is
 //! computed in outward-rounded interval arithmetic from the model's f64 parameters),
 //! at t a little below the f64 estimate 1/λ_max(A𝕀⁻¹Aᵀ), the largest t for which
-//! H(t) ⪰ 0 when η = 0 (a Schur complement). δ = 1e-6.
+//! H(t) ⪰ 0 when η = 0 (a Schur complement). δ = 2⁻²⁰ (so 1 + δ and 1 + 1/δ are exact).
+//!
+//! The argument needs the model's numbers as the CRBA uses them: finite, every
+//! rotational inertia exactly symmetric (the CRBA reads both triangles of it, this
+//! bound one), every placement rotation orthonormal; [`applies`] checks that
+//! (a cold review found a false bound for each of an asymmetric inertia and a NaN
+//! placement before the check).
 //!
 //! # What it needs and how tight it is
 //! Every body's spatial inertia must be positive definite (mass > 0 and a rotational
@@ -45,8 +51,8 @@ use super::scalar::{Interval, Real};
 use super::spatial::{Force, Motion, inertia_times};
 use super::{JointKind, Model};
 
-/// δ of the module doc.
-const DELTA: f64 = 1e-6;
+/// δ of the module doc: 2⁻²⁰, so that 1 + δ and 1 + 1/δ are exact in f64.
+const DELTA: f64 = 1.0 / 1_048_576.0;
 
 /// The constant parts of the argument, in interval arithmetic.
 struct Energy {
@@ -108,16 +114,25 @@ fn energy(model: &Model) -> Energy {
             // X_TᵀSᵦ: X(0) = X_T (R(0) = I), enclosed.
             let xt = joint_transform::<Interval>(j, Interval::point(0.0)).force_to_parent(&s);
             let back = force_entries(&xt);
-            let mut back_norm2 = Interval::point(0.0);
             for (r, e) in back.iter().enumerate() {
                 row[6 * p + r] = -(*e * inv);
-                back_norm2 += e.square();
             }
-            if j.kind == JointKind::Revolute {
-                let dev = (norm2 - Interval::point(1.0)).mag();
-                let eta_b = Interval::point(2.0 * dev) * Real::sqrt(back_norm2) * inv;
-                eta_squared += eta_b.square();
-            }
+            // R(q)a = a + (1 − cos q)·((‖a‖² − 1)a + Δa) with Δ = fl(aaᵀ − I) − (aaᵀ − I),
+            // ‖Δa‖ ≤ 4ε‖a‖ (module doc); the deviation reaches v_p through X_T, whose
+            // 2-norm is at most its Frobenius norm ‖E‖_F·√(2 + 2‖r‖²).
+            let xt0 = joint_transform::<Interval>(j, Interval::point(0.0));
+            let e_f2 = xt0
+                .e
+                .iter()
+                .fold(Interval::point(0.0), |acc, v| acc + v.square());
+            let r2 = xt0
+                .r
+                .iter()
+                .fold(Interval::point(0.0), |acc, v| acc + v.square());
+            let xt_norm = Real::sqrt(e_f2 * (Interval::point(2.0) + Interval::point(2.0) * r2));
+            let dev = Interval::point((norm2 - Interval::point(1.0)).mag() + 4.0 * f64::EPSILON);
+            let eta_b = Interval::point(2.0) * dev * Real::sqrt(norm2) * xt_norm * inv;
+            eta_squared += eta_b.square();
         }
         rows.push(row);
     }
@@ -185,9 +200,39 @@ fn passes(e: &Energy, t: f64) -> bool {
     super::bounds::interval_cholesky_positive(&h, size, 0.0)
 }
 
+/// Whether the argument applies to the model as it stands: all joints revolute,
+/// every number finite, every rotational inertia exactly symmetric (the CRBA reads
+/// both triangles, this bound one), every placement rotation orthonormal to 1e-12.
+/// The fields of a [`Model`] are public, so this is checked here and not only in
+/// [`Model::new`] (review of issue #11: an asymmetric inertia and a NaN placement
+/// each gave a bound above the true λ_min before).
+fn applies(model: &Model) -> bool {
+    model.joints.iter().all(|j| {
+        let r = &j.origin.rotation;
+        let orthonormal = (r.transpose() * r - nalgebra::Matrix3::identity())
+            .abs()
+            .max()
+            <= 1e-12;
+        j.kind == JointKind::Revolute
+            && j.axis.iter().all(|v| v.is_finite())
+            && j.origin.translation.iter().all(|v| v.is_finite())
+            && r.iter().all(|v| v.is_finite())
+            && orthonormal
+            && j.body.mass.is_finite()
+            && j.body.com.iter().all(|v| v.is_finite())
+            && j.body.inertia.iter().all(|v| v.is_finite())
+            && j.body.inertia == j.body.inertia.transpose()
+    })
+}
+
 /// A proved lower bound of λ_min(M(q)) over every q (module doc), or `None` when the
-/// argument gives no positive bound (a body whose spatial inertia is singular).
+/// argument gives no positive bound (a body whose spatial inertia is singular) or
+/// does not apply ([`applies`]: a prismatic joint, a non-finite number, an
+/// asymmetric inertia).
 pub(crate) fn kinetic_lambda_min(model: &Model) -> Option<f64> {
+    if !applies(model) {
+        return None;
+    }
     let e = energy(model);
     let t0 = estimate(&e)?;
     [1.0 - 1e-5, 1.0 - 1e-3, 0.99, 0.9, 0.5, 0.1]
@@ -235,6 +280,15 @@ mod tests {
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         for m in arms() {
+            if m.joints.iter().any(|j| j.kind == JointKind::Prismatic) {
+                assert_eq!(
+                    kinetic_lambda_min(&m),
+                    None,
+                    "{}: revolute joints only",
+                    m.name
+                );
+                continue;
+            }
             let bound = kinetic_lambda_min(&m).expect("every body has a PD spatial inertia");
             assert!(bound > 0.0, "{}", m.name);
             let mut lowest = f64::INFINITY;
@@ -255,6 +309,68 @@ mod tests {
             );
             assert!(bound <= lowest, "{}: {bound} > {lowest}", m.name);
         }
+    }
+
+    /// Regression (cold review, issue #11): the CRBA reads both triangles of a body's
+    /// inertia and this bound one, so an asymmetric inertia (reachable through the
+    /// public fields) gave t = 1e-11 for an indefinite M.
+    #[test]
+    fn an_asymmetric_inertia_gives_no_kinetic_bound() {
+        let joint = |name: &str, parent, axis, inertia| crate::model::Joint {
+            name: name.into(),
+            kind: JointKind::Revolute,
+            parent,
+            origin: crate::model::Placement::identity(),
+            axis,
+            limits: None,
+            body: crate::model::Inertial {
+                mass: 1e-6,
+                com: nalgebra::Vector3::zeros(),
+                inertia,
+            },
+        };
+        let mut m = Model::new(
+            "asymmetric",
+            vec![
+                joint(
+                    "j0",
+                    None,
+                    nalgebra::Vector3::z(),
+                    nalgebra::Matrix3::from_diagonal(&nalgebra::Vector3::new(1e-9, 1e-9, 1e-11)),
+                ),
+                joint(
+                    "j1",
+                    Some(0),
+                    nalgebra::Vector3::y(),
+                    nalgebra::Matrix3::from_diagonal_element(1e-9),
+                ),
+            ],
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        )
+        .expect("model");
+        assert!(
+            kinetic_lambda_min(&m).is_some(),
+            "the symmetric model has a bound"
+        );
+        m.joints[1].body.inertia =
+            nalgebra::Matrix3::new(1e-9, 9e-10, 0.0, 0.0, 1e-9, 0.0, 0.0, 9e-10, 1e-9);
+        assert_eq!(kinetic_lambda_min(&m), None);
+    }
+
+    /// Regression (cold review, issue #11): a NaN placement never met the interval
+    /// arithmetic (0·NaN was taken as 0), so a model with M = NaN got a bound.
+    #[test]
+    fn a_non_finite_placement_gives_no_kinetic_bound() {
+        let mut m = Planar2r::PELICAN.model("pelican").expect("preset");
+        m.joints[1].origin.translation.x = f64::NAN;
+        assert_eq!(kinetic_lambda_min(&m), None);
+        let mut m = Planar2r::PELICAN.model("pelican").expect("preset");
+        m.joints[1].origin.rotation[(0, 1)] = 0.5;
+        assert_eq!(
+            kinetic_lambda_min(&m),
+            None,
+            "a rotation that is not orthonormal"
+        );
     }
 
     #[test]

@@ -167,19 +167,30 @@ impl Model {
                     what: "inertia and centre of mass must be finite".into(),
                 });
             }
-            if (b.inertia - b.inertia.transpose()).abs().max()
-                > 1e-9 * (1.0 + b.inertia.abs().max())
+            if !(j.origin.translation.iter().all(|v| v.is_finite())
+                && j.origin.rotation.iter().all(|v| v.is_finite())
+                && (j.origin.rotation.transpose() * j.origin.rotation - Matrix3::identity())
+                    .abs()
+                    .max()
+                    <= 1e-9)
             {
+                return Err(ModelError::Inertial {
+                    joint: j.name.clone(),
+                    what: "origin must be finite with an orthonormal rotation".into(),
+                });
+            }
+            if (b.inertia - b.inertia.transpose()).abs().max() > 1e-9 * b.inertia.abs().max() {
                 return Err(ModelError::Inertial {
                     joint: j.name.clone(),
                     what: "inertia must be symmetric".into(),
                 });
             }
+            // Exactly symmetric from here on: (a + b)/2 = (b + a)/2 in f64, and the
+            // CRBA reads both triangles while the bounds may read one.
+            j.body.inertia = (j.body.inertia + j.body.inertia.transpose()) * 0.5;
+            let b = &j.body;
             let eig = b.inertia.symmetric_eigenvalues();
-            if eig
-                .iter()
-                .any(|&e| e < -1e-12 * (1.0 + b.inertia.abs().max()))
-            {
+            if eig.iter().any(|&e| e < -1e-12 * b.inertia.abs().max()) {
                 return Err(ModelError::Inertial {
                     joint: j.name.clone(),
                     what: format!("inertia must be positive semidefinite, eigenvalues {eig:?}"),
@@ -216,6 +227,7 @@ impl Model {
             &Inertial::point(mass, Vector3::zeros()),
             &Placement::translation(self.tip_point.x, self.tip_point.y, self.tip_point.z),
         );
+        body.inertia = (body.inertia + body.inertia.transpose()) * 0.5;
         Ok(m)
     }
 
