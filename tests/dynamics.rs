@@ -3,7 +3,8 @@
 //! RNEA(ABA(τ)) = τ).
 
 use gaintune::model::dynamics::{
-    aba, coriolis_matrix, coriolis_times_velocity, gravity_torque, mass_matrix, rnea,
+    aba, coriolis_matrix, coriolis_times_velocity, gravity_torque, mass_matrix,
+    mass_matrix_generic, rnea,
 };
 use gaintune::model::presets::{AngleZero, Planar2r};
 use gaintune::model::{Inertial, Joint, JointKind, Model, Placement};
@@ -81,6 +82,12 @@ fn pelican_inertia_extremes_match_the_reference_notes() {
 }
 
 fn random_chain() -> impl Strategy<Value = Model> {
+    random_chain_of(7)
+}
+
+/// Random trees of 1 to `max_len` joints (mostly chains), revolute and prismatic,
+/// about arbitrary axes.
+fn random_chain_of(max_len: usize) -> impl Strategy<Value = Model> {
     let joint = (
         prop::bool::weighted(0.8),
         prop::array::uniform3(-1.0f64..1.0),
@@ -92,8 +99,8 @@ fn random_chain() -> impl Strategy<Value = Model> {
         prop::array::uniform3(-3.2f64..3.2),
     );
     (
-        prop::collection::vec(joint, 1..=7),
-        prop::collection::vec(0.0f64..1.0, 7),
+        prop::collection::vec(joint, 1..=max_len),
+        prop::collection::vec(0.0f64..1.0, max_len),
     )
         .prop_map(|(js, parent_pick)| {
             let joints = js
@@ -154,7 +161,11 @@ fn state(n: usize) -> impl Strategy<Value = State> {
 }
 
 fn chain_and_state() -> impl Strategy<Value = (Model, State)> {
-    random_chain().prop_flat_map(|m| {
+    states_of(random_chain())
+}
+
+fn states_of(models: impl Strategy<Value = Model>) -> impl Strategy<Value = (Model, State)> {
+    models.prop_flat_map(|m| {
         let n = m.dof();
         (Just(m), state(n))
     })
@@ -203,10 +214,95 @@ proptest! {
     }
 
     #[test]
+    fn f64_crba_agrees_with_the_generic_crba((model, (q, _, _)) in states_of(random_chain_of(12))) {
+        // mass_matrix is an f64 specialisation of mass_matrix_generic (which the
+        // interval and dual bounds use); up to 12 joints covers its heap path too.
+        let m = mass_matrix(&model, &q);
+        let generic = mass_matrix_generic(&model, &q);
+        prop_assert!(relative_gap(m.as_slice(), &generic) <= 1e-12);
+    }
+
+    #[test]
+    fn aba_solves_m_qdd_equals_tau_minus_bias((model, (q, qd, tau)) in states_of(random_chain_of(12))) {
+        prop_assert!(aba_gap(&model, &q, &qd, &tau) <= 1e-9);
+    }
+
+    #[test]
     fn rnea_inverts_aba((model, (q, qd, tau)) in chain_and_state()) {
         let qdd = aba(&model, &q, &qd, &tau).expect("every joint moves mass");
         let back = rnea(&model, &q, &qd, qdd.as_slice());
         let tau = DVector::from_row_slice(&tau);
         prop_assert!((&back - &tau).abs().max() <= 1e-8 * (1.0 + tau.abs().max()), "{back} vs {tau}");
+    }
+}
+
+/// max |a − b| / max(1, max |b|).
+fn relative_gap(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let scale = b.iter().fold(1.0_f64, |m, x| m.max(x.abs()));
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max)
+        / scale
+}
+
+/// ABA's q̈ against the solution of M q̈ = τ − (C q̇ + g), relative.
+fn aba_gap(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> f64 {
+    let qdd = aba(model, q, qd, tau).expect("every joint moves mass");
+    let bias = rnea(model, q, qd, &vec![0.0; model.dof()]);
+    let rhs = DVector::from_row_slice(tau) - bias;
+    let solved = mass_matrix(model, q)
+        .cholesky()
+        .expect("M is positive definite")
+        .solve(&rhs);
+    relative_gap(qdd.as_slice(), solved.as_slice())
+}
+
+#[test]
+fn f64_fast_paths_agree_with_the_generic_crba_on_arm6_ur5_and_panda() {
+    // Panda to its left finger: 8 joints (7 revolute, 1 prismatic), the most whose
+    // work the fast paths keep on the stack; longer trees (the heap path) are in the
+    // property tests above.
+    let fixtures = [
+        (include_str!("fixtures/arm6.urdf"), None, 6),
+        (include_str!("fixtures/ur5.urdf"), None, 6),
+        (
+            include_str!("fixtures/panda.urdf"),
+            Some("panda_leftfinger"),
+            8,
+        ),
+    ];
+    // A small deterministic generator: states spread over ±3 rad (±0.04 m on the
+    // prismatic fingers), velocities ±2, torques ±20.
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut uniform = move |lo: f64, hi: f64| {
+        seed = seed
+            .wrapping_mul(6_364_136_223_846_793_005)
+            .wrapping_add(1_442_695_040_888_963_407);
+        lo + (hi - lo) * ((seed >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    for (text, tip, dof) in fixtures {
+        let model =
+            gaintune::model::urdf::model_from_urdf(text, tip, Vector3::new(0.0, 0.0, -9.81))
+                .expect("fixture URDF loads");
+        assert_eq!(model.dof(), dof, "{}", model.name);
+        for _ in 0..50 {
+            let q: Vec<f64> = model
+                .joints
+                .iter()
+                .map(|j| match j.kind {
+                    JointKind::Revolute => uniform(-3.0, 3.0),
+                    JointKind::Prismatic => uniform(0.0, 0.04),
+                })
+                .collect();
+            let qd: Vec<f64> = q.iter().map(|_| uniform(-2.0, 2.0)).collect();
+            let tau: Vec<f64> = q.iter().map(|_| uniform(-20.0, 20.0)).collect();
+            let m = mass_matrix(&model, &q);
+            let gap = relative_gap(m.as_slice(), &mass_matrix_generic(&model, &q));
+            assert!(gap <= 1e-12, "{}: M(q) gap {gap:e} at {q:?}", model.name);
+            let gap = aba_gap(&model, &q, &qd, &tau);
+            assert!(gap <= 1e-10, "{}: ABA gap {gap:e} at {q:?}", model.name);
+        }
     }
 }

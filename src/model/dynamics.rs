@@ -5,10 +5,10 @@
 //!
 //! Each function takes the model and the state and allocates its own workspace.
 
-use nalgebra::{DMatrix, DVector, Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
 use super::scalar::{Interval, Real};
-use super::spatial::{BodyInertia, Force, Motion, Transform, inertia_matrix, inertia_times, skew};
+use super::spatial::{BodyInertia, Force, Motion, SpatialInertia, Transform, inertia_times, skew};
 use super::{Joint, JointKind, Model};
 
 /// Parent-to-child transform of joint `j` at position `q`. The rotation about the
@@ -35,6 +35,74 @@ fn joint_transform<T: Real>(j: &Joint, q: T) -> Transform<T> {
             r: translation + (o.rotation * j.axis).map(T::from_f64) * q,
         },
     }
+}
+
+/// [`joint_transform`] for `f64`, equal to it up to rounding but cheaper: Rᵀ is
+/// written out entry by entry as c·1 + (1 − c)·a aᵀ − s·[a]×, and for an axis along
+/// ±x, ±y or ±z (most URDF joints, and those Pinocchio specialises as RX, RY, RZ)
+/// E = Rᵀ·originᵀ mixes two rows of originᵀ by (c, s) instead of a 3×3 product.
+/// The generic version stays the one the interval and dual scalars use.
+#[inline]
+fn joint_transform_f64(j: &Joint, q: f64) -> Transform<f64> {
+    let o = &j.origin;
+    match j.kind {
+        JointKind::Revolute => {
+            let (s, c) = q.sin_cos();
+            let e = if let Some((k, sign)) = coordinate_axis(&j.axis) {
+                // Rotation about e_k by ±q: with (i, l) the next two indices, row i
+                // of E is c·colᵢ + s·col_l, row l is c·col_l − s·colᵢ and row k is
+                // col_k, where col are the columns of the origin's rotation (the
+                // rows of its transpose). Spelled out per k: no indexed stores.
+                let s = s * sign;
+                let r = &o.rotation;
+                let (c0, c1, c2) = (r.column(0), r.column(1), r.column(2));
+                let rows = |r0: Vector3<f64>, r1: Vector3<f64>, r2: Vector3<f64>| {
+                    Matrix3::new(r0.x, r0.y, r0.z, r1.x, r1.y, r1.z, r2.x, r2.y, r2.z)
+                };
+                match k {
+                    0 => rows(c0.into_owned(), c1 * c + c2 * s, c2 * c - c1 * s),
+                    1 => rows(c0 * c - c2 * s, c1.into_owned(), c2 * c + c0 * s),
+                    _ => rows(c0 * c + c1 * s, c1 * c - c0 * s, c2.into_owned()),
+                }
+            } else {
+                let a = &j.axis;
+                let t = 1.0 - c;
+                let (x, y, z) = (a.x, a.y, a.z);
+                let rt = Matrix3::new(
+                    c + t * x * x,
+                    t * x * y + s * z,
+                    t * x * z - s * y,
+                    t * x * y - s * z,
+                    c + t * y * y,
+                    t * y * z + s * x,
+                    t * x * z + s * y,
+                    t * y * z - s * x,
+                    c + t * z * z,
+                );
+                rt * o.rotation.transpose()
+            };
+            Transform {
+                e,
+                r: o.translation,
+            }
+        }
+        JointKind::Prismatic => Transform {
+            e: o.rotation.transpose(),
+            r: o.translation + o.rotation * j.axis * q,
+        },
+    }
+}
+
+/// `Some((k, ±1))` when the unit axis `a` is ±e_k exactly.
+#[inline]
+fn coordinate_axis(a: &Vector3<f64>) -> Option<(usize, f64)> {
+    let k = match (a.x == 0.0, a.y == 0.0, a.z == 0.0) {
+        (false, true, true) => 0,
+        (true, false, true) => 1,
+        (true, true, false) => 2,
+        _ => return None,
+    };
+    (a[k].abs() == 1.0).then_some((k, a[k]))
 }
 
 /// The joint's motion subspace S (a unit twist in the child frame).
@@ -163,12 +231,190 @@ pub fn coriolis_matrix(model: &Model, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
 
 /// The joint-space inertia matrix M(q) (CRBA, Featherstone Table 6.2), with
 /// composite inertias kept as (m, h, Ī) parameters.
+///
+/// The same algorithm as [`mass_matrix_generic`], specialised to `f64` (see
+/// [`crba_f64`]); the two agree to rounding (tests/dynamics.rs checks 1e-12).
 pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     let n = model.dof();
     let mut m = DMatrix::zeros(n, n);
     // M is symmetric, so its row-major and column-major layouts coincide.
-    crba_into(model, q, m.as_mut_slice());
+    if n <= STACK_DOF {
+        let mut work = [CrbaSlot::zero(); STACK_DOF];
+        crba_f64(model, q, m.as_mut_slice(), &mut work[..n]);
+    } else {
+        let mut work = vec![CrbaSlot::zero(); n];
+        crba_f64(model, q, m.as_mut_slice(), &mut work);
+    }
     m
+}
+
+/// Models with at most this many joints keep the per-joint work of [`mass_matrix`]
+/// and [`aba`] on the stack (larger ones allocate it once per call).
+const STACK_DOF: usize = 8;
+
+/// Scratch of [`crba_f64`] for one joint: the inertia its children have added to
+/// its composite so far (for a root joint, only the scalar S·Iᶜ S they added), the
+/// column force F of the joint once it is formed, and the joint whose frame F is
+/// currently expressed in.
+#[derive(Clone, Copy)]
+struct CrbaSlot {
+    children: BodyInertia,
+    root_diagonal: f64,
+    f: Force,
+    frame: usize,
+}
+
+impl CrbaSlot {
+    fn zero() -> Self {
+        Self {
+            children: BodyInertia::zero(),
+            root_diagonal: 0.0,
+            f: Force::zero(),
+            frame: 0,
+        }
+    }
+}
+
+/// Marks a column force that needs no further lifting.
+const DONE: usize = usize::MAX;
+
+/// [`crba_into`] specialised to `f64`, into `m` (zero-initialised). The same
+/// composite-inertia algorithm, arranged as Pinocchio arranges it so that each
+/// joint transform is formed once, where it is used, and never stored: one
+/// backward pass in which joint i
+/// - completes its composite inertia Iᶜ = its body's + what its children added,
+/// - forms its column force Fᵢ = Iᶜ S once,
+/// - reads row/column i of M off every column force now expressed in its frame
+///   (its own and those its children lifted: its subtree's), Mᵢₖ = S·Fₖ,
+/// - lifts those forces to its parent's frame, Fₖ ← Xᵢᵀ Fₖ, and adds Iᶜ in the
+///   parent's frame to the parent's composite.
+///
+/// When the parent p is a root joint, nothing above p needs the lifted forces or
+/// p's full composite, only S_p·(Xᵢᵀ Fₖ) = (Xᵢ S_p)·Fₖ and S_p·(Xᵢᵀ Iᶜ Xᵢ) S_p =
+/// (Xᵢ S_p)·Iᶜ(Xᵢ S_p): both come from p's axis carried into frame i, one motion
+/// transform instead of the force transforms and the inertia congruence.
+///
+/// Each step is evaluated more cheaply than in the generic version:
+/// [`joint_transform_f64`], [`BodyInertia::of`] and
+/// [`BodyInertia::in_parent_frame_f64`]; and, as S is a unit axis a,
+/// F = (Ī a, a × h) for a revolute joint and (h × a, m a) for a prismatic one, with
+/// S·F = a·n or a·f. `work` (length n) is scratch, zero-initialised.
+fn crba_f64(model: &Model, q: &[f64], m: &mut [f64], work: &mut [CrbaSlot]) {
+    let n = model.dof();
+    for (k, w) in work.iter_mut().enumerate() {
+        w.frame = k;
+    }
+    for i in (0..n).rev() {
+        let joint = &model.joints[i];
+        let ic = BodyInertia::of(&joint.body).add(&work[i].children);
+        let s = UnitSubspace::of(joint);
+        work[i].f = s.column_force(&ic);
+        let Some(p) = joint.parent else {
+            // A root joint: only its own column is left in its frame.
+            m[i * n + i] = s.dot(&work[i].f) + work[i].root_diagonal;
+            continue;
+        };
+        let x = joint_transform_f64(joint, q[i]);
+        let parent = &model.joints[p];
+        if parent.parent.is_none() {
+            let sp = x.motion(&subspace_times(parent, 1.0));
+            for k in i..n {
+                let slot = &mut work[k];
+                if slot.frame == i {
+                    let mik = s.dot(&slot.f);
+                    m[i * n + k] = mik;
+                    m[k * n + i] = mik;
+                    let mpk = sp.dot(&slot.f);
+                    m[p * n + k] = mpk;
+                    m[k * n + p] = mpk;
+                    slot.frame = DONE;
+                }
+            }
+            work[p].root_diagonal += sp.dot(&ic.times(&sp));
+        } else {
+            for k in i..n {
+                let slot = &mut work[k];
+                if slot.frame == i {
+                    let mik = s.dot(&slot.f);
+                    m[i * n + k] = mik;
+                    m[k * n + i] = mik;
+                    slot.f = x.force_to_parent(&slot.f);
+                    slot.frame = p;
+                }
+            }
+            let add = ic.in_parent_frame_f64(&x);
+            work[p].children = work[p].children.add(&add);
+        }
+    }
+}
+
+/// A joint's motion subspace S as the f64 paths use it: a unit axis a, angular
+/// (revolute) or linear (prismatic), and whether a is a coordinate axis ±e_k, in
+/// which case Ī a, a × h and a·n pick and sign components instead of multiplying.
+#[derive(Clone, Copy)]
+struct UnitSubspace {
+    revolute: bool,
+    axis: Vector3<f64>,
+    coordinate: Option<(usize, f64)>,
+}
+
+impl UnitSubspace {
+    #[inline]
+    fn of(j: &Joint) -> Self {
+        Self {
+            revolute: j.kind == JointKind::Revolute,
+            axis: j.axis,
+            coordinate: coordinate_axis(&j.axis),
+        }
+    }
+    /// a·v.
+    #[inline]
+    fn along(&self, v: &Vector3<f64>) -> f64 {
+        match self.coordinate {
+            Some((0, sign)) => sign * v.x,
+            Some((1, sign)) => sign * v.y,
+            Some((_, sign)) => sign * v.z,
+            None => self.axis.dot(v),
+        }
+    }
+    /// S·f: a·n (revolute) or a·f (prismatic).
+    #[inline]
+    fn dot(&self, f: &Force<f64>) -> f64 {
+        self.along(if self.revolute { &f.n } else { &f.f })
+    }
+    /// Iᶜ S: (Ī a, a × h) for a revolute joint, (h × a, m a) for a prismatic one.
+    #[inline]
+    fn column_force(&self, ic: &BodyInertia<f64>) -> Force<f64> {
+        let (ia, axh) = match self.coordinate {
+            Some((k, sign)) => {
+                let h = ic.h * sign;
+                let axh = match k {
+                    0 => Vector3::new(0.0, -h.z, h.y),
+                    1 => Vector3::new(h.z, 0.0, -h.x),
+                    _ => Vector3::new(-h.y, h.x, 0.0),
+                };
+                (ic.i.column(k) * sign, axh)
+            }
+            None => (ic.i * self.axis, self.axis.cross(&ic.h)),
+        };
+        if self.revolute {
+            Force { n: ia, f: axh }
+        } else {
+            Force {
+                n: -axh,
+                f: self.axis * ic.m,
+            }
+        }
+    }
+}
+
+/// S·f for the joint's unit axis: a·n (revolute) or a·f (prismatic).
+#[inline]
+fn subspace_dot(j: &Joint, f: &Force<f64>) -> f64 {
+    match j.kind {
+        JointKind::Revolute => j.axis.dot(&f.n),
+        JointKind::Prismatic => j.axis.dot(&f.f),
+    }
 }
 
 /// CRBA over any scalar ([`Real`]): M(q) row-major. With intervals it encloses M over
@@ -254,60 +500,165 @@ pub fn gravity_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {
 
 /// Forward dynamics q̈ = M⁻¹(τ − C q̇ − g) by the articulated-body algorithm (ABA).
 /// Returns `None` when an articulated inertia vanishes (a joint moves no mass).
+///
+/// Featherstone Table 7.1 in each body's frame, with the structure the dense 6×6
+/// form hides made explicit: articulated inertias are kept as 3×3 blocks
+/// ([`SpatialInertia`]) and carried to the parent by a block congruence; U = IᴬS
+/// is a pair of 3×3-times-axis products since S is a unit axis; transforms are
+/// applied as rotations plus cross products. The per-joint work lives on the stack
+/// for models of up to 8 joints.
 pub fn aba(model: &Model, q: &[f64], qd: &[f64], tau: &[f64]) -> Option<DVector<f64>> {
     let n = model.dof();
-    let mut x = Vec::with_capacity(n);
-    let mut v = vec![Motion::zero(); n];
-    let mut c = vec![Vector6::zeros(); n];
-    let mut ia: Vec<Matrix6<f64>> = Vec::with_capacity(n);
-    let mut pa: Vec<Vector6<f64>> = Vec::with_capacity(n);
-    for (i, j) in model.joints.iter().enumerate() {
-        let xi = joint_transform(j, q[i]);
-        let vj = motion_subspace::<f64>(j).scale(qd[i]);
-        let vp = j.parent.map_or(Motion::zero(), |p| v[p]);
-        v[i] = xi.motion(&vp).add(&vj);
-        c[i] = v[i].cross_motion(&vj).to_vector();
-        ia.push(inertia_matrix(&j.body));
-        let h = inertia_times(&j.body, &v[i]);
-        let bias = v[i].cross_force(&h);
-        pa.push(bias.to_vector());
-        x.push(xi);
-    }
-    let xm: Vec<Matrix6<f64>> = x.iter().map(Transform::motion_matrix).collect();
-    let s: Vec<Vector6<f64>> = model
-        .joints
-        .iter()
-        .map(|j| motion_subspace::<f64>(j).to_vector())
-        .collect();
-    let mut u_vec = vec![Vector6::zeros(); n];
-    let mut d = vec![0.0; n];
-    let mut u = vec![0.0; n];
-    for i in (0..n).rev() {
-        u_vec[i] = ia[i] * s[i];
-        d[i] = s[i].dot(&u_vec[i]);
-        if !(d[i].is_finite() && d[i] > 0.0) {
-            return None;
-        }
-        u[i] = tau[i] - s[i].dot(&pa[i]);
-        if let Some(p) = model.joints[i].parent {
-            let ia_art = ia[i] - u_vec[i] * u_vec[i].transpose() / d[i];
-            let pa_art = pa[i] + ia_art * c[i] + u_vec[i] * (u[i] / d[i]);
-            let add_i = xm[i].transpose() * ia_art * xm[i];
-            let add_p = xm[i].transpose() * pa_art;
-            ia[p] += add_i;
-            pa[p] += add_p;
-        }
-    }
-    let a0 = base_acceleration::<f64>(model, true).to_vector();
-    let mut a = vec![Vector6::zeros(); n];
     let mut qdd = DVector::zeros(n);
-    for i in 0..n {
-        let ap = model.joints[i].parent.map_or(a0, |p| a[p]);
-        let a_prime = xm[i] * ap + c[i];
-        qdd[i] = (u[i] - u_vec[i].dot(&a_prime)) / d[i];
-        a[i] = a_prime + s[i] * qdd[i];
+    let ok = if n <= STACK_DOF {
+        let mut work = [AbaNode::zero(); STACK_DOF];
+        aba_in(model, q, qd, tau, &mut work[..n], qdd.as_mut_slice())
+    } else {
+        let mut work = vec![AbaNode::zero(); n];
+        aba_in(model, q, qd, tau, &mut work, qdd.as_mut_slice())
+    };
+    ok.then_some(qdd)
+}
+
+/// The ABA's per-joint quantities, in the joint's child frame.
+#[derive(Clone, Copy)]
+struct AbaNode {
+    /// Parent-to-child transform.
+    x: Transform,
+    /// Body velocity, then (third pass) acceleration.
+    v: Motion,
+    /// Velocity-product acceleration v × S q̇.
+    c: Motion,
+    /// Articulated inertia Iᴬ.
+    ia: SpatialInertia,
+    /// Articulated bias force pᴬ.
+    pa: Force,
+    /// U = Iᴬ S.
+    u: Force,
+    /// 1 / (S·U).
+    d_inv: f64,
+    /// τ − S·pᴬ.
+    tau_bias: f64,
+}
+
+impl AbaNode {
+    fn zero() -> Self {
+        Self {
+            x: Transform::identity(),
+            v: Motion::zero(),
+            c: Motion::zero(),
+            ia: SpatialInertia::zero(),
+            pa: Force::zero(),
+            u: Force::zero(),
+            d_inv: 0.0,
+            tau_bias: 0.0,
+        }
     }
-    Some(qdd)
+}
+
+/// The unit twist of joint `j` times `s`: (a s, 0) or (0, a s).
+#[inline]
+fn subspace_times(j: &Joint, s: f64) -> Motion<f64> {
+    match j.kind {
+        JointKind::Revolute => Motion {
+            w: j.axis * s,
+            v: Vector3::zeros(),
+        },
+        JointKind::Prismatic => Motion {
+            w: Vector3::zeros(),
+            v: j.axis * s,
+        },
+    }
+}
+
+/// The three ABA passes into `qdd`; false when some S·U is not a positive number.
+fn aba_in(
+    model: &Model,
+    q: &[f64],
+    qd: &[f64],
+    tau: &[f64],
+    work: &mut [AbaNode],
+    qdd: &mut [f64],
+) -> bool {
+    let n = model.dof();
+    for i in 0..n {
+        let j = &model.joints[i];
+        let x = joint_transform_f64(j, q[i]);
+        let vj = subspace_times(j, qd[i]);
+        let v = match j.parent {
+            Some(p) => x.motion(&work[p].v).add(&vj),
+            None => vj,
+        };
+        let body = BodyInertia::of(&j.body);
+        let node = &mut work[i];
+        node.x = x;
+        node.v = v;
+        node.c = v.cross_motion(&vj);
+        node.ia = SpatialInertia::from_body(&body);
+        node.pa = v.cross_force(&body.times(&v));
+    }
+    for i in (0..n).rev() {
+        let j = &model.joints[i];
+        let node = work[i];
+        let a = &j.axis;
+        // U = Iᴬ S and D = S·U for S = (a, 0) or (0, a).
+        let (u, d) = match j.kind {
+            JointKind::Revolute => {
+                let un = node.ia.a * a;
+                (
+                    Force {
+                        n: un,
+                        f: node.ia.b.tr_mul(a),
+                    },
+                    a.dot(&un),
+                )
+            }
+            JointKind::Prismatic => {
+                let uf = node.ia.c * a;
+                (
+                    Force {
+                        n: node.ia.b * a,
+                        f: uf,
+                    },
+                    a.dot(&uf),
+                )
+            }
+        };
+        if !(d.is_finite() && d > 0.0) {
+            return false;
+        }
+        let d_inv = 1.0 / d;
+        let tau_bias = tau[i] - subspace_dot(j, &node.pa);
+        work[i].u = u;
+        work[i].d_inv = d_inv;
+        work[i].tau_bias = tau_bias;
+        if let Some(p) = j.parent {
+            let ia = node.ia.minus_outer(&u, d_inv);
+            let ia_c = ia.times(&node.c);
+            let k = tau_bias * d_inv;
+            let pa = Force {
+                n: node.pa.n + ia_c.n + u.n * k,
+                f: node.pa.f + ia_c.f + u.f * k,
+            };
+            let add_i = ia.in_parent_frame(&node.x);
+            let add_p = node.x.force_to_parent(&pa);
+            let parent = &mut work[p];
+            parent.ia.add_assign(&add_i);
+            parent.pa = parent.pa.add(&add_p);
+        }
+    }
+    let a0 = base_acceleration::<f64>(model, true);
+    for i in 0..n {
+        let j = &model.joints[i];
+        let ap = j.parent.map_or(a0, |p| work[p].v);
+        let node = &work[i];
+        let a_prime = node.x.motion(&ap).add(&node.c);
+        let qddi = (node.tau_bias - a_prime.dot(&node.u)) * node.d_inv;
+        qdd[i] = qddi;
+        // The velocity is no longer needed: the slot now holds the acceleration.
+        work[i].v = a_prime.add(&subspace_times(j, qddi));
+    }
+    true
 }
 
 /// Sub-intervals of the segment in [`potential_rise_bound`].

@@ -3,7 +3,9 @@
 //! frame's origin in that frame's coordinates. Generic over the scalar ([`Real`]) so
 //! the same algebra evaluates, encloses (intervals) and differentiates (duals).
 
-use nalgebra::{Matrix3, Matrix6, Vector3, Vector6};
+use nalgebra::{Matrix3, Vector3};
+#[cfg(test)]
+use nalgebra::{Matrix6, Vector6};
 
 use super::Inertial;
 use super::scalar::Real;
@@ -61,6 +63,7 @@ impl<T: Real> Motion<T> {
     }
 }
 
+#[cfg(test)]
 impl Motion<f64> {
     pub fn to_vector(self) -> Vector6<f64> {
         Vector6::new(self.w.x, self.w.y, self.w.z, self.v.x, self.v.y, self.v.z)
@@ -82,6 +85,7 @@ impl<T: Real> Force<T> {
     }
 }
 
+#[cfg(test)]
 impl Force<f64> {
     pub fn to_vector(self) -> Vector6<f64> {
         Vector6::new(self.n.x, self.n.y, self.n.z, self.f.x, self.f.y, self.f.z)
@@ -97,6 +101,13 @@ pub struct Transform<T: Real = f64> {
 }
 
 impl<T: Real> Transform<T> {
+    /// The identity (A = B).
+    pub fn identity() -> Self {
+        Self {
+            e: Matrix3::identity(),
+            r: Vector3::zeros(),
+        }
+    }
     /// Motion in A → motion in B.
     pub fn motion(&self, m: &Motion<T>) -> Motion<T> {
         Motion {
@@ -114,6 +125,7 @@ impl<T: Real> Transform<T> {
     }
 }
 
+#[cfg(test)]
 impl Transform<f64> {
     /// The 6×6 motion transform matrix (Featherstone (2.24)).
     pub fn motion_matrix(&self) -> Matrix6<f64> {
@@ -144,6 +156,7 @@ pub fn inertia_times<T: Real>(b: &Inertial, m: &Motion<T>) -> Force<T> {
     }
 }
 
+#[cfg(test)]
 /// The 6×6 spatial inertia matrix of a body about its frame origin.
 pub fn inertia_matrix(b: &Inertial) -> Matrix6<f64> {
     let cx = skew(&b.com);
@@ -176,6 +189,13 @@ fn skew_of<T: Real>(a: &Vector3<T>) -> Matrix3<T> {
 }
 
 impl<T: Real> BodyInertia<T> {
+    pub fn zero() -> Self {
+        Self {
+            m: T::zero(),
+            h: Vector3::zeros(),
+            i: Matrix3::zeros(),
+        }
+    }
     pub fn from_inertial(b: &Inertial) -> Self {
         let cx = skew(&b.com);
         Self {
@@ -214,5 +234,219 @@ impl<T: Real> BodyInertia<T> {
             h: self.h + o.h,
             i: self.i + o.i,
         }
+    }
+}
+
+// ---------------------------------------------------------------------------
+// f64-only kernels for the evaluation paths (`dynamics::mass_matrix`,
+// `dynamics::aba`). They compute the same quantities as the generic methods above,
+// reassociated to exploit structure (symmetric blocks, skew matrices applied as cross
+// products), so they agree with them to rounding. The generic methods stay the ones
+// the interval and dual scalars use: their operation order is part of what the
+// sound bounds were checked against.
+
+/// Eᵀ S E for a symmetric S: 45 multiplications instead of 54, and an exactly
+/// symmetric result.
+#[inline]
+fn congruence_sym(e: &Matrix3<f64>, s: &Matrix3<f64>) -> Matrix3<f64> {
+    let p = s * e;
+    let c = |i: usize, j: usize| e.column(i).dot(&p.column(j));
+    let (xx, yy, zz, xy, xz, yz) = (c(0, 0), c(1, 1), c(2, 2), c(0, 1), c(0, 2), c(1, 2));
+    Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz)
+}
+
+/// r× M, column by column (18 multiplications instead of a 27-multiplication product).
+#[inline]
+fn cross_columns(r: &Vector3<f64>, m: &Matrix3<f64>) -> Matrix3<f64> {
+    Matrix3::from_columns(&[
+        r.cross(&m.column(0).into_owned()),
+        r.cross(&m.column(1).into_owned()),
+        r.cross(&m.column(2).into_owned()),
+    ])
+}
+
+/// M r× = −(r× Mᵀ)ᵀ, row by row.
+#[inline]
+fn cross_rows(m: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
+    -cross_columns(r, &m.transpose()).transpose()
+}
+
+impl BodyInertia<f64> {
+    /// [`BodyInertia::from_inertial`] with −[c]×² written as |c|²I − ccᵀ.
+    #[inline]
+    pub fn of(b: &Inertial) -> Self {
+        let c = b.com;
+        let m = b.mass;
+        let cc = c.dot(&c);
+        Self {
+            m,
+            h: c * m,
+            i: b.inertia + (Matrix3::from_diagonal_element(cc) - c * c.transpose()) * m,
+        }
+    }
+    /// [`BodyInertia::in_parent_frame`] reassociated: with h_rot = Eᵀh and
+    /// w = h_rot + (m/2)r, the two skew products sum to 2(r·w)I − (w rᵀ + r wᵀ), and
+    /// EᵀĪE is formed as a symmetric congruence.
+    #[inline]
+    pub fn in_parent_frame_f64(&self, x: &Transform<f64>) -> Self {
+        let h_rot = x.e.tr_mul(&self.h);
+        let r = x.r;
+        let w = h_rot + r * (0.5 * self.m);
+        let wr = w * r.transpose();
+        let shift = Matrix3::from_diagonal_element(2.0 * r.dot(&w)) - wr - wr.transpose();
+        Self {
+            m: self.m,
+            h: h_rot + r * self.m,
+            i: congruence_sym(&x.e, &self.i) + shift,
+        }
+    }
+}
+
+/// A symmetric 6×6 spatial inertia about a frame's origin by its 3×3 blocks
+/// [[A, B], [Bᵀ, C]] (A and C symmetric): the articulated-body inertia of the ABA,
+/// which after the rank-one update Iᴬ − UUᵀ/D is no longer a rigid body's.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpatialInertia {
+    pub a: Matrix3<f64>,
+    pub b: Matrix3<f64>,
+    pub c: Matrix3<f64>,
+}
+
+impl SpatialInertia {
+    pub fn zero() -> Self {
+        Self {
+            a: Matrix3::zeros(),
+            b: Matrix3::zeros(),
+            c: Matrix3::zeros(),
+        }
+    }
+    /// The rigid body's matrix: A = Ī, B = h×, C = m·1 (the same matrix as
+    /// [`inertia_matrix`]).
+    #[inline]
+    pub fn from_body(b: &BodyInertia<f64>) -> Self {
+        let h = b.h;
+        Self {
+            a: b.i,
+            b: Matrix3::new(0.0, -h.z, h.y, h.z, 0.0, -h.x, -h.y, h.x, 0.0),
+            c: Matrix3::from_diagonal_element(b.m),
+        }
+    }
+    /// I·m as a force.
+    #[inline]
+    pub fn times(&self, m: &Motion<f64>) -> Force<f64> {
+        Force {
+            n: self.a * m.w + self.b * m.v,
+            f: self.b.tr_mul(&m.w) + self.c * m.v,
+        }
+    }
+    /// I − k·u uᵀ.
+    #[inline]
+    pub fn minus_outer(&self, u: &Force<f64>, k: f64) -> Self {
+        let (un, uf) = (u.n * k, u.f);
+        Self {
+            a: self.a - un * u.n.transpose(),
+            b: self.b - un * uf.transpose(),
+            c: self.c - uf * (uf * k).transpose(),
+        }
+    }
+    #[inline]
+    pub fn add_assign(&mut self, o: &Self) {
+        self.a += o.a;
+        self.b += o.b;
+        self.c += o.c;
+    }
+    /// Xᵀ I X for the motion transform X of `x` (A → B), block by block: with
+    /// A₁ = EᵀAE, B₁ = EᵀBE, C₁ = EᵀCE, the result is C' = C₁, B' = B₁ + r×C₁ and
+    /// A' = A₁ + r×B₁ᵀ − B' r× (instead of two dense 6×6 products).
+    #[inline]
+    pub fn in_parent_frame(&self, x: &Transform<f64>) -> Self {
+        let e = &x.e;
+        let r = &x.r;
+        let a1 = congruence_sym(e, &self.a);
+        let b1 = e.tr_mul(&(self.b * e));
+        let c1 = congruence_sym(e, &self.c);
+        let b2 = b1 + cross_columns(r, &c1);
+        Self {
+            a: a1 + cross_columns(r, &b1.transpose()) - cross_rows(&b2, r),
+            b: b2,
+            c: c1,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn body() -> Inertial {
+        let r = nalgebra::Rotation3::from_euler_angles(0.3, -1.1, 2.0);
+        let d = Matrix3::from_diagonal(&Vector3::new(0.02, 0.05, 0.04));
+        Inertial {
+            mass: 2.5,
+            com: Vector3::new(0.1, -0.2, 0.05),
+            inertia: r.matrix() * d * r.matrix().transpose(),
+        }
+    }
+
+    fn transform() -> Transform<f64> {
+        Transform {
+            e: *nalgebra::Rotation3::from_euler_angles(-0.7, 0.4, 1.3).matrix(),
+            r: Vector3::new(0.3, 0.1, -0.25),
+        }
+    }
+
+    fn dense(s: &SpatialInertia) -> Matrix6<f64> {
+        let mut m = Matrix6::zeros();
+        m.fixed_view_mut::<3, 3>(0, 0).copy_from(&s.a);
+        m.fixed_view_mut::<3, 3>(0, 3).copy_from(&s.b);
+        m.fixed_view_mut::<3, 3>(3, 0).copy_from(&s.b.transpose());
+        m.fixed_view_mut::<3, 3>(3, 3).copy_from(&s.c);
+        m
+    }
+
+    fn close(a: &Matrix6<f64>, b: &Matrix6<f64>) -> bool {
+        (a - b).abs().max() <= 1e-13 * (1.0 + b.abs().max())
+    }
+
+    #[test]
+    fn f64_body_inertia_kernels_agree_with_the_generic_ones() {
+        let b = body();
+        let x = transform();
+        let (fast, generic) = (BodyInertia::of(&b), BodyInertia::<f64>::from_inertial(&b));
+        assert!((fast.i - generic.i).abs().max() < 1e-15 && fast.h == generic.h);
+        let (fp, gp) = (fast.in_parent_frame_f64(&x), generic.in_parent_frame(&x));
+        assert!((fp.i - gp.i).abs().max() < 1e-15 && (fp.h - gp.h).abs().max() < 1e-15);
+        assert_eq!(fp.i, fp.i.transpose());
+    }
+
+    #[test]
+    fn block_articulated_inertia_matches_the_dense_6x6_algebra() {
+        let b = body();
+        let s = SpatialInertia::from_body(&BodyInertia::of(&b));
+        assert!(close(&dense(&s), &inertia_matrix(&b)));
+        // After a rank-one update it is no rigid body's inertia.
+        let u = Force {
+            n: Vector3::new(0.02, -0.01, 0.03),
+            f: Vector3::new(0.2, 0.1, -0.3),
+        };
+        let s = s.minus_outer(&u, 0.7);
+        let uv = u.to_vector();
+        assert!(close(
+            &dense(&s),
+            &(inertia_matrix(&b) - uv * uv.transpose() * 0.7)
+        ));
+        let x = transform();
+        let xm = x.motion_matrix();
+        assert!(close(
+            &dense(&s.in_parent_frame(&x)),
+            &(xm.transpose() * dense(&s) * xm)
+        ));
+        let m = Motion {
+            w: Vector3::new(0.4, -0.3, 1.2),
+            v: Vector3::new(-0.5, 0.9, 0.1),
+        };
+        let ours = s.times(&m).to_vector();
+        let theirs = dense(&s) * m.to_vector();
+        assert!((ours - theirs).abs().max() < 1e-14);
     }
 }
