@@ -3,7 +3,14 @@
 //! skew-symmetric), and ABA (forward dynamics). Featherstone, "Rigid Body Dynamics
 //! Algorithms" (2008), Tables 5.1, 6.2 and 7.1.
 //!
-//! Each function takes the model and the state and allocates its own workspace.
+//! Each function takes the model and the state and allocates its own workspace
+//! ([`mass_matrix`] and [`aba`] keep it on the stack for up to 8 joints).
+//!
+//! The algorithms written over any scalar ([`Real`]) are the ones the sound bounds
+//! run with intervals and duals. [`mass_matrix`] is an `f64` specialisation of
+//! [`mass_matrix_generic`] (same algorithm, cheaper evaluation of each step) and
+//! [`aba`] exists for `f64` only; both were tuned against Pinocchio's C++ (see
+//! BENCHMARKS.md).
 
 use nalgebra::{DMatrix, DVector, Matrix3, Vector3};
 
@@ -38,11 +45,11 @@ fn joint_transform<T: Real>(j: &Joint, q: T) -> Transform<T> {
 }
 
 /// [`joint_transform`] for `f64`, equal to it up to rounding but cheaper: Rᵀ is
-/// written out entry by entry as c·1 + (1 − c)·a aᵀ − s·[a]×, and for an axis along
+/// written out entry by entry as c·1 + (1 − c)·a aᵀ − s·\[a\]×, and for an axis along
 /// ±x, ±y or ±z (most URDF joints, and those Pinocchio specialises as RX, RY, RZ)
 /// E = Rᵀ·originᵀ mixes two rows of originᵀ by (c, s) instead of a 3×3 product.
 /// The generic version stays the one the interval and dual scalars use.
-#[inline]
+#[inline(always)]
 fn joint_transform_f64(j: &Joint, q: f64) -> Transform<f64> {
     let o = &j.origin;
     match j.kind {
@@ -233,7 +240,7 @@ pub fn coriolis_matrix(model: &Model, q: &[f64], qd: &[f64]) -> DMatrix<f64> {
 /// composite inertias kept as (m, h, Ī) parameters.
 ///
 /// The same algorithm as [`mass_matrix_generic`], specialised to `f64` (see
-/// [`crba_f64`]); the two agree to rounding (tests/dynamics.rs checks 1e-12).
+/// `crba_f64`); the two agree to rounding (tests/dynamics.rs checks 1e-12).
 pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     let n = model.dof();
     let mut m = DMatrix::zeros(n, n);
@@ -296,9 +303,11 @@ const DONE: usize = usize::MAX;
 ///
 /// Each step is evaluated more cheaply than in the generic version:
 /// [`joint_transform_f64`], [`BodyInertia::of`] and
-/// [`BodyInertia::in_parent_frame_f64`]; and, as S is a unit axis a,
-/// F = (Ī a, a × h) for a revolute joint and (h × a, m a) for a prismatic one, with
-/// S·F = a·n or a·f. `work` (length n) is scratch, zero-initialised.
+/// [`BodyInertia::in_parent_frame_f64`] (Pinocchio's symmetric rotation); and, as
+/// S is a unit axis a, F = (Ī a, a × h) for a revolute joint and (h × a, m a) for a
+/// prismatic one, with S·F = a·n or a·f, components picked for a coordinate axis
+/// ([`UnitSubspace`]). A root joint's transform is never formed (M does not depend
+/// on its q). `work` (length n) is scratch, zero-initialised.
 fn crba_f64(model: &Model, q: &[f64], m: &mut [f64], work: &mut [CrbaSlot]) {
     let n = model.dof();
     for (k, w) in work.iter_mut().enumerate() {
@@ -338,7 +347,7 @@ fn crba_f64(model: &Model, q: &[f64], m: &mut [f64], work: &mut [CrbaSlot]) {
                     let mik = s.dot(&slot.f);
                     m[i * n + k] = mik;
                     m[k * n + i] = mik;
-                    slot.f = x.force_to_parent(&slot.f);
+                    slot.f = x.force_to_parent_f64(&slot.f);
                     slot.frame = p;
                 }
             }
@@ -503,7 +512,7 @@ pub fn gravity_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {
 ///
 /// Featherstone Table 7.1 in each body's frame, with the structure the dense 6×6
 /// form hides made explicit: articulated inertias are kept as 3×3 blocks
-/// ([`SpatialInertia`]) and carried to the parent by a block congruence; U = IᴬS
+/// (`SpatialInertia`) and carried to the parent by a block congruence; U = IᴬS
 /// is a pair of 3×3-times-axis products since S is a unit axis; transforms are
 /// applied as rotations plus cross products. The per-joint work lives on the stack
 /// for models of up to 8 joints.
@@ -641,7 +650,7 @@ fn aba_in(
                 f: node.pa.f + ia_c.f + u.f * k,
             };
             let add_i = ia.in_parent_frame(&node.x);
-            let add_p = node.x.force_to_parent(&pa);
+            let add_p = node.x.force_to_parent_f64(&pa);
             let parent = &mut work[p];
             parent.ia.add_assign(&add_i);
             parent.pa = parent.pa.add(&add_p);

@@ -271,35 +271,112 @@ fn cross_rows(m: &Matrix3<f64>, r: &Vector3<f64>) -> Matrix3<f64> {
     -cross_columns(r, &m.transpose()).transpose()
 }
 
+impl Transform<f64> {
+    /// [`Transform::force_to_parent`] with Eᵀ applied as column dot products.
+    #[inline]
+    pub fn force_to_parent_f64(&self, f: &Force<f64>) -> Force<f64> {
+        let f_a = self.e.tr_mul(&f.f);
+        Force {
+            n: self.e.tr_mul(&f.n) + self.r.cross(&f_a),
+            f: f_a,
+        }
+    }
+}
+
 impl BodyInertia<f64> {
-    /// [`BodyInertia::from_inertial`] with −[c]×² written as |c|²I − ccᵀ.
+    /// [`BodyInertia::from_inertial`] with −\[c\]×² written as |c|²1 − ccᵀ.
     #[inline]
     pub fn of(b: &Inertial) -> Self {
         let c = b.com;
-        let m = b.mass;
-        let cc = c.dot(&c);
+        let h = c * b.mass;
+        let i = &b.inertia;
+        // Ī = I + m(|c|²1 − ccᵀ), entry by entry (symmetric).
+        let (xy, xz, yz) = (
+            i[(0, 1)] - h.x * c.y,
+            i[(0, 2)] - h.x * c.z,
+            i[(1, 2)] - h.y * c.z,
+        );
         Self {
-            m,
-            h: c * m,
-            i: b.inertia + (Matrix3::from_diagonal_element(cc) - c * c.transpose()) * m,
+            m: b.mass,
+            h,
+            i: Matrix3::new(
+                i[(0, 0)] + h.y * c.y + h.z * c.z,
+                xy,
+                xz,
+                xy,
+                i[(1, 1)] + h.x * c.x + h.z * c.z,
+                yz,
+                xz,
+                yz,
+                i[(2, 2)] + h.x * c.x + h.y * c.y,
+            ),
         }
     }
     /// [`BodyInertia::in_parent_frame`] reassociated: with h_rot = Eᵀh and
-    /// w = h_rot + (m/2)r, the two skew products sum to 2(r·w)I − (w rᵀ + r wᵀ), and
-    /// EᵀĪE is formed as a symmetric congruence.
+    /// w = h_rot + (m/2)r, the two skew products sum to 2(r·w)1 − (w rᵀ + r wᵀ), and
+    /// EᵀĪE is [`rotate_symmetric`]'s (which relies on E being a rotation).
     #[inline]
     pub fn in_parent_frame_f64(&self, x: &Transform<f64>) -> Self {
         let h_rot = x.e.tr_mul(&self.h);
         let r = x.r;
         let w = h_rot + r * (0.5 * self.m);
-        let wr = w * r.transpose();
-        let shift = Matrix3::from_diagonal_element(2.0 * r.dot(&w)) - wr - wr.transpose();
+        let d = 2.0 * r.dot(&w);
+        let [xx, xy, yy, xz, yz, zz] = rotate_symmetric(&x.e, &self.i);
+        let xy = xy - (w.x * r.y + r.x * w.y);
+        let xz = xz - (w.x * r.z + r.x * w.z);
+        let yz = yz - (w.y * r.z + r.y * w.z);
         Self {
             m: self.m,
             h: h_rot + r * self.m,
-            i: congruence_sym(&x.e, &self.i) + shift,
+            i: Matrix3::new(
+                xx + d - 2.0 * w.x * r.x,
+                xy,
+                xz,
+                xy,
+                yy + d - 2.0 * w.y * r.y,
+                yz,
+                xz,
+                yz,
+                zz + d - 2.0 * w.z * r.z,
+            ),
         }
     }
+}
+
+/// EᵀSE for a rotation E and a symmetric S, as its lower triangle
+/// [xx, xy, yy, xz, yz, zz]: Pinocchio's `Symmetric3::rotate` (28 multiplications
+/// instead of the 54 of two 3×3 products). With R = Eᵀ it writes S − s_zz·1 through
+/// its lower triangle L, forms the 2×2 block (rows 1 and 2 of R)·L, and recovers
+/// the rest from RRᵀ = 1 (the trace, and the skew part as a cross product).
+#[inline]
+fn rotate_symmetric(e: &Matrix3<f64>, s: &Matrix3<f64>) -> [f64; 6] {
+    // R(i, j) = E(j, i).
+    let r = |i: usize, j: usize| e[(j, i)];
+    let (xx, xy, yy, xz, yz, zz) = (
+        s[(0, 0)],
+        s[(1, 0)],
+        s[(1, 1)],
+        s[(2, 0)],
+        s[(2, 1)],
+        s[(2, 2)],
+    );
+    // L = [[xx − zz, xy], [xy, yy − zz], [2 xz, 2 yz]].
+    let (l00, l01, l10, l11, l20, l21) = (xx - zz, xy, xy, yy - zz, 2.0 * xz, 2.0 * yz);
+    // Y = R[1..3, :]·L (2×2).
+    let y00 = r(1, 0) * l00 + r(1, 1) * l10 + r(1, 2) * l20;
+    let y01 = r(1, 0) * l01 + r(1, 1) * l11 + r(1, 2) * l21;
+    let y10 = r(2, 0) * l00 + r(2, 1) * l10 + r(2, 2) * l20;
+    let y11 = r(2, 0) * l01 + r(2, 1) * l11 + r(2, 2) * l21;
+    let o10 = y00 * r(0, 0) + y01 * r(0, 1);
+    let o11 = y00 * r(1, 0) + y01 * r(1, 1);
+    let o20 = y10 * r(0, 0) + y11 * r(0, 1);
+    let o21 = y10 * r(1, 0) + y11 * r(1, 1);
+    let o22 = y10 * r(2, 0) + y11 * r(2, 1);
+    let v0 = -r(0, 0) * yz + r(0, 1) * xz;
+    let v1 = -r(1, 0) * yz + r(1, 1) * xz;
+    let v2 = -r(2, 0) * yz + r(2, 1) * xz;
+    let o00 = l00 + l11 - o11 - o22;
+    [o00 + zz, o10 + v2, o11 + zz, o20 - v1, o21 + v0, o22 + zz]
 }
 
 /// A symmetric 6×6 spatial inertia about a frame's origin by its 3×3 blocks
@@ -321,7 +398,7 @@ impl SpatialInertia {
         }
     }
     /// The rigid body's matrix: A = Ī, B = h×, C = m·1 (the same matrix as
-    /// [`inertia_matrix`]).
+    /// `inertia_matrix`).
     #[inline]
     pub fn from_body(b: &BodyInertia<f64>) -> Self {
         let h = b.h;
@@ -417,6 +494,16 @@ mod tests {
         let (fp, gp) = (fast.in_parent_frame_f64(&x), generic.in_parent_frame(&x));
         assert!((fp.i - gp.i).abs().max() < 1e-15 && (fp.h - gp.h).abs().max() < 1e-15);
         assert_eq!(fp.i, fp.i.transpose());
+    }
+
+    #[test]
+    fn symmetric_rotation_matches_the_congruence() {
+        let x = transform();
+        let s = body().inertia + Matrix3::new(0.0, 0.01, -0.02, 0.01, 0.0, 0.03, -0.02, 0.03, 0.0);
+        let [xx, xy, yy, xz, yz, zz] = rotate_symmetric(&x.e, &s);
+        let full = x.e.transpose() * s * x.e;
+        let ours = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+        assert!((ours - full).abs().max() < 1e-15, "{ours} vs {full}");
     }
 
     #[test]
