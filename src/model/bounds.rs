@@ -1278,6 +1278,12 @@ fn gravity_fixed_joints(model: &Model) -> Vec<bool> {
         .collect()
 }
 
+/// A box bound that is NaN (a model with non-finite numbers) as +∞: `f64::min`
+/// would otherwise drop it in favour of the other operand.
+fn nan_as_infinite(x: f64) -> f64 {
+    if x.is_nan() { f64::INFINITY } else { x }
+}
+
 /// Boxes evaluated in parallel per step of the search (two per core is enough to
 /// keep both cores of the target machine busy without splitting far below the top).
 const BATCH: usize = 8;
@@ -1338,21 +1344,17 @@ fn sound_search(
         Mode::Plain
     };
     // Step 9: λ_min ≥ the kinetic-energy bound on every box (it holds for every q).
-    let cap = match q {
+    let mut cap = match q {
         Quantity::LambdaMin => kinetic_lambda_min(model).map_or(f64::INFINITY, |t| -t),
         _ => f64::INFINITY,
     };
-    let mut cap = cap;
     // A state below the cap contradicts it (a model the argument does not cover):
     // then it is not used. A NaN box bound counts as +∞, never as "below the cap".
     if best.0 > cap {
         cap = f64::INFINITY;
     }
     let mut e0 = box_bound(model, q, &b0, mode0, trig);
-    if e0.upper.is_nan() {
-        e0.upper = f64::INFINITY;
-    }
-    e0.upper = e0.upper.min(cap);
+    e0.upper = nan_as_infinite(e0.upper).min(cap);
     evaluations += 1;
     let mut heap = BinaryHeap::new();
     heap.push(Node {
@@ -1461,13 +1463,7 @@ fn sound_search(
                 };
                 let node = Node {
                     // A sub-box's bound never exceeds its parent's.
-                    upper: if e.upper.is_nan() {
-                        f64::INFINITY
-                    } else {
-                        e.upper
-                    }
-                    .min(parent)
-                    .min(cap),
+                    upper: nan_as_infinite(e.upper).min(parent).min(cap),
                     mode,
                     b,
                     share: e.share,

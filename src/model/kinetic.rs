@@ -100,10 +100,8 @@ fn energy(model: &Model) -> Energy {
         // Sᵦ as a force-like row (pairs with a motion by n·ω + f·v).
         let axis: Vector3<Interval> = j.axis.map(Interval::point);
         let zero = Vector3::<Interval>::zeros();
-        let s = match j.kind {
-            JointKind::Revolute => Force { n: axis, f: zero },
-            JointKind::Prismatic => Force { n: zero, f: axis },
-        };
+        // Revolute only ([`applies`]): S = (a, 0).
+        let s = Force { n: axis, f: zero };
         let norm2 = axis.dot(&axis);
         let inv = Real::recip(norm2);
         let mut row = vec![Interval::point(0.0); size];
@@ -111,16 +109,15 @@ fn energy(model: &Model) -> Energy {
             row[6 * b + r] = *e * inv;
         }
         if let Some(p) = j.parent {
-            // X_TᵀSᵦ: X(0) = X_T (R(0) = I), enclosed.
-            let xt = joint_transform::<Interval>(j, Interval::point(0.0)).force_to_parent(&s);
-            let back = force_entries(&xt);
+            // X_T = X(0) (R(0) = I), enclosed; X_TᵀSᵦ.
+            let xt0 = joint_transform::<Interval>(j, Interval::point(0.0));
+            let back = force_entries(&xt0.force_to_parent(&s));
             for (r, e) in back.iter().enumerate() {
                 row[6 * p + r] = -(*e * inv);
             }
             // R(q)a = a + (1 − cos q)·((‖a‖² − 1)a + Δa) with Δ = fl(aaᵀ − I) − (aaᵀ − I),
             // ‖Δa‖ ≤ 4ε‖a‖ (module doc); the deviation reaches v_p through X_T, whose
             // 2-norm is at most its Frobenius norm ‖E‖_F·√(2 + 2‖r‖²).
-            let xt0 = joint_transform::<Interval>(j, Interval::point(0.0));
             let e_f2 = xt0
                 .e
                 .iter()
