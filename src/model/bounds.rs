@@ -95,13 +95,49 @@
 //!    from the last joint to the first (a symmetric permutation keeps the
 //!    eigenvalues), so the small wrist pivots see little of the over-estimation the
 //!    large entries accumulate.
-//! 9. λ_min from the kinetic energy, for every q at once ([`super::kinetic`]): with
+//! 9. λ_min from the kinetic energy, for every q at once (`src/model/kinetic.rs`): with
 //!    v the stacked body velocities, q̇ᵀMq̇ = vᵀ𝕀v and q̇ = Av (+ a rounding-sized
 //!    term) with a constant A, because a joint's motion subspace is fixed by its own
 //!    motion; so 𝕀 − tAᵀA ⪰ 0 (checked by interval Cholesky) gives λ_min(M(q)) ≥ t on
 //!    the whole configuration space. Every box of the search is capped by it, so the
 //!    search only has to improve on it. It needs every body's spatial inertia ≻ 0,
 //!    and is 0.3–0.8 of the true λ_min on the real arms (0.96 on the Pelican).
+//! 10. k_c's and k_m's faces as matrix pencils (trigonometric forms only). With Γₖ the
+//!    symmetric n × n matrix \[Γₖᵢⱼ\]ᵢⱼ, zᵀC(q, x)x = xᵀ(Σₖ zₖΓₖ(q))x, so
+//!    sup_{‖x‖=1} ‖C(q, x)x‖ = sup_{‖x‖=‖z‖=1} xᵀG(q, z)x = sup_{‖z‖=1} ‖G(q, z)‖₂ with
+//!    G(q, z) = Σₖ zₖΓₖ(q) (for each x the best z is C(q, x)x/‖C(q, x)x‖; ±z give
+//!    λ_max and −λ_min, so one sign of each face suffices). k_c is thus the supremum
+//!    of ‖H(q, z)‖₂, H = G/‖z‖, over q and the faces z_face = 1 of step 3: the exact
+//!    inner maximum over x replaces x's coordinates by z's, and H is linear in z up
+//!    to the normalisation. k_m is already of this form: Ṁ(q, x)/‖x‖ = Σᵢ xᵢDᵢ/‖x‖.
+//!    H's Taylor form over a (q, z) box is composed from the enclosures of the
+//!    unfolding's form (Pₖ, ∂Pₖ/∂qⱼ over the box and at its centre, Pₖ = Γₖ or Dₖ):
+//!    H(c), H(B), ∂H/∂qⱼ = Σₖ zₖ∂Pₖ/∂qⱼ/‖z‖ and ∂H/∂zₘ = Pₘ/‖z‖ − H·zₘ/‖z‖² are
+//!    interval evaluations of exact expressions. The remainder splits as
+//!    [H(q, z) − H(c_q, z) − A_q·δ_q] + [H(c_q, z) − H(c) − A_z·δ_z]; the first is the
+//!    mean-value term of step 2 over the whole box, the second, per entry, the
+//!    smaller of its mean-value term and Σₘ rₘ|∂ₘH(\[c\]) − Aₘ| + ½ Σₘₗ rₘrₗ|∂²H/∂zₘ∂zₗ|
+//!    over {c_q} × Z (Taylor's theorem with the integral remainder; the Hessian of
+//!    G/‖z‖ in z is −(Pₘzₗ + Pₗzₘ)/‖z‖³ − Gδₘₗ/‖z‖³ + 3Gzₘzₗ/‖z‖⁵). The state a box
+//!    centre stands for is (q, x) with x a top eigenvector of G(q, z), whose value
+//!    ‖C(q, x)x‖ is at least ‖H‖₂ there, so the incumbent is still a value at a state.
+//!    The parts of the unfolding's form over a q-box (most of a box's cost) are kept
+//!    with the box and reused by children that split only z (at most 64 MiB a search).
+//! 11. an eigenvector bound for the symmetric shapes (λ_max, −λ_min, ‖·‖₂ of a
+//!    symmetric matrix), second order in every coordinate with one eigen-decomposition
+//!    (step 2 enumerates six coordinates and folds the others in at first order). Let
+//!    S = σ·sym(f0) (σ = ±1), v a unit top eigenvector of S in f64, ρ = vᵀSv,
+//!    w = Sv − ρv, and L = σ·sym(Σₖ δₖAₖ + E) the rest, |E| ≤ R = sym(rem). In the basis
+//!    (v, v⊥), S + L has the corner ρ + vᵀLv ≤ ρ + α with α = Σₖ rₖ|vᵀAₖv| + |v|ᵀR|v|,
+//!    the column Q⊥ᵀ(S + L)v of norm ≤ β = ‖w‖ + Σₖ rₖ‖(I − vvᵀ)Aₖv‖ + λ_max(R), and the
+//!    block Q⊥ᵀ(S + L)Q⊥ with λ_max ≤ μ + γ, γ = Σₖ rₖ‖Aₖ‖_F + λ_max(R) ≥ ‖L‖₂, where μ
+//!    bounds λ_max(Q⊥ᵀSQ⊥): S differs by ‖w‖ (in norm) from the matrix that has v as an
+//!    exact eigenvector with eigenvalue ρ and the same compression, so by Weyl μ =
+//!    λ̃₂ + ‖w‖ if ρ > λ̃₂ + ‖w‖, else λ̃₁ + ‖w‖ (λ̃ the computed eigenvalues, with the
+//!    slack of the end of this list for their error). If the top eigenvalue λ of S + L
+//!    exceeds μ + γ, the Schur complement gives λ − ρ − α ≤ β²/(λ − μ − γ); so λ is at
+//!    most the larger root, (a + b)/2 + √(((a − b)/2)² + β²) with a = ρ + α,
+//!    b = μ + γ, and that holds as well when λ ≤ b. Taken with the bounds of steps 1–2.
 //!
 //! The search pops the boxes with the largest upper bounds (a batch of 8, evaluated
 //! in parallel with rayon; the order of evaluation cannot change a box's bound), so
@@ -134,6 +170,7 @@
 
 use std::cmp::Ordering;
 use std::collections::BinaryHeap;
+use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 use nalgebra::DMatrix;
@@ -719,12 +756,32 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
     Taylor::assemble(f0, lin, rem, natural, mv, share, width_share, terms)
 }
 
-/// The Taylor form of step 2 from the exact trigonometric form of f (step 6 of the
-/// module doc): f(c), ∂f/∂qₖ(c) and ∂f/∂qₖ(B) come from the coefficients, with exact
-/// ranges of every harmonic over the box; the coordinates of `b` past the joints
-/// (directions) must be points.
-fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
-    let c: Vec<f64> = b.iter().map(Interval::mid).collect();
+/// A trigonometric form over a box, before it becomes a Taylor form: per output entry
+/// enclosures of f(c) and of f(B) (the natural extension), and per joint k of
+/// positive width (k, rₖ, ∂f/∂qₖ(c) in f64, an enclosure of ∂f/∂qₖ(B)).
+struct TrigParts {
+    /// The joint coordinates of the box they were computed over.
+    qbox: Vec<Interval>,
+    fc: Vec<Interval>,
+    natural: Vec<Interval>,
+    partials: Vec<Partial>,
+}
+
+/// One coordinate of a Taylor form: (its index in the box, rₖ, ∂f/∂pₖ(c) in f64,
+/// an enclosure of ∂f/∂pₖ over the box).
+type Partial = (usize, f64, Vec<f64>, Vec<Interval>);
+
+/// rₖ ≥ |pₖ − cₖ| on the box: the mid-point may round, so it is rounded up.
+fn half_width(b: Interval, c: f64) -> f64 {
+    (b.hi - c).max(c - b.lo).next_up()
+}
+
+/// The pieces of the trigonometric form of f over the joints of `b` (step 6 of the
+/// module doc): f(c), ∂f/∂qₖ(c) and ∂f/∂qₖ(B) from the coefficients, with exact
+/// ranges of every harmonic over the box. Coordinates of `b` past the joints are
+/// not read.
+fn trig_parts(form: &TrigForm, n: usize, b: &[Interval]) -> TrigParts {
+    let c: Vec<f64> = b[..n].iter().map(Interval::mid).collect();
     let at = |t: Interval, order: usize| basis(t, 2, order);
     let pt0: Vec<Vec<f64>> = (0..n).map(|j| basis_f64(c[j], 0)).collect();
     let pt1: Vec<Vec<f64>> = (0..n).map(|j| basis_f64(c[j], 1)).collect();
@@ -742,16 +799,65 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
         .iter()
         .map(|p| p.enclose_all(&bx0, &bx1))
         .collect();
-    let deriv = |v: &(Interval, Vec<(usize, Interval)>), k: usize| -> Interval {
-        v.1.iter()
-            .find(|(j, _)| *j == k)
-            .map_or(Interval::point(0.0), |(_, d)| *d)
-    };
     let spread = |f: &dyn Fn(usize) -> Interval| -> Vec<Interval> {
         form.index.iter().map(|&i| f(i)).collect()
     };
     let fc = spread(&|i| at_c[i].0);
     let natural = spread(&|i| over_b[i].0);
+    let partials = (0..n)
+        .filter(|&k| b[k].hi > b[k].lo)
+        .map(|k| {
+            let a: Vec<f64> = form
+                .index
+                .iter()
+                .map(|&i| {
+                    at_c[i]
+                        .1
+                        .iter()
+                        .find(|(j, _)| *j == k)
+                        .map_or(0.0, |(_, d)| *d)
+                })
+                .collect();
+            let d_box = spread(&|i| {
+                over_b[i]
+                    .1
+                    .iter()
+                    .find(|(j, _)| *j == k)
+                    .map_or(Interval::point(0.0), |(_, d)| *d)
+            });
+            (k, half_width(b[k], c[k]), a, d_box)
+        })
+        .collect();
+    TrigParts {
+        qbox: b[..n].to_vec(),
+        fc,
+        natural,
+        partials,
+    }
+}
+
+/// The Taylor form of step 2 from enclosures of f(c) and f(B) and the partials of
+/// every coordinate of positive width, over a box of `dims` coordinates.
+fn taylor_from_partials(
+    fc: Vec<Interval>,
+    natural: Vec<Interval>,
+    partials: Vec<Partial>,
+    dims: usize,
+) -> Taylor {
+    taylor_with_remainders(fc, natural, partials, dims, &[])
+}
+
+/// As [`taylor_from_partials`], except that for the coordinates listed in
+/// `remainders` their part of the remainder (per output entry) is the one given,
+/// not rₖ·sup_B |∂f/∂pₖ − Aₖ| (the partial still gives the linear term and the
+/// first-order enclosure).
+fn taylor_with_remainders(
+    fc: Vec<Interval>,
+    natural: Vec<Interval>,
+    partials: Vec<Partial>,
+    dims: usize,
+    remainders: &[(usize, Vec<f64>)],
+) -> Taylor {
     let len = fc.len();
     let f0: Vec<f64> = fc.iter().map(Interval::mid).collect();
     let mut rem: Vec<f64> = fc
@@ -759,31 +865,19 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
         .zip(&f0)
         .map(|(e, &m)| e.radius_about(m))
         .collect();
-    let mut mv = fc.clone();
+    let mut mv = fc;
     let mut lin = Vec::new();
-    let mut share = vec![0.0; b.len()];
-    let mut width_share = vec![0.0; b.len()];
-    let mut terms = vec![(Vec::new(), Vec::new()); b.len()];
-    for k in 0..n {
-        if b[k].hi <= b[k].lo {
-            continue;
-        }
-        let r = (b[k].hi - c[k]).max(c[k] - b[k].lo).next_up();
-        let a: Vec<f64> = form
-            .index
-            .iter()
-            .map(|&i| {
-                at_c[i]
-                    .1
-                    .iter()
-                    .find(|(j, _)| *j == k)
-                    .map_or(0.0, |(_, d)| *d)
-            })
-            .collect();
-        let d_box = spread(&|i| deriv(&over_b[i], k));
+    let mut share = vec![0.0; dims];
+    let mut width_share = vec![0.0; dims];
+    let mut terms = vec![(Vec::new(), Vec::new()); dims];
+    for (k, r, a, d_box) in partials {
         let offset = Interval::new(-r, r);
+        let given = remainders.iter().find(|(j, _)| *j == k).map(|(_, t)| t);
         for e in 0..len {
-            let term = r * (d_box[e] - Interval::point(a[e])).mag();
+            let term = match given {
+                Some(t) => t[e],
+                None => r * (d_box[e] - Interval::point(a[e])).mag(),
+            };
             rem[e] += term;
             share[k] += term;
             width_share[k] += r * d_box[e].mag();
@@ -794,6 +888,152 @@ fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
         lin.push((r, a));
     }
     Taylor::assemble(f0, lin, rem, natural, mv, share, width_share, terms)
+}
+
+/// The Taylor form of step 2 from the exact trigonometric form of f (step 6 of the
+/// module doc); the coordinates of `b` past the joints (directions) must be points.
+fn trig_taylor(form: &TrigForm, n: usize, b: &[Interval]) -> Taylor {
+    let parts = trig_parts(form, n, b);
+    taylor_from_partials(parts.fc, parts.natural, parts.partials, b.len())
+}
+
+/// Which n × n blocks of an n × n² unfolding F make the pencil P(q, z) = Σₖ zₖPₖ(q)
+/// of step 10 of the module doc.
+#[derive(Clone, Copy)]
+enum Pencil {
+    /// Pₖ\[a\]\[b\] = F\[k, (a, b)\]: the Christoffel unfolding gives Pₖ = Γₖ.
+    Rows,
+    /// Pₖ\[a\]\[b\] = F\[a, (b, k)\]: the ∂M/∂q unfolding gives Pₖ = ∂M/∂qₖ.
+    Strided,
+}
+
+impl Pencil {
+    fn index(self, n: usize, k: usize, a: usize, b: usize) -> usize {
+        match self {
+            Self::Rows => k * n * n + a * n + b,
+            Self::Strided => a * n * n + b * n + k,
+        }
+    }
+}
+
+/// The Taylor form over a (q, z) box, z on a face of the cube (‖z‖ ≥ 1), of the
+/// n × n matrix H(q, z) = Σₖ zₖPₖ(q)/‖z‖ (step 10), composed from the trigonometric
+/// form of the unfolding: every enclosure is the interval evaluation of the exact
+/// expression (H, ∂H/∂qⱼ = Σₖ zₖ∂Pₖ/∂qⱼ/‖z‖, ∂H/∂zₘ = Pₘ/‖z‖ − H·zₘ/‖z‖²) from
+/// enclosures of Pₖ, ∂Pₖ/∂qⱼ over the box and at its centre.
+fn pencil_taylor(parts: &TrigParts, pencil: Pencil, n: usize, b: &[Interval]) -> Taylor {
+    let z = &b[n..];
+    let zc: Vec<f64> = z.iter().map(Interval::mid).collect();
+    let zc_point: Vec<Interval> = zc.iter().map(|&v| Interval::point(v)).collect();
+    let norm = |v: &[Interval]| {
+        v.iter()
+            .fold(Interval::point(0.0), |a, &x| a + x.square())
+            .sqrt()
+    };
+    let inv_c = norm(&zc_point).recip();
+    let inv_b = norm(z).recip();
+    let zc_norm2: f64 = zc.iter().map(|v| v * v).sum();
+    let s0 = 1.0 / zc_norm2.sqrt();
+    let len = n * n;
+    let contract = |w: &[Interval], f: &[Interval], e: usize| -> Interval {
+        let (a, c) = (e / n, e % n);
+        (0..n).fold(Interval::point(0.0), |acc, k| {
+            acc + w[k] * f[pencil.index(n, k, a, c)]
+        })
+    };
+    let contract_f64 = |w: &[f64], f: &[f64], e: usize| -> f64 {
+        let (a, c) = (e / n, e % n);
+        (0..n).map(|k| w[k] * f[pencil.index(n, k, a, c)]).sum()
+    };
+    let fc: Vec<Interval> = (0..len)
+        .map(|e| contract(&zc_point, &parts.fc, e) * inv_c)
+        .collect();
+    let g_box: Vec<Interval> = (0..len).map(|e| contract(z, &parts.natural, e)).collect();
+    let natural: Vec<Interval> = g_box.iter().map(|&g| g * inv_b).collect();
+    let mut partials: Vec<Partial> = parts
+        .partials
+        .iter()
+        .map(|(k, r, a, d_box)| {
+            let a_h: Vec<f64> = (0..len).map(|e| s0 * contract_f64(&zc, a, e)).collect();
+            let d_h: Vec<Interval> = (0..len).map(|e| contract(z, d_box, e) * inv_b).collect();
+            (*k, *r, a_h, d_h)
+        })
+        .collect();
+    let f0: Vec<f64> = parts.fc.iter().map(Interval::mid).collect();
+    let g0: Vec<f64> = (0..len).map(|e| contract_f64(&zc, &f0, e)).collect();
+    let inv_b2 = inv_b.square();
+    for m in 0..n {
+        if z[m].hi <= z[m].lo {
+            continue;
+        }
+        let a_h: Vec<f64> = (0..len)
+            .map(|e| {
+                let (a, c) = (e / n, e % n);
+                (f0[pencil.index(n, m, a, c)] - g0[e] * zc[m] / zc_norm2) * s0
+            })
+            .collect();
+        let d_h: Vec<Interval> = (0..len)
+            .map(|e| {
+                let (a, c) = (e / n, e % n);
+                (parts.natural[pencil.index(n, m, a, c)] - g_box[e] * z[m] * inv_b2) * inv_b
+            })
+            .collect();
+        partials.push((n + m, half_width(z[m], zc[m]), a_h, d_h));
+    }
+    // The remainder along z, at q = c_q (step 10): with ∇_z H(c) enclosed and the
+    // Hessian H_zz enclosed over {c_q} × Z, H(c_q, z) − H(c) − A_z·δ_z is at most
+    // Σₘ rₘ|∇ₘH([c]) − Aₘ| + ½ Σₘₗ rₘrₗ|∂²H/∂zₘ∂zₗ(c_q, Z)| (Taylor's theorem with
+    // the integral remainder, entry by entry); the q part of the remainder is the
+    // mean-value term over the whole box, which covers the change with z as well.
+    let zw: Vec<(usize, f64)> = (0..n)
+        .filter(|&m| z[m].hi > z[m].lo)
+        .map(|m| (m, half_width(z[m], zc[m])))
+        .collect();
+    let g_cz: Vec<Interval> = (0..len).map(|e| contract(z, &parts.fc, e)).collect();
+    let g_cc: Vec<Interval> = (0..len).map(|e| contract(&zc_point, &parts.fc, e)).collect();
+    let inv3 = inv_b * inv_b2;
+    let inv5 = inv3 * inv_b2;
+    let inv_c2 = inv_c.square();
+    let mut remainders: Vec<(usize, Vec<f64>)> = Vec::with_capacity(zw.len());
+    for &(m, rm) in &zw {
+        let a_m = &partials[partials.len() - zw.len() + remainders.len()].2;
+        let terms: Vec<f64> = (0..len)
+            .map(|e| {
+                let (a, c) = (e / n, e % n);
+                let pm = parts.fc[pencil.index(n, m, a, c)];
+                // ∇ₘH at the centre, enclosed, against the f64 linear term.
+                let grad_c = (pm - g_cc[e] * zc_point[m] * inv_c2) * inv_c;
+                let mut t = rm * (grad_c - Interval::point(a_m[e])).mag();
+                for &(l, rl) in &zw {
+                    let pl = parts.fc[pencil.index(n, l, a, c)];
+                    let mut h = (pm * z[l] + pl * z[m]) * (-inv3)
+                        + g_cz[e] * z[m] * z[l] * inv5 * Interval::point(3.0);
+                    if l == m {
+                        h -= g_cz[e] * inv3;
+                    }
+                    t += 0.5 * rm * rl * h.mag();
+                }
+                t
+            })
+            .collect();
+        remainders.push((n + m, terms));
+    }
+    // Per entry, the smaller of this and the mean-value remainder along z (both
+    // bound the same term; wide boxes favour the mean-value one).
+    let first_z = partials.len() - zw.len();
+    for e in 0..len {
+        let mean_value: Vec<f64> = partials[first_z..]
+            .iter()
+            .map(|(_, r, a, d)| r * (d[e] - Interval::point(a[e])).mag())
+            .collect();
+        let taylor: f64 = remainders.iter().map(|(_, t)| t[e]).sum();
+        if mean_value.iter().sum::<f64>() < taylor {
+            for ((_, t), mv) in remainders.iter_mut().zip(&mean_value) {
+                t[e] = *mv;
+            }
+        }
+    }
+    taylor_with_remainders(fc, natural, partials, b.len(), &remainders)
 }
 
 /// How a quantity is read off a matrix or vector of enclosures.
@@ -916,6 +1156,78 @@ fn vertex_bound(t: &Taylor, n: usize, shape: Shape) -> f64 {
     if v.is_nan() { f64::INFINITY } else { v }
 }
 
+/// The eigenvector bound of step 11 of the module doc: an upper bound of
+/// λ_max(σ·sym(f0 + Σₖ δₖAₖ + E)) over the box (σ = ±1), second order in the box
+/// width on every coordinate at the cost of one eigen-decomposition (the vertex bound
+/// of step 2 enumerates only six coordinates and folds the others in at first order).
+fn eigenvector_bound(t: &Taylor, n: usize, sign: f64) -> f64 {
+    let sym = |v: &[f64], factor: f64| -> DMatrix<f64> {
+        let a = DMatrix::from_row_slice(n, n, v);
+        (&a + a.transpose()) * (0.5 * factor)
+    };
+    let s = sym(&t.f0, sign);
+    let r = sym(&t.rem, 1.0);
+    if n == 0 || !s.iter().chain(r.iter()).all(|x| x.is_finite()) {
+        return f64::INFINITY;
+    }
+    let eig = s.clone().symmetric_eigen();
+    let values = &eig.eigenvalues;
+    if values.iter().any(|x| !x.is_finite()) {
+        return f64::INFINITY;
+    }
+    let Some(top) = (0..n).max_by(|&i, &j| values[i].total_cmp(&values[j])) else {
+        return f64::INFINITY;
+    };
+    let l1 = values[top];
+    let l2 = (0..n)
+        .filter(|&i| i != top)
+        .map(|i| values[i])
+        .fold(f64::NEG_INFINITY, f64::max);
+    let v = eig.eigenvectors.column(top).normalize();
+    let sv = &s * &v;
+    let rho = v.dot(&sv);
+    let w = (&sv - &v * rho).norm();
+    // ‖E‖₂ ≤ λ_max(R) for |E| ≤ R (Perron); vᵀEv ≤ |v|ᵀR|v|.
+    let rem_norm = symmetric_extremes(&r).1.max(0.0);
+    let abs_v = v.abs();
+    let mut alpha = abs_v.dot(&(&r * &abs_v));
+    let mut beta = rem_norm + w;
+    let mut gamma = rem_norm;
+    let mut scale = s.norm() + r.norm();
+    for (rk, a) in &t.lin {
+        let ak = sym(a, sign);
+        let akv = &ak * &v;
+        let c = v.dot(&akv);
+        alpha += rk * c.abs();
+        beta += rk * (&akv - &v * c).norm();
+        let frob = ak.norm();
+        gamma += rk * frob;
+        scale += rk * frob;
+    }
+    let slack = 1e-10 * scale;
+    if !(alpha.is_finite() && beta.is_finite() && gamma.is_finite() && slack.is_finite()) {
+        return f64::INFINITY;
+    }
+    // An upper bound of λ_max of the compression of f0 to v⊥.
+    let second = if n == 1 {
+        f64::NEG_INFINITY
+    } else if rho > l2 + w + slack {
+        l2 + w + slack
+    } else {
+        l1 + w + slack
+    };
+    let upper_top = rho + alpha + slack;
+    if n == 1 {
+        return upper_top + 1e-12 * upper_top.abs() + slack;
+    }
+    let lower_block = second + gamma;
+    let c = 0.5 * (upper_top + lower_block);
+    let d = 0.5 * (upper_top - lower_block);
+    let v = c + (d * d + beta * beta).sqrt();
+    let v = v + 1e-12 * (c.abs() + d.abs() + beta) + slack;
+    if v.is_nan() { f64::INFINITY } else { v }
+}
+
 /// The first-order bound from the entrywise enclosure [C − R, C + R] (module doc,
 /// step 1): φ(C) + φ-norm of R, by Weyl's inequality.
 fn entrywise_bound(t: &Taylor, n: usize, shape: Shape) -> f64 {
@@ -959,7 +1271,35 @@ fn box_bound(
     mode: Mode,
     trig: Option<&TrigForms>,
 ) -> BoxBound {
+    box_bound_with(model, q, b, mode, trig, None).0
+}
+
+/// [`box_bound`], reusing `cached` (the trigonometric parts of k_c's or k_m's
+/// unfolding over the same q-box, e.g. the parent's when only a direction was
+/// split) and returning the parts it used: a box of k_c or k_m with trigonometric
+/// forms spends most of its time on them.
+fn box_bound_with(
+    model: &Model,
+    q: Quantity,
+    b: &[Interval],
+    mode: Mode,
+    trig: Option<&TrigForms>,
+    cached: Option<&Arc<TrigParts>>,
+) -> (BoxBound, Option<Arc<TrigParts>>) {
     let n = model.dof();
+    let parts_of = |form: &TrigForm| -> Arc<TrigParts> {
+        match cached {
+            Some(p) if p.qbox[..] == b[..n] => Arc::clone(p),
+            _ => Arc::new(trig_parts(form, n, b)),
+        }
+    };
+    let mut used = None;
+    let mut pencil = |form: &TrigForm, kind: Pencil| -> Taylor {
+        let parts = parts_of(form);
+        let t = pencil_taylor(&parts, kind, n, b);
+        used = Some(parts);
+        t
+    };
     let (t, shape) = match (q, mode, trig) {
         (Quantity::LambdaMax, _, Some(f)) => (trig_taylor(&f.mass, n, b), Shape::LambdaMax),
         (Quantity::LambdaMin, _, Some(f)) => (trig_taylor(&f.mass, n, b), Shape::NegLambdaMin),
@@ -967,6 +1307,14 @@ fn box_bound(
         (Quantity::LambdaMax, _, None) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
         (Quantity::LambdaMin, _, None) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
         (Quantity::Kg, _, None) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
+        (Quantity::Kc, Mode::Face(_), Some(f)) => (
+            pencil(&f.christoffel, Pencil::Rows),
+            Shape::SymmetricNorm,
+        ),
+        (Quantity::Km, Mode::Face(_), Some(f)) => (
+            pencil(&f.mass_derivative, Pencil::Strided),
+            Shape::SymmetricNorm,
+        ),
         (Quantity::Kc, Mode::Face(_), _) => {
             (taylor(&NormalisedCoriolisFn, model, b), Shape::VectorNorm)
         }
@@ -974,8 +1322,22 @@ fn box_bound(
             taylor(&NormalisedMassMatrixDerivativeFn, model, b),
             Shape::SymmetricNorm,
         ),
-        (Quantity::Kc, _, Some(f)) => (trig_taylor(&f.christoffel, n, b), Shape::WideNorm),
-        (Quantity::Km, _, Some(f)) => (trig_taylor(&f.mass_derivative, n, b), Shape::WideNorm),
+        (Quantity::Kc | Quantity::Km, _, Some(f)) => {
+            let form = if q == Quantity::Kc {
+                &f.christoffel
+            } else {
+                &f.mass_derivative
+            };
+            let parts = parts_of(form);
+            let t = taylor_from_partials(
+                parts.fc.clone(),
+                parts.natural.clone(),
+                parts.partials.clone(),
+                b.len(),
+            );
+            used = Some(parts);
+            (t, Shape::WideNorm)
+        }
         (Quantity::Kc, _, None) => (taylor(&ChristoffelUnfoldingFn, model, b), Shape::WideNorm),
         (Quantity::Km, _, None) => (
             taylor(&MassDerivativeUnfoldingFn, model, b),
@@ -1016,11 +1378,14 @@ fn box_bound(
             }
         }
     }
-    BoxBound {
-        upper,
-        centre_term,
-        share,
-    }
+    (
+        BoxBound {
+            upper,
+            centre_term,
+            share,
+        },
+        used,
+    )
 }
 
 /// Whether every symmetric matrix A with Aᵢⱼ ∈ `a`ᵢⱼ (lower triangle read) has
@@ -1134,6 +1499,13 @@ fn bound_of(t: &Taylor, n: usize, shape: Shape) -> (f64, Vec<f64>) {
     } else {
         f64::INFINITY
     };
+    let third = match shape {
+        Shape::LambdaMax => eigenvector_bound(t, n, 1.0),
+        Shape::NegLambdaMin => eigenvector_bound(t, n, -1.0),
+        Shape::SymmetricNorm => eigenvector_bound(t, n, 1.0).max(eigenvector_bound(t, n, -1.0)),
+        _ => f64::INFINITY,
+    };
+    let second = second.min(third);
     if second < first {
         (second, t.share.clone())
     } else {
@@ -1207,6 +1579,9 @@ struct Node {
     b: Vec<Interval>,
     share: Vec<f64>,
     centre_term: f64,
+    /// The trigonometric parts of k_c's or k_m's unfolding over the q-box, kept for
+    /// the children that only split a direction (within [`PARTS_MEMORY`]).
+    parts: Option<Arc<TrigParts>>,
 }
 
 impl PartialEq for Node {
@@ -1288,6 +1663,9 @@ fn nan_as_infinite(x: f64) -> f64 {
 /// keep both cores of the target machine busy without splitting far below the top).
 const BATCH: usize = 8;
 
+/// The memory the boxes of one search may keep in cached trigonometric parts (bytes).
+const PARTS_MEMORY: usize = 64 << 20;
+
 /// Local ascents from the incumbent: every this many box evaluations, when it moved.
 const ASCENT_EVERY: usize = 1024;
 
@@ -1353,9 +1731,15 @@ fn sound_search(
     if best.0 > cap {
         cap = f64::INFINITY;
     }
-    let mut e0 = box_bound(model, q, &b0, mode0, trig);
+    let (mut e0, parts0) = box_bound_with(model, q, &b0, mode0, trig, None);
     e0.upper = nan_as_infinite(e0.upper).min(cap);
     evaluations += 1;
+    // How many boxes may hold cached parts: PARTS_MEMORY over the size of one.
+    let parts_limit = parts0.as_ref().map_or(0, |p| {
+        let per_entry = 32 + p.partials.len() * 24;
+        PARTS_MEMORY / (p.fc.len() * per_entry).max(1)
+    });
+    let mut parts_held = 0usize;
     let mut heap = BinaryHeap::new();
     heap.push(Node {
         upper: e0.upper,
@@ -1363,6 +1747,7 @@ fn sound_search(
         b: b0,
         share: e0.share,
         centre_term: e0.centre_term,
+        parts: None,
     });
     let floor = 1e-12;
     let mut last_ascent = (evaluations, f64::NEG_INFINITY);
@@ -1398,7 +1783,7 @@ fn sound_search(
         }
         // Pop a batch of the worst boxes and split each (or, for a direction-free
         // box resolved in q, open its direction faces).
-        let mut jobs: Vec<(Vec<Interval>, Mode, f64)> = Vec::new();
+        let mut jobs: Vec<(Vec<Interval>, Mode, f64, Option<Arc<TrigParts>>)> = Vec::new();
         while jobs.len() < BATCH {
             let take = heap
                 .peek()
@@ -1407,6 +1792,9 @@ fn sound_search(
                 break;
             }
             let Some(top) = heap.pop() else { break };
+            if top.parts.is_some() {
+                parts_held -= 1;
+            }
             let resolved = top.mode == Mode::DirectionFree
                 && top.upper - top.centre_term <= 0.25 * settings.tolerance * best.0.abs();
             let axis = split_coordinate(&top.b, &top.share, &initial_widths);
@@ -1421,7 +1809,7 @@ fn sound_search(
                                 Interval::new(-1.0, 1.0)
                             };
                         }
-                        jobs.push((b, Mode::Face(face), top.upper));
+                        jobs.push((b, Mode::Face(face), top.upper, top.parts.clone()));
                     }
                 }
                 (mode, Some(axis)) => {
@@ -1432,7 +1820,7 @@ fn sound_search(
                     ] {
                         let mut b = top.b.clone();
                         b[axis] = half;
-                        jobs.push((b, mode, top.upper));
+                        jobs.push((b, mode, top.upper, top.parts.clone()));
                     }
                 }
                 (_, None) => {
@@ -1446,6 +1834,9 @@ fn sound_search(
                             SearchStatus::ToleranceReached,
                         );
                     }
+                    if top.parts.is_some() {
+                        parts_held += 1;
+                    }
                     heap.push(top);
                     break;
                 }
@@ -1454,9 +1845,9 @@ fn sound_search(
         evaluations += jobs.len();
         let done: Vec<(Node, f64, Vec<f64>)> = jobs
             .into_par_iter()
-            .map(|(b, mode, parent)| {
-                let e = box_bound(model, q, &b, mode, trig);
-                let c = centre(&b);
+            .map(|(b, mode, parent, cached)| {
+                let (e, parts) = box_bound_with(model, q, &b, mode, trig, cached.as_ref());
+                let c = centre_state(model, q, mode, trig.is_some(), centre(&b));
                 let v = match mode {
                     Mode::DirectionFree => f64::NEG_INFINITY,
                     _ => point_value(model, q, &c[..n], &c[n..]),
@@ -1468,13 +1859,21 @@ fn sound_search(
                     b,
                     share: e.share,
                     centre_term: e.centre_term,
+                    parts,
                 };
                 (node, v, c)
             })
             .collect();
-        for (node, v, c) in done {
+        for (mut node, v, c) in done {
             if v > best.0 {
                 best = (v, c);
+            }
+            if node.parts.is_some() {
+                if parts_held < parts_limit {
+                    parts_held += 1;
+                } else {
+                    node.parts = None;
+                }
             }
             heap.push(node);
         }
@@ -1485,6 +1884,43 @@ fn sound_search(
             }
             last_ascent = (evaluations, best.0);
         }
+    }
+}
+
+/// The state (q, x) a box centre `c` stands for. For k_c on a pencil face (step 10)
+/// the coordinates past the joints are z, not a velocity: x is then a unit
+/// eigenvector of Σₖ zₖΓₖ(q) for its eigenvalue of largest magnitude, the x that
+/// attains max_x |zᵀΓ(x, x)|/‖z‖ there, so the value read at the state is the
+/// quantity at a real state (and at least the pencil's value, since
+/// ‖Γ(x, x)‖ ≥ |zᵀΓ(x, x)|/‖z‖). Any other box: `c` itself. A non-finite matrix
+/// keeps `c` (its point value is then skipped as non-finite anyway).
+fn centre_state(model: &Model, q: Quantity, mode: Mode, pencil: bool, c: Vec<f64>) -> Vec<f64> {
+    let n = model.dof();
+    if !(pencil && q == Quantity::Kc && matches!(mode, Mode::Face(_))) {
+        return c;
+    }
+    let gamma = ChristoffelUnfoldingFn.eval::<f64>(model, &c);
+    let g = DMatrix::from_fn(n, n, |a, b| {
+        (0..n).map(|k| c[n + k] * gamma[k * n * n + a * n + b]).sum::<f64>()
+    });
+    if !g.iter().all(|v| v.is_finite()) {
+        return c;
+    }
+    let sym = (&g + g.transpose()) * 0.5;
+    let eig = sym.symmetric_eigen();
+    let Some(top) = (0..n).max_by(|&i, &j| {
+        eig.eigenvalues[i]
+            .abs()
+            .total_cmp(&eig.eigenvalues[j].abs())
+    }) else {
+        return c;
+    };
+    let mut state = c[..n].to_vec();
+    state.extend(eig.eigenvectors.column(top).iter());
+    if state.iter().all(|v| v.is_finite()) {
+        state
+    } else {
+        c
     }
 }
 
@@ -2034,11 +2470,21 @@ mod tests {
                             bq[n..].iter_mut().for_each(|x| *x = Interval::point(0.0));
                             box_bound(m, q, &bq, Mode::DirectionFree, trig.as_ref()).upper
                         });
+                        // k_c's faces over trigonometric forms are pencil faces
+                        // (step 10): their coordinates past the joints are z.
+                        let pencil = trig.is_some() && q == Quantity::Kc;
+                        let value = |p: &[f64]| {
+                            if pencil {
+                                pencil_value(m, &p[..n], &p[n..])
+                            } else {
+                                point_value(m, q, &p[..n], &p[n..])
+                            }
+                        };
                         // The mutation check: on the smallest boxes the bound is
                         // tight, so 3 % less would be beaten at the centre.
                         if width <= 1e-3 {
                             let c: Vec<f64> = b.iter().map(Interval::mid).collect();
-                            let v = point_value(m, q, &c[..n], &c[n..]);
+                            let v = value(&c);
                             assert!(
                                 upper - v <= 0.03 * upper.abs(),
                                 "{}: {q:?} bound {upper} not tight at {v} (width {width})",
@@ -2050,7 +2496,7 @@ mod tests {
                                 .iter()
                                 .map(|iv| iv.lo + rng.next_unit() * (iv.hi - iv.lo))
                                 .collect();
-                            let v = point_value(m, q, &p[..n], &p[n..]);
+                            let v = value(&p);
                             assert!(
                                 v <= upper + 1e-12 * (1.0 + upper.abs()),
                                 "{}: {q:?} {v} above its box bound {upper} (width {width})",
@@ -2069,4 +2515,143 @@ mod tests {
             }
         }
     }
+
+    /// ‖Σₖ zₖΓₖ(q)‖₂/‖z‖ from the Christoffel symbols of the CRBA (step 10).
+    fn pencil_value(m: &Model, q: &[f64], z: &[f64]) -> f64 {
+        let n = m.dof();
+        let mut p = q.to_vec();
+        p.extend_from_slice(z);
+        let gamma = ChristoffelUnfoldingFn.eval::<f64>(m, &p);
+        let g = DMatrix::from_fn(n, n, |a, b| {
+            (0..n).map(|k| z[k] * gamma[k * n * n + a * n + b]).sum::<f64>()
+        });
+        let (lo, hi) = symmetric_extremes(&g);
+        lo.abs().max(hi.abs()) / z.iter().map(|v| v * v).sum::<f64>().sqrt()
+    }
+
+    /// The identity step 10 rests on: for every state (q, x) there is a face point z
+    /// (the direction of C(q, x)x, scaled onto its face) whose pencil value is at
+    /// least ‖C(q, x)x‖/‖x‖², and the state a pencil box centre stands for
+    /// (`centre_state`) has a value at least the pencil's there, so the pencil faces
+    /// cover k_c and the search's incumbent stays a value at a real state.
+    #[test]
+    fn pencil_faces_cover_every_velocity_and_their_states_are_real() {
+        let m = crate::model::urdf::model_from_urdf(
+            include_str!("../../tests/fixtures/ur5.urdf"),
+            Some("tool0"),
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        )
+        .expect("ur5");
+        let n = m.dof();
+        let mut rng = SplitMix(11);
+        for _ in 0..200 {
+            let q: Vec<f64> = (0..n).map(|_| (2.0 * rng.next_unit() - 1.0) * 3.2).collect();
+            let x: Vec<f64> = (0..n).map(|_| 2.0 * rng.next_unit() - 1.0).collect();
+            let kc = point_value(&m, Quantity::Kc, &q, &x);
+            let h: Vec<f64> = coriolis_times_velocity(&m, &q, &x).iter().copied().collect();
+            let face = (0..n)
+                .max_by(|&a, &b| h[a].abs().total_cmp(&h[b].abs()))
+                .expect("joints");
+            let z: Vec<f64> = h.iter().map(|v| v / h[face]).collect();
+            let pv = pencil_value(&m, &q, &z);
+            assert!(pv >= kc * (1.0 - 1e-12), "pencil {pv} below k_c's value {kc}");
+            let mut c = q.clone();
+            c.extend_from_slice(&z);
+            let state = centre_state(&m, Quantity::Kc, Mode::Face(face), true, c);
+            let sv = point_value(&m, Quantity::Kc, &state[..n], &state[n..]);
+            assert!(sv >= pv * (1.0 - 1e-12), "state value {sv} below the pencil {pv}");
+        }
+    }
+
+    /// Step 11 on random symmetric Taylor forms, with repeated and close top
+    /// eigenvalues among them: the bound is at or above λ_max at random points of the
+    /// box with random remainders |E| ≤ rem, and it tends to λ_max(f0) as the box
+    /// shrinks (second order).
+    #[test]
+    fn eigenvector_bound_covers_its_box_even_for_repeated_eigenvalues() {
+        let mut rng = SplitMix(5);
+        let mut u = || 2.0 * rng.next_unit() - 1.0;
+        let n = 4;
+        let sym = |v: Vec<f64>| -> Vec<f64> {
+            let a = DMatrix::from_row_slice(n, n, &v);
+            let s = (&a + a.transpose()) * 0.5;
+            s.transpose().as_slice().to_vec()
+        };
+        for case in 0..300 {
+            // f0 = Q diag(d) Qᵀ with d[0] = d[1] in a third of the cases.
+            let qm = DMatrix::from_fn(n, n, |_, _| u()).qr().q();
+            let mut d: Vec<f64> = (0..n).map(|_| 3.0 * u()).collect();
+            d.sort_by(|a, b| b.total_cmp(a));
+            if case % 3 == 0 {
+                d[1] = d[0];
+            } else if case % 3 == 1 {
+                d[1] = d[0] - 1e-9;
+            }
+            let f0m = &qm * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.clone()))
+                * qm.transpose();
+            let f0 = sym(f0m.transpose().as_slice().to_vec());
+            let scale = [1e-4, 1e-2, 0.3][case % 3];
+            let lin: Vec<(f64, Vec<f64>)> = (0..5)
+                .map(|_| (scale * rng_abs(u()), sym((0..n * n).map(|_| u()).collect())))
+                .collect();
+            let rem: Vec<f64> = sym((0..n * n).map(|_| scale * scale * u().abs()).collect());
+            let t = Taylor {
+                mean_value: Vec::new(),
+                f0: f0.clone(),
+                lin: lin.clone(),
+                rem: rem.clone(),
+                share: Vec::new(),
+                width_share: Vec::new(),
+                terms: Vec::new(),
+            };
+            for sign in [1.0, -1.0] {
+                let bound = eigenvector_bound(&t, n, sign);
+                // The top eigenvector of σf0: the worst points push along it.
+                let e0 = DMatrix::from_row_slice(n, n, &f0).scale(sign).symmetric_eigen();
+                let top = (0..n)
+                    .max_by(|&i, &j| e0.eigenvalues[i].total_cmp(&e0.eigenvalues[j]))
+                    .expect("n > 0");
+                let v0 = e0.eigenvectors.column(top).clone_owned();
+                for trial in 0..50 {
+                    let aligned = trial % 2 == 0;
+                    let mut s = f0.clone();
+                    for (r, a) in &lin {
+                        let am = DMatrix::from_row_slice(n, n, a);
+                        let dk = if aligned {
+                            r * (sign * v0.dot(&(&am * &v0))).signum()
+                        } else {
+                            r * u()
+                        };
+                        s.iter_mut().zip(a).for_each(|(se, ae)| *se += dk * ae);
+                    }
+                    // A symmetric E with |E| ≤ rem: at its corners along v0, or random.
+                    for i in 0..n {
+                        for j in 0..=i {
+                            let corner = sign * (v0[i] * v0[j]).signum();
+                            let e = rem[i * n + j] * if aligned { corner } else { u() };
+                            s[i * n + j] += e;
+                            if i != j {
+                                s[j * n + i] += e;
+                            }
+                        }
+                    }
+                    let v: Vec<f64> = s.iter().map(|x| sign * x).collect();
+                    let top = symmetric_extremes(&DMatrix::from_row_slice(n, n, &v)).1;
+                    assert!(
+                        top <= bound + 1e-12 * (1.0 + bound.abs()),
+                        "case {case}: λ_max {top} above the bound {bound}"
+                    );
+                }
+                if scale <= 1e-4 {
+                    let exact = sign * if sign > 0.0 { d[0] } else { d[n - 1] };
+                    assert!(bound - exact < 1e-2, "case {case}: {bound} far above {exact}");
+                }
+            }
+        }
+    }
+
+    fn rng_abs(x: f64) -> f64 {
+        x.abs()
+    }
 }
+
