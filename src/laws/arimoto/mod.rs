@@ -70,6 +70,7 @@
 
 mod gains;
 mod request;
+pub mod tune;
 
 pub use gains::{GravityCompensatedGains, Pd, Pid};
 pub use request::{PdGravityCompensation, PidGravityCompensation};

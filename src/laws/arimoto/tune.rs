@@ -1,0 +1,532 @@
+//! Tuning PD and PID with gravity compensation on a model (issue #12): per-joint gains
+//! shaped by the arm, a search over two free parameters, every candidate certified by
+//! Arimoto–Miyazaki's conditions and verified by simulation.
+//!
+//! # Shaping (a per-joint pole placement, as in Bestaoui's decentralised design)
+//! Each joint i is treated as a double integrator of inertia mᵢ = the largest Mᵢᵢ(q)
+//! at the start, the target and the corners of the box they span (at every payload
+//! end). A bandwidth ω and a damping ratio ζ give
+//!
+//! ```text
+//! ωᵢ = min(ω, ω_cap,i),  K_P,i = mᵢωᵢ²,  K_D,i = 2ζmᵢωᵢ,  (PID) K_I,i = K_P,iωᵢ/γ
+//! ```
+//!
+//! with the closed-loop poles of mᵢs² + K_D,is + K_P,i (and a slow integral pole
+//! about ωᵢ/γ). The cap keeps the torque of the step within the limit: from rest the
+//! PD term is largest at t = 0 for a well-damped joint, so ω_cap,i =
+//! √(hᵢ/(mᵢ|Δᵢ|)) with the headroom hᵢ = η·u_max,i − max|gᵢ(q)| over the box of the
+//! motion (η = `torque_headroom`), and Δᵢ = q_d,i − q0,i. A joint whose gravity
+//! torque alone uses the headroom cannot be tuned (the result says so).
+//!
+//! PID must also meet (32)–(34) (see the module doc of [`super`]), which shaping
+//! alone does not give; the candidate is repaired, in this order, and then
+//! certified as it stands:
+//! 1. A > R₀: K_D,i ≥ (1 + margin)·λ_max{M} on every joint;
+//! 2. the region of attraction r = π√(c(α)/λ_M{B}) must exceed ‖q0 − q_d‖, and
+//!    c(α) ≤ λ_m{B}: the largest K_P are lowered to at most
+//!    λ_m{B}·(π/((1 + margin)‖Δ‖))²·½ (and their K_D re-shaped);
+//! 3. B > A + 2α⁻¹C: K_I,i ≤ ½·α_hi·(K_P,i − K_D,i)/(1 + margin).
+//!
+//! # Search
+//! A grid of ω (geometric, up to the largest cap) × ζ, then argmin's Nelder–Mead on
+//! (ln ω, ζ) from the best candidate. Each candidate's certificate is computed by
+//! [`super::pid_certificate`] / [`super::pd_certificate`], never assumed, and the
+//! closed loop is simulated on the model at each payload end. A candidate is
+//! admissible when it is certified, every joint settles within `settle_within`,
+//! the overshoot of each joint is at most `max_overshoot` of its step and the torque
+//! stays within u_max. The chosen one has the least simulated index I (35) among the
+//! admissible; the report lists every candidate and marks the Pareto front of
+//! (certificate margin, index).
+
+use std::sync::Arc;
+use std::time::Duration;
+
+use super::{GravityCompensatedGains, Pd, Pid, alpha_upper};
+use crate::bounds::RobotBounds;
+use crate::gains::min_entry;
+use crate::laws::{Gains, LawName};
+use crate::model::Model;
+use crate::model::dynamics::{gravity_torque, mass_matrix};
+use crate::report::StabilityReport;
+use crate::sim::{Method, SimProblem, Status, simulate};
+use crate::work::WorkLimit;
+
+/// The tuner's settings.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GravityTuneSettings {
+    /// `pd_gravity_compensation` or `pid_gravity_compensation`.
+    pub law: LawName,
+    /// Every joint must settle (2 % band, [`crate::sim::settle_band`]) within this, s.
+    /// Default 3 s; the verification runs to `settle_within + 1` s.
+    pub settle_within: f64,
+    /// The largest overshoot of a joint, as a fraction of its step. Default 0.05.
+    pub max_overshoot: f64,
+    /// η: the fraction of u_max the shaping lets gravity plus the step's PD torque
+    /// use at the start. Default 0.9 (typical 0.7–0.95).
+    pub torque_headroom: f64,
+    /// The relative margin the PID repairs aim for (A ≥ (1 + margin)λ_max{M}, ...).
+    /// Default 0.1.
+    pub margin: f64,
+    /// γ of K_I = K_P·ω/γ (PID): the integral pole sits about γ times slower than
+    /// the joint's bandwidth. Default 5.
+    pub integral_ratio: f64,
+    /// The most closed-loop simulations the search may run (each payload end is
+    /// one). Default 60.
+    pub max_simulations: usize,
+}
+
+impl GravityTuneSettings {
+    pub fn new(law: LawName) -> Self {
+        Self {
+            law,
+            settle_within: 3.0,
+            max_overshoot: 0.05,
+            torque_headroom: 0.9,
+            margin: 0.1,
+            integral_ratio: 5.0,
+            max_simulations: 60,
+        }
+    }
+}
+
+/// What the tuner works on: the controller's model, the plants to verify on (one
+/// per payload end), the certificate's bounds and the task.
+#[derive(Debug, Clone, Copy)]
+pub struct GravityTuneTask<'a> {
+    /// The controller's model (its gravity is compensated).
+    pub controller_model: &'a Model,
+    /// The simulated arms: the payload range's ends (or the nominal arm).
+    pub plants: &'a [Model],
+    pub bounds: &'a RobotBounds,
+    pub q_d: &'a [f64],
+    pub q0: &'a [f64],
+    /// N m per joint.
+    pub u_max: &'a [f64],
+    /// τ of the index I = I₁ + τ²I₂ (35), s.
+    pub tau: f64,
+}
+
+/// One candidate: its free parameters, gains, certificate and simulated figures.
+#[derive(Debug, Clone)]
+pub struct GravityCandidate {
+    /// ω, rad/s, and ζ.
+    pub bandwidth: f64,
+    pub damping_ratio: f64,
+    pub gains: GravityCompensatedGains,
+    pub certificate: StabilityReport,
+    /// The certificate's smallest relative margin, min over conditions of
+    /// margin/max(|rhs|, 1e-12)-scaled (−∞ when one fails; see [`relative_margin`]).
+    pub margin: f64,
+    /// Worst over the payload ends: the index I (35), the last settling time of any
+    /// joint (None: a joint did not settle), the largest overshoot / step, and the
+    /// largest peak torque / u_max.
+    pub index: f64,
+    pub settling_time: Option<f64>,
+    pub overshoot_ratio: f64,
+    pub torque_ratio: f64,
+    /// Every simulation ran to its end (none diverged or ran out of budget).
+    pub simulated: bool,
+    pub admissible: bool,
+    /// On the Pareto front of (margin ↑, index ↓) among the admissible.
+    pub pareto: bool,
+}
+
+/// The tuner's result: every candidate, the chosen one, and why nothing was chosen.
+#[derive(Debug, Clone)]
+pub struct GravityTuneResult {
+    pub candidates: Vec<GravityCandidate>,
+    /// Index into `candidates`.
+    pub chosen: Option<usize>,
+    /// Per joint: the bandwidth cap from its torque limit, rad/s (∞ for a zero step).
+    pub bandwidth_caps: Vec<f64>,
+    pub notes: Vec<String>,
+}
+
+/// The certificate's smallest relative margin: minᵢ marginᵢ / max(|rhsᵢ|, |lhsᵢ|)
+/// over its conditions (in (−∞, 1]; positive exactly when every condition holds).
+pub fn relative_margin(report: &StabilityReport) -> f64 {
+    report
+        .conditions
+        .iter()
+        .map(|c| {
+            let scale = c.lhs.abs().max(c.rhs.abs());
+            if !c.margin.is_finite() {
+                f64::NEG_INFINITY
+            } else if scale > 0.0 {
+                c.margin / scale
+            } else {
+                0.0
+            }
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Per joint, the inertia estimate mᵢ and the gravity torque's largest magnitude
+/// over the motion's box (its corners and 64 interior points, every plant).
+fn joint_estimates(task: &GravityTuneTask<'_>) -> (Vec<f64>, Vec<f64>) {
+    let n = task.q_d.len();
+    let lo: Vec<f64> = (0..n).map(|i| task.q0[i].min(task.q_d[i])).collect();
+    let hi: Vec<f64> = (0..n).map(|i| task.q0[i].max(task.q_d[i])).collect();
+    let mut points: Vec<Vec<f64>> = vec![task.q0.to_vec(), task.q_d.to_vec()];
+    // Corners (at most 2⁷) and a Kronecker sequence inside the box.
+    let corners = 1usize << n.min(7);
+    for mask in 0..corners {
+        points.push(
+            (0..n)
+                .map(|i| if (mask >> i) & 1 == 1 { hi[i] } else { lo[i] })
+                .collect(),
+        );
+    }
+    for k in 1..=64u32 {
+        points.push(
+            (0..n)
+                .map(|i| {
+                    let alpha = ((i + 2) as f64).sqrt().fract();
+                    let s = (f64::from(k) * alpha).fract();
+                    lo[i] + s * (hi[i] - lo[i])
+                })
+                .collect(),
+        );
+    }
+    let mut inertia = vec![0.0f64; n];
+    let mut gravity = vec![0.0f64; n];
+    for plant in task.plants.iter().chain(std::iter::once(task.controller_model)) {
+        for q in &points {
+            let m = mass_matrix(plant, q);
+            let g = gravity_torque(plant, q);
+            for i in 0..n {
+                inertia[i] = inertia[i].max(m[(i, i)]);
+                gravity[i] = gravity[i].max(g[i].abs());
+            }
+        }
+    }
+    (inertia, gravity)
+}
+
+/// The shaped (and, for PID, repaired) gains of one (ω, ζ).
+fn shape(
+    task: &GravityTuneTask<'_>,
+    settings: &GravityTuneSettings,
+    inertia: &[f64],
+    caps: &[f64],
+    bandwidth: f64,
+    damping_ratio: f64,
+) -> GravityCompensatedGains {
+    let n = inertia.len();
+    let omega: Vec<f64> = (0..n).map(|i| bandwidth.min(caps[i])).collect();
+    let mut kp: Vec<f64> = (0..n).map(|i| inertia[i] * omega[i] * omega[i]).collect();
+    let mut kd: Vec<f64> = (0..n)
+        .map(|i| 2.0 * damping_ratio * inertia[i] * omega[i])
+        .collect();
+    if settings.law != LawName::PidGravityCompensation {
+        return GravityCompensatedGains {
+            kp,
+            kd,
+            ki: vec![0.0; n],
+        };
+    }
+    let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
+    let k_m = task.bounds.inertia_derivative_bound().unwrap_or(f64::INFINITY);
+    let grow = 1.0 + settings.margin;
+    // 2. The region of attraction: λ_M{B} within a factor of λ_m{B}.
+    let step: f64 = (0..n)
+        .map(|i| (task.q_d[i] - task.q0[i]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    if step > 0.0 {
+        let spread = 0.5 * (std::f64::consts::PI / (grow * step)).powi(2);
+        let ceiling = min_entry(&kp) * spread.max(1.0);
+        for i in 0..n {
+            if kp[i] > ceiling {
+                kp[i] = ceiling;
+                kd[i] = 2.0 * damping_ratio * (kp[i] * inertia[i]).sqrt();
+            }
+        }
+    }
+    // 1. A > R₀ = λ_max{M}·I.
+    for d in &mut kd {
+        *d = d.max(grow * lambda_max);
+    }
+    // 3. B > A + 2α⁻¹C.
+    let alpha_hi = alpha_upper(&kd, lambda_max, k_m);
+    let ki: Vec<f64> = (0..n)
+        .map(|i| {
+            let shaped = kp[i] * omega[i] / settings.integral_ratio;
+            let allowed = 0.5 * alpha_hi * (kp[i] - kd[i]) / grow;
+            shaped.min(allowed).max(0.0)
+        })
+        .collect();
+    GravityCompensatedGains { kp, kd, ki }
+}
+
+/// The law's certificate of `gains` (the law's own conditions; the law-neutral ones
+/// are the caller's, as for every law).
+fn certificate(task: &GravityTuneTask<'_>, law: LawName, gains: &GravityCompensatedGains) -> StabilityReport {
+    if law == LawName::PidGravityCompensation {
+        match task.bounds.inertia_derivative_bound() {
+            Some(k_m) => super::pid_certificate(task.bounds, k_m, gains, Some(task.q_d), task.q0),
+            None => {
+                let mut r = super::pid_certificate(
+                    task.bounds,
+                    f64::INFINITY,
+                    gains,
+                    Some(task.q_d),
+                    task.q0,
+                );
+                r.block(
+                    "bounds.k_m_missing",
+                    "not certified: Arimoto–Miyazaki (34) needs k_m, a bound on ∂M/∂q",
+                );
+                r
+            }
+        }
+    } else {
+        super::pd_certificate(task.bounds, gains)
+    }
+}
+
+/// Simulates `gains` on every plant; the worst figures over them.
+fn verify(
+    task: &GravityTuneTask<'_>,
+    settings: &GravityTuneSettings,
+    law: LawName,
+    gains: &GravityCompensatedGains,
+    limit: &WorkLimit,
+) -> (f64, Option<f64>, f64, f64, bool) {
+    let n = task.q_d.len();
+    let controller: Gains = if law == LawName::PidGravityCompensation {
+        Arc::new(Pid(gains.clone()))
+    } else {
+        Arc::new(Pd(gains.clone()))
+    };
+    let mut index = 0.0f64;
+    let mut settle: Option<f64> = Some(0.0);
+    let mut overshoot = 0.0f64;
+    let mut torque = 0.0f64;
+    let mut complete = true;
+    for plant in task.plants {
+        let problem = SimProblem {
+            plant: plant.clone(),
+            closed_form: None,
+            controller_model: task.controller_model.clone(),
+            law: Arc::clone(&controller),
+            saturation: controller.saturation(),
+            q_d: task.q_d.to_vec(),
+            q0: task.q0.to_vec(),
+            tau: task.tau,
+            u_max: Some(task.u_max.to_vec()),
+            viscous: vec![0.0; n],
+            coulomb: vec![0.0; n],
+            controller_rate: None,
+            t_final: settings.settle_within + 1.0,
+            method: Method::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-8,
+            },
+            samples: 200,
+            performance_bound: None,
+            alpha: None,
+            max_steps: 2_000_000,
+            time_limit: Duration::from_secs(30),
+            limit: limit.clone(),
+        };
+        let Ok(report) = simulate(&problem) else {
+            return (f64::INFINITY, None, f64::INFINITY, f64::INFINITY, false);
+        };
+        complete &= matches!(report.status, Status::Settled | Status::NotSettled);
+        let m = &report.metrics;
+        index = index.max(if m.index.is_finite() { m.index } else { f64::INFINITY });
+        settle = match (settle, m.settling_time.iter().try_fold(0.0f64, |a, t| t.map(|t| a.max(t)))) {
+            (Some(a), Some(b)) if report.status == Status::Settled => Some(a.max(b)),
+            _ => None,
+        };
+        for i in 0..n {
+            let step = (task.q_d[i] - task.q0[i]).abs();
+            if step > 0.0 {
+                overshoot = overshoot.max(m.overshoot[i].max(0.0) / step);
+            }
+            if task.u_max[i] > 0.0 {
+                torque = torque.max(m.peak_torque[i] / task.u_max[i]);
+            }
+        }
+    }
+    (index, settle, overshoot, torque, complete)
+}
+
+/// Tunes the gravity-compensated law of `settings` for `task` (module doc).
+pub fn tune(
+    task: &GravityTuneTask<'_>,
+    settings: &GravityTuneSettings,
+    limit: &WorkLimit,
+) -> GravityTuneResult {
+    let n = task.q_d.len();
+    let law = settings.law;
+    let mut notes = Vec::new();
+    let (inertia, gravity) = joint_estimates(task);
+    let mut caps = vec![f64::INFINITY; n];
+    let mut blocked = false;
+    for i in 0..n {
+        let headroom = settings.torque_headroom * task.u_max[i] - gravity[i];
+        let step = (task.q_d[i] - task.q0[i]).abs();
+        if headroom <= 0.0 {
+            notes.push(format!(
+                "joint {i}: gravity needs up to {:.3} N m on this motion, more than {:.0} % of its limit {:.3} N m: it cannot be tuned within the limit",
+                gravity[i],
+                100.0 * settings.torque_headroom,
+                task.u_max[i]
+            ));
+            blocked = true;
+        } else if step > 0.0 && inertia[i] > 0.0 {
+            caps[i] = (headroom / (inertia[i] * step)).sqrt();
+        }
+    }
+    let mut result = GravityTuneResult {
+        candidates: Vec::new(),
+        chosen: None,
+        bandwidth_caps: caps.clone(),
+        notes,
+    };
+    if blocked || inertia.iter().any(|m| !(m.is_finite() && *m > 0.0)) {
+        return result;
+    }
+    let top = caps
+        .iter()
+        .copied()
+        .filter(|c| c.is_finite())
+        .fold(0.0f64, f64::max)
+        .clamp(1.0, 200.0);
+    let evaluate = |omega: f64, zeta: f64, result: &mut GravityTuneResult| -> f64 {
+        let gains = shape(task, settings, &inertia, &caps, omega, zeta);
+        let certificate = certificate(task, law, &gains);
+        let margin = if certificate.conditions_hold {
+            relative_margin(&certificate)
+        } else {
+            f64::NEG_INFINITY
+        };
+        let (index, settling_time, overshoot_ratio, torque_ratio, simulated) =
+            verify(task, settings, law, &gains, limit);
+        let admissible = certificate.certified
+            && simulated
+            && settling_time.is_some_and(|t| t <= settings.settle_within)
+            && overshoot_ratio <= settings.max_overshoot
+            && torque_ratio <= 1.0;
+        result.candidates.push(GravityCandidate {
+            bandwidth: omega,
+            damping_ratio: zeta,
+            gains,
+            certificate,
+            margin,
+            index,
+            settling_time,
+            overshoot_ratio,
+            torque_ratio,
+            simulated,
+            admissible,
+            pareto: false,
+        });
+        // The search's objective: the index, penalised when not admissible.
+        if admissible {
+            index
+        } else {
+            index.max(1.0) * 1e3 + overshoot_ratio + torque_ratio
+        }
+    };
+    let runs_per = task.plants.len().max(1);
+    let budget = settings.max_simulations / runs_per;
+    let zetas = [0.9, 1.1, 1.4];
+    let omegas: Vec<f64> = (0..5).map(|k| top * 0.5f64.powi(4 - k)).collect();
+    let mut best: Option<(f64, f64, f64)> = None;
+    'grid: for &omega in &omegas {
+        for &zeta in &zetas {
+            if result.candidates.len() >= budget || stopped(limit) {
+                break 'grid;
+            }
+            let cost = evaluate(omega, zeta, &mut result);
+            if best.is_none_or(|b| cost < b.0) {
+                best = Some((cost, omega, zeta));
+            }
+        }
+    }
+    // Nelder–Mead on (ln ω, ζ) from the best grid point, within the budget.
+    if let Some((_, omega, zeta)) = best {
+        let left = budget.saturating_sub(result.candidates.len());
+        if left > 2 {
+            let cell = std::cell::RefCell::new(&mut result);
+            let objective = |p: &[f64]| -> f64 {
+                let mut r = cell.borrow_mut();
+                if r.candidates.len() >= budget || stopped(limit) {
+                    return f64::NEG_INFINITY;
+                }
+                let omega = p[0].exp().clamp(0.1, 2.0 * top);
+                let zeta = p[1].clamp(0.5, 3.0);
+                -evaluate(omega, zeta, &mut r)
+            };
+            let _ = crate::optim::local_maximise(&objective, &[omega.ln(), zeta], 0.3, left as u64);
+        }
+    }
+    mark_pareto(&mut result.candidates);
+    result.chosen = result
+        .candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| c.admissible)
+        .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
+        .map(|(i, _)| i);
+    if result.chosen.is_none() {
+        result.notes.push(summarise_failure(&result.candidates, settings));
+    }
+    result
+}
+
+/// Marks the admissible candidates no other admissible one beats on both margin
+/// (higher) and index (lower).
+fn mark_pareto(candidates: &mut [GravityCandidate]) {
+    let front: Vec<bool> = candidates
+        .iter()
+        .map(|c| {
+            c.admissible
+                && !candidates.iter().any(|o| {
+                    o.admissible
+                        && o.margin >= c.margin
+                        && o.index <= c.index
+                        && (o.margin > c.margin || o.index < c.index)
+                })
+        })
+        .collect();
+    for (c, f) in candidates.iter_mut().zip(front) {
+        c.pareto = f;
+    }
+}
+
+/// Why no candidate was admissible, from the closest ones.
+fn summarise_failure(candidates: &[GravityCandidate], settings: &GravityTuneSettings) -> String {
+    if candidates.is_empty() {
+        return "no candidate was evaluated (the work limit ran out first)".to_string();
+    }
+    let certified = candidates.iter().filter(|c| c.certificate.certified).count();
+    let settled = candidates
+        .iter()
+        .filter(|c| c.settling_time.is_some_and(|t| t <= settings.settle_within))
+        .count();
+    let best_overshoot = candidates
+        .iter()
+        .map(|c| c.overshoot_ratio)
+        .fold(f64::INFINITY, f64::min);
+    let best_torque = candidates
+        .iter()
+        .map(|c| c.torque_ratio)
+        .fold(f64::INFINITY, f64::min);
+    format!(
+        "no admissible gains among {} candidates: {certified} certified, {settled} settled within {} s, least overshoot {:.1} % of the step (limit {:.1} %), least peak torque {:.2} of u_max",
+        candidates.len(),
+        settings.settle_within,
+        100.0 * best_overshoot,
+        100.0 * settings.max_overshoot,
+        best_torque
+    )
+}
+
+/// Whether the request's work limit has run out or been cancelled.
+fn stopped(limit: &WorkLimit) -> bool {
+    limit.is_cancelled() || limit.remaining().is_some_and(|r| r.is_zero())
+}

@@ -1,0 +1,155 @@
+//! Tuning PD and PID with gravity compensation on real arms (issue #12): the tuner's
+//! chosen gains are certified, and an independent `check` and `simulate` of them (the
+//! public commands, a tighter integrator, a longer run) agree.
+
+mod common;
+
+use common::*;
+use gaintune::commands;
+use gaintune::contract;
+use gaintune::laws::LawName;
+use gaintune::laws::arimoto::tune::{GravityTuneResult, GravityTuneSettings, GravityTuneTask, tune};
+use gaintune::work::WorkLimit;
+
+struct Arm {
+    urdf: String,
+    tip: &'static str,
+    q0: Vec<f64>,
+    q_d: Vec<f64>,
+    u_max: Vec<f64>,
+}
+
+fn fixture(file: &str) -> String {
+    std::fs::read_to_string(format!("{}/tests/fixtures/{file}", env!("CARGO_MANIFEST_DIR")))
+        .expect("fixture")
+}
+
+/// The UR5 of issue #12: from (0, −π/2, π/2, −π/2, −π/2, 0), 0.4 rad on every joint,
+/// u_max 150 ×3, 28 ×3 N m (the UR5's rated joint torques).
+fn ur5() -> Arm {
+    let h = std::f64::consts::FRAC_PI_2;
+    let q0 = vec![0.0, -h, h, -h, -h, 0.0];
+    Arm {
+        urdf: fixture("ur5.urdf"),
+        tip: "tool0",
+        q_d: q0.iter().map(|q| q + 0.4).collect(),
+        q0,
+        u_max: vec![150.0, 150.0, 150.0, 28.0, 28.0, 28.0],
+    }
+}
+
+/// The Panda of issue #12: from its ready pose, 0.3 rad on every joint (inside its
+/// limits), u_max 87 ×4, 12 ×3 N m (Franka's datasheet).
+fn panda() -> Arm {
+    let q0 = vec![0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785];
+    Arm {
+        urdf: fixture("panda.urdf"),
+        tip: "panda_link8",
+        q_d: q0.iter().map(|q| q + 0.3).collect(),
+        q0,
+        u_max: vec![87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0],
+    }
+}
+
+fn robot_json(arm: &Arm) -> String {
+    format!(
+        r#"{{"urdf": {}, "tip": "{}", "bounds_options": {{"time_limit": 3}}}}"#,
+        serde_json::to_string(&arm.urdf).expect("json"),
+        arm.tip
+    )
+}
+
+fn run(arm: &Arm, law: LawName, u_max: &[f64]) -> GravityTuneResult {
+    let robot =
+        contract::bounds_request(&format!(r#"{{"robot": {}}}"#, robot_json(arm))).expect("robot");
+    let (bounds, _) = robot.bounds().expect("bounds");
+    let model = robot.nominal();
+    let plants = vec![model.clone()];
+    let task = GravityTuneTask {
+        controller_model: &model,
+        plants: &plants,
+        bounds: &bounds,
+        q_d: &arm.q_d,
+        q0: &arm.q0,
+        u_max,
+        tau: 0.01,
+    };
+    tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none())
+}
+
+fn list(v: &[f64]) -> String {
+    serde_json::to_string(v).expect("json")
+}
+
+/// The chosen gains meet the issue's aim, and the public `check` (law-neutral
+/// conditions included: M ≻ 0 proved, full-turn bounds) certifies them, and a
+/// `simulate` of 5 s with a tighter integrator settles with the torques in limit.
+fn assert_aim(arm: &Arm, law: LawName) {
+    let r = run(arm, law, &arm.u_max);
+    let chosen = r.chosen.unwrap_or_else(|| panic!("{}: nothing chosen: {:?}", arm.tip, r.notes));
+    let c = &r.candidates[chosen];
+    assert!(c.admissible && c.certificate.certified, "{}: {:?}", arm.tip, c.certificate.reasons);
+    assert!(c.settling_time.is_some_and(|t| t <= 3.0), "{}: {:?}", arm.tip, c.settling_time);
+    assert!(c.overshoot_ratio <= 0.05 && c.torque_ratio <= 1.0, "{}", arm.tip);
+    // The chosen point is on the Pareto front, and no admissible candidate has a
+    // lower index.
+    assert!(c.pareto);
+    assert!(r.candidates.iter().filter(|o| o.admissible).all(|o| o.index >= c.index));
+    let g = &c.gains;
+    let ki = if law == LawName::PidGravityCompensation {
+        format!(r#", "ki": {}"#, list(&g.ki))
+    } else {
+        String::new()
+    };
+    let request = format!(
+        r#"{{"robot": {}, "controller": {{"law": "{}", "kp": {}, "kd": {}{ki}}},
+            "q_d": {}, "q0": {}, "u_max": {}}}"#,
+        robot_json(arm),
+        law.name(),
+        list(&g.kp),
+        list(&g.kd),
+        list(&arm.q_d),
+        list(&arm.q0),
+        list(&arm.u_max)
+    );
+    let report = check_json(&request);
+    assert!(report.certified, "{}: check says {:?}", arm.tip, report.reasons);
+    let sim_request = request.replacen(
+        r#""u_max""#,
+        r#""t_final": 5, "integrator": {"method": "dopri5", "rtol": 1e-10, "atol": 1e-12}, "u_max""#,
+        1,
+    );
+    let raw = contract::parse_request(&sim_request).expect("simulate request parses");
+    let problem = contract::simulate_problem(&raw).expect("simulate request is valid");
+    let s = commands::simulate(&problem).expect("runs");
+    assert!(s.passed, "{}: {:?} {:?}", arm.tip, s.status, s.metrics.settling_time);
+    assert!(!s.metrics.torque_limit_exceeded);
+    for (i, t) in s.metrics.settling_time.iter().enumerate() {
+        assert!(t.is_some_and(|t| t <= 3.0), "{} joint {i}: {t:?}", arm.tip);
+    }
+}
+
+#[test]
+fn the_ur5_of_issue_12_gets_certified_pid_gains_that_settle_within_3_s() {
+    assert_aim(&ur5(), LawName::PidGravityCompensation);
+}
+
+#[test]
+fn the_panda_of_issue_12_gets_certified_pd_gains_that_settle_within_3_s() {
+    assert_aim(&panda(), LawName::PdGravityCompensation);
+}
+
+#[test]
+fn a_torque_limit_below_gravity_is_explained_not_tuned() {
+    // 20 N m cannot hold the UR5's shoulder (about 45 N m of gravity on this motion).
+    let arm = ur5();
+    let mut u_max = arm.u_max.clone();
+    u_max[1] = 20.0;
+    let r = run(&arm, LawName::PdGravityCompensation, &u_max);
+    assert!(r.chosen.is_none() && r.candidates.is_empty());
+    assert!(
+        r.notes.iter().any(|n| n.starts_with("joint 1: gravity needs")),
+        "{:?}",
+        r.notes
+    );
+}
