@@ -76,12 +76,17 @@ fn main() {
             c.certificate.certified,
             c.margin,
             c.index,
-            c.settling_time.map_or("-".to_string(), |t| format!("{t:.2}")),
+            c.settling_time
+                .map_or("-".to_string(), |t| format!("{t:.2}")),
             100.0 * c.overshoot_ratio,
             c.torque_ratio,
             if c.admissible { "yes" } else { "no" },
             if c.pareto { "*" } else { "" },
-            if r.chosen == Some(i) { "  <- chosen" } else { "" }
+            if r.chosen == Some(i) {
+                "  <- chosen"
+            } else {
+                ""
+            }
         );
     }
     if let Some(i) = r.chosen {

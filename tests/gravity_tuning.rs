@@ -8,7 +8,9 @@ use common::*;
 use gaintune::commands;
 use gaintune::contract;
 use gaintune::laws::LawName;
-use gaintune::laws::arimoto::tune::{GravityTuneResult, GravityTuneSettings, GravityTuneTask, tune};
+use gaintune::laws::arimoto::tune::{
+    GravityTuneResult, GravityTuneSettings, GravityTuneTask, tune,
+};
 use gaintune::work::WorkLimit;
 
 struct Arm {
@@ -20,8 +22,11 @@ struct Arm {
 }
 
 fn fixture(file: &str) -> String {
-    std::fs::read_to_string(format!("{}/tests/fixtures/{file}", env!("CARGO_MANIFEST_DIR")))
-        .expect("fixture")
+    std::fs::read_to_string(format!(
+        "{}/tests/fixtures/{file}",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture")
 }
 
 /// The UR5 of issue #12: from (0, −π/2, π/2, −π/2, −π/2, 0), 0.4 rad on every joint,
@@ -86,15 +91,36 @@ fn list(v: &[f64]) -> String {
 /// `simulate` of 5 s with a tighter integrator settles with the torques in limit.
 fn assert_aim(arm: &Arm, law: LawName) {
     let r = run(arm, law, &arm.u_max);
-    let chosen = r.chosen.unwrap_or_else(|| panic!("{}: nothing chosen: {:?}", arm.tip, r.notes));
+    let chosen = r
+        .chosen
+        .unwrap_or_else(|| panic!("{}: nothing chosen: {:?}", arm.tip, r.notes));
     let c = &r.candidates[chosen];
-    assert!(c.admissible && c.certificate.certified, "{}: {:?}", arm.tip, c.certificate.reasons);
-    assert!(c.settling_time.is_some_and(|t| t <= 3.0), "{}: {:?}", arm.tip, c.settling_time);
-    assert!(c.overshoot_ratio <= 0.05 && c.torque_ratio <= 1.0, "{}", arm.tip);
+    assert!(
+        c.admissible && c.certificate.certified,
+        "{}: {:?}",
+        arm.tip,
+        c.certificate.reasons
+    );
+    assert!(
+        c.settling_time.is_some_and(|t| t <= 3.0),
+        "{}: {:?}",
+        arm.tip,
+        c.settling_time
+    );
+    assert!(
+        c.overshoot_ratio <= 0.05 && c.torque_ratio <= 1.0,
+        "{}",
+        arm.tip
+    );
     // The chosen point is on the Pareto front, and no admissible candidate has a
     // lower index.
     assert!(c.pareto);
-    assert!(r.candidates.iter().filter(|o| o.admissible).all(|o| o.index >= c.index));
+    assert!(
+        r.candidates
+            .iter()
+            .filter(|o| o.admissible)
+            .all(|o| o.index >= c.index)
+    );
     let g = &c.gains;
     let ki = if law == LawName::PidGravityCompensation {
         format!(r#", "ki": {}"#, list(&g.ki))
@@ -113,7 +139,11 @@ fn assert_aim(arm: &Arm, law: LawName) {
         list(&arm.u_max)
     );
     let report = check_json(&request);
-    assert!(report.certified, "{}: check says {:?}", arm.tip, report.reasons);
+    assert!(
+        report.certified,
+        "{}: check says {:?}",
+        arm.tip, report.reasons
+    );
     let sim_request = request.replacen(
         r#""u_max""#,
         r#""t_final": 5, "integrator": {"method": "dopri5", "rtol": 1e-10, "atol": 1e-12}, "u_max""#,
@@ -122,7 +152,11 @@ fn assert_aim(arm: &Arm, law: LawName) {
     let raw = contract::parse_request(&sim_request).expect("simulate request parses");
     let problem = contract::simulate_problem(&raw).expect("simulate request is valid");
     let s = commands::simulate(&problem).expect("runs");
-    assert!(s.passed, "{}: {:?} {:?}", arm.tip, s.status, s.metrics.settling_time);
+    assert!(
+        s.passed,
+        "{}: {:?} {:?}",
+        arm.tip, s.status, s.metrics.settling_time
+    );
     assert!(!s.metrics.torque_limit_exceeded);
     for (i, t) in s.metrics.settling_time.iter().enumerate() {
         assert!(t.is_some_and(|t| t <= 3.0), "{} joint {i}: {t:?}", arm.tip);
@@ -148,7 +182,9 @@ fn a_torque_limit_below_gravity_is_explained_not_tuned() {
     let r = run(&arm, LawName::PdGravityCompensation, &u_max);
     assert!(r.chosen.is_none() && r.candidates.is_empty());
     assert!(
-        r.notes.iter().any(|n| n.starts_with("joint 1: gravity needs")),
+        r.notes
+            .iter()
+            .any(|n| n.starts_with("joint 1: gravity needs")),
         "{:?}",
         r.notes
     );

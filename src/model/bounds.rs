@@ -103,41 +103,42 @@
 //!    search only has to improve on it. It needs every body's spatial inertia ≻ 0,
 //!    and is 0.3–0.8 of the true λ_min on the real arms (0.96 on the Pelican).
 //! 10. k_c's and k_m's faces as matrix pencils (trigonometric forms only). With Γₖ the
-//!    symmetric n × n matrix \[Γₖᵢⱼ\]ᵢⱼ, zᵀC(q, x)x = xᵀ(Σₖ zₖΓₖ(q))x, so
-//!    sup_{‖x‖=1} ‖C(q, x)x‖ = sup_{‖x‖=‖z‖=1} xᵀG(q, z)x = sup_{‖z‖=1} ‖G(q, z)‖₂ with
-//!    G(q, z) = Σₖ zₖΓₖ(q) (for each x the best z is C(q, x)x/‖C(q, x)x‖; ±z give
-//!    λ_max and −λ_min, so one sign of each face suffices). k_c is thus the supremum
-//!    of ‖H(q, z)‖₂, H = G/‖z‖, over q and the faces z_face = 1 of step 3: the exact
-//!    inner maximum over x replaces x's coordinates by z's, and H is linear in z up
-//!    to the normalisation. k_m is already of this form: Ṁ(q, x)/‖x‖ = Σᵢ xᵢDᵢ/‖x‖.
-//!    H's Taylor form over a (q, z) box is composed from the enclosures of the
-//!    unfolding's form (Pₖ, ∂Pₖ/∂qⱼ over the box and at its centre, Pₖ = Γₖ or Dₖ):
-//!    H(c), H(B), ∂H/∂qⱼ = Σₖ zₖ∂Pₖ/∂qⱼ/‖z‖ and ∂H/∂zₘ = Pₘ/‖z‖ − H·zₘ/‖z‖² are
-//!    interval evaluations of exact expressions. The remainder splits as
-//!    [H(q, z) − H(c_q, z) − A_q·δ_q] + [H(c_q, z) − H(c) − A_z·δ_z]; the first is the
-//!    mean-value term of step 2 over the whole box, the second, per entry, the
-//!    smaller of its mean-value term and Σₘ rₘ|∂ₘH(\[c\]) − Aₘ| + ½ Σₘₗ rₘrₗ|∂²H/∂zₘ∂zₗ|
-//!    over {c_q} × Z (Taylor's theorem with the integral remainder; the Hessian of
-//!    G/‖z‖ in z is −(Pₘzₗ + Pₗzₘ)/‖z‖³ − Gδₘₗ/‖z‖³ + 3Gzₘzₗ/‖z‖⁵). The state a box
-//!    centre stands for is (q, x) with x a top eigenvector of G(q, z), whose value
-//!    ‖C(q, x)x‖ is at least ‖H‖₂ there, so the incumbent is still a value at a state.
-//!    The parts of the unfolding's form over a q-box (most of a box's cost) are kept
-//!    with the box and reused by children that split only z (at most 64 MiB a search).
+//!     symmetric n × n matrix \[Γₖᵢⱼ\]ᵢⱼ, zᵀC(q, x)x = xᵀ(Σₖ zₖΓₖ(q))x, so
+//!     sup_{‖x‖=1} ‖C(q, x)x‖ = sup_{‖x‖=‖z‖=1} xᵀG(q, z)x = sup_{‖z‖=1} ‖G(q, z)‖₂ with
+//!     G(q, z) = Σₖ zₖΓₖ(q) (for each x the best z is C(q, x)x/‖C(q, x)x‖; ±z give
+//!     λ_max and −λ_min, so one sign of each face suffices). k_c is thus the supremum
+//!     of ‖H(q, z)‖₂, H = G/‖z‖, over q and the faces z_face = 1 of step 3: the exact
+//!     inner maximum over x replaces x's coordinates by z's, and H is linear in z up
+//!     to the normalisation. k_m is already of this form: Ṁ(q, x)/‖x‖ = Σᵢ xᵢDᵢ/‖x‖.
+//!     H's Taylor form over a (q, z) box is composed from the enclosures of the
+//!     unfolding's form (Pₖ, ∂Pₖ/∂qⱼ over the box and at its centre, Pₖ = Γₖ or Dₖ):
+//!     H(c), H(B), ∂H/∂qⱼ = Σₖ zₖ∂Pₖ/∂qⱼ/‖z‖ and ∂H/∂zₘ = Pₘ/‖z‖ − H·zₘ/‖z‖² are
+//!     interval evaluations of exact expressions. The remainder splits as
+//!     [H(q, z) − H(c_q, z) − A_q·δ_q] + [H(c_q, z) − H(c) − A_z·δ_z]; the first is the
+//!     mean-value term of step 2 over the whole box, the second, per entry, the
+//!     smaller of its mean-value term and Σₘ rₘ|∂ₘH(\[c\]) − Aₘ| + ½ Σₘₗ rₘrₗ|∂²H/∂zₘ∂zₗ|
+//!     over {c_q} × Z (Taylor's theorem with the integral remainder; the Hessian of
+//!     G/‖z‖ in z is −(Pₘzₗ + Pₗzₘ)/‖z‖³ − Gδₘₗ/‖z‖³ + 3Gzₘzₗ/‖z‖⁵). The state a box
+//!     centre stands for is (q, x) with x a top eigenvector of G(q, z), whose value
+//!     ‖C(q, x)x‖ is at least ‖H‖₂ there, so the incumbent is still a value at a state.
+//!     The parts of the unfolding's form over a q-box (most of a box's cost) are kept
+//!     with the box and reused by children that split only z (the same form and the
+//!     same q-box exactly; at most 64 MiB a search).
 //! 11. an eigenvector bound for the symmetric shapes (λ_max, −λ_min, ‖·‖₂ of a
-//!    symmetric matrix), second order in every coordinate with one eigen-decomposition
-//!    (step 2 enumerates six coordinates and folds the others in at first order). Let
-//!    S = σ·sym(f0) (σ = ±1), v a unit top eigenvector of S in f64, ρ = vᵀSv,
-//!    w = Sv − ρv, and L = σ·sym(Σₖ δₖAₖ + E) the rest, |E| ≤ R = sym(rem). In the basis
-//!    (v, v⊥), S + L has the corner ρ + vᵀLv ≤ ρ + α with α = Σₖ rₖ|vᵀAₖv| + |v|ᵀR|v|,
-//!    the column Q⊥ᵀ(S + L)v of norm ≤ β = ‖w‖ + Σₖ rₖ‖(I − vvᵀ)Aₖv‖ + λ_max(R), and the
-//!    block Q⊥ᵀ(S + L)Q⊥ with λ_max ≤ μ + γ, γ = Σₖ rₖ‖Aₖ‖_F + λ_max(R) ≥ ‖L‖₂, where μ
-//!    bounds λ_max(Q⊥ᵀSQ⊥): S differs by ‖w‖ (in norm) from the matrix that has v as an
-//!    exact eigenvector with eigenvalue ρ and the same compression, so by Weyl μ =
-//!    λ̃₂ + ‖w‖ if ρ > λ̃₂ + ‖w‖, else λ̃₁ + ‖w‖ (λ̃ the computed eigenvalues, with the
-//!    slack of the end of this list for their error). If the top eigenvalue λ of S + L
-//!    exceeds μ + γ, the Schur complement gives λ − ρ − α ≤ β²/(λ − μ − γ); so λ is at
-//!    most the larger root, (a + b)/2 + √(((a − b)/2)² + β²) with a = ρ + α,
-//!    b = μ + γ, and that holds as well when λ ≤ b. Taken with the bounds of steps 1–2.
+//!     symmetric matrix), second order in every coordinate with one eigen-decomposition
+//!     (step 2 enumerates six coordinates and folds the others in at first order). Let
+//!     S = σ·sym(f0) (σ = ±1), v a unit top eigenvector of S in f64, ρ = vᵀSv,
+//!     w = Sv − ρv, and L = σ·sym(Σₖ δₖAₖ + E) the rest, |E| ≤ R = sym(rem). In the basis
+//!     (v, v⊥), S + L has the corner ρ + vᵀLv ≤ ρ + α with α = Σₖ rₖ|vᵀAₖv| + |v|ᵀR|v|,
+//!     the column Q⊥ᵀ(S + L)v of norm ≤ β = ‖w‖ + Σₖ rₖ‖(I − vvᵀ)Aₖv‖ + λ_max(R), and the
+//!     block Q⊥ᵀ(S + L)Q⊥ with λ_max ≤ μ + γ, γ = Σₖ rₖ‖Aₖ‖_F + λ_max(R) ≥ ‖L‖₂, where μ
+//!     bounds λ_max(Q⊥ᵀSQ⊥): S differs by ‖w‖ (in norm) from the matrix that has v as an
+//!     exact eigenvector with eigenvalue ρ and the same compression, so by Weyl μ =
+//!     λ̃₂ + ‖w‖ if ρ > λ̃₂ + ‖w‖, else λ̃₁ + ‖w‖ (λ̃ the computed eigenvalues, with the
+//!     slack of the end of this list for their error). If the top eigenvalue λ of S + L
+//!     exceeds μ + γ, the Schur complement gives λ − ρ − α ≤ β²/(λ − μ − γ); so λ is at
+//!     most the larger root, (a + b)/2 + √(((a − b)/2)² + β²) with a = ρ + α,
+//!     b = μ + γ, and that holds as well when λ ≤ b. Taken with the bounds of steps 1–2.
 //!
 //! The search pops the boxes with the largest upper bounds (a batch of 8, evaluated
 //! in parallel with rayon; the order of evaluation cannot change a box's bound), so
@@ -760,6 +761,8 @@ fn taylor<F: BoxFunction>(f: &F, model: &Model, b: &[Interval]) -> Taylor {
 /// enclosures of f(c) and of f(B) (the natural extension), and per joint k of
 /// positive width (k, rₖ, ∂f/∂qₖ(c) in f64, an enclosure of ∂f/∂qₖ(B)).
 struct TrigParts {
+    /// The address of the form they were computed from (its identity for the cache).
+    form: usize,
     /// The joint coordinates of the box they were computed over.
     qbox: Vec<Interval>,
     fc: Vec<Interval>,
@@ -829,6 +832,7 @@ fn trig_parts(form: &TrigForm, n: usize, b: &[Interval]) -> TrigParts {
         })
         .collect();
     TrigParts {
+        form: std::ptr::from_ref(form) as usize,
         qbox: b[..n].to_vec(),
         fc,
         natural,
@@ -990,7 +994,9 @@ fn pencil_taylor(parts: &TrigParts, pencil: Pencil, n: usize, b: &[Interval]) ->
         .map(|m| (m, half_width(z[m], zc[m])))
         .collect();
     let g_cz: Vec<Interval> = (0..len).map(|e| contract(z, &parts.fc, e)).collect();
-    let g_cc: Vec<Interval> = (0..len).map(|e| contract(&zc_point, &parts.fc, e)).collect();
+    let g_cc: Vec<Interval> = (0..len)
+        .map(|e| contract(&zc_point, &parts.fc, e))
+        .collect();
     let inv3 = inv_b * inv_b2;
     let inv5 = inv3 * inv_b2;
     let inv_c2 = inv_c.square();
@@ -1289,7 +1295,9 @@ fn box_bound_with(
     let n = model.dof();
     let parts_of = |form: &TrigForm| -> Arc<TrigParts> {
         match cached {
-            Some(p) if p.qbox[..] == b[..n] => Arc::clone(p),
+            Some(p) if p.form == std::ptr::from_ref(form) as usize && p.qbox[..] == b[..n] => {
+                Arc::clone(p)
+            }
             _ => Arc::new(trig_parts(form, n, b)),
         }
     };
@@ -1307,10 +1315,9 @@ fn box_bound_with(
         (Quantity::LambdaMax, _, None) => (taylor(&MassMatrixFn, model, b), Shape::LambdaMax),
         (Quantity::LambdaMin, _, None) => (taylor(&MassMatrixFn, model, b), Shape::NegLambdaMin),
         (Quantity::Kg, _, None) => (taylor(&GravityJacobianFn, model, b), Shape::Norm),
-        (Quantity::Kc, Mode::Face(_), Some(f)) => (
-            pencil(&f.christoffel, Pencil::Rows),
-            Shape::SymmetricNorm,
-        ),
+        (Quantity::Kc, Mode::Face(_), Some(f)) => {
+            (pencil(&f.christoffel, Pencil::Rows), Shape::SymmetricNorm)
+        }
         (Quantity::Km, Mode::Face(_), Some(f)) => (
             pencil(&f.mass_derivative, Pencil::Strided),
             Shape::SymmetricNorm,
@@ -1663,6 +1670,10 @@ fn nan_as_infinite(x: f64) -> f64 {
 /// keep both cores of the target machine busy without splitting far below the top).
 const BATCH: usize = 8;
 
+/// A box to evaluate: its coordinates, what it stands for, its parent's bound and
+/// the parent's cached trigonometric parts.
+type Job = (Vec<Interval>, Mode, f64, Option<Arc<TrigParts>>);
+
 /// The memory the boxes of one search may keep in cached trigonometric parts (bytes).
 const PARTS_MEMORY: usize = 64 << 20;
 
@@ -1783,7 +1794,7 @@ fn sound_search(
         }
         // Pop a batch of the worst boxes and split each (or, for a direction-free
         // box resolved in q, open its direction faces).
-        let mut jobs: Vec<(Vec<Interval>, Mode, f64, Option<Arc<TrigParts>>)> = Vec::new();
+        let mut jobs: Vec<Job> = Vec::new();
         while jobs.len() < BATCH {
             let take = heap
                 .peek()
@@ -1901,7 +1912,9 @@ fn centre_state(model: &Model, q: Quantity, mode: Mode, pencil: bool, c: Vec<f64
     }
     let gamma = ChristoffelUnfoldingFn.eval::<f64>(model, &c);
     let g = DMatrix::from_fn(n, n, |a, b| {
-        (0..n).map(|k| c[n + k] * gamma[k * n * n + a * n + b]).sum::<f64>()
+        (0..n)
+            .map(|k| c[n + k] * gamma[k * n * n + a * n + b])
+            .sum::<f64>()
     });
     if !g.iter().all(|v| v.is_finite()) {
         return c;
@@ -2523,7 +2536,9 @@ mod tests {
         p.extend_from_slice(z);
         let gamma = ChristoffelUnfoldingFn.eval::<f64>(m, &p);
         let g = DMatrix::from_fn(n, n, |a, b| {
-            (0..n).map(|k| z[k] * gamma[k * n * n + a * n + b]).sum::<f64>()
+            (0..n)
+                .map(|k| z[k] * gamma[k * n * n + a * n + b])
+                .sum::<f64>()
         });
         let (lo, hi) = symmetric_extremes(&g);
         lo.abs().max(hi.abs()) / z.iter().map(|v| v * v).sum::<f64>().sqrt()
@@ -2545,21 +2560,32 @@ mod tests {
         let n = m.dof();
         let mut rng = SplitMix(11);
         for _ in 0..200 {
-            let q: Vec<f64> = (0..n).map(|_| (2.0 * rng.next_unit() - 1.0) * 3.2).collect();
+            let q: Vec<f64> = (0..n)
+                .map(|_| (2.0 * rng.next_unit() - 1.0) * 3.2)
+                .collect();
             let x: Vec<f64> = (0..n).map(|_| 2.0 * rng.next_unit() - 1.0).collect();
             let kc = point_value(&m, Quantity::Kc, &q, &x);
-            let h: Vec<f64> = coriolis_times_velocity(&m, &q, &x).iter().copied().collect();
+            let h: Vec<f64> = coriolis_times_velocity(&m, &q, &x)
+                .iter()
+                .copied()
+                .collect();
             let face = (0..n)
                 .max_by(|&a, &b| h[a].abs().total_cmp(&h[b].abs()))
                 .expect("joints");
             let z: Vec<f64> = h.iter().map(|v| v / h[face]).collect();
             let pv = pencil_value(&m, &q, &z);
-            assert!(pv >= kc * (1.0 - 1e-12), "pencil {pv} below k_c's value {kc}");
+            assert!(
+                pv >= kc * (1.0 - 1e-12),
+                "pencil {pv} below k_c's value {kc}"
+            );
             let mut c = q.clone();
             c.extend_from_slice(&z);
             let state = centre_state(&m, Quantity::Kc, Mode::Face(face), true, c);
             let sv = point_value(&m, Quantity::Kc, &state[..n], &state[n..]);
-            assert!(sv >= pv * (1.0 - 1e-12), "state value {sv} below the pencil {pv}");
+            assert!(
+                sv >= pv * (1.0 - 1e-12),
+                "state value {sv} below the pencil {pv}"
+            );
         }
     }
 
@@ -2587,7 +2613,8 @@ mod tests {
             } else if case % 3 == 1 {
                 d[1] = d[0] - 1e-9;
             }
-            let f0m = &qm * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.clone()))
+            let f0m = &qm
+                * DMatrix::from_diagonal(&nalgebra::DVector::from_vec(d.clone()))
                 * qm.transpose();
             let f0 = sym(f0m.transpose().as_slice().to_vec());
             let scale = [1e-4, 1e-2, 0.3][case % 3];
@@ -2607,7 +2634,9 @@ mod tests {
             for sign in [1.0, -1.0] {
                 let bound = eigenvector_bound(&t, n, sign);
                 // The top eigenvector of σf0: the worst points push along it.
-                let e0 = DMatrix::from_row_slice(n, n, &f0).scale(sign).symmetric_eigen();
+                let e0 = DMatrix::from_row_slice(n, n, &f0)
+                    .scale(sign)
+                    .symmetric_eigen();
                 let top = (0..n)
                     .max_by(|&i, &j| e0.eigenvalues[i].total_cmp(&e0.eigenvalues[j]))
                     .expect("n > 0");
@@ -2644,7 +2673,10 @@ mod tests {
                 }
                 if scale <= 1e-4 {
                     let exact = sign * if sign > 0.0 { d[0] } else { d[n - 1] };
-                    assert!(bound - exact < 1e-2, "case {case}: {bound} far above {exact}");
+                    assert!(
+                        bound - exact < 1e-2,
+                        "case {case}: {bound} far above {exact}"
+                    );
                 }
             }
         }
@@ -2654,4 +2686,3 @@ mod tests {
         x.abs()
     }
 }
-

@@ -190,7 +190,11 @@ fn joint_estimates(task: &GravityTuneTask<'_>) -> (Vec<f64>, Vec<f64>) {
     }
     let mut inertia = vec![0.0f64; n];
     let mut gravity = vec![0.0f64; n];
-    for plant in task.plants.iter().chain(std::iter::once(task.controller_model)) {
+    for plant in task
+        .plants
+        .iter()
+        .chain(std::iter::once(task.controller_model))
+    {
         for q in &points {
             let m = mass_matrix(plant, q);
             let g = gravity_torque(plant, q);
@@ -226,7 +230,10 @@ fn shape(
         };
     }
     let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
-    let k_m = task.bounds.inertia_derivative_bound().unwrap_or(f64::INFINITY);
+    let k_m = task
+        .bounds
+        .inertia_derivative_bound()
+        .unwrap_or(f64::INFINITY);
     let grow = 1.0 + settings.margin;
     // 2. The region of attraction: λ_M{B} within a factor of λ_m{B}.
     let step: f64 = (0..n)
@@ -261,7 +268,11 @@ fn shape(
 
 /// The law's certificate of `gains` (the law's own conditions; the law-neutral ones
 /// are the caller's, as for every law).
-fn certificate(task: &GravityTuneTask<'_>, law: LawName, gains: &GravityCompensatedGains) -> StabilityReport {
+fn certificate(
+    task: &GravityTuneTask<'_>,
+    law: LawName,
+    gains: &GravityCompensatedGains,
+) -> StabilityReport {
     if law == LawName::PidGravityCompensation {
         match task.bounds.inertia_derivative_bound() {
             Some(k_m) => super::pid_certificate(task.bounds, k_m, gains, Some(task.q_d), task.q0),
@@ -335,8 +346,17 @@ fn verify(
         };
         complete &= matches!(report.status, Status::Settled | Status::NotSettled);
         let m = &report.metrics;
-        index = index.max(if m.index.is_finite() { m.index } else { f64::INFINITY });
-        settle = match (settle, m.settling_time.iter().try_fold(0.0f64, |a, t| t.map(|t| a.max(t)))) {
+        index = index.max(if m.index.is_finite() {
+            m.index
+        } else {
+            f64::INFINITY
+        });
+        settle = match (
+            settle,
+            m.settling_time
+                .iter()
+                .try_fold(0.0f64, |a, t| t.map(|t| a.max(t))),
+        ) {
             (Some(a), Some(b)) if report.status == Status::Settled => Some(a.max(b)),
             _ => None,
         };
@@ -473,7 +493,9 @@ pub fn tune(
         .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
         .map(|(i, _)| i);
     if result.chosen.is_none() {
-        result.notes.push(summarise_failure(&result.candidates, settings));
+        result
+            .notes
+            .push(summarise_failure(&result.candidates, settings));
     }
     result
 }
@@ -503,7 +525,10 @@ fn summarise_failure(candidates: &[GravityCandidate], settings: &GravityTuneSett
     if candidates.is_empty() {
         return "no candidate was evaluated (the work limit ran out first)".to_string();
     }
-    let certified = candidates.iter().filter(|c| c.certificate.certified).count();
+    let certified = candidates
+        .iter()
+        .filter(|c| c.certificate.certified)
+        .count();
     let settled = candidates
         .iter()
         .filter(|c| c.settling_time.is_some_and(|t| t <= settings.settle_within))
