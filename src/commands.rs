@@ -44,6 +44,139 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     tuned.response(p, performance, reasons, verification)
 }
 
+/// `tune` of any law that tunes: Kasac's (Î minimised) or a gravity-compensated one.
+pub fn tune_request_within(
+    request: &crate::contract::TuneRequest,
+    limit: &WorkLimit,
+) -> crate::contract::TuneOutcome {
+    use crate::contract::{TuneOutcome, TuneRequest};
+    match request {
+        TuneRequest::Kasac(p) => TuneOutcome::Kasac(Box::new(tune_within(p, limit))),
+        TuneRequest::GravityCompensated(p) => {
+            TuneOutcome::GravityCompensated(Box::new(tune_gravity_within(p, limit)))
+        }
+    }
+}
+
+/// Tunes a gravity-compensated law on a model ([`crate::laws::arimoto::tune`]), then
+/// certifies the chosen gains in full (the law-neutral conditions added) and
+/// verifies them as `check` does.
+pub fn tune_gravity_within(
+    p: &crate::contract::GravityTuneProblem,
+    limit: &WorkLimit,
+) -> crate::contract::GravityTuneResponse {
+    use crate::contract::{
+        GravityCandidateReport, GravityGainsReport, GravityTuneResponse, GravityTuningReport,
+    };
+    use crate::laws::arimoto::tune::{GravityTuneTask, tune as tune_law};
+    let robot = &p.model.robot;
+    let controller_model = robot.nominal();
+    let [lo, hi] = robot.payload_range;
+    let plants: Vec<crate::model::Model> = if hi > lo {
+        [lo, hi]
+            .iter()
+            .filter_map(|&m| robot.bare.with_payload(m).ok())
+            .collect()
+    } else {
+        vec![controller_model.clone()]
+    };
+    let task = GravityTuneTask {
+        controller_model: &controller_model,
+        plants: &plants,
+        bounds: &p.bounds,
+        q_d: &p.q_d,
+        q0: &p.q0,
+        u_max: &p.u_max,
+        tau: p.tau,
+    };
+    let result = tune_law(&task, &p.settings, limit);
+    let finite = |v: f64| v.is_finite().then_some(v);
+    let gains_report = |g: &crate::laws::arimoto::GravityCompensatedGains| GravityGainsReport {
+        kp: g.kp.clone(),
+        kd: g.kd.clone(),
+        ki: g.ki.clone(),
+    };
+    let candidates = result
+        .candidates
+        .iter()
+        .map(|c| GravityCandidateReport {
+            bandwidth: c.bandwidth,
+            damping_ratio: c.damping_ratio,
+            gains: gains_report(&c.gains),
+            certified: c.certificate.certified,
+            margin: finite(c.margin),
+            index: finite(c.index),
+            settling_time: c.settling_time,
+            overshoot_ratio: finite(c.overshoot_ratio),
+            torque_ratio: finite(c.torque_ratio),
+            admissible: c.admissible,
+            pareto: c.pareto,
+        })
+        .collect();
+    let mut notes = result.notes.clone();
+    let mut reasons = Vec::new();
+    let law_task = Task {
+        bounds: &p.bounds,
+        model: Some(&p.model),
+        q_d: Some(&p.q_d),
+        q0: &p.q0,
+        tau: p.tau,
+        u_max: Some(&p.u_max),
+        required_margin: p.settings.margin,
+    };
+    let (gains, stability, verification) = match result.chosen.map(|i| &result.candidates[i]) {
+        None => {
+            reasons.push("tuning.no_admissible_gains".to_string());
+            (None, None, None)
+        }
+        Some(chosen) => {
+            let mut stability = chosen.certificate.clone();
+            finish_certificate(&mut stability, &law_task);
+            reasons.extend(stability.reasons.iter().cloned());
+            let controller = crate::laws::arimoto::tune::controller(p.settings.law, &chosen.gains);
+            let verification = verify(
+                &p.model,
+                controller,
+                &law_task,
+                &stability,
+                None,
+                limit,
+                &mut reasons,
+                &mut notes,
+            );
+            (
+                Some(gains_report(&chosen.gains)),
+                Some(stability),
+                verification,
+            )
+        }
+    };
+    GravityTuneResponse {
+        certified: reasons.is_empty(),
+        reasons,
+        law: p.settings.law,
+        gains,
+        stability,
+        bounds: BoundsReport {
+            detail: Some(p.model.detail.clone()),
+            ..BoundsReport::from(&p.bounds)
+        },
+        verification,
+        tuning: GravityTuningReport {
+            settle_within: p.settings.settle_within,
+            max_overshoot: p.settings.max_overshoot,
+            torque_headroom: p.settings.torque_headroom,
+            margin: p.settings.margin,
+            integral_ratio: p.settings.integral_ratio,
+            max_simulations: p.settings.max_simulations,
+            bandwidth_caps: result.bandwidth_caps.iter().map(|&c| finite(c)).collect(),
+            chosen: result.chosen,
+            candidates,
+        },
+        notes,
+    }
+}
+
 /// Verifies certified-or-not gains on a model by simulating the closed loop (5 s,
 /// dopri5, [`crate::contract::SimulationSettings::verification`]); what fails is
 /// added to `reasons` (`verification.*`) and explained in `notes`.

@@ -104,6 +104,9 @@ pub struct RawRequest {
     pub required_margin: Option<f64>,
     /// `tune` only: settings of the minimisation of Î.
     pub optimizer: Option<RawOptimizer>,
+    /// `tune` only, for `pd_gravity_compensation` and `pid_gravity_compensation`: the
+    /// tuner's settings.
+    pub tuning: Option<RawTuning>,
     /// `simulate` only: simulated time, s (default 5).
     pub t_final: Option<f64>,
     /// `simulate` only: the integrator.
@@ -234,6 +237,26 @@ pub struct RawController {
     /// `tune`: relative K_I per joint (scaled so the largest is λ_M{K_I}); sets μ_I.
     pub ki_ratio: Option<PerJoint>,
     pub pole: Option<f64>,
+}
+
+/// The gravity-compensated tuner's settings
+/// ([`crate::laws::arimoto::tune::GravityTuneSettings`]).
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawTuning {
+    /// Every joint settles (2 % band) within this, s: default 3, from 0.1 to 600.
+    pub settle_within: Option<f64>,
+    /// The largest overshoot of a joint, a fraction of its step: default 0.05, 0 to 1.
+    pub max_overshoot: Option<f64>,
+    /// The fraction of u_max that gravity plus the step's PD torque may use at the
+    /// start: default 0.9, from 0.1 to 1.
+    pub torque_headroom: Option<f64>,
+    /// The relative margin the PID repairs aim for: default 0.1, from 0 to 10.
+    pub margin: Option<f64>,
+    /// γ of K_I = K_P·ω/γ (PID): default 5, from 1 to 1000.
+    pub integral_ratio: Option<f64>,
+    /// The most closed-loop simulations: default 60, an integer from 1 to 1000.
+    pub max_simulations: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
@@ -821,6 +844,194 @@ fn reject_kind(c: &mut Checker, raw: &RawRequest) {
     );
 }
 
+/// A validated `tune` request: Kasac's saturated PID (its Î minimised) or a
+/// gravity-compensated law (tuned over simulations).
+#[derive(Debug, Clone)]
+pub enum TuneRequest {
+    Kasac(TuneProblem),
+    GravityCompensated(GravityTuneProblem),
+}
+
+/// A validated `tune` request for `pd_gravity_compensation` or
+/// `pid_gravity_compensation`: always on a model.
+#[derive(Debug, Clone)]
+pub struct GravityTuneProblem {
+    pub bounds: RobotBounds,
+    pub model: ModelContext,
+    pub q_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    /// N m per joint (required).
+    pub u_max: Vec<f64>,
+    pub tau: f64,
+    pub settings: crate::laws::arimoto::tune::GravityTuneSettings,
+}
+
+/// Validates a `tune` request of any law that tunes.
+pub fn tune_request_within(
+    raw: &RawRequest,
+    limit: &WorkLimit,
+) -> Result<TuneRequest, InvalidInput> {
+    match raw.controller.as_ref().and_then(|c| c.law) {
+        Some(law @ (LawName::PdGravityCompensation | LawName::PidGravityCompensation)) => {
+            gravity_tune_problem(raw, law, limit).map(TuneRequest::GravityCompensated)
+        }
+        _ => tune_problem_within(raw, limit).map(TuneRequest::Kasac),
+    }
+}
+
+fn gravity_tune_problem(
+    raw: &RawRequest,
+    law: LawName,
+    limit: &WorkLimit,
+) -> Result<GravityTuneProblem, InvalidInput> {
+    let mut c = Checker::new();
+    reject_kind(&mut c, raw);
+    reject_simulation_fields(&mut c, raw);
+    c.forbid(
+        "/required_margin",
+        &raw.required_margin,
+        "used only by check (nearest certified gains)",
+    );
+    c.forbid(
+        "/optimizer",
+        &raw.optimizer,
+        "Kasac's optimiser (saturated_pid); the gravity-compensated laws are tuned by \"tuning\"",
+    );
+    let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
+    if matches!(source, Some(RobotSource::Given(_))) {
+        c.push(
+            "/robot",
+            format!(
+                "{} is tuned on a model (\"preset\" or \"urdf\"): the gains are shaped by M(q) and g(q) and verified by simulating it",
+                law.name()
+            ),
+        );
+    }
+    let default_controller = RawController::default();
+    let ctl = raw.controller.as_ref().unwrap_or(&default_controller);
+    let computed = "computed by tune: remove it (use check to evaluate given gains)";
+    c.forbid("/controller/kp", &ctl.kp, computed);
+    c.forbid("/controller/kd", &ctl.kd, computed);
+    c.forbid("/controller/ki", &ctl.ki, computed);
+    let kasac_only = "Kasac's gain shaping (saturated_pid only)";
+    c.forbid("/controller/kp_bar", &ctl.kp_bar, kasac_only);
+    c.forbid("/controller/sigma_p", &ctl.sigma_p, kasac_only);
+    c.forbid("/controller/s_max", &ctl.s_max, kasac_only);
+    c.forbid("/controller/kd_ratio", &ctl.kd_ratio, kasac_only);
+    c.forbid("/controller/ki_ratio", &ctl.ki_ratio, kasac_only);
+    c.forbid(
+        "/controller/pole",
+        &ctl.pole,
+        "used only by the decentralised laws",
+    );
+    let q_d = match &raw.q_d {
+        Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
+        None => {
+            c.push(
+                "/q_d",
+                "required: the target posture (rad), one number or one per joint",
+            );
+            None
+        }
+    };
+    let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
+    let u_max = match u_max {
+        Some(Some(u)) => Some(u),
+        Some(None) => {
+            c.push(
+                "/u_max",
+                "required: the torque limit (N m), one number or one per joint; the gains are shaped so that the step's torque stays within it",
+            );
+            None
+        }
+        None => None,
+    };
+    if let (Some(qd), Some(q0)) = (&q_d, &q0)
+        && qd == q0
+    {
+        c.push("/q_d", "equals q0: with no step there is nothing to tune");
+    }
+    let mut settings = crate::laws::arimoto::tune::GravityTuneSettings::new(law);
+    let default_tuning = RawTuning::default();
+    let t = raw.tuning.as_ref().unwrap_or(&default_tuning);
+    let mut field = |name: &str, v: Option<f64>, lo: f64, hi: f64, unit: &str, out: &mut f64| {
+        if let Some(v) = c.within(&format!("/tuning/{name}"), v, lo, hi, unit) {
+            *out = v;
+        }
+    };
+    field(
+        "settle_within",
+        t.settle_within,
+        0.1,
+        600.0,
+        "s",
+        &mut settings.settle_within,
+    );
+    field(
+        "max_overshoot",
+        t.max_overshoot,
+        0.0,
+        1.0,
+        "(a fraction of the step)",
+        &mut settings.max_overshoot,
+    );
+    field(
+        "torque_headroom",
+        t.torque_headroom,
+        0.1,
+        1.0,
+        "(a fraction of u_max)",
+        &mut settings.torque_headroom,
+    );
+    field(
+        "margin",
+        t.margin,
+        0.0,
+        10.0,
+        "(relative)",
+        &mut settings.margin,
+    );
+    field(
+        "integral_ratio",
+        t.integral_ratio,
+        1.0,
+        1000.0,
+        "",
+        &mut settings.integral_ratio,
+    );
+    let mut simulations = settings.max_simulations as f64;
+    field(
+        "max_simulations",
+        t.max_simulations,
+        1.0,
+        1000.0,
+        "simulations",
+        &mut simulations,
+    );
+    if simulations.fract() != 0.0 {
+        c.push(
+            "/tuning/max_simulations",
+            format!("must be an integer, got {simulations}"),
+        );
+    }
+    settings.max_simulations = simulations as usize;
+    within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
+    let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
+    let problem = (|| {
+        let (bounds, model) = resolved?;
+        Some(GravityTuneProblem {
+            bounds,
+            model: model?,
+            q_d: q_d?,
+            q0: q0?,
+            u_max: u_max?,
+            tau: tau?,
+            settings,
+        })
+    })();
+    c.finish(problem)
+}
+
 /// Validates a `tune` request.
 pub fn tune_problem(raw: &RawRequest) -> Result<TuneProblem, InvalidInput> {
     tune_problem_within(raw, &WorkLimit::none())
@@ -861,11 +1072,16 @@ pub fn tune_problem_within(
         c.push(
             "/controller/law",
             format!(
-                "tune minimises Kasac's bound, which is defined for saturated_pid only; got {}: use check to evaluate given gains",
+                "tune_problem minimises Kasac's bound, defined for saturated_pid only; got {}: tune_request_within also tunes pd_gravity_compensation and pid_gravity_compensation, and check evaluates given gains",
                 law.name()
             ),
         );
     }
+    c.forbid(
+        "/tuning",
+        &raw.tuning,
+        "the gravity-compensated laws' tuner; saturated_pid is tuned by \"optimizer\"",
+    );
     c.forbid(
         "/controller/kd",
         &ctl.kd,
@@ -1034,6 +1250,7 @@ pub fn check_problem_within(
     reject_kind(&mut c, raw);
     reject_simulation_fields(&mut c, raw);
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
+    c.forbid("/tuning", &raw.tuning, "used only by tune");
     let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
     let given_bounds = match &source {
         Some(RobotSource::Given(b) | RobotSource::Recorded(_, b, _)) => Some(b.clone()),
@@ -1157,6 +1374,99 @@ impl From<&RobotBounds> for BoundsReport {
             detail: None,
         }
     }
+}
+
+/// What `tune` answers: Kasac's response, or the gravity-compensated tuner's.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum TuneOutcome {
+    Kasac(Box<TuneResponse>),
+    GravityCompensated(Box<GravityTuneResponse>),
+}
+
+impl TuneOutcome {
+    /// The verdict of either response.
+    pub fn certified(&self) -> bool {
+        match self {
+            Self::Kasac(r) => r.certified,
+            Self::GravityCompensated(r) => r.certified,
+        }
+    }
+}
+
+/// `tune` for `pd_gravity_compensation` / `pid_gravity_compensation`: the chosen
+/// gains with their full certificate and verification, and every candidate tried.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct GravityTuneResponse {
+    /// True exactly when `reasons` is empty: gains were chosen, their certificate
+    /// holds (the law's conditions and the model's), and the verification passed.
+    pub certified: bool,
+    /// What stands in the way: `tuning.no_admissible_gains`, failing conditions, and
+    /// `verification.*`.
+    pub reasons: Vec<String>,
+    pub law: LawName,
+    /// The chosen gains; null when no candidate was admissible.
+    pub gains: Option<GravityGainsReport>,
+    /// The chosen gains' certificate (null when none was chosen).
+    pub stability: Option<StabilityReport>,
+    pub bounds: BoundsReport,
+    /// The chosen gains simulated as `check`'s verification (5 s, 2 % band).
+    pub verification: Option<crate::sim::SimulationReport>,
+    pub tuning: GravityTuningReport,
+    pub notes: Vec<String>,
+}
+
+/// Per-joint gains of a gravity-compensated law: B = K_P, A = K_D, C = K_I.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct GravityGainsReport {
+    /// N m/rad.
+    pub kp: Vec<f64>,
+    /// N m s/rad.
+    pub kd: Vec<f64>,
+    /// N m/(rad s); all 0 for pd_gravity_compensation.
+    pub ki: Vec<f64>,
+}
+
+/// The search: the settings used, the bandwidth caps, and every candidate.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct GravityTuningReport {
+    pub settle_within: f64,
+    pub max_overshoot: f64,
+    pub torque_headroom: f64,
+    pub margin: f64,
+    pub integral_ratio: f64,
+    pub max_simulations: usize,
+    /// Per joint, the bandwidth its torque limit allows, rad/s (null: no step).
+    pub bandwidth_caps: Vec<Option<f64>>,
+    /// Index into `candidates` of the chosen gains.
+    pub chosen: Option<usize>,
+    pub candidates: Vec<GravityCandidateReport>,
+}
+
+/// One candidate of the search (figures are the worst over the payload ends).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct GravityCandidateReport {
+    /// ω, rad/s.
+    pub bandwidth: f64,
+    /// ζ.
+    pub damping_ratio: f64,
+    pub gains: GravityGainsReport,
+    /// The law's conditions hold (the model's are the same for every candidate).
+    pub certified: bool,
+    /// The smallest relative margin of its conditions (null when one fails).
+    pub margin: Option<f64>,
+    /// The simulated index I (35) (null: a run did not finish).
+    pub index: Option<f64>,
+    /// When the last joint settled, s (null: some joint did not).
+    pub settling_time: Option<f64>,
+    /// The largest overshoot, a fraction of its joint's step.
+    pub overshoot_ratio: Option<f64>,
+    /// The largest peak torque, a fraction of its joint's u_max.
+    pub torque_ratio: Option<f64>,
+    /// Certified, settled within `settle_within`, overshoot and torque within limits.
+    pub admissible: bool,
+    /// On the Pareto front of (margin ↑, index ↓) among the admissible.
+    pub pareto: bool,
 }
 
 /// The gains `tune` returns. `kd`/`ki` are null when no certified gains exist.
@@ -1399,6 +1709,7 @@ pub fn simulate_problem_within(
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
+    c.forbid("/tuning", &raw.tuning, "used only by tune");
     c.forbid(
         "/required_margin",
         &raw.required_margin,

@@ -262,11 +262,11 @@ fn main() -> ExitCode {
         Err(e) => return report_invalid(&e),
     };
     match cli.command {
-        Command::Tune { .. } => match progress.done(contract::tune_problem_within(&raw, &limit)) {
+        Command::Tune { .. } => match progress.done(contract::tune_request_within(&raw, &limit)) {
             Ok(problem) => {
-                let response = progress.done(commands::tune_within(&problem, &limit));
-                emit(&response, format, || text::tune(&response));
-                status(response.certified)
+                let response = progress.done(commands::tune_request_within(&problem, &limit));
+                emit(&response, format, || text::tune_outcome(&response));
+                status(response.certified())
             }
             Err(e) => report_invalid(&e),
         },

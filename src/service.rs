@@ -525,22 +525,23 @@ fn bounds_example() -> serde_json::Value {
     example(include_str!("../examples/bounds_pelican.json"))
 }
 
-/// Tune K_D and K_I (Kasac's Î minimised) and certify them.
+/// Tune gains and certify them: K_D and K_I of Kasac's saturated PID (Î minimised),
+/// or per-joint gains of PD/PID with gravity compensation (over simulations).
 #[utoipa::path(
     post, path = "/v1/tune", tag = "gaintune",
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(tune_example())),
     responses(
-        (status = 200, description = "tuned (certified or not: see `certified`)", body = contract::TuneResponse),
+        (status = 200, description = "tuned (certified or not: see `certified`): Kasac's response for saturated_pid, the gravity-compensated tuner's for pd_/pid_gravity_compensation", body = contract::TuneOutcome),
         ProblemResponses,
     ),
     security((), ("bearer" = []))
 )]
 async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
     answer(state, body, false, |raw: contract::RawRequest, limit| {
-        let p = contract::tune_problem_within(&raw, limit)?;
+        let p = contract::tune_request_within(&raw, limit)?;
         Ok(json_response(
             StatusCode::OK,
-            &commands::tune_within(&p, limit),
+            &commands::tune_request_within(&p, limit),
         ))
     })
     .await

@@ -196,6 +196,77 @@ pub fn tune(response: &TuneResponse) -> String {
     out
 }
 
+/// Either `tune` response.
+pub fn tune_outcome(outcome: &crate::contract::TuneOutcome) -> String {
+    match outcome {
+        crate::contract::TuneOutcome::Kasac(r) => tune(r),
+        crate::contract::TuneOutcome::GravityCompensated(r) => gravity_tune(r),
+    }
+}
+
+/// The gravity-compensated tune response: gains, the search's candidates (the
+/// Pareto front starred, the chosen one marked), then certificate and verification.
+pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
+    let mut out = String::new();
+    verdict(&mut out, response.certified, &response.reasons);
+    let _ = writeln!(out, "\nlaw: {}", response.law.name());
+    if let Some(g) = &response.gains {
+        let _ = write!(out, "gains  {:<6}", "");
+        for i in 0..g.kp.len() {
+            let _ = write!(out, " {:>12}", format!("joint {}", i + 1));
+        }
+        out.push('\n');
+        row(&mut out, "K_P", &g.kp);
+        row(&mut out, "K_D", &g.kd);
+        row(&mut out, "K_I", &g.ki);
+    } else {
+        out.push_str("gains: none admissible (see the notes)\n");
+    }
+    let t = &response.tuning;
+    let _ = writeln!(
+        out,
+        "\nsearch: {} candidates (settle within {} s, overshoot ≤ {} %, headroom {})",
+        t.candidates.len(),
+        num(t.settle_within),
+        num(100.0 * t.max_overshoot),
+        num(t.torque_headroom)
+    );
+    out.push_str("      ω       ζ  cert   margin       index  settle  overshoot  torque\n");
+    let opt = |v: Option<f64>| v.map_or("-".to_string(), num);
+    for (i, c) in t.candidates.iter().enumerate() {
+        if !(c.pareto || t.chosen == Some(i)) {
+            continue;
+        }
+        let _ = writeln!(
+            out,
+            "  {:>6} {:>6} {:>5} {:>8} {:>11} {:>7} {:>10} {:>7}{}{}",
+            num(c.bandwidth),
+            num(c.damping_ratio),
+            c.certified,
+            opt(c.margin),
+            opt(c.index),
+            opt(c.settling_time),
+            opt(c.overshoot_ratio),
+            opt(c.torque_ratio),
+            if c.pareto { " *" } else { "" },
+            if t.chosen == Some(i) { " chosen" } else { "" }
+        );
+    }
+    out.push_str("  (only the Pareto front (*) and the chosen candidate; the JSON lists all)\n\n");
+    out.push_str(&bounds_line(&response.bounds));
+    if let Some(s) = &response.stability {
+        out.push_str(&stability(s));
+    }
+    if let Some(v) = &response.verification {
+        out.push_str("\nverification (closed loop on the model):\n");
+        out.push_str(&simulation(v));
+    }
+    for note in &response.notes {
+        let _ = writeln!(out, "note: {note}");
+    }
+    out
+}
+
 /// The `bounds` report as a table: value, estimate, gap and status per quantity.
 pub fn bounds(report: &crate::contract::BoundsReport) -> String {
     let mut out = String::new();

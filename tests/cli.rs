@@ -322,11 +322,18 @@ fn tune_needs_kp_or_a_torque_limit() {
 }
 
 #[test]
-fn tune_refuses_laws_it_does_not_optimise() {
+fn tune_refuses_laws_it_cannot_tune_and_gravity_laws_without_a_model() {
+    assert_invalid(
+        "tune",
+        &tune_body(r#"{"kp": 500, "law": "decentralised_pd"}"#, ""),
+        &["/controller/law"],
+    );
+    // The gravity-compensated tuner (issue #12) shapes gains by M(q) and simulates:
+    // it needs a model, computes K_P itself and needs the torque limit.
     assert_invalid(
         "tune",
         &tune_body(r#"{"kp": 500, "law": "pid_gravity_compensation"}"#, ""),
-        &["/controller/law"],
+        &["/robot", "/controller/kp", "/u_max"],
     );
 }
 

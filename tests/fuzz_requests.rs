@@ -70,6 +70,7 @@ const FIELDS: &[&str] = &[
     "u_max",
     "required_margin",
     "optimizer",
+    "tuning",
     "t_final",
     "integrator",
     "friction",
@@ -105,7 +106,13 @@ const FIELDS: &[&str] = &[
     // RawOptimizer
     "tolerance",
     "max_iterations",
-    "cross_check", // RawIntegrator
+    "cross_check", // RawTuning
+    "settle_within",
+    "max_overshoot",
+    "torque_headroom",
+    "margin",
+    "integral_ratio",
+    "max_simulations", // RawIntegrator
     "method",
     "dt",
     "rtol",
@@ -282,6 +289,14 @@ fn templates() -> Vec<Value> {
             "budget": {"max_steps": 1000, "time_limit": BUDGET_S}, "controller_rate": 1000
         }),
         serde_json::json!({
+            "robot": {"preset": "pelican", "bounds_method": "sampled", "bounds_options": sampled,
+                      "payload": {"mass": 0.1, "range": [0, 0.5]}},
+            "controller": {"law": "pid_gravity_compensation"},
+            "q_d": [0.3, 0.1], "u_max": [150, 15],
+            "tuning": {"settle_within": 1, "max_overshoot": 0.05, "torque_headroom": 0.9,
+                       "margin": 0.1, "integral_ratio": 5, "max_simulations": 4}
+        }),
+        serde_json::json!({
             "robot": {"preset": "planar_2r", "bounds_method": "sampled", "bounds_options": sampled,
                       "params": {"l1": 0.5, "l2": 0.4, "lc1": 0.2, "lc2": 0.2, "m1": 2, "m2": 1,
                                  "I1": 0.05, "I2": 0.02, "g": 9.81, "angle_zero": "down"}},
@@ -448,8 +463,14 @@ fn exercise(text: &str) -> Result<(), TestCaseError> {
         Err(e) => return check_error(doc.as_ref(), &e, "parse_request"),
     };
     let raw = parsed.clone();
-    if let Err(e) = contract::tune_problem_within(&raw, &limit()) {
-        check_error(doc.as_ref(), &e, "tune_problem")?;
+    match contract::tune_request_within(&raw, &limit()) {
+        // Only the gravity-compensated tuner runs here (Kasac's tune has its own
+        // property tests); a validated problem cannot make it panic.
+        Ok(request @ contract::TuneRequest::GravityCompensated(_)) => {
+            let _ = gaintune::commands::tune_request_within(&request, &limit());
+        }
+        Ok(_) => {}
+        Err(e) => check_error(doc.as_ref(), &e, "tune_request")?,
     }
     match contract::check_problem_within(&raw, &limit(), 1.0) {
         // A validated problem cannot make the core panic (ARCHITECTURE.md).
@@ -526,7 +547,7 @@ fn every_template_is_a_valid_request() {
         let parsed = contract::parse_request(&t.to_string()).expect("parses");
         let raw = parsed.clone();
         let results = [
-            contract::tune_problem_within(&raw, &limit()).err(),
+            contract::tune_request_within(&raw, &limit()).err(),
             contract::check_problem_within(&raw, &limit(), 1.0).err(),
             contract::simulate_problem_within(&parsed, &limit()).err(),
         ];

@@ -189,3 +189,92 @@ fn a_torque_limit_below_gravity_is_explained_not_tuned() {
         r.notes
     );
 }
+
+fn tune_request(arm: &Arm, law: &str, extra: &str) -> String {
+    format!(
+        r#"{{"robot": {}, "controller": {{"law": "{law}"}}, "q_d": {}, "q0": {}, "u_max": {}{extra}}}"#,
+        robot_json(arm),
+        list(&arm.q_d),
+        list(&arm.q0),
+        list(&arm.u_max)
+    )
+}
+
+fn tune_json(json: &str) -> contract::TuneOutcome {
+    let raw = contract::parse_request(json).expect("request parses");
+    let request = contract::tune_request_within(&raw, &WorkLimit::none()).expect("valid");
+    commands::tune_request_within(&request, &WorkLimit::none())
+}
+
+fn tune_error(json: &str) -> gaintune::InvalidInput {
+    let raw = contract::parse_request(json).expect("request parses");
+    contract::tune_request_within(&raw, &WorkLimit::none()).expect_err("refused")
+}
+
+#[test]
+fn tune_answers_the_ur5_request_of_issue_12_certified_with_a_passing_verification() {
+    let arm = ur5();
+    let outcome = tune_json(&tune_request(&arm, "pid_gravity_compensation", ""));
+    let contract::TuneOutcome::GravityCompensated(r) = &outcome else {
+        panic!("a gravity-compensated response");
+    };
+    assert!(r.certified, "{:?} {:?}", r.reasons, r.notes);
+    let g = r.gains.as_ref().expect("gains");
+    assert_eq!(g.kp.len(), 6);
+    assert!(g.ki.iter().all(|&c| c > 0.0));
+    let v = r.verification.as_ref().expect("verified");
+    assert!(v.passed && !v.metrics.torque_limit_exceeded);
+    let s = r.stability.as_ref().expect("certificate");
+    // The law-neutral conditions are there: M ≻ 0 proved on the model.
+    assert!(
+        s.conditions
+            .iter()
+            .any(|c| c.id == "model.mass_matrix_positive_definite" && c.holds)
+    );
+    assert!(
+        r.tuning
+            .chosen
+            .is_some_and(|i| r.tuning.candidates[i].pareto)
+    );
+    // No NaN or ∞ reaches the JSON (serde would write null where a number is due).
+    let json = serde_json::to_string(&outcome).expect("serialises");
+    assert!(!json.contains("NaN") && !json.contains("inf"));
+}
+
+#[test]
+fn a_gravity_tune_request_names_each_wrong_field() {
+    let arm = ur5();
+    let cases: [(String, &str); 6] = [
+        (
+            r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.3, "k_c": 0.7, "k_g": 75, "k_m": 0.5}}, "controller": {"law": "pd_gravity_compensation"}, "q_d": 0.5, "u_max": 100}"#.to_string(),
+            "/robot",
+        ),
+        (
+            tune_request(&arm, "pd_gravity_compensation", "").replace(r#", "u_max": [150.0,150.0,150.0,28.0,28.0,28.0]"#, ""),
+            "/u_max",
+        ),
+        (
+            tune_request(&arm, "pd_gravity_compensation", "").replace(r#""law": "pd_gravity_compensation""#, r#""law": "pd_gravity_compensation", "kp": 100"#),
+            "/controller/kp",
+        ),
+        (
+            tune_request(&arm, "pid_gravity_compensation", r#", "tuning": {"max_overshoot": 2}"#),
+            "/tuning/max_overshoot",
+        ),
+        (
+            tune_request(&arm, "pid_gravity_compensation", r#", "tuning": {"max_simulations": 2.5}"#),
+            "/tuning/max_simulations",
+        ),
+        (
+            tune_request(&arm, "saturated_pid", r#", "tuning": {"margin": 0.2}"#),
+            "/tuning",
+        ),
+    ];
+    for (json, pointer) in cases {
+        let e = tune_error(&json);
+        assert!(
+            e.errors.iter().any(|f| f.pointer == pointer),
+            "{pointer}: {e}"
+        );
+    }
+}

@@ -90,8 +90,9 @@ pub trait Law: Sync {
     /// law's gains; every error is pushed with its pointer (`None` if any).
     fn gains_from(&self, fields: &mut ControllerFields<'_>) -> Option<Gains>;
 
-    /// Whether `tune` can tune this law (today only Kasac's saturated PID: its
-    /// performance bound is what `tune` minimises).
+    /// Whether `tune` minimises Kasac's performance bound Î for this law (only the
+    /// saturated PID; the gravity-compensated laws are tuned over simulations by
+    /// [`arimoto::tune`], routed by `contract::tune_request_within`).
     fn tunes(&self) -> bool {
         false
     }

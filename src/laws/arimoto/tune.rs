@@ -296,6 +296,15 @@ fn certificate(
     }
 }
 
+/// The law's controller for `gains` (PD when `law` is not the PID).
+pub fn controller(law: LawName, gains: &GravityCompensatedGains) -> Gains {
+    if law == LawName::PidGravityCompensation {
+        Arc::new(Pid(gains.clone()))
+    } else {
+        Arc::new(Pd(gains.clone()))
+    }
+}
+
 /// Simulates `gains` on every plant; the worst figures over them.
 fn verify(
     task: &GravityTuneTask<'_>,
@@ -305,11 +314,7 @@ fn verify(
     limit: &WorkLimit,
 ) -> (f64, Option<f64>, f64, f64, bool) {
     let n = task.q_d.len();
-    let controller: Gains = if law == LawName::PidGravityCompensation {
-        Arc::new(Pid(gains.clone()))
-    } else {
-        Arc::new(Pd(gains.clone()))
-    };
+    let controller = controller(law, gains);
     let mut index = 0.0f64;
     let mut settle: Option<f64> = Some(0.0);
     let mut overshoot = 0.0f64;
