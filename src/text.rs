@@ -233,10 +233,22 @@ pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
     );
     out.push_str("      ω       ζ  cert   margin       index  settle  overshoot  torque\n");
     let opt = |v: Option<f64>| v.map_or("-".to_string(), num);
-    for (i, c) in t.candidates.iter().enumerate() {
-        if !(c.pareto || t.chosen == Some(i)) {
-            continue;
-        }
+    // The front by index (at most 12 rows), and the chosen candidate.
+    let mut shown: Vec<usize> = (0..t.candidates.len())
+        .filter(|&i| t.candidates[i].pareto)
+        .collect();
+    shown.sort_by(|&a, &b| {
+        let key = |i: usize| t.candidates[i].index.unwrap_or(f64::INFINITY);
+        key(a).total_cmp(&key(b))
+    });
+    shown.truncate(12);
+    if let Some(i) = t.chosen
+        && !shown.contains(&i)
+    {
+        shown.insert(0, i);
+    }
+    for i in shown {
+        let c = &t.candidates[i];
         let _ = writeln!(
             out,
             "  {:>6} {:>6} {:>5} {:>8} {:>11} {:>7} {:>10} {:>7}{}{}",
@@ -252,7 +264,7 @@ pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
             if t.chosen == Some(i) { " chosen" } else { "" }
         );
     }
-    out.push_str("  (only the Pareto front (*) and the chosen candidate; the JSON lists all)\n\n");
+    out.push_str("  (the Pareto front (*) by index, at most 12 rows, and the chosen candidate; the JSON lists all)\n\n");
     out.push_str(&bounds_line(&response.bounds));
     if let Some(s) = &response.stability {
         out.push_str(&stability(s));

@@ -682,3 +682,20 @@ fn a_long_bounds_run_reports_progress_on_stderr_only() {
         serde_json::from_slice(&out.stdout).expect("stdout is JSON only");
     assert_eq!(report["dof"], 6);
 }
+
+#[test]
+fn a_gravity_compensated_tune_prints_its_gains_search_and_verdict_as_text() {
+    // The Pelican preset (sound bounds in well under a second), PID with gravity
+    // compensation tuned within its torque limits (issue #12).
+    let o = run(
+        &["tune", "--format", "text", "-"],
+        r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
+            "q_d": [0.5, 0.4], "u_max": [150, 15]}"#,
+    );
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
+    assert!(out.starts_with("CERTIFIED"), "{out}");
+    for part in ["law: pid_gravity_compensation", "K_I", " chosen", "verification"] {
+        assert!(out.contains(part), "missing {part:?} in:\n{out}");
+    }
+}

@@ -506,17 +506,16 @@ pub fn tune(
 }
 
 /// Marks the admissible candidates no other admissible one beats on both margin
-/// (higher) and index (lower).
+/// (higher) and index (lower); of candidates equal on both, only the first.
 fn mark_pareto(candidates: &mut [GravityCandidate]) {
     let front: Vec<bool> = candidates
         .iter()
-        .map(|c| {
+        .enumerate()
+        .map(|(i, c)| {
             c.admissible
-                && !candidates.iter().any(|o| {
-                    o.admissible
-                        && o.margin >= c.margin
-                        && o.index <= c.index
-                        && (o.margin > c.margin || o.index < c.index)
+                && !candidates.iter().enumerate().any(|(j, o)| {
+                    let equal = o.margin == c.margin && o.index == c.index;
+                    o.admissible && o.margin >= c.margin && o.index <= c.index && (!equal || j < i)
                 })
         })
         .collect();
