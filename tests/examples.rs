@@ -21,6 +21,8 @@ fn example_requests_give_their_documented_status() {
     assert_eq!(status("check", "check_arimoto_pid.json"), Some(0));
     assert_eq!(status("check", "check_failing.json"), Some(1));
     assert_eq!(status("tune", "tune_kasac_2r_preset.json"), Some(0));
+    // PID with gravity compensation tuned per joint over simulations (issue #12).
+    assert_eq!(status("tune", "tune_pelican_gravity_pid.json"), Some(0));
     // K_P from u_max by (57) bounds the proportional torque only: during the move
     // K_D q̇ pushes past the limit, which the verification simulation catches.
     assert_eq!(status("tune", "tune_pelican_payload.json"), Some(1));
