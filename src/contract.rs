@@ -879,25 +879,60 @@ pub fn tune_request_within(
     }
 }
 
+/// What every `tune` validates the same way, whatever its law: no batch `kind`, no
+/// `simulate` or `check` fields, no Bestaoui pole, the robot, `q_d` (required) and the
+/// task fields (q0, τ, u_max).
+#[allow(clippy::type_complexity)]
+fn tune_common(
+    c: &mut Checker,
+    raw: &RawRequest,
+) -> (
+    Option<RobotSource>,
+    Option<usize>,
+    Option<Vec<f64>>,
+    (Option<Vec<f64>>, Option<f64>, Option<Option<Vec<f64>>>),
+) {
+    reject_kind(c, raw);
+    reject_simulation_fields(c, raw);
+    c.forbid(
+        "/required_margin",
+        &raw.required_margin,
+        "used only by check (nearest certified gains)",
+    );
+    if let Some(ctl) = &raw.controller {
+        c.forbid(
+            "/controller/pole",
+            &ctl.pole,
+            "used only by the decentralised laws",
+        );
+    }
+    let (source, dof) = robot_from(c, raw.robot.as_ref());
+    let q_d = match &raw.q_d {
+        Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
+        None => {
+            c.push(
+                "/q_d",
+                "required: the target posture (rad), one number or one per joint",
+            );
+            None
+        }
+    };
+    let task = task_fields(c, raw, dof);
+    (source, dof, q_d, task)
+}
+
 fn gravity_tune_problem(
     raw: &RawRequest,
     law: LawName,
     limit: &WorkLimit,
 ) -> Result<GravityTuneProblem, InvalidInput> {
     let mut c = Checker::new();
-    reject_kind(&mut c, raw);
-    reject_simulation_fields(&mut c, raw);
-    c.forbid(
-        "/required_margin",
-        &raw.required_margin,
-        "used only by check (nearest certified gains)",
-    );
+    let (source, _, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
     c.forbid(
         "/optimizer",
         &raw.optimizer,
         "Kasac's optimiser (saturated_pid); the gravity-compensated laws are tuned by \"tuning\"",
     );
-    let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
     if matches!(source, Some(RobotSource::Given(_))) {
         c.push(
             "/robot",
@@ -919,22 +954,6 @@ fn gravity_tune_problem(
     c.forbid("/controller/s_max", &ctl.s_max, kasac_only);
     c.forbid("/controller/kd_ratio", &ctl.kd_ratio, kasac_only);
     c.forbid("/controller/ki_ratio", &ctl.ki_ratio, kasac_only);
-    c.forbid(
-        "/controller/pole",
-        &ctl.pole,
-        "used only by the decentralised laws",
-    );
-    let q_d = match &raw.q_d {
-        Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
-        None => {
-            c.push(
-                "/q_d",
-                "required: the target posture (rad), one number or one per joint",
-            );
-            None
-        }
-    };
-    let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
     let u_max = match u_max {
         Some(Some(u)) => Some(u),
         Some(None) => {
@@ -1048,14 +1067,7 @@ pub fn tune_problem_within(
     limit: &WorkLimit,
 ) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
-    reject_kind(&mut c, raw);
-    reject_simulation_fields(&mut c, raw);
-    c.forbid(
-        "/required_margin",
-        &raw.required_margin,
-        "used only by check (nearest certified gains)",
-    );
-    let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
+    let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -1092,23 +1104,6 @@ pub fn tune_problem_within(
         &ctl.ki,
         "computed by tune: remove it (use check to evaluate given gains)",
     );
-    c.forbid(
-        "/controller/pole",
-        &ctl.pole,
-        "used only by the decentralised laws",
-    );
-
-    let q_d = match &raw.q_d {
-        Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
-        None => {
-            c.push(
-                "/q_d",
-                "required: the target posture (rad), one number or one per joint",
-            );
-            None
-        }
-    };
-    let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
     let (kp_bar, sigma_p, s_max) = kasac::gain_shaping(&mut c, ctl, dof);
     let kd_ratio = c.per_joint_or(
         "/controller/kd_ratio",

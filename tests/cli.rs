@@ -695,7 +695,12 @@ fn a_gravity_compensated_tune_prints_its_gains_search_and_verdict_as_text() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert_eq!(o.status.code(), Some(0), "{out}{}", stderr(&o));
     assert!(out.starts_with("CERTIFIED"), "{out}");
-    for part in ["law: pid_gravity_compensation", "K_I", " chosen", "verification"] {
+    for part in [
+        "law: pid_gravity_compensation",
+        "K_I",
+        " chosen",
+        "verification",
+    ] {
         assert!(out.contains(part), "missing {part:?} in:\n{out}");
     }
 }

@@ -2365,12 +2365,7 @@ mod tests {
     /// interval CRBA ones at random points, and so do M and ∂g/∂q.
     #[test]
     fn trigonometric_unfoldings_agree_with_the_crba_at_points() {
-        let m = crate::model::urdf::model_from_urdf(
-            include_str!("../../tests/fixtures/ur5.urdf"),
-            Some("tool0"),
-            nalgebra::Vector3::new(0.0, 0.0, -9.81),
-        )
-        .expect("ur5");
+        let m = ur5();
         let n = m.dof();
         let forms = trig_forms(&m, &gravity_fixed_joints(&m)).expect("revolute");
         let mut rng = SplitMix(19);
@@ -2529,6 +2524,16 @@ mod tests {
         }
     }
 
+    /// The UR5 fixture with its `tool0` tip.
+    fn ur5() -> Model {
+        crate::model::urdf::model_from_urdf(
+            include_str!("../../tests/fixtures/ur5.urdf"),
+            Some("tool0"),
+            nalgebra::Vector3::new(0.0, 0.0, -9.81),
+        )
+        .expect("ur5")
+    }
+
     /// ‖Σₖ zₖΓₖ(q)‖₂/‖z‖ from the Christoffel symbols of the CRBA (step 10).
     fn pencil_value(m: &Model, q: &[f64], z: &[f64]) -> f64 {
         let n = m.dof();
@@ -2551,12 +2556,7 @@ mod tests {
     /// cover k_c and the search's incumbent stays a value at a real state.
     #[test]
     fn pencil_faces_cover_every_velocity_and_their_states_are_real() {
-        let m = crate::model::urdf::model_from_urdf(
-            include_str!("../../tests/fixtures/ur5.urdf"),
-            Some("tool0"),
-            nalgebra::Vector3::new(0.0, 0.0, -9.81),
-        )
-        .expect("ur5");
+        let m = ur5();
         let n = m.dof();
         let mut rng = SplitMix(11);
         for _ in 0..200 {
