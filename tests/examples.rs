@@ -46,6 +46,7 @@ fn every_json_example_is_covered_above() {
         "check_failing.json",
         "tune_kasac_2r_preset.json",
         "tune_pelican_payload.json",
+        "tune_pelican_gravity_pid.json",
         "bounds_pelican.json",
         "bounds_urdf_3dof.json",
         "simulate_kasac_2r.json",
