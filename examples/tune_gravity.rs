@@ -54,6 +54,7 @@ fn main() {
         q0: &q0,
         u_max: &u_max,
         tau: 0.01,
+        payload_range: robot.payload_range,
     };
     let settings = GravityTuneSettings::new(law);
     let start = Instant::now();

@@ -88,6 +88,7 @@ pub fn tune_gravity_within(
         q0: &p.q0,
         u_max: &p.u_max,
         tau: p.tau,
+        payload_range: robot.payload_range,
     };
     let result = tune_law(&task, &p.settings, limit);
     let finite = |v: f64| v.is_finite().then_some(v);
@@ -96,25 +97,6 @@ pub fn tune_gravity_within(
         kd: g.kd.clone(),
         ki: g.ki.clone(),
     };
-    let candidates = result
-        .candidates
-        .iter()
-        .map(|c| GravityCandidateReport {
-            bandwidth: c.bandwidth,
-            damping_ratio: c.damping_ratio,
-            gains: gains_report(&c.gains),
-            certified: c.certificate.certified,
-            margin: finite(c.margin),
-            index: finite(c.index),
-            settling_time: c.settling_time,
-            overshoot_ratio: finite(c.overshoot_ratio),
-            torque_ratio: finite(c.torque_ratio),
-            admissible: c.admissible,
-            pareto: c.pareto,
-        })
-        .collect();
-    let mut notes = result.notes.clone();
-    let mut reasons = Vec::new();
     let law_task = Task {
         bounds: &p.bounds,
         model: Some(&p.model),
@@ -124,14 +106,56 @@ pub fn tune_gravity_within(
         u_max: Some(&p.u_max),
         required_margin: p.settings.margin,
     };
-    let (gains, stability, verification) = match result.chosen.map(|i| &result.candidates[i]) {
+    // Each candidate's full certificate: the law's conditions and the model's (M ≻ 0
+    // proved, full-turn bounds, revolute joints, sound bounds), so that no candidate
+    // reads as certified where the request cannot be.
+    let full: Vec<StabilityReport> = result
+        .candidates
+        .iter()
+        .map(|c| {
+            let mut r = c.certificate.clone();
+            finish_certificate(&mut r, &law_task);
+            r
+        })
+        .collect();
+    let candidates: Vec<GravityCandidateReport> = result
+        .candidates
+        .iter()
+        .zip(&full)
+        .map(|(c, f)| GravityCandidateReport {
+            bandwidth: c.bandwidth,
+            damping_ratio: c.damping_ratio,
+            gains: gains_report(&c.gains),
+            certified: f.certified,
+            margin: finite(c.margin),
+            index: finite(c.index),
+            settling_time: c.settling_time,
+            overshoot_ratio: finite(c.overshoot_ratio),
+            torque_ratio: finite(c.torque_ratio),
+            admissible: c.admissible && f.certified,
+            pareto: c.pareto && f.certified,
+        })
+        .collect();
+    let mut notes = result.notes.clone();
+    let mut reasons = Vec::new();
+    let (gains, stability, verification) = match result.chosen {
         None => {
             reasons.push("tuning.no_admissible_gains".to_string());
+            // What blocks every candidate (e.g. bounds.sampled, model.prismatic_joint).
+            if let Some((first, rest)) = full.split_first() {
+                reasons.extend(
+                    first
+                        .reasons
+                        .iter()
+                        .filter(|r| rest.iter().all(|o| o.reasons.contains(r)))
+                        .cloned(),
+                );
+            }
             (None, None, None)
         }
-        Some(chosen) => {
-            let mut stability = chosen.certificate.clone();
-            finish_certificate(&mut stability, &law_task);
+        Some(i) => {
+            let chosen = &result.candidates[i];
+            let stability = full[i].clone();
             reasons.extend(stability.reasons.iter().cloned());
             let controller = crate::laws::arimoto::tune::controller(p.settings.law, &chosen.gains);
             let verification = verify(

@@ -78,6 +78,7 @@ fn run(arm: &Arm, law: LawName, u_max: &[f64]) -> GravityTuneResult {
         q0: &arm.q0,
         u_max,
         tau: 0.01,
+        payload_range: robot.payload_range,
     };
     tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none())
 }
@@ -277,4 +278,75 @@ fn a_gravity_tune_request_names_each_wrong_field() {
             "{pointer}: {e}"
         );
     }
+}
+
+fn pelican_gravity(law: &str, robot_extra: &str) -> contract::GravityTuneResponse {
+    let json = format!(
+        r#"{{"robot": {{"preset": "pelican"{robot_extra}}}, "controller": {{"law": "{law}"}},
+            "q_d": [0.5, 0.4], "u_max": [150, 15]}}"#
+    );
+    match tune_json(&json) {
+        contract::TuneOutcome::GravityCompensated(r) => *r,
+        contract::TuneOutcome::Kasac(_) => panic!("a gravity-compensated response"),
+    }
+}
+
+/// Regression (review of issue #12): with a payload range the controller compensates
+/// only the nominal payload's gravity, so PD settled with an offset at the heavy end
+/// and was still certified. Neither law is certified on a range now, by `tune` or
+/// `check`.
+#[test]
+fn a_payload_range_is_not_certified_with_gravity_compensation() {
+    let range = r#", "payload": {"mass": 0.05, "range": [0, 0.1]}"#;
+    for law in ["pd_gravity_compensation", "pid_gravity_compensation"] {
+        let r = pelican_gravity(law, range);
+        assert!(!r.certified, "{law}");
+        assert!(
+            r.reasons
+                .iter()
+                .any(|x| x == "arimoto.payload_range_inexact_compensation"),
+            "{law}: {:?}",
+            r.reasons
+        );
+        let c = check_json(&format!(
+            r#"{{"robot": {{"preset": "pelican"{range}}}, "controller": {{"law": "{law}", "kp": 200, "kd": 20, "ki": 5}}, "q_d": [0.5, 0.4]}}"#
+        ).replace(r#", "ki": 5}"#, if law.starts_with("pd") { "}" } else { r#", "ki": 5}"# }));
+        assert!(
+            c.reasons
+                .iter()
+                .any(|x| x == "arimoto.payload_range_inexact_compensation"),
+            "check {law}: {:?}",
+            c.reasons
+        );
+    }
+}
+
+/// Regression (review of issue #12): candidates read as certified and admissible
+/// where the model blocked every certificate (a prismatic joint, the joint-limits
+/// domain); and with sampled bounds the only reason given was
+/// `tuning.no_admissible_gains`, not what blocks them.
+#[test]
+fn candidates_carry_the_models_blockers_and_the_reasons_name_them() {
+    let r = pelican_gravity(
+        "pd_gravity_compensation",
+        r#", "bounds_options": {"domain": "joint_limits"}"#,
+    );
+    assert!(!r.certified);
+    assert!(
+        r.reasons.iter().any(|x| x == "bounds.domain_joint_limits"),
+        "{:?}",
+        r.reasons
+    );
+    assert!(
+        r.tuning
+            .candidates
+            .iter()
+            .all(|c| !c.certified && !c.admissible && !c.pareto)
+    );
+    let r = pelican_gravity("pd_gravity_compensation", r#", "bounds_method": "sampled""#);
+    assert!(
+        r.reasons.iter().any(|x| x == "bounds.sampled"),
+        "{:?}",
+        r.reasons
+    );
 }

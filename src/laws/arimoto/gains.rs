@@ -90,6 +90,11 @@ impl GravityCompensatedGains {
     }
 }
 
+/// The payload range of the task's model, if it has one.
+fn payload_range(task: &Task<'_>) -> Option<[f64; 2]> {
+    task.model.map(|m| m.robot.payload_range)
+}
+
 /// The closed-loop part of [`Controller`], the same for PD and PID.
 macro_rules! gravity_compensated_loop {
     () => {
@@ -129,7 +134,7 @@ impl Controller for Pid {
     /// (32)–(34) with the k_m of the bounds (a `check` on given bounds requires it; a
     /// model's bounds always have it).
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
-        match task.bounds.inertia_derivative_bound() {
+        let mut report = match task.bounds.inertia_derivative_bound() {
             Some(k_m) => super::pid_certificate(task.bounds, k_m, &self.0, task.q_d, task.q0),
             None => {
                 let mut report =
@@ -140,7 +145,9 @@ impl Controller for Pid {
                 );
                 report
             }
-        }
+        };
+        super::block_inexact_compensation(&mut report, payload_range(task));
+        report
     }
 
     gravity_compensated_loop!();
@@ -152,7 +159,9 @@ impl Controller for Pd {
     }
 
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
-        super::pd_certificate(task.bounds, &self.0)
+        let mut report = super::pd_certificate(task.bounds, &self.0);
+        super::block_inexact_compensation(&mut report, payload_range(task));
+        report
     }
 
     gravity_compensated_loop!();

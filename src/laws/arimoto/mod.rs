@@ -197,6 +197,24 @@ pub fn pid_certificate(
     report
 }
 
+/// Blocks the certificate when the robot's payload range is wider than a point: the
+/// controller compensates the gravity of its nominal payload, so at the other
+/// payloads the compensation is not exact, and both theorems assume it is (PD then
+/// settles with an offset; the PID's robustness argument (36)–(37) needs constants
+/// that bounds alone do not give).
+pub fn block_inexact_compensation(report: &mut StabilityReport, payload_range: Option<[f64; 2]>) {
+    if let Some([lo, hi]) = payload_range
+        && hi > lo
+    {
+        report.block(
+            "arimoto.payload_range_inexact_compensation",
+            format!(
+                "not certified: the gravity compensation uses the nominal payload, so for payloads in [{lo}, {hi}] kg other than it the compensation is not exact, which Arimoto–Miyazaki's theorems assume (PD leaves a steady offset; give a single payload, or use saturated_pid)"
+            ),
+        );
+    }
+}
+
 /// c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max (module docs).
 fn sublevel_curvature(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> f64 {
     gains

@@ -104,6 +104,8 @@ pub struct GravityTuneTask<'a> {
     pub u_max: &'a [f64],
     /// τ of the index I = I₁ + τ²I₂ (35), s.
     pub tau: f64,
+    /// The certified payload range, kg (its ends are the `plants`).
+    pub payload_range: [f64; 2],
 }
 
 /// One candidate: its free parameters, gains, certificate and simulated figures.
@@ -269,6 +271,16 @@ fn shape(
 /// The law's certificate of `gains` (the law's own conditions; the law-neutral ones
 /// are the caller's, as for every law).
 fn certificate(
+    task: &GravityTuneTask<'_>,
+    law: LawName,
+    gains: &GravityCompensatedGains,
+) -> StabilityReport {
+    let mut report = law_certificate(task, law, gains);
+    super::block_inexact_compensation(&mut report, Some(task.payload_range));
+    report
+}
+
+fn law_certificate(
     task: &GravityTuneTask<'_>,
     law: LawName,
     gains: &GravityCompensatedGains,
@@ -457,7 +469,8 @@ pub fn tune(
         }
     };
     let runs_per = task.plants.len().max(1);
-    let budget = settings.max_simulations / runs_per;
+    // At least one candidate, whatever the simulation budget.
+    let budget = (settings.max_simulations / runs_per).max(1);
     let zetas = [0.9, 1.1, 1.4];
     let omegas: Vec<f64> = (0..5).map(|k| top * 0.5f64.powi(4 - k)).collect();
     let mut best: Option<(f64, f64, f64)> = None;
