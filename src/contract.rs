@@ -706,6 +706,15 @@ fn resolve_robot(
                 );
                 return None;
             }
+            if let Some((field, value, q)) = refuted_by_the_model(&robot, &b) {
+                c.push(
+                    format!("/robot/bounds/{field}"),
+                    format!(
+                        "is refuted by the model: its value at q = {q:?} is {value}, beyond the recorded bound; these are not bounds of this model (run `gaintune bounds` on it)"
+                    ),
+                );
+                return None;
+            }
             let detail = crate::robot::BoundsDetail::recorded(&robot, &b);
             Some((
                 b,
@@ -877,6 +886,64 @@ pub fn tune_request_within(
         }
         _ => tune_problem_within(raw, limit).map(TuneRequest::Kasac),
     }
+}
+
+/// The first recorded bound the model itself contradicts at one of a few postures
+/// (the zero posture and 32 quasi-random ones over a full turn, a velocity each):
+/// (field, the model's value there, q). A hash only says which model the bounds were
+/// recorded for; this check costs a few dynamics passes and catches bounds that were
+/// edited or made up. The nominal payload lies in the range the bounds cover.
+fn refuted_by_the_model(
+    robot: &crate::robot::ModelRobot,
+    b: &RobotBounds,
+) -> Option<(&'static str, f64, Vec<f64>)> {
+    let model = robot.nominal();
+    let n = model.dof();
+    // The postures lie in the domain the bounds were recorded over.
+    let domain = crate::model::bounds::joint_domain(&model, robot.settings.domain).ok()?;
+    let slack = |v: f64| 1e-9 * (1.0 + v.abs());
+    (0..33u32).find_map(|k| {
+        let unit = |i: usize, seed: usize| {
+            let alpha = ((i + 2 + seed) as f64).sqrt().fract();
+            (f64::from(k) * alpha).fract()
+        };
+        let q: Vec<f64> = (0..n)
+            .map(|i| {
+                let [lo, hi] = domain[i];
+                if k == 0 && lo <= 0.0 && 0.0 <= hi {
+                    0.0
+                } else {
+                    lo + unit(i, 0) * (hi - lo)
+                }
+            })
+            .collect();
+        let mut x: Vec<f64> = (0..n).map(|i| 2.0 * unit(i, 7) - 1.0).collect();
+        if x.iter().all(|v| *v == 0.0) {
+            x = vec![1.0; n];
+        }
+        let [lambda_max, lambda_min, k_c, k_g, k_m] =
+            crate::model::bounds::quantities_at(&model, &q, &x);
+        let over = |value: f64, bound: f64| value.is_finite() && value > bound + slack(bound);
+        if over(lambda_max, b.mass_matrix_max_eigenvalue()) {
+            return Some(("lambda_max", lambda_max, q));
+        }
+        if let Some(lo) = b.mass_matrix_min_eigenvalue()
+            && lambda_min.is_finite()
+            && lambda_min < lo - slack(lo)
+        {
+            return Some(("lambda_min", lambda_min, q));
+        }
+        if over(k_c, b.coriolis_bound()) {
+            return Some(("k_c", k_c, q));
+        }
+        if over(k_g, b.gravity_lipschitz()) {
+            return Some(("k_g", k_g, q));
+        }
+        match b.inertia_derivative_bound() {
+            Some(bound) if over(k_m, bound) => Some(("k_m", k_m, q)),
+            _ => None,
+        }
+    })
 }
 
 /// What every `tune` validates the same way, whatever its law: no batch `kind`, no

@@ -650,4 +650,15 @@ fn recorded_bounds_are_reused_only_for_the_model_they_were_computed_for() {
         r#"{"preset": "pelican", "bounds": {"dof": 2, "lambda_max": 0.37, "k_c": 0.03, "k_g": 12.5}}"#,
     ));
     assert_eq!(unhashed.errors[0].pointer, "/robot");
+    // Regression (review of issue #12): a record edited below the model's own values
+    // kept its hash and certified; the model refutes it now, naming the field.
+    let edited = record.replace(
+        &format!(r#""lambda_max": {}"#, computed.lambda_max),
+        r#""lambda_max": 0.02"#,
+    );
+    let refuted = invalid(&check(&format!(
+        r#"{{"preset": "pelican", "bounds": {edited}}}"#
+    )));
+    assert_eq!(refuted.errors[0].pointer, "/robot/bounds/lambda_max");
+    assert!(refuted.errors[0].detail.contains("refuted by the model"));
 }
