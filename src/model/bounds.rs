@@ -2619,7 +2619,7 @@ mod tests {
             let f0 = sym(f0m.transpose().as_slice().to_vec());
             let scale = [1e-4, 1e-2, 0.3][case % 3];
             let lin: Vec<(f64, Vec<f64>)> = (0..5)
-                .map(|_| (scale * rng_abs(u()), sym((0..n * n).map(|_| u()).collect())))
+                .map(|_| (scale * u().abs(), sym((0..n * n).map(|_| u()).collect())))
                 .collect();
             let rem: Vec<f64> = sym((0..n * n).map(|_| scale * scale * u().abs()).collect());
             let t = Taylor {
@@ -2680,9 +2680,5 @@ mod tests {
                 }
             }
         }
-    }
-
-    fn rng_abs(x: f64) -> f64 {
-        x.abs()
     }
 }

@@ -268,44 +268,28 @@ fn shape(
     GravityCompensatedGains { kp, kd, ki }
 }
 
-/// The law's certificate of `gains` (the law's own conditions; the law-neutral ones
-/// are the caller's, as for every law).
+/// The law's certificate of `gains`, as [`crate::laws::Controller::certificate`]
+/// gives it (its conditions, and `bounds.k_m_missing` for a PID without k_m), with
+/// the payload range blocked as inexact compensation; the law-neutral conditions are
+/// the caller's, as for every law.
 fn certificate(
     task: &GravityTuneTask<'_>,
     law: LawName,
     gains: &GravityCompensatedGains,
+    margin: f64,
 ) -> StabilityReport {
-    let mut report = law_certificate(task, law, gains);
+    let law_task = crate::laws::Task {
+        bounds: task.bounds,
+        model: None,
+        q_d: Some(task.q_d),
+        q0: task.q0,
+        tau: task.tau,
+        u_max: Some(task.u_max),
+        required_margin: margin,
+    };
+    let mut report = controller(law, gains).certificate(&law_task);
     super::block_inexact_compensation(&mut report, Some(task.payload_range));
     report
-}
-
-fn law_certificate(
-    task: &GravityTuneTask<'_>,
-    law: LawName,
-    gains: &GravityCompensatedGains,
-) -> StabilityReport {
-    if law == LawName::PidGravityCompensation {
-        match task.bounds.inertia_derivative_bound() {
-            Some(k_m) => super::pid_certificate(task.bounds, k_m, gains, Some(task.q_d), task.q0),
-            None => {
-                let mut r = super::pid_certificate(
-                    task.bounds,
-                    f64::INFINITY,
-                    gains,
-                    Some(task.q_d),
-                    task.q0,
-                );
-                r.block(
-                    "bounds.k_m_missing",
-                    "not certified: Arimoto–Miyazaki (34) needs k_m, a bound on ∂M/∂q",
-                );
-                r
-            }
-        }
-    } else {
-        super::pd_certificate(task.bounds, gains)
-    }
 }
 
 /// The law's controller for `gains` (PD when `law` is not the PID).
@@ -434,7 +418,7 @@ pub fn tune(
         .clamp(1.0, 200.0);
     let evaluate = |omega: f64, zeta: f64, result: &mut GravityTuneResult| -> f64 {
         let gains = shape(task, settings, &inertia, &caps, omega, zeta);
-        let certificate = certificate(task, law, &gains);
+        let certificate = certificate(task, law, &gains, settings.margin);
         let margin = if certificate.conditions_hold {
             relative_margin(&certificate)
         } else {
