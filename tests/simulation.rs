@@ -108,6 +108,51 @@ fn dopri5_matches_scipy_dop853_on_both_arms_and_both_gain_sets() {
     }
 }
 
+/// Settling times are located on the dense output, not read off the output grid
+/// (here 50 ms apart) or the step ends: within 1 ms of SciPy's, which are found by
+/// brentq on DOP853's dense output (tests/fixtures/generate_scipy_sim.py,
+/// `settling_times`). Regression: they were quantised to the grid (1.032 s against
+/// 1.0396 s, issue #12).
+#[test]
+fn settling_times_are_located_to_a_millisecond_on_the_dense_output() {
+    let doc: serde_json::Value = serde_json::from_str(FIXTURES).expect("fixture JSON");
+    for c in doc["cases"].as_array().expect("cases") {
+        let f = |k: &str| c[k].as_f64().expect("number");
+        for method in [
+            Method::Dopri5 {
+                rtol: 1e-10,
+                atol: 1e-12,
+            },
+            Method::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-9,
+            },
+            Method::Rk4 { dt: 2e-4 },
+        ] {
+            let p = kasac_problem(
+                arm(c["arm"].as_str().expect("arm")),
+                f("kp"),
+                f("kp_bar"),
+                f("kd"),
+                f("ki"),
+                method,
+            );
+            let r = simulate(&p).expect("runs");
+            let theirs = c["settling_time"].as_array().expect("settling_time");
+            for (i, t) in theirs.iter().enumerate() {
+                let t = t.as_f64().expect("number");
+                let ours = r.metrics.settling_time[i].expect("settles");
+                assert!(
+                    (ours - t).abs() < 1e-3,
+                    "{} {} joint {i} ({method:?}): {ours} s vs SciPy {t} s",
+                    c["arm"],
+                    c["gains"]
+                );
+            }
+        }
+    }
+}
+
 #[test]
 fn rk4_converges_at_fourth_order() {
     let base = |method| {

@@ -96,6 +96,10 @@ pub fn settle_band(delta: f64) -> f64 {
 /// The least settling band, rad (m for a prismatic joint): 1e-6.
 pub const SETTLE_BAND_FLOOR: f64 = 1e-6;
 
+/// How finely a settling time is located on the integrator's dense output, s: 1 ms
+/// scan, then bisection to 0.1 µs on the interpolant.
+pub const SETTLE_RESOLUTION: f64 = 1e-3;
+
 /// Outcome of a run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -349,9 +353,48 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             let e = x[i] - problem.q_d[i];
             peak[i] = peak[i].max(u[i].abs());
             overshoot[i] = overshoot[i].max((x[i] - problem.q_d[i]) * delta[i].signum());
-            if e.abs() > band[i] {
+            if e.abs() > band[i] && last_outside[i].is_none_or(|s| s < t) {
                 last_outside[i] = Some(t);
             }
+        }
+    };
+
+    // The last time each joint left its band inside a step, located on the step's
+    // dense output to SETTLE_RESOLUTION: a step's end and the output samples alone
+    // quantise a settling time to the step or the output grid.
+    let mut exits: Vec<Option<f64>> = vec![None; n];
+    let outside = |x: &DVector<f64>, i: usize| (x[i] - problem.q_d[i]).abs() > band[i];
+    let locate_exits = |t0: f64,
+                        t1: f64,
+                        p: &Interpolant<'_>,
+                        end: &DVector<f64>,
+                        exits: &mut Vec<Option<f64>>| {
+        if t1 <= t0 {
+            return;
+        }
+        let parts = ((t1 - t0) / SETTLE_RESOLUTION).ceil().clamp(1.0, 1e6) as usize;
+        let mut prev = p.at(0.0);
+        for k in 1..=parts {
+            let theta = k as f64 / parts as f64;
+            let here = if k == parts { end.clone() } else { p.at(theta) };
+            for (i, exit) in exits.iter_mut().enumerate() {
+                if outside(&here, i) {
+                    *exit = Some(t0 + theta * (t1 - t0));
+                } else if outside(&prev, i) {
+                    // It left the band between θ − 1/parts and θ: bisect.
+                    let (mut lo, mut hi) = ((k - 1) as f64 / parts as f64, theta);
+                    while (hi - lo) * (t1 - t0) > 1e-7 {
+                        let mid = 0.5 * (lo + hi);
+                        if outside(&p.at(mid), i) {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    *exit = Some(t0 + hi * (t1 - t0));
+                }
+            }
+            prev = here;
         }
     };
 
@@ -426,6 +469,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
             let end = p.at(1.0);
             let u_end = command(&end, &held_for_dense);
+            locate_exits(t0, t1, p, &end, &mut exits);
             observe(t1, &end, &u_end);
             while next_sample < times.len() && times[next_sample] <= t1 + 1e-12 {
                 let ts = times[next_sample];
@@ -492,7 +536,10 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         .map(|i| {
             let inside_now = (x[i] - problem.q_d[i]).abs() <= band[i];
             if finished && inside_now {
-                last_outside[i]
+                match (last_outside[i], exits[i]) {
+                    (Some(a), Some(b)) => Some(a.max(b)),
+                    (a, b) => a.or(b),
+                }
             } else {
                 None
             }
