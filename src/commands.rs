@@ -35,6 +35,10 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
             &task,
             &tuned.stability,
             performance,
+            Run {
+                t_final: p.verification_t_final,
+                plant_payload: None,
+            },
             limit,
             &mut reasons,
             &mut tuned.notes,
@@ -134,13 +138,22 @@ pub fn tune_gravity_within(
             torque_ratio: finite(c.torque_ratio),
             admissible: c.admissible && f.certified,
             pareto: c.pareto && f.certified,
+            meets_aims: c.meets_aims,
         })
         .collect();
     let mut notes = result.notes.clone();
     let mut reasons = Vec::new();
-    let (gains, stability, verification) = match result.chosen {
+    let mut payload_verifications = Vec::new();
+    if result.chosen.is_none() {
+        reasons.push("tuning.no_admissible_gains".to_string());
+    }
+    if let Some(i) = result.proposed {
+        notes.push(format!(
+            "not certified: no candidate is admissible; the gains given are candidate {i}, which meets every simulated aim and whose law conditions hold, but whose certificate is blocked (reasons); they are offered for engineering, not as a certified answer"
+        ));
+    }
+    let (gains, stability, verification) = match result.chosen.or(result.proposed) {
         None => {
-            reasons.push("tuning.no_admissible_gains".to_string());
             // What blocks every candidate (e.g. bounds.sampled, model.prismatic_joint).
             if let Some((first, rest)) = full.split_first() {
                 reasons.extend(
@@ -158,16 +171,42 @@ pub fn tune_gravity_within(
             let stability = full[i].clone();
             reasons.extend(stability.reasons.iter().cloned());
             let controller = crate::laws::arimoto::tune::controller(p.settings.law, &chosen.gains);
+            let run = |plant_payload| Run {
+                t_final: p.verification_t_final,
+                plant_payload,
+            };
             let verification = verify(
                 &p.model,
-                controller,
+                Arc::clone(&controller),
                 &law_task,
                 &stability,
                 None,
+                run(None),
                 limit,
                 &mut reasons,
                 &mut notes,
             );
+            // With a payload range, the plant is also simulated at both its ends
+            // (the controller's model keeps the nominal payload).
+            if hi > lo {
+                for m in [lo, hi] {
+                    if let Some(r) = verify(
+                        &p.model,
+                        Arc::clone(&controller),
+                        &law_task,
+                        &stability,
+                        None,
+                        run(Some(m)),
+                        limit,
+                        &mut reasons,
+                        &mut notes,
+                    ) {
+                        payload_verifications.push(r);
+                    }
+                }
+                let mut seen = std::collections::HashSet::new();
+                reasons.retain(|r| seen.insert(r.clone()));
+            }
             (
                 Some(gains_report(&chosen.gains)),
                 Some(stability),
@@ -186,6 +225,7 @@ pub fn tune_gravity_within(
             ..BoundsReport::from(&p.bounds)
         },
         verification,
+        payload_verifications,
         tuning: GravityTuningReport {
             settle_within: p.settings.settle_within,
             max_overshoot: p.settings.max_overshoot,
@@ -195,15 +235,24 @@ pub fn tune_gravity_within(
             max_simulations: p.settings.max_simulations,
             bandwidth_caps: result.bandwidth_caps.iter().map(|&c| finite(c)).collect(),
             chosen: result.chosen,
+            proposed: result.proposed,
             candidates,
         },
         notes,
     }
 }
 
-/// Verifies certified-or-not gains on a model by simulating the closed loop (5 s,
-/// dopri5, [`crate::contract::SimulationSettings::verification`]); what fails is
-/// added to `reasons` (`verification.*`) and explained in `notes`.
+/// What a verification run simulates: how long, and the plant's payload (None: the
+/// nominal one, the controller's).
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    t_final: f64,
+    plant_payload: Option<f64>,
+}
+
+/// Verifies certified-or-not gains on a model by simulating the closed loop for
+/// `run.t_final` (dopri5, [`crate::contract::SimulationSettings::verification`]);
+/// what fails is added to `reasons` (`verification.*`) and explained in `notes`.
 #[allow(clippy::too_many_arguments)]
 fn verify(
     model: &ModelContext,
@@ -211,12 +260,21 @@ fn verify(
     task: &Task<'_>,
     stability: &StabilityReport,
     performance: Option<f64>,
+    run: Run,
     limit: &WorkLimit,
     reasons: &mut Vec<String>,
     notes: &mut Vec<String>,
 ) -> Option<crate::sim::SimulationReport> {
     let q_d = task.q_d?;
-    let settings = crate::contract::SimulationSettings::verification(q_d.len());
+    let mut settings = crate::contract::SimulationSettings::verification(q_d.len());
+    settings.t_final = run.t_final;
+    settings.plant_payload = run.plant_payload;
+    let payload = run.plant_payload.unwrap_or(model.robot.payload_mass);
+    let on = if run.plant_payload.is_some() {
+        format!(" with a {payload} kg payload (an end of the payload range)")
+    } else {
+        String::new()
+    };
     let problem = sim_problem(
         model,
         gains,
@@ -228,7 +286,8 @@ fn verify(
         limit,
     );
     match crate::sim::simulate(&problem) {
-        Ok(r) => {
+        Ok(mut r) => {
+            r.plant_payload = Some(payload);
             let ok = r.passed;
             if r.metrics.torque_limit_exceeded {
                 reasons.push("verification.torque_limit_exceeded".into());
@@ -244,10 +303,14 @@ fn verify(
                         r.notes.first().map_or("its budget ran out", String::as_str)
                     )
                 } else {
-                    "did not settle within 2 % in 5 s".to_string()
+                    format!(
+                        "did not settle within its band (2 % of each step, at least {} rad) in {} s",
+                        crate::sim::SETTLE_BAND_FLOOR,
+                        run.t_final
+                    )
                 };
                 notes.push(format!(
-                    "not certified: the verification simulation {why} (status {:?}, torque limit exceeded: {})",
+                    "not certified: the verification simulation{on} {why} (status {:?}, torque limit exceeded: {})",
                     r.status, r.metrics.torque_limit_exceeded
                 ));
             }
@@ -255,7 +318,7 @@ fn verify(
         }
         Err(e) => {
             reasons.push("verification.not_run".into());
-            notes.push(format!("verification not run: {e}"));
+            notes.push(format!("verification{on} not run: {e}"));
             None
         }
     }
@@ -486,5 +549,17 @@ pub fn simulate_within(
         report.proved_index_bound(),
         limit,
     );
-    crate::sim::simulate(&problem)
+    let mut r = crate::sim::simulate(&problem)?;
+    if p.bounds_not_asked {
+        r.notes.push(format!(
+            "the model's sound bounds were not computed (seconds to a minute on a URDF): the certificate, its α and the Lyapunov fields rest on {} sampled postures and never certify; give robot.bounds_method \"sound\" to compute them",
+            crate::contract::SIMULATE_DEFAULT_SAMPLES
+        ));
+    }
+    r.plant_payload = Some(
+        p.settings
+            .plant_payload
+            .unwrap_or(p.model.robot.payload_mass),
+    );
+    Ok(r)
 }

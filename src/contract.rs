@@ -544,6 +544,9 @@ pub struct TuneProblem {
     pub u_max: Option<Vec<f64>>,
     pub fixed_point: FixedPointSettings,
     pub cross_check: bool,
+    /// The verification's simulated time on a model, s: request `t_final`,
+    /// default 5.
+    pub verification_t_final: f64,
     /// The constants the optimiser minimises Î with (the certificate always uses
     /// the sufficient ones).
     pub formulas: kasac::Formulas,
@@ -836,7 +839,13 @@ fn task_fields(
 
 fn reject_simulation_fields(c: &mut Checker, raw: &RawRequest) {
     let why = "used only by simulate";
-    c.forbid("/t_final", &raw.t_final, why);
+    c.forbid("/t_final", &raw.t_final, "used only by simulate and tune (the verification's simulated time)");
+    reject_run_fields(c, raw, why);
+}
+
+/// The simulation fields other than `t_final` (which `tune` takes for its
+/// verification) are refused.
+fn reject_run_fields(c: &mut Checker, raw: &RawRequest, why: &str) {
     c.forbid("/integrator", &raw.integrator, why);
     c.forbid("/friction", &raw.friction, why);
     c.forbid("/samples", &raw.samples, why);
@@ -873,6 +882,9 @@ pub struct GravityTuneProblem {
     pub u_max: Vec<f64>,
     pub tau: f64,
     pub settings: crate::laws::arimoto::tune::GravityTuneSettings,
+    /// The verification's simulated time, s: request `t_final`, default
+    /// max(5, 2 · settle_within), at least settle_within.
+    pub verification_t_final: f64,
 }
 
 /// Validates a `tune` request of any law that tunes.
@@ -946,6 +958,31 @@ fn refuted_by_the_model(
     })
 }
 
+/// The longest verification a `tune` runs, s.
+pub const MAX_VERIFICATION_T_FINAL: f64 = 600.0;
+
+/// `t_final` of a `tune` request: the verification's simulated time, s (default
+/// `default`), at least `at_least` (the requested settling time) and at most
+/// [`MAX_VERIFICATION_T_FINAL`].
+fn verification_t_final(c: &mut Checker, raw: &RawRequest, default: f64, at_least: f64) -> Option<f64> {
+    let t = c.optional("/t_final", raw.t_final, Sign::Positive, default)?;
+    if t > MAX_VERIFICATION_T_FINAL {
+        c.push(
+            "/t_final",
+            format!("must be at most {MAX_VERIFICATION_T_FINAL} s, got {t}"),
+        );
+        return None;
+    }
+    if t < at_least {
+        c.push(
+            "/t_final",
+            format!("must be at least tuning.settle_within ({at_least} s), got {t}: the verification could not see the loop settle"),
+        );
+        return None;
+    }
+    Some(t)
+}
+
 /// What every `tune` validates the same way, whatever its law: no batch `kind`, no
 /// `simulate` or `check` fields, no Bestaoui pole, the robot, `q_d` (required) and the
 /// task fields (q0, τ, u_max).
@@ -960,7 +997,7 @@ fn tune_common(
     (Option<Vec<f64>>, Option<f64>, Option<Option<Vec<f64>>>),
 ) {
     reject_kind(c, raw);
-    reject_simulation_fields(c, raw);
+    reject_run_fields(c, raw, "used only by simulate");
     c.forbid(
         "/required_margin",
         &raw.required_margin,
@@ -1101,6 +1138,12 @@ fn gravity_tune_problem(
         );
     }
     settings.max_simulations = simulations as usize;
+    let t_final = verification_t_final(
+        &mut c,
+        raw,
+        (2.0 * settings.settle_within).max(5.0),
+        settings.settle_within,
+    );
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
     let problem = (|| {
@@ -1113,6 +1156,7 @@ fn gravity_tune_problem(
             u_max: u_max?,
             tau: tau?,
             settings,
+            verification_t_final: t_final?,
         })
     })();
     c.finish(problem)
@@ -1146,6 +1190,13 @@ pub fn tune_problem_within(
             &default_controller
         }
     };
+    let t_final = verification_t_final(&mut c, raw, 5.0, 0.0);
+    if matches!(source, Some(RobotSource::Given(_))) && raw.t_final.is_some() {
+        c.push(
+            "/t_final",
+            "there is no verification on bounds alone: give a model (\"preset\" or \"urdf\") to simulate",
+        );
+    }
     let law = ctl.law.unwrap_or(LawName::SaturatedPid);
     if !law.law().is_some_and(|l| l.tunes()) {
         c.push(
@@ -1291,6 +1342,7 @@ pub fn tune_problem_within(
             },
             cross_check: opt.cross_check.unwrap_or(true),
             formulas: formulas?,
+            verification_t_final: t_final?,
         })
     })();
     c.finish(problem)
@@ -1472,8 +1524,14 @@ pub struct GravityTuneResponse {
     /// The chosen gains' certificate (null when none was chosen).
     pub stability: Option<StabilityReport>,
     pub bounds: BoundsReport,
-    /// The chosen gains simulated as `check`'s verification (5 s, 2 % band).
+    /// The chosen gains simulated on the nominal model for `t_final` (its default
+    /// max(5, 2 · settle_within) s), each joint's band 2 % of its step, at least
+    /// 1e-6 rad.
     pub verification: Option<crate::sim::SimulationReport>,
+    /// With a payload range wider than a point: the same run with the plant at
+    /// each end of the range (`plant_payload`), the controller's model at the
+    /// nominal payload. Empty otherwise.
+    pub payload_verifications: Vec<crate::sim::SimulationReport>,
     pub tuning: GravityTuningReport,
     pub notes: Vec<String>,
 }
@@ -1500,8 +1558,12 @@ pub struct GravityTuningReport {
     pub max_simulations: usize,
     /// Per joint, the bandwidth its torque limit allows, rad/s (null: no step).
     pub bandwidth_caps: Vec<Option<f64>>,
-    /// Index into `candidates` of the chosen gains.
+    /// Index into `candidates` of the chosen gains (admissible, least index).
     pub chosen: Option<usize>,
+    /// When none is admissible: the candidate whose gains are given uncertified
+    /// (it meets every simulated aim and its law's conditions hold; what blocks its
+    /// certificate is in `reasons`). Null when one is chosen or none meets the aims.
+    pub proposed: Option<usize>,
     pub candidates: Vec<GravityCandidateReport>,
 }
 
@@ -1529,6 +1591,9 @@ pub struct GravityCandidateReport {
     pub admissible: bool,
     /// On the Pareto front of (margin ↑, index ↓) among the admissible.
     pub pareto: bool,
+    /// Its law's conditions hold and its simulations meet the aims (settling,
+    /// overshoot, torque): admissible but for blockers common to every candidate.
+    pub meets_aims: bool,
 }
 
 /// The gains `tune` returns. `kd`/`ki` are null when no certified gains exist.
@@ -1714,7 +1779,16 @@ pub struct SimulateProblem {
     /// The model robot to simulate (simulate accepts no bounds-only robot).
     pub model: ModelContext,
     pub settings: SimulationSettings,
+    /// True when the model's sound bounds were not computed because the request did
+    /// not ask for them (a URDF without `robot.bounds_method` or
+    /// `robot.bounds_options`): the certificate, and so the Lyapunov fields, rest on
+    /// [`SIMULATE_DEFAULT_SAMPLES`] sampled postures and never certify.
+    pub bounds_not_asked: bool,
 }
+
+/// Postures `simulate` samples for a URDF's bounds when the request does not ask
+/// for sound ones: enough for a first look, milliseconds on seven joints.
+pub const SIMULATE_DEFAULT_SAMPLES: f64 = 64.0;
 
 /// The simulation fields of a request, validated.
 #[derive(Debug, Clone, PartialEq)]
@@ -1938,6 +2012,19 @@ pub fn simulate_problem_within(
     };
     // The rest (robot, controller, task) is a check problem.
     let mut rest = raw.clone();
+    // Sound bounds of a URDF take seconds to a minute; simulate needs them only for
+    // its Lyapunov fields, so it computes them when asked (issue #12).
+    let bounds_not_asked = rest.robot.as_mut().is_some_and(|r| {
+        let skip = r.urdf.is_some() && r.bounds_method.is_none() && r.bounds_options.is_none();
+        if skip {
+            r.bounds_method = Some("sampled".into());
+            r.bounds_options = Some(crate::robot::RawBoundsOptions {
+                samples: Some(SIMULATE_DEFAULT_SAMPLES),
+                ..Default::default()
+            });
+        }
+        skip
+    });
     rest.t_final = None;
     rest.integrator = None;
     rest.friction = None;
@@ -1975,6 +2062,7 @@ pub fn simulate_problem_within(
                 max_steps: max_steps?,
                 time_limit: time_limit?,
             },
+            bounds_not_asked,
         })
     })();
     c.finish(problem)

@@ -695,6 +695,15 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct BoundsDetail {
     pub source: String,
+    /// The joints' names (a URDF's joint names), in the order of q and of every
+    /// per-joint array of the request and the response.
+    pub joints: Vec<String>,
+    /// The tip link (where a payload goes): a URDF's `tip`, or the one chosen when
+    /// none was given; null for a preset.
+    pub tip: Option<String>,
+    /// The nominal payload at the tip, kg: what the controller's model (gravity
+    /// compensation, inertia estimates) carries.
+    pub payload_mass: f64,
     /// SHA-256 of the model, payload range, domain, method and gaintune version
     /// ([`ModelRobot::model_hash`]): what these bounds are bounds of.
     pub model_hash: String,
@@ -725,6 +734,9 @@ impl BoundsDetail {
     pub fn new(robot: &ModelRobot, b: &ModelBounds) -> Self {
         Self {
             source: robot.source.clone(),
+            joints: robot.bare.joint_names(),
+            tip: robot.bare.tip_name.clone(),
+            payload_mass: robot.payload_mass,
             model_hash: robot.model_hash(),
             from_cache: false,
             tolerance: b.tolerance,
@@ -773,6 +785,9 @@ impl BoundsDetail {
         }
         Self {
             source: robot.source.clone(),
+            joints: robot.bare.joint_names(),
+            tip: robot.bare.tip_name.clone(),
+            payload_mass: robot.payload_mass,
             model_hash: robot.model_hash(),
             from_cache: false,
             tolerance: robot.settings.tolerance,

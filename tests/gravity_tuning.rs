@@ -225,6 +225,23 @@ fn tune_answers_the_ur5_request_of_issue_12_certified_with_a_passing_verificatio
     assert!(g.ki.iter().all(|&c| c > 0.0));
     let v = r.verification.as_ref().expect("verified");
     assert!(v.passed && !v.metrics.torque_limit_exceeded);
+    // Long enough for the requested settling (default max(5, 2 · 3) s), and named.
+    assert_eq!(v.t_final, 6.0);
+    let names = [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ];
+    assert_eq!(v.joints, names);
+    assert_eq!(v.plant_payload, Some(0.0));
+    assert!(v.settle_band.iter().all(|b| (b - 0.008).abs() < 1e-12));
+    let detail = r.bounds.detail.as_ref().expect("model bounds");
+    assert_eq!(detail.joints, names);
+    assert_eq!(detail.tip.as_deref(), Some("tool0"));
+    assert!(r.payload_verifications.is_empty());
     let s = r.stability.as_ref().expect("certificate");
     // The law-neutral conditions are there: M ≻ 0 proved on the model.
     assert!(
@@ -245,7 +262,7 @@ fn tune_answers_the_ur5_request_of_issue_12_certified_with_a_passing_verificatio
 #[test]
 fn a_gravity_tune_request_names_each_wrong_field() {
     let arm = ur5();
-    let cases: [(String, &str); 6] = [
+    let cases: [(String, &str); 9] = [
         (
             r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.3, "k_c": 0.7, "k_g": 75, "k_m": 0.5}}, "controller": {"law": "pd_gravity_compensation"}, "q_d": 0.5, "u_max": 100}"#.to_string(),
             "/robot",
@@ -270,6 +287,19 @@ fn a_gravity_tune_request_names_each_wrong_field() {
             tune_request(&arm, "saturated_pid", r#", "tuning": {"margin": 0.2}"#),
             "/tuning",
         ),
+        (
+            // Shorter than the settling it must verify.
+            tune_request(&arm, "pid_gravity_compensation", r#", "t_final": 2"#),
+            "/t_final",
+        ),
+        (
+            tune_request(&arm, "pid_gravity_compensation", r#", "t_final": 1e4"#),
+            "/t_final",
+        ),
+        (
+            r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.3, "k_c": 0.7, "k_g": 75, "k_m": 0.5}}, "controller": {"kp": 500}, "q_d": 0.5, "u_max": 1000, "t_final": 8}"#.to_string(),
+            "/t_final",
+        ),
     ];
     for (json, pointer) in cases {
         let e = tune_error(&json);
@@ -281,9 +311,13 @@ fn a_gravity_tune_request_names_each_wrong_field() {
 }
 
 fn pelican_gravity(law: &str, robot_extra: &str) -> contract::GravityTuneResponse {
+    pelican_gravity_with(law, robot_extra, "")
+}
+
+fn pelican_gravity_with(law: &str, robot_extra: &str, extra: &str) -> contract::GravityTuneResponse {
     let json = format!(
         r#"{{"robot": {{"preset": "pelican"{robot_extra}}}, "controller": {{"law": "{law}"}},
-            "q_d": [0.5, 0.4], "u_max": [150, 15]}}"#
+            "q_d": [0.5, 0.4], "u_max": [150, 15]{extra}}}"#
     );
     match tune_json(&json) {
         contract::TuneOutcome::GravityCompensated(r) => *r,
@@ -299,8 +333,23 @@ fn pelican_gravity(law: &str, robot_extra: &str) -> contract::GravityTuneRespons
 fn a_payload_range_is_not_certified_with_gravity_compensation() {
     let range = r#", "payload": {"mass": 0.05, "range": [0, 0.1]}"#;
     for law in ["pd_gravity_compensation", "pid_gravity_compensation"] {
-        let r = pelican_gravity(law, range);
+        let r = pelican_gravity_with(law, range, r#", "t_final": 7"#);
         assert!(!r.certified, "{law}");
+        // The verification runs at the nominal payload and at both ends of the
+        // range, for the requested t_final.
+        let v = r.verification.as_ref().expect("verified");
+        assert_eq!((v.plant_payload, v.t_final), (Some(0.05), 7.0));
+        let ends: Vec<_> = r
+            .payload_verifications
+            .iter()
+            .map(|v| (v.plant_payload, v.t_final))
+            .collect();
+        assert_eq!(ends, [(Some(0.0), 7.0), (Some(0.1), 7.0)], "{law}");
+        // Not certified, but the gains that meet every simulated aim are offered.
+        assert!(r.tuning.chosen.is_none() && r.gains.is_some(), "{law}");
+        let proposed = r.tuning.proposed.expect("a proposal");
+        assert!(r.tuning.candidates[proposed].meets_aims);
+        assert!(r.reasons.iter().any(|x| x == "tuning.no_admissible_gains"));
         assert!(
             r.reasons
                 .iter()

@@ -108,6 +108,8 @@ pub struct Model {
     pub tip_body: usize,
     /// The tip point in that body's frame, m.
     pub tip_point: Vector3<f64>,
+    /// The tip's name (a URDF's tip link), when the model has one.
+    pub tip_name: Option<String>,
 }
 
 /// Why a model was rejected.
@@ -204,6 +206,7 @@ impl Model {
             gravity,
             tip_body,
             tip_point: Vector3::zeros(),
+            tip_name: None,
         })
     }
 
@@ -213,6 +216,17 @@ impl Model {
         self.tip_body = body.min(self.joints.len() - 1);
         self.tip_point = point;
         self
+    }
+
+    /// The same model with its tip named (a URDF's tip link).
+    pub fn with_tip_name(mut self, name: impl Into<String>) -> Self {
+        self.tip_name = Some(name.into());
+        self
+    }
+
+    /// The joints' names, in the order of q and of every per-joint array.
+    pub fn joint_names(&self) -> Vec<String> {
+        self.joints.iter().map(|j| j.name.clone()).collect()
     }
 
     /// The same model carrying a point mass `mass` (kg) at the tip.

@@ -687,7 +687,9 @@ pub fn model_from_urdf(
         )));
     }
     let last = joints.len() - 1;
-    let model = Model::new(robot.name.clone(), joints, gravity)?.with_tip(last, tip_point);
+    let model = Model::new(robot.name.clone(), joints, gravity)?
+        .with_tip(last, tip_point)
+        .with_tip_name(robot.links[tip_link].name.clone());
     model.check_moves_mass()?;
     Ok(model)
 }

@@ -176,6 +176,17 @@ pub struct Trajectory {
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct SimulationReport {
     pub status: Status,
+    /// The simulated time, s.
+    pub t_final: f64,
+    /// The joints' names, in the order of every per-joint array here.
+    pub joints: Vec<String>,
+    /// Each joint's settling band, rad (m for a prismatic joint): 2 % of its step
+    /// |q_d − q0|, at least [`SETTLE_BAND_FLOOR`] (1e-6), so that a joint with no
+    /// step settles too.
+    pub settle_band: Vec<f64>,
+    /// The payload the simulated plant carried at the tip, kg (null when the caller
+    /// did not say; gaintune's commands always do).
+    pub plant_payload: Option<f64>,
     /// Whether the run verifies the gains: settled, within the torque limit.
     pub passed: bool,
     pub metrics: Metrics,
@@ -614,6 +625,10 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     Ok(SimulationReport {
         passed: status == Status::Settled && !torque_limit_exceeded,
         status,
+        t_final: problem.t_final,
+        joints: problem.plant.joint_names(),
+        settle_band: band,
+        plant_payload: None,
         metrics: Metrics {
             i1,
             i2,

@@ -128,6 +128,12 @@ pub struct GravityCandidate {
     pub torque_ratio: f64,
     /// Every simulation ran to its end (none diverged or ran out of budget).
     pub simulated: bool,
+    /// Every condition of the law holds (with the margin) and the simulations meet
+    /// the aims (settled within `settle_within`, overshoot, torque): admissible but
+    /// for what blocks the certificate of every candidate alike (a payload range,
+    /// sampled bounds, the joint-limits domain).
+    pub meets_aims: bool,
+    /// `meets_aims` and certified.
     pub admissible: bool,
     /// On the Pareto front of (margin ↑, index ↓) among the admissible.
     pub pareto: bool,
@@ -137,8 +143,11 @@ pub struct GravityCandidate {
 #[derive(Debug, Clone)]
 pub struct GravityTuneResult {
     pub candidates: Vec<GravityCandidate>,
-    /// Index into `candidates`.
+    /// Index into `candidates`: the admissible one with the least index.
     pub chosen: Option<usize>,
+    /// When none is admissible: the candidate that meets the aims with the least
+    /// index, offered uncertified (its certificate says what blocks it).
+    pub proposed: Option<usize>,
     /// Per joint: the bandwidth cap from its torque limit, rad/s (∞ for a zero step).
     pub bandwidth_caps: Vec<f64>,
     pub notes: Vec<String>,
@@ -404,6 +413,7 @@ pub fn tune(
     let mut result = GravityTuneResult {
         candidates: Vec::new(),
         chosen: None,
+        proposed: None,
         bandwidth_caps: caps.clone(),
         notes,
     };
@@ -426,11 +436,12 @@ pub fn tune(
         };
         let (index, settling_time, overshoot_ratio, torque_ratio, simulated) =
             verify(task, settings, law, &gains, limit);
-        let admissible = certificate.certified
+        let meets_aims = certificate.conditions_hold
             && simulated
             && settling_time.is_some_and(|t| t <= settings.settle_within)
             && overshoot_ratio <= settings.max_overshoot
             && torque_ratio <= 1.0;
+        let admissible = meets_aims && certificate.certified;
         result.candidates.push(GravityCandidate {
             bandwidth: omega,
             damping_ratio: zeta,
@@ -442,11 +453,13 @@ pub fn tune(
             overshoot_ratio,
             torque_ratio,
             simulated,
+            meets_aims,
             admissible,
             pareto: false,
         });
-        // The search's objective: the index, penalised when not admissible.
-        if admissible {
+        // The search's objective: the index, penalised when the aims are not met
+        // (a blocker common to every candidate does not steer the search).
+        if meets_aims {
             index
         } else {
             index.max(1.0) * 1e3 + overshoot_ratio + torque_ratio
@@ -495,6 +508,13 @@ pub fn tune(
         .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
         .map(|(i, _)| i);
     if result.chosen.is_none() {
+        result.proposed = result
+            .candidates
+            .iter()
+            .enumerate()
+            .filter(|(_, c)| c.meets_aims)
+            .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
+            .map(|(i, _)| i);
         result
             .notes
             .push(summarise_failure(&result.candidates, settings));
