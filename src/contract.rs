@@ -839,7 +839,11 @@ fn task_fields(
 
 fn reject_simulation_fields(c: &mut Checker, raw: &RawRequest) {
     let why = "used only by simulate";
-    c.forbid("/t_final", &raw.t_final, "used only by simulate and tune (the verification's simulated time)");
+    c.forbid(
+        "/t_final",
+        &raw.t_final,
+        "used only by simulate and tune (the verification's simulated time)",
+    );
     reject_run_fields(c, raw, why);
 }
 
@@ -964,7 +968,12 @@ pub const MAX_VERIFICATION_T_FINAL: f64 = 600.0;
 /// `t_final` of a `tune` request: the verification's simulated time, s (default
 /// `default`), at least `at_least` (the requested settling time) and at most
 /// [`MAX_VERIFICATION_T_FINAL`].
-fn verification_t_final(c: &mut Checker, raw: &RawRequest, default: f64, at_least: f64) -> Option<f64> {
+fn verification_t_final(
+    c: &mut Checker,
+    raw: &RawRequest,
+    default: f64,
+    at_least: f64,
+) -> Option<f64> {
     let t = c.optional("/t_final", raw.t_final, Sign::Positive, default)?;
     if t > MAX_VERIFICATION_T_FINAL {
         c.push(

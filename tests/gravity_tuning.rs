@@ -314,7 +314,11 @@ fn pelican_gravity(law: &str, robot_extra: &str) -> contract::GravityTuneRespons
     pelican_gravity_with(law, robot_extra, "")
 }
 
-fn pelican_gravity_with(law: &str, robot_extra: &str, extra: &str) -> contract::GravityTuneResponse {
+fn pelican_gravity_with(
+    law: &str,
+    robot_extra: &str,
+    extra: &str,
+) -> contract::GravityTuneResponse {
     let json = format!(
         r#"{{"robot": {{"preset": "pelican"{robot_extra}}}, "controller": {{"law": "{law}"}},
             "q_d": [0.5, 0.4], "u_max": [150, 15]{extra}}}"#

@@ -504,3 +504,45 @@ fn a_run_at_rest_on_its_target_keeps_its_lyapunov_function() {
     assert_eq!(r.lyapunov_nonincreasing, Some(true), "{:?}", r.notes);
     assert_eq!(r.status, Status::Settled, "{:?}", r.metrics.final_error);
 }
+
+/// `simulate` on a URDF does not spend up to 30 s on sound bounds to fill its
+/// Lyapunov fields (issue #12): without `robot.bounds_method` or
+/// `robot.bounds_options` it samples them, says so, and never certifies; asked, it
+/// computes sound ones.
+#[test]
+fn simulate_on_a_urdf_computes_sound_bounds_only_when_asked() {
+    let urdf = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/ur5.urdf"
+    ))
+    .expect("fixture");
+    let request = |robot_extra: &str| {
+        format!(
+            r#"{{"robot": {{"urdf": {}, "tip": "tool0"{robot_extra}}},
+                "controller": {{"law": "pd_gravity_compensation", "kp": [900, 900, 900, 120, 120, 120], "kd": [150, 150, 150, 15, 15, 15]}},
+                "q_d": [0.1, -1.4, 1.6, -1.4, -1.4, 0.1], "q0": [0, -1.5708, 1.5708, -1.5708, -1.5708, 0], "t_final": 1, "samples": 20}}"#,
+            serde_json::to_string(&urdf).expect("json")
+        )
+    };
+    let problem = |extra: &str| {
+        let raw = gaintune::contract::parse_request(&request(extra)).expect("parses");
+        gaintune::contract::simulate_problem(&raw).expect("valid")
+    };
+    let quick = problem("");
+    assert!(quick.bounds_not_asked);
+    assert!(quick.model.detail.guarantee.starts_with("sampled"));
+    let r = gaintune::commands::simulate(&quick).expect("runs");
+    assert_eq!(r.lyapunov_nonincreasing, None);
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("sound bounds were not computed")),
+        "{:?}",
+        r.notes
+    );
+    assert_eq!(r.joints.len(), 6);
+    assert_eq!(r.plant_payload, Some(0.0));
+    let asked = problem(r#", "bounds_method": "sound", "bounds_options": {"time_limit": 2}"#);
+    assert!(!asked.bounds_not_asked);
+    assert!(asked.model.detail.guarantee.starts_with("sound"));
+}
