@@ -1683,6 +1683,29 @@ pub struct TorqueReport {
     /// |u(0)| = |ψ_P(q̃(0))·q̃(0)| per joint (Kasac (10), (56)).
     pub initial_torque: Vec<f64>,
     pub within_limit: Option<bool>,
+    /// With u_max, when Kasac's k₁ condition fails (λ_m{K_P} ≤ √n·k_g): what the
+    /// torque limits allow. Null otherwise.
+    pub feasibility: Option<TorqueFeasibility>,
+}
+
+/// What would make Kasac's saturated PID feasible under the torque limits: every
+/// joint needs K_P,i > √n·k_g (Property 5, sufficient form) and a proportional torque
+/// K_P,i|Δᵢ| + K̄_P,i·shaped_peak(|Δᵢ|) within u_max,i (Kasac (57), module
+/// `kasac`): one k_g for the whole arm binds the weakest joint.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TorqueFeasibility {
+    /// √n·k_g, N m/rad: what λ_m{K_P} must exceed.
+    pub kp_threshold: f64,
+    /// |q_d − q0| per joint, rad: the requested steps.
+    pub requested_step: Vec<f64>,
+    /// Per joint, the largest step its torque limit allows with K_P,i at the
+    /// threshold (K_P per joint, e.g. given as `controller.kp`), rad.
+    pub largest_step: Vec<f64>,
+    /// The largest step on every joint with K_P from (57) (one q_d,max for all
+    /// joints): the least of `largest_step` when K̄_P = 0, rad.
+    pub largest_step_eq57: f64,
+    /// Per joint, the least torque limit for the requested step, N m.
+    pub least_u_max: Vec<f64>,
 }
 
 /// The `check` response: the verdict, the bounds used, then the certificate.

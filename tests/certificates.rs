@@ -662,3 +662,46 @@ fn recorded_bounds_are_reused_only_for_the_model_they_were_computed_for() {
     assert_eq!(refuted.errors[0].pointer, "/robot/bounds/lambda_max");
     assert!(refuted.errors[0].detail.contains("refuted by the model"));
 }
+
+/// Kasac's law on a real arm's bounds (issue #12: the UR5, k_g 64.5, wrists limited
+/// to 28 N m, 0.4 rad steps) is infeasible, and the answer says what would make it
+/// feasible rather than "raise K_P": the largest steps, and the least torque limits.
+/// Taking the advice (a step just inside `largest_step_eq57`) makes k₁ > 0.
+#[test]
+fn kasac_infeasible_under_torque_limits_says_which_steps_and_limits_would_do() {
+    let request = |step: f64| {
+        format!(
+            r#"{{"robot": {{"bounds": {{"dof": 6, "lambda_max": 3.9, "k_c": 5.0, "k_g": 64.5, "k_m": 3.0}}}},
+                "controller": {{"law": "saturated_pid"}}, "q_d": {step}, "u_max": [150, 150, 150, 28, 28, 28]}}"#
+        )
+    };
+    let r = tune_json(&request(0.4));
+    assert!(!r.certified);
+    assert!(r.reasons.iter().any(|x| x == "kasac.k1_positive"));
+    let f = r.torque.feasibility.as_ref().expect("feasibility advice");
+    let threshold = 6f64.sqrt() * 64.5; // √n·k_g, Kasac Property 5 (sufficient form)
+    assert!(relative(f.kp_threshold, threshold) < 1e-12);
+    // K̄_P = 0 here: the largest step is u_max,i/T, the least limit T·|Δᵢ|.
+    for (i, u) in [150.0, 150.0, 150.0, 28.0, 28.0, 28.0].iter().enumerate() {
+        assert!((f.largest_step[i] - u / threshold).abs() < 1e-8, "{i}");
+        assert!(relative(f.least_u_max[i], threshold * 0.4) < 1e-12, "{i}");
+    }
+    assert!((f.largest_step_eq57 - 28.0 / threshold).abs() < 1e-8);
+    assert!(
+        r.notes
+            .iter()
+            .any(|n| n.contains("infeasible under the torque limits"))
+    );
+    // The advice holds: a step just inside it satisfies k₁ > 0 with K_P from (57).
+    let inside = tune_json(&request(0.99 * f.largest_step_eq57));
+    assert!(
+        inside
+            .stability
+            .conditions
+            .iter()
+            .any(|c| c.id == "kasac.k1_positive" && c.holds),
+        "{:?}",
+        inside.stability.conditions
+    );
+    assert!(inside.torque.feasibility.is_none());
+}

@@ -195,7 +195,7 @@ impl Tuned {
     /// The `tune` response: the verdict given by `reasons`, the law's reports, and
     /// the verification run when there was one.
     pub fn response(
-        self,
+        mut self,
         p: &TuneProblem,
         performance: Option<f64>,
         reasons: Vec<String>,
@@ -216,7 +216,27 @@ impl Tuned {
             kd: Vec::new(),
             ki: Vec::new(),
         });
-        let torque = torque_report(&proportional, &p.q_d, &p.q0, p.u_max.as_deref());
+        let mut torque = torque_report(&proportional, &p.q_d, &p.q0, p.u_max.as_deref());
+        let k1_fails = self
+            .stability
+            .conditions
+            .iter()
+            .any(|c| c.id == "kasac.k1_positive" && !c.holds);
+        if k1_fails
+            && p.bounds.gravity_lipschitz() > 0.0
+            && let Some(u_max) = p.u_max.as_deref()
+        {
+            let f = torque_feasibility(&p.bounds, &p.kp_bar, p.sigma_p, &p.q_d, &p.q0, u_max);
+            self.notes.push(format!(
+                "infeasible under the torque limits: Kasac's certificate needs K_P,i > √n·k_g = {:.4} N m/rad on every joint, and then the limits u_max allow steps of at most {:?} rad per joint (K_P set per joint; with (57)'s one K_P rule, {:.4} rad on every joint); the requested steps {:?} rad need u_max ≥ {:?} N m. A larger K_P or a smaller k_g is not available on this arm: a gravity-compensated law (pid_gravity_compensation) is tuned per joint",
+                f.kp_threshold,
+                round4(&f.largest_step),
+                f.largest_step_eq57,
+                round4(&f.requested_step),
+                round4(&f.least_u_max)
+            ));
+            torque.feasibility = Some(f);
+        }
         let (kd, ki) = match self.gains {
             Some(g) => (Some(g.kd), Some(g.ki)),
             None => (None, None),
@@ -276,5 +296,54 @@ fn torque_report(
         u_max: u_max.map(<[f64]>::to_vec),
         initial_torque,
         within_limit,
+        feasibility: None,
+    }
+}
+
+fn round4(v: &[f64]) -> Vec<f64> {
+    v.iter().map(|x| (x * 1e4).round() / 1e4).collect()
+}
+
+/// What the torque limits allow Kasac's law ([`TorqueFeasibility`]): with K_P,i at
+/// T = √n·k_g, the proportional torque T·d + K̄_P,i·shaped_peak(d) is increasing in
+/// the step d, so the largest step within u_max,i is found by bisection (to 1e-9
+/// rad); the least u_max,i is that torque at the requested step. Needs k_g > 0
+/// (then T > 0 and every figure is finite).
+pub fn torque_feasibility(
+    bounds: &crate::bounds::RobotBounds,
+    kp_bar: &[f64],
+    sigma_p: f64,
+    q_d: &[f64],
+    q0: &[f64],
+    u_max: &[f64],
+) -> crate::contract::TorqueFeasibility {
+    let threshold = super::Formulas::Sufficient.factor(bounds.dof()) * bounds.gravity_lipschitz();
+    let steps: Vec<f64> = q_d.iter().zip(q0).map(|(d, s)| (d - s).abs()).collect();
+    let torque = |i: usize, d: f64| {
+        threshold * d + kp_bar.get(i).copied().unwrap_or(0.0) * super::shaped_peak(d, sigma_p)
+    };
+    let largest: Vec<f64> = (0..u_max.len())
+        .map(|i| {
+            let (mut lo, mut hi) = (0.0, u_max[i] / threshold);
+            while hi - lo > 1e-9 {
+                let mid = 0.5 * (lo + hi);
+                if torque(i, mid) <= u_max[i] {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
+            }
+            lo
+        })
+        .collect();
+    // (57): K_P,i = u_max,i/q_d,max, so every joint needs u_max,i/q_d,max > T.
+    let eq57 = u_max.iter().copied().fold(f64::INFINITY, f64::min) / threshold;
+    let eq57 = eq57.min(largest.iter().copied().fold(f64::INFINITY, f64::min));
+    crate::contract::TorqueFeasibility {
+        kp_threshold: threshold,
+        least_u_max: (0..steps.len()).map(|i| torque(i, steps[i])).collect(),
+        requested_step: steps,
+        largest_step: largest,
+        largest_step_eq57: eq57,
     }
 }
