@@ -129,6 +129,7 @@ pub fn tune_gravity_within(
         .map(|(c, f)| GravityCandidateReport {
             bandwidth: c.bandwidth,
             damping_ratio: c.damping_ratio,
+            design_margin: c.design_margin,
             gains: gains_report(&c.gains),
             certified: f.certified,
             margin: finite(c.margin),

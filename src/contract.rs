@@ -1600,6 +1600,9 @@ pub struct GravityCandidateReport {
     pub admissible: bool,
     /// On the Pareto front of (margin ↑, index ↓) among the admissible.
     pub pareto: bool,
+    /// The margin its PID repairs were made with (the requested one, or larger in
+    /// the sweep that shows what more margin costs).
+    pub design_margin: f64,
     /// Its law's conditions hold and its simulations meet the aims (settling,
     /// overshoot, torque): admissible but for blockers common to every candidate.
     pub meets_aims: bool,

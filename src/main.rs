@@ -90,16 +90,32 @@ struct ServeArgs {
     echo_route: bool,
 }
 
+/// Where a request comes from: a JSON file (or standard input), and optionally a
+/// URDF file put into it as `robot.urdf` (with `--tip` as `robot.tip`), so that a
+/// URDF need not be escaped into a JSON string by hand.
+#[derive(clap::Args)]
+struct RequestArgs {
+    /// Request file, or - for standard input
+    file: String,
+    #[arg(long, value_enum, default_value = "json")]
+    format: Format,
+    /// A URDF file: the request's robot becomes this model (robot.urdf); the
+    /// request must not give robot.urdf, robot.preset or robot.bounds itself
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<String>,
+    /// The URDF link that ends the chain (robot.tip); needs --urdf
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Minimise Kasac's performance bound Î over K_D, K_I (K_P given or from u_max) and certify
     #[command(after_help = "Example:\n  gaintune tune examples/kasac_case1.json\n  \
         gaintune tune --format text examples/kasac_case2.json")]
     Tune {
-        /// Request file, or - for standard input
-        file: String,
-        #[arg(long, value_enum, default_value = "json")]
-        format: Format,
+        #[command(flatten)]
+        input: RequestArgs,
     },
     /// Evaluate the stability conditions of given gains, condition by condition
     #[command(
@@ -107,10 +123,8 @@ enum Command {
         gaintune check --format text examples/check_failing.json"
     )]
     Check {
-        /// Request file, or - for standard input
-        file: String,
-        #[arg(long, value_enum, default_value = "json")]
-        format: Format,
+        #[command(flatten)]
+        input: RequestArgs,
     },
     /// Simulate the closed loop of given gains on a preset or URDF model
     #[command(
@@ -118,10 +132,8 @@ enum Command {
         gaintune simulate --format text examples/simulate_pelican_payload_mismatch.json"
     )]
     Simulate {
-        /// Request file, or - for standard input
-        file: String,
-        #[arg(long, value_enum, default_value = "json")]
-        format: Format,
+        #[command(flatten)]
+        input: RequestArgs,
     },
     /// Compute λ_max{M}, λ_min{M}, k_c, k_g, k_m of a preset or URDF model (sound or sampled)
     #[command(
@@ -129,10 +141,8 @@ enum Command {
         gaintune bounds --format text examples/bounds_urdf_3dof.json"
     )]
     Bounds {
-        /// Request file ({"robot": {"preset": ..} | {"urdf": ..}}), or - for standard input
-        file: String,
-        #[arg(long, value_enum, default_value = "json")]
-        format: Format,
+        #[command(flatten)]
+        input: RequestArgs,
     },
     /// Serve the JSON API over HTTP (POST /v1/tune, /v1/check, /v1/simulate, /v1/bounds; GET /v1/presets, /healthz)
     Serve(ServeArgs),
@@ -172,6 +182,43 @@ fn read_input(file: &str) -> Result<String, String> {
             e.utf8_error().valid_up_to()
         )
     })
+}
+
+/// The request with `--urdf FILE` (and `--tip LINK`) put in as `robot.urdf` (and
+/// `robot.tip`). A request that is not a JSON object is left for the contract to
+/// refuse, with its usual error.
+fn with_urdf(text: String, args: &RequestArgs) -> Result<String, String> {
+    let Some(path) = &args.urdf else {
+        return Ok(text);
+    };
+    let urdf = read_input(path)?;
+    // The contract's own parser (it refuses repeated keys, which serde_json's Value
+    // would silently collapse); a document it refuses goes on to its usual error.
+    let mut request = match contract::parse_json(&text) {
+        Ok(v @ serde_json::Value::Object(_)) => v,
+        _ => return Ok(text),
+    };
+    let robot = request
+        .as_object_mut()
+        .map(|o| o.entry("robot").or_insert_with(|| serde_json::json!({})));
+    let Some(serde_json::Value::Object(robot)) = robot else {
+        return Err("--urdf: the request's \"robot\" must be an object (or absent)".into());
+    };
+    for key in ["urdf", "preset", "bounds", "params"] {
+        if robot.contains_key(key) {
+            return Err(format!(
+                "--urdf: the request already gives robot.{key}; remove it, or drop --urdf"
+            ));
+        }
+    }
+    if args.tip.is_some() && robot.contains_key("tip") {
+        return Err("--tip: the request already gives robot.tip; remove it, or drop --tip".into());
+    }
+    robot.insert("urdf".into(), serde_json::Value::String(urdf));
+    if let Some(tip) = &args.tip {
+        robot.insert("tip".into(), serde_json::Value::String(tip.clone()));
+    }
+    Ok(request.to_string())
 }
 
 /// Writes to standard output. A closed pipe (`gaintune presets | head`) ends the
@@ -221,11 +268,11 @@ fn status(certified: bool) -> ExitCode {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let (file, format) = match &cli.command {
-        Command::Tune { file, format }
-        | Command::Check { file, format }
-        | Command::Bounds { file, format }
-        | Command::Simulate { file, format } => (file, *format),
+    let args = match &cli.command {
+        Command::Tune { input }
+        | Command::Check { input }
+        | Command::Bounds { input }
+        | Command::Simulate { input } => input,
         Command::Serve(args) => return serve(args),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
@@ -233,7 +280,8 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_OK);
         }
     };
-    let input = match read_input(file) {
+    let format = args.format;
+    let input = match read_input(&args.file).and_then(|text| with_urdf(text, args)) {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");

@@ -704,3 +704,40 @@ fn a_gravity_compensated_tune_prints_its_gains_search_and_verdict_as_text() {
         assert!(out.contains(part), "missing {part:?} in:\n{out}");
     }
 }
+
+/// `--urdf FILE` (and `--tip`) put a URDF into the request as `robot.urdf`, so that
+/// nobody escapes a URDF into a JSON string by hand (issue #12); a request that
+/// already names its robot, or `--tip` alone, is refused.
+#[test]
+fn urdf_flag_puts_the_file_into_the_request() {
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/arm3.urdf");
+    let o = run(
+        &["bounds", "--urdf", urdf, "-"],
+        r#"{"robot": {"bounds_method": "sampled", "bounds_options": {"samples": 50}}}"#,
+    );
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["dof"], 3);
+    assert!(
+        v["detail"]["source"]
+            .as_str()
+            .is_some_and(|s| s.starts_with("urdf")),
+        "{}",
+        v["detail"]["source"]
+    );
+    let o = run(
+        &["check", "--urdf", urdf, "-"],
+        r#"{"robot": {"preset": "pelican"}, "controller": {"kp": 1}}"#,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("robot.preset"), "{}", stderr(&o));
+    let o = run(&["check", "--tip", "tool0", "-"], "{}");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("--urdf"), "{}", stderr(&o));
+    // A repeated key is still refused by the contract, not collapsed on the way.
+    let o = run(
+        &["bounds", "--urdf", urdf, "-"],
+        r#"{"robot": {"bounds_method": "sampled", "bounds_method": "sound"}}"#,
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+}

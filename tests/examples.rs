@@ -3,9 +3,16 @@
 use std::process::Command;
 
 fn status(command: &str, file: &str) -> Option<i32> {
+    status_with(command, file, &[])
+}
+
+fn status_with(command: &str, file: &str, flags: &[&str]) -> Option<i32> {
     let path = format!("{}/examples/{file}", env!("CARGO_MANIFEST_DIR"));
     Command::new(env!("CARGO_BIN_EXE_gaintune"))
-        .args([command, &path])
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .arg(command)
+        .args(flags)
+        .arg(&path)
         .output()
         .expect("binary runs")
         .status
@@ -23,6 +30,15 @@ fn example_requests_give_their_documented_status() {
     assert_eq!(status("tune", "tune_kasac_2r_preset.json"), Some(0));
     // PID with gravity compensation tuned per joint over simulations (issue #12).
     assert_eq!(status("tune", "tune_pelican_gravity_pid.json"), Some(0));
+    // The UR5 of issue #12 from its URDF, as the README walks it.
+    assert_eq!(
+        status_with(
+            "tune",
+            "tune_ur5_pid.json",
+            &["--urdf", "tests/fixtures/ur5.urdf", "--tip", "tool0"]
+        ),
+        Some(0)
+    );
     // K_P from u_max by (57) bounds the proportional torque only: during the move
     // K_D q̇ pushes past the limit, which the verification simulation catches.
     assert_eq!(status("tune", "tune_pelican_payload.json"), Some(1));
@@ -47,6 +63,7 @@ fn every_json_example_is_covered_above() {
         "tune_kasac_2r_preset.json",
         "tune_pelican_payload.json",
         "tune_pelican_gravity_pid.json",
+        "tune_ur5_pid.json",
         "bounds_pelican.json",
         "bounds_urdf_3dof.json",
         "simulate_kasac_2r.json",

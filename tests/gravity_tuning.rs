@@ -254,6 +254,14 @@ fn tune_answers_the_ur5_request_of_issue_12_certified_with_a_passing_verificatio
             .chosen
             .is_some_and(|i| r.tuning.candidates[i].pareto)
     );
+    // The front is a trade-off, not one point: more margin costs index (the sweep
+    // remakes the best gains' repairs with larger margins; issue #12).
+    let mut front: Vec<_> = r.tuning.candidates.iter().filter(|c| c.pareto).collect();
+    front.sort_by(|a, b| a.margin.partial_cmp(&b.margin).expect("finite"));
+    assert!(front.len() >= 3, "{} points on the front", front.len());
+    for w in front.windows(2) {
+        assert!(w[1].margin > w[0].margin && w[1].index > w[0].index);
+    }
     // No NaN or ∞ reaches the JSON (serde would write null where a number is due).
     let json = serde_json::to_string(&outcome).expect("serialises");
     assert!(!json.contains("NaN") && !json.contains("inf"));

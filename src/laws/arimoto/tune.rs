@@ -89,6 +89,11 @@ impl GravityTuneSettings {
     }
 }
 
+/// Design margins of the sweep after the search, as factors on 1 + margin: the
+/// best gains' PID repairs (K_D floor, K_P spread, K_I ceiling) remade with
+/// 1 + μ = (1 + margin)·factor.
+pub const MARGIN_SWEEP: [f64; 3] = [1.25, 1.6, 2.2];
+
 /// What the tuner works on: the controller's model, the plants to verify on (one
 /// per payload end), the certificate's bounds and the task.
 #[derive(Debug, Clone, Copy)]
@@ -114,6 +119,9 @@ pub struct GravityCandidate {
     /// ω, rad/s, and ζ.
     pub bandwidth: f64,
     pub damping_ratio: f64,
+    /// The margin the PID repairs were made with (≥ the requested one; see
+    /// [`MARGIN_SWEEP`]), relative.
+    pub design_margin: f64,
     pub gains: GravityCompensatedGains,
     pub certificate: StabilityReport,
     /// The certificate's smallest relative margin, min over conditions of
@@ -226,6 +234,7 @@ fn shape(
     caps: &[f64],
     bandwidth: f64,
     damping_ratio: f64,
+    design_margin: f64,
 ) -> GravityCompensatedGains {
     let n = inertia.len();
     let omega: Vec<f64> = (0..n).map(|i| bandwidth.min(caps[i])).collect();
@@ -245,7 +254,7 @@ fn shape(
         .bounds
         .inertia_derivative_bound()
         .unwrap_or(f64::INFINITY);
-    let grow = 1.0 + settings.margin;
+    let grow = 1.0 + design_margin;
     // 2. The region of attraction: λ_M{B} within a factor of λ_m{B}.
     let step: f64 = (0..n)
         .map(|i| (task.q_d[i] - task.q0[i]).powi(2))
@@ -426,8 +435,8 @@ pub fn tune(
         .filter(|c| c.is_finite())
         .fold(0.0f64, f64::max)
         .clamp(1.0, 200.0);
-    let evaluate = |omega: f64, zeta: f64, result: &mut GravityTuneResult| -> f64 {
-        let gains = shape(task, settings, &inertia, &caps, omega, zeta);
+    let evaluate = |omega: f64, zeta: f64, design: f64, result: &mut GravityTuneResult| -> f64 {
+        let gains = shape(task, settings, &inertia, &caps, omega, zeta, design);
         let certificate = certificate(task, law, &gains, settings.margin);
         let margin = if certificate.conditions_hold {
             relative_margin(&certificate)
@@ -445,6 +454,7 @@ pub fn tune(
         result.candidates.push(GravityCandidate {
             bandwidth: omega,
             damping_ratio: zeta,
+            design_margin: design,
             gains,
             certificate,
             margin,
@@ -476,14 +486,22 @@ pub fn tune(
             if result.candidates.len() >= budget || stopped(limit) {
                 break 'grid;
             }
-            let cost = evaluate(omega, zeta, &mut result);
+            let cost = evaluate(omega, zeta, settings.margin, &mut result);
             if best.is_none_or(|b| cost < b.0) {
                 best = Some((cost, omega, zeta));
             }
         }
     }
+    // The margin sweep (PID) comes last; Nelder–Mead leaves room for it.
+    let sweep = if law == LawName::PidGravityCompensation {
+        MARGIN_SWEEP.len()
+    } else {
+        0
+    };
+    let search_budget = budget.saturating_sub(sweep).max(result.candidates.len());
     // Nelder–Mead on (ln ω, ζ) from the best grid point, within the budget.
     if let Some((_, omega, zeta)) = best {
+        let budget = search_budget;
         let left = budget.saturating_sub(result.candidates.len());
         if left > 2 {
             let cell = std::cell::RefCell::new(&mut result);
@@ -494,9 +512,29 @@ pub fn tune(
                 }
                 let omega = p[0].exp().clamp(0.1, 2.0 * top);
                 let zeta = p[1].clamp(0.5, 3.0);
-                -evaluate(omega, zeta, &mut r)
+                -evaluate(omega, zeta, settings.margin, &mut r)
             };
             let _ = crate::optim::local_maximise(&objective, &[omega.ln(), zeta], 0.3, left as u64);
+        }
+    }
+    // What more margin costs: the best (ω, ζ) so far, its PID repairs made with
+    // larger margins, so that the front of margin against index has more than the
+    // one point every repair pins at the requested margin.
+    let best_so_far = result
+        .candidates
+        .iter()
+        .filter(|c| c.meets_aims)
+        .min_by(|a, b| a.index.total_cmp(&b.index))
+        .map(|c| (c.bandwidth, c.damping_ratio));
+    if sweep > 0
+        && let Some((omega, zeta)) = best_so_far
+    {
+        for factor in MARGIN_SWEEP {
+            if result.candidates.len() >= budget || stopped(limit) {
+                break;
+            }
+            let design = (1.0 + settings.margin) * factor - 1.0;
+            evaluate(omega, zeta, design, &mut result);
         }
     }
     mark_pareto(&mut result.candidates);
