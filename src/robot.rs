@@ -54,7 +54,7 @@ pub struct RawBoundsOptions {
     pub tolerance: Option<f64>,
     /// `sound`: most boxes per quantity; default 200000.
     pub max_boxes: Option<f64>,
-    /// Wall-clock budget, s; default 30.
+    /// Wall-clock budget, s; default 20.
     pub time_limit: Option<f64>,
     /// `sampled`: points per quantity; default 4000.
     pub samples: Option<f64>,

@@ -387,3 +387,18 @@ async fn a_repeated_model_is_answered_from_the_bounds_cache() {
     let (_, _, again) = call(off, "POST", "/v1/bounds", body).await;
     assert_eq!(again["detail"]["from_cache"], false);
 }
+
+/// Regression (issue #12): the default bounds search (30 s) was longer than the
+/// service's share of a request's work limit (0.75 × 30 s), so it was always cut
+/// short, and a cut result is never cached: a repeated UR5 request recomputed its
+/// bounds every time. The default search must end inside that share.
+#[test]
+fn the_default_bounds_search_fits_the_services_share_so_it_is_cached() {
+    let search = gaintune::model::bounds::BoundsSettings::default().time_budget;
+    let share = gaintune::service::DEFAULT_WORK_TIME_LIMIT
+        * gaintune::contract::BOUNDS_SHARE_BEFORE_SIMULATION;
+    assert!(
+        search.as_secs_f64() < 0.95 * share,
+        "default search {search:?} against the service's {share} s"
+    );
+}

@@ -203,7 +203,9 @@ pub struct BoundsSettings {
     pub tolerance: f64,
     /// `sound`: most boxes evaluated per quantity; default 200 000.
     pub max_boxes: usize,
-    /// Wall-clock budget for the whole computation; default 30 s.
+    /// Wall-clock budget for the whole computation; default 20 s (under the
+    /// service's share of its 30 s work limit, 22.5 s, so that a default search is
+    /// not cut by it and its result is cached).
     pub time_budget: Duration,
     /// `sampled`: number of quasi-random points per quantity; default 4000.
     pub samples: usize,
@@ -216,7 +218,7 @@ impl Default for BoundsSettings {
         Self {
             tolerance: 0.05,
             max_boxes: 200_000,
-            time_budget: Duration::from_secs(30),
+            time_budget: Duration::from_secs(20),
             samples: 4000,
             domain: BoundsDomain::FullTurn,
         }
