@@ -210,15 +210,48 @@ pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
     let mut out = String::new();
     verdict(&mut out, response.certified, &response.reasons);
     let _ = writeln!(out, "\nlaw: {}", response.law.name());
+    let names = response
+        .bounds
+        .detail
+        .as_ref()
+        .map(|d| d.joints.clone())
+        .unwrap_or_default();
+    if let Some(d) = &response.bounds.detail {
+        let _ = writeln!(
+            out,
+            "robot: {}{}, payload {} kg",
+            d.source,
+            d.tip
+                .as_ref()
+                .map_or(String::new(), |t| format!(", tip {t}")),
+            num(d.payload_mass)
+        );
+    }
     if let Some(g) = &response.gains {
-        let _ = write!(out, "gains  {:<6}", "");
+        let width = names
+            .iter()
+            .map(|n| n.chars().count())
+            .max()
+            .unwrap_or(0)
+            .max(8);
+        let _ = writeln!(
+            out,
+            "gains  {:<width$} {:>12} {:>12} {:>12}",
+            "joint", "K_P", "K_D", "K_I"
+        );
         for i in 0..g.kp.len() {
-            let _ = write!(out, " {:>12}", format!("joint {}", i + 1));
+            let name = names
+                .get(i)
+                .cloned()
+                .unwrap_or_else(|| format!("joint {}", i + 1));
+            let _ = writeln!(
+                out,
+                "       {name:<width$} {:>12} {:>12} {:>12}",
+                num(g.kp[i]),
+                num(g.kd[i]),
+                num(g.ki[i])
+            );
         }
-        out.push('\n');
-        row(&mut out, "K_P", &g.kp);
-        row(&mut out, "K_D", &g.kd);
-        row(&mut out, "K_I", &g.ki);
     } else {
         out.push_str("gains: none admissible (see the notes)\n");
     }
@@ -271,6 +304,10 @@ pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
     }
     if let Some(v) = &response.verification {
         out.push_str("\nverification (closed loop on the model):\n");
+        out.push_str(&simulation(v));
+    }
+    for v in &response.payload_verifications {
+        out.push_str("\nverification at an end of the payload range:\n");
         out.push_str(&simulation(v));
     }
     for note in &response.notes {
@@ -362,7 +399,14 @@ pub fn presets(list: &[crate::robot::PresetInfo]) -> String {
 pub fn simulation(r: &crate::sim::SimulationReport) -> String {
     let mut out = String::new();
     let m = &r.metrics;
-    let _ = writeln!(out, "status: {:?}", r.status);
+    let _ = writeln!(
+        out,
+        "status: {:?} (t_final {} s{})",
+        r.status,
+        num(r.t_final),
+        r.plant_payload
+            .map_or(String::new(), |m| format!(", plant payload {} kg", num(m)))
+    );
     let _ = writeln!(
         out,
         "I1 = {:.6}, I2 = {:.6}, index I1 + tau^2 I2 = {:.6}",
@@ -370,13 +414,15 @@ pub fn simulation(r: &crate::sim::SimulationReport) -> String {
     );
     for i in 0..m.final_error.len() {
         let settle = m.settling_time[i].map_or("—".to_string(), |t| format!("{t:.4} s"));
+        let name = r
+            .joints
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("joint {}", i + 1));
         let _ = writeln!(
             out,
-            "  joint {}: overshoot {:.5} rad, settling {settle}, final error {:.3e} rad, peak torque {:.3} N m",
-            i + 1,
-            m.overshoot[i],
-            m.final_error[i],
-            m.peak_torque[i]
+            "  {name}: overshoot {:.5} rad, settling {settle}, final error {:.3e} rad, peak torque {:.3} N m",
+            m.overshoot[i], m.final_error[i], m.peak_torque[i]
         );
     }
     let _ = writeln!(out, "torque limit exceeded: {}", m.torque_limit_exceeded);
