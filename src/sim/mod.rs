@@ -375,23 +375,35 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     // quantise a settling time to the step or the output grid.
     let mut exits: Vec<Option<f64>> = vec![None; n];
     let outside = |x: &DVector<f64>, i: usize| (x[i] - problem.q_d[i]).abs() > band[i];
+    // Whether each joint was outside its band at the end of the last step (the
+    // start of the next): the common step (≤ 1 ms) then costs no interpolation.
+    let mut was_outside: Vec<bool> = (0..n)
+        .map(|i| (problem.q0[i] - problem.q_d[i]).abs() > band[i])
+        .collect();
     let locate_exits = |t0: f64,
                         t1: f64,
                         p: &Interpolant<'_>,
                         end: &DVector<f64>,
-                        exits: &mut Vec<Option<f64>>| {
+                        exits: &mut Vec<Option<f64>>,
+                        was_outside: &mut Vec<bool>| {
         if t1 <= t0 {
             return;
         }
         let parts = ((t1 - t0) / SETTLE_RESOLUTION).ceil().clamp(1.0, 1e6) as usize;
-        let mut prev = p.at(0.0);
         for k in 1..=parts {
             let theta = k as f64 / parts as f64;
-            let here = if k == parts { end.clone() } else { p.at(theta) };
+            let inner;
+            let here = if k == parts {
+                end
+            } else {
+                inner = p.at(theta);
+                &inner
+            };
             for (i, exit) in exits.iter_mut().enumerate() {
-                if outside(&here, i) {
+                let out = outside(here, i);
+                if out {
                     *exit = Some(t0 + theta * (t1 - t0));
-                } else if outside(&prev, i) {
+                } else if was_outside[i] {
                     // It left the band between θ − 1/parts and θ: bisect.
                     let (mut lo, mut hi) = ((k - 1) as f64 / parts as f64, theta);
                     while (hi - lo) * (t1 - t0) > 1e-7 {
@@ -404,8 +416,8 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                     }
                     *exit = Some(t0 + hi * (t1 - t0));
                 }
+                was_outside[i] = out;
             }
-            prev = here;
         }
     };
 
@@ -480,7 +492,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
             let end = p.at(1.0);
             let u_end = command(&end, &held_for_dense);
-            locate_exits(t0, t1, p, &end, &mut exits);
+            locate_exits(t0, t1, p, &end, &mut exits, &mut was_outside);
             observe(t1, &end, &u_end);
             while next_sample < times.len() && times[next_sample] <= t1 + 1e-12 {
                 let ts = times[next_sample];
