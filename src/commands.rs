@@ -142,18 +142,36 @@ pub fn tune_gravity_within(
             meets_aims: c.meets_aims,
         })
         .collect();
+    // Chosen and proposed are decided on the full certificates: the model's
+    // blockers (joint-limits domain, a prismatic joint) are added only here, and a
+    // candidate the tuner found admissible may not be.
+    let least_index = |keep: &dyn Fn(usize) -> bool| {
+        (0..result.candidates.len())
+            .filter(|&i| keep(i))
+            .min_by(|&a, &b| {
+                result.candidates[a]
+                    .index
+                    .total_cmp(&result.candidates[b].index)
+            })
+    };
+    let chosen = least_index(&|i| candidates[i].admissible);
+    let proposed = if chosen.is_none() {
+        least_index(&|i| candidates[i].meets_aims)
+    } else {
+        None
+    };
     let mut notes = result.notes.clone();
     let mut reasons = Vec::new();
     let mut payload_verifications = Vec::new();
-    if result.chosen.is_none() {
+    if chosen.is_none() {
         reasons.push("tuning.no_admissible_gains".to_string());
     }
-    if let Some(i) = result.proposed {
+    if let Some(i) = proposed {
         notes.push(format!(
             "not certified: no candidate is admissible; the gains given are candidate {i}, which meets every simulated aim and whose law conditions hold, but whose certificate is blocked (reasons); they are offered for engineering, not as a certified answer"
         ));
     }
-    let (gains, stability, verification) = match result.chosen.or(result.proposed) {
+    let (gains, stability, verification) = match chosen.or(proposed) {
         None => {
             // What blocks every candidate (e.g. bounds.sampled, model.prismatic_joint).
             if let Some((first, rest)) = full.split_first() {
@@ -235,8 +253,8 @@ pub fn tune_gravity_within(
             integral_ratio: p.settings.integral_ratio,
             max_simulations: p.settings.max_simulations,
             bandwidth_caps: result.bandwidth_caps.iter().map(|&c| finite(c)).collect(),
-            chosen: result.chosen,
-            proposed: result.proposed,
+            chosen,
+            proposed,
             candidates,
         },
         notes,
@@ -553,7 +571,7 @@ pub fn simulate_within(
     let mut r = crate::sim::simulate(&problem)?;
     if p.bounds_not_asked {
         r.notes.push(format!(
-            "the model's sound bounds were not computed (seconds to a minute on a URDF): the certificate, its α and the Lyapunov fields rest on {} sampled postures and never certify; give robot.bounds_method \"sound\" to compute them",
+            "the model's sound bounds were not computed (seconds to a minute on a URDF): the certificate, its α and the Lyapunov fields rest on {} sampled postures and never certify; give robot.bounds_method \"sound\" to compute them, or the bounds an earlier `bounds` run recorded for this model (robot.bounds with its model_hash)",
             crate::contract::SIMULATE_DEFAULT_SAMPLES
         ));
     }

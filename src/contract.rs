@@ -1691,24 +1691,30 @@ pub struct TorqueReport {
     pub feasibility: Option<TorqueFeasibility>,
 }
 
-/// What would make Kasac's saturated PID feasible under the torque limits: every
-/// joint needs K_P,i > √n·k_g (Property 5, sufficient form) and a proportional torque
-/// K_P,i|Δᵢ| + K̄_P,i·shaped_peak(|Δᵢ|) within u_max,i (Kasac (57), module
-/// `kasac`): one k_g for the whole arm binds the weakest joint.
+/// What would make Kasac's saturated PID feasible under the torque limits
+/// (`kasac::tune::torque_feasibility`): every joint needs K_P,i > √n·k_g (Property 5,
+/// sufficient form) and a proportional torque K_P,i|Δᵢ| + K̄_P,i·shaped_peak(|Δᵢ|)
+/// within u_max,i; one k_g for the whole arm binds the weakest joint.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TorqueFeasibility {
     /// √n·k_g, N m/rad: what λ_m{K_P} must exceed.
     pub kp_threshold: f64,
     /// |q_d − q0| per joint, rad: the requested steps.
     pub requested_step: Vec<f64>,
-    /// Per joint, the largest step its torque limit allows with K_P,i at the
-    /// threshold (K_P per joint, e.g. given as `controller.kp`), rad.
+    /// Per joint, rad: the steps its torque limit allows with some K_P,i above the
+    /// threshold (K_P set per joint) are those below this (the supremum).
     pub largest_step: Vec<f64>,
-    /// The largest step on every joint with K_P from (57) (one q_d,max for all
-    /// joints): the least of `largest_step` when K̄_P = 0, rad.
+    /// The same step on every joint is allowed below this, rad (the least of
+    /// `largest_step`; what (57)'s one K_P rule allows for equal steps).
     pub largest_step_eq57: f64,
-    /// Per joint, the least torque limit for the requested step, N m.
+    /// Per joint, N m: the limit must exceed this for the requested steps; with K_P
+    /// from (57) (no `controller.kp`) also √n·k_g·maxⱼ|Δⱼ|, as (57) divides every
+    /// joint's limit by the largest step.
     pub least_u_max: Vec<f64>,
+    /// When every requested step is allowed: a K_P per joint that meets both
+    /// conditions (the midpoint of the threshold and the torque-limited ceiling), to
+    /// give as `controller.kp`. Null when the steps or limits must change.
+    pub suggested_kp: Option<Vec<f64>>,
 }
 
 /// The `check` response: the verdict, the bounds used, then the certificate.
@@ -1886,7 +1892,13 @@ pub fn simulate_problem_within(
         &raw.required_margin,
         "used only by check (nearest certified gains)",
     );
-    if raw.robot.as_ref().is_some_and(|r| r.bounds.is_some()) {
+    // Bounds alone are refused; bounds recorded with their model (and its hash) are
+    // the cheap way to the Lyapunov fields on a URDF.
+    if raw
+        .robot
+        .as_ref()
+        .is_some_and(|r| r.bounds.is_some() && r.preset.is_none() && r.urdf.is_none())
+    {
         c.push(
             "/robot/bounds",
             "simulate needs a model: give \"preset\" or \"urdf\"",
@@ -2050,7 +2062,10 @@ pub fn simulate_problem_within(
     // Sound bounds of a URDF take seconds to a minute; simulate needs them only for
     // its Lyapunov fields, so it computes them when asked (issue #12).
     let bounds_not_asked = rest.robot.as_mut().is_some_and(|r| {
-        let skip = r.urdf.is_some() && r.bounds_method.is_none() && r.bounds_options.is_none();
+        let skip = r.urdf.is_some()
+            && r.bounds.is_none()
+            && r.bounds_method.is_none()
+            && r.bounds_options.is_none();
         if skip {
             r.bounds_method = Some("sampled".into());
             r.bounds_options = Some(crate::robot::RawBoundsOptions {

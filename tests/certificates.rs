@@ -690,7 +690,7 @@ fn kasac_infeasible_under_torque_limits_says_which_steps_and_limits_would_do() {
     assert!(
         r.notes
             .iter()
-            .any(|n| n.contains("infeasible under the torque limits"))
+            .any(|n| n.contains("the torque limits do not allow it"))
     );
     // The advice holds: a step just inside it satisfies k₁ > 0 with K_P from (57).
     let inside = tune_json(&request(0.99 * f.largest_step_eq57));
@@ -704,4 +704,52 @@ fn kasac_infeasible_under_torque_limits_says_which_steps_and_limits_would_do() {
         inside.stability.conditions
     );
     assert!(inside.torque.feasibility.is_none());
+    assert!(f.suggested_kp.is_none(), "0.4 rad does not fit the wrists");
+}
+
+/// Review of issue #12: with unequal steps, (57) divides every joint's limit by the
+/// largest step, so a joint with a small step still needs u_max,i > √n·k_g·max|Δ|;
+/// and where per-joint gains fit the limits, the advice is those gains, not "this
+/// arm cannot". Taking the suggested K_P certifies k₁ and the torque condition.
+#[test]
+fn kasac_feasibility_advice_with_unequal_steps_suggests_gains_that_work() {
+    let request = |controller: &str| {
+        format!(
+            r#"{{"robot": {{"bounds": {{"dof": 2, "lambda_max": 1.3, "k_c": 0.7, "k_g": 10}}}},
+                "controller": {{"law": "saturated_pid"{controller}}}, "q_d": [0.4, 0.1], "u_max": [100, 2]}}"#
+        )
+    };
+    let r = tune_json(&request(""));
+    let f = r
+        .torque
+        .feasibility
+        .as_ref()
+        .expect("k₁ fails with K_P from (57)");
+    let threshold = 2f64.sqrt() * 10.0;
+    // (57): K_P,2 = 2/0.4 = 5 < T, although joint 2 alone (step 0.1) could take K_P > T.
+    assert!(relative(f.least_u_max[1], threshold * 0.4) < 1e-12);
+    assert!(relative(f.least_u_max[0], threshold * 0.4) < 1e-12);
+    assert!((f.largest_step[1] - 2.0 / threshold).abs() < 1e-8);
+    let kp = f.suggested_kp.clone().expect("per-joint gains fit");
+    let given = tune_json(&request(&format!(r#", "kp": {kp:?}"#)));
+    for id in [
+        "kasac.k1_positive",
+        "kasac.proportional_torque_within_limit",
+    ] {
+        assert!(
+            given
+                .stability
+                .conditions
+                .iter()
+                .any(|c| c.id == id && c.holds),
+            "{id}: {:?}",
+            given.stability.conditions
+        );
+    }
+    assert!(given.torque.feasibility.is_none());
+    // A given K_P that is simply too small, with ample limits: the advice is gains.
+    let small = tune_json(&request(r#", "kp": 1"#).replace("[100, 2]", "[1000, 1000]"));
+    let f = small.torque.feasibility.as_ref().expect("k₁ fails");
+    assert!(f.suggested_kp.is_some());
+    assert!(small.notes.iter().any(|n| n.contains("give controller.kp")));
 }

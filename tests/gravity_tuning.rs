@@ -404,6 +404,13 @@ fn candidates_carry_the_models_blockers_and_the_reasons_name_them() {
             .iter()
             .all(|c| !c.certified && !c.admissible && !c.pareto)
     );
+    // Regression (review of issue #12): `chosen` pointed at a candidate the model's
+    // blockers made inadmissible. Now nothing is chosen; the best one that meets the
+    // aims is proposed, uncertified.
+    assert_eq!(r.tuning.chosen, None);
+    let proposed = r.tuning.proposed.expect("a proposal");
+    assert!(r.tuning.candidates[proposed].meets_aims);
+    assert!(r.reasons.iter().any(|x| x == "tuning.no_admissible_gains"));
     let r = pelican_gravity("pd_gravity_compensation", r#", "bounds_method": "sampled""#);
     assert!(
         r.reasons.iter().any(|x| x == "bounds.sampled"),

@@ -118,16 +118,24 @@ fn settling_times_are_located_to_a_millisecond_on_the_dense_output() {
     let doc: serde_json::Value = serde_json::from_str(FIXTURES).expect("fixture JSON");
     for c in doc["cases"].as_array().expect("cases") {
         let f = |k: &str| c[k].as_f64().expect("number");
-        for method in [
-            Method::Dopri5 {
-                rtol: 1e-10,
-                atol: 1e-12,
-            },
-            Method::Dopri5 {
-                rtol: 1e-6,
-                atol: 1e-9,
-            },
-            Method::Rk4 { dt: 2e-4 },
+        // The located time is as good as the trajectory: 10 µs at SciPy's own
+        // tolerance; within 1 ms (the scan) at looser ones.
+        for (method, within) in [
+            (
+                Method::Dopri5 {
+                    rtol: 1e-10,
+                    atol: 1e-12,
+                },
+                1e-5,
+            ),
+            (
+                Method::Dopri5 {
+                    rtol: 1e-6,
+                    atol: 1e-9,
+                },
+                1e-3,
+            ),
+            (Method::Rk4 { dt: 2e-4 }, 1e-3),
         ] {
             let p = kasac_problem(
                 arm(c["arm"].as_str().expect("arm")),
@@ -143,7 +151,7 @@ fn settling_times_are_located_to_a_millisecond_on_the_dense_output() {
                 let t = t.as_f64().expect("number");
                 let ours = r.metrics.settling_time[i].expect("settles");
                 assert!(
-                    (ours - t).abs() < 1e-3,
+                    (ours - t).abs() < within,
                     "{} {} joint {i} ({method:?}): {ours} s vs SciPy {t} s",
                     c["arm"],
                     c["gains"]
@@ -545,4 +553,14 @@ fn simulate_on_a_urdf_computes_sound_bounds_only_when_asked() {
     let asked = problem(r#", "bounds_method": "sound", "bounds_options": {"time_limit": 2}"#);
     assert!(!asked.bounds_not_asked);
     assert!(asked.model.detail.guarantee.starts_with("sound"));
+    // Bounds recorded by an earlier `bounds` run of this model are used as they are
+    // (review of issue #12: they were rewritten to sampled, and the hash refused).
+    let d = &asked.model.detail;
+    let recorded = format!(
+        r#", "bounds": {{"dof": 6, "lambda_max": {}, "lambda_min": {}, "k_c": {}, "k_g": {}, "k_m": {}, "model_hash": "{}"}}"#,
+        d.lambda_max.value, d.lambda_min.value, d.k_c.value, d.k_g.value, d.k_m.value, d.model_hash
+    );
+    let given = problem(&recorded);
+    assert!(!given.bounds_not_asked);
+    assert!(given.model.detail.guarantee.starts_with("recorded"));
 }

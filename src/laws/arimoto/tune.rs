@@ -125,7 +125,9 @@ pub struct GravityCandidate {
     pub gains: GravityCompensatedGains,
     pub certificate: StabilityReport,
     /// The certificate's smallest relative margin, min over conditions of
-    /// margin/max(|rhs|, 1e-12)-scaled (−∞ when one fails; see [`relative_margin`]).
+    /// (lhs − rhs)/max(|lhs|, |rhs|) (−∞ when one fails; see [`relative_margin`]):
+    /// repairs made with a design margin μ give μ/(1 + μ) on the binding condition
+    /// (0.0909 for the default 0.1); a condition with rhs 0 gives 1.
     pub margin: f64,
     /// Worst over the payload ends: the index I (35), the last settling time of any
     /// joint (None: a joint did not settle), the largest overshoot / step, and the
@@ -136,7 +138,8 @@ pub struct GravityCandidate {
     pub torque_ratio: f64,
     /// Every simulation ran to its end (none diverged or ran out of budget).
     pub simulated: bool,
-    /// Every condition of the law holds (with the margin) and the simulations meet
+    /// Every condition of the law holds (the margin is built into the gains by the
+    /// repairs, not checked again here) and the simulations meet
     /// the aims (settled within `settle_within`, overshoot, torque): admissible but
     /// for what blocks the certificate of every candidate alike (a payload range,
     /// sampled bounds, the joint-limits domain).

@@ -120,13 +120,19 @@ pub fn minimise(p: &TuneProblem) -> Tuned {
             );
             // Kasac's keys are in every saturated_pid report, null when unknown.
             report.kasac = Some(super::ReportFields::default());
+            let factor = p.formulas.factor(p.bounds.dof());
             report.notes.push(format!(
-                "infeasible: λ_m{{K_P}} = {} ≤ k_g = {} (the printed k₁ = λ_m{{K_P}} − k_g ≤ 0), so no K_D, K_I minimise Î; raise K_P{}",
+                "infeasible: λ_m{{K_P}} = {} ≤ {}k_g = {} (k₁ of the {} forms ≤ 0), so no K_D, K_I minimise Î{}",
                 min_entry(&p.kp),
-                p.bounds.gravity_lipschitz(),
+                if factor == 1.0 { "" } else { "√n·" },
+                factor * p.bounds.gravity_lipschitz(),
+                match p.formulas {
+                    super::Formulas::Sufficient => "sufficient",
+                    super::Formulas::AsPrinted => "printed",
+                },
                 match p.u_max {
-                    Some(_) => " (a larger u_max allows a larger K_P by (57))",
-                    None => "",
+                    Some(_) => "; torque.feasibility says which K_P, steps and limits would do",
+                    None => "; raise K_P above it",
                 }
             ));
             report
@@ -226,15 +232,16 @@ impl Tuned {
             && p.bounds.gravity_lipschitz() > 0.0
             && let Some(u_max) = p.u_max.as_deref()
         {
-            let f = torque_feasibility(&p.bounds, &p.kp_bar, p.sigma_p, &p.q_d, &p.q0, u_max);
-            self.notes.push(format!(
-                "infeasible under the torque limits: Kasac's certificate needs K_P,i > √n·k_g = {:.4} N m/rad on every joint, and then the limits u_max allow steps of at most {:?} rad per joint (K_P set per joint; with (57)'s one K_P rule, {:.4} rad on every joint); the requested steps {:?} rad need u_max ≥ {:?} N m. A larger K_P or a smaller k_g is not available on this arm: a gravity-compensated law (pid_gravity_compensation) is tuned per joint",
-                f.kp_threshold,
-                round4(&f.largest_step),
-                f.largest_step_eq57,
-                round4(&f.requested_step),
-                round4(&f.least_u_max)
-            ));
+            let f = torque_feasibility(
+                &p.bounds,
+                &p.kp_bar,
+                p.sigma_p,
+                &p.q_d,
+                &p.q0,
+                u_max,
+                p.kp_source,
+            );
+            self.notes.push(feasibility_note(&f));
             torque.feasibility = Some(f);
         }
         let (kd, ki) = match self.gains {
@@ -304,11 +311,20 @@ fn round4(v: &[f64]) -> Vec<f64> {
     v.iter().map(|x| (x * 1e4).round() / 1e4).collect()
 }
 
-/// What the torque limits allow Kasac's law ([`TorqueFeasibility`]): with K_P,i at
-/// T = √n·k_g, the proportional torque T·d + K̄_P,i·shaped_peak(d) is increasing in
-/// the step d, so the largest step within u_max,i is found by bisection (to 1e-9
-/// rad); the least u_max,i is that torque at the requested step. Needs k_g > 0
-/// (then T > 0 and every figure is finite).
+/// What the torque limits allow Kasac's law ([`TorqueFeasibility`]), with T = √n·k_g
+/// the value λ_m{K_P} must exceed (Property 5, sufficient form) and p = shaped_peak:
+/// - per joint with K_P set per joint: the proportional torque T·d + K̄_P,i·p(d) is
+///   continuous and increasing in the step d (p is nondecreasing, K̄_P ≥ 0), so the
+///   steps some K_P,i > T allows are d < dᵢ* with T·dᵢ* + K̄_P,i·p(dᵢ*) = u_max,i,
+///   found by bisection (to 1e-9 rad, from below); at the requested step the limit
+///   must exceed T·|Δᵢ| + K̄_P,i·p(|Δᵢ|);
+/// - with (57), K_P,i = min(u_max,i/maxⱼ|Δⱼ|, (u_max,i − K̄_P,i·p(|Δᵢ|))/|Δᵢ|), so
+///   every joint needs u_max,i > T·maxⱼ|Δⱼ| as well: the least limit is the larger of
+///   the two, and the same step d on every joint is allowed when d < minᵢ dᵢ*;
+/// - `suggested_kp` (per joint, only when every requested step is below its dᵢ*):
+///   the midpoint of (T, (u_max,i − K̄_P,i·p(|Δᵢ|))/|Δᵢ|), which meets both.
+///
+/// Needs k_g > 0 (then T > 0 and every figure is finite).
 pub fn torque_feasibility(
     bounds: &crate::bounds::RobotBounds,
     kp_bar: &[f64],
@@ -316,18 +332,19 @@ pub fn torque_feasibility(
     q_d: &[f64],
     q0: &[f64],
     u_max: &[f64],
+    kp_source: crate::contract::KpSource,
 ) -> crate::contract::TorqueFeasibility {
     let threshold = super::Formulas::Sufficient.factor(bounds.dof()) * bounds.gravity_lipschitz();
     let steps: Vec<f64> = q_d.iter().zip(q0).map(|(d, s)| (d - s).abs()).collect();
-    let torque = |i: usize, d: f64| {
-        threshold * d + kp_bar.get(i).copied().unwrap_or(0.0) * super::shaped_peak(d, sigma_p)
-    };
+    let step_max = steps.iter().copied().fold(0.0, f64::max);
+    let bar = |i: usize| kp_bar.get(i).copied().unwrap_or(0.0);
+    let torque = |i: usize, d: f64| threshold * d + bar(i) * super::shaped_peak(d, sigma_p);
     let largest: Vec<f64> = (0..u_max.len())
         .map(|i| {
             let (mut lo, mut hi) = (0.0, u_max[i] / threshold);
             while hi - lo > 1e-9 {
                 let mid = 0.5 * (lo + hi);
-                if torque(i, mid) <= u_max[i] {
+                if torque(i, mid) < u_max[i] {
                     lo = mid;
                 } else {
                     hi = mid;
@@ -336,14 +353,59 @@ pub fn torque_feasibility(
             lo
         })
         .collect();
-    // (57): K_P,i = u_max,i/q_d,max, so every joint needs u_max,i/q_d,max > T.
-    let eq57 = u_max.iter().copied().fold(f64::INFINITY, f64::min) / threshold;
-    let eq57 = eq57.min(largest.iter().copied().fold(f64::INFINITY, f64::min));
+    let per_joint = crate::contract::KpSource::Given;
+    let least_u_max: Vec<f64> = (0..steps.len())
+        .map(|i| {
+            let own = torque(i, steps[i]);
+            if kp_source == per_joint {
+                own
+            } else {
+                own.max(threshold * step_max)
+            }
+        })
+        .collect();
+    let fits = (0..steps.len()).all(|i| steps[i] < largest[i]);
+    let suggested_kp = fits.then(|| {
+        (0..steps.len())
+            .map(|i| {
+                let ceiling = if steps[i] > 0.0 {
+                    (u_max[i] - bar(i) * super::shaped_peak(steps[i], sigma_p)) / steps[i]
+                } else {
+                    2.0 * threshold
+                };
+                0.5 * (threshold + ceiling.min(4.0 * threshold))
+            })
+            .collect()
+    });
+    let same_step = largest.iter().copied().fold(f64::INFINITY, f64::min);
     crate::contract::TorqueFeasibility {
         kp_threshold: threshold,
-        least_u_max: (0..steps.len()).map(|i| torque(i, steps[i])).collect(),
         requested_step: steps,
         largest_step: largest,
-        largest_step_eq57: eq57,
+        largest_step_eq57: same_step,
+        least_u_max,
+        suggested_kp,
+    }
+}
+
+/// The note that goes with [`torque_feasibility`]: which K_P would do, or which steps
+/// and limits.
+fn feasibility_note(f: &crate::contract::TorqueFeasibility) -> String {
+    let head = format!(
+        "k₁ fails: Kasac's certificate needs K_P,i > √n·k_g = {:.4} N m/rad on every joint",
+        f.kp_threshold
+    );
+    match &f.suggested_kp {
+        Some(kp) => format!(
+            "{head}; the torque limits allow it at these steps: give controller.kp per joint, e.g. {:?} (torque.feasibility.suggested_kp)",
+            round4(kp)
+        ),
+        None => format!(
+            "{head}, and at these steps the torque limits do not allow it: steps below {:?} rad per joint would (K_P set per joint; the same step on every joint: below {:.4} rad), or limits above {:?} N m for the requested steps {:?} rad. On an arm whose one k_g binds its weakest joint, a gravity-compensated law (pid_gravity_compensation) is tuned per joint",
+            round4(&f.largest_step),
+            f.largest_step_eq57,
+            round4(&f.least_u_max),
+            round4(&f.requested_step)
+        ),
     }
 }
