@@ -1769,7 +1769,13 @@ pub struct RawBoundsRequest {
 
 /// Parses a `bounds` request document (shape limits and unknown fields checked).
 pub fn parse_bounds_request(text: &str) -> Result<RawBoundsRequest, InvalidInput> {
-    let value = parse_json(text)?;
+    bounds_request_from_value(&parse_json(text)?)
+}
+
+/// Deserialises an already-parsed JSON value into a [`RawBoundsRequest`].
+pub fn bounds_request_from_value(
+    value: &serde_json::Value,
+) -> Result<RawBoundsRequest, InvalidInput> {
     if !value.is_object() {
         return Err(InvalidInput::field(
             "",
@@ -1779,7 +1785,7 @@ pub fn parse_bounds_request(text: &str) -> Result<RawBoundsRequest, InvalidInput
             ),
         ));
     }
-    serde_path_to_error::deserialize(&value)
+    serde_path_to_error::deserialize(value)
         .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))
 }
 

@@ -31,6 +31,7 @@ pub mod bounds;
 pub mod commands;
 pub mod contract;
 pub mod error;
+pub mod execute;
 pub mod gains;
 pub mod laws;
 pub mod model;

@@ -7,7 +7,8 @@ use std::process::ExitCode;
 use clap::{Parser, Subcommand, ValueEnum};
 
 use gaintune::InvalidInput;
-use gaintune::{commands, contract, service, text};
+use gaintune::execute::{self, Kind};
+use gaintune::{contract, service, text};
 
 /// Exit statuses of the contract.
 const EXIT_OK: u8 = 0;
@@ -288,64 +289,27 @@ fn main() -> ExitCode {
             return ExitCode::from(EXIT_INVALID);
         }
     };
-    let progress = StatusLine::new();
-    let limit = progress.limit();
-    if let Command::Bounds { .. } = cli.command {
-        return match contract::bounds_request(&input) {
-            Ok(robot) => match progress.done(commands::bounds_within(&robot, &limit)) {
-                Ok(report) => {
-                    emit(&report, format, || text::bounds(&report));
-                    ExitCode::from(EXIT_OK)
-                }
-                Err(e) => {
-                    eprintln!("error: {e}");
-                    ExitCode::from(EXIT_NOT_CERTIFIED)
-                }
-            },
-            Err(e) => report_invalid(&e),
-        };
-    }
-    let raw = match contract::parse_request(&input) {
-        Ok(raw) => raw,
+    let kind = match cli.command {
+        Command::Tune { .. } => Kind::Tune,
+        Command::Check { .. } => Kind::Check,
+        Command::Simulate { .. } => Kind::Simulate,
+        Command::Bounds { .. } => Kind::Bounds,
+        Command::Presets { .. } | Command::Serve(_) => return ExitCode::from(EXIT_OK),
+    };
+    let parsed = match execute::parse(kind, &input) {
+        Ok(p) => p,
         Err(e) => return report_invalid(&e),
     };
-    match cli.command {
-        Command::Tune { .. } => match progress.done(contract::tune_request_within(&raw, &limit)) {
-            Ok(problem) => {
-                let response = progress.done(commands::tune_request_within(&problem, &limit));
-                emit(&response, format, || text::tune_outcome(&response));
-                status(response.certified())
-            }
-            Err(e) => report_invalid(&e),
-        },
-        Command::Check { .. } => {
-            match progress.done(contract::check_problem_within(&raw, &limit, 1.0)) {
-                Ok(problem) => {
-                    let response = commands::check_response(&problem);
-                    emit(&response, format, || text::check(&response));
-                    status(response.certified)
-                }
-                Err(e) => report_invalid(&e),
-            }
+    let progress = StatusLine::new();
+    let limit = progress.limit();
+    match progress.done(execute::run(&parsed, &limit)) {
+        Ok(outcome) => {
+            emit(&outcome.to_json(&parsed.provenance), format, || {
+                outcome.text()
+            });
+            status(outcome.verdict().ok())
         }
-        Command::Simulate { .. } => {
-            match progress.done(contract::simulate_problem_within(&raw, &limit)) {
-                Ok(problem) => match progress.done(commands::simulate_within(&problem, &limit)) {
-                    Ok(report) => {
-                        emit(&report, format, || text::simulation(&report));
-                        status(report.status == gaintune::sim::Status::Settled)
-                    }
-                    Err(e) => report_invalid(&gaintune::InvalidInput::field(
-                        "/integrator/dt",
-                        e.to_string(),
-                    )),
-                },
-                Err(e) => report_invalid(&e),
-            }
-        }
-        Command::Bounds { .. } | Command::Presets { .. } | Command::Serve(_) => {
-            ExitCode::from(EXIT_OK)
-        }
+        Err(e) => report_invalid(&e),
     }
 }
 

@@ -36,9 +36,10 @@ use tower_http::request_id::{
 use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 
+use crate::contract;
 use crate::error::{FieldError, InvalidInput, InvalidKind};
+use crate::execute::{self, Kind};
 use crate::work::{Cancel, WorkLimit};
-use crate::{commands, contract};
 
 /// Largest request body accepted, bytes (URDFs included).
 pub const MAX_BODY_BYTES: usize = 2 << 20;
@@ -457,54 +458,23 @@ async fn compute(
 
 // ------------------------------------------------------------------ handlers
 
-/// Whether a tune/check request may cost more than microseconds: a model robot
-/// (bounds to compute, a verification to simulate). Given bounds are answered on
-/// the async worker (tens of µs); everything else goes to the blocking pool.
-fn needs_pool(raw: &contract::RawRequest) -> bool {
-    raw.robot.as_ref().is_some_and(|r| r.bounds.is_none())
-}
-
-/// A request body type a handler accepts: how to parse it, and whether its work may
-/// be slow.
-trait Parsed: Sized + Send + 'static {
-    fn parse(text: &str) -> Result<Self, InvalidInput>;
-    fn needs_pool(&self, simulate: bool) -> bool;
-}
-
-impl Parsed for contract::RawRequest {
-    fn parse(text: &str) -> Result<Self, InvalidInput> {
-        contract::parse_request(text)
-    }
-    fn needs_pool(&self, simulate: bool) -> bool {
-        simulate || needs_pool(self)
-    }
-}
-
-impl Parsed for contract::RawBoundsRequest {
-    fn parse(text: &str) -> Result<Self, InvalidInput> {
-        contract::parse_bounds_request(text)
-    }
-    fn needs_pool(&self, _simulate: bool) -> bool {
-        true
-    }
-}
-
-/// The shape of every POST handler: parse the body, then run it inline (given
-/// bounds: microseconds) or on the blocking pool within the request's work limit.
-async fn answer<R: Parsed>(
-    state: AppState,
-    JsonText(text): JsonText,
-    simulate: bool,
-    run: impl FnOnce(R, &WorkLimit) -> Result<Response, InvalidInput> + Send + 'static,
-) -> Response {
-    let raw = match R::parse(&text) {
-        Ok(raw) => raw,
+/// The shape of every POST handler: parse the body as a request of `kind`, then run
+/// it through the one dispatcher ([`crate::execute`]) inline (given bounds:
+/// microseconds) or on the blocking pool within the request's work limit. Invalid
+/// fields are 422; every outcome is 200.
+async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Response {
+    let parsed = match execute::parse(kind, &text) {
+        Ok(p) => p,
         Err(e) => return invalid(e),
     };
-    if raw.needs_pool(simulate) {
-        compute(&state, move |limit| run(raw, limit).unwrap_or_else(invalid)).await
+    let respond = |parsed: &execute::Parsed, limit: &WorkLimit| match execute::run(parsed, limit) {
+        Ok(outcome) => json_response(StatusCode::OK, &outcome.to_json(&parsed.provenance)),
+        Err(e) => invalid(e),
+    };
+    if parsed.is_slow() {
+        compute(&state, move |limit| respond(&parsed, limit)).await
     } else {
-        run(raw, &WorkLimit::none()).unwrap_or_else(invalid)
+        respond(&parsed, &WorkLimit::none())
     }
 }
 
@@ -537,14 +507,7 @@ fn bounds_example() -> serde_json::Value {
     security((), ("bearer" = []))
 )]
 async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
-    answer(state, body, false, |raw: contract::RawRequest, limit| {
-        let p = contract::tune_request_within(&raw, limit)?;
-        Ok(json_response(
-            StatusCode::OK,
-            &commands::tune_request_within(&p, limit),
-        ))
-    })
-    .await
+    answer(state, body, Kind::Tune).await
 }
 
 /// Evaluate the stability conditions of given gains, condition by condition.
@@ -558,11 +521,7 @@ async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
     security((), ("bearer" = []))
 )]
 async fn check(State(state): State<AppState>, body: JsonText) -> Response {
-    answer(state, body, false, |raw: contract::RawRequest, limit| {
-        let p = contract::check_problem_within(&raw, limit, 1.0)?;
-        Ok(json_response(StatusCode::OK, &commands::check_response(&p)))
-    })
-    .await
+    answer(state, body, Kind::Check).await
 }
 
 /// Simulate given gains on a preset or URDF model.
@@ -576,13 +535,7 @@ async fn check(State(state): State<AppState>, body: JsonText) -> Response {
     security((), ("bearer" = []))
 )]
 async fn simulate(State(state): State<AppState>, body: JsonText) -> Response {
-    answer(state, body, true, |raw: contract::RawRequest, limit| {
-        let p = contract::simulate_problem_within(&raw, limit)?;
-        commands::simulate_within(&p, limit)
-            .map(|r| json_response(StatusCode::OK, &r))
-            .map_err(|e| InvalidInput::field("/integrator/dt", e.to_string()))
-    })
-    .await
+    answer(state, body, Kind::Simulate).await
 }
 
 /// Compute λ_max{M}, λ_min{M}, k_c, k_g, k_m of a preset or URDF model.
@@ -596,18 +549,7 @@ async fn simulate(State(state): State<AppState>, body: JsonText) -> Response {
     security((), ("bearer" = []))
 )]
 async fn bounds(State(state): State<AppState>, body: JsonText) -> Response {
-    answer(
-        state,
-        body,
-        false,
-        |raw: contract::RawBoundsRequest, limit| {
-            let robot = contract::bounds_request_from_raw(&raw)?;
-            commands::bounds_within(&robot, limit)
-                .map(|r| json_response(StatusCode::OK, &r))
-                .map_err(|e| InvalidInput::field("/robot", e))
-        },
-    )
-    .await
+    answer(state, body, Kind::Bounds).await
 }
 
 /// The built-in robot models, with parameters, conventions and sources.
@@ -814,13 +756,56 @@ async fn echo(body: Bytes) -> Response {
     ),
     paths(tune, check, simulate, bounds, presets, healthz, readyz, metrics, openapi_json),
     components(schemas(ProblemDetails)),
-    modifiers(&BearerAuth),
+    modifiers(&BearerAuth, &ProvenanceKeys),
     tags((name = "gaintune", description = "tuning, certificates, simulation, model bounds"),
          (name = "operations", description = "health, readiness, metrics, this document"))
 )]
 pub struct ApiDoc;
 
 struct BearerAuth;
+
+/// Adds the provenance keys every response of a command carries at its top level
+/// ([`crate::execute::Provenance`], added by [`crate::execute::Outcome::to_json`]) to
+/// the schemas of those responses. They are not `required` there because the same
+/// schemas also describe nested parts (a tune's `bounds` and `verification`), which
+/// do not carry them.
+struct ProvenanceKeys;
+
+impl utoipa::Modify for ProvenanceKeys {
+    fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::RefOr;
+        use utoipa::openapi::schema::{ObjectBuilder, Schema, Type};
+        let Some(components) = openapi.components.as_mut() else {
+            return;
+        };
+        let key = |doc: &str| {
+            RefOr::T(Schema::Object(
+                ObjectBuilder::new()
+                    .schema_type(Type::String)
+                    .description(Some(doc))
+                    .build(),
+            ))
+        };
+        for name in [
+            "TuneResponse",
+            "GravityTuneResponse",
+            "CheckResponse",
+            "SimulationReport",
+            "BoundsReport",
+        ] {
+            if let Some(RefOr::T(Schema::Object(o))) = components.schemas.get_mut(name) {
+                o.properties.insert(
+                    "input_sha256".into(),
+                    key("top-level responses: SHA-256 (hex) of the canonical request (keys sorted, no whitespace, \"kind\" set to the command)"),
+                );
+                o.properties.insert(
+                    "gaintune_version".into(),
+                    key("top-level responses: the gaintune version that answered"),
+                );
+            }
+        }
+    }
+}
 
 impl utoipa::Modify for BearerAuth {
     fn modify(&self, openapi: &mut utoipa::openapi::OpenApi) {

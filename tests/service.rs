@@ -402,3 +402,44 @@ fn the_default_bounds_search_fits_the_services_share_so_it_is_cached() {
         "default search {search:?} against the service's {share} s"
     );
 }
+
+/// Every answer carries its provenance (issue #13): the SHA-256 of the canonical
+/// request and gaintune's version. The golden hash is Python's
+/// `hashlib.sha256(json.dumps(request | {"kind": "tune"}, sort_keys=True,
+/// separators=(",", ":")))` of examples/kasac_case1.json: an independent canonical
+/// form. Key order and whitespace do not change it; a number does; so does the kind.
+#[tokio::test]
+async fn every_answer_carries_the_hash_of_its_canonical_request() {
+    const GOLDEN: &str = "0b391065f384764166dc455bd75f1c1644ecef5933969aaa78fe4c94d72da314";
+    let text = example("kasac_case1.json");
+    let (status, _, v) = call(app(), "POST", "/v1/tune", &text).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(v["input_sha256"], GOLDEN);
+    assert_eq!(v["gaintune_version"], env!("CARGO_PKG_VERSION"));
+    // The same request, keys reordered and pretty-printed.
+    let value: serde_json::Value = serde_json::from_str(&text).expect("JSON");
+    let reordered = format!(
+        "{{\n \"tau\": 0.01, \"optimizer\": {}, \"q_d\": {},\n \"controller\": {}, \"robot\": {} }}",
+        value["optimizer"], value["q_d"], value["controller"], value["robot"]
+    );
+    let (_, _, again) = call(app(), "POST", "/v1/tune", &reordered).await;
+    assert_eq!(again["input_sha256"], GOLDEN);
+    let changed = text.replace("75.46", "75.47");
+    let (_, _, other) = call(app(), "POST", "/v1/tune", &changed).await;
+    assert_ne!(other["input_sha256"], GOLDEN);
+    let as_check = gaintune::execute::input_sha256(gaintune::execute::Kind::Check, &value);
+    assert_ne!(as_check, GOLDEN);
+    // Every command's answer has them, from the CLI too.
+    for (route, file) in [
+        ("/v1/check", "check_failing.json"),
+        ("/v1/simulate", "simulate_kasac_2r.json"),
+        ("/v1/bounds", "bounds_pelican.json"),
+    ] {
+        let (_, _, v) = call(app(), "POST", route, &example(file)).await;
+        assert_eq!(
+            v["input_sha256"].as_str().map(str::len),
+            Some(64),
+            "{route}"
+        );
+    }
+}

@@ -1,0 +1,284 @@
+//! The one dispatcher: a request of a kind (`tune`, `check`, `simulate`, `bounds`)
+//! as text in, an [`Outcome`] or an [`InvalidInput`] out. The CLI, the HTTP routes
+//! and `batch` all call it; each edge maps the result to its own form (an exit
+//! status, an HTTP status, a batch entry) and nothing else.
+//!
+//! It is split in two so that the service can decide where to run the work before
+//! running it: [`parse`] (microseconds: JSON, shape limits, the kind's raw type) and
+//! [`run`] (validation into the core's problem types, then the command). [`execute`]
+//! is both.
+//!
+//! Every outcome carries its provenance ([`Provenance`]): the SHA-256 of the
+//! canonical request and gaintune's version, so that a certificate can be traced to
+//! exactly what was asked and a CI run compared with the last.
+
+use serde::Serialize;
+
+use crate::contract;
+use crate::error::InvalidInput;
+use crate::work::WorkLimit;
+
+/// The commands a request can be.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Kind {
+    Tune,
+    Check,
+    Simulate,
+    Bounds,
+}
+
+impl Kind {
+    /// Every kind, in the contract's order.
+    pub const ALL: [Kind; 4] = [Kind::Tune, Kind::Check, Kind::Simulate, Kind::Bounds];
+
+    /// The contract's name (`tune`, `check`, `simulate`, `bounds`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Kind::Tune => "tune",
+            Kind::Check => "check",
+            Kind::Simulate => "simulate",
+            Kind::Bounds => "bounds",
+        }
+    }
+
+    /// The kind of a name, if it is one.
+    pub fn from_name(name: &str) -> Option<Kind> {
+        Kind::ALL.into_iter().find(|k| k.name() == name)
+    }
+}
+
+/// What an answer says of where it came from.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+pub struct Provenance {
+    /// SHA-256 (hex) of the canonical request: the request as JSON with `"kind"`
+    /// set to its command, object keys sorted, no whitespace, numbers in serde_json's
+    /// shortest round-trip form. The same request gives the same hash from the CLI,
+    /// the service or a batch file (whose `kind` is part of the request).
+    pub input_sha256: String,
+    /// gaintune's version (Cargo's), which together with the hash fixes the answer
+    /// (up to the time budgets of bounds searches that end on time).
+    pub gaintune_version: &'static str,
+}
+
+/// A parsed request: its kind, its raw fields, and its provenance.
+#[derive(Debug, Clone)]
+pub struct Parsed {
+    pub kind: Kind,
+    pub body: Body,
+    pub provenance: Provenance,
+}
+
+/// The raw fields of a request, by the type its kind reads.
+#[derive(Debug, Clone)]
+pub enum Body {
+    /// `tune`, `check`, `simulate`.
+    Request(Box<contract::RawRequest>),
+    /// `bounds`.
+    Bounds(contract::RawBoundsRequest),
+}
+
+impl Parsed {
+    /// Whether the work may cost more than microseconds (a model robot: bounds to
+    /// compute, a verification to simulate; any simulation; any bounds): the service
+    /// runs such work on its blocking pool, the rest inline.
+    pub fn is_slow(&self) -> bool {
+        match (&self.body, self.kind) {
+            (Body::Bounds(_), _) | (_, Kind::Simulate) => true,
+            (Body::Request(raw), _) => raw.robot.as_ref().is_some_and(|r| r.bounds.is_none()),
+        }
+    }
+}
+
+/// The answer to a valid request.
+#[derive(Debug, Clone)]
+pub enum Outcome {
+    Tune(contract::TuneOutcome),
+    Check(Box<contract::CheckResponse>),
+    Simulate(Box<crate::sim::SimulationReport>),
+    Bounds(Box<contract::BoundsReport>),
+}
+
+/// What an answer means for an edge: the CLI's exit status 0 or 1, a batch job's
+/// status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum Verdict {
+    /// `tune`, `check`: certified.
+    Certified,
+    /// `tune`, `check`: valid, but not certified (or no certified gains exist).
+    NotCertified,
+    /// `simulate`: every joint settled.
+    Settled,
+    /// `simulate`: not settled, diverged or out of budget.
+    NotSettled,
+    /// `bounds`: computed.
+    Computed,
+}
+
+impl Verdict {
+    /// Whether an edge counts it as a success (CLI exit 0, a passing batch job).
+    pub fn ok(self) -> bool {
+        matches!(
+            self,
+            Verdict::Certified | Verdict::Settled | Verdict::Computed
+        )
+    }
+}
+
+impl Outcome {
+    pub fn kind(&self) -> Kind {
+        match self {
+            Outcome::Tune(_) => Kind::Tune,
+            Outcome::Check(_) => Kind::Check,
+            Outcome::Simulate(_) => Kind::Simulate,
+            Outcome::Bounds(_) => Kind::Bounds,
+        }
+    }
+
+    pub fn verdict(&self) -> Verdict {
+        let certified = |c: bool| {
+            if c {
+                Verdict::Certified
+            } else {
+                Verdict::NotCertified
+            }
+        };
+        match self {
+            Outcome::Tune(t) => certified(t.certified()),
+            Outcome::Check(c) => certified(c.certified),
+            Outcome::Simulate(s) if s.status == crate::sim::Status::Settled => Verdict::Settled,
+            Outcome::Simulate(_) => Verdict::NotSettled,
+            Outcome::Bounds(_) => Verdict::Computed,
+        }
+    }
+
+    /// The reasons of a `tune` or `check` verdict (empty for the others).
+    pub fn reasons(&self) -> Vec<String> {
+        match self {
+            Outcome::Tune(contract::TuneOutcome::Kasac(r)) => r.reasons.clone(),
+            Outcome::Tune(contract::TuneOutcome::GravityCompensated(r)) => r.reasons.clone(),
+            Outcome::Check(c) => c.reasons.clone(),
+            Outcome::Simulate(s) if s.status != crate::sim::Status::Settled => {
+                vec![format!("simulation.{}", s.status.name())]
+            }
+            _ => Vec::new(),
+        }
+    }
+
+    /// The response document: the command's response with the provenance's keys
+    /// (`input_sha256`, `gaintune_version`) added at its top level.
+    pub fn to_json(&self, provenance: &Provenance) -> serde_json::Value {
+        let mut value = match self {
+            Outcome::Tune(t) => serde_json::to_value(t),
+            Outcome::Check(c) => serde_json::to_value(c),
+            Outcome::Simulate(s) => serde_json::to_value(s),
+            Outcome::Bounds(b) => serde_json::to_value(b),
+        }
+        .unwrap_or(serde_json::Value::Null);
+        if let Some(o) = value.as_object_mut() {
+            o.insert(
+                "input_sha256".into(),
+                serde_json::Value::String(provenance.input_sha256.clone()),
+            );
+            o.insert(
+                "gaintune_version".into(),
+                serde_json::Value::String(provenance.gaintune_version.into()),
+            );
+        }
+        value
+    }
+
+    /// The `--format text` rendering.
+    pub fn text(&self) -> String {
+        match self {
+            Outcome::Tune(t) => crate::text::tune_outcome(t),
+            Outcome::Check(c) => crate::text::check(c),
+            Outcome::Simulate(s) => crate::text::simulation(s),
+            Outcome::Bounds(b) => crate::text::bounds(b),
+        }
+    }
+}
+
+/// SHA-256 (hex) of the canonical form of a request of `kind` ([`Provenance`]).
+pub fn input_sha256(kind: Kind, request: &serde_json::Value) -> String {
+    use sha2::Digest;
+    let mut canonical = request.clone();
+    if let Some(o) = canonical.as_object_mut() {
+        o.insert("kind".into(), serde_json::Value::String(kind.name().into()));
+    }
+    // serde_json's Map is ordered by key (no `preserve_order`), so this is sorted.
+    let text = serde_json::to_string(&canonical).unwrap_or_default();
+    sha2::Sha256::digest(text.as_bytes())
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
+}
+
+/// Parses a request of `kind`: JSON with the contract's shape limits and repeated
+/// keys refused, then the kind's raw type (unknown fields refused).
+pub fn parse(kind: Kind, text: &str) -> Result<Parsed, InvalidInput> {
+    let value = contract::parse_json(text)?;
+    parse_value(kind, &value)
+}
+
+/// [`parse`] of a document already read by [`contract::parse_json`].
+pub fn parse_value(kind: Kind, value: &serde_json::Value) -> Result<Parsed, InvalidInput> {
+    let provenance = Provenance {
+        input_sha256: input_sha256(kind, value),
+        gaintune_version: env!("CARGO_PKG_VERSION"),
+    };
+    let body = match kind {
+        Kind::Bounds => Body::Bounds(contract::bounds_request_from_value(value)?),
+        _ => Body::Request(Box::new(contract::raw_request_from_value(value)?)),
+    };
+    Ok(Parsed {
+        kind,
+        body,
+        provenance,
+    })
+}
+
+/// Validates and runs a parsed request within `limit`. Invalid fields are an
+/// `Err`; "not certified", "not settled" are outcomes.
+pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> {
+    use crate::commands;
+    match (&parsed.body, parsed.kind) {
+        (Body::Bounds(raw), _) => {
+            let robot = contract::bounds_request_from_raw(raw)?;
+            commands::bounds_within(&robot, limit)
+                .map(|b| Outcome::Bounds(Box::new(b)))
+                .map_err(|e| InvalidInput::field("/robot", e))
+        }
+        (Body::Request(raw), Kind::Tune) => {
+            let problem = contract::tune_request_within(raw, limit)?;
+            Ok(Outcome::Tune(commands::tune_request_within(
+                &problem, limit,
+            )))
+        }
+        (Body::Request(raw), Kind::Check) => {
+            let problem = contract::check_problem_within(raw, limit, 1.0)?;
+            Ok(Outcome::Check(Box::new(commands::check_response(&problem))))
+        }
+        (Body::Request(raw), Kind::Simulate) => {
+            let problem = contract::simulate_problem_within(raw, limit)?;
+            commands::simulate_within(&problem, limit)
+                .map(|r| Outcome::Simulate(Box::new(r)))
+                .map_err(|e| InvalidInput::field("/integrator/dt", e.to_string()))
+        }
+        (Body::Request(_), Kind::Bounds) => Err(InvalidInput::field(
+            "",
+            "a bounds request is read as {\"robot\": ..}",
+        )),
+    }
+}
+
+/// [`parse`] then [`run`]: the answer to a request of `kind`, with its provenance.
+pub fn execute(
+    kind: Kind,
+    text: &str,
+    limit: &WorkLimit,
+) -> Result<(Outcome, Provenance), InvalidInput> {
+    let parsed = parse(kind, text)?;
+    run(&parsed, limit).map(|o| (o, parsed.provenance))
+}
