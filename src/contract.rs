@@ -1781,7 +1781,7 @@ pub fn bounds_request_from_value(
             "",
             format!(
                 "the request must be a JSON object, got {}",
-                json_kind(&value)
+                json_kind(value)
             ),
         ));
     }

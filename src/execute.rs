@@ -75,7 +75,7 @@ pub enum Body {
     /// `tune`, `check`, `simulate`.
     Request(Box<contract::RawRequest>),
     /// `bounds`.
-    Bounds(contract::RawBoundsRequest),
+    Bounds(Box<contract::RawBoundsRequest>),
 }
 
 impl Parsed {
@@ -229,7 +229,7 @@ pub fn parse_value(kind: Kind, value: &serde_json::Value) -> Result<Parsed, Inva
         gaintune_version: env!("CARGO_PKG_VERSION"),
     };
     let body = match kind {
-        Kind::Bounds => Body::Bounds(contract::bounds_request_from_value(value)?),
+        Kind::Bounds => Body::Bounds(Box::new(contract::bounds_request_from_value(value)?)),
         _ => Body::Request(Box::new(contract::raw_request_from_value(value)?)),
     };
     Ok(Parsed {
