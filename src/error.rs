@@ -7,7 +7,7 @@
 use serde::Serialize;
 
 /// One offending field.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize, utoipa::ToSchema)]
 pub struct FieldError {
     /// JSON pointer of the field in the request, e.g. `/robot/bounds/lambda_max`
     /// (the empty string for the document itself).

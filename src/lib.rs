@@ -27,6 +27,7 @@
 //! assert!((kd - 37.4).abs() / 37.4 < 0.015); // Kasac Sec. 5: K_D = 37.4
 //! ```
 
+pub mod batch;
 pub mod bounds;
 pub mod commands;
 pub mod contract;

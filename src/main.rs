@@ -109,6 +109,45 @@ struct RequestArgs {
     tip: Option<String>,
 }
 
+#[derive(Clone, Copy, ValueEnum)]
+enum FailOn {
+    /// Exit 1 when any job is not certified, not settled, invalid or unreadable
+    NotCertified,
+    /// Exit 0 whatever the jobs' verdicts (a report-only run)
+    Never,
+}
+
+#[derive(clap::Args)]
+struct BatchArgs {
+    /// Request files or folders (every *.json below a folder, recursively)
+    #[arg(required = true)]
+    paths: Vec<String>,
+    /// Jobs run at once (default: the number of cores)
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Write the JSON report here (- for standard output, which then carries nothing else)
+    #[arg(long, value_name = "FILE")]
+    out: Option<String>,
+    /// Write a JUnit XML report here (a test suite per folder, a test case per file)
+    #[arg(long, value_name = "FILE")]
+    junit: Option<String>,
+    /// Run only shard I of N (1 ≤ I ≤ N), a stable split by file path
+    #[arg(long, value_name = "I/N")]
+    shard: Option<String>,
+    /// An earlier JSON report: print which jobs changed status, gains or margins
+    #[arg(long, value_name = "FILE")]
+    compare: Option<String>,
+    /// With --compare: a margin that shrank by more than this fraction counts as changed
+    #[arg(long, default_value_t = 0.1)]
+    margin_threshold: f64,
+    /// With --compare: write the comparison as Markdown here (for a pull-request comment)
+    #[arg(long, value_name = "FILE")]
+    markdown: Option<String>,
+    /// When the exit status is 1
+    #[arg(long, value_enum, default_value = "not-certified")]
+    fail_on: FailOn,
+}
+
 #[derive(Subcommand)]
 enum Command {
     /// Minimise Kasac's performance bound Î over K_D, K_I (K_P given or from u_max) and certify
@@ -145,6 +184,16 @@ enum Command {
         #[command(flatten)]
         input: RequestArgs,
     },
+    /// Run many request files (each with a top-level "kind": tune, check, simulate or
+    /// bounds) as one batch, in parallel; report as JSON and JUnit; compare with an
+    /// earlier report
+    #[command(
+        after_help = "Example:\n  gaintune batch examples/ci/fleet --out report.json --junit report.xml\n  \
+        gaintune batch examples/ci/fleet --compare previous.json --markdown changes.md\n\n\
+        Exit status: 0 every job passed (certified, settled, computed), 1 some did not\n\
+        (or was invalid; 0 with --fail-on never), 2 bad arguments."
+    )]
+    Batch(BatchArgs),
     /// Serve the JSON API over HTTP (POST /v1/tune, /v1/check, /v1/simulate, /v1/bounds; GET /v1/presets, /healthz)
     Serve(ServeArgs),
     /// List the built-in robot models with their parameters, conventions and sources
@@ -275,6 +324,7 @@ fn main() -> ExitCode {
         | Command::Bounds { input }
         | Command::Simulate { input } => input,
         Command::Serve(args) => return serve(args),
+        Command::Batch(args) => return batch(args),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
             emit(&list, *format, || text::presets(&list));
@@ -294,7 +344,9 @@ fn main() -> ExitCode {
         Command::Check { .. } => Kind::Check,
         Command::Simulate { .. } => Kind::Simulate,
         Command::Bounds { .. } => Kind::Bounds,
-        Command::Presets { .. } | Command::Serve(_) => return ExitCode::from(EXIT_OK),
+        Command::Presets { .. } | Command::Serve(_) | Command::Batch(_) => {
+            return ExitCode::from(EXIT_OK);
+        }
     };
     let parsed = match execute::parse(kind, &input) {
         Ok(p) => p,
@@ -310,6 +362,217 @@ fn main() -> ExitCode {
             status(outcome.verdict().ok())
         }
         Err(e) => report_invalid(&e),
+    }
+}
+
+/// Every request file a batch names: the files given, and every `*.json` below the
+/// folders given (recursively, symbolic links not followed), each once, sorted by
+/// path.
+fn batch_files(paths: &[String]) -> Result<Vec<String>, String> {
+    fn walk(dir: &std::path::Path, out: &mut Vec<String>, depth: usize) -> Result<(), String> {
+        if depth > 64 {
+            return Err(format!("{}: folders nested deeper than 64", dir.display()));
+        }
+        let entries =
+            std::fs::read_dir(dir).map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
+        for entry in entries {
+            let entry = entry.map_err(|e| format!("cannot read {}: {e}", dir.display()))?;
+            let path = entry.path();
+            let kind = entry
+                .file_type()
+                .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            if kind.is_dir() {
+                walk(&path, out, depth + 1)?;
+            } else if kind.is_file() && path.extension().is_some_and(|e| e == "json") {
+                out.push(path.to_string_lossy().into_owned());
+            }
+        }
+        Ok(())
+    }
+    let mut files = Vec::new();
+    for p in paths {
+        let path = std::path::Path::new(p);
+        let meta = std::fs::metadata(path).map_err(|e| format!("cannot read {p}: {e}"))?;
+        if meta.is_dir() {
+            walk(path, &mut files, 0)?;
+        } else {
+            files.push(p.clone());
+        }
+    }
+    files.sort();
+    files.dedup();
+    Ok(files)
+}
+
+fn parse_shard(text: &str) -> Result<(usize, usize), String> {
+    let parsed = text.split_once('/').and_then(|(i, n)| {
+        Some((
+            i.trim().parse::<usize>().ok()?,
+            n.trim().parse::<usize>().ok()?,
+        ))
+    });
+    match parsed {
+        Some((i, n)) if n >= 1 && (1..=n).contains(&i) => Ok((i, n)),
+        _ => Err(format!("--shard must be I/N with 1 ≤ I ≤ N, got {text:?}")),
+    }
+}
+
+fn write_file(path: &str, text: &str) -> Result<(), String> {
+    if path == "-" {
+        write_stdout(text);
+        return Ok(());
+    }
+    std::fs::write(path, text).map_err(|e| format!("cannot write {path}: {e}"))
+}
+
+fn batch(args: &BatchArgs) -> ExitCode {
+    use gaintune::batch::{self, JobInput};
+    let fail = |e: String| {
+        eprintln!("error: {e}");
+        ExitCode::from(EXIT_INVALID)
+    };
+    let mut files = match batch_files(&args.paths) {
+        Ok(f) => f,
+        Err(e) => return fail(e),
+    };
+    if let Some(shard) = &args.shard {
+        match parse_shard(shard) {
+            Ok((i, n)) => files.retain(|f| batch::in_shard(f, i, n)),
+            Err(e) => return fail(e),
+        }
+    }
+    if !(args.margin_threshold.is_finite() && args.margin_threshold >= 0.0) {
+        return fail(format!(
+            "--margin-threshold must be a number ≥ 0, got {}",
+            args.margin_threshold
+        ));
+    }
+    let previous = match &args.compare {
+        None => None,
+        Some(path) => match read_input_unlimited(path).and_then(|t| {
+            serde_json::from_str::<batch::BatchReport>(&t)
+                .map_err(|e| format!("{path} is not a gaintune batch report: {e}"))
+        }) {
+            Ok(r) => Some(r),
+            Err(e) => return fail(e),
+        },
+    };
+    if args.markdown.is_some() && previous.is_none() {
+        return fail("--markdown needs --compare".into());
+    }
+    let inputs: Vec<JobInput> = files
+        .iter()
+        .map(|f| JobInput {
+            file: f.clone(),
+            text: read_input(f),
+        })
+        .collect();
+    let jobs = args.jobs.unwrap_or_else(|| {
+        std::thread::available_parallelism().map_or(1, std::num::NonZeroUsize::get)
+    });
+    if jobs == 0 {
+        return fail("--jobs must be at least 1".into());
+    }
+    let progress = BatchProgress::new(inputs.len());
+    let report = batch::run_batch(
+        &inputs,
+        jobs,
+        gaintune::work::WorkLimit::none,
+        |n, total| progress.tick(n, total),
+    );
+    progress.finish();
+    let to_stdout = args.out.as_deref() == Some("-");
+    if let Some(out) = &args.out {
+        let text = match serde_json::to_string_pretty(&report) {
+            Ok(t) => t + "\n",
+            Err(e) => return fail(format!("cannot serialise the report: {e}")),
+        };
+        if let Err(e) = write_file(out, &text) {
+            return fail(e);
+        }
+    }
+    if let Some(path) = &args.junit {
+        match batch::junit(&report) {
+            Ok(xml) => {
+                if let Err(e) = write_file(path, &xml) {
+                    return fail(e);
+                }
+            }
+            Err(e) => return fail(format!("cannot write the JUnit report: {e}")),
+        }
+    }
+    if !to_stdout {
+        write_stdout(&text::batch(&report));
+    }
+    if let Some(previous) = &previous {
+        let changes = batch::compare(previous, &report, args.margin_threshold);
+        eprint!("{}", batch::comparison_text(&changes));
+        if let Some(path) = &args.markdown
+            && let Err(e) = write_file(path, &batch::comparison_markdown(&changes, &report))
+        {
+            return fail(e);
+        }
+    }
+    match args.fail_on {
+        FailOn::Never => ExitCode::from(EXIT_OK),
+        FailOn::NotCertified => status(report.totals.failed == 0),
+    }
+}
+
+/// A file read whole, for an earlier report (which may exceed a request's limit).
+fn read_input_unlimited(path: &str) -> Result<String, String> {
+    std::fs::read_to_string(path).map_err(|e| format!("cannot read {path}: {e}"))
+}
+
+/// A batch's progress on stderr: a bar on a terminal (indicatif), otherwise a
+/// plain line every 5 s; nothing for a batch that ends within the first period.
+struct BatchProgress {
+    bar: Option<indicatif::ProgressBar>,
+    start: std::time::Instant,
+    last: std::sync::Mutex<std::time::Instant>,
+}
+
+impl BatchProgress {
+    fn new(total: usize) -> Self {
+        use std::io::IsTerminal;
+        let bar = std::io::stderr().is_terminal().then(|| {
+            let bar = indicatif::ProgressBar::new(total as u64);
+            if let Ok(style) = indicatif::ProgressStyle::with_template(
+                "{elapsed_precise} [{bar:30}] {pos}/{len} jobs ({eta} left)",
+            ) {
+                bar.set_style(style.progress_chars("=> "));
+            }
+            bar
+        });
+        let now = std::time::Instant::now();
+        Self {
+            bar,
+            start: now,
+            last: std::sync::Mutex::new(now),
+        }
+    }
+
+    fn tick(&self, done: usize, total: usize) {
+        if let Some(bar) = &self.bar {
+            bar.set_position(done as u64);
+            return;
+        }
+        let Ok(mut last) = self.last.lock() else {
+            return;
+        };
+        if last.elapsed() >= std::time::Duration::from_secs(5) {
+            *last = std::time::Instant::now();
+            eprintln!(
+                "gaintune batch: {done}/{total} jobs, {:.0} s",
+                self.start.elapsed().as_secs_f64()
+            );
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.bar {
+            bar.finish_and_clear();
+        }
     }
 }
 

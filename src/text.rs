@@ -444,3 +444,51 @@ pub fn simulation(r: &crate::sim::SimulationReport) -> String {
     }
     out
 }
+
+/// A batch report as one line per job and the totals.
+pub fn batch(report: &crate::batch::BatchReport) -> String {
+    let mut out = String::new();
+    let width = report
+        .jobs
+        .iter()
+        .map(|j| j.file.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    for j in &report.jobs {
+        let status = serde_json::to_value(j.status)
+            .ok()
+            .and_then(|v| v.as_str().map(str::to_string))
+            .unwrap_or_default();
+        let why = if j.errors.is_empty() {
+            j.reasons.join(", ")
+        } else {
+            j.errors
+                .iter()
+                .map(|e| {
+                    let at = if e.pointer.is_empty() {
+                        "(document)"
+                    } else {
+                        &e.pointer
+                    };
+                    format!("{at}: {}", e.detail)
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        let _ = writeln!(
+            out,
+            "{} {:<width$}  {:<8} {:<13} {why}",
+            if j.status.passed() { "✓" } else { "✗" },
+            j.file,
+            j.kind.as_deref().unwrap_or("?"),
+            status
+        );
+    }
+    let _ = writeln!(
+        out,
+        "{} jobs: {} passed, {} failed",
+        report.totals.jobs, report.totals.passed, report.totals.failed
+    );
+    out
+}

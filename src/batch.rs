@@ -1,0 +1,498 @@
+//! Batch runs (issue #13): many request files, each a job through the one
+//! dispatcher ([`crate::execute`]), run in parallel and isolated (a bad or failing
+//! file is a failed job, never the end of the batch), reported in a deterministic
+//! order whatever the parallelism; the report as JSON or JUnit XML; a stable shard
+//! of a fleet; and a comparison with an earlier report for a pull request.
+//!
+//! No I/O here: the caller reads the files ([`JobInput`]) and writes the reports.
+//! Jobs run on a rayon pool of the requested size (a job's own bounds search then
+//! shares that pool).
+
+use std::collections::BTreeMap;
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+
+use crate::error::FieldError;
+use crate::execute::{self, Kind, Outcome, Verdict};
+use crate::work::WorkLimit;
+
+/// One job's input: a file's name as given, and its text (or why it could not be
+/// read).
+#[derive(Debug, Clone)]
+pub struct JobInput {
+    pub file: String,
+    pub text: Result<String, String>,
+}
+
+/// A job's status in the report.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum JobStatus {
+    /// `tune`, `check`: certified.
+    Certified,
+    /// `tune`, `check`: valid, not certified.
+    NotCertified,
+    /// `simulate`: settled.
+    Settled,
+    /// `simulate`: not settled, diverged or out of budget.
+    NotSettled,
+    /// `bounds`: computed.
+    Computed,
+    /// The request is invalid (`errors` has each field's pointer and reason).
+    Invalid,
+    /// The file could not be read.
+    Unreadable,
+}
+
+impl JobStatus {
+    /// Whether the job passes (certified, settled, computed).
+    pub fn passed(self) -> bool {
+        matches!(
+            self,
+            JobStatus::Certified | JobStatus::Settled | JobStatus::Computed
+        )
+    }
+
+    fn name(self) -> &'static str {
+        match self {
+            JobStatus::Certified => "certified",
+            JobStatus::NotCertified => "not_certified",
+            JobStatus::Settled => "settled",
+            JobStatus::NotSettled => "not_settled",
+            JobStatus::Computed => "computed",
+            JobStatus::Invalid => "invalid",
+            JobStatus::Unreadable => "unreadable",
+        }
+    }
+}
+
+impl From<Verdict> for JobStatus {
+    fn from(v: Verdict) -> Self {
+        match v {
+            Verdict::Certified => JobStatus::Certified,
+            Verdict::NotCertified => JobStatus::NotCertified,
+            Verdict::Settled => JobStatus::Settled,
+            Verdict::NotSettled => JobStatus::NotSettled,
+            Verdict::Computed => JobStatus::Computed,
+        }
+    }
+}
+
+/// One job of the report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct JobReport {
+    pub file: String,
+    /// The file's `kind`; null when it is missing or not one.
+    pub kind: Option<String>,
+    pub status: JobStatus,
+    /// `tune`, `check`: the verdict; null for the other kinds and failed jobs.
+    pub certified: Option<bool>,
+    /// What stands in the way (the response's `reasons`; `simulation.<status>` for a
+    /// simulation that did not settle).
+    pub reasons: Vec<String>,
+    /// `tune`: the gains returned (`kp`, `kd`, `ki`, ...); null otherwise.
+    #[schema(value_type = Option<Object>)]
+    pub gains: Option<serde_json::Value>,
+    /// `tune`, `check`: each condition's margin (lhs − rhs) by id.
+    pub margins: BTreeMap<String, f64>,
+    /// An invalid or unreadable job: each field's pointer and reason.
+    pub errors: Vec<FieldError>,
+    /// The answer's `input_sha256` (null when the file is not a valid JSON object).
+    pub input_sha256: Option<String>,
+    /// Wall time of the job, s.
+    pub elapsed_s: f64,
+}
+
+/// The counts of a report.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Totals {
+    pub jobs: usize,
+    pub passed: usize,
+    pub failed: usize,
+    /// By status name.
+    pub by_status: BTreeMap<String, usize>,
+}
+
+/// A batch report: every job, in the order of the inputs.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct BatchReport {
+    pub gaintune_version: String,
+    pub jobs: Vec<JobReport>,
+    pub totals: Totals,
+}
+
+/// Runs one job within `limit`: its text is read by [`crate::contract::parse_json`],
+/// its top-level `kind` selects the command and is removed, and the rest goes
+/// through [`execute::parse_value`] and [`execute::run`].
+pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
+    let start = Instant::now();
+    let mut report = JobReport {
+        file: input.file.clone(),
+        kind: None,
+        status: JobStatus::Invalid,
+        certified: None,
+        reasons: Vec::new(),
+        gains: None,
+        margins: BTreeMap::new(),
+        errors: Vec::new(),
+        input_sha256: None,
+        elapsed_s: 0.0,
+    };
+    let finish = |mut r: JobReport| {
+        r.elapsed_s = start.elapsed().as_secs_f64();
+        r
+    };
+    let text = match &input.text {
+        Ok(t) => t,
+        Err(e) => {
+            report.status = JobStatus::Unreadable;
+            report.errors.push(FieldError::new("", e.clone()));
+            return finish(report);
+        }
+    };
+    let mut value = match crate::contract::parse_json(text) {
+        Ok(v) => v,
+        Err(e) => {
+            report.errors = e.errors;
+            return finish(report);
+        }
+    };
+    let kind = match value.as_object_mut().map(|o| o.remove("kind")) {
+        Some(Some(serde_json::Value::String(k))) => {
+            report.kind = Some(k.clone());
+            Kind::from_name(&k).ok_or_else(|| {
+                format!("must be \"tune\", \"check\", \"simulate\" or \"bounds\", got {k:?}")
+            })
+        }
+        Some(Some(other)) => Err(format!(
+            "must be \"tune\", \"check\", \"simulate\" or \"bounds\", got {other}"
+        )),
+        Some(None) => Err(
+            "required in a batch file: \"tune\", \"check\", \"simulate\" or \"bounds\" (what the file is)"
+                .to_string(),
+        ),
+        None => Err("the request must be a JSON object".to_string()),
+    };
+    let kind = match kind {
+        Ok(k) => k,
+        Err(why) => {
+            let pointer = if value.is_object() { "/kind" } else { "" };
+            report.errors.push(FieldError::new(pointer, why));
+            return finish(report);
+        }
+    };
+    let parsed = match execute::parse_value(kind, &value) {
+        Ok(p) => p,
+        Err(e) => {
+            report.input_sha256 = Some(execute::input_sha256(kind, &value));
+            report.errors = e.errors;
+            return finish(report);
+        }
+    };
+    report.input_sha256 = Some(parsed.provenance.input_sha256.clone());
+    match execute::run(&parsed, limit) {
+        Ok(outcome) => {
+            summarise(&outcome, &parsed.provenance, &mut report);
+        }
+        Err(e) => report.errors = e.errors,
+    }
+    finish(report)
+}
+
+/// Fills a job's report from its outcome.
+fn summarise(outcome: &Outcome, provenance: &execute::Provenance, report: &mut JobReport) {
+    let verdict = outcome.verdict();
+    report.status = verdict.into();
+    report.reasons = outcome.reasons();
+    if matches!(outcome.kind(), Kind::Tune | Kind::Check) {
+        report.certified = Some(verdict == Verdict::Certified);
+    }
+    let json = outcome.to_json(provenance);
+    if outcome.kind() == Kind::Tune {
+        report.gains = json.get("gains").filter(|g| !g.is_null()).cloned();
+    }
+    let conditions = json
+        .get("stability")
+        .and_then(|s| s.get("conditions"))
+        .or_else(|| json.get("conditions"));
+    if let Some(list) = conditions.and_then(|c| c.as_array()) {
+        for c in list {
+            if let (Some(id), Some(m)) = (
+                c.get("id").and_then(|v| v.as_str()),
+                c.get("margin").and_then(|v| v.as_f64()),
+            ) {
+                report.margins.insert(id.to_string(), m);
+            }
+        }
+    }
+}
+
+/// Runs every job on a pool of `jobs` threads (at least 1), each within its own
+/// `limit()` and isolated from the others; `done` is called after each job with
+/// (jobs finished, jobs in all). The report keeps the order of `inputs`.
+pub fn run_batch(
+    inputs: &[JobInput],
+    jobs: usize,
+    limit: impl Fn() -> WorkLimit + Sync,
+    done: impl Fn(usize, usize) + Sync,
+) -> BatchReport {
+    use rayon::prelude::*;
+    let finished = std::sync::atomic::AtomicUsize::new(0);
+    let total = inputs.len();
+    let run = || {
+        inputs
+            .par_iter()
+            .with_max_len(1)
+            .map(|input| {
+                let r = run_job(input, &limit());
+                let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
+                done(n, total);
+                r
+            })
+            .collect::<Vec<_>>()
+    };
+    let reports = match rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs.max(1))
+        .build()
+    {
+        Ok(pool) => pool.install(run),
+        // A pool that cannot start (no threads left): the jobs run on this thread.
+        Err(_) => inputs
+            .iter()
+            .map(|input| {
+                let r = run_job(input, &limit());
+                done(0, total);
+                r
+            })
+            .collect(),
+    };
+    report_of(reports)
+}
+
+/// The report of finished jobs, with its totals.
+pub fn report_of(jobs: Vec<JobReport>) -> BatchReport {
+    let mut totals = Totals {
+        jobs: jobs.len(),
+        ..Totals::default()
+    };
+    for j in &jobs {
+        if j.status.passed() {
+            totals.passed += 1;
+        } else {
+            totals.failed += 1;
+        }
+        *totals
+            .by_status
+            .entry(j.status.name().to_string())
+            .or_default() += 1;
+    }
+    BatchReport {
+        gaintune_version: env!("CARGO_PKG_VERSION").to_string(),
+        jobs,
+        totals,
+    }
+}
+
+/// Whether `file` is in shard `index` of `count` (1 ≤ index ≤ count): the first 8
+/// bytes of the SHA-256 of the path, as given, modulo `count`. Stable across
+/// machines and runs, and independent of the other files.
+pub fn in_shard(file: &str, index: usize, count: usize) -> bool {
+    use sha2::Digest;
+    let digest = sha2::Sha256::digest(file.as_bytes());
+    let mut head = [0u8; 8];
+    head.copy_from_slice(&digest[..8]);
+    let bucket = u64::from_be_bytes(head) % count.max(1) as u64;
+    bucket as usize + 1 == index
+}
+
+/// One job's change against an earlier report.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct JobChange {
+    pub file: String,
+    /// The earlier status (null: a new job).
+    pub before: Option<JobStatus>,
+    /// The status now (null: the job is gone).
+    pub after: Option<JobStatus>,
+    /// Conditions whose margin shrank by more than the threshold (relative):
+    /// (id, before, after).
+    pub shrunk_margins: Vec<(String, f64, f64)>,
+    /// The gains returned differ (any number by more than 1e-9 relative).
+    pub gains_changed: bool,
+}
+
+/// What changed between an earlier report and this one: jobs whose status changed,
+/// appeared or disappeared, whose margins shrank by more than `threshold`
+/// (relative to the earlier margin's magnitude), or whose gains changed. Jobs are
+/// matched by file.
+pub fn compare(before: &BatchReport, after: &BatchReport, threshold: f64) -> Vec<JobChange> {
+    let old: BTreeMap<&str, &JobReport> =
+        before.jobs.iter().map(|j| (j.file.as_str(), j)).collect();
+    let new: BTreeMap<&str, &JobReport> = after.jobs.iter().map(|j| (j.file.as_str(), j)).collect();
+    let mut files: Vec<&str> = old.keys().chain(new.keys()).copied().collect();
+    files.sort_unstable();
+    files.dedup();
+    files
+        .into_iter()
+        .filter_map(|file| {
+            let (b, a) = (old.get(file), new.get(file));
+            let mut shrunk = Vec::new();
+            let mut gains_changed = false;
+            if let (Some(b), Some(a)) = (b, a) {
+                for (id, &m0) in &b.margins {
+                    if let Some(&m1) = a.margins.get(id)
+                        && m1 < m0
+                        && (m0 - m1) > threshold * m0.abs().max(1e-12)
+                    {
+                        shrunk.push((id.clone(), m0, m1));
+                    }
+                }
+                gains_changed = !same_numbers(b.gains.as_ref(), a.gains.as_ref());
+            }
+            let status_changed = b.map(|j| j.status) != a.map(|j| j.status);
+            (status_changed || !shrunk.is_empty() || gains_changed).then(|| JobChange {
+                file: file.to_string(),
+                before: b.map(|j| j.status),
+                after: a.map(|j| j.status),
+                shrunk_margins: shrunk,
+                gains_changed,
+            })
+        })
+        .collect()
+}
+
+/// Whether two JSON values hold the same numbers (to 1e-9 relative) in the same
+/// shape.
+fn same_numbers(a: Option<&serde_json::Value>, b: Option<&serde_json::Value>) -> bool {
+    use serde_json::Value;
+    match (a, b) {
+        (None, None) => true,
+        (Some(Value::Number(x)), Some(Value::Number(y))) => match (x.as_f64(), y.as_f64()) {
+            (Some(x), Some(y)) => (x - y).abs() <= 1e-9 * x.abs().max(y.abs()).max(1e-300),
+            _ => x == y,
+        },
+        (Some(Value::Array(x)), Some(Value::Array(y))) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(x, y)| same_numbers(Some(x), Some(y)))
+        }
+        (Some(Value::Object(x)), Some(Value::Object(y))) => {
+            x.len() == y.len() && x.iter().all(|(k, v)| same_numbers(Some(v), y.get(k)))
+        }
+        (Some(x), Some(y)) => x == y,
+        _ => false,
+    }
+}
+
+fn status_cell(s: Option<JobStatus>) -> &'static str {
+    s.map_or("—", JobStatus::name)
+}
+
+fn change_detail(c: &JobChange) -> String {
+    let mut parts = Vec::new();
+    for (id, b, a) in &c.shrunk_margins {
+        parts.push(format!("{id} margin {b:.6} → {a:.6}"));
+    }
+    if c.gains_changed {
+        parts.push("gains changed".to_string());
+    }
+    parts.join("; ")
+}
+
+/// The comparison as a Markdown table, for a pull-request comment.
+pub fn comparison_markdown(changes: &[JobChange], after: &BatchReport) -> String {
+    let mut out = format!(
+        "### gaintune batch: {} jobs, {} passed, {} failed\n\n",
+        after.totals.jobs, after.totals.passed, after.totals.failed
+    );
+    if changes.is_empty() {
+        out.push_str("No job changed status, gains or margins.\n");
+        return out;
+    }
+    out.push_str("| file | before | after | what changed |\n|---|---|---|---|\n");
+    for c in changes {
+        out.push_str(&format!(
+            "| `{}` | {} | {} | {} |\n",
+            c.file.replace('|', "\\|"),
+            status_cell(c.before),
+            status_cell(c.after),
+            change_detail(c).replace('|', "\\|")
+        ));
+    }
+    out
+}
+
+/// The comparison as a plain table, for a terminal.
+pub fn comparison_text(changes: &[JobChange]) -> String {
+    if changes.is_empty() {
+        return "no job changed status, gains or margins\n".to_string();
+    }
+    let width = changes
+        .iter()
+        .map(|c| c.file.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    let mut out = format!(
+        "{:<width$}  {:<13} {:<13} what changed\n",
+        "file", "before", "after"
+    );
+    for c in changes {
+        out.push_str(&format!(
+            "{:<width$}  {:<13} {:<13} {}\n",
+            c.file,
+            status_cell(c.before),
+            status_cell(c.after),
+            change_detail(c)
+        ));
+    }
+    out
+}
+
+/// The report as JUnit XML: a test suite per folder (named after it), a test case
+/// per file; a job that does not pass is a failure whose message names its status
+/// and reasons (or its errors with their pointers).
+pub fn junit(report: &BatchReport) -> Result<String, String> {
+    use quick_junit::{NonSuccessKind, Report, TestCase, TestCaseStatus, TestSuite};
+    let mut suites: BTreeMap<String, TestSuite> = BTreeMap::new();
+    for j in &report.jobs {
+        let (folder, name) = match j.file.rfind('/') {
+            Some(i) => (&j.file[..i], &j.file[i + 1..]),
+            None => (".", j.file.as_str()),
+        };
+        let status = if j.status.passed() {
+            TestCaseStatus::success()
+        } else {
+            let mut s = TestCaseStatus::non_success(NonSuccessKind::Failure);
+            let what: Vec<String> = if j.errors.is_empty() {
+                j.reasons.clone()
+            } else {
+                j.errors
+                    .iter()
+                    .map(|e| {
+                        format!(
+                            "{}: {}",
+                            if e.pointer.is_empty() {
+                                "(document)"
+                            } else {
+                                &e.pointer
+                            },
+                            e.detail
+                        )
+                    })
+                    .collect()
+            };
+            s.set_message(format!("{}: {}", j.status.name(), what.join("; ")));
+            s.set_type(j.status.name());
+            s
+        };
+        let mut case = TestCase::new(name, status);
+        case.set_classname(folder)
+            .set_time(std::time::Duration::from_secs_f64(j.elapsed_s.max(0.0)));
+        suites
+            .entry(folder.to_string())
+            .or_insert_with(|| TestSuite::new(folder))
+            .add_test_case(case);
+    }
+    let mut junit = Report::new("gaintune batch");
+    junit.add_test_suites(suites.into_values());
+    junit.to_string().map_err(|e| e.to_string())
+}

@@ -1,0 +1,328 @@
+//! `gaintune batch` (issue #13): every file a job through the one dispatcher, isolated
+//! and in a deterministic order whatever `--jobs`; the JSON and JUnit reports; shards;
+//! the comparison with an earlier report; exit statuses.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn gaintune(args: &[&str], dir: &Path) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .current_dir(dir)
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+/// A fresh folder under the target directory, holding the fleet's quick jobs (the
+/// paper's cases, the Pelican with and without payload) and `extra` files.
+fn fleet(name: &str, extra: &[(&str, &str)]) -> PathBuf {
+    let dir = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    let src = Path::new(env!("CARGO_MANIFEST_DIR")).join("examples/ci/fleet");
+    for sub in ["paper", "pelican"] {
+        std::fs::create_dir_all(dir.join("fleet").join(sub)).expect("mkdir");
+        for entry in std::fs::read_dir(src.join(sub)).expect("fleet") {
+            let path = entry.expect("entry").path();
+            let to = dir
+                .join("fleet")
+                .join(sub)
+                .join(path.file_name().expect("name"));
+            std::fs::copy(&path, to).expect("copy");
+        }
+    }
+    for (file, text) in extra {
+        let path = dir.join("fleet").join(file);
+        std::fs::create_dir_all(path.parent().expect("parent")).expect("mkdir");
+        std::fs::write(path, text).expect("write");
+    }
+    dir
+}
+
+fn report(dir: &Path, name: &str) -> serde_json::Value {
+    let text = std::fs::read_to_string(dir.join(name)).expect("report written");
+    serde_json::from_str(&text).expect("report JSON")
+}
+
+/// The report without its wall times (which differ run to run).
+fn without_times(mut v: serde_json::Value) -> serde_json::Value {
+    if let Some(jobs) = v["jobs"].as_array_mut() {
+        for j in jobs {
+            j["elapsed_s"] = serde_json::Value::Null;
+        }
+    }
+    v
+}
+
+#[test]
+fn a_batch_isolates_bad_files_and_reports_in_the_same_order_at_any_parallelism() {
+    let dir = fleet(
+        "batch_isolation",
+        &[
+            ("broken/not_json.json", "{\"kind\": \"tune\", "),
+            ("broken/no_kind.json", r#"{"robot": {"preset": "pelican"}}"#),
+            (
+                "broken/bad_field.json",
+                r#"{"kind": "check", "robot": {"bounds": {"dof": 2, "lambda_max": -1, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "kd": 37.4, "ki": 921.4}}"#,
+            ),
+            ("broken/not_a_kind.json", r#"{"kind": "optimise"}"#),
+            ("notes.txt", "not a request: not a .json file, not a job"),
+        ],
+    );
+    let one = gaintune(
+        &["batch", "fleet", "--jobs", "1", "--out", "one.json"],
+        &dir,
+    );
+    assert_eq!(
+        one.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&one.stderr)
+    );
+    let two = gaintune(
+        &["batch", "fleet", "--jobs", "2", "--out", "two.json"],
+        &dir,
+    );
+    assert_eq!(two.status.code(), Some(1));
+    let (r1, r2) = (report(&dir, "one.json"), report(&dir, "two.json"));
+    assert_eq!(without_times(r1.clone()), without_times(r2));
+    let jobs = r1["jobs"].as_array().expect("jobs");
+    let files: Vec<&str> = jobs.iter().filter_map(|j| j["file"].as_str()).collect();
+    let mut sorted = files.clone();
+    sorted.sort_unstable();
+    assert_eq!(files, sorted, "sorted by path");
+    assert_eq!(
+        jobs.len(),
+        9,
+        "5 fleet jobs and 4 broken ones; notes.txt is no job"
+    );
+    let job = |name: &str| {
+        jobs.iter()
+            .find(|j| j["file"].as_str().is_some_and(|f| f.ends_with(name)))
+            .unwrap_or_else(|| panic!("{name} in the report"))
+    };
+    let pointer = |name: &str| {
+        job(name)["errors"][0]["pointer"]
+            .as_str()
+            .map(str::to_string)
+    };
+    assert_eq!(job("not_json.json")["status"], "invalid");
+    assert_eq!(pointer("no_kind.json").as_deref(), Some("/kind"));
+    assert_eq!(pointer("not_a_kind.json").as_deref(), Some("/kind"));
+    assert_eq!(
+        pointer("bad_field.json").as_deref(),
+        Some("/robot/bounds/lambda_max")
+    );
+    // The good jobs ran despite the bad ones, with their verdicts and margins.
+    let case1 = job("kasac_case1.json");
+    assert_eq!(case1["status"], "certified");
+    assert!(
+        case1["margins"]["kasac.eq34"]
+            .as_f64()
+            .is_some_and(|m| m > 0.0)
+    );
+    assert!(case1["gains"]["kd"].is_array());
+    assert_eq!(job("check_failing.json")["reasons"][0], "kasac.eq34");
+    // The batch's hash is the single request's (kind included in both).
+    let value: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(dir.join("fleet/paper/kasac_case1.json")).expect("file"),
+    )
+    .expect("JSON");
+    let mut request = value.clone();
+    request.as_object_mut().expect("object").remove("kind");
+    assert_eq!(
+        case1["input_sha256"],
+        gaintune::execute::input_sha256(gaintune::execute::Kind::Tune, &request)
+    );
+    assert_eq!(r1["totals"]["jobs"], 9);
+    assert_eq!(r1["totals"]["passed"], 3);
+    // --fail-on never reports without failing the build.
+    let never = gaintune(&["batch", "fleet", "--fail-on", "never"], &dir);
+    assert_eq!(never.status.code(), Some(0));
+}
+
+#[test]
+fn junit_has_a_suite_per_folder_and_a_failure_per_failing_file() {
+    let dir = fleet("batch_junit", &[]);
+    let o = gaintune(
+        &["batch", "fleet", "--junit", "report.xml", "--out", "-"],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(1));
+    // With --out -, stdout is the report and nothing else.
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("only JSON on stdout");
+    assert_eq!(v["totals"]["jobs"], 5);
+    let xml = std::fs::read_to_string(dir.join("report.xml")).expect("junit");
+    let junit = quick_junit::Report::deserialize_from_str(&xml).expect("JUnit XML parses");
+    assert_eq!(junit.tests, 5);
+    assert_eq!(junit.failures, 2);
+    let names: Vec<String> = junit
+        .test_suites
+        .iter()
+        .map(|s| s.name.to_string())
+        .collect();
+    assert_eq!(names, ["fleet/paper", "fleet/pelican"]);
+    assert!(xml.contains("not_certified: kasac.eq34"), "{xml}");
+}
+
+#[test]
+fn shards_split_the_fleet_stably_and_completely() {
+    let dir = fleet("batch_shards", &[]);
+    let mut seen: Vec<String> = Vec::new();
+    for i in 1..=3 {
+        let shard = format!("{i}/3");
+        let out = format!("shard{i}.json");
+        let o = gaintune(
+            &[
+                "batch",
+                "fleet",
+                "--shard",
+                &shard,
+                "--out",
+                &out,
+                "--fail-on",
+                "never",
+            ],
+            &dir,
+        );
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        for j in report(&dir, &out)["jobs"].as_array().expect("jobs") {
+            seen.push(j["file"].as_str().expect("file").to_string());
+        }
+    }
+    seen.sort();
+    let before = seen.len();
+    seen.dedup();
+    assert_eq!(before, seen.len(), "no file in two shards");
+    assert_eq!(seen.len(), 5, "every file in one shard");
+    // Stable: a shard of a file does not depend on the other files.
+    assert!((1..=3).any(|i| gaintune::batch::in_shard("fleet/paper/kasac_case1.json", i, 3)));
+    for bad in ["0/3", "4/3", "1/0", "x"] {
+        let o = gaintune(&["batch", "fleet", "--shard", bad], &dir);
+        assert_eq!(o.status.code(), Some(2), "{bad}");
+    }
+}
+
+#[test]
+fn compare_names_status_changes_shrunk_margins_and_changed_gains() {
+    let dir = fleet("batch_compare", &[]);
+    let first = gaintune(&["batch", "fleet", "--out", "before.json"], &dir);
+    assert_eq!(first.status.code(), Some(1));
+    // Nothing changed: the comparison says so.
+    let same = gaintune(
+        &[
+            "batch",
+            "fleet",
+            "--compare",
+            "before.json",
+            "--markdown",
+            "same.md",
+        ],
+        &dir,
+    );
+    assert!(String::from_utf8_lossy(&same.stderr).contains("no job changed"));
+    // Edit the fleet: case 2 loses margin (a smaller K_P), the failing check passes.
+    let case2 = dir.join("fleet/paper/kasac_case2.json");
+    let text = std::fs::read_to_string(&case2).expect("case 2");
+    std::fs::write(&case2, text.replace("\"kp\": 150", "\"kp\": 140")).expect("write");
+    let check = dir.join("fleet/paper/check_failing.json");
+    std::fs::remove_file(check).expect("remove");
+    let o = gaintune(
+        &[
+            "batch",
+            "fleet",
+            "--compare",
+            "before.json",
+            "--markdown",
+            "changes.md",
+        ],
+        &dir,
+    );
+    let table = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(table.contains("kasac_case2.json"), "{table}");
+    assert!(table.contains("gains changed"), "{table}");
+    // k₁ = λ_m{K_P} − √2·75.46 falls from 43.3 to 33.3: more than the 10 % threshold.
+    assert!(table.contains("kasac.k1_positive margin"), "{table}");
+    assert!(table.contains("check_failing.json"), "{table}");
+    let md = std::fs::read_to_string(dir.join("changes.md")).expect("markdown");
+    assert!(
+        md.contains("| file | before | after | what changed |"),
+        "{md}"
+    );
+    assert!(
+        md.contains("| `fleet/paper/check_failing.json` | not_certified | — |"),
+        "{md}"
+    );
+    // A file that is not a report is refused as a bad argument.
+    let o = gaintune(
+        &[
+            "batch",
+            "fleet",
+            "--compare",
+            "fleet/paper/kasac_case1.json",
+        ],
+        &dir,
+    );
+    assert_eq!(o.status.code(), Some(2));
+}
+
+/// The committed fleet, as `examples/ci/github-workflow.yml` runs it: the UR5 is
+/// certified, the payload-mismatched saturated PID and the failing check are not.
+#[test]
+fn the_example_fleet_gives_its_documented_verdicts() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let out = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("fleet_report.json");
+    let o = gaintune(
+        &[
+            "batch",
+            "examples/ci/fleet",
+            "--jobs",
+            "2",
+            "--out",
+            out.to_str().expect("utf-8"),
+        ],
+        root,
+    );
+    assert_eq!(
+        o.status.code(),
+        Some(1),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&out).expect("report")).expect("JSON");
+    let status: Vec<(String, String)> = v["jobs"]
+        .as_array()
+        .expect("jobs")
+        .iter()
+        .map(|j| {
+            (
+                j["file"].as_str().unwrap_or_default().to_string(),
+                j["status"].as_str().unwrap_or_default().to_string(),
+            )
+        })
+        .collect();
+    let want = [
+        (
+            "examples/ci/fleet/paper/check_failing.json",
+            "not_certified",
+        ),
+        ("examples/ci/fleet/paper/kasac_case1.json", "certified"),
+        ("examples/ci/fleet/paper/kasac_case2.json", "certified"),
+        ("examples/ci/fleet/pelican/gravity_pid.json", "certified"),
+        (
+            "examples/ci/fleet/pelican/saturated_pid_payload.json",
+            "not_certified",
+        ),
+        ("examples/ci/fleet/ur5/pid_0.4rad.json", "certified"),
+    ];
+    let want: Vec<(String, String)> = want
+        .iter()
+        .map(|(f, s)| (f.to_string(), s.to_string()))
+        .collect();
+    assert_eq!(status, want);
+}
