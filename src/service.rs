@@ -552,6 +552,114 @@ async fn bounds(State(state): State<AppState>, body: JsonText) -> Response {
     answer(state, body, Kind::Bounds).await
 }
 
+/// Most jobs in one `POST /v1/batch`.
+pub const MAX_BATCH_JOBS: usize = 256;
+
+/// A work limit like a single request's, for one job of a batch.
+fn job_limit(state: &AppState, flag: &Cancel) -> WorkLimit {
+    WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
+        .cancelled_by(flag.clone())
+        .cancelled_by(state.config.stop_work.clone())
+        .with_bounds_cache(state.bounds_cache.clone())
+}
+
+/// Run many requests, each with a top-level `kind`, as one batch: one NDJSON line per
+/// job as it finishes (the entries of `gaintune batch`'s report, `file` the job's
+/// index as a JSON pointer into the body, e.g. `/3`), then a line `{"totals": ..}`.
+/// The batch holds one work slot and runs its jobs one after another, each within
+/// the work limit of a single request; a client that goes away stops it.
+#[utoipa::path(
+    post, path = "/v1/batch", tag = "gaintune",
+    request_body(content = Vec<Object>, content_type = "application/json",
+        description = "an array of at most 256 requests, each with \"kind\": tune, check, simulate or bounds"),
+    responses(
+        (status = 200, description = "application/x-ndjson: one batch::JobReport per line in the order the jobs finish (their order in the body), then {\"totals\": batch::Totals}", body = crate::batch::JobReport, content_type = "application/x-ndjson"),
+        ProblemResponses,
+    ),
+    security((), ("bearer" = []))
+)]
+async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Response {
+    use crate::batch::{JobInput, run_job};
+    let value = match contract::parse_json(&text) {
+        Ok(v) => v,
+        Err(e) => return invalid(e),
+    };
+    let Some(items) = value.as_array() else {
+        return invalid(InvalidInput::field(
+            "",
+            "a batch is a JSON array of requests, each with \"kind\"",
+        ));
+    };
+    if items.len() > MAX_BATCH_JOBS {
+        return invalid(InvalidInput::field(
+            "",
+            format!(
+                "a batch holds at most {MAX_BATCH_JOBS} jobs, got {}",
+                items.len()
+            ),
+        ));
+    }
+    let inputs: Vec<JobInput> = items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| JobInput {
+            file: format!("/{i}"),
+            text: Ok(item.to_string()),
+        })
+        .collect();
+    let Some(ticket) = InWork::admit(&state) else {
+        return overloaded("the work queue is full; retry shortly");
+    };
+    let Ok(permit) = state.slots.clone().acquire_owned().await else {
+        return overloaded("the service is shutting down");
+    };
+    let (tx, mut rx) = tokio::sync::mpsc::channel::<String>(8);
+    let flag = Cancel::new();
+    // The client gone (the body stream dropped, with this guard): stop the batch,
+    // the job in work included.
+    struct StopOnDrop(Cancel);
+    impl Drop for StopOnDrop {
+        fn drop(&mut self) {
+            self.0.cancel();
+        }
+    }
+    let guard = StopOnDrop(flag.clone());
+    let span = tracing::Span::current();
+    let task_state = state.clone();
+    tokio::task::spawn_blocking(move || {
+        let _ticket = ticket;
+        let _permit = permit;
+        let _running = Running::enter(&task_state);
+        let _in = span.enter();
+        let mut reports = Vec::with_capacity(inputs.len());
+        for input in &inputs {
+            if flag.is_cancelled() {
+                return;
+            }
+            let report = run_job(input, &job_limit(&task_state, &flag));
+            let line = serde_json::to_string(&report).unwrap_or_default() + "\n";
+            if tx.blocking_send(line).is_err() {
+                return;
+            }
+            reports.push(report);
+        }
+        let totals = crate::batch::report_of(reports).totals;
+        let line = serde_json::json!({ "totals": totals }).to_string() + "\n";
+        let _ = tx.blocking_send(line);
+    });
+    let stream = futures_util::stream::poll_fn(move |cx| {
+        let _stop = &guard;
+        rx.poll_recv(cx)
+            .map(|line| line.map(|l| Ok::<_, std::convert::Infallible>(Bytes::from(l))))
+    });
+    (
+        StatusCode::OK,
+        [(header::CONTENT_TYPE, "application/x-ndjson")],
+        axum::body::Body::from_stream(stream),
+    )
+        .into_response()
+}
+
 /// The built-in robot models, with parameters, conventions and sources.
 #[utoipa::path(
     get, path = "/v1/presets", tag = "gaintune",
@@ -754,7 +862,7 @@ async fn echo(body: Bytes) -> Response {
         description = "Tunes PID gains for robot manipulators and hands back a stability certificate (Kasac et al.; Arimoto–Miyazaki) and a simulation that confirms it. Bodies follow the gaintune JSON contract; SI units, angles in radians; a per-joint field takes one number or an array of length dof.",
         license(name = "MIT OR Apache-2.0")
     ),
-    paths(tune, check, simulate, bounds, presets, healthz, readyz, metrics, openapi_json),
+    paths(tune, check, simulate, bounds, batch, presets, healthz, readyz, metrics, openapi_json),
     components(schemas(ProblemDetails)),
     modifiers(&BearerAuth, &ProvenanceKeys),
     tags((name = "gaintune", description = "tuning, certificates, simulation, model bounds"),
@@ -1021,6 +1129,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         .route("/v1/check", post(check))
         .route("/v1/simulate", post(simulate))
         .route("/v1/bounds", post(bounds))
+        .route("/v1/batch", post(batch))
         .route("/v1/presets", get(presets))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))

@@ -594,3 +594,42 @@ async fn a_non_finite_number_in_a_urdf_is_422_over_http_not_500() {
         );
     }
 }
+
+/// A batch whose client goes away stops (issue #13): its job in work is cancelled
+/// within one box of the bounds search and the slot is free again, not after the
+/// 3 × 30 s its jobs asked for.
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_batch_whose_client_leaves_stops_and_frees_its_slot() {
+    let server = start(ServiceConfig {
+        max_concurrent: 1,
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    let job = long_bounds().replacen('{', r#"{"kind": "bounds", "#, 1);
+    let body = format!("[{job}, {job}, {job}]");
+    let mut stream = tokio::net::TcpStream::connect(a).await.expect("connect");
+    let request = format!(
+        "POST /v1/batch HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    stream.write_all(request.as_bytes()).await.expect("write");
+    assert!(
+        eventually(Duration::from_secs(5), async || {
+            metric(a, "gaintune_work_running").await == 1.0
+        })
+        .await,
+        "the batch runs"
+    );
+    drop(stream);
+    assert!(
+        eventually(Duration::from_secs(3), async || {
+            metric(a, "gaintune_work_running").await == 0.0
+                && metric(a, "gaintune_work_queue_depth").await == 0.0
+        })
+        .await,
+        "running {}",
+        metric(a, "gaintune_work_running").await
+    );
+    server.stop().await;
+}

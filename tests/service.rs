@@ -443,3 +443,67 @@ async fn every_answer_carries_the_hash_of_its_canonical_request() {
         );
     }
 }
+
+/// POST /v1/batch (issue #13): an array of requests with `kind`, answered as NDJSON,
+/// one line per job in the body's order (the entries of `gaintune batch`'s report,
+/// `file` the job's pointer), then the totals; a bad job is a failed line, not a
+/// failed batch. Not an array, or too many jobs: 422. Regression (issue #13): a
+/// watcher task held a sender of the stream's channel, so the response never ended
+/// and this test hung.
+#[tokio::test]
+async fn batch_streams_one_line_per_job_then_the_totals() {
+    use tower::ServiceExt;
+    let with_kind = |kind: &str, file: &str| {
+        let mut v: serde_json::Value = serde_json::from_str(&example(file)).expect("JSON");
+        v["kind"] = serde_json::Value::String(kind.into());
+        v
+    };
+    let body = serde_json::json!([
+        with_kind("tune", "kasac_case1.json"),
+        {"kind": "check", "robot": {"bounds": {"dof": 2, "lambda_max": -1, "k_c": 0.7, "k_g": 75.46}}},
+        with_kind("check", "check_failing.json"),
+        with_kind("bounds", "bounds_pelican.json"),
+    ])
+    .to_string();
+    let request = axum::http::Request::builder()
+        .method("POST")
+        .uri("/v1/batch")
+        .header("content-type", "application/json")
+        .body(axum::body::Body::from(body))
+        .expect("request");
+    let response = app().oneshot(request).await.expect("answers");
+    assert_eq!(response.status(), StatusCode::OK);
+    assert_eq!(response.headers()["content-type"], "application/x-ndjson");
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    let lines: Vec<serde_json::Value> = String::from_utf8(bytes.to_vec())
+        .expect("utf-8")
+        .lines()
+        .map(|l| serde_json::from_str(l).expect("each line is JSON"))
+        .collect();
+    assert_eq!(lines.len(), 5);
+    let status: Vec<&str> = lines[..4]
+        .iter()
+        .map(|l| l["status"].as_str().expect("status"))
+        .collect();
+    assert_eq!(
+        status,
+        ["certified", "invalid", "not_certified", "computed"]
+    );
+    assert_eq!(lines[1]["file"], "/1");
+    assert_eq!(lines[1]["errors"][0]["pointer"], "/robot/bounds/lambda_max");
+    assert_eq!(
+        lines[0]["input_sha256"],
+        "0b391065f384764166dc455bd75f1c1644ecef5933969aaa78fe4c94d72da314"
+    );
+    assert_eq!(lines[4]["totals"]["jobs"], 4);
+    assert_eq!(lines[4]["totals"]["passed"], 2);
+    // Not an array; too many jobs.
+    let (status, _, v) = call(app(), "POST", "/v1/batch", &example("kasac_case1.json")).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(v["errors"][0]["pointer"], "");
+    let many = format!("[{}]", vec!["{}"; 300].join(","));
+    let (status, _, _) = call(app(), "POST", "/v1/batch", &many).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+}
