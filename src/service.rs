@@ -599,6 +599,12 @@ async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Respo
             ),
         ));
     }
+    if let Some(i) = items.iter().position(|item| !item.is_object()) {
+        return invalid(InvalidInput::field(
+            format!("/{i}"),
+            "each job is a request: a JSON object with \"kind\"",
+        ));
+    }
     let inputs: Vec<JobInput> = items
         .iter()
         .enumerate()

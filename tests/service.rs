@@ -503,6 +503,9 @@ async fn batch_streams_one_line_per_job_then_the_totals() {
     let (status, _, v) = call(app(), "POST", "/v1/batch", &example("kasac_case1.json")).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(v["errors"][0]["pointer"], "");
+    let (status, _, v) = call(app(), "POST", "/v1/batch", "[{}, 3]").await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(v["errors"][0]["pointer"], "/1");
     let many = format!("[{}]", vec!["{}"; 300].join(","));
     let (status, _, _) = call(app(), "POST", "/v1/batch", &many).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
