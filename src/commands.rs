@@ -511,8 +511,8 @@ fn sim_problem(
         controller_rate: settings.controller_rate,
         t_final: settings.t_final,
         method: crate::sim::Method::Dopri5 {
-            rtol: 1e-8,
-            atol: 1e-10,
+            rtol: crate::contract::sim_defaults::RTOL,
+            atol: crate::contract::sim_defaults::ATOL,
         },
         samples: settings.samples,
         performance_bound,

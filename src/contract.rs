@@ -1150,7 +1150,7 @@ fn gravity_tune_problem(
     let t_final = verification_t_final(
         &mut c,
         raw,
-        (2.0 * settings.settle_within).max(5.0),
+        (2.0 * settings.settle_within).max(sim_defaults::T_FINAL),
         settings.settle_within,
     );
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
@@ -1199,7 +1199,7 @@ pub fn tune_problem_within(
             &default_controller
         }
     };
-    let t_final = verification_t_final(&mut c, raw, 5.0, 0.0);
+    let t_final = verification_t_final(&mut c, raw, sim_defaults::T_FINAL, 0.0);
     if matches!(source, Some(RobotSource::Given(_))) && raw.t_final.is_some() {
         c.push(
             "/t_final",
@@ -1858,22 +1858,44 @@ pub enum IntegratorChoice {
     Rk4 { dt: Option<f64> },
 }
 
+/// `simulate`'s and the verification's defaults, each defined once here (the
+/// validation, the verification and the docs read these).
+pub mod sim_defaults {
+    /// Simulated time, s (`t_final`; `tune`'s Kasac verification too).
+    pub const T_FINAL: f64 = 5.0;
+    /// Longest `t_final` of a `simulate`, s.
+    pub const MAX_T_FINAL: f64 = 3600.0;
+    /// DOPRI5 relative tolerance.
+    pub const RTOL: f64 = 1e-8;
+    /// DOPRI5 absolute tolerance.
+    pub const ATOL: f64 = 1e-10;
+    /// Trajectory points a `simulate` returns.
+    pub const SAMPLES: usize = 500;
+    /// Trajectory points a verification returns.
+    pub const VERIFICATION_SAMPLES: usize = 200;
+    /// Integrator steps before a run stops as `budget_exhausted`.
+    pub const MAX_STEPS: usize = 2_000_000;
+    /// Wall-clock budget of one run, s.
+    pub const TIME_LIMIT_S: u64 = 10;
+}
+
 impl SimulationSettings {
-    /// The defaults `tune` verifies with: 5 s, dopri5 at rtol 1e-8, 200 samples.
+    /// The defaults `tune` verifies with ([`sim_defaults`]): 5 s, dopri5 at rtol
+    /// 1e-8, 200 samples.
     pub fn verification(n: usize) -> Self {
         Self {
-            t_final: 5.0,
+            t_final: sim_defaults::T_FINAL,
             method: IntegratorChoice::Dopri5 {
-                rtol: 1e-8,
-                atol: 1e-10,
+                rtol: sim_defaults::RTOL,
+                atol: sim_defaults::ATOL,
             },
             viscous: vec![0.0; n],
             coulomb: vec![0.0; n],
-            samples: 200,
+            samples: sim_defaults::VERIFICATION_SAMPLES,
             controller_rate: None,
             plant_payload: None,
-            max_steps: 2_000_000,
-            time_limit: std::time::Duration::from_secs(10),
+            max_steps: sim_defaults::MAX_STEPS,
+            time_limit: std::time::Duration::from_secs(sim_defaults::TIME_LIMIT_S),
         }
     }
 }
@@ -1918,11 +1940,19 @@ pub fn simulate_problem_within(
             .ok()
             .map(|m| m.bare.dof())
     });
-    let t_final = c.optional("/t_final", raw.t_final, Sign::Positive, 5.0);
+    let t_final = c.optional(
+        "/t_final",
+        raw.t_final,
+        Sign::Positive,
+        sim_defaults::T_FINAL,
+    );
     let t_final = t_final.filter(|t| {
-        let ok = *t <= 3600.0;
+        let ok = *t <= sim_defaults::MAX_T_FINAL;
         if !ok {
-            c.push("/t_final", format!("must be at most 3600 s, got {t}"));
+            c.push(
+                "/t_final",
+                format!("must be at most {} s, got {t}", sim_defaults::MAX_T_FINAL),
+            );
         }
         ok
     });
@@ -1930,8 +1960,18 @@ pub fn simulate_problem_within(
     let method = match integ.method.as_deref() {
         None | Some("dopri5") => {
             c.forbid("/integrator/dt", &integ.dt, "used only by rk4");
-            let rtol = c.optional("/integrator/rtol", integ.rtol, Sign::Positive, 1e-8);
-            let atol = c.optional("/integrator/atol", integ.atol, Sign::Positive, 1e-10);
+            let rtol = c.optional(
+                "/integrator/rtol",
+                integ.rtol,
+                Sign::Positive,
+                sim_defaults::RTOL,
+            );
+            let atol = c.optional(
+                "/integrator/atol",
+                integ.atol,
+                Sign::Positive,
+                sim_defaults::ATOL,
+            );
             for (name, v) in [("rtol", rtol), ("atol", atol)] {
                 if let Some(v) = v
                     && !(1e-14..=0.1).contains(&v)
@@ -1981,7 +2021,7 @@ pub fn simulate_problem_within(
         0.0,
     );
     let samples = match raw.samples {
-        None => Some(500),
+        None => Some(sim_defaults::SAMPLES),
         Some(s) if s.fract() == 0.0 && (2.0..=100_000.0).contains(&s) => Some(s as usize),
         Some(s) => {
             c.push(
@@ -2040,7 +2080,7 @@ pub fn simulate_problem_within(
     };
     let budget = raw.budget.clone().unwrap_or_default();
     let max_steps = match budget.max_steps {
-        None => Some(2_000_000),
+        None => Some(sim_defaults::MAX_STEPS),
         Some(s) if s.fract() == 0.0 && (1.0..=1e8).contains(&s) => Some(s as usize),
         Some(s) => {
             c.push(
@@ -2051,7 +2091,7 @@ pub fn simulate_problem_within(
         }
     };
     let time_limit = match budget.time_limit {
-        None => Some(std::time::Duration::from_secs(10)),
+        None => Some(std::time::Duration::from_secs(sim_defaults::TIME_LIMIT_S)),
         Some(t) if t.is_finite() && (0.001..=600.0).contains(&t) => {
             Some(std::time::Duration::from_secs_f64(t))
         }
