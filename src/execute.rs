@@ -189,6 +189,34 @@ impl Outcome {
         value
     }
 
+    /// [`Self::to_json`] as compact bytes, without the intermediate tree: the
+    /// response serialised, then the provenance's keys spliced in before its closing
+    /// brace (every response is a JSON object). What the service sends.
+    pub fn to_json_bytes(&self, provenance: &Provenance) -> Vec<u8> {
+        let body = match self {
+            Outcome::Tune(t) => serde_json::to_vec(t),
+            Outcome::Check(c) => serde_json::to_vec(c),
+            Outcome::Simulate(s) => serde_json::to_vec(s),
+            Outcome::Bounds(b) => serde_json::to_vec(b),
+        };
+        match body {
+            Ok(mut bytes) if bytes.last() == Some(&b'}') => {
+                bytes.pop();
+                let keys = serde_json::json!({
+                    "input_sha256": provenance.input_sha256,
+                    "gaintune_version": provenance.gaintune_version,
+                })
+                .to_string();
+                if bytes.len() > 1 {
+                    bytes.push(b',');
+                }
+                bytes.extend_from_slice(&keys.as_bytes()[1..]);
+                bytes
+            }
+            _ => serde_json::to_vec(&self.to_json(provenance)).unwrap_or_default(),
+        }
+    }
+
     /// The `--format text` rendering.
     pub fn text(&self) -> String {
         match self {

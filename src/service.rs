@@ -468,7 +468,12 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
         Err(e) => return invalid(e),
     };
     let respond = |parsed: &execute::Parsed, limit: &WorkLimit| match execute::run(parsed, limit) {
-        Ok(outcome) => json_response(StatusCode::OK, &outcome.to_json(&parsed.provenance)),
+        Ok(outcome) => (
+            StatusCode::OK,
+            [(header::CONTENT_TYPE, "application/json")],
+            outcome.to_json_bytes(&parsed.provenance),
+        )
+            .into_response(),
         Err(e) => invalid(e),
     };
     if parsed.is_slow() {

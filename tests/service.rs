@@ -510,3 +510,23 @@ async fn batch_streams_one_line_per_job_then_the_totals() {
     let (status, _, _) = call(app(), "POST", "/v1/batch", &many).await;
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
 }
+
+/// The service's bytes (provenance spliced into the serialised response) are the
+/// CLI's document (provenance added to the tree), for every kind of outcome.
+#[test]
+fn the_spliced_response_is_the_same_document_as_the_tree() {
+    use gaintune::execute::{Kind, execute};
+    use gaintune::work::WorkLimit;
+    for (kind, file) in [
+        (Kind::Tune, "kasac_case1.json"),
+        (Kind::Check, "check_failing.json"),
+        (Kind::Simulate, "simulate_kasac_2r.json"),
+        (Kind::Bounds, "bounds_pelican.json"),
+    ] {
+        let (outcome, provenance) =
+            execute(kind, &example(file), &WorkLimit::none()).expect("valid");
+        let spliced: serde_json::Value =
+            serde_json::from_slice(&outcome.to_json_bytes(&provenance)).expect("JSON");
+        assert_eq!(spliced, outcome.to_json(&provenance), "{file}");
+    }
+}
