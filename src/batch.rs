@@ -465,20 +465,7 @@ pub fn junit(report: &BatchReport) -> Result<String, String> {
             let what: Vec<String> = if j.errors.is_empty() {
                 j.reasons.clone()
             } else {
-                j.errors
-                    .iter()
-                    .map(|e| {
-                        format!(
-                            "{}: {}",
-                            if e.pointer.is_empty() {
-                                "(document)"
-                            } else {
-                                &e.pointer
-                            },
-                            e.detail
-                        )
-                    })
-                    .collect()
+                j.errors.iter().map(FieldError::to_string).collect()
             };
             s.set_message(format!("{}: {}", j.status.name(), what.join("; ")));
             s.set_type(j.status.name());

@@ -25,6 +25,18 @@ impl FieldError {
     }
 }
 
+/// `<pointer>: <detail>`, the pointer `(document)` for the document itself.
+impl std::fmt::Display for FieldError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let at = if self.pointer.is_empty() {
+            "(document)"
+        } else {
+            &self.pointer
+        };
+        write!(f, "{at}: {}", self.detail)
+    }
+}
+
 /// A rejected request: one entry per offending field, in document order where known.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("{}", render(.errors))]
@@ -62,16 +74,6 @@ impl InvalidInput {
 }
 
 fn render(errors: &[FieldError]) -> String {
-    let lines: Vec<String> = errors
-        .iter()
-        .map(|e| {
-            let at = if e.pointer.is_empty() {
-                "(document)"
-            } else {
-                &e.pointer
-            };
-            format!("{at}: {}", e.detail)
-        })
-        .collect();
+    let lines: Vec<String> = errors.iter().map(FieldError::to_string).collect();
     lines.join("\n")
 }

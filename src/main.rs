@@ -288,12 +288,7 @@ fn write_stdout(text: &str) {
 fn report_invalid(e: &InvalidInput) -> ExitCode {
     eprintln!("error: invalid request");
     for f in &e.errors {
-        let at = if f.pointer.is_empty() {
-            "(document)"
-        } else {
-            &f.pointer
-        };
-        eprintln!("  {at}: {}", f.detail);
+        eprintln!("  {f}");
     }
     ExitCode::from(EXIT_INVALID)
 }

@@ -465,14 +465,7 @@ pub fn batch(report: &crate::batch::BatchReport) -> String {
         } else {
             j.errors
                 .iter()
-                .map(|e| {
-                    let at = if e.pointer.is_empty() {
-                        "(document)"
-                    } else {
-                        &e.pointer
-                    };
-                    format!("{at}: {}", e.detail)
-                })
+                .map(crate::error::FieldError::to_string)
                 .collect::<Vec<_>>()
                 .join("; ")
         };

@@ -64,6 +64,19 @@ fn kasac_problem(
     }
 }
 
+/// The problem of one SciPy fixture case (its arm and gains) under `method`.
+fn fixture_problem(c: &serde_json::Value, method: Method) -> SimProblem {
+    let f = |k: &str| c[k].as_f64().expect("number");
+    kasac_problem(
+        arm(c["arm"].as_str().expect("arm")),
+        f("kp"),
+        f("kp_bar"),
+        f("kd"),
+        f("ki"),
+        method,
+    )
+}
+
 #[test]
 fn dopri5_matches_scipy_dop853_on_both_arms_and_both_gain_sets() {
     let doc: serde_json::Value = serde_json::from_str(FIXTURES).expect("fixture JSON");
@@ -117,7 +130,6 @@ fn dopri5_matches_scipy_dop853_on_both_arms_and_both_gain_sets() {
 fn settling_times_are_located_to_a_millisecond_on_the_dense_output() {
     let doc: serde_json::Value = serde_json::from_str(FIXTURES).expect("fixture JSON");
     for c in doc["cases"].as_array().expect("cases") {
-        let f = |k: &str| c[k].as_f64().expect("number");
         // The located time is as good as the trajectory: 10 µs at SciPy's own
         // tolerance; within 1 ms (the scan) at looser ones.
         for (method, within) in [
@@ -137,15 +149,7 @@ fn settling_times_are_located_to_a_millisecond_on_the_dense_output() {
             ),
             (Method::Rk4 { dt: 2e-4 }, 1e-3),
         ] {
-            let p = kasac_problem(
-                arm(c["arm"].as_str().expect("arm")),
-                f("kp"),
-                f("kp_bar"),
-                f("kd"),
-                f("ki"),
-                method,
-            );
-            let r = simulate(&p).expect("runs");
+            let r = simulate(&fixture_problem(c, method)).expect("runs");
             let theirs = c["settling_time"].as_array().expect("settling_time");
             for (i, t) in theirs.iter().enumerate() {
                 let t = t.as_f64().expect("number");

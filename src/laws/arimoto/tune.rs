@@ -541,26 +541,27 @@ pub fn tune(
         }
     }
     mark_pareto(&mut result.candidates);
-    result.chosen = result
-        .candidates
-        .iter()
-        .enumerate()
-        .filter(|(_, c)| c.admissible)
-        .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
-        .map(|(i, _)| i);
+    result.chosen = least_index(&result.candidates, |c| c.admissible);
     if result.chosen.is_none() {
-        result.proposed = result
-            .candidates
-            .iter()
-            .enumerate()
-            .filter(|(_, c)| c.meets_aims)
-            .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
-            .map(|(i, _)| i);
+        result.proposed = least_index(&result.candidates, |c| c.meets_aims);
         result
             .notes
             .push(summarise_failure(&result.candidates, settings));
     }
     result
+}
+
+/// The candidate with the least index among those `keep` keeps.
+fn least_index(
+    candidates: &[GravityCandidate],
+    keep: impl Fn(&GravityCandidate) -> bool,
+) -> Option<usize> {
+    candidates
+        .iter()
+        .enumerate()
+        .filter(|(_, c)| keep(c))
+        .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
+        .map(|(i, _)| i)
 }
 
 /// Marks the admissible candidates no other admissible one beats on both margin
