@@ -253,6 +253,8 @@ pub fn tune_gravity_within(
             integral_ratio: p.settings.integral_ratio,
             max_simulations: p.settings.max_simulations,
             bandwidth_caps: result.bandwidth_caps.iter().map(|&c| finite(c)).collect(),
+            u_max: p.u_max.clone(),
+            gravity_torque_max: result.gravity_torque_max.clone(),
             chosen,
             proposed,
             candidates,

@@ -1567,6 +1567,12 @@ pub struct GravityTuningReport {
     pub max_simulations: usize,
     /// Per joint, the bandwidth its torque limit allows, rad/s (null: no step).
     pub bandwidth_caps: Vec<Option<f64>>,
+    /// The torque limit per joint, N m (the request's `u_max`).
+    pub u_max: Vec<f64>,
+    /// Per joint, the largest gravity torque |gᵢ(q)| found over the motion's box
+    /// (corners and 64 interior points; sampled, not a bound), N m: what the
+    /// compensation takes of u_max (used by `gaintune export` for the clamps).
+    pub gravity_torque_max: Vec<f64>,
     /// Index into `candidates` of the chosen gains (admissible, least index).
     pub chosen: Option<usize>,
     /// When none is admissible: the candidate whose gains are given uncertified

@@ -33,6 +33,7 @@ pub mod commands;
 pub mod contract;
 pub mod error;
 pub mod execute;
+pub mod export;
 pub mod gains;
 pub mod laws;
 pub mod model;

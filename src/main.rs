@@ -110,6 +110,14 @@ struct RequestArgs {
 }
 
 #[derive(Clone, Copy, ValueEnum)]
+enum ExportFormat {
+    /// ros2_control: control_toolbox PidROS parameters (YAML), a gains block per joint
+    Ros2Control,
+    /// MuJoCo: an <actuator> per joint (position for PD, pid for PID), to <include>
+    Mujoco,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
 enum FailOn {
     /// Exit 1 when any job is not certified, not settled, invalid or unreadable
     NotCertified,
@@ -194,6 +202,19 @@ enum Command {
         (or was invalid; 0 with --fail-on never), 2 bad arguments."
     )]
     Batch(BatchArgs),
+    /// Write a certified tune response's gains for ros2_control (control_toolbox PID
+    /// parameters) or MuJoCo (actuators), by joint name
+    #[command(
+        after_help = "Example:\n  gaintune tune --urdf tests/fixtures/ur5.urdf --tip tool0 examples/tune_ur5_pid.json > ur5.json\n  \
+        gaintune export --format ros2-control ur5.json > ur5_gains.yaml\n  \
+        gaintune export --format mujoco ur5.json > ur5_actuators.xml"
+    )]
+    Export {
+        /// A `tune` response (JSON) of pid_gravity_compensation or pd_gravity_compensation, or - for standard input
+        file: String,
+        #[arg(long, value_enum)]
+        format: ExportFormat,
+    },
     /// Serve the JSON API over HTTP (POST /v1/tune, /v1/check, /v1/simulate, /v1/bounds; GET /v1/presets, /healthz)
     Serve(ServeArgs),
     /// List the built-in robot models with their parameters, conventions and sources
@@ -320,6 +341,7 @@ fn main() -> ExitCode {
         | Command::Simulate { input } => input,
         Command::Serve(args) => return serve(args),
         Command::Batch(args) => return batch(args),
+        Command::Export { file, format } => return export(file, *format),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
             emit(&list, *format, || text::presets(&list));
@@ -339,7 +361,10 @@ fn main() -> ExitCode {
         Command::Check { .. } => Kind::Check,
         Command::Simulate { .. } => Kind::Simulate,
         Command::Bounds { .. } => Kind::Bounds,
-        Command::Presets { .. } | Command::Serve(_) | Command::Batch(_) => {
+        Command::Presets { .. }
+        | Command::Serve(_)
+        | Command::Batch(_)
+        | Command::Export { .. } => {
             return ExitCode::from(EXIT_OK);
         }
     };
@@ -511,6 +536,30 @@ fn batch(args: &BatchArgs) -> ExitCode {
     match args.fail_on {
         FailOn::Never => ExitCode::from(EXIT_OK),
         FailOn::NotCertified => status(report.totals.failed == 0),
+    }
+}
+
+fn export(file: &str, format: ExportFormat) -> ExitCode {
+    let response = match read_input(file).and_then(|t| {
+        serde_json::from_str::<serde_json::Value>(&t)
+            .map_err(|e| format!("{file} is not JSON: {e}"))
+    }) {
+        Ok(v) => v,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(EXIT_INVALID);
+        }
+    };
+    let format = match format {
+        ExportFormat::Ros2Control => gaintune::export::Format::Ros2Control,
+        ExportFormat::Mujoco => gaintune::export::Format::Mujoco,
+    };
+    match gaintune::export::export(&response, format) {
+        Ok(text) => {
+            write_stdout(&text);
+            ExitCode::from(EXIT_OK)
+        }
+        Err(e) => report_invalid(&e),
     }
 }
 

@@ -161,6 +161,9 @@ pub struct GravityTuneResult {
     pub proposed: Option<usize>,
     /// Per joint: the bandwidth cap from its torque limit, rad/s (∞ for a zero step).
     pub bandwidth_caps: Vec<f64>,
+    /// Per joint: the largest |gᵢ(q)| found over the motion's box (its corners and
+    /// 64 interior points, every plant), N m: sampled, not a bound.
+    pub gravity_torque_max: Vec<f64>,
     pub notes: Vec<String>,
 }
 
@@ -427,6 +430,7 @@ pub fn tune(
         chosen: None,
         proposed: None,
         bandwidth_caps: caps.clone(),
+        gravity_torque_max: gravity.clone(),
         notes,
     };
     if blocked || inertia.iter().any(|m| !(m.is_finite() && *m > 0.0)) {

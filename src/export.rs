@@ -1,0 +1,264 @@
+//! Gain exports (issue #13): a certified `tune` response of a gravity-compensated law
+//! as the parameters its controllers read.
+//!
+//! - **ros2_control**: a `gains` block per joint, by URDF joint name, with the keys
+//!   `control_toolbox::PidROS` reads (control_toolbox 6.3, checked against its
+//!   `pid_ros.cpp`): `p`, `i`, `d`, `i_clamp_max`, `i_clamp_min`, `u_clamp_max`,
+//!   `u_clamp_min`, `saturation`, `antiwindup_strategy`, `tracking_time_constant`,
+//!   `error_deadband` (the legacy `antiwindup` flag is gone).
+//! - **MuJoCo**: an `<actuator>` element per joint: `<position kp kv>` for PD and the
+//!   native `<pid kp ki kv imax>` for PID (checked with MuJoCo 4.1.0: `kp` and `kv`
+//!   become `biasprm` [0, −kp, −kv], `ki` becomes `gainprm[0]` on the integral state,
+//!   which `imax` clamps, in rad·s).
+//!
+//! The clamps, per joint i, with uᵢ = u_max,i and Gᵢ the largest gravity torque over
+//! the motion's box (`tuning.gravity_torque_max`):
+//! - the law is PID plus the model's gravity g(q), so the PID's own output may use
+//!   what gravity leaves of the limit wherever the arm is in that box:
+//!   `u_clamp = ±(uᵢ − Gᵢ)`;
+//! - at rest at the target the P and D terms vanish and the integral term is what the
+//!   compensation misses; it needs no more than that headroom, and more only winds
+//!   up: `i_clamp = ±(uᵢ − Gᵢ)` (control_toolbox clamps the integral *term*, in N m;
+//!   MuJoCo clamps the integral *state*, so `imax = (uᵢ − Gᵢ)/K_I,i`);
+//! - back-calculation anti-windup with T_t = √(T_i·T_d) = √(K_D/K_I) (Åström and
+//!   Hägglund's rule, control_toolbox's own default).
+//!
+//! The verification ran without these clamps: when one binds (a peak PID torque above
+//! uᵢ − Gᵢ) the loop differs from the verified one, and the certificate's assumption
+//! that the commanded torque is delivered no longer holds. The export refuses a
+//! response that is not certified, or of a law these formats cannot express
+//! (Kasac's saturated PID: its integral of a saturated error and its shaped K_P are
+//! not a control_toolbox PID).
+
+use crate::error::InvalidInput;
+
+/// The formats `export` writes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Format {
+    Ros2Control,
+    Mujoco,
+}
+
+/// One joint's exported parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointGains {
+    pub joint: String,
+    pub kp: f64,
+    pub ki: f64,
+    pub kd: f64,
+    /// uᵢ − Gᵢ, N m (module doc).
+    pub clamp: f64,
+    /// √(K_D/K_I), s (0 for PD).
+    pub tracking_time_constant: f64,
+}
+
+/// What an export reads from a response.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Exported {
+    pub law: String,
+    pub pid: bool,
+    pub input_sha256: Option<String>,
+    pub joints: Vec<JointGains>,
+}
+
+fn numbers(v: &serde_json::Value, pointer: &str) -> Result<Vec<f64>, InvalidInput> {
+    let list = v
+        .pointer(pointer)
+        .and_then(|x| x.as_array())
+        .ok_or_else(|| InvalidInput::field(pointer, "required: an array of numbers"))?;
+    list.iter()
+        .enumerate()
+        .map(|(i, x)| {
+            x.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
+                InvalidInput::field(format!("{pointer}/{i}"), "must be a finite number")
+            })
+        })
+        .collect()
+}
+
+/// Reads the gains, joints and clamps out of a `tune` response document.
+pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
+    let law = response
+        .get("law")
+        .and_then(|l| l.as_str())
+        .unwrap_or("saturated_pid")
+        .to_string();
+    let pid = match law.as_str() {
+        "pid_gravity_compensation" => true,
+        "pd_gravity_compensation" => false,
+        other => {
+            return Err(InvalidInput::field(
+                "/law",
+                format!(
+                    "{other}: export writes the gravity-compensated laws (pid_gravity_compensation, pd_gravity_compensation); Kasac's saturated PID (a saturated integral, a shaped K_P) is not a control_toolbox PID or a MuJoCo actuator"
+                ),
+            ));
+        }
+    };
+    if response.get("certified").and_then(|c| c.as_bool()) != Some(true) {
+        let reasons = response
+            .get("reasons")
+            .map(|r| r.to_string())
+            .unwrap_or_default();
+        return Err(InvalidInput::field(
+            "/certified",
+            format!(
+                "the response is not certified (reasons {reasons}): export writes certified gains only"
+            ),
+        ));
+    }
+    let kp = numbers(response, "/gains/kp")?;
+    let kd = numbers(response, "/gains/kd")?;
+    let ki = numbers(response, "/gains/ki")?;
+    let u_max = numbers(response, "/tuning/u_max")?;
+    let gravity = numbers(response, "/tuning/gravity_torque_max")?;
+    let names = response
+        .pointer("/bounds/detail/joints")
+        .and_then(|j| j.as_array())
+        .ok_or_else(|| {
+            InvalidInput::field("/bounds/detail/joints", "required: the joints' names")
+        })?;
+    let n = kp.len();
+    for (pointer, len) in [
+        ("/gains/kd", kd.len()),
+        ("/gains/ki", ki.len()),
+        ("/tuning/u_max", u_max.len()),
+        ("/tuning/gravity_torque_max", gravity.len()),
+        ("/bounds/detail/joints", names.len()),
+    ] {
+        if len != n {
+            return Err(InvalidInput::field(
+                pointer,
+                format!("has {len} entries; the gains have {n}"),
+            ));
+        }
+    }
+    let joints = (0..n)
+        .map(|i| {
+            let joint = names[i]
+                .as_str()
+                .filter(|s| !s.is_empty() && s.chars().all(|c| c.is_ascii_graphic()) && !s.contains(['"', '<', '>', '&', '\'', ':', '#']))
+                .ok_or_else(|| {
+                    InvalidInput::field(
+                        format!("/bounds/detail/joints/{i}"),
+                        "must be a joint name of printable characters without quotes, <, >, &, : or #",
+                    )
+                })?
+                .to_string();
+            let clamp = (u_max[i] - gravity[i]).max(0.0);
+            let ki_i = if pid { ki[i] } else { 0.0 };
+            Ok(JointGains {
+                joint,
+                kp: kp[i],
+                ki: ki_i,
+                kd: kd[i],
+                clamp,
+                tracking_time_constant: if ki_i > 0.0 { (kd[i] / ki_i).sqrt() } else { 0.0 },
+            })
+        })
+        .collect::<Result<Vec<_>, InvalidInput>>()?;
+    Ok(Exported {
+        law,
+        pid,
+        input_sha256: response
+            .get("input_sha256")
+            .and_then(|h| h.as_str())
+            .map(str::to_string),
+        joints,
+    })
+}
+
+/// `{}` of an f64: the shortest text that reads back to the same number (YAML and
+/// XML read it as a float).
+fn num(x: f64) -> String {
+    let s = format!("{x}");
+    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
+        s
+    } else {
+        format!("{s}.0")
+    }
+}
+
+fn header(e: &Exported, comment: &str) -> String {
+    format!(
+        "{comment} gaintune {} export: {} gains, certified{}\n{comment} The law is this PID plus the model's gravity torque g(q): add g(q) as an effort\n{comment} feed-forward; these gains alone do not compensate gravity. Clamps: src/export.rs.\n",
+        env!("CARGO_PKG_VERSION"),
+        e.law,
+        e.input_sha256
+            .as_ref()
+            .map_or(String::new(), |h| format!(" (input_sha256 {h})"))
+    )
+}
+
+/// The ros2_control parameters: a `pid_controller`-style `ros__parameters` block
+/// with `dof_names` and one `gains.<joint>` entry per joint (control_toolbox
+/// `PidROS` keys).
+pub fn ros2_control(e: &Exported) -> String {
+    let mut out = header(e, "#");
+    out.push_str("gaintune_pid_controller:\n  ros__parameters:\n    dof_names:\n");
+    for j in &e.joints {
+        out.push_str(&format!("      - {}\n", j.joint));
+    }
+    out.push_str("    gains:\n");
+    for j in &e.joints {
+        let strategy = if e.pid { "back_calculation" } else { "none" };
+        let i_clamp = if e.pid { j.clamp } else { 0.0 };
+        out.push_str(&format!(
+            "      {}:\n        p: {}\n        i: {}\n        d: {}\n        i_clamp_max: {}\n        i_clamp_min: {}\n        u_clamp_max: {}\n        u_clamp_min: {}\n        saturation: true\n        antiwindup_strategy: {strategy}\n        tracking_time_constant: {}\n        error_deadband: 0.0\n",
+            j.joint,
+            num(j.kp),
+            num(j.ki),
+            num(j.kd),
+            num(i_clamp),
+            num(-i_clamp),
+            num(j.clamp),
+            num(-j.clamp),
+            num(j.tracking_time_constant),
+        ));
+    }
+    out
+}
+
+/// The MuJoCo actuators, as a document to `<include>` in the robot's MJCF (its
+/// joints named as in the URDF): `<position>` for PD, `<pid>` for PID.
+pub fn mujoco(e: &Exported) -> String {
+    let mut out = String::from("<!--\n");
+    out.push_str(&header(e, " "));
+    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
+    for j in &e.joints {
+        let force = format!(
+            "forcelimited=\"true\" forcerange=\"{} {}\"",
+            num(-j.clamp),
+            num(j.clamp)
+        );
+        if e.pid {
+            let imax = if j.ki > 0.0 { j.clamp / j.ki } else { 0.0 };
+            out.push_str(&format!(
+                "    <pid name=\"gaintune_{0}\" joint=\"{0}\" kp=\"{1}\" ki=\"{2}\" kv=\"{3}\" imax=\"{4}\" {force}/>\n",
+                j.joint,
+                num(j.kp),
+                num(j.ki),
+                num(j.kd),
+                num(imax)
+            ));
+        } else {
+            out.push_str(&format!(
+                "    <position name=\"gaintune_{0}\" joint=\"{0}\" kp=\"{1}\" kv=\"{2}\" {force}/>\n",
+                j.joint,
+                num(j.kp),
+                num(j.kd)
+            ));
+        }
+    }
+    out.push_str("  </actuator>\n</mujoco>\n");
+    out
+}
+
+/// Reads a response document and writes it in `format`.
+pub fn export(response: &serde_json::Value, format: Format) -> Result<String, InvalidInput> {
+    let e = read(response)?;
+    Ok(match format {
+        Format::Ros2Control => ros2_control(&e),
+        Format::Mujoco => mujoco(&e),
+    })
+}
