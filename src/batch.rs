@@ -200,6 +200,28 @@ pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
     finish(report)
 }
 
+/// [`run_job`], and a job that panics (a bug) is a failed job of its own, never the
+/// end of the batch.
+pub fn run_job_isolated(input: &JobInput, limit: &WorkLimit) -> JobReport {
+    std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(input, limit))).unwrap_or_else(
+        |_| JobReport {
+            file: input.file.clone(),
+            kind: None,
+            status: JobStatus::Invalid,
+            certified: None,
+            reasons: Vec::new(),
+            gains: None,
+            margins: BTreeMap::new(),
+            errors: vec![FieldError::new(
+                "",
+                "gaintune failed on this request (a bug: please report it with the file)",
+            )],
+            input_sha256: None,
+            elapsed_s: 0.0,
+        },
+    )
+}
+
 /// Fills a job's report from its outcome.
 fn summarise(outcome: &Outcome, provenance: &execute::Provenance, report: &mut JobReport) {
     let verdict = outcome.verdict();
@@ -245,7 +267,7 @@ pub fn run_batch(
             .par_iter()
             .with_max_len(1)
             .map(|input| {
-                let r = run_job(input, &limit());
+                let r = run_job_isolated(input, &limit());
                 let n = finished.fetch_add(1, std::sync::atomic::Ordering::Relaxed) + 1;
                 done(n, total);
                 r
@@ -261,7 +283,7 @@ pub fn run_batch(
         Err(_) => inputs
             .iter()
             .map(|input| {
-                let r = run_job(input, &limit());
+                let r = run_job_isolated(input, &limit());
                 done(0, total);
                 r
             })

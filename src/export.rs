@@ -11,8 +11,10 @@
 //!   become `biasprm` [0, −kp, −kv], `ki` becomes `gainprm[0]` on the integral state,
 //!   which `imax` clamps, in rad·s).
 //!
-//! The clamps, per joint i, with uᵢ = u_max,i and Gᵢ the largest gravity torque over
-//! the motion's box (`tuning.gravity_torque_max`):
+//! The clamps, per joint i, with uᵢ = u_max,i and Gᵢ the largest gravity torque found
+//! over the motion's box (`tuning.gravity_torque_max`: its corners and 64 interior
+//! points; sampled, not a bound, and for this motion only: an overshoot leaves the
+//! box, and another task needs its own export):
 //! - the law is PID plus the model's gravity g(q), so the PID's own output may use
 //!   what gravity leaves of the limit wherever the arm is in that box:
 //!   `u_clamp = ±(uᵢ − Gᵢ)`;
@@ -23,10 +25,24 @@
 //! - back-calculation anti-windup with T_t = √(T_i·T_d) = √(K_D/K_I) (Åström and
 //!   Hägglund's rule, control_toolbox's own default).
 //!
-//! The verification ran without these clamps: when one binds (a peak PID torque above
-//! uᵢ − Gᵢ) the loop differs from the verified one, and the certificate's assumption
-//! that the commanded torque is delivered no longer holds. The export refuses a
-//! response that is not certified, or of a law these formats cannot express
+//! The verification ran without these clamps: when one binds (the PID's output, or
+//! its integral term alone, beyond uᵢ − Gᵢ) the loop differs from the verified one,
+//! and the certificate's assumption that the commanded torque is delivered no longer
+//! holds.
+//!
+//! What the controller must do to be the verified law (the exports' headers say it):
+//! - ros2_control: damp the velocity, not the error's finite difference: the block
+//!   asks for `reference_and_state_interfaces: [position, velocity]` with a velocity
+//!   reference of 0, so that ė = −q̇ (with the position interface only,
+//!   control_toolbox differentiates the error, and a step gives a derivative kick);
+//!   and add g(q) outside the PID (`pid_controller`'s feed-forward is a gain on the
+//!   reference, not a gravity torque).
+//! - MuJoCo: a `<pid>` has two controls per joint, ctrl[2k] the position target and
+//!   ctrl[2k + 1] the velocity target (keep it 0); its only anti-windup is the
+//!   `imax` clamp (no back-calculation), so under saturation it differs from the
+//!   ros2_control export. Gravity: the body's `gravcomp` or `qfrc_applied`.
+//!
+//! The export refuses a response that is not certified, or of a law these formats cannot express
 //! (Kasac's saturated PID: its integral of a saturated error and its shaped K_P are
 //! not a control_toolbox PID).
 
@@ -145,7 +161,16 @@ pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
                     )
                 })?
                 .to_string();
-            let clamp = (u_max[i] - gravity[i]).max(0.0);
+            let clamp = u_max[i] - gravity[i];
+            if clamp <= 0.0 {
+                return Err(InvalidInput::field(
+                    format!("/tuning/gravity_torque_max/{i}"),
+                    format!(
+                        "is {} N m, at least u_max {} N m: no torque is left for the PID (a certified tune leaves some)",
+                        gravity[i], u_max[i]
+                    ),
+                ));
+            }
             let ki_i = if pid { ki[i] } else { 0.0 };
             Ok(JointGains {
                 joint,
@@ -181,7 +206,7 @@ fn num(x: f64) -> String {
 
 fn header(e: &Exported, comment: &str) -> String {
     format!(
-        "{comment} gaintune {} export: {} gains, certified{}\n{comment} The law is this PID plus the model's gravity torque g(q): add g(q) as an effort\n{comment} feed-forward; these gains alone do not compensate gravity. Clamps: src/export.rs.\n",
+        "{comment} gaintune {} export: {} gains, certified{}\n{comment} The law is this PID plus the model's gravity torque g(q): add g(q) to the effort\n{comment} command outside the PID; these gains alone do not compensate gravity.\n{comment} Clamps: u_max minus the gravity torque sampled over this motion (src/export.rs).\n",
         env!("CARGO_PKG_VERSION"),
         e.law,
         e.input_sha256
@@ -195,16 +220,17 @@ fn header(e: &Exported, comment: &str) -> String {
 /// `PidROS` keys).
 pub fn ros2_control(e: &Exported) -> String {
     let mut out = header(e, "#");
+    out.push_str("# D damps the velocity (the verified law): keep the velocity reference 0, so that\n# the error's derivative is -q_dot, not a finite difference of a step.\n");
     out.push_str("gaintune_pid_controller:\n  ros__parameters:\n    dof_names:\n");
     for j in &e.joints {
-        out.push_str(&format!("      - {}\n", j.joint));
+        out.push_str(&format!("      - \"{}\"\n", j.joint));
     }
-    out.push_str("    gains:\n");
+    out.push_str("    command_interface: effort\n    reference_and_state_interfaces: [\"position\", \"velocity\"]\n    gains:\n");
     for j in &e.joints {
         let strategy = if e.pid { "back_calculation" } else { "none" };
         let i_clamp = if e.pid { j.clamp } else { 0.0 };
         out.push_str(&format!(
-            "      {}:\n        p: {}\n        i: {}\n        d: {}\n        i_clamp_max: {}\n        i_clamp_min: {}\n        u_clamp_max: {}\n        u_clamp_min: {}\n        saturation: true\n        antiwindup_strategy: {strategy}\n        tracking_time_constant: {}\n        error_deadband: 0.0\n",
+            "      \"{}\":\n        p: {}\n        i: {}\n        d: {}\n        i_clamp_max: {}\n        i_clamp_min: {}\n        u_clamp_max: {}\n        u_clamp_min: {}\n        saturation: true\n        antiwindup_strategy: {strategy}\n        tracking_time_constant: {}\n        error_deadband: 0.0\n",
             j.joint,
             num(j.kp),
             num(j.ki),
@@ -224,7 +250,7 @@ pub fn ros2_control(e: &Exported) -> String {
 pub fn mujoco(e: &Exported) -> String {
     let mut out = String::from("<!--\n");
     out.push_str(&header(e, " "));
-    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
+    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I. A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
     for j in &e.joints {
         let force = format!(
             "forcelimited=\"true\" forcerange=\"{} {}\"",

@@ -401,10 +401,21 @@ fn batch_files(paths: &[String]) -> Result<Vec<String>, String> {
             let kind = entry
                 .file_type()
                 .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
+            let is_json = path.extension().is_some_and(|e| e == "json");
             if kind.is_dir() {
                 walk(&path, out, depth + 1)?;
-            } else if kind.is_file() && path.extension().is_some_and(|e| e == "json") {
-                out.push(path.to_string_lossy().into_owned());
+            } else if is_json && (kind.is_file() || (kind.is_symlink() && path.is_file())) {
+                // A symbolic link to a file is followed; one to a folder is not (no
+                // loops). A name that is not UTF-8 cannot be reported faithfully.
+                match path.to_str() {
+                    Some(p) => out.push(p.to_string()),
+                    None => {
+                        return Err(format!(
+                            "{}: the file name is not UTF-8; rename it",
+                            path.to_string_lossy()
+                        ));
+                    }
+                }
             }
         }
         Ok(())
@@ -455,6 +466,22 @@ fn batch(args: &BatchArgs) -> ExitCode {
         Ok(f) => f,
         Err(e) => return fail(e),
     };
+    if files.is_empty() {
+        return fail(format!(
+            "no request files (*.json) in {}",
+            args.paths.join(", ")
+        ));
+    }
+    // Standard output carries at most one document.
+    let dashes = [&args.out, &args.junit, &args.markdown]
+        .iter()
+        .filter(|p| p.as_deref() == Some("-"))
+        .count();
+    if dashes > 1 {
+        return fail(
+            "at most one of --out, --junit and --markdown may be - (standard output)".into(),
+        );
+    }
     if let Some(shard) = &args.shard {
         match parse_shard(shard) {
             Ok((i, n)) => files.retain(|f| batch::in_shard(f, i, n)),
@@ -501,7 +528,7 @@ fn batch(args: &BatchArgs) -> ExitCode {
         |n, total| progress.tick(n, total),
     );
     progress.finish();
-    let to_stdout = args.out.as_deref() == Some("-");
+    let to_stdout = dashes == 1;
     if let Some(out) = &args.out {
         let text = match serde_json::to_string_pretty(&report) {
             Ok(t) => t + "\n",

@@ -584,7 +584,7 @@ fn job_limit(state: &AppState, flag: &Cancel) -> WorkLimit {
     security((), ("bearer" = []))
 )]
 async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Response {
-    use crate::batch::{JobInput, run_job};
+    use crate::batch::{JobInput, run_job_isolated};
     let value = match contract::parse_json(&text) {
         Ok(v) => v,
         Err(e) => return invalid(e),
@@ -647,7 +647,7 @@ async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Respo
             if flag.is_cancelled() {
                 return;
             }
-            let report = run_job(input, &job_limit(&task_state, &flag));
+            let report = run_job_isolated(input, &job_limit(&task_state, &flag));
             let line = serde_json::to_string(&report).unwrap_or_default() + "\n";
             if tx.blocking_send(line).is_err() {
                 return;

@@ -326,3 +326,37 @@ fn the_example_fleet_gives_its_documented_verdicts() {
         .collect();
     assert_eq!(status, want);
 }
+
+/// Review of issue #13: standard output carries one document; an empty folder is a
+/// bad argument (a mistyped CI path must not pass); a symbolic link to a request
+/// file is a job, one to a folder is not followed (no loops).
+#[test]
+fn stdout_holds_one_document_and_empty_or_linked_folders_are_handled() {
+    let dir = fleet("batch_edges", &[]);
+    let o = gaintune(&["batch", "fleet", "--out", "-", "--junit", "-"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    std::fs::create_dir_all(dir.join("empty")).expect("mkdir");
+    let o = gaintune(&["batch", "empty"], &dir);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no request files"));
+    #[cfg(unix)]
+    {
+        let linked = dir.join("linked");
+        std::fs::create_dir_all(&linked).expect("mkdir");
+        std::os::unix::fs::symlink(
+            dir.join("fleet/paper/kasac_case1.json"),
+            linked.join("case1.json"),
+        )
+        .expect("link");
+        std::os::unix::fs::symlink(&linked, linked.join("loop")).expect("loop");
+        let o = gaintune(&["batch", "linked", "--out", "-"], &dir);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+        assert_eq!(v["totals"]["jobs"], 1);
+    }
+}

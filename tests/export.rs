@@ -24,7 +24,8 @@ fn gains_blocks(yaml: &str) -> Vec<(String, Vec<(String, String)>)> {
         if line == "    gains:" {
             in_gains = true;
         } else if in_gains && line.starts_with("      ") && !line.starts_with("        ") {
-            blocks.push((line.trim().trim_end_matches(':').to_string(), Vec::new()));
+            let name = line.trim().trim_end_matches(':').trim_matches('"');
+            blocks.push((name.to_string(), Vec::new()));
         } else if in_gains && line.starts_with("        ") {
             let (k, v) = line.trim().split_once(": ").expect("key: value");
             blocks
@@ -142,6 +143,22 @@ fn export_refuses_what_it_cannot_express_naming_the_field() {
     assert_eq!(
         export(&r, Format::Mujoco).expect_err("refused").errors[0].pointer,
         "/bounds/detail/joints/1"
+    );
+    // Review of issue #13: no torque left for the PID is refused, not written as a
+    // zero clamp that control_toolbox and MuJoCo reject.
+    let mut r = response("tune_pelican_gravity_pid.json", "pid_gravity_compensation");
+    r["tuning"]["gravity_torque_max"][0] = r["tuning"]["u_max"][0].clone();
+    assert_eq!(
+        export(&r, Format::Ros2Control).expect_err("refused").errors[0].pointer,
+        "/tuning/gravity_torque_max/0"
+    );
+    // Joint names that mean something else in YAML stay strings (they are quoted).
+    let mut r = response("tune_pelican_gravity_pid.json", "pid_gravity_compensation");
+    r["bounds"]["detail"]["joints"] = serde_json::json!(["yes", "null"]);
+    let yaml = export(&r, Format::Ros2Control).expect("exports");
+    assert!(
+        yaml.contains("      - \"yes\"\n") && yaml.contains("      \"null\":\n"),
+        "{yaml}"
     );
     // The CLI: exit 2 with the pointer.
     let path = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("kasac_response.json");

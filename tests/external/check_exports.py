@@ -45,6 +45,8 @@ def main():
     doc = yaml.safe_load(export(binary, response_path, "ros2-control"))
     params = doc["gaintune_pid_controller"]["ros__parameters"]
     assert params["dof_names"] == joints, params["dof_names"]
+    assert params["command_interface"] == "effort"
+    assert params["reference_and_state_interfaces"] == ["position", "velocity"]
     for k, name in enumerate(joints):
         block = params["gains"][name]
         assert set(block) == KEYS, sorted(block)
@@ -65,7 +67,8 @@ def main():
         with open(os.path.join(tmp, "robot.xml"), "w") as f:
             f.write(f'<mujoco><include file="actuators.xml"/><worldbody>{bodies}</worldbody></mujoco>')
         model = mujoco.MjModel.from_xml_path(os.path.join(tmp, "robot.xml"))
-    assert model.nu >= len(joints), model.nu
+    # A pid actuator has two controls (position and velocity targets), a position one.
+    assert model.nu == (2 if pid else 1) * len(joints), model.nu
     for k, name in enumerate(joints):
         a = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_ACTUATOR, f"gaintune_{name}")
         assert a >= 0, name
