@@ -8,8 +8,9 @@
 
 use std::sync::Arc;
 
-use crate::contract::{BoundsReport, CheckProblem, TuneProblem, TuneResponse};
 use crate::laws::{Gains, Task, kasac};
+use crate::outcome::{BoundsReport, TuneResponse};
+use crate::problem::{CheckProblem, TuneProblem};
 use crate::report::{Condition, StabilityReport};
 use crate::robot::ModelContext;
 use crate::work::WorkLimit;
@@ -50,10 +51,11 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
 
 /// `tune` of any law that tunes: Kasac's (Î minimised) or a gravity-compensated one.
 pub fn tune_request_within(
-    request: &crate::contract::TuneRequest,
+    request: &crate::problem::TuneRequest,
     limit: &WorkLimit,
-) -> crate::contract::TuneOutcome {
-    use crate::contract::{TuneOutcome, TuneRequest};
+) -> crate::outcome::TuneOutcome {
+    use crate::outcome::TuneOutcome;
+    use crate::problem::TuneRequest;
     match request {
         TuneRequest::Kasac(p) => TuneOutcome::Kasac(Box::new(tune_within(p, limit))),
         TuneRequest::GravityCompensated(p) => {
@@ -66,13 +68,13 @@ pub fn tune_request_within(
 /// certifies the chosen gains in full (the law-neutral conditions added) and
 /// verifies them as `check` does.
 pub fn tune_gravity_within(
-    p: &crate::contract::GravityTuneProblem,
+    p: &crate::problem::GravityTuneProblem,
     limit: &WorkLimit,
-) -> crate::contract::GravityTuneResponse {
-    use crate::contract::{
+) -> crate::outcome::GravityTuneResponse {
+    use crate::laws::arimoto::tune::{GravityTuneTask, tune as tune_law};
+    use crate::outcome::{
         GravityCandidateReport, GravityGainsReport, GravityTuneResponse, GravityTuningReport,
     };
-    use crate::laws::arimoto::tune::{GravityTuneTask, tune as tune_law};
     let robot = &p.model.robot;
     let controller_model = robot.nominal();
     let [lo, hi] = robot.payload_range;
@@ -272,7 +274,7 @@ struct Run {
 }
 
 /// Verifies certified-or-not gains on a model by simulating the closed loop for
-/// `run.t_final` (dopri5, [`crate::contract::SimulationSettings::verification`]);
+/// `run.t_final` (dopri5, [`crate::problem::SimulationSettings::verification`]);
 /// what fails is added to `reasons` (`verification.*`) and explained in `notes`.
 #[allow(clippy::too_many_arguments)]
 fn verify(
@@ -287,7 +289,7 @@ fn verify(
     notes: &mut Vec<String>,
 ) -> Option<crate::sim::SimulationReport> {
     let q_d = task.q_d?;
-    let mut settings = crate::contract::SimulationSettings::verification(q_d.len());
+    let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
     settings.t_final = run.t_final;
     settings.plant_payload = run.plant_payload;
     let payload = run.plant_payload.unwrap_or(model.robot.payload_mass);
@@ -372,9 +374,9 @@ pub fn check(p: &CheckProblem) -> StabilityReport {
 }
 
 /// [`check`] as the `check` response: the verdict, the bounds used, the certificate.
-pub fn check_response(p: &CheckProblem) -> crate::contract::CheckResponse {
+pub fn check_response(p: &CheckProblem) -> crate::outcome::CheckResponse {
     let stability = check(p);
-    crate::contract::CheckResponse {
+    crate::outcome::CheckResponse {
         certified: stability.certified,
         reasons: stability.reasons.clone(),
         bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref()),
@@ -470,12 +472,12 @@ fn sim_problem(
     gains: Gains,
     q_d: &[f64],
     task: &Task<'_>,
-    settings: &crate::contract::SimulationSettings,
+    settings: &crate::problem::SimulationSettings,
     report: &StabilityReport,
     performance_bound: Option<f64>,
     limit: &WorkLimit,
 ) -> crate::sim::SimProblem {
-    use crate::contract::IntegratorChoice;
+    use crate::problem::IntegratorChoice;
     let controller_model = model.robot.nominal();
     let plant_payload = settings.plant_payload.unwrap_or(model.robot.payload_mass);
     let closed_form = model
@@ -513,8 +515,8 @@ fn sim_problem(
         controller_rate: settings.controller_rate,
         t_final: settings.t_final,
         method: crate::sim::Method::Dopri5 {
-            rtol: crate::contract::sim_defaults::RTOL,
-            atol: crate::contract::sim_defaults::ATOL,
+            rtol: crate::problem::sim_defaults::RTOL,
+            atol: crate::problem::sim_defaults::ATOL,
         },
         samples: settings.samples,
         performance_bound,
@@ -540,14 +542,14 @@ fn sim_problem(
 /// `simulate`: the closed loop of given gains on a model robot. An unstable fixed
 /// RK4 step is refused (the caller reports it as invalid input at /integrator/dt).
 pub fn simulate(
-    p: &crate::contract::SimulateProblem,
+    p: &crate::problem::SimulateProblem,
 ) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
     simulate_within(p, &WorkLimit::none())
 }
 
 /// [`simulate`] inside the request's work limit.
 pub fn simulate_within(
-    p: &crate::contract::SimulateProblem,
+    p: &crate::problem::SimulateProblem,
     limit: &WorkLimit,
 ) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
     // The certificate of the simulated gains, on the model (its proved index bound
@@ -574,7 +576,7 @@ pub fn simulate_within(
     if p.bounds_not_asked {
         r.notes.push(format!(
             "the model's sound bounds were not computed (seconds to a minute on a URDF): the certificate, its α and the Lyapunov fields rest on {} sampled postures and never certify; give robot.bounds_method \"sound\" to compute them, or the bounds an earlier `bounds` run recorded for this model (robot.bounds with its model_hash)",
-            crate::contract::SIMULATE_DEFAULT_SAMPLES
+            crate::problem::SIMULATE_DEFAULT_SAMPLES
         ));
     }
     r.plant_payload = Some(

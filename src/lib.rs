@@ -39,6 +39,8 @@ pub mod laws;
 pub mod model;
 pub mod nearest;
 pub mod optim;
+pub mod outcome;
+pub mod problem;
 pub mod report;
 pub mod robot;
 pub mod service;

@@ -3,7 +3,8 @@
 
 use std::fmt::Write;
 
-use crate::contract::{KpSource, TuneResponse};
+use crate::outcome::TuneResponse;
+use crate::problem::KpSource;
 use crate::report::StabilityReport;
 
 pub(crate) fn num(x: f64) -> String {
@@ -37,7 +38,7 @@ fn verdict(out: &mut String, certified: bool, reasons: &[String]) {
 }
 
 /// The `check` response: the verdict, the bounds used, then the certificate.
-pub fn check(response: &crate::contract::CheckResponse) -> String {
+pub fn check(response: &crate::outcome::CheckResponse) -> String {
     let mut out = String::new();
     verdict(&mut out, response.certified, &response.reasons);
     out.push_str(&bounds_line(&response.bounds));
@@ -46,7 +47,7 @@ pub fn check(response: &crate::contract::CheckResponse) -> String {
 }
 
 /// One line: the bounds a certificate was evaluated with.
-fn bounds_line(b: &crate::contract::BoundsReport) -> String {
+fn bounds_line(b: &crate::outcome::BoundsReport) -> String {
     format!(
         "bounds ({}{}): λ_max{{M}} {}, λ_min{{M}} {}, k_c {}, k_g {}, k_m {}\n",
         b.method.name(),
@@ -197,16 +198,16 @@ pub fn tune(response: &TuneResponse) -> String {
 }
 
 /// Either `tune` response.
-pub fn tune_outcome(outcome: &crate::contract::TuneOutcome) -> String {
+pub fn tune_outcome(outcome: &crate::outcome::TuneOutcome) -> String {
     match outcome {
-        crate::contract::TuneOutcome::Kasac(r) => tune(r),
-        crate::contract::TuneOutcome::GravityCompensated(r) => gravity_tune(r),
+        crate::outcome::TuneOutcome::Kasac(r) => tune(r),
+        crate::outcome::TuneOutcome::GravityCompensated(r) => gravity_tune(r),
     }
 }
 
 /// The gravity-compensated tune response: gains, the search's candidates (the
 /// Pareto front starred, the chosen one marked), then certificate and verification.
-pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
+pub fn gravity_tune(response: &crate::outcome::GravityTuneResponse) -> String {
     let mut out = String::new();
     verdict(&mut out, response.certified, &response.reasons);
     let _ = writeln!(out, "\nlaw: {}", response.law.name());
@@ -317,7 +318,7 @@ pub fn gravity_tune(response: &crate::contract::GravityTuneResponse) -> String {
 }
 
 /// The `bounds` report as a table: value, estimate, gap and status per quantity.
-pub fn bounds(report: &crate::contract::BoundsReport) -> String {
+pub fn bounds(report: &crate::outcome::BoundsReport) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,

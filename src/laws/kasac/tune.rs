@@ -8,13 +8,13 @@ use super::{
     FixedPointOutcome, FixedPointStatus, PerformanceBound, SaturatedPidGains, StepWeights,
     initial_torque,
 };
-use crate::contract::{
-    BoundsReport, CrossCheckReport, GainsReport, OptimizerReport, TorqueReport, TuneProblem,
-    TuneResponse,
-};
 use crate::gains::{max_entry, min_entry, spread};
 use crate::laws::{LawName, Task};
 use crate::optim::{self, CrossCheckSettings};
+use crate::outcome::{
+    BoundsReport, CrossCheckReport, GainsReport, OptimizerReport, TorqueReport, TuneResponse,
+};
+use crate::problem::TuneProblem;
 use crate::report::StabilityReport;
 
 /// Relative disagreement between the fixed point and argmin above which a note is added.
@@ -29,7 +29,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         q0: &p.q0,
         tau: p.tau,
         u_max: p.u_max.as_deref(),
-        required_margin: crate::contract::DEFAULT_REQUIRED_MARGIN,
+        required_margin: crate::problem::DEFAULT_REQUIRED_MARGIN,
     }
 }
 
@@ -332,8 +332,8 @@ pub fn torque_feasibility(
     q_d: &[f64],
     q0: &[f64],
     u_max: &[f64],
-    kp_source: crate::contract::KpSource,
-) -> crate::contract::TorqueFeasibility {
+    kp_source: crate::problem::KpSource,
+) -> crate::outcome::TorqueFeasibility {
     let threshold = super::Formulas::Sufficient.factor(bounds.dof()) * bounds.gravity_lipschitz();
     let steps: Vec<f64> = q_d.iter().zip(q0).map(|(d, s)| (d - s).abs()).collect();
     let step_max = steps.iter().copied().fold(0.0, f64::max);
@@ -353,7 +353,7 @@ pub fn torque_feasibility(
             lo
         })
         .collect();
-    let per_joint = crate::contract::KpSource::Given;
+    let per_joint = crate::problem::KpSource::Given;
     let least_u_max: Vec<f64> = (0..steps.len())
         .map(|i| {
             let own = torque(i, steps[i]);
@@ -378,7 +378,7 @@ pub fn torque_feasibility(
             .collect()
     });
     let same_step = largest.iter().copied().fold(f64::INFINITY, f64::min);
-    crate::contract::TorqueFeasibility {
+    crate::outcome::TorqueFeasibility {
         kp_threshold: threshold,
         requested_step: steps,
         largest_step: largest,
@@ -390,7 +390,7 @@ pub fn torque_feasibility(
 
 /// The note that goes with [`torque_feasibility`]: which K_P would do, or which steps
 /// and limits.
-fn feasibility_note(f: &crate::contract::TorqueFeasibility) -> String {
+fn feasibility_note(f: &crate::outcome::TorqueFeasibility) -> String {
     let head = format!(
         "k₁ fails: Kasac's certificate needs K_P,i > √n·k_g = {:.4} N m/rad on every joint",
         f.kp_threshold

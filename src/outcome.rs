@@ -1,0 +1,320 @@
+//! What the commands answer: the responses of `tune`, `check` and `bounds` (a
+//! `simulate` answers [`crate::sim::SimulationReport`]), serialised as they are by
+//! every edge (with the provenance keys of [`crate::execute`]).
+
+use serde::Serialize;
+
+use crate::bounds::{BoundsMethod, RobotBounds};
+use crate::laws::LawName;
+use crate::laws::kasac::{self, FixedPointStatus};
+use crate::optim::CrossCheck;
+use crate::report::StabilityReport;
+use crate::robot::ModelContext;
+
+use crate::problem::KpSource;
+
+/// The bounds a result used, and how they were obtained.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct BoundsReport {
+    pub dof: usize,
+    pub lambda_max: f64,
+    pub lambda_min: Option<f64>,
+    pub k_c: f64,
+    pub k_g: f64,
+    pub k_m: Option<f64>,
+    pub method: BoundsMethod,
+    /// For a model robot: how each bound was found (null for given bounds).
+    pub detail: Option<crate::robot::BoundsDetail>,
+}
+
+impl BoundsReport {
+    /// The report of bounds computed from a model.
+    pub fn with_detail(b: &RobotBounds, model: Option<&ModelContext>) -> Self {
+        Self {
+            detail: model.map(|m| m.detail.clone()),
+            ..Self::from(b)
+        }
+    }
+}
+
+impl From<&RobotBounds> for BoundsReport {
+    fn from(b: &RobotBounds) -> Self {
+        Self {
+            dof: b.dof(),
+            lambda_max: b.mass_matrix_max_eigenvalue(),
+            lambda_min: b.mass_matrix_min_eigenvalue(),
+            k_c: b.coriolis_bound(),
+            k_g: b.gravity_lipschitz(),
+            k_m: b.inertia_derivative_bound(),
+            method: b.method(),
+            detail: None,
+        }
+    }
+}
+
+/// What `tune` answers: Kasac's response, or the gravity-compensated tuner's.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum TuneOutcome {
+    Kasac(Box<TuneResponse>),
+    GravityCompensated(Box<GravityTuneResponse>),
+}
+
+impl TuneOutcome {
+    /// The verdict of either response.
+    pub fn certified(&self) -> bool {
+        match self {
+            Self::Kasac(r) => r.certified,
+            Self::GravityCompensated(r) => r.certified,
+        }
+    }
+}
+
+/// `tune` for `pd_gravity_compensation` / `pid_gravity_compensation`: the chosen
+/// gains with their full certificate and verification, and every candidate tried.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct GravityTuneResponse {
+    /// True exactly when `reasons` is empty: gains were chosen, their certificate
+    /// holds (the law's conditions and the model's), and the verification passed.
+    pub certified: bool,
+    /// What stands in the way: `tuning.no_admissible_gains`, failing conditions, and
+    /// `verification.*`.
+    pub reasons: Vec<String>,
+    pub law: LawName,
+    /// The chosen gains; null when no candidate was admissible.
+    pub gains: Option<GravityGainsReport>,
+    /// The chosen gains' certificate (null when none was chosen).
+    pub stability: Option<StabilityReport>,
+    pub bounds: BoundsReport,
+    /// The chosen gains simulated on the nominal model for `t_final` (its default
+    /// max(5, 2 · settle_within) s), each joint's band 2 % of its step, at least
+    /// 1e-6 rad.
+    pub verification: Option<crate::sim::SimulationReport>,
+    /// With a payload range wider than a point: the same run with the plant at
+    /// each end of the range (`plant_payload`), the controller's model at the
+    /// nominal payload. Empty otherwise.
+    pub payload_verifications: Vec<crate::sim::SimulationReport>,
+    pub tuning: GravityTuningReport,
+    pub notes: Vec<String>,
+}
+
+/// Per-joint gains of a gravity-compensated law: B = K_P, A = K_D, C = K_I.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct GravityGainsReport {
+    /// N m/rad.
+    pub kp: Vec<f64>,
+    /// N m s/rad.
+    pub kd: Vec<f64>,
+    /// N m/(rad s); all 0 for pd_gravity_compensation.
+    pub ki: Vec<f64>,
+}
+
+/// The search: the settings used, the bandwidth caps, and every candidate.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct GravityTuningReport {
+    pub settle_within: f64,
+    pub max_overshoot: f64,
+    pub torque_headroom: f64,
+    pub margin: f64,
+    pub integral_ratio: f64,
+    pub max_simulations: usize,
+    /// Per joint, the bandwidth its torque limit allows, rad/s (null: no step).
+    pub bandwidth_caps: Vec<Option<f64>>,
+    /// The torque limit per joint, N m (the request's `u_max`).
+    pub u_max: Vec<f64>,
+    /// Per joint, the largest gravity torque |gᵢ(q)| found over the motion's box
+    /// (corners and 64 interior points; sampled, not a bound), N m: what the
+    /// compensation takes of u_max (used by `gaintune export` for the clamps).
+    pub gravity_torque_max: Vec<f64>,
+    /// Index into `candidates` of the chosen gains (admissible, least index).
+    pub chosen: Option<usize>,
+    /// When none is admissible: the candidate whose gains are given uncertified
+    /// (it meets every simulated aim and its law's conditions hold; what blocks its
+    /// certificate is in `reasons`). Null when one is chosen or none meets the aims.
+    pub proposed: Option<usize>,
+    pub candidates: Vec<GravityCandidateReport>,
+}
+
+/// One candidate of the search (figures are the worst over the payload ends).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct GravityCandidateReport {
+    /// ω, rad/s.
+    pub bandwidth: f64,
+    /// ζ.
+    pub damping_ratio: f64,
+    pub gains: GravityGainsReport,
+    /// The law's conditions hold (the model's are the same for every candidate).
+    pub certified: bool,
+    /// The smallest relative margin of its conditions (null when one fails).
+    pub margin: Option<f64>,
+    /// The simulated index I (35) (null: a run did not finish).
+    pub index: Option<f64>,
+    /// When the last joint settled, s (null: some joint did not).
+    pub settling_time: Option<f64>,
+    /// The largest overshoot, a fraction of its joint's step.
+    pub overshoot_ratio: Option<f64>,
+    /// The largest peak torque, a fraction of its joint's u_max.
+    pub torque_ratio: Option<f64>,
+    /// Certified, settled within `settle_within`, overshoot and torque within limits.
+    pub admissible: bool,
+    /// On the Pareto front of (margin ↑, index ↓) among the admissible.
+    pub pareto: bool,
+    /// The margin its PID repairs were made with (the requested one, or larger in
+    /// the sweep that shows what more margin costs).
+    pub design_margin: f64,
+    /// Its law's conditions hold and its simulations meet the aims (settling,
+    /// overshoot, torque): admissible but for blockers common to every candidate.
+    pub meets_aims: bool,
+}
+
+/// The gains `tune` returns. `kd`/`ki` are null when no certified gains exist.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct GainsReport {
+    pub kp: Vec<f64>,
+    pub kp_bar: Vec<f64>,
+    pub sigma_p: f64,
+    pub s_max: f64,
+    pub kd: Option<Vec<f64>>,
+    pub ki: Option<Vec<f64>>,
+    /// μ_D = λ_M{K_D}/λ_m{K_D}, from `kd_ratio`.
+    pub mu_d: f64,
+    /// μ_I = λ_M{K_I}/λ_m{K_I}, from `ki_ratio`.
+    pub mu_i: f64,
+    pub kp_source: KpSource,
+}
+
+/// The argmin cross-check of the fixed point.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct CrossCheckReport {
+    pub method: &'static str,
+    pub start: [f64; 2],
+    pub kd: Vec<f64>,
+    pub ki: Vec<f64>,
+    pub performance_bound: f64,
+    /// max(|Δk_Dm|/k_Dm, |Δk_IM|/k_IM) between the fixed point and this minimiser.
+    pub relative_difference: f64,
+    pub iterations: u64,
+    pub termination: String,
+    pub converged: bool,
+}
+
+impl CrossCheckReport {
+    pub fn new(
+        result: &CrossCheck,
+        start: (f64, f64),
+        kd: Vec<f64>,
+        ki: Vec<f64>,
+        relative_difference: f64,
+    ) -> Self {
+        Self {
+            method: "argmin Nelder–Mead on (ln k_Dm, ln k_IM)",
+            start: [start.0, start.1],
+            kd,
+            ki,
+            performance_bound: result.performance_bound,
+            relative_difference,
+            iterations: result.iterations,
+            termination: result.termination.clone(),
+            converged: result.converged,
+        }
+    }
+}
+
+/// How the minimisation of Î went.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct OptimizerReport {
+    pub method: &'static str,
+    pub status: FixedPointStatus,
+    pub converged: bool,
+    pub iterations: u32,
+    pub tolerance: f64,
+    pub max_iterations: u32,
+    /// Relative residual of (54)–(55) at the returned point.
+    pub residual: f64,
+    /// max(|∂Î/∂k_Dm|·k_Dm, |∂Î/∂k_IM|·k_IM)/Î at the returned point.
+    pub relative_gradient: Option<f64>,
+    pub cross_check: Option<CrossCheckReport>,
+    /// The constants Î was minimised with (`optimizer.formulas`).
+    pub formulas: kasac::Formulas,
+}
+
+/// Torque at the start of the move, against the limit.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TorqueReport {
+    pub u_max: Option<Vec<f64>>,
+    /// |u(0)| = |ψ_P(q̃(0))·q̃(0)| per joint (Kasac (10), (56)).
+    pub initial_torque: Vec<f64>,
+    pub within_limit: Option<bool>,
+    /// With u_max, when Kasac's k₁ condition fails (λ_m{K_P} ≤ √n·k_g): what the
+    /// torque limits allow. Null otherwise.
+    pub feasibility: Option<TorqueFeasibility>,
+}
+
+/// What would make Kasac's saturated PID feasible under the torque limits
+/// (`kasac::tune::torque_feasibility`): every joint needs K_P,i > √n·k_g (Property 5,
+/// sufficient form) and a proportional torque K_P,i|Δᵢ| + K̄_P,i·shaped_peak(|Δᵢ|)
+/// within u_max,i; one k_g for the whole arm binds the weakest joint.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TorqueFeasibility {
+    /// √n·k_g, N m/rad: what λ_m{K_P} must exceed.
+    pub kp_threshold: f64,
+    /// |q_d − q0| per joint, rad: the requested steps.
+    pub requested_step: Vec<f64>,
+    /// Per joint, rad: the steps its torque limit allows with some K_P,i above the
+    /// threshold (K_P set per joint) are those below this (the supremum).
+    pub largest_step: Vec<f64>,
+    /// The same step on every joint is allowed below this, rad (the least of
+    /// `largest_step`; what (57)'s one K_P rule allows for equal steps).
+    pub largest_step_eq57: f64,
+    /// Per joint, N m: the limit must exceed this for the requested steps; with K_P
+    /// from (57) (no `controller.kp`) also √n·k_g·maxⱼ|Δⱼ|, as (57) divides every
+    /// joint's limit by the largest step.
+    pub least_u_max: Vec<f64>,
+    /// When every requested step is allowed: a K_P per joint that meets both
+    /// conditions (the midpoint of the threshold and the torque-limited ceiling), to
+    /// give as `controller.kp`. Null when the steps or limits must change.
+    pub suggested_kp: Option<Vec<f64>>,
+}
+
+/// The `check` response: the verdict, the bounds used, then the certificate.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct CheckResponse {
+    /// The verdict: true exactly when `reasons` is empty.
+    pub certified: bool,
+    /// What stands in the way of a certificate, by id: failing conditions, then
+    /// `bounds.sampled`, `bounds.domain_joint_limits`, `model.prismatic_joint`, ...
+    pub reasons: Vec<String>,
+    /// The bounds the conditions were evaluated with (for a model robot, with how
+    /// each was found: method, domain, gaps).
+    pub bounds: BoundsReport,
+    #[serde(flatten)]
+    pub stability: StabilityReport,
+}
+
+/// The `tune` response.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TuneResponse {
+    /// The verdict: the certificate's conditions and assumptions, its bounds, and on a
+    /// model the verification run. True exactly when `reasons` is empty.
+    pub certified: bool,
+    /// What stands in the way, by id: failing conditions (`kasac.eq34`, ...),
+    /// `bounds.sampled`, `model.*`, and `verification.*` (`not_settled`, `diverged`,
+    /// `budget_exhausted`, `torque_limit_exceeded`, `not_run`).
+    pub reasons: Vec<String>,
+    pub gains: GainsReport,
+    /// A proved upper bound of the index I (35) at the returned gains, for a start
+    /// at rest at q0 (Kasac Sec. 4 with the exact V(0); `kasac::proved_index_bound`):
+    /// on a model robot whose certificate conditions hold; otherwise null (`notes`
+    /// says why).
+    pub performance_bound: Option<f64>,
+    /// Kasac's Î (49) as printed, at the returned gains: the quantity the optimiser
+    /// minimises, an estimate of I (a bound only where (41)–(42) are).
+    pub performance_estimate: Option<f64>,
+    pub stability: StabilityReport,
+    pub bounds: BoundsReport,
+    pub optimizer: OptimizerReport,
+    pub torque: TorqueReport,
+    /// Simulation of the closed loop on a model; null for a bounds-only robot.
+    pub verification: Option<crate::sim::SimulationReport>,
+    pub notes: Vec<String>,
+}

@@ -1,0 +1,185 @@
+//! The validated problems the core works on: what [`crate::contract`] makes of a
+//! request once every field is checked (a type here carries that guarantee), and
+//! the defaults the validation fills in. No parsing and no wire types: the core
+//! (`commands`, `laws`, `sim`) reads these and never the raw request.
+
+use serde::Serialize;
+
+use crate::bounds::RobotBounds;
+use crate::gains::Saturation;
+use crate::laws::Gains;
+use crate::laws::kasac::{self, FixedPointSettings};
+use crate::robot::ModelContext;
+
+/// Where K_P came from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum KpSource {
+    /// `controller.kp` in the request.
+    Given,
+    /// From `u_max` by Kasac (57), shaped so that u(0) ≤ u_max with K̄_P
+    /// (`kasac::proportional_gain_from_torque_limit`).
+    TorqueLimitEq57,
+}
+
+/// A validated `tune` request: Kasac's saturated PID, K_D and K_I to be found.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TuneProblem {
+    pub bounds: RobotBounds,
+    /// The model and its bounds' detail, for a preset or URDF robot.
+    pub model: Option<ModelContext>,
+    pub kp: Vec<f64>,
+    pub kp_source: KpSource,
+    pub kp_bar: Vec<f64>,
+    pub sigma_p: f64,
+    pub saturation: Saturation,
+    /// Relative K_D per joint, all > 0.
+    pub kd_ratio: Vec<f64>,
+    /// Relative K_I per joint, all > 0.
+    pub ki_ratio: Vec<f64>,
+    pub q_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    pub tau: f64,
+    pub u_max: Option<Vec<f64>>,
+    pub fixed_point: FixedPointSettings,
+    pub cross_check: bool,
+    /// The verification's simulated time on a model, s: request `t_final`,
+    /// default 5.
+    pub verification_t_final: f64,
+    /// The constants the optimiser minimises Î with (the certificate always uses
+    /// the sufficient ones).
+    pub formulas: kasac::Formulas,
+}
+
+/// A validated `check` request.
+#[derive(Debug, Clone)]
+pub struct CheckProblem {
+    pub bounds: RobotBounds,
+    /// The model and its bounds' detail, for a preset or URDF robot.
+    pub model: Option<ModelContext>,
+    /// The gains of the request's law (which law: `gains.law()`).
+    pub gains: Gains,
+    pub q_d: Option<Vec<f64>>,
+    pub q0: Vec<f64>,
+    pub tau: f64,
+    pub u_max: Option<Vec<f64>>,
+    /// ρ for the nearest certified gains.
+    pub required_margin: f64,
+}
+
+/// Default τ (Kasac Sec. 5).
+pub const DEFAULT_TAU: f64 = 0.01;
+
+/// Default σ_P, rad² (Kasac Sec. 5).
+pub const DEFAULT_SIGMA_P: f64 = 0.5;
+
+/// Default ρ of the nearest certified gains: 10 % above the (34) threshold.
+pub const DEFAULT_REQUIRED_MARGIN: f64 = 0.1;
+
+/// A validated `tune` request: Kasac's saturated PID (its Î minimised) or a
+/// gravity-compensated law (tuned over simulations).
+#[derive(Debug, Clone)]
+pub enum TuneRequest {
+    Kasac(TuneProblem),
+    GravityCompensated(GravityTuneProblem),
+}
+
+/// A validated `tune` request for `pd_gravity_compensation` or
+/// `pid_gravity_compensation`: always on a model.
+#[derive(Debug, Clone)]
+pub struct GravityTuneProblem {
+    pub bounds: RobotBounds,
+    pub model: ModelContext,
+    pub q_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    /// N m per joint (required).
+    pub u_max: Vec<f64>,
+    pub tau: f64,
+    pub settings: crate::laws::arimoto::tune::GravityTuneSettings,
+    /// The verification's simulated time, s: request `t_final`, default
+    /// max(5, 2 · settle_within), at least settle_within.
+    pub verification_t_final: f64,
+}
+
+/// A validated `simulate` request: the check problem (robot, gains, task) plus the
+/// simulation settings.
+#[derive(Debug, Clone)]
+pub struct SimulateProblem {
+    /// Robot bounds, gains and task; its `model` is moved out into `model`.
+    pub check: CheckProblem,
+    /// The model robot to simulate (simulate accepts no bounds-only robot).
+    pub model: ModelContext,
+    pub settings: SimulationSettings,
+    /// True when the model's sound bounds were not computed because the request did
+    /// not ask for them (a URDF without `robot.bounds_method` or
+    /// `robot.bounds_options`): the certificate, and so the Lyapunov fields, rest on
+    /// [`SIMULATE_DEFAULT_SAMPLES`] sampled postures and never certify.
+    pub bounds_not_asked: bool,
+}
+
+/// Postures `simulate` samples for a URDF's bounds when the request does not ask
+/// for sound ones: enough for a first look, milliseconds on seven joints.
+pub const SIMULATE_DEFAULT_SAMPLES: f64 = 64.0;
+
+/// The simulation fields of a request, validated.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationSettings {
+    pub t_final: f64,
+    /// `dopri5` (rtol, atol) or `rk4` (dt, None for the default step).
+    pub method: IntegratorChoice,
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
+    pub samples: usize,
+    pub controller_rate: Option<f64>,
+    pub plant_payload: Option<f64>,
+    pub max_steps: usize,
+    pub time_limit: std::time::Duration,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum IntegratorChoice {
+    Dopri5 { rtol: f64, atol: f64 },
+    Rk4 { dt: Option<f64> },
+}
+
+/// `simulate`'s and the verification's defaults, each defined once here (the
+/// validation, the verification and the docs read these).
+pub mod sim_defaults {
+    /// Simulated time, s (`t_final`; `tune`'s Kasac verification too).
+    pub const T_FINAL: f64 = 5.0;
+    /// Longest `t_final` of a `simulate`, s.
+    pub const MAX_T_FINAL: f64 = 3600.0;
+    /// DOPRI5 relative tolerance.
+    pub const RTOL: f64 = 1e-8;
+    /// DOPRI5 absolute tolerance.
+    pub const ATOL: f64 = 1e-10;
+    /// Trajectory points a `simulate` returns.
+    pub const SAMPLES: usize = 500;
+    /// Trajectory points a verification returns.
+    pub const VERIFICATION_SAMPLES: usize = 200;
+    /// Integrator steps before a run stops as `budget_exhausted`.
+    pub const MAX_STEPS: usize = 2_000_000;
+    /// Wall-clock budget of one run, s.
+    pub const TIME_LIMIT_S: u64 = 10;
+}
+
+impl SimulationSettings {
+    /// The defaults `tune` verifies with ([`sim_defaults`]): 5 s, dopri5 at rtol
+    /// 1e-8, 200 samples.
+    pub fn verification(n: usize) -> Self {
+        Self {
+            t_final: sim_defaults::T_FINAL,
+            method: IntegratorChoice::Dopri5 {
+                rtol: sim_defaults::RTOL,
+                atol: sim_defaults::ATOL,
+            },
+            viscous: vec![0.0; n],
+            coulomb: vec![0.0; n],
+            samples: sim_defaults::VERIFICATION_SAMPLES,
+            controller_rate: None,
+            plant_payload: None,
+            max_steps: sim_defaults::MAX_STEPS,
+            time_limit: std::time::Duration::from_secs(sim_defaults::TIME_LIMIT_S),
+        }
+    }
+}
