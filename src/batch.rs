@@ -104,6 +104,24 @@ pub struct JobReport {
     pub elapsed_s: f64,
 }
 
+impl JobReport {
+    /// An invalid job of `file` with `errors` (the starting point of every job).
+    fn failed(file: &str, errors: Vec<FieldError>) -> Self {
+        Self {
+            file: file.to_string(),
+            kind: None,
+            status: JobStatus::Invalid,
+            certified: None,
+            reasons: Vec::new(),
+            gains: None,
+            margins: BTreeMap::new(),
+            errors,
+            input_sha256: None,
+            elapsed_s: 0.0,
+        }
+    }
+}
+
 /// The counts of a report.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct Totals {
@@ -127,18 +145,7 @@ pub struct BatchReport {
 /// through [`execute::parse_value`] and [`execute::run`].
 pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
     let start = Instant::now();
-    let mut report = JobReport {
-        file: input.file.clone(),
-        kind: None,
-        status: JobStatus::Invalid,
-        certified: None,
-        reasons: Vec::new(),
-        gains: None,
-        margins: BTreeMap::new(),
-        errors: Vec::new(),
-        input_sha256: None,
-        elapsed_s: 0.0,
-    };
+    let mut report = JobReport::failed(&input.file, Vec::new());
     let finish = |mut r: JobReport| {
         r.elapsed_s = start.elapsed().as_secs_f64();
         r
@@ -204,20 +211,14 @@ pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
 /// end of the batch.
 pub fn run_job_isolated(input: &JobInput, limit: &WorkLimit) -> JobReport {
     std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| run_job(input, limit))).unwrap_or_else(
-        |_| JobReport {
-            file: input.file.clone(),
-            kind: None,
-            status: JobStatus::Invalid,
-            certified: None,
-            reasons: Vec::new(),
-            gains: None,
-            margins: BTreeMap::new(),
-            errors: vec![FieldError::new(
-                "",
-                "gaintune failed on this request (a bug: please report it with the file)",
-            )],
-            input_sha256: None,
-            elapsed_s: 0.0,
+        |_| {
+            JobReport::failed(
+                &input.file,
+                vec![FieldError::new(
+                    "",
+                    "gaintune failed on this request (a bug: please report it with the file)",
+                )],
+            )
         },
     )
 }
