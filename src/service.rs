@@ -671,6 +671,49 @@ async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Respo
         .into_response()
 }
 
+/// Write a certified tune response's gains for ros2_control or MuJoCo
+/// ([`crate::export`]): the body is a `tune` response of pid_gravity_compensation or
+/// pd_gravity_compensation, `?format=ros2-control` (YAML) or `?format=mujoco` (MJCF).
+#[utoipa::path(
+    post, path = "/v1/export", tag = "gaintune",
+    params(("format" = String, Query, description = "ros2-control (control_toolbox PidROS parameters, YAML) or mujoco (actuators, MJCF)")),
+    request_body(content = Object, content_type = "application/json", description = "a tune response (from /v1/tune) of a gravity-compensated law"),
+    responses(
+        (status = 200, description = "the parameters: application/yaml for ros2-control, application/xml for mujoco",
+            content((String = "application/yaml"), (String = "application/xml"))),
+        ProblemResponses,
+    ),
+    security((), ("bearer" = []))
+)]
+async fn export_gains(uri: axum::http::Uri, JsonText(text): JsonText) -> Response {
+    let format = uri
+        .query()
+        .unwrap_or("")
+        .split('&')
+        .find_map(|kv| kv.strip_prefix("format="));
+    let (format, content_type) = match format {
+        Some("ros2-control") => (crate::export::Format::Ros2Control, "application/yaml"),
+        Some("mujoco") => (crate::export::Format::Mujoco, "application/xml"),
+        other => {
+            return invalid(InvalidInput::field(
+                "",
+                format!(
+                    "the query must say ?format=ros2-control or ?format=mujoco, got {}",
+                    other.map_or("none".to_string(), |f| format!("{f:?}"))
+                ),
+            ));
+        }
+    };
+    let response = match contract::parse_json(&text) {
+        Ok(v) => v,
+        Err(e) => return invalid(e),
+    };
+    match crate::export::export(&response, format) {
+        Ok(body) => (StatusCode::OK, [(header::CONTENT_TYPE, content_type)], body).into_response(),
+        Err(e) => invalid(e),
+    }
+}
+
 /// The built-in robot models, with parameters, conventions and sources.
 #[utoipa::path(
     get, path = "/v1/presets", tag = "gaintune",
@@ -873,7 +916,7 @@ async fn echo(body: Bytes) -> Response {
         description = "Tunes PID gains for robot manipulators and hands back a stability certificate (Kasac et al.; Arimoto–Miyazaki) and a simulation that confirms it. Bodies follow the gaintune JSON contract; SI units, angles in radians; a per-joint field takes one number or an array of length dof.",
         license(name = "MIT OR Apache-2.0")
     ),
-    paths(tune, check, simulate, bounds, batch, presets, healthz, readyz, metrics, openapi_json),
+    paths(tune, check, simulate, bounds, batch, export_gains, presets, healthz, readyz, metrics, openapi_json),
     components(schemas(ProblemDetails)),
     modifiers(&BearerAuth, &ProvenanceKeys),
     tags((name = "gaintune", description = "tuning, certificates, simulation, model bounds"),
@@ -1141,6 +1184,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         .route("/v1/simulate", post(simulate))
         .route("/v1/bounds", post(bounds))
         .route("/v1/batch", post(batch))
+        .route("/v1/export", post(export_gains))
         .route("/v1/presets", get(presets))
         .route("/healthz", get(healthz))
         .route("/readyz", get(readyz))

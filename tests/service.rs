@@ -530,3 +530,56 @@ fn the_spliced_response_is_the_same_document_as_the_tree() {
         assert_eq!(spliced, outcome.to_json(&provenance), "{file}");
     }
 }
+
+/// POST /v1/export (issue #13): the CLI's `export` over HTTP, the same text; a
+/// missing format or a response it cannot export is 422 with the pointer.
+#[tokio::test]
+async fn export_over_http_writes_what_the_cli_writes() {
+    use tower::ServiceExt;
+    let (_, _, tuned) = call(
+        app(),
+        "POST",
+        "/v1/tune",
+        &example("tune_pelican_gravity_pid.json"),
+    )
+    .await;
+    assert_eq!(tuned["certified"], true);
+    for (format, content_type) in [
+        ("ros2-control", "application/yaml"),
+        ("mujoco", "application/xml"),
+    ] {
+        let request = axum::http::Request::builder()
+            .method("POST")
+            .uri(format!("/v1/export?format={format}"))
+            .header("content-type", "application/json")
+            .body(axum::body::Body::from(tuned.to_string()))
+            .expect("request");
+        let response = app().oneshot(request).await.expect("answers");
+        assert_eq!(response.status(), StatusCode::OK, "{format}");
+        assert_eq!(response.headers()["content-type"], content_type);
+        let body = axum::body::to_bytes(response.into_body(), usize::MAX)
+            .await
+            .expect("body");
+        let format = match format {
+            "mujoco" => gaintune::export::Format::Mujoco,
+            _ => gaintune::export::Format::Ros2Control,
+        };
+        assert_eq!(
+            String::from_utf8(body.to_vec()).expect("utf-8"),
+            gaintune::export::export(&tuned, format).expect("exports")
+        );
+    }
+    let (status, _, v) = call(app(), "POST", "/v1/export", &tuned.to_string()).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(v["errors"][0]["pointer"], "");
+    let (_, _, kasac) = call(app(), "POST", "/v1/tune", &example("kasac_case1.json")).await;
+    let (status, _, v) = call(
+        app(),
+        "POST",
+        "/v1/export?format=mujoco",
+        &kasac.to_string(),
+    )
+    .await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert_eq!(v["errors"][0]["pointer"], "/law");
+}
