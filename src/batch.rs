@@ -54,7 +54,8 @@ impl JobStatus {
         )
     }
 
-    fn name(self) -> &'static str {
+    /// The report's name of the status (`certified`, `not_certified`, ...).
+    pub fn name(self) -> &'static str {
         match self {
             JobStatus::Certified => "certified",
             JobStatus::NotCertified => "not_certified",
@@ -200,7 +201,7 @@ pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
     report.input_sha256 = Some(parsed.provenance.input_sha256.clone());
     match execute::run(&parsed, limit) {
         Ok(outcome) => {
-            summarise(&outcome, &parsed.provenance, &mut report);
+            summarise(&outcome, &mut report);
         }
         Err(e) => report.errors = e.errors,
     }
@@ -224,31 +225,21 @@ pub fn run_job_isolated(input: &JobInput, limit: &WorkLimit) -> JobReport {
 }
 
 /// Fills a job's report from its outcome.
-fn summarise(outcome: &Outcome, provenance: &execute::Provenance, report: &mut JobReport) {
+fn summarise(outcome: &Outcome, report: &mut JobReport) {
     let verdict = outcome.verdict();
     report.status = verdict.into();
     report.reasons = outcome.reasons();
     if matches!(outcome.kind(), Kind::Tune | Kind::Check) {
         report.certified = Some(verdict == Verdict::Certified);
     }
-    let json = outcome.to_json(provenance);
-    if outcome.kind() == Kind::Tune {
-        report.gains = json.get("gains").filter(|g| !g.is_null()).cloned();
-    }
-    let conditions = json
-        .get("stability")
-        .and_then(|s| s.get("conditions"))
-        .or_else(|| json.get("conditions"));
-    if let Some(list) = conditions.and_then(|c| c.as_array()) {
-        for c in list {
-            if let (Some(id), Some(m)) = (
-                c.get("id").and_then(|v| v.as_str()),
-                c.get("margin").and_then(|v| v.as_f64()),
-            ) {
-                report.margins.insert(id.to_string(), m);
-            }
-        }
-    }
+    report.gains = outcome.gains_json();
+    // A non-finite margin (a condition that cannot hold) has no JSON number.
+    report.margins = outcome
+        .conditions()
+        .iter()
+        .filter(|c| c.margin.is_finite())
+        .map(|c| (c.id.to_string(), c.margin))
+        .collect();
 }
 
 /// Runs every job on a pool of `jobs` threads (at least 1), each within its own

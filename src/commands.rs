@@ -147,18 +147,10 @@ pub fn tune_gravity_within(
     // Chosen and proposed are decided on the full certificates: the model's
     // blockers (joint-limits domain, a prismatic joint) are added only here, and a
     // candidate the tuner found admissible may not be.
-    let least_index = |keep: &dyn Fn(usize) -> bool| {
-        (0..result.candidates.len())
-            .filter(|&i| keep(i))
-            .min_by(|&a, &b| {
-                result.candidates[a]
-                    .index
-                    .total_cmp(&result.candidates[b].index)
-            })
-    };
-    let chosen = least_index(&|i| candidates[i].admissible);
+    use crate::laws::arimoto::tune::least_index;
+    let chosen = least_index(&result.candidates, |i, c| c.admissible && full[i].certified);
     let proposed = if chosen.is_none() {
-        least_index(&|i| candidates[i].meets_aims)
+        least_index(&result.candidates, |_, c| c.meets_aims)
     } else {
         None
     };

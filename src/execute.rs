@@ -166,6 +166,32 @@ impl Outcome {
         }
     }
 
+    /// The certificate's conditions of a `tune` or `check` answer (none for the
+    /// others, or for a gravity tune with no gains).
+    pub fn conditions(&self) -> &[crate::report::Condition] {
+        use crate::outcome::TuneOutcome;
+        match self {
+            Outcome::Tune(TuneOutcome::Kasac(r)) => &r.stability.conditions,
+            Outcome::Tune(TuneOutcome::GravityCompensated(r)) => {
+                r.stability.as_ref().map_or(&[], |s| &s.conditions)
+            }
+            Outcome::Check(c) => &c.stability.conditions,
+            _ => &[],
+        }
+    }
+
+    /// The gains a `tune` returns, as the response writes them (null: none).
+    pub fn gains_json(&self) -> Option<serde_json::Value> {
+        use crate::outcome::TuneOutcome;
+        match self {
+            Outcome::Tune(TuneOutcome::Kasac(r)) => serde_json::to_value(&r.gains).ok(),
+            Outcome::Tune(TuneOutcome::GravityCompensated(r)) => {
+                r.gains.as_ref().and_then(|g| serde_json::to_value(g).ok())
+            }
+            _ => None,
+        }
+    }
+
     /// The response document: the command's response with the provenance's keys
     /// (`input_sha256`, `gaintune_version`) added at its top level.
     pub fn to_json(&self, provenance: &Provenance) -> serde_json::Value {

@@ -193,15 +193,12 @@ pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
     })
 }
 
-/// `{}` of an f64: the shortest text that reads back to the same number (YAML and
-/// XML read it as a float).
+/// `{}` of a finite f64 (every number here was checked finite): the shortest decimal
+/// that reads back to the same number, never in exponent form, with a `.0` added to
+/// a whole number so that YAML reads a float.
 fn num(x: f64) -> String {
     let s = format!("{x}");
-    if s.contains('.') || s.contains('e') || s.contains("inf") || s.contains("NaN") {
-        s
-    } else {
-        format!("{s}.0")
-    }
+    if s.contains('.') { s } else { format!("{s}.0") }
 }
 
 fn header(e: &Exported, comment: &str) -> String {

@@ -457,10 +457,7 @@ pub fn batch(report: &crate::batch::BatchReport) -> String {
         .unwrap_or(4)
         .max(4);
     for j in &report.jobs {
-        let status = serde_json::to_value(j.status)
-            .ok()
-            .and_then(|v| v.as_str().map(str::to_string))
-            .unwrap_or_default();
+        let status = j.status.name();
         let why = if j.errors.is_empty() {
             j.reasons.join(", ")
         } else {

@@ -301,7 +301,6 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     let band: Vec<f64> = delta.iter().map(|d| settle_band(*d)).collect();
     let mut peak = vec![0.0f64; n];
     let mut overshoot = vec![0.0f64; n];
-    let mut last_outside: Vec<Option<f64>> = vec![Some(0.0); n];
     let mut lyap_ok = true;
     // The energy ½K_P·b² of an error of one settling-band floor on every joint, times
     // 1e-6: below anything the run resolves. A run at rest on its target has V ≈ 0,
@@ -359,21 +358,17 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             lyap_prev = Some(v);
         }
     };
-    let mut observe = |t: f64, x: &DVector<f64>, u: &[f64]| {
+    let mut observe = |x: &DVector<f64>, u: &[f64]| {
         for i in 0..n {
-            let e = x[i] - problem.q_d[i];
             peak[i] = peak[i].max(u[i].abs());
             overshoot[i] = overshoot[i].max((x[i] - problem.q_d[i]) * delta[i].signum());
-            if e.abs() > band[i] && last_outside[i].is_none_or(|s| s < t) {
-                last_outside[i] = Some(t);
-            }
         }
     };
 
-    // The last time each joint left its band inside a step, located on the step's
-    // dense output to SETTLE_RESOLUTION: a step's end and the output samples alone
-    // quantise a settling time to the step or the output grid.
-    let mut exits: Vec<Option<f64>> = vec![None; n];
+    // The last time each joint left its band (0: it never was outside), located on
+    // each step's dense output to SETTLE_RESOLUTION: a step's end and the output
+    // samples alone quantise a settling time to the step or the output grid.
+    let mut exits: Vec<Option<f64>> = vec![Some(0.0); n];
     let outside = |x: &DVector<f64>, i: usize| (x[i] - problem.q_d[i]).abs() > band[i];
     // Whether each joint was outside its band at the end of the last step (the
     // start of the next): the common step (≤ 1 ms) then costs no interpolation.
@@ -429,7 +424,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     // Sample at t = 0.
     {
         let u0 = command(&x, &held);
-        observe(0.0, &x, &u0);
+        observe(&x, &u0);
         record(0.0, &x, &u0, &mut traj);
     }
     while t < problem.t_final && stop == StopReason::Finished {
@@ -493,7 +488,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             let end = p.at(1.0);
             let u_end = command(&end, &held_for_dense);
             locate_exits(t0, t1, p, &end, &mut exits, &mut was_outside);
-            observe(t1, &end, &u_end);
+            observe(&end, &u_end);
             while next_sample < times.len() && times[next_sample] <= t1 + 1e-12 {
                 let ts = times[next_sample];
                 let theta = if t1 > t0 {
@@ -503,7 +498,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                 };
                 let xs = p.at(theta);
                 let us = command(&xs, &held_for_dense);
-                observe(ts, &xs, &us);
+                observe(&xs, &us);
                 record(ts, &xs, &us, &mut traj);
                 next_sample += 1;
             }
@@ -559,10 +554,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         .map(|i| {
             let inside_now = (x[i] - problem.q_d[i]).abs() <= band[i];
             if finished && inside_now {
-                match (last_outside[i], exits[i]) {
-                    (Some(a), Some(b)) => Some(a.max(b)),
-                    (a, b) => a.or(b),
-                }
+                exits[i]
             } else {
                 None
             }

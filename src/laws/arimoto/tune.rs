@@ -545,9 +545,9 @@ pub fn tune(
         }
     }
     mark_pareto(&mut result.candidates);
-    result.chosen = least_index(&result.candidates, |c| c.admissible);
+    result.chosen = least_index(&result.candidates, |_, c| c.admissible);
     if result.chosen.is_none() {
-        result.proposed = least_index(&result.candidates, |c| c.meets_aims);
+        result.proposed = least_index(&result.candidates, |_, c| c.meets_aims);
         result
             .notes
             .push(summarise_failure(&result.candidates, settings));
@@ -555,15 +555,16 @@ pub fn tune(
     result
 }
 
-/// The candidate with the least index among those `keep` keeps.
-fn least_index(
+/// The candidate with the least index among those `keep` keeps (given each one's
+/// position and itself).
+pub fn least_index(
     candidates: &[GravityCandidate],
-    keep: impl Fn(&GravityCandidate) -> bool,
+    keep: impl Fn(usize, &GravityCandidate) -> bool,
 ) -> Option<usize> {
     candidates
         .iter()
         .enumerate()
-        .filter(|(_, c)| keep(c))
+        .filter(|(i, c)| keep(*i, c))
         .min_by(|a, b| a.1.index.total_cmp(&b.1.index))
         .map(|(i, _)| i)
 }

@@ -322,7 +322,9 @@ fn round4(v: &[f64]) -> Vec<f64> {
 ///   every joint needs u_max,i > T·maxⱼ|Δⱼ| as well: the least limit is the larger of
 ///   the two, and the same step d on every joint is allowed when d < minᵢ dᵢ*;
 /// - `suggested_kp` (per joint, only when every requested step is below its dᵢ*):
-///   the midpoint of (T, (u_max,i − K̄_P,i·p(|Δᵢ|))/|Δᵢ|), which meets both.
+///   the midpoint of (T, c) with c = (u_max,i − K̄_P,i·p(|Δᵢ|))/|Δᵢ| the
+///   torque-limited ceiling, which meets both; c is capped at 4T (∞ for no step), so
+///   a loose limit suggests 2.5T rather than a needlessly stiff K_P.
 ///
 /// Needs k_g > 0 (then T > 0 and every figure is finite).
 pub fn torque_feasibility(
@@ -353,11 +355,10 @@ pub fn torque_feasibility(
             lo
         })
         .collect();
-    let per_joint = crate::problem::KpSource::Given;
     let least_u_max: Vec<f64> = (0..steps.len())
         .map(|i| {
             let own = torque(i, steps[i]);
-            if kp_source == per_joint {
+            if kp_source == crate::problem::KpSource::Given {
                 own
             } else {
                 own.max(threshold * step_max)
@@ -371,7 +372,7 @@ pub fn torque_feasibility(
                 let ceiling = if steps[i] > 0.0 {
                     (u_max[i] - bar(i) * super::shaped_peak(steps[i], sigma_p)) / steps[i]
                 } else {
-                    2.0 * threshold
+                    f64::INFINITY
                 };
                 0.5 * (threshold + ceiling.min(4.0 * threshold))
             })
