@@ -1,6 +1,6 @@
 #!/bin/sh
 # Throughput and latency of POST /v1/tune (Kasac case 1, bounds input) beside a
-# trivial JSON echo route of the same server, measured in the same run with wrk
+# trivial JSON echo route and GET /healthz of the same server, measured in the same run with wrk
 # (Debian package wrk). Usage: benches/http_load.sh [seconds] [connections]
 set -e
 cd "$(dirname "$0")/.."
@@ -19,6 +19,8 @@ wrk.method = "POST"
 wrk.body = $body
 wrk.headers["Content-Type"] = "application/json"
 LUA
+echo "== GET /healthz ($conns connections, $secs s, 2 threads)"
+wrk -t2 -c"$conns" -d"${secs}s" --latency "http://127.0.0.1:$port/healthz" | grep -E "Requests/sec|50%|99%|Non-2xx|Socket errors|requests in"
 for route in /v1/echo /v1/tune; do
   echo "== POST $route ($conns connections, $secs s, 2 threads)"
   wrk -t2 -c"$conns" -d"${secs}s" --latency -s "$lua" "http://127.0.0.1:$port$route" | grep -E "Requests/sec|50%|99%|Non-2xx|Socket errors|requests in"

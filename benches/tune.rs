@@ -6,7 +6,8 @@
 use std::hint::black_box;
 
 use criterion::{Criterion, criterion_group, criterion_main};
-use gaintune::{commands, contract};
+use gaintune::work::WorkLimit;
+use gaintune::{commands, contract, execute};
 
 fn request(cross_check: bool) -> String {
     format!(
@@ -38,6 +39,38 @@ fn bench(c: &mut Criterion) {
             let p = contract::tune_problem(&raw).expect("valid");
             serde_json::to_string(&commands::tune(&p)).expect("serialises")
         })
+    });
+    // What `POST /v1/tune` does per request, less the HTTP stack: the dispatcher's
+    // parse (shape limits, repeated keys, input hash), validate, tune, serialise.
+    let example = include_str!("../examples/kasac_case1.json");
+    c.bench_function("execute/tune/kasac_case1_example", |b| {
+        b.iter(|| {
+            let parsed = execute::parse(execute::Kind::Tune, black_box(example)).expect("parses");
+            let outcome = execute::run(&parsed, &WorkLimit::none()).expect("valid");
+            outcome.to_json_bytes(&parsed.provenance)
+        })
+    });
+    let value = serde_json::from_str::<serde_json::Value>(example).expect("json");
+    c.bench_function("execute/input_sha256/kasac_case1_example", |b| {
+        b.iter(|| execute::input_sha256(execute::Kind::Tune, black_box(&value)))
+    });
+    // Its parts, to see where a request's time goes.
+    c.bench_function("execute/parts/parse_json", |b| {
+        b.iter(|| contract::parse_json(black_box(example)).expect("parses"))
+    });
+    c.bench_function("execute/parts/raw_request_from_value", |b| {
+        b.iter(|| contract::raw_request_from_value(black_box(&value)).expect("raw"))
+    });
+    let raw = contract::raw_request_from_value(&value).expect("raw");
+    c.bench_function("execute/parts/validate", |b| {
+        b.iter(|| {
+            contract::tune_request_within(black_box(&raw), &WorkLimit::none()).expect("valid")
+        })
+    });
+    let parsed = execute::parse(execute::Kind::Tune, example).expect("parses");
+    let outcome = execute::run(&parsed, &WorkLimit::none()).expect("valid");
+    c.bench_function("execute/parts/to_json_bytes", |b| {
+        b.iter(|| black_box(&outcome).to_json_bytes(&parsed.provenance))
     });
     let failing = r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}},
         "controller": {"kp": 500, "kd": [5, 8], "ki": [2000, 1500]}}"#;

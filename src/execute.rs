@@ -257,16 +257,28 @@ impl Outcome {
 /// SHA-256 (hex) of the canonical form of a request of `kind` ([`Provenance`]).
 pub fn input_sha256(kind: Kind, request: &serde_json::Value) -> String {
     use sha2::Digest;
-    let mut canonical = request.clone();
-    if let Some(o) = canonical.as_object_mut() {
-        o.insert("kind".into(), serde_json::Value::String(kind.name().into()));
+    use std::fmt::Write as _;
+    // serde_json's Map is ordered by key (no `preserve_order`), so this is sorted;
+    // `kind` is added in its place without copying the tree.
+    let text = match request.as_object() {
+        Some(o) => {
+            let kind_value = serde_json::Value::String(kind.name().into());
+            let entries: std::collections::BTreeMap<&str, &serde_json::Value> = o
+                .iter()
+                .map(|(k, v)| (k.as_str(), v))
+                .chain(std::iter::once(("kind", &kind_value)))
+                .collect();
+            serde_json::to_string(&entries)
+        }
+        None => serde_json::to_string(request),
     }
-    // serde_json's Map is ordered by key (no `preserve_order`), so this is sorted.
-    let text = serde_json::to_string(&canonical).unwrap_or_default();
-    sha2::Sha256::digest(text.as_bytes())
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect()
+    .unwrap_or_default();
+    let digest = sha2::Sha256::digest(text.as_bytes());
+    let mut hex = String::with_capacity(64);
+    for b in digest {
+        let _ = write!(hex, "{b:02x}");
+    }
+    hex
 }
 
 /// Parses a request of `kind`: JSON with the contract's shape limits and repeated

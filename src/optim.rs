@@ -3,10 +3,15 @@
 //! from a different start than the fixed point, to cross-check (54)–(55); and the
 //! local refinement of `sampled` model bounds ([`local_maximise`]).
 //!
-//! This is the only module that uses argmin.
+//! This is the only module that uses argmin. Both runs switch off argmin's per-iteration
+//! bookkeeping (`counting(false)`: a `String`-keyed map of evaluation counts copied
+//! every iteration; `timer(false)`: an `Instant` per iteration): nothing here reads
+//! them. The cross-check's parameter is a stack `Vector2` (argmin-math's nalgebra
+//! backend), so its iterations do not allocate.
 
 use argmin::core::{CostFunction, Error, Executor, State, TerminationReason, TerminationStatus};
 use argmin::solver::neldermead::NelderMead;
+use nalgebra::Vector2;
 
 use crate::laws::kasac::PerformanceBound;
 
@@ -26,7 +31,7 @@ pub struct CrossCheck {
 struct LogBound<'a>(&'a PerformanceBound);
 
 impl CostFunction for LogBound<'_> {
-    type Param = Vec<f64>;
+    type Param = Vector2<f64>;
     type Output = f64;
     fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
         let (kd, ki) = (p[0].exp(), p[1].exp());
@@ -70,17 +75,14 @@ pub fn minimise(
     settings: CrossCheckSettings,
 ) -> Option<CrossCheck> {
     let scale = bound.value(start.0, start.1)?;
-    let x0 = vec![start.0.ln(), start.1.ln()];
-    let simplex = vec![
-        x0.clone(),
-        vec![x0[0] + 0.3, x0[1]],
-        vec![x0[0], x0[1] + 0.3],
-    ];
+    let x0 = Vector2::new(start.0.ln(), start.1.ln());
+    let simplex = vec![x0, x0 + Vector2::new(0.3, 0.0), x0 + Vector2::new(0.0, 0.3)];
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(settings.sd_tolerance * scale)
         .ok()?;
     let result = Executor::new(LogBound(bound), solver)
-        .configure(|state| state.max_iters(settings.max_iterations))
+        .configure(|state| state.max_iters(settings.max_iterations).counting(false))
+        .timer(false)
         .run()
         .ok()?;
     let state = result.state();
@@ -137,7 +139,8 @@ pub fn local_maximise<F: Fn(&[f64]) -> f64>(
         return fallback;
     };
     let Ok(result) = Executor::new(Negated(f), solver)
-        .configure(|state| state.max_iters(max_iterations))
+        .configure(|state| state.max_iters(max_iterations).counting(false))
+        .timer(false)
         .run()
     else {
         return fallback;

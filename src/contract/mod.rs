@@ -1,0 +1,278 @@
+//! The JSON contract (`docs/contract.md`): request types as they arrive (this file),
+//! the JSON reader with its shape limits ([`json`]), and the validation of raw
+//! requests into the problems the core runs ([`validation`]). The problems
+//! (`crate::problem`) and the responses (`crate::outcome`) live outside the wire
+//! module and are re-exported here for the edges.
+//!
+//! Parsing happens once, here, at the edge (ripgrep's lowargs → hiargs): the raw
+//! types mirror the JSON exactly (unknown fields rejected), and [`tune_problem`] /
+//! [`check_problem`] turn them into [`TuneProblem`] / [`CheckProblem`], or an
+//! [`InvalidInput`] with one JSON pointer per offending field.
+
+use serde::Deserialize;
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+
+use crate::laws::LawName;
+
+use crate::bounds::MAX_DOF;
+
+mod json;
+mod validation;
+
+pub use json::*;
+pub use validation::*;
+
+// The problems and responses live in their own modules (issue #13); they are
+// re-exported here for the edges that name them through the contract.
+pub use crate::outcome::*;
+pub use crate::problem::*;
+
+// ---------------------------------------------------------------- raw request types
+
+/// A per-joint value: one number for every joint, or an array of length `dof`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PerJoint {
+    Scalar(f64),
+    Array(Vec<f64>),
+}
+
+impl utoipa::PartialSchema for PerJoint {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, OneOfBuilder, Type};
+        OneOfBuilder::new()
+            .item(ObjectBuilder::new().schema_type(Type::Number))
+            .item(
+                ArrayBuilder::new()
+                    .items(ObjectBuilder::new().schema_type(Type::Number))
+                    .max_items(Some(MAX_DOF)),
+            )
+            .description(Some(
+                "per joint: one number for every joint, or an array of length dof",
+            ))
+            .into()
+    }
+}
+
+impl utoipa::ToSchema for PerJoint {}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct PerJointVisitor;
+        impl<'de> Visitor<'de> for PerJointVisitor {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v as f64))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerJoint, A::Error> {
+                let mut values = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if values.len() >= MAX_DOF {
+                        return Err(de::Error::custom(format!(
+                            "more than {MAX_DOF} entries (gaintune's joint limit)"
+                        )));
+                    }
+                    values.push(v);
+                }
+                Ok(PerJoint::Array(values))
+            }
+        }
+        deserializer.deserialize_any(PerJointVisitor)
+    }
+}
+
+/// The request body shared by `tune` and `check` (and, with `kind`, by `batch`).
+/// Every field is optional here so that a missing one is reported with its pointer.
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawRequest {
+    /// Only in batch requests: `tune`, `check` or `simulate`.
+    pub kind: Option<String>,
+    pub robot: Option<RawRobot>,
+    pub controller: Option<RawController>,
+    /// Target posture q_d, rad (per joint).
+    pub q_d: Option<PerJoint>,
+    /// Start posture q(0), rad (per joint), default 0.
+    pub q0: Option<PerJoint>,
+    /// τ, s: weight of I₂ in I = I₁ + τ²I₂ (Kasac (35)); default 0.01.
+    pub tau: Option<f64>,
+    /// Torque limit, N m (per joint).
+    pub u_max: Option<PerJoint>,
+    /// `check` only: relative margin ρ of the nearest certified gains, default 0.1.
+    pub required_margin: Option<f64>,
+    /// `tune` only: settings of the minimisation of Î.
+    pub optimizer: Option<RawOptimizer>,
+    /// `tune` only, for `pd_gravity_compensation` and `pid_gravity_compensation`: the
+    /// tuner's settings.
+    pub tuning: Option<RawTuning>,
+    /// `simulate` only: simulated time, s (default 5).
+    pub t_final: Option<f64>,
+    /// `simulate` only: the integrator.
+    pub integrator: Option<RawIntegrator>,
+    /// `simulate` only: plant friction.
+    pub friction: Option<RawFriction>,
+    /// `simulate` only: trajectory points returned (default 500).
+    pub samples: Option<f64>,
+    /// `simulate` only: controller rate, Hz, with zero-order hold (default continuous).
+    pub controller_rate: Option<f64>,
+    /// `simulate` only: the simulated arm, where it differs from the controller's model.
+    pub plant: Option<RawPlant>,
+    /// `simulate` only: step and wall-clock budget.
+    pub budget: Option<RawBudget>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawIntegrator {
+    /// `dopri5` (default) or `rk4`.
+    pub method: Option<String>,
+    /// rk4 step, s (default: 0.5 of the stability limit 2.785/|λ_fast|).
+    pub dt: Option<f64>,
+    /// dopri5 tolerances (default 1e-8, 1e-10).
+    pub rtol: Option<f64>,
+    pub atol: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawFriction {
+    /// N m s/rad, per joint.
+    pub viscous: Option<PerJoint>,
+    /// N m, per joint (smoothed as F_c·tanh(q̇/1e-3)).
+    pub coulomb: Option<PerJoint>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawPlant {
+    /// The payload the simulated arm actually carries, kg (default: robot.payload.mass).
+    pub payload_mass: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawBudget {
+    /// Most integrator steps (default 2000000).
+    pub max_steps: Option<f64>,
+    /// Wall-clock limit, s (default 10).
+    pub time_limit: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawRobot {
+    pub bounds: Option<RawBounds>,
+    /// A built-in model: `pelican`, `kasac_2r`, `stanford_arm_3`, `planar_2r`, `arimoto_3dof`.
+    pub preset: Option<String>,
+    /// Parameters of `planar_2r` and `arimoto_3dof`.
+    #[schema(value_type = Option<Object>)]
+    pub params: Option<serde_json::Map<String, serde_json::Value>>,
+    /// A URDF document as text.
+    pub urdf: Option<String>,
+    /// The URDF link that ends the chain.
+    pub tip: Option<String>,
+    /// Gravity in the URDF base frame, m/s²; default [0, 0, −9.81].
+    pub gravity: Option<Vec<f64>>,
+    pub payload: Option<crate::robot::RawPayload>,
+    /// `sound` (default) or `sampled`.
+    pub bounds_method: Option<String>,
+    pub bounds_options: Option<crate::robot::RawBoundsOptions>,
+}
+
+impl RawRobot {
+    fn model_fields(&self) -> crate::robot::RawModelFields<'_> {
+        crate::robot::RawModelFields {
+            preset: self.preset.as_deref(),
+            params: self.params.as_ref(),
+            urdf: self.urdf.as_deref(),
+            tip: self.tip.as_deref(),
+            gravity: self.gravity.as_deref(),
+            payload: self.payload.as_ref(),
+            bounds_method: self.bounds_method.as_deref(),
+            bounds_options: self.bounds_options.as_ref(),
+        }
+    }
+    fn has_model_fields(&self) -> bool {
+        self.preset.is_some()
+            || self.params.is_some()
+            || self.urdf.is_some()
+            || self.tip.is_some()
+            || self.gravity.is_some()
+            || self.payload.is_some()
+            || self.bounds_method.is_some()
+            || self.bounds_options.is_some()
+    }
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawBounds {
+    pub dof: Option<f64>,
+    pub lambda_max: Option<f64>,
+    pub lambda_min: Option<f64>,
+    pub k_c: Option<f64>,
+    pub k_g: Option<f64>,
+    pub k_m: Option<f64>,
+    /// With a model (`preset`/`urdf`): the `detail.model_hash` of the `bounds` run
+    /// these numbers come from. The model is loaded (for the model's conditions and
+    /// the verification) but its bounds are not recomputed; a hash that does not
+    /// match the model is refused.
+    pub model_hash: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawController {
+    pub law: Option<LawName>,
+    pub kp: Option<PerJoint>,
+    pub kp_bar: Option<PerJoint>,
+    pub sigma_p: Option<f64>,
+    pub s_max: Option<f64>,
+    pub kd: Option<PerJoint>,
+    pub ki: Option<PerJoint>,
+    /// `tune`: relative K_D per joint (scaled so the smallest is λ_m{K_D}); sets μ_D.
+    pub kd_ratio: Option<PerJoint>,
+    /// `tune`: relative K_I per joint (scaled so the largest is λ_M{K_I}); sets μ_I.
+    pub ki_ratio: Option<PerJoint>,
+    pub pole: Option<f64>,
+}
+
+/// The gravity-compensated tuner's settings
+/// ([`crate::laws::arimoto::tune::GravityTuneSettings`]).
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawTuning {
+    /// Every joint settles (2 % band) within this, s: default 3, from 0.1 to 600.
+    pub settle_within: Option<f64>,
+    /// The largest overshoot of a joint, a fraction of its step: default 0.05, 0 to 1.
+    pub max_overshoot: Option<f64>,
+    /// The fraction of u_max that gravity plus the step's PD torque may use at the
+    /// start: default 0.9, from 0.1 to 1.
+    pub torque_headroom: Option<f64>,
+    /// The relative margin the PID repairs aim for: default 0.1, from 0 to 10.
+    pub margin: Option<f64>,
+    /// γ of K_I = K_P·ω/γ (PID): default 5, from 1 to 1000.
+    pub integral_ratio: Option<f64>,
+    /// The most closed-loop simulations: default 60, an integer from 1 to 1000.
+    pub max_simulations: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawOptimizer {
+    pub tolerance: Option<f64>,
+    pub max_iterations: Option<f64>,
+    pub cross_check: Option<bool>,
+    /// `sufficient` (default: m̄ = λ_M{M} + √n·k_c·s_M, k₁ = λ_m{K_P} − √n·k_g, proved)
+    /// or `as_printed` (the paper's m̄ and k₁, to reproduce its table). The
+    /// certificate always uses the sufficient forms.
+    pub formulas: Option<String>,
+}
