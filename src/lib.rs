@@ -46,6 +46,7 @@ pub mod robot;
 pub mod service;
 pub mod sim;
 pub mod text;
+pub mod ui;
 pub mod validate;
 pub mod work;
 

@@ -119,7 +119,7 @@ struct RouteStats {
     sum: f64,
 }
 
-struct Shared {
+pub(crate) struct Shared {
     config: ServiceConfig,
     routes: Mutex<BTreeMap<String, RouteStats>>,
     /// Requests waiting for or holding a compute slot ([`InWork`] counts them).
@@ -135,7 +135,22 @@ struct Shared {
     bounds_cache: Arc<crate::robot::BoundsCache>,
 }
 
-type AppState = Arc<Shared>;
+pub(crate) type AppState = Arc<Shared>;
+
+impl Shared {
+    /// Whether a bearer token is set.
+    pub(crate) fn auth_on(&self) -> bool {
+        self.token_digest.is_some()
+    }
+
+    /// Whether `token` opens the routes that need one (always, when none is set).
+    pub(crate) fn token_accepted(&self, token: &str) -> bool {
+        match &self.token_digest {
+            None => true,
+            Some(expected) => digests_equal(&digest(token.as_bytes()), expected),
+        }
+    }
+}
 
 // ------------------------------------------------------------------ responses
 
@@ -407,6 +422,14 @@ impl Drop for CancelOnDrop {
 /// The admission ticket and the slot's permit move into the blocking task, so a
 /// slot is free exactly when its work has stopped; dropping this future (client gone,
 /// deadline) cancels the work, which stops at its next budget check.
+/// [`compute`] for the web form ([`crate::ui`]), whose work renders a page.
+pub(crate) async fn compute_html(
+    state: &AppState,
+    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
+) -> Response {
+    compute(state, work).await
+}
+
 async fn compute(
     state: &AppState,
     work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
@@ -1015,7 +1038,9 @@ pub fn served_openapi(auth: bool) -> utoipa::openapi::OpenApi {
 
 /// Routes that never need the token: liveness, readiness and the API's description.
 fn is_public_path(path: &str) -> bool {
-    matches!(path, "/healthz" | "/readyz" | "/openapi.json")
+    // `/` is the web form: the page itself is public, and its POST checks the token
+    // itself (from the form's field or the header, `ui::submit`).
+    matches!(path, "/" | "/healthz" | "/readyz" | "/openapi.json")
         || path == "/docs"
         || path.starts_with("/docs/")
 }
@@ -1179,6 +1204,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         config,
     });
     let mut router = Router::new()
+        .route("/", get(crate::ui::page).post(crate::ui::submit))
         .route("/v1/tune", post(tune))
         .route("/v1/check", post(check))
         .route("/v1/simulate", post(simulate))

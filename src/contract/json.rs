@@ -156,10 +156,7 @@ impl<'de> Visitor<'de> for ValueSeed<'_> {
 /// Checks the depth and array limits. The path to the value is kept as borrowed
 /// segments and rendered as a pointer only for an error: a valid document costs no
 /// allocation here.
-fn check_shape<'a>(
-    v: &'a serde_json::Value,
-    path: &mut Vec<Step<'a>>,
-) -> Result<(), InvalidInput> {
+fn check_shape<'a>(v: &'a serde_json::Value, path: &mut Vec<Step<'a>>) -> Result<(), InvalidInput> {
     let pointer = |path: &[Step]| -> String {
         path.iter()
             .map(|s| match s {

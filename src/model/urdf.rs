@@ -459,6 +459,94 @@ fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<Movable>, UrdfError> {
     }
 }
 
+/// A leaf link of a URDF tree: where a chain for `tip` can end.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TipCandidate {
+    pub link: String,
+    /// Movable joints between the root and this link.
+    pub movable_joints: usize,
+}
+
+/// A movable joint as the URDF states it, for a form to prefill from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct JointOutline {
+    pub name: String,
+    /// `<limit effort>`, N m (N for a prismatic joint); `None` when 0 or absent.
+    pub effort: Option<f64>,
+}
+
+/// What a URDF offers before a chain is chosen: its leaves, most movable joints first
+/// (ties by name), and its movable joints' effort limits.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfOutline {
+    pub tips: Vec<TipCandidate>,
+    pub joints: Vec<JointOutline>,
+}
+
+/// Reads the outline of a URDF document (text) with the loader's screening and
+/// number checks. Structural faults a chain would hit (cycles, several roots) are left
+/// to [`model_from_urdf`]; a tree whose links are not all reachable lists what is.
+pub fn urdf_outline(text: &str) -> Result<UrdfOutline, UrdfError> {
+    screen(text)?;
+    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
+        if count > MAX_LINKS {
+            return Err(UrdfError::TooMany {
+                what,
+                count,
+                max: MAX_LINKS,
+            });
+        }
+    }
+    check_numbers(&robot)?;
+    let parent_of: HashMap<&str, &urdf_rs::Joint> = robot
+        .joints
+        .iter()
+        .map(|j| (j.child.link.as_str(), j))
+        .collect();
+    let has_child: std::collections::HashSet<&str> = robot
+        .joints
+        .iter()
+        .map(|j| j.parent.link.as_str())
+        .collect();
+    let mut tips: Vec<TipCandidate> = robot
+        .links
+        .iter()
+        .filter(|l| !has_child.contains(l.name.as_str()))
+        .map(|l| {
+            let mut movable = 0usize;
+            let mut at = l.name.as_str();
+            // At most one step per joint: a cycle cannot loop here.
+            for _ in 0..=robot.joints.len() {
+                let Some(j) = parent_of.get(at) else { break };
+                if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+                    movable += 1;
+                }
+                at = j.parent.link.as_str();
+            }
+            TipCandidate {
+                link: l.name.clone(),
+                movable_joints: movable,
+            }
+        })
+        .collect();
+    tips.sort_by(|a, b| {
+        b.movable_joints
+            .cmp(&a.movable_joints)
+            .then_with(|| a.link.cmp(&b.link))
+    });
+    let joints = robot
+        .joints
+        .iter()
+        .filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed))
+        .map(|j| JointOutline {
+            name: j.name.clone(),
+            effort: (j.limit.effort > 0.0).then_some(j.limit.effort),
+        })
+        .collect();
+    Ok(UrdfOutline { tips, joints })
+}
+
 /// Reads a URDF document (text, never a path) into the model of the chain from the
 /// root link to `tip`. Without `tip`, the leaf with the most movable joints above it
 /// is used when it is unique. `gravity` is in the root link's frame, m/s².

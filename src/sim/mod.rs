@@ -147,6 +147,10 @@ pub struct LyapunovReport {
     pub last: f64,
     /// max over consecutive samples of V(t_{k+1}) − V(t_k) (≤ 0 when nonincreasing).
     pub largest_increase: f64,
+    /// The sample times of [`Self::values`], s (the trajectory's).
+    pub t: Vec<f64>,
+    /// V(t) at each sample: what the web form plots.
+    pub values: Vec<f64>,
 }
 
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
@@ -314,6 +318,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     let mut lyap_scale = 0.0f64;
     let mut lyap_first: Option<f64> = None;
     let mut lyap_increase = f64::NEG_INFINITY;
+    let mut lyap_series: (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
     let alpha = problem.alpha;
 
     let mut held: Option<Vec<f64>> = None;
@@ -343,6 +348,8 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             && let Some(v) = problem.law.lyapunov(&cl, a, q, qd, nu)
         {
             lyap_scale = lyap_scale.max(v.abs());
+            lyap_series.0.push(t);
+            lyap_series.1.push(v);
             lyap_first.get_or_insert(v);
             if let Some(prev) = lyap_prev {
                 lyap_increase = lyap_increase.max(v - prev);
@@ -615,6 +622,8 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             } else {
                 0.0
             },
+            t: lyap_series.0,
+            values: lyap_series.1,
         }),
         _ => None,
     };

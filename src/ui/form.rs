@@ -1,0 +1,501 @@
+//! The web form's state and its translation into a contract request.
+//!
+//! The form is the edge here: every field arrives as text, is read into the JSON
+//! request the API takes (numbers checked finite, degrees converted), and the
+//! request then goes through the one dispatcher like any other. A field error is
+//! named by the form field's name; an error the contract finds (a JSON pointer) is
+//! mapped back onto the field that produced it ([`field_of_pointer`]).
+
+use serde::{Deserialize, Serialize};
+use serde_json::{Map, Value, json};
+
+use crate::execute::Kind;
+
+/// Every field of the form, as text, exactly as the engineer typed it. It is
+/// echoed back into the page after every submission, so that nothing typed is lost
+/// on an error, and (but for `urdf` and `token`) it is what the page's URL carries.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
+#[serde(default)]
+pub struct FormState {
+    /// `tune` (default) or `check`.
+    pub mode: String,
+    /// `run` (default) or `read_urdf` (list the URDF's tips and prefill its limits).
+    pub action: String,
+    /// `preset` (default), `bounds` or `urdf`.
+    pub source: String,
+    pub preset: String,
+    pub dof: String,
+    pub lambda_max: String,
+    pub lambda_min: String,
+    pub k_c: String,
+    pub k_g: String,
+    pub k_m: String,
+    pub urdf: String,
+    pub tip: String,
+    pub payload_mass: String,
+    pub payload_lo: String,
+    pub payload_hi: String,
+    /// `sound` (default) or `sampled`.
+    pub bounds_method: String,
+    pub law: String,
+    /// `rad` (default) or `deg`: the unit of `q_d` and `q0`.
+    pub unit: String,
+    pub q_d: String,
+    pub q0: String,
+    pub u_max: String,
+    pub kp: String,
+    pub kp_bar: String,
+    pub kd: String,
+    pub ki: String,
+    pub s_max: String,
+    pub sigma_p: String,
+    pub tau: String,
+    pub settle_within: String,
+    pub max_overshoot: String,
+    pub required_margin: String,
+    /// The bearer token, when the server wants one (never put in the URL).
+    pub token: String,
+}
+
+impl FormState {
+    /// The form as first shown: the Pelican preset, PID with gravity compensation,
+    /// the target and torque limits of `examples/tune_pelican_gravity_pid.json`.
+    pub fn initial() -> Self {
+        Self {
+            mode: "tune".into(),
+            action: "run".into(),
+            source: "preset".into(),
+            preset: "pelican".into(),
+            bounds_method: "sound".into(),
+            law: "pid_gravity_compensation".into(),
+            unit: "rad".into(),
+            q_d: "0.5, 0.4".into(),
+            u_max: "150, 15".into(),
+            kp: "500".into(),
+            s_max: "0.5".into(),
+            dof: "2".into(),
+            lambda_max: "1.33".into(),
+            k_c: "0.7".into(),
+            k_g: "75.46".into(),
+            ..Self::default()
+        }
+    }
+
+    /// Blank choices take their defaults (a form sent without them, or from a URL
+    /// that names only a few fields).
+    pub fn with_defaults(mut self) -> Self {
+        let fill = |v: &mut String, d: &str| {
+            if v.trim().is_empty() {
+                *v = d.into();
+            }
+        };
+        fill(&mut self.mode, "tune");
+        fill(&mut self.action, "run");
+        fill(&mut self.source, "preset");
+        fill(&mut self.preset, "pelican");
+        fill(&mut self.bounds_method, "sound");
+        fill(&mut self.law, "pid_gravity_compensation");
+        fill(&mut self.unit, "rad");
+        self
+    }
+
+    pub fn is_check(&self) -> bool {
+        self.mode == "check"
+    }
+
+    pub fn is_kasac(&self) -> bool {
+        self.law == "saturated_pid"
+    }
+
+    /// The state for the page's URL: every field but the URDF text and the token.
+    pub fn query_string(&self) -> String {
+        let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(self) else {
+            return String::new();
+        };
+        let pairs: Vec<(String, String)> = fields
+            .into_iter()
+            .filter(|(k, _)| !matches!(k.as_str(), "urdf" | "token" | "action"))
+            .filter_map(|(k, v)| match v {
+                Value::String(s) if !s.is_empty() => Some((k, s)),
+                _ => None,
+            })
+            .collect();
+        serde_urlencoded::to_string(&pairs).unwrap_or_default()
+    }
+}
+
+/// A field the form could not read, by the form field's name.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldProblem {
+    pub field: String,
+    pub message: String,
+}
+
+impl FieldProblem {
+    fn new(field: &str, message: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+}
+
+/// One number typed into `field`: finite, or a problem naming the field.
+fn number(field: &str, text: &str) -> Result<f64, FieldProblem> {
+    let t = text.trim();
+    let v: f64 = t
+        .parse()
+        .map_err(|_| FieldProblem::new(field, format!("{t:?} is not a number")))?;
+    if !v.is_finite() {
+        return Err(FieldProblem::new(
+            field,
+            format!("{t:?} is not a finite number"),
+        ));
+    }
+    Ok(v)
+}
+
+/// A number as the JSON a person would write: an integral value as an integer, so that
+/// the form's request and a hand-written file hash alike (`input_sha256`).
+fn json_number(v: f64) -> Value {
+    const EXACT: f64 = 9_007_199_254_740_992.0; // 2^53
+    if v.fract() == 0.0 && v.abs() < EXACT {
+        // Exact: |v| < 2^53 and integral.
+        json!(v as i64)
+    } else {
+        json!(v)
+    }
+}
+
+/// A per-joint field: numbers separated by commas, spaces or semicolons. One number
+/// stands for every joint (the contract's per-joint scalar).
+fn per_joint(field: &str, text: &str, scale: f64) -> Result<Option<Value>, FieldProblem> {
+    let items: Vec<&str> = text
+        .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+        .filter(|s| !s.is_empty())
+        .collect();
+    if items.is_empty() {
+        return Ok(None);
+    }
+    let values = items
+        .iter()
+        .map(|s| number(field, s).map(|v| v * scale))
+        .collect::<Result<Vec<f64>, _>>()?;
+    Ok(Some(match values.as_slice() {
+        [one] => json_number(*one),
+        many => Value::Array(many.iter().map(|v| json_number(*v)).collect()),
+    }))
+}
+
+fn optional_number(field: &str, text: &str) -> Result<Option<f64>, FieldProblem> {
+    if text.trim().is_empty() {
+        Ok(None)
+    } else {
+        number(field, text).map(Some)
+    }
+}
+
+/// Collects problems so that every bad field is reported at once.
+#[derive(Default)]
+struct Reader {
+    problems: Vec<FieldProblem>,
+}
+
+impl Reader {
+    fn take<T>(&mut self, r: Result<Option<T>, FieldProblem>) -> Option<T> {
+        match r {
+            Ok(v) => v,
+            Err(p) => {
+                self.problems.push(p);
+                None
+            }
+        }
+    }
+    fn require(&mut self, field: &str, v: Option<f64>, what: &str) -> Option<f64> {
+        if v.is_none() && !self.problems.iter().any(|p| p.field == field) {
+            self.problems
+                .push(FieldProblem::new(field, format!("{what} is required")));
+        }
+        v
+    }
+}
+
+/// The angle factor of `q_d` and `q0`: 1 for radians, π/180 for degrees.
+pub fn angle_scale(unit: &str) -> f64 {
+    if unit == "deg" {
+        std::f64::consts::PI / 180.0
+    } else {
+        1.0
+    }
+}
+
+/// The contract request the form describes, and which command runs it.
+pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> {
+    let mut r = Reader::default();
+    let mut robot = Map::new();
+    match form.source.as_str() {
+        "bounds" => {
+            let dof = r.take(optional_number("dof", &form.dof));
+            let dof = r.require("dof", dof, "the number of joints");
+            let mut b = Map::new();
+            if let Some(d) = dof {
+                b.insert("dof".into(), json_number(d));
+            }
+            for (field, text, required) in [
+                ("lambda_max", &form.lambda_max, true),
+                ("k_c", &form.k_c, true),
+                ("k_g", &form.k_g, true),
+                ("lambda_min", &form.lambda_min, false),
+                ("k_m", &form.k_m, false),
+            ] {
+                let v = r.take(optional_number(field, text));
+                let v = if required {
+                    r.require(field, v, field)
+                } else {
+                    v
+                };
+                if let Some(v) = v {
+                    b.insert(field.into(), json_number(v));
+                }
+            }
+            robot.insert("bounds".into(), Value::Object(b));
+        }
+        "urdf" => {
+            if form.urdf.trim().is_empty() {
+                r.problems.push(FieldProblem::new(
+                    "urdf",
+                    "paste a URDF document or choose a file",
+                ));
+            }
+            robot.insert("urdf".into(), json!(form.urdf));
+            if !form.tip.trim().is_empty() {
+                robot.insert("tip".into(), json!(form.tip.trim()));
+            }
+        }
+        _ => {
+            robot.insert("preset".into(), json!(form.preset.trim()));
+        }
+    }
+    if form.source != "bounds" {
+        let mass = r.take(optional_number("payload_mass", &form.payload_mass));
+        let lo = r.take(optional_number("payload_lo", &form.payload_lo));
+        let hi = r.take(optional_number("payload_hi", &form.payload_hi));
+        if mass.is_some() || lo.is_some() || hi.is_some() {
+            let mut p = Map::new();
+            p.insert("mass".into(), json_number(mass.unwrap_or(0.0)));
+            match (lo, hi) {
+                (Some(lo), Some(hi)) => {
+                    p.insert("range".into(), json!([json_number(lo), json_number(hi)]));
+                }
+                (None, None) => {}
+                (Some(_), None) => r.problems.push(FieldProblem::new(
+                    "payload_hi",
+                    "give both ends of the payload range, or neither",
+                )),
+                (None, Some(_)) => r.problems.push(FieldProblem::new(
+                    "payload_lo",
+                    "give both ends of the payload range, or neither",
+                )),
+            }
+            robot.insert("payload".into(), Value::Object(p));
+        }
+        if form.bounds_method == "sampled" {
+            robot.insert("bounds_method".into(), json!("sampled"));
+        }
+    }
+    let mut request = Map::new();
+    request.insert("robot".into(), Value::Object(robot));
+    let scale = angle_scale(&form.unit);
+    match r.take(per_joint("q_d", &form.q_d, scale)) {
+        Some(v) => {
+            request.insert("q_d".into(), v);
+        }
+        None if !r.problems.iter().any(|p| p.field == "q_d") => r
+            .problems
+            .push(FieldProblem::new("q_d", "the target posture is required")),
+        None => {}
+    }
+    if let Some(v) = r.take(per_joint("q0", &form.q0, scale)) {
+        request.insert("q0".into(), v);
+    }
+    if let Some(v) = r.take(per_joint("u_max", &form.u_max, 1.0)) {
+        request.insert("u_max".into(), v);
+    }
+    let mut controller = Map::new();
+    controller.insert("law".into(), json!(form.law));
+    let check = form.is_check();
+    let kasac = form.is_kasac();
+    let mut gain = |name: &str, text: &str, controller: &mut Map<String, Value>| {
+        if let Some(v) = r.take(per_joint(name, text, 1.0)) {
+            controller.insert(name.into(), v);
+        }
+    };
+    if kasac || check {
+        gain("kp", &form.kp, &mut controller);
+    }
+    if kasac {
+        gain("kp_bar", &form.kp_bar, &mut controller);
+    }
+    if check {
+        gain("kd", &form.kd, &mut controller);
+        gain("ki", &form.ki, &mut controller);
+    }
+    if kasac {
+        for (field, text) in [("s_max", &form.s_max), ("sigma_p", &form.sigma_p)] {
+            if let Some(v) = r.take(optional_number(field, text)) {
+                controller.insert(field.into(), json_number(v));
+            }
+        }
+    }
+    request.insert("controller".into(), Value::Object(controller));
+    if kasac && let Some(v) = r.take(optional_number("tau", &form.tau)) {
+        request.insert("tau".into(), json_number(v));
+    }
+    if check {
+        if let Some(v) = r.take(optional_number("required_margin", &form.required_margin)) {
+            request.insert("required_margin".into(), json_number(v));
+        }
+    } else if !kasac {
+        let mut tuning = Map::new();
+        for (field, text) in [
+            ("settle_within", &form.settle_within),
+            ("max_overshoot", &form.max_overshoot),
+        ] {
+            if let Some(v) = r.take(optional_number(field, text)) {
+                tuning.insert(field.into(), json_number(v));
+            }
+        }
+        if !tuning.is_empty() {
+            request.insert("tuning".into(), Value::Object(tuning));
+        }
+    }
+    if !r.problems.is_empty() {
+        return Err(r.problems);
+    }
+    let kind = if check { Kind::Check } else { Kind::Tune };
+    Ok((kind, Value::Object(request)))
+}
+
+/// The form field a contract pointer names, or `None` for an error of the whole
+/// request (shown at the top of the page).
+pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
+    let segments: Vec<&str> = pointer.split('/').skip(1).collect();
+    let field = match segments.as_slice() {
+        ["robot", "bounds", f, ..] => match *f {
+            "dof" => "dof",
+            "lambda_max" => "lambda_max",
+            "lambda_min" => "lambda_min",
+            "k_c" => "k_c",
+            "k_g" => "k_g",
+            "k_m" => "k_m",
+            _ => return None,
+        },
+        ["robot", "urdf", ..] => "urdf",
+        ["robot", "tip", ..] => "tip",
+        ["robot", "preset", ..] => "preset",
+        ["robot", "payload", "range", i, ..] => {
+            if *i == "1" {
+                "payload_hi"
+            } else {
+                "payload_lo"
+            }
+        }
+        ["robot", "payload", ..] => "payload_mass",
+        ["robot", "bounds_method", ..] => "bounds_method",
+        ["q_d", ..] => "q_d",
+        ["q0", ..] => "q0",
+        ["u_max", ..] => "u_max",
+        ["tau", ..] => "tau",
+        ["required_margin", ..] => "required_margin",
+        ["controller", "law", ..] => "law",
+        ["controller", f, ..] => match *f {
+            "kp" => "kp",
+            "kp_bar" => "kp_bar",
+            "kd" => "kd",
+            "ki" => "ki",
+            "s_max" => "s_max",
+            "sigma_p" => "sigma_p",
+            _ => return None,
+        },
+        ["tuning", "settle_within", ..] => "settle_within",
+        ["tuning", "max_overshoot", ..] => "max_overshoot",
+        _ => return None,
+    };
+    Some(field)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_initial_form_is_the_pelican_pid_example() {
+        let (kind, request) = to_request(&FormState::initial()).expect("valid");
+        assert_eq!(kind, Kind::Tune);
+        let example: Value =
+            serde_json::from_str(include_str!("../../examples/tune_pelican_gravity_pid.json"))
+                .expect("json");
+        assert_eq!(request, example);
+        // So the page's input_sha256 is the file's.
+        assert_eq!(
+            crate::execute::input_sha256(Kind::Tune, &request),
+            crate::execute::input_sha256(Kind::Tune, &example)
+        );
+    }
+
+    #[test]
+    fn degrees_are_converted_to_radians() {
+        let form = FormState {
+            unit: "deg".into(),
+            q_d: "90, -45".into(),
+            ..FormState::initial()
+        };
+        let (_, request) = to_request(&form).expect("valid");
+        let q = request["q_d"].as_array().expect("array");
+        assert!((q[0].as_f64().unwrap_or(0.0) - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
+        assert!((q[1].as_f64().unwrap_or(0.0) + std::f64::consts::FRAC_PI_4).abs() < 1e-15);
+    }
+
+    #[test]
+    fn every_bad_field_is_named_and_non_finite_numbers_are_refused() {
+        let form = FormState {
+            q_d: "0.5, abc".into(),
+            u_max: "inf".into(),
+            payload_lo: "NaN".into(),
+            ..FormState::initial()
+        };
+        let problems = to_request(&form).expect_err("bad fields");
+        let fields: Vec<&str> = problems.iter().map(|p| p.field.as_str()).collect();
+        assert_eq!(fields, ["payload_lo", "q_d", "u_max"], "{problems:?}");
+        assert!(problems[2].message.contains("finite"), "{problems:?}");
+    }
+
+    #[test]
+    fn contract_pointers_map_to_their_fields() {
+        assert_eq!(field_of_pointer("/q_d/1"), Some("q_d"));
+        assert_eq!(field_of_pointer("/robot/bounds/k_g"), Some("k_g"));
+        assert_eq!(
+            field_of_pointer("/robot/payload/range/1"),
+            Some("payload_hi")
+        );
+        assert_eq!(field_of_pointer("/controller/kd/0"), Some("kd"));
+        assert_eq!(
+            field_of_pointer("/tuning/settle_within"),
+            Some("settle_within")
+        );
+        assert_eq!(field_of_pointer(""), None);
+    }
+
+    #[test]
+    fn the_url_state_leaves_out_the_urdf_and_the_token() {
+        let form = FormState {
+            urdf: "<robot/>".into(),
+            token: "secret".into(),
+            ..FormState::initial()
+        };
+        let q = form.query_string();
+        assert!(!q.contains("secret") && !q.contains("robot"), "{q}");
+        let back: FormState = serde_urlencoded::from_str(&q).expect("reads back");
+        assert_eq!(back.q_d, form.q_d);
+    }
+}

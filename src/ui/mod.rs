@@ -1,0 +1,534 @@
+//! The web form at `/`: tune or check a robot in the browser.
+//!
+//! Server-rendered HTML (askama, `templates/index.html`) with the plots drawn as SVG
+//! on the server ([`plots`]), so the page works without JavaScript and without any
+//! asset from the internet. A little inline JavaScript adds what a form cannot do
+//! alone: progress with a Cancel button (the request is aborted, the server's
+//! cancel-on-drop stops the work and frees its slot), copy buttons, a URDF file read
+//! into the text area, and the form's state kept in the URL and in local storage.
+//!
+//! A submission is read into the contract's JSON request ([`form::to_request`]) and
+//! runs through the one dispatcher ([`crate::execute`]) within the service's work
+//! slots and limits, exactly as `POST /v1/tune` or `/v1/check` would; the page shows
+//! the response document the API would send ([`view::result`]).
+
+pub mod form;
+pub mod plots;
+pub mod view;
+
+use std::collections::BTreeMap;
+
+use askama::Template;
+use axum::extract::{RawQuery, State};
+use axum::http::{HeaderMap, StatusCode, header};
+use axum::response::{IntoResponse, Response};
+
+use crate::execute::{self, Kind};
+use crate::service::{AppState, compute_html};
+use crate::work::WorkLimit;
+use form::FormState;
+
+/// One input of the form, ready to render.
+pub struct FieldView {
+    pub name: &'static str,
+    pub label: &'static str,
+    pub unit: &'static str,
+    pub hint: &'static str,
+    pub value: String,
+    pub error: Option<String>,
+}
+
+/// name, label, unit, hint.
+const FIELDS: [(&str, &str, &str, &str); 27] = [
+    ("preset", "Preset", "", "a built-in model"),
+    ("dof", "Joints n", "", "number of joints"),
+    (
+        "lambda_max",
+        "λ_max{M}",
+        "kg m²",
+        "largest eigenvalue of the inertia matrix over all q",
+    ),
+    (
+        "lambda_min",
+        "λ_min{M}",
+        "kg m²",
+        "optional: smallest eigenvalue over all q",
+    ),
+    ("k_c", "k_c", "kg m²", "‖C(q,x)x‖ ≤ k_c‖x‖²"),
+    (
+        "k_g",
+        "k_g",
+        "N m/rad",
+        "Lipschitz constant of the gravity torque",
+    ),
+    (
+        "k_m",
+        "k_m",
+        "kg m²/rad",
+        "optional: bound of ∂M/∂q (the PID-with-gravity conditions need it)",
+    ),
+    (
+        "urdf",
+        "URDF document",
+        "",
+        "paste it, or choose a file below",
+    ),
+    (
+        "tip",
+        "Tip link",
+        "",
+        "the chain ends here; Read URDF lists the leaves",
+    ),
+    (
+        "payload_mass",
+        "Payload mass",
+        "kg",
+        "nominal payload at the tip (default 0)",
+    ),
+    (
+        "payload_lo",
+        "Payload range from",
+        "kg",
+        "optional: lightest payload",
+    ),
+    (
+        "payload_hi",
+        "Payload range to",
+        "kg",
+        "optional: heaviest payload",
+    ),
+    (
+        "bounds_method",
+        "Bounds",
+        "",
+        "sound bounds certify; sampled ones never do",
+    ),
+    ("law", "Control law", "", ""),
+    ("unit", "Angle unit", "", "of the target and the start"),
+    (
+        "q_d",
+        "Target q_d",
+        "",
+        "per joint, comma separated; one value for every joint",
+    ),
+    ("q0", "Start q(0)", "", "optional, default 0 on every joint"),
+    (
+        "u_max",
+        "Torque limit u_max",
+        "N m",
+        "per joint; prefilled from the URDF's effort limits",
+    ),
+    (
+        "kp",
+        "K_P",
+        "N m/rad",
+        "per joint; saturated PID: from the torque limit when u_max is given",
+    ),
+    (
+        "kp_bar",
+        "K̄_P",
+        "N m/rad",
+        "saturated PID: the linear part of the proportional gain (default 0)",
+    ),
+    ("kd", "K_D", "N m s/rad", "per joint (check)"),
+    ("ki", "K_I", "N m/(rad s)", "per joint (check)"),
+    (
+        "s_max",
+        "s_M",
+        "rad",
+        "saturated PID: the saturation level (default 0.5)",
+    ),
+    (
+        "sigma_p",
+        "σ_p",
+        "",
+        "saturated PID: the saturation's shape (default 0.5)",
+    ),
+    (
+        "tau",
+        "τ",
+        "s",
+        "saturated PID: weight of I₂ in the index (default 0.01)",
+    ),
+    (
+        "settle_within",
+        "Settle within",
+        "s",
+        "gravity laws: every joint in its 2 % band by then (default 3)",
+    ),
+    (
+        "max_overshoot",
+        "Largest overshoot",
+        "",
+        "gravity laws: a fraction of the step (default 0.05)",
+    ),
+];
+
+const REQUIRED_MARGIN: (&str, &str, &str, &str) = (
+    "required_margin",
+    "Required margin",
+    "",
+    "check: relative margin of the nearest certified gains (default 0.1)",
+);
+
+/// A fixed preset the form offers (one without required parameters).
+pub struct PresetChoice {
+    pub name: &'static str,
+    pub dof: usize,
+    pub description: &'static str,
+}
+
+#[derive(Template)]
+#[template(path = "index.html")]
+pub struct Page {
+    pub form: FormState,
+    pub errors: BTreeMap<String, String>,
+    pub general_errors: Vec<String>,
+    pub messages: Vec<String>,
+    pub presets: Vec<PresetChoice>,
+    pub tips: Vec<String>,
+    pub result: Option<view::ResultView>,
+    pub auth_on: bool,
+    pub query: String,
+    /// The page was asked for without any state: local storage may restore it.
+    pub restore: bool,
+}
+
+impl Page {
+    fn new(form: FormState, auth_on: bool) -> Self {
+        let presets = crate::robot::presets()
+            .into_iter()
+            .filter(|p| p.params.is_empty())
+            .map(|p| PresetChoice {
+                name: p.name,
+                dof: p.dof,
+                description: p.description,
+            })
+            .collect();
+        Self {
+            query: form.query_string(),
+            form,
+            errors: BTreeMap::new(),
+            general_errors: Vec::new(),
+            messages: Vec::new(),
+            presets,
+            tips: Vec::new(),
+            result: None,
+            auth_on,
+            restore: false,
+        }
+    }
+
+    /// The field `name`, with its value and error.
+    pub fn fv(&self, name: &str) -> FieldView {
+        let (name, label, unit, hint) = FIELDS
+            .iter()
+            .chain(std::iter::once(&REQUIRED_MARGIN))
+            .find(|f| f.0 == name)
+            .copied()
+            .unwrap_or(("", "", "", ""));
+        FieldView {
+            name,
+            label,
+            unit,
+            hint,
+            value: self.form.value(name).to_string(),
+            error: self.errors.get(name).cloned(),
+        }
+    }
+
+    /// The target and start converted to radians, when typed in degrees.
+    pub fn converted(&self, name: &str) -> String {
+        if self.form.unit != "deg" {
+            return String::new();
+        }
+        let scale = form::angle_scale("deg");
+        let items: Vec<String> = self
+            .form
+            .value(name)
+            .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+            .filter(|s| !s.is_empty())
+            .map(|s| match s.parse::<f64>() {
+                Ok(v) if v.is_finite() => format!("{:.4}", v * scale),
+                _ => "?".into(),
+            })
+            .collect();
+        if items.is_empty() {
+            String::new()
+        } else {
+            format!("= {} rad", items.join(", "))
+        }
+    }
+
+    fn render_response(&self, status: StatusCode) -> Response {
+        match self.render() {
+            Ok(html) => (
+                status,
+                [
+                    (header::CONTENT_TYPE, "text/html; charset=utf-8"),
+                    (header::CACHE_CONTROL, "no-store"),
+                ],
+                html,
+            )
+                .into_response(),
+            Err(e) => (
+                StatusCode::INTERNAL_SERVER_ERROR,
+                [(header::CONTENT_TYPE, "text/plain; charset=utf-8")],
+                format!("the page could not be rendered: {e}"),
+            )
+                .into_response(),
+        }
+    }
+}
+
+impl FormState {
+    /// The text of the field `name` ("" for an unknown name).
+    pub fn value(&self, name: &str) -> &str {
+        match name {
+            "mode" => &self.mode,
+            "source" => &self.source,
+            "preset" => &self.preset,
+            "dof" => &self.dof,
+            "lambda_max" => &self.lambda_max,
+            "lambda_min" => &self.lambda_min,
+            "k_c" => &self.k_c,
+            "k_g" => &self.k_g,
+            "k_m" => &self.k_m,
+            "urdf" => &self.urdf,
+            "tip" => &self.tip,
+            "payload_mass" => &self.payload_mass,
+            "payload_lo" => &self.payload_lo,
+            "payload_hi" => &self.payload_hi,
+            "bounds_method" => &self.bounds_method,
+            "law" => &self.law,
+            "unit" => &self.unit,
+            "q_d" => &self.q_d,
+            "q0" => &self.q0,
+            "u_max" => &self.u_max,
+            "kp" => &self.kp,
+            "kp_bar" => &self.kp_bar,
+            "kd" => &self.kd,
+            "ki" => &self.ki,
+            "s_max" => &self.s_max,
+            "sigma_p" => &self.sigma_p,
+            "tau" => &self.tau,
+            "settle_within" => &self.settle_within,
+            "max_overshoot" => &self.max_overshoot,
+            "required_margin" => &self.required_margin,
+            _ => "",
+        }
+    }
+}
+
+/// `GET /`: the form, prefilled from the URL's query (the state a result page put
+/// there), else the initial example.
+pub(crate) async fn page(State(state): State<AppState>, RawQuery(query): RawQuery) -> Response {
+    let auth_on = state.auth_on();
+    let parsed = query
+        .as_deref()
+        .filter(|q| !q.is_empty())
+        .map(serde_urlencoded::from_str::<FormState>);
+    let mut page = match parsed {
+        Some(Ok(f)) => Page::new(f.with_defaults(), auth_on),
+        Some(Err(e)) => {
+            let mut page = Page::new(FormState::initial(), auth_on);
+            page.general_errors.push(format!(
+                "the page's address could not be read as a form: {e}"
+            ));
+            page
+        }
+        None => {
+            let mut page = Page::new(FormState::initial(), auth_on);
+            page.restore = true;
+            page
+        }
+    };
+    page.query = page.form.query_string();
+    page.render_response(StatusCode::OK)
+}
+
+/// A POST from another site is refused: a form on any page could otherwise make a
+/// token-less server on localhost do work (the JSON API is safe by its content type).
+fn cross_site(headers: &HeaderMap) -> bool {
+    if headers
+        .get("sec-fetch-site")
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|v| v == "cross-site")
+    {
+        return true;
+    }
+    let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
+    match (
+        headers.get(header::ORIGIN).and_then(|v| v.to_str().ok()),
+        host,
+    ) {
+        (Some("null"), _) => true,
+        (Some(origin), Some(host)) => origin
+            .split_once("://")
+            .map(|(_, rest)| rest)
+            .is_none_or(|o| o != host),
+        _ => false,
+    }
+}
+
+/// `POST /` (form-encoded): read the URDF's tips, or run the form's request.
+pub(crate) async fn submit(
+    State(state): State<AppState>,
+    headers: HeaderMap,
+    body: String,
+) -> Response {
+    let auth_on = state.auth_on();
+    let form: FormState = match serde_urlencoded::from_str::<FormState>(&body) {
+        Ok(f) => f.with_defaults(),
+        Err(e) => {
+            let mut page = Page::new(FormState::initial(), auth_on);
+            page.general_errors
+                .push(format!("the form could not be read: {e}"));
+            return page.render_response(StatusCode::BAD_REQUEST);
+        }
+    };
+    let mut page = Page::new(form, auth_on);
+    if page.form.source == "urdf"
+        && let Ok(outline) = crate::model::urdf::urdf_outline(&page.form.urdf)
+    {
+        page.tips = outline.tips.into_iter().map(|t| t.link).collect();
+    }
+    if cross_site(&headers) {
+        page.general_errors.push(
+            "refused: this form was sent from another site (open gaintune's own page)".into(),
+        );
+        return page.render_response(StatusCode::FORBIDDEN);
+    }
+    let header_token = headers
+        .get(header::AUTHORIZATION)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "));
+    let token = header_token.unwrap_or(page.form.token.as_str());
+    if !state.token_accepted(token) {
+        page.errors
+            .insert("token".into(), "this server needs its bearer token".into());
+        return page.render_response(StatusCode::UNAUTHORIZED);
+    }
+    if page.form.source == "urdf" && page.form.action == "read_urdf" {
+        read_urdf(&mut page);
+        return page.render_response(StatusCode::OK);
+    }
+    let (kind, request) = match form::to_request(&page.form) {
+        Ok(r) => r,
+        Err(problems) => {
+            for p in problems {
+                page.errors.entry(p.field).or_insert(p.message);
+            }
+            return page.render_response(StatusCode::UNPROCESSABLE_ENTITY);
+        }
+    };
+    let parsed = match execute::parse_value(kind, &request) {
+        Ok(p) => p,
+        Err(e) => {
+            place_errors(&mut page, e);
+            return page.render_response(StatusCode::UNPROCESSABLE_ENTITY);
+        }
+    };
+    // Model requests (bounds to compute, a verification to run) go to the blocking
+    // pool behind the work slots, as on the API; typed bounds are microseconds.
+    let slow = parsed.is_slow();
+    let run = move |mut page: Page, limit: &WorkLimit| -> Response {
+        match execute::run(&parsed, limit) {
+            Ok(outcome) => {
+                let doc = outcome.to_json(&parsed.provenance);
+                page.result = Some(view::result(&doc, &request, kind == Kind::Check));
+                page.render_response(StatusCode::OK)
+            }
+            Err(e) => {
+                place_errors(&mut page, e);
+                page.render_response(StatusCode::UNPROCESSABLE_ENTITY)
+            }
+        }
+    };
+    if slow {
+        compute_html(&state, move |limit| run(page, limit)).await
+    } else {
+        run(page, &WorkLimit::none())
+    }
+}
+
+/// Each contract error next to its field, or at the top when it names none.
+fn place_errors(page: &mut Page, e: crate::InvalidInput) {
+    for f in e.errors {
+        match form::field_of_pointer(&f.pointer) {
+            Some(field) => {
+                page.errors
+                    .entry(field.to_string())
+                    .and_modify(|m| {
+                        m.push_str("; ");
+                        m.push_str(&f.detail);
+                    })
+                    .or_insert(f.detail);
+            }
+            None if f.pointer.is_empty() => page.general_errors.push(f.detail),
+            None => page
+                .general_errors
+                .push(format!("{}: {}", f.pointer, f.detail)),
+        }
+    }
+}
+
+/// Lists the URDF's tips, picks the one with the most movable joints when none is
+/// given, and prefills the torque limits from the chain's effort limits.
+fn read_urdf(page: &mut Page) {
+    let outline = match crate::model::urdf::urdf_outline(&page.form.urdf) {
+        Ok(o) => o,
+        Err(e) => {
+            page.errors.insert("urdf".into(), e.to_string());
+            return;
+        }
+    };
+    page.tips = outline.tips.iter().map(|t| t.link.clone()).collect();
+    let tip_known = page.tips.contains(&page.form.tip);
+    if !tip_known && let Some(best) = outline.tips.first() {
+        page.form.tip = best.link.clone();
+    }
+    let model = match crate::model::urdf::model_from_urdf(
+        &page.form.urdf,
+        Some(&page.form.tip),
+        nalgebra::Vector3::new(0.0, 0.0, -9.81),
+    ) {
+        Ok(m) => m,
+        Err(e) => {
+            page.errors.insert("tip".into(), e.to_string());
+            return;
+        }
+    };
+    let names = model.joint_names();
+    let efforts: Vec<Option<f64>> = names
+        .iter()
+        .map(|n| {
+            outline
+                .joints
+                .iter()
+                .find(|j| j.name == *n)
+                .and_then(|j| j.effort)
+        })
+        .collect();
+    if efforts.iter().all(Option::is_some) && !efforts.is_empty() {
+        page.form.u_max = efforts
+            .iter()
+            .map(|e| format!("{}", e.unwrap_or(0.0)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        page.messages.push(format!(
+            "URDF read: {} joints from the root to {} ({}); torque limits set from their effort limits",
+            names.len(),
+            page.form.tip,
+            names.join(", ")
+        ));
+    } else {
+        page.messages.push(format!(
+            "URDF read: {} joints from the root to {} ({}); the URDF gives no effort limit for some of them, so type the torque limits",
+            names.len(),
+            page.form.tip,
+            names.join(", ")
+        ));
+    }
+    page.query = page.form.query_string();
+}

@@ -1,0 +1,150 @@
+// The web form in a real browser: headless Chromium (Debian's package) driven by
+// playwright-core. Run by .ci/run against a running server:
+//   GAINTUNE_URL=http://127.0.0.1:8080 node tests/browser/form.mjs
+// Screenshots go to target/browser/ (result.png, error.png, urdf.png, cancelled.png).
+//
+// What it checks (issue #14): tune the Pelican preset and find the gains, the
+// condition table and the plots; a bad value is shown by its field with every other
+// value kept, also after a reload; a URDF file is uploaded, read and tuned; a long
+// tune is cancelled from the page and the server's work slot is freed.
+
+import { chromium } from "playwright-core";
+import { mkdirSync, readFileSync } from "node:fs";
+import { dirname, join } from "node:path";
+import { fileURLToPath } from "node:url";
+
+const root = join(dirname(fileURLToPath(import.meta.url)), "..", "..");
+const base = process.env.GAINTUNE_URL || "http://127.0.0.1:8080";
+const shots = join(root, "target", "browser");
+mkdirSync(shots, { recursive: true });
+
+let failures = 0;
+function check(cond, what) {
+  if (cond) {
+    console.log(`ok   ${what}`);
+  } else {
+    failures += 1;
+    console.log(`FAIL ${what}`);
+  }
+}
+
+async function metric(name) {
+  const text = await (await fetch(`${base}/metrics`)).text();
+  const line = text.split("\n").find((l) => l.startsWith(`${name} `));
+  return line ? Number(line.split(" ")[1]) : NaN;
+}
+
+const browser = await chromium.launch({
+  executablePath: process.env.CHROMIUM || "/usr/bin/chromium",
+  args: [
+    "--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+    "--disable-background-networking", "--disable-component-update", "--disable-sync",
+  ],
+});
+try {
+  const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+  page.setDefaultTimeout(60_000);
+
+  // 1. The Pelican preset, PID with gravity compensation: tune.
+  await page.goto(`${base}/`);
+  await page.evaluate(() => localStorage.clear());
+  await page.goto(`${base}/`);
+  await page.check("input[name=mode][value=tune]");
+  await page.check("input[name=source][value=preset]");
+  await page.selectOption("#preset", "pelican");
+  await page.selectOption("#law", "pid_gravity_compensation");
+  await page.fill("#q_d", "0.5, 0.4");
+  await page.fill("#u_max", "150, 15");
+  await page.click("#run");
+  await page.waitForSelector("#verdict");
+  check((await page.textContent("#verdict")).includes("Certified"), "the Pelican is certified");
+  const gainRows = await page.$$eval("#gains tbody tr", (rows) => rows.map((r) => r.textContent));
+  check(gainRows.length === 2 && gainRows[0].includes("joint1") && gainRows[1].includes("joint2"),
+    `gains by joint name (${gainRows.length} rows)`);
+  const gainsNumbers = await page.$$eval("#gains tbody td", (cells) => cells.map((c) => Number(c.textContent)));
+  check(gainsNumbers.length === 6 && gainsNumbers.every((x) => Number.isFinite(x) && x > 0),
+    "six positive gains (K_P, K_D, K_I per joint)");
+  const holds = await page.$$eval("#conditions [aria-label=holds]", (e) => e.length);
+  const fails = await page.$$eval("#conditions [aria-label=fails]", (e) => e.length);
+  check(holds >= 4 && fails === 0, `the condition table: ${holds} ✓, ${fails} ✗`);
+  const plots = await page.$$eval("figure svg", (e) => e.length);
+  check(plots >= 3, `${plots} SVG plots (q, u, V${plots > 3 ? ", front" : ""})`);
+  for (const id of ["plot-q", "plot-u", "plot-v"]) {
+    check(await page.isVisible(`#${id} svg`), `${id} is drawn`);
+  }
+  check(page.url().includes("q_d=0.5"), "the form's state is in the URL");
+  await page.screenshot({ path: join(shots, "result.png"), fullPage: true });
+
+  // 2. A bad value: the message sits by its field; every value is kept, also on reload.
+  await page.fill("#q_d", "0.5, abc");
+  await page.fill("#settle_within", "2.5");
+  await page.click("#run");
+  await page.waitForSelector("#q_d-error");
+  const byField = await page.evaluate(() => {
+    const input = document.getElementById("q_d");
+    const error = document.getElementById("q_d-error");
+    return input.closest(".field").contains(error) && input.getAttribute("aria-invalid") === "true"
+      && input.getAttribute("aria-describedby").includes("q_d-error");
+  });
+  check(byField, "the error is in the field's box and described by it");
+  check((await page.textContent("#q_d-error")).includes("not a number"), "the message says why");
+  check((await page.inputValue("#q_d")) === "0.5, abc", "the bad value is kept");
+  check((await page.inputValue("#u_max")) === "150, 15", "u_max is kept");
+  check((await page.inputValue("#settle_within")) === "2.5", "settle_within is kept");
+  await page.screenshot({ path: join(shots, "error.png"), fullPage: true });
+  await page.reload();
+  check((await page.inputValue("#q_d")) === "0.5, abc", "after a reload the values are still there");
+  check((await page.inputValue("#settle_within")) === "2.5", "after a reload settle_within too");
+
+  // 3. Upload a URDF, read its tips, tune it.
+  await page.goto(`${base}/`);
+  await page.check("input[name=source][value=urdf]");
+  await page.setInputFiles("#urdf-file", join(root, "tests", "fixtures", "pelican.urdf"));
+  await page.waitForFunction(() => document.getElementById("urdf").value.includes("<robot"));
+  await page.click("#read-urdf");
+  await page.waitForSelector("select#tip");
+  const tips = await page.$$eval("#tip option", (o) => o.map((x) => x.value));
+  check(tips.includes("tip"), `the URDF's tips are offered (${tips.join(", ")})`);
+  check((await page.textContent(".messages")).includes("2 joints"), "the chain is reported");
+  await page.selectOption("#law", "pid_gravity_compensation");
+  await page.fill("#q_d", "0.5, 0.4");
+  await page.fill("#u_max", "150, 15");
+  await page.fill("#settle_within", "");
+  await page.click("#run");
+  await page.waitForSelector("#verdict");
+  check((await page.textContent("#verdict")).includes("Certified"), "the uploaded URDF is certified");
+  const urdfRows = await page.$$eval("#gains tbody th", (e) => e.map((x) => x.textContent));
+  check(urdfRows.join(",") === "joint1,joint2", `gains by the URDF's joint names (${urdfRows})`);
+  check((await page.$$eval("figure svg", (e) => e.length)) >= 3, "the URDF result has its plots");
+  await page.screenshot({ path: join(shots, "urdf.png"), fullPage: true });
+
+  // 4. A long tune (the UR5's sound bounds) shows progress and is cancelled.
+  const before = await metric("gaintune_work_cancelled_total");
+  await page.goto(`${base}/`);
+  await page.check("input[name=source][value=urdf]");
+  await page.fill("#urdf", readFileSync(join(root, "tests", "fixtures", "ur5.urdf"), "utf8"));
+  await page.fill("#tip", "tool0");
+  await page.selectOption("#law", "pid_gravity_compensation");
+  await page.fill("#q_d", "0.3, -0.5, 0.6, -0.4, 0.5, 0.2");
+  await page.fill("#u_max", "150, 150, 150, 28, 28, 28");
+  await page.click("#run");
+  await page.waitForSelector("#progress[data-on='1']");
+  await page.waitForTimeout(1500);
+  check((await page.textContent("#progress-text")).includes("Working"), "progress is shown");
+  await page.click("#cancel");
+  await page.waitForFunction(() => document.getElementById("progress-text").textContent.includes("Cancelled"));
+  check(true, "the page says it cancelled");
+  let freed = false;
+  for (let i = 0; i < 50 && !freed; i += 1) {
+    freed = (await metric("gaintune_work_cancelled_total")) > before
+      && (await metric("gaintune_work_queue_depth")) === 0;
+    if (!freed) await new Promise((r) => setTimeout(r, 100));
+  }
+  check(freed, "the server cancelled the work and freed its slot");
+  check((await page.inputValue("#q_d")) === "0.3, -0.5, 0.6, -0.4, 0.5, 0.2", "the values stay after cancelling");
+  await page.screenshot({ path: join(shots, "cancelled.png"), fullPage: true });
+} finally {
+  await browser.close();
+}
+console.log(failures === 0 ? "browser test: all passed" : `browser test: ${failures} failed`);
+process.exit(failures === 0 ? 0 : 1);
