@@ -390,3 +390,61 @@ async fn a_cancelled_form_request_frees_its_work_slot() {
     .await;
     assert_eq!(status, 200);
 }
+
+/// Review of #14: gains typed as one number are every joint's, in the checked table.
+#[tokio::test]
+async fn check_mode_shows_gains_typed_as_one_number_on_every_joint() {
+    let pairs = [
+        ("mode", "check"),
+        ("source", "preset"),
+        ("preset", "pelican"),
+        ("law", "pid_gravity_compensation"),
+        ("q_d", "0.5, 0.4"),
+        ("u_max", "150, 15"),
+        ("kp", "500"),
+        ("kd", "50"),
+        ("ki", "1, 2"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    let gains = element(&html, "table", "gains");
+    assert!(
+        gains.contains("K_P") && gains.contains("K_D") && gains.contains("K_I"),
+        "{gains}"
+    );
+    assert_eq!(gains.matches(">500.0000<").count(), 2, "{gains}");
+    assert_eq!(gains.matches(">50.0000<").count(), 2, "{gains}");
+}
+
+/// Review of #14: Read URDF keeps torque limits the engineer typed.
+#[tokio::test]
+async fn reading_a_urdf_keeps_typed_torque_limits() {
+    let pairs = [
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", &fixture("ur5.urdf")),
+        ("u_max", "7, 8, 9, 1, 2, 3"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(html.contains("value=\"7, 8, 9, 1, 2, 3\""));
+    assert!(html.contains("your torque limits are kept"));
+}
+
+/// Review of #14: a browser's own Sec-Fetch-Site wins over a Host a proxy rewrote,
+/// and an Origin equal to the Host is the same origin.
+#[tokio::test]
+async fn same_origin_behind_a_proxy_or_in_another_case_is_accepted() {
+    let proxied = [
+        ("origin", "https://gaintune.example"),
+        ("sec-fetch-site", "same-origin"),
+    ];
+    let (status, _) = send(app(), "POST", "/", encode(&PELICAN), &proxied).await;
+    assert_eq!(status, StatusCode::OK);
+    let cased = [("origin", "http://127.0.0.1:8080")];
+    let (status, _) = send(app(), "POST", "/", encode(&PELICAN), &cased).await;
+    assert_eq!(status, StatusCode::OK);
+    let same_site = [("sec-fetch-site", "same-site")];
+    let (status, _) = send(app(), "POST", "/", encode(&PELICAN), &same_site).await;
+    assert_eq!(status, StatusCode::FORBIDDEN);
+}

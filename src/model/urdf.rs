@@ -459,6 +459,24 @@ fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<Movable>, UrdfError> {
     }
 }
 
+/// Screens, parses and checks a URDF document: the steps every reader here takes
+/// before it looks at the tree.
+fn read_checked(text: &str) -> Result<urdf_rs::Robot, UrdfError> {
+    screen(text)?;
+    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
+        if count > MAX_LINKS {
+            return Err(UrdfError::TooMany {
+                what,
+                count,
+                max: MAX_LINKS,
+            });
+        }
+    }
+    check_numbers(&robot)?;
+    Ok(robot)
+}
+
 /// A leaf link of a URDF tree: where a chain for `tip` can end.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TipCandidate {
@@ -487,18 +505,7 @@ pub struct UrdfOutline {
 /// number checks. Structural faults a chain would hit (cycles, several roots) are left
 /// to [`model_from_urdf`]; a tree whose links are not all reachable lists what is.
 pub fn urdf_outline(text: &str) -> Result<UrdfOutline, UrdfError> {
-    screen(text)?;
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
-    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
-        if count > MAX_LINKS {
-            return Err(UrdfError::TooMany {
-                what,
-                count,
-                max: MAX_LINKS,
-            });
-        }
-    }
-    check_numbers(&robot)?;
+    let robot = read_checked(text)?;
     let parent_of: HashMap<&str, &urdf_rs::Joint> = robot
         .joints
         .iter()
@@ -555,18 +562,7 @@ pub fn model_from_urdf(
     tip: Option<&str>,
     gravity: Vector3<f64>,
 ) -> Result<Model, UrdfError> {
-    screen(text)?;
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
-    for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
-        if count > MAX_LINKS {
-            return Err(UrdfError::TooMany {
-                what,
-                count,
-                max: MAX_LINKS,
-            });
-        }
-    }
-    check_numbers(&robot)?;
+    let robot = read_checked(text)?;
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
         if link_index.insert(l.name.as_str(), i).is_some() {

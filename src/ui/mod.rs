@@ -350,12 +350,11 @@ pub(crate) async fn page(State(state): State<AppState>, RawQuery(query): RawQuer
 /// A POST from another site is refused: a form on any page could otherwise make a
 /// token-less server on localhost do work (the JSON API is safe by its content type).
 fn cross_site(headers: &HeaderMap) -> bool {
-    if headers
-        .get("sec-fetch-site")
-        .and_then(|v| v.to_str().ok())
-        .is_some_and(|v| v == "cross-site")
-    {
-        return true;
+    // A browser says where the request comes from; trust that first.
+    match headers.get("sec-fetch-site").and_then(|v| v.to_str().ok()) {
+        Some("same-origin" | "none") => return false,
+        Some(_) => return true,
+        None => {}
     }
     let host = headers.get(header::HOST).and_then(|v| v.to_str().ok());
     match (
@@ -366,7 +365,8 @@ fn cross_site(headers: &HeaderMap) -> bool {
         (Some(origin), Some(host)) => origin
             .split_once("://")
             .map(|(_, rest)| rest)
-            .is_none_or(|o| o != host),
+            .is_none_or(|o| !o.eq_ignore_ascii_case(host)),
+        (Some(_), None) => true,
         _ => false,
     }
 }
@@ -388,11 +388,6 @@ pub(crate) async fn submit(
         }
     };
     let mut page = Page::new(form, auth_on);
-    if page.form.source == "urdf"
-        && let Ok(outline) = crate::model::urdf::urdf_outline(&page.form.urdf)
-    {
-        page.tips = outline.tips.into_iter().map(|t| t.link).collect();
-    }
     if cross_site(&headers) {
         page.general_errors.push(
             "refused: this form was sent from another site (open gaintune's own page)".into(),
@@ -412,6 +407,11 @@ pub(crate) async fn submit(
     if page.form.source == "urdf" && page.form.action == "read_urdf" {
         read_urdf(&mut page);
         return page.render_response(StatusCode::OK);
+    }
+    if page.form.source == "urdf"
+        && let Ok(outline) = crate::model::urdf::urdf_outline(&page.form.urdf)
+    {
+        page.tips = outline.tips.into_iter().map(|t| t.link).collect();
     }
     let (kind, request) = match form::to_request(&page.form) {
         Ok(r) => r,
@@ -510,7 +510,15 @@ fn read_urdf(page: &mut Page) {
                 .and_then(|j| j.effort)
         })
         .collect();
-    if efforts.iter().all(Option::is_some) && !efforts.is_empty() {
+    let typed = !page.form.u_max.trim().is_empty();
+    if typed {
+        page.messages.push(format!(
+            "URDF read: {} joints from the root to {} ({}); your torque limits are kept (clear the field and read again to take the URDF's effort limits)",
+            names.len(),
+            page.form.tip,
+            names.join(", ")
+        ));
+    } else if efforts.iter().all(Option::is_some) && !efforts.is_empty() {
         page.form.u_max = efforts
             .iter()
             .map(|e| format!("{}", e.unwrap_or(0.0)))

@@ -135,21 +135,30 @@ const GAIN_KEYS: [(&str, &str); 5] = [
     ("kv", "K_v"),
 ];
 
-fn gain_table(gains: &Value, doc: &Value) -> Option<GainTable> {
+fn gain_table(gains: &Value, doc: &Value, dof: usize) -> Option<GainTable> {
+    // A gain given as one number (the contract's per-joint scalar) is every joint's.
     let present: Vec<(&str, &str)> = GAIN_KEYS
         .iter()
         .copied()
-        .filter(|(k, _)| gains[*k].is_array())
+        .filter(|(k, _)| gains[*k].is_array() || gains[*k].is_number())
         .collect();
     let n = present
         .iter()
-        .map(|(k, _)| gains[*k].as_array().map_or(0, Vec::len))
-        .max()?;
+        .filter_map(|(k, _)| gains[*k].as_array().map(Vec::len))
+        .max()
+        .unwrap_or(dof);
+    if present.is_empty() || n == 0 {
+        return None;
+    }
     let names = joint_names(doc, n);
+    let cell = |k: &str, i: usize| match &gains[k] {
+        Value::Array(a) => a.get(i).map_or("–".to_string(), num),
+        other => num(other),
+    };
     let rows = (0..n)
         .map(|i| GainRow {
             joint: names.get(i).cloned().unwrap_or_default(),
-            values: present.iter().map(|(k, _)| num(&gains[*k][i])).collect(),
+            values: present.iter().map(|(k, _)| cell(k, i)).collect(),
         })
         .collect();
     Some(GainTable {
@@ -339,8 +348,15 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
     let proposed = doc["tuning"]["proposed"]
         .as_u64()
         .and_then(|i| doc["tuning"]["candidates"].get(usize::try_from(i).ok()?));
+    let checked = {
+        let mut c = request["controller"].clone();
+        if let Some(o) = c.as_object_mut() {
+            o.remove("law");
+        }
+        c
+    };
     let (gains_value, gains_title) = match (&doc["gains"], proposed, check) {
-        (_, _, true) => (&request["controller"], "Gains checked".to_string()),
+        (_, _, true) => (&checked, "Gains checked".to_string()),
         (g, _, false) if g.is_object() => (
             g,
             if certified {
@@ -355,7 +371,11 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
         ),
         _ => (&Value::Null, "No gains".to_string()),
     };
-    let gains = gain_table(gains_value, doc);
+    let dof = match &request["q_d"] {
+        Value::Array(a) => a.len(),
+        _ => doc["bounds"]["dof"].as_u64().map_or(1, |d| d as usize),
+    };
+    let gains = gain_table(gains_value, doc, dof);
     let gains_json = serde_json::to_string_pretty(gains_value).unwrap_or_default();
     let mut exports = Vec::new();
     if !check {
@@ -466,9 +486,12 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
     let nearest_value = &stability["nearest_certified"];
     let nearest = nearest_value
         .is_object()
-        .then(|| gain_table(nearest_value, doc))
+        .then(|| gain_table(nearest_value, doc, dof))
         .flatten();
     let mut nearest_facts = Vec::new();
+    if check && !certified && !nearest_value.is_object() {
+        notes.push("nearest certified gains are computed for the saturated PID (Kasac's (34) as a QP); for the gravity-compensated laws, tune instead".into());
+    }
     for (label, key) in [
         ("achieved margin", "achieved_margin"),
         ("relative distance", "relative_distance"),
