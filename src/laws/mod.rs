@@ -26,6 +26,7 @@
 //! forget them.
 
 pub mod arimoto;
+pub mod bestaoui;
 pub mod kasac;
 
 use std::fmt::Debug;

@@ -426,6 +426,28 @@ fn subspace_dot(j: &Joint, f: &Force<f64>) -> f64 {
     }
 }
 
+/// The tip point ([`Model::tip_point`] on [`Model::tip_body`]) in the base frame at
+/// `q`, m: forward kinematics along the chain to the tip body. `q` has length
+/// `model.dof()` (callers check).
+pub fn tip_position(model: &Model, q: &[f64]) -> Vector3<f64> {
+    // World rotation and origin of each body: R_w,i = R_w,parent·Eᵢᵀ and
+    // p_w,i = p_w,parent + R_w,parent·rᵢ (the transform's E and r, Featherstone 2.8).
+    let n = model.dof();
+    let mut rot = vec![Matrix3::identity(); n];
+    let mut pos = vec![Vector3::zeros(); n];
+    for (i, j) in model.joints.iter().enumerate() {
+        let x = joint_transform_f64(j, q[i]);
+        let (r_p, p_p) = match j.parent {
+            Some(p) => (rot[p], pos[p]),
+            None => (Matrix3::identity(), Vector3::zeros()),
+        };
+        rot[i] = r_p * x.e.transpose();
+        pos[i] = p_p + r_p * x.r;
+    }
+    let b = model.tip_body.min(n.saturating_sub(1));
+    pos[b] + rot[b] * model.tip_point
+}
+
 /// CRBA over any scalar ([`Real`]): M(q) row-major. With intervals it encloses M over
 /// a box in one pass; with duals it also gives a directional derivative of M.
 pub fn mass_matrix_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {

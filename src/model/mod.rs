@@ -127,6 +127,8 @@ pub enum ModelError {
     NoMass { joint: String },
     #[error("payload mass must be finite and ≥ 0, got {0}")]
     Payload(f64),
+    #[error("the model has no joint {0}")]
+    NoJoint(usize),
 }
 
 impl Model {
@@ -242,6 +244,29 @@ impl Model {
             &Placement::translation(self.tip_point.x, self.tip_point.y, self.tip_point.z),
         );
         body.inertia = (body.inertia + body.inertia.transpose()) * 0.5;
+        Ok(m)
+    }
+
+    /// The model with joint `joint`'s body at `mass` kg: its centre of mass kept and
+    /// its rotational inertia scaled by the same ratio (a body of the same shape and
+    /// density profile). Bestaoui's study varies "the mass of the third axis and the
+    /// load" this way. Errors on a mass that is not finite and positive, or a joint
+    /// out of range.
+    pub fn with_body_mass(&self, joint: usize, mass: f64) -> Result<Self, ModelError> {
+        if !(mass.is_finite() && mass > 0.0) {
+            return Err(ModelError::Payload(mass));
+        }
+        let mut m = self.clone();
+        let Some(j) = m.joints.get_mut(joint) else {
+            return Err(ModelError::NoJoint(joint));
+        };
+        let ratio = if j.body.mass > 0.0 {
+            mass / j.body.mass
+        } else {
+            0.0
+        };
+        j.body.mass = mass;
+        j.body.inertia *= ratio;
         Ok(m)
     }
 

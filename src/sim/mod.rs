@@ -22,6 +22,8 @@
 //! in ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) (the bias of a wrong payload).
 
 pub mod integrate;
+pub mod reference;
+pub mod tracking;
 
 use std::time::{Duration, Instant};
 

@@ -1,0 +1,71 @@
+//! Bestaoui's Sec. 6 study on the Stanford arm's first three joints (the
+//! `stanford_arm_3` preset): every case, as a table.
+//!
+//! Run: `cargo run --release --example bestaoui_study`
+
+use gaintune::laws::bestaoui::Variant;
+use gaintune::laws::bestaoui::study::{Study, paper_cases};
+use gaintune::model::presets::stanford_arm_3;
+
+fn main() {
+    let model = match stanford_arm_3() {
+        Ok(m) => m,
+        Err(e) => {
+            eprintln!("the preset did not load: {e}");
+            std::process::exit(1);
+        }
+    };
+    let study = Study::default();
+    let t_f = study
+        .motion()
+        .map(|m| gaintune::sim::reference::Reference::arrival(&m));
+    println!(
+        "Stanford arm (3 joints), (0,0,0) -> (1,1,0.5), qdot_max 5, qddot_max 7.5, t_f = {:.4} s, p = {}, RK4 dt = {} s, nominal m3 = {} kg",
+        t_f.unwrap_or(f64::NAN),
+        study.pole,
+        study.dt,
+        study.nominal_mass
+    );
+    match study.interpolation_error(&model, 400) {
+        Ok(e) => println!(
+            "linear law (17)-(19) vs the nominal A_ii along the motion: largest relative error {}",
+            e.iter()
+                .map(|x| format!("{:.2} %", 100.0 * x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        ),
+        Err(e) => println!("interpolation error not computed: {e}"),
+    }
+    println!(
+        "{:>6} {:>8} {:>4} {:>10} {:>14} {:>14} {:>14} {:>12} {:>10}",
+        "m3 kg",
+        "Delta s",
+        "law",
+        "status",
+        "max |e| joint",
+        "max |e| tip m",
+        "final |e|",
+        "int |e|^2",
+        "overshoot"
+    );
+    for case in paper_cases() {
+        match study.run(&model, case) {
+            Ok(r) => println!(
+                "{:>6} {:>8} {:>4} {:>10} {:>14.4e} {:>14.4e} {:>14.4e} {:>12.4e} {:>10.2e}",
+                r.plant_mass,
+                r.delta,
+                match r.variant {
+                    Variant::Pd => "PD",
+                    Variant::Pid => "PID",
+                },
+                format!("{:?}", r.status),
+                r.max_joint_error,
+                r.max_cartesian_error,
+                r.final_joint_error,
+                r.integral_squared_error,
+                r.overshoot
+            ),
+            Err(e) => println!("{case:?}: {e}"),
+        }
+    }
+}

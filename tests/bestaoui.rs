@@ -1,0 +1,121 @@
+//! Bestaoui's decentralised regulators (issue #15): the paper's Sec. 6 study on the
+//! Stanford arm's first three joints (`stanford_arm_3`: Corke's `Stanford` model with
+//! the centre-of-mass offsets read in metres as the preset states), and the claims of
+//! its Sec. 6 that hold for this arm. The table is `cargo run --release --example
+//! bestaoui_study`; the figures below were read off it (2026-12-18) and are asserted
+//! with margins, not as golden values (the paper prints plots, not numbers).
+
+use gaintune::laws::bestaoui::Variant;
+use gaintune::laws::bestaoui::study::{Case, CaseResult, Study};
+use gaintune::model::presets::stanford_arm_3;
+use gaintune::sim::tracking::TrackingStatus;
+
+fn run(variant: Variant, delta: f64, plant_mass: f64) -> CaseResult {
+    let model = stanford_arm_3().expect("preset");
+    let r = Study::default()
+        .run(
+            &model,
+            Case {
+                variant,
+                delta,
+                plant_mass,
+            },
+        )
+        .expect("runs");
+    assert_eq!(r.status, TrackingStatus::Finished, "{r:?}");
+    r
+}
+
+/// Sec. 6: "the error becomes null at the end of the motion, with the PID regulator.
+/// There is no overshooting nor oscillation." Holds: 0.5 s after t_f the PID's joint
+/// error norm is below 1e-5 (PD keeps ~3e-3 from the mass error), and no joint passes
+/// its target by more than 0.15 % of its 1 rad step (the paper's "no overshoot").
+#[test]
+fn the_pid_error_vanishes_at_the_end_of_the_motion_without_overshoot() {
+    for mass in [2.0, 6.0] {
+        let pid = run(Variant::Pid, 0.0025, mass);
+        let pd = run(Variant::Pd, 0.0025, mass);
+        assert!(pid.final_joint_error < 1e-5, "{pid:?}");
+        assert!(
+            pd.final_joint_error > 100.0 * pid.final_joint_error,
+            "{pd:?} {pid:?}"
+        );
+        assert!(pid.overshoot < 1.5e-3, "{pid:?}");
+        // "The results of the PID regulator are better than those of the PD."
+        assert!(pid.max_joint_error < pd.max_joint_error);
+        assert!(pid.integral_squared_error < pd.integral_squared_error);
+    }
+}
+
+/// Sec. 6: "the difference between the error of the Δ = 0.0025 s and Δ = 0.010 s
+/// cases is really negligible." Holds: the largest joint error differs by < 3 %.
+#[test]
+fn a_central_period_of_10_ms_tracks_as_well_as_2_5_ms() {
+    for variant in [Variant::Pd, Variant::Pid] {
+        for mass in [2.0, 6.0] {
+            let fast = run(variant, 0.0025, mass);
+            let slow = run(variant, 0.01, mass);
+            let rel = (slow.max_joint_error - fast.max_joint_error).abs() / fast.max_joint_error;
+            assert!(rel < 0.03, "{variant:?} {mass} kg: {rel}");
+        }
+    }
+}
+
+/// Sec. 6: Δ = 2 s (Γᵈ and w computed once: "the classical PD or PID regulator") is
+/// worse. Holds for both laws and both masses, by the largest error and by ∫‖e‖².
+#[test]
+fn the_classical_regulator_with_a_2_s_period_is_worse() {
+    for variant in [Variant::Pd, Variant::Pid] {
+        for mass in [2.0, 6.0] {
+            let fast = run(variant, 0.0025, mass);
+            let classical = run(variant, 2.0, mass);
+            assert!(
+                classical.max_joint_error > 1.3 * fast.max_joint_error,
+                "{variant:?} {mass}"
+            );
+            assert!(classical.integral_squared_error > fast.integral_squared_error);
+        }
+    }
+}
+
+/// Sec. 6 (Figs. 4–7): the linear law (17)–(19) approximates the diagonal inertia
+/// terms well. Holds for joints 2 and 3 of this arm (within 8 %; joint 3 is
+/// prismatic and its A₃₃ = m₃ is constant). Does not hold for joint 1: A₁₁ carries
+/// (q₃ + c)²sin²q₂-type terms that bend along the motion, and starts small (q₂ = 0),
+/// so three knots miss it by up to 46 % of its local value. The paper's Fig. 6 shows
+/// a nearly straight A₁₁ for its arm; ours (Corke's parameters) is not.
+#[test]
+fn the_linear_inertia_law_fits_joints_2_and_3_but_not_joint_1() {
+    let model = stanford_arm_3().expect("preset");
+    let e = Study::default()
+        .interpolation_error(&model, 400)
+        .expect("computed");
+    assert!(e[1] < 0.08, "{e:?}");
+    assert!(e[2] < 1e-12, "{e:?}");
+    assert!(e[0] > 0.3, "joint 1 is not well approximated: {e:?}");
+}
+
+/// The tip's forward kinematics (the Cartesian error norm uses it): on the Pelican,
+/// a planar 2R arm with l₁ = l₂ = 0.26 m and its tip at the end of link 2, the tip's
+/// distance from the first joint is √(l₁² + l₂² + 2l₁l₂cos q₂) whatever q₁, and it
+/// moves on a plane.
+#[test]
+fn the_tip_position_of_a_planar_arm_matches_its_geometry() {
+    let model = gaintune::model::presets::Planar2r::PELICAN
+        .model("pelican")
+        .expect("preset");
+    let base = gaintune::model::dynamics::tip_position(&model, &[0.0, 0.0]);
+    let (l1, l2) = (0.26f64, 0.26f64);
+    assert!((base.norm() - (l1 + l2)).abs() < 1e-12, "{base:?}");
+    for (q1, q2) in [(0.3, -1.2), (2.0, 0.7), (-1.0, 3.0)] {
+        let p = gaintune::model::dynamics::tip_position(&model, &[q1, q2]);
+        let r = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * f64::cos(q2)).sqrt();
+        assert!((p.norm() - r).abs() < 1e-12, "{p:?} vs {r}");
+    }
+    let normal = base.cross(&gaintune::model::dynamics::tip_position(
+        &model,
+        &[0.7, 0.4],
+    ));
+    let p = gaintune::model::dynamics::tip_position(&model, &[-0.5, 1.9]);
+    assert!(normal.dot(&p).abs() < 1e-12, "planar");
+}
