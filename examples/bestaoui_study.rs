@@ -68,4 +68,31 @@ fn main() {
             Err(e) => println!("{case:?}: {e}"),
         }
     }
+    // The pole's trade-off (the paper's Figs. 24-27: PID, Delta = 0.025 s, m3 = 2 kg).
+    let case = gaintune::laws::bestaoui::study::Case {
+        variant: Variant::Pid,
+        delta: 0.025,
+        plant_mass: 2.0,
+    };
+    match study.tune_pole(&model, case, -80.0, -10.0, 15) {
+        Ok(Some(t)) => {
+            println!("pole tuning (PID, Delta 0.025 s, m3 2 kg): cost = RMS|e| + oscillation");
+            println!(
+                "{:>8} {:>12} {:>12} {:>12}",
+                "p", "cost", "RMS |e|", "oscillation"
+            );
+            for p in &t.curve {
+                println!(
+                    "{:>8.2} {:>12.4e} {:>12.4e} {:>12.4e}",
+                    p.pole, p.cost, p.rms_error, p.oscillation
+                );
+            }
+            println!(
+                "best p = {:.3} (cost {:.4e}; Brent {} iterations, converged {})",
+                t.best.pole, t.best.cost, t.brent_iterations, t.brent_converged
+            );
+        }
+        Ok(None) => println!("pole tuning: empty range"),
+        Err(e) => println!("pole tuning failed: {e}"),
+    }
 }

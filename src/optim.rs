@@ -1,4 +1,5 @@
-//! The law-neutral optimisation adaptor: argmin's Nelder–Mead, for two jobs today:
+//! The law-neutral optimisation adaptor: argmin's Nelder–Mead for two jobs, and its
+//! Brent method for one ([`minimise_scalar`]: Bestaoui's pole):
 //! an independent minimisation of Kasac's Î (49)
 //! from a different start than the fixed point, to cross-check (54)–(55); and the
 //! local refinement of `sampled` model bounds ([`local_maximise`]).
@@ -104,6 +105,46 @@ pub fn minimise(
         termination,
         converged,
     })
+}
+
+struct Scalar<'a, F>(&'a F);
+
+impl<F: Fn(f64) -> f64> CostFunction for Scalar<'_, F> {
+    type Param = f64;
+    type Output = f64;
+    fn cost(&self, p: &f64) -> Result<f64, Error> {
+        let v = (self.0)(*p);
+        Ok(if v.is_finite() { v } else { f64::INFINITY })
+    }
+}
+
+/// Minimises `f` over [lo, hi] by Brent's method (argmin's `BrentOpt`: golden
+/// section with parabolic steps), to the relative tolerance `tolerance`, in at most
+/// `max_iterations`. Returns (x, f(x), iterations, converged); `None` when the
+/// interval is empty or not finite, or the solver produced no point.
+pub fn minimise_scalar<F: Fn(f64) -> f64>(
+    f: &F,
+    lo: f64,
+    hi: f64,
+    tolerance: f64,
+    max_iterations: u64,
+) -> Option<(f64, f64, u64, bool)> {
+    if !(lo.is_finite() && hi.is_finite() && lo < hi) {
+        return None;
+    }
+    let solver = argmin::solver::brent::BrentOpt::new(lo, hi).set_tolerance(tolerance, 1e-12);
+    let result = Executor::new(Scalar(f), solver)
+        .configure(|state| state.max_iters(max_iterations).counting(false))
+        .timer(false)
+        .run()
+        .ok()?;
+    let state = result.state();
+    let x = *state.get_best_param()?;
+    let converged = matches!(
+        state.get_termination_status(),
+        TerminationStatus::Terminated(TerminationReason::SolverConverged)
+    );
+    Some((x, f(x), state.get_iter(), converged))
 }
 
 struct Negated<'a, F>(&'a F);

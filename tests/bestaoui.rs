@@ -119,3 +119,27 @@ fn the_tip_position_of_a_planar_arm_matches_its_geometry() {
     let p = gaintune::model::dynamics::tip_position(&model, &[-0.5, 1.9]);
     assert!(normal.dot(&p).abs() < 1e-12, "planar");
 }
+
+/// The pole's trade-off (Figs. 24–27; issue #15's tuner). On this arm the paper saw no
+/// oscillation ("this is the case for the MA23 manipulator and not for the Stanford
+/// arm"), and neither do we: with PID, Δ = 0.025 s and m₃ = 2 kg, both the RMS error
+/// and the ripple the holds leave fall as |p| grows over [−80, −10], so the tuned
+/// pole is the range's fast end. The tuner's answer is never worse than its grid.
+#[test]
+fn on_the_stanford_arm_a_faster_pole_is_better_and_the_tuner_finds_it() {
+    let model = stanford_arm_3().expect("preset");
+    let case = Case {
+        variant: Variant::Pid,
+        delta: 0.025,
+        plant_mass: 2.0,
+    };
+    let t = Study::default()
+        .tune_pole(&model, case, -80.0, -10.0, 8)
+        .expect("runs")
+        .expect("a range");
+    for w in t.curve.windows(2) {
+        assert!(w[0].rms_error < w[1].rms_error, "{:?}", t.curve);
+    }
+    assert!(t.curve.iter().all(|p| t.best.cost <= p.cost + 1e-15));
+    assert!(t.best.pole < -75.0, "{:?}", t.best);
+}

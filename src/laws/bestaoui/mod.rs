@@ -36,7 +36,9 @@
 //! τ ≥ ½; held at its end value for t > t_f. Each half is linear, so Mᵢ > 0 over the
 //! motion exactly when A⁰ᵢᵢ, Aᵐᵢᵢ, Aᶠᵢᵢ > 0 (M ≻ 0 makes them so).
 
+pub mod stability;
 pub mod study;
+pub mod tune;
 
 use nalgebra::DMatrix;
 

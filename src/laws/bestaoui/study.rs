@@ -142,6 +142,36 @@ impl Study {
         })
     }
 
+    /// Tunes the pole for `case` (its Δ, law and plant mass) over [lo, hi] with
+    /// `grid` points ([`super::tune`]), oscillation weight 1.
+    pub fn tune_pole(
+        &self,
+        model: &Model,
+        case: Case,
+        lo: f64,
+        hi: f64,
+        grid: usize,
+    ) -> Result<Option<super::tune::PoleTuning>, ModelError> {
+        let nominal = model.with_body_mass(self.varied_body, self.nominal_mass)?;
+        let plant = model.with_body_mass(self.varied_body, case.plant_mass)?;
+        let motion = self
+            .motion()
+            .map_err(|_| ModelError::NoJoint(self.q0.len()))?;
+        let problem = super::tune::PoleProblem {
+            plant: &plant,
+            nominal: &nominal,
+            reference: &motion,
+            q0: &self.q0,
+            variant: case.variant,
+            delta: case.delta,
+            dt: self.dt,
+            settle: self.settle,
+            oscillation_weight: 1.0,
+            limit: WorkLimit::none(),
+        };
+        Ok(problem.tune(lo, hi, grid))
+    }
+
     /// The largest relative error of the linear law (17)–(19) against the nominal
     /// diagonal Aᵢᵢ(q_d(t)) over the motion, per joint, sampled at `samples` instants.
     pub fn interpolation_error(
