@@ -97,6 +97,8 @@ pub enum Outcome {
     Check(Box<contract::CheckResponse>),
     Simulate(Box<crate::sim::SimulationReport>),
     Bounds(Box<contract::BoundsReport>),
+    /// `tune`, `check` or `simulate` of Bestaoui's decentralised laws.
+    Decentralised(Box<crate::outcome::DecentralisedResponse>),
 }
 
 /// What an answer means for an edge: the CLI's exit status 0 or 1, a batch job's
@@ -133,6 +135,11 @@ impl Outcome {
             Outcome::Check(_) => Kind::Check,
             Outcome::Simulate(_) => Kind::Simulate,
             Outcome::Bounds(_) => Kind::Bounds,
+            Outcome::Decentralised(d) => match d.mode {
+                crate::problem::DecentralisedKind::Tune => Kind::Tune,
+                crate::problem::DecentralisedKind::Check => Kind::Check,
+                crate::problem::DecentralisedKind::Simulate => Kind::Simulate,
+            },
         }
     }
 
@@ -150,6 +157,13 @@ impl Outcome {
             Outcome::Simulate(s) if s.status == crate::sim::Status::Settled => Verdict::Settled,
             Outcome::Simulate(_) => Verdict::NotSettled,
             Outcome::Bounds(_) => Verdict::Computed,
+            Outcome::Decentralised(d) => match (d.mode, &d.verification) {
+                (crate::problem::DecentralisedKind::Simulate, Some(v)) if v.passed => {
+                    Verdict::Settled
+                }
+                (crate::problem::DecentralisedKind::Simulate, _) => Verdict::NotSettled,
+                _ => certified(d.certified),
+            },
         }
     }
 
@@ -159,6 +173,7 @@ impl Outcome {
             Outcome::Tune(contract::TuneOutcome::Kasac(r)) => r.reasons.clone(),
             Outcome::Tune(contract::TuneOutcome::GravityCompensated(r)) => r.reasons.clone(),
             Outcome::Check(c) => c.reasons.clone(),
+            Outcome::Decentralised(d) => d.reasons.clone(),
             Outcome::Simulate(s) if s.status != crate::sim::Status::Settled => {
                 vec![format!("simulation.{}", s.status.name())]
             }
@@ -188,6 +203,7 @@ impl Outcome {
             Outcome::Tune(TuneOutcome::GravityCompensated(r)) => {
                 r.gains.as_ref().and_then(|g| serde_json::to_value(g).ok())
             }
+            Outcome::Decentralised(d) => serde_json::to_value(&d.gains).ok(),
             _ => None,
         }
     }
@@ -200,6 +216,7 @@ impl Outcome {
             Outcome::Check(c) => serde_json::to_value(c),
             Outcome::Simulate(s) => serde_json::to_value(s),
             Outcome::Bounds(b) => serde_json::to_value(b),
+            Outcome::Decentralised(d) => serde_json::to_value(d),
         }
         .unwrap_or(serde_json::Value::Null);
         if let Some(o) = value.as_object_mut() {
@@ -224,6 +241,7 @@ impl Outcome {
             Outcome::Check(c) => serde_json::to_vec(c),
             Outcome::Simulate(s) => serde_json::to_vec(s),
             Outcome::Bounds(b) => serde_json::to_vec(b),
+            Outcome::Decentralised(d) => serde_json::to_vec(d),
         };
         match body {
             Ok(mut bytes) if bytes.last() == Some(&b'}') => {
@@ -250,6 +268,7 @@ impl Outcome {
             Outcome::Check(c) => crate::text::check(c),
             Outcome::Simulate(s) => crate::text::simulation(s),
             Outcome::Bounds(b) => crate::text::bounds(b),
+            Outcome::Decentralised(d) => crate::text::decentralised(d),
         }
     }
 }
@@ -315,6 +334,18 @@ pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> 
             commands::bounds_within(&robot, limit)
                 .map(|b| Outcome::Bounds(Box::new(b)))
                 .map_err(|e| InvalidInput::field("/robot", e))
+        }
+        (Body::Request(raw), kind) if contract::is_decentralised(raw) && kind != Kind::Bounds => {
+            use crate::problem::DecentralisedKind as D;
+            let mode = match kind {
+                Kind::Tune => D::Tune,
+                Kind::Check => D::Check,
+                _ => D::Simulate,
+            };
+            let problem = contract::decentralised_problem(raw, mode)?;
+            Ok(Outcome::Decentralised(Box::new(
+                crate::laws::bestaoui::answer::answer(&problem, limit),
+            )))
         }
         (Body::Request(raw), Kind::Tune) => {
             let problem = contract::tune_request_within(raw, limit)?;

@@ -318,3 +318,104 @@ pub struct TuneResponse {
     pub verification: Option<crate::sim::SimulationReport>,
     pub notes: Vec<String>,
 }
+
+/// What `tune`, `check` and `simulate` answer for Bestaoui's decentralised laws.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DecentralisedResponse {
+    pub law: LawName,
+    /// Which command answered.
+    pub mode: crate::problem::DecentralisedKind,
+    /// Always false: the paper's theorem (Sec. 5) is qualitative (its μ₀ and the
+    /// initial-error ball use constants it does not define), so gaintune issues no
+    /// certificate for these laws. `reasons` says so.
+    pub certified: bool,
+    pub reasons: Vec<String>,
+    pub joints: Vec<String>,
+    /// "preset stanford_arm_3", "urdf `<name>`".
+    pub source: String,
+    pub motion: DecentralisedMotion,
+    pub gains: DecentralisedGains,
+    pub stability: crate::laws::bestaoui::stability::StabilityQuantities,
+    /// `tune`: the cost J(p) over the pole range and the pole chosen.
+    pub pole_tuning: Option<crate::laws::bestaoui::tune::PoleTuning>,
+    /// `tune` (at the chosen pole) and `simulate`: the tracking run.
+    pub verification: Option<TrackingReport>,
+    pub notes: Vec<String>,
+}
+
+/// The motion the regulators track.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DecentralisedMotion {
+    pub q0: Vec<f64>,
+    pub q_d: Vec<f64>,
+    pub v_max: Vec<f64>,
+    pub a_max: Vec<f64>,
+    /// The arrival time t_f, s.
+    pub arrival: f64,
+}
+
+/// The gain schedules: p, Δ, the inertia schedule (17)–(19) and the gains (22)/(25)
+/// at the start, middle and end of the motion.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DecentralisedGains {
+    pub pole: f64,
+    pub delta: f64,
+    pub variant: crate::laws::bestaoui::Variant,
+    pub schedule: crate::laws::bestaoui::InertiaSchedule,
+    /// K_p, K_v, K_I per joint at τ = 0, ½ and 1 (K_I zero for PD).
+    pub kp: [Vec<f64>; 3],
+    pub kv: [Vec<f64>; 3],
+    pub ki: [Vec<f64>; 3],
+}
+
+/// A tracking run's report.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct TrackingReport {
+    pub status: crate::sim::tracking::TrackingStatus,
+    /// Tracked within the settling band at the end and within the torque limit.
+    pub passed: bool,
+    pub t_final: f64,
+    /// RK4 step δ, s.
+    pub dt: f64,
+    pub steps: usize,
+    /// Updates of the discrete level (every Δ).
+    pub updates: usize,
+    /// The payload the simulated arm carried, kg.
+    pub plant_payload: f64,
+    pub max_joint_error: f64,
+    pub max_cartesian_error: f64,
+    pub rms_joint_error: f64,
+    pub final_joint_error: f64,
+    /// The oscillation measure of the pole search (see `pole_tuning`).
+    pub oscillation: f64,
+    /// Largest (qᵢ − q_d,i)·sign of the step after t_f, per joint.
+    pub overshoot: Vec<f64>,
+    pub peak_torque: Vec<f64>,
+    pub torque_limit_exceeded: bool,
+    /// Every 10 ms: t, q, q_d, u.
+    pub trajectory: crate::sim::tracking::Recording,
+}
+
+/// The documented body of `POST /v1/tune`: a law's tune response.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum TuneAnswer {
+    Tune(TuneOutcome),
+    Decentralised(Box<DecentralisedResponse>),
+}
+
+/// The documented body of `POST /v1/check`.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum CheckAnswer {
+    Check(Box<CheckResponse>),
+    Decentralised(Box<DecentralisedResponse>),
+}
+
+/// The documented body of `POST /v1/simulate`.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+#[serde(untagged)]
+pub enum SimulateAnswer {
+    Simulation(Box<crate::sim::SimulationReport>),
+    Decentralised(Box<DecentralisedResponse>),
+}

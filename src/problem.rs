@@ -183,3 +183,63 @@ impl SimulationSettings {
         }
     }
 }
+
+/// A validated request for Bestaoui's decentralised regulators
+/// ([`crate::laws::bestaoui`]): a model, a point-to-point motion, the pole (given, or
+/// searched by `tune`) and the hold Δ.
+#[derive(Debug, Clone)]
+pub struct DecentralisedProblem {
+    /// `tune`, `check` or `simulate`.
+    pub kind: DecentralisedKind,
+    pub variant: crate::laws::bestaoui::Variant,
+    /// The controller's model (Γᵈ, w and the schedule are computed on it).
+    pub nominal: crate::model::Model,
+    /// The simulated arm (`plant.payload_mass`, else the nominal payload).
+    pub plant: crate::model::Model,
+    pub plant_payload: f64,
+    pub source: String,
+    pub q0: Vec<f64>,
+    pub q_d: Vec<f64>,
+    pub v_max: Vec<f64>,
+    pub a_max: Vec<f64>,
+    /// p < 0, 1/s; `None` for a `tune` that searches it.
+    pub pole: Option<f64>,
+    /// Δ, s.
+    pub delta: f64,
+    /// RK4 step δ, s.
+    pub dt: f64,
+    /// Simulated time, s (≥ the motion's t_f; default t_f + 1).
+    pub t_final: Option<f64>,
+    pub u_max: Option<Vec<f64>>,
+    /// `tune`: [p_lo, p_hi], the grid and w.
+    pub pole_range: [f64; 2],
+    pub grid: usize,
+    pub oscillation_weight: f64,
+}
+
+/// Which command a [`DecentralisedProblem`] is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum DecentralisedKind {
+    Tune,
+    Check,
+    Simulate,
+}
+
+/// Defaults of the decentralised laws (Bestaoui Sec. 6 where the paper gives one).
+pub mod decentralised_defaults {
+    /// q̇_max, rad/s (Sec. 6).
+    pub const V_MAX: f64 = 5.0;
+    /// q̈_max, rad/s² (Sec. 6).
+    pub const A_MAX: f64 = 7.5;
+    /// Δ, s (Sec. 6 finds 0.01 s as good as 0.0025 s).
+    pub const DELTA: f64 = 0.01;
+    /// RK4 step δ, s (Sec. 6), shortened for fast poles to 2.785/(12|p|).
+    pub const DT: f64 = 0.0025;
+    /// The pole search range, 1/s.
+    pub const POLE_RANGE: [f64; 2] = [-80.0, -5.0];
+    pub const GRID: usize = 12;
+    pub const OSCILLATION_WEIGHT: f64 = 1.0;
+    /// Simulated time after the motion's arrival, s.
+    pub const SETTLE: f64 = 1.0;
+}

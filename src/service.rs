@@ -529,7 +529,7 @@ fn bounds_example() -> serde_json::Value {
     post, path = "/v1/tune", tag = "gaintune",
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(tune_example())),
     responses(
-        (status = 200, description = "tuned (certified or not: see `certified`): Kasac's response for saturated_pid, the gravity-compensated tuner's for pd_/pid_gravity_compensation", body = contract::TuneOutcome),
+        (status = 200, description = "tuned (certified or not: see `certified`): Kasac's response for saturated_pid, the gravity-compensated tuner's for pd_/pid_gravity_compensation, the decentralised response for decentralised_pd/_pid", body = contract::TuneAnswer),
         ProblemResponses,
     ),
     security((), ("bearer" = []))
@@ -543,7 +543,7 @@ async fn tune(State(state): State<AppState>, body: JsonText) -> Response {
     post, path = "/v1/check", tag = "gaintune",
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(check_example())),
     responses(
-        (status = 200, description = "the verdict and the certificate", body = contract::CheckResponse),
+        (status = 200, description = "the verdict and the certificate (the decentralised response for decentralised_pd/_pid)", body = contract::CheckAnswer),
         ProblemResponses,
     ),
     security((), ("bearer" = []))
@@ -557,7 +557,7 @@ async fn check(State(state): State<AppState>, body: JsonText) -> Response {
     post, path = "/v1/simulate", tag = "gaintune",
     request_body(content = contract::RawRequest, content_type = "application/json", example = json!(simulate_example())),
     responses(
-        (status = 200, description = "the simulation report", body = crate::sim::SimulationReport),
+        (status = 200, description = "the simulation report (the decentralised response, with its tracking run, for decentralised_pd/_pid)", body = contract::SimulateAnswer),
         ProblemResponses,
     ),
     security((), ("bearer" = []))
@@ -976,6 +976,7 @@ impl utoipa::Modify for ProvenanceKeys {
             "GravityTuneResponse",
             "CheckResponse",
             "SimulationReport",
+            "DecentralisedResponse",
             "BoundsReport",
         ] {
             if let Some(RefOr::T(Schema::Object(o))) = components.schemas.get_mut(name) {

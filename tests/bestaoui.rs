@@ -143,3 +143,162 @@ fn on_the_stanford_arm_a_faster_pole_is_better_and_the_tuner_finds_it() {
     assert!(t.curve.iter().all(|p| t.best.cost <= p.cost + 1e-15));
     assert!(t.best.pole < -75.0, "{:?}", t.best);
 }
+
+// ------------------------------------------------------------- the contract (issue #15)
+
+use gaintune::execute::{self, Kind, Outcome, Verdict};
+use gaintune::work::WorkLimit;
+
+fn answer(kind: Kind, body: &str) -> Result<Outcome, gaintune::InvalidInput> {
+    execute::execute(kind, body, &WorkLimit::none()).map(|(o, _)| o)
+}
+
+const STANFORD: &str =
+    r#""robot": {"preset": "stanford_arm_3"}, "q0": [0, 0, 0.5], "q_d": [1, 1, 1.0]"#;
+
+#[test]
+fn tune_searches_the_pole_and_is_never_certified() {
+    let body = format!(
+        r#"{{{STANFORD}, "controller": {{"law": "decentralised_pid"}}, "pole_search": {{"range": [-60, -10], "grid": 6}}}}"#
+    );
+    let o = answer(Kind::Tune, &body).expect("valid");
+    assert_eq!(o.verdict(), Verdict::NotCertified);
+    let Outcome::Decentralised(d) = &o else {
+        panic!("a decentralised answer")
+    };
+    assert!(d.reasons.contains(&"bestaoui.no_certificate".to_string()));
+    let t = d.pole_tuning.as_ref().expect("a search");
+    assert_eq!(t.curve.len(), 6);
+    assert!(t.curve.iter().all(|p| t.best.cost <= p.cost + 1e-15));
+    assert_eq!(d.gains.pole, t.best.pole);
+    let v = d.verification.as_ref().expect("a run at the chosen pole");
+    assert!(v.passed, "{v:?}");
+    // The schedule's gains are p-scaled inertias: K_v/M = −3p for PID.
+    let m0 = &d.gains.schedule.start;
+    for (kv, m) in d.gains.kv[0].iter().zip(m0) {
+        assert!((kv / m + 3.0 * d.gains.pole).abs() < 1e-9);
+    }
+    let json = o.to_json(
+        &execute::parse(Kind::Tune, &body)
+            .expect("parses")
+            .provenance,
+    );
+    assert_eq!(json["mode"], "tune");
+    assert_eq!(json["certified"], false);
+    assert!(json["input_sha256"].is_string());
+}
+
+/// With the exact model the torque is mostly feedforward (gravity and the motion);
+/// joint 2's peak grows from 34.7 N m at p = −10 to 41.9 N m at p = −80, so a 38 N m
+/// limit rules the fast poles out.
+#[test]
+fn a_torque_limit_slows_the_chosen_pole() {
+    let free = format!(
+        r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd"}}, "pole_search": {{"range": [-80, -10], "grid": 8}}}}"#
+    );
+    let limited = format!(
+        r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd"}}, "pole_search": {{"range": [-80, -10], "grid": 8}}, "u_max": [30, 38, 60]}}"#
+    );
+    let pole = |body: &str| match answer(Kind::Tune, body).expect("valid") {
+        Outcome::Decentralised(d) => (d.gains.pole, d.verification.clone().expect("run")),
+        _ => panic!("decentralised"),
+    };
+    let (p_free, _) = pole(&free);
+    let (p_lim, run) = pole(&limited);
+    assert!(p_lim > p_free, "{p_lim} vs {p_free}");
+    assert!(!run.torque_limit_exceeded, "{run:?}");
+    assert!(
+        run.peak_torque
+            .iter()
+            .zip([30.0, 38.0, 60.0])
+            .all(|(p, l)| *p <= l)
+    );
+}
+
+#[test]
+fn check_reports_the_computable_quantities_and_simulate_tracks() {
+    let body =
+        format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd", "pole": -30}}}}"#);
+    let Outcome::Decentralised(d) = answer(Kind::Check, &body).expect("valid") else {
+        panic!("decentralised")
+    };
+    assert!(d.verification.is_none());
+    assert!(d.stability.schedule_positive && d.stability.sigma_min > 0.0);
+    assert_eq!(d.stability.mu, 60.0);
+    assert!(!d.stability.not_checked.is_empty());
+    let body = format!(
+        r#"{{{STANFORD}, "controller": {{"law": "decentralised_pid", "pole": -30, "delta": 0.025}}, "plant": {{"payload_mass": 1.5}}}}"#
+    );
+    let o = answer(Kind::Simulate, &body).expect("valid");
+    assert_eq!(o.verdict(), Verdict::Settled);
+    let Outcome::Decentralised(d) = o else {
+        panic!()
+    };
+    let v = d.verification.expect("run");
+    assert_eq!(v.plant_payload, 1.5);
+    assert!(v.final_joint_error < 1e-4, "{v:?}");
+    assert_eq!(v.updates as f64, ((d.motion.arrival + 1.0) / 0.025).ceil());
+}
+
+#[test]
+fn bad_decentralised_requests_name_their_fields() {
+    let cases = [
+        (
+            Kind::Check,
+            r#"{"robot": {"bounds": {"dof": 3, "lambda_max": 5, "k_c": 1, "k_g": 50}}, "controller": {"law": "decentralised_pd", "pole": -30}, "q_d": [1, 1, 1]}"#.to_string(),
+            "/robot/bounds",
+        ),
+        (Kind::Check, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd"}}}}"#), "/controller/pole"),
+        (Kind::Simulate, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd", "pole": 30}}}}"#), "/controller/pole"),
+        (Kind::Check, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd", "pole": -30, "kd": 5}}}}"#), "/controller/kd"),
+        (Kind::Simulate, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd", "pole": -30}}, "integrator": {{"dt": 0.05}}}}"#), "/integrator/dt"),
+        (Kind::Check, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd", "pole": -30}}, "pole_search": {{}}}}"#), "/pole_search"),
+        (Kind::Tune, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd"}}, "pole_search": {{"range": [-5, -80]}}}}"#), "/pole_search/range"),
+        (Kind::Tune, format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd"}}, "motion": {{"v_max": [1, 0, 1]}}}}"#), "/motion/v_max/1"),
+        (
+            Kind::Check,
+            r#"{"robot": {"preset": "stanford_arm_3"}, "controller": {"law": "decentralised_pd", "pole": -30}, "q_d": [1, 1, 0.0]}"#.to_string(),
+            "/q_d/2",
+        ),
+        // The other laws refuse the decentralised fields.
+        (
+            Kind::Tune,
+            r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "delta": 0.01}, "q_d": [0.7, 1.0]}"#.to_string(),
+            "/controller/delta",
+        ),
+        (
+            Kind::Check,
+            r#"{"robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}, "controller": {"kp": 500, "kd": 40, "ki": 900}, "q_d": [0.7, 1.0], "motion": {}}"#.to_string(),
+            "/motion",
+        ),
+    ];
+    for (kind, body, pointer) in cases {
+        let e = answer(kind, &body).expect_err(pointer);
+        assert!(
+            e.errors.iter().any(|f| f.pointer == pointer),
+            "{pointer}: {e}"
+        );
+    }
+}
+
+#[test]
+fn a_batch_job_of_a_decentralised_law_is_reported() {
+    let dir = std::env::temp_dir().join(format!("gaintune-bestaoui-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).expect("dir");
+    let file = dir.join("stanford.json");
+    std::fs::write(
+        &file,
+        format!(r#"{{"kind": "simulate", {STANFORD}, "controller": {{"law": "decentralised_pd", "pole": -30}}}}"#),
+    )
+    .expect("write");
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args(["batch", dir.to_str().expect("utf-8"), "--out", "-"])
+        .output()
+        .expect("runs");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("json");
+    let job = &report["jobs"][0];
+    assert_eq!(job["kind"], "simulate", "{report}");
+    assert_eq!(job["status"], "settled", "{report}");
+    assert!(job["gains"]["pole"].as_f64().is_some(), "{report}");
+    let _ = std::fs::remove_dir_all(&dir);
+}

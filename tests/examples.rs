@@ -47,6 +47,13 @@ fn example_requests_give_their_documented_status() {
         status("simulate", "simulate_pelican_payload_mismatch.json"),
         Some(0)
     );
+    // Bestaoui's regulators (issue #15): never certified (exit 1), the tracking run
+    // with a 2 kg payload the controller does not know settles (exit 0).
+    assert_eq!(status("tune", "tune_decentralised_stanford.json"), Some(1));
+    assert_eq!(
+        status("simulate", "simulate_decentralised_stanford.json"),
+        Some(0)
+    );
     assert_eq!(status("bounds", "bounds_pelican.json"), Some(0));
     assert_eq!(status("bounds", "bounds_urdf_3dof.json"), Some(0));
 }
@@ -68,6 +75,8 @@ fn every_json_example_is_covered_above() {
         "bounds_urdf_3dof.json",
         "simulate_kasac_2r.json",
         "simulate_pelican_payload_mismatch.json",
+        "tune_decentralised_stanford.json",
+        "simulate_decentralised_stanford.json",
     ];
     let dir = format!("{}/examples", env!("CARGO_MANIFEST_DIR"));
     for entry in std::fs::read_dir(dir).expect("examples/ exists") {

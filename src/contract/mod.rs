@@ -127,6 +127,32 @@ pub struct RawRequest {
     pub plant: Option<RawPlant>,
     /// `simulate` only: step and wall-clock budget.
     pub budget: Option<RawBudget>,
+    /// The decentralised laws only: the point-to-point motion's limits.
+    pub motion: Option<RawMotion>,
+    /// The decentralised laws' `tune` only: the search over the pole.
+    pub pole_search: Option<RawPoleSearch>,
+}
+
+/// The point-to-point motion from `q0` to `q_d` (Bestaoui Sec. 6: 5 and 7.5).
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawMotion {
+    /// Largest joint speed, rad/s (m/s for a prismatic joint), per joint: default 5.
+    pub v_max: Option<PerJoint>,
+    /// Largest joint acceleration, rad/s² (m/s²), per joint: default 7.5.
+    pub a_max: Option<PerJoint>,
+}
+
+/// The pole search of the decentralised laws' `tune`.
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawPoleSearch {
+    /// [p_lo, p_hi], 1/s, both negative: default [−80, −5].
+    pub range: Option<Vec<f64>>,
+    /// Poles on the reported curve: default 12, an integer from 3 to 60.
+    pub grid: Option<f64>,
+    /// w of the cost RMS(‖e‖) + w·oscillation: default 1, from 0 to 100.
+    pub oscillation_weight: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
@@ -242,7 +268,11 @@ pub struct RawController {
     pub kd_ratio: Option<PerJoint>,
     /// `tune`: relative K_I per joint (scaled so the largest is λ_M{K_I}); sets μ_I.
     pub ki_ratio: Option<PerJoint>,
+    /// The decentralised laws: the pole p < 0, 1/s (Bestaoui (13)–(14), (22), (25)).
     pub pole: Option<f64>,
+    /// The decentralised laws: Δ, s, the period of the feedforward and coordination
+    /// terms (default 0.01).
+    pub delta: Option<f64>,
 }
 
 /// The gravity-compensated tuner's settings

@@ -118,6 +118,18 @@ impl PointToPoint {
         })
     }
 
+    /// A motion that stays at `q`.
+    pub fn at_rest(q: &[f64]) -> Self {
+        Self {
+            q0: q.to_vec(),
+            qf: q.to_vec(),
+            speed: f64::INFINITY,
+            acceleration: f64::INFINITY,
+            t_acc: 0.0,
+            t_f: 0.0,
+        }
+    }
+
     /// s(t), ṡ(t), s̈(t) of the normalised profile.
     fn profile(&self, t: f64) -> (f64, f64, f64) {
         if self.t_f == 0.0 || t >= self.t_f {

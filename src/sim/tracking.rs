@@ -42,7 +42,7 @@ pub trait Observer {
 }
 
 /// How a tracking run ended.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum TrackingStatus {
     Finished,
@@ -272,5 +272,57 @@ impl Observer for ErrorNorms<'_> {
                 *o = o.max(past);
             }
         }
+    }
+}
+
+/// The largest |uᵢ| per joint over the run (an [`Observer`]).
+#[derive(Debug, Clone, Default)]
+pub struct PeakTorque {
+    pub peak: Vec<f64>,
+}
+
+impl Observer for PeakTorque {
+    fn observe(&mut self, _t: f64, _q: &[f64], _qd: &[f64], _r: (&[f64], &[f64]), u: &[f64]) {
+        if self.peak.len() < u.len() {
+            self.peak.resize(u.len(), 0.0);
+        }
+        for (p, v) in self.peak.iter_mut().zip(u) {
+            *p = p.max(v.abs());
+        }
+    }
+}
+
+/// The run every `every` seconds (an [`Observer`]): t, q, q_d and u.
+#[derive(Debug, Clone, Default, serde::Serialize, utoipa::ToSchema)]
+pub struct Recording {
+    #[serde(skip)]
+    pub every: f64,
+    #[serde(skip)]
+    next: f64,
+    pub t: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    pub q_d: Vec<Vec<f64>>,
+    pub u: Vec<Vec<f64>>,
+}
+
+impl Recording {
+    pub fn every(every: f64) -> Self {
+        Self {
+            every,
+            ..Self::default()
+        }
+    }
+}
+
+impl Observer for Recording {
+    fn observe(&mut self, t: f64, q: &[f64], _qd: &[f64], r: (&[f64], &[f64]), u: &[f64]) {
+        if t + 1e-12 < self.next {
+            return;
+        }
+        self.next = t + self.every;
+        self.t.push(t);
+        self.q.push(q.to_vec());
+        self.q_d.push(r.0.to_vec());
+        self.u.push(u.to_vec());
     }
 }

@@ -36,6 +36,7 @@
 //! τ ≥ ½; held at its end value for t > t_f. Each half is linear, so Mᵢ > 0 over the
 //! motion exactly when A⁰ᵢᵢ, Aᵐᵢᵢ, Aᶠᵢᵢ > 0 (M ≻ 0 makes them so).
 
+pub mod answer;
 pub mod stability;
 pub mod study;
 pub mod tune;
@@ -48,7 +49,7 @@ use crate::sim::reference::Reference;
 use crate::sim::tracking::TrackingController;
 
 /// PD (20)–(23) or PID (24)–(25).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum Variant {
     Pd,
@@ -56,16 +57,16 @@ pub enum Variant {
 }
 
 /// The interpolated inertia diagonal M(τ) of (17)–(19), per joint.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct InertiaSchedule {
     /// The nominal diagonal Aᵢᵢ at q_d(0), q_d(t_f/2), q_d(t_f), kg m² (kg for a
     /// prismatic joint).
     pub start: Vec<f64>,
     pub middle: Vec<f64>,
     pub end: Vec<f64>,
-    /// (αᵢ, βᵢ) for τ ≤ ½ (18) and for τ ≥ ½ (19).
-    pub first_half: Vec<(f64, f64)>,
-    pub second_half: Vec<(f64, f64)>,
+    /// [αᵢ, βᵢ] for τ ≤ ½ (18) and for τ ≥ ½ (19).
+    pub first_half: Vec<[f64; 2]>,
+    pub second_half: Vec<[f64; 2]>,
     /// t_f, s.
     pub arrival: f64,
 }
@@ -83,12 +84,12 @@ impl InertiaSchedule {
         let first_half = start
             .iter()
             .zip(&middle)
-            .map(|(a0, am)| (2.0 * (am - a0), *a0))
+            .map(|(a0, am)| [2.0 * (am - a0), *a0])
             .collect();
         let second_half = middle
             .iter()
             .zip(&end)
-            .map(|(am, af)| (2.0 * (af - am), 2.0 * am - af))
+            .map(|(am, af)| [2.0 * (af - am), 2.0 * am - af])
             .collect();
         Self {
             start,
@@ -112,7 +113,7 @@ impl InertiaSchedule {
         } else {
             &self.second_half
         };
-        half.iter().map(|(a, b)| a * tau + b).collect()
+        half.iter().map(|[a, b]| a * tau + b).collect()
     }
 
     /// σᵐ: the least entry of M over the motion (its pieces are linear, so the least

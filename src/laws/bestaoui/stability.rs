@@ -28,7 +28,7 @@ use crate::model::dynamics::mass_matrix;
 use crate::sim::reference::Reference;
 
 /// The computable quantities of Sec. 5 (module doc).
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct StabilityQuantities {
     /// min over [0, t_f] of αᵢτ + βᵢ, every joint > 0.
     pub schedule_positive: bool,

@@ -167,6 +167,7 @@ impl Study {
             dt: self.dt,
             settle: self.settle,
             oscillation_weight: 1.0,
+            u_max: None,
             limit: WorkLimit::none(),
         };
         Ok(problem.tune(lo, hi, grid))

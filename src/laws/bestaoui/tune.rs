@@ -6,7 +6,7 @@
 //! total variation of E beyond what one rise and one fall need (0 for an error that
 //! rises once and decays; every extra wiggle adds twice its height). Both terms are
 //! in rad (m for a prismatic joint); w (default 1) weighs oscillation against error.
-//! A diverged run costs +∞.
+//! A diverged run, or one that commands more than a given torque limit, costs +∞.
 //!
 //! The curve J(p) is evaluated on a grid over [p_lo, p_hi] (reported), then argmin's
 //! Brent method refines the best grid point's bracket.
@@ -18,7 +18,7 @@ use crate::sim::tracking::{ErrorNorms, TrackingSettings, TrackingStatus, simulat
 use crate::work::WorkLimit;
 
 /// One point of the curve.
-#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct PolePoint {
     pub pole: f64,
     pub cost: f64,
@@ -27,7 +27,7 @@ pub struct PolePoint {
 }
 
 /// The tuner's answer.
-#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct PoleTuning {
     pub curve: Vec<PolePoint>,
     pub best: PolePoint,
@@ -49,6 +49,10 @@ pub struct PoleProblem<'a> {
     pub settle: f64,
     /// w, the oscillation's weight.
     pub oscillation_weight: f64,
+    /// Torque limits: a pole whose run commands more on some joint is infeasible
+    /// (cost +∞). The paper assumes unlimited torque (A3); without a limit the
+    /// fastest pole of the range usually wins.
+    pub u_max: Option<Vec<f64>>,
     pub limit: WorkLimit,
 }
 
@@ -74,6 +78,7 @@ impl PoleProblem<'_> {
         );
         let target = self.reference.at(self.reference.arrival()).0;
         let mut norms = ErrorNorms::new(None, self.q0, &target, self.reference.arrival());
+        let mut peak = crate::sim::tracking::PeakTorque::default();
         let settings = TrackingSettings {
             t_final: self.reference.arrival() + self.settle,
             dt: self.dt,
@@ -85,9 +90,13 @@ impl PoleProblem<'_> {
             &mut controller,
             self.q0,
             &settings,
-            &mut [&mut norms],
+            &mut [&mut norms, &mut peak],
         );
-        if run.status != TrackingStatus::Finished {
+        let over_limit = self
+            .u_max
+            .as_ref()
+            .is_some_and(|l| peak.peak.iter().zip(l).any(|(p, l)| *p > *l));
+        if run.status != TrackingStatus::Finished || over_limit {
             return PolePoint {
                 pole,
                 cost: f64::INFINITY,

@@ -1,0 +1,192 @@
+//! `tune`, `check` and `simulate` for the decentralised laws, over a validated
+//! [`DecentralisedProblem`].
+
+use super::{DecentralisedRegulator, stability, tune};
+use crate::outcome::{
+    DecentralisedGains, DecentralisedMotion, DecentralisedResponse, TrackingReport,
+};
+use crate::problem::{DecentralisedKind, DecentralisedProblem, decentralised_defaults};
+use crate::sim::reference::{PointToPoint, Reference};
+use crate::sim::settle_band;
+use crate::sim::tracking::{
+    ErrorNorms, PeakTorque, Recording, TrackingSettings, TrackingStatus, simulate_tracking,
+};
+use crate::work::WorkLimit;
+
+/// Instants at which Â's rate is sampled for (55)–(56).
+const RATE_SAMPLES: usize = 1000;
+
+fn run(
+    p: &DecentralisedProblem,
+    motion: &PointToPoint,
+    pole: f64,
+    limit: &WorkLimit,
+) -> TrackingReport {
+    let mut controller = DecentralisedRegulator::new(p.variant, pole, p.delta, &p.nominal, motion);
+    let mut norms = ErrorNorms::new(Some(&p.plant), &p.q0, &p.q_d, motion.arrival());
+    let mut peak = PeakTorque::default();
+    let mut recording = Recording::every(0.01);
+    let t_final = p
+        .t_final
+        .unwrap_or(motion.arrival() + decentralised_defaults::SETTLE);
+    let settings = TrackingSettings {
+        t_final,
+        dt: p.dt,
+        max_steps: 20_000_000,
+        limit: limit.clone(),
+    };
+    let r = simulate_tracking(
+        &p.plant,
+        &mut controller,
+        &p.q0,
+        &settings,
+        &mut [&mut norms, &mut peak, &mut recording],
+    );
+    let exceeded = p
+        .u_max
+        .as_ref()
+        .is_some_and(|l| peak.peak.iter().zip(l).any(|(a, b)| a > b));
+    // Within the 2 % band of every joint's step at the end, as the regulation runs.
+    let settled =
+        r.q.iter()
+            .enumerate()
+            .all(|(i, q)| (q - p.q_d[i]).abs() <= settle_band(p.q_d[i] - p.q0[i]))
+            && t_final >= motion.arrival();
+    TrackingReport {
+        status: r.status,
+        passed: r.status == TrackingStatus::Finished && settled && !exceeded,
+        t_final: r.t_end,
+        dt: p.dt,
+        steps: r.steps,
+        updates: r.updates,
+        plant_payload: p.plant_payload,
+        max_joint_error: norms.max_joint(),
+        max_cartesian_error: norms.max_cartesian(),
+        rms_joint_error: norms.rms_joint(),
+        final_joint_error: norms.final_joint(),
+        oscillation: tune::oscillation(&norms.joint),
+        overshoot: norms.overshoot.clone(),
+        peak_torque: peak.peak,
+        torque_limit_exceeded: exceeded,
+        trajectory: recording,
+    }
+}
+
+/// The answer to a decentralised request.
+pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedResponse {
+    let mut notes = vec![
+        "Bestaoui's theorem (Sec. 5) bounds the error on [0, t_f] for a μ above a μ₀ and initial errors in a ball, both with constants the paper does not define: gaintune issues no certificate for these laws; `stability` gives what can be computed, and the verification shows what the run did".to_string(),
+    ];
+    let motion = match PointToPoint::new(&p.q0, &p.q_d, &p.v_max, &p.a_max) {
+        Ok(m) => m,
+        // Validation made every number finite and positive, so this does not happen;
+        // if it did, the answer says so and shows the arm held at q0.
+        Err(e) => {
+            notes.push(format!("the motion could not be planned ({e}): held at q0"));
+            PointToPoint::at_rest(&p.q0)
+        }
+    };
+    let mut pole_tuning = None;
+    let pole = match p.pole {
+        Some(pole) => pole,
+        None => {
+            let problem = tune::PoleProblem {
+                plant: &p.plant,
+                nominal: &p.nominal,
+                reference: &motion,
+                q0: &p.q0,
+                variant: p.variant,
+                delta: p.delta,
+                dt: p.dt,
+                settle: p.t_final.map_or(decentralised_defaults::SETTLE, |t| {
+                    (t - motion.arrival()).max(0.0)
+                }),
+                oscillation_weight: p.oscillation_weight,
+                u_max: p.u_max.clone(),
+                limit: limit.clone(),
+            };
+            let t = problem.tune(p.pole_range[0], p.pole_range[1], p.grid);
+            let best = t.as_ref().map(|t| t.best);
+            pole_tuning = t;
+            match best {
+                Some(b) if b.cost.is_finite() => {
+                    if (b.pole - p.pole_range[0]).abs() <= 1e-9 * b.pole.abs().max(1.0)
+                        || (b.pole - p.pole_range[1]).abs() <= 1e-9 * b.pole.abs().max(1.0)
+                    {
+                        notes.push(format!(
+                            "the chosen pole {:.3} is at the end of the search range: the cost may fall further outside it (widen pole_search.range, or give u_max to bound the torque)",
+                            b.pole
+                        ));
+                    }
+                    b.pole
+                }
+                _ => {
+                    notes.push("no pole of the range tracked within the torque limit without diverging: the run shown is at the range's slow end".into());
+                    p.pole_range[1]
+                }
+            }
+        }
+    };
+    let controller = DecentralisedRegulator::new(p.variant, pole, p.delta, &p.nominal, &motion);
+    let at = |t: f64| controller.gains(t);
+    let t_f = motion.arrival();
+    let (g0, gm, gf) = (at(0.0), at(0.5 * t_f), at(t_f));
+    let gains = DecentralisedGains {
+        pole,
+        delta: p.delta,
+        variant: p.variant,
+        schedule: controller.schedule.clone(),
+        kp: [g0.0, gm.0, gf.0],
+        kv: [g0.1, gm.1, gf.1],
+        ki: [g0.2, gm.2, gf.2],
+    };
+    let stability =
+        stability::quantities(&p.nominal, &motion, p.variant, pole, p.delta, RATE_SAMPLES);
+    let verification = match p.kind {
+        DecentralisedKind::Check => None,
+        _ => Some(run(p, &motion, pole, limit)),
+    };
+    let mut reasons = vec!["bestaoui.no_certificate".to_string()];
+    if !stability.schedule_positive {
+        reasons.push("bestaoui.schedule_not_positive".into());
+    }
+    if let Some(v) = &verification {
+        match v.status {
+            TrackingStatus::Finished if !v.passed && v.torque_limit_exceeded => {
+                reasons.push("verification.torque_limit_exceeded".into())
+            }
+            TrackingStatus::Finished if !v.passed => {
+                reasons.push("verification.not_settled".into())
+            }
+            TrackingStatus::Diverged => reasons.push("verification.diverged".into()),
+            TrackingStatus::BudgetExhausted => reasons.push("verification.budget_exhausted".into()),
+            TrackingStatus::Finished => {}
+        }
+    }
+    notes.push(format!(
+        "k of (56) is sampled at {RATE_SAMPLES} instants of the motion: an estimate, not a bound"
+    ));
+    DecentralisedResponse {
+        law: match p.variant {
+            super::Variant::Pd => crate::laws::LawName::DecentralisedPd,
+            super::Variant::Pid => crate::laws::LawName::DecentralisedPid,
+        },
+        mode: p.kind,
+        certified: false,
+        reasons,
+        joints: p.nominal.joint_names(),
+        source: p.source.clone(),
+        motion: DecentralisedMotion {
+            q0: p.q0.clone(),
+            q_d: p.q_d.clone(),
+            v_max: p.v_max.clone(),
+            a_max: p.a_max.clone(),
+            arrival: t_f,
+        },
+        gains,
+        stability,
+        pole_tuning,
+        verification,
+        notes,
+    }
+}
