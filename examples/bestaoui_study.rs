@@ -48,7 +48,10 @@ fn main() {
         "int |e|^2",
         "overshoot"
     );
-    for case in paper_cases() {
+    let started = std::time::Instant::now();
+    let mut steps = 0usize;
+    let cases = paper_cases();
+    for case in cases.iter().copied() {
         match study.run(&model, case) {
             Ok(r) => println!(
                 "{:>6} {:>8} {:>4} {:>10} {:>14.4e} {:>14.4e} {:>14.4e} {:>12.4e} {:>10.2e}",
@@ -67,7 +70,16 @@ fn main() {
             ),
             Err(e) => println!("{case:?}: {e}"),
         }
+        steps += study.steps();
     }
+    let wall = started.elapsed().as_secs_f64();
+    println!(
+        "the {} cases: {:.3} s wall, {} RK4 steps, {:.0} steps/s (each step: 4 ABA evaluations of the 3-joint arm, the reference and the held terms)",
+        cases.len(),
+        wall,
+        steps,
+        steps as f64 / wall
+    );
     // The pole's trade-off (the paper's Figs. 24-27: PID, Delta = 0.025 s, m3 = 2 kg).
     let case = gaintune::laws::bestaoui::study::Case {
         variant: Variant::Pid,

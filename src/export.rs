@@ -102,6 +102,14 @@ pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
     let pid = match law.as_str() {
         "pid_gravity_compensation" => true,
         "pd_gravity_compensation" => false,
+        "decentralised_pd" | "decentralised_pid" => {
+            return Err(InvalidInput::field(
+                "/law",
+                format!(
+                    "{law}: Bestaoui's gains are schedules K(t) = p-scaled M(τ) of (22)/(25) beside a feedforward Γᵈ and coordination terms w recomputed every Δ; a control_toolbox PID and a MuJoCo pid hold constant gains and no feedforward, so they cannot express it (the schedule is in the response's gains.schedule)"
+                ),
+            ));
+        }
         other => {
             return Err(InvalidInput::field(
                 "/law",

@@ -323,10 +323,12 @@ fn tune_needs_kp_or_a_torque_limit() {
 
 #[test]
 fn tune_refuses_laws_it_cannot_tune_and_gravity_laws_without_a_model() {
+    // Bestaoui's laws (issue #15) need a model and take no gains: their gains come
+    // from the pole and the inertia schedule.
     assert_invalid(
         "tune",
         &tune_body(r#"{"kp": 500, "law": "decentralised_pd"}"#, ""),
-        &["/controller/law"],
+        &["/controller/kp", "/robot/bounds"],
     );
     // The gravity-compensated tuner (issue #12) shapes gains by M(q) and simulates:
     // it needs a model, computes K_P itself and needs the torque limit.

@@ -448,3 +448,37 @@ async fn same_origin_behind_a_proxy_or_in_another_case_is_accepted() {
     let (status, _) = send(app(), "POST", "/", encode(&PELICAN), &same_site).await;
     assert_eq!(status, StatusCode::FORBIDDEN);
 }
+
+/// Issue #15 on the form: a decentralised PID on the Stanford arm, the pole searched,
+/// shows its schedules, Sec. 5's quantities and the tracking plots, never certified.
+#[tokio::test]
+async fn the_form_tunes_a_decentralised_regulator() {
+    let pairs = [
+        ("mode", "tune"),
+        ("source", "preset"),
+        ("preset", "stanford_arm_3"),
+        ("law", "decentralised_pid"),
+        ("q0", "0, 0, 0.5"),
+        ("q_d", "1, 1, 1"),
+        ("delta", "0.01"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK, "{}", &html[..html.len().min(3000)]);
+    assert!(element(&html, "p", "verdict").contains("Not certified"));
+    assert!(element(&html, "ul", "reasons").contains("bestaoui.no_certificate"));
+    let gains = element(&html, "table", "gains");
+    assert!(
+        gains.contains("K_p (τ = 0)") && gains.contains("joint3"),
+        "{gains}"
+    );
+    assert!(html.contains("What Bestaoui"));
+    for plot in ["plot-q", "plot-u", "plot-e", "plot-front"] {
+        assert!(element(&html, "figure", plot).contains("<svg"), "{plot}");
+    }
+    // A positive pole is refused by its field.
+    let mut bad = pairs.to_vec();
+    bad.push(("pole", "30"));
+    let (status, html) = send(app(), "POST", "/", encode(&bad), &[]).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(html.contains("id=\"pole-error\""));
+}

@@ -53,6 +53,11 @@ pub struct FormState {
     pub settle_within: String,
     pub max_overshoot: String,
     pub required_margin: String,
+    /// The decentralised laws: the pole p, Δ and the motion's limits.
+    pub pole: String,
+    pub delta: String,
+    pub v_max: String,
+    pub a_max: String,
     /// The bearer token, when the server wants one (never put in the URL).
     pub token: String,
 }
@@ -105,6 +110,10 @@ impl FormState {
 
     pub fn is_kasac(&self) -> bool {
         self.law == "saturated_pid"
+    }
+
+    pub fn is_decentralised(&self) -> bool {
+        self.law.starts_with("decentralised_")
     }
 
     /// The state for the page's URL: every field but the URDF text and the token.
@@ -325,6 +334,28 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
     controller.insert("law".into(), json!(form.law));
     let check = form.is_check();
     let kasac = form.is_kasac();
+    if form.is_decentralised() {
+        for (field, text) in [("pole", &form.pole), ("delta", &form.delta)] {
+            if let Some(v) = r.take(optional_number(field, text)) {
+                controller.insert(field.into(), json_number(v));
+            }
+        }
+        request.insert("controller".into(), Value::Object(controller));
+        let mut motion = Map::new();
+        for (field, text) in [("v_max", &form.v_max), ("a_max", &form.a_max)] {
+            if let Some(v) = r.take(per_joint(field, text, 1.0)) {
+                motion.insert(field.into(), v);
+            }
+        }
+        if !motion.is_empty() {
+            request.insert("motion".into(), Value::Object(motion));
+        }
+        if !r.problems.is_empty() {
+            return Err(r.problems);
+        }
+        let kind = if check { Kind::Check } else { Kind::Tune };
+        return Ok((kind, Value::Object(request)));
+    }
     let mut gain = |name: &str, text: &str, controller: &mut Map<String, Value>| {
         if let Some(v) = r.take(per_joint(name, text, 1.0)) {
             controller.insert(name.into(), v);
@@ -415,8 +446,12 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
             "ki" => "ki",
             "s_max" => "s_max",
             "sigma_p" => "sigma_p",
+            "pole" => "pole",
+            "delta" => "delta",
             _ => return None,
         },
+        ["motion", "v_max", ..] => "v_max",
+        ["motion", "a_max", ..] => "a_max",
         ["tuning", "settle_within", ..] => "settle_within",
         ["tuning", "max_overshoot", ..] => "max_overshoot",
         _ => return None,

@@ -164,6 +164,33 @@ const FIELDS: [(&str, &str, &str, &str); 27] = [
     ),
 ];
 
+const DECENTRALISED: [(&str, &str, &str, &str); 4] = [
+    (
+        "pole",
+        "Pole p",
+        "1/s",
+        "decentralised: negative (e.g. -30); tune searches it when empty",
+    ),
+    (
+        "delta",
+        "Δ",
+        "s",
+        "decentralised: period of the feedforward and coordination terms (default 0.01)",
+    ),
+    (
+        "v_max",
+        "q̇_max",
+        "rad/s",
+        "decentralised: the motion's speed limit per joint (default 5)",
+    ),
+    (
+        "a_max",
+        "q̈_max",
+        "rad/s²",
+        "decentralised: the motion's acceleration limit per joint (default 7.5)",
+    ),
+];
+
 const REQUIRED_MARGIN: (&str, &str, &str, &str) = (
     "required_margin",
     "Required margin",
@@ -224,6 +251,7 @@ impl Page {
         let (name, label, unit, hint) = FIELDS
             .iter()
             .chain(std::iter::once(&REQUIRED_MARGIN))
+            .chain(DECENTRALISED.iter())
             .find(|f| f.0 == name)
             .copied()
             .unwrap_or(("", "", "", ""));
@@ -315,6 +343,10 @@ impl FormState {
             "settle_within" => &self.settle_within,
             "max_overshoot" => &self.max_overshoot,
             "required_margin" => &self.required_margin,
+            "pole" => &self.pole,
+            "delta" => &self.delta,
+            "v_max" => &self.v_max,
+            "a_max" => &self.a_max,
             _ => "",
         }
     }

@@ -53,8 +53,16 @@ pub struct PlotView {
     pub svg: String,
 }
 
+/// A titled table of facts.
+pub struct FactSection {
+    pub title: String,
+    pub rows: Vec<(String, String)>,
+}
+
 pub struct ResultView {
     pub check: bool,
+    /// Further sections (the decentralised laws' stability quantities).
+    pub sections: Vec<FactSection>,
     pub certified: bool,
     pub verdict: String,
     pub reasons: Vec<String>,
@@ -329,9 +337,306 @@ fn plots_of(doc: &Value, request: &Value, u_max: &[f64]) -> Vec<PlotView> {
     out
 }
 
+/// The result view of a decentralised law's response.
+fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
+    let g = &doc["gains"];
+    let names = strings(&doc["joints"]);
+    let n = names.len();
+    let mut columns = Vec::new();
+    let mut cols: Vec<(&str, usize)> = Vec::new();
+    for (key, label) in [("kp", "K_p"), ("kv", "K_v"), ("ki", "K_I")] {
+        for (k, at) in [(0usize, "τ = 0"), (2, "τ = 1")] {
+            columns.push(format!("{label} ({at})"));
+            cols.push((key, k));
+        }
+    }
+    let rows = (0..n)
+        .map(|i| GainRow {
+            joint: names[i].clone(),
+            values: cols.iter().map(|(key, k)| num(&g[*key][*k][i])).collect(),
+        })
+        .collect();
+    let st = &doc["stability"];
+    let conditions = vec![ConditionRow {
+        holds: st["schedule_positive"].as_bool().unwrap_or(false),
+        id: "bestaoui.schedule_positive".into(),
+        statement: "αᵢτ + βᵢ > 0 on [0, t_f] (M ≻ 0)".into(),
+        source: "Bestaoui, Sec. 5 and (17)–(19)".into(),
+        lhs: num(&st["sigma_min"]),
+        rhs: "0".into(),
+        margin: num(&st["sigma_min"]),
+    }];
+    let mut stability_rows = vec![
+        (
+            "σᵐ (least entry of M) [kg m²]".to_string(),
+            num(&st["sigma_min"]),
+        ),
+        (
+            "σᴹ (greatest entry of M) [kg m²]".into(),
+            num(&st["sigma_max"]),
+        ),
+        ("μ [1/s]".into(), num(&st["mu"])),
+        (
+            "k of (56), sampled: an estimate [kg m²/s]".into(),
+            num(&st["inertia_rate"]),
+        ),
+        ("kΔ of (55) [kg m²]".into(), num(&st["hold_bound"])),
+        (
+            "largest change of Â within a hold [kg m²]".into(),
+            num(&st["hold_change"]),
+        ),
+    ];
+    for item in strings(&st["not_checked"]) {
+        stability_rows.push(("not checked".into(), item));
+    }
+    let mut sections = vec![FactSection {
+        title: "What Bestaoui's Sec. 5 lets us compute".into(),
+        rows: stability_rows,
+    }];
+    let m = &doc["motion"];
+    sections.push(FactSection {
+        title: "Motion".into(),
+        rows: vec![
+            ("arrival t_f [s]".into(), num(&m["arrival"])),
+            (
+                "q̇_max".into(),
+                floats(&m["v_max"])
+                    .iter()
+                    .map(|v| format!("{v}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ),
+            (
+                "q̈_max".into(),
+                floats(&m["a_max"])
+                    .iter()
+                    .map(|v| format!("{v}"))
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            ),
+        ],
+    });
+    let v = &doc["verification"];
+    let mut verification = Vec::new();
+    let mut plots = Vec::new();
+    let push = |plots: &mut Vec<PlotView>, id: &str, plot: Plot| {
+        if let Some(svg) = plots::svg(&plot) {
+            plots.push(PlotView {
+                id: id.into(),
+                title: plot.title,
+                svg,
+            });
+        }
+    };
+    if v.is_object() {
+        let list = |x: &Value| {
+            x.as_array()
+                .map(|a| a.iter().map(num).collect::<Vec<_>>().join(", "))
+                .unwrap_or_else(|| num(x))
+        };
+        for (label, value) in [
+            ("status", text(&v["status"])),
+            ("passed", text(&v["passed"])),
+            ("max joint error ‖q − q_d‖", num(&v["max_joint_error"])),
+            ("max tip error [m]", num(&v["max_cartesian_error"])),
+            ("final joint error", num(&v["final_joint_error"])),
+            ("overshoot after t_f", list(&v["overshoot"])),
+            ("peak torque [N m]", list(&v["peak_torque"])),
+            ("simulated [s]", num(&v["t_final"])),
+            ("RK4 step [s]", num(&v["dt"])),
+        ] {
+            verification.push((label.to_string(), value));
+        }
+        let tr = &v["trajectory"];
+        let t = floats(&tr["t"]);
+        let rows = |key: &str| -> Vec<Vec<f64>> {
+            tr[key]
+                .as_array()
+                .map(|a| a.iter().map(floats).collect())
+                .unwrap_or_default()
+        };
+        let (q, qd, u) = (rows("q"), rows("q_d"), rows("u"));
+        let series = |data: &[Vec<f64>], j: usize| -> Vec<(f64, f64)> {
+            t.iter()
+                .zip(data)
+                .filter_map(|(t, row)| row.get(j).map(|x| (*t, *x)))
+                .collect()
+        };
+        let mut s_q = Vec::new();
+        let mut s_u = Vec::new();
+        let u_max = floats(&request["u_max"]);
+        let t_end = t.last().copied().unwrap_or(0.0);
+        for (j, name) in names.iter().enumerate() {
+            s_q.push(Series {
+                label: format!("{name} q"),
+                points: series(&q, j),
+                dashed: false,
+                colour: j,
+            });
+            s_q.push(Series {
+                label: format!("{name} q_d(t)"),
+                points: series(&qd, j),
+                dashed: true,
+                colour: j,
+            });
+            s_u.push(Series {
+                label: format!("{name} u"),
+                points: series(&u, j),
+                dashed: false,
+                colour: j,
+            });
+            if let Some(l) = u_max.get(j) {
+                s_u.push(Series {
+                    label: format!("{name} ±u_max"),
+                    points: vec![(0.0, *l), (t_end, *l)],
+                    dashed: true,
+                    colour: j,
+                });
+                s_u.push(Series {
+                    label: String::new(),
+                    points: vec![(0.0, -l), (t_end, -l)],
+                    dashed: true,
+                    colour: j,
+                });
+            }
+        }
+        let err: Vec<(f64, f64)> = t
+            .iter()
+            .zip(q.iter().zip(&qd))
+            .map(|(t, (a, b))| {
+                (
+                    *t,
+                    a.iter()
+                        .zip(b)
+                        .map(|(x, y)| (x - y) * (x - y))
+                        .sum::<f64>()
+                        .sqrt(),
+                )
+            })
+            .collect();
+        push(
+            &mut plots,
+            "plot-q",
+            Plot {
+                title: "Joint positions q(t) against the moving target q_d(t)".into(),
+                x_label: "t [s]".into(),
+                y_label: "q [rad or m]".into(),
+                series: s_q,
+                markers: false,
+            },
+        );
+        push(
+            &mut plots,
+            "plot-u",
+            Plot {
+                title: "Torques u(t)".into(),
+                x_label: "t [s]".into(),
+                y_label: "u [N m or N]".into(),
+                series: s_u,
+                markers: false,
+            },
+        );
+        push(
+            &mut plots,
+            "plot-e",
+            Plot {
+                title: "Tracking error ‖q − q_d‖(t)".into(),
+                x_label: "t [s]".into(),
+                y_label: "‖e‖".into(),
+                series: vec![Series {
+                    label: "‖e‖".into(),
+                    points: err,
+                    dashed: false,
+                    colour: 1,
+                }],
+                markers: false,
+            },
+        );
+    }
+    let curve: Vec<(f64, f64)> = doc["pole_tuning"]["curve"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .filter_map(|p| Some((p["pole"].as_f64()?, p["cost"].as_f64()?)))
+                .filter(|(_, c)| c.is_finite())
+                .collect()
+        })
+        .unwrap_or_default();
+    if !curve.is_empty() {
+        push(
+            &mut plots,
+            "plot-front",
+            Plot {
+                title: "The pole's cost: RMS‖e‖ + w·oscillation".into(),
+                x_label: "pole p [1/s]".into(),
+                y_label: "cost".into(),
+                series: vec![Series {
+                    label: "J(p)".into(),
+                    points: curve,
+                    dashed: false,
+                    colour: 2,
+                }],
+                markers: true,
+            },
+        );
+    }
+    let exports = if check {
+        Vec::new()
+    } else {
+        let why = crate::export::export(doc, crate::export::Format::Ros2Control)
+            .err()
+            .map(|e| {
+                e.errors
+                    .iter()
+                    .map(|f| f.detail.clone())
+                    .collect::<Vec<_>>()
+                    .join("; ")
+            });
+        vec![ExportView {
+            id: "ros2".into(),
+            title: "ros2_control YAML and MuJoCo XML".into(),
+            text: None,
+            unavailable: why,
+        }]
+    };
+    ResultView {
+        check,
+        sections,
+        certified: false,
+        verdict: "Not certified".into(),
+        reasons: strings(&doc["reasons"]),
+        notes: strings(&doc["notes"]),
+        law: text(&doc["law"]),
+        gains_title: format!("Gain schedules (p = {}, Δ = {} s)", num(&g["pole"]), num(&g["delta"])),
+        gains: Some(GainTable { columns, rows }),
+        gains_json: serde_json::to_string_pretty(g).unwrap_or_default(),
+        exports,
+        domain: String::new(),
+        guarantee: String::new(),
+        assumptions: Vec::new(),
+        conditions,
+        bounds_method: String::new(),
+        bounds_facts: Vec::new(),
+        bounds: Vec::new(),
+        verification_missing: (!v.is_object()).then(|| "check computes the schedule and Sec. 5's quantities; tune or simulate to see the tracking run".to_string()),
+        verification,
+        plots,
+        nearest: None,
+        nearest_facts: Vec::new(),
+        input_sha256: text(&doc["input_sha256"]),
+        version: text(&doc["gaintune_version"]),
+    }
+}
+
 /// The result view of a response document (`to_json` of an outcome, provenance
 /// included) for the request the form sent.
 pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
+    if doc["law"]
+        .as_str()
+        .is_some_and(|l| l.starts_with("decentralised_"))
+    {
+        return decentralised(doc, request, check);
+    }
     let stability = if check { doc } else { &doc["stability"] };
     let conds = conditions(&stability["conditions"]);
     let certified = doc["certified"].as_bool().unwrap_or(false);
@@ -504,6 +809,7 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
     }
     ResultView {
         check,
+        sections: Vec::new(),
         certified,
         verdict: if certified {
             "Certified".into()

@@ -1,7 +1,7 @@
 // The web form in a real browser: headless Chromium (Debian's package) driven by
 // playwright-core. Run by .ci/run against a running server:
 //   GAINTUNE_URL=http://127.0.0.1:8080 node tests/browser/form.mjs
-// Screenshots go to target/browser/ (result.png, error.png, urdf.png, cancelled.png).
+// Screenshots go to target/browser/ (result, error, urdf, decentralised, cancelled .png).
 //
 // What it checks (issue #14): tune the Pelican preset and find the gains, the
 // condition table and the plots; a bad value is shown by its field with every other
@@ -118,7 +118,24 @@ try {
   check((await page.$$eval("figure svg", (e) => e.length)) >= 3, "the URDF result has its plots");
   await page.screenshot({ path: join(shots, "urdf.png"), fullPage: true });
 
-  // 4. A long tune (the UR5's sound bounds) shows progress and is cancelled.
+  // 4. Bestaoui's decentralised PID on the Stanford arm (issue #15).
+  await page.goto(`${base}/`);
+  await page.check("input[name=source][value=preset]");
+  await page.selectOption("#preset", "stanford_arm_3");
+  await page.selectOption("#law", "decentralised_pid");
+  check(await page.isVisible("#pole"), "the pole field shows for the decentralised law");
+  check(!(await page.isVisible("#settle_within")), "the gravity tuner's fields hide");
+  await page.fill("#q0", "0, 0, 0.5");
+  await page.fill("#q_d", "1, 1, 1");
+  await page.fill("#u_max", "");
+  await page.fill("#pole", "-30");
+  await page.click("#run");
+  await page.waitForSelector("#verdict");
+  check((await page.textContent("#verdict")).includes("Not certified"), "the decentralised law is never certified");
+  check((await page.$$eval("figure svg", (e) => e.length)) >= 3, "the tracking plots are drawn");
+  await page.screenshot({ path: join(shots, "decentralised.png"), fullPage: true });
+
+  // 5. A long tune (the UR5's sound bounds) shows progress and is cancelled.
   const before = await metric("gaintune_work_cancelled_total");
   await page.goto(`${base}/`);
   await page.check("input[name=source][value=urdf]");
@@ -126,6 +143,7 @@ try {
   await page.fill("#tip", "tool0");
   await page.selectOption("#law", "pid_gravity_compensation");
   await page.fill("#q_d", "0.3, -0.5, 0.6, -0.4, 0.5, 0.2");
+  await page.fill("#q0", "");
   await page.fill("#u_max", "150, 150, 150, 28, 28, 28");
   await page.click("#run");
   await page.waitForSelector("#progress[data-on='1']");

@@ -94,6 +94,13 @@ pub fn paper_cases() -> Vec<Case> {
 }
 
 impl Study {
+    /// RK4 steps of one case: (t_f + settle)/δ, rounded up.
+    pub fn steps(&self) -> usize {
+        self.motion()
+            .map(|m| ((m.arrival() + self.settle) / self.dt).ceil() as usize)
+            .unwrap_or(0)
+    }
+
     /// The motion.
     pub fn motion(&self) -> Result<PointToPoint, crate::sim::reference::MotionError> {
         let n = self.q0.len();
