@@ -1,18 +1,43 @@
 //! Bestaoui's Sec. 6 study on the Stanford arm's first three joints (the
-//! `stanford_arm_3` preset): every case, as a table.
+//! `stanford_arm_3` preset), or on a user-supplied arm (the paper's MA23 has no
+//! published parameters: give its URDF), every case as a table.
 //!
-//! Run: `cargo run --release --example bestaoui_study`
+//! Run: `cargo run --release --example bestaoui_study`, or
+//! `cargo run --release --example bestaoui_study -- ARM.urdf TIP_LINK` (the third
+//! body's mass is the one varied, nominal 4 kg, as in the paper).
 
 use gaintune::laws::bestaoui::Variant;
 use gaintune::laws::bestaoui::study::{Study, paper_cases};
 use gaintune::model::presets::stanford_arm_3;
 
 fn main() {
-    let model = match stanford_arm_3() {
-        Ok(m) => m,
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let loaded = match args.as_slice() {
+        [] => stanford_arm_3().map_err(|e| e.to_string()),
+        [path, tip] => std::fs::read_to_string(path)
+            .map_err(|e| format!("{path}: {e}"))
+            .and_then(|text| {
+                gaintune::model::urdf::model_from_urdf(
+                    &text,
+                    Some(tip),
+                    nalgebra::Vector3::new(0.0, 0.0, -9.81),
+                )
+                .map_err(|e| e.to_string())
+            }),
+        _ => Err("usage: bestaoui_study [ARM.urdf TIP_LINK]".into()),
+    };
+    let model = match loaded {
+        Ok(m) if m.dof() == 3 => m,
+        Ok(m) => {
+            eprintln!(
+                "the study needs 3 joints (the paper's first three axes); this chain has {}",
+                m.dof()
+            );
+            std::process::exit(2);
+        }
         Err(e) => {
-            eprintln!("the preset did not load: {e}");
-            std::process::exit(1);
+            eprintln!("the arm did not load: {e}");
+            std::process::exit(2);
         }
     };
     let study = Study::default();
@@ -20,7 +45,8 @@ fn main() {
         .motion()
         .map(|m| gaintune::sim::reference::Reference::arrival(&m));
     println!(
-        "Stanford arm (3 joints), (0,0,0) -> (1,1,0.5), qdot_max 5, qddot_max 7.5, t_f = {:.4} s, p = {}, RK4 dt = {} s, nominal m3 = {} kg",
+        "{} (3 joints), (0,0,0.5) -> (1,1,1.0) (the paper's motion, joint 3 shifted into its travel), qdot_max 5, qddot_max 7.5, t_f = {:.4} s, p = {}, RK4 dt = {} s, nominal m3 = {} kg",
+        model.name,
         t_f.unwrap_or(f64::NAN),
         study.pole,
         study.dt,

@@ -14,12 +14,17 @@ fn run(args: &[&str], stdin: &str) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("binary starts");
-    child
+    // A command refused on its arguments (e.g. `--tip` without `--urdf`) exits
+    // before it reads stdin: the write then meets a closed pipe, which is not a
+    // failure of the command (a flake seen in CI-like runs, 2026-12-18).
+    let written = child
         .stdin
         .take()
         .expect("stdin")
-        .write_all(stdin.as_bytes())
-        .expect("write stdin");
+        .write_all(stdin.as_bytes());
+    if let Err(e) = written {
+        assert_eq!(e.kind(), std::io::ErrorKind::BrokenPipe, "write stdin: {e}");
+    }
     child.wait_with_output().expect("binary finishes")
 }
 

@@ -39,6 +39,10 @@ pub trait TrackingController {
 pub trait Observer {
     /// t, the state (q, q̇, ν), the reference (q_d, q̇_d) and the commanded torque u.
     fn observe(&mut self, t: f64, q: &[f64], qd: &[f64], reference: (&[f64], &[f64]), u: &[f64]);
+
+    /// The torque right after a discrete update at t (u(mΔ⁺): what is held jumps
+    /// there, the state does not). Default: ignored; torque monitors take it.
+    fn after_update(&mut self, _t: f64, _u: &[f64]) {}
 }
 
 /// How a tracking run ended.
@@ -175,6 +179,10 @@ pub fn simulate_tracking(
             let (q, qd, nu) = split(&x);
             controller.update(t, &q, &qd, &nu);
             updates += 1;
+            let u = controller.torque(t, &q, &qd, &nu);
+            for o in observers.iter_mut() {
+                o.after_update(t, &u);
+            }
         }
     }
     let (q, qd, _) = split(&x);
@@ -281,14 +289,25 @@ pub struct PeakTorque {
     pub peak: Vec<f64>,
 }
 
-impl Observer for PeakTorque {
-    fn observe(&mut self, _t: f64, _q: &[f64], _qd: &[f64], _r: (&[f64], &[f64]), u: &[f64]) {
+impl PeakTorque {
+    fn take(&mut self, u: &[f64]) {
         if self.peak.len() < u.len() {
             self.peak.resize(u.len(), 0.0);
         }
         for (p, v) in self.peak.iter_mut().zip(u) {
             *p = p.max(v.abs());
         }
+    }
+}
+
+impl Observer for PeakTorque {
+    fn observe(&mut self, _t: f64, _q: &[f64], _qd: &[f64], _r: (&[f64], &[f64]), u: &[f64]) {
+        self.take(u);
+    }
+    /// The held terms jump at an update: the torque just after it counts too (a
+    /// review found the peak read 4–6 % low without it).
+    fn after_update(&mut self, _t: f64, u: &[f64]) {
+        self.take(u);
     }
 }
 

@@ -21,14 +21,17 @@
 //! ë + K₁ė + K₂e = 0 with K₁ = −2p, K₂ = p² (6), (8), and the PID analogue (7), (9)
 //! (the transcription's signs in (8), (9) are OCR slips: `../shared/reference`).
 //!
-//! **The derivation of w (checked here, the paper prints it twice).** Splitting
-//! Â = A′ + (Â − A′) in the computed-torque correction (4),
-//! ΔΓ = Â[K₁(q̇_d − q̇) + K₂(q_d − q)] = −Â(p²e − 2pė), gives the diagonal loops
+//! **The derivation of w (checked here, the paper prints it three times).** Splitting
+//! Â = A′ + (Â − A′) in the computed-torque correction (4) (with (6)–(8): K₁ = −2p
+//! multiplies the velocity error and K₂ = p² the position error, whichever way (4)
+//! is typeset), ΔΓ = −Â(p²e − 2pė) gives the diagonal loops
 //! K_p(q_d − q) + K_v(q̇_d − q̇) with K_p = p²A′, K_v = −2pA′, and the rest
-//! −(Â − A′)(p²e − 2pė), which is (21). For PID, (5) with K′₁ = −3p, K′₂ = 3p²,
-//! K′₃ = −p³ gives −Â(3p²e − 3pė − p³∫e): (21)'s PID form. Eq. (16) prints the
-//! integral term with a plus sign; (21) and the derivation agree on the minus, and
-//! this module follows them.
+//! −(Â − A′)(p²e − 2pė), which is (21) and agrees with (26). For PID, (5) with
+//! K′₁ = −3p, K′₂ = 3p², K′₃ = −p³ gives −Â(3p²e − 3pė − p³∫e): (21)'s PID form.
+//! Eqs. (15) and (16) as printed lack the leading minus sign of (21) and (26) (their
+//! P and D terms have the wrong sign; (16)'s integral term then matches (21)):
+//! this module follows (21), and a two-joint toy with an exact model confirms it
+//! (the error obeys (s − p)² and (s − p)³ exactly; (15)'s sign leaves a 1.7e-2 error).
 //!
 //! **The inertia schedule** (17)–(19): with A⁰, Aᵐ, Aᶠ the nominal diagonal at
 //! q_d(0), q_d(t_f/2) and q_d(t_f), Mᵢ(τ) = αᵢτ + βᵢ on two halves of τ = t/t_f:

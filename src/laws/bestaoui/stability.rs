@@ -6,8 +6,10 @@
 //!   M = U², (44)); each half of (17)–(19) is linear, so the least entry over the
 //!   motion is the least of its three knots, exactly;
 //! - σᵐ ≤ inf aᵐ and σᴹ ≥ sup aᴹ, the least and greatest eigenvalues of M over the
-//!   motion (M is diagonal, so its entries; exact for the same reason);
-//! - μ = −2p (PD, (28)) or −3p (PID, (58) read as the correction `u = −3n` → μ = −3p);
+//!   motion (M is diagonal, so its entries; exact for the same reason). Units mix as
+//!   the paper's do: kg m² for a revolute joint, kg for a prismatic one;
+//! - μ = −2p (PD, (28)) or −3p (PID, (58) read as the correction `u = −3n` → μ = −3p;
+//!   (57)'s z coefficient −μ²/27 is not consistent with that μ either, another slip);
 //! - the sampling condition (55)–(56): k ≥ sup ‖dÂ/dt‖ along the motion and the bound
 //!   kΔ on how far Â moves within one hold. k is **sampled** (central differences of
 //!   Â(q_d(t)) at `samples` instants): an estimate, never a bound; beside it, the
@@ -79,7 +81,7 @@ pub fn quantities(
         if hi > lo {
             rate = rate.max(spectral_norm(&((a_at(hi) - a_at(lo)) / (hi - lo))));
         }
-        let held = (t / delta).floor() * delta;
+        let held = ((t / delta) + 1e-9).floor() * delta;
         change = change.max(spectral_norm(&(a_at(t) - a_at(held))));
     }
     StabilityQuantities {
@@ -110,7 +112,7 @@ mod tests {
     use crate::sim::reference::PointToPoint;
 
     #[test]
-    fn the_hold_change_stays_within_k_delta_and_sigma_brackets_the_schedule() {
+    fn the_hold_change_stays_within_k_delta_and_grows_with_the_hold() {
         let model = stanford_arm_3().expect("preset");
         let r = PointToPoint::new(&[0.0, 0.0, 0.5], &[1.0, 1.0, 1.0], &[5.0; 3], &[7.5; 3])
             .expect("plans");
@@ -122,12 +124,9 @@ mod tests {
             // sampling of k).
             assert!(s.hold_change <= s.hold_bound * 1.01 + 1e-12, "{s:?}");
             assert!(s.hold_change > 0.0 && s.inertia_rate > 0.0);
-            let sched = InertiaSchedule::new(&model, &r);
-            for k in 0..=100 {
-                for m in sched.at(r.arrival() * f64::from(k) / 100.0) {
-                    assert!(s.sigma_min <= m + 1e-12 && m <= s.sigma_max + 1e-12);
-                }
-            }
+            // A longer hold lets Â move further.
+            let longer = quantities(&model, &r, Variant::Pid, -30.0, 4.0 * delta, 2000);
+            assert!(longer.hold_change > s.hold_change, "{longer:?} vs {s:?}");
         }
     }
 }

@@ -1,5 +1,7 @@
 //! Bestaoui's simulation study (Sec. 6), runnable on any model: the motion
-//! (0, 0, 0) → (1, 1, 0.5) with q̇_max = 5, q̈_max = 7.5, RK4 at δ = 0.0025 s, p = −30,
+//! (0, 0, 0) → (1, 1, 0.5) of the paper, shifted here by 0.5 m on joint 3, i.e.
+//! (0, 0, 0.5) → (1, 1, 1.0) (the same 0.5 m stroke: the Stanford preset's prismatic
+//! joint travels 0.3048–1.27 m, so q₃ = 0 is outside it), with q̇_max = 5, q̈_max = 7.5, RK4 at δ = 0.0025 s, p = −30,
 //! Δ ∈ {0.0025, 0.01, 0.025, 2} s, the nominal third-axis-and-load mass 4 kg against
 //! a simulated 2 or 6 kg, PD and PID. `examples/bestaoui_study.rs` prints the table;
 //! `tests/bestaoui.rs` checks the paper's claims that hold for the data we have.
@@ -62,8 +64,8 @@ pub struct Study {
 impl Default for Study {
     fn default() -> Self {
         Self {
-            q0: vec![0.0, 0.0, 0.0],
-            qf: vec![1.0, 1.0, 0.5],
+            q0: vec![0.0, 0.0, 0.5],
+            qf: vec![1.0, 1.0, 1.0],
             v_max: 5.0,
             a_max: 7.5,
             pole: -30.0,

@@ -8,6 +8,11 @@
 //! in rad (m for a prismatic joint); w (default 1) weighs oscillation against error.
 //! A diverged run, or one that commands more than a given torque limit, costs +∞.
 //!
+//! Known limit (review of #15): E is the norm of all joints, so a triangle motion's
+//! error, which passes near zero where the acceleration reverses, and the sawtooth a
+//! hold leaves both count as oscillation; a per-joint, filtered measure would single
+//! out the oscillations of Figs. 24–27 better.
+//!
 //! The curve J(p) is evaluated on a grid over [p_lo, p_hi] (reported), then argmin's
 //! Brent method refines the best grid point's bracket.
 
