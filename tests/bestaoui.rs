@@ -308,3 +308,49 @@ fn a_batch_job_of_a_decentralised_law_is_reported() {
     assert!(job["gains"]["pole"].as_f64().is_some(), "{report}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// An identity the law must meet whatever the motion: with the exact model and the
+/// discrete level refreshed every RK4 step, the computed torque cancels the dynamics
+/// and the PID's error obeys (s − p)³ from zero initial error, so it stays near zero
+/// and ends at zero. Seeded motions inside the Stanford arm's joint limits.
+#[test]
+fn on_the_exact_model_any_motion_is_tracked_to_zero() {
+    use gaintune::laws::bestaoui::DecentralisedRegulator;
+    use gaintune::sim::reference::{PointToPoint, Reference};
+    use gaintune::sim::tracking::{ErrorNorms, TrackingSettings, simulate_tracking};
+    let model = stanford_arm_3().expect("preset");
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for _ in 0..12 {
+        let q0 = [2.0 * next() - 1.0, 2.0 * next() - 1.0, 0.4 + 0.8 * next()];
+        let qf = [2.0 * next() - 1.0, 2.0 * next() - 1.0, 0.4 + 0.8 * next()];
+        let pole = -10.0 - 60.0 * next();
+        let motion = PointToPoint::new(&q0, &qf, &[3.0; 3], &[6.0; 3]).expect("plans");
+        let mut c = DecentralisedRegulator::new(Variant::Pid, pole, 0.001, &model, &motion);
+        let mut norms = ErrorNorms::new(None, &q0, &qf, motion.arrival());
+        let settings = TrackingSettings {
+            t_final: motion.arrival() + 0.5,
+            dt: 0.001,
+            max_steps: 10_000_000,
+            limit: WorkLimit::none(),
+        };
+        let run = simulate_tracking(&model, &mut c, &q0, &settings, &mut [&mut norms]);
+        assert_eq!(run.status, TrackingStatus::Finished);
+        // The held feedforward lags by at most one step: errors of order δ²·q̈.
+        assert!(
+            norms.max_joint() < 1e-3,
+            "{q0:?} → {qf:?}, p {pole}: {}",
+            norms.max_joint()
+        );
+        assert!(
+            norms.final_joint() < 1e-5,
+            "{q0:?} → {qf:?}, p {pole}: {}",
+            norms.final_joint()
+        );
+    }
+}

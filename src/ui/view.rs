@@ -101,6 +101,13 @@ fn num(v: &Value) -> String {
     }
 }
 
+/// A per-joint array as "a, b, c" (a single value as itself).
+fn list(x: &Value) -> String {
+    x.as_array()
+        .map(|a| a.iter().map(num).collect::<Vec<_>>().join(", "))
+        .unwrap_or_else(|| num(x))
+}
+
 fn text(v: &Value) -> String {
     match v {
         Value::String(s) => s.clone(),
@@ -429,11 +436,6 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
         }
     };
     if v.is_object() {
-        let list = |x: &Value| {
-            x.as_array()
-                .map(|a| a.iter().map(num).collect::<Vec<_>>().join(", "))
-                .unwrap_or_else(|| num(x))
-        };
         for (label, value) in [
             ("status", text(&v["status"])),
             ("passed", text(&v["passed"])),
@@ -753,11 +755,6 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
     let mut verification = Vec::new();
     let verification_missing = if v.is_object() {
         let m = &v["metrics"];
-        let list = |x: &Value| {
-            x.as_array()
-                .map(|a| a.iter().map(num).collect::<Vec<_>>().join(", "))
-                .unwrap_or_else(|| num(x))
-        };
         for (label, value) in [
             ("status", text(&v["status"])),
             ("passed", text(&v["passed"])),
