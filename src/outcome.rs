@@ -338,9 +338,21 @@ pub struct DecentralisedResponse {
     pub stability: crate::laws::bestaoui::stability::StabilityQuantities,
     /// `tune`: the cost J(p) over the pole range and the pole chosen.
     pub pole_tuning: Option<crate::laws::bestaoui::tune::PoleTuning>,
+    /// `tune` with `pole_search.delta_tolerance`: J at the chosen pole for each Δ
+    /// tried, and the Δ chosen (the largest within the tolerance).
+    pub delta_search: Option<DeltaSearch>,
     /// `tune` (at the chosen pole) and `simulate`: the tracking run.
     pub verification: Option<TrackingReport>,
     pub notes: Vec<String>,
+}
+
+/// The search over Δ at the chosen pole.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DeltaSearch {
+    /// [Δ, J(p, Δ)] for each Δ tried, s and the cost's unit.
+    pub costs: Vec<[f64; 2]>,
+    pub tolerance: f64,
+    pub chosen: f64,
 }
 
 /// The motion the regulators track.

@@ -215,6 +215,8 @@ pub struct DecentralisedProblem {
     pub pole_range: [f64; 2],
     pub grid: usize,
     pub oscillation_weight: f64,
+    /// `tune`: search the largest Δ within this relative cost tolerance.
+    pub delta_tolerance: Option<f64>,
 }
 
 /// Which command a [`DecentralisedProblem`] is for.
@@ -240,6 +242,8 @@ pub mod decentralised_defaults {
     pub const POLE_RANGE: [f64; 2] = [-80.0, -5.0];
     pub const GRID: usize = 12;
     pub const OSCILLATION_WEIGHT: f64 = 1.0;
+    /// The holds Δ a Δ search tries, s (those not shorter than the RK4 step).
+    pub const DELTAS: [f64; 8] = [0.0025, 0.005, 0.01, 0.02, 0.025, 0.05, 0.1, 0.2];
     /// Simulated time after the motion's arrival, s.
     pub const SETTLE: f64 = 1.0;
 }

@@ -354,3 +354,53 @@ fn on_the_exact_model_any_motion_is_tracked_to_zero() {
         );
     }
 }
+
+/// The optional search of the largest Δ (issue #15), tuned for an arm that carries
+/// 2 kg more than the controller's model. On tracking error alone (w = 0) the PID
+/// keeps its RMS error within 10 % up to a hold of at least 10 ms (here 25 ms): the
+/// paper's "Δ = 0.01 s is as good as 0.0025 s". With the oscillation counted (w = 1),
+/// the sawtooth each hold leaves (the paper's "oscillation ... at the sample
+/// frequency") costs more, and a shorter or equal hold is kept.
+#[test]
+fn tune_can_pick_the_largest_hold_that_keeps_the_cost() {
+    let search = |w: f64| {
+        let body = format!(
+            r#"{{{STANFORD}, "controller": {{"law": "decentralised_pid", "pole": -30}}, "plant": {{"payload_mass": 2}}, "pole_search": {{"delta_tolerance": 0.1, "oscillation_weight": {w}}}}}"#
+        );
+        let Outcome::Decentralised(d) = answer(Kind::Tune, &body).expect("valid") else {
+            panic!("decentralised")
+        };
+        let s = d.delta_search.clone().expect("a Δ search");
+        assert_eq!(d.gains.delta, s.chosen);
+        assert_eq!(d.verification.as_ref().map(|v| v.plant_payload), Some(2.0));
+        s
+    };
+    let s = search(0.0);
+    assert!(s.costs.len() >= 5, "{s:?}");
+    assert!(s.chosen >= 0.01, "{s:?}");
+    let base = s.costs[0][1];
+    let chosen = s.costs.iter().find(|c| c[0] == s.chosen).expect("tried")[1];
+    assert!(chosen <= 1.1 * base, "{s:?}");
+    // Some longer hold was rejected: the tolerance bites.
+    assert!(
+        s.costs.iter().any(|c| c[0] > s.chosen && c[1] > 1.1 * base),
+        "{s:?}"
+    );
+    let rippled = search(1.0);
+    assert!(
+        rippled.chosen <= s.chosen && rippled.chosen >= 0.005,
+        "{rippled:?}"
+    );
+    let e = answer(
+        Kind::Tune,
+        &format!(
+            r#"{{{STANFORD}, "controller": {{"law": "decentralised_pid"}}, "pole_search": {{"delta_tolerance": -1}}}}"#
+        ),
+    )
+    .expect_err("refused");
+    assert!(
+        e.errors
+            .iter()
+            .any(|f| f.pointer == "/pole_search/delta_tolerance")
+    );
+}

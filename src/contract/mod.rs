@@ -153,6 +153,10 @@ pub struct RawPoleSearch {
     pub grid: Option<f64>,
     /// w of the cost RMS(‖e‖) + w·oscillation: default 1, from 0 to 100.
     pub oscillation_weight: Option<f64>,
+    /// When given, `tune` also picks the largest Δ whose cost at the chosen pole is
+    /// within this relative tolerance of the cost at the shortest Δ tried (from 0 to
+    /// 10, e.g. 0.1 for 10 %).
+    pub delta_tolerance: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]

@@ -1245,8 +1245,8 @@ pub fn decentralised_problem(
     if kind != DecentralisedKind::Tune {
         c.forbid("/pole_search", &raw.pole_search, "used only by tune");
     }
-    if kind != DecentralisedKind::Simulate {
-        c.forbid("/plant", &raw.plant, "used only by simulate");
+    if kind == DecentralisedKind::Check {
+        c.forbid("/plant", &raw.plant, "used only by tune and simulate");
     }
     let default_controller = RawController::default();
     let ctl = raw.controller.as_ref().unwrap_or(&default_controller);
@@ -1386,6 +1386,17 @@ pub fn decentralised_problem(
             }
             ok
         });
+    let delta_tolerance = match search.delta_tolerance {
+        None => Some(None),
+        Some(x) if x.is_finite() && (0.0..=10.0).contains(&x) => Some(Some(x)),
+        Some(x) => {
+            c.push(
+                "/pole_search/delta_tolerance",
+                format!("must be between 0 and 10 (a relative cost increase), got {x}"),
+            );
+            None
+        }
+    };
     let t_final = match raw.t_final {
         None => Some(None),
         Some(t) if t.is_finite() && t > 0.0 && t <= sim_defaults::MAX_T_FINAL => Some(Some(t)),
@@ -1469,6 +1480,7 @@ pub fn decentralised_problem(
             pole_range: pole_range?,
             grid: grid?,
             oscillation_weight: oscillation_weight?,
+            delta_tolerance: delta_tolerance?,
         })
     })();
     c.finish(problem)

@@ -20,9 +20,10 @@ fn run(
     p: &DecentralisedProblem,
     motion: &PointToPoint,
     pole: f64,
+    delta: f64,
     limit: &WorkLimit,
 ) -> TrackingReport {
-    let mut controller = DecentralisedRegulator::new(p.variant, pole, p.delta, &p.nominal, motion);
+    let mut controller = DecentralisedRegulator::new(p.variant, pole, delta, &p.nominal, motion);
     let mut norms = ErrorNorms::new(Some(&p.plant), &p.q0, &p.q_d, motion.arrival());
     let mut peak = PeakTorque::default();
     let mut recording = Recording::every(0.01);
@@ -127,13 +128,62 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
             }
         }
     };
-    let controller = DecentralisedRegulator::new(p.variant, pole, p.delta, &p.nominal, &motion);
+    let mut delta = p.delta;
+    let mut delta_search = None;
+    if let Some(tolerance) = p.delta_tolerance {
+        let problem = |d: f64| tune::PoleProblem {
+            plant: &p.plant,
+            nominal: &p.nominal,
+            reference: &motion,
+            q0: &p.q0,
+            variant: p.variant,
+            delta: d,
+            dt: p.dt,
+            settle: p.t_final.map_or(decentralised_defaults::SETTLE, |t| {
+                (t - motion.arrival()).max(0.0)
+            }),
+            oscillation_weight: p.oscillation_weight,
+            u_max: p.u_max.clone(),
+            limit: limit.clone(),
+        };
+        let mut deltas: Vec<f64> = decentralised_defaults::DELTAS
+            .iter()
+            .copied()
+            .chain(std::iter::once(p.delta))
+            .filter(|d| *d >= p.dt * (1.0 - 1e-9))
+            .collect();
+        deltas.sort_by(f64::total_cmp);
+        deltas.dedup();
+        let costs: Vec<[f64; 2]> = deltas
+            .iter()
+            .map(|d| [*d, problem(*d).evaluate(pole).cost])
+            .collect();
+        if let Some(base) = costs.first().map(|c| c[1]).filter(|c| c.is_finite()) {
+            let within = |c: f64| c.is_finite() && c <= base * (1.0 + tolerance);
+            delta = costs
+                .iter()
+                .filter(|c| within(c[1]))
+                .map(|c| c[0])
+                .fold(deltas[0], f64::max);
+            notes.push(format!(
+                "Δ = {delta} s is the largest hold tried whose cost is within {:.0} % of the shortest's ({} s)",
+                100.0 * tolerance,
+                deltas[0]
+            ));
+        }
+        delta_search = Some(crate::outcome::DeltaSearch {
+            costs,
+            tolerance,
+            chosen: delta,
+        });
+    }
+    let controller = DecentralisedRegulator::new(p.variant, pole, delta, &p.nominal, &motion);
     let at = |t: f64| controller.gains(t);
     let t_f = motion.arrival();
     let (g0, gm, gf) = (at(0.0), at(0.5 * t_f), at(t_f));
     let gains = DecentralisedGains {
         pole,
-        delta: p.delta,
+        delta,
         variant: p.variant,
         schedule: controller.schedule.clone(),
         kp: [g0.0, gm.0, gf.0],
@@ -144,7 +194,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
         stability::quantities(&p.nominal, &motion, p.variant, pole, p.delta, RATE_SAMPLES);
     let verification = match p.kind {
         DecentralisedKind::Check => None,
-        _ => Some(run(p, &motion, pole, limit)),
+        _ => Some(run(p, &motion, pole, delta, limit)),
     };
     let mut reasons = vec!["bestaoui.no_certificate".to_string()];
     if !stability.schedule_positive {
@@ -186,6 +236,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
         gains,
         stability,
         pole_tuning,
+        delta_search,
         verification,
         notes,
     }
