@@ -37,8 +37,8 @@
 //!   control_toolbox differentiates the error, and a step gives a derivative kick);
 //!   and add g(q) outside the PID (`pid_controller`'s feed-forward is a gain on the
 //!   reference, not a gravity torque).
-//! - MuJoCo: a `<pid>` has two controls per joint, ctrl[2k] the position target and
-//!   ctrl[2k + 1] the velocity target (keep it 0); its only anti-windup is the
+//! - MuJoCo: a `<pid>` has two controls per joint, `ctrl[2k]` the position target and
+//!   `ctrl[2k + 1]` the velocity target (keep it 0); its only anti-windup is the
 //!   `imax` clamp (no back-calculation), so under saturation it differs from the
 //!   ros2_control export. Gravity: the body's `gravcomp` or `qfrc_applied`.
 //!

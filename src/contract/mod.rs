@@ -1,13 +1,13 @@
 //! The JSON contract (`docs/contract.md`): request types as they arrive (this file),
-//! the JSON reader with its shape limits ([`json`]), and the validation of raw
-//! requests into the problems the core runs ([`validation`]). The problems
+//! the JSON reader with its shape limits (`json.rs`), and the validation of raw
+//! requests into the problems the core runs (`validation.rs`). The problems
 //! (`crate::problem`) and the responses (`crate::outcome`) live outside the wire
 //! module and are re-exported here for the edges.
 //!
 //! Parsing happens once, here, at the edge (ripgrep's lowargs → hiargs): the raw
 //! types mirror the JSON exactly (unknown fields rejected), and [`tune_problem`] /
 //! [`check_problem`] turn them into [`TuneProblem`] / [`CheckProblem`], or an
-//! [`InvalidInput`] with one JSON pointer per offending field.
+//! [`InvalidInput`](crate::InvalidInput) with one JSON pointer per offending field.
 
 use serde::Deserialize;
 use serde::de::{self, Deserializer, SeqAccess, Visitor};

@@ -15,10 +15,13 @@
 //!   ([`Controller::torque`], [`Controller::integral_rate`],
 //!   [`Controller::lyapunov`]).
 //!
-//! Adding a law (Bestaoui's decentralised regulators, issue #15) is a folder with a
-//! type implementing [`Controller`] and a unit implementing [`Law`], plus its entry
-//! in [`REGISTRY`]; its name is already in [`LawName`]. Nothing outside this module
-//! matches on a law.
+//! Adding a regulation law with a certificate is a folder with a type implementing
+//! [`Controller`] and a unit implementing [`Law`], plus its entry in [`REGISTRY`] and
+//! its name in [`LawName`]. Bestaoui's decentralised regulators ([`bestaoui`], issue
+//! #15) track a motion and have no certificate: they implement
+//! `sim::tracking::TrackingController` instead, and `execute::run` routes their
+//! requests (`contract::is_decentralised`) to `bestaoui::answer`. Outside this module
+//! and those two routing points, nothing matches on a law.
 //!
 //! Invariant: the law-neutral parts of a certificate (M ≻ 0 proved on the domain,
 //! bounds over a full turn, revolute joints, the assumption that the commanded
@@ -52,9 +55,10 @@ pub enum LawName {
     PidGravityCompensation,
     /// Arimoto–Miyazaki Sec. 1: PD with gravity compensation ([`arimoto`]).
     PdGravityCompensation,
-    /// Bestaoui: decentralised pole-placement PD (not available yet).
+    /// Bestaoui: decentralised pole-placement PD ([`bestaoui`]; not in [`REGISTRY`]:
+    /// a tracking law without a certificate, routed by `contract::is_decentralised`).
     DecentralisedPd,
-    /// Bestaoui: decentralised pole-placement PID (not available yet).
+    /// Bestaoui: decentralised pole-placement PID ([`bestaoui`]).
     DecentralisedPid,
 }
 

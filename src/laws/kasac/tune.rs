@@ -311,7 +311,7 @@ fn round4(v: &[f64]) -> Vec<f64> {
     v.iter().map(|x| (x * 1e4).round() / 1e4).collect()
 }
 
-/// What the torque limits allow Kasac's law ([`TorqueFeasibility`]), with T = √n·k_g
+/// What the torque limits allow Kasac's law ([`TorqueFeasibility`](crate::outcome::TorqueFeasibility)), with T = √n·k_g
 /// the value λ_m{K_P} must exceed (Property 5, sufficient form) and p = shaped_peak:
 /// - per joint with K_P set per joint: the proportional torque T·d + K̄_P,i·p(d) is
 ///   continuous and increasing in the step d (p is nondecreasing, K̄_P ≥ 0), so the
