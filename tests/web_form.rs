@@ -475,6 +475,16 @@ async fn the_form_tunes_a_decentralised_regulator() {
     for plot in ["plot-q", "plot-u", "plot-e", "plot-front"] {
         assert!(element(&html, "figure", plot).contains("<svg"), "{plot}");
     }
+    // The Δ search shows its table.
+    let mut searched = pairs.to_vec();
+    searched.push(("pole", "-30"));
+    searched.push(("delta_tolerance", "0.1"));
+    let (status, html) = send(app(), "POST", "/", encode(&searched), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        html.contains("Δ search") && html.contains("(chosen)"),
+        "Δ search table"
+    );
     // A positive pole is refused by its field.
     let mut bad = pairs.to_vec();
     bad.push(("pole", "30"));

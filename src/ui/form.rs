@@ -58,6 +58,8 @@ pub struct FormState {
     pub delta: String,
     pub v_max: String,
     pub a_max: String,
+    /// `tune` of a decentralised law: the Δ search's relative cost tolerance.
+    pub delta_tolerance: String,
     /// The bearer token, when the server wants one (never put in the URL).
     pub token: String,
 }
@@ -350,6 +352,13 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
         if !motion.is_empty() {
             request.insert("motion".into(), Value::Object(motion));
         }
+        if !check && let Some(v) = r.take(optional_number("delta_tolerance", &form.delta_tolerance))
+        {
+            request.insert(
+                "pole_search".into(),
+                json!({"delta_tolerance": json_number(v)}),
+            );
+        }
         if !r.problems.is_empty() {
             return Err(r.problems);
         }
@@ -452,6 +461,7 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
         },
         ["motion", "v_max", ..] => "v_max",
         ["motion", "a_max", ..] => "a_max",
+        ["pole_search", "delta_tolerance", ..] => "delta_tolerance",
         ["tuning", "settle_within", ..] => "settle_within",
         ["tuning", "max_overshoot", ..] => "max_overshoot",
         _ => return None,

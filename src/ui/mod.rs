@@ -164,7 +164,13 @@ const FIELDS: [(&str, &str, &str, &str); 27] = [
     ),
 ];
 
-const DECENTRALISED: [(&str, &str, &str, &str); 4] = [
+const DECENTRALISED: [(&str, &str, &str, &str); 5] = [
+    (
+        "delta_tolerance",
+        "Δ search tolerance",
+        "",
+        "decentralised tune: pick the largest Δ whose cost is within this fraction of the shortest's (e.g. 0.1); empty: keep Δ",
+    ),
     (
         "pole",
         "Pole p",
@@ -347,6 +353,7 @@ impl FormState {
             "delta" => &self.delta,
             "v_max" => &self.v_max,
             "a_max" => &self.a_max,
+            "delta_tolerance" => &self.delta_tolerance,
             _ => "",
         }
     }

@@ -400,6 +400,27 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
         title: "What Bestaoui's Sec. 5 lets us compute".into(),
         rows: stability_rows,
     }];
+    if let Some(costs) = doc["delta_search"]["costs"].as_array() {
+        let chosen = doc["delta_search"]["chosen"].as_f64();
+        sections.push(FactSection {
+            title: format!(
+                "Δ search: the largest hold within {} of the shortest's cost",
+                num(&doc["delta_search"]["tolerance"])
+            ),
+            rows: costs
+                .iter()
+                .map(|c| {
+                    let d = c[0].as_f64();
+                    let mark = if d.is_some() && d == chosen {
+                        " (chosen)"
+                    } else {
+                        ""
+                    };
+                    (format!("Δ = {} s{mark}", num(&c[0])), num(&c[1]))
+                })
+                .collect(),
+        });
+    }
     let m = &doc["motion"];
     sections.push(FactSection {
         title: "Motion".into(),
