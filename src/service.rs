@@ -422,15 +422,8 @@ impl Drop for CancelOnDrop {
 /// The admission ticket and the slot's permit move into the blocking task, so a
 /// slot is free exactly when its work has stopped; dropping this future (client gone,
 /// deadline) cancels the work, which stops at its next budget check.
-/// [`compute`] for the web form ([`crate::ui`]), whose work renders a page.
-pub(crate) async fn compute_html(
-    state: &AppState,
-    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
-) -> Response {
-    compute(state, work).await
-}
-
-async fn compute(
+/// The web form ([`crate::ui`]) uses it too: its work renders a page.
+pub(crate) async fn compute(
     state: &AppState,
     work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
 ) -> Response {

@@ -209,6 +209,14 @@ pub fn parse_request(text: &str) -> Result<RawRequest, InvalidInput> {
 
 /// Deserialises an already-parsed JSON value into a [`RawRequest`].
 pub fn raw_request_from_value(value: &serde_json::Value) -> Result<RawRequest, InvalidInput> {
+    typed_from_value(value)
+}
+
+/// Reads a request object of type `T` from a parsed document: not an object is an
+/// error at the root, a structural error names its pointer.
+pub(super) fn typed_from_value<T: serde::de::DeserializeOwned>(
+    value: &serde_json::Value,
+) -> Result<T, InvalidInput> {
     if !value.is_object() {
         return Err(InvalidInput::field(
             "",
@@ -218,14 +226,11 @@ pub fn raw_request_from_value(value: &serde_json::Value) -> Result<RawRequest, I
             ),
         ));
     }
-    serde_path_to_error::deserialize(value).map_err(|e| {
-        let pointer = path_to_pointer(e.path());
-        let detail = e.inner().to_string();
-        InvalidInput::field(pointer, detail)
-    })
+    serde_path_to_error::deserialize(value)
+        .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))
 }
 
-pub(super) fn json_kind(value: &serde_json::Value) -> &'static str {
+fn json_kind(value: &serde_json::Value) -> &'static str {
     match value {
         serde_json::Value::Null => "null",
         serde_json::Value::Bool(_) => "a boolean",
@@ -236,7 +241,7 @@ pub(super) fn json_kind(value: &serde_json::Value) -> &'static str {
     }
 }
 
-pub(super) fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
+fn path_to_pointer(path: &serde_path_to_error::Path) -> String {
     use serde_path_to_error::Segment;
     let mut pointer = String::new();
     for segment in path.iter() {

@@ -2,7 +2,6 @@
 //! offending field is named by its JSON pointer, all of them at once ([`Checker`]);
 //! a problem that comes out carries the guarantees the core relies on.
 
-use super::json::{json_kind, path_to_pointer};
 use super::*;
 use crate::bounds::{BoundsInput, BoundsMethod, RobotBounds, Sign};
 use crate::error::InvalidInput;
@@ -903,17 +902,7 @@ pub fn parse_bounds_request(text: &str) -> Result<RawBoundsRequest, InvalidInput
 pub fn bounds_request_from_value(
     value: &serde_json::Value,
 ) -> Result<RawBoundsRequest, InvalidInput> {
-    if !value.is_object() {
-        return Err(InvalidInput::field(
-            "",
-            format!(
-                "the request must be a JSON object, got {}",
-                json_kind(value)
-            ),
-        ));
-    }
-    serde_path_to_error::deserialize(value)
-        .map_err(|e| InvalidInput::field(path_to_pointer(e.path()), e.inner().to_string()))
+    super::json::typed_from_value(value)
 }
 
 /// Validates a `bounds` request document into the model robot to bound.

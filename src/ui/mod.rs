@@ -24,7 +24,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use crate::execute::{self, Kind};
-use crate::service::{AppState, compute_html};
+use crate::service::{AppState, compute};
 use crate::work::WorkLimit;
 use form::FormState;
 
@@ -485,7 +485,7 @@ pub(crate) async fn submit(
         }
     };
     if slow {
-        compute_html(&state, move |limit| run(page, limit)).await
+        compute(&state, move |limit| run(page, limit)).await
     } else {
         run(page, &WorkLimit::none())
     }

@@ -87,25 +87,27 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
             PointToPoint::at_rest(&p.q0)
         }
     };
+    // The closed loop a pole (and a hold Δ) is scored on.
+    let pole_problem = |delta: f64| tune::PoleProblem {
+        plant: &p.plant,
+        nominal: &p.nominal,
+        reference: &motion,
+        q0: &p.q0,
+        variant: p.variant,
+        delta,
+        dt: p.dt,
+        settle: p.t_final.map_or(decentralised_defaults::SETTLE, |t| {
+            (t - motion.arrival()).max(0.0)
+        }),
+        oscillation_weight: p.oscillation_weight,
+        u_max: p.u_max.clone(),
+        limit: limit.clone(),
+    };
     let mut pole_tuning = None;
     let pole = match p.pole {
         Some(pole) => pole,
         None => {
-            let problem = tune::PoleProblem {
-                plant: &p.plant,
-                nominal: &p.nominal,
-                reference: &motion,
-                q0: &p.q0,
-                variant: p.variant,
-                delta: p.delta,
-                dt: p.dt,
-                settle: p.t_final.map_or(decentralised_defaults::SETTLE, |t| {
-                    (t - motion.arrival()).max(0.0)
-                }),
-                oscillation_weight: p.oscillation_weight,
-                u_max: p.u_max.clone(),
-                limit: limit.clone(),
-            };
+            let problem = pole_problem(p.delta);
             let t = problem.tune(p.pole_range[0], p.pole_range[1], p.grid);
             let best = t.as_ref().map(|t| t.best);
             pole_tuning = t;
@@ -131,21 +133,6 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
     let mut delta = p.delta;
     let mut delta_search = None;
     if let Some(tolerance) = p.delta_tolerance {
-        let problem = |d: f64| tune::PoleProblem {
-            plant: &p.plant,
-            nominal: &p.nominal,
-            reference: &motion,
-            q0: &p.q0,
-            variant: p.variant,
-            delta: d,
-            dt: p.dt,
-            settle: p.t_final.map_or(decentralised_defaults::SETTLE, |t| {
-                (t - motion.arrival()).max(0.0)
-            }),
-            oscillation_weight: p.oscillation_weight,
-            u_max: p.u_max.clone(),
-            limit: limit.clone(),
-        };
         let mut deltas: Vec<f64> = decentralised_defaults::DELTAS
             .iter()
             .copied()
@@ -156,7 +143,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
         deltas.dedup();
         let costs: Vec<[f64; 2]> = deltas
             .iter()
-            .map(|d| [*d, problem(*d).evaluate(pole).cost])
+            .map(|d| [*d, pole_problem(*d).evaluate(pole).cost])
             .collect();
         if let Some(base) = costs.first().map(|c| c[1]).filter(|c| c.is_finite()) {
             let within = |c: f64| c.is_finite() && c <= base * (1.0 + tolerance);
