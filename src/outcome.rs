@@ -405,7 +405,7 @@ pub struct TrackingReport {
     pub peak_torque: Vec<f64>,
     pub torque_limit_exceeded: bool,
     /// Every 10 ms: t, q, q_d, u.
-    pub trajectory: crate::sim::tracking::Recording,
+    pub trajectory: crate::sim::observers::Recording,
 }
 
 /// The documented body of `POST /v1/tune`: a law's tune response.

@@ -316,8 +316,9 @@ fn a_batch_job_of_a_decentralised_law_is_reported() {
 #[test]
 fn on_the_exact_model_any_motion_is_tracked_to_zero() {
     use gaintune::laws::bestaoui::DecentralisedRegulator;
+    use gaintune::sim::observers::ErrorNorms;
     use gaintune::sim::reference::{PointToPoint, Reference};
-    use gaintune::sim::tracking::{ErrorNorms, TrackingSettings, simulate_tracking};
+    use gaintune::sim::tracking::{TrackingSettings, simulate_tracking};
     let model = stanford_arm_3().expect("preset");
     let mut seed = 0x9e37_79b9_7f4a_7c15u64;
     let mut next = || {

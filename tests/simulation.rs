@@ -568,3 +568,44 @@ fn simulate_on_a_urdf_computes_sound_bounds_only_when_asked() {
     assert!(!given.bounds_not_asked);
     assert!(given.model.detail.guarantee.starts_with("recorded"));
 }
+
+/// Regression (issue #15's restructuring): the overshoot and the peak torque were
+/// read at step ends and output samples only, so an adaptive run with long steps
+/// read both low. They are now read on the dense output every millisecond; a loose
+/// DOPRI5 run (steps of tens of ms on this slow PD loop) must agree with a 0.1 ms
+/// RK4 run (whose step ends are dense enough to be the truth) to the interpolation
+/// error of a 1 ms scan. (Read at step ends, joint 1's overshoot was 2.9e-3 low
+/// and joint 2's peak torque 1e-3 low here.)
+#[test]
+fn overshoot_and_peak_torque_are_read_between_step_ends() {
+    let mut loose = gravity_compensated(0.0, 0.0);
+    loose.method = Method::Dopri5 {
+        rtol: 1e-5,
+        atol: 1e-7,
+    };
+    loose.samples = 11;
+    // Joint 1 starts away from its target, joint 2 on its own: joint 2's torque
+    // then peaks inside the run (the coupling), not at t = 0.
+    loose.q0 = vec![-0.4, loose.q_d[1]];
+    let mut fine = loose.clone();
+    fine.method = Method::Rk4 { dt: 1e-4 };
+    let loose = simulate(&loose).expect("runs");
+    let fine = simulate(&fine).expect("runs");
+    let longest = loose.integrator.dt_max.expect("steps");
+    assert!(
+        longest > 0.02,
+        "the loose run's steps must be long: {longest} s"
+    );
+    for i in 0..2 {
+        let (a, b) = (loose.metrics.overshoot[i], fine.metrics.overshoot[i]);
+        assert!(
+            b > 1e-3 && (a - b).abs() <= 1e-4 * b,
+            "joint {i}: overshoot {a} (dopri5, steps up to {longest} s) vs {b} (rk4 0.1 ms)"
+        );
+        let (a, b) = (loose.metrics.peak_torque[i], fine.metrics.peak_torque[i]);
+        assert!(
+            (a - b).abs() <= 1e-4 * b,
+            "joint {i}: peak torque {a} vs {b}"
+        );
+    }
+}

@@ -19,7 +19,7 @@
 //! [`Controller`] and a unit implementing [`Law`], plus its entry in [`REGISTRY`] and
 //! its name in [`LawName`]. Bestaoui's decentralised regulators ([`bestaoui`], issue
 //! #15) track a motion and have no certificate: they implement
-//! `sim::tracking::TrackingController` instead, and `execute::run` routes their
+//! `sim::closed_loop::LoopController` instead, and `execute::run` routes their
 //! requests (`contract::is_decentralised`) to `bestaoui::answer`. Outside this module
 //! and those two routing points, nothing matches on a law.
 //!

@@ -97,6 +97,7 @@ pub enum Interpolant<'a> {
 impl Interpolant<'_> {
     /// The state at θ ∈ [0, 1] of the step.
     pub fn at(&self, theta: f64) -> DVector<f64> {
+        // In place (one allocation): this runs for every dense-output read.
         match self {
             Interpolant::Hermite { x0, f0, x1, f1, h } => {
                 let t2 = theta * theta;
@@ -105,11 +106,26 @@ impl Interpolant<'_> {
                 let h10 = t3 - 2.0 * t2 + theta;
                 let h01 = -2.0 * t3 + 3.0 * t2;
                 let h11 = t3 - t2;
-                *x0 * h00 + *f0 * (h10 * h) + *x1 * h01 + *f1 * (h11 * h)
+                let mut out = (*x0).clone();
+                out *= h00;
+                out.axpy(h10 * h, f0, 1.0);
+                out.axpy(h01, x1, 1.0);
+                out.axpy(h11 * h, f1, 1.0);
+                out
             }
             Interpolant::Dopri { r } => {
+                // r0 + θ(r1 + s(r2 + θ(r3 + s·r4))), s = 1 − θ, by Horner from inside.
                 let s = 1.0 - theta;
-                &r[0] + (&r[1] + (&r[2] + (&r[3] + &r[4] * s) * theta) * s) * theta
+                let mut out = r[4].clone();
+                out *= s;
+                out += &r[3];
+                out *= theta;
+                out += &r[2];
+                out *= s;
+                out += &r[1];
+                out *= theta;
+                out += &r[0];
+                out
             }
         }
     }

@@ -1,12 +1,19 @@
 //! Closed-loop simulation of a tuned controller on a model: the evidence beside the
 //! certificate.
 //!
-//! State x = (q, q̇, ν, I₁, I₂) with ν the integral state and I₁ = ∫q̃ᵀs(q̃)dt,
-//! I₂ = ∫‖q̇‖²dt integrated with the same scheme. The plant is the model's forward
-//! dynamics (ABA) with, if asked, actuator saturation at `u_max`, viscous and Coulomb
-//! friction (Coulomb smoothed as F_c·tanh(q̇/v_s), v_s = 1e-3 rad/s, so the right-hand
-//! side stays Lipschitz), a payload different from the controller's model, and a
-//! discrete-time controller held between samples (zero-order hold).
+//! The pieces (issue #15): [`closed_loop`] is the one integration loop (plant,
+//! [`closed_loop::LoopController`], observers, running costs); [`observers`] gathers
+//! the metrics; [`reference`] gives targets that move; [`tracking`] is the RK4
+//! tracking run of Bestaoui's study. This module is the regulation simulator built
+//! from them: [`simulate`] wraps a law's gains as a `LoopController` (with a
+//! zero-order hold at `controller_rate`), observes the step response, the peak torque
+//! and a resampled trajectory, integrates Kasac's I₁ = ∫q̃ᵀs(q̃)dt and I₂ = ∫‖q̇‖²dt
+//! as running costs, and evaluates the law's Lyapunov function on the resampled run
+//! afterwards. The plant is the model's forward dynamics (ABA, or the 2R closed form)
+//! with, if asked, actuator saturation at `u_max`, viscous and Coulomb friction
+//! (Coulomb smoothed as F_c·tanh(q̇/v_s), v_s = 1e-3 rad/s, so the right-hand side
+//! stays Lipschitz) and a payload different from the controller's model. The target is
+//! constant: the certificates are for regulation.
 //!
 //! Laws:
 //! - Kasac's saturated PID (10)–(12) with Ψ_P of (56): u = −Ψ_P(q̃)q̃ − K_D q̇ − K_I ν,
@@ -21,19 +28,21 @@
 //! exact compensation, V = ½q̇ᵀMq̇ + ½q̃ᵀBq̃; for Arimoto's PID, W of (29) with its α,
 //! in ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) (the bias of a wrong payload).
 
+pub mod closed_loop;
 pub mod integrate;
+pub mod observers;
 pub mod reference;
 pub mod tracking;
 
 use std::time::{Duration, Instant};
 
-use nalgebra::DVector;
-
 use crate::gains::Saturation;
 use crate::laws::{ClosedLoop, Gains};
 use crate::model::Model;
-use crate::model::dynamics::{aba, mass_matrix};
-use integrate::{Budget, Interpolant, StopReason, Tolerance};
+use crate::model::dynamics::mass_matrix;
+use closed_loop::{Integrand, LoopController, Plant};
+use integrate::{Budget, StopReason};
+use observers::{PeakTorque, Resampled, StepResponse};
 
 /// Which integrator, with its settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -80,8 +89,7 @@ pub struct SimProblem {
     pub limit: crate::work::WorkLimit,
 }
 
-/// Smoothing velocity of Coulomb friction, rad/s.
-pub const COULOMB_SMOOTHING: f64 = 1e-3;
+pub use closed_loop::COULOMB_SMOOTHING;
 /// |x|∞ beyond which a run is diverged.
 pub const DIVERGENCE_LIMIT: f64 = 1e6;
 /// RK4's stability limit on the negative real axis, |λ|·dt ≤ 2.785.
@@ -274,6 +282,123 @@ pub fn check_rk4_step(problem: &SimProblem, dt: f64) -> Result<(), UnstableStep>
     Ok(())
 }
 
+/// A regulation law in the loop: its torque at the measured state, or, with a
+/// controller rate, the torque computed at the last sample and held until the next
+/// (zero-order hold). The target is constant: the certificates are for regulation.
+struct Regulation<'a> {
+    law: &'a Gains,
+    closed_loop: ClosedLoop<'a>,
+    /// 1/rate, s (None: continuous).
+    period: Option<f64>,
+    held: Option<Vec<f64>>,
+}
+
+impl LoopController for Regulation<'_> {
+    fn period(&self) -> Option<f64> {
+        self.period
+    }
+    fn update(&mut self, _t: f64, q: &[f64], qdot: &[f64], nu: &[f64]) {
+        if self.period.is_some() {
+            self.held = Some(self.law.torque(&self.closed_loop, q, qdot, nu));
+        }
+    }
+    fn torque(&self, _t: f64, q: &[f64], qdot: &[f64], nu: &[f64]) -> Vec<f64> {
+        match &self.held {
+            Some(u) => u.clone(),
+            None => self.law.torque(&self.closed_loop, q, qdot, nu),
+        }
+    }
+    fn reference(&self, _t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let n = self.closed_loop.q_d.len();
+        (self.closed_loop.q_d.to_vec(), vec![0.0; n], vec![0.0; n])
+    }
+    fn target(&self, _t: f64) -> std::borrow::Cow<'_, [f64]> {
+        std::borrow::Cow::Borrowed(self.closed_loop.q_d)
+    }
+    fn integral_rate(&self, error: f64) -> f64 {
+        self.law.integral_rate(error)
+    }
+}
+
+/// I₁'s rate, q̃ᵀs(q̃) (Kasac (46)).
+struct SaturatedErrorEnergy(Saturation);
+
+impl Integrand for SaturatedErrorEnergy {
+    fn rate(&self, q: &[f64], _qdot: &[f64], q_d: &[f64]) -> f64 {
+        q.iter()
+            .zip(q_d)
+            .map(|(a, b)| {
+                let e = a - b;
+                e * self.0.eval(e)
+            })
+            .sum()
+    }
+}
+
+/// I₂'s rate, ‖q̇‖².
+struct KineticRate;
+
+impl Integrand for KineticRate {
+    fn rate(&self, _q: &[f64], qdot: &[f64], _q_d: &[f64]) -> f64 {
+        qdot.iter().map(|v| v * v).sum()
+    }
+}
+
+/// The law's Lyapunov function along a resampled run, and whether it never rose by
+/// more than the integration's tolerance: relative to V there, plus a floor relative
+/// to V's largest value, and an absolute one for a run that starts at rest on its
+/// target (V ≈ 0 throughout): the energy ½K_P·b² of an error of one settling-band
+/// floor b on every joint, times 1e-6, below anything the run resolves (the rounding
+/// of the gravity compensation alone moves V by ~1e-25).
+fn lyapunov_trace(
+    problem: &SimProblem,
+    cl: &ClosedLoop<'_>,
+    alpha: f64,
+    run: &Resampled,
+) -> Option<(LyapunovReport, bool)> {
+    let floor = 1e-6
+        * 0.5
+        * problem.law.stiffness().iter().map(|k| k.abs()).sum::<f64>()
+        * SETTLE_BAND_FLOOR
+        * SETTLE_BAND_FLOOR;
+    let traj = &run.trajectory;
+    let mut t = Vec::with_capacity(traj.t.len());
+    let mut values: Vec<f64> = Vec::with_capacity(traj.t.len());
+    let mut scale = 0.0f64;
+    let mut increase = f64::NEG_INFINITY;
+    let mut ok = true;
+    for k in 0..traj.t.len() {
+        let Some(v) = problem
+            .law
+            .lyapunov(cl, alpha, &traj.q[k], &traj.qdot[k], &run.nu[k])
+        else {
+            continue;
+        };
+        scale = scale.max(v.abs());
+        if let Some(&prev) = values.last() {
+            increase = increase.max(v - prev);
+            if v > prev + 1e-6 * prev.abs() + 1e-10 * scale + floor {
+                ok = false;
+            }
+        }
+        t.push(traj.t[k]);
+        values.push(v);
+    }
+    let (&initial, &last) = (values.first()?, values.last()?);
+    Some((
+        LyapunovReport {
+            function: problem.law.lyapunov_function(),
+            alpha,
+            initial,
+            last,
+            largest_increase: if increase.is_finite() { increase } else { 0.0 },
+            t,
+            values,
+        },
+        ok,
+    ))
+}
+
 /// Runs the closed loop. Never panics on a validated problem; an unstable RK4 step is
 /// refused before running.
 pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> {
@@ -284,297 +409,62 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     }
     let start = Instant::now();
     let phase = problem.limit.phase(problem.time_limit);
-    let budget = Budget {
-        max_steps: problem.max_steps,
-        phase: Some(phase),
-        divergence_limit: DIVERGENCE_LIMIT,
+    let settings = closed_loop::Settings {
+        t_final: problem.t_final,
+        method: problem.method,
+        budget: Budget {
+            max_steps: problem.max_steps,
+            phase: Some(phase),
+            divergence_limit: DIVERGENCE_LIMIT,
+        },
     };
-    let mut x = DVector::zeros(3 * n + 2);
-    for i in 0..n {
-        x[i] = problem.q0[i];
-    }
-    let samples = problem.samples.max(2);
-    let times: Vec<f64> = (0..samples)
-        .map(|k| problem.t_final * k as f64 / (samples - 1) as f64)
-        .collect();
-    let mut traj = Trajectory {
-        t: Vec::with_capacity(samples),
-        q: Vec::with_capacity(samples),
-        qdot: Vec::with_capacity(samples),
-        u: Vec::with_capacity(samples),
+    let plant = Plant {
+        model: &problem.plant,
+        closed_form: problem.closed_form.as_ref(),
+        u_max: problem.u_max.as_deref(),
+        viscous: &problem.viscous,
+        coulomb: &problem.coulomb,
     };
-    let delta: Vec<f64> = (0..n).map(|i| problem.q_d[i] - problem.q0[i]).collect();
-    let band: Vec<f64> = delta.iter().map(|d| settle_band(*d)).collect();
-    let mut peak = vec![0.0f64; n];
-    let mut overshoot = vec![0.0f64; n];
-    let mut lyap_ok = true;
-    // The energy ½K_P·b² of an error of one settling-band floor on every joint, times
-    // 1e-6: below anything the run resolves. A run at rest on its target has V ≈ 0,
-    // and the rounding of the gravity compensation alone moves it by ~1e-25.
-    let lyap_floor = 1e-6
-        * 0.5
-        * problem.law.stiffness().iter().map(|k| k.abs()).sum::<f64>()
-        * SETTLE_BAND_FLOOR
-        * SETTLE_BAND_FLOOR;
-    let mut lyap_prev: Option<f64> = None;
-    let mut lyap_scale = 0.0f64;
-    let mut lyap_first: Option<f64> = None;
-    let mut lyap_increase = f64::NEG_INFINITY;
-    let mut lyap_series: (Vec<f64>, Vec<f64>) = (Vec::new(), Vec::new());
-    let alpha = problem.alpha;
-
-    let mut held: Option<Vec<f64>> = None;
-    let rate_period = problem.controller_rate.map(|r| 1.0 / r);
     let cl = problem.closed_loop();
-    // The commanded torque at a state (the held one under zero-order hold).
-    let command = |x: &DVector<f64>, held: &Option<Vec<f64>>| -> Vec<f64> {
-        match held {
-            Some(u) => u.clone(),
-            None => {
-                let s = x.as_slice();
-                problem
-                    .law
-                    .torque(&cl, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
-            }
-        }
+    let mut controller = Regulation {
+        law: &problem.law,
+        closed_loop: problem.closed_loop(),
+        period: problem.controller_rate.map(|r| 1.0 / r),
+        held: None,
     };
-    let mut next_sample = 1usize;
-    let mut record = |t: f64, x: &DVector<f64>, u: &[f64], traj: &mut Trajectory| {
-        let s = x.as_slice();
-        let (q, qd, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
-        traj.t.push(t);
-        traj.q.push(q.to_vec());
-        traj.qdot.push(qd.to_vec());
-        traj.u.push(u.to_vec());
-        if let Some(a) = alpha
-            && let Some(v) = problem.law.lyapunov(&cl, a, q, qd, nu)
-        {
-            lyap_scale = lyap_scale.max(v.abs());
-            lyap_series.0.push(t);
-            lyap_series.1.push(v);
-            lyap_first.get_or_insert(v);
-            if let Some(prev) = lyap_prev {
-                lyap_increase = lyap_increase.max(v - prev);
-            }
-            if let Some(prev) = lyap_prev
-                // Tolerance for integration error: relative to V here, plus a floor
-                // relative to V's largest value, and an absolute one (`lyap_floor`)
-                // for a run that starts at rest on its target (V ≈ 0 throughout).
-                && v > prev + 1e-6 * prev.abs() + 1e-10 * lyap_scale + lyap_floor
-            {
-                lyap_ok = false;
-            }
-            lyap_prev = Some(v);
-        }
-    };
-    let mut observe = |x: &DVector<f64>, u: &[f64]| {
-        for i in 0..n {
-            peak[i] = peak[i].max(u[i].abs());
-            overshoot[i] = overshoot[i].max((x[i] - problem.q_d[i]) * delta[i].signum());
-        }
-    };
-
-    // The last time each joint left its band (0: it never was outside), located on
-    // each step's dense output to SETTLE_RESOLUTION: a step's end and the output
-    // samples alone quantise a settling time to the step or the output grid.
-    let mut exits: Vec<Option<f64>> = vec![Some(0.0); n];
-    let outside = |x: &DVector<f64>, i: usize| (x[i] - problem.q_d[i]).abs() > band[i];
-    // Whether each joint was outside its band at the end of the last step (the
-    // start of the next): the common step (≤ 1 ms) then costs no interpolation.
-    let mut was_outside: Vec<bool> = (0..n)
-        .map(|i| (problem.q0[i] - problem.q_d[i]).abs() > band[i])
-        .collect();
-    let locate_exits = |t0: f64,
-                        t1: f64,
-                        p: &Interpolant<'_>,
-                        end: &DVector<f64>,
-                        exits: &mut Vec<Option<f64>>,
-                        was_outside: &mut Vec<bool>| {
-        if t1 <= t0 {
-            return;
-        }
-        let parts = ((t1 - t0) / SETTLE_RESOLUTION).ceil().clamp(1.0, 1e6) as usize;
-        for k in 1..=parts {
-            let theta = k as f64 / parts as f64;
-            let inner;
-            let here = if k == parts {
-                end
-            } else {
-                inner = p.at(theta);
-                &inner
-            };
-            for (i, exit) in exits.iter_mut().enumerate() {
-                let out = outside(here, i);
-                if out {
-                    *exit = Some(t0 + theta * (t1 - t0));
-                } else if was_outside[i] {
-                    // It left the band between θ − 1/parts and θ: bisect.
-                    let (mut lo, mut hi) = ((k - 1) as f64 / parts as f64, theta);
-                    while (hi - lo) * (t1 - t0) > 1e-7 {
-                        let mid = 0.5 * (lo + hi);
-                        if outside(&p.at(mid), i) {
-                            lo = mid;
-                        } else {
-                            hi = mid;
-                        }
-                    }
-                    *exit = Some(t0 + hi * (t1 - t0));
-                }
-                was_outside[i] = out;
-            }
-        }
-    };
-
-    let mut t = 0.0;
-    let mut stats_total = (0usize, 0usize, 0usize, f64::INFINITY, 0.0f64);
-    let mut stop = StopReason::Finished;
-    let mut h_next = 1e-4;
-    let mut t_reached = 0.0;
-    // Sample at t = 0.
-    {
-        let u0 = command(&x, &held);
-        observe(&x, &u0);
-        record(0.0, &x, &u0, &mut traj);
-    }
-    while t < problem.t_final && stop == StopReason::Finished {
-        let t_seg = match rate_period {
-            Some(p) => {
-                held = Some({
-                    let s = x.as_slice();
-                    problem
-                        .law
-                        .torque(&cl, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
-                });
-                (t + p).min(problem.t_final)
-            }
-            None => problem.t_final,
-        };
-        let held_now = held.clone();
-        let mut rhs = |_t: f64, x: &DVector<f64>| -> DVector<f64> {
-            let s = x.as_slice();
-            let (q, qd) = (&s[..n], &s[n..2 * n]);
-            let u = command(x, &held_now);
-            let tau: Vec<f64> = (0..n)
-                .map(|i| {
-                    let applied = match &problem.u_max {
-                        Some(l) => u[i].clamp(-l[i], l[i]),
-                        None => u[i],
-                    };
-                    let coulomb = if problem.coulomb[i] == 0.0 {
-                        0.0
-                    } else {
-                        problem.coulomb[i] * (qd[i] / COULOMB_SMOOTHING).tanh()
-                    };
-                    applied - problem.viscous[i] * qd[i] - coulomb
-                })
-                .collect();
-            let mut dx = DVector::zeros(3 * n + 2);
-            let qdd = match (&problem.closed_form, n) {
-                (Some(cf), 2) => cf
-                    .forward_dynamics([q[0], q[1]], [qd[0], qd[1]], [tau[0], tau[1]])
-                    .map(|a| DVector::from_column_slice(&a)),
-                _ => aba(&problem.plant, q, qd, &tau),
-            };
-            let Some(qdd) = qdd else {
-                dx.fill(f64::NAN);
-                return dx;
-            };
-            let mut i1 = 0.0;
-            for i in 0..n {
-                let e = q[i] - problem.q_d[i];
-                let s = problem.saturation.eval(e);
-                dx[i] = qd[i];
-                dx[n + i] = qdd[i];
-                dx[2 * n + i] = problem.law.integral_rate(e);
-                i1 += e * s;
-            }
-            dx[3 * n] = i1;
-            dx[3 * n + 1] = qd.iter().map(|v| v * v).sum();
-            dx
-        };
-        let held_for_dense = held.clone();
-        let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
-            let end = p.at(1.0);
-            let u_end = command(&end, &held_for_dense);
-            locate_exits(t0, t1, p, &end, &mut exits, &mut was_outside);
-            observe(&end, &u_end);
-            while next_sample < times.len() && times[next_sample] <= t1 + 1e-12 {
-                let ts = times[next_sample];
-                let theta = if t1 > t0 {
-                    ((ts - t0) / (t1 - t0)).clamp(0.0, 1.0)
-                } else {
-                    1.0
-                };
-                let xs = p.at(theta);
-                let us = command(&xs, &held_for_dense);
-                observe(&xs, &us);
-                record(ts, &xs, &us, &mut traj);
-                next_sample += 1;
-            }
-        };
-        let stats = match problem.method {
-            Method::Rk4 { dt } => {
-                integrate::rk4(&mut rhs, t, t_seg, &mut x, dt, &budget, &mut dense)
-            }
-            Method::Dopri5 { rtol, atol } => {
-                let (s, h) = integrate::dopri5(
-                    &mut rhs,
-                    t,
-                    t_seg,
-                    &mut x,
-                    Tolerance { rtol, atol },
-                    h_next,
-                    &budget,
-                    &mut dense,
-                );
-                h_next = h;
-                s
-            }
-        };
-        stats_total.0 += stats.steps;
-        stats_total.1 += stats.rejected;
-        stats_total.2 += stats.evaluations;
-        if stats.steps > 0 {
-            stats_total.3 = stats_total.3.min(stats.dt_min);
-            stats_total.4 = stats_total.4.max(stats.dt_max);
-        }
-        stop = stats.stop;
-        t_reached = stats.t_end;
-        t = t_seg;
-    }
+    let mut response = StepResponse::new(&problem.q0, &problem.q_d);
+    let mut peak = PeakTorque::on_dense_output();
+    let mut resampled = Resampled::uniform(problem.t_final, problem.samples);
+    let run = closed_loop::run(
+        &plant,
+        &mut controller,
+        &problem.q0,
+        &settings,
+        &[&SaturatedErrorEnergy(problem.saturation), &KineticRate],
+        &mut [&mut response, &mut peak, &mut resampled],
+    );
     let wall = start.elapsed();
-    let status = match stop {
+    let t_reached = run.t_end;
+    let finished = run.stop == StopReason::Finished;
+    let status = match run.stop {
         StopReason::Diverged | StopReason::StepTooSmall => Status::Diverged,
         StopReason::Budget => Status::BudgetExhausted,
-        StopReason::Finished => {
-            let inside = (0..n).all(|i| (x[i] - problem.q_d[i]).abs() <= band[i]);
-            if inside {
-                Status::Settled
-            } else {
-                Status::NotSettled
-            }
-        }
+        StopReason::Finished if response.inside(&run.q) => Status::Settled,
+        StopReason::Finished => Status::NotSettled,
     };
-    let finished = stop == StopReason::Finished;
-    let i1 = x[3 * n];
-    let i2 = x[3 * n + 1];
+    let (i1, i2) = (run.integrals[0], run.integrals[1]);
     let index = i1 + problem.tau * problem.tau * i2;
-    let settling_time = (0..n)
-        .map(|i| {
-            let inside_now = (x[i] - problem.q_d[i]).abs() <= band[i];
-            if finished && inside_now {
-                exits[i]
-            } else {
-                None
-            }
-        })
-        .collect();
+    let peak = if peak.peak.len() == n {
+        peak.peak
+    } else {
+        vec![0.0; n]
+    };
     let torque_limit_exceeded = problem
         .u_max
         .as_ref()
         .is_some_and(|l| peak.iter().zip(l).any(|(p, l)| p > l));
     let mut notes = Vec::new();
-    match stop {
+    match run.stop {
         StopReason::Diverged => notes.push(format!(
             "diverged at t = {t_reached:.6} s: the state left |x| ≤ {DIVERGENCE_LIMIT:e} or became non-finite"
         )),
@@ -587,47 +477,29 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         }),
         StopReason::Finished => {}
     }
-    let lyapunov_nonincreasing = match (alpha, ()) {
-        (None, _) => {
+    let mut lyapunov = None;
+    let lyapunov_nonincreasing = match problem.alpha {
+        None => {
             notes.push(
                 "lyapunov_nonincreasing is null: no certified α (the gains are not certified)"
                     .into(),
             );
             None
         }
-        (Some(_), _) if !finished => None,
-        (Some(a), _) => {
-            let s = x.as_slice();
-            if problem
-                .law
-                .lyapunov(&cl, a, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
-                .is_some()
-            {
+        Some(_) if !finished => None,
+        Some(a) => match lyapunov_trace(problem, &cl, a, &resampled) {
+            Some((report, ok)) => {
                 if problem.u_max.is_some() && torque_limit_exceeded {
                     notes.push("the torque limit saturated the actuators: the Lyapunov argument assumes the commanded torque is applied".into());
                 }
-                Some(lyap_ok)
-            } else {
+                lyapunov = Some(report);
+                Some(ok)
+            }
+            None => {
                 notes.push("lyapunov_nonincreasing is null: the law's Lyapunov function needs exact gravity compensation or K_I > 0".into());
                 None
             }
-        }
-    };
-    let lyapunov_detail = match (alpha, lyap_first, lyap_prev, lyapunov_nonincreasing) {
-        (Some(a), Some(first), Some(last), Some(_)) => Some(LyapunovReport {
-            function: problem.law.lyapunov_function(),
-            alpha: a,
-            initial: first,
-            last,
-            largest_increase: if lyap_increase.is_finite() {
-                lyap_increase
-            } else {
-                0.0
-            },
-            t: lyap_series.0,
-            values: lyap_series.1,
-        }),
-        _ => None,
+        },
     };
     let bound_holds = match problem.performance_bound {
         Some(b) if finished => Some(index <= b),
@@ -642,34 +514,34 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         status,
         t_final: problem.t_final,
         joints: problem.plant.joint_names(),
-        settle_band: band,
+        settle_band: response.band.clone(),
         plant_payload: None,
         metrics: Metrics {
             i1,
             i2,
             index,
-            overshoot,
-            settling_time,
-            final_error: (0..n).map(|i| x[i] - problem.q_d[i]).collect(),
+            overshoot: response.overshoot.clone(),
+            settling_time: response.settling_times(finished, &run.q),
+            final_error: (0..n).map(|i| run.q[i] - problem.q_d[i]).collect(),
             peak_torque: peak,
             torque_limit_exceeded,
         },
         bound_holds,
         lyapunov_nonincreasing,
-        lyapunov: lyapunov_detail,
+        lyapunov,
         integrator: IntegratorReport {
             method,
-            steps: stats_total.0,
-            rejected_steps: stats_total.1,
-            evaluations: stats_total.2,
-            dt_min: stats_total.3.is_finite().then_some(stats_total.3),
-            dt_max: (stats_total.4 > 0.0).then_some(stats_total.4),
+            steps: run.steps,
+            rejected_steps: run.rejected_steps,
+            evaluations: run.evaluations,
+            dt_min: run.dt_min,
+            dt_max: run.dt_max,
             rtol,
             atol,
             fastest_pole: pole,
             wall_time_s: wall.as_secs_f64(),
         },
-        trajectory: traj,
+        trajectory: resampled.trajectory,
         notes,
     })
 }

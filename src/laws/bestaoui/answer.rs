@@ -6,11 +6,10 @@ use crate::outcome::{
     DecentralisedGains, DecentralisedMotion, DecentralisedResponse, TrackingReport,
 };
 use crate::problem::{DecentralisedKind, DecentralisedProblem, decentralised_defaults};
+use crate::sim::observers::{ErrorNorms, PeakTorque, Recording};
 use crate::sim::reference::{PointToPoint, Reference};
 use crate::sim::settle_band;
-use crate::sim::tracking::{
-    ErrorNorms, PeakTorque, Recording, TrackingSettings, TrackingStatus, simulate_tracking,
-};
+use crate::sim::tracking::{TrackingSettings, TrackingStatus, simulate_tracking};
 use crate::work::WorkLimit;
 
 /// Instants at which Â's rate is sampled for (55)–(56).

@@ -48,8 +48,8 @@ use nalgebra::DMatrix;
 
 use crate::model::Model;
 use crate::model::dynamics::{mass_matrix, rnea};
+use crate::sim::closed_loop::LoopController;
 use crate::sim::reference::Reference;
-use crate::sim::tracking::TrackingController;
 
 /// PD (20)–(23) or PID (24)–(25).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize, utoipa::ToSchema)]
@@ -195,7 +195,7 @@ impl<'a> DecentralisedRegulator<'a> {
     }
 }
 
-impl TrackingController for DecentralisedRegulator<'_> {
+impl LoopController for DecentralisedRegulator<'_> {
     fn period(&self) -> Option<f64> {
         Some(self.delta)
     }
@@ -250,8 +250,9 @@ impl TrackingController for DecentralisedRegulator<'_> {
 mod tests {
     use super::*;
     use crate::model::presets::stanford_arm_3;
+    use crate::sim::observers::ErrorNorms;
     use crate::sim::reference::PointToPoint;
-    use crate::sim::tracking::{ErrorNorms, TrackingSettings, simulate_tracking};
+    use crate::sim::tracking::{TrackingSettings, simulate_tracking};
     use crate::work::WorkLimit;
 
     fn motion() -> PointToPoint {

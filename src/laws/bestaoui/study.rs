@@ -9,8 +9,9 @@
 use super::{DecentralisedRegulator, Variant};
 use crate::model::dynamics::mass_matrix;
 use crate::model::{Model, ModelError};
+use crate::sim::observers::ErrorNorms;
 use crate::sim::reference::{PointToPoint, Reference};
-use crate::sim::tracking::{ErrorNorms, TrackingSettings, TrackingStatus, simulate_tracking};
+use crate::sim::tracking::{TrackingSettings, TrackingStatus, simulate_tracking};
 use crate::work::WorkLimit;
 
 /// One case of the study.

@@ -18,8 +18,9 @@
 
 use super::{DecentralisedRegulator, Variant};
 use crate::model::Model;
+use crate::sim::observers::{ErrorNorms, PeakTorque};
 use crate::sim::reference::Reference;
-use crate::sim::tracking::{ErrorNorms, TrackingSettings, TrackingStatus, simulate_tracking};
+use crate::sim::tracking::{TrackingSettings, TrackingStatus, simulate_tracking};
 use crate::work::WorkLimit;
 
 /// One point of the curve.
@@ -83,7 +84,7 @@ impl PoleProblem<'_> {
         );
         let target = self.reference.at(self.reference.arrival()).0;
         let mut norms = ErrorNorms::new(None, self.q0, &target, self.reference.arrival());
-        let mut peak = crate::sim::tracking::PeakTorque::default();
+        let mut peak = PeakTorque::default();
         let settings = TrackingSettings {
             t_final: self.reference.arrival() + self.settle,
             dt: self.dt,

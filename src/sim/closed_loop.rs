@@ -1,0 +1,668 @@
+//! The closed-loop engine: one integration loop for every controller gaintune
+//! simulates (issue #15).
+//!
+//! Three pieces meet here and nowhere else:
+//! - the **plant** ([`Plant`]): the model's forward dynamics (ABA, or a closed form),
+//!   with the actuator's torque limit and the joints' friction;
+//! - the **controller** behind one interface ([`LoopController`]): the reference it
+//!   tracks, its own state, a discrete level updated at its own rate (every Δ s, what
+//!   is held until the next update) and the torque it commands in between;
+//! - the **observers** ([`Observer`]), which gather every metric: they see each
+//!   sample, each update and each accepted step with its dense output. The loop
+//!   itself computes no metric.
+//!
+//! State x = (q, q̇, ν, c) with ν the controller's integral state, ν̇ᵢ =
+//! `integral_rate`(qᵢ − q_d,ᵢ(t)), and c the running costs ([`Integrand`]s, such as
+//! Kasac's I₁ and I₂), integrated with the same scheme as the state so that a cost is
+//! as accurate as the trajectory. Time is cut into segments at the controller's update
+//! instants t_m = mΔ (and t_final): what is held changes only at a segment's ends, and
+//! the integrator (fixed-step RK4 or adaptive DOPRI5) runs within a segment.
+//!
+//! A run ends early on divergence (‖x‖∞ > [`super::DIVERGENCE_LIMIT`] or a non-finite
+//! state), when DOPRI5's step collapses, on its step budget, or when its
+//! [`crate::work::Phase`] says stop: the reason is a value ([`StopReason`]), never a
+//! panic or a hang.
+
+use std::borrow::Cow;
+use std::cell::OnceCell;
+
+use nalgebra::DVector;
+
+use super::Method;
+use super::integrate::{self, Budget, Interpolant, StopReason, Tolerance};
+use crate::model::Model;
+use crate::model::dynamics::aba;
+use crate::model::presets::Planar2r;
+
+/// Smoothing velocity of Coulomb friction, rad/s: F_c·tanh(q̇/v_s) keeps the
+/// right-hand side Lipschitz.
+pub const COULOMB_SMOOTHING: f64 = 1e-3;
+
+/// The simulated arm and what stands between the command and its joints.
+#[derive(Debug, Clone, Copy)]
+pub struct Plant<'a> {
+    /// The arm (with its actual payload).
+    pub model: &'a Model,
+    /// The same arm in closed form (a planar 2R): its forward dynamics replace ABA
+    /// when given. It must describe the same arm as `model` (tests check this).
+    pub closed_form: Option<&'a Planar2r>,
+    /// Actuator saturation: the applied torque is the command clamped to ±u_max,
+    /// N m per joint (None: the command is delivered).
+    pub u_max: Option<&'a [f64]>,
+    /// Viscous friction per joint, N m s/rad (empty: none).
+    pub viscous: &'a [f64],
+    /// Coulomb friction per joint, N m, smoothed by [`COULOMB_SMOOTHING`] (empty: none).
+    pub coulomb: &'a [f64],
+}
+
+impl<'a> Plant<'a> {
+    /// The arm alone: torque delivered, no friction.
+    pub fn rigid(model: &'a Model) -> Self {
+        Self {
+            model,
+            closed_form: None,
+            u_max: None,
+            viscous: &[],
+            coulomb: &[],
+        }
+    }
+
+    /// q̈ for the command `u` at (q, q̇): saturation, then friction, then the
+    /// forward dynamics. `None` when M(q) is singular.
+    pub fn acceleration(&self, q: &[f64], qdot: &[f64], u: &[f64]) -> Option<DVector<f64>> {
+        let tau: Vec<f64> = (0..q.len())
+            .map(|i| {
+                let applied = match self.u_max {
+                    Some(l) => u[i].clamp(-l[i], l[i]),
+                    None => u[i],
+                };
+                let viscous = self.viscous.get(i).map_or(0.0, |b| b * qdot[i]);
+                let coulomb = match self.coulomb.get(i) {
+                    Some(&c) if c != 0.0 => c * (qdot[i] / COULOMB_SMOOTHING).tanh(),
+                    _ => 0.0,
+                };
+                applied - viscous - coulomb
+            })
+            .collect();
+        match (self.closed_form, q.len()) {
+            (Some(cf), 2) => cf
+                .forward_dynamics([q[0], q[1]], [qdot[0], qdot[1]], [tau[0], tau[1]])
+                .map(|a| DVector::from_column_slice(&a)),
+            _ => aba(self.model, q, qdot, &tau),
+        }
+    }
+}
+
+/// A controller in the loop: regulation laws (with or without a zero-order hold) and
+/// Bestaoui's two-level regulators alike.
+pub trait LoopController {
+    /// Its update period Δ, s (`None`: it has no discrete level and is updated once,
+    /// at t = 0).
+    fn period(&self) -> Option<f64>;
+    /// The discrete level at t = mΔ: recompute what is held until the next update,
+    /// from the measured state (q, q̇) and the integral state ν.
+    fn update(&mut self, t: f64, q: &[f64], qdot: &[f64], nu: &[f64]);
+    /// The commanded torque at time t (the continuous level), N m (N for a prismatic
+    /// joint) per joint.
+    fn torque(&self, t: f64, q: &[f64], qdot: &[f64], nu: &[f64]) -> Vec<f64>;
+    /// The reference it tracks: q_d(t), q̇_d(t), q̈_d(t).
+    fn reference(&self, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>);
+    /// q_d(t) alone, what the right-hand side needs (ν̇ and the running costs):
+    /// borrowed when the target is constant, so the hot loop does not allocate for it.
+    fn target(&self, t: f64) -> Cow<'_, [f64]> {
+        Cow::Owned(self.reference(t).0)
+    }
+    /// ν̇ᵢ for the joint error eᵢ = qᵢ − q_d,ᵢ(t). Default: eᵢ (ν = ∫e dt).
+    fn integral_rate(&self, error: f64) -> f64 {
+        error
+    }
+}
+
+/// The closed loop at one instant, as observers see it.
+#[derive(Debug, Clone, Copy)]
+pub struct Sample<'a> {
+    /// Time, s.
+    pub t: f64,
+    pub q: &'a [f64],
+    pub qdot: &'a [f64],
+    /// The controller's integral state.
+    pub nu: &'a [f64],
+    /// The reference q_d(t) and q̇_d(t).
+    pub q_d: &'a [f64],
+    pub qdot_d: &'a [f64],
+    /// The commanded torque (before saturation), N m per joint.
+    pub u: &'a [f64],
+}
+
+/// A [`Sample`] that owns its values (one evaluated on a step's dense output).
+#[derive(Debug, Clone, PartialEq)]
+pub struct OwnedSample {
+    pub t: f64,
+    pub q: Vec<f64>,
+    pub qdot: Vec<f64>,
+    pub nu: Vec<f64>,
+    pub q_d: Vec<f64>,
+    pub qdot_d: Vec<f64>,
+    pub u: Vec<f64>,
+}
+
+impl OwnedSample {
+    pub fn view(&self) -> Sample<'_> {
+        Sample {
+            t: self.t,
+            q: &self.q,
+            qdot: &self.qdot,
+            nu: &self.nu,
+            q_d: &self.q_d,
+            qdot_d: &self.qdot_d,
+            u: &self.u,
+        }
+    }
+}
+
+/// One accepted step [t₀, t₁] with its dense output (RK4: cubic Hermite; DOPRI5:
+/// its 4th-order continuous extension).
+pub struct Step<'a> {
+    pub t0: f64,
+    pub t1: f64,
+    /// The loop at t₁ (the state the step reached).
+    pub end: &'a OwnedSample,
+    end_state: &'a DVector<f64>,
+    n: usize,
+    interpolant: &'a Interpolant<'a>,
+    controller: &'a dyn LoopController,
+    /// The step read every [`SCAN_SPACING`] (shared by the observers that scan it).
+    scan: OnceCell<Vec<ScanPoint>>,
+}
+
+/// One point of [`Step::scan`]: the interpolated state (a scan has about a thousand
+/// points per simulated second, so it holds no more).
+#[derive(Debug, Clone)]
+pub struct ScanPoint {
+    pub t: f64,
+    x: DVector<f64>,
+    n: usize,
+}
+
+impl ScanPoint {
+    pub fn q(&self) -> &[f64] {
+        &self.x.as_slice()[..self.n]
+    }
+}
+
+/// The spacing of [`Step::scan`], s: 1 ms (the settling time's first resolution,
+/// [`super::SETTLE_RESOLUTION`]).
+pub const SCAN_SPACING: f64 = super::SETTLE_RESOLUTION;
+
+impl Step<'_> {
+    /// q at θ ∈ [0, 1] of the step (the cheap part of a sample: no torque, no
+    /// reference).
+    pub fn q_at(&self, theta: f64) -> Vec<f64> {
+        if theta >= 1.0 {
+            return self.end.q.clone();
+        }
+        let x = self.interpolant.at(theta);
+        x.as_slice()[..self.n].to_vec()
+    }
+
+    /// The step at θₖ = k/K, k = 1..K, K = ⌈(t₁ − t₀)/[`SCAN_SPACING`]⌉ (the last is
+    /// [`Step::end`]): computed once per step, however many observers read it.
+    pub fn scan(&self) -> &[ScanPoint] {
+        self.scan.get_or_init(|| {
+            let span = self.t1 - self.t0;
+            let parts = (span / SCAN_SPACING).ceil().clamp(1.0, 1e6) as usize;
+            (1..=parts)
+                .map(|k| {
+                    let theta = k as f64 / parts as f64;
+                    let x = if k == parts {
+                        self.end_state.clone()
+                    } else {
+                        self.interpolant.at(theta)
+                    };
+                    ScanPoint {
+                        t: self.t0 + theta * span,
+                        x,
+                        n: self.n,
+                    }
+                })
+                .collect()
+        })
+    }
+
+    /// The commanded torque at a point of the scan, N m per joint.
+    pub fn torque_at(&self, point: &ScanPoint) -> Vec<f64> {
+        let (s, n) = (point.x.as_slice(), self.n);
+        self.controller
+            .torque(point.t, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+    }
+
+    /// The whole sample at time `t` ∈ [t₀, t₁] (clamped into the step).
+    pub fn sample_at_time(&self, t: f64) -> OwnedSample {
+        let theta = if self.t1 > self.t0 {
+            ((t - self.t0) / (self.t1 - self.t0)).clamp(0.0, 1.0)
+        } else {
+            1.0
+        };
+        let x = self.interpolant.at(theta);
+        sample(self.controller, self.n, t, &x)
+    }
+}
+
+fn sample(controller: &dyn LoopController, n: usize, t: f64, x: &DVector<f64>) -> OwnedSample {
+    let s = x.as_slice();
+    let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
+    let u = controller.torque(t, q, qdot, nu);
+    let (q_d, qdot_d, _) = controller.reference(t);
+    OwnedSample {
+        t,
+        q: q.to_vec(),
+        qdot: qdot.to_vec(),
+        nu: nu.to_vec(),
+        q_d,
+        qdot_d,
+        u,
+    }
+}
+
+/// Gathers metrics from a run. The engine calls, in time order: `observe` at t = 0
+/// and at the end of every accepted step, `step` for every accepted step (before
+/// `observe` at its end), and `after_update` right after each discrete update.
+pub trait Observer {
+    /// The loop at a step's end (and at t = 0).
+    fn observe(&mut self, sample: &Sample<'_>);
+
+    /// The loop right after a discrete update at t (u(mΔ⁺): what is held jumps there,
+    /// the state does not). Default: ignored; torque monitors take it.
+    fn after_update(&mut self, _sample: &Sample<'_>) {}
+
+    /// An accepted step with its dense output, for what must be located between step
+    /// ends (settling times, resampling). Default: ignored.
+    fn step(&mut self, _step: &Step<'_>) {}
+}
+
+/// A running cost ċ = rate(q, q̇, q_d) integrated alongside the state.
+pub trait Integrand {
+    fn rate(&self, q: &[f64], qdot: &[f64], q_d: &[f64]) -> f64;
+}
+
+/// How a run is integrated and when it must stop.
+#[derive(Debug, Clone, Copy)]
+pub struct Settings<'a> {
+    /// Simulated time, s.
+    pub t_final: f64,
+    pub method: Method,
+    /// Step budget, deadline and divergence limit.
+    pub budget: Budget<'a>,
+}
+
+/// What a run did.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Run {
+    pub stop: StopReason,
+    /// The time reached, s.
+    pub t_end: f64,
+    pub steps: usize,
+    pub rejected_steps: usize,
+    pub evaluations: usize,
+    pub dt_min: Option<f64>,
+    pub dt_max: Option<f64>,
+    /// Controller updates (discrete-level instants, t = 0 included).
+    pub updates: usize,
+    /// The last state reached (the last finite one on divergence).
+    pub q: Vec<f64>,
+    pub qdot: Vec<f64>,
+    pub nu: Vec<f64>,
+    /// Each [`Integrand`]'s integral over [0, t_end], in the order given.
+    pub integrals: Vec<f64>,
+}
+
+/// Simulates `controller` on `plant` from rest at `q0` (ν = 0, c = 0), telling every
+/// observer what happens. An RK4 step must suit the loop's fastest pole (|λ|·δ ≤
+/// 2.785); one that does not ends as `Diverged`.
+pub fn run(
+    plant: &Plant<'_>,
+    controller: &mut dyn LoopController,
+    q0: &[f64],
+    settings: &Settings<'_>,
+    integrands: &[&dyn Integrand],
+    observers: &mut [&mut dyn Observer],
+) -> Run {
+    let n = plant.model.dof();
+    let width = 3 * n + integrands.len();
+    let mut x = DVector::zeros(width);
+    for i in 0..n.min(q0.len()) {
+        x[i] = q0[i];
+    }
+    let split = |x: &DVector<f64>| {
+        let s = x.as_slice();
+        (
+            s[..n].to_vec(),
+            s[n..2 * n].to_vec(),
+            s[2 * n..3 * n].to_vec(),
+        )
+    };
+    let period = controller.period().filter(|p| p.is_finite() && *p > 0.0);
+    {
+        let (q, qdot, nu) = split(&x);
+        controller.update(0.0, &q, &qdot, &nu);
+    }
+    let mut updates = 1usize;
+    {
+        let s = sample(&*controller, n, 0.0, &x);
+        for o in observers.iter_mut() {
+            o.observe(&s.view());
+        }
+    }
+    let mut t = 0.0;
+    let mut totals = (0usize, 0usize, 0usize, f64::INFINITY, 0.0f64);
+    let mut stop = StopReason::Finished;
+    let mut t_end = 0.0;
+    let mut h_next = 1e-4;
+    // Segment ends land on multiples of Δ (and on t_final); a boundary within a
+    // rounding of the current time is the current time.
+    while t < settings.t_final - 1e-12 && stop == StopReason::Finished {
+        let t_next = match period {
+            Some(p) => ((t / p + 1e-9).floor() + 1.0) * p,
+            None => settings.t_final,
+        }
+        .min(settings.t_final);
+        let ctrl: &dyn LoopController = &*controller;
+        let mut rhs = |t: f64, x: &DVector<f64>| -> DVector<f64> {
+            let s = x.as_slice();
+            let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
+            let u = ctrl.torque(t, q, qdot, nu);
+            let r = ctrl.target(t);
+            let mut dx = DVector::zeros(width);
+            let Some(qddot) = plant.acceleration(q, qdot, &u) else {
+                dx.fill(f64::NAN);
+                return dx;
+            };
+            for i in 0..n {
+                dx[i] = qdot[i];
+                dx[n + i] = qddot[i];
+                dx[2 * n + i] = ctrl.integral_rate(q[i] - r[i]);
+            }
+            for (k, c) in integrands.iter().enumerate() {
+                dx[3 * n + k] = c.rate(q, qdot, &r);
+            }
+            dx
+        };
+        let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
+            let end_state = p.at(1.0);
+            let end = sample(ctrl, n, t1, &end_state);
+            let step = Step {
+                t0,
+                t1,
+                end: &end,
+                end_state: &end_state,
+                n,
+                interpolant: p,
+                controller: ctrl,
+                scan: OnceCell::new(),
+            };
+            for o in observers.iter_mut() {
+                o.step(&step);
+            }
+            for o in observers.iter_mut() {
+                o.observe(&end.view());
+            }
+        };
+        let budget = &settings.budget;
+        let stats = match settings.method {
+            Method::Rk4 { dt } => {
+                integrate::rk4(&mut rhs, t, t_next, &mut x, dt, budget, &mut dense)
+            }
+            Method::Dopri5 { rtol, atol } => {
+                let (s, h) = integrate::dopri5(
+                    &mut rhs,
+                    t,
+                    t_next,
+                    &mut x,
+                    Tolerance { rtol, atol },
+                    h_next,
+                    budget,
+                    &mut dense,
+                );
+                h_next = h;
+                s
+            }
+        };
+        totals.0 += stats.steps;
+        totals.1 += stats.rejected;
+        totals.2 += stats.evaluations;
+        if stats.steps > 0 {
+            totals.3 = totals.3.min(stats.dt_min);
+            totals.4 = totals.4.max(stats.dt_max);
+        }
+        stop = stats.stop;
+        t_end = stats.t_end;
+        t = t_next;
+        if stop == StopReason::Finished && period.is_some() && t < settings.t_final - 1e-12 {
+            let (q, qdot, nu) = split(&x);
+            controller.update(t, &q, &qdot, &nu);
+            updates += 1;
+            let s = sample(&*controller, n, t, &x);
+            for o in observers.iter_mut() {
+                o.after_update(&s.view());
+            }
+        }
+    }
+    let (q, qdot, nu) = split(&x);
+    Run {
+        stop,
+        t_end,
+        steps: totals.0,
+        rejected_steps: totals.1,
+        evaluations: totals.2,
+        dt_min: totals.3.is_finite().then_some(totals.3),
+        dt_max: (totals.4 > 0.0).then_some(totals.4),
+        updates,
+        q,
+        qdot,
+        nu,
+        integrals: x.as_slice()[3 * n..].to_vec(),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::dynamics::gravity_torque;
+    use crate::model::presets::Planar2r;
+
+    /// PD with exact gravity compensation on a moving target (a test controller,
+    /// not a law): u = g(q) − K_P(q − q_d(t)) − K_D(q̇ − q̇_d(t)), with a discrete
+    /// level that counts its updates.
+    struct Pd<'a> {
+        model: &'a Model,
+        period: Option<f64>,
+        updates: Vec<f64>,
+    }
+
+    impl LoopController for Pd<'_> {
+        fn period(&self) -> Option<f64> {
+            self.period
+        }
+        fn update(&mut self, t: f64, _q: &[f64], _qdot: &[f64], _nu: &[f64]) {
+            self.updates.push(t);
+        }
+        fn torque(&self, t: f64, q: &[f64], qdot: &[f64], _nu: &[f64]) -> Vec<f64> {
+            let (r, rd, _) = self.reference(t);
+            let g = gravity_torque(self.model, q);
+            (0..2)
+                .map(|i| g[i] - 100.0 * (q[i] - r[i]) - 20.0 * (qdot[i] - rd[i]))
+                .collect()
+        }
+        fn reference(&self, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+            let w = 2.0;
+            (
+                vec![0.3 * (w * t).sin(), 0.2],
+                vec![0.3 * w * (w * t).cos(), 0.0],
+                vec![-0.3 * w * w * (w * t).sin(), 0.0],
+            )
+        }
+    }
+
+    /// Records the order of the engine's calls.
+    #[derive(Default)]
+    struct Calls {
+        log: Vec<(&'static str, f64)>,
+    }
+
+    impl Observer for Calls {
+        fn observe(&mut self, s: &Sample<'_>) {
+            self.log.push(("observe", s.t));
+        }
+        fn after_update(&mut self, s: &Sample<'_>) {
+            self.log.push(("update", s.t));
+        }
+        fn step(&mut self, step: &Step<'_>) {
+            self.log.push(("step", step.t1));
+        }
+    }
+
+    struct One;
+    impl Integrand for One {
+        fn rate(&self, _q: &[f64], _qdot: &[f64], _q_d: &[f64]) -> f64 {
+            1.0
+        }
+    }
+
+    fn settings(method: Method) -> Settings<'static> {
+        Settings {
+            t_final: 1.0,
+            method,
+            budget: Budget {
+                max_steps: 1_000_000,
+                phase: None,
+                divergence_limit: super::super::DIVERGENCE_LIMIT,
+            },
+        }
+    }
+
+    #[test]
+    fn updates_fall_on_multiples_of_the_period_and_observers_see_them_in_order() {
+        let model = Planar2r::PELICAN.model("pelican").expect("preset");
+        let mut c = Pd {
+            model: &model,
+            period: Some(0.1),
+            updates: Vec::new(),
+        };
+        let mut calls = Calls::default();
+        let run = run(
+            &Plant::rigid(&model),
+            &mut c,
+            &[0.0, 0.0],
+            &settings(Method::Rk4 { dt: 0.001 }),
+            &[&One],
+            &mut [&mut calls],
+        );
+        assert_eq!(run.stop, StopReason::Finished);
+        assert_eq!(run.updates, 10);
+        for (k, t) in c.updates.iter().enumerate() {
+            assert!((t - 0.1 * k as f64).abs() < 1e-12, "update {k} at {t}");
+        }
+        // ∫1 dt over the run is its length.
+        assert!((run.integrals[0] - 1.0).abs() < 1e-12);
+        assert_eq!(calls.log[0], ("observe", 0.0));
+        // Every step is followed by the observation of its end; every update comes
+        // after the observation of the step that ends there.
+        for w in calls.log.windows(2) {
+            if w[0].0 == "step" {
+                assert_eq!(w[1].0, "observe");
+                assert_eq!(w[0].1, w[1].1);
+            }
+            if w[1].0 == "update" {
+                assert_eq!(w[0].0, "observe");
+                assert!((w[0].1 - w[1].1).abs() < 1e-12);
+            }
+        }
+        assert_eq!(calls.log.iter().filter(|e| e.0 == "update").count(), 9);
+    }
+
+    /// The closed form and ABA describe the same Pelican: the same loop on either
+    /// plant, and with either integrator, ends at the same state.
+    #[test]
+    fn the_same_loop_on_the_closed_form_and_on_aba_agrees() {
+        let model = Planar2r::PELICAN.model("pelican").expect("preset");
+        let cf = Planar2r::PELICAN;
+        let mut ends = Vec::new();
+        for (closed_form, method) in [
+            (None, Method::Rk4 { dt: 1e-3 }),
+            (Some(&cf), Method::Rk4 { dt: 1e-3 }),
+            (
+                None,
+                Method::Dopri5 {
+                    rtol: 1e-10,
+                    atol: 1e-12,
+                },
+            ),
+        ] {
+            let mut c = Pd {
+                model: &model,
+                period: None,
+                updates: Vec::new(),
+            };
+            let plant = Plant {
+                closed_form,
+                ..Plant::rigid(&model)
+            };
+            let r = run(
+                &plant,
+                &mut c,
+                &[0.1, -0.1],
+                &settings(method),
+                &[],
+                &mut [],
+            );
+            assert_eq!(r.stop, StopReason::Finished);
+            assert_eq!(r.updates, 1);
+            ends.push(r.q);
+        }
+        for e in &ends[1..] {
+            for (a, b) in e.iter().zip(&ends[0]) {
+                assert!((a - b).abs() < 1e-8, "{e:?} vs {:?}", ends[0]);
+            }
+        }
+    }
+
+    /// Saturation and friction act between the command and the joint: a command
+    /// clamped to zero leaves a gravity-free arm at rest, and the friction torques
+    /// (viscous b·q̇, smoothed Coulomb F_c·tanh(q̇/v_s)) are exactly what M times
+    /// the change of acceleration shows.
+    #[test]
+    fn saturation_and_friction_act_between_the_command_and_the_joint() {
+        let model = Planar2r {
+            g: 0.0,
+            ..Planar2r::PELICAN
+        }
+        .model("flat")
+        .expect("preset");
+        let plant = Plant {
+            u_max: Some(&[0.0, 0.0]),
+            ..Plant::rigid(&model)
+        };
+        let a = plant
+            .acceleration(&[0.3, 0.2], &[0.0, 0.0], &[50.0, -50.0])
+            .expect("M ≻ 0");
+        assert!(a.iter().all(|x| x.abs() < 1e-12), "{a}");
+        let plant = Plant {
+            viscous: &[2.0, 0.0],
+            coulomb: &[0.0, 1.0],
+            ..Plant::rigid(&model)
+        };
+        let free = Plant::rigid(&model)
+            .acceleration(&[0.3, 0.2], &[1.0, 1.0], &[0.0, 0.0])
+            .expect("M ≻ 0");
+        let damped = plant
+            .acceleration(&[0.3, 0.2], &[1.0, 1.0], &[0.0, 0.0])
+            .expect("M ≻ 0");
+        // Friction torque τ_f = (−2·1, −1·tanh(1/1e-3)) = (−2, −1): M(q̈_d − q̈_f) = τ_f.
+        let m = crate::model::dynamics::mass_matrix(&model, &[0.3, 0.2]);
+        let tau = &m * (damped - free);
+        assert!(
+            (tau[0] + 2.0).abs() < 1e-9 && (tau[1] + 1.0).abs() < 1e-9,
+            "{tau}"
+        );
+    }
+}
