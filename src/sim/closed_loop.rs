@@ -127,9 +127,8 @@ pub struct Sample<'a> {
     pub qdot: &'a [f64],
     /// The controller's integral state.
     pub nu: &'a [f64],
-    /// The reference q_d(t) and q̇_d(t).
+    /// The reference q_d(t).
     pub q_d: &'a [f64],
-    pub qdot_d: &'a [f64],
     /// The commanded torque (before saturation), N m per joint.
     pub u: &'a [f64],
 }
@@ -142,7 +141,6 @@ pub struct OwnedSample {
     pub qdot: Vec<f64>,
     pub nu: Vec<f64>,
     pub q_d: Vec<f64>,
-    pub qdot_d: Vec<f64>,
     pub u: Vec<f64>,
 }
 
@@ -154,7 +152,6 @@ impl OwnedSample {
             qdot: &self.qdot,
             nu: &self.nu,
             q_d: &self.q_d,
-            qdot_d: &self.qdot_d,
             u: &self.u,
         }
     }
@@ -252,14 +249,12 @@ fn sample(controller: &dyn LoopController, n: usize, t: f64, x: &DVector<f64>) -
     let s = x.as_slice();
     let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
     let u = controller.torque(t, q, qdot, nu);
-    let (q_d, qdot_d, _) = controller.reference(t);
     OwnedSample {
         t,
         q: q.to_vec(),
         qdot: qdot.to_vec(),
         nu: nu.to_vec(),
-        q_d,
-        qdot_d,
+        q_d: controller.target(t).into_owned(),
         u,
     }
 }

@@ -99,6 +99,7 @@ impl Interpolant<'_> {
     pub fn at(&self, theta: f64) -> DVector<f64> {
         // In place (one allocation): this runs for every dense-output read.
         match self {
+            Interpolant::Hermite { x1, .. } if theta == 1.0 => (*x1).clone(),
             Interpolant::Hermite { x0, f0, x1, f1, h } => {
                 let t2 = theta * theta;
                 let t3 = t2 * theta;
