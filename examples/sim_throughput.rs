@@ -31,6 +31,7 @@ fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
         u_max: None,
         viscous: vec![0.0; 2],
         coulomb: vec![0.0; 2],
+        bias: Vec::new(),
         controller_rate: None,
         t_final,
         method,

@@ -47,6 +47,7 @@ fn main() {
     let model = robot.nominal();
     let plants = vec![model.clone()];
     let task = GravityTuneTask {
+        disturbance: None,
         controller_model: &model,
         plants: &plants,
         bounds: &bounds,

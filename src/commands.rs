@@ -6,6 +6,7 @@
 //! law gives its conditions, this module adds what every certificate needs
 //! (`finish_certificate`) and, on a model, the verification run.
 
+use crate::laws::arimoto::disturbance::{Disturbance, PayloadError, resolve};
 use std::sync::Arc;
 
 use crate::laws::{Gains, Task, kasac};
@@ -86,7 +87,18 @@ pub fn tune_gravity_within(
     } else {
         vec![controller_model.clone()]
     };
+    let disturbance = resolve(
+        &p.disturbance,
+        Some(PayloadError {
+            bare: &robot.bare,
+            nominal: robot.payload_mass,
+            range: robot.payload_range,
+        }),
+        Some(&p.q_d),
+        p.bounds.mass_matrix_max_eigenvalue(),
+    );
     let task = GravityTuneTask {
+        disturbance: disturbance.as_ref(),
         controller_model: &controller_model,
         plants: &plants,
         bounds: &p.bounds,
@@ -111,6 +123,7 @@ pub fn tune_gravity_within(
         tau: p.tau,
         u_max: Some(&p.u_max),
         required_margin: p.settings.margin,
+        disturbance: disturbance.as_ref(),
     };
     // Each candidate's full certificate: the law's conditions and the model's (M ≻ 0
     // proved, full-turn bounds, revolute joints, sound bounds), so that no candidate
@@ -339,8 +352,44 @@ fn verify(
     }
 }
 
+/// The disturbance of a `check` problem (and, with `sim`, of the plant a `simulate`
+/// runs: its friction and its payload), resolved against the model
+/// ([`crate::laws::arimoto::disturbance::resolve`]).
+fn disturbance_of(
+    p: &CheckProblem,
+    sim: Option<&crate::problem::SimulationSettings>,
+) -> Option<Disturbance> {
+    // Only the gravity-compensated laws have a disturbance theorem here (Kasac's
+    // payload range is in its bounds: it compensates nothing).
+    if !matches!(
+        p.gains.law(),
+        crate::laws::LawName::PdGravityCompensation | crate::laws::LawName::PidGravityCompensation
+    ) {
+        return None;
+    }
+    let mut spec = p.disturbance.clone();
+    if let Some(s) = sim {
+        spec.viscous = s.viscous.clone();
+        spec.coulomb = s.coulomb.clone();
+    }
+    let payload = p.model.as_ref().map(|m| PayloadError {
+        bare: &m.robot.bare,
+        nominal: m.robot.payload_mass,
+        range: match sim.and_then(|s| s.plant_payload) {
+            Some(mass) => [mass, mass],
+            None => m.robot.payload_range,
+        },
+    });
+    resolve(
+        &spec,
+        payload,
+        p.q_d.as_deref(),
+        p.bounds.mass_matrix_max_eigenvalue(),
+    )
+}
+
 /// The task of a `check` problem.
-fn check_task(p: &CheckProblem) -> Task<'_> {
+fn check_task<'a>(p: &'a CheckProblem, disturbance: Option<&'a Disturbance>) -> Task<'a> {
     Task {
         bounds: &p.bounds,
         model: p.model.as_ref(),
@@ -349,6 +398,7 @@ fn check_task(p: &CheckProblem) -> Task<'_> {
         tau: p.tau,
         u_max: p.u_max.as_deref(),
         required_margin: p.required_margin,
+        disturbance,
     }
 }
 
@@ -358,7 +408,12 @@ fn check_task(p: &CheckProblem) -> Task<'_> {
 /// for a saturated PID the index bound, and the nearest certified K_D, K_I when (34)
 /// fails).
 pub fn check(p: &CheckProblem) -> StabilityReport {
-    let task = check_task(p);
+    check_under(p, disturbance_of(p, None).as_ref())
+}
+
+/// [`check`] under a resolved disturbance.
+fn check_under(p: &CheckProblem, disturbance: Option<&Disturbance>) -> StabilityReport {
+    let task = check_task(p, disturbance);
     let mut report = p.gains.certificate(&task);
     finish_certificate(&mut report, &task);
     p.gains.complete(&mut report, &task);
@@ -432,9 +487,11 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
                 .push("M(q) ≻ 0 for every q (give robot.bounds.lambda_min to have it checked)"),
         },
     }
-    report
-        .assumptions
-        .push("revolute joints, no friction or other disturbance");
+    report.assumptions.push(if task.disturbance.is_some() {
+        "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants)"
+    } else {
+        "revolute joints, no friction or other disturbance"
+    });
 }
 
 /// `bounds`: the dynamic bounds of a model robot (the expensive step).
@@ -504,6 +561,7 @@ fn sim_problem(
         u_max: task.u_max.map(<[f64]>::to_vec),
         viscous: settings.viscous.clone(),
         coulomb: settings.coulomb.clone(),
+        bias: task.disturbance.map_or_else(Vec::new, |d| d.plant_bias.clone()),
         controller_rate: settings.controller_rate,
         t_final: settings.t_final,
         method: crate::sim::Method::Dopri5 {
@@ -550,8 +608,9 @@ pub fn simulate_within(
         model: Some(p.model.clone()),
         ..p.check.clone()
     };
-    let report = check(&with_model);
-    let task = check_task(&with_model);
+    let disturbance = disturbance_of(&with_model, Some(&p.settings));
+    let report = check_under(&with_model, disturbance.as_ref());
+    let task = check_task(&with_model, disturbance.as_ref());
     let n = with_model.bounds.dof();
     let q_d = with_model.q_d.clone().unwrap_or_else(|| vec![0.0; n]);
     let problem = sim_problem(

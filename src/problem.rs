@@ -65,6 +65,9 @@ pub struct CheckProblem {
     pub u_max: Option<Vec<f64>>,
     /// ρ for the nearest certified gains.
     pub required_margin: f64,
+    /// The user's part of the disturbance (Arimoto–Miyazaki (18)–(21)); empty for
+    /// the other laws.
+    pub disturbance: crate::laws::arimoto::disturbance::DisturbanceSpec,
 }
 
 /// Default τ (Kasac Sec. 5).
@@ -90,6 +93,8 @@ pub enum TuneRequest {
 pub struct GravityTuneProblem {
     pub bounds: RobotBounds,
     pub model: ModelContext,
+    /// The user's part of the disturbance (Arimoto–Miyazaki (18)–(21)).
+    pub disturbance: crate::laws::arimoto::disturbance::DisturbanceSpec,
     pub q_d: Vec<f64>,
     pub q0: Vec<f64>,
     /// N m per joint (required).

@@ -159,6 +159,13 @@ impl StabilityReport {
         self.refresh();
     }
 
+    /// Takes a condition out of the certificate (and out of the verdict): a law that
+    /// replaces a check by a stronger one.
+    pub fn remove_condition(&mut self, id: &str) {
+        self.conditions.retain(|c| c.id != id);
+        self.refresh();
+    }
+
     /// Withholds the certificate for `reason` (an id), explained by `note`.
     pub fn block(&mut self, reason: &str, note: impl Into<String>) {
         if !self.blockers.iter().any(|b| b == reason) {

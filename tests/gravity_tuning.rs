@@ -71,6 +71,7 @@ fn run(arm: &Arm, law: LawName, u_max: &[f64]) -> GravityTuneResult {
     let model = robot.nominal();
     let plants = vec![model.clone()];
     let task = GravityTuneTask {
+        disturbance: None,
         controller_model: &model,
         plants: &plants,
         bounds: &bounds,
@@ -339,12 +340,12 @@ fn pelican_gravity_with(
 
 /// Regression (review of issue #12): with a payload range the controller compensates
 /// only the nominal payload's gravity, so PD settled with an offset at the heavy end
-/// and was still certified. Neither law is certified on a range now, by `tune` or
-/// `check`.
+/// and was still certified. PD is not certified on a range, by `tune` or `check`
+/// (the PID is, through the disturbance bound of issue #16: the next test).
 #[test]
 fn a_payload_range_is_not_certified_with_gravity_compensation() {
     let range = r#", "payload": {"mass": 0.05, "range": [0, 0.1]}"#;
-    for law in ["pd_gravity_compensation", "pid_gravity_compensation"] {
+    for law in ["pd_gravity_compensation"] {
         let r = pelican_gravity_with(law, range, r#", "t_final": 7"#);
         assert!(!r.certified, "{law}");
         // The verification runs at the nominal payload and at both ends of the
@@ -379,6 +380,48 @@ fn a_payload_range_is_not_certified_with_gravity_compensation() {
             "check {law}: {:?}",
             c.reasons
         );
+    }
+}
+
+/// Issue #16: the payload range's gravity error is a disturbance of Arimoto–Miyazaki
+/// (19)–(21) with a proved k₁ and the bias at each end, so the PID (whose integral
+/// learns the bias) is certified on the range when the disturbance conditions hold:
+/// the certificate says how, and the verification at both ends settles.
+#[test]
+fn a_payload_range_is_certified_for_the_pid_by_its_disturbance_bound() {
+    let range = r#", "payload": {"mass": 0.05, "range": [0, 0.1]}"#;
+    let r = pelican_gravity_with("pid_gravity_compensation", range, "");
+    assert!(r.certified, "{:?}", r.reasons);
+    let ends: Vec<_> = r
+        .payload_verifications
+        .iter()
+        .map(|v| (v.plant_payload, v.passed))
+        .collect();
+    assert_eq!(ends, [(Some(0.0), true), (Some(0.1), true)]);
+    let c = check_json(&format!(
+        r#"{{"robot": {{"preset": "pelican"{range}}}, "controller": {{"law": "pid_gravity_compensation", "kp": 200, "kd": 20, "ki": 5}}, "q_d": [0.5, 0.4]}}"#
+    ));
+    assert!(c.certified, "{:?}", c.reasons);
+    let ids: Vec<String> = c.conditions.iter().map(|c| c.id.to_string()).collect();
+    for id in [
+        "arimoto.disturbance_damping",
+        "arimoto.disturbance_alpha",
+        "arimoto.initial_state_in_domain",
+    ] {
+        assert!(ids.iter().any(|x| x == id), "{id} missing from {ids:?}");
+    }
+    // A disturbance stiffer than the loop (k₁ = 50 N m/rad against B = 200, A = 20)
+    // fails (35)'s definiteness; one whose velocity part beats the damping (k₂λ_max ≈
+    // 36 > ½λ_m{A} = 10) fails the damping condition.
+    for (extra, id) in [
+        (r#", "disturbance": {"k1": 50}"#, "arimoto.disturbance_alpha"),
+        (r#", "disturbance": {"k2": 100}"#, "arimoto.disturbance_damping"),
+    ] {
+        let weak = check_json(&format!(
+            r#"{{"robot": {{"preset": "pelican"{range}}}, "controller": {{"law": "pid_gravity_compensation", "kp": 200, "kd": 20, "ki": 5}}, "q_d": [0.5, 0.4]{extra}}}"#
+        ));
+        assert!(!weak.certified, "{extra}");
+        assert!(weak.reasons.iter().any(|x| x == id), "{extra}: {:?}", weak.reasons);
     }
 }
 

@@ -52,6 +52,7 @@ fn kasac_problem(
         u_max: None,
         viscous: vec![0.0; 2],
         coulomb: vec![0.0; 2],
+        bias: Vec::new(),
         controller_rate: None,
         t_final: 2.0,
         method,

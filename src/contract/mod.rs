@@ -127,10 +127,27 @@ pub struct RawRequest {
     pub plant: Option<RawPlant>,
     /// `simulate` only: step and wall-clock budget.
     pub budget: Option<RawBudget>,
+    /// `check`, `simulate` and `tune` of the gravity-compensated laws: the
+    /// disturbance of Arimoto–Miyazaki (18)–(21) the certificate must cover.
+    pub disturbance: Option<RawDisturbance>,
     /// The decentralised laws only: the point-to-point motion's limits.
     pub motion: Option<RawMotion>,
     /// The decentralised laws' `tune` only: the search over the pole.
     pub pole_search: Option<RawPoleSearch>,
+}
+
+/// The disturbance f = d + g(p, θ − θ₀) of Arimoto–Miyazaki (18)–(21), beyond what
+/// gaintune derives itself (a payload range or a simulated payload, friction).
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawDisturbance {
+    /// k₁ of (21), ‖g‖ ≤ k₁‖θ − θ₀‖ + k₂‖p‖: N m/rad, ≥ 0, default 0.
+    pub k1: Option<f64>,
+    /// k₂ of (21), on the momentum p = M(q)q̇: 1/s, ≥ 0, default 0.
+    pub k2: Option<f64>,
+    /// A constant bias torque acting against the joints (part of d = f(0, θ₀)), N m per
+    /// joint, default 0. `simulate` applies it to the plant.
+    pub bias: Option<PerJoint>,
 }
 
 /// The point-to-point motion from `q0` to `q_d` (Bestaoui Sec. 6: 5 and 7.5).

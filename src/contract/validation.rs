@@ -7,6 +7,7 @@ use crate::bounds::{BoundsInput, BoundsMethod, RobotBounds, Sign};
 use crate::error::InvalidInput;
 use crate::gains::Saturation;
 use crate::laws::ControllerFields;
+use crate::laws::arimoto::disturbance::DisturbanceSpec;
 use crate::laws::kasac::{self, FixedPointSettings};
 use crate::robot::ModelContext;
 use crate::validate::Checker;
@@ -276,6 +277,51 @@ fn task_fields(
     (q0, tau, u_max)
 }
 
+/// The request's `disturbance`, validated, for the gravity-compensated laws; refused
+/// (and `None`) for the others.
+fn disturbance_spec(
+    c: &mut Checker,
+    raw: &RawRequest,
+    dof: Option<usize>,
+    law: LawName,
+) -> Option<DisturbanceSpec> {
+    let gravity = matches!(
+        law,
+        LawName::PdGravityCompensation | LawName::PidGravityCompensation
+    );
+    let Some(d) = &raw.disturbance else {
+        return Some(DisturbanceSpec::default());
+    };
+    if !gravity {
+        c.push(
+            "/disturbance",
+            format!(
+                "used only by pd_gravity_compensation and pid_gravity_compensation (Arimoto–Miyazaki (18)–(21)); {} has no disturbance theorem here",
+                law.name()
+            ),
+        );
+        return None;
+    }
+    let k1 = match d.k1 {
+        Some(v) => c.value("/disturbance/k1", v, Sign::NonNegative),
+        None => Some(0.0),
+    };
+    let k2 = match d.k2 {
+        Some(v) => c.value("/disturbance/k2", v, Sign::NonNegative),
+        None => Some(0.0),
+    };
+    let bias = match &d.bias {
+        Some(b) => c.per_joint("/disturbance/bias", b, dof, Sign::Any),
+        None => Some(Vec::new()),
+    };
+    Some(DisturbanceSpec {
+        k1: k1?,
+        k2: k2?,
+        bias: bias?,
+        ..DisturbanceSpec::default()
+    })
+}
+
 /// The fields only the decentralised laws read are refused for the others.
 fn reject_decentralised_fields(c: &mut Checker, raw: &RawRequest) {
     let why = "used only by the decentralised laws";
@@ -465,7 +511,8 @@ fn gravity_tune_problem(
     limit: &WorkLimit,
 ) -> Result<GravityTuneProblem, InvalidInput> {
     let mut c = Checker::new();
-    let (source, _, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
+    let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
+    let disturbance = disturbance_spec(&mut c, raw, dof, law);
     c.forbid(
         "/optimizer",
         &raw.optimizer,
@@ -585,6 +632,7 @@ fn gravity_tune_problem(
         Some(GravityTuneProblem {
             bounds,
             model: model?,
+            disturbance: disturbance?,
             q_d: q_d?,
             q0: q0?,
             u_max: u_max?,
@@ -613,6 +661,7 @@ pub fn tune_problem_within(
 ) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
+    let _ = disturbance_spec(&mut c, raw, dof, LawName::SaturatedPid);
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -824,6 +873,7 @@ pub fn check_problem_within(
         "used only by the decentralised laws",
     );
     reject_decentralised_fields(&mut c, raw);
+    let disturbance = disturbance_spec(&mut c, raw, dof, law);
 
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
@@ -879,6 +929,7 @@ pub fn check_problem_within(
             tau: tau?,
             u_max: u_max?,
             required_margin: required_margin?,
+            disturbance: disturbance?,
         })
     })();
     c.finish(problem)
@@ -1224,6 +1275,11 @@ pub fn decentralised_problem(
     c.forbid("/tau", &raw.tau, why);
     c.forbid("/required_margin", &raw.required_margin, why);
     c.forbid("/friction", &raw.friction, why);
+    c.forbid(
+        "/disturbance",
+        &raw.disturbance,
+        "used only by pd_gravity_compensation and pid_gravity_compensation",
+    );
     c.forbid(
         "/controller_rate",
         &raw.controller_rate,

@@ -177,6 +177,9 @@ pub struct Task<'a> {
     pub u_max: Option<&'a [f64]>,
     /// ρ of the nearest certified gains (Kasac).
     pub required_margin: f64,
+    /// The disturbance the certificate must cover (Arimoto–Miyazaki (18)–(21)),
+    /// resolved against the model; `None`: none (the other laws' theorems assume it).
+    pub disturbance: Option<&'a arimoto::disturbance::Disturbance>,
 }
 
 /// The closed loop a law's torque and Lyapunov function are evaluated on.
@@ -188,6 +191,8 @@ pub struct ClosedLoop<'a> {
     pub controller_model: &'a Model,
     /// The target posture, rad.
     pub q_d: &'a [f64],
+    /// A constant torque against the plant's joints, N m per joint (empty: none).
+    pub bias: &'a [f64],
 }
 
 impl ClosedLoop<'_> {
@@ -317,6 +322,7 @@ mod tests {
                 tau: 0.01,
                 u_max: None,
                 required_margin: 0.1,
+                disturbance: None,
             };
             let report = gains.certificate(&task);
             assert_eq!(report.law, law.name());

@@ -18,8 +18,8 @@
 //! instants t_m = mΔ (and t_final): what is held changes only at a segment's ends, and
 //! the integrator (fixed-step RK4 or adaptive DOPRI5) runs within a segment.
 //!
-//! A run ends early on divergence (‖x‖∞ > [`super::DIVERGENCE_LIMIT`] or a non-finite
-//! state), when DOPRI5's step collapses, on its step budget, or when its
+//! A run ends early on divergence (‖x‖∞ above the budget's divergence limit,
+//! normally [`super::DIVERGENCE_LIMIT`], or a non-finite state), when DOPRI5's step collapses, on its step budget, or when its
 //! [`crate::work::Phase`] says stop: the reason is a value ([`StopReason`]), never a
 //! panic or a hang.
 
@@ -53,6 +53,9 @@ pub struct Plant<'a> {
     pub viscous: &'a [f64],
     /// Coulomb friction per joint, N m, smoothed by [`COULOMB_SMOOTHING`] (empty: none).
     pub coulomb: &'a [f64],
+    /// A constant torque against the joints (Arimoto–Miyazaki's bias: f ∋ d enters as
+    /// ṗ = … − f), N m per joint (empty: none).
+    pub bias: &'a [f64],
 }
 
 impl<'a> Plant<'a> {
@@ -64,6 +67,7 @@ impl<'a> Plant<'a> {
             u_max: None,
             viscous: &[],
             coulomb: &[],
+            bias: &[],
         }
     }
 
@@ -81,7 +85,7 @@ impl<'a> Plant<'a> {
                     Some(&c) if c != 0.0 => c * (qdot[i] / COULOMB_SMOOTHING).tanh(),
                     _ => 0.0,
                 };
-                applied - viscous - coulomb
+                applied - viscous - coulomb - self.bias.get(i).copied().unwrap_or(0.0)
             })
             .collect();
         match (self.closed_form, q.len()) {
@@ -207,7 +211,11 @@ impl Step<'_> {
     pub fn scan(&self) -> &[ScanPoint] {
         self.scan.get_or_init(|| {
             let span = self.t1 - self.t0;
-            let parts = (span / SCAN_SPACING).ceil().clamp(1.0, 1e6) as usize;
+            // A step of exactly the spacing (RK4's default 1 ms, give or take a
+            // rounding) is one part, not two.
+            let parts = ((span / SCAN_SPACING) * (1.0 - 1e-9))
+                .ceil()
+                .clamp(1.0, 1e6) as usize;
             (1..=parts)
                 .map(|k| {
                     let theta = k as f64 / parts as f64;
@@ -233,7 +241,8 @@ impl Step<'_> {
             .torque(point.t, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
     }
 
-    /// The whole sample at time `t` ∈ [t₀, t₁] (clamped into the step).
+    /// The whole sample at time `t` ∈ [t₀, t₁] (θ is clamped into the step; `t`
+    /// itself is kept).
     pub fn sample_at_time(&self, t: f64) -> OwnedSample {
         let theta = if self.t1 > self.t0 {
             ((t - self.t0) / (self.t1 - self.t0)).clamp(0.0, 1.0)
@@ -260,8 +269,9 @@ fn sample(controller: &dyn LoopController, n: usize, t: f64, x: &DVector<f64>) -
 }
 
 /// Gathers metrics from a run. The engine calls, in time order: `observe` at t = 0
-/// and at the end of every accepted step, `step` for every accepted step (before
-/// `observe` at its end), and `after_update` right after each discrete update.
+/// (after the first update) and at the end of every accepted step, `step` for every
+/// accepted step (before `observe` at its end), and `after_update` right after each
+/// discrete update after t = 0. A step that is rejected or diverges is not shown.
 pub trait Observer {
     /// The loop at a step's end (and at t = 0).
     fn observe(&mut self, sample: &Sample<'_>);
@@ -286,7 +296,8 @@ pub struct Settings<'a> {
     /// Simulated time, s.
     pub t_final: f64,
     pub method: Method,
-    /// Step budget, deadline and divergence limit.
+    /// Step budget (per segment: with a discrete level, per Δ), deadline and
+    /// divergence limit.
     pub budget: Budget<'a>,
 }
 
@@ -309,6 +320,14 @@ pub struct Run {
     pub nu: Vec<f64>,
     /// Each [`Integrand`]'s integral over [0, t_end], in the order given.
     pub integrals: Vec<f64>,
+}
+
+/// The end of segment m (1, 2, ...): mΔ, or t_final without a discrete level.
+fn segment_end(m: u64, period: Option<f64>, t_final: f64) -> f64 {
+    match period {
+        Some(p) => (m as f64 * p).min(t_final),
+        None => t_final,
+    }
 }
 
 /// Simulates `controller` on `plant` from rest at `q0` (ν = 0, c = 0), telling every
@@ -353,14 +372,21 @@ pub fn run(
     let mut stop = StopReason::Finished;
     let mut t_end = 0.0;
     let mut h_next = 1e-4;
-    // Segment ends land on multiples of Δ (and on t_final); a boundary within a
-    // rounding of the current time is the current time.
-    while t < settings.t_final - 1e-12 && stop == StopReason::Finished {
-        let t_next = match period {
-            Some(p) => ((t / p + 1e-9).floor() + 1.0) * p,
-            None => settings.t_final,
+    // Segment m ends at (m + 1)Δ (and at t_final), counted by an integer: a time
+    // recomputed from the last one by floor(t/Δ) could round back onto itself at
+    // large t/Δ (a review found a 1 MHz rate stuck at t = 32 s, forever, since an
+    // empty segment checks no budget).
+    let mut segment = 0u64;
+    while t < settings.t_final && stop == StopReason::Finished {
+        segment += 1;
+        let t_next = segment_end(segment, period, settings.t_final);
+        if t_next <= t {
+            continue;
         }
-        .min(settings.t_final);
+        if settings.budget.phase.as_ref().is_some_and(|ph| ph.should_stop()) {
+            stop = StopReason::Budget;
+            break;
+        }
         let ctrl: &dyn LoopController = &*controller;
         let mut rhs = |t: f64, x: &DVector<f64>| -> DVector<f64> {
             let s = x.as_slice();
@@ -432,7 +458,7 @@ pub fn run(
         stop = stats.stop;
         t_end = stats.t_end;
         t = t_next;
-        if stop == StopReason::Finished && period.is_some() && t < settings.t_final - 1e-12 {
+        if stop == StopReason::Finished && period.is_some() && t < settings.t_final {
             let (q, qdot, nu) = split(&x);
             controller.update(t, &q, &qdot, &nu);
             updates += 1;
@@ -533,6 +559,28 @@ mod tests {
                 divergence_limit: super::super::DIVERGENCE_LIMIT,
             },
         }
+    }
+
+    /// Regression: the segment ends were recomputed as (⌊t/Δ + 1e-9⌋ + 1)Δ from the
+    /// last one, which at a 1 MHz rate rounds back onto itself at t = 32 s, and the
+    /// run then never ended (a zero-length segment checks no budget). Counted by an
+    /// integer they always advance.
+    #[test]
+    fn segment_ends_always_advance_at_a_megahertz_rate() {
+        let p = 1e-6;
+        let old = |t: f64| ((t / p + 1e-9).floor() + 1.0) * p;
+        let stuck = (31_999_990u64..32_000_100)
+            .map(|m| m as f64 * p)
+            .any(|t| old(t) <= t);
+        assert!(stuck, "the old formula's failure is no longer reproduced here");
+        let mut last = 0.0;
+        for m in 31_999_990u64..32_000_100 {
+            let t = segment_end(m, Some(p), 3600.0);
+            assert!(t > last, "segment {m}: {t} after {last}");
+            last = t;
+        }
+        assert_eq!(segment_end(5, None, 2.0), 2.0);
+        assert_eq!(segment_end(5_000_000, Some(p), 2.0), 2.0);
     }
 
     #[test]

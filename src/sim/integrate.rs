@@ -2,8 +2,8 @@
 //! the adaptive Dormand–Prince 5(4) with its 4th-order dense output (Hairer, Nørsett,
 //! Wanner, "Solving ODEs I", Sec. II.5 and II.6, code DOPRI5/CONTD5).
 //!
-//! Both call `observe(t, x, dx)` at the start and at the end of every accepted step
-//! and `dense(t0, t1, interpolant)` so the caller can resample the trajectory. A run
+//! Both call `dense(t0, t1, interpolant)` for every accepted step, so that the caller
+//! (the closed-loop engine) can read the state anywhere within it. A run
 //! ends early with [`StopReason::Diverged`] when the state is not finite or exceeds
 //! `divergence_limit`, and with [`StopReason::Budget`] when the step or time budget
 //! runs out: outcomes are values, never panics or hangs.

@@ -73,6 +73,9 @@ pub struct SimProblem {
     pub u_max: Option<Vec<f64>>,
     pub viscous: Vec<f64>,
     pub coulomb: Vec<f64>,
+    /// A constant torque against the joints, N m per joint (empty: none): the bias of
+    /// Arimoto–Miyazaki (20) beyond what a payload error makes.
+    pub bias: Vec<f64>,
     /// Controller rate, Hz (None: continuous).
     pub controller_rate: Option<f64>,
     pub t_final: f64,
@@ -231,6 +234,7 @@ impl SimProblem {
             plant: &self.plant,
             controller_model: &self.controller_model,
             q_d: &self.q_d,
+            bias: &self.bias,
         }
     }
 }
@@ -384,6 +388,10 @@ fn lyapunov_trace(
         t.push(traj.t[k]);
         values.push(v);
     }
+    // One value says nothing about a trend.
+    if values.len() < 2 {
+        return None;
+    }
     let (&initial, &last) = (values.first()?, values.last()?);
     Some((
         LyapunovReport {
@@ -424,6 +432,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         u_max: problem.u_max.as_deref(),
         viscous: &problem.viscous,
         coulomb: &problem.coulomb,
+        bias: &problem.bias,
     };
     let cl = problem.closed_loop();
     let mut controller = Regulation {
@@ -443,7 +452,6 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         &[&SaturatedErrorEnergy(problem.saturation), &KineticRate],
         &mut [&mut response, &mut peak, &mut resampled],
     );
-    let wall = start.elapsed();
     let t_reached = run.t_end;
     let finished = run.stop == StopReason::Finished;
     let status = match run.stop {
@@ -496,11 +504,12 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
                 Some(ok)
             }
             None => {
-                notes.push("lyapunov_nonincreasing is null: the law's Lyapunov function needs exact gravity compensation or K_I > 0".into());
+                notes.push("lyapunov_nonincreasing is null: the law's Lyapunov function is not defined for this loop (it needs exact gravity compensation or K_I > 0), or the run has fewer than two samples".into());
                 None
             }
         },
     };
+    let wall = start.elapsed();
     let bound_holds = match problem.performance_bound {
         Some(b) if finished => Some(index <= b),
         _ => None,

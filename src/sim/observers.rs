@@ -56,7 +56,8 @@ impl Observer for PeakTorque {
         if self.dense {
             // The interior points; the end is observed.
             let scan = step.scan();
-            for s in &scan[..scan.len() - 1] {
+            let interior = scan.split_last().map_or(&[][..], |(_, rest)| rest);
+            for s in interior {
                 let u = step.torque_at(s);
                 self.take(&u);
             }
@@ -65,17 +66,20 @@ impl Observer for PeakTorque {
 }
 
 /// A regulation run's step response against a constant target q_d: per joint, the
-/// overshoot max (qᵢ − q_d,ᵢ)·sign(Dᵢ) (Dᵢ = q_d,ᵢ − q₀,ᵢ; 0 when never past) and the
-/// last time the joint left its settling band ([`settle_band`]). Both are read on
-/// each step's dense output every 1 ms ([`Step::scan`]), and a band exit is
-/// bisected to 0.1 µs: a step's end alone would quantise them to the step.
+/// overshoot max (qᵢ − q_d,ᵢ)·sign(Dᵢ) (Dᵢ = q_d,ᵢ − q₀,ᵢ; 0 when never past) and its
+/// settling time, the last time the joint entered its settling band
+/// ([`settle_band`]) for good. Both are read on each step's dense output every 1 ms
+/// ([`Step::scan`]), and each entry into the band is bisected to 0.1 µs: a step's end
+/// alone would quantise them to the step. (An output grid finer than 1 ms does not
+/// refine them: the scan is the resolution.)
 #[derive(Debug, Clone)]
 pub struct StepResponse {
     target: Vec<f64>,
     sign: Vec<f64>,
     pub band: Vec<f64>,
     pub overshoot: Vec<f64>,
-    /// The last time each joint left its band (Some(0) when it never was outside).
+    /// The last time each joint entered its band, or the last scan point it was seen
+    /// outside (Some(0) when it never was outside).
     exits: Vec<Option<f64>>,
     was_outside: Vec<bool>,
 }
@@ -308,8 +312,8 @@ impl Observer for ErrorNorms<'_> {
     }
 }
 
-/// The run every `every` seconds (at the first step end at or after each instant):
-/// t, q, q_d and u.
+/// The run about every `every` seconds: at the first step end at least `every`
+/// after the last one recorded (t, q, q_d and u).
 #[derive(Debug, Clone, Default, serde::Serialize, utoipa::ToSchema)]
 pub struct Recording {
     #[serde(skip)]

@@ -50,9 +50,12 @@ impl GravityCompensatedGains {
         let n = q.len();
         let (e, m, qdv, kinetic) = cl.kinetic_terms(q, qd);
         let d: Vec<f64> = {
+            // d = f(0, θ₀) of (20): the gravity error and the bias at the target.
             let g = gravity_torque(cl.plant, cl.q_d);
             let gh = gravity_torque(cl.controller_model, cl.q_d);
-            (0..n).map(|i| g[i] - gh[i]).collect()
+            (0..n)
+                .map(|i| g[i] - gh[i] + cl.bias.get(i).copied().unwrap_or(0.0))
+                .collect()
         };
         let exact = d.iter().all(|v| v.abs() <= 1e-12);
         if self.ki.iter().all(|&c| c == 0.0) {
@@ -135,10 +138,23 @@ impl Controller for Pid {
     /// model's bounds always have it).
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
         let mut report = match task.bounds.inertia_derivative_bound() {
-            Some(k_m) => super::pid_certificate(task.bounds, k_m, &self.0, task.q_d, task.q0),
+            Some(k_m) => super::pid_certificate(
+                task.bounds,
+                k_m,
+                &self.0,
+                task.q_d,
+                task.q0,
+                task.disturbance,
+            ),
             None => {
-                let mut report =
-                    super::pid_certificate(task.bounds, f64::INFINITY, &self.0, task.q_d, task.q0);
+                let mut report = super::pid_certificate(
+                    task.bounds,
+                    f64::INFINITY,
+                    &self.0,
+                    task.q_d,
+                    task.q0,
+                    task.disturbance,
+                );
                 report.block(
                     "bounds.k_m_missing",
                     "not certified: Arimoto–Miyazaki (34) needs k_m, a bound on ∂M/∂q",
@@ -146,7 +162,10 @@ impl Controller for Pid {
                 report
             }
         };
-        super::block_inexact_compensation(&mut report, payload_range(task));
+        // A payload range the disturbance analysis covers is certified by it.
+        if !task.disturbance.is_some_and(|d| d.covers_payload_range) {
+            super::block_inexact_compensation(&mut report, payload_range(task));
+        }
         report
     }
 
@@ -161,6 +180,9 @@ impl Controller for Pd {
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
         let mut report = super::pd_certificate(task.bounds, &self.0);
         super::block_inexact_compensation(&mut report, payload_range(task));
+        if let Some(d) = task.disturbance {
+            super::block_pd_disturbance(&mut report, d);
+        }
         report
     }
 

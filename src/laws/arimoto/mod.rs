@@ -68,6 +68,7 @@
 //! with α chosen in the interval to maximise c (a concave function of α; golden
 //! section). The report gives r and that α.
 
+pub mod disturbance;
 mod gains;
 mod request;
 pub mod tune;
@@ -102,6 +103,7 @@ pub fn pid_certificate(
     gains: &GravityCompensatedGains,
     q_d: Option<&[f64]>,
     q0: &[f64],
+    disturbance: Option<&disturbance::Disturbance>,
 ) -> StabilityReport {
     let lambda_max = bounds.mass_matrix_max_eigenvalue();
     let alpha_hi = alpha_upper(&gains.kd, lambda_max, k_m);
@@ -190,10 +192,16 @@ pub fn pid_certificate(
             "no α in (0, {alpha_hi:.6}] makes B > A + 2α⁻¹C: raise K_P or lower K_I on the joint with the smallest slack"
         ));
     }
-    report.notes.push(
-        "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0)"
-            .to_string(),
-    );
+    match disturbance {
+        None => report.notes.push(
+            "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0)"
+                .to_string(),
+        ),
+        Some(d) => {
+            let interval = report.alpha_interval;
+            disturbance::certify(&mut report, gains, d, lambda_max, interval, q_d, q0);
+        }
+    }
     report
 }
 
@@ -211,6 +219,25 @@ pub fn block_inexact_compensation(report: &mut StabilityReport, payload_range: O
             format!(
                 "not certified: the gravity compensation uses the nominal payload, so for payloads in [{lo}, {hi}] kg other than it the compensation is not exact, which Arimoto–Miyazaki's theorems assume (PD leaves a steady offset; give a single payload, or use saturated_pid)"
             ),
+        );
+    }
+}
+
+/// PD under a disturbance (Sec. 2): with no integral action, a bias or an error of
+/// the gravity model moves the equilibrium away from θ₀ (B q̃ = −d at rest, an
+/// offset), and a general g of (21) is not dissipative, so only friction keeps the
+/// certificate: viscous and (smoothed) Coulomb friction oppose q̇, and the energy
+/// W (11) then has Ẇ = −θ̇ᵀAθ̇ − θ̇ᵀF(θ̇) ≤ 0, the same LaSalle argument.
+pub fn block_pd_disturbance(report: &mut StabilityReport, d: &disturbance::Disturbance) {
+    let biased = d.biases.iter().any(|b| b.iter().any(|v| *v != 0.0));
+    if biased || d.k1 > 0.0 || d.user_constants {
+        report.block(
+            "arimoto.pd_disturbance",
+            "not certified: PD has no integral action, so a bias or a gravity error leaves a steady offset (B q̃ = −d) and the target is not its equilibrium; use pid_gravity_compensation (friction alone keeps the PD certificate)",
+        );
+    } else {
+        report.notes.push(
+            "friction only opposes q̇: the PD energy W (11) still has Ẇ ≤ −θ̇ᵀAθ̇, so the certificate stands".into(),
         );
     }
 }

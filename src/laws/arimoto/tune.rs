@@ -98,6 +98,8 @@ pub const MARGIN_SWEEP: [f64; 3] = [1.25, 1.6, 2.2];
 /// per payload end), the certificate's bounds and the task.
 #[derive(Debug, Clone, Copy)]
 pub struct GravityTuneTask<'a> {
+    /// The disturbance the PID's certificate covers (the payload range among it).
+    pub disturbance: Option<&'a super::disturbance::Disturbance>,
     /// The controller's model (its gravity is compensated).
     pub controller_model: &'a Model,
     /// The simulated arms: the payload range's ends (or the nominal arm).
@@ -310,9 +312,16 @@ fn certificate(
         tau: task.tau,
         u_max: Some(task.u_max),
         required_margin: margin,
+        disturbance: task.disturbance,
     };
     let mut report = controller(law, gains).certificate(&law_task);
-    super::block_inexact_compensation(&mut report, Some(task.payload_range));
+    // The PID's certificate covers a payload range its disturbance bounds; PD's
+    // cannot (an offset).
+    let covered = law == LawName::PidGravityCompensation
+        && task.disturbance.is_some_and(|d| d.covers_payload_range);
+    if !covered {
+        super::block_inexact_compensation(&mut report, Some(task.payload_range));
+    }
     report
 }
 
@@ -353,6 +362,7 @@ fn verify(
             u_max: Some(task.u_max.to_vec()),
             viscous: vec![0.0; n],
             coulomb: vec![0.0; n],
+            bias: Vec::new(),
             controller_rate: None,
             t_final: settings.settle_within + 1.0,
             method: Method::Dopri5 {

@@ -30,6 +30,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         tau: p.tau,
         u_max: p.u_max.as_deref(),
         required_margin: crate::problem::DEFAULT_REQUIRED_MARGIN,
+        disturbance: None,
     }
 }
 

@@ -1,0 +1,119 @@
+//! Arimoto–Miyazaki Sec. 2 under a disturbance (issue #16): the point of the integral
+//! term, and the certificate that covers a bias, friction and a payload error,
+//! tried against the simulation from inside its stated domain.
+
+mod common;
+
+use common::check_json;
+use gaintune::{commands, contract};
+
+fn simulate_json(json: &str) -> gaintune::sim::SimulationReport {
+    let raw = contract::parse_request(json).expect("request parses");
+    let problem = contract::simulate_problem(&raw).expect("request is valid");
+    commands::simulate(&problem).expect("runs")
+}
+
+const Q_D: &str = r#""q_d": [0.5, 0.4]"#;
+
+fn request(law_gains: &str, extra: &str) -> String {
+    format!(
+        r#"{{"robot": {{"preset": "pelican"}}, "controller": {law_gains}, {Q_D}{extra}}}"#
+    )
+}
+
+const PD: &str = r#"{"law": "pd_gravity_compensation", "kp": [80, 20], "kd": [6, 1.5]}"#;
+const PID: &str =
+    r#"{"law": "pid_gravity_compensation", "kp": [80, 20], "kd": [6, 1.5], "ki": [40, 10]}"#;
+
+/// Sec. 2: a constant bias d moves PD's equilibrium to B q̃ = −d (an offset), and the
+/// PID's integral removes it (η → C⁻¹d). The offset is the equilibrium's exactly.
+#[test]
+fn a_bias_leaves_the_pd_offset_that_the_integral_removes() {
+    let bias = [0.8, -0.3];
+    let extra = format!(
+        r#", "disturbance": {{"bias": [{}, {}]}}, "t_final": 30"#,
+        bias[0], bias[1]
+    );
+    let pd = simulate_json(&request(PD, &extra));
+    for (i, (b, kp)) in bias.iter().zip([80.0, 20.0]).enumerate() {
+        let expected: f64 = -b / kp;
+        let got: f64 = pd.metrics.final_error[i];
+        assert!(
+            (got - expected).abs() < 1e-3 * expected.abs(),
+            "joint {i}: PD offset {got}, equilibrium −d/B = {expected}"
+        );
+    }
+    let pid = simulate_json(&request(PID, &extra));
+    assert_eq!(pid.status, gaintune::sim::Status::Settled);
+    for (i, e) in pid.metrics.final_error.iter().enumerate() {
+        assert!(e.abs() < 1e-4, "joint {i}: PID final error {e}");
+    }
+    // The PID's certificate covers the bias; its Lyapunov function (29), in ξ = η −
+    // C⁻¹d, never rises along the run. PD's is withheld, saying why.
+    assert_eq!(pid.lyapunov_nonincreasing, Some(true), "{:?}", pid.notes);
+    let pid_cert = check_json(&request(PID, &extra.replace(r#", "t_final": 30"#, "")));
+    assert!(pid_cert.certified, "{:?}", pid_cert.reasons);
+    let pd_cert = check_json(&request(PD, &extra.replace(r#", "t_final": 30"#, "")));
+    assert!(
+        pd_cert.reasons.iter().any(|r| r == "arimoto.pd_disturbance"),
+        "{:?}",
+        pd_cert.reasons
+    );
+}
+
+/// Viscous friction only dissipates: PD stays certified and settles on target.
+#[test]
+fn friction_alone_keeps_the_pd_certificate() {
+    let r = check_json(&request(PD, ""));
+    assert!(r.certified);
+    let sim = simulate_json(&request(PD, r#", "friction": {"viscous": [0.5, 0.2]}, "t_final": 20"#));
+    assert_eq!(sim.status, gaintune::sim::Status::Settled);
+    assert_eq!(sim.lyapunov_nonincreasing, Some(true), "{:?}", sim.notes);
+}
+
+/// Try to break the certificate from inside its domain: certified PIDs under a bias,
+/// viscous friction and a simulated payload other than the nominal one, started at
+/// the edges of what they certify. Every run must settle with W nonincreasing.
+#[test]
+fn certified_pids_under_a_disturbance_hold_in_simulation() {
+    let cases = [
+        (r#", "disturbance": {"bias": [2.0, 0.5]}"#, "[0, 0]"),
+        (r#", "disturbance": {"bias": [-1.5, 0.7]}, "friction": {"viscous": [1.0, 0.3]}"#, "[1.2, -0.8]"),
+        (r#", "plant": {"payload_mass": 0.5}"#, "[-0.6, 1.0]"),
+        (r#", "plant": {"payload_mass": 1.0}, "disturbance": {"bias": [0.5, 0.5]}"#, "[1.5, 1.5]"),
+    ];
+    for (extra, q0) in cases {
+        let json = request(PID, &format!(r#"{extra}, "q0": {q0}, "t_final": 40"#));
+        let sim = simulate_json(&json);
+        assert_eq!(sim.status, gaintune::sim::Status::Settled, "{extra}: {:?}", sim.notes);
+        assert_eq!(
+            sim.lyapunov_nonincreasing,
+            Some(true),
+            "{extra} from {q0}: {:?} {:?}",
+            sim.lyapunov.as_ref().map(|l| l.largest_increase),
+            sim.notes
+        );
+    }
+}
+
+/// Contract: the field is the gravity-compensated laws' only, and its values are
+/// checked where they are.
+#[test]
+fn the_disturbance_field_is_validated_by_pointer() {
+    let kasac = r#"{"robot": {"preset": "pelican"}, "controller": {"kp": 500, "kd": 37.4, "ki": 921.4}, "q_d": [0.5, 0.4], "disturbance": {"k1": 1}}"#;
+    let raw = contract::parse_request(kasac).expect("parses");
+    let err = contract::check_problem(&raw).expect_err("refused");
+    assert!(err.to_string().contains("/disturbance"), "{err}");
+    for (bad, pointer) in [
+        (r#"{"k1": -1}"#, "/disturbance/k1"),
+        (r#"{"k2": -0.5}"#, "/disturbance/k2"),
+        (r#"{"bias": [1, 2, 3]}"#, "/disturbance/bias"),
+    ] {
+        let json = request(PID, &format!(r#", "disturbance": {bad}"#));
+        let raw = contract::parse_request(&json).expect("parses");
+        let err = contract::check_problem(&raw).expect_err("refused");
+        assert!(err.to_string().contains(pointer), "{bad}: {err}");
+    }
+    let raw = contract::parse_request(&request(PID, r#", "disturbance": {"bias": [1e400, 0]}"#));
+    assert!(raw.is_err(), "a non-finite bias is refused at parse");
+}
