@@ -561,7 +561,9 @@ fn sim_problem(
         u_max: task.u_max.map(<[f64]>::to_vec),
         viscous: settings.viscous.clone(),
         coulomb: settings.coulomb.clone(),
-        bias: task.disturbance.map_or_else(Vec::new, |d| d.plant_bias.clone()),
+        bias: task
+            .disturbance
+            .map_or_else(Vec::new, |d| d.plant_bias.clone()),
         controller_rate: settings.controller_rate,
         t_final: settings.t_final,
         method: crate::sim::Method::Dopri5 {

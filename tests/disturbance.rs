@@ -16,14 +16,14 @@ fn simulate_json(json: &str) -> gaintune::sim::SimulationReport {
 const Q_D: &str = r#""q_d": [0.5, 0.4]"#;
 
 fn request(law_gains: &str, extra: &str) -> String {
-    format!(
-        r#"{{"robot": {{"preset": "pelican"}}, "controller": {law_gains}, {Q_D}{extra}}}"#
-    )
+    format!(r#"{{"robot": {{"preset": "pelican"}}, "controller": {law_gains}, {Q_D}{extra}}}"#)
 }
 
-const PD: &str = r#"{"law": "pd_gravity_compensation", "kp": [80, 20], "kd": [6, 1.5]}"#;
+const PD: &str = r#"{"law": "pd_gravity_compensation", "kp": [80, 20], "kd": [10, 5]}"#;
+/// Certified without a disturbance: λ_m{A} = 5 gives α ≤ 0.859 by (34), and
+/// B > A + 2α⁻¹C holds from α > 0.571 (joint 1).
 const PID: &str =
-    r#"{"law": "pid_gravity_compensation", "kp": [80, 20], "kd": [6, 1.5], "ki": [40, 10]}"#;
+    r#"{"law": "pid_gravity_compensation", "kp": [80, 20], "kd": [10, 5], "ki": [20, 4]}"#;
 
 /// Sec. 2: a constant bias d moves PD's equilibrium to B q̃ = −d (an offset), and the
 /// PID's integral removes it (η → C⁻¹d). The offset is the equilibrium's exactly.
@@ -55,7 +55,10 @@ fn a_bias_leaves_the_pd_offset_that_the_integral_removes() {
     assert!(pid_cert.certified, "{:?}", pid_cert.reasons);
     let pd_cert = check_json(&request(PD, &extra.replace(r#", "t_final": 30"#, "")));
     assert!(
-        pd_cert.reasons.iter().any(|r| r == "arimoto.pd_disturbance"),
+        pd_cert
+            .reasons
+            .iter()
+            .any(|r| r == "arimoto.pd_disturbance"),
         "{:?}",
         pd_cert.reasons
     );
@@ -66,7 +69,10 @@ fn a_bias_leaves_the_pd_offset_that_the_integral_removes() {
 fn friction_alone_keeps_the_pd_certificate() {
     let r = check_json(&request(PD, ""));
     assert!(r.certified);
-    let sim = simulate_json(&request(PD, r#", "friction": {"viscous": [0.5, 0.2]}, "t_final": 20"#));
+    let sim = simulate_json(&request(
+        PD,
+        r#", "friction": {"viscous": [0.5, 0.2]}, "t_final": 20"#,
+    ));
     assert_eq!(sim.status, gaintune::sim::Status::Settled);
     assert_eq!(sim.lyapunov_nonincreasing, Some(true), "{:?}", sim.notes);
 }
@@ -78,14 +84,31 @@ fn friction_alone_keeps_the_pd_certificate() {
 fn certified_pids_under_a_disturbance_hold_in_simulation() {
     let cases = [
         (r#", "disturbance": {"bias": [2.0, 0.5]}"#, "[0, 0]"),
-        (r#", "disturbance": {"bias": [-1.5, 0.7]}, "friction": {"viscous": [1.0, 0.3]}"#, "[1.2, -0.8]"),
+        (
+            r#", "disturbance": {"bias": [-1.5, 0.7]}, "friction": {"viscous": [1.0, 0.3]}"#,
+            "[1.2, -0.8]",
+        ),
         (r#", "plant": {"payload_mass": 0.5}"#, "[-0.6, 1.0]"),
-        (r#", "plant": {"payload_mass": 1.0}, "disturbance": {"bias": [0.5, 0.5]}"#, "[1.5, 1.5]"),
+        (
+            r#", "plant": {"payload_mass": 0.3}, "disturbance": {"bias": [0.5, 0.5]}"#,
+            "[1.5, 1.5]",
+        ),
+        (
+            r#", "friction": {"viscous": [0.2, 0.1], "coulomb": [0.004, 0.002]}"#,
+            "[-0.3, 1.6]",
+        ),
     ];
     for (extra, q0) in cases {
         let json = request(PID, &format!(r#"{extra}, "q0": {q0}, "t_final": 40"#));
+        // The certificate of exactly this request (simulate's own, which sees the
+        // plant's payload and friction) must stand before the run is a test of it.
         let sim = simulate_json(&json);
-        assert_eq!(sim.status, gaintune::sim::Status::Settled, "{extra}: {:?}", sim.notes);
+        assert_eq!(
+            sim.status,
+            gaintune::sim::Status::Settled,
+            "{extra}: {:?}",
+            sim.notes
+        );
         assert_eq!(
             sim.lyapunov_nonincreasing,
             Some(true),
@@ -116,4 +139,96 @@ fn the_disturbance_field_is_validated_by_pointer() {
     }
     let raw = contract::parse_request(&request(PID, r#", "disturbance": {"bias": [1e400, 0]}"#));
     assert!(raw.is_err(), "a non-finite bias is refused at parse");
+}
+
+/// Each new condition fails where its derivation says it must, naming itself: a k₂
+/// whose k₂λ_max{M} exceeds ½λ_m{A} (`arimoto.disturbance_damping`), and a payload
+/// range whose k₁ = |Δm|·L_γ is beyond what these gains absorb at any α of (32)–(34)
+/// (`arimoto.disturbance_alpha`); the same gains hold for a range a third as wide.
+#[test]
+fn each_disturbance_condition_fails_where_its_bound_says() {
+    let conditions = |json: &str| {
+        let r = check_json(json);
+        (
+            r.certified,
+            r.reasons.clone(),
+            r.conditions
+                .iter()
+                .map(|c| (c.id.to_string(), c.holds))
+                .collect::<Vec<_>>(),
+        )
+    };
+    let held = |c: &[(String, bool)], id: &str| c.iter().find(|(i, _)| i == id).map(|(_, h)| *h);
+    let (ok, reasons, c) = conditions(&request(PID, r#", "disturbance": {"k2": 100}"#));
+    assert!(!ok);
+    assert!(
+        reasons.iter().any(|r| r == "arimoto.disturbance_damping"),
+        "{reasons:?}"
+    );
+    assert_eq!(held(&c, "arimoto.disturbance_damping"), Some(false));
+    let (ok, _, c) = conditions(&request(PID, r#", "disturbance": {"k2": 0.5}"#));
+    assert!(ok, "{c:?}");
+    assert_eq!(held(&c, "arimoto.disturbance_damping"), Some(true));
+    let wide = r#"{"robot": {"preset": "pelican", "payload": {"mass": 0, "range": [0, 1]}}, "controller": GAINS, "q_d": [0.5, 0.4]}"#;
+    let (ok, reasons, c) = conditions(&wide.replace("GAINS", PID));
+    assert!(!ok);
+    assert!(
+        reasons.iter().any(|r| r == "arimoto.disturbance_alpha"),
+        "{reasons:?}"
+    );
+    assert_eq!(held(&c, "arimoto.disturbance_alpha"), Some(false));
+    let narrow = wide.replace("[0, 1]", "[0, 0.3]");
+    let (ok, _, c) = conditions(&narrow.replace("GAINS", PID));
+    assert!(ok, "{c:?}");
+    assert_eq!(held(&c, "arimoto.disturbance_alpha"), Some(true));
+}
+
+/// A seeded sweep that tries to break the certificate: random gains, biases,
+/// friction, simulated payloads and starts. Whenever the request's own certificate
+/// stands (simulate reports W only then), W (29) in ξ = η − C⁻¹d must never rise and
+/// the run must not diverge; enough of the draws must be certified for the sweep to
+/// test something.
+#[test]
+fn random_certified_disturbed_pids_never_raise_their_lyapunov_function() {
+    let mut seed = 0x5eed_u64;
+    let mut unit = move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut certified = 0;
+    for case in 0..60 {
+        let mut u = |lo: f64, hi: f64| lo + (hi - lo) * unit();
+        let (kp, kd) = (
+            [u(40.0, 150.0), u(10.0, 40.0)],
+            [u(4.0, 20.0), u(2.0, 10.0)],
+        );
+        let ki = [u(0.5, 0.3 * kp[0]), u(0.5, 0.3 * kp[1])];
+        let bias = [u(-2.0, 2.0), u(-1.0, 1.0)];
+        let viscous = [u(0.0, 0.5), u(0.0, 0.3)];
+        let payload = u(0.0, 0.4);
+        let q0 = [u(-1.5, 2.5), u(-1.5, 2.5)];
+        let json = format!(
+            r#"{{"robot": {{"preset": "pelican"}}, "controller": {{"law": "pid_gravity_compensation", "kp": {kp:?}, "kd": {kd:?}, "ki": {ki:?}}}, {Q_D}, "q0": {q0:?}, "disturbance": {{"bias": {bias:?}}}, "friction": {{"viscous": {viscous:?}}}, "plant": {{"payload_mass": {payload}}}, "t_final": 15}}"#
+        );
+        let sim = simulate_json(&json);
+        if let Some(nonincreasing) = sim.lyapunov_nonincreasing {
+            certified += 1;
+            assert!(
+                nonincreasing,
+                "case {case}: W rose by {:?}: {json}",
+                sim.lyapunov.as_ref().map(|l| l.largest_increase)
+            );
+            assert_ne!(
+                sim.status,
+                gaintune::sim::Status::Diverged,
+                "case {case}: {json}"
+            );
+        }
+    }
+    assert!(
+        certified >= 10,
+        "only {certified} of 60 draws were certified"
+    );
 }

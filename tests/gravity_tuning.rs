@@ -65,9 +65,28 @@ fn robot_json(arm: &Arm) -> String {
 }
 
 fn run(arm: &Arm, law: LawName, u_max: &[f64]) -> GravityTuneResult {
+    run_recorded(arm, law, u_max).0
+}
+
+/// [`run`], and the robot with the bounds the tune used recorded (with their model
+/// hash), so that a later `check` judges the gains on the same bounds: the bounds
+/// search is time-limited, so two searches on a loaded machine need not agree.
+fn run_recorded(arm: &Arm, law: LawName, u_max: &[f64]) -> (GravityTuneResult, String) {
     let robot =
         contract::bounds_request(&format!(r#"{{"robot": {}}}"#, robot_json(arm))).expect("robot");
     let (bounds, _) = robot.bounds().expect("bounds");
+    let recorded = format!(
+        r#"{{"urdf": {}, "tip": "{}", "bounds": {{"dof": {}, "lambda_max": {:?}, "lambda_min": {:?}, "k_c": {:?}, "k_g": {:?}, "k_m": {:?}, "model_hash": "{}"}}}}"#,
+        serde_json::to_string(&arm.urdf).expect("json"),
+        arm.tip,
+        arm.q_d.len(),
+        bounds.mass_matrix_max_eigenvalue(),
+        bounds.mass_matrix_min_eigenvalue().expect("a sound λ_min"),
+        bounds.coriolis_bound(),
+        bounds.gravity_lipschitz(),
+        bounds.inertia_derivative_bound().expect("k_m"),
+        robot.model_hash()
+    );
     let model = robot.nominal();
     let plants = vec![model.clone()];
     let task = GravityTuneTask {
@@ -81,7 +100,10 @@ fn run(arm: &Arm, law: LawName, u_max: &[f64]) -> GravityTuneResult {
         tau: 0.01,
         payload_range: robot.payload_range,
     };
-    tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none())
+    (
+        tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none()),
+        recorded,
+    )
 }
 
 fn list(v: &[f64]) -> String {
@@ -89,10 +111,11 @@ fn list(v: &[f64]) -> String {
 }
 
 /// The chosen gains meet the issue's aim, and the public `check` (law-neutral
-/// conditions included: M ≻ 0 proved, full-turn bounds) certifies them, and a
+/// conditions included: M ≻ 0 by the sound λ_min, full-turn bounds, recorded from
+/// the tune's own search and re-checked against the model) certifies them, and a
 /// `simulate` of 5 s with a tighter integrator settles with the torques in limit.
 fn assert_aim(arm: &Arm, law: LawName) {
-    let r = run(arm, law, &arm.u_max);
+    let (r, recorded) = run_recorded(arm, law, &arm.u_max);
     let chosen = r
         .chosen
         .unwrap_or_else(|| panic!("{}: nothing chosen: {:?}", arm.tip, r.notes));
@@ -132,7 +155,7 @@ fn assert_aim(arm: &Arm, law: LawName) {
     let request = format!(
         r#"{{"robot": {}, "controller": {{"law": "{}", "kp": {}, "kd": {}{ki}}},
             "q_d": {}, "q0": {}, "u_max": {}}}"#,
-        robot_json(arm),
+        recorded,
         law.name(),
         list(&g.kp),
         list(&g.kd),
@@ -345,7 +368,8 @@ fn pelican_gravity_with(
 #[test]
 fn a_payload_range_is_not_certified_with_gravity_compensation() {
     let range = r#", "payload": {"mass": 0.05, "range": [0, 0.1]}"#;
-    for law in ["pd_gravity_compensation"] {
+    {
+        let law = "pd_gravity_compensation";
         let r = pelican_gravity_with(law, range, r#", "t_final": 7"#);
         assert!(!r.certified, "{law}");
         // The verification runs at the nominal payload and at both ends of the
@@ -371,15 +395,18 @@ fn a_payload_range_is_not_certified_with_gravity_compensation() {
             r.reasons
         );
         let c = check_json(&format!(
-            r#"{{"robot": {{"preset": "pelican"{range}}}, "controller": {{"law": "{law}", "kp": 200, "kd": 20, "ki": 5}}, "q_d": [0.5, 0.4]}}"#
-        ).replace(r#", "ki": 5}"#, if law.starts_with("pd") { "}" } else { r#", "ki": 5}"# }));
-        assert!(
-            c.reasons
-                .iter()
-                .any(|x| x == "arimoto.payload_range_inexact_compensation"),
-            "check {law}: {:?}",
-            c.reasons
-        );
+            r#"{{"robot": {{"preset": "pelican"{range}}}, "controller": {{"law": "{law}", "kp": 200, "kd": 20}}, "q_d": [0.5, 0.4]}}"#
+        ));
+        for reason in [
+            "arimoto.payload_range_inexact_compensation",
+            "arimoto.pd_disturbance",
+        ] {
+            assert!(
+                c.reasons.iter().any(|x| x == reason),
+                "check {law}: {:?}",
+                c.reasons
+            );
+        }
     }
 }
 
@@ -414,14 +441,24 @@ fn a_payload_range_is_certified_for_the_pid_by_its_disturbance_bound() {
     // fails (35)'s definiteness; one whose velocity part beats the damping (k₂λ_max ≈
     // 36 > ½λ_m{A} = 10) fails the damping condition.
     for (extra, id) in [
-        (r#", "disturbance": {"k1": 50}"#, "arimoto.disturbance_alpha"),
-        (r#", "disturbance": {"k2": 100}"#, "arimoto.disturbance_damping"),
+        (
+            r#", "disturbance": {"k1": 50}"#,
+            "arimoto.disturbance_alpha",
+        ),
+        (
+            r#", "disturbance": {"k2": 100}"#,
+            "arimoto.disturbance_damping",
+        ),
     ] {
         let weak = check_json(&format!(
             r#"{{"robot": {{"preset": "pelican"{range}}}, "controller": {{"law": "pid_gravity_compensation", "kp": 200, "kd": 20, "ki": 5}}, "q_d": [0.5, 0.4]{extra}}}"#
         ));
         assert!(!weak.certified, "{extra}");
-        assert!(weak.reasons.iter().any(|x| x == id), "{extra}: {:?}", weak.reasons);
+        assert!(
+            weak.reasons.iter().any(|x| x == id),
+            "{extra}: {:?}",
+            weak.reasons
+        );
     }
 }
 

@@ -383,7 +383,12 @@ pub fn run(
         if t_next <= t {
             continue;
         }
-        if settings.budget.phase.as_ref().is_some_and(|ph| ph.should_stop()) {
+        if settings
+            .budget
+            .phase
+            .as_ref()
+            .is_some_and(|ph| ph.should_stop())
+        {
             stop = StopReason::Budget;
             break;
         }
@@ -572,7 +577,10 @@ mod tests {
         let stuck = (31_999_990u64..32_000_100)
             .map(|m| m as f64 * p)
             .any(|t| old(t) <= t);
-        assert!(stuck, "the old formula's failure is no longer reproduced here");
+        assert!(
+            stuck,
+            "the old formula's failure is no longer reproduced here"
+        );
         let mut last = 0.0;
         for m in 31_999_990u64..32_000_100 {
             let t = segment_end(m, Some(p), 3600.0);

@@ -53,6 +53,11 @@ pub struct FormState {
     pub settle_within: String,
     pub max_overshoot: String,
     pub required_margin: String,
+    /// The gravity-compensated laws' disturbance (Arimoto–Miyazaki Sec. 2): a
+    /// constant bias per joint, N m, and the constants k₁, k₂ of (21).
+    pub disturbance_bias: String,
+    pub disturbance_k1: String,
+    pub disturbance_k2: String,
     /// The decentralised laws: the pole p, Δ and the motion's limits.
     pub pole: String,
     pub delta: String,
@@ -388,6 +393,23 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
         }
     }
     request.insert("controller".into(), Value::Object(controller));
+    if !kasac {
+        let mut disturbance = Map::new();
+        if let Some(v) = r.take(per_joint("disturbance_bias", &form.disturbance_bias, 1.0)) {
+            disturbance.insert("bias".into(), v);
+        }
+        for (key, field, text) in [
+            ("k1", "disturbance_k1", &form.disturbance_k1),
+            ("k2", "disturbance_k2", &form.disturbance_k2),
+        ] {
+            if let Some(v) = r.take(optional_number(field, text)) {
+                disturbance.insert(key.into(), json_number(v));
+            }
+        }
+        if !disturbance.is_empty() {
+            request.insert("disturbance".into(), Value::Object(disturbance));
+        }
+    }
     if kasac && let Some(v) = r.take(optional_number("tau", &form.tau)) {
         request.insert("tau".into(), json_number(v));
     }
@@ -459,6 +481,9 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
             "delta" => "delta",
             _ => return None,
         },
+        ["disturbance", "bias", ..] => "disturbance_bias",
+        ["disturbance", "k1", ..] => "disturbance_k1",
+        ["disturbance", "k2", ..] => "disturbance_k2",
         ["motion", "v_max", ..] => "v_max",
         ["motion", "a_max", ..] => "a_max",
         ["pole_search", "delta_tolerance", ..] => "delta_tolerance",
@@ -513,6 +538,44 @@ mod tests {
         let fields: Vec<&str> = problems.iter().map(|p| p.field.as_str()).collect();
         assert_eq!(fields, ["payload_lo", "q_d", "u_max"], "{problems:?}");
         assert!(problems[2].message.contains("finite"), "{problems:?}");
+    }
+
+    /// The disturbance fields become the contract's `disturbance` object for the
+    /// gravity laws, are left out for Kasac's (which refuses it), and the contract's
+    /// pointers into it come back to them.
+    #[test]
+    fn the_disturbance_fields_reach_the_request_of_the_gravity_laws_only() {
+        let form = FormState {
+            mode: "check".into(),
+            kp: "80, 20".into(),
+            kd: "10, 5".into(),
+            ki: "20, 4".into(),
+            disturbance_bias: "0.8, -0.3".into(),
+            disturbance_k2: "0.5".into(),
+            ..FormState::initial()
+        };
+        let (_, request) = to_request(&form).expect("valid");
+        assert_eq!(
+            request["disturbance"],
+            json!({"bias": [0.8, -0.3], "k2": 0.5})
+        );
+        let kasac = FormState {
+            law: "saturated_pid".into(),
+            ..form.clone()
+        };
+        let (_, request) = to_request(&kasac).expect("valid");
+        assert!(request.get("disturbance").is_none());
+        let bad = FormState {
+            disturbance_k1: "NaN".into(),
+            ..form
+        };
+        let problems = to_request(&bad).expect_err("bad field");
+        assert_eq!(problems[0].field, "disturbance_k1");
+        assert_eq!(
+            field_of_pointer("/disturbance/bias/1"),
+            Some("disturbance_bias")
+        );
+        assert_eq!(field_of_pointer("/disturbance/k2"), Some("disturbance_k2"));
     }
 
     #[test]

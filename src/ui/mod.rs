@@ -39,7 +39,7 @@ pub struct FieldView {
 }
 
 /// name, label, unit, hint.
-const FIELDS: [(&str, &str, &str, &str); 27] = [
+const FIELDS: [(&str, &str, &str, &str); 30] = [
     ("preset", "Preset", "", "a built-in model"),
     ("dof", "Joints n", "", "number of joints"),
     (
@@ -161,6 +161,24 @@ const FIELDS: [(&str, &str, &str, &str); 27] = [
         "Largest overshoot",
         "",
         "gravity laws: a fraction of the step (default 0.05)",
+    ),
+    (
+        "disturbance_bias",
+        "Bias torque d",
+        "N m",
+        "gravity laws, optional: a constant torque on each joint (Arimoto–Miyazaki (20)); PID removes it, PD cannot",
+    ),
+    (
+        "disturbance_k1",
+        "k₁",
+        "N m/rad",
+        "gravity laws, optional: ‖g‖ ≤ k₁‖q − q_d‖ + k₂‖p‖ of Arimoto–Miyazaki (21), your claim",
+    ),
+    (
+        "disturbance_k2",
+        "k₂",
+        "1/s",
+        "gravity laws, optional: the momentum constant of (21)",
     ),
 ];
 
@@ -354,6 +372,9 @@ impl FormState {
             "v_max" => &self.v_max,
             "a_max" => &self.a_max,
             "delta_tolerance" => &self.delta_tolerance,
+            "disturbance_bias" => &self.disturbance_bias,
+            "disturbance_k1" => &self.disturbance_k1,
+            "disturbance_k2" => &self.disturbance_k2,
             _ => "",
         }
     }

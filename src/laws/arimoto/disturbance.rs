@@ -12,17 +12,17 @@
 //!   Its part of d is (m − m̂)γ(θ₀), its part of g is (m − m̂)(γ(θ) − γ(θ₀)), and
 //!   ‖γ(θ) − γ(θ₀)‖ ≤ L_γ‖e‖ with L_γ ≥ sup‖∂γ/∂θ‖₂ (mean value theorem on the
 //!   segment). [`unit_payload_gravity_lipschitz`] proves such an L_γ below;
-//! - **viscous friction** F_v θ̇: ‖F_v θ̇‖ ≤ maxᵢ F_v,ᵢ ‖θ̇‖, no bias;
-//! - **Coulomb friction** as the simulator models it, F_c tanh(θ̇/v_s): it is 0 at
-//!   θ̇ = 0 and |F_c tanh(θ̇ᵢ/v_s)| ≤ (F_c,ᵢ/v_s)|θ̇ᵢ|, so it adds maxᵢ F_c,ᵢ/v_s to the
-//!   velocity constant. True sign friction, discontinuous at θ̇ = 0, has no bound
-//!   of the form (21) and is not covered;
+//! - **friction**, joint by joint φᵢ(θ̇ᵢ): viscous F_v,ᵢθ̇ᵢ and Coulomb as the
+//!   simulator models it, F_c,ᵢ tanh(θ̇ᵢ/v_s). Each is 0 at θ̇ᵢ = 0, has the sign of
+//!   θ̇ᵢ (it dissipates: θ̇ᵀφ ≥ 0) and |φᵢ| ≤ (F_v,ᵢ + F_c,ᵢ/v_s)|θ̇ᵢ|, so
+//!   ‖φ‖ ≤ k_f‖θ̇‖ with k_f = maxᵢ(F_v,ᵢ + F_c,ᵢ/v_s), no bias. True sign friction,
+//!   discontinuous at θ̇ = 0, has no bound of the form (21) and is not covered;
 //! - **the user's own constants**: a bias b (into d) and k₁, k₂ of (21)
 //!   (‖g‖ ≤ k₁‖e‖ + k₂‖p‖), taken as the user's claim on the region reported below.
 //!   Since ‖p‖ = ‖Rθ̇‖ ≤ λ_max{M}‖θ̇‖, k₂ adds k₂λ_max{M} to the velocity constant.
 //!
-//! Together: ‖g(p, e)‖ ≤ k₁‖e‖ + k_v‖θ̇‖ with k₁ = |m − m̂|_max·L_γ + k₁,user and
-//! k_v = max F_v + max F_c/v_s + k₂λ_max{M}.
+//! Together g = g_r + φ with ‖g_r(p, e)‖ ≤ k₁‖e‖ + k_v‖θ̇‖ (k₁ = |m − m̂|_max·L_γ
+//! + k₁,user, k_v = k₂λ_max{M}) and the friction φ apart, ‖φ‖ ≤ k_f‖θ̇‖, θ̇ᵀφ ≥ 0.
 //!
 //! # The condition (from (35), proved here)
 //! Let α satisfy gaintune's form of (32) and (34) (`α_lo < α ≤ α_hi`, module doc of
@@ -32,10 +32,11 @@
 //! ```text
 //! Ẇ ≤ −eᵀ(α/2·A + C)e − ½θ̇ᵀAθ̇ − θ̇ᵀg − αeᵀg
 //!   ≤ −S‖e‖² − P‖θ̇‖² + Q‖e‖‖θ̇‖,
-//! P = ½λ_m{A} − k_v,  S(α) = minᵢ(αaᵢ/2 + cᵢ) − αk₁,  Q(α) = k₁ + αk_v,
+//! P = ½λ_m{A} − k_v,  S(α) = minᵢ(αaᵢ/2 + cᵢ) − αk₁,  Q(α) = k₁ + α(k_v + k_f),
 //! ```
 //!
-//! using |θ̇ᵀg| ≤ k_v‖θ̇‖² + k₁‖θ̇‖‖e‖ and α|eᵀg| ≤ αk₁‖e‖² + αk_v‖e‖‖θ̇‖. The
+//! using −θ̇ᵀφ ≤ 0, |θ̇ᵀg_r| ≤ k_v‖θ̇‖² + k₁‖θ̇‖‖e‖ and α|eᵀg| ≤ αk₁‖e‖² + α(k_v +
+//! k_f)‖e‖‖θ̇‖: friction costs no damping, only the cross term. The
 //! quadratic form in (‖θ̇‖, ‖e‖) is negative definite exactly when
 //!
 //! ```text
@@ -53,11 +54,13 @@
 //! `alpha_interval` is its intersection with (α_lo, α_hi], so that every α it reports
 //! makes W nonincreasing.
 //!
-//! "Gains needed": P > 0 needs λ_m{A} > 2k_v. Then, since S(α) ≥ α(λ_m{A}/2 − k₁)
-//! + λ_m{C}, a small k₁ is absorbed by the damping at a large α as well as by C at a
-//! small one: the second condition is reported at the best α of the interval, with
-//! the A it needs at that α (4P·S = Q² solved for λ_m{A} with C, B fixed is not
-//! closed-form; the report gives λ_m{A} > 2k_v and the margin).
+//! "Gains needed": P > 0 needs λ_m{A} > 2k_v. Then, since S(α) ≥ α(λ_m{A}/2 − k₁) +
+//! λ_m{C}, a small k₁ is absorbed by the damping at a large α as well as by C at a
+//! small one. The second condition is reported at the α of the interval that best
+//! meets it and the start together (the larger of their relative margins' minimum),
+//! and a note gives 2k_v against λ_m{A} and the direction that widens the interval
+//! (a larger A, or a larger C with a B large enough for a small α): the least A at
+//! fixed B, C is the root of a piecewise-quadratic and is not reported.
 //!
 //! # The region of attraction Ω₀
 //! From rest at q0 with a zero integral, x(0) = (0, e₀, ξ₀), ξ₀ = −C⁻¹d, and (29)
@@ -88,8 +91,12 @@ use crate::sim::COULOMB_SMOOTHING;
 pub struct Disturbance {
     /// k₁ of ‖g‖ ≤ k₁‖e‖ + k_v‖θ̇‖, N m/rad.
     pub k1: f64,
-    /// k_v, N m s/rad.
+    /// k_v = k₂λ_max{M}: the velocity constant of the part of g that may feed
+    /// energy in, N m s/rad.
     pub k_velocity: f64,
+    /// k_f = maxᵢ(F_v,ᵢ + F_c,ᵢ/v_s): friction's velocity constant (it dissipates:
+    /// θ̇ᵀφ ≥ 0), N m s/rad.
+    pub k_friction: f64,
     /// The bias d = f(0, θ₀) at each case the start must be checked at (the payload
     /// range's ends), N m per joint; empty when θ₀ is not known.
     pub biases: Vec<Vec<f64>>,
@@ -204,7 +211,7 @@ pub fn resolve(
     }
     let mut parts = Vec::new();
     let mut k1 = spec.k1;
-    let mut k_velocity = spec.k2 * lambda_max;
+    let k_velocity = spec.k2 * lambda_max;
     let user_constants = spec.k1 > 0.0 || spec.k2 > 0.0;
     if user_constants {
         parts.push(format!(
@@ -214,19 +221,16 @@ pub fn resolve(
             spec.k2 * lambda_max
         ));
     }
-    let viscous = spec.viscous.iter().copied().fold(0.0, f64::max);
-    if viscous > 0.0 {
-        k_velocity += viscous;
+    let joints = spec.viscous.len().max(spec.coulomb.len());
+    let k_friction = (0..joints)
+        .map(|i| {
+            spec.viscous.get(i).copied().unwrap_or(0.0)
+                + spec.coulomb.get(i).copied().unwrap_or(0.0) / COULOMB_SMOOTHING
+        })
+        .fold(0.0, f64::max);
+    if k_friction > 0.0 {
         parts.push(format!(
-            "viscous friction: + max F_v = {viscous:.6e} N m s/rad"
-        ));
-    }
-    let coulomb = spec.coulomb.iter().copied().fold(0.0, f64::max);
-    if coulomb > 0.0 {
-        k_velocity += coulomb / COULOMB_SMOOTHING;
-        parts.push(format!(
-            "Coulomb friction as simulated, F_c·tanh(q̇/{COULOMB_SMOOTHING:e}): + max F_c/v_s = {:.6e} N m s/rad (sign friction itself has no bound (21))",
-            coulomb / COULOMB_SMOOTHING
+            "friction (viscous F_v, and Coulomb as simulated, F_c·tanh(q̇/{COULOMB_SMOOTHING:e})): k_f = maxᵢ(F_v,ᵢ + F_c,ᵢ/v_s) = {k_friction:.6e} N m s/rad; it dissipates, so it enters the cross term only (sign friction itself has no bound (21))"
         ));
     }
     let n = spec
@@ -283,6 +287,7 @@ pub fn resolve(
     Some(Disturbance {
         k1,
         k_velocity,
+        k_friction,
         biases,
         covers_payload_range,
         user_constants,
@@ -314,7 +319,7 @@ fn pieces(gains: &GravityCompensatedGains, d: &Disturbance, alpha: f64) -> (f64,
         .map(|(a, c)| alpha * a / 2.0 + c)
         .fold(f64::INFINITY, f64::min)
         - alpha * d.k1;
-    let q = d.k1 + alpha * d.k_velocity;
+    let q = d.k1 + alpha * (d.k_velocity + d.k_friction);
     (p, s, q)
 }
 
@@ -340,19 +345,9 @@ fn sublevel_floor(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) 
     (0..gains.kp.len())
         .map(|i| {
             let (b, c) = (gains.kp[i], gains.ki[i]);
-            Matrix3::new(
-                1.0 / lambda_max,
-                alpha,
-                0.0,
-                alpha,
-                b,
-                c,
-                0.0,
-                c,
-                alpha * c,
-            )
-            .symmetric_eigenvalues()
-            .min()
+            Matrix3::new(1.0 / lambda_max, alpha, 0.0, alpha, b, c, 0.0, c, alpha * c)
+                .symmetric_eigenvalues()
+                .min()
         })
         .fold(f64::INFINITY, f64::min)
 }
@@ -409,22 +404,23 @@ pub fn certify(
     q_d: Option<&[f64]>,
     q0: &[f64],
 ) {
-    let (p, _, _) = pieces(gains, d, 0.0);
     report.push_condition(Condition::greater(
         "arimoto.disturbance_damping",
         "Arimoto–Miyazaki (35) with the disturbance bound (21): the damping beats the velocity part of g",
-        "½λ_m{A} > k_v (k_v: friction, k₂λ_max{M})",
+        "½λ_m{A} > k_v = k₂λ_max{M} (friction dissipates and needs none)",
         0.5 * min_entry(&gains.kd),
         d.k_velocity,
     ));
-    let _ = p;
-    report.notes.push(format!(
-        "the disturbance (k₁ = {:.6e} N m/rad, k_v = {:.6e} N m s/rad) needs λ_m{{A}} > 2k_v = {:.6e} (have {:.6e}), and an α of (32)–(34) with 4PS(α) > Q(α)²: a larger A, or a larger C with B large enough for a small α, widens it",
-        d.k1,
-        d.k_velocity,
-        2.0 * d.k_velocity,
-        min_entry(&gains.kd),
-    ));
+    if d.k1 > 0.0 || d.k_velocity > 0.0 || d.k_friction > 0.0 {
+        report.notes.push(format!(
+            "the disturbance (k₁ = {:.6e} N m/rad, k_v = {:.6e}, k_f = {:.6e} N m s/rad) needs λ_m{{A}} > 2k_v = {:.6e} (have {:.6e}), and an α of (32)–(34) with 4PS(α) > Q(α)²: a larger A, or a larger C with B large enough for a small α, widens it",
+            d.k1,
+            d.k_velocity,
+            d.k_friction,
+            2.0 * d.k_velocity,
+            min_entry(&gains.kd),
+        ));
+    }
     for part in &d.parts {
         report.notes.push(format!("disturbance: {part}"));
     }
@@ -526,14 +522,20 @@ mod tests {
         use crate::model::urdf::model_from_urdf;
         let earth = nalgebra::Vector3::new(0.0, 0.0, -9.81);
         assert_eq!(
-            unit_payload_gravity_lipschitz(&crate::model::presets::stanford_arm_3().expect("preset")),
+            unit_payload_gravity_lipschitz(
+                &crate::model::presets::stanford_arm_3().expect("preset")
+            ),
             None
         );
         for (model, loose) in [
             (Planar2r::PELICAN.model("pelican").expect("preset"), 1.5),
             (
-                model_from_urdf(include_str!("../../../tests/fixtures/ur5.urdf"), Some("tool0"), earth)
-                    .expect("ur5"),
+                model_from_urdf(
+                    include_str!("../../../tests/fixtures/ur5.urdf"),
+                    Some("tool0"),
+                    earth,
+                )
+                .expect("ur5"),
                 4.0,
             ),
             (
@@ -551,8 +553,11 @@ mod tests {
             let mut worst: f64 = 0.0;
             let mut seed = 7u64;
             let mut next = || {
-                seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
-                ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 * std::f64::consts::PI - std::f64::consts::PI
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 * std::f64::consts::PI
+                    - std::f64::consts::PI
             };
             for _ in 0..300 {
                 let q: Vec<f64> = (0..n).map(|_| next()).collect();
@@ -567,7 +572,11 @@ mod tests {
                 });
                 worst = worst.max(jac.singular_values().max());
             }
-            assert!(worst <= l * (1.0 + 1e-6), "{}: sampled {worst} > bound {l}", model.name);
+            assert!(
+                worst <= l * (1.0 + 1e-6),
+                "{}: sampled {worst} > bound {l}",
+                model.name
+            );
             assert!(
                 l < loose * worst,
                 "{}: bound {l} is loose against sampled {worst}",

@@ -36,9 +36,12 @@
 //! which is finite for every input (it does not divide by bᵢ − aᵢ). The Lyapunov
 //! matrix (29) is then positive definite, as the paper states: by Schur complements it
 //! needs αC > 0, and B − α⁻¹C > α²R, which follows from B − α⁻¹C > A + α⁻¹C > A > R₀ ≥ R
-//! and α < 1. The certificate assumes exact gravity compensation and no friction or
-//! payload error (the disturbance g of (19)–(21) is zero); the paper's robustness
-//! argument (36)–(37) needs constants k₃…k₆ that bounds alone do not give.
+//! and α < 1. Without a stated disturbance the certificate assumes exact gravity
+//! compensation and no friction or payload error (f of (18)–(21) is zero). With one
+//! (a bias, k₁ and k₂ of (21), a payload range, friction), [`disturbance`] adds the
+//! conditions that follow from (35) and the bound (21), with their proof: the
+//! paper's own robustness argument (36)–(37) needs constants k₃…k₆ that bounds alone
+//! do not give, so gaintune uses its own, stated there.
 //!
 //! # The region of attraction (`arimoto.initial_state_in_domain`)
 //!
