@@ -32,6 +32,7 @@ fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
         viscous: vec![0.0; 2],
         coulomb: vec![0.0; 2],
         bias: Vec::new(),
+        motors: None,
         controller_rate: None,
         t_final,
         method,

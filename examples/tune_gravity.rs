@@ -48,6 +48,7 @@ fn main() {
     let plants = vec![model.clone()];
     let task = GravityTuneTask {
         disturbance: None,
+        motors: None,
         controller_model: &model,
         plants: &plants,
         bounds: &bounds,

@@ -99,6 +99,7 @@ pub fn tune_gravity_within(
     );
     let task = GravityTuneTask {
         disturbance: disturbance.as_ref(),
+        motors: p.motors.as_ref(),
         controller_model: &controller_model,
         plants: &plants,
         bounds: &p.bounds,
@@ -124,6 +125,7 @@ pub fn tune_gravity_within(
         u_max: Some(&p.u_max),
         required_margin: p.settings.margin,
         disturbance: disturbance.as_ref(),
+        motors: p.motors.as_ref(),
     };
     // Each candidate's full certificate: the law's conditions and the model's (M ≻ 0
     // proved, full-turn bounds, revolute joints, sound bounds), so that no candidate
@@ -399,6 +401,7 @@ fn check_task<'a>(p: &'a CheckProblem, disturbance: Option<&'a Disturbance>) -> 
         u_max: p.u_max.as_deref(),
         required_margin: p.required_margin,
         disturbance,
+        motors: p.motors.as_ref(),
     }
 }
 
@@ -441,7 +444,11 @@ pub fn check_response(p: &CheckProblem) -> crate::outcome::CheckResponse {
 fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
     report.assumptions.insert(
         0,
-        "the commanded torque is delivered at every instant (no actuator saturation or dynamics)",
+        if task.motors.is_some() {
+            "the motors are as stated (Arimoto–Miyazaki (39)–(42)) and their voltage v = Γ⁻¹τ_c is delivered at every instant (no voltage saturation); the rotors' reflected inertia N²J_m is in the model if it matters (gaintune adds none)"
+        } else {
+            "the commanded torque is delivered at every instant (no actuator saturation or dynamics)"
+        },
     );
     match task.model {
         Some(m) => {
@@ -549,6 +556,11 @@ fn sim_problem(
             .map_or(0.0, |[lo, hi]| (lo * hi).sqrt())
     });
     let saturation = gains.saturation();
+    // The arm was held at rest at q0 by the gravity compensation before the step:
+    // the currents start there.
+    let motors = task.motors.map(|m| {
+        m.lag(crate::model::dynamics::gravity_torque(&controller_model, task.q0).as_slice())
+    });
     let mut problem = crate::sim::SimProblem {
         plant,
         closed_form,
@@ -564,6 +576,7 @@ fn sim_problem(
         bias: task
             .disturbance
             .map_or_else(Vec::new, |d| d.plant_bias.clone()),
+        motors,
         controller_rate: settings.controller_rate,
         t_final: settings.t_final,
         method: crate::sim::Method::Dopri5 {
@@ -626,6 +639,19 @@ pub fn simulate_within(
         limit,
     );
     let mut r = crate::sim::simulate(&problem)?;
+    if let Some(m) = &with_model.motors {
+        let base_damping = with_model.gains.damping().first().copied().unwrap_or(0.0);
+        r.motor_base_joint = crate::laws::arimoto::motors::base_joint_condition(
+            &problem.plant,
+            base_damping,
+            m,
+            &r.trajectory.q,
+            &r.trajectory.qdot,
+        );
+        if !m.current_loop_free() && r.motor_base_joint.is_none() {
+            r.notes.push("motor_base_joint is null: Arimoto–Miyazaki's appendix (A.10) is for a base joint that turns about gravity (M independent of θ₁, no gravity torque on it), which this arm's first joint is not".into());
+        }
+    }
     if p.bounds_not_asked {
         r.notes.push(format!(
             "the model's sound bounds were not computed (seconds to a minute on a URDF): the certificate, its α and the Lyapunov fields rest on {} sampled postures and never certify; give robot.bounds_method \"sound\" to compute them, or the bounds an earlier `bounds` run recorded for this model (robot.bounds with its model_hash)",

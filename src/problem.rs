@@ -68,6 +68,8 @@ pub struct CheckProblem {
     /// The user's part of the disturbance (Arimoto–Miyazaki (18)–(21)); empty for
     /// the other laws.
     pub disturbance: crate::laws::arimoto::disturbance::DisturbanceSpec,
+    /// The joints' DC motors (Arimoto–Miyazaki Sec. 3), gravity-compensated laws only.
+    pub motors: Option<crate::laws::arimoto::motors::Motors>,
 }
 
 /// Default τ (Kasac Sec. 5).
@@ -95,6 +97,8 @@ pub struct GravityTuneProblem {
     pub model: ModelContext,
     /// The user's part of the disturbance (Arimoto–Miyazaki (18)–(21)).
     pub disturbance: crate::laws::arimoto::disturbance::DisturbanceSpec,
+    /// The joints' DC motors (Arimoto–Miyazaki Sec. 3).
+    pub motors: Option<crate::laws::arimoto::motors::Motors>,
     pub q_d: Vec<f64>,
     pub q0: Vec<f64>,
     /// N m per joint (required).

@@ -29,6 +29,8 @@ fn example_requests_give_their_documented_status() {
     assert_eq!(status("check", "check_failing.json"), Some(1));
     // Arimoto–Miyazaki Sec. 2: a bias, k₂ and a payload range, certified (README).
     assert_eq!(status("check", "check_pid_disturbance.json"), Some(0));
+    // Arimoto–Miyazaki Sec. 3: certified through the motors' back-EMF (README).
+    assert_eq!(status("check", "check_pid_motors.json"), Some(0));
     assert_eq!(status("tune", "tune_kasac_2r_preset.json"), Some(0));
     // PID with gravity compensation tuned per joint over simulations (issue #12).
     assert_eq!(status("tune", "tune_pelican_gravity_pid.json"), Some(0));
@@ -70,6 +72,7 @@ fn every_json_example_is_covered_above() {
         "check_arimoto_pid.json",
         "check_failing.json",
         "check_pid_disturbance.json",
+        "check_pid_motors.json",
         "tune_kasac_2r_preset.json",
         "tune_pelican_payload.json",
         "tune_pelican_gravity_pid.json",

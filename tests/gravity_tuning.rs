@@ -91,6 +91,7 @@ fn run_recorded(arm: &Arm, law: LawName, u_max: &[f64]) -> (GravityTuneResult, S
     let plants = vec![model.clone()];
     let task = GravityTuneTask {
         disturbance: None,
+        motors: None,
         controller_model: &model,
         plants: &plants,
         bounds: &bounds,

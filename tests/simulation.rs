@@ -53,6 +53,7 @@ fn kasac_problem(
         viscous: vec![0.0; 2],
         coulomb: vec![0.0; 2],
         bias: Vec::new(),
+        motors: None,
         controller_rate: None,
         t_final: 2.0,
         method,

@@ -130,6 +130,9 @@ pub struct RawRequest {
     /// `check`, `simulate` and `tune` of the gravity-compensated laws: the
     /// disturbance of Arimoto–Miyazaki (18)–(21) the certificate must cover.
     pub disturbance: Option<RawDisturbance>,
+    /// `check`, `simulate` and `tune` of the gravity-compensated laws: armature-
+    /// controlled DC motors at the joints (Arimoto–Miyazaki Sec. 3).
+    pub motors: Option<RawMotors>,
     /// The decentralised laws only: the point-to-point motion's limits.
     pub motion: Option<RawMotion>,
     /// The decentralised laws' `tune` only: the search over the pole.
@@ -148,6 +151,24 @@ pub struct RawDisturbance {
     /// A constant bias torque acting against the joints (part of d = f(0, θ₀)), N m per
     /// joint, default 0. `simulate` applies it to the plant.
     pub bias: Option<PerJoint>,
+}
+
+/// Armature-controlled DC motors, one per joint (Arimoto–Miyazaki (39)–(46)). The
+/// controller sends the voltage v = Γ⁻¹τ_c (44); the joint receives τ with
+/// ε τ̇ + τ = τ_c − ζ q̇, ζ = (N K)²/R, ε = L/R.
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawMotors {
+    /// Armature resistance R, Ω, per joint: required, from 1e-4 to 1e4.
+    pub resistance: Option<PerJoint>,
+    /// Torque constant K (= back-EMF constant, V s/rad), N m/A, per joint: required,
+    /// from 1e-5 to 1e3.
+    pub torque_constant: Option<PerJoint>,
+    /// Gear ratio N, motor turns per joint turn, per joint: default 1, from 1e-3 to 1e5.
+    pub gear_ratio: Option<PerJoint>,
+    /// Armature inductance L, H, per joint: default 0 (the case (42), which is
+    /// certified), at most 10. Any L > 0 makes the loop (47), which is not certified.
+    pub inductance: Option<PerJoint>,
 }
 
 /// The point-to-point motion from `q0` to `q_d` (Bestaoui Sec. 6: 5 and 7.5).

@@ -8,6 +8,7 @@ use crate::error::InvalidInput;
 use crate::gains::Saturation;
 use crate::laws::ControllerFields;
 use crate::laws::arimoto::disturbance::DisturbanceSpec;
+use crate::laws::arimoto::motors::Motors;
 use crate::laws::kasac::{self, FixedPointSettings};
 use crate::robot::ModelContext;
 use crate::validate::Checker;
@@ -277,6 +278,100 @@ fn task_fields(
     (q0, tau, u_max)
 }
 
+/// The request's `motors`, validated, for the gravity-compensated laws; refused (and
+/// `None`) for the others. `Some(None)`: no motors.
+fn motors_spec(
+    c: &mut Checker,
+    raw: &RawRequest,
+    dof: Option<usize>,
+    law: LawName,
+) -> Option<Option<Motors>> {
+    let Some(m) = &raw.motors else {
+        return Some(None);
+    };
+    if !matches!(
+        law,
+        LawName::PdGravityCompensation | LawName::PidGravityCompensation
+    ) {
+        c.push(
+            "/motors",
+            format!(
+                "used only by pd_gravity_compensation and pid_gravity_compensation (Arimoto–Miyazaki Sec. 3); {} assumes the torque is delivered",
+                law.name()
+            ),
+        );
+        return None;
+    }
+    let mut field = |name: &str,
+                     v: Option<&PerJoint>,
+                     default: Option<f64>,
+                     sign: Sign,
+                     [lo, hi]: [f64; 2],
+                     unit: &str|
+     -> Option<Vec<f64>> {
+        let pointer = format!("/motors/{name}");
+        let values = match (v, default) {
+            (Some(v), _) => c.per_joint(&pointer, v, dof, sign)?,
+            (None, Some(d)) => vec![d; dof?],
+            (None, None) => {
+                c.push(&pointer, "required with motors");
+                return None;
+            }
+        };
+        let mut ok = true;
+        for (i, x) in values.iter().enumerate() {
+            let at = match v {
+                Some(PerJoint::Array(_)) => format!("{pointer}/{i}"),
+                _ => pointer.clone(),
+            };
+            if !(lo..=hi).contains(x) {
+                c.push(at, format!("must be from {lo:e} to {hi:e} {unit}, got {x}"));
+                ok = false;
+                break;
+            }
+        }
+        ok.then_some(values)
+    };
+    let resistance = field(
+        "resistance",
+        m.resistance.as_ref(),
+        None,
+        Sign::Positive,
+        [1e-4, 1e4],
+        "Ω",
+    );
+    let torque_constant = field(
+        "torque_constant",
+        m.torque_constant.as_ref(),
+        None,
+        Sign::Positive,
+        [1e-5, 1e3],
+        "N m/A",
+    );
+    let gear_ratio = field(
+        "gear_ratio",
+        m.gear_ratio.as_ref(),
+        Some(1.0),
+        Sign::Positive,
+        [1e-3, 1e5],
+        "",
+    );
+    let inductance = field(
+        "inductance",
+        m.inductance.as_ref(),
+        Some(0.0),
+        Sign::NonNegative,
+        [0.0, 10.0],
+        "H",
+    );
+    Some(Some(Motors {
+        resistance: resistance?,
+        inductance: inductance?,
+        torque_constant: torque_constant?,
+        gear_ratio: gear_ratio?,
+    }))
+}
+
 /// The request's `disturbance`, validated, for the gravity-compensated laws; refused
 /// (and `None`) for the others.
 fn disturbance_spec(
@@ -513,6 +608,7 @@ fn gravity_tune_problem(
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
     let disturbance = disturbance_spec(&mut c, raw, dof, law);
+    let motors = motors_spec(&mut c, raw, dof, law);
     c.forbid(
         "/optimizer",
         &raw.optimizer,
@@ -633,6 +729,7 @@ fn gravity_tune_problem(
             bounds,
             model: model?,
             disturbance: disturbance?,
+            motors: motors?,
             q_d: q_d?,
             q0: q0?,
             u_max: u_max?,
@@ -662,6 +759,7 @@ pub fn tune_problem_within(
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
     let _ = disturbance_spec(&mut c, raw, dof, LawName::SaturatedPid);
+    let _ = motors_spec(&mut c, raw, dof, LawName::SaturatedPid);
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -874,6 +972,7 @@ pub fn check_problem_within(
     );
     reject_decentralised_fields(&mut c, raw);
     let disturbance = disturbance_spec(&mut c, raw, dof, law);
+    let motors = motors_spec(&mut c, raw, dof, law);
 
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
@@ -930,6 +1029,7 @@ pub fn check_problem_within(
             u_max: u_max?,
             required_margin: required_margin?,
             disturbance: disturbance?,
+            motors: motors?,
         })
     })();
     c.finish(problem)
@@ -1278,6 +1378,11 @@ pub fn decentralised_problem(
     c.forbid(
         "/disturbance",
         &raw.disturbance,
+        "used only by pd_gravity_compensation and pid_gravity_compensation",
+    );
+    c.forbid(
+        "/motors",
+        &raw.motors,
         "used only by pd_gravity_compensation and pid_gravity_compensation",
     );
     c.forbid(

@@ -180,6 +180,9 @@ pub struct Task<'a> {
     /// The disturbance the certificate must cover (Arimoto–Miyazaki (18)–(21)),
     /// resolved against the model; `None`: none (the other laws' theorems assume it).
     pub disturbance: Option<&'a arimoto::disturbance::Disturbance>,
+    /// The joints' DC motors (Arimoto–Miyazaki Sec. 3); `None`: the torque is
+    /// delivered.
+    pub motors: Option<&'a arimoto::motors::Motors>,
 }
 
 /// The closed loop a law's torque and Lyapunov function are evaluated on.
@@ -323,6 +326,7 @@ mod tests {
                 u_max: None,
                 required_margin: 0.1,
                 disturbance: None,
+                motors: None,
             };
             let report = gains.certificate(&task);
             assert_eq!(report.law, law.name());

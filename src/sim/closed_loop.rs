@@ -11,8 +11,9 @@
 //!   sample, each update and each accepted step with its dense output. The loop
 //!   itself computes no metric.
 //!
-//! State x = (q, q̇, ν, c) with ν the controller's integral state, ν̇ᵢ =
-//! `integral_rate`(qᵢ − q_d,ᵢ(t)), and c the running costs ([`Integrand`]s, such as
+//! State x = (q, q̇, ν, τ_m, c) with ν the controller's integral state, ν̇ᵢ =
+//! `integral_rate`(qᵢ − q_d,ᵢ(t)), τ_m the motors' delivered torques when the plant
+//! has motors ([`MotorLag`]; absent otherwise), and c the running costs ([`Integrand`]s, such as
 //! Kasac's I₁ and I₂), integrated with the same scheme as the state so that a cost is
 //! as accurate as the trajectory. Time is cut into segments at the controller's update
 //! instants t_m = mΔ (and t_final): what is held changes only at a segment's ends, and
@@ -38,6 +39,43 @@ use crate::model::presets::Planar2r;
 /// right-hand side Lipschitz.
 pub const COULOMB_SMOOTHING: f64 = 1e-3;
 
+/// Armature-controlled DC motors between the command and the joints (Arimoto–
+/// Miyazaki Sec. 3, `laws::arimoto::motors`), in joint-torque units: joint k
+/// receives τ_k with ε_k τ̇_k + τ_k = τ_c,k − ζ_k q̇_k, τ_c the (saturated) command;
+/// with ε_k = 0, τ_k = τ_c,k − ζ_k q̇_k at once.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MotorLag {
+    /// ζ_k = (N_k K_k)²/R_k, N m s/rad: the back-EMF's damping.
+    pub back_emf_damping: Vec<f64>,
+    /// ε_k = L_k/R_k, s (0: no electrical state).
+    pub time_constant: Vec<f64>,
+    /// τ(0), N m per joint: the torque the motors deliver at t = 0 (the currents
+    /// cannot jump).
+    pub initial_torque: Vec<f64>,
+}
+
+impl MotorLag {
+    /// The torque delivered to joint i for the saturated command `command`, at q̇ᵢ,
+    /// with the electrical state `state` (used when εᵢ > 0).
+    fn delivered(&self, i: usize, command: f64, qdot: f64, state: f64) -> f64 {
+        if self.time_constant.get(i).is_some_and(|e| *e > 0.0) {
+            state
+        } else {
+            command - self.back_emf_damping.get(i).copied().unwrap_or(0.0) * qdot
+        }
+    }
+
+    /// τ̇ᵢ of the electrical state (0 for a joint without inductance).
+    fn rate(&self, i: usize, command: f64, qdot: f64, state: f64) -> f64 {
+        match self.time_constant.get(i) {
+            Some(&e) if e > 0.0 => {
+                (command - self.back_emf_damping.get(i).copied().unwrap_or(0.0) * qdot - state) / e
+            }
+            _ => 0.0,
+        }
+    }
+}
+
 /// The simulated arm and what stands between the command and its joints.
 #[derive(Debug, Clone, Copy)]
 pub struct Plant<'a> {
@@ -56,6 +94,9 @@ pub struct Plant<'a> {
     /// A constant torque against the joints (Arimoto–Miyazaki's bias: f ∋ d enters as
     /// ṗ = … − f), N m per joint (empty: none).
     pub bias: &'a [f64],
+    /// DC motors between the (saturated) command and the joints (None: the command
+    /// is the joint torque).
+    pub motors: Option<&'a MotorLag>,
 }
 
 impl<'a> Plant<'a> {
@@ -68,17 +109,56 @@ impl<'a> Plant<'a> {
             viscous: &[],
             coulomb: &[],
             bias: &[],
+            motors: None,
+        }
+    }
+
+    /// The command `u` clamped to ±u_max.
+    fn saturated(&self, i: usize, u: f64) -> f64 {
+        match self.u_max {
+            Some(l) => u.clamp(-l[i], l[i]),
+            None => u,
         }
     }
 
     /// q̈ for the command `u` at (q, q̇): saturation, then friction, then the
     /// forward dynamics. `None` when M(q) is singular.
     pub fn acceleration(&self, q: &[f64], qdot: &[f64], u: &[f64]) -> Option<DVector<f64>> {
+        self.acceleration_with(q, qdot, u, &[])
+    }
+
+    /// The number of electrical states the plant adds to the loop's state.
+    fn motor_states(&self, n: usize) -> usize {
+        if self.motors.is_some() { n } else { 0 }
+    }
+
+    /// τ̇ of the motors' electrical states, `motor` (empty without motors).
+    fn motor_rates(&self, qdot: &[f64], u: &[f64], motor: &[f64]) -> Vec<f64> {
+        match self.motors {
+            Some(m) => (0..motor.len())
+                .map(|i| m.rate(i, self.saturated(i, u[i]), qdot[i], motor[i]))
+                .collect(),
+            None => Vec::new(),
+        }
+    }
+
+    /// [`Self::acceleration`] with the motors' electrical states `motor` (empty
+    /// without motors): saturation, the motor, friction, the forward dynamics.
+    pub fn acceleration_with(
+        &self,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        motor: &[f64],
+    ) -> Option<DVector<f64>> {
         let tau: Vec<f64> = (0..q.len())
             .map(|i| {
-                let applied = match self.u_max {
-                    Some(l) => u[i].clamp(-l[i], l[i]),
-                    None => u[i],
+                let command = self.saturated(i, u[i]);
+                let applied = match self.motors {
+                    Some(m) => {
+                        m.delivered(i, command, qdot[i], motor.get(i).copied().unwrap_or(0.0))
+                    }
+                    None => command,
                 };
                 let viscous = self.viscous.get(i).map_or(0.0, |b| b * qdot[i]);
                 let coulomb = match self.coulomb.get(i) {
@@ -342,10 +422,18 @@ pub fn run(
     observers: &mut [&mut dyn Observer],
 ) -> Run {
     let n = plant.model.dof();
-    let width = 3 * n + integrands.len();
+    // x = (q, q̇, ν, τ_motor, c): the motors' electrical states, then the costs.
+    let motors = plant.motor_states(n);
+    let costs = 3 * n + motors;
+    let width = costs + integrands.len();
     let mut x = DVector::zeros(width);
     for i in 0..n.min(q0.len()) {
         x[i] = q0[i];
+    }
+    if let Some(m) = plant.motors {
+        for i in 0..motors {
+            x[3 * n + i] = m.initial_torque.get(i).copied().unwrap_or(0.0);
+        }
     }
     let split = |x: &DVector<f64>| {
         let s = x.as_slice();
@@ -398,8 +486,9 @@ pub fn run(
             let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
             let u = ctrl.torque(t, q, qdot, nu);
             let r = ctrl.target(t);
+            let motor = &s[3 * n..costs];
             let mut dx = DVector::zeros(width);
-            let Some(qddot) = plant.acceleration(q, qdot, &u) else {
+            let Some(qddot) = plant.acceleration_with(q, qdot, &u, motor) else {
                 dx.fill(f64::NAN);
                 return dx;
             };
@@ -408,8 +497,11 @@ pub fn run(
                 dx[n + i] = qddot[i];
                 dx[2 * n + i] = ctrl.integral_rate(q[i] - r[i]);
             }
+            for (i, rate) in plant.motor_rates(qdot, &u, motor).into_iter().enumerate() {
+                dx[3 * n + i] = rate;
+            }
             for (k, c) in integrands.iter().enumerate() {
-                dx[3 * n + k] = c.rate(q, qdot, &r);
+                dx[costs + k] = c.rate(q, qdot, &r);
             }
             dx
         };
@@ -486,7 +578,7 @@ pub fn run(
         q,
         qdot,
         nu,
-        integrals: x.as_slice()[3 * n..].to_vec(),
+        integrals: x.as_slice()[costs..].to_vec(),
     }
 }
 

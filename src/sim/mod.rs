@@ -76,6 +76,9 @@ pub struct SimProblem {
     /// A constant torque against the joints, N m per joint (empty: none): the bias of
     /// Arimoto–Miyazaki (20) beyond what a payload error makes.
     pub bias: Vec<f64>,
+    /// DC motors between the command and the joints (Arimoto–Miyazaki Sec. 3; None:
+    /// the command is delivered).
+    pub motors: Option<MotorLag>,
     /// Controller rate, Hz (None: continuous).
     pub controller_rate: Option<f64>,
     pub t_final: f64,
@@ -92,7 +95,7 @@ pub struct SimProblem {
     pub limit: crate::work::WorkLimit,
 }
 
-pub use closed_loop::COULOMB_SMOOTHING;
+pub use closed_loop::{COULOMB_SMOOTHING, MotorLag};
 /// |x|∞ beyond which a run is diverged.
 pub const DIVERGENCE_LIMIT: f64 = 1e6;
 /// RK4's stability limit on the negative real axis, |λ|·dt ≤ 2.785.
@@ -211,6 +214,10 @@ pub struct SimulationReport {
     pub lyapunov_nonincreasing: Option<bool>,
     /// The Lyapunov function along the run, when one was evaluated.
     pub lyapunov: Option<LyapunovReport>,
+    /// With DC motors that have inductance, on an arm whose base joint turns about
+    /// gravity: Arimoto–Miyazaki's base-joint condition (A.10) along this run
+    /// (sampled; the certificate is withheld for ε > 0 whatever it says).
+    pub motor_base_joint: Option<crate::laws::arimoto::motors::BaseJointCondition>,
     pub integrator: IntegratorReport,
     pub trajectory: Trajectory,
     pub notes: Vec<String>,
@@ -240,14 +247,27 @@ impl SimProblem {
 }
 
 /// |λ| of the fastest closed-loop pole, estimated at q0 and q_d from the linearised
-/// loop M q̈ + K_D q̇ + K_P q̃ = 0: λ_max(M⁻¹(K_D + viscous)) + √λ_max(M⁻¹K_P).
+/// loop M q̈ + K_D q̇ + K_P q̃ = 0: λ_max(M⁻¹(K_D + viscous + ζ)) + √λ_max(M⁻¹K_P),
+/// ζ the motors' back-EMF damping; and at least 1/ε of the fastest motor.
 pub fn fastest_pole(problem: &SimProblem) -> f64 {
+    let at = |v: &[f64], i: usize| v.get(i).copied().unwrap_or(0.0);
+    let (zeta, electrical) = match &problem.motors {
+        Some(m) => (
+            m.back_emf_damping.clone(),
+            m.time_constant
+                .iter()
+                .filter(|e| **e > 0.0)
+                .map(|e| 1.0 / e)
+                .fold(0.0, f64::max),
+        ),
+        None => (Vec::new(), 0.0),
+    };
     let kd: Vec<f64> = problem
         .law
         .damping()
         .iter()
-        .zip(&problem.viscous)
-        .map(|(a, b)| a + b)
+        .enumerate()
+        .map(|(i, a)| a + at(&problem.viscous, i) + at(&zeta, i))
         .collect();
     let kp = problem.law.stiffness();
     let mut worst: f64 = 0.0;
@@ -270,7 +290,7 @@ pub fn fastest_pole(problem: &SimProblem) -> f64 {
         };
         worst = worst.max(lam(&kd) + lam(&kp).sqrt());
     }
-    worst
+    worst.max(electrical)
 }
 
 /// Checks an RK4 step against the fastest pole.
@@ -433,6 +453,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         viscous: &problem.viscous,
         coulomb: &problem.coulomb,
         bias: &problem.bias,
+        motors: problem.motors.as_ref(),
     };
     let cl = problem.closed_loop();
     let mut controller = Regulation {
@@ -538,6 +559,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         bound_holds,
         lyapunov_nonincreasing,
         lyapunov,
+        motor_base_joint: None,
         integrator: IntegratorReport {
             method,
             steps: run.steps,

@@ -58,6 +58,12 @@ pub struct FormState {
     pub disturbance_bias: String,
     pub disturbance_k1: String,
     pub disturbance_k2: String,
+    /// The gravity-compensated laws' DC motors (Arimoto–Miyazaki Sec. 3), per joint:
+    /// R (Ω), K (N m/A), gear ratio N, L (H).
+    pub motor_resistance: String,
+    pub motor_torque_constant: String,
+    pub motor_gear_ratio: String,
+    pub motor_inductance: String,
     /// The decentralised laws: the pole p, Δ and the motion's limits.
     pub pole: String,
     pub delta: String,
@@ -409,6 +415,24 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
         if !disturbance.is_empty() {
             request.insert("disturbance".into(), Value::Object(disturbance));
         }
+        let mut motors = Map::new();
+        for (key, field, text) in [
+            ("resistance", "motor_resistance", &form.motor_resistance),
+            (
+                "torque_constant",
+                "motor_torque_constant",
+                &form.motor_torque_constant,
+            ),
+            ("gear_ratio", "motor_gear_ratio", &form.motor_gear_ratio),
+            ("inductance", "motor_inductance", &form.motor_inductance),
+        ] {
+            if let Some(v) = r.take(per_joint(field, text, 1.0)) {
+                motors.insert(key.into(), v);
+            }
+        }
+        if !motors.is_empty() {
+            request.insert("motors".into(), Value::Object(motors));
+        }
     }
     if kasac && let Some(v) = r.take(optional_number("tau", &form.tau)) {
         request.insert("tau".into(), json_number(v));
@@ -484,6 +508,10 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
         ["disturbance", "bias", ..] => "disturbance_bias",
         ["disturbance", "k1", ..] => "disturbance_k1",
         ["disturbance", "k2", ..] => "disturbance_k2",
+        ["motors", "resistance", ..] => "motor_resistance",
+        ["motors", "torque_constant", ..] => "motor_torque_constant",
+        ["motors", "gear_ratio", ..] => "motor_gear_ratio",
+        ["motors", "inductance", ..] => "motor_inductance",
         ["motion", "v_max", ..] => "v_max",
         ["motion", "a_max", ..] => "a_max",
         ["pole_search", "delta_tolerance", ..] => "delta_tolerance",
@@ -576,6 +604,24 @@ mod tests {
             Some("disturbance_bias")
         );
         assert_eq!(field_of_pointer("/disturbance/k2"), Some("disturbance_k2"));
+        assert_eq!(
+            field_of_pointer("/motors/inductance/1"),
+            Some("motor_inductance")
+        );
+        let motors = FormState {
+            mode: "check".into(),
+            kp: "80, 20".into(),
+            kd: "10, 5".into(),
+            ki: "20, 4".into(),
+            motor_resistance: "2".into(),
+            motor_torque_constant: "0.05, 0.04".into(),
+            ..FormState::initial()
+        };
+        let (_, request) = to_request(&motors).expect("valid");
+        assert_eq!(
+            request["motors"],
+            json!({"resistance": 2, "torque_constant": [0.05, 0.04]})
+        );
     }
 
     #[test]

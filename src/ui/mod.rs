@@ -39,7 +39,7 @@ pub struct FieldView {
 }
 
 /// name, label, unit, hint.
-const FIELDS: [(&str, &str, &str, &str); 30] = [
+const FIELDS: [(&str, &str, &str, &str); 34] = [
     ("preset", "Preset", "", "a built-in model"),
     ("dof", "Joints n", "", "number of joints"),
     (
@@ -179,6 +179,30 @@ const FIELDS: [(&str, &str, &str, &str); 30] = [
         "k₂",
         "1/s",
         "gravity laws, optional: the momentum constant of (21)",
+    ),
+    (
+        "motor_resistance",
+        "Motor resistance R",
+        "Ω",
+        "gravity laws, optional: DC motors at the joints (Arimoto–Miyazaki Sec. 3); with K",
+    ),
+    (
+        "motor_torque_constant",
+        "Motor torque constant K",
+        "N m/A",
+        "gravity laws, with R: the back-EMF adds damping (N K)²/R",
+    ),
+    (
+        "motor_gear_ratio",
+        "Gear ratio N",
+        "",
+        "motor turns per joint turn (default 1)",
+    ),
+    (
+        "motor_inductance",
+        "Motor inductance L",
+        "H",
+        "default 0; any L > 0 is simulated but not certified",
     ),
 ];
 
@@ -375,6 +399,10 @@ impl FormState {
             "disturbance_bias" => &self.disturbance_bias,
             "disturbance_k1" => &self.disturbance_k1,
             "disturbance_k2" => &self.disturbance_k2,
+            "motor_resistance" => &self.motor_resistance,
+            "motor_torque_constant" => &self.motor_torque_constant,
+            "motor_gear_ratio" => &self.motor_gear_ratio,
+            "motor_inductance" => &self.motor_inductance,
             _ => "",
         }
     }

@@ -137,11 +137,17 @@ impl Controller for Pid {
     /// (32)–(34) with the k_m of the bounds (a `check` on given bounds requires it; a
     /// model's bounds always have it).
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
+        // Through DC motors without inductance the loop is (45): these gains with
+        // A + G (module doc of `motors`).
+        let gains = match task.motors {
+            Some(m) => super::motors::effective_gains(&self.0, m),
+            None => self.0.clone(),
+        };
         let mut report = match task.bounds.inertia_derivative_bound() {
             Some(k_m) => super::pid_certificate(
                 task.bounds,
                 k_m,
-                &self.0,
+                &gains,
                 task.q_d,
                 task.q0,
                 task.disturbance,
@@ -150,7 +156,7 @@ impl Controller for Pid {
                 let mut report = super::pid_certificate(
                     task.bounds,
                     f64::INFINITY,
-                    &self.0,
+                    &gains,
                     task.q_d,
                     task.q0,
                     task.disturbance,
@@ -166,6 +172,9 @@ impl Controller for Pid {
         if !task.disturbance.is_some_and(|d| d.covers_payload_range) {
             super::block_inexact_compensation(&mut report, payload_range(task));
         }
+        if let Some(m) = task.motors {
+            super::motors::certify(&mut report, &self.0, m);
+        }
         report
     }
 
@@ -178,10 +187,17 @@ impl Controller for Pd {
     }
 
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
-        let mut report = super::pd_certificate(task.bounds, &self.0);
+        let gains = match task.motors {
+            Some(m) => super::motors::effective_gains(&self.0, m),
+            None => self.0.clone(),
+        };
+        let mut report = super::pd_certificate(task.bounds, &gains);
         super::block_inexact_compensation(&mut report, payload_range(task));
         if let Some(d) = task.disturbance {
             super::block_pd_disturbance(&mut report, d);
+        }
+        if let Some(m) = task.motors {
+            super::motors::certify(&mut report, &self.0, m);
         }
         report
     }

@@ -41,7 +41,9 @@
 //! (a bias, k₁ and k₂ of (21), a payload range, friction), [`disturbance`] adds the
 //! conditions that follow from (35) and the bound (21), with their proof: the
 //! paper's own robustness argument (36)–(37) needs constants k₃…k₆ that bounds alone
-//! do not give, so gaintune uses its own, stated there.
+//! do not give, so gaintune uses its own, stated there. DC motors between the
+//! controller and the joints (Sec. 3) are [`motors`]: without inductance they add
+//! their back-EMF to A, with it the loop is not certified.
 //!
 //! # The region of attraction (`arimoto.initial_state_in_domain`)
 //!
@@ -73,6 +75,7 @@
 
 pub mod disturbance;
 mod gains;
+pub mod motors;
 mod request;
 pub mod tune;
 

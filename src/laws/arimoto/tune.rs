@@ -100,6 +100,8 @@ pub const MARGIN_SWEEP: [f64; 3] = [1.25, 1.6, 2.2];
 pub struct GravityTuneTask<'a> {
     /// The disturbance the PID's certificate covers (the payload range among it).
     pub disturbance: Option<&'a super::disturbance::Disturbance>,
+    /// The joints' DC motors (Sec. 3): certified on A + G, simulated with them.
+    pub motors: Option<&'a super::motors::Motors>,
     /// The controller's model (its gravity is compensated).
     pub controller_model: &'a Model,
     /// The simulated arms: the payload range's ends (or the nominal arm).
@@ -313,6 +315,7 @@ fn certificate(
         u_max: Some(task.u_max),
         required_margin: margin,
         disturbance: task.disturbance,
+        motors: task.motors,
     };
     let mut report = controller(law, gains).certificate(&law_task);
     // The PID's certificate covers a payload range its disturbance bounds; PD's
@@ -362,7 +365,15 @@ fn verify(
             u_max: Some(task.u_max.to_vec()),
             viscous: vec![0.0; n],
             coulomb: vec![0.0; n],
-            bias: Vec::new(),
+            bias: task
+                .disturbance
+                .map_or_else(Vec::new, |d| d.plant_bias.clone()),
+            motors: task.motors.map(|m| {
+                m.lag(
+                    crate::model::dynamics::gravity_torque(task.controller_model, task.q0)
+                        .as_slice(),
+                )
+            }),
             controller_rate: None,
             t_final: settings.settle_within + 1.0,
             method: Method::Dopri5 {

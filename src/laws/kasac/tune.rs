@@ -31,6 +31,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         u_max: p.u_max.as_deref(),
         required_margin: crate::problem::DEFAULT_REQUIRED_MARGIN,
         disturbance: None,
+        motors: None,
     }
 }
 

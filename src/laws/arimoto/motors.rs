@@ -1,0 +1,222 @@
+//! Arimoto–Miyazaki Sec. 3: armature-controlled DC motors between the controller and
+//! the joints (issue #16).
+//!
+//! # The motor, in joint-torque units
+//! Motor k (armature resistance R_k, inductance L_k, torque constant K_k, gear
+//! ratio N_k = motor turns per joint turn) obeys (39)–(41):
+//! L_k i̇_k + R_k i_k + K_k ω_k = v_k with ω_k = N_k θ̇_k, and it drives its joint with
+//! the torque τ_k = N_k K_k i_k. (The paper writes θ̇ = r_k ω_k and takes the motor
+//! torque K_k i_k as the joint's, (40); through a gear the joint torque is N K i by
+//! the balance of power, so gaintune's constants are the paper's with K_k replaced
+//! by N_k K_k and r_k = 1. With N = 1 they are the paper's exactly.) Multiplying the
+//! circuit equation by N_k K_k / R_k:
+//!
+//! ```text
+//! ε_k τ̇_k + τ_k = γ_k v_k − ζ_k θ̇_k,
+//! ε_k = L_k/R_k (46),  ζ_k = (N_k K_k)²/R_k,  γ_k = N_k K_k/R_k   (42)
+//! ```
+//!
+//! The controller of (44) sends the voltage v = Γ⁻¹(ĝ(θ) − Aθ̇ − B(θ − θ₀) − C∫(θ −
+//! θ₀)) = Γ⁻¹τ_c: the torque the law asks for, scaled by the motor.
+//!
+//! # No inductance (ε = 0): certified, with the back-EMF as damping
+//! With ε_k = 0 the torque is algebraic, τ = τ_c − Gθ̇, G = diag(ζ_k), so the closed
+//! loop is (45): exactly (27) with A replaced by A + G. G is diagonal and positive,
+//! so every condition of (32)–(34) (and of the disturbance analysis, and PD's) holds
+//! for the motor-driven loop exactly when it holds for the gains (A + G, B, C): the
+//! certificate is the law's on those gains, word for word the paper's conclusion
+//! after (45). Its conditions are reported with λ_m{A + G} where they read λ_m{A}.
+//!
+//! # Inductance (ε > 0): not certified
+//! With ε > 0 the currents are states and the loop is the singularly perturbed
+//! system (47). The paper argues stability for ε "sufficiently small" through the
+//! stability theorem for singular perturbations, without a bound on ε ("a precise
+//! discussion will be presented elsewhere"), and its appendix proves one joint only
+//! (the base, PD, no gravity) with O(√ε) terms left unbounded. No computable bound on
+//! ε is proved here either, so gaintune does not certify such a request
+//! (`arimoto.motor_inductance`). It reports the reduced (ε = 0) loop's conditions,
+//! which the motor-driven loop approaches as ε → 0, the time constants beside the
+//! closed loop's fastest pole, and the appendix's base-joint condition (A.10)
+//! a₁ + ζ₁ > max|ṙ₁₁| along `simulate`'s run (a sampled maximum, so evidence, not a
+//! guarantee), whose simulation includes the electrical states.
+
+use super::GravityCompensatedGains;
+use crate::model::Model;
+use crate::model::dynamics::mass_matrix;
+use crate::report::StabilityReport;
+use crate::sim::MotorLag;
+
+/// The appendix's base-joint condition (A.10), a₁ + ζ₁ > max|ṙ₁₁|, along a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct BaseJointCondition {
+    /// a₁ + ζ₁: the base joint's damping and its motor's back-EMF damping, N m s/rad.
+    pub damping: f64,
+    /// max|ṙ₁₁| = max|Σⱼ ∂M₁₁/∂qⱼ q̇ⱼ| over the run's samples, kg m²/s: a sampled
+    /// maximum of one run (evidence, not a bound).
+    pub max_inertia_rate: f64,
+    pub holds: bool,
+}
+
+/// Whether the appendix's analysis applies to the model's base joint: the first
+/// joint is revolute, on the base, with its axis along gravity (so M does not depend
+/// on θ₁ and gravity exerts no torque on it, as (48) needs).
+pub fn base_joint_is_vertical(model: &Model) -> bool {
+    let Some(j) = model.joints.first() else {
+        return false;
+    };
+    let axis = j.origin.rotation * j.axis;
+    let g = model.gravity;
+    j.parent.is_none()
+        && j.kind == crate::model::JointKind::Revolute
+        && g.norm() > 0.0
+        && axis.cross(&g).norm() <= 1e-9 * g.norm() * axis.norm()
+}
+
+/// (A.10) along a run's samples (q, q̇), for the base joint's a₁ = `base_damping`: ṙ₁₁ by a central difference of M₁₁ along
+/// q̇ (exact to O(h²), h = 1e-6 s of motion). `None` when the appendix does not
+/// apply ([`base_joint_is_vertical`]) or the motors have no inductance (the case
+/// (42), certified without it).
+pub fn base_joint_condition(
+    model: &Model,
+    base_damping: f64,
+    motors: &Motors,
+    q: &[Vec<f64>],
+    qdot: &[Vec<f64>],
+) -> Option<BaseJointCondition> {
+    if motors.current_loop_free() || !base_joint_is_vertical(model) {
+        return None;
+    }
+    let h = 1e-6;
+    let mut worst: f64 = 0.0;
+    for (q, v) in q.iter().zip(qdot) {
+        let ahead: Vec<f64> = q.iter().zip(v).map(|(a, b)| a + h * b).collect();
+        let behind: Vec<f64> = q.iter().zip(v).map(|(a, b)| a - h * b).collect();
+        let rate =
+            (mass_matrix(model, &ahead)[(0, 0)] - mass_matrix(model, &behind)[(0, 0)]) / (2.0 * h);
+        if rate.is_finite() {
+            worst = worst.max(rate.abs());
+        }
+    }
+    let damping = base_damping + motors.back_emf_damping().first()?;
+    Some(BaseJointCondition {
+        damping,
+        max_inertia_rate: worst,
+        holds: damping > worst,
+    })
+}
+
+/// The joints' armature-controlled DC motors, validated (every entry finite; R, K,
+/// N > 0; L ≥ 0), one per joint.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Motors {
+    /// R_k, Ω (typical 0.1–10).
+    pub resistance: Vec<f64>,
+    /// L_k, H (default 0; typical 1e-4–1e-2).
+    pub inductance: Vec<f64>,
+    /// K_k, N m/A (equal to the back-EMF constant in V s/rad; typical 0.01–1).
+    pub torque_constant: Vec<f64>,
+    /// N_k, motor turns per joint turn (default 1; typical 1–200).
+    pub gear_ratio: Vec<f64>,
+}
+
+impl Motors {
+    /// ζ_k = (N_k K_k)²/R_k, N m s/rad: the back-EMF's damping (42).
+    pub fn back_emf_damping(&self) -> Vec<f64> {
+        (0..self.resistance.len())
+            .map(|k| (self.gear_ratio[k] * self.torque_constant[k]).powi(2) / self.resistance[k])
+            .collect()
+    }
+
+    /// γ_k = N_k K_k/R_k, N m/V: joint torque per volt at standstill (42).
+    pub fn voltage_gain(&self) -> Vec<f64> {
+        (0..self.resistance.len())
+            .map(|k| self.gear_ratio[k] * self.torque_constant[k] / self.resistance[k])
+            .collect()
+    }
+
+    /// ε_k = L_k/R_k, s (46).
+    pub fn time_constant(&self) -> Vec<f64> {
+        self.inductance
+            .iter()
+            .zip(&self.resistance)
+            .map(|(l, r)| l / r)
+            .collect()
+    }
+
+    /// Whether every inductance is zero (the case (42)–(45), which is certified).
+    pub fn current_loop_free(&self) -> bool {
+        self.inductance.iter().all(|l| *l == 0.0)
+    }
+
+    /// What the simulator needs: ζ, ε, and the torque the motors deliver at t = 0,
+    /// `initial_torque` (the arm held at rest at q0 before the step: ĝ(q0)).
+    pub fn lag(&self, initial_torque: &[f64]) -> MotorLag {
+        MotorLag {
+            back_emf_damping: self.back_emf_damping(),
+            time_constant: self.time_constant(),
+            initial_torque: initial_torque.to_vec(),
+        }
+    }
+}
+
+/// The gains of the loop the joints see through the motors: A + G (45).
+pub fn effective_gains(
+    gains: &GravityCompensatedGains,
+    motors: &Motors,
+) -> GravityCompensatedGains {
+    let zeta = motors.back_emf_damping();
+    GravityCompensatedGains {
+        kp: gains.kp.clone(),
+        kd: gains.kd.iter().zip(&zeta).map(|(a, z)| a + z).collect(),
+        ki: gains.ki.clone(),
+    }
+}
+
+/// Adds what the motors change to a certificate computed on [`effective_gains`]:
+/// the constants, the voltage law (44), and the block when an inductance is not
+/// zero.
+pub fn certify(report: &mut StabilityReport, gains: &GravityCompensatedGains, motors: &Motors) {
+    let zeta = motors.back_emf_damping();
+    let gamma = motors.voltage_gain();
+    let eps = motors.time_constant();
+    report.notes.push(format!(
+        "motors (Arimoto–Miyazaki Sec. 3): the controller sends v = Γ⁻¹(ĝ − Aθ̇ − B q̃ − C∫q̃) (44) with γ = N K/R = {gamma:?} N m/V; the back-EMF adds the damping ζ = (N K)²/R = {zeta:?} N m s/rad, so the conditions are evaluated on A + G = {:?} (45)",
+        effective_gains(gains, motors).kd
+    ));
+    if !motors.current_loop_free() {
+        let fastest = eps.iter().copied().fold(0.0, f64::max);
+        report.block(
+            "arimoto.motor_inductance",
+            format!(
+                "not certified: with armature inductance (ε = L/R = {eps:?} s, the slowest {fastest:.3e} s) the loop is the singularly perturbed system (47), which Arimoto–Miyazaki show stable only for ε \"sufficiently small\", with no bound on ε; the conditions shown are the reduced loop's (ε = 0, (45)), which this one approaches as ε → 0 (simulate includes the currents, and evaluates the base joint's (A.10))"
+            ),
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// (42) by hand for one motor: R = 2 Ω, K = 0.1 N m/A, N = 50, L = 4 mH:
+    /// ζ = (50·0.1)²/2 = 12.5 N m s/rad, γ = 50·0.1/2 = 2.5 N m/V, ε = 2 ms.
+    #[test]
+    fn the_motor_constants_are_those_of_eq_42_through_the_gear() {
+        let m = Motors {
+            resistance: vec![2.0],
+            inductance: vec![4e-3],
+            torque_constant: vec![0.1],
+            gear_ratio: vec![50.0],
+        };
+        assert!((m.back_emf_damping()[0] - 12.5).abs() < 1e-12);
+        assert!((m.voltage_gain()[0] - 2.5).abs() < 1e-12);
+        assert!((m.time_constant()[0] - 2e-3).abs() < 1e-15);
+        assert!(!m.current_loop_free());
+        let g = GravityCompensatedGains {
+            kp: vec![10.0],
+            kd: vec![1.0],
+            ki: vec![0.5],
+        };
+        assert_eq!(effective_gains(&g, &m).kd, vec![13.5]);
+    }
+}

@@ -1,0 +1,235 @@
+//! Arimoto–Miyazaki Sec. 3 (issue #16): PID through armature-controlled DC motors.
+//! Without inductance the loop is (45), the law on A + G, and is certified as such;
+//! with inductance it is the singularly perturbed (47), simulated with its currents
+//! and not certified, and a simulation shows why.
+
+mod common;
+
+use common::check_json;
+use gaintune::{commands, contract};
+
+fn simulate_json(json: &str) -> gaintune::sim::SimulationReport {
+    let raw = contract::parse_request(json).expect("request parses");
+    let problem = contract::simulate_problem(&raw).expect("request is valid");
+    commands::simulate(&problem).expect("runs")
+}
+
+fn pelican(controller: &str, extra: &str) -> String {
+    format!(
+        r#"{{"robot": {{"preset": "pelican"}}, "controller": {controller}, "q_d": [0.5, 0.4]{extra}}}"#
+    )
+}
+
+/// R = 2 Ω, K = 0.05 N m/A, N = 50: ζ = (50·0.05)²/2 = 3.125 N m s/rad (42).
+const MOTORS: &str = r#""motors": {"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50}"#;
+const ZETA: f64 = 3.125;
+
+/// (45): with L = 0 the back-EMF is damping. K_D = [0.3, 0.2] alone fails (32)'s
+/// A > R₀ (λ_max{M} = 0.365 on the Pelican), but A + G = [3.425, 3.325] meets it, and
+/// the motor-driven certificate is exactly the law's on A + G: same conditions, same
+/// numbers.
+#[test]
+fn without_inductance_the_back_emf_is_damping_and_the_certificate_is_the_laws_on_a_plus_g() {
+    let gains = |kd: [f64; 2]| {
+        format!(
+            r#"{{"law": "pid_gravity_compensation", "kp": [40, 12], "kd": [{}, {}], "ki": [2, 0.5]}}"#,
+            kd[0], kd[1]
+        )
+    };
+    let bare = check_json(&pelican(&gains([0.3, 0.2]), ""));
+    assert!(!bare.certified);
+    assert!(
+        bare.reasons
+            .iter()
+            .any(|r| r == "arimoto.eq32_a_exceeds_r0"),
+        "{:?}",
+        bare.reasons
+    );
+    let driven = check_json(&pelican(&gains([0.3, 0.2]), &format!(", {MOTORS}")));
+    assert!(driven.certified, "{:?}", driven.reasons);
+    let direct = check_json(&pelican(&gains([0.3 + ZETA, 0.2 + ZETA]), ""));
+    assert!(direct.certified);
+    assert_eq!(driven.conditions.len(), direct.conditions.len());
+    for (a, b) in driven.conditions.iter().zip(&direct.conditions) {
+        assert_eq!(a.id, b.id);
+        assert!(
+            (a.lhs - b.lhs).abs() <= 1e-12 * a.lhs.abs().max(1.0),
+            "{}",
+            a.id
+        );
+        assert!(
+            (a.rhs - b.rhs).abs() <= 1e-12 * a.rhs.abs().max(1.0),
+            "{}",
+            a.id
+        );
+    }
+    assert_eq!(driven.alpha_interval, direct.alpha_interval);
+}
+
+/// The motor plant is checked against the reduction it must obey: with L = 0 the
+/// run through the motors is the run of the law with K_D + ζ and no motors (the
+/// controller sends A; the back-EMF adds G), to the integrator's tolerance; and its
+/// W (29) never rises.
+#[test]
+fn without_inductance_the_motor_driven_run_is_the_run_on_a_plus_g() {
+    let law = |kd: [f64; 2]| {
+        format!(
+            r#"{{"law": "pid_gravity_compensation", "kp": [40, 12], "kd": [{}, {}], "ki": [2, 0.5]}}"#,
+            kd[0], kd[1]
+        )
+    };
+    let tight =
+        r#", "t_final": 4, "integrator": {"method": "dopri5", "rtol": 1e-10, "atol": 1e-12}"#;
+    let driven = simulate_json(&pelican(&law([0.3, 0.2]), &format!(", {MOTORS}{tight}")));
+    let direct = simulate_json(&pelican(&law([0.3 + ZETA, 0.2 + ZETA]), tight));
+    assert_eq!(driven.trajectory.t.len(), direct.trajectory.t.len());
+    let mut worst: f64 = 0.0;
+    for (a, b) in driven.trajectory.q.iter().zip(&direct.trajectory.q) {
+        for (x, y) in a.iter().zip(b) {
+            worst = worst.max((x - y).abs());
+        }
+    }
+    assert!(worst < 1e-7, "largest difference {worst} rad");
+    assert_eq!(
+        driven.lyapunov_nonincreasing,
+        Some(true),
+        "{:?}",
+        driven.notes
+    );
+    assert!(driven.motor_base_joint.is_none());
+}
+
+/// (47): with inductance the request is not certified, whatever the reduced loop's
+/// conditions say, and the simulation shows why: these gains, certified for L = 0,
+/// track the reduced run ever closer as ε = L/R shrinks, and diverge at ε = 50 ms
+/// (the current lags the stiff PID by more than its damping can absorb).
+#[test]
+fn with_inductance_the_request_is_not_certified_and_a_slow_current_breaks_the_loop() {
+    let law =
+        r#"{"law": "pid_gravity_compensation", "kp": [300, 60], "kd": [10, 2], "ki": [20, 4]}"#;
+    let motors = |l: f64| {
+        format!(
+            r#", "motors": {{"resistance": 2, "torque_constant": 0.01, "gear_ratio": 50, "inductance": {l}}}"#
+        )
+    };
+    let reduced = check_json(&pelican(law, &motors(0.0)));
+    assert!(reduced.certified, "{:?}", reduced.reasons);
+    let with_l = check_json(&pelican(law, &motors(0.002)));
+    assert!(!with_l.certified);
+    assert_eq!(with_l.reasons, ["arimoto.motor_inductance"]);
+    // Every condition is the reduced loop's, and holds.
+    assert!(with_l.conditions.iter().all(|c| c.holds));
+
+    let run = |l: f64| simulate_json(&pelican(law, &format!("{}, \"t_final\": 3", motors(l))));
+    let reference = run(0.0);
+    let gap = |r: &gaintune::sim::SimulationReport| {
+        r.trajectory
+            .q
+            .iter()
+            .zip(&reference.trajectory.q)
+            .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+            .fold(0.0f64, f64::max)
+    };
+    let (slow, fast) = (run(0.02), run(0.002));
+    assert!(
+        gap(&fast) < gap(&slow),
+        "ε 1 ms: {}, ε 10 ms: {}",
+        gap(&fast),
+        gap(&slow)
+    );
+    assert!(gap(&fast) < 0.05, "{}", gap(&fast));
+    // The reduced loop's W is not this loop's Lyapunov function: none is claimed.
+    assert_eq!(fast.lyapunov_nonincreasing, None);
+    let broken = run(0.1);
+    assert_eq!(
+        broken.status,
+        gaintune::sim::Status::Diverged,
+        "{:?}",
+        broken.metrics.final_error
+    );
+    // The Pelican's first joint turns about a horizontal axis: (A.10) does not apply.
+    assert!(broken.motor_base_joint.is_none());
+    assert!(
+        broken.notes.iter().any(|n| n.contains("(A.10)")),
+        "{:?}",
+        broken.notes
+    );
+}
+
+/// (A.10) on an arm whose base turns about gravity (the UR5): a₁ + ζ₁ against the
+/// largest |ṙ₁₁| of the run. It holds with the base well damped, and fails with the
+/// base's damping and back-EMF small while the shoulder and elbow swing (ṙ₁₁ is
+/// their motion's).
+#[test]
+fn the_base_joint_condition_a10_is_evaluated_along_the_run() {
+    let urdf = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tests/fixtures/ur5.urdf"
+    ))
+    .expect("fixture");
+    let request = |kd0: f64, k0: f64| {
+        format!(
+            r#"{{"robot": {{"urdf": {}, "tip": "tool0"}},
+                "controller": {{"law": "pd_gravity_compensation", "kp": [400, 400, 300, 50, 50, 50], "kd": [{kd0}, 40, 30, 5, 5, 5]}},
+                "q0": [0, -1.5708, 1.5708, -1.5708, -1.5708, 0], "q_d": [0.2, -0.9, 0.6, -1.5708, -1.5708, 0],
+                "motors": {{"resistance": 1, "torque_constant": [{k0}, 0.1, 0.1, 0.05, 0.05, 0.05], "gear_ratio": 100, "inductance": 0.0005}},
+                "t_final": 1.5}}"#,
+            serde_json::to_string(&urdf).expect("json")
+        )
+    };
+    let damped = simulate_json(&request(40.0, 0.1));
+    let a10 = damped
+        .motor_base_joint
+        .as_ref()
+        .expect("the UR5's base turns about gravity");
+    assert!(
+        (a10.damping - (40.0 + 100.0)).abs() < 1e-9,
+        "a₁ + ζ₁ = 40 + (100·0.1)²/1"
+    );
+    assert!(a10.max_inertia_rate > 0.0);
+    assert!(a10.holds, "{a10:?}");
+    let weak = simulate_json(&request(0.05, 0.0001));
+    let a10 = weak.motor_base_joint.as_ref().expect("evaluated");
+    assert!(!a10.holds, "{a10:?}");
+}
+
+/// Contract: motors belong to the gravity-compensated laws; each field is checked
+/// where it is.
+#[test]
+fn the_motors_field_is_validated_by_pointer() {
+    let pid =
+        r#"{"law": "pid_gravity_compensation", "kp": [80, 20], "kd": [10, 5], "ki": [20, 4]}"#;
+    for (motors, pointer) in [
+        (r#"{"torque_constant": 0.1}"#, "/motors/resistance"),
+        (r#"{"resistance": 1}"#, "/motors/torque_constant"),
+        (
+            r#"{"resistance": 1, "torque_constant": 0.1, "gear_ratio": [10, 1e9]}"#,
+            "/motors/gear_ratio/1",
+        ),
+        (
+            r#"{"resistance": -1, "torque_constant": 0.1}"#,
+            "/motors/resistance",
+        ),
+        (
+            r#"{"resistance": 1, "torque_constant": 0.1, "inductance": [0, -1]}"#,
+            "/motors/inductance/1",
+        ),
+        (
+            r#"{"resistance": 1, "torque_constant": 0.1, "volts": 24}"#,
+            "",
+        ),
+    ] {
+        let json = pelican(pid, &format!(r#", "motors": {motors}"#));
+        match contract::parse_request(&json) {
+            Err(e) => assert!(pointer.is_empty(), "{motors}: refused at parse: {e}"),
+            Ok(raw) => {
+                let err = contract::check_problem(&raw).expect_err("refused");
+                assert!(err.to_string().contains(pointer), "{motors}: {err}");
+            }
+        }
+    }
+    let kasac = r#"{"robot": {"preset": "pelican"}, "controller": {"kp": 500, "kd": 37.4, "ki": 921.4}, "q_d": [0.5, 0.4], "motors": {"resistance": 1, "torque_constant": 0.1}}"#;
+    let raw = contract::parse_request(kasac).expect("parses");
+    let err = contract::check_problem(&raw).expect_err("refused");
+    assert!(err.to_string().contains("/motors"), "{err}");
+}
