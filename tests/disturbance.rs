@@ -232,3 +232,35 @@ fn random_certified_disturbed_pids_never_raise_their_lyapunov_function() {
         "only {certified} of 60 draws were certified"
     );
 }
+
+/// Regression (issue #16): the gravity tuner simulated its candidates without the
+/// request's bias, so the settling time it chose by was not the verification's (which
+/// applies it). The chosen candidate's settling time is the verification's now, and
+/// it is the bias's: the integral takes seconds to learn 2 N m, where the same arm
+/// without a bias settles in 0.2 s.
+#[test]
+fn the_tuners_candidates_are_simulated_with_the_bias() {
+    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15], "disturbance": {"bias": [2, 0.6]}}"#;
+    let raw = contract::parse_request(json).expect("parses");
+    let limit = gaintune::work::WorkLimit::none();
+    let request = contract::tune_request_within(&raw, &limit).expect("valid");
+    let contract::TuneOutcome::GravityCompensated(r) =
+        commands::tune_request_within(&request, &limit)
+    else {
+        panic!("a gravity-compensated response");
+    };
+    let chosen = r.tuning.chosen.expect("a certified choice");
+    let candidate = r.tuning.candidates[chosen].settling_time.expect("settles");
+    let v = r.verification.as_ref().expect("verified");
+    let verified = v
+        .metrics
+        .settling_time
+        .iter()
+        .map(|t| t.expect("settles"))
+        .fold(0.0, f64::max);
+    assert!(
+        (candidate - verified).abs() <= 0.01 * verified,
+        "candidate {candidate} s, verification {verified} s"
+    );
+    assert!(v.passed && verified > 1.0, "{verified} s");
+}

@@ -233,3 +233,41 @@ fn the_motors_field_is_validated_by_pointer() {
     let err = contract::check_problem(&raw).expect_err("refused");
     assert!(err.to_string().contains("/motors"), "{err}");
 }
+
+/// `tune` through the motors: without inductance the tuner's candidates are
+/// certified on A + G and simulated through the motors, and the chosen gains'
+/// verification settles with W nonincreasing; with inductance nothing is certified
+/// and the reason says why, while the gains that meet the simulated aims are still
+/// proposed.
+#[test]
+fn tune_designs_through_the_motors_and_withholds_the_certificate_with_inductance() {
+    let request = |l: f64| {
+        format!(
+            r#"{{"robot": {{"preset": "pelican"}}, "controller": {{"law": "pid_gravity_compensation"}}, "q_d": [0.5, 0.4], "u_max": [150, 15],
+                "motors": {{"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50, "inductance": {l}}}}}"#
+        )
+    };
+    let tuned = |json: &str| {
+        let raw = contract::parse_request(json).expect("request parses");
+        let limit = gaintune::work::WorkLimit::none();
+        let request = contract::tune_request_within(&raw, &limit).expect("valid");
+        commands::tune_request_within(&request, &limit)
+    };
+    let tuned = |json: &str| match tuned(json) {
+        contract::TuneOutcome::GravityCompensated(r) => *r,
+        contract::TuneOutcome::Kasac(_) => panic!("a gravity-compensated response"),
+    };
+    let r = tuned(&request(0.0));
+    assert!(r.certified, "{:?}", r.reasons);
+    let v = r.verification.as_ref().expect("verified");
+    assert!(v.passed);
+    assert_eq!(v.lyapunov_nonincreasing, Some(true), "{:?}", v.notes);
+    let r = tuned(&request(0.002));
+    assert!(!r.certified);
+    assert!(
+        r.reasons.iter().any(|x| x == "arimoto.motor_inductance"),
+        "{:?}",
+        r.reasons
+    );
+    assert!(r.gains.is_some() && r.tuning.proposed.is_some());
+}
