@@ -1,7 +1,8 @@
 //! Simulation throughput (issue #4): simulated seconds per wall second for the
 //! Pelican under Kasac's case-1 gains (RK4 at half its stability limit, DOPRI5 at
 //! rtol 1e-8), and the wall time of 1000 five-second verifications of the
-//! Kasac-consistent 2R arm. `cargo run --release --example sim_throughput`
+//! Kasac-consistent 2R arm; and the cost of DC motors' electrical states (issue #16).
+//! `cargo run --release --example sim_throughput`
 //! (benches/sim_compare.sh runs it beside the NumPy/SciPy loop).
 use std::time::{Duration, Instant};
 
@@ -46,6 +47,9 @@ fn problem(model: Model, method: Method, t_final: f64) -> SimProblem {
 }
 
 fn rate(p: &SimProblem, repeats: u32) -> (f64, usize) {
+    // One run first, untimed: the first figure of a process was 20–40 % low
+    // (cold caches and clock), which read as a regression that was not there.
+    std::hint::black_box(simulate(p).expect("stable"));
     let start = Instant::now();
     let mut steps = 0;
     for _ in 0..repeats {
@@ -81,6 +85,27 @@ fn main() {
             let (r, s) = rate(&p, 5);
             println!("pelican {label} {name}: {r:.1} simulated s per wall s ({s} steps)");
         }
+    }
+    // DC motors between the controller and the joints (issue #16): R = 2 Ω,
+    // K = 0.05 N m/A, N = 50 (ζ = 3.125 N m s/rad), without inductance and with
+    // ε = L/R = 1 ms and 0.1 ms, whose electrical pole −1/ε DOPRI5 must follow.
+    for (label, eps) in [
+        ("no motors", None),
+        ("motors, L = 0", Some(0.0)),
+        ("motors, ε = 1 ms", Some(1e-3)),
+        ("motors, ε = 0.1 ms", Some(1e-4)),
+    ] {
+        let mut p = problem(pelican.clone(), dopri, 5.0);
+        p.closed_form = Some(Planar2r::PELICAN);
+        p.motors = eps.map(|e| gaintune::sim::MotorLag {
+            back_emf_damping: vec![3.125; 2],
+            time_constant: vec![e; 2],
+            initial_torque: vec![0.0; 2],
+        });
+        let (r, s) = rate(&p, 5);
+        println!(
+            "pelican closed-form dopri5 rtol 1e-8, {label}: {r:.1} simulated s per wall s ({s} steps)"
+        );
     }
     let arm = Planar2r::KASAC_2R.model("kasac_2r").expect("preset");
     let mut p = problem(arm, dopri, 5.0);
