@@ -624,7 +624,19 @@ pub fn simulate_within(
         ..p.check.clone()
     };
     let disturbance = disturbance_of(&with_model, Some(&p.settings));
-    let report = check_under(&with_model, disturbance.as_ref());
+    let mut report = check_under(&with_model, disturbance.as_ref());
+    // The bounds (λ_max{M}, k_m, ...) hold for the robot's payload range only: a
+    // plant outside it is not what the certificate is about (a review found a 0.5 kg
+    // plant judged on the bounds of the bare arm).
+    let [lo, hi] = p.model.robot.payload_range;
+    if let Some(m) = p.settings.plant_payload
+        && !(lo..=hi).contains(&m)
+    {
+        report.block(
+            "model.plant_payload_outside_bounds",
+            format!("not certified: the simulated plant carries {m} kg, outside the payload range [{lo}, {hi}] kg the bounds hold for; give robot.payload.range to include it"),
+        );
+    }
     let task = check_task(&with_model, disturbance.as_ref());
     let n = with_model.bounds.dof();
     let q_d = with_model.q_d.clone().unwrap_or_else(|| vec![0.0; n]);
@@ -639,6 +651,12 @@ pub fn simulate_within(
         limit,
     );
     let mut r = crate::sim::simulate(&problem)?;
+    if !report.certified {
+        r.notes.push(format!(
+            "the gains' certificate for this run is withheld ({}): the Lyapunov fields are not evaluated",
+            report.reasons.join(", ")
+        ));
+    }
     if let Some(m) = &with_model.motors {
         let base_damping = with_model.gains.damping().first().copied().unwrap_or(0.0);
         r.motor_base_joint = crate::laws::arimoto::motors::base_joint_condition(

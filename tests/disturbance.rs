@@ -16,8 +16,17 @@ fn simulate_json(json: &str) -> gaintune::sim::SimulationReport {
 const Q_D: &str = r#""q_d": [0.5, 0.4]"#;
 
 fn request(law_gains: &str, extra: &str) -> String {
-    format!(r#"{{"robot": {{"preset": "pelican"}}, "controller": {law_gains}, {Q_D}{extra}}}"#)
+    request_on(r#"{"preset": "pelican"}"#, law_gains, extra)
 }
+
+fn request_on(robot: &str, law_gains: &str, extra: &str) -> String {
+    format!(r#"{{"robot": {robot}, "controller": {law_gains}, {Q_D}{extra}}}"#)
+}
+
+/// The Pelican with bounds that hold for payloads up to 0.5 kg (nominal 0): a
+/// simulated plant must carry a payload its bounds cover.
+const PELICAN_TO_HALF_KG: &str =
+    r#"{"preset": "pelican", "payload": {"mass": 0, "range": [0, 0.5]}}"#;
 
 const PD: &str = r#"{"law": "pd_gravity_compensation", "kp": [80, 20], "kd": [10, 5]}"#;
 /// Certified without a disturbance: λ_m{A} = 5 gives α ≤ 0.859 by (34), and
@@ -26,7 +35,7 @@ const PID: &str =
     r#"{"law": "pid_gravity_compensation", "kp": [80, 20], "kd": [10, 5], "ki": [20, 4]}"#;
 
 /// Sec. 2: a constant bias d moves PD's equilibrium to B q̃ = −d (an offset), and the
-/// PID's integral removes it (η → C⁻¹d). The offset is the equilibrium's exactly.
+/// PID's integral removes it (η → −C⁻¹d). The offset is the equilibrium's exactly.
 #[test]
 fn a_bias_leaves_the_pd_offset_that_the_integral_removes() {
     let bias = [0.8, -0.3];
@@ -48,7 +57,7 @@ fn a_bias_leaves_the_pd_offset_that_the_integral_removes() {
     for (i, e) in pid.metrics.final_error.iter().enumerate() {
         assert!(e.abs() < 1e-4, "joint {i}: PID final error {e}");
     }
-    // The PID's certificate covers the bias; its Lyapunov function (29), in ξ = η −
+    // The PID's certificate covers the bias; its Lyapunov function (29), in ξ = η +
     // C⁻¹d, never rises along the run. PD's is withheld, saying why.
     assert_eq!(pid.lyapunov_nonincreasing, Some(true), "{:?}", pid.notes);
     let pid_cert = check_json(&request(PID, &extra.replace(r#", "t_final": 30"#, "")));
@@ -99,7 +108,11 @@ fn certified_pids_under_a_disturbance_hold_in_simulation() {
         ),
     ];
     for (extra, q0) in cases {
-        let json = request(PID, &format!(r#"{extra}, "q0": {q0}, "t_final": 40"#));
+        let json = request_on(
+            PELICAN_TO_HALF_KG,
+            PID,
+            &format!(r#"{extra}, "q0": {q0}, "t_final": 40"#),
+        );
         // The certificate of exactly this request (simulate's own, which sees the
         // plant's payload and friction) must stand before the run is a test of it.
         let sim = simulate_json(&json);
@@ -185,7 +198,7 @@ fn each_disturbance_condition_fails_where_its_bound_says() {
 
 /// A seeded sweep that tries to break the certificate: random gains, biases,
 /// friction, simulated payloads and starts. Whenever the request's own certificate
-/// stands (simulate reports W only then), W (29) in ξ = η − C⁻¹d must never rise and
+/// stands (simulate reports W only then), W (29) in ξ = η + C⁻¹d must never rise and
 /// the run must not diverge; enough of the draws must be certified for the sweep to
 /// test something.
 #[test]
@@ -210,7 +223,7 @@ fn random_certified_disturbed_pids_never_raise_their_lyapunov_function() {
         let payload = u(0.0, 0.4);
         let q0 = [u(-1.5, 2.5), u(-1.5, 2.5)];
         let json = format!(
-            r#"{{"robot": {{"preset": "pelican"}}, "controller": {{"law": "pid_gravity_compensation", "kp": {kp:?}, "kd": {kd:?}, "ki": {ki:?}}}, {Q_D}, "q0": {q0:?}, "disturbance": {{"bias": {bias:?}}}, "friction": {{"viscous": {viscous:?}}}, "plant": {{"payload_mass": {payload}}}, "t_final": 15}}"#
+            r#"{{"robot": {PELICAN_TO_HALF_KG}, "controller": {{"law": "pid_gravity_compensation", "kp": {kp:?}, "kd": {kd:?}, "ki": {ki:?}}}, {Q_D}, "q0": {q0:?}, "disturbance": {{"bias": {bias:?}}}, "friction": {{"viscous": {viscous:?}}}, "plant": {{"payload_mass": {payload}}}, "t_final": 15}}"#
         );
         let sim = simulate_json(&json);
         if let Some(nonincreasing) = sim.lyapunov_nonincreasing {
@@ -263,4 +276,95 @@ fn the_tuners_candidates_are_simulated_with_the_bias() {
         "candidate {candidate} s, verification {verified} s"
     );
     assert!(v.passed && verified > 1.0, "{verified} s");
+}
+
+/// Regression (cold review of issue #16): the start check followed the printed sign
+/// of (26), ξ = η − C⁻¹d, where the plant's −f makes ξ = η + C⁻¹d, so W(x(0))
+/// lacked 2e₀ᵀd. With a bias along the start's error the old check certified this
+/// start (W₀ 30.98 against ½c(α)π² = 31.37; the true W₀ is 171.4), and the run
+/// leaves ‖θ − θ₀‖ < π. The check refuses it now, and the simulation shows it was
+/// right to.
+#[test]
+fn a_start_certified_with_the_printed_sign_of_26_left_the_domain() {
+    let case = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [30, 10], "kd": [1, 1], "ki": [4, 1]}, "q_d": [0, 0], "q0": [1.8, 0], "disturbance": {"bias": [39, 0]}"#;
+    let r = check_json(&format!("{case}}}"));
+    assert!(!r.certified);
+    assert_eq!(
+        r.reasons,
+        ["arimoto.initial_state_in_domain"],
+        "{:?}",
+        r.reasons
+    );
+    let start = r
+        .conditions
+        .iter()
+        .find(|c| c.id == "arimoto.initial_state_in_domain")
+        .expect("the start condition");
+    // W(x(0)) ≥ ½e₀ᵀBe₀ + e₀ᵀd = ½·30·1.8² + 1.8·39 = 118.8 (+ ½α dᵀC⁻¹d > 0).
+    assert!(start.rhs > 118.8, "W(x(0)) = {}", start.rhs);
+    let sim = simulate_json(&format!(r#"{case}, "t_final": 2}}"#));
+    let farthest = sim
+        .trajectory
+        .q
+        .iter()
+        .map(|q| q[0].hypot(q[1]))
+        .fold(0.0, f64::max);
+    assert!(farthest > std::f64::consts::PI, "‖e‖ reached {farthest}");
+}
+
+/// The start value the certificate uses is the simulated W (29) at t = 0 (same α):
+/// W(x(0)) = ½(e₀ᵀBe₀ + 2e₀ᵀd + α·dᵀC⁻¹d), here with e₀ᵀd > 0 so that the cross
+/// term's sign matters.
+#[test]
+fn the_start_value_is_the_simulated_lyapunov_function_at_zero() {
+    let (kp, ki, bias, q0) = ([80.0, 20.0], [20.0, 4.0], [1.5, 0.6], [1.3, 1.1]);
+    let json = request(
+        PID,
+        &format!(r#", "q0": {q0:?}, "disturbance": {{"bias": {bias:?}}}, "t_final": 1"#),
+    );
+    let sim = simulate_json(&json);
+    let l = sim.lyapunov.as_ref().expect("certified: W evaluated");
+    let e0 = [q0[0] - 0.5, q0[1] - 0.4];
+    let w0: f64 = (0..2)
+        .map(|i| {
+            0.5 * (kp[i] * e0[i] * e0[i]
+                + 2.0 * e0[i] * bias[i]
+                + l.alpha * bias[i] * bias[i] / ki[i])
+        })
+        .sum();
+    assert!(
+        (l.initial - w0).abs() < 1e-9 * w0,
+        "simulated {} against {w0}",
+        l.initial
+    );
+}
+
+/// A simulated plant whose payload lies outside the range the bounds hold for is not
+/// what the certificate covers (review of issue #16): the run says so, and evaluates
+/// no Lyapunov function.
+#[test]
+fn a_plant_payload_outside_the_bounds_range_withholds_the_certificate() {
+    let sim = simulate_json(&request(
+        PID,
+        r#", "plant": {"payload_mass": 0.5}, "t_final": 2"#,
+    ));
+    assert_eq!(sim.lyapunov_nonincreasing, None);
+    assert!(
+        sim.notes
+            .iter()
+            .any(|n| n.contains("model.plant_payload_outside_bounds")),
+        "{:?}",
+        sim.notes
+    );
+    let inside = simulate_json(&request_on(
+        PELICAN_TO_HALF_KG,
+        PID,
+        r#", "plant": {"payload_mass": 0.5}, "t_final": 2"#,
+    ));
+    assert_eq!(
+        inside.lyapunov_nonincreasing,
+        Some(true),
+        "{:?}",
+        inside.notes
+    );
 }

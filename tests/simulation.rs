@@ -438,8 +438,9 @@ fn the_closed_form_plant_matches_aba_on_both_conventions_and_with_a_payload() {
 fn arimoto_pid_lyapunov_function_falls_to_zero_despite_a_wrong_payload() {
     // Arimoto–Miyazaki (29): W with ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) the bias of a
     // 0.3 kg payload the controller does not know. The gains pass (32)–(34) on the
-    // Pelican's sound bounds, so W must not increase and must vanish at rest.
-    let body = r#"{"robot": {"preset": "pelican"},
+    // Pelican's sound bounds (which must cover the plant's payload: the range [0,
+    // 0.3]), so W must not increase and must vanish at rest.
+    let body = r#"{"robot": {"preset": "pelican", "payload": {"mass": 0, "range": [0, 0.3]}},
         "controller": {"law": "pid_gravity_compensation", "kp": 30, "kd": 5, "ki": 10},
         "q_d": [0.3141592653589793, 0.10471975511965977],
         "plant": {"payload_mass": 0.3}, "t_final": 20, "samples": 400}"#;

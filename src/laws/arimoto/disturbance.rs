@@ -43,10 +43,11 @@
 //! P > 0   and   4·P·S(α) > Q(α)²        (`arimoto.disturbance_damping`, `arimoto.disturbance_alpha`)
 //! ```
 //!
-//! (S > 0 follows). Then Ẇ ≤ −λ(‖θ̇‖² + ‖e‖²) with λ > 0 on Ω = {‖e‖ < π}; Ẇ = 0
+//! (with P > 0 the second forces S > 0; gaintune requires P > 0 before it reads
+//! the second, since with P < 0 and S < 0 the product is positive too). Then Ẇ ≤ −λ(‖θ̇‖² + ‖e‖²) with λ > 0 on Ω = {‖e‖ < π}; Ẇ = 0
 //! forces θ̇ = 0 and e = 0, and then ṗ = −g(0, 0) − Cξ = −Cξ, which stays 0 only at
 //! ξ = 0 (g(0, 0) = 0 by (21)): LaSalle gives θ → θ₀, θ̇ → 0, and the integral
-//! η → C⁻¹d (the integral term has learnt the bias). This is the reading of (36)–(37)
+//! η → −C⁻¹d (the integral term has learnt the bias: Cη = −d cancels it). This is the reading of (36)–(37)
 //! that bounds alone support: the paper leaves k₃…k₆ open.
 //!
 //! 4PS − Q² is concave in α (S is a minimum of affine functions, Q² is convex), so the
@@ -63,8 +64,13 @@
 //! fixed B, C is the root of a piecewise-quadratic and is not reported.
 //!
 //! # The region of attraction Ω₀
-//! From rest at q0 with a zero integral, x(0) = (0, e₀, ξ₀), ξ₀ = −C⁻¹d, and (29)
-//! gives W(x(0)) = ½(e₀ᵀBe₀ − 2e₀ᵀd + α·dᵀC⁻¹d). As in [`super`], W ≥ ½c(α)‖e‖²
+//! The integral's coordinate. f enters the plant as −f, so ṗ = … − d − Cη = … − Cξ
+//! with ξ = η + C⁻¹d: the equilibrium is η* = −C⁻¹d. (The paper's printed (26),
+//! ξ = η − C⁻¹d, has the opposite sign, which its own (23)–(24) contradict; a review
+//! found gaintune had followed the print here, and a start it certified left Ω:
+//! `a_start_certified_with_the_printed_sign_of_26_left_the_domain` in
+//! `tests/disturbance.rs`.) From rest at q0 with a zero integral, x(0) = (0, e₀,
+//! ξ₀), ξ₀ = +C⁻¹d, and (29) gives W(x(0)) = ½(e₀ᵀBe₀ + 2e₀ᵀd + α·dᵀC⁻¹d). As in [`super`], W ≥ ½c(α)‖e‖²
 //! (c(α) = minᵢ(bᵢ − cᵢ/α) − α²λ_max{M}), so if W(x(0)) < ½c(α)π² the sublevel set
 //! through x(0) stays inside Ω and the trajectory never leaves it. W(x(0)) is convex
 //! in d and d is affine in the payload, so over a payload interval its largest value
@@ -335,7 +341,7 @@ fn start_value(gains: &GravityCompensatedGains, e0: &[f64], bias: &[f64], alpha:
         .map(|i| {
             let (b, c) = (gains.kp[i], gains.ki[i]);
             let d = bias.get(i).copied().unwrap_or(0.0);
-            0.5 * (b * e0[i] * e0[i] - 2.0 * e0[i] * d + alpha * d * d / c)
+            0.5 * (b * e0[i] * e0[i] + 2.0 * e0[i] * d + alpha * d * d / c)
         })
         .sum()
 }
@@ -360,6 +366,10 @@ fn valid_alphas(
     lo: f64,
     hi: f64,
 ) -> Option<[f64; 2]> {
+    // P > 0 first: with P < 0 and S < 0 the product 4PS is positive too.
+    if pieces(gains, d, lo).0 <= 0.0 {
+        return None;
+    }
     let f = |a: f64| definiteness(gains, d, a);
     const SCAN: usize = 400;
     let at = |k: usize| lo + (hi - lo) * k as f64 / SCAN as f64;
@@ -458,11 +468,17 @@ pub fn certify(
         .max_by(|a, b| score(*a).total_cmp(&score(*b)))
         .unwrap_or(hi);
     let (p, s, q) = pieces(gains, d, chosen);
+    // With P ≤ 0 the product of two negatives must not read as a margin.
+    let lhs = if p > 0.0 {
+        4.0 * p * s
+    } else {
+        (4.0 * p * s).min(0.0)
+    };
     report.push_condition(Condition::greater(
         "arimoto.disturbance_alpha",
         "Arimoto–Miyazaki (35)–(37), sufficient form: Ẇ < 0 despite the disturbance g of (21)",
-        "4(½λ_m{A} − k_v)(minᵢ(αaᵢ/2 + cᵢ) − αk₁) > (k₁ + αk_v)², at the α reported",
-        4.0 * p * s,
+        "4(½λ_m{A} − k_v)(minᵢ(αaᵢ/2 + cᵢ) − αk₁) > (k₁ + α(k_v + k_f))², at the α reported (with ½λ_m{A} > k_v)",
+        lhs,
         q * q,
     ));
     match valid {
@@ -486,8 +502,8 @@ pub fn certify(
     if let Some((bound, w0)) = start_margin(chosen) {
         report.push_condition(Condition::greater(
             "arimoto.initial_state_in_domain",
-            "Arimoto–Miyazaki, Ω₀ ⊂ Ω of (28): the start, with ξ(0) = −C⁻¹d, lies in a sublevel set of W (29) inside ‖θ − θ₀‖ < π",
-            "½c(α)π² > W(x(0)) = ½(e₀ᵀBe₀ − 2e₀ᵀd + α·dᵀC⁻¹d), at the worst payload",
+            "Arimoto–Miyazaki, Ω₀ ⊂ Ω of (28): the start, with ξ(0) = C⁻¹d, lies in a sublevel set of W (29) inside ‖θ − θ₀‖ < π",
+            "½c(α)π² > W(x(0)) = ½(e₀ᵀBe₀ + 2e₀ᵀd + α·dᵀC⁻¹d), at the worst payload",
             bound,
             w0,
         ));
