@@ -254,6 +254,7 @@ pub fn tune_gravity_within(
         },
         verification,
         payload_verifications,
+        motors: p.motors.as_ref().map(|m| m.report()),
         tuning: GravityTuningReport {
             settle_within: p.settings.settle_within,
             max_overshoot: p.settings.max_overshoot,
@@ -659,15 +660,22 @@ pub fn simulate_within(
     }
     if let Some(m) = &with_model.motors {
         let base_damping = with_model.gains.damping().first().copied().unwrap_or(0.0);
-        r.motor_base_joint = crate::laws::arimoto::motors::base_joint_condition(
+        match crate::laws::arimoto::motors::base_joint_condition(
             &problem.plant,
             base_damping,
             m,
             &r.trajectory.q,
             &r.trajectory.qdot,
-        );
-        if !m.current_loop_free() && r.motor_base_joint.is_none() {
-            r.notes.push("motor_base_joint is null: Arimoto–Miyazaki's appendix (A.10) is for a base joint that turns about gravity (M independent of θ₁, no gravity torque on it), which this arm's first joint is not".into());
+        ) {
+            Ok(c) => r.motor_base_joint = c,
+            Err(why) => r.notes.push(format!(
+                "motor_base_joint is null: Arimoto–Miyazaki's appendix (A.10) is for a decoupled base joint that turns about gravity; {why}"
+            )),
+        }
+        if r.motor_base_joint.is_some()
+            && with_model.gains.law() == crate::laws::LawName::PidGravityCompensation
+        {
+            r.notes.push("motor_base_joint: the appendix's base joint is PD (49); with an integral gain on it, (A.10) is evidence only".into());
         }
     }
     if p.bounds_not_asked {

@@ -119,6 +119,12 @@ pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
             ));
         }
     };
+    if response.get("motors").is_some_and(|m| !m.is_null()) {
+        return Err(InvalidInput::field(
+            "/motors",
+            "the gains were tuned behind DC motors (Arimoto–Miyazaki Sec. 3): they are torque gains sent as the voltage v = Γ⁻¹τ_c, and the certificate counts on the motors' back-EMF damping ζ (in the response's motors); a control_toolbox PID or a MuJoCo actuator driving the joint torque has no such damping, so it is a different loop and export refuses it",
+        ));
+    }
     if response.get("certified").and_then(|c| c.as_bool()) != Some(true) {
         let reasons = response
             .get("reasons")

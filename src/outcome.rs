@@ -95,6 +95,10 @@ pub struct GravityTuneResponse {
     /// nominal payload. Empty otherwise.
     pub payload_verifications: Vec<crate::sim::SimulationReport>,
     pub tuning: GravityTuningReport,
+    /// The joints' DC motors the gains were tuned behind (Arimoto–Miyazaki Sec. 3),
+    /// with ζ and γ; null without motors. The gains are torque gains sent as the
+    /// voltage v = Γ⁻¹τ_c; the certificate counts on the motors' back-EMF damping.
+    pub motors: Option<crate::laws::arimoto::motors::MotorsReport>,
     pub notes: Vec<String>,
 }
 

@@ -156,41 +156,81 @@ fn with_inductance_the_request_is_not_certified_and_a_slow_current_breaks_the_lo
     );
 }
 
-/// (A.10) on an arm whose base turns about gravity (the UR5): a₁ + ζ₁ against the
-/// largest |ṙ₁₁| of the run. It holds with the base well damped, and fails with the
-/// base's damping and back-EMF small while the shoulder and elbow swing (ṙ₁₁ is
-/// their motion's).
+/// (A.10) on an arm the appendix describes: Arimoto–Miyazaki's standard manipulator
+/// (base about the vertical, two links in a vertical plane, principal inertias, so
+/// M₁₂ = M₁₃ = 0): a₁ + ζ₁ against the largest |ṙ₁₁| of the run. It holds with the
+/// base well damped and fails with its damping and back-EMF small while the
+/// shoulder and elbow swing (ṙ₁₁ is their motion's). On the UR5, whose base is
+/// coupled to the shoulder (M₁₂ ≠ 0), (48) does not hold and nothing is claimed.
 #[test]
 fn the_base_joint_condition_a10_is_evaluated_along_the_run() {
+    let request = |kd0: f64, k0: f64| {
+        format!(
+            r#"{{"robot": {{"preset": "arimoto_3dof", "params": {{"m2": 2, "m3": 1, "l2": 0.5, "l3": 0.4, "s2": 0.25, "s3": 0.2,
+                    "I1z": 0.1, "I2x": 0.05, "I2y": 0.05, "I2z": 0.01, "I3x": 0.03, "I3y": 0.03, "I3z": 0.01}}}},
+                "controller": {{"law": "pd_gravity_compensation", "kp": [50, 200, 100], "kd": [{kd0}, 20, 10]}},
+                "q0": [0, 0, 0], "q_d": [0.2, 1.2, -1.0],
+                "motors": {{"resistance": 1, "torque_constant": [{k0}, 0.1, 0.1], "gear_ratio": 100, "inductance": 0.0005}},
+                "t_final": 1.5}}"#
+        )
+    };
+    let damped = simulate_json(&request(20.0, 0.05));
+    let a10 = damped
+        .motor_base_joint
+        .as_ref()
+        .unwrap_or_else(|| panic!("the base is decoupled: {:?}", damped.notes));
+    assert!(
+        (a10.damping - (20.0 + 25.0)).abs() < 1e-9,
+        "a₁ + ζ₁ = 20 + (100·0.05)²/1"
+    );
+    assert!(a10.max_inertia_rate > 0.0);
+    assert!(a10.holds, "{a10:?}");
+    let weak = simulate_json(&request(0.01, 0.0001));
+    let a10 = weak.motor_base_joint.as_ref().expect("evaluated");
+    assert!(!a10.holds, "{a10:?}");
+
     let urdf = std::fs::read_to_string(concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/tests/fixtures/ur5.urdf"
     ))
     .expect("fixture");
-    let request = |kd0: f64, k0: f64| {
-        format!(
-            r#"{{"robot": {{"urdf": {}, "tip": "tool0"}},
-                "controller": {{"law": "pd_gravity_compensation", "kp": [400, 400, 300, 50, 50, 50], "kd": [{kd0}, 40, 30, 5, 5, 5]}},
-                "q0": [0, -1.5708, 1.5708, -1.5708, -1.5708, 0], "q_d": [0.2, -0.9, 0.6, -1.5708, -1.5708, 0],
-                "motors": {{"resistance": 1, "torque_constant": [{k0}, 0.1, 0.1, 0.05, 0.05, 0.05], "gear_ratio": 100, "inductance": 0.0005}},
-                "t_final": 1.5}}"#,
-            serde_json::to_string(&urdf).expect("json")
-        )
-    };
-    let damped = simulate_json(&request(40.0, 0.1));
-    let a10 = damped
-        .motor_base_joint
-        .as_ref()
-        .expect("the UR5's base turns about gravity");
+    let ur5 = simulate_json(&format!(
+        r#"{{"robot": {{"urdf": {}, "tip": "tool0"}},
+            "controller": {{"law": "pd_gravity_compensation", "kp": [400, 400, 300, 50, 50, 50], "kd": [40, 40, 30, 5, 5, 5]}},
+            "q0": [0, -1.5708, 1.5708, -1.5708, -1.5708, 0], "q_d": [0.2, -0.9, 0.6, -1.5708, -1.5708, 0],
+            "motors": {{"resistance": 1, "torque_constant": 0.1, "gear_ratio": 100, "inductance": 0.0005}},
+            "t_final": 0.5}}"#,
+        serde_json::to_string(&urdf).expect("json")
+    ));
+    assert!(ur5.motor_base_joint.is_none());
     assert!(
-        (a10.damping - (40.0 + 100.0)).abs() < 1e-9,
-        "a₁ + ζ₁ = 40 + (100·0.1)²/1"
+        ur5.notes.iter().any(|n| n.contains("coupled")),
+        "{:?}",
+        ur5.notes
     );
-    assert!(a10.max_inertia_rate > 0.0);
-    assert!(a10.holds, "{a10:?}");
-    let weak = simulate_json(&request(0.05, 0.0001));
-    let a10 = weak.motor_base_joint.as_ref().expect("evaluated");
-    assert!(!a10.holds, "{a10:?}");
+}
+
+/// A tune through motors is not exported as torque gains (review of issue #16): the
+/// certificate counts on the back-EMF damping a torque-driven actuator lacks.
+#[test]
+fn a_tune_through_motors_is_not_exported_as_torque_gains() {
+    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15],
+        "motors": {"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50}}"#;
+    let raw = contract::parse_request(json).expect("parses");
+    let limit = gaintune::work::WorkLimit::none();
+    let request = contract::tune_request_within(&raw, &limit).expect("valid");
+    let contract::TuneOutcome::GravityCompensated(r) =
+        commands::tune_request_within(&request, &limit)
+    else {
+        panic!("a gravity-compensated response");
+    };
+    assert!(r.certified, "{:?}", r.reasons);
+    let m = r.motors.as_ref().expect("reported");
+    assert!((m.back_emf_damping[0] - 3.125).abs() < 1e-12);
+    let doc = serde_json::to_value(&*r).expect("json");
+    let err =
+        gaintune::export::export(&doc, gaintune::export::Format::Ros2Control).expect_err("refused");
+    assert!(err.to_string().contains("/motors"), "{err}");
 }
 
 /// Contract: motors belong to the gravity-compensated laws; each field is checked

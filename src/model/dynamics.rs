@@ -448,6 +448,43 @@ pub fn tip_position(model: &Model, q: &[f64]) -> Vector3<f64> {
     pos[b] + rot[b] * model.tip_point
 }
 
+/// The tip point's position (as [`tip_position`]) and its Jacobian J = ∂p/∂q
+/// (3 × dof, Arimoto–Miyazaki (52) for y = the tip's position): column i is
+/// zᵢ × (p − oᵢ) for a revolute joint on the tip's chain (zᵢ its unit axis and oᵢ
+/// its origin in the base frame), zᵢ for a prismatic one, 0 off the chain.
+pub fn tip_jacobian(model: &Model, q: &[f64]) -> (Vector3<f64>, DMatrix<f64>) {
+    let n = model.dof();
+    let mut rot = vec![Matrix3::identity(); n];
+    let mut pos = vec![Vector3::zeros(); n];
+    for (i, j) in model.joints.iter().enumerate() {
+        let x = joint_transform_f64(j, q[i]);
+        let (r_p, p_p) = match j.parent {
+            Some(p) => (rot[p], pos[p]),
+            None => (Matrix3::identity(), Vector3::zeros()),
+        };
+        rot[i] = r_p * x.e.transpose();
+        pos[i] = p_p + r_p * x.r;
+    }
+    let b = model.tip_body.min(n.saturating_sub(1));
+    let tip = pos[b] + rot[b] * model.tip_point;
+    let mut jac = DMatrix::zeros(3, n);
+    let mut at = Some(b);
+    while let Some(i) = at {
+        let Some(j) = model.joints.get(i) else {
+            break;
+        };
+        // The axis is fixed by the joint's own motion, so the body frame carries it.
+        let z = rot[i] * j.axis;
+        let column = match j.kind {
+            JointKind::Revolute => z.cross(&(tip - pos[i])),
+            JointKind::Prismatic => z,
+        };
+        jac.set_column(i, &column);
+        at = j.parent;
+    }
+    (tip, jac)
+}
+
 /// CRBA over any scalar ([`Real`]): M(q) row-major. With intervals it encloses M over
 /// a box in one pass; with duals it also gives a directional derivative of M.
 pub fn mass_matrix_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {
@@ -739,4 +776,55 @@ pub fn gravity_magnitude_bound(model: &Model, q: &[f64]) -> Vec<f64> {
         .iter()
         .map(Interval::mag)
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// J of [`tip_jacobian`] against central differences of [`tip_position`] on
+    /// the planar Pelican, a prismatic chain (the Stanford arm) and two URDF arms
+    /// whose joint origins carry rotations (UR5, Panda), at quasi-random postures.
+    #[test]
+    fn the_tip_jacobian_is_the_derivative_of_the_tip_position() {
+        use crate::model::urdf::model_from_urdf;
+        let earth = Vector3::new(0.0, 0.0, -9.81);
+        let arms = [
+            crate::model::presets::Planar2r::PELICAN
+                .model("pelican")
+                .expect("preset"),
+            crate::model::presets::stanford_arm_3().expect("preset"),
+            model_from_urdf(
+                include_str!("../../tests/fixtures/ur5.urdf"),
+                Some("tool0"),
+                earth,
+            )
+            .expect("ur5"),
+            model_from_urdf(
+                include_str!("../../tests/fixtures/panda.urdf"),
+                Some("panda_link8"),
+                earth,
+            )
+            .expect("panda"),
+        ];
+        for model in arms {
+            let n = model.dof();
+            for k in 0..20 {
+                let q: Vec<f64> = (0..n)
+                    .map(|i| ((k * 7 + i * 13) as f64 * 0.618_034).fract() * 2.0 - 1.0)
+                    .collect();
+                let (p, jac) = tip_jacobian(&model, &q);
+                assert!((p - tip_position(&model, &q)).norm() < 1e-12);
+                let h = 1e-6;
+                for i in 0..n {
+                    let (mut a, mut b) = (q.clone(), q.clone());
+                    a[i] += h;
+                    b[i] -= h;
+                    let column = (tip_position(&model, &a) - tip_position(&model, &b)) / (2.0 * h);
+                    let err = (column - jac.column(i)).norm();
+                    assert!(err < 1e-7, "{} joint {i}: |ΔJ| = {err}", model.name);
+                }
+            }
+        }
+    }
 }

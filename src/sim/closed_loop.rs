@@ -85,7 +85,9 @@ pub struct Plant<'a> {
     /// when given. It must describe the same arm as `model` (tests check this).
     pub closed_form: Option<&'a Planar2r>,
     /// Actuator saturation: the applied torque is the command clamped to ±u_max,
-    /// N m per joint (None: the command is delivered).
+    /// N m per joint (None: the command is delivered). With [`Self::motors`] it is the
+    /// command τ_c = γv that is clamped (a voltage limit in torque units): the joint
+    /// then receives the motor's torque, back-EMF included.
     pub u_max: Option<&'a [f64]>,
     /// Viscous friction per joint, N m s/rad (empty: none).
     pub viscous: &'a [f64],

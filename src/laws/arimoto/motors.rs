@@ -5,8 +5,9 @@
 //! Motor k (armature resistance R_k, inductance L_k, torque constant K_k, gear
 //! ratio N_k = motor turns per joint turn) obeys (39)–(41):
 //! L_k i̇_k + R_k i_k + K_k ω_k = v_k with ω_k = N_k θ̇_k, and it drives its joint with
-//! the torque τ_k = N_k K_k i_k. (The paper writes θ̇ = r_k ω_k and takes the motor
-//! torque K_k i_k as the joint's, (40); through a gear the joint torque is N K i by
+//! the torque τ_k = N_k K_k i_k. (The paper writes θ̇ = r_k ω_k, i.e. r_k = 1/N_k,
+//! and takes the motor torque K_k i_k as the joint's, (40), so its ζ = K²/(rR) grows
+//! like N where the joint sees N²; through a gear the joint torque is N K i by
 //! the balance of power, so gaintune's constants are the paper's with K_k replaced
 //! by N_k K_k and r_k = 1. With N = 1 they are the paper's exactly.) Multiplying the
 //! circuit equation by N_k K_k / R_k:
@@ -21,7 +22,10 @@
 //!
 //! # No inductance (ε = 0): certified, with the back-EMF as damping
 //! With ε_k = 0 the torque is algebraic, τ = τ_c − Gθ̇, G = diag(ζ_k), so the closed
-//! loop is (45): exactly (27) with A replaced by A + G. G is diagonal and positive,
+//! loop is (45): exactly (27) with A replaced by A + G, as long as the command is
+//! not clamped by `u_max` (the simulator clamps τ_c, a voltage limit in torque units,
+//! and sat(τ_c) − Gθ̇ is not sat(τ_c − Gθ̇); the certificate assumes the voltage is
+//! delivered, as it says). G is diagonal and positive,
 //! so every condition of (32)–(34) (and of the disturbance analysis, and PD's) holds
 //! for the motor-driven loop exactly when it holds for the gains (A + G, B, C): the
 //! certificate is the law's on those gains, word for word the paper's conclusion
@@ -45,6 +49,37 @@ use crate::model::Model;
 use crate::model::dynamics::mass_matrix;
 use crate::report::StabilityReport;
 use crate::sim::MotorLag;
+
+/// A request's motors as a response reports them.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct MotorsReport {
+    /// R, Ω per joint.
+    pub resistance: Vec<f64>,
+    /// L, H per joint.
+    pub inductance: Vec<f64>,
+    /// K, N m/A per joint.
+    pub torque_constant: Vec<f64>,
+    /// N, motor turns per joint turn.
+    pub gear_ratio: Vec<f64>,
+    /// ζ = (N K)²/R, N m s/rad per joint: the back-EMF's damping.
+    pub back_emf_damping: Vec<f64>,
+    /// γ = N K/R, N m/V per joint: v = τ_c/γ.
+    pub voltage_gain: Vec<f64>,
+}
+
+impl Motors {
+    /// What a response reports of them.
+    pub fn report(&self) -> MotorsReport {
+        MotorsReport {
+            resistance: self.resistance.clone(),
+            inductance: self.inductance.clone(),
+            torque_constant: self.torque_constant.clone(),
+            gear_ratio: self.gear_ratio.clone(),
+            back_emf_damping: self.back_emf_damping(),
+            voltage_gain: self.voltage_gain(),
+        }
+    }
+}
 
 /// The appendix's base-joint condition (A.10), a₁ + ζ₁ > max|ṙ₁₁|, along a run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
@@ -72,19 +107,36 @@ pub fn base_joint_is_vertical(model: &Model) -> bool {
         && axis.cross(&g).norm() <= 1e-9 * g.norm() * axis.norm()
 }
 
-/// (A.10) along a run's samples (q, q̇), for the base joint's a₁ = `base_damping`: ṙ₁₁ by a central difference of M₁₁ along
-/// q̇ (exact to O(h²), h = 1e-6 s of motion). `None` when the appendix does not
-/// apply ([`base_joint_is_vertical`]) or the motors have no inductance (the case
-/// (42), certified without it).
+/// (A.10) along a run's samples (q, q̇), for the base joint's a₁ = `base_damping`:
+/// ṙ₁₁ by a central difference of M₁₁ along q̇ (exact to O(h²), h = 1e-6 s of
+/// motion). `Err` (why) when the appendix does not apply: the first joint does not
+/// turn about gravity ([`base_joint_is_vertical`]), or it is coupled to the others
+/// (M₁ⱼ ≠ 0 for some j > 1 at a sample: (48)'s θ̇₁ = p₁/r₁₁ needs M₁ⱼ = 0). The
+/// appendix's base joint is PD (49); a K_I,1 > 0 is outside it, which the report's
+/// note says. `Ok(None)`: no inductance (the case (42), certified without it).
 pub fn base_joint_condition(
     model: &Model,
     base_damping: f64,
     motors: &Motors,
     q: &[Vec<f64>],
     qdot: &[Vec<f64>],
-) -> Option<BaseJointCondition> {
-    if motors.current_loop_free() || !base_joint_is_vertical(model) {
-        return None;
+) -> Result<Option<BaseJointCondition>, &'static str> {
+    if motors.current_loop_free() {
+        return Ok(None);
+    }
+    if !base_joint_is_vertical(model) {
+        return Err(
+            "the first joint does not turn about gravity (M then depends on θ₁, or gravity acts on it)",
+        );
+    }
+    let coupled = q.iter().any(|q| {
+        let m = mass_matrix(model, q);
+        (1..m.ncols()).any(|j| m[(0, j)].abs() > 1e-9 * m[(0, 0)].abs())
+    });
+    if coupled {
+        return Err(
+            "the first joint is coupled to the others (M₁ⱼ ≠ 0 for some j > 1 along the run), so (48)'s θ̇₁ = p₁/r₁₁ does not hold",
+        );
     }
     let h = 1e-6;
     let mut worst: f64 = 0.0;
@@ -97,12 +149,12 @@ pub fn base_joint_condition(
             worst = worst.max(rate.abs());
         }
     }
-    let damping = base_damping + motors.back_emf_damping().first()?;
-    Some(BaseJointCondition {
+    let damping = base_damping + motors.back_emf_damping().first().copied().unwrap_or(0.0);
+    Ok(Some(BaseJointCondition {
         damping,
         max_inertia_rate: worst,
         holds: damping > worst,
-    })
+    }))
 }
 
 /// The joints' armature-controlled DC motors, validated (every entry finite; R, K,
@@ -184,11 +236,11 @@ pub fn certify(report: &mut StabilityReport, gains: &GravityCompensatedGains, mo
         effective_gains(gains, motors).kd
     ));
     if !motors.current_loop_free() {
-        let fastest = eps.iter().copied().fold(0.0, f64::max);
+        let slowest = eps.iter().copied().fold(0.0, f64::max);
         report.block(
             "arimoto.motor_inductance",
             format!(
-                "not certified: with armature inductance (ε = L/R = {eps:?} s, the slowest {fastest:.3e} s) the loop is the singularly perturbed system (47), which Arimoto–Miyazaki show stable only for ε \"sufficiently small\", with no bound on ε; the conditions shown are the reduced loop's (ε = 0, (45)), which this one approaches as ε → 0 (simulate includes the currents, and evaluates the base joint's (A.10))"
+                "not certified: with armature inductance (ε = L/R = {eps:?} s, the slowest {slowest:.3e} s) the loop is the singularly perturbed system (47), which Arimoto–Miyazaki show stable only for ε \"sufficiently small\", with no bound on ε; the conditions shown are the reduced loop's (ε = 0, (45)), which this one approaches as ε → 0 (simulate includes the currents, and evaluates the base joint's (A.10))"
             ),
         );
     }
