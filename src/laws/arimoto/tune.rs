@@ -236,7 +236,11 @@ fn joint_estimates(task: &GravityTuneTask<'_>) -> (Vec<f64>, Vec<f64>) {
     (inertia, gravity)
 }
 
-/// The shaped (and, for PID, repaired) gains of one (ω, ζ).
+/// The shaped (and, for PID, repaired) gains of one (ω, ζ). The shaping and the
+/// repairs are of the loop's damping; through DC motors (Sec. 3) the loop's damping
+/// is A + G (45), so the controller's A is the designed damping less the motors'
+/// ζ (at least 0; where ζ alone exceeds the design, the loop has ζ and the repairs
+/// use it).
 fn shape(
     task: &GravityTuneTask<'_>,
     settings: &GravityTuneSettings,
@@ -246,11 +250,42 @@ fn shape(
     damping_ratio: f64,
     design_margin: f64,
 ) -> GravityCompensatedGains {
+    let zeta = task
+        .motors
+        .map_or_else(|| vec![0.0; inertia.len()], |m| m.back_emf_damping());
+    let mut loop_gains = shape_loop(
+        task,
+        settings,
+        inertia,
+        caps,
+        bandwidth,
+        damping_ratio,
+        design_margin,
+        &zeta,
+    );
+    for (a, z) in loop_gains.kd.iter_mut().zip(&zeta) {
+        *a = (*a - z).max(0.0);
+    }
+    loop_gains
+}
+
+/// [`shape`] in the loop's terms: the damping returned is the loop's (A + G).
+#[allow(clippy::too_many_arguments)]
+fn shape_loop(
+    task: &GravityTuneTask<'_>,
+    settings: &GravityTuneSettings,
+    inertia: &[f64],
+    caps: &[f64],
+    bandwidth: f64,
+    damping_ratio: f64,
+    design_margin: f64,
+    zeta: &[f64],
+) -> GravityCompensatedGains {
     let n = inertia.len();
     let omega: Vec<f64> = (0..n).map(|i| bandwidth.min(caps[i])).collect();
     let mut kp: Vec<f64> = (0..n).map(|i| inertia[i] * omega[i] * omega[i]).collect();
     let mut kd: Vec<f64> = (0..n)
-        .map(|i| 2.0 * damping_ratio * inertia[i] * omega[i])
+        .map(|i| (2.0 * damping_ratio * inertia[i] * omega[i]).max(zeta[i]))
         .collect();
     if settings.law != LawName::PidGravityCompensation {
         return GravityCompensatedGains {
@@ -276,7 +311,7 @@ fn shape(
         for i in 0..n {
             if kp[i] > ceiling {
                 kp[i] = ceiling;
-                kd[i] = 2.0 * damping_ratio * (kp[i] * inertia[i]).sqrt();
+                kd[i] = (2.0 * damping_ratio * (kp[i] * inertia[i]).sqrt()).max(zeta[i]);
             }
         }
     }
