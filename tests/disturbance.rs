@@ -254,12 +254,7 @@ fn random_certified_disturbed_pids_never_raise_their_lyapunov_function() {
 #[test]
 fn the_tuners_candidates_are_simulated_with_the_bias() {
     let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15], "disturbance": {"bias": [2, 0.6]}}"#;
-    let raw = contract::parse_request(json).expect("parses");
-    let limit = gaintune::work::WorkLimit::none();
-    let request = contract::tune_request_within(&raw, &limit).expect("valid");
-    let contract::TuneOutcome::GravityCompensated(r) =
-        commands::tune_request_within(&request, &limit)
-    else {
+    let contract::TuneOutcome::GravityCompensated(r) = common::tune_outcome(json) else {
         panic!("a gravity-compensated response");
     };
     let chosen = r.tuning.chosen.expect("a certified choice");

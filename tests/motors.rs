@@ -216,12 +216,7 @@ fn the_base_joint_condition_a10_is_evaluated_along_the_run() {
 fn a_tune_through_motors_is_not_exported_as_torque_gains() {
     let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15],
         "motors": {"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50}}"#;
-    let raw = contract::parse_request(json).expect("parses");
-    let limit = gaintune::work::WorkLimit::none();
-    let request = contract::tune_request_within(&raw, &limit).expect("valid");
-    let contract::TuneOutcome::GravityCompensated(r) =
-        commands::tune_request_within(&request, &limit)
-    else {
+    let contract::TuneOutcome::GravityCompensated(r) = common::tune_outcome(json) else {
         panic!("a gravity-compensated response");
     };
     assert!(r.certified, "{:?}", r.reasons);
@@ -287,13 +282,7 @@ fn tune_designs_through_the_motors_and_withholds_the_certificate_with_inductance
                 "motors": {{"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50, "inductance": {l}}}}}"#
         )
     };
-    let tuned = |json: &str| {
-        let raw = contract::parse_request(json).expect("request parses");
-        let limit = gaintune::work::WorkLimit::none();
-        let request = contract::tune_request_within(&raw, &limit).expect("valid");
-        commands::tune_request_within(&request, &limit)
-    };
-    let tuned = |json: &str| match tuned(json) {
+    let tuned = |json: &str| match common::tune_outcome(json) {
         contract::TuneOutcome::GravityCompensated(r) => *r,
         contract::TuneOutcome::Kasac(_) => panic!("a gravity-compensated response"),
     };

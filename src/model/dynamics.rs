@@ -430,8 +430,14 @@ fn subspace_dot(j: &Joint, f: &Force<f64>) -> f64 {
 /// `q`, m: forward kinematics along the chain to the tip body. `q` has length
 /// `model.dof()` (callers check).
 pub fn tip_position(model: &Model, q: &[f64]) -> Vector3<f64> {
-    // World rotation and origin of each body: R_w,i = R_w,parent·Eᵢᵀ and
-    // p_w,i = p_w,parent + R_w,parent·rᵢ (the transform's E and r, Featherstone 2.8).
+    let (rot, pos) = body_frames(model, q);
+    let b = model.tip_body.min(model.dof().saturating_sub(1));
+    pos[b] + rot[b] * model.tip_point
+}
+
+/// The world rotation and origin of each body at `q`: R_w,i = R_w,parent·Eᵢᵀ and
+/// p_w,i = p_w,parent + R_w,parent·rᵢ (the transform's E and r, Featherstone 2.8).
+fn body_frames(model: &Model, q: &[f64]) -> (Vec<Matrix3<f64>>, Vec<Vector3<f64>>) {
     let n = model.dof();
     let mut rot = vec![Matrix3::identity(); n];
     let mut pos = vec![Vector3::zeros(); n];
@@ -444,8 +450,7 @@ pub fn tip_position(model: &Model, q: &[f64]) -> Vector3<f64> {
         rot[i] = r_p * x.e.transpose();
         pos[i] = p_p + r_p * x.r;
     }
-    let b = model.tip_body.min(n.saturating_sub(1));
-    pos[b] + rot[b] * model.tip_point
+    (rot, pos)
 }
 
 /// The tip point's position (as [`tip_position`]) and its Jacobian J = ∂p/∂q
@@ -454,17 +459,7 @@ pub fn tip_position(model: &Model, q: &[f64]) -> Vector3<f64> {
 /// its origin in the base frame), zᵢ for a prismatic one, 0 off the chain.
 pub fn tip_jacobian(model: &Model, q: &[f64]) -> (Vector3<f64>, DMatrix<f64>) {
     let n = model.dof();
-    let mut rot = vec![Matrix3::identity(); n];
-    let mut pos = vec![Vector3::zeros(); n];
-    for (i, j) in model.joints.iter().enumerate() {
-        let x = joint_transform_f64(j, q[i]);
-        let (r_p, p_p) = match j.parent {
-            Some(p) => (rot[p], pos[p]),
-            None => (Matrix3::identity(), Vector3::zeros()),
-        };
-        rot[i] = r_p * x.e.transpose();
-        pos[i] = p_p + r_p * x.r;
-    }
+    let (rot, pos) = body_frames(model, q);
     let b = model.tip_body.min(n.saturating_sub(1));
     let tip = pos[b] + rot[b] * model.tip_point;
     let mut jac = DMatrix::zeros(3, n);

@@ -45,3 +45,12 @@ pub fn kasac_tune_with(kp: f64, kp_bar: f64, tau: f64, formulas: &str) -> String
 pub fn relative(a: f64, b: f64) -> f64 {
     (a - b).abs() / b.abs()
 }
+
+/// A `tune` request of any law, through the dispatcher's typed path (the
+/// gravity-compensated laws' response included).
+pub fn tune_outcome(json: &str) -> contract::TuneOutcome {
+    let raw = contract::parse_request(json).expect("request parses");
+    let limit = gaintune::work::WorkLimit::none();
+    let request = contract::tune_request_within(&raw, &limit).expect("request is valid");
+    commands::tune_request_within(&request, &limit)
+}
