@@ -285,6 +285,8 @@ fn templates() -> Vec<Value> {
             "controller": {"law": "pid_gravity_compensation", "kp": [80, 20], "kd": [6, 1.5], "ki": [40, 10]},
             "q_d": [0.3, 0.1], "plant": {"payload_mass": 0.2},
             "friction": {"viscous": [0.1, 0.05], "coulomb": 0.01},
+            "disturbance": {"bias": [0.5, -0.2], "k1": 0.1, "k2": 0.05},
+            "motors": {"resistance": [2, 2], "torque_constant": 0.05, "gear_ratio": 50, "inductance": [0, 0.001]},
             "t_final": 0.01, "samples": 5, "integrator": {"method": "rk4", "dt": 0.001},
             "budget": {"max_steps": 1000, "time_limit": BUDGET_S}, "controller_rate": 1000
         }),
@@ -294,7 +296,8 @@ fn templates() -> Vec<Value> {
             "controller": {"law": "pid_gravity_compensation"},
             "q_d": [0.3, 0.1], "u_max": [150, 15],
             "tuning": {"settle_within": 1, "max_overshoot": 0.05, "torque_headroom": 0.9,
-                       "margin": 0.1, "integral_ratio": 5, "max_simulations": 4}
+                       "margin": 0.1, "integral_ratio": 5, "max_simulations": 4},
+            "disturbance": {"bias": 0.3}, "motors": {"resistance": 1, "torque_constant": 0.02}
         }),
         serde_json::json!({
             "robot": {"preset": "planar_2r", "bounds_method": "sampled", "bounds_options": sampled,
@@ -308,6 +311,7 @@ fn templates() -> Vec<Value> {
                                  "I1z": 0.1, "I2x": 0.05, "I2y": 0.05, "I2z": 0.01,
                                  "I3x": 0.03, "I3y": 0.03, "I3z": 0.01}},
             "controller": {"law": "pd_gravity_compensation", "kp": 200, "kd": 30},
+            "motors": {"resistance": 1, "torque_constant": 0.1, "gear_ratio": [100, 100, 50], "inductance": 0.0005},
             "q_d": [0.1, 0.2, 0.3], "t_final": 0.01, "integrator": {"method": "dopri5", "rtol": 1e-6, "atol": 1e-8}
         }),
         serde_json::json!({
