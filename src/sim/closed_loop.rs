@@ -58,21 +58,28 @@ impl MotorLag {
     /// The torque delivered to joint i for the saturated command `command`, at q̇ᵢ,
     /// with the electrical state `state` (used when εᵢ > 0).
     fn delivered(&self, i: usize, command: f64, qdot: f64, state: f64) -> f64 {
-        if self.time_constant.get(i).is_some_and(|e| *e > 0.0) {
-            state
-        } else {
-            command - self.back_emf_damping.get(i).copied().unwrap_or(0.0) * qdot
+        match self.lag(i) {
+            Some(_) => state,
+            None => self.steady(i, command, qdot),
         }
     }
 
     /// τ̇ᵢ of the electrical state (0 for a joint without inductance).
     fn rate(&self, i: usize, command: f64, qdot: f64, state: f64) -> f64 {
-        match self.time_constant.get(i) {
-            Some(&e) if e > 0.0 => {
-                (command - self.back_emf_damping.get(i).copied().unwrap_or(0.0) * qdot - state) / e
-            }
-            _ => 0.0,
+        match self.lag(i) {
+            Some(e) => (self.steady(i, command, qdot) - state) / e,
+            None => 0.0,
         }
+    }
+
+    /// εᵢ when joint i's motor has inductance.
+    fn lag(&self, i: usize) -> Option<f64> {
+        self.time_constant.get(i).copied().filter(|e| *e > 0.0)
+    }
+
+    /// The torque the motor settles to: τ_c,i − ζᵢq̇ᵢ.
+    fn steady(&self, i: usize, command: f64, qdot: f64) -> f64 {
+        command - self.back_emf_damping.get(i).copied().unwrap_or(0.0) * qdot
     }
 }
 

@@ -253,34 +253,13 @@ fn shape(
     let zeta = task
         .motors
         .map_or_else(|| vec![0.0; inertia.len()], |m| m.back_emf_damping());
-    let mut loop_gains = shape_loop(
-        task,
-        settings,
-        inertia,
-        caps,
-        bandwidth,
-        damping_ratio,
-        design_margin,
-        &zeta,
-    );
-    for (a, z) in loop_gains.kd.iter_mut().zip(&zeta) {
-        *a = (*a - z).max(0.0);
-    }
-    loop_gains
-}
-
-/// [`shape`] in the loop's terms: the damping returned is the loop's (A + G).
-#[allow(clippy::too_many_arguments)]
-fn shape_loop(
-    task: &GravityTuneTask<'_>,
-    settings: &GravityTuneSettings,
-    inertia: &[f64],
-    caps: &[f64],
-    bandwidth: f64,
-    damping_ratio: f64,
-    design_margin: f64,
-    zeta: &[f64],
-) -> GravityCompensatedGains {
+    // The loop's gains → the controller's: A = loop damping − ζ.
+    let controller = |mut g: GravityCompensatedGains| {
+        for (a, z) in g.kd.iter_mut().zip(&zeta) {
+            *a = (*a - z).max(0.0);
+        }
+        g
+    };
     let n = inertia.len();
     let omega: Vec<f64> = (0..n).map(|i| bandwidth.min(caps[i])).collect();
     let mut kp: Vec<f64> = (0..n).map(|i| inertia[i] * omega[i] * omega[i]).collect();
@@ -288,11 +267,11 @@ fn shape_loop(
         .map(|i| (2.0 * damping_ratio * inertia[i] * omega[i]).max(zeta[i]))
         .collect();
     if settings.law != LawName::PidGravityCompensation {
-        return GravityCompensatedGains {
+        return controller(GravityCompensatedGains {
             kp,
             kd,
             ki: vec![0.0; n],
-        };
+        });
     }
     let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
     let k_m = task
@@ -328,7 +307,7 @@ fn shape_loop(
             shaped.min(allowed).max(0.0)
         })
         .collect();
-    GravityCompensatedGains { kp, kd, ki }
+    controller(GravityCompensatedGains { kp, kd, ki })
 }
 
 /// The law's certificate of `gains`, as [`crate::laws::Controller::certificate`]
