@@ -99,6 +99,8 @@ pub enum Outcome {
     Bounds(Box<contract::BoundsReport>),
     /// `tune`, `check` or `simulate` of Bestaoui's decentralised laws.
     Decentralised(Box<crate::outcome::DecentralisedResponse>),
+    /// `tune`, `check` or `simulate` of the task-space PID.
+    TaskSpace(Box<crate::outcome::TaskSpaceResponse>),
 }
 
 /// What an answer means for an edge: the CLI's exit status 0 or 1, a batch job's
@@ -135,11 +137,8 @@ impl Outcome {
             Outcome::Check(_) => Kind::Check,
             Outcome::Simulate(_) => Kind::Simulate,
             Outcome::Bounds(_) => Kind::Bounds,
-            Outcome::Decentralised(d) => match d.mode {
-                crate::problem::DecentralisedKind::Tune => Kind::Tune,
-                crate::problem::DecentralisedKind::Check => Kind::Check,
-                crate::problem::DecentralisedKind::Simulate => Kind::Simulate,
-            },
+            Outcome::Decentralised(d) => d.mode.kind(),
+            Outcome::TaskSpace(d) => d.mode.kind(),
         }
     }
 
@@ -158,10 +157,17 @@ impl Outcome {
             Outcome::Simulate(_) => Verdict::NotSettled,
             Outcome::Bounds(_) => Verdict::Computed,
             Outcome::Decentralised(d) => match (d.mode, &d.verification) {
-                (crate::problem::DecentralisedKind::Simulate, Some(v)) if v.passed => {
+                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => {
                     Verdict::Settled
                 }
-                (crate::problem::DecentralisedKind::Simulate, _) => Verdict::NotSettled,
+                (crate::problem::CommandKind::Simulate, _) => Verdict::NotSettled,
+                _ => certified(d.certified),
+            },
+            Outcome::TaskSpace(d) => match (d.mode, &d.verification) {
+                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => {
+                    Verdict::Settled
+                }
+                (crate::problem::CommandKind::Simulate, _) => Verdict::NotSettled,
                 _ => certified(d.certified),
             },
         }
@@ -174,6 +180,7 @@ impl Outcome {
             Outcome::Tune(contract::TuneOutcome::GravityCompensated(r)) => r.reasons.clone(),
             Outcome::Check(c) => c.reasons.clone(),
             Outcome::Decentralised(d) => d.reasons.clone(),
+            Outcome::TaskSpace(d) => d.reasons.clone(),
             Outcome::Simulate(s) if s.status != crate::sim::Status::Settled => {
                 vec![format!("simulation.{}", s.status.name())]
             }
@@ -204,6 +211,7 @@ impl Outcome {
                 r.gains.as_ref().and_then(|g| serde_json::to_value(g).ok())
             }
             Outcome::Decentralised(d) => serde_json::to_value(&d.gains).ok(),
+            Outcome::TaskSpace(d) => d.gains.as_ref().and_then(|g| serde_json::to_value(g).ok()),
             _ => None,
         }
     }
@@ -217,6 +225,7 @@ impl Outcome {
             Outcome::Simulate(s) => serde_json::to_value(s),
             Outcome::Bounds(b) => serde_json::to_value(b),
             Outcome::Decentralised(d) => serde_json::to_value(d),
+            Outcome::TaskSpace(d) => serde_json::to_value(d),
         }
         .unwrap_or(serde_json::Value::Null);
         if let Some(o) = value.as_object_mut() {
@@ -242,6 +251,7 @@ impl Outcome {
             Outcome::Simulate(s) => serde_json::to_vec(s),
             Outcome::Bounds(b) => serde_json::to_vec(b),
             Outcome::Decentralised(d) => serde_json::to_vec(d),
+            Outcome::TaskSpace(d) => serde_json::to_vec(d),
         };
         match body {
             Ok(mut bytes) if bytes.last() == Some(&b'}') => {
@@ -269,6 +279,7 @@ impl Outcome {
             Outcome::Simulate(s) => crate::text::simulation(s),
             Outcome::Bounds(b) => crate::text::bounds(b),
             Outcome::Decentralised(d) => crate::text::decentralised(d),
+            Outcome::TaskSpace(d) => crate::text::task_space(d),
         }
     }
 }
@@ -324,6 +335,28 @@ pub fn parse_value(kind: Kind, value: &serde_json::Value) -> Result<Parsed, Inva
     })
 }
 
+use crate::problem::CommandKind;
+
+impl CommandKind {
+    /// The command of a request kind (`bounds` has none; it maps to `simulate`).
+    fn of(kind: Kind) -> Self {
+        match kind {
+            Kind::Tune => Self::Tune,
+            Kind::Check => Self::Check,
+            _ => Self::Simulate,
+        }
+    }
+
+    /// The request kind of this command.
+    fn kind(self) -> Kind {
+        match self {
+            Self::Tune => Kind::Tune,
+            Self::Check => Kind::Check,
+            Self::Simulate => Kind::Simulate,
+        }
+    }
+}
+
 /// Validates and runs a parsed request within `limit`. Invalid fields are an
 /// `Err`; "not certified", "not settled" are outcomes.
 pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> {
@@ -336,15 +369,15 @@ pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> 
                 .map_err(|e| InvalidInput::field("/robot", e))
         }
         (Body::Request(raw), kind) if contract::is_decentralised(raw) && kind != Kind::Bounds => {
-            use crate::problem::DecentralisedKind as D;
-            let mode = match kind {
-                Kind::Tune => D::Tune,
-                Kind::Check => D::Check,
-                _ => D::Simulate,
-            };
-            let problem = contract::decentralised_problem(raw, mode)?;
+            let problem = contract::decentralised_problem(raw, CommandKind::of(kind))?;
             Ok(Outcome::Decentralised(Box::new(
                 crate::laws::bestaoui::answer::answer(&problem, limit),
+            )))
+        }
+        (Body::Request(raw), kind) if contract::is_task_space(raw) && kind != Kind::Bounds => {
+            let problem = contract::task_space_problem(raw, CommandKind::of(kind), limit)?;
+            Ok(Outcome::TaskSpace(Box::new(
+                crate::laws::task_space::answer::answer(&problem, limit),
             )))
         }
         (Body::Request(raw), Kind::Tune) => {

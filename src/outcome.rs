@@ -328,7 +328,7 @@ pub struct TuneResponse {
 pub struct DecentralisedResponse {
     pub law: LawName,
     /// Which command answered.
-    pub mode: crate::problem::DecentralisedKind,
+    pub mode: crate::problem::CommandKind,
     /// Always false: the paper's theorem (Sec. 5) is qualitative (its μ₀ and the
     /// initial-error ball use constants it does not define), so gaintune issues no
     /// certificate for these laws. `reasons` says so.
@@ -412,12 +412,52 @@ pub struct TrackingReport {
     pub trajectory: crate::sim::observers::Recording,
 }
 
+/// What `tune`, `check` and `simulate` answer for the task-space PID
+/// (Arimoto–Miyazaki Sec. 4, [`crate::laws::task_space`]).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct TaskSpaceResponse {
+    pub law: LawName,
+    /// Which command answered.
+    pub mode: crate::problem::CommandKind,
+    /// Always false: Sec. 4's domain Ω is not sized by the paper and JJᵀ ≻ 0 along the
+    /// motion is assumed, so gaintune issues no certificate for this law.
+    pub certified: bool,
+    /// `task_space.no_certificate`, then each failing condition,
+    /// `task_space.singular_start`, `verification.*` and `tuning.no_design`.
+    pub reasons: Vec<String>,
+    pub joints: Vec<String>,
+    pub source: String,
+    /// The task axes, in the order of `y_d`, the gains and the trajectory's `y`.
+    pub axes: Vec<crate::laws::task_space::Axis>,
+    /// y₀, m.
+    pub y_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    /// The tip on the axes at q0, m.
+    pub y0: Vec<f64>,
+    /// The gains given (`check`, `simulate`) or designed (`tune`); null when `tune`
+    /// found no design (J(q0) singular).
+    pub gains: Option<crate::laws::task_space::TaskSpaceGains>,
+    /// Conditions 1–2 of (58) and the α interval's existence, on the robot's bounds.
+    pub conditions: Vec<crate::report::Condition>,
+    /// (α_lo, α_hi) when nonempty.
+    pub alpha_interval: Option<[f64; 2]>,
+    /// What Sec. 4 leaves qualitative.
+    pub not_checked: Vec<String>,
+    pub bounds: BoundsReport,
+    /// `tune`: the bandwidths tried and the one chosen.
+    pub tuning: Option<crate::laws::task_space::answer::TaskTuning>,
+    /// `tune` and `simulate`: the run.
+    pub verification: Option<crate::laws::task_space::answer::TaskSpaceRun>,
+    pub notes: Vec<String>,
+}
+
 /// The documented body of `POST /v1/tune`: a law's tune response.
 #[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
 #[serde(untagged)]
 pub enum TuneAnswer {
     Tune(TuneOutcome),
     Decentralised(Box<DecentralisedResponse>),
+    TaskSpace(Box<TaskSpaceResponse>),
 }
 
 /// The documented body of `POST /v1/check`.
@@ -426,6 +466,7 @@ pub enum TuneAnswer {
 pub enum CheckAnswer {
     Check(Box<CheckResponse>),
     Decentralised(Box<DecentralisedResponse>),
+    TaskSpace(Box<TaskSpaceResponse>),
 }
 
 /// The documented body of `POST /v1/simulate`.
@@ -434,4 +475,5 @@ pub enum CheckAnswer {
 pub enum SimulateAnswer {
     Simulation(Box<crate::sim::SimulationReport>),
     Decentralised(Box<DecentralisedResponse>),
+    TaskSpace(Box<TaskSpaceResponse>),
 }

@@ -199,7 +199,7 @@ impl SimulationSettings {
 #[derive(Debug, Clone)]
 pub struct DecentralisedProblem {
     /// `tune`, `check` or `simulate`.
-    pub kind: DecentralisedKind,
+    pub kind: CommandKind,
     pub variant: crate::laws::bestaoui::Variant,
     /// The controller's model (Γᵈ, w and the schedule are computed on it).
     pub nominal: crate::model::Model,
@@ -228,10 +228,43 @@ pub struct DecentralisedProblem {
     pub delta_tolerance: Option<f64>,
 }
 
-/// Which command a [`DecentralisedProblem`] is for.
+/// A validated request for the task-space PID of Arimoto–Miyazaki Sec. 4
+/// ([`crate::laws::task_space`]): a model (its tip's kinematics and its gravity), the
+/// target y₀ on the task axes, the gains (given, or designed by `tune`) and the run.
+#[derive(Debug, Clone)]
+pub struct TaskSpaceProblem {
+    pub kind: CommandKind,
+    /// The controller's model (ĝ, F and J are computed on it).
+    pub nominal: crate::model::Model,
+    /// The simulated arm (`plant.payload_mass`, else the nominal payload).
+    pub plant: crate::model::Model,
+    pub plant_payload: f64,
+    pub source: String,
+    /// The robot's bounds (λ_max{M} enters conditions 1–2) and their report.
+    pub bounds: crate::bounds::RobotBounds,
+    pub bounds_report: crate::outcome::BoundsReport,
+    pub target: crate::laws::task_space::TaskTarget,
+    pub q0: Vec<f64>,
+    /// The gains; `None` for a `tune` that designs them.
+    pub gains: Option<crate::laws::task_space::TaskSpaceGains>,
+    pub u_max: Option<Vec<f64>>,
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
+    /// Simulated time, s.
+    pub t_final: f64,
+    pub method: crate::sim::Method,
+    /// Points of the reported trajectory.
+    pub samples: usize,
+    pub max_steps: usize,
+    pub time_limit: std::time::Duration,
+    /// `tune`: its settings.
+    pub tuning: crate::laws::task_space::answer::TaskTuneSettings,
+}
+
+/// Which command a [`DecentralisedProblem`] or a [`TaskSpaceProblem`] is for.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
-pub enum DecentralisedKind {
+pub enum CommandKind {
     Tune,
     Check,
     Simulate,

@@ -970,6 +970,7 @@ impl utoipa::Modify for ProvenanceKeys {
             "CheckResponse",
             "SimulationReport",
             "DecentralisedResponse",
+            "TaskSpaceResponse",
             "BoundsReport",
         ] {
             if let Some(RefOr::T(Schema::Object(o))) = components.schemas.get_mut(name) {

@@ -137,6 +137,9 @@ pub struct RawRequest {
     pub motion: Option<RawMotion>,
     /// The decentralised laws' `tune` only: the search over the pole.
     pub pole_search: Option<RawPoleSearch>,
+    /// `task_space_pid` only: the tip's target y₀ on `controller.task_axes`, m (one
+    /// number per axis, in their order).
+    pub y_d: Option<Vec<f64>>,
 }
 
 /// The disturbance f = d + g(p, θ − θ₀) of Arimoto–Miyazaki (18)–(21), beyond what
@@ -315,6 +318,9 @@ pub struct RawController {
     /// The decentralised laws: Δ, s, the period of the feedforward and coordination
     /// terms (default 0.01).
     pub delta: Option<f64>,
+    /// `task_space_pid` only: the task axes of the base frame, distinct, from
+    /// `x`, `y`, `z` (default all three; at most as many as joints, n ≥ m).
+    pub task_axes: Option<Vec<String>>,
 }
 
 /// The gravity-compensated tuner's settings

@@ -425,6 +425,16 @@ fn reject_decentralised_fields(c: &mut Checker, raw: &RawRequest) {
     if let Some(ctl) = &raw.controller {
         c.forbid("/controller/delta", &ctl.delta, why);
     }
+    reject_task_space_fields(c, raw);
+}
+
+/// The fields only the task-space PID reads are refused for the others.
+fn reject_task_space_fields(c: &mut Checker, raw: &RawRequest) {
+    let why = "used only by task_space_pid (the tip's target in task coordinates)";
+    c.forbid("/y_d", &raw.y_d, why);
+    if let Some(ctl) = &raw.controller {
+        c.forbid("/controller/task_axes", &ctl.task_axes, why);
+    }
 }
 
 fn reject_simulation_fields(c: &mut Checker, raw: &RawRequest) {
@@ -1125,6 +1135,93 @@ pub fn simulate_problem_within(
             .ok()
             .map(|m| m.bare.dof())
     });
+    let RunFields {
+        t_final,
+        method,
+        viscous,
+        coulomb,
+        samples,
+        controller_rate,
+        plant_payload,
+        max_steps,
+        time_limit,
+    } = run_fields(&mut c, raw, dof);
+    // The rest (robot, controller, task) is a check problem.
+    let mut rest = raw.clone();
+    // Sound bounds of a URDF take seconds to a minute; simulate needs them only for
+    // its Lyapunov fields, so it computes them when asked (issue #12).
+    let bounds_not_asked = rest.robot.as_mut().is_some_and(|r| {
+        let skip = r.urdf.is_some()
+            && r.bounds.is_none()
+            && r.bounds_method.is_none()
+            && r.bounds_options.is_none();
+        if skip {
+            r.bounds_method = Some("sampled".into());
+            r.bounds_options = Some(crate::robot::RawBoundsOptions {
+                samples: Some(SIMULATE_DEFAULT_SAMPLES),
+                ..Default::default()
+            });
+        }
+        skip
+    });
+    rest.t_final = None;
+    rest.integrator = None;
+    rest.friction = None;
+    rest.samples = None;
+    rest.controller_rate = None;
+    rest.plant = None;
+    rest.budget = None;
+    rest.optimizer = None;
+    rest.required_margin = None;
+    let check = if c.is_clean() {
+        match check_problem_within(&rest, limit, BOUNDS_SHARE_BEFORE_SIMULATION) {
+            Ok(p) => Some(p),
+            Err(e) => {
+                c.absorb(e.errors);
+                None
+            }
+        }
+    } else {
+        None
+    };
+    let problem = (|| {
+        let mut check = check?;
+        let model = check.model.take()?;
+        Some(SimulateProblem {
+            check,
+            model,
+            settings: SimulationSettings {
+                t_final: t_final?,
+                method: method?,
+                viscous: viscous?,
+                coulomb: coulomb?,
+                samples: samples?,
+                controller_rate: controller_rate?,
+                plant_payload: plant_payload?,
+                max_steps: max_steps?,
+                time_limit: time_limit?,
+            },
+            bounds_not_asked,
+        })
+    })();
+    c.finish(problem)
+}
+
+/// The simulation fields of a request, each validated (None where invalid): what
+/// `simulate` and the task-space law's runs read.
+struct RunFields {
+    t_final: Option<f64>,
+    method: Option<IntegratorChoice>,
+    viscous: Option<Vec<f64>>,
+    coulomb: Option<Vec<f64>>,
+    samples: Option<usize>,
+    controller_rate: Option<Option<f64>>,
+    plant_payload: Option<Option<f64>>,
+    max_steps: Option<usize>,
+    time_limit: Option<std::time::Duration>,
+}
+
+fn run_fields(c: &mut Checker, raw: &RawRequest, dof: Option<usize>) -> RunFields {
     let t_final = c.optional(
         "/t_final",
         raw.t_final,
@@ -1288,65 +1385,17 @@ pub fn simulate_problem_within(
             None
         }
     };
-    // The rest (robot, controller, task) is a check problem.
-    let mut rest = raw.clone();
-    // Sound bounds of a URDF take seconds to a minute; simulate needs them only for
-    // its Lyapunov fields, so it computes them when asked (issue #12).
-    let bounds_not_asked = rest.robot.as_mut().is_some_and(|r| {
-        let skip = r.urdf.is_some()
-            && r.bounds.is_none()
-            && r.bounds_method.is_none()
-            && r.bounds_options.is_none();
-        if skip {
-            r.bounds_method = Some("sampled".into());
-            r.bounds_options = Some(crate::robot::RawBoundsOptions {
-                samples: Some(SIMULATE_DEFAULT_SAMPLES),
-                ..Default::default()
-            });
-        }
-        skip
-    });
-    rest.t_final = None;
-    rest.integrator = None;
-    rest.friction = None;
-    rest.samples = None;
-    rest.controller_rate = None;
-    rest.plant = None;
-    rest.budget = None;
-    rest.optimizer = None;
-    rest.required_margin = None;
-    let check = if c.is_clean() {
-        match check_problem_within(&rest, limit, BOUNDS_SHARE_BEFORE_SIMULATION) {
-            Ok(p) => Some(p),
-            Err(e) => {
-                c.absorb(e.errors);
-                None
-            }
-        }
-    } else {
-        None
-    };
-    let problem = (|| {
-        let mut check = check?;
-        let model = check.model.take()?;
-        Some(SimulateProblem {
-            check,
-            model,
-            settings: SimulationSettings {
-                t_final: t_final?,
-                method: method?,
-                viscous: viscous?,
-                coulomb: coulomb?,
-                samples: samples?,
-                controller_rate: controller_rate?,
-                plant_payload: plant_payload?,
-                max_steps: max_steps?,
-                time_limit: time_limit?,
-            },
-            bounds_not_asked,
-        })
-    })();
-    c.finish(problem)
+    RunFields {
+        t_final,
+        method,
+        viscous,
+        coulomb,
+        samples,
+        controller_rate,
+        plant_payload,
+        max_steps,
+        time_limit,
+    }
 }
 
 /// Whether a request names one of Bestaoui's decentralised laws (such a request is
@@ -1364,11 +1413,12 @@ pub fn is_decentralised(raw: &RawRequest) -> bool {
 /// `tune`) and Δ. Fields of the other laws are refused.
 pub fn decentralised_problem(
     raw: &RawRequest,
-    kind: DecentralisedKind,
+    kind: CommandKind,
 ) -> Result<DecentralisedProblem, InvalidInput> {
     use crate::problem::decentralised_defaults as d;
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
+    reject_task_space_fields(&mut c, raw);
     let why = "not used by the decentralised laws";
     c.forbid("/optimizer", &raw.optimizer, why);
     c.forbid("/tuning", &raw.tuning, why);
@@ -1392,10 +1442,10 @@ pub fn decentralised_problem(
     );
     c.forbid("/budget", &raw.budget, why);
     c.forbid("/samples", &raw.samples, why);
-    if kind != DecentralisedKind::Tune {
+    if kind != CommandKind::Tune {
         c.forbid("/pole_search", &raw.pole_search, "used only by tune");
     }
-    if kind == DecentralisedKind::Check {
+    if kind == CommandKind::Check {
         c.forbid("/plant", &raw.plant, "used only by tune and simulate");
     }
     let default_controller = RawController::default();
@@ -1421,7 +1471,7 @@ pub fn decentralised_problem(
     c.forbid("/controller/sigma_p", &ctl.sigma_p, why);
     c.forbid("/controller/s_max", &ctl.s_max, why);
     let pole = match (ctl.pole, kind) {
-        (None, DecentralisedKind::Tune) => Some(None),
+        (None, CommandKind::Tune) => Some(None),
         (None, _) => {
             c.push(
                 "/controller/pole",
@@ -1635,3 +1685,340 @@ pub fn decentralised_problem(
     })();
     c.finish(problem)
 }
+
+/// Whether a request names the task-space PID (validated by [`task_space_problem`]).
+pub fn is_task_space(raw: &RawRequest) -> bool {
+    raw.controller
+        .as_ref()
+        .and_then(|c| c.law)
+        .is_some_and(|l| l == LawName::TaskSpacePid)
+}
+
+/// Largest |y₀| component, m.
+pub const MAX_TASK_COORDINATE: f64 = 100.0;
+
+/// Validates a request for the task-space PID (`tune`, `check` or `simulate`): a
+/// model (its tip's kinematics), the task axes (m ≤ n), y₀, q0, the gains (given;
+/// `tune` designs them) and the run's fields; the model's bounds (λ_max{M}) are
+/// computed last, within `limit`. Fields of the other laws are refused.
+pub fn task_space_problem(
+    raw: &RawRequest,
+    kind: CommandKind,
+    limit: &WorkLimit,
+) -> Result<TaskSpaceProblem, InvalidInput> {
+    use crate::laws::task_space::{Axis, TaskSpaceGains, TaskTarget, answer::TaskTuneSettings};
+    let mut c = Checker::new();
+    reject_kind(&mut c, raw);
+    let why = "not used by task_space_pid";
+    c.forbid("/optimizer", &raw.optimizer, why);
+    c.forbid("/tau", &raw.tau, why);
+    c.forbid("/required_margin", &raw.required_margin, why);
+    c.forbid("/motion", &raw.motion, why);
+    c.forbid("/pole_search", &raw.pole_search, why);
+    c.forbid(
+        "/q_d",
+        &raw.q_d,
+        "task_space_pid's target is y_d, the tip's position on the task axes (the posture it ends in is the loop's, not a request's)",
+    );
+    c.forbid(
+        "/disturbance",
+        &raw.disturbance,
+        "used only by pd_gravity_compensation and pid_gravity_compensation",
+    );
+    c.forbid(
+        "/motors",
+        &raw.motors,
+        "used only by pd_gravity_compensation and pid_gravity_compensation",
+    );
+    c.forbid(
+        "/controller_rate",
+        &raw.controller_rate,
+        "task_space_pid is simulated in continuous time",
+    );
+    if kind == CommandKind::Check {
+        for (pointer, given) in [
+            ("/t_final", raw.t_final.is_some()),
+            ("/integrator", raw.integrator.is_some()),
+            ("/friction", raw.friction.is_some()),
+            ("/samples", raw.samples.is_some()),
+            ("/plant", raw.plant.is_some()),
+            ("/budget", raw.budget.is_some()),
+        ] {
+            if given {
+                c.push(pointer, "used only by tune and simulate (check runs no simulation)");
+            }
+        }
+    }
+    if kind != CommandKind::Tune {
+        c.forbid("/tuning", &raw.tuning, "used only by tune");
+    }
+    let default_controller = RawController::default();
+    let ctl = raw.controller.as_ref().unwrap_or(&default_controller);
+    for (pointer, given) in [
+        ("/controller/kp_bar", ctl.kp_bar.is_some()),
+        ("/controller/sigma_p", ctl.sigma_p.is_some()),
+        ("/controller/s_max", ctl.s_max.is_some()),
+        ("/controller/kd_ratio", ctl.kd_ratio.is_some()),
+        ("/controller/ki_ratio", ctl.ki_ratio.is_some()),
+        ("/controller/pole", ctl.pole.is_some()),
+        ("/controller/delta", ctl.delta.is_some()),
+    ] {
+        if given {
+            c.push(pointer, why);
+        }
+    }
+    if raw
+        .robot
+        .as_ref()
+        .is_some_and(|r| r.bounds.is_some() && r.preset.is_none() && r.urdf.is_none())
+    {
+        c.push(
+            "/robot/bounds",
+            "task_space_pid needs a model (\"preset\" or \"urdf\"): y = F(θ) is its tip's forward kinematics",
+        );
+    }
+    let (source, dof) = match raw.robot.as_ref() {
+        Some(r) if r.bounds.is_some() && r.preset.is_none() && r.urdf.is_none() => (None, None),
+        robot => robot_from(&mut c, robot),
+    };
+    let axes: Option<Vec<Axis>> = match &ctl.task_axes {
+        None => Some(vec![Axis::X, Axis::Y, Axis::Z]),
+        Some(names) => {
+            let mut axes = Vec::new();
+            let mut ok = !names.is_empty();
+            if names.is_empty() {
+                c.push(
+                    "/controller/task_axes",
+                    "must name at least one axis of \"x\", \"y\", \"z\"",
+                );
+            }
+            for (i, name) in names.iter().enumerate() {
+                match Axis::from_name(name) {
+                    Some(a) if !axes.contains(&a) => axes.push(a),
+                    Some(_) => {
+                        c.push(
+                            format!("/controller/task_axes/{i}"),
+                            format!("{name:?} is named twice"),
+                        );
+                        ok = false;
+                    }
+                    None => {
+                        c.push(
+                            format!("/controller/task_axes/{i}"),
+                            format!("must be \"x\", \"y\" or \"z\", got {name:?}"),
+                        );
+                        ok = false;
+                    }
+                }
+            }
+            ok.then_some(axes)
+        }
+    };
+    let m = axes.as_ref().map(Vec::len);
+    if let (Some(m), Some(n)) = (m, dof)
+        && m > n
+    {
+        c.push(
+            "/controller/task_axes",
+            format!(
+                "{m} task axes for a {n}-joint arm: Sec. 4 needs n ≥ m (choose at most {n} axes, e.g. [\"x\", \"z\"] for a planar arm in the x–z plane)"
+            ),
+        );
+    }
+    let per_axis = |c: &mut Checker, pointer: &str, v: &PerJoint, sign: Sign| -> Option<Vec<f64>> {
+        c.per_joint(pointer, v, m, sign)
+    };
+    let y_d = match &raw.y_d {
+        None => {
+            c.push(
+                "/y_d",
+                "required: the tip's target on the task axes, m (one number per axis)",
+            );
+            None
+        }
+        Some(v) => {
+            let got = per_axis(&mut c, "/y_d", &PerJoint::Array(v.clone()), Sign::Any);
+            got.filter(|y| {
+                let bad = y.iter().position(|v| v.abs() > MAX_TASK_COORDINATE);
+                if let Some(i) = bad {
+                    c.push(
+                        format!("/y_d/{i}"),
+                        format!("must be within ±{MAX_TASK_COORDINATE} m, got {}", y[i]),
+                    );
+                }
+                bad.is_none()
+            })
+        }
+    };
+    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
+    within_joint_limits(&mut c, source.as_ref(), raw, None, q0.as_deref());
+    let gains = match (kind, &ctl.kd, &ctl.kp, &ctl.ki) {
+        (CommandKind::Tune, None, None, None) => Some(None),
+        (CommandKind::Tune, ..) => {
+            for (pointer, given) in [
+                ("/controller/kd", ctl.kd.is_some()),
+                ("/controller/kp", ctl.kp.is_some()),
+                ("/controller/ki", ctl.ki.is_some()),
+            ] {
+                if given {
+                    c.push(pointer, "tune designs the gains: give them to check or simulate");
+                }
+            }
+            None
+        }
+        (_, kd, kp, ki) => {
+            let mut need = |pointer: &str, v: Option<&PerJoint>, what: &str| {
+                if v.is_none() {
+                    c.push(pointer, format!("required: {what}"));
+                }
+            };
+            need("/controller/kd", kd.as_ref(), "A, joint damping per joint, N m s/rad");
+            need("/controller/kp", kp.as_ref(), "B, task stiffness per axis, N/m");
+            need(
+                "/controller/ki",
+                ki.as_ref(),
+                "C, task integral gain per axis, N/(m s) (0 for the task-space PD)",
+            );
+            let kd = kd
+                .as_ref()
+                .and_then(|v| c.per_joint("/controller/kd", v, dof, Sign::Positive));
+            let kp = kp
+                .as_ref()
+                .and_then(|v| per_axis(&mut c, "/controller/kp", v, Sign::Positive));
+            let ki = ki
+                .as_ref()
+                .and_then(|v| per_axis(&mut c, "/controller/ki", v, Sign::NonNegative));
+            match (kd, kp, ki) {
+                (Some(kd), Some(kp), Some(ki)) => Some(Some(TaskSpaceGains { kd, kp, ki })),
+                _ => None,
+            }
+        }
+    };
+    let u_max = match &raw.u_max {
+        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
+        None => Some(None),
+    };
+    let RunFields {
+        t_final,
+        method,
+        viscous,
+        coulomb,
+        samples,
+        controller_rate: _,
+        plant_payload,
+        max_steps,
+        time_limit,
+    } = run_fields(&mut c, raw, dof);
+    let method = method.map(|m| match m {
+        IntegratorChoice::Dopri5 { rtol, atol } => crate::sim::Method::Dopri5 { rtol, atol },
+        IntegratorChoice::Rk4 { dt } => crate::sim::Method::Rk4 {
+            dt: dt.unwrap_or(TASK_SPACE_RK4_DT),
+        },
+    });
+    let samples = match raw.samples {
+        None => samples.map(|_| sim_defaults::VERIFICATION_SAMPLES),
+        Some(_) => samples,
+    };
+    let tuning_raw = raw.tuning.clone().unwrap_or_default();
+    c.forbid(
+        "/tuning/max_overshoot",
+        &tuning_raw.max_overshoot,
+        "not used by task_space_pid's tuner",
+    );
+    c.forbid(
+        "/tuning/margin",
+        &tuning_raw.margin,
+        "not used by task_space_pid's tuner (conditions 1–2 hold by its construction)",
+    );
+    let defaults = TaskTuneSettings::default();
+    let ranged = |c: &mut Checker, pointer: &str, v: Option<f64>, default: f64, lo: f64, hi: f64| {
+        match v {
+            None => Some(default),
+            Some(x) if x.is_finite() && (lo..=hi).contains(&x) => Some(x),
+            Some(x) => {
+                c.push(pointer, format!("must be from {lo} to {hi}, got {x}"));
+                None
+            }
+        }
+    };
+    let settle_within = ranged(
+        &mut c,
+        "/tuning/settle_within",
+        tuning_raw.settle_within,
+        defaults.settle_within,
+        0.1,
+        600.0,
+    );
+    let torque_headroom = ranged(
+        &mut c,
+        "/tuning/torque_headroom",
+        tuning_raw.torque_headroom,
+        defaults.torque_headroom,
+        0.1,
+        1.0,
+    );
+    let integral_ratio = ranged(
+        &mut c,
+        "/tuning/integral_ratio",
+        tuning_raw.integral_ratio,
+        defaults.integral_ratio,
+        1.0,
+        1000.0,
+    );
+    let max_simulations = match tuning_raw.max_simulations {
+        None => Some(defaults.max_simulations),
+        Some(x) if x.fract() == 0.0 && (1.0..=100.0).contains(&x) => Some(x as usize),
+        Some(x) => {
+            c.push(
+                "/tuning/max_simulations",
+                format!("must be an integer from 1 to 100, got {x}"),
+            );
+            None
+        }
+    };
+    let model = source.as_ref().and_then(|s| match s {
+        RobotSource::Model(m) | RobotSource::Recorded(m, ..) => Some((**m).clone()),
+        RobotSource::Given(_) => None,
+    });
+    // The bounds last: only a request valid in every other field pays for them.
+    let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
+    let problem = (|| {
+        let m = model?;
+        let (bounds, context) = resolved?;
+        let plant_payload = plant_payload?.unwrap_or(m.payload_mass);
+        let plant = m.bare.with_payload(plant_payload).ok()?;
+        Some(TaskSpaceProblem {
+            kind,
+            nominal: m.nominal(),
+            plant,
+            plant_payload,
+            source: m.source.clone(),
+            bounds_report: crate::outcome::BoundsReport::with_detail(&bounds, context.as_ref()),
+            bounds,
+            target: TaskTarget {
+                axes: axes?,
+                y_d: y_d?,
+            },
+            q0: q0?,
+            gains: gains?,
+            u_max: u_max?,
+            viscous: viscous?,
+            coulomb: coulomb?,
+            t_final: t_final?,
+            method: method?,
+            samples: samples?,
+            max_steps: max_steps?,
+            time_limit: time_limit?,
+            tuning: TaskTuneSettings {
+                settle_within: settle_within?,
+                torque_headroom: torque_headroom?,
+                integral_ratio: integral_ratio?,
+                max_simulations: max_simulations?,
+            },
+        })
+    })();
+    c.finish(problem)
+}
+
+/// RK4's step for the task-space PID when none is given, s.
+pub const TASK_SPACE_RK4_DT: f64 = 1e-3;

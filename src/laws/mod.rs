@@ -20,8 +20,11 @@
 //! its name in [`LawName`]. Bestaoui's decentralised regulators ([`bestaoui`], issue
 //! #15) track a motion and have no certificate: they implement
 //! `sim::closed_loop::LoopController` instead, and `execute::run` routes their
-//! requests (`contract::is_decentralised`) to `bestaoui::answer`. Outside this module
-//! and those two routing points, nothing matches on a law.
+//! requests (`contract::is_decentralised`) to `bestaoui::answer`. The task-space PID
+//! of Arimoto–Miyazaki Sec. 4 ([`task_space`], issue #16) has no certificate either
+//! and a target in task coordinates: the same way, `contract::is_task_space` routes it
+//! to `task_space::answer`. Outside this module and those routing points, nothing
+//! matches on a law.
 //!
 //! Invariant: the law-neutral parts of a certificate (M ≻ 0 proved on the domain,
 //! bounds over a full turn, revolute joints, the assumption that the commanded
@@ -31,6 +34,7 @@
 pub mod arimoto;
 pub mod bestaoui;
 pub mod kasac;
+pub mod task_space;
 
 use std::fmt::Debug;
 use std::sync::Arc;
@@ -60,6 +64,9 @@ pub enum LawName {
     DecentralisedPd,
     /// Bestaoui: decentralised pole-placement PID ([`bestaoui`]).
     DecentralisedPid,
+    /// Arimoto–Miyazaki Sec. 4: PID in task coordinates through Jᵀ ([`task_space`];
+    /// not in [`REGISTRY`]: no certificate, routed by `contract::is_task_space`).
+    TaskSpacePid,
 }
 
 impl LawName {
@@ -71,6 +78,7 @@ impl LawName {
             Self::PdGravityCompensation => "pd_gravity_compensation",
             Self::DecentralisedPd => "decentralised_pd",
             Self::DecentralisedPid => "decentralised_pid",
+            Self::TaskSpacePid => "task_space_pid",
         }
     }
 
@@ -281,6 +289,7 @@ mod tests {
             LawName::PdGravityCompensation,
             LawName::DecentralisedPd,
             LawName::DecentralisedPid,
+            LawName::TaskSpacePid,
         ];
         for name in all {
             let entries = REGISTRY.iter().filter(|l| l.name() == name).count();

@@ -11,8 +11,10 @@
 //!   sample, each update and each accepted step with its dense output. The loop
 //!   itself computes no metric.
 //!
-//! State x = (q, q̇, ν, τ_m, c) with ν the controller's integral state, ν̇ᵢ =
-//! `integral_rate`(qᵢ − q_d,ᵢ(t)), τ_m the motors' delivered torques when the plant
+//! State x = (q, q̇, ν, τ_m, c) with ν the controller's integral state, of the
+//! controller's own dimension (`integral_states`: one per joint, ν̇ᵢ =
+//! `integral_rate`(qᵢ − q_d,ᵢ(t)), for the joint-space laws; m task errors for the
+//! task-space PID), τ_m the motors' delivered torques when the plant
 //! has motors ([`MotorLag`]; absent otherwise), and c the running costs ([`Integrand`]s, such as
 //! Kasac's I₁ and I₂), integrated with the same scheme as the state so that a cost is
 //! as accurate as the trajectory. Time is cut into segments at the controller's update
@@ -209,6 +211,18 @@ pub trait LoopController {
     fn integral_rate(&self, error: f64) -> f64 {
         error
     }
+    /// The dimension of the integral state ν for an arm of `n` joints. Default `n`
+    /// (one integral per joint); a task-space law integrates its m task errors.
+    fn integral_states(&self, n: usize) -> usize {
+        n
+    }
+    /// ν̇ at (t, q), written into `rate` (length [`Self::integral_states`]); `target`
+    /// is [`Self::target`]`(t)`. Default: [`Self::integral_rate`]`(qᵢ − q_d,ᵢ)` per joint.
+    fn integral_rates(&self, _t: f64, q: &[f64], target: &[f64], rate: &mut [f64]) {
+        for (i, r) in rate.iter_mut().enumerate() {
+            *r = self.integral_rate(q[i] - target[i]);
+        }
+    }
 }
 
 /// The closed loop at one instant, as observers see it.
@@ -259,6 +273,8 @@ pub struct Step<'a> {
     pub end: &'a OwnedSample,
     end_state: &'a DVector<f64>,
     n: usize,
+    /// The integral state's dimension.
+    k: usize,
     interpolant: &'a Interpolant<'a>,
     controller: &'a dyn LoopController,
     /// The step read every [`SCAN_SPACING`] (shared by the observers that scan it).
@@ -327,7 +343,7 @@ impl Step<'_> {
     pub fn torque_at(&self, point: &ScanPoint) -> Vec<f64> {
         let (s, n) = (point.x.as_slice(), self.n);
         self.controller
-            .torque(point.t, &s[..n], &s[n..2 * n], &s[2 * n..3 * n])
+            .torque(point.t, &s[..n], &s[n..2 * n], &s[2 * n..2 * n + self.k])
     }
 
     /// The whole sample at time `t` ∈ [t₀, t₁] (θ is clamped into the step; `t`
@@ -339,13 +355,20 @@ impl Step<'_> {
             1.0
         };
         let x = self.interpolant.at(theta);
-        sample(self.controller, self.n, t, &x)
+        sample(self.controller, self.n, self.k, t, &x)
     }
 }
 
-fn sample(controller: &dyn LoopController, n: usize, t: f64, x: &DVector<f64>) -> OwnedSample {
+/// The loop at time `t` in state `x`, for `n` joints and `k` integral states.
+fn sample(
+    controller: &dyn LoopController,
+    n: usize,
+    k: usize,
+    t: f64,
+    x: &DVector<f64>,
+) -> OwnedSample {
     let s = x.as_slice();
-    let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
+    let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..2 * n + k]);
     let u = controller.torque(t, q, qdot, nu);
     OwnedSample {
         t,
@@ -431,9 +454,12 @@ pub fn run(
     observers: &mut [&mut dyn Observer],
 ) -> Run {
     let n = plant.model.dof();
-    // x = (q, q̇, ν, τ_motor, c): the motors' electrical states, then the costs.
+    // x = (q, q̇, ν, τ_motor, c): ν of the controller's dimension k, the motors'
+    // electrical states, then the costs.
+    let k = controller.integral_states(n);
+    let motor_at = 2 * n + k;
     let motors = plant.motor_states(n);
-    let costs = 3 * n + motors;
+    let costs = motor_at + motors;
     let width = costs + integrands.len();
     let mut x = DVector::zeros(width);
     for i in 0..n.min(q0.len()) {
@@ -441,7 +467,7 @@ pub fn run(
     }
     if let Some(m) = plant.motors {
         for i in 0..motors {
-            x[3 * n + i] = m.initial_torque.get(i).copied().unwrap_or(0.0);
+            x[motor_at + i] = m.initial_torque.get(i).copied().unwrap_or(0.0);
         }
     }
     let split = |x: &DVector<f64>| {
@@ -449,7 +475,7 @@ pub fn run(
         (
             s[..n].to_vec(),
             s[n..2 * n].to_vec(),
-            s[2 * n..3 * n].to_vec(),
+            s[2 * n..motor_at].to_vec(),
         )
     };
     let period = controller.period().filter(|p| p.is_finite() && *p > 0.0);
@@ -459,7 +485,7 @@ pub fn run(
     }
     let mut updates = 1usize;
     {
-        let s = sample(&*controller, n, 0.0, &x);
+        let s = sample(&*controller, n, k, 0.0, &x);
         for o in observers.iter_mut() {
             o.observe(&s.view());
         }
@@ -492,10 +518,10 @@ pub fn run(
         let ctrl: &dyn LoopController = &*controller;
         let mut rhs = |t: f64, x: &DVector<f64>| -> DVector<f64> {
             let s = x.as_slice();
-            let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..3 * n]);
+            let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..motor_at]);
             let u = ctrl.torque(t, q, qdot, nu);
             let r = ctrl.target(t);
-            let motor = &s[3 * n..costs];
+            let motor = &s[motor_at..costs];
             let mut dx = DVector::zeros(width);
             let Some(qddot) = plant.acceleration_with(q, qdot, &u, motor) else {
                 dx.fill(f64::NAN);
@@ -504,10 +530,10 @@ pub fn run(
             for i in 0..n {
                 dx[i] = qdot[i];
                 dx[n + i] = qddot[i];
-                dx[2 * n + i] = ctrl.integral_rate(q[i] - r[i]);
             }
+            ctrl.integral_rates(t, q, &r, &mut dx.as_mut_slice()[2 * n..motor_at]);
             for (i, rate) in plant.motor_rates(qdot, &u, motor).into_iter().enumerate() {
-                dx[3 * n + i] = rate;
+                dx[motor_at + i] = rate;
             }
             for (k, c) in integrands.iter().enumerate() {
                 dx[costs + k] = c.rate(q, qdot, &r);
@@ -516,13 +542,14 @@ pub fn run(
         };
         let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
             let end_state = p.at(1.0);
-            let end = sample(ctrl, n, t1, &end_state);
+            let end = sample(ctrl, n, k, t1, &end_state);
             let step = Step {
                 t0,
                 t1,
                 end: &end,
                 end_state: &end_state,
                 n,
+                k,
                 interpolant: p,
                 controller: ctrl,
                 scan: OnceCell::new(),
@@ -568,7 +595,7 @@ pub fn run(
             let (q, qdot, nu) = split(&x);
             controller.update(t, &q, &qdot, &nu);
             updates += 1;
-            let s = sample(&*controller, n, t, &x);
+            let s = sample(&*controller, n, k, t, &x);
             for o in observers.iter_mut() {
                 o.after_update(&s.view());
             }

@@ -5,7 +5,7 @@ use super::{DecentralisedRegulator, stability, tune};
 use crate::outcome::{
     DecentralisedGains, DecentralisedMotion, DecentralisedResponse, TrackingReport,
 };
-use crate::problem::{DecentralisedKind, DecentralisedProblem, decentralised_defaults};
+use crate::problem::{CommandKind, DecentralisedProblem, decentralised_defaults};
 use crate::sim::observers::{ErrorNorms, PeakTorque, Recording};
 use crate::sim::reference::{PointToPoint, Reference};
 use crate::sim::settle_band;
@@ -179,7 +179,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
     let stability =
         stability::quantities(&p.nominal, &motion, p.variant, pole, p.delta, RATE_SAMPLES);
     let verification = match p.kind {
-        DecentralisedKind::Check => None,
+        CommandKind::Check => None,
         _ => Some(run(p, &motion, pole, delta, limit)),
     };
     let mut reasons = vec!["bestaoui.no_certificate".to_string()];

@@ -1,0 +1,673 @@
+//! `tune`, `check` and `simulate` for the task-space PID over a validated
+//! [`TaskSpaceProblem`], and the run that shows what the loop did.
+//!
+//! # The run
+//! The closed-loop engine ([`crate::sim::closed_loop`]) integrates the plant under
+//! (54) with ξ ∈ ℝᵐ as the controller's integral state. A [`TaskWatch`] observer reads
+//! every step's dense output every 1 ms for ‖e‖ (the settling time, to that
+//! resolution) and σ_min(J) (its least value, with where and when); a resampled
+//! trajectory carries y, ‖e‖, W (56), λ_min(D) and condition 3's margin at each
+//! sample. None of these is a bound: they are observations of one run.
+//!
+//! # The tuner
+//! A Cartesian pole placement at the start posture q₀, one bandwidth ω for every
+//! axis: with Λ = (JM⁻¹Jᵀ)⁻¹ the task-space inertia at q₀, bᵢ = ω²Λᵢᵢ,
+//! aⱼ = 2ζωMⱼⱼ(q₀) and cᵢ = bᵢω/γ. γ is raised when needed so that
+//! α_lo = ω/γ < α_hi = minⱼ aⱼ/λ_max{M} by a factor [`ALPHA_SPREAD`] (conditions 1–2
+//! then hold by construction). ω runs over a geometric grid from [`OMEGA_RANGE`],
+//! capped where the start's torque |ĝ(q₀)| + |JᵀBe(0)| would pass
+//! `torque_headroom`·u_max; each candidate is simulated, and the **least** ω that
+//! settles within `settle_within`, within u_max and with JJᵀ nonsingular along its
+//! run is chosen (the least gains that meet the aim: the least torque and noise
+//! amplification). When none does, the fastest-settling candidate is proposed and
+//! the answer says why it is not chosen.
+
+use nalgebra::DVector;
+use serde::Serialize;
+
+use super::{
+    TaskSpaceGains, TaskSpacePid, TaskTarget, conditions, evaluation_alpha, lyapunov,
+    lyapunov_definite_margin, not_checked, quadratic_part_margin, smallest_singular_value,
+};
+use crate::model::Model;
+use crate::model::dynamics::{gravity_torque, mass_matrix};
+use crate::outcome::TaskSpaceResponse;
+use crate::problem::{CommandKind, TaskSpaceProblem};
+use crate::sim::closed_loop::{self, Observer, Plant, Sample, Step};
+use crate::sim::integrate::{Budget, StopReason};
+use crate::sim::observers::{PeakTorque, Resampled};
+use crate::sim::{DIVERGENCE_LIMIT, Status, settle_band};
+use crate::work::WorkLimit;
+
+/// The tuner's bandwidth range, rad/s.
+pub const OMEGA_RANGE: [f64; 2] = [1.0, 40.0];
+/// The tuner keeps α_hi/α_lo at least this (conditions 1–2 with room).
+pub const ALPHA_SPREAD: f64 = 4.0;
+/// Below this fraction of σ_min(J(q₀)) a run is taken to have met a singularity.
+pub const SINGULAR_FRACTION: f64 = 1e-3;
+
+/// The tuner's settings (`tuning` in the request).
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TaskTuneSettings {
+    /// ‖e‖ within its band (2 % of ‖e(0)‖) by this time, s: default 3.
+    pub settle_within: f64,
+    /// The fraction of u_max the start's torque may use: default 0.9.
+    pub torque_headroom: f64,
+    /// γ of cᵢ = bᵢω/γ: default 5 (raised to keep conditions 1–2).
+    pub integral_ratio: f64,
+    /// Bandwidths tried (simulations): default 10.
+    pub max_simulations: usize,
+}
+
+impl Default for TaskTuneSettings {
+    fn default() -> Self {
+        Self {
+            settle_within: 3.0,
+            torque_headroom: 0.9,
+            integral_ratio: 5.0,
+            max_simulations: 10,
+        }
+    }
+}
+
+/// The least σ_min(J) seen along a run, with where and when.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct SingularityWatch {
+    /// σ_min(J(q(0))), m.
+    pub at_start: f64,
+    /// The least σ_min(J) on the dense output (every 1 ms), m: an observation, not
+    /// a bound.
+    pub least: f64,
+    /// When and where it was least, s and rad.
+    pub least_at: f64,
+    pub least_q: Vec<f64>,
+    /// σ_min(J) at the end of the run, m.
+    pub at_end: f64,
+    /// Whether σ_min stayed above [`SINGULAR_FRACTION`] of its start value (JJᵀ
+    /// nonsingular along the run, as observed).
+    pub nonsingular: bool,
+}
+
+/// W (56) along the run and the sampled quantities of the module doc.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TaskLyapunov {
+    /// The α W is evaluated at: 0 for C = 0 (W is then V = ½θ̇ᵀMθ̇ + ½eᵀBe), else
+    /// the geometric mean of (α_lo, α_hi).
+    pub alpha: f64,
+    pub t: Vec<f64>,
+    pub values: Vec<f64>,
+    /// Whether W never rose between samples (by more than 1e-9 of W(0)).
+    pub nonincreasing: bool,
+    /// The largest rise between consecutive samples (0 when none).
+    pub largest_increase: f64,
+    /// The least λ_min(D) over the samples: W positive definite there when > 0.
+    pub definite_margin_least: f64,
+    /// The least 4PS − α²λ_M{A}²/σ_min² (condition 3) over the samples.
+    pub quadratic_margin_least: f64,
+}
+
+/// The run on the reported grid.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TaskTrajectory {
+    pub t: Vec<f64>,
+    pub q: Vec<Vec<f64>>,
+    /// The tip on the task axes, m.
+    pub y: Vec<Vec<f64>>,
+    /// ‖y − y₀‖, m.
+    pub error: Vec<f64>,
+    pub u: Vec<Vec<f64>>,
+}
+
+/// What one run of the task-space loop did.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TaskSpaceRun {
+    /// `settled`: ‖e‖ within its band at the end; `not_settled`, `diverged`,
+    /// `budget_exhausted`.
+    pub status: Status,
+    /// Settled, within u_max, and JJᵀ nonsingular along the run.
+    pub passed: bool,
+    /// The time reached, s.
+    pub t_final: f64,
+    pub steps: usize,
+    /// The payload the simulated arm carried, kg.
+    pub plant_payload: f64,
+    /// The settling band, m: 2 % of ‖e(0)‖, at least 1e-6.
+    pub band: f64,
+    /// The last time ‖e‖ entered the band for good, s (1 ms resolution); null when
+    /// not settled.
+    pub settling_time: Option<f64>,
+    /// ‖e(0)‖, the largest ‖e‖ and ‖e‖ at the end, m.
+    pub initial_error: f64,
+    pub max_error: f64,
+    pub final_error: f64,
+    /// The tip on the task axes at the end, m.
+    pub final_y: Vec<f64>,
+    /// q at the end, rad (for n > m, where on the self-motion manifold it stopped).
+    pub final_q: Vec<f64>,
+    /// ‖q̇‖ at the end, rad/s.
+    pub final_joint_speed: f64,
+    pub peak_torque: Vec<f64>,
+    pub torque_limit_exceeded: bool,
+    pub singularity: SingularityWatch,
+    /// Null when no α exists (conditions 1–2 fail) for a PID.
+    pub lyapunov: Option<TaskLyapunov>,
+    pub trajectory: TaskTrajectory,
+    pub notes: Vec<String>,
+}
+
+/// One bandwidth the tuner tried.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TaskCandidate {
+    /// ω, rad/s.
+    pub omega: f64,
+    /// γ used (raised above the request's when conditions 1–2 needed it).
+    pub integral_ratio: f64,
+    pub status: Status,
+    pub settling_time: Option<f64>,
+    /// max over joints of peak |u|/u_max (null without u_max).
+    pub peak_torque_fraction: Option<f64>,
+    pub nonsingular: bool,
+    /// Settled within `settle_within` and u_max, JJᵀ nonsingular.
+    pub admissible: bool,
+}
+
+/// `tune`'s account of its search.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TaskTuning {
+    pub settings: TaskTuneSettings,
+    /// ζ of aⱼ = 2ζωMⱼⱼ(q₀): 1.
+    pub damping_ratio: f64,
+    /// The largest ω the start's torque allows (null without u_max).
+    pub omega_cap: Option<f64>,
+    pub candidates: Vec<TaskCandidate>,
+    /// The ω chosen, or proposed when none is admissible.
+    pub omega: Option<f64>,
+    /// Whether `omega` met every aim (else it is a proposal).
+    pub admissible: bool,
+}
+
+/// Reads ‖e‖ and σ_min(J) on every step's dense output.
+struct TaskWatch<'a> {
+    model: &'a Model,
+    target: &'a TaskTarget,
+    band: f64,
+    /// The last time ‖e‖ was seen outside the band.
+    last_outside: Option<f64>,
+    max_error: f64,
+    sigma: (f64, f64, Vec<f64>),
+    sigma_end: f64,
+}
+
+impl TaskWatch<'_> {
+    fn take(&mut self, t: f64, q: &[f64]) {
+        let (y, j) = self.target.kinematics(self.model, q);
+        let e = (y - DVector::from_column_slice(&self.target.y_d)).norm();
+        self.max_error = self.max_error.max(e);
+        if e > self.band {
+            self.last_outside = Some(t);
+        }
+        let s = smallest_singular_value(&j);
+        if s < self.sigma.0 {
+            self.sigma = (s, t, q.to_vec());
+        }
+        self.sigma_end = s;
+    }
+}
+
+impl Observer for TaskWatch<'_> {
+    fn observe(&mut self, s: &Sample<'_>) {
+        self.take(s.t, s.q);
+    }
+    fn step(&mut self, step: &Step<'_>) {
+        let scan = step.scan();
+        let interior = scan.split_last().map_or(&[][..], |(_, rest)| rest);
+        for p in interior {
+            self.take(p.t, p.q());
+        }
+    }
+}
+
+/// Simulates `gains` on the problem's plant from rest at q₀ (ξ = 0).
+pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit) -> TaskSpaceRun {
+    let target = &p.target;
+    let (y0, j0) = target.kinematics(&p.plant, &p.q0);
+    let e0 = (y0 - DVector::from_column_slice(&target.y_d)).norm();
+    let sigma0 = smallest_singular_value(&j0);
+    let band = settle_band(e0);
+    let phase = limit.phase(p.time_limit);
+    let settings = closed_loop::Settings {
+        t_final: p.t_final,
+        method: p.method,
+        budget: Budget {
+            max_steps: p.max_steps,
+            phase: Some(phase),
+            divergence_limit: DIVERGENCE_LIMIT,
+        },
+    };
+    let plant = Plant {
+        u_max: p.u_max.as_deref(),
+        viscous: &p.viscous,
+        coulomb: &p.coulomb,
+        ..Plant::rigid(&p.plant)
+    };
+    let mut controller = TaskSpacePid {
+        model: &p.nominal,
+        target,
+        gains,
+    };
+    let mut watch = TaskWatch {
+        model: &p.plant,
+        target,
+        band,
+        last_outside: None,
+        max_error: 0.0,
+        sigma: (f64::INFINITY, 0.0, p.q0.clone()),
+        sigma_end: sigma0,
+    };
+    let mut peak = PeakTorque::on_dense_output();
+    let mut resampled = Resampled::uniform(p.t_final, p.samples);
+    let run = closed_loop::run(
+        &plant,
+        &mut controller,
+        &p.q0,
+        &settings,
+        &[],
+        &mut [&mut watch, &mut peak, &mut resampled],
+    );
+    let n = p.plant.dof();
+    let (y_end, _) = target.kinematics(&p.plant, &run.q);
+    let final_error = (&y_end - DVector::from_column_slice(&target.y_d)).norm();
+    let finished = run.stop == StopReason::Finished;
+    let status = match run.stop {
+        StopReason::Diverged | StopReason::StepTooSmall => Status::Diverged,
+        StopReason::Budget => Status::BudgetExhausted,
+        StopReason::Finished if final_error <= band => Status::Settled,
+        StopReason::Finished => Status::NotSettled,
+    };
+    let settling_time = (status == Status::Settled).then(|| watch.last_outside.unwrap_or(0.0));
+    let peak_torque = if peak.peak.len() == n {
+        peak.peak
+    } else {
+        vec![0.0; n]
+    };
+    let torque_limit_exceeded = p
+        .u_max
+        .as_ref()
+        .is_some_and(|l| peak_torque.iter().zip(l).any(|(a, b)| a > b));
+    let nonsingular = sigma0 > 0.0 && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
+    let mut notes = Vec::new();
+    match run.stop {
+        StopReason::Diverged => notes.push(format!(
+            "diverged at t = {:.6} s: the state left |x| ≤ {DIVERGENCE_LIMIT:e} or became non-finite",
+            run.t_end
+        )),
+        StopReason::StepTooSmall => notes.push(format!(
+            "diverged at t = {:.6} s: dopri5's step fell below its minimum",
+            run.t_end
+        )),
+        StopReason::Budget => notes.push(match phase.cut_note() {
+            Some(cut) => format!("stopped at t = {:.6} s: {cut}", run.t_end),
+            None => format!(
+                "stopped at t = {:.6} s: the step or time budget ran out",
+                run.t_end
+            ),
+        }),
+        StopReason::Finished => {}
+    }
+    if !nonsingular {
+        notes.push(format!(
+            "σ_min(J) fell to {:.3e} m at t = {:.3} s (from {:.3e} at the start): the arm met a singular posture for the task, where Sec. 4's assumption JJᵀ ≻ 0 fails",
+            watch.sigma.0, watch.sigma.1, sigma0
+        ));
+    }
+    if status == Status::NotSettled && finished && final_error > band {
+        notes.push(format!(
+            "‖y − y₀‖ = {final_error:.3e} m at the end, outside the band {band:.3e} m: the target may be out of reach, or the loop slower than t_final"
+        ));
+    }
+    // The samples: y, ‖e‖, W, λ_min(D) and condition 3's margin.
+    let traj = &resampled.trajectory;
+    let alpha = evaluation_alpha(gains, p.bounds.mass_matrix_max_eigenvalue());
+    let mut out = TaskTrajectory {
+        t: traj.t.clone(),
+        q: traj.q.clone(),
+        y: Vec::with_capacity(traj.t.len()),
+        error: Vec::with_capacity(traj.t.len()),
+        u: traj.u.clone(),
+    };
+    let mut w_values = Vec::new();
+    let mut definite = f64::INFINITY;
+    let mut quadratic = f64::INFINITY;
+    for k in 0..traj.t.len() {
+        let (y, j) = target.kinematics(&p.plant, &traj.q[k]);
+        out.error
+            .push((&y - DVector::from_column_slice(&target.y_d)).norm());
+        out.y.push(y.iter().copied().collect());
+        if let Some(a) = alpha {
+            let xi = resampled.nu.get(k).map_or(&[][..], |v| v.as_slice());
+            w_values.push(
+                lyapunov(&p.plant, target, gains, a, &traj.q[k], &traj.qdot[k], xi)
+                    .unwrap_or(f64::NAN),
+            );
+            definite = definite.min(
+                lyapunov_definite_margin(&p.plant, target, gains, a, &traj.q[k])
+                    .unwrap_or(f64::NEG_INFINITY),
+            );
+            let sigma = smallest_singular_value(&j);
+            quadratic = quadratic.min(if a == 0.0 {
+                // The PD's V̇ = −θ̇ᵀAθ̇: no cross term.
+                f64::INFINITY
+            } else {
+                quadratic_part_margin(gains, a, p.bounds.mass_matrix_max_eigenvalue(), sigma)
+                    .unwrap_or(f64::NEG_INFINITY)
+            });
+        }
+    }
+    let lyapunov = alpha.map(|a| {
+        let scale = w_values.first().copied().unwrap_or(0.0).abs().max(1e-300);
+        let largest_increase = w_values
+            .windows(2)
+            .map(|w| w[1] - w[0])
+            .fold(0.0, |m: f64, d| if d.is_nan() { f64::INFINITY } else { m.max(d) });
+        TaskLyapunov {
+            alpha: a,
+            t: out.t.clone(),
+            values: w_values.clone(),
+            nonincreasing: largest_increase <= 1e-9 * scale,
+            largest_increase,
+            definite_margin_least: definite,
+            quadratic_margin_least: quadratic,
+        }
+    });
+    let qdot_end = DVector::from_column_slice(&run.qdot).norm();
+    TaskSpaceRun {
+        status,
+        passed: status == Status::Settled && !torque_limit_exceeded && nonsingular,
+        t_final: run.t_end,
+        steps: run.steps,
+        plant_payload: p.plant_payload,
+        band,
+        settling_time,
+        initial_error: e0,
+        max_error: watch.max_error,
+        final_error,
+        final_y: y_end.iter().copied().collect(),
+        final_q: run.q.clone(),
+        final_joint_speed: qdot_end,
+        peak_torque,
+        torque_limit_exceeded,
+        singularity: SingularityWatch {
+            at_start: sigma0,
+            least: watch.sigma.0.min(sigma0),
+            least_at: if watch.sigma.0 < sigma0 {
+                watch.sigma.1
+            } else {
+                0.0
+            },
+            least_q: if watch.sigma.0 < sigma0 {
+                watch.sigma.2.clone()
+            } else {
+                p.q0.clone()
+            },
+            at_end: watch.sigma_end,
+            nonsingular,
+        },
+        lyapunov,
+        trajectory: out,
+        notes,
+    }
+}
+
+/// The gains of the tuner's design at bandwidth ω (module doc), with the γ used;
+/// `None` when J(q₀) is singular.
+pub fn design(
+    model: &Model,
+    target: &TaskTarget,
+    q0: &[f64],
+    omega: f64,
+    integral_ratio: f64,
+    lambda_max: f64,
+) -> Option<(TaskSpaceGains, f64)> {
+    let zeta = DAMPING_RATIO;
+    let mass = mass_matrix(model, q0);
+    let (_, j) = target.kinematics(model, q0);
+    let m_inv = mass.clone().cholesky()?.inverse();
+    let lambda = (&j * m_inv * j.transpose()).cholesky()?.inverse();
+    let m = target.axes.len();
+    let kp: Vec<f64> = (0..m).map(|i| omega * omega * lambda[(i, i)]).collect();
+    let kd: Vec<f64> = (0..q0.len())
+        .map(|k| 2.0 * zeta * omega * mass[(k, k)])
+        .collect();
+    let a_min = kd.iter().copied().fold(f64::INFINITY, f64::min);
+    // α_lo = ω/γ must sit ALPHA_SPREAD below α_hi = a_min/λ_max.
+    let gamma = integral_ratio.max(ALPHA_SPREAD * omega * lambda_max / a_min);
+    let ki = kp.iter().map(|b| b * omega / gamma).collect();
+    Some((TaskSpaceGains { kd, kp, ki }, gamma))
+}
+
+/// ζ of the tuner's joint damping.
+pub const DAMPING_RATIO: f64 = 1.0;
+
+/// The largest ω whose start torque |ĝ(q₀)ⱼ| + |JᵀBe(0)|ⱼ stays within
+/// headroom·u_max,ⱼ (B ∝ ω², so it is solved in closed form); `None` without u_max,
+/// and 0 when gravity alone passes it.
+fn omega_cap(p: &TaskSpaceProblem, lambda_max: f64) -> Option<f64> {
+    let u_max = p.u_max.as_ref()?;
+    let (gains, _) = design(
+        &p.nominal,
+        &p.target,
+        &p.q0,
+        1.0,
+        p.tuning.integral_ratio,
+        lambda_max,
+    )?;
+    let (y, j) = p.target.kinematics(&p.nominal, &p.q0);
+    let e = y - DVector::from_column_slice(&p.target.y_d);
+    let f = DVector::from_fn(e.len(), |i, _| gains.kp[i] * e[i]);
+    let pull = j.transpose() * f;
+    let g = gravity_torque(&p.nominal, &p.q0);
+    let mut cap = f64::INFINITY;
+    for k in 0..u_max.len() {
+        let room = p.tuning.torque_headroom * u_max[k] - g[k].abs();
+        if room <= 0.0 {
+            return Some(0.0);
+        }
+        if pull[k].abs() > 0.0 {
+            cap = cap.min((room / pull[k].abs()).sqrt());
+        }
+    }
+    Some(cap)
+}
+
+/// The tuner (module doc): the gains chosen (or proposed) and its account.
+fn tune(
+    p: &TaskSpaceProblem,
+    limit: &WorkLimit,
+    notes: &mut Vec<String>,
+) -> (Option<(TaskSpaceGains, TaskSpaceRun)>, TaskTuning) {
+    let lambda_max = p.bounds.mass_matrix_max_eigenvalue();
+    let cap = omega_cap(p, lambda_max);
+    let hi = cap.map_or(OMEGA_RANGE[1], |c| c.min(OMEGA_RANGE[1]));
+    let count = p.tuning.max_simulations.max(1);
+    let lo = OMEGA_RANGE[0].min(hi);
+    let omegas: Vec<f64> = (0..count)
+        .map(|k| {
+            if count == 1 || hi <= lo {
+                hi
+            } else {
+                lo * (hi / lo).powf(k as f64 / (count - 1) as f64)
+            }
+        })
+        .filter(|w| *w > 0.0)
+        .collect();
+    if cap == Some(0.0) {
+        notes.push(
+            "gravity at q0 alone needs more than torque_headroom·u_max: no bandwidth fits"
+                .into(),
+        );
+    }
+    let mut candidates = Vec::new();
+    let mut best: Option<(f64, TaskSpaceGains, TaskSpaceRun, bool)> = None;
+    for omega in omegas {
+        if limit.is_cancelled() || limit.remaining().is_some_and(|r| r.is_zero()) {
+            notes.push("the search stopped early: the request's time ran out".into());
+            break;
+        }
+        let Some((gains, gamma)) = design(
+            &p.nominal,
+            &p.target,
+            &p.q0,
+            omega,
+            p.tuning.integral_ratio,
+            lambda_max,
+        ) else {
+            notes.push(
+                "J(q0) is singular (or M(q0) not positive definite): the design at q0 needs JJᵀ ≻ 0"
+                    .into(),
+            );
+            break;
+        };
+        let run = simulate(p, &gains, limit);
+        let fraction = p.u_max.as_ref().map(|l| {
+            run.peak_torque
+                .iter()
+                .zip(l)
+                .map(|(a, b)| a / b)
+                .fold(0.0, f64::max)
+        });
+        let admissible = run.passed
+            && run
+                .settling_time
+                .is_some_and(|t| t <= p.tuning.settle_within);
+        candidates.push(TaskCandidate {
+            omega,
+            integral_ratio: gamma,
+            status: run.status,
+            settling_time: run.settling_time,
+            peak_torque_fraction: fraction,
+            nonsingular: run.singularity.nonsingular,
+            admissible,
+        });
+        let better = match &best {
+            None => true,
+            // The least admissible ω is kept once found.
+            Some((_, _, _, true)) => false,
+            Some((_, _, r, false)) => {
+                admissible
+                    || run.settling_time.unwrap_or(f64::INFINITY)
+                        < r.settling_time.unwrap_or(f64::INFINITY)
+            }
+        };
+        if better {
+            best = Some((omega, gains, run, admissible));
+        }
+    }
+    let tuning = TaskTuning {
+        settings: p.tuning.clone(),
+        damping_ratio: DAMPING_RATIO,
+        omega_cap: cap,
+        candidates,
+        omega: best.as_ref().map(|b| b.0),
+        admissible: best.as_ref().is_some_and(|b| b.3),
+    };
+    (best.map(|(_, g, r, _)| (g, r)), tuning)
+}
+
+/// The answer to a task-space request.
+pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
+    let mut notes = vec![
+        "Arimoto–Miyazaki Sec. 4 proves asymptotic stability in a domain Ω it does not size, assuming JJᵀ nonsingular along the motion: gaintune issues no certificate for this law; `conditions` are what the robot's bounds let us check, and the verification shows what the run did".to_string(),
+    ];
+    let mut tuning = None;
+    let (gains, verification) = match (&p.gains, p.kind) {
+        (Some(g), CommandKind::Check) => (Some(g.clone()), None),
+        (Some(g), _) => {
+            let run = simulate(p, g, limit);
+            (Some(g.clone()), Some(run))
+        }
+        (None, _) => {
+            let (found, account) = tune(p, limit, &mut notes);
+            if !account.admissible && found.is_some() {
+                notes.push(format!(
+                    "no bandwidth tried settled within {} s inside u_max with JJᵀ nonsingular: the gains shown are the fastest-settling candidate, proposed, not chosen",
+                    p.tuning.settle_within
+                ));
+            }
+            tuning = Some(account);
+            match found {
+                Some((g, r)) => (Some(g), Some(r)),
+                None => (None, None),
+            }
+        }
+    };
+    let lambda_max = p.bounds.mass_matrix_max_eigenvalue();
+    let conditions = gains
+        .as_ref()
+        .map(|g| conditions(g, lambda_max))
+        .unwrap_or_default();
+    let alpha_interval = gains.as_ref().and_then(|g| {
+        let (lo, hi) = super::alpha_interval(g, lambda_max);
+        (lo < hi).then_some([lo, hi])
+    });
+    let (y0, j0) = p.target.kinematics(&p.nominal, &p.q0);
+    let mut reasons = vec!["task_space.no_certificate".to_string()];
+    for c in &conditions {
+        if !c.holds {
+            reasons.push(c.id.to_string());
+        }
+    }
+    let sigma0 = smallest_singular_value(&j0);
+    if sigma0 <= 0.0 || pseudo_singular(sigma0) {
+        reasons.push("task_space.singular_start".into());
+        notes.push(format!(
+            "σ_min(J(q0)) = {sigma0:.3e} m: the start is a singular posture for the task axes"
+        ));
+    }
+    if let Some(v) = &verification {
+        match v.status {
+            Status::Settled if v.torque_limit_exceeded => {
+                reasons.push("verification.torque_limit_exceeded".into())
+            }
+            Status::Settled if !v.singularity.nonsingular => {
+                reasons.push("verification.singular_posture".into())
+            }
+            Status::Settled => {}
+            Status::NotSettled => reasons.push("verification.not_settled".into()),
+            Status::Diverged => reasons.push("verification.diverged".into()),
+            Status::BudgetExhausted => reasons.push("verification.budget_exhausted".into()),
+        }
+    }
+    if p.bounds.method() == crate::bounds::BoundsMethod::Sampled {
+        notes.push(
+            "λ_max{M} is sampled, not proved: conditions 1–2 are evaluated on an estimate".into(),
+        );
+    }
+    if gains.is_none() {
+        reasons.push("tuning.no_design".into());
+    }
+    TaskSpaceResponse {
+        law: crate::laws::LawName::TaskSpacePid,
+        mode: p.kind,
+        certified: false,
+        reasons,
+        joints: p.nominal.joint_names(),
+        source: p.source.clone(),
+        axes: p.target.axes.clone(),
+        y_d: p.target.y_d.clone(),
+        q0: p.q0.clone(),
+        y0: y0.iter().copied().collect(),
+        gains,
+        conditions,
+        alpha_interval,
+        not_checked: not_checked(),
+        bounds: p.bounds_report.clone(),
+        tuning,
+        verification,
+        notes,
+    }
+}
+
+/// A σ_min so small against the arm's size that J is singular in floating point.
+fn pseudo_singular(sigma: f64) -> bool {
+    sigma < 1e-9
+}
