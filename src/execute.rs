@@ -157,16 +157,12 @@ impl Outcome {
             Outcome::Simulate(_) => Verdict::NotSettled,
             Outcome::Bounds(_) => Verdict::Computed,
             Outcome::Decentralised(d) => match (d.mode, &d.verification) {
-                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => {
-                    Verdict::Settled
-                }
+                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => Verdict::Settled,
                 (crate::problem::CommandKind::Simulate, _) => Verdict::NotSettled,
                 _ => certified(d.certified),
             },
             Outcome::TaskSpace(d) => match (d.mode, &d.verification) {
-                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => {
-                    Verdict::Settled
-                }
+                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => Verdict::Settled,
                 (crate::problem::CommandKind::Simulate, _) => Verdict::NotSettled,
                 _ => certified(d.certified),
             },

@@ -423,7 +423,7 @@ pub struct TaskSpaceResponse {
     /// motion is assumed, so gaintune issues no certificate for this law.
     pub certified: bool,
     /// `task_space.no_certificate`, then each failing condition,
-    /// `task_space.singular_start`, `verification.*` and `tuning.no_design`.
+    /// `verification.*` (`singular_posture` among them) and `tuning.no_design`.
     pub reasons: Vec<String>,
     pub joints: Vec<String>,
     pub source: String,

@@ -239,6 +239,10 @@ pub struct TaskSpaceProblem {
     /// The simulated arm (`plant.payload_mass`, else the nominal payload).
     pub plant: crate::model::Model,
     pub plant_payload: f64,
+    /// The controller's payload, kg (the nominal model's).
+    pub nominal_payload: f64,
+    /// The payload range the robot's bounds hold for, kg.
+    pub payload_range: [f64; 2],
     pub source: String,
     /// The robot's bounds (λ_max{M} enters conditions 1–2) and their report.
     pub bounds: crate::bounds::RobotBounds,
@@ -268,6 +272,17 @@ pub enum CommandKind {
     Tune,
     Check,
     Simulate,
+}
+
+impl CommandKind {
+    /// The contract's name: `tune`, `check` or `simulate`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tune => "tune",
+            Self::Check => "check",
+            Self::Simulate => "simulate",
+        }
+    }
 }
 
 /// Defaults of the decentralised laws (Bestaoui Sec. 6 where the paper gives one).

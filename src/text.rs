@@ -553,9 +553,9 @@ pub fn task_space(d: &crate::outcome::TaskSpaceResponse) -> String {
     let axes: Vec<&str> = d.axes.iter().map(|a| a.name()).collect();
     let _ = writeln!(
         out,
-        "{} ({:?}): not certified (no certificate for this law: see notes)",
+        "{} ({}): not certified (no certificate for this law: see notes)",
         d.law.name(),
-        d.mode
+        d.mode.name()
     );
     let _ = writeln!(
         out,
@@ -606,8 +606,7 @@ pub fn task_space(d: &crate::outcome::TaskSpaceResponse) -> String {
             v.initial_error,
             v.final_error,
             v.max_error,
-            v.settling_time
-                .map_or("-".into(), |t| format!("{t:.3} s"))
+            v.settling_time.map_or("-".into(), |t| format!("{t:.3} s"))
         );
         let s = &v.singularity;
         let _ = writeln!(
@@ -622,6 +621,9 @@ pub fn task_space(d: &crate::outcome::TaskSpaceResponse) -> String {
                 l.alpha, l.nonincreasing, l.largest_increase
             );
         }
+    }
+    for n in d.verification.iter().flat_map(|v| &v.notes) {
+        let _ = writeln!(out, "verification note: {n}");
     }
     for r in &d.reasons {
         let _ = writeln!(out, "reason: {r}");

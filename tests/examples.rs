@@ -58,6 +58,20 @@ fn example_requests_give_their_documented_status() {
         status("simulate", "simulate_decentralised_stanford.json"),
         Some(0)
     );
+    // The task-space PID (issue #16, Sec. 4): never certified (exit 1); its run with a
+    // payload the controller does not know settles (exit 0, README).
+    assert_eq!(
+        status("simulate", "simulate_task_space_pelican.json"),
+        Some(0)
+    );
+    assert_eq!(
+        status_with(
+            "tune",
+            "tune_task_space_ur5.json",
+            &["--urdf", "tests/fixtures/ur5.urdf", "--tip", "tool0"]
+        ),
+        Some(1)
+    );
     assert_eq!(status("bounds", "bounds_pelican.json"), Some(0));
     assert_eq!(status("bounds", "bounds_urdf_3dof.json"), Some(0));
 }
@@ -77,6 +91,8 @@ fn every_json_example_is_covered_above() {
         "tune_pelican_payload.json",
         "tune_pelican_gravity_pid.json",
         "tune_ur5_pid.json",
+        "simulate_task_space_pelican.json",
+        "tune_task_space_ur5.json",
         "bounds_pelican.json",
         "bounds_urdf_3dof.json",
         "simulate_kasac_2r.json",

@@ -77,7 +77,8 @@ const FIELDS: &[&str] = &[
     "samples",
     "controller_rate",
     "plant",
-    "budget", // RawRobot
+    "budget",
+    "y_d", // RawRobot
     "bounds",
     "preset",
     "params",
@@ -103,6 +104,7 @@ const FIELDS: &[&str] = &[
     "kd_ratio",
     "ki_ratio",
     "pole",
+    "task_axes",
     // RawOptimizer
     "tolerance",
     "max_iterations",
@@ -159,6 +161,10 @@ const WORDS: &[&str] = &[
     "pd_gravity_compensation",
     "decentralised_pd",
     "decentralised_pid",
+    "task_space_pid",
+    "x",
+    "y",
+    "z",
     "dopri5",
     "rk4",
     "pelican",
@@ -267,6 +273,19 @@ fn templates() -> Vec<Value> {
         serde_json::json!({"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46, "k_m": 1.0});
     let sampled = serde_json::json!({"samples": 30, "time_limit": BUDGET_S});
     vec![
+        serde_json::json!({
+            "robot": {"preset": "pelican", "bounds_method": "sampled", "bounds_options": sampled},
+            "controller": {"law": "task_space_pid", "task_axes": ["x", "y"], "kd": [2, 1], "kp": 300, "ki": [60, 0]},
+            "q0": [0.3, 0.5], "y_d": [0.3, 0.2], "u_max": [150, 15], "plant": {"payload_mass": 0.2},
+            "friction": {"viscous": [0.1, 0.05]}, "t_final": 0.01, "samples": 5,
+            "integrator": {"method": "rk4", "dt": 0.001}, "budget": {"max_steps": 1000, "time_limit": BUDGET_S}
+        }),
+        serde_json::json!({
+            "robot": {"preset": "pelican", "bounds_method": "sampled", "bounds_options": sampled},
+            "controller": {"law": "task_space_pid", "task_axes": ["x", "y"]},
+            "q0": [0.3, 0.5], "y_d": [0.3, 0.2], "u_max": [150, 15], "t_final": 0.01,
+            "tuning": {"settle_within": 1, "max_simulations": 2, "torque_headroom": 0.9, "integral_ratio": 5}
+        }),
         serde_json::json!({
             "robot": {"bounds": bounds},
             "controller": {"kp": 500, "kp_bar": 100, "sigma_p": 0.5, "s_max": 0.5},
@@ -486,6 +505,19 @@ fn exercise(text: &str) -> Result<(), TestCaseError> {
     if let Err(e) = contract::simulate_problem_within(&parsed, &limit()) {
         check_error(doc.as_ref(), &e, "simulate_problem")?;
     }
+    // The task-space PID's validator and answer (execute routes a request naming
+    // task_space_pid there): a validated problem cannot make them panic.
+    if contract::is_task_space(&raw) {
+        use gaintune::problem::CommandKind;
+        for kind in [CommandKind::Tune, CommandKind::Check, CommandKind::Simulate] {
+            match contract::task_space_problem(&raw, kind, &limit()) {
+                Ok(p) => {
+                    let _ = gaintune::laws::task_space::answer::answer(&p, &limit());
+                }
+                Err(e) => check_error(doc.as_ref(), &e, "task_space_problem")?,
+            }
+        }
+    }
     // The same document as a bounds request (its robot member only).
     if let Some(robot) = doc.as_ref().and_then(|d| d.get("robot")) {
         let body = serde_json::json!({"robot": robot}).to_string();
@@ -550,11 +582,17 @@ fn every_template_is_a_valid_request() {
     for (i, t) in templates().iter().enumerate() {
         let parsed = contract::parse_request(&t.to_string()).expect("parses");
         let raw = parsed.clone();
-        let results = [
-            contract::tune_request_within(&raw, &limit()).err(),
-            contract::check_problem_within(&raw, &limit(), 1.0).err(),
-            contract::simulate_problem_within(&parsed, &limit()).err(),
-        ];
+        use gaintune::problem::CommandKind;
+        let results = if contract::is_task_space(&raw) {
+            [CommandKind::Tune, CommandKind::Check, CommandKind::Simulate]
+                .map(|k| contract::task_space_problem(&raw, k, &limit()).err())
+        } else {
+            [
+                contract::tune_request_within(&raw, &limit()).err(),
+                contract::check_problem_within(&raw, &limit(), 1.0).err(),
+                contract::simulate_problem_within(&parsed, &limit()).err(),
+            ]
+        };
         assert!(
             results.iter().any(Option::is_none),
             "template {i} is valid for some command: {results:?}"

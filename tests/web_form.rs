@@ -492,3 +492,52 @@ async fn the_form_tunes_a_decentralised_regulator() {
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     assert!(html.contains("id=\"pole-error\""));
 }
+
+#[tokio::test]
+async fn the_form_tunes_and_checks_the_task_space_pid() {
+    let pairs = [
+        ("mode", "tune"),
+        ("source", "preset"),
+        ("preset", "pelican"),
+        ("law", "task_space_pid"),
+        ("q0", "0.3, 0.5"),
+        ("y_d", "0.3, 0.2"),
+        ("task_axes", "x, y"),
+        ("u_max", "150, 15"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK, "{}", &html[..html.len().min(3000)]);
+    assert!(element(&html, "p", "verdict").contains("Not certified"));
+    assert!(element(&html, "ul", "reasons").contains("task_space.no_certificate"));
+    let gains = element(&html, "table", "gains");
+    assert!(
+        gains.contains("task axis x") && gains.contains("joint2") && gains.contains("B (kp)"),
+        "{gains}"
+    );
+    assert!(html.contains("What Arimoto–Miyazaki"));
+    assert!(html.contains("Bandwidths tried"));
+    let conditions = element(&html, "table", "conditions");
+    assert!(
+        conditions.contains("task_space.alpha_interval"),
+        "{conditions}"
+    );
+    for plot in ["plot-q", "plot-u", "plot-e", "plot-v"] {
+        assert!(element(&html, "figure", plot).contains("<svg"), "{plot}");
+    }
+    // Check mode with typed gains; a bad target lands on its field.
+    let mut check = pairs.to_vec();
+    check[0] = ("mode", "check");
+    check.extend([("kd", "2, 1"), ("kp", "300"), ("ki", "900")]);
+    let (status, html) = send(app(), "POST", "/", encode(&check), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        element(&html, "ul", "reasons").contains("task_space.alpha_interval"),
+        "the failing condition is a reason"
+    );
+    let mut bad = pairs.to_vec();
+    bad[5] = ("y_d", "0.3, 0.2, 0.1");
+    let (status, html) = send(app(), "POST", "/", encode(&bad), &[]).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(html.contains("id=\"y_d-error\""));
+    assert!(html.contains("value=\"0.3, 0.2, 0.1\""));
+}

@@ -1745,7 +1745,10 @@ pub fn task_space_problem(
             ("/budget", raw.budget.is_some()),
         ] {
             if given {
-                c.push(pointer, "used only by tune and simulate (check runs no simulation)");
+                c.push(
+                    pointer,
+                    "used only by tune and simulate (check runs no simulation)",
+                );
             }
         }
     }
@@ -1861,7 +1864,10 @@ pub fn task_space_problem(
                 ("/controller/ki", ctl.ki.is_some()),
             ] {
                 if given {
-                    c.push(pointer, "tune designs the gains: give them to check or simulate");
+                    c.push(
+                        pointer,
+                        "tune designs the gains: give them to check or simulate",
+                    );
                 }
             }
             None
@@ -1872,8 +1878,16 @@ pub fn task_space_problem(
                     c.push(pointer, format!("required: {what}"));
                 }
             };
-            need("/controller/kd", kd.as_ref(), "A, joint damping per joint, N m s/rad");
-            need("/controller/kp", kp.as_ref(), "B, task stiffness per axis, N/m");
+            need(
+                "/controller/kd",
+                kd.as_ref(),
+                "A, joint damping per joint, N m s/rad",
+            );
+            need(
+                "/controller/kp",
+                kp.as_ref(),
+                "B, task stiffness per axis, N/m",
+            );
             need(
                 "/controller/ki",
                 ki.as_ref(),
@@ -1931,16 +1945,15 @@ pub fn task_space_problem(
         "not used by task_space_pid's tuner (conditions 1–2 hold by its construction)",
     );
     let defaults = TaskTuneSettings::default();
-    let ranged = |c: &mut Checker, pointer: &str, v: Option<f64>, default: f64, lo: f64, hi: f64| {
-        match v {
+    let ranged =
+        |c: &mut Checker, pointer: &str, v: Option<f64>, default: f64, lo: f64, hi: f64| match v {
             None => Some(default),
             Some(x) if x.is_finite() && (lo..=hi).contains(&x) => Some(x),
             Some(x) => {
                 c.push(pointer, format!("must be from {lo} to {hi}, got {x}"));
                 None
             }
-        }
-    };
+        };
     let settle_within = ranged(
         &mut c,
         "/tuning/settle_within",
@@ -1992,6 +2005,8 @@ pub fn task_space_problem(
             nominal: m.nominal(),
             plant,
             plant_payload,
+            nominal_payload: m.payload_mass,
+            payload_range: m.payload_range,
             source: m.source.clone(),
             bounds_report: crate::outcome::BoundsReport::with_detail(&bounds, context.as_ref()),
             bounds,

@@ -71,6 +71,10 @@ pub struct FormState {
     pub a_max: String,
     /// `tune` of a decentralised law: the Δ search's relative cost tolerance.
     pub delta_tolerance: String,
+    /// The task-space PID: the tip's target y₀ (m, one per axis) and the task axes
+    /// (`x, y, z` or a subset; empty: all three).
+    pub y_d: String,
+    pub task_axes: String,
     /// The bearer token, when the server wants one (never put in the URL).
     pub token: String,
 }
@@ -127,6 +131,10 @@ impl FormState {
 
     pub fn is_decentralised(&self) -> bool {
         self.law.starts_with("decentralised_")
+    }
+
+    pub fn is_task_space(&self) -> bool {
+        self.law == "task_space_pid"
     }
 
     /// The state for the page's URL: every field but the URDF text and the token.
@@ -251,6 +259,61 @@ pub fn angle_scale(unit: &str) -> f64 {
     }
 }
 
+/// The task-space PID's request: y₀ and the axes, q0, u_max, the gains for `check`
+/// and `settle_within` for `tune` (q_d is not this law's target).
+fn task_space_request(
+    form: &FormState,
+    mut r: Reader,
+    mut request: Map<String, Value>,
+    scale: f64,
+) -> Result<(Kind, Value), Vec<FieldProblem>> {
+    let check = form.is_check();
+    match r.take(per_joint("y_d", &form.y_d, 1.0)) {
+        Some(Value::Array(v)) => {
+            request.insert("y_d".into(), Value::Array(v));
+        }
+        Some(one) => {
+            request.insert("y_d".into(), Value::Array(vec![one]));
+        }
+        None if !r.problems.iter().any(|p| p.field == "y_d") => r.problems.push(FieldProblem::new(
+            "y_d",
+            "the tip's target is required (m, one per task axis)",
+        )),
+        None => {}
+    }
+    for (field, text, s) in [("q0", &form.q0, scale), ("u_max", &form.u_max, 1.0)] {
+        if let Some(v) = r.take(per_joint(field, text, s)) {
+            request.insert(field.into(), v);
+        }
+    }
+    let mut controller = Map::new();
+    controller.insert("law".into(), json!(form.law));
+    let axes: Vec<Value> = form
+        .task_axes
+        .split(|c: char| c == ',' || c == ';' || c.is_whitespace())
+        .filter(|s| !s.is_empty())
+        .map(|s| json!(s.to_lowercase()))
+        .collect();
+    if !axes.is_empty() {
+        controller.insert("task_axes".into(), Value::Array(axes));
+    }
+    if check {
+        for (name, text) in [("kd", &form.kd), ("kp", &form.kp), ("ki", &form.ki)] {
+            if let Some(v) = r.take(per_joint(name, text, 1.0)) {
+                controller.insert(name.into(), v);
+            }
+        }
+    } else if let Some(v) = r.take(optional_number("settle_within", &form.settle_within)) {
+        request.insert("tuning".into(), json!({"settle_within": json_number(v)}));
+    }
+    request.insert("controller".into(), Value::Object(controller));
+    if !r.problems.is_empty() {
+        return Err(r.problems);
+    }
+    let kind = if check { Kind::Check } else { Kind::Tune };
+    Ok((kind, Value::Object(request)))
+}
+
 /// The contract request the form describes, and which command runs it.
 pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> {
     let mut r = Reader::default();
@@ -328,6 +391,9 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
     let mut request = Map::new();
     request.insert("robot".into(), Value::Object(robot));
     let scale = angle_scale(&form.unit);
+    if form.is_task_space() {
+        return task_space_request(form, r, request, scale);
+    }
     match r.take(per_joint("q_d", &form.q_d, scale)) {
         Some(v) => {
             request.insert("q_d".into(), v);
@@ -489,6 +555,7 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
         ["robot", "payload", ..] => "payload_mass",
         ["robot", "bounds_method", ..] => "bounds_method",
         ["q_d", ..] => "q_d",
+        ["y_d", ..] => "y_d",
         ["q0", ..] => "q0",
         ["u_max", ..] => "u_max",
         ["tau", ..] => "tau",
@@ -503,6 +570,7 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
             "sigma_p" => "sigma_p",
             "pole" => "pole",
             "delta" => "delta",
+            "task_axes" => "task_axes",
             _ => return None,
         },
         ["disturbance", "bias", ..] => "disturbance_bias",

@@ -239,6 +239,21 @@ const DECENTRALISED: [(&str, &str, &str, &str); 5] = [
     ),
 ];
 
+const TASK_SPACE: [(&str, &str, &str, &str); 2] = [
+    (
+        "y_d",
+        "Tip target y₀",
+        "m",
+        "task-space PID: the tip's position on the task axes, one per axis",
+    ),
+    (
+        "task_axes",
+        "Task axes",
+        "",
+        "task-space PID: x, y, z or a subset (at most one per joint); empty: all three",
+    ),
+];
+
 const REQUIRED_MARGIN: (&str, &str, &str, &str) = (
     "required_margin",
     "Required margin",
@@ -300,6 +315,7 @@ impl Page {
             .iter()
             .chain(std::iter::once(&REQUIRED_MARGIN))
             .chain(DECENTRALISED.iter())
+            .chain(TASK_SPACE.iter())
             .find(|f| f.0 == name)
             .copied()
             .unwrap_or(("", "", "", ""));
@@ -396,6 +412,8 @@ impl FormState {
             "v_max" => &self.v_max,
             "a_max" => &self.a_max,
             "delta_tolerance" => &self.delta_tolerance,
+            "y_d" => &self.y_d,
+            "task_axes" => &self.task_axes,
             "disturbance_bias" => &self.disturbance_bias,
             "disturbance_k1" => &self.disturbance_k1,
             "disturbance_k2" => &self.disturbance_k2,

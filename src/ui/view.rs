@@ -651,6 +651,296 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
     }
 }
 
+/// The result view of the task-space PID's response (Arimoto–Miyazaki Sec. 4).
+fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
+    let g = &doc["gains"];
+    let names = strings(&doc["joints"]);
+    let axes = strings(&doc["axes"]);
+    let mut rows: Vec<GainRow> = names
+        .iter()
+        .enumerate()
+        .map(|(i, name)| GainRow {
+            joint: name.clone(),
+            values: vec![num(&g["kd"][i]), "–".into(), "–".into()],
+        })
+        .collect();
+    rows.extend(axes.iter().enumerate().map(|(i, a)| GainRow {
+        joint: format!("task axis {a}"),
+        values: vec!["–".into(), num(&g["kp"][i]), num(&g["ki"][i])],
+    }));
+    let columns = vec![
+        "A (kd) [N m s/rad]".to_string(),
+        "B (kp) [N/m]".into(),
+        "C (ki) [N/(m s)]".into(),
+    ];
+    let conds = conditions(&doc["conditions"]);
+    let mut facts = vec![
+        ("task axes".to_string(), axes.join(", ")),
+        ("target y₀ [m]".into(), list(&doc["y_d"])),
+        ("tip at q0 [m]".into(), list(&doc["y0"])),
+        (
+            "α interval (α_lo, α_hi)".into(),
+            list(&doc["alpha_interval"]),
+        ),
+    ];
+    for item in strings(&doc["not_checked"]) {
+        facts.push(("not checked".into(), item));
+    }
+    let mut sections = vec![FactSection {
+        title: "What Arimoto–Miyazaki's Sec. 4 lets us compute".into(),
+        rows: facts,
+    }];
+    if let Some(c) = doc["tuning"]["candidates"].as_array() {
+        sections.push(FactSection {
+            title: format!(
+                "Bandwidths tried (chosen ω = {} rad/s, admissible: {})",
+                num(&doc["tuning"]["omega"]),
+                text(&doc["tuning"]["admissible"])
+            ),
+            rows: c
+                .iter()
+                .map(|c| {
+                    (
+                        format!("ω = {} rad/s", num(&c["omega"])),
+                        format!(
+                            "{}, settled at {} s, peak |u|/u_max {}, admissible {}",
+                            text(&c["status"]),
+                            num(&c["settling_time"]),
+                            num(&c["peak_torque_fraction"]),
+                            text(&c["admissible"])
+                        ),
+                    )
+                })
+                .collect(),
+        });
+    }
+    let v = &doc["verification"];
+    let mut verification = Vec::new();
+    let mut plots = Vec::new();
+    let push = |plots: &mut Vec<PlotView>, id: &str, plot: Plot| {
+        if let Some(svg) = plots::svg(&plot) {
+            plots.push(PlotView {
+                id: id.into(),
+                title: plot.title,
+                svg,
+            });
+        }
+    };
+    if v.is_object() {
+        let sing = &v["singularity"];
+        let lyap = &v["lyapunov"];
+        for (label, value) in [
+            ("status", text(&v["status"])),
+            ("passed", text(&v["passed"])),
+            (
+                "settling time (‖e‖ in its band) [s]",
+                num(&v["settling_time"]),
+            ),
+            (
+                "‖y − y₀‖ at start, max, end [m]",
+                format!(
+                    "{}, {}, {}",
+                    num(&v["initial_error"]),
+                    num(&v["max_error"]),
+                    num(&v["final_error"])
+                ),
+            ),
+            (
+                "σ_min(J) at start, least (observed), end [m]",
+                format!(
+                    "{}, {}, {}",
+                    num(&sing["at_start"]),
+                    num(&sing["least"]),
+                    num(&sing["at_end"])
+                ),
+            ),
+            (
+                "JJᵀ nonsingular along the run (observed)",
+                text(&sing["nonsingular"]),
+            ),
+            (
+                "W (56) nonincreasing, at α",
+                format!(
+                    "{} at α = {}",
+                    text(&lyap["nonincreasing"]),
+                    num(&lyap["alpha"])
+                ),
+            ),
+            ("end posture q [rad]", list(&v["final_q"])),
+            ("peak torque [N m]", list(&v["peak_torque"])),
+            ("simulated [s]", num(&v["t_final"])),
+        ] {
+            verification.push((label.to_string(), value));
+        }
+        for n in strings(&v["notes"]) {
+            verification.push(("note".into(), n));
+        }
+        let tr = &v["trajectory"];
+        let t = floats(&tr["t"]);
+        let rows = |key: &str| -> Vec<Vec<f64>> {
+            tr[key]
+                .as_array()
+                .map(|a| a.iter().map(floats).collect())
+                .unwrap_or_default()
+        };
+        let (y, u) = (rows("y"), rows("u"));
+        let y_d = floats(&doc["y_d"]);
+        let t_end = t.last().copied().unwrap_or(0.0);
+        let column = |data: &[Vec<f64>], j: usize| -> Vec<(f64, f64)> {
+            t.iter()
+                .zip(data)
+                .filter_map(|(t, row)| row.get(j).map(|x| (*t, *x)))
+                .collect()
+        };
+        let mut s_y = Vec::new();
+        for (j, a) in axes.iter().enumerate() {
+            s_y.push(Series {
+                label: format!("tip {a}"),
+                points: column(&y, j),
+                dashed: false,
+                colour: j,
+            });
+            if let Some(d) = y_d.get(j) {
+                s_y.push(Series {
+                    label: format!("y₀ {a}"),
+                    points: vec![(0.0, *d), (t_end, *d)],
+                    dashed: true,
+                    colour: j,
+                });
+            }
+        }
+        push(
+            &mut plots,
+            "plot-q",
+            Plot {
+                title: "The tip y(t) on the task axes against y₀".into(),
+                x_label: "t [s]".into(),
+                y_label: "y [m]".into(),
+                series: s_y,
+                markers: false,
+            },
+        );
+        let u_max = floats(&request["u_max"]);
+        let mut s_u = Vec::new();
+        for (j, name) in names.iter().enumerate() {
+            s_u.push(Series {
+                label: format!("{name} u"),
+                points: column(&u, j),
+                dashed: false,
+                colour: j,
+            });
+            if let Some(l) = u_max.get(j).or(if u_max.len() == 1 {
+                u_max.first()
+            } else {
+                None
+            }) {
+                s_u.push(Series {
+                    label: format!("{name} ±u_max"),
+                    points: vec![(0.0, *l), (t_end, *l)],
+                    dashed: true,
+                    colour: j,
+                });
+                s_u.push(Series {
+                    label: String::new(),
+                    points: vec![(0.0, -l), (t_end, -l)],
+                    dashed: true,
+                    colour: j,
+                });
+            }
+        }
+        push(
+            &mut plots,
+            "plot-u",
+            Plot {
+                title: "Torques u(t)".into(),
+                x_label: "t [s]".into(),
+                y_label: "u [N m or N]".into(),
+                series: s_u,
+                markers: false,
+            },
+        );
+        let err: Vec<(f64, f64)> = t.iter().copied().zip(floats(&tr["error"])).collect();
+        push(
+            &mut plots,
+            "plot-e",
+            Plot {
+                title: "Task error ‖y − y₀‖(t)".into(),
+                x_label: "t [s]".into(),
+                y_label: "‖e‖ [m]".into(),
+                series: vec![Series {
+                    label: "‖e‖".into(),
+                    points: err,
+                    dashed: false,
+                    colour: 1,
+                }],
+                markers: false,
+            },
+        );
+        let w: Vec<(f64, f64)> = floats(&lyap["t"])
+            .into_iter()
+            .zip(floats(&lyap["values"]))
+            .collect();
+        push(
+            &mut plots,
+            "plot-v",
+            Plot {
+                title: "W (56) along the run".into(),
+                x_label: "t [s]".into(),
+                y_label: "W [J]".into(),
+                series: vec![Series {
+                    label: "W".into(),
+                    points: w,
+                    dashed: false,
+                    colour: 2,
+                }],
+                markers: false,
+            },
+        );
+    }
+    ResultView {
+        check,
+        sections,
+        certified: false,
+        verdict: "Not certified".into(),
+        reasons: strings(&doc["reasons"])
+            .into_iter()
+            .map(|id| match statement_of(&conds, &id) {
+                Some(s) => format!("{id}: {s} does not hold"),
+                None => id,
+            })
+            .collect(),
+        notes: strings(&doc["notes"]),
+        law: text(&doc["law"]),
+        gains_title: "Gains: A per joint, B and C per task axis".into(),
+        gains: g.is_object().then_some(GainTable { columns, rows }),
+        gains_json: serde_json::to_string_pretty(g).unwrap_or_default(),
+        exports: vec![ExportView {
+            id: "ros2".into(),
+            title: "ros2_control YAML and MuJoCo XML".into(),
+            text: None,
+            unavailable: Some(
+                "the task-space PID is not a per-joint PID: its B and C act through Jᵀ, which neither format can express".into(),
+            ),
+        }],
+        domain: String::new(),
+        guarantee: String::new(),
+        assumptions: Vec::new(),
+        conditions: conds,
+        bounds_method: text(&doc["bounds"]["method"]),
+        bounds_facts: vec![("λ_max{M} [kg m²]".into(), num(&doc["bounds"]["lambda_max"]))],
+        bounds: Vec::new(),
+        verification_missing: (!v.is_object()).then(|| {
+            "check evaluates the conditions; tune to see a run".to_string()
+        }),
+        verification,
+        plots,
+        nearest: None,
+        nearest_facts: Vec::new(),
+        input_sha256: text(&doc["input_sha256"]),
+        version: text(&doc["gaintune_version"]),
+    }
+}
+
 /// The result view of a response document (`to_json` of an outcome, provenance
 /// included) for the request the form sent.
 pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
@@ -659,6 +949,9 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
         .is_some_and(|l| l.starts_with("decentralised_"))
     {
         return decentralised(doc, request, check);
+    }
+    if doc["law"].as_str() == Some("task_space_pid") {
+        return task_space(doc, request, check);
     }
     let stability = if check { doc } else { &doc["stability"] };
     let conds = conditions(&stability["conditions"]);

@@ -26,8 +26,9 @@ use nalgebra::DVector;
 use serde::Serialize;
 
 use super::{
-    TaskSpaceGains, TaskSpacePid, TaskTarget, conditions, evaluation_alpha, lyapunov,
-    lyapunov_definite_margin, not_checked, quadratic_part_margin, smallest_singular_value,
+    TaskSpaceGains, TaskSpacePid, TaskTarget, conditions, evaluation_alpha, full_row_rank,
+    lyapunov, lyapunov_definite_margin, not_checked, quadratic_part_margin,
+    smallest_singular_value,
 };
 use crate::model::Model;
 use crate::model::dynamics::{gravity_torque, mass_matrix};
@@ -91,19 +92,28 @@ pub struct SingularityWatch {
 /// W (56) along the run and the sampled quantities of the module doc.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TaskLyapunov {
-    /// The α W is evaluated at: 0 for C = 0 (W is then V = ½θ̇ᵀMθ̇ + ½eᵀBe), else
-    /// the geometric mean of (α_lo, α_hi).
+    /// The α W and the margins below are evaluated at: 0 for C = 0 (W is then
+    /// V = ½θ̇ᵀMθ̇ + ½eᵀBe), else the α of (α_lo, α_hi) that maximises condition 3's
+    /// margin at the start (`laws::task_space::evaluation_alpha`).
     pub alpha: f64,
     pub t: Vec<f64>,
-    pub values: Vec<f64>,
-    /// Whether W never rose between samples (by more than 1e-9 of W(0)).
+    /// W at each sample; null where J⁺ is undefined (JJᵀ singular, α > 0).
+    pub values: Vec<Option<f64>>,
+    /// Whether W was defined at every sample and never rose between samples (by
+    /// more than 1e-9 of W(0)).
     pub nonincreasing: bool,
-    /// The largest rise between consecutive samples (0 when none).
+    /// The largest rise between consecutive defined samples (0 when none).
     pub largest_increase: f64,
-    /// The least λ_min(D) over the samples: W positive definite there when > 0.
-    pub definite_margin_least: f64,
-    /// The least 4PS − α²λ_M{A}²/σ_min² (condition 3) over the samples.
-    pub quadratic_margin_least: f64,
+    /// The least λ_min(D) over the samples, at `alpha`: W positive definite there
+    /// when > 0 (in the ξ components with cᵢ > 0); null when J was singular at a
+    /// sample.
+    pub definite_margin_least: Option<f64>,
+    /// Whether condition 3 held at every sample at `alpha` (P > 0, S > 0 and
+    /// 4PS > α²λ_M{A}²/σ_min²); null for the PD, whose V̇ has no cross term.
+    pub quadratic_part_definite: Option<bool>,
+    /// The least 4PS − α²λ_M{A}²/σ_min² over the samples; null for the PD, where
+    /// P ≤ 0 or S ≤ 0 (the form does not apply), or where J was singular.
+    pub quadratic_margin_least: Option<f64>,
 }
 
 /// The run on the reported grid.
@@ -177,7 +187,8 @@ pub struct TaskTuning {
     pub settings: TaskTuneSettings,
     /// ζ of aⱼ = 2ζωMⱼⱼ(q₀): 1.
     pub damping_ratio: f64,
-    /// The largest ω the start's torque allows (null without u_max).
+    /// The largest ω the start's torque allows (null without u_max, or when the
+    /// start is on the target).
     pub omega_cap: Option<f64>,
     pub candidates: Vec<TaskCandidate>,
     /// The ω chosen, or proposed when none is admissible.
@@ -294,7 +305,7 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         .u_max
         .as_ref()
         .is_some_and(|l| peak_torque.iter().zip(l).any(|(a, b)| a > b));
-    let nonsingular = sigma0 > 0.0 && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
+    let nonsingular = full_row_rank(&j0) && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
     let mut notes = Vec::new();
     match run.stop {
         StopReason::Diverged => notes.push(format!(
@@ -314,20 +325,38 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         }),
         StopReason::Finished => {}
     }
-    if !nonsingular {
+    if !full_row_rank(&j0) {
+        notes.push(format!(
+            "J is singular at the start (σ_min = {sigma0:.3e} m): Sec. 4's assumption JJᵀ ≻ 0 fails there"
+        ));
+    } else if !nonsingular {
         notes.push(format!(
             "σ_min(J) fell to {:.3e} m at t = {:.3} s (from {:.3e} at the start): the arm met a singular posture for the task, where Sec. 4's assumption JJᵀ ≻ 0 fails",
             watch.sigma.0, watch.sigma.1, sigma0
         ));
     }
+    let gravity_error = p.plant_payload != p.nominal_payload;
     if status == Status::NotSettled && finished && final_error > band {
-        notes.push(format!(
-            "‖y − y₀‖ = {final_error:.3e} m at the end, outside the band {band:.3e} m: the target may be out of reach, or the loop slower than t_final"
-        ));
+        notes.push(if gravity_error && gains.is_pd() {
+            format!(
+                "‖y − y₀‖ = {final_error:.3e} m at the end, outside the band {band:.3e} m: the plant's payload ({} kg) is not the controller's ({} kg), and without an integral term the PD keeps the offset JᵀBe = ĝ − g",
+                p.plant_payload, p.nominal_payload
+            )
+        } else {
+            format!(
+                "‖y − y₀‖ = {final_error:.3e} m at the end, outside the band {band:.3e} m: the target may be out of reach, or the loop slower than t_final"
+            )
+        });
+    }
+    let friction = p.viscous.iter().chain(&p.coulomb).any(|f| *f > 0.0);
+    if gravity_error || p.u_max.is_some() || friction {
+        notes.push(
+            "W is the Lyapunov function of exact gravity compensation with the torque delivered and no friction (friction adds a cross term −αθ̇ᵀFJ⁺e to Ẇ): with a payload error, a torque limit or friction in the loop, a rise of W is not evidence against (58)".into(),
+        );
     }
     // The samples: y, ‖e‖, W, λ_min(D) and condition 3's margin.
     let traj = &resampled.trajectory;
-    let alpha = evaluation_alpha(gains, p.bounds.mass_matrix_max_eigenvalue());
+    let alpha = evaluation_alpha(gains, p.bounds.mass_matrix_max_eigenvalue(), sigma0);
     let mut out = TaskTrajectory {
         t: traj.t.clone(),
         q: traj.q.clone(),
@@ -335,9 +364,9 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         error: Vec::with_capacity(traj.t.len()),
         u: traj.u.clone(),
     };
-    let mut w_values = Vec::new();
-    let mut definite = f64::INFINITY;
-    let mut quadratic = f64::INFINITY;
+    let mut w_values: Vec<Option<f64>> = Vec::new();
+    let mut definite: Option<f64> = Some(f64::INFINITY);
+    let mut quadratic: Option<f64> = Some(f64::INFINITY);
     for k in 0..traj.t.len() {
         let (y, j) = target.kinematics(&p.plant, &traj.q[k]);
         out.error
@@ -345,38 +374,50 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         out.y.push(y.iter().copied().collect());
         if let Some(a) = alpha {
             let xi = resampled.nu.get(k).map_or(&[][..], |v| v.as_slice());
-            w_values.push(
-                lyapunov(&p.plant, target, gains, a, &traj.q[k], &traj.qdot[k], xi)
-                    .unwrap_or(f64::NAN),
-            );
-            definite = definite.min(
-                lyapunov_definite_margin(&p.plant, target, gains, a, &traj.q[k])
-                    .unwrap_or(f64::NEG_INFINITY),
-            );
+            w_values.push(lyapunov(
+                &p.plant,
+                target,
+                gains,
+                a,
+                &traj.q[k],
+                &traj.qdot[k],
+                xi,
+            ));
+            definite = match (
+                definite,
+                lyapunov_definite_margin(&p.plant, target, gains, a, &traj.q[k]),
+            ) {
+                (Some(d), Some(v)) if v.is_finite() => Some(d.min(v)),
+                _ => None,
+            };
             let sigma = smallest_singular_value(&j);
-            quadratic = quadratic.min(if a == 0.0 {
-                // The PD's V̇ = −θ̇ᵀAθ̇: no cross term.
-                f64::INFINITY
-            } else {
-                quadratic_part_margin(gains, a, p.bounds.mass_matrix_max_eigenvalue(), sigma)
-                    .unwrap_or(f64::NEG_INFINITY)
-            });
+            quadratic = match (
+                quadratic,
+                quadratic_part_margin(gains, a, p.bounds.mass_matrix_max_eigenvalue(), sigma),
+            ) {
+                (Some(m), Some(v)) if v.is_finite() => Some(m.min(v)),
+                _ => None,
+            };
         }
     }
     let lyapunov = alpha.map(|a| {
-        let scale = w_values.first().copied().unwrap_or(0.0).abs().max(1e-300);
-        let largest_increase = w_values
-            .windows(2)
-            .map(|w| w[1] - w[0])
-            .fold(0.0, |m: f64, d| if d.is_nan() { f64::INFINITY } else { m.max(d) });
+        let defined: Vec<f64> = w_values.iter().flatten().copied().collect();
+        let scale = defined.first().copied().unwrap_or(0.0).abs().max(1e-300);
+        let largest_increase = defined.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
+        let pd = a == 0.0;
         TaskLyapunov {
             alpha: a,
             t: out.t.clone(),
+            nonincreasing: defined.len() == w_values.len() && largest_increase <= 1e-9 * scale,
             values: w_values.clone(),
-            nonincreasing: largest_increase <= 1e-9 * scale,
             largest_increase,
-            definite_margin_least: definite,
-            quadratic_margin_least: quadratic,
+            definite_margin_least: definite.filter(|d| d.is_finite()),
+            quadratic_part_definite: (!pd).then(|| quadratic.is_some_and(|m| m > 0.0)),
+            quadratic_margin_least: if pd {
+                None
+            } else {
+                quadratic.filter(|m| m.is_finite())
+            },
         }
     });
     let qdot_end = DVector::from_column_slice(&run.qdot).norm();
@@ -431,6 +472,9 @@ pub fn design(
     let zeta = DAMPING_RATIO;
     let mass = mass_matrix(model, q0);
     let (_, j) = target.kinematics(model, q0);
+    if !super::full_row_rank(&j) {
+        return None;
+    }
     let m_inv = mass.clone().cholesky()?.inverse();
     let lambda = (&j * m_inv * j.transpose()).cholesky()?.inverse();
     let m = target.axes.len();
@@ -476,7 +520,8 @@ fn omega_cap(p: &TaskSpaceProblem, lambda_max: f64) -> Option<f64> {
             cap = cap.min((room / pull[k].abs()).sqrt());
         }
     }
-    Some(cap)
+    // No pull at all (q0 on the target): nothing caps ω.
+    cap.is_finite().then_some(cap)
 }
 
 /// The tuner (module doc): the gains chosen (or proposed) and its account.
@@ -500,10 +545,12 @@ fn tune(
         })
         .filter(|w| *w > 0.0)
         .collect();
+    // A cap below the range's low end leaves one bandwidth, not `count` copies.
+    let mut omegas = omegas;
+    omegas.dedup_by(|a, b| (*a - *b).abs() <= 1e-12 * b.abs());
     if cap == Some(0.0) {
         notes.push(
-            "gravity at q0 alone needs more than torque_headroom·u_max: no bandwidth fits"
-                .into(),
+            "gravity at q0 alone needs more than torque_headroom·u_max: no bandwidth fits".into(),
         );
     }
     let mut candidates = Vec::new();
@@ -552,10 +599,16 @@ fn tune(
             None => true,
             // The least admissible ω is kept once found.
             Some((_, _, _, true)) => false,
+            // Else the fastest to settle, and among those that did not settle the
+            // one that ends nearest the target.
             Some((_, _, r, false)) => {
                 admissible
-                    || run.settling_time.unwrap_or(f64::INFINITY)
-                        < r.settling_time.unwrap_or(f64::INFINITY)
+                    || match (run.settling_time, r.settling_time) {
+                        (Some(a), Some(b)) => a < b,
+                        (Some(_), None) => true,
+                        (None, Some(_)) => false,
+                        (None, None) => run.final_error < r.final_error,
+                    }
             }
         };
         if better {
@@ -576,7 +629,7 @@ fn tune(
 /// The answer to a task-space request.
 pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
     let mut notes = vec![
-        "Arimoto–Miyazaki Sec. 4 proves asymptotic stability in a domain Ω it does not size, assuming JJᵀ nonsingular along the motion: gaintune issues no certificate for this law; `conditions` are what the robot's bounds let us check, and the verification shows what the run did".to_string(),
+        "Arimoto–Miyazaki Sec. 4 argues asymptotic stability in a domain Ω it does not size, assuming JJᵀ nonsingular along the motion: gaintune issues no certificate for this law; `conditions` are what the robot's bounds let us check, and the verification shows what the run did".to_string(),
     ];
     let mut tuning = None;
     let (gains, verification) = match (&p.gains, p.kind) {
@@ -589,7 +642,7 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
             let (found, account) = tune(p, limit, &mut notes);
             if !account.admissible && found.is_some() {
                 notes.push(format!(
-                    "no bandwidth tried settled within {} s inside u_max with JJᵀ nonsingular: the gains shown are the fastest-settling candidate, proposed, not chosen",
+                    "no bandwidth tried settled within {} s inside u_max with JJᵀ nonsingular: the gains shown are the fastest-settling candidate (or, if none settled, the one that ended nearest y_d), proposed, not chosen",
                     p.tuning.settle_within
                 ));
             }
@@ -601,26 +654,31 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
         }
     };
     let lambda_max = p.bounds.mass_matrix_max_eigenvalue();
+    let (y0, j0) = p.target.kinematics(&p.nominal, &p.q0);
+    let sigma0 = smallest_singular_value(&j0);
     let conditions = gains
         .as_ref()
-        .map(|g| conditions(g, lambda_max))
+        .map(|g| conditions(g, lambda_max, &j0))
         .unwrap_or_default();
     let alpha_interval = gains.as_ref().and_then(|g| {
         let (lo, hi) = super::alpha_interval(g, lambda_max);
         (lo < hi).then_some([lo, hi])
     });
-    let (y0, j0) = p.target.kinematics(&p.nominal, &p.q0);
     let mut reasons = vec!["task_space.no_certificate".to_string()];
     for c in &conditions {
         if !c.holds {
             reasons.push(c.id.to_string());
         }
     }
-    let sigma0 = smallest_singular_value(&j0);
-    if sigma0 <= 0.0 || pseudo_singular(sigma0) {
-        reasons.push("task_space.singular_start".into());
+    if !full_row_rank(&j0) {
         notes.push(format!(
             "σ_min(J(q0)) = {sigma0:.3e} m: the start is a singular posture for the task axes"
+        ));
+    }
+    if !(p.payload_range[0]..=p.payload_range[1]).contains(&p.plant_payload) {
+        notes.push(format!(
+            "the simulated payload {} kg is outside the range [{}, {}] kg the bounds hold for: λ_max{{M}} may not bound the plant's M, so the sampled margins of the run are on an estimate",
+            p.plant_payload, p.payload_range[0], p.payload_range[1]
         ));
     }
     if let Some(v) = &verification {
@@ -628,13 +686,13 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
             Status::Settled if v.torque_limit_exceeded => {
                 reasons.push("verification.torque_limit_exceeded".into())
             }
-            Status::Settled if !v.singularity.nonsingular => {
-                reasons.push("verification.singular_posture".into())
-            }
             Status::Settled => {}
             Status::NotSettled => reasons.push("verification.not_settled".into()),
             Status::Diverged => reasons.push("verification.diverged".into()),
             Status::BudgetExhausted => reasons.push("verification.budget_exhausted".into()),
+        }
+        if !v.singularity.nonsingular {
+            reasons.push("verification.singular_posture".into());
         }
     }
     if p.bounds.method() == crate::bounds::BoundsMethod::Sampled {
@@ -665,9 +723,4 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
         verification,
         notes,
     }
-}
-
-/// A σ_min so small against the arm's size that J is singular in floating point.
-fn pseudo_singular(sigma: f64) -> bool {
-    sigma < 1e-9
 }
