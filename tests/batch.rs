@@ -360,3 +360,28 @@ fn stdout_holds_one_document_and_empty_or_linked_folders_are_handled() {
         assert_eq!(v["totals"]["jobs"], 1);
     }
 }
+
+/// The task-space PID runs as batch jobs through the same dispatcher: a simulate that
+/// settles passes, a check is never certified with the law's reason.
+#[test]
+fn task_space_jobs_run_in_a_batch() {
+    let simulate = r#"{"kind": "simulate", "robot": {"preset": "pelican"}, "controller": {"law": "task_space_pid", "task_axes": ["x", "y"], "kd": [2, 1], "kp": 300, "ki": 0}, "q0": [0.3, 0.5], "y_d": [0.3, 0.2]}"#;
+    let check = r#"{"kind": "check", "robot": {"preset": "pelican"}, "controller": {"law": "task_space_pid", "task_axes": ["x", "y"], "kd": [2, 1], "kp": 300, "ki": 60}, "q0": [0.3, 0.5], "y_d": [0.3, 0.2]}"#;
+    let dir = fleet(
+        "batch_task_space",
+        &[("task/simulate.json", simulate), ("task/check.json", check)],
+    );
+    let out = gaintune(&["batch", "fleet/task", "--out", "report.json"], &dir);
+    assert_eq!(out.status.code(), Some(1), "a check is never certified");
+    let r = report(&dir, "report.json");
+    let jobs = r["jobs"].as_array().expect("jobs");
+    assert_eq!(jobs.len(), 2);
+    let by = |file: &str| {
+        jobs.iter()
+            .find(|j| j["file"].as_str().is_some_and(|f| f.ends_with(file)))
+            .expect("job")
+    };
+    assert_eq!(by("simulate.json")["status"], "settled");
+    assert_eq!(by("check.json")["status"], "not_certified");
+    assert_eq!(by("check.json")["reasons"][0], "task_space.no_certificate");
+}

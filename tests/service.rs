@@ -583,3 +583,52 @@ async fn export_over_http_writes_what_the_cli_writes() {
     assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
     assert_eq!(v["errors"][0]["pointer"], "/law");
 }
+
+/// The task-space PID over HTTP: the same document as the CLI's, and a tune past the
+/// request's deadline is a 503, not a hang (its simulations stop at the deadline).
+#[tokio::test]
+async fn the_task_space_pid_answers_over_http_and_stops_at_its_deadline() {
+    let path = format!(
+        "{}/examples/simulate_task_space_pelican.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let cli = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args(["simulate", &path])
+        .output()
+        .expect("cli runs");
+    let mut cli_json: serde_json::Value = serde_json::from_slice(&cli.stdout).expect("cli JSON");
+    let (status, _, mut v) = call(
+        app(),
+        "POST",
+        "/v1/simulate",
+        &example("simulate_task_space_pelican.json"),
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK, "{v}");
+    assert_eq!(v["law"], "task_space_pid");
+    // The bounds' wall time differs run to run.
+    for doc in [&mut v, &mut cli_json] {
+        doc["bounds"]["detail"]["elapsed_s"] = serde_json::Value::Null;
+    }
+    assert_eq!(v, cli_json);
+    let urdf = serde_json::to_string(
+        &std::fs::read_to_string(format!(
+            "{}/tests/fixtures/ur5.urdf",
+            env!("CARGO_MANIFEST_DIR")
+        ))
+        .expect("fixture"),
+    )
+    .expect("string");
+    let tune = example("tune_task_space_ur5.json").replace(
+        r#""robot": {"bounds_method": "sampled"}"#,
+        &format!(r#""robot": {{"bounds_method": "sampled", "urdf": {urdf}}}"#),
+    );
+    let router = app_with(ServiceConfig {
+        request_timeout: Duration::from_millis(50),
+        ..ServiceConfig::default()
+    });
+    let started = std::time::Instant::now();
+    let (status, _, v) = call(router, "POST", "/v1/tune", &tune).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{v}");
+    assert!(started.elapsed() < Duration::from_secs(5));
+}

@@ -92,7 +92,7 @@ use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
 use crate::model::Model;
-use crate::model::dynamics::{gravity_torque, mass_matrix, tip_jacobian};
+use crate::model::dynamics::{gravity_torque, mass_matrix, tip_jacobian, tip_position};
 use crate::report::Condition;
 use crate::sim::closed_loop::LoopController;
 
@@ -171,10 +171,17 @@ impl TaskTarget {
         (y, j)
     }
 
-    /// e = F(θ) − y₀.
+    /// e = F(θ) − y₀ (forward kinematics only: the engine asks for it at every
+    /// evaluation, for ξ̇).
     pub fn error(&self, model: &Model, q: &[f64]) -> DVector<f64> {
-        let (y, _) = self.kinematics(model, q);
-        y - DVector::from_column_slice(&self.y_d)
+        let tip = tip_position(model, q);
+        DVector::from_iterator(
+            self.axes.len(),
+            self.axes
+                .iter()
+                .zip(&self.y_d)
+                .map(|(a, y)| tip[a.index()] - y),
+        )
     }
 }
 
@@ -185,13 +192,28 @@ pub fn smallest_singular_value(j: &DMatrix<f64>) -> f64 {
     singular_value_range(j).0
 }
 
-/// (σ_min(J), σ_max(J)), m, by SVD.
+/// (σ_min(J), σ_max(J)), m: from the eigenvalues of the m × m JJᵀ where J is well
+/// conditioned (λ_min ≥ [`EIGEN_CONDITION`]·λ_max, where √λ_min is accurate to about
+/// ε·σ_max/σ_min ≤ 1e-5 relative), else by SVD of J, which resolves a singular
+/// posture (a review found √λ_min(JJᵀ) reading 6.6e-9 m at an exact one). The
+/// run asks every 1 ms, so the cheap path matters: SVD of a 3 × 6 J cost more than
+/// the dynamics.
 pub fn singular_value_range(j: &DMatrix<f64>) -> (f64, f64) {
+    let eig = (j * j.transpose()).symmetric_eigenvalues();
+    let lo = eig.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = eig.iter().copied().fold(0.0, f64::max);
+    if hi > 0.0 && lo >= EIGEN_CONDITION * hi {
+        return (lo.sqrt(), hi.sqrt());
+    }
     let s = j.clone().svd(false, false).singular_values;
     let least = s.iter().copied().fold(f64::INFINITY, f64::min);
     let most = s.iter().copied().fold(0.0, f64::max);
     (least.max(0.0), most)
 }
+
+/// The least λ_min/λ_max of JJᵀ for which [`singular_value_range`] trusts the
+/// eigenvalues (σ_min/σ_max ≥ 1e-3).
+pub const EIGEN_CONDITION: f64 = 1e-6;
 
 /// Whether J has full row rank in floating point: σ_min(J) > [`RANK_TOLERANCE`]·σ_max(J).
 pub fn full_row_rank(j: &DMatrix<f64>) -> bool {
