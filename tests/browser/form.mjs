@@ -1,7 +1,8 @@
 // The web form in a real browser: headless Chromium (Debian's package) driven by
 // playwright-core. Run by .ci/run against a running server:
 //   GAINTUNE_URL=http://127.0.0.1:8080 node tests/browser/form.mjs
-// Screenshots go to target/browser/ (result, error, urdf, decentralised, cancelled .png).
+// Screenshots go to target/browser/ (result, error, urdf, decentralised, task_space,
+// cancelled .png).
 //
 // What it checks (issue #14): tune the Pelican preset and find the gains, the
 // condition table and the plots; a bad value is shown by its field with every other
@@ -135,7 +136,29 @@ try {
   check((await page.$$eval("figure svg", (e) => e.length)) >= 3, "the tracking plots are drawn");
   await page.screenshot({ path: join(shots, "decentralised.png"), fullPage: true });
 
-  // 5. A long tune (the UR5's sound bounds) shows progress and is cancelled.
+  // 5. Arimoto–Miyazaki's task-space PID on the Pelican (issue #16): the tip target
+  // replaces q_d; tune designs the gains and shows the run.
+  await page.goto(`${base}/`);
+  await page.check("input[name=mode][value=tune]");
+  await page.check("input[name=source][value=preset]");
+  await page.selectOption("#preset", "pelican");
+  await page.selectOption("#law", "task_space_pid");
+  check(await page.isVisible("#y_d"), "the tip target shows for the task-space law");
+  check(!(await page.isVisible("#q_d")), "the joint target hides for it");
+  check(!(await page.isVisible("#disturbance_bias")), "the gravity laws' fields hide");
+  await page.fill("#q0", "0.3, 0.5");
+  await page.fill("#y_d", "0.3, 0.2");
+  await page.fill("#task_axes", "x, y");
+  await page.fill("#u_max", "150, 15");
+  await page.click("#run");
+  await page.waitForSelector("#verdict");
+  check((await page.textContent("#verdict")).includes("Not certified"), "the task-space law is never certified");
+  const taskRows = await page.$$eval("#gains tbody th", (e) => e.map((x) => x.textContent));
+  check(taskRows.includes("task axis x") && taskRows.includes("joint1"), `gains by joint and axis (${taskRows})`);
+  check((await page.$$eval("figure svg", (e) => e.length)) >= 4, "the tip, torque, error and W plots are drawn");
+  await page.screenshot({ path: join(shots, "task_space.png"), fullPage: true });
+
+  // 6. A long tune (the UR5's sound bounds) shows progress and is cancelled.
   const before = await metric("gaintune_work_cancelled_total");
   await page.goto(`${base}/`);
   await page.check("input[name=source][value=urdf]");
