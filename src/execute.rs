@@ -194,6 +194,7 @@ impl Outcome {
                 r.stability.as_ref().map_or(&[], |s| &s.conditions)
             }
             Outcome::Check(c) => &c.stability.conditions,
+            Outcome::TaskSpace(d) => &d.conditions,
             _ => &[],
         }
     }

@@ -384,4 +384,12 @@ fn task_space_jobs_run_in_a_batch() {
     assert_eq!(by("simulate.json")["status"], "settled");
     assert_eq!(by("check.json")["status"], "not_certified");
     assert_eq!(by("check.json")["reasons"][0], "task_space.no_certificate");
+    // Its conditions' margins are reported, so --compare sees them shrink.
+    assert!(
+        by("check.json")["margins"]["task_space.alpha_interval"]
+            .as_f64()
+            .is_some(),
+        "{}",
+        by("check.json")["margins"]
+    );
 }

@@ -218,7 +218,13 @@ fn an_unreachable_target_is_an_answer_with_the_singularity_shown() {
             .iter()
             .any(|x| x == "verification.singular_posture")
     );
-    assert!(v.notes.iter().any(|n| n.contains("σ_min(J) fell")));
+    // Pulled past its reach the arm swings about the straight posture: σ_min falls
+    // to 0 there, or det J changes sign between readings.
+    assert!(
+        v.notes.iter().any(|n| n.contains("singular posture")),
+        "{:?}",
+        v.notes
+    );
 }
 
 /// `tune` designs gains meeting conditions 1–2 by construction, and chooses the
@@ -450,4 +456,134 @@ fn conditions_1_and_2_alone_do_not_keep_w_from_rising() {
     assert!(l.largest_increase > 1e-5, "{}", l.largest_increase);
     assert_eq!(l.quadratic_part_definite, Some(false));
     assert!(r.reasons == vec!["task_space.no_certificate"]);
+}
+
+// ------------------------------------------------ regressions from the fault probe
+
+/// Regression (probe): the elbow flipped through its straight posture between two
+/// 1 ms readings (q₂ from +0.05 to −0.02) and the run read `nonsingular`, `passed`.
+/// det J changes sign there (n = m): the crossing is caught.
+#[test]
+fn a_singular_posture_crossed_between_readings_is_caught() {
+    let r = answer(
+        Kind::Simulate,
+        &pelican(r#""kd": [6.32, 3.16], "kp": 3000, "ki": 60"#, "")
+            .replace(r#""y_d": [0.3, 0.2]"#, r#""y_d": [0.3, -0.3]"#),
+    );
+    let v = run(&r);
+    assert!(v.final_q[1] < 0.0, "the elbow flipped: {:?}", v.final_q);
+    assert!(!v.singularity.nonsingular);
+    assert!(!v.passed);
+    assert_eq!(v.singularity.least, 0.0);
+    assert!(
+        r.reasons
+            .iter()
+            .any(|x| x == "verification.singular_posture")
+    );
+    assert!(v.notes.iter().any(|n| n.contains("det J changed sign")));
+}
+
+/// Regression (probe): kp = 1e-300 made α_lo = c/b infinite, written as null in a
+/// condition; such gains are refused, by their entry.
+#[test]
+fn gains_below_the_floor_are_refused_by_their_entry() {
+    let e = errors(
+        Kind::Check,
+        &pelican(r#""kd": [2, 1], "kp": [300, 1e-300], "ki": 1e12"#, ""),
+    );
+    assert!(e.iter().any(|(p, _)| p == "/controller/kp/1"), "{e:?}");
+    let e = errors(
+        Kind::Check,
+        &pelican(PD, "").replace(r#""task_axes": ["x", "y"]"#, r#""task_axes": ["x"]"#),
+    );
+    let y_d = e.iter().find(|(p, _)| p == "/y_d").expect("/y_d named");
+    assert!(y_d.1.contains("per task axis (m = 1)"), "{}", y_d.1);
+}
+
+/// Regression (probe): near a singular q0 the design's Λ exploded (4e14 N/m, every
+/// candidate diverging) and tunes ran into the request's time limit; now there is
+/// no design there, and an admissible search stops at its first admissible ω.
+#[test]
+fn tune_refuses_a_nearly_singular_start_and_stops_at_the_first_admissible_bandwidth() {
+    let tune = |extra: &str| pelican(r#""law2": 0"#, extra).replace(r#", "law2": 0"#, "");
+    let near = answer(
+        Kind::Tune,
+        &tune("").replace(r#""q0": [0.3, 0.5]"#, r#""q0": [0.3, 1e-7]"#),
+    );
+    assert!(near.gains.is_none());
+    assert!(near.reasons.iter().any(|r| r == "tuning.no_design"));
+    assert!(near.notes.iter().any(|n| n.contains("no design")));
+    let ok = answer(Kind::Tune, &tune(r#", "u_max": [150, 15]"#));
+    let t = ok.tuning.as_ref().expect("tuning");
+    assert!(t.admissible);
+    assert!(t.candidates.last().is_some_and(|c| c.admissible));
+    assert_eq!(t.candidates.iter().filter(|c| c.admissible).count(), 1);
+    for g in ok
+        .gains
+        .iter()
+        .flat_map(|g| g.kd.iter().chain(&g.kp).chain(&g.ki))
+    {
+        assert!(g.is_finite() && *g <= 1e12);
+    }
+}
+
+/// Regressions (probe): a torque limit passed by a run that did not settle had no
+/// reason; a diverged run reported its last sample's numbers and "W nonincreasing"
+/// from one sample.
+#[test]
+fn a_torque_limit_and_a_divergence_are_reported_whatever_the_status() {
+    let r = answer(Kind::Simulate, &pelican(PID, r#", "u_max": 1e-6"#));
+    let v = run(&r);
+    assert!(v.torque_limit_exceeded);
+    assert!(
+        r.reasons
+            .iter()
+            .any(|x| x == "verification.torque_limit_exceeded")
+    );
+    let r = answer(
+        Kind::Simulate,
+        &pelican(PID, r#", "integrator": {"method": "rk4", "dt": 0.5}"#),
+    );
+    let v = run(&r);
+    assert_eq!(v.status, Status::Diverged);
+    assert!(
+        v.max_error >= v.final_error,
+        "{} < {}",
+        v.max_error,
+        v.final_error
+    );
+    let l = v.lyapunov.as_ref().expect("W");
+    assert!(!l.nonincreasing);
+    assert_eq!(l.quadratic_part_definite, None);
+    // dt beyond the run is refused.
+    let e = errors(
+        Kind::Simulate,
+        &pelican(
+            PID,
+            r#", "t_final": 1, "integrator": {"method": "rk4", "dt": 2}"#,
+        ),
+    );
+    assert!(e.iter().any(|(p, _)| p == "/integrator/dt"), "{e:?}");
+}
+
+/// Regressions (probe): at rest on its target the PD's energy is 0 and rounding
+/// noise (3e-22) read as a rise; a run that passed through its band just before
+/// t_final while moving fast read as settled.
+#[test]
+fn rounding_is_not_a_rise_and_a_pass_through_the_band_is_not_settling() {
+    let at_target = pelican(PD, "").replace(
+        r#""y_d": [0.3, 0.2]"#,
+        r#""y_d": [0.4295312316029206, 0.2633478373658242]"#,
+    );
+    let r = answer(Kind::Simulate, &at_target);
+    assert!(run(&r).lyapunov.as_ref().is_some_and(|l| l.nonincreasing));
+    let passing = pelican(
+        r#""kd": [0.3, 0.15], "kp": 300, "ki": 0"#,
+        r#", "t_final": 1.48"#,
+    );
+    let r = answer(Kind::Simulate, &passing);
+    let v = run(&r);
+    assert!(v.final_error <= v.band, "it is in the band at the end");
+    assert_eq!(v.status, Status::NotSettled);
+    assert!(v.notes.iter().any(|n| n.contains("entered its band only")));
 }

@@ -114,10 +114,14 @@ fn within_joint_limits(
                     Some(PerJoint::Array(_)) => format!("/{name}/{i}"),
                     _ => format!("/{name}"),
                 };
+                let unit = match joint.kind {
+                    crate::model::JointKind::Prismatic => "m",
+                    crate::model::JointKind::Revolute => "rad",
+                };
                 c.push(
                     pointer,
                     format!(
-                        "joint {} ({}): {v} rad is outside its limits [{lo}, {hi}]",
+                        "joint {} ({}): {v} {unit} is outside its limits [{lo}, {hi}]",
                         i + 1,
                         joint.name
                     ),
@@ -1824,11 +1828,30 @@ pub fn task_space_problem(
         c.push(
             "/controller/task_axes",
             format!(
-                "{m} task axes for a {n}-joint arm: Sec. 4 needs n ≥ m (choose at most {n} axes, e.g. [\"x\", \"z\"] for a planar arm in the x–z plane)"
+                "{m} task axes{} for a {n}-joint arm: Sec. 4 needs n ≥ m (choose at most {n} axes the tip moves along, e.g. [\"x\", \"y\"] for the Pelican, which moves in the base's x–y plane)",
+                if ctl.task_axes.is_none() { " (the default x, y, z)" } else { "" }
             ),
         );
     }
+    // One number per task axis: the length message names m, not the joints.
     let per_axis = |c: &mut Checker, pointer: &str, v: &PerJoint, sign: Sign| -> Option<Vec<f64>> {
+        if let (PerJoint::Array(xs), Some(m)) = (v, m)
+            && xs.len() != m
+        {
+            c.push(
+                pointer,
+                format!(
+                    "has {} entries; give one per task axis (m = {m}{}) or one number for all",
+                    xs.len(),
+                    if ctl.task_axes.is_none() {
+                        ", the default x, y, z"
+                    } else {
+                        ""
+                    }
+                ),
+            );
+            return None;
+        }
         c.per_joint(pointer, v, m, sign)
     };
     let y_d = match &raw.y_d {
@@ -1902,6 +1925,28 @@ pub fn task_space_problem(
             let ki = ki
                 .as_ref()
                 .and_then(|v| per_axis(&mut c, "/controller/ki", v, Sign::NonNegative));
+            // Floors that keep c/b and a/λ finite (1e-300 made α_lo infinite, and
+            // an infinite condition side is written as null): far below any arm's.
+            let floor = |c: &mut Checker, pointer: &str, v: Option<Vec<f64>>, what: &str| {
+                v.filter(|xs| {
+                    let bad = xs
+                        .iter()
+                        .position(|x| *x < crate::laws::task_space::GAIN_FLOOR);
+                    if let Some(i) = bad {
+                        c.push(
+                            format!("{pointer}/{i}"),
+                            format!(
+                                "{what} must be at least {:e}, got {}",
+                                crate::laws::task_space::GAIN_FLOOR,
+                                xs[i]
+                            ),
+                        );
+                    }
+                    bad.is_none()
+                })
+            };
+            let kd = floor(&mut c, "/controller/kd", kd, "A (damping)");
+            let kp = floor(&mut c, "/controller/kp", kp, "B (stiffness)");
             match (kd, kp, ki) {
                 (Some(kd), Some(kp), Some(ki)) => Some(Some(TaskSpaceGains { kd, kp, ki })),
                 _ => None,
@@ -1929,6 +1974,14 @@ pub fn task_space_problem(
             dt: dt.unwrap_or(TASK_SPACE_RK4_DT),
         },
     });
+    if let (Some(crate::sim::Method::Rk4 { dt }), Some(t)) = (method, t_final)
+        && dt > t
+    {
+        c.push(
+            "/integrator/dt",
+            format!("the rk4 step {dt} s is longer than the run (t_final = {t} s)"),
+        );
+    }
     let samples = match raw.samples {
         None => samples.map(|_| sim_defaults::VERIFICATION_SAMPLES),
         Some(_) => samples,
@@ -1988,6 +2041,19 @@ pub fn task_space_problem(
             );
             None
         }
+    };
+    // tune judges `settle_within` on runs of t_final: without t_final they are long
+    // enough to see it (and 2 s after); with it, it must cover the aim.
+    let t_final = match (kind, raw.t_final, t_final, settle_within) {
+        (CommandKind::Tune, None, Some(t), Some(w)) => Some(t.max(w + 2.0)),
+        (CommandKind::Tune, Some(_), Some(t), Some(w)) if w > t => {
+            c.push(
+                "/tuning/settle_within",
+                format!("{w} s is beyond the runs' t_final = {t} s: raise t_final or lower it"),
+            );
+            None
+        }
+        (_, _, t, _) => t,
     };
     let model = source.as_ref().and_then(|s| match s {
         RobotSource::Model(m) | RobotSource::Recorded(m, ..) => Some((**m).clone()),

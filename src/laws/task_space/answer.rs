@@ -16,11 +16,14 @@
 //! α_lo = ω/γ < α_hi = minⱼ aⱼ/λ_max{M} by a factor [`ALPHA_SPREAD`] (conditions 1–2
 //! then hold by construction). ω runs over a geometric grid from [`OMEGA_RANGE`],
 //! capped where the start's torque |ĝ(q₀)| + |JᵀBe(0)| would pass
-//! `torque_headroom`·u_max; each candidate is simulated, and the **least** ω that
-//! settles within `settle_within`, within u_max and with JJᵀ nonsingular along its
-//! run is chosen (the least gains that meet the aim: the least torque and noise
-//! amplification). When none does, the fastest-settling candidate is proposed and
-//! the answer says why it is not chosen.
+//! `torque_headroom`·u_max; the candidates are simulated from the lowest up, and the
+//! search stops at the first (the **least**) ω that settles within `settle_within`,
+//! within u_max and with JJᵀ nonsingular along its run (the least gains that meet the
+//! aim: the least torque and noise amplification). When none does, the
+//! fastest-settling candidate is proposed and the answer says why it is not chosen.
+//! There is no design where J(q₀) is nearly singular (σ_min < 1e-3·σ_max: Λ
+//! explodes) or where a gain would leave the contract's range; each run gets its
+//! share of the request's remaining time.
 
 use nalgebra::DVector;
 use serde::Serialize;
@@ -46,6 +49,13 @@ pub const OMEGA_RANGE: [f64; 2] = [1.0, 40.0];
 pub const ALPHA_SPREAD: f64 = 4.0;
 /// Below this fraction of σ_min(J(q₀)) a run is taken to have met a singularity.
 pub const SINGULAR_FRACTION: f64 = 1e-3;
+/// A settled run stays in its band for at least this fraction of t_final at the end
+/// (and at least [`MIN_DWELL`]).
+pub const DWELL_FRACTION: f64 = 0.1;
+/// The least dwell in the band at the end of a settled run, s.
+pub const MIN_DWELL: f64 = 0.01;
+/// W's rounding floor, J: a rise below 1e-9·|W(0)| + this is noise.
+pub const W_NOISE_FLOOR: f64 = 1e-12;
 
 /// The tuner's settings (`tuning` in the request).
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -76,8 +86,9 @@ impl Default for TaskTuneSettings {
 pub struct SingularityWatch {
     /// σ_min(J(q(0))), m.
     pub at_start: f64,
-    /// The least σ_min(J) on the dense output (every 1 ms), m: an observation, not
-    /// a bound.
+    /// The least σ_min(J) on the dense output (every 1 ms, refined between readings
+    /// where it dips, and 0 where det J changed sign for n = m), m: an observation,
+    /// not a bound.
     pub least: f64,
     /// When and where it was least, s and rad.
     pub least_at: f64,
@@ -100,7 +111,7 @@ pub struct TaskLyapunov {
     /// W at each sample; null where J⁺ is undefined (JJᵀ singular, α > 0).
     pub values: Vec<Option<f64>>,
     /// Whether W was defined at every sample and never rose between samples (by
-    /// more than 1e-9 of W(0)).
+    /// more than 1e-9·|W(0)| + 1e-12 J); false for a diverged run.
     pub nonincreasing: bool,
     /// The largest rise between consecutive defined samples (0 when none).
     pub largest_increase: f64,
@@ -109,7 +120,8 @@ pub struct TaskLyapunov {
     /// sample.
     pub definite_margin_least: Option<f64>,
     /// Whether condition 3 held at every sample at `alpha` (P > 0, S > 0 and
-    /// 4PS > α²λ_M{A}²/σ_min²); null for the PD, whose V̇ has no cross term.
+    /// 4PS > α²λ_M{A}²/σ_min²); null for the PD, whose V̇ has no cross term, and for
+    /// a diverged run.
     pub quadratic_part_definite: Option<bool>,
     /// The least 4PS − α²λ_M{A}²/σ_min² over the samples; null for the PD, where
     /// P ≤ 0 or S ≤ 0 (the form does not apply), or where J was singular.
@@ -131,8 +143,8 @@ pub struct TaskTrajectory {
 /// What one run of the task-space loop did.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
 pub struct TaskSpaceRun {
-    /// `settled`: ‖e‖ within its band at the end; `not_settled`, `diverged`,
-    /// `budget_exhausted`.
+    /// `settled`: ‖e‖ within its band at the end and for at least the last 10 % of
+    /// the run ([`DWELL_FRACTION`]); `not_settled`, `diverged`, `budget_exhausted`.
     pub status: Status,
     /// Settled, within u_max, and JJᵀ nonsingular along the run.
     pub passed: bool,
@@ -197,20 +209,38 @@ pub struct TaskTuning {
     pub admissible: bool,
 }
 
-/// Reads ‖e‖ and σ_min(J) on every step's dense output.
+/// Reads ‖e‖ and σ_min(J) on every step's dense output (every 1 ms), and catches a
+/// singular posture crossed between two readings: for n = m by a sign change of
+/// det J (continuous, so it vanished in between: a review found an elbow flipping
+/// through its straight posture between two 1 ms readings, reported nonsingular),
+/// and for any n by refining a step's least σ_min on its interpolant (golden
+/// section over the neighbouring readings) when it falls below [`REFINE_BELOW`] of
+/// the start's.
 struct TaskWatch<'a> {
     model: &'a Model,
     target: &'a TaskTarget,
     band: f64,
+    sigma_start: f64,
     /// The last time ‖e‖ was seen outside the band.
     last_outside: Option<f64>,
     max_error: f64,
+    /// The least σ_min seen: value, time, posture.
     sigma: (f64, f64, Vec<f64>),
     sigma_end: f64,
+    /// sign(det J) at the last reading (square J only).
+    det_sign: Option<f64>,
+    /// When det J changed sign between readings (a singular posture crossed).
+    crossed_at: Option<f64>,
+    started: bool,
 }
 
+/// A step's least σ_min below this fraction of the start's is refined between
+/// readings.
+pub const REFINE_BELOW: f64 = 0.1;
+
 impl TaskWatch<'_> {
-    fn take(&mut self, t: f64, q: &[f64]) {
+    /// ‖e‖ and σ_min at (t, q); returns σ_min.
+    fn take(&mut self, t: f64, q: &[f64]) -> f64 {
         let (y, j) = self.target.kinematics(self.model, q);
         let e = (y - DVector::from_column_slice(&self.target.y_d)).norm();
         self.max_error = self.max_error.max(e);
@@ -218,34 +248,102 @@ impl TaskWatch<'_> {
             self.last_outside = Some(t);
         }
         let s = smallest_singular_value(&j);
+        self.least(s, t, q);
+        self.sigma_end = s;
+        if j.is_square() {
+            let d = j.determinant();
+            let sign = if d > 0.0 {
+                1.0
+            } else if d < 0.0 {
+                -1.0
+            } else {
+                0.0
+            };
+            if let Some(prev) = self.det_sign
+                && prev * sign < 0.0
+                && self.crossed_at.is_none()
+            {
+                self.crossed_at = Some(t);
+                self.sigma = (0.0, t, q.to_vec());
+            }
+            self.det_sign = Some(sign);
+        }
+        s
+    }
+
+    fn least(&mut self, s: f64, t: f64, q: &[f64]) {
         if s < self.sigma.0 {
             self.sigma = (s, t, q.to_vec());
         }
-        self.sigma_end = s;
+    }
+
+    /// σ_min at θ of the step (no other bookkeeping).
+    fn sigma_at(&self, step: &Step<'_>, theta: f64) -> (f64, Vec<f64>) {
+        let q = step.q_at(theta);
+        let (_, j) = self.target.kinematics(self.model, &q);
+        (smallest_singular_value(&j), q)
     }
 }
 
 impl Observer for TaskWatch<'_> {
     fn observe(&mut self, s: &Sample<'_>) {
-        self.take(s.t, s.q);
+        // t = 0; every later reading comes from the steps' scans (their ends
+        // included), so that consecutive readings are in time order.
+        if !self.started {
+            self.started = true;
+            self.take(s.t, s.q);
+        }
     }
     fn step(&mut self, step: &Step<'_>) {
         let scan = step.scan();
-        let interior = scan.split_last().map_or(&[][..], |(_, rest)| rest);
-        for p in interior {
-            self.take(p.t, p.q());
+        let sigmas: Vec<f64> = scan.iter().map(|p| self.take(p.t, p.q())).collect();
+        let Some((k, least)) = sigmas
+            .iter()
+            .copied()
+            .enumerate()
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+        else {
+            return;
+        };
+        if least >= REFINE_BELOW * self.sigma_start || step.t1 <= step.t0 {
+            return;
         }
+        // Golden section on [θ(k − 1), θ(k + 1)] (θ of reading k is (k + 1)/K).
+        let parts = scan.len() as f64;
+        let (mut a, mut b) = (k as f64 / parts, ((k + 2) as f64 / parts).min(1.0));
+        let r = 0.5 * (5f64.sqrt() - 1.0);
+        for _ in 0..40 {
+            let (x1, x2) = (b - r * (b - a), a + r * (b - a));
+            if self.sigma_at(step, x1).0 < self.sigma_at(step, x2).0 {
+                b = x2;
+            } else {
+                a = x1;
+            }
+        }
+        let theta = 0.5 * (a + b);
+        let (s, q) = self.sigma_at(step, theta);
+        self.least(s, step.t0 + theta * (step.t1 - step.t0), &q);
     }
 }
 
 /// Simulates `gains` on the problem's plant from rest at q₀ (ξ = 0).
 pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit) -> TaskSpaceRun {
+    simulate_for(p, gains, limit, p.time_limit)
+}
+
+/// [`simulate`] with its own wall-clock budget.
+fn simulate_for(
+    p: &TaskSpaceProblem,
+    gains: &TaskSpaceGains,
+    limit: &WorkLimit,
+    time_limit: std::time::Duration,
+) -> TaskSpaceRun {
     let target = &p.target;
     let (y0, j0) = target.kinematics(&p.plant, &p.q0);
     let e0 = (y0 - DVector::from_column_slice(&target.y_d)).norm();
     let sigma0 = smallest_singular_value(&j0);
     let band = settle_band(e0);
-    let phase = limit.phase(p.time_limit);
+    let phase = limit.phase(time_limit);
     let settings = closed_loop::Settings {
         t_final: p.t_final,
         method: p.method,
@@ -270,10 +368,14 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         model: &p.plant,
         target,
         band,
+        sigma_start: sigma0,
         last_outside: None,
         max_error: 0.0,
         sigma: (f64::INFINITY, 0.0, p.q0.clone()),
         sigma_end: sigma0,
+        det_sign: None,
+        crossed_at: None,
+        started: false,
     };
     let mut peak = PeakTorque::on_dense_output();
     let mut resampled = Resampled::uniform(p.t_final, p.samples);
@@ -286,16 +388,25 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         &mut [&mut watch, &mut peak, &mut resampled],
     );
     let n = p.plant.dof();
+    // The state the run ended in (on divergence, the last finite one) counts too:
+    // a diverged run's last step is not shown to observers.
+    watch.take(run.t_end, &run.q);
     let (y_end, _) = target.kinematics(&p.plant, &run.q);
     let final_error = (&y_end - DVector::from_column_slice(&target.y_d)).norm();
     let finished = run.stop == StopReason::Finished;
+    // Settled: within the band at the end, and for the last DWELL_FRACTION of the
+    // run at least (a pass through the band just before t_final is not settling).
+    let entered = watch.last_outside.unwrap_or(0.0);
+    let dwell = (DWELL_FRACTION * p.t_final).max(MIN_DWELL);
     let status = match run.stop {
         StopReason::Diverged | StopReason::StepTooSmall => Status::Diverged,
         StopReason::Budget => Status::BudgetExhausted,
-        StopReason::Finished if final_error <= band => Status::Settled,
+        StopReason::Finished if final_error <= band && p.t_final - entered >= dwell => {
+            Status::Settled
+        }
         StopReason::Finished => Status::NotSettled,
     };
-    let settling_time = (status == Status::Settled).then(|| watch.last_outside.unwrap_or(0.0));
+    let settling_time = (status == Status::Settled).then_some(entered);
     let peak_torque = if peak.peak.len() == n {
         peak.peak
     } else {
@@ -305,7 +416,9 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         .u_max
         .as_ref()
         .is_some_and(|l| peak_torque.iter().zip(l).any(|(a, b)| a > b));
-    let nonsingular = full_row_rank(&j0) && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
+    let nonsingular = full_row_rank(&j0)
+        && watch.crossed_at.is_none()
+        && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
     let mut notes = Vec::new();
     match run.stop {
         StopReason::Diverged => notes.push(format!(
@@ -329,6 +442,10 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         notes.push(format!(
             "J is singular at the start (σ_min = {sigma0:.3e} m): Sec. 4's assumption JJᵀ ≻ 0 fails there"
         ));
+    } else if let Some(t) = watch.crossed_at {
+        notes.push(format!(
+            "det J changed sign near t = {t:.4} s: the arm passed through a singular posture for the task (between two 1 ms readings), where Sec. 4's assumption JJᵀ ≻ 0 fails"
+        ));
     } else if !nonsingular {
         notes.push(format!(
             "σ_min(J) fell to {:.3e} m at t = {:.3} s (from {:.3e} at the start): the arm met a singular posture for the task, where Sec. 4's assumption JJᵀ ≻ 0 fails",
@@ -336,6 +453,27 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
         ));
     }
     let gravity_error = p.plant_payload != p.nominal_payload;
+    if status == Status::NotSettled && finished && final_error <= band {
+        notes.push(format!(
+            "‖y − y₀‖ entered its band only at t = {entered:.3} s, less than {dwell:.3} s before the end: not counted as settled (extend t_final)"
+        ));
+    }
+    let outside: Vec<String> = p
+        .plant
+        .joints
+        .iter()
+        .zip(&run.q)
+        .filter_map(|(j, q)| {
+            let [lo, hi] = j.limits?;
+            (*q < lo || *q > hi).then(|| format!("{} at {q:.4} (limits [{lo}, {hi}])", j.name))
+        })
+        .collect();
+    if !outside.is_empty() {
+        notes.push(format!(
+            "the run ends outside joint limits, which the simulated arm does not enforce: {}",
+            outside.join(", ")
+        ));
+    }
     if status == Status::NotSettled && finished && final_error > band {
         notes.push(if gravity_error && gains.is_pd() {
             format!(
@@ -402,17 +540,23 @@ pub fn simulate(p: &TaskSpaceProblem, gains: &TaskSpaceGains, limit: &WorkLimit)
     }
     let lyapunov = alpha.map(|a| {
         let defined: Vec<f64> = w_values.iter().flatten().copied().collect();
-        let scale = defined.first().copied().unwrap_or(0.0).abs().max(1e-300);
+        // Rounding noise: relative to W(0), with an absolute floor for a start at
+        // rest on the target (W(0) = 0 made any 1e-22 residue a "rise").
+        let tolerance = 1e-9 * defined.first().copied().unwrap_or(0.0).abs() + W_NOISE_FLOOR;
         let largest_increase = defined.windows(2).map(|w| w[1] - w[0]).fold(0.0, f64::max);
         let pd = a == 0.0;
+        // A diverged run's trace stops before it left: its flags claim nothing.
+        let whole = status != Status::Diverged;
         TaskLyapunov {
             alpha: a,
             t: out.t.clone(),
-            nonincreasing: defined.len() == w_values.len() && largest_increase <= 1e-9 * scale,
+            nonincreasing: whole
+                && defined.len() == w_values.len()
+                && largest_increase <= tolerance,
             values: w_values.clone(),
             largest_increase,
             definite_margin_least: definite.filter(|d| d.is_finite()),
-            quadratic_part_definite: (!pd).then(|| quadratic.is_some_and(|m| m > 0.0)),
+            quadratic_part_definite: (!pd && whole).then(|| quadratic.is_some_and(|m| m > 0.0)),
             quadratic_margin_least: if pd {
                 None
             } else {
@@ -472,7 +616,10 @@ pub fn design(
     let zeta = DAMPING_RATIO;
     let mass = mass_matrix(model, q0);
     let (_, j) = target.kinematics(model, q0);
-    if !super::full_row_rank(&j) {
+    // Near a singular q0, Λ = (JM⁻¹Jᵀ)⁻¹ explodes (a review found 4e14 N/m proposed
+    // at σ_min/σ_max = 2e-8): design only where J is well conditioned.
+    let (least, most) = super::singular_value_range(&j);
+    if !(most > 0.0 && least >= DESIGN_CONDITION * most) {
         return None;
     }
     let m_inv = mass.clone().cholesky()?.inverse();
@@ -485,9 +632,22 @@ pub fn design(
     let a_min = kd.iter().copied().fold(f64::INFINITY, f64::min);
     // α_lo = ω/γ must sit ALPHA_SPREAD below α_hi = a_min/λ_max.
     let gamma = integral_ratio.max(ALPHA_SPREAD * omega * lambda_max / a_min);
-    let ki = kp.iter().map(|b| b * omega / gamma).collect();
+    let ki: Vec<f64> = kp.iter().map(|b| b * omega / gamma).collect();
+    // What the contract would accept back: every gain within its range.
+    let within = |v: &[f64], lo: f64| {
+        v.iter()
+            .all(|x| x.is_finite() && *x >= lo && *x <= MAX_GAIN)
+    };
+    if !(within(&kp, super::GAIN_FLOOR) && within(&kd, super::GAIN_FLOOR) && within(&ki, 0.0)) {
+        return None;
+    }
     Some((TaskSpaceGains { kd, kp, ki }, gamma))
 }
+
+/// The design needs σ_min(J(q₀)) ≥ this·σ_max(J(q₀)).
+pub const DESIGN_CONDITION: f64 = 1e-3;
+/// The largest gain the tuner proposes (the contract's number range).
+pub const MAX_GAIN: f64 = 1e12;
 
 /// ζ of the tuner's joint damping.
 pub const DAMPING_RATIO: f64 = 1.0;
@@ -555,7 +715,8 @@ fn tune(
     }
     let mut candidates = Vec::new();
     let mut best: Option<(f64, TaskSpaceGains, TaskSpaceRun, bool)> = None;
-    for omega in omegas {
+    let total = omegas.len();
+    for (k, omega) in omegas.into_iter().enumerate() {
         if limit.is_cancelled() || limit.remaining().is_some_and(|r| r.is_zero()) {
             notes.push("the search stopped early: the request's time ran out".into());
             break;
@@ -568,13 +729,18 @@ fn tune(
             p.tuning.integral_ratio,
             lambda_max,
         ) else {
-            notes.push(
-                "J(q0) is singular (or M(q0) not positive definite): the design at q0 needs JJᵀ ≻ 0"
-                    .into(),
-            );
+            notes.push(format!(
+                "no design at ω = {omega:.4} rad/s: J(q0) is singular or nearly so (the design needs σ_min ≥ {DESIGN_CONDITION:e}·σ_max), M(q0) is not positive definite, or a gain would pass {MAX_GAIN:e}; start from another q0"
+            ));
             break;
         };
-        let run = simulate(p, &gains, limit);
+        // Each candidate gets its share of what is left, so that a stiff loop does
+        // not spend the whole request on one bandwidth.
+        let share = limit
+            .remaining()
+            .map_or(p.time_limit, |r| r / (total - k) as u32)
+            .min(p.time_limit);
+        let run = simulate_for(p, &gains, limit, share);
         let fraction = p.u_max.as_ref().map(|l| {
             run.peak_torque
                 .iter()
@@ -597,7 +763,6 @@ fn tune(
         });
         let better = match &best {
             None => true,
-            // The least admissible ω is kept once found.
             Some((_, _, _, true)) => false,
             // Else the fastest to settle, and among those that did not settle the
             // one that ends nearest the target.
@@ -613,6 +778,10 @@ fn tune(
         };
         if better {
             best = Some((omega, gains, run, admissible));
+        }
+        // The least admissible ω is the answer: higher ones cannot replace it.
+        if admissible {
+            break;
         }
     }
     let tuning = TaskTuning {
@@ -683,13 +852,13 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
     }
     if let Some(v) = &verification {
         match v.status {
-            Status::Settled if v.torque_limit_exceeded => {
-                reasons.push("verification.torque_limit_exceeded".into())
-            }
             Status::Settled => {}
             Status::NotSettled => reasons.push("verification.not_settled".into()),
             Status::Diverged => reasons.push("verification.diverged".into()),
             Status::BudgetExhausted => reasons.push("verification.budget_exhausted".into()),
+        }
+        if v.torque_limit_exceeded {
+            reasons.push("verification.torque_limit_exceeded".into());
         }
         if !v.singularity.nonsingular {
             reasons.push("verification.singular_posture".into());

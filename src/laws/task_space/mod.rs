@@ -221,6 +221,10 @@ pub fn full_row_rank(j: &DMatrix<f64>) -> bool {
     most > 0.0 && least > RANK_TOLERANCE * most
 }
 
+/// The least entry of A and of B, N m s/rad and N/m: far below any arm's, and
+/// enough to keep c/b and a/λ_max finite (1e-300 made α_lo infinite).
+pub const GAIN_FLOOR: f64 = 1e-6;
+
 /// σ_min/σ_max at or below this is a singular posture in floating point (SVD's
 /// relative accuracy is about ε·σ_max; this leaves rounding well behind).
 pub const RANK_TOLERANCE: f64 = 1e-8;
