@@ -283,8 +283,8 @@ fn templates() -> Vec<Value> {
         serde_json::json!({
             "robot": {"preset": "pelican", "bounds_method": "sampled", "bounds_options": sampled},
             "controller": {"law": "task_space_pid", "task_axes": ["x", "y"]},
-            "q0": [0.3, 0.5], "y_d": [0.3, 0.2], "u_max": [150, 15], "t_final": 0.01,
-            "tuning": {"settle_within": 1, "max_simulations": 2, "torque_headroom": 0.9, "integral_ratio": 5}
+            "q0": [0.3, 0.5], "y_d": [0.3, 0.2], "u_max": [150, 15], "t_final": 0.2,
+            "tuning": {"settle_within": 0.1, "max_simulations": 2, "torque_headroom": 0.9, "integral_ratio": 5}
         }),
         serde_json::json!({
             "robot": {"bounds": bounds},

@@ -541,3 +541,27 @@ async fn the_form_tunes_and_checks_the_task_space_pid() {
     assert!(html.contains("id=\"y_d-error\""));
     assert!(html.contains("value=\"0.3, 0.2, 0.1\""));
 }
+
+/// Regression (probe): in degrees, the Stanford arm's prismatic third joint (0.6 m)
+/// was scaled like an angle to 0.0105 and refused as outside its limits; it stays in
+/// metres.
+#[tokio::test]
+async fn degrees_leave_a_prismatic_joint_in_metres() {
+    let pairs = [
+        ("mode", "check"),
+        ("source", "preset"),
+        ("preset", "stanford_arm_3"),
+        ("law", "pd_gravity_compensation"),
+        ("unit", "deg"),
+        ("q0", "0, 30, 0.6"),
+        ("q_d", "10, 20, 0.8"),
+        ("kp", "100"),
+        ("kd", "10"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK, "{}", &html[..html.len().min(3000)]);
+    assert!(
+        !html.contains("outside its limits"),
+        "the metre entries were scaled"
+    );
+}

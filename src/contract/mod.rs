@@ -259,7 +259,7 @@ pub struct RawRobot {
 }
 
 impl RawRobot {
-    fn model_fields(&self) -> crate::robot::RawModelFields<'_> {
+    pub(crate) fn model_fields(&self) -> crate::robot::RawModelFields<'_> {
         crate::robot::RawModelFields {
             preset: self.preset.as_deref(),
             params: self.params.as_ref(),

@@ -314,6 +314,37 @@ fn task_space_request(
     Ok((kind, Value::Object(request)))
 }
 
+/// Degrees are for revolute joints: the entries of `q_d` and `q0` at the joints
+/// flagged in `prismatic` (metres, which `to_request` scaled like angles) are put
+/// back as typed. A one-number field becomes an array when the joints differ.
+pub fn unscale_prismatic(request: &mut Value, prismatic: &[bool], scale: f64) {
+    if scale == 1.0 || !prismatic.iter().any(|p| *p) {
+        return;
+    }
+    for key in ["q_d", "q0"] {
+        let Some(v) = request.get_mut(key) else {
+            continue;
+        };
+        let values: Vec<f64> = match &*v {
+            Value::Array(a) => a.iter().filter_map(Value::as_f64).collect(),
+            other => match other.as_f64() {
+                Some(x) => vec![x; prismatic.len()],
+                None => continue,
+            },
+        };
+        if values.len() != prismatic.len() {
+            continue;
+        }
+        *v = Value::Array(
+            values
+                .iter()
+                .zip(prismatic)
+                .map(|(x, p)| json_number(if *p { x / scale } else { *x }))
+                .collect(),
+        );
+    }
+}
+
 /// The contract request the form describes, and which command runs it.
 pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> {
     let mut r = Reader::default();

@@ -519,7 +519,7 @@ pub(crate) async fn submit(
     {
         page.tips = outline.tips.into_iter().map(|t| t.link).collect();
     }
-    let (kind, request) = match form::to_request(&page.form) {
+    let (kind, mut request) = match form::to_request(&page.form) {
         Ok(r) => r,
         Err(problems) => {
             for p in problems {
@@ -528,6 +528,23 @@ pub(crate) async fn submit(
             return page.render_response(StatusCode::UNPROCESSABLE_ENTITY);
         }
     };
+    if page.form.unit == "deg" {
+        // A prismatic joint's entry is in metres whatever the angle unit (a probe
+        // found the Stanford arm's 0.6 m sent as 0.0105).
+        let prismatic = crate::contract::raw_request_from_value(&request)
+            .ok()
+            .and_then(|raw| raw.robot)
+            .and_then(|r| crate::robot::model_robot(&r.model_fields()).ok())
+            .map(|m| {
+                m.bare
+                    .joints
+                    .iter()
+                    .map(|j| j.kind == crate::model::JointKind::Prismatic)
+                    .collect::<Vec<_>>()
+            })
+            .unwrap_or_default();
+        form::unscale_prismatic(&mut request, &prismatic, form::angle_scale("deg"));
+    }
     let parsed = match execute::parse_value(kind, &request) {
         Ok(p) => p,
         Err(e) => {
