@@ -198,6 +198,24 @@ impl RobotBounds {
         })
     }
 
+    /// The bounds of M + D for a constant diagonal D ⪰ 0 with entries in
+    /// [d_min, d_max] (a rotor's reflected inertia): λ_max + d_max and λ_min + d_min
+    /// by Weyl's inequalities; k_c, k_g and k_m unchanged (D does not depend on q).
+    /// The method stays (sound bounds stay proved).
+    pub fn with_constant_diagonal(&self, d_min: f64, d_max: f64) -> Result<Self, BoundsError> {
+        Self::new(
+            BoundsInput {
+                dof: self.dof,
+                lambda_max: self.mass_matrix_max_eigenvalue + d_max,
+                lambda_min: self.mass_matrix_min_eigenvalue.map(|l| l + d_min),
+                k_c: self.coriolis_bound,
+                k_g: self.gravity_lipschitz,
+                k_m: self.inertia_derivative_bound,
+            },
+            self.method,
+        )
+    }
+
     /// Number of joints n.
     pub fn dof(&self) -> usize {
         self.dof

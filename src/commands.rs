@@ -446,7 +446,7 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
     report.assumptions.insert(
         0,
         if task.motors.is_some() {
-            "the motors are as stated (Arimoto–Miyazaki (39)–(42)) and their voltage v = Γ⁻¹τ_c is delivered at every instant (no voltage saturation); the rotors' reflected inertia N²J_m is in the model if it matters (gaintune adds none)"
+            "the motors are as stated (Arimoto–Miyazaki (39)–(42)) and their voltage v = Γ⁻¹τ_c is delivered at every instant (no voltage saturation); the rotors' reflected inertia N²J_m is on M's diagonal from motors.rotor_inertia (0 when not given: then it must be in the model if it matters)"
         } else {
             "the commanded torque is delivered at every instant (no actuator saturation or dynamics)"
         },

@@ -305,7 +305,7 @@ fn templates() -> Vec<Value> {
             "q_d": [0.3, 0.1], "plant": {"payload_mass": 0.2},
             "friction": {"viscous": [0.1, 0.05], "coulomb": 0.01},
             "disturbance": {"bias": [0.5, -0.2], "k1": 0.1, "k2": 0.05},
-            "motors": {"resistance": [2, 2], "torque_constant": 0.05, "gear_ratio": 50, "inductance": [0, 0.001]},
+            "motors": {"resistance": [2, 2], "torque_constant": 0.05, "gear_ratio": 50, "inductance": [0, 0.001], "rotor_inertia": [1e-5, 0]},
             "t_final": 0.01, "samples": 5, "integrator": {"method": "rk4", "dt": 0.001},
             "budget": {"max_steps": 1000, "time_limit": BUDGET_S}, "controller_rate": 1000
         }),

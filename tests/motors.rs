@@ -300,3 +300,108 @@ fn tune_designs_through_the_motors_and_withholds_the_certificate_with_inductance
     );
     assert!(r.gains.is_some() && r.tuning.proposed.is_some());
 }
+
+/// The rotors' reflected inertia N²J_m is on M's diagonal, in every algorithm: the
+/// CRBA's M gains exactly diag(d), RNEA adds d∘q̈, and ABA inverts that RNEA (on the
+/// UR5, a tree of six joints, and the Pelican).
+#[test]
+fn the_reflected_inertia_is_on_the_diagonal_of_m_in_every_algorithm() {
+    use gaintune::model::dynamics::{aba, mass_matrix, rnea};
+    let ur5 = gaintune::model::urdf::model_from_urdf(
+        include_str!("fixtures/ur5.urdf"),
+        Some("tool0"),
+        nalgebra::Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("ur5");
+    let pelican = gaintune::model::presets::Planar2r::PELICAN
+        .model("pelican")
+        .expect("preset");
+    for model in [ur5, pelican] {
+        let n = model.dof();
+        let d: Vec<f64> = (0..n).map(|k| 0.05 * (k + 1) as f64).collect();
+        let geared = model.with_armature(&d).expect("armature");
+        let q: Vec<f64> = (0..n).map(|k| 0.3 + 0.4 * k as f64).collect();
+        let qd: Vec<f64> = (0..n).map(|k| 0.5 - 0.3 * k as f64).collect();
+        let qdd: Vec<f64> = (0..n).map(|k| -1.0 + 0.7 * k as f64).collect();
+        let diff = mass_matrix(&geared, &q) - mass_matrix(&model, &q);
+        for r in 0..n {
+            for c in 0..n {
+                let want = if r == c { d[r] } else { 0.0 };
+                assert!((diff[(r, c)] - want).abs() < 1e-12, "M[{r},{c}]");
+            }
+        }
+        let tau = rnea(&geared, &q, &qd, &qdd);
+        let plain = rnea(&model, &q, &qd, &qdd);
+        for k in 0..n {
+            assert!(
+                (tau[k] - plain[k] - d[k] * qdd[k]).abs() < 1e-10,
+                "RNEA {k}"
+            );
+        }
+        let back = aba(&geared, &q, &qd, tau.as_slice()).expect("M + D ≻ 0");
+        for k in 0..n {
+            assert!(
+                (back[k] - qdd[k]).abs() < 1e-9,
+                "ABA {k}: {} vs {}",
+                back[k],
+                qdd[k]
+            );
+        }
+    }
+}
+
+/// `motors.rotor_inertia`: the bounds become those of M + D (λ_max{M} + max N²J_m,
+/// the rest Weyl's or unchanged), so a large geared rotor (N = 50, J_m = 2e-3 kg m²:
+/// D = 5 kg m²) makes the certified request of the first test fail (32)'s A > R₀;
+/// and the simulated arm carries D: the PD's energy ½q̇ᵀ(M + D)q̇ + ½q̃ᵀBq̃, which
+/// only a plant with D keeps monotone, never rises.
+#[test]
+fn the_rotors_inertia_enters_the_bounds_the_certificate_and_the_run() {
+    use gaintune::execute::{Kind, execute};
+    use gaintune::work::WorkLimit;
+    let gains =
+        r#"{"law": "pid_gravity_compensation", "kp": [40, 12], "kd": [0.3, 0.2], "ki": [2, 0.5]}"#;
+    let doc = |json: &str| {
+        let (o, p) = execute(Kind::Check, json, &WorkLimit::none()).expect("valid");
+        o.to_json(&p)
+    };
+    let plain = doc(&pelican(gains, &format!(", {MOTORS}")));
+    assert_eq!(plain["certified"], true);
+    let rotor = MOTORS.replace("}", r#", "rotor_inertia": 2e-3}"#);
+    let geared = doc(&pelican(gains, &format!(", {rotor}")));
+    let (l0, l1) = (
+        plain["bounds"]["lambda_max"].as_f64().expect("λ_max"),
+        geared["bounds"]["lambda_max"].as_f64().expect("λ_max"),
+    );
+    assert!((l1 - l0 - 5.0).abs() < 1e-9, "λ_max {l0} → {l1}");
+    let (m0, m1) = (
+        plain["bounds"]["lambda_min"].as_f64().expect("λ_min"),
+        geared["bounds"]["lambda_min"].as_f64().expect("λ_min"),
+    );
+    assert!((m1 - m0 - 5.0).abs() < 1e-9, "λ_min {m0} → {m1}");
+    assert_eq!(plain["bounds"]["k_c"], geared["bounds"]["k_c"]);
+    assert_eq!(geared["certified"], false);
+    assert!(
+        geared["reasons"]
+            .as_array()
+            .expect("reasons")
+            .iter()
+            .any(|r| r == "arimoto.eq32_a_exceeds_r0"),
+        "{}",
+        geared["reasons"]
+    );
+    let pd = r#"{"law": "pd_gravity_compensation", "kp": [40, 12], "kd": [0.3, 0.2]}"#;
+    let light = MOTORS.replace("}", r#", "rotor_inertia": 1e-4}"#);
+    let run = simulate_json(&pelican(pd, &format!(", {light}, \"t_final\": 4")));
+    assert_eq!(run.lyapunov_nonincreasing, Some(true), "{:?}", run.notes);
+    let bare = simulate_json(&pelican(pd, &format!(", {MOTORS}, \"t_final\": 4")));
+    // N²J_m = 0.25 kg m² on each joint slows the arm: the runs differ.
+    let gap = run
+        .trajectory
+        .q
+        .iter()
+        .zip(&bare.trajectory.q)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
+        .fold(0.0f64, f64::max);
+    assert!(gap > 1e-3, "the rotor inertia changed nothing ({gap})");
+}

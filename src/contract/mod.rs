@@ -172,6 +172,10 @@ pub struct RawMotors {
     /// Armature inductance L, H, per joint: default 0 (the case (42), which is
     /// certified), at most 10. Any L > 0 makes the loop (47), which is not certified.
     pub inductance: Option<PerJoint>,
+    /// Rotor inertia J_m, kg m², per joint: default 0, at most 10. The joint sees
+    /// N²J_m added to M's diagonal: in the simulated arm, the tuner's shaping and the
+    /// bounds (λ_max{M} + max N²J_m, λ_min{M} + min N²J_m).
+    pub rotor_inertia: Option<PerJoint>,
 }
 
 /// The point-to-point motion from `q0` to `q_d` (Bestaoui Sec. 6: 5 and 7.5).

@@ -368,12 +368,68 @@ fn motors_spec(
         [0.0, 10.0],
         "H",
     );
+    let rotor_inertia = field(
+        "rotor_inertia",
+        m.rotor_inertia.as_ref(),
+        Some(0.0),
+        Sign::NonNegative,
+        [0.0, 10.0],
+        "kg m²",
+    );
     Some(Some(Motors {
         resistance: resistance?,
         inductance: inductance?,
         torque_constant: torque_constant?,
         gear_ratio: gear_ratio?,
+        rotor_inertia: rotor_inertia?,
     }))
+}
+
+/// The rotors' reflected inertia D = diag(N²J_m) (Arimoto–Miyazaki Sec. 3 with
+/// geared motors) applied to a resolved robot: the bounds become those of M + D by
+/// Weyl's inequalities (λ_max{M + D} ≤ λ_max{M} + max D, λ_min{M + D} ≥
+/// λ_min{M} + min D; k_c, k_g and k_m do not change, D being constant), so the
+/// search, its cache and a recorded model_hash stay those of the arm without
+/// rotors; the model itself (simulation, tuner, (A.10)) gets D as its armature, and
+/// its closed form (which has none) is dropped. A failure (out of gaintune's number
+/// range) is reported at `/motors/rotor_inertia`.
+fn with_reflected_inertia(
+    c: &mut Checker,
+    resolved: Option<(RobotBounds, Option<ModelContext>)>,
+    motors: Option<&Motors>,
+) -> Option<(RobotBounds, Option<ModelContext>)> {
+    let (bounds, model) = resolved?;
+    let Some(d) = motors
+        .map(Motors::reflected_inertia)
+        .filter(|d| d.iter().any(|x| *x > 0.0))
+    else {
+        return Some((bounds, model));
+    };
+    let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
+        (lo.min(*x), hi.max(*x))
+    });
+    let shifted = match bounds.with_constant_diagonal(lo, hi) {
+        Ok(b) => b,
+        Err(e) => {
+            c.push("/motors/rotor_inertia", e.to_string());
+            return None;
+        }
+    };
+    let model = match model {
+        Some(mut ctx) => match ctx.robot.bare.with_armature(&d) {
+            Ok(bare) => {
+                ctx.robot.bare = bare;
+                ctx.robot.planar = None;
+                Some(ctx)
+            }
+            Err(e) => {
+                c.push("/motors/rotor_inertia", e.to_string());
+                return None;
+            }
+        },
+        None => None,
+    };
+    Some((shifted, model))
 }
 
 /// The request's `disturbance`, validated, for the gravity-compensated laws; refused
@@ -737,6 +793,8 @@ fn gravity_tune_problem(
     );
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
+    let resolved =
+        with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
         let (bounds, model) = resolved?;
         Some(GravityTuneProblem {
@@ -1030,6 +1088,8 @@ pub fn check_problem_within(
         q0.as_deref(),
     );
     let resolved = resolve_robot(&mut c, source, limit, share);
+    let resolved =
+        with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
         let (bounds, model) = resolved?;
         let gains = gains?;

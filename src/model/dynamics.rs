@@ -178,6 +178,10 @@ pub fn rnea_generic<T: Real>(
     for i in (0..n).rev() {
         let j = &model.joints[i];
         tau[i] = motion_subspace::<T>(j).dot(&f[i]);
+        let d = model.armature_of(i);
+        if d != 0.0 {
+            tau[i] += T::from_f64(d) * qdd[i];
+        }
         if let Some(p) = j.parent {
             let fp = x[i].force_to_parent(&f[i]);
             f[p] = f[p].add(&fp);
@@ -251,6 +255,9 @@ pub fn mass_matrix(model: &Model, q: &[f64]) -> DMatrix<f64> {
     } else {
         let mut work = vec![CrbaSlot::zero(); n];
         crba_f64(model, q, m.as_mut_slice(), &mut work);
+    }
+    for (i, d) in model.armature.iter().enumerate().take(n) {
+        m[(i, i)] += d;
     }
     m
 }
@@ -486,6 +493,9 @@ pub fn mass_matrix_generic<T: Real>(model: &Model, q: &[T]) -> Vec<T> {
     let n = model.dof();
     let mut m = vec![T::zero(); n * n];
     crba_into(model, q, &mut m);
+    for (i, d) in model.armature.iter().enumerate().take(n) {
+        m[i * n + i] += T::from_f64(*d);
+    }
     m
 }
 
@@ -687,6 +697,8 @@ fn aba_in(
                 )
             }
         };
+        // The rotor's reflected inertia adds to D (Featherstone's D = SᵀU + I_a).
+        let d = d + model.armature_of(i);
         if !(d.is_finite() && d > 0.0) {
             return false;
         }

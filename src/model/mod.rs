@@ -98,7 +98,7 @@ pub struct Joint {
 }
 
 /// An immutable robot model.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Clone, PartialEq)]
 pub struct Model {
     pub name: String,
     pub joints: Vec<Joint>,
@@ -110,6 +110,31 @@ pub struct Model {
     pub tip_point: Vector3<f64>,
     /// The tip's name (a URDF's tip link), when the model has one.
     pub tip_name: Option<String>,
+    /// A constant inertia dⱼ added to M's diagonal per joint, kg m² (kg for a
+    /// prismatic joint): a rotor's reflected inertia N²J_m seen through its gear
+    /// (MuJoCo's `armature`). Empty: none. Every dynamics algorithm includes it
+    /// (CRBA: Mⱼⱼ + dⱼ; RNEA: + dⱼq̈ⱼ; ABA: Dⱼ = SⱼᵀUⱼ + dⱼ); gravity and Coriolis
+    /// do not depend on it.
+    pub armature: Vec<f64>,
+}
+
+/// Written as the derived form would, with `armature` only when there is one, so
+/// that a model without it prints (and hashes, `robot::ModelRobot::model_hash`) as
+/// it did before the field existed.
+impl std::fmt::Debug for Model {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let mut d = f.debug_struct("Model");
+        d.field("name", &self.name)
+            .field("joints", &self.joints)
+            .field("gravity", &self.gravity)
+            .field("tip_body", &self.tip_body)
+            .field("tip_point", &self.tip_point)
+            .field("tip_name", &self.tip_name);
+        if !self.armature.is_empty() {
+            d.field("armature", &self.armature);
+        }
+        d.finish()
+    }
 }
 
 /// Why a model was rejected.
@@ -129,6 +154,8 @@ pub enum ModelError {
     Payload(f64),
     #[error("the model has no joint {0}")]
     NoJoint(usize),
+    #[error("armature must have one finite value ≥ 0 per joint, got {0:?}")]
+    Armature(Vec<f64>),
 }
 
 impl Model {
@@ -209,7 +236,29 @@ impl Model {
             tip_body,
             tip_point: Vector3::zeros(),
             tip_name: None,
+            armature: Vec::new(),
         })
+    }
+
+    /// The same model with `armature` added to M's diagonal (one entry per joint,
+    /// each finite and ≥ 0; all zero leaves none).
+    pub fn with_armature(&self, armature: &[f64]) -> Result<Self, ModelError> {
+        if armature.len() != self.dof() || armature.iter().any(|a| !(a.is_finite() && *a >= 0.0)) {
+            return Err(ModelError::Armature(armature.to_vec()));
+        }
+        let mut m = self.clone();
+        m.armature = if armature.iter().all(|a| *a == 0.0) {
+            Vec::new()
+        } else {
+            armature.to_vec()
+        };
+        Ok(m)
+    }
+
+    /// dⱼ of [`Self::armature`] (0 without one).
+    #[inline]
+    pub fn armature_of(&self, joint: usize) -> f64 {
+        self.armature.get(joint).copied().unwrap_or(0.0)
     }
 
     /// The same model with its tip at `point` in body `body`'s frame (clamped to a

@@ -64,6 +64,7 @@ pub struct FormState {
     pub motor_torque_constant: String,
     pub motor_gear_ratio: String,
     pub motor_inductance: String,
+    pub motor_rotor_inertia: String,
     /// The decentralised laws: the pole p, Δ and the motion's limits.
     pub pole: String,
     pub delta: String,
@@ -522,6 +523,11 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
             ),
             ("gear_ratio", "motor_gear_ratio", &form.motor_gear_ratio),
             ("inductance", "motor_inductance", &form.motor_inductance),
+            (
+                "rotor_inertia",
+                "motor_rotor_inertia",
+                &form.motor_rotor_inertia,
+            ),
         ] {
             if let Some(v) = r.take(per_joint(field, text, 1.0)) {
                 motors.insert(key.into(), v);
@@ -611,6 +617,7 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
         ["motors", "torque_constant", ..] => "motor_torque_constant",
         ["motors", "gear_ratio", ..] => "motor_gear_ratio",
         ["motors", "inductance", ..] => "motor_inductance",
+        ["motors", "rotor_inertia", ..] => "motor_rotor_inertia",
         ["motion", "v_max", ..] => "v_max",
         ["motion", "a_max", ..] => "a_max",
         ["pole_search", "delta_tolerance", ..] => "delta_tolerance",

@@ -39,7 +39,7 @@ pub struct FieldView {
 }
 
 /// name, label, unit, hint.
-const FIELDS: [(&str, &str, &str, &str); 34] = [
+const FIELDS: [(&str, &str, &str, &str); 35] = [
     ("preset", "Preset", "", "a built-in model"),
     ("dof", "Joints n", "", "number of joints"),
     (
@@ -203,6 +203,12 @@ const FIELDS: [(&str, &str, &str, &str); 34] = [
         "Motor inductance L",
         "H",
         "default 0; any L > 0 is simulated but not certified",
+    ),
+    (
+        "motor_rotor_inertia",
+        "Rotor inertia J_m",
+        "kg m²",
+        "default 0; the joint sees N²J_m on M's diagonal",
     ),
 ];
 
@@ -421,6 +427,7 @@ impl FormState {
             "motor_torque_constant" => &self.motor_torque_constant,
             "motor_gear_ratio" => &self.motor_gear_ratio,
             "motor_inductance" => &self.motor_inductance,
+            "motor_rotor_inertia" => &self.motor_rotor_inertia,
             _ => "",
         }
     }

@@ -20,6 +20,17 @@
 //! The controller of (44) sends the voltage v = Γ⁻¹(ĝ(θ) − Aθ̇ − B(θ − θ₀) − C∫(θ −
 //! θ₀)) = Γ⁻¹τ_c: the torque the law asks for, scaled by the motor.
 //!
+//! # The rotor's inertia
+//! A rotor of inertia J_m,k turns at N_k θ̇_k, so its kinetic energy ½J_m(N θ̇)² adds
+//! D = diag(N_k²J_m,k) to the arm's inertia: the plant is (M(θ) + D)θ̈ + … (the
+//! paper's R(θ) includes it implicitly). `motors.rotor_inertia` puts D on the
+//! model's diagonal (`Model::armature`: CRBA, RNEA and ABA include it), so the
+//! simulated arm, the tuner's shaping (Mᵢᵢ + Dᵢᵢ) and (A.10)'s r₁₁ carry it. The
+//! bounds are not searched again: D is constant, so Ṁ, the Christoffel terms and g
+//! are unchanged (k_c, k_g, k_m stay), and Weyl's inequalities give λ_max{M + D} ≤
+//! λ_max{M} + maxₖ Dₖₖ and λ_min{M + D} ≥ λ_min{M} + minₖ Dₖₖ for every θ: sound
+//! bounds stay sound, and the certificate's conditions are evaluated on them.
+//!
 //! # No inductance (ε = 0): certified, with the back-EMF as damping
 //! With ε_k = 0 the torque is algebraic, τ = τ_c − Gθ̇, G = diag(ζ_k), so the closed
 //! loop is (45): exactly (27) with A replaced by A + G, as long as the command is
@@ -65,6 +76,10 @@ pub struct MotorsReport {
     pub back_emf_damping: Vec<f64>,
     /// γ = N K/R, N m/V per joint: v = τ_c/γ.
     pub voltage_gain: Vec<f64>,
+    /// J_m, kg m² per joint.
+    pub rotor_inertia: Vec<f64>,
+    /// N²J_m, kg m² per joint: added to M's diagonal (model and bounds).
+    pub reflected_inertia: Vec<f64>,
 }
 
 impl Motors {
@@ -77,6 +92,8 @@ impl Motors {
             gear_ratio: self.gear_ratio.clone(),
             back_emf_damping: self.back_emf_damping(),
             voltage_gain: self.voltage_gain(),
+            rotor_inertia: self.rotor_inertia.clone(),
+            reflected_inertia: self.reflected_inertia(),
         }
     }
 }
@@ -169,9 +186,23 @@ pub struct Motors {
     pub torque_constant: Vec<f64>,
     /// N_k, motor turns per joint turn (default 1; typical 1–200).
     pub gear_ratio: Vec<f64>,
+    /// J_m,k, kg m²: the rotor's inertia about its own axis (default 0; typical
+    /// 1e-6–1e-3). The joint sees N_k²J_m,k on M's diagonal (`reflected_inertia`).
+    pub rotor_inertia: Vec<f64>,
 }
 
 impl Motors {
+    /// N_k²J_m,k, kg m²: the rotor's inertia reflected through its gear, added to
+    /// Mₖₖ (the joint turns N_k times slower than the rotor, so its kinetic energy
+    /// ½J_m(N q̇)² is ½(N²J_m)q̇²).
+    pub fn reflected_inertia(&self) -> Vec<f64> {
+        self.gear_ratio
+            .iter()
+            .zip(&self.rotor_inertia)
+            .map(|(n, j)| n * n * j)
+            .collect()
+    }
+
     /// ζ_k = (N_k K_k)²/R_k, N m s/rad: the back-EMF's damping (42).
     pub fn back_emf_damping(&self) -> Vec<f64> {
         (0..self.resistance.len())
@@ -235,6 +266,12 @@ pub fn certify(report: &mut StabilityReport, gains: &GravityCompensatedGains, mo
         "motors (Arimoto–Miyazaki Sec. 3): the controller sends v = Γ⁻¹(ĝ − Aθ̇ − B q̃ − C∫q̃) (44) with γ = N K/R = {gamma:?} N m/V; the back-EMF adds the damping ζ = (N K)²/R = {zeta:?} N m s/rad, so the conditions are evaluated on A + G = {:?} (45)",
         effective_gains(gains, motors).kd
     ));
+    let reflected = motors.reflected_inertia();
+    if reflected.iter().any(|d| *d > 0.0) {
+        report.notes.push(format!(
+            "the rotors add N²J_m = {reflected:?} kg m² to M's diagonal: the bounds used are those of M + D (λ_max{{M}} + max, λ_min{{M}} + min, by Weyl's inequalities; k_c, k_g, k_m unchanged), and the simulated arm carries it"
+        ));
+    }
     if !motors.current_loop_free() {
         let slowest = eps.iter().copied().fold(0.0, f64::max);
         report.block(
@@ -259,8 +296,11 @@ mod tests {
             inductance: vec![4e-3],
             torque_constant: vec![0.1],
             gear_ratio: vec![50.0],
+            rotor_inertia: vec![2e-5],
         };
         assert!((m.back_emf_damping()[0] - 12.5).abs() < 1e-12);
+        // N²J_m = 2500·2e-5 = 0.05 kg m².
+        assert!((m.reflected_inertia()[0] - 0.05).abs() < 1e-15);
         assert!((m.voltage_gain()[0] - 2.5).abs() < 1e-12);
         assert!((m.time_constant()[0] - 2e-3).abs() < 1e-15);
         assert!(!m.current_loop_free());
