@@ -488,6 +488,14 @@ fn reject_decentralised_fields(c: &mut Checker, raw: &RawRequest) {
     reject_task_space_fields(c, raw);
 }
 
+/// `disturbance` and `motors` (Arimoto–Miyazaki Secs. 2–3) are refused for the laws
+/// other than the gravity-compensated ones.
+fn reject_gravity_only_fields(c: &mut Checker, raw: &RawRequest) {
+    let why = "used only by pd_gravity_compensation and pid_gravity_compensation";
+    c.forbid("/disturbance", &raw.disturbance, why);
+    c.forbid("/motors", &raw.motors, why);
+}
+
 /// The fields only the task-space PID reads are refused for the others.
 fn reject_task_space_fields(c: &mut Checker, raw: &RawRequest) {
     let why = "used only by task_space_pid (the tip's target in task coordinates)";
@@ -1489,16 +1497,7 @@ pub fn decentralised_problem(
     c.forbid("/tau", &raw.tau, why);
     c.forbid("/required_margin", &raw.required_margin, why);
     c.forbid("/friction", &raw.friction, why);
-    c.forbid(
-        "/disturbance",
-        &raw.disturbance,
-        "used only by pd_gravity_compensation and pid_gravity_compensation",
-    );
-    c.forbid(
-        "/motors",
-        &raw.motors,
-        "used only by pd_gravity_compensation and pid_gravity_compensation",
-    );
+    reject_gravity_only_fields(&mut c, raw);
     c.forbid(
         "/controller_rate",
         &raw.controller_rate,
@@ -1784,16 +1783,7 @@ pub fn task_space_problem(
         &raw.q_d,
         "task_space_pid's target is y_d, the tip's position on the task axes (the posture it ends in is the loop's, not a request's)",
     );
-    c.forbid(
-        "/disturbance",
-        &raw.disturbance,
-        "used only by pd_gravity_compensation and pid_gravity_compensation",
-    );
-    c.forbid(
-        "/motors",
-        &raw.motors,
-        "used only by pd_gravity_compensation and pid_gravity_compensation",
-    );
+    reject_gravity_only_fields(&mut c, raw);
     c.forbid(
         "/controller_rate",
         &raw.controller_rate,

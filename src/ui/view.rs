@@ -267,22 +267,8 @@ fn plots_of(doc: &Value, request: &Value, u_max: &[f64]) -> Vec<PlotView> {
         );
         let mut series = Vec::new();
         for (j, name) in names.iter().enumerate() {
-            series.push(Series {
-                label: format!("{name} u"),
-                points: t.iter().zip(&u).map(|(t, u)| (*t, u[j])).collect(),
-                dashed: false,
-                colour: j,
-            });
-            if let Some(limit) = u_max.get(j) {
-                for (sign, label) in [(1.0, format!("{name} ±u_max")), (-1.0, String::new())] {
-                    series.push(Series {
-                        label,
-                        points: vec![(0.0, sign * limit), (t_end, sign * limit)],
-                        dashed: true,
-                        colour: j,
-                    });
-                }
-            }
+            let points = t.iter().zip(&u).map(|(t, u)| (*t, u[j])).collect();
+            series.extend(torque_series(name, j, points, u_max.get(j).copied(), t_end));
         }
         push(
             "plot-u",
@@ -340,6 +326,45 @@ fn plots_of(doc: &Value, request: &Value, u_max: &[f64]) -> Vec<PlotView> {
                 markers: true,
             },
         );
+    }
+    out
+}
+
+/// Renders `plot` into `plots` as figure `id` (left out when it has nothing to draw).
+fn push_plot(plots: &mut Vec<PlotView>, id: &str, plot: Plot) {
+    if let Some(svg) = plots::svg(&plot) {
+        plots.push(PlotView {
+            id: id.into(),
+            title: plot.title,
+            svg,
+        });
+    }
+}
+
+/// Joint `j`'s torque u(t) (`points`) and, when known, its limits ±u_max as dashed
+/// lines over [0, t_end], in the joint's colour.
+fn torque_series(
+    name: &str,
+    j: usize,
+    points: Vec<(f64, f64)>,
+    limit: Option<f64>,
+    t_end: f64,
+) -> Vec<Series> {
+    let mut out = vec![Series {
+        label: format!("{name} u"),
+        points,
+        dashed: false,
+        colour: j,
+    }];
+    if let Some(l) = limit {
+        for (sign, label) in [(1.0, format!("{name} ±u_max")), (-1.0, String::new())] {
+            out.push(Series {
+                label,
+                points: vec![(0.0, sign * l), (t_end, sign * l)],
+                dashed: true,
+                colour: j,
+            });
+        }
     }
     out
 }
@@ -447,15 +472,6 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
     let v = &doc["verification"];
     let mut verification = Vec::new();
     let mut plots = Vec::new();
-    let push = |plots: &mut Vec<PlotView>, id: &str, plot: Plot| {
-        if let Some(svg) = plots::svg(&plot) {
-            plots.push(PlotView {
-                id: id.into(),
-                title: plot.title,
-                svg,
-            });
-        }
-    };
     if v.is_object() {
         for (label, value) in [
             ("status", text(&v["status"])),
@@ -502,26 +518,13 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 dashed: true,
                 colour: j,
             });
-            s_u.push(Series {
-                label: format!("{name} u"),
-                points: series(&u, j),
-                dashed: false,
-                colour: j,
-            });
-            if let Some(l) = u_max.get(j) {
-                s_u.push(Series {
-                    label: format!("{name} ±u_max"),
-                    points: vec![(0.0, *l), (t_end, *l)],
-                    dashed: true,
-                    colour: j,
-                });
-                s_u.push(Series {
-                    label: String::new(),
-                    points: vec![(0.0, -l), (t_end, -l)],
-                    dashed: true,
-                    colour: j,
-                });
-            }
+            s_u.extend(torque_series(
+                name,
+                j,
+                series(&u, j),
+                u_max.get(j).copied(),
+                t_end,
+            ));
         }
         let err: Vec<(f64, f64)> = t
             .iter()
@@ -537,7 +540,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 )
             })
             .collect();
-        push(
+        push_plot(
             &mut plots,
             "plot-q",
             Plot {
@@ -548,7 +551,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 markers: false,
             },
         );
-        push(
+        push_plot(
             &mut plots,
             "plot-u",
             Plot {
@@ -559,7 +562,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 markers: false,
             },
         );
-        push(
+        push_plot(
             &mut plots,
             "plot-e",
             Plot {
@@ -586,7 +589,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
         })
         .unwrap_or_default();
     if !curve.is_empty() {
-        push(
+        push_plot(
             &mut plots,
             "plot-front",
             Plot {
@@ -717,15 +720,6 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
     let v = &doc["verification"];
     let mut verification = Vec::new();
     let mut plots = Vec::new();
-    let push = |plots: &mut Vec<PlotView>, id: &str, plot: Plot| {
-        if let Some(svg) = plots::svg(&plot) {
-            plots.push(PlotView {
-                id: id.into(),
-                title: plot.title,
-                svg,
-            });
-        }
-    };
     if v.is_object() {
         let sing = &v["singularity"];
         let lyap = &v["lyapunov"];
@@ -809,7 +803,7 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
                 });
             }
         }
-        push(
+        push_plot(
             &mut plots,
             "plot-q",
             Plot {
@@ -823,32 +817,14 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
         let u_max = floats(&request["u_max"]);
         let mut s_u = Vec::new();
         for (j, name) in names.iter().enumerate() {
-            s_u.push(Series {
-                label: format!("{name} u"),
-                points: column(&u, j),
-                dashed: false,
-                colour: j,
-            });
-            if let Some(l) = u_max.get(j).or(if u_max.len() == 1 {
+            let limit = u_max.get(j).or(if u_max.len() == 1 {
                 u_max.first()
             } else {
                 None
-            }) {
-                s_u.push(Series {
-                    label: format!("{name} ±u_max"),
-                    points: vec![(0.0, *l), (t_end, *l)],
-                    dashed: true,
-                    colour: j,
-                });
-                s_u.push(Series {
-                    label: String::new(),
-                    points: vec![(0.0, -l), (t_end, -l)],
-                    dashed: true,
-                    colour: j,
-                });
-            }
+            });
+            s_u.extend(torque_series(name, j, column(&u, j), limit.copied(), t_end));
         }
-        push(
+        push_plot(
             &mut plots,
             "plot-u",
             Plot {
@@ -860,7 +836,7 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
             },
         );
         let err: Vec<(f64, f64)> = t.iter().copied().zip(floats(&tr["error"])).collect();
-        push(
+        push_plot(
             &mut plots,
             "plot-e",
             Plot {
@@ -880,7 +856,7 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
             .into_iter()
             .zip(floats(&lyap["values"]))
             .collect();
-        push(
+        push_plot(
             &mut plots,
             "plot-v",
             Plot {
