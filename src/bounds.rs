@@ -200,14 +200,21 @@ impl RobotBounds {
 
     /// The bounds of M + D for a constant diagonal D ⪰ 0 with entries in
     /// [d_min, d_max] (a rotor's reflected inertia): λ_max + d_max and λ_min + d_min
-    /// by Weyl's inequalities; k_c, k_g and k_m unchanged (D does not depend on q).
-    /// The method stays (sound bounds stay proved).
+    /// by Weyl's inequalities (an unknown λ_min{M} counting as 0, since M ⪰ 0), each
+    /// sum rounded outward (one ulp up, resp. down);
+    /// k_c, k_g and k_m unchanged (D does not depend on q). The method stays (sound
+    /// bounds stay proved).
     pub fn with_constant_diagonal(&self, d_min: f64, d_max: f64) -> Result<Self, BoundsError> {
         Self::new(
             BoundsInput {
                 dof: self.dof,
-                lambda_max: self.mass_matrix_max_eigenvalue + d_max,
-                lambda_min: self.mass_matrix_min_eigenvalue.map(|l| l + d_min),
+                lambda_max: (self.mass_matrix_max_eigenvalue + d_max).next_up(),
+                // M ⪰ 0 always (a kinetic energy), so an unknown λ_min{M} counts as
+                // 0 once D > 0 makes the sum positive.
+                lambda_min: match (self.mass_matrix_min_eigenvalue, d_min > 0.0) {
+                    (l, true) => Some((l.unwrap_or(0.0).max(0.0) + d_min).next_down()),
+                    (l, false) => l,
+                },
                 k_c: self.coriolis_bound,
                 k_g: self.gravity_lipschitz,
                 k_m: self.inertia_derivative_bound,

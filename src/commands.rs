@@ -446,18 +446,24 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
     report.assumptions.insert(
         0,
         if task.motors.is_some() {
-            "the motors are as stated (Arimoto–Miyazaki (39)–(42)) and their voltage v = Γ⁻¹τ_c is delivered at every instant (no voltage saturation); the rotors' reflected inertia N²J_m is on M's diagonal from motors.rotor_inertia (0 when not given: then it must be in the model if it matters)"
+            "the motors are as stated (Arimoto–Miyazaki (39)–(42)) and their voltage v = Γ⁻¹τ_c is delivered at every instant (no voltage saturation); each rotor's inertia is its reflected N²J_m on M's diagonal (motors.rotor_inertia, 0 when not given: then it must be in the model if it matters), the high-gear-ratio model of MuJoCo's and Pinocchio's armature, which neglects a rotor's coupling with the rotation of the link that carries it (relative order 1/N)"
         } else {
             "the commanded torque is delivered at every instant (no actuator saturation or dynamics)"
         },
     );
     match task.model {
         Some(m) => {
+            // With rotors, M + D ⪰ M + min D: the search's bound (at least 0, M
+            // being a Gram matrix) plus D's least entry.
+            let lambda_min = match m.robot.bare.armature.iter().copied().reduce(f64::min) {
+                Some(d) => (m.detail.lambda_min.value.max(0.0) + d).next_down(),
+                None => m.detail.lambda_min.value,
+            };
             report.push_condition(Condition::greater(
                 "model.mass_matrix_positive_definite",
                 "Kasac et al. Property 1 / Arimoto–Miyazaki (29): M(q) ≻ 0 on the domain",
                 "a proved lower bound of λ_min{M} over the domain > 0",
-                m.detail.lambda_min.value,
+                lambda_min,
                 0.0,
             ));
             if m.detail.domain_kind == crate::model::bounds::BoundsDomain::JointLimits {

@@ -25,6 +25,11 @@ pub struct BoundsReport {
     pub method: BoundsMethod,
     /// For a model robot: how each bound was found (null for given bounds).
     pub detail: Option<crate::robot::BoundsDetail>,
+    /// With `motors.rotor_inertia`: the N²J_m per joint added to M's diagonal. The
+    /// top-level `lambda_max`/`lambda_min` are then those of M + D; `detail` (and
+    /// its `model_hash`) stays the search on the arm without rotors: to record
+    /// bounds for a later request, take `gaintune bounds`' output, not these.
+    pub reflected_inertia: Option<Vec<f64>>,
 }
 
 impl BoundsReport {
@@ -32,6 +37,9 @@ impl BoundsReport {
     pub fn with_detail(b: &RobotBounds, model: Option<&ModelContext>) -> Self {
         Self {
             detail: model.map(|m| m.detail.clone()),
+            reflected_inertia: model
+                .map(|m| m.robot.bare.armature.clone())
+                .filter(|a| !a.is_empty()),
             ..Self::from(b)
         }
     }
@@ -48,6 +56,7 @@ impl From<&RobotBounds> for BoundsReport {
             k_m: b.inertia_derivative_bound(),
             method: b.method(),
             detail: None,
+            reflected_inertia: None,
         }
     }
 }

@@ -380,6 +380,11 @@ fn the_rotors_inertia_enters_the_bounds_the_certificate_and_the_run() {
     );
     assert!((m1 - m0 - 5.0).abs() < 1e-9, "λ_min {m0} → {m1}");
     assert_eq!(plain["bounds"]["k_c"], geared["bounds"]["k_c"]);
+    assert_eq!(
+        geared["bounds"]["reflected_inertia"],
+        serde_json::json!([5.0, 5.0])
+    );
+    assert!(plain["bounds"]["reflected_inertia"].is_null());
     assert_eq!(geared["certified"], false);
     assert!(
         geared["reasons"]
@@ -404,4 +409,23 @@ fn the_rotors_inertia_enters_the_bounds_the_certificate_and_the_run() {
         .flat_map(|(a, b)| a.iter().zip(b).map(|(x, y)| (x - y).abs()))
         .fold(0.0f64, f64::max);
     assert!(gap > 1e-3, "the rotor inertia changed nothing ({gap})");
+}
+
+/// The diagonal N²J_m neglects a carried rotor's coupling with its link, of relative
+/// order 1/N (a review found λ_max{M + D} 0.46 against 0.59 on the Pelican at N = 1):
+/// below a gear ratio of 10 a rotor inertia blocks the certificate.
+#[test]
+fn a_rotor_inertia_at_a_low_gear_ratio_is_not_certified() {
+    let gains =
+        r#"{"law": "pid_gravity_compensation", "kp": [40, 12], "kd": [4, 4], "ki": [2, 0.5]}"#;
+    let motors = |n: f64| {
+        format!(
+            r#", "motors": {{"resistance": 2, "torque_constant": 0.05, "gear_ratio": {n}, "rotor_inertia": 1e-4}}"#
+        )
+    };
+    let high = check_json(&pelican(gains, &motors(50.0)));
+    assert!(high.certified, "{:?}", high.reasons);
+    let low = check_json(&pelican(gains, &motors(5.0)));
+    assert!(!low.certified);
+    assert_eq!(low.reasons, ["arimoto.rotor_coupling"]);
 }

@@ -21,9 +21,16 @@
 //! θ₀)) = Γ⁻¹τ_c: the torque the law asks for, scaled by the motor.
 //!
 //! # The rotor's inertia
-//! A rotor of inertia J_m,k turns at N_k θ̇_k, so its kinetic energy ½J_m(N θ̇)² adds
-//! D = diag(N_k²J_m,k) to the arm's inertia: the plant is (M(θ) + D)θ̈ + … (the
-//! paper's R(θ) includes it implicitly). `motors.rotor_inertia` puts D on the
+//! A rotor of inertia J_m,k spins at N_k θ̇_k relative to its stator, so its kinetic
+//! energy ½J_m(N θ̇)² adds D = diag(N_k²J_m,k) to the arm's inertia: the plant is
+//! (M(θ) + D)θ̈ + … The paper's Sec. 3 does not model rotor inertia; this is the
+//! high-gear-ratio model (Spong's reduced model; MuJoCo's and Pinocchio's
+//! `armature`), and an assumption of the certificate: a rotor carried on link k − 1
+//! also turns with that link, adding J_k(N_k e_k + a_k)(N_k e_k + a_k)ᵀ (a_k the
+//! carried axes' cosines) instead of N_k²J_k e_k e_kᵀ, an error of relative order
+//! 1/N (a review found λ_max{M + D} 0.46 against 0.59 on the Pelican with N = 1,
+//! J_m = 0.1). Below [`MIN_GEAR_RATIO_FOR_ROTOR_INERTIA`] the request is not
+//! certified (`arimoto.rotor_coupling`). `motors.rotor_inertia` puts D on the
 //! model's diagonal (`Model::armature`: CRBA, RNEA and ABA include it), so the
 //! simulated arm, the tuner's shaping (Mᵢᵢ + Dᵢᵢ) and (A.10)'s r₁₁ carry it. The
 //! bounds are not searched again: D is constant, so Ṁ, the Christoffel terms and g
@@ -78,7 +85,8 @@ pub struct MotorsReport {
     pub voltage_gain: Vec<f64>,
     /// J_m, kg m² per joint.
     pub rotor_inertia: Vec<f64>,
-    /// N²J_m, kg m² per joint: added to M's diagonal (model and bounds).
+    /// N²J_m, kg m² per joint (kg for a prismatic joint, where N is in rad/m):
+    /// added to M's diagonal (model and bounds).
     pub reflected_inertia: Vec<f64>,
 }
 
@@ -258,6 +266,11 @@ pub fn effective_gains(
 /// Adds what the motors change to a certificate computed on [`effective_gains`]:
 /// the constants, the voltage law (44), and the block when an inductance is not
 /// zero.
+/// The least gear ratio at which a given rotor inertia is certified as the diagonal
+/// N²J_m (module doc): the neglected coupling is then at most a tenth of the
+/// reflected term, relatively.
+pub const MIN_GEAR_RATIO_FOR_ROTOR_INERTIA: f64 = 10.0;
+
 pub fn certify(report: &mut StabilityReport, gains: &GravityCompensatedGains, motors: &Motors) {
     let zeta = motors.back_emf_damping();
     let gamma = motors.voltage_gain();
@@ -271,6 +284,23 @@ pub fn certify(report: &mut StabilityReport, gains: &GravityCompensatedGains, mo
         report.notes.push(format!(
             "the rotors add N²J_m = {reflected:?} kg m² to M's diagonal: the bounds used are those of M + D (λ_max{{M}} + max, λ_min{{M}} + min, by Weyl's inequalities; k_c, k_g, k_m unchanged), and the simulated arm carries it"
         ));
+        let low: Vec<String> = motors
+            .gear_ratio
+            .iter()
+            .zip(&motors.rotor_inertia)
+            .enumerate()
+            .filter(|(_, (n, j))| **j > 0.0 && **n < MIN_GEAR_RATIO_FOR_ROTOR_INERTIA)
+            .map(|(k, (n, _))| format!("joint {} (N = {n})", k + 1))
+            .collect();
+        if !low.is_empty() {
+            report.block(
+                "arimoto.rotor_coupling",
+                format!(
+                    "not certified: the rotor inertia is modelled as N²J_m on M's diagonal, which neglects a rotor's coupling with the link that carries it (relative order 1/N); with gear ratios below {MIN_GEAR_RATIO_FOR_ROTOR_INERTIA} ({}) that coupling is not small, and the bounds do not cover it",
+                    low.join(", ")
+                ),
+            );
+        }
     }
     if !motors.current_loop_free() {
         let slowest = eps.iter().copied().fold(0.0, f64::max);
