@@ -154,7 +154,7 @@ const FIELDS: [(&str, &str, &str, &str); 35] = [
         "settle_within",
         "Settle within",
         "s",
-        "gravity laws: every joint in its 2 % band by then (default 3)",
+        "gravity laws: every joint in its 2 % band by then; task-space PID: the tip (default 3)",
     ),
     (
         "max_overshoot",
