@@ -427,8 +427,19 @@ pub(crate) async fn compute(
     state: &AppState,
     work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
 ) -> Response {
+    compute_or(state, work, overloaded).await
+}
+
+/// [`compute`], answering a request it cannot admit (queue full, shutting down) with
+/// `busy(reason)`: the web form renders its page there, values kept, instead of the
+/// API's problem+json.
+pub(crate) async fn compute_or(
+    state: &AppState,
+    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
+    busy: impl FnOnce(&str) -> Response,
+) -> Response {
     let Some(ticket) = InWork::admit(state) else {
-        return overloaded("the work queue is full; retry shortly");
+        return busy("the work queue is full; retry shortly");
     };
     let flag = Cancel::new();
     let mut guard = CancelOnDrop {
@@ -438,7 +449,7 @@ pub(crate) async fn compute(
     };
     let Ok(permit) = state.slots.clone().acquire_owned().await else {
         guard.answered = true;
-        return overloaded("the service is shutting down");
+        return busy("the service is shutting down");
     };
     let limit = WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
         .cancelled_by(flag)

@@ -565,3 +565,22 @@ async fn degrees_leave_a_prismatic_joint_in_metres() {
         "the metre entries were scaled"
     );
 }
+
+/// A full work queue answers the form with the page itself (503, Retry-After): the
+/// values are kept and the reason is shown, so a browser without JavaScript does not
+/// lose the form to a problem+json document (issue #14's note left this open).
+#[tokio::test]
+async fn a_full_queue_answers_with_the_page_and_keeps_the_values() {
+    let router = app_with(ServiceConfig {
+        max_concurrent: 0,
+        max_queue: 0,
+        ..ServiceConfig::default()
+    });
+    let (status, html) = send(router, "POST", "/", encode(&PELICAN), &[]).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+    assert!(html.contains("<form id=\"form\""), "the page, not JSON");
+    assert!(html.contains("the server is busy"), "the reason");
+    assert!(html.contains("value=\"0.5, 0.4\""), "q_d kept");
+    assert!(html.contains("value=\"150, 15\""), "u_max kept");
+    assert!(!html.contains("id=\"result\""), "nothing was run");
+}

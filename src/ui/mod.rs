@@ -24,7 +24,7 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use crate::execute::{self, Kind};
-use crate::service::{AppState, compute};
+use crate::service::{AppState, compute_or};
 use crate::work::WorkLimit;
 use form::FormState;
 
@@ -576,7 +576,22 @@ pub(crate) async fn submit(
         }
     };
     if slow {
-        compute(&state, move |limit| run(page, limit)).await
+        // A full queue answers with the page itself (503, Retry-After), every value
+        // kept and nothing run, so that a browser without JavaScript keeps the form.
+        let mut busy_page = Page::new(page.form.clone(), page.auth_on);
+        busy_page.tips = page.tips.clone();
+        let busy = move |why: &str| {
+            busy_page.general_errors.push(format!(
+                "the server is busy ({why}): nothing was run and your values are kept; submit again in a moment"
+            ));
+            let mut r = busy_page.render_response(StatusCode::SERVICE_UNAVAILABLE);
+            r.headers_mut().insert(
+                header::RETRY_AFTER,
+                axum::http::HeaderValue::from_static("1"),
+            );
+            r
+        };
+        compute_or(&state, move |limit| run(page, limit), busy).await
     } else {
         run(page, &WorkLimit::none())
     }
