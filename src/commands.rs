@@ -251,7 +251,8 @@ pub fn tune_gravity_within(
         bounds: BoundsReport {
             detail: Some(p.model.detail.clone()),
             ..BoundsReport::from(&p.bounds)
-        },
+        }
+        .with_motors(p.motors.as_ref()),
         verification,
         payload_verifications,
         motors: p.motors.as_ref().map(|m| m.report()),
@@ -430,7 +431,8 @@ pub fn check_response(p: &CheckProblem) -> crate::outcome::CheckResponse {
     crate::outcome::CheckResponse {
         certified: stability.certified,
         reasons: stability.reasons.clone(),
-        bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref()),
+        bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref())
+            .with_motors(p.motors.as_ref()),
         stability,
     }
 }

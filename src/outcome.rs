@@ -37,11 +37,18 @@ impl BoundsReport {
     pub fn with_detail(b: &RobotBounds, model: Option<&ModelContext>) -> Self {
         Self {
             detail: model.map(|m| m.detail.clone()),
-            reflected_inertia: model
-                .map(|m| m.robot.bare.armature.clone())
-                .filter(|a| !a.is_empty()),
             ..Self::from(b)
         }
+    }
+
+    /// The report of bounds shifted by the motors' reflected inertia (the
+    /// validation's `with_reflected_inertia`), which it then lists; unchanged
+    /// without motors or with no rotor inertia.
+    pub fn with_motors(mut self, motors: Option<&crate::laws::arimoto::motors::Motors>) -> Self {
+        self.reflected_inertia = motors
+            .map(|m| m.reflected_inertia())
+            .filter(|d| d.iter().any(|x| *x > 0.0));
+        self
     }
 }
 

@@ -429,3 +429,37 @@ fn a_rotor_inertia_at_a_low_gear_ratio_is_not_certified() {
     assert!(!low.certified);
     assert_eq!(low.reasons, ["arimoto.rotor_coupling"]);
 }
+
+/// Regression (probe): when no candidate met the aims, the tuner's objective was
+/// index.max(1)·1e3 + overshoot + torque, flat in the index below 1 and blind to the
+/// settling time, so Nelder–Mead walked from a grid point that settled in 3.24 s (of
+/// 3) down to bandwidths near 0.8 rad/s that never settle. It now grows with how far
+/// each aim is missed: the search ends among candidates that settle.
+#[test]
+fn the_tuner_searches_toward_the_aims_when_none_is_met() {
+    use gaintune::contract::TuneOutcome;
+    let request = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15], "motors": {"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50, "rotor_inertia": 1e-4}}"#;
+    let TuneOutcome::GravityCompensated(r) = common::tune_outcome(request) else {
+        panic!("a gravity tune");
+    };
+    let candidates = &r.tuning.candidates;
+    let best_grid = candidates[..15]
+        .iter()
+        .filter_map(|c| c.settling_time)
+        .fold(f64::INFINITY, f64::min);
+    assert!(best_grid.is_finite(), "some grid point settles");
+    let last = candidates.last().expect("candidates");
+    assert!(
+        last.settling_time.is_some(),
+        "the search ended at ω = {} that never settles",
+        last.bandwidth
+    );
+    let searched: Vec<f64> = candidates[15..]
+        .iter()
+        .filter_map(|c| c.settling_time)
+        .collect();
+    assert!(
+        searched.len() * 2 >= candidates.len() - 15,
+        "most searched candidates settle"
+    );
+}

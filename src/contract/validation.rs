@@ -411,7 +411,10 @@ fn with_reflected_inertia(
     let shifted = match bounds.with_constant_diagonal(lo, hi) {
         Ok(b) => b,
         Err(e) => {
-            c.push("/motors/rotor_inertia", e.to_string());
+            c.push(
+                "/motors/rotor_inertia",
+                format!("the reflected inertia N²J_m (largest {hi:e} kg m²) takes the bounds of M + D out of gaintune's range: {e}"),
+            );
             return None;
         }
     };

@@ -493,6 +493,12 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         .as_ref()
         .is_some_and(|l| peak.iter().zip(l).any(|(p, l)| p > l));
     let mut notes = Vec::new();
+    if !problem.plant.armature.is_empty() {
+        notes.push(format!(
+            "the simulated arm carries the rotors' reflected inertia N²J_m = {:?} on M's diagonal (motors.rotor_inertia)",
+            problem.plant.armature
+        ));
+    }
     match run.stop {
         StopReason::Diverged => notes.push(format!(
             "diverged at t = {t_reached:.6} s: the state left |x| ≤ {DIVERGENCE_LIMIT:e} or became non-finite"

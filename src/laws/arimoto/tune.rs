@@ -352,6 +352,13 @@ pub fn controller(law: LawName, gains: &GravityCompensatedGains) -> Gains {
 }
 
 /// Simulates `gains` on every plant; the worst figures over them.
+/// The tuner's objective for a candidate that misses an aim starts here (above any
+/// admissible candidate's index, which is a few units at most)...
+const MISSED_AIMS: f64 = 1e3;
+/// ...and grows by this per unit of aim missed (relative lateness, 10× the excess
+/// overshoot, the excess torque ratio, 1 for failing conditions).
+const MISSED_AIMS_SLOPE: f64 = 1e2;
+
 fn verify(
     task: &GravityTuneTask<'_>,
     settings: &GravityTuneSettings,
@@ -493,6 +500,7 @@ pub fn tune(
             && overshoot_ratio <= settings.max_overshoot
             && torque_ratio <= 1.0;
         let admissible = meets_aims && certificate.certified;
+        let certificate_holds = certificate.conditions_hold;
         result.candidates.push(GravityCandidate {
             bandwidth: omega,
             damping_ratio: zeta,
@@ -510,11 +518,25 @@ pub fn tune(
             pareto: false,
         });
         // The search's objective: the index, penalised when the aims are not met
-        // (a blocker common to every candidate does not steer the search).
+        // (a blocker common to every candidate does not steer the search) by how far
+        // they are missed, so that the search moves toward meeting them. (It was
+        // index.max(1)·1e3 + overshoot + torque: flat in the index below 1 and blind
+        // to the settling time, it walked a probe's Pelican from a grid point that
+        // settled in 3.24 s of 3 down to slow gains that never settled.)
         if meets_aims {
             index
         } else {
-            index.max(1.0) * 1e3 + overshoot_ratio + torque_ratio
+            let late = match settling_time {
+                Some(t) => ((t - settings.settle_within) / settings.settle_within).max(0.0),
+                // Never settled within the run (settle_within + 1 s): later than any
+                // time it could report.
+                None => 1.0 + 1.0 / settings.settle_within,
+            };
+            let missed = late
+                + 10.0 * (overshoot_ratio - settings.max_overshoot).max(0.0)
+                + (torque_ratio - 1.0).max(0.0)
+                + if certificate_holds { 0.0 } else { 1.0 };
+            MISSED_AIMS + MISSED_AIMS_SLOPE * missed + index
         }
     };
     let runs_per = task.plants.len().max(1);
