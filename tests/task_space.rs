@@ -505,7 +505,11 @@ fn gains_below_the_floor_are_refused_by_their_entry() {
 /// no design there, and an admissible search stops at its first admissible ω.
 #[test]
 fn tune_refuses_a_nearly_singular_start_and_stops_at_the_first_admissible_bandwidth() {
-    let tune = |extra: &str| pelican(r#""law2": 0"#, extra).replace(r#", "law2": 0"#, "");
+    let tune = |extra: &str| {
+        format!(
+            r#"{{"robot": {{"preset": "pelican"}}, "controller": {{"law": "task_space_pid", "task_axes": ["x", "y"]}}, "q0": [0.3, 0.5], "y_d": [0.3, 0.2]{extra}}}"#
+        )
+    };
     let near = answer(
         Kind::Tune,
         &tune("").replace(r#""q0": [0.3, 0.5]"#, r#""q0": [0.3, 1e-7]"#),

@@ -583,17 +583,10 @@ fn simulate_for(
         torque_limit_exceeded,
         singularity: SingularityWatch {
             at_start: sigma0,
-            least: watch.sigma.0.min(sigma0),
-            least_at: if watch.sigma.0 < sigma0 {
-                watch.sigma.1
-            } else {
-                0.0
-            },
-            least_q: if watch.sigma.0 < sigma0 {
-                watch.sigma.2.clone()
-            } else {
-                p.q0.clone()
-            },
+            // The watch read q0 at t = 0 first, so its least is at most σ_min(J(q0)).
+            least: watch.sigma.0,
+            least_at: watch.sigma.1,
+            least_q: watch.sigma.2.clone(),
             at_end: watch.sigma_end,
             nonsingular,
         },
