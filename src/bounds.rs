@@ -29,15 +29,21 @@ pub enum BoundsMethod {
     Sound,
     /// Estimates from sampling a model: may under-estimate; never a guarantee.
     Sampled,
+    /// Recorded with a model's hash by an earlier `bounds` run, and not proved for
+    /// this request (its search ran out of the work limit before every box was
+    /// within the recorded values): never certifies (`bounds.recorded_not_proved`).
+    /// A record the search proves is [`BoundsMethod::Sound`].
+    Recorded,
 }
 
 impl BoundsMethod {
-    /// The contract's name: `given`, `sound` or `sampled`.
+    /// The contract's name: `given`, `sound`, `sampled` or `recorded`.
     pub fn name(self) -> &'static str {
         match self {
             BoundsMethod::Given => "given",
             BoundsMethod::Sound => "sound",
             BoundsMethod::Sampled => "sampled",
+            BoundsMethod::Recorded => "recorded",
         }
     }
 
@@ -50,6 +56,9 @@ impl BoundsMethod {
             BoundsMethod::Sound => "guaranteed: the bounds are proved upper bounds of the model",
             BoundsMethod::Sampled => {
                 "estimate only: sampled bounds may under-estimate the suprema, so this is not a guarantee"
+            }
+            BoundsMethod::Recorded => {
+                "conditional: holds if the recorded bounds are true bounds of the model; the search that proves a record did not finish within the request's work limit, so they are a claim, not a proof"
             }
         }
     }
@@ -119,6 +128,8 @@ pub struct RobotBounds {
     coriolis_bound: f64,
     gravity_lipschitz: f64,
     inertia_derivative_bound: Option<f64>,
+    /// g_max,i ≥ sup_q |gᵢ(q)|, N m per joint, when given (bounds without a model).
+    gravity_torque_max: Option<Vec<f64>>,
     method: BoundsMethod,
 }
 
@@ -194,8 +205,18 @@ impl RobotBounds {
             coriolis_bound: input.k_c,
             gravity_lipschitz: input.k_g,
             inertia_derivative_bound: input.k_m,
+            gravity_torque_max: None,
             method,
         })
+    }
+
+    /// These bounds with a per-joint bound on the gravity torque, g_max,i ≥
+    /// sup_q |gᵢ(q)| (N m; `robot.bounds.gravity_max`, validated by the contract: one
+    /// finite entry ≥ 0 per joint): what a torque limit's statics are checked against
+    /// when there is no model (`commands::finish_certificate`).
+    pub fn with_gravity_torque_max(mut self, gravity_max: Vec<f64>) -> Self {
+        self.gravity_torque_max = Some(gravity_max);
+        self
     }
 
     /// The bounds of M + D for a constant diagonal D ⪰ 0 with entries in
@@ -221,6 +242,18 @@ impl RobotBounds {
             },
             self.method,
         )
+        .map(|b| Self {
+            gravity_torque_max: self.gravity_torque_max.clone(),
+            ..b
+        })
+    }
+
+    /// The same bounds under another method: recorded bounds once a search has
+    /// proved them ([`BoundsMethod::Sound`]) or failed to within the request's work
+    /// limit ([`BoundsMethod::Recorded`]).
+    pub fn with_method(mut self, method: BoundsMethod) -> Self {
+        self.method = method;
+        self
     }
 
     /// Number of joints n.
@@ -246,6 +279,10 @@ impl RobotBounds {
     /// k_m, kg m²/rad: bound on the inertia derivative, ‖Σ_k x_k ∂M/∂q_k‖₂ ≤ k_m‖x‖.
     pub fn inertia_derivative_bound(&self) -> Option<f64> {
         self.inertia_derivative_bound
+    }
+    /// g_max,i ≥ sup_q |gᵢ(q)|, N m per joint, when given with bounds-only robots.
+    pub fn gravity_torque_max(&self) -> Option<&[f64]> {
+        self.gravity_torque_max.as_deref()
     }
     /// How these bounds were obtained.
     pub fn method(&self) -> BoundsMethod {

@@ -427,14 +427,114 @@ fn check_under(p: &CheckProblem, disturbance: Option<&Disturbance>) -> Stability
 
 /// [`check`] as the `check` response: the verdict, the bounds used, the certificate.
 pub fn check_response(p: &CheckProblem) -> crate::outcome::CheckResponse {
-    let stability = check(p);
+    check_response_within(p, &WorkLimit::none())
+}
+
+/// [`check_response`] within the request's work limit. With a torque limit on a
+/// model, the motion between start and target is simulated too
+/// ([`torque_runs`]): no theorem bounds the torque there.
+pub fn check_response_within(p: &CheckProblem, limit: &WorkLimit) -> crate::outcome::CheckResponse {
+    let disturbance = disturbance_of(p, None);
+    let mut stability = check_under(p, disturbance.as_ref());
+    let runs = torque_runs(p, disturbance.as_ref(), &mut stability, limit);
+    let mut runs = runs.into_iter();
+    let verification = runs.next();
     crate::outcome::CheckResponse {
         certified: stability.certified,
         reasons: stability.reasons.clone(),
         bounds: BoundsReport::with_detail(&p.bounds, p.model.as_ref())
             .with_motors(p.motors.as_ref()),
+        verification,
+        payload_verifications: runs.collect(),
         stability,
     }
+}
+
+/// The torque along the motion of a `check` with `u_max` on a model (issue #26):
+/// the theorems assume the commanded torque is delivered, and no condition bounds
+/// it between the start and the target (the statics at both ends are conditions),
+/// so the closed loop is simulated as `tune` verifies it (dopri5, 5 s, the
+/// plant clipped at u_max), with the nominal payload and at each end of the payload
+/// range. A run whose commanded torque exceeds u_max withholds the certificate
+/// (`verification.torque_limit_exceeded`), as does one that diverges or cannot run
+/// within the work limit (`verification.diverged`, `verification.not_run`,
+/// `verification.budget_exhausted`): then the motion was not checked. Not settling
+/// within the run is only noted (a slow integral is within the theorem). This is
+/// numerical evidence for the run from this q0, not a proof, and the certificate's
+/// assumptions say so.
+fn torque_runs(
+    p: &CheckProblem,
+    disturbance: Option<&Disturbance>,
+    stability: &mut StabilityReport,
+    limit: &WorkLimit,
+) -> Vec<crate::sim::SimulationReport> {
+    let (Some(model), Some(_), Some(q_d)) = (&p.model, &p.u_max, &p.q_d) else {
+        return Vec::new();
+    };
+    let task = check_task(p, disturbance);
+    let [lo, hi] = model.robot.payload_range;
+    let plants: Vec<Option<f64>> = if hi > lo {
+        vec![None, Some(lo), Some(hi)]
+    } else {
+        vec![None]
+    };
+    stability.assumptions.push("the commanded torque stays within u_max between the start and the target: no condition bounds it there; the closed loop was simulated from this q0 (the nominal payload and each end of the payload range), numerical evidence for this run, not a proof");
+    let mut reports = Vec::new();
+    for plant_payload in plants {
+        let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
+        settings.plant_payload = plant_payload;
+        let payload = plant_payload.unwrap_or(model.robot.payload_mass);
+        let problem = sim_problem(
+            model,
+            Arc::clone(&p.gains),
+            q_d,
+            &task,
+            &settings,
+            stability,
+            None,
+            limit,
+        );
+        match crate::sim::simulate(&problem) {
+            Ok(mut r) => {
+                r.plant_payload = Some(payload);
+                use crate::sim::Status;
+                if r.metrics.torque_limit_exceeded {
+                    stability.block(
+                        "verification.torque_limit_exceeded",
+                        format!(
+                            "not certified: simulated with a {payload} kg payload, the commanded torque exceeds u_max during the motion (peak torques [{}] N m), so the loop that runs is the clipped one, which no theorem here covers",
+                            r.metrics
+                                .peak_torque
+                                .iter()
+                                .map(|t| crate::text::num(*t))
+                                .collect::<Vec<_>>()
+                                .join(", ")
+                        ),
+                    );
+                } else if matches!(r.status, Status::Diverged | Status::BudgetExhausted) {
+                    stability.block(
+                        &format!("verification.{}", r.status.name()),
+                        format!(
+                            "not certified: the run with a {payload} kg payload that checks the torque along the motion ended {} ({}), so the motion is unchecked",
+                            r.status.name(),
+                            r.notes.first().map_or("", String::as_str)
+                        ),
+                    );
+                } else if r.status != Status::Settled {
+                    stability.notes.push(format!(
+                        "the torque run with a {payload} kg payload had not settled at {} s: the commanded torque stayed within u_max until then, and at the target it is the statics' (torque.holding_at_target)",
+                        r.t_final
+                    ));
+                }
+                reports.push(r);
+            }
+            Err(e) => stability.block(
+                "verification.not_run",
+                format!("not certified: the torque along the motion could not be simulated ({e})"),
+            ),
+        }
+    }
+    reports
 }
 
 /// What every certificate needs beyond its law's conditions (issue #10), whatever
@@ -503,11 +603,97 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
                 .push("M(q) ≻ 0 for every q (give robot.bounds.lambda_min to have it checked)"),
         },
     }
+    push_holding_torque(report, task);
     report.assumptions.push(if task.disturbance.is_some() {
         "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants)"
     } else {
         "revolute joints, no friction or other disturbance"
     });
+}
+
+/// With a torque limit, the statics every law needs of it (issue #26): at rest at
+/// the target the P and D terms vanish and the integral (Kasac's K_Iν, Arimoto's
+/// ĝ − Cξ) supplies what holds the arm, so the commanded torque there is
+/// g(q_d) + b, the plant's gravity plus the constant bias against its joints (the
+/// simulator's `Plant::bias`; friction is zero at rest). No theorem here covers a
+/// clipped torque, and a target that needs more than u_max is an equilibrium the
+/// clipped loop cannot hold. On a model g(q_d) is computed at every end of the
+/// payload range (gravity is affine in the payload); on bounds alone it is bounded
+/// by `robot.bounds.gravity_max`, and without it the statics cannot be checked and
+/// the certificate is withheld (`torque.gravity_unknown`); without q_d, likewise
+/// (`torque.holding_unknown`). The motion between start and target is not covered
+/// by this: it is an assumption, which a check on a model simulates.
+fn push_holding_torque(report: &mut StabilityReport, task: &Task<'_>) {
+    let Some(u_max) = task.u_max else { return };
+    let Some(q_d) = task.q_d else {
+        report.block(
+            "torque.holding_unknown",
+            "not certified: u_max is given but q_d is not, so the torque that holds the target (g(q_d) + b) cannot be checked against it; give q_d",
+        );
+        return;
+    };
+    let bias = |i: usize| {
+        task.disturbance
+            .and_then(|d| d.plant_bias.get(i))
+            .copied()
+            .unwrap_or(0.0)
+    };
+    // Per joint, the most any payload end needs, and at which end.
+    let needed: Vec<f64> = match (task.model, task.bounds.gravity_torque_max()) {
+        (Some(m), _) => {
+            let ends = m.robot.gravity_at_payload_ends(q_d);
+            (0..u_max.len())
+                .map(|i| {
+                    ends.iter()
+                        .map(|g| (g.get(i).copied().unwrap_or(0.0) + bias(i)).abs())
+                        .fold(0.0, f64::max)
+                })
+                .collect()
+        }
+        (None, Some(g_max)) => (0..u_max.len())
+            .map(|i| g_max.get(i).copied().unwrap_or(0.0) + bias(i).abs())
+            .collect(),
+        (None, None) => {
+            report.block(
+                "torque.gravity_unknown",
+                "not certified: u_max is given, but on bounds without a model the torque gravity asks of each joint is unknown, so holding the target (and, for the gravity-compensated laws, the start) cannot be checked against u_max; give robot.bounds.gravity_max (g_max,i ≥ sup_q |gᵢ(q)|, N m) or a model",
+            );
+            return;
+        }
+    };
+    let used = needed
+        .iter()
+        .zip(u_max)
+        .map(|(t, u)| t / u)
+        .fold(0.0, f64::max);
+    report.push_condition(Condition::greater(
+        "torque.holding_at_target",
+        "statics of every law here: at rest at q_d the law commands g(q_d) + b, the plant's gravity and bias (the theorems assume the commanded torque is delivered; reference notes, gaps)",
+        "maxᵢ |gᵢ(q_d) + bᵢ| / u_max,i < 1, at every end of the payload range (on bounds without a model, (g_max,i + |bᵢ|)/u_max,i): lhs 1, rhs the fraction of u_max that holding the target needs",
+        1.0,
+        used,
+    ));
+    let over: Vec<String> = needed
+        .iter()
+        .zip(u_max)
+        .enumerate()
+        .filter(|(_, (t, u))| t.partial_cmp(u) != Some(std::cmp::Ordering::Less))
+        .map(|(i, (t, u))| {
+            let name = task
+                .model
+                .and_then(|m| m.robot.bare.joints.get(i))
+                .map_or(format!("joint {}", i + 1), |j| {
+                    format!("joint {} ({})", i + 1, j.name)
+                });
+            format!("{name} needs {} N m, u_max {} N m", crate::text::num(*t), u)
+        })
+        .collect();
+    if !over.is_empty() {
+        report.notes.push(format!(
+            "not certified: holding the target needs more torque than u_max allows ({}); the clipped loop cannot hold q_d whatever the gains",
+            over.join("; ")
+        ));
+    }
 }
 
 /// `bounds`: the dynamic bounds of a model robot (the expensive step).

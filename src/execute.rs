@@ -384,8 +384,17 @@ pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> 
             )))
         }
         (Body::Request(raw), Kind::Check) => {
-            let problem = contract::check_problem_within(raw, limit, 1.0)?;
-            Ok(Outcome::Check(Box::new(commands::check_response(&problem))))
+            // A check that simulates the torque along the motion (u_max on a model)
+            // leaves part of the request's time to that run.
+            let share = if raw.u_max.is_some() {
+                contract::BOUNDS_SHARE_BEFORE_SIMULATION
+            } else {
+                1.0
+            };
+            let problem = contract::check_problem_within(raw, limit, share)?;
+            Ok(Outcome::Check(Box::new(commands::check_response_within(
+                &problem, limit,
+            ))))
         }
         (Body::Request(raw), Kind::Simulate) => {
             let problem = contract::simulate_problem_within(raw, limit)?;

@@ -307,6 +307,12 @@ pub struct CheckResponse {
     /// The bounds the conditions were evaluated with (for a model robot, with how
     /// each was found: method, domain, gaps).
     pub bounds: BoundsReport,
+    /// With `u_max` on a model: the closed loop simulated with the nominal payload,
+    /// which checks the commanded torque along the motion (no condition bounds it
+    /// there); null otherwise.
+    pub verification: Option<crate::sim::SimulationReport>,
+    /// The same at each end of the payload range (empty without a range).
+    pub payload_verifications: Vec<crate::sim::SimulationReport>,
     #[serde(flatten)]
     pub stability: StabilityReport,
 }

@@ -129,6 +129,9 @@ impl StabilityReport {
         if report.conditions_hold && bounds_method == BoundsMethod::Sampled {
             report.notes.push("not certified: the conditions hold on sampled bounds, which may under-estimate the robot's suprema; use bounds_method \"sound\" for a certificate".to_string());
         }
+        if bounds_method == BoundsMethod::Recorded {
+            report.notes.push("not certified: the recorded bounds were not proved for this model within the request's work limit (bounds.recorded_not_proved); the conditions are evaluated on them as a claim. Give more time (--work-time-limit, bounds_options.time_limit) or let the service's cache hold the model's bounds, or drop the record to compute them".to_string());
+        }
         report
     }
 
@@ -141,8 +144,10 @@ impl StabilityReport {
             .filter(|c| !c.holds)
             .map(|c| c.id.to_string())
             .collect();
-        if self.bounds_method == BoundsMethod::Sampled {
-            reasons.push("bounds.sampled".into());
+        match self.bounds_method {
+            BoundsMethod::Sampled => reasons.push("bounds.sampled".into()),
+            BoundsMethod::Recorded => reasons.push("bounds.recorded_not_proved".into()),
+            BoundsMethod::Given | BoundsMethod::Sound => {}
         }
         for b in &self.blockers {
             if !reasons.contains(b) {

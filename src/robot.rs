@@ -225,6 +225,23 @@ impl ModelRobot {
             .unwrap_or_else(|_| self.bare.clone())
     }
 
+    /// The gravity torque g(q) of the arm at each end of its payload range (one
+    /// vector when the range is a point), N m per joint: gravity is affine in the
+    /// payload mass, so |gᵢ(q) + c| over the range is largest at an end.
+    pub fn gravity_at_payload_ends(&self, q: &[f64]) -> Vec<Vec<f64>> {
+        let [lo, hi] = self.payload_range;
+        let ends: &[f64] = if hi > lo { &[lo, hi] } else { &[lo] };
+        ends.iter()
+            .filter_map(|&m| self.bare.with_payload(m).ok())
+            .map(|model| {
+                crate::model::dynamics::gravity_torque(&model, q)
+                    .iter()
+                    .copied()
+                    .collect()
+            })
+            .collect()
+    }
+
     /// Computes the bounds (the expensive step: seconds for `sound` on 3+ joints).
     /// Fails only if the model yields bounds outside gaintune's number range.
     pub fn bounds(&self) -> Result<(RobotBounds, ModelBounds), String> {
@@ -288,6 +305,179 @@ impl ModelRobot {
             .collect()
     }
 
+    /// Proves a record of this model's bounds (given with its hash) within `share`
+    /// of the request's work limit: a hash only says which model the numbers claim
+    /// to be of. Each recorded quantity is proved by a sound search that only has to
+    /// show sup ≤ the record (inf ≥ for λ_min) at every end of the payload range
+    /// ([`crate::model::bounds::verify_model_bounds`]), or by the service's cache
+    /// when it holds this model's sound bounds and they are within the record.
+    /// Proved, the bounds are [`BoundsMethod::Sound`]; not proved within the limit,
+    /// [`BoundsMethod::Recorded`] (a claim, which never certifies); a `sampled`
+    /// record stays sampled (its values are estimates, nothing to prove). A state
+    /// beyond the record is an error ([`RecordError::Refuted`]).
+    pub fn prove_record(
+        &self,
+        b: &RobotBounds,
+        limit: &crate::work::WorkLimit,
+        share: f64,
+    ) -> Result<(RobotBounds, BoundsDetail), RecordError> {
+        use crate::model::bounds::{ClaimVerdict, QuantityBound, SearchStatus};
+        let recorded: crate::model::bounds::RecordedBounds = [
+            Some(b.mass_matrix_max_eigenvalue()),
+            b.mass_matrix_min_eigenvalue(),
+            Some(b.coriolis_bound()),
+            Some(b.gravity_lipschitz()),
+            b.inertia_derivative_bound(),
+        ];
+        let hash = self.model_hash();
+        if self.method == Method::Sampled {
+            let detail = BoundsDetail::recorded(self, b, SearchStatus::Recorded);
+            return Ok((b.clone().with_method(BoundsMethod::Sampled), detail));
+        }
+        let cache = limit.bounds_cache();
+        let record_key = format!("record:{hash}:{recorded:?}");
+        if let Some((_, mb)) = cache.and_then(|c| c.get(&record_key)) {
+            let mut detail = BoundsDetail::new(self, &mb);
+            detail.from_cache = true;
+            detail.guarantee = RECORD_PROVED;
+            return Ok((b.clone().with_method(BoundsMethod::Sound), detail));
+        }
+        if let Some(tightest) = cache.and_then(|c| c.tightest_sound(&hash))
+            && recorded
+                .iter()
+                .zip(&tightest)
+                .enumerate()
+                .all(|(i, (r, t))| match r {
+                    None => true,
+                    Some(r) if i == 1 => *r <= *t,
+                    Some(r) => *r >= *t,
+                })
+        {
+            let mut detail = BoundsDetail::recorded(self, b, SearchStatus::Proved);
+            detail.from_cache = true;
+            detail.guarantee = RECORD_PROVED;
+            detail.notes = vec![format!(
+                "proved: every recorded value is within this model's sound bounds that the service computed earlier ({tightest:?})"
+            )];
+            return Ok((b.clone().with_method(BoundsMethod::Sound), detail));
+        }
+        let models = self.payload_end_models().map_err(RecordError::Model)?;
+        let proof = crate::model::bounds::verify_model_bounds(
+            &models,
+            &recorded,
+            &self.settings,
+            limit,
+            share,
+        )
+        .map_err(|e| RecordError::Model(e.to_string()))?;
+        if let Some((field, c)) = proof.refuted() {
+            return Err(RecordError::Refuted {
+                field,
+                value: c.estimate,
+                recorded: c.recorded,
+                at_q: c.at_q.clone(),
+                at_payload: c.at_payload,
+            });
+        }
+        let quantity = |i: usize| -> QuantityBound {
+            match &proof.quantities[i] {
+                Some(c) => QuantityBound {
+                    value: c.recorded,
+                    estimate: c.estimate,
+                    relative_gap: if c.estimate.abs() > 0.0 {
+                        (c.recorded - c.estimate).abs() / c.estimate.abs()
+                    } else {
+                        0.0
+                    },
+                    at_q: c.at_q.clone(),
+                    at_x: c.at_x.clone(),
+                    at_payload: c.at_payload,
+                    evaluations: c.evaluations,
+                    status: if c.verdict == ClaimVerdict::Proved {
+                        SearchStatus::Proved
+                    } else {
+                        SearchStatus::Recorded
+                    },
+                },
+                None => QuantityBound {
+                    value: 0.0,
+                    estimate: 0.0,
+                    relative_gap: 0.0,
+                    at_q: Vec::new(),
+                    at_x: None,
+                    at_payload: None,
+                    evaluations: 0,
+                    status: SearchStatus::Recorded,
+                },
+            }
+        };
+        let mb = ModelBounds {
+            dof: self.bare.dof(),
+            method: Method::Sound,
+            lambda_max: quantity(0),
+            lambda_min: quantity(1),
+            k_c: quantity(2),
+            k_g: quantity(3),
+            k_m: quantity(4),
+            domain: proof.domain.clone(),
+            domain_kind: self.settings.domain,
+            tolerance: self.settings.tolerance,
+            elapsed: proof.elapsed,
+            quantity_elapsed: [std::time::Duration::ZERO; 5],
+            cut: proof.cut.clone(),
+        };
+        let mut detail = BoundsDetail::new(self, &mb);
+        detail
+            .notes
+            .retain(|n| !n.starts_with("lambda_min: no positive"));
+        if b.mass_matrix_min_eigenvalue().is_none() {
+            detail
+                .notes
+                .push("lambda_min: not in the record, so M ≻ 0 is not proved".to_string());
+        }
+        if proof.proved() {
+            detail.guarantee = RECORD_PROVED;
+            if let Some(cache) = cache {
+                cache.insert(record_key, (b.clone(), mb));
+            }
+            Ok((b.clone().with_method(BoundsMethod::Sound), detail))
+        } else {
+            detail.guarantee = RECORD_NOT_PROVED;
+            for (name, c) in crate::model::bounds::QUANTITY_NAMES
+                .iter()
+                .zip(&proof.quantities)
+            {
+                if let Some(crate::model::bounds::ClaimProof {
+                    verdict: ClaimVerdict::Unresolved { bound },
+                    recorded,
+                    evaluations,
+                    ..
+                }) = c
+                {
+                    detail.notes.push(format!(
+                        "{name}: the record {recorded} was not proved: after {evaluations} boxes the search's sound bound was {bound}; raise bounds_options.max_boxes or time_limit (and the request's work limit), or drop the record to compute the bounds"
+                    ));
+                }
+            }
+            Ok((b.clone().with_method(BoundsMethod::Recorded), detail))
+        }
+    }
+
+    /// The bare model at each end of the payload range (one model when the range
+    /// is a point), with the payload mass when the robot has a payload.
+    fn payload_end_models(&self) -> Result<Vec<(Model, Option<f64>)>, String> {
+        let [lo, hi] = self.payload_range;
+        let mut ends = vec![lo];
+        if hi > lo {
+            ends.push(hi);
+        }
+        let with_payload = self.payload_range != [0.0, 0.0];
+        ends.into_iter()
+            .map(|m| Ok((self.bare.with_payload(m)?, with_payload.then_some(m))))
+            .collect::<Result<Vec<_>, crate::model::ModelError>>()
+            .map_err(|e| e.to_string())
+    }
+
     /// The [`BoundsCache`] key: the model hash and the search settings.
     fn cache_key(&self) -> String {
         format!("{}:{:?}", self.model_hash(), self.settings)
@@ -298,17 +488,7 @@ impl ModelRobot {
         limit: &crate::work::WorkLimit,
         share: f64,
     ) -> Result<(RobotBounds, ModelBounds), String> {
-        let [lo, hi] = self.payload_range;
-        let mut ends = vec![lo];
-        if hi > lo {
-            ends.push(hi);
-        }
-        let with_payload = self.payload_range != [0.0, 0.0];
-        let models = ends
-            .into_iter()
-            .map(|m| Ok((self.bare.with_payload(m)?, with_payload.then_some(m))))
-            .collect::<Result<Vec<_>, crate::model::ModelError>>()
-            .map_err(|e| e.to_string())?;
+        let models = self.payload_end_models()?;
         let detail = model_bounds(&models, self.method, &self.settings, limit, share)
             .map_err(|e| e.to_string())?;
         let method = match self.method {
@@ -762,10 +942,35 @@ impl BoundsDetail {
     }
 }
 
+/// The `guarantee` of a bounds record that was proved for the request.
+const RECORD_PROVED: &str = "sound: recorded values, each proved for this request an upper bound (lower for lambda_min) over the joint domain and payload range by a search that stopped when every box was within it";
+/// The `guarantee` of a bounds record that was not.
+const RECORD_NOT_PROVED: &str = "recorded: the values of an earlier bounds run of this model (same model hash), not proved within the request's work limit; a certificate on them is withheld (bounds.recorded_not_proved)";
+
+/// Why a bounds record cannot be used.
+#[derive(Debug, Clone, PartialEq)]
+pub enum RecordError {
+    /// A state of the model exceeds the record (below it, for λ_min).
+    Refuted {
+        field: &'static str,
+        value: f64,
+        recorded: f64,
+        at_q: Vec<f64>,
+        at_payload: Option<f64>,
+    },
+    /// The model's payload or domain cannot be built (a message).
+    Model(String),
+}
+
 impl BoundsDetail {
-    /// The detail of bounds given back with the model's hash (not recomputed): each
-    /// quantity the recorded value (status `recorded`), a missing λ_min or k_m as 0.
-    pub fn recorded(robot: &ModelRobot, b: &RobotBounds) -> Self {
+    /// The detail of bounds given back with the model's hash, not searched (a
+    /// `sampled` record, or one proved by the cache): each quantity the recorded
+    /// value with `status`, a missing λ_min or k_m as 0.
+    pub fn recorded(
+        robot: &ModelRobot,
+        b: &RobotBounds,
+        status: crate::model::bounds::SearchStatus,
+    ) -> Self {
         let quantity = |value: f64| QuantityBound {
             value,
             estimate: value,
@@ -774,10 +979,10 @@ impl BoundsDetail {
             at_x: None,
             at_payload: None,
             evaluations: 0,
-            status: crate::model::bounds::SearchStatus::Recorded,
+            status,
         };
         let mut notes = vec![format!(
-            "recorded: these bounds were given with this model's hash and not recomputed; a certificate on them holds if they are true bounds (as `gaintune bounds` computed them for {})",
+            "recorded: these bounds were given with the model hash of {}",
             robot.source
         )];
         if b.mass_matrix_min_eigenvalue().is_none() {
@@ -899,6 +1104,35 @@ impl BoundsCache {
             entries.pop_front();
         }
         entries.push_back((key, value));
+    }
+
+    /// Per quantity (λ_max, λ_min, k_c, k_g, k_m), the tightest value among the
+    /// complete sound results held for the model `hash` under any search settings
+    /// (each is proved, so the tightest of each is too); `None` when none is held.
+    pub fn tightest_sound(&self, hash: &str) -> Option<[f64; 5]> {
+        let prefix = format!("{hash}:");
+        let entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        entries
+            .iter()
+            .filter(|(k, (_, d))| k.starts_with(&prefix) && d.method == Method::Sound)
+            .map(|(_, (_, d))| {
+                [
+                    d.lambda_max.value,
+                    d.lambda_min.value,
+                    d.k_c.value,
+                    d.k_g.value,
+                    d.k_m.value,
+                ]
+            })
+            .reduce(|a, b| {
+                [
+                    a[0].min(b[0]),
+                    a[1].max(b[1]),
+                    a[2].min(b[2]),
+                    a[3].min(b[3]),
+                    a[4].min(b[4]),
+                ]
+            })
     }
 
     /// Requests answered from the cache so far.

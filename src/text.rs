@@ -43,6 +43,14 @@ pub fn check(response: &crate::outcome::CheckResponse) -> String {
     verdict(&mut out, response.certified, &response.reasons);
     out.push_str(&bounds_line(&response.bounds));
     out.push_str(&stability(&response.stability));
+    if let Some(v) = &response.verification {
+        out.push_str("\ntorque along the motion (closed loop on the model, clipped at u_max):\n");
+        out.push_str(&simulation(v));
+    }
+    for v in &response.payload_verifications {
+        out.push_str("\ntorque along the motion at an end of the payload range:\n");
+        out.push_str(&simulation(v));
+    }
     out
 }
 

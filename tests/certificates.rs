@@ -126,7 +126,7 @@ fn k_p_from_u_max_keeps_the_initial_torque_within_the_limit_with_kp_bar() {
     // Paper constants with K̄_P = 350 (Kasac Sec. 5, case 2) and u_max = 400 N m:
     // (57) alone would command (K_P + K̄_P e^{−Δ²/(2σ_P)})|Δ| > u_max at t = 0.
     let r = tune_json(&format!(
-        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp_bar": 350, "sigma_p": 0.5, "s_max": 0.5}},
+        r#"{{"robot": {KASAC_BOUNDS_WITH_GRAVITY}, "controller": {{"kp_bar": 350, "sigma_p": 0.5, "s_max": 0.5}},
             "q_d": [{}, {}], "u_max": 400}}"#,
         KASAC_Q_D[0], KASAC_Q_D[1]
     ));
@@ -174,7 +174,7 @@ fn a_proportional_torque_that_peaks_after_the_start_is_caught() {
     // The review's case: u_max 100, Δ = 1, K̄_P = 5000, σ_P = 0.05: u(0) ≈ 100 with
     // K_P = 99.77, but ψ_P(x)x reaches ~700 at x ≈ 0.22.
     let r = check_json(
-        r#"{"robot": {"bounds": {"dof": 1, "lambda_max": 1, "k_c": 0, "k_g": 1}},
+        r#"{"robot": {"bounds": {"dof": 1, "lambda_max": 1, "k_c": 0, "k_g": 1, "gravity_max": 1}},
             "controller": {"kp": 99.77, "kp_bar": 5000, "sigma_p": 0.05, "kd": 100, "ki": 1}, "q_d": 1, "u_max": 100}"#,
     );
     assert!(!r.certified);
@@ -184,7 +184,7 @@ fn a_proportional_torque_that_peaks_after_the_start_is_caught() {
     );
     // K_P from u_max is shaped for the peak: then the condition holds.
     let t = tune_json(
-        r#"{"robot": {"bounds": {"dof": 1, "lambda_max": 1, "k_c": 0, "k_g": 1}},
+        r#"{"robot": {"bounds": {"dof": 1, "lambda_max": 1, "k_c": 0, "k_g": 1, "gravity_max": 1}},
             "controller": {"kp_bar": 50, "sigma_p": 0.05}, "q_d": 1, "u_max": 100}"#,
     );
     assert!(t.certified, "{:?}", t.reasons);
@@ -194,7 +194,7 @@ fn a_proportional_torque_that_peaks_after_the_start_is_caught() {
 fn given_gains_whose_initial_torque_exceeds_u_max_are_not_certified() {
     // The issue's case: paper gains of case 2 with u_max 160: u(0) = 268 and 282 N m.
     let r = check_json(&format!(
-        r#"{{"robot": {KASAC_BOUNDS}, "controller": {{"kp": 150, "kp_bar": 350, "sigma_p": 0.5, "kd": 44.8, "ki": 367.1}},
+        r#"{{"robot": {KASAC_BOUNDS_WITH_GRAVITY}, "controller": {{"kp": 150, "kp_bar": 350, "sigma_p": 0.5, "kd": 44.8, "ki": 367.1}},
             "q_d": [{}, {}], "u_max": 160}}"#,
         KASAC_Q_D[0], KASAC_Q_D[1]
     ));
@@ -630,9 +630,11 @@ fn recorded_bounds_are_reused_only_for_the_model_they_were_computed_for() {
     assert!(response.certified, "{:?}", response.reasons);
     let detail = response.bounds.detail.as_ref().expect("a model's detail");
     assert_eq!(detail.model_hash, hash);
-    assert_eq!(detail.k_c.status.name(), "recorded");
+    // Issue #26: a record is proved for the request (it was computed by a sound
+    // search, so the proof search reaches it), and is then sound.
+    assert_eq!(detail.k_c.status.name(), "proved");
     assert_eq!(response.bounds.k_c, computed.k_c);
-    assert_eq!(response.stability.bounds_method.name(), "given");
+    assert_eq!(response.stability.bounds_method.name(), "sound");
     // Another payload is another model: refused at the hash, naming it.
     let wrong = invalid(&check(&format!(
         r#"{{"preset": "pelican", "payload": {{"mass": 1}}, "bounds": {record}}}"#

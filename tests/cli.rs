@@ -318,7 +318,9 @@ fn a_zero_step_cannot_be_tuned() {
 fn tune_needs_kp_or_a_torque_limit() {
     assert_invalid("tune", &tune_body(r#"{}"#, ""), &["/controller/kp"]);
     let o = run(&["tune", "-"], &tune_body(r#"{}"#, r#", "u_max": 300"#));
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // Without a model or robot.bounds.gravity_max the statics of the limit cannot be
+    // checked (issue #26): valid, not certified.
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert_eq!(v["gains"]["kp_source"], "torque_limit_eq57");
     // Kasac (57): k_P = u_max/q_d,max = 300/1.05.

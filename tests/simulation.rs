@@ -569,7 +569,12 @@ fn simulate_on_a_urdf_computes_sound_bounds_only_when_asked() {
     );
     let given = problem(&recorded);
     assert!(!given.bounds_not_asked);
-    assert!(given.model.detail.guarantee.starts_with("recorded"));
+    // Issue #26: the record is proved for the request (a sound search reached it).
+    assert!(
+        given.model.detail.guarantee.starts_with("sound"),
+        "{}",
+        given.model.detail.guarantee
+    );
 }
 
 /// Regression (issue #15's restructuring): the overshoot and the peak torque were

@@ -296,6 +296,13 @@ pub struct RawBounds {
     pub k_c: Option<f64>,
     pub k_g: Option<f64>,
     pub k_m: Option<f64>,
+    /// Bounds without a model: g_max,i ≥ sup_q |gᵢ(q)|, N m per joint (a number: the
+    /// same for every joint), the most torque gravity can ask of joint i. With a
+    /// torque limit `u_max`, the statics are checked against it (holding the target,
+    /// and the gravity-compensated laws' start torque); without it they cannot be,
+    /// and the certificate is withheld (`torque.holding_unknown`). A model's gravity
+    /// is computed instead (refused with a model).
+    pub gravity_max: Option<PerJoint>,
     /// With a model (`preset`/`urdf`): the `detail.model_hash` of the `bounds` run
     /// these numbers come from. The model is loaded (for the model's conditions and
     /// the verification) but its bounds are not recomputed; a hash that does not

@@ -163,14 +163,39 @@ fn resolve_robot(
                 );
                 return None;
             }
-            let detail = crate::robot::BoundsDetail::recorded(&robot, &b);
-            Some((
-                b,
-                Some(ModelContext {
-                    robot: *robot,
-                    detail,
-                }),
-            ))
+            // A record is a claim: prove it within the request's limit (or find it
+            // refuted), else certify nothing on it.
+            match robot.prove_record(&b, limit, share) {
+                Ok((b, detail)) => Some((
+                    b,
+                    Some(ModelContext {
+                        robot: *robot,
+                        detail,
+                    }),
+                )),
+                Err(crate::robot::RecordError::Refuted {
+                    field,
+                    value,
+                    recorded,
+                    at_q,
+                    at_payload,
+                }) => {
+                    let payload =
+                        at_payload.map_or(String::new(), |m| format!(" with a {m} kg payload"));
+                    c.push(
+                        format!("/robot/bounds/{field}"),
+                        format!(
+                            "is refuted by the model: its value at q = {at_q:?}{payload} is {value}, {} the recorded {recorded}; these are not bounds of this model (run `gaintune bounds` on it)",
+                            if field == "lambda_min" { "below" } else { "beyond" }
+                        ),
+                    );
+                    None
+                }
+                Err(crate::robot::RecordError::Model(e)) => {
+                    c.push("/robot", e);
+                    None
+                }
+            }
         }
         RobotSource::Model(robot) => match robot.bounds_cached(limit, share) {
             Ok((bounds, detail, from_cache)) => {
@@ -232,8 +257,25 @@ fn bounds_from(c: &mut Checker, robot: &RawRobot) -> (Option<RobotBounds>, Optio
         k_g,
         k_m: b.k_m,
     };
+    let gravity_max = match &b.gravity_max {
+        Some(_) if b.model_hash.is_some() => {
+            c.push(
+                "/robot/bounds/gravity_max",
+                "is computed from the model (its g(q) at the target and the start): remove it",
+            );
+            None
+        }
+        Some(g) => c
+            .per_joint("/robot/bounds/gravity_max", g, dof, Sign::NonNegative)
+            .map(Some),
+        None => Some(None),
+    };
     match RobotBounds::validate(input, BoundsMethod::Given) {
-        Ok(bounds) => (Some(bounds), dof),
+        Ok(bounds) => match gravity_max {
+            Some(Some(g)) => (Some(bounds.with_gravity_torque_max(g)), dof),
+            Some(None) => (Some(bounds), dof),
+            None => (None, dof),
+        },
         Err(errors) => {
             for e in errors {
                 c.push(format!("/robot/bounds/{}", e.field()), e.detail());

@@ -236,8 +236,12 @@ pub enum SearchStatus {
     BudgetExhausted,
     /// Sampled: no tolerance applies.
     Sampled,
-    /// Not searched: taken from a bounds record given with the model's hash.
+    /// Not proved: taken from a bounds record given with the model's hash, whose
+    /// proof search ran out of budget before every box was within it.
     Recorded,
+    /// A bounds record proved: its search stopped when every box was within the
+    /// recorded value (the value reported).
+    Proved,
 }
 
 impl SearchStatus {
@@ -247,6 +251,7 @@ impl SearchStatus {
             Self::BudgetExhausted => "budget_exhausted",
             Self::Sampled => "sampled",
             Self::Recorded => "recorded",
+            Self::Proved => "proved",
         }
     }
 }
@@ -1682,8 +1687,22 @@ const PARTS_MEMORY: usize = 64 << 20;
 /// Local ascents from the incumbent: every this many box evaluations, when it moved.
 const ASCENT_EVERY: usize = 1024;
 
+/// The least value a state must reach to refute a claimed bound t: t plus what the
+/// rounding of one f64 evaluation of the quantity could add (a record that equals
+/// the supremum is not refuted by its own rounding).
+fn refutes(t: f64) -> f64 {
+    t + 1e-9 * t.abs() + 1e-12
+}
+
 /// Branch and bound for one quantity on one model; returns (bound, estimate, point,
 /// boxes, status) with the signed convention of [`point_value`].
+///
+/// With a `target` t (signed like the quantity), the search proves or refutes
+/// sup ≤ t instead of tightening: it stops as soon as every box is within t (the
+/// bound returned is then ≤ t: proved), or a state exceeds t (the estimate returned
+/// is then > t: refuted), or the budget runs out (neither). A box is split only
+/// while its bound is above t, so it needs no tolerance and prunes every box that
+/// is already within t, however far its bound is from the supremum.
 fn sound_search(
     model: &Model,
     q: Quantity,
@@ -1691,6 +1710,7 @@ fn sound_search(
     settings: &BoundsSettings,
     phase: &Phase<'_>,
     trig: Option<&TrigForms>,
+    target: Option<f64>,
 ) -> (f64, f64, Vec<f64>, usize, SearchStatus) {
     let n = model.dof();
     let qbox = joint_box(model, domain, q);
@@ -1774,8 +1794,10 @@ fn sound_search(
                 SearchStatus::ToleranceReached,
             );
         };
-        let within =
-            |upper: f64, best: f64| upper - best <= settings.tolerance * best.abs() + floor;
+        let within = |upper: f64, best: f64| match target {
+            Some(t) => upper <= t || best > refutes(t),
+            None => upper - best <= settings.tolerance * best.abs() + floor,
+        };
         if within(top_upper, best.0) {
             return (
                 top_upper,
@@ -1808,8 +1830,12 @@ fn sound_search(
             if top.parts.is_some() {
                 parts_held -= 1;
             }
+            // Splitting q cannot help more once the bound is near its centre term
+            // (or, proving a target, once the centre term itself is above it).
+            let scale = target.unwrap_or(best.0).abs();
             let resolved = top.mode == Mode::DirectionFree
-                && top.upper - top.centre_term <= 0.25 * settings.tolerance * best.0.abs();
+                && (top.upper - top.centre_term <= 0.25 * settings.tolerance * scale
+                    || target.is_some_and(|t| top.centre_term > t));
             let axis = split_coordinate(&top.b, &top.share, &initial_widths);
             match (top.mode, axis) {
                 (Mode::DirectionFree, axis) if resolved || axis.is_none() => {
@@ -2127,7 +2153,7 @@ pub fn model_bounds(
             .map(|((m, payload), trig)| match method {
                 Method::Sound => {
                     let (b, e, p, evals, s) =
-                        sound_search(m, q, &domain, settings, &phase, trig.as_ref());
+                        sound_search(m, q, &domain, settings, &phase, trig.as_ref(), None);
                     (b, e, p, evals, s, *payload)
                 }
                 Method::Sampled => {
@@ -2175,6 +2201,188 @@ pub fn model_bounds(
         cut: cut.get().map(|c| {
             format!(
                 "{}: the searches stopped early; every sound value is still a proved bound, only looser",
+                whole.note_for(c)
+            )
+        }),
+    })
+}
+
+/// What a proof search made of one recorded bound ([`verify_model_bounds`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum ClaimVerdict {
+    /// Every box of the search is within the record: a proved upper bound (lower
+    /// for λ_min), on every model given.
+    Proved,
+    /// A state exceeds the record beyond rounding: `estimate`, at `at_q` (and
+    /// `at_x`, `at_payload`), is the quantity there.
+    Refuted,
+    /// The budget ran out first: neither proved nor refuted; `bound` is the least
+    /// sound bound the search had reached (above the record).
+    Unresolved { bound: f64 },
+}
+
+/// The proof search's account of one recorded quantity.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClaimProof {
+    pub verdict: ClaimVerdict,
+    /// The record, as given.
+    pub recorded: f64,
+    /// The best state found (the quantity there, a lower bound of a supremum, an
+    /// upper one of λ_min's infimum) and where.
+    pub estimate: f64,
+    pub at_q: Vec<f64>,
+    pub at_x: Option<Vec<f64>>,
+    pub at_payload: Option<f64>,
+    pub evaluations: usize,
+}
+
+/// The five recorded quantities, in the order λ_max, λ_min, k_c, k_g, k_m; `None`
+/// for one the record leaves out (nothing to prove).
+pub type RecordedBounds = [Option<f64>; 5];
+
+/// The proof of a bounds record ([`verify_model_bounds`]), per quantity in the
+/// order of [`RecordedBounds`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct RecordProof {
+    pub quantities: [Option<ClaimProof>; 5],
+    pub domain: Vec<[f64; 2]>,
+    pub elapsed: Duration,
+    /// Set when the request (its work-time limit or a cancellation) stopped a search.
+    pub cut: Option<String>,
+}
+
+impl RecordProof {
+    /// Every recorded quantity proved.
+    pub fn proved(&self) -> bool {
+        self.quantities
+            .iter()
+            .flatten()
+            .all(|c| c.verdict == ClaimVerdict::Proved)
+    }
+
+    /// The first refuted quantity, by its contract name.
+    pub fn refuted(&self) -> Option<(&'static str, &ClaimProof)> {
+        QUANTITY_NAMES
+            .iter()
+            .zip(&self.quantities)
+            .find_map(|(name, c)| match c {
+                Some(c) if c.verdict == ClaimVerdict::Refuted => Some((*name, c)),
+                _ => None,
+            })
+    }
+}
+
+/// The contract's names of the five quantities, in the order of [`RecordedBounds`].
+pub const QUANTITY_NAMES: [&str; 5] = ["lambda_max", "lambda_min", "k_c", "k_g", "k_m"];
+
+/// Proves or refutes a record of bounds on the models given (the ends of a payload
+/// range, as in [`model_bounds`]): for each recorded quantity, the sound search of
+/// [`sound_search`] with the record as its target, which stops when every box is
+/// within it (proved), a state exceeds it (refuted), or the budget runs out. Each
+/// quantity gets an equal share of what is left of `share` of the request's time
+/// (and of `settings.time_budget`), and `settings.max_boxes` boxes per model.
+pub fn verify_model_bounds(
+    models: &[(Model, Option<f64>)],
+    recorded: &RecordedBounds,
+    settings: &BoundsSettings,
+    limit: &WorkLimit,
+    share: f64,
+) -> Result<RecordProof, BoundsFromModelError> {
+    let start = Instant::now();
+    let whole = limit.phase_share(settings.time_budget, share);
+    let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
+    let domain = joint_domain(first, settings.domain)?;
+    let n = first.dof();
+    let forms: Vec<Option<TrigForms>> = models
+        .iter()
+        .map(|(m, _)| trig_forms(m, &gravity_fixed_joints(m)))
+        .collect();
+    let quantities = [
+        Quantity::LambdaMax,
+        Quantity::LambdaMin,
+        Quantity::Kc,
+        Quantity::Kg,
+        Quantity::Km,
+    ];
+    let mut left = recorded.iter().filter(|r| r.is_some()).count() as u32;
+    let mut cut = None;
+    let mut proofs: [Option<ClaimProof>; 5] = Default::default();
+    for ((q, record), proof) in quantities.iter().zip(recorded).zip(proofs.iter_mut()) {
+        let Some(record) = *record else { continue };
+        let phase = whole.split(left.max(1));
+        left = left.saturating_sub(1);
+        let sign = if *q == Quantity::LambdaMin { -1.0 } else { 1.0 };
+        let target = sign * record;
+        let mut verdict = ClaimVerdict::Proved;
+        let mut best: Option<SearchRun> = None;
+        let mut evaluations = 0;
+        for ((m, payload), trig) in models.iter().zip(&forms) {
+            let (bound, estimate, point, evals, status) = sound_search(
+                m,
+                *q,
+                &domain,
+                settings,
+                &phase,
+                trig.as_ref(),
+                Some(target),
+            );
+            evaluations += evals;
+            if best.as_ref().is_none_or(|b| estimate > b.1) {
+                best = Some((bound, estimate, point, evals, status, *payload));
+            }
+            if estimate > refutes(target) {
+                verdict = ClaimVerdict::Refuted;
+                break;
+            }
+            if bound
+                .partial_cmp(&target)
+                .is_none_or(|o| o == Ordering::Greater)
+            {
+                if status == SearchStatus::BudgetExhausted && cut.is_none() {
+                    cut = if limit.is_cancelled() {
+                        Some(Cut::Cancelled)
+                    } else if phase.bound_by_request() && phase.should_stop() {
+                        Some(Cut::RequestLimit)
+                    } else {
+                        None
+                    };
+                }
+                let worse = match verdict {
+                    ClaimVerdict::Unresolved { bound: b } => b.max(bound),
+                    _ => bound,
+                };
+                verdict = ClaimVerdict::Unresolved { bound: worse };
+            }
+        }
+        let (_, estimate, point, _, _, at_payload) =
+            best.unwrap_or((0.0, 0.0, vec![0.0; 2 * n], 0, SearchStatus::Sampled, None));
+        let (qv, xv) = point.split_at(n.min(point.len()));
+        let verdict = match verdict {
+            ClaimVerdict::Unresolved { bound } => ClaimVerdict::Unresolved {
+                bound: sign * bound,
+            },
+            v => v,
+        };
+        *proof = Some(ClaimProof {
+            verdict,
+            recorded: record,
+            estimate: sign * estimate,
+            at_q: qv.to_vec(),
+            at_x: q.has_direction().then(|| {
+                let norm = xv.iter().map(|v| v * v).sum::<f64>().sqrt().max(1e-300);
+                xv.iter().map(|v| v / norm).collect()
+            }),
+            at_payload,
+            evaluations,
+        });
+    }
+    Ok(RecordProof {
+        quantities: proofs,
+        domain,
+        elapsed: start.elapsed(),
+        cut: cut.map(|c| {
+            format!(
+                "{}: the proof of the recorded bounds stopped before it was complete",
                 whole.note_for(c)
             )
         }),

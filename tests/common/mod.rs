@@ -11,6 +11,12 @@ use gaintune::report::StabilityReport;
 pub const KASAC_BOUNDS: &str =
     r#"{"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}}"#;
 
+/// [`KASAC_BOUNDS`] with the gravity bound of the reference notes' 2R arm consistent
+/// with Kasac's constants: sup|g₁| = (m₁l_c1 + m₂l₁ + m₂l_c2)g = 37.73 N m and
+/// sup|g₂| = m₂l_c2 g = 5.55 N m (rounded up), which a torque limit's statics need
+/// on bounds alone (issue #26).
+pub const KASAC_BOUNDS_WITH_GRAVITY: &str = r#"{"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46, "gravity_max": [37.73, 5.55]}}"#;
+
 /// q_d = (π/4, π/3): the paper does not print q_d; the reference notes show this one
 /// reproduces all four published gains.
 pub const KASAC_Q_D: [f64; 2] = [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3];

@@ -175,6 +175,7 @@ impl Controller for Pid {
         if let Some(m) = task.motors {
             super::motors::certify(&mut report, &self.0, m);
         }
+        super::push_start_torque(&mut report, &self.0, task);
         report
     }
 
@@ -199,6 +200,7 @@ impl Controller for Pd {
         if let Some(m) = task.motors {
             super::motors::certify(&mut report, &self.0, m);
         }
+        super::push_start_torque(&mut report, &self.0, task);
         report
     }
 

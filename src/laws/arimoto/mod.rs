@@ -96,6 +96,52 @@ pub const PD_DOMAIN: &str = "global, with exact gravity compensation (Arimoto–
 /// Radius of Ω in (28): ‖θ − θ₀‖ < π.
 const DOMAIN_RADIUS: f64 = std::f64::consts::PI;
 
+/// With a torque limit and a target: the torque the law commands at t = 0, from rest
+/// at q0 with a zero integral, is ĝ(q0) − B(q0 − q_d) ((7), (24); ĝ the controller
+/// model's gravity), and it must be within u_max for the run to start as the
+/// theorem's loop (issue #26). On bounds without a model |ĝᵢ(q0)| ≤ g_max,i
+/// (`robot.bounds.gravity_max`) bounds it; without either nothing is pushed here,
+/// and `commands` withholds the certificate (`torque.gravity_unknown`). The motion
+/// after t = 0 is not covered: the theorem's assumption, which a check on a model
+/// simulates.
+pub fn push_start_torque(
+    report: &mut StabilityReport,
+    gains: &GravityCompensatedGains,
+    task: &crate::laws::Task<'_>,
+) {
+    let (Some(u_max), Some(q_d)) = (task.u_max, task.q_d) else {
+        return;
+    };
+    let step = |i: usize| {
+        gains.kp.get(i).copied().unwrap_or(0.0)
+            * (task.q0.get(i).copied().unwrap_or(0.0) - q_d.get(i).copied().unwrap_or(0.0))
+    };
+    let start: Vec<f64> = match (task.model, task.bounds.gravity_torque_max()) {
+        (Some(m), _) => {
+            let g = crate::model::dynamics::gravity_torque(&m.robot.nominal(), task.q0);
+            (0..u_max.len())
+                .map(|i| (g.get(i).copied().unwrap_or(0.0) - step(i)).abs())
+                .collect()
+        }
+        (None, Some(g_max)) => (0..u_max.len())
+            .map(|i| g_max.get(i).copied().unwrap_or(0.0) + step(i).abs())
+            .collect(),
+        (None, None) => return,
+    };
+    let used = start
+        .iter()
+        .zip(u_max)
+        .map(|(t, u)| t / u)
+        .fold(0.0, f64::max);
+    report.push_condition(Condition::greater(
+        "arimoto.start_torque_within_limit",
+        "Arimoto–Miyazaki (7), (24) at t = 0: from rest at q0 with a zero integral the law commands ĝ(q0) − B(q0 − q_d) (the theorem assumes it is delivered)",
+        "maxᵢ |ĝᵢ(q0) − bᵢ(q0,ᵢ − q_d,ᵢ)| / u_max,i < 1 (on bounds without a model, (g_max,i + bᵢ|q0,ᵢ − q_d,ᵢ|)/u_max,i): lhs 1, rhs the fraction of u_max the start uses",
+        1.0,
+        used,
+    ));
+}
+
 /// The largest α for which the sufficient form of (34) holds on Ω (module docs).
 pub fn alpha_upper(kd: &[f64], lambda_max: f64, k_m: f64) -> f64 {
     let a_min = min_entry(kd);
