@@ -275,8 +275,14 @@ fn with_urdf(text: String, args: &RequestArgs) -> Result<String, String> {
     let Some(serde_json::Value::Object(robot)) = robot else {
         return Err("--urdf: the request's \"robot\" must be an object (or absent)".into());
     };
+    // Bounds recorded with a model hash belong with the model (`--urdf` is that
+    // model); bounds without one name no model, and exclude it.
+    let recorded = robot
+        .get("bounds")
+        .and_then(|b| b.get("model_hash"))
+        .is_some();
     for key in ["urdf", "preset", "bounds", "params"] {
-        if robot.contains_key(key) {
+        if robot.contains_key(key) && !(key == "bounds" && recorded) {
             return Err(format!(
                 "--urdf: the request already gives robot.{key}; remove it, or drop --urdf"
             ));

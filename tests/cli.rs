@@ -750,3 +750,35 @@ fn urdf_flag_puts_the_file_into_the_request() {
     );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
 }
+
+/// Regression (issue #26): `--urdf` refused a request with bounds recorded by an
+/// earlier `bounds` run of that URDF (`robot.bounds` with its `model_hash`), the
+/// README's way of keeping bounds in CI; bounds without a hash still exclude it.
+#[test]
+fn urdf_flag_takes_bounds_recorded_with_its_model_hash() {
+    let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/pelican.urdf");
+    let o = run(&["bounds", "--urdf", urdf, "-"], r#"{"robot": {}}"#);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let b: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    let record = serde_json::json!({
+        "dof": b["dof"], "lambda_max": b["lambda_max"], "lambda_min": b["lambda_min"],
+        "k_c": b["k_c"], "k_g": b["k_g"], "k_m": b["k_m"],
+        "model_hash": b["detail"]["model_hash"],
+    });
+    let body = serde_json::json!({
+        "robot": {"bounds": record},
+        "controller": {"law": "pid_gravity_compensation", "kp": 60, "kd": 6, "ki": 5},
+        "q_d": [0.3, 0.2],
+    })
+    .to_string();
+    let o = run(&["check", "--urdf", urdf, "-"], &body);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).expect("JSON");
+    assert_eq!(v["bounds_method"], "sound", "the record is proved: {v}");
+    let o = run(
+        &["check", "--urdf", urdf, "-"],
+        &tune_body(r#"{"kp": 500, "kd": 37, "ki": 900}"#, ""),
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("robot.bounds"), "{}", stderr(&o));
+}
