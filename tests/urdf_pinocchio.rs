@@ -590,3 +590,19 @@ fn an_unreadable_token_in_a_number_list_is_refused_not_skipped() {
         );
     }
 }
+
+/// Regression (issue #26): a URDF naming two joints alike was accepted, and the name
+/// was then written twice into every per-joint array and an export. urdfdom refuses
+/// it; so does gaintune, naming the joint.
+#[test]
+fn a_joint_name_given_twice_is_refused_naming_it() {
+    let text = ARM3.replace(r#"<joint name="slide""#, r#"<joint name="shoulder_yaw""#);
+    assert_ne!(text, ARM3, "the fixture names a joint slide");
+    let body = serde_json::json!({"robot": {"urdf": text}});
+    let err = gaintune::contract::bounds_request(&body.to_string()).expect_err("twice");
+    assert_eq!(err.errors[0].pointer, "/robot/urdf");
+    assert!(
+        err.errors[0].detail.contains("joint shoulder_yaw: defined twice"),
+        "{err}"
+    );
+}

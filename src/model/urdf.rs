@@ -572,6 +572,17 @@ pub fn model_from_urdf(
             });
         }
     }
+    // Joint names key every per-joint array of a response and an export: a name
+    // given twice is refused, as urdfdom does (regression, issue #26).
+    let mut joint_names: HashMap<&str, usize> = HashMap::new();
+    for (i, j) in robot.joints.iter().enumerate() {
+        if joint_names.insert(j.name.as_str(), i).is_some() {
+            return Err(UrdfError::Joint {
+                joint: j.name.clone(),
+                detail: "defined twice (joint names must be unique)".into(),
+            });
+        }
+    }
     // The joint that has each link as its child.
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
