@@ -1,5 +1,5 @@
-//! Gain exports (issue #13): a certified `tune` response of a gravity-compensated law
-//! as the parameters its controllers read.
+//! Gain exports (issues #13, #26): the gains of a gravity-compensated tune as the
+//! parameters its controllers read, labelled with what the export itself checked.
 //!
 //! - **ros2_control**: a `gains` block per joint, by URDF joint name, with the keys
 //!   `control_toolbox::PidROS` reads (control_toolbox 6.3, checked against its
@@ -42,11 +42,62 @@
 //!   `imax` clamp (no back-calculation), so under saturation it differs from the
 //!   ros2_control export. Gravity: the body's `gravcomp` or `qfrc_applied`.
 //!
-//! The export refuses a response that is not certified, or of a law these formats cannot express
-//! (Kasac's saturated PID: its integral of a saturated error and its shaped K_P are
-//! not a control_toolbox PID).
+//! # What an export says it is (issue #26)
+//!
+//! An export states "certified" only for gains whose certificate it has itself
+//! computed. It reads one of two inputs ([`classify`]: a request has `robot` or
+//! `controller`, a response `certified` or `stability`; both, or neither, is refused
+//! at the document):
+//!
+//! - **a `tune` request** of a gravity-compensated law on a model robot
+//!   ([`export_request`]): run through the one dispatcher (`execute::parse_value` and
+//!   `execute::run`, within the caller's work limit), and written from the outcome
+//!   ([`Computed`]). Labelled `certified: this export ran the tune and its certificate
+//!   holds` exactly when that response is certified; otherwise refused (there is no
+//!   flag that writes uncertified gains). A `check` request (gains given) is refused:
+//!   a check computes neither the gravity torque over the motion that the clamps need
+//!   nor a verification.
+//! - **a saved `tune` response** ([`export_response`]): never labelled certified.
+//!   Every number it reads is validated, the law's conditions are re-evaluated from
+//!   the document alone ([`recheck`]), and the export is labelled `as given:
+//!   certificate not recomputed by this export; re-checked: ...`, with what was not
+//!   re-checked (the bounds' soundness, the verification run, conditions the document
+//!   does not let it recompute). A response whose re-check fails is refused at the
+//!   pointer of what disagrees.
+//!
+//! The web form exports the [`Computed`] outcome of the tune it ran.
+//!
+//! Validation of what is written (both inputs): K_P, K_D and (PID) K_I finite, in
+//! [[`GAIN_FLOOR`], [`MAX_VALUE`]] (a PD response's K_I all 0); u_max in (0,
+//! [`MAX_VALUE`]], the gravity torque Gᵢ in [0, u_max,i), so that every clamp is finite,
+//! positive and at most u_max,i, imax = clamp/K_I ≤ 1e18 and T_t ≤ 1e9; joint names
+//! 1–[`MAX_JOINT_NAME`] characters of `A–Z a–z 0–9 _ - . /`, unique; `input_sha256`
+//! exactly 64 hex digits. Every string is escaped for its format all the same: YAML
+//! double-quoted scalars with `\` and `"` escaped, XML attributes with `& < > " '`
+//! escaped, comments of printable ASCII only and never `--` inside an XML comment.
+//!
+//! The export refuses a law these formats cannot express (Kasac's saturated PID: its
+//! integral of a saturated error and its shaped K_P are not a control_toolbox PID;
+//! Bestaoui's schedules; the task-space PID) and a tune through DC motors.
 
-use crate::error::InvalidInput;
+use serde_json::Value;
+
+use crate::error::{FieldError, InvalidInput};
+use crate::execute::{self, Kind, Outcome, Provenance};
+use crate::work::WorkLimit;
+
+/// Smallest K_P, K_D and (PID) K_I an export writes: with clamps ≤ [`MAX_VALUE`] it
+/// keeps MuJoCo's imax = clamp/K_I ≤ 1e18 and T_t = √(K_D/K_I) ≤ 1e9 (K_I = 1e-300
+/// made imax infinite). Far below any arm's gains (the task-space law's floor too).
+pub const GAIN_FLOOR: f64 = 1e-6;
+/// Largest gain, u_max and bound an export reads: the contract's cap on every number.
+pub const MAX_VALUE: f64 = crate::bounds::MAX_MAGNITUDE;
+/// Longest joint name written, characters.
+pub const MAX_JOINT_NAME: usize = 128;
+/// Relative tolerance of the re-check: a condition's side recomputed from the
+/// document must equal the stated one to this (the same code on the same numbers
+/// gives the same digits; the start's step is rebuilt with one rounding).
+pub const RECHECK_TOLERANCE: f64 = 1e-9;
 
 /// The formats `export` writes.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -68,68 +119,299 @@ pub struct JointGains {
     pub tracking_time_constant: f64,
 }
 
-/// What an export reads from a response.
+/// What an export says its gains are.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Label {
+    /// The export ran the tune itself and its certificate holds.
+    Certified,
+    /// A saved response: its certificate is the response's word, except what was
+    /// re-checked from the document.
+    AsGiven {
+        /// The conditions re-evaluated from the document's gains and bounds.
+        rechecked: Vec<String>,
+        /// The stated conditions the document does not let the export recompute.
+        not_rechecked: Vec<String>,
+    },
+}
+
+/// Validated gains, clamps and names, ready to write. Only the readers of this
+/// module build one ([`read_computed`], [`read_response`]), so every number in it is
+/// finite and within the module's limits and every name is in its safe set.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Exported {
-    pub law: String,
-    pub pid: bool,
-    pub input_sha256: Option<String>,
-    pub joints: Vec<JointGains>,
+    law: String,
+    pid: bool,
+    input_sha256: String,
+    label: Label,
+    joints: Vec<JointGains>,
 }
 
-fn numbers(v: &serde_json::Value, pointer: &str) -> Result<Vec<f64>, InvalidInput> {
-    let list = v
-        .pointer(pointer)
-        .and_then(|x| x.as_array())
-        .ok_or_else(|| InvalidInput::field(pointer, "required: an array of numbers"))?;
-    list.iter()
-        .enumerate()
-        .map(|(i, x)| {
-            x.as_f64().filter(|x| x.is_finite()).ok_or_else(|| {
-                InvalidInput::field(format!("{pointer}/{i}"), "must be a finite number")
-            })
+impl Exported {
+    /// `pid_gravity_compensation` or `pd_gravity_compensation`.
+    pub fn law(&self) -> &str {
+        &self.law
+    }
+    /// The request's hash (64 hex digits).
+    pub fn input_sha256(&self) -> &str {
+        &self.input_sha256
+    }
+    pub fn label(&self) -> &Label {
+        &self.label
+    }
+    pub fn joints(&self) -> &[JointGains] {
+        &self.joints
+    }
+}
+
+/// The two inputs an export reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Input {
+    /// A `tune` request (`robot`, `controller`): the export runs it.
+    Request,
+    /// A saved `tune` response (`certified`, `stability`): exported as given.
+    Response,
+}
+
+/// Which input a document is: a request has `robot` or `controller`, a response
+/// `certified` or `stability`; a document with keys of both, or of neither, is
+/// refused at the document (pointer "").
+pub fn classify(doc: &Value) -> Result<Input, InvalidInput> {
+    let Some(o) = doc.as_object() else {
+        return Err(InvalidInput::field(
+            "",
+            "an export reads a JSON object: a tune request (robot, controller) or a saved tune response (certified, stability, gains)",
+        ));
+    };
+    let request: Vec<&str> = ["robot", "controller"]
+        .into_iter()
+        .filter(|k| o.contains_key(*k))
+        .collect();
+    let response: Vec<&str> = ["certified", "stability"]
+        .into_iter()
+        .filter(|k| o.contains_key(*k))
+        .collect();
+    match (request.is_empty(), response.is_empty()) {
+        (false, true) => Ok(Input::Request),
+        (true, false) => Ok(Input::Response),
+        (false, false) => Err(InvalidInput::field(
+            "",
+            format!(
+                "has request keys ({}) and response keys ({}): give a tune request (the export runs it) or a saved tune response (exported as given), not both",
+                request.join(", "),
+                response.join(", ")
+            ),
+        )),
+        (true, true) => Err(InvalidInput::field(
+            "",
+            "is neither a tune request (it has no robot or controller) nor a saved tune response (it has no certified or stability)",
+        )),
+    }
+}
+
+/// A response this process computed: built only from the dispatcher's outcome and
+/// its provenance, so that an export of it may say "certified" (when it is).
+#[derive(Debug, Clone)]
+pub struct Computed {
+    doc: Value,
+}
+
+impl Computed {
+    pub fn new(outcome: &Outcome, provenance: &Provenance) -> Self {
+        Self {
+            doc: outcome.to_json(provenance),
+        }
+    }
+    /// The response document, as the API would send it.
+    pub fn doc(&self) -> &Value {
+        &self.doc
+    }
+}
+
+const PID_LAW: &str = "pid_gravity_compensation";
+const PD_LAW: &str = "pd_gravity_compensation";
+
+/// Why a law is not exported, or None for the two gravity-compensated laws.
+fn law_refusal(law: &str) -> Option<String> {
+    match law {
+        PID_LAW | PD_LAW => None,
+        "decentralised_pd" | "decentralised_pid" => Some(format!(
+            "{law}: Bestaoui's gains are schedules K(t) = p-scaled M(τ) of (22)/(25) beside a feedforward Γᵈ and coordination terms w recomputed every Δ; a control_toolbox PID and a MuJoCo pid hold constant gains and no feedforward, so they cannot express it (the schedule is in the response's gains.schedule)"
+        )),
+        "task_space_pid" => Some(format!(
+            "{law}: its B and C act through Jᵀ on the tip's error, not per joint, which neither format can express"
+        )),
+        other => Some(format!(
+            "{other}: export writes the gravity-compensated laws (pid_gravity_compensation, pd_gravity_compensation); Kasac's saturated PID (a saturated integral, a shaped K_P) is not a control_toolbox PID or a MuJoCo actuator"
+        )),
+    }
+}
+
+const MOTORS_REFUSAL: &str = "the gains were tuned behind DC motors (Arimoto–Miyazaki Sec. 3): they are torque gains sent as the voltage v = Γ⁻¹τ_c, and the certificate counts on the motors' back-EMF damping ζ (in the response's motors); a control_toolbox PID or a MuJoCo actuator driving the joint torque has no such damping, so it is a different loop and export refuses it";
+
+/// Collects the refusals of one document, each at its pointer.
+#[derive(Default)]
+struct Errors(Vec<FieldError>);
+
+impl Errors {
+    fn push(&mut self, pointer: impl Into<String>, detail: impl Into<String>) {
+        self.0.push(FieldError::new(pointer, detail));
+    }
+    fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
+    fn result<T>(self, ok: T) -> Result<T, InvalidInput> {
+        if self.0.is_empty() {
+            Ok(ok)
+        } else {
+            Err(InvalidInput::fields(self.0))
+        }
+    }
+}
+
+/// A number at `pointer` of `doc`, finite and within `range` (inclusive ends unless
+/// `open_low`), or None with the refusal pushed.
+fn number(
+    doc: &Value,
+    pointer: &str,
+    range: (f64, f64),
+    open_low: bool,
+    what: &str,
+    errors: &mut Errors,
+) -> Option<f64> {
+    let (lo, hi) = range;
+    match doc.pointer(pointer) {
+        None | Some(Value::Null) => {
+            errors.push(pointer, format!("required: {what}"));
+            None
+        }
+        Some(v) => match v.as_f64() {
+            Some(x) if x.is_finite() && (if open_low { x > lo } else { x >= lo }) && x <= hi => {
+                Some(x)
+            }
+            Some(x) => {
+                let low = if open_low { "greater than" } else { "at least" };
+                errors.push(
+                    pointer,
+                    format!(
+                        "{what} must be finite, {low} {lo:e} and at most {hi:e}, got {}",
+                        shown(x)
+                    ),
+                );
+                None
+            }
+            None => {
+                errors.push(pointer, format!("must be a number ({what}), got {v}"));
+                None
+            }
+        },
+    }
+}
+
+/// A value as an error message quotes it: its JSON, cut after 80 characters.
+fn brief(v: &Value) -> String {
+    let text = v.to_string();
+    match text.char_indices().nth(80) {
+        Some((cut, _)) => format!("{}... ({} characters)", &text[..cut], text.chars().count()),
+        None => text,
+    }
+}
+
+/// A number as an error message shows it: in exponent form when its decimal form
+/// would be long (1e300 has 301 digits).
+fn shown(x: f64) -> String {
+    if x != 0.0 && !(1e-4..1e15).contains(&x.abs()) {
+        format!("{x:e}")
+    } else {
+        format!("{x}")
+    }
+}
+
+/// The array at `pointer` (`len` entries when given), each entry through `number`.
+fn numbers(
+    doc: &Value,
+    pointer: &str,
+    len: Option<usize>,
+    range: (f64, f64),
+    open_low: bool,
+    what: &str,
+    errors: &mut Errors,
+) -> Option<Vec<f64>> {
+    let Some(list) = doc.pointer(pointer).and_then(Value::as_array) else {
+        errors.push(pointer, format!("required: an array of numbers ({what})"));
+        return None;
+    };
+    if let Some(n) = len
+        && list.len() != n
+    {
+        errors.push(
+            pointer,
+            format!("has {} entries; the gains have {n}", list.len()),
+        );
+        return None;
+    }
+    let before = errors.0.len();
+    let values: Vec<Option<f64>> = (0..list.len())
+        .map(|i| {
+            number(
+                doc,
+                &format!("{pointer}/{i}"),
+                range,
+                open_low,
+                what,
+                errors,
+            )
         })
-        .collect()
+        .collect();
+    (errors.0.len() == before).then(|| values.into_iter().flatten().collect())
 }
 
-/// Reads the gains, joints and clamps out of a `tune` response document.
-pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
-    let law = response
-        .get("law")
-        .and_then(|l| l.as_str())
-        .unwrap_or("saturated_pid")
-        .to_string();
-    let pid = match law.as_str() {
-        "pid_gravity_compensation" => true,
-        "pd_gravity_compensation" => false,
-        "decentralised_pd" | "decentralised_pid" => {
+/// Whether a joint name can be written as a YAML key, a ROS parameter segment and
+/// an XML attribute as it is: `A–Z a–z 0–9 _ - . /`, 1–[`MAX_JOINT_NAME`] characters.
+fn safe_name(name: &str) -> bool {
+    !name.is_empty()
+        && name.len() <= MAX_JOINT_NAME
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.' | '/'))
+}
+
+/// A condition id as gaintune writes them: `a–z 0–9 _ .`, 1–64 characters.
+fn safe_id(id: &str) -> bool {
+    !id.is_empty()
+        && id.len() <= 64
+        && id
+            .chars()
+            .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || matches!(c, '_' | '.'))
+}
+
+/// The fields both inputs share, validated: law, motors, verdict, hash, gains,
+/// limits, gravity torques, joint names. Errors at the response's pointers.
+fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
+    let mut errors = Errors::default();
+    let law = match doc.get("law") {
+        Some(Value::String(law)) => law.clone(),
+        Some(v) => {
             return Err(InvalidInput::field(
                 "/law",
-                format!(
-                    "{law}: Bestaoui's gains are schedules K(t) = p-scaled M(τ) of (22)/(25) beside a feedforward Γᵈ and coordination terms w recomputed every Δ; a control_toolbox PID and a MuJoCo pid hold constant gains and no feedforward, so they cannot express it (the schedule is in the response's gains.schedule)"
-                ),
+                format!("must be a law's name, got {v}"),
             ));
         }
-        other => {
+        None => {
             return Err(InvalidInput::field(
                 "/law",
-                format!(
-                    "{other}: export writes the gravity-compensated laws (pid_gravity_compensation, pd_gravity_compensation); Kasac's saturated PID (a saturated integral, a shaped K_P) is not a control_toolbox PID or a MuJoCo actuator"
-                ),
+                "required: the response's law (pid_gravity_compensation or pd_gravity_compensation)",
             ));
         }
     };
-    if response.get("motors").is_some_and(|m| !m.is_null()) {
-        return Err(InvalidInput::field(
-            "/motors",
-            "the gains were tuned behind DC motors (Arimoto–Miyazaki Sec. 3): they are torque gains sent as the voltage v = Γ⁻¹τ_c, and the certificate counts on the motors' back-EMF damping ζ (in the response's motors); a control_toolbox PID or a MuJoCo actuator driving the joint torque has no such damping, so it is a different loop and export refuses it",
-        ));
+    if let Some(why) = law_refusal(&law) {
+        return Err(InvalidInput::field("/law", why));
     }
-    if response.get("certified").and_then(|c| c.as_bool()) != Some(true) {
-        let reasons = response
-            .get("reasons")
-            .map(|r| r.to_string())
-            .unwrap_or_default();
+    let pid = law == PID_LAW;
+    if doc.get("motors").is_some_and(|m| !m.is_null()) {
+        return Err(InvalidInput::field("/motors", MOTORS_REFUSAL));
+    }
+    if doc.get("certified") != Some(&Value::Bool(true)) {
+        let reasons = doc.get("reasons").map(Value::to_string).unwrap_or_default();
         return Err(InvalidInput::field(
             "/certified",
             format!(
@@ -137,112 +419,810 @@ pub fn read(response: &serde_json::Value) -> Result<Exported, InvalidInput> {
             ),
         ));
     }
-    let kp = numbers(response, "/gains/kp")?;
-    let kd = numbers(response, "/gains/kd")?;
-    let ki = numbers(response, "/gains/ki")?;
-    let u_max = numbers(response, "/tuning/u_max")?;
-    let gravity = numbers(response, "/tuning/gravity_torque_max")?;
-    let names = response
-        .pointer("/bounds/detail/joints")
-        .and_then(|j| j.as_array())
-        .ok_or_else(|| {
-            InvalidInput::field("/bounds/detail/joints", "required: the joints' names")
-        })?;
-    let n = kp.len();
-    for (pointer, len) in [
-        ("/gains/kd", kd.len()),
-        ("/gains/ki", ki.len()),
-        ("/tuning/u_max", u_max.len()),
-        ("/tuning/gravity_torque_max", gravity.len()),
-        ("/bounds/detail/joints", names.len()),
-    ] {
-        if len != n {
-            return Err(InvalidInput::field(
-                pointer,
-                format!("has {len} entries; the gains have {n}"),
-            ));
-        }
+    match doc.get("reasons").and_then(Value::as_array) {
+        Some(r) if r.is_empty() => {}
+        Some(_) => errors.push(
+            "/reasons",
+            "a certified response has no reasons (certified is true exactly when reasons is empty); this one has some",
+        ),
+        None => errors.push("/reasons", "required: an array (empty when certified)"),
     }
-    let joints = (0..n)
-        .map(|i| {
-            let joint = names[i]
-                .as_str()
-                .filter(|s| !s.is_empty() && s.chars().all(|c| c.is_ascii_graphic()) && !s.contains(['"', '<', '>', '&', '\'', ':', '#']))
-                .ok_or_else(|| {
-                    InvalidInput::field(
-                        format!("/bounds/detail/joints/{i}"),
-                        "must be a joint name of printable characters without quotes, <, >, &, : or #",
-                    )
-                })?
-                .to_string();
-            let clamp = u_max[i] - gravity[i];
-            if clamp <= 0.0 {
-                return Err(InvalidInput::field(
-                    format!("/tuning/gravity_torque_max/{i}"),
-                    format!(
-                        "is {} N m, at least u_max {} N m: no torque is left for the PID (a certified tune leaves some)",
-                        gravity[i], u_max[i]
+    let input_sha256 = match doc.get("input_sha256").and_then(Value::as_str) {
+        Some(h) if h.len() == 64 && h.chars().all(|c| c.is_ascii_hexdigit()) => h.to_string(),
+        Some(h) => {
+            errors.push(
+                "/input_sha256",
+                format!(
+                    "must be exactly 64 hex digits (the SHA-256 of the request), got {} characters{}",
+                    h.chars().count(),
+                    if h.chars().all(|c| c.is_ascii_hexdigit()) {
+                        ""
+                    } else {
+                        " that are not all hex digits"
+                    }
+                ),
+            );
+            String::new()
+        }
+        None => {
+            errors.push(
+                "/input_sha256",
+                "required: the SHA-256 (64 hex digits) of the request the response answers",
+            );
+            String::new()
+        }
+    };
+    let gain_range = (GAIN_FLOOR, MAX_VALUE);
+    let kp = numbers(
+        doc,
+        "/gains/kp",
+        None,
+        gain_range,
+        false,
+        "K_P",
+        &mut errors,
+    );
+    let n = kp.as_ref().map(Vec::len);
+    if n == Some(0) {
+        errors.push(
+            "/gains/kp",
+            "has no entries: a robot has at least one joint",
+        );
+    }
+    let kd = numbers(doc, "/gains/kd", n, gain_range, false, "K_D", &mut errors);
+    let ki = if pid {
+        numbers(doc, "/gains/ki", n, gain_range, false, "K_I", &mut errors)
+    } else {
+        // PD has no integral gain: a response that states one is not a PD tune.
+        numbers(
+            doc,
+            "/gains/ki",
+            n,
+            (0.0, 0.0),
+            false,
+            "PD's K_I (it has no integral action, so 0)",
+            &mut errors,
+        )
+    };
+    let u_max = numbers(
+        doc,
+        "/tuning/u_max",
+        n,
+        (0.0, MAX_VALUE),
+        true,
+        "u_max, N m",
+        &mut errors,
+    );
+    let gravity = match &u_max {
+        Some(u_max) => {
+            let g = numbers(
+                doc,
+                "/tuning/gravity_torque_max",
+                n,
+                (0.0, MAX_VALUE),
+                false,
+                "the gravity torque over the motion, N m",
+                &mut errors,
+            );
+            g.filter(|g| {
+                let mut ok = true;
+                for (i, (g, u)) in g.iter().zip(u_max).enumerate() {
+                    if g >= u {
+                        errors.push(
+                            format!("/tuning/gravity_torque_max/{i}"),
+                            format!(
+                                "is {g} N m, at least u_max {u} N m: no torque is left for the PID (a certified tune leaves some)"
+                            ),
+                        );
+                        ok = false;
+                    }
+                }
+                ok
+            })
+        }
+        None => None,
+    };
+    let names = match doc
+        .pointer("/bounds/detail/joints")
+        .and_then(Value::as_array)
+    {
+        None => {
+            errors.push("/bounds/detail/joints", "required: the joints' names");
+            None
+        }
+        Some(list) if n.is_some_and(|n| list.len() != n) => {
+            errors.push(
+                "/bounds/detail/joints",
+                format!(
+                    "has {} entries; the gains have {}",
+                    list.len(),
+                    n.unwrap_or(0)
+                ),
+            );
+            None
+        }
+        Some(list) => {
+            let mut names = Vec::with_capacity(list.len());
+            for (i, v) in list.iter().enumerate() {
+                let pointer = format!("/bounds/detail/joints/{i}");
+                match v.as_str() {
+                    Some(s) if safe_name(s) => {
+                        if names.iter().any(|m: &String| m == s) {
+                            errors.push(
+                                pointer,
+                                format!("repeats the joint name {s:?}: each joint is one YAML key and one MuJoCo actuator"),
+                            );
+                        } else {
+                            names.push(s.to_string());
+                        }
+                    }
+                    _ => errors.push(
+                        pointer,
+                        format!(
+                            "must be a joint name of 1 to {MAX_JOINT_NAME} characters from A-Z a-z 0-9 _ - . / (it becomes a YAML key, a ROS parameter name and an XML attribute), got {}",
+                            brief(v)
+                        ),
                     ),
-                ));
+                }
             }
-            let ki_i = if pid { ki[i] } else { 0.0 };
-            Ok(JointGains {
-                joint,
+            Some(names)
+        }
+    };
+    let (Some(kp), Some(kd), Some(ki), Some(u_max), Some(gravity), Some(names), true) =
+        (kp, kd, ki, u_max, gravity, names, errors.is_empty())
+    else {
+        return Err(InvalidInput::fields(errors.0));
+    };
+    let joints = (0..kp.len())
+        .map(|i| {
+            let clamp = u_max[i] - gravity[i];
+            JointGains {
+                joint: names[i].clone(),
                 kp: kp[i],
-                ki: ki_i,
+                // A PD's K_I is 0 (validated; -0 written as 0).
+                ki: if pid { ki[i] } else { 0.0 },
                 kd: kd[i],
                 clamp,
-                tracking_time_constant: if ki_i > 0.0 { (kd[i] / ki_i).sqrt() } else { 0.0 },
-            })
+                tracking_time_constant: if pid { (kd[i] / ki[i]).sqrt() } else { 0.0 },
+            }
         })
-        .collect::<Result<Vec<_>, InvalidInput>>()?;
+        .collect();
     Ok(Exported {
         law,
         pid,
-        input_sha256: response
-            .get("input_sha256")
-            .and_then(|h| h.as_str())
-            .map(str::to_string),
+        input_sha256,
+        label,
         joints,
     })
+}
+
+/// The gains of a response this process computed, labelled certified; refused when
+/// the response is not certified or cannot be written (pointers into the response).
+pub fn read_computed(c: &Computed) -> Result<Exported, InvalidInput> {
+    read_fields(&c.doc, Label::Certified)
+}
+
+/// The gains of a saved `tune` response, labelled as given, after every number was
+/// validated and the certificate's conditions re-checked ([`recheck`]).
+pub fn read_response(doc: &Value) -> Result<Exported, InvalidInput> {
+    let mut e = read_fields(
+        doc,
+        Label::AsGiven {
+            rechecked: Vec::new(),
+            not_rechecked: Vec::new(),
+        },
+    )?;
+    e.label = recheck(doc, &e)?;
+    Ok(e)
+}
+
+/// The relative difference test of the re-check.
+fn same(a: f64, b: f64) -> bool {
+    (a - b).abs() <= RECHECK_TOLERANCE * a.abs().max(b.abs()).max(1.0)
+}
+
+/// A stated condition: (index, id, lhs, rhs).
+struct Stated {
+    index: usize,
+    id: String,
+    lhs: f64,
+    rhs: f64,
+}
+
+/// Re-checks a saved response from the document alone, with the law's own code
+/// through the dispatcher: the conditions of a `check` of the response's gains on
+/// its stated bounds (given bounds, so microseconds), and, for the PID, its stated
+/// start step ‖q0 − q_d‖. Every condition that check evaluates must be in the
+/// response's `stability` with the same sides and must hold; the stated conditions
+/// it does not evaluate (a disturbance's, and then the start's, whose form depends
+/// on the disturbance the response does not state) are reported as not re-checked.
+/// Also: the stability section is present and of this law and bounds, every stated
+/// condition holds with margin = lhs − rhs > 0, the gains are the tuner's chosen
+/// candidate, and the verification passed (as given: it is not re-run).
+pub fn recheck(doc: &Value, e: &Exported) -> Result<Label, InvalidInput> {
+    let mut errors = Errors::default();
+    let n = e.joints.len();
+    // The bounds the certificate was computed on.
+    let method = doc.pointer("/bounds/method").and_then(Value::as_str);
+    if method != Some("sound") {
+        errors.push(
+            "/bounds/method",
+            format!(
+                "must be \"sound\": a certified tune of this law runs on a model's proved bounds (sampled bounds never certify), got {}",
+                doc.pointer("/bounds/method").map_or("nothing".into(), Value::to_string)
+            ),
+        );
+    }
+    match doc.pointer("/bounds/dof").and_then(Value::as_u64) {
+        Some(d) if usize::try_from(d).is_ok_and(|d| d == n) => {}
+        _ => errors.push("/bounds/dof", format!("must be {n}, the number of gains")),
+    }
+    let bound = |name: &str, open_low: bool, errors: &mut Errors| {
+        number(
+            doc,
+            &format!("/bounds/{name}"),
+            (0.0, MAX_VALUE),
+            open_low,
+            name,
+            errors,
+        )
+    };
+    let lambda_max = bound("lambda_max", true, &mut errors);
+    let lambda_min = bound("lambda_min", true, &mut errors);
+    let k_c = bound("k_c", false, &mut errors);
+    let k_g = bound("k_g", false, &mut errors);
+    let k_m = bound("k_m", false, &mut errors);
+    // The stability section.
+    let stability = match doc.get("stability") {
+        Some(s @ Value::Object(_)) => Some(s),
+        _ => {
+            errors.push(
+                "/stability",
+                "required: the certificate (its conditions are re-checked against the gains)",
+            );
+            None
+        }
+    };
+    let mut stated: Vec<Stated> = Vec::new();
+    if let Some(s) = stability {
+        if s.get("law").and_then(Value::as_str) != Some(e.law.as_str()) {
+            errors.push(
+                "/stability/law",
+                format!("must be {}, the response's law", e.law),
+            );
+        }
+        if s.get("bounds_method").and_then(Value::as_str) != method {
+            errors.push(
+                "/stability/bounds_method",
+                "must be the bounds' method (/bounds/method)",
+            );
+        }
+        if s.get("conditions_hold") != Some(&Value::Bool(true)) {
+            errors.push(
+                "/stability/conditions_hold",
+                "must be true in a certified response",
+            );
+        }
+        match s.get("conditions").and_then(Value::as_array) {
+            None => errors.push(
+                "/stability/conditions",
+                "required: the certificate's conditions",
+            ),
+            Some(list) => {
+                for (j, c) in list.iter().enumerate() {
+                    let at = format!("/stability/conditions/{j}");
+                    let id = c.get("id").and_then(Value::as_str).filter(|id| safe_id(id));
+                    let Some(id) = id else {
+                        errors.push(
+                            format!("{at}/id"),
+                            "must be a condition id (a-z 0-9 _ ., at most 64 characters)",
+                        );
+                        continue;
+                    };
+                    if stated.iter().any(|s| s.id == id) {
+                        errors.push(format!("{at}/id"), format!("repeats {id}"));
+                        continue;
+                    }
+                    let side = |key: &str, errors: &mut Errors| {
+                        number(
+                            c,
+                            &format!("/{key}"),
+                            (-MAX_VALUE, MAX_VALUE),
+                            false,
+                            key,
+                            errors,
+                        )
+                    };
+                    let mut own = Errors::default();
+                    let (lhs, rhs, margin) = (
+                        side("lhs", &mut own),
+                        side("rhs", &mut own),
+                        side("margin", &mut own),
+                    );
+                    for f in own.0 {
+                        errors.push(format!("{at}{}", f.pointer), f.detail);
+                    }
+                    let (Some(lhs), Some(rhs), Some(margin)) = (lhs, rhs, margin) else {
+                        continue;
+                    };
+                    if c.get("holds") != Some(&Value::Bool(true)) || margin <= 0.0 {
+                        errors.push(
+                            at.clone(),
+                            format!(
+                                "{id} must hold (holds true, margin > 0) in a certified response"
+                            ),
+                        );
+                    } else if !same(margin, lhs - rhs) {
+                        errors.push(
+                            format!("{at}/margin"),
+                            format!("is {margin}, but lhs − rhs is {}", lhs - rhs),
+                        );
+                    }
+                    stated.push(Stated {
+                        index: j,
+                        id: id.to_string(),
+                        lhs,
+                        rhs,
+                    });
+                }
+            }
+        }
+    }
+    // The gains are the tuner's chosen (admissible, certified) candidate.
+    let chosen = doc
+        .pointer("/tuning/chosen")
+        .and_then(Value::as_u64)
+        .and_then(|c| usize::try_from(c).ok());
+    match chosen.and_then(|c| doc.pointer("/tuning/candidates")?.get(c).map(|v| (c, v))) {
+        None => errors.push(
+            "/tuning/chosen",
+            "required: the index of the tuner's chosen candidate in /tuning/candidates (a certified tune has one)",
+        ),
+        Some((c, candidate)) => {
+            if candidate.get("admissible") != Some(&Value::Bool(true)) {
+                errors.push(
+                    format!("/tuning/candidates/{c}/admissible"),
+                    "the chosen candidate must be admissible (certified and meeting the aims)",
+                );
+            }
+            for key in ["kp", "kd", "ki"] {
+                for (i, j) in e.joints.iter().enumerate() {
+                    let ours = match key {
+                        "kp" => j.kp,
+                        "kd" => j.kd,
+                        _ => j.ki,
+                    };
+                    let theirs = candidate.pointer(&format!("/gains/{key}/{i}")).and_then(Value::as_f64);
+                    if theirs != Some(ours) {
+                        errors.push(
+                            format!("/gains/{key}/{i}"),
+                            format!(
+                                "is {ours}, but the tuner's chosen candidate /tuning/candidates/{c}/gains/{key}/{i} is {}: these are not the gains the tune chose, certified and verified",
+                                theirs.map_or("missing".into(), |t| t.to_string())
+                            ),
+                        );
+                    }
+                }
+            }
+        }
+    }
+    // The verification (as given: not re-run).
+    if doc.pointer("/verification/passed") != Some(&Value::Bool(true)) {
+        errors.push(
+            "/verification/passed",
+            "must be true: a certified tune of this law passed its verification",
+        );
+    }
+    let names: Vec<&str> = e.joints.iter().map(|j| j.joint.as_str()).collect();
+    if let Some(v) = doc.pointer("/verification/joints")
+        && v.as_array().is_none_or(|list| {
+            list.len() != names.len() || list.iter().zip(&names).any(|(a, b)| a.as_str() != Some(b))
+        })
+    {
+        errors.push(
+            "/verification/joints",
+            "must name the joints of /bounds/detail/joints, in their order",
+        );
+    }
+    let (Some(lambda_max), Some(lambda_min), Some(k_c), Some(k_g), Some(k_m), true) =
+        (lambda_max, lambda_min, k_c, k_g, k_m, errors.is_empty())
+    else {
+        return Err(InvalidInput::fields(errors.0));
+    };
+    // The law's own conditions on the stated gains and bounds.
+    let disturbed = stated
+        .iter()
+        .any(|s| s.id.starts_with("arimoto.disturbance_"));
+    let start = stated
+        .iter()
+        .find(|s| s.id == "arimoto.initial_state_in_domain");
+    let mut controller = serde_json::json!({
+        "law": e.law,
+        "kp": e.joints.iter().map(|j| j.kp).collect::<Vec<_>>(),
+        "kd": e.joints.iter().map(|j| j.kd).collect::<Vec<_>>(),
+    });
+    if e.pid {
+        controller["ki"] = e.joints.iter().map(|j| j.ki).collect::<Vec<_>>().into();
+    }
+    let mut request = serde_json::json!({
+        "robot": {"bounds": {"dof": n, "lambda_max": lambda_max, "lambda_min": lambda_min,
+                             "k_c": k_c, "k_g": k_g, "k_m": k_m}},
+        "controller": controller,
+    });
+    if e.pid {
+        let Some(start) = start else {
+            return Err(InvalidInput::field(
+                "/stability/conditions",
+                "lacks arimoto.initial_state_in_domain: the PID theorem is local, and a certified PID tune states its start's distance ‖q0 − q_d‖ to the target",
+            ));
+        };
+        // Without a disturbance the start condition's rhs is the step ‖q0 − q_d‖;
+        // with one it is W(x(0)), whose terms the response does not state, so the
+        // start condition is left as given and any step serves the others.
+        let step = if disturbed { 0.0 } else { start.rhs };
+        if !(0.0..std::f64::consts::PI).contains(&step) {
+            return Err(InvalidInput::field(
+                format!("/stability/conditions/{}/rhs", start.index),
+                format!(
+                    "is the start's distance ‖q0 − q_d‖ = {step}: it must be in [0, π) (the certified region lies inside ‖θ − θ₀‖ < π)"
+                ),
+            ));
+        }
+        // A target at that distance from q0 = 0: the condition's rhs is the step.
+        let each = step / (n as f64).sqrt();
+        request["q_d"] = vec![each; n].into();
+        request["q0"] = vec![0.0; n].into();
+    }
+    let outcome = execute::parse_value(Kind::Check, &request)
+        .and_then(|parsed| execute::run(&parsed, &WorkLimit::none()))
+        .map_err(|err| {
+            InvalidInput::fields(
+                err.errors
+                    .into_iter()
+                    .map(|f| recheck_pointer(f, start.map(|s| s.index)))
+                    .collect(),
+            )
+        })?;
+    let recomputed = outcome.conditions();
+    let mut rechecked: Vec<String> = Vec::new();
+    for c in recomputed {
+        if disturbed && c.id == "arimoto.initial_state_in_domain" {
+            continue;
+        }
+        let Some(s) = stated.iter().find(|s| s.id == c.id) else {
+            errors.push(
+                "/stability/conditions",
+                format!(
+                    "lacks {}, which {} requires: re-evaluated from the response's gains and bounds it is lhs {} against rhs {}",
+                    c.id, e.law, c.lhs, c.rhs
+                ),
+            );
+            continue;
+        };
+        let at = format!("/stability/conditions/{}", s.index);
+        if !c.holds {
+            errors.push(
+                at.clone(),
+                format!(
+                    "{} does not hold when re-evaluated from the response's gains and bounds: lhs {} against rhs {}",
+                    c.id, c.lhs, c.rhs
+                ),
+            );
+        }
+        for (side, stated_value, value) in [("lhs", s.lhs, c.lhs), ("rhs", s.rhs, c.rhs)] {
+            if !same(stated_value, value) {
+                errors.push(
+                    format!("{at}/{side}"),
+                    format!(
+                        "is {stated_value}; {} re-evaluated from the response's gains and bounds gives {value}: the stability section was not computed for these gains and bounds",
+                        c.id
+                    ),
+                );
+            }
+        }
+        rechecked.push(c.id.to_string());
+    }
+    if errors.is_empty() && !outcome.reasons().is_empty() {
+        errors.push(
+            "/stability",
+            format!(
+                "re-evaluated from the response's gains and bounds, the certificate does not hold: {}",
+                outcome.reasons().join(", ")
+            ),
+        );
+    }
+    let not_rechecked = stated
+        .iter()
+        .filter(|s| !rechecked.contains(&s.id))
+        .map(|s| s.id.clone())
+        .collect();
+    errors.result(Label::AsGiven {
+        rechecked,
+        not_rechecked,
+    })
+}
+
+/// A refusal of the re-check's own request, at the response's pointer it came from.
+fn recheck_pointer(f: FieldError, start: Option<usize>) -> FieldError {
+    let pointer = if let Some(rest) = f.pointer.strip_prefix("/robot/bounds/") {
+        format!("/bounds/{rest}")
+    } else if let Some(rest) = f.pointer.strip_prefix("/controller/") {
+        format!("/gains/{rest}")
+    } else if f.pointer.starts_with("/q_d") || f.pointer.starts_with("/q0") {
+        start.map_or("/stability".into(), |j| {
+            format!("/stability/conditions/{j}/rhs")
+        })
+    } else {
+        "/stability".into()
+    };
+    FieldError::new(
+        pointer,
+        format!("re-checking the certificate: {}", f.detail),
+    )
+}
+
+/// Runs a `tune` request for an export: checks first what an export cannot write
+/// (a `check` request, another law, motors), then the one dispatcher within `limit`.
+pub fn run_request(request: &Value, limit: &WorkLimit) -> Result<Computed, InvalidInput> {
+    let mut request = request.clone();
+    let Some(o) = request.as_object_mut() else {
+        return Err(InvalidInput::field("", "a request is a JSON object"));
+    };
+    // A batch file's kind: only a tune is exported.
+    match o.remove("kind") {
+        None => {}
+        Some(Value::String(k)) if k == "tune" => {}
+        Some(k) => {
+            return Err(InvalidInput::field(
+                "/kind",
+                format!("export runs a tune request (kind \"tune\" or no kind), got {k}"),
+            ));
+        }
+    }
+    let controller = o.get("controller");
+    for key in ["kp", "kd", "ki"] {
+        if controller
+            .and_then(|c| c.get(key))
+            .is_some_and(|v| !v.is_null())
+        {
+            return Err(InvalidInput::field(
+                format!("/controller/{key}"),
+                "export runs the request as a tune, which computes the gains: remove them (a check request is not exported: a check computes neither the gravity torque over the motion that the clamps need nor a verification; export its tune instead)",
+            ));
+        }
+    }
+    let law = match controller.and_then(|c| c.get("law")) {
+        None | Some(Value::Null) => "saturated_pid".to_string(),
+        Some(Value::String(l)) => l.clone(),
+        Some(v) => v.to_string(),
+    };
+    if let Some(why) = law_refusal(&law) {
+        return Err(InvalidInput::field("/controller/law", why));
+    }
+    if o.get("motors").is_some_and(|m| !m.is_null()) {
+        return Err(InvalidInput::field("/motors", MOTORS_REFUSAL));
+    }
+    let parsed = execute::parse_value(Kind::Tune, &request)?;
+    let outcome = execute::run(&parsed, limit)?;
+    Ok(Computed::new(&outcome, &parsed.provenance))
+}
+
+/// Writes a computed response (certified, else refused). Refusals point into the
+/// response, whose fields the caller's input may not have: `export_request` puts
+/// them at the request's document with the response's pointer in the detail.
+pub fn export_computed(c: &Computed, format: Format) -> Result<String, InvalidInput> {
+    read_computed(c).map(|e| write(&e, format))
+}
+
+/// A tune request run and exported: labelled certified, or refused (not certified,
+/// or not writable), within `limit`.
+pub fn export_request(
+    request: &Value,
+    format: Format,
+    limit: &WorkLimit,
+) -> Result<String, InvalidInput> {
+    let c = run_request(request, limit)?;
+    export_computed(&c, format).map_err(|e| {
+        InvalidInput::fields(
+            e.errors
+                .into_iter()
+                .map(|f| {
+                    if f.pointer == "/certified" {
+                        FieldError::new(
+                            "",
+                            format!(
+                                "the tune of this request is not certified (reasons {}): export writes certified gains only (the tune's response says why)",
+                                c.doc.get("reasons").map(Value::to_string).unwrap_or_default()
+                            ),
+                        )
+                    } else {
+                        FieldError::new(
+                            "",
+                            format!("the tune's response at {}: {}", f.pointer, f.detail),
+                        )
+                    }
+                })
+                .collect(),
+        )
+    })
+}
+
+/// A saved tune response exported as given (validated and re-checked), or refused.
+pub fn export_response(doc: &Value, format: Format) -> Result<String, InvalidInput> {
+    read_response(doc).map(|e| write(&e, format))
+}
+
+/// Either input ([`classify`]): a request is run within `limit`, a response exported
+/// as given.
+pub fn export_within(
+    doc: &Value,
+    format: Format,
+    limit: &WorkLimit,
+) -> Result<String, InvalidInput> {
+    match classify(doc)? {
+        Input::Request => export_request(doc, format, limit),
+        Input::Response => export_response(doc, format),
+    }
+}
+
+/// [`export_within`] without a work limit (the CLI's and the library's default).
+pub fn export(doc: &Value, format: Format) -> Result<String, InvalidInput> {
+    export_within(doc, format, &WorkLimit::none())
+}
+
+/// Writes validated gains in `format`.
+pub fn write(e: &Exported, format: Format) -> String {
+    match format {
+        Format::Ros2Control => ros2_control(e),
+        Format::Mujoco => mujoco(e),
+    }
 }
 
 /// `{}` of a finite f64 (every number here was checked finite): the shortest decimal
 /// that reads back to the same number, never in exponent form, with a `.0` added to
 /// a whole number so that YAML reads a float.
 fn num(x: f64) -> String {
+    debug_assert!(x.is_finite());
     let s = format!("{x}");
     if s.contains('.') { s } else { format!("{s}.0") }
 }
 
-fn header(e: &Exported, comment: &str) -> String {
-    format!(
-        "{comment} gaintune {} export: {} gains, certified{}\n{comment} The law is this PID plus the model's gravity torque g(q): add g(q) to the effort\n{comment} command outside the PID; these gains alone do not compensate gravity.\n{comment} Clamps: u_max minus the gravity torque sampled over this motion (src/export.rs).\n",
+/// A YAML double-quoted scalar: `\` and `"` escaped, and every character outside
+/// printable ASCII written as an escape (so no line break or BOM can enter).
+pub fn yaml_string(s: &str) -> String {
+    let mut out = String::with_capacity(s.len() + 2);
+    out.push('"');
+    for c in s.chars() {
+        match c {
+            '\\' => out.push_str("\\\\"),
+            '"' => out.push_str("\\\""),
+            ' '..='~' => out.push(c),
+            c if (c as u32) <= 0xff => out.push_str(&format!("\\x{:02x}", c as u32)),
+            c if (c as u32) <= 0xffff => out.push_str(&format!("\\u{:04x}", c as u32)),
+            c => out.push_str(&format!("\\U{:08x}", c as u32)),
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// An XML attribute value's text: `& < > " '` escaped, and any character XML 1.0
+/// cannot hold (controls other than tab) written as `?`.
+pub fn xml_attribute(s: &str) -> String {
+    let mut out = String::with_capacity(s.len());
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c if c.is_control() => out.push('?'),
+            c => out.push(c),
+        }
+    }
+    out
+}
+
+/// One comment line's text: printable ASCII only (anything else is `?`), and, in
+/// XML, no `--` and no trailing `-` (either would end or break the comment).
+fn comment_text(s: &str, xml: bool) -> String {
+    let mut out: String = s
+        .chars()
+        .map(|c| if matches!(c, ' '..='~') { c } else { '?' })
+        .collect();
+    if xml {
+        while out.contains("--") {
+            out = out.replace("--", "- -");
+        }
+        if out.ends_with('-') {
+            out.push(' ');
+        }
+    }
+    out
+}
+
+/// The header's lines (without comment markers).
+fn header_lines(e: &Exported) -> Vec<String> {
+    let mut lines = vec![format!(
+        "gaintune {} export of {} gains",
         env!("CARGO_PKG_VERSION"),
-        e.law,
-        e.input_sha256
-            .as_ref()
-            .map_or(String::new(), |h| format!(" (input_sha256 {h})"))
-    )
+        e.law
+    )];
+    match &e.label {
+        Label::Certified => {
+            lines.push(format!(
+                "certified: this export ran the tune and its certificate holds for these gains (request input_sha256 {})",
+                e.input_sha256
+            ));
+            lines.push("  (its conditions, the model's sound bounds and the verification run, all computed by this export)".into());
+        }
+        Label::AsGiven {
+            rechecked,
+            not_rechecked,
+        } => {
+            lines.push(
+                "as given: certificate not recomputed by this export; re-checked: every number"
+                    .into(),
+            );
+            lines.push(
+                "  validated, the gains are the tuner's chosen candidate, and these conditions"
+                    .into(),
+            );
+            lines.push(format!(
+                "  re-evaluated from the gains and the response's bounds: {}",
+                rechecked.join(", ")
+            ));
+            let mut unchecked = vec![
+                "the bounds are true (sound) bounds of the robot".to_string(),
+                "the verification run".to_string(),
+            ];
+            if e.pid {
+                unchecked.push("the start's stated distance to the target".into());
+            }
+            if !not_rechecked.is_empty() {
+                unchecked.push(format!("conditions {}", not_rechecked.join(", ")));
+            }
+            lines.push(format!(
+                "  not re-checked (the response's word): {}",
+                unchecked.join("; ")
+            ));
+            lines.push(format!(
+                "  (the response answers the request with input_sha256 {})",
+                e.input_sha256
+            ));
+        }
+    }
+    lines.push(
+        "The law is this PID plus the model's gravity torque g(q): add g(q) to the effort".into(),
+    );
+    lines.push("command outside the PID; these gains alone do not compensate gravity.".into());
+    lines.push(
+        "Clamps: u_max minus the gravity torque sampled over this motion (src/export.rs).".into(),
+    );
+    lines
 }
 
 /// The ros2_control parameters: a `pid_controller`-style `ros__parameters` block
 /// with `dof_names` and one `gains.<joint>` entry per joint (control_toolbox
 /// `PidROS` keys).
-pub fn ros2_control(e: &Exported) -> String {
-    let mut out = header(e, "#");
+fn ros2_control(e: &Exported) -> String {
+    let mut out = String::new();
+    for line in header_lines(e) {
+        out.push_str(&format!("# {}\n", comment_text(&line, false)));
+    }
     out.push_str("# D damps the velocity (the verified law): keep the velocity reference 0, so that\n# the error's derivative is -q_dot, not a finite difference of a step.\n");
     out.push_str("gaintune_pid_controller:\n  ros__parameters:\n    dof_names:\n");
     for j in &e.joints {
-        out.push_str(&format!("      - \"{}\"\n", j.joint));
+        out.push_str(&format!("      - {}\n", yaml_string(&j.joint)));
     }
     out.push_str("    command_interface: effort\n    reference_and_state_interfaces: [\"position\", \"velocity\"]\n    gains:\n");
     for j in &e.joints {
         let strategy = if e.pid { "back_calculation" } else { "none" };
         let i_clamp = if e.pid { j.clamp } else { 0.0 };
         out.push_str(&format!(
-            "      \"{}\":\n        p: {}\n        i: {}\n        d: {}\n        i_clamp_max: {}\n        i_clamp_min: {}\n        u_clamp_max: {}\n        u_clamp_min: {}\n        saturation: true\n        antiwindup_strategy: {strategy}\n        tracking_time_constant: {}\n        error_deadband: 0.0\n",
-            j.joint,
+            "      {}:\n        p: {}\n        i: {}\n        d: {}\n        i_clamp_max: {}\n        i_clamp_min: {}\n        u_clamp_max: {}\n        u_clamp_min: {}\n        saturation: true\n        antiwindup_strategy: {strategy}\n        tracking_time_constant: {}\n        error_deadband: 0.0\n",
+            yaml_string(&j.joint),
             num(j.kp),
             num(j.ki),
             num(j.kd),
@@ -258,30 +1238,31 @@ pub fn ros2_control(e: &Exported) -> String {
 
 /// The MuJoCo actuators, as a document to `<include>` in the robot's MJCF (its
 /// joints named as in the URDF): `<position>` for PD, `<pid>` for PID.
-pub fn mujoco(e: &Exported) -> String {
+fn mujoco(e: &Exported) -> String {
     let mut out = String::from("<!--\n");
-    out.push_str(&header(e, " "));
+    for line in header_lines(e) {
+        out.push_str(&format!("  {}\n", comment_text(&line, true)));
+    }
     out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I. A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
     for j in &e.joints {
+        let name = xml_attribute(&format!("gaintune_{}", j.joint));
+        let joint = xml_attribute(&j.joint);
         let force = format!(
             "forcelimited=\"true\" forcerange=\"{} {}\"",
             num(-j.clamp),
             num(j.clamp)
         );
         if e.pid {
-            let imax = if j.ki > 0.0 { j.clamp / j.ki } else { 0.0 };
             out.push_str(&format!(
-                "    <pid name=\"gaintune_{0}\" joint=\"{0}\" kp=\"{1}\" ki=\"{2}\" kv=\"{3}\" imax=\"{4}\" {force}/>\n",
-                j.joint,
+                "    <pid name=\"{name}\" joint=\"{joint}\" kp=\"{}\" ki=\"{}\" kv=\"{}\" imax=\"{}\" {force}/>\n",
                 num(j.kp),
                 num(j.ki),
                 num(j.kd),
-                num(imax)
+                num(j.clamp / j.ki)
             ));
         } else {
             out.push_str(&format!(
-                "    <position name=\"gaintune_{0}\" joint=\"{0}\" kp=\"{1}\" kv=\"{2}\" {force}/>\n",
-                j.joint,
+                "    <position name=\"{name}\" joint=\"{joint}\" kp=\"{}\" kv=\"{}\" {force}/>\n",
                 num(j.kp),
                 num(j.kd)
             ));
@@ -289,13 +1270,4 @@ pub fn mujoco(e: &Exported) -> String {
     }
     out.push_str("  </actuator>\n</mujoco>\n");
     out
-}
-
-/// Reads a response document and writes it in `format`.
-pub fn export(response: &serde_json::Value, format: Format) -> Result<String, InvalidInput> {
-    let e = read(response)?;
-    Ok(match format {
-        Format::Ros2Control => ros2_control(&e),
-        Format::Mujoco => mujoco(&e),
-    })
 }

@@ -117,6 +117,23 @@ enum ExportFormat {
     Mujoco,
 }
 
+/// What `export` reads: a request (run as a tune) or a saved tune response.
+#[derive(clap::Args)]
+struct ExportArgs {
+    /// A tune request of pid_gravity_compensation or pd_gravity_compensation (run, and
+    /// labelled certified when its response is), or a saved tune response of one
+    /// (validated, re-checked and labelled as given); - for standard input
+    file: String,
+    #[arg(long, value_enum)]
+    format: ExportFormat,
+    /// A URDF file: the request's robot becomes this model (robot.urdf), as for tune
+    #[arg(long, value_name = "FILE")]
+    urdf: Option<String>,
+    /// The URDF link that ends the chain (robot.tip); needs --urdf
+    #[arg(long, value_name = "LINK", requires = "urdf")]
+    tip: Option<String>,
+}
+
 #[derive(Clone, Copy, ValueEnum)]
 enum FailOn {
     /// Exit 1 when any job is not certified, not settled, invalid or unreadable
@@ -202,19 +219,16 @@ enum Command {
         (or was invalid; 0 with --fail-on never), 2 bad arguments."
     )]
     Batch(BatchArgs),
-    /// Write a certified tune response's gains for ros2_control (control_toolbox PID
-    /// parameters) or MuJoCo (actuators), by joint name
+    /// Write a gravity-compensated tune's gains for ros2_control (control_toolbox PID
+    /// parameters) or MuJoCo (actuators), by joint name: from a tune request (run,
+    /// labelled certified when it is) or a saved tune response (labelled as given)
     #[command(
-        after_help = "Example:\n  gaintune tune --urdf tests/fixtures/ur5.urdf --tip tool0 examples/tune_ur5_pid.json > ur5.json\n  \
-        gaintune export --format ros2-control ur5.json > ur5_gains.yaml\n  \
-        gaintune export --format mujoco ur5.json > ur5_actuators.xml"
+        after_help = "Example:\n  gaintune export --format mujoco --urdf tests/fixtures/ur5.urdf --tip tool0 examples/tune_ur5_pid.json > ur5_actuators.xml\n  \
+        gaintune tune examples/tune_pelican_gravity_pid.json > pelican.json\n  \
+        gaintune export --format ros2-control pelican.json > pelican_gains.yaml\n\n\
+        Exit status: 0 written, 2 not exportable (the field and why, on stderr)."
     )]
-    Export {
-        /// A `tune` response (JSON) of pid_gravity_compensation or pd_gravity_compensation, or - for standard input
-        file: String,
-        #[arg(long, value_enum)]
-        format: ExportFormat,
-    },
+    Export(ExportArgs),
     /// Serve the JSON API over HTTP (POST /v1/tune, /v1/check, /v1/simulate, /v1/bounds; GET /v1/presets, /healthz)
     Serve(ServeArgs),
     /// List the built-in robot models with their parameters, conventions and sources
@@ -258,8 +272,8 @@ fn read_input(file: &str) -> Result<String, String> {
 /// The request with `--urdf FILE` (and `--tip LINK`) put in as `robot.urdf` (and
 /// `robot.tip`). A request that is not a JSON object is left for the contract to
 /// refuse, with its usual error.
-fn with_urdf(text: String, args: &RequestArgs) -> Result<String, String> {
-    let Some(path) = &args.urdf else {
+fn with_urdf(text: String, urdf: Option<&str>, tip: Option<&str>) -> Result<String, String> {
+    let Some(path) = urdf else {
         return Ok(text);
     };
     let urdf = read_input(path)?;
@@ -282,12 +296,12 @@ fn with_urdf(text: String, args: &RequestArgs) -> Result<String, String> {
             ));
         }
     }
-    if args.tip.is_some() && robot.contains_key("tip") {
+    if tip.is_some() && robot.contains_key("tip") {
         return Err("--tip: the request already gives robot.tip; remove it, or drop --tip".into());
     }
     robot.insert("urdf".into(), serde_json::Value::String(urdf));
-    if let Some(tip) = &args.tip {
-        robot.insert("tip".into(), serde_json::Value::String(tip.clone()));
+    if let Some(tip) = tip {
+        robot.insert("tip".into(), serde_json::Value::String(tip.to_string()));
     }
     Ok(request.to_string())
 }
@@ -341,7 +355,7 @@ fn main() -> ExitCode {
         | Command::Simulate { input } => input,
         Command::Serve(args) => return serve(args),
         Command::Batch(args) => return batch(args),
-        Command::Export { file, format } => return export(file, *format),
+        Command::Export(args) => return export(args),
         Command::Presets { format } => {
             let list = gaintune::robot::presets();
             emit(&list, *format, || text::presets(&list));
@@ -349,7 +363,9 @@ fn main() -> ExitCode {
         }
     };
     let format = args.format;
-    let input = match read_input(&args.file).and_then(|text| with_urdf(text, args)) {
+    let input = match read_input(&args.file)
+        .and_then(|text| with_urdf(text, args.urdf.as_deref(), args.tip.as_deref()))
+    {
         Ok(s) => s,
         Err(e) => {
             eprintln!("error: {e}");
@@ -361,10 +377,7 @@ fn main() -> ExitCode {
         Command::Check { .. } => Kind::Check,
         Command::Simulate { .. } => Kind::Simulate,
         Command::Bounds { .. } => Kind::Bounds,
-        Command::Presets { .. }
-        | Command::Serve(_)
-        | Command::Batch(_)
-        | Command::Export { .. } => {
+        Command::Presets { .. } | Command::Serve(_) | Command::Batch(_) | Command::Export(_) => {
             return ExitCode::from(EXIT_OK);
         }
     };
@@ -566,22 +579,52 @@ fn batch(args: &BatchArgs) -> ExitCode {
     }
 }
 
-fn export(file: &str, format: ExportFormat) -> ExitCode {
-    let response = match read_input(file).and_then(|t| {
-        serde_json::from_str::<serde_json::Value>(&t)
-            .map_err(|e| format!("{file} is not JSON: {e}"))
-    }) {
-        Ok(v) => v,
-        Err(e) => {
-            eprintln!("error: {e}");
-            return ExitCode::from(EXIT_INVALID);
+/// `gaintune export`: a request is run as a tune (with `--urdf`, progress on
+/// stderr) and exported labelled certified when it is; a saved response is
+/// exported as given ([`gaintune::export`]).
+fn export(args: &ExportArgs) -> ExitCode {
+    use gaintune::export::{self as ex, Input};
+    let fail = |e: String| {
+        eprintln!("error: {e}");
+        ExitCode::from(EXIT_INVALID)
+    };
+    let text = match read_input(&args.file) {
+        Ok(t) => t,
+        Err(e) => return fail(e),
+    };
+    // The contract's parser: a repeated key is refused, never last-wins.
+    let doc = match contract::parse_json(&text).and_then(|d| ex::classify(&d).map(|i| (d, i))) {
+        Ok(d) => d,
+        Err(e) => return report_invalid(&e),
+    };
+    let format = match args.format {
+        ExportFormat::Ros2Control => ex::Format::Ros2Control,
+        ExportFormat::Mujoco => ex::Format::Mujoco,
+    };
+    let written = match doc {
+        (response, Input::Response) => {
+            if args.urdf.is_some() {
+                return fail(format!(
+                    "--urdf puts a URDF into a request, and {} is a saved tune response",
+                    args.file
+                ));
+            }
+            ex::export_response(&response, format)
+        }
+        (_, Input::Request) => {
+            let request = match with_urdf(text, args.urdf.as_deref(), args.tip.as_deref()) {
+                Ok(t) => match contract::parse_json(&t) {
+                    Ok(r) => r,
+                    Err(e) => return report_invalid(&e),
+                },
+                Err(e) => return fail(e),
+            };
+            let progress = StatusLine::new();
+            let limit = progress.limit();
+            progress.done(ex::export_request(&request, format, &limit))
         }
     };
-    let format = match format {
-        ExportFormat::Ros2Control => gaintune::export::Format::Ros2Control,
-        ExportFormat::Mujoco => gaintune::export::Format::Mujoco,
-    };
-    match gaintune::export::export(&response, format) {
+    match written {
         Ok(text) => {
             write_stdout(&text);
             ExitCode::from(EXIT_OK)

@@ -698,29 +698,36 @@ async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Respo
         .into_response()
 }
 
-/// Write a certified tune response's gains for ros2_control or MuJoCo
-/// ([`crate::export`]): the body is a `tune` response of pid_gravity_compensation or
-/// pd_gravity_compensation, `?format=ros2-control` (YAML) or `?format=mujoco` (MJCF).
+/// Write a gravity-compensated tune's gains for ros2_control or MuJoCo
+/// ([`crate::export`]), `?format=ros2-control` (YAML) or `?format=mujoco` (MJCF). The
+/// body is a `tune` request (run like `/v1/tune`, within this request's work slot and
+/// limit, and labelled certified when its response is) or a saved `tune` response
+/// (validated, its conditions re-checked, labelled "as given").
 #[utoipa::path(
     post, path = "/v1/export", tag = "gaintune",
     params(("format" = String, Query, description = "ros2-control (control_toolbox PidROS parameters, YAML) or mujoco (actuators, MJCF)")),
-    request_body(content = Object, content_type = "application/json", description = "a tune response (from /v1/tune) of a gravity-compensated law"),
+    request_body(content = Object, content_type = "application/json", description = "a tune request of pid_gravity_compensation or pd_gravity_compensation on a model robot (it has robot and controller: run, and exported labelled certified when its response is certified, else 422), or a saved tune response of one (it has certified and stability: every number validated, the law's conditions re-evaluated from its gains and bounds, exported labelled \"as given\", or 422 at the pointer of what disagrees)"),
     responses(
-        (status = 200, description = "the parameters: application/yaml for ros2-control, application/xml for mujoco",
+        (status = 200, description = "the parameters: application/yaml for ros2-control, application/xml for mujoco; the header comment says \"certified\" (a request this export ran) or \"as given\" (a saved response) and what was re-checked",
             content((String = "application/yaml"), (String = "application/xml"))),
         ProblemResponses,
     ),
     security((), ("bearer" = []))
 )]
-async fn export_gains(uri: axum::http::Uri, JsonText(text): JsonText) -> Response {
+async fn export_gains(
+    State(state): State<AppState>,
+    uri: axum::http::Uri,
+    JsonText(text): JsonText,
+) -> Response {
+    use crate::export::{self as ex, Input};
     let format = uri
         .query()
         .unwrap_or("")
         .split('&')
         .find_map(|kv| kv.strip_prefix("format="));
     let (format, content_type) = match format {
-        Some("ros2-control") => (crate::export::Format::Ros2Control, "application/yaml"),
-        Some("mujoco") => (crate::export::Format::Mujoco, "application/xml"),
+        Some("ros2-control") => (ex::Format::Ros2Control, "application/yaml"),
+        Some("mujoco") => (ex::Format::Mujoco, "application/xml"),
         other => {
             return invalid(InvalidInput::field(
                 "",
@@ -731,13 +738,25 @@ async fn export_gains(uri: axum::http::Uri, JsonText(text): JsonText) -> Respons
             ));
         }
     };
-    let response = match contract::parse_json(&text) {
+    let doc = match contract::parse_json(&text) {
         Ok(v) => v,
         Err(e) => return invalid(e),
     };
-    match crate::export::export(&response, format) {
+    let written = move |r: Result<String, InvalidInput>| match r {
         Ok(body) => (StatusCode::OK, [(header::CONTENT_TYPE, content_type)], body).into_response(),
         Err(e) => invalid(e),
+    };
+    match ex::classify(&doc) {
+        Err(e) => invalid(e),
+        // Validation and a check on given bounds: microseconds, inline.
+        Ok(Input::Response) => written(ex::export_response(&doc, format)),
+        // A tune on a model: the blocking pool, behind the work slots.
+        Ok(Input::Request) => {
+            compute(&state, move |limit| {
+                written(ex::export_request(&doc, format, limit))
+            })
+            .await
+        }
     }
 }
 

@@ -155,6 +155,7 @@ fn export_refuses_what_it_cannot_express_naming_the_field() {
     // Joint names that mean something else in YAML stay strings (they are quoted).
     let mut r = response("tune_pelican_gravity_pid.json", "pid_gravity_compensation");
     r["bounds"]["detail"]["joints"] = serde_json::json!(["yes", "null"]);
+    r["verification"]["joints"] = serde_json::json!(["yes", "null"]);
     let yaml = export(&r, Format::Ros2Control).expect("exports");
     assert!(
         yaml.contains("      - \"yes\"\n") && yaml.contains("      \"null\":\n"),
@@ -174,4 +175,533 @@ fn export_refuses_what_it_cannot_express_naming_the_field() {
         .expect("runs");
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("/law"));
+}
+
+// ---------------------------------------------------------------- issue #26, item 3
+// One regression per attack of the issue: a certified-looking response edited after
+// the tune. Each was exported, labelled certified, on the code before the fix.
+
+/// The Pelican's certified PID (or PD) tune response, computed once per law.
+fn tuned(law: &str) -> serde_json::Value {
+    static PID: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    static PD: std::sync::OnceLock<serde_json::Value> = std::sync::OnceLock::new();
+    let cell = if law == "pid_gravity_compensation" {
+        &PID
+    } else {
+        &PD
+    };
+    let r = cell
+        .get_or_init(|| response("tune_pelican_gravity_pid.json", law))
+        .clone();
+    assert_eq!(r["certified"], true, "{law}: {}", r["reasons"]);
+    r
+}
+
+fn pid() -> serde_json::Value {
+    tuned("pid_gravity_compensation")
+}
+
+/// The pointers of an export's refusal, in both formats (they must agree).
+fn refused(doc: &serde_json::Value) -> Vec<String> {
+    let mut pointers = Vec::new();
+    for format in [Format::Ros2Control, Format::Mujoco] {
+        match export(doc, format) {
+            Ok(text) => panic!("exported:\n{text}"),
+            Err(e) => pointers = e.errors.iter().map(|f| f.pointer.clone()).collect(),
+        }
+    }
+    pointers
+}
+
+#[test]
+fn a_negative_gain_in_a_saved_response_is_refused() {
+    for key in ["kp", "kd", "ki"] {
+        let mut r = pid();
+        r["gains"][key][0] = serde_json::json!(-5.0);
+        assert_eq!(refused(&r), [format!("/gains/{key}/0")], "{key}");
+    }
+}
+
+#[test]
+fn an_integral_gain_of_1e_300_is_refused_not_written_as_an_infinite_imax() {
+    let mut r = pid();
+    r["gains"]["ki"][1] = serde_json::json!(1e-300);
+    assert_eq!(refused(&r), ["/gains/ki/1"]);
+    // With a clamp of 1e300 the old export wrote imax="inf.0".
+    r["tuning"]["u_max"][1] = serde_json::json!(1e300);
+    assert!(refused(&r).contains(&"/gains/ki/1".to_string()));
+}
+
+#[test]
+fn a_clamp_of_1e300_is_refused() {
+    let mut r = pid();
+    r["tuning"]["u_max"][0] = serde_json::json!(1e300);
+    assert_eq!(refused(&r), ["/tuning/u_max/0"]);
+    // A negative gravity torque would give a clamp beyond u_max.
+    let mut r = pid();
+    r["tuning"]["gravity_torque_max"][0] = serde_json::json!(-1e300);
+    assert_eq!(refused(&r), ["/tuning/gravity_torque_max/0"]);
+}
+
+#[test]
+fn gains_scaled_by_100_after_the_certificate_are_refused() {
+    let scale = |r: &mut serde_json::Value, at: &str| {
+        for key in ["kp", "kd", "ki"] {
+            for k in 0..2 {
+                let p = format!("{at}/{key}/{k}");
+                let v = r.pointer(&p).and_then(|v| v.as_f64()).expect("gain");
+                *r.pointer_mut(&p).expect("gain") = serde_json::json!(v * 100.0);
+            }
+        }
+    };
+    // The gains alone: not the tuner's chosen candidate.
+    let mut r = pid();
+    scale(&mut r, "/gains");
+    assert!(
+        refused(&r).iter().all(|p| p.starts_with("/gains/")),
+        "{:?}",
+        refused(&r)
+    );
+    // The chosen candidate too, the stability section left as it was: every
+    // condition's lhs re-evaluated from the gains disagrees with the stated one.
+    let chosen = r["tuning"]["chosen"].as_u64().expect("chosen");
+    scale(&mut r, &format!("/tuning/candidates/{chosen}/gains"));
+    let pointers = refused(&r);
+    assert!(!pointers.is_empty());
+    assert!(
+        pointers
+            .iter()
+            .all(|p| p.starts_with("/stability/conditions/") && p.ends_with("/lhs")),
+        "{pointers:?}"
+    );
+}
+
+#[test]
+fn a_response_without_its_stability_section_is_refused() {
+    let mut r = pid();
+    r.as_object_mut().expect("object").remove("stability");
+    assert_eq!(refused(&r), ["/stability"]);
+    let mut r = pid();
+    r["stability"] = serde_json::Value::Null;
+    assert_eq!(refused(&r), ["/stability"]);
+}
+
+#[test]
+fn a_newline_in_input_sha256_is_refused_not_written_as_a_yaml_key() {
+    let mut r = pid();
+    r["input_sha256"] = serde_json::json!("0\ngaintune_pid_controller:\n  ros__parameters: {}");
+    assert_eq!(refused(&r), ["/input_sha256"]);
+}
+
+#[test]
+fn a_comment_closer_in_input_sha256_is_refused_not_written_into_the_mjcf() {
+    let mut r = pid();
+    r["input_sha256"] = serde_json::json!("x --> <include file=\"other.xml\"/> <!--");
+    assert_eq!(refused(&r), ["/input_sha256"]);
+    // 64 characters, but not hex digits; and 63 hex digits.
+    r["input_sha256"] = serde_json::json!("g".repeat(64));
+    assert_eq!(refused(&r), ["/input_sha256"]);
+    r["input_sha256"] = serde_json::json!("a".repeat(63));
+    assert_eq!(refused(&r), ["/input_sha256"]);
+}
+
+#[test]
+fn joint_names_that_yaml_or_xml_would_read_otherwise_are_refused() {
+    // A backslash ends YAML's double-quoted escape: "a\" did not close the string.
+    for (names, pointer) in [
+        (
+            serde_json::json!(["joint1", "a\\"]),
+            "/bounds/detail/joints/1",
+        ),
+        (
+            serde_json::json!(["j\\n", "joint2"]),
+            "/bounds/detail/joints/0",
+        ),
+        // Repeated: two YAML keys of one name, two MuJoCo actuators of one name.
+        (
+            serde_json::json!(["joint1", "joint1"]),
+            "/bounds/detail/joints/1",
+        ),
+        (
+            serde_json::json!(["x".repeat(129), "joint2"]),
+            "/bounds/detail/joints/0",
+        ),
+        // A quote and a newline (refused before too; kept as guards).
+        (
+            serde_json::json!(["a\"b", "joint2"]),
+            "/bounds/detail/joints/0",
+        ),
+        (
+            serde_json::json!(["joint1", "a\nb: 1"]),
+            "/bounds/detail/joints/1",
+        ),
+        (serde_json::json!(["", "joint2"]), "/bounds/detail/joints/0"),
+    ] {
+        let mut r = pid();
+        r["bounds"]["detail"]["joints"] = names.clone();
+        assert_eq!(refused(&r), [pointer], "{names}");
+    }
+}
+
+#[test]
+fn a_saved_response_is_exported_as_given_never_as_certified() {
+    for law in ["pid_gravity_compensation", "pd_gravity_compensation"] {
+        let r = tuned(law);
+        for format in [Format::Ros2Control, Format::Mujoco] {
+            let text = export(&r, format).expect("exports");
+            let head: String = text.lines().take(12).collect::<Vec<_>>().join("\n");
+            assert!(
+                head.contains("as given: certificate not recomputed by this export; re-checked:"),
+                "{head}"
+            );
+            assert!(!head.contains(", certified"), "{head}");
+            assert!(!head.to_lowercase().contains("certified by"), "{head}");
+        }
+    }
+}
+
+#[test]
+fn a_repeated_key_in_a_saved_response_is_refused_by_the_cli() {
+    // serde_json keeps the last of two keys: "certified": false then true read as
+    // certified.
+    let r = pid();
+    let mut text = r.to_string();
+    text.insert_str(1, "\"certified\":false,");
+    let path = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("repeated_key.json");
+    std::fs::write(&path, text).expect("write");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args([
+            "export",
+            "--format",
+            "mujoco",
+            path.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("/certified"));
+}
+
+#[test]
+fn gains_edited_on_one_joint_are_refused_against_the_tuners_choice() {
+    // Raising joint 1's K_D by 10 % changes no condition (each takes its minimum
+    // over the joints elsewhere), but it is not the gain the tuner chose and verified.
+    let mut r = pid();
+    let v = r["gains"]["kd"][0].as_f64().expect("kd");
+    r["gains"]["kd"][0] = serde_json::json!(v * 1.1);
+    assert_eq!(refused(&r), ["/gains/kd/0"]);
+}
+
+#[test]
+fn a_pd_response_with_an_integral_gain_is_refused() {
+    let mut r = tuned("pd_gravity_compensation");
+    r["gains"]["ki"][0] = serde_json::json!(5.0);
+    assert_eq!(refused(&r), ["/gains/ki/0"]);
+}
+
+#[test]
+fn a_tune_request_is_exported_end_to_end_labelled_certified_by_the_cli() {
+    let request = format!(
+        "{}/examples/tune_pelican_gravity_pid.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    for format in ["ros2-control", "mujoco"] {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+            .args(["export", "--format", format, &request])
+            .output()
+            .expect("runs");
+        let text = String::from_utf8_lossy(&o.stdout);
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        assert!(
+            text.contains("certified: this export ran the tune and its certificate"),
+            "{text}"
+        );
+        assert!(!text.contains("as given"), "{text}");
+        // The same gains as the tune's own response.
+        let kp = pid()["gains"]["kp"][0].as_f64().expect("kp");
+        assert!(text.contains(&format!("{kp}")), "{text}");
+    }
+}
+
+/// POST /v1/export with `body`: (status, content type, text).
+async fn post_export(format: &str, body: &str) -> (u16, String, String) {
+    use tower::ServiceExt;
+    let request = axum::http::Request::builder()
+        .method("POST")
+        .uri(format!("/v1/export?format={format}"))
+        .header("content-type", "application/json")
+        .body(axum::body::Body::from(body.to_string()))
+        .expect("request");
+    let response = gaintune::service::app()
+        .oneshot(request)
+        .await
+        .expect("answers");
+    let status = response.status().as_u16();
+    let content_type = response
+        .headers()
+        .get("content-type")
+        .and_then(|v| v.to_str().ok())
+        .unwrap_or("")
+        .to_string();
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    (
+        status,
+        content_type,
+        String::from_utf8_lossy(&bytes).into_owned(),
+    )
+}
+
+fn first_pointer(problem: &str) -> String {
+    let v: serde_json::Value = serde_json::from_str(problem).expect("problem+json");
+    v["errors"][0]["pointer"]
+        .as_str()
+        .unwrap_or("?")
+        .to_string()
+}
+
+#[tokio::test]
+async fn a_tune_request_is_exported_over_http_labelled_certified() {
+    let request = std::fs::read_to_string(format!(
+        "{}/examples/tune_pelican_gravity_pid.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("example");
+    let (status, content_type, text) = post_export("ros2-control", &request).await;
+    assert_eq!(status, 200, "{text}");
+    assert_eq!(content_type, "application/yaml");
+    assert!(
+        text.contains("certified: this export ran the tune and its certificate"),
+        "{text}"
+    );
+    // A saved response over HTTP: as given.
+    let (status, _, text) = post_export("mujoco", &pid().to_string()).await;
+    assert_eq!(status, 200, "{text}");
+    assert!(text.contains("as given: certificate not recomputed by this export"));
+    // Neither a request nor a response, or both at once: 422 at the document.
+    for body in [
+        r#"{"gains": {"kp": [1], "kd": [1], "ki": [1]}}"#,
+        r#"{"robot": {"preset": "pelican"}, "certified": true}"#,
+    ] {
+        let (status, _, text) = post_export("mujoco", body).await;
+        assert_eq!(status, 422, "{body}: {text}");
+        assert_eq!(first_pointer(&text), "", "{text}");
+    }
+    // A request whose tune is not certified is not exported (a step beyond the
+    // torque limit's reach: no admissible candidate).
+    let (status, _, text) = post_export(
+        "mujoco",
+        r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15], "tuning": {"max_simulations": 1}}"#,
+    )
+    .await;
+    assert_eq!(status, 422, "{text}");
+}
+
+#[tokio::test]
+async fn the_forms_tune_exports_its_own_certificate_labelled_certified() {
+    use tower::ServiceExt;
+    let body = serde_urlencoded::to_string([
+        ("mode", "tune"),
+        ("source", "preset"),
+        ("preset", "pelican"),
+        ("law", "pid_gravity_compensation"),
+        ("unit", "rad"),
+        ("q_d", "0.5, 0.4"),
+        ("u_max", "150, 15"),
+    ])
+    .expect("encodes");
+    let request = axum::http::Request::builder()
+        .method("POST")
+        .uri("/")
+        .header("content-type", "application/x-www-form-urlencoded")
+        .header("host", "127.0.0.1:8080")
+        .body(axum::body::Body::from(body))
+        .expect("request");
+    let response = gaintune::service::app()
+        .oneshot(request)
+        .await
+        .expect("answers");
+    let bytes = axum::body::to_bytes(response.into_body(), usize::MAX)
+        .await
+        .expect("body");
+    let html = String::from_utf8_lossy(&bytes);
+    assert!(
+        html.contains("certified: this export ran the tune and its certificate"),
+        "{}",
+        &html[..html.len().min(3000)]
+    );
+}
+
+#[test]
+fn a_disturbance_response_is_exported_as_given_with_what_could_not_be_rechecked() {
+    // The response states the disturbance's conditions but not the disturbance:
+    // (32) is re-checked, the start and the disturbance's conditions are its word.
+    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.5, 0.4], "u_max": [150, 15], "disturbance": {"bias": [0.5, 0.1]}}"#;
+    let (outcome, provenance) = execute(Kind::Tune, json, &WorkLimit::none()).expect("valid");
+    let r = outcome.to_json(&provenance);
+    assert_eq!(r["certified"], true, "{}", r["reasons"]);
+    let e = gaintune::export::read_response(&r).expect("exports");
+    let gaintune::export::Label::AsGiven {
+        rechecked,
+        not_rechecked,
+    } = e.label()
+    else {
+        panic!("as given");
+    };
+    assert!(
+        rechecked.iter().any(|c| c == "arimoto.alpha_exists"),
+        "{rechecked:?}"
+    );
+    for id in [
+        "arimoto.initial_state_in_domain",
+        "arimoto.disturbance_damping",
+        "arimoto.disturbance_alpha",
+    ] {
+        assert!(
+            not_rechecked.iter().any(|c| c == id),
+            "{id}: {not_rechecked:?}"
+        );
+        assert!(!rechecked.iter().any(|c| c == id), "{id}");
+    }
+    let yaml = export(&r, Format::Ros2Control).expect("exports");
+    assert!(yaml.contains("arimoto.disturbance_alpha"), "{yaml}");
+}
+
+#[test]
+fn a_request_export_refuses_what_it_cannot_run_as_a_certified_tune() {
+    let base = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15]}"#;
+    let with = |f: &dyn Fn(&mut serde_json::Value)| {
+        let mut v: serde_json::Value = serde_json::from_str(base).expect("json");
+        f(&mut v);
+        v
+    };
+    for (doc, pointer) in [
+        // A check request: its gains are given.
+        (
+            with(&|v| v["controller"]["kp"] = serde_json::json!([100, 30])),
+            "/controller/kp",
+        ),
+        (with(&|v| v["kind"] = serde_json::json!("check")), "/kind"),
+        (
+            with(&|v| v["controller"]["law"] = serde_json::json!("saturated_pid")),
+            "/controller/law",
+        ),
+        (
+            with(&|v| {
+                v.as_object_mut().expect("object").remove("controller");
+            }),
+            "/controller/law",
+        ),
+        (
+            with(&|v| v["motors"] = serde_json::json!({"resistance": 2, "torque_constant": 0.05})),
+            "/motors",
+        ),
+        // The tune's own refusal of a field, at the request's pointer.
+        (with(&|v| v["u_max"] = serde_json::json!([150])), "/u_max"),
+        // Not certified (one candidate, not admissible): refused at the document.
+        (
+            with(&|v| v["tuning"] = serde_json::json!({"max_simulations": 1})),
+            "",
+        ),
+    ] {
+        let e = export(&doc, Format::Mujoco).expect_err("refused");
+        assert_eq!(e.errors[0].pointer, pointer, "{doc}: {e}");
+    }
+    // kind "tune" (a batch file) is the same request.
+    let tuned = export(
+        &with(&|v| v["kind"] = serde_json::json!("tune")),
+        Format::Mujoco,
+    )
+    .expect("exports");
+    assert_eq!(
+        tuned,
+        export(&with(&|_| {}), Format::Mujoco).expect("exports")
+    );
+}
+
+#[test]
+fn the_cli_exports_a_request_with_a_urdf_from_standard_input() {
+    use std::io::Write;
+    let urdf = format!("{}/tests/fixtures/pelican.urdf", env!("CARGO_MANIFEST_DIR"));
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args([
+            "export",
+            "--format",
+            "ros2-control",
+            "--urdf",
+            &urdf,
+            "--tip",
+            "tip",
+            "-",
+        ])
+        .stdin(std::process::Stdio::piped())
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("runs");
+    child
+        .stdin
+        .take()
+        .expect("stdin")
+        .write_all(br#"{"controller": {"law": "pd_gravity_compensation"}, "q_d": [0.5, 0.4], "u_max": [150, 15]}"#)
+        .expect("writes");
+    let o = child.wait_with_output().expect("ends");
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(
+        text.contains("certified: this export ran the tune"),
+        "{text}"
+    );
+    assert!(
+        text.contains("\"joint1\":") && text.contains("\"joint2\":"),
+        "{text}"
+    );
+    // --urdf with a saved response is refused: it is not a request.
+    let path = std::path::PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("saved_pid.json");
+    std::fs::write(&path, pid().to_string()).expect("write");
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args([
+            "export",
+            "--format",
+            "mujoco",
+            "--urdf",
+            &urdf,
+            path.to_str().expect("utf-8"),
+        ])
+        .output()
+        .expect("runs");
+    assert_eq!(o.status.code(), Some(2));
+    assert!(o.stdout.is_empty());
+}
+
+#[test]
+fn strings_are_escaped_for_yaml_and_xml() {
+    use gaintune::export::{xml_attribute, yaml_string};
+    // YAML: the quote and the backslash escaped, no raw line break of YAML 1.1
+    // (\n, \r, U+0085, U+2028, U+2029) or any other non-printable character.
+    assert_eq!(
+        yaml_string("a\"b\\c\nd\re\u{85}\u{2028}\u{1F916}"),
+        "\"a\\\"b\\\\c\\x0ad\\x0de\\x85\\u2028\\U0001f916\""
+    );
+    assert_eq!(
+        xml_attribute("a\"b'c<d>e&f\ng--h"),
+        "a&quot;b&apos;c&lt;d&gt;e&amp;f?g--h"
+    );
 }

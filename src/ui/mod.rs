@@ -565,8 +565,9 @@ pub(crate) async fn submit(
     let run = move |mut page: Page, limit: &WorkLimit| -> Response {
         match execute::run(&parsed, limit) {
             Ok(outcome) => {
-                let doc = outcome.to_json(&parsed.provenance);
-                page.result = Some(view::result(&doc, &request, kind == Kind::Check));
+                // The exports may say "certified": this tune was computed here.
+                let computed = crate::export::Computed::new(&outcome, &parsed.provenance);
+                page.result = Some(view::result(&computed, &request, kind == Kind::Check));
                 page.render_response(StatusCode::OK)
             }
             Err(e) => {

@@ -609,7 +609,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
     let exports = if check {
         Vec::new()
     } else {
-        let why = crate::export::export(doc, crate::export::Format::Ros2Control)
+        let why = crate::export::export_response(doc, crate::export::Format::Ros2Control)
             .err()
             .map(|e| {
                 e.errors
@@ -917,9 +917,10 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
     }
 }
 
-/// The result view of a response document (`to_json` of an outcome, provenance
-/// included) for the request the form sent.
-pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
+/// The result view of the response document the form's request computed (`to_json`
+/// of its outcome, provenance included; its exports may say "certified").
+pub fn result(computed: &crate::export::Computed, request: &Value, check: bool) -> ResultView {
+    let doc = computed.doc();
     if doc["law"]
         .as_str()
         .is_some_and(|l| l.starts_with("decentralised_"))
@@ -984,7 +985,7 @@ pub fn result(doc: &Value, request: &Value, check: bool) -> ResultView {
             ),
             ("mujoco", "MuJoCo XML", crate::export::Format::Mujoco),
         ] {
-            let (text, unavailable) = match crate::export::export(doc, format) {
+            let (text, unavailable) = match crate::export::export_computed(computed, format) {
                 Ok(t) => (Some(t), None),
                 Err(e) => (
                     None,
