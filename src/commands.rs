@@ -30,24 +30,45 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     finish_certificate(&mut tuned.stability, &task);
     let performance = tuned.proved_performance(p);
     let mut reasons = tuned.stability.reasons.clone();
+    let mut payload_verifications = Vec::new();
     let verification = match (&p.model, &tuned.gains) {
-        (Some(model), Some(gains)) => verify(
-            model,
-            Arc::new(gains.clone()),
-            &task,
-            &tuned.stability,
-            performance,
-            Run {
-                t_final: p.verification_t_final,
-                plant_payload: None,
-            },
-            limit,
-            &mut reasons,
-            &mut tuned.notes,
-        ),
+        (Some(model), Some(gains)) => {
+            let gains: crate::laws::Gains = Arc::new(gains.clone());
+            let run = |plant_payload, reasons: &mut Vec<String>, notes: &mut Vec<String>| {
+                verify(
+                    model,
+                    Arc::clone(&gains),
+                    &task,
+                    &tuned.stability,
+                    performance,
+                    Run {
+                        t_final: p.verification_t_final,
+                        plant_payload,
+                    },
+                    limit,
+                    reasons,
+                    notes,
+                )
+            };
+            let nominal = run(None, &mut reasons, &mut tuned.notes);
+            // A payload range is certified as a whole: the plant is simulated at
+            // both its ends too (review of issue #26: a tune certified [0, 1] kg on
+            // a run at 0 kg, and the 1 kg plant never reached q_d under u_max).
+            let [lo, hi] = model.robot.payload_range;
+            if hi > lo {
+                for m in [lo, hi] {
+                    if let Some(r) = run(Some(m), &mut reasons, &mut tuned.notes) {
+                        payload_verifications.push(r);
+                    }
+                }
+                let mut seen = std::collections::HashSet::new();
+                reasons.retain(|r| seen.insert(r.clone()));
+            }
+            nominal
+        }
         _ => None,
     };
-    tuned.response(p, performance, reasons, verification)
+    tuned.response(p, performance, reasons, verification, payload_verifications)
 }
 
 /// `tune` of any law that tunes: Kasac's (Î minimised) or a gravity-compensated one.
@@ -453,15 +474,16 @@ pub fn check_response_within(p: &CheckProblem, limit: &WorkLimit) -> crate::outc
 /// The torque along the motion of a `check` with `u_max` on a model (issue #26):
 /// the theorems assume the commanded torque is delivered, and no condition bounds
 /// it between the start and the target (the statics at both ends are conditions),
-/// so the closed loop is simulated as `tune` verifies it (dopri5, 5 s, the
-/// plant clipped at u_max), with the nominal payload and at each end of the payload
-/// range. A run whose commanded torque exceeds u_max withholds the certificate
-/// (`verification.torque_limit_exceeded`), as does one that diverges or cannot run
-/// within the work limit (`verification.diverged`, `verification.not_run`,
-/// `verification.budget_exhausted`): then the motion was not checked. Not settling
-/// within the run is only noted (a slow integral is within the theorem). This is
-/// numerical evidence for the run from this q0, not a proof, and the certificate's
-/// assumptions say so.
+/// so the closed loop is simulated as `tune` verifies it (dopri5, the request's
+/// `t_final`, default 5 s, the plant clipped at u_max), with the nominal payload and
+/// at each end of the payload range. A run whose commanded torque exceeds u_max
+/// withholds the certificate (`verification.torque_limit_exceeded`), as does one
+/// that has not settled by t_final (`verification.not_settled`: the motion after it
+/// is unchecked, and gravity along the way may need more than u_max where the
+/// statics at the target do not), diverges, or cannot run within the work limit
+/// (`verification.diverged`, `verification.not_run`, `verification.budget_exhausted`).
+/// This is numerical evidence for the run from this q0, not a proof, and the
+/// certificate's assumptions and domain say so.
 fn torque_runs(
     p: &CheckProblem,
     disturbance: Option<&Disturbance>,
@@ -479,10 +501,14 @@ fn torque_runs(
         vec![None]
     };
     stability.assumptions.push("the commanded torque stays within u_max between the start and the target: no condition bounds it there; the closed loop was simulated from this q0 (the nominal payload and each end of the payload range), numerical evidence for this run, not a proof");
+    if disturbance.is_some_and(|d| d.user_constants) {
+        stability.notes.push("the torque runs simulate the stated bias and payload but not a disturbance known only by its constants k₁, k₂ (disturbance.k1, k2): under it the torque along the motion is unchecked".into());
+    }
     let mut reports = Vec::new();
     for plant_payload in plants {
         let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
         settings.plant_payload = plant_payload;
+        settings.t_final = p.torque_run_t_final;
         let payload = plant_payload.unwrap_or(model.robot.payload_mass);
         let problem = sim_problem(
             model,
@@ -521,10 +547,17 @@ fn torque_runs(
                         ),
                     );
                 } else if r.status != Status::Settled {
-                    stability.notes.push(format!(
-                        "the torque run with a {payload} kg payload had not settled at {} s: the commanded torque stayed within u_max until then, and at the target it is the statics' (torque.holding_at_target)",
-                        r.t_final
-                    ));
+                    // Review of issue #26: a run cut before the arm reached the
+                    // posture where gravity needs more than u_max certified a loop
+                    // that sticks there; only a settled run has seen the motion.
+                    stability.block(
+                        "verification.not_settled",
+                        format!(
+                            "not certified: the torque run with a {payload} kg payload had not settled at {} s, so the torque along the rest of the motion is unchecked (the commanded torque stayed within u_max until then); give a longer t_final (at most {} s)",
+                            r.t_final,
+                            crate::contract::MAX_VERIFICATION_T_FINAL
+                        ),
+                    );
                 }
                 reports.push(r);
             }
@@ -604,6 +637,19 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
         },
     }
     push_holding_torque(report, task);
+    if task.u_max.is_some() {
+        // Review of issue #26: the torque checks are for this start only (at rest at
+        // q0 with a zero integral), whatever the theorem's own domain.
+        report.domain = format!(
+            "from rest at q0 = [{}] with a zero integral state only: the torque limit u_max is checked for this start (without the limit, the theorem's domain is: {})",
+            task.q0
+                .iter()
+                .map(|v| crate::text::num(*v))
+                .collect::<Vec<_>>()
+                .join(", "),
+            report.domain
+        );
+    }
     report.assumptions.push(if task.disturbance.is_some() {
         "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants)"
     } else {

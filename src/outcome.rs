@@ -342,6 +342,9 @@ pub struct TuneResponse {
     pub torque: TorqueReport,
     /// Simulation of the closed loop on a model; null for a bounds-only robot.
     pub verification: Option<crate::sim::SimulationReport>,
+    /// On a model with a payload range: the plant simulated at each end of it (the
+    /// controller knows nothing of the payload; the certificate covers the range).
+    pub payload_verifications: Vec<crate::sim::SimulationReport>,
     pub notes: Vec<String>,
 }
 

@@ -70,6 +70,9 @@ pub struct CheckProblem {
     pub disturbance: crate::laws::arimoto::disturbance::DisturbanceSpec,
     /// The joints' DC motors (Arimoto–Miyazaki Sec. 3), gravity-compensated laws only.
     pub motors: Option<crate::laws::arimoto::motors::Motors>,
+    /// With `u_max` on a model: the simulated time of the run that checks the torque
+    /// along the motion, s (request `t_final`, default 5, at most 600).
+    pub torque_run_t_final: f64,
 }
 
 /// Default τ (Kasac Sec. 5).

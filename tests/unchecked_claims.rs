@@ -278,3 +278,93 @@ fn a_record_certifies_only_once_proved() {
         detail.notes
     );
 }
+
+fn tune(json: &str) -> gaintune::contract::TuneOutcome {
+    common::tune_outcome(json)
+}
+
+/// Regression (review of issue #26, F1): a check whose torque run had not settled
+/// after 5 s was certified with a note; gravity between start and target
+/// (g₁ ≈ 11.97 N m at q₁ = π/2) needs more than u_max = 11.6, where the statics at
+/// q_d (11.5 N m) do not, and the clipped loop sticks there forever. Only a settled
+/// run has seen the motion. Kasac's law and the PD both.
+#[test]
+fn a_torque_run_that_has_not_settled_withholds_the_certificate() {
+    for controller in [
+        r#""law": "saturated_pid", "kp": 17.84, "kp_bar": 0, "sigma_p": 0.5, "s_max": 0.5, "kd": 5, "ki": 0.5"#,
+        r#""law": "pd_gravity_compensation", "kp": 0.2, "kd": 20"#,
+    ] {
+        for t_final in ["", r#", "t_final": 60"#] {
+            let r = check(&format!(
+                r#"{{"robot": {{"preset": "pelican"}}, "controller": {{{controller}}},
+                    "q0": [1.2707963267948966, 0], "q_d": [1.8707963267948966, 0], "u_max": [11.6, 15]{t_final}}}"#
+            ));
+            assert!(!r.certified, "{controller}{t_final}");
+            assert!(
+                r.reasons.iter().any(|x| x.starts_with("verification.")),
+                "{controller}{t_final}: {:?}",
+                r.reasons
+            );
+        }
+    }
+}
+
+/// Regression (review of issue #26, F2): Kasac's tune certified a [0, 1] kg payload
+/// range on a run at 0 kg; at 1 kg the clipped loop never reaches q_d. Both ends of
+/// the range are simulated now.
+#[test]
+fn kasacs_tune_simulates_both_ends_of_a_payload_range() {
+    let gaintune::contract::TuneOutcome::Kasac(r) = tune(
+        r#"{"robot": {"preset": "pelican", "payload": {"mass": 0, "range": [0, 1]}},
+            "controller": {"law": "saturated_pid", "kp": 41, "kp_bar": 0, "sigma_p": 0.5, "s_max": 0.5},
+            "q0": [1.5207963267948966, 0], "q_d": [1.9207963267948966, 0], "u_max": [16.5, 15]}"#,
+    ) else {
+        panic!("a Kasac tune")
+    };
+    assert_eq!(r.payload_verifications.len(), 2);
+    assert_eq!(r.payload_verifications[1].plant_payload, Some(1.0));
+    assert!(!r.certified);
+    assert!(
+        r.reasons
+            .iter()
+            .any(|x| x == "verification.torque_limit_exceeded"),
+        "{:?}",
+        r.reasons
+    );
+}
+
+/// Regression (review of issue #26, F3): K_P = u_max/|Δ| by Kasac (57) commands
+/// u_max·(1 + 1 ulp) at t = 0 (333.33333333333337 × 0.3 = 100.00000000000001), and
+/// the run was read as over the limit.
+#[test]
+fn a_torque_over_the_limit_by_rounding_only_is_within_it() {
+    let gaintune::contract::TuneOutcome::Kasac(r) = tune(
+        r#"{"robot": {"preset": "pelican"}, "controller": {"s_max": 0.5}, "q_d": [0.3, 0.1], "u_max": [100, 15]}"#,
+    ) else {
+        panic!("a Kasac tune")
+    };
+    let v = r.verification.as_ref().expect("verified on the model");
+    assert!(
+        v.metrics.peak_torque[0] >= 100.0,
+        "{:?}",
+        v.metrics.peak_torque
+    );
+    assert!(!v.metrics.torque_limit_exceeded);
+    assert!(r.certified, "{:?}", r.reasons);
+}
+
+/// Regression (review of issue #26, F4): with u_max the domain still read "global",
+/// though the torque checks hold for this start only.
+#[test]
+fn with_a_torque_limit_the_domain_is_this_start() {
+    let r = check(
+        r#"{"robot": {"preset": "pelican"}, "q0": [0, 0], "q_d": [0.2, 0.1], "u_max": [40, 10],
+            "controller": {"law": "saturated_pid", "kp": 50, "kd": 10, "ki": 5}}"#,
+    );
+    assert!(
+        r.stability.domain.starts_with("from rest at q0 = [0, 0]"),
+        "{}",
+        r.stability.domain
+    );
+    assert!(r.stability.domain.contains("global"));
+}

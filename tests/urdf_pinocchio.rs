@@ -602,7 +602,9 @@ fn a_joint_name_given_twice_is_refused_naming_it() {
     let err = gaintune::contract::bounds_request(&body.to_string()).expect_err("twice");
     assert_eq!(err.errors[0].pointer, "/robot/urdf");
     assert!(
-        err.errors[0].detail.contains("joint shoulder_yaw: defined twice"),
+        err.errors[0]
+            .detail
+            .contains("joint shoulder_yaw: defined twice"),
         "{err}"
     );
 }

@@ -158,7 +158,8 @@ fn resolve_robot(
                 c.push(
                     format!("/robot/bounds/{field}"),
                     format!(
-                        "is refuted by the model: its value at q = {q:?} is {value}, beyond the recorded bound; these are not bounds of this model (run `gaintune bounds` on it)"
+                        "is refuted by the model: its value at q = {q:?} is {value}, {} the recorded bound; these are not bounds of this model (run `gaintune bounds` on it)",
+                        if field == "lambda_min" { "below" } else { "beyond" }
                     ),
                 );
                 return None;
@@ -548,16 +549,6 @@ fn reject_task_space_fields(c: &mut Checker, raw: &RawRequest) {
     if let Some(ctl) = &raw.controller {
         c.forbid("/controller/task_axes", &ctl.task_axes, why);
     }
-}
-
-fn reject_simulation_fields(c: &mut Checker, raw: &RawRequest) {
-    let why = "used only by simulate";
-    c.forbid(
-        "/t_final",
-        &raw.t_final,
-        "used only by simulate and tune (the verification's simulated time)",
-    );
-    reject_run_fields(c, raw, why);
 }
 
 /// The simulation fields other than `t_final` (which `tune` takes for its
@@ -1068,10 +1059,26 @@ pub fn check_problem_within(
 ) -> Result<CheckProblem, InvalidInput> {
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
-    reject_simulation_fields(&mut c, raw);
+    reject_run_fields(&mut c, raw, "used only by simulate");
     c.forbid("/optimizer", &raw.optimizer, "used only by tune");
     c.forbid("/tuning", &raw.tuning, "used only by tune");
     let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
+    // With u_max on a model, check simulates the motion's torque (commands::
+    // torque_runs): `t_final` is that run's simulated time.
+    let torque_run_t_final = if raw.u_max.is_some()
+        && matches!(
+            source,
+            Some(RobotSource::Model(_) | RobotSource::Recorded(..))
+        ) {
+        verification_t_final(&mut c, raw, sim_defaults::T_FINAL, 0.0)
+    } else {
+        c.forbid(
+            "/t_final",
+            &raw.t_final,
+            "used by check only with u_max on a model (the simulated time of the run that checks the torque along the motion); by simulate and tune otherwise",
+        );
+        Some(sim_defaults::T_FINAL)
+    };
     let given_bounds = match &source {
         Some(RobotSource::Given(b) | RobotSource::Recorded(_, b, _)) => Some(b.clone()),
         _ => None,
@@ -1157,6 +1164,7 @@ pub fn check_problem_within(
             required_margin: required_margin?,
             disturbance: disturbance?,
             motors: motors?,
+            torque_run_t_final: torque_run_t_final?,
         })
     })();
     c.finish(problem)

@@ -97,6 +97,21 @@ pub struct SimProblem {
 
 pub use closed_loop::{COULOMB_SMOOTHING, MotorLag};
 /// |x|∞ beyond which a run is diverged.
+/// Relative slack of the torque-limit test, 1e-9: a commanded torque that exceeds
+/// u_max by rounding only (K_P = u_max/|Δ| of Kasac (57) commands u_max·(1 + 1 ulp)
+/// at t = 0, review of issue #26) is within the limit.
+pub const TORQUE_LIMIT_SLACK: f64 = 1e-9;
+
+/// Whether a peak commanded torque exceeds its limit on some joint, beyond
+/// [`TORQUE_LIMIT_SLACK`]: the one test of every run's `torque_limit_exceeded`.
+pub fn exceeds_limit(peak: &[f64], u_max: Option<&[f64]>) -> bool {
+    u_max.is_some_and(|l| {
+        peak.iter()
+            .zip(l)
+            .any(|(p, l)| *p > *l + TORQUE_LIMIT_SLACK * l.abs())
+    })
+}
+
 pub const DIVERGENCE_LIMIT: f64 = 1e6;
 /// RK4's stability limit on the negative real axis, |λ|·dt ≤ 2.785.
 pub const RK4_STABILITY: f64 = 2.785;
@@ -488,10 +503,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     } else {
         vec![0.0; n]
     };
-    let torque_limit_exceeded = problem
-        .u_max
-        .as_ref()
-        .is_some_and(|l| peak.iter().zip(l).any(|(p, l)| p > l));
+    let torque_limit_exceeded = exceeds_limit(&peak, problem.u_max.as_deref());
     let mut notes = Vec::new();
     if !problem.plant.armature.is_empty() {
         notes.push(format!(

@@ -42,10 +42,7 @@ fn run(
         &settings,
         &mut [&mut norms, &mut peak, &mut recording],
     );
-    let exceeded = p
-        .u_max
-        .as_ref()
-        .is_some_and(|l| peak.peak.iter().zip(l).any(|(a, b)| a > b));
+    let exceeded = crate::sim::exceeds_limit(&peak.peak, p.u_max.as_deref());
     // Within the 2 % band of every joint's step at the end, as the regulation runs.
     let settled =
         r.q.iter()

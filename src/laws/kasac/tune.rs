@@ -208,6 +208,7 @@ impl Tuned {
         performance: Option<f64>,
         reasons: Vec<String>,
         verification: Option<crate::sim::SimulationReport>,
+        payload_verifications: Vec<crate::sim::SimulationReport>,
     ) -> TuneResponse {
         let feasible = self.gains.is_some();
         let (kd_min, ki_max) = (self.outcome.kd_min, self.outcome.ki_max);
@@ -282,6 +283,7 @@ impl Tuned {
             },
             torque,
             verification,
+            payload_verifications,
             notes: self.notes,
         }
     }

@@ -412,10 +412,7 @@ fn simulate_for(
     } else {
         vec![0.0; n]
     };
-    let torque_limit_exceeded = p
-        .u_max
-        .as_ref()
-        .is_some_and(|l| peak_torque.iter().zip(l).any(|(a, b)| a > b));
+    let torque_limit_exceeded = crate::sim::exceeds_limit(&peak_torque, p.u_max.as_deref());
     let nonsingular = full_row_rank(&j0)
         && watch.crossed_at.is_none()
         && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
