@@ -148,7 +148,9 @@ pub enum ModelError {
     Inertial { joint: String, what: String },
     #[error("the model has no joints")]
     Empty,
-    #[error("joint {joint} moves no mass: M(q) is singular")]
+    #[error(
+        "joint {joint} moves no mass: M(q) is singular (the links it moves have no mass or no inertia, e.g. a kinematics-only file without <inertial> elements); give the links it moves their <inertial> (mass, centre of mass, inertia), or use the vendor's URDF with dynamics"
+    )]
     NoMass { joint: String },
     #[error("payload mass must be finite and ≥ 0, got {0}")]
     Payload(f64),

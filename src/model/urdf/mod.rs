@@ -32,6 +32,9 @@
 //! `<dynamics>`, `<calibration>`, `<safety_controller>`, the URDF 1.2 limits
 //! `acceleration`/`deceleration`/`jerk` (∞ by default) and geometry sizes.
 
+mod chain;
+mod prepass;
+
 use std::collections::HashMap;
 
 use nalgebra::{Matrix3, Vector3};
@@ -169,7 +172,7 @@ fn screen(text: &str) -> Result<(), UrdfError> {
 
 /// The numeric attributes the loader reads, by element, and how many numbers each
 /// holds.
-const NUMERIC_ATTRIBUTES: [(&str, &str, usize); 15] = [
+const NUMERIC_ATTRIBUTES: [(&str, &str, usize); 16] = [
     ("origin", "xyz", 3),
     ("origin", "rpy", 3),
     ("axis", "xyz", 3),
@@ -185,6 +188,7 @@ const NUMERIC_ATTRIBUTES: [(&str, &str, usize); 15] = [
     ("limit", "effort", 1),
     ("limit", "velocity", 1),
     ("dynamics", "damping", 1),
+    ("dynamics", "friction", 1),
 ];
 
 /// Every token of a numeric attribute of one tag must be a number, and as many as
@@ -278,12 +282,16 @@ fn check_joint_numbers(j: &urdf_rs::Joint) -> Result<(), String> {
     for (i, x) in axis.iter().enumerate() {
         check_value(&format!("axis xyz[{i}]"), *x, MAX_LENGTH)?;
     }
-    let norm = Vector3::from(*axis).norm();
-    if norm < MIN_AXIS_NORM {
-        return Err(format!(
-            "axis xyz must be a direction (norm ≥ {MIN_AXIS_NORM:e}), got {axis:?}"
-        ));
+    if let Some(d) = &j.dynamics {
+        check_value("dynamics damping", d.damping, crate::bounds::MAX_MAGNITUDE)?;
+        check_value(
+            "dynamics friction",
+            d.friction,
+            crate::bounds::MAX_MAGNITUDE,
+        )?;
     }
+    // The axis's direction matters only on the chain, for a movable joint (a fixed
+    // joint's axis means nothing, and urdfdom does not read it): checked there.
     let l = &j.limit;
     for (attr, v) in [
         ("lower", l.lower),
@@ -291,22 +299,16 @@ fn check_joint_numbers(j: &urdf_rs::Joint) -> Result<(), String> {
         ("effort", l.effort),
         ("velocity", l.velocity),
     ] {
+        // ±∞ is URDF 1.2's "no limit" (urdf-rs writes it for a missing one).
+        if v.is_infinite() {
+            continue;
+        }
         let max = if matches!(attr, "lower" | "upper") {
             MAX_LENGTH
         } else {
             crate::bounds::MAX_MAGNITUDE
         };
         check_value(&format!("limit {attr}"), v, max)?;
-    }
-    if matches!(
-        j.joint_type,
-        urdf_rs::JointType::Revolute | urdf_rs::JointType::Prismatic
-    ) && l.lower > l.upper
-    {
-        return Err(format!(
-            "limit lower must be ≤ upper, got lower {}, upper {}",
-            l.lower, l.upper
-        ));
     }
     Ok(())
 }
@@ -341,18 +343,41 @@ fn check_link_numbers(link: &urdf_rs::Link) -> Result<(), String> {
     let tol = INERTIA_TOLERANCE * hi.abs() + 1e-12;
     if lo < -tol {
         return Err(format!(
-            "inertia must be positive semidefinite, principal moments {:?}",
-            [e[0], e[1], e[2]]
-        ));
-    }
-    let sum: f64 = e.iter().sum();
-    if e.iter().any(|&k| k > sum - k + tol) {
-        return Err(format!(
-            "inertia is not a rigid body's: each principal moment must be at most the sum of the other two, got {:?}",
+            "inertia must be positive semidefinite, principal moments {:?}: a negative moment makes the kinetic energy negative for some motion, so M(q) need not be positive definite and the dynamics are undefined; correct the <inertia> of this link",
             [e[0], e[1], e[2]]
         ));
     }
     Ok(())
+}
+
+/// The links whose inertia no rigid body has (a principal moment above the sum of
+/// the other two, beyond [`INERTIA_TOLERANCE`]), with a sentence each. urdfdom and
+/// Pinocchio read such a tensor as given, and so does gaintune (issue #27: vendors
+/// ship them, e.g. pybullet's xArm 6), saying so: M(q) stays symmetric and its
+/// positivity is still proved, not assumed.
+fn inertia_notes(robot: &urdf_rs::Robot) -> Vec<(String, String)> {
+    robot
+        .links
+        .iter()
+        .filter_map(|link| {
+            let t = &link.inertial.inertia;
+            let tensor = Matrix3::new(
+                t.ixx, t.ixy, t.ixz, t.ixy, t.iyy, t.iyz, t.ixz, t.iyz, t.izz,
+            );
+            let e = tensor.symmetric_eigenvalues();
+            let tol = INERTIA_TOLERANCE * e.max().abs() + 1e-12;
+            let sum: f64 = e.iter().sum();
+            e.iter().any(|&k| k > sum - k + tol).then(|| {
+                (
+                    link.name.clone(),
+                    format!(
+                        "its inertia is not a rigid body's (principal moments {:?}: one exceeds the sum of the other two); it is used as given, as urdfdom and Pinocchio read it",
+                        [e[0], e[1], e[2]]
+                    ),
+                )
+            })
+        })
+        .collect()
 }
 
 /// Checks every number of the document the loader reads, naming the joint or link.
@@ -409,61 +434,74 @@ pub(crate) fn merge_inertial(a: &Inertial, b: &Inertial, at: &Placement) -> Iner
     }
 }
 
-/// A movable joint's kind and limits (None: the whole circle).
-type Movable = (JointKind, Option<[f64; 2]>);
+/// A movable joint's kind and limits (None: the whole circle), and a note when the
+/// file's limits were read as none.
+type Movable = (JointKind, Option<[f64; 2]>, Option<String>);
 
-/// How a URDF joint is used: None for a fixed joint.
+/// How a URDF joint of the chain is used: None for a fixed joint.
+///
+/// Limits as urdfdom reads them: a `<limit>` without `lower`/`upper` gives 0 and 0
+/// (URDF 1.0; 1.2 gives ±∞), and ODRI's double pendulum writes `lower="0"
+/// upper="0"` on joints meant to turn freely. A revolute joint whose range is empty
+/// (lower = upper), unbounded, or a full turn or more is read as unlimited, with a
+/// note: the bounds cover a full turn whatever the limits, and the limits only
+/// confine a request's q0 and q_d. lower > upper is refused (urdfdom 1.2 refuses it
+/// too). A prismatic joint needs a range, its bounds are over it.
 fn joint_kind(j: &urdf_rs::Joint) -> Result<Option<Movable>, UrdfError> {
     let err = |detail: String| UrdfError::Joint {
         joint: j.name.clone(),
         detail,
     };
-    let limits = |kind: &str| -> Result<Option<[f64; 2]>, UrdfError> {
-        let (lo, hi) = (j.limit.lower, j.limit.upper);
-        if lo.is_nan() || hi.is_nan() {
-            return Err(err(format!("{kind} limits must be numbers")));
-        }
-        if lo.is_infinite() || hi.is_infinite() {
-            return Ok(None);
-        }
-        if lo >= hi {
-            return Err(err(format!(
-                "a {kind} joint needs <limit lower=.. upper=..> with lower < upper, got lower {lo}, upper {hi}{}",
-                if kind == "revolute" {
-                    " (use type=\"continuous\" for an unlimited joint)"
-                } else {
-                    ""
-                }
-            )));
-        }
-        Ok(Some([lo, hi]))
-    };
+    let (lo, hi) = (j.limit.lower, j.limit.upper);
+    if lo.is_nan() || hi.is_nan() {
+        return Err(err("limits must be numbers".into()));
+    }
+    if lo > hi {
+        return Err(err(format!(
+            "limit lower must be ≤ upper, got lower {lo}, upper {hi}"
+        )));
+    }
+    let range = (lo.is_finite() && hi.is_finite() && lo < hi).then_some([lo, hi]);
     match j.joint_type {
         urdf_rs::JointType::Fixed => Ok(None),
-        urdf_rs::JointType::Continuous => Ok(Some((JointKind::Revolute, None))),
+        urdf_rs::JointType::Continuous => Ok(Some((JointKind::Revolute, None, None))),
         urdf_rs::JointType::Revolute => {
-            let l = limits("revolute")?;
+            let note = match range {
+                None if lo == hi => Some(format!(
+                    "its <limit> gives no range (lower = upper = {lo}, urdfdom's default when lower and upper are missing): read as unlimited, like a continuous joint"
+                )),
+                None => Some("its <limit> is unbounded: read as unlimited".to_string()),
+                Some(_) => None,
+            };
             // A revolute joint with a range of 2π or more covers the whole circle.
-            let l = l.filter(|[lo, hi]| hi - lo < std::f64::consts::TAU);
-            Ok(Some((JointKind::Revolute, l)))
+            let range = range.filter(|[lo, hi]| hi - lo < std::f64::consts::TAU);
+            Ok(Some((JointKind::Revolute, range, note)))
         }
-        urdf_rs::JointType::Prismatic => match limits("prismatic")? {
-            Some(l) => Ok(Some((JointKind::Prismatic, Some(l)))),
-            None => Err(err(
-                "a prismatic joint needs finite limits (bounds are computed over them)".into(),
-            )),
+        urdf_rs::JointType::Prismatic => match range {
+            Some(l) => Ok(Some((JointKind::Prismatic, Some(l), None))),
+            None => Err(err(format!(
+                "a prismatic joint needs finite limits with lower < upper (the bounds are computed over them), got lower {lo}, upper {hi}: give its <limit lower upper>, or a \"tip\" before it"
+            ))),
         },
         ref other => Err(err(format!(
-            "type {other:?} is not supported (revolute, continuous, prismatic and fixed are)"
+            "is a {other:?} joint, which gaintune does not support on the chain (revolute, continuous, prismatic and fixed are): give a \"tip\" before it (its parent link {:?}), so that it rides along at 0",
+            j.parent.link
         ))),
     }
 }
 
 /// Screens, parses and checks a URDF document: the steps every reader here takes
 /// before it looks at the tree.
-fn read_checked(text: &str) -> Result<urdf_rs::Robot, UrdfError> {
+fn read_checked(text: &str) -> Result<(urdf_rs::Robot, prepass::Prepass), UrdfError> {
     screen(text)?;
-    let robot = urdf_rs::read_from_string(text).map_err(|e| UrdfError::Parse(e.to_string()))?;
+    let pre = prepass::prepass(text).map_err(UrdfError::Parse)?;
+    if let Some(sign) = &pre.xacro {
+        return Err(UrdfError::Structure(format!(
+            "this is a xacro source, not a URDF ({sign}): expand it first, e.g. `xacro robot.urdf.xacro > robot.urdf` (ROS's xacro, or `pip install xacro`), and give the expanded file"
+        )));
+    }
+    let robot =
+        urdf_rs::read_from_string(&pre.text).map_err(|e| UrdfError::Parse(e.to_string()))?;
     for (what, count) in [("links", robot.links.len()), ("joints", robot.joints.len())] {
         if count > MAX_LINKS {
             return Err(UrdfError::TooMany {
@@ -474,27 +512,30 @@ fn read_checked(text: &str) -> Result<urdf_rs::Robot, UrdfError> {
         }
     }
     check_numbers(&robot)?;
-    Ok(robot)
+    Ok((robot, pre))
 }
 
-/// A leaf link of a URDF tree: where a chain for `tip` can end.
+/// A link a chain can end at, with the movable joints between the root and it.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TipCandidate {
     pub link: String,
     /// Movable joints between the root and this link.
     pub movable_joints: usize,
+    /// Whether this is the tip gaintune takes without one ([`chain`]'s rule).
+    pub default: bool,
 }
 
 /// A movable joint as the URDF states it, for a form to prefill from.
 #[derive(Debug, Clone, PartialEq)]
 pub struct JointOutline {
     pub name: String,
-    /// `<limit effort>`, N m (N for a prismatic joint); `None` when 0 or absent.
+    /// `<limit effort>`, N m (N for a prismatic joint); `None` when 0, ∞ or absent.
     pub effort: Option<f64>,
 }
 
-/// What a URDF offers before a chain is chosen: its leaves, most movable joints first
-/// (ties by name), and its movable joints' effort limits.
+/// What a URDF offers before a chain is chosen: every link a chain can end at (the
+/// default tip first, then most movable joints first, ties by name), and its movable
+/// joints' effort limits.
 #[derive(Debug, Clone, PartialEq)]
 pub struct UrdfOutline {
     pub tips: Vec<TipCandidate>,
@@ -502,44 +543,24 @@ pub struct UrdfOutline {
 }
 
 /// Reads the outline of a URDF document (text) with the loader's screening and
-/// number checks. Structural faults a chain would hit (cycles, several roots) are left
-/// to [`model_from_urdf`]; a tree whose links are not all reachable lists what is.
+/// number checks. Structural faults a chain would hit (cycles, several roots) are the
+/// errors [`read_urdf`] gives.
 pub fn urdf_outline(text: &str) -> Result<UrdfOutline, UrdfError> {
-    let robot = read_checked(text)?;
-    let parent_of: HashMap<&str, &urdf_rs::Joint> = robot
-        .joints
-        .iter()
-        .map(|j| (j.child.link.as_str(), j))
-        .collect();
-    let has_child: std::collections::HashSet<&str> = robot
-        .joints
-        .iter()
-        .map(|j| j.parent.link.as_str())
-        .collect();
-    let mut tips: Vec<TipCandidate> = robot
-        .links
-        .iter()
-        .filter(|l| !has_child.contains(l.name.as_str()))
-        .map(|l| {
-            let mut movable = 0usize;
-            let mut at = l.name.as_str();
-            // At most one step per joint: a cycle cannot loop here.
-            for _ in 0..=robot.joints.len() {
-                let Some(j) = parent_of.get(at) else { break };
-                if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
-                    movable += 1;
-                }
-                at = j.parent.link.as_str();
-            }
-            TipCandidate {
-                link: l.name.clone(),
-                movable_joints: movable,
-            }
+    let (robot, _) = read_checked(text)?;
+    let tree = tree(&robot)?;
+    let default = tree.choose().map(|c| c.tip);
+    let mut tips: Vec<TipCandidate> = (0..robot.links.len())
+        .filter(|&l| l != tree.root)
+        .map(|l| TipCandidate {
+            link: robot.links[l].name.clone(),
+            movable_joints: movable_above(&tree, l),
+            default: Some(l) == default,
         })
         .collect();
     tips.sort_by(|a, b| {
-        b.movable_joints
-            .cmp(&a.movable_joints)
+        b.default
+            .cmp(&a.default)
+            .then(b.movable_joints.cmp(&a.movable_joints))
             .then_with(|| a.link.cmp(&b.link))
     });
     let joints = robot
@@ -548,21 +569,38 @@ pub fn urdf_outline(text: &str) -> Result<UrdfOutline, UrdfError> {
         .filter(|j| !matches!(j.joint_type, urdf_rs::JointType::Fixed))
         .map(|j| JointOutline {
             name: j.name.clone(),
-            effort: (j.limit.effort > 0.0).then_some(j.limit.effort),
+            effort: positive(j.limit.effort),
         })
         .collect();
     Ok(UrdfOutline { tips, joints })
 }
 
-/// Reads a URDF document (text, never a path) into the model of the chain from the
-/// root link to `tip`. Without `tip`, the leaf with the most movable joints above it
-/// is used when it is unique. `gravity` is in the root link's frame, m/s².
-pub fn model_from_urdf(
-    text: &str,
-    tip: Option<&str>,
-    gravity: Vector3<f64>,
-) -> Result<Model, UrdfError> {
-    let robot = read_checked(text)?;
+/// A limit value as a limit: finite and positive, else none (urdfdom's default 0,
+/// URDF 1.2's ∞).
+fn positive(v: f64) -> Option<f64> {
+    (v.is_finite() && v > 0.0).then_some(v)
+}
+
+/// The movable joints on the path from the root to link `l`.
+fn movable_above(tree: &chain::Tree<'_>, mut l: usize) -> usize {
+    let mut n = 0;
+    // At most one step per joint: the tree has no cycle (checked by `tree`).
+    for _ in 0..=tree.robot.joints.len() {
+        let Some(ji) = tree.parent_joint[l] else {
+            break;
+        };
+        let j = &tree.robot.joints[ji];
+        if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+            n += 1;
+        }
+        l = tree.link_index[j.parent.link.as_str()];
+    }
+    n
+}
+
+/// The links and joints as a tree: names unique, every joint's links defined, one
+/// parent per link, one root, no cycle.
+fn tree(robot: &urdf_rs::Robot) -> Result<chain::Tree<'_>, UrdfError> {
     let mut link_index: HashMap<&str, usize> = HashMap::new();
     for (i, l) in robot.links.iter().enumerate() {
         if link_index.insert(l.name.as_str(), i).is_some() {
@@ -583,7 +621,6 @@ pub fn model_from_urdf(
             });
         }
     }
-    // The joint that has each link as its child.
     let mut parent_joint: Vec<Option<usize>> = vec![None; robot.links.len()];
     let mut children: Vec<Vec<usize>> = vec![Vec::new(); robot.links.len()];
     for (ji, j) in robot.joints.iter().enumerate() {
@@ -625,19 +662,13 @@ pub fn model_from_urdf(
             )));
         }
     };
-    // Reject cycles (a link reachable twice) and find depths of movable joints.
-    let mut movable_above = vec![usize::MAX; robot.links.len()];
-    movable_above[root] = 0;
+    // Every link reachable from the root exactly once (one parent each): no cycle.
     let mut stack = vec![root];
     let mut visited = 1usize;
     while let Some(l) = stack.pop() {
         for &ji in &children[l] {
-            let j = &robot.joints[ji];
-            let c = link_index[j.child.link.as_str()];
-            let is_movable = !matches!(j.joint_type, urdf_rs::JointType::Fixed);
-            movable_above[c] = movable_above[l] + usize::from(is_movable);
             visited += 1;
-            stack.push(c);
+            stack.push(link_index[robot.joints[ji].child.link.as_str()]);
         }
     }
     if visited != robot.links.len() {
@@ -645,76 +676,134 @@ pub fn model_from_urdf(
             "some links are not reachable from the root (the joints form a cycle)".into(),
         ));
     }
-    let tip_link = match tip {
-        Some(name) => *link_index.get(name).ok_or_else(|| UrdfError::UnknownTip {
-            tip: name.into(),
-            known: robot
-                .links
-                .iter()
-                .map(|l| l.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", "),
-        })?,
-        None => {
-            let leaves: Vec<usize> = (0..robot.links.len())
-                .filter(|&l| children[l].is_empty())
-                .collect();
-            let best = leaves.iter().map(|&l| movable_above[l]).max().unwrap_or(0);
-            let candidates: Vec<usize> = leaves
-                .into_iter()
-                .filter(|&l| movable_above[l] == best)
-                .collect();
-            // Several leaves under the same last movable joint are one chain.
-            let last_movable = |mut l: usize| -> Option<usize> {
-                while let Some(ji) = parent_joint[l] {
-                    let j = &robot.joints[ji];
-                    if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
-                        return Some(ji);
-                    }
-                    l = link_index[j.parent.link.as_str()];
-                }
-                None
-            };
-            let first = candidates.first().copied().unwrap_or(root);
-            if candidates
-                .iter()
-                .any(|&l| last_movable(l) != last_movable(first))
-            {
-                let names: Vec<&str> = candidates
-                    .iter()
-                    .map(|&l| robot.links[l].name.as_str())
-                    .collect();
-                return Err(UrdfError::Structure(format!(
-                    "the tree has several chains of {best} movable joints (tips {}); give \"tip\"",
-                    names.join(", ")
-                )));
-            }
-            first
-        }
-    };
-    // The chain of joints from the root to the tip.
-    let mut chain: Vec<usize> = Vec::new();
-    let mut l = tip_link;
-    while let Some(ji) = parent_joint[l] {
-        chain.push(ji);
-        l = link_index[robot.joints[ji].parent.link.as_str()];
+    Ok(chain::Tree {
+        robot,
+        link_index,
+        parent_joint,
+        children,
+        root,
+    })
+}
+
+/// What the file says of one joint of the chain, beyond its kinematics (issue #27):
+/// the limits, `<dynamics>` and a `<transmission>`'s reduction.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct JointFile {
+    /// `<limit effort>`, N m (N); `None` when 0, ∞ or absent.
+    pub effort: Option<f64>,
+    /// `<limit velocity>`, rad/s (m/s); `None` when 0, ∞ or absent.
+    pub velocity: Option<f64>,
+    /// `<dynamics damping>`: viscous friction, N m s/rad (N s/m); 0 when absent.
+    pub damping: f64,
+    /// `<dynamics friction>`: Coulomb (static) friction, N m (N); 0 when absent.
+    pub friction: f64,
+    /// The `<mechanicalReduction>` of a simple transmission of this joint (one joint,
+    /// one numeric reduction > 0), else `None`.
+    pub reduction: Option<f64>,
+}
+
+/// A URDF read into the model of one chain, with what the file says about it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfModel {
+    pub model: Model,
+    /// The chain's tip link and whether the request named it.
+    pub tip: String,
+    pub tip_given: bool,
+    /// Per movable joint of the chain, in the model's order.
+    pub joints: Vec<JointFile>,
+    /// The other links a chain can end at (their movable joints), best first, for
+    /// messages: at most 12.
+    pub other_tips: Vec<(String, usize)>,
+    /// What the reading did that a user should know (attributes of other namespaces
+    /// ignored, a limit read as none, an inertia that no rigid body has, ...).
+    pub notes: Vec<String>,
+}
+
+/// Reads a URDF document (text, never a path) into the model of the chain from the
+/// root link to `tip`. Without `tip`, the chain [`chain`]'s rule takes. `gravity` is
+/// in the root link's frame, m/s².
+pub fn model_from_urdf(
+    text: &str,
+    tip: Option<&str>,
+    gravity: Vector3<f64>,
+) -> Result<Model, UrdfError> {
+    read_urdf(text, tip, gravity).map(|u| u.model)
+}
+
+/// [`model_from_urdf`], with what the file says about the chain ([`UrdfModel`]).
+pub fn read_urdf(
+    text: &str,
+    tip: Option<&str>,
+    gravity: Vector3<f64>,
+) -> Result<UrdfModel, UrdfError> {
+    let (robot, pre) = read_checked(text)?;
+    let tree = tree(&robot)?;
+    let mut notes = Vec::new();
+    if pre.dropped > 0 {
+        notes.push(format!(
+            "the URDF's {} element(s) and attribute(s) of other namespaces ({}) are ignored, as urdfdom ignores them",
+            pre.dropped,
+            pre.dropped_prefixes.join(", ")
+        ));
     }
-    chain.reverse();
+    for (link, detail) in inertia_notes(&robot) {
+        notes.push(format!("link {link}: {detail}"));
+    }
+    let choice = tree.choose();
+    let tip_link = match tip {
+        Some(name) => *tree
+            .link_index
+            .get(name)
+            .ok_or_else(|| UrdfError::UnknownTip {
+                tip: name.into(),
+                known: robot
+                    .links
+                    .iter()
+                    .map(|l| l.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })?,
+        None => match &choice {
+            Some(c) => c.tip,
+            None => {
+                return Err(UrdfError::Structure(
+                    "no chain from the root has a revolute, continuous or prismatic joint that gaintune can use (every movable joint is a mimic, floating or planar joint, or behind one); give \"tip\"".into(),
+                ));
+            }
+        },
+    };
+    let other_tips: Vec<(String, usize)> = choice
+        .iter()
+        .flat_map(|c| c.others.iter())
+        .filter(|e| e.link != tip_link)
+        .take(12)
+        .map(|e| (robot.links[e.link].name.clone(), e.revolute + e.prismatic))
+        .collect();
+    // The chain of joints from the root to the tip.
+    let mut chain_joints: Vec<usize> = Vec::new();
+    let mut l = tip_link;
+    while let Some(ji) = tree.parent_joint[l] {
+        chain_joints.push(ji);
+        l = tree.link_index[robot.joints[ji].parent.link.as_str()];
+    }
+    chain_joints.reverse();
     let on_chain: Vec<bool> = {
         let mut v = vec![false; robot.joints.len()];
-        for &ji in &chain {
+        for &ji in &chain_joints {
             v[ji] = true;
         }
         v
     };
+    let reductions = transmission_reductions(&pre.transmissions, &mut notes);
 
     // Walk the chain. `pending` is the placement of the current link's frame in the
     // current moving body's frame (the child frame of the last movable joint).
     let mut joints: Vec<Joint> = Vec::new();
+    let mut files: Vec<JointFile> = Vec::new();
     let mut pending = Placement::identity();
-    let mut current_link = root;
+    let mut current_link = tree.root;
     let mut tip_point = Vector3::zeros();
-    let mut chain_iter = chain.iter().peekable();
+    let mut chain_iter = chain_joints.iter().peekable();
     loop {
         // Rigid mass of the current link and of the off-chain subtrees hanging from it.
         if !joints.is_empty() {
@@ -724,12 +813,12 @@ pub fn model_from_urdf(
                 if let Some(body) = joints.last_mut().map(|j| &mut j.body) {
                     *body = merge_inertial(body, &inertial, &at);
                 }
-                for &ji in &children[link] {
+                for &ji in &tree.children[link] {
                     if on_chain[ji] {
                         continue;
                     }
                     let j = &robot.joints[ji];
-                    let c = link_index[j.child.link.as_str()];
+                    let c = tree.link_index[j.child.link.as_str()];
                     extra.push((c, compose(&at, &placement(&j.origin))));
                 }
             }
@@ -741,16 +830,47 @@ pub fn model_from_urdf(
             break;
         };
         let j = &robot.joints[ji];
-        if j.mimic.is_some() {
-            return Err(UrdfError::Joint {
-                joint: j.name.clone(),
-                detail: "mimic joints are not supported on the chain".into(),
-            });
-        }
         let origin = compose(&pending, &placement(&j.origin));
         match joint_kind(j)? {
             None => pending = origin,
-            Some((kind, limits)) => {
+            Some((kind, limits, note)) => {
+                if !matches!(j.joint_type, urdf_rs::JointType::Continuous)
+                    && !pre.joints_with_limit.contains(&j.name)
+                {
+                    return Err(UrdfError::Joint {
+                        joint: j.name.clone(),
+                        detail: format!(
+                            "is {} but has no <limit> (urdfdom refuses it too): give its <limit effort velocity lower upper>, or make it continuous",
+                            if kind == JointKind::Prismatic {
+                                "prismatic"
+                            } else {
+                                "revolute"
+                            }
+                        ),
+                    });
+                }
+                if j.mimic.is_some() {
+                    return Err(UrdfError::Joint {
+                        joint: j.name.clone(),
+                        detail: format!(
+                            "is a mimic joint (it follows {}), which gaintune cannot control as a joint of its own; give a \"tip\" before it (its parent link {:?}), so that it rides along at 0",
+                            j.mimic
+                                .as_ref()
+                                .map_or("another joint", |m| m.joint.as_str()),
+                            j.parent.link
+                        ),
+                    });
+                }
+                let axis = Vector3::from(j.axis.xyz.0);
+                if axis.norm() < MIN_AXIS_NORM {
+                    return Err(UrdfError::Joint {
+                        joint: j.name.clone(),
+                        detail: format!(
+                            "is movable but its axis xyz is {:?}, not a direction (norm ≥ {MIN_AXIS_NORM:e}): give the axis it turns or slides about",
+                            j.axis.xyz.0
+                        ),
+                    });
+                }
                 if joints.len() >= crate::bounds::MAX_DOF {
                     return Err(UrdfError::Joint {
                         joint: j.name.clone(),
@@ -760,31 +880,90 @@ pub fn model_from_urdf(
                         ),
                     });
                 }
+                if let Some(note) = note {
+                    notes.push(format!("joint {}: {note}", j.name));
+                }
                 let parent = joints.len().checked_sub(1);
                 joints.push(Joint {
                     name: j.name.clone(),
                     kind,
                     parent,
                     origin,
-                    axis: Vector3::from(j.axis.xyz.0),
+                    axis,
                     limits,
                     body: Inertial::point(0.0, Vector3::zeros()),
+                });
+                let (damping, friction) = j
+                    .dynamics
+                    .as_ref()
+                    .map_or((0.0, 0.0), |d| (d.damping, d.friction));
+                if damping < 0.0 || friction < 0.0 {
+                    return Err(UrdfError::Joint {
+                        joint: j.name.clone(),
+                        detail: format!(
+                            "<dynamics damping=\"{damping}\" friction=\"{friction}\">: friction must be ≥ 0 (a negative one feeds energy in)"
+                        ),
+                    });
+                }
+                files.push(JointFile {
+                    effort: positive(j.limit.effort),
+                    velocity: positive(j.limit.velocity),
+                    damping,
+                    friction,
+                    reduction: reductions.get(j.name.as_str()).copied(),
                 });
                 pending = Placement::identity();
             }
         }
-        current_link = link_index[j.child.link.as_str()];
+        current_link = tree.link_index[j.child.link.as_str()];
     }
     if joints.is_empty() {
         return Err(UrdfError::Structure(format!(
             "the chain from {} to {} has no movable joint",
-            robot.links[root].name, robot.links[tip_link].name
+            robot.links[tree.root].name, robot.links[tip_link].name
         )));
     }
     let last = joints.len() - 1;
+    let tip_name = robot.links[tip_link].name.clone();
     let model = Model::new(robot.name.clone(), joints, gravity)?
         .with_tip(last, tip_point)
-        .with_tip_name(robot.links[tip_link].name.clone());
+        .with_tip_name(tip_name.clone());
     model.check_moves_mass()?;
-    Ok(model)
+    Ok(UrdfModel {
+        model,
+        tip: tip_name,
+        tip_given: tip.is_some(),
+        joints: files,
+        other_tips,
+        notes,
+    })
+}
+
+/// The reduction of each joint with a simple transmission: one `<joint>` and every
+/// `<mechanicalReduction>` the same number > 0. Others (two-actuator differentials,
+/// a reduction that is not a number, e.g. an unexpanded xacro parameter) are noted
+/// and not read.
+fn transmission_reductions<'a>(
+    transmissions: &'a [prepass::Transmission],
+    notes: &mut Vec<String>,
+) -> HashMap<&'a str, f64> {
+    let mut out = HashMap::new();
+    for t in transmissions {
+        let values: Vec<Option<f64>> = t
+            .reductions
+            .iter()
+            .map(|r| r.parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0))
+            .collect();
+        match (t.joints.as_slice(), values.as_slice()) {
+            (_, []) => {}
+            ([joint], [Some(v), rest @ ..]) if rest.iter().all(|r| *r == Some(*v)) => {
+                out.insert(joint.as_str(), *v);
+            }
+            _ => notes.push(format!(
+                "transmission {:?} (joints {:?}, reductions {:?}) is not a simple one-joint reduction: its reduction is not read",
+                t.name, t.joints, t.reductions
+            )),
+        }
+    }
+    out
 }
