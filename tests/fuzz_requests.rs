@@ -339,7 +339,7 @@ fn templates() -> Vec<Value> {
             "controller": {"kp": 500}, "q_d": [0.2, 0.1]
         }),
         serde_json::json!({
-            "robot": {"urdf": ARM3, "bounds_method": "sound",
+            "robot": {"urdf": ARM3, "tip": "tool", "bounds_method": "sound",
                       "bounds_options": {"max_boxes": 20, "time_limit": BUDGET_S, "tolerance": 0.5}},
             "controller": {"law": "saturated_pid", "kp": 800, "kd": 80, "ki": 10},
             "q_d": [0.1, 0.2, 0.05]

@@ -39,7 +39,10 @@ fn dynamics_match_pinocchio_on_3_and_6_dof_urdfs() {
             Some("arm6.urdf") => ARM6,
             other => panic!("unknown fixture model {other:?}"),
         };
-        let model = model_from_urdf(text, None, earth()).expect("fixture URDF loads");
+        // arm3's default chain (issue #27) stops before its trailing prismatic
+        // joint; Pinocchio's fixture has all three, the chain to `tool`.
+        let tip = (text == ARM3).then_some("tool");
+        let model = model_from_urdf(text, tip, earth()).expect("fixture URDF loads");
         let names: Vec<&str> = model.joints.iter().map(|j| j.name.as_str()).collect();
         let expected: Vec<&str> = m["joints"]
             .as_array()
@@ -107,8 +110,11 @@ fn tip_selects_the_chain_and_off_chain_joints_ride_along() {
       <joint name="ja" type="revolute"><parent link="link1"/><child link="finger_a"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
       <joint name="jb" type="revolute"><parent link="link1"/><child link="finger_b"/><origin xyz="0.3 0 0"/><axis xyz="0 1 0"/><limit lower="-1" upper="1" effort="1" velocity="1"/></joint>
     </robot>"#;
-    let err = model_from_urdf(tree, None, earth()).expect_err("two chains need a tip");
-    assert!(err.to_string().contains("give \"tip\""), "{err}");
+    // Two chains of two revolute joints: without a tip the rule (issue #27) takes
+    // the one whose end sorts first, and names the other.
+    let read = gaintune::model::urdf::read_urdf(tree, None, earth()).expect("a default chain");
+    assert_eq!(read.tip, "finger_a");
+    assert_eq!(read.other_tips.first(), Some(&("finger_b".to_string(), 2)));
     let m = model_from_urdf(tree, Some("finger_a"), earth()).expect("loads");
     let names: Vec<&str> = m.joints.iter().map(|j| j.name.as_str()).collect();
     assert_eq!(names, ["j1", "ja"]);
@@ -127,8 +133,20 @@ fn unsupported_and_malformed_joints_are_named() {
         r#"name="slide" type="prismatic""#,
         r#"name="slide" type="floating""#,
     );
-    let err = model_from_urdf(&floating, None, earth()).expect_err("floating");
+    // Without a tip the chain stops before it (rule of issue #27); to `tool` it is
+    // on the chain, and refused naming it and what to do.
+    let err = model_from_urdf(&floating, Some("tool"), earth()).expect_err("floating");
     assert!(err.to_string().contains("joint slide"), "{err}");
+    assert!(
+        err.to_string().contains("give a \"tip\" before it"),
+        "{err}"
+    );
+    assert_eq!(
+        model_from_urdf(&floating, None, earth())
+            .expect("a chain without it")
+            .dof(),
+        2
+    );
     let no_limit = ARM3.replace(
         r#"<limit lower="-1.8" upper="1.8" effort="60" velocity="2"/>"#,
         "",
@@ -321,6 +339,18 @@ const BAD_NUMBERS: &[&str] = &[
     "-1e300",
 ];
 
+/// Whether `bad` is URDF 1.2's "no limit" for this class: −∞ for `lower`, +∞ (1e400
+/// reads as ∞) for `upper`, `effort` and `velocity` are read as none (issue #27, as
+/// urdfdom 1.2 and urdf-rs do), not refused; any other infinity still is.
+fn no_limit(class: &NumberClass, bad: &str) -> bool {
+    let open_end = if class.attribute == "limit lower" {
+        f64::NEG_INFINITY
+    } else {
+        f64::INFINITY
+    };
+    class.attribute.starts_with("limit") && bad.parse::<f64>() == Ok(open_end)
+}
+
 fn with_bad_number(class: &NumberClass, bad: &str) -> String {
     assert_eq!(
         ARM3.matches(class.original).count(),
@@ -363,6 +393,11 @@ fn non_finite_or_huge_numbers_in_every_urdf_number_class_are_errors_naming_the_j
     for class in NUMBER_CLASSES {
         for bad in BAD_NUMBERS {
             let text = with_bad_number(class, bad);
+            if no_limit(class, bad) {
+                model_from_urdf(&text, None, earth())
+                    .unwrap_or_else(|e| panic!("{} = {bad} is no limit: {e}", class.attribute));
+                continue;
+            }
             let err = model_from_urdf(&text, None, earth())
                 .expect_err(&format!("{} = {bad} is refused", class.attribute));
             assert_names_owner(class, bad, &err);
@@ -375,6 +410,9 @@ fn every_urdf_number_class_is_refused_through_the_contract_at_robot_urdf() {
     use gaintune::contract;
     for class in NUMBER_CLASSES {
         for bad in ["NaN", "-inf", "1e300"] {
+            if no_limit(class, bad) {
+                continue;
+            }
             let urdf = with_bad_number(class, bad);
             let owner = format!(
                 "{} {}: ",
@@ -412,14 +450,19 @@ fn every_urdf_number_class_is_refused_through_the_contract_at_robot_urdf() {
 }
 
 #[test]
-fn an_inertia_that_is_no_rigid_bodys_is_refused_naming_the_link() {
-    // Was: a tensor breaking the triangle inequality was accepted (it is positive
-    // definite but no mass distribution has it).
+fn an_inertia_that_is_no_rigid_bodys_is_read_and_noted_an_indefinite_one_refused() {
+    // A tensor breaking the triangle inequality is positive definite but no mass
+    // distribution has it. Issue #27: urdfdom and Pinocchio read it as given, and
+    // vendors ship them (pybullet's xArm 6), so it is read, with a note naming the
+    // link; M(q) ≻ 0 is still proved, never assumed.
     let triangle = ARM3.replace(r#"ixx="0.004""#, r#"ixx="0.1""#);
-    let err = model_from_urdf(&triangle, None, earth()).expect_err("triangle");
+    let read = gaintune::model::urdf::read_urdf(&triangle, None, earth()).expect("triangle");
     assert!(
-        matches!(&err, UrdfError::Link { link, detail } if link == "link2" && detail.contains("sum of the other two")),
-        "{err}"
+        read.notes
+            .iter()
+            .any(|n| n.starts_with("link link2:") && n.contains("not a rigid body's")),
+        "{:?}",
+        read.notes
     );
     let indefinite = ARM3.replace(r#"ixx="0.004""#, r#"ixx="-0.004""#);
     let err = model_from_urdf(&indefinite, None, earth()).expect_err("indefinite");
@@ -469,9 +512,16 @@ fn a_zero_axis_and_reversed_limits_name_the_joint() {
     let err = model_from_urdf(&zero, None, earth()).expect_err("zero axis");
     assert!(
         err.to_string()
-            .starts_with("joint shoulder_pitch: axis xyz must be a direction"),
+            .starts_with("joint shoulder_pitch: is movable but its axis xyz is [0.0, 0.0, 0.0]"),
         "{err}"
     );
+    // Issue #27: a fixed joint's axis means nothing (urdfdom does not read it).
+    let fixed = ARM3.replace(
+        r#"<joint name="tool_mount" type="fixed">"#,
+        r#"<joint name="tool_mount" type="fixed"><axis xyz="0 0 0"/>"#,
+    );
+    assert_ne!(fixed, ARM3);
+    model_from_urdf(&fixed, Some("tool"), earth()).expect("a zero axis on a fixed joint");
     let tiny = ARM3.replace(r#"<axis xyz="0 1 0"/>"#, r#"<axis xyz="0 1e-320 0"/>"#);
     assert!(
         model_from_urdf(&tiny, None, earth()).is_err(),

@@ -299,8 +299,14 @@ fn check_joint_numbers(j: &urdf_rs::Joint) -> Result<(), String> {
         ("effort", l.effort),
         ("velocity", l.velocity),
     ] {
-        // ±∞ is URDF 1.2's "no limit" (urdf-rs writes it for a missing one).
-        if v.is_infinite() {
+        // URDF 1.2's "no limit" (urdf-rs writes it for a missing one): −∞ below,
+        // +∞ above and for effort and velocity.
+        let open_end = if attr == "lower" {
+            f64::NEG_INFINITY
+        } else {
+            f64::INFINITY
+        };
+        if v == open_end {
             continue;
         }
         let max = if matches!(attr, "lower" | "upper") {
