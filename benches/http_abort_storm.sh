@@ -1,5 +1,5 @@
 #!/bin/sh
-# Throughput and latency of POST /v1/tune (given bounds, answered inline) and of a
+# Throughput and latency of POST /v1/tune (given bounds) and of a
 # model route (POST /v1/tune on the kasac_2r preset: sound bounds and a verification
 # on the blocking pool) while an abort storm runs: clients that send 30-second
 # bounds requests and hang up after 200 ms. Afterwards the work queue must be back

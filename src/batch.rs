@@ -103,6 +103,11 @@ pub struct JobReport {
     pub input_sha256: Option<String>,
     /// Wall time of the job, s.
     pub elapsed_s: f64,
+    /// The batch's work limit (or a cancellation) cut this job short (`POST
+    /// /v1/batch`, whose jobs share one limit; never for `gaintune batch`): its
+    /// answer is what the work got to (a looser bound, a run `budget_exhausted`).
+    #[serde(default)]
+    pub cut: bool,
 }
 
 impl JobReport {
@@ -119,6 +124,7 @@ impl JobReport {
             errors,
             input_sha256: None,
             elapsed_s: 0.0,
+            cut: false,
         }
     }
 }
@@ -131,6 +137,16 @@ pub struct Totals {
     pub failed: usize,
     /// By status name.
     pub by_status: BTreeMap<String, usize>,
+    /// The batch stopped before its end (`POST /v1/batch`: its work limit ran out,
+    /// or the server shut down): a job was cut, or jobs were not run.
+    #[serde(default)]
+    pub cut: bool,
+    /// Jobs of the batch that were not run because it was cut (not in `jobs`).
+    #[serde(default)]
+    pub not_run: usize,
+    /// Why the batch was cut; null when it was not.
+    #[serde(default)]
+    pub cut_reason: Option<String>,
 }
 
 /// A batch report: every job, in the order of the inputs.

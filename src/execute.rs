@@ -3,10 +3,10 @@
 //! and `batch` all call it; each edge maps the result to its own form (an exit
 //! status, an HTTP status, a batch entry) and nothing else.
 //!
-//! It is split in two so that the service can decide where to run the work before
-//! running it: [`parse`] (microseconds: JSON, shape limits, the kind's raw type) and
-//! [`run`] (validation into the core's problem types, then the command). [`execute`]
-//! is both.
+//! It is split in two: [`parse`] (JSON, shape limits, the kind's raw type) and
+//! [`run`] (validation into the core's problem types, then the command), so that an
+//! edge can build a request another way (the web form, a batch job) and still run
+//! it here. [`execute`] is both.
 //!
 //! Every outcome carries its provenance ([`Provenance`]): the SHA-256 of the
 //! canonical request and gaintune's version, so that a certificate can be traced to
@@ -76,18 +76,6 @@ pub enum Body {
     Request(Box<contract::RawRequest>),
     /// `bounds`.
     Bounds(Box<contract::RawBoundsRequest>),
-}
-
-impl Parsed {
-    /// Whether the work may cost more than microseconds (a model robot: bounds to
-    /// compute, a verification to simulate; any simulation; any bounds): the service
-    /// runs such work on its blocking pool, the rest inline.
-    pub fn is_slow(&self) -> bool {
-        match (&self.body, self.kind) {
-            (Body::Bounds(_), _) | (_, Kind::Simulate) => true,
-            (Body::Request(raw), _) => raw.robot.as_ref().is_some_and(|r| r.bounds.is_none()),
-        }
-    }
 }
 
 /// The answer to a valid request.

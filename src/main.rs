@@ -54,6 +54,12 @@ struct ServeArgs {
     /// An origin CORS allows (repeat for several; * for any). Default: CORS off
     #[arg(long = "cors-origin")]
     cors_origins: Vec<String>,
+    /// A host name the server answers for (repeat for several; NAME for any port,
+    /// NAME:PORT for one; '*' for any Host). IP addresses and localhost are always
+    /// answered; any other Host gets 421, so that a page on another name that
+    /// resolves here (DNS rebinding) cannot use the server
+    #[arg(long = "allow-host", value_name = "NAME")]
+    allow_hosts: Vec<String>,
     /// Requests computing at once (default: the number of cores)
     #[arg(long)]
     max_concurrent: Option<usize>,
@@ -72,6 +78,10 @@ struct ServeArgs {
     /// Time a client has to send a request's body once its head is in, s (408 past it)
     #[arg(long, default_value_t = service::DEFAULT_BODY_TIMEOUT)]
     body_timeout: f64,
+    /// Time a write of an answer may make no progress (the client does not read), s;
+    /// then the connection is closed
+    #[arg(long, default_value_t = service::DEFAULT_WRITE_TIMEOUT)]
+    write_timeout: f64,
     /// Connections open at once; past it no more are accepted until one closes
     #[arg(long, default_value_t = service::DEFAULT_MAX_CONNECTIONS)]
     max_connections: usize,
@@ -748,7 +758,8 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
         work_time_limit: args.work_time_limit,
         request_timeout: seconds("request-timeout", args.request_timeout)?,
         body_timeout: seconds("body-timeout", args.body_timeout)?,
-        stop_work: defaults.stop_work,
+        lifecycle: defaults.lifecycle,
+        allowed_hosts: args.allow_hosts.clone(),
         echo_route: args.echo_route,
         bounds_cache_entries: args.bounds_cache_entries,
     })
@@ -772,9 +783,10 @@ fn serve_options(
     }
     Ok(service::ServeOptions {
         header_timeout: seconds("header-timeout", args.header_timeout)?,
+        write_timeout: seconds("write-timeout", args.write_timeout)?,
         max_connections: args.max_connections,
         shutdown_grace: seconds("shutdown-grace", args.shutdown_grace)?,
-        stop_work: config.stop_work.clone(),
+        lifecycle: config.lifecycle.clone(),
     })
 }
 
@@ -824,6 +836,7 @@ fn serve(args: &ServeArgs) -> ExitCode {
             address = %shown,
             auth = config.token.is_some(),
             max_concurrent = config.max_concurrent,
+            allowed_hosts = ?config.allowed_hosts,
             "gaintune listening on http://{shown}"
         );
         let router = service::app_with(config);

@@ -5,13 +5,17 @@
 //! module that does I/O (HTTP through axum, logs through tracing).
 //!
 //! Request path, outermost first: a request id (`x-request-id`, generated when
-//! absent, echoed back), a tracing span carrying it, metrics, bearer-token auth
-//! (every route but `/healthz` when a token is set), CORS (off unless origins are
-//! configured), a request deadline (503 when it passes), and the handlers. Work that
-//! costs CPU (tune, check, simulate, bounds) runs on tokio's blocking pool behind a
-//! concurrency limit; past `max_queue` waiting requests the answer is 503 with
-//! `Retry-After`, so latency cannot grow without bound. The wall-clock budgets of
-//! model bounds and simulation are capped by `work_time_limit`.
+//! absent, echoed back), a tracing span carrying it, CORS (off unless origins are
+//! configured), metrics, the Host allow-list (421 outside it: no DNS rebinding),
+//! bearer-token auth (every route but the public ones when a token is set), a
+//! request deadline (503 when it passes, or when shutdown stops the work), and the
+//! handlers. Bodies are read within the body timeout and the body limit (a
+//! Content-Length above it is refused before any byte is read). Every POST that
+//! computes (tune, check, simulate, bounds, batch, the form's submissions) runs on
+//! tokio's blocking pool behind a concurrency limit ([`compute`]); past `max_queue`
+//! waiting requests the answer is 503 with `Retry-After`, so latency cannot grow
+//! without bound and the async workers stay free for `/healthz`. All the work of a
+//! request (a batch's jobs together) is bounded by one `work_time_limit`.
 //!
 //! Errors are `application/problem+json` (RFC 9457) with one JSON pointer per
 //! offending field; a 500 is logged with its request id and shown without internals.
@@ -24,7 +28,7 @@ use std::time::{Duration, Instant};
 use axum::Router;
 use axum::body::Bytes;
 use axum::extract::rejection::BytesRejection;
-use axum::extract::{DefaultBodyLimit, MatchedPath, Request, State};
+use axum::extract::{DefaultBodyLimit, FromRequest, MatchedPath, Request, State};
 use axum::http::{HeaderValue, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::{IntoResponse, Response};
@@ -41,8 +45,17 @@ use crate::error::{FieldError, InvalidInput, InvalidKind};
 use crate::execute::{self, Kind};
 use crate::work::{Cancel, WorkLimit};
 
-/// Largest request body accepted, bytes (URDFs included).
-pub const MAX_BODY_BYTES: usize = 2 << 20;
+/// Room in a body for everything but its URDF, bytes (64 KiB).
+pub const BODY_HEADROOM_BYTES: usize = 64 << 10;
+
+/// Largest request body accepted, bytes, on the API and the form (and the most the
+/// CLI reads of a file): the largest URDF ([`crate::model::urdf::MAX_URDF_BYTES`])
+/// with every byte written as three, which is the most any valid URDF text takes
+/// (a JSON encoder that escapes non-ASCII as `\uXXXX`, like Python's default, or a
+/// form's percent-encoding), plus [`BODY_HEADROOM_BYTES`] for the rest of the
+/// request. One constant, so that the contract's URDF limit and the body limit
+/// cannot disagree.
+pub const MAX_BODY_BYTES: usize = 3 * crate::model::urdf::MAX_URDF_BYTES + BODY_HEADROOM_BYTES;
 
 /// Server settings. [`ServiceConfig::default`] gives the documented defaults.
 #[derive(Debug, Clone)]
@@ -66,9 +79,15 @@ pub struct ServiceConfig {
     /// Time a client has to send a request body once its head is in (default 30 s):
     /// past it, 408.
     pub body_timeout: Duration,
-    /// Set to stop all work in flight (the server sets it when graceful shutdown
-    /// runs out of time); every request's work also stops on its own cancellation.
-    pub stop_work: Cancel,
+    /// Shutdown's two steps, shared with the accept loop: pass the same to
+    /// [`ServeOptions::lifecycle`].
+    pub lifecycle: Lifecycle,
+    /// Host names the server answers for besides IP literals and `localhost` (which
+    /// it always does, on any port): a name alone allows it on any port,
+    /// `name:port` on that port; `*` allows any Host. A request whose `Host` (or
+    /// absolute URI) names anything else is 421, so that a page on another name that
+    /// resolves to this server (DNS rebinding) cannot use it. Default: none.
+    pub allowed_hosts: Vec<String>,
     /// Mount `POST /v1/echo` (returns its body), for the benchmark only.
     pub echo_route: bool,
     /// Model bounds kept for later requests of the same model and settings
@@ -96,10 +115,41 @@ impl Default for ServiceConfig {
             work_time_limit: DEFAULT_WORK_TIME_LIMIT,
             request_timeout: Duration::from_secs_f64(DEFAULT_REQUEST_TIMEOUT),
             body_timeout: Duration::from_secs_f64(DEFAULT_BODY_TIMEOUT),
-            stop_work: Cancel::new(),
+            lifecycle: Lifecycle::default(),
+            allowed_hosts: Vec::new(),
             echo_route: false,
             bounds_cache_entries: crate::robot::DEFAULT_BOUNDS_CACHE_ENTRIES,
         }
+    }
+}
+
+/// The shutdown state a router and its accept loop share ([`ServiceConfig::lifecycle`],
+/// [`ServeOptions::lifecycle`]); clones share it.
+///
+/// Shutdown has two steps. On the signal the accept loop sets `draining`: `/readyz`
+/// says "stopping" (503), new work is refused with 503 and `Retry-After` (every
+/// answer then closes its connection), and the loop keeps accepting while the work
+/// in flight drains, so that an orchestrator sees it. When the grace period runs out
+/// it sets `stop_work`: the work still running stops at its next check and its
+/// request is answered 503 (a batch ends with its totals, marked cut).
+#[derive(Debug, Clone, Default)]
+pub struct Lifecycle {
+    /// Set when shutdown starts.
+    pub draining: Cancel,
+    /// Set when the grace period runs out: all work in flight stops.
+    pub stop_work: Cancel,
+    /// Requests in work (waiting for or holding a compute slot, [`InWork`]).
+    in_work: Arc<AtomicUsize>,
+}
+
+impl Lifecycle {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Requests in work now: waiting for a compute slot or holding one.
+    pub fn in_work(&self) -> usize {
+        self.in_work.load(Ordering::SeqCst)
     }
 }
 
@@ -122,8 +172,6 @@ struct RouteStats {
 pub(crate) struct Shared {
     config: ServiceConfig,
     routes: Mutex<BTreeMap<String, RouteStats>>,
-    /// Requests waiting for or holding a compute slot ([`InWork`] counts them).
-    in_work: AtomicUsize,
     /// Blocking tasks running a request's work now (at most `max_concurrent`).
     running: AtomicUsize,
     /// Requests whose work was cancelled (client gone or deadline passed).
@@ -133,6 +181,9 @@ pub(crate) struct Shared {
     token_digest: Option<[u8; 32]>,
     /// Model bounds computed by earlier requests ([`ServiceConfig::bounds_cache_entries`]).
     bounds_cache: Arc<crate::robot::BoundsCache>,
+    /// `/openapi.json`'s body, serialised once: building the document costs
+    /// milliseconds, too much to spend on the async workers per request.
+    openapi_body: Bytes,
 }
 
 pub(crate) type AppState = Arc<Shared>;
@@ -150,6 +201,26 @@ impl Shared {
             Some(expected) => digests_equal(&digest(token.as_bytes()), expected),
         }
     }
+
+    /// Requests waiting for or holding a compute slot.
+    fn in_work(&self) -> &AtomicUsize {
+        &self.config.lifecycle.in_work
+    }
+
+    /// Whether shutdown has started (or the grace period has run out).
+    fn stopping(&self) -> bool {
+        self.config.lifecycle.draining.is_cancelled()
+            || self.config.lifecycle.stop_work.is_cancelled()
+    }
+}
+
+/// The token of an `Authorization` header of the bearer scheme, whose name is
+/// case-insensitive (RFC 7235: `Bearer`, `bearer`, `BEARER`), separated from the
+/// token by one or more spaces.
+pub(crate) fn bearer_token(value: &HeaderValue) -> Option<&str> {
+    let (scheme, token) = value.to_str().ok()?.split_once(' ')?;
+    let token = token.trim_start_matches(' ');
+    (scheme.eq_ignore_ascii_case("bearer") && !token.is_empty()).then_some(token)
 }
 
 // ------------------------------------------------------------------ responses
@@ -191,7 +262,7 @@ enum ProblemResponses {
     BodyTimeout(ProblemDetails),
     #[response(
         status = 413,
-        description = "body too large",
+        description = "body too large (a Content-Length above the limit is refused before the body is read)",
         content_type = "application/problem+json"
     )]
     TooLarge(ProblemDetails),
@@ -202,6 +273,12 @@ enum ProblemResponses {
     )]
     NotJsonContentType(ProblemDetails),
     #[response(
+        status = 421,
+        description = "the Host is not one this server answers for (IP literals, localhost and --allow-host names)",
+        content_type = "application/problem+json"
+    )]
+    Misdirected(ProblemDetails),
+    #[response(
         status = 422,
         description = "invalid fields, each with its JSON pointer (for simulate, an unstable rk4 step too)",
         content_type = "application/problem+json"
@@ -209,7 +286,7 @@ enum ProblemResponses {
     Invalid(ProblemDetails),
     #[response(
         status = 503,
-        description = "overloaded or past the deadline; see Retry-After",
+        description = "overloaded, past the deadline, or the server is shutting down; see Retry-After",
         content_type = "application/problem+json"
     )]
     Unavailable(ProblemDetails),
@@ -275,39 +352,143 @@ fn invalid(e: InvalidInput) -> Response {
 }
 
 fn overloaded(detail: &str) -> Response {
-    let mut r = problem(
-        StatusCode::SERVICE_UNAVAILABLE,
-        "overloaded",
-        detail,
-        Vec::new(),
-    );
+    unavailable("overloaded", detail)
+}
+
+/// A 503 with `Retry-After`.
+fn unavailable(title: &str, detail: &str) -> Response {
+    let mut r = problem(StatusCode::SERVICE_UNAVAILABLE, title, detail, Vec::new());
     r.headers_mut()
         .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
     r
 }
 
-fn body_text(body: Result<Bytes, BytesRejection>) -> Result<String, Response> {
-    let body = body.map_err(|e| {
+/// The answer to a request whose work the end of the shutdown grace stopped.
+fn stopped() -> Response {
+    unavailable(
+        "shutting down",
+        "the server is shutting down and stopped this request's work before it finished; retry (another instance will answer)",
+    )
+}
+
+/// Why a request was not admitted to work.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Refusal {
+    /// `max_concurrent + max_queue` requests are in work already.
+    QueueFull,
+    /// Shutdown has started.
+    Stopping,
+}
+
+impl Refusal {
+    /// Why, as a sentence part ("the work queue is full; retry shortly").
+    pub(crate) fn reason(self) -> &'static str {
+        match self {
+            Refusal::QueueFull => "the work queue is full; retry shortly",
+            Refusal::Stopping => {
+                "the server is shutting down; retry (another instance will answer)"
+            }
+        }
+    }
+}
+
+/// The API's answer to a refused request: 503 problem+json with `Retry-After`.
+fn refused(why: Refusal) -> Response {
+    match why {
+        Refusal::QueueFull => overloaded(why.reason()),
+        Refusal::Stopping => unavailable("shutting down", why.reason()),
+    }
+}
+
+/// Why a request body could not be read.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub(crate) enum BodyError {
+    /// Longer than [`MAX_BODY_BYTES`] (by its Content-Length, before any byte is
+    /// read, or as it arrived).
+    TooLarge,
+    /// Still arriving after the body timeout.
+    Timeout(Duration),
+    /// Not UTF-8 text.
+    NotUtf8,
+    /// The connection failed while it was read (the status and why).
+    Unreadable(StatusCode, String),
+}
+
+impl BodyError {
+    pub(crate) fn status(&self) -> StatusCode {
+        match self {
+            BodyError::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
+            BodyError::Timeout(_) => StatusCode::REQUEST_TIMEOUT,
+            BodyError::NotUtf8 => StatusCode::BAD_REQUEST,
+            BodyError::Unreadable(status, _) => *status,
+        }
+    }
+
+    /// What went wrong, as a sentence about "the body".
+    pub(crate) fn detail(&self) -> String {
+        match self {
+            BodyError::TooLarge => format!(
+                "the body exceeds {MAX_BODY_BYTES} bytes, the server's limit (room for a URDF of {} bytes however it is escaped)",
+                crate::model::urdf::MAX_URDF_BYTES
+            ),
+            BodyError::Timeout(t) => {
+                format!("the body did not arrive within {} s", t.as_secs_f64())
+            }
+            BodyError::NotUtf8 => "the body is not UTF-8 text".to_string(),
+            BodyError::Unreadable(_, why) => why.clone(),
+        }
+    }
+
+    /// The body was not read to its end: the connection cannot carry another request.
+    pub(crate) fn closes_connection(&self) -> bool {
+        matches!(self, BodyError::TooLarge | BodyError::Timeout(_))
+    }
+}
+
+/// The Content-Length of a request, if it has a readable one.
+fn content_length(request: &Request) -> Option<u64> {
+    request
+        .headers()
+        .get(header::CONTENT_LENGTH)?
+        .to_str()
+        .ok()?
+        .trim()
+        .parse()
+        .ok()
+}
+
+/// A request's body as text: at most [`MAX_BODY_BYTES`] (a larger Content-Length is
+/// refused at once, nothing read), within the body timeout, UTF-8. The API's
+/// [`JsonText`] and the form's body both read it so.
+pub(crate) async fn read_body_text(
+    request: Request,
+    state: &AppState,
+) -> Result<String, BodyError> {
+    if content_length(&request).is_some_and(|n| n > MAX_BODY_BYTES as u64) {
+        return Err(BodyError::TooLarge);
+    }
+    let timeout = state.config.body_timeout;
+    let body = match tokio::time::timeout(timeout, Bytes::from_request(request, state)).await {
+        Ok(body) => body,
+        Err(_) => return Err(BodyError::Timeout(timeout)),
+    };
+    let body = body.map_err(|e: BytesRejection| {
         let status = e.status();
         if status == StatusCode::PAYLOAD_TOO_LARGE {
-            problem(
-                status,
-                "body too large",
-                &format!("the body exceeds {MAX_BODY_BYTES} bytes"),
-                Vec::new(),
-            )
+            BodyError::TooLarge
         } else {
-            problem(status, "unreadable body", &e.body_text(), Vec::new())
+            BodyError::Unreadable(status, e.body_text())
         }
     })?;
-    String::from_utf8(body.to_vec()).map_err(|_| {
-        problem(
-            StatusCode::BAD_REQUEST,
-            "body is not JSON",
-            "the body is not UTF-8 text",
-            Vec::new(),
-        )
-    })
+    String::from_utf8(body.into()).map_err(|_| BodyError::NotUtf8)
+}
+
+/// Marks a response as the last on its connection.
+pub(crate) fn close_connection(mut response: Response) -> Response {
+    response
+        .headers_mut()
+        .insert(header::CONNECTION, HeaderValue::from_static("close"));
+    response
 }
 
 /// Whether a Content-Type is JSON: `application/json`, with any parameters.
@@ -322,10 +503,11 @@ fn is_json_content_type(value: Option<&HeaderValue>) -> bool {
 ///
 /// Anything but `Content-Type: application/json` is 415: a web page can send a
 /// form or `text/plain` to a token-less server on localhost without a CORS
-/// preflight, but not JSON. A body still arriving after `body_timeout` is 408.
+/// preflight, but not JSON. A body still arriving after `body_timeout` is 408, one
+/// longer than [`MAX_BODY_BYTES`] 413 ([`read_body_text`]).
 struct JsonText(String);
 
-impl axum::extract::FromRequest<AppState> for JsonText {
+impl FromRequest<AppState> for JsonText {
     type Rejection = Response;
 
     async fn from_request(request: Request, state: &AppState) -> Result<Self, Response> {
@@ -344,16 +526,23 @@ impl axum::extract::FromRequest<AppState> for JsonText {
                 .insert(header::ACCEPT, HeaderValue::from_static("application/json"));
             return Err(r);
         }
-        let timeout = state.config.body_timeout;
-        match tokio::time::timeout(timeout, Bytes::from_request(request, state)).await {
-            Ok(body) => body_text(body).map(JsonText),
-            Err(_) => Err(problem(
-                StatusCode::REQUEST_TIMEOUT,
-                "request timeout",
-                &format!("the body did not arrive within {} s", timeout.as_secs_f64()),
-                Vec::new(),
-            )),
-        }
+        read_body_text(request, state)
+            .await
+            .map(JsonText)
+            .map_err(|e| {
+                let title = match e {
+                    BodyError::TooLarge => "body too large",
+                    BodyError::Timeout(_) => "request timeout",
+                    BodyError::NotUtf8 => "body is not JSON",
+                    BodyError::Unreadable(..) => "unreadable body",
+                };
+                let r = problem(e.status(), title, &e.detail(), Vec::new());
+                if e.closes_connection() {
+                    close_connection(r)
+                } else {
+                    r
+                }
+            })
     }
 }
 
@@ -367,7 +556,7 @@ impl InWork {
     fn admit(state: &AppState) -> Option<Self> {
         let limit = state.config.max_concurrent + state.config.max_queue;
         let admitted = state
-            .in_work
+            .in_work()
             .fetch_update(Ordering::SeqCst, Ordering::SeqCst, |n| {
                 (n < limit).then_some(n + 1)
             })
@@ -378,7 +567,7 @@ impl InWork {
 
 impl Drop for InWork {
     fn drop(&mut self) {
-        self.0.in_work.fetch_sub(1, Ordering::SeqCst);
+        self.0.in_work().fetch_sub(1, Ordering::SeqCst);
     }
 }
 
@@ -416,44 +605,48 @@ impl Drop for CancelOnDrop {
     }
 }
 
-/// Runs `work` on the blocking pool behind the concurrency limit. More than
-/// `max_concurrent + max_queue` requests in work: 503 with Retry-After.
-///
-/// The admission ticket and the slot's permit move into the blocking task, so a
-/// slot is free exactly when its work has stopped; dropping this future (client gone,
-/// deadline) cancels the work, which stops at its next budget check.
-/// The web form ([`crate::ui`]) uses it too: its work renders a page.
-pub(crate) async fn compute(
-    state: &AppState,
-    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
-) -> Response {
-    compute_or(state, work, overloaded).await
+/// A request admitted to work and holding a compute slot: its place in the count
+/// and the slot's permit (both move into the blocking task that does the work), and
+/// the guard that cancels the work if the request's future is dropped first.
+struct Admitted {
+    ticket: InWork,
+    permit: tokio::sync::OwnedSemaphorePermit,
+    guard: CancelOnDrop,
 }
 
-/// [`compute`], answering a request it cannot admit (queue full, shutting down) with
-/// `busy(reason)`: the web form renders its page there, values kept, instead of the
-/// API's problem+json.
-pub(crate) async fn compute_or(
-    state: &AppState,
-    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
-    busy: impl FnOnce(&str) -> Response,
-) -> Response {
-    let Some(ticket) = InWork::admit(state) else {
-        return busy("the work queue is full; retry shortly");
-    };
-    let flag = Cancel::new();
+/// Admits a request to work and waits for a compute slot: refused while shutdown
+/// runs, or when `max_concurrent + max_queue` are in work already. A request dropped
+/// while it waits counts as cancelled.
+async fn admit(state: &AppState) -> Result<Admitted, Refusal> {
+    if state.stopping() {
+        return Err(Refusal::Stopping);
+    }
+    let ticket = InWork::admit(state).ok_or(Refusal::QueueFull)?;
     let mut guard = CancelOnDrop {
-        flag: flag.clone(),
+        flag: Cancel::new(),
         state: state.clone(),
         answered: false,
     };
-    let Ok(permit) = state.slots.clone().acquire_owned().await else {
-        guard.answered = true;
-        return busy("the service is shutting down");
-    };
-    let limit = WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
-        .cancelled_by(flag)
-        .cancelled_by(state.config.stop_work.clone())
+    match state.slots.clone().acquire_owned().await {
+        Ok(permit) => Ok(Admitted {
+            ticket,
+            permit,
+            guard,
+        }),
+        Err(_) => {
+            guard.answered = true;
+            Err(Refusal::Stopping)
+        }
+    }
+}
+
+/// The work limit of a request that starts now: `within` from now (the server's
+/// `work_time_limit`, or less), cancelled by `flag` (the request's) and by the end of
+/// the shutdown grace, with the bounds cache and a progress log line.
+fn work_limit(state: &AppState, flag: &Cancel, within: Duration) -> WorkLimit {
+    WorkLimit::within(within)
+        .cancelled_by(flag.clone())
+        .cancelled_by(state.config.lifecycle.stop_work.clone())
         .with_bounds_cache(state.bounds_cache.clone())
         // Long work says it is alive, in the request's span (its id is on the line).
         .with_progress(PROGRESS_LOG_PERIOD, |p| {
@@ -462,7 +655,44 @@ pub(crate) async fn compute_or(
                 checks = p.checks,
                 "work in progress"
             );
-        });
+        })
+}
+
+/// Runs `work` on the blocking pool behind the concurrency limit. More than
+/// `max_concurrent + max_queue` requests in work, or shutdown under way: 503 with
+/// Retry-After.
+///
+/// The admission ticket and the slot's permit move into the blocking task, so a
+/// slot is free exactly when its work has stopped; dropping this future (client gone,
+/// deadline, the end of the shutdown grace) cancels the work, which stops at its next
+/// budget check. Every POST that computes goes through it (the API's requests, the
+/// web form's submissions and Read URDF), so no request's work runs on the async
+/// workers, outside the slots, the work limit or the metrics.
+pub(crate) async fn compute(
+    state: &AppState,
+    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
+) -> Response {
+    compute_or(state, work, refused).await
+}
+
+/// [`compute`], answering a request it cannot admit (queue full, shutting down) with
+/// `busy(why)`: the web form renders its page there, values kept, instead of the
+/// API's problem+json.
+pub(crate) async fn compute_or(
+    state: &AppState,
+    work: impl FnOnce(&WorkLimit) -> Response + Send + 'static,
+    busy: impl FnOnce(Refusal) -> Response,
+) -> Response {
+    let Admitted {
+        ticket,
+        permit,
+        mut guard,
+    } = match admit(state).await {
+        Ok(a) => a,
+        Err(why) => return busy(why),
+    };
+    let within = Duration::from_secs_f64(state.config.work_time_limit);
+    let limit = work_limit(state, &guard.flag, within);
     let span = tracing::Span::current();
     let task_state = state.clone();
     let handle = tokio::task::spawn_blocking(move || {
@@ -480,34 +710,37 @@ pub(crate) async fn compute_or(
         Err(e) => internal_error(&format!("the work task failed: {e}")),
     };
     guard.answered = true;
+    if state.config.lifecycle.stop_work.is_cancelled() {
+        // The end of the grace cut the work: its answer is not the request's.
+        return stopped();
+    }
     response
 }
 
 // ------------------------------------------------------------------ handlers
 
 /// The shape of every POST handler: parse the body as a request of `kind`, then run
-/// it through the one dispatcher ([`crate::execute`]) inline (given bounds:
-/// microseconds) or on the blocking pool within the request's work limit. Invalid
-/// fields are 422; every outcome is 200.
+/// it through the one dispatcher ([`crate::execute`]), both on the blocking pool
+/// within the request's work limit ([`compute`]). Invalid fields are 422; every
+/// outcome is 200.
 async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Response {
-    let parsed = match execute::parse(kind, &text) {
-        Ok(p) => p,
-        Err(e) => return invalid(e),
-    };
-    let respond = |parsed: &execute::Parsed, limit: &WorkLimit| match execute::run(parsed, limit) {
-        Ok(outcome) => (
-            StatusCode::OK,
-            [(header::CONTENT_TYPE, "application/json")],
-            outcome.to_json_bytes(&parsed.provenance),
-        )
-            .into_response(),
-        Err(e) => invalid(e),
-    };
-    if parsed.is_slow() {
-        compute(&state, move |limit| respond(&parsed, limit)).await
-    } else {
-        respond(&parsed, &WorkLimit::none())
-    }
+    compute(&state, move |limit| {
+        let parsed = match execute::parse(kind, &text) {
+            Ok(p) => p,
+            Err(e) => return invalid(e),
+        };
+        drop(text);
+        match execute::run(&parsed, limit) {
+            Ok(outcome) => (
+                StatusCode::OK,
+                [(header::CONTENT_TYPE, "application/json")],
+                outcome.to_json_bytes(&parsed.provenance),
+            )
+                .into_response(),
+            Err(e) => invalid(e),
+        }
+    })
+    .await
 }
 
 fn example(text: &str) -> serde_json::Value {
@@ -587,19 +820,121 @@ async fn bounds(State(state): State<AppState>, body: JsonText) -> Response {
 /// Most jobs in one `POST /v1/batch`.
 pub const MAX_BATCH_JOBS: usize = 256;
 
-/// A work limit like a single request's, for one job of a batch.
-fn job_limit(state: &AppState, flag: &Cancel) -> WorkLimit {
-    WorkLimit::within(Duration::from_secs_f64(state.config.work_time_limit))
-        .cancelled_by(flag.clone())
-        .cancelled_by(state.config.stop_work.clone())
-        .with_bounds_cache(state.bounds_cache.clone())
+/// The deadline of a request (its arrival plus `request_timeout`), which the
+/// deadline middleware puts into the request's extensions: a batch's work limit ends
+/// there at the latest, since its answer streams on after the middleware has let go.
+#[derive(Debug, Clone, Copy)]
+struct RequestDeadline(Instant);
+
+/// A batch body's jobs, or why it is not a batch (422).
+fn batch_inputs(text: &str) -> Result<Vec<crate::batch::JobInput>, InvalidInput> {
+    let value = contract::parse_json(text)?;
+    let Some(items) = value.as_array() else {
+        return Err(InvalidInput::field(
+            "",
+            "a batch is a JSON array of requests, each with \"kind\"",
+        ));
+    };
+    if items.len() > MAX_BATCH_JOBS {
+        return Err(InvalidInput::field(
+            "",
+            format!(
+                "a batch holds at most {MAX_BATCH_JOBS} jobs, got {}",
+                items.len()
+            ),
+        ));
+    }
+    if let Some(i) = items.iter().position(|item| !item.is_object()) {
+        return Err(InvalidInput::field(
+            format!("/{i}"),
+            "each job is a request: a JSON object with \"kind\"",
+        ));
+    }
+    Ok(items
+        .iter()
+        .enumerate()
+        .map(|(i, item)| crate::batch::JobInput {
+            file: format!("/{i}"),
+            text: Ok(item.to_string()),
+        })
+        .collect())
+}
+
+/// Whether a limit has nothing left: its deadline passed or a flag stopped it.
+fn spent(limit: &WorkLimit) -> bool {
+    limit.is_cancelled() || limit.remaining().is_some_and(|r| r.is_zero())
+}
+
+/// Runs a batch's jobs one after another within `limit`, which they share, sending
+/// one NDJSON line per job and then the totals (unless the client has gone). A job
+/// the limit cut is marked `cut`; the jobs after it are not run, and the totals say
+/// how many and why.
+fn run_batch_jobs(
+    inputs: &[crate::batch::JobInput],
+    limit: &WorkLimit,
+    stop_work: &Cancel,
+    tx: &tokio::sync::mpsc::Sender<String>,
+) -> Option<()> {
+    let mut reports = Vec::with_capacity(inputs.len());
+    let mut not_run = 0;
+    for (i, input) in inputs.iter().enumerate() {
+        if spent(limit) {
+            not_run = inputs.len() - i;
+            break;
+        }
+        let mut report = crate::batch::run_job_isolated(input, limit);
+        report.cut = spent(limit);
+        let line = serde_json::to_string(&report).unwrap_or_default() + "\n";
+        tx.blocking_send(line).ok()?;
+        reports.push(report);
+    }
+    let cut = not_run > 0 || reports.iter().any(|r| r.cut);
+    let mut totals = crate::batch::report_of(reports).totals;
+    totals.not_run = not_run;
+    totals.cut = cut;
+    totals.cut_reason = cut.then(|| {
+        if stop_work.is_cancelled() {
+            "the server shut down before the batch finished".to_string()
+        } else if limit.is_cancelled() {
+            "the batch was cancelled".to_string()
+        } else {
+            format!(
+                "the batch's work-time limit ({} s: the server's --work-time-limit, or what was left of the request's deadline) ran out; its jobs share it",
+                limit.limit().map_or(0.0, |d| d.as_secs_f64())
+            )
+        }
+    });
+    let line = serde_json::json!({ "totals": totals }).to_string() + "\n";
+    tx.blocking_send(line).ok()
+}
+
+/// Stops a batch whose answer stream is dropped before the batch has finished (the
+/// client went away): its job in work stops at the next check, and the batch counts
+/// as cancelled work.
+struct StopOnDrop {
+    flag: Cancel,
+    finished: Arc<std::sync::atomic::AtomicBool>,
+    state: AppState,
+}
+
+impl Drop for StopOnDrop {
+    fn drop(&mut self) {
+        if !self.finished.load(Ordering::SeqCst) {
+            self.flag.cancel();
+            self.state.cancelled.fetch_add(1, Ordering::SeqCst);
+            tracing::info!("batch cancelled: its job in work stops at the next check");
+        }
+    }
 }
 
 /// Run many requests, each with a top-level `kind`, as one batch: one NDJSON line per
 /// job as it finishes (the entries of `gaintune batch`'s report, `file` the job's
 /// index as a JSON pointer into the body, e.g. `/3`), then a line `{"totals": ..}`.
-/// The batch holds one work slot and runs its jobs one after another, each within
-/// the work limit of a single request; a client that goes away stops it.
+/// The batch is one request: it holds one work slot and its jobs, run one after
+/// another, share one work limit (`work_time_limit`, ending at the request's deadline
+/// at the latest). A job the limit cut says `"cut": true`, the jobs after it are not
+/// run, and the totals say so (`cut`, `not_run`, `cut_reason`); a client that goes
+/// away stops it.
 #[utoipa::path(
     post, path = "/v1/batch", tag = "gaintune",
     request_body(content = Vec<Object>, content_type = "application/json",
@@ -610,58 +945,31 @@ fn job_limit(state: &AppState, flag: &Cancel) -> WorkLimit {
     ),
     security((), ("bearer" = []))
 )]
-async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Response {
-    use crate::batch::{JobInput, run_job_isolated};
-    let value = match contract::parse_json(&text) {
-        Ok(v) => v,
-        Err(e) => return invalid(e),
+async fn batch(
+    State(state): State<AppState>,
+    deadline: Option<axum::Extension<RequestDeadline>>,
+    JsonText(text): JsonText,
+) -> Response {
+    let Admitted {
+        ticket,
+        permit,
+        mut guard,
+    } = match admit(&state).await {
+        Ok(a) => a,
+        Err(why) => return refused(why),
     };
-    let Some(items) = value.as_array() else {
-        return invalid(InvalidInput::field(
-            "",
-            "a batch is a JSON array of requests, each with \"kind\"",
-        ));
-    };
-    if items.len() > MAX_BATCH_JOBS {
-        return invalid(InvalidInput::field(
-            "",
-            format!(
-                "a batch holds at most {MAX_BATCH_JOBS} jobs, got {}",
-                items.len()
-            ),
-        ));
+    // One limit for the whole batch, from now: the work limit, and never past the
+    // request's deadline (the stream outlives the deadline middleware).
+    let mut within = Duration::from_secs_f64(state.config.work_time_limit);
+    if let Some(axum::Extension(RequestDeadline(at))) = deadline {
+        within = within.min(at.saturating_duration_since(Instant::now()));
     }
-    if let Some(i) = items.iter().position(|item| !item.is_object()) {
-        return invalid(InvalidInput::field(
-            format!("/{i}"),
-            "each job is a request: a JSON object with \"kind\"",
-        ));
-    }
-    let inputs: Vec<JobInput> = items
-        .iter()
-        .enumerate()
-        .map(|(i, item)| JobInput {
-            file: format!("/{i}"),
-            text: Ok(item.to_string()),
-        })
-        .collect();
-    let Some(ticket) = InWork::admit(&state) else {
-        return overloaded("the work queue is full; retry shortly");
-    };
-    let Ok(permit) = state.slots.clone().acquire_owned().await else {
-        return overloaded("the service is shutting down");
-    };
+    let limit = work_limit(&state, &guard.flag, within);
+    let flag = guard.flag.clone();
+    let (head_tx, head_rx) = tokio::sync::oneshot::channel::<Result<(), Response>>();
     let (tx, mut rx) = tokio::sync::mpsc::channel::<String>(8);
-    let flag = Cancel::new();
-    // The client gone (the body stream dropped, with this guard): stop the batch,
-    // the job in work included.
-    struct StopOnDrop(Cancel);
-    impl Drop for StopOnDrop {
-        fn drop(&mut self) {
-            self.0.cancel();
-        }
-    }
-    let guard = StopOnDrop(flag.clone());
+    let finished = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let task_finished = finished.clone();
     let span = tracing::Span::current();
     let task_state = state.clone();
     tokio::task::spawn_blocking(move || {
@@ -669,24 +977,39 @@ async fn batch(State(state): State<AppState>, JsonText(text): JsonText) -> Respo
         let _permit = permit;
         let _running = Running::enter(&task_state);
         let _in = span.enter();
-        let mut reports = Vec::with_capacity(inputs.len());
-        for input in &inputs {
-            if flag.is_cancelled() {
+        // Reading the body is work too (up to MAX_BODY_BYTES of JSON): done here, in
+        // the slot; a body that is not a batch is answered 422 before any line.
+        let inputs = match batch_inputs(&text) {
+            Ok(inputs) => inputs,
+            Err(e) => {
+                task_finished.store(true, Ordering::SeqCst);
+                let _ = head_tx.send(Err(invalid(e)));
                 return;
             }
-            let report = run_job_isolated(input, &job_limit(&task_state, &flag));
-            let line = serde_json::to_string(&report).unwrap_or_default() + "\n";
-            if tx.blocking_send(line).is_err() {
-                return;
-            }
-            reports.push(report);
+        };
+        drop(text);
+        if head_tx.send(Ok(())).is_err() {
+            return;
         }
-        let totals = crate::batch::report_of(reports).totals;
-        let line = serde_json::json!({ "totals": totals }).to_string() + "\n";
-        let _ = tx.blocking_send(line);
+        let stop_work = task_state.config.lifecycle.stop_work.clone();
+        if run_batch_jobs(&inputs, &limit, &stop_work, &tx).is_some() {
+            task_finished.store(true, Ordering::SeqCst);
+        }
     });
+    let head = head_rx.await;
+    guard.answered = true;
+    match head {
+        Ok(Ok(())) => {}
+        Ok(Err(response)) => return response,
+        Err(_) => return internal_error("the batch task ended before it answered"),
+    }
+    let stop = StopOnDrop {
+        flag,
+        finished,
+        state: state.clone(),
+    };
     let stream = futures_util::stream::poll_fn(move |cx| {
-        let _stop = &guard;
+        let _stop = &stop;
         rx.poll_recv(cx)
             .map(|line| line.map(|l| Ok::<_, std::convert::Infallible>(Bytes::from(l))))
     });
@@ -762,19 +1085,19 @@ async fn healthz() -> Response {
 }
 
 /// Readiness: 200 while the service can take work, 503 while its work queue is
-/// full or it is stopping (no auth). An orchestrator routes traffic by this and
-/// restarts by `/healthz`.
+/// full or it is stopping, from the shutdown signal on (no auth). An orchestrator
+/// routes traffic by this and restarts by `/healthz`.
 #[utoipa::path(get, path = "/readyz", tag = "operations",
     responses(
         (status = 200, description = "ready: a compute request would be admitted", body = Object,
          example = json!({"status": "ready", "in_work": 0, "capacity": 66})),
-        (status = 503, description = "not ready: the work queue is full or the server is stopping", body = Object,
+        (status = 503, description = "not ready: the work queue is full (\"busy\") or the server is shutting down (\"stopping\", from the signal on)", body = Object,
          example = json!({"status": "busy", "in_work": 66, "capacity": 66})),
     ))]
 async fn readyz(State(state): State<AppState>) -> Response {
     let capacity = state.config.max_concurrent + state.config.max_queue;
-    let in_work = state.in_work.load(Ordering::SeqCst);
-    let (status, word) = if state.config.stop_work.is_cancelled() {
+    let in_work = state.in_work().load(Ordering::SeqCst);
+    let (status, word) = if state.stopping() {
         (StatusCode::SERVICE_UNAVAILABLE, "stopping")
     } else if in_work >= capacity {
         (StatusCode::SERVICE_UNAVAILABLE, "busy")
@@ -852,7 +1175,7 @@ async fn metrics(State(state): State<AppState>) -> Response {
     let _ = writeln!(
         out,
         "gaintune_work_queue_depth {}",
-        state.in_work.load(Ordering::SeqCst)
+        state.in_work().load(Ordering::SeqCst)
     );
     let _ = writeln!(
         out,
@@ -872,7 +1195,7 @@ async fn metrics(State(state): State<AppState>) -> Response {
     );
     let _ = writeln!(
         out,
-        "# HELP gaintune_work_cancelled_total Requests whose work was cancelled (client gone or deadline passed)."
+        "# HELP gaintune_work_cancelled_total Requests whose work was cancelled (client gone, deadline passed, or stopped by shutdown; a batch included)."
     );
     let _ = writeln!(out, "# TYPE gaintune_work_cancelled_total counter");
     let _ = writeln!(
@@ -917,10 +1240,12 @@ async fn metrics(State(state): State<AppState>) -> Response {
 #[utoipa::path(get, path = "/openapi.json", tag = "operations",
     responses((status = 200, description = "this document", body = Object)))]
 async fn openapi_json(State(state): State<AppState>) -> Response {
-    json_response(
+    (
         StatusCode::OK,
-        &served_openapi(state.config.token.is_some()),
+        [(header::CONTENT_TYPE, "application/json")],
+        state.openapi_body.clone(),
     )
+        .into_response()
 }
 
 async fn echo(body: Bytes) -> Response {
@@ -1115,8 +1440,7 @@ async fn auth(State(state): State<AppState>, request: Request, next: Next) -> Re
     let given = request
         .headers()
         .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "));
+        .and_then(bearer_token);
     // Both sides are hashed first, so the comparison's time depends neither on the
     // token's length nor on where a guess goes wrong.
     if given.is_some_and(|g| digests_equal(&digest(g.as_bytes()), expected)) {
@@ -1156,16 +1480,126 @@ async fn record_metrics(State(state): State<AppState>, request: Request, next: N
     response
 }
 
-/// Every request's deadline: past `request_timeout`, 503 (problem+json, Retry-After).
-/// Dropping the request's future cancels its work ([`compute`]), which stops at its
-/// next budget check and frees its slot.
-async fn deadline(State(state): State<AppState>, request: Request, next: Next) -> Response {
-    match tokio::time::timeout(state.config.request_timeout, next.run(request)).await {
-        Ok(r) => r,
-        Err(_) => {
-            overloaded("the request passed the server's deadline; retry later or ask for less work")
-        }
+/// Every request's deadline: past `request_timeout`, 503 (problem+json, Retry-After);
+/// and the end of the shutdown grace ([`Lifecycle::stop_work`]): 503 at once for
+/// whatever is still running (reading its body, queued, computing). Dropping the
+/// request's future cancels its work ([`compute`]), which stops at its next budget
+/// check and frees its slot. While shutdown runs, every answer closes its
+/// connection, so kept-alive clients go elsewhere.
+async fn deadline(State(state): State<AppState>, mut request: Request, next: Next) -> Response {
+    let timeout = state.config.request_timeout;
+    if let Some(at) = Instant::now().checked_add(timeout) {
+        request.extensions_mut().insert(RequestDeadline(at));
     }
+    let stop = state.config.lifecycle.stop_work.clone();
+    // The web form's submissions get these answers as its page (values lost: the
+    // request is gone), not as problem+json.
+    let form = request.method() == axum::http::Method::POST && request.uri().path() == "/";
+    let cut = |api: Response, why: &str| {
+        if form {
+            let mut r = crate::ui::notice_page(
+                &state,
+                StatusCode::SERVICE_UNAVAILABLE,
+                format!("{why}: nothing was answered; submit again"),
+            );
+            r.headers_mut()
+                .insert(header::RETRY_AFTER, HeaderValue::from_static("1"));
+            r
+        } else {
+            api
+        }
+    };
+    let response = tokio::select! {
+        biased;
+        r = tokio::time::timeout(timeout, next.run(request)) => match r {
+            Ok(r) => r,
+            Err(_) => cut(
+                overloaded(
+                    "the request passed the server's deadline; retry later or ask for less work",
+                ),
+                "the request passed the server's deadline (--request-timeout)",
+            ),
+        },
+        () = stop.cancelled() => cut(stopped(), "the server is shutting down and stopped this request's work"),
+    };
+    if state.stopping() {
+        close_connection(response)
+    } else {
+        response
+    }
+}
+
+/// Longest Host echoed in a 421's detail.
+const MAX_HOST_SHOWN: usize = 100;
+
+/// The name and port of a Host (`name`, `name:port`, `[v6]`, `[v6]:port`).
+fn split_host(host: &str) -> (&str, Option<&str>) {
+    if let Some(rest) = host.strip_prefix('[') {
+        return match rest.split_once(']') {
+            Some((name, tail)) => (name, tail.strip_prefix(':')),
+            None => (host, None),
+        };
+    }
+    match host.rsplit_once(':') {
+        Some((name, port)) if !name.contains(':') => (name, Some(port)),
+        _ => (host, None),
+    }
+}
+
+/// Whether the server answers for `host` (a Host header or a URI's authority): IP
+/// literals and `localhost` on any port, the allowed names (any port, or the port
+/// given with them), anything with `*`. A DNS-rebinding page's requests carry its
+/// own name, which is none of these.
+fn host_allowed(host: &str, allowed: &[String]) -> bool {
+    if allowed.iter().any(|a| a == "*") {
+        return true;
+    }
+    let (name, port) = split_host(host.trim());
+    // An empty Host (allowed for a URI without authority) names no other site.
+    if (name.is_empty() && port.is_none())
+        || name.parse::<std::net::IpAddr>().is_ok()
+        || name.eq_ignore_ascii_case("localhost")
+    {
+        return true;
+    }
+    allowed.iter().any(|a| {
+        let (a_name, a_port) = split_host(a.trim());
+        a_name.eq_ignore_ascii_case(name) && a_port.is_none_or(|p| Some(p) == port)
+    })
+}
+
+/// Refuses a request whose Host (or absolute URI) names a host this server does not
+/// answer for ([`ServiceConfig::allowed_hosts`]): 421 problem+json. A request with
+/// no Host at all (HTTP/1.0, the router in tests) names no other site and passes.
+async fn check_host(State(state): State<AppState>, request: Request, next: Next) -> Response {
+    let allowed = &state.config.allowed_hosts;
+    let mut hosts = request.headers().get_all(header::HOST).iter();
+    let (first, second) = (hosts.next(), hosts.next());
+    let refused = if second.is_some() {
+        Some("several Host headers".to_string())
+    } else {
+        let header = first.map(|v| v.to_str().map_err(|_| "a Host that is not text"));
+        let authority = request.uri().authority().map(|a| a.as_str());
+        match (header, authority) {
+            (Some(Err(why)), _) => Some(why.to_string()),
+            (Some(Ok(h)), _) if !host_allowed(h, allowed) => Some(format!("the Host {h:?}")),
+            (_, Some(a)) if !host_allowed(a, allowed) => Some(format!("the Host {a:?}")),
+            _ => None,
+        }
+    };
+    let Some(what) = refused else {
+        return next.run(request).await;
+    };
+    let what: String = what.chars().take(MAX_HOST_SHOWN).collect();
+    tracing::info!(host = %what, "refused: a Host outside the allow-list");
+    problem(
+        StatusCode::MISDIRECTED_REQUEST,
+        "misdirected request",
+        &format!(
+            "this server does not answer for {what}: it answers for IP addresses, localhost and the names it is started with (gaintune serve --allow-host NAME, repeatable, or --allow-host '*' for any); this keeps a page on another name that resolves here (DNS rebinding) from using it"
+        ),
+        Vec::new(),
+    )
 }
 
 async fn not_found() -> Response {
@@ -1202,11 +1636,13 @@ pub fn app_with(config: ServiceConfig) -> Router {
     let state: AppState = Arc::new(Shared {
         slots: Arc::new(tokio::sync::Semaphore::new(config.max_concurrent.max(1))),
         routes: Mutex::new(BTreeMap::new()),
-        in_work: AtomicUsize::new(0),
         running: AtomicUsize::new(0),
         cancelled: AtomicUsize::new(0),
         token_digest: config.token.as_deref().map(|t| digest(t.as_bytes())),
         bounds_cache: Arc::new(crate::robot::BoundsCache::new(config.bounds_cache_entries)),
+        openapi_body: serde_json::to_vec(&served_openapi(auth_on))
+            .map(Bytes::from)
+            .unwrap_or_default(),
         config,
     });
     let mut router = Router::new()
@@ -1239,6 +1675,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         .layer(DefaultBodyLimit::max(MAX_BODY_BYTES))
         .layer(middleware::from_fn_with_state(state.clone(), deadline))
         .layer(middleware::from_fn_with_state(state.clone(), auth))
+        .layer(middleware::from_fn_with_state(state.clone(), check_host))
         .layer(middleware::from_fn_with_state(
             state.clone(),
             record_metrics,
@@ -1297,19 +1734,28 @@ pub struct ServeOptions {
     /// connection is closed. hyper starts the timer whenever it waits for a head, so
     /// this is also the idle timeout of a kept-alive connection.
     pub header_timeout: Duration,
+    /// A write of an answer that makes no progress for this long (the client does
+    /// not read) closes the connection (default 30 s). Time between writes (a batch
+    /// computing its next line) does not count.
+    pub write_timeout: Duration,
     /// Connections open at once (default 512, below the usual 1024 file
     /// descriptors); past it the server accepts no more until one closes.
     pub max_connections: usize,
     /// After the shutdown signal: how long requests in flight may still take
-    /// (default 30 s). Then their work is cancelled (`stop_work`) and `serve`
-    /// returns; the process exits 0.
+    /// (default 30 s). Then their work is stopped (`stop_work`), they are answered
+    /// 503, and `serve` returns; the process exits 0.
     pub shutdown_grace: Duration,
-    /// Set when the grace period runs out: pass [`ServiceConfig::stop_work`].
-    pub stop_work: Cancel,
+    /// What the accept loop tells the router about shutdown: pass
+    /// [`ServiceConfig::lifecycle`] (the same one), so that `/readyz` says
+    /// "stopping" from the signal on, the drain waits for the router's work, and the
+    /// end of the grace stops it.
+    pub lifecycle: Lifecycle,
 }
 
 /// Default of [`ServeOptions::header_timeout`], s.
 pub const DEFAULT_HEADER_TIMEOUT: f64 = 10.0;
+/// Default of [`ServeOptions::write_timeout`], s.
+pub const DEFAULT_WRITE_TIMEOUT: f64 = 30.0;
 /// Default of [`ServeOptions::max_connections`].
 pub const DEFAULT_MAX_CONNECTIONS: usize = 512;
 /// Default of [`ServeOptions::shutdown_grace`], s.
@@ -1319,9 +1765,10 @@ impl Default for ServeOptions {
     fn default() -> Self {
         Self {
             header_timeout: Duration::from_secs_f64(DEFAULT_HEADER_TIMEOUT),
+            write_timeout: Duration::from_secs_f64(DEFAULT_WRITE_TIMEOUT),
             max_connections: DEFAULT_MAX_CONNECTIONS,
             shutdown_grace: Duration::from_secs_f64(DEFAULT_SHUTDOWN_GRACE),
-            stop_work: Cancel::new(),
+            lifecycle: Lifecycle::default(),
         }
     }
 }
@@ -1336,12 +1783,23 @@ pub async fn serve(
     serve_with(listener, router, shutdown, ServeOptions::default()).await
 }
 
+/// After the grace period: how long the requests still open have to be answered
+/// (their 503s and a batch's totals line) before `serve` returns.
+const FINAL_ANSWERS: Duration = Duration::from_secs(1);
+
+/// How often the drain looks whether the work in flight is done.
+const DRAIN_POLL: Duration = Duration::from_millis(20);
+
 /// Serves `router` on `listener` (HTTP/1.1) until `shutdown` resolves.
 ///
-/// Each connection gets the header-read timeout; at most `max_connections` are open
-/// at once. On shutdown the listener closes, connections finish the request they
-/// are serving (kept-alive ones close), and after `shutdown_grace` whatever is left
-/// is cancelled and this returns `Ok`.
+/// Each connection gets the header-read timeout and the write timeout; at most
+/// `max_connections` are open at once. On shutdown ([`Lifecycle`]) the server drains: `draining` is set, and it
+/// keeps accepting connections (`/readyz` answers "stopping", new work 503) until no
+/// request is in work or the grace period runs out. Then the listener closes and the
+/// open connections finish what they are serving (kept-alive ones close). When the
+/// grace period runs out, `stop_work` is set: the requests still running are answered
+/// 503 (a batch ends with its totals, marked cut), and after at most
+/// [`FINAL_ANSWERS`] more this returns `Ok`.
 pub async fn serve_with(
     listener: tokio::net::TcpListener,
     router: Router,
@@ -1358,49 +1816,251 @@ pub async fn serve_with(
         .timer(TokioTimer::new())
         .header_read_timeout(options.header_timeout)
         .keep_alive(true);
-    let shutdown = std::pin::pin!(shutdown);
-    let mut shutdown = shutdown;
-    loop {
-        let permit = tokio::select! {
-            () = &mut shutdown => break,
-            p = connections.clone().acquire_owned() => match p {
-                Ok(p) => p,
-                Err(_) => break,
-            },
-        };
-        let stream = tokio::select! {
-            () = &mut shutdown => break,
-            accepted = listener.accept() => match accepted {
-                Ok((stream, _)) => stream,
-                Err(e) => {
-                    // Out of file descriptors and the like: back off, keep serving.
-                    tracing::warn!(error = %e, "accept failed");
-                    tokio::time::sleep(Duration::from_millis(50)).await;
-                    continue;
-                }
-            },
-        };
+    let serve_one = |permit: tokio::sync::OwnedSemaphorePermit, stream: tokio::net::TcpStream| {
         let _ = stream.set_nodelay(true);
         let service = TowerToHyperService::new(router.clone());
-        let connection = graceful.watch(builder.serve_connection(TokioIo::new(stream), service));
+        let io = TokioIo::new(WriteTimeout::new(stream, options.write_timeout));
+        let connection = graceful.watch(builder.serve_connection(io, service));
         tokio::spawn(async move {
             let _permit = permit;
             if let Err(e) = connection.await {
                 tracing::debug!(error = %e, "connection ended with an error");
             }
         });
+    };
+    let shutdown = std::pin::pin!(shutdown);
+    let mut shutdown = shutdown;
+    loop {
+        let next = tokio::select! {
+            () = &mut shutdown => break,
+            next = accept(&listener, &connections) => next,
+        };
+        if let Some((permit, stream)) = next {
+            serve_one(permit, stream);
+        }
     }
-    drop(listener);
+    let lifecycle = &options.lifecycle;
+    lifecycle.draining.cancel();
+    let grace_ends = tokio::time::Instant::now() + options.shutdown_grace;
     tracing::info!(
         grace_s = options.shutdown_grace.as_secs_f64(),
-        "stopped accepting; finishing requests in flight"
+        in_work = lifecycle.in_work(),
+        "shutting down: /readyz says stopping, new work is refused; finishing requests in flight"
     );
-    if tokio::time::timeout(options.shutdown_grace, graceful.shutdown())
+    // Drain: keep accepting (readiness probes, and 503s that send new work
+    // elsewhere) while work is in flight.
+    while lifecycle.in_work() > 0 && tokio::time::Instant::now() < grace_ends {
+        let next = tokio::select! {
+            () = tokio::time::sleep(DRAIN_POLL) => continue,
+            () = tokio::time::sleep_until(grace_ends) => break,
+            next = accept(&listener, &connections) => next,
+        };
+        if let Some((permit, stream)) = next {
+            serve_one(permit, stream);
+        }
+    }
+    drop(listener);
+    let all_closed = graceful.shutdown();
+    let mut all_closed = std::pin::pin!(all_closed);
+    if tokio::time::timeout_at(grace_ends, &mut all_closed)
         .await
         .is_err()
     {
-        tracing::warn!("the shutdown grace period ran out: cancelling the work still running");
-        options.stop_work.cancel();
+        tracing::warn!(
+            in_work = lifecycle.in_work(),
+            "the shutdown grace period ran out: stopping the work still running (answered 503)"
+        );
+        lifecycle.stop_work.cancel();
+        if tokio::time::timeout(FINAL_ANSWERS, &mut all_closed)
+            .await
+            .is_err()
+        {
+            tracing::warn!("connections still open after the final answers: closing them");
+        }
     }
     Ok(())
+}
+
+/// A connection's stream whose writes time out: a write or flush that makes no
+/// progress for `timeout` (the client does not read, its window stays shut) fails,
+/// and hyper closes the connection. Reads pass through (the header timeout and the
+/// body timeout bound them).
+struct WriteTimeout<T> {
+    io: T,
+    timeout: Duration,
+    /// Started when a write first could not proceed; cleared by any progress.
+    stalled: Option<std::pin::Pin<Box<tokio::time::Sleep>>>,
+}
+
+impl<T> WriteTimeout<T> {
+    fn new(io: T, timeout: Duration) -> Self {
+        Self {
+            io,
+            timeout,
+            stalled: None,
+        }
+    }
+
+    /// `poll` of a write: progress clears the timer, a write that cannot proceed
+    /// starts it, and a timer that has run out fails the write.
+    fn watch<R>(
+        &mut self,
+        cx: &mut std::task::Context<'_>,
+        poll: std::task::Poll<std::io::Result<R>>,
+    ) -> std::task::Poll<std::io::Result<R>> {
+        use std::future::Future;
+        use std::task::Poll;
+        if poll.is_ready() {
+            self.stalled = None;
+            return poll;
+        }
+        let timeout = self.timeout;
+        let timer = self
+            .stalled
+            .get_or_insert_with(|| Box::pin(tokio::time::sleep(timeout)));
+        if timer.as_mut().poll(cx).is_ready() {
+            self.stalled = None;
+            tracing::info!(
+                timeout_s = timeout.as_secs_f64(),
+                "closing a connection whose client does not read its answer"
+            );
+            return Poll::Ready(Err(std::io::Error::new(
+                std::io::ErrorKind::TimedOut,
+                "the client did not read the answer within the write timeout",
+            )));
+        }
+        Poll::Pending
+    }
+}
+
+impl<T: tokio::io::AsyncRead + Unpin> tokio::io::AsyncRead for WriteTimeout<T> {
+    fn poll_read(
+        self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &mut tokio::io::ReadBuf<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        std::pin::Pin::new(&mut self.get_mut().io).poll_read(cx, buf)
+    }
+}
+
+impl<T: tokio::io::AsyncWrite + Unpin> tokio::io::AsyncWrite for WriteTimeout<T> {
+    fn poll_write(
+        self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        buf: &[u8],
+    ) -> std::task::Poll<std::io::Result<usize>> {
+        let this = self.get_mut();
+        let poll = std::pin::Pin::new(&mut this.io).poll_write(cx, buf);
+        this.watch(cx, poll)
+    }
+
+    fn poll_write_vectored(
+        self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+        bufs: &[std::io::IoSlice<'_>],
+    ) -> std::task::Poll<std::io::Result<usize>> {
+        let this = self.get_mut();
+        let poll = std::pin::Pin::new(&mut this.io).poll_write_vectored(cx, bufs);
+        this.watch(cx, poll)
+    }
+
+    fn is_write_vectored(&self) -> bool {
+        self.io.is_write_vectored()
+    }
+
+    fn poll_flush(
+        self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        let this = self.get_mut();
+        let poll = std::pin::Pin::new(&mut this.io).poll_flush(cx);
+        this.watch(cx, poll)
+    }
+
+    fn poll_shutdown(
+        self: std::pin::Pin<&mut Self>,
+        cx: &mut std::task::Context<'_>,
+    ) -> std::task::Poll<std::io::Result<()>> {
+        let this = self.get_mut();
+        let poll = std::pin::Pin::new(&mut this.io).poll_shutdown(cx);
+        this.watch(cx, poll)
+    }
+}
+
+/// The next connection, once one of `max_connections` is free; None when accepting
+/// failed (out of file descriptors and the like: after a short pause, to retry).
+async fn accept(
+    listener: &tokio::net::TcpListener,
+    connections: &Arc<tokio::sync::Semaphore>,
+) -> Option<(tokio::sync::OwnedSemaphorePermit, tokio::net::TcpStream)> {
+    let permit = connections.clone().acquire_owned().await.ok()?;
+    match listener.accept().await {
+        Ok((stream, _)) => Some((permit, stream)),
+        Err(e) => {
+            tracing::warn!(error = %e, "accept failed");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+            None
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn hosts_are_split_into_name_and_port() {
+        assert_eq!(split_host("a.example:80"), ("a.example", Some("80")));
+        assert_eq!(split_host("a.example"), ("a.example", None));
+        assert_eq!(split_host("[::1]:8080"), ("::1", Some("8080")));
+        assert_eq!(split_host("[::1]"), ("::1", None));
+        // A bare IPv6 address (not a valid Host, but not a port either).
+        assert_eq!(split_host("::1"), ("::1", None));
+    }
+
+    #[test]
+    fn ip_literals_localhost_and_allowed_names_are_answered() {
+        let none: [String; 0] = [];
+        for host in [
+            "127.0.0.1",
+            "127.0.0.1:8080",
+            "10.1.2.3:80",
+            "[::1]:8080",
+            "[fe80::1]",
+            "localhost",
+            "LocalHost:1",
+            "",
+        ] {
+            assert!(host_allowed(host, &none), "{host}");
+        }
+        for host in [
+            "evil.example",
+            "127.0.0.1.nip.io",
+            "localhost.evil.example",
+            "0x7f000001",
+            "[evil.example]",
+            "localhost.",
+        ] {
+            assert!(!host_allowed(host, &none), "{host}");
+        }
+        let some = ["gaintune.test".to_string(), "b.test:9".to_string()];
+        assert!(host_allowed("GAINTUNE.test:1234", &some));
+        assert!(host_allowed("b.test:9", &some));
+        assert!(!host_allowed("b.test:10", &some));
+        assert!(!host_allowed("b.test", &some));
+        assert!(host_allowed("anything", &["*".to_string()]));
+    }
+
+    #[test]
+    fn the_bearer_scheme_is_case_insensitive_and_needs_a_token() {
+        let token =
+            |v: &'static str| bearer_token(&HeaderValue::from_static(v)).map(str::to_string);
+        assert_eq!(token("Bearer abc").as_deref(), Some("abc"));
+        assert_eq!(token("bearer abc").as_deref(), Some("abc"));
+        assert_eq!(token("BEARER  abc").as_deref(), Some("abc"));
+        assert_eq!(token("Bearer"), None);
+        assert_eq!(token("Bearer "), None);
+        assert_eq!(token("Basic abc"), None);
+        assert_eq!(token("Bearerabc"), None);
+    }
 }

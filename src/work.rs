@@ -17,8 +17,17 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 /// A flag set once, from any thread, to ask work to stop. Clones share the flag.
+/// Work polls it ([`Cancel::is_cancelled`]); the service's async code can also wait
+/// for it ([`Cancel::cancelled`]).
 #[derive(Debug, Clone, Default)]
-pub struct Cancel(Arc<AtomicBool>);
+pub struct Cancel(Arc<Flag>);
+
+#[derive(Debug, Default)]
+struct Flag {
+    set: AtomicBool,
+    /// Wakes whoever awaits [`Cancel::cancelled`] (no runtime needed to notify).
+    waiters: tokio::sync::Notify,
+}
 
 impl Cancel {
     pub fn new() -> Self {
@@ -26,10 +35,24 @@ impl Cancel {
     }
     /// Asks every holder of this flag to stop.
     pub fn cancel(&self) {
-        self.0.store(true, Ordering::Release);
+        self.0.set.store(true, Ordering::Release);
+        self.0.waiters.notify_waiters();
     }
     pub fn is_cancelled(&self) -> bool {
-        self.0.load(Ordering::Acquire)
+        self.0.set.load(Ordering::Acquire)
+    }
+    /// Resolves once the flag is set (at once if it is already).
+    pub async fn cancelled(&self) {
+        loop {
+            let notified = self.0.waiters.notified();
+            let mut notified = std::pin::pin!(notified);
+            // Registered before the check, so a `cancel` between the two is not lost.
+            notified.as_mut().enable();
+            if self.is_cancelled() {
+                return;
+            }
+            notified.await;
+        }
     }
 }
 
@@ -360,6 +383,28 @@ mod tests {
             .map(|d| d.saturating_duration_since(Instant::now()))
             .unwrap_or_default();
         assert!(left <= Duration::from_secs(5) && left > Duration::from_secs(4));
+    }
+
+    #[test]
+    fn awaiting_a_cancel_resolves_when_it_is_set_and_at_once_after() {
+        let runtime = tokio::runtime::Builder::new_current_thread()
+            .enable_time()
+            .build()
+            .expect("runtime");
+        let flag = Cancel::new();
+        let setter = flag.clone();
+        runtime.block_on(async {
+            let waiting = flag.cancelled();
+            let set = async {
+                tokio::time::sleep(Duration::from_millis(10)).await;
+                setter.cancel();
+            };
+            let ((), ()) = tokio::join!(waiting, set);
+            // Already set: resolves at once.
+            tokio::time::timeout(Duration::from_secs(5), flag.cancelled())
+                .await
+                .expect("resolves at once");
+        });
     }
 
     #[test]

@@ -266,15 +266,20 @@ async fn past_the_queue_bound_the_answer_is_503_with_retry_after() {
     );
     let (status, _, _) = slow.await.expect("joined");
     assert_eq!(status, 200, "the running request still completes");
-    // ...while cheap requests never queue: given bounds are answered at once.
-    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &slow_bounds()).await });
+    // ...and so is work on given bounds (issue #26: a 64-joint check's QP is tens of
+    // ms, so nothing that computes bypasses the slots), while liveness answers. (A
+    // search of other settings, so that the bounds cache does not answer it.)
+    let other = slow_bounds().replace("0.0001", "0.0002");
+    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &other).await });
     tokio::time::sleep(Duration::from_millis(200)).await;
     let (status, _, _) = http(a, "POST", "/v1/tune", "", &example("kasac_case1.json")).await;
-    assert_eq!(status, 200);
+    assert_eq!(status, 503);
     let (status, _, _) = http(a, "GET", "/healthz", "", "").await;
     assert_eq!(status, 200);
     let (status, _, _) = slow.await.expect("joined");
     assert_eq!(status, 200);
+    let (status, _, _) = http(a, "POST", "/v1/tune", "", &example("kasac_case1.json")).await;
+    assert_eq!(status, 200, "the slot is free again");
     server.stop().await;
 }
 
@@ -631,4 +636,226 @@ async fn the_task_space_pid_answers_over_http_and_stops_at_its_deadline() {
     let (status, _, v) = call(router, "POST", "/v1/tune", &tune).await;
     assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE, "{v}");
     assert!(started.elapsed() < Duration::from_secs(5));
+}
+
+// ------------------------------------------------------------------ issue #26
+
+/// Issue #26 (DNS rebinding): a token-less server on loopback answered any `Host`, so
+/// a page on an attacker's name that resolves to 127.0.0.1 could use it. A Host
+/// outside the allow-list (by default IP literals and `localhost`, any port) is 421
+/// problem+json; a request without a Host (HTTP/1.0, the router in tests) names no
+/// other site and is served.
+#[tokio::test]
+async fn a_host_outside_the_allow_list_is_misdirected() {
+    let server = start(ServiceConfig::default()).await;
+    let a = server.addr;
+    let port = a.port();
+    for host in [
+        "evil.example".to_string(),
+        format!("evil.example:{port}"),
+        format!("127.0.0.1.evil.example:{port}"),
+        "localhost.evil.example".to_string(),
+    ] {
+        let (status, head, body) = common::server::raw_http(
+            a,
+            &format!("GET /healthz HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"),
+        )
+        .await;
+        assert_eq!(status, 421, "{host}: {head}");
+        assert!(head.contains("application/problem+json"), "{head}");
+        assert!(body.contains("--allow-host"), "the fix is named: {body}");
+    }
+    for host in [
+        a.to_string(),
+        "127.0.0.1".to_string(),
+        format!("localhost:{port}"),
+        "LOCALHOST".to_string(),
+        format!("[::1]:{port}"),
+    ] {
+        let (status, head, _) = common::server::raw_http(
+            a,
+            &format!("GET /healthz HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"),
+        )
+        .await;
+        assert_eq!(status, 200, "{host}: {head}");
+    }
+    // The form's POST too (a rebinding page would post it).
+    let (status, _, _) = common::server::raw_http(
+        a,
+        "POST / HTTP/1.1\r\nHost: evil.example\r\nContent-Type: application/x-www-form-urlencoded\r\nContent-Length: 9\r\nConnection: close\r\n\r\nmode=tune",
+    )
+    .await;
+    assert_eq!(status, 421);
+    let (status, _, _) = call(app(), "GET", "/healthz", "").await;
+    assert_eq!(status, StatusCode::OK, "no Host: served");
+    server.stop().await;
+}
+
+/// Issue #26: `serve --allow-host NAME` (repeatable) extends the allow-list, and
+/// `--allow-host '*'` allows any Host.
+#[test]
+fn allow_host_extends_the_allow_list() {
+    use std::io::BufRead;
+    let serve = |args: &[&str]| {
+        let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+            .args(["serve", "--addr", "127.0.0.1:0"])
+            .args(args)
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::piped())
+            .spawn()
+            .expect("spawn");
+        let stderr = child.stderr.take().expect("stderr");
+        let (tx, rx) = std::sync::mpsc::channel();
+        // Read the log to its end, so that the server never writes into a closed pipe.
+        std::thread::spawn(move || {
+            for line in std::io::BufReader::new(stderr)
+                .lines()
+                .map_while(Result::ok)
+            {
+                if let Some(addr) = line
+                    .split("listening on http://")
+                    .nth(1)
+                    .and_then(|r| r.split_whitespace().next())
+                {
+                    let _ = tx.send(addr.to_string());
+                }
+            }
+        });
+        let addr = rx
+            .recv_timeout(Duration::from_secs(20))
+            .expect("the server logs its address");
+        (
+            child,
+            addr.parse::<std::net::SocketAddr>().expect("address"),
+        )
+    };
+    let runtime = tokio::runtime::Runtime::new().expect("runtime");
+    let status = |addr, host: &str| {
+        runtime
+            .block_on(common::server::raw_http(
+                addr,
+                &format!("GET /healthz HTTP/1.1\r\nHost: {host}\r\nConnection: close\r\n\r\n"),
+            ))
+            .0
+    };
+    let (mut child, a) = serve(&[
+        "--allow-host",
+        "gaintune.test",
+        "--allow-host",
+        "other.test:9",
+    ]);
+    assert_eq!(status(a, "gaintune.test"), 200);
+    assert_eq!(status(a, &format!("GaintunE.test:{}", a.port())), 200);
+    assert_eq!(status(a, "other.test:9"), 200);
+    assert_eq!(
+        status(a, "other.test:10"),
+        421,
+        "a name with a port allows that port"
+    );
+    assert_eq!(status(a, "evil.example"), 421);
+    let _ = child.kill();
+    let _ = child.wait();
+    let (mut child, a) = serve(&["--allow-host", "*"]);
+    assert_eq!(status(a, "evil.example"), 200);
+    let _ = child.kill();
+    let _ = child.wait();
+}
+
+/// Issue #26: `Authorization: bearer …` (lower case) was refused; the scheme is
+/// case-insensitive (RFC 7235), on the API and on the form.
+#[tokio::test]
+async fn a_bearer_scheme_in_any_case_is_accepted() {
+    let server = start(ServiceConfig {
+        token: Some("s3cret".into()),
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    for header in [
+        "Authorization: bearer s3cret\r\n",
+        "Authorization: BEARER s3cret\r\n",
+        "Authorization: Bearer   s3cret\r\n",
+    ] {
+        let (status, _, _) = http(a, "GET", "/v1/presets", header, "").await;
+        assert_eq!(status, 200, "{header}");
+    }
+    for header in [
+        "Authorization: bearers3cret\r\n",
+        "Authorization: Basic s3cret\r\n",
+        "Authorization: bearer\r\n",
+    ] {
+        let (status, _, _) = http(a, "GET", "/v1/presets", header, "").await;
+        assert_eq!(status, 401, "{header}");
+    }
+    server.stop().await;
+}
+
+/// The JSON string of `text` with every non-ASCII character written as `\uXXXX`
+/// (what Python's `json.dumps` does by default).
+fn ascii_json_string(text: &str) -> String {
+    let mut out = String::from("\"");
+    for c in text.chars() {
+        match c {
+            '"' => out.push_str("\\\""),
+            '\\' => out.push_str("\\\\"),
+            '\n' => out.push_str("\\n"),
+            '\t' => out.push_str("\\t"),
+            '\r' => out.push_str("\\r"),
+            c if c.is_ascii() && !c.is_ascii_control() => out.push(c),
+            c => {
+                let mut units = [0u16; 2];
+                for u in c.encode_utf16(&mut units) {
+                    out.push_str(&format!("\\u{u:04x}"));
+                }
+            }
+        }
+    }
+    out.push('"');
+    out
+}
+
+/// Issue #26: the contract allowed 4 MiB URDFs but the body limit was 2 MiB, so the
+/// largest URDF could not be sent. The body limit now holds the largest URDF however
+/// it is escaped, and one byte more of URDF is refused by the URDF's own limit (422
+/// at `/robot/urdf`, naming it), one byte more of body by the body limit (413, naming
+/// it).
+#[tokio::test]
+async fn the_largest_urdf_fits_a_body_and_one_byte_more_is_refused() {
+    use gaintune::model::urdf::MAX_URDF_BYTES;
+    use gaintune::service::MAX_BODY_BYTES;
+    let body = |urdf: &str| {
+        format!(
+            r#"{{"robot": {{"urdf": {}, "bounds_method": "sampled", "bounds_options": {{"samples": 50}}}}}}"#,
+            ascii_json_string(urdf)
+        )
+    };
+    let largest = body(&common::padded_pelican_urdf(MAX_URDF_BYTES));
+    assert!(largest.len() <= MAX_BODY_BYTES, "{}", largest.len());
+    let (status, _, v) = call(app(), "POST", "/v1/bounds", &largest).await;
+    assert_eq!(status, StatusCode::OK, "{v}");
+    let over = body(&common::padded_pelican_urdf(MAX_URDF_BYTES + 1));
+    let (status, _, v) = call(app(), "POST", "/v1/bounds", &over).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert_eq!(v["errors"][0]["pointer"], "/robot/urdf", "{v}");
+    assert!(
+        v["errors"][0]["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains(&MAX_URDF_BYTES.to_string())),
+        "{v}"
+    );
+    // The body limit's edge: a body of exactly the limit is read (and judged: here
+    // not a request), one byte more is 413 naming the limit.
+    let pad = |n: usize| format!("{{\"pad\": \"{}\"}}", "x".repeat(n - 11));
+    assert_eq!(pad(MAX_BODY_BYTES).len(), MAX_BODY_BYTES);
+    let (status, _, v) = call(app(), "POST", "/v1/check", &pad(MAX_BODY_BYTES)).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    let (status, headers, v) = call(app(), "POST", "/v1/check", &pad(MAX_BODY_BYTES + 1)).await;
+    assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE, "{v}");
+    assert_eq!(headers["content-type"], "application/problem+json");
+    assert!(
+        v["detail"]
+            .as_str()
+            .is_some_and(|d| d.contains(&MAX_BODY_BYTES.to_string())),
+        "{v}"
+    );
 }

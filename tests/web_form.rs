@@ -584,3 +584,115 @@ async fn a_full_queue_answers_with_the_page_and_keeps_the_values() {
     assert!(html.contains("value=\"150, 15\""), "u_max kept");
     assert!(!html.contains("id=\"result\""), "nothing was run");
 }
+
+// ------------------------------------------------------------------ issue #26
+
+/// Issue #26 item 5: the form's Read URDF parsed the document inline on the async
+/// runtime (0.33 s for a 1,000-link URDF), outside the work slots; it now waits for
+/// a slot like a submission, so a full queue answers it with the page.
+#[tokio::test]
+async fn reading_a_urdf_goes_through_the_work_slots() {
+    let router = app_with(ServiceConfig {
+        max_concurrent: 0,
+        max_queue: 0,
+        ..ServiceConfig::default()
+    });
+    let pairs = [
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", &fixture("ur5.urdf")),
+    ];
+    let (status, html) = send(router, "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+    assert!(html.contains("the server is busy"), "the reason");
+    assert!(!html.contains("URDF read:"), "nothing was run");
+}
+
+/// Issue #26: the form's errors for a body over the limit or not UTF-8 came back as
+/// text/plain, losing the page; they are the page, with the reason.
+#[tokio::test]
+async fn form_errors_over_the_limit_or_not_utf8_are_the_page() {
+    let huge = format!(
+        "mode=tune&q_d={}",
+        "1".repeat(gaintune::service::MAX_BODY_BYTES)
+    );
+    let (status, html) = send(app(), "POST", "/", huge, &[]).await;
+    assert_eq!(status, StatusCode::PAYLOAD_TOO_LARGE);
+    assert!(html.contains("<form id=\"form\""), "the page");
+    assert!(
+        html.contains(&gaintune::service::MAX_BODY_BYTES.to_string()),
+        "the limit is named"
+    );
+    let request = Request::builder()
+        .method("POST")
+        .uri("/")
+        .header(header::CONTENT_TYPE, "application/x-www-form-urlencoded")
+        .body(Body::from(vec![b'm', b'=', 0xff, 0xfe]))
+        .expect("request");
+    let response = app().oneshot(request).await.expect("response");
+    assert_eq!(response.status(), StatusCode::BAD_REQUEST);
+    assert!(
+        response.headers()[header::CONTENT_TYPE]
+            .to_str()
+            .is_ok_and(|t| t.starts_with("text/html")),
+        "{:?}",
+        response.headers()
+    );
+    let bytes = axum::body::to_bytes(response.into_body(), 64 << 20)
+        .await
+        .expect("body");
+    let html = String::from_utf8_lossy(&bytes);
+    assert!(html.contains("<form id=\"form\""), "the page");
+    assert!(html.contains("UTF-8"), "the reason");
+}
+
+/// Issue #26: the largest URDF the contract accepts, percent-encoded into the form
+/// (three bytes per byte at most), fits the body limit and is read.
+#[tokio::test]
+async fn the_largest_urdf_is_read_from_the_form() {
+    let urdf = common::padded_pelican_urdf(gaintune::model::urdf::MAX_URDF_BYTES);
+    let body = encode(&[("source", "urdf"), ("action", "read_urdf"), ("urdf", &urdf)]);
+    assert!(
+        body.len() <= gaintune::service::MAX_BODY_BYTES,
+        "{}",
+        body.len()
+    );
+    let (status, html) = send(app(), "POST", "/", body, &[]).await;
+    assert_eq!(status, StatusCode::OK, "{}", &html[..html.len().min(3000)]);
+    assert!(html.contains("URDF read:"), "read");
+}
+
+/// Issue #26: the form's `Authorization: bearer …` (lower case) was refused.
+#[tokio::test]
+async fn the_form_accepts_a_bearer_scheme_in_any_case() {
+    let router = app_with(ServiceConfig {
+        token: Some("s3cret".into()),
+        ..ServiceConfig::default()
+    });
+    let header = [("authorization", "bearer s3cret")];
+    let (status, _) = send(router, "POST", "/", encode(&PELICAN), &header).await;
+    assert_eq!(status, StatusCode::OK);
+}
+
+/// Issue #26: a form submission past the request's deadline was answered with the
+/// API's problem+json, which a browser without JavaScript shows as raw JSON instead
+/// of the form; it is the page, with the reason.
+#[tokio::test]
+async fn a_form_past_its_deadline_is_answered_with_the_page() {
+    let router = app_with(ServiceConfig {
+        request_timeout: Duration::from_millis(100),
+        ..ServiceConfig::default()
+    });
+    let pairs = [
+        ("source", "urdf"),
+        ("urdf", &fixture("ur5.urdf")),
+        ("tip", "tool0"),
+        ("law", "pid_gravity_compensation"),
+        ("q_d", "0.3, -0.5, 0.6, -0.4, 0.5, 0.2"),
+        ("u_max", "150, 150, 150, 28, 28, 28"),
+    ];
+    let (status, html) = send(router, "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::SERVICE_UNAVAILABLE);
+    assert!(html.contains("<form id=\"form\""), "the page: {html}");
+    assert!(html.contains("deadline"), "the reason");
+}

@@ -38,8 +38,11 @@ use nalgebra::{Matrix3, Vector3};
 
 use super::{Inertial, Joint, JointKind, Model, ModelError, Placement};
 
-/// Largest accepted URDF text, bytes (4 MiB: a detailed URDF without meshes is < 1 MiB).
-pub const MAX_URDF_BYTES: usize = 4 << 20;
+/// Largest accepted URDF text, bytes (1 MiB: a detailed URDF without meshes is far
+/// less, and [`MAX_LINKS`] links of rich inertials fit). The service's body limit
+/// (`service::MAX_BODY_BYTES`) is derived from it, so that a URDF this long fits in
+/// a request however it is escaped.
+pub const MAX_URDF_BYTES: usize = 1 << 20;
 /// Deepest accepted element nesting (a URDF needs about 4).
 pub const MAX_XML_DEPTH: usize = 32;
 /// Most links (and most joints) accepted.

@@ -9,8 +9,10 @@
 //!
 //! A submission is read into the contract's JSON request ([`form::to_request`]) and
 //! runs through the one dispatcher ([`crate::execute`]) within the service's work
-//! slots and limits, exactly as `POST /v1/tune` or `/v1/check` would; the page shows
-//! the response document the API would send ([`view::result`]).
+//! slots and limits, exactly as `POST /v1/tune` or `/v1/check` would (Read URDF
+//! too); the page shows the response document the API would send
+//! ([`view::result`]). Every error the form can meet is answered with the page
+//! (a body over the limit, too slow or not UTF-8; a full queue), never a bare text.
 
 pub mod form;
 pub mod plots;
@@ -19,12 +21,12 @@ pub mod view;
 use std::collections::BTreeMap;
 
 use askama::Template;
-use axum::extract::{RawQuery, State};
+use axum::extract::{FromRequest, RawQuery, Request, State};
 use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use crate::execute::{self, Kind};
-use crate::service::{AppState, compute_or};
+use crate::service::{AppState, BodyError, Refusal, compute_or};
 use crate::work::WorkLimit;
 use form::FormState;
 
@@ -484,11 +486,64 @@ fn cross_site(headers: &HeaderMap) -> bool {
     }
 }
 
+/// The form's body: read like the API's ([`crate::service::read_body_text`]: the
+/// body limit, a Content-Length above it refused before anything is read, the body
+/// timeout, UTF-8), and a body that cannot be read answered with the page itself,
+/// the reason at its top, so that a browser keeps the form.
+pub(crate) struct FormText(String);
+
+impl FromRequest<AppState> for FormText {
+    type Rejection = Response;
+
+    async fn from_request(request: Request, state: &AppState) -> Result<Self, Response> {
+        match crate::service::read_body_text(request, state).await {
+            Ok(text) => Ok(FormText(text)),
+            Err(e) => {
+                let why = match &e {
+                    BodyError::TooLarge => format!(
+                        "the form is larger than {} bytes, the server's limit (a URDF may have at most {} bytes): nothing was run",
+                        crate::service::MAX_BODY_BYTES,
+                        crate::model::urdf::MAX_URDF_BYTES
+                    ),
+                    BodyError::Timeout(t) => format!(
+                        "the form did not arrive within {} s: nothing was run; submit it again",
+                        t.as_secs_f64()
+                    ),
+                    BodyError::NotUtf8 => "the form is not UTF-8 text: nothing was run".to_string(),
+                    BodyError::Unreadable(_, why) => {
+                        format!("the form could not be read ({why}): nothing was run")
+                    }
+                };
+                let response = notice_page(state, e.status(), why);
+                Err(if e.closes_connection() {
+                    crate::service::close_connection(response)
+                } else {
+                    response
+                })
+            }
+        }
+    }
+}
+
+/// The form's page with `why` at its top and the initial values, answered with
+/// `status`: what the form shows when it could not keep the submitted values (its
+/// body unreadable, the request past its deadline or stopped by shutdown).
+pub(crate) fn notice_page(state: &AppState, status: StatusCode, why: String) -> Response {
+    let mut page = Page::new(FormState::initial(), state.auth_on());
+    page.general_errors.push(why);
+    page.render_response(status)
+}
+
 /// `POST /` (form-encoded): read the URDF's tips, or run the form's request.
+///
+/// Inline are only the checks that need no work: the fields decoded, a cross-site
+/// post refused, the token. Everything else (Read URDF, the request built from the
+/// form, the contract and the run) is work and goes through the service's slots
+/// ([`compute_or`]), with the work limit and cancel-on-drop of the API.
 pub(crate) async fn submit(
     State(state): State<AppState>,
     headers: HeaderMap,
-    body: String,
+    FormText(body): FormText,
 ) -> Response {
     let auth_on = state.auth_on();
     let form: FormState = match serde_urlencoded::from_str::<FormState>(&body) {
@@ -500,6 +555,7 @@ pub(crate) async fn submit(
             return page.render_response(StatusCode::BAD_REQUEST);
         }
     };
+    drop(body);
     let mut page = Page::new(form, auth_on);
     if cross_site(&headers) {
         page.general_errors.push(
@@ -509,14 +565,36 @@ pub(crate) async fn submit(
     }
     let header_token = headers
         .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-        .and_then(|v| v.strip_prefix("Bearer "));
+        .and_then(crate::service::bearer_token);
     let token = header_token.unwrap_or(page.form.token.as_str());
     if !state.token_accepted(token) {
         page.errors
             .insert("token".into(), "this server needs its bearer token".into());
         return page.render_response(StatusCode::UNAUTHORIZED);
     }
+    // A full queue (or a server shutting down) answers with the page itself (503,
+    // Retry-After), every value kept and nothing run, so that a browser without
+    // JavaScript keeps the form.
+    let busy_page = Page::new(page.form.clone(), page.auth_on);
+    let busy = move |why: Refusal| {
+        let mut busy_page = busy_page;
+        busy_page.general_errors.push(format!(
+            "the server is busy ({}): nothing was run and your values are kept; submit again in a moment",
+            why.reason()
+        ));
+        let mut r = busy_page.render_response(StatusCode::SERVICE_UNAVAILABLE);
+        r.headers_mut().insert(
+            header::RETRY_AFTER,
+            axum::http::HeaderValue::from_static("1"),
+        );
+        r
+    };
+    compute_or(&state, move |limit| run_form(page, limit), busy).await
+}
+
+/// The form's work, in a compute slot: Read URDF, or the request built from the
+/// form run through the one dispatcher; the page of its answer.
+fn run_form(mut page: Page, limit: &WorkLimit) -> Response {
     if page.form.source == "urdf" && page.form.action == "read_urdf" {
         read_urdf(&mut page);
         return page.render_response(StatusCode::OK);
@@ -559,41 +637,16 @@ pub(crate) async fn submit(
             return page.render_response(StatusCode::UNPROCESSABLE_ENTITY);
         }
     };
-    // Model requests (bounds to compute, a verification to run) go to the blocking
-    // pool behind the work slots, as on the API; typed bounds are microseconds.
-    let slow = parsed.is_slow();
-    let run = move |mut page: Page, limit: &WorkLimit| -> Response {
-        match execute::run(&parsed, limit) {
-            Ok(outcome) => {
-                let doc = outcome.to_json(&parsed.provenance);
-                page.result = Some(view::result(&doc, &request, kind == Kind::Check));
-                page.render_response(StatusCode::OK)
-            }
-            Err(e) => {
-                place_errors(&mut page, e);
-                page.render_response(StatusCode::UNPROCESSABLE_ENTITY)
-            }
+    match execute::run(&parsed, limit) {
+        Ok(outcome) => {
+            let doc = outcome.to_json(&parsed.provenance);
+            page.result = Some(view::result(&doc, &request, kind == Kind::Check));
+            page.render_response(StatusCode::OK)
         }
-    };
-    if slow {
-        // A full queue answers with the page itself (503, Retry-After), every value
-        // kept and nothing run, so that a browser without JavaScript keeps the form.
-        let mut busy_page = Page::new(page.form.clone(), page.auth_on);
-        busy_page.tips = page.tips.clone();
-        let busy = move |why: &str| {
-            busy_page.general_errors.push(format!(
-                "the server is busy ({why}): nothing was run and your values are kept; submit again in a moment"
-            ));
-            let mut r = busy_page.render_response(StatusCode::SERVICE_UNAVAILABLE);
-            r.headers_mut().insert(
-                header::RETRY_AFTER,
-                axum::http::HeaderValue::from_static("1"),
-            );
-            r
-        };
-        compute_or(&state, move |limit| run(page, limit), busy).await
-    } else {
-        run(page, &WorkLimit::none())
+        Err(e) => {
+            place_errors(&mut page, e);
+            page.render_response(StatusCode::UNPROCESSABLE_ENTITY)
+        }
     }
 }
 

@@ -54,3 +54,72 @@ pub fn tune_outcome(json: &str) -> contract::TuneOutcome {
     let request = contract::tune_request_within(&raw, &limit).expect("request is valid");
     commands::tune_request_within(&request, &limit)
 }
+
+/// The text of `tests/fixtures/{name}`.
+pub fn fixture_text(name: &str) -> String {
+    std::fs::read_to_string(format!(
+        "{}/tests/fixtures/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture")
+}
+
+/// `examples/tune_ur5_pid.json` on bounds recorded by an earlier `bounds` run of the
+/// UR5 (a short sound search, through the public contract): a request that names a
+/// model but has no bounds to compute, so its work is the recorded bounds' checks,
+/// the tuner's search and its simulations.
+pub fn recorded_ur5_tune() -> String {
+    use gaintune::execute::{Kind, execute};
+    use serde_json::{Value, json};
+    let urdf = fixture_text("ur5.urdf");
+    let search = json!({"robot": {"urdf": urdf, "tip": "tool0",
+        "bounds_options": {"max_boxes": 100, "time_limit": 5}}});
+    let (outcome, provenance) = execute(
+        Kind::Bounds,
+        &search.to_string(),
+        &gaintune::work::WorkLimit::none(),
+    )
+    .expect("the UR5's bounds");
+    let doc = outcome.to_json(&provenance);
+    let mut bounds = json!({"dof": 6, "model_hash": doc["detail"]["model_hash"]});
+    for key in ["lambda_max", "lambda_min", "k_c", "k_g", "k_m"] {
+        bounds[key] = doc[key].clone();
+    }
+    let text = std::fs::read_to_string(format!(
+        "{}/examples/tune_ur5_pid.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("example");
+    let mut tune: Value = serde_json::from_str(&text).expect("JSON");
+    tune["robot"] = json!({"urdf": urdf, "tip": "tool0", "bounds": bounds});
+    tune.to_string()
+}
+
+/// A `check` of Kasac's law on given bounds of 64 joints whose gains fail (34): no
+/// model, but the nearest certified gains are a 128-variable QP (tens of ms).
+pub fn failing_check_of_64_joints() -> String {
+    let kd: Vec<f64> = (0..64).map(|i| 5.0 + 0.1 * f64::from(i)).collect();
+    let ki: Vec<f64> = (0..64).map(|i| 2000.0 - f64::from(i)).collect();
+    serde_json::json!({
+        "robot": {"bounds": {"dof": 64, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}},
+        "controller": {"law": "saturated_pid", "kp": 500, "kd": kd, "ki": ki},
+        "q_d": 0.5,
+        "required_margin": 0.1
+    })
+    .to_string()
+}
+
+/// A URDF of `bytes` bytes: the Pelican's, padded with a comment of two-byte
+/// characters, which a JSON encoder that escapes non-ASCII (Python's default) and a
+/// form's percent-encoding both write as three bytes per byte, the most any valid
+/// URDF text takes.
+pub fn padded_pelican_urdf(bytes: usize) -> String {
+    let urdf = fixture_text("pelican.urdf");
+    let end = urdf.rfind("</robot>").expect("a robot element");
+    let (head, tail) = urdf.split_at(end);
+    let room = bytes - head.len() - tail.len() - "<!---->".len();
+    let pad = "é".repeat(room / 2) + &"x".repeat(room % 2);
+    let padded = format!("{head}<!--{pad}-->{tail}");
+    assert_eq!(padded.len(), bytes);
+    padded
+}

@@ -20,7 +20,7 @@ pub async fn start(config: ServiceConfig) -> Server {
     start_with(config, ServeOptions::default()).await
 }
 
-/// Starts a server with `config` and `options`; the server's `stop_work` is the
+/// Starts a server with `config` and `options`; the server's lifecycle is the
 /// config's, as in `gaintune serve`.
 pub async fn start_with(config: ServiceConfig, options: ServeOptions) -> Server {
     let listener = tokio::net::TcpListener::bind("127.0.0.1:0")
@@ -29,7 +29,7 @@ pub async fn start_with(config: ServiceConfig, options: ServeOptions) -> Server 
     let addr = listener.local_addr().expect("addr");
     let (tx, rx) = tokio::sync::oneshot::channel::<()>();
     let options = ServeOptions {
-        stop_work: config.stop_work.clone(),
+        lifecycle: config.lifecycle.clone(),
         ..options
     };
     let handle = tokio::spawn(gaintune::service::serve_with(
