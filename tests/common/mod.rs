@@ -95,14 +95,15 @@ pub fn recorded_ur5_tune() -> String {
     tune.to_string()
 }
 
-/// A `check` of Kasac's law on given bounds of 64 joints whose gains fail (34): no
-/// model, but the nearest certified gains are a 128-variable QP (tens of ms).
+/// A `check` of Kasac's law on given bounds of 64 joints whose gains fail (34) (K_P
+/// clears √n·k_g, so k₁ > 0): no model, but the nearest certified gains are a
+/// 128-variable QP (tens of ms).
 pub fn failing_check_of_64_joints() -> String {
     let kd: Vec<f64> = (0..64).map(|i| 5.0 + 0.1 * f64::from(i)).collect();
     let ki: Vec<f64> = (0..64).map(|i| 2000.0 - f64::from(i)).collect();
     serde_json::json!({
         "robot": {"bounds": {"dof": 64, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}},
-        "controller": {"law": "saturated_pid", "kp": 500, "kd": kd, "ki": ki},
+        "controller": {"law": "saturated_pid", "kp": 2000, "kd": kd, "ki": ki},
         "q_d": 0.5,
         "required_margin": 0.1
     })
