@@ -1,6 +1,9 @@
 # gaintune's HTTP service. Build: docker build -t gaintune .
 # Run:   docker run -p 8080:8080 gaintune      (listens on 0.0.0.0:8080 inside)
 # With auth: docker run -e GAINTUNE_TOKEN=... -p 8080:8080 gaintune
+# Under a DNS name (a Kubernetes Service, a proxy), say it, or requests naming it get
+# 421 (the Host allow-list: IP addresses and localhost are always answered):
+#            docker run -p 8080:8080 gaintune serve --addr 0.0.0.0:8080 --log-json --allow-host gaintune.internal
 #
 # Stage 1: release build with the pinned toolchain and Cargo.lock.
 FROM rust:1.95-slim-bookworm AS build
