@@ -1,14 +1,16 @@
 #!/bin/sh
 # Throughput and latency of POST /v1/tune (Kasac case 1, bounds input) beside a
 # trivial JSON echo route and GET /healthz of the same server, measured in the same run with wrk
-# (Debian package wrk). Usage: benches/http_load.sh [seconds] [connections]
+# (Debian package wrk). Usage: benches/http_load.sh [seconds] [connections] [binary]
+# (with a binary, e.g. an older build, nothing is built).
 set -e
 cd "$(dirname "$0")/.."
 secs=${1:-10}
 conns=${2:-16}
-cargo build --quiet --release --bin gaintune
+bin=${3:-target/release/gaintune}
+[ "$#" -ge 3 ] || cargo build --quiet --release --bin gaintune
 port=18932
-./target/release/gaintune serve --addr 127.0.0.1:$port --echo-route --max-queue 4096 2>/dev/null &
+"$bin" serve --addr 127.0.0.1:$port --echo-route --max-queue 4096 2>/dev/null &
 pid=$!
 trap 'kill $pid 2>/dev/null' EXIT
 sleep 1
