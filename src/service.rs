@@ -711,8 +711,9 @@ pub(crate) async fn compute_or(
     };
     guard.answered = true;
     if state.config.lifecycle.stop_work.is_cancelled() {
-        // The end of the grace cut the work: its answer is not the request's.
-        return stopped();
+        // The end of the grace cut the work: its answer is not the request's (the
+        // deadline middleware answers too, unless the work ended at that instant).
+        return busy(Refusal::Stopping);
     }
     response
 }

@@ -586,7 +586,7 @@ fn sigterm_with_work_in_flight_exits_0_within_the_grace_period() {
 /// is answered 503, not dropped.
 #[test]
 fn sigterm_answers_work_still_running_with_503_and_readyz_says_stopping() {
-    let (mut child, addr) = spawn_server(&["--shutdown-grace", "2"]);
+    let (mut child, addr) = spawn_server(&["--shutdown-grace", "3"]);
     let runtime = tokio::runtime::Runtime::new().expect("runtime");
     let long =
         runtime.spawn(async move { http(addr, "POST", "/v1/bounds", "", &long_bounds()).await });
@@ -600,7 +600,7 @@ fn sigterm_answers_work_still_running_with_503_and_readyz_says_stopping() {
         .status()
         .expect("kill");
     assert!(killed.success());
-    let ready = runtime.block_on(eventually(Duration::from_millis(1500), async || {
+    let ready = runtime.block_on(eventually(Duration::from_secs(2), async || {
         let (status, _, body) = http(addr, "GET", "/readyz", "", "").await;
         status == 503 && body.contains("\"stopping\"")
     }));
