@@ -511,8 +511,20 @@ fn a_closed_output_pipe_ends_the_cli_quietly() {
     assert_eq!(out.status.code(), Some(0), "{err}");
 }
 
+/// A server process, killed when dropped (a failing test leaves none behind).
+struct Spawned(std::process::Child);
+
+impl Drop for Spawned {
+    fn drop(&mut self) {
+        if matches!(self.0.try_wait(), Ok(None)) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+}
+
 /// Starts `gaintune serve --addr 127.0.0.1:0` with `args`; its address, from its log.
-fn spawn_server(args: &[&str]) -> (std::process::Child, SocketAddr) {
+fn spawn_server(args: &[&str]) -> (Spawned, SocketAddr) {
     use std::io::BufRead;
     let mut child = gaintune()
         .args(["serve", "--addr", "127.0.0.1:0"])
@@ -534,6 +546,7 @@ fn spawn_server(args: &[&str]) -> (std::process::Child, SocketAddr) {
             }
         }
     });
+    let child = Spawned(child);
     let addr: SocketAddr = rx
         .recv_timeout(Duration::from_secs(20))
         .expect("the server logs its address")
@@ -544,7 +557,7 @@ fn spawn_server(args: &[&str]) -> (std::process::Child, SocketAddr) {
 
 /// Sends SIGTERM to `child`; its exit status, waited for at most 10 s, and how long
 /// it took.
-fn terminate(child: &mut std::process::Child) -> (std::process::ExitStatus, Duration) {
+fn terminate(Spawned(child): &mut Spawned) -> (std::process::ExitStatus, Duration) {
     let killed = std::process::Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status()
@@ -596,7 +609,7 @@ fn sigterm_answers_work_still_running_with_503_and_readyz_says_stopping() {
         }))
     );
     let killed = std::process::Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
+        .args(["-TERM", &child.0.id().to_string()])
         .status()
         .expect("kill");
     assert!(killed.success());

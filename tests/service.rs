@@ -696,6 +696,14 @@ async fn a_host_outside_the_allow_list_is_misdirected() {
 #[test]
 fn allow_host_extends_the_allow_list() {
     use std::io::BufRead;
+    /// Killed when dropped, so that a failing assertion leaves no server behind.
+    struct Spawned(std::process::Child);
+    impl Drop for Spawned {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
     let serve = |args: &[&str]| {
         let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
             .args(["serve", "--addr", "127.0.0.1:0"])
@@ -705,6 +713,7 @@ fn allow_host_extends_the_allow_list() {
             .spawn()
             .expect("spawn");
         let stderr = child.stderr.take().expect("stderr");
+        let child = Spawned(child);
         let (tx, rx) = std::sync::mpsc::channel();
         // Read the log to its end, so that the server never writes into a closed pipe.
         std::thread::spawn(move || {
@@ -738,7 +747,7 @@ fn allow_host_extends_the_allow_list() {
             ))
             .0
     };
-    let (mut child, a) = serve(&[
+    let (child, a) = serve(&[
         "--allow-host",
         "gaintune.test",
         "--allow-host",
@@ -753,12 +762,9 @@ fn allow_host_extends_the_allow_list() {
         "a name with a port allows that port"
     );
     assert_eq!(status(a, "evil.example"), 421);
-    let _ = child.kill();
-    let _ = child.wait();
-    let (mut child, a) = serve(&["--allow-host", "*"]);
+    drop(child);
+    let (_child, a) = serve(&["--allow-host", "*"]);
     assert_eq!(status(a, "evil.example"), 200);
-    let _ = child.kill();
-    let _ = child.wait();
 }
 
 /// Issue #26: `Authorization: bearer …` (lower case) was refused; the scheme is
