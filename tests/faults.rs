@@ -771,6 +771,46 @@ async fn a_tune_on_recorded_bounds_holds_a_work_slot() {
     server.stop().await;
 }
 
+/// Review of issue #26: `POST /v1/export` parsed and re-checked its body (up to the
+/// body limit) on the async workers, outside the slots. It waits for a slot now,
+/// counted in the queue, like every other route's work.
+#[tokio::test]
+async fn an_export_waits_for_a_work_slot() {
+    let server = start(ServiceConfig {
+        max_concurrent: 1,
+        max_queue: 8,
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    let long = send_and_hold(a, "/v1/bounds", &long_bounds()).await;
+    assert!(
+        eventually(Duration::from_secs(5), async || {
+            metric(a, "gaintune_work_running").await == 1.0
+        })
+        .await,
+        "the long bounds run"
+    );
+    let export = send_and_hold(a, "/v1/export?format=mujoco", "{}").await;
+    assert!(
+        eventually(Duration::from_secs(5), async || {
+            metric(a, "gaintune_work_queue_depth").await == 2.0
+        })
+        .await,
+        "queue depth {}",
+        metric(a, "gaintune_work_queue_depth").await
+    );
+    drop(export);
+    drop(long);
+    assert!(
+        eventually(Duration::from_secs(5), async || {
+            metric(a, "gaintune_work_queue_depth").await == 0.0
+        })
+        .await
+    );
+    server.stop().await;
+}
+
 /// Issue #26 item 4: a `tune` on recorded bounds ran with no work limit and past its
 /// deadline (7.4 s under a 3 s limit): the server's limit cuts its search, and past
 /// the request's deadline it is a 503.
