@@ -16,7 +16,7 @@ use crate::model::bounds::{
     BoundsDomain, BoundsSettings, Method, ModelBounds, QuantityBound, model_bounds,
 };
 use crate::model::presets::{AngleZero, Arimoto3dof, Planar2r, stanford_arm_3};
-use crate::model::urdf::model_from_urdf;
+use crate::model::urdf::read_urdf;
 
 /// Largest accepted |gravity component|, m/s² (about 100 g). Like the URDF caps
 /// ([`crate::model::urdf::MAX_LENGTH`]), it keeps every product of the dynamics far
@@ -215,6 +215,40 @@ pub struct ModelRobot {
     pub source: String,
     /// The closed form of a planar 2R preset (without payload), for fast simulation.
     pub planar: Option<Planar2r>,
+    /// What a URDF says beyond the model (issue #27): the chain's tip and the other
+    /// tips, each chain joint's limits, `<dynamics>` and transmission, and the
+    /// reading's notes; `None` for a preset.
+    pub urdf: Option<UrdfFacts>,
+}
+
+/// What a URDF says of its robot beyond the model ([`crate::model::urdf::UrdfModel`]
+/// without the model).
+#[derive(Debug, Clone, PartialEq)]
+pub struct UrdfFacts {
+    /// Whether the request named the tip (else the chain rule took it).
+    pub tip_given: bool,
+    /// Per movable joint of the chain, in the model's order.
+    pub joints: Vec<crate::model::urdf::JointFile>,
+    /// Other links a chain can end at, with their movable joints, best first.
+    pub other_tips: Vec<(String, usize)>,
+    pub notes: Vec<String>,
+}
+
+impl UrdfFacts {
+    /// The file's `<dynamics>` per joint: (damping, friction), or `None` when every
+    /// one is 0.
+    pub fn friction(&self) -> Option<(Vec<f64>, Vec<f64>)> {
+        let damping: Vec<f64> = self.joints.iter().map(|j| j.damping).collect();
+        let friction: Vec<f64> = self.joints.iter().map(|j| j.friction).collect();
+        (damping.iter().chain(&friction).any(|v| *v > 0.0)).then_some((damping, friction))
+    }
+
+    /// The transmissions' reductions per joint (`None` where none is given), or
+    /// `None` when no joint has one.
+    pub fn reductions(&self) -> Option<Vec<Option<f64>>> {
+        let r: Vec<Option<f64>> = self.joints.iter().map(|j| j.reduction).collect();
+        r.iter().any(Option::is_some).then_some(r)
+    }
 }
 
 impl ModelRobot {
@@ -356,9 +390,9 @@ impl ModelRobot {
             let mut detail = BoundsDetail::recorded(self, b, SearchStatus::Proved);
             detail.from_cache = true;
             detail.guarantee = RECORD_PROVED;
-            detail.notes = vec![format!(
+            detail.notes.push(format!(
                 "proved: every recorded value is within this model's sound bounds that the service computed earlier ({tightest:?})"
-            )];
+            ));
             return Ok((b.clone().with_method(BoundsMethod::Sound), detail));
         }
         let models = self.payload_end_models().map_err(RecordError::Model)?;
@@ -719,6 +753,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
         }
     };
     let mut planar = None;
+    let mut facts: Option<UrdfFacts> = None;
     let (model, source) = match (raw.preset, raw.urdf) {
         (Some(name), None) => {
             if raw.gravity.is_some() {
@@ -739,10 +774,16 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
             if raw.params.is_some() {
                 errors.push(FieldError::new("/robot/params", "applies to presets only"));
             }
-            match model_from_urdf(text, raw.tip, gravity) {
-                Ok(m) => {
-                    let s = format!("urdf {}", m.name);
-                    (Some(m), s)
+            match read_urdf(text, raw.tip, gravity) {
+                Ok(u) => {
+                    let s = format!("urdf {}", u.model.name);
+                    facts = Some(UrdfFacts {
+                        tip_given: u.tip_given,
+                        joints: u.joints,
+                        other_tips: u.other_tips,
+                        notes: u.notes,
+                    });
+                    (Some(u.model), s)
                 }
                 Err(e) => {
                     let pointer = match e {
@@ -866,8 +907,36 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
             settings,
             source,
             planar,
+            urdf: facts,
         }),
         _ => Err(errors),
+    }
+}
+
+/// A link a chain could end at instead of the tip used.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TipAlternative {
+    pub link: String,
+    /// Movable joints from the root to it.
+    pub joints: usize,
+}
+
+/// The URDF parts of a [`BoundsDetail`]: how the tip was chosen, the other tips, and
+/// the reading's notes (first in `notes`).
+fn urdf_parts(robot: &ModelRobot) -> (Option<&'static str>, Vec<TipAlternative>, Vec<String>) {
+    match &robot.urdf {
+        None => (None, Vec::new(), Vec::new()),
+        Some(f) => (
+            Some(if f.tip_given { "request" } else { "chain rule" }),
+            f.other_tips
+                .iter()
+                .map(|(link, joints)| TipAlternative {
+                    link: link.clone(),
+                    joints: *joints,
+                })
+                .collect(),
+            f.notes.clone(),
+        ),
     }
 }
 
@@ -881,6 +950,13 @@ pub struct BoundsDetail {
     /// The tip link (where a payload goes): a URDF's `tip`, or the one chosen when
     /// none was given; null for a preset.
     pub tip: Option<String>,
+    /// How the tip was chosen: `"request"` (`robot.tip`) or `"chain rule"` (the
+    /// longest chain of revolute joints from the root without a gripper, mimic or
+    /// floating joint; `model::urdf::chain`); null for a preset.
+    pub tip_chosen_by: Option<&'static str>,
+    /// The other links of the URDF a chain can end at, with their movable joints,
+    /// best first (at most 12): what `robot.tip` could name instead.
+    pub other_tips: Vec<TipAlternative>,
     /// The nominal payload at the tip, kg: what the controller's model (gravity
     /// compensation, inertia estimates) carries.
     pub payload_mass: f64,
@@ -912,10 +988,14 @@ pub struct BoundsDetail {
 
 impl BoundsDetail {
     pub fn new(robot: &ModelRobot, b: &ModelBounds) -> Self {
+        let (tip_chosen_by, other_tips, mut notes) = urdf_parts(robot);
+        notes.extend(bound_notes(b));
         Self {
             source: robot.source.clone(),
             joints: robot.bare.joint_names(),
             tip: robot.bare.tip_name.clone(),
+            tip_chosen_by,
+            other_tips,
             payload_mass: robot.payload_mass,
             model_hash: robot.model_hash(),
             from_cache: false,
@@ -929,7 +1009,7 @@ impl BoundsDetail {
             k_c: b.k_c.clone(),
             k_g: b.k_g.clone(),
             k_m: b.k_m.clone(),
-            notes: bound_notes(b),
+            notes,
             guarantee: match b.method {
                 Method::Sound => {
                     "sound: each value is a proved upper bound (lower for lambda_min) over the joint domain and payload range; the true value lies between estimate and value"
@@ -981,10 +1061,11 @@ impl BoundsDetail {
             evaluations: 0,
             status,
         };
-        let mut notes = vec![format!(
+        let (tip_chosen_by, other_tips, mut notes) = urdf_parts(robot);
+        notes.push(format!(
             "recorded: these bounds were given with the model hash of {}",
             robot.source
-        )];
+        ));
         if b.mass_matrix_min_eigenvalue().is_none() {
             notes.push("lambda_min: not in the record, so M ≻ 0 is not proved".to_string());
         }
@@ -992,6 +1073,8 @@ impl BoundsDetail {
             source: robot.source.clone(),
             joints: robot.bare.joint_names(),
             tip: robot.bare.tip_name.clone(),
+            tip_chosen_by,
+            other_tips,
             payload_mass: robot.payload_mass,
             model_hash: robot.model_hash(),
             from_cache: false,

@@ -721,7 +721,7 @@ fn a_gravity_compensated_tune_prints_its_gains_search_and_verdict_as_text() {
 fn urdf_flag_puts_the_file_into_the_request() {
     let urdf = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/arm3.urdf");
     let o = run(
-        &["bounds", "--urdf", urdf, "-"],
+        &["bounds", "--urdf", urdf, "--tip", "tool", "-"],
         r#"{"robot": {"bounds_method": "sampled", "bounds_options": {"samples": 50}}}"#,
     );
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));

@@ -227,12 +227,15 @@ async fn reading_a_urdf_lists_its_tips_and_prefills_the_torque_limits() {
     let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
     assert_eq!(status, StatusCode::OK);
     assert!(html.contains("<select id=\"tip\""), "a tip select");
-    // ee_link and tool0 both end the 6-joint chain; ties go by name.
+    // Issue #27: the chain rule's tip (the 6 arm joints, ending at the flange frame
+    // tool0) is chosen, and every link a chain can end at is offered, not only the
+    // leaves (ee_link, and wrist_3_link inside the chain).
     assert!(
-        html.contains("<option value=\"ee_link\" selected>"),
-        "the longest chain's tip"
+        html.contains("<option value=\"tool0\" selected>"),
+        "the chain rule's tip"
     );
-    assert!(html.contains("<option value=\"tool0\">"));
+    assert!(html.contains("<option value=\"ee_link\">"));
+    assert!(html.contains("<option value=\"wrist_3_link\">"));
     // ur5.urdf's effort limits: 150 on the three big joints, 28 on the wrist.
     assert!(
         html.contains("value=\"150, 150, 150, 28, 28, 28\""),
