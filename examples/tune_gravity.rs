@@ -57,6 +57,7 @@ fn main() {
         u_max: &u_max,
         tau: 0.01,
         payload_range: robot.payload_range,
+        friction: None,
     };
     let settings = GravityTuneSettings::new(law);
     let start = Instant::now();

@@ -68,7 +68,42 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
         }
         _ => None,
     };
-    tuned.response(p, performance, reasons, verification, payload_verifications)
+    let mut response = tuned.response(p, performance, reasons, verification, payload_verifications);
+    if let Some(hint) = gravity_law_hint(p, &response.reasons) {
+        response.notes.push(hint);
+    }
+    response
+}
+
+/// The reasons that say Kasac's law fails on torque (its K_P bound √n·k_g, its
+/// proportional torque, the statics, or the verification's torque).
+const TORQUE_REASONS: [&str; 5] = [
+    "kasac.k1_positive",
+    "kasac.proportional_torque_within_limit",
+    "torque.holding_at_target",
+    "verification.torque_limit_exceeded",
+    "verification.not_settled",
+];
+
+/// Issue #27: a `tune` that named no law gets Kasac's saturated PID; on a model
+/// with gravity, when that fails on torque, the answer says that the gravity-
+/// compensated PID exists (a user who copied a default and saw "not certified" on
+/// torque should hear of the law that is likely what they want).
+fn gravity_law_hint(p: &TuneProblem, reasons: &[String]) -> Option<String> {
+    let gravity = p.bounds.gravity_lipschitz() > 0.0;
+    let on_torque = reasons.iter().any(|r| TORQUE_REASONS.contains(&r.as_str()));
+    (p.law_defaulted && p.model.is_some() && gravity && on_torque).then(|| {
+        format!(
+            "hint: the request names no law, so this is Kasac's saturated PID (the default), which compensates no gravity: it needs λ_m{{K_P}} > √n·k_g = {} N m/rad and holds the arm against gravity with its integral, and the torque limits do not allow that here ({}). On a model, \"controller\": {{\"law\": \"pid_gravity_compensation\"}} compensates gravity with the model's g(q) and tunes each joint within u_max",
+            crate::text::num((p.bounds.dof() as f64).sqrt() * p.bounds.gravity_lipschitz()),
+            reasons
+                .iter()
+                .filter(|r| TORQUE_REASONS.contains(&r.as_str()))
+                .cloned()
+                .collect::<Vec<_>>()
+                .join(", ")
+        )
+    })
 }
 
 /// `tune` of any law that tunes: Kasac's (Î minimised) or a gravity-compensated one.
@@ -108,8 +143,12 @@ pub fn tune_gravity_within(
     } else {
         vec![controller_model.clone()]
     };
+    let spec = crate::laws::arimoto::disturbance::DisturbanceSpec {
+        viscous: p.friction.viscous.clone(),
+        ..p.disturbance.clone()
+    };
     let disturbance = resolve(
-        &p.disturbance,
+        &spec,
         Some(PayloadError {
             bare: &robot.bare,
             nominal: robot.payload_mass,
@@ -129,6 +168,7 @@ pub fn tune_gravity_within(
         u_max: &p.u_max,
         tau: p.tau,
         payload_range: robot.payload_range,
+        friction: Some(&p.friction),
     };
     let result = tune_law(&task, &p.settings, limit);
     let finite = |v: f64| v.is_finite().then_some(v);
@@ -147,6 +187,7 @@ pub fn tune_gravity_within(
         required_margin: p.settings.margin,
         disturbance: disturbance.as_ref(),
         motors: p.motors.as_ref(),
+        friction: Some(&p.friction),
     };
     // Each candidate's full certificate: the law's conditions and the model's (M ≻ 0
     // proved, full-turn bounds, revolute joints, sound bounds), so that no candidate
@@ -322,6 +363,10 @@ fn verify(
     let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
     settings.t_final = run.t_final;
     settings.plant_payload = run.plant_payload;
+    if let Some(f) = task.friction {
+        settings.viscous = f.viscous.clone();
+        settings.coulomb = f.coulomb.clone();
+    }
     let payload = run.plant_payload.unwrap_or(model.robot.payload_mass);
     let on = if run.plant_payload.is_some() {
         format!(" with a {payload} kg payload (an end of the payload range)")
@@ -392,11 +437,11 @@ fn disturbance_of(
     ) {
         return None;
     }
+    // The plant's viscous friction dissipates and enters the cross term of the
+    // disturbance analysis; its Coulomb friction is the laws' to judge (the PID's is
+    // withheld, the PD's offset stated): issue #27.
     let mut spec = p.disturbance.clone();
-    if let Some(s) = sim {
-        spec.viscous = s.viscous.clone();
-        spec.coulomb = s.coulomb.clone();
-    }
+    spec.viscous = p.friction.viscous.clone();
     let payload = p.model.as_ref().map(|m| PayloadError {
         bare: &m.robot.bare,
         nominal: m.robot.payload_mass,
@@ -425,6 +470,7 @@ fn check_task<'a>(p: &'a CheckProblem, disturbance: Option<&'a Disturbance>) -> 
         required_margin: p.required_margin,
         disturbance,
         motors: p.motors.as_ref(),
+        friction: Some(&p.friction),
     }
 }
 
@@ -467,6 +513,7 @@ pub fn check_response_within(p: &CheckProblem, limit: &WorkLimit) -> crate::outc
             .with_motors(p.motors.as_ref()),
         verification,
         payload_verifications: runs.collect(),
+        motors: p.motors.as_ref().map(|m| m.report()),
         stability,
     }
 }
@@ -509,6 +556,8 @@ fn torque_runs(
         let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
         settings.plant_payload = plant_payload;
         settings.t_final = p.torque_run_t_final;
+        settings.viscous = p.friction.viscous.clone();
+        settings.coulomb = p.friction.coulomb.clone();
         let payload = plant_payload.unwrap_or(model.robot.payload_mass);
         let problem = sim_problem(
             model,
@@ -650,11 +699,17 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
             report.domain
         );
     }
-    report.assumptions.push(if task.disturbance.is_some() {
-        "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants)"
-    } else {
-        "revolute joints, no friction or other disturbance"
+    let friction = task.friction.filter(|f| f.has_viscous() || f.has_coulomb());
+    report.assumptions.push(match (task.disturbance.is_some(), friction.is_some()) {
+        (true, _) => "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants) and the plant's friction as stated",
+        (false, true) => "revolute joints; no friction beyond the plant's as stated, and no other disturbance",
+        (false, false) => "revolute joints, no friction or other disturbance",
     });
+    if let Some(note) = friction.and_then(crate::problem::Friction::note) {
+        report.notes.push(format!(
+            "{note}; the certificate covers its viscous part as added damping and its Coulomb part only as the law's conditions say"
+        ));
+    }
 }
 
 /// With a torque limit, the statics every law needs of it (issue #26): at rest at

@@ -313,6 +313,9 @@ pub struct CheckResponse {
     pub verification: Option<crate::sim::SimulationReport>,
     /// The same at each end of the payload range (empty without a range).
     pub payload_verifications: Vec<crate::sim::SimulationReport>,
+    /// The motors the certificate is through (their gear ratio's source among it),
+    /// null without `motors`.
+    pub motors: Option<crate::laws::arimoto::motors::MotorsReport>,
     #[serde(flatten)]
     pub stability: StabilityReport,
 }
@@ -360,6 +363,8 @@ pub struct DecentralisedResponse {
     pub certified: bool,
     pub reasons: Vec<String>,
     pub joints: Vec<String>,
+    /// The tip link of a URDF's chain (where the payload sits), null for a preset.
+    pub tip: Option<String>,
     /// "preset stanford_arm_3", "urdf `<name>`".
     pub source: String,
     pub motion: DecentralisedMotion,
@@ -451,6 +456,8 @@ pub struct TaskSpaceResponse {
     /// `verification.*` (`singular_posture` among them) and `tuning.no_design`.
     pub reasons: Vec<String>,
     pub joints: Vec<String>,
+    /// The tip link of a URDF's chain (the point y is of), null for a preset.
+    pub tip: Option<String>,
     pub source: String,
     /// The task axes, in the order of `y_d`, the gains and the trajectory's `y`.
     pub axes: Vec<crate::laws::task_space::Axis>,

@@ -49,6 +49,11 @@ pub struct TuneProblem {
     /// The constants the optimiser minimises Î with (the certificate always uses
     /// the sufficient ones).
     pub formulas: kasac::Formulas,
+    /// The plant's friction (request `friction`, else the URDF's `<dynamics>`).
+    pub friction: Friction,
+    /// Whether the request named no law (Kasac's saturated PID is the default): a
+    /// model tune that fails on torque then hints at the gravity-compensated law.
+    pub law_defaulted: bool,
 }
 
 /// A validated `check` request.
@@ -73,6 +78,85 @@ pub struct CheckProblem {
     /// With `u_max` on a model: the simulated time of the run that checks the torque
     /// along the motion, s (request `t_final`, default 5, at most 600).
     pub torque_run_t_final: f64,
+    /// The plant's friction (request `friction`, else the URDF's `<dynamics>`).
+    pub friction: Friction,
+}
+
+/// Where one part of the plant's friction comes from.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum FrictionSource {
+    /// Neither the request nor the model states it: none.
+    None,
+    /// The URDF's `<dynamics damping friction>` (issue #27).
+    Urdf,
+    /// The request's `friction` (which overrides the URDF's).
+    Request,
+}
+
+/// The plant's joint friction (issue #27): what the simulated plant carries and
+/// what the certificate covers. Viscous friction F_v adds to the loop's damping
+/// exactly (M q̈ + … = u − F_v q̇ is the law with K_D + F_v); Coulomb friction F_c
+/// (simulated as F_c·tanh(q̇/1e-3)) has no bound of the form the theorems need, and
+/// withholds the PID laws' certificates (each law's folder says what it covers).
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct Friction {
+    /// F_v, N m s/rad per joint (N s/m for a prismatic joint).
+    pub viscous: Vec<f64>,
+    /// F_c, N m per joint (N).
+    pub coulomb: Vec<f64>,
+    pub viscous_source: FrictionSource,
+    pub coulomb_source: FrictionSource,
+}
+
+impl Friction {
+    /// No friction on `n` joints.
+    pub fn none(n: usize) -> Self {
+        Self {
+            viscous: vec![0.0; n],
+            coulomb: vec![0.0; n],
+            viscous_source: FrictionSource::None,
+            coulomb_source: FrictionSource::None,
+        }
+    }
+
+    /// Whether any joint has viscous friction.
+    pub fn has_viscous(&self) -> bool {
+        self.viscous.iter().any(|v| *v > 0.0)
+    }
+
+    /// Whether any joint has Coulomb friction.
+    pub fn has_coulomb(&self) -> bool {
+        self.coulomb.iter().any(|v| *v > 0.0)
+    }
+
+    /// A sentence for a report: what friction the plant has and where it came from;
+    /// `None` without any.
+    pub fn note(&self) -> Option<String> {
+        if !self.has_viscous() && !self.has_coulomb() {
+            return None;
+        }
+        let from = |s: FrictionSource| match s {
+            FrictionSource::Urdf => {
+                "the URDF's <dynamics> (give friction in the request to override it)"
+            }
+            FrictionSource::Request => "the request",
+            FrictionSource::None => "none",
+        };
+        let list = |v: &[f64]| {
+            v.iter()
+                .map(|x| crate::text::num(*x))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        Some(format!(
+            "plant friction: viscous [{}] N m s/rad from {}, Coulomb [{}] N m from {}; the simulated plant carries it (Coulomb as F_c·tanh(q̇/1e-3))",
+            list(&self.viscous),
+            from(self.viscous_source),
+            list(&self.coulomb),
+            from(self.coulomb_source)
+        ))
+    }
 }
 
 /// Default τ (Kasac Sec. 5).
@@ -111,6 +195,8 @@ pub struct GravityTuneProblem {
     /// The verification's simulated time, s: request `t_final`, default
     /// max(5, 2 · settle_within), at least settle_within.
     pub verification_t_final: f64,
+    /// The plant's friction (request `friction`, else the URDF's `<dynamics>`).
+    pub friction: Friction,
 }
 
 /// A validated `simulate` request: the check problem (robot, gains, task) plus the
@@ -229,6 +315,8 @@ pub struct DecentralisedProblem {
     pub oscillation_weight: f64,
     /// `tune`: search the largest Δ within this relative cost tolerance.
     pub delta_tolerance: Option<f64>,
+    /// The simulated plant's friction (request `friction`, else the URDF's).
+    pub friction: Friction,
 }
 
 /// A validated request for the task-space PID of Arimoto–Miyazaki Sec. 4

@@ -118,6 +118,16 @@ impl Checker {
         }
     }
 
+    /// Appends `extra` to every error whose detail contains `marker` (e.g. the
+    /// chain a URDF robot took, to an error about the number of entries).
+    pub fn annotate(&mut self, marker: &str, extra: &str) {
+        for e in &mut self.errors {
+            if e.detail.contains(marker) {
+                *e = FieldError::new(e.pointer.clone(), format!("{}; {extra}", e.detail));
+            }
+        }
+    }
+
     /// No error so far.
     pub fn is_clean(&self) -> bool {
         self.errors.is_empty()

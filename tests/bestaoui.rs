@@ -339,6 +339,8 @@ fn on_the_exact_model_any_motion_is_tracked_to_zero() {
             dt: 0.001,
             max_steps: 10_000_000,
             limit: WorkLimit::none(),
+            viscous: Vec::new(),
+            coulomb: Vec::new(),
         };
         let run = simulate_tracking(&model, &mut c, &q0, &settings, &mut [&mut norms]);
         assert_eq!(run.status, TrackingStatus::Finished);

@@ -102,10 +102,9 @@ fn certified_pids_under_a_disturbance_hold_in_simulation() {
             r#", "plant": {"payload_mass": 0.3}, "disturbance": {"bias": [0.5, 0.5]}"#,
             "[1.5, 1.5]",
         ),
-        (
-            r#", "friction": {"viscous": [0.2, 0.1], "coulomb": [0.004, 0.002]}"#,
-            "[-0.3, 1.6]",
-        ),
+        // Coulomb friction is not covered by the PID's theorem (issue #27:
+        // `arimoto.coulomb_friction`, tests/urdf_as_shipped.rs); viscous alone is.
+        (r#", "friction": {"viscous": [0.2, 0.1]}"#, "[-0.3, 1.6]"),
     ];
     for (extra, q0) in cases {
         let json = request_on(

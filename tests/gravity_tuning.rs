@@ -100,6 +100,7 @@ fn run_recorded(arm: &Arm, law: LawName, u_max: &[f64]) -> (GravityTuneResult, S
         u_max,
         tau: 0.01,
         payload_range: robot.payload_range,
+        friction: None,
     };
     (
         tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none()),

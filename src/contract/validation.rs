@@ -309,6 +309,100 @@ fn ratio_spread(c: &mut Checker, pointer: &str, v: Option<Vec<f64>>) -> Option<V
     }
 }
 
+/// For a URDF robot, what an error about the number of per-joint entries must add
+/// (issue #27): which chain was taken, how, and the other tips; `None` otherwise.
+fn chain_text(source: Option<&RobotSource>) -> Option<String> {
+    let (Some(RobotSource::Model(r) | RobotSource::Recorded(r, ..)), Some(f)) =
+        (source, urdf_facts(source))
+    else {
+        return None;
+    };
+    let others = f
+        .other_tips
+        .iter()
+        .map(|(link, n)| format!("{link} ({n})"))
+        .collect::<Vec<_>>()
+        .join(", ");
+    Some(format!(
+        "the URDF's chain ends at {} ({}; {} joints: {}){}; give robot.tip to take another",
+        r.bare.tip_name.as_deref().unwrap_or("its tip"),
+        if f.tip_given {
+            "robot.tip"
+        } else {
+            "the longest chain of revolute joints from the root, no gripper, mimic or floating joint"
+        },
+        r.bare.dof(),
+        r.bare.joint_names().join(", "),
+        if others.is_empty() {
+            String::new()
+        } else {
+            format!("; other tips (joints): {others}")
+        }
+    ))
+}
+
+/// Adds [`chain_text`] to every error about the number of entries.
+fn explain_chain(c: &mut Checker, source: Option<&RobotSource>) {
+    if let Some(text) = chain_text(source) {
+        c.annotate("entries; the robot has dof", &text);
+    }
+}
+
+/// The URDF facts of a validated robot source, when it is a URDF model.
+fn urdf_facts(source: Option<&RobotSource>) -> Option<&crate::robot::UrdfFacts> {
+    match source {
+        Some(RobotSource::Model(r) | RobotSource::Recorded(r, ..)) => r.urdf.as_ref(),
+        _ => None,
+    }
+}
+
+/// The plant's friction (issue #27): each part (`friction.viscous`,
+/// `friction.coulomb`) from the request when it gives it, else the URDF's
+/// `<dynamics damping friction>`, else none.
+fn friction_of(
+    c: &mut Checker,
+    raw: &RawRequest,
+    dof: Option<usize>,
+    file: Option<&crate::robot::UrdfFacts>,
+) -> Option<crate::problem::Friction> {
+    use crate::problem::{Friction, FrictionSource};
+    let n = dof?;
+    let requested = raw.friction.clone().unwrap_or_default();
+    let from_file = file.and_then(crate::robot::UrdfFacts::friction);
+    let mut part = |pointer: &str,
+                    given: Option<&PerJoint>,
+                    file: Option<Vec<f64>>|
+     -> Option<(Vec<f64>, FrictionSource)> {
+        match given {
+            Some(v) => c
+                .per_joint(pointer, v, Some(n), Sign::NonNegative)
+                .map(|v| (v, FrictionSource::Request)),
+            None => Some(match file {
+                Some(f) if f.len() == n && f.iter().any(|x| *x > 0.0) => (f, FrictionSource::Urdf),
+                _ => (vec![0.0; n], FrictionSource::None),
+            }),
+        }
+    };
+    let (file_viscous, file_coulomb) = from_file.unzip();
+    let viscous = part(
+        "/friction/viscous",
+        requested.viscous.as_ref(),
+        file_viscous,
+    );
+    let coulomb = part(
+        "/friction/coulomb",
+        requested.coulomb.as_ref(),
+        file_coulomb,
+    );
+    let ((viscous, viscous_source), (coulomb, coulomb_source)) = (viscous?, coulomb?);
+    Some(Friction {
+        viscous,
+        coulomb,
+        viscous_source,
+        coulomb_source,
+    })
+}
+
 /// The task fields q0 (default 0), τ (default 0.01) and the optional u_max.
 #[allow(clippy::type_complexity)]
 fn task_fields(
@@ -332,6 +426,7 @@ fn motors_spec(
     raw: &RawRequest,
     dof: Option<usize>,
     law: LawName,
+    reductions: Option<Vec<Option<f64>>>,
 ) -> Option<Option<Motors>> {
     let Some(m) = &raw.motors else {
         return Some(None);
@@ -395,14 +490,43 @@ fn motors_spec(
         [1e-5, 1e3],
         "N m/A",
     );
-    let gear_ratio = field(
-        "gear_ratio",
-        m.gear_ratio.as_ref(),
-        Some(1.0),
-        Sign::Positive,
-        [1e-3, 1e5],
-        "",
-    );
+    // Without gear_ratio, a URDF's transmissions give it where they state one
+    // (issue #27), 1 elsewhere.
+    let from_file = m.gear_ratio.is_none()
+        && reductions
+            .as_ref()
+            .is_some_and(|r| Some(r.len()) == dof && r.iter().any(Option::is_some));
+    let gear_ratio_source = match (&m.gear_ratio, from_file) {
+        (Some(_), _) => "request",
+        (None, true) => "urdf",
+        (None, false) => "default",
+    };
+    let mut gear_error = None;
+    let gear_ratio = if from_file {
+        let r: Vec<f64> = reductions
+            .unwrap_or_default()
+            .iter()
+            .map(|r| r.unwrap_or(1.0))
+            .collect();
+        match r.iter().find(|x| !(1e-3..=1e5).contains(*x)) {
+            Some(x) => {
+                gear_error = Some(format!(
+                    "defaults to the URDF's transmission reductions, and one is {x}, outside 1e-3 to 1e5: give gear_ratio"
+                ));
+                None
+            }
+            None => Some(r),
+        }
+    } else {
+        field(
+            "gear_ratio",
+            m.gear_ratio.as_ref(),
+            Some(1.0),
+            Sign::Positive,
+            [1e-3, 1e5],
+            "",
+        )
+    };
     let inductance = field(
         "inductance",
         m.inductance.as_ref(),
@@ -419,12 +543,16 @@ fn motors_spec(
         [0.0, 10.0],
         "kg m²",
     );
+    if let Some(e) = gear_error {
+        c.push("/motors/gear_ratio", e);
+    }
     Some(Some(Motors {
         resistance: resistance?,
         inductance: inductance?,
         torque_constant: torque_constant?,
         gear_ratio: gear_ratio?,
         rotor_inertia: rotor_inertia?,
+        gear_ratio_source,
     }))
 }
 
@@ -555,7 +683,6 @@ fn reject_task_space_fields(c: &mut Checker, raw: &RawRequest) {
 /// verification) are refused.
 fn reject_run_fields(c: &mut Checker, raw: &RawRequest, why: &str) {
     c.forbid("/integrator", &raw.integrator, why);
-    c.forbid("/friction", &raw.friction, why);
     c.forbid("/samples", &raw.samples, why);
     c.forbid("/controller_rate", &raw.controller_rate, why);
     c.forbid("/plant", &raw.plant, why);
@@ -722,7 +849,13 @@ fn gravity_tune_problem(
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
     let disturbance = disturbance_spec(&mut c, raw, dof, law);
-    let motors = motors_spec(&mut c, raw, dof, law);
+    let motors = motors_spec(
+        &mut c,
+        raw,
+        dof,
+        law,
+        urdf_facts(source.as_ref()).and_then(crate::robot::UrdfFacts::reductions),
+    );
     c.forbid(
         "/optimizer",
         &raw.optimizer,
@@ -836,12 +969,15 @@ fn gravity_tune_problem(
         settings.settle_within,
     );
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
+    explain_chain(&mut c, source.as_ref());
+    let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
     let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
         let (bounds, model) = resolved?;
         Some(GravityTuneProblem {
+            friction: friction?,
             bounds,
             model: model?,
             disturbance: disturbance?,
@@ -875,7 +1011,7 @@ pub fn tune_problem_within(
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
     let _ = disturbance_spec(&mut c, raw, dof, LawName::SaturatedPid);
-    let _ = motors_spec(&mut c, raw, dof, LawName::SaturatedPid);
+    let _ = motors_spec(&mut c, raw, dof, LawName::SaturatedPid, None);
     let default_controller = RawController::default();
     let ctl = match &raw.controller {
         Some(ctl) => ctl,
@@ -1015,11 +1151,16 @@ pub fn tune_problem_within(
         }
     };
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
+    explain_chain(&mut c, source.as_ref());
+    let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
+    let law_defaulted = ctl.law.is_none();
     let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
     let problem = (|| {
         let (kp, kp_source) = kp?;
         let (bounds, model) = resolved?;
         Some(TuneProblem {
+            friction: friction?,
+            law_defaulted,
             bounds,
             model,
             kp,
@@ -1104,7 +1245,13 @@ pub fn check_problem_within(
     );
     reject_decentralised_fields(&mut c, raw);
     let disturbance = disturbance_spec(&mut c, raw, dof, law);
-    let motors = motors_spec(&mut c, raw, dof, law);
+    let motors = motors_spec(
+        &mut c,
+        raw,
+        dof,
+        law,
+        urdf_facts(source.as_ref()).and_then(crate::robot::UrdfFacts::reductions),
+    );
 
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
@@ -1147,6 +1294,8 @@ pub fn check_problem_within(
         q_d.as_ref().and_then(|q| q.as_deref()),
         q0.as_deref(),
     );
+    explain_chain(&mut c, source.as_ref());
+    let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
     let resolved = resolve_robot(&mut c, source, limit, share);
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
@@ -1154,6 +1303,7 @@ pub fn check_problem_within(
         let (bounds, model) = resolved?;
         let gains = gains?;
         Some(CheckProblem {
+            friction: friction?,
             bounds,
             model,
             gains,
@@ -1255,22 +1405,26 @@ pub fn simulate_problem_within(
     if raw.q_d.is_none() {
         c.push("/q_d", "required: the target posture");
     }
-    let dof = raw.robot.as_ref().and_then(|r| {
-        crate::robot::model_robot(&r.model_fields())
-            .ok()
-            .map(|m| m.bare.dof())
-    });
+    let robot = raw
+        .robot
+        .as_ref()
+        .and_then(|r| crate::robot::model_robot(&r.model_fields()).ok());
+    let dof = robot.as_ref().map(|m| m.bare.dof());
     let RunFields {
         t_final,
         method,
-        viscous,
-        coulomb,
+        friction,
         samples,
         controller_rate,
         plant_payload,
         max_steps,
         time_limit,
-    } = run_fields(&mut c, raw, dof);
+    } = run_fields(
+        &mut c,
+        raw,
+        dof,
+        robot.as_ref().and_then(|m| m.urdf.as_ref()),
+    );
     // The rest (robot, controller, task) is a check problem.
     let mut rest = raw.clone();
     // Sound bounds of a URDF take seconds to a minute; simulate needs them only for
@@ -1312,14 +1466,17 @@ pub fn simulate_problem_within(
     let problem = (|| {
         let mut check = check?;
         let model = check.model.take()?;
+        let friction = friction?;
+        let (viscous, coulomb) = (friction.viscous.clone(), friction.coulomb.clone());
+        check.friction = friction;
         Some(SimulateProblem {
             check,
             model,
             settings: SimulationSettings {
                 t_final: t_final?,
                 method: method?,
-                viscous: viscous?,
-                coulomb: coulomb?,
+                viscous,
+                coulomb,
                 samples: samples?,
                 controller_rate: controller_rate?,
                 plant_payload: plant_payload?,
@@ -1337,8 +1494,7 @@ pub fn simulate_problem_within(
 struct RunFields {
     t_final: Option<f64>,
     method: Option<IntegratorChoice>,
-    viscous: Option<Vec<f64>>,
-    coulomb: Option<Vec<f64>>,
+    friction: Option<crate::problem::Friction>,
     samples: Option<usize>,
     controller_rate: Option<Option<f64>>,
     plant_payload: Option<Option<f64>>,
@@ -1346,7 +1502,12 @@ struct RunFields {
     time_limit: Option<std::time::Duration>,
 }
 
-fn run_fields(c: &mut Checker, raw: &RawRequest, dof: Option<usize>) -> RunFields {
+fn run_fields(
+    c: &mut Checker,
+    raw: &RawRequest,
+    dof: Option<usize>,
+    file: Option<&crate::robot::UrdfFacts>,
+) -> RunFields {
     let t_final = c.optional(
         "/t_final",
         raw.t_final,
@@ -1412,21 +1573,7 @@ fn run_fields(c: &mut Checker, raw: &RawRequest, dof: Option<usize>) -> RunField
             None
         }
     };
-    let friction = raw.friction.clone().unwrap_or_default();
-    let viscous = c.per_joint_or(
-        "/friction/viscous",
-        friction.viscous.as_ref(),
-        dof,
-        Sign::NonNegative,
-        0.0,
-    );
-    let coulomb = c.per_joint_or(
-        "/friction/coulomb",
-        friction.coulomb.as_ref(),
-        dof,
-        Sign::NonNegative,
-        0.0,
-    );
+    let friction = friction_of(c, raw, dof, file);
     let samples = match raw.samples {
         None => Some(sim_defaults::SAMPLES),
         Some(s) if s.fract() == 0.0 && (2.0..=100_000.0).contains(&s) => Some(s as usize),
@@ -1513,8 +1660,7 @@ fn run_fields(c: &mut Checker, raw: &RawRequest, dof: Option<usize>) -> RunField
     RunFields {
         t_final,
         method,
-        viscous,
-        coulomb,
+        friction,
         samples,
         controller_rate,
         plant_payload,
@@ -1549,7 +1695,6 @@ pub fn decentralised_problem(
     c.forbid("/tuning", &raw.tuning, why);
     c.forbid("/tau", &raw.tau, why);
     c.forbid("/required_margin", &raw.required_margin, why);
-    c.forbid("/friction", &raw.friction, why);
     reject_gravity_only_fields(&mut c, raw);
     c.forbid(
         "/controller_rate",
@@ -1774,10 +1919,18 @@ pub fn decentralised_problem(
         (Some(m), None) => Some(m.payload_mass),
         (None, None) => None,
     };
+    // The plant's friction: the request's, else the URDF's <dynamics> (issue #27).
+    let friction = friction_of(
+        &mut c,
+        raw,
+        model.as_ref().map(|m| m.bare.dof()),
+        model.as_ref().and_then(|m| m.urdf.as_ref()),
+    );
     let problem = (|| {
         let m = model?;
         let plant = m.bare.with_payload(plant_payload?).ok()?;
         Some(DecentralisedProblem {
+            friction: friction?,
             kind,
             variant,
             nominal: m.nominal(),
@@ -2063,14 +2216,14 @@ pub fn task_space_problem(
     let RunFields {
         t_final,
         method,
-        viscous,
-        coulomb,
+        friction,
         samples,
         controller_rate: _,
         plant_payload,
         max_steps,
         time_limit,
-    } = run_fields(&mut c, raw, dof);
+    } = run_fields(&mut c, raw, dof, urdf_facts(source.as_ref()));
+    let (viscous, coulomb) = friction.map(|f| (f.viscous, f.coulomb)).unzip();
     let method = method.map(|m| match m {
         IntegratorChoice::Dopri5 { rtol, atol } => crate::sim::Method::Dopri5 { rtol, atol },
         IntegratorChoice::Rk4 { dt } => crate::sim::Method::Rk4 {

@@ -191,6 +191,10 @@ pub struct Task<'a> {
     /// The joints' DC motors (Arimoto–Miyazaki Sec. 3); `None`: the torque is
     /// delivered.
     pub motors: Option<&'a arimoto::motors::Motors>,
+    /// The plant's joint friction (issue #27); `None`: none. Viscous friction is
+    /// the law's damping plus F_v exactly; Coulomb friction is what each law's
+    /// certificate says it covers.
+    pub friction: Option<&'a crate::problem::Friction>,
 }
 
 /// The closed loop a law's torque and Lyapunov function are evaluated on.
@@ -336,6 +340,7 @@ mod tests {
                 required_margin: 0.1,
                 disturbance: None,
                 motors: None,
+                friction: None,
             };
             let report = gains.certificate(&task);
             assert_eq!(report.law, law.name());

@@ -43,9 +43,12 @@ pub struct TrackingSettings {
     pub max_steps: usize,
     /// Deadline and cancellation.
     pub limit: WorkLimit,
+    /// The plant's viscous and (smoothed) Coulomb friction per joint (empty: none).
+    pub viscous: Vec<f64>,
+    pub coulomb: Vec<f64>,
 }
 
-/// Simulates `controller` on the rigid `plant` (torque delivered, no friction) from
+/// Simulates `controller` on the `plant` (torque delivered, the settings' friction) from
 /// rest at `q0`, telling every observer what happens. The RK4 step must satisfy
 /// |λ|·δ ≤ 2.785 for the loop's fastest pole λ ([`rk4_step_limit`]); a run whose
 /// step does not ends `Diverged`.
@@ -67,7 +70,11 @@ pub fn simulate_tracking(
         },
     };
     let run = closed_loop::run(
-        &Plant::rigid(plant),
+        &Plant {
+            viscous: &settings.viscous,
+            coulomb: &settings.coulomb,
+            ..Plant::rigid(plant)
+        },
         controller,
         q0,
         &engine,

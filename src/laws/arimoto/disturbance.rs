@@ -12,11 +12,15 @@
 //!   Its part of d is (m − m̂)γ(θ₀), its part of g is (m − m̂)(γ(θ) − γ(θ₀)), and
 //!   ‖γ(θ) − γ(θ₀)‖ ≤ L_γ‖e‖ with L_γ ≥ sup‖∂γ/∂θ‖₂ (mean value theorem on the
 //!   segment). [`unit_payload_gravity_lipschitz`] proves such an L_γ below;
-//! - **friction**, joint by joint φᵢ(θ̇ᵢ): viscous F_v,ᵢθ̇ᵢ and Coulomb as the
-//!   simulator models it, F_c,ᵢ tanh(θ̇ᵢ/v_s). Each is 0 at θ̇ᵢ = 0, has the sign of
-//!   θ̇ᵢ (it dissipates: θ̇ᵀφ ≥ 0) and |φᵢ| ≤ (F_v,ᵢ + F_c,ᵢ/v_s)|θ̇ᵢ|, so
-//!   ‖φ‖ ≤ k_f‖θ̇‖ with k_f = maxᵢ(F_v,ᵢ + F_c,ᵢ/v_s), no bias. True sign friction,
-//!   discontinuous at θ̇ = 0, has no bound of the form (21) and is not covered;
+//! - **viscous friction**, joint by joint φᵢ = F_v,ᵢθ̇ᵢ (the request's `friction`,
+//!   or a URDF's `<dynamics damping>`, issue #27): 0 at θ̇ᵢ = 0, of the sign of θ̇ᵢ (it
+//!   dissipates: θ̇ᵀφ ≥ 0), ‖φ‖ ≤ k_f‖θ̇‖ with k_f = maxᵢ F_v,ᵢ, no bias. Coulomb
+//!   friction, ±F_c at any speed however small (and anywhere in [−F_c, F_c] at rest),
+//!   has no bound of the form (21) and is not covered: the PID's certificate is
+//!   withheld under it (`arimoto.coulomb_friction`), and the PD's converges to within
+//!   F_c,ᵢ/bᵢ ([`super::pd_coulomb_offset`]). (Until issue #27 the simulator's
+//!   smoothed F_c·tanh(θ̇/v_s) entered here with F_c/v_s in k_f: a bound of the
+//!   simulated plant, not of the arm, and at v_s = 1e-3 rad/s one no gains met.)
 //! - **the user's own constants**: a bias b (into d) and k₁, k₂ of (21)
 //!   (‖g‖ ≤ k₁‖e‖ + k₂‖p‖), taken as the user's claim on the region reported below.
 //!   Since ‖p‖ = ‖Rθ̇‖ ≤ λ_max{M}‖θ̇‖, k₂ adds k₂λ_max{M} to the velocity constant.
@@ -88,9 +92,6 @@ use crate::gains::min_entry;
 use crate::model::{JointKind, Model};
 use crate::report::{AlphaLimit, Condition, StabilityReport};
 
-/// The smoothing velocity of the simulator's Coulomb friction, rad/s.
-use crate::sim::COULOMB_SMOOTHING;
-
 /// The disturbance of a request, resolved into the constants of (21) and the biases
 /// the start is checked at.
 #[derive(Debug, Clone, PartialEq)]
@@ -128,9 +129,8 @@ pub struct DisturbanceSpec {
     pub k2: f64,
     /// A constant bias torque on the plant, N m per joint (empty: none).
     pub bias: Vec<f64>,
-    /// Viscous and (smoothed) Coulomb friction, per joint (empty: none).
+    /// The plant's viscous friction F_v, per joint (empty: none).
     pub viscous: Vec<f64>,
-    pub coulomb: Vec<f64>,
 }
 
 impl DisturbanceSpec {
@@ -140,7 +140,6 @@ impl DisturbanceSpec {
             && self.k2 == 0.0
             && self.bias.iter().all(|b| *b == 0.0)
             && self.viscous.iter().all(|b| *b == 0.0)
-            && self.coulomb.iter().all(|b| *b == 0.0)
     }
 }
 
@@ -227,16 +226,10 @@ pub fn resolve(
             spec.k2 * lambda_max
         ));
     }
-    let joints = spec.viscous.len().max(spec.coulomb.len());
-    let k_friction = (0..joints)
-        .map(|i| {
-            spec.viscous.get(i).copied().unwrap_or(0.0)
-                + spec.coulomb.get(i).copied().unwrap_or(0.0) / COULOMB_SMOOTHING
-        })
-        .fold(0.0, f64::max);
+    let k_friction = spec.viscous.iter().copied().fold(0.0, f64::max);
     if k_friction > 0.0 {
         parts.push(format!(
-            "friction (viscous F_v, and Coulomb as simulated, F_c·tanh(q̇/{COULOMB_SMOOTHING:e})): k_f = maxᵢ(F_v,ᵢ + F_c,ᵢ/v_s) = {k_friction:.6e} N m s/rad; it dissipates, so it enters the cross term only (sign friction itself has no bound (21))"
+            "viscous friction: k_f = maxᵢ F_v,ᵢ = {k_friction:.6e} N m s/rad; it dissipates, so it enters the cross term only (Coulomb friction has no bound (21): not part of this)"
         ));
     }
     let n = spec

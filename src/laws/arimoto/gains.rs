@@ -176,6 +176,15 @@ impl Controller for Pid {
             super::motors::certify(&mut report, &self.0, m);
         }
         super::push_start_torque(&mut report, &self.0, task);
+        if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {
+            report.block(
+                "arimoto.coulomb_friction",
+                format!(
+                    "not certified: the plant has Coulomb friction (F_c = {:?} N m); Arimoto–Miyazaki's PID theorem needs the disturbance bounded as (21), ‖g‖ ≤ k₁‖e‖ + k₂‖p‖, which a torque of ±F_c that does not vanish at rest is not (the integral then hunts for the target; stick–slip is possible). pd_gravity_compensation is certified to within |eᵢ| ≤ F_c,ᵢ/bᵢ of the target; give friction.coulomb 0 if the drives compensate it",
+                    f.coulomb
+                ),
+            );
+        }
         report
     }
 
@@ -201,6 +210,9 @@ impl Controller for Pd {
             super::motors::certify(&mut report, &self.0, m);
         }
         super::push_start_torque(&mut report, &self.0, task);
+        if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {
+            super::pd_coulomb_offset(&mut report, &gains, f);
+        }
         report
     }
 

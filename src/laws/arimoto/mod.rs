@@ -142,6 +142,38 @@ pub fn push_start_torque(
     ));
 }
 
+/// PD with exact gravity compensation under Coulomb friction (issue #27): with
+/// φ_c(θ̇) ∈ F_c·Sign(θ̇) (set-valued at rest) and viscous friction F_v, the energy
+/// V = ½θ̇ᵀMθ̇ + ½eᵀBe has V̇ = −θ̇ᵀ(A + F_v)θ̇ − θ̇ᵀφ_c ≤ −θ̇ᵀAθ̇ (friction
+/// dissipates), so by LaSalle's principle for the Filippov solutions the arm comes
+/// to rest in the largest invariant set of {θ̇ = 0}: at rest Mθ̈ = −Be − φ_c with
+/// φ_c,ᵢ ∈ [−F_c,ᵢ, F_c,ᵢ], which stays at rest exactly when |bᵢeᵢ| ≤ F_c,ᵢ. So the
+/// PD converges to within |eᵢ| ≤ F_c,ᵢ/bᵢ of the target, not to it: the domain
+/// says so (static friction holds the arm wherever the spring force is below it).
+/// The simulated plant's smoothed F_c·tanh(q̇/v_s) is viscous near rest and creeps
+/// on towards e = 0, more slowly than the real arm stops.
+pub fn pd_coulomb_offset(
+    report: &mut StabilityReport,
+    gains: &GravityCompensatedGains,
+    friction: &crate::problem::Friction,
+) {
+    let offset: Vec<f64> = friction
+        .coulomb
+        .iter()
+        .zip(&gains.kp)
+        .map(|(fc, b)| fc / b)
+        .collect();
+    report.domain = format!(
+        "{}; under the plant's Coulomb friction the arm comes to rest within |q_i − q_d,i| ≤ F_c,i/b_i = [{}] rad of the target (not at it): static friction holds it wherever the spring force is below F_c",
+        report.domain,
+        offset
+            .iter()
+            .map(|o| crate::text::num(*o))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+}
+
 /// The largest α for which the sufficient form of (34) holds on Ω (module docs).
 pub fn alpha_upper(kd: &[f64], lambda_max: f64, k_m: f64) -> f64 {
     let a_min = min_entry(kd);

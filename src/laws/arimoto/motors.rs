@@ -79,6 +79,8 @@ pub struct MotorsReport {
     pub torque_constant: Vec<f64>,
     /// N, motor turns per joint turn.
     pub gear_ratio: Vec<f64>,
+    /// `request`, `urdf` (its transmissions' reductions) or `default` (1).
+    pub gear_ratio_source: &'static str,
     /// ζ = (N K)²/R, N m s/rad per joint: the back-EMF's damping.
     pub back_emf_damping: Vec<f64>,
     /// γ = N K/R, N m/V per joint: v = τ_c/γ.
@@ -98,6 +100,7 @@ impl Motors {
             inductance: self.inductance.clone(),
             torque_constant: self.torque_constant.clone(),
             gear_ratio: self.gear_ratio.clone(),
+            gear_ratio_source: self.gear_ratio_source,
             back_emf_damping: self.back_emf_damping(),
             voltage_gain: self.voltage_gain(),
             rotor_inertia: self.rotor_inertia.clone(),
@@ -197,6 +200,9 @@ pub struct Motors {
     /// J_m,k, kg m²: the rotor's inertia about its own axis (default 0; typical
     /// 1e-6–1e-3). The joint sees N_k²J_m,k on M's diagonal (`reflected_inertia`).
     pub rotor_inertia: Vec<f64>,
+    /// Where `gear_ratio` came from: `request`, `urdf` (the `<transmission>`s'
+    /// `mechanicalReduction`, issue #27, 1 where a joint has none) or `default` (1).
+    pub gear_ratio_source: &'static str,
 }
 
 impl Motors {
@@ -327,6 +333,7 @@ mod tests {
             torque_constant: vec![0.1],
             gear_ratio: vec![50.0],
             rotor_inertia: vec![2e-5],
+            gear_ratio_source: "request",
         };
         assert!((m.back_emf_damping()[0] - 12.5).abs() < 1e-12);
         // N²J_m = 2500·2e-5 = 0.05 kg m².

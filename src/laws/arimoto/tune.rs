@@ -115,6 +115,9 @@ pub struct GravityTuneTask<'a> {
     pub tau: f64,
     /// The certified payload range, kg (its ends are the `plants`).
     pub payload_range: [f64; 2],
+    /// The plants' joint friction (issue #27): simulated, and the certificate's
+    /// ([`crate::laws::Task::friction`]); `None`: none.
+    pub friction: Option<&'a crate::problem::Friction>,
 }
 
 /// One candidate: its free parameters, gains, certificate and simulated figures.
@@ -330,6 +333,7 @@ fn certificate(
         required_margin: margin,
         disturbance: task.disturbance,
         motors: task.motors,
+        friction: task.friction,
     };
     let mut report = controller(law, gains).certificate(&law_task);
     // The PID's certificate covers a payload range its disturbance bounds; PD's
@@ -384,8 +388,12 @@ fn verify(
             q0: task.q0.to_vec(),
             tau: task.tau,
             u_max: Some(task.u_max.to_vec()),
-            viscous: vec![0.0; n],
-            coulomb: vec![0.0; n],
+            viscous: task
+                .friction
+                .map_or_else(|| vec![0.0; n], |f| f.viscous.clone()),
+            coulomb: task
+                .friction
+                .map_or_else(|| vec![0.0; n], |f| f.coulomb.clone()),
             bias: task
                 .disturbance
                 .map_or_else(Vec::new, |d| d.plant_bias.clone()),

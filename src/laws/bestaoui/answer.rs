@@ -34,6 +34,8 @@ fn run(
         dt: p.dt,
         max_steps: 20_000_000,
         limit: limit.clone(),
+        viscous: p.friction.viscous.clone(),
+        coulomb: p.friction.coulomb.clone(),
     };
     let r = simulate_tracking(
         &p.plant,
@@ -74,6 +76,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
     let mut notes = vec![
         "Bestaoui's theorem (Sec. 5) bounds the error on [0, t_f] for a μ above a μ₀ and initial errors in a ball, both with constants the paper does not define: gaintune issues no certificate for these laws; `stability` gives what can be computed, and the verification shows what the run did".to_string(),
     ];
+    notes.extend(p.friction.note());
     let motion = match PointToPoint::new(&p.q0, &p.q_d, &p.v_max, &p.a_max) {
         Ok(m) => m,
         // Validation made every number finite and positive, so this does not happen;
@@ -98,6 +101,8 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
         oscillation_weight: p.oscillation_weight,
         u_max: p.u_max.clone(),
         limit: limit.clone(),
+        viscous: &p.friction.viscous,
+        coulomb: &p.friction.coulomb,
     };
     let mut pole_tuning = None;
     let pole = match p.pole {
@@ -208,6 +213,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
         certified: false,
         reasons,
         joints: p.nominal.joint_names(),
+        tip: p.nominal.tip_name.clone(),
         source: p.source.clone(),
         motion: DecentralisedMotion {
             q0: p.q0.clone(),

@@ -296,6 +296,8 @@ mod tests {
                 dt: 0.0025,
                 max_steps: 1_000_000,
                 limit: WorkLimit::none(),
+                viscous: Vec::new(),
+                coulomb: Vec::new(),
             };
             let run = simulate_tracking(&model, &mut c, &r.q0, &settings, &mut [&mut norms]);
             assert_eq!(run.status, crate::sim::tracking::TrackingStatus::Finished);

@@ -131,6 +131,8 @@ impl Study {
             dt: self.dt,
             max_steps: 10_000_000,
             limit: WorkLimit::none(),
+            viscous: Vec::new(),
+            coulomb: Vec::new(),
         };
         let run = simulate_tracking(
             &plant,
@@ -179,6 +181,8 @@ impl Study {
             oscillation_weight: 1.0,
             u_max: None,
             limit: WorkLimit::none(),
+            viscous: &[],
+            coulomb: &[],
         };
         Ok(problem.tune(lo, hi, grid))
     }

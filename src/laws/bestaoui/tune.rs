@@ -60,6 +60,9 @@ pub struct PoleProblem<'a> {
     /// fastest pole of the range usually wins.
     pub u_max: Option<Vec<f64>>,
     pub limit: WorkLimit,
+    /// The plant's friction per joint (empty: none).
+    pub viscous: &'a [f64],
+    pub coulomb: &'a [f64],
 }
 
 /// TV(E) − (2 max E − E(0) − E(T)) (module doc).
@@ -90,6 +93,8 @@ impl PoleProblem<'_> {
             dt: self.dt,
             max_steps: 10_000_000,
             limit: self.limit.clone(),
+            viscous: self.viscous.to_vec(),
+            coulomb: self.coulomb.to_vec(),
         };
         let run = simulate_tracking(
             self.plant,

@@ -38,12 +38,46 @@ impl Controller for SaturatedPidGains {
         LawName::SaturatedPid
     }
 
+    /// The certificate of the loop: with viscous friction F_v on the plant
+    /// (issue #27), M q̈ + C q̇ + g = u − F_v q̇ is this law with K_D + F_v exactly, so
+    /// the conditions are those gains'; Coulomb friction has no place in Kasac's
+    /// Lyapunov argument (a discontinuous torque that does not vanish at rest, which
+    /// the integral of a saturated error need not overcome in finite time), and
+    /// withholds the certificate (`kasac.coulomb_friction`).
     fn certificate(&self, task: &Task<'_>) -> StabilityReport {
-        super::check::certificate_for_task(self, task)
+        let mut report = super::check::certificate_for_task(&self.with_friction(task), task);
+        if let Some(f) = task.friction {
+            if f.has_viscous() {
+                report.notes.push(format!(
+                    "the plant's viscous friction adds to K_D: the conditions are the loop's, K_D + F_v = {:?}",
+                    self.with_friction(task).kd
+                ));
+            }
+            if f.has_coulomb() {
+                report.block(
+                    "kasac.coulomb_friction",
+                    format!(
+                        "not certified: the plant has Coulomb friction (F_c = {:?} N m), which Kasac's theorem does not cover (it assumes no friction; a torque of ±F_c that does not vanish at rest has no bound of the form its proof needs); give friction.coulomb 0 if the drives compensate it",
+                        f.coulomb
+                    ),
+                );
+            }
+        }
+        report
     }
 
     fn complete(&self, report: &mut StabilityReport, task: &Task<'_>) {
-        super::check::complete(self, report, task);
+        super::check::complete(&self.with_friction(task), report, task);
+        // The nearest certified gains are the loop's: the controller's K_D is theirs
+        // less the plant's viscous friction.
+        if let (Some(f), Some(fields)) = (task.friction, report.kasac.as_mut())
+            && f.has_viscous()
+            && let Some(n) = fields.nearest_certified.as_mut()
+        {
+            for (kd, fv) in n.kd.iter_mut().zip(&f.viscous) {
+                *kd = (*kd - fv).max(0.0);
+            }
+        }
     }
 
     fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
@@ -156,4 +190,22 @@ fn potential_difference(model: &Model, q_d: &[f64], q: &[f64]) -> f64 {
         }
     }
     total
+}
+
+impl SaturatedPidGains {
+    /// The loop's gains: K_D + F_v with the task's viscous friction (itself without).
+    fn with_friction(&self, task: &Task<'_>) -> Self {
+        match task.friction.filter(|f| f.has_viscous()) {
+            None => self.clone(),
+            Some(f) => Self {
+                kd: self
+                    .kd
+                    .iter()
+                    .enumerate()
+                    .map(|(i, k)| k + f.viscous.get(i).copied().unwrap_or(0.0))
+                    .collect(),
+                ..self.clone()
+            },
+        }
+    }
 }

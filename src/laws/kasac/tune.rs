@@ -32,6 +32,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         required_margin: crate::problem::DEFAULT_REQUIRED_MARGIN,
         disturbance: None,
         motors: None,
+        friction: Some(&p.friction),
     }
 }
 

@@ -868,6 +868,7 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
         certified: false,
         reasons,
         joints: p.nominal.joint_names(),
+        tip: p.nominal.tip_name.clone(),
         source: p.source.clone(),
         axes: p.target.axes.clone(),
         y_d: p.target.y_d.clone(),

@@ -97,8 +97,10 @@ impl Tree<'_> {
             .unwrap_or(self.root)
     }
 
-    /// The admissible chain ends with their counts (rule 1–2), in no order.
-    fn ends(&self) -> Vec<ChainEnd> {
+    /// The admissible chain ends with their counts (rule 1–2), in no order; with
+    /// `grippers`, the ends through gripper joints too (not those through a mimic,
+    /// floating or planar joint, which no chain can have).
+    fn ends(&self, grippers: bool) -> Vec<ChainEnd> {
         // Depth-first from the root: (link, revolute, prismatic, any movable
         // non-gripper joint above).
         let mut out = Vec::new();
@@ -108,7 +110,7 @@ impl Tree<'_> {
                 let j = &self.robot.joints[ji];
                 let c = self.child_of(ji);
                 let r = role(j);
-                let gripper = r != Role::Fixed && arm_above && gripper_named(&j.name);
+                let gripper = !grippers && r != Role::Fixed && arm_above && gripper_named(&j.name);
                 if r == Role::Barrier || gripper {
                     continue;
                 }
@@ -135,20 +137,45 @@ impl Tree<'_> {
     /// joint.
     pub fn choose(&self) -> Option<ChainChoice> {
         let name = |l: usize| self.robot.links[l].name.as_str();
-        let mut ends = self.ends();
-        ends.sort_by(|a, b| {
+        let rank = |a: &ChainEnd, b: &ChainEnd| {
             b.revolute
                 .cmp(&a.revolute)
                 .then(a.prismatic.cmp(&b.prismatic))
                 .then_with(|| name(a.link).as_bytes().cmp(name(b.link).as_bytes()))
-        });
-        let best = ends.first()?.clone();
+        };
+        let best = self.ends(false).into_iter().min_by(rank)?;
         let tip = self.flange_below(best.link).unwrap_or(best.link);
+        // The other ends a user could name: those off the chosen chain (not the
+        // links it passes), grippers' included, best first.
+        let on_chain = self.path_links(tip);
+        let mut others: Vec<ChainEnd> = self
+            .ends(true)
+            .into_iter()
+            .filter(|e| !on_chain.contains(&e.link))
+            .collect();
+        others.sort_by(rank);
         Some(ChainChoice {
             tip,
             end: best.link,
-            others: ends.into_iter().skip(1).collect(),
+            others,
         })
+    }
+
+    /// The links on the path from the root to `link`, both included.
+    fn path_links(&self, mut link: usize) -> Vec<usize> {
+        let mut out = vec![link];
+        for _ in 0..self.robot.joints.len() {
+            let Some(ji) = self.parent_joint[link] else {
+                break;
+            };
+            link = self
+                .link_index
+                .get(self.robot.joints[ji].parent.link.as_str())
+                .copied()
+                .unwrap_or(self.root);
+            out.push(link);
+        }
+        out
     }
 
     /// A link named like a flange (rule 3) hanging from `link` through fixed joints
