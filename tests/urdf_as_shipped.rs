@@ -230,7 +230,7 @@ fn viscous_friction_is_the_loops_damping_in_kasacs_certificate() {
         let mut r = json!({
             "robot": {"bounds": {"dof": 2, "lambda_max": 1.33, "k_c": 0.7, "k_g": 75.46}},
             "controller": {"kp": 500, "kd": kd, "ki": 900},
-            "q_d": [0.7853981633974483, 1.0471975511965976]
+            "q_d": common::KASAC_Q_D
         });
         if let Some(f) = friction {
             r["friction"] = json!({"viscous": f});
