@@ -615,6 +615,17 @@ enum UrdfEdit {
     DeleteElement(Index),
     DuplicateElement(Index),
     Truncate(Index),
+    /// Issue #27's forms: an attribute's name given a namespace prefix (declared or
+    /// not), as Drake's `drake:acceleration`.
+    PrefixAttribute(usize, bool),
+    /// An element's name given a prefix (`<drake:joint>`), its closing tag too.
+    PrefixElement(usize),
+    /// A joint's `<axis xyz>` set to zero (a fixed joint's means nothing).
+    ZeroAxis(usize),
+    /// A `<limit>`'s lower or upper (or both) removed, as ODRI's double pendulum.
+    DropLimitEnd(usize, usize),
+    /// `<dynamics damping friction>` or a `<transmission>` with a reduction added.
+    AddJointFacts(usize, usize),
 }
 
 fn urdf_edit() -> impl Strategy<Value = UrdfEdit> {
@@ -624,8 +635,29 @@ fn urdf_edit() -> impl Strategy<Value = UrdfEdit> {
         2 => any::<Index>().prop_map(UrdfEdit::DeleteElement),
         2 => any::<Index>().prop_map(UrdfEdit::DuplicateElement),
         1 => any::<Index>().prop_map(UrdfEdit::Truncate),
+        2 => (any::<usize>(), any::<bool>()).prop_map(|(a, d)| UrdfEdit::PrefixAttribute(a, d)),
+        2 => any::<usize>().prop_map(UrdfEdit::PrefixElement),
+        2 => any::<usize>().prop_map(UrdfEdit::ZeroAxis),
+        2 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| UrdfEdit::DropLimitEnd(a, b)),
+        2 => (any::<usize>(), any::<usize>()).prop_map(|(a, b)| UrdfEdit::AddJointFacts(a, b)),
     ]
 }
+
+/// What [`UrdfEdit::AddJointFacts`] inserts after a joint's opening tag, or before
+/// the closing `</robot>` (a transmission of the first joint).
+const JOINT_FACTS: &[&str] = &[
+    r#"<dynamics damping="0.5" friction="0.2"/>"#,
+    r#"<dynamics damping="NaN"/>"#,
+    r#"<dynamics friction="-1"/>"#,
+    r#"<dynamics damping="1e300" friction="inf"/>"#,
+    "<!-- a comment --><![CDATA[ text ]]>",
+];
+const TRANSMISSIONS: &[&str] = &[
+    r#"<transmission name="t"><type>transmission_interface/SimpleTransmission</type><joint name="JOINT"><hardwareInterface>EffortJointInterface</hardwareInterface></joint><actuator name="m"><mechanicalReduction>100</mechanicalReduction></actuator></transmission>"#,
+    r#"<transmission name="t"><joint name="JOINT"/><mechanicalReduction>reduction</mechanicalReduction></transmission>"#,
+    r#"<transmission name="t"><joint name="ghost"/><mechanicalReduction>1e300</mechanicalReduction></transmission>"#,
+    r#"<transmission name="t"><joint name="JOINT"/><joint name="JOINT"/><mechanicalReduction>-5</mechanicalReduction></transmission>"#,
+];
 
 /// Byte spans of number tokens inside attribute values.
 fn number_tokens(text: &str) -> Vec<(usize, usize)> {
@@ -699,6 +731,10 @@ fn apply_urdf(text: &mut String, e: &UrdfEdit) {
     let pick = |spans: Vec<(usize, usize)>, i: &Index| -> Option<(usize, usize)> {
         (!spans.is_empty()).then(|| spans[i.index(spans.len())])
     };
+    // The new edits (issue #27) carry a plain seed, so a test can aim them.
+    let nth = |spans: Vec<(usize, usize)>, i: &usize| -> Option<(usize, usize)> {
+        (!spans.is_empty()).then(|| spans[i % spans.len()])
+    };
     match e {
         UrdfEdit::Number(which, token) => {
             if let Some((a, b)) = pick(number_tokens(text), which) {
@@ -728,6 +764,82 @@ fn apply_urdf(text: &mut String, e: &UrdfEdit) {
             }
             text.truncate(at);
         }
+        UrdfEdit::PrefixAttribute(which, declared) => {
+            if let Some((a, _)) = nth(attributes(text), which) {
+                // `a` is the space before the name.
+                text.insert_str(a + 1, "drake:");
+                if *declared && let Some(at) = text.find("<robot ") {
+                    text.insert_str(at + 7, r#"xmlns:drake="http://drake.mit.edu" "#);
+                }
+            }
+        }
+        UrdfEdit::PrefixElement(which) => {
+            if let Some((a, b)) = nth(elements(text), which) {
+                let element = text[a..b].to_string();
+                let name_len = element[1..]
+                    .find(|c: char| c.is_whitespace() || c == '>' || c == '/')
+                    .unwrap_or(element.len() - 1);
+                let name = element[1..1 + name_len].to_string();
+                let renamed = element
+                    .replacen(&format!("<{name}"), &format!("<x:{name}"), 1)
+                    .replace(&format!("</{name}>"), &format!("</x:{name}>"));
+                text.replace_range(a..b, &renamed);
+            }
+        }
+        UrdfEdit::ZeroAxis(which) => {
+            let axes: Vec<(usize, usize)> = text
+                .match_indices("<axis xyz=\"")
+                .filter_map(|(i, m)| {
+                    let from = i + m.len();
+                    text[from..].find('"').map(|e| (from, from + e))
+                })
+                .collect();
+            if let Some((a, b)) = nth(axes, which) {
+                text.replace_range(a..b, "0 0 0");
+            }
+        }
+        UrdfEdit::DropLimitEnd(which, end) => {
+            let limits: Vec<(usize, usize)> = text
+                .match_indices("<limit ")
+                .filter_map(|(i, _)| text[i..].find("/>").map(|e| (i, i + e + 2)))
+                .collect();
+            if let Some((a, b)) = nth(limits, which) {
+                let mut limit = text[a..b].to_string();
+                let drop: &[&str] = match end % 3 {
+                    0 => &["lower"],
+                    1 => &["upper"],
+                    _ => &["lower", "upper"],
+                };
+                for key in drop {
+                    if let Some(k) = limit.find(&format!(" {key}=\"")) {
+                        if let Some(e) = limit[k + key.len() + 3..].find('"') {
+                            limit.replace_range(k..k + key.len() + 4 + e, "");
+                        }
+                    }
+                }
+                text.replace_range(a..b, &limit);
+            }
+        }
+        UrdfEdit::AddJointFacts(which, what) => {
+            let joints: Vec<usize> = text
+                .match_indices("<joint ")
+                .filter_map(|(i, _)| text[i..].find('>').map(|e| i + e + 1))
+                .collect();
+            let Some((at, _)) = nth(joints.iter().map(|&i| (i, i)).collect(), which) else {
+                return;
+            };
+            let k = what % (JOINT_FACTS.len() + TRANSMISSIONS.len());
+            if k < JOINT_FACTS.len() {
+                text.insert_str(at, JOINT_FACTS[k]);
+            } else if let (Some(end), Some(name)) = (
+                text.rfind("</robot>"),
+                text[..at]
+                    .rfind("name=\"")
+                    .and_then(|n| text[n + 6..].find('"').map(|e| text[n + 6..n + 6 + e].to_string())),
+            ) {
+                text.insert_str(end, &TRANSMISSIONS[k - JOINT_FACTS.len()].replace("JOINT", &name));
+            }
+        }
     }
 }
 
@@ -749,11 +861,25 @@ fn model_is_finite(m: &gaintune::model::Model) -> bool {
 }
 
 fn exercise_urdf(text: &str, gravity: Vector3<f64>) -> Result<(), TestCaseError> {
-    match model_from_urdf(text, None, gravity) {
-        Ok(m) => prop_assert!(
-            model_is_finite(&m),
-            "a loaded model has a non-finite number"
-        ),
+    match gaintune::model::urdf::read_urdf(text, None, gravity) {
+        Ok(u) => {
+            prop_assert!(
+                model_is_finite(&u.model),
+                "a loaded model has a non-finite number"
+            );
+            // What the file says is read finite and of its sign, or not at all.
+            prop_assert!(
+                u.joints.iter().all(|j| j.damping.is_finite()
+                    && j.damping >= 0.0
+                    && j.friction.is_finite()
+                    && j.friction >= 0.0
+                    && j.reduction.is_none_or(|r| r.is_finite() && r > 0.0)
+                    && j.effort.is_none_or(|e| e.is_finite() && e > 0.0)),
+                "a joint fact out of range: {:?}",
+                u.joints
+            );
+            prop_assert_eq!(u.joints.len(), u.model.dof());
+        }
         Err(e) => prop_assert!(!e.to_string().trim().is_empty(), "empty URDF error"),
     }
     for options in [
@@ -817,4 +943,23 @@ fn the_urdf_mutators_find_what_they_mutate() {
     }
     let tokens = number_tokens(r#"<a xyz="0 -1.5 2e-3" name="l2"/>"#);
     assert_eq!(tokens.len(), 3, "{tokens:?}");
+    // Issue #27's mutators change what they aim at.
+    for e in [
+        UrdfEdit::PrefixAttribute(0, false),
+        UrdfEdit::PrefixElement(0),
+        UrdfEdit::ZeroAxis(0),
+        UrdfEdit::DropLimitEnd(0, 2),
+        UrdfEdit::AddJointFacts(0, 0),
+        UrdfEdit::AddJointFacts(0, JOINT_FACTS.len()),
+    ] {
+        let mut text = ARM3.to_string();
+        apply_urdf(&mut text, &e);
+        assert_ne!(text, ARM3, "{e:?}");
+        exercise_urdf(&text, Vector3::new(0.0, 0.0, -9.81)).expect("no panic");
+    }
+    // A declared and an undeclared prefix both load, as urdfdom reads them.
+    let mut text = ARM3.to_string();
+    apply_urdf(&mut text, &UrdfEdit::PrefixAttribute(0, false));
+    assert!(text.contains("drake:"));
+    assert!(model_from_urdf(&text, Some("tool"), Vector3::new(0.0, 0.0, -9.81)).is_ok());
 }
