@@ -833,11 +833,16 @@ fn apply_urdf(text: &mut String, e: &UrdfEdit) {
                 text.insert_str(at, JOINT_FACTS[k]);
             } else if let (Some(end), Some(name)) = (
                 text.rfind("</robot>"),
-                text[..at]
-                    .rfind("name=\"")
-                    .and_then(|n| text[n + 6..].find('"').map(|e| text[n + 6..n + 6 + e].to_string())),
+                text[..at].rfind("name=\"").and_then(|n| {
+                    text[n + 6..]
+                        .find('"')
+                        .map(|e| text[n + 6..n + 6 + e].to_string())
+                }),
             ) {
-                text.insert_str(end, &TRANSMISSIONS[k - JOINT_FACTS.len()].replace("JOINT", &name));
+                text.insert_str(
+                    end,
+                    &TRANSMISSIONS[k - JOINT_FACTS.len()].replace("JOINT", &name),
+                );
             }
         }
     }

@@ -290,3 +290,34 @@ fn the_default_law_hints_at_gravity_compensation_when_it_fails_on_torque() {
         r.notes
     );
 }
+
+/// Under Coulomb friction the PD comes to rest anywhere within |eᵢ| ≤ F_c,ᵢ/bᵢ, where
+/// it commands ĝ(q) − Be: with a torque limit, that rest torque is checked over the
+/// whole rest box (interval gravity + F_c), not only at q_d.
+#[test]
+fn the_pds_rest_torque_under_coulomb_friction_is_checked_over_its_rest_box() {
+    let request = |u_max: serde_json::Value| {
+        json!({
+            "robot": quick(&corpus(Z1)),
+            "controller": {"law": "pd_gravity_compensation", "kp": 100, "kd": 10},
+            "q_d": [0.2, 1.0, -1.0, 0.1, 0.1, 0.1], "q0": [0.1, 0.9, -0.9, 0.0, 0.0, 0.0],
+            "u_max": u_max
+        })
+    };
+    let r = check(request(json!([30, 60, 30, 30, 30, 30])));
+    let c = r
+        .stability
+        .conditions
+        .iter()
+        .find(|c| c.id == "arimoto.pd_rest_torque_within_limit")
+        .expect("the rest torque condition");
+    assert!(c.holds, "{c:?}");
+    let holding = r
+        .stability
+        .conditions
+        .iter()
+        .find(|c| c.id == "torque.holding_at_target")
+        .expect("statics");
+    // The rest box asks more than the target alone: gravity there plus F_c.
+    assert!(c.rhs > holding.rhs, "{} vs {}", c.rhs, holding.rhs);
+}

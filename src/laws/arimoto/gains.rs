@@ -211,7 +211,7 @@ impl Controller for Pd {
         }
         super::push_start_torque(&mut report, &self.0, task);
         if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {
-            super::pd_coulomb_offset(&mut report, &gains, f);
+            super::pd_coulomb_offset(&mut report, &gains, f, task);
         }
         report
     }

@@ -152,10 +152,17 @@ pub fn push_start_torque(
 /// says so (static friction holds the arm wherever the spring force is below it).
 /// The simulated plant's smoothed F_c·tanh(q̇/v_s) is viscous near rest and creeps
 /// on towards e = 0, more slowly than the real arm stops.
+///
+/// With a torque limit, the arm may come to rest anywhere in that box, where the
+/// law commands ĝ(q) − Be with |bᵢeᵢ| ≤ F_c,ᵢ: so |τᵢ| ≤ sup_box |ĝᵢ| + F_c,ᵢ, with
+/// the supremum from the interval gravity over the box (`gravity_generic` over
+/// [`crate::model::scalar::Interval`], outward rounded), which must be within u_max
+/// (`arimoto.pd_rest_torque_within_limit`; on bounds alone g_max,ᵢ + F_c,ᵢ).
 pub fn pd_coulomb_offset(
     report: &mut StabilityReport,
     gains: &GravityCompensatedGains,
     friction: &crate::problem::Friction,
+    task: &crate::laws::Task<'_>,
 ) {
     let offset: Vec<f64> = friction
         .coulomb
@@ -163,6 +170,38 @@ pub fn pd_coulomb_offset(
         .zip(&gains.kp)
         .map(|(fc, b)| fc / b)
         .collect();
+    if let (Some(u_max), Some(q_d)) = (task.u_max, task.q_d) {
+        use crate::model::scalar::Interval;
+        let rest: Option<Vec<f64>> = match (task.model, task.bounds.gravity_torque_max()) {
+            (Some(m), _) => {
+                let model = m.robot.nominal();
+                let boxed: Vec<Interval> = q_d
+                    .iter()
+                    .zip(&offset)
+                    .map(|(q, o)| Interval::new(q - o, q + o))
+                    .collect();
+                let g = crate::model::dynamics::gravity_generic(&model, &boxed);
+                Some(g.iter().map(Interval::mag).collect())
+            }
+            (None, Some(g_max)) => Some(g_max.to_vec()),
+            (None, None) => None,
+        };
+        if let Some(rest) = rest {
+            let used = rest
+                .iter()
+                .zip(&friction.coulomb)
+                .zip(u_max)
+                .map(|((g, fc), u)| (g + fc) / u)
+                .fold(0.0, f64::max);
+            report.push_condition(Condition::greater(
+                "arimoto.pd_rest_torque_within_limit",
+                "Arimoto–Miyazaki Sec. 1 under Coulomb friction: at rest within |eᵢ| ≤ F_c,ᵢ/bᵢ the PD commands ĝ(q) − Be, |bᵢeᵢ| ≤ F_c,ᵢ (the theorem assumes it is delivered)",
+                "maxᵢ (sup over the rest box of |ĝᵢ(q)| + F_c,ᵢ)/u_max,i < 1, the supremum by interval arithmetic (on bounds alone g_max,i): lhs 1, rhs the fraction used",
+                1.0,
+                used,
+            ));
+        }
+    }
     report.domain = format!(
         "{}; under the plant's Coulomb friction the arm comes to rest within |q_i − q_d,i| ≤ F_c,i/b_i = [{}] rad of the target (not at it): static friction holds it wherever the spring force is below F_c",
         report.domain,
