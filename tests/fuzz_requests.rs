@@ -811,10 +811,10 @@ fn apply_urdf(text: &mut String, e: &UrdfEdit) {
                     _ => &["lower", "upper"],
                 };
                 for key in drop {
-                    if let Some(k) = limit.find(&format!(" {key}=\"")) {
-                        if let Some(e) = limit[k + key.len() + 3..].find('"') {
-                            limit.replace_range(k..k + key.len() + 4 + e, "");
-                        }
+                    if let Some(k) = limit.find(&format!(" {key}=\""))
+                        && let Some(e) = limit[k + key.len() + 3..].find('"')
+                    {
+                        limit.replace_range(k..k + key.len() + 4 + e, "");
                     }
                 }
                 text.replace_range(a..b, &limit);
