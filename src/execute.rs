@@ -201,8 +201,24 @@ impl Outcome {
         }
     }
 
+    /// Null when nothing in the answer depended on a wall clock; otherwise the
+    /// sentence of the bounds search a clock ended ([`crate::robot::BoundsDetail`]'s
+    /// `clock_cut`): the answer's top-level `clock_cut` (issue #28: the same request
+    /// gives the same answer on every machine, or says why not).
+    pub fn clock_cut(&self) -> Option<String> {
+        let detail = match self {
+            Outcome::Tune(contract::TuneOutcome::Kasac(t)) => t.bounds.detail.as_ref(),
+            Outcome::Tune(contract::TuneOutcome::GravityCompensated(t)) => t.bounds.detail.as_ref(),
+            Outcome::Check(c) => c.bounds.detail.as_ref(),
+            Outcome::Bounds(b) => b.detail.as_ref(),
+            Outcome::TaskSpace(t) => t.bounds.detail.as_ref(),
+            Outcome::Simulate(_) | Outcome::Decentralised(_) => None,
+        };
+        detail.and_then(|d| d.clock_cut.clone())
+    }
+
     /// The response document: the command's response with the provenance's keys
-    /// (`input_sha256`, `gaintune_version`) added at its top level.
+    /// (`input_sha256`, `gaintune_version`) and `clock_cut` added at its top level.
     pub fn to_json(&self, provenance: &Provenance) -> serde_json::Value {
         let mut value = match self {
             Outcome::Tune(t) => serde_json::to_value(t),
@@ -221,6 +237,11 @@ impl Outcome {
             o.insert(
                 "gaintune_version".into(),
                 serde_json::Value::String(provenance.gaintune_version.into()),
+            );
+            o.insert(
+                "clock_cut".into(),
+                self.clock_cut()
+                    .map_or(serde_json::Value::Null, serde_json::Value::String),
             );
         }
         value
@@ -244,6 +265,7 @@ impl Outcome {
                 let keys = serde_json::json!({
                     "input_sha256": provenance.input_sha256,
                     "gaintune_version": provenance.gaintune_version,
+                    "clock_cut": self.clock_cut(),
                 })
                 .to_string();
                 if bytes.len() > 1 {
@@ -258,13 +280,19 @@ impl Outcome {
 
     /// The `--format text` rendering.
     pub fn text(&self) -> String {
-        match self {
+        let body = match self {
             Outcome::Tune(t) => crate::text::tune_outcome(t),
             Outcome::Check(c) => crate::text::check(c),
             Outcome::Simulate(s) => crate::text::simulation(s),
             Outcome::Bounds(b) => crate::text::bounds(b),
             Outcome::Decentralised(d) => crate::text::decentralised(d),
             Outcome::TaskSpace(d) => crate::text::task_space(d),
+        };
+        // After the verdict's line, so that it is read with the verdict.
+        match (self.clock_cut(), body.split_once('\n')) {
+            (Some(c), Some((first, rest))) => format!("{first}\n{c}\n{rest}"),
+            (Some(c), None) => format!("{body}\n{c}"),
+            (None, _) => body,
         }
     }
 }

@@ -52,9 +52,11 @@ pub struct RawPayload {
 pub struct RawBoundsOptions {
     /// `sound`: relative gap between bound and estimate to stop at; default 0.05.
     pub tolerance: Option<f64>,
-    /// `sound`: most boxes per quantity; default 200000.
+    /// `sound`: most boxes per quantity (and payload end); default 1500. The box
+    /// budget ends a default search, so its bounds are the same on every machine.
     pub max_boxes: Option<f64>,
-    /// Wall-clock budget, s; default 20.
+    /// Wall-clock budget, s; default none (the box budget ends the search). A time
+    /// limit that ends a search makes its result depend on the machine's speed.
     pub time_limit: Option<f64>,
     /// `sampled`: points per quantity; default 4000.
     pub samples: Option<f64>,
@@ -293,8 +295,9 @@ impl ModelRobot {
     }
 
     /// [`Self::bounds_within`], answered from the request's [`BoundsCache`] when it
-    /// has these bounds (the flag says so). Only complete results are stored: a
-    /// search the request cut short is sound but looser, and is not kept.
+    /// has these bounds (the flag says so). Every result but a cancelled one is
+    /// stored, a search the work limit cut short too: it is sound, only looser, and
+    /// its `clock_cut` says that it depends on the machine.
     pub fn bounds_cached(
         &self,
         limit: &crate::work::WorkLimit,
@@ -308,8 +311,11 @@ impl ModelRobot {
             return Ok((b, d, true));
         }
         let (bounds, detail) = self.compute_bounds(limit, share)?;
+        // What was proved is kept, a search the work limit cut short too (sound, only
+        // looser: a repeat then answers the same at once, issue #28); never one a
+        // cancellation stopped, which may have proved next to nothing.
         if let (Some(cache), Some(key)) = (cache, key)
-            && detail.cut.is_none()
+            && !detail.cancelled
         {
             cache.insert(key, (bounds.clone(), detail.clone()));
         }
@@ -459,6 +465,8 @@ impl ModelRobot {
             elapsed: proof.elapsed,
             quantity_elapsed: [std::time::Duration::ZERO; 5],
             cut: proof.cut.clone(),
+            clock_cut: proof.clock_cut.clone(),
+            cancelled: proof.cancelled,
         };
         let mut detail = BoundsDetail::new(self, &mb);
         detail
@@ -835,7 +843,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
             settings.max_boxes = b as usize;
         }
         if let Some(t) = num("time_limit", o.time_limit, 0.001, 600.0) {
-            settings.time_budget = Duration::from_secs_f64(t);
+            settings.time_budget = Some(Duration::from_secs_f64(t));
         }
         if let Some(s) = num("samples", o.samples, 1.0, 1e6) {
             settings.samples = s as usize;
@@ -984,6 +992,11 @@ pub struct BoundsDetail {
     pub guarantee: &'static str,
     /// What to know before relying on them (budget ran out, no positive λ_min, ...).
     pub notes: Vec<String>,
+    /// Null when the box budget or the tolerance ended every search (the same
+    /// request then gives these bounds on every machine and run); otherwise the
+    /// sentence saying which clock ended which searches. The answer repeats it at
+    /// its top level (`clock_cut`).
+    pub clock_cut: Option<String>,
 }
 
 impl BoundsDetail {
@@ -1010,6 +1023,7 @@ impl BoundsDetail {
             k_g: b.k_g.clone(),
             k_m: b.k_m.clone(),
             notes,
+            clock_cut: b.clock_cut.clone(),
             guarantee: match b.method {
                 Method::Sound => {
                     "sound: each value is a proved upper bound (lower for lambda_min) over the joint domain and payload range; the true value lies between estimate and value"
@@ -1091,6 +1105,7 @@ impl BoundsDetail {
             k_m: quantity(b.inertia_derivative_bound().unwrap_or(0.0)),
             guarantee: "recorded: the values of an earlier bounds run of this model (same model hash), not recomputed; a certificate on them is conditional on the record",
             notes,
+            clock_cut: None,
         }
     }
 }

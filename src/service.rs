@@ -1337,6 +1337,18 @@ impl utoipa::Modify for ProvenanceKeys {
                     "gaintune_version".into(),
                     key("top-level responses: the gaintune version that answered"),
                 );
+                o.properties.insert(
+                    "clock_cut".into(),
+                    RefOr::T(Schema::Object(
+                        ObjectBuilder::new()
+                            .schema_type(utoipa::openapi::schema::SchemaType::from_iter([
+                                Type::String,
+                                Type::Null,
+                            ]))
+                            .description(Some("top-level responses: null when nothing in the answer depended on a wall clock (the same request then gives the same answer on every machine, timing fields aside); otherwise the sentence saying which clock ended which bounds search"))
+                            .build(),
+                    )),
+                );
             }
         }
     }

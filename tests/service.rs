@@ -393,19 +393,39 @@ async fn a_repeated_model_is_answered_from_the_bounds_cache() {
     assert_eq!(again["detail"]["from_cache"], false);
 }
 
-/// Regression (issue #12): the default bounds search (30 s) was longer than the
-/// service's share of a request's work limit (0.75 × 30 s), so it was always cut
-/// short, and a cut result is never cached: a repeated UR5 request recomputed its
-/// bounds every time. The default search must end inside that share.
-#[test]
-fn the_default_bounds_search_fits_the_services_share_so_it_is_cached() {
-    let search = gaintune::model::bounds::BoundsSettings::default().time_budget;
-    let share = gaintune::service::DEFAULT_WORK_TIME_LIMIT
-        * gaintune::contract::BOUNDS_SHARE_BEFORE_SIMULATION;
-    assert!(
-        search.as_secs_f64() < 0.95 * share,
-        "default search {search:?} against the service's {share} s"
-    );
+/// Regression (issue #28): a search the work limit cut short was never cached, so
+/// through the service the Panda's bounds were recomputed (25 s) on every repeat,
+/// each time ending somewhere else. What was proved is kept: the repeat answers at
+/// once with the same bounds, and both answers say at their top level that a clock
+/// ended the search.
+#[tokio::test]
+async fn a_bounds_search_cut_by_the_work_limit_is_cached_and_says_so() {
+    let router = app_with(ServiceConfig {
+        work_time_limit: 0.3,
+        ..ServiceConfig::default()
+    });
+    let urdf = gaintune_fixture("ur5.urdf");
+    let body = serde_json::json!({"robot": {"urdf": urdf, "tip": "tool0"}}).to_string();
+    let (status, _, first) = call(router.clone(), "POST", "/v1/bounds", &body).await;
+    assert_eq!(status, StatusCode::OK, "{first}");
+    let clock = first["clock_cut"].as_str().expect("a clock_cut sentence");
+    assert!(clock.starts_with("not reproducible"), "{clock}");
+    assert!(clock.contains("work-time limit"), "{clock}");
+    assert_eq!(first["detail"]["from_cache"], false);
+    let (_, _, second) = call(router, "POST", "/v1/bounds", &body).await;
+    assert_eq!(second["detail"]["from_cache"], true, "{second}");
+    for key in ["lambda_max", "lambda_min", "k_c", "k_g", "k_m"] {
+        assert_eq!(first[key], second[key], "{key}");
+    }
+    assert_eq!(second["clock_cut"], first["clock_cut"]);
+}
+
+fn gaintune_fixture(name: &str) -> String {
+    std::fs::read_to_string(format!(
+        "{}/tests/fixtures/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture")
 }
 
 /// Every answer carries its provenance (issue #13): the SHA-256 of the canonical

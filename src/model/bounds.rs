@@ -201,24 +201,31 @@ pub struct BoundsSettings {
     /// absolute floor for quantities that vanish). Dimensionless; default 0.05;
     /// typical 0.01–0.2.
     pub tolerance: f64,
-    /// `sound`: most boxes evaluated per quantity; default 200 000.
+    /// `sound`: most boxes evaluated per quantity and payload end; default
+    /// [`DEFAULT_MAX_BOXES`]. This, not the clock, ends a default search, so the
+    /// same request gives the same bounds on every machine and run (issue #28).
     pub max_boxes: usize,
-    /// Wall-clock budget for the whole computation; default 20 s (under the
-    /// service's share of its 30 s work limit, 22.5 s, so that a default search is
-    /// not cut by it and its result is cached).
-    pub time_budget: Duration,
+    /// Wall-clock budget for the whole computation; default `None` (none: the box
+    /// budget ends the search). A time budget ends it wherever the machine's speed
+    /// gets it, so its result is not reproducible; the answer says so.
+    pub time_budget: Option<Duration>,
     /// `sampled`: number of quasi-random points per quantity; default 4000.
     pub samples: usize,
     /// The joint box the suprema are over; default [`BoundsDomain::FullTurn`].
     pub domain: BoundsDomain,
 }
 
+/// The default box budget of a sound search, per quantity and payload end: a 2- or
+/// 3-joint model meets its tolerance long before it; a 6-joint arm over a full turn
+/// ends here in a few seconds on two cores (BENCHMARKS.md).
+pub const DEFAULT_MAX_BOXES: usize = 1500;
+
 impl Default for BoundsSettings {
     fn default() -> Self {
         Self {
             tolerance: 0.05,
-            max_boxes: 200_000,
-            time_budget: Duration::from_secs(20),
+            max_boxes: DEFAULT_MAX_BOXES,
+            time_budget: None,
             samples: 4000,
             domain: BoundsDomain::FullTurn,
         }
@@ -302,6 +309,14 @@ pub struct ModelBounds {
     /// Set when the request (its work-time limit, or a cancellation) stopped a
     /// search before its own budget did: a sentence for the report.
     pub cut: Option<String>,
+    /// Set when a wall clock (the request's `bounds_options.time_limit`, its
+    /// work-time limit) or a cancellation, not the box budget or the tolerance,
+    /// ended a search: its bounds then depend on the machine's speed, and so does
+    /// everything that rests on them. A sentence naming the quantities; the answer
+    /// carries it at its top level (`clock_cut`).
+    pub clock_cut: Option<String>,
+    /// Whether a cancellation stopped a search (such a result is never cached).
+    pub cancelled: bool,
 }
 
 /// Why bounds cannot be computed.
@@ -454,6 +469,17 @@ enum Quantity {
 }
 
 impl Quantity {
+    /// The contract's name ([`QUANTITY_NAMES`]).
+    fn name(self) -> &'static str {
+        match self {
+            Self::LambdaMax => "lambda_max",
+            Self::LambdaMin => "lambda_min",
+            Self::Kc => "k_c",
+            Self::Kg => "k_g",
+            Self::Km => "k_m",
+        }
+    }
+
     fn has_direction(self) -> bool {
         matches!(self, Self::Kc | Self::Km)
     }
@@ -2117,7 +2143,7 @@ pub fn model_bounds(
     share: f64,
 ) -> Result<ModelBounds, BoundsFromModelError> {
     let start = Instant::now();
-    let whole = limit.phase_share(settings.time_budget, share);
+    let whole = limit.phase_share(settings.time_budget.unwrap_or(Duration::MAX), share);
     let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
     let domain = joint_domain(first, settings.domain)?;
     let n = first.dof();
@@ -2137,6 +2163,7 @@ pub fn model_bounds(
         method == Method::Sound && models.iter().all(|(m, _)| kinetic_lambda_min(m).is_some());
     let quantities_left = std::cell::Cell::new(5u32);
     let cut = std::cell::Cell::new(None);
+    let clocked = std::cell::RefCell::new(Vec::new());
     let run = |q: Quantity| -> (QuantityBound, Duration) {
         let started = Instant::now();
         // Each quantity gets an equal share of the time that is left.
@@ -2169,6 +2196,14 @@ pub fn model_bounds(
                 }
             })
             .collect();
+        // Ended by the clock: out of budget before the boxes (sound) or the points
+        // (sampled, which then says so) were spent.
+        if runs.iter().any(|r| {
+            r.4 == SearchStatus::BudgetExhausted
+                && (method == Method::Sampled || r.3 < settings.max_boxes)
+        }) {
+            clocked.borrow_mut().push(q.name());
+        }
         if cut.get().is_none() && runs.iter().any(|r| r.4 == SearchStatus::BudgetExhausted) {
             cut.set(if limit.is_cancelled() {
                 Some(Cut::Cancelled)
@@ -2204,7 +2239,31 @@ pub fn model_bounds(
                 whole.note_for(c)
             )
         }),
+        clock_cut: clock_sentence(&clocked.borrow(), cut.get(), &whole, settings),
+        cancelled: cut.get() == Some(Cut::Cancelled),
     })
+}
+
+/// The sentence of [`ModelBounds::clock_cut`] for the quantities a clock ended.
+fn clock_sentence(
+    quantities: &[&str],
+    cut: Option<Cut>,
+    whole: &Phase<'_>,
+    settings: &BoundsSettings,
+) -> Option<String> {
+    if quantities.is_empty() {
+        return None;
+    }
+    let by = match (cut, settings.time_budget) {
+        (Some(c), _) => whole.note_for(c),
+        (None, Some(t)) => format!("bounds_options.time_limit ({} s) ran out", t.as_secs_f64()),
+        (None, None) => "a wall clock ran out".to_string(),
+    };
+    Some(format!(
+        "not reproducible: {by} before the box budget (max_boxes {}) ended the bounds search of {}, so these bounds, and the gains and margins that rest on them, depend on this machine's speed and load; drop the time limit (the box budget alone ends a search at the same place on every machine) or give more time",
+        settings.max_boxes,
+        quantities.join(", ")
+    ))
 }
 
 /// What a proof search made of one recorded bound ([`verify_model_bounds`]).
@@ -2249,6 +2308,10 @@ pub struct RecordProof {
     pub elapsed: Duration,
     /// Set when the request (its work-time limit or a cancellation) stopped a search.
     pub cut: Option<String>,
+    /// As [`ModelBounds::clock_cut`]: a clock, not the box budget, left a claim
+    /// unresolved.
+    pub clock_cut: Option<String>,
+    pub cancelled: bool,
 }
 
 impl RecordProof {
@@ -2289,7 +2352,7 @@ pub fn verify_model_bounds(
     share: f64,
 ) -> Result<RecordProof, BoundsFromModelError> {
     let start = Instant::now();
-    let whole = limit.phase_share(settings.time_budget, share);
+    let whole = limit.phase_share(settings.time_budget.unwrap_or(Duration::MAX), share);
     let first = &models.first().ok_or(BoundsFromModelError::NoModel)?.0;
     let domain = joint_domain(first, settings.domain)?;
     let n = first.dof();
@@ -2306,6 +2369,7 @@ pub fn verify_model_bounds(
     ];
     let mut left = recorded.iter().filter(|r| r.is_some()).count() as u32;
     let mut cut = None;
+    let mut clocked: Vec<&'static str> = Vec::new();
     let mut proofs: [Option<ClaimProof>; 5] = Default::default();
     for ((q, record), proof) in quantities.iter().zip(recorded).zip(proofs.iter_mut()) {
         let Some(record) = *record else { continue };
@@ -2338,6 +2402,12 @@ pub fn verify_model_bounds(
                 .partial_cmp(&target)
                 .is_none_or(|o| o == Ordering::Greater)
             {
+                if status == SearchStatus::BudgetExhausted
+                    && evals < settings.max_boxes
+                    && !clocked.contains(&q.name())
+                {
+                    clocked.push(q.name());
+                }
                 if status == SearchStatus::BudgetExhausted && cut.is_none() {
                     cut = if limit.is_cancelled() {
                         Some(Cut::Cancelled)
@@ -2386,6 +2456,8 @@ pub fn verify_model_bounds(
                 whole.note_for(c)
             )
         }),
+        clock_cut: clock_sentence(&clocked, cut, &whole, settings),
+        cancelled: cut == Some(Cut::Cancelled),
     })
 }
 

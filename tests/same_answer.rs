@@ -1,0 +1,91 @@
+//! Issue #28, "the same request, the same answer": a bounds search ends by its box
+//! budget (or its tolerance), never by the clock unless the request asks for one,
+//! and an answer a clock did shape says so at its top level.
+
+use gaintune::execute::{self, Kind};
+use gaintune::work::WorkLimit;
+
+fn fixture(name: &str) -> String {
+    std::fs::read_to_string(format!(
+        "{}/tests/fixtures/{name}",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("fixture")
+}
+
+fn answer(kind: Kind, request: &serde_json::Value) -> serde_json::Value {
+    let parsed = execute::parse_value(kind, request).expect("valid request");
+    let provenance = parsed.provenance.clone();
+    let outcome = execute::run(&parsed, &WorkLimit::none()).expect("runs");
+    outcome.to_json(&provenance)
+}
+
+/// Regression (issue #28): the default search ran 20 s of wall clock, so a 6- or
+/// 7-joint arm's bounds (and the gains and verdicts on them) were wherever the
+/// machine's speed got it: the Panda gave k_c 12.70, 15.56, 15.73, 13.75 on four
+/// runs. The default ends by boxes.
+#[test]
+fn the_default_bounds_search_has_no_clock() {
+    let defaults = gaintune::model::bounds::BoundsSettings::default();
+    assert_eq!(defaults.time_budget, None);
+    assert_eq!(
+        defaults.max_boxes,
+        gaintune::model::bounds::DEFAULT_MAX_BOXES
+    );
+}
+
+/// A search ended by its box budget is the same search on every run: the same
+/// values, estimates, states and box counts, byte for byte (timing aside), and no
+/// clock_cut.
+#[test]
+fn a_search_ended_by_its_box_budget_gives_the_same_bounds_every_run() {
+    let request = serde_json::json!({
+        "robot": {"urdf": fixture("ur5.urdf"), "tip": "tool0",
+                  "bounds_options": {"max_boxes": 40}}
+    });
+    let strip = |mut v: serde_json::Value| {
+        v["detail"]["elapsed_s"] = serde_json::Value::Null;
+        v
+    };
+    let first = strip(answer(Kind::Bounds, &request));
+    let second = strip(answer(Kind::Bounds, &request));
+    assert_eq!(first["clock_cut"], serde_json::Value::Null, "{first}");
+    assert_eq!(first["detail"]["clock_cut"], serde_json::Value::Null);
+    let mut exhausted = 0;
+    for q in ["lambda_max", "lambda_min", "k_c", "k_g", "k_m"] {
+        let d = &first["detail"][q];
+        if d["status"] == "budget_exhausted" {
+            exhausted += 1;
+            assert!(d["evaluations"].as_u64().expect("count") >= 40, "{q}: {d}");
+        }
+    }
+    assert!(
+        exhausted > 0,
+        "the budget must end some search here: {first}"
+    );
+    assert_eq!(first.to_string(), second.to_string());
+}
+
+/// A time limit that ends a search is the request's choice, and the answer says at
+/// its top level (JSON and text) that it is not reproducible, naming the searches.
+#[test]
+fn a_time_limit_that_ends_the_search_is_reported_at_the_top_level() {
+    let request = serde_json::json!({
+        "robot": {"urdf": fixture("ur5.urdf"), "tip": "tool0",
+                  "bounds_options": {"time_limit": 0.001}}
+    });
+    let v = answer(Kind::Bounds, &request);
+    let clock = v["clock_cut"].as_str().expect("clock_cut");
+    assert!(clock.starts_with("not reproducible"), "{clock}");
+    assert!(
+        clock.contains("bounds_options.time_limit (0.001 s)"),
+        "{clock}"
+    );
+    assert!(clock.contains("k_c"), "{clock}");
+    assert_eq!(v["detail"]["clock_cut"], v["clock_cut"]);
+    let parsed = execute::parse_value(Kind::Bounds, &request).expect("valid");
+    let text = execute::run(&parsed, &WorkLimit::none())
+        .expect("runs")
+        .text();
+    assert_eq!(text.lines().nth(1), Some(clock), "{text}");
+}
