@@ -120,7 +120,7 @@ fn main() {
     let settings = BoundsSettings {
         tolerance,
         max_boxes: 100_000_000,
-        time_budget: Duration::from_secs_f64(limit),
+        time_budget: Some(Duration::from_secs_f64(limit)),
         ..BoundsSettings::default()
     };
     println!("budget {limit} s per arm, tolerance {tolerance}");
@@ -134,7 +134,7 @@ fn main() {
             Method::Sampled,
             &BoundsSettings {
                 samples: 40_000,
-                time_budget: Duration::from_secs(600),
+                time_budget: Some(Duration::from_secs(600)),
                 ..settings
             },
             &WorkLimit::none(),

@@ -58,6 +58,7 @@ fn main() {
         tau: 0.01,
         payload_range: robot.payload_range,
         friction: None,
+        model: None,
     };
     let settings = GravityTuneSettings::new(law);
     let start = Instant::now();

@@ -169,6 +169,7 @@ pub fn tune_gravity_within(
         tau: p.tau,
         payload_range: robot.payload_range,
         friction: Some(&p.friction),
+        model: Some(&p.model),
     };
     let result = tune_law(&task, &p.settings, limit);
     let finite = |v: f64| v.is_finite().then_some(v);
@@ -702,12 +703,12 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
     let friction = task.friction.filter(|f| f.has_viscous() || f.has_coulomb());
     report.assumptions.push(match (task.disturbance.is_some(), friction.is_some()) {
         (true, _) => "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants) and the plant's friction as stated",
-        (false, true) => "revolute joints; no friction beyond the plant's as stated, and no other disturbance",
+        (false, true) => "revolute joints; the plant's friction as stated and no other disturbance: a certificate that counts on the viscous part (Kasac's on K_D + F_v) needs at least that much viscous friction in the plant, so a plant with less, or a request that overrides it with less, is not covered",
         (false, false) => "revolute joints, no friction or other disturbance",
     });
     if let Some(note) = friction.and_then(crate::problem::Friction::note) {
         report.notes.push(format!(
-            "{note}; the certificate covers its viscous part as added damping and its Coulomb part only as the law's conditions say"
+            "{note}; how each part enters is the law's: Kasac's conditions are on K_D + F_v; the PID with gravity compensation bounds the viscous part in (35) through k_f (a cross term that can cost the certificate); the PD's energy only loses to it; Coulomb friction withholds the PIDs' certificates and sizes the PD's rest box"
         ));
     }
 }

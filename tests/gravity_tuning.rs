@@ -101,6 +101,7 @@ fn run_recorded(arm: &Arm, law: LawName, u_max: &[f64]) -> (GravityTuneResult, S
         tau: 0.01,
         payload_range: robot.payload_range,
         friction: None,
+        model: None,
     };
     (
         tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none()),

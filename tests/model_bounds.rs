@@ -387,7 +387,7 @@ fn the_time_budget_also_stops_sampling() {
     )
     .expect("arm6");
     let settings = BoundsSettings {
-        time_budget: std::time::Duration::from_millis(20),
+        time_budget: Some(std::time::Duration::from_millis(20)),
         samples: 1_000_000,
         ..Default::default()
     };

@@ -256,7 +256,7 @@ fn sound_bounds_are_never_below_dense_sampling() {
     let settings = BoundsSettings {
         max_boxes: 40,
         samples: 32,
-        time_budget: std::time::Duration::from_secs(5),
+        time_budget: None,
         ..BoundsSettings::default()
     };
     let mut checked = 0;

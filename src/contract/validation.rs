@@ -490,19 +490,32 @@ fn motors_spec(
         [1e-5, 1e3],
         "N m/A",
     );
-    // Without gear_ratio, a URDF's transmissions give it where they state one
-    // (issue #27), 1 elsewhere.
+    // Without gear_ratio, a URDF's transmissions give it when they state one for
+    // every joint (issue #27); for some only, the rest is not guessed (the PID's
+    // conditions are not monotone in the back-EMF damping, so a default 1 could
+    // certify what the real gear does not): gear_ratio is then required.
+    let partial = reductions.as_ref().filter(|r| {
+        Some(r.len()) == dof && r.iter().any(Option::is_some) && r.iter().any(Option::is_none)
+    });
+    let partial_error = partial.filter(|_| m.gear_ratio.is_none()).map(|r| {
+        let missing: Vec<usize> = (0..r.len()).filter(|&i| r[i].is_none()).collect();
+        format!(
+            "required: the URDF's transmissions give a reduction for some joints but not for joints {missing:?} (by index on the chain); give gear_ratio for every joint"
+        )
+    });
     let from_file = m.gear_ratio.is_none()
         && reductions
             .as_ref()
-            .is_some_and(|r| Some(r.len()) == dof && r.iter().any(Option::is_some));
+            .is_some_and(|r| Some(r.len()) == dof && r.iter().all(Option::is_some));
     let gear_ratio_source = match (&m.gear_ratio, from_file) {
         (Some(_), _) => "request",
         (None, true) => "urdf",
         (None, false) => "default",
     };
-    let mut gear_error = None;
-    let gear_ratio = if from_file {
+    let mut gear_error = partial_error;
+    let gear_ratio = if gear_error.is_some() {
+        None
+    } else if from_file {
         let r: Vec<f64> = reductions
             .unwrap_or_default()
             .iter()

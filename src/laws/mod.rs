@@ -208,6 +208,10 @@ pub struct ClosedLoop<'a> {
     pub q_d: &'a [f64],
     /// A constant torque against the plant's joints, N m per joint (empty: none).
     pub bias: &'a [f64],
+    /// The plant's viscous friction, N m s/rad per joint (empty: none): a law whose
+    /// Lyapunov function has the damping in it (Kasac's V₁) counts K_D + F_v, the
+    /// loop's damping its certificate is evaluated on.
+    pub viscous: &'a [f64],
 }
 
 impl ClosedLoop<'_> {

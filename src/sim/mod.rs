@@ -257,6 +257,7 @@ impl SimProblem {
             controller_model: &self.controller_model,
             q_d: &self.q_d,
             bias: &self.bias,
+            viscous: &self.viscous,
         }
     }
 }

@@ -101,8 +101,10 @@ pub struct Disturbance {
     /// k_v = k₂λ_max{M}: the velocity constant of the part of g that may feed
     /// energy in, N m s/rad.
     pub k_velocity: f64,
-    /// k_f = maxᵢ(F_v,ᵢ + F_c,ᵢ/v_s): friction's velocity constant (it dissipates:
-    /// θ̇ᵀφ ≥ 0), N m s/rad.
+    /// k_f = maxᵢ F_v,ᵢ: viscous friction's velocity constant (it dissipates:
+    /// θ̇ᵀφ ≥ 0, and enters (35) only through the cross term α·k_f), N m s/rad.
+    /// Coulomb friction is not in it: the PID is not certified under it
+    /// (`arimoto.coulomb_friction`).
     pub k_friction: f64,
     /// The bias d = f(0, θ₀) at each case the start must be checked at (the payload
     /// range's ends), N m per joint; empty when θ₀ is not known.

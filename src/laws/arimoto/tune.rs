@@ -118,6 +118,12 @@ pub struct GravityTuneTask<'a> {
     /// The plants' joint friction (issue #27): simulated, and the certificate's
     /// ([`crate::laws::Task::friction`]); `None`: none.
     pub friction: Option<&'a crate::problem::Friction>,
+    /// The robot's model and bounds detail, when the tune is on a model: each
+    /// candidate's certificate then checks what `check` checks of it on the model
+    /// (the start torque ĝ(q0) − B(q0 − q_d), a PD's rest torque over its rest box
+    /// under Coulomb friction). Review of issue #27: without it the tuner certified
+    /// PD gains under Coulomb friction that `check` refused.
+    pub model: Option<&'a crate::robot::ModelContext>,
 }
 
 /// One candidate: its free parameters, gains, certificate and simulated figures.
@@ -325,7 +331,7 @@ fn certificate(
 ) -> StabilityReport {
     let law_task = crate::laws::Task {
         bounds: task.bounds,
-        model: None,
+        model: task.model,
         q_d: Some(task.q_d),
         q0: task.q0,
         tau: task.tau,

@@ -127,7 +127,12 @@ impl Controller for SaturatedPidGains {
         let z: Vec<f64> = (0..n).map(|i| nu[i] + g_d[i] / self.ki[i]).collect();
         let v1 = kinetic
             + alpha * sv.dot(&(&m * &qdv))
-            + alpha * (0..n).map(|i| self.kd[i] * s.integral(e[i])).sum::<f64>();
+            // The loop's damping: the controller's K_D plus the plant's F_v (the
+            // certificate's α is the loop's; review of issue #27).
+            + alpha
+                * (0..n)
+                    .map(|i| (self.kd[i] + cl.viscous.get(i).copied().unwrap_or(0.0)) * s.integral(e[i]))
+                    .sum::<f64>();
         let du = potential_difference(cl.plant, cl.q_d, q);
         let sigma_p = self.sigma_p;
         let v2 = (0..n)
@@ -194,7 +199,7 @@ fn potential_difference(model: &Model, q_d: &[f64], q: &[f64]) -> f64 {
 
 impl SaturatedPidGains {
     /// The loop's gains: K_D + F_v with the task's viscous friction (itself without).
-    fn with_friction(&self, task: &Task<'_>) -> Self {
+    pub(crate) fn with_friction(&self, task: &Task<'_>) -> Self {
         match task.friction.filter(|f| f.has_viscous()) {
             None => self.clone(),
             Some(f) => Self {

@@ -3,7 +3,7 @@
 //! from the torque limit (57). `commands::tune` runs these steps around the
 //! law-neutral ones (the certificate's model conditions, the verification run).
 
-use super::check::{performance_bound, proved_bound, push_torque_condition};
+use super::check::{performance_bound, proved_bound};
 use super::{
     FixedPointOutcome, FixedPointStatus, PerformanceBound, SaturatedPidGains, StepWeights,
     initial_torque,
@@ -108,12 +108,44 @@ pub fn minimise(p: &TuneProblem) -> Tuned {
         }
     });
     let task = task(p);
-    let stability = match &gains {
-        Some(g) => {
-            let mut report = super::certificate(&p.bounds, g);
-            push_torque_condition(&mut report, g, &task);
-            report
+    // The minimisation is over the loop's gains: with the plant's viscous friction
+    // F_v the loop is this law with K_D + F_v (gains.rs), so the controller's K_D is
+    // the optimum's less F_v, at least 0 (the loop then has more damping than the
+    // optimum on that joint: (26), (31), (34) only improve with it; the index bound
+    // is then the loop's, not the optimum's). Review of issue #27: the tuner
+    // certified and bounded the controller's K_D alone.
+    let gains = gains.map(|g| {
+        let viscous = &p.friction.viscous;
+        if !p.friction.has_viscous() {
+            return g;
         }
+        let kd: Vec<f64> = g
+            .kd
+            .iter()
+            .enumerate()
+            .map(|(i, k)| (k - viscous.get(i).copied().unwrap_or(0.0)).max(0.0))
+            .collect();
+        let floored: Vec<usize> = (0..kd.len())
+            .filter(|&i| g.kd[i] < viscous.get(i).copied().unwrap_or(0.0))
+            .collect();
+        notes.push(format!(
+            "the plant's viscous friction F_v = {:?} N m s/rad adds to K_D: the optimum is the loop's K_D + F_v = {:?}, so the controller's K_D is that less F_v{}",
+            viscous,
+            g.kd,
+            if floored.is_empty() {
+                String::new()
+            } else {
+                format!(
+                    "; on joints {floored:?} F_v alone exceeds the optimum's K_D, so K_D = 0 there and the loop is damped more than the optimum (Î is the optimum's, performance_bound the loop's)"
+                )
+            }
+        ));
+        SaturatedPidGains { kd, ..g }
+    });
+    let stability = match &gains {
+        // The controller's certificate: on the loop's gains, with Coulomb friction
+        // blocking it and the torque condition (`Controller::certificate`).
+        Some(g) => crate::laws::Controller::certificate(g, &task),
         None => {
             let mut report = StabilityReport::from_conditions(
                 LawName::SaturatedPid,
@@ -198,7 +230,9 @@ impl Tuned {
         if !self.stability.certified {
             return None;
         }
-        proved_bound(&task(p), gains, &p.q_d, &mut self.notes)
+        // The loop's gains (K_D + F_v): the bound is of the run the plant makes.
+        let task = task(p);
+        proved_bound(&task, &gains.with_friction(&task), &p.q_d, &mut self.notes)
     }
 
     /// The `tune` response: the verdict given by `reasons`, the law's reports, and

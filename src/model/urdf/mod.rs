@@ -952,27 +952,57 @@ pub fn read_urdf(
 /// `<mechanicalReduction>` the same number > 0. Others (two-actuator differentials,
 /// a reduction that is not a number, e.g. an unexpanded xacro parameter) are noted
 /// and not read.
+///
+/// A negative reduction (ROS's way of reversing a joint's direction) is read as its
+/// magnitude: the motor model needs |N| only (the back-EMF damping (N K)²/R and the
+/// reflected inertia N²J_m). Two transmissions that give one joint different
+/// reductions are noted and neither is read (review of issue #27: the last one won).
 fn transmission_reductions<'a>(
     transmissions: &'a [prepass::Transmission],
     notes: &mut Vec<String>,
 ) -> HashMap<&'a str, f64> {
-    let mut out = HashMap::new();
+    let mut out: HashMap<&'a str, f64> = HashMap::new();
+    let mut conflicting: Vec<&'a str> = Vec::new();
     for t in transmissions {
         let values: Vec<Option<f64>> = t
             .reductions
             .iter()
-            .map(|r| r.parse::<f64>().ok().filter(|v| v.is_finite() && *v > 0.0))
+            .map(|r| {
+                r.parse::<f64>()
+                    .ok()
+                    .filter(|v| v.is_finite() && *v != 0.0)
+                    .map(f64::abs)
+            })
             .collect();
         match (t.joints.as_slice(), values.as_slice()) {
             (_, []) => {}
             ([joint], [Some(v), rest @ ..]) if rest.iter().all(|r| *r == Some(*v)) => {
-                out.insert(joint.as_str(), *v);
+                if t.reductions.iter().any(|r| r.trim_start().starts_with('-')) {
+                    notes.push(format!(
+                        "transmission {:?}: the reduction {:?} of joint {joint} is negative (a reversed direction); its magnitude {v} is the gear ratio",
+                        t.name, t.reductions
+                    ));
+                }
+                match out.get(joint.as_str()) {
+                    Some(old) if old != v => conflicting.push(joint.as_str()),
+                    _ => {
+                        out.insert(joint.as_str(), *v);
+                    }
+                }
             }
             _ => notes.push(format!(
                 "transmission {:?} (joints {:?}, reductions {:?}) is not a simple one-joint reduction: its reduction is not read",
                 t.name, t.joints, t.reductions
             )),
         }
+    }
+    conflicting.sort_unstable();
+    conflicting.dedup();
+    for joint in conflicting {
+        out.remove(joint);
+        notes.push(format!(
+            "joint {joint}: two transmissions give it different reductions, so neither is read"
+        ));
     }
     out
 }
