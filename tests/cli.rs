@@ -680,7 +680,7 @@ fn a_long_bounds_run_reports_progress_on_stderr_only() {
     ))
     .expect("fixture");
     let body = format!(
-        r#"{{"robot": {{"urdf": {}, "bounds_options": {{"time_limit": 6, "tolerance": 0.0001}}}}}}"#,
+        r#"{{"robot": {{"urdf": {}, "bounds_options": {{"time_limit": 6, "tolerance": 0.0001, "max_boxes": 10000000}}}}}}"#,
         serde_json::to_string(&urdf).expect("json")
     );
     let out = run(&["bounds", "-"], &body);

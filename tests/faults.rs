@@ -19,7 +19,7 @@ use common::server::{
 /// Sound bounds that would compute for 30 s (a 3-joint arm at a 1e-4 tolerance):
 /// only a cancellation or the server's limit ends them early.
 fn long_bounds() -> String {
-    r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001}}}"#.to_string()
+    r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001, "max_boxes": 10000000}}}"#.to_string()
 }
 
 /// Polls `cond` every 20 ms for at most `within`; true once it holds.
@@ -247,7 +247,7 @@ async fn one_limit_bounds_all_of_a_tune_request_and_the_response_says_what_it_cu
         work_time_limit: 1.0,
         ..ServiceConfig::default()
     });
-    let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001}},
+    let body = r#"{"robot": {"preset": "stanford_arm_3", "bounds_options": {"time_limit": 30, "tolerance": 0.0001, "max_boxes": 10000000}},
                    "controller": {"s_max": 0.5}, "q_d": [0.3, 0.2, 0.5], "q0": [0, 0, 0.5], "u_max": [300, 300, 300]}"#;
     let (status, _, v) = call(router, "POST", "/v1/tune", body).await;
     assert_eq!(status, 200, "{v}");

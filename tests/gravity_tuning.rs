@@ -136,7 +136,8 @@ fn assert_aim(arm: &Arm, law: LawName) {
         c.settling_time
     );
     assert!(
-        c.overshoot_ratio <= 0.05 && c.torque_ratio <= 1.0,
+        // Issue #28: the chosen candidate keeps the default headroom 0.9 of u_max.
+        c.overshoot_ratio <= 0.05 && c.torque_ratio <= 0.9,
         "{}",
         arm.tip
     );

@@ -401,7 +401,7 @@ fn the_time_budget_also_stops_sampling() {
 /// short is sound but looser), answers a repeat exactly, and the model hash changes
 /// with anything the bounds depend on.
 #[test]
-fn the_bounds_cache_keeps_complete_results_only_and_the_hash_tracks_the_model() {
+fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     use gaintune::robot::{BoundsCache, RawModelFields, model_robot};
     use gaintune::work::WorkLimit;
     use std::sync::Arc;
@@ -427,18 +427,38 @@ fn the_bounds_cache_keeps_complete_results_only_and_the_hash_tracks_the_model() 
     );
 
     let cache = Arc::new(BoundsCache::new(4));
+    // A cancelled search may have proved next to nothing: never kept.
+    let flag = gaintune::work::Cancel::new();
+    flag.cancel();
+    let cancelled = WorkLimit::none()
+        .cancelled_by(flag)
+        .with_bounds_cache(cache.clone());
+    let (_, d, hit) = base.bounds_cached(&cancelled, 1.0).expect("bounds");
+    assert!(!hit);
+    assert!(d.clock_cut.is_some(), "{:?}", d.notes);
+    assert!(cache.is_empty(), "a cancelled search must not be cached");
+    // One the work limit cut is sound, only looser: kept (issue #28), and it says
+    // that a clock shaped it.
+    let other = robot(Some(1.0), None);
     let cut =
         WorkLimit::within(std::time::Duration::from_micros(1)).with_bounds_cache(cache.clone());
     std::thread::sleep(std::time::Duration::from_millis(2));
-    let (_, _, hit) = base.bounds_cached(&cut, 1.0).expect("bounds");
+    let (_, cut_detail, hit) = other.bounds_cached(&cut, 1.0).expect("bounds");
     assert!(!hit);
-    assert!(cache.is_empty(), "a cut search must not be cached");
+    assert!(cut_detail.clock_cut.is_some());
+    assert_eq!(cache.len(), 1, "a search the work limit cut is cached");
+    let (_, again, hit) = other
+        .bounds_cached(&WorkLimit::none().with_bounds_cache(cache.clone()), 1.0)
+        .expect("bounds");
+    assert!(hit);
+    assert_eq!(again.clock_cut, cut_detail.clock_cut);
     let whole = WorkLimit::none().with_bounds_cache(cache.clone());
     let (b1, d1, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
     assert!(!hit);
-    assert_eq!(cache.len(), 1);
+    assert!(d1.clock_cut.is_none());
+    assert_eq!(cache.len(), 2);
     let (b2, d2, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
     assert!(hit);
     assert_eq!((b1, d1), (b2, d2));
-    assert_eq!((cache.hits(), cache.misses()), (1, 2));
+    assert_eq!((cache.hits(), cache.misses()), (2, 3));
 }

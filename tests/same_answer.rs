@@ -89,3 +89,62 @@ fn a_time_limit_that_ends_the_search_is_reported_at_the_top_level() {
         .text();
     assert_eq!(text.lines().nth(1), Some(clock), "{text}");
 }
+
+/// Regression (issue #28, item 4): the chosen candidate sat at 0.99993 of u_max on
+/// the Panda's joint 6 (certified on one run, "torque limit exceeded" on the next):
+/// admissibility read the torque against u_max, not the headroom the request gives.
+/// Every admissible candidate keeps it.
+#[test]
+fn admissible_candidates_keep_the_torque_headroom() {
+    let request = serde_json::json!({
+        "robot": {"preset": "pelican"},
+        "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.5, 0.4], "u_max": [150, 15],
+        "tuning": {"torque_headroom": 0.6}
+    });
+    let v = answer(Kind::Tune, &request);
+    let candidates = v["tuning"]["candidates"].as_array().expect("candidates");
+    assert!(candidates.iter().any(|c| c["admissible"] == true), "{v}");
+    for c in candidates.iter().filter(|c| c["admissible"] == true) {
+        let t = c["torque_ratio"].as_f64().expect("torque ratio");
+        assert!(t <= 0.6, "an admissible candidate at {t} of u_max");
+    }
+}
+
+/// Regression (issue #28, item 4): with nothing admissible, the summary's "least
+/// overshoot" and "least peak torque" came from different candidates. It now names
+/// one candidate, the closest, and every figure is that candidate's, with what it
+/// misses in the aim's unit.
+#[test]
+fn a_failed_tune_summarises_one_candidate_in_the_aims_units() {
+    let request = serde_json::json!({
+        "robot": {"preset": "pelican"},
+        "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.5, 0.4], "u_max": [150, 15],
+        "tuning": {"settle_within": 0.1, "max_simulations": 6}
+    });
+    let v = answer(Kind::Tune, &request);
+    assert_eq!(v["certified"], false);
+    let notes = v["notes"].to_string() + &v["tuning"]["notes"].to_string();
+    let at = notes
+        .find("the closest, ω = ")
+        .expect("the closest candidate named");
+    let rest = &notes[at + "the closest, ω = ".len()..];
+    let omega: f64 = rest
+        .split(' ')
+        .next()
+        .and_then(|w| w.parse().ok())
+        .expect("ω");
+    let closest = v["tuning"]["candidates"]
+        .as_array()
+        .expect("candidates")
+        .iter()
+        .find(|c| (c["bandwidth"].as_f64().unwrap_or(0.0) - omega).abs() <= 5e-4 * omega)
+        .expect("the named candidate is listed");
+    let settle = closest["settling_time"].as_f64().expect("settled, late");
+    assert!(
+        rest.contains(&format!("settles in {settle:.3} s")),
+        "{rest} / {closest}"
+    );
+    assert!(rest.contains("beyond settle_within 0.1 s"), "{rest}");
+}

@@ -303,7 +303,7 @@ async fn the_work_budget_is_capped_by_the_server() {
         work_time_limit: 0.3,
         ..ServiceConfig::default()
     });
-    let body = r#"{"robot": {"preset": "arimoto_3dof", "params": {"m2": 10, "m3": 5, "l2": 0.5, "l3": 0.5, "s2": 0.25, "s3": 0.25, "I1z": 0.5, "I2x": 0.21, "I2y": 0.21, "I2z": 0.02, "I3x": 0.1, "I3y": 0.1, "I3z": 0.01}, "bounds_options": {"time_limit": 30, "tolerance": 0.0001}}}"#;
+    let body = r#"{"robot": {"preset": "arimoto_3dof", "params": {"m2": 10, "m3": 5, "l2": 0.5, "l3": 0.5, "s2": 0.25, "s3": 0.25, "I1z": 0.5, "I2x": 0.21, "I2y": 0.21, "I2z": 0.02, "I3x": 0.1, "I3y": 0.1, "I3z": 0.01}, "bounds_options": {"time_limit": 30, "tolerance": 0.0001, "max_boxes": 10000000}}}"#;
     let (status, _, v) = call(router, "POST", "/v1/bounds", body).await;
     assert_eq!(status, StatusCode::OK, "{v}");
     // The reported budget use, not a timing of the test: the search stopped at the cap.

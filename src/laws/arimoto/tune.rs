@@ -34,7 +34,8 @@
 //! closed loop is simulated on the model at each payload end. A candidate is
 //! admissible when it is certified, every joint settles within `settle_within`,
 //! the overshoot of each joint is at most `max_overshoot` of its step and the torque
-//! stays within u_max. The chosen one has the least simulated index I (35) among the
+//! stays within the headroom η·u_max (`torque_headroom`, 0.9), the same η the gains'
+//! caps are shaped with. The chosen one has the least simulated index I (35) among the
 //! admissible; the report lists every candidate and marks the Pareto front of
 //! (certificate margin, index).
 
@@ -149,6 +150,8 @@ pub struct GravityCandidate {
     pub settling_time: Option<f64>,
     pub overshoot_ratio: f64,
     pub torque_ratio: f64,
+    /// The joint of `torque_ratio`.
+    pub torque_joint: usize,
     /// Every simulation ran to its end (none diverged or ran out of budget).
     pub simulated: bool,
     /// Every condition of the law holds (the margin is built into the gains by the
@@ -375,13 +378,14 @@ fn verify(
     law: LawName,
     gains: &GravityCompensatedGains,
     limit: &WorkLimit,
-) -> (f64, Option<f64>, f64, f64, bool) {
+) -> Verified {
     let n = task.q_d.len();
     let controller = controller(law, gains);
     let mut index = 0.0f64;
     let mut settle: Option<f64> = Some(0.0);
     let mut overshoot = 0.0f64;
     let mut torque = 0.0f64;
+    let mut torque_joint = 0usize;
     let mut complete = true;
     for plant in task.plants {
         let problem = SimProblem {
@@ -423,7 +427,14 @@ fn verify(
             limit: limit.clone(),
         };
         let Ok(report) = simulate(&problem) else {
-            return (f64::INFINITY, None, f64::INFINITY, f64::INFINITY, false);
+            return Verified {
+                index: f64::INFINITY,
+                settle: None,
+                overshoot: f64::INFINITY,
+                torque: f64::INFINITY,
+                torque_joint: 0,
+                complete: false,
+            };
         };
         complete &= matches!(report.status, Status::Settled | Status::NotSettled);
         let m = &report.metrics;
@@ -446,12 +457,31 @@ fn verify(
             if step > 0.0 {
                 overshoot = overshoot.max(m.overshoot[i].max(0.0) / step);
             }
-            if task.u_max[i] > 0.0 {
-                torque = torque.max(m.peak_torque[i] / task.u_max[i]);
+            if task.u_max[i] > 0.0 && m.peak_torque[i] / task.u_max[i] > torque {
+                torque = m.peak_torque[i] / task.u_max[i];
+                torque_joint = i;
             }
         }
     }
-    (index, settle, overshoot, torque, complete)
+    Verified {
+        index,
+        settle,
+        overshoot,
+        torque,
+        torque_joint,
+        complete,
+    }
+}
+
+/// What a candidate's runs did, worst over the payload ends.
+struct Verified {
+    index: f64,
+    settle: Option<f64>,
+    overshoot: f64,
+    /// The largest peak torque / u_max, and on which joint.
+    torque: f64,
+    torque_joint: usize,
+    complete: bool,
 }
 
 /// Tunes the gravity-compensated law of `settings` for `task` (module doc).
@@ -506,13 +536,22 @@ pub fn tune(
         } else {
             f64::NEG_INFINITY
         };
-        let (index, settling_time, overshoot_ratio, torque_ratio, simulated) =
-            verify(task, settings, law, &gains, limit);
+        let Verified {
+            index,
+            settle: settling_time,
+            overshoot: overshoot_ratio,
+            torque: torque_ratio,
+            torque_joint,
+            complete: simulated,
+        } = verify(task, settings, law, &gains, limit);
+        // The torque aim is the headroom the request gives, not u_max itself (issue
+        // #28: a chosen candidate at 0.99993 of u_max was certified on one run and
+        // over the limit on the next).
         let meets_aims = certificate.conditions_hold
             && simulated
             && settling_time.is_some_and(|t| t <= settings.settle_within)
             && overshoot_ratio <= settings.max_overshoot
-            && torque_ratio <= 1.0;
+            && torque_ratio <= settings.torque_headroom;
         let admissible = meets_aims && certificate.certified;
         let certificate_holds = certificate.conditions_hold;
         result.candidates.push(GravityCandidate {
@@ -526,6 +565,7 @@ pub fn tune(
             settling_time,
             overshoot_ratio,
             torque_ratio,
+            torque_joint,
             simulated,
             meets_aims,
             admissible,
@@ -540,16 +580,13 @@ pub fn tune(
         if meets_aims {
             index
         } else {
-            let late = match settling_time {
-                Some(t) => ((t - settings.settle_within) / settings.settle_within).max(0.0),
-                // Never settled within the run (settle_within + 1 s): later than any
-                // time it could report.
-                None => 1.0 + 1.0 / settings.settle_within,
-            };
-            let missed = late
-                + 10.0 * (overshoot_ratio - settings.max_overshoot).max(0.0)
-                + (torque_ratio - 1.0).max(0.0)
-                + if certificate_holds { 0.0 } else { 1.0 };
+            let missed = missed_aims(
+                settling_time,
+                overshoot_ratio,
+                torque_ratio,
+                certificate_holds,
+                settings,
+            );
             MISSED_AIMS + MISSED_AIMS_SLOPE * missed + index
         }
     };
@@ -621,7 +658,7 @@ pub fn tune(
         result.proposed = least_index(&result.candidates, |_, c| c.meets_aims);
         result
             .notes
-            .push(summarise_failure(&result.candidates, settings));
+            .push(summarise_failure(&result.candidates, settings, task));
     }
     result
 }
@@ -659,11 +696,49 @@ fn mark_pareto(candidates: &mut [GravityCandidate]) {
     }
 }
 
-/// Why no candidate was admissible, from the closest ones.
-fn summarise_failure(candidates: &[GravityCandidate], settings: &GravityTuneSettings) -> String {
-    if candidates.is_empty() {
+/// How far a candidate misses the aims, in units of each aim: relative lateness
+/// (1 + 1/settle_within when it never settled within its run), 10× the excess
+/// overshoot, the excess torque over the headroom, 1 for failing conditions. The
+/// search's penalty and the failure summary's "closest".
+fn missed_aims(
+    settling_time: Option<f64>,
+    overshoot_ratio: f64,
+    torque_ratio: f64,
+    certificate_holds: bool,
+    settings: &GravityTuneSettings,
+) -> f64 {
+    let late = match settling_time {
+        Some(t) => ((t - settings.settle_within) / settings.settle_within).max(0.0),
+        None => 1.0 + 1.0 / settings.settle_within,
+    };
+    late + 10.0 * (overshoot_ratio - settings.max_overshoot).max(0.0)
+        + (torque_ratio - settings.torque_headroom).max(0.0)
+        + if certificate_holds { 0.0 } else { 1.0 }
+}
+
+/// Why no candidate was admissible: the counts, then the closest candidate (least
+/// [`missed_aims`]), every figure its own (issue #28: the summary's least overshoot
+/// and least torque came from different candidates), with what it misses in the
+/// aim's unit (s, rad, N m) and the failing conditions of its certificate.
+fn summarise_failure(
+    candidates: &[GravityCandidate],
+    settings: &GravityTuneSettings,
+    task: &GravityTuneTask<'_>,
+) -> String {
+    let Some(closest) = candidates.iter().min_by(|a, b| {
+        let score = |c: &GravityCandidate| {
+            missed_aims(
+                c.settling_time,
+                c.overshoot_ratio,
+                c.torque_ratio,
+                c.certificate.conditions_hold,
+                settings,
+            )
+        };
+        score(a).total_cmp(&score(b))
+    }) else {
         return "no candidate was evaluated (the work limit ran out first)".to_string();
-    }
+    };
     let certified = candidates
         .iter()
         .filter(|c| c.certificate.certified)
@@ -672,21 +747,78 @@ fn summarise_failure(candidates: &[GravityCandidate], settings: &GravityTuneSett
         .iter()
         .filter(|c| c.settling_time.is_some_and(|t| t <= settings.settle_within))
         .count();
-    let best_overshoot = candidates
+    let names = task.controller_model.joint_names();
+    let name = |i: usize| {
+        names
+            .get(i)
+            .cloned()
+            .unwrap_or_else(|| format!("joint {i}"))
+    };
+    let mut misses = Vec::new();
+    match closest.settling_time {
+        Some(t) if t > settings.settle_within => misses.push(format!(
+            "settles in {t:.3} s, {:.3} s beyond settle_within {} s",
+            t - settings.settle_within,
+            settings.settle_within
+        )),
+        Some(_) => {}
+        None => misses.push(format!(
+            "does not settle within its {} s run",
+            settings.settle_within + 1.0
+        )),
+    }
+    if closest.overshoot_ratio > settings.max_overshoot {
+        let step = task
+            .q_d
+            .iter()
+            .zip(task.q0)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0f64, f64::max);
+        misses.push(format!(
+            "overshoots {:.1} % of its step, {:.1} points over max_overshoot {:.1} % (about {:.4} rad on the largest step, {:.4} rad)",
+            100.0 * closest.overshoot_ratio,
+            100.0 * (closest.overshoot_ratio - settings.max_overshoot),
+            100.0 * settings.max_overshoot,
+            (closest.overshoot_ratio - settings.max_overshoot) * step,
+            step
+        ));
+    }
+    if closest.torque_ratio > settings.torque_headroom {
+        let j = closest.torque_joint;
+        let u = task.u_max.get(j).copied().unwrap_or(0.0);
+        misses.push(format!(
+            "peaks at {:.2} N m on {} ({:.3} of u_max {u} N m), {:.2} N m over the headroom {} × u_max = {:.2} N m",
+            closest.torque_ratio * u,
+            name(j),
+            closest.torque_ratio,
+            (closest.torque_ratio - settings.torque_headroom) * u,
+            settings.torque_headroom,
+            settings.torque_headroom * u
+        ));
+    }
+    let failing: Vec<String> = closest
+        .certificate
+        .conditions
         .iter()
-        .map(|c| c.overshoot_ratio)
-        .fold(f64::INFINITY, f64::min);
-    let best_torque = candidates
-        .iter()
-        .map(|c| c.torque_ratio)
-        .fold(f64::INFINITY, f64::min);
+        .filter(|c| !c.holds)
+        .map(|c| format!("{} (lhs {} vs rhs {})", c.id, c.lhs, c.rhs))
+        .collect();
+    if !failing.is_empty() {
+        misses.push(format!("fails {}", failing.join(", ")));
+    }
+    if misses.is_empty() && !closest.certificate.certified {
+        misses.push(format!(
+            "meets every aim, but its certificate is withheld ({})",
+            closest.certificate.reasons.join(", ")
+        ));
+    }
     format!(
-        "no admissible gains among {} candidates: {certified} certified, {settled} settled within {} s, least overshoot {:.1} % of the step (limit {:.1} %), least peak torque {:.2} of u_max",
+        "no admissible gains among {} candidates ({certified} certified, {settled} settled within {} s); the closest, ω = {:.3} rad/s, ζ = {:.3}: {}",
         candidates.len(),
         settings.settle_within,
-        100.0 * best_overshoot,
-        100.0 * settings.max_overshoot,
-        best_torque
+        closest.bandwidth,
+        closest.damping_ratio,
+        misses.join("; ")
     )
 }
 
