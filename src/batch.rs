@@ -80,6 +80,156 @@ impl From<Verdict> for JobStatus {
     }
 }
 
+/// What a batch file says its job should come to: its top-level `"expect"` (issue
+/// #27), so that a fleet can keep a job that is meant to fail (a refused check, a
+/// payload the law cannot carry) and still pass as a whole. In the file, either a
+/// status name (`"expect": "not_certified"`) or an object with it and, optionally,
+/// the reasons the job must give (`{"status": "not_certified", "reasons":
+/// ["kasac.eq34"]}`, in any order).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
+pub struct Expectation {
+    /// The status the job must have: `certified` or `not_certified` for `tune` and
+    /// `check`, `settled` or `not_settled` for `simulate`, `computed` for `bounds`.
+    pub status: JobStatus,
+    /// The reasons the job must give, exactly (in any order); null: any reasons.
+    #[serde(default)]
+    pub reasons: Option<Vec<String>>,
+}
+
+impl Expectation {
+    /// Whether a job of `status` with `reasons` is what this expects.
+    pub fn met_by(&self, status: JobStatus, reasons: &[String]) -> bool {
+        let same_reasons = self.reasons.as_ref().is_none_or(|want| {
+            let mut want: Vec<&str> = want.iter().map(String::as_str).collect();
+            let mut have: Vec<&str> = reasons.iter().map(String::as_str).collect();
+            want.sort_unstable();
+            want.dedup();
+            have.sort_unstable();
+            have.dedup();
+            want == have
+        });
+        status == self.status && same_reasons
+    }
+
+    /// "not_certified (kasac.eq34)", for the reports.
+    pub fn describe(&self) -> String {
+        match &self.reasons {
+            Some(r) if !r.is_empty() => format!("{} ({})", self.status.name(), r.join(", ")),
+            _ => self.status.name().to_string(),
+        }
+    }
+}
+
+/// The statuses a job of `kind` can come to (what `"expect"` may name).
+fn statuses_of(kind: Kind) -> &'static [JobStatus] {
+    match kind {
+        Kind::Tune | Kind::Check => &[JobStatus::Certified, JobStatus::NotCertified],
+        Kind::Simulate => &[JobStatus::Settled, JobStatus::NotSettled],
+        Kind::Bounds => &[JobStatus::Computed],
+    }
+}
+
+/// Reads a file's `"expect"` for a job of `kind`; every problem with its pointer.
+fn read_expectation(value: &serde_json::Value, kind: Kind) -> Result<Expectation, Vec<FieldError>> {
+    use serde_json::Value;
+    let allowed = statuses_of(kind);
+    let names = allowed
+        .iter()
+        .map(|s| format!("\"{}\"", s.name()))
+        .collect::<Vec<_>>()
+        .join(" or ");
+    let status_at = |pointer: &str, v: Option<&Value>| -> Result<JobStatus, FieldError> {
+        let why = |got: String| {
+            FieldError::new(
+                pointer,
+                format!("must be {names} for a {} job, got {got}", kind.name()),
+            )
+        };
+        match v {
+            Some(Value::String(s)) => allowed
+                .iter()
+                .copied()
+                .find(|st| st.name() == s)
+                .ok_or_else(|| why(format!("{s:?}"))),
+            Some(other) => Err(why(other.to_string())),
+            None => Err(FieldError::new(
+                pointer,
+                format!("required: the status the job must have ({names})"),
+            )),
+        }
+    };
+    match value {
+        Value::String(_) => status_at("/expect", Some(value))
+            .map(|status| Expectation {
+                status,
+                reasons: None,
+            })
+            .map_err(|e| vec![e]),
+        Value::Object(o) => {
+            let mut errors = Vec::new();
+            for key in o
+                .keys()
+                .filter(|k| !matches!(k.as_str(), "status" | "reasons"))
+            {
+                errors.push(FieldError::new(
+                    format!("/expect/{}", key.replace('~', "~0").replace('/', "~1")),
+                    "unknown field: expect has \"status\" and, optionally, \"reasons\"",
+                ));
+            }
+            let status = status_at("/expect/status", o.get("status"));
+            let reasons = match o.get("reasons") {
+                None | Some(Value::Null) => None,
+                Some(Value::Array(items)) => {
+                    let mut reasons = Vec::new();
+                    for (i, item) in items.iter().enumerate() {
+                        match item {
+                            Value::String(r) => reasons.push(r.clone()),
+                            other => errors.push(FieldError::new(
+                                format!("/expect/reasons/{i}"),
+                                format!("must be a reason id (a string), got {other}"),
+                            )),
+                        }
+                    }
+                    Some(reasons)
+                }
+                Some(other) => {
+                    errors.push(FieldError::new(
+                        "/expect/reasons",
+                        format!(
+                            "must be an array of reason ids, e.g. [\"kasac.eq34\"], got {other}"
+                        ),
+                    ));
+                    None
+                }
+            };
+            match status {
+                Ok(status) => {
+                    if status.passed() && reasons.as_ref().is_some_and(|r| !r.is_empty()) {
+                        errors.push(FieldError::new(
+                            "/expect/reasons",
+                            format!(
+                                "a {} job has no reasons: give reasons with a status that fails",
+                                status.name()
+                            ),
+                        ));
+                    }
+                    if errors.is_empty() {
+                        return Ok(Expectation { status, reasons });
+                    }
+                }
+                Err(e) => errors.push(e),
+            }
+            Err(errors)
+        }
+        other => Err(vec![FieldError::new(
+            "/expect",
+            format!(
+                "must be a status name ({names}) or {{\"status\": .., \"reasons\": [..]}}, got {other}"
+            ),
+        )]),
+    }
+}
+
 /// One job of the report.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, utoipa::ToSchema)]
 pub struct JobReport {
@@ -108,6 +258,15 @@ pub struct JobReport {
     /// answer is what the work got to (a looser bound, a run `budget_exhausted`).
     #[serde(default)]
     pub cut: bool,
+    /// The file's `"expect"`; null: the job is expected to pass (certified, settled,
+    /// computed).
+    #[serde(default)]
+    pub expect: Option<Expectation>,
+    /// Whether the job passed: it has the status (and reasons) its `expect` names, or
+    /// without one it is certified, settled or computed. An invalid or unreadable job
+    /// never passes.
+    #[serde(default)]
+    pub passed: bool,
 }
 
 impl JobReport {
@@ -125,6 +284,23 @@ impl JobReport {
             input_sha256: None,
             elapsed_s: 0.0,
             cut: false,
+            expect: None,
+            passed: false,
+        }
+    }
+
+    /// Whether the job passed without its `expect` turning it: it failed, as its
+    /// file said it would.
+    pub fn expected_failure(&self) -> bool {
+        self.passed && !self.status.passed()
+    }
+
+    /// How a job that did not pass missed its `expect` ("expected not_certified"),
+    /// or `None` (no `expect`, or it passed).
+    pub fn missed_expectation(&self) -> Option<String> {
+        match &self.expect {
+            Some(e) if !self.passed => Some(format!("expected {}", e.describe())),
+            _ => None,
         }
     }
 }
@@ -135,6 +311,10 @@ pub struct Totals {
     pub jobs: usize,
     pub passed: usize,
     pub failed: usize,
+    /// Of the jobs that passed, those that failed as their file's `"expect"` said
+    /// they would.
+    #[serde(default)]
+    pub expected_failures: usize,
     /// By status name.
     pub by_status: BTreeMap<String, usize>,
     /// The batch stopped before its end (`POST /v1/batch`: its work limit ran out,
@@ -158,13 +338,19 @@ pub struct BatchReport {
 }
 
 /// Runs one job within `limit`: its text is read by [`crate::contract::parse_json`],
-/// its top-level `kind` selects the command and is removed, and the rest goes
-/// through [`execute::parse_value`] and [`execute::run`].
+/// its top-level `kind` selects the command, its `expect` (optional) says what the
+/// job should come to; both are removed, and the rest goes through
+/// [`execute::parse_value`] and [`execute::run`].
 pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
     let start = Instant::now();
     let mut report = JobReport::failed(&input.file, Vec::new());
     let finish = |mut r: JobReport| {
         r.elapsed_s = start.elapsed().as_secs_f64();
+        r.passed = match &r.expect {
+            _ if matches!(r.status, JobStatus::Invalid | JobStatus::Unreadable) => false,
+            Some(e) => e.met_by(r.status, &r.reasons),
+            None => r.status.passed(),
+        };
         r
     };
     let text = match &input.text {
@@ -206,14 +392,26 @@ pub fn run_job(input: &JobInput, limit: &WorkLimit) -> JobReport {
             return finish(report);
         }
     };
-    let parsed = match execute::parse_value(kind, &value) {
-        Ok(p) => p,
-        Err(e) => {
+    // `expect` is the batch's, no part of the request (nor of its hash).
+    let expect = match value.as_object_mut().and_then(|o| o.remove("expect")) {
+        None => Ok(None),
+        Some(e) => read_expectation(&e, kind).map(Some),
+    };
+    let parsed = execute::parse_value(kind, &value);
+    let (parsed, expect) = match (parsed, expect) {
+        (Ok(p), Ok(expect)) => (p, expect),
+        (parsed, expect) => {
             report.input_sha256 = Some(execute::input_sha256(kind, &value));
-            report.errors = e.errors;
+            if let Err(e) = expect {
+                report.errors.extend(e);
+            }
+            if let Err(e) = parsed {
+                report.errors.extend(e.errors);
+            }
             return finish(report);
         }
     };
+    report.expect = expect;
     report.input_sha256 = Some(parsed.provenance.input_sha256.clone());
     match execute::run(&parsed, limit) {
         Ok(outcome) => {
@@ -307,10 +505,13 @@ pub fn report_of(jobs: Vec<JobReport>) -> BatchReport {
         ..Totals::default()
     };
     for j in &jobs {
-        if j.status.passed() {
+        if j.passed {
             totals.passed += 1;
         } else {
             totals.failed += 1;
+        }
+        if j.expected_failure() {
+            totals.expected_failures += 1;
         }
         *totals
             .by_status
@@ -424,6 +625,11 @@ fn change_detail(c: &JobChange) -> String {
     if c.gains_changed {
         parts.push("gains changed".to_string());
     }
+    match (c.before, c.after) {
+        (None, Some(_)) => parts.push("new job".to_string()),
+        (Some(_), None) => parts.push("not in this batch".to_string()),
+        _ => {}
+    }
     parts.join("; ")
 }
 
@@ -450,10 +656,12 @@ pub fn comparison_markdown(changes: &[JobChange], after: &BatchReport) -> String
     out
 }
 
-/// The comparison as a plain table, for a terminal.
+/// The comparison as a plain table, for a terminal (after the jobs' table,
+/// `text::batch`).
 pub fn comparison_text(changes: &[JobChange]) -> String {
     if changes.is_empty() {
-        return "no job changed status, gains or margins\n".to_string();
+        return "compared with the earlier report: no job changed status, gains or margins\n"
+            .to_string();
     }
     let width = changes
         .iter()
@@ -462,17 +670,23 @@ pub fn comparison_text(changes: &[JobChange]) -> String {
         .unwrap_or(4)
         .max(4);
     let mut out = format!(
-        "{:<width$}  {:<13} {:<13} what changed\n",
-        "file", "before", "after"
+        "compared with the earlier report: {} job{} changed\n{:<width$}  {:<13} {:<13} what changed\n",
+        changes.len(),
+        if changes.len() == 1 { "" } else { "s" },
+        "file",
+        "before",
+        "after"
     );
     for c in changes {
-        out.push_str(&format!(
-            "{:<width$}  {:<13} {:<13} {}\n",
+        let line = format!(
+            "{:<width$}  {:<13} {:<13} {}",
             c.file,
             status_cell(c.before),
             status_cell(c.after),
             change_detail(c)
-        ));
+        );
+        out.push_str(line.trim_end());
+        out.push('\n');
     }
     out
 }
@@ -488,20 +702,31 @@ pub fn junit(report: &BatchReport) -> Result<String, String> {
             Some(i) => (&j.file[..i], &j.file[i + 1..]),
             None => (".", j.file.as_str()),
         };
-        let status = if j.status.passed() {
+        let what: Vec<String> = if j.errors.is_empty() {
+            j.reasons.clone()
+        } else {
+            j.errors.iter().map(FieldError::to_string).collect()
+        };
+        let outcome = if what.is_empty() {
+            j.status.name().to_string()
+        } else {
+            format!("{}: {}", j.status.name(), what.join("; "))
+        };
+        let status = if j.passed {
             TestCaseStatus::success()
         } else {
             let mut s = TestCaseStatus::non_success(NonSuccessKind::Failure);
-            let what: Vec<String> = if j.errors.is_empty() {
-                j.reasons.clone()
-            } else {
-                j.errors.iter().map(FieldError::to_string).collect()
-            };
-            s.set_message(format!("{}: {}", j.status.name(), what.join("; ")));
+            s.set_message(match j.missed_expectation() {
+                Some(missed) => format!("{outcome}, {missed}"),
+                None => outcome.clone(),
+            });
             s.set_type(j.status.name());
             s
         };
         let mut case = TestCase::new(name, status);
+        if j.expected_failure() {
+            case.set_system_out(format!("{outcome} (as expected)"));
+        }
         case.set_classname(folder)
             .set_time(std::time::Duration::from_secs_f64(j.elapsed_s.max(0.0)));
         suites

@@ -577,17 +577,23 @@ fn batch(args: &BatchArgs) -> ExitCode {
             Err(e) => return fail(format!("cannot write the JUnit report: {e}")),
         }
     }
-    if !to_stdout {
-        write_stdout(&text::batch(&report));
-    }
+    // The text report: the jobs, then what changed against --compare's report; on
+    // stdout, or on stderr when stdout carries a document (`-`).
+    let mut text_report = text::batch(&report);
     if let Some(previous) = &previous {
         let changes = batch::compare(previous, &report, args.margin_threshold);
-        eprint!("{}", batch::comparison_text(&changes));
+        text_report.push('\n');
+        text_report.push_str(&batch::comparison_text(&changes));
         if let Some(path) = &args.markdown
             && let Err(e) = write_file(path, &batch::comparison_markdown(&changes, &report))
         {
             return fail(e);
         }
+    }
+    if to_stdout {
+        eprint!("{text_report}");
+    } else {
+        write_stdout(&text_report);
     }
     match args.fail_on {
         FailOn::Never => ExitCode::from(EXIT_OK),

@@ -466,7 +466,7 @@ pub fn batch(report: &crate::batch::BatchReport) -> String {
         .max(4);
     for j in &report.jobs {
         let status = j.status.name();
-        let why = if j.errors.is_empty() {
+        let mut why = if j.errors.is_empty() {
             j.reasons.join(", ")
         } else {
             j.errors
@@ -475,19 +475,36 @@ pub fn batch(report: &crate::batch::BatchReport) -> String {
                 .collect::<Vec<_>>()
                 .join("; ")
         };
-        let _ = writeln!(
-            out,
+        // A job's `expect` (issue #27): met by a failure, or missed.
+        let expectation = match j.missed_expectation() {
+            Some(missed) => Some(format!("({missed})")),
+            None => j.expected_failure().then(|| "(expected)".to_string()),
+        };
+        if let Some(e) = expectation {
+            if !why.is_empty() {
+                why.push(' ');
+            }
+            why.push_str(&e);
+        }
+        let line = format!(
             "{} {:<width$}  {:<8} {:<13} {why}",
-            if j.status.passed() { "✓" } else { "✗" },
+            if j.passed { "✓" } else { "✗" },
             j.file,
             j.kind.as_deref().unwrap_or("?"),
             status
         );
+        let _ = writeln!(out, "{}", line.trim_end());
     }
+    let t = &report.totals;
+    let expected = if t.expected_failures > 0 {
+        format!(" ({} failed as expected)", t.expected_failures)
+    } else {
+        String::new()
+    };
     let _ = writeln!(
         out,
-        "{} jobs: {} passed, {} failed",
-        report.totals.jobs, report.totals.passed, report.totals.failed
+        "{} jobs: {} passed{expected}, {} failed",
+        t.jobs, t.passed, t.failed
     );
     out
 }

@@ -1,7 +1,9 @@
 # Re-tune and re-check a fleet of request files on every change, fail the build when
-# one is no longer certified, publish the JUnit report and post what changed.
+# a job no longer comes to what it should (certified, or what its file's "expect"
+# says), publish the JUnit report and post what changed.
 # Copy to .github/workflows/gaintune.yml in the repository that keeps the requests
-# (here examples/ci/fleet: one file per arm, payload and task, each with its "kind").
+# (here examples/ci/fleet: one file per arm, payload and task, each with its "kind";
+# the two jobs kept to show a refusal say so with "expect", so the fleet starts green).
 name: gaintune fleet
 on:
   pull_request:
@@ -21,7 +23,9 @@ jobs:
       - uses: actions/checkout@v4
       - uses: dtolnay/rust-toolchain@stable
       - name: Install gaintune
-        run: cargo install --locked --git https://github.com/OWNER/gaintune gaintune
+        # From this checkout (gaintune's own repository). In a repository of your own
+        # requests: cargo install --locked --git <gaintune's repository URL> gaintune
+        run: cargo install --locked --path .
       - name: The report of main, to compare with
         uses: dawidd6/action-download-artifact@v6
         with:
@@ -44,6 +48,9 @@ jobs:
           report_paths: report.xml
       - name: Post what changed
         if: always() && github.event_name == 'pull_request' && hashFiles('changes.md') != ''
+        # A pull request from a fork gets a read-only token: the comment is a courtesy,
+        # never the build's verdict.
+        continue-on-error: true
         run: gh pr comment ${{ github.event.pull_request.number }} --body-file changes.md
         env:
           GH_TOKEN: ${{ github.token }}
