@@ -169,7 +169,7 @@ struct BatchArgs {
     /// Run only shard I of N (1 ≤ I ≤ N), a stable split by file path
     #[arg(long, value_name = "I/N")]
     shard: Option<String>,
-    /// An earlier JSON report: print which jobs changed status, gains or margins
+    /// An earlier JSON report: print which jobs changed status, gains or margins (after the jobs)
     #[arg(long, value_name = "FILE")]
     compare: Option<String>,
     /// With --compare: a margin that shrank by more than this fraction counts as changed
@@ -220,13 +220,14 @@ enum Command {
         input: RequestArgs,
     },
     /// Run many request files (each with a top-level "kind": tune, check, simulate or
-    /// bounds) as one batch, in parallel; report as JSON and JUnit; compare with an
-    /// earlier report
+    /// bounds, and optionally "expect": the status it should come to) as one batch, in
+    /// parallel; report as JSON and JUnit; compare with an earlier report
     #[command(
         after_help = "Example:\n  gaintune batch examples/ci/fleet --out report.json --junit report.xml\n  \
         gaintune batch examples/ci/fleet --compare previous.json --markdown changes.md\n\n\
-        Exit status: 0 every job passed (certified, settled, computed), 1 some did not\n\
-        (or was invalid; 0 with --fail-on never), 2 bad arguments."
+        Exit status: 0 every job passed (certified, settled, computed, or what its file's\n\
+        \"expect\" names), 1 some did not (or was invalid; 0 with --fail-on never), 2 bad\n\
+        arguments."
     )]
     Batch(BatchArgs),
     /// Write a gravity-compensated tune's gains for ros2_control (control_toolbox PID

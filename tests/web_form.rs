@@ -699,3 +699,551 @@ async fn a_form_past_its_deadline_is_answered_with_the_page() {
     assert!(html.contains("<form id=\"form\""), "the page: {html}");
     assert!(html.contains("deadline"), "the reason");
 }
+
+// ------------------------------------------------------------------ issue #27
+
+fn corpus_panda() -> String {
+    fixture("urdf_corpus/example-robot-data/panda_description/panda.urdf")
+}
+
+/// The value of the hidden (or any) input `name` in a page.
+fn input_value(html: &str, name: &str) -> Option<String> {
+    let at = html.find(&format!("name=\"{name}\""))?;
+    let tag_start = html[..at].rfind('<')?;
+    let tag = &html[tag_start..tag_start + html[tag_start..].find('>')?];
+    let v = &tag[tag.find("value=\"")? + 7..];
+    Some(
+        v[..v.find('"')?]
+            .replace("&#34;", "\"")
+            .replace("&quot;", "\"")
+            .replace("&#39;", "'")
+            .replace("&lt;", "<")
+            .replace("&gt;", ">")
+            .replace("&amp;", "&"),
+    )
+}
+
+/// Issue #27: Read URDF on the Panda offers every link a chain can end at (not only
+/// the leaves), selects the chain rule's tip (the 7 arm joints, not a finger), says
+/// how it was chosen and which joints it has, shows the URDF reading's notes, and
+/// takes the torque limits from the chain's effort limits.
+#[tokio::test]
+async fn reading_the_panda_offers_every_link_and_takes_its_seven_arm_joints() {
+    let pairs = [
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", &corpus_panda()),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK, "{}", &html[..html.len().min(3000)]);
+    let select = element(&html, "select", "tip");
+    assert!(
+        select.contains(
+            "<option value=\"panda_link7\" selected>panda_link7: 7 joints (chain rule)</option>"
+        ),
+        "{select}"
+    );
+    for link in [
+        "panda_link8",
+        "panda_hand",
+        "panda_hand_tcp",
+        "panda_link3",
+        "panda_leftfinger",
+    ] {
+        assert!(
+            select.contains(&format!("<option value=\"{link}\">")),
+            "{link}: {select}"
+        );
+    }
+    let messages = element(&html, "div", "messages");
+    assert!(messages.contains("7 joints"), "{messages}");
+    assert!(
+        messages.contains("panda_joint1, panda_joint2, panda_joint3, panda_joint4, panda_joint5, panda_joint6, panda_joint7"),
+        "{messages}"
+    );
+    assert!(!messages.contains("finger_joint"), "{messages}");
+    assert!(messages.contains("chosen by the chain rule"), "{messages}");
+    // The reading's note (the document's xmlns attribute is dropped as urdfdom does).
+    assert!(messages.contains("other namespaces"), "{messages}");
+    assert!(
+        html.contains("value=\"87, 87, 87, 87, 12, 12, 12\""),
+        "u_max prefilled"
+    );
+}
+
+/// Issue #27: a tip the engineer chose before is kept when the URDF has it; one it
+/// does not have is named, and the chain rule's tip is taken in its place (it used
+/// to be replaced without a word).
+#[tokio::test]
+async fn a_chosen_tip_is_kept_and_an_unknown_one_is_named() {
+    let urdf = corpus_panda();
+    let pairs = [
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", urdf.as_str()),
+        ("tip", "panda_hand"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        element(&html, "select", "tip").contains("<option value=\"panda_hand\" selected>"),
+        "kept"
+    );
+    assert!(element(&html, "div", "messages").contains("your tip panda_hand"));
+    let pairs = [
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", urdf.as_str()),
+        ("tip", "panda_link9"),
+    ];
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(element(&html, "select", "tip").contains("<option value=\"panda_link7\" selected>"));
+    let messages = element(&html, "div", "messages");
+    assert!(
+        messages.contains("panda_link9 is not a link of this URDF"),
+        "{messages}"
+    );
+}
+
+/// Issue #27: switching the robot from a preset to a URDF kept the preset's target,
+/// start and torque limits (the Pelican's two joints for a seven-joint Panda); the
+/// values the page showed for the preset are cleared, what was typed for the URDF is
+/// kept, and the page says so. This is the form as a browser without JavaScript
+/// sends it: the page carries which robot its values were for.
+#[tokio::test]
+async fn switching_from_a_preset_to_a_urdf_clears_the_presets_targets_and_limits() {
+    let (status, page) = send(
+        app(),
+        "GET",
+        "/?source=preset&preset=pelican&q_d=0.5%2C+0.4&q0=0.1%2C+0.1&u_max=150%2C+15",
+        String::new(),
+        &[],
+    )
+    .await;
+    assert_eq!(status, StatusCode::OK);
+    let hidden: Vec<(String, String)> = ["values_for", "shown_q_d", "shown_q0", "shown_u_max"]
+        .iter()
+        .map(|n| {
+            (
+                n.to_string(),
+                input_value(&page, n).unwrap_or_else(|| panic!("hidden field {n}")),
+            )
+        })
+        .collect();
+    assert_eq!(hidden[0].1, "preset:pelican");
+    let urdf = corpus_panda();
+    let mut pairs: Vec<(&str, &str)> = vec![
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", urdf.as_str()),
+        ("q_d", "0.5, 0.4"),
+        ("q0", "0.1, 0.1"),
+        ("u_max", "150, 15"),
+    ];
+    pairs.extend(hidden.iter().map(|(k, v)| (k.as_str(), v.as_str())));
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert_eq!(
+        input_value(&html, "q_d").as_deref(),
+        Some(""),
+        "q_d cleared"
+    );
+    assert_eq!(input_value(&html, "q0").as_deref(), Some(""), "q0 cleared");
+    assert_eq!(
+        input_value(&html, "u_max").as_deref(),
+        Some("87, 87, 87, 87, 12, 12, 12"),
+        "u_max from the URDF's effort limits"
+    );
+    let messages = element(&html, "div", "messages");
+    assert!(
+        messages.contains("belong to the preset pelican"),
+        "{messages}"
+    );
+    // The page's values are now the URDF's.
+    assert_eq!(input_value(&html, "values_for").as_deref(), Some("urdf"));
+    // A target typed for the URDF (changed from what the preset's page showed) is kept.
+    let mut pairs: Vec<(&str, &str)> = vec![
+        ("source", "urdf"),
+        ("action", "read_urdf"),
+        ("urdf", urdf.as_str()),
+        ("q_d", "0.1, 0.2, 0.3, -2, 0, 1.5, 0.7"),
+        ("q0", "0.1, 0.1"),
+        ("u_max", "150, 15"),
+    ];
+    pairs.extend(hidden.iter().map(|(k, v)| (k.as_str(), v.as_str())));
+    let (_, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(
+        input_value(&html, "q_d").as_deref(),
+        Some("0.1, 0.2, 0.3, -2, 0, 1.5, 0.7"),
+        "typed for the URDF"
+    );
+    assert_eq!(
+        input_value(&html, "q0").as_deref(),
+        Some(""),
+        "the preset's q0 cleared"
+    );
+    // Running (not only Read URDF) clears them too: the target is then required.
+    let mut pairs: Vec<(&str, &str)> = vec![
+        ("source", "urdf"),
+        ("urdf", urdf.as_str()),
+        ("bounds_method", "sampled"),
+        ("q_d", "0.5, 0.4"),
+        ("u_max", "150, 15"),
+    ];
+    pairs.extend(hidden.iter().map(|(k, v)| (k.as_str(), v.as_str())));
+    let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY);
+    assert!(html.contains("id=\"q_d-error\""), "the target is required");
+    assert!(element(&html, "div", "messages").contains("belong to the preset pelican"));
+}
+
+/// The Panda of the corpus tuned from the form on sampled bounds (a few seconds),
+/// shared by the plot tests below.
+async fn panda_result() -> &'static str {
+    static PAGE: tokio::sync::OnceCell<String> = tokio::sync::OnceCell::const_new();
+    PAGE.get_or_init(|| async {
+        let pairs = [
+            ("source", "urdf"),
+            ("urdf", &corpus_panda()),
+            ("bounds_method", "sampled"),
+            ("law", "pid_gravity_compensation"),
+            ("q0", "0, -0.785, 0, -2.356, 0, 1.571, 0.785"),
+            ("q_d", "0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9"),
+            ("u_max", "87, 87, 87, 87, 12, 12, 12"),
+        ];
+        let (status, html) = send(app(), "POST", "/", encode(&pairs), &[]).await;
+        assert_eq!(status, StatusCode::OK, "{}", &html[..html.len().min(3000)]);
+        html
+    })
+    .await
+}
+
+/// Issue #27: the result page names the chain it used, its tip, how the tip was
+/// chosen (`bounds.detail.tip_chosen_by`) and the URDF reading's notes.
+#[tokio::test]
+async fn the_result_names_the_chain_its_tip_and_how_it_was_chosen() {
+    let html = panda_result().await;
+    let chain = element(html, "section", "chain");
+    assert!(chain.contains("panda_link7"), "{chain}");
+    assert!(chain.contains("chain rule"), "{chain}");
+    for j in 1..=7 {
+        assert!(chain.contains(&format!("panda_joint{j}")), "{chain}");
+    }
+    assert!(!chain.contains("finger_joint"), "{chain}");
+    assert!(
+        chain.contains("panda_hand") || chain.contains("panda_link6"),
+        "other tips: {chain}"
+    );
+    assert!(
+        chain.contains("other namespaces"),
+        "the reading's note: {chain}"
+    );
+}
+
+/// One element of an SVG: its name, attributes, text and the classes of its
+/// ancestors (innermost last).
+#[derive(Debug)]
+struct SvgElement {
+    name: String,
+    attrs: std::collections::HashMap<String, String>,
+    text: String,
+    ancestors: Vec<String>,
+}
+
+impl SvgElement {
+    fn attr(&self, k: &str) -> Option<&str> {
+        self.attrs.get(k).map(String::as_str)
+    }
+    fn num(&self, k: &str) -> f64 {
+        self.attr(k)
+            .and_then(|v| v.parse().ok())
+            .unwrap_or_else(|| panic!("{k} of {self:?}"))
+    }
+    fn class(&self) -> &str {
+        self.attr("class").unwrap_or("")
+    }
+    fn within(&self, class: &str) -> bool {
+        self.ancestors
+            .iter()
+            .any(|c| c.split_whitespace().any(|x| x == class))
+    }
+}
+
+/// The SVG of figure `id`, parsed (a well-formed XML document, or the test fails).
+fn svg_of(html: &str, id: &str) -> (String, Vec<SvgElement>) {
+    let figure = element(html, "figure", id);
+    let svg = &figure[figure
+        .find("<svg")
+        .unwrap_or_else(|| panic!("{id} has no SVG"))..];
+    let svg = &svg[..svg.find("</svg>").expect("svg ends") + 6];
+    let mut reader = quick_xml::Reader::from_str(svg);
+    let mut out: Vec<SvgElement> = Vec::new();
+    let mut stack: Vec<(usize, String)> = Vec::new();
+    let element_of = |e: &quick_xml::events::BytesStart, stack: &[(usize, String)]| SvgElement {
+        name: String::from_utf8_lossy(e.name().as_ref()).into_owned(),
+        attrs: e
+            .attributes()
+            .map(|a| {
+                let a = a.expect("attribute");
+                (
+                    String::from_utf8_lossy(a.key.as_ref()).into_owned(),
+                    a.unescape_value().expect("value").into_owned(),
+                )
+            })
+            .collect(),
+        text: String::new(),
+        ancestors: stack.iter().map(|(_, c)| c.clone()).collect(),
+    };
+    loop {
+        match reader.read_event().expect("well-formed SVG") {
+            quick_xml::events::Event::Start(e) => {
+                let el = element_of(&e, &stack);
+                let class = el.class().to_string();
+                out.push(el);
+                stack.push((out.len() - 1, class));
+            }
+            quick_xml::events::Event::Empty(e) => out.push(element_of(&e, &stack)),
+            quick_xml::events::Event::Text(t) => {
+                if let Some((i, _)) = stack.last() {
+                    out[*i].text.push_str(&t.decode().expect("text"));
+                }
+            }
+            quick_xml::events::Event::GeneralRef(g) => {
+                if let Some((i, _)) = stack.last() {
+                    let c = match g.as_ref() {
+                        b"amp" => "&",
+                        b"lt" => "<",
+                        b"gt" => ">",
+                        b"quot" => "\"",
+                        _ => "'",
+                    };
+                    out[*i].text.push_str(c);
+                }
+            }
+            quick_xml::events::Event::End(_) => {
+                stack.pop();
+            }
+            quick_xml::events::Event::Eof => break,
+            _ => {}
+        }
+    }
+    (svg.to_string(), out)
+}
+
+/// The plot area's rectangle: (x0, y0, x1, y1).
+fn plot_area(svg: &[SvgElement]) -> (f64, f64, f64, f64) {
+    let r = svg
+        .iter()
+        .find(|e| e.name == "rect" && e.class() == "plot-area")
+        .expect("a plot-area rectangle");
+    let (x, y) = (r.num("x"), r.num("y"));
+    (x, y, x + r.num("width"), y + r.num("height"))
+}
+
+/// Issue #27: with 7 joints the legend (14 entries inside the upper right corner)
+/// covered the data; it is a column outside the plot area, in every plot.
+#[tokio::test]
+async fn plots_keep_the_legend_outside_the_data() {
+    let html = panda_result().await;
+    // (The Panda's PID with gravity compensation has no V(t) in its answer.)
+    for id in ["plot-q", "plot-u", "plot-q-full", "plot-u-full"] {
+        let (_, svg) = svg_of(html, id);
+        let (x0, y0, x1, y1) = plot_area(&svg);
+        let legend: Vec<&SvgElement> = svg
+            .iter()
+            .filter(|e| e.within("legend") && e.name == "text")
+            .collect();
+        assert!(!legend.is_empty(), "{id} has a legend");
+        for t in legend {
+            let (x, y) = (t.num("x"), t.num("y"));
+            assert!(
+                x > x1 || y > y1 || x < x0 || y < y0,
+                "{id}: legend text {:?} at ({x}, {y}) inside the plot area {:?}",
+                t.text,
+                (x0, y0, x1, y1)
+            );
+        }
+    }
+}
+
+/// Issue #27: targets and responses were told apart only by a dash pattern drawn as
+/// hundreds of short segments, and a joint's colours repeated after six. Each joint
+/// has one colour, the same in every plot; its target is one dashed line, its
+/// response one solid line.
+#[tokio::test]
+async fn targets_are_dashed_and_responses_solid_in_one_colour_per_joint() {
+    let html = panda_result().await;
+    let (_, q) = svg_of(html, "plot-q");
+    let (_, u) = svg_of(html, "plot-u");
+    let lines = |svg: &[SvgElement], class: &str| -> Vec<(String, String, Option<String>)> {
+        svg.iter()
+            .filter(|e| e.name == "polyline" && e.class() == class)
+            .map(|e| {
+                (
+                    e.attr("data-joint").unwrap_or_default().to_string(),
+                    e.attr("stroke").unwrap_or_default().to_string(),
+                    e.attr("stroke-dasharray").map(str::to_string),
+                )
+            })
+            .collect()
+    };
+    let actual = lines(&q, "actual");
+    let target = lines(&q, "target");
+    let torque = lines(&u, "actual");
+    assert_eq!(actual.len(), 7, "{actual:?}");
+    assert_eq!(target.len(), 7, "{target:?}");
+    assert_eq!(torque.len(), 7, "{torque:?}");
+    let mut colours: Vec<&str> = actual.iter().map(|a| a.1.as_str()).collect();
+    colours.sort_unstable();
+    colours.dedup();
+    assert_eq!(colours.len(), 7, "seven colours: {actual:?}");
+    for j in 0..7 {
+        let name = format!("panda_joint{}", j + 1);
+        let find = |v: &[(String, String, Option<String>)]| {
+            v.iter()
+                .find(|l| l.0 == name)
+                .cloned()
+                .unwrap_or_else(|| panic!("{name} in {v:?}"))
+        };
+        let (a, t, u) = (find(&actual), find(&target), find(&torque));
+        assert!(
+            a.2.is_none() && u.2.is_none(),
+            "responses solid: {a:?} {u:?}"
+        );
+        assert!(t.2.is_some(), "target dashed: {t:?}");
+        assert_eq!(a.1, t.1, "{name}: target in the response's colour");
+        assert_eq!(a.1, u.1, "{name}: the same colour in the torque plot");
+    }
+}
+
+/// Issue #27: seven ±u_max lines in seven colours, four of them at 87 N m, hid each
+/// other; there is one line per distinct limit, labelled with the joints it is for.
+#[tokio::test]
+async fn identical_torque_limits_are_one_line_labelled_with_their_joints() {
+    let html = panda_result().await;
+    let (_, u) = svg_of(html, "plot-u");
+    let mut limits: Vec<(f64, String)> = u
+        .iter()
+        .filter(|e| e.name == "line" && e.class() == "limit")
+        .map(|e| {
+            (
+                e.attr("data-value")
+                    .and_then(|v| v.parse().ok())
+                    .expect("value"),
+                e.attr("data-joints").unwrap_or_default().to_string(),
+            )
+        })
+        .collect();
+    limits.sort_by(|a, b| a.0.total_cmp(&b.0));
+    assert_eq!(
+        limits,
+        [
+            (
+                -87.0,
+                "panda_joint1 panda_joint2 panda_joint3 panda_joint4".to_string()
+            ),
+            (-12.0, "panda_joint5 panda_joint6 panda_joint7".to_string()),
+            (12.0, "panda_joint5 panda_joint6 panda_joint7".to_string()),
+            (
+                87.0,
+                "panda_joint1 panda_joint2 panda_joint3 panda_joint4".to_string()
+            ),
+        ]
+    );
+    let legend: String = u
+        .iter()
+        .filter(|e| e.within("legend") && e.name == "text")
+        .map(|e| e.text.clone())
+        .collect::<Vec<_>>()
+        .join(" ");
+    assert!(legend.contains("±87 N m"), "{legend}");
+    assert!(legend.contains("±12 N m"), "{legend}");
+    // Each limit line is labelled with its value where it ends.
+    let labels: Vec<&str> = u
+        .iter()
+        .filter(|e| e.name == "text" && e.class() == "limit-label")
+        .map(|e| e.text.as_str())
+        .collect();
+    assert_eq!(labels.len(), 4, "{labels:?}");
+}
+
+/// Issue #27: the time axis ran over the whole 6 s run while the transient sat in its
+/// first half second; it ends a few settling times in (where every joint is in its
+/// band), and the whole run is still on the page.
+#[tokio::test]
+async fn the_time_axis_shows_the_transient_and_the_whole_run_is_kept() {
+    let html = panda_result().await;
+    let range = |id: &str| -> (f64, f64) {
+        let (svg, _) = svg_of(html, id);
+        let at = svg.find("data-x-range=\"").expect("data-x-range") + 14;
+        let r: Vec<f64> = svg[at..at + svg[at..].find('"').expect("ends")]
+            .split_whitespace()
+            .map(|x| x.parse().expect("number"))
+            .collect();
+        (r[0], r[1])
+    };
+    // The Panda's joints settle by about 0.5 s of the 6 s run.
+    let (lo, hi) = range("plot-q");
+    assert_eq!(lo, 0.0);
+    assert!((0.5..=2.0).contains(&hi), "the transient: 0 to {hi} s");
+    assert_eq!(
+        range("plot-u"),
+        (lo, hi),
+        "the torque plot shows the same window"
+    );
+    assert_eq!(range("plot-q-full"), (0.0, 6.0), "the whole run");
+    assert_eq!(range("plot-u-full"), (0.0, 6.0), "the whole run");
+    // The slowest settling time is marked.
+    let (_, q) = svg_of(html, "plot-q");
+    assert!(
+        q.iter().any(|e| e.class() == "settled" && e.name == "line"),
+        "the settling time is marked"
+    );
+}
+
+/// Issue #27: the SVGs were 640 px wide whatever the page; they scale to its width.
+#[tokio::test]
+async fn plots_scale_to_the_page_width() {
+    let html = panda_result().await;
+    for id in ["plot-q", "plot-u", "plot-v", "plot-front"] {
+        if !html.contains(&format!("id=\"{id}\"")) {
+            continue;
+        }
+        let (svg, _) = svg_of(html, id);
+        let head = &svg[..svg.find('>').expect("tag")];
+        assert!(head.contains("viewBox=\"0 0 "), "{head}");
+        assert!(head.contains("width=\"100%\""), "{head}");
+        assert!(!head.contains("height=\""), "no fixed height: {head}");
+    }
+}
+
+/// Issue #27: the Pareto plot did not show which candidate was chosen; it is marked,
+/// with a label.
+#[tokio::test]
+async fn the_chosen_candidate_is_marked_on_the_pareto_plot() {
+    let (status, html) = send(app(), "POST", "/", encode(&PELICAN), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    let (_, front) = svg_of(&html, "plot-front");
+    let chosen: Vec<&SvgElement> = front
+        .iter()
+        .filter(|e| e.within("chosen") || e.class() == "chosen")
+        .collect();
+    assert!(
+        chosen
+            .iter()
+            .any(|e| e.name == "circle" || e.name == "path"),
+        "a marker: {chosen:?}"
+    );
+    assert!(
+        chosen
+            .iter()
+            .any(|e| e.name == "text" && e.text.contains("chosen")),
+        "a label: {chosen:?}"
+    );
+    let front_points = front
+        .iter()
+        .filter(|e| e.name == "circle" && e.class() == "front")
+        .count();
+    assert!(front_points >= 2, "the front's points");
+}

@@ -78,6 +78,13 @@ pub struct FormState {
     pub task_axes: String,
     /// The bearer token, when the server wants one (never put in the URL).
     pub token: String,
+    /// The robot the page's target, start and torque limits were shown for
+    /// ([`FormState::robot_key`] of the page that sent this form; hidden), and those
+    /// values as shown: what [`FormState::clear_other_robots_values`] compares with.
+    pub values_for: String,
+    pub shown_q_d: String,
+    pub shown_q0: String,
+    pub shown_u_max: String,
 }
 
 impl FormState {
@@ -138,6 +145,40 @@ impl FormState {
         self.law == "task_space_pid"
     }
 
+    /// Which robot the form describes, as the page records it for its values:
+    /// `preset:<name>`, `bounds` or `urdf`.
+    pub fn robot_key(&self) -> String {
+        match self.source.as_str() {
+            "bounds" => "bounds".into(),
+            "urdf" => "urdf".into(),
+            _ => format!("preset:{}", self.preset.trim()),
+        }
+    }
+
+    /// Issue #27: the robot source switched from a preset to a URDF, and the target
+    /// q_d, start q0 and torque limits u_max still hold what the preset's page showed
+    /// (the engineer did not change them): they belong to the preset, not to this
+    /// URDF, so they are cleared (a value typed since is kept). Returns the preset's
+    /// name and the fields cleared, for the page to say so.
+    pub fn clear_other_robots_values(&mut self) -> Option<(String, Vec<&'static str>)> {
+        if self.source != "urdf" {
+            return None;
+        }
+        let preset = self.values_for.strip_prefix("preset:")?.to_string();
+        let mut cleared = Vec::new();
+        for (name, value, shown) in [
+            ("q_d", &mut self.q_d, &self.shown_q_d),
+            ("q0", &mut self.q0, &self.shown_q0),
+            ("u_max", &mut self.u_max, &self.shown_u_max),
+        ] {
+            if !value.trim().is_empty() && value.trim() == shown.trim() {
+                value.clear();
+                cleared.push(name);
+            }
+        }
+        (!cleared.is_empty()).then_some((preset, cleared))
+    }
+
     /// The state for the page's URL: every field but the URDF text and the token.
     pub fn query_string(&self) -> String {
         let Ok(serde_json::Value::Object(fields)) = serde_json::to_value(self) else {
@@ -145,7 +186,18 @@ impl FormState {
         };
         let pairs: Vec<(String, String)> = fields
             .into_iter()
-            .filter(|(k, _)| !matches!(k.as_str(), "urdf" | "token" | "action"))
+            .filter(|(k, _)| {
+                !matches!(
+                    k.as_str(),
+                    "urdf"
+                        | "token"
+                        | "action"
+                        | "values_for"
+                        | "shown_q_d"
+                        | "shown_q0"
+                        | "shown_u_max"
+                )
+            })
             .filter_map(|(k, v)| match v {
                 Value::String(s) if !s.is_empty() => Some((k, s)),
                 _ => None,
@@ -744,6 +796,34 @@ mod tests {
             Some("settle_within")
         );
         assert_eq!(field_of_pointer(""), None);
+    }
+
+    #[test]
+    fn a_presets_values_are_cleared_for_a_urdf_unless_changed() {
+        let mut form = FormState {
+            source: "urdf".into(),
+            values_for: "preset:pelican".into(),
+            shown_q_d: "0.5, 0.4".into(),
+            shown_q0: String::new(),
+            shown_u_max: "150, 15".into(),
+            q_d: " 0.5, 0.4".into(),
+            u_max: "1, 2, 3".into(),
+            ..FormState::initial()
+        };
+        let (preset, cleared) = form.clear_other_robots_values().expect("cleared");
+        assert_eq!((preset.as_str(), cleared), ("pelican", vec!["q_d"]));
+        assert_eq!((form.q_d.as_str(), form.u_max.as_str()), ("", "1, 2, 3"));
+        // Values shown for a URDF, or a form without the page's record, are kept.
+        for values_for in ["urdf", "bounds", ""] {
+            let mut form = FormState {
+                source: "urdf".into(),
+                values_for: values_for.into(),
+                shown_q_d: "0.5, 0.4".into(),
+                ..FormState::initial()
+            };
+            assert!(form.clear_other_robots_values().is_none());
+            assert_eq!(form.q_d, "0.5, 0.4");
+        }
     }
 
     #[test]

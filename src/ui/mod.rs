@@ -269,6 +269,36 @@ const REQUIRED_MARGIN: (&str, &str, &str, &str) = (
     "check: relative margin of the nearest certified gains (default 0.1)",
 );
 
+/// A link the tip select offers: its name and what it says of it ("panda_link7: 7
+/// joints, the chain rule's tip").
+pub struct TipView {
+    pub link: String,
+    pub label: String,
+}
+
+/// Every link a chain can end at, as `urdf_outline` lists them (the chain rule's tip
+/// first), for the tip select.
+fn tip_views(outline: &crate::model::urdf::UrdfOutline) -> Vec<TipView> {
+    outline
+        .tips
+        .iter()
+        .map(|t| TipView {
+            link: t.link.clone(),
+            label: format!(
+                "{}: {} joint{}{}",
+                t.link,
+                t.movable_joints,
+                if t.movable_joints == 1 { "" } else { "s" },
+                if t.default { " (chain rule)" } else { "" }
+            ),
+        })
+        .collect()
+}
+
+/// What the chain rule takes when no tip is named (`model::urdf::chain`), in words.
+const CHAIN_RULE: &str =
+    "the longest chain of revolute joints from the root without a gripper, mimic or floating joint";
+
 /// A fixed preset the form offers (one without required parameters).
 pub struct PresetChoice {
     pub name: &'static str,
@@ -284,7 +314,7 @@ pub struct Page {
     pub general_errors: Vec<String>,
     pub messages: Vec<String>,
     pub presets: Vec<PresetChoice>,
-    pub tips: Vec<String>,
+    pub tips: Vec<TipView>,
     pub result: Option<view::ResultView>,
     pub auth_on: bool,
     pub query: String,
@@ -595,14 +625,24 @@ pub(crate) async fn submit(
 /// The form's work, in a compute slot: Read URDF, or the request built from the
 /// form run through the one dispatcher; the page of its answer.
 fn run_form(mut page: Page, limit: &WorkLimit) -> Response {
+    // A preset's target, start and torque limits are not a URDF's (issue #27).
+    if let Some((preset, cleared)) = page.form.clear_other_robots_values() {
+        page.messages.push(format!(
+            "cleared {}: they belong to the preset {preset}, not to this URDF; type them for the URDF (Read URDF fills the torque limits from its effort limits)",
+            cleared.join(", ")
+        ));
+        page.query = page.form.query_string();
+    }
     if page.form.source == "urdf" && page.form.action == "read_urdf" {
         read_urdf(&mut page);
         return page.render_response(StatusCode::OK);
     }
+    let mut rule_tip = None;
     if page.form.source == "urdf"
         && let Ok(outline) = crate::model::urdf::urdf_outline(&page.form.urdf)
     {
-        page.tips = outline.tips.into_iter().map(|t| t.link).collect();
+        page.tips = tip_views(&outline);
+        rule_tip = outline.tips.into_iter().find(|t| t.default).map(|t| t.link);
     }
     let (kind, mut request) = match form::to_request(&page.form) {
         Ok(r) => r,
@@ -641,7 +681,12 @@ fn run_form(mut page: Page, limit: &WorkLimit) -> Response {
         Ok(outcome) => {
             // The exports may say "certified": this tune was computed here.
             let computed = crate::export::Computed::new(&outcome, &parsed.provenance);
-            page.result = Some(view::result(&computed, &request, kind == Kind::Check));
+            page.result = Some(view::result(
+                &computed,
+                &request,
+                kind == Kind::Check,
+                rule_tip.as_deref(),
+            ));
             page.render_response(StatusCode::OK)
         }
         Err(e) => {
@@ -672,8 +717,10 @@ fn place_errors(page: &mut Page, e: crate::InvalidInput) {
     }
 }
 
-/// Lists the URDF's tips, picks the one with the most movable joints when none is
-/// given, and prefills the torque limits from the chain's effort limits.
+/// Lists every link of the URDF a chain can end at, keeps the tip the engineer
+/// chose when the URDF has it (else takes the chain rule's, and says so), names the
+/// chain's joints and how its tip was chosen, shows the URDF reading's notes, and
+/// prefills the torque limits from the chain's effort limits (unless typed).
 fn read_urdf(page: &mut Page) {
     let outline = match crate::model::urdf::urdf_outline(&page.form.urdf) {
         Ok(o) => o,
@@ -682,12 +729,34 @@ fn read_urdf(page: &mut Page) {
             return;
         }
     };
-    page.tips = outline.tips.iter().map(|t| t.link.clone()).collect();
-    let tip_known = page.tips.contains(&page.form.tip);
-    if !tip_known && let Some(best) = outline.tips.first() {
-        page.form.tip = best.link.clone();
-    }
-    let model = match crate::model::urdf::model_from_urdf(
+    page.tips = tip_views(&outline);
+    let rule_tip = outline
+        .tips
+        .iter()
+        .find(|t| t.default)
+        .map(|t| t.link.clone());
+    let typed = page.form.tip.trim().to_string();
+    let known = outline.tips.iter().any(|t| t.link == typed);
+    let chosen_by = if known && rule_tip.as_deref() != Some(typed.as_str()) {
+        format!("your tip {typed}")
+    } else {
+        let Some(rule_tip) = rule_tip else {
+            page.errors.insert(
+                "tip".into(),
+                "this URDF has no chain of movable joints the chain rule can take: name a tip"
+                    .into(),
+            );
+            return;
+        };
+        if !typed.is_empty() && !known {
+            page.messages.push(format!(
+                "{typed} is not a link of this URDF: the chain rule's tip {rule_tip} is taken instead (the tip select lists every link)"
+            ));
+        }
+        page.form.tip = rule_tip;
+        format!("chosen by the chain rule ({CHAIN_RULE})")
+    };
+    let read = match crate::model::urdf::read_urdf(
         &page.form.urdf,
         Some(&page.form.tip),
         nalgebra::Vector3::new(0.0, 0.0, -9.81),
@@ -698,44 +767,30 @@ fn read_urdf(page: &mut Page) {
             return;
         }
     };
-    let names = model.joint_names();
-    let efforts: Vec<Option<f64>> = names
-        .iter()
-        .map(|n| {
-            outline
-                .joints
-                .iter()
-                .find(|j| j.name == *n)
-                .and_then(|j| j.effort)
-        })
-        .collect();
-    let typed = !page.form.u_max.trim().is_empty();
-    if typed {
-        page.messages.push(format!(
-            "URDF read: {} joints from the root to {} ({}); your torque limits are kept (clear the field and read again to take the URDF's effort limits)",
-            names.len(),
-            page.form.tip,
-            names.join(", ")
-        ));
-    } else if efforts.iter().all(Option::is_some) && !efforts.is_empty() {
+    let names = read.model.joint_names();
+    let efforts: Vec<Option<f64>> = read.joints.iter().map(|j| j.effort).collect();
+    let chain = format!(
+        "URDF read: {} joint{} from the root to {} ({}), {chosen_by}",
+        names.len(),
+        if names.len() == 1 { "" } else { "s" },
+        page.form.tip,
+        names.join(", ")
+    );
+    let limits = if !page.form.u_max.trim().is_empty() {
+        "your torque limits are kept (clear the field and read again to take the URDF's effort limits)".to_string()
+    } else if !efforts.is_empty() && efforts.iter().all(Option::is_some) {
         page.form.u_max = efforts
             .iter()
             .map(|e| format!("{}", e.unwrap_or(0.0)))
             .collect::<Vec<_>>()
             .join(", ");
-        page.messages.push(format!(
-            "URDF read: {} joints from the root to {} ({}); torque limits set from their effort limits",
-            names.len(),
-            page.form.tip,
-            names.join(", ")
-        ));
+        "torque limits set from their effort limits".to_string()
     } else {
-        page.messages.push(format!(
-            "URDF read: {} joints from the root to {} ({}); the URDF gives no effort limit for some of them, so type the torque limits",
-            names.len(),
-            page.form.tip,
-            names.join(", ")
-        ));
+        "the URDF gives no effort limit for some of them, so type the torque limits".to_string()
+    };
+    page.messages.push(format!("{chain}; {limits}"));
+    for note in &read.notes {
+        page.messages.push(format!("URDF reading: {note}"));
     }
     page.query = page.form.query_string();
 }

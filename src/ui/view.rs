@@ -4,7 +4,7 @@
 
 use serde_json::Value;
 
-use super::plots::{self, Plot, Series};
+use super::plots::{self, Dot, HLine, Key, Line, Plot, Stroke, Swatch, VLine};
 
 /// One joint's gains.
 pub struct GainRow {
@@ -50,7 +50,11 @@ pub struct ExportView {
 pub struct PlotView {
     pub id: String,
     pub title: String,
+    /// What the plot leaves out (the time window shown), or "".
+    pub note: String,
     pub svg: String,
+    /// The whole run of a plot whose window is cut (shown folded, below the others).
+    pub full: bool,
 }
 
 /// A titled table of facts.
@@ -59,8 +63,62 @@ pub struct FactSection {
     pub rows: Vec<(String, String)>,
 }
 
+impl ResultView {
+    /// Whether some plot's window is cut, so that the whole run is shown below.
+    pub fn has_full_run(&self) -> bool {
+        self.plots.iter().any(|p| p.full)
+    }
+}
+
+/// The chain of a URDF the answer used (issue #27), from `bounds.detail`.
+pub struct ChainView {
+    pub source: String,
+    pub tip: String,
+    /// How the tip was chosen, in words.
+    pub chosen_by: String,
+    pub joints: Vec<String>,
+    /// The other links a chain could end at, with their joints.
+    pub other_tips: Vec<String>,
+    /// The URDF reading's notes, then the bounds' (`bounds.detail.notes`).
+    pub notes: Vec<String>,
+}
+
+/// The chain section of a URDF's answer; `rule_tip` is the chain rule's tip of the
+/// URDF, to tell a select left at it from a tip chosen.
+fn chain_of(detail: &Value, rule_tip: Option<&str>) -> Option<ChainView> {
+    let by = detail["tip_chosen_by"].as_str()?;
+    let tip = text(&detail["tip"]);
+    let chosen_by = match by {
+        "chain rule" => format!("by the chain rule: {}", super::CHAIN_RULE),
+        "request" if rule_tip == Some(tip.as_str()) => format!(
+            "the chain rule's tip ({}), as selected in the form",
+            super::CHAIN_RULE
+        ),
+        "request" => "by you (the tip selected or typed in the form)".to_string(),
+        other => other.to_string(),
+    };
+    let other_tips = detail["other_tips"]
+        .as_array()
+        .map(|a| {
+            a.iter()
+                .map(|t| format!("{} ({} joints)", text(&t["link"]), text(&t["joints"])))
+                .collect()
+        })
+        .unwrap_or_default();
+    Some(ChainView {
+        source: text(&detail["source"]),
+        tip,
+        chosen_by,
+        joints: strings(&detail["joints"]),
+        other_tips,
+        notes: strings(&detail["notes"]),
+    })
+}
+
 pub struct ResultView {
     pub check: bool,
+    /// A URDF's chain: its tip, joints, how the tip was chosen, the reading's notes.
+    pub chain: Option<ChainView>,
     /// Further sections (the decentralised laws' stability quantities).
     pub sections: Vec<FactSection>,
     pub certified: bool,
@@ -126,6 +184,16 @@ fn floats(v: &Value) -> Vec<f64> {
     v.as_array()
         .map(|a| a.iter().map(|x| x.as_f64().unwrap_or(f64::NAN)).collect())
         .unwrap_or_default()
+}
+
+/// A per-joint limit as the contract states it (one number for every joint, or one
+/// per joint), for `n` joints; `None` where there is none.
+fn limits_per_joint(v: &Value, n: usize) -> Vec<Option<f64>> {
+    match v {
+        Value::Number(x) => vec![x.as_f64(); n],
+        Value::Array(a) => a.iter().map(Value::as_f64).collect(),
+        _ => Vec::new(),
+    }
 }
 
 /// The joints' names: the verification's, the bounds', or joint1..n.
@@ -208,7 +276,195 @@ fn conditions(list: &Value) -> Vec<ConditionRow> {
         .unwrap_or_default()
 }
 
-fn plots_of(doc: &Value, request: &Value, u_max: &[f64]) -> Vec<PlotView> {
+/// The x range of plots that show a transient: from 0 to three times the slowest
+/// settling time, rounded up to a round number, when that is well inside the run
+/// (`None`: show the whole run: a joint did not settle, or it settles late).
+fn transient_window(settling: &[Option<f64>], t_end: f64) -> Option<(f64, f64)> {
+    let slowest = settling
+        .iter()
+        .map(|s| s.filter(|t| t.is_finite() && *t >= 0.0))
+        .collect::<Option<Vec<f64>>>()?
+        .into_iter()
+        .fold(0.0f64, f64::max);
+    let window = round_up((3.0 * slowest).max(0.05));
+    (t_end.is_finite() && window < 0.8 * t_end).then_some((0.0, window))
+}
+
+/// `x` rounded up to 1, 1.5, 2, 2.5, 3, 4, 5, 6 or 8 × 10^k.
+fn round_up(x: f64) -> f64 {
+    let mag = 10f64.powf(x.log10().floor());
+    [1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0, 10.0]
+        .iter()
+        .map(|m| m * mag)
+        .find(|v| *v >= x * (1.0 - 1e-12))
+        .unwrap_or(10.0 * mag)
+}
+
+/// A legend entry per joint (a solid line in its colour), then the key of the
+/// styles: what the solid and the dashed lines are.
+fn joint_keys(names: &[String], solid: &str, dashed: Option<&str>) -> Vec<Key> {
+    let mut keys: Vec<Key> = names
+        .iter()
+        .enumerate()
+        .map(|(j, n)| Key {
+            label: n.clone(),
+            swatch: Swatch::Line {
+                colour: Some(j),
+                stroke: Stroke::Solid,
+            },
+        })
+        .collect();
+    keys.push(Key {
+        label: solid.to_string(),
+        swatch: Swatch::Line {
+            colour: None,
+            stroke: Stroke::Solid,
+        },
+    });
+    if let Some(d) = dashed {
+        keys.push(Key {
+            label: d.to_string(),
+            swatch: Swatch::Line {
+                colour: None,
+                stroke: Stroke::Dashed,
+            },
+        });
+    }
+    keys
+}
+
+/// A number as a person writes it: up to 4 significant digits, no trailing zeros.
+fn short(x: f64) -> String {
+    let t = format!(
+        "{:.*}",
+        4usize.saturating_sub(x.abs().log10().floor().max(0.0) as usize + 1),
+        x
+    );
+    let t = if t.contains('.') {
+        t.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        t
+    };
+    t.replace('-', "−")
+}
+
+/// The torque limits ±u_max as reference lines, one per distinct value (joints
+/// with the same limit share it; issue #27), each in its joint's colour when it is
+/// one joint's, and their legend entries naming the joints.
+fn torque_limits(names: &[String], u_max: &[Option<f64>], unit: &str) -> (Vec<HLine>, Vec<Key>) {
+    let mut groups: Vec<(f64, Vec<usize>)> = Vec::new();
+    for (j, l) in u_max.iter().enumerate().take(names.len()) {
+        let Some(l) = l.filter(|l| l.is_finite() && *l > 0.0) else {
+            continue;
+        };
+        match groups
+            .iter_mut()
+            .find(|(v, _)| (v - l).abs() <= 1e-9 * v.abs().max(l.abs()))
+        {
+            Some((_, js)) => js.push(j),
+            None => groups.push((l, vec![j])),
+        }
+    }
+    let mut lines = Vec::new();
+    let mut keys = Vec::new();
+    for (v, js) in groups {
+        let colour = (js.len() == 1).then(|| js[0]);
+        let joints: Vec<String> = js.iter().filter_map(|&j| names.get(j).cloned()).collect();
+        for sign in [1.0, -1.0] {
+            lines.push(HLine {
+                y: sign * v,
+                colour,
+                label: format!("{}{}", if sign > 0.0 { "+" } else { "−" }, short(v)),
+                joints: joints.clone(),
+            });
+        }
+        keys.push(Key {
+            label: format!("±{} {unit}: {}", short(v), joints.join(", ")),
+            swatch: Swatch::Reference { colour },
+        });
+    }
+    (lines, keys)
+}
+
+/// Per-joint series of a trajectory: column `j` of `rows` against `t`.
+fn column(t: &[f64], rows: &[Vec<f64>], j: usize) -> Vec<(f64, f64)> {
+    t.iter()
+        .zip(rows)
+        .filter_map(|(t, row)| row.get(j).map(|x| (*t, *x)))
+        .collect()
+}
+
+/// A black line of a series that is no joint's.
+fn plain(points: Vec<(f64, f64)>, class: &'static str) -> Line {
+    Line {
+        points,
+        colour: None,
+        stroke: Stroke::Solid,
+        class,
+        joint: String::new(),
+    }
+}
+
+/// Draws `plot` as figure `id` into `out` (left out when it has nothing to draw);
+/// with `window`, twice: cut to the window, and the whole run as `{id}-full`.
+fn push_plot(out: &mut Vec<PlotView>, id: &str, mut plot: Plot, window: Option<&Window>) {
+    if let Some(w) = window {
+        let mut cut = Plot {
+            x_range: Some(w.range),
+            ..std::mem::take(&mut plot)
+        };
+        if let Some(svg) = plots::svg(id, &cut) {
+            out.push(PlotView {
+                id: id.into(),
+                title: cut.title.clone(),
+                note: w.note.clone(),
+                svg,
+                full: false,
+            });
+        }
+        cut.x_range = None;
+        cut.title = format!("{} — the whole run", cut.title);
+        if let Some(svg) = plots::svg(&format!("{id}-full"), &cut) {
+            out.push(PlotView {
+                id: format!("{id}-full"),
+                title: cut.title.clone(),
+                note: String::new(),
+                svg,
+                full: true,
+            });
+        }
+    } else if let Some(svg) = plots::svg(id, &plot) {
+        out.push(PlotView {
+            id: id.into(),
+            title: plot.title,
+            note: String::new(),
+            svg,
+            full: false,
+        });
+    }
+}
+
+/// The time window the transient plots show, and what to say of it.
+struct Window {
+    range: (f64, f64),
+    note: String,
+}
+
+fn window_of(settling: &[Option<f64>], t_end: f64, what: &str) -> Option<Window> {
+    let range = transient_window(settling, t_end)?;
+    let slowest = settling.iter().flatten().fold(0.0f64, |a, b| a.max(*b));
+    Some(Window {
+        range,
+        note: format!(
+            "0 to {} s of the {} s run: {what} by {} s (the dotted line); the whole run is below",
+            short(range.1),
+            short(t_end),
+            short(slowest)
+        ),
+    })
+}
+
+fn plots_of(doc: &Value, request: &Value, u_max: &[Option<f64>]) -> Vec<PlotView> {
     let v = &doc["verification"];
     let traj = &v["trajectory"];
     let t = floats(&traj["t"]);
@@ -227,146 +483,202 @@ fn plots_of(doc: &Value, request: &Value, u_max: &[f64]) -> Vec<PlotView> {
         other => floats(other),
     };
     let t_end = t.last().copied().unwrap_or(0.0);
+    let settling: Vec<Option<f64>> = v["metrics"]["settling_time"]
+        .as_array()
+        .map(|a| a.iter().map(Value::as_f64).collect())
+        .unwrap_or_default();
+    let window = (settling.len() == n && n > 0)
+        .then(|| window_of(&settling, t_end, "every joint is within its 2 % band"))
+        .flatten();
+    let settled_at: Vec<VLine> = window
+        .as_ref()
+        .map(|_| {
+            let slowest = settling.iter().flatten().fold(0.0f64, |a, b| a.max(*b));
+            vec![VLine {
+                x: slowest,
+                label: format!("all settled: {} s", short(slowest)),
+            }]
+        })
+        .unwrap_or_default();
     let mut out = Vec::new();
-    let mut push = |id: &str, plot: Plot| {
-        if let Some(svg) = plots::svg(&plot) {
-            out.push(PlotView {
-                id: id.into(),
-                title: plot.title,
-                svg,
-            });
-        }
-    };
     if n > 0 {
-        let mut series = Vec::new();
+        let mut lines = Vec::new();
         for (j, name) in names.iter().enumerate() {
-            series.push(Series {
-                label: format!("{name} q"),
-                points: t.iter().zip(&q).map(|(t, q)| (*t, q[j])).collect(),
-                dashed: false,
-                colour: j,
+            lines.push(Line {
+                points: column(&t, &q, j),
+                colour: Some(j),
+                stroke: Stroke::Solid,
+                class: "actual",
+                joint: name.clone(),
             });
             if let Some(target) = q_d.get(j) {
-                series.push(Series {
-                    label: format!("{name} q_d"),
+                lines.push(Line {
                     points: vec![(0.0, *target), (t_end, *target)],
-                    dashed: true,
-                    colour: j,
+                    colour: Some(j),
+                    stroke: Stroke::Dashed,
+                    class: "target",
+                    joint: name.clone(),
                 });
             }
         }
-        push(
+        push_plot(
+            &mut out,
             "plot-q",
             Plot {
                 title: "Joint angles q(t) against the target q_d".into(),
                 x_label: "t [s]".into(),
                 y_label: "q [rad]".into(),
-                series,
-                markers: false,
+                lines,
+                vlines: settled_at
+                    .iter()
+                    .map(|l| VLine {
+                        x: l.x,
+                        label: l.label.clone(),
+                    })
+                    .collect(),
+                legend: joint_keys(&names, "q(t)", Some("target q_d")),
+                ..Plot::default()
             },
+            window.as_ref(),
         );
-        let mut series = Vec::new();
-        for (j, name) in names.iter().enumerate() {
-            let points = t.iter().zip(&u).map(|(t, u)| (*t, u[j])).collect();
-            series.extend(torque_series(name, j, points, u_max.get(j).copied(), t_end));
-        }
-        push(
+        let lines = names
+            .iter()
+            .enumerate()
+            .map(|(j, name)| Line {
+                points: column(&t, &u, j),
+                colour: Some(j),
+                stroke: Stroke::Solid,
+                class: "actual",
+                joint: name.clone(),
+            })
+            .collect();
+        let (hlines, limit_keys) = torque_limits(&names, u_max, "N m");
+        let mut legend = joint_keys(&names, "u(t)", None);
+        legend.extend(limit_keys);
+        push_plot(
+            &mut out,
             "plot-u",
             Plot {
                 title: "Torques u(t) against the limits ±u_max".into(),
                 x_label: "t [s]".into(),
                 y_label: "u [N m]".into(),
-                series,
-                markers: false,
+                lines,
+                hlines,
+                vlines: settled_at
+                    .iter()
+                    .map(|l| VLine {
+                        x: l.x,
+                        label: l.label.clone(),
+                    })
+                    .collect(),
+                legend,
+                ..Plot::default()
             },
+            window.as_ref(),
         );
     }
     let lyap = &v["lyapunov"];
     let (lt, lv) = (floats(&lyap["t"]), floats(&lyap["values"]));
     if !lt.is_empty() && lt.len() == lv.len() {
-        push(
+        push_plot(
+            &mut out,
             "plot-v",
             Plot {
                 title: format!("Lyapunov function V(t): {}", text(&lyap["function"])),
                 x_label: "t [s]".into(),
                 y_label: "V [J]".into(),
-                series: vec![Series {
-                    label: "V".into(),
-                    points: lt.into_iter().zip(lv).collect(),
-                    dashed: false,
-                    colour: 0,
+                lines: vec![plain(lt.into_iter().zip(lv).collect(), "actual")],
+                vlines: settled_at
+                    .iter()
+                    .map(|l| VLine {
+                        x: l.x,
+                        label: l.label.clone(),
+                    })
+                    .collect(),
+                legend: vec![Key {
+                    label: "V(t) along the run".into(),
+                    swatch: Swatch::Line {
+                        colour: None,
+                        stroke: Stroke::Solid,
+                    },
                 }],
-                markers: false,
+                ..Plot::default()
             },
+            window.as_ref(),
         );
     }
-    let mut front: Vec<(f64, f64)> = doc["tuning"]["candidates"]
-        .as_array()
-        .map(|a| {
-            a.iter()
-                .filter(|c| c["pareto"].as_bool() == Some(true))
-                .filter_map(|c| Some((c["margin"].as_f64()?, c["index"].as_f64()?)))
-                .collect()
-        })
-        .unwrap_or_default();
-    front.sort_by(|a, b| a.0.total_cmp(&b.0));
-    if !front.is_empty() {
-        push(
-            "plot-front",
-            Plot {
-                title: "Margin against performance: the certified candidates' front".into(),
-                x_label: "relative stability margin".into(),
-                y_label: "simulated index I₁ + τ²I₂".into(),
-                series: vec![Series {
-                    label: "Pareto front".into(),
-                    points: front,
-                    dashed: false,
-                    colour: 2,
-                }],
-                markers: true,
-            },
-        );
+    if let Some(front) = pareto_plot(doc) {
+        push_plot(&mut out, "plot-front", front, None);
     }
     out
 }
 
-/// Renders `plot` into `plots` as figure `id` (left out when it has nothing to draw).
-fn push_plot(plots: &mut Vec<PlotView>, id: &str, plot: Plot) {
-    if let Some(svg) = plots::svg(&plot) {
-        plots.push(PlotView {
-            id: id.into(),
-            title: plot.title,
-            svg,
+/// The gravity tuner's Pareto front of margin against index, with the chosen
+/// candidate (or, when none is admissible, the proposed one) marked and labelled.
+fn pareto_plot(doc: &Value) -> Option<Plot> {
+    let tuning = &doc["tuning"];
+    let candidates = tuning["candidates"].as_array()?;
+    let pick = |key: &str| {
+        tuning[key]
+            .as_u64()
+            .and_then(|i| usize::try_from(i).ok())
+            .filter(|i| *i < candidates.len())
+    };
+    let (marked, mark_label) = match (pick("chosen"), pick("proposed")) {
+        (Some(i), _) => (Some(i), "chosen"),
+        (None, Some(i)) => (Some(i), "proposed (not certified)"),
+        _ => (None, ""),
+    };
+    let point = |c: &Value| Some((c["margin"].as_f64()?, c["index"].as_f64()?));
+    let mut dots: Vec<Dot> = Vec::new();
+    let mut marked_facts = String::new();
+    for (i, c) in candidates.iter().enumerate() {
+        let on_front = c["pareto"].as_bool() == Some(true);
+        if !on_front && Some(i) != marked {
+            continue;
+        }
+        let Some((x, y)) = point(c) else { continue };
+        let highlight = (Some(i) == marked).then(|| mark_label.to_string());
+        if highlight.is_some() {
+            marked_facts = format!(
+                ": ω = {} rad/s, margin {}, index {}",
+                num(&c["bandwidth"]),
+                num(&c["margin"]),
+                num(&c["index"])
+            );
+        }
+        dots.push(Dot {
+            x,
+            y,
+            colour: None,
+            highlight,
         });
     }
-}
-
-/// Joint `j`'s torque u(t) (`points`) and, when known, its limits ±u_max as dashed
-/// lines over [0, t_end], in the joint's colour.
-fn torque_series(
-    name: &str,
-    j: usize,
-    points: Vec<(f64, f64)>,
-    limit: Option<f64>,
-    t_end: f64,
-) -> Vec<Series> {
-    let mut out = vec![Series {
-        label: format!("{name} u"),
-        points,
-        dashed: false,
-        colour: j,
-    }];
-    if let Some(l) = limit {
-        for (sign, label) in [(1.0, format!("{name} ±u_max")), (-1.0, String::new())] {
-            out.push(Series {
-                label,
-                points: vec![(0.0, sign * l), (t_end, sign * l)],
-                dashed: true,
-                colour: j,
-            });
-        }
+    if dots.is_empty() {
+        return None;
     }
-    out
+    let mut legend = Vec::new();
+    if dots.iter().any(|d| d.highlight.is_none()) || marked.is_none() {
+        legend.push(Key {
+            label: "the Pareto front of the certified candidates".into(),
+            swatch: Swatch::Dot { colour: None },
+        });
+    }
+    if dots.iter().any(|d| d.highlight.is_some()) {
+        legend.push(Key {
+            label: format!("the {mark_label} candidate{marked_facts}"),
+            swatch: Swatch::Highlight,
+        });
+    }
+    Some(Plot {
+        title: "Margin against performance: the candidates' Pareto front".into(),
+        x_label: "relative stability margin".into(),
+        y_label: "simulated index I₁ + τ²I₂".into(),
+        dots,
+        join_dots: true,
+        legend,
+        ..Plot::default()
+    })
 }
 
 /// The result view of a decentralised law's response.
@@ -495,36 +807,31 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 .unwrap_or_default()
         };
         let (q, qd, u) = (rows("q"), rows("q_d"), rows("u"));
-        let series = |data: &[Vec<f64>], j: usize| -> Vec<(f64, f64)> {
-            t.iter()
-                .zip(data)
-                .filter_map(|(t, row)| row.get(j).map(|x| (*t, *x)))
-                .collect()
-        };
-        let mut s_q = Vec::new();
-        let mut s_u = Vec::new();
-        let u_max = floats(&request["u_max"]);
-        let t_end = t.last().copied().unwrap_or(0.0);
+        let u_max = limits_per_joint(&request["u_max"], names.len());
+        let mut q_lines = Vec::new();
+        let mut u_lines = Vec::new();
         for (j, name) in names.iter().enumerate() {
-            s_q.push(Series {
-                label: format!("{name} q"),
-                points: series(&q, j),
-                dashed: false,
-                colour: j,
+            q_lines.push(Line {
+                points: column(&t, &q, j),
+                colour: Some(j),
+                stroke: Stroke::Solid,
+                class: "actual",
+                joint: name.clone(),
             });
-            s_q.push(Series {
-                label: format!("{name} q_d(t)"),
-                points: series(&qd, j),
-                dashed: true,
-                colour: j,
+            q_lines.push(Line {
+                points: column(&t, &qd, j),
+                colour: Some(j),
+                stroke: Stroke::Dashed,
+                class: "target",
+                joint: name.clone(),
             });
-            s_u.extend(torque_series(
-                name,
-                j,
-                series(&u, j),
-                u_max.get(j).copied(),
-                t_end,
-            ));
+            u_lines.push(Line {
+                points: column(&t, &u, j),
+                colour: Some(j),
+                stroke: Stroke::Solid,
+                class: "actual",
+                joint: name.clone(),
+            });
         }
         let err: Vec<(f64, f64)> = t
             .iter()
@@ -540,6 +847,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 )
             })
             .collect();
+        // A tracking run is the motion and what follows it: the whole run is shown.
         push_plot(
             &mut plots,
             "plot-q",
@@ -547,10 +855,15 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "Joint positions q(t) against the moving target q_d(t)".into(),
                 x_label: "t [s]".into(),
                 y_label: "q [rad or m]".into(),
-                series: s_q,
-                markers: false,
+                lines: q_lines,
+                legend: joint_keys(&names, "q(t)", Some("the motion q_d(t)")),
+                ..Plot::default()
             },
+            None,
         );
+        let (hlines, limit_keys) = torque_limits(&names, &u_max, "N m (N)");
+        let mut legend = joint_keys(&names, "u(t)", None);
+        legend.extend(limit_keys);
         push_plot(
             &mut plots,
             "plot-u",
@@ -558,9 +871,12 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "Torques u(t)".into(),
                 x_label: "t [s]".into(),
                 y_label: "u [N m or N]".into(),
-                series: s_u,
-                markers: false,
+                lines: u_lines,
+                hlines,
+                legend,
+                ..Plot::default()
             },
+            None,
         );
         push_plot(
             &mut plots,
@@ -569,14 +885,17 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "Tracking error ‖q − q_d‖(t)".into(),
                 x_label: "t [s]".into(),
                 y_label: "‖e‖".into(),
-                series: vec![Series {
-                    label: "‖e‖".into(),
-                    points: err,
-                    dashed: false,
-                    colour: 1,
+                lines: vec![plain(err, "actual")],
+                legend: vec![Key {
+                    label: "‖q − q_d‖".into(),
+                    swatch: Swatch::Line {
+                        colour: None,
+                        stroke: Stroke::Solid,
+                    },
                 }],
-                markers: false,
+                ..Plot::default()
             },
+            None,
         );
     }
     let curve: Vec<(f64, f64)> = doc["pole_tuning"]["curve"]
@@ -589,6 +908,26 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
         })
         .unwrap_or_default();
     if !curve.is_empty() {
+        let chosen = g["pole"].as_f64();
+        let dots = curve
+            .into_iter()
+            .map(|(x, y)| Dot {
+                x,
+                y,
+                colour: None,
+                highlight: (Some(x) == chosen).then(|| format!("chosen: p = {}", short(x))),
+            })
+            .collect::<Vec<_>>();
+        let mut legend = vec![Key {
+            label: "J(p) at the poles tried".into(),
+            swatch: Swatch::Dot { colour: None },
+        }];
+        if dots.iter().any(|d| d.highlight.is_some()) {
+            legend.push(Key {
+                label: "the chosen pole".into(),
+                swatch: Swatch::Highlight,
+            });
+        }
         push_plot(
             &mut plots,
             "plot-front",
@@ -596,14 +935,12 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "The pole's cost: RMS‖e‖ + w·oscillation".into(),
                 x_label: "pole p [1/s]".into(),
                 y_label: "cost".into(),
-                series: vec![Series {
-                    label: "J(p)".into(),
-                    points: curve,
-                    dashed: false,
-                    colour: 2,
-                }],
-                markers: true,
+                dots,
+                join_dots: true,
+                legend,
+                ..Plot::default()
             },
+            None,
         );
     }
     let exports = if check {
@@ -627,6 +964,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
     };
     ResultView {
         check,
+        chain: None,
         sections,
         certified: false,
         verdict: "Not certified".into(),
@@ -780,29 +1118,47 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
         let (y, u) = (rows("y"), rows("u"));
         let y_d = floats(&doc["y_d"]);
         let t_end = t.last().copied().unwrap_or(0.0);
-        let column = |data: &[Vec<f64>], j: usize| -> Vec<(f64, f64)> {
-            t.iter()
-                .zip(data)
-                .filter_map(|(t, row)| row.get(j).map(|x| (*t, *x)))
-                .collect()
+        let window = window_of(
+            &[v["settling_time"].as_f64()],
+            t_end,
+            "the tip is within its band",
+        );
+        let settled: Vec<VLine> = match (&window, v["settling_time"].as_f64()) {
+            (Some(_), Some(ts)) => vec![VLine {
+                x: ts,
+                label: format!("settled: {} s", short(ts)),
+            }],
+            _ => Vec::new(),
         };
-        let mut s_y = Vec::new();
+        let vlines = || {
+            settled
+                .iter()
+                .map(|l| VLine {
+                    x: l.x,
+                    label: l.label.clone(),
+                })
+                .collect::<Vec<_>>()
+        };
+        let mut y_lines = Vec::new();
         for (j, a) in axes.iter().enumerate() {
-            s_y.push(Series {
-                label: format!("tip {a}"),
-                points: column(&y, j),
-                dashed: false,
-                colour: j,
+            y_lines.push(Line {
+                points: column(&t, &y, j),
+                colour: Some(j),
+                stroke: Stroke::Solid,
+                class: "actual",
+                joint: a.clone(),
             });
             if let Some(d) = y_d.get(j) {
-                s_y.push(Series {
-                    label: format!("y₀ {a}"),
+                y_lines.push(Line {
                     points: vec![(0.0, *d), (t_end, *d)],
-                    dashed: true,
-                    colour: j,
+                    colour: Some(j),
+                    stroke: Stroke::Dashed,
+                    class: "target",
+                    joint: a.clone(),
                 });
             }
         }
+        let axis_names: Vec<String> = axes.iter().map(|a| format!("tip {a}")).collect();
         push_plot(
             &mut plots,
             "plot-q",
@@ -810,20 +1166,28 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "The tip y(t) on the task axes against y₀".into(),
                 x_label: "t [s]".into(),
                 y_label: "y [m]".into(),
-                series: s_y,
-                markers: false,
+                lines: y_lines,
+                vlines: vlines(),
+                legend: joint_keys(&axis_names, "y(t)", Some("target y₀")),
+                ..Plot::default()
             },
+            window.as_ref(),
         );
-        let u_max = floats(&request["u_max"]);
-        let mut s_u = Vec::new();
-        for (j, name) in names.iter().enumerate() {
-            let limit = u_max.get(j).or(if u_max.len() == 1 {
-                u_max.first()
-            } else {
-                None
-            });
-            s_u.extend(torque_series(name, j, column(&u, j), limit.copied(), t_end));
-        }
+        let u_max = limits_per_joint(&request["u_max"], names.len());
+        let u_lines = names
+            .iter()
+            .enumerate()
+            .map(|(j, name)| Line {
+                points: column(&t, &u, j),
+                colour: Some(j),
+                stroke: Stroke::Solid,
+                class: "actual",
+                joint: name.clone(),
+            })
+            .collect();
+        let (hlines, limit_keys) = torque_limits(&names, &u_max, "N m (N)");
+        let mut legend = joint_keys(&names, "u(t)", None);
+        legend.extend(limit_keys);
         push_plot(
             &mut plots,
             "plot-u",
@@ -831,9 +1195,13 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "Torques u(t)".into(),
                 x_label: "t [s]".into(),
                 y_label: "u [N m or N]".into(),
-                series: s_u,
-                markers: false,
+                lines: u_lines,
+                hlines,
+                vlines: vlines(),
+                legend,
+                ..Plot::default()
             },
+            window.as_ref(),
         );
         let err: Vec<(f64, f64)> = t.iter().copied().zip(floats(&tr["error"])).collect();
         push_plot(
@@ -843,14 +1211,18 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "Task error ‖y − y₀‖(t)".into(),
                 x_label: "t [s]".into(),
                 y_label: "‖e‖ [m]".into(),
-                series: vec![Series {
-                    label: "‖e‖".into(),
-                    points: err,
-                    dashed: false,
-                    colour: 1,
+                lines: vec![plain(err, "actual")],
+                vlines: vlines(),
+                legend: vec![Key {
+                    label: "‖y − y₀‖".into(),
+                    swatch: Swatch::Line {
+                        colour: None,
+                        stroke: Stroke::Solid,
+                    },
                 }],
-                markers: false,
+                ..Plot::default()
             },
+            window.as_ref(),
         );
         let w: Vec<(f64, f64)> = floats(&lyap["t"])
             .into_iter()
@@ -863,18 +1235,23 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
                 title: "W (56) along the run".into(),
                 x_label: "t [s]".into(),
                 y_label: "W [J]".into(),
-                series: vec![Series {
-                    label: "W".into(),
-                    points: w,
-                    dashed: false,
-                    colour: 2,
+                lines: vec![plain(w, "actual")],
+                vlines: vlines(),
+                legend: vec![Key {
+                    label: "W(t)".into(),
+                    swatch: Swatch::Line {
+                        colour: None,
+                        stroke: Stroke::Solid,
+                    },
                 }],
-                markers: false,
+                ..Plot::default()
             },
+            window.as_ref(),
         );
     }
     ResultView {
         check,
+        chain: None,
         sections,
         certified: false,
         verdict: "Not certified".into(),
@@ -919,17 +1296,30 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
 
 /// The result view of the response document the form's request computed (`to_json`
 /// of its outcome, provenance included; its exports may say "certified").
-pub fn result(computed: &crate::export::Computed, request: &Value, check: bool) -> ResultView {
+pub fn result(
+    computed: &crate::export::Computed,
+    request: &Value,
+    check: bool,
+    rule_tip: Option<&str>,
+) -> ResultView {
     let doc = computed.doc();
-    if doc["law"]
+    let mut view = if doc["law"]
         .as_str()
         .is_some_and(|l| l.starts_with("decentralised_"))
     {
-        return decentralised(doc, request, check);
-    }
-    if doc["law"].as_str() == Some("task_space_pid") {
-        return task_space(doc, request, check);
-    }
+        decentralised(doc, request, check)
+    } else if doc["law"].as_str() == Some("task_space_pid") {
+        task_space(doc, request, check)
+    } else {
+        regulation(computed, request, check)
+    };
+    view.chain = chain_of(&doc["bounds"]["detail"], rule_tip);
+    view
+}
+
+/// The result view of a regulation law's answer (Kasac's, Arimoto–Miyazaki's).
+fn regulation(computed: &crate::export::Computed, request: &Value, check: bool) -> ResultView {
+    let doc = computed.doc();
     let stability = if check { doc } else { &doc["stability"] };
     let conds = conditions(&stability["conditions"]);
     let certified = doc["certified"].as_bool().unwrap_or(false);
@@ -1012,7 +1402,6 @@ pub fn result(computed: &crate::export::Computed, request: &Value, check: bool) 
     for (label, v) in [
         ("source", &detail["source"]),
         ("domain", &detail["domain_kind"]),
-        ("tip", &detail["tip"]),
         ("payload mass [kg]", &detail["payload_mass"]),
         ("tolerance", &detail["tolerance"]),
         ("guarantee", &detail["guarantee"]),
@@ -1068,12 +1457,12 @@ pub fn result(computed: &crate::export::Computed, request: &Value, check: bool) 
     } else {
         Some("no model (typed bounds): nothing to simulate. Choose a preset or a URDF to verify the gains".into())
     };
-    let u_max = match floats(&doc["tuning"]["u_max"]) {
-        u if !u.is_empty() => u,
-        _ => match &request["u_max"] {
-            Value::Number(x) => vec![x.as_f64().unwrap_or(f64::NAN); 64],
-            other => floats(other),
-        },
+    let joints = doc["verification"]["joints"]
+        .as_array()
+        .map_or(dof, Vec::len);
+    let u_max = match &doc["tuning"]["u_max"] {
+        Value::Array(a) if !a.is_empty() => limits_per_joint(&doc["tuning"]["u_max"], joints),
+        _ => limits_per_joint(&request["u_max"], joints),
     };
     let plots = plots_of(doc, request, &u_max);
     let nearest_value = &stability["nearest_certified"];
@@ -1097,6 +1486,7 @@ pub fn result(computed: &crate::export::Computed, request: &Value, check: bool) 
     }
     ResultView {
         check,
+        chain: None,
         sections: Vec::new(),
         certified,
         verdict: if certified {

@@ -1,13 +1,20 @@
 // The web form in a real browser: headless Chromium (Debian's package) driven by
 // playwright-core. Run by .ci/run against a running server:
 //   GAINTUNE_URL=http://127.0.0.1:8080 node tests/browser/form.mjs
-// Screenshots go to target/browser/ (result, error, urdf, decentralised, task_space,
-// cancelled .png).
+// With GAINTUNE_TOKEN_URL and GAINTUNE_TEST_TOKEN (a second server that needs that
+// token; .ci/browser starts one), the token's handling is checked too.
+// Screenshots go to target/browser/ (result, error, urdf, panda, plot-q, plot-u,
+// plot-front, decentralised, task_space, token, cancelled .png).
 //
 // What it checks (issue #14): tune the Pelican preset and find the gains, the
 // condition table and the plots; a bad value is shown by its field with every other
 // value kept, also after a reload; a URDF file is uploaded, read and tuned; a long
 // tune is cancelled from the page and the server's work slot is freed.
+// Issue #27: the plots span the page, their legends outside the data; switching from
+// the preset to the Panda's URDF clears the preset's target and limits and says so;
+// Read URDF offers every link and takes the 7-joint arm; the result names the chain;
+// the token is kept in the page's memory between results, never in the URL, storage
+// or the page's HTML, and a reload forgets it.
 
 import { chromium } from "playwright-core";
 import { mkdirSync, readFileSync } from "node:fs";
@@ -74,6 +81,19 @@ try {
     check(await page.isVisible(`#${id} svg`), `${id} is drawn`);
   }
   check(page.url().includes("q_d=0.5"), "the form's state is in the URL");
+  // Issue #27: the plots are as wide as the result, their legends right of the data.
+  const widths = await page.evaluate(() => {
+    const result = document.getElementById("result").getBoundingClientRect().width;
+    return ["plot-q", "plot-u", "plot-v"].map((id) => {
+      const svg = document.querySelector(`#${id} svg`);
+      const area = svg.querySelector(".plot-area").getBoundingClientRect();
+      const legend = svg.querySelector(".legend").getBoundingClientRect();
+      return { id, ratio: svg.getBoundingClientRect().width / result, outside: legend.left >= area.right };
+    });
+  });
+  check(widths.every((w) => w.ratio > 0.9), `the plots span the result (${widths.map((w) => w.ratio.toFixed(2))})`);
+  check(widths.every((w) => w.outside), "every legend is right of its plot area");
+  check(await page.isVisible("#plot-q figcaption"), "the time window shown is explained");
   await page.screenshot({ path: join(shots, "result.png"), fullPage: true });
 
   // 2. A bad value: the message sits by its field; every value is kept, also on reload.
@@ -119,6 +139,45 @@ try {
   check((await page.$$eval("figure svg", (e) => e.length)) >= 3, "the URDF result has its plots");
   await page.screenshot({ path: join(shots, "urdf.png"), fullPage: true });
 
+  // 3b. Issue #27: from the Pelican preset to the Panda's URDF. The preset's target
+  // and torque limits are cleared (they are the Pelican's), Read URDF offers every
+  // link, takes the 7 arm joints and their effort limits, and the result names the
+  // chain and how its tip was chosen.
+  await page.goto(`${base}/`);
+  await page.evaluate(() => localStorage.clear());
+  await page.goto(`${base}/`);
+  check((await page.inputValue("#q_d")) === "0.5, 0.4", "the preset's target");
+  await page.check("input[name=source][value=urdf]");
+  check((await page.inputValue("#q_d")) === "" && (await page.inputValue("#u_max")) === "",
+    "switching to a URDF clears the preset's target and torque limits");
+  check((await page.textContent("#source-notice")).includes("belong to the preset pelican"), "and says so");
+  const panda = readFileSync(join(root, "tests", "fixtures", "urdf_corpus", "example-robot-data", "panda_description", "panda.urdf"), "utf8");
+  await page.fill("#urdf", panda);
+  await page.click("#read-urdf");
+  await page.waitForSelector("select#tip");
+  const pandaTips = await page.$$eval("#tip option", (o) => o.map((x) => x.value));
+  check(pandaTips.includes("panda_hand") && pandaTips.includes("panda_link4") && pandaTips.includes("panda_leftfinger"),
+    `every link a chain can end at is offered (${pandaTips.length})`);
+  check((await page.inputValue("#tip")) === "panda_link7", "the chain rule's tip is selected");
+  check((await page.textContent("#messages")).includes("7 joints"), "the chain's 7 joints are named");
+  check((await page.inputValue("#u_max")) === "87, 87, 87, 87, 12, 12, 12", "the Panda's effort limits");
+  await page.selectOption("#bounds_method", "sampled");
+  await page.fill("#q0", "0, -0.785, 0, -2.356, 0, 1.571, 0.785");
+  await page.fill("#q_d", "0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9");
+  await page.click("#run");
+  await page.waitForSelector("#verdict");
+  const chainText = await page.textContent("#chain");
+  check(chainText.includes("panda_link7") && chainText.includes("chain rule") && chainText.includes("panda_joint7"),
+    "the result names the chain, its tip and how it was chosen");
+  const panels = await page.$$eval("#plot-q svg .legend text", (t) => t.map((x) => x.textContent));
+  check(panels.includes("panda_joint7") && panels.includes("target q_d"), "the legend names the joints and the target's style");
+  check(await page.$("#full-run #plot-q-full svg") !== null, "the whole run is on the page");
+  await page.screenshot({ path: join(shots, "panda.png"), fullPage: true });
+  for (const id of ["plot-q", "plot-u", "plot-front"]) {
+    const fig = await page.$(`#${id}`);
+    if (fig) await fig.screenshot({ path: join(shots, `${id}.png`) });
+  }
+
   // 4. Bestaoui's decentralised PID on the Stanford arm (issue #15).
   await page.goto(`${base}/`);
   await page.check("input[name=source][value=preset]");
@@ -157,6 +216,57 @@ try {
   check(taskRows.includes("task axis x") && taskRows.includes("joint1"), `gains by joint and axis (${taskRows})`);
   check((await page.$$eval("figure svg", (e) => e.length)) >= 4, "the tip, torque, error and W plots are drawn");
   await page.screenshot({ path: join(shots, "task_space.png"), fullPage: true });
+
+  // 5b. Issue #27: the token, on a server that needs one. It is typed once and kept
+  // in the page's memory between results; it is in no URL, storage or HTML; a reload
+  // forgets it.
+  const tokenUrl = process.env.GAINTUNE_TOKEN_URL;
+  const secret = process.env.GAINTUNE_TEST_TOKEN;
+  if (tokenUrl && secret) {
+    const tpage = await browser.newPage({ viewport: { width: 1280, height: 900 } });
+    tpage.setDefaultTimeout(60_000);
+    await tpage.goto(`${tokenUrl}/`);
+    await tpage.evaluate(() => localStorage.clear());
+    await tpage.goto(`${tokenUrl}/`);
+    await tpage.fill("#token", secret);
+    await tpage.click("#run");
+    await tpage.waitForSelector("#verdict");
+    check((await tpage.textContent("#verdict")).includes("Certified"), "with the token, the Pelican is tuned");
+    await tpage.fill("#q_d", "0.45, 0.4");
+    const [answer] = await Promise.all([
+      tpage.waitForResponse((r) => r.request().method() === "POST"),
+      tpage.click("#run"),
+    ]);
+    check(answer.status() === 200, `the second run is accepted (${answer.status()})`);
+    check(!answer.request().postData().includes(secret) && answer.request().headers().authorization === `Bearer ${secret}`,
+      "the token goes in the Authorization header, not in the form's body");
+    await tpage.waitForFunction(() => location.href.includes("q_d=0.45"));
+    const second = await tpage.evaluate(() => ({
+      verdict: document.getElementById("verdict").textContent,
+      tokenError: !!document.getElementById("token-error"),
+    }));
+    check(second.verdict.includes("Certified") && !second.tokenError, "a second result needs no second typing of the token");
+    const leaks = await tpage.evaluate((t) => {
+      const stores = [localStorage, sessionStorage].map((s) => Object.keys(s).map((k) => k + "=" + s.getItem(k)).join(";"));
+      return {
+        url: location.href.includes(t),
+        storage: stores.some((x) => x.includes(t)),
+        cookie: document.cookie.includes(t),
+        html: document.documentElement.outerHTML.includes(t),
+      };
+    }, secret);
+    check(!leaks.url && !leaks.storage && !leaks.cookie && !leaks.html,
+      `the token is in no URL, storage, cookie or HTML (${JSON.stringify(leaks)})`);
+    await tpage.screenshot({ path: join(shots, "token.png"), fullPage: false });
+    await tpage.reload();
+    check((await tpage.inputValue("#token")) === "", "a reload forgets the token");
+    await tpage.click("#run");
+    await tpage.waitForSelector("#token-error");
+    check((await tpage.textContent("#token-error")).includes("token"), "without it the server asks for it");
+    await tpage.close();
+  } else {
+    console.log("skip the token (GAINTUNE_TOKEN_URL and GAINTUNE_TEST_TOKEN unset)");
+  }
 
   // 6. A long tune (the UR5's sound bounds) shows progress and is cancelled.
   const before = await metric("gaintune_work_cancelled_total");
