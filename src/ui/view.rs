@@ -413,7 +413,7 @@ fn push_plot(out: &mut Vec<PlotView>, id: &str, mut plot: Plot, window: Option<&
             x_range: Some(w.range),
             ..std::mem::take(&mut plot)
         };
-        if let Some(svg) = plots::svg(id, &cut) {
+        if let Some(svg) = plots::svg(&cut) {
             out.push(PlotView {
                 id: id.into(),
                 title: cut.title.clone(),
@@ -424,7 +424,7 @@ fn push_plot(out: &mut Vec<PlotView>, id: &str, mut plot: Plot, window: Option<&
         }
         cut.x_range = None;
         cut.title = format!("{} — the whole run", cut.title);
-        if let Some(svg) = plots::svg(&format!("{id}-full"), &cut) {
+        if let Some(svg) = plots::svg(&cut) {
             out.push(PlotView {
                 id: format!("{id}-full"),
                 title: cut.title.clone(),
@@ -433,7 +433,7 @@ fn push_plot(out: &mut Vec<PlotView>, id: &str, mut plot: Plot, window: Option<&
                 full: true,
             });
         }
-    } else if let Some(svg) = plots::svg(id, &plot) {
+    } else if let Some(svg) = plots::svg(&plot) {
         out.push(PlotView {
             id: id.into(),
             title: plot.title,

@@ -3,8 +3,9 @@
 //   GAINTUNE_URL=http://127.0.0.1:8080 node tests/browser/form.mjs
 // With GAINTUNE_TOKEN_URL and GAINTUNE_TEST_TOKEN (a second server that needs that
 // token; .ci/browser starts one), the token's handling is checked too.
-// Screenshots go to target/browser/ (result, error, urdf, panda, plot-q, plot-u,
-// plot-front, decentralised, task_space, token, cancelled .png).
+// Screenshots go to target/browser/ (result, error, urdf, panda, token, cancelled,
+// decentralised, task_space .png, and single plots: pelican-plot-*, plot-* (the
+// Panda's), decentralised-plot-*, task_space-plot-* .png).
 //
 // What it checks (issue #14): tune the Pelican preset and find the gains, the
 // condition table and the plots; a bad value is shown by its field with every other
@@ -52,6 +53,13 @@ const browser = await chromium.launch({
 try {
   const page = await browser.newPage({ viewport: { width: 1280, height: 900 } });
   page.setDefaultTimeout(60_000);
+  // Each plot of the result on its own, to look at (the whole run's are folded).
+  const figures = async (prefix) => {
+    for (const id of ["plot-q", "plot-u", "plot-v", "plot-e", "plot-front"]) {
+      const fig = await page.$(`#${id}`);
+      if (fig) await fig.screenshot({ path: join(shots, `${prefix}${id}.png`) });
+    }
+  };
 
   // 1. The Pelican preset, PID with gravity compensation: tune.
   await page.goto(`${base}/`);
@@ -95,6 +103,7 @@ try {
   check(widths.every((w) => w.outside), "every legend is right of its plot area");
   check(await page.isVisible("#plot-q figcaption"), "the time window shown is explained");
   await page.screenshot({ path: join(shots, "result.png"), fullPage: true });
+  await figures("pelican-");
 
   // 2. A bad value: the message sits by its field; every value is kept, also on reload.
   await page.fill("#q_d", "0.5, abc");
@@ -169,14 +178,11 @@ try {
   const chainText = await page.textContent("#chain");
   check(chainText.includes("panda_link7") && chainText.includes("chain rule") && chainText.includes("panda_joint7"),
     "the result names the chain, its tip and how it was chosen");
-  const panels = await page.$$eval("#plot-q svg .legend text", (t) => t.map((x) => x.textContent));
+  const panels = await page.$$eval("#plot-q svg .legend text", (t) => t.map((x) => x.textContent.trim()));
   check(panels.includes("panda_joint7") && panels.includes("target q_d"), "the legend names the joints and the target's style");
   check(await page.$("#full-run #plot-q-full svg") !== null, "the whole run is on the page");
   await page.screenshot({ path: join(shots, "panda.png"), fullPage: true });
-  for (const id of ["plot-q", "plot-u", "plot-front"]) {
-    const fig = await page.$(`#${id}`);
-    if (fig) await fig.screenshot({ path: join(shots, `${id}.png`) });
-  }
+  await figures("");
 
   // 4. Bestaoui's decentralised PID on the Stanford arm (issue #15).
   await page.goto(`${base}/`);
@@ -194,6 +200,7 @@ try {
   check((await page.textContent("#verdict")).includes("Not certified"), "the decentralised law is never certified");
   check((await page.$$eval("figure svg", (e) => e.length)) >= 3, "the tracking plots are drawn");
   await page.screenshot({ path: join(shots, "decentralised.png"), fullPage: true });
+  await figures("decentralised-");
 
   // 5. Arimoto–Miyazaki's task-space PID on the Pelican (issue #16): the tip target
   // replaces q_d; tune designs the gains and shows the run.
@@ -216,6 +223,7 @@ try {
   check(taskRows.includes("task axis x") && taskRows.includes("joint1"), `gains by joint and axis (${taskRows})`);
   check((await page.$$eval("figure svg", (e) => e.length)) >= 4, "the tip, torque, error and W plots are drawn");
   await page.screenshot({ path: join(shots, "task_space.png"), fullPage: true });
+  await figures("task_space-");
 
   // 5b. Issue #27: the token, on a server that needs one. It is typed once and kept
   // in the page's memory between results; it is in no URL, storage or HTML; a reload
