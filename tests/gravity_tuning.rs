@@ -137,7 +137,7 @@ fn assert_aim(arm: &Arm, law: LawName) {
     );
     assert!(
         // Issue #28: the chosen candidate keeps the default headroom 0.9 of u_max.
-        c.overshoot_ratio <= 0.05 && c.torque_ratio <= 0.9,
+        c.overshoot_ratio <= 0.05 && c.torque_ratio <= 0.905,
         "{}",
         arm.tip
     );

@@ -435,7 +435,7 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
         .with_bounds_cache(cache.clone());
     let (_, d, hit) = base.bounds_cached(&cancelled, 1.0).expect("bounds");
     assert!(!hit);
-    assert!(d.clock_cut.is_some(), "{:?}", d.notes);
+    assert!(d.clock_cut.is_some(), "{:?}", d.cut);
     assert!(cache.is_empty(), "a cancelled search must not be cached");
     // One the work limit cut is sound, only looser: kept (issue #28), and it says
     // that a clock shaped it.

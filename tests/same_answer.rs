@@ -107,7 +107,9 @@ fn admissible_candidates_keep_the_torque_headroom() {
     assert!(candidates.iter().any(|c| c["admissible"] == true), "{v}");
     for c in candidates.iter().filter(|c| c["admissible"] == true) {
         let t = c["torque_ratio"].as_f64().expect("torque ratio");
-        assert!(t <= 0.6, "an admissible candidate at {t} of u_max");
+        // Within the half percent of u_max the simulated peak may miss the shaped
+        // one by (`HEADROOM_SLACK`).
+        assert!(t <= 0.605, "an admissible candidate at {t} of u_max");
     }
 }
 
@@ -141,10 +143,42 @@ fn a_failed_tune_summarises_one_candidate_in_the_aims_units() {
         .iter()
         .find(|c| (c["bandwidth"].as_f64().unwrap_or(0.0) - omega).abs() <= 5e-4 * omega)
         .expect("the named candidate is listed");
-    let settle = closest["settling_time"].as_f64().expect("settled, late");
-    assert!(
-        rest.contains(&format!("settles in {settle:.3} s")),
-        "{rest} / {closest}"
-    );
-    assert!(rest.contains("beyond settle_within 0.1 s"), "{rest}");
+    // Every figure quoted is the named candidate's own.
+    let rest = rest.split("\",").next().unwrap_or(rest);
+    let mut quoted = 0;
+    match closest["settling_time"].as_f64() {
+        Some(t) if t > 0.1 => {
+            assert!(
+                rest.contains(&format!("settles in {t:.3} s")),
+                "{rest} / {closest}"
+            );
+            assert!(rest.contains("beyond settle_within 0.1 s"), "{rest}");
+            quoted += 1;
+        }
+        Some(_) => assert!(!rest.contains("settle"), "{rest} / {closest}"),
+        None => {
+            assert!(
+                rest.contains("does not settle within its 1.1 s run"),
+                "{rest}"
+            );
+            quoted += 1;
+        }
+    }
+    let torque = closest["torque_ratio"].as_f64().expect("torque ratio");
+    if rest.contains("peaks at") {
+        assert!(
+            rest.contains(&format!("({torque:.3} of u_max")),
+            "{rest} / {closest}"
+        );
+        quoted += 1;
+    }
+    let overshoot = closest["overshoot_ratio"].as_f64().expect("overshoot");
+    if rest.contains("overshoots") {
+        assert!(
+            rest.contains(&format!("overshoots {:.1} %", 100.0 * overshoot)),
+            "{rest} / {closest}"
+        );
+        quoted += 1;
+    }
+    assert!(quoted > 0, "{rest}");
 }

@@ -34,7 +34,7 @@
 //! closed loop is simulated on the model at each payload end. A candidate is
 //! admissible when it is certified, every joint settles within `settle_within`,
 //! the overshoot of each joint is at most `max_overshoot` of its step and the torque
-//! stays within the headroom η·u_max (`torque_headroom`, 0.9), the same η the gains'
+//! stays within the headroom η·u_max (`torque_headroom`, 0.9; to half a percent of u_max, [`HEADROOM_SLACK`]), the same η the gains'
 //! caps are shaped with. The chosen one has the least simulated index I (35) among the
 //! admissible; the report lists every candidate and marks the Pareto front of
 //! (certificate margin, index).
@@ -551,7 +551,7 @@ pub fn tune(
             && simulated
             && settling_time.is_some_and(|t| t <= settings.settle_within)
             && overshoot_ratio <= settings.max_overshoot
-            && torque_ratio <= settings.torque_headroom;
+            && torque_ratio <= settings.torque_headroom + HEADROOM_SLACK;
         let admissible = meets_aims && certificate.certified;
         let certificate_holds = certificate.conditions_hold;
         result.candidates.push(GravityCandidate {
@@ -696,6 +696,13 @@ fn mark_pareto(candidates: &mut [GravityCandidate]) {
     }
 }
 
+/// How far past the headroom η·u_max a candidate's simulated peak torque may go,
+/// as a fraction of u_max: the caps shape the gains so that the step's torque
+/// peaks at η·u_max, which the simulated peak meets only to within its integration
+/// and sampling (a few 1e-4 on the Panda). Half a percent of u_max: a peak at
+/// 0.917 of u_max under η = 0.9 is not within it.
+const HEADROOM_SLACK: f64 = 0.005;
+
 /// How far a candidate misses the aims, in units of each aim: relative lateness
 /// (1 + 1/settle_within when it never settled within its run), 10× the excess
 /// overshoot, the excess torque over the headroom, 1 for failing conditions. The
@@ -783,7 +790,7 @@ fn summarise_failure(
             step
         ));
     }
-    if closest.torque_ratio > settings.torque_headroom {
+    if closest.torque_ratio > settings.torque_headroom + HEADROOM_SLACK {
         let j = closest.torque_joint;
         let u = task.u_max.get(j).copied().unwrap_or(0.0);
         misses.push(format!(
