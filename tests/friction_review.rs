@@ -30,7 +30,7 @@ fn invalid(kind: Kind, request: &Value) -> Vec<(String, String)> {
 fn kasac_2r(friction: Value) -> Value {
     json!({"robot": {"preset": "kasac_2r"},
            "controller": {"law": "saturated_pid", "kp": 500, "s_max": 0.5},
-           "q_d": [0.7853981633974483, 1.0471975511965976], "tau": 0.01,
+           "q_d": [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3], "tau": 0.01,
            "friction": friction})
 }
 
@@ -80,7 +80,7 @@ fn a_kasac_tunes_proved_index_bound_holds_on_a_plant_with_viscous_friction() {
 fn kasacs_lyapunov_in_simulate_counts_the_plants_viscous_friction() {
     let request = json!({"robot": {"preset": "kasac_2r"},
         "controller": {"law": "saturated_pid", "kp": 500, "s_max": 0.5, "kd": 0.5, "ki": 900},
-        "q_d": [0.7853981633974483, 1.0471975511965976], "tau": 0.01,
+        "q_d": [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3], "tau": 0.01,
         "friction": {"viscous": [200, 200]}});
     let check = answer(Kind::Check, &request);
     assert_eq!(check["certified"], true, "{}", check["reasons"]);
