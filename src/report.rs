@@ -85,7 +85,8 @@ pub struct StabilityReport {
     pub assumptions: Vec<&'static str>,
     pub conditions: Vec<Condition>,
     /// The open interval of the free Lyapunov parameter α that the conditions leave,
-    /// when it is non-empty.
+    /// when it is non-empty; [α, α] for a certificate proved at one α (the motion's
+    /// region, `laws::arimoto::region`, whose admissible α need not be an interval).
     pub alpha_interval: Option<[f64; 2]>,
     /// The limits that make up `alpha_interval`, each with its equation.
     pub alpha_limits: Vec<AlphaLimit>,

@@ -520,6 +520,20 @@ impl ModelRobot {
             .map_err(|e| e.to_string())
     }
 
+    /// The same robot with its bounds taken over the box `region` (per joint
+    /// [lo, hi], rad or m) instead of its domain: the box becomes the joint limits
+    /// of the model the search runs on, so the model hash (and the cache key) names
+    /// it. Dynamics do not depend on limits, so the bounds are the robot's on B
+    /// (issue #28, [`BoundsDomain::Motion`]).
+    pub fn on_region(&self, region: &[[f64; 2]]) -> Self {
+        let mut robot = self.clone();
+        for (joint, r) in robot.bare.joints.iter_mut().zip(region) {
+            joint.limits = Some(*r);
+        }
+        robot.settings.domain = BoundsDomain::Motion;
+        robot
+    }
+
     /// The [`BoundsCache`] key: the model hash and the search settings.
     fn cache_key(&self) -> String {
         format!("{}:{:?}", self.model_hash(), self.settings)
@@ -851,9 +865,10 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
         match o.domain.as_deref() {
             None | Some("full_turn") => {}
             Some("joint_limits") => settings.domain = BoundsDomain::JointLimits,
+            Some("motion") => settings.domain = BoundsDomain::Motion,
             Some(other) => errors.push(FieldError::new(
                 "/robot/bounds_options/domain",
-                format!("must be \"full_turn\" or \"joint_limits\", got {other:?}"),
+                format!("must be \"full_turn\", \"motion\" or \"joint_limits\", got {other:?}"),
             )),
         }
     }

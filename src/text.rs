@@ -111,6 +111,14 @@ pub fn stability(report: &StabilityReport) -> String {
         );
     }
     match report.alpha_interval {
+        // One α proved (the motion's region certifies at the α it found).
+        Some([lo, hi]) if lo == hi => {
+            let _ = writeln!(
+                out,
+                "\nLyapunov parameter α = {} (the one the certificate uses)",
+                num(lo)
+            );
+        }
         Some([lo, hi]) => {
             let _ = writeln!(
                 out,

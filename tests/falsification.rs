@@ -237,3 +237,89 @@ proptest! {
         settles(&r, &case)?;
     }
 }
+
+fn answer(kind: gaintune::execute::Kind, request: &str) -> serde_json::Value {
+    let value: serde_json::Value = serde_json::from_str(request).expect("JSON");
+    let parsed = gaintune::execute::parse_value(kind, &value).expect("valid");
+    let provenance = parsed.provenance.clone();
+    gaintune::execute::run(&parsed, &gaintune::work::WorkLimit::none())
+        .expect("runs")
+        .to_json(&provenance)
+}
+
+proptest! {
+    #![proptest_config(config(4))]
+
+    /// Issue #28: the PID certified on bounds proved over the motion's box only
+    /// (`bounds_options.domain: "motion"`, laws::arimoto::region). The claim is that
+    /// every state of the sublevel set {W ≤ W(0)} stays inside the box. Runs from
+    /// the certified start and from the set's worst starts at rest (all of W(0) on
+    /// one joint, ±√(2W(0)/bᵢ), which reach farthest along it) must stay inside the
+    /// box the bounds were proved on and settle.
+    #[test]
+    fn motion_region_certificates_keep_every_run_inside_their_box(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, step) in (5.0f64..40.0, 2.0f64..20.0, 0.05f64..0.6, 0.05f64..0.8),
+    ) {
+        let b = bounds(&robot);
+        let k_m = b.k_m.unwrap_or(0.0);
+        let kd = b.lambda_max * kd_rate;
+        let kp = kd * kp_excess;
+        let alpha_hi = kd / (kd + 2.0 * b.lambda_max + std::f64::consts::PI * k_m);
+        let ki = ki_share * (kp - kd) * alpha_hi / 2.0;
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let robot_motion = robot.replacen('{', r#"{"bounds_options": {"domain": "motion"}, "#, 1);
+        let gains = format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#);
+        let body = format!(
+            r#""robot": {robot_motion}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]"#,
+            q_d[0], q_d[1], q0[0], q0[1]
+        );
+        let check = answer(gaintune::execute::Kind::Check, &format!("{{{body}}}"));
+        prop_assume!(check["certified"] == true);
+        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
+        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
+            .expect("the box");
+        let w0 = 0.5 * kp * ((q0[0] - q_d[0]).powi(2) + (q0[1] - q_d[1]).powi(2));
+        let reach = 0.999 * (2.0 * w0 / kp).sqrt();
+        let mut starts = vec![q0];
+        for i in 0..2 {
+            for sign in [-1.0, 1.0] {
+                let mut s = q_d;
+                s[i] += sign * reach;
+                starts.push(s);
+            }
+        }
+        for start in starts {
+            let run = format!(
+                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "t_final": 20, "samples": 400}}"#,
+                q_d[0], q_d[1], start[0], start[1]
+            );
+            let r = answer(gaintune::execute::Kind::Simulate, &run);
+            // Convergence is the paper's LaSalle argument, unchanged; what the region
+            // adds is the box. A slow integral mode (K_P/K_I of minutes on a light
+            // arm) may still be closing in at 20 s: it must not have diverged, and it
+            // must be nearer the target than it started.
+            prop_assert!(
+                r["status"] == "settled" || r["status"] == "not_settled",
+                "{}: {}", run, r["status"]
+            );
+            let last = r["trajectory"]["q"].as_array().and_then(|q| q.last()).cloned().expect("q");
+            let error = |q: &serde_json::Value| -> f64 {
+                (0..2).map(|i| (q[i].as_f64().unwrap_or(f64::NAN) - q_d[i]).powi(2)).sum::<f64>().sqrt()
+            };
+            let first = ((start[0] - q_d[0]).powi(2) + (start[1] - q_d[1]).powi(2)).sqrt();
+            prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
+            for q in r["trajectory"]["q"].as_array().expect("q") {
+                for (i, [lo, hi]) in region.iter().enumerate() {
+                    let v = q[i].as_f64().expect("number");
+                    prop_assert!(
+                        *lo < v && v < *hi,
+                        "{run}: joint {i} at {v} left the box [{lo}, {hi}] the bounds hold on"
+                    );
+                }
+            }
+        }
+    }
+}

@@ -91,7 +91,7 @@ proptest! {
         let gains = GravityCompensatedGains { kp: g.kp.clone(), kd: g.kd.clone(), ki: g.ki.clone() };
         let k_m = b.inertia_derivative_bound().unwrap();
         let at_rest = vec![0.0; gains.kp.len()];
-        let pid = arimoto::pid_certificate(&b, k_m, &gains, Some(&at_rest), &at_rest, None);
+        let pid = arimoto::pid_certificate(&b, k_m, &gains, Some(&at_rest), &at_rest, None, None);
         prop_assert!(certified_iff_all_margins_positive(&pid));
         if let Some([lo, hi]) = pid.alpha_interval {
             // Every α in the interval satisfies B > A + 2α⁻¹C on every joint.

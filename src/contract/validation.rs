@@ -840,6 +840,7 @@ fn tune_common(
     }
     reject_decentralised_fields(c, raw);
     let (source, dof) = robot_from(c, raw.robot.as_ref());
+    refuse_motion(c, source_model(source.as_ref()), "tune");
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
         None => {
@@ -1206,6 +1207,144 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
 
 /// [`check_problem`] within a request's work limit, a model's bounds using at most
 /// `share` of the time left.
+/// Whether the request asks for `bounds_options.domain: "motion"` (issue #28), and
+/// if so, whether this version certifies it for the request: a `check` of
+/// `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
+/// compensation (no disturbance, friction, motors or payload range), the case
+/// `laws::arimoto::region` proves. Anything else is refused at the domain's pointer
+/// with what to use instead.
+fn motion_domain(
+    c: &mut Checker,
+    source: Option<&RobotSource>,
+    law: LawName,
+    raw: &RawRequest,
+    friction: Option<&Friction>,
+    command: &str,
+) -> bool {
+    let robot = match source {
+        Some(RobotSource::Model(r) | RobotSource::Recorded(r, ..)) => r,
+        _ => return false,
+    };
+    if robot.settings.domain != crate::model::bounds::BoundsDomain::Motion {
+        return false;
+    }
+    let pointer = "/robot/bounds_options/domain";
+    let why = if command != "check" {
+        Some(format!(
+            "\"motion\" is available to check only in this version (the region's proof needs the gains, which {command} computes); use \"full_turn\""
+        ))
+    } else if law != LawName::PidGravityCompensation {
+        Some(format!(
+            "\"motion\" certifies pid_gravity_compensation only (its certificate is local, from a sublevel set of (29)); {} needs \"full_turn\"",
+            law.name()
+        ))
+    } else if matches!(source, Some(RobotSource::Recorded(..))) {
+        Some(
+            "\"motion\" proves its bounds on the motion's box itself: drop the recorded bounds"
+                .to_string(),
+        )
+    } else if raw.q_d.is_none() {
+        Some("\"motion\" needs q_d (the box is around q0 → q_d)".to_string())
+    } else if raw.disturbance.is_some() || raw.motors.is_some() {
+        Some("\"motion\" is proved for exact gravity compensation only in this version: without disturbance and motors; use \"full_turn\"".to_string())
+    } else if friction.is_some_and(|f| f.has_viscous() || f.has_coulomb()) {
+        Some("\"motion\" is proved without friction only in this version (the plant has friction, from the request or the URDF's <dynamics>): give friction 0 or use \"full_turn\"".to_string())
+    } else if robot.payload_range[1] > robot.payload_range[0] {
+        Some("\"motion\" is proved for a single payload only in this version: use \"full_turn\" for a payload range".to_string())
+    } else {
+        None
+    };
+    if let Some(why) = why {
+        c.push(pointer, why);
+    }
+    true
+}
+
+/// Refuses `bounds_options.domain: "motion"` where this version does not certify
+/// on it (every command but `check`; [`motion_domain`]).
+fn refuse_motion(c: &mut Checker, robot: Option<&crate::robot::ModelRobot>, command: &str) {
+    if robot.is_some_and(|r| r.settings.domain == crate::model::bounds::BoundsDomain::Motion) {
+        c.push(
+            "/robot/bounds_options/domain",
+            format!(
+                "\"motion\" is available to check only in this version (its box is chosen from the gains, which {command} does not certify on it); use \"full_turn\""
+            ),
+        );
+    }
+}
+
+fn source_model(source: Option<&RobotSource>) -> Option<&crate::robot::ModelRobot> {
+    match source {
+        Some(RobotSource::Model(r) | RobotSource::Recorded(r, ..)) => Some(r),
+        _ => None,
+    }
+}
+
+/// The bounds of a `"motion"` check (issue #28): proved on the box
+/// `laws::arimoto::region::choose` settles on for these gains, with the rounds in
+/// the detail's notes. The context keeps the robot as given; its detail names the
+/// box (`domain`, `domain_kind: motion`) and the box's model hash.
+fn resolve_motion(
+    c: &mut Checker,
+    robot: &crate::robot::ModelRobot,
+    gains: &crate::laws::arimoto::GravityCompensatedGains,
+    q0: &[f64],
+    q_d: &[f64],
+    limit: &WorkLimit,
+    share: f64,
+) -> Option<(RobotBounds, Option<ModelContext>)> {
+    use crate::laws::arimoto::region;
+    if !c.is_clean() {
+        return None;
+    }
+    let mut proved = Vec::new();
+    let rounds = region::choose(gains, q0, q_d, |b| {
+        let on = robot.on_region(b);
+        on.bounds_cached(limit, share / region::ROUNDS as f64)
+            .map(|(bounds, detail, hit)| {
+                proved.push((on, detail, hit));
+                bounds
+            })
+    });
+    let rounds = match rounds {
+        Ok(r) => r,
+        Err(e) => {
+            c.push("/robot", e);
+            return None;
+        }
+    };
+    let (on, detail, hit) = proved.pop()?;
+    let last = rounds.last()?;
+    let mut detail = crate::robot::BoundsDetail {
+        from_cache: hit,
+        ..crate::robot::BoundsDetail::new(&on, &detail)
+    };
+    detail.notes.push(format!(
+        "bounds proved on the motion's box (laws::arimoto::region), chosen in {} round(s) of at most {}: {}",
+        rounds.len(),
+        region::ROUNDS,
+        rounds
+            .iter()
+            .map(|r| match &r.fit {
+                Some(f) => format!("fit {:.4} on half-widths {:?}", f.fit, r
+                    .region
+                    .iter()
+                    .map(|[lo, hi]| crate::text::num(0.5 * (hi - lo)))
+                    .collect::<Vec<_>>()),
+                None => "no k_m".to_string(),
+            })
+            .collect::<Vec<_>>()
+            .join("; ")
+    ));
+    Some((
+        last.bounds.clone(),
+        Some(ModelContext {
+            robot: robot.clone(),
+            detail,
+        }),
+    ))
+}
+
 pub fn check_problem_within(
     raw: &RawRequest,
     limit: &WorkLimit,
@@ -1309,7 +1448,24 @@ pub fn check_problem_within(
     );
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let resolved = resolve_robot(&mut c, source, limit, share);
+    let motion = motion_domain(
+        &mut c,
+        source.as_ref(),
+        law,
+        raw,
+        friction.as_ref(),
+        "check",
+    );
+    let resolved = match (motion, &source, &gains, &q_d, &q0) {
+        (true, Some(RobotSource::Model(robot)), Some(g), Some(Some(q_d)), Some(q0)) => {
+            match g.gravity_compensated() {
+                Some(g) => resolve_motion(&mut c, robot, g, q0, q_d, limit, share),
+                None => None,
+            }
+        }
+        (true, ..) => None,
+        (false, ..) => resolve_robot(&mut c, source, limit, share),
+    };
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
@@ -1375,7 +1531,14 @@ pub fn bounds_request_from_raw(
             "bounds computes bounds from a model: give \"preset\" or \"urdf\"",
         ));
     }
-    crate::robot::model_robot(&robot.model_fields()).map_err(InvalidInput::fields)
+    let model = crate::robot::model_robot(&robot.model_fields()).map_err(InvalidInput::fields)?;
+    if model.settings.domain == crate::model::bounds::BoundsDomain::Motion {
+        return Err(InvalidInput::field(
+            "/robot/bounds_options/domain",
+            "\"motion\" is chosen from a check's gains (the box its sublevel set needs); bounds takes \"full_turn\" or \"joint_limits\"",
+        ));
+    }
+    Ok(model)
 }
 
 /// Most numbers in one trajectory series (samples × dof) a simulate response
@@ -1422,6 +1585,7 @@ pub fn simulate_problem_within(
         .robot
         .as_ref()
         .and_then(|r| crate::robot::model_robot(&r.model_fields()).ok());
+    refuse_motion(&mut c, robot.as_ref(), "simulate");
     let dof = robot.as_ref().map(|m| m.bare.dof());
     let RunFields {
         t_final,
@@ -1775,6 +1939,11 @@ pub fn decentralised_problem(
             ok
         });
     let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
+    refuse_motion(
+        &mut c,
+        source_model(source.as_ref()),
+        "the decentralised laws",
+    );
     let model = match &source {
         Some(RobotSource::Model(m)) | Some(RobotSource::Recorded(m, ..)) => Some(m.clone()),
         Some(RobotSource::Given(_)) => {
@@ -2057,6 +2226,7 @@ pub fn task_space_problem(
         Some(r) if r.bounds.is_some() && r.preset.is_none() && r.urdf.is_none() => (None, None),
         robot => robot_from(&mut c, robot),
     };
+    refuse_motion(&mut c, source_model(source.as_ref()), "the task-space PID");
     let axes: Option<Vec<Axis>> = match &ctl.task_axes {
         None => Some(vec![Axis::X, Axis::Y, Axis::Z]),
         Some(names) => {

@@ -162,6 +162,12 @@ pub trait Controller: Debug + Send + Sync {
     /// The name and equation of the function [`Controller::lyapunov`] evaluates.
     fn lyapunov_function(&self) -> &'static str;
 
+    /// The gains as Arimoto–Miyazaki's A, B, C, for the laws with gravity
+    /// compensation (None for the others).
+    fn gravity_compensated(&self) -> Option<&arimoto::GravityCompensatedGains> {
+        None
+    }
+
     /// The saturation s of the law (Kasac's integral action), which the index
     /// I₁ = ∫q̃ᵀs(q̃)dt (35) also uses; laws without one use the default s_max 0.5 rad.
     fn saturation(&self) -> Saturation {

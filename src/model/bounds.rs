@@ -343,6 +343,11 @@ pub enum BoundsDomain {
     /// The URDF joint limits (a full turn for continuous joints): information only,
     /// never the basis of a certificate.
     JointLimits,
+    /// A box B around the motion (issue #28), carried as the limits of the model the
+    /// search runs on (`ModelRobot::on_region`): the certificate of the PID with
+    /// gravity compensation proves that its sublevel set keeps the state in B
+    /// (`laws::arimoto::region`), and so needs the bounds on B only.
+    Motion,
 }
 
 impl BoundsDomain {
@@ -350,6 +355,7 @@ impl BoundsDomain {
         match self {
             Self::FullTurn => "full_turn",
             Self::JointLimits => "joint_limits",
+            Self::Motion => "motion",
         }
     }
 }

@@ -126,6 +126,9 @@ macro_rules! gravity_compensated_loop {
         fn lyapunov_function(&self) -> &'static str {
             self.0.lyapunov_function()
         }
+        fn gravity_compensated(&self) -> Option<&GravityCompensatedGains> {
+            Some(&self.0)
+        }
     };
 }
 
@@ -143,6 +146,11 @@ impl Controller for Pid {
             Some(m) => super::motors::effective_gains(&self.0, m),
             None => self.0.clone(),
         };
+        // Bounds proved on the motion's box (issue #28): the region's certificate.
+        let region = task
+            .model
+            .filter(|m| m.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion)
+            .map(|m| m.detail.domain.as_slice());
         let mut report = match task.bounds.inertia_derivative_bound() {
             Some(k_m) => super::pid_certificate(
                 task.bounds,
@@ -151,6 +159,7 @@ impl Controller for Pid {
                 task.q_d,
                 task.q0,
                 task.disturbance,
+                region,
             ),
             None => {
                 let mut report = super::pid_certificate(
@@ -160,6 +169,7 @@ impl Controller for Pid {
                     task.q_d,
                     task.q0,
                     task.disturbance,
+                    region,
                 );
                 report.block(
                     "bounds.k_m_missing",

@@ -76,6 +76,7 @@
 pub mod disturbance;
 mod gains;
 pub mod motors;
+pub mod region;
 mod request;
 pub mod tune;
 
@@ -219,7 +220,10 @@ pub fn alpha_upper(kd: &[f64], lambda_max: f64, k_m: f64) -> f64 {
     a_min / (a_min + 2.0 * lambda_max + DOMAIN_RADIUS * k_m)
 }
 
-/// PID with gravity compensation. `k_m` is the bound on ∂M/∂q (module docs).
+/// PID with gravity compensation. `k_m` is the bound on ∂M/∂q (module docs). With
+/// `region` (bounds proved on that box, `bounds_options.domain: "motion"`), q_d and
+/// no disturbance, the certificate is [`region`]'s: the sublevel set keeps the state
+/// in the box.
 pub fn pid_certificate(
     bounds: &RobotBounds,
     k_m: f64,
@@ -227,7 +231,11 @@ pub fn pid_certificate(
     q_d: Option<&[f64]>,
     q0: &[f64],
     disturbance: Option<&disturbance::Disturbance>,
+    region: Option<&[[f64; 2]]>,
 ) -> StabilityReport {
+    if let (Some(region), Some(q_d), None) = (region, q_d, disturbance) {
+        return pid_certificate_on_region(bounds, k_m, gains, q_d, q0, region);
+    }
     let lambda_max = bounds.mass_matrix_max_eigenvalue();
     let alpha_hi = alpha_upper(&gains.kd, lambda_max, k_m);
     let slack = gains
@@ -325,6 +333,98 @@ pub fn pid_certificate(
             disturbance::certify(&mut report, gains, d, lambda_max, interval, q_d, q0);
         }
     }
+    report
+}
+
+/// [`pid_certificate`] on bounds proved over the box `region` ([`region`]'s claim,
+/// conditions 1–3).
+fn pid_certificate_on_region(
+    bounds: &RobotBounds,
+    k_m: f64,
+    gains: &GravityCompensatedGains,
+    q_d: &[f64],
+    q0: &[f64],
+    region: &[[f64; 2]],
+) -> StabilityReport {
+    let lambda_max = bounds.mass_matrix_max_eigenvalue();
+    let geometry = region::RegionGeometry::new(region, q_d);
+    let w0 = region::start_level(gains, q0, q_d);
+    let f = region::fit(gains, lambda_max, k_m, &geometry, w0);
+    let box_text = region
+        .iter()
+        .map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi)))
+        .collect::<Vec<_>>()
+        .join(" × ");
+    let conditions = vec![
+        Condition::greater(
+            "arimoto.eq32_c_positive",
+            "Arimoto–Miyazaki, eq. (32): C > 0",
+            "λ_m{C} = λ_m{K_I} > 0",
+            min_entry(&gains.ki),
+            0.0,
+        ),
+        Condition::greater(
+            "arimoto.eq32_a_exceeds_r0",
+            "Arimoto–Miyazaki, eq. (32): A > R₀, R₀ = λ_max{M}·I with λ_max{M} over the motion's box",
+            "λ_m{A} = λ_m{K_D} > λ_max{M} (over the box)",
+            min_entry(&gains.kd),
+            lambda_max,
+        ),
+        Condition::greater(
+            "arimoto.eq32_b_on_region",
+            "Arimoto–Miyazaki, eq. (32): B > A + 2α⁻¹C at the region's α (laws::arimoto::region, condition 2)",
+            "minᵢ(bᵢ − aᵢ − 2cᵢ/α) > 0",
+            f.b_margin,
+            0.0,
+        ),
+        Condition::greater(
+            "arimoto.eq34_on_region",
+            "Arimoto–Miyazaki, eq. (34), sufficient form on the sublevel set inside the motion's box (laws::arimoto::region, condition 2)",
+            "λ_m{A} − α(λ_m{A} + 2λ_max{M} + E·k_m) > 0, E = √(2W(0)/minᵢ dᵢ(α)) the set's largest ‖q − q_d‖, bounds over the box",
+            f.eq34_margin,
+            0.0,
+        ),
+        Condition::greater(
+            "arimoto.sublevel_set_in_region",
+            "laws::arimoto::region, condition 3: from rest at q0 with a zero integral, the sublevel set W ≤ W(0) of (29) keeps every |θᵢ − q_d,i| ≤ ρᵢ = √(2W(0)/dᵢ(α)), inside the box the bounds are proved on",
+            "minᵢ gᵢ/ρᵢ > 1, gᵢ the distance from q_d to the box's nearer face, dᵢ(α) = bᵢ − cᵢ/α − α²λ_max{M}",
+            f.fit,
+            1.0,
+        ),
+    ];
+    let mut report = StabilityReport::from_conditions(
+        LawName::PidGravityCompensation,
+        bounds.method(),
+        PID_DOMAIN,
+        conditions,
+    );
+    report.alpha_limits.push(AlphaLimit {
+        kind: "lower",
+        value: f.alpha_lo,
+        source: "Arimoto–Miyazaki, eq. (32): α > maxᵢ 2cᵢ/(bᵢ − aᵢ)",
+    });
+    if f.holds() {
+        report.alpha_interval = Some([f.alpha, f.alpha]);
+        report.domain = format!(
+            "local: from rest at q0 with a zero integral, the state stays in {{W ≤ W(0) = {}}} of (29) (α = {:.6}), whose configurations lie within |θᵢ − q_d,i| ≤ ρ = [{}] rad, inside the box B = {box_text} on which the bounds are proved; with exact gravity compensation",
+            crate::text::num(w0),
+            f.alpha,
+            f.rho
+                .iter()
+                .map(|r| crate::text::num(*r))
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    } else {
+        report.notes.push(format!(
+            "the region's conditions fail at the best α found ({:.6}): widen the motion's box by lowering K_I or raising K_D, or use bounds_options.domain \"full_turn\"",
+            f.alpha
+        ));
+    }
+    report.notes.push(
+        "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0); the bounds are over the motion's box only (bounds_options.domain \"motion\", laws::arimoto::region)"
+            .to_string(),
+    );
     report
 }
 

@@ -1,0 +1,439 @@
+//! # The motion's region (issue #28): the PID's bounds proved on a box, not a full turn
+//!
+//! Setting: the PID with exact gravity compensation (no disturbance, friction,
+//! motors or payload range), from rest at q0 with a zero integral, target q_d; the
+//! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal, e = θ − θ₀ with
+//! θ₀ = q_d, R(θ) = M(θ), W of (29)).
+//!
+//! **Claim.** Let 𝔅 = Πᵢ[lᵢ, uᵢ] ∋ q_d be a box, and λ̄, λ̲, k̄_m sound bounds of
+//! λ_max{M}, λ_min{M} and maxₓ‖Σᵢxᵢ∂M/∂θᵢ‖₂/‖x‖ over θ ∈ 𝔅. Let
+//! gᵢ = min(q_d,i − lᵢ, uᵢ − q_d,i) > 0 (from q_d to 𝔅's nearer face on joint i). If
+//!
+//! 1. C > 0 and λ_m{A} > λ̄ ((32), `arimoto.eq32_*`),
+//! 2. an α with bᵢ − aᵢ − 2cᵢ/α > 0 for every i ((32), `arimoto.eq32_b_on_region`) and
+//!    λ_m{A} − α(λ_m{A} + 2λ̄ + E·k̄_m) > 0 ((34) on ‖e‖ ≤ E, `arimoto.eq34_on_region`),
+//!    where E = √(2W₀/minᵢ dᵢ(α)),
+//! 3. dᵢ(α) = bᵢ − cᵢ/α − α²λ̄ > 0 and 2W₀ < dᵢ(α)·gᵢ² for every i, where
+//!    W₀ = ½Σⱼbⱼe₀ⱼ², e₀ = q0 − q_d (`arimoto.sublevel_set_in_region`),
+//!
+//! then from x(0) = (p, e, ξ) = (0, e₀, 0) the configuration stays in the interior of
+//! 𝔅 for all t ≥ 0, within |θᵢ − q_d,i| ≤ ρᵢ = √(2W₀/dᵢ(α)), and the state converges
+//! to the target.
+//!
+//! **Proof.** The inequalities of 2. and 3. are strict and continuous in W₀, so they
+//! also hold with W₀ replaced by some W₁ > W₀ (E₁ > E the corresponding bound).
+//! (a) For θ ∈ 𝔅, minimising W over ξ and p as in the parent module,
+//! W ≥ ½eᵀ(B − α⁻¹C − α²R(θ))e ≥ ½Σᵢdᵢeᵢ² (B − α⁻¹C is diagonal and R ⪯ λ̄I), so
+//! W ≤ w gives eᵢ² ≤ 2w/dᵢ and ‖e‖² ≤ 2w/minᵢdᵢ.
+//! (b) Let S₁ = {x : θ ∈ 𝔅, W(x) < W₁}. On S₁, R(θ) ⪯ λ̄I and, by (a), ‖e‖ < E₁, so
+//! the term of (34) has ‖(α/2)Σᵢeᵢ∂R/∂θᵢ‖ ≤ (α/2)k̄_m‖e‖ < (α/2)k̄_m·E₁: the parent
+//! module's derivation of the sufficient form of (34), with π (the radius of the
+//! paper's Ω, used there only to bound this term) replaced by E₁, gives (34) on S₁,
+//! and with (32) Ẇ ≤ 0 on S₁ (Arimoto–Miyazaki (30)–(34)).
+//! (c) W(x(0)) = ½e₀ᵀBe₀ = W₀ < W₁, and Σⱼdⱼe₀ⱼ² ≤ Σⱼbⱼe₀ⱼ² = 2W₀ (dⱼ < bⱼ), so
+//! |e₀ᵢ| ≤ ρᵢ < gᵢ: x(0) ∈ S₁, with q0 inside 𝔅.
+//! (d) Suppose the state leaves S₁, first at t*. On [0, t*) it is in S₁, so W ≤ W₀
+//! there by (b) and, by continuity, W(t*) ≤ W₀ < W₁ with θ(t*) ∈ 𝔅 (closed); by (a)
+//! |eᵢ(t*)| ≤ ρᵢ < gᵢ, so θ(t*) is inside 𝔅. Then x(t*) is in S₁ and, S₁ being open
+//! relative to 𝔅 × R²ⁿ with θ(t*) interior, so is the trajectory for a while after
+//! t*: t* is no exit time, a contradiction. So the state stays in
+//! S = {x : θ ∈ 𝔅, W(x) ≤ W₀} ⊂ S₁ for all t ≥ 0, with |θᵢ − q_d,i| ≤ ρᵢ; S is
+//! compact (W ≥ ½xᵀP̄x there with λ̄ for R, P̄ ≻ 0 as in the parent module) and
+//! positively invariant, and LaSalle's principle on it, with the paper's own
+//! argument (it uses (32)–(34) on the set and nothing else), gives convergence to the
+//! target.
+//!
+//! Nothing needs 𝔅 inside the paper's Ω = {‖e‖ < π}. The bounds are sound on 𝔅
+//! because they come from the sound search over 𝔅 itself (`ModelRobot::on_region`:
+//! the search runs on the model with 𝔅 as its joint limits; the dynamics do not
+//! depend on limits). Each half-width is at most π (a wider box gains nothing the
+//! full-turn domain does not give).
+//!
+//! **Choosing 𝔅.** ρ depends on the bounds over 𝔅 (through λ̄ and α), and 𝔅 on ρ, so
+//! [`choose`] iterates: 𝔅⁽⁰⁾ = q_d ± 1.25·√(4W₀/bᵢ) (a guess from the gains alone, as
+//! if dᵢ were bᵢ/2), prove the bounds on 𝔅⁽ᵏ⁾, take, of the α of a geometric grid
+//! on (α_lo, 1) that meet 2., the one with the largest fit, and stop when 3. holds;
+//! otherwise 𝔅⁽ᵏ⁺¹⁾ = q_d ± 1.25ρ (with this round's λ̄), at most [`ROUNDS`] rounds. The iteration is a search, not part of the proof: the
+//! certificate is the check of 1.–3. on the final box with the bounds proved on that
+//! very box, which is sound whatever sequence of boxes led to it.
+
+use crate::bounds::RobotBounds;
+use crate::gains::min_entry;
+
+use super::GravityCompensatedGains;
+
+/// Most boxes [`choose`] proves bounds on before it gives up.
+pub const ROUNDS: usize = 4;
+
+/// How much wider than the sublevel set the next box is.
+const WIDEN: f64 = 1.25;
+
+/// The geometry of the box 𝔅 around q_d (module doc): per joint the nearer face's
+/// distance gᵢ, and H = ‖h‖₂ with hᵢ the farther face's.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionGeometry {
+    pub near: Vec<f64>,
+    pub far_norm: f64,
+}
+
+impl RegionGeometry {
+    pub fn new(region: &[[f64; 2]], q_d: &[f64]) -> Self {
+        let near = region
+            .iter()
+            .zip(q_d)
+            .map(|([lo, hi], q)| (q - lo).min(hi - q))
+            .collect();
+        let far_norm = region
+            .iter()
+            .zip(q_d)
+            .map(|([lo, hi], q)| (q - lo).max(hi - q).powi(2))
+            .sum::<f64>()
+            .sqrt();
+        Self { near, far_norm }
+    }
+}
+
+/// W₀ = ½Σbⱼe₀ⱼ², the value of W (29) at rest at q0 with a zero integral.
+pub fn start_level(gains: &GravityCompensatedGains, q0: &[f64], q_d: &[f64]) -> f64 {
+    0.5 * gains
+        .kp
+        .iter()
+        .zip(q0.iter().zip(q_d))
+        .map(|(b, (a, d))| b * (a - d) * (a - d))
+        .sum::<f64>()
+}
+
+/// dᵢ(α) = bᵢ − cᵢ/α − α²λ̄.
+fn curvatures(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> Vec<f64> {
+    gains
+        .kp
+        .iter()
+        .zip(&gains.ki)
+        .map(|(b, c)| b - c / alpha - alpha * alpha * lambda_max)
+        .collect()
+}
+
+/// The region's α and what it gives (module doc, conditions 2–3): the α chosen, the
+/// margins of (32) and (34) there, the sublevel set's half-widths ρ and its bound E
+/// on ‖e‖, and the fit minᵢ gᵢ/ρᵢ (> 1: the set lies inside the box).
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegionFit {
+    /// α_lo = maxᵢ 2cᵢ/(bᵢ − aᵢ) (∞ when some bᵢ ≤ aᵢ).
+    pub alpha_lo: f64,
+    pub alpha: f64,
+    /// (32) at α: minᵢ(bᵢ − aᵢ − 2cᵢ/α), > 0 required.
+    pub b_margin: f64,
+    /// (34) at α on ‖e‖ ≤ E: λ_m{A} − α(λ_m{A} + 2λ̄ + E·k̄_m), > 0 required.
+    pub eq34_margin: f64,
+    /// E = √(2W₀/minᵢ dᵢ(α)), the sublevel set's largest ‖e‖.
+    pub error_bound: f64,
+    pub rho: Vec<f64>,
+    pub fit: f64,
+}
+
+impl RegionFit {
+    /// Conditions 2 and 3 hold.
+    pub fn holds(&self) -> bool {
+        self.b_margin > 0.0 && self.eq34_margin > 0.0 && self.fit > 1.0
+    }
+}
+
+/// The figures of [`RegionFit`] at one α.
+fn at_alpha(
+    gains: &GravityCompensatedGains,
+    bounds: (f64, f64),
+    geometry: &RegionGeometry,
+    w0: f64,
+    alpha_lo: f64,
+    alpha: f64,
+) -> RegionFit {
+    let (lambda_max, k_m) = bounds;
+    let d = curvatures(gains, lambda_max, alpha);
+    let d_min = d.iter().copied().fold(f64::INFINITY, f64::min);
+    let error_bound = if d_min > 0.0 {
+        (2.0 * w0 / d_min).sqrt()
+    } else {
+        f64::INFINITY
+    };
+    let a_min = min_entry(&gains.kd);
+    let b_margin = gains
+        .kp
+        .iter()
+        .zip(&gains.kd)
+        .zip(&gains.ki)
+        .map(|((b, a), c)| b - a - 2.0 * c / alpha)
+        .fold(f64::INFINITY, f64::min);
+    let eq34_margin = a_min - alpha * (a_min + 2.0 * lambda_max + error_bound * k_m);
+    let rho: Vec<f64> = d
+        .iter()
+        .map(|d| {
+            if *d > 0.0 {
+                (2.0 * w0 / d).sqrt()
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    let fit = rho
+        .iter()
+        .zip(&geometry.near)
+        .map(|(r, g)| if *r > 0.0 { g / r } else { f64::INFINITY })
+        .fold(f64::INFINITY, f64::min);
+    let finite_or = |v: f64, low: f64| if v.is_nan() { low } else { v };
+    RegionFit {
+        alpha_lo,
+        alpha,
+        b_margin: finite_or(b_margin, f64::NEG_INFINITY),
+        eq34_margin: finite_or(eq34_margin, f64::NEG_INFINITY),
+        error_bound,
+        rho,
+        fit: finite_or(fit, 0.0),
+    }
+}
+
+/// Points of the α search: geometric over (α_lo, 1) (over (1e-9, 1) when α_lo is 0
+/// or not finite).
+const ALPHA_GRID: usize = 2000;
+
+/// [`RegionFit`] for `gains` on a box of `geometry` with bounds λ̄ = `lambda_max`,
+/// k̄_m = `k_m` over it (module doc, conditions 2–3): of the α of a geometric grid on
+/// (α_lo, 1) that meet (32) and (34), the one with the largest fit; when none does,
+/// the one with the largest worst margin (to report what fails).
+pub fn fit(
+    gains: &GravityCompensatedGains,
+    lambda_max: f64,
+    k_m: f64,
+    geometry: &RegionGeometry,
+    w0: f64,
+) -> RegionFit {
+    let alpha_lo = gains
+        .kp
+        .iter()
+        .zip(&gains.kd)
+        .zip(&gains.ki)
+        .map(|((b, a), c)| {
+            if b > a {
+                2.0 * c / (b - a)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .fold(0.0, f64::max);
+    let start = if alpha_lo.is_finite() && alpha_lo > 0.0 {
+        alpha_lo.min(1.0)
+    } else {
+        1e-9
+    };
+    let a_min = min_entry(&gains.kd).max(1e-300);
+    let mut best: Option<(f64, RegionFit)> = None;
+    for k in 1..ALPHA_GRID {
+        let alpha = start * (1.0 / start).powf(k as f64 / ALPHA_GRID as f64);
+        let f = at_alpha(gains, (lambda_max, k_m), geometry, w0, alpha_lo, alpha);
+        // Feasible points rank by fit, above every infeasible one (which rank by
+        // their worst relative margin).
+        let key = if f.b_margin > 0.0 && f.eq34_margin > 0.0 {
+            1.0 + f.fit.min(1e12)
+        } else {
+            (f.b_margin / a_min).min(f.eq34_margin / a_min).min(0.0) - 1.0
+        };
+        if best.as_ref().is_none_or(|(b, _)| key > *b) {
+            best = Some((key, f));
+        }
+    }
+    best.map_or_else(
+        || at_alpha(gains, (lambda_max, k_m), geometry, w0, alpha_lo, 0.5),
+        |(_, f)| f,
+    )
+}
+
+/// The box q_d ± w, each half-width at most π (module doc).
+pub fn box_around(q_d: &[f64], half_widths: &[f64]) -> Vec<[f64; 2]> {
+    q_d.iter()
+        .zip(half_widths)
+        .map(|(q, w)| {
+            let w = if w.is_finite() {
+                w.clamp(1e-3, std::f64::consts::PI)
+            } else {
+                std::f64::consts::PI
+            };
+            [q - w, q + w]
+        })
+        .collect()
+}
+
+/// The first box of [`choose`]: q_d ± 1.25·√(4W₀/bᵢ) (at least 0.05 rad).
+pub fn first_box(gains: &GravityCompensatedGains, q0: &[f64], q_d: &[f64]) -> Vec<[f64; 2]> {
+    let w0 = start_level(gains, q0, q_d);
+    let widths: Vec<f64> = gains
+        .kp
+        .iter()
+        .map(|b| {
+            if *b > 0.0 {
+                (WIDEN * (4.0 * w0 / b).sqrt()).max(0.05)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .collect();
+    box_around(q_d, &widths)
+}
+
+/// One round of [`choose`]: the box, the bounds proved on it, and its fit.
+#[derive(Debug, Clone)]
+pub struct Round {
+    pub region: Vec<[f64; 2]>,
+    pub bounds: RobotBounds,
+    pub fit: Option<RegionFit>,
+}
+
+/// The search for a box (module doc): `prove(box)` gives the sound bounds on a box
+/// (or why not); the rounds stop at the first box the sublevel set fits in (fit > 1)
+/// or after [`ROUNDS`]. Returns every round, the last one the answer's.
+pub fn choose<E>(
+    gains: &GravityCompensatedGains,
+    q0: &[f64],
+    q_d: &[f64],
+    mut prove: impl FnMut(&[[f64; 2]]) -> Result<RobotBounds, E>,
+) -> Result<Vec<Round>, E> {
+    let w0 = start_level(gains, q0, q_d);
+    let mut region = first_box(gains, q0, q_d);
+    let mut rounds: Vec<Round> = Vec::new();
+    for _ in 0..ROUNDS {
+        let bounds = prove(&region)?;
+        let geometry = RegionGeometry::new(&region, q_d);
+        let fit = bounds.inertia_derivative_bound().map(|k_m| {
+            fit(
+                gains,
+                bounds.mass_matrix_max_eigenvalue(),
+                k_m,
+                &geometry,
+                w0,
+            )
+        });
+        let done = fit
+            .as_ref()
+            .is_none_or(|f| f.holds() || f.b_margin <= 0.0 || f.rho.iter().any(|r| !r.is_finite()));
+        let next = fit.as_ref().map(|f| {
+            let widths: Vec<f64> = f.rho.iter().map(|r| WIDEN * r).collect();
+            box_around(q_d, &widths)
+        });
+        rounds.push(Round {
+            region: region.clone(),
+            bounds,
+            fit,
+        });
+        match next {
+            Some(next) if !done && next != region => region = next,
+            _ => break,
+        }
+    }
+    Ok(rounds)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn gains(kp: f64, kd: f64, ki: f64) -> GravityCompensatedGains {
+        GravityCompensatedGains {
+            kp: vec![kp, kp],
+            kd: vec![kd, kd],
+            ki: vec![ki, ki],
+        }
+    }
+
+    /// The sublevel set's half-widths are √(2W₀/dᵢ) at the chosen α, E is the
+    /// largest of them, and the fit is minᵢ gᵢ/ρᵢ: checked by hand on a symmetric
+    /// 2-joint case.
+    #[test]
+    fn the_fit_is_the_nearer_face_over_the_sublevel_half_width() {
+        let g = gains(100.0, 10.0, 5.0);
+        let q_d = [0.0, 0.0];
+        let q0 = [0.2, 0.0];
+        let w0 = start_level(&g, &q0, &q_d);
+        assert!((w0 - 0.5 * 100.0 * 0.04).abs() < 1e-12);
+        let region = [[-0.5, 0.5], [-0.4, 0.6]];
+        let geometry = RegionGeometry::new(&region, &q_d);
+        assert_eq!(geometry.near, vec![0.5, 0.4]);
+        let f = fit(&g, 1.0, 2.0, &geometry, w0);
+        assert!(f.holds(), "{f:?}");
+        assert!(f.alpha > f.alpha_lo);
+        let d = 100.0 - 5.0 / f.alpha - f.alpha * f.alpha;
+        let rho = (2.0 * w0 / d).sqrt();
+        assert!((f.rho[0] - rho).abs() < 1e-12 && (f.rho[1] - rho).abs() < 1e-12);
+        assert!((f.error_bound - rho).abs() < 1e-12);
+        assert!((f.fit - 0.4 / rho).abs() < 1e-12);
+        let eq34 = 10.0 - f.alpha * (10.0 + 2.0 + rho * 2.0);
+        assert!((f.eq34_margin - eq34).abs() < 1e-12);
+        // The start itself lies inside the sublevel set's box.
+        assert!(f.rho[0] >= 0.2);
+    }
+
+    /// Among the α that meet (32) and (34), the one chosen has the best fit (a finer
+    /// grid does not beat it by more than its spacing allows).
+    #[test]
+    fn the_chosen_alpha_has_the_best_fit_among_admissible_ones() {
+        let g = GravityCompensatedGains {
+            kp: vec![300.0, 40.0, 90.0],
+            kd: vec![30.0, 6.0, 12.0],
+            ki: vec![40.0, 3.0, 9.0],
+        };
+        let q_d = [0.1, -0.2, 0.3];
+        let region = box_around(&q_d, &[0.6, 1.2, 0.8]);
+        let geometry = RegionGeometry::new(&region, &q_d);
+        let f = fit(&g, 2.0, 3.0, &geometry, 4.0);
+        assert!(f.b_margin > 0.0 && f.eq34_margin > 0.0, "{f:?}");
+        for k in 1..5000 {
+            let a = f.alpha_lo + (1.0 - f.alpha_lo) * k as f64 / 5000.0;
+            let other = at_alpha(&g, (2.0, 3.0), &geometry, 4.0, f.alpha_lo, a);
+            if other.b_margin > 0.0 && other.eq34_margin > 0.0 {
+                assert!(
+                    other.fit <= f.fit * (1.0 + 1e-2),
+                    "α = {a}: {other:?} vs {f:?}"
+                );
+            }
+        }
+    }
+
+    /// Gains whose (32) fails have no admissible α: the fit reports the failure.
+    #[test]
+    fn no_alpha_when_b_does_not_exceed_a() {
+        let g = gains(10.0, 12.0, 1.0);
+        let q_d = [0.0, 0.0];
+        let geometry = RegionGeometry::new(&box_around(&q_d, &[1.0, 1.0]), &q_d);
+        let f = fit(&g, 1.0, 1.0, &geometry, 0.1);
+        assert!(!f.holds());
+        assert!(f.b_margin <= 0.0);
+    }
+
+    /// The rounds stop at the first box the set fits in, and widen otherwise.
+    #[test]
+    fn the_search_widens_until_the_set_fits() {
+        let g = gains(100.0, 10.0, 5.0);
+        let (q0, q_d) = ([0.3, 0.0], [0.0, 0.0]);
+        let mut proved = Vec::new();
+        let rounds = choose(&g, &q0, &q_d, |region| {
+            proved.push(region.to_vec());
+            // λ̄ grows with the box, as a real arm's may.
+            let w = region[0][1] - region[0][0];
+            RobotBounds::new(
+                crate::bounds::BoundsInput {
+                    dof: 2,
+                    lambda_max: 1.0 + w,
+                    lambda_min: Some(0.1),
+                    k_c: 1.0,
+                    k_g: 0.0,
+                    k_m: Some(2.0),
+                },
+                crate::bounds::BoundsMethod::Sound,
+            )
+            .map_err(|e| e.to_string())
+        })
+        .expect("rounds");
+        let last = rounds.last().expect("a round");
+        let fit = last.fit.as_ref().expect("fit");
+        assert!(fit.holds(), "{rounds:?}");
+        assert_eq!(proved.len(), rounds.len());
+        assert_eq!(proved.last(), Some(&last.region));
+    }
+}
