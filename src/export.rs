@@ -931,6 +931,23 @@ pub fn recheck(doc: &Value, e: &Exported) -> Result<Label, InvalidInput> {
             ),
         );
     }
+    // The re-check runs on the stated bounds without the model's gravity, so it
+    // cannot evaluate the torque conditions; a tune within u_max (every exported one:
+    // the clamps need u_max) states them, and a response without them is not one.
+    // Review of issue #26: deleting them left no word of torque in the header.
+    for id in [
+        "torque.holding_at_target",
+        "arimoto.start_torque_within_limit",
+    ] {
+        if !stated.iter().any(|s| s.id == id) {
+            errors.push(
+                "/stability/conditions",
+                format!(
+                    "lacks {id}, which a tune within tuning.u_max states (the torque the law commands against u_max)"
+                ),
+            );
+        }
+    }
     let not_rechecked = stated
         .iter()
         .filter(|s| !rechecked.contains(&s.id))

@@ -297,7 +297,8 @@ impl ModelRobot {
     /// [`Self::bounds_within`], answered from the request's [`BoundsCache`] when it
     /// has these bounds (the flag says so). Every result but a cancelled one is
     /// stored, a search the work limit cut short too: it is sound, only looser, and
-    /// its `clock_cut` says that it depends on the machine.
+    /// its `clock_cut` says that it depends on the machine; it answers a later
+    /// request only if that one has no more time than it had.
     pub fn bounds_cached(
         &self,
         limit: &crate::work::WorkLimit,
@@ -305,8 +306,17 @@ impl ModelRobot {
     ) -> Result<(RobotBounds, ModelBounds, bool), String> {
         let cache = limit.bounds_cache();
         let key = cache.map(|_| self.cache_key());
+        // A result a clock cut is served again only to a request with no more time
+        // for the search than that result had (the same work limit, typically): one
+        // with more (the CLI, a single request after a batch's job was cut early)
+        // recomputes, and its result replaces the entry.
+        let time = limit.remaining().map(|r| r.mul_f64(share.clamp(0.0, 1.0)));
+        let usable = |d: &ModelBounds| {
+            d.clock_cut.is_none()
+                || time.is_some_and(|t| t.as_secs_f64() <= 1.2 * d.elapsed.as_secs_f64())
+        };
         if let (Some(cache), Some(key)) = (cache, &key)
-            && let Some((b, d)) = cache.get(key)
+            && let Some((b, d)) = cache.get_if(key, usable)
         {
             return Ok((b, d, true));
         }
@@ -1188,11 +1198,20 @@ impl BoundsCache {
     }
 
     fn get(&self, key: &str) -> Option<(RobotBounds, ModelBounds)> {
+        self.get_if(key, |_| true)
+    }
+
+    /// [`Self::get`] of an entry `usable` accepts (a miss otherwise).
+    fn get_if(
+        &self,
+        key: &str,
+        usable: impl Fn(&ModelBounds) -> bool,
+    ) -> Option<(RobotBounds, ModelBounds)> {
         use std::sync::atomic::Ordering;
         // A poisoned lock only means another request panicked mid-update of a
         // plain list; its contents are still whole entries.
         let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        match entries.iter().position(|(k, _)| k == key) {
+        match entries.iter().position(|(k, (_, d))| k == key && usable(d)) {
             Some(i) => {
                 let entry = entries.remove(i)?;
                 let value = entry.1.clone();

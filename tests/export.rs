@@ -705,3 +705,33 @@ fn strings_are_escaped_for_yaml_and_xml() {
         "a&quot;b&apos;c&lt;d&gt;e&amp;f?g--h"
     );
 }
+
+/// Review of issue #26: deleting the torque conditions from a saved response left
+/// the export's header without a word about torque (the re-check, on the stated
+/// bounds, cannot evaluate them). A tune within u_max states them; without them the
+/// response is refused.
+#[test]
+fn a_saved_response_without_its_torque_conditions_is_refused() {
+    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.5, 0.4], "u_max": [150, 15]}"#;
+    let (outcome, provenance) = execute(Kind::Tune, json, &WorkLimit::none()).expect("valid");
+    let r = outcome.to_json(&provenance);
+    assert_eq!(r["certified"], true, "{}", r["reasons"]);
+    assert!(gaintune::export::read_response(&r).is_ok());
+    for id in [
+        "torque.holding_at_target",
+        "arimoto.start_torque_within_limit",
+    ] {
+        let mut edited = r.clone();
+        if let Some(c) = edited["stability"]["conditions"].as_array_mut() {
+            c.retain(|c| c["id"] != id);
+        }
+        let err = gaintune::export::read_response(&edited).expect_err("refused");
+        assert!(
+            err.errors
+                .iter()
+                .any(|f| f.pointer == "/stability/conditions" && f.detail.contains(id)),
+            "{id}: {err:?}"
+        );
+    }
+}

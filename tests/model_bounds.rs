@@ -447,11 +447,21 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     assert!(!hit);
     assert!(cut_detail.clock_cut.is_some());
     assert_eq!(cache.len(), 1, "a search the work limit cut is cached");
-    let (_, again, hit) = other
-        .bounds_cached(&WorkLimit::none().with_bounds_cache(cache.clone()), 1.0)
-        .expect("bounds");
+    // It answers a request with no more time than it had...
+    let same =
+        WorkLimit::within(std::time::Duration::from_micros(1)).with_bounds_cache(cache.clone());
+    let (_, again, hit) = other.bounds_cached(&same, 1.0).expect("bounds");
     assert!(hit);
     assert_eq!(again.clock_cut, cut_detail.clock_cut);
+    // ...but one with all the time it needs recomputes, and replaces the entry.
+    let unlimited = WorkLimit::none().with_bounds_cache(cache.clone());
+    let (_, fresh, hit) = other.bounds_cached(&unlimited, 1.0).expect("bounds");
+    assert!(!hit);
+    assert!(fresh.clock_cut.is_none());
+    let (_, again, hit) = other.bounds_cached(&unlimited, 1.0).expect("bounds");
+    assert!(hit);
+    assert_eq!(again, fresh);
+    assert_eq!(cache.len(), 1);
     let whole = WorkLimit::none().with_bounds_cache(cache.clone());
     let (b1, d1, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
     assert!(!hit);
@@ -460,5 +470,5 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     let (b2, d2, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
     assert!(hit);
     assert_eq!((b1, d1), (b2, d2));
-    assert_eq!((cache.hits(), cache.misses()), (2, 3));
+    assert_eq!((cache.hits(), cache.misses()), (3, 4));
 }

@@ -182,3 +182,24 @@ fn a_failed_tune_summarises_one_candidate_in_the_aims_units() {
     }
     assert!(quoted > 0, "{rest}");
 }
+
+/// Review of issue #28 (F1): with η = 1 the half-percent slack let a candidate at
+/// 1.005 of u_max count as admissible. The slack never passes u_max.
+#[test]
+fn no_admissible_candidate_exceeds_u_max_whatever_the_headroom() {
+    let request = serde_json::json!({
+        "robot": {"preset": "kasac_2r"},
+        "controller": {"law": "pd_gravity_compensation"},
+        "q0": [-0.9840791380063572, 0.9987065166466194],
+        "q_d": [0.5697559138420714, -0.9427654196234021],
+        "u_max": [155.22057514238097, 11.12739001154481],
+        "tuning": {"torque_headroom": 1.0}
+    });
+    let v = answer(Kind::Tune, &request);
+    for c in v["tuning"]["candidates"].as_array().expect("candidates") {
+        if c["meets_aims"] == true {
+            let t = c["torque_ratio"].as_f64().expect("ratio");
+            assert!(t <= 1.0, "a candidate meeting the aims at {t} of u_max");
+        }
+    }
+}

@@ -2175,10 +2175,15 @@ pub fn model_bounds(
         // Each quantity gets an equal share of the time that is left.
         let left = quantities_left.get().max(1);
         quantities_left.set(left - 1);
-        let phase = if q == Quantity::LambdaMin && lambda_min_floored {
-            whole.split(4 * left)
-        } else {
-            whole.split(left)
+        // With a time budget of its own, the search shares it out (λ_min, already
+        // floored by the kinetic bound, a quarter share); without one the box budget
+        // ends each quantity and the request's deadline is only a guard, which every
+        // quantity meets whole (a split would cut λ_min of a loaded server's request
+        // at a quarter of a fifth of its time, and so make its answer the clock's).
+        let phase = match (settings.time_budget, q) {
+            (None, _) => whole.split(1),
+            (Some(_), Quantity::LambdaMin) if lambda_min_floored => whole.split(4 * left),
+            (Some(_), _) => whole.split(left),
         };
         let runs: Vec<SearchRun> = models
             .iter()
@@ -2262,7 +2267,10 @@ fn clock_sentence(
     }
     let by = match (cut, settings.time_budget) {
         (Some(c), _) => whole.note_for(c),
-        (None, Some(t)) => format!("bounds_options.time_limit ({} s) ran out", t.as_secs_f64()),
+        (None, Some(t)) => format!(
+            "the share of bounds_options.time_limit ({} s) each quantity gets ran out",
+            t.as_secs_f64()
+        ),
         (None, None) => "a wall clock ran out".to_string(),
     };
     Some(format!(

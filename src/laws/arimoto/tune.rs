@@ -551,7 +551,7 @@ pub fn tune(
             && simulated
             && settling_time.is_some_and(|t| t <= settings.settle_within)
             && overshoot_ratio <= settings.max_overshoot
-            && torque_ratio <= settings.torque_headroom + HEADROOM_SLACK;
+            && torque_ratio <= (settings.torque_headroom + HEADROOM_SLACK).min(1.0);
         let admissible = meets_aims && certificate.certified;
         let certificate_holds = certificate.conditions_hold;
         result.candidates.push(GravityCandidate {
@@ -699,8 +699,9 @@ fn mark_pareto(candidates: &mut [GravityCandidate]) {
 /// How far past the headroom η·u_max a candidate's simulated peak torque may go,
 /// as a fraction of u_max: the caps shape the gains so that the step's torque
 /// peaks at η·u_max, which the simulated peak meets only to within its integration
-/// and sampling (a few 1e-4 on the Panda). Half a percent of u_max: a peak at
-/// 0.917 of u_max under η = 0.9 is not within it.
+/// and sampling (a few 1e-4 on the Panda). Half a percent of u_max, and never past
+/// u_max itself (η + slack is capped at 1): a peak at 0.917 of u_max under η = 0.9
+/// is not within it.
 const HEADROOM_SLACK: f64 = 0.005;
 
 /// How far a candidate misses the aims, in units of each aim: relative lateness
@@ -790,7 +791,7 @@ fn summarise_failure(
             step
         ));
     }
-    if closest.torque_ratio > settings.torque_headroom + HEADROOM_SLACK {
+    if closest.torque_ratio > (settings.torque_headroom + HEADROOM_SLACK).min(1.0) {
         let j = closest.torque_joint;
         let u = task.u_max.get(j).copied().unwrap_or(0.0);
         misses.push(format!(
