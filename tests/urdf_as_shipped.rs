@@ -321,3 +321,27 @@ fn the_pds_rest_torque_under_coulomb_friction_is_checked_over_its_rest_box() {
     // The rest box asks more than the target alone: gravity there plus F_c.
     assert!(c.rhs > holding.rhs, "{} vs {}", c.rhs, holding.rhs);
 }
+
+/// Review of issue #27: a tune on a URDF without u_max was refused with no word of
+/// the file's effort limits; the message now names them.
+#[test]
+fn a_tune_without_u_max_names_the_urdfs_effort_limits() {
+    let request = json!({"robot": quick(&corpus(PANDA)),
+        "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9]});
+    let err = gaintune::execute::parse_value(gaintune::execute::Kind::Tune, &request)
+        .and_then(|p| gaintune::execute::run(&p, &gaintune::work::WorkLimit::none()))
+        .err()
+        .expect("u_max is required");
+    let u = err
+        .errors
+        .iter()
+        .find(|f| f.pointer == "/u_max")
+        .expect("a /u_max error");
+    assert!(
+        u.detail
+            .contains("effort limits are [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0]"),
+        "{}",
+        u.detail
+    );
+}

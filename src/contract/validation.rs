@@ -899,9 +899,18 @@ fn gravity_tune_problem(
     let u_max = match u_max {
         Some(Some(u)) => Some(u),
         Some(None) => {
+            // The URDF's effort limits are what the drives deliver at most: say them
+            // (they are not taken silently: a controller's limit may be lower).
+            let efforts: Option<Vec<f64>> = urdf_facts(source.as_ref())
+                .and_then(|f| f.joints.iter().map(|j| j.effort).collect());
             c.push(
                 "/u_max",
-                "required: the torque limit (N m), one number or one per joint; the gains are shaped so that the step's torque stays within it",
+                match efforts {
+                    Some(e) => format!(
+                        "required: the torque limit (N m), one number or one per joint; the gains are shaped so that the step's torque stays within it. The URDF's effort limits are {e:?}: give them, or your controller's lower ones"
+                    ),
+                    None => "required: the torque limit (N m), one number or one per joint; the gains are shaped so that the step's torque stays within it".to_string(),
+                },
             );
             None
         }
