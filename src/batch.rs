@@ -258,6 +258,11 @@ pub struct JobReport {
     /// answer is what the work got to (a looser bound, a run `budget_exhausted`).
     #[serde(default)]
     pub cut: bool,
+    /// The answer's top-level `clock_cut`: null when no clock shaped it; otherwise the
+    /// sentence naming which bounds search a time limit ended (the job's answer then
+    /// depends on the machine, so a `--compare` change may be the clock's).
+    #[serde(default)]
+    pub clock_cut: Option<String>,
     /// The file's `"expect"`; null: the job is expected to pass (certified, settled,
     /// computed).
     #[serde(default)]
@@ -284,6 +289,7 @@ impl JobReport {
             input_sha256: None,
             elapsed_s: 0.0,
             cut: false,
+            clock_cut: None,
             expect: None,
             passed: false,
         }
@@ -447,6 +453,7 @@ fn summarise(outcome: &Outcome, report: &mut JobReport) {
         report.certified = Some(verdict == Verdict::Certified);
     }
     report.gains = outcome.gains_json();
+    report.clock_cut = outcome.clock_cut();
     // A non-finite margin (a condition that cannot hold) has no JSON number.
     report.margins = outcome
         .conditions()

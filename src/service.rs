@@ -885,6 +885,11 @@ fn run_batch_jobs(
         }
         let mut report = crate::batch::run_job_isolated(input, limit);
         report.cut = spent(limit);
+        // A job the batch's limit cut is what the work got to, not an answer a CI
+        // can pass on (review of issue #26): it fails, and says why in `cut`.
+        if report.cut {
+            report.passed = false;
+        }
         let line = serde_json::to_string(&report).unwrap_or_default() + "\n";
         tx.blocking_send(line).ok()?;
         reports.push(report);

@@ -494,6 +494,17 @@ pub fn batch(report: &crate::batch::BatchReport) -> String {
             }
             why.push_str(&e);
         }
+        // A clock shaped the answer (issue #28): say so on the job's line.
+        if j.clock_cut.is_some() || j.cut {
+            if !why.is_empty() {
+                why.push(' ');
+            }
+            why.push_str(if j.cut {
+                "(cut by the batch's limit)"
+            } else {
+                "(a time limit ended its bounds search: not reproducible)"
+            });
+        }
         let line = format!(
             "{} {:<width$}  {:<8} {:<13} {why}",
             if j.passed { "✓" } else { "✗" },

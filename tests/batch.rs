@@ -650,3 +650,24 @@ fn an_invalid_expect_is_an_invalid_job_naming_it() {
         assert_eq!(j["errors"][0]["pointer"], pointer, "{file}: {j}");
     }
 }
+
+/// Review of issue #28: a job whose bounds search a time limit ended showed no sign
+/// of it (`cut: false`, nothing on its line), so a `--compare` change could be the
+/// clock's without a word. Its entry carries the answer's `clock_cut`, and its text
+/// line says it is not reproducible.
+#[test]
+fn a_job_a_clock_shaped_says_so_in_the_report_and_on_its_line() {
+    let urdf = std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/fixtures/arm6.urdf"),
+    )
+    .expect("fixture");
+    let job = serde_json::json!({"kind": "bounds",
+        "robot": {"urdf": urdf, "bounds_options": {"time_limit": 0.001}}});
+    let dir = fleet("clock_cut", &[("clocked/bounds.json", &job.to_string())]);
+    let out = gaintune(&["batch", "fleet/clocked", "--out", "report.json"], &dir);
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(text.contains("not reproducible"), "{text}");
+    let r = report(&dir, "report.json");
+    let clock = r["jobs"][0]["clock_cut"].as_str().expect("clock_cut");
+    assert!(clock.starts_with("not reproducible"), "{clock}");
+}

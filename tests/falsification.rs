@@ -253,9 +253,11 @@ proptest! {
     /// Issue #28: the PID certified on bounds proved over the motion's box only
     /// (`bounds_options.domain: "motion"`, laws::arimoto::region). The claim is that
     /// every state of the sublevel set {W ≤ W(0)} stays inside the box. Runs from
-    /// the certified start and from the set's worst starts at rest (all of W(0) on
-    /// one joint, ±√(2W(0)/bᵢ), which reach farthest along it) must stay inside the
-    /// box the bounds were proved on and settle.
+    /// the certified start and from the set's farthest starts at rest (all of W(0)
+    /// on one joint, ±√(2W(0)/bᵢ); states with velocity or an integral reach up to
+    /// √(2W(0)/dᵢ), which `simulate` cannot start from: a review probed those with
+    /// its own integrator) must stay inside the box the bounds were proved on, and
+    /// close in on the target.
     #[test]
     fn motion_region_certificates_keep_every_run_inside_their_box(
         robot in arm(),

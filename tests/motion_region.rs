@@ -40,8 +40,10 @@ fn condition<'a>(v: &'a Value, id: &str) -> &'a Value {
 }
 
 /// The bounds are proved on a box around the motion (narrower than a full turn),
-/// are never looser than the full turn's, and the certificate names the box, the
-/// sublevel set's reach and the conditions of laws::arimoto::region.
+/// here no looser than the full turn's (not a rule: both searches stop within their
+/// tolerance, so a wide box can end a little above the full turn), and the
+/// certificate names the box, the sublevel set's reach and the conditions of
+/// laws::arimoto::region.
 #[test]
 fn a_motion_check_certifies_on_bounds_proved_over_its_box() {
     let motion = answer(Kind::Check, &pelican_pid("motion", [0.2, 0.1]));
@@ -128,4 +130,10 @@ fn the_motion_domain_is_refused_where_it_is_not_proved() {
     has(refused_at(Kind::Check, &friction), "without friction");
     let bounds = json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}}});
     has(refused_at(Kind::Bounds, &bounds), "full_turn");
+    // Review of issue #28 (F4): a prismatic joint's box was stated in rad and
+    // reached outside the joint's range.
+    let prismatic = json!({"robot": {"preset": "stanford_arm_3", "bounds_options": {"domain": "motion"}},
+        "controller": {"law": "pid_gravity_compensation", "kp": [200, 200, 400], "kd": [40, 40, 60], "ki": [20, 20, 40]},
+        "q0": [0, 0, 0.5], "q_d": [0.5, 0.3, 0.9]});
+    has(refused_at(Kind::Check, &prismatic), "revolute joints");
 }

@@ -1258,6 +1258,13 @@ fn motion_domain(
         Some("\"motion\" is proved for exact gravity compensation only in this version: without disturbance and motors; use \"full_turn\"".to_string())
     } else if friction.is_some_and(|f| f.has_viscous() || f.has_coulomb()) {
         Some("\"motion\" is proved without friction only in this version (the plant has friction, from the request or the URDF's <dynamics>): give friction 0 or use \"full_turn\"".to_string())
+    } else if robot
+        .bare
+        .joints
+        .iter()
+        .any(|j| j.kind == crate::model::JointKind::Prismatic)
+    {
+        Some("\"motion\" is proved for revolute joints (a prismatic joint's box has no bound of M that the PID's theorem covers); use \"full_turn\"".to_string())
     } else if robot.payload_range[1] > robot.payload_range[0] {
         Some("\"motion\" is proved for a single payload only in this version: use \"full_turn\" for a payload range".to_string())
     } else {

@@ -5,11 +5,14 @@
 //! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal, e = θ − θ₀ with
 //! θ₀ = q_d, R(θ) = M(θ), W of (29)).
 //!
-//! **Claim.** Let 𝔅 = Πᵢ[lᵢ, uᵢ] ∋ q_d be a box, and λ̄, λ̲, k̄_m sound bounds of
-//! λ_max{M}, λ_min{M} and maxₓ‖Σᵢxᵢ∂M/∂θᵢ‖₂/‖x‖ over θ ∈ 𝔅. Let
+//! **Claim.** Let 𝔅 = Πᵢ[lᵢ, uᵢ] ∋ q_d be a box (all joints revolute), and λ̄, k̄_m
+//! sound bounds of λ_max{M} and maxₓ‖Σᵢxᵢ∂M/∂θᵢ‖₂/‖x‖ over θ ∈ 𝔅. Let
 //! gᵢ = min(q_d,i − lᵢ, uᵢ − q_d,i) > 0 (from q_d to 𝔅's nearer face on joint i). If
 //!
-//! 1. C > 0 and λ_m{A} > λ̄ ((32), `arimoto.eq32_*`),
+//! 1. C > 0 and λ_m{A} > λ̄ ((32), `arimoto.eq32_*`; the proof below does not use
+//!    A > R₀, which in the paper serves the positive definiteness of (29), here
+//!    given by dᵢ > 0 of 3.: it is kept as the paper states (32), a stricter
+//!    certificate, found so by a cold review that could not falsify the rest),
 //! 2. an α with bᵢ − aᵢ − 2cᵢ/α > 0 for every i ((32), `arimoto.eq32_b_on_region`) and
 //!    λ_m{A} − α(λ_m{A} + 2λ̄ + E·k̄_m) > 0 ((34) on ‖e‖ ≤ E, `arimoto.eq34_on_region`),
 //!    where E = √(2W₀/minᵢ dᵢ(α)),
