@@ -329,10 +329,11 @@ fn a_tune_without_u_max_names_the_urdfs_effort_limits() {
     let request = json!({"robot": quick(&corpus(PANDA)),
         "controller": {"law": "pid_gravity_compensation"},
         "q_d": [0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9]});
-    let err = gaintune::execute::parse_value(gaintune::execute::Kind::Tune, &request)
+    let Err(err) = gaintune::execute::parse_value(gaintune::execute::Kind::Tune, &request)
         .and_then(|p| gaintune::execute::run(&p, &gaintune::work::WorkLimit::none()))
-        .err()
-        .expect("u_max is required");
+    else {
+        panic!("u_max is required");
+    };
     let u = err
         .errors
         .iter()
