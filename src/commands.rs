@@ -687,6 +687,24 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
         },
     }
     push_holding_torque(report, task);
+    // A URDF states what its drives deliver at most: without u_max nothing here
+    // checks the torque against it (the certificate assumes it delivered), so say
+    // so, with the numbers (review of issue #27).
+    if task.u_max.is_none()
+        && let Some(efforts) = task
+            .model
+            .and_then(|m| m.robot.urdf.as_ref())
+            .and_then(|u| {
+                u.joints
+                    .iter()
+                    .map(|j| j.effort)
+                    .collect::<Option<Vec<f64>>>()
+            })
+    {
+        report.notes.push(format!(
+            "the URDF's effort limits are {efforts:?} N m, and this request gives no u_max: the certificate assumes every commanded torque is delivered and checks none against them; give u_max (these, or your controller's lower ones) to have the statics, the start and the motion's torque checked"
+        ));
+    }
     if task.u_max.is_some() {
         // Review of issue #26: the torque checks are for this start only (at rest at
         // q0 with a zero integral), whatever the theorem's own domain.

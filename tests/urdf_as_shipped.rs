@@ -346,3 +346,20 @@ fn a_tune_without_u_max_names_the_urdfs_effort_limits() {
         u.detail
     );
 }
+
+/// Review of issue #27 (F6): a check on a URDF without u_max certified gains that
+/// command ~800 N m on 150 N m drives, with no word of the file's effort limits. The
+/// answer names them and says what is not checked.
+#[test]
+fn a_check_without_u_max_says_the_urdfs_effort_limits_are_not_checked() {
+    let r = check(json!({"robot": quick(&corpus(PANDA)),
+        "controller": {"law": "pd_gravity_compensation", "kp": 2000, "kd": 300},
+        "q0": [0, -0.785, 0, -2.356, 0, 1.571, 0.785],
+        "q_d": [0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9]}));
+    let notes = r.stability.notes.join(" ");
+    assert!(
+        notes.contains("effort limits are [87.0, 87.0, 87.0, 87.0, 12.0, 12.0, 12.0] N m")
+            && notes.contains("give u_max"),
+        "{notes}"
+    );
+}
