@@ -813,6 +813,20 @@ pub fn recheck(doc: &Value, e: &Exported) -> Result<Label, InvalidInput> {
             "must be true: a certified tune of this law passed its verification",
         );
     }
+    // Its parts must say what `passed` says (review of issue #26: `passed: true`
+    // went through beside a diverged run or a torque over the limit).
+    if doc.pointer("/verification/status").and_then(Value::as_str) != Some("settled") {
+        errors.push(
+            "/verification/status",
+            "must be \"settled\": a verification that passed settled",
+        );
+    }
+    if doc.pointer("/verification/metrics/torque_limit_exceeded") != Some(&Value::Bool(false)) {
+        errors.push(
+            "/verification/metrics/torque_limit_exceeded",
+            "must be false: a verification that passed stayed within u_max",
+        );
+    }
     let names: Vec<&str> = e.joints.iter().map(|j| j.joint.as_str()).collect();
     if let Some(v) = doc.pointer("/verification/joints")
         && v.as_array().is_none_or(|list| {

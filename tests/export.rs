@@ -735,3 +735,29 @@ fn a_saved_response_without_its_torque_conditions_is_refused() {
         );
     }
 }
+
+/// Review of issue #26 (F5): a saved response with `verification.passed: true` was
+/// exported beside a diverged run or a torque over the limit; the parts must agree.
+#[test]
+fn a_saved_verification_that_contradicts_itself_is_refused() {
+    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.5, 0.4], "u_max": [150, 15]}"#;
+    let (outcome, provenance) = execute(Kind::Tune, json, &WorkLimit::none()).expect("valid");
+    let r = outcome.to_json(&provenance);
+    assert!(gaintune::export::read_response(&r).is_ok());
+    for (pointer, value) in [
+        ("/verification/status", serde_json::json!("diverged")),
+        (
+            "/verification/metrics/torque_limit_exceeded",
+            serde_json::json!(true),
+        ),
+    ] {
+        let mut edited = r.clone();
+        *edited.pointer_mut(pointer).expect("the field") = value;
+        let err = gaintune::export::read_response(&edited).expect_err("refused");
+        assert!(
+            err.errors.iter().any(|f| f.pointer == pointer),
+            "{pointer}: {err:?}"
+        );
+    }
+}
