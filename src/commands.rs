@@ -781,11 +781,7 @@ fn push_holding_torque(report: &mut StabilityReport, task: &Task<'_>) {
             return;
         }
     };
-    let used = needed
-        .iter()
-        .zip(u_max)
-        .map(|(t, u)| t / u)
-        .fold(0.0, f64::max);
+    let used = crate::gains::limit_fraction(&needed, u_max);
     report.push_condition(Condition::greater(
         "torque.holding_at_target",
         "statics of every law here: at rest at q_d the law commands g(q_d) + b, the plant's gravity and bias (the theorems assume the commanded torque is delivered; reference notes, gaps)",

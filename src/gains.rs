@@ -62,6 +62,16 @@ pub fn spread(diagonal: &[f64]) -> Option<f64> {
     (lo > 0.0).then(|| max_entry(diagonal) / lo)
 }
 
+/// maxᵢ torqueᵢ/u_max,i: the fraction of a torque limit that the worst joint uses
+/// (0 for no joints), the rhs of every torque condition.
+pub fn limit_fraction(torque: &[f64], u_max: &[f64]) -> f64 {
+    torque
+        .iter()
+        .zip(u_max)
+        .map(|(t, u)| t / u)
+        .fold(0.0, f64::max)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

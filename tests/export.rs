@@ -712,11 +712,7 @@ fn strings_are_escaped_for_yaml_and_xml() {
 /// response is refused.
 #[test]
 fn a_saved_response_without_its_torque_conditions_is_refused() {
-    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
-        "q_d": [0.5, 0.4], "u_max": [150, 15]}"#;
-    let (outcome, provenance) = execute(Kind::Tune, json, &WorkLimit::none()).expect("valid");
-    let r = outcome.to_json(&provenance);
-    assert_eq!(r["certified"], true, "{}", r["reasons"]);
+    let r = pid();
     assert!(gaintune::export::read_response(&r).is_ok());
     for id in [
         "torque.holding_at_target",
@@ -740,10 +736,7 @@ fn a_saved_response_without_its_torque_conditions_is_refused() {
 /// exported beside a diverged run or a torque over the limit; the parts must agree.
 #[test]
 fn a_saved_verification_that_contradicts_itself_is_refused() {
-    let json = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
-        "q_d": [0.5, 0.4], "u_max": [150, 15]}"#;
-    let (outcome, provenance) = execute(Kind::Tune, json, &WorkLimit::none()).expect("valid");
-    let r = outcome.to_json(&provenance);
+    let r = pid();
     assert!(gaintune::export::read_response(&r).is_ok());
     for (pointer, value) in [
         ("/verification/status", serde_json::json!("diverged")),

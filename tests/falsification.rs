@@ -67,6 +67,22 @@ fn bounds(robot: &str) -> contract::BoundsReport {
     commands::bounds(&m).expect("bounds")
 }
 
+/// PID gains built to meet Arimoto–Miyazaki's (32)–(34) on the arm's bounds: K_D a
+/// multiple of λ_max{M} (A > R₀), K_P a multiple of K_D, and K_I a share of what
+/// B > A + 2C/α_hi allows with the sufficient α_hi of (34) (laws/arimoto/mod.rs).
+fn arimoto_pid_gains(
+    b: &contract::BoundsReport,
+    kd_rate: f64,
+    kp_excess: f64,
+    ki_share: f64,
+) -> (f64, f64, f64) {
+    let k_m = b.k_m.unwrap_or(0.0);
+    let kd = b.lambda_max * kd_rate;
+    let kp = kd * kp_excess;
+    let alpha_hi = kd / (kd + 2.0 * b.lambda_max + std::f64::consts::PI * k_m);
+    (kp, kd, ki_share * (kp - kd) * alpha_hi / 2.0)
+}
+
 fn simulate(json: &str) -> gaintune::sim::SimulationReport {
     let raw = contract::parse_request(json).expect("parses");
     let p = contract::simulate_problem(&raw).expect("valid");
@@ -133,11 +149,7 @@ proptest! {
     ) {
         let b = bounds(&robot);
         let k_m = b.k_m.unwrap_or(0.0);
-        let kd = b.lambda_max * kd_rate;
-        let kp = kd * kp_excess;
-        // B > A + 2C/α_hi with the sufficient α_hi of (34) (arimoto.rs).
-        let alpha_hi = kd / (kd + 2.0 * b.lambda_max + std::f64::consts::PI * k_m);
-        let ki = ki_share * (kp - kd) * alpha_hi / 2.0;
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
         // The radius of the certified starts: from the certificate on the same bounds
         // (given, microseconds), then a start inside it.
         let given = format!(
@@ -239,12 +251,7 @@ proptest! {
 }
 
 fn answer(kind: gaintune::execute::Kind, request: &str) -> serde_json::Value {
-    let value: serde_json::Value = serde_json::from_str(request).expect("JSON");
-    let parsed = gaintune::execute::parse_value(kind, &value).expect("valid");
-    let provenance = parsed.provenance.clone();
-    gaintune::execute::run(&parsed, &gaintune::work::WorkLimit::none())
-        .expect("runs")
-        .to_json(&provenance)
+    common::answer(kind, &serde_json::from_str(request).expect("JSON"))
 }
 
 proptest! {
@@ -266,11 +273,7 @@ proptest! {
         (kd_rate, kp_excess, ki_share, step) in (5.0f64..40.0, 2.0f64..20.0, 0.05f64..0.6, 0.05f64..0.8),
     ) {
         let b = bounds(&robot);
-        let k_m = b.k_m.unwrap_or(0.0);
-        let kd = b.lambda_max * kd_rate;
-        let kp = kd * kp_excess;
-        let alpha_hi = kd / (kd + 2.0 * b.lambda_max + std::f64::consts::PI * k_m);
-        let ki = ki_share * (kp - kd) * alpha_hi / 2.0;
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
         let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
         let robot_motion = robot.replacen('{', r#"{"bounds_options": {"domain": "motion"}, "#, 1);
         let gains = format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#);

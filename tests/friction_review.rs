@@ -4,28 +4,11 @@
 //! index bound and its Lyapunov function, and transmissions are read as urdfdom
 //! states them.
 
-use gaintune::execute::{self, Kind};
-use gaintune::work::WorkLimit;
+mod common;
+
+use common::{answer, refused};
+use gaintune::execute::Kind;
 use serde_json::{Value, json};
-
-fn answer(kind: Kind, request: &Value) -> Value {
-    let parsed = execute::parse_value(kind, request).expect("valid request");
-    let provenance = parsed.provenance.clone();
-    execute::run(&parsed, &WorkLimit::none())
-        .expect("runs")
-        .to_json(&provenance)
-}
-
-fn invalid(kind: Kind, request: &Value) -> Vec<(String, String)> {
-    match execute::parse_value(kind, request).and_then(|p| execute::run(&p, &WorkLimit::none())) {
-        Ok(_) => panic!("accepted: {request}"),
-        Err(e) => e
-            .errors
-            .iter()
-            .map(|f| (f.pointer.clone(), f.detail.clone()))
-            .collect(),
-    }
-}
 
 fn kasac_2r(friction: Value) -> Value {
     json!({"robot": {"preset": "kasac_2r"},
@@ -220,7 +203,7 @@ fn conflicting_transmissions_leave_the_gear_ratio_to_the_request() {
         transmission("t1b", "j1", "200"),
         transmission("t2", "j2", "20")
     ));
-    let errors = invalid(Kind::Check, &motors_check(urdf.clone()));
+    let errors = refused(Kind::Check, &motors_check(urdf.clone()));
     assert!(
         errors
             .iter()
@@ -242,7 +225,7 @@ fn conflicting_transmissions_leave_the_gear_ratio_to_the_request() {
 #[test]
 fn transmissions_for_some_joints_only_require_a_gear_ratio() {
     let urdf = two_joint_urdf(&transmission("t2", "j2", "20"));
-    let errors = invalid(Kind::Check, &motors_check(urdf));
+    let errors = refused(Kind::Check, &motors_check(urdf));
     assert!(
         errors
             .iter()

@@ -3,28 +3,11 @@
 //! needs (laws::arimoto::region), not on a full turn. The falsification runs are in
 //! tests/falsification.rs.
 
-use gaintune::execute::{self, Kind};
-use gaintune::work::WorkLimit;
+mod common;
+
+use common::{answer, refused};
+use gaintune::execute::Kind;
 use serde_json::{Value, json};
-
-fn answer(kind: Kind, request: &Value) -> Value {
-    let parsed = execute::parse_value(kind, request).expect("valid request");
-    let provenance = parsed.provenance.clone();
-    execute::run(&parsed, &WorkLimit::none())
-        .expect("runs")
-        .to_json(&provenance)
-}
-
-fn refused_at(kind: Kind, request: &Value) -> Vec<(String, String)> {
-    match execute::parse_value(kind, request).and_then(|p| execute::run(&p, &WorkLimit::none())) {
-        Ok(_) => panic!("accepted: {request}"),
-        Err(e) => e
-            .errors
-            .iter()
-            .map(|f| (f.pointer.clone(), f.detail.clone()))
-            .collect(),
-    }
-}
 
 fn pelican_pid(domain: &str, q0: [f64; 2]) -> Value {
     json!({"robot": {"preset": "pelican", "bounds_options": {"domain": domain}},
@@ -118,22 +101,22 @@ fn the_motion_domain_is_refused_where_it_is_not_proved() {
     let mut tune = pelican_pid("motion", [0.2, 0.1]);
     tune["controller"] = json!({"law": "pid_gravity_compensation"});
     tune["u_max"] = json!([150, 15]);
-    has(refused_at(Kind::Tune, &tune), "check only");
+    has(refused(Kind::Tune, &tune), "check only");
     let kasac = json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}},
                        "controller": {"kp": 60, "kd": 6, "ki": 4}, "q_d": [0.4, 0.3]});
     has(
-        refused_at(Kind::Check, &kasac),
+        refused(Kind::Check, &kasac),
         "pid_gravity_compensation only",
     );
     let mut friction = pelican_pid("motion", [0.2, 0.1]);
     friction["friction"] = json!({"viscous": [0.5, 0.5]});
-    has(refused_at(Kind::Check, &friction), "without friction");
+    has(refused(Kind::Check, &friction), "without friction");
     let bounds = json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}}});
-    has(refused_at(Kind::Bounds, &bounds), "full_turn");
+    has(refused(Kind::Bounds, &bounds), "full_turn");
     // Review of issue #28 (F4): a prismatic joint's box was stated in rad and
     // reached outside the joint's range.
     let prismatic = json!({"robot": {"preset": "stanford_arm_3", "bounds_options": {"domain": "motion"}},
         "controller": {"law": "pid_gravity_compensation", "kp": [200, 200, 400], "kd": [40, 40, 60], "ki": [20, 20, 40]},
         "q0": [0, 0, 0.5], "q_d": [0.5, 0.3, 0.9]});
-    has(refused_at(Kind::Check, &prismatic), "revolute joints");
+    has(refused(Kind::Check, &prismatic), "revolute joints");
 }

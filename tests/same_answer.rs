@@ -2,6 +2,9 @@
 //! budget (or its tolerance), never by the clock unless the request asks for one,
 //! and an answer a clock did shape says so at its top level.
 
+mod common;
+
+use common::answer;
 use gaintune::execute::{self, Kind};
 use gaintune::work::WorkLimit;
 
@@ -11,13 +14,6 @@ fn fixture(name: &str) -> String {
         env!("CARGO_MANIFEST_DIR")
     ))
     .expect("fixture")
-}
-
-fn answer(kind: Kind, request: &serde_json::Value) -> serde_json::Value {
-    let parsed = execute::parse_value(kind, request).expect("valid request");
-    let provenance = parsed.provenance.clone();
-    let outcome = execute::run(&parsed, &WorkLimit::none()).expect("runs");
-    outcome.to_json(&provenance)
 }
 
 /// Regression (issue #28): the default search ran 20 s of wall clock, so a 6- or

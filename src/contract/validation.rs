@@ -1214,10 +1214,8 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
     check_problem_within(raw, &WorkLimit::none(), 1.0)
 }
 
-/// [`check_problem`] within a request's work limit, a model's bounds using at most
-/// `share` of the time left.
-/// Whether the request asks for `bounds_options.domain: "motion"` (issue #28), and
-/// if so, whether this version certifies it for the request: a `check` of
+/// For a `check`: whether the request asks for `bounds_options.domain: "motion"`
+/// (issue #28), and if so, whether this version certifies it for the request: a `check` of
 /// `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
 /// compensation (no disturbance, friction, motors or payload range), the case
 /// `laws::arimoto::region` proves. Anything else is refused at the domain's pointer
@@ -1228,21 +1226,15 @@ fn motion_domain(
     law: LawName,
     raw: &RawRequest,
     friction: Option<&Friction>,
-    command: &str,
 ) -> bool {
-    let robot = match source {
-        Some(RobotSource::Model(r) | RobotSource::Recorded(r, ..)) => r,
-        _ => return false,
+    let Some(robot) = source_model(source) else {
+        return false;
     };
     if robot.settings.domain != crate::model::bounds::BoundsDomain::Motion {
         return false;
     }
     let pointer = "/robot/bounds_options/domain";
-    let why = if command != "check" {
-        Some(format!(
-            "\"motion\" is available to check only in this version (the region's proof needs the gains, which {command} computes); use \"full_turn\""
-        ))
-    } else if law != LawName::PidGravityCompensation {
+    let why = if law != LawName::PidGravityCompensation {
         Some(format!(
             "\"motion\" certifies pid_gravity_compensation only (its certificate is local, from a sublevel set of (29)); {} needs \"full_turn\"",
             law.name()
@@ -1289,6 +1281,7 @@ fn refuse_motion(c: &mut Checker, robot: Option<&crate::robot::ModelRobot>, comm
     }
 }
 
+/// The model of a preset or URDF robot (recorded bounds included), if the request has one.
 fn source_model(source: Option<&RobotSource>) -> Option<&crate::robot::ModelRobot> {
     match source {
         Some(RobotSource::Model(r) | RobotSource::Recorded(r, ..)) => Some(r),
@@ -1361,6 +1354,8 @@ fn resolve_motion(
     ))
 }
 
+/// [`check_problem`] within a request's work limit, a model's bounds using at most
+/// `share` of the time left.
 pub fn check_problem_within(
     raw: &RawRequest,
     limit: &WorkLimit,
@@ -1464,14 +1459,7 @@ pub fn check_problem_within(
     );
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let motion = motion_domain(
-        &mut c,
-        source.as_ref(),
-        law,
-        raw,
-        friction.as_ref(),
-        "check",
-    );
+    let motion = motion_domain(&mut c, source.as_ref(), law, raw, friction.as_ref());
     let resolved = match (motion, &source, &gains, &q_d, &q0) {
         (true, Some(RobotSource::Model(robot)), Some(g), Some(Some(q_d)), Some(q0)) => {
             match g.gravity_compensated() {

@@ -394,6 +394,18 @@ fn column(t: &[f64], rows: &[Vec<f64>], j: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// Joint (or axis) `j`'s response: a solid line in its colour, of column `j` of
+/// `rows` against `t`.
+fn response_line(t: &[f64], rows: &[Vec<f64>], j: usize, name: &str) -> Line {
+    Line {
+        points: column(t, rows, j),
+        colour: Some(j),
+        stroke: Stroke::Solid,
+        class: "actual",
+        joint: name.to_string(),
+    }
+}
+
 /// A black line of a series that is no joint's.
 fn plain(points: Vec<(f64, f64)>, class: &'static str) -> Line {
     Line {
@@ -504,13 +516,7 @@ fn plots_of(doc: &Value, request: &Value, u_max: &[Option<f64>]) -> Vec<PlotView
     if n > 0 {
         let mut lines = Vec::new();
         for (j, name) in names.iter().enumerate() {
-            lines.push(Line {
-                points: column(&t, &q, j),
-                colour: Some(j),
-                stroke: Stroke::Solid,
-                class: "actual",
-                joint: name.clone(),
-            });
+            lines.push(response_line(&t, &q, j, name));
             if let Some(target) = q_d.get(j) {
                 lines.push(Line {
                     points: vec![(0.0, *target), (t_end, *target)],
@@ -544,13 +550,7 @@ fn plots_of(doc: &Value, request: &Value, u_max: &[Option<f64>]) -> Vec<PlotView
         let lines = names
             .iter()
             .enumerate()
-            .map(|(j, name)| Line {
-                points: column(&t, &u, j),
-                colour: Some(j),
-                stroke: Stroke::Solid,
-                class: "actual",
-                joint: name.clone(),
-            })
+            .map(|(j, name)| response_line(&t, &u, j, name))
             .collect();
         let (hlines, limit_keys) = torque_limits(&names, u_max, "N m");
         let mut legend = joint_keys(&names, "u(t)", None);
@@ -811,13 +811,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
         let mut q_lines = Vec::new();
         let mut u_lines = Vec::new();
         for (j, name) in names.iter().enumerate() {
-            q_lines.push(Line {
-                points: column(&t, &q, j),
-                colour: Some(j),
-                stroke: Stroke::Solid,
-                class: "actual",
-                joint: name.clone(),
-            });
+            q_lines.push(response_line(&t, &q, j, name));
             q_lines.push(Line {
                 points: column(&t, &qd, j),
                 colour: Some(j),
@@ -825,13 +819,7 @@ fn decentralised(doc: &Value, request: &Value, check: bool) -> ResultView {
                 class: "target",
                 joint: name.clone(),
             });
-            u_lines.push(Line {
-                points: column(&t, &u, j),
-                colour: Some(j),
-                stroke: Stroke::Solid,
-                class: "actual",
-                joint: name.clone(),
-            });
+            u_lines.push(response_line(&t, &u, j, name));
         }
         let err: Vec<(f64, f64)> = t
             .iter()
@@ -1141,13 +1129,7 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
         };
         let mut y_lines = Vec::new();
         for (j, a) in axes.iter().enumerate() {
-            y_lines.push(Line {
-                points: column(&t, &y, j),
-                colour: Some(j),
-                stroke: Stroke::Solid,
-                class: "actual",
-                joint: a.clone(),
-            });
+            y_lines.push(response_line(&t, &y, j, a));
             if let Some(d) = y_d.get(j) {
                 y_lines.push(Line {
                     points: vec![(0.0, *d), (t_end, *d)],
@@ -1177,13 +1159,7 @@ fn task_space(doc: &Value, request: &Value, check: bool) -> ResultView {
         let u_lines = names
             .iter()
             .enumerate()
-            .map(|(j, name)| Line {
-                points: column(&t, &u, j),
-                colour: Some(j),
-                stroke: Stroke::Solid,
-                class: "actual",
-                joint: name.clone(),
-            })
+            .map(|(j, name)| response_line(&t, &u, j, name))
             .collect();
         let (hlines, limit_keys) = torque_limits(&names, &u_max, "N m (N)");
         let mut legend = joint_keys(&names, "u(t)", None);

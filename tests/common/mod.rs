@@ -130,3 +130,30 @@ pub fn padded_pelican_urdf(bytes: usize) -> String {
     assert_eq!(padded.len(), bytes);
     padded
 }
+
+/// A request through the one dispatcher (`execute::run`, as the CLI, the service and
+/// batch run it), answered as the JSON document users read (provenance included).
+pub fn answer(kind: gaintune::execute::Kind, request: &serde_json::Value) -> serde_json::Value {
+    let parsed = gaintune::execute::parse_value(kind, request).expect("valid request");
+    let provenance = parsed.provenance.clone();
+    gaintune::execute::run(&parsed, &gaintune::work::WorkLimit::none())
+        .expect("runs")
+        .to_json(&provenance)
+}
+
+/// A request the dispatcher refuses: each field's pointer and reason.
+pub fn refused(
+    kind: gaintune::execute::Kind,
+    request: &serde_json::Value,
+) -> Vec<(String, String)> {
+    match gaintune::execute::parse_value(kind, request)
+        .and_then(|p| gaintune::execute::run(&p, &gaintune::work::WorkLimit::none()))
+    {
+        Ok(_) => panic!("accepted: {request}"),
+        Err(e) => e
+            .errors
+            .iter()
+            .map(|f| (f.pointer.clone(), f.detail.clone()))
+            .collect(),
+    }
+}

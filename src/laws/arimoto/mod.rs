@@ -129,11 +129,7 @@ pub fn push_start_torque(
             .collect(),
         (None, None) => return,
     };
-    let used = start
-        .iter()
-        .zip(u_max)
-        .map(|(t, u)| t / u)
-        .fold(0.0, f64::max);
+    let used = crate::gains::limit_fraction(&start, u_max);
     report.push_condition(Condition::greater(
         "arimoto.start_torque_within_limit",
         "Arimoto–Miyazaki (7), (24) at t = 0: from rest at q0 with a zero integral the law commands ĝ(q0) − B(q0 − q_d) (the theorem assumes it is delivered)",
@@ -214,6 +210,35 @@ pub fn pd_coulomb_offset(
     );
 }
 
+/// α_lo = maxᵢ 2cᵢ/(bᵢ − aᵢ), the least α of (32)'s B > A + 2α⁻¹C (∞ when some
+/// bᵢ ≤ aᵢ: no α serves).
+pub fn alpha_lower(gains: &GravityCompensatedGains) -> f64 {
+    gains
+        .kp
+        .iter()
+        .zip(&gains.kd)
+        .zip(&gains.ki)
+        .map(|((b, a), c)| {
+            if b > a {
+                2.0 * c / (b - a)
+            } else {
+                f64::INFINITY
+            }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// (32)'s C > 0, the same on every domain.
+fn eq32_c_condition(gains: &GravityCompensatedGains) -> Condition {
+    Condition::greater(
+        "arimoto.eq32_c_positive",
+        "Arimoto–Miyazaki, eq. (32): C > 0",
+        "λ_m{C} = λ_m{K_I} > 0",
+        min_entry(&gains.ki),
+        0.0,
+    )
+}
+
 /// The largest α for which the sufficient form of (34) holds on Ω (module docs).
 pub fn alpha_upper(kd: &[f64], lambda_max: f64, k_m: f64) -> f64 {
     let a_min = min_entry(kd);
@@ -246,13 +271,7 @@ pub fn pid_certificate(
         .map(|((b, a), c)| b - a - 2.0 * c / alpha_hi)
         .fold(f64::INFINITY, f64::min);
     let conditions = vec![
-        Condition::greater(
-            "arimoto.eq32_c_positive",
-            "Arimoto–Miyazaki, eq. (32): C > 0",
-            "λ_m{C} = λ_m{K_I} > 0",
-            min_entry(&gains.ki),
-            0.0,
-        ),
+        eq32_c_condition(gains),
         Condition::greater(
             "arimoto.eq32_a_exceeds_r0",
             "Arimoto–Miyazaki, eq. (32): A > R₀, R₀ = λ_max{M}·I",
@@ -280,13 +299,8 @@ pub fn pid_certificate(
         source: "Arimoto–Miyazaki, eq. (34), sufficient form: α ≤ λ_m{A}/(λ_m{A} + 2λ_max{M} + π·k_m)",
     });
     if slack > 0.0 {
-        let alpha_lo = gains
-            .kp
-            .iter()
-            .zip(&gains.kd)
-            .zip(&gains.ki)
-            .map(|((b, a), c)| 2.0 * c / (b - a))
-            .fold(0.0, f64::max);
+        // Every bᵢ > aᵢ here (slack > 0), so α_lo is finite.
+        let alpha_lo = alpha_lower(gains);
         report.alpha_limits.push(AlphaLimit {
             kind: "lower",
             value: alpha_lo,
@@ -356,13 +370,7 @@ fn pid_certificate_on_region(
         .collect::<Vec<_>>()
         .join(" × ");
     let conditions = vec![
-        Condition::greater(
-            "arimoto.eq32_c_positive",
-            "Arimoto–Miyazaki, eq. (32): C > 0",
-            "λ_m{C} = λ_m{K_I} > 0",
-            min_entry(&gains.ki),
-            0.0,
-        ),
+        eq32_c_condition(gains),
         Condition::greater(
             "arimoto.eq32_a_exceeds_r0",
             "Arimoto–Miyazaki, eq. (32): A > R₀, R₀ = λ_max{M}·I with λ_max{M} over the motion's box",

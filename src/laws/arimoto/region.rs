@@ -72,11 +72,10 @@ pub const ROUNDS: usize = 4;
 const WIDEN: f64 = 1.25;
 
 /// The geometry of the box 𝔅 around q_d (module doc): per joint the nearer face's
-/// distance gᵢ, and H = ‖h‖₂ with hᵢ the farther face's.
+/// distance gᵢ.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RegionGeometry {
     pub near: Vec<f64>,
-    pub far_norm: f64,
 }
 
 impl RegionGeometry {
@@ -86,13 +85,7 @@ impl RegionGeometry {
             .zip(q_d)
             .map(|([lo, hi], q)| (q - lo).min(hi - q))
             .collect();
-        let far_norm = region
-            .iter()
-            .zip(q_d)
-            .map(|([lo, hi], q)| (q - lo).max(hi - q).powi(2))
-            .sum::<f64>()
-            .sqrt();
-        Self { near, far_norm }
+        Self { near }
     }
 }
 
@@ -209,19 +202,7 @@ pub fn fit(
     geometry: &RegionGeometry,
     w0: f64,
 ) -> RegionFit {
-    let alpha_lo = gains
-        .kp
-        .iter()
-        .zip(&gains.kd)
-        .zip(&gains.ki)
-        .map(|((b, a), c)| {
-            if b > a {
-                2.0 * c / (b - a)
-            } else {
-                f64::INFINITY
-            }
-        })
-        .fold(0.0, f64::max);
+    let alpha_lo = super::alpha_lower(gains);
     let start = if alpha_lo.is_finite() && alpha_lo > 0.0 {
         alpha_lo.min(1.0)
     } else {

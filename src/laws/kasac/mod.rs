@@ -304,11 +304,7 @@ pub fn proportional_gain_from_torque_limit(
 /// the commanded torque is delivered; the damping and integral torques of later
 /// times are not bounded by it (a model's verification run checks them).
 pub fn torque_condition(peak: &[f64], u_max: &[f64]) -> Condition {
-    let used = peak
-        .iter()
-        .zip(u_max)
-        .map(|(t, u)| t / u)
-        .fold(0.0, f64::max);
+    let used = crate::gains::limit_fraction(peak, u_max);
     let mut c = Condition::greater(
         "kasac.proportional_torque_within_limit",
         "Kasac et al., (56)–(57): the proportional torque within u_max from start to target, u(0) included (the theorem assumes the torque is delivered)",
