@@ -226,13 +226,86 @@ pub fn tune_gravity_within(
     // blockers (joint-limits domain, a prismatic joint) are added only here, and a
     // candidate the tuner found admissible may not be.
     use crate::laws::arimoto::tune::least_index;
-    let chosen = least_index(&result.candidates, |i, c| c.admissible && full[i].certified);
+    let mut full = full;
+    let mut candidates = candidates;
+    let mut chosen = least_index(&result.candidates, |i, c| c.admissible && full[i].certified);
+    // The motion's box (issue #28): the gains were shaped and certified on a first
+    // box; when none is certified there, the best candidates that meet every
+    // simulated aim get a box of their own (laws::arimoto::region::choose), and the
+    // first certified on its box is chosen, with that box's bounds.
     let proposed = if chosen.is_none() {
         least_index(&result.candidates, |_, c| c.meets_aims)
     } else {
         None
     };
     let mut notes = result.notes.clone();
+    let mut widened: Option<(crate::bounds::RobotBounds, ModelContext)> = None;
+    let on_first_box = chosen.map(|i| result.candidates[i].index);
+    if p.model.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion {
+        let mut order: Vec<usize> = (0..result.candidates.len())
+            .filter(|&i| {
+                let c = &result.candidates[i];
+                c.region_pending && c.meets_simulated_aims(&p.settings)
+            })
+            .collect();
+        order.sort_by(|&a, &b| {
+            result.candidates[a]
+                .index
+                .total_cmp(&result.candidates[b].index)
+                .then(a.cmp(&b))
+        });
+        // Only candidates better than the first box's choice are worth a box.
+        order.retain(|&i| on_first_box.is_none_or(|best| result.candidates[i].index < best));
+        for &i in order.iter().take(MOTION_WIDENINGS) {
+            let gains = &result.candidates[i].gains;
+            let Ok((bounds, model, fits)) = crate::contract::prove_on_motion_box(
+                robot,
+                gains,
+                &p.q0,
+                &p.q_d,
+                limit,
+                crate::contract::BOUNDS_SHARE_BEFORE_SIMULATION,
+            ) else {
+                continue;
+            };
+            if !fits {
+                continue;
+            }
+            let task = Task {
+                bounds: &bounds,
+                model: Some(&model),
+                ..law_task
+            };
+            let mut report =
+                crate::laws::arimoto::tune::controller(p.settings.law, gains).certificate(&task);
+            finish_certificate(&mut report, &task);
+            if report.certified {
+                // The tuner's summary of why nothing was admissible no longer holds.
+                if result.chosen.is_none() {
+                    notes.truncate(result.notes.len().saturating_sub(1));
+                }
+                // The first box's choice, if any, stays a candidate there.
+                notes.push(format!(
+                    "candidate {i}'s sublevel set does not fit the first box: its own box was proved ({}), and it is certified there",
+                    model.detail.domain.iter().map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi))).collect::<Vec<_>>().join(" × ")
+                ));
+                candidates[i].certified = true;
+                candidates[i].admissible = true;
+                candidates[i].meets_aims = true;
+                full[i] = report;
+                chosen = Some(i);
+                widened = Some((bounds, model));
+                break;
+            }
+        }
+    }
+    let proposed = proposed.filter(|_| chosen.is_none());
+    let (bounds, model) = widened.unwrap_or_else(|| (p.bounds.clone(), p.model.clone()));
+    let law_task = Task {
+        bounds: &bounds,
+        model: Some(&model),
+        ..law_task
+    };
     let mut reasons = Vec::new();
     let mut payload_verifications = Vec::new();
     if chosen.is_none() {
@@ -267,7 +340,7 @@ pub fn tune_gravity_within(
                 plant_payload,
             };
             let verification = verify(
-                &p.model,
+                &model,
                 Arc::clone(&controller),
                 &law_task,
                 &stability,
@@ -282,7 +355,7 @@ pub fn tune_gravity_within(
             if hi > lo {
                 for m in [lo, hi] {
                     if let Some(r) = verify(
-                        &p.model,
+                        &model,
                         Arc::clone(&controller),
                         &law_task,
                         &stability,
@@ -312,8 +385,8 @@ pub fn tune_gravity_within(
         gains,
         stability,
         bounds: BoundsReport {
-            detail: Some(p.model.detail.clone()),
-            ..BoundsReport::from(&p.bounds)
+            detail: Some(model.detail.clone()),
+            ..BoundsReport::from(&bounds)
         }
         .with_motors(p.motors.as_ref()),
         verification,
@@ -336,6 +409,11 @@ pub fn tune_gravity_within(
         notes,
     }
 }
+
+/// How many of a `"motion"` tune's best candidates get a box of their own when none
+/// is certified on the first box (each costs one `region::choose`, at most
+/// `region::ROUNDS` bounds searches).
+const MOTION_WIDENINGS: usize = 3;
 
 /// What a verification run simulates: how long, and the plant's payload (None: the
 /// nominal one, the controller's).

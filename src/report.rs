@@ -54,6 +54,25 @@ pub struct AlphaLimit {
     pub source: &'static str,
 }
 
+/// The commanded torque bounded over the whole set a certificate keeps the state in
+/// (issue #28, item 2; `laws::arimoto::region`, "The torque on the set"): a proof,
+/// not a simulation, that no state of the set saturates. Informational: the
+/// certificate's domain is the one start, whose run the simulation checks against
+/// u_max; when `proved` the simulation only confirms it.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct TorqueOnSet {
+    /// Every |uᵢ| over the set is below u_max,i (`fraction` < 1).
+    pub proved: bool,
+    /// maxᵢ bound_i/u_max,i.
+    pub fraction: f64,
+    /// The proved bound of |uᵢ| on the set, N m per joint.
+    pub bound: Vec<f64>,
+    /// Its gravity part, sup |ĝᵢ| over the set's configurations, N m.
+    pub gravity: Vec<f64>,
+    /// The set it holds on.
+    pub set: &'static str,
+}
+
 /// A certificate: every condition, whether all of them hold, and what else stands in
 /// the way of a verdict.
 ///
@@ -96,6 +115,9 @@ pub struct StabilityReport {
     #[serde(flatten)]
     #[schema(value_type = kasac::ReportFields)]
     pub kasac: Option<kasac::ReportFields>,
+    /// The torque bounded on the certified set (the motion domain's PID only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub torque_on_set: Option<TorqueOnSet>,
     /// Explanations: why something is null, what a failure means.
     pub notes: Vec<String>,
     /// Reasons other than failing conditions (set by [`Self::block`]).
@@ -123,6 +145,7 @@ impl StabilityReport {
             alpha_interval: None,
             alpha_limits: Vec::new(),
             kasac: None,
+            torque_on_set: None,
             notes: Vec::new(),
             blockers: Vec::new(),
         };

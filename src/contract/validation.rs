@@ -840,7 +840,19 @@ fn tune_common(
     }
     reject_decentralised_fields(c, raw);
     let (source, dof) = robot_from(c, raw.robot.as_ref());
-    refuse_motion(c, source_model(source.as_ref()), "tune");
+    let gravity_law = raw
+        .controller
+        .as_ref()
+        .and_then(|ctl| ctl.law)
+        .is_some_and(|l| {
+            matches!(
+                l,
+                LawName::PidGravityCompensation | LawName::PdGravityCompensation
+            )
+        });
+    if !gravity_law {
+        refuse_motion(c, source_model(source.as_ref()), "tune");
+    }
     let q_d = match &raw.q_d {
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any),
         None => {
@@ -994,7 +1006,19 @@ fn gravity_tune_problem(
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
+    let motion = motion_domain(&mut c, source.as_ref(), law, raw, friction.as_ref());
+    let resolved = match (motion, &source, &q_d, &q0) {
+        (true, Some(RobotSource::Model(robot)), Some(q_d), Some(q0)) => resolve_motion_start(
+            &mut c,
+            robot,
+            q0,
+            q_d,
+            limit,
+            BOUNDS_SHARE_BEFORE_SIMULATION,
+        ),
+        (true, ..) => None,
+        (false, ..) => resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION),
+    };
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
@@ -1302,10 +1326,32 @@ fn resolve_motion(
     limit: &WorkLimit,
     share: f64,
 ) -> Option<(RobotBounds, Option<ModelContext>)> {
-    use crate::laws::arimoto::region;
     if !c.is_clean() {
         return None;
     }
+    match prove_on_motion_box(robot, gains, q0, q_d, limit, share) {
+        Ok((bounds, model, _)) => Some((bounds, Some(model))),
+        Err(e) => {
+            c.push("/robot", e);
+            None
+        }
+    }
+}
+
+/// The bounds of `gains` on the motion's box (issue #28): proved on the box
+/// `laws::arimoto::region::choose` settles on, with the rounds in the detail's notes,
+/// and whether the sublevel set fits it. The context keeps the robot as given; its
+/// detail names the box (`domain`, `domain_kind: motion`) and the box's model hash.
+/// Used by `check` and by `tune`'s widening of its box (`commands`).
+pub(crate) fn prove_on_motion_box(
+    robot: &crate::robot::ModelRobot,
+    gains: &crate::laws::arimoto::GravityCompensatedGains,
+    q0: &[f64],
+    q_d: &[f64],
+    limit: &WorkLimit,
+    share: f64,
+) -> Result<(RobotBounds, ModelContext, bool), String> {
+    use crate::laws::arimoto::region;
     let mut proved = Vec::new();
     let rounds = region::choose(gains, q0, q_d, |b| {
         let on = robot.on_region(b);
@@ -1314,16 +1360,10 @@ fn resolve_motion(
                 proved.push((on, detail, hit));
                 bounds
             })
-    });
-    let rounds = match rounds {
-        Ok(r) => r,
-        Err(e) => {
-            c.push("/robot", e);
-            return None;
-        }
+    })?;
+    let (Some((on, detail, hit)), Some(last)) = (proved.pop(), rounds.last()) else {
+        return Err("no box was proved".to_string());
     };
-    let (on, detail, hit) = proved.pop()?;
-    let last = rounds.last()?;
     let mut detail = crate::robot::BoundsDetail {
         from_cache: hit,
         ..crate::robot::BoundsDetail::new(&on, &detail)
@@ -1345,13 +1385,63 @@ fn resolve_motion(
             .collect::<Vec<_>>()
             .join("; ")
     ));
-    Some((
+    let fits = last.fit.as_ref().is_some_and(region::RegionFit::holds);
+    Ok((
         last.bounds.clone(),
-        Some(ModelContext {
+        ModelContext {
             robot: robot.clone(),
             detail,
-        }),
+        },
+        fits,
     ))
+}
+
+/// The bounds a `"motion"` tune shapes its gains on, before it has gains (issue #28):
+/// proved on q_d ± min(π, max(0.5, 2‖q0 − q_d‖)) rad; `commands` widens the box for
+/// the chosen gains when their sublevel set does not fit it.
+fn resolve_motion_start(
+    c: &mut Checker,
+    robot: &crate::robot::ModelRobot,
+    q0: &[f64],
+    q_d: &[f64],
+    limit: &WorkLimit,
+    share: f64,
+) -> Option<(RobotBounds, Option<ModelContext>)> {
+    if !c.is_clean() {
+        return None;
+    }
+    let step = q0
+        .iter()
+        .zip(q_d)
+        .map(|(a, b)| (a - b) * (a - b))
+        .sum::<f64>()
+        .sqrt();
+    let half = (2.0 * step).max(0.5);
+    let region = crate::laws::arimoto::region::box_around(q_d, &vec![half; q_d.len()]);
+    let on = robot.on_region(&region);
+    match on.bounds_cached(limit, share) {
+        Ok((bounds, detail, hit)) => {
+            let mut detail = crate::robot::BoundsDetail {
+                from_cache: hit,
+                ..crate::robot::BoundsDetail::new(&on, &detail)
+            };
+            detail.notes.push(format!(
+                "bounds proved on the motion's first box q_d ± {} rad, before the gains (laws::arimoto::region)",
+                crate::text::num(half.min(std::f64::consts::PI))
+            ));
+            Some((
+                bounds,
+                Some(ModelContext {
+                    robot: robot.clone(),
+                    detail,
+                }),
+            ))
+        }
+        Err(e) => {
+            c.push("/robot", e);
+            None
+        }
+    }
 }
 
 /// [`check_problem`] within a request's work limit, a model's bounds using at most

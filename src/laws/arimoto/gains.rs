@@ -186,6 +186,9 @@ impl Controller for Pid {
             super::motors::certify(&mut report, &self.0, m);
         }
         super::push_start_torque(&mut report, &self.0, task);
+        if let Some(region) = region {
+            super::push_torque_on_region(&mut report, &gains, task, region);
+        }
         if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {
             report.block(
                 "arimoto.coulomb_friction",

@@ -139,6 +139,70 @@ pub fn push_start_torque(
     ));
 }
 
+/// The torque on the motion's sublevel set (issue #28, item 2; `region`'s module
+/// doc, "The torque on the set"): with bounds proved on the box `region`, a torque
+/// limit and a model, every state of {W ≤ W(0)} commands
+/// |uᵢ| ≤ sup |ĝᵢ| over q_d ± ρ + Vᵢ ([`region::pid_torque_bound`]), which must be
+/// reported as [`crate::report::TorqueOnSet`]: when within u_max no state of the set
+/// saturates, and the simulation confirms rather than decides. Set only when the
+/// region's conditions hold (ρ and α exist); without λ_min{M} over the box the
+/// bound is infinite.
+pub fn push_torque_on_region(
+    report: &mut StabilityReport,
+    gains: &GravityCompensatedGains,
+    task: &crate::laws::Task<'_>,
+    region: &[[f64; 2]],
+) {
+    use crate::model::scalar::Interval;
+    let (Some(u_max), Some(q_d), Some(model)) = (task.u_max, task.q_d, task.model) else {
+        return;
+    };
+    let Some(k_m) = task.bounds.inertia_derivative_bound() else {
+        return;
+    };
+    let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
+    let geometry = region::RegionGeometry::new(region, q_d);
+    let w0 = region::start_level(gains, task.q0, q_d);
+    let f = region::fit(gains, lambda_max, k_m, &geometry, w0);
+    if !f.holds() {
+        return;
+    }
+    let lambda_min = task.bounds.mass_matrix_min_eigenvalue().unwrap_or(0.0);
+    let pid = region::pid_torque_bound(gains, lambda_max, lambda_min, f.alpha, w0);
+    let reach: Vec<Interval> = q_d
+        .iter()
+        .zip(&f.rho)
+        .map(|(q, r)| Interval::new(q - r, q + r))
+        .collect();
+    let gravity = crate::model::dynamics::gravity_generic(&model.robot.nominal(), &reach);
+    let bound: Vec<f64> = gravity
+        .iter()
+        .zip(&pid)
+        .map(|(g, v)| (g.mag() + v).next_up())
+        .collect();
+    let fraction = crate::gains::limit_fraction(&bound, u_max);
+    let proved = fraction < 1.0;
+    report.notes.push(if proved {
+        format!(
+            "the torque is proved within u_max on the whole sublevel set (at most {:.1} % of it): the simulation confirms it",
+            100.0 * fraction
+        )
+    } else {
+        format!(
+            "the torque limit holds on this start's simulated run only: bounded on the whole sublevel set the torque may reach {} × u_max (stability.torque_on_set), since the set lets W(0) = {} J go into any joint's velocity",
+            crate::text::num(fraction),
+            crate::text::num(w0)
+        )
+    });
+    report.torque_on_set = Some(crate::report::TorqueOnSet {
+        proved,
+        fraction,
+        bound,
+        gravity: gravity.iter().map(Interval::mag).collect(),
+        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α",
+    });
+}
+
 /// PD with exact gravity compensation under Coulomb friction (issue #27): with
 /// φ_c(θ̇) ∈ F_c·Sign(θ̇) (set-valued at rest) and viscous friction F_v, the energy
 /// V = ½θ̇ᵀMθ̇ + ½eᵀBe has V̇ = −θ̇ᵀ(A + F_v)θ̇ − θ̇ᵀφ_c ≤ −θ̇ᵀAθ̇ (friction

@@ -59,6 +59,51 @@
 //! otherwise 𝔅⁽ᵏ⁺¹⁾ = q_d ± 1.25ρ (with this round's λ̄), at most [`ROUNDS`] rounds. The iteration is a search, not part of the proof: the
 //! certificate is the check of 1.–3. on the final box with the bounds proved on that
 //! very box, which is sound whatever sequence of boxes led to it.
+//!
+//! **Tuning on the motion's box** (`tune` with `"motion"`): the tuner shapes and
+//! simulates its candidates with the bounds of a first box q_d ± min(π, max(0.5,
+//! 2‖q0 − q_d‖)) (`contract::validation`), each candidate certified on that box;
+//! the best candidates (by index) whose only failing condition is the fit get a box
+//! of their own by [`choose`] (`commands::tune_gravity_within`). Whatever box the
+//! answer ends on, its certificate is the check of 1.–3. with the bounds proved on
+//! that very box, as for `check`: the tuner's path to it is a search, not a proof.
+//!
+//! # The torque on the set (issue #28, item 2)
+//!
+//! **Claim.** Under 1.–3., with λ_min > 0 a sound lower bound of λ_min{M} over 𝔅, every
+//! state of S = {x : θ ∈ 𝔅, W(x) ≤ W₀} (which contains the whole motion, by the
+//! proof above) commands the PID part vᵢ = −aᵢθ̇ᵢ − bᵢeᵢ − cᵢξᵢ of (24) (ξ = η with
+//! exact compensation) with
+//!
+//! ```text
+//! |vᵢ| ≤ Vᵢ = √(2W₀·(aᵢ²/λ_min + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(α·dᵢ))),
+//!        uᵢ = αaᵢ − bᵢ,  βᵢ = bᵢ − α²λ̄,  dᵢ = βᵢ − cᵢ/α,
+//! ```
+//!
+//! and the law's torque ĝ(θ) + v with |ĝᵢ(θ)| ≤ sup of |ĝᵢ| over Πⱼ[q_d,j ± ρⱼ] (interval
+//! arithmetic, outward rounded), a box that holds S's configurations by (a).
+//!
+//! **Proof.** With p = R(θ)θ̇ and z = θ̇ + αe, (29) reads
+//! W = ½θ̇ᵀRθ̇ + αθ̇ᵀRe + ½eᵀBe + eᵀCξ + ½αξᵀCξ
+//!   = ½zᵀRz − ½α²eᵀRe + ½eᵀBe + eᵀCξ + ½αξᵀCξ.
+//! For θ ∈ 𝔅, λ_min·I ⪯ R(θ) ⪯ λ̄·I, so W ≥ Σᵢ Qᵢ with
+//! Qᵢ = ½λ_min zᵢ² + ½βᵢeᵢ² + cᵢeᵢξᵢ + ½αcᵢξᵢ² = ½yᵢᵀHᵢyᵢ, yᵢ = (zᵢ, eᵢ, ξᵢ),
+//! Hᵢ = diag(λ_min, [[βᵢ, cᵢ], [cᵢ, αcᵢ]]). Hᵢ ≻ 0: λ_min > 0, and the 2×2 block has
+//! αcᵢ > 0 and determinant cᵢ(αβᵢ − cᵢ) = αcᵢdᵢ > 0 (dᵢ > 0 by 3.). Each Qᵢ ≥ 0, so on S
+//! every Qᵢ ≤ W₀. With θ̇ᵢ = zᵢ − αeᵢ, vᵢ = ℓᵢᵀyᵢ, ℓᵢ = (−aᵢ, αaᵢ − bᵢ, −cᵢ), and by
+//! Cauchy–Schwarz in the Hᵢ inner product, |ℓᵀy| ≤ √(ℓᵀH⁻¹ℓ)·√(yᵀHy) ≤
+//! √(ℓᵀH⁻¹ℓ·2W₀). The 2×2 block's inverse is [[αcᵢ, −cᵢ], [−cᵢ, βᵢ]]/(αcᵢdᵢ), which
+//! gives ℓᵢᵀHᵢ⁻¹ℓᵢ = aᵢ²/λ_min + (αcᵢuᵢ² + 2cᵢ²uᵢ + βᵢcᵢ²)/(αcᵢdᵢ), the expression
+//! above. So when maxᵢ (sup|ĝᵢ| + Vᵢ)/u_max,i < 1, the theorem's loop never asks
+//! for more than u_max while in S, and it never leaves S: it is the saturated
+//! plant's loop too. ∎
+//!
+//! The bound is honest and loose: it lets all of W₀ go into one joint's velocity, so
+//! even a single joint gets Vᵢ ≈ (1 + 2ζ)·bᵢ|e₀ᵢ| (ζ its damping ratio), and on a real
+//! arm aᵢ²/λ_min dominates (the UR5's tuned gains: 58 × u_max). It is reported as
+//! `stability.torque_on_set` (informational): the certificate's domain is the one
+//! start, whose run `check` and `tune` simulate against u_max; when `proved`, that
+//! simulation only confirms it.
 
 use crate::bounds::RobotBounds;
 use crate::gains::min_entry;
@@ -228,6 +273,35 @@ pub fn fit(
         || at_alpha(gains, (lambda_max, k_m), geometry, w0, alpha_lo, 0.5),
         |(_, f)| f,
     )
+}
+
+/// The PID part of the commanded torque, bounded on the sublevel set (issue #28,
+/// item 2; module doc "The torque on the set"): per joint
+/// Vᵢ = √(2W₀·(aᵢ²/λ_min + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(α·dᵢ))), uᵢ = αaᵢ − bᵢ,
+/// βᵢ = bᵢ − α²λ̄, dᵢ = βᵢ − cᵢ/α, for `fit`'s α, with λ_min ≤ λ_min{M} and
+/// λ̄ ≥ λ_max{M} over the box. ∞ where some dᵢ ≤ 0, α ≤ 0 or λ_min ≤ 0.
+pub fn pid_torque_bound(
+    gains: &GravityCompensatedGains,
+    lambda_max: f64,
+    lambda_min: f64,
+    alpha: f64,
+    w0: f64,
+) -> Vec<f64> {
+    let d = curvatures(gains, lambda_max, alpha);
+    (0..gains.kp.len())
+        .map(|i| {
+            let (a, b, c) = (gains.kd[i], gains.kp[i], gains.ki[i]);
+            if !(d[i] > 0.0 && alpha > 0.0 && lambda_min > 0.0 && c > 0.0) {
+                return f64::INFINITY;
+            }
+            let beta = b - alpha * alpha * lambda_max;
+            let u = alpha * a - b;
+            let quadratic = a * a / lambda_min
+                + (alpha * u * u + 2.0 * c * u + beta * c) / (alpha * d[i]);
+            let v = (2.0 * w0 * quadratic).sqrt();
+            if v.is_nan() { f64::INFINITY } else { v }
+        })
+        .collect()
 }
 
 /// The box q_d ± w, each half-width at most π (module doc).

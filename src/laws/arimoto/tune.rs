@@ -162,6 +162,10 @@ pub struct GravityCandidate {
     pub meets_aims: bool,
     /// `meets_aims` and certified.
     pub admissible: bool,
+    /// On the motion's first box (issue #28): every law condition holds but the
+    /// sublevel set's fit (`arimoto.sublevel_set_in_region`), which a box of the
+    /// candidate's own may give (`commands` proves one for the best of them).
+    pub region_pending: bool,
     /// On the Pareto front of (margin ↑, index ↓) among the admissible.
     pub pareto: bool,
 }
@@ -484,6 +488,36 @@ struct Verified {
     complete: bool,
 }
 
+/// The simulated aims alone: the runs completed, every joint settled within
+/// `settle_within`, the overshoot within `max_overshoot` and the torque within the
+/// headroom (to [`HEADROOM_SLACK`] of u_max, never past it).
+fn simulated_aims(
+    settings: &GravityTuneSettings,
+    simulated: bool,
+    settling_time: Option<f64>,
+    overshoot_ratio: f64,
+    torque_ratio: f64,
+) -> bool {
+    simulated
+        && settling_time.is_some_and(|t| t <= settings.settle_within)
+        && overshoot_ratio <= settings.max_overshoot
+        && torque_ratio <= (settings.torque_headroom + HEADROOM_SLACK).min(1.0)
+}
+
+impl GravityCandidate {
+    /// Whether its runs met every simulated aim of `settings`, whatever its
+    /// certificate (`meets_aims` also needs the law's conditions to hold).
+    pub fn meets_simulated_aims(&self, settings: &GravityTuneSettings) -> bool {
+        simulated_aims(
+            settings,
+            self.simulated,
+            self.settling_time,
+            self.overshoot_ratio,
+            self.torque_ratio,
+        )
+    }
+}
+
 /// Tunes the gravity-compensated law of `settings` for `task` (module doc).
 pub fn tune(
     task: &GravityTuneTask<'_>,
@@ -528,6 +562,9 @@ pub fn tune(
         .filter(|c| c.is_finite())
         .fold(0.0f64, f64::max)
         .clamp(1.0, 200.0);
+    let on_region = task
+        .model
+        .is_some_and(|m| m.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion);
     let evaluate = |omega: f64, zeta: f64, design: f64, result: &mut GravityTuneResult| -> f64 {
         let gains = shape(task, settings, &inertia, &caps, omega, zeta, design);
         let certificate = certificate(task, law, &gains, settings.margin);
@@ -547,11 +584,15 @@ pub fn tune(
         // The torque aim is the headroom the request gives, not u_max itself (issue
         // #28: a chosen candidate at 0.99993 of u_max was certified on one run and
         // over the limit on the next).
-        let meets_aims = certificate.conditions_hold
-            && simulated
-            && settling_time.is_some_and(|t| t <= settings.settle_within)
-            && overshoot_ratio <= settings.max_overshoot
-            && torque_ratio <= (settings.torque_headroom + HEADROOM_SLACK).min(1.0);
+        let sim_aims =
+            simulated_aims(settings, simulated, settling_time, overshoot_ratio, torque_ratio);
+        let meets_aims = certificate.conditions_hold && sim_aims;
+        let region_pending = on_region
+            && !certificate.conditions_hold
+            && certificate
+                .conditions
+                .iter()
+                .all(|c| c.holds || c.id == "arimoto.sublevel_set_in_region");
         let admissible = meets_aims && certificate.certified;
         let certificate_holds = certificate.conditions_hold;
         result.candidates.push(GravityCandidate {
@@ -569,6 +610,7 @@ pub fn tune(
             simulated,
             meets_aims,
             admissible,
+            region_pending,
             pareto: false,
         });
         // The search's objective: the index, penalised when the aims are not met
@@ -577,7 +619,7 @@ pub fn tune(
         // index.max(1)·1e3 + overshoot + torque: flat in the index below 1 and blind
         // to the settling time, it walked a probe's Pelican from a grid point that
         // settled in 3.24 s of 3 down to slow gains that never settled.)
-        if meets_aims {
+        if meets_aims || (region_pending && sim_aims) {
             index
         } else {
             let missed = missed_aims(
