@@ -290,6 +290,8 @@ pub fn tune_gravity_within(
                     model.detail.domain.iter().map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi))).collect::<Vec<_>>().join(" × ")
                 ));
                 candidates[i].certified = true;
+                candidates[i].margin = Some(crate::laws::arimoto::tune::relative_margin(&report))
+                    .filter(|m| m.is_finite());
                 candidates[i].admissible = true;
                 candidates[i].meets_aims = true;
                 full[i] = report;
@@ -300,6 +302,12 @@ pub fn tune_gravity_within(
         }
     }
     let proposed = proposed.filter(|_| chosen.is_none());
+    if p.model.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion
+        && widened.is_none()
+        && chosen.is_some()
+    {
+        notes.push("the gains are certified on the tune's first box (bounds.detail.domain); a check of them chooses a box from the gains themselves (laws::arimoto::region), so its bounds and box may differ while it certifies them too".to_string());
+    }
     let (bounds, model) = widened.unwrap_or_else(|| (p.bounds.clone(), p.model.clone()));
     let law_task = Task {
         bounds: &bounds,
@@ -626,7 +634,11 @@ fn torque_runs(
     } else {
         vec![None]
     };
-    stability.assumptions.push("the commanded torque stays within u_max between the start and the target: no condition bounds it there; the closed loop was simulated from this q0 (the nominal payload and each end of the payload range), numerical evidence for this run, not a proof");
+    stability.assumptions.push(if stability.torque_on_set.as_ref().is_some_and(|t| t.proved) {
+        "the commanded torque stays within u_max between the start and the target: proved on the whole sublevel set the certificate keeps the state in (stability.torque_on_set, laws::arimoto::region); the closed loop simulated from this q0 confirms it"
+    } else {
+        "the commanded torque stays within u_max between the start and the target: no condition bounds it there; the closed loop was simulated from this q0 (the nominal payload and each end of the payload range), numerical evidence for this run, not a proof"
+    });
     if disturbance.is_some_and(|d| d.user_constants) {
         stability.notes.push("the torque runs simulate the stated bias and payload but not a disturbance known only by its constants k₁, k₂ (disturbance.k1, k2): under it the torque along the motion is unchecked".into());
     }

@@ -642,6 +642,18 @@ struct Stated {
 pub fn recheck(doc: &Value, e: &Exported) -> Result<Label, InvalidInput> {
     let mut errors = Errors::default();
     let n = e.joints.len();
+    // Bounds proved on the motion's box (issue #28): the region's conditions need the
+    // box's model, q0 and q_d, which a saved response does not carry whole.
+    if doc
+        .pointer("/bounds/detail/domain_kind")
+        .and_then(Value::as_str)
+        == Some("motion")
+    {
+        return Err(InvalidInput::field(
+            "/bounds/detail/domain_kind",
+            "is \"motion\": a certificate on the motion's box is re-checked from the robot's model over that box, which a saved response does not carry; export from the tune request instead (its certificate is then computed by the export), or tune with bounds_options.domain \"full_turn\"",
+        ));
+    }
     // The bounds the certificate was computed on.
     let method = doc.pointer("/bounds/method").and_then(Value::as_str);
     if method != Some("sound") {

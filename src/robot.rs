@@ -221,6 +221,10 @@ pub struct ModelRobot {
     /// tips, each chain joint's limits, `<dynamics>` and transmission, and the
     /// reading's notes; `None` for a preset.
     pub urdf: Option<UrdfFacts>,
+    /// Whether the request named `bounds_options.domain` (issue #28: without it, a
+    /// `check` or `tune` of the PID with gravity compensation from a given q0 is
+    /// proved on the motion's box where that proof applies, else on a full turn).
+    pub domain_given: bool,
 }
 
 /// What a URDF says of its robot beyond the model ([`crate::model::urdf::UrdfModel`]
@@ -847,6 +851,10 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
         }
     };
     let mut settings = BoundsSettings::default();
+    let domain_given = raw
+        .bounds_options
+        .as_ref()
+        .is_some_and(|o| o.domain.is_some());
     if let Some(o) = raw.bounds_options {
         let mut num = |name: &str, v: Option<f64>, lo: f64, hi: f64| -> Option<f64> {
             let v = v?;
@@ -941,6 +949,7 @@ pub fn model_robot(raw: &RawModelFields<'_>) -> Result<ModelRobot, Vec<FieldErro
             source,
             planar,
             urdf: facts,
+            domain_given,
         }),
         _ => Err(errors),
     }

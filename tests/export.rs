@@ -3,6 +3,8 @@
 //! src/export.rs's derivation; refusals with the pointer of what is wrong.
 //! (.ci/exports also reads both outputs with PyYAML and MuJoCo.)
 
+mod common;
+
 use gaintune::execute::{Kind, execute};
 use gaintune::export::{Format, export};
 use gaintune::work::WorkLimit;
@@ -753,4 +755,33 @@ fn a_saved_verification_that_contradicts_itself_is_refused() {
             "{pointer}: {err:?}"
         );
     }
+}
+
+/// Issue #28: a saved response certified on the motion's box is refused at its
+/// domain with what to do (it said "lacks arimoto.initial_state_in_domain", a
+/// condition the motion's certificate does not have), while the same tune's
+/// request exports as certified.
+#[test]
+fn a_saved_motion_response_is_refused_at_its_domain_and_its_request_exports() {
+    let request = serde_json::json!({
+        "robot": {"preset": "pelican"},
+        "controller": {"law": "pid_gravity_compensation"},
+        "q0": [0.0, 0.0], "q_d": [0.4, 0.3], "u_max": [150, 15],
+        "tuning": {"max_simulations": 30}
+    });
+    let response = common::answer(gaintune::execute::Kind::Tune, &request);
+    assert_eq!(response["bounds"]["detail"]["domain_kind"], "motion");
+    assert_eq!(response["certified"], true, "{}", response["reasons"]);
+    let refused =
+        export(&response, Format::Ros2Control).expect_err("a saved motion response is refused");
+    assert!(
+        refused
+            .errors
+            .iter()
+            .any(|f| f.pointer == "/bounds/detail/domain_kind"
+                && f.detail.contains("export from the tune request")),
+        "{refused:?}"
+    );
+    let yaml = export(&request, Format::Ros2Control).expect("the request exports");
+    assert!(yaml.contains("# certified:"), "{yaml}");
 }

@@ -277,13 +277,17 @@ proptest! {
         let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
         let robot_motion = robot.replacen('{', r#"{"bounds_options": {"domain": "motion"}, "#, 1);
         let gains = format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#);
+        // A limit no run reaches, so that the torque on the set (item 2) is reported
+        // and the runs below are the theorem's loop.
         let body = format!(
-            r#""robot": {robot_motion}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]"#,
+            r#""robot": {robot_motion}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]"#,
             q_d[0], q_d[1], q0[0], q0[1]
         );
         let check = answer(gaintune::execute::Kind::Check, &format!("{{{body}}}"));
         prop_assume!(check["certified"] == true);
         prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
+        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
+            .expect("the torque on the set");
         let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
             .expect("the box");
         let w0 = 0.5 * kp * ((q0[0] - q_d[0]).powi(2) + (q0[1] - q_d[1]).powi(2));
@@ -316,6 +320,17 @@ proptest! {
             };
             let first = ((start[0] - q_d[0]).powi(2) + (start[1] - q_d[1]).powi(2)).sqrt();
             prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
+            // Item 2: every commanded torque of a run inside the set (the samples and
+            // the dense-output peak) is within the bound proved on the set.
+            let peaks = r["metrics"]["peak_torque"].as_array().cloned().unwrap_or_default();
+            for u in r["trajectory"]["u"].as_array().expect("u").iter().chain(std::iter::once(&serde_json::Value::Array(peaks))) {
+                for (i, b) in torque_bound.iter().enumerate() {
+                    let Some(v) = u.get(i).and_then(serde_json::Value::as_f64).map(f64::abs) else {
+                        continue;
+                    };
+                    prop_assert!(v <= *b, "{run}: joint {i} commanded {v} N m, above the set's bound {b}");
+                }
+            }
             for q in r["trajectory"]["q"].as_array().expect("q") {
                 for (i, [lo, hi]) in region.iter().enumerate() {
                     let v = q[i].as_f64().expect("number");
@@ -323,6 +338,89 @@ proptest! {
                         *lo < v && v < *hi,
                         "{run}: joint {i} at {v} left the box [{lo}, {hi}] the bounds hold on"
                     );
+                }
+            }
+        }
+    }
+
+    /// Item 5 of issue #28 on three joints: Arimoto–Miyazaki's own 3-DOF arm
+    /// (base about the vertical, two links in a vertical plane) with random
+    /// parameters, targets and steps. A motion certificate's runs from q0 and from
+    /// the set's farthest starts at rest stay inside the box, command no more than
+    /// the torque proved on the set, and close in on the target.
+    #[test]
+    fn motion_region_certificates_hold_on_a_random_three_joint_arm(
+        (m2, m3, l2, l3, c2, c3) in (0.5f64..10.0, 0.3f64..6.0, 0.2f64..0.9, 0.2f64..0.9, 0.1f64..0.9, 0.1f64..0.9),
+        (i1, i2, i3) in (0.01f64..0.3, 0.02f64..0.3, 0.02f64..0.3),
+        q_d in (-3.0f64..3.0, -3.0f64..3.0, -3.0f64..3.0),
+        direction in (-1.0f64..1.0, -1.0f64..1.0, -1.0f64..1.0),
+        (kd_rate, kp_excess, ki_share, step) in (5.0f64..40.0, 2.0f64..20.0, 0.05f64..0.6, 0.05f64..0.6),
+    ) {
+        let robot = format!(
+            r#"{{"preset": "arimoto_3dof", "params": {{"m2": {m2}, "m3": {m3}, "l2": {l2}, "l3": {l3}, "s2": {}, "s3": {}, "I1z": {}, "I2x": {}, "I2y": {}, "I2z": {}, "I3x": {}, "I3y": {}, "I3z": {}}}}}"#,
+            c2 * l2, c3 * l3,
+            i1 * m2 * l2 * l2,
+            i2 * m2 * l2 * l2, i2 * m2 * l2 * l2, 0.1 * i2 * m2 * l2 * l2,
+            i3 * m3 * l3 * l3, i3 * m3 * l3 * l3, 0.1 * i3 * m3 * l3 * l3,
+        );
+        let b = bounds(&robot);
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        let q_d = [q_d.0, q_d.1, q_d.2];
+        let norm = (direction.0 * direction.0 + direction.1 * direction.1 + direction.2 * direction.2).sqrt();
+        prop_assume!(norm > 1e-3);
+        let d = [direction.0 / norm, direction.1 / norm, direction.2 / norm];
+        let q0: Vec<f64> = (0..3).map(|i| q_d[i] + step * d[i]).collect();
+        let list = |q: &[f64]| format!("[{}, {}, {}]", q[0], q[1], q[2]);
+        let robot_motion = robot.replacen('{', r#"{"bounds_options": {"domain": "motion"}, "#, 1);
+        let gains = format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#);
+        let check = answer(
+            gaintune::execute::Kind::Check,
+            &format!(r#"{{"robot": {robot_motion}, {gains}, "q_d": {}, "q0": {}, "u_max": [1e5, 1e5, 1e5]}}"#, list(&q_d), list(&q0)),
+        );
+        prop_assume!(check["certified"] == true);
+        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
+            .expect("the box");
+        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
+            .expect("the torque on the set");
+        let w0 = 0.5 * kp * (0..3).map(|i| (q0[i] - q_d[i]).powi(2)).sum::<f64>();
+        let reach = 0.999 * (2.0 * w0 / kp).sqrt();
+        let mut starts = vec![q0.clone()];
+        for i in 0..3 {
+            for sign in [-1.0, 1.0] {
+                let mut s = q_d.to_vec();
+                s[i] += sign * reach;
+                starts.push(s);
+            }
+        }
+        for start in starts {
+            let run = format!(
+                r#"{{"robot": {robot}, {gains}, "q_d": {}, "q0": {}, "t_final": 20, "samples": 400}}"#,
+                list(&q_d), list(&start)
+            );
+            let r = answer(gaintune::execute::Kind::Simulate, &run);
+            prop_assert!(
+                r["status"] == "settled" || r["status"] == "not_settled",
+                "{}: {}", run, r["status"]
+            );
+            let error = |q: &serde_json::Value| -> f64 {
+                (0..3).map(|i| (q[i].as_f64().unwrap_or(f64::NAN) - q_d[i]).powi(2)).sum::<f64>().sqrt()
+            };
+            let first = (0..3).map(|i| (start[i] - q_d[i]).powi(2)).sum::<f64>().sqrt();
+            let last = r["trajectory"]["q"].as_array().and_then(|q| q.last()).cloned().expect("q");
+            prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
+            for q in r["trajectory"]["q"].as_array().expect("q") {
+                for (i, [lo, hi]) in region.iter().enumerate() {
+                    let v = q[i].as_f64().expect("number");
+                    prop_assert!(*lo < v && v < *hi, "{run}: joint {i} at {v} left [{lo}, {hi}]");
+                }
+            }
+            let peaks = r["metrics"]["peak_torque"].as_array().cloned().unwrap_or_default();
+            for u in r["trajectory"]["u"].as_array().expect("u").iter().chain(std::iter::once(&serde_json::Value::Array(peaks))) {
+                for (i, b) in torque_bound.iter().enumerate() {
+                    let Some(v) = u.get(i).and_then(serde_json::Value::as_f64).map(f64::abs) else {
+                        continue;
+                    };
+                    prop_assert!(v <= *b, "{run}: joint {i} commanded {v} N m, above the set's bound {b}");
                 }
             }
         }

@@ -1,7 +1,7 @@
-//! Issue #28, item 1 (first part): `bounds_options.domain: "motion"` for a `check`
-//! of the PID with gravity compensation: bounds proved on the box the sublevel set
-//! needs (laws::arimoto::region), not on a full turn. The falsification runs are in
-//! tests/falsification.rs.
+//! Issue #28, items 1 and 2: `bounds_options.domain: "motion"` for a `check` and a
+//! `tune` of the PID with gravity compensation: bounds proved on the box the
+//! sublevel set needs (laws::arimoto::region), not on a full turn, and the torque
+//! bounded on that set. The falsification runs are in tests/falsification.rs.
 
 mod common;
 
@@ -99,9 +99,15 @@ fn the_motion_domain_is_refused_where_it_is_not_proved() {
         );
     };
     let mut tune = pelican_pid("motion", [0.2, 0.1]);
-    tune["controller"] = json!({"law": "pid_gravity_compensation"});
+    tune["controller"] = json!({"law": "pd_gravity_compensation"});
     tune["u_max"] = json!([150, 15]);
-    has(refused(Kind::Tune, &tune), "check only");
+    has(refused(Kind::Tune, &tune), "pid_gravity_compensation only");
+    let mut simulate = pelican_pid("motion", [0.2, 0.1]);
+    simulate["t_final"] = json!(1);
+    has(refused(Kind::Simulate, &simulate), "check and tune");
+    let kasac_tune = json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}},
+                            "controller": {"law": "saturated_pid"}, "q_d": [0.4, 0.3], "u_max": [150, 15]});
+    has(refused(Kind::Tune, &kasac_tune), "check and tune");
     let kasac = json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}},
                        "controller": {"kp": 60, "kd": 6, "ki": 4}, "q_d": [0.4, 0.3]});
     has(
@@ -119,4 +125,188 @@ fn the_motion_domain_is_refused_where_it_is_not_proved() {
         "controller": {"law": "pid_gravity_compensation", "kp": [200, 200, 400], "kd": [40, 40, 60], "ki": [20, 20, 40]},
         "q0": [0, 0, 0.5], "q_d": [0.5, 0.3, 0.9]});
     has(refused(Kind::Check, &prismatic), "revolute joints");
+}
+
+fn pelican_tune(domain: &str) -> Value {
+    json!({"robot": {"preset": "pelican", "bounds_options": {"domain": domain}},
+           "controller": {"law": "pid_gravity_compensation"},
+           "q0": [0.0, 0.0], "q_d": [0.4, 0.3], "u_max": [150, 15],
+           "tuning": {"max_simulations": 30}})
+}
+
+/// A `"motion"` tune is certified on bounds proved over the box its answer names:
+/// the domain text names that very box, and a `check` of the chosen gains on the
+/// motion's domain certifies them too (the tune's certificate is a check of its
+/// final box, laws::arimoto::region, "Tuning on the motion's box").
+#[test]
+fn a_motion_tune_is_certified_on_the_box_it_names_and_check_agrees() {
+    let tune = answer(Kind::Tune, &pelican_tune("motion"));
+    assert_eq!(tune["certified"], true, "{}", tune["reasons"]);
+    let detail = &tune["bounds"]["detail"];
+    assert_eq!(detail["domain_kind"], "motion");
+    let region: Vec<[f64; 2]> = serde_json::from_value(detail["domain"].clone()).expect("box");
+    let domain = tune["stability"]["domain"].as_str().expect("domain");
+    for [lo, hi] in &region {
+        let text = format!("[{}, {}]", num(*lo), num(*hi));
+        assert!(domain.contains(&text), "{text} not in {domain}");
+    }
+    for id in ["arimoto.sublevel_set_in_region", "arimoto.eq34_on_region"] {
+        assert_eq!(condition(&tune["stability"], id)["holds"], true, "{id}");
+    }
+    let gains = &tune["gains"];
+    let check = answer(
+        Kind::Check,
+        &json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}},
+                "controller": {"law": "pid_gravity_compensation", "kp": gains["kp"], "kd": gains["kd"], "ki": gains["ki"]},
+                "q0": [0.0, 0.0], "q_d": [0.4, 0.3], "u_max": [150, 15]}),
+    );
+    assert_eq!(check["certified"], true, "{}", check["reasons"]);
+    // Its verification ran and stayed within the limit.
+    assert_eq!(tune["verification"]["passed"], true);
+}
+
+/// The same tune twice gives the same answer (issue #28, item 3, on the motion's
+/// box too: the box search and the widening are deterministic).
+#[test]
+fn a_motion_tune_gives_the_same_answer_twice() {
+    // Timing aside: the answer's, the bounds search's and the integrator's.
+    let strip = |mut v: Value| {
+        v["bounds"]["detail"]["elapsed_s"] = Value::Null;
+        v["verification"]["integrator"]["wall_time_s"] = Value::Null;
+        v.as_object_mut().map(|o| o.remove("elapsed_s"));
+        v
+    };
+    let a = strip(answer(Kind::Tune, &pelican_tune("motion")));
+    let b = strip(answer(Kind::Tune, &pelican_tune("motion")));
+    assert_eq!(a, b);
+}
+
+/// Item 2: the torque bounded on the whole sublevel set. Gentle gains and a
+/// generous limit: proved (and then below every simulated peak's limit); the same
+/// gains with a limit just above the run's peak: not proved, and the answer says the
+/// limit holds on the simulated start only, while the certificate stands.
+#[test]
+fn the_torque_on_the_sublevel_set_is_proved_or_said_to_be_simulated_only() {
+    let mut request = pelican_pid("motion", [0.3, 0.2]);
+    request["u_max"] = json!([400, 100]);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    let set = &v["torque_on_set"];
+    assert_eq!(set["proved"], true, "{set}");
+    let fraction = set["fraction"].as_f64().expect("fraction");
+    assert!(fraction > 0.0 && fraction < 1.0, "{fraction}");
+    let notes = v["notes"].to_string();
+    assert!(
+        notes.contains("proved within u_max on the whole sublevel set"),
+        "{notes}"
+    );
+
+    request["u_max"] = json!([60, 20]);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(
+        v["torque_on_set"]["proved"], false,
+        "{}",
+        v["torque_on_set"]
+    );
+    let notes = v["notes"].to_string();
+    assert!(notes.contains("simulated run only"), "{notes}");
+    // The bound covers the gravity over the set's reach and the PID part.
+    let bound: Vec<f64> =
+        serde_json::from_value(v["torque_on_set"]["bound"].clone()).expect("bound");
+    let gravity: Vec<f64> =
+        serde_json::from_value(v["torque_on_set"]["gravity"].clone()).expect("gravity");
+    for (b, g) in bound.iter().zip(&gravity) {
+        assert!(b > g && g.is_finite(), "{bound:?} {gravity:?}");
+    }
+}
+
+/// Without the motion domain, no torque on the set is reported (the full turn's
+/// answers are unchanged).
+#[test]
+fn the_full_turn_reports_no_torque_on_a_set() {
+    let mut request = pelican_pid("full_turn", [0.3, 0.2]);
+    request["u_max"] = json!([400, 100]);
+    let v = answer(Kind::Check, &request);
+    assert!(v.get("torque_on_set").is_none(), "{v}");
+}
+
+/// The answer's number format (src/text.rs): six decimals, trailing zeros cut.
+fn num(x: f64) -> String {
+    format!("{x:.6}")
+        .trim_end_matches('0')
+        .trim_end_matches('.')
+        .to_string()
+}
+
+/// Review of issue #28 (F1): on sampled bounds λ_min{M} is an estimate from above,
+/// so the torque on the set is estimated, never `proved`, however far below u_max.
+#[test]
+fn sampled_bounds_prove_no_torque_on_the_set() {
+    let mut request = pelican_pid("motion", [0.3, 0.2]);
+    request["u_max"] = json!([400, 100]);
+    request["robot"]["bounds_method"] = json!("sampled");
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], false);
+    let set = &v["torque_on_set"];
+    assert_eq!(set["proved"], false, "{set}");
+    assert!(set["fraction"].as_f64().expect("fraction") < 1.0, "{set}");
+    let notes = v["notes"].to_string();
+    assert!(
+        notes.contains("estimated") && !notes.contains("is proved within u_max"),
+        "{notes}"
+    );
+}
+
+/// Review of issue #28 (F2): when the torque on the set is proved, the assumptions
+/// say so instead of "no condition bounds it there".
+#[test]
+fn a_proved_torque_on_the_set_is_not_called_unbounded() {
+    let mut request = pelican_pid("motion", [0.3, 0.2]);
+    request["u_max"] = json!([400, 100]);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["torque_on_set"]["proved"], true);
+    let assumptions = v["assumptions"].to_string();
+    assert!(
+        assumptions.contains("proved on the whole sublevel set"),
+        "{assumptions}"
+    );
+    assert!(
+        !assumptions.contains("no condition bounds it"),
+        "{assumptions}"
+    );
+}
+
+/// Issue #28, item 1: without `bounds_options.domain`, a PID check from a given q0
+/// is proved on the motion's box; without q0, or with friction (which the box's
+/// proof does not cover), on a full turn, and not refused.
+#[test]
+fn the_motion_box_is_the_default_for_the_pid_from_a_given_q0() {
+    let mut request = pelican_pid("motion", [0.2, 0.1]);
+    request["robot"] = json!({"preset": "pelican"});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    let mut explicit = answer(Kind::Check, &pelican_pid("motion", [0.2, 0.1]));
+    let mut by_default = v["bounds"].clone();
+    for b in [&mut by_default, &mut explicit["bounds"]] {
+        b["detail"]["elapsed_s"] = Value::Null;
+    }
+    assert_eq!(by_default, explicit["bounds"]);
+
+    request.as_object_mut().map(|o| o.remove("q0"));
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
+
+    let mut friction = pelican_pid("motion", [0.2, 0.1]);
+    friction["robot"] = json!({"preset": "pelican"});
+    friction["friction"] = json!({"viscous": [0.5, 0.5]});
+    let v = answer(Kind::Check, &friction);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
+
+    let mut pd = pelican_pid("motion", [0.2, 0.1]);
+    pd["robot"] = json!({"preset": "pelican"});
+    pd["controller"] = json!({"law": "pd_gravity_compensation", "kp": [60, 20], "kd": [6, 3]});
+    let v = answer(Kind::Check, &pd);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
 }

@@ -154,7 +154,8 @@ fn a_failed_tune_summarises_one_candidate_in_the_aims_units() {
         Some(_) => assert!(!rest.contains("settle"), "{rest} / {closest}"),
         None => {
             assert!(
-                rest.contains("does not settle within its 1.1 s run"),
+                // Each candidate runs as long as the verification (5 s by default).
+                rest.contains("does not settle within its 5 s run"),
                 "{rest}"
             );
             quoted += 1;
@@ -198,4 +199,35 @@ fn no_admissible_candidate_exceeds_u_max_whatever_the_headroom() {
             assert!(t <= 1.0, "a candidate meeting the aims at {t} of u_max");
         }
     }
+}
+
+/// Review of issue #28 (item 4): a candidate's runs ended at settle_within + 1 s
+/// while its verification ran to t_final, so a joint that left its band after 4 s
+/// read as settled in 2.6 s and was chosen, while the verification saw it settle at
+/// 5.2 s, beyond settle_within 3 s. Each candidate now runs as long as the
+/// verification: the chosen candidate's settling time is its verification's.
+#[test]
+fn a_chosen_candidates_settling_time_is_its_verifications() {
+    let request = serde_json::json!({
+        "robot": {"preset": "planar_2r", "bounds_options": {"domain": "motion"},
+                  "params": {"l1": 0.5, "l2": 0.5, "lc1": 0.25, "lc2": 0.4, "m1": 3, "m2": 5,
+                             "I1": 0.05, "I2": 0.02, "angle_zero": "horizontal"}},
+        "controller": {"law": "pid_gravity_compensation"},
+        "u_max": [300, 100], "q0": [0.958, 1.092], "q_d": [0.825, 2.065]
+    });
+    let v = answer(Kind::Tune, &request);
+    let chosen = v["tuning"]["chosen"].as_u64().expect("a chosen candidate") as usize;
+    let candidate = &v["tuning"]["candidates"][chosen];
+    let run = candidate["settling_time"].as_f64().expect("settled");
+    let verified = v["verification"]["metrics"]["settling_time"]
+        .as_array()
+        .expect("settling times")
+        .iter()
+        .map(|t| t.as_f64().expect("settled"))
+        .fold(0.0f64, f64::max);
+    assert!(
+        (run - verified).abs() <= 1e-6 * verified.max(1.0),
+        "candidate {run} s, verification {verified} s"
+    );
+    assert!(verified <= 3.0, "{verified}");
 }

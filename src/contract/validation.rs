@@ -1003,6 +1003,7 @@ fn gravity_tune_problem(
         (2.0 * settings.settle_within).max(sim_defaults::T_FINAL),
         settings.settle_within,
     );
+    settings.run_t_final = t_final;
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
@@ -1254,7 +1255,14 @@ fn motion_domain(
     let Some(robot) = source_model(source) else {
         return false;
     };
-    if robot.settings.domain != crate::model::bounds::BoundsDomain::Motion {
+    let asked = robot.settings.domain == crate::model::bounds::BoundsDomain::Motion;
+    // Without a domain, the PID from a given q0 is proved on its motion's box where
+    // that proof applies (below), else on a full turn, silently.
+    let by_default = !robot.domain_given
+        && law == LawName::PidGravityCompensation
+        && raw.q0.is_some()
+        && matches!(source, Some(RobotSource::Model(_)));
+    if !asked && !by_default {
         return false;
     }
     let pointer = "/robot/bounds_options/domain";
@@ -1286,20 +1294,25 @@ fn motion_domain(
     } else {
         None
     };
-    if let Some(why) = why {
-        c.push(pointer, why);
+    match why {
+        Some(why) if asked => {
+            c.push(pointer, why);
+            true
+        }
+        Some(_) => false,
+        None => true,
     }
-    true
 }
 
 /// Refuses `bounds_options.domain: "motion"` where this version does not certify
-/// on it (every command but `check`; [`motion_domain`]).
+/// on it (every command but `check` and the gravity-compensated `tune`, which
+/// [`motion_domain`] judges).
 fn refuse_motion(c: &mut Checker, robot: Option<&crate::robot::ModelRobot>, command: &str) {
     if robot.is_some_and(|r| r.settings.domain == crate::model::bounds::BoundsDomain::Motion) {
         c.push(
             "/robot/bounds_options/domain",
             format!(
-                "\"motion\" is available to check only in this version (its box is chosen from the gains, which {command} does not certify on it); use \"full_turn\""
+                "\"motion\" is available to check and tune of pid_gravity_compensation only in this version (its box is chosen from the gains, which {command} does not certify on it); use \"full_turn\""
             ),
         );
     }

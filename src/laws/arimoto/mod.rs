@@ -181,15 +181,24 @@ pub fn push_torque_on_region(
         .map(|(g, v)| (g.mag() + v).next_up())
         .collect();
     let fraction = crate::gains::limit_fraction(&bound, u_max);
-    let proved = fraction < 1.0;
+    // A proof needs λ_min{M} proved from below: sampled bounds estimate it from above
+    // (review of issue #28, F1).
+    let sound = task.bounds.method() == crate::bounds::BoundsMethod::Sound;
+    let proved = fraction < 1.0 && sound;
     report.notes.push(if proved {
         format!(
             "the torque is proved within u_max on the whole sublevel set (at most {:.1} % of it): the simulation confirms it",
             100.0 * fraction
         )
+    } else if !sound {
+        format!(
+            "the torque on the whole sublevel set is estimated at most {} × u_max on {} bounds, not proved (stability.torque_on_set): the limit holds on this start's simulated run only",
+            crate::text::num(fraction),
+            task.bounds.method().name()
+        )
     } else {
         format!(
-            "the torque limit holds on this start's simulated run only: bounded on the whole sublevel set the torque may reach {} × u_max (stability.torque_on_set), since the set lets W(0) = {} J go into any joint's velocity",
+            "the torque limit holds on this start's simulated run only: on the whole sublevel set the torque is bounded only by {} × u_max (stability.torque_on_set), since the set lets W(0) = {} J go into any joint's velocity",
             crate::text::num(fraction),
             crate::text::num(w0)
         )

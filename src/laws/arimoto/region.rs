@@ -296,8 +296,8 @@ pub fn pid_torque_bound(
             }
             let beta = b - alpha * alpha * lambda_max;
             let u = alpha * a - b;
-            let quadratic = a * a / lambda_min
-                + (alpha * u * u + 2.0 * c * u + beta * c) / (alpha * d[i]);
+            let quadratic =
+                a * a / lambda_min + (alpha * u * u + 2.0 * c * u + beta * c) / (alpha * d[i]);
             let v = (2.0 * w0 * quadratic).sqrt();
             if v.is_nan() { f64::INFINITY } else { v }
         })

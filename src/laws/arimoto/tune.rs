@@ -58,7 +58,7 @@ pub struct GravityTuneSettings {
     /// `pd_gravity_compensation` or `pid_gravity_compensation`.
     pub law: LawName,
     /// Every joint must settle (2 % band, [`crate::sim::settle_band`]) within this, s.
-    /// Default 3 s; the verification runs to `settle_within + 1` s.
+    /// Default 3 s; each candidate runs to `run_t_final`.
     pub settle_within: f64,
     /// The largest overshoot of a joint, as a fraction of its step. Default 0.05.
     pub max_overshoot: f64,
@@ -74,6 +74,11 @@ pub struct GravityTuneSettings {
     /// The most closed-loop simulations the search may run (each payload end is
     /// one). Default 60.
     pub max_simulations: usize,
+    /// How long each candidate's runs are, s: the verification's `t_final` when the
+    /// request has one (`contract` sets it), so that a candidate's settling reads as
+    /// its verification's does (review of issue #28: a joint that left the band
+    /// after settle_within + 1 s read as settled); `None`: settle_within + 1.
+    pub run_t_final: Option<f64>,
 }
 
 impl GravityTuneSettings {
@@ -86,6 +91,7 @@ impl GravityTuneSettings {
             margin: 0.1,
             integral_ratio: 5.0,
             max_simulations: 60,
+            run_t_final: None,
         }
     }
 }
@@ -418,7 +424,7 @@ fn verify(
                 )
             }),
             controller_rate: None,
-            t_final: settings.settle_within + 1.0,
+            t_final: settings.run_t_final.unwrap_or(settings.settle_within + 1.0),
             method: Method::Dopri5 {
                 rtol: 1e-6,
                 atol: 1e-8,
@@ -584,8 +590,13 @@ pub fn tune(
         // The torque aim is the headroom the request gives, not u_max itself (issue
         // #28: a chosen candidate at 0.99993 of u_max was certified on one run and
         // over the limit on the next).
-        let sim_aims =
-            simulated_aims(settings, simulated, settling_time, overshoot_ratio, torque_ratio);
+        let sim_aims = simulated_aims(
+            settings,
+            simulated,
+            settling_time,
+            overshoot_ratio,
+            torque_ratio,
+        );
         let meets_aims = certificate.conditions_hold && sim_aims;
         let region_pending = on_region
             && !certificate.conditions_hold
@@ -814,7 +825,7 @@ fn summarise_failure(
         Some(_) => {}
         None => misses.push(format!(
             "does not settle within its {} s run",
-            settings.settle_within + 1.0
+            settings.run_t_final.unwrap_or(settings.settle_within + 1.0)
         )),
     }
     if closest.overshoot_ratio > settings.max_overshoot {
