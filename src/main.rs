@@ -93,6 +93,10 @@ struct ServeArgs {
     /// settings (least recently used out first; 0: no cache)
     #[arg(long, default_value_t = gaintune::robot::DEFAULT_BOUNDS_CACHE_ENTRIES)]
     bounds_cache_entries: usize,
+    /// Answers kept for the same request, when no clock cut their work (least
+    /// recently used out first; 0: no cache)
+    #[arg(long, default_value_t = gaintune::service::DEFAULT_ANSWER_CACHE_ENTRIES)]
+    answer_cache_entries: usize,
     /// Log lines as JSON instead of text
     #[arg(long)]
     log_json: bool,
@@ -818,6 +822,7 @@ fn service_config(args: &ServeArgs) -> Result<gaintune::service::ServiceConfig, 
         allowed_hosts: args.allow_hosts.clone(),
         echo_route: args.echo_route,
         bounds_cache_entries: args.bounds_cache_entries,
+        answer_cache_entries: args.answer_cache_entries,
     })
 }
 

@@ -1186,10 +1186,7 @@ fn bound_notes(b: &ModelBounds) -> Vec<String> {
 /// `detail.from_cache` set.
 #[derive(Debug)]
 pub struct BoundsCache {
-    capacity: usize,
-    entries: std::sync::Mutex<std::collections::VecDeque<(String, (RobotBounds, ModelBounds))>>,
-    hits: std::sync::atomic::AtomicU64,
-    misses: std::sync::atomic::AtomicU64,
+    lru: crate::work::Lru<(RobotBounds, ModelBounds)>,
 }
 
 /// Default number of models a [`BoundsCache`] keeps (a few KB each).
@@ -1199,10 +1196,7 @@ impl BoundsCache {
     /// A cache of at most `capacity` results (0 keeps none).
     pub fn new(capacity: usize) -> Self {
         Self {
-            capacity,
-            entries: std::sync::Mutex::new(std::collections::VecDeque::new()),
-            hits: std::sync::atomic::AtomicU64::new(0),
-            misses: std::sync::atomic::AtomicU64::new(0),
+            lru: crate::work::Lru::new(capacity),
         }
     }
 
@@ -1216,35 +1210,11 @@ impl BoundsCache {
         key: &str,
         usable: impl Fn(&ModelBounds) -> bool,
     ) -> Option<(RobotBounds, ModelBounds)> {
-        use std::sync::atomic::Ordering;
-        // A poisoned lock only means another request panicked mid-update of a
-        // plain list; its contents are still whole entries.
-        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        match entries.iter().position(|(k, (_, d))| k == key && usable(d)) {
-            Some(i) => {
-                let entry = entries.remove(i)?;
-                let value = entry.1.clone();
-                entries.push_back(entry);
-                self.hits.fetch_add(1, Ordering::Relaxed);
-                Some(value)
-            }
-            None => {
-                self.misses.fetch_add(1, Ordering::Relaxed);
-                None
-            }
-        }
+        self.lru.get_if(key, |(_, d)| usable(d))
     }
 
     fn insert(&self, key: String, value: (RobotBounds, ModelBounds)) {
-        if self.capacity == 0 {
-            return;
-        }
-        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        entries.retain(|(k, _)| *k != key);
-        while entries.len() >= self.capacity {
-            entries.pop_front();
-        }
-        entries.push_back((key, value));
+        self.lru.insert(key, value);
     }
 
     /// Per quantity (λ_max, λ_min, k_c, k_g, k_m), the tightest value among the
@@ -1252,48 +1222,49 @@ impl BoundsCache {
     /// (each is proved, so the tightest of each is too); `None` when none is held.
     pub fn tightest_sound(&self, hash: &str) -> Option<[f64; 5]> {
         let prefix = format!("{hash}:");
-        let entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
-        entries
-            .iter()
-            .filter(|(k, (_, d))| k.starts_with(&prefix) && d.method == Method::Sound)
-            .map(|(_, (_, d))| {
-                [
-                    d.lambda_max.value,
-                    d.lambda_min.value,
-                    d.k_c.value,
-                    d.k_g.value,
-                    d.k_m.value,
-                ]
-            })
-            .reduce(|a, b| {
-                [
-                    a[0].min(b[0]),
-                    a[1].max(b[1]),
-                    a[2].min(b[2]),
-                    a[3].min(b[3]),
-                    a[4].min(b[4]),
-                ]
-            })
+        self.lru.read(|entries| {
+            entries
+                .iter()
+                .filter(|(k, (_, d))| k.starts_with(&prefix) && d.method == Method::Sound)
+                .map(|(_, (_, d))| {
+                    [
+                        d.lambda_max.value,
+                        d.lambda_min.value,
+                        d.k_c.value,
+                        d.k_g.value,
+                        d.k_m.value,
+                    ]
+                })
+                .reduce(|a, b| {
+                    [
+                        a[0].min(b[0]),
+                        a[1].max(b[1]),
+                        a[2].min(b[2]),
+                        a[3].min(b[3]),
+                        a[4].min(b[4]),
+                    ]
+                })
+        })
     }
 
     /// Requests answered from the cache so far.
     pub fn hits(&self) -> u64 {
-        self.hits.load(std::sync::atomic::Ordering::Relaxed)
+        self.lru.hits()
     }
 
     /// Requests that computed their bounds (and offered them to the cache).
     pub fn misses(&self) -> u64 {
-        self.misses.load(std::sync::atomic::Ordering::Relaxed)
+        self.lru.misses()
     }
 
     /// Entries held now.
     pub fn len(&self) -> usize {
-        self.entries.lock().map_or(0, |e| e.len())
+        self.lru.len()
     }
 
     /// No entry held.
     pub fn is_empty(&self) -> bool {
-        self.len() == 0
+        self.lru.is_empty()
     }
 }
 

@@ -94,7 +94,19 @@ pub struct ServiceConfig {
     /// (default [`crate::robot::DEFAULT_BOUNDS_CACHE_ENTRIES`] = 64, least recently
     /// used out first; 0 turns the cache off). An entry is a few KB.
     pub bounds_cache_entries: usize,
+    /// Answers kept for the same request (default [`DEFAULT_ANSWER_CACHE_ENTRIES`] =
+    /// 64, least recently used out first; 0 turns it off). Kept only when no clock
+    /// stopped any of the answer's work (so it is the answer every run gives) and
+    /// at most [`MAX_CACHED_ANSWER_BYTES`]; a hit carries `x-gaintune-answer-cache:
+    /// hit`, its body byte for byte the first answer's (timing fields included).
+    pub answer_cache_entries: usize,
 }
+
+/// Default of [`ServiceConfig::answer_cache_entries`].
+pub const DEFAULT_ANSWER_CACHE_ENTRIES: usize = 64;
+/// The largest answer the answer cache keeps (a long simulation's trajectory is not
+/// worth the memory).
+pub const MAX_CACHED_ANSWER_BYTES: usize = 1 << 20;
 
 /// Default of [`ServiceConfig::max_queue`].
 pub const DEFAULT_MAX_QUEUE: usize = 64;
@@ -119,6 +131,7 @@ impl Default for ServiceConfig {
             allowed_hosts: Vec::new(),
             echo_route: false,
             bounds_cache_entries: crate::robot::DEFAULT_BOUNDS_CACHE_ENTRIES,
+            answer_cache_entries: DEFAULT_ANSWER_CACHE_ENTRIES,
         }
     }
 }
@@ -181,6 +194,8 @@ pub(crate) struct Shared {
     token_digest: Option<[u8; 32]>,
     /// Model bounds computed by earlier requests ([`ServiceConfig::bounds_cache_entries`]).
     bounds_cache: Arc<crate::robot::BoundsCache>,
+    /// Answers by kind and input_sha256 ([`ServiceConfig::answer_cache_entries`]).
+    answers: crate::work::Lru<Bytes>,
     /// `/openapi.json`'s body, serialised once: building the document costs
     /// milliseconds, too much to spend on the async workers per request.
     openapi_body: Bytes,
@@ -724,20 +739,46 @@ pub(crate) async fn compute_or(
 /// it through the one dispatcher ([`crate::execute`]), both on the blocking pool
 /// within the request's work limit ([`compute`]). Invalid fields are 422; every
 /// outcome is 200.
+///
+/// The same request again (its kind and `input_sha256`) is answered from the answer
+/// cache when its first answer depended on no clock ([`WorkLimit::clock_stopped`],
+/// no `clock_cut`, not cancelled): the same bytes, in a slot like any request.
 async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Response {
+    let shared = state.clone();
     compute(&state, move |limit| {
         let parsed = match execute::parse(kind, &text) {
             Ok(p) => p,
             Err(e) => return invalid(e),
         };
         drop(text);
-        match execute::run(&parsed, limit) {
-            Ok(outcome) => (
+        let key = format!("{kind:?}:{}", parsed.provenance.input_sha256);
+        let json = |body: Bytes, cache: &'static str| {
+            (
                 StatusCode::OK,
-                [(header::CONTENT_TYPE, "application/json")],
-                outcome.to_json_bytes(&parsed.provenance),
+                [
+                    (header::CONTENT_TYPE, "application/json"),
+                    (
+                        header::HeaderName::from_static("x-gaintune-answer-cache"),
+                        cache,
+                    ),
+                ],
+                body,
             )
-                .into_response(),
+                .into_response()
+        };
+        if let Some(body) = shared.answers.get_if(&key, |_| true) {
+            return json(body, "hit");
+        }
+        match execute::run(&parsed, limit) {
+            Ok(outcome) => {
+                let body = Bytes::from(outcome.to_json_bytes(&parsed.provenance));
+                let clock_free =
+                    outcome.clock_cut().is_none() && !limit.clock_stopped() && !spent(limit);
+                if clock_free && body.len() <= MAX_CACHED_ANSWER_BYTES {
+                    shared.answers.insert(key, body.clone());
+                }
+                json(body, "miss")
+            }
             Err(e) => invalid(e),
         }
     })
@@ -1247,6 +1288,18 @@ async fn metrics(State(state): State<AppState>) -> Response {
             "gauge",
             cache.len() as u64,
         ),
+        (
+            "gaintune_answer_cache_hits_total",
+            "Requests answered from the answer cache.",
+            "counter",
+            state.answers.hits(),
+        ),
+        (
+            "gaintune_answer_cache_entries",
+            "Answers held in the answer cache.",
+            "gauge",
+            state.answers.len() as u64,
+        ),
     ] {
         let _ = writeln!(out, "# HELP {name} {help}");
         let _ = writeln!(out, "# TYPE {name} {kind}");
@@ -1676,6 +1729,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         cancelled: AtomicUsize::new(0),
         token_digest: config.token.as_deref().map(|t| digest(t.as_bytes())),
         bounds_cache: Arc::new(crate::robot::BoundsCache::new(config.bounds_cache_entries)),
+        answers: crate::work::Lru::new(config.answer_cache_entries),
         openapi_body: serde_json::to_vec(&served_openapi(auth_on))
             .map(Bytes::from)
             .unwrap_or_default(),

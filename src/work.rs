@@ -78,6 +78,10 @@ pub struct WorkLimit {
     bounds_cache: Option<Arc<crate::robot::BoundsCache>>,
     /// Who hears how far the work has got (the CLI's status line, the service's log).
     progress: Option<Arc<ProgressHook>>,
+    /// Set when some phase stopped on a clock (its own budget or the request's
+    /// deadline), shared by the clones: an answer computed without it set depends
+    /// on no clock, and the service may keep it for the same request.
+    clock_stopped: Arc<std::sync::atomic::AtomicBool>,
 }
 
 /// How far a request's work has got: what a progress display or a log line shows.
@@ -166,6 +170,7 @@ impl WorkLimit {
             cancels: Vec::new(),
             bounds_cache: None,
             progress: None,
+            clock_stopped: Arc::default(),
         }
     }
 
@@ -214,6 +219,14 @@ impl WorkLimit {
 
     pub fn is_cancelled(&self) -> bool {
         self.cancels.iter().any(Cancel::is_cancelled)
+    }
+
+    /// Whether a phase of this request (or of a clone of its limit) has stopped on a
+    /// clock so far: a bounds search's time limit, a simulation's time budget, the
+    /// request's deadline. Budgets counted in boxes or steps are no clock.
+    pub fn clock_stopped(&self) -> bool {
+        self.clock_stopped
+            .load(std::sync::atomic::Ordering::Relaxed)
     }
 
     /// Time left before the request's deadline (None: no deadline).
@@ -270,7 +283,16 @@ impl Phase<'_> {
         if let Some(hook) = &self.limit.progress {
             hook.tick();
         }
-        self.limit.is_cancelled() || self.at.is_some_and(|d| Instant::now() >= d)
+        if self.limit.is_cancelled() {
+            return true;
+        }
+        let late = self.at.is_some_and(|d| Instant::now() >= d);
+        if late {
+            self.limit
+                .clock_stopped
+                .store(true, std::sync::atomic::Ordering::Relaxed);
+        }
+        late
     }
 
     /// The phase's deadline, if any.
@@ -419,5 +441,89 @@ mod tests {
         server.cancel();
         assert!(phase.should_stop());
         assert_eq!(phase.cut_by_request(), Some(Cut::Cancelled));
+    }
+}
+
+/// A bounded map from keys to values kept in memory for later requests, least
+/// recently used out first (the service's bounds cache and answer cache). A poisoned
+/// lock only means another request panicked mid-update of a plain list: its
+/// contents are still whole entries, so it is used as it is.
+#[derive(Debug)]
+pub struct Lru<V> {
+    capacity: usize,
+    entries: std::sync::Mutex<std::collections::VecDeque<(String, V)>>,
+    hits: std::sync::atomic::AtomicU64,
+    misses: std::sync::atomic::AtomicU64,
+}
+
+impl<V: Clone> Lru<V> {
+    /// At most `capacity` entries (0 keeps none).
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            capacity,
+            entries: std::sync::Mutex::new(std::collections::VecDeque::new()),
+            hits: std::sync::atomic::AtomicU64::new(0),
+            misses: std::sync::atomic::AtomicU64::new(0),
+        }
+    }
+
+    /// The entry of `key` that `usable` accepts (counted as a hit, and now the most
+    /// recently used), or `None` (a miss).
+    pub fn get_if(&self, key: &str, usable: impl Fn(&V) -> bool) -> Option<V> {
+        use std::sync::atomic::Ordering;
+        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        match entries.iter().position(|(k, v)| k == key && usable(v)) {
+            Some(i) => {
+                let entry = entries.remove(i)?;
+                let value = entry.1.clone();
+                entries.push_back(entry);
+                self.hits.fetch_add(1, Ordering::Relaxed);
+                Some(value)
+            }
+            None => {
+                self.misses.fetch_add(1, Ordering::Relaxed);
+                None
+            }
+        }
+    }
+
+    /// Keeps `value` under `key` (replacing an entry of that key), dropping the least
+    /// recently used entries beyond the capacity.
+    pub fn insert(&self, key: String, value: V) {
+        if self.capacity == 0 {
+            return;
+        }
+        let mut entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        entries.retain(|(k, _)| *k != key);
+        while entries.len() >= self.capacity {
+            entries.pop_front();
+        }
+        entries.push_back((key, value));
+    }
+
+    /// What `read` makes of the entries held now (oldest first).
+    pub fn read<T>(&self, read: impl FnOnce(&std::collections::VecDeque<(String, V)>) -> T) -> T {
+        let entries = self.entries.lock().unwrap_or_else(|e| e.into_inner());
+        read(&entries)
+    }
+
+    /// Lookups answered so far.
+    pub fn hits(&self) -> u64 {
+        self.hits.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Lookups that found nothing usable.
+    pub fn misses(&self) -> u64 {
+        self.misses.load(std::sync::atomic::Ordering::Relaxed)
+    }
+
+    /// Entries held now.
+    pub fn len(&self) -> usize {
+        self.read(std::collections::VecDeque::len)
+    }
+
+    /// No entry held.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 }

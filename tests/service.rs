@@ -329,9 +329,14 @@ async fn past_its_deadline_a_request_gets_503_problem_json() {
 
 /// Issue #11, reuse: a repeated model is answered from the service's bounds cache,
 /// with the same numbers and `from_cache` set; a cache of 0 entries never answers.
+/// (The answer cache is off here: with it, the same request again gets its first
+/// answer's bytes; `the_same_request_again_is_answered_from_the_answer_cache`.)
 #[tokio::test]
 async fn a_repeated_model_is_answered_from_the_bounds_cache() {
-    let router = app();
+    let router = app_with(ServiceConfig {
+        answer_cache_entries: 0,
+        ..ServiceConfig::default()
+    });
     let body = r#"{"robot": {"preset": "pelican"}}"#;
     let (status, _, first) = call(router.clone(), "POST", "/v1/bounds", body).await;
     assert_eq!(status, StatusCode::OK, "{first}");
@@ -884,4 +889,53 @@ async fn the_largest_urdf_fits_a_body_and_one_byte_more_is_refused() {
             .is_some_and(|d| d.contains(&MAX_BODY_BYTES.to_string())),
         "{v}"
     );
+}
+
+/// Issue #28 (repeats): the same request again is answered from the answer cache,
+/// byte for byte the first answer, marked by its header; a request whose work a
+/// clock stopped (here a bounds search cut by its `time_limit`) is not kept, and a
+/// cache of 0 entries keeps nothing.
+#[tokio::test]
+async fn the_same_request_again_is_answered_from_the_answer_cache() {
+    let send = |router: axum::Router, body: &'static str| async move {
+        let response = tower::ServiceExt::oneshot(
+            router,
+            axum::http::Request::post("/v1/check")
+                .header("content-type", "application/json")
+                .body(axum::body::Body::from(body))
+                .expect("request"),
+        )
+        .await
+        .expect("response");
+        let cache = response
+            .headers()
+            .get("x-gaintune-answer-cache")
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_string);
+        let bytes = axum::body::to_bytes(response.into_body(), 1 << 22)
+            .await
+            .expect("body");
+        (cache, bytes)
+    };
+    let check = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3]}"#;
+    let router = app();
+    let (first_cache, first) = send(router.clone(), check).await;
+    assert_eq!(first_cache.as_deref(), Some("miss"));
+    let (again_cache, again) = send(router.clone(), check).await;
+    assert_eq!(again_cache.as_deref(), Some("hit"));
+    assert_eq!(first, again, "the same bytes");
+    // The same request with other whitespace is the same request (its input_sha256).
+    let spaced = r#"{ "robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3] }"#;
+    assert_eq!(send(router.clone(), spaced).await.0.as_deref(), Some("hit"));
+    // A clock that stops the work: not kept.
+    let cut = r#"{"robot": {"preset": "pelican", "bounds_options": {"time_limit": 0.001, "tolerance": 0.0001, "max_boxes": 10000000}}, "controller": {"law": "pd_gravity_compensation", "kp": 60, "kd": 6}, "q_d": [0.1, 0.1]}"#;
+    assert_eq!(send(router.clone(), cut).await.0.as_deref(), Some("miss"));
+    assert_eq!(send(router.clone(), cut).await.0.as_deref(), Some("miss"));
+    // Off.
+    let off = app_with(ServiceConfig {
+        answer_cache_entries: 0,
+        ..ServiceConfig::default()
+    });
+    send(off.clone(), check).await;
+    assert_eq!(send(off, check).await.0.as_deref(), Some("miss"));
 }
