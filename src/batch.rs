@@ -258,9 +258,10 @@ pub struct JobReport {
     /// answer is what the work got to (a looser bound, a run `budget_exhausted`).
     #[serde(default)]
     pub cut: bool,
-    /// The answer's top-level `clock_cut`: null when no clock shaped it; otherwise the
-    /// sentence naming which bounds search a time limit ended (the job's answer then
-    /// depends on the machine, so a `--compare` change may be the clock's).
+    /// The answer's top-level `clock_cut`: null when no time limit ended one of its
+    /// bounds searches; otherwise the sentence naming which (the job's answer then
+    /// depends on the machine, so a `--compare` change may be the clock's). A
+    /// simulation the batch's work limit cut is `cut` instead.
     #[serde(default)]
     pub clock_cut: Option<String>,
     /// The file's `"expect"`; null: the job is expected to pass (certified, settled,

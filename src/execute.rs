@@ -69,6 +69,15 @@ pub struct Parsed {
     pub provenance: Provenance,
 }
 
+impl Parsed {
+    /// Whether the request names a `kind` (allowed only in a batch: a single route
+    /// refuses it when it runs, and its `input_sha256` does not tell it from the
+    /// same request without it, whose `kind` the route sets).
+    pub fn names_kind(&self) -> bool {
+        matches!(&self.body, Body::Request(r) if r.kind.is_some())
+    }
+}
+
 /// The raw fields of a request, by the type its kind reads.
 #[derive(Debug, Clone)]
 pub enum Body {

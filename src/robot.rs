@@ -322,6 +322,11 @@ impl ModelRobot {
         if let (Some(cache), Some(key)) = (cache, &key)
             && let Some((b, d)) = cache.get_if(key, usable)
         {
+            // What a clock cut is a clock's answer, wherever it is used (a motion
+            // box's earlier round too: review of issue #28, F3).
+            if d.clock_cut.is_some() {
+                limit.note_clock_stop();
+            }
             return Ok((b, d, true));
         }
         let (bounds, detail) = self.compute_bounds(limit, share)?;

@@ -96,9 +96,10 @@ pub struct ServiceConfig {
     pub bounds_cache_entries: usize,
     /// Answers kept for the same request (default [`DEFAULT_ANSWER_CACHE_ENTRIES`] =
     /// 64, least recently used out first; 0 turns it off). Kept only when no clock
-    /// stopped any of the answer's work (so it is the answer every run gives) and
-    /// at most [`MAX_CACHED_ANSWER_BYTES`]; a hit carries `x-gaintune-answer-cache:
-    /// hit`, its body byte for byte the first answer's (timing fields included).
+    /// stopped any of the answer's work (so a fresh run gives the same answer, up to
+    /// its timing fields and `from_cache`) and at most [`MAX_CACHED_ANSWER_BYTES`]
+    /// (64 entries: up to 64 MB); a hit carries `x-gaintune-answer-cache: hit`, its
+    /// body byte for byte the first answer's (timing fields included).
     pub answer_cache_entries: usize,
 }
 
@@ -766,14 +767,20 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
             )
                 .into_response()
         };
-        if let Some(body) = shared.answers.get_if(&key, |_| true) {
+        // A `kind` on a single route is refused by the run, but its hash is the
+        // same request's without it: never answered from, nor kept in, the cache
+        // (review of issue #28, F1).
+        let cacheable = !parsed.names_kind();
+        if cacheable && let Some(body) = shared.answers.get_if(&key, |_| true) {
             return json(body, "hit");
         }
         match execute::run(&parsed, limit) {
             Ok(outcome) => {
                 let body = Bytes::from(outcome.to_json_bytes(&parsed.provenance));
-                let clock_free =
-                    outcome.clock_cut().is_none() && !limit.clock_stopped() && !spent(limit);
+                let clock_free = cacheable
+                    && outcome.clock_cut().is_none()
+                    && !limit.clock_stopped()
+                    && !spent(limit);
                 if clock_free && body.len() <= MAX_CACHED_ANSWER_BYTES {
                     shared.answers.insert(key, body.clone());
                 }

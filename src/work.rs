@@ -229,6 +229,13 @@ impl WorkLimit {
             .load(std::sync::atomic::Ordering::Relaxed)
     }
 
+    /// Records that a clock shaped this request's work (a phase stopped on time, or a
+    /// cached result a clock had cut was used).
+    pub fn note_clock_stop(&self) {
+        self.clock_stopped
+            .store(true, std::sync::atomic::Ordering::Relaxed);
+    }
+
     /// Time left before the request's deadline (None: no deadline).
     pub fn remaining(&self) -> Option<Duration> {
         self.deadline
@@ -288,9 +295,7 @@ impl Phase<'_> {
         }
         let late = self.at.is_some_and(|d| Instant::now() >= d);
         if late {
-            self.limit
-                .clock_stopped
-                .store(true, std::sync::atomic::Ordering::Relaxed);
+            self.limit.note_clock_stop();
         }
         late
     }

@@ -450,9 +450,14 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     // It answers a request with no more time than it had...
     let same =
         WorkLimit::within(std::time::Duration::from_micros(1)).with_bounds_cache(cache.clone());
+    assert!(!same.clock_stopped());
     let (_, again, hit) = other.bounds_cached(&same, 1.0).expect("bounds");
     assert!(hit);
     assert_eq!(again.clock_cut, cut_detail.clock_cut);
+    // Review of issue #28 (F3): using what a clock cut is a clock's answer too, so
+    // the request's answer is not kept for repeats (a motion box's earlier round
+    // would otherwise pass it on with no clock_cut of its own).
+    assert!(same.clock_stopped());
     // ...but one with all the time it needs recomputes, and replaces the entry.
     let unlimited = WorkLimit::none().with_bounds_cache(cache.clone());
     let (_, fresh, hit) = other.bounds_cached(&unlimited, 1.0).expect("bounds");

@@ -939,3 +939,20 @@ async fn the_same_request_again_is_answered_from_the_answer_cache() {
     send(off.clone(), check).await;
     assert_eq!(send(off, check).await.0.as_deref(), Some("miss"));
 }
+
+/// Review of issue #28 (F1): `kind` is not part of a single route's input_sha256
+/// (the route sets it), so a request naming one got its plain twin's cached 200;
+/// it is refused, 422 at `/kind`, whatever the cache holds.
+#[tokio::test]
+async fn a_request_with_kind_on_a_single_route_is_refused_even_after_its_plain_twin_was_cached() {
+    let router = app();
+    let plain = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pd_gravity_compensation", "kp": 60, "kd": 6}, "q_d": [0.1, 0.1]}"#;
+    let (status, _, _) = call(router.clone(), "POST", "/v1/check", plain).await;
+    assert_eq!(status, StatusCode::OK);
+    let (status, _, _) = call(router.clone(), "POST", "/v1/check", plain).await;
+    assert_eq!(status, StatusCode::OK);
+    let with_kind = r#"{"kind": "tune", "robot": {"preset": "pelican"}, "controller": {"law": "pd_gravity_compensation", "kp": 60, "kd": 6}, "q_d": [0.1, 0.1]}"#;
+    let (status, _, v) = call(router.clone(), "POST", "/v1/check", with_kind).await;
+    assert_eq!(status, StatusCode::UNPROCESSABLE_ENTITY, "{v}");
+    assert!(v.to_string().contains("/kind"), "{v}");
+}

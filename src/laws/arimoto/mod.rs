@@ -503,7 +503,7 @@ fn pid_certificate_on_region(
         ));
     }
     report.notes.push(
-        "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0); the bounds are over the motion's box only (bounds_options.domain \"motion\", laws::arimoto::region)"
+        "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0); the bounds are over the motion's box only (bounds_options.domain \"motion\", given or the default for this law from a given q0; laws::arimoto::region)"
             .to_string(),
     );
     report
