@@ -303,6 +303,12 @@ fn the_motion_box_is_the_default_for_the_pid_from_a_given_q0() {
     friction["friction"] = json!({"viscous": [0.5, 0.5]});
     let v = answer(Kind::Check, &friction);
     assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
+    // Review of issue #28 (F5): the answer says why the default stood aside.
+    let notes = v["bounds"]["detail"]["notes"].to_string();
+    assert!(
+        notes.contains("not the motion's box") && notes.contains("friction"),
+        "{notes}"
+    );
 
     let mut pd = pelican_pid("motion", [0.2, 0.1]);
     pd["robot"] = json!({"preset": "pelican"});

@@ -1007,8 +1007,16 @@ fn gravity_tune_problem(
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let motion = motion_domain(&mut c, source.as_ref(), law, raw, friction.as_ref());
-    let resolved = match (motion, &source, &q_d, &q0) {
+    let mut skipped = None;
+    let motion = motion_domain(
+        &mut c,
+        source.as_ref(),
+        law,
+        raw,
+        friction.as_ref(),
+        &mut skipped,
+    );
+    let mut resolved = match (motion, &source, &q_d, &q0) {
         (true, Some(RobotSource::Model(robot)), Some(q_d), Some(q0)) => resolve_motion_start(
             &mut c,
             robot,
@@ -1020,6 +1028,7 @@ fn gravity_tune_problem(
         (true, ..) => None,
         (false, ..) => resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION),
     };
+    note_default_skipped(&mut resolved, skipped);
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
@@ -1251,6 +1260,7 @@ fn motion_domain(
     law: LawName,
     raw: &RawRequest,
     friction: Option<&Friction>,
+    skipped: &mut Option<String>,
 ) -> bool {
     let Some(robot) = source_model(source) else {
         return false;
@@ -1299,8 +1309,27 @@ fn motion_domain(
             c.push(pointer, why);
             true
         }
-        Some(_) => false,
+        Some(why) => {
+            // The default stands aside: say why in the bounds' notes (review of
+            // issue #28, F5: a payload range flipped a request to a full turn
+            // without a word).
+            *skipped = Some(why);
+            false
+        }
         None => true,
+    }
+}
+
+/// The note of a request the motion's box would have served by default (issue #28)
+/// but whose `why` rules it out: its bounds are over a full turn.
+fn note_default_skipped(
+    resolved: &mut Option<(RobotBounds, Option<ModelContext>)>,
+    skipped: Option<String>,
+) {
+    if let (Some(why), Some((_, Some(model)))) = (skipped, resolved.as_mut()) {
+        model.detail.notes.push(format!(
+            "bounds over the full turn, not the motion's box that is the default for pid_gravity_compensation from a given q0: {why}"
+        ));
     }
 }
 
@@ -1562,8 +1591,16 @@ pub fn check_problem_within(
     );
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let motion = motion_domain(&mut c, source.as_ref(), law, raw, friction.as_ref());
-    let resolved = match (motion, &source, &gains, &q_d, &q0) {
+    let mut skipped = None;
+    let motion = motion_domain(
+        &mut c,
+        source.as_ref(),
+        law,
+        raw,
+        friction.as_ref(),
+        &mut skipped,
+    );
+    let mut resolved = match (motion, &source, &gains, &q_d, &q0) {
         (true, Some(RobotSource::Model(robot)), Some(g), Some(Some(q_d)), Some(q0)) => {
             match g.gravity_compensated() {
                 Some(g) => resolve_motion(&mut c, robot, g, q0, q_d, limit, share),
@@ -1573,6 +1610,7 @@ pub fn check_problem_within(
         (true, ..) => None,
         (false, ..) => resolve_robot(&mut c, source, limit, share),
     };
+    note_default_skipped(&mut resolved, skipped);
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
