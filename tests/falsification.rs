@@ -425,4 +425,79 @@ proptest! {
             }
         }
     }
+
+    /// Item 5 of issue #28 for `tune`: random planar 2R arms and tasks, tuned on the
+    /// motion's box (the default from a given q0). A certified tune's gains, run from
+    /// q0 and from the set's farthest starts at rest (all of W(0) on one joint), stay
+    /// inside the box its bounds were proved on, command no more than the torque
+    /// bounded on the set, and close in on the target.
+    #[test]
+    fn motion_tunes_keep_every_run_inside_their_box(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        step in 0.05f64..0.8,
+    ) {
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let tune = answer(
+            gaintune::execute::Kind::Tune,
+            &format!(
+                r#"{{"robot": {robot}, "controller": {{"law": "pid_gravity_compensation"}}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [400, 200], "tuning": {{"max_simulations": 20}}}}"#,
+                q_d[0], q_d[1], q0[0], q0[1]
+            ),
+        );
+        prop_assume!(tune["certified"] == true);
+        prop_assert_eq!(&tune["bounds"]["detail"]["domain_kind"], "motion");
+        let region: Vec<[f64; 2]> = serde_json::from_value(tune["bounds"]["detail"]["domain"].clone())
+            .expect("the box");
+        let torque_bound: Vec<f64> = serde_json::from_value(tune["stability"]["torque_on_set"]["bound"].clone())
+            .expect("the torque on the set");
+        let gains = &tune["gains"];
+        let kp: Vec<f64> = serde_json::from_value(gains["kp"].clone()).expect("kp");
+        let w0 = 0.5 * (0..2).map(|i| kp[i] * (q0[i] - q_d[i]).powi(2)).sum::<f64>();
+        let mut starts = vec![q0];
+        for (i, b) in kp.iter().enumerate() {
+            for sign in [-1.0, 1.0] {
+                let mut s = q_d;
+                s[i] += sign * 0.999 * (2.0 * w0 / b).sqrt();
+                starts.push(s);
+            }
+        }
+        let controller = format!(
+            r#"{{"law": "pid_gravity_compensation", "kp": {}, "kd": {}, "ki": {}}}"#,
+            gains["kp"], gains["kd"], gains["ki"]
+        );
+        for start in starts {
+            let run = format!(
+                r#"{{"robot": {robot}, "controller": {controller}, "q_d": [{}, {}], "q0": [{}, {}], "t_final": 20, "samples": 400}}"#,
+                q_d[0], q_d[1], start[0], start[1]
+            );
+            let r = answer(gaintune::execute::Kind::Simulate, &run);
+            prop_assert!(
+                r["status"] == "settled" || r["status"] == "not_settled",
+                "{}: {}", run, r["status"]
+            );
+            let error = |q: &serde_json::Value| -> f64 {
+                (0..2).map(|i| (q[i].as_f64().unwrap_or(f64::NAN) - q_d[i]).powi(2)).sum::<f64>().sqrt()
+            };
+            let first = ((start[0] - q_d[0]).powi(2) + (start[1] - q_d[1]).powi(2)).sqrt();
+            let last = r["trajectory"]["q"].as_array().and_then(|q| q.last()).cloned().expect("q");
+            prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
+            for q in r["trajectory"]["q"].as_array().expect("q") {
+                for (i, [lo, hi]) in region.iter().enumerate() {
+                    let v = q[i].as_f64().expect("number");
+                    prop_assert!(*lo < v && v < *hi, "{run}: joint {i} at {v} left [{lo}, {hi}]");
+                }
+            }
+            let peaks = r["metrics"]["peak_torque"].as_array().cloned().unwrap_or_default();
+            for u in r["trajectory"]["u"].as_array().expect("u").iter().chain(std::iter::once(&serde_json::Value::Array(peaks))) {
+                for (i, b) in torque_bound.iter().enumerate() {
+                    let Some(v) = u.get(i).and_then(serde_json::Value::as_f64).map(f64::abs) else {
+                        continue;
+                    };
+                    prop_assert!(v <= *b, "{run}: joint {i} commanded {v} N m, above the set's bound {b}");
+                }
+            }
+        }
+    }
 }
