@@ -239,67 +239,34 @@ pub fn tune_gravity_within(
         None
     };
     let mut notes = result.notes.clone();
-    let mut widened: Option<(crate::bounds::RobotBounds, ModelContext)> = None;
-    let on_first_box = chosen.map(|i| result.candidates[i].index);
-    if p.model.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion {
-        let mut order: Vec<usize> = (0..result.candidates.len())
-            .filter(|&i| {
-                let c = &result.candidates[i];
-                c.region_pending && c.meets_simulated_aims(&p.settings)
-            })
-            .collect();
-        order.sort_by(|&a, &b| {
-            result.candidates[a]
-                .index
-                .total_cmp(&result.candidates[b].index)
-                .then(a.cmp(&b))
-        });
-        // Only candidates better than the first box's choice are worth a box.
-        order.retain(|&i| on_first_box.is_none_or(|best| result.candidates[i].index < best));
-        for &i in order.iter().take(MOTION_WIDENINGS) {
-            let gains = &result.candidates[i].gains;
-            let Ok((bounds, model, fits)) = crate::contract::prove_on_motion_box(
-                robot,
-                gains,
-                &p.q0,
-                &p.q_d,
-                limit,
-                crate::contract::BOUNDS_SHARE_BEFORE_SIMULATION,
-            ) else {
-                continue;
-            };
-            if !fits {
-                continue;
-            }
-            let task = Task {
-                bounds: &bounds,
-                model: Some(&model),
-                ..law_task
-            };
-            let mut report =
-                crate::laws::arimoto::tune::controller(p.settings.law, gains).certificate(&task);
-            finish_certificate(&mut report, &task);
-            if report.certified {
-                // The tuner's summary of why nothing was admissible no longer holds.
-                if result.chosen.is_none() {
-                    notes.truncate(result.notes.len().saturating_sub(1));
-                }
-                // The first box's choice, if any, stays a candidate there.
-                notes.push(format!(
-                    "candidate {i}'s sublevel set does not fit the first box: its own box was proved ({}), and it is certified there",
-                    model.detail.domain.iter().map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi))).collect::<Vec<_>>().join(" × ")
-                ));
-                candidates[i].certified = true;
-                candidates[i].margin = Some(crate::laws::arimoto::tune::relative_margin(&report))
-                    .filter(|m| m.is_finite());
-                candidates[i].admissible = true;
-                candidates[i].meets_aims = true;
-                full[i] = report;
-                chosen = Some(i);
-                widened = Some((bounds, model));
-                break;
-            }
-        }
+    // The motion's box (issue #28): the gains were shaped and certified on a first
+    // box; when a better candidate's only failing condition is its fit there, it may
+    // be certified on a box of its own.
+    let widened = if p.model.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion {
+        widen_on_motion_box(p, &result, chosen, &law_task, limit)
+    } else {
+        None
+    };
+    let widened = widened.map(|(i, bounds, model, report)| {
+        notes.push(format!(
+            "candidate {i}'s sublevel set does not fit the first box: its own box was proved ({}), and it is certified there",
+            model.detail.domain.iter().map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi))).collect::<Vec<_>>().join(" × ")
+        ));
+        // The first box's choice, if any, stays a candidate there.
+        candidates[i].certified = true;
+        candidates[i].margin =
+            Some(crate::laws::arimoto::tune::relative_margin(&report)).filter(|m| m.is_finite());
+        candidates[i].admissible = true;
+        candidates[i].meets_aims = true;
+        full[i] = report;
+        chosen = Some(i);
+        (bounds, model)
+    });
+    // Why nothing was admissible, unless a box of its own certified a candidate.
+    if chosen.is_none()
+        && let Some(summary) = &result.failure_summary
+    {
+        notes.push(summary.clone());
     }
     let proposed = proposed.filter(|_| chosen.is_none());
     if p.model.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion
@@ -416,6 +383,67 @@ pub fn tune_gravity_within(
         },
         notes,
     }
+}
+
+/// For a `"motion"` tune (issue #28; `laws::arimoto::region`, "Tuning on the
+/// motion's box"): of the candidates better than the first box's choice `chosen`
+/// (by index) that meet every simulated aim and fail only the sublevel set's fit
+/// there (`region_pending`), the best [`MOTION_WIDENINGS`] each get the box
+/// `prove_on_motion_box` settles on for their gains; the first certified there is
+/// returned with that box's bounds, model context and full certificate.
+fn widen_on_motion_box(
+    p: &crate::problem::GravityTuneProblem,
+    result: &crate::laws::arimoto::tune::GravityTuneResult,
+    chosen: Option<usize>,
+    law_task: &Task<'_>,
+    limit: &WorkLimit,
+) -> Option<(
+    usize,
+    crate::bounds::RobotBounds,
+    ModelContext,
+    StabilityReport,
+)> {
+    let on_first_box = chosen.map(|i| result.candidates[i].index);
+    let mut order: Vec<usize> = (0..result.candidates.len())
+        .filter(|&i| {
+            let c = &result.candidates[i];
+            c.region_pending
+                && c.meets_simulated_aims(&p.settings)
+                && on_first_box.is_none_or(|best| c.index < best)
+        })
+        .collect();
+    order.sort_by(|&a, &b| {
+        result.candidates[a]
+            .index
+            .total_cmp(&result.candidates[b].index)
+            .then(a.cmp(&b))
+    });
+    order.into_iter().take(MOTION_WIDENINGS).find_map(|i| {
+        let gains = &result.candidates[i].gains;
+        let (bounds, model, fits) = crate::contract::prove_on_motion_box(
+            &p.model.robot,
+            gains,
+            &p.q0,
+            &p.q_d,
+            limit,
+            crate::contract::BOUNDS_SHARE_BEFORE_SIMULATION,
+        )
+        .ok()?;
+        if !fits {
+            return None;
+        }
+        let task = Task {
+            bounds: &bounds,
+            model: Some(&model),
+            ..*law_task
+        };
+        let mut report =
+            crate::laws::arimoto::tune::controller(p.settings.law, gains).certificate(&task);
+        finish_certificate(&mut report, &task);
+        report
+            .certified
+            .then(|| (i, bounds.clone(), model.clone(), report))
+    })
 }
 
 /// How many of a `"motion"` tune's best candidates get a box of their own when none

@@ -62,6 +62,15 @@ pub fn spread(diagonal: &[f64]) -> Option<f64> {
     (lo > 0.0).then(|| max_entry(diagonal) / lo)
 }
 
+/// ‖a − b‖₂, e.g. the step ‖q0 − q_d‖ of a motion (rad).
+pub fn distance(a: &[f64], b: &[f64]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y) * (x - y))
+        .sum::<f64>()
+        .sqrt()
+}
+
 /// maxᵢ torqueᵢ/u_max,i: the fraction of a torque limit that the worst joint uses
 /// (0 for no joints), the rhs of every torque condition.
 pub fn limit_fraction(torque: &[f64], u_max: &[f64]) -> f64 {

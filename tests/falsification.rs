@@ -250,6 +250,99 @@ proptest! {
     }
 }
 
+/// Issue #28: the certified start q0 and the sublevel set's farthest starts at rest,
+/// all of W(0) = ½Σbⱼe₀ⱼ² on one joint: q_d ± 0.999·√(2W(0)/bᵢ) on joint i (at rest
+/// with a zero integral W = ½Σbⱼeⱼ², so each is inside the set; states with velocity
+/// or an integral reach up to √(2W(0)/dᵢ), which `simulate` cannot start from: a
+/// review probed those with its own integrator).
+fn farthest_rest_starts(q0: &[f64], q_d: &[f64], kp: &[f64]) -> Vec<Vec<f64>> {
+    let w0 = 0.5
+        * kp.iter()
+            .zip(q0.iter().zip(q_d))
+            .map(|(b, (a, d))| b * (a - d).powi(2))
+            .sum::<f64>();
+    let mut starts = vec![q0.to_vec()];
+    for (i, b) in kp.iter().enumerate() {
+        for sign in [-1.0, 1.0] {
+            let mut s = q_d.to_vec();
+            s[i] += sign * 0.999 * (2.0 * w0 / b).sqrt();
+            starts.push(s);
+        }
+    }
+    starts
+}
+
+/// Issue #28: the runs of a motion certificate's gains (`controller`, the request's
+/// `"controller": {..}` part) from `starts`, all inside its sublevel set, for 20 s:
+/// each stays inside the box the bounds were proved on (`region`), commands no more
+/// than the torque bounded on the set (item 2; the samples and the dense-output
+/// peak), and closes in on the target. Convergence is the paper's LaSalle argument,
+/// unchanged; what the region adds is the box. A slow integral mode (K_P/K_I of
+/// minutes on a light arm) may still be closing in at 20 s: it must not have
+/// diverged, and it must be nearer the target than it started.
+fn runs_stay_in_the_set(
+    robot: &str,
+    controller: &str,
+    q_d: &[f64],
+    starts: &[Vec<f64>],
+    region: &[[f64; 2]],
+    torque_bound: &[f64],
+) -> Result<(), TestCaseError> {
+    let list = |q: &[f64]| serde_json::to_string(q).expect("numbers");
+    let distance = |q: &[f64]| -> f64 {
+        q.iter()
+            .zip(q_d)
+            .map(|(a, b)| (a - b).powi(2))
+            .sum::<f64>()
+            .sqrt()
+    };
+    for start in starts {
+        let run = format!(
+            r#"{{"robot": {robot}, {controller}, "q_d": {}, "q0": {}, "t_final": 20, "samples": 400}}"#,
+            list(q_d),
+            list(start)
+        );
+        let r = answer(gaintune::execute::Kind::Simulate, &run);
+        prop_assert!(
+            r["status"] == "settled" || r["status"] == "not_settled",
+            "{}: {}",
+            run,
+            r["status"]
+        );
+        let samples: Vec<Vec<f64>> =
+            serde_json::from_value(r["trajectory"]["q"].clone()).expect("q");
+        let last = samples.last().expect("a sample");
+        let first = distance(start);
+        prop_assert!(
+            distance(last) < first,
+            "{run}: from {first} to {}",
+            distance(last)
+        );
+        for q in &samples {
+            for (i, [lo, hi]) in region.iter().enumerate() {
+                prop_assert!(
+                    *lo < q[i] && q[i] < *hi,
+                    "{run}: joint {i} at {} left the box [{lo}, {hi}] the bounds hold on",
+                    q[i]
+                );
+            }
+        }
+        let mut torques: Vec<Vec<f64>> =
+            serde_json::from_value(r["trajectory"]["u"].clone()).expect("u");
+        torques.push(serde_json::from_value(r["metrics"]["peak_torque"].clone()).expect("peaks"));
+        for u in &torques {
+            for (i, b) in torque_bound.iter().enumerate() {
+                let v = u[i].abs();
+                prop_assert!(
+                    v <= *b,
+                    "{run}: joint {i} commanded {v} N m, above the set's bound {b}"
+                );
+            }
+        }
+    }
+    Ok(())
+}
+
 fn answer(kind: gaintune::execute::Kind, request: &str) -> serde_json::Value {
     common::answer(kind, &serde_json::from_str(request).expect("JSON"))
 }
@@ -290,57 +383,8 @@ proptest! {
             .expect("the torque on the set");
         let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
             .expect("the box");
-        let w0 = 0.5 * kp * ((q0[0] - q_d[0]).powi(2) + (q0[1] - q_d[1]).powi(2));
-        let reach = 0.999 * (2.0 * w0 / kp).sqrt();
-        let mut starts = vec![q0];
-        for i in 0..2 {
-            for sign in [-1.0, 1.0] {
-                let mut s = q_d;
-                s[i] += sign * reach;
-                starts.push(s);
-            }
-        }
-        for start in starts {
-            let run = format!(
-                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "t_final": 20, "samples": 400}}"#,
-                q_d[0], q_d[1], start[0], start[1]
-            );
-            let r = answer(gaintune::execute::Kind::Simulate, &run);
-            // Convergence is the paper's LaSalle argument, unchanged; what the region
-            // adds is the box. A slow integral mode (K_P/K_I of minutes on a light
-            // arm) may still be closing in at 20 s: it must not have diverged, and it
-            // must be nearer the target than it started.
-            prop_assert!(
-                r["status"] == "settled" || r["status"] == "not_settled",
-                "{}: {}", run, r["status"]
-            );
-            let last = r["trajectory"]["q"].as_array().and_then(|q| q.last()).cloned().expect("q");
-            let error = |q: &serde_json::Value| -> f64 {
-                (0..2).map(|i| (q[i].as_f64().unwrap_or(f64::NAN) - q_d[i]).powi(2)).sum::<f64>().sqrt()
-            };
-            let first = ((start[0] - q_d[0]).powi(2) + (start[1] - q_d[1]).powi(2)).sqrt();
-            prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
-            // Item 2: every commanded torque of a run inside the set (the samples and
-            // the dense-output peak) is within the bound proved on the set.
-            let peaks = r["metrics"]["peak_torque"].as_array().cloned().unwrap_or_default();
-            for u in r["trajectory"]["u"].as_array().expect("u").iter().chain(std::iter::once(&serde_json::Value::Array(peaks))) {
-                for (i, b) in torque_bound.iter().enumerate() {
-                    let Some(v) = u.get(i).and_then(serde_json::Value::as_f64).map(f64::abs) else {
-                        continue;
-                    };
-                    prop_assert!(v <= *b, "{run}: joint {i} commanded {v} N m, above the set's bound {b}");
-                }
-            }
-            for q in r["trajectory"]["q"].as_array().expect("q") {
-                for (i, [lo, hi]) in region.iter().enumerate() {
-                    let v = q[i].as_f64().expect("number");
-                    prop_assert!(
-                        *lo < v && v < *hi,
-                        "{run}: joint {i} at {v} left the box [{lo}, {hi}] the bounds hold on"
-                    );
-                }
-            }
-        }
+        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
+        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
     }
 
     /// Item 5 of issue #28 on three joints: Arimoto–Miyazaki's own 3-DOF arm
@@ -382,48 +426,8 @@ proptest! {
             .expect("the box");
         let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
             .expect("the torque on the set");
-        let w0 = 0.5 * kp * (0..3).map(|i| (q0[i] - q_d[i]).powi(2)).sum::<f64>();
-        let reach = 0.999 * (2.0 * w0 / kp).sqrt();
-        let mut starts = vec![q0.clone()];
-        for i in 0..3 {
-            for sign in [-1.0, 1.0] {
-                let mut s = q_d.to_vec();
-                s[i] += sign * reach;
-                starts.push(s);
-            }
-        }
-        for start in starts {
-            let run = format!(
-                r#"{{"robot": {robot}, {gains}, "q_d": {}, "q0": {}, "t_final": 20, "samples": 400}}"#,
-                list(&q_d), list(&start)
-            );
-            let r = answer(gaintune::execute::Kind::Simulate, &run);
-            prop_assert!(
-                r["status"] == "settled" || r["status"] == "not_settled",
-                "{}: {}", run, r["status"]
-            );
-            let error = |q: &serde_json::Value| -> f64 {
-                (0..3).map(|i| (q[i].as_f64().unwrap_or(f64::NAN) - q_d[i]).powi(2)).sum::<f64>().sqrt()
-            };
-            let first = (0..3).map(|i| (start[i] - q_d[i]).powi(2)).sum::<f64>().sqrt();
-            let last = r["trajectory"]["q"].as_array().and_then(|q| q.last()).cloned().expect("q");
-            prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
-            for q in r["trajectory"]["q"].as_array().expect("q") {
-                for (i, [lo, hi]) in region.iter().enumerate() {
-                    let v = q[i].as_f64().expect("number");
-                    prop_assert!(*lo < v && v < *hi, "{run}: joint {i} at {v} left [{lo}, {hi}]");
-                }
-            }
-            let peaks = r["metrics"]["peak_torque"].as_array().cloned().unwrap_or_default();
-            for u in r["trajectory"]["u"].as_array().expect("u").iter().chain(std::iter::once(&serde_json::Value::Array(peaks))) {
-                for (i, b) in torque_bound.iter().enumerate() {
-                    let Some(v) = u.get(i).and_then(serde_json::Value::as_f64).map(f64::abs) else {
-                        continue;
-                    };
-                    prop_assert!(v <= *b, "{run}: joint {i} commanded {v} N m, above the set's bound {b}");
-                }
-            }
-        }
+        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp, kp]);
+        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
     }
 
     /// Item 5 of issue #28 for `tune`: random planar 2R arms and tasks, tuned on the
@@ -454,50 +458,11 @@ proptest! {
             .expect("the torque on the set");
         let gains = &tune["gains"];
         let kp: Vec<f64> = serde_json::from_value(gains["kp"].clone()).expect("kp");
-        let w0 = 0.5 * (0..2).map(|i| kp[i] * (q0[i] - q_d[i]).powi(2)).sum::<f64>();
-        let mut starts = vec![q0];
-        for (i, b) in kp.iter().enumerate() {
-            for sign in [-1.0, 1.0] {
-                let mut s = q_d;
-                s[i] += sign * 0.999 * (2.0 * w0 / b).sqrt();
-                starts.push(s);
-            }
-        }
         let controller = format!(
-            r#"{{"law": "pid_gravity_compensation", "kp": {}, "kd": {}, "ki": {}}}"#,
+            r#""controller": {{"law": "pid_gravity_compensation", "kp": {}, "kd": {}, "ki": {}}}"#,
             gains["kp"], gains["kd"], gains["ki"]
         );
-        for start in starts {
-            let run = format!(
-                r#"{{"robot": {robot}, "controller": {controller}, "q_d": [{}, {}], "q0": [{}, {}], "t_final": 20, "samples": 400}}"#,
-                q_d[0], q_d[1], start[0], start[1]
-            );
-            let r = answer(gaintune::execute::Kind::Simulate, &run);
-            prop_assert!(
-                r["status"] == "settled" || r["status"] == "not_settled",
-                "{}: {}", run, r["status"]
-            );
-            let error = |q: &serde_json::Value| -> f64 {
-                (0..2).map(|i| (q[i].as_f64().unwrap_or(f64::NAN) - q_d[i]).powi(2)).sum::<f64>().sqrt()
-            };
-            let first = ((start[0] - q_d[0]).powi(2) + (start[1] - q_d[1]).powi(2)).sqrt();
-            let last = r["trajectory"]["q"].as_array().and_then(|q| q.last()).cloned().expect("q");
-            prop_assert!(error(&last) < first, "{run}: from {first} to {}", error(&last));
-            for q in r["trajectory"]["q"].as_array().expect("q") {
-                for (i, [lo, hi]) in region.iter().enumerate() {
-                    let v = q[i].as_f64().expect("number");
-                    prop_assert!(*lo < v && v < *hi, "{run}: joint {i} at {v} left [{lo}, {hi}]");
-                }
-            }
-            let peaks = r["metrics"]["peak_torque"].as_array().cloned().unwrap_or_default();
-            for u in r["trajectory"]["u"].as_array().expect("u").iter().chain(std::iter::once(&serde_json::Value::Array(peaks))) {
-                for (i, b) in torque_bound.iter().enumerate() {
-                    let Some(v) = u.get(i).and_then(serde_json::Value::as_f64).map(f64::abs) else {
-                        continue;
-                    };
-                    prop_assert!(v <= *b, "{run}: joint {i} commanded {v} N m, above the set's bound {b}");
-                }
-            }
-        }
+        let starts = farthest_rest_starts(&q0, &q_d, &kp);
+        runs_stay_in_the_set(&robot, &controller, &q_d, &starts, &region, &torque_bound)?;
     }
 }

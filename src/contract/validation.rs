@@ -1007,28 +1007,16 @@ fn gravity_tune_problem(
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let mut skipped = None;
-    let motion = motion_domain(
+    let resolved = resolve_by_domain(
         &mut c,
-        source.as_ref(),
-        law,
-        raw,
-        friction.as_ref(),
-        &mut skipped,
+        source,
+        (law, raw, friction.as_ref()),
+        (limit, BOUNDS_SHARE_BEFORE_SIMULATION),
+        |c, robot| {
+            let (q0, q_d) = (q0.as_deref()?, q_d.as_deref()?);
+            resolve_motion_start(c, robot, q0, q_d, limit, BOUNDS_SHARE_BEFORE_SIMULATION)
+        },
     );
-    let mut resolved = match (motion, &source, &q_d, &q0) {
-        (true, Some(RobotSource::Model(robot)), Some(q_d), Some(q0)) => resolve_motion_start(
-            &mut c,
-            robot,
-            q0,
-            q_d,
-            limit,
-            BOUNDS_SHARE_BEFORE_SIMULATION,
-        ),
-        (true, ..) => None,
-        (false, ..) => resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION),
-    };
-    note_default_skipped(&mut resolved, skipped);
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {
@@ -1248,22 +1236,35 @@ pub fn check_problem(raw: &RawRequest) -> Result<CheckProblem, InvalidInput> {
     check_problem_within(raw, &WorkLimit::none(), 1.0)
 }
 
-/// For a `check`: whether the request asks for `bounds_options.domain: "motion"`
-/// (issue #28), and if so, whether this version certifies it for the request: a `check` of
-/// `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
-/// compensation (no disturbance, friction, motors or payload range), the case
-/// `laws::arimoto::region` proves. Anything else is refused at the domain's pointer
-/// with what to use instead.
+/// Where a `check` or a gravity-compensated `tune` proves its bounds (issue #28).
+enum Domain {
+    /// On the motion's box ([`resolve_motion`], [`resolve_motion_start`]); also when
+    /// a `"motion"` asked for was refused (the error is pushed, nothing resolves).
+    MotionBox,
+    /// On the robot's own domain, with why the default box stood aside, if it did.
+    Own { default_skipped: Option<String> },
+}
+
+/// For a `check` or `tune`: whether the request asks for `bounds_options.domain:
+/// "motion"` (issue #28) or gets it by default (`pid_gravity_compensation` from a
+/// given q0 without a domain), and whether this version certifies it for the
+/// request: `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
+/// compensation (no disturbance, friction, motors or payload range), revolute
+/// joints, the case `laws::arimoto::region` proves. An explicit `"motion"` anywhere
+/// else is refused at the domain's pointer with what to use instead; the default
+/// stands aside with the same reason.
 fn motion_domain(
     c: &mut Checker,
     source: Option<&RobotSource>,
     law: LawName,
     raw: &RawRequest,
     friction: Option<&Friction>,
-    skipped: &mut Option<String>,
-) -> bool {
+) -> Domain {
+    let own = Domain::Own {
+        default_skipped: None,
+    };
     let Some(robot) = source_model(source) else {
-        return false;
+        return own;
     };
     let asked = robot.settings.domain == crate::model::bounds::BoundsDomain::Motion;
     // Without a domain, the PID from a given q0 is proved on its motion's box where
@@ -1273,7 +1274,7 @@ fn motion_domain(
         && raw.q0.is_some()
         && matches!(source, Some(RobotSource::Model(_)));
     if !asked && !by_default {
-        return false;
+        return own;
     }
     let pointer = "/robot/bounds_options/domain";
     let why = if law != LawName::PidGravityCompensation {
@@ -1307,29 +1308,44 @@ fn motion_domain(
     match why {
         Some(why) if asked => {
             c.push(pointer, why);
-            true
+            Domain::MotionBox
         }
-        Some(why) => {
-            // The default stands aside: say why in the bounds' notes (review of
-            // issue #28, F5: a payload range flipped a request to a full turn
-            // without a word).
-            *skipped = Some(why);
-            false
-        }
-        None => true,
+        Some(why) => Domain::Own {
+            default_skipped: Some(why),
+        },
+        None => Domain::MotionBox,
     }
 }
 
-/// The note of a request the motion's box would have served by default (issue #28)
-/// but whose `why` rules it out: its bounds are over a full turn.
-fn note_default_skipped(
-    resolved: &mut Option<(RobotBounds, Option<ModelContext>)>,
-    skipped: Option<String>,
-) {
-    if let (Some(why), Some((_, Some(model)))) = (skipped, resolved.as_mut()) {
-        model.detail.notes.push(format!(
-            "bounds over the full turn, not the motion's box that is the default for pid_gravity_compensation from a given q0: {why}"
-        ));
+/// The bounds of a `check` or gravity-compensated `tune` where [`motion_domain`]
+/// puts them: on the motion's box by `on_box` (given the model robot), else over the
+/// robot's own domain ([`resolve_robot`]), whose notes then say why the default box
+/// stood aside (review of issue #28, F5: a payload range flipped a request to a full
+/// turn without a word).
+fn resolve_by_domain(
+    c: &mut Checker,
+    source: Option<RobotSource>,
+    (law, raw, friction): (LawName, &RawRequest, Option<&Friction>),
+    (limit, share): (&WorkLimit, f64),
+    on_box: impl FnOnce(
+        &mut Checker,
+        &crate::robot::ModelRobot,
+    ) -> Option<(RobotBounds, Option<ModelContext>)>,
+) -> Option<(RobotBounds, Option<ModelContext>)> {
+    match motion_domain(c, source.as_ref(), law, raw, friction) {
+        Domain::MotionBox => match &source {
+            Some(RobotSource::Model(robot)) => on_box(c, robot),
+            _ => None,
+        },
+        Domain::Own { default_skipped } => {
+            let mut resolved = resolve_robot(c, source, limit, share);
+            if let (Some(why), Some((_, Some(model)))) = (default_skipped, resolved.as_mut()) {
+                model.detail.notes.push(format!(
+                    "bounds over the full turn, not the motion's box that is the default for pid_gravity_compensation from a given q0: {why}"
+                ));
+            }
+            resolved
+        }
     }
 }
 
@@ -1452,13 +1468,7 @@ fn resolve_motion_start(
     if !c.is_clean() {
         return None;
     }
-    let step = q0
-        .iter()
-        .zip(q_d)
-        .map(|(a, b)| (a - b) * (a - b))
-        .sum::<f64>()
-        .sqrt();
-    let half = (2.0 * step).max(0.5);
+    let half = (2.0 * crate::gains::distance(q0, q_d)).max(0.5);
     let region = crate::laws::arimoto::region::box_around(q_d, &vec![half; q_d.len()]);
     let on = robot.on_region(&region);
     match on.bounds_cached(limit, share) {
@@ -1591,26 +1601,17 @@ pub fn check_problem_within(
     );
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
-    let mut skipped = None;
-    let motion = motion_domain(
+    let resolved = resolve_by_domain(
         &mut c,
-        source.as_ref(),
-        law,
-        raw,
-        friction.as_ref(),
-        &mut skipped,
+        source,
+        (law, raw, friction.as_ref()),
+        (limit, share),
+        |c, robot| {
+            let g = gains.as_ref()?.gravity_compensated()?;
+            let (q0, q_d) = (q0.as_deref()?, q_d.as_ref()?.as_deref()?);
+            resolve_motion(c, robot, g, q0, q_d, limit, share)
+        },
     );
-    let mut resolved = match (motion, &source, &gains, &q_d, &q0) {
-        (true, Some(RobotSource::Model(robot)), Some(g), Some(Some(q_d)), Some(q0)) => {
-            match g.gravity_compensated() {
-                Some(g) => resolve_motion(&mut c, robot, g, q0, q_d, limit, share),
-                None => None,
-            }
-        }
-        (true, ..) => None,
-        (false, ..) => resolve_robot(&mut c, source, limit, share),
-    };
-    note_default_skipped(&mut resolved, skipped);
     let resolved =
         with_reflected_inertia(&mut c, resolved, motors.as_ref().and_then(Option::as_ref));
     let problem = (|| {

@@ -390,12 +390,7 @@ pub fn pid_certificate(
                 format!("not certified: the PID theorem is local; give q_d (and q0, default 0) to have the start checked against the region ‖q0 − q_d‖ < {radius:.6} rad"),
             ),
             Some(q_d) => {
-                let step = q0
-                    .iter()
-                    .zip(q_d)
-                    .map(|(a, b)| (a - b) * (a - b))
-                    .sum::<f64>()
-                    .sqrt();
+                let step = crate::gains::distance(q0, q_d);
                 report.push_condition(Condition::greater(
                     "arimoto.initial_state_in_domain",
                     "Arimoto–Miyazaki, Ω₀ ⊂ Ω of (28): the start lies in a sublevel set of W (29) inside ‖θ − θ₀‖ < π",

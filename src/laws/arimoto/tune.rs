@@ -191,6 +191,10 @@ pub struct GravityTuneResult {
     /// 64 interior points, every plant), N m: sampled, not a bound.
     pub gravity_torque_max: Vec<f64>,
     pub notes: Vec<String>,
+    /// When none is admissible: the closest candidate and what it misses, in the
+    /// aims' units (the caller adds it to its notes unless something else, a motion
+    /// box of a candidate's own, certifies one).
+    pub failure_summary: Option<String>,
 }
 
 /// The certificate's smallest relative margin: minᵢ marginᵢ / max(|rhsᵢ|, |lhsᵢ|)
@@ -302,10 +306,7 @@ fn shape(
         .unwrap_or(f64::INFINITY);
     let grow = 1.0 + design_margin;
     // 2. The region of attraction: λ_M{B} within a factor of λ_m{B}.
-    let step: f64 = (0..n)
-        .map(|i| (task.q_d[i] - task.q0[i]).powi(2))
-        .sum::<f64>()
-        .sqrt();
+    let step = crate::gains::distance(task.q_d, task.q0);
     if step > 0.0 {
         let spread = 0.5 * (std::f64::consts::PI / (grow * step)).powi(2);
         let ceiling = min_entry(&kp) * spread.max(1.0);
@@ -558,6 +559,7 @@ pub fn tune(
         bandwidth_caps: caps.clone(),
         gravity_torque_max: gravity.clone(),
         notes,
+        failure_summary: None,
     };
     if blocked || inertia.iter().any(|m| !(m.is_finite() && *m > 0.0)) {
         return result;
@@ -709,9 +711,7 @@ pub fn tune(
     result.chosen = least_index(&result.candidates, |_, c| c.admissible);
     if result.chosen.is_none() {
         result.proposed = least_index(&result.candidates, |_, c| c.meets_aims);
-        result
-            .notes
-            .push(summarise_failure(&result.candidates, settings, task));
+        result.failure_summary = Some(summarise_failure(&result.candidates, settings, task));
     }
     result
 }
