@@ -7,9 +7,11 @@
 # joint's settling, λ_max / k_c / k_g / k_m and each one's ratio to the best state
 # the search found in its domain (value / estimate).
 # Usage: cargo build --release && benches/motion_tune.sh [arm ...]
+# Environment: GAINTUNE_BIN (default target/release/gaintune) to time another build,
+# DOMAINS (default "motion full_turn"), RUNS (default "cold repeat").
 set -euo pipefail
 cd "$(dirname "$0")/.."
-bin=target/release/gaintune
+bin=${GAINTUNE_BIN:-target/release/gaintune}
 tmp=$(mktemp -d)
 trap 'rm -rf "$tmp"' EXIT
 corpus=tests/fixtures/urdf_corpus/example-robot-data
@@ -32,10 +34,10 @@ for arm in ${arms[@]}; do
     *) echo "unknown arm $arm" >&2; exit 2 ;;
   esac
   qd=$(python3 -c "import json; print(json.dumps([q + 0.3 for q in json.loads('$q0')]))")
-  for domain in motion full_turn; do
+  for domain in ${DOMAINS:-motion full_turn}; do
     f=$tmp/$arm-$domain.json
     echo "{\"robot\": {\"bounds_options\": {\"domain\": \"$domain\"}}, \"controller\": {\"law\": \"pid_gravity_compensation\"}, \"q0\": $q0, \"q_d\": $qd, \"u_max\": $u, \"tuning\": {\"settle_within\": 3, \"max_overshoot\": 0.05}$extra}" > "$f"
-    for run in cold repeat; do
+    for run in ${RUNS:-cold repeat}; do
       args=(tune --urdf "$urdf")
       [ -n "$tip" ] && args+=(--tip "$tip")
       start=$(date +%s.%N)

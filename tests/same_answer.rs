@@ -231,3 +231,36 @@ fn a_chosen_candidates_settling_time_is_its_verifications() {
     );
     assert!(verified <= 3.0, "{verified}");
 }
+
+/// The tuner assesses its grid and its margin sweep in parallel (rayon) and pushes
+/// the candidates in grid order: the answer on one thread and on two is the same,
+/// byte for byte (timing aside), candidates, costs and choice included.
+#[test]
+fn the_tuners_parallel_grid_gives_the_answer_of_one_thread() {
+    let request = serde_json::json!({
+        "robot": {"preset": "planar_2r",
+                  "params": {"l1": 0.5, "l2": 0.5, "lc1": 0.25, "lc2": 0.4, "m1": 3, "m2": 5,
+                             "I1": 0.05, "I2": 0.02, "angle_zero": "horizontal"}},
+        "controller": {"law": "pid_gravity_compensation"},
+        "u_max": [300, 100], "q0": [0.958, 1.092], "q_d": [0.825, 2.065]
+    });
+    let on = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .expect("a pool");
+        let mut v = pool.install(|| answer(Kind::Tune, &request));
+        v["bounds"]["detail"]["elapsed_s"] = serde_json::Value::Null;
+        v["verification"]["integrator"]["wall_time_s"] = serde_json::Value::Null;
+        for p in v["payload_verifications"].as_array_mut().into_iter().flatten() {
+            p["integrator"]["wall_time_s"] = serde_json::Value::Null;
+        }
+        v
+    };
+    let (one, two) = (on(1), on(2));
+    assert!(
+        one["tuning"]["candidates"].as_array().map_or(0, Vec::len) > 15,
+        "the grid and more: {one}"
+    );
+    assert_eq!(one, two);
+}

@@ -205,10 +205,32 @@ pub fn rnea(model: &Model, q: &[f64], qd: &[f64], qdd: &[f64]) -> DVector<f64> {
     rnea_impl(model, q, qd, qdd, true)
 }
 
-/// The gravity torque g(q) = ∂U/∂q.
+/// The gravity torque g(q) = ∂U/∂q: the RNEA at q̇ = q̈ = 0 with the terms that are
+/// exactly zero there left out (the body velocities, their cross products, S q̈),
+/// so the same f64 as `rnea(model, q, 0, 0)` up to the sign of a zero, at about
+/// half its cost. (It is the controller's ĝ, evaluated at every step of every
+/// simulation of a gravity-compensated law.)
 pub fn gravity_torque(model: &Model, q: &[f64]) -> DVector<f64> {
-    let z = vec![0.0; model.dof()];
-    rnea_impl(model, q, &z, &z, true)
+    let n = model.dof();
+    let a0 = base_acceleration::<f64>(model, true);
+    let mut links: Vec<(Transform<f64>, Motion<f64>, Force<f64>)> = Vec::with_capacity(n);
+    for (i, j) in model.joints.iter().enumerate() {
+        let xi = joint_transform(j, q[i]);
+        let ap = j.parent.map_or(a0, |p| links[p].1);
+        let ai = xi.motion(&ap);
+        links.push((xi, ai, inertia_times(&j.body, &ai)));
+    }
+    let mut tau = DVector::zeros(n);
+    for i in (0..n).rev() {
+        let j = &model.joints[i];
+        let (xi, _, fi) = links[i];
+        tau[i] = motion_subspace::<f64>(j).dot(&fi);
+        if let Some(p) = j.parent {
+            let fp = xi.force_to_parent(&fi);
+            links[p].2 = links[p].2.add(&fp);
+        }
+    }
+    tau
 }
 
 /// C(q, q̇)q̇: Coriolis and centrifugal torques.

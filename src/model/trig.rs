@@ -79,6 +79,11 @@ pub(crate) struct TrigPoly {
     /// times a bound of |Π φ| at the end ([`TrigPoly::enclose_all`]).
     mid: Vec<f64>,
     rad: f64,
+    /// Σ_α |m_α| and Σ_α |c_α − m_α| (unrounded, in coefficient order): the terms
+    /// of [`TrigPoly::point_all`]'s bound on its f64 value, fixed with the
+    /// coefficients so that a point costs only the contractions.
+    abs_sum: f64,
+    rad_sum: f64,
 }
 
 /// The basis (1, cos θ, sin θ, cos 2θ, …) of degree `degree` or its `order`-th
@@ -119,28 +124,110 @@ pub(crate) fn basis_f64(c: f64, order: usize) -> Vec<f64> {
     }
 }
 
-/// Contracts the last axis (of width `w`) of a row-major tensor with `phi`.
+/// Contracts the last axis (of width `w`) of a row-major tensor with `phi`:
+/// [`dot_enclosure`] per row, with the product's ends picked by sign instead of as
+/// the min and max of four corners (see [`dot_enclosure_by_sign`]).
 fn contract(cur: &[Interval], w: usize, phi: &[Interval]) -> Vec<Interval> {
-    cur.chunks(w).map(|c| dot_enclosure(c, phi)).collect()
+    let signs: Vec<Sign> = phi.iter().map(Sign::of).collect();
+    cur.chunks(w)
+        .map(|c| dot_enclosure_by_sign(c, phi, &signs))
+        .collect()
+}
+
+/// The sign of a basis enclosure, fixed for a whole contraction.
+#[derive(Clone, Copy)]
+enum Sign {
+    NonNegative,
+    NonPositive,
+    Mixed,
+}
+
+impl Sign {
+    fn of(p: &Interval) -> Self {
+        if p.lo >= 0.0 {
+            Self::NonNegative
+        } else if p.hi <= 0.0 {
+            Self::NonPositive
+        } else {
+            Self::Mixed
+        }
+    }
+}
+
+/// [`dot_enclosure`], bit for bit, at half the cost: when φ's sign is known, each
+/// end of x·φ is one corner, chosen by the sign of one end of x (φ ≥ 0: the low end
+/// is x.lo·φ.lo if x.lo ≥ 0, else x.lo·φ.hi; the high end x.hi·φ.hi if x.hi ≥ 0,
+/// else x.hi·φ.lo; φ ≤ 0 mirrored). Rounding to nearest is monotone, so the
+/// computed corner that is exactly the least (greatest) is also the least
+/// (greatest) computed corner: the same f64 as the min (max) of the four, up to
+/// the sign of a zero, which cannot change a sum that starts at +0 and the
+/// magnitudes. A row whose sums are not finite (an infinite or NaN input) is
+/// redone by [`dot_enclosure`], whose min/max treat NaN corners as documented there.
+#[inline]
+fn dot_enclosure_by_sign(a: &[Interval], phi: &[Interval], signs: &[Sign]) -> Interval {
+    let (mut lo, mut hi, mut mag) = (0.0_f64, 0.0_f64, 0.0_f64);
+    for ((x, p), s) in a.iter().zip(phi).zip(signs) {
+        let (l, h) = match s {
+            Sign::NonNegative => (
+                x.lo * if x.lo >= 0.0 { p.lo } else { p.hi },
+                x.hi * if x.hi >= 0.0 { p.hi } else { p.lo },
+            ),
+            Sign::NonPositive => (
+                x.hi * if x.hi >= 0.0 { p.lo } else { p.hi },
+                x.lo * if x.lo >= 0.0 { p.hi } else { p.lo },
+            ),
+            Sign::Mixed => {
+                let (c1, c2, c3, c4) = (x.lo * p.lo, x.lo * p.hi, x.hi * p.lo, x.hi * p.hi);
+                (c1.min(c2).min(c3.min(c4)), c1.max(c2).max(c3.max(c4)))
+            }
+        };
+        lo += l;
+        hi += h;
+        mag += l.abs().max(h.abs());
+    }
+    if !(lo.is_finite() && hi.is_finite() && mag.is_finite()) {
+        return dot_enclosure(a, phi);
+    }
+    finish_dot(lo, hi, mag, a.len().min(phi.len()))
 }
 
 /// Contracts the last axis of a row-major f64 tensor (the coefficient midpoints)
-/// with interval basis values: [`dot_enclosure`] with point left factors, whose
+/// with two interval bases at once, the value basis and its derivative, in one pass
+/// over the largest tensor: [`dot_enclosure`] with point left factors, whose
 /// products are the two ends m·φ.lo, m·φ.hi (ordered by the sign of m).
-fn contract_mid(cur: &[f64], w: usize, phi: &[Interval]) -> Vec<Interval> {
-    cur.chunks(w)
-        .map(|c| {
-            let (mut lo, mut hi, mut mag) = (0.0_f64, 0.0_f64, 0.0_f64);
-            for (&m, p) in c.iter().zip(phi) {
+fn contract_mid_pair(
+    cur: &[f64],
+    w: usize,
+    phi: &[Interval],
+    dphi: &[Interval],
+) -> (Vec<Interval>, Vec<Interval>) {
+    let rows = cur.len() / w.max(1);
+    let (mut value, mut deriv) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+    let n = w.min(phi.len());
+    let nd = w.min(dphi.len());
+    for c in cur.chunks(w) {
+        let (mut lo, mut hi, mut mag) = (0.0_f64, 0.0_f64, 0.0_f64);
+        let (mut dlo, mut dhi, mut dmag) = (0.0_f64, 0.0_f64, 0.0_f64);
+        for (h, &m) in c.iter().enumerate() {
+            if let Some(p) = phi.get(h) {
                 let (a, b) = (m * p.lo, m * p.hi);
-                let (l, h) = if m >= 0.0 { (a, b) } else { (b, a) };
+                let (l, u) = if m >= 0.0 { (a, b) } else { (b, a) };
                 lo += l;
-                hi += h;
-                mag += l.abs().max(h.abs());
+                hi += u;
+                mag += l.abs().max(u.abs());
             }
-            finish_dot(lo, hi, mag, c.len().min(phi.len()))
-        })
-        .collect()
+            if let Some(p) = dphi.get(h) {
+                let (a, b) = (m * p.lo, m * p.hi);
+                let (l, u) = if m >= 0.0 { (a, b) } else { (b, a) };
+                dlo += l;
+                dhi += u;
+                dmag += l.abs().max(u.abs());
+            }
+        }
+        value.push(finish_dot(lo, hi, mag, c.len().min(n)));
+        deriv.push(finish_dot(dlo, dhi, dmag, c.len().min(nd)));
+    }
+    (value, deriv)
 }
 
 /// The rounding bound of [`dot_enclosure`] applied to computed sums of `w` terms.
@@ -182,6 +269,46 @@ fn dot_enclosure(a: &[Interval], phi: &[Interval]) -> Interval {
     finish_dot(lo, hi, mag, a.len().min(phi.len()))
 }
 
+/// Contracts the last axis (of width `w`) of a row-major f64 tensor with `phi`
+/// (each row's sum in order, from −0.0 as `Iterator::sum` does).
+fn contract_f(cur: &[f64], w: usize, phi: &[f64]) -> Vec<f64> {
+    cur.chunks(w)
+        .map(|ch| ch.iter().zip(phi).map(|(x, p)| x * p).sum())
+        .collect()
+}
+
+/// [`contract_f`] with two bases in one pass over `cur`: the same sums, in the
+/// same order, as two calls.
+fn contract_f_pair(cur: &[f64], w: usize, phi: &[f64], dphi: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let rows = cur.len() / w.max(1);
+    let (mut value, mut deriv) = (Vec::with_capacity(rows), Vec::with_capacity(rows));
+    for ch in cur.chunks(w) {
+        let (mut v, mut d) = (-0.0_f64, -0.0_f64);
+        for (h, &x) in ch.iter().enumerate() {
+            if let Some(p) = phi.get(h) {
+                v += x * p;
+            }
+            if let Some(p) = dphi.get(h) {
+                d += x * p;
+            }
+        }
+        value.push(v);
+        deriv.push(d);
+    }
+    (value, deriv)
+}
+
+/// The enclosure of f(c) around its f64 contraction `value`, with the error bound
+/// of [`TrigPoly::point_all`] (`spread` = Σ|c_j| over the axes).
+fn point_value_bound(value: f64, spread: f64, abs_sum: f64, rad_sum: f64) -> Interval {
+    let err = (1e-12 * (1.0 + spread) * abs_sum + 1.01 * rad_sum) * (1.0 + 1e-9) + 1e-300;
+    if value.is_finite() && err.is_finite() {
+        Interval::new((value - err).next_down(), (value + err).next_up())
+    } else {
+        Interval::new(f64::NEG_INFINITY, f64::INFINITY)
+    }
+}
+
 impl TrigPoly {
     /// The polynomial of these coefficients, with their midpoints and total radius.
     fn new(axes: Vec<usize>, widths: Vec<usize>, coef: Vec<Interval>) -> Self {
@@ -198,12 +325,19 @@ impl TrigPoly {
         } else {
             f64::INFINITY
         };
+        let (mut abs_sum, mut rad_sum) = (0.0, 0.0);
+        for (iv, &m) in coef.iter().zip(&mid) {
+            abs_sum += m.abs();
+            rad_sum += iv.radius_about(m);
+        }
         Self {
             axes,
             widths,
             coef,
             mid,
             rad,
+            abs_sum,
+            rad_sum,
         }
     }
 
@@ -236,7 +370,13 @@ impl TrigPoly {
         let last = a - 1;
         // suffix[p]: axes p.. contracted with the value bases (midpoints).
         let mut suffix: Vec<Vec<Interval>> = vec![Vec::new(); a];
-        suffix[last] = contract_mid(&self.mid, self.widths[last], &bases[self.axes[last]]);
+        let (value_last, mut deriv_last) = contract_mid_pair(
+            &self.mid,
+            self.widths[last],
+            &bases[self.axes[last]],
+            &dbases[self.axes[last]],
+        );
+        suffix[last] = value_last;
         for p in (0..last).rev() {
             suffix[p] = contract(&suffix[p + 1], self.widths[p], &bases[self.axes[p]]);
         }
@@ -245,7 +385,7 @@ impl TrigPoly {
         let derivs = (0..a)
             .map(|p| {
                 let mut cur = if p == last {
-                    contract_mid(&self.mid, self.widths[p], &dbases[self.axes[p]])
+                    std::mem::take(&mut deriv_last)
                 } else {
                     contract(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]])
                 };
@@ -279,33 +419,36 @@ impl TrigPoly {
         c: &[f64],
     ) -> (Interval, Vec<(usize, f64)>) {
         let a = self.axes.len();
-        let mut abs_sum = 0.0;
-        let mut rad_sum = 0.0;
-        let mid: Vec<f64> = self
-            .coef
-            .iter()
-            .map(|iv| {
-                let m = iv.mid();
-                abs_sum += m.abs();
-                rad_sum += iv.radius_about(m);
-                m
-            })
-            .collect();
-        let contract_f = |cur: &[f64], w: usize, phi: &[f64]| -> Vec<f64> {
-            cur.chunks(w)
-                .map(|ch| ch.iter().zip(phi).map(|(x, p)| x * p).sum())
-                .collect()
-        };
-        let mut suffix: Vec<Vec<f64>> = vec![Vec::new(); a + 1];
-        suffix[a] = mid;
-        for p in (0..a).rev() {
+        let (abs_sum, rad_sum) = (self.abs_sum, self.rad_sum);
+        let first = |v: &[f64]| v.first().copied().unwrap_or(0.0);
+        if a == 0 {
+            return (
+                point_value_bound(first(&self.mid), 0.0, abs_sum, rad_sum),
+                Vec::new(),
+            );
+        }
+        let last = a - 1;
+        // suffix[p]: axes p.. contracted with the value bases. The largest tensor
+        // (the midpoints) is read once, for the value and the last axis's derivative.
+        let mut suffix: Vec<Vec<f64>> = vec![Vec::new(); a];
+        let (value_last, mut deriv_last) = contract_f_pair(
+            &self.mid,
+            self.widths[last],
+            &bases[self.axes[last]],
+            &dbases[self.axes[last]],
+        );
+        suffix[last] = value_last;
+        for p in (0..last).rev() {
             suffix[p] = contract_f(&suffix[p + 1], self.widths[p], &bases[self.axes[p]]);
         }
-        let first = |v: &[f64]| v.first().copied().unwrap_or(0.0);
         let value = first(&suffix[0]);
         let derivs = (0..a)
             .map(|p| {
-                let mut cur = contract_f(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]]);
+                let mut cur = if p == last {
+                    std::mem::take(&mut deriv_last)
+                } else {
+                    contract_f(&suffix[p + 1], self.widths[p], &dbases[self.axes[p]])
+                };
                 for q in (0..p).rev() {
                     cur = contract_f(&cur, self.widths[q], &bases[self.axes[q]]);
                 }
@@ -313,13 +456,7 @@ impl TrigPoly {
             })
             .collect();
         let spread: f64 = self.axes.iter().map(|&j| c[j].abs()).sum();
-        let err = (1e-12 * (1.0 + spread) * abs_sum + 1.01 * rad_sum) * (1.0 + 1e-9) + 1e-300;
-        let value = if value.is_finite() && err.is_finite() {
-            Interval::new((value - err).next_down(), (value + err).next_up())
-        } else {
-            Interval::new(f64::NEG_INFINITY, f64::INFINITY)
-        };
-        (value, derivs)
+        (point_value_bound(value, spread, abs_sum, rad_sum), derivs)
     }
 
     /// An enclosure of f (see [`TrigPoly::enclose_all`]).
@@ -672,6 +809,44 @@ pub(crate) fn trig_forms(model: &Model, gravity_fixed: &[bool]) -> Option<TrigFo
 mod tests {
     use super::*;
 
+    /// The sign-picked products give the four-corner enclosure bit for bit, on
+    /// intervals of every sign pattern, with zero ends and point intervals.
+    #[test]
+    fn dot_enclosure_by_sign_is_dot_enclosure_bit_for_bit() {
+        let mut state = 0x2545_f491_4f6c_dd1d_u64;
+        let mut next = move || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let pick = |next: &mut dyn FnMut() -> f64| -> Interval {
+            let end = |t: f64| match (t * 6.0) as u32 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => 3.0 * t - 1.7,
+            };
+            let (a, b) = (end(next()), end(next()));
+            if next() < 0.15 {
+                Interval::point(a)
+            } else {
+                Interval::new(a.min(b), a.max(b))
+            }
+        };
+        for trial in 0..20_000 {
+            let w = 1 + trial % 5;
+            let a: Vec<Interval> = (0..w).map(|_| pick(&mut next)).collect();
+            let phi: Vec<Interval> = (0..w).map(|_| pick(&mut next)).collect();
+            let signs: Vec<Sign> = phi.iter().map(Sign::of).collect();
+            let fast = dot_enclosure_by_sign(&a, &phi, &signs);
+            let four = dot_enclosure(&a, &phi);
+            assert!(
+                fast.lo.to_bits() == four.lo.to_bits() && fast.hi.to_bits() == four.hi.to_bits(),
+                "{a:?} · {phi:?}: {fast:?} against {four:?}"
+            );
+        }
+    }
+
     #[test]
     fn dot_enclosures_contain_every_point_sum_and_stay_tight() {
         let mut seed = 0x2545_f491_4f6c_dd1d_u64;
@@ -693,7 +868,7 @@ mod tests {
                 .collect();
             let mid: Vec<f64> = a.iter().map(Interval::mid).collect();
             let e = dot_enclosure(&a, &phi);
-            let m = contract_mid(&mid, w, &phi)[0];
+            let m = contract_mid_pair(&mid, w, &phi, &phi).0[0];
             for _ in 0..20 {
                 let pick = |v: &Interval, t: f64| v.lo + t * (v.hi - v.lo);
                 let (x, p): (Vec<f64>, Vec<f64>) = a

@@ -573,7 +573,11 @@ pub fn tune(
     let on_region = task
         .model
         .is_some_and(|m| m.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion);
-    let evaluate = |omega: f64, zeta: f64, design: f64, result: &mut GravityTuneResult| -> f64 {
+    // One candidate, assessed without touching the result: its entry and the
+    // search's cost of it. Pure, so the grid and the sweep assess theirs in
+    // parallel and push them in order (the same candidates, costs and choice as
+    // one at a time).
+    let assess = |omega: f64, zeta: f64, design: f64| -> (GravityCandidate, f64) {
         let gains = shape(task, settings, &inertia, &caps, omega, zeta, design);
         let certificate = certificate(task, law, &gains, settings.margin);
         let margin = if certificate.conditions_hold {
@@ -608,7 +612,7 @@ pub fn tune(
                 .all(|c| c.holds || c.id == "arimoto.sublevel_set_in_region");
         let admissible = meets_aims && certificate.certified;
         let certificate_holds = certificate.conditions_hold;
-        result.candidates.push(GravityCandidate {
+        let candidate = GravityCandidate {
             bandwidth: omega,
             damping_ratio: zeta,
             design_margin: design,
@@ -625,14 +629,14 @@ pub fn tune(
             admissible,
             region_pending,
             pareto: false,
-        });
+        };
         // The search's objective: the index, penalised when the aims are not met
         // (a blocker common to every candidate does not steer the search) by how far
         // they are missed, so that the search moves toward meeting them. (It was
         // index.max(1)·1e3 + overshoot + torque: flat in the index below 1 and blind
         // to the settling time, it walked a probe's Pelican from a grid point that
         // settled in 3.24 s of 3 down to slow gains that never settled.)
-        if meets_aims || (region_pending && sim_aims) {
+        let cost = if meets_aims || (region_pending && sim_aims) {
             index
         } else {
             let missed = missed_aims(
@@ -643,7 +647,29 @@ pub fn tune(
                 settings,
             );
             MISSED_AIMS + MISSED_AIMS_SLOPE * missed + index
-        }
+        };
+        (candidate, cost)
+    };
+    let evaluate = |omega: f64, zeta: f64, design: f64, result: &mut GravityTuneResult| -> f64 {
+        let (candidate, cost) = assess(omega, zeta, design);
+        result.candidates.push(candidate);
+        cost
+    };
+    // A batch of candidates assessed on the rayon pool, pushed in the batch's order;
+    // their costs in that order.
+    let evaluate_all = |points: &[(f64, f64, f64)], result: &mut GravityTuneResult| -> Vec<f64> {
+        use rayon::prelude::*;
+        let assessed: Vec<(GravityCandidate, f64)> = points
+            .par_iter()
+            .map(|&(omega, zeta, design)| assess(omega, zeta, design))
+            .collect();
+        assessed
+            .into_iter()
+            .map(|(candidate, cost)| {
+                result.candidates.push(candidate);
+                cost
+            })
+            .collect()
     };
     let runs_per = task.plants.len().max(1);
     // At least one candidate, whatever the simulation budget.
@@ -651,12 +677,18 @@ pub fn tune(
     let zetas = [0.9, 1.1, 1.4];
     let omegas: Vec<f64> = (0..5).map(|k| top * 0.5f64.powi(4 - k)).collect();
     let mut best: Option<(f64, f64, f64)> = None;
-    'grid: for &omega in &omegas {
-        for &zeta in &zetas {
-            if result.candidates.len() >= budget || stopped(limit) {
-                break 'grid;
-            }
-            let cost = evaluate(omega, zeta, settings.margin, &mut result);
+    let grid: Vec<(f64, f64, f64)> = omegas
+        .iter()
+        .flat_map(|&omega| {
+            zetas
+                .iter()
+                .map(move |&zeta| (omega, zeta, settings.margin))
+        })
+        .take(budget.saturating_sub(result.candidates.len()))
+        .collect();
+    if !stopped(limit) {
+        let costs = evaluate_all(&grid, &mut result);
+        for (&(omega, zeta, _), cost) in grid.iter().zip(costs) {
             if best.is_none_or(|b| cost < b.0) {
                 best = Some((cost, omega, zeta));
             }
@@ -699,12 +731,13 @@ pub fn tune(
     if sweep > 0
         && let Some((omega, zeta)) = best_so_far
     {
-        for factor in MARGIN_SWEEP {
-            if result.candidates.len() >= budget || stopped(limit) {
-                break;
-            }
-            let design = (1.0 + settings.margin) * factor - 1.0;
-            evaluate(omega, zeta, design, &mut result);
+        let points: Vec<(f64, f64, f64)> = MARGIN_SWEEP
+            .iter()
+            .map(|factor| (omega, zeta, (1.0 + settings.margin) * factor - 1.0))
+            .take(budget.saturating_sub(result.candidates.len()))
+            .collect();
+        if !stopped(limit) {
+            evaluate_all(&points, &mut result);
         }
     }
     mark_pareto(&mut result.candidates);
