@@ -420,9 +420,15 @@ fn widen_on_motion_box(
     });
     order.into_iter().take(MOTION_WIDENINGS).find_map(|i| {
         let gains = &result.candidates[i].gains;
+        // The tune's model carries the rotors' D already (`with_reflected_inertia`),
+        // so the box's bounds are of M + D as proved; the fit is the loop's, A + G.
+        let looped = match p.motors.as_ref() {
+            Some(m) => crate::laws::arimoto::motors::effective_gains(gains, m),
+            None => gains.clone(),
+        };
         let (bounds, model, fits) = crate::contract::prove_on_motion_box(
             &p.model.robot,
-            gains,
+            (&looped, (0.0, 0.0)),
             &p.q0,
             &p.q_d,
             limit,

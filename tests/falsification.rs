@@ -466,3 +466,51 @@ proptest! {
         runs_stay_in_the_set(&robot, &controller, &q_d, &starts, &region, &torque_bound)?;
     }
 }
+
+proptest! {
+    #![proptest_config(config(4))]
+
+    /// Issue #28: motors go through the motion's argument (laws::arimoto::region,
+    /// "Through DC motors"). Random planar 2R arms driven through geared DC motors
+    /// without inductance: the loop is the law's with A + G (back-EMF) and M + D
+    /// (the rotors' N²J_m), so a check on the motion's box certifies it on the box's
+    /// bounds of M + D. Runs of the motor-driven plant from q0 and from the set's
+    /// farthest starts at rest stay inside the box, command (τ_c, what u_max
+    /// clamps) no more than the torque bounded on the set, and close in on the
+    /// target.
+    #[test]
+    fn motion_certificates_through_dc_motors_keep_every_run_inside_their_box(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, step) in (3.0f64..30.0, 2.0f64..20.0, 0.05f64..0.6, 0.05f64..0.8),
+        (resistance, torque_constant, gear_ratio, rotor_inertia) in (1.0f64..5.0, 0.01f64..0.05, 10.0f64..60.0, 0.0f64..3e-5),
+    ) {
+        let mut b = bounds(&robot);
+        // Gains for M + D: the rotors raise λ_max{M} by at most N²J_m.
+        b.lambda_max += gear_ratio * gear_ratio * rotor_inertia;
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let motors = format!(
+            r#""motors": {{"resistance": {resistance}, "torque_constant": {torque_constant}, "gear_ratio": {gear_ratio}, "rotor_inertia": {rotor_inertia}}}"#
+        );
+        let gains = format!(
+            r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}, {motors}"#
+        );
+        let check = answer(
+            gaintune::execute::Kind::Check,
+            &format!(
+                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]}}"#,
+                q_d[0], q_d[1], q0[0], q0[1]
+            ),
+        );
+        prop_assume!(check["certified"] == true);
+        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
+        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
+            .expect("the box");
+        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
+            .expect("the torque on the set");
+        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
+        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
+    }
+}

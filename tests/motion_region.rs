@@ -316,3 +316,79 @@ fn the_motion_box_is_the_default_for_the_pid_from_a_given_q0() {
     let v = answer(Kind::Check, &pd);
     assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
 }
+
+fn pelican_motors() -> Value {
+    json!({"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50, "rotor_inertia": 2e-5})
+}
+
+/// Issue #28 ("motors go through the same argument", laws::arimoto::region,
+/// "Through DC motors"): a check through DC motors without inductance is proved on
+/// the motion's box (by default, from a given q0), on the loop's A + G and the
+/// bounds of M + D. Gains whose own A is below λ_max{M} (so the law alone fails
+/// (32)) are certified because the back-EMF adds G; the box's λ_max is the box
+/// search's plus max N²J_m (Weyl, added once); the command's torque on the set is
+/// bounded with the law's own A, and a search over the same box without D gives
+/// λ_max exactly that much lower.
+#[test]
+fn a_check_through_dc_motors_is_proved_on_the_motion_box() {
+    let request = json!({"robot": {"preset": "pelican"},
+        "controller": {"law": "pid_gravity_compensation", "kp": [40, 12], "kd": [0.3, 0.2], "ki": [2, 0.5]},
+        "q0": [0, 0], "q_d": [0.5, 0.4], "u_max": [50, 15], "motors": pelican_motors()});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    let detail = &v["bounds"]["detail"];
+    assert_eq!(detail["domain_kind"], "motion");
+    for id in [
+        "arimoto.eq32_b_on_region",
+        "arimoto.eq34_on_region",
+        "arimoto.sublevel_set_in_region",
+    ] {
+        assert_eq!(condition(&v, id)["holds"], true, "{id}");
+    }
+    // Without the rotors the same box is chosen (the first, from the gains alone)
+    // and its λ_max is lower by exactly N²J_m = 2500 × 2e-5 = 0.05 kg m².
+    let mut no_rotors = request.clone();
+    no_rotors["motors"]["rotor_inertia"] = json!(0);
+    let own = answer(Kind::Check, &no_rotors);
+    assert_eq!(own["bounds"]["detail"]["domain"], detail["domain"]);
+    let shift = v["bounds"]["lambda_max"].as_f64().expect("λ_max")
+        - own["bounds"]["lambda_max"].as_f64().expect("λ_max without rotors");
+    assert!((shift - 0.05).abs() < 1e-9, "λ_max shifted by {shift}");
+    // The law alone, without motors, fails (32) on these gains.
+    let mut bare = request.clone();
+    bare.as_object_mut().map(|o| o.remove("motors"));
+    assert_eq!(answer(Kind::Check, &bare)["certified"], false);
+    assert_eq!(v["torque_on_set"]["proved"], true, "{}", v["torque_on_set"]);
+    // With inductance the loop is not (45): withheld on the box as on a full turn.
+    let mut inductance = request.clone();
+    inductance["motors"]["inductance"] = json!(0.004);
+    let v = answer(Kind::Check, &inductance);
+    assert_eq!(v["certified"], false);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    assert!(
+        v["reasons"].to_string().contains("arimoto.motor_inductance"),
+        "{}",
+        v["reasons"]
+    );
+}
+
+/// A tune through DC motors from a given q0 is certified on the motion's box, and
+/// a check of its gains through the same motors agrees.
+#[test]
+fn a_tune_through_dc_motors_is_certified_on_the_motion_box() {
+    let mut request = pelican_tune("motion");
+    request["robot"] = json!({"preset": "pelican"});
+    request["motors"] = pelican_motors();
+    let tune = answer(Kind::Tune, &request);
+    assert_eq!(tune["certified"], true, "{}", tune["reasons"]);
+    assert_eq!(tune["bounds"]["detail"]["domain_kind"], "motion");
+    let gains = &tune["gains"];
+    let check = answer(
+        Kind::Check,
+        &json!({"robot": {"preset": "pelican"},
+                "controller": {"law": "pid_gravity_compensation", "kp": gains["kp"], "kd": gains["kd"], "ki": gains["ki"]},
+                "q0": [0.0, 0.0], "q_d": [0.4, 0.3], "u_max": [150, 15], "motors": pelican_motors()}),
+    );
+    assert_eq!(check["certified"], true, "{}", check["reasons"]);
+    assert_eq!(check["bounds"]["detail"]["domain_kind"], "motion");
+}

@@ -1289,8 +1289,8 @@ fn motion_domain(
         )
     } else if raw.q_d.is_none() {
         Some("\"motion\" needs q_d (the box is around q0 → q_d)".to_string())
-    } else if raw.disturbance.is_some() || raw.motors.is_some() {
-        Some("\"motion\" is proved for exact gravity compensation only in this version: without disturbance and motors; use \"full_turn\"".to_string())
+    } else if raw.disturbance.is_some() {
+        Some("\"motion\" is proved for exact gravity compensation only in this version: without a disturbance; use \"full_turn\"".to_string())
     } else if friction.is_some_and(|f| f.has_viscous() || f.has_coulomb()) {
         Some("\"motion\" is proved without friction only in this version (the plant has friction, from the request or the URDF's <dynamics>): give friction 0 or use \"full_turn\"".to_string())
     } else if robot
@@ -1375,10 +1375,12 @@ fn source_model(source: Option<&RobotSource>) -> Option<&crate::robot::ModelRobo
 /// `laws::arimoto::region::choose` settles on for these gains, with the rounds in
 /// the detail's notes. The context keeps the robot as given; its detail names the
 /// box (`domain`, `domain_kind: motion`) and the box's model hash.
+#[allow(clippy::too_many_arguments)]
 fn resolve_motion(
     c: &mut Checker,
     robot: &crate::robot::ModelRobot,
     gains: &crate::laws::arimoto::GravityCompensatedGains,
+    motors: Option<&Motors>,
     q0: &[f64],
     q_d: &[f64],
     limit: &WorkLimit,
@@ -1387,7 +1389,20 @@ fn resolve_motion(
     if !c.is_clean() {
         return None;
     }
-    match prove_on_motion_box(robot, gains, q0, q_d, limit, share) {
+    // Through DC motors the loop is the law's with A + G and M + D (motors).
+    let (gains, diagonal) = match motors {
+        Some(m) => {
+            let d = m.reflected_inertia();
+            let lo = d.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = d.iter().copied().fold(0.0, f64::max);
+            (
+                crate::laws::arimoto::motors::effective_gains(gains, m),
+                (if lo.is_finite() { lo } else { 0.0 }, hi),
+            )
+        }
+        None => (gains.clone(), (0.0, 0.0)),
+    };
+    match prove_on_motion_box(robot, (&gains, diagonal), q0, q_d, limit, share) {
         Ok((bounds, model, _)) => Some((bounds, Some(model))),
         Err(e) => {
             c.push("/robot", e);
@@ -1401,9 +1416,15 @@ fn resolve_motion(
 /// and whether the sublevel set fits it. The context keeps the robot as given; its
 /// detail names the box (`domain`, `domain_kind: motion`) and the box's model hash.
 /// Used by `check` and by `tune`'s widening of its box (`commands`).
+///
+/// `gains` are the loop's (A + G through DC motors) and `diagonal` = (min, max) of a
+/// constant D the robot's model lacks but the plant has (the rotors' N²J_m, which
+/// `with_reflected_inertia` adds to the answer's bounds afterwards): each round's
+/// fit is judged on the bounds of M + D (Weyl), and the bounds returned are the
+/// model's own, so that D is added once.
 pub(crate) fn prove_on_motion_box(
     robot: &crate::robot::ModelRobot,
-    gains: &crate::laws::arimoto::GravityCompensatedGains,
+    (gains, diagonal): (&crate::laws::arimoto::GravityCompensatedGains, (f64, f64)),
     q0: &[f64],
     q_d: &[f64],
     limit: &WorkLimit,
@@ -1413,13 +1434,18 @@ pub(crate) fn prove_on_motion_box(
     let mut proved = Vec::new();
     let rounds = region::choose(gains, q0, q_d, |b| {
         let on = robot.on_region(b);
-        on.bounds_cached(limit, share / region::ROUNDS as f64)
-            .map(|(bounds, detail, hit)| {
-                proved.push((on, detail, hit));
-                bounds
-            })
+        let (bounds, detail, hit) = on.bounds_cached(limit, share / region::ROUNDS as f64)?;
+        let seen = if diagonal.1 > 0.0 {
+            bounds
+                .with_constant_diagonal(diagonal.0, diagonal.1)
+                .map_err(|e| format!("the bounds of M + D on the motion's box: {e}"))?
+        } else {
+            bounds.clone()
+        };
+        proved.push((on, detail, hit, bounds));
+        Ok::<_, String>(seen)
     })?;
-    let (Some((on, detail, hit)), Some(last)) = (proved.pop(), rounds.last()) else {
+    let (Some((on, detail, hit, own)), Some(last)) = (proved.pop(), rounds.last()) else {
         return Err("no box was proved".to_string());
     };
     let mut detail = crate::robot::BoundsDetail {
@@ -1445,7 +1471,7 @@ pub(crate) fn prove_on_motion_box(
     ));
     let fits = last.fit.as_ref().is_some_and(region::RegionFit::holds);
     Ok((
-        last.bounds.clone(),
+        own,
         ModelContext {
             robot: robot.clone(),
             detail,
@@ -1609,7 +1635,8 @@ pub fn check_problem_within(
         |c, robot| {
             let g = gains.as_ref()?.gravity_compensated()?;
             let (q0, q_d) = (q0.as_deref()?, q_d.as_ref()?.as_deref()?);
-            resolve_motion(c, robot, g, q0, q_d, limit, share)
+            let motors = motors.as_ref().and_then(Option::as_ref);
+            resolve_motion(c, robot, g, motors, q0, q_d, limit, share)
         },
     );
     let resolved =

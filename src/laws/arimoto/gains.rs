@@ -187,7 +187,7 @@ impl Controller for Pid {
         }
         super::push_start_torque(&mut report, &self.0, task);
         if let Some(region) = region {
-            super::push_torque_on_region(&mut report, &gains, task, region);
+            super::push_torque_on_region(&mut report, (&gains, &self.0), task, region);
         }
         if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {
             report.block(

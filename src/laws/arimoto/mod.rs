@@ -146,10 +146,12 @@ pub fn push_start_torque(
 /// reported as [`crate::report::TorqueOnSet`]: when within u_max no state of the set
 /// saturates, and the simulation confirms rather than decides. Set only when the
 /// region's conditions hold (ρ and α exist); without λ_min{M} over the box the
-/// bound is infinite.
+/// bound is infinite. `gains` are the loop's (A + G through DC motors, `motors`),
+/// which keep the state in the set; `command` the law's own, whose command
+/// ĝ − Aθ̇ − Be − Cξ is what u_max clamps (`region`, "Through DC motors").
 pub fn push_torque_on_region(
     report: &mut StabilityReport,
-    gains: &GravityCompensatedGains,
+    (gains, command): (&GravityCompensatedGains, &GravityCompensatedGains),
     task: &crate::laws::Task<'_>,
     region: &[[f64; 2]],
 ) {
@@ -168,7 +170,7 @@ pub fn push_torque_on_region(
         return;
     }
     let lambda_min = task.bounds.mass_matrix_min_eigenvalue().unwrap_or(0.0);
-    let pid = region::pid_torque_bound(gains, lambda_max, lambda_min, f.alpha, w0);
+    let pid = region::pid_torque_bound(command, lambda_max, lambda_min, f.alpha, w0);
     let reach: Vec<Interval> = q_d
         .iter()
         .zip(&f.rho)

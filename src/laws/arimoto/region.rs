@@ -1,7 +1,7 @@
 //! # The motion's region (issue #28): the PID's bounds proved on a box, not a full turn
 //!
-//! Setting: the PID with exact gravity compensation (no disturbance, friction,
-//! motors or payload range), from rest at q0 with a zero integral, target q_d; the
+//! Setting: the PID with exact gravity compensation (no disturbance, friction or
+//! payload range; DC motors below), from rest at q0 with a zero integral, target q_d; the
 //! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal, e = θ − θ₀ with
 //! θ₀ = q_d, R(θ) = M(θ), W of (29)).
 //!
@@ -59,6 +59,21 @@
 //! otherwise 𝔅⁽ᵏ⁺¹⁾ = q_d ± 1.25ρ (with this round's λ̄), at most [`ROUNDS`] rounds. The iteration is a search, not part of the proof: the
 //! certificate is the check of 1.–3. on the final box with the bounds proved on that
 //! very box, which is sound whatever sequence of boxes led to it.
+//!
+//! **Through DC motors** (`motors`, Arimoto–Miyazaki Sec. 3, without inductance):
+//! the loop is (45), (M(θ) + D)θ̈ + C(θ, θ̇)θ̇ = −(A + G)θ̇ − Be − Cξ with exact
+//! compensation, D = diag(N²J_m) and G = diag(ζ) constant (the `motors` module). It
+//! is (27) with R = M + D and A + G for A: D constant leaves Ṙ = Ṁ, the Christoffel
+//! terms and their skew-symmetry, and ∂R/∂θᵢ = ∂M/∂θᵢ. So the claim and its proof
+//! hold word for word with λ̄ a bound of λ_max{M + D} over 𝔅 (λ_max{M} + maxₖDₖₖ by
+//! Weyl, or proved on the model that carries D), k̄_m that of M, and λ_m{A + G} for
+//! λ_m{A} in 1. and 2.; W (29) has no A in it, so W₀, dᵢ(α), ρ and 3. do not change.
+//! `contract::prove_on_motion_box` judges each round's fit on these (the loop's
+//! gains, the bounds of M + D). The command τ_c = ĝ − Aθ̇ − Be − Cξ keeps the law's
+//! own A (it is τ_c that u_max clamps, as a voltage limit), so the torque bound
+//! below takes aᵢ of A in ℓᵢ and everything else (H, α, the set) from the loop; the
+//! joint then receives τ_c − Gθ̇. With inductance the loop is not (45) and the
+//! certificate is withheld (`arimoto.motor_inductance`), on a box as on a full turn.
 //!
 //! **Tuning on the motion's box** (`tune` with `"motion"`): the tuner shapes and
 //! simulates its candidates with the bounds of a first box q_d ± min(π, max(0.5,
