@@ -420,15 +420,14 @@ fn widen_on_motion_box(
     });
     order.into_iter().take(MOTION_WIDENINGS).find_map(|i| {
         let gains = &result.candidates[i].gains;
-        // The tune's model carries the rotors' D already (`with_reflected_inertia`),
-        // so the box's bounds are of M + D as proved; the fit is the loop's, A + G.
-        let looped = match p.motors.as_ref() {
-            Some(m) => crate::laws::arimoto::motors::effective_gains(gains, m),
-            None => gains.clone(),
-        };
+        // As for a check: the box is proved on the arm without rotors, its fit
+        // judged on the loop's A + G and M + D, and D added to the answer once
+        // (review of issue #28, F1: proved on the tune's model, which carries D,
+        // the detail was of M + D and λ_min{M + D} got D a second time).
+        let (looped, diagonal) = crate::contract::looped_with_rotors(gains, p.motors.as_ref());
         let (bounds, model, fits) = crate::contract::prove_on_motion_box(
-            &p.model.robot,
-            (&looped, (0.0, 0.0)),
+            &crate::contract::without_rotors(&p.model.robot),
+            (&looped, diagonal),
             &p.q0,
             &p.q_d,
             limit,
@@ -438,6 +437,9 @@ fn widen_on_motion_box(
         if !fits {
             return None;
         }
+        let (bounds, model) =
+            crate::contract::reflect_rotors(bounds, Some(model), p.motors.as_ref()).ok()?;
+        let model = model?;
         let task = Task {
             bounds: &bounds,
             model: Some(&model),

@@ -204,6 +204,11 @@ impl StabilityReport {
         self.refresh();
     }
 
+    /// Whether [`Self::block`] withheld the certificate for `reason`.
+    pub fn is_blocked_by(&self, reason: &str) -> bool {
+        self.blockers.iter().any(|b| b == reason)
+    }
+
     /// The proved upper bound of the index I (35) the certificate carries, if any
     /// (Kasac's, on a model).
     pub fn proved_index_bound(&self) -> Option<f64> {

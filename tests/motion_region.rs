@@ -352,7 +352,9 @@ fn a_check_through_dc_motors_is_proved_on_the_motion_box() {
     let own = answer(Kind::Check, &no_rotors);
     assert_eq!(own["bounds"]["detail"]["domain"], detail["domain"]);
     let shift = v["bounds"]["lambda_max"].as_f64().expect("λ_max")
-        - own["bounds"]["lambda_max"].as_f64().expect("λ_max without rotors");
+        - own["bounds"]["lambda_max"]
+            .as_f64()
+            .expect("λ_max without rotors");
     assert!((shift - 0.05).abs() < 1e-9, "λ_max shifted by {shift}");
     // The law alone, without motors, fails (32) on these gains.
     let mut bare = request.clone();
@@ -366,7 +368,9 @@ fn a_check_through_dc_motors_is_proved_on_the_motion_box() {
     assert_eq!(v["certified"], false);
     assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
     assert!(
-        v["reasons"].to_string().contains("arimoto.motor_inductance"),
+        v["reasons"]
+            .to_string()
+            .contains("arimoto.motor_inductance"),
         "{}",
         v["reasons"]
     );
@@ -391,4 +395,80 @@ fn a_tune_through_dc_motors_is_certified_on_the_motion_box() {
     );
     assert_eq!(check["certified"], true, "{}", check["reasons"]);
     assert_eq!(check["bounds"]["detail"]["domain_kind"], "motion");
+}
+
+/// Review of issue #28 (motors, F1): a tune through rotors whose best candidate
+/// needs a box of its own proved that box on the tune's model, which carries D as
+/// its armature, so `bounds.detail` was of M + D (not the arm's, with another
+/// model_hash) and `model.mass_matrix_positive_definite` added D to it a second
+/// time (0.51 for a λ_min{M + D} of 0.26). The widened box is now proved on the arm
+/// and D added once, as for a check.
+#[test]
+fn a_widened_tune_through_rotors_adds_their_inertia_once() {
+    let request = json!({"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation"},
+        "q_d": [0.5, 0.4], "q0": [0.3, 0.2], "u_max": [150, 15],
+        "tuning": {"settle_within": 6, "max_overshoot": 0.2},
+        "motors": {"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50, "rotor_inertia": 1e-4}});
+    let tune = answer(Kind::Tune, &request);
+    assert_eq!(tune["certified"], true, "{}", tune["reasons"]);
+    let detail = &tune["bounds"]["detail"];
+    assert!(
+        detail["notes"].to_string().contains("chosen in"),
+        "the answer's box is a widened one: {}",
+        detail["notes"]
+    );
+    let positive = condition(&tune["stability"], "model.mass_matrix_positive_definite");
+    let lambda_min = tune["bounds"]["lambda_min"].as_f64().expect("λ_min");
+    let lhs = positive["lhs"].as_f64().expect("lhs");
+    assert!(
+        (lhs - lambda_min).abs() <= 1e-12 * lambda_min,
+        "M ≻ 0 on {lhs}, bounds λ_min{{M + D}} {lambda_min}"
+    );
+    // D = 2500 × 1e-4 = 0.25 kg m² over the arm's own search, once.
+    let own = detail["lambda_min"]["value"]
+        .as_f64()
+        .expect("the search's λ_min");
+    assert!(
+        (lambda_min - own - 0.25).abs() < 1e-9,
+        "{lambda_min} against {own}"
+    );
+    let gains = &tune["gains"];
+    let check = answer(
+        Kind::Check,
+        &json!({"robot": {"preset": "pelican"},
+                "controller": {"law": "pid_gravity_compensation", "kp": gains["kp"], "kd": gains["kd"], "ki": gains["ki"]},
+                "q0": [0.3, 0.2], "q_d": [0.5, 0.4], "u_max": [150, 15], "motors": request["motors"]}),
+    );
+    assert_eq!(
+        check["bounds"]["detail"]["model_hash"],
+        detail["model_hash"]
+    );
+}
+
+/// Review of issue #28 (motors, F2): with an inductance the loop is not (45), and
+/// with gear ratios below 10 the bounds do not cover the rotors' coupling, so the
+/// certificate is withheld; the torque on the set was still reported "proved
+/// within u_max". It is the reduced loop's only, and says so.
+#[test]
+fn an_uncertified_motor_loop_proves_no_torque_on_the_set() {
+    for motors in [
+        json!({"resistance": 2, "torque_constant": 0.05, "gear_ratio": 50, "rotor_inertia": 1e-4, "inductance": 0.01}),
+        json!({"resistance": 2, "torque_constant": 0.05, "gear_ratio": 5, "rotor_inertia": 0.004}),
+    ] {
+        let v = answer(
+            Kind::Check,
+            &json!({"robot": {"preset": "pelican"},
+                    "controller": {"law": "pid_gravity_compensation", "kp": [40, 12], "kd": [0.3, 0.2], "ki": [2, 0.5]},
+                    "q_d": [0.5, 0.4], "q0": [0.3, 0.3], "u_max": [150, 15], "motors": motors}),
+        );
+        assert_eq!(v["certified"], false);
+        assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+        assert_eq!(
+            v["torque_on_set"]["proved"], false,
+            "{motors}: {}",
+            v["torque_on_set"]
+        );
+        let notes = v["notes"].to_string();
+        assert!(!notes.contains("the torque is proved"), "{notes}");
+    }
 }

@@ -252,7 +252,11 @@ fn the_tuners_parallel_grid_gives_the_answer_of_one_thread() {
         let mut v = pool.install(|| answer(Kind::Tune, &request));
         v["bounds"]["detail"]["elapsed_s"] = serde_json::Value::Null;
         v["verification"]["integrator"]["wall_time_s"] = serde_json::Value::Null;
-        for p in v["payload_verifications"].as_array_mut().into_iter().flatten() {
+        for p in v["payload_verifications"]
+            .as_array_mut()
+            .into_iter()
+            .flatten()
+        {
             p["integrator"]["wall_time_s"] = serde_json::Value::Null;
         }
         v

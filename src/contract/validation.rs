@@ -583,40 +583,66 @@ fn with_reflected_inertia(
     motors: Option<&Motors>,
 ) -> Option<(RobotBounds, Option<ModelContext>)> {
     let (bounds, model) = resolved?;
+    match reflect_rotors(bounds, model, motors) {
+        Ok(done) => Some(done),
+        Err(e) => {
+            c.push("/motors/rotor_inertia", e);
+            None
+        }
+    }
+}
+
+/// [`with_reflected_inertia`]'s work, for bounds and a model of the arm without
+/// rotors (also `commands`' widening of a tune's box, which proves it on that arm):
+/// the bounds of M + D by Weyl and the model with D as its armature. The error is
+/// the reason at `/motors/rotor_inertia`.
+pub(crate) fn reflect_rotors(
+    bounds: RobotBounds,
+    model: Option<ModelContext>,
+    motors: Option<&Motors>,
+) -> Result<(RobotBounds, Option<ModelContext>), String> {
     let Some(d) = motors
         .map(Motors::reflected_inertia)
         .filter(|d| d.iter().any(|x| *x > 0.0))
     else {
-        return Some((bounds, model));
+        return Ok((bounds, model));
     };
+    let (lo, hi) = rotor_diagonal(&d);
+    let shifted = bounds.with_constant_diagonal(lo, hi).map_err(|e| {
+        format!("the reflected inertia N²J_m (largest {hi:e} kg m²) takes the bounds of M + D out of gaintune's range: {e}")
+    })?;
+    let model = match model {
+        Some(mut ctx) => {
+            ctx.robot.bare = ctx
+                .robot
+                .bare
+                .with_armature(&d)
+                .map_err(|e| e.to_string())?;
+            ctx.robot.planar = None;
+            Some(ctx)
+        }
+        None => None,
+    };
+    Ok((shifted, model))
+}
+
+/// (min, max) of the rotors' reflected inertia D (0 for an empty one).
+fn rotor_diagonal(d: &[f64]) -> (f64, f64) {
     let (lo, hi) = d.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), x| {
         (lo.min(*x), hi.max(*x))
     });
-    let shifted = match bounds.with_constant_diagonal(lo, hi) {
-        Ok(b) => b,
-        Err(e) => {
-            c.push(
-                "/motors/rotor_inertia",
-                format!("the reflected inertia N²J_m (largest {hi:e} kg m²) takes the bounds of M + D out of gaintune's range: {e}"),
-            );
-            return None;
-        }
-    };
-    let model = match model {
-        Some(mut ctx) => match ctx.robot.bare.with_armature(&d) {
-            Ok(bare) => {
-                ctx.robot.bare = bare;
-                ctx.robot.planar = None;
-                Some(ctx)
-            }
-            Err(e) => {
-                c.push("/motors/rotor_inertia", e.to_string());
-                return None;
-            }
-        },
-        None => None,
-    };
-    Some((shifted, model))
+    (if lo.is_finite() { lo } else { 0.0 }, hi)
+}
+
+/// The robot of a tune or check as the bounds search sees it: without the rotors'
+/// armature (which [`reflect_rotors`] adds to the answer once), so that its box's
+/// `bounds.detail` and `model_hash` are the arm's, as for a `check`.
+pub(crate) fn without_rotors(robot: &crate::robot::ModelRobot) -> crate::robot::ModelRobot {
+    let mut plain = robot.clone();
+    if !plain.bare.armature.is_empty() {
+        plain.bare.armature = Vec::new();
+    }
+    plain
 }
 
 /// The request's `disturbance`, validated, for the gravity-compensated laws; refused
@@ -1249,7 +1275,7 @@ enum Domain {
 /// "motion"` (issue #28) or gets it by default (`pid_gravity_compensation` from a
 /// given q0 without a domain), and whether this version certifies it for the
 /// request: `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
-/// compensation (no disturbance, friction, motors or payload range), revolute
+/// compensation (no disturbance, friction or payload range; DC motors allowed), revolute
 /// joints, the case `laws::arimoto::region` proves. An explicit `"motion"` anywhere
 /// else is refused at the domain's pointer with what to use instead; the default
 /// stands aside with the same reason.
@@ -1390,24 +1416,29 @@ fn resolve_motion(
         return None;
     }
     // Through DC motors the loop is the law's with A + G and M + D (motors).
-    let (gains, diagonal) = match motors {
-        Some(m) => {
-            let d = m.reflected_inertia();
-            let lo = d.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = d.iter().copied().fold(0.0, f64::max);
-            (
-                crate::laws::arimoto::motors::effective_gains(gains, m),
-                (if lo.is_finite() { lo } else { 0.0 }, hi),
-            )
-        }
-        None => (gains.clone(), (0.0, 0.0)),
-    };
+    let (gains, diagonal) = looped_with_rotors(gains, motors);
     match prove_on_motion_box(robot, (&gains, diagonal), q0, q_d, limit, share) {
         Ok((bounds, model, _)) => Some((bounds, Some(model))),
         Err(e) => {
             c.push("/robot", e);
             None
         }
+    }
+}
+
+/// The loop's gains through DC motors (A + G, `motors::effective_gains`) and the
+/// rotors' (min, max) N²J_m, for [`prove_on_motion_box`]; the gains themselves and
+/// (0, 0) without motors.
+pub(crate) fn looped_with_rotors(
+    gains: &crate::laws::arimoto::GravityCompensatedGains,
+    motors: Option<&Motors>,
+) -> (crate::laws::arimoto::GravityCompensatedGains, (f64, f64)) {
+    match motors {
+        Some(m) => (
+            crate::laws::arimoto::motors::effective_gains(gains, m),
+            rotor_diagonal(&m.reflected_inertia()),
+        ),
+        None => (gains.clone(), (0.0, 0.0)),
     }
 }
 

@@ -186,8 +186,19 @@ pub fn push_torque_on_region(
     // A proof needs λ_min{M} proved from below: sampled bounds estimate it from above
     // (review of issue #28, F1).
     let sound = task.bounds.method() == crate::bounds::BoundsMethod::Sound;
-    let proved = fraction < 1.0 && sound;
-    report.notes.push(if proved {
+    // Through motors whose loop is not (45) (inductance) or whose rotors the bounds
+    // do not cover (low gear ratios), neither the set's invariance nor this bound is
+    // proved: it is the reduced loop's (review of issue #28, motors, F2).
+    let reduced_only = ["arimoto.motor_inductance", "arimoto.rotor_coupling"]
+        .iter()
+        .find(|id| report.is_blocked_by(id));
+    let proved = fraction < 1.0 && sound && reduced_only.is_none();
+    report.notes.push(if let Some(id) = reduced_only.filter(|_| fraction < 1.0 && sound) {
+        format!(
+            "the torque on the whole sublevel set is at most {} × u_max for the reduced loop (ε = 0, rotors on M's diagonal) only, not proved for this one ({id}): the limit holds on this start's simulated run only",
+            crate::text::num(fraction)
+        )
+    } else if proved {
         format!(
             "the torque is proved within u_max on the whole sublevel set (at most {:.1} % of it): the simulation confirms it",
             100.0 * fraction
@@ -210,7 +221,7 @@ pub fn push_torque_on_region(
         fraction,
         bound,
         gravity: gravity.iter().map(Interval::mag).collect(),
-        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α",
+        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α (through DC motors: M + D for M, aᵢ the law's own A, α of the loop's A + G)",
     });
 }
 
