@@ -197,6 +197,9 @@ pub(crate) struct Shared {
     bounds_cache: Arc<crate::robot::BoundsCache>,
     /// Answers by kind and input_sha256 ([`ServiceConfig::answer_cache_entries`]).
     answers: crate::work::Lru<Bytes>,
+    /// The answers being computed now, by the same key: an identical request waits
+    /// for the one in flight and then reads the answer cache.
+    in_flight: crate::work::InFlight,
     /// `/openapi.json`'s body, serialised once: building the document costs
     /// milliseconds, too much to spend on the async workers per request.
     openapi_body: Bytes,
@@ -743,7 +746,10 @@ pub(crate) async fn compute_or(
 ///
 /// The same request again (its kind and `input_sha256`) is answered from the answer
 /// cache when its first answer depended on no clock ([`WorkLimit::clock_stopped`],
-/// no `clock_cut`, not cancelled): the same bytes, in a slot like any request.
+/// no `clock_cut`, not cancelled): the same bytes, in a slot like any request. One
+/// that arrives while the same request is being computed waits for it
+/// ([`crate::work::InFlight`]) and is then answered from the cache, or computes its
+/// own when that answer was not kept.
 async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Response {
     let shared = state.clone();
     compute(&state, move |limit| {
@@ -770,10 +776,23 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
         // A `kind` on a single route is refused by the run, but its hash is the
         // same request's without it: never answered from, nor kept in, the cache
         // (review of issue #28, F1).
-        let cacheable = !parsed.names_kind();
+        let cacheable = !parsed.names_kind() && shared.config.answer_cache_entries > 0;
         if cacheable && let Some(body) = shared.answers.get_if(&key, |_| true) {
             return json(body, "hit");
         }
+        // The same request in flight: wait for it, then take its answer if it was
+        // kept (else compute, as the leader's answer was the clock's).
+        let _lead = if cacheable {
+            let lead = shared.in_flight.lead_or_wait(&key, || spent(limit));
+            if lead.is_none()
+                && let Some(body) = shared.answers.get_if(&key, |_| true)
+            {
+                return json(body, "hit");
+            }
+            lead
+        } else {
+            None
+        };
         match execute::run(&parsed, limit) {
             Ok(outcome) => {
                 let body = Bytes::from(outcome.to_json_bytes(&parsed.provenance));
@@ -1737,6 +1756,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         token_digest: config.token.as_deref().map(|t| digest(t.as_bytes())),
         bounds_cache: Arc::new(crate::robot::BoundsCache::new(config.bounds_cache_entries)),
         answers: crate::work::Lru::new(config.answer_cache_entries),
+        in_flight: crate::work::InFlight::new(),
         openapi_body: serde_json::to_vec(&served_openapi(auth_on))
             .map(Bytes::from)
             .unwrap_or_default(),

@@ -532,3 +532,127 @@ impl<V: Clone> Lru<V> {
         self.len() == 0
     }
 }
+
+/// Identical work in flight at once (issue #28, item 3): the first request of a key
+/// leads (computes), and the others that arrive while it runs wait for it instead
+/// of computing the same answer beside it, then look in the answer cache. A leader
+/// that is dropped (finished, failed, cancelled, panicked) wakes its waiters; a
+/// waiter also stops waiting when its own `give_up` says so (its client went away,
+/// its deadline passed). What a waiter finds is the leader's business: when the
+/// leader's answer was not kept (a clock shaped it), the waiter computes its own.
+#[derive(Debug, Default)]
+pub struct InFlight {
+    running: std::sync::Mutex<std::collections::HashMap<String, Arc<AtomicBool>>>,
+    /// Woken whenever a leader ends.
+    ended: std::sync::Condvar,
+}
+
+/// The leadership of one key in an [`InFlight`]; dropping it ends the lead.
+#[derive(Debug)]
+pub struct Lead<'a> {
+    flights: &'a InFlight,
+    key: String,
+    mine: Arc<AtomicBool>,
+}
+
+/// How long a waiter sleeps between looks at its `give_up`.
+const IN_FLIGHT_POLL: Duration = Duration::from_millis(50);
+
+impl InFlight {
+    pub fn new() -> Self {
+        Self::default()
+    }
+
+    /// Leads `key` when no one does (`Some`: compute, then drop the lead), or waits
+    /// until its leader ends or `give_up()` (`None`: look again, then compute).
+    /// Blocking: for the blocking pool, not an async task.
+    pub fn lead_or_wait(&self, key: &str, give_up: impl Fn() -> bool) -> Option<Lead<'_>> {
+        let mut running = self.running.lock().unwrap_or_else(|e| e.into_inner());
+        let Some(leader) = running.get(key).cloned() else {
+            let mine = Arc::new(AtomicBool::new(false));
+            running.insert(key.to_string(), Arc::clone(&mine));
+            return Some(Lead {
+                flights: self,
+                key: key.to_string(),
+                mine,
+            });
+        };
+        while !leader.load(Ordering::Acquire) && !give_up() {
+            running = self
+                .ended
+                .wait_timeout(running, IN_FLIGHT_POLL)
+                .unwrap_or_else(|e| e.into_inner())
+                .0;
+        }
+        None
+    }
+
+    /// Keys being computed now.
+    pub fn len(&self) -> usize {
+        self.running.lock().unwrap_or_else(|e| e.into_inner()).len()
+    }
+
+    /// Nothing is being computed.
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+}
+
+impl Drop for Lead<'_> {
+    fn drop(&mut self) {
+        let mut running = self
+            .flights
+            .running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        self.mine.store(true, Ordering::Release);
+        if running
+            .get(&self.key)
+            .is_some_and(|f| Arc::ptr_eq(f, &self.mine))
+        {
+            running.remove(&self.key);
+        }
+        drop(running);
+        self.flights.ended.notify_all();
+    }
+}
+
+#[cfg(test)]
+mod in_flight_tests {
+    use super::*;
+
+    /// A second request of the same key waits for the first's lead to end, and a
+    /// request of another key does not; a waiter gives up when told to.
+    #[test]
+    fn a_key_in_flight_makes_the_next_request_wait_for_it() {
+        let flights = Arc::new(InFlight::new());
+        let lead = flights
+            .lead_or_wait("a", || false)
+            .expect("the first leads");
+        assert!(
+            flights.lead_or_wait("b", || false).is_some(),
+            "another key leads at once"
+        );
+        let waiter = {
+            let flights = Arc::clone(&flights);
+            std::thread::spawn(move || {
+                let started = Instant::now();
+                let led = flights.lead_or_wait("a", || false).is_some();
+                (led, started.elapsed())
+            })
+        };
+        std::thread::sleep(Duration::from_millis(300));
+        assert!(
+            !waiter.is_finished(),
+            "the second request waits while the first runs"
+        );
+        drop(lead);
+        let (led, waited) = waiter.join().expect("the waiter ends");
+        assert!(!led, "it waited instead of leading");
+        assert!(waited >= Duration::from_millis(300), "{waited:?}");
+        assert!(flights.is_empty());
+        // A waiter whose client is gone stops waiting.
+        let _lead = flights.lead_or_wait("c", || false).expect("leads");
+        assert!(flights.lead_or_wait("c", || true).is_none());
+    }
+}

@@ -940,6 +940,53 @@ async fn the_same_request_again_is_answered_from_the_answer_cache() {
     assert_eq!(send(off, check).await.0.as_deref(), Some("miss"));
 }
 
+/// Issue #28 (item 3; the gap the cache's review left): the same request sent again
+/// while the first is still being computed computed it a second time beside it.
+/// It now waits for the one in flight and gets its bytes from the cache. Two slots,
+/// so the second is not simply queued behind the first; the first runs a long
+/// simulation (hundreds of ms), and the second is sent while it runs.
+#[tokio::test]
+async fn an_identical_request_in_flight_is_waited_for_not_computed_twice() {
+    let router = app_with(ServiceConfig {
+        max_concurrent: 2,
+        ..ServiceConfig::default()
+    });
+    let slow = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3], "t_final": 1000, "samples": 50}"#;
+    let send = |router: axum::Router| async move {
+        let response = tower::ServiceExt::oneshot(
+            router,
+            axum::http::Request::post("/v1/simulate")
+                .header("content-type", "application/json")
+                .body(axum::body::Body::from(slow))
+                .expect("request"),
+        )
+        .await
+        .expect("response");
+        let cache = response
+            .headers()
+            .get("x-gaintune-answer-cache")
+            .and_then(|v| v.to_str().ok())
+            .map(str::to_string);
+        let bytes = axum::body::to_bytes(response.into_body(), 1 << 24)
+            .await
+            .expect("body");
+        (cache, bytes, std::time::Instant::now())
+    };
+    let first = tokio::spawn(send(router.clone()));
+    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+    let sent = std::time::Instant::now();
+    let second = tokio::spawn(send(router.clone()));
+    let (first_cache, first, first_done) = first.await.expect("first");
+    let (second_cache, second, _) = second.await.expect("second");
+    assert!(
+        first_done > sent,
+        "the first must still run when the second is sent (make it slower)"
+    );
+    assert_eq!(first_cache.as_deref(), Some("miss"));
+    assert_eq!(second_cache.as_deref(), Some("hit"), "waited for the first");
+    assert_eq!(first, second, "the same bytes");
+}
+
 /// Review of issue #28 (F1): `kind` is not part of a single route's input_sha256
 /// (the route sets it), so a request naming one got its plain twin's cached 200;
 /// it is refused, 422 at `/kind`, whatever the cache holds.
