@@ -198,8 +198,8 @@ pub(crate) struct Shared {
     /// Answers by kind and input_sha256 ([`ServiceConfig::answer_cache_entries`]).
     answers: crate::work::Lru<Bytes>,
     /// The answers being computed now, by the same key: an identical request waits
-    /// for the one in flight and then reads the answer cache.
-    in_flight: crate::work::InFlight,
+    /// for the one in flight and gets its answer.
+    in_flight: crate::work::InFlight<Bytes>,
     /// `/openapi.json`'s body, serialised once: building the document costs
     /// milliseconds, too much to spend on the async workers per request.
     openapi_body: Bytes,
@@ -748,8 +748,8 @@ pub(crate) async fn compute_or(
 /// cache when its first answer depended on no clock ([`WorkLimit::clock_stopped`],
 /// no `clock_cut`, not cancelled): the same bytes, in a slot like any request. One
 /// that arrives while the same request is being computed waits for it
-/// ([`crate::work::InFlight`]) and is then answered from the cache, or computes its
-/// own when that answer was not kept.
+/// ([`crate::work::InFlight`]) and gets its answer (header `shared`), whatever
+/// clock shaped it; it computes its own only when that run was cancelled.
 async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Response {
     let shared = state.clone();
     compute(&state, move |limit| {
@@ -780,16 +780,19 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
         if cacheable && let Some(body) = shared.answers.get_if(&key, |_| true) {
             return json(body, "hit");
         }
-        // The same request in flight: wait for it, then take its answer if it was
-        // kept (else compute, as the leader's answer was the clock's).
-        let _lead = if cacheable {
-            let lead = shared.in_flight.lead_or_wait(&key, || spent(limit));
-            if lead.is_none()
-                && let Some(body) = shared.answers.get_if(&key, |_| true)
-            {
-                return json(body, "hit");
+        // The same request in flight: wait for it and take its answer (the one run
+        // of the request both made); compute only when it ended without one.
+        let lead = if cacheable {
+            match shared.in_flight.join(&key, || spent(limit)) {
+                crate::work::Joined::Lead(lead) => Some(lead),
+                crate::work::Joined::Shared(body) => return json(body, "shared"),
+                crate::work::Joined::Alone => {
+                    if let Some(body) = shared.answers.get_if(&key, |_| true) {
+                        return json(body, "hit");
+                    }
+                    None
+                }
             }
-            lead
         } else {
             None
         };
@@ -802,6 +805,10 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
                     && !spent(limit);
                 if clock_free && body.len() <= MAX_CACHED_ANSWER_BYTES {
                     shared.answers.insert(key, body.clone());
+                }
+                // A cancelled run's answer is nobody's; any other is the request's.
+                if let Some(lead) = lead.filter(|_| !limit.is_cancelled()) {
+                    lead.finish(body.clone());
                 }
                 json(body, "miss")
             }

@@ -535,56 +535,98 @@ impl<V: Clone> Lru<V> {
 
 /// Identical work in flight at once (issue #28, item 3): the first request of a key
 /// leads (computes), and the others that arrive while it runs wait for it instead
-/// of computing the same answer beside it, then look in the answer cache. A leader
-/// that is dropped (finished, failed, cancelled, panicked) wakes its waiters; a
-/// waiter also stops waiting when its own `give_up` says so (its client went away,
-/// its deadline passed). What a waiter finds is the leader's business: when the
-/// leader's answer was not kept (a clock shaped it), the waiter computes its own.
-#[derive(Debug, Default)]
-pub struct InFlight {
-    running: std::sync::Mutex<std::collections::HashMap<String, Arc<AtomicBool>>>,
+/// of computing the same answer beside it. A leader that finishes hands its answer
+/// to those waiting ([`Lead::finish`]): the answer of the one run of the request
+/// they all made, whatever clock shaped it (it says so itself, `clock_cut`); the
+/// answer cache's rules, which only keep what no clock touched, are for later
+/// repeats. A leader dropped without finishing (failed, cancelled: its client went
+/// away) hands nothing, and its waiters compute their own; a waiter also stops
+/// waiting when its own `give_up` says so (its client went away, its deadline
+/// passed).
+#[derive(Debug)]
+pub struct InFlight<V> {
+    running: std::sync::Mutex<std::collections::HashMap<String, Arc<Slot<V>>>>,
     /// Woken whenever a leader ends.
     ended: std::sync::Condvar,
 }
 
+#[derive(Debug)]
+struct Slot<V> {
+    /// The leader ended (with or without an answer).
+    ended: AtomicBool,
+    answer: std::sync::Mutex<Option<V>>,
+}
+
+/// What [`InFlight::join`] gives a request.
+#[derive(Debug)]
+pub enum Joined<'a, V> {
+    /// No one computes this key: the caller does, and finishes (or drops) the lead.
+    Lead(Lead<'a, V>),
+    /// The answer of the identical request that was in flight.
+    Shared(V),
+    /// Its leader ended without an answer, or the caller gave up waiting.
+    Alone,
+}
+
 /// The leadership of one key in an [`InFlight`]; dropping it ends the lead.
 #[derive(Debug)]
-pub struct Lead<'a> {
-    flights: &'a InFlight,
+pub struct Lead<'a, V> {
+    flights: &'a InFlight<V>,
     key: String,
-    mine: Arc<AtomicBool>,
+    mine: Arc<Slot<V>>,
 }
 
 /// How long a waiter sleeps between looks at its `give_up`.
 const IN_FLIGHT_POLL: Duration = Duration::from_millis(50);
 
-impl InFlight {
+impl<V: Clone> Default for InFlight<V> {
+    fn default() -> Self {
+        Self {
+            running: std::sync::Mutex::new(std::collections::HashMap::new()),
+            ended: std::sync::Condvar::new(),
+        }
+    }
+}
+
+impl<V: Clone> InFlight<V> {
     pub fn new() -> Self {
         Self::default()
     }
 
-    /// Leads `key` when no one does (`Some`: compute, then drop the lead), or waits
-    /// until its leader ends or `give_up()` (`None`: look again, then compute).
-    /// Blocking: for the blocking pool, not an async task.
-    pub fn lead_or_wait(&self, key: &str, give_up: impl Fn() -> bool) -> Option<Lead<'_>> {
+    /// Leads `key` when no one does, or waits until its leader ends (then its
+    /// answer, if it finished) or `give_up()`. Blocking: for the blocking pool, not
+    /// an async task.
+    pub fn join(&self, key: &str, give_up: impl Fn() -> bool) -> Joined<'_, V> {
         let mut running = self.running.lock().unwrap_or_else(|e| e.into_inner());
         let Some(leader) = running.get(key).cloned() else {
-            let mine = Arc::new(AtomicBool::new(false));
+            let mine = Arc::new(Slot {
+                ended: AtomicBool::new(false),
+                answer: std::sync::Mutex::new(None),
+            });
             running.insert(key.to_string(), Arc::clone(&mine));
-            return Some(Lead {
+            return Joined::Lead(Lead {
                 flights: self,
                 key: key.to_string(),
                 mine,
             });
         };
-        while !leader.load(Ordering::Acquire) && !give_up() {
+        while !leader.ended.load(Ordering::Acquire) {
+            if give_up() {
+                return Joined::Alone;
+            }
             running = self
                 .ended
                 .wait_timeout(running, IN_FLIGHT_POLL)
                 .unwrap_or_else(|e| e.into_inner())
                 .0;
         }
-        None
+        drop(running);
+        let answer = leader
+            .answer
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone();
+        answer.map_or(Joined::Alone, Joined::Shared)
     }
 
     /// Keys being computed now.
@@ -598,14 +640,21 @@ impl InFlight {
     }
 }
 
-impl Drop for Lead<'_> {
+impl<V> Lead<'_, V> {
+    /// Ends the lead with `answer`, for those waiting.
+    pub fn finish(self, answer: V) {
+        *self.mine.answer.lock().unwrap_or_else(|e| e.into_inner()) = Some(answer);
+    }
+}
+
+impl<V> Drop for Lead<'_, V> {
     fn drop(&mut self) {
         let mut running = self
             .flights
             .running
             .lock()
             .unwrap_or_else(|e| e.into_inner());
-        self.mine.store(true, Ordering::Release);
+        self.mine.ended.store(true, Ordering::Release);
         if running
             .get(&self.key)
             .is_some_and(|f| Arc::ptr_eq(f, &self.mine))
@@ -621,24 +670,28 @@ impl Drop for Lead<'_> {
 mod in_flight_tests {
     use super::*;
 
-    /// A second request of the same key waits for the first's lead to end, and a
-    /// request of another key does not; a waiter gives up when told to.
+    /// A second request of the same key waits for the first's lead and gets its
+    /// answer; a request of another key does not wait; a lead dropped without an
+    /// answer leaves its waiter alone, and a waiter gives up when told to.
     #[test]
-    fn a_key_in_flight_makes_the_next_request_wait_for_it() {
-        let flights = Arc::new(InFlight::new());
-        let lead = flights
-            .lead_or_wait("a", || false)
-            .expect("the first leads");
+    fn a_key_in_flight_makes_the_next_request_wait_for_its_answer() {
+        let flights: Arc<InFlight<u32>> = Arc::new(InFlight::new());
+        let Joined::Lead(lead) = flights.join("a", || false) else {
+            panic!("the first leads");
+        };
         assert!(
-            flights.lead_or_wait("b", || false).is_some(),
+            matches!(flights.join("b", || false), Joined::Lead(_)),
             "another key leads at once"
         );
         let waiter = {
             let flights = Arc::clone(&flights);
             std::thread::spawn(move || {
                 let started = Instant::now();
-                let led = flights.lead_or_wait("a", || false).is_some();
-                (led, started.elapsed())
+                let got = match flights.join("a", || false) {
+                    Joined::Shared(v) => Some(v),
+                    _ => None,
+                };
+                (got, started.elapsed())
             })
         };
         std::thread::sleep(Duration::from_millis(300));
@@ -646,13 +699,24 @@ mod in_flight_tests {
             !waiter.is_finished(),
             "the second request waits while the first runs"
         );
-        drop(lead);
-        let (led, waited) = waiter.join().expect("the waiter ends");
-        assert!(!led, "it waited instead of leading");
+        lead.finish(7);
+        let (got, waited) = waiter.join().expect("the waiter ends");
+        assert_eq!(got, Some(7), "it got the first's answer");
         assert!(waited >= Duration::from_millis(300), "{waited:?}");
         assert!(flights.is_empty());
+        // A lead dropped without an answer (cancelled): the waiter is alone.
+        let Joined::Lead(lead) = flights.join("c", || false) else {
+            panic!("leads");
+        };
+        let waiter = {
+            let flights = Arc::clone(&flights);
+            std::thread::spawn(move || matches!(flights.join("c", || false), Joined::Alone))
+        };
+        std::thread::sleep(Duration::from_millis(100));
+        drop(lead);
+        assert!(waiter.join().expect("ends"));
         // A waiter whose client is gone stops waiting.
-        let _lead = flights.lead_or_wait("c", || false).expect("leads");
-        assert!(flights.lead_or_wait("c", || true).is_none());
+        let _lead = flights.join("d", || false);
+        assert!(matches!(flights.join("d", || true), Joined::Alone));
     }
 }

@@ -942,22 +942,23 @@ async fn the_same_request_again_is_answered_from_the_answer_cache() {
 
 /// Issue #28 (item 3; the gap the cache's review left): the same request sent again
 /// while the first is still being computed computed it a second time beside it.
-/// It now waits for the one in flight and gets its bytes from the cache. Two slots,
-/// so the second is not simply queued behind the first; the first runs a long
-/// simulation (hundreds of ms), and the second is sent while it runs.
+/// It now waits for the one in flight and gets its bytes (`shared`), also when a
+/// clock cut the first (which the cache does not keep, so a later repeat computes
+/// afresh). Two slots, so the second is not simply queued behind the first; the
+/// first runs a long simulation (hundreds of ms), and the second is sent while it
+/// runs.
 #[tokio::test]
 async fn an_identical_request_in_flight_is_waited_for_not_computed_twice() {
     let router = app_with(ServiceConfig {
         max_concurrent: 2,
         ..ServiceConfig::default()
     });
-    let slow = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3], "t_final": 1000, "samples": 50}"#;
-    let send = |router: axum::Router| async move {
+    let send = |router: axum::Router, body: &'static str| async move {
         let response = tower::ServiceExt::oneshot(
             router,
             axum::http::Request::post("/v1/simulate")
                 .header("content-type", "application/json")
-                .body(axum::body::Body::from(slow))
+                .body(axum::body::Body::from(body))
                 .expect("request"),
         )
         .await
@@ -972,19 +973,45 @@ async fn an_identical_request_in_flight_is_waited_for_not_computed_twice() {
             .expect("body");
         (cache, bytes, std::time::Instant::now())
     };
-    let first = tokio::spawn(send(router.clone()));
-    tokio::time::sleep(std::time::Duration::from_millis(100)).await;
-    let sent = std::time::Instant::now();
-    let second = tokio::spawn(send(router.clone()));
-    let (first_cache, first, first_done) = first.await.expect("first");
-    let (second_cache, second, _) = second.await.expect("second");
-    assert!(
-        first_done > sent,
-        "the first must still run when the second is sent (make it slower)"
-    );
+    let twice = |body: &'static str| {
+        let router = router.clone();
+        async move {
+            let first = tokio::spawn(send(router.clone(), body));
+            tokio::time::sleep(std::time::Duration::from_millis(100)).await;
+            let sent = std::time::Instant::now();
+            let second = tokio::spawn(send(router.clone(), body));
+            let (first_cache, first, first_done) = first.await.expect("first");
+            let (second_cache, second, _) = second.await.expect("second");
+            assert!(
+                first_done > sent,
+                "the first must still run when the second is sent (make it slower)"
+            );
+            (first_cache, first, second_cache, second)
+        }
+    };
+    let slow = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3], "t_final": 1000, "samples": 50}"#;
+    let (first_cache, first, second_cache, second) = twice(slow).await;
     assert_eq!(first_cache.as_deref(), Some("miss"));
-    assert_eq!(second_cache.as_deref(), Some("hit"), "waited for the first");
+    assert_eq!(
+        second_cache.as_deref(),
+        Some("shared"),
+        "waited for the first"
+    );
     assert_eq!(first, second, "the same bytes");
+    // Kept too: a later repeat is a hit.
+    assert_eq!(send(router.clone(), slow).await.0.as_deref(), Some("hit"));
+    // A clock cuts the first (its simulation's time budget): shared with the one
+    // waiting, not kept for later.
+    let cut = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3], "t_final": 3600, "samples": 50, "budget": {"time_limit": 0.3}}"#;
+    let (first_cache, first, second_cache, second) = twice(cut).await;
+    assert_eq!(first_cache.as_deref(), Some("miss"));
+    assert_eq!(second_cache.as_deref(), Some("shared"));
+    assert_eq!(first, second);
+    assert!(
+        String::from_utf8_lossy(&first).contains("budget_exhausted"),
+        "the clock cut it"
+    );
+    assert_eq!(send(router.clone(), cut).await.0.as_deref(), Some("miss"));
 }
 
 /// Review of issue #28 (F1): `kind` is not part of a single route's input_sha256
