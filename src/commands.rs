@@ -650,7 +650,8 @@ pub fn check_response_within(p: &CheckProblem, limit: &WorkLimit) -> crate::outc
 /// withholds the certificate (`verification.torque_limit_exceeded`), as does one
 /// that has not settled by t_final (`verification.not_settled`: the motion after it
 /// is unchecked, and gravity along the way may need more than u_max where the
-/// statics at the target do not), diverges, or cannot run within the work limit
+/// statics at the target do not; unless `torque_on_set` proved the torque on the
+/// whole sublevel set, which covers the rest of the motion), diverges, or cannot run within the work limit
 /// (`verification.diverged`, `verification.not_run`, `verification.budget_exhausted`).
 /// This is numerical evidence for the run from this q0, not a proof, and the
 /// certificate's assumptions and domain say so.
@@ -670,7 +671,8 @@ fn torque_runs(
     } else {
         vec![None]
     };
-    stability.assumptions.push(if stability.torque_on_set.as_ref().is_some_and(|t| t.proved) {
+    let torque_proved = stability.torque_on_set.as_ref().is_some_and(|t| t.proved);
+    stability.assumptions.push(if torque_proved {
         "the commanded torque stays within u_max between the start and the target: proved on the whole sublevel set the certificate keeps the state in (stability.torque_on_set, laws::arimoto::region); the closed loop simulated from this q0 confirms it"
     } else {
         "the commanded torque stays within u_max between the start and the target: no condition bounds it there; the closed loop was simulated from this q0 (the nominal payload and each end of the payload range), numerical evidence for this run, not a proof"
@@ -722,6 +724,15 @@ fn torque_runs(
                             r.notes.first().map_or("", String::as_str)
                         ),
                     );
+                } else if r.status != Status::Settled && torque_proved {
+                    // The torque along the whole motion is proved on the sublevel
+                    // set the certificate keeps the state in (issue #28, item 2):
+                    // the run only confirms it, and an unsettled end leaves nothing
+                    // unchecked.
+                    stability.notes.push(format!(
+                        "the torque run with a {payload} kg payload had not settled at {} s; the torque along the rest of the motion is proved within u_max on the sublevel set (torque_on_set), so this does not withhold the certificate",
+                        r.t_final
+                    ));
                 } else if r.status != Status::Settled {
                     // Review of issue #26: a run cut before the arm reached the
                     // posture where gravity needs more than u_max certified a loop

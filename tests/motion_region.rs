@@ -472,3 +472,34 @@ fn an_uncertified_motor_loop_proves_no_torque_on_the_set() {
         assert!(!notes.contains("the torque is proved"), "{notes}");
     }
 }
+
+/// Issue #28, item 2 ("the simulation then confirms rather than decides"): a
+/// check's torque run that has not settled by its t_final withheld the certificate
+/// (`verification.not_settled`, issue #26: the rest of the motion was unchecked),
+/// also when the torque on the whole sublevel set was proved within u_max, which
+/// covers the rest of the motion. It no longer does; a diverged run still would,
+/// and without the proof the unsettled run still withholds it.
+#[test]
+fn an_unsettled_torque_run_does_not_withhold_a_certificate_whose_torque_is_proved() {
+    let mut request = pelican_pid("motion", [0.2, 0.1]);
+    request["u_max"] = json!([1000, 300]);
+    request["t_final"] = json!(0.5);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["torque_on_set"]["proved"], true, "{}", v["torque_on_set"]);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert!(
+        v["notes"].to_string().contains("had not settled"),
+        "{}",
+        v["notes"]
+    );
+    // The same with the torque not proved (a tight limit): withheld, as before.
+    request["u_max"] = json!([150, 15]);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["torque_on_set"]["proved"], false);
+    assert_eq!(v["certified"], false);
+    assert!(
+        v["reasons"]
+            .to_string()
+            .contains("verification.not_settled")
+    );
+}
