@@ -424,7 +424,8 @@ fn widen_on_motion_box(
         // judged on the loop's A + G and M + D, and D added to the answer once
         // (review of issue #28, F1: proved on the tune's model, which carries D,
         // the detail was of M + D and λ_min{M + D} got D a second time).
-        let (looped, diagonal) = crate::contract::looped_with_rotors(gains, p.motors.as_ref());
+        let (looped, diagonal) =
+            crate::contract::looped_with_rotors(gains, p.motors.as_ref(), &p.friction.viscous);
         let (bounds, model, fits) = crate::contract::prove_on_motion_box(
             &crate::contract::without_rotors(&p.model.robot),
             (&looped, diagonal),

@@ -514,3 +514,47 @@ proptest! {
         runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
     }
 }
+
+proptest! {
+    #![proptest_config(config(4))]
+
+    /// Issue #28: viscous friction on the motion's box is the loop's damping, A + F_v
+    /// (laws::arimoto::region, "Viscous friction"). Random planar 2R arms with random
+    /// viscous friction and gains built for A + F_v (the law's own A may be below
+    /// λ_max{M}): runs of the plant with that friction, from q0 and from the set's
+    /// farthest starts at rest, stay inside the box, command no more than the
+    /// torque bounded on the set, and close in on the target.
+    #[test]
+    fn motion_certificates_with_viscous_friction_keep_every_run_inside_their_box(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, step) in (3.0f64..30.0, 2.0f64..20.0, 0.05f64..0.6, 0.05f64..0.8),
+        (friction_share, f2) in (0.0f64..0.9, 0.0f64..2.0),
+    ) {
+        let b = bounds(&robot);
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        // Part of the damping is the plant's: the law's A is kd·(1 − share).
+        let viscous = [friction_share * kd, f2 * b.lambda_max];
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let gains = format!(
+            r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {}, "ki": {ki}}}, "friction": {{"viscous": [{}, {}]}}"#,
+            kd * (1.0 - friction_share), viscous[0], viscous[1]
+        );
+        let check = answer(
+            gaintune::execute::Kind::Check,
+            &format!(
+                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]}}"#,
+                q_d[0], q_d[1], q0[0], q0[1]
+            ),
+        );
+        prop_assume!(check["certified"] == true);
+        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
+        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
+            .expect("the box");
+        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
+            .expect("the torque on the set");
+        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
+        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
+    }
+}

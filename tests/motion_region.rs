@@ -115,8 +115,8 @@ fn the_motion_domain_is_refused_where_it_is_not_proved() {
         "pid_gravity_compensation only",
     );
     let mut friction = pelican_pid("motion", [0.2, 0.1]);
-    friction["friction"] = json!({"viscous": [0.5, 0.5]});
-    has(refused(Kind::Check, &friction), "without friction");
+    friction["friction"] = json!({"coulomb": [0.5, 0.5]});
+    has(refused(Kind::Check, &friction), "without Coulomb friction");
     let bounds = json!({"robot": {"preset": "pelican", "bounds_options": {"domain": "motion"}}});
     has(refused(Kind::Bounds, &bounds), "full_turn");
     // Review of issue #28 (F4): a prismatic joint's box was stated in rad and
@@ -300,13 +300,13 @@ fn the_motion_box_is_the_default_for_the_pid_from_a_given_q0() {
 
     let mut friction = pelican_pid("motion", [0.2, 0.1]);
     friction["robot"] = json!({"preset": "pelican"});
-    friction["friction"] = json!({"viscous": [0.5, 0.5]});
+    friction["friction"] = json!({"coulomb": [0.5, 0.5]});
     let v = answer(Kind::Check, &friction);
     assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
     // Review of issue #28 (F5): the answer says why the default stood aside.
     let notes = v["bounds"]["detail"]["notes"].to_string();
     assert!(
-        notes.contains("not the motion's box") && notes.contains("friction"),
+        notes.contains("not the motion's box") && notes.contains("Coulomb friction"),
         "{notes}"
     );
 
@@ -501,5 +501,47 @@ fn an_unsettled_torque_run_does_not_withhold_a_certificate_whose_torque_is_prove
         v["reasons"]
             .to_string()
             .contains("verification.not_settled")
+    );
+}
+
+/// Issue #28 ("disturbance goes through the same argument", the case of viscous
+/// friction; laws::arimoto::region, "Viscous friction"): the plant's viscous
+/// friction was refused on the motion's box, so a URDF with <dynamics damping>
+/// always fell back to a full turn. It is the loop's damping, A + F_v: a check with
+/// it is proved on the box, its conditions read A + F_v, and its texts say so; gains
+/// whose own A fails (32)'s A > R₀ on the box are certified by the friction's F_v.
+#[test]
+fn viscous_friction_is_damping_on_the_motion_box() {
+    let mut request = pelican_pid("motion", [0.2, 0.1]);
+    request["robot"] = json!({"preset": "pelican"});
+    request["u_max"] = json!([150, 15]);
+    request["friction"] = json!({"viscous": [0.5, 0.3]});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    let a = condition(&v, "arimoto.eq32_a_exceeds_r0");
+    assert!(
+        (a["lhs"].as_f64().expect("λ_m{A + F_v}") - 3.3).abs() < 1e-12,
+        "{a}"
+    );
+    let notes = v["notes"].to_string();
+    assert!(notes.contains("A + F_v"), "{notes}");
+    assert!(!notes.contains("no friction"), "{notes}");
+    // A K_D below λ_max{M} on the box, lifted above it by the friction.
+    let lambda_max = v["bounds"]["lambda_max"].as_f64().expect("λ_max");
+    let kd = 0.8 * lambda_max;
+    request["controller"]["kd"] = json!([kd, kd]);
+    request["friction"] = json!({"viscous": [0.5 * lambda_max, 0.5 * lambda_max]});
+    let lifted = answer(Kind::Check, &request);
+    assert_eq!(lifted["bounds"]["detail"]["domain_kind"], "motion");
+    assert_eq!(
+        condition(&lifted, "arimoto.eq32_a_exceeds_r0")["holds"],
+        true
+    );
+    request.as_object_mut().map(|o| o.remove("friction"));
+    let bare = answer(Kind::Check, &request);
+    assert_eq!(
+        condition(&bare, "arimoto.eq32_a_exceeds_r0")["holds"],
+        false
     );
 }

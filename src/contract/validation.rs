@@ -1275,7 +1275,8 @@ enum Domain {
 /// "motion"` (issue #28) or gets it by default (`pid_gravity_compensation` from a
 /// given q0 without a domain), and whether this version certifies it for the
 /// request: `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
-/// compensation (no disturbance, friction or payload range; DC motors allowed), revolute
+/// compensation (no disturbance, Coulomb friction or payload range; viscous friction
+/// and DC motors allowed), revolute
 /// joints, the case `laws::arimoto::region` proves. An explicit `"motion"` anywhere
 /// else is refused at the domain's pointer with what to use instead; the default
 /// stands aside with the same reason.
@@ -1317,8 +1318,8 @@ fn motion_domain(
         Some("\"motion\" needs q_d (the box is around q0 → q_d)".to_string())
     } else if raw.disturbance.is_some() {
         Some("\"motion\" is proved for exact gravity compensation only in this version: without a disturbance; use \"full_turn\"".to_string())
-    } else if friction.is_some_and(|f| f.has_viscous() || f.has_coulomb()) {
-        Some("\"motion\" is proved without friction only in this version (the plant has friction, from the request or the URDF's <dynamics>): give friction 0 or use \"full_turn\"".to_string())
+    } else if friction.is_some_and(Friction::has_coulomb) {
+        Some("\"motion\" is proved without Coulomb friction only in this version (the plant has it, from the request or the URDF's <dynamics friction>; the PID's certificate is withheld under it anyway): give friction.coulomb 0 or use \"full_turn\"".to_string())
     } else if robot
         .bare
         .joints
@@ -1406,7 +1407,7 @@ fn resolve_motion(
     c: &mut Checker,
     robot: &crate::robot::ModelRobot,
     gains: &crate::laws::arimoto::GravityCompensatedGains,
-    motors: Option<&Motors>,
+    (motors, viscous): (Option<&Motors>, &[f64]),
     q0: &[f64],
     q_d: &[f64],
     limit: &WorkLimit,
@@ -1415,8 +1416,9 @@ fn resolve_motion(
     if !c.is_clean() {
         return None;
     }
-    // Through DC motors the loop is the law's with A + G and M + D (motors).
-    let (gains, diagonal) = looped_with_rotors(gains, motors);
+    // Through DC motors the loop is the law's with A + G and M + D (motors), and
+    // the plant's viscous friction adds F_v to A.
+    let (gains, diagonal) = looped_with_rotors(gains, motors, viscous);
     match prove_on_motion_box(robot, (&gains, diagonal), q0, q_d, limit, share) {
         Ok((bounds, model, _)) => Some((bounds, Some(model))),
         Err(e) => {
@@ -1426,20 +1428,27 @@ fn resolve_motion(
     }
 }
 
-/// The loop's gains through DC motors (A + G, `motors::effective_gains`) and the
-/// rotors' (min, max) N²J_m, for [`prove_on_motion_box`]; the gains themselves and
-/// (0, 0) without motors.
+/// The loop's gains on the motion's box — A + G through DC motors
+/// (`motors::effective_gains`), + F_v with the plant's viscous friction
+/// (`laws::arimoto::region`, "Viscous friction") — and the rotors' (min, max)
+/// N²J_m, for [`prove_on_motion_box`]; the gains themselves and (0, 0) without
+/// either.
 pub(crate) fn looped_with_rotors(
     gains: &crate::laws::arimoto::GravityCompensatedGains,
     motors: Option<&Motors>,
+    viscous: &[f64],
 ) -> (crate::laws::arimoto::GravityCompensatedGains, (f64, f64)) {
-    match motors {
+    let (looped, diagonal) = match motors {
         Some(m) => (
             crate::laws::arimoto::motors::effective_gains(gains, m),
             rotor_diagonal(&m.reflected_inertia()),
         ),
         None => (gains.clone(), (0.0, 0.0)),
-    }
+    };
+    (
+        crate::laws::arimoto::region::with_viscous_damping(&looped, viscous),
+        diagonal,
+    )
 }
 
 /// The bounds of `gains` on the motion's box (issue #28): proved on the box
@@ -1667,7 +1676,8 @@ pub fn check_problem_within(
             let g = gains.as_ref()?.gravity_compensated()?;
             let (q0, q_d) = (q0.as_deref()?, q_d.as_ref()?.as_deref()?);
             let motors = motors.as_ref().and_then(Option::as_ref);
-            resolve_motion(c, robot, g, motors, q0, q_d, limit, share)
+            let viscous = friction.as_ref().map_or(&[][..], |f| f.viscous.as_slice());
+            resolve_motion(c, robot, g, (motors, viscous), q0, q_d, limit, share)
         },
     );
     let resolved =

@@ -135,6 +135,20 @@ pub struct DisturbanceSpec {
     pub viscous: Vec<f64>,
 }
 
+impl Disturbance {
+    /// Whether the plant's viscous friction is all of it: no bias, no k₁, k₂, no
+    /// payload error (the motion's box then counts the friction as damping,
+    /// `region`, "Viscous friction").
+    pub fn is_viscous_friction_only(&self) -> bool {
+        self.k1 == 0.0
+            && self.k_velocity == 0.0
+            && !self.covers_payload_range
+            && !self.user_constants
+            && self.plant_bias.iter().all(|b| *b == 0.0)
+            && self.biases.iter().flatten().all(|b| *b == 0.0)
+    }
+}
+
 impl DisturbanceSpec {
     /// Whether the request states any disturbance at all.
     pub fn is_none(&self) -> bool {

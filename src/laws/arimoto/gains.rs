@@ -151,6 +151,23 @@ impl Controller for Pid {
             .model
             .filter(|m| m.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion)
             .map(|m| m.detail.domain.as_slice());
+        // On the box the plant's viscous friction is the loop's damping, A + F_v
+        // (`region`, "Viscous friction"), in place of the disturbance analysis,
+        // when it is all the disturbance there is.
+        let viscous = task
+            .friction
+            .filter(|f| f.has_viscous())
+            .map_or(&[][..], |f| f.viscous.as_slice());
+        let friction_as_damping = region.is_some()
+            && !viscous.is_empty()
+            && task
+                .disturbance
+                .is_none_or(super::disturbance::Disturbance::is_viscous_friction_only);
+        let (gains, disturbance) = if friction_as_damping {
+            (super::region::with_viscous_damping(&gains, viscous), None)
+        } else {
+            (gains, task.disturbance)
+        };
         let mut report = match task.bounds.inertia_derivative_bound() {
             Some(k_m) => super::pid_certificate(
                 task.bounds,
@@ -158,7 +175,7 @@ impl Controller for Pid {
                 &gains,
                 task.q_d,
                 task.q0,
-                task.disturbance,
+                disturbance,
                 region,
             ),
             None => {
@@ -168,7 +185,7 @@ impl Controller for Pid {
                     &gains,
                     task.q_d,
                     task.q0,
-                    task.disturbance,
+                    disturbance,
                     region,
                 );
                 report.block(
@@ -188,6 +205,21 @@ impl Controller for Pid {
         super::push_start_torque(&mut report, &self.0, task);
         if let Some(region) = region {
             super::push_torque_on_region(&mut report, (&gains, &self.0), task, region);
+        }
+        if friction_as_damping {
+            for note in &mut report.notes {
+                if note.starts_with("assumes exact gravity compensation, no friction") {
+                    *note = note.replacen(
+                        "no friction",
+                        "the plant's viscous friction as given (counted as damping, A + F_v), no Coulomb friction",
+                        1,
+                    );
+                }
+            }
+            report.notes.push(format!(
+                "the plant's viscous friction F_v = {viscous:?} N m s/rad is damping on the motion's box: the conditions are evaluated on A + F_v = {:?} (laws::arimoto::region, \"Viscous friction\")",
+                gains.kd
+            ));
         }
         if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {
             report.block(

@@ -1,7 +1,8 @@
 //! # The motion's region (issue #28): the PID's bounds proved on a box, not a full turn
 //!
-//! Setting: the PID with exact gravity compensation (no disturbance, friction or
-//! payload range; DC motors below), from rest at q0 with a zero integral, target q_d; the
+//! Setting: the PID with exact gravity compensation (no disturbance, Coulomb friction
+//! or payload range; DC motors and viscous friction below), from rest at q0 with a
+//! zero integral, target q_d; the
 //! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal, e = θ − θ₀ with
 //! θ₀ = q_d, R(θ) = M(θ), W of (29)).
 //!
@@ -75,6 +76,17 @@
 //! joint then receives τ_c − Gθ̇. With inductance the loop is not (45) and the
 //! certificate is withheld (`arimoto.motor_inductance`), on a box as on a full turn.
 //!
+//! **Viscous friction** (the request's `friction.viscous` or a URDF's `<dynamics
+//! damping>`, F_v diagonal ≥ 0): the plant is R θ̈ + C θ̇ + F_v θ̇ + g = τ, so with
+//! τ = ĝ − Aθ̇ − Be − Cξ the loop is (27) with A + F_v for A, exactly as the
+//! back-EMF's G above: the claim and its proof hold word for word with λ_m{A + F_v}
+//! (A + G + F_v through motors), and W, ρ and 3. do not change. This is instead of
+//! the disturbance analysis's cross term (`disturbance`, which the full turn uses
+//! for friction): there friction costs no damping, here it is damping, which helps
+//! (34) and tightens (32)'s B > A + 2α⁻¹C. The command keeps the law's A (friction
+//! is the plant's), so the torque bound below takes aᵢ of A in ℓᵢ. Coulomb friction
+//! has no such form and stays refused on the box.
+//!
 //! **Tuning on the motion's box** (`tune` with `"motion"`): the tuner shapes and
 //! simulates its candidates with the bounds of a first box q_d ± min(π, max(0.5,
 //! 2‖q0 − q_d‖)) (`contract::validation`), each candidate certified on that box;
@@ -124,6 +136,24 @@ use crate::bounds::RobotBounds;
 use crate::gains::min_entry;
 
 use super::GravityCompensatedGains;
+
+/// The loop's damping with the plant's viscous friction: A + F_v (module doc,
+/// "Viscous friction"); `viscous` per joint, missing entries 0.
+pub fn with_viscous_damping(
+    gains: &GravityCompensatedGains,
+    viscous: &[f64],
+) -> GravityCompensatedGains {
+    GravityCompensatedGains {
+        kp: gains.kp.clone(),
+        kd: gains
+            .kd
+            .iter()
+            .enumerate()
+            .map(|(i, a)| a + viscous.get(i).copied().unwrap_or(0.0).max(0.0))
+            .collect(),
+        ki: gains.ki.clone(),
+    }
+}
 
 /// Most boxes [`choose`] proves bounds on before it gives up.
 pub const ROUNDS: usize = 4;
