@@ -221,7 +221,7 @@ pub fn push_torque_on_region(
         fraction,
         bound,
         gravity: gravity.iter().map(Interval::mag).collect(),
-        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α (through DC motors: M + D for M, aᵢ the law's own A, α of the loop's A + G)",
+        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α (aᵢ of the law's own A, α of the loop's: A + G through DC motors, with M + D for M, + F_v with viscous friction)",
     });
 }
 
