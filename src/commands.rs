@@ -857,14 +857,24 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
         );
     }
     let friction = task.friction.filter(|f| f.has_viscous() || f.has_coulomb());
-    report.assumptions.push(match (task.disturbance.is_some(), friction.is_some()) {
+    // On the motion's box the PID counts viscous friction as damping, in place of
+    // the disturbance analysis (`laws::arimoto::region`, "Viscous friction").
+    let as_damping = report.law == crate::laws::LawName::PidGravityCompensation
+        && crate::laws::arimoto::friction_is_damping(task);
+    let disturbed = task.disturbance.is_some() && !as_damping;
+    report.assumptions.push(match (disturbed, friction.is_some()) {
         (true, _) => "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants) and the plant's friction as stated",
         (false, true) => "revolute joints; the plant's friction as stated and no other disturbance: a certificate that counts on the viscous part (Kasac's on K_D + F_v) needs at least that much viscous friction in the plant, so a plant with less, or a request that overrides it with less, is not covered",
         (false, false) => "revolute joints, no friction or other disturbance",
     });
     if let Some(note) = friction.and_then(crate::problem::Friction::note) {
+        let pid = if as_damping {
+            "the PID with gravity compensation, on the motion's box, counts the viscous part as damping (A + F_v)"
+        } else {
+            "the PID with gravity compensation bounds the viscous part in (35) through k_f (a cross term that can cost the certificate; on the motion's box it is damping, A + F_v)"
+        };
         report.notes.push(format!(
-            "{note}; how each part enters is the law's: Kasac's conditions are on K_D + F_v; the PID with gravity compensation bounds the viscous part in (35) through k_f (a cross term that can cost the certificate); the PD's energy only loses to it; Coulomb friction withholds the PIDs' certificates and sizes the PD's rest box"
+            "{note}; how each part enters is the law's: Kasac's conditions are on K_D + F_v; {pid}; the PD's energy only loses to it; Coulomb friction withholds the PIDs' certificates and sizes the PD's rest box"
         ));
     }
 }

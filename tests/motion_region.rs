@@ -240,22 +240,22 @@ fn num(x: f64) -> String {
 }
 
 /// Review of issue #28 (F1): on sampled bounds λ_min{M} is an estimate from above,
-/// so the torque on the set is estimated, never `proved`, however far below u_max.
+/// so the torque on the set must never be `proved` on them. (The code also guards
+/// it in `push_torque_on_region`.) Since sampled bounds no longer reach the motion's
+/// box at all (`sampled_bounds_stay_on_a_full_turn`), a sampled check is on a full
+/// turn, which reports no torque on a set, and an explicit box with them is refused.
 #[test]
 fn sampled_bounds_prove_no_torque_on_the_set() {
     let mut request = pelican_pid("motion", [0.3, 0.2]);
     request["u_max"] = json!([400, 100]);
     request["robot"]["bounds_method"] = json!("sampled");
+    assert!(!refused(Kind::Check, &request).is_empty());
+    request["robot"] = json!({"preset": "pelican", "bounds_method": "sampled"});
     let v = answer(Kind::Check, &request);
     assert_eq!(v["certified"], false);
-    let set = &v["torque_on_set"];
-    assert_eq!(set["proved"], false, "{set}");
-    assert!(set["fraction"].as_f64().expect("fraction") < 1.0, "{set}");
-    let notes = v["notes"].to_string();
-    assert!(
-        notes.contains("estimated") && !notes.contains("is proved within u_max"),
-        "{notes}"
-    );
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
+    assert_eq!(v["torque_on_set"], Value::Null, "{}", v["torque_on_set"]);
+    assert!(!v["notes"].to_string().contains("is proved within u_max"));
 }
 
 /// Review of issue #28 (F2): when the torque on the set is proved, the assumptions
@@ -543,5 +543,33 @@ fn viscous_friction_is_damping_on_the_motion_box() {
     assert_eq!(
         condition(&bare, "arimoto.eq32_a_exceeds_r0")["holds"],
         false
+    );
+}
+
+/// The box's proof rests on sound bounds over the box. With `bounds_method:
+/// "sampled"` the default stood on the box anyway and a tune found no candidate to
+/// widen, so it answered without a verification (the web form's sampled Panda lost
+/// its plots once its URDF's damping no longer sent it to a full turn). Sampled
+/// bounds run on a full turn, saying why; an explicit "motion" with them is refused.
+#[test]
+fn sampled_bounds_stay_on_a_full_turn() {
+    let mut request = pelican_pid("motion", [0.2, 0.1]);
+    request["robot"] = json!({"preset": "pelican", "bounds_method": "sampled"});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "full_turn");
+    assert!(
+        v["bounds"]["detail"]["notes"]
+            .to_string()
+            .contains("sampled"),
+        "{}",
+        v["bounds"]["detail"]["notes"]
+    );
+    request["robot"]["bounds_options"] = json!({"domain": "motion"});
+    let errors = refused(Kind::Check, &request);
+    assert!(
+        errors
+            .iter()
+            .any(|(p, m)| p == "/robot/bounds_options/domain" && m.contains("sampled")),
+        "{errors:?}"
     );
 }

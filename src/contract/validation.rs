@@ -1309,6 +1309,12 @@ fn motion_domain(
             "\"motion\" certifies pid_gravity_compensation only (its certificate is local, from a sublevel set of (29)); {} needs \"full_turn\"",
             law.name()
         ))
+    } else if robot.method == crate::model::bounds::Method::Sampled {
+        // The box's proof rests on sound bounds over the box; sampled ones certify
+        // nothing, and a tune on them found no candidate to widen (the web form's
+        // sampled Panda lost its verification when its damping stopped sending it
+        // to a full turn).
+        Some("\"motion\" proves its box's bounds with the sound search: bounds_method \"sampled\" runs on a full turn".to_string())
     } else if matches!(source, Some(RobotSource::Recorded(..))) {
         Some(
             "\"motion\" proves its bounds on the motion's box itself: drop the recorded bounds"

@@ -154,15 +154,8 @@ impl Controller for Pid {
         // On the box the plant's viscous friction is the loop's damping, A + F_v
         // (`region`, "Viscous friction"), in place of the disturbance analysis,
         // when it is all the disturbance there is.
-        let viscous = task
-            .friction
-            .filter(|f| f.has_viscous())
-            .map_or(&[][..], |f| f.viscous.as_slice());
-        let friction_as_damping = region.is_some()
-            && !viscous.is_empty()
-            && task
-                .disturbance
-                .is_none_or(super::disturbance::Disturbance::is_viscous_friction_only);
+        let friction_as_damping = super::friction_is_damping(task);
+        let viscous = task.friction.map_or(&[][..], |f| f.viscous.as_slice());
         let (gains, disturbance) = if friction_as_damping {
             (super::region::with_viscous_damping(&gains, viscous), None)
         } else {
@@ -217,8 +210,9 @@ impl Controller for Pid {
                 }
             }
             report.notes.push(format!(
-                "the plant's viscous friction F_v = {viscous:?} N m s/rad is damping on the motion's box: the conditions are evaluated on A + F_v = {:?} (laws::arimoto::region, \"Viscous friction\")",
-                gains.kd
+                "the plant's viscous friction F_v = {viscous:?} N m s/rad is damping on the motion's box: the conditions are evaluated on the loop's damping {:?} (K_D{} + F_v; laws::arimoto::region, \"Viscous friction\")",
+                gains.kd,
+                if task.motors.is_some() { " + G" } else { "" }
             ));
         }
         if let Some(f) = task.friction.filter(|f| f.has_coulomb()) {

@@ -139,6 +139,22 @@ pub fn push_start_torque(
     ));
 }
 
+/// Whether a PID certificate on the motion's box counts the plant's viscous friction
+/// as damping, A + F_v (`region`, "Viscous friction"): bounds proved on the box, a
+/// plant with viscous friction, and no other disturbance.
+pub fn friction_is_damping(task: &crate::laws::Task<'_>) -> bool {
+    let on_box = task
+        .model
+        .is_some_and(|m| m.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion);
+    on_box
+        && task
+            .friction
+            .is_some_and(crate::problem::Friction::has_viscous)
+        && task
+            .disturbance
+            .is_none_or(disturbance::Disturbance::is_viscous_friction_only)
+}
+
 /// The torque on the motion's sublevel set (issue #28, item 2; `region`'s module
 /// doc, "The torque on the set"): with bounds proved on the box `region`, a torque
 /// limit and a model, every state of {W ≤ W(0)} commands
@@ -455,7 +471,7 @@ fn pid_certificate_on_region(
         Condition::greater(
             "arimoto.eq32_a_exceeds_r0",
             "Arimoto–Miyazaki, eq. (32): A > R₀, R₀ = λ_max{M}·I with λ_max{M} over the motion's box",
-            "λ_m{A} = λ_m{K_D} > λ_max{M} (over the box)",
+            "λ_m{A} > λ_max{M} over the box (A the loop's damping: K_D, + G through motors, + F_v with viscous friction)",
             min_entry(&gains.kd),
             lambda_max,
         ),
