@@ -425,7 +425,7 @@ fn widen_on_motion_box(
         // (review of issue #28, F1: proved on the tune's model, which carries D,
         // the detail was of M + D and λ_min{M + D} got D a second time).
         let (looped, diagonal) =
-            crate::contract::looped_with_rotors(gains, p.motors.as_ref(), &p.friction.viscous);
+            crate::contract::loop_gains_on_box(gains, p.motors.as_ref(), &p.friction.viscous);
         let (bounds, model, fits) = crate::contract::prove_on_motion_box(
             &crate::contract::without_rotors(&p.model.robot),
             (&looped, diagonal),

@@ -629,14 +629,12 @@ impl<V: Clone> InFlight<V> {
         answer.map_or(Joined::Alone, Joined::Shared)
     }
 
-    /// Keys being computed now.
-    pub fn len(&self) -> usize {
-        self.running.lock().unwrap_or_else(|e| e.into_inner()).len()
-    }
-
     /// Nothing is being computed.
     pub fn is_empty(&self) -> bool {
-        self.len() == 0
+        self.running
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .is_empty()
     }
 }
 

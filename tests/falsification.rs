@@ -343,6 +343,37 @@ fn runs_stay_in_the_set(
     Ok(())
 }
 
+/// A planar 2R check of `gains` (the request's `"controller"` part and what rides
+/// with it: motors, friction) from q0 to q_d, with `robot_for_check` as its robot (an
+/// explicit `"motion"` domain or the default) and a limit no run reaches, so that
+/// the torque on the set (item 2) is reported and the runs are the theorem's loop;
+/// when certified on the motion's box, [`runs_stay_in_the_set`] of `robot` from q0
+/// and the set's farthest rest starts (K_P = `kp` on both joints).
+fn box_certificate_runs_stay_in_the_set(
+    robot_for_check: &str,
+    robot: &str,
+    gains: &str,
+    q_d: [f64; 2],
+    q0: [f64; 2],
+    kp: f64,
+) -> Result<(), TestCaseError> {
+    let check = answer(
+        gaintune::execute::Kind::Check,
+        &format!(
+            r#"{{"robot": {robot_for_check}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]}}"#,
+            q_d[0], q_d[1], q0[0], q0[1]
+        ),
+    );
+    prop_assume!(check["certified"] == true);
+    prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
+    let region: Vec<[f64; 2]> =
+        serde_json::from_value(check["bounds"]["detail"]["domain"].clone()).expect("the box");
+    let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
+        .expect("the torque on the set");
+    let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
+    runs_stay_in_the_set(robot, gains, &q_d, &starts, &region, &torque_bound)
+}
+
 fn answer(kind: gaintune::execute::Kind, request: &str) -> serde_json::Value {
     common::answer(kind, &serde_json::from_str(request).expect("JSON"))
 }
@@ -370,21 +401,7 @@ proptest! {
         let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
         let robot_motion = robot.replacen('{', r#"{"bounds_options": {"domain": "motion"}, "#, 1);
         let gains = format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#);
-        // A limit no run reaches, so that the torque on the set (item 2) is reported
-        // and the runs below are the theorem's loop.
-        let body = format!(
-            r#""robot": {robot_motion}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]"#,
-            q_d[0], q_d[1], q0[0], q0[1]
-        );
-        let check = answer(gaintune::execute::Kind::Check, &format!("{{{body}}}"));
-        prop_assume!(check["certified"] == true);
-        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
-        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
-            .expect("the torque on the set");
-        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
-            .expect("the box");
-        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
-        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
+        box_certificate_runs_stay_in_the_set(&robot_motion, &robot, &gains, q_d, q0, kp)?;
     }
 
     /// Item 5 of issue #28 on three joints: Arimoto–Miyazaki's own 3-DOF arm
@@ -497,26 +514,8 @@ proptest! {
         let gains = format!(
             r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}, {motors}"#
         );
-        let check = answer(
-            gaintune::execute::Kind::Check,
-            &format!(
-                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]}}"#,
-                q_d[0], q_d[1], q0[0], q0[1]
-            ),
-        );
-        prop_assume!(check["certified"] == true);
-        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
-        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
-            .expect("the box");
-        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
-            .expect("the torque on the set");
-        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
-        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
+        box_certificate_runs_stay_in_the_set(&robot, &robot, &gains, q_d, q0, kp)?;
     }
-}
-
-proptest! {
-    #![proptest_config(config(4))]
 
     /// Issue #28: viscous friction on the motion's box is the loop's damping, A + F_v
     /// (laws::arimoto::region, "Viscous friction"). Random planar 2R arms with random
@@ -541,20 +540,6 @@ proptest! {
             r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {}, "ki": {ki}}}, "friction": {{"viscous": [{}, {}]}}"#,
             kd * (1.0 - friction_share), viscous[0], viscous[1]
         );
-        let check = answer(
-            gaintune::execute::Kind::Check,
-            &format!(
-                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]}}"#,
-                q_d[0], q_d[1], q0[0], q0[1]
-            ),
-        );
-        prop_assume!(check["certified"] == true);
-        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
-        let region: Vec<[f64; 2]> = serde_json::from_value(check["bounds"]["detail"]["domain"].clone())
-            .expect("the box");
-        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
-            .expect("the torque on the set");
-        let starts = farthest_rest_starts(&q0, &q_d, &[kp, kp]);
-        runs_stay_in_the_set(&robot, &gains, &q_d, &starts, &region, &torque_bound)?;
+        box_certificate_runs_stay_in_the_set(&robot, &robot, &gains, q_d, q0, kp)?;
     }
 }

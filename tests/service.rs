@@ -891,32 +891,40 @@ async fn the_largest_urdf_fits_a_body_and_one_byte_more_is_refused() {
     );
 }
 
+/// POSTs `body` to `route` without a socket: the `x-gaintune-answer-cache` header
+/// (None when absent) and the body's bytes.
+async fn post_cached(
+    router: axum::Router,
+    route: &'static str,
+    body: &'static str,
+) -> (Option<String>, axum::body::Bytes) {
+    let response = tower::ServiceExt::oneshot(
+        router,
+        axum::http::Request::post(route)
+            .header("content-type", "application/json")
+            .body(axum::body::Body::from(body))
+            .expect("request"),
+    )
+    .await
+    .expect("response");
+    let cache = response
+        .headers()
+        .get("x-gaintune-answer-cache")
+        .and_then(|v| v.to_str().ok())
+        .map(str::to_string);
+    let bytes = axum::body::to_bytes(response.into_body(), 1 << 24)
+        .await
+        .expect("body");
+    (cache, bytes)
+}
+
 /// Issue #28 (repeats): the same request again is answered from the answer cache,
 /// byte for byte the first answer, marked by its header; a request whose work a
 /// clock stopped (here a bounds search cut by its `time_limit`) is not kept, and a
 /// cache of 0 entries keeps nothing.
 #[tokio::test]
 async fn the_same_request_again_is_answered_from_the_answer_cache() {
-    let send = |router: axum::Router, body: &'static str| async move {
-        let response = tower::ServiceExt::oneshot(
-            router,
-            axum::http::Request::post("/v1/check")
-                .header("content-type", "application/json")
-                .body(axum::body::Body::from(body))
-                .expect("request"),
-        )
-        .await
-        .expect("response");
-        let cache = response
-            .headers()
-            .get("x-gaintune-answer-cache")
-            .and_then(|v| v.to_str().ok())
-            .map(str::to_string);
-        let bytes = axum::body::to_bytes(response.into_body(), 1 << 22)
-            .await
-            .expect("body");
-        (cache, bytes)
-    };
+    let send = |router: axum::Router, body: &'static str| post_cached(router, "/v1/check", body);
     let check = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [60, 20], "kd": [6, 3], "ki": [4, 1]}, "q0": [0.2, 0.1], "q_d": [0.4, 0.3]}"#;
     let router = app();
     let (first_cache, first) = send(router.clone(), check).await;
@@ -954,23 +962,7 @@ async fn an_identical_request_in_flight_is_waited_for_not_computed_twice() {
         ..ServiceConfig::default()
     });
     let send = |router: axum::Router, body: &'static str| async move {
-        let response = tower::ServiceExt::oneshot(
-            router,
-            axum::http::Request::post("/v1/simulate")
-                .header("content-type", "application/json")
-                .body(axum::body::Body::from(body))
-                .expect("request"),
-        )
-        .await
-        .expect("response");
-        let cache = response
-            .headers()
-            .get("x-gaintune-answer-cache")
-            .and_then(|v| v.to_str().ok())
-            .map(str::to_string);
-        let bytes = axum::body::to_bytes(response.into_body(), 1 << 24)
-            .await
-            .expect("body");
+        let (cache, bytes) = post_cached(router, "/v1/simulate", body).await;
         (cache, bytes, std::time::Instant::now())
     };
     let twice = |body: &'static str| {

@@ -639,9 +639,7 @@ fn rotor_diagonal(d: &[f64]) -> (f64, f64) {
 /// `bounds.detail` and `model_hash` are the arm's, as for a `check`.
 pub(crate) fn without_rotors(robot: &crate::robot::ModelRobot) -> crate::robot::ModelRobot {
     let mut plain = robot.clone();
-    if !plain.bare.armature.is_empty() {
-        plain.bare.armature = Vec::new();
-    }
+    plain.bare.armature.clear();
     plain
 }
 
@@ -1424,7 +1422,7 @@ fn resolve_motion(
     }
     // Through DC motors the loop is the law's with A + G and M + D (motors), and
     // the plant's viscous friction adds F_v to A.
-    let (gains, diagonal) = looped_with_rotors(gains, motors, viscous);
+    let (gains, diagonal) = loop_gains_on_box(gains, motors, viscous);
     match prove_on_motion_box(robot, (&gains, diagonal), q0, q_d, limit, share) {
         Ok((bounds, model, _)) => Some((bounds, Some(model))),
         Err(e) => {
@@ -1439,7 +1437,7 @@ fn resolve_motion(
 /// (`laws::arimoto::region`, "Viscous friction") — and the rotors' (min, max)
 /// N²J_m, for [`prove_on_motion_box`]; the gains themselves and (0, 0) without
 /// either.
-pub(crate) fn looped_with_rotors(
+pub(crate) fn loop_gains_on_box(
     gains: &crate::laws::arimoto::GravityCompensatedGains,
     motors: Option<&Motors>,
     viscous: &[f64],
