@@ -519,6 +519,7 @@ fn viscous_friction_is_damping_on_the_motion_box() {
     let v = answer(Kind::Check, &request);
     assert_eq!(v["certified"], true, "{}", v["reasons"]);
     assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    // λ_m{A + F_v} = min(6 + 0.5, 3 + 0.3) = 3.3 (K_D [6, 3] of `pelican_pid`).
     let a = condition(&v, "arimoto.eq32_a_exceeds_r0");
     assert!(
         (a["lhs"].as_f64().expect("λ_m{A + F_v}") - 3.3).abs() < 1e-12,
