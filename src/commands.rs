@@ -683,23 +683,49 @@ fn torque_runs(
     }
     let mut reports = Vec::new();
     for plant_payload in plants {
-        let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
-        settings.plant_payload = plant_payload;
-        settings.t_final = p.torque_run_t_final;
-        settings.viscous = p.friction.viscous.clone();
-        settings.coulomb = p.friction.coulomb.clone();
         let payload = plant_payload.unwrap_or(model.robot.payload_mass);
-        let problem = sim_problem(
-            model,
-            Arc::clone(&p.gains),
-            q_d,
-            &task,
-            &settings,
-            stability,
-            None,
-            limit,
-        );
-        match crate::sim::simulate(&problem) {
+        let run = |t_final: f64, stability: &StabilityReport| {
+            let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
+            settings.plant_payload = plant_payload;
+            settings.t_final = t_final;
+            settings.viscous = p.friction.viscous.clone();
+            settings.coulomb = p.friction.coulomb.clone();
+            let problem = sim_problem(
+                model,
+                Arc::clone(&p.gains),
+                q_d,
+                &task,
+                &settings,
+                stability,
+                None,
+                limit,
+            );
+            crate::sim::simulate(&problem)
+        };
+        // With the default t_final, a run that is still moving (not settled, within
+        // u_max, not diverged or cut) is run again for longer; not when the torque is
+        // proved on the whole set, since an unsettled run withholds nothing then.
+        let horizons: Vec<f64> = if p.torque_run_extends && !torque_proved {
+            crate::problem::TORQUE_RUN_HORIZONS
+                .iter()
+                .copied()
+                .filter(|t| *t >= p.torque_run_t_final)
+                .collect()
+        } else {
+            vec![p.torque_run_t_final]
+        };
+        let first = horizons.first().copied().unwrap_or(p.torque_run_t_final);
+        let mut outcome = run(first, stability);
+        for t in horizons.iter().skip(1) {
+            let moving = outcome.as_ref().is_ok_and(|r| {
+                r.status == crate::sim::Status::NotSettled && !r.metrics.torque_limit_exceeded
+            });
+            if !moving {
+                break;
+            }
+            outcome = run(*t, stability);
+        }
+        match outcome {
             Ok(mut r) => {
                 r.plant_payload = Some(payload);
                 use crate::sim::Status;

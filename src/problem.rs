@@ -78,9 +78,20 @@ pub struct CheckProblem {
     /// With `u_max` on a model: the simulated time of the run that checks the torque
     /// along the motion, s (request `t_final`, default 5, at most 600).
     pub torque_run_t_final: f64,
+    /// Whether `t_final` was left to its default: a torque run that has not settled
+    /// by it is then run again for longer ([`TORQUE_RUN_HORIZONS`]), so that gains
+    /// tuned to settle within up to 40 s read the same through `check`.
+    pub torque_run_extends: bool,
     /// The plant's friction (request `friction`, else the URDF's `<dynamics>`).
     pub friction: Friction,
 }
+
+/// The simulated times a `check`'s torque run goes through when its `t_final` is the
+/// default and the run has not settled (s): 5, then 20, then 80. A `tune`'s
+/// verification runs max(5, 2·settle_within) s, so gains it tuned to settle within
+/// 40 s settle in one of these (review of issue #28: a tune with `settle_within` 10
+/// certified gains whose `check` had not settled at 5 s).
+pub const TORQUE_RUN_HORIZONS: [f64; 3] = [5.0, 20.0, 80.0];
 
 /// Where one part of the plant's friction comes from.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]

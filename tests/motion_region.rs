@@ -574,3 +574,40 @@ fn sampled_bounds_stay_on_a_full_turn() {
         "{errors:?}"
     );
 }
+
+/// Review of issue #28: a tune with `settle_within` 10 certified gains whose `check`
+/// came back `verification.not_settled`, since the check's torque run lasted its
+/// default 5 s and the tune's verification 2 × settle_within. With `t_final` left to
+/// its default, a run still moving at 5 s is run again for 20 s, then 80 s
+/// (`problem::TORQUE_RUN_HORIZONS`); a given `t_final` is kept as given.
+#[test]
+fn a_check_of_gains_that_settle_after_5_s_is_not_withheld_by_the_default_t_final() {
+    let mut request = pelican_pid("motion", [0.2, 0.1]);
+    request["controller"] = json!({"law": "pid_gravity_compensation",
+                                   "kp": [30, 8], "kd": [10, 4], "ki": [3, 0.8]});
+    request["u_max"] = json!([150, 15]);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(
+        v["torque_on_set"]["proved"], false,
+        "{}",
+        v["torque_on_set"]
+    );
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(v["verification"]["t_final"], 20.0);
+    assert_eq!(v["verification"]["status"], "settled");
+    let last = v["verification"]["metrics"]["settling_time"][1]
+        .as_f64()
+        .expect("settled");
+    assert!(last > 5.0, "{last}");
+    // Given, t_final is the run's length: 5 s is too short for these gains.
+    request["t_final"] = json!(5);
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], false);
+    assert!(
+        v["reasons"]
+            .to_string()
+            .contains("verification.not_settled"),
+        "{}",
+        v["reasons"]
+    );
+}

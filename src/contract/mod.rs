@@ -113,7 +113,10 @@ pub struct RawRequest {
     /// `tune` only, for `pd_gravity_compensation` and `pid_gravity_compensation`: the
     /// tuner's settings.
     pub tuning: Option<RawTuning>,
-    /// `simulate` only: simulated time, s (default 5).
+    /// Simulated time, s: of `simulate` (default 5, at most 3600), of `tune`'s
+    /// verification (at most 600), and of `check`'s torque run with `u_max` on a
+    /// model (at most 600; without it 5 s, run again for 20 s, then 80 s while the
+    /// arm is still moving: `problem::TORQUE_RUN_HORIZONS`).
     pub t_final: Option<f64>,
     /// `simulate` only: the integrator.
     pub integrator: Option<RawIntegrator>,

@@ -1702,6 +1702,7 @@ pub fn check_problem_within(
             disturbance: disturbance?,
             motors: motors?,
             torque_run_t_final: torque_run_t_final?,
+            torque_run_extends: raw.t_final.is_none(),
         })
     })();
     c.finish(problem)
