@@ -426,11 +426,18 @@ fn widen_on_motion_box(
         // the detail was of M + D and λ_min{M + D} got D a second time).
         let (looped, diagonal) =
             crate::contract::loop_gains_on_box(gains, p.motors.as_ref(), &p.friction.viscous);
+        let boxed = law_task
+            .disturbance
+            .and_then(crate::laws::arimoto::disturbance::Disturbance::on_box);
+        let start = crate::laws::arimoto::region::Start {
+            q0: &p.q0,
+            q_d: &p.q_d,
+            disturbance: boxed.as_ref(),
+        };
         let (bounds, model, fits) = crate::contract::prove_on_motion_box(
             &crate::contract::without_rotors(&p.model.robot),
             (&looped, diagonal),
-            &p.q0,
-            &p.q_d,
+            &start,
             limit,
             crate::contract::BOUNDS_SHARE_BEFORE_SIMULATION,
         )

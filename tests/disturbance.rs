@@ -280,7 +280,7 @@ fn the_tuners_candidates_are_simulated_with_the_bias() {
 /// right to.
 #[test]
 fn a_start_certified_with_the_printed_sign_of_26_left_the_domain() {
-    let case = r#"{"robot": {"preset": "pelican"}, "controller": {"law": "pid_gravity_compensation", "kp": [30, 10], "kd": [1, 1], "ki": [4, 1]}, "q_d": [0, 0], "q0": [1.8, 0], "disturbance": {"bias": [39, 0]}"#;
+    let case = r#"{"robot": {"preset": "pelican", "bounds_options": {"domain": "full_turn"}}, "controller": {"law": "pid_gravity_compensation", "kp": [30, 10], "kd": [1, 1], "ki": [4, 1]}, "q_d": [0, 0], "q0": [1.8, 0], "disturbance": {"bias": [39, 0]}"#;
     let r = check_json(&format!("{case}}}"));
     assert!(!r.certified);
     assert_eq!(
@@ -304,6 +304,20 @@ fn a_start_certified_with_the_printed_sign_of_26_left_the_domain() {
         .map(|q| q[0].hypot(q[1]))
         .fold(0.0, f64::max);
     assert!(farthest > std::f64::consts::PI, "‖e‖ reached {farthest}");
+    // On the motion's box (the default from a given q0 since issue #28 took the
+    // disturbance through the box's argument) the same start is refused too: its
+    // sublevel set, W(x(0)) with ξ(0) = C⁻¹d, does not fit any box of half-width π.
+    let boxed = check_json(&format!(
+        "{}}}",
+        case.replace(r#", "bounds_options": {"domain": "full_turn"}"#, "")
+    ));
+    assert!(!boxed.certified);
+    assert_eq!(
+        boxed.reasons,
+        ["arimoto.sublevel_set_in_region"],
+        "{:?}",
+        boxed.reasons
+    );
 }
 
 /// The start value the certificate uses is the simulated W (29) at t = 0 (same α):

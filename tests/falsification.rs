@@ -288,6 +288,23 @@ fn runs_stay_in_the_set(
     region: &[[f64; 2]],
     torque_bound: &[f64],
 ) -> Result<(), TestCaseError> {
+    runs_stay_in_the_set_with(robot, controller, q_d, starts, region, torque_bound, None)
+}
+
+/// [`runs_stay_in_the_set`]; `biased`: the plant has a bias the integral must learn
+/// first, so a run from near the target sags away before it comes back, and the
+/// integral's time constant (about K_P/K_I) may be a minute: the runs last the given
+/// time instead of 20 s, and a run that is not nearer than it started must have
+/// turned back, at most half as far from the target as the farthest it went.
+fn runs_stay_in_the_set_with(
+    robot: &str,
+    controller: &str,
+    q_d: &[f64],
+    starts: &[Vec<f64>],
+    region: &[[f64; 2]],
+    torque_bound: &[f64],
+    biased: Option<f64>,
+) -> Result<(), TestCaseError> {
     let list = |q: &[f64]| serde_json::to_string(q).expect("numbers");
     let distance = |q: &[f64]| -> f64 {
         q.iter()
@@ -298,9 +315,10 @@ fn runs_stay_in_the_set(
     };
     for start in starts {
         let run = format!(
-            r#"{{"robot": {robot}, {controller}, "q_d": {}, "q0": {}, "t_final": 20, "samples": 400}}"#,
+            r#"{{"robot": {robot}, {controller}, "q_d": {}, "q0": {}, "t_final": {}, "samples": 400}}"#,
             list(q_d),
-            list(start)
+            list(start),
+            biased.unwrap_or(20.0)
         );
         let r = answer(gaintune::execute::Kind::Simulate, &run);
         prop_assert!(
@@ -313,9 +331,10 @@ fn runs_stay_in_the_set(
             serde_json::from_value(r["trajectory"]["q"].clone()).expect("q");
         let last = samples.last().expect("a sample");
         let first = distance(start);
+        let farthest = samples.iter().map(|q| distance(q)).fold(0.0, f64::max);
         prop_assert!(
-            distance(last) < first,
-            "{run}: from {first} to {}",
+            distance(last) < first || (biased.is_some() && distance(last) <= 0.5 * farthest),
+            "{run}: from {first} to {} (farthest {farthest})",
             distance(last)
         );
         for q in &samples {
@@ -541,5 +560,86 @@ proptest! {
             kd * (1.0 - friction_share), viscous[0], viscous[1]
         );
         box_certificate_runs_stay_in_the_set(&robot, &robot, &gains, q_d, q0, kp)?;
+    }
+
+    /// Issue #28 ("disturbance goes through the same argument"; laws::arimoto::region,
+    /// "Under a disturbance"): a constant bias and a payload range on the motion's
+    /// box. The certificate's set is {W ≤ W_s} with W(x(0)) at ξ(0) = C⁻¹d and the
+    /// worst payload. Runs of the biased plant from q0 at the nominal payload and at
+    /// both ends of the range, and from the set's farthest starts at rest (all of
+    /// W_s on one joint: ½bᵢs² + s·dᵢ + ½αΣⱼdⱼ²/cⱼ = W_s, both roots, with the
+    /// nominal payload, where d is the bias exactly), stay inside the box, command no
+    /// more than the torque bounded on the set, and close in on the target.
+    #[test]
+    fn motion_certificates_under_a_bias_and_a_payload_range_keep_every_run_inside_their_box(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, step) in (5.0f64..40.0, 2.0f64..20.0, 0.05f64..0.6, 0.05f64..0.8),
+        (bias_size, negative, payload, spread) in (0.05f64..2.0, prop::bool::ANY, 0.0f64..4.0, 0.0f64..1.0),
+    ) {
+        let b = bounds(&robot);
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        // A bias of 5 % to 2 × the start's spring force, of either sign.
+        let bias_share = if negative { -bias_size } else { bias_size };
+        let bias = [bias_share * kp * step, -0.5 * bias_share * kp * step];
+        let range = [payload * (1.0 - spread), payload * (1.0 + spread)];
+        let loaded = robot.replacen(
+            '{',
+            &format!(r#"{{"payload": {{"mass": {payload}, "range": [{}, {}]}}, "#, range[0], range[1]),
+            1,
+        );
+        let gains = format!(
+            r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}, "disturbance": {{"bias": [{}, {}]}}"#,
+            bias[0], bias[1]
+        );
+        let check = answer(
+            gaintune::execute::Kind::Check,
+            &format!(
+                r#"{{"robot": {loaded}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "u_max": [1e5, 1e5]}}"#,
+                q_d[0], q_d[1], q0[0], q0[1]
+            ),
+        );
+        prop_assume!(check["certified"] == true);
+        prop_assert_eq!(&check["bounds"]["detail"]["domain_kind"], "motion");
+        let ids = check["conditions"].to_string();
+        prop_assert!(ids.contains("arimoto.disturbance_alpha"), "{}", ids);
+        let region: Vec<[f64; 2]> =
+            serde_json::from_value(check["bounds"]["detail"]["domain"].clone()).expect("the box");
+        let torque_bound: Vec<f64> = serde_json::from_value(check["torque_on_set"]["bound"].clone())
+            .expect("the torque on the set");
+        let alpha = check["alpha_interval"][0].as_f64().expect("α");
+        // W_s as the domain states it: "{W ≤ W_s}".
+        let domain = check["domain"].as_str().expect("domain");
+        let level: f64 = domain
+            .split("{W ≤ ")
+            .nth(1)
+            .and_then(|t| t.split('}').next())
+            .and_then(|t| t.parse().ok())
+            .unwrap_or_else(|| panic!("no level in {domain}"));
+        let integral = 0.5 * alpha * (bias[0] * bias[0] + bias[1] * bias[1]) / ki;
+        let mut starts = vec![q0.to_vec()];
+        for (i, d) in bias.iter().enumerate() {
+            // ½·kp·s² + d·s + integral = 0.999·W_s.
+            let disc = d * d - 2.0 * kp * (integral - 0.999 * level);
+            // None on this joint's axis: the set's level is below the least W there
+            // (the bias pulls the start's W down off the axis).
+            if disc <= 0.0 {
+                continue;
+            }
+            for root in [(-d - disc.sqrt()) / kp, (-d + disc.sqrt()) / kp] {
+                let mut s = q_d.to_vec();
+                s[i] += root;
+                starts.push(s);
+            }
+        }
+        // Long enough for the integral to learn the bias: six of its time constants.
+        let t_final = Some((6.0 * kp / ki).clamp(20.0, 600.0));
+        runs_stay_in_the_set_with(&loaded, &gains, &q_d, &starts, &region, &torque_bound, t_final)?;
+        for end in range {
+            let plant = format!(r#"{gains}, "plant": {{"payload_mass": {end}}}"#);
+            runs_stay_in_the_set_with(&loaded, &plant, &q_d, &[q0.to_vec()], &region, &torque_bound, t_final)?;
+        }
     }
 }

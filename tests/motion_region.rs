@@ -611,3 +611,91 @@ fn a_check_of_gains_that_settle_after_5_s_is_not_withheld_by_the_default_t_final
         v["reasons"]
     );
 }
+
+/// Issue #28, item 1 ("payload ranges and disturbance go through the same
+/// argument"; laws::arimoto::region, "Under a disturbance"): a check under a
+/// constant bias is proved on the motion's box (it went to a full turn before), with
+/// the disturbance's conditions at the region's α, and its set's level is W(x(0)) at
+/// ξ(0) = C⁻¹d: ½Σᵢ(bᵢe₀ᵢ² + 2e₀ᵢdᵢ + α·dᵢ²/cᵢ) (the module doc's W_s, recomputed
+/// here by hand from the reported α).
+#[test]
+fn a_biased_check_is_proved_on_the_motion_box() {
+    let (kp, ki, bias) = ([60.0, 20.0], [4.0, 1.0], [1.5, -0.4]);
+    let (q0, q_d) = ([0.2, 0.1], [0.4, 0.3]);
+    let mut request = pelican_pid("motion", q0);
+    request["robot"] = json!({"preset": "pelican"});
+    request["disturbance"] = json!({"bias": bias});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    for id in [
+        "arimoto.disturbance_damping",
+        "arimoto.disturbance_alpha",
+        "arimoto.sublevel_set_in_region",
+    ] {
+        assert_eq!(condition(&v, id)["holds"], true, "{id}");
+    }
+    let alpha = v["alpha_interval"][0].as_f64().expect("α");
+    let w_s: f64 = (0..2)
+        .map(|i| {
+            let e = q0[i] - q_d[i];
+            0.5 * (kp[i] * e * e + 2.0 * e * bias[i] + alpha * bias[i] * bias[i] / ki[i])
+        })
+        .sum();
+    let domain = v["domain"].as_str().expect("domain");
+    assert!(
+        domain.contains(&format!("{{W ≤ {}}}", num(w_s))) && domain.contains("ξ(0) = C⁻¹d"),
+        "W_s = {w_s}: {domain}"
+    );
+    // The torque on the set counts the bias the integral holds at the target.
+    let exact = answer(Kind::Check, &pelican_pid("motion", q0));
+    assert_eq!(exact["certified"], true);
+    assert!(
+        v["notes"]
+            .to_string()
+            .contains("disturbance: a constant bias")
+    );
+    // The same request on a full turn is the disturbance module's certificate.
+    request["robot"] = json!({"preset": "pelican", "bounds_options": {"domain": "full_turn"}});
+    let full = answer(Kind::Check, &request);
+    assert_eq!(full["bounds"]["detail"]["domain_kind"], "full_turn");
+    assert!(
+        full["domain"]
+            .as_str()
+            .expect("domain")
+            .contains("‖θ − θ₀‖ < π")
+    );
+}
+
+/// Issue #28, item 1: a payload range on the motion's box. The bounds are proved on
+/// the box at the range's ends, the start's level is taken at the worse end, and a
+/// bias large enough to need more of the box than the set allows is refused by the
+/// fit, not certified.
+#[test]
+fn a_payload_range_is_proved_on_the_motion_box() {
+    let mut request = pelican_pid("motion", [0.2, 0.1]);
+    request["robot"] = json!({"preset": "pelican", "payload": {"mass": 0.5, "range": [0.0, 1.0]}});
+    request["controller"] = json!({"law": "pid_gravity_compensation",
+                                   "kp": [200, 60], "kd": [12, 6], "ki": [10, 3]});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    assert!(
+        v["notes"].to_string().contains("payloads in [0, 1] kg"),
+        "{}",
+        v["notes"]
+    );
+    assert_eq!(condition(&v, "arimoto.disturbance_alpha")["holds"], true);
+    // A bias that the box of half-width π cannot hold.
+    request["disturbance"] = json!({"bias": [200, 0]});
+    let v = answer(Kind::Check, &request);
+    assert_eq!(v["certified"], false);
+    assert_eq!(v["bounds"]["detail"]["domain_kind"], "motion");
+    assert!(
+        v["reasons"]
+            .to_string()
+            .contains("arimoto.sublevel_set_in_region"),
+        "{}",
+        v["reasons"]
+    );
+}

@@ -1272,9 +1272,9 @@ enum Domain {
 /// For a `check` or `tune`: whether the request asks for `bounds_options.domain:
 /// "motion"` (issue #28) or gets it by default (`pid_gravity_compensation` from a
 /// given q0 without a domain), and whether this version certifies it for the
-/// request: `pid_gravity_compensation` on a preset or URDF with q_d, exact gravity
-/// compensation (no disturbance, Coulomb friction or payload range; viscous friction
-/// and DC motors allowed), revolute
+/// request: `pid_gravity_compensation` on a preset or URDF with q_d, without
+/// Coulomb friction (a disturbance, a payload range, viscous friction and DC motors
+/// allowed), revolute
 /// joints, the case `laws::arimoto::region` proves. An explicit `"motion"` anywhere
 /// else is refused at the domain's pointer with what to use instead; the default
 /// stands aside with the same reason.
@@ -1320,8 +1320,6 @@ fn motion_domain(
         )
     } else if raw.q_d.is_none() {
         Some("\"motion\" needs q_d (the box is around q0 → q_d)".to_string())
-    } else if raw.disturbance.is_some() {
-        Some("\"motion\" is proved for exact gravity compensation only in this version: without a disturbance; use \"full_turn\"".to_string())
     } else if friction.is_some_and(Friction::has_coulomb) {
         Some("\"motion\" is proved without Coulomb friction only in this version (the plant has it, from the request or the URDF's <dynamics friction>; the PID's certificate is withheld under it anyway): give friction.coulomb 0 or use \"full_turn\"".to_string())
     } else if robot
@@ -1331,8 +1329,6 @@ fn motion_domain(
         .any(|j| j.kind == crate::model::JointKind::Prismatic)
     {
         Some("\"motion\" is proved for revolute joints (a prismatic joint's box has no bound of M that the PID's theorem covers); use \"full_turn\"".to_string())
-    } else if robot.payload_range[1] > robot.payload_range[0] {
-        Some("\"motion\" is proved for a single payload only in this version: use \"full_turn\" for a payload range".to_string())
     } else {
         None
     };
@@ -1411,7 +1407,7 @@ fn resolve_motion(
     c: &mut Checker,
     robot: &crate::robot::ModelRobot,
     gains: &crate::laws::arimoto::GravityCompensatedGains,
-    (motors, viscous): (Option<&Motors>, &[f64]),
+    (motors, viscous, disturbance): (Option<&Motors>, &[f64], Option<&DisturbanceSpec>),
     q0: &[f64],
     q_d: &[f64],
     limit: &WorkLimit,
@@ -1421,15 +1417,45 @@ fn resolve_motion(
         return None;
     }
     // Through DC motors the loop is the law's with A + G and M + D (motors), and
-    // the plant's viscous friction adds F_v to A.
+    // the plant's viscous friction adds F_v to A; the rest of the disturbance moves
+    // the start's level (region, "Under a disturbance").
     let (gains, diagonal) = loop_gains_on_box(gains, motors, viscous);
-    match prove_on_motion_box(robot, (&gains, diagonal), q0, q_d, limit, share) {
+    let boxed = box_disturbance(robot, disturbance, q_d);
+    let start = crate::laws::arimoto::region::Start {
+        q0,
+        q_d,
+        disturbance: boxed.as_ref(),
+    };
+    match prove_on_motion_box(robot, (&gains, diagonal), &start, limit, share) {
         Ok((bounds, model, _)) => Some((bounds, Some(model))),
         Err(e) => {
             c.push("/robot", e);
             None
         }
     }
+}
+
+/// The disturbance a `"motion"` certificate is under (`laws::arimoto::region`,
+/// "Under a disturbance"): the request's bias and k₁, k₂ and the robot's payload
+/// range against its nominal payload, resolved as `commands` resolves them for the
+/// certificate, without the viscous friction (the box's damping); its k_v is k₂
+/// times each box's λ_max{M}. `None` under exact compensation.
+pub(crate) fn box_disturbance(
+    robot: &crate::robot::ModelRobot,
+    spec: Option<&DisturbanceSpec>,
+    q_d: &[f64],
+) -> Option<crate::laws::arimoto::disturbance::Disturbance> {
+    use crate::laws::arimoto::disturbance::{PayloadError, resolve};
+    let spec = DisturbanceSpec {
+        viscous: Vec::new(),
+        ..spec.cloned().unwrap_or_default()
+    };
+    let payload = PayloadError {
+        bare: &robot.bare,
+        nominal: robot.payload_mass,
+        range: robot.payload_range,
+    };
+    resolve(&spec, Some(payload), Some(q_d), 0.0).and_then(|d| d.on_box())
 }
 
 /// The loop's gains on the motion's box — A + G through DC motors
@@ -1469,14 +1495,13 @@ pub(crate) fn loop_gains_on_box(
 pub(crate) fn prove_on_motion_box(
     robot: &crate::robot::ModelRobot,
     (gains, diagonal): (&crate::laws::arimoto::GravityCompensatedGains, (f64, f64)),
-    q0: &[f64],
-    q_d: &[f64],
+    start: &crate::laws::arimoto::region::Start<'_>,
     limit: &WorkLimit,
     share: f64,
 ) -> Result<(RobotBounds, ModelContext, bool), String> {
     use crate::laws::arimoto::region;
     let mut proved = Vec::new();
-    let rounds = region::choose(gains, q0, q_d, |b| {
+    let rounds = region::choose(gains, start, |b| {
         let on = robot.on_region(b);
         let (bounds, detail, hit) = on.bounds_cached(limit, share / region::ROUNDS as f64)?;
         let seen = if diagonal.1 > 0.0 {
@@ -1681,7 +1706,8 @@ pub fn check_problem_within(
             let (q0, q_d) = (q0.as_deref()?, q_d.as_ref()?.as_deref()?);
             let motors = motors.as_ref().and_then(Option::as_ref);
             let viscous = friction.as_ref().map_or(&[][..], |f| f.viscous.as_slice());
-            resolve_motion(c, robot, g, (motors, viscous), q0, q_d, limit, share)
+            let spec = disturbance.as_ref();
+            resolve_motion(c, robot, g, (motors, viscous, spec), q0, q_d, limit, share)
         },
     );
     let resolved =

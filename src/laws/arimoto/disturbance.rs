@@ -101,6 +101,9 @@ pub struct Disturbance {
     /// k_v = k₂λ_max{M}: the velocity constant of the part of g that may feed
     /// energy in, N m s/rad.
     pub k_velocity: f64,
+    /// k₂ of (21) as given, 1/s: on the motion's box k_v is k₂ times that box's
+    /// λ_max{M} (`region`, "Under a disturbance").
+    pub k2: f64,
     /// k_f = maxᵢ F_v,ᵢ: viscous friction's velocity constant (it dissipates:
     /// θ̇ᵀφ ≥ 0, and enters (35) only through the cross term α·k_f), N m s/rad.
     /// Coulomb friction is not in it: the PID is not certified under it
@@ -147,7 +150,42 @@ impl Disturbance {
             && self.plant_bias.iter().all(|b| *b == 0.0)
             && self.biases.iter().flatten().all(|b| *b == 0.0)
     }
+
+    /// The disturbance the motion's box certifies against (`region`, "Under a
+    /// disturbance"): the plant's viscous friction is the loop's damping there
+    /// (A + F_v), so k_f and its note leave; `None` when nothing else is left.
+    pub fn on_box(&self) -> Option<Self> {
+        if self.is_viscous_friction_only() {
+            return None;
+        }
+        Some(Self {
+            k_friction: 0.0,
+            parts: self
+                .parts
+                .iter()
+                .filter(|p| !p.starts_with(FRICTION_PART))
+                .cloned()
+                .collect(),
+            ..self.clone()
+        })
+    }
+
+    /// The largest |dᵢ| over the biases (the payload range's ends), N m per joint
+    /// (`n` entries).
+    pub fn largest_bias(&self, n: usize) -> Vec<f64> {
+        (0..n)
+            .map(|i| {
+                self.biases
+                    .iter()
+                    .map(|b| b.get(i).copied().unwrap_or(0.0).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect()
+    }
 }
+
+/// How the viscous friction's part of [`Disturbance::parts`] begins.
+const FRICTION_PART: &str = "viscous friction: k_f";
 
 impl DisturbanceSpec {
     /// Whether the request states any disturbance at all.
@@ -245,7 +283,7 @@ pub fn resolve(
     let k_friction = spec.viscous.iter().copied().fold(0.0, f64::max);
     if k_friction > 0.0 {
         parts.push(format!(
-            "viscous friction: k_f = maxᵢ F_v,ᵢ = {k_friction:.6e} N m s/rad; it dissipates, so it enters the cross term only (Coulomb friction has no bound (21): not part of this)"
+            "{FRICTION_PART} = maxᵢ F_v,ᵢ = {k_friction:.6e} N m s/rad; it dissipates, so it enters the cross term only (Coulomb friction has no bound (21): not part of this)"
         ));
     }
     let n = spec
@@ -302,6 +340,7 @@ pub fn resolve(
     Some(Disturbance {
         k1,
         k_velocity,
+        k2: spec.k2,
         k_friction,
         biases,
         covers_payload_range,
@@ -326,7 +365,18 @@ fn unit_payload_gravity(bare: &Model, q: &[f64]) -> Vec<f64> {
 
 /// The three numbers of the condition at α (module doc): P, S(α), Q(α).
 fn pieces(gains: &GravityCompensatedGains, d: &Disturbance, alpha: f64) -> (f64, f64, f64) {
-    let p = 0.5 * min_entry(&gains.kd) - d.k_velocity;
+    pieces_with(gains, d, d.k_velocity, alpha)
+}
+
+/// [`pieces`] with the velocity constant k_v given (on the motion's box, k₂ times
+/// that box's λ_max{M}: `region`).
+pub(super) fn pieces_with(
+    gains: &GravityCompensatedGains,
+    d: &Disturbance,
+    k_velocity: f64,
+    alpha: f64,
+) -> (f64, f64, f64) {
+    let p = 0.5 * min_entry(&gains.kd) - k_velocity;
     let s = gains
         .kd
         .iter()
@@ -334,7 +384,7 @@ fn pieces(gains: &GravityCompensatedGains, d: &Disturbance, alpha: f64) -> (f64,
         .map(|(a, c)| alpha * a / 2.0 + c)
         .fold(f64::INFINITY, f64::min)
         - alpha * d.k1;
-    let q = d.k1 + alpha * (d.k_velocity + d.k_friction);
+    let q = d.k1 + alpha * (k_velocity + d.k_friction);
     (p, s, q)
 }
 
@@ -345,7 +395,12 @@ fn definiteness(gains: &GravityCompensatedGains, d: &Disturbance, alpha: f64) ->
 }
 
 /// W(x(0)) at α for a start from rest at e₀ with bias d (module doc).
-fn start_value(gains: &GravityCompensatedGains, e0: &[f64], bias: &[f64], alpha: f64) -> f64 {
+pub(super) fn start_value(
+    gains: &GravityCompensatedGains,
+    e0: &[f64],
+    bias: &[f64],
+    alpha: f64,
+) -> f64 {
     (0..e0.len())
         .map(|i| {
             let (b, c) = (gains.kp[i], gains.ki[i]);
@@ -356,7 +411,7 @@ fn start_value(gains: &GravityCompensatedGains, e0: &[f64], bias: &[f64], alpha:
 }
 
 /// λ_min of P̄ (module doc): the least eigenvalue over the joints' 3×3 blocks.
-fn sublevel_floor(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> f64 {
+pub(super) fn sublevel_floor(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> f64 {
     (0..gains.kp.len())
         .map(|i| {
             let (b, c) = (gains.kp[i], gains.ki[i]);

@@ -152,14 +152,23 @@ impl Controller for Pid {
             .filter(|m| m.detail.domain_kind == crate::model::bounds::BoundsDomain::Motion)
             .map(|m| m.detail.domain.as_slice());
         // On the box the plant's viscous friction is the loop's damping, A + F_v
-        // (`region`, "Viscous friction"), in place of the disturbance analysis,
-        // when it is all the disturbance there is.
+        // (`region`, "Viscous friction"), in place of the disturbance analysis's
+        // cross term; the rest of the disturbance goes through the box's argument
+        // (`region`, "Under a disturbance").
         let friction_as_damping = super::friction_is_damping(task);
         let viscous = task.friction.map_or(&[][..], |f| f.viscous.as_slice());
-        let (gains, disturbance) = if friction_as_damping {
-            (super::region::with_viscous_damping(&gains, viscous), None)
+        let gains = if friction_as_damping {
+            super::region::with_viscous_damping(&gains, viscous)
         } else {
-            (gains, task.disturbance)
+            gains
+        };
+        let boxed = region
+            .and(task.disturbance)
+            .and_then(super::disturbance::Disturbance::on_box);
+        let disturbance = if region.is_some() {
+            boxed.as_ref()
+        } else {
+            task.disturbance
         };
         let mut report = match task.bounds.inertia_derivative_bound() {
             Some(k_m) => super::pid_certificate(

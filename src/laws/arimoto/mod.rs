@@ -150,9 +150,6 @@ pub fn friction_is_damping(task: &crate::laws::Task<'_>) -> bool {
         && task
             .friction
             .is_some_and(crate::problem::Friction::has_viscous)
-        && task
-            .disturbance
-            .is_none_or(disturbance::Disturbance::is_viscous_friction_only)
 }
 
 /// The torque on the motion's sublevel set (issue #28, item 2; `region`'s module
@@ -180,13 +177,28 @@ pub fn push_torque_on_region(
     };
     let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
     let geometry = region::RegionGeometry::new(region, q_d);
-    let w0 = region::start_level(gains, task.q0, q_d);
-    let f = region::fit(gains, lambda_max, k_m, &geometry, w0);
+    let boxed = task.disturbance.and_then(disturbance::Disturbance::on_box);
+    let start = region::Start {
+        q0: task.q0,
+        q_d,
+        disturbance: boxed.as_ref(),
+    };
+    let f = region::fit(gains, lambda_max, k_m, &geometry, &start);
     if !f.holds() {
         return;
     }
+    let w0 = f.start_level;
     let lambda_min = task.bounds.mass_matrix_min_eigenvalue().unwrap_or(0.0);
-    let pid = region::pid_torque_bound(command, lambda_max, lambda_min, f.alpha, w0);
+    // Under a disturbance the integral holds −C⁻¹d at the target (ξ = η + C⁻¹d), so
+    // the command is the set's PID part plus d: |dᵢ| at the payload range's worse end.
+    let bias = boxed
+        .as_ref()
+        .map_or_else(|| vec![0.0; q_d.len()], |d| d.largest_bias(q_d.len()));
+    let pid: Vec<f64> = region::pid_torque_bound(command, lambda_max, lambda_min, f.alpha, w0)
+        .iter()
+        .zip(&bias)
+        .map(|(v, d)| v + d)
+        .collect();
     let reach: Vec<Interval> = q_d
         .iter()
         .zip(&f.rho)
@@ -237,7 +249,7 @@ pub fn push_torque_on_region(
         fraction,
         bound,
         gravity: gravity.iter().map(Interval::mag).collect(),
-        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α (aᵢ of the law's own A, α of the loop's: A + G through DC motors, with M + D for M, + F_v with viscous friction)",
+        set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))) (+ |dᵢ| under a disturbance's bias d, W(0) then at ξ(0) = C⁻¹d and the worst payload), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α (aᵢ of the law's own A, α of the loop's: A + G through DC motors, with M + D for M, + F_v with viscous friction)",
     });
 }
 
@@ -360,8 +372,13 @@ pub fn pid_certificate(
     disturbance: Option<&disturbance::Disturbance>,
     region: Option<&[[f64; 2]]>,
 ) -> StabilityReport {
-    if let (Some(region), Some(q_d), None) = (region, q_d, disturbance) {
-        return pid_certificate_on_region(bounds, k_m, gains, q_d, q0, region);
+    if let (Some(region), Some(q_d)) = (region, q_d) {
+        let start = region::Start {
+            q0,
+            q_d,
+            disturbance,
+        };
+        return pid_certificate_on_region(bounds, k_m, gains, &start, region);
     }
     let lambda_max = bounds.mass_matrix_max_eigenvalue();
     let alpha_hi = alpha_upper(&gains.kd, lambda_max, k_m);
@@ -453,14 +470,13 @@ fn pid_certificate_on_region(
     bounds: &RobotBounds,
     k_m: f64,
     gains: &GravityCompensatedGains,
-    q_d: &[f64],
-    q0: &[f64],
+    start: &region::Start<'_>,
     region: &[[f64; 2]],
 ) -> StabilityReport {
     let lambda_max = bounds.mass_matrix_max_eigenvalue();
-    let geometry = region::RegionGeometry::new(region, q_d);
-    let w0 = region::start_level(gains, q0, q_d);
-    let f = region::fit(gains, lambda_max, k_m, &geometry, w0);
+    let geometry = region::RegionGeometry::new(region, start.q_d);
+    let f = region::fit(gains, lambda_max, k_m, &geometry, start);
+    let w0 = f.start_level;
     let box_text = region
         .iter()
         .map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi)))
@@ -492,11 +508,28 @@ fn pid_certificate_on_region(
         Condition::greater(
             "arimoto.sublevel_set_in_region",
             "laws::arimoto::region, condition 3: from rest at q0 with a zero integral, the sublevel set W ≤ W(0) of (29) keeps every |θᵢ − q_d,i| ≤ ρᵢ = √(2W(0)/dᵢ(α)), inside the box the bounds are proved on",
-            "minᵢ gᵢ/ρᵢ > 1, gᵢ the distance from q_d to the box's nearer face, dᵢ(α) = bᵢ − cᵢ/α − α²λ_max{M}",
+            "minᵢ gᵢ/max(ρᵢ, |q0,i − q_d,i|) > 1, gᵢ the distance from q_d to the box's nearer face, dᵢ(α) = bᵢ − cᵢ/α − α²λ_max{M}",
             f.fit,
             1.0,
         ),
     ];
+    let mut conditions = conditions;
+    if let Some(m) = &f.disturbance {
+        conditions.push(Condition::greater(
+            "arimoto.disturbance_damping",
+            "Arimoto–Miyazaki (35) with the disturbance bound (21), on the motion's box (laws::arimoto::region, condition 4): the damping beats the velocity part of g",
+            "½λ_m{A} > k_v = k₂λ_max{M}, λ_max{M} over the box (A the loop's damping; viscous friction is in it, not in g)",
+            0.5 * min_entry(&gains.kd),
+            m.k_velocity,
+        ));
+        conditions.push(Condition::greater(
+            "arimoto.disturbance_alpha",
+            "Arimoto–Miyazaki (35)–(37), sufficient form, on the motion's box (laws::arimoto::region, condition 4): Ẇ < 0 on the sublevel set despite the disturbance g of (21)",
+            "4(½λ_m{A} − k_v)(minᵢ(αaᵢ/2 + cᵢ) − αk₁) > (k₁ + αk_v)², at the region's α (with ½λ_m{A} > k_v)",
+            m.definiteness_lhs,
+            m.definiteness_rhs,
+        ));
+    }
     let mut report = StabilityReport::from_conditions(
         LawName::PidGravityCompensation,
         bounds.method(),
@@ -508,28 +541,67 @@ fn pid_certificate_on_region(
         value: f.alpha_lo,
         source: "Arimoto–Miyazaki, eq. (32): α > maxᵢ 2cᵢ/(bᵢ − aᵢ)",
     });
+    let beta = start.disturbance.map(|_| {
+        let floor = disturbance::sublevel_floor(gains, lambda_max, f.alpha);
+        if floor > 0.0 && w0 >= 0.0 {
+            (2.0 * w0 / floor).sqrt()
+        } else {
+            f64::INFINITY
+        }
+    });
     if f.holds() {
         report.alpha_interval = Some([f.alpha, f.alpha]);
-        report.domain = format!(
-            "local: from rest at q0 with a zero integral, the state stays in {{W ≤ W(0) = {}}} of (29) (α = {:.6}), whose configurations lie within |θᵢ − q_d,i| ≤ ρ = [{}] rad, inside the box B = {box_text} on which the bounds are proved; with exact gravity compensation",
-            crate::text::num(w0),
-            f.alpha,
-            f.rho
-                .iter()
-                .map(|r| crate::text::num(*r))
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
+        let rho = f
+            .rho
+            .iter()
+            .map(|r| crate::text::num(*r))
+            .collect::<Vec<_>>()
+            .join(", ");
+        report.domain = match beta {
+            None => format!(
+                "local: from rest at q0 with a zero integral, the state stays in {{W ≤ W(0) = {}}} of (29) (α = {:.6}), whose configurations lie within |θᵢ − q_d,i| ≤ ρ = [{rho}] rad, inside the box B = {box_text} on which the bounds are proved; with exact gravity compensation",
+                crate::text::num(w0),
+                f.alpha,
+            ),
+            Some(beta) => format!(
+                "local, under the disturbance: from rest at q0 with a zero integral (ξ(0) = C⁻¹d), the state stays in {{W ≤ {}}} of (29) (α = {:.6}; W(x(0)) at the worst payload), whose configurations lie within |θᵢ − q_d,i| ≤ ρ = [{rho}] rad, inside the box B = {box_text} on which the bounds are proved, with ‖p‖ < β₁ = {}; the arm converges to q_d and the integral to −C⁻¹d",
+                crate::text::num(w0),
+                f.alpha,
+                crate::text::num(beta),
+            ),
+        };
     } else {
+        if start.disturbance.is_some() {
+            report.domain =
+                "local: the motion's box (laws::arimoto::region), under the disturbance as stated"
+                    .to_string();
+        }
         report.notes.push(format!(
             "the region's conditions fail at the best α found ({:.6}): widen the motion's box by lowering K_I or raising K_D, or use bounds_options.domain \"full_turn\"",
             f.alpha
         ));
     }
-    report.notes.push(
-        "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0); the bounds are over the motion's box only (bounds_options.domain \"motion\", given or the default for this law from a given q0; laws::arimoto::region)"
-            .to_string(),
-    );
+    match start.disturbance {
+        None => report.notes.push(
+            "assumes exact gravity compensation, no friction and no payload error (Arimoto–Miyazaki (19)–(21) with g = 0); the bounds are over the motion's box only (bounds_options.domain \"motion\", given or the default for this law from a given q0; laws::arimoto::region)"
+                .to_string(),
+        ),
+        Some(d) => {
+            report.notes.push(
+                "assumes the disturbance as stated (Arimoto–Miyazaki (18)–(21) with the constants below; laws::arimoto::region, \"Under a disturbance\"); the bounds are over the motion's box only (bounds_options.domain \"motion\", given or the default for this law from a given q0), and over the payload range"
+                    .to_string(),
+            );
+            for part in &d.parts {
+                report.notes.push(format!("disturbance: {part}"));
+            }
+            if d.user_constants {
+                report.notes.push(format!(
+                    "the given k₁, k₂ must bound g for θ in the box B and ‖p‖ ≤ {}: the certificate takes them as stated",
+                    beta.map_or_else(|| "∞".to_string(), crate::text::num)
+                ));
+            }
+        }
+    }
     report
 }
 

@@ -1,8 +1,8 @@
 //! # The motion's region (issue #28): the PID's bounds proved on a box, not a full turn
 //!
-//! Setting: the PID with exact gravity compensation (no disturbance, Coulomb friction
-//! or payload range; DC motors and viscous friction below), from rest at q0 with a
-//! zero integral, target q_d; the
+//! Setting: the PID with exact gravity compensation (DC motors, viscous friction and
+//! a disturbance or payload range below; Coulomb friction is not covered), from rest
+//! at q0 with a zero integral, target q_d; the
 //! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal, e = θ − θ₀ with
 //! θ₀ = q_d, R(θ) = M(θ), W of (29)).
 //!
@@ -87,6 +87,52 @@
 //! is the plant's), so the torque bound below takes aᵢ of A in ℓᵢ. Coulomb friction
 //! has no such form and stays refused on the box.
 //!
+//! **Under a disturbance** (a bias b, the user's k₁, k₂ of (21), a payload other
+//! than the nominal one or a payload range: `disturbance`, whose notation this
+//! follows). The plant is (27) with f of (18) on its right, f = d + g with the bias
+//! d = f(0, θ₀) (b plus (m − m̂)γ(θ₀) for a payload m) and ‖g_r(p, e)‖ ≤ k₁‖e‖ +
+//! k₂‖p‖; the plant's viscous friction is in A as above, so g has no friction part
+//! here (k_f = 0, [`Disturbance::on_box`]). With ξ = η + C⁻¹d the loop is (27) + g
+//! in (p, e, ξ), and W (29) is the same function of them. Let
+//! W_s(α) = maxₘ ½(e₀ᵀBe₀ + 2e₀ᵀdₘ + α·dₘᵀC⁻¹dₘ) over the biases dₘ at the payload
+//! range's two ends (one bias without a range), k_v = k₂λ̄, and, from `disturbance`,
+//! P = ½λ_m{A} − k_v, S(α) = minᵢ(αaᵢ/2 + cᵢ) − αk₁, Q(α) = k₁ + αk_v, with k₁ the
+//! user's plus |m − m̂|_max·L_γ. **Claim:** if 1.–3. hold with W_s(α) for W₀ (in E,
+//! ρ and 3.), and
+//!
+//! 4. P > 0 and 4P·S(α) > Q(α)² at the same α (`arimoto.disturbance_damping`,
+//!    `arimoto.disturbance_alpha`), and
+//! 5. |e₀ᵢ| < gᵢ for every i (q0 inside 𝔅; folded into 3.'s fit as
+//!    minᵢ gᵢ/max(ρᵢ, |e₀ᵢ|) > 1),
+//!
+//! and the bounds λ̄, k̄_m hold over 𝔅 for every payload of the range, and the
+//! user's k₁, k₂ bound g for θ ∈ 𝔅 and ‖p‖ ≤ β₁ = √(2W_s/λ_min(P̄)) (P̄ of
+//! `disturbance` with λ̄), then from x(0) = (0, e₀, C⁻¹d) the configuration stays in
+//! 𝔅 within |θᵢ − q_d,i| ≤ ρᵢ = √(2W_s/dᵢ(α)), and θ → q_d, θ̇ → 0, η → −C⁻¹d.
+//!
+//! **Proof.** As above, with W_s for W₀ and W₁ > W_s keeping 2.–4. strict.
+//! (a) is about W alone and holds unchanged. (b) On S₁ = {θ ∈ 𝔅, W < W₁}, (32)–(34)
+//! hold as in (b) above; the derivation of (35) in `disturbance` uses them on the
+//! set and nothing else, then the bounds of g: gaintune's own terms hold for every θ
+//! (L_γ ≥ sup over all θ of ‖∂γ/∂θ‖, the mean value theorem on the segment from θ₀;
+//! the bias terms are exact), ‖p‖ = ‖Rθ̇‖ ≤ λ̄‖θ̇‖ for θ ∈ 𝔅, and the user's
+//! constants hold on S₁ by assumption (there W ≥ ½x̄ᵀP̄x̄, P̄ with λ̄ valid for θ ∈ 𝔅,
+//! so ‖p‖ < β₁ once W₁ is close enough to W_s). So
+//! Ẇ ≤ −S‖e‖² − P‖θ̇‖² + Q‖e‖‖θ̇‖ on S₁, negative definite in (‖θ̇‖, ‖e‖) by 4.
+//! (c) The plant's actual payload m gives W(x(0)) = ½(e₀ᵀBe₀ + 2e₀ᵀd + α·dᵀC⁻¹d) ≤
+//! W_s(α): convex in d, and d affine in m, so its largest value over the range is at
+//! an end. By 5. θ(0) = q0 ∈ 𝔅 and then (a) gives |e₀ᵢ| ≤ ρᵢ < gᵢ: x(0) ∈ S₁.
+//! (d) is unchanged with W_s. Convergence: on the compact, positively invariant S,
+//! Ẇ ≤ −λ(‖θ̇‖² + ‖e‖²), λ > 0, and LaSalle with `disturbance`'s argument (Ẇ = 0
+//! forces θ̇ = 0, e = 0, then ṗ = −Cξ = 0 only at ξ = 0) gives the limit. ∎
+//!
+//! The torque on the set (below) then adds |dᵢ|: the command is
+//! ĝ − Aθ̇ − Be − Cη = ĝ − Aθ̇ − Be − Cξ + d, and |dᵢ| is largest at an end of the
+//! range. The bounds on 𝔅 cover the payload range: `ModelRobot::on_region` keeps
+//! the range, the search runs at its two ends, and M is affine in a point payload's
+//! mass, so λ_max{M} and k_m (a norm of ∂M/∂θ, affine too) are convex in it and
+//! λ_min{M} concave: their extremes over the range are at its ends.
+//!
 //! **Tuning on the motion's box** (`tune` with `"motion"`): the tuner shapes and
 //! simulates its candidates with the bounds of a first box q_d ± min(π, max(0.5,
 //! 2‖q0 − q_d‖)) (`contract::validation`), each candidate certified on that box;
@@ -136,6 +182,7 @@ use crate::bounds::RobotBounds;
 use crate::gains::min_entry;
 
 use super::GravityCompensatedGains;
+use super::disturbance::{self, Disturbance};
 
 /// The loop's damping with the plant's viscous friction: A + F_v (module doc,
 /// "Viscous friction"); `viscous` per joint, missing entries 0.
@@ -189,6 +236,70 @@ pub fn start_level(gains: &GravityCompensatedGains, q0: &[f64], q_d: &[f64]) -> 
         .sum::<f64>()
 }
 
+/// The start as the region's proof sees it: from rest at q0 with a zero integral,
+/// e₀ = q0 − q_d, and the disturbance the certificate is under, if any (module doc,
+/// "Under a disturbance"; its viscous friction already in A, [`Disturbance::on_box`]).
+#[derive(Debug, Clone, Copy)]
+pub struct Start<'a> {
+    pub q0: &'a [f64],
+    pub q_d: &'a [f64],
+    pub disturbance: Option<&'a Disturbance>,
+}
+
+impl Start<'_> {
+    /// W(x(0)) at α: W₀ = ½e₀ᵀBe₀ under exact compensation; under a disturbance,
+    /// x(0) = (0, e₀, C⁻¹d) and W_s(α) = maxₘ ½(e₀ᵀBe₀ + 2e₀ᵀdₘ + α·dₘᵀC⁻¹dₘ) over its
+    /// biases dₘ (the payload range's ends).
+    pub fn level(&self, gains: &GravityCompensatedGains, alpha: f64) -> f64 {
+        let exact = start_level(gains, self.q0, self.q_d);
+        let Some(d) = self.disturbance else {
+            return exact;
+        };
+        let e0: Vec<f64> = self.q0.iter().zip(self.q_d).map(|(a, b)| a - b).collect();
+        let w = d
+            .biases
+            .iter()
+            .map(|bias| disturbance::start_value(gains, &e0, bias, alpha))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if w.is_finite() {
+            w.max(0.0)
+        } else if w == f64::NEG_INFINITY {
+            exact
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// |e₀ᵢ| = |q0,ᵢ − q_d,ᵢ|.
+    fn offsets(&self) -> Vec<f64> {
+        self.q0
+            .iter()
+            .zip(self.q_d)
+            .map(|(a, b)| (a - b).abs())
+            .collect()
+    }
+}
+
+/// The disturbance's conditions at the region's α (module doc, condition 4): P, and
+/// 4P·S(α) against Q(α)², with k_v = k₂λ̄.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DisturbanceMargins {
+    /// k_v = k₂λ̄, N m s/rad.
+    pub k_velocity: f64,
+    /// P = ½λ_m{A} − k_v, > 0 required.
+    pub damping: f64,
+    /// 4P·S(α) (≤ 0 when P ≤ 0).
+    pub definiteness_lhs: f64,
+    /// Q(α)².
+    pub definiteness_rhs: f64,
+}
+
+impl DisturbanceMargins {
+    pub fn holds(&self) -> bool {
+        self.damping > 0.0 && self.definiteness_lhs > self.definiteness_rhs
+    }
+}
+
 /// dᵢ(α) = bᵢ − cᵢ/α − α²λ̄.
 fn curvatures(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> Vec<f64> {
     gains
@@ -214,13 +325,35 @@ pub struct RegionFit {
     /// E = √(2W₀/minᵢ dᵢ(α)), the sublevel set's largest ‖e‖.
     pub error_bound: f64,
     pub rho: Vec<f64>,
+    /// minᵢ gᵢ/max(ρᵢ, |e₀ᵢ|) (> 1: the set and the start lie inside the box; under
+    /// exact compensation ρᵢ ≥ |e₀ᵢ| always, so this is minᵢ gᵢ/ρᵢ).
     pub fit: f64,
+    /// W(x(0)) at α ([`Start::level`]), J.
+    pub start_level: f64,
+    /// Under a disturbance, condition 4 at α.
+    pub disturbance: Option<DisturbanceMargins>,
 }
 
 impl RegionFit {
-    /// Conditions 2 and 3 hold.
+    /// Conditions 2–4 hold.
     pub fn holds(&self) -> bool {
-        self.b_margin > 0.0 && self.eq34_margin > 0.0 && self.fit > 1.0
+        self.b_margin > 0.0
+            && self.eq34_margin > 0.0
+            && self.fit > 1.0
+            && self
+                .disturbance
+                .as_ref()
+                .is_none_or(DisturbanceMargins::holds)
+    }
+
+    /// Conditions 2 and 4 (what the α must meet before its fit counts).
+    fn admissible(&self) -> bool {
+        self.b_margin > 0.0
+            && self.eq34_margin > 0.0
+            && self
+                .disturbance
+                .as_ref()
+                .is_none_or(DisturbanceMargins::holds)
     }
 }
 
@@ -229,11 +362,12 @@ fn at_alpha(
     gains: &GravityCompensatedGains,
     bounds: (f64, f64),
     geometry: &RegionGeometry,
-    w0: f64,
+    start: &Start<'_>,
     alpha_lo: f64,
     alpha: f64,
 ) -> RegionFit {
     let (lambda_max, k_m) = bounds;
+    let w0 = start.level(gains, alpha);
     let d = curvatures(gains, lambda_max, alpha);
     let d_min = d.iter().copied().fold(f64::INFINITY, f64::min);
     let error_bound = if d_min > 0.0 {
@@ -260,12 +394,37 @@ fn at_alpha(
             }
         })
         .collect();
+    let offsets = start.offsets();
     let fit = rho
         .iter()
+        .zip(&offsets)
         .zip(&geometry.near)
-        .map(|(r, g)| if *r > 0.0 { g / r } else { f64::INFINITY })
+        .map(|((r, e), g)| {
+            let reach = r.max(*e);
+            if reach > 0.0 {
+                g / reach
+            } else {
+                f64::INFINITY
+            }
+        })
         .fold(f64::INFINITY, f64::min);
     let finite_or = |v: f64, low: f64| if v.is_nan() { low } else { v };
+    let disturbance = start.disturbance.map(|dist| {
+        let k_velocity = dist.k2 * lambda_max;
+        let (p, s, q) = disturbance::pieces_with(gains, dist, k_velocity, alpha);
+        // With P ≤ 0 the product of two negatives must not read as a margin.
+        let lhs = if p > 0.0 {
+            4.0 * p * s
+        } else {
+            (4.0 * p * s).min(0.0)
+        };
+        DisturbanceMargins {
+            k_velocity,
+            damping: finite_or(p, f64::NEG_INFINITY),
+            definiteness_lhs: finite_or(lhs, f64::NEG_INFINITY),
+            definiteness_rhs: finite_or(q * q, f64::INFINITY),
+        }
+    });
     RegionFit {
         alpha_lo,
         alpha,
@@ -274,6 +433,8 @@ fn at_alpha(
         error_bound,
         rho,
         fit: finite_or(fit, 0.0),
+        start_level: w0,
+        disturbance,
     }
 }
 
@@ -290,10 +451,10 @@ pub fn fit(
     lambda_max: f64,
     k_m: f64,
     geometry: &RegionGeometry,
-    w0: f64,
+    start: &Start<'_>,
 ) -> RegionFit {
     let alpha_lo = super::alpha_lower(gains);
-    let start = if alpha_lo.is_finite() && alpha_lo > 0.0 {
+    let first = if alpha_lo.is_finite() && alpha_lo > 0.0 {
         alpha_lo.min(1.0)
     } else {
         1e-9
@@ -301,21 +462,33 @@ pub fn fit(
     let a_min = min_entry(&gains.kd).max(1e-300);
     let mut best: Option<(f64, RegionFit)> = None;
     for k in 1..ALPHA_GRID {
-        let alpha = start * (1.0 / start).powf(k as f64 / ALPHA_GRID as f64);
-        let f = at_alpha(gains, (lambda_max, k_m), geometry, w0, alpha_lo, alpha);
+        let alpha = first * (1.0 / first).powf(k as f64 / ALPHA_GRID as f64);
+        let f = at_alpha(gains, (lambda_max, k_m), geometry, start, alpha_lo, alpha);
         // Feasible points rank by fit, above every infeasible one (which rank by
         // their worst relative margin).
-        let key = if f.b_margin > 0.0 && f.eq34_margin > 0.0 {
+        let key = if f.admissible() {
             1.0 + f.fit.min(1e12)
         } else {
-            (f.b_margin / a_min).min(f.eq34_margin / a_min).min(0.0) - 1.0
+            let disturbed = f.disturbance.as_ref().map_or(0.0, |m| {
+                let rel = (m.definiteness_lhs - m.definiteness_rhs)
+                    / m.definiteness_lhs
+                        .abs()
+                        .max(m.definiteness_rhs.abs())
+                        .max(f64::MIN_POSITIVE);
+                (m.damping / a_min).min(rel)
+            });
+            (f.b_margin / a_min)
+                .min(f.eq34_margin / a_min)
+                .min(disturbed)
+                .min(0.0)
+                - 1.0
         };
         if best.as_ref().is_none_or(|(b, _)| key > *b) {
             best = Some((key, f));
         }
     }
     best.map_or_else(
-        || at_alpha(gains, (lambda_max, k_m), geometry, w0, alpha_lo, 0.5),
+        || at_alpha(gains, (lambda_max, k_m), geometry, start, alpha_lo, 0.5),
         |(_, f)| f,
     )
 }
@@ -364,9 +537,17 @@ pub fn box_around(q_d: &[f64], half_widths: &[f64]) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// The first box of [`choose`]: q_d ± 1.25·√(4W₀/bᵢ) (at least 0.05 rad).
-pub fn first_box(gains: &GravityCompensatedGains, q0: &[f64], q_d: &[f64]) -> Vec<[f64; 2]> {
-    let w0 = start_level(gains, q0, q_d);
+/// The first box of [`choose`]: q_d ± 1.25·√(4W₀/bᵢ) (at least 0.05 rad), with W₀
+/// the start's level at α_lo (under a disturbance it grows with α).
+pub fn first_box(gains: &GravityCompensatedGains, start: &Start<'_>) -> Vec<[f64; 2]> {
+    let alpha_lo = super::alpha_lower(gains);
+    let guess = if alpha_lo.is_finite() && alpha_lo > 0.0 {
+        alpha_lo.min(1.0)
+    } else {
+        1.0
+    };
+    let w0 = start.level(gains, guess);
+    let q_d = start.q_d;
     let widths: Vec<f64> = gains
         .kp
         .iter()
@@ -394,12 +575,11 @@ pub struct Round {
 /// or after [`ROUNDS`]. Returns every round, the last one the answer's.
 pub fn choose<E>(
     gains: &GravityCompensatedGains,
-    q0: &[f64],
-    q_d: &[f64],
+    start: &Start<'_>,
     mut prove: impl FnMut(&[[f64; 2]]) -> Result<RobotBounds, E>,
 ) -> Result<Vec<Round>, E> {
-    let w0 = start_level(gains, q0, q_d);
-    let mut region = first_box(gains, q0, q_d);
+    let q_d = start.q_d;
+    let mut region = first_box(gains, start);
     let mut rounds: Vec<Round> = Vec::new();
     for _ in 0..ROUNDS {
         let bounds = prove(&region)?;
@@ -410,7 +590,7 @@ pub fn choose<E>(
                 bounds.mass_matrix_max_eigenvalue(),
                 k_m,
                 &geometry,
-                w0,
+                start,
             )
         });
         let done = fit
@@ -458,8 +638,14 @@ mod tests {
         let region = [[-0.5, 0.5], [-0.4, 0.6]];
         let geometry = RegionGeometry::new(&region, &q_d);
         assert_eq!(geometry.near, vec![0.5, 0.4]);
-        let f = fit(&g, 1.0, 2.0, &geometry, w0);
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: None,
+        };
+        let f = fit(&g, 1.0, 2.0, &geometry, &start);
         assert!(f.holds(), "{f:?}");
+        assert_eq!(f.start_level, w0);
         assert!(f.alpha > f.alpha_lo);
         let d = 100.0 - 5.0 / f.alpha - f.alpha * f.alpha;
         let rho = (2.0 * w0 / d).sqrt();
@@ -482,13 +668,21 @@ mod tests {
             ki: vec![40.0, 3.0, 9.0],
         };
         let q_d = [0.1, -0.2, 0.3];
+        // W₀ = ½·300·e₀₁² = 4.
+        let q0 = [0.1 + (8.0f64 / 300.0).sqrt(), -0.2, 0.3];
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: None,
+        };
         let region = box_around(&q_d, &[0.6, 1.2, 0.8]);
         let geometry = RegionGeometry::new(&region, &q_d);
-        let f = fit(&g, 2.0, 3.0, &geometry, 4.0);
+        let f = fit(&g, 2.0, 3.0, &geometry, &start);
+        assert!((f.start_level - 4.0).abs() < 1e-12);
         assert!(f.b_margin > 0.0 && f.eq34_margin > 0.0, "{f:?}");
         for k in 1..5000 {
             let a = f.alpha_lo + (1.0 - f.alpha_lo) * k as f64 / 5000.0;
-            let other = at_alpha(&g, (2.0, 3.0), &geometry, 4.0, f.alpha_lo, a);
+            let other = at_alpha(&g, (2.0, 3.0), &geometry, &start, f.alpha_lo, a);
             if other.b_margin > 0.0 && other.eq34_margin > 0.0 {
                 assert!(
                     other.fit <= f.fit * (1.0 + 1e-2),
@@ -498,13 +692,62 @@ mod tests {
         }
     }
 
+    /// Under a bias the start's level is W(x(0)) with ξ(0) = C⁻¹d, the largest over
+    /// the biases (module doc, "Under a disturbance"), computed here by hand; a k₂
+    /// whose k_v = k₂λ̄ reaches ½λ_m{A} leaves no admissible α (condition 4).
+    #[test]
+    fn a_biased_start_is_at_its_worst_level_and_a_large_k2_fails_condition_4() {
+        let g = gains(100.0, 10.0, 5.0);
+        let (q0, q_d) = ([0.2, -0.1], [0.0, 0.0]);
+        let d = crate::laws::arimoto::disturbance::resolve(
+            &crate::laws::arimoto::disturbance::DisturbanceSpec {
+                bias: vec![3.0, -1.0],
+                ..Default::default()
+            },
+            None,
+            Some(&q_d),
+            1.0,
+        )
+        .expect("a bias");
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: Some(&d),
+        };
+        let alpha = 0.3;
+        let by_hand = 0.5 * (100.0 * 0.04 + 2.0 * 0.2 * 3.0 + alpha * 9.0 / 5.0)
+            + 0.5 * (100.0 * 0.01 + 2.0 * 0.1 * 1.0 + alpha * 1.0 / 5.0);
+        assert!((start.level(&g, alpha) - by_hand).abs() < 1e-12);
+        let geometry = RegionGeometry::new(&box_around(&q_d, &[1.5, 1.5]), &q_d);
+        let f = fit(&g, 1.0, 2.0, &geometry, &start);
+        assert!(f.holds(), "{f:?}");
+        assert_eq!(f.start_level, start.level(&g, f.alpha));
+        let k2 = crate::laws::arimoto::disturbance::Disturbance {
+            k2: 6.0,
+            ..d.clone()
+        };
+        let heavy = Start {
+            disturbance: Some(&k2),
+            ..start
+        };
+        let f = fit(&g, 1.0, 2.0, &geometry, &heavy);
+        let m = f.disturbance.as_ref().expect("margins");
+        assert!(m.damping < 0.0 && !f.holds(), "{f:?}");
+    }
+
     /// Gains whose (32) fails have no admissible α: the fit reports the failure.
     #[test]
     fn no_alpha_when_b_does_not_exceed_a() {
         let g = gains(10.0, 12.0, 1.0);
         let q_d = [0.0, 0.0];
         let geometry = RegionGeometry::new(&box_around(&q_d, &[1.0, 1.0]), &q_d);
-        let f = fit(&g, 1.0, 1.0, &geometry, 0.1);
+        let q0 = [(0.02f64).sqrt(), 0.0];
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: None,
+        };
+        let f = fit(&g, 1.0, 1.0, &geometry, &start);
         assert!(!f.holds());
         assert!(f.b_margin <= 0.0);
     }
@@ -515,7 +758,12 @@ mod tests {
         let g = gains(100.0, 10.0, 5.0);
         let (q0, q_d) = ([0.3, 0.0], [0.0, 0.0]);
         let mut proved = Vec::new();
-        let rounds = choose(&g, &q0, &q_d, |region| {
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: None,
+        };
+        let rounds = choose(&g, &start, |region| {
             proved.push(region.to_vec());
             // λ̄ grows with the box, as a real arm's may.
             let w = region[0][1] - region[0][0];
