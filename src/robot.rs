@@ -1158,7 +1158,11 @@ fn bound_notes(b: &ModelBounds) -> Vec<String> {
         ("k_g", &b.k_g),
         ("k_m", &b.k_m),
     ] {
-        if q.status == crate::model::bounds::SearchStatus::BudgetExhausted
+        if q.status == crate::model::bounds::SearchStatus::NotNeeded {
+            notes.push(format!(
+                "{name}: not searched, since no certificate on this domain reads it (the motion's box serves the PID with gravity compensation, whose conditions read λ_max, λ_min and k_m): the value is the sound enclosure of the whole box, loose"
+            ));
+        } else if q.status == crate::model::bounds::SearchStatus::BudgetExhausted
             && b.method == Method::Sampled
         {
             notes.push(format!(

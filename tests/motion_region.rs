@@ -699,3 +699,64 @@ fn a_payload_range_is_proved_on_the_motion_box() {
         v["reasons"]
     );
 }
+
+/// Issue #28 (speed): the motion's box serves only the PID with gravity
+/// compensation, whose conditions read λ_max, λ_min and k_m; k_c and k_g are not
+/// searched there (`model::bounds::needed_on`: on a Panda's box k_c's pencil search
+/// was 8 of 14 s). They are still sound values, the enclosure of the whole box (one
+/// box), no smaller than what the full search over that box proves, and the detail
+/// says `not_needed` and why.
+#[test]
+fn the_motion_box_does_not_search_what_its_certificate_does_not_read() {
+    let v = answer(Kind::Check, &pelican_pid("motion", [0.2, 0.1]));
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    let detail = &v["bounds"]["detail"];
+    for q in ["k_c", "k_g"] {
+        assert_eq!(detail[q]["status"], "not_needed", "{q}");
+        assert_eq!(detail[q]["evaluations"], 1, "{q}");
+        assert!(
+            detail["notes"]
+                .to_string()
+                .contains(&format!("{q}: not searched")),
+            "{q}: {}",
+            detail["notes"]
+        );
+    }
+    for q in ["lambda_max", "lambda_min", "k_m"] {
+        assert_ne!(detail[q]["status"], "not_needed", "{q}");
+    }
+    // The same box searched in full (as the joint-limits domain of a URDF whose
+    // limits are that box would be) proves values at most the enclosure's: the
+    // enclosure is a sound upper bound of the same supremum.
+    let region: Vec<[f64; 2]> = serde_json::from_value(detail["domain"].clone()).expect("box");
+    let searched = gaintune::model::bounds::model_bounds(
+        &[(
+            {
+                let mut m = gaintune::model::presets::Planar2r::PELICAN
+                    .model("pelican")
+                    .expect("preset");
+                for (j, r) in m.joints.iter_mut().zip(&region) {
+                    j.limits = Some(*r);
+                }
+                m
+            },
+            None,
+        )],
+        gaintune::model::bounds::Method::Sound,
+        &gaintune::model::bounds::BoundsSettings {
+            domain: gaintune::model::bounds::BoundsDomain::JointLimits,
+            ..Default::default()
+        },
+        &gaintune::work::WorkLimit::none(),
+        1.0,
+    )
+    .expect("bounds");
+    for (q, full) in [("k_c", searched.k_c.value), ("k_g", searched.k_g.value)] {
+        let enclosed = v["bounds"][q].as_f64().expect(q);
+        assert!(full <= enclosed * (1.0 + 1e-12), "{q}: {full} > {enclosed}");
+        assert!(
+            detail[q]["estimate"].as_f64().expect("estimate") <= full * (1.0 + 1e-12),
+            "{q}: a state above the proved bound"
+        );
+    }
+}

@@ -249,6 +249,10 @@ pub enum SearchStatus {
     /// A bounds record proved: its search stopped when every box was within the
     /// recorded value (the value reported).
     Proved,
+    /// Not searched: no certificate on this domain reads it (k_c and k_g on the
+    /// motion's box, whose only law is Arimoto–Miyazaki's PID: [`needed_on`]). The
+    /// value is still sound, the enclosure of the whole domain (one box), and loose.
+    NotNeeded,
 }
 
 impl SearchStatus {
@@ -259,6 +263,7 @@ impl SearchStatus {
             Self::Sampled => "sampled",
             Self::Recorded => "recorded",
             Self::Proved => "proved",
+            Self::NotNeeded => "not_needed",
         }
     }
 }
@@ -2138,6 +2143,16 @@ fn finish(q: Quantity, n: usize, runs: Vec<SearchRun>) -> QuantityBound {
     }
 }
 
+/// Whether a certificate on `domain` reads the quantity named `name` (`lambda_max`,
+/// `lambda_min`, `k_c`, `k_g`, `k_m`). The motion's box serves only the PID with
+/// gravity compensation (`laws::arimoto::region`), whose conditions read λ_max{M},
+/// λ_min{M} and k_m: there k_c and k_g are not searched, only enclosed, and the
+/// searches' time goes to the three it reads (issue #28: k_c's pencil boxes were
+/// 8 of a Panda box's 14 s).
+pub fn needed_on(domain: BoundsDomain, name: &str) -> bool {
+    domain != BoundsDomain::Motion || !matches!(name, "k_c" | "k_g")
+}
+
 /// The bounds of a model, valid for every payload in `payloads` (the models given
 /// are the ends of the payload range, or a single model). All models share the
 /// joint structure and domain.
@@ -2167,7 +2182,17 @@ pub fn model_bounds(
     // the rest goes to the quantities after it.
     let lambda_min_floored =
         method == Method::Sound && models.iter().all(|(m, _)| kinetic_lambda_min(m).is_some());
-    let quantities_left = std::cell::Cell::new(5u32);
+    let searched = [
+        Quantity::LambdaMax,
+        Quantity::LambdaMin,
+        Quantity::Kc,
+        Quantity::Kg,
+        Quantity::Km,
+    ]
+    .iter()
+    .filter(|q| needed_on(settings.domain, q.name()))
+    .count() as u32;
+    let quantities_left = std::cell::Cell::new(searched);
     let cut = std::cell::Cell::new(None);
     let clocked = std::cell::RefCell::new(Vec::new());
     let run = |q: Quantity| -> (QuantityBound, Duration) {
@@ -2226,11 +2251,39 @@ pub fn model_bounds(
         }
         (finish(q, n, runs), started.elapsed())
     };
-    let (lambda_max, t_lmax) = run(Quantity::LambdaMax);
-    let (lambda_min, t_lmin) = run(Quantity::LambdaMin);
-    let (k_c, t_kc) = run(Quantity::Kc);
-    let (k_g, t_kg) = run(Quantity::Kg);
-    let (k_m, t_km) = run(Quantity::Km);
+    // A quantity no certificate on this domain reads: the sound enclosure of the
+    // whole domain (one box, a few sampled points for its estimate).
+    let enclose = |q: Quantity| -> (QuantityBound, Duration) {
+        let started = Instant::now();
+        let one_box = BoundsSettings {
+            max_boxes: 1,
+            samples: 16,
+            ..*settings
+        };
+        let phase = whole.split(1);
+        let runs: Vec<SearchRun> = models
+            .iter()
+            .zip(&forms)
+            .map(|((m, payload), trig)| {
+                let (b, e, p, evals, _) =
+                    sound_search(m, q, &domain, &one_box, &phase, trig.as_ref(), None);
+                (b, e, p, evals, SearchStatus::NotNeeded, *payload)
+            })
+            .collect();
+        (finish(q, n, runs), started.elapsed())
+    };
+    let quantity = |q: Quantity| {
+        if method == Method::Sound && !needed_on(settings.domain, q.name()) {
+            enclose(q)
+        } else {
+            run(q)
+        }
+    };
+    let (lambda_max, t_lmax) = quantity(Quantity::LambdaMax);
+    let (lambda_min, t_lmin) = quantity(Quantity::LambdaMin);
+    let (k_c, t_kc) = quantity(Quantity::Kc);
+    let (k_g, t_kg) = quantity(Quantity::Kg);
+    let (k_m, t_km) = quantity(Quantity::Km);
     Ok(ModelBounds {
         dof: n,
         method,
