@@ -15,6 +15,28 @@ fn pelican_pid(domain: &str, q0: [f64; 2]) -> Value {
            "q0": q0, "q_d": [0.4, 0.3]})
 }
 
+/// The pelican's bounds searched in full over `region` (its joint limits, the
+/// joint-limits domain): what the motion's box proves, with k_c and k_g searched too.
+fn arm_bounds_on(region: &[[f64; 2]]) -> gaintune::model::bounds::ModelBounds {
+    let mut m = gaintune::model::presets::Planar2r::PELICAN
+        .model("pelican")
+        .expect("preset");
+    for (j, r) in m.joints.iter_mut().zip(region) {
+        j.limits = Some(*r);
+    }
+    gaintune::model::bounds::model_bounds(
+        &[(m, None)],
+        gaintune::model::bounds::Method::Sound,
+        &gaintune::model::bounds::BoundsSettings {
+            domain: gaintune::model::bounds::BoundsDomain::JointLimits,
+            ..Default::default()
+        },
+        &gaintune::work::WorkLimit::none(),
+        1.0,
+    )
+    .expect("bounds")
+}
+
 fn condition<'a>(v: &'a Value, id: &str) -> &'a Value {
     v["conditions"]
         .as_array()
@@ -345,16 +367,12 @@ fn a_check_through_dc_motors_is_proved_on_the_motion_box() {
     ] {
         assert_eq!(condition(&v, id)["holds"], true, "{id}");
     }
-    // Without the rotors the same box is chosen (the first, from the gains alone)
-    // and its λ_max is lower by exactly N²J_m = 2500 × 2e-5 = 0.05 kg m².
-    let mut no_rotors = request.clone();
-    no_rotors["motors"]["rotor_inertia"] = json!(0);
-    let own = answer(Kind::Check, &no_rotors);
-    assert_eq!(own["bounds"]["detail"]["domain"], detail["domain"]);
-    let shift = v["bounds"]["lambda_max"].as_f64().expect("λ_max")
-        - own["bounds"]["lambda_max"]
-            .as_f64()
-            .expect("λ_max without rotors");
+    // The answer's λ_max is the arm's own on that box plus exactly N²J_m = 2500 ×
+    // 2e-5 = 0.05 kg m² (the box itself depends on the rotors: its narrower try is
+    // sized by the sublevel set of M + D).
+    let region: Vec<[f64; 2]> = serde_json::from_value(detail["domain"].clone()).expect("box");
+    let own = arm_bounds_on(&region);
+    let shift = v["bounds"]["lambda_max"].as_f64().expect("λ_max") - own.lambda_max.value;
     assert!((shift - 0.05).abs() < 1e-9, "λ_max shifted by {shift}");
     // The law alone, without motors, fails (32) on these gains.
     let mut bare = request.clone();
@@ -413,7 +431,7 @@ fn a_widened_tune_through_rotors_adds_their_inertia_once() {
     assert_eq!(tune["certified"], true, "{}", tune["reasons"]);
     let detail = &tune["bounds"]["detail"];
     assert!(
-        detail["notes"].to_string().contains("chosen in"),
+        detail["notes"].to_string().contains("tried (at most"),
         "the answer's box is a widened one: {}",
         detail["notes"]
     );
@@ -686,6 +704,13 @@ fn a_payload_range_is_proved_on_the_motion_box() {
         v["notes"]
     );
     assert_eq!(condition(&v, "arimoto.disturbance_alpha")["holds"], true);
+    // Review of issue #28, F3: the k₁ the conditions use (the payload's |Δm|·L_γ
+    // here) is stated, not only its parts.
+    assert!(
+        v["notes"].to_string().contains("N m/rad in all"),
+        "{}",
+        v["notes"]
+    );
     // A bias that the box of half-width π cannot hold.
     request["disturbance"] = json!({"bias": [200, 0]});
     let v = answer(Kind::Check, &request);
@@ -729,28 +754,7 @@ fn the_motion_box_does_not_search_what_its_certificate_does_not_read() {
     // limits are that box would be) proves values at most the enclosure's: the
     // enclosure is a sound upper bound of the same supremum.
     let region: Vec<[f64; 2]> = serde_json::from_value(detail["domain"].clone()).expect("box");
-    let searched = gaintune::model::bounds::model_bounds(
-        &[(
-            {
-                let mut m = gaintune::model::presets::Planar2r::PELICAN
-                    .model("pelican")
-                    .expect("preset");
-                for (j, r) in m.joints.iter_mut().zip(&region) {
-                    j.limits = Some(*r);
-                }
-                m
-            },
-            None,
-        )],
-        gaintune::model::bounds::Method::Sound,
-        &gaintune::model::bounds::BoundsSettings {
-            domain: gaintune::model::bounds::BoundsDomain::JointLimits,
-            ..Default::default()
-        },
-        &gaintune::work::WorkLimit::none(),
-        1.0,
-    )
-    .expect("bounds");
+    let searched = arm_bounds_on(&region);
     for (q, full) in [("k_c", searched.k_c.value), ("k_g", searched.k_g.value)] {
         let enclosed = v["bounds"][q].as_f64().expect(q);
         assert!(full <= enclosed * (1.0 + 1e-12), "{q}: {full} > {enclosed}");

@@ -1501,9 +1501,9 @@ pub(crate) fn prove_on_motion_box(
 ) -> Result<(RobotBounds, ModelContext, bool), String> {
     use crate::laws::arimoto::region;
     let mut proved = Vec::new();
-    let rounds = region::choose(gains, start, |b| {
+    let chosen = region::choose(gains, start, |b| {
         let on = robot.on_region(b);
-        let (bounds, detail, hit) = on.bounds_cached(limit, share / region::ROUNDS as f64)?;
+        let (bounds, detail, hit) = on.bounds_cached(limit, share / (region::ROUNDS + 1) as f64)?;
         let seen = if diagonal.1 > 0.0 {
             bounds
                 .with_constant_diagonal(diagonal.0, diagonal.1)
@@ -1514,7 +1514,10 @@ pub(crate) fn prove_on_motion_box(
         proved.push((on, detail, hit, bounds));
         Ok::<_, String>(seen)
     })?;
-    let (Some((on, detail, hit, own)), Some(last)) = (proved.pop(), rounds.last()) else {
+    let rounds = &chosen.rounds;
+    let (Some((on, detail, hit, own)), Some(last)) =
+        (proved.into_iter().nth(chosen.answer), chosen.chosen())
+    else {
         return Err("no box was proved".to_string());
     };
     let mut detail = crate::robot::BoundsDetail {
@@ -1522,7 +1525,8 @@ pub(crate) fn prove_on_motion_box(
         ..crate::robot::BoundsDetail::new(&on, &detail)
     };
     detail.notes.push(format!(
-        "bounds proved on the motion's box (laws::arimoto::region), chosen in {} round(s) of at most {}: {}",
+        "bounds proved on the motion's box (laws::arimoto::region), round {} of {} tried (at most {} widenings and one narrower try): {}",
+        chosen.answer + 1,
         rounds.len(),
         region::ROUNDS,
         rounds

@@ -518,7 +518,7 @@ fn pid_certificate_on_region(
         conditions.push(Condition::greater(
             "arimoto.disturbance_damping",
             "Arimoto–Miyazaki (35) with the disturbance bound (21), on the motion's box (laws::arimoto::region, condition 4): the damping beats the velocity part of g",
-            "½λ_m{A} > k_v = k₂λ_max{M}, λ_max{M} over the box (A the loop's damping; viscous friction is in it, not in g)",
+            "½λ_m{A} > k_v = k₂λ_max{M}, λ_max{M} over the box (of M + D through DC motors; A the loop's damping: K_D, + G through motors, + F_v with viscous friction, which is in A, not in g)",
             0.5 * min_entry(&gains.kd),
             m.k_velocity,
         ));
@@ -591,6 +591,15 @@ fn pid_certificate_on_region(
                 "assumes the disturbance as stated (Arimoto–Miyazaki (18)–(21) with the constants below; laws::arimoto::region, \"Under a disturbance\"); the bounds are over the motion's box only (bounds_options.domain \"motion\", given or the default for this law from a given q0), and over the payload range"
                     .to_string(),
             );
+            if let Some(m) = &f.disturbance {
+                report.notes.push(format!(
+                    "the disturbance on the box (k₁ = {} N m/rad in all, k_v = k₂λ_max{{M}} = {} N m s/rad; friction is damping here) needs λ_m{{A}} > 2k_v = {} (have {}), and 4PS(α) > Q(α)² at the region's α: a larger A, or a larger C with B large enough for a small α, helps",
+                    crate::text::num(d.k1),
+                    crate::text::num(m.k_velocity),
+                    crate::text::num(2.0 * m.k_velocity),
+                    crate::text::num(min_entry(&gains.kd)),
+                ));
+            }
             for part in &d.parts {
                 report.notes.push(format!("disturbance: {part}"));
             }

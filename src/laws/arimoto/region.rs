@@ -256,10 +256,13 @@ impl Start<'_> {
             return exact;
         };
         let e0: Vec<f64> = self.q0.iter().zip(self.q_d).map(|(a, b)| a - b).collect();
+        // A NaN level (0/0 at a zero cᵢ with a zero bias) reads as +∞, never as a
+        // level that `max` would drop (review of issue #28, F4).
         let w = d
             .biases
             .iter()
             .map(|bias| disturbance::start_value(gains, &e0, bias, alpha))
+            .map(|w| if w.is_nan() { f64::INFINITY } else { w })
             .fold(f64::NEG_INFINITY, f64::max);
         if w.is_finite() {
             w.max(0.0)
@@ -570,18 +573,46 @@ pub struct Round {
     pub fit: Option<RegionFit>,
 }
 
+/// A fitting box this much wider than its sublevel set (fit above it) gets one
+/// narrower try, [`NARROW`] × ρ: tighter bounds, a smaller λ̄ and so a smaller ρ.
+const NARROW_IF: f64 = 1.2;
+
+/// The narrower try's half-widths over the sublevel set's ρ.
+const NARROW: f64 = 1.05;
+
+/// The rounds of [`choose`] and the one the answer is on.
+#[derive(Debug, Clone)]
+pub struct Rounds {
+    /// Every box proved, in order (one per `prove` call).
+    pub rounds: Vec<Round>,
+    /// The answer's round: the narrowest that fits, else the last.
+    pub answer: usize,
+}
+
+impl Rounds {
+    /// The answer's round.
+    pub fn chosen(&self) -> Option<&Round> {
+        self.rounds.get(self.answer)
+    }
+}
+
 /// The search for a box (module doc): `prove(box)` gives the sound bounds on a box
-/// (or why not); the rounds stop at the first box the sublevel set fits in (fit > 1)
-/// or after [`ROUNDS`]. Returns every round, the last one the answer's.
+/// (or why not); the rounds widen until the sublevel set fits (fit > 1), at most
+/// [`ROUNDS`] boxes; a box that fits with room to spare (fit > [`NARROW_IF`]) gets
+/// one narrower try at [`NARROW`] × ρ, kept when it fits too. Which boxes were tried
+/// is a search, not part of the proof: the certificate is the check of the answer's
+/// box with the bounds proved on it.
 pub fn choose<E>(
     gains: &GravityCompensatedGains,
     start: &Start<'_>,
     mut prove: impl FnMut(&[[f64; 2]]) -> Result<RobotBounds, E>,
-) -> Result<Vec<Round>, E> {
+) -> Result<Rounds, E> {
     let q_d = start.q_d;
     let mut region = first_box(gains, start);
     let mut rounds: Vec<Round> = Vec::new();
-    for _ in 0..ROUNDS {
+    let mut narrowed = false;
+    let mut answer = 0;
+    while rounds.len() < ROUNDS + 1 {
         let bounds = prove(&region)?;
         let geometry = RegionGeometry::new(&region, q_d);
         let fit = bounds.inertia_derivative_bound().map(|k_m| {
@@ -593,24 +624,42 @@ pub fn choose<E>(
                 start,
             )
         });
-        let done = fit
+        let holds = fit.as_ref().is_some_and(RegionFit::holds);
+        let hopeless = fit
             .as_ref()
-            .is_none_or(|f| f.holds() || f.b_margin <= 0.0 || f.rho.iter().any(|r| !r.is_finite()));
-        let next = fit.as_ref().map(|f| {
-            let widths: Vec<f64> = f.rho.iter().map(|r| WIDEN * r).collect();
-            box_around(q_d, &widths)
-        });
+            .is_none_or(|f| f.b_margin <= 0.0 || f.rho.iter().any(|r| !r.is_finite()));
+        let widths = |f: &RegionFit, by: f64| -> Vec<[f64; 2]> {
+            let w: Vec<f64> = f.rho.iter().map(|r| by * r).collect();
+            box_around(q_d, &w)
+        };
+        let next = match &fit {
+            // The narrower try is the last: kept if it fits, else the box before it.
+            _ if narrowed => None,
+            Some(f) if holds && f.fit > NARROW_IF => {
+                narrowed = true;
+                Some(widths(f, NARROW))
+            }
+            Some(f) if !holds && !hopeless && rounds.len() + 1 < ROUNDS => Some(widths(f, WIDEN)),
+            _ => None,
+        };
+        let keep = holds
+            || !rounds
+                .get(answer)
+                .is_some_and(|r| r.fit.as_ref().is_some_and(RegionFit::holds));
         rounds.push(Round {
             region: region.clone(),
             bounds,
             fit,
         });
+        if keep {
+            answer = rounds.len() - 1;
+        }
         match next {
-            Some(next) if !done && next != region => region = next,
+            Some(next) if next != region => region = next,
             _ => break,
         }
     }
-    Ok(rounds)
+    Ok(Rounds { rounds, answer })
 }
 
 #[cfg(test)]
@@ -735,6 +784,35 @@ mod tests {
         assert!(m.damping < 0.0 && !f.holds(), "{f:?}");
     }
 
+    /// Review of issue #28, F4: a NaN start value (0/0 from a zero cᵢ under a zero
+    /// bias on that joint) was dropped by `max`, and the level fell back to the
+    /// exact compensation's W₀; it reads as +∞ now.
+    #[test]
+    fn a_nan_start_value_is_an_infinite_level_not_the_exact_one() {
+        let g = GravityCompensatedGains {
+            kp: vec![100.0, 100.0],
+            kd: vec![10.0, 10.0],
+            ki: vec![0.0, 5.0],
+        };
+        let (q0, q_d) = ([0.2, 0.1], [0.0, 0.0]);
+        let d = crate::laws::arimoto::disturbance::resolve(
+            &crate::laws::arimoto::disturbance::DisturbanceSpec {
+                bias: vec![0.0, 1.0],
+                ..Default::default()
+            },
+            None,
+            Some(&q_d),
+            1.0,
+        )
+        .expect("a bias");
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: Some(&d),
+        };
+        assert_eq!(start.level(&g, 0.3), f64::INFINITY);
+    }
+
     /// Gains whose (32) fails have no admissible α: the fit reports the failure.
     #[test]
     fn no_alpha_when_b_does_not_exceed_a() {
@@ -763,7 +841,7 @@ mod tests {
             q_d: &q_d,
             disturbance: None,
         };
-        let rounds = choose(&g, &start, |region| {
+        let chosen = choose(&g, &start, |region| {
             proved.push(region.to_vec());
             // λ̄ grows with the box, as a real arm's may.
             let w = region[0][1] - region[0][0];
@@ -781,10 +859,51 @@ mod tests {
             .map_err(|e| e.to_string())
         })
         .expect("rounds");
-        let last = rounds.last().expect("a round");
+        let last = chosen.chosen().expect("a round");
         let fit = last.fit.as_ref().expect("fit");
-        assert!(fit.holds(), "{rounds:?}");
-        assert_eq!(proved.len(), rounds.len());
-        assert_eq!(proved.last(), Some(&last.region));
+        assert!(fit.holds(), "{chosen:?}");
+        assert_eq!(proved.len(), chosen.rounds.len());
+        assert_eq!(proved.get(chosen.answer), Some(&last.region));
+    }
+
+    /// A box that fits with room to spare gets one narrower try at 1.05 ρ, kept when
+    /// the set fits it too (its bounds are smaller, so its ρ is too); the answer is
+    /// the narrowest box that fits.
+    #[test]
+    fn a_box_with_room_to_spare_is_narrowed_once() {
+        let g = gains(100.0, 10.0, 5.0);
+        let (q0, q_d) = ([0.3, 0.0], [0.0, 0.0]);
+        let start = Start {
+            q0: &q0,
+            q_d: &q_d,
+            disturbance: None,
+        };
+        let chosen = choose(&g, &start, |region| {
+            let w = region[0][1] - region[0][0];
+            RobotBounds::new(
+                crate::bounds::BoundsInput {
+                    dof: 2,
+                    lambda_max: 0.5 + 0.1 * w,
+                    lambda_min: Some(0.1),
+                    k_c: 1.0,
+                    k_g: 0.0,
+                    k_m: Some(1.0),
+                },
+                crate::bounds::BoundsMethod::Sound,
+            )
+            .map_err(|e| e.to_string())
+        })
+        .expect("rounds");
+        assert_eq!(chosen.rounds.len(), 2, "{chosen:?}");
+        assert_eq!(chosen.answer, 1);
+        let [wide, narrow] = [&chosen.rounds[0], &chosen.rounds[1]];
+        let (wf, nf) = (
+            wide.fit.as_ref().expect("fit"),
+            narrow.fit.as_ref().expect("fit"),
+        );
+        assert!(wf.holds() && wf.fit > NARROW_IF, "{wf:?}");
+        assert!(nf.holds(), "{nf:?}");
+        assert!(narrow.region[0][1] < wide.region[0][1]);
+        assert!((narrow.region[0][1] - NARROW * wf.rho[0]).abs() < 1e-12);
     }
 }
