@@ -2,7 +2,7 @@
 //! says why, with the value it got.
 //!
 //! These are the only errors gaintune returns. "Not certified", "infeasible" and
-//! "did not converge" are answers (see [`crate::report`]), never errors.
+//! "did not converge" are answers (see `report`), never errors.
 
 use serde::Serialize;
 

@@ -35,6 +35,7 @@ pub mod error;
 pub mod execute;
 pub mod export;
 pub mod gains;
+pub mod http;
 pub mod laws;
 pub mod model;
 pub mod nearest;

@@ -14,8 +14,6 @@ use argmin::core::{CostFunction, Error, Executor, State, TerminationReason, Term
 use argmin::solver::neldermead::NelderMead;
 use nalgebra::Vector2;
 
-use crate::laws::kasac::PerformanceBound;
-
 /// Result of the cross-check.
 #[derive(Debug, Clone, PartialEq)]
 pub struct CrossCheck {
@@ -28,15 +26,16 @@ pub struct CrossCheck {
     pub converged: bool,
 }
 
-/// Î over (ln k_Dm, ln k_IM): positivity is built in, and Î = +∞ where S_M ≤ 0.
-struct LogBound<'a>(&'a PerformanceBound);
+/// An objective of two positive arguments over their logarithms (positivity is
+/// built in), +∞ where it is undefined (`None`: for Kasac's Î, where S_M ≤ 0).
+struct LogObjective<'a, F>(&'a F);
 
-impl CostFunction for LogBound<'_> {
+impl<F: Fn(f64, f64) -> Option<f64>> CostFunction for LogObjective<'_, F> {
     type Param = Vector2<f64>;
     type Output = f64;
     fn cost(&self, p: &Self::Param) -> Result<f64, Error> {
         let (kd, ki) = (p[0].exp(), p[1].exp());
-        Ok(self.0.value(kd, ki).unwrap_or(f64::INFINITY))
+        Ok((self.0)(kd, ki).unwrap_or(f64::INFINITY))
     }
 }
 
@@ -59,29 +58,21 @@ impl Default for CrossCheckSettings {
     }
 }
 
-/// A start unrelated to the fixed point: k_Dm = 2√((k_PM + k̄_PM)·m̄) (twice the
-/// critical damping of a unit-inertia joint at the full proportional gain), and k_IM
-/// at half the stability limit of (34).
-pub fn default_start(bound: &PerformanceBound) -> (f64, f64) {
-    let kd = 2.0 * (bound.kp_sum.max(f64::MIN_POSITIVE) * bound.m_bar).sqrt();
-    let ki = 0.5 * bound.k1 * kd / bound.m_bar;
-    (kd, ki)
-}
-
-/// Minimises Î from `start` (k_Dm, k_IM). Returns `None` when Î is undefined at the
-/// start (k₁ ≤ 0 or S_M ≤ 0 there) or the solver fails to produce a finite point.
-pub fn minimise(
-    bound: &PerformanceBound,
+/// Minimises `value` (Kasac's Î as a function of (k_Dm, k_IM), both positive) from
+/// `start`. Returns `None` when it is undefined at the start (for Î: k₁ ≤ 0 or
+/// S_M ≤ 0 there) or the solver fails to produce a finite point.
+pub fn minimise<F: Fn(f64, f64) -> Option<f64>>(
+    value: &F,
     start: (f64, f64),
     settings: CrossCheckSettings,
 ) -> Option<CrossCheck> {
-    let scale = bound.value(start.0, start.1)?;
+    let scale = value(start.0, start.1)?;
     let x0 = Vector2::new(start.0.ln(), start.1.ln());
     let simplex = vec![x0, x0 + Vector2::new(0.3, 0.0), x0 + Vector2::new(0.0, 0.3)];
     let solver = NelderMead::new(simplex)
         .with_sd_tolerance(settings.sd_tolerance * scale)
         .ok()?;
-    let result = Executor::new(LogBound(bound), solver)
+    let result = Executor::new(LogObjective(value), solver)
         .configure(|state| state.max_iters(settings.max_iterations).counting(false))
         .timer(false)
         .run()
@@ -89,7 +80,7 @@ pub fn minimise(
     let state = result.state();
     let best = state.get_best_param()?;
     let (kd, ki) = (best[0].exp(), best[1].exp());
-    let value = bound.value(kd, ki)?;
+    let best_value = value(kd, ki)?;
     let (termination, converged) = match state.get_termination_status() {
         TerminationStatus::Terminated(TerminationReason::SolverConverged) => {
             ("solver converged".to_string(), true)
@@ -100,7 +91,7 @@ pub fn minimise(
     Some(CrossCheck {
         kd_min: kd,
         ki_max: ki,
-        performance_bound: value,
+        performance_bound: best_value,
         iterations: state.get_iter(),
         termination,
         converged,

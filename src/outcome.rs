@@ -1,6 +1,6 @@
 //! What the commands answer: the responses of `tune`, `check` and `bounds` (a
 //! `simulate` answers [`crate::sim::SimulationReport`]), serialised as they are by
-//! every edge (with the provenance keys of [`crate::execute`]).
+//! every edge (with the provenance keys of `execute`).
 
 use serde::Serialize;
 

@@ -308,7 +308,7 @@ impl ModelRobot {
         limit: &crate::work::WorkLimit,
         share: f64,
     ) -> Result<(RobotBounds, ModelBounds, bool), String> {
-        let cache = limit.bounds_cache();
+        let cache = limit.cache::<BoundsCache>();
         let key = cache.map(|_| self.cache_key());
         // A result a clock cut is served again only to a request with no more time
         // for the search than that result had (the same work limit, typically): one
@@ -393,7 +393,7 @@ impl ModelRobot {
             let detail = BoundsDetail::recorded(self, b, SearchStatus::Recorded);
             return Ok((b.clone().with_method(BoundsMethod::Sampled), detail));
         }
-        let cache = limit.bounds_cache();
+        let cache = limit.cache::<BoundsCache>();
         let record_key = format!("record:{hash}:{recorded:?}");
         if let Some((_, mb)) = cache.and_then(|c| c.get(&record_key)) {
             let mut detail = BoundsDetail::new(self, &mb);

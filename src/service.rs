@@ -41,21 +41,12 @@ use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 
 use crate::contract;
+use crate::http::{BodyError, bearer_token, close_connection};
 use crate::error::{FieldError, InvalidInput, InvalidKind};
 use crate::execute::{self, Kind};
 use crate::work::{Cancel, WorkLimit};
 
-/// Room in a body for everything but its URDF, bytes (64 KiB).
-pub const BODY_HEADROOM_BYTES: usize = 64 << 10;
-
-/// Largest request body accepted, bytes, on the API and the form (and the most the
-/// CLI reads of a file): the largest URDF ([`crate::model::urdf::MAX_URDF_BYTES`])
-/// with every byte written as three, which is the most any valid URDF text takes
-/// (a JSON encoder that escapes non-ASCII as `\uXXXX`, like Python's default, or a
-/// form's percent-encoding), plus [`BODY_HEADROOM_BYTES`] for the rest of the
-/// request. One constant, so that the contract's URDF limit and the body limit
-/// cannot disagree.
-pub const MAX_BODY_BYTES: usize = 3 * crate::model::urdf::MAX_URDF_BYTES + BODY_HEADROOM_BYTES;
+pub use crate::http::{BODY_HEADROOM_BYTES, MAX_BODY_BYTES};
 
 /// Server settings. [`ServiceConfig::default`] gives the documented defaults.
 #[derive(Debug, Clone)]
@@ -233,14 +224,6 @@ impl Shared {
     }
 }
 
-/// The token of an `Authorization` header of the bearer scheme, whose name is
-/// case-insensitive (RFC 7235: `Bearer`, `bearer`, `BEARER`), separated from the
-/// token by one or more spaces.
-pub(crate) fn bearer_token(value: &HeaderValue) -> Option<&str> {
-    let (scheme, token) = value.to_str().ok()?.split_once(' ')?;
-    let token = token.trim_start_matches(' ');
-    (scheme.eq_ignore_ascii_case("bearer") && !token.is_empty()).then_some(token)
-}
 
 // ------------------------------------------------------------------ responses
 
@@ -390,6 +373,35 @@ fn stopped() -> Response {
     )
 }
 
+/// The form's host (`ui::FormHost`): the form reads bodies, checks tokens and
+/// computes through the service's own state, which it does not import.
+impl crate::ui::FormHost for AppState {
+    fn auth_on(&self) -> bool {
+        AppState::auth_on(self)
+    }
+
+    fn token_accepted(&self, token: &str) -> bool {
+        AppState::token_accepted(self, token)
+    }
+
+    fn read_body(
+        &self,
+        request: Request,
+    ) -> impl std::future::Future<Output = Result<String, BodyError>> + Send {
+        let state = self.clone();
+        async move { read_body_text(request, &state).await }
+    }
+
+    fn compute<W, B>(&self, work: W, busy: B) -> impl std::future::Future<Output = Response> + Send
+    where
+        W: FnOnce(&WorkLimit) -> Response + Send + 'static,
+        B: FnOnce(&'static str) -> Response + Send,
+    {
+        let state = self.clone();
+        async move { compute_or(&state, work, |why| busy(why.reason())).await }
+    }
+}
+
 /// Why a request was not admitted to work.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub(crate) enum Refusal {
@@ -416,51 +428,6 @@ fn refused(why: Refusal) -> Response {
     match why {
         Refusal::QueueFull => overloaded(why.reason()),
         Refusal::Stopping => unavailable("shutting down", why.reason()),
-    }
-}
-
-/// Why a request body could not be read.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub(crate) enum BodyError {
-    /// Longer than [`MAX_BODY_BYTES`] (by its Content-Length, before any byte is
-    /// read, or as it arrived).
-    TooLarge,
-    /// Still arriving after the body timeout.
-    Timeout(Duration),
-    /// Not UTF-8 text.
-    NotUtf8,
-    /// The connection failed while it was read (the status and why).
-    Unreadable(StatusCode, String),
-}
-
-impl BodyError {
-    pub(crate) fn status(&self) -> StatusCode {
-        match self {
-            BodyError::TooLarge => StatusCode::PAYLOAD_TOO_LARGE,
-            BodyError::Timeout(_) => StatusCode::REQUEST_TIMEOUT,
-            BodyError::NotUtf8 => StatusCode::BAD_REQUEST,
-            BodyError::Unreadable(status, _) => *status,
-        }
-    }
-
-    /// What went wrong, as a sentence about "the body".
-    pub(crate) fn detail(&self) -> String {
-        match self {
-            BodyError::TooLarge => format!(
-                "the body exceeds {MAX_BODY_BYTES} bytes, the server's limit (room for a URDF of {} bytes however it is escaped)",
-                crate::model::urdf::MAX_URDF_BYTES
-            ),
-            BodyError::Timeout(t) => {
-                format!("the body did not arrive within {} s", t.as_secs_f64())
-            }
-            BodyError::NotUtf8 => "the body is not UTF-8 text".to_string(),
-            BodyError::Unreadable(_, why) => why.clone(),
-        }
-    }
-
-    /// The body was not read to its end: the connection cannot carry another request.
-    pub(crate) fn closes_connection(&self) -> bool {
-        matches!(self, BodyError::TooLarge | BodyError::Timeout(_))
     }
 }
 
@@ -502,13 +469,6 @@ pub(crate) async fn read_body_text(
     String::from_utf8(body.into()).map_err(|_| BodyError::NotUtf8)
 }
 
-/// Marks a response as the last on its connection.
-pub(crate) fn close_connection(mut response: Response) -> Response {
-    response
-        .headers_mut()
-        .insert(header::CONNECTION, HeaderValue::from_static("close"));
-    response
-}
 
 /// Whether a Content-Type is JSON: `application/json`, with any parameters.
 fn is_json_content_type(value: Option<&HeaderValue>) -> bool {
@@ -666,7 +626,7 @@ fn work_limit(state: &AppState, flag: &Cancel, within: Duration) -> WorkLimit {
     WorkLimit::within(within)
         .cancelled_by(flag.clone())
         .cancelled_by(state.config.lifecycle.stop_work.clone())
-        .with_bounds_cache(state.bounds_cache.clone())
+        .with_cache(state.bounds_cache.clone())
         // Long work says it is alive, in the request's span (its id is on the line).
         .with_progress(PROGRESS_LOG_PERIOD, |p| {
             tracing::info!(
@@ -1620,7 +1580,7 @@ async fn deadline(State(state): State<AppState>, mut request: Request, next: Nex
     let cut = |api: Response, why: &str| {
         if form {
             let mut r = crate::ui::notice_page(
-                &state,
+                state.auth_on(),
                 StatusCode::SERVICE_UNAVAILABLE,
                 format!("{why}: nothing was answered; submit again"),
             );
@@ -1770,7 +1730,10 @@ pub fn app_with(config: ServiceConfig) -> Router {
         config,
     });
     let mut router = Router::new()
-        .route("/", get(crate::ui::page).post(crate::ui::submit))
+        .route(
+            "/",
+            get(crate::ui::page::<AppState>).post(crate::ui::submit::<AppState>),
+        )
         .route("/v1/tune", post(tune))
         .route("/v1/check", post(check))
         .route("/v1/simulate", post(simulate))

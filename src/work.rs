@@ -66,22 +66,34 @@ pub enum Cut {
 }
 
 /// The limit of one request: an optional deadline and any number of cancellation
-/// flags, and the resources it may share with other requests (a cache of model
-/// bounds). Cheap to clone (the flags and the cache are shared).
+/// flags, and a resource it may share with other requests (the service's cache of
+/// model bounds, `robot::BoundsCache`, held by type so that this module names no
+/// layer above it). Cheap to clone (the flags and the cache are shared).
 #[derive(Debug, Clone, Default)]
 pub struct WorkLimit {
     deadline: Option<Instant>,
     /// The duration the deadline was set from, for messages.
     limit: Option<Duration>,
     cancels: Vec<Cancel>,
-    /// Where the request may find (and leave) model bounds computed before.
-    bounds_cache: Option<Arc<crate::robot::BoundsCache>>,
+    /// Where the request may find (and leave) results computed before: one shared
+    /// cache, of the type its user asks for ([`WorkLimit::cache`]).
+    cache: Option<SharedCache>,
     /// Who hears how far the work has got (the CLI's status line, the service's log).
     progress: Option<Arc<ProgressHook>>,
     /// Set when some phase stopped on a clock (its own budget or the request's
     /// deadline), shared by the clones: an answer computed without it set depends
     /// on no clock, and the service may keep it for the same request.
     clock_stopped: Arc<std::sync::atomic::AtomicBool>,
+}
+
+/// A cache shared by requests, of a type this module does not name.
+#[derive(Clone)]
+struct SharedCache(Arc<dyn std::any::Any + Send + Sync>);
+
+impl std::fmt::Debug for SharedCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("SharedCache")
+    }
 }
 
 /// How far a request's work has got: what a progress display or a log line shows.
@@ -143,8 +155,8 @@ impl PartialEq for WorkLimit {
                 .iter()
                 .zip(&other.cancels)
                 .all(|(a, b)| Arc::ptr_eq(&a.0, &b.0))
-            && match (&self.bounds_cache, &other.bounds_cache) {
-                (Some(a), Some(b)) => Arc::ptr_eq(a, b),
+            && match (&self.cache, &other.cache) {
+                (Some(a), Some(b)) => Arc::ptr_eq(&a.0, &b.0),
                 (None, None) => true,
                 _ => false,
             }
@@ -168,7 +180,7 @@ impl WorkLimit {
             deadline: Instant::now().checked_add(limit),
             limit: Some(limit),
             cancels: Vec::new(),
-            bounds_cache: None,
+            cache: None,
             progress: None,
             clock_stopped: Arc::default(),
         }
@@ -194,16 +206,16 @@ impl WorkLimit {
         self
     }
 
-    /// The same limit, with a cache of model bounds the request may use (the
-    /// service's; results are keyed by model hash and search settings).
-    pub fn with_bounds_cache(mut self, cache: Arc<crate::robot::BoundsCache>) -> Self {
-        self.bounds_cache = Some(cache);
+    /// The same limit, with a cache the request may use (the service's cache of
+    /// model bounds, keyed by model hash and search settings).
+    pub fn with_cache<T: std::any::Any + Send + Sync>(mut self, cache: Arc<T>) -> Self {
+        self.cache = Some(SharedCache(cache));
         self
     }
 
-    /// The request's cache of model bounds, if it has one.
-    pub fn bounds_cache(&self) -> Option<&crate::robot::BoundsCache> {
-        self.bounds_cache.as_deref()
+    /// The request's cache, if it has one of type `T`.
+    pub fn cache<T: std::any::Any + Send + Sync>(&self) -> Option<&T> {
+        self.cache.as_ref().and_then(|c| c.0.downcast_ref::<T>())
     }
 
     /// The same limit, also stopped by `flag`.

@@ -432,7 +432,7 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     flag.cancel();
     let cancelled = WorkLimit::none()
         .cancelled_by(flag)
-        .with_bounds_cache(cache.clone());
+        .with_cache(cache.clone());
     let (_, d, hit) = base.bounds_cached(&cancelled, 1.0).expect("bounds");
     assert!(!hit);
     assert!(d.clock_cut.is_some(), "{:?}", d.cut);
@@ -441,7 +441,7 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     // that a clock shaped it.
     let other = robot(Some(1.0), None);
     let cut =
-        WorkLimit::within(std::time::Duration::from_micros(1)).with_bounds_cache(cache.clone());
+        WorkLimit::within(std::time::Duration::from_micros(1)).with_cache(cache.clone());
     std::thread::sleep(std::time::Duration::from_millis(2));
     let (_, cut_detail, hit) = other.bounds_cached(&cut, 1.0).expect("bounds");
     assert!(!hit);
@@ -449,7 +449,7 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     assert_eq!(cache.len(), 1, "a search the work limit cut is cached");
     // It answers a request with no more time than it had...
     let same =
-        WorkLimit::within(std::time::Duration::from_micros(1)).with_bounds_cache(cache.clone());
+        WorkLimit::within(std::time::Duration::from_micros(1)).with_cache(cache.clone());
     assert!(!same.clock_stopped());
     let (_, again, hit) = other.bounds_cached(&same, 1.0).expect("bounds");
     assert!(hit);
@@ -459,7 +459,7 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     // would otherwise pass it on with no clock_cut of its own).
     assert!(same.clock_stopped());
     // ...but one with all the time it needs recomputes, and replaces the entry.
-    let unlimited = WorkLimit::none().with_bounds_cache(cache.clone());
+    let unlimited = WorkLimit::none().with_cache(cache.clone());
     let (_, fresh, hit) = other.bounds_cached(&unlimited, 1.0).expect("bounds");
     assert!(!hit);
     assert!(fresh.clock_cut.is_none());
@@ -467,7 +467,7 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     assert!(hit);
     assert_eq!(again, fresh);
     assert_eq!(cache.len(), 1);
-    let whole = WorkLimit::none().with_bounds_cache(cache.clone());
+    let whole = WorkLimit::none().with_cache(cache.clone());
     let (b1, d1, hit) = base.bounds_cached(&whole, 1.0).expect("bounds");
     assert!(!hit);
     assert!(d1.clock_cut.is_none());

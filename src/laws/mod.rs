@@ -49,6 +49,8 @@ use crate::report::StabilityReport;
 use crate::robot::ModelContext;
 use crate::validate::Checker;
 
+pub use crate::sim::{ClosedLoop, LoopLaw};
+
 /// The control laws of the contract (`controller.law`, and `law` in a report).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
 #[serde(rename_all = "snake_case")]
@@ -119,7 +121,9 @@ pub type Gains = Arc<dyn Controller>;
 ///
 /// Implementations never panic on gains their [`Law::gains_from`] produced (every
 /// per-joint vector has the robot's `dof`, every number is finite and of its sign).
-pub trait Controller: Debug + Send + Sync {
+/// What the simulator asks of the gains (the torque, the integral's rate, the
+/// Lyapunov function) is its own trait, [`LoopLaw`], which every controller is.
+pub trait Controller: LoopLaw {
     fn law(&self) -> LawName;
 
     /// The law's certificate for `task`: the theorem's conditions with margins, the
@@ -132,35 +136,6 @@ pub trait Controller: Debug + Send + Sync {
     /// conditions included), e.g. Kasac's proved index bound, which holds only where
     /// every condition does. Default: nothing.
     fn complete(&self, _report: &mut StabilityReport, _task: &Task<'_>) {}
-
-    /// The commanded torque u(q, q̇, ν), N m per joint.
-    fn torque(&self, closed_loop: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64>;
-
-    /// ν̇ᵢ for the joint error q̃ᵢ = qᵢ − q_d,ᵢ: s(q̃ᵢ) for Kasac (11), q̃ᵢ for
-    /// Arimoto–Miyazaki (24).
-    fn integral_rate(&self, error: f64) -> f64;
-
-    /// K_D (A for Arimoto–Miyazaki), N m s/rad per joint: the damping of the loop.
-    fn damping(&self) -> &[f64];
-
-    /// The largest proportional gain per joint (K_P + K̄_P for Kasac), N m/rad: the
-    /// stiffness that sets the fastest pole.
-    fn stiffness(&self) -> Vec<f64>;
-
-    /// The law's Lyapunov function at (q, q̇, ν) with the free parameter `alpha` (from
-    /// the certificate), when it has one for this closed loop (e.g. Arimoto's W needs
-    /// K_I > 0 when the controller's gravity model is wrong).
-    fn lyapunov(
-        &self,
-        closed_loop: &ClosedLoop<'_>,
-        alpha: f64,
-        q: &[f64],
-        qd: &[f64],
-        nu: &[f64],
-    ) -> Option<f64>;
-
-    /// The name and equation of the function [`Controller::lyapunov`] evaluates.
-    fn lyapunov_function(&self) -> &'static str;
 
     /// The gains as Arimoto–Miyazaki's A, B, C, for the laws with gravity
     /// compensation (None for the others).
@@ -201,44 +176,6 @@ pub struct Task<'a> {
     /// the law's damping plus F_v exactly; Coulomb friction is what each law's
     /// certificate says it covers.
     pub friction: Option<&'a crate::problem::Friction>,
-}
-
-/// The closed loop a law's torque and Lyapunov function are evaluated on.
-#[derive(Debug, Clone, Copy)]
-pub struct ClosedLoop<'a> {
-    /// The simulated arm (its actual payload).
-    pub plant: &'a Model,
-    /// The controller's model (gravity compensation uses its g).
-    pub controller_model: &'a Model,
-    /// The target posture, rad.
-    pub q_d: &'a [f64],
-    /// A constant torque against the plant's joints, N m per joint (empty: none).
-    pub bias: &'a [f64],
-    /// The plant's viscous friction, N m s/rad per joint (empty: none): a law whose
-    /// Lyapunov function has the damping in it (Kasac's V₁) counts K_D + F_v, the
-    /// loop's damping its certificate is evaluated on.
-    pub viscous: &'a [f64],
-}
-
-impl ClosedLoop<'_> {
-    /// The state's terms every law's Lyapunov function starts from: the error
-    /// q̃ = q − q_d, the plant's M(q), q̇ as a vector, and the kinetic energy ½q̇ᵀMq̇.
-    pub fn kinetic_terms(
-        &self,
-        q: &[f64],
-        qd: &[f64],
-    ) -> (
-        Vec<f64>,
-        nalgebra::DMatrix<f64>,
-        nalgebra::DVector<f64>,
-        f64,
-    ) {
-        let e: Vec<f64> = q.iter().zip(self.q_d).map(|(a, b)| a - b).collect();
-        let m = crate::model::dynamics::mass_matrix(self.plant, q);
-        let qdv = nalgebra::DVector::from_column_slice(qd);
-        let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
-        (e, m, qdv, kinetic)
-    }
 }
 
 /// The `controller` fields of a request as a law validates them.

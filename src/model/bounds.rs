@@ -6,7 +6,7 @@
 //! - k_c = sup_{q∈Q, ‖x‖=1} ‖C(q, x)x‖ (Kasac Property 3, eq. (6));
 //! - k_g = sup_Q ‖∂g/∂q‖₂ (a Lipschitz constant of g on the convex Q, Property 4);
 //! - k_m = sup_{q∈Q, ‖x‖=1} ‖Ṁ(q, x)‖₂ with Ṁ(q, x) = Σᵢ xᵢ ∂M/∂qᵢ (Arimoto–Miyazaki's
-//!   bound on ∂R/∂θ, see [`crate::laws::arimoto`]).
+//!   bound on ∂R/∂θ, see `laws::arimoto`).
 //!
 //! # `sound`: branch and bound over boxes with rigorous enclosures
 //! The domain (q, and for k_c and k_m the direction x) is split into boxes kept in a

@@ -37,7 +37,6 @@ pub mod tracking;
 use std::time::{Duration, Instant};
 
 use crate::gains::Saturation;
-use crate::laws::{ClosedLoop, Gains};
 use crate::model::Model;
 use crate::model::dynamics::mass_matrix;
 use closed_loop::{Integrand, LoopController, Plant};
@@ -63,8 +62,9 @@ pub struct SimProblem {
     pub closed_form: Option<crate::model::presets::Planar2r>,
     /// The controller's model (gravity compensation uses its g).
     pub controller_model: Model,
-    /// The controller: a law's validated gains ([`crate::laws::Controller`]).
-    pub law: Gains,
+    /// The controller: a law's validated gains (every `laws::Controller` is a
+    /// [`LoopLaw`]).
+    pub law: LoopGains,
     /// s(x) of I₁ (and of Kasac's integral action).
     pub saturation: Saturation,
     pub q_d: Vec<f64>,
@@ -232,10 +232,96 @@ pub struct SimulationReport {
     /// With DC motors that have inductance, on an arm whose base joint turns about
     /// gravity: Arimoto–Miyazaki's base-joint condition (A.10) along this run
     /// (sampled; the certificate is withheld for ε > 0 whatever it says).
-    pub motor_base_joint: Option<crate::laws::arimoto::motors::BaseJointCondition>,
+    pub motor_base_joint: Option<BaseJointCondition>,
     pub integrator: IntegratorReport,
     pub trajectory: Trajectory,
     pub notes: Vec<String>,
+}
+
+/// What the simulator asks of a control law's gains (issue #29: the simulator names
+/// no law; `laws::Controller` extends this with the certificate). Implementations
+/// never panic on gains their law validated.
+pub trait LoopLaw: std::fmt::Debug + Send + Sync {
+    /// The commanded torque u(q, q̇, ν), N m per joint.
+    fn torque(&self, closed_loop: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64>;
+
+    /// ν̇ᵢ for the joint error q̃ᵢ = qᵢ − q_d,ᵢ: s(q̃ᵢ) for Kasac (11), q̃ᵢ for
+    /// Arimoto–Miyazaki (24).
+    fn integral_rate(&self, error: f64) -> f64;
+
+    /// K_D (A for Arimoto–Miyazaki), N m s/rad per joint: the damping of the loop.
+    fn damping(&self) -> &[f64];
+
+    /// The largest proportional gain per joint (K_P + K̄_P for Kasac), N m/rad: the
+    /// stiffness that sets the fastest pole.
+    fn stiffness(&self) -> Vec<f64>;
+
+    /// The law's Lyapunov function at (q, q̇, ν) with the free parameter `alpha` (from
+    /// the certificate), when it has one for this closed loop (e.g. Arimoto's W needs
+    /// K_I > 0 when the controller's gravity model is wrong).
+    fn lyapunov(
+        &self,
+        closed_loop: &ClosedLoop<'_>,
+        alpha: f64,
+        q: &[f64],
+        qd: &[f64],
+        nu: &[f64],
+    ) -> Option<f64>;
+
+    /// The name and equation of the function [`LoopLaw::lyapunov`] evaluates.
+    fn lyapunov_function(&self) -> &'static str;
+}
+
+/// A law's validated gains, as the simulator holds them.
+pub type LoopGains = std::sync::Arc<dyn LoopLaw>;
+
+/// The closed loop a law's torque and Lyapunov function are evaluated on.
+#[derive(Debug, Clone, Copy)]
+pub struct ClosedLoop<'a> {
+    /// The simulated arm (its actual payload).
+    pub plant: &'a Model,
+    /// The controller's model (gravity compensation uses its g).
+    pub controller_model: &'a Model,
+    /// The target posture, rad.
+    pub q_d: &'a [f64],
+    /// A constant torque against the plant's joints, N m per joint (empty: none).
+    pub bias: &'a [f64],
+    /// The plant's viscous friction, N m s/rad per joint (empty: none): a law whose
+    /// Lyapunov function has the damping in it (Kasac's V₁) counts K_D + F_v, the
+    /// loop's damping its certificate is evaluated on.
+    pub viscous: &'a [f64],
+}
+
+impl ClosedLoop<'_> {
+    /// The state's terms every law's Lyapunov function starts from: the error
+    /// q̃ = q − q_d, the plant's M(q), q̇ as a vector, and the kinetic energy ½q̇ᵀMq̇.
+    pub fn kinetic_terms(
+        &self,
+        q: &[f64],
+        qd: &[f64],
+    ) -> (
+        Vec<f64>,
+        nalgebra::DMatrix<f64>,
+        nalgebra::DVector<f64>,
+        f64,
+    ) {
+        let e: Vec<f64> = q.iter().zip(self.q_d).map(|(a, b)| a - b).collect();
+        let m = crate::model::dynamics::mass_matrix(self.plant, q);
+        let qdv = nalgebra::DVector::from_column_slice(qd);
+        let kinetic = 0.5 * qdv.dot(&(&m * &qdv));
+        (e, m, qdv, kinetic)
+    }
+}
+
+/// Arimoto–Miyazaki's base-joint condition (appendix, (A.10)), a₁ + ζ₁ > max|ṙ₁₁|, along a run.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct BaseJointCondition {
+    /// a₁ + ζ₁: the base joint's damping and its motor's back-EMF damping, N m s/rad.
+    pub damping: f64,
+    /// max|ṙ₁₁| = max|Σⱼ ∂M₁₁/∂qⱼ q̇ⱼ| over the run's samples, kg m²/s: a sampled
+    /// maximum of one run (evidence, not a bound).
+    pub max_inertia_rate: f64,
+    pub holds: bool,
 }
 
 /// A fixed RK4 step that would be unstable, with the step that would work.
@@ -326,7 +412,7 @@ pub fn check_rk4_step(problem: &SimProblem, dt: f64) -> Result<(), UnstableStep>
 /// controller rate, the torque computed at the last sample and held until the next
 /// (zero-order hold). The target is constant: the certificates are for regulation.
 struct Regulation<'a> {
-    law: &'a Gains,
+    law: &'a LoopGains,
     closed_loop: ClosedLoop<'a>,
     /// 1/rate, s (None: continuous).
     period: Option<f64>,

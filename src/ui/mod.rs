@@ -26,9 +26,31 @@ use axum::http::{HeaderMap, StatusCode, header};
 use axum::response::{IntoResponse, Response};
 
 use crate::execute::{self, Kind};
-use crate::service::{AppState, BodyError, Refusal, compute_or};
+use crate::http::{BodyError, MAX_BODY_BYTES, bearer_token, close_connection};
 use crate::work::WorkLimit;
 use form::FormState;
+
+/// What the form needs of the server that mounts it, handed in as the router's state
+/// rather than imported (issue #29: `service` mounts the form, and the form imports
+/// nothing of `service`). `service::AppState` is the one host.
+pub trait FormHost: Clone + Send + Sync + 'static {
+    /// Whether the server needs a bearer token.
+    fn auth_on(&self) -> bool;
+    /// Whether `token` opens the routes that need one.
+    fn token_accepted(&self, token: &str) -> bool;
+    /// The request's body as text, read as the API reads one (its limit, timeout
+    /// and UTF-8).
+    fn read_body(
+        &self,
+        request: Request,
+    ) -> impl std::future::Future<Output = Result<String, BodyError>> + Send;
+    /// `work` in one of the server's compute slots, with its work limit and
+    /// cancel-on-drop; `busy(why)` when none can be had (a full queue, shutdown).
+    fn compute<W, B>(&self, work: W, busy: B) -> impl std::future::Future<Output = Response> + Send
+    where
+        W: FnOnce(&WorkLimit) -> Response + Send + 'static,
+        B: FnOnce(&'static str) -> Response + Send;
+}
 
 /// One input of the form, ready to render.
 pub struct FieldView {
@@ -467,7 +489,7 @@ impl FormState {
 
 /// `GET /`: the form, prefilled from the URL's query (the state a result page put
 /// there), else the initial example.
-pub(crate) async fn page(State(state): State<AppState>, RawQuery(query): RawQuery) -> Response {
+pub async fn page<H: FormHost>(State(state): State<H>, RawQuery(query): RawQuery) -> Response {
     let auth_on = state.auth_on();
     let parsed = query
         .as_deref()
@@ -516,23 +538,23 @@ fn cross_site(headers: &HeaderMap) -> bool {
     }
 }
 
-/// The form's body: read like the API's ([`crate::service::read_body_text`]: the
+/// The form's body: read like the API's ([`FormHost::read_body`]: the
 /// body limit, a Content-Length above it refused before anything is read, the body
 /// timeout, UTF-8), and a body that cannot be read answered with the page itself,
 /// the reason at its top, so that a browser keeps the form.
 pub(crate) struct FormText(String);
 
-impl FromRequest<AppState> for FormText {
+impl<H: FormHost> FromRequest<H> for FormText {
     type Rejection = Response;
 
-    async fn from_request(request: Request, state: &AppState) -> Result<Self, Response> {
-        match crate::service::read_body_text(request, state).await {
+    async fn from_request(request: Request, state: &H) -> Result<Self, Response> {
+        match state.read_body(request).await {
             Ok(text) => Ok(FormText(text)),
             Err(e) => {
                 let why = match &e {
                     BodyError::TooLarge => format!(
                         "the form is larger than {} bytes, the server's limit (a URDF may have at most {} bytes): nothing was run",
-                        crate::service::MAX_BODY_BYTES,
+                        MAX_BODY_BYTES,
                         crate::model::urdf::MAX_URDF_BYTES
                     ),
                     BodyError::Timeout(t) => format!(
@@ -544,9 +566,9 @@ impl FromRequest<AppState> for FormText {
                         format!("the form could not be read ({why}): nothing was run")
                     }
                 };
-                let response = notice_page(state, e.status(), why);
+                let response = notice_page(state.auth_on(), e.status(), why);
                 Err(if e.closes_connection() {
-                    crate::service::close_connection(response)
+                    close_connection(response)
                 } else {
                     response
                 })
@@ -558,8 +580,8 @@ impl FromRequest<AppState> for FormText {
 /// The form's page with `why` at its top and the initial values, answered with
 /// `status`: what the form shows when it could not keep the submitted values (its
 /// body unreadable, the request past its deadline or stopped by shutdown).
-pub(crate) fn notice_page(state: &AppState, status: StatusCode, why: String) -> Response {
-    let mut page = Page::new(FormState::initial(), state.auth_on());
+pub fn notice_page(auth_on: bool, status: StatusCode, why: String) -> Response {
+    let mut page = Page::new(FormState::initial(), auth_on);
     page.general_errors.push(why);
     page.render_response(status)
 }
@@ -569,9 +591,9 @@ pub(crate) fn notice_page(state: &AppState, status: StatusCode, why: String) -> 
 /// Inline are only the checks that need no work: the fields decoded, a cross-site
 /// post refused, the token. Everything else (Read URDF, the request built from the
 /// form, the contract and the run) is work and goes through the service's slots
-/// ([`compute_or`]), with the work limit and cancel-on-drop of the API.
-pub(crate) async fn submit(
-    State(state): State<AppState>,
+/// ([`FormHost::compute`]), with the work limit and cancel-on-drop of the API.
+pub async fn submit<H: FormHost>(
+    State(state): State<H>,
     headers: HeaderMap,
     FormText(body): FormText,
 ) -> Response {
@@ -595,7 +617,7 @@ pub(crate) async fn submit(
     }
     let header_token = headers
         .get(header::AUTHORIZATION)
-        .and_then(crate::service::bearer_token);
+        .and_then(bearer_token);
     let token = header_token.unwrap_or(page.form.token.as_str());
     if !state.token_accepted(token) {
         page.errors
@@ -606,11 +628,10 @@ pub(crate) async fn submit(
     // Retry-After), every value kept and nothing run, so that a browser without
     // JavaScript keeps the form.
     let busy_page = Page::new(page.form.clone(), page.auth_on);
-    let busy = move |why: Refusal| {
+    let busy = move |why: &'static str| {
         let mut busy_page = busy_page;
         busy_page.general_errors.push(format!(
-            "the server is busy ({}): nothing was run and your values are kept; submit again in a moment",
-            why.reason()
+            "the server is busy ({why}): nothing was run and your values are kept; submit again in a moment"
         ));
         let mut r = busy_page.render_response(StatusCode::SERVICE_UNAVAILABLE);
         r.headers_mut().insert(
@@ -619,7 +640,7 @@ pub(crate) async fn submit(
         );
         r
     };
-    compute_or(&state, move |limit| run_form(page, limit), busy).await
+    state.compute(move |limit| run_form(page, limit), busy).await
 }
 
 /// The form's work, in a compute slot: Read URDF, or the request built from the

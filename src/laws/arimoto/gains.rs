@@ -100,7 +100,8 @@ fn payload_range(task: &Task<'_>) -> Option<[f64; 2]> {
 
 /// The closed-loop part of [`Controller`], the same for PD and PID.
 macro_rules! gravity_compensated_loop {
-    () => {
+    ($law:ty) => {
+        impl crate::sim::LoopLaw for $law {
         fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
             self.0.torque(cl, q, qd, nu)
         }
@@ -126,11 +127,12 @@ macro_rules! gravity_compensated_loop {
         fn lyapunov_function(&self) -> &'static str {
             self.0.lyapunov_function()
         }
-        fn gravity_compensated(&self) -> Option<&GravityCompensatedGains> {
-            Some(&self.0)
         }
     };
 }
+
+gravity_compensated_loop!(Pid);
+gravity_compensated_loop!(Pd);
 
 impl Controller for Pid {
     fn law(&self) -> LawName {
@@ -236,7 +238,9 @@ impl Controller for Pid {
         report
     }
 
-    gravity_compensated_loop!();
+    fn gravity_compensated(&self) -> Option<&GravityCompensatedGains> {
+        Some(&self.0)
+    }
 }
 
 impl Controller for Pd {
@@ -264,5 +268,7 @@ impl Controller for Pd {
         report
     }
 
-    gravity_compensated_loop!();
+    fn gravity_compensated(&self) -> Option<&GravityCompensatedGains> {
+        Some(&self.0)
+    }
 }

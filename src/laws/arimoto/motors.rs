@@ -109,16 +109,7 @@ impl Motors {
     }
 }
 
-/// The appendix's base-joint condition (A.10), a₁ + ζ₁ > max|ṙ₁₁|, along a run.
-#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
-pub struct BaseJointCondition {
-    /// a₁ + ζ₁: the base joint's damping and its motor's back-EMF damping, N m s/rad.
-    pub damping: f64,
-    /// max|ṙ₁₁| = max|Σⱼ ∂M₁₁/∂qⱼ q̇ⱼ| over the run's samples, kg m²/s: a sampled
-    /// maximum of one run (evidence, not a bound).
-    pub max_inertia_rate: f64,
-    pub holds: bool,
-}
+pub use crate::sim::BaseJointCondition;
 
 /// Whether the appendix's analysis applies to the model's base joint: the first
 /// joint is revolute, on the base, with its axis along gravity (so M does not depend

@@ -80,6 +80,12 @@ impl Controller for SaturatedPidGains {
         }
     }
 
+    fn saturation(&self) -> Saturation {
+        self.saturation
+    }
+}
+
+impl crate::sim::LoopLaw for SaturatedPidGains {
     fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
         (0..q.len())
             .map(|i| {
@@ -149,10 +155,6 @@ impl Controller for SaturatedPidGains {
 
     fn lyapunov_function(&self) -> &'static str {
         "Kasac et al. (20)–(21)"
-    }
-
-    fn saturation(&self) -> Saturation {
-        self.saturation
     }
 }
 

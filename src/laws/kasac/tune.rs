@@ -185,8 +185,9 @@ pub fn minimise(p: &TuneProblem) -> Tuned {
         _ => {}
     }
     let cross_check = if p.cross_check && feasible && outcome.ki_max > 0.0 {
-        let start = optim::default_start(&bound);
-        match optim::minimise(&bound, start, CrossCheckSettings::default()) {
+        let start = cross_check_start(&bound);
+        let value = |kd: f64, ki: f64| bound.value(kd, ki);
+        match optim::minimise(&value, start, CrossCheckSettings::default()) {
             Some(result) => {
                 let (kd_x, ki_x) =
                     spread_gains(result.kd_min, result.ki_max, &p.kd_ratio, &p.ki_ratio);
@@ -448,4 +449,13 @@ fn feasibility_note(f: &crate::outcome::TorqueFeasibility) -> String {
             round4(&f.requested_step)
         ),
     }
+}
+
+/// The cross-check's start, unrelated to the fixed point: k_Dm = 2√((k_PM + k̄_PM)·m̄)
+/// (twice the critical damping of a unit-inertia joint at the full proportional
+/// gain), and k_IM at half the stability limit of (34).
+fn cross_check_start(bound: &super::PerformanceBound) -> (f64, f64) {
+    let kd = 2.0 * (bound.kp_sum.max(f64::MIN_POSITIVE) * bound.m_bar).sqrt();
+    let ki = 0.5 * bound.k1 * kd / bound.m_bar;
+    (kd, ki)
 }

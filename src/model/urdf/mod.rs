@@ -58,7 +58,7 @@ pub const MAX_LINKS: usize = 1000;
 /// [`MAX_INERTIA`] and at most [`MAX_LINKS`] links, the composite inertias are below
 /// about 1e3 · (1e6 + 1e6 · (6.4e4 m of reach)²) ≈ 4e21, and the products the
 /// dynamics form from them (RNEA, CRBA, their interval and dual versions over unit
-/// velocities, gravity ≤ [`crate::robot::MAX_GRAVITY`]) stay hundreds of orders of
+/// velocities, gravity ≤ `robot::MAX_GRAVITY`) stay hundreds of orders of
 /// magnitude below f64's 1.8e308: no overflow to ∞ and so no NaN (∞ − ∞) can reach
 /// the eigenvalue and singular-value solvers. A model whose bounds exceed gaintune's
 /// 1e12 number range is refused later with a message (`RobotBounds::new`), not a
