@@ -17,7 +17,22 @@ use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, SolverStatus, SupportedConeT,
 };
 
-use crate::laws::kasac::NearestCertified;
+/// The least-squares-nearest gains that satisfy a failed (34) with a margin.
+#[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
+pub struct NearestCertified {
+    pub kd: Vec<f64>,
+    pub ki: Vec<f64>,
+    /// √(Σ((K_D,i − K⁰_D,i)/K⁰_D,i)² + Σ((K_I,i − K⁰_I,i)/K⁰_I,i)²).
+    pub relative_distance: f64,
+    /// The relative margin asked for: k₁λ_m{K_D} ≥ (1 + margin)·λ_M{K_I}·m̄.
+    pub required_margin: f64,
+    /// k₁λ_m{K_D}/(λ_M{K_I}·m̄) − 1 at the returned gains.
+    pub achieved_margin: f64,
+    /// Solver used and its status.
+    pub solver: String,
+    pub solver_status: String,
+    pub solver_iterations: u32,
+}
 
 /// Lower limit of z = K_I/K⁰_I.
 const MIN_INTEGRAL_RATIO: f64 = 1e-6;

@@ -41,9 +41,9 @@ use tower_http::trace::TraceLayer;
 use utoipa::OpenApi;
 
 use crate::contract;
-use crate::http::{BodyError, bearer_token, close_connection};
 use crate::error::{FieldError, InvalidInput, InvalidKind};
 use crate::execute::{self, Kind};
+use crate::http::{BodyError, bearer_token, close_connection};
 use crate::work::{Cancel, WorkLimit};
 
 pub use crate::http::{BODY_HEADROOM_BYTES, MAX_BODY_BYTES};
@@ -224,7 +224,6 @@ impl Shared {
     }
 }
 
-
 // ------------------------------------------------------------------ responses
 
 /// The body of every error (RFC 9457).
@@ -377,28 +376,23 @@ fn stopped() -> Response {
 /// computes through the service's own state, which it does not import.
 impl crate::ui::FormHost for AppState {
     fn auth_on(&self) -> bool {
-        AppState::auth_on(self)
+        self.as_ref().auth_on()
     }
 
     fn token_accepted(&self, token: &str) -> bool {
-        AppState::token_accepted(self, token)
+        self.as_ref().token_accepted(token)
     }
 
-    fn read_body(
+    fn read_body(&self, request: Request) -> crate::ui::HostFuture<'_, Result<String, BodyError>> {
+        Box::pin(read_body_text(request, self))
+    }
+
+    fn compute(
         &self,
-        request: Request,
-    ) -> impl std::future::Future<Output = Result<String, BodyError>> + Send {
-        let state = self.clone();
-        async move { read_body_text(request, &state).await }
-    }
-
-    fn compute<W, B>(&self, work: W, busy: B) -> impl std::future::Future<Output = Response> + Send
-    where
-        W: FnOnce(&WorkLimit) -> Response + Send + 'static,
-        B: FnOnce(&'static str) -> Response + Send,
-    {
-        let state = self.clone();
-        async move { compute_or(&state, work, |why| busy(why.reason())).await }
+        work: crate::ui::FormWork,
+        busy: crate::ui::FormBusy,
+    ) -> crate::ui::HostFuture<'_, Response> {
+        Box::pin(compute_or(self, work, move |why| busy(why.reason())))
     }
 }
 
@@ -468,7 +462,6 @@ pub(crate) async fn read_body_text(
     })?;
     String::from_utf8(body.into()).map_err(|_| BodyError::NotUtf8)
 }
-
 
 /// Whether a Content-Type is JSON: `application/json`, with any parameters.
 fn is_json_content_type(value: Option<&HeaderValue>) -> bool {

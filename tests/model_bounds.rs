@@ -440,16 +440,14 @@ fn the_bounds_cache_keeps_what_was_proved_and_the_hash_tracks_the_model() {
     // One the work limit cut is sound, only looser: kept (issue #28), and it says
     // that a clock shaped it.
     let other = robot(Some(1.0), None);
-    let cut =
-        WorkLimit::within(std::time::Duration::from_micros(1)).with_cache(cache.clone());
+    let cut = WorkLimit::within(std::time::Duration::from_micros(1)).with_cache(cache.clone());
     std::thread::sleep(std::time::Duration::from_millis(2));
     let (_, cut_detail, hit) = other.bounds_cached(&cut, 1.0).expect("bounds");
     assert!(!hit);
     assert!(cut_detail.clock_cut.is_some());
     assert_eq!(cache.len(), 1, "a search the work limit cut is cached");
     // It answers a request with no more time than it had...
-    let same =
-        WorkLimit::within(std::time::Duration::from_micros(1)).with_cache(cache.clone());
+    let same = WorkLimit::within(std::time::Duration::from_micros(1)).with_cache(cache.clone());
     assert!(!same.clock_stopped());
     let (_, again, hit) = other.bounds_cached(&same, 1.0).expect("bounds");
     assert!(hit);

@@ -44,7 +44,6 @@ use serde::{Deserialize, Serialize};
 use crate::bounds::{RobotBounds, Sign};
 use crate::contract::{PerJoint, RawController};
 use crate::gains::Saturation;
-use crate::model::Model;
 use crate::report::StabilityReport;
 use crate::robot::ModelContext;
 use crate::validate::Checker;

@@ -313,7 +313,7 @@ impl ClosedLoop<'_> {
     }
 }
 
-/// Arimoto–Miyazaki's base-joint condition (appendix, (A.10)), a₁ + ζ₁ > max|ṙ₁₁|, along a run.
+/// The appendix's base-joint condition (A.10), a₁ + ζ₁ > max|ṙ₁₁|, along a run.
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct BaseJointCondition {
     /// a₁ + ζ₁: the base joint's damping and its motor's back-EMF damping, N m s/rad.

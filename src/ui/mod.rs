@@ -40,17 +40,20 @@ pub trait FormHost: Clone + Send + Sync + 'static {
     fn token_accepted(&self, token: &str) -> bool;
     /// The request's body as text, read as the API reads one (its limit, timeout
     /// and UTF-8).
-    fn read_body(
-        &self,
-        request: Request,
-    ) -> impl std::future::Future<Output = Result<String, BodyError>> + Send;
+    fn read_body(&self, request: Request) -> HostFuture<'_, Result<String, BodyError>>;
     /// `work` in one of the server's compute slots, with its work limit and
     /// cancel-on-drop; `busy(why)` when none can be had (a full queue, shutdown).
-    fn compute<W, B>(&self, work: W, busy: B) -> impl std::future::Future<Output = Response> + Send
-    where
-        W: FnOnce(&WorkLimit) -> Response + Send + 'static,
-        B: FnOnce(&'static str) -> Response + Send;
+    fn compute(&self, work: FormWork, busy: FormBusy) -> HostFuture<'_, Response>;
 }
+
+/// A future of the form's host (boxed: a trait's futures must be `Send` for axum).
+pub type HostFuture<'a, T> = std::pin::Pin<Box<dyn std::future::Future<Output = T> + Send + 'a>>;
+
+/// The form's work in a compute slot.
+pub type FormWork = Box<dyn FnOnce(&WorkLimit) -> Response + Send + 'static>;
+
+/// The form's answer when no slot can be had, given why.
+pub type FormBusy = Box<dyn FnOnce(&'static str) -> Response + Send + 'static>;
 
 /// One input of the form, ready to render.
 pub struct FieldView {
@@ -542,7 +545,7 @@ fn cross_site(headers: &HeaderMap) -> bool {
 /// body limit, a Content-Length above it refused before anything is read, the body
 /// timeout, UTF-8), and a body that cannot be read answered with the page itself,
 /// the reason at its top, so that a browser keeps the form.
-pub(crate) struct FormText(String);
+pub struct FormText(String);
 
 impl<H: FormHost> FromRequest<H> for FormText {
     type Rejection = Response;
@@ -615,9 +618,7 @@ pub async fn submit<H: FormHost>(
         );
         return page.render_response(StatusCode::FORBIDDEN);
     }
-    let header_token = headers
-        .get(header::AUTHORIZATION)
-        .and_then(bearer_token);
+    let header_token = headers.get(header::AUTHORIZATION).and_then(bearer_token);
     let token = header_token.unwrap_or(page.form.token.as_str());
     if !state.token_accepted(token) {
         page.errors
@@ -640,7 +641,12 @@ pub async fn submit<H: FormHost>(
         );
         r
     };
-    state.compute(move |limit| run_form(page, limit), busy).await
+    state
+        .compute(
+            Box::new(move |limit: &WorkLimit| run_form(page, limit)),
+            Box::new(busy),
+        )
+        .await
 }
 
 /// The form's work, in a compute slot: Read URDF, or the request built from the

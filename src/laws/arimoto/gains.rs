@@ -102,31 +102,31 @@ fn payload_range(task: &Task<'_>) -> Option<[f64; 2]> {
 macro_rules! gravity_compensated_loop {
     ($law:ty) => {
         impl crate::sim::LoopLaw for $law {
-        fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
-            self.0.torque(cl, q, qd, nu)
-        }
-        fn integral_rate(&self, error: f64) -> f64 {
-            error
-        }
-        fn damping(&self) -> &[f64] {
-            &self.0.kd
-        }
-        fn stiffness(&self) -> Vec<f64> {
-            self.0.stiffness()
-        }
-        fn lyapunov(
-            &self,
-            cl: &ClosedLoop<'_>,
-            alpha: f64,
-            q: &[f64],
-            qd: &[f64],
-            nu: &[f64],
-        ) -> Option<f64> {
-            self.0.lyapunov(cl, alpha, q, qd, nu)
-        }
-        fn lyapunov_function(&self) -> &'static str {
-            self.0.lyapunov_function()
-        }
+            fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
+                self.0.torque(cl, q, qd, nu)
+            }
+            fn integral_rate(&self, error: f64) -> f64 {
+                error
+            }
+            fn damping(&self) -> &[f64] {
+                &self.0.kd
+            }
+            fn stiffness(&self) -> Vec<f64> {
+                self.0.stiffness()
+            }
+            fn lyapunov(
+                &self,
+                cl: &ClosedLoop<'_>,
+                alpha: f64,
+                q: &[f64],
+                qd: &[f64],
+                nu: &[f64],
+            ) -> Option<f64> {
+                self.0.lyapunov(cl, alpha, q, qd, nu)
+            }
+            fn lyapunov_function(&self) -> &'static str {
+                self.0.lyapunov_function()
+            }
         }
     };
 }

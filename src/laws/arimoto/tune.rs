@@ -403,7 +403,7 @@ fn verify(
             plant: plant.clone(),
             closed_form: None,
             controller_model: task.controller_model.clone(),
-            law: Arc::clone(&controller),
+            law: Arc::clone(&controller) as crate::sim::LoopGains,
             saturation: controller.saturation(),
             q_d: task.q_d.to_vec(),
             q0: task.q0.to_vec(),

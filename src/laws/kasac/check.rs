@@ -61,22 +61,7 @@ impl ReportFields {
     }
 }
 
-/// The least-squares-nearest gains that satisfy a failed (34) with a margin.
-#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
-pub struct NearestCertified {
-    pub kd: Vec<f64>,
-    pub ki: Vec<f64>,
-    /// √(Σ((K_D,i − K⁰_D,i)/K⁰_D,i)² + Σ((K_I,i − K⁰_I,i)/K⁰_I,i)²).
-    pub relative_distance: f64,
-    /// The relative margin asked for: k₁λ_m{K_D} ≥ (1 + margin)·λ_M{K_I}·m̄.
-    pub required_margin: f64,
-    /// k₁λ_m{K_D}/(λ_M{K_I}·m̄) − 1 at the returned gains.
-    pub achieved_margin: f64,
-    /// Solver used and its status.
-    pub solver: String,
-    pub solver_status: String,
-    pub solver_iterations: u32,
-}
+pub use crate::nearest::NearestCertified;
 
 /// The law's part of the certificate: (34) and, with a torque limit and a target,
 /// the torque condition from start to target.
