@@ -9,6 +9,7 @@
 //! shares that pool).
 
 use std::collections::BTreeMap;
+use std::fmt::Write;
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
@@ -665,7 +666,7 @@ pub fn comparison_markdown(changes: &[JobChange], after: &BatchReport) -> String
 }
 
 /// The comparison as a plain table, for a terminal (after the jobs' table,
-/// `text::batch`).
+/// `batch::text`).
 pub fn comparison_text(changes: &[JobChange]) -> String {
     if changes.is_empty() {
         return "compared with the earlier report: no job changed status, gains or margins\n"
@@ -745,4 +746,70 @@ pub fn junit(report: &BatchReport) -> Result<String, String> {
     let mut junit = Report::new("gaintune batch");
     junit.add_test_suites(suites.into_values());
     junit.to_string().map_err(|e| e.to_string())
+}
+
+/// A batch report as one line per job and the totals.
+pub fn text(report: &BatchReport) -> String {
+    let mut out = String::new();
+    let width = report
+        .jobs
+        .iter()
+        .map(|j| j.file.chars().count())
+        .max()
+        .unwrap_or(4)
+        .max(4);
+    for j in &report.jobs {
+        let status = j.status.name();
+        let mut why = if j.errors.is_empty() {
+            j.reasons.join(", ")
+        } else {
+            j.errors
+                .iter()
+                .map(crate::error::FieldError::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+        };
+        // A job's `expect` (issue #27): met by a failure, or missed.
+        let expectation = match j.missed_expectation() {
+            Some(missed) => Some(format!("({missed})")),
+            None => j.expected_failure().then(|| "(expected)".to_string()),
+        };
+        if let Some(e) = expectation {
+            if !why.is_empty() {
+                why.push(' ');
+            }
+            why.push_str(&e);
+        }
+        // A clock shaped the answer (issue #28): say so on the job's line.
+        if j.clock_cut.is_some() || j.cut {
+            if !why.is_empty() {
+                why.push(' ');
+            }
+            why.push_str(if j.cut {
+                "(cut by the batch's limit)"
+            } else {
+                "(a time limit ended its bounds search: not reproducible)"
+            });
+        }
+        let line = format!(
+            "{} {:<width$}  {:<8} {:<13} {why}",
+            if j.passed { "✓" } else { "✗" },
+            j.file,
+            j.kind.as_deref().unwrap_or("?"),
+            status
+        );
+        let _ = writeln!(out, "{}", line.trim_end());
+    }
+    let t = &report.totals;
+    let expected = if t.expected_failures > 0 {
+        format!(" ({} failed as expected)", t.expected_failures)
+    } else {
+        String::new()
+    };
+    let _ = writeln!(
+        out,
+        "{} jobs: {} passed{expected}, {} failed",
+        t.jobs, t.passed, t.failed
+    );
+    out
 }

@@ -9,10 +9,10 @@
 use crate::laws::arimoto::disturbance::{Disturbance, PayloadError, resolve};
 use std::sync::Arc;
 
+use crate::laws::report::{Condition, StabilityReport};
 use crate::laws::{Gains, Task, kasac};
 use crate::outcome::{BoundsReport, TuneResponse};
 use crate::problem::{CheckProblem, TuneProblem};
-use crate::report::{Condition, StabilityReport};
 use crate::robot::ModelContext;
 use crate::work::WorkLimit;
 
@@ -95,7 +95,7 @@ fn gravity_law_hint(p: &TuneProblem, reasons: &[String]) -> Option<String> {
     (p.law_defaulted && p.model.is_some() && gravity && on_torque).then(|| {
         format!(
             "hint: the request names no law, so this is Kasac's saturated PID (the default), which compensates no gravity: it needs λ_m{{K_P}} > √n·k_g = {} N m/rad and holds the arm against gravity with its integral, and the torque limits do not allow that here ({}). On a model, \"controller\": {{\"law\": \"pid_gravity_compensation\"}} compensates gravity with the model's g(q) and tunes each joint within u_max",
-            crate::text::num((p.bounds.dof() as f64).sqrt() * p.bounds.gravity_lipschitz()),
+            crate::format::num((p.bounds.dof() as f64).sqrt() * p.bounds.gravity_lipschitz()),
             reasons
                 .iter()
                 .filter(|r| TORQUE_REASONS.contains(&r.as_str()))
@@ -250,7 +250,7 @@ pub fn tune_gravity_within(
     let widened = widened.map(|(i, bounds, model, report)| {
         notes.push(format!(
             "candidate {i}'s sublevel set does not fit the first box: its own box was proved ({}), and it is certified there",
-            model.detail.domain.iter().map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi))).collect::<Vec<_>>().join(" × ")
+            model.detail.domain.iter().map(|[lo, hi]| format!("[{}, {}]", crate::format::num(*lo), crate::format::num(*hi))).collect::<Vec<_>>().join(" × ")
         ));
         // The first box's choice, if any, stays a candidate there.
         candidates[i].certified = true;
@@ -744,7 +744,7 @@ fn torque_runs(
                             r.metrics
                                 .peak_torque
                                 .iter()
-                                .map(|t| crate::text::num(*t))
+                                .map(|t| crate::format::num(*t))
                                 .collect::<Vec<_>>()
                                 .join(", ")
                         ),
@@ -883,7 +883,7 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
             "from rest at q0 = [{}] with a zero integral state only: the torque limit u_max is checked for this start (without the limit, the theorem's domain is: {})",
             task.q0
                 .iter()
-                .map(|v| crate::text::num(*v))
+                .map(|v| crate::format::num(*v))
                 .collect::<Vec<_>>()
                 .join(", "),
             report.domain
@@ -900,7 +900,7 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
         (false, true) => "revolute joints; the plant's friction as stated and no other disturbance: a certificate that counts on the viscous part (Kasac's on K_D + F_v) needs at least that much viscous friction in the plant, so a plant with less, or a request that overrides it with less, is not covered",
         (false, false) => "revolute joints, no friction or other disturbance",
     });
-    if let Some(note) = friction.and_then(crate::problem::Friction::note) {
+    if let Some(note) = friction.and_then(crate::sim::friction::Friction::note) {
         let pid = if as_damping {
             "the PID with gravity compensation, on the motion's box, counts the viscous part as damping (A + F_v)"
         } else {
@@ -982,7 +982,11 @@ fn push_holding_torque(report: &mut StabilityReport, task: &Task<'_>) {
                 .map_or(format!("joint {}", i + 1), |j| {
                     format!("joint {} ({})", i + 1, j.name)
                 });
-            format!("{name} needs {} N m, u_max {} N m", crate::text::num(*t), u)
+            format!(
+                "{name} needs {} N m, u_max {} N m",
+                crate::format::num(*t),
+                u
+            )
         })
         .collect();
     if !over.is_empty() {

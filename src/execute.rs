@@ -183,7 +183,7 @@ impl Outcome {
 
     /// The certificate's conditions of a `tune` or `check` answer (none for the
     /// others, or for a gravity tune with no gains).
-    pub fn conditions(&self) -> &[crate::report::Condition] {
+    pub fn conditions(&self) -> &[crate::laws::report::Condition] {
         use crate::outcome::TuneOutcome;
         match self {
             Outcome::Tune(TuneOutcome::Kasac(r)) => &r.stability.conditions,

@@ -34,6 +34,7 @@ pub mod contract;
 pub mod error;
 pub mod execute;
 pub mod export;
+pub mod format;
 pub mod gains;
 pub mod http;
 pub mod laws;
@@ -42,7 +43,8 @@ pub mod nearest;
 pub mod optim;
 pub mod outcome;
 pub mod problem;
-pub mod report;
+/// The certificate's report ([`laws::report`]), at the path users know.
+pub use laws::report;
 pub mod robot;
 pub mod service;
 pub mod sim;

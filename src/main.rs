@@ -584,7 +584,7 @@ fn batch(args: &BatchArgs) -> ExitCode {
     }
     // The text report: the jobs, then what changed against --compare's report; on
     // stdout, or on stderr when stdout carries a document (`-`).
-    let mut text_report = text::batch(&report);
+    let mut text_report = batch::text(&report);
     if let Some(previous) = &previous {
         let changes = batch::compare(previous, &report, args.margin_threshold);
         text_report.push('\n');

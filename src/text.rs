@@ -3,30 +3,10 @@
 
 use std::fmt::Write;
 
+use crate::format::{num, row};
+use crate::laws::report::StabilityReport;
 use crate::outcome::TuneResponse;
 use crate::problem::KpSource;
-use crate::report::StabilityReport;
-
-pub(crate) fn num(x: f64) -> String {
-    if x == 0.0 {
-        "0".to_string()
-    } else if x.abs() >= 1e6 || x.abs() < 1e-3 {
-        format!("{x:.4e}")
-    } else {
-        format!("{:.6}", x)
-            .trim_end_matches('0')
-            .trim_end_matches('.')
-            .to_string()
-    }
-}
-
-pub(crate) fn row(out: &mut String, label: &str, values: &[f64]) {
-    let _ = write!(out, "  {label:<6}");
-    for v in values {
-        let _ = write!(out, " {:>12}", num(*v));
-    }
-    out.push('\n');
-}
 
 /// The verdict, said once: CERTIFIED, or NOT CERTIFIED with the ids in the way.
 fn verdict(out: &mut String, certified: bool, reasons: &[String]) {
@@ -459,72 +439,6 @@ pub fn simulation(r: &crate::sim::SimulationReport) -> String {
     for n in &r.notes {
         let _ = writeln!(out, "note: {n}");
     }
-    out
-}
-
-/// A batch report as one line per job and the totals.
-pub fn batch(report: &crate::batch::BatchReport) -> String {
-    let mut out = String::new();
-    let width = report
-        .jobs
-        .iter()
-        .map(|j| j.file.chars().count())
-        .max()
-        .unwrap_or(4)
-        .max(4);
-    for j in &report.jobs {
-        let status = j.status.name();
-        let mut why = if j.errors.is_empty() {
-            j.reasons.join(", ")
-        } else {
-            j.errors
-                .iter()
-                .map(crate::error::FieldError::to_string)
-                .collect::<Vec<_>>()
-                .join("; ")
-        };
-        // A job's `expect` (issue #27): met by a failure, or missed.
-        let expectation = match j.missed_expectation() {
-            Some(missed) => Some(format!("({missed})")),
-            None => j.expected_failure().then(|| "(expected)".to_string()),
-        };
-        if let Some(e) = expectation {
-            if !why.is_empty() {
-                why.push(' ');
-            }
-            why.push_str(&e);
-        }
-        // A clock shaped the answer (issue #28): say so on the job's line.
-        if j.clock_cut.is_some() || j.cut {
-            if !why.is_empty() {
-                why.push(' ');
-            }
-            why.push_str(if j.cut {
-                "(cut by the batch's limit)"
-            } else {
-                "(a time limit ended its bounds search: not reproducible)"
-            });
-        }
-        let line = format!(
-            "{} {:<width$}  {:<8} {:<13} {why}",
-            if j.passed { "✓" } else { "✗" },
-            j.file,
-            j.kind.as_deref().unwrap_or("?"),
-            status
-        );
-        let _ = writeln!(out, "{}", line.trim_end());
-    }
-    let t = &report.totals;
-    let expected = if t.expected_failures > 0 {
-        format!(" ({} failed as expected)", t.expected_failures)
-    } else {
-        String::new()
-    };
-    let _ = writeln!(
-        out,
-        "{} jobs: {} passed{expected}, {} failed",
-        t.jobs, t.passed, t.failed
-    );
     out
 }
 

@@ -2,9 +2,71 @@
 //! (a JSON pointer and the reason), so that a request with several mistakes is
 //! answered with all of them, and it never stops at the first.
 
-use crate::bounds::{Sign, check_number};
-use crate::contract::PerJoint;
+use serde::Deserialize;
+use serde::de::{self, Deserializer, SeqAccess, Visitor};
+
+use crate::bounds::{MAX_DOF, Sign, check_number};
 use crate::error::{FieldError, InvalidInput};
+
+/// A per-joint value: one number for every joint, or an array of length `dof`.
+#[derive(Debug, Clone, PartialEq)]
+pub enum PerJoint {
+    Scalar(f64),
+    Array(Vec<f64>),
+}
+
+impl utoipa::PartialSchema for PerJoint {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, OneOfBuilder, Type};
+        OneOfBuilder::new()
+            .item(ObjectBuilder::new().schema_type(Type::Number))
+            .item(
+                ArrayBuilder::new()
+                    .items(ObjectBuilder::new().schema_type(Type::Number))
+                    .max_items(Some(MAX_DOF)),
+            )
+            .description(Some(
+                "per joint: one number for every joint, or an array of length dof",
+            ))
+            .into()
+    }
+}
+
+impl utoipa::ToSchema for PerJoint {}
+
+impl<'de> Deserialize<'de> for PerJoint {
+    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        struct PerJointVisitor;
+        impl<'de> Visitor<'de> for PerJointVisitor {
+            type Value = PerJoint;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number or an array of numbers (one per joint)")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerJoint, E> {
+                Ok(PerJoint::Scalar(v as f64))
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerJoint, A::Error> {
+                let mut values = Vec::new();
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if values.len() >= MAX_DOF {
+                        return Err(de::Error::custom(format!(
+                            "more than {MAX_DOF} entries (gaintune's joint limit)"
+                        )));
+                    }
+                    values.push(v);
+                }
+                Ok(PerJoint::Array(values))
+            }
+        }
+        deserializer.deserialize_any(PerJointVisitor)
+    }
+}
 
 /// Collects field errors while validating.
 #[derive(Debug, Default)]

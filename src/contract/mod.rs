@@ -10,9 +10,10 @@
 //! [`InvalidInput`](crate::InvalidInput) with one JSON pointer per offending field.
 
 use serde::Deserialize;
-use serde::de::{self, Deserializer, SeqAccess, Visitor};
 
 use crate::laws::LawName;
+pub use crate::laws::RawController;
+pub use crate::validate::PerJoint;
 
 use crate::bounds::MAX_DOF;
 
@@ -28,66 +29,6 @@ pub use crate::outcome::*;
 pub use crate::problem::*;
 
 // ---------------------------------------------------------------- raw request types
-
-/// A per-joint value: one number for every joint, or an array of length `dof`.
-#[derive(Debug, Clone, PartialEq)]
-pub enum PerJoint {
-    Scalar(f64),
-    Array(Vec<f64>),
-}
-
-impl utoipa::PartialSchema for PerJoint {
-    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
-        use utoipa::openapi::schema::{ArrayBuilder, ObjectBuilder, OneOfBuilder, Type};
-        OneOfBuilder::new()
-            .item(ObjectBuilder::new().schema_type(Type::Number))
-            .item(
-                ArrayBuilder::new()
-                    .items(ObjectBuilder::new().schema_type(Type::Number))
-                    .max_items(Some(MAX_DOF)),
-            )
-            .description(Some(
-                "per joint: one number for every joint, or an array of length dof",
-            ))
-            .into()
-    }
-}
-
-impl utoipa::ToSchema for PerJoint {}
-
-impl<'de> Deserialize<'de> for PerJoint {
-    fn deserialize<D: Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
-        struct PerJointVisitor;
-        impl<'de> Visitor<'de> for PerJointVisitor {
-            type Value = PerJoint;
-            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
-                f.write_str("a number or an array of numbers (one per joint)")
-            }
-            fn visit_f64<E: de::Error>(self, v: f64) -> Result<PerJoint, E> {
-                Ok(PerJoint::Scalar(v))
-            }
-            fn visit_i64<E: de::Error>(self, v: i64) -> Result<PerJoint, E> {
-                Ok(PerJoint::Scalar(v as f64))
-            }
-            fn visit_u64<E: de::Error>(self, v: u64) -> Result<PerJoint, E> {
-                Ok(PerJoint::Scalar(v as f64))
-            }
-            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<PerJoint, A::Error> {
-                let mut values = Vec::new();
-                while let Some(v) = seq.next_element::<f64>()? {
-                    if values.len() >= MAX_DOF {
-                        return Err(de::Error::custom(format!(
-                            "more than {MAX_DOF} entries (gaintune's joint limit)"
-                        )));
-                    }
-                    values.push(v);
-                }
-                Ok(PerJoint::Array(values))
-            }
-        }
-        deserializer.deserialize_any(PerJointVisitor)
-    }
-}
 
 /// The request body shared by `tune` and `check` (and, with `kind`, by `batch`).
 /// Every field is optional here so that a missing one is reported with its pointer.
@@ -311,30 +252,6 @@ pub struct RawBounds {
     /// the verification) but its bounds are not recomputed; a hash that does not
     /// match the model is refused.
     pub model_hash: Option<String>,
-}
-
-#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawController {
-    pub law: Option<LawName>,
-    pub kp: Option<PerJoint>,
-    pub kp_bar: Option<PerJoint>,
-    pub sigma_p: Option<f64>,
-    pub s_max: Option<f64>,
-    pub kd: Option<PerJoint>,
-    pub ki: Option<PerJoint>,
-    /// `tune`: relative K_D per joint (scaled so the smallest is λ_m{K_D}); sets μ_D.
-    pub kd_ratio: Option<PerJoint>,
-    /// `tune`: relative K_I per joint (scaled so the largest is λ_M{K_I}); sets μ_I.
-    pub ki_ratio: Option<PerJoint>,
-    /// The decentralised laws: the pole p < 0, 1/s (Bestaoui (13)–(14), (22), (25)).
-    pub pole: Option<f64>,
-    /// The decentralised laws: Δ, s, the period of the feedforward and coordination
-    /// terms (default 0.01).
-    pub delta: Option<f64>,
-    /// `task_space_pid` only: the task axes of the base frame, distinct, from
-    /// `x`, `y`, `z` (default all three; at most as many as joints, n ≥ m).
-    pub task_axes: Option<Vec<String>>,
 }
 
 /// The gravity-compensated tuner's settings

@@ -9,6 +9,7 @@ use crate::gains::Saturation;
 use crate::laws::ControllerFields;
 use crate::laws::arimoto::disturbance::DisturbanceSpec;
 use crate::laws::arimoto::motors::Motors;
+pub use crate::laws::kasac::problem::MIN_SHAPING;
 use crate::laws::kasac::{self, FixedPointSettings};
 use crate::robot::ModelContext;
 use crate::validate::Checker;
@@ -286,8 +287,6 @@ fn bounds_from(c: &mut Checker, robot: &RawRobot) -> (Option<RobotBounds>, Optio
     }
 }
 
-/// Smallest σ_P (rad²) and s_max (rad) accepted: 1e-6.
-pub const MIN_SHAPING: f64 = 1e-6;
 /// Largest spread of `kd_ratio` / `ki_ratio` entries (max/min) accepted.
 pub const MAX_RATIO_SPREAD: f64 = 1e6;
 
@@ -364,7 +363,7 @@ fn friction_of(
     raw: &RawRequest,
     dof: Option<usize>,
     file: Option<&crate::robot::UrdfFacts>,
-) -> Option<crate::problem::Friction> {
+) -> Option<crate::sim::friction::Friction> {
     use crate::problem::{Friction, FrictionSource};
     let n = dof?;
     let requested = raw.friction.clone().unwrap_or_default();
@@ -1535,7 +1534,7 @@ pub(crate) fn prove_on_motion_box(
                 Some(f) => format!("fit {:.4} on half-widths {:?}", f.fit, r
                     .region
                     .iter()
-                    .map(|[lo, hi]| crate::text::num(0.5 * (hi - lo)))
+                    .map(|[lo, hi]| crate::format::num(0.5 * (hi - lo)))
                     .collect::<Vec<_>>()),
                 None => "no k_m".to_string(),
             })
@@ -1578,7 +1577,7 @@ fn resolve_motion_start(
             };
             detail.notes.push(format!(
                 "bounds proved on the motion's first box q_d ± {} rad, before the gains (laws::arimoto::region)",
-                crate::text::num(half.min(std::f64::consts::PI))
+                crate::format::num(half.min(std::f64::consts::PI))
             ));
             Some((
                 bounds,
@@ -1920,7 +1919,7 @@ pub fn simulate_problem_within(
 struct RunFields {
     t_final: Option<f64>,
     method: Option<IntegratorChoice>,
-    friction: Option<crate::problem::Friction>,
+    friction: Option<crate::sim::friction::Friction>,
     samples: Option<usize>,
     controller_rate: Option<Option<f64>>,
     plant_payload: Option<Option<f64>>,

@@ -34,6 +34,7 @@
 pub mod arimoto;
 pub mod bestaoui;
 pub mod kasac;
+pub mod report;
 pub mod task_space;
 
 use std::fmt::Debug;
@@ -42,13 +43,17 @@ use std::sync::Arc;
 use serde::{Deserialize, Serialize};
 
 use crate::bounds::{RobotBounds, Sign};
-use crate::contract::{PerJoint, RawController};
 use crate::gains::Saturation;
-use crate::report::StabilityReport;
+use crate::laws::report::StabilityReport;
 use crate::robot::ModelContext;
 use crate::validate::Checker;
+use crate::validate::PerJoint;
 
 pub use crate::sim::{ClosedLoop, LoopLaw};
+#[doc(no_inline)]
+pub use bestaoui::problem::DecentralisedProblem;
+#[doc(no_inline)]
+pub use task_space::problem::TaskSpaceProblem;
 
 /// The control laws of the contract (`controller.law`, and `law` in a report).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Deserialize, Serialize, utoipa::ToSchema)]
@@ -174,7 +179,7 @@ pub struct Task<'a> {
     /// The plant's joint friction (issue #27); `None`: none. Viscous friction is
     /// the law's damping plus F_v exactly; Coulomb friction is what each law's
     /// certificate says it covers.
-    pub friction: Option<&'a crate::problem::Friction>,
+    pub friction: Option<&'a crate::sim::friction::Friction>,
 }
 
 /// The `controller` fields of a request as a law validates them.
@@ -207,6 +212,53 @@ impl ControllerFields<'_> {
     pub fn forbid<T>(&mut self, name: &str, v: &Option<T>, why: &str) {
         self.checker.forbid(&format!("/controller/{name}"), v, why);
     }
+}
+
+/// Which command a [`DecentralisedProblem`] or a [`TaskSpaceProblem`] is for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum CommandKind {
+    Tune,
+    Check,
+    Simulate,
+}
+
+impl CommandKind {
+    /// The contract's name: `tune`, `check` or `simulate`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Tune => "tune",
+            Self::Check => "check",
+            Self::Simulate => "simulate",
+        }
+    }
+}
+
+// The request's `controller` object as it arrives (the contract's raw type, here
+// so that each law reads its own fields: `Law::gains_from`). No doc comment: the
+// OpenAPI document carries none for it.
+#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct RawController {
+    pub law: Option<LawName>,
+    pub kp: Option<PerJoint>,
+    pub kp_bar: Option<PerJoint>,
+    pub sigma_p: Option<f64>,
+    pub s_max: Option<f64>,
+    pub kd: Option<PerJoint>,
+    pub ki: Option<PerJoint>,
+    /// `tune`: relative K_D per joint (scaled so the smallest is λ_m{K_D}); sets μ_D.
+    pub kd_ratio: Option<PerJoint>,
+    /// `tune`: relative K_I per joint (scaled so the largest is λ_M{K_I}); sets μ_I.
+    pub ki_ratio: Option<PerJoint>,
+    /// The decentralised laws: the pole p < 0, 1/s (Bestaoui (13)–(14), (22), (25)).
+    pub pole: Option<f64>,
+    /// The decentralised laws: Δ, s, the period of the feedforward and coordination
+    /// terms (default 0.01).
+    pub delta: Option<f64>,
+    /// `task_space_pid` only: the task axes of the base frame, distinct, from
+    /// `x`, `y`, `z` (default all three; at most as many as joints, n ≥ m).
+    pub task_axes: Option<Vec<String>>,
 }
 
 #[cfg(test)]

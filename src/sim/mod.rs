@@ -29,6 +29,7 @@
 //! in ξ = ν + C⁻¹d, d = g(q_d) − ĝ(q_d) (the bias of a wrong payload).
 
 pub mod closed_loop;
+pub mod friction;
 pub mod integrate;
 pub mod observers;
 pub mod reference;

@@ -89,8 +89,8 @@ use nalgebra::{DMatrix, Matrix3};
 
 use super::GravityCompensatedGains;
 use crate::gains::min_entry;
+use crate::laws::report::{AlphaLimit, Condition, StabilityReport};
 use crate::model::{JointKind, Model};
-use crate::report::{AlphaLimit, Condition, StabilityReport};
 
 /// The disturbance of a request, resolved into the constants of (21) and the biases
 /// the start is checked at.

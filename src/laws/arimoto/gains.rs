@@ -1,9 +1,9 @@
 //! Arimoto–Miyazaki's PD and PID with gravity compensation as [`Controller`]s: the
 //! torque (7), (24) and the Lyapunov functions (the PD energy, W of (29)).
 
+use crate::laws::report::StabilityReport;
 use crate::laws::{ClosedLoop, Controller, LawName, Task};
 use crate::model::dynamics::gravity_torque;
-use crate::report::StabilityReport;
 
 /// Gains of Arimoto–Miyazaki's PID with gravity compensation (24):
 /// v = −A θ̇ − B(θ − θ₀) − C∫(θ − θ₀), with A = K_D, B = K_P, C = K_I.

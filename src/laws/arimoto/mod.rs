@@ -86,7 +86,7 @@ pub use request::{PdGravityCompensation, PidGravityCompensation};
 use crate::bounds::RobotBounds;
 use crate::gains::min_entry;
 use crate::laws::LawName;
-use crate::report::{AlphaLimit, Condition, StabilityReport};
+use crate::laws::report::{AlphaLimit, Condition, StabilityReport};
 
 /// The region the PID certificate covers (Arimoto–Miyazaki (28)).
 pub const PID_DOMAIN: &str =
@@ -149,14 +149,14 @@ pub fn friction_is_damping(task: &crate::laws::Task<'_>) -> bool {
     on_box
         && task
             .friction
-            .is_some_and(crate::problem::Friction::has_viscous)
+            .is_some_and(crate::sim::friction::Friction::has_viscous)
 }
 
 /// The torque on the motion's sublevel set (issue #28, item 2; `region`'s module
 /// doc, "The torque on the set"): with bounds proved on the box `region`, a torque
 /// limit and a model, every state of {W ≤ W(0)} commands
 /// |uᵢ| ≤ sup |ĝᵢ| over q_d ± ρ + Vᵢ ([`region::pid_torque_bound`]), which must be
-/// reported as [`crate::report::TorqueOnSet`]: when within u_max no state of the set
+/// reported as [`crate::laws::report::TorqueOnSet`]: when within u_max no state of the set
 /// saturates, and the simulation confirms rather than decides. Set only when the
 /// region's conditions hold (ρ and α exist); without λ_min{M} over the box the
 /// bound is infinite. `gains` are the loop's (A + G through DC motors, `motors`),
@@ -224,7 +224,7 @@ pub fn push_torque_on_region(
     report.notes.push(if let Some(id) = reduced_only.filter(|_| fraction < 1.0 && sound) {
         format!(
             "the torque on the whole sublevel set is at most {} × u_max for the reduced loop (ε = 0, rotors on M's diagonal) only, not proved for this one ({id}): the limit holds on this start's simulated run only",
-            crate::text::num(fraction)
+            crate::format::num(fraction)
         )
     } else if proved {
         format!(
@@ -234,17 +234,17 @@ pub fn push_torque_on_region(
     } else if !sound {
         format!(
             "the torque on the whole sublevel set is estimated at most {} × u_max on {} bounds, not proved (stability.torque_on_set): the limit holds on this start's simulated run only",
-            crate::text::num(fraction),
+            crate::format::num(fraction),
             task.bounds.method().name()
         )
     } else {
         format!(
             "the torque limit holds on this start's simulated run only: on the whole sublevel set the torque is bounded only by {} × u_max (stability.torque_on_set), since the set lets W(0) = {} J go into any joint's velocity",
-            crate::text::num(fraction),
-            crate::text::num(w0)
+            crate::format::num(fraction),
+            crate::format::num(w0)
         )
     });
-    report.torque_on_set = Some(crate::report::TorqueOnSet {
+    report.torque_on_set = Some(crate::laws::report::TorqueOnSet {
         proved,
         fraction,
         bound,
@@ -272,7 +272,7 @@ pub fn push_torque_on_region(
 pub fn pd_coulomb_offset(
     report: &mut StabilityReport,
     gains: &GravityCompensatedGains,
-    friction: &crate::problem::Friction,
+    friction: &crate::sim::friction::Friction,
     task: &crate::laws::Task<'_>,
 ) {
     let offset: Vec<f64> = friction
@@ -318,7 +318,7 @@ pub fn pd_coulomb_offset(
         report.domain,
         offset
             .iter()
-            .map(|o| crate::text::num(*o))
+            .map(|o| crate::format::num(*o))
             .collect::<Vec<_>>()
             .join(", ")
     );
@@ -479,7 +479,7 @@ fn pid_certificate_on_region(
     let w0 = f.start_level;
     let box_text = region
         .iter()
-        .map(|[lo, hi]| format!("[{}, {}]", crate::text::num(*lo), crate::text::num(*hi)))
+        .map(|[lo, hi]| format!("[{}, {}]", crate::format::num(*lo), crate::format::num(*hi)))
         .collect::<Vec<_>>()
         .join(" × ");
     let conditions = vec![
@@ -554,20 +554,20 @@ fn pid_certificate_on_region(
         let rho = f
             .rho
             .iter()
-            .map(|r| crate::text::num(*r))
+            .map(|r| crate::format::num(*r))
             .collect::<Vec<_>>()
             .join(", ");
         report.domain = match beta {
             None => format!(
                 "local: from rest at q0 with a zero integral, the state stays in {{W ≤ W(0) = {}}} of (29) (α = {:.6}), whose configurations lie within |θᵢ − q_d,i| ≤ ρ = [{rho}] rad, inside the box B = {box_text} on which the bounds are proved; with exact gravity compensation",
-                crate::text::num(w0),
+                crate::format::num(w0),
                 f.alpha,
             ),
             Some(beta) => format!(
                 "local, under the disturbance: from rest at q0 with a zero integral (ξ(0) = C⁻¹d), the state stays in {{W ≤ {}}} of (29) (α = {:.6}; W(x(0)) at the worst payload), whose configurations lie within |θᵢ − q_d,i| ≤ ρ = [{rho}] rad, inside the box B = {box_text} on which the bounds are proved, with ‖p‖ < β₁ = {}; the arm converges to q_d and the integral to −C⁻¹d",
-                crate::text::num(w0),
+                crate::format::num(w0),
                 f.alpha,
-                crate::text::num(beta),
+                crate::format::num(beta),
             ),
         };
     } else {
@@ -594,10 +594,10 @@ fn pid_certificate_on_region(
             if let Some(m) = &f.disturbance {
                 report.notes.push(format!(
                     "the disturbance on the box (k₁ = {} N m/rad in all, k_v = k₂λ_max{{M}} = {} N m s/rad; friction is damping here) needs λ_m{{A}} > 2k_v = {} (have {}), and 4PS(α) > Q(α)² at the region's α: a larger A, or a larger C with B large enough for a small α, helps",
-                    crate::text::num(d.k1),
-                    crate::text::num(m.k_velocity),
-                    crate::text::num(2.0 * m.k_velocity),
-                    crate::text::num(min_entry(&gains.kd)),
+                    crate::format::num(d.k1),
+                    crate::format::num(m.k_velocity),
+                    crate::format::num(2.0 * m.k_velocity),
+                    crate::format::num(min_entry(&gains.kd)),
                 ));
             }
             for part in &d.parts {
@@ -606,7 +606,7 @@ fn pid_certificate_on_region(
             if d.user_constants {
                 report.notes.push(format!(
                     "the given k₁, k₂ must bound g for θ in the box B and ‖p‖ ≤ {}: the certificate takes them as stated",
-                    beta.map_or_else(|| "∞".to_string(), crate::text::num)
+                    beta.map_or_else(|| "∞".to_string(), crate::format::num)
                 ));
             }
         }

@@ -63,9 +63,9 @@
 //! guarantee), whose simulation includes the electrical states.
 
 use super::GravityCompensatedGains;
+use crate::laws::report::StabilityReport;
 use crate::model::Model;
 use crate::model::dynamics::mass_matrix;
-use crate::report::StabilityReport;
 use crate::sim::MotorLag;
 
 /// A request's motors as a response reports them.

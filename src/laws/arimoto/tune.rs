@@ -45,10 +45,10 @@ use std::time::Duration;
 use super::{GravityCompensatedGains, Pd, Pid, alpha_upper};
 use crate::bounds::RobotBounds;
 use crate::gains::min_entry;
+use crate::laws::report::StabilityReport;
 use crate::laws::{Gains, LawName};
 use crate::model::Model;
 use crate::model::dynamics::{gravity_torque, mass_matrix};
-use crate::report::StabilityReport;
 use crate::sim::{Method, SimProblem, Status, simulate};
 use crate::work::WorkLimit;
 
@@ -124,7 +124,7 @@ pub struct GravityTuneTask<'a> {
     pub payload_range: [f64; 2],
     /// The plants' joint friction (issue #27): simulated, and the certificate's
     /// ([`crate::laws::Task::friction`]); `None`: none.
-    pub friction: Option<&'a crate::problem::Friction>,
+    pub friction: Option<&'a crate::sim::friction::Friction>,
     /// The robot's model and bounds detail, when the tune is on a model: each
     /// candidate's certificate then checks what `check` checks of it on the model
     /// (the start torque ĝ(q0) − B(q0 − q_d), a PD's rest torque over its rest box

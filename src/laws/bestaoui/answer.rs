@@ -2,10 +2,11 @@
 //! [`DecentralisedProblem`].
 
 use super::{DecentralisedRegulator, stability, tune};
-use crate::outcome::{
-    DecentralisedGains, DecentralisedMotion, DecentralisedResponse, TrackingReport,
-};
-use crate::problem::{CommandKind, DecentralisedProblem, decentralised_defaults};
+use serde::Serialize;
+
+use super::problem::{DecentralisedProblem, decentralised_defaults};
+use crate::laws::CommandKind;
+use crate::laws::LawName;
 use crate::sim::observers::{ErrorNorms, PeakTorque, Recording};
 use crate::sim::reference::{PointToPoint, Reference};
 use crate::sim::settle_band;
@@ -159,7 +160,7 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
                 deltas[0]
             ));
         }
-        delta_search = Some(crate::outcome::DeltaSearch {
+        delta_search = Some(DeltaSearch {
             costs,
             tolerance,
             chosen: delta,
@@ -229,4 +230,95 @@ pub fn answer(p: &DecentralisedProblem, limit: &WorkLimit) -> DecentralisedRespo
         verification,
         notes,
     }
+}
+
+/// What `tune`, `check` and `simulate` answer for Bestaoui's decentralised laws.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DecentralisedResponse {
+    pub law: LawName,
+    /// Which command answered.
+    pub mode: CommandKind,
+    /// Always false: the paper's theorem (Sec. 5) is qualitative (its μ₀ and the
+    /// initial-error ball use constants it does not define), so gaintune issues no
+    /// certificate for these laws. `reasons` says so.
+    pub certified: bool,
+    pub reasons: Vec<String>,
+    pub joints: Vec<String>,
+    /// The tip link of a URDF's chain (where the payload sits), null for a preset.
+    pub tip: Option<String>,
+    /// "preset stanford_arm_3", "urdf `<name>`".
+    pub source: String,
+    pub motion: DecentralisedMotion,
+    pub gains: DecentralisedGains,
+    pub stability: crate::laws::bestaoui::stability::StabilityQuantities,
+    /// `tune`: the cost J(p) over the pole range and the pole chosen.
+    pub pole_tuning: Option<crate::laws::bestaoui::tune::PoleTuning>,
+    /// `tune` with `pole_search.delta_tolerance`: J at the chosen pole for each Δ
+    /// tried, and the Δ chosen (the largest within the tolerance).
+    pub delta_search: Option<DeltaSearch>,
+    /// `tune` (at the chosen pole) and `simulate`: the tracking run.
+    pub verification: Option<TrackingReport>,
+    pub notes: Vec<String>,
+}
+
+/// The search over Δ at the chosen pole.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DeltaSearch {
+    /// [Δ, J(p, Δ)] for each Δ tried, s and the cost's unit.
+    pub costs: Vec<[f64; 2]>,
+    pub tolerance: f64,
+    pub chosen: f64,
+}
+
+/// The motion the regulators track.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DecentralisedMotion {
+    pub q0: Vec<f64>,
+    pub q_d: Vec<f64>,
+    pub v_max: Vec<f64>,
+    pub a_max: Vec<f64>,
+    /// The arrival time t_f, s.
+    pub arrival: f64,
+}
+
+/// The gain schedules: p, Δ, the inertia schedule (17)–(19) and the gains (22)/(25)
+/// at the start, middle and end of the motion.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct DecentralisedGains {
+    pub pole: f64,
+    pub delta: f64,
+    pub variant: crate::laws::bestaoui::Variant,
+    pub schedule: crate::laws::bestaoui::InertiaSchedule,
+    /// K_p, K_v, K_I per joint at τ = 0, ½ and 1 (K_I zero for PD).
+    pub kp: [Vec<f64>; 3],
+    pub kv: [Vec<f64>; 3],
+    pub ki: [Vec<f64>; 3],
+}
+
+/// A tracking run's report.
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct TrackingReport {
+    pub status: crate::sim::tracking::TrackingStatus,
+    /// Tracked within the settling band at the end and within the torque limit.
+    pub passed: bool,
+    pub t_final: f64,
+    /// RK4 step δ, s.
+    pub dt: f64,
+    pub steps: usize,
+    /// Updates of the discrete level (every Δ).
+    pub updates: usize,
+    /// The payload the simulated arm carried, kg.
+    pub plant_payload: f64,
+    pub max_joint_error: f64,
+    pub max_cartesian_error: f64,
+    pub rms_joint_error: f64,
+    pub final_joint_error: f64,
+    /// The oscillation measure of the pole search (see `pole_tuning`).
+    pub oscillation: f64,
+    /// Largest (qᵢ − q_d,i)·sign of the step after t_f, per joint.
+    pub overshoot: Vec<f64>,
+    pub peak_torque: Vec<f64>,
+    pub torque_limit_exceeded: bool,
+    /// Every 10 ms: t, q, q_d, u.
+    pub trajectory: crate::sim::observers::Recording,
 }

@@ -40,6 +40,7 @@
 //! motion exactly when A⁰ᵢᵢ, Aᵐᵢᵢ, Aᶠᵢᵢ > 0 (M ≻ 0 makes them so).
 
 pub mod answer;
+pub mod problem;
 pub mod stability;
 pub mod study;
 pub mod tune;

@@ -12,8 +12,8 @@ use super::{
 use crate::bounds::RobotBounds;
 use crate::gains::{Saturation, max_entry, min_entry, spread};
 use crate::laws::Task;
+use crate::laws::report::StabilityReport;
 use crate::nearest;
-use crate::report::StabilityReport;
 use crate::robot::ModelContext;
 
 /// The fields of a report that only Kasac's law has (flattened into the report's
@@ -34,7 +34,7 @@ pub struct ReportFields {
 impl ReportFields {
     /// The `--format text` lines of these fields.
     pub(crate) fn write_text(&self, out: &mut String) {
-        use crate::text::{num, row};
+        use crate::format::{num, row};
         use std::fmt::Write;
         if let Some(s) = self.stability_margin {
             let _ = writeln!(out, "stability margin S_M (Kasac (47)): {}", num(s));

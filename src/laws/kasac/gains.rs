@@ -4,10 +4,10 @@
 use nalgebra::DVector;
 
 use crate::gains::Saturation;
+use crate::laws::report::StabilityReport;
 use crate::laws::{ClosedLoop, Controller, LawName, Task};
 use crate::model::Model;
 use crate::model::dynamics::gravity_torque;
-use crate::report::StabilityReport;
 
 /// Gains of Kasac's saturated PID (10)–(12), (56):
 /// u = −Ψ_P(q̃)q̃ − K_D q̇ − K_I ν, ν̇ = s(q̃), ψ_P,i(x) = K_P,i + K̄_P,i·exp(−x²/(2σ_P)).

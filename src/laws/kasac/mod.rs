@@ -53,8 +53,10 @@
 //!
 //! Everything here is pure arithmetic on validated inputs: no I/O, no panics.
 
+pub mod answer;
 pub mod check;
 mod gains;
+pub mod problem;
 mod request;
 pub mod tune;
 
@@ -65,7 +67,7 @@ pub use request::{SaturatedPid, gain_shaping};
 use crate::bounds::RobotBounds;
 use crate::gains::{Saturation, max_entry, min_entry};
 use crate::laws::LawName;
-use crate::report::{AlphaLimit, Condition, StabilityReport};
+use crate::laws::report::{AlphaLimit, Condition, StabilityReport};
 
 /// The region Kasac's certificate covers.
 pub const DOMAIN: &str = "global: every initial state (q, q̇, ν)";

@@ -4,9 +4,10 @@
 use std::sync::Arc;
 
 use super::SaturatedPidGains;
+use super::problem::{DEFAULT_SIGMA_P, MIN_SHAPING};
 use crate::bounds::Sign;
-use crate::contract::{DEFAULT_SIGMA_P, MIN_SHAPING, RawController};
 use crate::gains::Saturation;
+use crate::laws::RawController;
 use crate::laws::{ControllerFields, Gains, Law, LawName};
 use crate::validate::Checker;
 

@@ -3,19 +3,20 @@
 //! from the torque limit (57). `commands::tune` runs these steps around the
 //! law-neutral ones (the certificate's model conditions, the verification run).
 
+use super::answer::{
+    CrossCheckReport, GainsReport, OptimizerReport, TorqueFeasibility, TorqueReport, TuneResponse,
+};
 use super::check::{performance_bound, proved_bound};
+use super::problem::{DEFAULT_REQUIRED_MARGIN, KpSource, TuneProblem};
 use super::{
     FixedPointOutcome, FixedPointStatus, PerformanceBound, SaturatedPidGains, StepWeights,
     initial_torque,
 };
 use crate::gains::{max_entry, min_entry, spread};
+use crate::laws::report::BoundsReport;
+use crate::laws::report::StabilityReport;
 use crate::laws::{LawName, Task};
 use crate::optim::{self, CrossCheckSettings};
-use crate::outcome::{
-    BoundsReport, CrossCheckReport, GainsReport, OptimizerReport, TorqueReport, TuneResponse,
-};
-use crate::problem::TuneProblem;
-use crate::report::StabilityReport;
 
 /// Relative disagreement between the fixed point and argmin above which a note is added.
 const CROSS_CHECK_WARN: f64 = 1e-4;
@@ -29,7 +30,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         q0: &p.q0,
         tau: p.tau,
         u_max: p.u_max.as_deref(),
-        required_margin: crate::problem::DEFAULT_REQUIRED_MARGIN,
+        required_margin: DEFAULT_REQUIRED_MARGIN,
         disturbance: None,
         motors: None,
         friction: Some(&p.friction),
@@ -351,7 +352,7 @@ fn round4(v: &[f64]) -> Vec<f64> {
     v.iter().map(|x| (x * 1e4).round() / 1e4).collect()
 }
 
-/// What the torque limits allow Kasac's law ([`TorqueFeasibility`](crate::outcome::TorqueFeasibility)), with T = √n·k_g
+/// What the torque limits allow Kasac's law ([`TorqueFeasibility`](TorqueFeasibility)), with T = √n·k_g
 /// the value λ_m{K_P} must exceed (Property 5, sufficient form) and p = shaped_peak:
 /// - per joint with K_P set per joint: the proportional torque T·d + K̄_P,i·p(d) is
 ///   continuous and increasing in the step d (p is nondecreasing, K̄_P ≥ 0), so the
@@ -374,8 +375,8 @@ pub fn torque_feasibility(
     q_d: &[f64],
     q0: &[f64],
     u_max: &[f64],
-    kp_source: crate::problem::KpSource,
-) -> crate::outcome::TorqueFeasibility {
+    kp_source: KpSource,
+) -> TorqueFeasibility {
     let threshold = super::Formulas::Sufficient.factor(bounds.dof()) * bounds.gravity_lipschitz();
     let steps: Vec<f64> = q_d.iter().zip(q0).map(|(d, s)| (d - s).abs()).collect();
     let step_max = steps.iter().copied().fold(0.0, f64::max);
@@ -398,7 +399,7 @@ pub fn torque_feasibility(
     let least_u_max: Vec<f64> = (0..steps.len())
         .map(|i| {
             let own = torque(i, steps[i]);
-            if kp_source == crate::problem::KpSource::Given {
+            if kp_source == KpSource::Given {
                 own
             } else {
                 own.max(threshold * step_max)
@@ -419,7 +420,7 @@ pub fn torque_feasibility(
             .collect()
     });
     let same_step = largest.iter().copied().fold(f64::INFINITY, f64::min);
-    crate::outcome::TorqueFeasibility {
+    TorqueFeasibility {
         kp_threshold: threshold,
         requested_step: steps,
         largest_step: largest,
@@ -431,7 +432,7 @@ pub fn torque_feasibility(
 
 /// The note that goes with [`torque_feasibility`]: which K_P would do, or which steps
 /// and limits.
-fn feasibility_note(f: &crate::outcome::TorqueFeasibility) -> String {
+fn feasibility_note(f: &TorqueFeasibility) -> String {
     let head = format!(
         "k₁ fails: Kasac's certificate needs K_P,i > √n·k_g = {:.4} N m/rad on every joint",
         f.kp_threshold

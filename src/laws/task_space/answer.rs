@@ -28,15 +28,17 @@
 use nalgebra::DVector;
 use serde::Serialize;
 
+use super::problem::TaskSpaceProblem;
 use super::{
     TaskSpaceGains, TaskSpacePid, TaskTarget, conditions, evaluation_alpha, full_row_rank,
     lyapunov, lyapunov_definite_margin, not_checked, quadratic_part_margin,
     smallest_singular_value,
 };
+use crate::laws::CommandKind;
+use crate::laws::LawName;
+use crate::laws::report::BoundsReport;
 use crate::model::Model;
 use crate::model::dynamics::{gravity_torque, mass_matrix};
-use crate::outcome::TaskSpaceResponse;
-use crate::problem::{CommandKind, TaskSpaceProblem};
 use crate::sim::closed_loop::{self, Observer, Plant, Sample, Step};
 use crate::sim::integrate::{Budget, StopReason};
 use crate::sim::observers::{PeakTorque, Resampled};
@@ -883,4 +885,45 @@ pub fn answer(p: &TaskSpaceProblem, limit: &WorkLimit) -> TaskSpaceResponse {
         verification,
         notes,
     }
+}
+
+/// What `tune`, `check` and `simulate` answer for the task-space PID
+/// (Arimoto–Miyazaki Sec. 4, [`crate::laws::task_space`]).
+#[derive(Debug, Clone, Serialize, utoipa::ToSchema)]
+pub struct TaskSpaceResponse {
+    pub law: LawName,
+    /// Which command answered.
+    pub mode: CommandKind,
+    /// Always false: Sec. 4's domain Ω is not sized by the paper and JJᵀ ≻ 0 along the
+    /// motion is assumed, so gaintune issues no certificate for this law.
+    pub certified: bool,
+    /// `task_space.no_certificate`, then each failing condition,
+    /// `verification.*` (`singular_posture` among them) and `tuning.no_design`.
+    pub reasons: Vec<String>,
+    pub joints: Vec<String>,
+    /// The tip link of a URDF's chain (the point y is of), null for a preset.
+    pub tip: Option<String>,
+    pub source: String,
+    /// The task axes, in the order of `y_d`, the gains and the trajectory's `y`.
+    pub axes: Vec<crate::laws::task_space::Axis>,
+    /// y₀, m.
+    pub y_d: Vec<f64>,
+    pub q0: Vec<f64>,
+    /// The tip on the axes at q0, m.
+    pub y0: Vec<f64>,
+    /// The gains given (`check`, `simulate`) or designed (`tune`); null when `tune`
+    /// found no design (J(q0) singular).
+    pub gains: Option<crate::laws::task_space::TaskSpaceGains>,
+    /// Conditions 1–2 of (58) and the α interval's existence, on the robot's bounds.
+    pub conditions: Vec<crate::laws::report::Condition>,
+    /// (α_lo, α_hi) when nonempty.
+    pub alpha_interval: Option<[f64; 2]>,
+    /// What Sec. 4 leaves qualitative.
+    pub not_checked: Vec<String>,
+    pub bounds: BoundsReport,
+    /// `tune`: the bandwidths tried and the one chosen.
+    pub tuning: Option<crate::laws::task_space::answer::TaskTuning>,
+    /// `tune` and `simulate`: the run.
+    pub verification: Option<crate::laws::task_space::answer::TaskSpaceRun>,
+    pub notes: Vec<String>,
 }

@@ -85,15 +85,16 @@
 //! n = m = 2, to 1e-9) also found the printed (58) off by up to 56 % and 118 %.
 
 pub mod answer;
+pub mod problem;
 
 use std::borrow::Cow;
 
 use nalgebra::{DMatrix, DVector};
 use serde::Serialize;
 
+use crate::laws::report::Condition;
 use crate::model::Model;
 use crate::model::dynamics::{gravity_torque, mass_matrix, tip_jacobian, tip_position};
-use crate::report::Condition;
 use crate::sim::closed_loop::LoopController;
 
 /// A task axis of the base frame: y's components are the tip's coordinates on these.

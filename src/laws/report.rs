@@ -2,8 +2,9 @@
 
 use serde::Serialize;
 
-use crate::bounds::BoundsMethod;
+use crate::bounds::{BoundsMethod, RobotBounds};
 use crate::laws::{LawName, kasac};
+use crate::robot::ModelContext;
 
 /// One sufficient condition of a certificate, as an inequality lhs > rhs.
 #[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
@@ -218,5 +219,60 @@ impl StabilityReport {
     /// The first condition that fails, if any.
     pub fn first_failure(&self) -> Option<&Condition> {
         self.conditions.iter().find(|c| !c.holds)
+    }
+}
+
+/// The bounds a result used, and how they were obtained.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct BoundsReport {
+    pub dof: usize,
+    pub lambda_max: f64,
+    pub lambda_min: Option<f64>,
+    pub k_c: f64,
+    pub k_g: f64,
+    pub k_m: Option<f64>,
+    pub method: BoundsMethod,
+    /// For a model robot: how each bound was found (null for given bounds).
+    pub detail: Option<crate::robot::BoundsDetail>,
+    /// With `motors.rotor_inertia`: the N²J_m per joint added to M's diagonal. The
+    /// top-level `lambda_max`/`lambda_min` are then those of M + D; `detail` (and
+    /// its `model_hash`) stays the search on the arm without rotors: to record
+    /// bounds for a later request, take `gaintune bounds`' output, not these.
+    pub reflected_inertia: Option<Vec<f64>>,
+}
+
+impl BoundsReport {
+    /// The report of bounds computed from a model.
+    pub fn with_detail(b: &RobotBounds, model: Option<&ModelContext>) -> Self {
+        Self {
+            detail: model.map(|m| m.detail.clone()),
+            ..Self::from(b)
+        }
+    }
+
+    /// The report of bounds shifted by the motors' reflected inertia (the
+    /// validation's `with_reflected_inertia`), which it then lists; unchanged
+    /// without motors or with no rotor inertia.
+    pub fn with_motors(mut self, motors: Option<&crate::laws::arimoto::motors::Motors>) -> Self {
+        self.reflected_inertia = motors
+            .map(|m| m.reflected_inertia())
+            .filter(|d| d.iter().any(|x| *x > 0.0));
+        self
+    }
+}
+
+impl From<&RobotBounds> for BoundsReport {
+    fn from(b: &RobotBounds) -> Self {
+        Self {
+            dof: b.dof(),
+            lambda_max: b.mass_matrix_max_eigenvalue(),
+            lambda_min: b.mass_matrix_min_eigenvalue(),
+            k_c: b.coriolis_bound(),
+            k_g: b.gravity_lipschitz(),
+            k_m: b.inertia_derivative_bound(),
+            method: b.method(),
+            detail: None,
+            reflected_inertia: None,
+        }
     }
 }

@@ -1,0 +1,29 @@
+//! How numbers are written in every message, note and text report: one rule, so a
+//! figure reads the same in a certificate's note, an error and `--format text`.
+//! The lowest layer: it imports nothing of the crate.
+
+use std::fmt::Write;
+
+/// `x` as a message writes it: `0`, up to six decimals with trailing zeros dropped,
+/// or exponent form with four decimals (`1.2346e6`) when |x| ≥ 1e6 or |x| < 1e-3.
+pub(crate) fn num(x: f64) -> String {
+    if x == 0.0 {
+        "0".to_string()
+    } else if x.abs() >= 1e6 || x.abs() < 1e-3 {
+        format!("{x:.4e}")
+    } else {
+        format!("{:.6}", x)
+            .trim_end_matches('0')
+            .trim_end_matches('.')
+            .to_string()
+    }
+}
+
+/// One row of a text table: the label, then each value right-aligned in 12.
+pub(crate) fn row(out: &mut String, label: &str, values: &[f64]) {
+    let _ = write!(out, "  {label:<6}");
+    for v in values {
+        let _ = write!(out, " {:>12}", num(*v));
+    }
+    out.push('\n');
+}
