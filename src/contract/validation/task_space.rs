@@ -1,0 +1,410 @@
+//! Requests for the task-space PID of Arimoto–Miyazaki Sec. 4 (`laws::task_space`).
+
+#[allow(unused_imports)]
+use super::*;
+
+/// Whether a request names the task-space PID (validated by [`task_space_problem`]).
+pub fn is_task_space(raw: &RawRequest) -> bool {
+    raw.controller
+        .as_ref()
+        .and_then(|c| c.law)
+        .is_some_and(|l| l == LawName::TaskSpacePid)
+}
+
+/// Largest |y₀| component, m.
+pub const MAX_TASK_COORDINATE: f64 = 100.0;
+
+/// Validates a request for the task-space PID (`tune`, `check` or `simulate`): a
+/// model (its tip's kinematics), the task axes (m ≤ n), y₀, q0, the gains (given;
+/// `tune` designs them) and the run's fields; the model's bounds (λ_max{M}) are
+/// computed last, within `limit`. Fields of the other laws are refused.
+pub fn task_space_problem(
+    raw: &RawRequest,
+    kind: CommandKind,
+    limit: &WorkLimit,
+) -> Result<TaskSpaceProblem, InvalidInput> {
+    use crate::laws::task_space::{Axis, TaskSpaceGains, TaskTarget, answer::TaskTuneSettings};
+    let mut c = Checker::new();
+    reject_kind(&mut c, raw);
+    let why = "not used by task_space_pid";
+    c.forbid("/optimizer", &raw.optimizer, why);
+    c.forbid("/tau", &raw.tau, why);
+    c.forbid("/required_margin", &raw.required_margin, why);
+    c.forbid("/motion", &raw.motion, why);
+    c.forbid("/pole_search", &raw.pole_search, why);
+    c.forbid(
+        "/q_d",
+        &raw.q_d,
+        "task_space_pid's target is y_d, the tip's position on the task axes (the posture it ends in is the loop's, not a request's)",
+    );
+    reject_gravity_only_fields(&mut c, raw);
+    c.forbid(
+        "/controller_rate",
+        &raw.controller_rate,
+        "task_space_pid is simulated in continuous time",
+    );
+    if kind == CommandKind::Check {
+        for (pointer, given) in [
+            ("/t_final", raw.t_final.is_some()),
+            ("/integrator", raw.integrator.is_some()),
+            ("/friction", raw.friction.is_some()),
+            ("/samples", raw.samples.is_some()),
+            ("/plant", raw.plant.is_some()),
+            ("/budget", raw.budget.is_some()),
+        ] {
+            if given {
+                c.push(
+                    pointer,
+                    "used only by tune and simulate (check runs no simulation)",
+                );
+            }
+        }
+    }
+    if kind != CommandKind::Tune {
+        c.forbid("/tuning", &raw.tuning, "used only by tune");
+    }
+    let default_controller = RawController::default();
+    let ctl = raw.controller.as_ref().unwrap_or(&default_controller);
+    for (pointer, given) in [
+        ("/controller/kp_bar", ctl.kp_bar.is_some()),
+        ("/controller/sigma_p", ctl.sigma_p.is_some()),
+        ("/controller/s_max", ctl.s_max.is_some()),
+        ("/controller/kd_ratio", ctl.kd_ratio.is_some()),
+        ("/controller/ki_ratio", ctl.ki_ratio.is_some()),
+        ("/controller/pole", ctl.pole.is_some()),
+        ("/controller/delta", ctl.delta.is_some()),
+    ] {
+        if given {
+            c.push(pointer, why);
+        }
+    }
+    if raw
+        .robot
+        .as_ref()
+        .is_some_and(|r| r.bounds.is_some() && r.preset.is_none() && r.urdf.is_none())
+    {
+        c.push(
+            "/robot/bounds",
+            "task_space_pid needs a model (\"preset\" or \"urdf\"): y = F(θ) is its tip's forward kinematics",
+        );
+    }
+    let (source, dof) = match raw.robot.as_ref() {
+        Some(r) if r.bounds.is_some() && r.preset.is_none() && r.urdf.is_none() => (None, None),
+        robot => robot_from(&mut c, robot),
+    };
+    refuse_motion(&mut c, source_model(source.as_ref()), "the task-space PID");
+    let axes: Option<Vec<Axis>> = match &ctl.task_axes {
+        None => Some(vec![Axis::X, Axis::Y, Axis::Z]),
+        Some(names) => {
+            let mut axes = Vec::new();
+            let mut ok = !names.is_empty();
+            if names.is_empty() {
+                c.push(
+                    "/controller/task_axes",
+                    "must name at least one axis of \"x\", \"y\", \"z\"",
+                );
+            }
+            for (i, name) in names.iter().enumerate() {
+                match Axis::from_name(name) {
+                    Some(a) if !axes.contains(&a) => axes.push(a),
+                    Some(_) => {
+                        c.push(
+                            format!("/controller/task_axes/{i}"),
+                            format!("{name:?} is named twice"),
+                        );
+                        ok = false;
+                    }
+                    None => {
+                        c.push(
+                            format!("/controller/task_axes/{i}"),
+                            format!("must be \"x\", \"y\" or \"z\", got {name:?}"),
+                        );
+                        ok = false;
+                    }
+                }
+            }
+            ok.then_some(axes)
+        }
+    };
+    let m = axes.as_ref().map(Vec::len);
+    if let (Some(m), Some(n)) = (m, dof)
+        && m > n
+    {
+        c.push(
+            "/controller/task_axes",
+            format!(
+                "{m} task axes{} for a {n}-joint arm: Sec. 4 needs n ≥ m (choose at most {n} axes the tip moves along, e.g. [\"x\", \"y\"] for the Pelican, which moves in the base's x–y plane)",
+                if ctl.task_axes.is_none() { " (the default x, y, z)" } else { "" }
+            ),
+        );
+    }
+    // One number per task axis: the length message names m, not the joints.
+    let per_axis = |c: &mut Checker, pointer: &str, v: &PerJoint, sign: Sign| -> Option<Vec<f64>> {
+        if let (PerJoint::Array(xs), Some(m)) = (v, m)
+            && xs.len() != m
+        {
+            c.push(
+                pointer,
+                format!(
+                    "has {} entries; give one per task axis (m = {m}{}) or one number for all",
+                    xs.len(),
+                    if ctl.task_axes.is_none() {
+                        ", the default x, y, z"
+                    } else {
+                        ""
+                    }
+                ),
+            );
+            return None;
+        }
+        c.per_joint(pointer, v, m, sign)
+    };
+    let y_d = match &raw.y_d {
+        None => {
+            c.push(
+                "/y_d",
+                "required: the tip's target on the task axes, m (one number per axis)",
+            );
+            None
+        }
+        Some(v) => {
+            let got = per_axis(&mut c, "/y_d", &PerJoint::Array(v.clone()), Sign::Any);
+            got.filter(|y| {
+                let bad = y.iter().position(|v| v.abs() > MAX_TASK_COORDINATE);
+                if let Some(i) = bad {
+                    c.push(
+                        format!("/y_d/{i}"),
+                        format!("must be within ±{MAX_TASK_COORDINATE} m, got {}", y[i]),
+                    );
+                }
+                bad.is_none()
+            })
+        }
+    };
+    let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
+    within_joint_limits(&mut c, source.as_ref(), raw, None, q0.as_deref());
+    let gains = match (kind, &ctl.kd, &ctl.kp, &ctl.ki) {
+        (CommandKind::Tune, None, None, None) => Some(None),
+        (CommandKind::Tune, ..) => {
+            for (pointer, given) in [
+                ("/controller/kd", ctl.kd.is_some()),
+                ("/controller/kp", ctl.kp.is_some()),
+                ("/controller/ki", ctl.ki.is_some()),
+            ] {
+                if given {
+                    c.push(
+                        pointer,
+                        "tune designs the gains: give them to check or simulate",
+                    );
+                }
+            }
+            None
+        }
+        (_, kd, kp, ki) => {
+            let mut need = |pointer: &str, v: Option<&PerJoint>, what: &str| {
+                if v.is_none() {
+                    c.push(pointer, format!("required: {what}"));
+                }
+            };
+            need(
+                "/controller/kd",
+                kd.as_ref(),
+                "A, joint damping per joint, N m s/rad",
+            );
+            need(
+                "/controller/kp",
+                kp.as_ref(),
+                "B, task stiffness per axis, N/m",
+            );
+            need(
+                "/controller/ki",
+                ki.as_ref(),
+                "C, task integral gain per axis, N/(m s) (0 for the task-space PD)",
+            );
+            let kd = kd
+                .as_ref()
+                .and_then(|v| c.per_joint("/controller/kd", v, dof, Sign::Positive));
+            let kp = kp
+                .as_ref()
+                .and_then(|v| per_axis(&mut c, "/controller/kp", v, Sign::Positive));
+            let ki = ki
+                .as_ref()
+                .and_then(|v| per_axis(&mut c, "/controller/ki", v, Sign::NonNegative));
+            // Floors that keep c/b and a/λ finite (1e-300 made α_lo infinite, and
+            // an infinite condition side is written as null): far below any arm's.
+            let floor = |c: &mut Checker, pointer: &str, v: Option<Vec<f64>>, what: &str| {
+                v.filter(|xs| {
+                    let bad = xs
+                        .iter()
+                        .position(|x| *x < crate::laws::task_space::GAIN_FLOOR);
+                    if let Some(i) = bad {
+                        c.push(
+                            format!("{pointer}/{i}"),
+                            format!(
+                                "{what} must be at least {:e}, got {}",
+                                crate::laws::task_space::GAIN_FLOOR,
+                                xs[i]
+                            ),
+                        );
+                    }
+                    bad.is_none()
+                })
+            };
+            let kd = floor(&mut c, "/controller/kd", kd, "A (damping)");
+            let kp = floor(&mut c, "/controller/kp", kp, "B (stiffness)");
+            match (kd, kp, ki) {
+                (Some(kd), Some(kp), Some(ki)) => Some(Some(TaskSpaceGains { kd, kp, ki })),
+                _ => None,
+            }
+        }
+    };
+    let u_max = match &raw.u_max {
+        Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
+        None => Some(None),
+    };
+    let RunFields {
+        t_final,
+        method,
+        friction,
+        samples,
+        controller_rate: _,
+        plant_payload,
+        max_steps,
+        time_limit,
+    } = run_fields(&mut c, raw, dof, urdf_facts(source.as_ref()));
+    let (viscous, coulomb) = friction.map(|f| (f.viscous, f.coulomb)).unzip();
+    let method = method.map(|m| match m {
+        IntegratorChoice::Dopri5 { rtol, atol } => crate::sim::Method::Dopri5 { rtol, atol },
+        IntegratorChoice::Rk4 { dt } => crate::sim::Method::Rk4 {
+            dt: dt.unwrap_or(TASK_SPACE_RK4_DT),
+        },
+    });
+    if let (Some(crate::sim::Method::Rk4 { dt }), Some(t)) = (method, t_final)
+        && dt > t
+    {
+        c.push(
+            "/integrator/dt",
+            format!("the rk4 step {dt} s is longer than the run (t_final = {t} s)"),
+        );
+    }
+    let samples = match raw.samples {
+        None => samples.map(|_| sim_defaults::VERIFICATION_SAMPLES),
+        Some(_) => samples,
+    };
+    let tuning_raw = raw.tuning.clone().unwrap_or_default();
+    c.forbid(
+        "/tuning/max_overshoot",
+        &tuning_raw.max_overshoot,
+        "not used by task_space_pid's tuner",
+    );
+    c.forbid(
+        "/tuning/margin",
+        &tuning_raw.margin,
+        "not used by task_space_pid's tuner (conditions 1–2 hold by its construction)",
+    );
+    let defaults = TaskTuneSettings::default();
+    let ranged =
+        |c: &mut Checker, pointer: &str, v: Option<f64>, default: f64, lo: f64, hi: f64| match v {
+            None => Some(default),
+            Some(x) if x.is_finite() && (lo..=hi).contains(&x) => Some(x),
+            Some(x) => {
+                c.push(pointer, format!("must be from {lo} to {hi}, got {x}"));
+                None
+            }
+        };
+    let settle_within = ranged(
+        &mut c,
+        "/tuning/settle_within",
+        tuning_raw.settle_within,
+        defaults.settle_within,
+        0.1,
+        600.0,
+    );
+    let torque_headroom = ranged(
+        &mut c,
+        "/tuning/torque_headroom",
+        tuning_raw.torque_headroom,
+        defaults.torque_headroom,
+        0.1,
+        1.0,
+    );
+    let integral_ratio = ranged(
+        &mut c,
+        "/tuning/integral_ratio",
+        tuning_raw.integral_ratio,
+        defaults.integral_ratio,
+        1.0,
+        1000.0,
+    );
+    let max_simulations = match tuning_raw.max_simulations {
+        None => Some(defaults.max_simulations),
+        Some(x) if x.fract() == 0.0 && (1.0..=100.0).contains(&x) => Some(x as usize),
+        Some(x) => {
+            c.push(
+                "/tuning/max_simulations",
+                format!("must be an integer from 1 to 100, got {x}"),
+            );
+            None
+        }
+    };
+    // tune judges `settle_within` on runs of t_final: without t_final they are long
+    // enough to see it (and 2 s after); with it, it must cover the aim.
+    let t_final = match (kind, raw.t_final, t_final, settle_within) {
+        (CommandKind::Tune, None, Some(t), Some(w)) => Some(t.max(w + 2.0)),
+        (CommandKind::Tune, Some(_), Some(t), Some(w)) if w > t => {
+            c.push(
+                "/tuning/settle_within",
+                format!("{w} s is beyond the runs' t_final = {t} s: raise t_final or lower it"),
+            );
+            None
+        }
+        (_, _, t, _) => t,
+    };
+    let model = source.as_ref().and_then(|s| match s {
+        RobotSource::Model(m) | RobotSource::Recorded(m, ..) => Some((**m).clone()),
+        RobotSource::Given(_) => None,
+    });
+    // The bounds last: only a request valid in every other field pays for them.
+    let resolved = resolve_robot(&mut c, source, limit, BOUNDS_SHARE_BEFORE_SIMULATION);
+    let problem = (|| {
+        let m = model?;
+        let (bounds, context) = resolved?;
+        let plant_payload = plant_payload?.unwrap_or(m.payload_mass);
+        let plant = m.bare.with_payload(plant_payload).ok()?;
+        Some(TaskSpaceProblem {
+            kind,
+            nominal: m.nominal(),
+            plant,
+            plant_payload,
+            nominal_payload: m.payload_mass,
+            payload_range: m.payload_range,
+            source: m.source.clone(),
+            bounds_report: crate::outcome::BoundsReport::with_detail(&bounds, context.as_ref()),
+            bounds,
+            target: TaskTarget {
+                axes: axes?,
+                y_d: y_d?,
+            },
+            q0: q0?,
+            gains: gains?,
+            u_max: u_max?,
+            viscous: viscous?,
+            coulomb: coulomb?,
+            t_final: t_final?,
+            method: method?,
+            samples: samples?,
+            max_steps: max_steps?,
+            time_limit: time_limit?,
+            tuning: TaskTuneSettings {
+                settle_within: settle_within?,
+                torque_headroom: torque_headroom?,
+                integral_ratio: integral_ratio?,
+                max_simulations: max_simulations?,
+            },
+        })
+    })();
+    c.finish(problem)
+}
+
+/// RK4's step for the task-space PID when none is given, s.
+pub const TASK_SPACE_RK4_DT: f64 = 1e-3;
