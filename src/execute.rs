@@ -357,6 +357,8 @@ pub fn parse_value(kind: Kind, value: &serde_json::Value) -> Result<Parsed, Inva
     })
 }
 
+use crate::contract::RawRequest;
+use crate::laws::Route;
 use crate::problem::CommandKind;
 
 impl CommandKind {
@@ -390,25 +392,40 @@ pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> 
                 .map(|b| Outcome::Bounds(Box::new(b)))
                 .map_err(|e| InvalidInput::field("/robot", e))
         }
-        (Body::Request(raw), kind) if contract::is_decentralised(raw) && kind != Kind::Bounds => {
-            let problem = contract::decentralised_problem(raw, CommandKind::of(kind))?;
-            Ok(Outcome::Decentralised(Box::new(
-                crate::laws::bestaoui::answer::answer(&problem, limit),
-            )))
-        }
-        (Body::Request(raw), kind) if contract::is_task_space(raw) && kind != Kind::Bounds => {
-            let problem = contract::task_space_problem(raw, CommandKind::of(kind), limit)?;
-            Ok(Outcome::TaskSpace(Box::new(
-                crate::laws::task_space::answer::answer(&problem, limit),
-            )))
-        }
-        (Body::Request(raw), Kind::Tune) => {
+        (Body::Request(_), Kind::Bounds) => Err(InvalidInput::field(
+            "",
+            "a bounds request is read as {\"robot\": ..}",
+        )),
+        (Body::Request(raw), kind) => match contract::route_of(raw) {
+            Route::Decentralised(_) => {
+                let problem = contract::decentralised_problem(raw, CommandKind::of(kind))?;
+                Ok(Outcome::Decentralised(Box::new(
+                    crate::laws::bestaoui::answer::answer(&problem, limit),
+                )))
+            }
+            Route::TaskSpace => {
+                let problem = contract::task_space_problem(raw, CommandKind::of(kind), limit)?;
+                Ok(Outcome::TaskSpace(Box::new(
+                    crate::laws::task_space::answer::answer(&problem, limit),
+                )))
+            }
+            Route::Certified(_) => run_certified(raw, kind, limit),
+        },
+    }
+}
+
+/// A request of a certified law ([`Route::Certified`]): the contract's `tune`,
+/// `check` or `simulate` validator, then `commands`.
+fn run_certified(raw: &RawRequest, kind: Kind, limit: &WorkLimit) -> Result<Outcome, InvalidInput> {
+    use crate::commands;
+    match kind {
+        Kind::Tune => {
             let problem = contract::tune_request_within(raw, limit)?;
             Ok(Outcome::Tune(commands::tune_request_within(
                 &problem, limit,
             )))
         }
-        (Body::Request(raw), Kind::Check) => {
+        Kind::Check => {
             // A check that simulates the torque along the motion (u_max on a model)
             // leaves part of the request's time to that run.
             let share = if raw.u_max.is_some() {
@@ -421,13 +438,13 @@ pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> 
                 &problem, limit,
             ))))
         }
-        (Body::Request(raw), Kind::Simulate) => {
+        Kind::Simulate => {
             let problem = contract::simulate_problem_within(raw, limit)?;
             commands::simulate_within(&problem, limit)
                 .map(|r| Outcome::Simulate(Box::new(r)))
                 .map_err(|e| InvalidInput::field("/integrator/dt", e.to_string()))
         }
-        (Body::Request(_), Kind::Bounds) => Err(InvalidInput::field(
+        Kind::Bounds => Err(InvalidInput::field(
             "",
             "a bounds request is read as {\"robot\": ..}",
         )),

@@ -19,12 +19,12 @@
 //! [`Controller`] and a unit implementing [`Law`], plus its entry in [`REGISTRY`] and
 //! its name in [`LawName`]. Bestaoui's decentralised regulators ([`bestaoui`], issue
 //! #15) track a motion and have no certificate: they implement
-//! `sim::closed_loop::LoopController` instead, and `execute::run` routes their
-//! requests (`contract::is_decentralised`) to `bestaoui::answer`. The task-space PID
-//! of Arimoto–Miyazaki Sec. 4 ([`task_space`], issue #16) has no certificate either
-//! and a target in task coordinates: the same way, `contract::is_task_space` routes it
-//! to `task_space::answer`. Outside this module and those routing points, nothing
-//! matches on a law.
+//! `sim::closed_loop::LoopController` instead, with their own problem and answer
+//! (`bestaoui::problem`, `bestaoui::answer`). The task-space PID of Arimoto–Miyazaki
+//! Sec. 4 ([`task_space`], issue #16) has no certificate either and a target in task
+//! coordinates: the same, in `task_space`. How each law's requests are answered is
+//! said once, by [`LawName::route`] ([`Route`]): `execute::run` matches on it once
+//! and the web form reads it too.
 //!
 //! Invariant: the law-neutral parts of a certificate (M ≻ 0 proved on the domain,
 //! bounds over a full turn, revolute joints, the assumption that the commanded
@@ -66,12 +66,12 @@ pub enum LawName {
     /// Arimoto–Miyazaki Sec. 1: PD with gravity compensation ([`arimoto`]).
     PdGravityCompensation,
     /// Bestaoui: decentralised pole-placement PD ([`bestaoui`]; not in [`REGISTRY`]:
-    /// a tracking law without a certificate, routed by `contract::is_decentralised`).
+    /// a tracking law without a certificate, [`Route::Decentralised`]).
     DecentralisedPd,
     /// Bestaoui: decentralised pole-placement PID ([`bestaoui`]).
     DecentralisedPid,
     /// Arimoto–Miyazaki Sec. 4: PID in task coordinates through Jᵀ ([`task_space`];
-    /// not in [`REGISTRY`]: no certificate, routed by `contract::is_task_space`).
+    /// not in [`REGISTRY`]: no certificate, [`Route::TaskSpace`]).
     TaskSpacePid,
 }
 
@@ -91,6 +91,49 @@ impl LawName {
     /// The law's entry in [`REGISTRY`], or `None` for a law this version lacks.
     pub fn law(self) -> Option<&'static dyn Law> {
         REGISTRY.iter().copied().find(|l| l.name() == self)
+    }
+
+    /// How a request naming this law is answered: the one place that says so
+    /// (issue #29; `execute::run` matches on it once).
+    pub fn route(self) -> Route {
+        if let Some(law) = self.law() {
+            return Route::Certified(law);
+        }
+        match self {
+            Self::DecentralisedPid => Route::Decentralised(bestaoui::Variant::Pid),
+            Self::TaskSpacePid => Route::TaskSpace,
+            // The decentralised PD, and any law without a registry entry: no
+            // registered law is missing one (`every_law_has_one_route`).
+            _ => Route::Decentralised(bestaoui::Variant::Pd),
+        }
+    }
+}
+
+/// How the requests of a law are validated and answered ([`LawName::route`]).
+#[derive(Clone, Copy)]
+pub enum Route {
+    /// A regulation law with a certificate (Kasac's saturated PID, Arimoto–Miyazaki's
+    /// PD and PID with gravity compensation): its [`Law`] in [`REGISTRY`] validates
+    /// the gains, the contract's `tune`/`check`/`simulate` validators make the
+    /// problem, and `commands` answers it.
+    Certified(&'static dyn Law),
+    /// Bestaoui's decentralised regulators: their own problem
+    /// ([`bestaoui::problem::DecentralisedProblem`]) and answer
+    /// ([`bestaoui::answer::answer`]) for every command.
+    Decentralised(bestaoui::Variant),
+    /// The task-space PID of Arimoto–Miyazaki Sec. 4: its own problem
+    /// ([`task_space::problem::TaskSpaceProblem`]) and answer
+    /// ([`task_space::answer::answer`]).
+    TaskSpace,
+}
+
+impl std::fmt::Debug for Route {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Self::Certified(law) => write!(f, "Certified({})", law.name().name()),
+            Self::Decentralised(v) => write!(f, "Decentralised({v:?})"),
+            Self::TaskSpace => f.write_str("TaskSpace"),
+        }
     }
 }
 
@@ -302,6 +345,33 @@ mod tests {
             assert_eq!(json, name.name());
         }
         assert_eq!(REGISTRY.len(), 3);
+    }
+
+    #[test]
+    fn every_law_has_one_route() {
+        use LawName::*;
+        for name in [
+            SaturatedPid,
+            PidGravityCompensation,
+            PdGravityCompensation,
+            DecentralisedPd,
+            DecentralisedPid,
+            TaskSpacePid,
+        ] {
+            let route = name.route();
+            match (name, route) {
+                (
+                    SaturatedPid | PidGravityCompensation | PdGravityCompensation,
+                    Route::Certified(l),
+                ) => {
+                    assert_eq!(l.name(), name)
+                }
+                (DecentralisedPd, Route::Decentralised(bestaoui::Variant::Pd))
+                | (DecentralisedPid, Route::Decentralised(bestaoui::Variant::Pid))
+                | (TaskSpacePid, Route::TaskSpace) => {}
+                _ => panic!("{} routed as {route:?}", name.name()),
+            }
+        }
     }
 
     #[test]

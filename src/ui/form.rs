@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 use serde_json::{Map, Value, json};
 
 use crate::execute::Kind;
+use crate::laws::{LawName, Route};
 
 /// Every field of the form, as text, exactly as the engineer typed it. It is
 /// echoed back into the page after every submission, so that nothing typed is lost
@@ -137,12 +138,20 @@ impl FormState {
         self.law == "saturated_pid"
     }
 
+    /// The form's law through the registry's route ([`LawName::route`]); `None`
+    /// for a name the contract does not know (the request then says so).
+    fn route(&self) -> Option<Route> {
+        serde_json::from_value::<LawName>(Value::String(self.law.clone()))
+            .ok()
+            .map(LawName::route)
+    }
+
     pub fn is_decentralised(&self) -> bool {
-        self.law.starts_with("decentralised_")
+        matches!(self.route(), Some(Route::Decentralised(_)))
     }
 
     pub fn is_task_space(&self) -> bool {
-        self.law == "task_space_pid"
+        matches!(self.route(), Some(Route::TaskSpace))
     }
 
     /// Which robot the form describes, as the page records it for its values:

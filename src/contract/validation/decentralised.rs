@@ -6,10 +6,7 @@ use super::*;
 /// Whether a request names one of Bestaoui's decentralised laws (such a request is
 /// validated by [`decentralised_problem`], not by the other validators).
 pub fn is_decentralised(raw: &RawRequest) -> bool {
-    raw.controller
-        .as_ref()
-        .and_then(|c| c.law)
-        .is_some_and(|l| matches!(l, LawName::DecentralisedPd | LawName::DecentralisedPid))
+    matches!(route_of(raw), Route::Decentralised(_))
 }
 
 /// Validates a request for the decentralised regulators (`tune`, `check` or
@@ -45,8 +42,8 @@ pub fn decentralised_problem(
     }
     let default_controller = RawController::default();
     let ctl = raw.controller.as_ref().unwrap_or(&default_controller);
-    let variant = match ctl.law {
-        Some(LawName::DecentralisedPid) => crate::laws::bestaoui::Variant::Pid,
+    let variant = match route_of(raw) {
+        Route::Decentralised(variant) => variant,
         _ => crate::laws::bestaoui::Variant::Pd,
     };
     for (pointer, v) in [

@@ -13,11 +13,11 @@ use super::*;
 use crate::bounds::{BoundsInput, BoundsMethod, RobotBounds, Sign};
 use crate::error::InvalidInput;
 use crate::gains::Saturation;
-use crate::laws::ControllerFields;
 use crate::laws::arimoto::disturbance::DisturbanceSpec;
 use crate::laws::arimoto::motors::Motors;
 pub use crate::laws::kasac::problem::MIN_SHAPING;
 use crate::laws::kasac::{self, FixedPointSettings};
+use crate::laws::{ControllerFields, Route};
 use crate::robot::ModelContext;
 use crate::validate::Checker;
 use crate::work::WorkLimit;
@@ -39,6 +39,16 @@ pub(crate) use robot::*;
 pub use simulate::*;
 pub use task_space::*;
 pub use tune::*;
+
+/// How `raw` is validated and answered: its `controller.law`'s route
+/// ([`LawName::route`]), Kasac's saturated PID (certified) when it names none.
+pub fn route_of(raw: &RawRequest) -> Route {
+    raw.controller
+        .as_ref()
+        .and_then(|c| c.law)
+        .unwrap_or(LawName::SaturatedPid)
+        .route()
+}
 
 /// A validated robot: given bounds, or a model whose bounds are still to compute.
 #[derive(Debug, Clone, PartialEq)]

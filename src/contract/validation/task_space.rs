@@ -5,10 +5,7 @@ use super::*;
 
 /// Whether a request names the task-space PID (validated by [`task_space_problem`]).
 pub fn is_task_space(raw: &RawRequest) -> bool {
-    raw.controller
-        .as_ref()
-        .and_then(|c| c.law)
-        .is_some_and(|l| l == LawName::TaskSpacePid)
+    matches!(route_of(raw), Route::TaskSpace)
 }
 
 /// Largest |y₀| component, m.
