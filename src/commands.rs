@@ -562,10 +562,7 @@ fn disturbance_of(
 ) -> Option<Disturbance> {
     // Only the gravity-compensated laws have a disturbance theorem here (Kasac's
     // payload range is in its bounds: it compensates nothing).
-    if !matches!(
-        p.gains.law(),
-        crate::laws::LawName::PdGravityCompensation | crate::laws::LawName::PidGravityCompensation
-    ) {
+    if !p.gains.law().compensates_gravity() {
         return None;
     }
     // The plant's viscous friction dissipates and enters the cross term of the
@@ -892,8 +889,8 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
     let friction = task.friction.filter(|f| f.has_viscous() || f.has_coulomb());
     // On the motion's box the PID counts viscous friction as damping, in place of
     // the disturbance analysis (`laws::arimoto::region`, "Viscous friction").
-    let as_damping = report.law == crate::laws::LawName::PidGravityCompensation
-        && crate::laws::arimoto::friction_is_damping(task);
+    let as_damping =
+        report.law.certifies_on_motion_box() && crate::laws::arimoto::friction_is_damping(task);
     let disturbed = task.disturbance.is_some() && !as_damping;
     report.assumptions.push(match (disturbed, friction.is_some()) {
         (true, _) => "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants) and the plant's friction as stated",
@@ -1167,9 +1164,7 @@ pub fn simulate_within(
                 "motor_base_joint is null: Arimoto–Miyazaki's appendix (A.10) is for a decoupled base joint that turns about gravity; {why}"
             )),
         }
-        if r.motor_base_joint.is_some()
-            && with_model.gains.law() == crate::laws::LawName::PidGravityCompensation
-        {
+        if r.motor_base_joint.is_some() && with_model.gains.law().has_integral() {
             r.notes.push("motor_base_joint: the appendix's base joint is PD (49); with an integral gain on it, (A.10) is evidence only".into());
         }
     }

@@ -13,6 +13,7 @@ use serde::Deserialize;
 
 use crate::laws::LawName;
 pub use crate::laws::RawController;
+pub use crate::laws::bestaoui::request::{RawMotion, RawPoleSearch};
 pub use crate::validate::PerJoint;
 
 use crate::bounds::MAX_DOF;
@@ -120,32 +121,6 @@ pub struct RawMotors {
     /// N²J_m added to M's diagonal: in the simulated arm, the tuner's shaping and the
     /// bounds (λ_max{M} + max N²J_m, λ_min{M} + min N²J_m).
     pub rotor_inertia: Option<PerJoint>,
-}
-
-/// The point-to-point motion from `q0` to `q_d` (Bestaoui Sec. 6: 5 and 7.5).
-#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawMotion {
-    /// Largest joint speed, rad/s (m/s for a prismatic joint), per joint: default 5.
-    pub v_max: Option<PerJoint>,
-    /// Largest joint acceleration, rad/s² (m/s²), per joint: default 7.5.
-    pub a_max: Option<PerJoint>,
-}
-
-/// The pole search of the decentralised laws' `tune`.
-#[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]
-#[serde(deny_unknown_fields)]
-pub struct RawPoleSearch {
-    /// [p_lo, p_hi], 1/s, both negative: default [−80, −5].
-    pub range: Option<Vec<f64>>,
-    /// Poles on the reported curve: default 12, an integer from 3 to 60.
-    pub grid: Option<f64>,
-    /// w of the cost RMS(‖e‖) + w·oscillation: default 1, from 0 to 100.
-    pub oscillation_weight: Option<f64>,
-    /// When given, `tune` also picks the largest Δ whose cost at the chosen pole is
-    /// within this relative tolerance of the cost at the shortest Δ tried (from 0 to
-    /// 10, e.g. 0.1 for 10 %).
-    pub delta_tolerance: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize, utoipa::ToSchema)]

@@ -93,6 +93,21 @@ impl LawName {
         REGISTRY.iter().copied().find(|l| l.name() == self)
     }
 
+    /// [`Law::compensates_gravity`] of the law's entry (false without one).
+    pub fn compensates_gravity(self) -> bool {
+        self.law().is_some_and(|l| l.compensates_gravity())
+    }
+
+    /// [`Law::certifies_on_motion_box`] of the law's entry (false without one).
+    pub fn certifies_on_motion_box(self) -> bool {
+        self.law().is_some_and(|l| l.certifies_on_motion_box())
+    }
+
+    /// Whether the law has integral action (a K_I): the PIDs, not the PDs.
+    pub fn has_integral(self) -> bool {
+        !matches!(self, Self::PdGravityCompensation | Self::DecentralisedPd)
+    }
+
     /// How a request naming this law is answered: the one place that says so
     /// (issue #29; `execute::run` matches on it once).
     pub fn route(self) -> Route {
@@ -156,6 +171,23 @@ pub trait Law: Sync {
     /// saturated PID; the gravity-compensated laws are tuned over simulations by
     /// [`arimoto::tune`], routed by `contract::tune_request_within`).
     fn tunes(&self) -> bool {
+        false
+    }
+
+    /// Whether the law compensates gravity with the model's g(q) (Arimoto–Miyazaki's
+    /// PD and PID): it alone takes `motors` (Sec. 3), a `disturbance` ((18)–(21))
+    /// and `tuning` (tuned over simulations by [`arimoto::tune`]); the contract
+    /// refuses those fields for the other laws.
+    fn compensates_gravity(&self) -> bool {
+        false
+    }
+
+    /// Whether the law's certificate can be proved on the motion's box
+    /// (`robot.bounds_options.domain: "motion"`, [`arimoto::region`]): only the PID
+    /// with gravity compensation, whose certificate is local (from rest, inside a
+    /// sublevel set of (29)). There viscous friction is damping
+    /// ([`arimoto::friction_is_damping`]).
+    fn certifies_on_motion_box(&self) -> bool {
         false
     }
 }
@@ -371,6 +403,33 @@ mod tests {
                 | (TaskSpacePid, Route::TaskSpace) => {}
                 _ => panic!("{} routed as {route:?}", name.name()),
             }
+            // What the contract asks of a law instead of matching on its name.
+            let gravity = matches!(name, PidGravityCompensation | PdGravityCompensation);
+            assert_eq!(name.compensates_gravity(), gravity, "{}", name.name());
+            assert_eq!(
+                name.certifies_on_motion_box(),
+                name == PidGravityCompensation,
+                "{}",
+                name.name()
+            );
+        }
+        // A registered law has integral action exactly when it requires a K_I.
+        for law in REGISTRY {
+            let mut checker = Checker::new();
+            let controller = RawController {
+                law: Some(law.name()),
+                kp: Some(PerJoint::Scalar(500.0)),
+                kd: Some(PerJoint::Scalar(40.0)),
+                ..RawController::default()
+            };
+            let _ = law.gains_from(&mut ControllerFields {
+                checker: &mut checker,
+                controller: &controller,
+                dof: Some(2),
+                given_bounds: None,
+            });
+            let wants_ki = format!("{checker:?}").contains("/controller/ki");
+            assert_eq!(law.name().has_integral(), wants_ki, "{}", law.name().name());
         }
     }
 

@@ -276,16 +276,20 @@ try {
     console.log("skip the token (GAINTUNE_TOKEN_URL and GAINTUNE_TEST_TOKEN unset)");
   }
 
-  // 6. A long tune (the UR5's sound bounds) shows progress and is cancelled.
+  // 6. A long tune (the Panda's sound bounds on its motion's box, 20 s and more on 2 cores) shows
+  // progress and is cancelled. (The UR5's took 1.4 s once the bounds search ended
+  // by its box budget, and the job was over before the click.)
   const before = await metric("gaintune_work_cancelled_total");
   await page.goto(`${base}/`);
   await page.check("input[name=source][value=urdf]");
-  await page.fill("#urdf", readFileSync(join(root, "tests", "fixtures", "ur5.urdf"), "utf8"));
-  await page.fill("#tip", "tool0");
+  await page.fill("#urdf", readFileSync(join(root, "tests", "fixtures", "urdf_corpus", "example-robot-data", "panda_description", "panda.urdf"), "utf8"));
+  await page.click("#read-urdf");
+  await page.waitForSelector("select#tip");
   await page.selectOption("#law", "pid_gravity_compensation");
-  await page.fill("#q_d", "0.3, -0.5, 0.6, -0.4, 0.5, 0.2");
-  await page.fill("#q0", "");
-  await page.fill("#u_max", "150, 150, 150, 28, 28, 28");
+  await page.selectOption("#bounds_method", "sound");
+  await page.fill("#q_d", "0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9");
+  await page.fill("#q0", "0, -0.785, 0, -2.356, 0, 1.571, 0.785");
+  await page.fill("#u_max", "87, 87, 87, 87, 12, 12, 12");
   await page.click("#run");
   await page.waitForSelector("#progress[data-on='1']");
   await page.waitForTimeout(1500);
@@ -300,7 +304,7 @@ try {
     if (!freed) await new Promise((r) => setTimeout(r, 100));
   }
   check(freed, "the server cancelled the work and freed its slot");
-  check((await page.inputValue("#q_d")) === "0.3, -0.5, 0.6, -0.4, 0.5, 0.2", "the values stay after cancelling");
+  check((await page.inputValue("#q_d")) === "0.2, -0.6, 0.2, -2.1, 0.2, 1.8, 0.9", "the values stay after cancelling");
   await page.screenshot({ path: join(shots, "cancelled.png"), fullPage: true });
 } finally {
   await browser.close();

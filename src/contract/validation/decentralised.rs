@@ -46,52 +46,7 @@ pub fn decentralised_problem(
         Route::Decentralised(variant) => variant,
         _ => crate::laws::bestaoui::Variant::Pd,
     };
-    for (pointer, v) in [
-        ("/controller/kp", &ctl.kp),
-        ("/controller/kp_bar", &ctl.kp_bar),
-        ("/controller/kd", &ctl.kd),
-        ("/controller/ki", &ctl.ki),
-        ("/controller/kd_ratio", &ctl.kd_ratio),
-        ("/controller/ki_ratio", &ctl.ki_ratio),
-    ] {
-        c.forbid(
-            pointer,
-            v,
-            "the decentralised laws' gains come from the pole and the inertia schedule (22), (25)",
-        );
-    }
-    c.forbid("/controller/sigma_p", &ctl.sigma_p, why);
-    c.forbid("/controller/s_max", &ctl.s_max, why);
-    let pole = match (ctl.pole, kind) {
-        (None, CommandKind::Tune) => Some(None),
-        (None, _) => {
-            c.push(
-                "/controller/pole",
-                "required: the pole p < 0, 1/s (e.g. -30)",
-            );
-            None
-        }
-        (Some(p), _) if p.is_finite() && (-1e4..=-1e-3).contains(&p) => Some(Some(p)),
-        (Some(p), _) => {
-            c.push(
-                "/controller/pole",
-                format!("must be negative, between -10000 and -0.001 1/s, got {p}"),
-            );
-            None
-        }
-    };
-    let delta = c
-        .optional("/controller/delta", ctl.delta, Sign::Positive, d::DELTA)
-        .filter(|v| {
-            let ok = *v <= 600.0;
-            if !ok {
-                c.push(
-                    "/controller/delta",
-                    format!("must be at most 600 s, got {v}"),
-                );
-            }
-            ok
-        });
+    let (pole, delta) = crate::laws::bestaoui::request::controller_part(&mut c, ctl, kind);
     let (source, dof) = robot_from(&mut c, raw.robot.as_ref());
     refuse_motion(
         &mut c,
@@ -118,82 +73,13 @@ pub fn decentralised_problem(
     };
     let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
-    let motion = raw.motion.clone().unwrap_or_default();
-    let v_max = c.per_joint_or(
-        "/motion/v_max",
-        motion.v_max.as_ref(),
-        dof,
-        Sign::Positive,
-        d::V_MAX,
-    );
-    let a_max = c.per_joint_or(
-        "/motion/a_max",
-        motion.a_max.as_ref(),
-        dof,
-        Sign::Positive,
-        d::A_MAX,
-    );
+    let (v_max, a_max) =
+        crate::laws::bestaoui::request::motion_limits(&mut c, raw.motion.as_ref(), dof);
     let u_max = match &raw.u_max {
         Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
         None => Some(None),
     };
-    let search = raw.pole_search.clone().unwrap_or_default();
-    let pole_range = match &search.range {
-        None => Some(d::POLE_RANGE),
-        Some(r) => match r.as_slice() {
-            [lo, hi]
-                if lo.is_finite() && hi.is_finite() && *lo >= -1e4 && lo < hi && *hi <= -1e-3 =>
-            {
-                Some([*lo, *hi])
-            }
-            _ => {
-                c.push(
-                    "/pole_search/range",
-                    format!("must be [p_lo, p_hi] with -10000 ≤ p_lo < p_hi ≤ -0.001, got {r:?}"),
-                );
-                None
-            }
-        },
-    };
-    let grid = match search.grid {
-        None => Some(d::GRID),
-        Some(g) if g.fract() == 0.0 && (3.0..=60.0).contains(&g) => Some(g as usize),
-        Some(g) => {
-            c.push(
-                "/pole_search/grid",
-                format!("must be an integer from 3 to 60, got {g}"),
-            );
-            None
-        }
-    };
-    let oscillation_weight = c
-        .optional(
-            "/pole_search/oscillation_weight",
-            search.oscillation_weight,
-            Sign::NonNegative,
-            d::OSCILLATION_WEIGHT,
-        )
-        .filter(|w| {
-            let ok = *w <= 100.0;
-            if !ok {
-                c.push(
-                    "/pole_search/oscillation_weight",
-                    format!("must be at most 100, got {w}"),
-                );
-            }
-            ok
-        });
-    let delta_tolerance = match search.delta_tolerance {
-        None => Some(None),
-        Some(x) if x.is_finite() && (0.0..=10.0).contains(&x) => Some(Some(x)),
-        Some(x) => {
-            c.push(
-                "/pole_search/delta_tolerance",
-                format!("must be between 0 and 10 (a relative cost increase), got {x}"),
-            );
-            None
-        }
-    };
+    let search = crate::laws::bestaoui::request::pole_search(&mut c, raw.pole_search.as_ref());
     let t_final = match raw.t_final {
         None => Some(None),
         Some(t) if t.is_finite() && t > 0.0 && t <= sim_defaults::MAX_T_FINAL => Some(Some(t)),
@@ -222,7 +108,7 @@ pub fn decentralised_problem(
     c.forbid("/integrator/atol", &integ.atol, "used only by dopri5");
     let fastest = match pole {
         Some(Some(p)) => Some(p.abs()),
-        Some(None) => pole_range.map(|r| r[0].abs()),
+        Some(None) => search.pole_range.map(|r| r[0].abs()),
         None => None,
     };
     let dt = match (integ.dt, fastest) {
@@ -282,10 +168,10 @@ pub fn decentralised_problem(
             dt: dt?,
             t_final: t_final?,
             u_max: u_max?,
-            pole_range: pole_range?,
-            grid: grid?,
-            oscillation_weight: oscillation_weight?,
-            delta_tolerance: delta_tolerance?,
+            pole_range: search.pole_range?,
+            grid: search.grid?,
+            oscillation_weight: search.oscillation_weight?,
+            delta_tolerance: search.delta_tolerance?,
         })
     })();
     c.finish(problem)

@@ -104,10 +104,7 @@ fn disturbance_spec(
     dof: Option<usize>,
     law: LawName,
 ) -> Option<DisturbanceSpec> {
-    let gravity = matches!(
-        law,
-        LawName::PdGravityCompensation | LawName::PidGravityCompensation
-    );
+    let gravity = law.compensates_gravity();
     let Some(d) = &raw.disturbance else {
         return Some(DisturbanceSpec::default());
     };

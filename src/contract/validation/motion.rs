@@ -39,14 +39,14 @@ pub(super) fn motion_domain(
     // Without a domain, the PID from a given q0 is proved on its motion's box where
     // that proof applies (below), else on a full turn, silently.
     let by_default = !robot.domain_given
-        && law == LawName::PidGravityCompensation
+        && law.certifies_on_motion_box()
         && raw.q0.is_some()
         && matches!(source, Some(RobotSource::Model(_)));
     if !asked && !by_default {
         return own;
     }
     let pointer = "/robot/bounds_options/domain";
-    let why = if law != LawName::PidGravityCompensation {
+    let why = if !law.certifies_on_motion_box() {
         Some(format!(
             "\"motion\" certifies pid_gravity_compensation only (its certificate is local, from a sublevel set of (29)); {} needs \"full_turn\"",
             law.name()

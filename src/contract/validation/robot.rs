@@ -377,10 +377,7 @@ pub(super) fn motors_spec(
     let Some(m) = &raw.motors else {
         return Some(None);
     };
-    if !matches!(
-        law,
-        LawName::PdGravityCompensation | LawName::PidGravityCompensation
-    ) {
+    if !law.compensates_gravity() {
         c.push(
             "/motors",
             format!(

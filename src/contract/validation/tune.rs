@@ -11,7 +11,7 @@ pub fn tune_request_within(
     limit: &WorkLimit,
 ) -> Result<TuneRequest, InvalidInput> {
     match raw.controller.as_ref().and_then(|c| c.law) {
-        Some(law @ (LawName::PdGravityCompensation | LawName::PidGravityCompensation)) => {
+        Some(law) if law.compensates_gravity() => {
             gravity_tune_problem(raw, law, limit).map(TuneRequest::GravityCompensated)
         }
         _ => tune_problem_within(raw, limit).map(TuneRequest::Kasac),
@@ -139,12 +139,7 @@ pub(super) fn tune_common(
         .controller
         .as_ref()
         .and_then(|ctl| ctl.law)
-        .is_some_and(|l| {
-            matches!(
-                l,
-                LawName::PidGravityCompensation | LawName::PdGravityCompensation
-            )
-        });
+        .is_some_and(LawName::compensates_gravity);
     if !gravity_law {
         refuse_motion(c, source_model(source.as_ref()), "tune");
     }

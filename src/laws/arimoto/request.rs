@@ -25,6 +25,14 @@ impl Law for PidGravityCompensation {
         LawName::PidGravityCompensation
     }
 
+    fn compensates_gravity(&self) -> bool {
+        true
+    }
+
+    fn certifies_on_motion_box(&self) -> bool {
+        true
+    }
+
     fn gains_from(&self, f: &mut ControllerFields<'_>) -> Option<Gains> {
         let law = self.name();
         forbid_kasac_fields(f);
@@ -52,6 +60,10 @@ impl Law for PidGravityCompensation {
 impl Law for PdGravityCompensation {
     fn name(&self) -> LawName {
         LawName::PdGravityCompensation
+    }
+
+    fn compensates_gravity(&self) -> bool {
+        true
     }
 
     fn gains_from(&self, f: &mut ControllerFields<'_>) -> Option<Gains> {

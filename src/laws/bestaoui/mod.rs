@@ -41,6 +41,7 @@
 
 pub mod answer;
 pub mod problem;
+pub mod request;
 pub mod stability;
 pub mod study;
 pub mod tune;
