@@ -2,14 +2,12 @@
 
 #[allow(unused_imports)]
 use super::*;
+pub use crate::laws::task_space::request::MAX_TASK_COORDINATE;
 
 /// Whether a request names the task-space PID (validated by [`task_space_problem`]).
 pub fn is_task_space(raw: &RawRequest) -> bool {
     matches!(route_of(raw), Route::TaskSpace)
 }
-
-/// Largest |y₀| component, m.
-pub const MAX_TASK_COORDINATE: f64 = 100.0;
 
 /// Validates a request for the task-space PID (`tune`, `check` or `simulate`): a
 /// model (its tip's kinematics), the task axes (m ≤ n), y₀, q0, the gains (given;
@@ -20,7 +18,7 @@ pub fn task_space_problem(
     kind: CommandKind,
     limit: &WorkLimit,
 ) -> Result<TaskSpaceProblem, InvalidInput> {
-    use crate::laws::task_space::{Axis, TaskSpaceGains, TaskTarget, answer::TaskTuneSettings};
+    use crate::laws::task_space::{TaskTarget, answer::TaskTuneSettings};
     let mut c = Checker::new();
     reject_kind(&mut c, raw);
     let why = "not used by task_space_pid";
@@ -90,171 +88,16 @@ pub fn task_space_problem(
         robot => robot_from(&mut c, robot),
     };
     refuse_motion(&mut c, source_model(source.as_ref()), "the task-space PID");
-    let axes: Option<Vec<Axis>> = match &ctl.task_axes {
-        None => Some(vec![Axis::X, Axis::Y, Axis::Z]),
-        Some(names) => {
-            let mut axes = Vec::new();
-            let mut ok = !names.is_empty();
-            if names.is_empty() {
-                c.push(
-                    "/controller/task_axes",
-                    "must name at least one axis of \"x\", \"y\", \"z\"",
-                );
-            }
-            for (i, name) in names.iter().enumerate() {
-                match Axis::from_name(name) {
-                    Some(a) if !axes.contains(&a) => axes.push(a),
-                    Some(_) => {
-                        c.push(
-                            format!("/controller/task_axes/{i}"),
-                            format!("{name:?} is named twice"),
-                        );
-                        ok = false;
-                    }
-                    None => {
-                        c.push(
-                            format!("/controller/task_axes/{i}"),
-                            format!("must be \"x\", \"y\" or \"z\", got {name:?}"),
-                        );
-                        ok = false;
-                    }
-                }
-            }
-            ok.then_some(axes)
-        }
-    };
+    let axes = crate::laws::task_space::request::task_axes(&mut c, ctl, dof);
     let m = axes.as_ref().map(Vec::len);
-    if let (Some(m), Some(n)) = (m, dof)
-        && m > n
-    {
-        c.push(
-            "/controller/task_axes",
-            format!(
-                "{m} task axes{} for a {n}-joint arm: Sec. 4 needs n ≥ m (choose at most {n} axes the tip moves along, e.g. [\"x\", \"y\"] for the Pelican, which moves in the base's x–y plane)",
-                if ctl.task_axes.is_none() { " (the default x, y, z)" } else { "" }
-            ),
-        );
-    }
-    // One number per task axis: the length message names m, not the joints.
-    let per_axis = |c: &mut Checker, pointer: &str, v: &PerJoint, sign: Sign| -> Option<Vec<f64>> {
-        if let (PerJoint::Array(xs), Some(m)) = (v, m)
-            && xs.len() != m
-        {
-            c.push(
-                pointer,
-                format!(
-                    "has {} entries; give one per task axis (m = {m}{}) or one number for all",
-                    xs.len(),
-                    if ctl.task_axes.is_none() {
-                        ", the default x, y, z"
-                    } else {
-                        ""
-                    }
-                ),
-            );
-            return None;
-        }
-        c.per_joint(pointer, v, m, sign)
+    let per_axis = crate::laws::task_space::request::PerAxis {
+        m,
+        default_axes: ctl.task_axes.is_none(),
     };
-    let y_d = match &raw.y_d {
-        None => {
-            c.push(
-                "/y_d",
-                "required: the tip's target on the task axes, m (one number per axis)",
-            );
-            None
-        }
-        Some(v) => {
-            let got = per_axis(&mut c, "/y_d", &PerJoint::Array(v.clone()), Sign::Any);
-            got.filter(|y| {
-                let bad = y.iter().position(|v| v.abs() > MAX_TASK_COORDINATE);
-                if let Some(i) = bad {
-                    c.push(
-                        format!("/y_d/{i}"),
-                        format!("must be within ±{MAX_TASK_COORDINATE} m, got {}", y[i]),
-                    );
-                }
-                bad.is_none()
-            })
-        }
-    };
+    let y_d = crate::laws::task_space::request::target(&mut c, raw.y_d.as_ref(), per_axis);
     let q0 = c.per_joint_or("/q0", raw.q0.as_ref(), dof, Sign::Any, 0.0);
     within_joint_limits(&mut c, source.as_ref(), raw, None, q0.as_deref());
-    let gains = match (kind, &ctl.kd, &ctl.kp, &ctl.ki) {
-        (CommandKind::Tune, None, None, None) => Some(None),
-        (CommandKind::Tune, ..) => {
-            for (pointer, given) in [
-                ("/controller/kd", ctl.kd.is_some()),
-                ("/controller/kp", ctl.kp.is_some()),
-                ("/controller/ki", ctl.ki.is_some()),
-            ] {
-                if given {
-                    c.push(
-                        pointer,
-                        "tune designs the gains: give them to check or simulate",
-                    );
-                }
-            }
-            None
-        }
-        (_, kd, kp, ki) => {
-            let mut need = |pointer: &str, v: Option<&PerJoint>, what: &str| {
-                if v.is_none() {
-                    c.push(pointer, format!("required: {what}"));
-                }
-            };
-            need(
-                "/controller/kd",
-                kd.as_ref(),
-                "A, joint damping per joint, N m s/rad",
-            );
-            need(
-                "/controller/kp",
-                kp.as_ref(),
-                "B, task stiffness per axis, N/m",
-            );
-            need(
-                "/controller/ki",
-                ki.as_ref(),
-                "C, task integral gain per axis, N/(m s) (0 for the task-space PD)",
-            );
-            let kd = kd
-                .as_ref()
-                .and_then(|v| c.per_joint("/controller/kd", v, dof, Sign::Positive));
-            let kp = kp
-                .as_ref()
-                .and_then(|v| per_axis(&mut c, "/controller/kp", v, Sign::Positive));
-            let ki = ki
-                .as_ref()
-                .and_then(|v| per_axis(&mut c, "/controller/ki", v, Sign::NonNegative));
-            // Floors that keep c/b and a/λ finite (1e-300 made α_lo infinite, and
-            // an infinite condition side is written as null): far below any arm's.
-            let floor = |c: &mut Checker, pointer: &str, v: Option<Vec<f64>>, what: &str| {
-                v.filter(|xs| {
-                    let bad = xs
-                        .iter()
-                        .position(|x| *x < crate::laws::task_space::GAIN_FLOOR);
-                    if let Some(i) = bad {
-                        c.push(
-                            format!("{pointer}/{i}"),
-                            format!(
-                                "{what} must be at least {:e}, got {}",
-                                crate::laws::task_space::GAIN_FLOOR,
-                                xs[i]
-                            ),
-                        );
-                    }
-                    bad.is_none()
-                })
-            };
-            let kd = floor(&mut c, "/controller/kd", kd, "A (damping)");
-            let kp = floor(&mut c, "/controller/kp", kp, "B (stiffness)");
-            match (kd, kp, ki) {
-                (Some(kd), Some(kp), Some(ki)) => Some(Some(TaskSpaceGains { kd, kp, ki })),
-                _ => None,
-            }
-        }
-    };
+    let gains = crate::laws::task_space::request::gains(&mut c, ctl, kind, dof, per_axis);
     let u_max = match &raw.u_max {
         Some(u) => c.per_joint("/u_max", u, dof, Sign::Positive).map(Some),
         None => Some(None),

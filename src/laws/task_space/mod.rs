@@ -86,6 +86,7 @@
 
 pub mod answer;
 pub mod problem;
+pub mod request;
 
 use std::borrow::Cow;
 
