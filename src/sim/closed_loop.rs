@@ -516,16 +516,16 @@ pub fn run(
             break;
         }
         let ctrl: &dyn LoopController = &*controller;
-        let mut rhs = |t: f64, x: &DVector<f64>| -> DVector<f64> {
+        let mut rhs = |t: f64, x: &DVector<f64>, dx: &mut DVector<f64>| {
             let s = x.as_slice();
             let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..motor_at]);
             let u = ctrl.torque(t, q, qdot, nu);
             let r = ctrl.target(t);
             let motor = &s[motor_at..costs];
-            let mut dx = DVector::zeros(width);
+            dx.fill(0.0);
             let Some(qddot) = plant.acceleration_with(q, qdot, &u, motor) else {
                 dx.fill(f64::NAN);
-                return dx;
+                return;
             };
             for i in 0..n {
                 dx[i] = qdot[i];
@@ -538,7 +538,6 @@ pub fn run(
             for (k, c) in integrands.iter().enumerate() {
                 dx[costs + k] = c.rate(q, qdot, &r);
             }
-            dx
         };
         let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
             let end_state = p.at(1.0);

@@ -74,9 +74,9 @@ fn diverged(x: &DVector<f64>, limit: f64) -> bool {
 }
 
 /// Reports stay finite: a non-finite state is not kept (the last finite one is).
-fn keep_if_finite(x: &mut DVector<f64>, x1: DVector<f64>) {
+fn keep_if_finite(x: &mut DVector<f64>, x1: &DVector<f64>) {
     if x1.iter().all(|v| v.is_finite()) {
-        *x = x1;
+        x.copy_from(x1);
     }
 }
 
@@ -133,6 +133,9 @@ impl Interpolant<'_> {
 }
 
 /// Fixed-step RK4 from `t0` to `t1` with step ≤ `dt` (the last step is shortened).
+/// `f(t, x, dx)` writes ẋ into `dx` (issue #30: no vector is allocated per step;
+/// each entry is computed in the same order as the vector expressions it replaced,
+/// so the results are bit-identical).
 pub fn rk4<F, D>(
     f: &mut F,
     t0: f64,
@@ -143,12 +146,15 @@ pub fn rk4<F, D>(
     dense: &mut D,
 ) -> Stats
 where
-    F: FnMut(f64, &DVector<f64>) -> DVector<f64>,
+    F: FnMut(f64, &DVector<f64>, &mut DVector<f64>),
     D: FnMut(f64, f64, &Interpolant<'_>),
 {
+    let n = x.len();
     let mut t = t0;
     let mut stats = Stats::starting_at(t0);
-    let mut k1 = f(t, x);
+    let [mut k1, mut k2, mut k3, mut k4, mut k1_next, mut stage, mut x1] =
+        std::array::from_fn(|_| DVector::<f64>::zeros(n));
+    f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
         if stats.steps >= budget.max_steps || budget.out_of_time() {
@@ -156,18 +162,31 @@ where
             break;
         }
         let h = dt.min(t1 - t);
-        let k2 = f(t + 0.5 * h, &(&*x + &k1 * (0.5 * h)));
-        let k3 = f(t + 0.5 * h, &(&*x + &k2 * (0.5 * h)));
-        let k4 = f(t + h, &(&*x + &k3 * h));
-        let x1 = &*x + (&k1 + &k2 * 2.0 + &k3 * 2.0 + &k4) * (h / 6.0);
+        let half = 0.5 * h;
+        for i in 0..n {
+            stage[i] = x[i] + k1[i] * half;
+        }
+        f(t + 0.5 * h, &stage, &mut k2);
+        for i in 0..n {
+            stage[i] = x[i] + k2[i] * half;
+        }
+        f(t + 0.5 * h, &stage, &mut k3);
+        for i in 0..n {
+            stage[i] = x[i] + k3[i] * h;
+        }
+        f(t + h, &stage, &mut k4);
+        let sixth = h / 6.0;
+        for i in 0..n {
+            x1[i] = x[i] + (k1[i] + k2[i] * 2.0 + k3[i] * 2.0 + k4[i]) * sixth;
+        }
         stats.evaluations += 3;
         if diverged(&x1, budget.divergence_limit) {
             stats.stop = StopReason::Diverged;
-            keep_if_finite(x, x1);
+            keep_if_finite(x, &x1);
             t += h;
             break;
         }
-        let k1_next = f(t + h, &x1);
+        f(t + h, &x1, &mut k1_next);
         stats.evaluations += 1;
         dense(
             t,
@@ -180,8 +199,8 @@ where
                 h,
             },
         );
-        *x = x1;
-        k1 = k1_next;
+        std::mem::swap(x, &mut x1);
+        std::mem::swap(&mut k1, &mut k1_next);
         t += h;
         stats.steps += 1;
         stats.dt_min = stats.dt_min.min(h);
@@ -237,7 +256,11 @@ pub struct Tolerance {
     pub atol: f64,
 }
 
-/// Adaptive DOPRI5 from `t0` to `t1`; `h0` is the first step tried.
+/// Adaptive DOPRI5 from `t0` to `t1`; `h0` is the first step tried. `f(t, x, dx)`
+/// writes ẋ into `dx`; the stages, the error and the dense-output coefficients live
+/// in buffers made once per call, each entry computed in the order of the vector
+/// expressions they replaced (issue #30: bit-identical results, no allocation per
+/// step).
 #[allow(clippy::too_many_arguments)]
 pub fn dopri5<F, D>(
     f: &mut F,
@@ -250,14 +273,18 @@ pub fn dopri5<F, D>(
     dense: &mut D,
 ) -> (Stats, f64)
 where
-    F: FnMut(f64, &DVector<f64>) -> DVector<f64>,
+    F: FnMut(f64, &DVector<f64>, &mut DVector<f64>),
     D: FnMut(f64, f64, &Interpolant<'_>),
 {
+    let n = x.len();
     let mut t = t0;
     let mut h = h0.min(t1 - t0).max(1e-14);
     let mut stats = Stats::starting_at(t0);
     let h_min = 1e-14 * (t1 - t0).abs().max(1.0);
-    let mut k1 = f(t, x);
+    let [mut k1, mut k2, mut k3, mut k4, mut k5, mut k6, mut k7, mut stage, mut x1] =
+        std::array::from_fn(|_| DVector::<f64>::zeros(n));
+    let mut r: [DVector<f64>; 5] = std::array::from_fn(|_| DVector::zeros(n));
+    f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
         if stats.steps + stats.rejected >= budget.max_steps || budget.out_of_time() {
@@ -268,31 +295,45 @@ where
         if last {
             h = t1 - t;
         }
-        let k2 = f(t + C2 * h, &(&*x + &k1 * (h * A21)));
-        let k3 = f(t + C3 * h, &(&*x + (&k1 * A31 + &k2 * A32) * h));
-        let k4 = f(t + C4 * h, &(&*x + (&k1 * A41 + &k2 * A42 + &k3 * A43) * h));
-        let k5 = f(
-            t + C5 * h,
-            &(&*x + (&k1 * A51 + &k2 * A52 + &k3 * A53 + &k4 * A54) * h),
-        );
-        let k6 = f(
-            t + h,
-            &(&*x + (&k1 * A61 + &k2 * A62 + &k3 * A63 + &k4 * A64 + &k5 * A65) * h),
-        );
-        let x1 = &*x + (&k1 * A71 + &k3 * A73 + &k4 * A74 + &k5 * A75 + &k6 * A76) * h;
-        let k7 = f(t + h, &x1);
+        let h21 = h * A21;
+        for i in 0..n {
+            stage[i] = x[i] + k1[i] * h21;
+        }
+        f(t + C2 * h, &stage, &mut k2);
+        for i in 0..n {
+            stage[i] = x[i] + (k1[i] * A31 + k2[i] * A32) * h;
+        }
+        f(t + C3 * h, &stage, &mut k3);
+        for i in 0..n {
+            stage[i] = x[i] + (k1[i] * A41 + k2[i] * A42 + k3[i] * A43) * h;
+        }
+        f(t + C4 * h, &stage, &mut k4);
+        for i in 0..n {
+            stage[i] = x[i] + (k1[i] * A51 + k2[i] * A52 + k3[i] * A53 + k4[i] * A54) * h;
+        }
+        f(t + C5 * h, &stage, &mut k5);
+        for i in 0..n {
+            stage[i] = x[i]
+                + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
+        }
+        f(t + h, &stage, &mut k6);
+        for i in 0..n {
+            x1[i] = x[i]
+                + (k1[i] * A71 + k3[i] * A73 + k4[i] * A74 + k5[i] * A75 + k6[i] * A76) * h;
+        }
+        f(t + h, &x1, &mut k7);
         stats.evaluations += 6;
-        let err_vec = (&k1 * E1 + &k3 * E3 + &k4 * E4 + &k5 * E5 + &k6 * E6 + &k7 * E7) * h;
-        let n = x.len().max(1) as f64;
-        let err = (err_vec
-            .iter()
-            .zip(x.iter().zip(x1.iter()))
-            .map(|(e, (a, b))| {
-                let sc = tol.atol + tol.rtol * a.abs().max(b.abs());
+        let scale = x.len().max(1) as f64;
+        let err = ((0..n)
+            .map(|i| {
+                let e = (k1[i] * E1 + k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6
+                    + k7[i] * E7)
+                    * h;
+                let sc = tol.atol + tol.rtol * x[i].abs().max(x1[i].abs());
                 (e / sc).powi(2)
             })
             .sum::<f64>()
-            / n)
+            / scale)
             .sqrt();
         if !err.is_finite() {
             // A non-finite stage: shrink hard; give up as diverged if already tiny.
@@ -307,20 +348,24 @@ where
         if err <= 1.0 {
             if diverged(&x1, budget.divergence_limit) {
                 stats.stop = StopReason::Diverged;
-                keep_if_finite(x, x1);
+                keep_if_finite(x, &x1);
                 t += h;
                 break;
             }
-            let r = [
-                x.clone(),
-                &x1 - &*x,
-                &k1 * h - (&x1 - &*x),
-                (&x1 - &*x) - &k7 * h - (&k1 * h - (&x1 - &*x)),
-                (&k1 * D1 + &k3 * D3 + &k4 * D4 + &k5 * D5 + &k6 * D6 + &k7 * D7) * h,
-            ];
+            for i in 0..n {
+                let dx = x1[i] - x[i];
+                let kh = k1[i] * h - dx;
+                r[0][i] = x[i];
+                r[1][i] = dx;
+                r[2][i] = kh;
+                r[3][i] = dx - k7[i] * h - kh;
+                r[4][i] = (k1[i] * D1 + k3[i] * D3 + k4[i] * D4 + k5[i] * D5 + k6[i] * D6
+                    + k7[i] * D7)
+                    * h;
+            }
             dense(t, t + h, &Interpolant::Dopri { r: &r });
-            *x = x1;
-            k1 = k7;
+            std::mem::swap(x, &mut x1);
+            std::mem::swap(&mut k1, &mut k7);
             t = if last { t1 } else { t + h };
             stats.steps += 1;
             stats.dt_min = stats.dt_min.min(h);
@@ -358,8 +403,9 @@ mod tests {
         [d * (3.0 * t).cos(), -d * (3.0 * t).sin()]
     }
 
-    fn rhs(_t: f64, x: &DVector<f64>) -> DVector<f64> {
-        DVector::from_vec(vec![-0.5 * x[0] + 3.0 * x[1], -3.0 * x[0] - 0.5 * x[1]])
+    fn rhs(_t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) {
+        dx[0] = -0.5 * x[0] + 3.0 * x[1];
+        dx[1] = -3.0 * x[0] - 0.5 * x[1];
     }
 
     #[test]
@@ -390,7 +436,7 @@ mod tests {
     #[test]
     fn a_non_finite_state_ends_the_run_as_diverged() {
         // ẋ = x² blows up at t = 1 from x(0) = 1.
-        let mut f = |_t: f64, x: &DVector<f64>| x.map(|v| v * v);
+        let mut f = |_t: f64, x: &DVector<f64>, dx: &mut DVector<f64>| dx[0] = x[0] * x[0];
         let mut x = DVector::from_vec(vec![1.0]);
         let b = Budget {
             divergence_limit: 1e8,
