@@ -162,8 +162,26 @@ impl<'a> Plant<'a> {
         u: &[f64],
         motor: &[f64],
     ) -> Option<DVector<f64>> {
-        let tau: Vec<f64> = (0..q.len())
-            .map(|i| {
+        let mut tau = vec![0.0; q.len()];
+        let mut qddot = DVector::zeros(q.len());
+        self.acceleration_into(q, qdot, u, motor, &mut tau, qddot.as_mut_slice())
+            .then_some(qddot)
+    }
+
+    /// [`Plant::acceleration_with`] into `qddot`, with `tau` (one entry per joint) as
+    /// scratch for the applied torque; false where the dynamics have no finite
+    /// answer. The right-hand side's form: the closed-form 2R arm allocates nothing.
+    pub fn acceleration_into(
+        &self,
+        q: &[f64],
+        qdot: &[f64],
+        u: &[f64],
+        motor: &[f64],
+        tau: &mut [f64],
+        qddot: &mut [f64],
+    ) -> bool {
+        for (i, slot) in tau.iter_mut().enumerate() {
+            *slot = {
                 let command = self.saturated(i, u[i]);
                 let applied = match self.motors {
                     Some(m) => {
@@ -177,14 +195,15 @@ impl<'a> Plant<'a> {
                     _ => 0.0,
                 };
                 applied - viscous - coulomb - self.bias.get(i).copied().unwrap_or(0.0)
-            })
-            .collect();
-        match (self.closed_form, q.len()) {
+            };
+        }
+        let solved = match (self.closed_form, q.len()) {
             (Some(cf), 2) => cf
                 .forward_dynamics([q[0], q[1]], [qdot[0], qdot[1]], [tau[0], tau[1]])
-                .map(|a| DVector::from_column_slice(&a)),
-            _ => aba(self.model, q, qdot, &tau),
-        }
+                .map(|a| qddot.copy_from_slice(&a)),
+            _ => aba(self.model, q, qdot, tau).map(|a| qddot.copy_from_slice(a.as_slice())),
+        };
+        solved.is_some()
     }
 }
 
@@ -200,6 +219,11 @@ pub trait LoopController {
     /// The commanded torque at time t (the continuous level), N m (N for a prismatic
     /// joint) per joint.
     fn torque(&self, t: f64, q: &[f64], qdot: &[f64], nu: &[f64]) -> Vec<f64>;
+    /// [`LoopController::torque`] written into `out`, what the right-hand side calls
+    /// (issue #30: overridden where the torque needs no vector of its own).
+    fn torque_into(&self, t: f64, q: &[f64], qdot: &[f64], nu: &[f64], out: &mut [f64]) {
+        out.copy_from_slice(&self.torque(t, q, qdot, nu));
+    }
     /// The reference it tracks: q_d(t), q̇_d(t), q̈_d(t).
     fn reference(&self, t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>);
     /// q_d(t) alone, what the right-hand side needs (ν̇ and the running costs):
@@ -241,7 +265,7 @@ pub struct Sample<'a> {
 }
 
 /// A [`Sample`] that owns its values (one evaluated on a step's dense output).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct OwnedSample {
     pub t: f64,
     pub q: Vec<f64>,
@@ -357,6 +381,29 @@ impl Step<'_> {
         let x = self.interpolant.at(theta);
         sample(self.controller, self.n, self.k, t, &x)
     }
+}
+
+/// [`sample`] into `out`, reusing its vectors: the same numbers, no allocation once
+/// they have their lengths.
+fn sample_into(
+    controller: &dyn LoopController,
+    n: usize,
+    k: usize,
+    t: f64,
+    x: &DVector<f64>,
+    out: &mut OwnedSample,
+) {
+    let s = x.as_slice();
+    let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..2 * n + k]);
+    out.t = t;
+    for (v, from) in [(&mut out.q, q), (&mut out.qdot, qdot), (&mut out.nu, nu)] {
+        v.clear();
+        v.extend_from_slice(from);
+    }
+    out.q_d.clear();
+    out.q_d.extend_from_slice(&controller.target(t));
+    out.u.resize(n, 0.0);
+    controller.torque_into(t, q, qdot, nu, &mut out.u);
 }
 
 /// The loop at time `t` in state `x`, for `n` joints and `k` integral states.
@@ -500,6 +547,11 @@ pub fn run(
     // large t/Δ (a review found a 1 MHz rate stuck at t = 32 s, forever, since an
     // empty segment checks no budget).
     let mut segment = 0u64;
+    // The right-hand side's scratch: the commanded torque u, then the applied τ; and
+    // each accepted step's end, state and sample, refilled in place (issue #30).
+    let mut scratch = vec![0.0; 2 * n];
+    let mut end_state = DVector::zeros(width);
+    let mut end = OwnedSample::default();
     while t < settings.t_final && stop == StopReason::Finished {
         segment += 1;
         let t_next = segment_end(segment, period, settings.t_final);
@@ -519,20 +571,20 @@ pub fn run(
         let mut rhs = |t: f64, x: &DVector<f64>, dx: &mut DVector<f64>| {
             let s = x.as_slice();
             let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..motor_at]);
-            let u = ctrl.torque(t, q, qdot, nu);
+            let (u, tau) = scratch.split_at_mut(n);
+            ctrl.torque_into(t, q, qdot, nu, u);
             let r = ctrl.target(t);
             let motor = &s[motor_at..costs];
             dx.fill(0.0);
-            let Some(qddot) = plant.acceleration_with(q, qdot, &u, motor) else {
+            let (_, rest) = dx.as_mut_slice().split_at_mut(n);
+            if !plant.acceleration_into(q, qdot, u, motor, tau, &mut rest[..n]) {
                 dx.fill(f64::NAN);
                 return;
-            };
-            for i in 0..n {
-                dx[i] = qdot[i];
-                dx[n + i] = qddot[i];
             }
+            dx.as_mut_slice()[..n].copy_from_slice(qdot);
+            let u: &[f64] = u;
             ctrl.integral_rates(t, q, &r, &mut dx.as_mut_slice()[2 * n..motor_at]);
-            for (i, rate) in plant.motor_rates(qdot, &u, motor).into_iter().enumerate() {
+            for (i, rate) in plant.motor_rates(qdot, u, motor).into_iter().enumerate() {
                 dx[motor_at + i] = rate;
             }
             for (k, c) in integrands.iter().enumerate() {
@@ -540,13 +592,14 @@ pub fn run(
             }
         };
         let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
-            let end_state = p.at(1.0);
-            let end = sample(ctrl, n, k, t1, &end_state);
+            p.at_into(1.0, &mut end_state);
+            sample_into(ctrl, n, k, t1, &end_state, &mut end);
+            let (end, end_state) = (&end, &end_state);
             let step = Step {
                 t0,
                 t1,
-                end: &end,
-                end_state: &end_state,
+                end,
+                end_state,
                 n,
                 k,
                 interpolant: p,

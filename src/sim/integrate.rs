@@ -97,9 +97,21 @@ pub enum Interpolant<'a> {
 impl Interpolant<'_> {
     /// The state at θ ∈ [0, 1] of the step.
     pub fn at(&self, theta: f64) -> DVector<f64> {
-        // In place (one allocation): this runs for every dense-output read.
+        let n = match self {
+            Interpolant::Hermite { x0, .. } => x0.len(),
+            Interpolant::Dopri { r } => r[0].len(),
+        };
+        let mut out = DVector::zeros(n);
+        self.at_into(theta, &mut out);
+        out
+    }
+
+    /// [`Interpolant::at`] into `out` (of the state's length), allocating nothing:
+    /// the form the closed loop reads every accepted step's end with (issue #30).
+    /// Each entry is computed in the order `at` always used, so both agree bit for bit.
+    pub fn at_into(&self, theta: f64, out: &mut DVector<f64>) {
         match self {
-            Interpolant::Hermite { x1, .. } if theta == 1.0 => (*x1).clone(),
+            Interpolant::Hermite { x1, .. } if theta == 1.0 => out.copy_from(x1),
             Interpolant::Hermite { x0, f0, x1, f1, h } => {
                 let t2 = theta * theta;
                 let t3 = t2 * theta;
@@ -107,26 +119,24 @@ impl Interpolant<'_> {
                 let h10 = t3 - 2.0 * t2 + theta;
                 let h01 = -2.0 * t3 + 3.0 * t2;
                 let h11 = t3 - t2;
-                let mut out = (*x0).clone();
-                out *= h00;
+                out.copy_from(x0);
+                *out *= h00;
                 out.axpy(h10 * h, f0, 1.0);
                 out.axpy(h01, x1, 1.0);
                 out.axpy(h11 * h, f1, 1.0);
-                out
             }
             Interpolant::Dopri { r } => {
                 // r0 + θ(r1 + s(r2 + θ(r3 + s·r4))), s = 1 − θ, by Horner from inside.
                 let s = 1.0 - theta;
-                let mut out = r[4].clone();
-                out *= s;
-                out += &r[3];
-                out *= theta;
-                out += &r[2];
-                out *= s;
-                out += &r[1];
-                out *= theta;
-                out += &r[0];
-                out
+                out.copy_from(&r[4]);
+                *out *= s;
+                *out += &r[3];
+                *out *= theta;
+                *out += &r[2];
+                *out *= s;
+                *out += &r[1];
+                *out *= theta;
+                *out += &r[0];
             }
         }
     }

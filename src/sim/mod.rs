@@ -246,6 +246,20 @@ pub trait LoopLaw: std::fmt::Debug + Send + Sync {
     /// The commanded torque u(q, q̇, ν), N m per joint.
     fn torque(&self, closed_loop: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64>;
 
+    /// [`LoopLaw::torque`] written into `out` (one entry per joint), the form the
+    /// integrator's right-hand side calls: a law whose torque needs no vector of its
+    /// own overrides it to allocate nothing (issue #30); the same numbers either way.
+    fn torque_into(
+        &self,
+        closed_loop: &ClosedLoop<'_>,
+        q: &[f64],
+        qd: &[f64],
+        nu: &[f64],
+        out: &mut [f64],
+    ) {
+        out.copy_from_slice(&self.torque(closed_loop, q, qd, nu));
+    }
+
     /// ν̇ᵢ for the joint error q̃ᵢ = qᵢ − q_d,ᵢ: s(q̃ᵢ) for Kasac (11), q̃ᵢ for
     /// Arimoto–Miyazaki (24).
     fn integral_rate(&self, error: f64) -> f64;
@@ -433,6 +447,12 @@ impl LoopController for Regulation<'_> {
         match &self.held {
             Some(u) => u.clone(),
             None => self.law.torque(&self.closed_loop, q, qdot, nu),
+        }
+    }
+    fn torque_into(&self, _t: f64, q: &[f64], qdot: &[f64], nu: &[f64], out: &mut [f64]) {
+        match &self.held {
+            Some(u) => out.copy_from_slice(u),
+            None => self.law.torque_into(&self.closed_loop, q, qdot, nu, out),
         }
     }
     fn reference(&self, _t: f64) -> (Vec<f64>, Vec<f64>, Vec<f64>) {

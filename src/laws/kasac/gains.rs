@@ -87,12 +87,16 @@ impl Controller for SaturatedPidGains {
 
 impl crate::sim::LoopLaw for SaturatedPidGains {
     fn torque(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64]) -> Vec<f64> {
-        (0..q.len())
-            .map(|i| {
-                let e = q[i] - cl.q_d[i];
-                -self.proportional_gain(i, e) * e - self.kd[i] * qd[i] - self.ki[i] * nu[i]
-            })
-            .collect()
+        let mut u = vec![0.0; q.len()];
+        self.torque_into(cl, q, qd, nu, &mut u);
+        u
+    }
+
+    fn torque_into(&self, cl: &ClosedLoop<'_>, q: &[f64], qd: &[f64], nu: &[f64], out: &mut [f64]) {
+        for (i, u) in out.iter_mut().enumerate() {
+            let e = q[i] - cl.q_d[i];
+            *u = -self.proportional_gain(i, e) * e - self.kd[i] * qd[i] - self.ki[i] * nu[i];
+        }
     }
 
     fn integral_rate(&self, error: f64) -> f64 {
