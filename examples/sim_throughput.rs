@@ -118,4 +118,15 @@ fn main() {
         "1000 five-second verifications of kasac_2r (closed form, dopri5 1e-8): {:.2} s",
         start.elapsed().as_secs_f64()
     );
+    // The same on every core, as batch runs its jobs (rayon's pool).
+    use rayon::prelude::*;
+    let start = Instant::now();
+    (0..1000).into_par_iter().for_each(|_| {
+        std::hint::black_box(simulate(&p).expect("runs"));
+    });
+    println!(
+        "1000 five-second verifications of kasac_2r on {} threads (rayon): {:.2} s",
+        rayon::current_num_threads(),
+        start.elapsed().as_secs_f64()
+    );
 }

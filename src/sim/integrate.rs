@@ -162,8 +162,15 @@ where
     let n = x.len();
     let mut t = t0;
     let mut stats = Stats::starting_at(t0);
-    let [mut k1, mut k2, mut k3, mut k4, mut k1_next, mut stage, mut x1] =
-        std::array::from_fn(|_| DVector::<f64>::zeros(n));
+    let [
+        mut k1,
+        mut k2,
+        mut k3,
+        mut k4,
+        mut k1_next,
+        mut stage,
+        mut x1,
+    ] = std::array::from_fn(|_| DVector::<f64>::zeros(n));
     f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
@@ -291,8 +298,17 @@ where
     let mut h = h0.min(t1 - t0).max(1e-14);
     let mut stats = Stats::starting_at(t0);
     let h_min = 1e-14 * (t1 - t0).abs().max(1.0);
-    let [mut k1, mut k2, mut k3, mut k4, mut k5, mut k6, mut k7, mut stage, mut x1] =
-        std::array::from_fn(|_| DVector::<f64>::zeros(n));
+    let [
+        mut k1,
+        mut k2,
+        mut k3,
+        mut k4,
+        mut k5,
+        mut k6,
+        mut k7,
+        mut stage,
+        mut x1,
+    ] = std::array::from_fn(|_| DVector::<f64>::zeros(n));
     let mut r: [DVector<f64>; 5] = std::array::from_fn(|_| DVector::zeros(n));
     f(t, x, &mut k1);
     stats.evaluations += 1;
@@ -323,22 +339,22 @@ where
         }
         f(t + C5 * h, &stage, &mut k5);
         for i in 0..n {
-            stage[i] = x[i]
-                + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
+            stage[i] =
+                x[i] + (k1[i] * A61 + k2[i] * A62 + k3[i] * A63 + k4[i] * A64 + k5[i] * A65) * h;
         }
         f(t + h, &stage, &mut k6);
         for i in 0..n {
-            x1[i] = x[i]
-                + (k1[i] * A71 + k3[i] * A73 + k4[i] * A74 + k5[i] * A75 + k6[i] * A76) * h;
+            x1[i] =
+                x[i] + (k1[i] * A71 + k3[i] * A73 + k4[i] * A74 + k5[i] * A75 + k6[i] * A76) * h;
         }
         f(t + h, &x1, &mut k7);
         stats.evaluations += 6;
         let scale = x.len().max(1) as f64;
         let err = ((0..n)
             .map(|i| {
-                let e = (k1[i] * E1 + k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6
-                    + k7[i] * E7)
-                    * h;
+                let e =
+                    (k1[i] * E1 + k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7)
+                        * h;
                 let sc = tol.atol + tol.rtol * x[i].abs().max(x1[i].abs());
                 (e / sc).powi(2)
             })
@@ -369,9 +385,9 @@ where
                 r[1][i] = dx;
                 r[2][i] = kh;
                 r[3][i] = dx - k7[i] * h - kh;
-                r[4][i] = (k1[i] * D1 + k3[i] * D3 + k4[i] * D4 + k5[i] * D5 + k6[i] * D6
-                    + k7[i] * D7)
-                    * h;
+                r[4][i] =
+                    (k1[i] * D1 + k3[i] * D3 + k4[i] * D4 + k5[i] * D5 + k6[i] * D6 + k7[i] * D7)
+                        * h;
             }
             dense(t, t + h, &Interpolant::Dopri { r: &r });
             std::mem::swap(x, &mut x1);

@@ -28,7 +28,13 @@ pub struct SaturatedPidGains {
 
 impl SaturatedPidGains {
     /// ψ_P,i(x) = K_P,i + K̄_P,i·exp(−x²/(2σ_P)), Kasac eq. (56).
+    /// Without shaping (K̄_P,i = 0) the exponential is not evaluated: K_P,i + 0·e^… is
+    /// K_P,i exactly for every finite error (issue #30: a third of the loop's
+    /// right-hand side was this exp).
     pub fn proportional_gain(&self, joint: usize, error: f64) -> f64 {
+        if self.kp_bar[joint] == 0.0 && error.is_finite() {
+            return self.kp[joint];
+        }
         self.kp[joint] + self.kp_bar[joint] * (-error * error / (2.0 * self.sigma_p)).exp()
     }
 }
