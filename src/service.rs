@@ -188,6 +188,10 @@ pub(crate) struct Shared {
     bounds_cache: Arc<crate::robot::BoundsCache>,
     /// Answers by kind and input_sha256 ([`ServiceConfig::answer_cache_entries`]).
     answers: crate::work::Lru<Bytes>,
+    /// The same answers by kind and the SHA-256 of the request's bytes, for a repeat
+    /// of at most [`REPEAT_KEY_MAX_BYTES`]: answered on the async worker, without a
+    /// work slot (issue #30). Entries share their bytes with `answers`.
+    repeats: crate::work::Lru<Bytes>,
     /// The answers being computed now, by the same key: an identical request waits
     /// for the one in flight and gets its answer.
     in_flight: crate::work::InFlight<Bytes>,
@@ -704,6 +708,18 @@ pub(crate) async fn compute_or(
 /// ([`crate::work::InFlight`]) and gets its answer (header `shared`), whatever
 /// clock shaped it; it computes its own only when that run was cancelled.
 async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Response {
+    // A repeat of the same bytes is answered at once, on this worker, by the hash of
+    // its body (at most REPEAT_KEY_MAX_BYTES: tens of microseconds): handing it to
+    // the blocking pool and back was most of a cached answer's time (issue #30:
+    // /v1/tune at 0.39 of /healthz, 41 % of it the scheduler's switches).
+    let repeat_key = (state.config.answer_cache_entries > 0 && text.len() <= REPEAT_KEY_MAX_BYTES)
+        .then(|| format!("{kind:?}:{}", hex(&digest(text.as_bytes()))));
+    if let Some(body) = repeat_key
+        .as_deref()
+        .and_then(|k| state.repeats.get_if(k, |_| true))
+    {
+        return cached_answer(body, "hit");
+    }
     let shared = state.clone();
     compute(&state, move |limit| {
         let parsed = match execute::parse(kind, &text) {
@@ -712,20 +728,7 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
         };
         drop(text);
         let key = format!("{kind:?}:{}", parsed.provenance.input_sha256);
-        let json = |body: Bytes, cache: &'static str| {
-            (
-                StatusCode::OK,
-                [
-                    (header::CONTENT_TYPE, "application/json"),
-                    (
-                        header::HeaderName::from_static("x-gaintune-answer-cache"),
-                        cache,
-                    ),
-                ],
-                body,
-            )
-                .into_response()
-        };
+        let json = cached_answer;
         // A `kind` on a single route is refused by the run, but its hash is the
         // same request's without it: never answered from, nor kept in, the cache
         // (review of issue #28, F1).
@@ -758,6 +761,9 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
                     && !spent(limit);
                 if clock_free && body.len() <= MAX_CACHED_ANSWER_BYTES {
                     shared.answers.insert(key, body.clone());
+                    if let Some(repeat) = repeat_key {
+                        shared.repeats.insert(repeat, body.clone());
+                    }
                 }
                 // A cancelled run's answer is nobody's; any other is the request's.
                 if let Some(lead) = lead.filter(|_| !limit.is_cancelled()) {
@@ -1276,9 +1282,9 @@ async fn metrics(State(state): State<AppState>) -> Response {
         ),
         (
             "gaintune_answer_cache_hits_total",
-            "Requests answered from the answer cache.",
+            "Requests answered from the answer cache (a repeat of the same bytes, or of the same canonical request).",
             "counter",
-            state.answers.hits(),
+            state.answers.hits() + state.repeats.hits(),
         ),
         (
             "gaintune_answer_cache_entries",
@@ -1491,6 +1497,38 @@ async fn sanitize_request_id(mut request: Request, next: Next) -> Response {
         request.headers_mut().remove("x-request-id");
     }
     next.run(request).await
+}
+
+/// The largest request whose repeat is answered by the hash of its bytes, without a
+/// work slot: 64 KiB, hashed in tens of microseconds (a URDF request is larger and
+/// goes through its slot, where its `input_sha256` finds it).
+pub const REPEAT_KEY_MAX_BYTES: usize = 64 * 1024;
+
+/// A 200 JSON answer with its `x-gaintune-answer-cache` header (`hit`, `shared`,
+/// `miss`).
+fn cached_answer(body: Bytes, cache: &'static str) -> Response {
+    (
+        StatusCode::OK,
+        [
+            (header::CONTENT_TYPE, "application/json"),
+            (
+                header::HeaderName::from_static("x-gaintune-answer-cache"),
+                cache,
+            ),
+        ],
+        body,
+    )
+        .into_response()
+}
+
+/// Lowercase hex of a digest.
+fn hex(bytes: &[u8]) -> String {
+    use std::fmt::Write as _;
+    let mut s = String::with_capacity(2 * bytes.len());
+    for b in bytes {
+        let _ = write!(s, "{b:02x}");
+    }
+    s
 }
 
 /// SHA-256 of a token.
@@ -1716,6 +1754,7 @@ pub fn app_with(config: ServiceConfig) -> Router {
         token_digest: config.token.as_deref().map(|t| digest(t.as_bytes())),
         bounds_cache: Arc::new(crate::robot::BoundsCache::new(config.bounds_cache_entries)),
         answers: crate::work::Lru::new(config.answer_cache_entries),
+        repeats: crate::work::Lru::new(config.answer_cache_entries),
         in_flight: crate::work::InFlight::new(),
         openapi_body: serde_json::to_vec(&served_openapi(auth_on))
             .map(Bytes::from)

@@ -312,6 +312,12 @@ impl Phase<'_> {
         late
     }
 
+    /// Whether the request was cancelled (no clock read: the cheap half of
+    /// [`Phase::should_stop`], for loops that read the clock only now and then).
+    pub fn is_cancelled(&self) -> bool {
+        self.limit.is_cancelled()
+    }
+
     /// The phase's deadline, if any.
     pub fn deadline(&self) -> Option<Instant> {
         self.at

@@ -283,6 +283,47 @@ async fn past_the_queue_bound_the_answer_is_503_with_retry_after() {
     server.stop().await;
 }
 
+/// Issue #30: a repeat of the same bytes is answered from the cache on the async
+/// worker, without a work slot: while the only slot computes and the queue admits
+/// nothing, it still gets its first answer's bytes (a request it has not seen gets
+/// 503, as above).
+#[tokio::test]
+async fn a_repeat_of_the_same_bytes_is_answered_while_every_slot_is_busy() {
+    let server = start(ServiceConfig {
+        max_concurrent: 1,
+        max_queue: 0,
+        ..ServiceConfig::default()
+    })
+    .await;
+    let a = server.addr;
+    let tune = example("kasac_case1.json");
+    let (status, head, first) = http(a, "POST", "/v1/tune", "", &tune).await;
+    assert_eq!(status, 200, "{first}");
+    assert!(
+        head.to_ascii_lowercase()
+            .contains("x-gaintune-answer-cache: miss"),
+        "{head}"
+    );
+    let slow = tokio::spawn(async move { http(a, "POST", "/v1/bounds", "", &slow_bounds()).await });
+    tokio::time::sleep(Duration::from_millis(200)).await;
+    let (status, head, again) = http(a, "POST", "/v1/tune", "", &tune).await;
+    assert_eq!(status, 200, "answered while the slot is taken: {again}");
+    assert!(
+        head.to_ascii_lowercase()
+            .contains("x-gaintune-answer-cache: hit"),
+        "{head}"
+    );
+    assert_eq!(first, again, "the same bytes");
+    // The same request with other whitespace needs its parse (its input_sha256), so
+    // it waits for a slot like any work: refused while none is free.
+    let spaced = tune.replacen('{', "{ ", 1);
+    let (status, _, _) = http(a, "POST", "/v1/tune", "", &spaced).await;
+    assert_eq!(status, 503);
+    let (status, _, _) = slow.await.expect("joined");
+    assert_eq!(status, 200);
+    server.stop().await;
+}
+
 #[tokio::test]
 async fn shutdown_completes_requests_in_flight() {
     let server = start(ServiceConfig::default()).await;

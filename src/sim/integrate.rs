@@ -63,9 +63,21 @@ pub struct Budget<'a> {
     pub divergence_limit: f64,
 }
 
+/// Steps between two readings of the clock (issue #30: reading it on every step was
+/// 5 % of a 2R loop's time); a cancellation is read on every step.
+const CLOCK_EVERY: usize = 32;
+
 impl Budget<'_> {
-    fn out_of_time(&self) -> bool {
-        self.phase.as_ref().is_some_and(Phase::should_stop)
+    /// Whether the run must stop before its step number `count` (steps and rejected
+    /// ones so far): cancelled, or, every [`CLOCK_EVERY`] steps, past its deadline.
+    fn out_of_time(&self, count: usize) -> bool {
+        self.phase.as_ref().is_some_and(|p| {
+            if count.is_multiple_of(CLOCK_EVERY) {
+                p.should_stop()
+            } else {
+                p.is_cancelled()
+            }
+        })
     }
 }
 
@@ -174,7 +186,7 @@ where
     f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
-        if stats.steps >= budget.max_steps || budget.out_of_time() {
+        if stats.steps >= budget.max_steps || budget.out_of_time(stats.steps) {
             stats.stop = StopReason::Budget;
             break;
         }
@@ -313,7 +325,8 @@ where
     f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
-        if stats.steps + stats.rejected >= budget.max_steps || budget.out_of_time() {
+        let count = stats.steps + stats.rejected;
+        if count >= budget.max_steps || budget.out_of_time(count) {
             stats.stop = StopReason::Budget;
             break;
         }
