@@ -27,7 +27,7 @@
 //! panic or a hang.
 
 use std::borrow::Cow;
-use std::cell::OnceCell;
+use std::cell::{OnceCell, RefCell};
 
 use nalgebra::DVector;
 
@@ -303,6 +303,17 @@ pub struct Step<'a> {
     controller: &'a dyn LoopController,
     /// The step read every [`SCAN_SPACING`] (shared by the observers that scan it).
     scan: OnceCell<Vec<ScanPoint>>,
+    /// The points of earlier steps' scans, whose state vectors this one's reuses
+    /// (issue #30: no allocation per point once the run has its longest scan).
+    pool: &'a RefCell<Vec<ScanPoint>>,
+}
+
+impl Drop for Step<'_> {
+    fn drop(&mut self) {
+        if let Some(points) = self.scan.take() {
+            *self.pool.borrow_mut() = points;
+        }
+    }
 }
 
 /// One point of [`Step::scan`]: the interpolated state (a scan has about a thousand
@@ -345,21 +356,30 @@ impl Step<'_> {
             let parts = ((span / SCAN_SPACING) * (1.0 - 1e-9))
                 .ceil()
                 .clamp(1.0, 1e6) as usize;
-            (1..=parts)
-                .map(|k| {
-                    let theta = k as f64 / parts as f64;
-                    let x = if k == parts {
-                        self.end_state.clone()
-                    } else {
-                        self.interpolant.at(theta)
-                    };
-                    ScanPoint {
-                        t: self.t0 + theta * span,
-                        x,
-                        n: self.n,
-                    }
-                })
-                .collect()
+            let mut points = std::mem::take(&mut *self.pool.borrow_mut());
+            points.truncate(parts);
+            while points.len() < parts {
+                points.push(ScanPoint {
+                    t: 0.0,
+                    x: DVector::zeros(self.end_state.len()),
+                    n: self.n,
+                });
+            }
+            for (i, point) in points.iter_mut().enumerate() {
+                let k = i + 1;
+                let theta = k as f64 / parts as f64;
+                if point.x.len() != self.end_state.len() {
+                    point.x = DVector::zeros(self.end_state.len());
+                }
+                if k == parts {
+                    point.x.copy_from(self.end_state);
+                } else {
+                    self.interpolant.at_into(theta, &mut point.x);
+                }
+                point.t = self.t0 + theta * span;
+                point.n = self.n;
+            }
+            points
         })
     }
 
@@ -552,6 +572,7 @@ pub fn run(
     let mut scratch = vec![0.0; 2 * n];
     let mut end_state = DVector::zeros(width);
     let mut end = OwnedSample::default();
+    let scan_pool = RefCell::new(Vec::new());
     while t < settings.t_final && stop == StopReason::Finished {
         segment += 1;
         let t_next = segment_end(segment, period, settings.t_final);
@@ -605,6 +626,7 @@ pub fn run(
                 interpolant: p,
                 controller: ctrl,
                 scan: OnceCell::new(),
+                pool: &scan_pool,
             };
             for o in observers.iter_mut() {
                 o.step(&step);
