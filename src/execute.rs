@@ -308,8 +308,6 @@ impl Outcome {
 
 /// SHA-256 (hex) of the canonical form of a request of `kind` ([`Provenance`]).
 pub fn input_sha256(kind: Kind, request: &serde_json::Value) -> String {
-    use sha2::Digest;
-    use std::fmt::Write as _;
     // serde_json's Map is ordered by key (no `preserve_order`), so this is sorted;
     // `kind` is added in its place without copying the tree.
     let text = match request.as_object() {
@@ -325,9 +323,16 @@ pub fn input_sha256(kind: Kind, request: &serde_json::Value) -> String {
         None => serde_json::to_string(request),
     }
     .unwrap_or_default();
-    let digest = sha2::Sha256::digest(text.as_bytes());
+    sha256_hex(text.as_bytes())
+}
+
+/// SHA-256 of `bytes`, as 64 lowercase hex digits (`input_sha256`, and the service's
+/// key for a repeat of the same bytes).
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    use std::fmt::Write as _;
     let mut hex = String::with_capacity(64);
-    for b in digest {
+    for b in sha2::Sha256::digest(bytes) {
         let _ = write!(hex, "{b:02x}");
     }
     hex

@@ -713,7 +713,7 @@ async fn answer(state: AppState, JsonText(text): JsonText, kind: Kind) -> Respon
     // the blocking pool and back was most of a cached answer's time (issue #30:
     // /v1/tune at 0.39 of /healthz, 41 % of it the scheduler's switches).
     let repeat_key = (state.config.answer_cache_entries > 0 && text.len() <= REPEAT_KEY_MAX_BYTES)
-        .then(|| format!("{kind:?}:{}", hex(&digest(text.as_bytes()))));
+        .then(|| format!("{kind:?}:{}", execute::sha256_hex(text.as_bytes())));
     if let Some(body) = repeat_key
         .as_deref()
         .and_then(|k| state.repeats.get_if(k, |_| true))
@@ -1519,16 +1519,6 @@ fn cached_answer(body: Bytes, cache: &'static str) -> Response {
         body,
     )
         .into_response()
-}
-
-/// Lowercase hex of a digest.
-fn hex(bytes: &[u8]) -> String {
-    use std::fmt::Write as _;
-    let mut s = String::with_capacity(2 * bytes.len());
-    for b in bytes {
-        let _ = write!(s, "{b:02x}");
-    }
-    s
 }
 
 /// SHA-256 of a token.

@@ -368,9 +368,6 @@ impl Step<'_> {
             for (i, point) in points.iter_mut().enumerate() {
                 let k = i + 1;
                 let theta = k as f64 / parts as f64;
-                if point.x.len() != self.end_state.len() {
-                    point.x = DVector::zeros(self.end_state.len());
-                }
                 if k == parts {
                     point.x.copy_from(self.end_state);
                 } else {
@@ -434,17 +431,9 @@ fn sample(
     t: f64,
     x: &DVector<f64>,
 ) -> OwnedSample {
-    let s = x.as_slice();
-    let (q, qdot, nu) = (&s[..n], &s[n..2 * n], &s[2 * n..2 * n + k]);
-    let u = controller.torque(t, q, qdot, nu);
-    OwnedSample {
-        t,
-        q: q.to_vec(),
-        qdot: qdot.to_vec(),
-        nu: nu.to_vec(),
-        q_d: controller.target(t).into_owned(),
-        u,
-    }
+    let mut out = OwnedSample::default();
+    sample_into(controller, n, k, t, x, &mut out);
+    out
 }
 
 /// Gathers metrics from a run. The engine calls, in time order: `observe` at t = 0
@@ -597,8 +586,7 @@ pub fn run(
             let r = ctrl.target(t);
             let motor = &s[motor_at..costs];
             dx.fill(0.0);
-            let (_, rest) = dx.as_mut_slice().split_at_mut(n);
-            if !plant.acceleration_into(q, qdot, u, motor, tau, &mut rest[..n]) {
+            if !plant.acceleration_into(q, qdot, u, motor, tau, &mut dx.as_mut_slice()[n..2 * n]) {
                 dx.fill(f64::NAN);
                 return;
             }

@@ -322,6 +322,8 @@ where
         mut x1,
     ] = std::array::from_fn(|_| DVector::<f64>::zeros(n));
     let mut r: [DVector<f64>; 5] = std::array::from_fn(|_| DVector::zeros(n));
+    // The RMS of the scaled error divides by the state's length.
+    let scale = n.max(1) as f64;
     f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
@@ -362,7 +364,6 @@ where
         }
         f(t + h, &x1, &mut k7);
         stats.evaluations += 6;
-        let scale = x.len().max(1) as f64;
         let err = ((0..n)
             .map(|i| {
                 let e =
