@@ -1181,3 +1181,42 @@ pub fn simulate_within(
     );
     Ok(r)
 }
+
+// The certified laws' problems and the bounds problem, answered here
+// (`laws::answer::Solve`; `execute::run` calls nothing else).
+use crate::error::InvalidInput;
+use crate::laws::answer::{Answer, Solve};
+
+impl Solve for crate::problem::TuneRequest {
+    fn solve(&self, limit: &WorkLimit) -> Result<Box<dyn Answer>, InvalidInput> {
+        use crate::problem::TuneRequest;
+        Ok(match self {
+            TuneRequest::Kasac(p) => Box::new(tune_within(p, limit)),
+            TuneRequest::GravityCompensated(p) => Box::new(tune_gravity_within(p, limit)),
+        })
+    }
+}
+
+impl Solve for CheckProblem {
+    fn solve(&self, limit: &WorkLimit) -> Result<Box<dyn Answer>, InvalidInput> {
+        Ok(Box::new(check_response_within(self, limit)))
+    }
+}
+
+impl Solve for crate::problem::SimulateProblem {
+    fn solve(&self, limit: &WorkLimit) -> Result<Box<dyn Answer>, InvalidInput> {
+        match simulate_within(self, limit) {
+            Ok(report) => Ok(Box::new(report)),
+            Err(e) => Err(InvalidInput::field("/integrator/dt", e.to_string())),
+        }
+    }
+}
+
+impl Solve for crate::problem::BoundsProblem {
+    fn solve(&self, limit: &WorkLimit) -> Result<Box<dyn Answer>, InvalidInput> {
+        match bounds_within(&self.robot, limit) {
+            Ok(report) => Ok(Box::new(report)),
+            Err(e) => Err(InvalidInput::field("/robot", e)),
+        }
+    }
+}

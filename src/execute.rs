@@ -87,127 +87,61 @@ pub enum Body {
     Bounds(Box<contract::RawBoundsRequest>),
 }
 
-/// The answer to a valid request.
+/// The answer to a valid request, of any law and kind: read through
+/// [`Answer`] (its verdict, reasons, conditions, gains, JSON and text), so that no
+/// edge names an answer's type. A test that knows the type reads it with
+/// [`Outcome::downcast_ref`].
 #[derive(Debug, Clone)]
-pub enum Outcome {
-    Tune(contract::TuneOutcome),
-    Check(Box<contract::CheckResponse>),
-    Simulate(Box<crate::sim::SimulationReport>),
-    Bounds(Box<contract::BoundsReport>),
-    /// `tune`, `check` or `simulate` of Bestaoui's decentralised laws.
-    Decentralised(Box<crate::outcome::DecentralisedResponse>),
-    /// `tune`, `check` or `simulate` of the task-space PID.
-    TaskSpace(Box<crate::outcome::TaskSpaceResponse>),
+pub struct Outcome {
+    kind: Kind,
+    answer: std::sync::Arc<dyn Answer>,
 }
 
-/// What an answer means for an edge: the CLI's exit status 0 or 1, a batch job's
-/// status.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, utoipa::ToSchema)]
-#[serde(rename_all = "snake_case")]
-pub enum Verdict {
-    /// `tune`, `check`: certified.
-    Certified,
-    /// `tune`, `check`: valid, but not certified (or no certified gains exist).
-    NotCertified,
-    /// `simulate`: every joint settled.
-    Settled,
-    /// `simulate`: not settled, diverged or out of budget.
-    NotSettled,
-    /// `bounds`: computed.
-    Computed,
-}
-
-impl Verdict {
-    /// Whether an edge counts it as a success (CLI exit 0, a passing batch job).
-    pub fn ok(self) -> bool {
-        matches!(
-            self,
-            Verdict::Certified | Verdict::Settled | Verdict::Computed
-        )
-    }
-}
+pub use crate::laws::answer::{Answer, Verdict};
 
 impl Outcome {
-    pub fn kind(&self) -> Kind {
-        match self {
-            Outcome::Tune(_) => Kind::Tune,
-            Outcome::Check(_) => Kind::Check,
-            Outcome::Simulate(_) => Kind::Simulate,
-            Outcome::Bounds(_) => Kind::Bounds,
-            Outcome::Decentralised(d) => d.mode.kind(),
-            Outcome::TaskSpace(d) => d.mode.kind(),
+    /// The answer to a request of `kind`.
+    pub fn new(kind: Kind, answer: Box<dyn Answer>) -> Self {
+        Self {
+            kind,
+            answer: answer.into(),
         }
+    }
+
+    pub fn kind(&self) -> Kind {
+        self.kind
+    }
+
+    /// The answer, as every edge reads it.
+    pub fn answer(&self) -> &dyn Answer {
+        &*self.answer
+    }
+
+    /// The answer as its type, when it is a `T` (tests; no edge reads an answer by
+    /// its type).
+    pub fn downcast_ref<T: 'static>(&self) -> Option<&T> {
+        self.answer.as_any().downcast_ref()
     }
 
     pub fn verdict(&self) -> Verdict {
-        let certified = |c: bool| {
-            if c {
-                Verdict::Certified
-            } else {
-                Verdict::NotCertified
-            }
-        };
-        match self {
-            Outcome::Tune(t) => certified(t.certified()),
-            Outcome::Check(c) => certified(c.certified),
-            Outcome::Simulate(s) if s.status == crate::sim::Status::Settled => Verdict::Settled,
-            Outcome::Simulate(_) => Verdict::NotSettled,
-            Outcome::Bounds(_) => Verdict::Computed,
-            Outcome::Decentralised(d) => match (d.mode, &d.verification) {
-                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => Verdict::Settled,
-                (crate::problem::CommandKind::Simulate, _) => Verdict::NotSettled,
-                _ => certified(d.certified),
-            },
-            Outcome::TaskSpace(d) => match (d.mode, &d.verification) {
-                (crate::problem::CommandKind::Simulate, Some(v)) if v.passed => Verdict::Settled,
-                (crate::problem::CommandKind::Simulate, _) => Verdict::NotSettled,
-                _ => certified(d.certified),
-            },
-        }
+        self.answer.verdict()
     }
 
-    /// The reasons of a `tune` or `check` verdict (empty for the others).
+    /// The reasons of a `tune` or `check` verdict, or of a simulation that did not
+    /// settle (empty for the others).
     pub fn reasons(&self) -> Vec<String> {
-        match self {
-            Outcome::Tune(contract::TuneOutcome::Kasac(r)) => r.reasons.clone(),
-            Outcome::Tune(contract::TuneOutcome::GravityCompensated(r)) => r.reasons.clone(),
-            Outcome::Check(c) => c.reasons.clone(),
-            Outcome::Decentralised(d) => d.reasons.clone(),
-            Outcome::TaskSpace(d) => d.reasons.clone(),
-            Outcome::Simulate(s) if s.status != crate::sim::Status::Settled => {
-                vec![format!("simulation.{}", s.status.name())]
-            }
-            _ => Vec::new(),
-        }
+        self.answer.reasons()
     }
 
     /// The certificate's conditions of a `tune` or `check` answer (none for the
     /// others, or for a gravity tune with no gains).
     pub fn conditions(&self) -> &[crate::laws::report::Condition] {
-        use crate::outcome::TuneOutcome;
-        match self {
-            Outcome::Tune(TuneOutcome::Kasac(r)) => &r.stability.conditions,
-            Outcome::Tune(TuneOutcome::GravityCompensated(r)) => {
-                r.stability.as_ref().map_or(&[], |s| &s.conditions)
-            }
-            Outcome::Check(c) => &c.stability.conditions,
-            Outcome::TaskSpace(d) => &d.conditions,
-            _ => &[],
-        }
+        self.answer.conditions()
     }
 
     /// The gains a `tune` returns, as the response writes them (null: none).
     pub fn gains_json(&self) -> Option<serde_json::Value> {
-        use crate::outcome::TuneOutcome;
-        match self {
-            Outcome::Tune(TuneOutcome::Kasac(r)) => serde_json::to_value(&r.gains).ok(),
-            Outcome::Tune(TuneOutcome::GravityCompensated(r)) => {
-                r.gains.as_ref().and_then(|g| serde_json::to_value(g).ok())
-            }
-            Outcome::Decentralised(d) => serde_json::to_value(&d.gains).ok(),
-            Outcome::TaskSpace(d) => d.gains.as_ref().and_then(|g| serde_json::to_value(g).ok()),
-            _ => None,
-        }
+        self.answer.gains_json()
     }
 
     /// Null when nothing in the answer depended on a wall clock; otherwise the
@@ -215,29 +149,15 @@ impl Outcome {
     /// `clock_cut`): the answer's top-level `clock_cut` (issue #28: the same request
     /// gives the same answer on every machine, or says why not).
     pub fn clock_cut(&self) -> Option<String> {
-        let detail = match self {
-            Outcome::Tune(contract::TuneOutcome::Kasac(t)) => t.bounds.detail.as_ref(),
-            Outcome::Tune(contract::TuneOutcome::GravityCompensated(t)) => t.bounds.detail.as_ref(),
-            Outcome::Check(c) => c.bounds.detail.as_ref(),
-            Outcome::Bounds(b) => b.detail.as_ref(),
-            Outcome::TaskSpace(t) => t.bounds.detail.as_ref(),
-            Outcome::Simulate(_) | Outcome::Decentralised(_) => None,
-        };
-        detail.and_then(|d| d.clock_cut.clone())
+        self.answer
+            .bounds_detail()
+            .and_then(|d| d.clock_cut.clone())
     }
 
     /// The response document: the command's response with the provenance's keys
     /// (`input_sha256`, `gaintune_version`) and `clock_cut` added at its top level.
     pub fn to_json(&self, provenance: &Provenance) -> serde_json::Value {
-        let mut value = match self {
-            Outcome::Tune(t) => serde_json::to_value(t),
-            Outcome::Check(c) => serde_json::to_value(c),
-            Outcome::Simulate(s) => serde_json::to_value(s),
-            Outcome::Bounds(b) => serde_json::to_value(b),
-            Outcome::Decentralised(d) => serde_json::to_value(d),
-            Outcome::TaskSpace(d) => serde_json::to_value(d),
-        }
-        .unwrap_or(serde_json::Value::Null);
+        let mut value = self.answer.to_value().unwrap_or(serde_json::Value::Null);
         if let Some(o) = value.as_object_mut() {
             o.insert(
                 "input_sha256".into(),
@@ -260,15 +180,7 @@ impl Outcome {
     /// response serialised, then the provenance's keys spliced in before its closing
     /// brace (every response is a JSON object). What the service sends.
     pub fn to_json_bytes(&self, provenance: &Provenance) -> Vec<u8> {
-        let body = match self {
-            Outcome::Tune(t) => serde_json::to_vec(t),
-            Outcome::Check(c) => serde_json::to_vec(c),
-            Outcome::Simulate(s) => serde_json::to_vec(s),
-            Outcome::Bounds(b) => serde_json::to_vec(b),
-            Outcome::Decentralised(d) => serde_json::to_vec(d),
-            Outcome::TaskSpace(d) => serde_json::to_vec(d),
-        };
-        match body {
+        match self.answer.to_vec() {
             Ok(mut bytes) if bytes.last() == Some(&b'}') => {
                 bytes.pop();
                 let keys = serde_json::json!({
@@ -289,14 +201,7 @@ impl Outcome {
 
     /// The `--format text` rendering.
     pub fn text(&self) -> String {
-        let body = match self {
-            Outcome::Tune(t) => crate::text::tune_outcome(t),
-            Outcome::Check(c) => crate::text::check(c),
-            Outcome::Simulate(s) => crate::text::simulation(s),
-            Outcome::Bounds(b) => crate::text::bounds(b),
-            Outcome::Decentralised(d) => crate::text::decentralised(d),
-            Outcome::TaskSpace(d) => crate::text::task_space(d),
-        };
+        let body = self.answer.text();
         // After the verdict's line, so that it is read with the verdict.
         match (self.clock_cut(), body.split_once('\n')) {
             (Some(c), Some((first, rest))) => format!("{first}\n{c}\n{rest}"),
@@ -362,8 +267,6 @@ pub fn parse_value(kind: Kind, value: &serde_json::Value) -> Result<Parsed, Inva
     })
 }
 
-use crate::contract::RawRequest;
-use crate::laws::Route;
 use crate::problem::CommandKind;
 
 impl CommandKind {
@@ -375,85 +278,26 @@ impl CommandKind {
             _ => Self::Simulate,
         }
     }
-
-    /// The request kind of this command.
-    fn kind(self) -> Kind {
-        match self {
-            Self::Tune => Kind::Tune,
-            Self::Check => Kind::Check,
-            Self::Simulate => Kind::Simulate,
-        }
-    }
 }
 
-/// Validates and runs a parsed request within `limit`. Invalid fields are an
-/// `Err`; "not certified", "not settled" are outcomes.
+/// Validates and runs a parsed request within `limit`: the contract's validator
+/// (chosen by the request's law, [`contract::problem`]) into a problem, then the
+/// problem's [`Solve`](crate::laws::answer::Solve). Invalid fields are an `Err`;
+/// "not certified", "not settled" are outcomes.
 pub fn run(parsed: &Parsed, limit: &WorkLimit) -> Result<Outcome, InvalidInput> {
-    use crate::commands;
-    match (&parsed.body, parsed.kind) {
-        (Body::Bounds(raw), _) => {
-            let robot = contract::bounds_request_from_raw(raw)?;
-            commands::bounds_within(&robot, limit)
-                .map(|b| Outcome::Bounds(Box::new(b)))
-                .map_err(|e| InvalidInput::field("/robot", e))
+    let problem = match (&parsed.body, parsed.kind) {
+        (Body::Bounds(raw), _) => contract::bounds_problem(raw)?,
+        (Body::Request(_), Kind::Bounds) => {
+            return Err(InvalidInput::field(
+                "",
+                "a bounds request is read as {\"robot\": ..}",
+            ));
         }
-        (Body::Request(_), Kind::Bounds) => Err(InvalidInput::field(
-            "",
-            "a bounds request is read as {\"robot\": ..}",
-        )),
-        (Body::Request(raw), kind) => match contract::route_of(raw) {
-            Route::Decentralised(_) => {
-                let problem = contract::decentralised_problem(raw, CommandKind::of(kind))?;
-                Ok(Outcome::Decentralised(Box::new(
-                    crate::laws::bestaoui::answer::answer(&problem, limit),
-                )))
-            }
-            Route::TaskSpace => {
-                let problem = contract::task_space_problem(raw, CommandKind::of(kind), limit)?;
-                Ok(Outcome::TaskSpace(Box::new(
-                    crate::laws::task_space::answer::answer(&problem, limit),
-                )))
-            }
-            Route::Certified(_) => run_certified(raw, kind, limit),
-        },
-    }
-}
-
-/// A request of a certified law ([`Route::Certified`]): the contract's `tune`,
-/// `check` or `simulate` validator, then `commands`.
-fn run_certified(raw: &RawRequest, kind: Kind, limit: &WorkLimit) -> Result<Outcome, InvalidInput> {
-    use crate::commands;
-    match kind {
-        Kind::Tune => {
-            let problem = contract::tune_request_within(raw, limit)?;
-            Ok(Outcome::Tune(commands::tune_request_within(
-                &problem, limit,
-            )))
-        }
-        Kind::Check => {
-            // A check that simulates the torque along the motion (u_max on a model)
-            // leaves part of the request's time to that run.
-            let share = if raw.u_max.is_some() {
-                contract::BOUNDS_SHARE_BEFORE_SIMULATION
-            } else {
-                1.0
-            };
-            let problem = contract::check_problem_within(raw, limit, share)?;
-            Ok(Outcome::Check(Box::new(commands::check_response_within(
-                &problem, limit,
-            ))))
-        }
-        Kind::Simulate => {
-            let problem = contract::simulate_problem_within(raw, limit)?;
-            commands::simulate_within(&problem, limit)
-                .map(|r| Outcome::Simulate(Box::new(r)))
-                .map_err(|e| InvalidInput::field("/integrator/dt", e.to_string()))
-        }
-        Kind::Bounds => Err(InvalidInput::field(
-            "",
-            "a bounds request is read as {\"robot\": ..}",
-        )),
-    }
+        (Body::Request(raw), kind) => contract::problem(raw, CommandKind::of(kind), limit)?,
+    };
+    problem
+        .solve(limit)
+        .map(|answer| Outcome::new(parsed.kind, answer))
 }
 
 /// [`parse`] then [`run`]: the answer to a request of `kind`, with its provenance.

@@ -60,6 +60,12 @@ pub enum TuneRequest {
     GravityCompensated(GravityTuneProblem),
 }
 
+/// A validated `bounds` request: the model robot whose bounds are searched.
+#[derive(Debug, Clone)]
+pub struct BoundsProblem {
+    pub robot: crate::robot::ModelRobot,
+}
+
 /// A validated `tune` request for `pd_gravity_compensation` or
 /// `pid_gravity_compensation`: always on a model.
 #[derive(Debug, Clone)]

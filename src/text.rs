@@ -193,14 +193,6 @@ pub fn tune(response: &TuneResponse) -> String {
     out
 }
 
-/// Either `tune` response.
-pub fn tune_outcome(outcome: &crate::outcome::TuneOutcome) -> String {
-    match outcome {
-        crate::outcome::TuneOutcome::Kasac(r) => tune(r),
-        crate::outcome::TuneOutcome::GravityCompensated(r) => gravity_tune(r),
-    }
-}
-
 /// The gravity-compensated tune response: gains, the search's candidates (the
 /// Pareto front starred, the chosen one marked), then certificate and verification.
 pub fn gravity_tune(response: &crate::outcome::GravityTuneResponse) -> String {
@@ -442,157 +434,99 @@ pub fn simulation(r: &crate::sim::SimulationReport) -> String {
     out
 }
 
-/// The `--format text` rendering of a decentralised law's answer.
-pub fn decentralised(d: &crate::outcome::DecentralisedResponse) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::new();
-    let _ = writeln!(
-        out,
-        "{} ({:?}): not certified (no certificate for this law: see notes)",
-        d.law.name(),
-        d.mode
-    );
-    let _ = writeln!(
-        out,
-        "robot: {}; motion t_f = {:.4} s",
-        d.source, d.motion.arrival
-    );
-    let g = &d.gains;
-    let _ = writeln!(out, "pole p = {:.4} 1/s, delta = {} s", g.pole, g.delta);
-    let _ = writeln!(
-        out,
-        "{:<20} {:>12} {:>12} {:>12}",
-        "joint", "K_p(0)", "K_v(0)", "K_I(0)"
-    );
-    for (i, name) in d.joints.iter().enumerate() {
-        let v = |x: &[Vec<f64>; 3]| x[0].get(i).copied().unwrap_or(f64::NAN);
-        let _ = writeln!(
-            out,
-            "{:<20} {:>12.4} {:>12.4} {:>12.4}",
-            name,
-            v(&g.kp),
-            v(&g.kv),
-            v(&g.ki)
-        );
+// The answers this module renders: the certified laws' `tune` and `check`, a
+// simulation, a bounds search (`laws::answer::Answer`).
+use crate::laws::answer::{Answer, Verdict};
+
+impl Answer for TuneResponse {
+    fn verdict(&self) -> Verdict {
+        Verdict::of_certificate(self.certified)
     }
-    let s = &d.stability;
-    let _ = writeln!(
-        out,
-        "schedule positive: {}; sigma_m {:.4e}, sigma_M {:.4e}; k (sampled) {:.4e}, k*delta {:.4e}",
-        s.schedule_positive, s.sigma_min, s.sigma_max, s.inertia_rate, s.hold_bound
-    );
-    if let Some(v) = &d.verification {
-        let _ = writeln!(
-            out,
-            "verification: {:?}, passed {}; max |e| {:.4e}, final |e| {:.4e}, max tip error {:.4e} m",
-            v.status, v.passed, v.max_joint_error, v.final_joint_error, v.max_cartesian_error
-        );
+    fn reasons(&self) -> Vec<String> {
+        self.reasons.clone()
     }
-    if let Some(t) = &d.pole_tuning {
-        let _ = writeln!(
-            out,
-            "pole search: best {:.4} (cost {:.4e})",
-            t.best.pole, t.best.cost
-        );
+    fn conditions(&self) -> &[crate::laws::report::Condition] {
+        &self.stability.conditions
     }
-    for r in &d.reasons {
-        let _ = writeln!(out, "reason: {r}");
+    fn gains_json(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(&self.gains).ok()
     }
-    for n in &d.notes {
-        let _ = writeln!(out, "note: {n}");
+    fn bounds_detail(&self) -> Option<&crate::robot::BoundsDetail> {
+        self.bounds.detail.as_ref()
     }
-    out
+    fn text(&self) -> String {
+        tune(self)
+    }
 }
 
-/// The `--format text` rendering of the task-space PID's answer.
-pub fn task_space(d: &crate::outcome::TaskSpaceResponse) -> String {
-    use std::fmt::Write as _;
-    let mut out = String::new();
-    let axes: Vec<&str> = d.axes.iter().map(|a| a.name()).collect();
-    let _ = writeln!(
-        out,
-        "{} ({}): not certified (no certificate for this law: see notes)",
-        d.law.name(),
-        d.mode.name()
-    );
-    let _ = writeln!(
-        out,
-        "robot: {}; task axes [{}], y_d = {:?} m, tip at q0 {:?} m",
-        d.source,
-        axes.join(", "),
-        d.y_d,
-        d.y0.iter().map(|v| round4(*v)).collect::<Vec<_>>()
-    );
-    if let Some(g) = &d.gains {
-        let _ = writeln!(out, "{:<20} {:>12}", "joint", "A (kd)");
-        for (name, a) in d.joints.iter().zip(&g.kd) {
-            let _ = writeln!(out, "{name:<20} {a:>12.4}");
-        }
-        let _ = writeln!(out, "{:<20} {:>12} {:>12}", "axis", "B (kp)", "C (ki)");
-        for (i, axis) in axes.iter().enumerate() {
-            let _ = writeln!(out, "{axis:<20} {:>12.4} {:>12.4}", g.kp[i], g.ki[i]);
-        }
+impl Answer for crate::outcome::GravityTuneResponse {
+    fn verdict(&self) -> Verdict {
+        Verdict::of_certificate(self.certified)
     }
-    for c in &d.conditions {
-        let _ = writeln!(
-            out,
-            "{} {:<40} {:>12.4e} > {:>12.4e}",
-            if c.holds { "ok  " } else { "FAIL" },
-            c.id,
-            c.lhs,
-            c.rhs
-        );
+    fn reasons(&self) -> Vec<String> {
+        self.reasons.clone()
     }
-    if let Some([lo, hi]) = d.alpha_interval {
-        let _ = writeln!(out, "alpha interval ({lo:.4e}, {hi:.4e})");
+    fn conditions(&self) -> &[crate::laws::report::Condition] {
+        self.stability.as_ref().map_or(&[], |s| &s.conditions)
     }
-    if let Some(t) = &d.tuning {
-        let _ = writeln!(
-            out,
-            "tuning: {} bandwidths tried, omega = {}, admissible {}",
-            t.candidates.len(),
-            t.omega.map_or("none".into(), |w| format!("{w:.4} rad/s")),
-            t.admissible
-        );
+    fn gains_json(&self) -> Option<serde_json::Value> {
+        self.gains
+            .as_ref()
+            .and_then(|g| serde_json::to_value(g).ok())
     }
-    if let Some(v) = &d.verification {
-        let _ = writeln!(
-            out,
-            "verification: {}, passed {}; |e| {:.4e} -> {:.4e} m (max {:.4e}), settled at {}",
-            v.status.name(),
-            v.passed,
-            v.initial_error,
-            v.final_error,
-            v.max_error,
-            v.settling_time.map_or("-".into(), |t| format!("{t:.3} s"))
-        );
-        let s = &v.singularity;
-        let _ = writeln!(
-            out,
-            "sigma_min(J): start {:.4e}, least {:.4e} at t = {:.3} s, end {:.4e} m",
-            s.at_start, s.least, s.least_at, s.at_end
-        );
-        if let Some(l) = &v.lyapunov {
-            let _ = writeln!(
-                out,
-                "W (56) at alpha = {:.4e}: nonincreasing {}, largest rise {:.3e}",
-                l.alpha, l.nonincreasing, l.largest_increase
-            );
-        }
+    fn bounds_detail(&self) -> Option<&crate::robot::BoundsDetail> {
+        self.bounds.detail.as_ref()
     }
-    for n in d.verification.iter().flat_map(|v| &v.notes) {
-        let _ = writeln!(out, "verification note: {n}");
+    fn text(&self) -> String {
+        gravity_tune(self)
     }
-    for r in &d.reasons {
-        let _ = writeln!(out, "reason: {r}");
-    }
-    for n in &d.notes {
-        let _ = writeln!(out, "note: {n}");
-    }
-    out
 }
 
-/// `v` rounded to 4 decimals (for a compact vector in a line of text).
-fn round4(v: f64) -> f64 {
-    (v * 1e4).round() / 1e4
+impl Answer for crate::outcome::CheckResponse {
+    fn verdict(&self) -> Verdict {
+        Verdict::of_certificate(self.certified)
+    }
+    fn reasons(&self) -> Vec<String> {
+        self.reasons.clone()
+    }
+    fn conditions(&self) -> &[crate::laws::report::Condition] {
+        &self.stability.conditions
+    }
+    fn bounds_detail(&self) -> Option<&crate::robot::BoundsDetail> {
+        self.bounds.detail.as_ref()
+    }
+    fn text(&self) -> String {
+        check(self)
+    }
+}
+
+impl Answer for crate::sim::SimulationReport {
+    fn verdict(&self) -> Verdict {
+        Verdict::of_run(self.status == crate::sim::Status::Settled)
+    }
+    fn reasons(&self) -> Vec<String> {
+        if self.status == crate::sim::Status::Settled {
+            Vec::new()
+        } else {
+            vec![format!("simulation.{}", self.status.name())]
+        }
+    }
+    fn text(&self) -> String {
+        simulation(self)
+    }
+}
+
+impl Answer for crate::outcome::BoundsReport {
+    fn verdict(&self) -> Verdict {
+        Verdict::Computed
+    }
+    fn reasons(&self) -> Vec<String> {
+        Vec::new()
+    }
+    fn bounds_detail(&self) -> Option<&crate::robot::BoundsDetail> {
+        self.detail.as_ref()
+    }
+    fn text(&self) -> String {
+        bounds(self)
+    }
 }

@@ -126,3 +126,108 @@ fn every_example_gets_the_committed_answer() {
         differ.join(", ")
     );
 }
+
+/// What an edge reads of an answer through `laws::answer::Answer` (batch's verdict,
+/// reasons, gains and margins; the top-level `clock_cut`) says what the answer's
+/// document says, for every example of every law and kind (issue #29: the answers
+/// went behind one trait; a law whose `Answer` forgot its conditions or read the
+/// wrong gains would pass the document's comparison above and fail here).
+#[test]
+fn what_an_edge_reads_of_an_answer_agrees_with_its_document() {
+    use gaintune::execute::{self, Kind, Verdict};
+    let mut examples: Vec<PathBuf> = std::fs::read_dir(root().join("examples"))
+        .expect("examples/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    examples.sort();
+    let mut laws = std::collections::BTreeSet::new();
+    let mut checked = 0;
+    for file in &examples {
+        let name = file.file_stem().and_then(|s| s.to_str()).expect("name");
+        // The UR5's examples name their URDF on the command line (`--urdf`).
+        let Some(kind) = command_of(name).and_then(Kind::from_name) else {
+            continue;
+        };
+        if name.contains("ur5") {
+            continue;
+        }
+        let text = std::fs::read_to_string(file).expect("example");
+        let (outcome, provenance) =
+            execute::execute(kind, &text, &gaintune::work::WorkLimit::none())
+                .unwrap_or_else(|e| panic!("{name}: {e}"));
+        let doc = outcome.to_json(&provenance);
+        assert_eq!(outcome.kind(), kind, "{name}");
+        let law = doc["law"].as_str().unwrap_or("(none)").to_string();
+        laws.insert(law.clone());
+        // The verdict.
+        let settled = doc["status"] == "settled" || doc["verification"]["passed"] == true;
+        let want = match (kind, doc["mode"].as_str()) {
+            (Kind::Bounds, _) => Verdict::Computed,
+            (Kind::Simulate, _) | (_, Some("simulate")) => {
+                if settled {
+                    Verdict::Settled
+                } else {
+                    Verdict::NotSettled
+                }
+            }
+            _ if doc["certified"] == true => Verdict::Certified,
+            _ => Verdict::NotCertified,
+        };
+        assert_eq!(outcome.verdict(), want, "{name} ({law})");
+        // The reasons, as the document lists them (a simulation report: its status).
+        let reasons: Vec<String> = match doc.get("reasons") {
+            Some(r) => serde_json::from_value(r.clone()).expect("reasons are strings"),
+            None if kind == Kind::Simulate && !settled => {
+                vec![format!(
+                    "simulation.{}",
+                    doc["status"].as_str().expect("status")
+                )]
+            }
+            None => Vec::new(),
+        };
+        assert_eq!(outcome.reasons(), reasons, "{name} ({law})");
+        // The gains.
+        let gains = doc.get("gains").filter(|g| !g.is_null()).cloned();
+        // A simulation report of a certified law lists no gains of its own.
+        let report = kind == Kind::Simulate && doc.get("mode").is_none();
+        let gains = if report { None } else { gains };
+        assert_eq!(outcome.gains_json(), gains, "{name} ({law})");
+        // The certificate's conditions, where the document has them.
+        let listed = [&doc["conditions"], &doc["stability"]["conditions"]]
+            .into_iter()
+            .find_map(|c| c.as_array().cloned())
+            .unwrap_or_default();
+        let ids: Vec<&str> = listed.iter().filter_map(|c| c["id"].as_str()).collect();
+        let read: Vec<&str> = outcome.conditions().iter().map(|c| c.id).collect();
+        if report {
+            // A simulation report carries its gains' certificate for the run's
+            // Lyapunov check, but it is no answer with a certificate.
+            assert!(read.is_empty(), "{name}");
+        } else {
+            assert_eq!(read, ids, "{name} ({law})");
+        }
+        assert_eq!(
+            outcome
+                .clock_cut()
+                .map(Value::String)
+                .unwrap_or(Value::Null),
+            doc["clock_cut"],
+            "{name}"
+        );
+        // The text's first line is the verdict's.
+        assert!(!outcome.text().trim().is_empty(), "{name}");
+        checked += 1;
+    }
+    assert!(checked >= 12, "only {checked} examples");
+    // Every law with an example (and the bounds report, which has no law).
+    for law in [
+        "saturated_pid",
+        "pid_gravity_compensation",
+        "decentralised_pid",
+        "task_space_pid",
+        "(none)",
+    ] {
+        assert!(laws.contains(law), "no example of {law}: {laws:?}");
+    }
+}

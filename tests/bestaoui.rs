@@ -163,6 +163,11 @@ fn answer(kind: Kind, body: &str) -> Result<Outcome, gaintune::InvalidInput> {
 const STANFORD: &str =
     r#""robot": {"preset": "stanford_arm_3"}, "q0": [0, 0, 0.5], "q_d": [1, 1, 1.0]"#;
 
+/// The decentralised answer of an outcome (a test reads an answer by its type).
+fn decentralised(o: &Outcome) -> &gaintune::outcome::DecentralisedResponse {
+    o.downcast_ref().expect("a decentralised answer")
+}
+
 #[test]
 fn tune_searches_the_pole_and_is_never_certified() {
     let body = format!(
@@ -170,9 +175,7 @@ fn tune_searches_the_pole_and_is_never_certified() {
     );
     let o = answer(Kind::Tune, &body).expect("valid");
     assert_eq!(o.verdict(), Verdict::NotCertified);
-    let Outcome::Decentralised(d) = &o else {
-        panic!("a decentralised answer")
-    };
+    let d = decentralised(&o);
     assert!(d.reasons.contains(&"bestaoui.no_certificate".to_string()));
     let t = d.pole_tuning.as_ref().expect("a search");
     assert_eq!(t.curve.len(), 6);
@@ -205,9 +208,10 @@ fn a_torque_limit_slows_the_chosen_pole() {
     let limited = format!(
         r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd"}}, "pole_search": {{"range": [-80, -10], "grid": 8}}, "u_max": [30, 38, 60]}}"#
     );
-    let pole = |body: &str| match answer(Kind::Tune, body).expect("valid") {
-        Outcome::Decentralised(d) => (d.gains.pole, d.verification.clone().expect("run")),
-        _ => panic!("decentralised"),
+    let pole = |body: &str| {
+        let o = answer(Kind::Tune, body).expect("valid");
+        let d = decentralised(&o);
+        (d.gains.pole, d.verification.clone().expect("run"))
     };
     let (p_free, _) = pole(&free);
     let (p_lim, run) = pole(&limited);
@@ -225,9 +229,8 @@ fn a_torque_limit_slows_the_chosen_pole() {
 fn check_reports_the_computable_quantities_and_simulate_tracks() {
     let body =
         format!(r#"{{{STANFORD}, "controller": {{"law": "decentralised_pd", "pole": -30}}}}"#);
-    let Outcome::Decentralised(d) = answer(Kind::Check, &body).expect("valid") else {
-        panic!("decentralised")
-    };
+    let o = answer(Kind::Check, &body).expect("valid");
+    let d = decentralised(&o);
     assert!(d.verification.is_none());
     assert!(d.stability.schedule_positive && d.stability.sigma_min > 0.0);
     assert_eq!(d.stability.mu, 60.0);
@@ -237,10 +240,7 @@ fn check_reports_the_computable_quantities_and_simulate_tracks() {
     );
     let o = answer(Kind::Simulate, &body).expect("valid");
     assert_eq!(o.verdict(), Verdict::Settled);
-    let Outcome::Decentralised(d) = o else {
-        panic!()
-    };
-    let v = d.verification.expect("run");
+    let v = decentralised(&o).verification.clone().expect("run");
     assert_eq!(v.plant_payload, 1.5);
     assert!(v.final_joint_error < 1e-4, "{v:?}");
     assert_eq!(v.updates as f64, ((d.motion.arrival + 1.0) / 0.025).ceil());
@@ -370,9 +370,8 @@ fn tune_can_pick_the_largest_hold_that_keeps_the_cost() {
         let body = format!(
             r#"{{{STANFORD}, "controller": {{"law": "decentralised_pid", "pole": -30}}, "plant": {{"payload_mass": 2}}, "pole_search": {{"delta_tolerance": 0.1, "oscillation_weight": {w}}}}}"#
         );
-        let Outcome::Decentralised(d) = answer(Kind::Tune, &body).expect("valid") else {
-            panic!("decentralised")
-        };
+        let o = answer(Kind::Tune, &body).expect("valid");
+        let d = decentralised(&o);
         let s = d.delta_search.clone().expect("a Δ search");
         assert_eq!(d.gains.delta, s.chosen);
         assert_eq!(d.verification.as_ref().map(|v| v.plant_payload), Some(2.0));

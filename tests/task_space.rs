@@ -2,7 +2,7 @@
 //! dispatcher as every edge reaches it. Never certified (the paper's domain is not
 //! sized): each test holds a claim of `laws::task_space`'s module doc to a run.
 
-use gaintune::execute::{self, Kind, Outcome};
+use gaintune::execute::{self, Kind};
 use gaintune::laws::task_space::answer::TaskSpaceRun;
 use gaintune::outcome::TaskSpaceResponse;
 use gaintune::sim::Status;
@@ -10,8 +10,10 @@ use gaintune::work::WorkLimit;
 
 fn answer(kind: Kind, json: &str) -> TaskSpaceResponse {
     match execute::execute(kind, json, &WorkLimit::none()) {
-        Ok((Outcome::TaskSpace(r), _)) => *r,
-        Ok((other, _)) => panic!("not a task-space answer: {other:?}"),
+        Ok((o, _)) => match o.downcast_ref::<TaskSpaceResponse>() {
+            Some(r) => r.clone(),
+            None => panic!("not a task-space answer: {o:?}"),
+        },
         Err(e) => panic!("invalid: {e}"),
     }
 }

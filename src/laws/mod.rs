@@ -31,6 +31,7 @@
 //! torque is delivered) are added by `commands`, never by a law, so that no law can
 //! forget them.
 
+pub mod answer;
 pub mod arimoto;
 pub mod bestaoui;
 pub mod kasac;

@@ -1279,15 +1279,16 @@ pub fn result(
     rule_tip: Option<&str>,
 ) -> ResultView {
     let doc = computed.doc();
-    let mut view = if doc["law"]
-        .as_str()
-        .is_some_and(|l| l.starts_with("decentralised_"))
-    {
-        decentralised(doc, request, check)
-    } else if doc["law"].as_str() == Some("task_space_pid") {
-        task_space(doc, request, check)
-    } else {
-        regulation(computed, request, check)
+    // The page by the answer's law's route (`laws::LawName::route`), as the form's
+    // fields and `execute::run` read it; a document without a law (a simulation
+    // report) is a regulation law's.
+    let route = serde_json::from_value::<crate::laws::LawName>(doc["law"].clone())
+        .ok()
+        .map(crate::laws::LawName::route);
+    let mut view = match route {
+        Some(crate::laws::Route::Decentralised(_)) => decentralised(doc, request, check),
+        Some(crate::laws::Route::TaskSpace) => task_space(doc, request, check),
+        Some(crate::laws::Route::Certified(_)) | None => regulation(computed, request, check),
     };
     view.chain = chain_of(&doc["bounds"]["detail"], rule_tip);
     view

@@ -52,3 +52,11 @@ pub fn bounds_request_from_raw(
     }
     Ok(model)
 }
+
+/// [`bounds_request_from_raw`] as the problem that answers it.
+pub fn bounds_problem(
+    raw: &RawBoundsRequest,
+) -> Result<Box<dyn crate::laws::answer::Solve>, InvalidInput> {
+    let robot = bounds_request_from_raw(raw)?;
+    Ok(Box::new(crate::problem::BoundsProblem { robot }))
+}

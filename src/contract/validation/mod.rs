@@ -50,6 +50,34 @@ pub fn route_of(raw: &RawRequest) -> Route {
         .route()
 }
 
+/// Validates a `tune`, `check` or `simulate` request into the problem that answers
+/// it, by its law's route ([`route_of`]): the one place where a request's law picks
+/// its validator. A `check` that simulates the torque along the motion (u_max on a
+/// model) leaves part of the request's time to that run
+/// ([`BOUNDS_SHARE_BEFORE_SIMULATION`]).
+pub fn problem(
+    raw: &RawRequest,
+    kind: CommandKind,
+    limit: &crate::work::WorkLimit,
+) -> Result<Box<dyn crate::laws::answer::Solve>, InvalidInput> {
+    Ok(match (route_of(raw), kind) {
+        (Route::Decentralised(_), _) => Box::new(decentralised_problem(raw, kind)?),
+        (Route::TaskSpace, _) => Box::new(task_space_problem(raw, kind, limit)?),
+        (Route::Certified(_), CommandKind::Tune) => Box::new(tune_request_within(raw, limit)?),
+        (Route::Certified(_), CommandKind::Check) => {
+            let share = if raw.u_max.is_some() {
+                BOUNDS_SHARE_BEFORE_SIMULATION
+            } else {
+                1.0
+            };
+            Box::new(check_problem_within(raw, limit, share)?)
+        }
+        (Route::Certified(_), CommandKind::Simulate) => {
+            Box::new(simulate_problem_within(raw, limit)?)
+        }
+    })
+}
+
 /// A validated robot: given bounds, or a model whose bounds are still to compute.
 #[derive(Debug, Clone, PartialEq)]
 pub enum RobotSource {

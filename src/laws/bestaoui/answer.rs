@@ -322,3 +322,93 @@ pub struct TrackingReport {
     /// Every 10 ms: t, q, q_d, u.
     pub trajectory: crate::sim::observers::Recording,
 }
+
+/// The `--format text` rendering of a decentralised law's answer.
+fn text(d: &DecentralisedResponse) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "{} ({:?}): not certified (no certificate for this law: see notes)",
+        d.law.name(),
+        d.mode
+    );
+    let _ = writeln!(
+        out,
+        "robot: {}; motion t_f = {:.4} s",
+        d.source, d.motion.arrival
+    );
+    let g = &d.gains;
+    let _ = writeln!(out, "pole p = {:.4} 1/s, delta = {} s", g.pole, g.delta);
+    let _ = writeln!(
+        out,
+        "{:<20} {:>12} {:>12} {:>12}",
+        "joint", "K_p(0)", "K_v(0)", "K_I(0)"
+    );
+    for (i, name) in d.joints.iter().enumerate() {
+        let v = |x: &[Vec<f64>; 3]| x[0].get(i).copied().unwrap_or(f64::NAN);
+        let _ = writeln!(
+            out,
+            "{:<20} {:>12.4} {:>12.4} {:>12.4}",
+            name,
+            v(&g.kp),
+            v(&g.kv),
+            v(&g.ki)
+        );
+    }
+    let s = &d.stability;
+    let _ = writeln!(
+        out,
+        "schedule positive: {}; sigma_m {:.4e}, sigma_M {:.4e}; k (sampled) {:.4e}, k*delta {:.4e}",
+        s.schedule_positive, s.sigma_min, s.sigma_max, s.inertia_rate, s.hold_bound
+    );
+    if let Some(v) = &d.verification {
+        let _ = writeln!(
+            out,
+            "verification: {:?}, passed {}; max |e| {:.4e}, final |e| {:.4e}, max tip error {:.4e} m",
+            v.status, v.passed, v.max_joint_error, v.final_joint_error, v.max_cartesian_error
+        );
+    }
+    if let Some(t) = &d.pole_tuning {
+        let _ = writeln!(
+            out,
+            "pole search: best {:.4} (cost {:.4e})",
+            t.best.pole, t.best.cost
+        );
+    }
+    for r in &d.reasons {
+        let _ = writeln!(out, "reason: {r}");
+    }
+    for n in &d.notes {
+        let _ = writeln!(out, "note: {n}");
+    }
+    out
+}
+
+impl crate::laws::answer::Answer for DecentralisedResponse {
+    fn verdict(&self) -> crate::laws::answer::Verdict {
+        use crate::laws::answer::Verdict;
+        match (self.mode, &self.verification) {
+            (CommandKind::Simulate, v) => Verdict::of_run(v.as_ref().is_some_and(|v| v.passed)),
+            _ => Verdict::of_certificate(self.certified),
+        }
+    }
+    fn reasons(&self) -> Vec<String> {
+        self.reasons.clone()
+    }
+    fn gains_json(&self) -> Option<serde_json::Value> {
+        serde_json::to_value(&self.gains).ok()
+    }
+    fn text(&self) -> String {
+        text(self)
+    }
+}
+
+impl crate::laws::answer::Solve for DecentralisedProblem {
+    fn solve(
+        &self,
+        limit: &WorkLimit,
+    ) -> Result<Box<dyn crate::laws::answer::Answer>, crate::error::InvalidInput> {
+        Ok(Box::new(answer(self, limit)))
+    }
+}

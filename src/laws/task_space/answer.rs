@@ -927,3 +927,132 @@ pub struct TaskSpaceResponse {
     pub verification: Option<crate::laws::task_space::answer::TaskSpaceRun>,
     pub notes: Vec<String>,
 }
+
+/// The `--format text` rendering of the task-space PID's answer.
+fn text(d: &TaskSpaceResponse) -> String {
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let axes: Vec<&str> = d.axes.iter().map(|a| a.name()).collect();
+    let _ = writeln!(
+        out,
+        "{} ({}): not certified (no certificate for this law: see notes)",
+        d.law.name(),
+        d.mode.name()
+    );
+    let _ = writeln!(
+        out,
+        "robot: {}; task axes [{}], y_d = {:?} m, tip at q0 {:?} m",
+        d.source,
+        axes.join(", "),
+        d.y_d,
+        d.y0.iter().map(|v| round4(*v)).collect::<Vec<_>>()
+    );
+    if let Some(g) = &d.gains {
+        let _ = writeln!(out, "{:<20} {:>12}", "joint", "A (kd)");
+        for (name, a) in d.joints.iter().zip(&g.kd) {
+            let _ = writeln!(out, "{name:<20} {a:>12.4}");
+        }
+        let _ = writeln!(out, "{:<20} {:>12} {:>12}", "axis", "B (kp)", "C (ki)");
+        for (i, axis) in axes.iter().enumerate() {
+            let _ = writeln!(out, "{axis:<20} {:>12.4} {:>12.4}", g.kp[i], g.ki[i]);
+        }
+    }
+    for c in &d.conditions {
+        let _ = writeln!(
+            out,
+            "{} {:<40} {:>12.4e} > {:>12.4e}",
+            if c.holds { "ok  " } else { "FAIL" },
+            c.id,
+            c.lhs,
+            c.rhs
+        );
+    }
+    if let Some([lo, hi]) = d.alpha_interval {
+        let _ = writeln!(out, "alpha interval ({lo:.4e}, {hi:.4e})");
+    }
+    if let Some(t) = &d.tuning {
+        let _ = writeln!(
+            out,
+            "tuning: {} bandwidths tried, omega = {}, admissible {}",
+            t.candidates.len(),
+            t.omega.map_or("none".into(), |w| format!("{w:.4} rad/s")),
+            t.admissible
+        );
+    }
+    if let Some(v) = &d.verification {
+        let _ = writeln!(
+            out,
+            "verification: {}, passed {}; |e| {:.4e} -> {:.4e} m (max {:.4e}), settled at {}",
+            v.status.name(),
+            v.passed,
+            v.initial_error,
+            v.final_error,
+            v.max_error,
+            v.settling_time.map_or("-".into(), |t| format!("{t:.3} s"))
+        );
+        let s = &v.singularity;
+        let _ = writeln!(
+            out,
+            "sigma_min(J): start {:.4e}, least {:.4e} at t = {:.3} s, end {:.4e} m",
+            s.at_start, s.least, s.least_at, s.at_end
+        );
+        if let Some(l) = &v.lyapunov {
+            let _ = writeln!(
+                out,
+                "W (56) at alpha = {:.4e}: nonincreasing {}, largest rise {:.3e}",
+                l.alpha, l.nonincreasing, l.largest_increase
+            );
+        }
+    }
+    for n in d.verification.iter().flat_map(|v| &v.notes) {
+        let _ = writeln!(out, "verification note: {n}");
+    }
+    for r in &d.reasons {
+        let _ = writeln!(out, "reason: {r}");
+    }
+    for n in &d.notes {
+        let _ = writeln!(out, "note: {n}");
+    }
+    out
+}
+
+/// `v` rounded to 4 decimals (for a compact vector in a line of text).
+fn round4(v: f64) -> f64 {
+    (v * 1e4).round() / 1e4
+}
+
+impl crate::laws::answer::Answer for TaskSpaceResponse {
+    fn verdict(&self) -> crate::laws::answer::Verdict {
+        use crate::laws::answer::Verdict;
+        match (self.mode, &self.verification) {
+            (CommandKind::Simulate, v) => Verdict::of_run(v.as_ref().is_some_and(|v| v.passed)),
+            _ => Verdict::of_certificate(self.certified),
+        }
+    }
+    fn reasons(&self) -> Vec<String> {
+        self.reasons.clone()
+    }
+    fn conditions(&self) -> &[crate::laws::report::Condition] {
+        &self.conditions
+    }
+    fn gains_json(&self) -> Option<serde_json::Value> {
+        self.gains
+            .as_ref()
+            .and_then(|g| serde_json::to_value(g).ok())
+    }
+    fn bounds_detail(&self) -> Option<&crate::robot::BoundsDetail> {
+        self.bounds.detail.as_ref()
+    }
+    fn text(&self) -> String {
+        text(self)
+    }
+}
+
+impl crate::laws::answer::Solve for TaskSpaceProblem {
+    fn solve(
+        &self,
+        limit: &WorkLimit,
+    ) -> Result<Box<dyn crate::laws::answer::Answer>, crate::error::InvalidInput> {
+        Ok(Box::new(answer(self, limit)))
+    }
+}
