@@ -354,7 +354,7 @@ fn the_integral_state_is_the_task_errors_integral() {
     };
     struct ErrorX<'a>(&'a gaintune::model::Model, &'a TaskTarget);
     impl Integrand for ErrorX<'_> {
-        fn rate(&self, q: &[f64], _qdot: &[f64], _q_d: &[f64]) -> f64 {
+        fn rate(&self, q: &[f64], _qdot: &[f64], _q_d: &[f64], _nu_rate: &[f64]) -> f64 {
             self.1.error(self.0, q)[0]
         }
     }

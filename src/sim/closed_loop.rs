@@ -29,7 +29,7 @@
 use std::borrow::Cow;
 use std::cell::{OnceCell, RefCell};
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 use super::Method;
 use super::integrate::{self, Budget, Interpolant, StopReason, Tolerance};
@@ -247,6 +247,117 @@ pub trait LoopController {
             *r = self.integral_rate(q[i] - target[i]);
         }
     }
+    /// The loop's linear part, for an implicit integrator's Jacobian (issue #30):
+    /// u = ĝ(q) − K_P q̃ − K_D q̇ − K_I ν with diagonal gains, ν̇ = q̃, the target
+    /// constant, ĝ the plant's gravity (`LinearGains::compensates_gravity`) or none.
+    /// None (the default): the integrator differences the loop.
+    fn linear_gains(&self) -> Option<LinearGains> {
+        None
+    }
+}
+
+/// Diagonal gains of a loop's linear part ([`LoopController::linear_gains`]), per
+/// joint: K_P N m/rad, K_D N m s/rad, K_I N m/(rad s).
+#[derive(Debug, Clone, PartialEq)]
+pub struct LinearGains {
+    pub kp: Vec<f64>,
+    pub kd: Vec<f64>,
+    pub ki: Vec<f64>,
+    /// Whether u adds the gravity compensation ĝ(q) (taken as the plant's g(q) in the
+    /// Jacobian: at a payload end it is the nominal arm's, close to it).
+    pub compensates_gravity: bool,
+}
+
+/// The Jacobian ode23s steps with when the loop's linear part is known
+/// ([`LoopController::linear_gains`]), for the state (q, q̇, ν, costs) at `x` with
+/// q̈ = `f0`'s: ∂q̇/∂q̇ = I, ∂ν̇/∂q = I, and the forward dynamics' derivatives by the
+/// inverse dynamics' (Carpentier–Mansard: ∂FD/∂x = −M⁻¹ ∂ID/∂x at (q, q̇, q̈)):
+/// ∂q̈/∂q = −M⁻¹(K_P + ∂ID/∂q), ∂q̈/∂q̇ = −M⁻¹(K_D + F_v + F_c′ + ∂ID/∂q̇),
+/// ∂q̈/∂ν = −M⁻¹K_I, where ID = M(q)q̈ + C(q, q̇)q̇ (+ g(q) when u has no ĝ), its
+/// derivatives by forward differences of the RNEA (2n inverse dynamics, no forward
+/// one). Left out: a saturated command's zero row (a W-method keeps its order with
+/// any matrix, Shampine–Reichelt Sec. 3.1; a missed term costs steps, not
+/// accuracy). Measured on the xArm7's 4 s run (`examples/stiff_sim.rs`): without
+/// ∂ID/∂q (the ∂M/∂q·q̈ of a moving arm) 3.8 times the steps, without ∂ID/∂q̇ 1.9
+/// times. False (difference the loop
+/// instead) with motors, integral states other than one per joint, or M(q) not
+/// positive definite.
+fn linear_jacobian(
+    plant: &Plant<'_>,
+    gains: &LinearGains,
+    n: usize,
+    k: usize,
+    x: &DVector<f64>,
+    f0: &DVector<f64>,
+    j: &mut DMatrix<f64>,
+) -> bool {
+    if plant.motors.is_some() || k != n || gains.kp.len() != n || x.len() < 3 * n {
+        return false;
+    }
+    let (q, qdot) = (&x.as_slice()[..n], &x.as_slice()[n..2 * n]);
+    let qddot = &f0.as_slice()[n..2 * n];
+    let m = crate::model::dynamics::mass_matrix(plant.model, q);
+    let Some(chol) = m.cholesky() else {
+        return false;
+    };
+    let minv = chol.inverse();
+    let gravity = !gains.compensates_gravity;
+    let id = |q: &[f64], qdot: &[f64]| {
+        crate::model::dynamics::rnea_generic(plant.model, q, qdot, qddot, gravity)
+    };
+    let base = id(q, qdot);
+    // ∂ID/∂q and ∂ID/∂q̇, with the loop's own terms: d_q = K_P + ∂ID/∂q,
+    // d_v = K_D + F_v + F_c′ + ∂ID/∂q̇.
+    let mut d_q = DMatrix::<f64>::zeros(n, n);
+    let mut d_v = DMatrix::<f64>::zeros(n, n);
+    let root_eps = f64::EPSILON.sqrt();
+    let mut probe = q.to_vec();
+    for c in 0..n {
+        let delta = root_eps * q[c].abs().max(1.0);
+        probe[c] = q[c] + delta;
+        let delta = probe[c] - q[c];
+        let moved = id(&probe, qdot);
+        for r in 0..n {
+            d_q[(r, c)] = (moved[r] - base[r]) / delta;
+        }
+        probe[c] = q[c];
+        d_q[(c, c)] += gains.kp[c];
+    }
+    let mut probe = qdot.to_vec();
+    for c in 0..n {
+        let delta = root_eps * qdot[c].abs().max(1.0);
+        probe[c] = qdot[c] + delta;
+        let delta = probe[c] - qdot[c];
+        let moved = id(q, &probe);
+        for r in 0..n {
+            d_v[(r, c)] = (moved[r] - base[r]) / delta;
+        }
+        probe[c] = qdot[c];
+        let viscous = plant.viscous.get(c).copied().unwrap_or(0.0);
+        let coulomb = match plant.coulomb.get(c) {
+            Some(&fc) if fc != 0.0 => {
+                let t = (qdot[c] / COULOMB_SMOOTHING).tanh();
+                fc / COULOMB_SMOOTHING * (1.0 - t * t)
+            }
+            _ => 0.0,
+        };
+        d_v[(c, c)] += gains.kd[c] + viscous + coulomb;
+    }
+    let a_q = &minv * &d_q;
+    let a_v = &minv * &d_v;
+    j.fill(0.0);
+    for i in 0..n {
+        j[(i, n + i)] = 1.0;
+        j[(2 * n + i, i)] = 1.0;
+    }
+    for r in 0..n {
+        for c in 0..n {
+            j[(n + r, c)] = -a_q[(r, c)];
+            j[(n + r, n + c)] = -a_v[(r, c)];
+            j[(n + r, 2 * n + c)] = -minv[(r, c)] * gains.ki[c];
+        }
+    }
+    true
 }
 
 /// The closed loop at one instant, as observers see it.
@@ -455,7 +566,9 @@ pub trait Observer {
 
 /// A running cost ċ = rate(q, q̇, q_d) integrated alongside the state.
 pub trait Integrand {
-    fn rate(&self, q: &[f64], qdot: &[f64], q_d: &[f64]) -> f64;
+    /// ċ at (q, q̇) and the target q_d; `nu_rate` is the ν̇ the same right-hand side
+    /// computed (`LoopController::integral_rates`), for a cost that shares its terms.
+    fn rate(&self, q: &[f64], qdot: &[f64], q_d: &[f64], nu_rate: &[f64]) -> f64;
 }
 
 /// How a run is integrated and when it must stop.
@@ -596,8 +709,10 @@ pub fn run(
             for (i, rate) in plant.motor_rates(qdot, u, motor).into_iter().enumerate() {
                 dx[motor_at + i] = rate;
             }
-            for (k, c) in integrands.iter().enumerate() {
-                dx[costs + k] = c.rate(q, qdot, &r);
+            let (head, cost_rates) = dx.as_mut_slice().split_at_mut(costs);
+            let nu_rate = &head[2 * n..motor_at];
+            for (slot, c) in cost_rates.iter_mut().zip(integrands) {
+                *slot = c.rate(q, qdot, &r, nu_rate);
             }
         };
         let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
@@ -631,6 +746,28 @@ pub fn run(
             Method::Dopri5 { rtol, atol } => {
                 let (s, h) = integrate::dopri5(
                     &mut rhs,
+                    t,
+                    t_next,
+                    &mut x,
+                    Tolerance { rtol, atol },
+                    h_next,
+                    budget,
+                    &mut dense,
+                );
+                h_next = h;
+                s
+            }
+            Method::Rosenbrock23 { rtol, atol } => {
+                let linear = ctrl.linear_gains();
+                let mut jac =
+                    |_t: f64, x: &DVector<f64>, f0: &DVector<f64>, j: &mut DMatrix<f64>| {
+                        linear
+                            .as_ref()
+                            .is_some_and(|g| linear_jacobian(plant, g, n, k, x, f0, j))
+                    };
+                let (s, h) = integrate::rosenbrock23(
+                    &mut rhs,
+                    &mut jac,
                     t,
                     t_next,
                     &mut x,
@@ -739,7 +876,7 @@ mod tests {
 
     struct One;
     impl Integrand for One {
-        fn rate(&self, _q: &[f64], _qdot: &[f64], _q_d: &[f64]) -> f64 {
+        fn rate(&self, _q: &[f64], _qdot: &[f64], _q_d: &[f64], _nu_rate: &[f64]) -> f64 {
             1.0
         }
     }
@@ -905,5 +1042,75 @@ mod tests {
             (tau[0] + 2.0).abs() < 1e-9 && (tau[1] + 1.0).abs() < 1e-9,
             "{tau}"
         );
+    }
+
+    /// The Jacobian ode23s steps with for a linear loop (`linear_jacobian`) is the
+    /// closed loop's: against central differences of q̈ = M⁻¹(u − C q̇ − g) under
+    /// u = g(q) − K_D q̇ − K_P q̃ − K_I ν on the Pelican, every block agrees, at the
+    /// target and away from it, at rest and moving.
+    #[test]
+    fn the_linear_jacobian_is_the_loops() {
+        let model = Planar2r::PELICAN.model("pelican").expect("preset");
+        let plant = Plant::rigid(&model);
+        let gains = LinearGains {
+            kp: vec![30.0, 20.0],
+            kd: vec![7.0, 3.0],
+            ki: vec![5.0, 2.0],
+            compensates_gravity: true,
+        };
+        let q_d = [0.4, -0.3];
+        let qdd = |q: &[f64], qd: &[f64], nu: &[f64]| -> Vec<f64> {
+            let g = gravity_torque(&model, q);
+            let u: Vec<f64> = (0..2)
+                .map(|i| {
+                    g[i] - gains.kd[i] * qd[i] - gains.kp[i] * (q[i] - q_d[i]) - gains.ki[i] * nu[i]
+                })
+                .collect();
+            plant
+                .acceleration(q, qd, &u)
+                .expect("M ≻ 0")
+                .as_slice()
+                .to_vec()
+        };
+        for state in [
+            [0.4, -0.3, 0.0, 0.0, 0.0, 0.0],
+            [1.1, 0.6, 0.0, 0.0, 0.2, -0.1],
+            [1.1, 0.6, 2.0, -3.0, 0.2, -0.1],
+        ] {
+            let x = DVector::from_row_slice(&state);
+            let a0 = qdd(&state[..2], &state[2..4], &state[4..]);
+            let f0 = DVector::from_vec(vec![state[2], state[3], a0[0], a0[1], 0.0, 0.0]);
+            let mut j = DMatrix::zeros(6, 6);
+            assert!(linear_jacobian(&plant, &gains, 2, 2, &x, &f0, &mut j));
+            let h = 1e-6;
+            for c in 0..6 {
+                let (mut up, mut down) = (x.clone(), x.clone());
+                up[c] += h;
+                down[c] -= h;
+                let a = qdd(
+                    &up.as_slice()[..2],
+                    &up.as_slice()[2..4],
+                    &up.as_slice()[4..],
+                );
+                let b = qdd(
+                    &down.as_slice()[..2],
+                    &down.as_slice()[2..4],
+                    &down.as_slice()[4..],
+                );
+                for r in 0..2 {
+                    let fd = (a[r] - b[r]) / (2.0 * h);
+                    let analytic = j[(2 + r, c)];
+                    assert!(
+                        (fd - analytic).abs() <= 1e-5 * fd.abs().max(1.0),
+                        "x {state:?}: d qdd{r}/d x{c}: differenced {fd}, Jacobian {analytic}"
+                    );
+                }
+            }
+            // q̇ = q̇ and ν̇ = q̃.
+            assert_eq!(
+                (j[(0, 2)], j[(1, 3)], j[(4, 0)], j[(5, 1)]),
+                (1.0, 1.0, 1.0, 1.0)
+            );
+        }
     }
 }

@@ -1,6 +1,10 @@
-//! Explicit integrators on nalgebra state vectors: the classical fixed-step RK4 and
-//! the adaptive Dormand–Prince 5(4) with its 4th-order dense output (Hairer, Nørsett,
-//! Wanner, "Solving ODEs I", Sec. II.5 and II.6, code DOPRI5/CONTD5).
+//! Integrators on nalgebra state vectors: the classical fixed-step RK4, the adaptive
+//! Dormand–Prince 5(4) with its 4th-order dense output (Hairer, Nørsett, Wanner,
+//! "Solving ODEs I", Sec. II.5 and II.6, code DOPRI5/CONTD5), and, for stiff loops,
+//! the modified Rosenbrock triple of MATLAB's ode23s (Shampine and Reichelt, "The
+//! MATLAB ODE Suite", SIAM J. Sci. Comput. 18, 1997, Sec. 3.1 and 4.1): a
+//! Rosenbrock-W method of order 2 whatever the Jacobian used, L-stable, with a
+//! 3rd-order error estimate and a free 2nd-order interpolant (issue #30).
 //!
 //! Both call `dense(t0, t1, interpolant)` for every accepted step, so that the caller
 //! (the closed-loop engine) can read the state anywhere within it. A run
@@ -104,6 +108,15 @@ pub enum Interpolant<'a> {
     },
     /// DOPRI5's continuous extension (CONTD5), 4th order.
     Dopri { r: &'a [DVector<f64>; 5] },
+    /// ode23s's interpolant (Shampine–Reichelt Sec. 3.1), 2nd order:
+    /// x(t₀ + θh) = x₀ + h[θ(1−θ)/(1−2d)·k₁ + θ(θ−2d)/(1−2d)·k₂].
+    Rosenbrock {
+        x0: &'a DVector<f64>,
+        k1: &'a DVector<f64>,
+        k2: &'a DVector<f64>,
+        x1: &'a DVector<f64>,
+        h: f64,
+    },
 }
 
 impl Interpolant<'_> {
@@ -112,6 +125,7 @@ impl Interpolant<'_> {
         let n = match self {
             Interpolant::Hermite { x0, .. } => x0.len(),
             Interpolant::Dopri { r } => r[0].len(),
+            Interpolant::Rosenbrock { x0, .. } => x0.len(),
         };
         let mut out = DVector::zeros(n);
         self.at_into(theta, &mut out);
@@ -149,6 +163,14 @@ impl Interpolant<'_> {
                 *out += &r[1];
                 *out *= theta;
                 *out += &r[0];
+            }
+            Interpolant::Rosenbrock { x1, .. } if theta == 1.0 => out.copy_from(x1),
+            Interpolant::Rosenbrock { x0, k1, k2, h, .. } => {
+                let a = h * theta * (1.0 - theta) / (1.0 - 2.0 * ROS_D);
+                let b = h * theta * (theta - 2.0 * ROS_D) / (1.0 - 2.0 * ROS_D);
+                for i in 0..out.len() {
+                    out[i] = x0[i] + a * k1[i] + b * k2[i];
+                }
             }
         }
     }
@@ -425,6 +447,215 @@ where
     (stats, h)
 }
 
+/// ode23s's γ = d = 1/(2 + √2) (Shampine–Reichelt Sec. 3.1): W = I − h·d·J.
+const ROS_D: f64 = 0.292_893_218_813_452_5;
+/// ode23s's e₃₂ = 6 + √2.
+const ROS_E32: f64 = 7.414_213_562_373_095;
+/// The finite-difference Jacobian ∂f/∂x at (t, x) into `jac` and ∂f/∂t into `dfdt`
+/// (forward differences, δⱼ = √ε·max(|xⱼ|, 1)); `f0` = f(t, x). Returns the
+/// evaluations it made.
+#[allow(clippy::too_many_arguments)]
+fn jacobian<F>(
+    f: &mut F,
+    t: f64,
+    x: &DVector<f64>,
+    f0: &DVector<f64>,
+    jac: &mut nalgebra::DMatrix<f64>,
+    dfdt: &mut DVector<f64>,
+    probe: &mut DVector<f64>,
+    out: &mut DVector<f64>,
+) -> usize
+where
+    F: FnMut(f64, &DVector<f64>, &mut DVector<f64>),
+{
+    let n = x.len();
+    let root_eps = f64::EPSILON.sqrt();
+    probe.copy_from(x);
+    for j in 0..n {
+        let delta = root_eps * x[j].abs().max(1.0);
+        probe[j] = x[j] + delta;
+        // The step actually represented.
+        let delta = probe[j] - x[j];
+        f(t, probe, out);
+        for i in 0..n {
+            jac[(i, j)] = (out[i] - f0[i]) / delta;
+        }
+        probe[j] = x[j];
+    }
+    let dt = root_eps * t.abs().max(1.0);
+    f(t + dt, x, out);
+    for i in 0..n {
+        dfdt[i] = (out[i] - f0[i]) / dt;
+    }
+    n + 1
+}
+
+/// Adaptive ode23s (the modified Rosenbrock triple, Shampine–Reichelt Sec. 3.1) from
+/// `t0` to `t1`, for stiff loops whose explicit steps are held at the stability
+/// limit of their fastest pole (a 7-joint arm's wrist under its K_D: DOPRI5 takes
+/// 1.6e-4 s steps where the motion needs milliseconds). Per step: the Jacobian, W =
+/// I − h·d·J factorised once, three solves, two new evaluations (the third is the
+/// next step's first). `jac(t, x, f(t, x), J)` writes an approximation of ∂f/∂x at (t, x) and
+/// returns true (∂f/∂t is then taken as 0: an autonomous loop), or returns false for
+/// forward differences (J and ∂f/∂t, n + 1 evaluations). A W-method keeps its order
+/// with any J; a J that misses the stiff part costs rejected steps, not accuracy. The
+/// error of a step, scaled by atol + rtol·|x|, must have RMS norm ≤ 1, as
+/// [`dopri5`]'s. `h0` is the first step tried; the step to try next is returned with
+/// the stats.
+#[allow(clippy::too_many_arguments)]
+pub fn rosenbrock23<F, G, D>(
+    f: &mut F,
+    jac: &mut G,
+    t0: f64,
+    t1: f64,
+    x: &mut DVector<f64>,
+    tol: Tolerance,
+    h0: f64,
+    budget: &Budget,
+    dense: &mut D,
+) -> (Stats, f64)
+where
+    F: FnMut(f64, &DVector<f64>, &mut DVector<f64>),
+    G: FnMut(f64, &DVector<f64>, &DVector<f64>, &mut nalgebra::DMatrix<f64>) -> bool,
+    D: FnMut(f64, f64, &Interpolant<'_>),
+{
+    let n = x.len();
+    let mut t = t0;
+    let mut h = h0.min(t1 - t0).max(1e-14);
+    let mut stats = Stats::starting_at(t0);
+    let h_min = 1e-14 * (t1 - t0).abs().max(1.0);
+    let [
+        mut f0,
+        mut f1,
+        mut f2,
+        mut k1,
+        mut k2,
+        mut k3,
+        mut stage,
+        mut x1,
+        mut dfdt,
+        mut probe,
+        mut scratch,
+    ] = std::array::from_fn(|_| DVector::<f64>::zeros(n));
+    let mut j = nalgebra::DMatrix::<f64>::zeros(n, n);
+    let scale = n.max(1) as f64;
+    f(t, x, &mut f0);
+    stats.evaluations += 1;
+    // Whether J (and ∂f/∂t) are those of the current (t, x): a rejected step keeps
+    // them, an accepted one moves on.
+    let mut jac_fresh = false;
+    while t < t1 {
+        let count = stats.steps + stats.rejected;
+        if count >= budget.max_steps || budget.out_of_time(count) {
+            stats.stop = StopReason::Budget;
+            break;
+        }
+        if !jac_fresh {
+            if jac(t, x, &f0, &mut j) {
+                dfdt.fill(0.0);
+            } else {
+                stats.evaluations +=
+                    jacobian(f, t, x, &f0, &mut j, &mut dfdt, &mut probe, &mut scratch);
+            }
+            jac_fresh = true;
+        }
+        let last = t + h >= t1;
+        if last {
+            h = t1 - t;
+        }
+        let hd = h * ROS_D;
+        let mut w = j.clone();
+        w.iter_mut().for_each(|v| *v *= -hd);
+        for i in 0..n {
+            w[(i, i)] += 1.0;
+        }
+        let lu = w.lu();
+        // k₁ = W⁻¹(F₀ + h·d·T)
+        for i in 0..n {
+            k1[i] = f0[i] + hd * dfdt[i];
+        }
+        let solved_k1 = lu.solve_mut(&mut k1);
+        // F₁ = f(t + h/2, x + h/2·k₁); k₂ = W⁻¹(F₁ − k₁) + k₁
+        for i in 0..n {
+            stage[i] = x[i] + 0.5 * h * k1[i];
+        }
+        f(t + 0.5 * h, &stage, &mut f1);
+        for i in 0..n {
+            k2[i] = f1[i] - k1[i];
+        }
+        let solved_k2 = lu.solve_mut(&mut k2);
+        for i in 0..n {
+            k2[i] += k1[i];
+            x1[i] = x[i] + h * k2[i];
+        }
+        // F₂ = f(t + h, x₁); k₃ = W⁻¹(F₂ − e₃₂(k₂ − F₁) − 2(k₁ − F₀) + h·d·T)
+        f(t + h, &x1, &mut f2);
+        for i in 0..n {
+            k3[i] = f2[i] - ROS_E32 * (k2[i] - f1[i]) - 2.0 * (k1[i] - f0[i]) + hd * dfdt[i];
+        }
+        let solved_k3 = lu.solve_mut(&mut k3);
+        stats.evaluations += 2;
+        let err = if solved_k1 && solved_k2 && solved_k3 {
+            ((0..n)
+                .map(|i| {
+                    let e = h / 6.0 * (k1[i] - 2.0 * k2[i] + k3[i]);
+                    let sc = tol.atol + tol.rtol * x[i].abs().max(x1[i].abs());
+                    (e / sc).powi(2)
+                })
+                .sum::<f64>()
+                / scale)
+                .sqrt()
+        } else {
+            f64::NAN
+        };
+        if !err.is_finite() {
+            if h <= h_min {
+                stats.stop = StopReason::Diverged;
+                break;
+            }
+            h *= 0.1;
+            stats.rejected += 1;
+            continue;
+        }
+        if err <= 1.0 {
+            if diverged(&x1, budget.divergence_limit) {
+                stats.stop = StopReason::Diverged;
+                keep_if_finite(x, &x1);
+                t += h;
+                break;
+            }
+            dense(
+                t,
+                t + h,
+                &Interpolant::Rosenbrock {
+                    x0: x,
+                    k1: &k1,
+                    k2: &k2,
+                    x1: &x1,
+                    h,
+                },
+            );
+            std::mem::swap(x, &mut x1);
+            std::mem::swap(&mut f0, &mut f2);
+            t = if last { t1 } else { t + h };
+            stats.steps += 1;
+            stats.dt_min = stats.dt_min.min(h);
+            stats.dt_max = stats.dt_max.max(h);
+            jac_fresh = false;
+            h *= (0.9 * err.max(1e-10).powf(-1.0 / 3.0)).clamp(0.2, 5.0);
+        } else {
+            stats.rejected += 1;
+            h *= (0.9 * err.powf(-1.0 / 3.0)).clamp(0.1, 1.0);
+            if h < h_min {
+                stats.stop = StopReason::StepTooSmall;
+                break;
+            }
+        }
+    }
+    stats.t_end = t;
+    (stats, h)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -485,5 +716,221 @@ mod tests {
         let stats = rk4(&mut f, 0.0, 2.0, &mut x, 1e-3, &b, &mut |_, _, _| {});
         assert_eq!(stats.stop, StopReason::Diverged);
         assert!(stats.t_end < 1.01);
+    }
+
+    /// No Jacobian of the caller's: forward differences.
+    fn no_jacobian(
+        _t: f64,
+        _x: &DVector<f64>,
+        _f0: &DVector<f64>,
+        _j: &mut nalgebra::DMatrix<f64>,
+    ) -> bool {
+        false
+    }
+
+    /// A stiff linear loop, ẋ = A x with eigenvalues −1 and −1e4 (a slow mode and a
+    /// fast one, as a wrist under its K_D), from (1, 1): exact x(t) = V e^{Λt} V⁻¹ x₀.
+    fn stiff(_t: f64, x: &DVector<f64>, dx: &mut DVector<f64>) {
+        // A = V diag(−1, −1e4) V⁻¹ with V = [[1, 1], [1, −1]].
+        let (a, b) = (-0.5 * (1.0 + 1e4), -0.5 * (1.0 - 1e4));
+        dx[0] = a * x[0] + b * x[1];
+        dx[1] = b * x[0] + a * x[1];
+    }
+
+    fn stiff_exact(t: f64) -> [f64; 2] {
+        // x₀ = (1, 1) is the slow eigenvector (1, 1) alone... plus a fast part:
+        // start from (1, 0) = ½(1, 1) + ½(1, −1).
+        let (slow, fast) = (0.5 * (-t).exp(), 0.5 * (-1e4 * t).exp());
+        [slow + fast, slow - fast]
+    }
+
+    /// ode23s follows the slow mode of a stiff loop to its tolerance, its dense
+    /// output too, in a small fraction of the steps DOPRI5 needs at its stability
+    /// limit (issue #30; Shampine–Reichelt Sec. 3.1).
+    #[test]
+    fn rosenbrock23_is_accurate_and_cheap_on_a_stiff_loop() {
+        let tol = Tolerance {
+            rtol: 1e-6,
+            atol: 1e-9,
+        };
+        let mut worst_dense: f64 = 0.0;
+        let mut dense = |t0: f64, t1: f64, p: &Interpolant<'_>| {
+            for k in 1..4 {
+                let th = f64::from(k) / 4.0;
+                let v = p.at(th);
+                let e = stiff_exact(t0 + th * (t1 - t0));
+                worst_dense = worst_dense
+                    .max((v[0] - e[0]).abs())
+                    .max((v[1] - e[1]).abs());
+            }
+        };
+        let mut x = DVector::from_vec(vec![1.0, 0.0]);
+        let (ros, _) = rosenbrock23(
+            &mut stiff,
+            &mut no_jacobian,
+            0.0,
+            5.0,
+            &mut x,
+            tol,
+            1e-5,
+            &budget(),
+            &mut dense,
+        );
+        assert_eq!(ros.stop, StopReason::Finished);
+        let e = stiff_exact(5.0);
+        assert!(
+            (x[0] - e[0]).abs() < 1e-5 && (x[1] - e[1]).abs() < 1e-5,
+            "{x:?} vs {e:?}"
+        );
+        assert!(worst_dense < 1e-4, "dense output error {worst_dense}");
+        let mut y = DVector::from_vec(vec![1.0, 0.0]);
+        let (dp, _) = dopri5(
+            &mut stiff,
+            0.0,
+            5.0,
+            &mut y,
+            tol,
+            1e-5,
+            &budget(),
+            &mut |_, _, _| {},
+        );
+        assert_eq!(dp.stop, StopReason::Finished);
+        // DOPRI5 is held near 3.3/1e4 s per step (~15 000 steps); ode23s is not.
+        assert!(dp.steps > 10_000, "{dp:?}");
+        assert!(ros.steps * 20 < dp.steps, "ode23s {ros:?} vs DOPRI5 {dp:?}");
+    }
+
+    /// With the caller's Jacobian ode23s differences nothing (two evaluations a step
+    /// and one to start) and is as accurate; with a Jacobian that misses the stiff
+    /// mode it stays accurate (a W-method's order holds with any matrix) and pays in
+    /// steps, not in error.
+    #[test]
+    fn rosenbrock23_takes_the_callers_jacobian() {
+        let tol = Tolerance {
+            rtol: 1e-6,
+            atol: 1e-9,
+        };
+        let (a, b) = (-0.5 * (1.0 + 1e4), -0.5 * (1.0 - 1e4));
+        let mut exact_jacobian =
+            |_t: f64, _x: &DVector<f64>, _f: &DVector<f64>, j: &mut nalgebra::DMatrix<f64>| {
+                j.copy_from(&nalgebra::DMatrix::from_row_slice(2, 2, &[a, b, b, a]));
+                true
+            };
+        let mut x = DVector::from_vec(vec![1.0, 0.0]);
+        let (s, _) = rosenbrock23(
+            &mut stiff,
+            &mut exact_jacobian,
+            0.0,
+            5.0,
+            &mut x,
+            tol,
+            1e-5,
+            &budget(),
+            &mut |_, _, _| {},
+        );
+        assert_eq!(s.stop, StopReason::Finished);
+        assert_eq!(s.evaluations, 1 + 2 * (s.steps + s.rejected), "{s:?}");
+        let e = stiff_exact(5.0);
+        assert!(
+            (x[0] - e[0]).abs() < 1e-5 && (x[1] - e[1]).abs() < 1e-5,
+            "{x:?} vs {e:?}"
+        );
+        // The slow mode's Jacobian alone (−1 on the diagonal of the eigenbasis).
+        let mut slow_only =
+            |_t: f64, _x: &DVector<f64>, _f: &DVector<f64>, j: &mut nalgebra::DMatrix<f64>| {
+                j.copy_from(&nalgebra::DMatrix::from_row_slice(
+                    2,
+                    2,
+                    &[-0.5, -0.5, -0.5, -0.5],
+                ));
+                true
+            };
+        let mut y = DVector::from_vec(vec![1.0, 0.0]);
+        let (poor, _) = rosenbrock23(
+            &mut stiff,
+            &mut slow_only,
+            0.0,
+            5.0,
+            &mut y,
+            tol,
+            1e-5,
+            &budget(),
+            &mut |_, _, _| {},
+        );
+        assert_eq!(poor.stop, StopReason::Finished);
+        assert!(
+            (y[0] - e[0]).abs() < 1e-5 && (y[1] - e[1]).abs() < 1e-5,
+            "{y:?} vs {e:?}"
+        );
+        assert!(poor.steps > 5 * s.steps, "{poor:?} vs {s:?}");
+    }
+
+    /// On a smooth non-stiff loop ode23s converges at its order, 2: with the error
+    /// per step held to the tolerance, ten times the accuracy asked costs
+    /// 10^(1/3) ≈ 2.15 times the steps and divides the global error by
+    /// 10^(2/3) ≈ 4.6.
+    #[test]
+    fn rosenbrock23_converges_at_order_two() {
+        let mut steps = Vec::new();
+        let mut errors = Vec::new();
+        for rtol in [1e-5, 1e-6, 1e-7, 1e-8] {
+            let tol = Tolerance {
+                rtol,
+                atol: rtol * 1e-2,
+            };
+            let mut x = DVector::from_vec(vec![1.0, 0.0]);
+            let (s, _) = rosenbrock23(
+                &mut rhs,
+                &mut no_jacobian,
+                0.0,
+                2.0,
+                &mut x,
+                tol,
+                1e-3,
+                &budget(),
+                &mut |_, _, _| {},
+            );
+            assert_eq!(s.stop, StopReason::Finished);
+            let e = exact(2.0);
+            errors.push((x[0] - e[0]).abs().max((x[1] - e[1]).abs()));
+            steps.push(s.steps as f64);
+        }
+        for k in 1..steps.len() {
+            let r = steps[k] / steps[k - 1];
+            assert!((1.8..2.6).contains(&r), "step ratio {r} ({steps:?})");
+            let g = errors[k - 1] / errors[k];
+            assert!((3.5..6.0).contains(&g), "error ratio {g} ({errors:?})");
+        }
+    }
+
+    /// A blow-up ends the run as diverged, not in a hang or a panic.
+    #[test]
+    fn rosenbrock23_ends_a_blow_up_as_diverged() {
+        let mut f = |_t: f64, x: &DVector<f64>, dx: &mut DVector<f64>| dx[0] = x[0] * x[0];
+        let mut x = DVector::from_vec(vec![1.0]);
+        let b = Budget {
+            divergence_limit: 1e8,
+            ..budget()
+        };
+        let tol = Tolerance {
+            rtol: 1e-6,
+            atol: 1e-9,
+        };
+        let (s, _) = rosenbrock23(
+            &mut f,
+            &mut no_jacobian,
+            0.0,
+            2.0,
+            &mut x,
+            tol,
+            1e-3,
+            &b,
+            &mut |_, _, _| {},
+        );
+        assert!(
+            matches!(s.stop, StopReason::Diverged | StopReason::StepTooSmall),
+            "{s:?}"
+        );
+        assert!(s.t_end < 1.01, "{s:?}");
     }
 }

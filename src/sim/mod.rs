@@ -51,6 +51,10 @@ pub enum Method {
     Dopri5 { rtol: f64, atol: f64 },
     /// Fixed-step classical RK4.
     Rk4 { dt: f64 },
+    /// Adaptive ode23s (a Rosenbrock-W method, `integrate::rosenbrock23`) for stiff
+    /// loops: the gravity tuner's candidate runs on 6–7-joint arms, whose wrists
+    /// hold DOPRI5 at its stability limit (issue #30). Not offered in the contract.
+    Rosenbrock23 { rtol: f64, atol: f64 },
 }
 
 /// A validated simulation problem.
@@ -264,6 +268,21 @@ pub trait LoopLaw: std::fmt::Debug + Send + Sync {
     /// Arimoto–Miyazaki (24).
     fn integral_rate(&self, error: f64) -> f64;
 
+    /// Whether [`Self::integral_rate`] is exactly `saturation.eval` (Kasac's
+    /// s(q̃), (11)): then I₁'s rate q̃ᵀs(q̃) reads the ν̇ the right-hand side has
+    /// just computed instead of evaluating s again (issue #30: one tanh per joint;
+    /// the same operations on the same numbers, so no answer changes). Default: no.
+    fn integral_rate_is(&self, _saturation: Saturation) -> bool {
+        false
+    }
+
+    /// The law's linear part for an implicit integrator's Jacobian (u ≈ −K_P q̃ −
+    /// K_D q̇ − K_I ν, ν̇ = q̃: `closed_loop::LoopController::linear_gains`). Default:
+    /// None (the integrator differences the loop).
+    fn linear_gains(&self) -> Option<closed_loop::LinearGains> {
+        None
+    }
+
     /// K_D (A for Arimoto–Miyazaki), N m s/rad per joint: the damping of the loop.
     fn damping(&self) -> &[f64];
 
@@ -465,18 +484,38 @@ impl LoopController for Regulation<'_> {
     fn integral_rate(&self, error: f64) -> f64 {
         self.law.integral_rate(error)
     }
+    fn linear_gains(&self) -> Option<closed_loop::LinearGains> {
+        // A held torque is no linear feedback between updates.
+        if self.period.is_some() {
+            return None;
+        }
+        self.law.linear_gains()
+    }
 }
 
-/// I₁'s rate, q̃ᵀs(q̃) (Kasac (46)).
-struct SaturatedErrorEnergy(Saturation);
+/// I₁'s rate, q̃ᵀs(q̃) (Kasac (46)); with `reads_integral_rate`, s(q̃) is the ν̇ the
+/// right-hand side computed (the law's integral rate is this saturation:
+/// `LoopLaw::integral_rate_is`).
+struct SaturatedErrorEnergy {
+    saturation: Saturation,
+    reads_integral_rate: bool,
+}
 
 impl Integrand for SaturatedErrorEnergy {
-    fn rate(&self, q: &[f64], _qdot: &[f64], q_d: &[f64]) -> f64 {
+    fn rate(&self, q: &[f64], _qdot: &[f64], q_d: &[f64], nu_rate: &[f64]) -> f64 {
+        if self.reads_integral_rate && nu_rate.len() == q.len() {
+            return q
+                .iter()
+                .zip(q_d)
+                .zip(nu_rate)
+                .map(|((a, b), s)| (a - b) * s)
+                .sum();
+        }
         q.iter()
             .zip(q_d)
             .map(|(a, b)| {
                 let e = a - b;
-                e * self.0.eval(e)
+                e * self.saturation.eval(e)
             })
             .sum()
     }
@@ -486,7 +525,7 @@ impl Integrand for SaturatedErrorEnergy {
 struct KineticRate;
 
 impl Integrand for KineticRate {
-    fn rate(&self, _q: &[f64], qdot: &[f64], _q_d: &[f64]) -> f64 {
+    fn rate(&self, _q: &[f64], qdot: &[f64], _q_d: &[f64], _nu_rate: &[f64]) -> f64 {
         qdot.iter().map(|v| v * v).sum()
     }
 }
@@ -593,7 +632,13 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         &mut controller,
         &problem.q0,
         &settings,
-        &[&SaturatedErrorEnergy(problem.saturation), &KineticRate],
+        &[
+            &SaturatedErrorEnergy {
+                saturation: problem.saturation,
+                reads_integral_rate: problem.law.integral_rate_is(problem.saturation),
+            },
+            &KineticRate,
+        ],
         &mut [&mut response, &mut peak, &mut resampled],
     );
     let t_reached = run.t_end;
@@ -664,6 +709,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     let (method, rtol, atol) = match problem.method {
         Method::Dopri5 { rtol, atol } => ("dopri5", Some(rtol), Some(atol)),
         Method::Rk4 { .. } => ("rk4", None, None),
+        Method::Rosenbrock23 { rtol, atol } => ("rosenbrock23", Some(rtol), Some(atol)),
     };
     Ok(SimulationReport {
         passed: status == Status::Settled && !torque_limit_exceeded,
@@ -701,4 +747,49 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         trajectory: resampled.trajectory,
         notes,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// I₁'s rate read from the ν̇ the right-hand side computed is the same number,
+    /// bit for bit, as s(q̃) evaluated again (issue #30: the shortcut changes no
+    /// answer), and a ν̇ of another length (a task-space integral) is not read.
+    #[test]
+    fn saturated_error_energy_reads_the_integral_rate_bit_for_bit() {
+        let saturation = Saturation::new(0.5).expect("s_max");
+        let fresh = SaturatedErrorEnergy {
+            saturation,
+            reads_integral_rate: false,
+        };
+        let shared = SaturatedErrorEnergy {
+            saturation,
+            reads_integral_rate: true,
+        };
+        let q_d = [0.7, -1.1, 2.5];
+        let mut x = 0.123_456_789_f64;
+        for _ in 0..1000 {
+            // A deterministic spread of errors, small and large, of both signs.
+            x = (x * 7.3 + 0.91).fract();
+            let q = [
+                q_d[0] + (x - 0.5) * 4.0,
+                q_d[1] - x * x * 3.0,
+                q_d[2] + 1e-9 * x,
+            ];
+            let nu_rate: Vec<f64> = q
+                .iter()
+                .zip(&q_d)
+                .map(|(a, b)| saturation.eval(a - b))
+                .collect();
+            let a = fresh.rate(&q, &[0.0; 3], &q_d, &nu_rate);
+            let b = shared.rate(&q, &[0.0; 3], &q_d, &nu_rate);
+            assert_eq!(a.to_bits(), b.to_bits(), "q {q:?}");
+            // A ν̇ of another length is not s(q̃): the integrand evaluates s itself.
+            assert_eq!(
+                shared.rate(&q, &[0.0; 3], &q_d, &[9.0; 2]).to_bits(),
+                a.to_bits()
+            );
+        }
+    }
 }

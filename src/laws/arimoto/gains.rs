@@ -108,6 +108,15 @@ macro_rules! gravity_compensated_loop {
             fn integral_rate(&self, error: f64) -> f64 {
                 error
             }
+            fn linear_gains(&self) -> Option<crate::sim::closed_loop::LinearGains> {
+                // u = ĝ(q) − A q̇ − B q̃ − C ν and ν̇ = q̃ (24): linear but for ĝ.
+                Some(crate::sim::closed_loop::LinearGains {
+                    kp: self.0.kp.clone(),
+                    kd: self.0.kd.clone(),
+                    ki: self.0.ki.clone(),
+                    compensates_gravity: true,
+                })
+            }
             fn damping(&self) -> &[f64] {
                 &self.0.kd
             }

@@ -31,7 +31,10 @@
 //! A grid of ω (geometric, up to the largest cap) × ζ, then argmin's Nelder–Mead on
 //! (ln ω, ζ) from the best candidate. Each candidate's certificate is computed by
 //! [`super::pid_certificate`] / [`super::pd_certificate`], never assumed, and the
-//! closed loop is simulated on the model at each payload end. A candidate is
+//! closed loop is simulated on the model at each payload end, by ode23s at rtol 1e-7
+//! (`sim::Method::Rosenbrock23`, issue #30: the wrists of a 7-joint arm under their
+//! K_D make the loop stiff, and DOPRI5 took 1.6e-4 s steps; `examples/stiff_sim.rs`
+//! compares the two). A candidate is
 //! admissible when it is certified, every joint settles within `settle_within`,
 //! the overshoot of each joint is at most `max_overshoot` of its step and the torque
 //! stays within the headroom η·u_max (`torque_headroom`, 0.9; to half a percent of u_max, [`HEADROOM_SLACK`]), the same η the gains'
@@ -426,9 +429,9 @@ fn verify(
             }),
             controller_rate: None,
             t_final: settings.run_t_final.unwrap_or(settings.settle_within + 1.0),
-            method: Method::Dopri5 {
-                rtol: 1e-6,
-                atol: 1e-8,
+            method: Method::Rosenbrock23 {
+                rtol: 1e-7,
+                atol: 1e-9,
             },
             samples: 200,
             performance_bound: None,

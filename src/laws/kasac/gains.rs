@@ -109,6 +109,10 @@ impl crate::sim::LoopLaw for SaturatedPidGains {
         self.saturation.eval(error)
     }
 
+    fn integral_rate_is(&self, saturation: Saturation) -> bool {
+        self.saturation == saturation
+    }
+
     fn damping(&self) -> &[f64] {
         &self.kd
     }
