@@ -80,6 +80,8 @@
 //! integral of a saturated error and its shaped K_P are not a control_toolbox PID;
 //! Bestaoui's schedules; the task-space PID) and a tune through DC motors.
 
+mod mjcf;
+
 use serde_json::Value;
 
 use crate::error::{FieldError, InvalidInput};
@@ -103,7 +105,11 @@ pub const RECHECK_TOLERANCE: f64 = 1e-9;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Format {
     Ros2Control,
+    /// The actuators, to `<include>` in the user's own MJCF.
     Mujoco,
+    /// The complete MJCF of the tune's chain (issue #31; [`mjcf`]): written only from
+    /// a tune request, whose robot it reads.
+    MujocoModel,
 }
 
 /// One joint's exported parameters.
@@ -1054,7 +1060,7 @@ pub fn run_request(request: &Value, limit: &WorkLimit) -> Result<Computed, Inval
 /// response, whose fields the caller's input may not have: `export_request` puts
 /// them at the request's document with the response's pointer in the detail.
 pub fn export_computed(c: &Computed, format: Format) -> Result<String, InvalidInput> {
-    read_computed(c).map(|e| write(&e, format))
+    read_computed(c).and_then(|e| write(&e, format))
 }
 
 /// A tune request run and exported: labelled certified, or refused (not certified,
@@ -1065,7 +1071,13 @@ pub fn export_request(
     limit: &WorkLimit,
 ) -> Result<String, InvalidInput> {
     let c = run_request(request, limit)?;
-    export_computed(&c, format).map_err(|e| {
+    let written = match format {
+        Format::MujocoModel => {
+            read_computed(&c).and_then(|e| model_of_request(request, &e, &c.doc))
+        }
+        _ => export_computed(&c, format),
+    };
+    written.map_err(|e| {
         InvalidInput::fields(
             e.errors
                 .into_iter()
@@ -1092,7 +1104,7 @@ pub fn export_request(
 
 /// A saved tune response exported as given (validated and re-checked), or refused.
 pub fn export_response(doc: &Value, format: Format) -> Result<String, InvalidInput> {
-    read_response(doc).map(|e| write(&e, format))
+    read_response(doc).and_then(|e| write(&e, format))
 }
 
 /// Either input ([`classify`]): a request is run within `limit`, a response exported
@@ -1113,12 +1125,66 @@ pub fn export(doc: &Value, format: Format) -> Result<String, InvalidInput> {
     export_within(doc, format, &WorkLimit::none())
 }
 
-/// Writes validated gains in `format`.
-pub fn write(e: &Exported, format: Format) -> String {
+/// Writes validated gains in `format`; the complete model needs the robot, which
+/// only a tune request has ([`export_request`]).
+pub fn write(e: &Exported, format: Format) -> Result<String, InvalidInput> {
     match format {
-        Format::Ros2Control => ros2_control(e),
-        Format::Mujoco => mujoco(e),
+        Format::Ros2Control => Ok(ros2_control(e)),
+        Format::Mujoco => Ok(mujoco(e)),
+        Format::MujocoModel => Err(InvalidInput::field("", MODEL_NEEDS_REQUEST)),
     }
+}
+
+const MODEL_NEEDS_REQUEST: &str = "the complete MuJoCo model (format mujoco-model) is written from a tune request, whose robot it reads; a saved response has no robot model: export the request, or use format mujoco for the actuators alone";
+
+/// The tune request's robot, q0 and q_d, read after its tune ran (so every field
+/// was validated), for the complete model; u_max is the response's.
+fn model_of_request(request: &Value, e: &Exported, doc: &Value) -> Result<String, InvalidInput> {
+    let parsed = execute::parse_value(Kind::Tune, request)?;
+    let execute::Body::Request(raw) = &parsed.body else {
+        return Err(InvalidInput::field("", "a tune request"));
+    };
+    let Some(robot) = raw.robot.as_ref() else {
+        return Err(InvalidInput::field("/robot", MODEL_NEEDS_REQUEST));
+    };
+    let robot = crate::robot::model_robot(&robot.model_fields()).map_err(InvalidInput::fields)?;
+    let model = robot.nominal();
+    let n = model.dof();
+    let per_joint = |v: Option<&crate::validate::PerJoint>, default: f64| -> Vec<f64> {
+        match v {
+            None => vec![default; n],
+            Some(crate::validate::PerJoint::Scalar(x)) => vec![*x; n],
+            Some(crate::validate::PerJoint::Array(a)) => a.clone(),
+        }
+    };
+    let q0 = per_joint(raw.q0.as_ref(), 0.0);
+    let q_d = per_joint(raw.q_d.as_ref(), 0.0);
+    let u_max: Vec<f64> = doc["tuning"]["u_max"]
+        .as_array()
+        .map(|a| a.iter().filter_map(Value::as_f64).collect())
+        .unwrap_or_default();
+    if q0.len() != n || q_d.len() != n || u_max.len() != n || e.joints.len() != n {
+        return Err(InvalidInput::field(
+            "",
+            format!(
+                "the tune's model has {n} joints, its q0 {}, q_d {}, u_max {} and gains {}",
+                q0.len(),
+                q_d.len(),
+                u_max.len(),
+                e.joints.len()
+            ),
+        ));
+    }
+    Ok(mjcf::write(
+        e,
+        &mjcf::Robot {
+            model: &model,
+            q0: &q0,
+            q_d: &q_d,
+            u_max: &u_max,
+            source: &robot.source,
+        },
+    ))
 }
 
 /// `{}` of a finite f64 (every number here was checked finite): the shortest decimal

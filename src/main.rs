@@ -129,6 +129,10 @@ enum ExportFormat {
     Ros2Control,
     /// MuJoCo: an <actuator> per joint (position for PD, pid for PID), to <include>
     Mujoco,
+    /// MuJoCo: the complete model of the tune's chain (bodies, inertias, joints, the
+    /// actuators, gravity compensation through them, a keyframe at q0 with the
+    /// controls at q_d); from a tune request only
+    MujocoModel,
 }
 
 /// What `export` reads: a request (run as a tune) or a saved tune response.
@@ -627,6 +631,7 @@ fn export(args: &ExportArgs) -> ExitCode {
     let format = match args.format {
         ExportFormat::Ros2Control => ex::Format::Ros2Control,
         ExportFormat::Mujoco => ex::Format::Mujoco,
+        ExportFormat::MujocoModel => ex::Format::MujocoModel,
     };
     let written = match doc {
         (response, Input::Response) => {

@@ -1061,16 +1061,17 @@ async fn batch(
 }
 
 /// Write a gravity-compensated tune's gains for ros2_control or MuJoCo
-/// ([`crate::export`]), `?format=ros2-control` (YAML) or `?format=mujoco` (MJCF). The
+/// ([`crate::export`]), `?format=ros2-control` (YAML), `?format=mujoco` (MJCF
+/// actuators) or `?format=mujoco-model` (the complete MJCF, from a request). The
 /// body is a `tune` request (run like `/v1/tune`, within this request's work slot and
 /// limit, and labelled certified when its response is) or a saved `tune` response
 /// (validated, its conditions re-checked, labelled "as given").
 #[utoipa::path(
     post, path = "/v1/export", tag = "gaintune",
-    params(("format" = String, Query, description = "ros2-control (control_toolbox PidROS parameters, YAML) or mujoco (actuators, MJCF)")),
+    params(("format" = String, Query, description = "ros2-control (control_toolbox PidROS parameters, YAML), mujoco (actuators, MJCF) or mujoco-model (the complete MJCF of the tune's chain with its actuators, gravity compensation and a keyframe; from a tune request only)")),
     request_body(content = Object, content_type = "application/json", description = "a tune request of pid_gravity_compensation or pd_gravity_compensation on a model robot (it has robot and controller: run, and exported labelled certified when its response is certified, else 422), or a saved tune response of one (it has certified and stability: every number validated, the law's conditions re-evaluated from its gains and bounds, exported labelled \"as given\", or 422 at the pointer of what disagrees)"),
     responses(
-        (status = 200, description = "the parameters: application/yaml for ros2-control, application/xml for mujoco; the header comment says \"certified\" (a request this export ran) or \"as given\" (a saved response) and what was re-checked",
+        (status = 200, description = "the parameters: application/yaml for ros2-control, application/xml for mujoco and mujoco-model; the header comment says \"certified\" (a request this export ran) or \"as given\" (a saved response) and what was re-checked",
             content((String = "application/yaml"), (String = "application/xml"))),
         ProblemResponses,
     ),
@@ -1090,11 +1091,12 @@ async fn export_gains(
     let (format, content_type) = match format {
         Some("ros2-control") => (ex::Format::Ros2Control, "application/yaml"),
         Some("mujoco") => (ex::Format::Mujoco, "application/xml"),
+        Some("mujoco-model") => (ex::Format::MujocoModel, "application/xml"),
         other => {
             return invalid(InvalidInput::field(
                 "",
                 format!(
-                    "the query must say ?format=ros2-control or ?format=mujoco, got {}",
+                    "the query must say ?format=ros2-control, ?format=mujoco or ?format=mujoco-model, got {}",
                     other.map_or("none".to_string(), |f| format!("{f:?}"))
                 ),
             ));

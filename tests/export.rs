@@ -785,3 +785,157 @@ fn a_saved_motion_response_is_refused_at_its_domain_and_its_request_exports() {
     let yaml = export(&request, Format::Ros2Control).expect("the request exports");
     assert!(yaml.contains("# certified:"), "{yaml}");
 }
+
+/// The attributes of every element named `tag` in an XML document, in order.
+fn elements(xml: &str, tag: &str) -> Vec<std::collections::BTreeMap<String, String>> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let mut out = Vec::new();
+    loop {
+        match reader.read_event().expect("well-formed XML") {
+            Event::Start(e) | Event::Empty(e) if e.name().as_ref() == tag.as_bytes() => {
+                out.push(
+                    e.attributes()
+                        .map(|a| {
+                            let a = a.expect("attribute");
+                            (
+                                String::from_utf8(a.key.as_ref().to_vec()).expect("utf-8"),
+                                a.unescape_value().expect("value").into_owned(),
+                            )
+                        })
+                        .collect(),
+                );
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    out
+}
+
+fn numbers(s: &str) -> Vec<f64> {
+    s.split_whitespace()
+        .map(|x| x.parse().expect("a number"))
+        .collect()
+}
+
+/// Issue #31, part 2: the complete MuJoCo model of a tune holds its chain (a body
+/// per joint at the joint's origin, the model's masses, centres of mass and
+/// inertias, the axes), its gains, gravity compensation through the actuators with
+/// the joint's total force clamped at ±u_max, and the start: a keyframe at q0 with
+/// the controls at q_d. (.ci/exports runs it in MuJoCo and compares its settling
+/// with gaintune's verification: tests/external/check_mjcf.py.)
+#[test]
+fn the_complete_mujoco_model_holds_the_chain_its_gains_and_its_start() {
+    let text = std::fs::read_to_string(format!(
+        "{}/examples/tune_pelican_gravity_pid.json",
+        env!("CARGO_MANIFEST_DIR")
+    ))
+    .expect("example");
+    let request: serde_json::Value = serde_json::from_str(&text).expect("json");
+    let xml = export(&request, Format::MujocoModel).expect("exports");
+    assert!(xml.contains("certified: this export ran the tune"), "{xml}");
+    let r = response("tune_pelican_gravity_pid.json", "pid_gravity_compensation");
+    let model = gaintune::model::presets::Planar2r::PELICAN
+        .model("pelican")
+        .expect("preset");
+    let bodies = elements(&xml, "body");
+    let inertials = elements(&xml, "inertial");
+    let joints = elements(&xml, "joint");
+    assert_eq!((bodies.len(), inertials.len(), joints.len()), (2, 2, 2));
+    let u_max = r["tuning"]["u_max"].as_array().expect("u_max");
+    for (i, j) in model.joints.iter().enumerate() {
+        assert_eq!(joints[i]["name"], j.name);
+        assert_eq!(numbers(&joints[i]["axis"]), j.axis.as_slice().to_vec());
+        assert_eq!(joints[i]["actuatorgravcomp"], "true");
+        let u = u_max[i].as_f64().expect("u");
+        assert_eq!(numbers(&joints[i]["actuatorfrcrange"]), vec![-u, u]);
+        assert_eq!(bodies[i]["gravcomp"], "1");
+        assert_eq!(
+            numbers(&bodies[i]["pos"]),
+            j.origin.translation.as_slice().to_vec()
+        );
+        assert_eq!(numbers(&inertials[i]["mass"]), vec![j.body.mass]);
+        assert_eq!(
+            numbers(&inertials[i]["pos"]),
+            j.body.com.as_slice().to_vec()
+        );
+        let m = &j.body.inertia;
+        assert_eq!(
+            numbers(&inertials[i]["fullinertia"]),
+            vec![
+                m[(0, 0)],
+                m[(1, 1)],
+                m[(2, 2)],
+                m[(0, 1)],
+                m[(0, 2)],
+                m[(1, 2)]
+            ]
+        );
+    }
+    let pids = elements(&xml, "pid");
+    for (i, p) in pids.iter().enumerate() {
+        for (attr, gain) in [("kp", "kp"), ("ki", "ki"), ("kv", "kd")] {
+            assert_eq!(
+                numbers(&p[attr]),
+                vec![r["gains"][gain][i].as_f64().expect("gain")],
+                "{attr}"
+            );
+        }
+    }
+    let key = &elements(&xml, "key")[0];
+    let q_d: Vec<f64> = request["q_d"]
+        .as_array()
+        .expect("q_d")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
+    assert_eq!(numbers(&key["qpos"]), vec![0.0, 0.0]);
+    assert_eq!(numbers(&key["ctrl"]), vec![q_d[0], 0.0, q_d[1], 0.0]);
+}
+
+/// The complete model's bodies turn as the URDF's joint origins do: on the UR5
+/// (rpy origins), each body's quaternion is its joint origin's rotation.
+#[test]
+fn the_complete_mujoco_models_quaternions_are_the_urdfs_origins() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let urdf = std::fs::read_to_string(format!("{root}/tests/fixtures/ur5.urdf")).expect("urdf");
+    let mut request: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(format!("{root}/examples/tune_ur5_pid.json")).expect("example"),
+    )
+    .expect("json");
+    request["robot"]["urdf"] = serde_json::Value::String(urdf.clone());
+    request["robot"]["tip"] = serde_json::Value::String("tool0".into());
+    let xml = export(&request, Format::MujocoModel).expect("exports");
+    let model = gaintune::model::urdf::model_from_urdf(
+        &urdf,
+        Some("tool0"),
+        nalgebra::Vector3::new(0.0, 0.0, -9.81),
+    )
+    .expect("UR5");
+    let bodies = elements(&xml, "body");
+    assert_eq!(bodies.len(), 6);
+    for (b, j) in bodies.iter().zip(&model.joints) {
+        let q = numbers(&b["quat"]);
+        let r = nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(
+            q[0], q[1], q[2], q[3],
+        ))
+        .to_rotation_matrix();
+        assert!(
+            (r.matrix() - j.origin.rotation).abs().max() < 1e-12,
+            "{}: {r} vs {}",
+            j.name,
+            j.origin.rotation
+        );
+    }
+}
+
+/// A saved response has no robot to write a model of: refused, saying what to
+/// export instead.
+#[test]
+fn a_saved_response_is_refused_the_complete_model() {
+    let r = response("tune_pelican_gravity_pid.json", "pid_gravity_compensation");
+    let e = export(&r, Format::MujocoModel).expect_err("refused");
+    assert_eq!(e.errors[0].pointer, "");
+    assert!(e.errors[0].detail.contains("export the request"), "{e}");
+}
