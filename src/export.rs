@@ -1063,6 +1063,20 @@ pub fn export_computed(c: &Computed, format: Format) -> Result<String, InvalidIn
     read_computed(c).and_then(|e| write(&e, format))
 }
 
+/// [`export_computed`] of the response `c` computed for `request` (the web form's
+/// tune): the complete model reads the request's robot, without running the tune
+/// again.
+pub fn export_computed_for(
+    c: &Computed,
+    request: &Value,
+    format: Format,
+) -> Result<String, InvalidInput> {
+    match format {
+        Format::MujocoModel => read_computed(c).and_then(|e| model_of_request(request, &e, &c.doc)),
+        _ => export_computed(c, format),
+    }
+}
+
 /// A tune request run and exported: labelled certified, or refused (not certified,
 /// or not writable), within `limit`.
 pub fn export_request(
@@ -1071,12 +1085,7 @@ pub fn export_request(
     limit: &WorkLimit,
 ) -> Result<String, InvalidInput> {
     let c = run_request(request, limit)?;
-    let written = match format {
-        Format::MujocoModel => {
-            read_computed(&c).and_then(|e| model_of_request(request, &e, &c.doc))
-        }
-        _ => export_computed(&c, format),
-    };
+    let written = export_computed_for(&c, request, format);
     written.map_err(|e| {
         InvalidInput::fields(
             e.errors

@@ -487,6 +487,25 @@ async fn a_tune_request_is_exported_over_http_labelled_certified() {
         text.contains("certified: this export ran the tune and its certificate"),
         "{text}"
     );
+    // The complete model over HTTP (issue #31): XML, certified; a saved response
+    // has no robot to write it from: 422 at the document.
+    let (status, content_type, text) = post_export("mujoco-model", &request).await;
+    assert_eq!(
+        (status, content_type.as_str()),
+        (200, "application/xml"),
+        "{text}"
+    );
+    assert!(
+        text.contains("<mujoco model=\"gaintune-pelican\">"),
+        "{text}"
+    );
+    assert!(
+        text.contains("certified: this export ran the tune"),
+        "{text}"
+    );
+    let (status, _, text) = post_export("mujoco-model", &pid().to_string()).await;
+    assert_eq!(status, 422, "{text}");
+    assert_eq!(first_pointer(&text), "", "{text}");
     // A saved response over HTTP: as given.
     let (status, _, text) = post_export("mujoco", &pid().to_string()).await;
     assert_eq!(status, 200, "{text}");
@@ -543,6 +562,21 @@ async fn the_forms_tune_exports_its_own_certificate_labelled_certified() {
         "{}",
         &html[..html.len().min(3000)]
     );
+    // The complete MuJoCo model too (issue #31), from the form's own request, with
+    // the keyframe at the form's q_d (HTML-escaped in the page).
+    let at = html
+        .find("id=\"export-mujoco-model\"")
+        .expect("model export");
+    let model = &html[at..];
+    let model = &model[..model.find("</pre>").expect("end of the export")];
+    for wanted in [
+        "mujoco model=",
+        "gaintune-pelican",
+        "actuatorgravcomp",
+        "0.5 0.0 0.4 0.0",
+    ] {
+        assert!(model.contains(wanted), "{wanted} not in {model}");
+    }
 }
 
 #[test]

@@ -21,6 +21,16 @@
 //! - `<option timestep="0.001" integrator="implicitfast">` (the actuators' damping
 //!   implicit) and the model's gravity.
 //!
+//! What MuJoCo's compiler refuses as a URDF may give it is said in the header and
+//! handled by the compiler's own options, only for a file that needs them: a moving
+//! body without mass or with a singular inertia (`boundmass` 1e-6 kg,
+//! `boundinertia` 1e-9 kg m²; written as principal moments, `diaginertia` with its
+//! `quat`, since MuJoCo reads `fullinertia` only when it is positive definite), and an
+//! inertia no rigid body has, principal moments with A + B < C (`balanceinertia`:
+//! MuJoCo then runs a different arm there than the one certified). On the URDF
+//! corpus (34 chains) one file needs each; every other chain's M(q) and g(q) in
+//! MuJoCo are gaintune's to 1e-12 (`tests/external/check_mjcf_corpus.py`).
+//!
 //! Not written, and said in the header: the URDF's meshes and other links (the
 //! model holds the tune's chain, fixed links merged into their bodies; there is no
 //! geometry to collide or draw), a payload range (the nominal payload only). The
@@ -65,12 +75,66 @@ pub(super) fn write(e: &Exported, robot: &Robot<'_>) -> String {
     ] {
         out.push_str(&format!("  {}\n", comment_text(&line, true)));
     }
+    // What MuJoCo's compiler must be told of inertias it would refuse as the URDF
+    // gives them (a moving body without mass, an inertia that is not positive
+    // definite, or one no rigid body has).
+    let inertias: Vec<Inertia> = model.joints.iter().map(|j| inertia_of(&j.body)).collect();
+    let bounded: Vec<&str> = model
+        .joints
+        .iter()
+        .zip(&inertias)
+        .filter(|(_, i)| i.bounded)
+        .map(|(j, _)| j.name.as_str())
+        .collect();
+    let balanced: Vec<&str> = model
+        .joints
+        .iter()
+        .zip(&inertias)
+        .filter(|(_, i)| i.unbalanced)
+        .map(|(j, _)| j.name.as_str())
+        .collect();
+    if !bounded.is_empty() {
+        out.push_str(&format!(
+            "  {}\n",
+            comment_text(
+                &format!(
+                    "The URDF gives the bodies of joints {} no mass or a singular inertia, which MuJoCo refuses for a moving body: its compiler raises them to {BOUND_MASS} kg and {BOUND_INERTIA} kg m^2 (boundmass, boundinertia), a difference from the certified model below what the run resolves.",
+                    bounded.join(", ")
+                ),
+                true
+            )
+        ));
+    }
+    if !balanced.is_empty() {
+        out.push_str(&format!(
+            "  {}\n",
+            comment_text(
+                &format!(
+                    "The URDF gives the bodies of joints {} an inertia no rigid body has (its principal moments break A + B >= C), which MuJoCo refuses: its compiler rebalances it (balanceinertia), so MuJoCo runs a different arm there than the one gaintune certified.",
+                    balanced.join(", ")
+                ),
+                true
+            )
+        ));
+    }
     out.push_str("-->\n");
     out.push_str(&format!(
         "<mujoco model=\"{}\">\n",
         xml_attribute(&format!("gaintune-{}", model.name))
     ));
-    out.push_str("  <compiler angle=\"radian\" autolimits=\"true\"/>\n");
+    out.push_str(&format!(
+        "  <compiler angle=\"radian\" autolimits=\"true\"{}{}/>\n",
+        if bounded.is_empty() {
+            String::new()
+        } else {
+            format!(" boundmass=\"{BOUND_MASS}\" boundinertia=\"{BOUND_INERTIA}\"")
+        },
+        if balanced.is_empty() {
+            ""
+        } else {
+            " balanceinertia=\"true\""
+        }
+    ));
     let g = model.gravity;
     out.push_str(&format!(
         "  <option timestep=\"0.001\" integrator=\"implicitfast\" gravity=\"{} {} {}\"/>\n",
@@ -157,18 +221,34 @@ fn body(out: &mut String, robot: &Robot<'_>, i: usize, depth: usize) {
     let b = &joint.body;
     let c = &b.com;
     let m = &b.inertia;
+    let inertia = match inertia_of(b).principal {
+        // MuJoCo reads a full inertia only when it is positive definite.
+        None => format!(
+            "fullinertia=\"{} {} {} {} {} {}\"",
+            num(m[(0, 0)]),
+            num(m[(1, 1)]),
+            num(m[(2, 2)]),
+            num(m[(0, 1)]),
+            num(m[(0, 2)]),
+            num(m[(1, 2)])
+        ),
+        Some((moments, frame)) => format!(
+            "quat=\"{} {} {} {}\" diaginertia=\"{} {} {}\"",
+            num(frame.w),
+            num(frame.i),
+            num(frame.j),
+            num(frame.k),
+            num(moments[0]),
+            num(moments[1]),
+            num(moments[2])
+        ),
+    };
     out.push_str(&format!(
-        "{pad}  <inertial pos=\"{} {} {}\" mass=\"{}\" fullinertia=\"{} {} {} {} {} {}\"/>\n",
+        "{pad}  <inertial pos=\"{} {} {}\" mass=\"{}\" {inertia}/>\n",
         num(c[0]),
         num(c[1]),
         num(c[2]),
-        num(b.mass),
-        num(m[(0, 0)]),
-        num(m[(1, 1)]),
-        num(m[(2, 2)]),
-        num(m[(0, 1)]),
-        num(m[(0, 2)]),
-        num(m[(1, 2)])
+        num(b.mass)
     ));
     let kind = match joint.kind {
         JointKind::Revolute => "hinge",
@@ -197,4 +277,177 @@ fn body(out: &mut String, robot: &Robot<'_>, i: usize, depth: usize) {
         body(out, robot, child, depth + 1);
     }
     out.push_str(&format!("{pad}</body>\n"));
+}
+
+/// MuJoCo's `boundmass`, kg, written when a body needs it.
+const BOUND_MASS: f64 = 1e-6;
+/// MuJoCo's `boundinertia`, kg m², written when a body needs it.
+const BOUND_INERTIA: f64 = 1e-9;
+
+/// How a body's inertia is written.
+struct Inertia {
+    /// Not positive definite: its principal moments (negative rounding clamped to 0)
+    /// and axes, as `diaginertia` and `quat`; None: `fullinertia` as given.
+    principal: Option<([f64; 3], nalgebra::UnitQuaternion<f64>)>,
+    /// MuJoCo must raise its mass or inertia (`boundmass`, `boundinertia`).
+    bounded: bool,
+    /// Its principal moments break A + B ≥ C (`balanceinertia`).
+    unbalanced: bool,
+}
+
+fn inertia_of(b: &crate::model::Inertial) -> Inertia {
+    let eigen = nalgebra::SymmetricEigen::new(b.inertia);
+    let moments = eigen.eigenvalues;
+    let scale = moments.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    let least = moments.iter().copied().fold(f64::INFINITY, f64::min);
+    let definite = least > 1e-12 * scale.max(f64::MIN_POSITIVE) && least > 0.0;
+    let mut sorted = [moments[0], moments[1], moments[2]];
+    sorted.sort_by(f64::total_cmp);
+    let unbalanced = sorted[0] + sorted[1] < sorted[2] * (1.0 - 1e-9);
+    let principal = (!definite).then(|| {
+        let mut axes = eigen.eigenvectors;
+        if axes.determinant() < 0.0 {
+            axes.column_mut(2).neg_mut();
+        }
+        let frame = nalgebra::UnitQuaternion::from_rotation_matrix(
+            &nalgebra::Rotation3::from_matrix_unchecked(axes),
+        );
+        (
+            [
+                moments[0].max(0.0),
+                moments[1].max(0.0),
+                moments[2].max(0.0),
+            ],
+            frame,
+        )
+    });
+    Inertia {
+        principal,
+        bounded: b.mass < BOUND_MASS || least < BOUND_INERTIA,
+        unbalanced,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every chain of the URDF corpus (`tests/fixtures/urdf_corpus`, 40 vendor files
+    /// as shipped) that gaintune loads is written as a well-formed MJCF with a body,
+    /// an inertial and a joint per joint. With `GAINTUNE_MJCF_OUT=DIR` each file goes
+    /// to DIR with gaintune's M(q) and g(q) at three configurations, which
+    /// `.ci/exports` loads in MuJoCo and compares (tests/external/check_mjcf_corpus.py):
+    /// the bodies' frames, quaternions and inertias are the model's.
+    #[test]
+    fn every_corpus_chain_writes_an_mjcf() {
+        let root = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/fixtures/urdf_corpus");
+        let oracle: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(format!("{root}/pinocchio.json")).expect("oracle"),
+        )
+        .expect("json");
+        let out = std::env::var_os("GAINTUNE_MJCF_OUT").map(std::path::PathBuf::from);
+        if let Some(dir) = &out {
+            std::fs::create_dir_all(dir).expect("output directory");
+        }
+        let mut written = 0;
+        for f in oracle["files"].as_array().expect("files") {
+            if f["expect"] != "load" {
+                continue;
+            }
+            let path = f["path"].as_str().expect("path");
+            let text = std::fs::read_to_string(format!("{root}/{path}")).expect("urdf");
+            let earth = nalgebra::Vector3::new(0.0, 0.0, -9.81);
+            // The chains gaintune refuses (no mass moved) have nothing to write.
+            let Ok(u) = crate::model::urdf::read_urdf(&text, None, earth) else {
+                continue;
+            };
+            let model = u.model;
+            let n = model.dof();
+            let e = Exported {
+                law: "pid_gravity_compensation".into(),
+                pid: true,
+                input_sha256: "0".repeat(64),
+                label: super::super::Label::Certified,
+                joints: model
+                    .joints
+                    .iter()
+                    .map(|j| super::super::JointGains {
+                        joint: j.name.clone(),
+                        kp: 10.0,
+                        ki: 1.0,
+                        kd: 1.0,
+                        clamp: 5.0,
+                        tracking_time_constant: 1.0,
+                    })
+                    .collect(),
+            };
+            let xml = write(
+                &e,
+                &Robot {
+                    model: &model,
+                    q0: &vec![0.0; n],
+                    q_d: &vec![0.1; n],
+                    u_max: &vec![100.0; n],
+                    source: path,
+                },
+            );
+            let mut reader = quick_xml::Reader::from_str(&xml);
+            let mut counts = [0usize; 3];
+            loop {
+                match reader.read_event() {
+                    Ok(quick_xml::events::Event::Start(t) | quick_xml::events::Event::Empty(t)) => {
+                        match t.name().as_ref() {
+                            b"body" => counts[0] += 1,
+                            b"inertial" => counts[1] += 1,
+                            b"joint" => counts[2] += 1,
+                            _ => {}
+                        }
+                    }
+                    Ok(quick_xml::events::Event::Eof) => break,
+                    Ok(_) => {}
+                    Err(err) => panic!("{path}: not well-formed XML: {err}"),
+                }
+            }
+            assert_eq!(counts, [n; 3], "{path}");
+            if let Some(dir) = &out {
+                let name = path.replace('/', "__");
+                std::fs::write(dir.join(format!("{name}.xml")), &xml).expect("write");
+                // Three configurations inside the joints' limits.
+                let states: Vec<Vec<f64>> = (1..=3)
+                    .map(|k| {
+                        model
+                            .joints
+                            .iter()
+                            .enumerate()
+                            .map(|(i, j)| {
+                                let s = ((k * 7 + i * 3) % 11) as f64 / 11.0;
+                                let [lo, hi] = j.limits.unwrap_or([-3.0, 3.0]);
+                                let (lo, hi) = (lo.max(-3.0), hi.min(3.0));
+                                lo + s * (hi - lo)
+                            })
+                            .collect()
+                    })
+                    .collect();
+                let dynamics: Vec<serde_json::Value> = states
+                    .iter()
+                    .map(|q| {
+                        let m = crate::model::dynamics::mass_matrix(&model, q);
+                        let g = crate::model::dynamics::gravity_torque(&model, q);
+                        serde_json::json!({
+                            "q": q,
+                            "M": (0..n).map(|r| (0..n).map(|c| m[(r, c)]).collect::<Vec<_>>()).collect::<Vec<_>>(),
+                            "g": g.as_slice(),
+                        })
+                    })
+                    .collect();
+                std::fs::write(
+                    dir.join(format!("{name}.json")),
+                    serde_json::json!({"path": path, "states": dynamics}).to_string(),
+                )
+                .expect("write");
+            }
+            written += 1;
+        }
+        assert!(written >= 30, "{written} chains written");
+    }
 }

@@ -1351,20 +1351,26 @@ fn regulation(computed: &crate::export::Computed, request: &Value, check: bool) 
                 crate::export::Format::Ros2Control,
             ),
             ("mujoco", "MuJoCo XML", crate::export::Format::Mujoco),
+            (
+                "mujoco-model",
+                "MuJoCo model (MJCF)",
+                crate::export::Format::MujocoModel,
+            ),
         ] {
-            let (text, unavailable) = match crate::export::export_computed(computed, format) {
-                Ok(t) => (Some(t), None),
-                Err(e) => (
-                    None,
-                    Some(
-                        e.errors
-                            .iter()
-                            .map(|f| f.detail.clone())
-                            .collect::<Vec<_>>()
-                            .join("; "),
+            let (text, unavailable) =
+                match crate::export::export_computed_for(computed, request, format) {
+                    Ok(t) => (Some(t), None),
+                    Err(e) => (
+                        None,
+                        Some(
+                            e.errors
+                                .iter()
+                                .map(|f| f.detail.clone())
+                                .collect::<Vec<_>>()
+                                .join("; "),
+                        ),
                     ),
-                ),
-            };
+                };
             exports.push(ExportView {
                 id: id.into(),
                 title: title.into(),

@@ -1,0 +1,52 @@
+"""Loads in MuJoCo every MJCF that `export::mjcf` wrote for the URDF corpus's chains
+(`GAINTUNE_MJCF_OUT=DIR cargo test --lib every_corpus_chain_writes_an_mjcf`, issue
+#31) and compares MuJoCo's joint-space mass matrix (mj_fullM) and gravity torque
+(qfrc_bias at rest) with gaintune's at the configurations written beside each file:
+the bodies' placements, quaternions and inertias are the model's. A body MuJoCo
+must bound (no mass in the URDF: boundmass 1e-6 kg, boundinertia 1e-9 kg m^2)
+moves the figures by about those bounds; a rebalanced inertia (balanceinertia,
+announced in the file's header) is compared only for loading.
+
+Usage: python3 check_mjcf_corpus.py DIR
+"""
+import glob
+import json
+import os
+import sys
+
+import mujoco
+import numpy as np
+
+
+def main():
+    directory = sys.argv[1]
+    files = sorted(glob.glob(os.path.join(directory, "*.xml")))
+    assert len(files) >= 30, files
+    worst_m = worst_g = 0.0
+    for xml in files:
+        text = open(xml).read()
+        model = mujoco.MjModel.from_xml_path(xml)
+        data = mujoco.MjData(model)
+        oracle = json.load(open(xml[:-4] + ".json"))
+        if "balanceinertia" in text:
+            continue
+        for state in oracle["states"]:
+            data.qpos[:] = state["q"]
+            data.qvel[:] = 0.0
+            mujoco.mj_forward(model, data)
+            m = np.zeros((model.nv, model.nv))
+            mujoco.mj_fullM(model, data, m)
+            m_ref = np.array(state["M"])
+            g_ref = np.array(state["g"])
+            # boundmass/boundinertia add up to ~1e-6 kg per massless body.
+            tol = 1e-9 if "boundmass" not in text else 1e-5
+            em = np.max(np.abs(m - m_ref)) / max(1.0, np.max(np.abs(m_ref)))
+            eg = np.max(np.abs(data.qfrc_bias - g_ref)) / max(1.0, np.max(np.abs(g_ref)))
+            assert em <= tol and eg <= tol, (oracle["path"], state["q"], em, eg)
+            worst_m, worst_g = max(worst_m, em), max(worst_g, eg)
+    print(f"MuJoCo {mujoco.__version__} loaded {len(files)} corpus MJCFs; M(q) and g(q) match "
+          f"gaintune's to {worst_m:.1e} and {worst_g:.1e} (relative)")
+
+
+if __name__ == "__main__":
+    main()
