@@ -1354,14 +1354,10 @@ fn ros2_control(e: &Exported) -> String {
     out
 }
 
-/// The MuJoCo actuators, as a document to `<include>` in the robot's MJCF (its
-/// joints named as in the URDF): `<position>` for PD, `<pid>` for PID.
-fn mujoco(e: &Exported) -> String {
-    let mut out = String::from("<!--\n");
-    for line in header_lines(e) {
-        out.push_str(&format!("  {}\n", comment_text(&line, true)));
-    }
-    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I. A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
+/// The `<pid>` (PID) or `<position>` (PD) element of every joint, one per line at
+/// the `<actuator>` block's indent: the fragment's and the complete model's.
+fn actuator_elements(e: &Exported) -> String {
+    let mut out = String::new();
     for j in &e.joints {
         let name = xml_attribute(&format!("gaintune_{}", j.joint));
         let joint = xml_attribute(&j.joint);
@@ -1386,6 +1382,18 @@ fn mujoco(e: &Exported) -> String {
             ));
         }
     }
+    out
+}
+
+/// The MuJoCo actuators, as a document to `<include>` in the robot's MJCF (its
+/// joints named as in the URDF): `<position>` for PD, `<pid>` for PID.
+fn mujoco(e: &Exported) -> String {
+    let mut out = String::from("<!--\n");
+    for line in header_lines(e) {
+        out.push_str(&format!("  {}\n", comment_text(&line, true)));
+    }
+    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I. A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
+    out.push_str(&actuator_elements(e));
     out.push_str("  </actuator>\n</mujoco>\n");
     out
 }

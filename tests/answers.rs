@@ -32,6 +32,17 @@ fn command_of(name: &str) -> Option<&'static str> {
     .map(|(_, c)| *c)
 }
 
+/// Every `examples/*.json`, sorted.
+fn examples() -> Vec<PathBuf> {
+    let mut examples: Vec<PathBuf> = std::fs::read_dir(root().join("examples"))
+        .expect("examples/")
+        .map(|e| e.expect("entry").path())
+        .filter(|p| p.extension().is_some_and(|e| e == "json"))
+        .collect();
+    examples.sort();
+    examples
+}
+
 fn strip(v: &mut Value) {
     match v {
         Value::Object(map) => {
@@ -81,12 +92,7 @@ fn answer(command: &str, file: &Path) -> String {
 fn every_example_gets_the_committed_answer() {
     let dir = root().join("tests/fixtures/answers");
     let write = std::env::var_os("GAINTUNE_WRITE_ANSWERS").is_some();
-    let mut examples: Vec<PathBuf> = std::fs::read_dir(root().join("examples"))
-        .expect("examples/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    examples.sort();
+    let examples = examples();
     let mut differ = Vec::new();
     let mut checked = 0;
     for file in &examples {
@@ -135,12 +141,7 @@ fn every_example_gets_the_committed_answer() {
 #[test]
 fn what_an_edge_reads_of_an_answer_agrees_with_its_document() {
     use gaintune::execute::{self, Kind, Verdict};
-    let mut examples: Vec<PathBuf> = std::fs::read_dir(root().join("examples"))
-        .expect("examples/")
-        .map(|e| e.expect("entry").path())
-        .filter(|p| p.extension().is_some_and(|e| e == "json"))
-        .collect();
-    examples.sort();
+    let examples = examples();
     let mut laws = std::collections::BTreeSet::new();
     let mut checked = 0;
     for file in &examples {

@@ -37,7 +37,7 @@
 //! timestep is not a certified period: the certificate is for continuous time (a
 //! sampled-data period is issue #31's part 1, not done).
 
-use super::{Exported, comment_text, header_lines, num, xml_attribute};
+use super::{Exported, actuator_elements, comment_text, header_lines, num, xml_attribute};
 use crate::model::{JointKind, Model};
 
 /// Written only from a validated export, a model whose numbers the URDF reader and
@@ -150,30 +150,7 @@ pub(super) fn write(e: &Exported, robot: &Robot<'_>) -> String {
         body(&mut out, robot, r, 2);
     }
     out.push_str("  </worldbody>\n  <actuator>\n");
-    for j in &e.joints {
-        let name = xml_attribute(&format!("gaintune_{}", j.joint));
-        let joint = xml_attribute(&j.joint);
-        let force = format!(
-            "forcelimited=\"true\" forcerange=\"{} {}\"",
-            num(-j.clamp),
-            num(j.clamp)
-        );
-        if e.pid {
-            out.push_str(&format!(
-                "    <pid name=\"{name}\" joint=\"{joint}\" kp=\"{}\" ki=\"{}\" kv=\"{}\" imax=\"{}\" {force}/>\n",
-                num(j.kp),
-                num(j.ki),
-                num(j.kd),
-                num(j.clamp / j.ki)
-            ));
-        } else {
-            out.push_str(&format!(
-                "    <position name=\"{name}\" joint=\"{joint}\" kp=\"{}\" kv=\"{}\" {force}/>\n",
-                num(j.kp),
-                num(j.kd)
-            ));
-        }
-    }
+    out.push_str(&actuator_elements(e));
     out.push_str("  </actuator>\n  <keyframe>\n");
     let qpos: Vec<String> = robot.q0.iter().map(|&q| num(q)).collect();
     let ctrl: Vec<String> = robot

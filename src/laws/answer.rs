@@ -65,6 +65,16 @@ impl Verdict {
             Verdict::NotSettled
         }
     }
+
+    /// The verdict of a law answered in every mode by one response (the
+    /// decentralised and task-space laws): a `simulate` by its run (`passed`, None
+    /// without one), a `tune` or `check` by its certificate.
+    pub fn of_mode(mode: crate::laws::CommandKind, passed: Option<bool>, certified: bool) -> Self {
+        match mode {
+            crate::laws::CommandKind::Simulate => Verdict::of_run(passed == Some(true)),
+            _ => Verdict::of_certificate(certified),
+        }
+    }
 }
 
 /// The response document of an answer and the answer as `Any`: implemented for every

@@ -387,11 +387,11 @@ fn text(d: &DecentralisedResponse) -> String {
 
 impl crate::laws::answer::Answer for DecentralisedResponse {
     fn verdict(&self) -> crate::laws::answer::Verdict {
-        use crate::laws::answer::Verdict;
-        match (self.mode, &self.verification) {
-            (CommandKind::Simulate, v) => Verdict::of_run(v.as_ref().is_some_and(|v| v.passed)),
-            _ => Verdict::of_certificate(self.certified),
-        }
+        crate::laws::answer::Verdict::of_mode(
+            self.mode,
+            self.verification.as_ref().map(|v| v.passed),
+            self.certified,
+        )
     }
     fn reasons(&self) -> Vec<String> {
         self.reasons.clone()
