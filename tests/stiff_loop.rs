@@ -12,6 +12,11 @@ use gaintune::laws::arimoto::{GravityCompensatedGains, Pid};
 use gaintune::sim::{Method, SimProblem, SimulationReport, Status, simulate};
 
 fn xarm7(method: Method) -> SimulationReport {
+    xarm7_limited(method, 1.0)
+}
+
+/// The same run with u_max scaled by `scale`.
+fn xarm7_limited(method: Method, scale: f64) -> SimulationReport {
     let model = gaintune::model::urdf::model_from_urdf(
         &std::fs::read_to_string(concat!(
             env!("CARGO_MANIFEST_DIR"),
@@ -39,7 +44,12 @@ fn xarm7(method: Method) -> SimulationReport {
         q_d,
         q0,
         tau: 0.01,
-        u_max: Some(vec![50.0, 50.0, 30.0, 30.0, 30.0, 20.0, 20.0]),
+        u_max: Some(
+            [50.0, 50.0, 30.0, 30.0, 30.0, 20.0, 20.0]
+                .iter()
+                .map(|u| u * scale)
+                .collect(),
+        ),
         viscous: vec![0.0; 7],
         coulomb: vec![0.0; 7],
         bias: Vec::new(),
@@ -117,4 +127,54 @@ fn ode23s_reads_a_stiff_seven_joint_loop_as_dopri5_does_in_far_fewer_steps() {
         explicit.integrator
     );
     assert_eq!(stiff.integrator.method, "rosenbrock23");
+}
+
+/// Review of issue #30: with the command at its limit, the loop's Jacobian has no
+/// gains in that row, but the linear one kept them: a stiffness the loop lacks, which
+/// took ode23s 157 664 steps at 0.3 u_max (DOPRI5: 35 515). The linear Jacobian is
+/// now declined while a command saturates, and the loop is differenced there.
+#[test]
+fn a_saturated_command_is_not_given_the_linear_jacobian() {
+    let reference = xarm7_limited(
+        Method::Dopri5 {
+            rtol: 1e-9,
+            atol: 1e-11,
+        },
+        0.3,
+    );
+    let stiff = xarm7_limited(
+        Method::Rosenbrock23 {
+            rtol: 1e-7,
+            atol: 1e-9,
+        },
+        0.3,
+    );
+    // The command does reach its limit on some joint in this run.
+    let limit = [50.0, 50.0, 30.0, 30.0, 30.0, 20.0, 20.0].map(|u: f64| 0.3 * u);
+    assert!(
+        reference
+            .metrics
+            .peak_torque
+            .iter()
+            .zip(limit)
+            .any(|(p, u)| *p >= 0.999 * u),
+        "{:?}",
+        reference.metrics.peak_torque
+    );
+    assert!(
+        stiff.integrator.steps < reference.integrator.steps / 2,
+        "ode23s {:?} vs DOPRI5 {:?}",
+        stiff.integrator,
+        reference.integrator
+    );
+    assert!(relative(stiff.metrics.index, reference.metrics.index) < 1e-5);
+    for j in 0..7 {
+        assert!(
+            relative(
+                stiff.metrics.peak_torque[j],
+                reference.metrics.peak_torque[j]
+            ) < 1e-4,
+            "joint {j}"
+        );
+    }
 }

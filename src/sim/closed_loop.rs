@@ -275,11 +275,13 @@ pub struct LinearGains {
 /// ∂q̈/∂q = −M⁻¹(K_P + ∂ID/∂q), ∂q̈/∂q̇ = −M⁻¹(K_D + F_v + F_c′ + ∂ID/∂q̇),
 /// ∂q̈/∂ν = −M⁻¹K_I, where ID = M(q)q̈ + C(q, q̇)q̇ (+ g(q) when u has no ĝ), its
 /// derivatives by forward differences of the RNEA (2n inverse dynamics, no forward
-/// one). Left out: a saturated command's zero row (a W-method keeps its order with
-/// any matrix, Shampine–Reichelt Sec. 3.1; a missed term costs steps, not
-/// accuracy). Measured on the xArm7's 4 s run (`examples/stiff_sim.rs`): without
-/// ∂ID/∂q (the ∂M/∂q·q̈ of a moving arm) 3.8 times the steps, without ∂ID/∂q̇ 1.9
-/// times. False (difference the loop
+/// one). Used only while no command is at its limit (the run's Jacobian closure
+/// checks: a saturated row has no gains, and a stiffness the loop lacks misleads
+/// ode23s's error estimate), else the loop is differenced. A term this leaves out
+/// costs steps, not accuracy (a W-method keeps its order with any matrix,
+/// Shampine–Reichelt Sec. 3.1). Measured on the xArm7's 4 s run
+/// (`examples/stiff_sim.rs`): without ∂ID/∂q (the ∂M/∂q·q̈ of a moving arm) 3.8 times
+/// the steps, without ∂ID/∂q̇ 1.9 times. False (difference the loop
 /// instead) with motors, integral states other than one per joint, or M(q) not
 /// positive definite.
 fn linear_jacobian(
@@ -759,12 +761,25 @@ pub fn run(
             }
             Method::Rosenbrock23 { rtol, atol } => {
                 let linear = ctrl.linear_gains();
-                let mut jac =
-                    |_t: f64, x: &DVector<f64>, f0: &DVector<f64>, j: &mut DMatrix<f64>| {
-                        linear
-                            .as_ref()
-                            .is_some_and(|g| linear_jacobian(plant, g, n, k, x, f0, j))
+                let mut command = vec![0.0; n];
+                let mut jac = |t: f64,
+                               x: &DVector<f64>,
+                               f0: &DVector<f64>,
+                               j: &mut DMatrix<f64>| {
+                    let Some(g) = linear.as_ref() else {
+                        return false;
                     };
+                    // A command at its limit has no gains in its row: the loop's
+                    // J there is not the linear part's (review of issue #30: the
+                    // spurious stiffness cost 90 times the steps), so the
+                    // integrator differences the loop instead.
+                    let s = x.as_slice();
+                    ctrl.torque_into(t, &s[..n], &s[n..2 * n], &s[2 * n..motor_at], &mut command);
+                    let saturated = plant
+                        .u_max
+                        .is_some_and(|limit| command.iter().zip(limit).any(|(u, m)| u.abs() >= *m));
+                    !saturated && linear_jacobian(plant, g, n, k, x, f0, j)
+                };
                 let (s, h) = integrate::rosenbrock23(
                     &mut rhs,
                     &mut jac,

@@ -452,12 +452,13 @@ const ROS_D: f64 = 0.292_893_218_813_452_5;
 /// ode23s's e₃₂ = 6 + √2.
 const ROS_E32: f64 = 7.414_213_562_373_095;
 /// The finite-difference Jacobian ∂f/∂x at (t, x) into `jac` and ∂f/∂t into `dfdt`
-/// (forward differences, δⱼ = √ε·max(|xⱼ|, 1)); `f0` = f(t, x). Returns the
-/// evaluations it made.
+/// (forward differences, δⱼ = √ε·max(|xⱼ|, 1); ∂f/∂t backward when a forward probe
+/// would pass `t1`); `f0` = f(t, x). Returns the evaluations it made.
 #[allow(clippy::too_many_arguments)]
 fn jacobian<F>(
     f: &mut F,
     t: f64,
+    t1: f64,
     x: &DVector<f64>,
     f0: &DVector<f64>,
     jac: &mut nalgebra::DMatrix<f64>,
@@ -482,12 +483,29 @@ where
         }
         probe[j] = x[j];
     }
-    let dt = root_eps * t.abs().max(1.0);
+    // Backward in time when a forward probe would pass the run's end `t1` (where f
+    // may not be defined: review of issue #30).
+    let mut dt = root_eps * t.abs().max(1.0);
+    if t + dt > t1 {
+        dt = -dt;
+    }
     f(t + dt, x, out);
     for i in 0..n {
         dfdt[i] = (out[i] - f0[i]) / dt;
     }
     n + 1
+}
+
+/// Non-finite entries of a Jacobian or of ∂f/∂t replaced by 0: a W-method keeps its
+/// order with any matrix and with T = 0 (the method on the system with t appended to
+/// the state), so a probe that met a non-finite f costs steps, never the run
+/// (review of issue #30: a NaN Jacobian was kept through every retry).
+fn finite_or_zero<'a>(entries: impl Iterator<Item = &'a mut f64>) {
+    for v in entries {
+        if !v.is_finite() {
+            *v = 0.0;
+        }
+    }
 }
 
 /// Adaptive ode23s (the modified Rosenbrock triple, Shampine–Reichelt Sec. 3.1) from
@@ -498,7 +516,11 @@ where
 /// next step's first). `jac(t, x, f(t, x), J)` writes an approximation of ∂f/∂x at (t, x) and
 /// returns true (∂f/∂t is then taken as 0: an autonomous loop), or returns false for
 /// forward differences (J and ∂f/∂t, n + 1 evaluations). A W-method keeps its order
-/// with any J; a J that misses the stiff part costs rejected steps, not accuracy. The
+/// with any J, and a J that misses a stiff mode costs steps only; but a J with a
+/// stiffness the problem lacks misleads the error estimate h/6(k₁ − 2k₂ + k₃) and can
+/// cost accuracy (a cold review measured ẏ = 1 under J = −10⁴ ending 0.9 % short), so
+/// a caller gives its J only where it holds (`closed_loop::linear_jacobian` declines
+/// a saturated command). The
 /// error of a step, scaled by atol + rtol·|x|, must have RMS norm ≤ 1, as
 /// [`dopri5`]'s. `h0` is the first step tried; the step to try next is returned with
 /// the stats.
@@ -554,9 +576,20 @@ where
             if jac(t, x, &f0, &mut j) {
                 dfdt.fill(0.0);
             } else {
-                stats.evaluations +=
-                    jacobian(f, t, x, &f0, &mut j, &mut dfdt, &mut probe, &mut scratch);
+                stats.evaluations += jacobian(
+                    f,
+                    t,
+                    t1,
+                    x,
+                    &f0,
+                    &mut j,
+                    &mut dfdt,
+                    &mut probe,
+                    &mut scratch,
+                );
             }
+            finite_or_zero(j.iter_mut());
+            finite_or_zero(dfdt.iter_mut());
             jac_fresh = true;
         }
         let last = t + h >= t1;
@@ -901,6 +934,58 @@ mod tests {
             let g = errors[k - 1] / errors[k];
             assert!((3.5..6.0).contains(&g), "error ratio {g} ({errors:?})");
         }
+    }
+
+    /// Review of issue #30: ∂f/∂t was probed past the run's end, where f may be
+    /// undefined (NaN for t > 1 here), and the NaN Jacobian was kept through every
+    /// retry, ending a healthy run as diverged with no step. The probe now looks
+    /// back, and a non-finite Jacobian entry (the caller's too) counts as 0.
+    #[test]
+    fn rosenbrock23_neither_probes_past_the_end_nor_keeps_a_nan_jacobian() {
+        let tol = Tolerance {
+            rtol: 1e-6,
+            atol: 1e-9,
+        };
+        let mut f = |t: f64, x: &DVector<f64>, dx: &mut DVector<f64>| {
+            dx[0] = if t > 1.0 { f64::NAN } else { -x[0] };
+        };
+        let mut x = DVector::from_vec(vec![1.0]);
+        let (s, _) = rosenbrock23(
+            &mut f,
+            &mut no_jacobian,
+            1.0 - 1e-9,
+            1.0,
+            &mut x,
+            tol,
+            1e-3,
+            &budget(),
+            &mut |_, _, _| {},
+        );
+        assert_eq!(s.stop, StopReason::Finished, "{s:?}");
+        assert!(
+            s.steps >= 1 && (x[0] - (-1e-9f64).exp()).abs() < 1e-12,
+            "{x:?}"
+        );
+        let mut nan_jacobian =
+            |_t: f64, _x: &DVector<f64>, _f: &DVector<f64>, j: &mut nalgebra::DMatrix<f64>| {
+                j.fill(f64::NAN);
+                true
+            };
+        let mut y = DVector::from_vec(vec![1.0]);
+        let mut decay = |_t: f64, x: &DVector<f64>, dx: &mut DVector<f64>| dx[0] = -x[0];
+        let (s, _) = rosenbrock23(
+            &mut decay,
+            &mut nan_jacobian,
+            0.0,
+            1.0,
+            &mut y,
+            tol,
+            1e-3,
+            &budget(),
+            &mut |_, _, _| {},
+        );
+        assert_eq!(s.stop, StopReason::Finished, "{s:?}");
+        assert!((y[0] - (-1.0f64).exp()).abs() < 1e-4, "{y:?}");
     }
 
     /// A blow-up ends the run as diverged, not in a hang or a panic.
