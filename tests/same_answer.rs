@@ -225,8 +225,8 @@ fn a_chosen_candidates_settling_time_is_its_verifications() {
         .iter()
         .map(|t| t.as_f64().expect("settled"))
         .fold(0.0f64, f64::max);
-    // The candidate's run is ode23s's at rtol 1e-7 and the verification DOPRI5's
-    // at 1e-8 (issue #30): they agree to ~1e-5 s here; the bug was 2.6 s.
+    // A stiff candidate's run is ode23s's at rtol 1e-7 and the verification
+    // DOPRI5's at 1e-8 (issue #30): they agree to ~1e-5 s; the bug was 2.6 s.
     assert!(
         (run - verified).abs() <= 1e-4 * verified.max(1.0),
         "candidate {run} s, verification {verified} s"

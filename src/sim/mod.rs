@@ -52,8 +52,9 @@ pub enum Method {
     /// Fixed-step classical RK4.
     Rk4 { dt: f64 },
     /// Adaptive ode23s (a Rosenbrock-W method, `integrate::rosenbrock23`) for stiff
-    /// loops: the gravity tuner's candidate runs on 6–7-joint arms, whose wrists
-    /// hold DOPRI5 at its stability limit (issue #30). Not offered in the contract.
+    /// loops: the gravity tuner's stiff candidate runs (6–7-joint arms whose wrists
+    /// hold DOPRI5 at its stability limit, `laws::arimoto::tune::STIFF_STEPS`;
+    /// issue #30). Not offered in the contract.
     Rosenbrock23 { rtol: f64, atol: f64 },
 }
 

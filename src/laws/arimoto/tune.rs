@@ -31,7 +31,9 @@
 //! A grid of ω (geometric, up to the largest cap) × ζ, then argmin's Nelder–Mead on
 //! (ln ω, ζ) from the best candidate. Each candidate's certificate is computed by
 //! [`super::pid_certificate`] / [`super::pd_certificate`], never assumed, and the
-//! closed loop is simulated on the model at each payload end, by ode23s at rtol 1e-7
+//! closed loop is simulated on the model at each payload end: by DOPRI5 at rtol 1e-6,
+//! or, when the candidate's fastest pole would hold DOPRI5 at its stability limit
+//! (more than [`STIFF_STEPS`] steps), by ode23s at rtol 1e-7
 //! (`sim::Method::Rosenbrock23`, issue #30: the wrists of a 7-joint arm under their
 //! K_D make the loop stiff, and DOPRI5 took 1.6e-4 s steps; `examples/stiff_sim.rs`
 //! compares the two). A candidate is
@@ -429,9 +431,9 @@ fn verify(
             }),
             controller_rate: None,
             t_final: settings.run_t_final.unwrap_or(settings.settle_within + 1.0),
-            method: Method::Rosenbrock23 {
-                rtol: 1e-7,
-                atol: 1e-9,
+            method: Method::Dopri5 {
+                rtol: 1e-6,
+                atol: 1e-8,
             },
             samples: 200,
             performance_bound: None,
@@ -440,6 +442,7 @@ fn verify(
             time_limit: Duration::from_secs(30),
             limit: limit.clone(),
         };
+        let problem = stiff_or_not(problem);
         let Ok(report) = simulate(&problem) else {
             return Verified {
                 index: f64::INFINITY,
@@ -496,6 +499,38 @@ struct Verified {
     torque: f64,
     torque_joint: usize,
     complete: bool,
+}
+
+/// DOPRI5's stability boundary on the negative real axis, |hλ| ≈ 3.3 (Hairer–Wanner
+/// I, Fig. II.5.3): past it the step is held by the fastest pole, not by accuracy.
+const DOPRI5_STABILITY: f64 = 3.3;
+
+/// Steps a candidate's run would take at DOPRI5's stability limit above which it is
+/// integrated by ode23s instead (issue #30). Measured (release, 2026-12-24): ode23s
+/// at rtol 1e-7 takes ~1 500–1 750 accuracy-bound steps on a 4 s run of a 7-joint
+/// arm at ~16 µs each, DOPRI5 ~9 µs a step: ode23s wins past ~3 000 stability-bound
+/// steps (the xArm7's wrist: 34 000; 312 → 28 ms), and loses below (the Panda PD of
+/// tests/gravity_tuning.rs, poles ~370 1/s: 450 steps, where ode23s took 43 ms a
+/// run); twice that break-even, so that only a clearly stiff loop switches.
+const STIFF_STEPS: f64 = 6000.0;
+
+/// The candidate's run as given (DOPRI5 at rtol 1e-6), or on ode23s at rtol 1e-7
+/// when its fastest pole would hold DOPRI5 at its stability limit for more than
+/// [`STIFF_STEPS`] steps (`sim::fastest_pole`, from the gains and the model at q0
+/// and q_d: a function of the request, so the same request takes the same path).
+fn stiff_or_not(problem: SimProblem) -> SimProblem {
+    let pole = crate::sim::fastest_pole(&problem);
+    if problem.t_final * pole / DOPRI5_STABILITY > STIFF_STEPS {
+        SimProblem {
+            method: Method::Rosenbrock23 {
+                rtol: 1e-7,
+                atol: 1e-9,
+            },
+            ..problem
+        }
+    } else {
+        problem
+    }
 }
 
 /// The simulated aims alone: the runs completed, every joint settled within
