@@ -1330,6 +1330,7 @@ fn ros2_control(e: &Exported) -> String {
         out.push_str(&format!("# {}\n", comment_text(&line, false)));
     }
     out.push_str("# D damps the velocity (the verified law): keep the velocity reference 0, so that\n# the error's derivative is -q_dot, not a finite difference of a step.\n");
+    out.push_str("# Rate: the certificate is for the continuous-time loop; no update rate is\n# certified yet (gaintune issue #31): run the controller as fast as the hardware allows.\n");
     out.push_str("gaintune_pid_controller:\n  ros__parameters:\n    dof_names:\n");
     for j in &e.joints {
         out.push_str(&format!("      - {}\n", yaml_string(&j.joint)));
