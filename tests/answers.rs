@@ -216,7 +216,7 @@ fn what_an_edge_reads_of_an_answer_agrees_with_its_document() {
             doc["clock_cut"],
             "{name}"
         );
-        // The text's first line is the verdict's.
+        // The text rendering is there for every answer.
         assert!(!outcome.text().trim().is_empty(), "{name}");
         checked += 1;
     }

@@ -299,12 +299,29 @@ const D5: f64 = 701980252875.0 / 199316789632.0;
 const D6: f64 = -1453857185.0 / 822651844.0;
 const D7: f64 = 69997945.0 / 29380423.0;
 
-/// Tolerances of DOPRI5: the error of a step, scaled by atol + rtol·|x|, must have
-/// RMS norm ≤ 1.
+/// Tolerances of DOPRI5 and ode23s: the error of a step, scaled by atol + rtol·|x|,
+/// must have RMS norm ≤ 1.
 #[derive(Debug, Clone, Copy)]
 pub struct Tolerance {
     pub rtol: f64,
     pub atol: f64,
+}
+
+impl Tolerance {
+    /// The RMS over the state of eᵢ/(atol + rtol·max(|xᵢ|, |x₁ᵢ|)), `error(i)` = eᵢ,
+    /// the step's error estimate (≤ 1: accepted). Summed in index order, as both
+    /// integrators always did.
+    fn scaled_rms(&self, x: &DVector<f64>, x1: &DVector<f64>, error: impl Fn(usize) -> f64) -> f64 {
+        let n = x.len();
+        ((0..n)
+            .map(|i| {
+                let sc = self.atol + self.rtol * x[i].abs().max(x1[i].abs());
+                (error(i) / sc).powi(2)
+            })
+            .sum::<f64>()
+            / n.max(1) as f64)
+            .sqrt()
+    }
 }
 
 /// Adaptive DOPRI5 from `t0` to `t1`; `h0` is the first step tried. `f(t, x, dx)`
@@ -344,8 +361,6 @@ where
         mut x1,
     ] = std::array::from_fn(|_| DVector::<f64>::zeros(n));
     let mut r: [DVector<f64>; 5] = std::array::from_fn(|_| DVector::zeros(n));
-    // The RMS of the scaled error divides by the state's length.
-    let scale = n.max(1) as f64;
     f(t, x, &mut k1);
     stats.evaluations += 1;
     while t < t1 {
@@ -386,17 +401,9 @@ where
         }
         f(t + h, &x1, &mut k7);
         stats.evaluations += 6;
-        let err = ((0..n)
-            .map(|i| {
-                let e =
-                    (k1[i] * E1 + k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7)
-                        * h;
-                let sc = tol.atol + tol.rtol * x[i].abs().max(x1[i].abs());
-                (e / sc).powi(2)
-            })
-            .sum::<f64>()
-            / scale)
-            .sqrt();
+        let err = tol.scaled_rms(x, &x1, |i| {
+            (k1[i] * E1 + k3[i] * E3 + k4[i] * E4 + k5[i] * E5 + k6[i] * E6 + k7[i] * E7) * h
+        });
         if !err.is_finite() {
             // A non-finite stage: shrink hard; give up as diverged if already tiny.
             if h <= h_min {
@@ -560,7 +567,7 @@ where
         mut scratch,
     ] = std::array::from_fn(|_| DVector::<f64>::zeros(n));
     let mut j = nalgebra::DMatrix::<f64>::zeros(n, n);
-    let scale = n.max(1) as f64;
+
     f(t, x, &mut f0);
     stats.evaluations += 1;
     // Whether J (and ∂f/∂t) are those of the current (t, x): a rejected step keeps
@@ -629,15 +636,7 @@ where
         let solved_k3 = lu.solve_mut(&mut k3);
         stats.evaluations += 2;
         let err = if solved_k1 && solved_k2 && solved_k3 {
-            ((0..n)
-                .map(|i| {
-                    let e = h / 6.0 * (k1[i] - 2.0 * k2[i] + k3[i]);
-                    let sc = tol.atol + tol.rtol * x[i].abs().max(x1[i].abs());
-                    (e / sc).powi(2)
-                })
-                .sum::<f64>()
-                / scale)
-                .sqrt()
+            tol.scaled_rms(x, &x1, |i| h / 6.0 * (k1[i] - 2.0 * k2[i] + k3[i]))
         } else {
             f64::NAN
         };
