@@ -189,6 +189,7 @@ pub fn tune_gravity_within(
         disturbance: disturbance.as_ref(),
         motors: p.motors.as_ref(),
         friction: Some(&p.friction),
+        controller_period: p.controller_rate.map(|r| 1.0 / r),
     };
     // Each candidate's full certificate: the law's conditions and the model's (M ≻ 0
     // proved, full-turn bounds, revolute joints, sound bounds), so that no candidate
@@ -307,9 +308,12 @@ pub fn tune_gravity_within(
         }
         Some(i) => {
             let chosen = &result.candidates[i];
-            let stability = full[i].clone();
-            reasons.extend(stability.reasons.iter().cloned());
+            let mut stability = full[i].clone();
             let controller = crate::laws::arimoto::tune::controller(p.settings.law, &chosen.gains);
+            // What the law adds once the certificate stands (the sampled-data
+            // period), for the chosen gains only: no candidate's screening needs it.
+            controller.complete(&mut stability, &law_task);
+            reasons.extend(stability.reasons.iter().cloned());
             let run = |plant_payload| Run {
                 t_final: p.verification_t_final,
                 plant_payload,
@@ -494,6 +498,9 @@ fn verify(
     let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
     settings.t_final = run.t_final;
     settings.plant_payload = run.plant_payload;
+    // A controller rate the certificate is for: the run holds the torque between
+    // updates as the controller does (issue #31).
+    settings.controller_rate = task.controller_period.map(|h| 1.0 / h);
     if let Some(f) = task.friction {
         settings.viscous = f.viscous.clone();
         settings.coulomb = f.coulomb.clone();
@@ -599,6 +606,7 @@ fn check_task<'a>(p: &'a CheckProblem, disturbance: Option<&'a Disturbance>) -> 
         disturbance,
         motors: p.motors.as_ref(),
         friction: Some(&p.friction),
+        controller_period: p.controller_rate.map(|r| 1.0 / r),
     }
 }
 
@@ -1114,6 +1122,7 @@ pub fn simulate_within(
     // and α feed bound_holds and the Lyapunov function).
     let with_model = CheckProblem {
         model: Some(p.model.clone()),
+        controller_rate: p.settings.controller_rate,
         ..p.check.clone()
     };
     let disturbance = disturbance_of(&with_model, Some(&p.settings));

@@ -18,10 +18,20 @@
 //! - the law is PID plus the model's gravity g(q), so the PID's own output may use
 //!   what gravity leaves of the limit wherever the arm is in that box:
 //!   `u_clamp = ±(uᵢ − Gᵢ)`;
-//! - at rest at the target the P and D terms vanish and the integral term is what the
-//!   compensation misses; it needs no more than that headroom, and more only winds
-//!   up: `i_clamp = ±(uᵢ − Gᵢ)` (control_toolbox clamps the integral *term*, in N m;
-//!   MuJoCo clamps the integral *state*, so `imax = (uᵢ − Gᵢ)/K_I,i`);
+//! - the integral term, for gains this export certified on the motion's box (the
+//!   PID's default), is clamped at its bound on the certified set,
+//!   `i_clamp = ±Iᵢ` with Iᵢ = `stability.torque_on_set.integral` =
+//!   √(2W₀·K_I,iβᵢ/(α·dᵢ)) (+ |dᵢ| under a bias; derivation in
+//!   `laws::arimoto::region`, "The integral on the set"): every state the
+//!   certificate covers has |K_I,i ηᵢ| ≤ Iᵢ, so the clamp never acts on a certified
+//!   motion and the clamped loop is the certified one (issue #31, part 4). It is
+//!   often above uᵢ − Gᵢ (the set lets W₀ go into the integral): it stops windup
+//!   beyond the certified set, not within it. Without that bound (a full-turn
+//!   certificate, a saved response) `i_clamp = ±(uᵢ − Gᵢ)` as before: at rest at the
+//!   target the P and D terms vanish and the integral term is what the compensation
+//!   misses, which needs no more than that headroom; that clamp is not proved
+//!   inactive. control_toolbox clamps the integral *term*, in N m; MuJoCo clamps the
+//!   integral *state*, so `imax = i_clamp/K_I,i`;
 //! - back-calculation anti-windup with T_t = √(T_i·T_d) = √(K_D/K_I) (Åström and
 //!   Hägglund's rule, control_toolbox's own default).
 //!
@@ -119,8 +129,11 @@ pub struct JointGains {
     pub kp: f64,
     pub ki: f64,
     pub kd: f64,
-    /// uᵢ − Gᵢ, N m (module doc).
+    /// uᵢ − Gᵢ, N m (module doc): the PID output's clamp.
     pub clamp: f64,
+    /// The integral term's clamp, N m (module doc): the certified set's bound
+    /// `torque_on_set.integral` for gains this export certified, else uᵢ − Gᵢ.
+    pub integral_clamp: f64,
     /// √(K_D/K_I), s (0 for PD).
     pub tracking_time_constant: f64,
 }
@@ -150,6 +163,10 @@ pub struct Exported {
     input_sha256: String,
     label: Label,
     joints: Vec<JointGains>,
+    /// `stability.sampled_data.max_period`, s: the longest update interval the
+    /// certificate holds at with a zero-order hold (issue #31), when the response
+    /// states one (a positive finite number; anything else reads as none).
+    max_period: Option<f64>,
 }
 
 impl Exported {
@@ -579,9 +596,24 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
     else {
         return Err(InvalidInput::fields(errors.0));
     };
+    // The integral's bound on the certified set (issue #31, part 4), for gains this
+    // export certified: a clamp at it never acts on a certified motion.
+    let integral_bound: Option<Vec<f64>> = match label {
+        Label::Certified => doc
+            .pointer("/stability/torque_on_set/integral")
+            .and_then(Value::as_array)
+            .filter(|a| a.len() == kp.len())
+            .and_then(|a| a.iter().map(Value::as_f64).collect::<Option<Vec<f64>>>())
+            .filter(|v| {
+                v.iter()
+                    .all(|x| x.is_finite() && *x > 0.0 && *x <= MAX_VALUE)
+            }),
+        Label::AsGiven { .. } => None,
+    };
     let joints = (0..kp.len())
         .map(|i| {
             let clamp = u_max[i] - gravity[i];
+            let integral_clamp = integral_bound.as_ref().map_or(clamp, |b| b[i]);
             JointGains {
                 joint: names[i].clone(),
                 kp: kp[i],
@@ -589,17 +621,76 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
                 ki: if pid { ki[i] } else { 0.0 },
                 kd: kd[i],
                 clamp,
+                integral_clamp,
                 tracking_time_constant: if pid { (kd[i] / ki[i]).sqrt() } else { 0.0 },
             }
         })
         .collect();
+    let max_period = doc
+        .pointer("/stability/sampled_data/max_period")
+        .and_then(Value::as_f64)
+        .filter(|h| h.is_finite() && *h > 0.0 && *h <= MAX_VALUE);
     Ok(Exported {
         law,
         pid,
         input_sha256,
         label,
         joints,
+        max_period,
     })
+}
+
+/// The update rate the certificate needs, as the exports state it (issue #31): for
+/// gains this export certified, the least rate 1/max_period rounded up to a whole
+/// hertz (ros2_control's `update_rate` is an integer), or that none is certified; for
+/// a saved response, its own statement, not re-checked.
+fn rate_lines(e: &Exported) -> Vec<String> {
+    let certified = matches!(e.label, Label::Certified);
+    match (e.max_period, certified) {
+        (Some(h), true) => vec![
+            format!(
+                "Rate: the certificate holds for a digital controller that holds the whole torque (gravity term included) between updates at intervals up to {} s (stability.sampled_data.max_period): an update rate of at least {} Hz; slower is not certified.",
+                period_text(h),
+                least_rate(h)
+            ),
+            "  The claim: laws::arimoto::sampled (the velocity measured, not differenced; no delay between measuring and applying).".into(),
+        ],
+        (None, true) => vec![
+            "Rate: no update rate is certified for these gains (stability.sampled_data.reason): the certificate is for the continuous-time loop only.".into(),
+        ],
+        (Some(h), false) => vec![format!(
+            "Rate: the response states max_period {} s (stability.sampled_data), not re-checked by this export.",
+            period_text(h)
+        )],
+        (None, false) => vec![
+            "Rate: the response states no certified update rate (stability.sampled_data).".into(),
+        ],
+    }
+}
+
+/// A period h, s, written with 5 significant digits rounded down (a comment may not
+/// round a certified period up), e.g. `5.3687e-7`.
+pub(crate) fn period_text(h: f64) -> String {
+    if !(h.is_finite() && h > 0.0) {
+        return format!("{h}");
+    }
+    let e = h.log10().floor() as i32;
+    let m = (h / 10f64.powi(e) * 1e4).floor() / 1e4;
+    // log10's rounding can leave m at 10 or just under 1: write what is below h.
+    let (m, e) = if m >= 10.0 { (m / 10.0, e + 1) } else { (m, e) };
+    let text = format!("{m}e{e}");
+    match text.parse::<f64>() {
+        Ok(v) if v <= h => text,
+        _ => format!("{}e{e}", ((m - 1e-4) * 1e4).floor() / 1e4),
+    }
+}
+
+/// ⌈1/h⌉ Hz, the least whole rate whose period is at most h.
+fn least_rate(h: f64) -> u64 {
+    let r = (1.0 / h).ceil();
+    // At r the period 1/r ≤ h; rounding of 1/h could leave 1/r a hair above h.
+    let r = if 1.0 / r > h { r + 1.0 } else { r };
+    r.min(u64::MAX as f64) as u64
 }
 
 /// The gains of a response this process computed, labelled certified; refused when
@@ -1316,7 +1407,16 @@ fn header_lines(e: &Exported) -> Vec<String> {
     );
     lines.push("command outside the PID; these gains alone do not compensate gravity.".into());
     lines.push(
-        "Clamps: u_max minus the gravity torque sampled over this motion (src/export.rs).".into(),
+        "Clamps: the output at u_max minus the gravity torque sampled over this motion; the integral term"
+            .into(),
+    );
+    lines.push(
+        if e.joints.iter().any(|j| j.integral_clamp != j.clamp) {
+            "  at its bound on the certified set (stability.torque_on_set.integral: never acts on a certified motion)."
+        } else {
+            "  at the same headroom (not proved inactive: no bound of it on a certified set here)."
+        }
+        .into(),
     );
     lines
 }
@@ -1330,7 +1430,15 @@ fn ros2_control(e: &Exported) -> String {
         out.push_str(&format!("# {}\n", comment_text(&line, false)));
     }
     out.push_str("# D damps the velocity (the verified law): keep the velocity reference 0, so that\n# the error's derivative is -q_dot, not a finite difference of a step.\n");
-    out.push_str("# Rate: the certificate is for the continuous-time loop; no update rate is\n# certified yet (gaintune issue #31): run the controller as fast as the hardware allows.\n");
+    for line in rate_lines(e) {
+        out.push_str(&format!("# {}\n", comment_text(&line, false)));
+    }
+    if let (Some(h), Label::Certified) = (e.max_period, &e.label) {
+        out.push_str(&format!(
+            "controller_manager:\n  ros__parameters:\n    update_rate: {}  # Hz, the least rate the certificate holds at\n",
+            least_rate(h)
+        ));
+    }
     out.push_str("gaintune_pid_controller:\n  ros__parameters:\n    dof_names:\n");
     for j in &e.joints {
         out.push_str(&format!("      - {}\n", yaml_string(&j.joint)));
@@ -1338,7 +1446,7 @@ fn ros2_control(e: &Exported) -> String {
     out.push_str("    command_interface: effort\n    reference_and_state_interfaces: [\"position\", \"velocity\"]\n    gains:\n");
     for j in &e.joints {
         let strategy = if e.pid { "back_calculation" } else { "none" };
-        let i_clamp = if e.pid { j.clamp } else { 0.0 };
+        let i_clamp = if e.pid { j.integral_clamp } else { 0.0 };
         out.push_str(&format!(
             "      {}:\n        p: {}\n        i: {}\n        d: {}\n        i_clamp_max: {}\n        i_clamp_min: {}\n        u_clamp_max: {}\n        u_clamp_min: {}\n        saturation: true\n        antiwindup_strategy: {strategy}\n        tracking_time_constant: {}\n        error_deadband: 0.0\n",
             yaml_string(&j.joint),
@@ -1373,7 +1481,7 @@ fn actuator_elements(e: &Exported) -> String {
                 num(j.kp),
                 num(j.ki),
                 num(j.kd),
-                num(j.clamp / j.ki)
+                num(j.integral_clamp / j.ki)
             ));
         } else {
             out.push_str(&format!(
@@ -1393,8 +1501,30 @@ fn mujoco(e: &Exported) -> String {
     for line in header_lines(e) {
         out.push_str(&format!("  {}\n", comment_text(&line, true)));
     }
-    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = (u_max - G)/K_I. A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
+    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = i_clamp/K_I (the header's Clamps). A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
     out.push_str(&actuator_elements(e));
     out.push_str("  </actuator>\n</mujoco>\n");
     out
+}
+
+#[cfg(test)]
+mod period_text_tests {
+    use super::period_text;
+
+    #[test]
+    fn a_period_is_written_rounded_down_never_up() {
+        for h in [
+            5.368702917378128e-7,
+            1e-3,
+            0.00031177215209917986,
+            9.99999e-5,
+            1.0,
+            123.456,
+        ] {
+            let t = period_text(h);
+            let v: f64 = t.parse().expect("a number");
+            assert!(v <= h && v >= h * (1.0 - 2e-4), "{h} → {t}");
+        }
+        assert_eq!(period_text(5.368702917378128e-7), "5.3687e-7");
+    }
 }

@@ -35,6 +35,10 @@ pub struct CheckProblem {
     pub torque_run_extends: bool,
     /// The plant's friction (request `friction`, else the URDF's `<dynamics>`).
     pub friction: Friction,
+    /// The controller's update rate, Hz (request `controller_rate`; the gravity
+    /// laws): the certificate must then hold for the sampled loop, and the torque
+    /// runs hold the torque between updates. None: continuous time.
+    pub controller_rate: Option<f64>,
 }
 
 /// The simulated times a `check`'s torque run goes through when its `t_final` is the
@@ -85,6 +89,10 @@ pub struct GravityTuneProblem {
     /// The verification's simulated time, s: request `t_final`, default
     /// max(5, 2 · settle_within), at least settle_within.
     pub verification_t_final: f64,
+    /// The controller's update rate, Hz (request `controller_rate`): the certificate
+    /// must hold for the sampled loop and the verification runs at it. None:
+    /// continuous time.
+    pub controller_rate: Option<f64>,
     /// The plant's friction (request `friction`, else the URDF's `<dynamics>`).
     pub friction: Friction,
 }

@@ -701,8 +701,11 @@ mod in_flight_tests {
         );
         let waiter = {
             let flights = Arc::clone(&flights);
+            // Timed from before the spawn: a thread started late on a loaded machine
+            // would otherwise time less than the 300 ms it was made to wait (a
+            // flake seen under a parallel `cargo test` on 2 cores).
+            let started = Instant::now();
             std::thread::spawn(move || {
-                let started = Instant::now();
                 let got = match flights.join("a", || false) {
                     Joined::Shared(v) => Some(v),
                     _ => None,

@@ -973,3 +973,127 @@ fn a_saved_response_is_refused_the_complete_model() {
     assert_eq!(e.errors[0].pointer, "");
     assert!(e.errors[0].detail.contains("export the request"), "{e}");
 }
+
+/// Issue #31, part 3: the ros2_control YAML states the update rate the certificate
+/// needs (controller_manager's `update_rate`, ⌈1/max_period⌉ Hz) for gains this
+/// export certified, and the MJCF header says how its 1 ms timestep stands to the
+/// period; a saved response's period is stated as its word.
+#[test]
+fn the_exports_state_the_update_rate_the_certificate_needs() {
+    let request = format!(
+        "{}/examples/tune_pelican_gravity_pid.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let h = pid()["stability"]["sampled_data"]["max_period"]
+        .as_f64()
+        .expect("the Pelican tune has a certified period");
+    let rate = (1.0 / h).ceil() as u64;
+    let run = |format: &str| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+            .args(["export", "--format", format, &request])
+            .output()
+            .expect("runs");
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let yaml = run("ros2-control");
+    assert!(
+        yaml.contains(&format!(
+            "controller_manager:\n  ros__parameters:\n    update_rate: {rate}  #"
+        )),
+        "{yaml}"
+    );
+    assert!(yaml.contains("slower is not certified"), "{yaml}");
+    let mjcf = run("mujoco-model");
+    assert!(
+        mjcf.contains("shorter than this timestep (1 ms): the sampled-data certificate does not cover a 1 ms update"),
+        "{mjcf}"
+    );
+    // A saved response: its period as its word, no update_rate block.
+    let saved = export(&pid(), Format::Ros2Control).expect("exports");
+    assert!(!saved.contains("controller_manager:"), "{saved}");
+    assert!(saved.contains("not re-checked by this export"), "{saved}");
+}
+
+/// Issue #31, part 4: a certified export clamps the integral term at its bound on the
+/// certified set (`torque_on_set.integral`, laws::arimoto::region "The integral on the
+/// set"), at which the clamp never acts on a certified motion: ros2_control's
+/// `i_clamp_max` is that bound and MuJoCo's `imax` the bound over K_I. The UR5's tune
+/// is certified on the motion's box, where the set is bounded.
+#[test]
+fn a_certified_export_clamps_the_integral_at_its_bound_on_the_certified_set() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let request = format!("{root}/examples/tune_ur5_pid.json");
+    let urdf = format!("{root}/tests/fixtures/ur5.urdf");
+    let run = |args: &[&str]| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+            .args(args)
+            .output()
+            .expect("runs");
+        assert_eq!(
+            o.status.code(),
+            Some(0),
+            "{}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        String::from_utf8_lossy(&o.stdout).into_owned()
+    };
+    let tuned: serde_json::Value =
+        serde_json::from_str(&run(&["tune", &request, "--urdf", &urdf, "--tip", "tool0"]))
+            .expect("JSON");
+    let bound: Vec<f64> = tuned["stability"]["torque_on_set"]["integral"]
+        .as_array()
+        .expect("the integral's bound")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
+    let ki: Vec<f64> = tuned["gains"]["ki"]
+        .as_array()
+        .expect("ki")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
+    let yaml = run(&[
+        "export",
+        "--format",
+        "ros2-control",
+        &request,
+        "--urdf",
+        &urdf,
+        "--tip",
+        "tool0",
+    ]);
+    let blocks = gains_blocks(&yaml);
+    assert_eq!(blocks.len(), bound.len(), "{yaml}");
+    for ((joint, keys), b) in blocks.iter().zip(&bound) {
+        let i_clamp: f64 = keys
+            .iter()
+            .find(|(k, _)| k == "i_clamp_max")
+            .map(|(_, v)| v.parse().expect("number"))
+            .expect("i_clamp_max");
+        assert!(
+            (i_clamp - b).abs() <= 1e-12 * b,
+            "{joint}: {i_clamp} vs {b}"
+        );
+    }
+    let xml = run(&[
+        "export", "--format", "mujoco", &request, "--urdf", &urdf, "--tip", "tool0",
+    ]);
+    for (b, k) in bound.iter().zip(&ki) {
+        let imax = b / k;
+        assert!(
+            xml.contains(&format!("imax=\"{}\"", gaintune_num(imax))),
+            "{imax}: {xml}"
+        );
+    }
+}
+
+/// The exports' number format (shortest round-trip, as `export` writes).
+fn gaintune_num(x: f64) -> String {
+    format!("{x}")
+}

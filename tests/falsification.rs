@@ -180,6 +180,80 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config(3))]
+
+    /// Issue #31, part 1: the sampled-data certificate. Planar 2R arms, PD or PID
+    /// gains built to meet the continuous certificate (modest gains, so that the
+    /// certified period is long enough to simulate), a start inside its region; the
+    /// certified period h = `sampled_data.max_period` must certify a `check` at a
+    /// controller_rate just above 1/h, and `simulate` at that rate (the whole torque
+    /// held between updates, as the claim) from the certified start and from the
+    /// set's farthest starts at rest must settle (or, for a slow integral mode, be
+    /// within a tenth of its start's error at 20 s). The sampled loop's Lyapunov function
+    /// is V (S2), not W, so W's monotonicity is not asked.
+    #[test]
+    fn sampled_data_certificates_survive_their_period(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, reach, pid) in (4.0f64..12.0, 1.5f64..6.0, 0.05f64..0.5, 0.1f64..0.6, prop::bool::ANY),
+    ) {
+        let b = bounds(&robot);
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        let gains = if pid {
+            format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#)
+        } else {
+            format!(r#""controller": {{"law": "pd_gravity_compensation", "kp": {kp}, "kd": {kd}}}"#)
+        };
+        // A step of `reach` × 0.5 rad in `direction`: inside the PID's region for
+        // these gains (the check says so), anywhere for the PD.
+        let step = reach * 0.5;
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let body = format!(
+            r#""robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]"#,
+            q_d[0], q_d[1], q0[0], q0[1]
+        );
+        let report = common::check_json(&format!("{{{body}}}"));
+        prop_assert!(report.certified, "{body}: {:?}", report.reasons);
+        let sampled = report.sampled_data.clone();
+        let h = sampled.as_ref().and_then(|s| s.max_period);
+        prop_assert!(h.is_some(), "{body}: {sampled:?}");
+        let h = h.unwrap_or(0.0);
+        let rate = 1.0001 / h;
+        let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
+        prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);
+        let above = common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
+        prop_assert!(
+            above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
+            "{body} at twice the period: {:?}",
+            above.reasons
+        );
+        let kp_vec = [kp, kp];
+        for start in farthest_rest_starts(&q0, &q_d, &kp_vec) {
+            let run = format!(
+                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "controller_rate": {rate}, "t_final": 20, "samples": 20}}"#,
+                q_d[0], q_d[1], start[0], start[1]
+            );
+            let r = simulate(&run);
+            // Settled, or (a slow integral mode: K_P/K_I of minutes on a light arm)
+            // not diverged and within a tenth of the start's error, or 1e-3 rad.
+            let start_error = (start[0] - q_d[0]).hypot(start[1] - q_d[1]);
+            let end_error = r.metrics.final_error.iter().map(|e| e * e).sum::<f64>().sqrt();
+            let closing = r.status == gaintune::sim::Status::NotSettled
+                && end_error <= (0.1 * start_error).max(1e-3);
+            prop_assert!(
+                r.status == gaintune::sim::Status::Settled || closing,
+                "{}: {:?} {:?} final error {:?}",
+                run,
+                r.status,
+                r.notes,
+                r.metrics.final_error
+            );
+        }
+    }
+}
+
 /// A real arm (its URDF, tip and joint limits) for the gravity-compensated laws.
 fn real_arm() -> impl Strategy<Value = (&'static str, &'static str, Vec<[f64; 2]>)> {
     let ur5 = ("ur5.urdf", "tool0", vec![[-3.1, 3.1]; 6]);

@@ -66,7 +66,11 @@ pub struct RawRequest {
     pub friction: Option<RawFriction>,
     /// `simulate` only: trajectory points returned (default 500).
     pub samples: Option<f64>,
-    /// `simulate` only: controller rate, Hz, with zero-order hold (default continuous).
+    /// The controller's update rate, Hz, with the whole torque held between updates
+    /// (default continuous): `simulate` runs at it (any law); `check` and `tune` of
+    /// pd_gravity_compensation and pid_gravity_compensation certify only within the
+    /// sampled-data period (`sampled_data.max_period`, condition
+    /// `sampled.period_within_certified`) and verify at it.
     pub controller_rate: Option<f64>,
     /// `simulate` only: the simulated arm, where it differs from the controller's model.
     pub plant: Option<RawPlant>,

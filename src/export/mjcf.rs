@@ -33,11 +33,36 @@
 //!
 //! Not written, and said in the header: the URDF's meshes and other links (the
 //! model holds the tune's chain, fixed links merged into their bodies; there is no
-//! geometry to collide or draw), a payload range (the nominal payload only). The
-//! timestep is not a certified period: the certificate is for continuous time (a
-//! sampled-data period is issue #31's part 1, not done).
+//! geometry to collide or draw), a payload range (the nominal payload only).
+//!
+//! The timestep stays 1 ms, and the header says how it stands to the certified
+//! period (`stability.sampled_data.max_period`, issue #31 part 1): the sampled-data
+//! claim is about a digital controller that holds its torque on the continuous
+//! plant, and MuJoCo's step is an integrator's (its implicit-fast step treats the
+//! actuators' damping implicitly), which that claim neither covers nor refutes at any
+//! timestep; a timestep cut to the certified period (microseconds on a tuned 6-joint
+//! arm) would cost a million steps per simulated second and still not be the claim's
+//! loop. So the file says which: within the period, or not.
 
 use super::{Exported, actuator_elements, comment_text, header_lines, num, xml_attribute};
+
+/// MuJoCo's timestep, s.
+const TIMESTEP: f64 = 0.001;
+
+/// What the header says of the timestep against the certified controller period.
+fn timestep_line(e: &Exported) -> String {
+    match e.max_period {
+        Some(h) if h >= TIMESTEP => format!(
+            "The timestep (1 ms) is within the certified controller period {} s (stability.sampled_data); MuJoCo's step is an integrator's, not the claim's held torque on the continuous plant.",
+            super::period_text(h)
+        ),
+        Some(h) => format!(
+            "The certified controller period is {} s (stability.sampled_data), shorter than this timestep (1 ms): the sampled-data certificate does not cover a 1 ms update; MuJoCo's step is an integrator's in any case.",
+            super::period_text(h)
+        ),
+        None => "The timestep (1 ms) is not a certified period: no sampled-data period is certified for these gains (stability.sampled_data).".to_string(),
+    }
+}
 use crate::model::{JointKind, Model};
 
 /// Written only from a validated export, a model whose numbers the URDF reader and
@@ -70,8 +95,8 @@ pub(super) fn write(e: &Exported, robot: &Robot<'_>) -> String {
         "  force, compensation plus PID, is clamped to +-u_max (actuatorfrcrange), as gaintune simulated.".into(),
         "  A pid has two controls per joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (0).".into(),
         "Not in this file: the URDF's meshes and the links off the chain (no geometry: nothing collides or".into(),
-        "  is drawn), a payload range's ends. The timestep (1 ms) is not a certified period: the certificate".into(),
-        "  is for continuous time.".into(),
+        "  is drawn), a payload range's ends.".into(),
+        timestep_line(e),
     ] {
         out.push_str(&format!("  {}\n", comment_text(&line, true)));
     }
@@ -354,9 +379,11 @@ mod tests {
                         ki: 1.0,
                         kd: 1.0,
                         clamp: 5.0,
+                        integral_clamp: 5.0,
                         tracking_time_constant: 1.0,
                     })
                     .collect(),
+                max_period: None,
             };
             let xml = write(
                 &e,

@@ -99,6 +99,11 @@ impl LawName {
         self.law().is_some_and(|l| l.compensates_gravity())
     }
 
+    /// [`Law::certifies_sampled_data`] of the law's entry (false without one).
+    pub fn certifies_sampled_data(self) -> bool {
+        self.law().is_some_and(|l| l.certifies_sampled_data())
+    }
+
     /// [`Law::certifies_on_motion_box`] of the law's entry (false without one).
     pub fn certifies_on_motion_box(self) -> bool {
         self.law().is_some_and(|l| l.certifies_on_motion_box())
@@ -183,6 +188,13 @@ pub trait Law: Sync {
         false
     }
 
+    /// Whether the law has a sampled-data certificate, so that a `check` or `tune`
+    /// may give its `controller_rate` ([`arimoto::sampled`]): the PD and PID with
+    /// gravity compensation.
+    fn certifies_sampled_data(&self) -> bool {
+        false
+    }
+
     /// Whether the law's certificate can be proved on the motion's box
     /// (`robot.bounds_options.domain: "motion"`, [`arimoto::region`]): only the PID
     /// with gravity compensation, whose certificate is local (from rest, inside a
@@ -256,6 +268,10 @@ pub struct Task<'a> {
     /// the law's damping plus F_v exactly; Coulomb friction is what each law's
     /// certificate says it covers.
     pub friction: Option<&'a crate::sim::friction::Friction>,
+    /// The controller's update interval 1/controller_rate, s, when the request gives
+    /// one: the certificate then has to hold for the sampled loop
+    /// (`arimoto::sampled`); `None`: continuous time.
+    pub controller_period: Option<f64>,
 }
 
 /// The `controller` fields of a request as a law validates them.
@@ -469,6 +485,7 @@ mod tests {
                 disturbance: None,
                 motors: None,
                 friction: None,
+                controller_period: None,
             };
             let report = gains.certificate(&task);
             assert_eq!(report.law, law.name());

@@ -70,8 +70,38 @@ pub struct TorqueOnSet {
     pub bound: Vec<f64>,
     /// Its gravity part, sup |ĝᵢ| over the set's configurations, N m.
     pub gravity: Vec<f64>,
+    /// The integral term |K_I,i ηᵢ| bounded on the set, N m (issue #31, part 4): an
+    /// integral clamp at or above it never acts on a certified motion.
+    pub integral: Vec<f64>,
     /// The set it holds on.
     pub set: &'static str,
+}
+
+/// The sampled-data certificate (issue #31; `laws::arimoto::sampled`): the longest
+/// interval between a digital controller's updates, the whole torque held in between
+/// (zero-order hold, gravity term included), for which the certificate still holds.
+/// Informational unless the request gives `controller_rate`: then the condition
+/// `sampled.period_within_certified` decides.
+#[derive(Debug, Clone, PartialEq, Serialize, utoipa::ToSchema)]
+pub struct SampledData {
+    /// The longest interval h between updates that the claim certifies, s (every
+    /// sequence of intervals ≤ h, so jitter below it too); null when none is.
+    pub max_period: Option<f64>,
+    /// 1/max_period, Hz: the least update rate certified.
+    pub min_rate: Option<f64>,
+    /// The request's update interval 1/controller_rate, s, when it gives one.
+    pub controller_period: Option<f64>,
+    /// The Lyapunov function's α (29) and ε (S2) at which h is proved.
+    pub alpha: Option<f64>,
+    pub epsilon: Option<f64>,
+    /// W̄, J: the level of W (29) the sampled loop's state stays under.
+    pub level: Option<f64>,
+    /// v̄, rad/s: the bound of ‖q̇‖ on that set, which with k_c sets most of h.
+    pub velocity_bound: Option<f64>,
+    /// What the claim covers and what it does not.
+    pub covers: &'static str,
+    /// Why no period is certified (when `max_period` is null).
+    pub reason: Option<String>,
 }
 
 /// A certificate: every condition, whether all of them hold, and what else stands in
@@ -119,6 +149,9 @@ pub struct StabilityReport {
     /// The torque bounded on the certified set (the motion domain's PID only).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub torque_on_set: Option<TorqueOnSet>,
+    /// The longest controller period the certificate holds at (the gravity laws).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sampled_data: Option<SampledData>,
     /// Explanations: why something is null, what a failure means.
     pub notes: Vec<String>,
     /// Reasons other than failing conditions (set by [`Self::block`]).
@@ -147,6 +180,7 @@ impl StabilityReport {
             alpha_limits: Vec::new(),
             kasac: None,
             torque_on_set: None,
+            sampled_data: None,
             notes: Vec::new(),
             blockers: Vec::new(),
         };

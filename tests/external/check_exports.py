@@ -56,7 +56,19 @@ def check_yaml(text, response, joints):
     clamp = [u - gm for u, gm in zip(response["tuning"]["u_max"],
                                      response["tuning"]["gravity_torque_max"])]
     doc = yaml.safe_load(text)
-    assert list(doc) == ["gaintune_pid_controller"], list(doc)
+    certified = CERTIFIED in text
+    sampled = response["stability"].get("sampled_data") or {}
+    period = sampled.get("max_period")
+    # Issue #31: a certified export states the update rate its certificate needs.
+    if certified and period:
+        assert list(doc) == ["controller_manager", "gaintune_pid_controller"], list(doc)
+        rate = doc["controller_manager"]["ros__parameters"]["update_rate"]
+        assert rate == math.ceil(1.0 / period) or rate == math.ceil(1.0 / period) + 1, rate
+        assert 1.0 / rate <= period, (rate, period)
+    else:
+        assert list(doc) == ["gaintune_pid_controller"], list(doc)
+    integral = (response["stability"].get("torque_on_set") or {}).get("integral")
+    i_clamp = integral if (certified and integral) else clamp
     params = doc["gaintune_pid_controller"]["ros__parameters"]
     assert set(params) == {"dof_names", "command_interface", "reference_and_state_interfaces",
                            "gains"}, sorted(params)
@@ -70,6 +82,9 @@ def check_yaml(text, response, joints):
         assert close(block["p"], g["kp"][k]) and close(block["d"], g["kd"][k])
         assert close(block["i"], g["ki"][k] if pid else 0.0)
         assert close(block["u_clamp_max"], clamp[k]) and close(block["u_clamp_min"], -clamp[k])
+        if pid:
+            assert close(block["i_clamp_max"], i_clamp[k]), (block["i_clamp_max"], i_clamp[k])
+            assert close(block["i_clamp_min"], -i_clamp[k])
         assert block["antiwindup_strategy"] == ("back_calculation" if pid else "none")
         if pid:
             assert close(block["tracking_time_constant"], math.sqrt(g["kd"][k] / g["ki"][k]))
@@ -80,6 +95,8 @@ def check_mujoco(text, response, joints):
     pid = response["law"] == "pid_gravity_compensation"
     clamp = [u - gm for u, gm in zip(response["tuning"]["u_max"],
                                      response["tuning"]["gravity_torque_max"])]
+    integral = (response["stability"].get("torque_on_set") or {}).get("integral")
+    i_clamp = integral if (CERTIFIED in text and integral) else clamp
     with tempfile.TemporaryDirectory() as tmp:
         with open(os.path.join(tmp, "actuators.xml"), "w") as f:
             f.write(text)
@@ -102,7 +119,7 @@ def check_mujoco(text, response, joints):
         assert close(model.actuator_forcerange[a][1], clamp[k]), model.actuator_forcerange[a]
         if pid:
             assert close(model.actuator_gainprm[a][0], g["ki"][k]), model.actuator_gainprm[a][:3]
-            assert close(model.actuator_dynprm[a][0], clamp[k] / g["ki"][k]), model.actuator_dynprm[a][:3]
+            assert close(model.actuator_dynprm[a][0], i_clamp[k] / g["ki"][k]), model.actuator_dynprm[a][:3]
 
 
 def check_both(binary, path, response, joints, label):

@@ -75,6 +75,7 @@ pub fn check_problem_within(
         Some(q) => c.per_joint("/q_d", q, dof, Sign::Any).map(Some),
         None => Some(None),
     };
+    let controller_rate = certified_controller_rate(&mut c, raw, law);
     let (q0, tau, u_max) = task_fields(&mut c, raw, dof);
     let required_margin = match raw.required_margin {
         None => Some(DEFAULT_REQUIRED_MARGIN),
@@ -147,6 +148,7 @@ pub fn check_problem_within(
             motors: motors?,
             torque_run_t_final: torque_run_t_final?,
             torque_run_extends: raw.t_final.is_none(),
+            controller_rate: controller_rate?,
         })
     })();
     c.finish(problem)

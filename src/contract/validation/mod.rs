@@ -199,9 +199,49 @@ fn reject_task_space_fields(c: &mut Checker, raw: &RawRequest) {
 fn reject_run_fields(c: &mut Checker, raw: &RawRequest, why: &str) {
     c.forbid("/integrator", &raw.integrator, why);
     c.forbid("/samples", &raw.samples, why);
-    c.forbid("/controller_rate", &raw.controller_rate, why);
     c.forbid("/plant", &raw.plant, why);
     c.forbid("/budget", &raw.budget, why);
+}
+
+/// `controller_rate`, Hz: positive, finite, at most 1e6 (None inside: not given).
+pub(super) fn controller_rate(c: &mut Checker, raw: &RawRequest) -> Option<Option<f64>> {
+    match raw.controller_rate {
+        None => Some(None),
+        Some(r) => c
+            .value("/controller_rate", r, Sign::Positive)
+            .filter(|r| {
+                let ok = *r <= 1e6;
+                if !ok {
+                    c.push(
+                        "/controller_rate",
+                        format!("must be at most 1e6 Hz, got {r}"),
+                    );
+                }
+                ok
+            })
+            .map(Some),
+    }
+}
+
+/// `controller_rate` of a `check` or `tune`: the rate the certificate must hold at
+/// (the sampled-data certificate, `laws::arimoto::sampled`), for the laws that have
+/// one; refused for the others.
+pub(super) fn certified_controller_rate(
+    c: &mut Checker,
+    raw: &RawRequest,
+    law: LawName,
+) -> Option<Option<f64>> {
+    if raw.controller_rate.is_some() && !law.certifies_sampled_data() {
+        c.push(
+            "/controller_rate",
+            format!(
+                "{}: no sampled-data certificate is derived for this law (pd_gravity_compensation and pid_gravity_compensation have one, laws::arimoto::sampled); simulate runs any law at a controller_rate",
+                law.name()
+            ),
+        );
+        return None;
+    }
+    controller_rate(c, raw)
 }
 
 fn reject_kind(c: &mut Checker, raw: &RawRequest) {

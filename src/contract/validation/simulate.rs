@@ -241,22 +241,7 @@ pub(super) fn run_fields(
         }
         ok
     });
-    let controller_rate = match raw.controller_rate {
-        None => Some(None),
-        Some(r) => c
-            .value("/controller_rate", r, Sign::Positive)
-            .filter(|r| {
-                let ok = *r <= 1e6;
-                if !ok {
-                    c.push(
-                        "/controller_rate",
-                        format!("must be at most 1e6 Hz, got {r}"),
-                    );
-                }
-                ok
-            })
-            .map(Some),
-    };
+    let controller_rate = controller_rate(c, raw);
     let plant_payload = match raw.plant.as_ref().and_then(|p| p.payload_mass) {
         None => Some(None),
         Some(m) => match crate::robot::check_physical(

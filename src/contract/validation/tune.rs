@@ -294,6 +294,7 @@ pub(super) fn gravity_tune_problem(
         settings.settle_within,
     );
     settings.run_t_final = t_final;
+    let controller_rate = certified_controller_rate(&mut c, raw, law);
     within_joint_limits(&mut c, source.as_ref(), raw, q_d.as_deref(), q0.as_deref());
     explain_chain(&mut c, source.as_ref());
     let friction = friction_of(&mut c, raw, dof, urdf_facts(source.as_ref()));
@@ -323,6 +324,7 @@ pub(super) fn gravity_tune_problem(
             tau: tau?,
             settings,
             verification_t_final: t_final?,
+            controller_rate: controller_rate?,
         })
     })();
     c.finish(problem)
@@ -345,6 +347,7 @@ pub fn tune_problem_within(
 ) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
+    let _ = certified_controller_rate(&mut c, raw, LawName::SaturatedPid);
     let _ = disturbance_spec(&mut c, raw, dof, LawName::SaturatedPid);
     let _ = motors_spec(&mut c, raw, dof, LawName::SaturatedPid, None);
     let default_controller = RawController::default();

@@ -247,6 +247,11 @@ impl Controller for Pid {
         report
     }
 
+    /// The sampled-data certificate (`sampled`), once the whole certificate stands.
+    fn complete(&self, report: &mut StabilityReport, task: &Task<'_>) {
+        super::sampled::push_sampled_data(report, &self.0, true, task);
+    }
+
     fn gravity_compensated(&self) -> Option<&GravityCompensatedGains> {
         Some(&self.0)
     }
@@ -275,6 +280,11 @@ impl Controller for Pd {
             super::pd_coulomb_offset(&mut report, &gains, f, task);
         }
         report
+    }
+
+    /// The sampled-data certificate (`sampled`), once the whole certificate stands.
+    fn complete(&self, report: &mut StabilityReport, task: &Task<'_>) {
+        super::sampled::push_sampled_data(report, &self.0, false, task);
     }
 
     fn gravity_compensated(&self) -> Option<&GravityCompensatedGains> {

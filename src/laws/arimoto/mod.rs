@@ -78,6 +78,7 @@ mod gains;
 pub mod motors;
 pub mod region;
 mod request;
+pub mod sampled;
 pub mod tune;
 
 pub use gains::{GravityCompensatedGains, Pd, Pid};
@@ -199,6 +200,11 @@ pub fn push_torque_on_region(
         .zip(&bias)
         .map(|(v, d)| v + d)
         .collect();
+    let integral: Vec<f64> = region::pid_integral_bound(command, lambda_max, f.alpha, w0)
+        .iter()
+        .zip(&bias)
+        .map(|(v, d)| (v + d).next_up())
+        .collect();
     let reach: Vec<Interval> = q_d
         .iter()
         .zip(&f.rho)
@@ -249,6 +255,7 @@ pub fn push_torque_on_region(
         fraction,
         bound,
         gravity: gravity.iter().map(Interval::mag).collect(),
+        integral,
         set: "{W ≤ W(0)} of (29) inside the motion's box: |uᵢ| ≤ sup over q_d ± ρ of |ĝᵢ| + √(2W(0)(aᵢ²/λ_min{M} + (αuᵢ² + 2cᵢuᵢ + βᵢcᵢ)/(αdᵢ))) (+ |dᵢ| under a disturbance's bias d, W(0) then at ξ(0) = C⁻¹d and the worst payload), uᵢ = αaᵢ − bᵢ, βᵢ = bᵢ − α²λ_max{M}, dᵢ = βᵢ − cᵢ/α (aᵢ of the law's own A, α of the loop's: A + G through DC motors, with M + D for M, + F_v with viscous friction)",
     });
 }

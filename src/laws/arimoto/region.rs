@@ -171,6 +171,15 @@
 //! for more than u_max while in S, and it never leaves S: it is the saturated
 //! plant's loop too. ∎
 //!
+//! **The integral on the set** (issue #31, part 4). The same Cauchy–Schwarz with
+//! ℓᵢ = (0, 0, cᵢ), (Hᵢ⁻¹)₃₃ = βᵢ/(αcᵢdᵢ), bounds the integral term on S:
+//! |cᵢξᵢ| ≤ Iᵢ = √(2W₀·cᵢβᵢ/(α·dᵢ)) ([`pid_integral_bound`]); under a disturbance the
+//! controller's integral is η = ξ − C⁻¹d, so |cᵢηᵢ| ≤ Iᵢ + |dᵢ| (W_s for W₀). An
+//! integral clamp at Iᵢ (+ |dᵢ|) or above therefore never acts on any motion the
+//! certificate covers: the clamped loop is the certified loop (reported as
+//! `torque_on_set.integral`; the ros2_control `i_clamp` and MuJoCo's `imax` of a
+//! certified export).
+//!
 //! The bound is honest and loose: it lets all of W₀ go into one joint's velocity, so
 //! even a single joint gets Vᵢ ≈ (1 + 2ζ)·bᵢ|e₀ᵢ| (ζ its damping ratio), and on a real
 //! arm aᵢ²/λ_min dominates (the UR5's tuned gains: 58 × u_max). It is reported as
@@ -520,6 +529,32 @@ pub fn pid_torque_bound(
             let quadratic =
                 a * a / lambda_min + (alpha * u * u + 2.0 * c * u + beta * c) / (alpha * d[i]);
             let v = (2.0 * w0 * quadratic).sqrt();
+            if v.is_nan() { f64::INFINITY } else { v }
+        })
+        .collect()
+}
+
+/// The integral term bounded on the sublevel set (issue #31, part 4; module doc "The
+/// integral on the set"): |cᵢξᵢ| ≤ Iᵢ = √(2W₀·cᵢβᵢ/(α·dᵢ)), βᵢ = bᵢ − α²λ̄,
+/// dᵢ = βᵢ − cᵢ/α; ∞ where dᵢ ≤ 0 or α ≤ 0, 0 where cᵢ = 0.
+pub fn pid_integral_bound(
+    gains: &GravityCompensatedGains,
+    lambda_max: f64,
+    alpha: f64,
+    w0: f64,
+) -> Vec<f64> {
+    let d = curvatures(gains, lambda_max, alpha);
+    (0..gains.kp.len())
+        .map(|i| {
+            let (b, c) = (gains.kp[i], gains.ki[i]);
+            if c == 0.0 {
+                return 0.0;
+            }
+            if !(d[i] > 0.0 && alpha > 0.0 && c > 0.0) {
+                return f64::INFINITY;
+            }
+            let beta = b - alpha * alpha * lambda_max;
+            let v = (2.0 * w0 * c * beta / (alpha * d[i])).sqrt();
             if v.is_nan() { f64::INFINITY } else { v }
         })
         .collect()

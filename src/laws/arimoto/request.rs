@@ -29,6 +29,10 @@ impl Law for PidGravityCompensation {
         true
     }
 
+    fn certifies_sampled_data(&self) -> bool {
+        true
+    }
+
     fn certifies_on_motion_box(&self) -> bool {
         true
     }
@@ -63,6 +67,10 @@ impl Law for PdGravityCompensation {
     }
 
     fn compensates_gravity(&self) -> bool {
+        true
+    }
+
+    fn certifies_sampled_data(&self) -> bool {
         true
     }
 

@@ -359,6 +359,7 @@ fn certificate(
         disturbance: task.disturbance,
         motors: task.motors,
         friction: task.friction,
+        controller_period: None,
     };
     let mut report = controller(law, gains).certificate(&law_task);
     // The PID's certificate covers a payload range its disturbance bounds; PD's

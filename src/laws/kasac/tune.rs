@@ -34,6 +34,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         disturbance: None,
         motors: None,
         friction: Some(&p.friction),
+        controller_period: None,
     }
 }
 

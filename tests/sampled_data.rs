@@ -1,0 +1,195 @@
+//! The sampled-data certificate (issue #31, part 1; `laws::arimoto::sampled`):
+//! `stability.sampled_data` for the gravity laws, the request's `controller_rate`
+//! checked against it, and what is refused. The claim itself is falsified against
+//! exact discretisations in the module's unit tests and by simulation in
+//! `tests/falsification.rs` (`sampled_data_certificates_survive_their_period`).
+
+mod common;
+
+use gaintune::execute::Kind;
+use serde_json::{Value, json};
+
+fn pelican_pid() -> Value {
+    // examples/check_arimoto_pid.json
+    serde_json::from_str(include_str!("../examples/check_arimoto_pid.json")).expect("JSON")
+}
+
+fn with(mut request: Value, key: &str, value: Value) -> Value {
+    request[key] = value;
+    request
+}
+
+#[test]
+fn a_check_at_a_rate_within_the_certified_period_is_certified_and_one_above_it_is_not() {
+    let plain = common::answer(Kind::Check, &pelican_pid());
+    assert_eq!(plain["certified"], true, "{}", plain["reasons"]);
+    let h = plain["sampled_data"]["max_period"]
+        .as_f64()
+        .expect("a period");
+    assert!(h > 0.0 && h.is_finite());
+    assert_eq!(plain["sampled_data"]["min_rate"].as_f64(), Some(1.0 / h));
+    // Without a rate the period is informational: no condition.
+    let ids: Vec<&str> = plain["conditions"]
+        .as_array()
+        .expect("conditions")
+        .iter()
+        .filter_map(|c| c["id"].as_str())
+        .collect();
+    assert!(!ids.contains(&"sampled.period_within_certified"), "{ids:?}");
+    let within = common::answer(
+        Kind::Check,
+        &with(pelican_pid(), "controller_rate", json!(1.1 / h)),
+    );
+    assert_eq!(within["certified"], true, "{}", within["reasons"]);
+    assert_eq!(
+        within["sampled_data"]["controller_period"].as_f64(),
+        Some(1.0 / (1.1 / h))
+    );
+    let slow = common::answer(
+        Kind::Check,
+        &with(pelican_pid(), "controller_rate", json!(0.9 / h)),
+    );
+    assert_eq!(slow["certified"], false);
+    assert_eq!(slow["reasons"], json!(["sampled.period_within_certified"]));
+    let c = slow["conditions"]
+        .as_array()
+        .expect("conditions")
+        .iter()
+        .find(|c| c["id"] == "sampled.period_within_certified")
+        .expect("the condition")
+        .clone();
+    assert_eq!(c["lhs"].as_f64(), Some(h));
+    assert_eq!(c["holds"], false);
+}
+
+#[test]
+fn the_same_request_gives_the_same_period() {
+    let a = common::answer(Kind::Check, &pelican_pid());
+    let b = common::answer(Kind::Check, &pelican_pid());
+    assert_eq!(a["sampled_data"], b["sampled_data"]);
+}
+
+#[test]
+fn the_pd_has_a_period_too() {
+    let mut r = pelican_pid();
+    r["controller"] = json!({"law": "pd_gravity_compensation", "kp": 30, "kd": 5});
+    let v = common::answer(Kind::Check, &r);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert!(
+        v["sampled_data"]["max_period"]
+            .as_f64()
+            .is_some_and(|h| h > 0.0)
+    );
+    assert_eq!(v["sampled_data"]["epsilon"].as_f64(), Some(0.0));
+}
+
+#[test]
+fn laws_without_a_sampled_data_claim_refuse_a_controller_rate_at_its_pointer() {
+    let kasac: Value =
+        serde_json::from_str(include_str!("../examples/check_kasac_published.json")).expect("JSON");
+    for kind in [Kind::Check, Kind::Tune] {
+        let r = with(kasac.clone(), "controller_rate", json!(1000));
+        let errors = common::refused(kind, &r);
+        assert!(
+            errors
+                .iter()
+                .any(|(p, d)| p == "/controller_rate" && d.contains("no sampled-data certificate")),
+            "{kind:?}: {errors:?}"
+        );
+    }
+}
+
+#[test]
+fn a_controller_rate_must_be_positive_and_at_most_a_megahertz() {
+    for bad in [json!(0), json!(-100), json!(2e6), json!("fast")] {
+        let r = with(pelican_pid(), "controller_rate", bad.clone());
+        let errors = match gaintune::execute::parse_value(Kind::Check, &r)
+            .and_then(|p| gaintune::execute::run(&p, &gaintune::work::WorkLimit::none()))
+        {
+            Ok(_) => panic!("accepted {bad}"),
+            Err(e) => e.errors,
+        };
+        assert!(
+            errors.iter().any(|f| f.pointer == "/controller_rate"),
+            "{bad}: {errors:?}"
+        );
+    }
+}
+
+#[test]
+fn a_loop_outside_the_claim_has_no_period_and_says_why() {
+    // Under a disturbance (examples/check_pid_disturbance.json) the claim, which
+    // assumes exact compensation, does not apply; with a rate the certificate is then
+    // withheld.
+    let disturbed: Value =
+        serde_json::from_str(include_str!("../examples/check_pid_disturbance.json")).expect("JSON");
+    let v = common::answer(Kind::Check, &disturbed);
+    assert_eq!(v["sampled_data"]["max_period"], Value::Null);
+    let reason = v["sampled_data"]["reason"].as_str().expect("a reason");
+    assert!(reason.contains("disturbance"), "{reason}");
+    let at_rate = common::answer(
+        Kind::Check,
+        &with(disturbed, "controller_rate", json!(1000)),
+    );
+    assert_eq!(at_rate["certified"], false);
+    assert!(
+        at_rate["reasons"]
+            .as_array()
+            .expect("reasons")
+            .contains(&json!("sampled.period_within_certified")),
+        "{}",
+        at_rate["reasons"]
+    );
+}
+
+/// Regression (review of issue #31, F4): sampled bounds never certify, and the
+/// period is not reported on them either.
+#[test]
+fn sampled_bounds_give_no_period() {
+    let r = json!({
+        "robot": {"preset": "pelican", "bounds_method": "sampled"},
+        "controller": {"law": "pid_gravity_compensation", "kp": 30, "kd": 5, "ki": 10},
+        "q_d": [0.3, 0.1]
+    });
+    let v = common::answer(Kind::Check, &r);
+    assert_eq!(
+        v["sampled_data"]["max_period"],
+        Value::Null,
+        "{}",
+        v["sampled_data"]
+    );
+    assert!(
+        v["sampled_data"]["reason"]
+            .as_str()
+            .is_some_and(|s| s.contains("sampled")),
+        "{}",
+        v["sampled_data"]
+    );
+}
+
+#[test]
+fn simulate_at_a_rate_carries_the_sampled_condition_in_its_certificate() {
+    let r = json!({
+        "robot": {"preset": "pelican"},
+        "controller": {"law": "pid_gravity_compensation", "kp": 30, "kd": 5, "ki": 10},
+        "q_d": [0.3141592653589793, 0.10471975511965977],
+        "controller_rate": 100,
+        "t_final": 2,
+        "samples": 8
+    });
+    let v = common::answer(Kind::Simulate, &r);
+    let text = v.to_string();
+    assert!(text.contains("sampled.period_within_certified"), "{text}");
+}
+
+/// The README shows `gaintune check examples/check_arimoto_pid.json | grep -A1
+/// '"max_period"'` and its two lines: they must be what the check answers.
+#[test]
+fn the_readme_shows_the_period_the_example_gets() {
+    let v = common::answer(Kind::Check, &pelican_pid());
+    let readme = include_str!("../README.md");
+    for key in ["max_period", "min_rate"] {
+        let line = format!("    \"{key}\": {},", v["sampled_data"][key]);
+        assert!(readme.contains(&line), "README lacks {line}");
+    }
+}
