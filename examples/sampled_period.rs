@@ -6,6 +6,8 @@
 //! for the longest h whose run settles: every joint within 1e-3 rad of the target at
 //! t_final and no divergence. Prints h_c, that empirical h_e and h_c/h_e.
 //! The gains are the examples' and the answers' (tests/fixtures/answers): inputs.
+//! Then the cost of one `max_period` search (the α, ε grid and its bisections) on
+//! the Pelican example's given bounds and on the UR5 tune's box bounds.
 //! `cargo run --release --example sampled_period`
 use gaintune::execute::{Kind, parse_value, run};
 use gaintune::work::WorkLimit;
@@ -104,6 +106,65 @@ fn main() {
             1.0 / h_c,
             1.0 / h_e,
             h_c / h_e
+        );
+    }
+    use gaintune::laws::arimoto::GravityCompensatedGains;
+    use gaintune::laws::arimoto::sampled::{SampledInputs, max_period};
+    let pelican = GravityCompensatedGains {
+        kp: vec![30.0; 2],
+        kd: vec![5.0; 2],
+        ki: vec![10.0; 2],
+    };
+    let ur5 = GravityCompensatedGains {
+        kp: vec![249.82, 249.82, 249.82, 62.56, 63.0, 58.81],
+        kd: vec![48.28, 57.84, 32.98, 8.82, 9.02, 5.88],
+        ki: vec![15.71, 14.97, 16.91, 4.19, 4.21, 4.13],
+    };
+    let near = [1.96; 6];
+    let inputs = [
+        (
+            "Pelican (given bounds, 2 joints)",
+            SampledInputs {
+                gains: &pelican,
+                integral: true,
+                lambda_max: 0.36143,
+                lambda_min: 0.0109,
+                k_m: 0.029407,
+                k_c: 0.02003,
+                k_g: 11.986,
+                start_level: 0.5
+                    * 30.0
+                    * (0.3141592653589793f64.powi(2) + 0.10471975511965977f64.powi(2)),
+                near: None,
+            },
+        ),
+        (
+            "UR5 (box bounds, 6 joints)",
+            SampledInputs {
+                gains: &ur5,
+                integral: true,
+                lambda_max: 5.346,
+                lambda_min: 0.00666,
+                k_m: 5.64,
+                k_c: 6.21,
+                k_g: 94.6,
+                start_level: 74.7,
+                near: Some(&near),
+            },
+        ),
+    ];
+    for (name, input) in inputs {
+        let runs = 50;
+        let start = std::time::Instant::now();
+        let mut last = None;
+        for _ in 0..runs {
+            last = max_period(std::hint::black_box(&input));
+        }
+        let each = start.elapsed() / runs;
+        println!(
+            "max_period on {name}: {:.2} ms per search (h = {:.4e} s)",
+            each.as_secs_f64() * 1e3,
+            last.map_or(f64::NAN, |p| p.period)
         );
     }
 }

@@ -804,6 +804,21 @@ fn torque_runs(
 /// - on given bounds: λ_min{M} > 0 when given, else an assumption;
 /// - the assumptions the theorems make and gaintune does not check.
 fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
+    // A loop run at a controller rate is certified only by a sampled-data claim
+    // (issue #31), which only some laws have (`check` and `tune` refuse the rate for
+    // the others; `simulate` runs any law at one).
+    if let Some(period) = task.controller_period
+        && !report.law.certifies_sampled_data()
+    {
+        report.block(
+            "sampled.no_claim_for_law",
+            format!(
+                "not certified at controller_rate {} Hz: {} has no sampled-data certificate (only pd_gravity_compensation and pid_gravity_compensation do, laws::arimoto::sampled); its certificate is for the continuous-time loop",
+                crate::format::num(1.0 / period),
+                report.law.name()
+            ),
+        );
+    }
     report.assumptions.insert(
         0,
         if task.motors.is_some() {

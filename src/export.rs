@@ -650,7 +650,7 @@ fn rate_lines(e: &Exported) -> Vec<String> {
         (Some(h), true) => vec![
             format!(
                 "Rate: the certificate holds for a digital controller that holds the whole torque (gravity term included) between updates at intervals up to {} s (stability.sampled_data.max_period): an update rate of at least {} Hz; slower is not certified.",
-                period_text(h),
+                crate::format::period_down(h),
                 least_rate(h)
             ),
             "  The claim: laws::arimoto::sampled (the velocity measured, not differenced; no delay between measuring and applying).".into(),
@@ -660,28 +660,11 @@ fn rate_lines(e: &Exported) -> Vec<String> {
         ],
         (Some(h), false) => vec![format!(
             "Rate: the response states max_period {} s (stability.sampled_data), not re-checked by this export.",
-            period_text(h)
+            crate::format::period_down(h)
         )],
         (None, false) => vec![
             "Rate: the response states no certified update rate (stability.sampled_data).".into(),
         ],
-    }
-}
-
-/// A period h, s, written with 5 significant digits rounded down (a comment may not
-/// round a certified period up), e.g. `5.3687e-7`.
-pub(crate) fn period_text(h: f64) -> String {
-    if !(h.is_finite() && h > 0.0) {
-        return format!("{h}");
-    }
-    let e = h.log10().floor() as i32;
-    let m = (h / 10f64.powi(e) * 1e4).floor() / 1e4;
-    // log10's rounding can leave m at 10 or just under 1: write what is below h.
-    let (m, e) = if m >= 10.0 { (m / 10.0, e + 1) } else { (m, e) };
-    let text = format!("{m}e{e}");
-    match text.parse::<f64>() {
-        Ok(v) if v <= h => text,
-        _ => format!("{}e{e}", ((m - 1e-4) * 1e4).floor() / 1e4),
     }
 }
 
@@ -1509,7 +1492,7 @@ fn mujoco(e: &Exported) -> String {
 
 #[cfg(test)]
 mod period_text_tests {
-    use super::period_text;
+    use crate::format::period_down as period_text;
 
     #[test]
     fn a_period_is_written_rounded_down_never_up() {
@@ -1521,7 +1504,7 @@ mod period_text_tests {
             1.0,
             123.456,
         ] {
-            let t = period_text(h);
+            let t = crate::format::period_down(h);
             let v: f64 = t.parse().expect("a number");
             assert!(v <= h && v >= h * (1.0 - 2e-4), "{h} → {t}");
         }

@@ -27,3 +27,20 @@ pub(crate) fn row(out: &mut String, label: &str, values: &[f64]) {
     }
     out.push('\n');
 }
+
+/// A period h, s, written with 5 significant digits rounded down (a comment may not
+/// round a certified period up), e.g. `5.3687e-7`.
+pub(crate) fn period_down(h: f64) -> String {
+    if !(h.is_finite() && h > 0.0) {
+        return format!("{h}");
+    }
+    let e = h.log10().floor() as i32;
+    let m = (h / 10f64.powi(e) * 1e4).floor() / 1e4;
+    // log10's rounding can leave m at 10 or just under 1: write what is below h.
+    let (m, e) = if m >= 10.0 { (m / 10.0, e + 1) } else { (m, e) };
+    let text = format!("{m}e{e}");
+    match text.parse::<f64>() {
+        Ok(v) if v <= h => text,
+        _ => format!("{}e{e}", ((m - 1e-4) * 1e4).floor() / 1e4),
+    }
+}

@@ -112,6 +112,18 @@ pub fn stability(report: &StabilityReport) -> String {
     if let Some(fields) = &report.kasac {
         fields.write_text(&mut out);
     }
+    if let Some(s) = &report.sampled_data {
+        let _ = match (s.max_period, &s.reason) {
+            (Some(h), _) => writeln!(
+                out,
+                "controller period: certified up to {} s with the torque held between updates (at least {} Hz; sampled_data)",
+                crate::format::period_down(h),
+                (1.0 / h).ceil()
+            ),
+            (None, Some(why)) => writeln!(out, "controller period: none certified ({why})"),
+            (None, None) => writeln!(out, "controller period: none certified"),
+        };
+    }
     for note in &report.notes {
         let _ = writeln!(out, "note: {note}");
     }

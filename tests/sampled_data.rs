@@ -193,3 +193,14 @@ fn the_readme_shows_the_period_the_example_gets() {
         assert!(readme.contains(&line), "README lacks {line}");
     }
 }
+
+/// A law without a sampled-data claim simulated at a rate: its certificate (for the
+/// continuous loop) is withheld for that run, by name.
+#[test]
+fn simulate_at_a_rate_of_a_law_without_a_sampled_claim_is_not_certified() {
+    let r: Value =
+        serde_json::from_str(include_str!("../examples/simulate_kasac_2r.json")).expect("JSON");
+    let v = common::answer(Kind::Simulate, &with(r, "controller_rate", json!(1000)));
+    let text = v.to_string();
+    assert!(text.contains("sampled.no_claim_for_law"), "{text}");
+}

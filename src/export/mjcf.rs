@@ -54,11 +54,11 @@ fn timestep_line(e: &Exported) -> String {
     match e.max_period {
         Some(h) if h >= TIMESTEP => format!(
             "The timestep (1 ms) is within the certified controller period {} s (stability.sampled_data); MuJoCo's step is an integrator's, not the claim's held torque on the continuous plant.",
-            super::period_text(h)
+            crate::format::period_down(h)
         ),
         Some(h) => format!(
             "The certified controller period is {} s (stability.sampled_data), shorter than this timestep (1 ms): the sampled-data certificate does not cover a 1 ms update; MuJoCo's step is an integrator's in any case.",
-            super::period_text(h)
+            crate::format::period_down(h)
         ),
         None => "The timestep (1 ms) is not a certified period: no sampled-data period is certified for these gains (stability.sampled_data).".to_string(),
     }

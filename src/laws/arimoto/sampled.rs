@@ -157,6 +157,15 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
     if !report.conditions_hold {
         return Some("the continuous-time conditions do not all hold".to_string());
     }
+    // Whatever withholds the continuous certificate (sampled bounds, a prismatic
+    // joint, a payload range the compensation does not know, Coulomb friction, ...)
+    // withholds the sampled one, which assumes all of it.
+    if !report.certified {
+        return Some(format!(
+            "the continuous-time certificate is withheld ({})",
+            report.reasons.join(", ")
+        ));
+    }
     if matches!(
         report.bounds_method,
         crate::bounds::BoundsMethod::Sampled | crate::bounds::BoundsMethod::Recorded
