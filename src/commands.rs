@@ -313,6 +313,11 @@ pub fn tune_gravity_within(
             // What the law adds once the certificate stands (the sampled-data
             // period), for the chosen gains only: no candidate's screening needs it.
             controller.complete(&mut stability, &law_task);
+            // The candidate's own line says what its full certificate says, the
+            // sampled-data condition included (review of issue #31).
+            if !stability.certified {
+                candidates[i].certified = false;
+            }
             reasons.extend(stability.reasons.iter().cloned());
             let run = |plant_payload| Run {
                 t_final: p.verification_t_final,
@@ -684,7 +689,10 @@ fn torque_runs(
     } else {
         vec![None]
     };
-    let torque_proved = stability.torque_on_set.as_ref().is_some_and(|t| t.proved);
+    // The set's torque bound is the continuous loop's: a held torque is not bounded
+    // by it, so with a controller rate the runs decide (review of issue #31, W1).
+    let torque_proved =
+        stability.torque_on_set.as_ref().is_some_and(|t| t.proved) && p.controller_rate.is_none();
     stability.assumptions.push(if torque_proved {
         "the commanded torque stays within u_max between the start and the target: proved on the whole sublevel set the certificate keeps the state in (stability.torque_on_set, laws::arimoto::region); the closed loop simulated from this q0 confirms it"
     } else {
@@ -700,6 +708,9 @@ fn torque_runs(
             let mut settings = crate::problem::SimulationSettings::verification(q_d.len());
             settings.plant_payload = plant_payload;
             settings.t_final = t_final;
+            // At the request's controller rate, the torque held between updates as
+            // the certificate is then for (issue #31).
+            settings.controller_rate = p.controller_rate;
             settings.viscous = p.friction.viscous.clone();
             settings.coulomb = p.friction.coulomb.clone();
             let problem = sim_problem(

@@ -22,9 +22,12 @@
 //!   PID's default), is clamped at its bound on the certified set,
 //!   `i_clamp = ±Iᵢ` with Iᵢ = `stability.torque_on_set.integral` =
 //!   √(2W₀·K_I,iβᵢ/(α·dᵢ)) (+ |dᵢ| under a bias; derivation in
-//!   `laws::arimoto::region`, "The integral on the set"): every state the
-//!   certificate covers has |K_I,i ηᵢ| ≤ Iᵢ, so the clamp never acts on a certified
-//!   motion and the clamped loop is the certified one (issue #31, part 4). It is
+//!   `laws::arimoto::region`, "The integral on the set"), or the sampled loop's
+//!   bound `stability.sampled_data.integral_bound` (its set {W ≤ W̄} at the claim's
+//!   α, plus K_I,i·h·ρᵢ for an integral updated before the command) where that is
+//!   larger: every state the certificate covers, continuous or sampled, has
+//!   |K_I,i ηᵢ| ≤ Iᵢ, so the clamp never acts on a certified motion and the clamped
+//!   loop is the certified one (issue #31, part 4; the max is a review's finding). It is
 //!   often above uᵢ − Gᵢ (the set lets W₀ go into the integral): it stops windup
 //!   beyond the certified set, not within it. Without that bound (a full-turn
 //!   certificate, a saved response) `i_clamp = ±(uᵢ − Gᵢ)` as before: at rest at the
@@ -167,6 +170,9 @@ pub struct Exported {
     /// certificate holds at with a zero-order hold (issue #31), when the response
     /// states one (a positive finite number; anything else reads as none).
     max_period: Option<f64>,
+    /// `stability.sampled_data.controller_period`, s: the tune's own controller
+    /// period, at which its verification ran, when it gave one.
+    controller_period: Option<f64>,
 }
 
 impl Exported {
@@ -598,16 +604,26 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
     };
     // The integral's bound on the certified set (issue #31, part 4), for gains this
     // export certified: a clamp at it never acts on a certified motion.
-    let integral_bound: Option<Vec<f64>> = match label {
-        Label::Certified => doc
-            .pointer("/stability/torque_on_set/integral")
+    let bound_at = |pointer: &str| -> Option<Vec<f64>> {
+        doc.pointer(pointer)
             .and_then(Value::as_array)
             .filter(|a| a.len() == kp.len())
             .and_then(|a| a.iter().map(Value::as_f64).collect::<Option<Vec<f64>>>())
             .filter(|v| {
                 v.iter()
                     .all(|x| x.is_finite() && *x > 0.0 && *x <= MAX_VALUE)
-            }),
+            })
+    };
+    // With a certified controller period the exported controller is the sampled
+    // loop, whose set is larger: the clamp is the larger of the two bounds (review
+    // of issue #31, W2).
+    let integral_bound: Option<Vec<f64>> = match label {
+        Label::Certified => bound_at("/stability/torque_on_set/integral").map(|c| {
+            match bound_at("/stability/sampled_data/integral_bound") {
+                Some(s) => c.iter().zip(&s).map(|(a, b)| a.max(*b)).collect(),
+                None => c,
+            }
+        }),
         Label::AsGiven { .. } => None,
     };
     let joints = (0..kp.len())
@@ -626,10 +642,13 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
             }
         })
         .collect();
-    let max_period = doc
-        .pointer("/stability/sampled_data/max_period")
-        .and_then(Value::as_f64)
-        .filter(|h| h.is_finite() && *h > 0.0 && *h <= MAX_VALUE);
+    let positive_at = |pointer: &str| {
+        doc.pointer(pointer)
+            .and_then(Value::as_f64)
+            .filter(|h| h.is_finite() && *h > 0.0 && *h <= MAX_VALUE)
+    };
+    let max_period = positive_at("/stability/sampled_data/max_period");
+    let controller_period = positive_at("/stability/sampled_data/controller_period");
     Ok(Exported {
         law,
         pid,
@@ -637,6 +656,7 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
         label,
         joints,
         max_period,
+        controller_period,
     })
 }
 
@@ -651,9 +671,16 @@ fn rate_lines(e: &Exported) -> Vec<String> {
             format!(
                 "Rate: the certificate holds for a digital controller that holds the whole torque (gravity term included) between updates at intervals up to {} s (stability.sampled_data.max_period): an update rate of at least {} Hz; slower is not certified.",
                 crate::format::period_down(h),
-                least_rate(h)
+                crate::format::least_rate(h)
             ),
             "  The claim: laws::arimoto::sampled (the velocity measured, not differenced; no delay between measuring and applying).".into(),
+            match e.controller_period {
+                Some(_) => format!(
+                    "  update_rate below is the tune's controller_rate, {} Hz, at which its verification ran (the torque within u_max along the motion).",
+                    update_rate(e).unwrap_or(0)
+                ),
+                None => "  The tune's verification (the torque within u_max along the motion) ran in continuous time, not at this rate: give the tune your controller_rate to verify at it.".into(),
+            },
         ],
         (None, true) => vec![
             "Rate: no update rate is certified for these gains (stability.sampled_data.reason): the certificate is for the continuous-time loop only.".into(),
@@ -668,12 +695,29 @@ fn rate_lines(e: &Exported) -> Vec<String> {
     }
 }
 
-/// ⌈1/h⌉ Hz, the least whole rate whose period is at most h.
-fn least_rate(h: f64) -> u64 {
-    let r = (1.0 / h).ceil();
-    // At r the period 1/r ≤ h; rounding of 1/h could leave 1/r a hair above h.
-    let r = if 1.0 / r > h { r + 1.0 } else { r };
-    r.min(u64::MAX as f64) as u64
+/// The `update_rate` a certified export writes: the tune's own controller rate when
+/// it gave one (its verification ran there; it is within the certified period, or
+/// the tune would not be certified), else the least certified rate.
+fn update_rate(e: &Exported) -> Option<u64> {
+    let h = e.max_period?;
+    let least = crate::format::least_rate(h);
+    Some(match e.controller_period {
+        Some(t) => {
+            let r = 1.0 / t;
+            let whole = r.round();
+            let rate = if (r - whole).abs() <= 1e-9 * r {
+                whole
+            } else {
+                r.ceil()
+            };
+            if rate.is_finite() && rate >= 1.0 && 1.0 / rate <= h {
+                rate as u64
+            } else {
+                least
+            }
+        }
+        None => least,
+    })
 }
 
 /// The gains of a response this process computed, labelled certified; refused when
@@ -1416,10 +1460,9 @@ fn ros2_control(e: &Exported) -> String {
     for line in rate_lines(e) {
         out.push_str(&format!("# {}\n", comment_text(&line, false)));
     }
-    if let (Some(h), Label::Certified) = (e.max_period, &e.label) {
+    if let (Some(rate), Label::Certified) = (update_rate(e), &e.label) {
         out.push_str(&format!(
-            "controller_manager:\n  ros__parameters:\n    update_rate: {}  # Hz, the least rate the certificate holds at\n",
-            least_rate(h)
+            "controller_manager:\n  ros__parameters:\n    update_rate: {rate}  # Hz, within the certified controller period (header: Rate)\n"
         ));
     }
     out.push_str("gaintune_pid_controller:\n  ros__parameters:\n    dof_names:\n");
@@ -1492,7 +1535,43 @@ fn mujoco(e: &Exported) -> String {
 
 #[cfg(test)]
 mod period_text_tests {
+    use super::{Exported, Label, update_rate};
     use crate::format::period_down as period_text;
+
+    fn exported(max_period: Option<f64>, controller_period: Option<f64>) -> Exported {
+        Exported {
+            law: "pid_gravity_compensation".into(),
+            pid: true,
+            input_sha256: "0".repeat(64),
+            label: Label::Certified,
+            joints: Vec::new(),
+            max_period,
+            controller_period,
+        }
+    }
+
+    /// Review of issue #31, G1: the YAML's update_rate is the tune's own rate when
+    /// it verified at one, else the least certified rate; never a rate whose period
+    /// is above max_period.
+    #[test]
+    fn update_rate_is_the_verified_rate_or_the_least_certified_one() {
+        assert_eq!(
+            update_rate(&exported(Some(2e-3), Some(1.0 / 800.0))),
+            Some(800)
+        );
+        assert_eq!(update_rate(&exported(Some(1e-3), None)), Some(1000));
+        assert_eq!(
+            update_rate(&exported(Some(3.3776570946838597e-4), None)),
+            Some(2961)
+        );
+        // A stated period longer than the certified one is not written.
+        assert_eq!(update_rate(&exported(Some(1e-3), Some(2e-3))), Some(1000));
+        assert_eq!(update_rate(&exported(None, Some(1e-3))), None);
+        for h in [1e-7, 3.1e-6, 0.0007, 0.013] {
+            let r = update_rate(&exported(Some(h), None)).expect("a rate");
+            assert!(1.0 / r as f64 <= h, "{h}: {r}");
+        }
+    }
 
     #[test]
     fn a_period_is_written_rounded_down_never_up() {

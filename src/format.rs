@@ -44,3 +44,11 @@ pub(crate) fn period_down(h: f64) -> String {
         _ => format!("{}e{e}", ((m - 1e-4) * 1e4).floor() / 1e4),
     }
 }
+
+/// ⌈1/h⌉ Hz, the least whole rate whose period 1/r is at most h (checked: the
+/// rounding of 1/h could leave 1/⌈1/h⌉ a hair above h).
+pub(crate) fn least_rate(h: f64) -> u64 {
+    let r = (1.0 / h).ceil();
+    let r = if 1.0 / r > h { r + 1.0 } else { r };
+    r.min(u64::MAX as f64) as u64
+}

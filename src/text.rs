@@ -118,7 +118,7 @@ pub fn stability(report: &StabilityReport) -> String {
                 out,
                 "controller period: certified up to {} s with the torque held between updates (at least {} Hz; sampled_data)",
                 crate::format::period_down(h),
-                (1.0 / h).ceil()
+                crate::format::least_rate(h)
             ),
             (None, Some(why)) => writeln!(out, "controller period: none certified ({why})"),
             (None, None) => writeln!(out, "controller period: none certified"),

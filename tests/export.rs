@@ -1046,11 +1046,21 @@ fn a_certified_export_clamps_the_integral_at_its_bound_on_the_certified_set() {
     let tuned: serde_json::Value =
         serde_json::from_str(&run(&["tune", &request, "--urdf", &urdf, "--tip", "tool0"]))
             .expect("JSON");
-    let bound: Vec<f64> = tuned["stability"]["torque_on_set"]["integral"]
-        .as_array()
-        .expect("the integral's bound")
+    let numbers = |v: &serde_json::Value| -> Vec<f64> {
+        v.as_array()
+            .expect("an array")
+            .iter()
+            .map(|x| x.as_f64().expect("number"))
+            .collect()
+    };
+    // The larger of the continuous set's bound and the sampled loop's (the export is
+    // a sampled controller: review of issue #31, W2).
+    let continuous = numbers(&tuned["stability"]["torque_on_set"]["integral"]);
+    let sampled = numbers(&tuned["stability"]["sampled_data"]["integral_bound"]);
+    let bound: Vec<f64> = continuous
         .iter()
-        .map(|v| v.as_f64().expect("number"))
+        .zip(&sampled)
+        .map(|(a, b)| a.max(*b))
         .collect();
     let ki: Vec<f64> = tuned["gains"]["ki"]
         .as_array()

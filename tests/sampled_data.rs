@@ -204,3 +204,39 @@ fn simulate_at_a_rate_of_a_law_without_a_sampled_claim_is_not_certified() {
     let text = v.to_string();
     assert!(text.contains("sampled.no_claim_for_law"), "{text}");
 }
+
+/// Regression (review of issue #31, W1): a check at a controller rate runs its torque
+/// runs at that rate (the torque held between updates), and the proved torque on the
+/// continuous set does not excuse them.
+#[test]
+fn a_checks_torque_runs_hold_the_torque_at_its_controller_rate() {
+    let mut r = pelican_pid();
+    r["robot"] = json!({"preset": "pelican"});
+    r["u_max"] = json!([150, 15]);
+    r["controller_rate"] = json!(5000);
+    let v = common::answer(Kind::Check, &r);
+    let dt_max = v["verification"]["integrator"]["dt_max"]
+        .as_f64()
+        .expect("a torque run");
+    assert!(dt_max <= 1.0 / 5000.0 * (1.0 + 1e-9), "{dt_max}");
+}
+
+/// Review of issue #31, W2: the sampled loop's set is larger than the continuous
+/// one's, so its integral bound is reported and is at least the bound on the
+/// continuous set's W(0) level at the same α (W̄ ≥ W(0)).
+#[test]
+fn the_sampled_loop_reports_its_own_integral_bound() {
+    let v = common::answer(Kind::Check, &pelican_pid());
+    let s = &v["sampled_data"];
+    let bound = s["integral_bound"].as_array().expect("a bound per joint");
+    assert_eq!(bound.len(), 2);
+    assert!(
+        bound
+            .iter()
+            .all(|b| b.as_f64().is_some_and(|b| b > 0.0 && b.is_finite()))
+    );
+    let mut pd = pelican_pid();
+    pd["controller"] = json!({"law": "pd_gravity_compensation", "kp": 30, "kd": 5});
+    let v = common::answer(Kind::Check, &pd);
+    assert_eq!(v["sampled_data"]["integral_bound"], Value::Null);
+}

@@ -384,6 +384,7 @@ mod tests {
                     })
                     .collect(),
                 max_period: None,
+                controller_period: None,
             };
             let xml = write(
                 &e,

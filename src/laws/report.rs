@@ -98,6 +98,10 @@ pub struct SampledData {
     pub level: Option<f64>,
     /// v̄, rad/s: the bound of ‖q̇‖ on that set, which with k_c sets most of h.
     pub velocity_bound: Option<f64>,
+    /// The controller's integral term |K_I,i ξ̂ᵢ| bounded on that set, N m per joint
+    /// (the PID; null for the PD): an integral clamp at or above it (and at or above
+    /// `torque_on_set.integral`) never acts on a motion the claim covers.
+    pub integral_bound: Option<Vec<f64>>,
     /// What the claim covers and what it does not.
     pub covers: &'static str,
     /// Why no period is certified (when `max_period` is null).

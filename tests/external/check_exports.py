@@ -50,6 +50,18 @@ def close(a, b):
     return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-12)
 
 
+def integral_clamp(response, certified, clamp):
+    """The integral clamp a certified export writes (issue #31, part 4): the larger of
+    the integral's bounds on the continuous set and on the sampled loop's, when the
+    certificate has the first; else the headroom u_max - G."""
+    stability = response["stability"]
+    integral = (stability.get("torque_on_set") or {}).get("integral")
+    if not (certified and integral):
+        return clamp
+    sampled = (stability.get("sampled_data") or {}).get("integral_bound")
+    return [max(a, b) for a, b in zip(integral, sampled)] if sampled else integral
+
+
 def check_yaml(text, response, joints):
     g = response["gains"]
     pid = response["law"] == "pid_gravity_compensation"
@@ -67,8 +79,7 @@ def check_yaml(text, response, joints):
         assert 1.0 / rate <= period, (rate, period)
     else:
         assert list(doc) == ["gaintune_pid_controller"], list(doc)
-    integral = (response["stability"].get("torque_on_set") or {}).get("integral")
-    i_clamp = integral if (certified and integral) else clamp
+    i_clamp = integral_clamp(response, certified, clamp)
     params = doc["gaintune_pid_controller"]["ros__parameters"]
     assert set(params) == {"dof_names", "command_interface", "reference_and_state_interfaces",
                            "gains"}, sorted(params)
@@ -95,8 +106,7 @@ def check_mujoco(text, response, joints):
     pid = response["law"] == "pid_gravity_compensation"
     clamp = [u - gm for u, gm in zip(response["tuning"]["u_max"],
                                      response["tuning"]["gravity_torque_max"])]
-    integral = (response["stability"].get("torque_on_set") or {}).get("integral")
-    i_clamp = integral if (CERTIFIED in text and integral) else clamp
+    i_clamp = integral_clamp(response, CERTIFIED in text, clamp)
     with tempfile.TemporaryDirectory() as tmp:
         with open(os.path.join(tmp, "actuators.xml"), "w") as f:
             f.write(text)

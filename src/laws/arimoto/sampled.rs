@@ -15,9 +15,10 @@
 //! where ξ̂_k is one of: (i) the continuous ∫₀^{t_k} e dt (what `simulate` with
 //! `controller_rate` integrates); (ii) the rectangular sum Σ_{j<k}(t_{j+1} − t_j)e_j,
 //! updated after the command; (iii) that sum with (t_{k+1} − t_k)e_k added before
-//! the command (the interval that starts at the update: with equal intervals this is
-//! control_toolbox's `i_term += dt·e`, whose dt is the interval that ends there, up
-//! to its first update; under jitter that sum is not (iii) and is not covered).
+//! the command (the interval that starts at the update). control_toolbox's PID (its
+//! pid.cpp) adds dt·e to its i_term after forming the command, dt the interval that
+//! ends at the update: with equal intervals that is (ii) (up to its first update);
+//! under jitter it is neither and is not covered.
 //! Between updates the plant is Mθ̈ + Cor(θ, θ̇)θ̇ + g(θ) = u_k, Cor the
 //! Christoffel matrix.
 //!
@@ -149,7 +150,7 @@ use crate::laws::report::{Condition, SampledData, StabilityReport};
 use super::GravityCompensatedGains;
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term += dt·e); exact gravity compensation, no friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, no friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
 
 /// Why the claim does not apply to `task`'s loop, if it does not.
 fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
@@ -264,6 +265,27 @@ pub fn push_sampled_data(
         }
     };
     let ok = point.as_ref().ok();
+    // The integral term on the sampled loop's set (review of issue #31, W2): the set
+    // is {θ ∈ D, W ≤ W̄} at the claim's own α, so the region's bound
+    // √(2W̄·cᵢβᵢ/(α·dᵢ)) of ξ there, plus cᵢ·h·ρᵢ for an integral updated before the
+    // command (ξ̂_k = ξ_k + σe_k, σ ≤ h, |eᵢ| ≤ ρᵢ = √(2W̄/dᵢ)).
+    let integral_bound = ok.filter(|_| integral).map(|p| {
+        let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
+        super::region::pid_integral_bound(gains, lambda_max, p.alpha, p.level)
+            .iter()
+            .enumerate()
+            .map(|(i, v)| {
+                let c = gains.ki[i];
+                let d = gains.kp[i] - c / p.alpha - p.alpha * p.alpha * lambda_max;
+                let reach = if d > 0.0 {
+                    (2.0 * p.level / d).sqrt()
+                } else {
+                    f64::INFINITY
+                };
+                (v + c * p.period * reach).next_up()
+            })
+            .collect()
+    });
     report.sampled_data = Some(SampledData {
         max_period: ok.map(|p| p.period),
         min_rate: ok.map(|p| 1.0 / p.period),
@@ -272,6 +294,7 @@ pub fn push_sampled_data(
         epsilon: ok.map(|p| p.epsilon),
         level: ok.map(|p| p.level),
         velocity_bound: ok.map(|p| p.velocity_bound),
+        integral_bound,
         covers: COVERS,
         reason: point.as_ref().err().cloned(),
     });
