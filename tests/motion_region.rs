@@ -764,3 +764,15 @@ fn the_motion_box_does_not_search_what_its_certificate_does_not_read() {
         );
     }
 }
+
+/// Regression (found by the wiring review of issue #31): a start at the target has
+/// W(0) = 0 and an unbounded fit; the condition wrote it as ∞, which no condition
+/// holds with, so an arm already at its target was "not certified".
+#[test]
+fn a_start_at_the_target_is_certified_on_the_motion_box() {
+    let v = answer(Kind::Check, &pelican_pid("motion", [0.4, 0.3]));
+    let fit = condition(&v, "arimoto.sublevel_set_in_region");
+    assert_eq!(fit["holds"], true, "{fit}");
+    assert_eq!(fit["lhs"].as_f64(), Some(1e12), "{fit}");
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+}

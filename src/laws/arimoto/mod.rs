@@ -95,6 +95,10 @@ pub const PID_DOMAIN: &str =
 /// The region the PD certificate covers.
 pub const PD_DOMAIN: &str = "global, with exact gravity compensation (Arimoto–Miyazaki Sec. 1)";
 
+/// The region's fit as a condition writes it when the start is the target (W(0) = 0,
+/// every ρᵢ = 0, the fit unbounded).
+const FIT_AT_TARGET: f64 = 1e12;
+
 /// Radius of Ω in (28): ‖θ − θ₀‖ < π.
 const DOMAIN_RADIUS: f64 = std::f64::consts::PI;
 
@@ -515,8 +519,11 @@ fn pid_certificate_on_region(
         Condition::greater(
             "arimoto.sublevel_set_in_region",
             "laws::arimoto::region, condition 3: from rest at q0 with a zero integral, the sublevel set W ≤ W(0) of (29) keeps every |θᵢ − q_d,i| ≤ ρᵢ = √(2W(0)/dᵢ(α)), inside the box the bounds are proved on",
-            "minᵢ gᵢ/max(ρᵢ, |q0,i − q_d,i|) > 1, gᵢ the distance from q_d to the box's nearer face, dᵢ(α) = bᵢ − cᵢ/α − α²λ_max{M}",
-            f.fit,
+            "minᵢ gᵢ/max(ρᵢ, |q0,i − q_d,i|) > 1, gᵢ the distance from q_d to the box's nearer face, dᵢ(α) = bᵢ − cᵢ/α − α²λ_max{M} (written 1e12 when the start is the target: W(0) = 0 and the set is the target itself)",
+            // At q0 = q_d the fit is ∞ (every ρᵢ is 0), which a condition would read
+            // as not finite, so not holding (review of issue #31, a nit of its
+            // wiring review).
+            f.fit.min(FIT_AT_TARGET),
             1.0,
         ),
     ];
