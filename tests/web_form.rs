@@ -1273,3 +1273,42 @@ async fn the_chosen_candidate_is_marked_on_the_pareto_plot() {
         .count();
     assert!(front_points >= 1, "the front's points");
 }
+
+/// Issue #31: the form takes a gravity law's controller rate, and the result shows
+/// the certified controller period; a rate slower than it is not certified, with
+/// the condition named.
+#[tokio::test]
+async fn a_check_at_a_controller_rate_shows_the_certified_period() {
+    let pairs = |rate: &'static str| {
+        [
+            ("mode", "check"),
+            ("source", "bounds"),
+            ("dof", "2"),
+            ("lambda_max", "0.36143"),
+            ("lambda_min", "0.0109"),
+            ("k_c", "0.02003"),
+            ("k_g", "11.986"),
+            ("k_m", "0.029407"),
+            ("law", "pid_gravity_compensation"),
+            ("q_d", "0.3141592653589793, 0.10471975511965977"),
+            ("kp", "30"),
+            ("kd", "5"),
+            ("ki", "10"),
+            ("controller_rate", rate),
+        ]
+    };
+    let (status, html) = send(app(), "POST", "/", encode(&pairs("5000")), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    assert!(
+        element(&html, "p", "verdict").contains("Certified"),
+        "{html}"
+    );
+    assert!(
+        html.contains("Controller rate (sampled-data certificate)"),
+        "{html}"
+    );
+    assert!(html.contains("least update rate"), "{html}");
+    let (_, slow) = send(app(), "POST", "/", encode(&pairs("1000")), &[]).await;
+    assert!(element(&slow, "p", "verdict").contains("Not certified"));
+    assert!(element(&slow, "ul", "reasons").contains("sampled.period_within_certified"));
+}

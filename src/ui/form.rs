@@ -54,6 +54,9 @@ pub struct FormState {
     pub settle_within: String,
     pub max_overshoot: String,
     pub required_margin: String,
+    /// The gravity-compensated laws' controller rate, Hz (issue #31): the certificate
+    /// must then hold with the torque held between updates.
+    pub controller_rate: String,
     /// The gravity-compensated laws' disturbance (Arimoto–Miyazaki Sec. 2): a
     /// constant bias per joint, N m, and the constants k₁, k₂ of (21).
     pub disturbance_bias: String,
@@ -558,6 +561,9 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
         }
     }
     request.insert("controller".into(), Value::Object(controller));
+    if !kasac && let Some(v) = r.take(optional_number("controller_rate", &form.controller_rate)) {
+        request.insert("controller_rate".into(), json_number(v));
+    }
     if !kasac {
         let mut disturbance = Map::new();
         if let Some(v) = r.take(per_joint("disturbance_bias", &form.disturbance_bias, 1.0)) {
@@ -658,6 +664,7 @@ pub fn field_of_pointer(pointer: &str) -> Option<&'static str> {
         ["u_max", ..] => "u_max",
         ["tau", ..] => "tau",
         ["required_margin", ..] => "required_margin",
+        ["controller_rate", ..] => "controller_rate",
         ["controller", "law", ..] => "law",
         ["controller", f, ..] => match *f {
             "kp" => "kp",

@@ -287,6 +287,13 @@ const TASK_SPACE: [(&str, &str, &str, &str); 2] = [
     ),
 ];
 
+const CONTROLLER_RATE: (&str, &str, &str, &str) = (
+    "controller_rate",
+    "Controller rate",
+    "Hz",
+    "gravity laws: your controller's update rate; the certificate must then hold with the torque held between updates (empty: continuous time)",
+);
+
 const REQUIRED_MARGIN: (&str, &str, &str, &str) = (
     "required_margin",
     "Required margin",
@@ -377,6 +384,7 @@ impl Page {
         let (name, label, unit, hint) = FIELDS
             .iter()
             .chain(std::iter::once(&REQUIRED_MARGIN))
+            .chain(std::iter::once(&CONTROLLER_RATE))
             .chain(DECENTRALISED.iter())
             .chain(TASK_SPACE.iter())
             .find(|f| f.0 == name)
@@ -470,6 +478,7 @@ impl FormState {
             "settle_within" => &self.settle_within,
             "max_overshoot" => &self.max_overshoot,
             "required_margin" => &self.required_margin,
+            "controller_rate" => &self.controller_rate,
             "pole" => &self.pole,
             "delta" => &self.delta,
             "v_max" => &self.v_max,

@@ -146,6 +146,42 @@ pub struct ResultView {
     pub version: String,
 }
 
+/// The certified controller period of a gravity law's answer (issue #31), as a
+/// section of facts; None when the answer has none (the other laws).
+fn sampled_data_section(s: &Value) -> Option<FactSection> {
+    if !s.is_object() {
+        return None;
+    }
+    let mut rows = Vec::new();
+    match s["max_period"].as_f64() {
+        Some(h) => {
+            rows.push((
+                "longest controller period".to_string(),
+                format!("{} s", crate::format::period_down(h)),
+            ));
+            rows.push((
+                "least update rate".to_string(),
+                format!("{} Hz", crate::format::least_rate(h)),
+            ));
+        }
+        None => rows.push((
+            "longest controller period".to_string(),
+            format!("none certified: {}", text(&s["reason"])),
+        )),
+    }
+    if let Some(t) = s["controller_period"].as_f64() {
+        rows.push((
+            "the request's controller period".to_string(),
+            format!("{} s", crate::format::num(t)),
+        ));
+    }
+    rows.push(("covers".to_string(), text(&s["covers"])));
+    Some(FactSection {
+        title: "Controller rate (sampled-data certificate)".to_string(),
+        rows,
+    })
+}
+
 fn num(v: &Value) -> String {
     match v.as_f64() {
         Some(0.0) => "0".into(),
@@ -1467,10 +1503,13 @@ fn regulation(computed: &crate::export::Computed, request: &Value, check: bool) 
             nearest_facts.push((label.to_string(), num(&nearest_value[key])));
         }
     }
+    let sections = sampled_data_section(&stability["sampled_data"])
+        .into_iter()
+        .collect();
     ResultView {
         check,
         chain: None,
-        sections: Vec::new(),
+        sections,
         certified,
         verdict: if certified {
             "Certified".into()
