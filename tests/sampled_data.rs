@@ -240,3 +240,43 @@ fn the_sampled_loop_reports_its_own_integral_bound() {
     let v = common::answer(Kind::Check, &pd);
     assert_eq!(v["sampled_data"]["integral_bound"], Value::Null);
 }
+
+/// A tune at a controller rate its chosen gains' period does not reach: not
+/// certified, by the sampled condition, and the chosen candidate's line says so too
+/// (the tuner does not aim for the rate: docs/contract.md).
+#[test]
+fn a_tune_at_a_rate_its_gains_do_not_reach_is_not_certified() {
+    let request: Value =
+        serde_json::from_str(include_str!("../examples/tune_pelican_gravity_pid.json"))
+            .expect("JSON");
+    let v = common::answer(Kind::Tune, &with(request, "controller_rate", json!(1000)));
+    assert_eq!(v["certified"], false);
+    assert!(
+        v["reasons"]
+            .as_array()
+            .expect("reasons")
+            .contains(&json!("sampled.period_within_certified")),
+        "{}",
+        v["reasons"]
+    );
+    let h = v["stability"]["sampled_data"]["max_period"]
+        .as_f64()
+        .expect("a period");
+    assert!(h < 1e-3, "{h}");
+    assert_eq!(
+        v["stability"]["sampled_data"]["controller_period"].as_f64(),
+        Some(1e-3)
+    );
+    let chosen = v["tuning"]["candidates"]
+        .as_array()
+        .expect("candidates")
+        .iter()
+        .find(|c| c["gains"] == v["gains"])
+        .expect("the chosen candidate");
+    assert_eq!(chosen["certified"], false, "{chosen}");
+    // Its verification ran at the rate: steps no longer than the period.
+    let dt_max = v["verification"]["integrator"]["dt_max"]
+        .as_f64()
+        .expect("run");
+    assert!(dt_max <= 1e-3 * (1.0 + 1e-9), "{dt_max}");
+}
