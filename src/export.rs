@@ -681,7 +681,14 @@ fn rate_lines(e: &Exported) -> Vec<String> {
                 ),
                 None => "  The tune's verification (the torque within u_max along the motion) ran in continuous time, not at this rate: give the tune your controller_rate to verify at it.".into(),
             },
-        ],
+        ]
+        .into_iter()
+        .chain((crate::format::least_rate(h) > FAST_RATE).then(|| {
+            format!(
+                "  That is faster than {FAST_RATE} Hz, beyond the 100-1000 Hz ros2_control loops usually run at: the proof is conservative (BENCHMARKS.md, Sampled-data periods), and at your loop's rate these gains are not certified."
+            )
+        }))
+        .collect(),
         (None, true) => vec![
             "Rate: no update rate is certified for these gains (stability.sampled_data.reason): the certificate is for the continuous-time loop only.".into(),
         ],
@@ -694,6 +701,9 @@ fn rate_lines(e: &Exported) -> Vec<String> {
         ],
     }
 }
+
+/// A least certified rate above this, Hz, gets a line saying no usual loop runs it.
+const FAST_RATE: u64 = 10_000;
 
 /// The `update_rate` a certified export writes: the tune's own controller rate when
 /// it gave one (its verification ran there; it is within the certified period, or

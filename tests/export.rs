@@ -1009,6 +1009,11 @@ fn the_exports_state_the_update_rate_the_certificate_needs() {
         "{yaml}"
     );
     assert!(yaml.contains("slower is not certified"), "{yaml}");
+    // The tuned Pelican needs ~98 kHz: the header says no usual loop runs that fast.
+    assert!(
+        yaml.contains("beyond the 100-1000 Hz ros2_control loops"),
+        "{yaml}"
+    );
     let mjcf = run("mujoco-model");
     assert!(
         mjcf.contains("shorter than this timestep (1 ms): the sampled-data certificate does not cover a 1 ms update"),
