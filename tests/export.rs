@@ -974,6 +974,21 @@ fn a_saved_response_is_refused_the_complete_model() {
     assert!(e.errors[0].detail.contains("export the request"), "{e}");
 }
 
+/// The standard output of `gaintune ARGS`, which must exit 0.
+fn cli_stdout(args: &[&str]) -> String {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
+        .args(args)
+        .output()
+        .expect("runs");
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    String::from_utf8_lossy(&o.stdout).into_owned()
+}
+
 /// Issue #31, part 3: the ros2_control YAML states the update rate the certificate
 /// needs (controller_manager's `update_rate`, ⌈1/max_period⌉ Hz) for gains this
 /// export certified, and the MJCF header says how its 1 ms timestep stands to the
@@ -988,19 +1003,7 @@ fn the_exports_state_the_update_rate_the_certificate_needs() {
         .as_f64()
         .expect("the Pelican tune has a certified period");
     let rate = (1.0 / h).ceil() as u64;
-    let run = |format: &str| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
-            .args(["export", "--format", format, &request])
-            .output()
-            .expect("runs");
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
+    let run = |format: &str| cli_stdout(&["export", "--format", format, &request]);
     let yaml = run("ros2-control");
     assert!(
         yaml.contains(&format!(
@@ -1035,19 +1038,7 @@ fn a_certified_export_clamps_the_integral_at_its_bound_on_the_certified_set() {
     let root = env!("CARGO_MANIFEST_DIR");
     let request = format!("{root}/examples/tune_ur5_pid.json");
     let urdf = format!("{root}/tests/fixtures/ur5.urdf");
-    let run = |args: &[&str]| {
-        let o = std::process::Command::new(env!("CARGO_BIN_EXE_gaintune"))
-            .args(args)
-            .output()
-            .expect("runs");
-        assert_eq!(
-            o.status.code(),
-            Some(0),
-            "{}",
-            String::from_utf8_lossy(&o.stderr)
-        );
-        String::from_utf8_lossy(&o.stdout).into_owned()
-    };
+    let run = cli_stdout;
     let tuned: serde_json::Value =
         serde_json::from_str(&run(&["tune", &request, "--urdf", &urdf, "--tip", "tool0"]))
             .expect("JSON");

@@ -313,7 +313,7 @@ impl DisturbanceMargins {
 }
 
 /// dᵢ(α) = bᵢ − cᵢ/α − α²λ̄.
-fn curvatures(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> Vec<f64> {
+pub(super) fn curvatures(gains: &GravityCompensatedGains, lambda_max: f64, alpha: f64) -> Vec<f64> {
     gains
         .kp
         .iter()

@@ -154,32 +154,18 @@ pub const COVERS: &str = "a digital controller that measures q and q̇ at each u
 
 /// Why the claim does not apply to `task`'s loop, if it does not.
 fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
-    use crate::model::bounds::BoundsDomain;
     if !report.conditions_hold {
         return Some("the continuous-time conditions do not all hold".to_string());
     }
-    // Whatever withholds the continuous certificate (sampled bounds, a prismatic
-    // joint, a payload range the compensation does not know, Coulomb friction, ...)
-    // withholds the sampled one, which assumes all of it.
+    // Whatever withholds the continuous certificate (sampled or unproved recorded
+    // bounds, a prismatic joint, bounds over the joint limits, a payload range the
+    // compensation does not know, Coulomb friction, ...) withholds the sampled one,
+    // which assumes all of it.
     if !report.certified {
         return Some(format!(
             "the continuous-time certificate is withheld ({})",
             report.reasons.join(", ")
         ));
-    }
-    if matches!(
-        report.bounds_method,
-        crate::bounds::BoundsMethod::Sampled | crate::bounds::BoundsMethod::Recorded
-    ) {
-        return Some(format!(
-            "the bounds are {}, not proved: the claim needs true bounds over the set (proved, or given and vouched for)",
-            report.bounds_method.name()
-        ));
-    }
-    if report.is_blocked_by("model.prismatic_joint") {
-        return Some(
-            "a prismatic joint: the claim, like the theorem, is for revolute joints".to_string(),
-        );
     }
     if task.q_d.is_none() {
         return Some(
@@ -201,15 +187,6 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
     {
         return Some(
             "the plant has joint friction, which the sampled-data claim does not cover".to_string(),
-        );
-    }
-    if task
-        .model
-        .is_some_and(|m| m.detail.domain_kind == BoundsDomain::JointLimits)
-    {
-        return Some(
-            "the bounds are over the joint limits, which nothing keeps the state inside"
-                .to_string(),
         );
     }
     if task
@@ -271,13 +248,13 @@ pub fn push_sampled_data(
     // command (ξ̂_k = ξ_k + σe_k, σ ≤ h, |eᵢ| ≤ ρᵢ = √(2W̄/dᵢ)).
     let integral_bound = ok.filter(|_| integral).map(|p| {
         let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
+        let d = super::region::curvatures(gains, lambda_max, p.alpha);
         super::region::pid_integral_bound(gains, lambda_max, p.alpha, p.level)
             .iter()
-            .enumerate()
-            .map(|(i, v)| {
-                let c = gains.ki[i];
-                let d = gains.kp[i] - c / p.alpha - p.alpha * p.alpha * lambda_max;
-                let reach = if d > 0.0 {
+            .zip(&gains.ki)
+            .zip(&d)
+            .map(|((v, c), d)| {
+                let reach = if *d > 0.0 {
                     (2.0 * p.level / d).sqrt()
                 } else {
                     f64::INFINITY
