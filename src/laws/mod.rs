@@ -34,6 +34,7 @@
 pub mod answer;
 pub mod arimoto;
 pub mod bestaoui;
+pub(crate) mod hold;
 pub mod kasac;
 pub mod report;
 pub mod task_space;

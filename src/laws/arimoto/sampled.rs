@@ -148,6 +148,7 @@ use crate::laws::Task;
 use crate::laws::report::{Condition, SampledData, StabilityReport};
 
 use super::GravityCompensatedGains;
+use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
 pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, no friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
@@ -334,20 +335,6 @@ pub struct SampledPoint {
     pub margin: f64,
 }
 
-type M3 = [[f64; 3]; 3];
-
-const IDENTITY: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-
-fn mul(a: &M3, b: &M3) -> M3 {
-    let mut c = [[0.0; 3]; 3];
-    for (i, row) in c.iter_mut().enumerate() {
-        for (j, slot) in row.iter_mut().enumerate() {
-            *slot = (0..3).map(|k| a[i][k] * b[k][j]).sum();
-        }
-    }
-    c
-}
-
 fn max_entry(v: &[f64]) -> f64 {
     v.iter().copied().fold(f64::NEG_INFINITY, f64::max)
 }
@@ -505,200 +492,22 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
     })
 }
 
-/// The most terms of ∫₀ʰ e^{Ns}ds = Σ_{j≥0} N^j h^{j+1}/(j+1)!; used only when
-/// ‖N‖_∞h ≤ 1, where the remainder after 30 terms is below h/30! relative to h
-/// (every term is non-negative: nothing cancels).
-const SERIES_TERMS: usize = 30;
-
-/// 31!, for the series' remainder.
-const FACTORIAL_31: f64 = 8.222838654177922e33;
-
-/// Relative inflation of each computed non-negative matrix, for rounding (each entry a
-/// short sum of non-negative products, relative error far below it).
-const ROUNDING: f64 = 1e-12;
-
-/// Q(h) of the claim at `f`, or None when ‖Γ‖_∞ > ½ (then ρ(Γ) < 1 is not shown) or
-/// the series' range is left.
+/// Q(h) of the claim at `f` ([`hold::decay_matrix`]: b_h = b_M, b_δ = k_g + b_M, the
+/// held ĝ(θ_k) being the only gravity term of the hold's error).
 fn decay_matrix(inputs: &SampledInputs<'_>, f: &Fixed, h: f64) -> Option<M3> {
-    let lm = inputs.lambda_min;
-    let (sa_min, sa_max) = (f.a_min.sqrt(), f.a_max.sqrt());
-    let coriolis = (f.a_max / f.a_min).sqrt() * inputs.k_c * f.velocity_bound / lm;
-    let n: M3 = [
-        [coriolis, sa_max * inputs.k_g / lm, 0.0],
-        [1.0 / sa_min, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ];
-    let norm = n.iter().map(|r| r.iter().sum::<f64>()).fold(0.0, f64::max);
-    if !(norm * h <= 1.0) {
-        return None;
-    }
-    let mut phi = [[0.0; 3]; 3];
-    let mut term: M3 = [[h, 0.0, 0.0], [0.0, h, 0.0], [0.0, 0.0, h]];
-    for j in 1..=SERIES_TERMS {
-        for (p, t) in phi.iter_mut().flatten().zip(term.iter().flatten()) {
-            *p += t;
-        }
-        term = mul(&n, &term);
-        let scale = h / (j as f64 + 1.0);
-        for t in term.iter_mut().flatten() {
-            *t *= scale;
-        }
-    }
-    // The remainder Σ_{j≥30} N^j h^{j+1}/(j+1)! is ≥ 0 entrywise and each entry is at
-    // most its ∞-norm, ≤ h·Σ_{j≥30} x^j/(j+1)! ≤ 2h·x³⁰/31! with x = ‖N‖_∞h ≤ 1
-    // (a review: a bound by the next term alone fails entrywise, where N's powers
-    // alternate zeros).
-    let remainder = 2.0 * h * (norm * h).powi(SERIES_TERMS as i32) / FACTORIAL_31;
-    let _ = term;
-    for p in phi.iter_mut().flatten() {
-        *p = (*p + remainder) * (1.0 + ROUNDING);
-    }
-    let mu = f.a_max / lm;
-    let g: M3 = [
-        [
-            mu + coriolis,
-            sa_max * (f.b_max + h * f.c_max) / lm,
-            sa_max * f.c_max / lm,
-        ],
-        [1.0 / sa_min, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ];
-    let gamma = mul(&phi, &g);
-    let psi = neumann_tail(&gamma)?;
-    let column = |v: [f64; 3]| -> [f64; 3] {
-        let mut out = [0.0; 3];
-        for (j, o) in out.iter_mut().enumerate() {
-            *o = (0..3).map(|i| v[i] * psi[i][j]).sum();
-        }
-        out
+    let bounds = hold::HoldBounds {
+        lambda_min: inputs.lambda_min,
+        a_min: f.a_min,
+        a_max: f.a_max,
+        k_c: inputs.k_c,
+        velocity_bound: f.velocity_bound,
+        k_g: inputs.k_g,
+        held_position_gain: f.b_max,
+        position_lipschitz: inputs.k_g + f.b_max,
+        c_max: f.c_max,
     };
-    let r1 = column([1.0, 0.0, 0.0]);
-    let mut r2 = column([0.0, inputs.k_g + f.b_max + h * f.c_max, f.c_max]);
-    r2[1] += h * f.c_max;
-    let r3 = column([0.0, 1.0, 0.0]);
-    let r = [r1, r2, r3];
-    let mut q = f.q0;
-    for (i, row) in q.iter_mut().enumerate() {
-        for (j, slot) in row.iter_mut().enumerate() {
-            let cross: f64 = (0..3)
-                .map(|k| f.p[k][i] * r[k][j] + r[k][i] * f.p[k][j])
-                .sum();
-            *slot -= 0.5 * cross;
-        }
-    }
-    Some(q)
+    hold::decay_matrix(&f.q0, &f.p, &bounds, h)
 }
-
-/// The most ρ(Γ) accepted: (I − Γ)⁻¹ then has a condition number of at most about
-/// 1/(1 − 0.9) = 10 in the weighted norm, so its computed entries are good to ~10⁻¹⁴.
-const RADIUS_CAP: f64 = 0.9;
-
-/// Relative inflation of the computed Ψ (a 3×3 inverse of condition ≤ ~10): a
-/// rounding allowance argued ample (I − Γ is an M-matrix with ρ(Γ) ≤ 0.9, whose
-/// minors cancel mildly), not proved.
-const INVERSE_ROUNDING: f64 = 1e-9;
-
-/// Ψ = (I − Γ)⁻¹Γ = Σ_{j≥1}Γʲ for Γ ≥ 0, when ρ(Γ) ≤ [`RADIUS_CAP`] is shown: by the
-/// Collatz–Wielandt bound ρ(Γ) ≤ maxᵢ(Γx)ᵢ/xᵢ for any x > 0, with x from a few
-/// power iterations (any positive x gives a true bound; the iterations only make it
-/// tight, which Γ's mixed units need: a plain ‖Γ‖_∞ mixes rad/s with rad). Ψ is then
-/// the adjugate formula, entrywise at least 0 in exact arithmetic, clamped at 0 and
-/// inflated by [`INVERSE_ROUNDING`].
-fn neumann_tail(gamma: &M3) -> Option<M3> {
-    if !gamma.iter().flatten().all(|v| *v >= 0.0 && v.is_finite()) {
-        return None;
-    }
-    let apply = |x: &[f64; 3]| -> [f64; 3] {
-        let mut y = [0.0; 3];
-        for (i, yi) in y.iter_mut().enumerate() {
-            *yi = (0..3).map(|k| gamma[i][k] * x[k]).sum();
-        }
-        y
-    };
-    // Power iterations on Γ + 10⁻³·max(Γ)·J keep x positive (J all ones).
-    let top = gamma.iter().flatten().copied().fold(0.0, f64::max);
-    let mut x = [1.0; 3];
-    for _ in 0..60 {
-        let y = apply(&x);
-        let sum: f64 = x.iter().sum();
-        let mut next = [0.0; 3];
-        for i in 0..3 {
-            next[i] = y[i] + 1e-3 * top * sum;
-        }
-        let norm = next.iter().copied().fold(0.0, f64::max);
-        if !(norm > 0.0 && norm.is_finite()) {
-            break;
-        }
-        for i in 0..3 {
-            x[i] = next[i] / norm;
-        }
-    }
-    if !x.iter().all(|v| *v > 0.0 && v.is_finite()) {
-        x = [1.0; 3];
-    }
-    let y = apply(&x);
-    let radius = (0..3).map(|i| y[i] / x[i]).fold(0.0, f64::max);
-    if !(radius <= RADIUS_CAP) {
-        return None;
-    }
-    let a: M3 = std::array::from_fn(|i| std::array::from_fn(|j| IDENTITY[i][j] - gamma[i][j]));
-    let det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
-    if !(det > 0.0 && det.is_finite()) {
-        return None;
-    }
-    let cof =
-        |r0: usize, r1: usize, c0: usize, c1: usize| a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
-    let adj: M3 = [
-        [cof(1, 2, 1, 2), -cof(0, 2, 1, 2), cof(0, 1, 1, 2)],
-        [-cof(1, 2, 0, 2), cof(0, 2, 0, 2), -cof(0, 1, 0, 2)],
-        [cof(1, 2, 0, 1), -cof(0, 2, 0, 1), cof(0, 1, 0, 1)],
-    ];
-    let inverse: M3 = std::array::from_fn(|i| std::array::from_fn(|j| adj[i][j] / det));
-    let mut psi = mul(&inverse, gamma);
-    for v in psi.iter_mut().flatten() {
-        *v = v.max(0.0) * (1.0 + INVERSE_ROUNDING);
-    }
-    Some(psi)
-}
-
-/// Whether the symmetric `dim`×`dim` leading block of `q` is positive definite, as
-/// its least LDLᵀ pivot relative to its largest diagonal entry (Sylvester: all pivots
-/// positive exactly when it is); ≤ 0 when it is not.
-fn relative_pivot(q: &M3, dim: usize) -> f64 {
-    let scale = (0..dim).map(|i| q[i][i].abs()).fold(0.0, f64::max);
-    if !(scale > 0.0 && scale.is_finite()) {
-        return f64::NEG_INFINITY;
-    }
-    let mut l = [[0.0; 3]; 3];
-    let mut d = [0.0; 3];
-    let mut least = f64::INFINITY;
-    for j in 0..dim {
-        let mut v = q[j][j];
-        for k in 0..j {
-            v -= l[j][k] * l[j][k] * d[k];
-        }
-        d[j] = v;
-        least = least.min(v / scale);
-        if !(v > 0.0) {
-            return least.min(0.0);
-        }
-        for i in j + 1..dim {
-            let mut w = q[i][j];
-            for k in 0..j {
-                w -= l[i][k] * l[j][k] * d[k];
-            }
-            l[i][j] = w / v;
-        }
-    }
-    least
-}
-
-/// The least relative pivot accepted: Q(h) must be positive definite by more than
-/// rounding could hide (its entries are sums of a few dozen products); an allowance
-/// argued ample, not proved.
-const PIVOT_FLOOR: f64 = 1e-9;
 
 /// The claim at (α, ε, h): the point when every hypothesis holds.
 pub fn check(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64, h: f64) -> Option<SampledPoint> {
@@ -719,34 +528,15 @@ pub fn check(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64, h: f64) -> Op
     })
 }
 
-/// Halvings of the bracket of log h (10⁻¹² … 10 s): a relative resolution of 2⁻³⁴
-/// of the bracket's 27.6 e-folds, about 1.6·10⁻⁹.
-const BISECTIONS: usize = 34;
 /// The α grid: geometric on (10⁻⁴, 10) (nothing in the claim needs α < 1; Q₀'s
 /// first entry needs α < a_m/λ̄).
 const ALPHA_POINTS: usize = 24;
 /// The ε grid: geometric from 10⁻⁸ to 0.9 times the ε at which κ = 1.
 const EPSILON_POINTS: usize = 12;
 
-/// The longest h at (α, ε) by bisection of log h; None when not even 10⁻¹² s passes.
-/// The point returned passed [`check`] at its own h.
+/// The longest h at (α, ε) ([`hold::longest`]); None when not even 10⁻¹² s passes.
 fn longest_at(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<SampledPoint> {
-    let mut best = check(inputs, alpha, epsilon, 1e-12)?;
-    if let Some(p) = check(inputs, alpha, epsilon, 10.0) {
-        return Some(p);
-    }
-    let (mut lo, mut hi) = (1e-12f64.ln(), 10f64.ln());
-    for _ in 0..BISECTIONS {
-        let mid = 0.5 * (lo + hi);
-        match check(inputs, alpha, epsilon, mid.exp()) {
-            Some(p) => {
-                best = p;
-                lo = mid;
-            }
-            None => hi = mid,
-        }
-    }
-    Some(best)
+    hold::longest(|h| check(inputs, alpha, epsilon, h))
 }
 
 /// The longest period the claim certifies, over a fixed grid of α and ε refined

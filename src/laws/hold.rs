@@ -1,0 +1,284 @@
+//! The zero-order hold's error over one period, shared by the sampled-data claims
+//! of [`super::arimoto::sampled`] and [`super::kasac::sampled`] (issue #31).
+//!
+//! Both claims measure the state in ζ = (|q̇|_A, ‖e‖, ‖ξ‖) (A = K_D, |x|_A = √(xᵀAx),
+//! e the position error, ξ the integral state measured from its equilibrium) and
+//! bound the hold's deviation Δ(s) = (|q̇(s) − q̇_k|_A, ‖e(s) − e_k‖, ‖ξ(s) − ξ_k‖)
+//! over an update interval by the comparison system D⁺Δ ≤ NΔ + Gζ_k, Δ(t_k) = 0
+//! (each claim's proof, part (c)), with
+//!
+//! ```text
+//! N = [[r·k_c v̄/λ_min,  √a_M·k_g/λ_min,  0], [1/√a_m, 0, 0], [0, 1, 0]],
+//! G = [[μ + r·k_c v̄/λ_min,  √a_M(b_h + hc_M)/λ_min,  √a_M·c_M/λ_min], [1/√a_m, 0, 0], [0, 1, 0]],
+//! Γ = (∫₀ʰ e^{Ns} ds)·G,   Ψ = (I − Γ)⁻¹Γ   (Δ ≤ Ψζ when ρ(Γ) < 1),
+//! r₁ = Ψᵀ(1, 0, 0),  r₂ = Ψᵀ(0, b_δ + hc_M, c_M) + hc_M·(0, 1, 0),  r₃ = Ψᵀ(0, 1, 0),
+//! Q(h) = Q₀ − ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ),
+//! ```
+//!
+//! μ = a_M/λ_min, r = √(a_M/a_m). What differs between the laws is Q₀ and the pⱼ
+//! (the Lyapunov function's decrease and its gradient along the hold's error), and
+//! two coefficients of the position error: b_h, the held torque's growth with
+//! ‖e_k‖ in the acceleration (Arimoto–Miyazaki: b_M, gravity being compensated at
+//! the sample; Kasac: b̄_M + k_g, gravity acting uncompensated), and b_δ, the held
+//! torque's error per unit Δ_e (Arimoto–Miyazaki: k_g + b_M, the held ĝ(q_k) included;
+//! Kasac: b̄_M). Everything here is arithmetic on finite inputs: no I/O, no panics.
+
+// `!(x < y)` is meant: it is true for a NaN too, which must fail every hypothesis.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
+/// A 3×3 matrix in the coordinates ζ = (|q̇|_A, ‖e‖, ‖ξ‖).
+pub(crate) type M3 = [[f64; 3]; 3];
+
+const IDENTITY: M3 = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
+
+pub(crate) fn mul(a: &M3, b: &M3) -> M3 {
+    let mut c = [[0.0; 3]; 3];
+    for (i, row) in c.iter_mut().enumerate() {
+        for (j, slot) in row.iter_mut().enumerate() {
+            *slot = (0..3).map(|k| a[i][k] * b[k][j]).sum();
+        }
+    }
+    c
+}
+
+/// What the comparison system of the hold's error reads (module docs).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct HoldBounds {
+    /// λ_min ≤ λ_min{M} on the set, kg m², > 0.
+    pub lambda_min: f64,
+    /// a_m, a_M: the least and largest K_D,i, N m s/rad.
+    pub a_min: f64,
+    pub a_max: f64,
+    /// k_c ≥ ‖C(q, x)x‖/‖x‖², kg m².
+    pub k_c: f64,
+    /// v̄ ≥ ‖q̇‖ on the set, rad/s.
+    pub velocity_bound: f64,
+    /// k_g ≥ ‖∂g/∂q‖, N m/rad.
+    pub k_g: f64,
+    /// b_h, N m/rad: the held torque's growth with ‖e_k‖ in the acceleration.
+    pub held_position_gain: f64,
+    /// b_δ, N m/rad: the held torque's error per unit of Δ_e.
+    pub position_lipschitz: f64,
+    /// c_M: the largest K_I,i (0 without integral), N m/(rad s).
+    pub c_max: f64,
+}
+
+/// The most terms of ∫₀ʰ e^{Ns}ds = Σ_{j≥0} N^j h^{j+1}/(j+1)!; used only when
+/// ‖N‖_∞h ≤ 1, where the remainder after 30 terms is below h/30! relative to h
+/// (every term is non-negative: nothing cancels).
+const SERIES_TERMS: usize = 30;
+
+/// 31!, for the series' remainder.
+const FACTORIAL_31: f64 = 8.222838654177922e33;
+
+/// Relative inflation of each computed non-negative matrix, for rounding (each entry a
+/// short sum of non-negative products, relative error far below it).
+const ROUNDING: f64 = 1e-12;
+
+/// Q(h) = Q₀ − ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ) (module docs), or None when ρ(Γ) ≤
+/// [`RADIUS_CAP`] is not shown or the series' range is left.
+pub(crate) fn decay_matrix(q0: &M3, p: &M3, b: &HoldBounds, h: f64) -> Option<M3> {
+    let lm = b.lambda_min;
+    let (sa_min, sa_max) = (b.a_min.sqrt(), b.a_max.sqrt());
+    let coriolis = (b.a_max / b.a_min).sqrt() * b.k_c * b.velocity_bound / lm;
+    let n: M3 = [
+        [coriolis, sa_max * b.k_g / lm, 0.0],
+        [1.0 / sa_min, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let norm = n.iter().map(|r| r.iter().sum::<f64>()).fold(0.0, f64::max);
+    if !(norm * h <= 1.0) {
+        return None;
+    }
+    let mut phi = [[0.0; 3]; 3];
+    let mut term: M3 = [[h, 0.0, 0.0], [0.0, h, 0.0], [0.0, 0.0, h]];
+    for j in 1..=SERIES_TERMS {
+        for (p, t) in phi.iter_mut().flatten().zip(term.iter().flatten()) {
+            *p += t;
+        }
+        term = mul(&n, &term);
+        let scale = h / (j as f64 + 1.0);
+        for t in term.iter_mut().flatten() {
+            *t *= scale;
+        }
+    }
+    // The remainder Σ_{j≥30} N^j h^{j+1}/(j+1)! is ≥ 0 entrywise and each entry is at
+    // most its ∞-norm, ≤ h·Σ_{j≥30} x^j/(j+1)! ≤ 2h·x³⁰/31! with x = ‖N‖_∞h ≤ 1
+    // (a review: a bound by the next term alone fails entrywise, where N's powers
+    // alternate zeros).
+    let remainder = 2.0 * h * (norm * h).powi(SERIES_TERMS as i32) / FACTORIAL_31;
+    for p in phi.iter_mut().flatten() {
+        *p = (*p + remainder) * (1.0 + ROUNDING);
+    }
+    let mu = b.a_max / lm;
+    let g: M3 = [
+        [
+            mu + coriolis,
+            sa_max * (b.held_position_gain + h * b.c_max) / lm,
+            sa_max * b.c_max / lm,
+        ],
+        [1.0 / sa_min, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    let gamma = mul(&phi, &g);
+    let psi = neumann_tail(&gamma)?;
+    let column = |v: [f64; 3]| -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (j, o) in out.iter_mut().enumerate() {
+            *o = (0..3).map(|i| v[i] * psi[i][j]).sum();
+        }
+        out
+    };
+    let r1 = column([1.0, 0.0, 0.0]);
+    let mut r2 = column([0.0, b.position_lipschitz + h * b.c_max, b.c_max]);
+    r2[1] += h * b.c_max;
+    let r3 = column([0.0, 1.0, 0.0]);
+    let r = [r1, r2, r3];
+    let mut q = *q0;
+    for (i, row) in q.iter_mut().enumerate() {
+        for (j, slot) in row.iter_mut().enumerate() {
+            let cross: f64 = (0..3)
+                .map(|k| p[k][i] * r[k][j] + r[k][i] * p[k][j])
+                .sum();
+            *slot -= 0.5 * cross;
+        }
+    }
+    Some(q)
+}
+
+/// The most ρ(Γ) accepted: (I − Γ)⁻¹ then has a condition number of at most about
+/// 1/(1 − 0.9) = 10 in the weighted norm, so its computed entries are good to ~10⁻¹⁴.
+pub(crate) const RADIUS_CAP: f64 = 0.9;
+
+/// Relative inflation of the computed Ψ (a 3×3 inverse of condition ≤ ~10): a
+/// rounding allowance argued ample (I − Γ is an M-matrix with ρ(Γ) ≤ 0.9, whose
+/// minors cancel mildly), not proved.
+const INVERSE_ROUNDING: f64 = 1e-9;
+
+/// Ψ = (I − Γ)⁻¹Γ = Σ_{j≥1}Γʲ for Γ ≥ 0, when ρ(Γ) ≤ [`RADIUS_CAP`] is shown: by the
+/// Collatz–Wielandt bound ρ(Γ) ≤ maxᵢ(Γx)ᵢ/xᵢ for any x > 0, with x from a few
+/// power iterations (any positive x gives a true bound; the iterations only make it
+/// tight, which Γ's mixed units need: a plain ‖Γ‖_∞ mixes rad/s with rad). Ψ is then
+/// the adjugate formula, entrywise at least 0 in exact arithmetic, clamped at 0 and
+/// inflated by [`INVERSE_ROUNDING`].
+pub(crate) fn neumann_tail(gamma: &M3) -> Option<M3> {
+    if !gamma.iter().flatten().all(|v| *v >= 0.0 && v.is_finite()) {
+        return None;
+    }
+    let apply = |x: &[f64; 3]| -> [f64; 3] {
+        let mut y = [0.0; 3];
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi = (0..3).map(|k| gamma[i][k] * x[k]).sum();
+        }
+        y
+    };
+    // Power iterations on Γ + 10⁻³·max(Γ)·J keep x positive (J all ones).
+    let top = gamma.iter().flatten().copied().fold(0.0, f64::max);
+    let mut x = [1.0; 3];
+    for _ in 0..60 {
+        let y = apply(&x);
+        let sum: f64 = x.iter().sum();
+        let mut next = [0.0; 3];
+        for i in 0..3 {
+            next[i] = y[i] + 1e-3 * top * sum;
+        }
+        let norm = next.iter().copied().fold(0.0, f64::max);
+        if !(norm > 0.0 && norm.is_finite()) {
+            break;
+        }
+        for i in 0..3 {
+            x[i] = next[i] / norm;
+        }
+    }
+    if !x.iter().all(|v| *v > 0.0 && v.is_finite()) {
+        x = [1.0; 3];
+    }
+    let y = apply(&x);
+    let radius = (0..3).map(|i| y[i] / x[i]).fold(0.0, f64::max);
+    if !(radius <= RADIUS_CAP) {
+        return None;
+    }
+    let a: M3 = std::array::from_fn(|i| std::array::from_fn(|j| IDENTITY[i][j] - gamma[i][j]));
+    let det = a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+        - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+        + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0]);
+    if !(det > 0.0 && det.is_finite()) {
+        return None;
+    }
+    let cof =
+        |r0: usize, r1: usize, c0: usize, c1: usize| a[r0][c0] * a[r1][c1] - a[r0][c1] * a[r1][c0];
+    let adj: M3 = [
+        [cof(1, 2, 1, 2), -cof(0, 2, 1, 2), cof(0, 1, 1, 2)],
+        [-cof(1, 2, 0, 2), cof(0, 2, 0, 2), -cof(0, 1, 0, 2)],
+        [cof(1, 2, 0, 1), -cof(0, 2, 0, 1), cof(0, 1, 0, 1)],
+    ];
+    let inverse: M3 = std::array::from_fn(|i| std::array::from_fn(|j| adj[i][j] / det));
+    let mut psi = mul(&inverse, gamma);
+    for v in psi.iter_mut().flatten() {
+        *v = v.max(0.0) * (1.0 + INVERSE_ROUNDING);
+    }
+    Some(psi)
+}
+
+/// Whether the symmetric `dim`×`dim` leading block of `q` is positive definite, as
+/// its least LDLᵀ pivot relative to its largest diagonal entry (Sylvester: all pivots
+/// positive exactly when it is); ≤ 0 when it is not.
+pub(crate) fn relative_pivot(q: &M3, dim: usize) -> f64 {
+    let scale = (0..dim).map(|i| q[i][i].abs()).fold(0.0, f64::max);
+    if !(scale > 0.0 && scale.is_finite()) {
+        return f64::NEG_INFINITY;
+    }
+    let mut l = [[0.0; 3]; 3];
+    let mut d = [0.0; 3];
+    let mut least = f64::INFINITY;
+    for j in 0..dim {
+        let mut v = q[j][j];
+        for k in 0..j {
+            v -= l[j][k] * l[j][k] * d[k];
+        }
+        d[j] = v;
+        least = least.min(v / scale);
+        if !(v > 0.0) {
+            return least.min(0.0);
+        }
+        for i in j + 1..dim {
+            let mut w = q[i][j];
+            for k in 0..j {
+                w -= l[i][k] * l[j][k] * d[k];
+            }
+            l[i][j] = w / v;
+        }
+    }
+    least
+}
+
+/// The least relative pivot accepted: Q(h) must be positive definite by more than
+/// rounding could hide (its entries are sums of a few dozen products); an allowance
+/// argued ample, not proved.
+pub(crate) const PIVOT_FLOOR: f64 = 1e-9;
+
+
+/// Halvings of the bracket of log h (10⁻¹² … 10 s): a relative resolution of 2⁻³⁴
+/// of the bracket's 27.6 e-folds, about 1.6·10⁻⁹.
+const BISECTIONS: usize = 34;
+
+/// The longest h for which `check` passes, by bisection of log h on 10⁻¹² … 10 s;
+/// None when not even 10⁻¹² s passes. The point returned passed `check` at its own h.
+pub(crate) fn longest<P>(check: impl Fn(f64) -> Option<P>) -> Option<P> {
+    let mut best = check(1e-12)?;
+    if let Some(p) = check(10.0) {
+        return Some(p);
+    }
+    let (mut lo, mut hi) = (1e-12f64.ln(), 10f64.ln());
+    for _ in 0..BISECTIONS {
+        let mid = 0.5 * (lo + hi);
+        match check(mid.exp()) {
+            Some(p) => {
+                best = p;
+                lo = mid;
+            }
+            None => hi = mid,
+        }
+    }
+    Some(best)
+}
