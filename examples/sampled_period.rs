@@ -1,6 +1,7 @@
 //! How far the certified controller period is from the one at which the simulated
 //! loop actually stops settling (issue #31, part 1): for PD and PID with gravity
-//! compensation on the Pelican (preset) and the UR5 (URDF), `check` gives
+//! compensation on the Pelican (preset) and the UR5 (URDF), and Kasac's saturated
+//! PID on its paper's 2R arm (preset) and the UR5, `check` gives
 //! `sampled_data.max_period` h_c; then `simulate` with `controller_rate` 1/h (the
 //! whole torque held between updates, as the claim) is bisected on log h above h_c
 //! for the longest h whose run settles: every joint within 1e-3 rad of the target at
@@ -73,6 +74,22 @@ fn main() {
                                   "ki": [15.712914808823786, 14.968174707855903, 16.905675826040305, 4.190018087866228, 4.208243046907171, 4.126238760973838]},
                    "q0": ur5_q0, "q_d": ur5_qd}),
             40.0,
+        ),
+        (
+            "Kasac 2R (preset kasac_2r), saturated PID tuned (tune_kasac_2r_preset)",
+            json!({"robot": {"preset": "kasac_2r"},
+                   "controller": {"law": "saturated_pid", "kp": 500, "s_max": 0.5,
+                                  "kd": 34.4280678205401, "ki": 525.6538911100685},
+                   "q_d": [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3]}),
+            5.0,
+        ),
+        (
+            "UR5 saturated PID, kp 400, K_D and K_I tuned (Kasac (54)–(55))",
+            json!({"robot": {"urdf": ur5},
+                   "controller": {"law": "saturated_pid", "kp": 400,
+                                  "kd": 79.61688204939374, "ki": 199.39474497483553},
+                   "q0": ur5_q0, "q_d": ur5_qd}),
+            20.0,
         ),
     ];
     println!("| case | certified h_c | simulated limit h_e | h_c/h_e |");

@@ -28,6 +28,9 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     let mut tuned = kasac::tune::minimise(p);
     let task = kasac::tune::task(p);
     finish_certificate(&mut tuned.stability, &task);
+    if let Some(gains) = &tuned.gains {
+        kasac::sampled::push_sampled_data(&mut tuned.stability, gains, &task);
+    }
     let performance = tuned.proved_performance(p);
     let mut reasons = tuned.stability.reasons.clone();
     let mut payload_verifications = Vec::new();
@@ -926,7 +929,7 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
         report.block(
             "sampled.no_claim_for_law",
             format!(
-                "not certified at controller_rate {} Hz: {} has no sampled-data certificate (only pd_gravity_compensation and pid_gravity_compensation do, laws::arimoto::sampled); its certificate is for the continuous-time loop",
+                "not certified at controller_rate {} Hz: {} has no sampled-data certificate (only saturated_pid, pd_gravity_compensation and pid_gravity_compensation do: laws::kasac::sampled, laws::arimoto::sampled); its certificate is for the continuous-time loop",
                 crate::format::num(1.0 / period),
                 report.law.name()
             ),

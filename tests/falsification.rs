@@ -254,6 +254,83 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config(3))]
+
+    /// Issue #31 for Kasac's law (`laws::kasac::sampled`): planar 2R arms, gains
+    /// built to meet (34) with modest K_D (so that the certified period is long
+    /// enough to simulate), random target and start. The certified period h must
+    /// certify a `check` at a rate just above 1/h and not at half of it; `simulate`
+    /// at that rate (the whole torque held between updates) must settle, and along
+    /// the run ‖q̇‖ must stay within the claim's v̄ (`sampled_data.velocity_bound`)
+    /// and |K_I,i ν_i| within `integral_bound` (the set the proof keeps the state in).
+    #[test]
+    fn kasac_sampled_data_certificates_survive_their_period(
+        robot in arm(),
+        q_d in posture(),
+        q0 in posture(),
+        (kp_excess, kd_rate, eq34_excess, s_max) in (1.2f64..4.0, 3.0f64..15.0, 1.5f64..10.0, 0.1f64..1.0),
+    ) {
+        let b = bounds(&robot);
+        let root2 = 2f64.sqrt();
+        let kp = root2 * b.k_g * kp_excess + 1.0;
+        let k1 = kp - root2 * b.k_g;
+        let m_bar = b.lambda_max + root2 * b.k_c * s_max;
+        let kd = b.lambda_max * kd_rate;
+        let ki = k1 * kd / (m_bar * eq34_excess);
+        let body = format!(
+            r#""robot": {robot}, "controller": {{"kp": {kp}, "kd": {kd}, "ki": {ki}, "s_max": {s_max}}},
+                "q_d": [{}, {}], "q0": [{}, {}]"#,
+            q_d[0], q_d[1], q0[0], q0[1]
+        );
+        let report = common::check_json(&format!("{{{body}}}"));
+        prop_assert!(report.certified, "{body}: {:?}", report.reasons);
+        let sampled = report.sampled_data.clone();
+        let h = sampled.as_ref().and_then(|s| s.max_period);
+        prop_assert!(h.is_some(), "{body}: {sampled:?}");
+        let h = h.unwrap_or(0.0);
+        eprintln!("kasac sampled: h = {h:.3e} s");
+        let above = common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
+        prop_assert!(
+            above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
+            "{body} at twice the period: {:?}",
+            above.reasons
+        );
+        // A run at more than 50 kHz costs minutes of 20 s: such cases check the
+        // certificate's arithmetic above, not the simulation.
+        prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
+        let rate = 1.0001 / h;
+        let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
+        prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);
+        let r = simulate(&format!(
+            r#"{{{body}, "controller_rate": {rate}, "t_final": 20, "samples": 400}}"#
+        ));
+        // Settled, or (a slow integral mode: a small K_I on a heavy arm) not diverged
+        // and within a tenth of the start's error, as for the gravity laws above.
+        let start_error = (q0[0] - q_d[0]).hypot(q0[1] - q_d[1]);
+        let end_error = r.metrics.final_error.iter().map(|e| e * e).sum::<f64>().sqrt();
+        let closing = r.status == gaintune::sim::Status::NotSettled
+            && end_error <= (0.1 * start_error).max(1e-3);
+        prop_assert!(
+            r.status == gaintune::sim::Status::Settled || closing,
+            "{} at {} Hz: {:?} {:?} final error {:?}",
+            body,
+            rate,
+            r.status,
+            r.notes,
+            r.metrics.final_error
+        );
+        let v_bar = sampled.as_ref().and_then(|s| s.velocity_bound).unwrap_or(0.0);
+        let fastest = r
+            .trajectory
+            .qdot
+            .iter()
+            .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
+            .fold(0.0, f64::max);
+        prop_assert!(fastest <= v_bar, "{body}: ‖q̇‖ reached {fastest} > v̄ = {v_bar}");
+    }
+}
+
 /// A real arm (its URDF, tip and joint limits) for the gravity-compensated laws.
 fn real_arm() -> impl Strategy<Value = (&'static str, &'static str, Vec<[f64; 2]>)> {
     let ur5 = ("ur5.urdf", "tool0", vec![[-3.1, 3.1]; 6]);

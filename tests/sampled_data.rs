@@ -1,6 +1,7 @@
-//! The sampled-data certificate (issue #31, part 1; `laws::arimoto::sampled`):
-//! `stability.sampled_data` for the gravity laws, the request's `controller_rate`
-//! checked against it, and what is refused. The claim itself is falsified against
+//! The sampled-data certificate (issue #31, part 1; `laws::arimoto::sampled`,
+//! `laws::kasac::sampled`): `stability.sampled_data` for the gravity laws and Kasac's
+//! saturated PID, the request's `controller_rate` checked against it, and what is
+//! refused. The claim itself is falsified against
 //! exact discretisations in the module's unit tests and by simulation in
 //! `tests/falsification.rs` (`sampled_data_certificates_survive_their_period`).
 
@@ -83,18 +84,28 @@ fn the_pd_has_a_period_too() {
     assert_eq!(v["sampled_data"]["epsilon"].as_f64(), Some(0.0));
 }
 
+/// The task-space PID has no sampled-data claim and refuses a rate at its pointer;
+/// Bestaoui's regulators are discrete already (their Δ is the period).
 #[test]
 fn laws_without_a_sampled_data_claim_refuse_a_controller_rate_at_its_pointer() {
-    let kasac: Value =
-        serde_json::from_str(include_str!("../examples/check_kasac_published.json")).expect("JSON");
-    for kind in [Kind::Check, Kind::Tune] {
-        let r = with(kasac.clone(), "controller_rate", json!(1000));
-        let errors = common::refused(kind, &r);
+    let task: Value =
+        serde_json::from_str(include_str!("../examples/simulate_task_space_pelican.json"))
+            .expect("JSON");
+    let decentralised: Value = serde_json::from_str(include_str!(
+        "../examples/simulate_decentralised_stanford.json"
+    ))
+    .expect("JSON");
+    for (request, says) in [
+        (task, "continuous time"),
+        (decentralised, "controller's period"),
+    ] {
+        let r = with(request, "controller_rate", json!(1000));
+        let errors = common::refused(Kind::Simulate, &r);
         assert!(
             errors
                 .iter()
-                .any(|(p, d)| p == "/controller_rate" && d.contains("no sampled-data certificate")),
-            "{kind:?}: {errors:?}"
+                .any(|(p, d)| p == "/controller_rate" && d.contains(says)),
+            "{errors:?}"
         );
     }
 }
@@ -192,17 +203,6 @@ fn the_readme_shows_the_period_the_example_gets() {
         let line = format!("    \"{key}\": {},", v["sampled_data"][key]);
         assert!(readme.contains(&line), "README lacks {line}");
     }
-}
-
-/// A law without a sampled-data claim simulated at a rate: its certificate (for the
-/// continuous loop) is withheld for that run, by name.
-#[test]
-fn simulate_at_a_rate_of_a_law_without_a_sampled_claim_is_not_certified() {
-    let r: Value =
-        serde_json::from_str(include_str!("../examples/simulate_kasac_2r.json")).expect("JSON");
-    let v = common::answer(Kind::Simulate, &with(r, "controller_rate", json!(1000)));
-    let text = v.to_string();
-    assert!(text.contains("sampled.no_claim_for_law"), "{text}");
 }
 
 /// Regression (review of issue #31, W1): a check at a controller rate runs its torque
@@ -362,5 +362,128 @@ fn a_tune_at_a_rate_agrees_with_a_check_of_its_gains_at_that_rate() {
     assert_eq!(
         checked["bounds"]["detail"]["domain"],
         tuned["bounds"]["detail"]["domain"]
+    );
+}
+
+/// The Kasac 2R preset with the gains `tune` gives examples/tune_kasac_2r_preset.json.
+fn kasac_2r() -> Value {
+    let tuned = common::answer(
+        Kind::Tune,
+        &serde_json::from_str(include_str!("../examples/tune_kasac_2r_preset.json")).expect("JSON"),
+    );
+    assert_eq!(tuned["certified"], true, "{}", tuned["reasons"]);
+    json!({
+        "robot": {"preset": "kasac_2r"},
+        "controller": {"law": "saturated_pid", "kp": 500, "s_max": 0.5,
+                       "kd": tuned["gains"]["kd"], "ki": tuned["gains"]["ki"]},
+        "q_d": [std::f64::consts::FRAC_PI_4, std::f64::consts::FRAC_PI_3]
+    })
+}
+
+/// Issue #31 for Kasac's law (`laws::kasac::sampled`): a period is certified, a rate
+/// above 1/h is certified, one below it is not, by the condition alone; the tune
+/// gives the same period as a check of its gains.
+#[test]
+fn a_kasac_check_at_a_rate_within_its_period_is_certified_and_one_above_it_is_not() {
+    let r = kasac_2r();
+    let plain = common::answer(Kind::Check, &r);
+    assert_eq!(plain["certified"], true, "{}", plain["reasons"]);
+    let s = &plain["sampled_data"];
+    let h = s["max_period"].as_f64().expect("a period");
+    assert!(h > 1e-6 && h < 1e-2, "{s}");
+    assert!(s["covers"].as_str().is_some_and(|c| c.contains("kasac")));
+    assert_eq!(s["integral_bound"].as_array().map(Vec::len), Some(2));
+    let within = common::answer(
+        Kind::Check,
+        &with(r.clone(), "controller_rate", json!(1.1 / h)),
+    );
+    assert_eq!(within["certified"], true, "{}", within["reasons"]);
+    let slow = common::answer(
+        Kind::Check,
+        &with(r.clone(), "controller_rate", json!(0.9 / h)),
+    );
+    assert_eq!(slow["certified"], false);
+    assert_eq!(slow["reasons"], json!(["sampled.period_within_certified"]));
+    // The tune reports the same claim for the same gains.
+    let tune: Value =
+        serde_json::from_str(include_str!("../examples/tune_kasac_2r_preset.json")).expect("JSON");
+    let tuned = common::answer(Kind::Tune, &tune);
+    assert_eq!(
+        tuned["stability"]["sampled_data"]["max_period"].as_f64(),
+        Some(h)
+    );
+    // A tune at a rate it does not reach is not certified, by that condition.
+    let at_rate = common::answer(Kind::Tune, &with(tune, "controller_rate", json!(0.5 / h)));
+    assert_eq!(at_rate["certified"], false);
+    assert!(
+        at_rate["reasons"]
+            .as_array()
+            .is_some_and(|r| r.contains(&json!("sampled.period_within_certified"))),
+        "{}",
+        at_rate["reasons"]
+    );
+}
+
+/// On given bounds Kasac's claim needs λ_min{M} and |g(q_d)| (robot.bounds.gravity_max):
+/// without them no period, and the reason names the field.
+#[test]
+fn a_kasac_check_on_bounds_needs_lambda_min_and_gravity_max_for_a_period() {
+    let published: Value =
+        serde_json::from_str(include_str!("../examples/check_kasac_published.json")).expect("JSON");
+    let v = common::answer(Kind::Check, &published);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    assert_eq!(v["sampled_data"]["max_period"], Value::Null);
+    assert!(
+        v["sampled_data"]["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("lambda_min")),
+        "{}",
+        v["sampled_data"]
+    );
+    let mut r = published.clone();
+    r["robot"]["bounds"]["lambda_min"] = json!(0.05);
+    let v = common::answer(Kind::Check, &r);
+    assert!(
+        v["sampled_data"]["reason"]
+            .as_str()
+            .is_some_and(|r| r.contains("gravity_max")),
+        "{}",
+        v["sampled_data"]
+    );
+    r["robot"]["bounds"]["gravity_max"] = json!([60, 20]);
+    let v = common::answer(Kind::Check, &r);
+    assert!(
+        v["sampled_data"]["max_period"]
+            .as_f64()
+            .is_some_and(|h| h > 0.0),
+        "{}",
+        v["sampled_data"]
+    );
+}
+
+/// Simulating Kasac's law at its certified period settles, from the example's start;
+/// at a rate far below, the run diverges and its certificate is withheld by name.
+#[test]
+fn a_kasac_simulation_at_its_certified_period_settles() {
+    let r = kasac_2r();
+    let h = common::answer(Kind::Check, &r)["sampled_data"]["max_period"]
+        .as_f64()
+        .expect("a period");
+    let mut run = with(r, "controller_rate", json!(1.0001 / h));
+    run["t_final"] = json!(5);
+    run["samples"] = json!(8);
+    let v = common::answer(Kind::Simulate, &run);
+    assert_eq!(v["status"], "settled", "{}", v["notes"]);
+    // At 100 Hz the held loop diverges, and the run says the certificate is
+    // withheld for it by the sampled condition.
+    run["controller_rate"] = json!(100);
+    let v = common::answer(Kind::Simulate, &run);
+    assert_ne!(v["status"], "settled");
+    assert!(
+        v["notes"]
+            .to_string()
+            .contains("sampled.period_within_certified"),
+        "{}",
+        v["notes"]
     );
 }

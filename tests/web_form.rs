@@ -1312,3 +1312,42 @@ async fn a_check_at_a_controller_rate_shows_the_certified_period() {
     assert!(element(&slow, "p", "verdict").contains("Not certified"));
     assert!(element(&slow, "ul", "reasons").contains("sampled.period_within_certified"));
 }
+
+/// Issue #31, part 2: the form's "Mesh directory" reaches the complete MuJoCo model
+/// export, which then references the URDF's mesh from it; without it the model draws
+/// no mesh (MuJoCo would refuse a missing file) and says so.
+#[tokio::test]
+async fn the_mesh_directory_field_reaches_the_mujoco_model_export() {
+    let urdf = fixture("pelican.urdf").replacen(
+        "<link name=\"link2\">",
+        "<link name=\"link2\"><visual><geometry><mesh filename=\"package://demo/meshes/forearm.stl\"/></geometry></visual>",
+        1,
+    );
+    let base = [
+        ("source", "urdf"),
+        ("urdf", urdf.as_str()),
+        ("law", "pid_gravity_compensation"),
+        ("q_d", "0.5, 0.4"),
+        ("u_max", "150, 15"),
+    ];
+    let mut with_dir = base.to_vec();
+    with_dir.push(("mesh_dir", "/opt/robot/share"));
+    let (status, html) = send(app(), "POST", "/", encode(&with_dir), &[]).await;
+    assert_eq!(status, StatusCode::OK);
+    let mjcf = element(&html, "pre", "export-mujoco-model");
+    // The page escapes the XML's quotes as &#34;.
+    assert!(
+        mjcf.contains("meshdir=&#34;/opt/robot/share&#34;"),
+        "{mjcf}"
+    );
+    assert!(mjcf.contains("demo/meshes/forearm.stl"), "{mjcf}");
+    // The field is echoed back with the page.
+    assert!(html.contains("value=\"/opt/robot/share\""));
+    let (_, html) = send(app(), "POST", "/", encode(&base), &[]).await;
+    let mjcf = element(&html, "pre", "export-mujoco-model");
+    assert!(!mjcf.contains("meshdir=&#34;"), "{mjcf}");
+    assert!(
+        mjcf.contains("a mesh, written only with mesh_dir"),
+        "the header says what is not drawn: {mjcf}"
+    );
+}

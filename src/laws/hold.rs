@@ -137,9 +137,7 @@ pub(crate) fn decay_matrix(q0: &M3, p: &M3, b: &HoldBounds, h: f64) -> Option<M3
     let mut q = *q0;
     for (i, row) in q.iter_mut().enumerate() {
         for (j, slot) in row.iter_mut().enumerate() {
-            let cross: f64 = (0..3)
-                .map(|k| p[k][i] * r[k][j] + r[k][i] * p[k][j])
-                .sum();
+            let cross: f64 = (0..3).map(|k| p[k][i] * r[k][j] + r[k][i] * p[k][j]).sum();
             *slot -= 0.5 * cross;
         }
     }
@@ -257,7 +255,6 @@ pub(crate) fn relative_pivot(q: &M3, dim: usize) -> f64 {
 /// argued ample, not proved.
 pub(crate) const PIVOT_FLOOR: f64 = 1e-9;
 
-
 /// Halvings of the bracket of log h (10⁻¹² … 10 s): a relative resolution of 2⁻³⁴
 /// of the bracket's 27.6 e-folds, about 1.6·10⁻⁹.
 const BISECTIONS: usize = 34;
@@ -281,4 +278,48 @@ pub(crate) fn longest<P>(check: impl Fn(f64) -> Option<P>) -> Option<P> {
         }
     }
     Some(best)
+}
+
+#[cfg(test)]
+pub(crate) mod test_support {
+    /// The spectral radius of the exact zero-order-hold discretisation of the one-joint
+    /// loop m θ̈ = u_k, u_k = −aθ̇_k − bθ_k − cξ_k (ξ̇ = θ, continuous integral), over
+    /// one period h: x_{k+1} = F x_k with F from the matrix exponential of
+    /// [[0, 1, 0, 0], [0, 0, 0, 1/m], [1, 0, 0, 0], [0, 0, 0, 0]] (state θ, θ̇, ξ, u),
+    /// by a long Taylor series in f64 (the test's independent oracle).
+    pub(crate) fn zoh_radius(m: f64, a: f64, b: f64, c: f64, h: f64) -> f64 {
+        let z = [
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 1.0 / m],
+            [1.0, 0.0, 0.0, 0.0],
+            [0.0, 0.0, 0.0, 0.0],
+        ];
+        let mut e = [[0.0f64; 4]; 4];
+        let mut term: [[f64; 4]; 4] =
+            std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 }));
+        for k in 1..200 {
+            for i in 0..4 {
+                for j in 0..4 {
+                    e[i][j] += term[i][j];
+                }
+            }
+            let mut next = [[0.0f64; 4]; 4];
+            for i in 0..4 {
+                for j in 0..4 {
+                    next[i][j] = (0..4).map(|l| z[i][l] * term[l][j]).sum::<f64>() * h / k as f64;
+                }
+            }
+            term = next;
+        }
+        // x = (θ, θ̇, ξ); u = −bθ − aθ̇ − cξ held: F = E[0..3, 0..3] + E[0..3, 3]·kᵀ.
+        let k = [-b, -a, -c];
+        let f: Vec<Vec<f64>> = (0..3)
+            .map(|i| (0..3).map(|j| e[i][j] + e[i][3] * k[j]).collect())
+            .collect();
+        let fm = nalgebra::Matrix3::from_fn(|i, j| f[i][j]);
+        fm.complex_eigenvalues()
+            .iter()
+            .map(|l| l.norm())
+            .fold(0.0, f64::max)
+    }
 }

@@ -190,8 +190,8 @@ pub trait Law: Sync {
     }
 
     /// Whether the law has a sampled-data certificate, so that a `check` or `tune`
-    /// may give its `controller_rate` ([`arimoto::sampled`]): the PD and PID with
-    /// gravity compensation.
+    /// may give its `controller_rate` ([`arimoto::sampled`], [`kasac::sampled`]):
+    /// the PD and PID with gravity compensation and Kasac's saturated PID.
     fn certifies_sampled_data(&self) -> bool {
         false
     }

@@ -91,16 +91,20 @@ pub struct SampledData {
     pub min_rate: Option<f64>,
     /// The request's update interval 1/controller_rate, s, when it gives one.
     pub controller_period: Option<f64>,
-    /// The Lyapunov function's α (29) and ε (S2) at which h is proved.
+    /// The Lyapunov function's α and ε at which h is proved (the gravity laws: α of
+    /// W (29), ε of (S2), `laws::arimoto::sampled`; the saturated PID: α of Kasac's V
+    /// (20)–(21), ε of (K2), `laws::kasac::sampled`).
     pub alpha: Option<f64>,
     pub epsilon: Option<f64>,
-    /// W̄, J: the level of W (29) the sampled loop's state stays under.
+    /// J: the level the sampled loop's state stays under, of W (29) for the gravity
+    /// laws (W̄), of Kasac's V (20)–(21) for the saturated PID (V̄).
     pub level: Option<f64>,
     /// v̄, rad/s: the bound of ‖q̇‖ on that set, which with k_c sets most of h.
     pub velocity_bound: Option<f64>,
     /// The controller's integral term |K_I,i ξ̂ᵢ| bounded on that set, N m per joint
     /// (the PID; null for the PD): an integral clamp at or above it (and at or above
-    /// `torque_on_set.integral`) never acts on a motion the claim covers.
+    /// `torque_on_set.integral`) never acts on a motion the claim covers. For the
+    /// saturated PID, |K_I,i ν̂ᵢ|, the gravity at the target it holds included.
     pub integral_bound: Option<Vec<f64>>,
     /// What the claim covers and what it does not.
     pub covers: &'static str,

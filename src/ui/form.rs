@@ -80,6 +80,9 @@ pub struct FormState {
     /// (`x, y, z` or a subset; empty: all three).
     pub y_d: String,
     pub task_axes: String,
+    /// The directory the complete MuJoCo model (MJCF) export reads the URDF's mesh
+    /// files from (`export::ModelOptions::mesh_dir`; empty: no mesh is written).
+    pub mesh_dir: String,
     /// The bearer token, when the server wants one (never put in the URL).
     pub token: String,
     /// The robot the page's target, start and torque limits were shown for
@@ -561,7 +564,7 @@ pub fn to_request(form: &FormState) -> Result<(Kind, Value), Vec<FieldProblem>> 
         }
     }
     request.insert("controller".into(), Value::Object(controller));
-    if !kasac && let Some(v) = r.take(optional_number("controller_rate", &form.controller_rate)) {
+    if let Some(v) = r.take(optional_number("controller_rate", &form.controller_rate)) {
         request.insert("controller_rate".into(), json_number(v));
     }
     if !kasac {

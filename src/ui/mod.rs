@@ -66,7 +66,7 @@ pub struct FieldView {
 }
 
 /// name, label, unit, hint.
-const FIELDS: [(&str, &str, &str, &str); 35] = [
+const FIELDS: [(&str, &str, &str, &str); 36] = [
     ("preset", "Preset", "", "a built-in model"),
     ("dof", "Joints n", "", "number of joints"),
     (
@@ -105,6 +105,12 @@ const FIELDS: [(&str, &str, &str, &str); 35] = [
         "Tip link",
         "",
         "the chain ends here; Read URDF lists the leaves",
+    ),
+    (
+        "mesh_dir",
+        "Mesh directory",
+        "",
+        "optional, for the MuJoCo model export: where MuJoCo is to read the URDF's mesh files (package://PKG/PATH is PKG/PATH there); empty: only the URDF's primitive shapes are drawn",
     ),
     (
         "payload_mass",
@@ -291,7 +297,7 @@ const CONTROLLER_RATE: (&str, &str, &str, &str) = (
     "controller_rate",
     "Controller rate",
     "Hz",
-    "gravity laws: your controller's update rate; the certificate must then hold with the torque held between updates (empty: continuous time)",
+    "saturated PID and gravity laws: your controller's update rate; the certificate must then hold with the torque held between updates (empty: continuous time)",
 );
 
 const REQUIRED_MARGIN: (&str, &str, &str, &str) = (
@@ -459,6 +465,7 @@ impl FormState {
             "k_m" => &self.k_m,
             "urdf" => &self.urdf,
             "tip" => &self.tip,
+            "mesh_dir" => &self.mesh_dir,
             "payload_mass" => &self.payload_mass,
             "payload_lo" => &self.payload_lo,
             "payload_hi" => &self.payload_hi,
@@ -717,11 +724,13 @@ fn run_form(mut page: Page, limit: &WorkLimit) -> Response {
         Ok(outcome) => {
             // The exports may say "certified": this tune was computed here.
             let computed = crate::export::Computed::new(&outcome, &parsed.provenance);
+            let mesh_dir = Some(page.form.mesh_dir.trim()).filter(|d| !d.is_empty());
             page.result = Some(view::result(
                 &computed,
                 &request,
                 kind == Kind::Check,
                 rule_tip.as_deref(),
+                mesh_dir,
             ));
             page.render_response(StatusCode::OK)
         }

@@ -1313,6 +1313,7 @@ pub fn result(
     request: &Value,
     check: bool,
     rule_tip: Option<&str>,
+    mesh_dir: Option<&str>,
 ) -> ResultView {
     let doc = computed.doc();
     // The page by the answer's law's route (`laws::LawName::route`), as the form's
@@ -1324,14 +1325,21 @@ pub fn result(
     let mut view = match route {
         Some(crate::laws::Route::Decentralised(_)) => decentralised(doc, request, check),
         Some(crate::laws::Route::TaskSpace) => task_space(doc, request, check),
-        Some(crate::laws::Route::Certified(_)) | None => regulation(computed, request, check),
+        Some(crate::laws::Route::Certified(_)) | None => {
+            regulation(computed, request, check, mesh_dir)
+        }
     };
     view.chain = chain_of(&doc["bounds"]["detail"], rule_tip);
     view
 }
 
 /// The result view of a regulation law's answer (Kasac's, Arimoto–Miyazaki's).
-fn regulation(computed: &crate::export::Computed, request: &Value, check: bool) -> ResultView {
+fn regulation(
+    computed: &crate::export::Computed,
+    request: &Value,
+    check: bool,
+    mesh_dir: Option<&str>,
+) -> ResultView {
     let doc = computed.doc();
     let stability = if check { doc } else { &doc["stability"] };
     let conds = conditions(&stability["conditions"]);
@@ -1393,8 +1401,11 @@ fn regulation(computed: &crate::export::Computed, request: &Value, check: bool) 
                 crate::export::Format::MujocoModel,
             ),
         ] {
+            let options = crate::export::ModelOptions {
+                mesh_dir: mesh_dir.filter(|_| format == crate::export::Format::MujocoModel),
+            };
             let (text, unavailable) =
-                match crate::export::export_computed_for(computed, request, format) {
+                match crate::export::export_computed_for_with(computed, request, format, options) {
                     Ok(t) => (Some(t), None),
                     Err(e) => (
                         None,

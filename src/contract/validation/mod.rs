@@ -235,7 +235,7 @@ pub(super) fn certified_controller_rate(
         c.push(
             "/controller_rate",
             format!(
-                "{}: no sampled-data certificate is derived for this law (pd_gravity_compensation and pid_gravity_compensation have one, laws::arimoto::sampled); simulate runs any law at a controller_rate",
+                "{}: no sampled-data certificate is derived for this law (saturated_pid, pd_gravity_compensation and pid_gravity_compensation have one: laws::kasac::sampled, laws::arimoto::sampled); simulate runs any law at a controller_rate",
                 law.name()
             ),
         );

@@ -347,7 +347,7 @@ pub fn tune_problem_within(
 ) -> Result<TuneProblem, InvalidInput> {
     let mut c = Checker::new();
     let (source, dof, q_d, (q0, tau, u_max)) = tune_common(&mut c, raw);
-    let _ = certified_controller_rate(&mut c, raw, LawName::SaturatedPid);
+    let controller_rate = certified_controller_rate(&mut c, raw, LawName::SaturatedPid);
     let _ = disturbance_spec(&mut c, raw, dof, LawName::SaturatedPid);
     let _ = motors_spec(&mut c, raw, dof, LawName::SaturatedPid, None);
     let default_controller = RawController::default();
@@ -519,6 +519,7 @@ pub fn tune_problem_within(
             cross_check: opt.cross_check.unwrap_or(true),
             formulas: formulas?,
             verification_t_final: t_final?,
+            controller_rate: controller_rate?,
         })
     })();
     c.finish(problem)

@@ -588,6 +588,7 @@ pub fn max_period(inputs: &SampledInputs<'_>) -> Option<SampledPoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::laws::hold::test_support::zoh_radius;
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64]) -> GravityCompensatedGains {
         GravityCompensatedGains {
@@ -609,47 +610,6 @@ mod tests {
             start_level: 0.5 * g.kp[0] * 0.25,
             near: None,
         }
-    }
-
-    /// The spectral radius of the exact zero-order-hold discretisation of the one-joint
-    /// loop m θ̈ = u_k, u_k = −aθ̇_k − bθ_k − cξ_k (ξ̇ = θ, continuous integral), over
-    /// one period h: x_{k+1} = F x_k with F from the matrix exponential of
-    /// [[0, 1, 0, 0], [0, 0, 0, 1/m], [1, 0, 0, 0], [0, 0, 0, 0]] (state θ, θ̇, ξ, u),
-    /// by a long Taylor series in f64 (the test's independent oracle).
-    fn zoh_radius(m: f64, a: f64, b: f64, c: f64, h: f64) -> f64 {
-        let z = [
-            [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0 / m],
-            [1.0, 0.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 0.0],
-        ];
-        let mut e = [[0.0f64; 4]; 4];
-        let mut term: [[f64; 4]; 4] =
-            std::array::from_fn(|i| std::array::from_fn(|j| if i == j { 1.0 } else { 0.0 }));
-        for k in 1..200 {
-            for i in 0..4 {
-                for j in 0..4 {
-                    e[i][j] += term[i][j];
-                }
-            }
-            let mut next = [[0.0f64; 4]; 4];
-            for i in 0..4 {
-                for j in 0..4 {
-                    next[i][j] = (0..4).map(|l| z[i][l] * term[l][j]).sum::<f64>() * h / k as f64;
-                }
-            }
-            term = next;
-        }
-        // x = (θ, θ̇, ξ); u = −bθ − aθ̇ − cξ held: F = E[0..3, 0..3] + E[0..3, 3]·kᵀ.
-        let k = [-b, -a, -c];
-        let f: Vec<Vec<f64>> = (0..3)
-            .map(|i| (0..3).map(|j| e[i][j] + e[i][3] * k[j]).collect())
-            .collect();
-        let fm = nalgebra::Matrix3::from_fn(|i, j| f[i][j]);
-        fm.complex_eigenvalues()
-            .iter()
-            .map(|l| l.norm())
-            .fold(0.0, f64::max)
     }
 
     #[test]

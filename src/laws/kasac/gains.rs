@@ -74,6 +74,7 @@ impl Controller for SaturatedPidGains {
 
     fn complete(&self, report: &mut StabilityReport, task: &Task<'_>) {
         super::check::complete(&self.with_friction(task), report, task);
+        super::sampled::push_sampled_data(report, self, task);
         // The nearest certified gains are the loop's: the controller's K_D is theirs
         // less the plant's viscous friction.
         if let (Some(f), Some(fields)) = (task.friction, report.kasac.as_mut())

@@ -58,6 +58,7 @@ pub mod check;
 mod gains;
 pub mod problem;
 mod request;
+pub mod sampled;
 pub mod tune;
 
 pub use check::{NearestCertified, ReportFields};

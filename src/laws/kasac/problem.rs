@@ -53,6 +53,9 @@ pub struct TuneProblem {
     /// Whether the request named no law (Kasac's saturated PID is the default): a
     /// model tune that fails on torque then hints at the gravity-compensated law.
     pub law_defaulted: bool,
+    /// The controller's update rate, Hz (request `controller_rate`): the certificate
+    /// then needs the sampled-data claim at that rate (`kasac::sampled`).
+    pub controller_rate: Option<f64>,
 }
 
 /// Default τ (Kasac Sec. 5).

@@ -40,6 +40,10 @@ impl Law for SaturatedPid {
     fn tunes(&self) -> bool {
         true
     }
+
+    fn certifies_sampled_data(&self) -> bool {
+        true
+    }
 }
 
 /// K̄_P, σ_P and s_max of Kasac's saturated PID (56), with their defaults

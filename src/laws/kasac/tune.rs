@@ -34,7 +34,7 @@ pub fn task(p: &TuneProblem) -> Task<'_> {
         disturbance: None,
         motors: None,
         friction: Some(&p.friction),
-        controller_period: None,
+        controller_period: p.controller_rate.map(|r| 1.0 / r),
     }
 }
 
