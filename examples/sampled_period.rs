@@ -153,6 +153,7 @@ fn main() {
                     * 30.0
                     * (0.3141592653589793f64.powi(2) + 0.10471975511965977f64.powi(2)),
                 near: None,
+                plant_damping: 0.0,
             },
         ),
         (
@@ -167,6 +168,7 @@ fn main() {
                 k_g: 94.6,
                 start_level: 74.7,
                 near: Some(&near),
+                plant_damping: 0.0,
             },
         ),
     ];

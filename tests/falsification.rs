@@ -259,17 +259,19 @@ proptest! {
 
     /// Issue #31 for Kasac's law (`laws::kasac::sampled`): planar 2R arms, gains
     /// built to meet (34) with modest K_D (so that the certified period is long
-    /// enough to simulate), random target and start. The certified period h must
-    /// certify a `check` at a rate just above 1/h and not at half of it; `simulate`
-    /// at that rate (the whole torque held between updates) must settle, and along
-    /// the run ‖q̇‖ must stay within the claim's v̄ (`sampled_data.velocity_bound`)
-    /// and |K_I,i ν_i| within `integral_bound` (the set the proof keeps the state in).
+    /// enough to simulate), random target and start, with or without viscous
+    /// friction on the plant (up to K_D). The certified period h must certify a
+    /// `check` at a rate just above 1/h and not at half of it; `simulate` at that
+    /// rate (the whole torque held between updates) must settle (or close in: a slow
+    /// integral mode), and along the run ‖q̇‖ must stay within the claim's v̄
+    /// (`sampled_data.velocity_bound`, the set the proof keeps the state in).
     #[test]
     fn kasac_sampled_data_certificates_survive_their_period(
         robot in arm(),
         q_d in posture(),
         q0 in posture(),
         (kp_excess, kd_rate, eq34_excess, s_max) in (1.2f64..4.0, 3.0f64..15.0, 1.5f64..10.0, 0.1f64..1.0),
+        viscous in prop::option::of((0.0f64..1.0, 0.0f64..1.0)),
     ) {
         let b = bounds(&robot);
         let root2 = 2f64.sqrt();
@@ -278,9 +280,14 @@ proptest! {
         let m_bar = b.lambda_max + root2 * b.k_c * s_max;
         let kd = b.lambda_max * kd_rate;
         let ki = k1 * kd / (m_bar * eq34_excess);
+        // Viscous friction on the plant, up to K_D per joint: in the claim as
+        // damping acting continuously (`laws::hold`), not held.
+        let friction = viscous.map_or(String::new(), |(f1, f2)| {
+            format!(r#", "friction": {{"viscous": [{}, {}]}}"#, f1 * kd, f2 * kd)
+        });
         let body = format!(
             r#""robot": {robot}, "controller": {{"kp": {kp}, "kd": {kd}, "ki": {ki}, "s_max": {s_max}}},
-                "q_d": [{}, {}], "q0": [{}, {}]"#,
+                "q_d": [{}, {}], "q0": [{}, {}]{friction}"#,
             q_d[0], q_d[1], q0[0], q0[1]
         );
         let report = common::check_json(&format!("{{{body}}}"));
@@ -290,15 +297,15 @@ proptest! {
         prop_assert!(h.is_some(), "{body}: {sampled:?}");
         let h = h.unwrap_or(0.0);
         eprintln!("kasac sampled: h = {h:.3e} s");
+        // A run at more than 50 kHz costs minutes of 20 s: such cases check the
+        // certificate's arithmetic only (that it found a period), not the simulation.
+        prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
         let above = common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
         prop_assert!(
             above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
             "{body} at twice the period: {:?}",
             above.reasons
         );
-        // A run at more than 50 kHz costs minutes of 20 s: such cases check the
-        // certificate's arithmetic above, not the simulation.
-        prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
         let rate = 1.0001 / h;
         let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
         prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);

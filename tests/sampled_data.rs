@@ -487,3 +487,52 @@ fn a_kasac_simulation_at_its_certified_period_settles() {
         v["notes"]
     );
 }
+
+/// A URDF that ships `<dynamics damping>` (example-robot-data's double pendulum,
+/// 0.05 N m s/rad per joint) gets a sampled-data period for both claims: the plant's
+/// viscous friction is in them as damping, acting continuously (`laws::hold`,
+/// "Viscous friction on the plant"; before, any friction left the period null).
+/// Coulomb friction still does, and says so.
+#[test]
+fn a_urdf_with_viscous_damping_as_shipped_gets_a_period_and_coulomb_friction_none() {
+    let urdf = include_str!(
+        "fixtures/urdf_corpus/example-robot-data/double_pendulum_description/double_pendulum_continuous.urdf"
+    );
+    assert!(
+        urdf.contains("damping=\"0.05\""),
+        "the fixture ships damping"
+    );
+    for controller in [
+        json!({"law": "saturated_pid", "kp": 100, "kd": 1.36, "ki": 30.8}),
+        json!({"law": "pid_gravity_compensation", "kp": 30, "kd": 2, "ki": 5}),
+    ] {
+        let r = json!({"robot": {"urdf": urdf}, "controller": controller, "q_d": [0.5, 0.3]});
+        let v = common::answer(Kind::Check, &r);
+        assert_eq!(v["certified"], true, "{controller}: {}", v["reasons"]);
+        let h = v["sampled_data"]["max_period"].as_f64();
+        assert!(
+            h.is_some_and(|h| h > 0.0),
+            "{controller}: {}",
+            v["sampled_data"]
+        );
+        // More friction in the request: a period still, the plant's damping counted.
+        let damped = common::answer(
+            Kind::Check,
+            &with(r.clone(), "friction", json!({"viscous": [0.5, 0.5]})),
+        );
+        assert!(
+            damped["sampled_data"]["max_period"].as_f64().is_some(),
+            "{}",
+            damped["sampled_data"]
+        );
+        let coulomb = common::answer(
+            Kind::Check,
+            &with(
+                r,
+                "friction",
+                json!({"viscous": [0.05, 0.05], "coulomb": [0.1, 0.1]}),
+            ),
+        );
+        assert_eq!(coulomb["sampled_data"]["max_period"], Value::Null);
+    }
+}

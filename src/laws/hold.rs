@@ -8,14 +8,27 @@
 //! (each claim's proof, part (c)), with
 //!
 //! ```text
-//! N = [[r·k_c v̄/λ_min,  √a_M·k_g/λ_min,  0], [1/√a_m, 0, 0], [0, 1, 0]],
+//! N = [[r(k_c v̄ + f_M)/λ_min,  √a_M·k_g/λ_min,  0], [1/√a_m, 0, 0], [0, 1, 0]],
 //! G = [[μ + r·k_c v̄/λ_min,  √a_M(b_h + hc_M)/λ_min,  √a_M·c_M/λ_min], [1/√a_m, 0, 0], [0, 1, 0]],
 //! Γ = (∫₀ʰ e^{Ns} ds)·G,   Ψ = (I − Γ)⁻¹Γ   (Δ ≤ Ψζ when ρ(Γ) < 1),
 //! r₁ = Ψᵀ(1, 0, 0),  r₂ = Ψᵀ(0, b_δ + hc_M, c_M) + hc_M·(0, 1, 0),  r₃ = Ψᵀ(0, 1, 0),
 //! Q(h) = Q₀ − ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ),
 //! ```
 //!
-//! μ = a_M/λ_min, r = √(a_M/a_m). What differs between the laws is Q₀ and the pⱼ
+//! μ = a_M/λ_min, r = √(a_M/a_m).
+//!
+//! **Viscous friction on the plant** (Mq̈ + Cor q̇ + g + F_v q̇ = u_k, F_v = diag fᵢ ≥ 0,
+//! f_M = maxᵢfᵢ). Friction acts continuously, not through the hold. Both claims then
+//! run on the loop's damping A' = K_D + F_v (the continuous law at the current state
+//! with A' is the continuous loop, as each law's certificate already treats it), with
+//! every a, norm and ζ in A' (a_m, a_M of A'), and the hold's error in the damping is
+//! still only the controller's K_D(q̇_k − q̇): since 0 ⪯ K_D ⪯ A' (diagonal),
+//! |xᵀK_D y| ≤ |x|_{A'}|y|_{A'}, so the pⱼ are unchanged. In the acceleration,
+//! −K_D q̇_k − F_v q̇ = −A'q̇_k − F_v(q̇ − q̇_k), and ‖A'^½M⁻¹F_v(q̇ − q̇_k)‖ ≤
+//! (√a_M f_M/λ_min)·Δ_v/√a_m: the term r·f_M/λ_min of N's first entry (and not of G,
+//! whose terms are in ζ_k). Without friction f_M = 0 and A' = K_D.
+//!
+//! What differs between the laws is Q₀ and the pⱼ
 //! (the Lyapunov function's decrease and its gradient along the hold's error), and
 //! two coefficients of the position error: b_h, the held torque's growth with
 //! ‖e_k‖ in the acceleration (Arimoto–Miyazaki: b_M, gravity being compensated at
@@ -61,6 +74,9 @@ pub(crate) struct HoldBounds {
     pub position_lipschitz: f64,
     /// c_M: the largest K_I,i (0 without integral), N m/(rad s).
     pub c_max: f64,
+    /// f_M: the plant's largest viscous friction coefficient F_v,i, N m s/rad (0
+    /// without friction); a_m, a_M are then those of the loop's K_D + F_v.
+    pub plant_damping: f64,
 }
 
 /// The most terms of ∫₀ʰ e^{Ns}ds = Σ_{j≥0} N^j h^{j+1}/(j+1)!; used only when
@@ -81,8 +97,9 @@ pub(crate) fn decay_matrix(q0: &M3, p: &M3, b: &HoldBounds, h: f64) -> Option<M3
     let lm = b.lambda_min;
     let (sa_min, sa_max) = (b.a_min.sqrt(), b.a_max.sqrt());
     let coriolis = (b.a_max / b.a_min).sqrt() * b.k_c * b.velocity_bound / lm;
+    let friction = (b.a_max / b.a_min).sqrt() * b.plant_damping / lm;
     let n: M3 = [
-        [coriolis, sa_max * b.k_g / lm, 0.0],
+        [coriolis + friction, sa_max * b.k_g / lm, 0.0],
         [1.0 / sa_min, 0.0, 0.0],
         [0.0, 1.0, 0.0],
     ];
@@ -288,9 +305,15 @@ pub(crate) mod test_support {
     /// [[0, 1, 0, 0], [0, 0, 0, 1/m], [1, 0, 0, 0], [0, 0, 0, 0]] (state θ, θ̇, ξ, u),
     /// by a long Taylor series in f64 (the test's independent oracle).
     pub(crate) fn zoh_radius(m: f64, a: f64, b: f64, c: f64, h: f64) -> f64 {
+        zoh_radius_with_friction(m, a, b, c, 0.0, h)
+    }
+
+    /// [`zoh_radius`] of the plant m θ̈ = u_k − fθ̇: viscous friction f acting
+    /// continuously, the controller's damping a held.
+    pub(crate) fn zoh_radius_with_friction(m: f64, a: f64, b: f64, c: f64, f: f64, h: f64) -> f64 {
         let z = [
             [0.0, 1.0, 0.0, 0.0],
-            [0.0, 0.0, 0.0, 1.0 / m],
+            [0.0, -f / m, 0.0, 1.0 / m],
             [1.0, 0.0, 0.0, 0.0],
             [0.0, 0.0, 0.0, 0.0],
         ];

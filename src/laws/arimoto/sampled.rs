@@ -1,7 +1,9 @@
 //! # The sampled-data certificate (issue #31, part 1): the longest control period
 //!
-//! **Setting.** PD or PID with exact gravity compensation, no friction, motors or
-//! other disturbance, revolute joints, from rest at q0 with a zero integral; the
+//! **Setting.** PD or PID with exact gravity compensation, no Coulomb friction,
+//! motors or other disturbance (the plant's viscous friction is in the claim as
+//! damping: A is then the loop's K_D + F_v and the proof below reads as
+//! [`crate::laws::hold`], "Viscous friction on the plant", adapts it), revolute joints, from rest at q0 with a zero integral; the
 //! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal and positive,
 //! e = θ − θ₀ with θ₀ = q_d, M = R(θ), W of (29); for the PD C = 0 and there is no
 //! ξ). A digital controller measures θ and θ̇ at update instants
@@ -151,7 +153,7 @@ use super::GravityCompensatedGains;
 use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, no friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, the plant's viscous friction as stated (acting continuously), no Coulomb friction, motors or other disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
 
 /// Why the claim does not apply to `task`'s loop, if it does not.
 fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
@@ -173,7 +175,11 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
             "no target q_d: the claim is for the motion from rest at q0 to q_d".to_string(),
         );
     }
-    if task.disturbance.is_some() {
+    // The plant's viscous friction alone is in the claim, as damping (hold's doc).
+    if task
+        .disturbance
+        .is_some_and(|d| !d.is_viscous_friction_only())
+    {
         return Some("the certificate is under a disturbance (a bias, payload error or range, or the user's k₁, k₂); the sampled-data claim assumes exact gravity compensation".to_string());
     }
     if task.motors.is_some() {
@@ -182,12 +188,9 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
                 .to_string(),
         );
     }
-    if task
-        .friction
-        .is_some_and(|f| f.has_viscous() || f.has_coulomb())
-    {
+    if task.friction.is_some_and(|f| f.has_coulomb()) {
         return Some(
-            "the plant has joint friction, which the sampled-data claim does not cover".to_string(),
+            "the plant has Coulomb friction, which the sampled-data claim does not cover (viscous friction it does, as damping)".to_string(),
         );
     }
     if task
@@ -215,6 +218,15 @@ pub fn push_sampled_data(
     task: &Task<'_>,
 ) {
     use crate::model::bounds::BoundsDomain;
+    // The loop's damping K_D + F_v and the plant's f_M ([`hold`], "Viscous friction
+    // on the plant").
+    let viscous = task
+        .friction
+        .filter(|f| f.has_viscous())
+        .map_or(&[][..], |f| f.viscous.as_slice());
+    let loop_gains = super::region::with_viscous_damping(gains, viscous);
+    let plant_damping = viscous.iter().copied().fold(0.0, f64::max);
+    let gains = &loop_gains;
     let point = match not_applicable(report, task) {
         Some(reason) => Err(reason),
         None => {
@@ -236,6 +248,7 @@ pub fn push_sampled_data(
                 k_g: task.bounds.gravity_lipschitz(),
                 start_level: super::region::start_level(gains, task.q0, q_d),
                 near: near.as_deref(),
+                plant_damping,
             };
             max_period(&inputs).ok_or_else(|| {
                 "no α, ε and period pass the claim's conditions on these bounds (laws::arimoto::sampled)".to_string()
@@ -314,6 +327,10 @@ pub struct SampledInputs<'a> {
     pub start_level: f64,
     /// Per joint, the distance from q_d to D's nearer face, rad (None: D is every θ).
     pub near: Option<&'a [f64]>,
+    /// f_M = maxᵢ F_v,i, N m s/rad: the plant's viscous friction, acting continuously
+    /// (0 without). With friction `gains.kd` must be the loop's K_D + F_v
+    /// ([`crate::laws::hold`], "Viscous friction on the plant").
+    pub plant_damping: f64,
 }
 
 /// A passing point of the claim: its free parameters and what they give.
@@ -403,6 +420,8 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
         && inputs.k_m >= 0.0
         && inputs.k_c >= 0.0
         && inputs.k_g >= 0.0
+        && inputs.plant_damping >= 0.0
+        && inputs.plant_damping.is_finite()
         && inputs.start_level >= 0.0
         && positive(&g.kp)
         && positive(&g.kd)
@@ -505,6 +524,7 @@ fn decay_matrix(inputs: &SampledInputs<'_>, f: &Fixed, h: f64) -> Option<M3> {
         held_position_gain: f.b_max,
         position_lipschitz: inputs.k_g + f.b_max,
         c_max: f.c_max,
+        plant_damping: inputs.plant_damping,
     };
     hold::decay_matrix(&f.q0, &f.p, &bounds, h)
 }
@@ -588,7 +608,7 @@ pub fn max_period(inputs: &SampledInputs<'_>) -> Option<SampledPoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laws::hold::test_support::zoh_radius;
+    use crate::laws::hold::test_support::{zoh_radius, zoh_radius_with_friction};
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64]) -> GravityCompensatedGains {
         GravityCompensatedGains {
@@ -609,6 +629,7 @@ mod tests {
             k_g: 0.0,
             start_level: 0.5 * g.kp[0] * 0.25,
             near: None,
+            plant_damping: 0.0,
         }
     }
 
@@ -654,6 +675,31 @@ mod tests {
     }
 
     #[test]
+    fn with_viscous_friction_the_certified_period_is_inside_the_exact_limit_of_the_damped_loop() {
+        // One joint, m θ̈ = u_k − fθ̇: the friction acts continuously, the controller's
+        // a is held. The claim runs on the loop's a + f with f_M = f; the exact ZOH
+        // loop at the certified period must be stable.
+        for (m, a, b, c, f) in [(0.02, 1.4, 32.8, 9.0, 0.5), (1.0, 20.0, 250.0, 60.0, 30.0)] {
+            let g = gains(&[b], &[a + f], &[c]);
+            let inputs = SampledInputs {
+                plant_damping: f,
+                ..one_joint(&g, m, true)
+            };
+            let p = max_period(&inputs).expect("a period is certified");
+            let radius = zoh_radius_with_friction(m, a, b, c, f, p.period);
+            assert!(
+                radius < 1.0,
+                "m {m} f {f}: ρ = {radius} at h = {}",
+                p.period
+            );
+            // Counting the friction as held damping (f_M = 0) would claim more than
+            // the friction term of N allows: the period with f_M is the shorter.
+            let held = max_period(&one_joint(&g, m, true)).expect("certified");
+            assert!(p.period <= held.period, "{} vs {}", p.period, held.period);
+        }
+    }
+
+    #[test]
     fn the_point_reported_passes_the_check_at_its_own_period_and_shorter_ones() {
         let g = gains(&[258.2, 32.8], &[20.96, 1.40], &[67.99, 9.01]);
         let inputs = SampledInputs {
@@ -666,6 +712,7 @@ mod tests {
             k_g: 12.5,
             start_level: 0.5 * (258.2 * 0.25 + 32.8 * 0.25),
             near: None,
+            plant_damping: 0.0,
         };
         let p = max_period(&inputs).expect("certified");
         for h in [p.period, 0.5 * p.period, 1e-3 * p.period] {
@@ -708,6 +755,7 @@ mod tests {
         assert_eq!(
             max_period(&SampledInputs {
                 near: Some(&near),
+                plant_damping: 0.0,
                 ..base
             }),
             None

@@ -4,7 +4,10 @@
 //! e = q̃ = q − q_d, A = K_D, C = K_I diagonal and positive, Ψ(e) = diag ψᵢ(eᵢ) with
 //! ψᵢ(x) = bᵢ + b̄'ᵢe^{−x²/(2σ_P)} (bᵢ = K_P,i, b̄'ᵢ = K̄_P,i ≥ 0; b̄ᵢ = bᵢ + b̄'ᵢ), and
 //! s(x) = s_M tanh(x/s_M) componentwise; no gravity compensation: the integral
-//! supplies g(q_d). No friction, motors or disturbance; revolute joints; from rest at
+//! supplies g(q_d). No Coulomb friction, motors or disturbance (the plant's viscous
+//! friction is in the claim as damping: A is then the loop's K_D + F_v, as in Kasac's
+//! continuous certificate here, and the proof reads as [`crate::laws::hold`],
+//! "Viscous friction on the plant", adapts it); revolute joints; from rest at
 //! q0 with ν = 0. A digital controller measures q and q̇ at update instants
 //! t₀ = 0 < t₁ < … whose intervals are all at most h, and holds between them (a
 //! zero-order hold) the torque
@@ -120,8 +123,7 @@
 //! **What it does not cover.** As for the gravity-compensated law: a velocity
 //! differenced from positions, a delay between measuring and applying, a torque the
 //! drive does not deliver (the torque condition covers the proportional part only),
-//! control_toolbox's sum under jitter; and here also friction on the plant (viscous
-//! friction is K_D in continuous time, not under a hold).
+//! control_toolbox's sum under jitter; Coulomb friction.
 //!
 //! **How loose.** As for the gravity-compensated law, μ pairs the largest gain with
 //! the least inertia and v̄ puts all of V̄ into the lightest direction; here V̄ also
@@ -138,7 +140,7 @@ use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 use crate::laws::report::{Condition, SampledData, StabilityReport};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the saturated PID's torque −Ψ_P(q̃_k)q̃_k − K_D q̇_k − K_I ν̂_k until the next (a zero-order hold), every interval between updates at most max_period (jitter below it included), ν̂ the continuous integral of s(q̃) or a rectangular sum of s(q̃_k) updated after the command, or before it with the interval that starts there; from rest at q0 with ν = 0; no friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::kasac::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the saturated PID's torque −Ψ_P(q̃_k)q̃_k − K_D q̇_k − K_I ν̂_k until the next (a zero-order hold), every interval between updates at most max_period (jitter below it included), ν̂ the continuous integral of s(q̃) or a rectangular sum of s(q̃_k) updated after the command, or before it with the interval that starts there; from rest at q0 with ν = 0; the plant's viscous friction as stated (acting continuously), no Coulomb friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::kasac::sampled)";
 
 /// What the claim reads: the gains, the global bounds, the start and the gravity at
 /// the target.
@@ -159,6 +161,10 @@ pub struct SampledInputs<'a> {
     pub gravity_at_target: &'a [f64],
     /// R ≥ U(q0) − U(q_d), J.
     pub potential_rise: f64,
+    /// f_M = maxᵢ F_v,i, N m s/rad: the plant's viscous friction, acting continuously
+    /// (0 without). With friction `gains.kd` must be the loop's K_D + F_v
+    /// ([`crate::laws::hold`], "Viscous friction on the plant").
+    pub plant_damping: f64,
 }
 
 /// A passing point of the claim.
@@ -260,6 +266,8 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
         && inputs.k_g >= 0.0
         && inputs.k_g.is_finite()
         && inputs.potential_rise.is_finite()
+        && inputs.plant_damping >= 0.0
+        && inputs.plant_damping.is_finite()
         && g.sigma_p > 0.0
         && g.sigma_p.is_finite()
         && inputs.start_error.iter().all(|e| e.is_finite())
@@ -368,6 +376,7 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
             held_position_gain: b_bar_max + inputs.k_g,
             position_lipschitz: b_bar_max,
             c_max,
+            plant_damping: inputs.plant_damping,
         },
     })
 }
@@ -460,15 +469,16 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
             "no target q_d: the claim is for the motion from rest at q0 to q_d".to_string(),
         );
     }
-    if task.disturbance.is_some() || task.motors.is_some() {
+    if task
+        .disturbance
+        .is_some_and(|d| !d.is_viscous_friction_only())
+        || task.motors.is_some()
+    {
         return Some("a disturbance or DC motors are not in the sampled-data claim".to_string());
     }
-    if task
-        .friction
-        .is_some_and(|f| f.has_viscous() || f.has_coulomb())
-    {
+    if task.friction.is_some_and(|f| f.has_coulomb()) {
         return Some(
-            "the plant has joint friction, which the sampled-data claim does not cover (viscous friction adds to K_D in continuous time only)".to_string(),
+            "the plant has Coulomb friction, which the sampled-data claim does not cover (viscous friction it does, as damping)".to_string(),
         );
     }
     if task
@@ -519,6 +529,14 @@ fn gravity_terms(task: &Task<'_>, q_d: &[f64]) -> Result<(Vec<f64>, f64), String
 /// condition `sampled.period_within_certified` when the request gives its
 /// controller's rate (as [`crate::laws::arimoto::sampled::push_sampled_data`]).
 pub fn push_sampled_data(report: &mut StabilityReport, gains: &SaturatedPidGains, task: &Task<'_>) {
+    // The loop's damping K_D + F_v and the plant's f_M ([`hold`], "Viscous friction
+    // on the plant").
+    let loop_gains = gains.with_friction(task);
+    let gains = &loop_gains;
+    let plant_damping = task
+        .friction
+        .filter(|f| f.has_viscous())
+        .map_or(0.0, |f| f.viscous.iter().copied().fold(0.0, f64::max));
     let computed = match not_applicable(report, task) {
         Some(reason) => Err(reason),
         None => {
@@ -534,6 +552,7 @@ pub fn push_sampled_data(report: &mut StabilityReport, gains: &SaturatedPidGains
                     start_error: &start_error,
                     gravity_at_target: &gravity,
                     potential_rise: rise,
+                    plant_damping,
                 };
                 let point = max_period(&inputs).ok_or_else(|| {
                     "no α, ε and period pass the claim's conditions on these bounds (laws::kasac::sampled)".to_string()
@@ -594,7 +613,7 @@ fn integral_bound(inputs: &SampledInputs<'_>, p: &SampledPoint) -> Vec<f64> {
 mod tests {
     use super::*;
     use crate::gains::Saturation;
-    use crate::laws::hold::test_support::zoh_radius;
+    use crate::laws::hold::test_support::{zoh_radius, zoh_radius_with_friction};
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64], s_max: f64) -> SaturatedPidGains {
         SaturatedPidGains {
@@ -629,6 +648,7 @@ mod tests {
             start_error: &e0,
             gravity_at_target: &gbar,
             potential_rise: 3.0,
+            plant_damping: 0.0,
         };
         let p = max_period(&inputs).expect("certified");
         for h in [p.period, 0.5 * p.period, 1e-3 * p.period] {
@@ -662,6 +682,7 @@ mod tests {
                 start_error: &start,
                 gravity_at_target: &none,
                 potential_rise: 0.0,
+                plant_damping: 0.0,
             };
             let p = max_period(&inputs).expect("a period is certified");
             let radius = zoh_radius(m, a, b, c, p.period);
@@ -685,6 +706,35 @@ mod tests {
     }
 
     #[test]
+    fn with_viscous_friction_the_certified_period_is_inside_the_exact_limit_of_the_damped_loop() {
+        // m q̈ = u_k − f q̇, s_M = 1000 rad (nearly linear): the claim on the loop's
+        // K_D + F_v with f_M = f; the exact ZOH loop at its period must be stable.
+        for (m, a, b, c, f) in [(0.02, 1.4, 32.8, 9.0, 0.5), (1.0, 20.0, 250.0, 60.0, 30.0)] {
+            let g = gains(&[b], &[a + f], &[c], 1000.0);
+            let start = [0.4];
+            let none = [0.0];
+            let inputs = SampledInputs {
+                gains: &g,
+                lambda_max: m,
+                lambda_min: m,
+                k_c: 0.0,
+                k_g: 0.0,
+                start_error: &start,
+                gravity_at_target: &none,
+                potential_rise: 0.0,
+                plant_damping: f,
+            };
+            let p = max_period(&inputs).expect("a period is certified");
+            let radius = zoh_radius_with_friction(m, a, b, c, f, p.period);
+            assert!(
+                radius < 1.0,
+                "m {m} f {f}: ρ = {radius} at h = {}",
+                p.period
+            );
+        }
+    }
+
+    #[test]
     fn a_longer_integral_build_up_shortens_the_period() {
         // V̂₀ carries ½αΣḡᵢ²/cᵢ: more gravity to integrate at the target, a larger
         // set, a shorter period (the claim is monotone in its level).
@@ -701,6 +751,7 @@ mod tests {
             start_error: &e0,
             gravity_at_target: &light,
             potential_rise: 3.0,
+            plant_damping: 0.0,
         };
         let short = max_period(&SampledInputs {
             gravity_at_target: &heavy,
@@ -726,6 +777,7 @@ mod tests {
             start_error: &e0,
             gravity_at_target: &gbar,
             potential_rise: 0.5,
+            plant_damping: 0.0,
         };
         assert!(max_period(&base).is_some());
         for bad in [
@@ -743,6 +795,7 @@ mod tests {
             },
             SampledInputs {
                 potential_rise: f64::NAN,
+                plant_damping: 0.0,
                 ..base
             },
             // K_P at or below k_g: no dᵢ > 0.
