@@ -1032,8 +1032,8 @@ fn finish_certificate(report: &mut StabilityReport, task: &Task<'_>) {
         report.law.certifies_on_motion_box() && crate::laws::arimoto::friction_is_damping(task);
     let disturbed = task.disturbance.is_some() && !as_damping;
     report.assumptions.push(match (disturbed, friction.is_some()) {
-        (true, _) => "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants) and the plant's friction as stated",
-        (false, true) => "revolute joints; the plant's friction as stated and no other disturbance: a certificate that counts on the viscous part (Kasac's on K_D + F_v) needs at least that much viscous friction in the plant, so a plant with less, or a request that overrides it with less, is not covered",
+        (true, _) => "revolute joints; no disturbance beyond the one stated (Arimoto–Miyazaki (21) with the reported constants) and the plant's friction as stated; a sampled-data period (stability.sampled_data) counts exactly the stated viscous friction as damping: a plant with less or more is not covered by it",
+        (false, true) => "revolute joints; the plant's friction as stated and no other disturbance: a certificate that counts on the viscous part (Kasac's on K_D + F_v) needs at least that much viscous friction in the plant, so a plant with less, or a request that overrides it with less, is not covered; a sampled-data period (stability.sampled_data) counts exactly the stated viscous friction: a plant with less or more is not covered by it",
         (false, false) => "revolute joints, no friction or other disturbance",
     });
     if let Some(note) = friction.and_then(crate::sim::friction::Friction::note) {

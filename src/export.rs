@@ -673,7 +673,7 @@ fn rate_lines(e: &Exported) -> Vec<String> {
                 crate::format::period_down(h),
                 crate::format::least_rate(h)
             ),
-            "  The claim: laws::arimoto::sampled (the velocity measured, not differenced; no delay between measuring and applying).".into(),
+            "  The claim: laws::arimoto::sampled (the velocity measured, not differenced; no delay between measuring and applying; the plant's viscous friction exactly as the tune stated it, none if it stated none).".into(),
             match e.controller_period {
                 Some(_) => format!(
                     "  update_rate below is the tune's controller_rate, {} Hz, at which its verification ran (the torque within u_max along the motion).",
@@ -1394,6 +1394,23 @@ fn model_of_request(
             ),
         ));
     }
+    // The plant's friction, as the tune's validation resolves it
+    // (`contract::validation::robot::friction_of`): each part the request's, else
+    // the URDF's `<dynamics>`, else none.
+    let file = robot
+        .urdf
+        .as_ref()
+        .and_then(crate::robot::UrdfFacts::friction);
+    let requested = raw.friction.clone().unwrap_or_default();
+    let part = |given: Option<&crate::validate::PerJoint>, file: Option<Vec<f64>>| match given {
+        Some(_) => per_joint(given, 0.0),
+        None => file
+            .filter(|f| f.len() == n)
+            .unwrap_or_else(|| vec![0.0; n]),
+    };
+    let (file_viscous, file_coulomb) = file.unzip();
+    let viscous = part(requested.viscous.as_ref(), file_viscous);
+    let coulomb = part(requested.coulomb.as_ref(), file_coulomb);
     Ok(mjcf::write(
         e,
         &mjcf::Robot {
@@ -1404,6 +1421,8 @@ fn model_of_request(
             source: &robot.source,
             geometry: robot.urdf.as_ref().map(|u| &u.geometry),
             mesh_dir: options.mesh_dir,
+            viscous: &viscous,
+            coulomb: &coulomb,
         },
     ))
 }

@@ -32,11 +32,24 @@ impl Saturation {
         let t = (x / self.s_max).tanh();
         1.0 - t * t
     }
-    /// ∫₀ᶻ s(ξ) dξ = s_max²·ln cosh(z/s_max), evaluated without overflow.
+    /// ∫₀ᶻ s(ξ) dξ = s_max²·ln cosh(z/s_max), evaluated without overflow and to full
+    /// relative precision ([`ln_cosh`]).
     pub fn integral(&self, z: f64) -> f64 {
-        let u = (z / self.s_max).abs();
-        // ln cosh u = u + ln(1 + e^{−2u}) − ln 2
-        self.s_max * self.s_max * (u + (-2.0 * u).exp().ln_1p() - std::f64::consts::LN_2)
+        self.s_max * self.s_max * ln_cosh(z / self.s_max)
+    }
+}
+
+/// ln cosh x to full relative precision for every finite x: ½·ln(1 + sinh²x) below
+/// |x| = 20 (no cancellation: ≈ x²/2 for small x), |x| + ln(1 + e^{−2|x|}) − ln 2
+/// above (no overflow). Regression (cold review of issue #31's Kasac claim): the
+/// second form alone loses every digit below |x| ≈ 10⁻⁸ (it returned 0 at 10⁻⁹),
+/// which understated Kasac's V(0) and the sampled claim's level.
+pub fn ln_cosh(x: f64) -> f64 {
+    let a = x.abs();
+    if a < 20.0 {
+        0.5 * a.sinh().powi(2).ln_1p()
+    } else {
+        a + (-2.0 * a).exp().ln_1p() - std::f64::consts::LN_2
     }
 }
 

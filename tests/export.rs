@@ -1214,3 +1214,38 @@ fn the_cli_writes_meshes_with_mesh_dir_and_refuses_it_for_other_formats() {
     );
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The complete MuJoCo model runs the plant the tune's verification simulated: the
+/// double pendulum's `<dynamics damping="0.05">` as joint damping, a request's
+/// friction in its place when it gives one (review of issue #31's viscous-friction
+/// claim: the sampled-data period counts exactly this friction).
+#[tokio::test]
+async fn the_complete_model_carries_the_plants_friction_as_the_verification_ran_it() {
+    let request = double_pendulum_request();
+    let (status, _, text) = post_export("mujoco-model", &request).await;
+    assert_eq!(status, 200, "{text}");
+    let joints = elements(&text, "joint");
+    assert!(!joints.is_empty());
+    assert!(
+        joints
+            .iter()
+            .all(|j| j.get("damping").map(String::as_str) == Some("0.05")),
+        "{joints:?}"
+    );
+    assert!(
+        text.contains("a plant with less or more is not covered"),
+        "{text}"
+    );
+    let mut heavier: serde_json::Value = serde_json::from_str(&request).expect("JSON");
+    heavier["friction"] = serde_json::json!({"viscous": [0.2, 0.1]});
+    let (status, _, text) = post_export("mujoco-model", &heavier.to_string()).await;
+    assert_eq!(status, 200, "{text}");
+    let damping: Vec<Option<String>> = elements(&text, "joint")
+        .iter()
+        .map(|j| j.get("damping").cloned())
+        .collect();
+    assert_eq!(
+        damping,
+        vec![Some("0.2".to_string()), Some("0.1".to_string())]
+    );
+}

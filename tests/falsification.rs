@@ -297,15 +297,19 @@ proptest! {
         prop_assert!(h.is_some(), "{body}: {sampled:?}");
         let h = h.unwrap_or(0.0);
         eprintln!("kasac sampled: h = {h:.3e} s");
+        // Twice the period is refused (a rate of 0.5/h within the contract's 1 MHz).
+        if 0.5 / h <= 1e6 {
+            let above =
+                common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
+            prop_assert!(
+                above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
+                "{body} at twice the period: {:?}",
+                above.reasons
+            );
+        }
         // A run at more than 50 kHz costs minutes of 20 s: such cases check the
-        // certificate's arithmetic only (that it found a period), not the simulation.
+        // certificate's arithmetic only, not the simulation.
         prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
-        let above = common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
-        prop_assert!(
-            above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
-            "{body} at twice the period: {:?}",
-            above.reasons
-        );
         let rate = 1.0001 / h;
         let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
         prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);

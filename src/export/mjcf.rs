@@ -7,7 +7,10 @@
 //! - a `<body>` per joint, nested as the chain, at the joint's origin in its parent
 //!   (`pos`, `quat` of the rotation), with its `<inertial>` (mass, centre of mass,
 //!   `fullinertia` about it in the body frame) and its `<joint>` (`hinge` or `slide`,
-//!   the axis, the URDF's limits as `range`, a rotor's `armature`);
+//!   the axis, the URDF's limits as `range`, a rotor's `armature`, and the plant's
+//!   friction as the verification simulated it (the request's, else the URDF's
+//!   `<dynamics>`): viscous F_v as `damping`, Coulomb F_c as `frictionloss` (MuJoCo's
+//!   dry friction, where gaintune's run smooths it as F_c·tanh(q̇/10⁻³));
 //! - gravity compensation by MuJoCo: every body `gravcomp="1"` and every joint
 //!   `actuatorgravcomp="true"`, so that the compensation is applied through the
 //!   actuators and the joint's total actuator force, compensation plus PID, is
@@ -90,6 +93,19 @@ pub(super) struct Robot<'a> {
     /// Where MuJoCo finds the URDF's mesh files (`<compiler meshdir>`); `None`: no
     /// mesh is written (the file must load as it is, and gaintune never sees them).
     pub mesh_dir: Option<&'a str>,
+    /// The plant's viscous friction F_v per joint, N m s/rad (the tune's: the
+    /// request's, else the URDF's `<dynamics damping>`), as joint `damping`.
+    pub viscous: &'a [f64],
+    /// The plant's Coulomb friction F_c per joint, N m, as joint `frictionloss`.
+    pub coulomb: &'a [f64],
+}
+
+/// The header's line on the plant's friction, when it has any.
+fn friction_line(robot: &Robot<'_>) -> Option<String> {
+    let any = |v: &[f64]| v.iter().any(|x| *x > 0.0);
+    (any(robot.viscous) || any(robot.coulomb)).then(|| {
+        "Friction: the plant's, as the tune's verification simulated it (the request's friction, else the URDF's <dynamics>): viscous F_v as joint damping, Coulomb F_c as frictionloss (MuJoCo's dry friction; gaintune's run smooths it as F_c*tanh(qdot/1e-3)). The certificate, continuous and sampled, is for this friction: the sampled-data period counts exactly this viscous friction as damping, and a plant with less or more is not covered by it.".to_string()
+    })
 }
 
 /// The mesh formats MuJoCo reads.
@@ -269,7 +285,10 @@ pub(super) fn write(e: &Exported, robot: &Robot<'_>) -> String {
         "  A pid has two controls per joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (0).".into(),
         "Not in this file: a payload range's ends; contacts (no shape collides).".into(),
         timestep_line(e),
-    ] {
+    ]
+    .into_iter()
+    .chain(friction_line(robot))
+    {
         out.push_str(&format!("  {}\n", comment_text(&line, true)));
     }
     let empty = Geometry::default();
@@ -499,9 +518,14 @@ fn body(out: &mut String, robot: &Robot<'_>, draw: &Drawing<'_>, i: usize, depth
         .get(i)
         .filter(|&&d| d > 0.0)
         .map_or(String::new(), |d| format!(" armature=\"{}\"", num(*d)));
+    let positive = |v: &[f64]| v.get(i).copied().filter(|x| *x > 0.0 && x.is_finite());
+    let damping =
+        positive(robot.viscous).map_or(String::new(), |d| format!(" damping=\"{}\"", num(d)));
+    let frictionloss =
+        positive(robot.coulomb).map_or(String::new(), |f| format!(" frictionloss=\"{}\"", num(f)));
     let u = robot.u_max.get(i).copied().unwrap_or(0.0);
     out.push_str(&format!(
-        "{pad}  <joint name=\"{}\" type=\"{kind}\" axis=\"{} {} {}\"{range}{armature} actuatorgravcomp=\"true\" actuatorfrcrange=\"{} {}\"/>\n",
+        "{pad}  <joint name=\"{}\" type=\"{kind}\" axis=\"{} {} {}\"{range}{armature}{damping}{frictionloss} actuatorgravcomp=\"true\" actuatorfrcrange=\"{} {}\"/>\n",
         xml_attribute(&joint.name),
         num(a[0]),
         num(a[1]),
@@ -642,6 +666,8 @@ mod tests {
                 source: "drawn",
                 geometry: Some(&u.geometry),
                 mesh_dir,
+                viscous: &[],
+                coulomb: &[],
             },
         )
     }
@@ -834,6 +860,8 @@ mod tests {
                     source: path,
                     geometry: Some(&u.geometry),
                     mesh_dir: Some("meshes"),
+                    viscous: &[],
+                    coulomb: &[],
                 },
             );
             let mut reader = quick_xml::Reader::from_str(&xml);
@@ -873,6 +901,8 @@ mod tests {
                             source: path,
                             geometry: Some(&b.geometry),
                             mesh_dir: None,
+                            viscous: &[],
+                            coulomb: &[],
                         },
                     );
                     std::fs::write(dir.join(format!("{name}.placement.mjcf")), placed)

@@ -18,9 +18,12 @@
 //! μ = a_M/λ_min, r = √(a_M/a_m).
 //!
 //! **Viscous friction on the plant** (Mq̈ + Cor q̇ + g + F_v q̇ = u_k, F_v = diag fᵢ ≥ 0,
-//! f_M = maxᵢfᵢ). Friction acts continuously, not through the hold. Both claims then
+//! f_M = maxᵢfᵢ, exactly as stated: a plant with less or more is not covered, since
+//! the proof counts on this much damping and the cross terms of a difference have
+//! no sign). Friction acts continuously, not through the hold. Both claims then
 //! run on the loop's damping A' = K_D + F_v (the continuous law at the current state
-//! with A' is the continuous loop, as each law's certificate already treats it), with
+//! with A' is the continuous loop: Kasac's certificate and the PID's on the motion's
+//! box treat it so; on full-turn bounds the PID's treats it as a disturbance), with
 //! every a, norm and ζ in A' (a_m, a_M of A'), and the hold's error in the damping is
 //! still only the controller's K_D(q̇_k − q̇): since 0 ⪯ K_D ⪯ A' (diagonal),
 //! |xᵀK_D y| ≤ |x|_{A'}|y|_{A'}, so the pⱼ are unchanged. In the acceleration,
@@ -91,18 +94,36 @@ const FACTORIAL_31: f64 = 8.222838654177922e33;
 /// short sum of non-negative products, relative error far below it).
 const ROUNDING: f64 = 1e-12;
 
-/// Q(h) = Q₀ − ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ) (module docs), or None when ρ(Γ) ≤
-/// [`RADIUS_CAP`] is not shown or the series' range is left.
-pub(crate) fn decay_matrix(q0: &M3, p: &M3, b: &HoldBounds, h: f64) -> Option<M3> {
+/// N and G of the comparison system D⁺Δ ≤ NΔ + Gζ_k at period h (module docs).
+fn comparison_system(b: &HoldBounds, h: f64) -> (M3, M3) {
     let lm = b.lambda_min;
     let (sa_min, sa_max) = (b.a_min.sqrt(), b.a_max.sqrt());
-    let coriolis = (b.a_max / b.a_min).sqrt() * b.k_c * b.velocity_bound / lm;
-    let friction = (b.a_max / b.a_min).sqrt() * b.plant_damping / lm;
+    let r = (b.a_max / b.a_min).sqrt();
+    let coriolis = r * b.k_c * b.velocity_bound / lm;
+    // The plant's friction acts on q̇ − q̇_k only (module docs): N, not G.
+    let friction = r * b.plant_damping / lm;
     let n: M3 = [
         [coriolis + friction, sa_max * b.k_g / lm, 0.0],
         [1.0 / sa_min, 0.0, 0.0],
         [0.0, 1.0, 0.0],
     ];
+    let mu = b.a_max / lm;
+    let g: M3 = [
+        [
+            mu + coriolis,
+            sa_max * (b.held_position_gain + h * b.c_max) / lm,
+            sa_max * b.c_max / lm,
+        ],
+        [1.0 / sa_min, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ];
+    (n, g)
+}
+
+/// Q(h) = Q₀ − ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ) (module docs), or None when ρ(Γ) ≤
+/// [`RADIUS_CAP`] is not shown or the series' range is left.
+pub(crate) fn decay_matrix(q0: &M3, p: &M3, b: &HoldBounds, h: f64) -> Option<M3> {
+    let (n, g) = comparison_system(b, h);
     let norm = n.iter().map(|r| r.iter().sum::<f64>()).fold(0.0, f64::max);
     if !(norm * h <= 1.0) {
         return None;
@@ -127,16 +148,6 @@ pub(crate) fn decay_matrix(q0: &M3, p: &M3, b: &HoldBounds, h: f64) -> Option<M3
     for p in phi.iter_mut().flatten() {
         *p = (*p + remainder) * (1.0 + ROUNDING);
     }
-    let mu = b.a_max / lm;
-    let g: M3 = [
-        [
-            mu + coriolis,
-            sa_max * (b.held_position_gain + h * b.c_max) / lm,
-            sa_max * b.c_max / lm,
-        ],
-        [1.0 / sa_min, 0.0, 0.0],
-        [0.0, 1.0, 0.0],
-    ];
     let gamma = mul(&phi, &g);
     let psi = neumann_tail(&gamma)?;
     let column = |v: [f64; 3]| -> [f64; 3] {
@@ -295,6 +306,44 @@ pub(crate) fn longest<P>(check: impl Fn(f64) -> Option<P>) -> Option<P> {
         }
     }
     Some(best)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bounds(plant_damping: f64) -> HoldBounds {
+        HoldBounds {
+            lambda_min: 0.02,
+            a_min: 4.0,
+            a_max: 9.0,
+            k_c: 0.05,
+            velocity_bound: 30.0,
+            k_g: 10.0,
+            held_position_gain: 310.0,
+            position_lipschitz: 300.0,
+            c_max: 40.0,
+            plant_damping,
+        }
+    }
+
+    #[test]
+    fn the_comparison_system_has_its_documented_entries() {
+        // The module doc's N and G, entry by entry (r = √(a_M/a_m) = 1.5, μ = 450).
+        let h = 1e-4;
+        let (n, g) = comparison_system(&bounds(6.0), h);
+        let close = |x: f64, y: f64| (x - y).abs() <= 1e-12 * y.abs().max(1.0);
+        assert!(close(n[0][0], 1.5 * (0.05 * 30.0 + 6.0) / 0.02), "{n:?}");
+        assert!(close(n[0][1], 3.0 * 10.0 / 0.02));
+        assert!(close(n[1][0], 0.5) && n[2][1] == 1.0 && n[0][2] == 0.0);
+        // The friction is not in G: G's terms are in ζ_k, the friction's in Δ_v.
+        assert!(close(g[0][0], 450.0 + 1.5 * 0.05 * 30.0 / 0.02), "{g:?}");
+        assert!(close(g[0][1], 3.0 * (310.0 + h * 40.0) / 0.02));
+        assert!(close(g[0][2], 3.0 * 40.0 / 0.02));
+        let (n0, g0) = comparison_system(&bounds(0.0), h);
+        assert!(close(n[0][0] - n0[0][0], 1.5 * 6.0 / 0.02));
+        assert_eq!(g, g0);
+    }
 }
 
 #[cfg(test)]

@@ -1,9 +1,11 @@
 //! # The sampled-data certificate (issue #31, part 1): the longest control period
 //!
 //! **Setting.** PD or PID with exact gravity compensation, no Coulomb friction,
-//! motors or other disturbance (the plant's viscous friction is in the claim as
-//! damping: A is then the loop's K_D + F_v and the proof below reads as
-//! [`crate::laws::hold`], "Viscous friction on the plant", adapts it), revolute joints, from rest at q0 with a zero integral; the
+//! motors or other disturbance (the plant's viscous friction F_v, exactly as stated,
+//! is in the claim as damping: the held torque (S1) keeps the controller's K_D, the
+//! plant adds −F_vθ̇ between updates, and the proof below runs with A the loop's
+//! K_D + F_v as [`crate::laws::hold`], "Viscous friction on the plant", adapts it),
+//! revolute joints, from rest at q0 with a zero integral; the
 //! notation of the parent module (A = K_D, B = K_P, C = K_I diagonal and positive,
 //! e = θ − θ₀ with θ₀ = q_d, M = R(θ), W of (29); for the PD C = 0 and there is no
 //! ξ). A digital controller measures θ and θ̇ at update instants
@@ -21,8 +23,8 @@
 //! pid.cpp) adds dt·e to its i_term after forming the command, dt the interval that
 //! ends at the update: with equal intervals that is (ii) (up to its first update);
 //! under jitter it is neither and is not covered.
-//! Between updates the plant is Mθ̈ + Cor(θ, θ̇)θ̇ + g(θ) = u_k, Cor the
-//! Christoffel matrix.
+//! Between updates the plant is Mθ̈ + Cor(θ, θ̇)θ̇ + g(θ) = u_k (+ F_vθ̇ on the left
+//! with friction), Cor the Christoffel matrix.
 //!
 //! **Why a new Lyapunov function.** The PID's Ẇ of (29) is negative only in (θ̇, e)
 //! and its convergence is LaSalle's, which a hold does not inherit: the hold's error
@@ -153,7 +155,7 @@ use super::GravityCompensatedGains;
 use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, the plant's viscous friction as stated (acting continuously), no Coulomb friction, motors or other disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, exactly the plant's viscous friction stated (acting continuously; a plant with less or more is not covered), no Coulomb friction, motors or other disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
 
 /// Why the claim does not apply to `task`'s loop, if it does not.
 fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
@@ -693,9 +695,11 @@ mod tests {
                 p.period
             );
             // Counting the friction as held damping (f_M = 0) would claim more than
-            // the friction term of N allows: the period with f_M is the shorter.
+            // the friction term of N allows: the period with f_M is strictly the
+            // shorter (the exact limit cannot tell them apart, the claim being far
+            // inside it: `hold::tests` checks the term itself).
             let held = max_period(&one_joint(&g, m, true)).expect("certified");
-            assert!(p.period <= held.period, "{} vs {}", p.period, held.period);
+            assert!(p.period < held.period, "{} vs {}", p.period, held.period);
         }
     }
 

@@ -5,9 +5,11 @@
 //! ψᵢ(x) = bᵢ + b̄'ᵢe^{−x²/(2σ_P)} (bᵢ = K_P,i, b̄'ᵢ = K̄_P,i ≥ 0; b̄ᵢ = bᵢ + b̄'ᵢ), and
 //! s(x) = s_M tanh(x/s_M) componentwise; no gravity compensation: the integral
 //! supplies g(q_d). No Coulomb friction, motors or disturbance (the plant's viscous
-//! friction is in the claim as damping: A is then the loop's K_D + F_v, as in Kasac's
-//! continuous certificate here, and the proof reads as [`crate::laws::hold`],
-//! "Viscous friction on the plant", adapts it); revolute joints; from rest at
+//! friction F_v, exactly as stated, is in the claim as damping: the held torque (K1)
+//! keeps the controller's K_D, the plant adds −F_v q̇ between updates, and the proof
+//! runs with A the loop's K_D + F_v, as Kasac's continuous certificate here does, as
+//! [`crate::laws::hold`], "Viscous friction on the plant", adapts it); revolute
+//! joints; from rest at
 //! q0 with ν = 0. A digital controller measures q and q̇ at update instants
 //! t₀ = 0 < t₁ < … whose intervals are all at most h, and holds between them (a
 //! zero-order hold) the torque
@@ -19,7 +21,8 @@
 //! ν̂_k one of: (i) the continuous ∫₀^{t_k} s(e) dt; (ii) the rectangular sum
 //! Σ_{j<k}(t_{j+1} − t_j)s(e_j), updated after the command; (iii) that sum with
 //! (t_{k+1} − t_k)s(e_k) added before the command. Between updates
-//! Mq̈ + Cor(q, q̇)q̇ + g(q) = u_k, Cor the Christoffel matrix.
+//! Mq̈ + Cor(q, q̇)q̇ + g(q) = u_k (+ F_v q̇ on the left with friction), Cor the
+//! Christoffel matrix.
 //!
 //! **Coordinates.** ν* = −C⁻¹g(q_d) is the integral's equilibrium and z = ν − ν* (ν
 //! the implemented integral state: in (ii), (iii) the piecewise-linear interpolation
@@ -110,13 +113,14 @@
 //! [`crate::laws::hold`] with b_h = b̄_M + k_g. Then, with Δ ≤ Ψζ,
 //! δ = −(Ψ(e_k)e_k − Ψ(e)e) − A(q̇_k − q̇) − C(ẑ_k − z), where x ↦ ψᵢ(x)x is
 //! b̄ᵢ-Lipschitz (its derivative is bᵢ + b̄'ᵢ(1 − x²/σ_P)e^{−x²/(2σ_P)} ∈
-//! [bᵢ − 0.45b̄'ᵢ, b̄ᵢ]): (y + εz)ᵀδ ≤ (p₁ᵀζ)Δ_v + (p₂ᵀζ)(b̄_MΔ_e + c_MΔ_z + hc_M‖e_k‖)
+//! [bᵢ − 2e^{−3/2}b̄'ᵢ, b̄ᵢ], 2e^{−3/2} ≈ 0.446): (y + εz)ᵀδ ≤ (p₁ᵀζ)Δ_v + (p₂ᵀζ)(b̄_MΔ_e + c_MΔ_z + hc_M‖e_k‖)
 //! (|y + εz|_A ≤ |q̇|_A + √a_M(α‖s‖ + ε‖z‖)), and, s being 1-Lipschitz, ‖w‖ ≤ Δ_e and
 //! (Ce + αCz + ε(Mq̇ + Ae))ᵀw ≤ (p₃ᵀζ)Δ_e. So V̇_ε ≤ −ζᵀQ(h)ζ ≤ −q‖ζ‖², q > 0.
 //!
 //! (d) *Invariance and convergence,* as in [`crate::laws::arimoto::sampled`] (d),
 //! with the set {V < V̄₁}, V̄₁ slightly above V̄ (every hypothesis is strict and
-//! continuous in V̄), no box to stay in (the bounds are global): V_ε ≤ V̂₀ throughout,
+//! continuous in V̄: k_e ≥ 0 is not strict as written, but Q(h)'s middle entry is at
+//! most Q₀'s, k_e·σ, since every pⱼ and rⱼ is ≥ 0, so Q(h) ≻ 0 forces k_e > 0), no box to stay in (the bounds are global): V_ε ≤ V̂₀ throughout,
 //! so V ≤ V̄, and V_ε ≤ c̄‖ζ‖² on the set (each term a product of ‖q̇‖, ‖e‖, ‖z‖ with
 //! bounded factors) gives V_ε ≤ V̂₀e^{−qt/c̄}. ∎
 //!
@@ -134,13 +138,13 @@
 #![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 use super::SaturatedPidGains;
-use crate::gains::{max_entry, min_entry};
+use crate::gains::{ln_cosh, max_entry, min_entry};
 use crate::laws::Task;
 use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 use crate::laws::report::{Condition, SampledData, StabilityReport};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the saturated PID's torque −Ψ_P(q̃_k)q̃_k − K_D q̇_k − K_I ν̂_k until the next (a zero-order hold), every interval between updates at most max_period (jitter below it included), ν̂ the continuous integral of s(q̃) or a rectangular sum of s(q̃_k) updated after the command, or before it with the interval that starts there; from rest at q0 with ν = 0; the plant's viscous friction as stated (acting continuously), no Coulomb friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::kasac::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the saturated PID's torque −Ψ_P(q̃_k)q̃_k − K_D q̇_k − K_I ν̂_k until the next (a zero-order hold), every interval between updates at most max_period (jitter below it included), ν̂ the continuous integral of s(q̃) or a rectangular sum of s(q̃_k) updated after the command, or before it with the interval that starts there; from rest at q0 with ν = 0; exactly the plant's viscous friction stated (acting continuously; a plant with less or more is not covered), no Coulomb friction, motors or disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::kasac::sampled)";
 
 /// What the claim reads: the gains, the global bounds, the start and the gravity at
 /// the target.
@@ -194,12 +198,6 @@ struct Fixed {
     hold: hold::HoldBounds,
 }
 
-/// ln cosh x, without overflow: |x| + ln(1 + e^{−2|x|}) − ln 2.
-fn ln_cosh(x: f64) -> f64 {
-    let a = x.abs();
-    a + (-2.0 * a).exp().ln_1p() - std::f64::consts::LN_2
-}
-
 /// η = minᵢ λ_min(Hᵢ), Hᵢ = [[bᵢ − k_g, cᵢ], [cᵢ, αcᵢ]]: det/λ_max (det = αcᵢdᵢ).
 fn least_eigenvalue(inputs: &SampledInputs<'_>, alpha: f64, d: &[f64]) -> f64 {
     let g = inputs.gains;
@@ -241,7 +239,12 @@ fn start_level(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> f64 {
         per_alpha += g.kd[i] * s_m * s_m * ln_cosh(e / s_m) + 0.5 * gbar * gbar / g.ki[i];
         per_epsilon += g.kd[i] * e.abs() * gbar / g.ki[i];
     }
-    ((fixed + alpha * per_alpha + epsilon * per_epsilon) * (1.0 + 1e-12)).next_up()
+    // Every term but R is ≥ 0; R may be negative (the start below the target), so the
+    // rounding allowance is relative to the terms' magnitudes, not to their sum.
+    let total = fixed + alpha * per_alpha + epsilon * per_epsilon;
+    let magnitude =
+        fixed.abs() + 2.0 * inputs.potential_rise.abs() + alpha * per_alpha + epsilon * per_epsilon;
+    (total + 1e-12 * magnitude).next_up()
 }
 
 fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> {
@@ -627,11 +630,24 @@ mod tests {
     }
 
     #[test]
-    fn ln_cosh_matches_its_definition_and_does_not_overflow() {
-        for x in [0.0, 1e-3, 0.7, -2.5, 20.0] {
-            assert!((ln_cosh(x) - f64::cosh(x).ln()).abs() < 1e-14, "x = {x}");
+    fn ln_cosh_has_full_relative_precision_at_small_arguments_regression() {
+        // Regression (cold review of the Kasac claim): ln cosh x by
+        // |x| + ln(1 + e^{−2|x|}) − ln 2 returned 0 at x = 1e-9, so V̂₀ fell below
+        // V(0) for a start 1e-6 rad from the target with s_M = 1000. Reference: the
+        // series x²/2 − x⁴/12 + x⁶/45 (small x), cosh(x).ln() where it is exact
+        // enough, and x − ln 2 at large x.
+        let series = |x: f64| x * x / 2.0 - x.powi(4) / 12.0 + x.powi(6) / 45.0;
+        for x in [1e-150, 1e-12, 1e-9, -1e-7, 1e-5, 1e-3] {
+            let rel = (ln_cosh(x) - series(x)).abs() / series(x);
+            assert!(rel < 1e-14, "x = {x}: relative error {rel}");
         }
-        assert!((ln_cosh(1e3) - (1e3 - std::f64::consts::LN_2)).abs() < 1e-12);
+        for x in [0.7, -2.5, 19.9, 20.0, 20.1, 35.0] {
+            let exact = f64::cosh(x).ln();
+            assert!((ln_cosh(x) - exact).abs() <= 1e-15 * exact, "x = {x}");
+        }
+        assert_eq!(ln_cosh(1e3), 1e3 - std::f64::consts::LN_2);
+        assert!(ln_cosh(f64::MAX).is_finite());
+        assert_eq!(ln_cosh(0.0), 0.0);
     }
 
     #[test]
@@ -731,6 +747,129 @@ mod tests {
                 "m {m} f {f}: ρ = {radius} at h = {}",
                 p.period
             );
+        }
+    }
+
+    /// A pendulum I q̈ + mgl·sin q + f q̇ = u_k under Kasac's law held at the
+    /// certified period, integrated here (RK4, 16 steps an interval; not the
+    /// project's simulator) for every integral variant of the claim, with equal and
+    /// jittered intervals: returns the largest V_ε(t)/V_ε(0) − 1 and V(t)/V̄ seen, and
+    /// V(0)/V̄. V and U are the claim's (Kasac (20)–(21), (K2)) on the loop's K_D + f.
+    fn held_pendulum(
+        (inertia, mgl, f): (f64, f64, f64),
+        g: &SaturatedPidGains,
+        (q_d, q0): (f64, f64),
+        p: &SampledPoint,
+        variant: u8,
+        jitter: bool,
+    ) -> (f64, f64, f64) {
+        let (a, b, c) = (g.kd[0], g.kp[0], g.ki[0]);
+        let loop_a = a + f;
+        let s = |x: f64| g.saturation.eval(x);
+        let grav = |q: f64| mgl * q.sin();
+        let nu_star = -grav(q_d) / c;
+        let (alpha, eps) = (p.alpha, p.epsilon);
+        let s_m = g.saturation.level();
+        let v_of = |q: f64, v: f64, nu: f64| {
+            let (e, z) = (q - q_d, nu - nu_star);
+            let v1 = 0.5 * inertia * v * v
+                + alpha * s(e) * inertia * v
+                + alpha * loop_a * s_m * s_m * ln_cosh(e / s_m);
+            let potential = -mgl * q.cos() + mgl * q_d.cos() - e * grav(q_d);
+            let v2 = 0.5 * b * e * e + potential + e * c * z + 0.5 * alpha * c * z * z;
+            (v1 + v2, z * inertia * v + z * loop_a * e)
+        };
+        let (mut q, mut v, mut nu) = (q0, 0.0, 0.0);
+        let (v0, u0) = v_of(q, v, nu);
+        let start = v0 + eps * u0;
+        let (mut rise, mut top) = (0.0f64, v0 / p.level);
+        let mut seed = 0x2545_f491_4f6c_dd1du64;
+        let mut t = 0.0;
+        while t < 4.0 {
+            let tau = if jitter {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                p.period * (0.05 + 0.95 * (seed >> 11) as f64 / (1u64 << 53) as f64)
+            } else {
+                p.period
+            };
+            let e_k = q - q_d;
+            let held_integral = if variant == 3 { nu + tau * s(e_k) } else { nu };
+            let u = -b * e_k - a * v - c * held_integral;
+            // ν̇: the continuous integral s(e) in (i), the held s(e_k) in (ii), (iii).
+            let rhs = |q: f64, v: f64| {
+                let nu_rate = if variant == 1 { s(q - q_d) } else { s(e_k) };
+                (v, (u - grav(q) - f * v) / inertia, nu_rate)
+            };
+            let dt = tau / 16.0;
+            for _ in 0..16 {
+                let k1 = rhs(q, v);
+                let k2 = rhs(q + 0.5 * dt * k1.0, v + 0.5 * dt * k1.1);
+                let k3 = rhs(q + 0.5 * dt * k2.0, v + 0.5 * dt * k2.1);
+                let k4 = rhs(q + dt * k3.0, v + dt * k3.1);
+                q += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+                v += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+                nu += dt / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+                let (vv, uu) = v_of(q, v, nu);
+                rise = rise.max((vv + eps * uu) / start - 1.0);
+                top = top.max(vv / p.level);
+            }
+            t += tau;
+        }
+        (rise, top, v0 / p.level)
+    }
+
+    #[test]
+    fn a_held_pendulum_keeps_the_claims_lyapunov_function_non_increasing() {
+        // The claim's own conclusions, on a plant integrated here: V_ε never rises
+        // (up to the integrator's error) and V stays under the reported level V̄, for
+        // the integrals (i)–(iii), equal and jittered intervals, with and without
+        // viscous friction, s_M from 0.3 rad to 1000 rad, a start 10⁻⁶ rad from the
+        // target (the ln cosh regression: V(0) was 1.285·V̄ there; with the old
+        // ln cosh this test fails) and far ones. Its power on the period: it fails at
+        // 15 times the certified one (V_ε rises by 3 %), not at 5 times: the claim
+        // is that conservative (BENCHMARKS.md, "Sampled-data periods").
+        let (inertia, mgl) = (0.5, 4.905);
+        for (s_max, q_d, q0, f) in [
+            (1000.0, 0.0, 1e-6, 0.0),
+            (0.3, 0.8, -1.0, 0.0),
+            (0.3, 0.8, -1.0, 3.0),
+            (1.0, -0.5, 2.5, 0.0),
+            (1000.0, 0.4, -0.6, 1.0),
+        ] {
+            let g = gains(&[30.0], &[5.0], &[10.0], s_max);
+            let loop_g = SaturatedPidGains {
+                kd: vec![5.0 + f],
+                ..g.clone()
+            };
+            let start = [q0 - q_d];
+            let gbar = [(mgl * f64::sin(q_d)).abs()];
+            let inputs = SampledInputs {
+                gains: &loop_g,
+                lambda_max: inertia,
+                lambda_min: inertia,
+                k_c: 0.0,
+                k_g: mgl,
+                start_error: &start,
+                gravity_at_target: &gbar,
+                potential_rise: (mgl * (q_d.cos() - q0.cos())).next_up(),
+                plant_damping: f,
+            };
+            let p = max_period(&inputs).expect("a period");
+            for variant in [1, 2, 3] {
+                for jitter in [false, true] {
+                    let (rise, top, first) =
+                        held_pendulum((inertia, mgl, f), &g, (q_d, q0), &p, variant, jitter);
+                    let case = format!(
+                        "s_M {s_max} q_d {q_d} q0 {q0} f {f} ({variant}) jitter {jitter}: h {:.3e}",
+                        p.period
+                    );
+                    assert!(first <= 1.0, "{case}: V(0) = {first}·V̄");
+                    assert!(top <= 1.0, "{case}: V reached {top}·V̄");
+                    assert!(rise <= 1e-9, "{case}: V_ε rose by {rise} of V_ε(0)");
+                }
+            }
         }
     }
 
