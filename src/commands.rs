@@ -23,6 +23,77 @@ pub fn tune(p: &TuneProblem) -> TuneResponse {
     tune_within(p, &WorkLimit::none())
 }
 
+/// The scalings t of K_D and K_I tried by [`scale_for_rate`]: 0.85ʲ, j = 1 … 40
+/// (down to t ≈ 1.5·10⁻³).
+const RATE_SCALINGS: i32 = 40;
+
+/// A saturated-PID tune at a controller rate its Î-optimal gains miss, and nothing
+/// else in the way: K_D and K_I scaled together by the largest t = 0.85ʲ whose
+/// certificate holds at the rate. A common scaling keeps (34), whose two sides are
+/// both linear in (K_D, K_I), and shortens μ = a_M/λ_min in the hold's error (on the
+/// Kasac 2R preset the period grows from 7.1·10⁻⁵ s at t = 1 to 1.8·10⁻⁴ s at
+/// t = 0.05, Î ten times worse). The gains, their certificate and the notes change;
+/// the optimiser's figures stay the optimum's, and the notes say so.
+fn scale_for_rate(tuned: &mut kasac::tune::Tuned, task: &Task<'_>) {
+    let Some(period) = task.controller_period else {
+        return;
+    };
+    let only_rate = tuned.stability.reasons.len() == 1
+        && tuned.stability.reasons[0] == "sampled.period_within_certified";
+    let Some(optimum) = tuned.gains.clone().filter(|_| only_rate) else {
+        return;
+    };
+    let scaled = |t: f64| kasac::SaturatedPidGains {
+        kd: optimum.kd.iter().map(|k| k * t).collect(),
+        ki: optimum.ki.iter().map(|k| k * t).collect(),
+        ..optimum.clone()
+    };
+    let optimum_period = tuned
+        .stability
+        .sampled_data
+        .as_ref()
+        .and_then(|s| s.max_period);
+    for j in 1..=RATE_SCALINGS {
+        let t = 0.85f64.powi(j);
+        let gains = scaled(t);
+        let mut report = crate::laws::Controller::certificate(&gains, task);
+        finish_certificate(&mut report, task);
+        kasac::sampled::push_sampled_data(&mut report, &gains, task);
+        if report.certified {
+            // Î is the loop's, K_D + F_v (as the minimisation's).
+            let looped = gains.with_friction(task);
+            let estimate = tuned
+                .estimate_at(
+                    crate::gains::min_entry(&looped.kd),
+                    crate::gains::max_entry(&looped.ki),
+                )
+                .map_or("undefined".to_string(), crate::format::num);
+            tuned.notes.push(format!(
+                "at controller_rate {} Hz the Î-optimal gains (K_D {:?}, K_I {:?}) are not certified (their period {} s); K_D and K_I scaled together by t = {} (which keeps (34): both its sides scale with t) are, with period {} s and Î (49) = {estimate}: these are the gains below; the optimizer's figures and performance estimate are the optimum's",
+                crate::format::num(1.0 / period),
+                optimum.kd,
+                optimum.ki,
+                optimum_period.map_or("null".to_string(), crate::format::num),
+                crate::format::num(t),
+                report
+                    .sampled_data
+                    .as_ref()
+                    .and_then(|s| s.max_period)
+                    .map_or("null".to_string(), crate::format::num),
+            ));
+            tuned.gains = Some(gains);
+            tuned.stability = report;
+            return;
+        }
+    }
+    tuned.notes.push(format!(
+        "at controller_rate {} Hz neither the Î-optimal gains (period {} s) nor K_D and K_I scaled together by any t = 0.85ʲ down to {} are certified: the rate is beyond what this K_P and these bounds allow",
+        crate::format::num(1.0 / period),
+        optimum_period.map_or("null".to_string(), crate::format::num),
+        crate::format::num(0.85f64.powi(RATE_SCALINGS))
+    ));
+}
+
 /// [`tune`] with its verification run inside the request's work limit.
 pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     let mut tuned = kasac::tune::minimise(p);
@@ -31,6 +102,7 @@ pub fn tune_within(p: &TuneProblem, limit: &WorkLimit) -> TuneResponse {
     if let Some(gains) = &tuned.gains {
         kasac::sampled::push_sampled_data(&mut tuned.stability, gains, &task);
     }
+    scale_for_rate(&mut tuned, &task);
     let performance = tuned.proved_performance(p);
     let mut reasons = tuned.stability.reasons.clone();
     let mut payload_verifications = Vec::new();

@@ -412,15 +412,46 @@ fn a_kasac_check_at_a_rate_within_its_period_is_certified_and_one_above_it_is_no
         tuned["stability"]["sampled_data"]["max_period"].as_f64(),
         Some(h)
     );
-    // A tune at a rate it does not reach is not certified, by that condition.
-    let at_rate = common::answer(Kind::Tune, &with(tune, "controller_rate", json!(0.5 / h)));
+    // A tune at a rate no common scaling of K_D and K_I reaches (1 kHz: the longest
+    // period over t is ~1.8·10⁻⁴ s) is not certified, by that condition, and says so.
+    let at_rate = common::answer(
+        Kind::Tune,
+        &with(tune.clone(), "controller_rate", json!(1000)),
+    );
     assert_eq!(at_rate["certified"], false);
+    assert_eq!(
+        at_rate["reasons"],
+        json!(["sampled.period_within_certified"])
+    );
     assert!(
-        at_rate["reasons"]
-            .as_array()
-            .is_some_and(|r| r.contains(&json!("sampled.period_within_certified"))),
+        at_rate["notes"]
+            .to_string()
+            .contains("neither the Î-optimal gains"),
         "{}",
-        at_rate["reasons"]
+        at_rate["notes"]
+    );
+    // At 10 kHz, below the optimum's least certified rate (14 kHz): the optimum
+    // misses it, K_D and K_I scaled together reach it, and a check of those gains
+    // at the rate agrees.
+    let scaled = common::answer(Kind::Tune, &with(tune, "controller_rate", json!(10000)));
+    assert_eq!(scaled["certified"], true, "{}", scaled["reasons"]);
+    let kd = scaled["gains"]["kd"][0].as_f64().expect("K_D");
+    assert!(kd < 34.0, "scaled below the optimum's 34.43: {kd}");
+    let ratio = kd / 34.4280678205401;
+    let ki = scaled["gains"]["ki"][0].as_f64().expect("K_I");
+    assert!(
+        (ki / 525.6538911100685 - ratio).abs() < 1e-12,
+        "K_I scaled with K_D"
+    );
+    let mut check = r.clone();
+    check["controller"]["kd"] = scaled["gains"]["kd"].clone();
+    check["controller"]["ki"] = scaled["gains"]["ki"].clone();
+    check["controller_rate"] = json!(10000);
+    let checked = common::answer(Kind::Check, &check);
+    assert_eq!(checked["certified"], true, "{}", checked["reasons"]);
+    assert_eq!(
+        checked["sampled_data"]["max_period"],
+        scaled["stability"]["sampled_data"]["max_period"]
     );
 }
 

@@ -224,6 +224,12 @@ pub fn minimise(p: &TuneProblem) -> Tuned {
 }
 
 impl Tuned {
+    /// Î (49) at the extreme gains k_Dm = `kd_min`, k_IM = `ki_max` (the bound the
+    /// minimisation used).
+    pub fn estimate_at(&self, kd_min: f64, ki_max: f64) -> Option<f64> {
+        self.bound.value(kd_min, ki_max)
+    }
+
     /// The proved index bound at the gains, once the whole certificate stands (it is a
     /// bound only where every condition holds).
     pub fn proved_performance(&mut self, p: &TuneProblem) -> Option<f64> {
