@@ -190,17 +190,25 @@ proptest! {
     /// controller_rate just above 1/h, and `simulate` at that rate (the whole torque
     /// held between updates, as the claim) from the certified start and from the
     /// set's farthest starts at rest must settle (or, for a slow integral mode, be
-    /// within a tenth of its start's error at 20 s). The sampled loop's Lyapunov function
-    /// is V (S2), not W, so W's monotonicity is not asked.
+    /// within a tenth of its start's error at 20 s), with or without viscous friction
+    /// on the plant (up to K_D: in the claim as damping acting continuously). The
+    /// sampled loop's Lyapunov function is V (S2), not W, so W's monotonicity is not
+    /// asked.
     #[test]
     fn sampled_data_certificates_survive_their_period(
         robot in arm(),
         q_d in posture(),
         direction in 0.0f64..std::f64::consts::TAU,
         (kd_rate, kp_excess, ki_share, reach, pid) in (4.0f64..12.0, 1.5f64..6.0, 0.05f64..0.5, 0.1f64..0.6, prop::bool::ANY),
+        viscous in prop::option::of((0.0f64..1.0, 0.0f64..1.0)),
     ) {
         let b = bounds(&robot);
         let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        // Viscous friction on the plant, up to K_D per joint: in the claim as
+        // damping acting continuously (`laws::hold`), not held.
+        let friction = viscous.map_or(String::new(), |(f1, f2)| {
+            format!(r#", "friction": {{"viscous": [{}, {}]}}"#, f1 * kd, f2 * kd)
+        });
         let gains = if pid {
             format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#)
         } else {
@@ -211,10 +219,14 @@ proptest! {
         let step = reach * 0.5;
         let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
         let body = format!(
-            r#""robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]"#,
+            r#""robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]{friction}"#,
             q_d[0], q_d[1], q0[0], q0[1]
         );
         let report = common::check_json(&format!("{{{body}}}"));
+        // On full-turn bounds the PID's continuous certificate bounds the friction
+        // as a disturbance (a cross term that can cost it): such gains are not the
+        // sampled claim's to test.
+        prop_assume!(report.certified || viscous.is_none(), "friction costs the continuous certificate");
         prop_assert!(report.certified, "{body}: {:?}", report.reasons);
         let sampled = report.sampled_data.clone();
         let h = sampled.as_ref().and_then(|s| s.max_period);
@@ -232,7 +244,7 @@ proptest! {
         let kp_vec = [kp, kp];
         for start in farthest_rest_starts(&q0, &q_d, &kp_vec) {
             let run = format!(
-                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}], "controller_rate": {rate}, "t_final": 20, "samples": 20}}"#,
+                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]{friction}, "controller_rate": {rate}, "t_final": 20, "samples": 20}}"#,
                 q_d[0], q_d[1], start[0], start[1]
             );
             let r = simulate(&run);
