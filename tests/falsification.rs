@@ -83,6 +83,15 @@ fn arimoto_pid_gains(
     (kp, kd, ki_share * (kp - kd) * alpha_hi / 2.0)
 }
 
+/// The request's `friction` member for viscous friction of the given shares of K_D
+/// per joint on the plant (empty for none): in the sampled-data claims as damping
+/// acting continuously (`laws::hold`), not held.
+fn viscous_friction(shares: Option<(f64, f64)>, kd: f64) -> String {
+    shares.map_or(String::new(), |(f1, f2)| {
+        format!(r#", "friction": {{"viscous": [{}, {}]}}"#, f1 * kd, f2 * kd)
+    })
+}
+
 fn simulate(json: &str) -> gaintune::sim::SimulationReport {
     let raw = contract::parse_request(json).expect("parses");
     let p = contract::simulate_problem(&raw).expect("valid");
@@ -204,11 +213,7 @@ proptest! {
     ) {
         let b = bounds(&robot);
         let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
-        // Viscous friction on the plant, up to K_D per joint: in the claim as
-        // damping acting continuously (`laws::hold`), not held.
-        let friction = viscous.map_or(String::new(), |(f1, f2)| {
-            format!(r#", "friction": {{"viscous": [{}, {}]}}"#, f1 * kd, f2 * kd)
-        });
+        let friction = viscous_friction(viscous, kd);
         let gains = if pid {
             format!(r#""controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}"#)
         } else {
@@ -292,11 +297,7 @@ proptest! {
         let m_bar = b.lambda_max + root2 * b.k_c * s_max;
         let kd = b.lambda_max * kd_rate;
         let ki = k1 * kd / (m_bar * eq34_excess);
-        // Viscous friction on the plant, up to K_D per joint: in the claim as
-        // damping acting continuously (`laws::hold`), not held.
-        let friction = viscous.map_or(String::new(), |(f1, f2)| {
-            format!(r#", "friction": {{"viscous": [{}, {}]}}"#, f1 * kd, f2 * kd)
-        });
+        let friction = viscous_friction(viscous, kd);
         let body = format!(
             r#""robot": {robot}, "controller": {{"kp": {kp}, "kd": {kd}, "ki": {ki}, "s_max": {s_max}}},
                 "q_d": [{}, {}], "q0": [{}, {}]{friction}"#,

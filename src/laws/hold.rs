@@ -394,4 +394,19 @@ pub(crate) mod test_support {
             .map(|l| l.norm())
             .fold(0.0, f64::max)
     }
+
+    /// The exact ZOH stability limit of [`zoh_radius`]'s loop above `from` (where it
+    /// is stable): bisection of log h on [from, 10 s] for where the radius crosses 1.
+    pub(crate) fn exact_limit(m: f64, a: f64, b: f64, c: f64, from: f64) -> f64 {
+        let (mut lo, mut hi) = (from, 10.0);
+        for _ in 0..80 {
+            let mid = (lo * hi).sqrt();
+            if zoh_radius(m, a, b, c, mid) < 1.0 {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    }
 }

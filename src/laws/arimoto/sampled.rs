@@ -610,7 +610,7 @@ pub fn max_period(inputs: &SampledInputs<'_>) -> Option<SampledPoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laws::hold::test_support::{zoh_radius, zoh_radius_with_friction};
+    use crate::laws::hold::test_support::{exact_limit, zoh_radius, zoh_radius_with_friction};
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64]) -> GravityCompensatedGains {
         GravityCompensatedGains {
@@ -654,15 +654,7 @@ mod tests {
                 "m {m}: ρ = {radius} at the certified h = {}",
                 p.period
             );
-            let (mut lo, mut hi) = (p.period, 10.0);
-            for _ in 0..80 {
-                let mid = (lo * hi).sqrt();
-                if zoh_radius(m, a, b, c, mid) < 1.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
+            let lo = exact_limit(m, a, b, c, p.period);
             assert!(
                 lo > p.period,
                 "the exact limit {lo} is above the certified {}",

@@ -172,7 +172,10 @@ pub fn proved_bound(
         notes.push("performance_bound is null: on given bounds the index bound needs g(q_d) and U(q0) − U(q_d), which (41)–(42) only estimate (they assume g(0) = 0 and drop U); give a model robot for a proved bound. performance_estimate is the printed Î (49)".to_string());
         return None;
     };
-    let (rise, gravity) = proved_terms(model, q_d, task.q0, notes)?;
+    let Ok((rise, gravity)) = proved_terms(model, q_d, task.q0) else {
+        notes.push("performance_bound is null: the payload model could not be built".into());
+        return None;
+    };
     let terms = ProvedTerms {
         potential_rise: rise,
         gravity_at_target: &gravity,
@@ -180,28 +183,30 @@ pub fn proved_bound(
     proved_index_bound(task.bounds, gains, q_d, task.q0, task.tau, terms)
 }
 
-/// U(q0) − U(q_d) and |g(q_d)| bounded over the payload range (its two ends).
-fn proved_terms(
+/// U(q0) − U(q_d) and |g(q_d)| bounded over the payload range (its two ends: both
+/// are affine in the payload mass): the proved index bound's terms, and the
+/// sampled-data claim's R and ḡ (`sampled`). Err: the payload model's error.
+pub(super) fn proved_terms(
     model: &ModelContext,
     q_d: &[f64],
     q0: &[f64],
-    notes: &mut Vec<String>,
-) -> Option<(f64, Vec<f64>)> {
+) -> Result<(f64, Vec<f64>), String> {
     let [lo, hi] = model.robot.payload_range;
     let mut rise = f64::NEG_INFINITY;
     let mut gravity = vec![0.0f64; q_d.len()];
     for mass in [lo, hi] {
-        let Ok(m) = model.robot.bare.with_payload(mass) else {
-            notes.push("performance_bound is null: the payload model could not be built".into());
-            return None;
-        };
+        let m = model
+            .robot
+            .bare
+            .with_payload(mass)
+            .map_err(|e| e.to_string())?;
         rise = rise.max(crate::model::dynamics::potential_rise_bound(&m, q_d, q0));
         let g = crate::model::dynamics::gravity_magnitude_bound(&m, q_d);
         for (acc, gi) in gravity.iter_mut().zip(&g) {
             *acc = acc.max(*gi);
         }
     }
-    Some((rise, gravity))
+    Ok((rise, gravity))
 }
 
 /// Î's problem data for saturated-PID gains with given spreads μ_D, μ_I.

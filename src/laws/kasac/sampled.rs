@@ -498,25 +498,8 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
 /// payload range's ends; on bounds, `gravity_max` and R = Σ|e₀ᵢ|ḡᵢ + ½k_g‖e₀‖².
 fn gravity_terms(task: &Task<'_>, q_d: &[f64]) -> Result<(Vec<f64>, f64), String> {
     if let Some(model) = task.model {
-        let [lo, hi] = model.robot.payload_range;
-        let mut rise = f64::NEG_INFINITY;
-        let mut gravity = vec![0.0f64; q_d.len()];
-        for mass in [lo, hi] {
-            let m = model
-                .robot
-                .bare
-                .with_payload(mass)
-                .map_err(|e| format!("the payload model could not be built ({e})"))?;
-            rise = rise.max(crate::model::dynamics::potential_rise_bound(
-                &m, q_d, task.q0,
-            ));
-            for (acc, gi) in gravity
-                .iter_mut()
-                .zip(crate::model::dynamics::gravity_magnitude_bound(&m, q_d))
-            {
-                *acc = acc.max(gi);
-            }
-        }
+        let (rise, gravity) = super::check::proved_terms(model, q_d, task.q0)
+            .map_err(|e| format!("the payload model could not be built ({e})"))?;
         return Ok((gravity, rise));
     }
     let Some(gmax) = task.bounds.gravity_torque_max() else {
@@ -616,7 +599,7 @@ fn integral_bound(inputs: &SampledInputs<'_>, p: &SampledPoint) -> Vec<f64> {
 mod tests {
     use super::*;
     use crate::gains::Saturation;
-    use crate::laws::hold::test_support::{zoh_radius, zoh_radius_with_friction};
+    use crate::laws::hold::test_support::{exact_limit, zoh_radius, zoh_radius_with_friction};
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64], s_max: f64) -> SaturatedPidGains {
         SaturatedPidGains {
@@ -626,6 +609,27 @@ mod tests {
             saturation: Saturation::new(s_max).expect("valid"),
             kd: kd.to_vec(),
             ki: ki.to_vec(),
+        }
+    }
+
+    /// One joint of constant inertia m, no gravity or Coriolis term, from the start
+    /// error `start`, with the plant's viscous friction `f` (`g.kd` the loop's).
+    fn one_joint<'a>(
+        g: &'a SaturatedPidGains,
+        m: f64,
+        start: &'a [f64],
+        f: f64,
+    ) -> SampledInputs<'a> {
+        SampledInputs {
+            gains: g,
+            lambda_max: m,
+            lambda_min: m,
+            k_c: 0.0,
+            k_g: 0.0,
+            start_error: start,
+            gravity_at_target: &[0.0],
+            potential_rise: 0.0,
+            plant_damping: f,
         }
     }
 
@@ -688,30 +692,11 @@ mod tests {
         ] {
             let g = gains(&[b], &[a], &[c], 1000.0);
             let start = [e0];
-            let none = [0.0];
-            let inputs = SampledInputs {
-                gains: &g,
-                lambda_max: m,
-                lambda_min: m,
-                k_c: 0.0,
-                k_g: 0.0,
-                start_error: &start,
-                gravity_at_target: &none,
-                potential_rise: 0.0,
-                plant_damping: 0.0,
-            };
+            let inputs = one_joint(&g, m, &start, 0.0);
             let p = max_period(&inputs).expect("a period is certified");
             let radius = zoh_radius(m, a, b, c, p.period);
             assert!(radius < 1.0, "m {m}: ρ = {radius} at h = {}", p.period);
-            let (mut lo, mut hi) = (p.period, 10.0);
-            for _ in 0..80 {
-                let mid = (lo * hi).sqrt();
-                if zoh_radius(m, a, b, c, mid) < 1.0 {
-                    lo = mid;
-                } else {
-                    hi = mid;
-                }
-            }
+            let lo = exact_limit(m, a, b, c, p.period);
             assert!(lo > p.period, "limit {lo} vs certified {}", p.period);
             eprintln!(
                 "m {m} a {a}: certified {:.3e} s, exact limit {lo:.3e} s, ratio {:.3e}",
@@ -727,19 +712,7 @@ mod tests {
         // K_D + F_v with f_M = f; the exact ZOH loop at its period must be stable.
         for (m, a, b, c, f) in [(0.02, 1.4, 32.8, 9.0, 0.5), (1.0, 20.0, 250.0, 60.0, 30.0)] {
             let g = gains(&[b], &[a + f], &[c], 1000.0);
-            let start = [0.4];
-            let none = [0.0];
-            let inputs = SampledInputs {
-                gains: &g,
-                lambda_max: m,
-                lambda_min: m,
-                k_c: 0.0,
-                k_g: 0.0,
-                start_error: &start,
-                gravity_at_target: &none,
-                potential_rise: 0.0,
-                plant_damping: f,
-            };
+            let inputs = one_joint(&g, m, &[0.4], f);
             let p = max_period(&inputs).expect("a period is certified");
             let radius = zoh_radius_with_friction(m, a, b, c, f, p.period);
             assert!(
