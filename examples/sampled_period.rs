@@ -9,6 +9,8 @@
 //! The gains are the examples' and the answers' (tests/fixtures/answers): inputs.
 //! Then the cost of one `max_period` search (the α, ε grid and its bisections) on
 //! the Pelican example's given bounds and on the UR5 tune's box bounds.
+//! The PID under a disturbance (a payload range, a bias, k₂) is bisected at both
+//! ends of its payload range.
 //! `cargo run --release --example sampled_period`
 use gaintune::execute::{Kind, parse_value, run};
 use gaintune::work::WorkLimit;
@@ -40,6 +42,10 @@ fn main() {
     let ur5 = include_str!("../tests/fixtures/ur5.urdf");
     let ur5_example: Value = serde_json::from_str(include_str!("tune_ur5_pid.json")).expect("JSON");
     let (ur5_q0, ur5_qd) = (ur5_example["q0"].clone(), ur5_example["q_d"].clone());
+    let disturbed: Value =
+        serde_json::from_str(include_str!("check_pid_disturbance.json")).expect("JSON");
+    let mut disturbed_heavy = disturbed.clone();
+    disturbed_heavy["plant"] = json!({"payload_mass": 0.3});
     let cases: Vec<(&str, Value, f64)> = vec![
         (
             "Pelican PID, examples/check_arimoto_pid.json gains",
@@ -76,6 +82,16 @@ fn main() {
             40.0,
         ),
         (
+            "Pelican PID under a payload range, a bias and k₂ (examples/check_pid_disturbance.json), plant at 0 kg",
+            disturbed,
+            20.0,
+        ),
+        (
+            "the same, plant at 0.3 kg (the range's other end)",
+            disturbed_heavy,
+            20.0,
+        ),
+        (
             "Kasac 2R (preset kasac_2r), saturated PID tuned (tune_kasac_2r_preset)",
             json!({"robot": {"preset": "kasac_2r"},
                    "controller": {"law": "saturated_pid", "kp": 500, "s_max": 0.5,
@@ -95,7 +111,12 @@ fn main() {
     println!("| case | certified h_c | simulated limit h_e | h_c/h_e |");
     println!("|---|---|---|---|");
     for (name, request, t_final) in cases {
-        let check = answer(Kind::Check, &request);
+        // `plant` is the simulated plant's (simulate only).
+        let mut checked = request.clone();
+        if let Some(o) = checked.as_object_mut() {
+            o.remove("plant");
+        }
+        let check = answer(Kind::Check, &checked);
         let sampled = &check["sampled_data"];
         let Some(h_c) = sampled["max_period"].as_f64() else {
             println!("| {name} | none ({}) | | |", sampled["reason"]);
@@ -154,6 +175,7 @@ fn main() {
                     * (0.3141592653589793f64.powi(2) + 0.10471975511965977f64.powi(2)),
                 near: None,
                 plant_damping: 0.0,
+                disturbance: None,
             },
         ),
         (
@@ -169,6 +191,7 @@ fn main() {
                 start_level: 74.7,
                 near: Some(&near),
                 plant_damping: 0.0,
+                disturbance: None,
             },
         ),
     ];

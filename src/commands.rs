@@ -1322,9 +1322,19 @@ pub fn simulate_within(
     limit: &WorkLimit,
 ) -> Result<crate::sim::SimulationReport, crate::sim::UnstableStep> {
     // The certificate of the simulated gains, on the model (its proved index bound
-    // and α feed bound_holds and the Lyapunov function).
+    // and α feed bound_holds and the Lyapunov function). It is this run's: a plant
+    // payload inside the range is the only payload it has to cover (regression
+    // `simulating_the_nominal_plant_of_a_payload_range_keeps_its_certificate`: the
+    // nominal plant was judged as inexactly compensated, for the range's sake).
+    let mut model = p.model.clone();
+    let [lo, hi] = p.model.robot.payload_range;
+    if let Some(m) = p.settings.plant_payload
+        && (lo..=hi).contains(&m)
+    {
+        model.robot.payload_range = [m, m];
+    }
     let with_model = CheckProblem {
-        model: Some(p.model.clone()),
+        model: Some(model),
         controller_rate: p.settings.controller_rate,
         ..p.check.clone()
     };
@@ -1333,7 +1343,6 @@ pub fn simulate_within(
     // The bounds (λ_max{M}, k_m, ...) hold for the robot's payload range only: a
     // plant outside it is not what the certificate is about (a review found a 0.5 kg
     // plant judged on the bounds of the bare arm).
-    let [lo, hi] = p.model.robot.payload_range;
     if let Some(m) = p.settings.plant_payload
         && !(lo..=hi).contains(&m)
     {

@@ -376,3 +376,40 @@ fn a_plant_payload_outside_the_bounds_range_withholds_the_certificate() {
         inside.notes
     );
 }
+
+/// Regression (issue #31's falsification under a payload range): a simulated plant
+/// at the nominal payload of a model with a payload range was judged as inexactly
+/// compensated (`arimoto.payload_range_inexact_compensation`), for the range's sake,
+/// and its run evaluated no Lyapunov function. The run's certificate is for its own
+/// plant: at the nominal payload the compensation is exact, PD and PID alike.
+#[test]
+fn simulating_the_nominal_plant_of_a_payload_range_keeps_its_certificate() {
+    for law in [PD, PID] {
+        let sim = simulate_json(&request_on(
+            PELICAN_TO_HALF_KG,
+            law,
+            r#", "plant": {"payload_mass": 0}, "t_final": 2"#,
+        ));
+        assert!(
+            !sim.notes
+                .iter()
+                .any(|n| n.contains("payload_range_inexact_compensation")),
+            "{law}: {:?}",
+            sim.notes
+        );
+        assert_eq!(
+            sim.lyapunov_nonincreasing,
+            Some(true),
+            "{law}: {:?}",
+            sim.notes
+        );
+    }
+    // Another payload in the range is a payload error: the PD is withheld for it
+    // (its offset), as before.
+    let pd = simulate_json(&request_on(
+        PELICAN_TO_HALF_KG,
+        PD,
+        r#", "plant": {"payload_mass": 0.4}, "t_final": 2"#,
+    ));
+    assert_eq!(pd.lyapunov_nonincreasing, None, "{:?}", pd.notes);
+}

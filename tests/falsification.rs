@@ -355,6 +355,102 @@ proptest! {
     }
 }
 
+proptest! {
+    #![proptest_config(config(3))]
+
+    /// Issue #31 for the PID with gravity compensation under a disturbance
+    /// (`laws::arimoto::sampled`, "Under a disturbance"): planar 2R arms with a
+    /// payload range [0, P] compensated at a nominal payload inside it, a constant
+    /// bias on the plant, with or without viscous friction. When the continuous
+    /// certificate holds (the disturbance may cost it: such draws are not the
+    /// sampled claim's), the certified period h must certify a `check` at a rate just
+    /// above 1/h and not at half of it; `simulate` at that rate with the plant at each
+    /// end of the range must settle (or close in: a slow integral mode) with ‖q̇‖
+    /// within the claim's v̄ (`sampled_data.velocity_bound`).
+    #[test]
+    fn sampled_data_certificates_survive_their_period_under_a_payload_error_and_a_bias(
+        robot in arm(),
+        q_d in posture(),
+        direction in 0.0f64..std::f64::consts::TAU,
+        (kd_rate, kp_excess, ki_share, reach) in (4.0f64..12.0, 1.5f64..6.0, 0.05f64..0.5, 0.1f64..0.6),
+        (payload_top, nominal_share, bias_share) in (0.05f64..1.0, 0.0f64..1.0, -1.0f64..1.0),
+        viscous in prop::option::of((0.0f64..1.0, 0.0f64..1.0)),
+    ) {
+        let b = bounds(&robot);
+        let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
+        let friction = viscous_friction(viscous, kd);
+        let nominal = nominal_share * payload_top;
+        let mut with_payload: serde_json::Value = serde_json::from_str(&robot).expect("the arm's JSON");
+        with_payload["payload"] = serde_json::json!({"mass": nominal, "range": [0.0, payload_top]});
+        let bias = [0.05 * bias_share * kp, -0.03 * bias_share * kp];
+        let step = reach * 0.5;
+        let q0 = [q_d[0] + step * direction.cos(), q_d[1] + step * direction.sin()];
+        let body = format!(
+            r#""robot": {with_payload}, "controller": {{"law": "pid_gravity_compensation", "kp": {kp}, "kd": {kd}, "ki": {ki}}}, "q_d": [{}, {}], "q0": [{}, {}], "disturbance": {{"bias": [{}, {}]}}{friction}"#,
+            q_d[0], q_d[1], q0[0], q0[1], bias[0], bias[1]
+        );
+        let report = common::check_json(&format!("{{{body}}}"));
+        prop_assume!(report.certified, "the disturbance costs the continuous certificate");
+        let sampled = report.sampled_data.clone();
+        let h = sampled.as_ref().and_then(|s| s.max_period);
+        prop_assert!(h.is_some(), "{body}: {sampled:?}");
+        let h = h.unwrap_or(0.0);
+        eprintln!("disturbed sampled: h = {h:.3e} s");
+        if 0.5 / h <= 1e6 {
+            let above =
+                common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
+            prop_assert!(
+                above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
+                "{body} at twice the period: {:?}",
+                above.reasons
+            );
+        }
+        prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
+        let rate = 1.0001 / h;
+        let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
+        prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);
+        let v_bar = sampled.as_ref().and_then(|s| s.velocity_bound).unwrap_or(0.0);
+        // The integral learns the bias and the payload's gravity error with the
+        // loop's slow mode, time constant about K_P/K_I: the run lasts six of them
+        // (20 s to 60 s; draws with a slower integral are not simulated), and a run
+        // still closing in must be within a quarter of its largest error (the bias
+        // first pushes the arm away) or 1e-3 rad.
+        prop_assume!(kp / ki <= 10.0, "an integral slower than a minute's run");
+        let t_final = (6.0 * kp / ki).clamp(20.0, 60.0);
+        for mass in [0.0, payload_top] {
+            let r = simulate(&format!(
+                r#"{{{body}, "plant": {{"payload_mass": {mass}}}, "controller_rate": {rate}, "t_final": {t_final}, "samples": 400}}"#
+            ));
+            let peak_error = r
+                .trajectory
+                .q
+                .iter()
+                .map(|q| (q[0] - q_d[0]).hypot(q[1] - q_d[1]))
+                .fold(0.0, f64::max);
+            let end_error = r.metrics.final_error.iter().map(|e| e * e).sum::<f64>().sqrt();
+            let closing = r.status == gaintune::sim::Status::NotSettled
+                && end_error <= (0.25 * peak_error).max(1e-3);
+            prop_assert!(
+                r.status == gaintune::sim::Status::Settled || closing,
+                "{} with {} kg at {} Hz: {:?} {:?} final error {:?}",
+                body,
+                mass,
+                rate,
+                r.status,
+                r.notes,
+                r.metrics.final_error
+            );
+            let fastest = r
+                .trajectory
+                .qdot
+                .iter()
+                .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
+                .fold(0.0, f64::max);
+            prop_assert!(fastest <= v_bar, "{body} with {mass} kg: ‖q̇‖ reached {fastest} > v̄ = {v_bar}");
+        }
+    }
+}
+
 /// A real arm (its URDF, tip and joint limits) for the gravity-compensated laws.
 fn real_arm() -> impl Strategy<Value = (&'static str, &'static str, Vec<[f64; 2]>)> {
     let ur5 = ("ur5.urdf", "tool0", vec![[-3.1, 3.1]; 6]);

@@ -129,19 +129,17 @@ fn a_controller_rate_must_be_positive_and_at_most_a_megahertz() {
 
 #[test]
 fn a_loop_outside_the_claim_has_no_period_and_says_why() {
-    // Under a disturbance (examples/check_pid_disturbance.json) the claim, which
-    // assumes exact compensation, does not apply; with a rate the certificate is then
+    // Through DC motors (examples/check_pid_motors.json) the claim, which holds the
+    // torque at the joints, does not apply; with a rate the certificate is then
     // withheld.
-    let disturbed: Value =
-        serde_json::from_str(include_str!("../examples/check_pid_disturbance.json")).expect("JSON");
-    let v = common::answer(Kind::Check, &disturbed);
+    let motors: Value =
+        serde_json::from_str(include_str!("../examples/check_pid_motors.json")).expect("JSON");
+    let v = common::answer(Kind::Check, &motors);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
     assert_eq!(v["sampled_data"]["max_period"], Value::Null);
     let reason = v["sampled_data"]["reason"].as_str().expect("a reason");
-    assert!(reason.contains("disturbance"), "{reason}");
-    let at_rate = common::answer(
-        Kind::Check,
-        &with(disturbed, "controller_rate", json!(1000)),
-    );
+    assert!(reason.contains("motors"), "{reason}");
+    let at_rate = common::answer(Kind::Check, &with(motors, "controller_rate", json!(1000)));
     assert_eq!(at_rate["certified"], false);
     assert!(
         at_rate["reasons"]
@@ -151,6 +149,58 @@ fn a_loop_outside_the_claim_has_no_period_and_says_why() {
         "{}",
         at_rate["reasons"]
     );
+}
+
+#[test]
+fn a_pid_under_a_payload_range_and_a_bias_gets_a_period_that_a_check_at_its_rate_certifies() {
+    // examples/check_pid_disturbance.json: the pelican with payloads in [0, 0.3] kg
+    // compensated at 0 kg, a bias and the user's k₂ (laws::arimoto::sampled, "Under a
+    // disturbance"). Until the claim covered (21) it had no period.
+    let disturbed: Value =
+        serde_json::from_str(include_str!("../examples/check_pid_disturbance.json")).expect("JSON");
+    let v = common::answer(Kind::Check, &disturbed);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    let sampled = &v["sampled_data"];
+    let h = sampled["max_period"].as_f64().expect("a period");
+    assert!(
+        sampled["covers"]
+            .as_str()
+            .is_some_and(|c| c.contains("(21)")),
+        "{sampled}"
+    );
+    let at_rate = common::answer(
+        Kind::Check,
+        &with(disturbed.clone(), "controller_rate", json!(1.0001 / h)),
+    );
+    assert_eq!(at_rate["certified"], true, "{}", at_rate["reasons"]);
+    let above = common::answer(
+        Kind::Check,
+        &with(disturbed.clone(), "controller_rate", json!(0.5 / h)),
+    );
+    assert!(
+        above["reasons"]
+            .as_array()
+            .expect("reasons")
+            .contains(&json!("sampled.period_within_certified")),
+        "{}",
+        above["reasons"]
+    );
+    // The integral term holds the bias at the target: the bound on the set covers
+    // the bias of each end of the range (b = [0.8, −0.3] plus the payload's gravity
+    // error, which the pelican's first joint feels at q_d = [0.5, 0.4]).
+    let integral = sampled["integral_bound"].as_array().expect("a bound");
+    assert!(integral[0].as_f64().is_some_and(|b| b > 0.8), "{sampled}");
+    assert!(integral[1].as_f64().is_some_and(|b| b > 0.3), "{sampled}");
+    // The same loop under exact compensation claims a longer period: the
+    // disturbance's terms cost it.
+    let mut exact = disturbed.clone();
+    exact["robot"] = json!({"preset": "pelican"});
+    exact.as_object_mut().expect("object").remove("disturbance");
+    let plain = common::answer(Kind::Check, &exact);
+    let h_exact = plain["sampled_data"]["max_period"]
+        .as_f64()
+        .expect("a period");
+    assert!(h_exact > h, "{h_exact} vs {h}");
 }
 
 /// Regression (review of issue #31, F4): sampled bounds never certify, and the

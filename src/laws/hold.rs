@@ -8,8 +8,8 @@
 //! (each claim's proof, part (c)), with
 //!
 //! ```text
-//! N = [[r(k_c v̄ + f_M)/λ_min,  √a_M·k_g/λ_min,  0], [1/√a_m, 0, 0], [0, 1, 0]],
-//! G = [[μ + r·k_c v̄/λ_min,  √a_M(b_h + hc_M)/λ_min,  √a_M·c_M/λ_min], [1/√a_m, 0, 0], [0, 1, 0]],
+//! N = [[r(k_c v̄ + f_M + k_v)/λ_min,  √a_M(k_g + k₁)/λ_min,  0], [1/√a_m, 0, 0], [0, 1, 0]],
+//! G = [[μ + r(k_c v̄ + k_v)/λ_min,  √a_M(b_h + k₁ + hc_M)/λ_min,  √a_M·c_M/λ_min], [1/√a_m, 0, 0], [0, 1, 0]],
 //! Γ = (∫₀ʰ e^{Ns} ds)·G,   Ψ = (I − Γ)⁻¹Γ   (Δ ≤ Ψζ when ρ(Γ) < 1),
 //! r₁ = Ψᵀ(1, 0, 0),  r₂ = Ψᵀ(0, b_δ + hc_M, c_M) + hc_M·(0, 1, 0),  r₃ = Ψᵀ(0, 1, 0),
 //! Q(h) = Q₀ − ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ),
@@ -30,6 +30,15 @@
 //! −K_D q̇_k − F_v q̇ = −A'q̇_k − F_v(q̇ − q̇_k), and ‖A'^½M⁻¹F_v(q̇ − q̇_k)‖ ≤
 //! (√a_M f_M/λ_min)·Δ_v/√a_m: the term r·f_M/λ_min of N's first entry (and not of G,
 //! whose terms are in ζ_k). Without friction f_M = 0 and A' = K_D.
+//!
+//! **A disturbance of Arimoto–Miyazaki (21) on the plant** (the gravity-compensated
+//! laws only; [`super::arimoto::sampled`], "Under a disturbance"): a force g_r(θ, θ̇)
+//! with ‖g_r‖ ≤ k₁‖e‖ + k_v‖θ̇‖ acts on the plant continuously, besides the held torque
+//! (its constant part, the bias, is absorbed by the integral's shifted coordinate).
+//! In the acceleration, ‖A'^½M⁻¹g_r‖ ≤ (√a_M/λ_min)(k₁(‖e_k‖ + Δ_e) + k_v(ζ_k,v +
+//! Δ_v)/√a_m): k₁ joins k_g in N's and b_h in G's first row, and r·k_v/λ_min joins the
+//! Coriolis term in both (the same shape: a force linear in the velocity). Without a
+//! disturbance k₁ = k_v = 0, as for Kasac's law, which compensates nothing.
 //!
 //! What differs between the laws is Q₀ and the pⱼ
 //! (the Lyapunov function's decrease and its gradient along the hold's error), and
@@ -80,6 +89,11 @@ pub(crate) struct HoldBounds {
     /// f_M: the plant's largest viscous friction coefficient F_v,i, N m s/rad (0
     /// without friction); a_m, a_M are then those of the loop's K_D + F_v.
     pub plant_damping: f64,
+    /// k₁ of a disturbance ‖g_r‖ ≤ k₁‖e‖ + k_v‖q̇‖ acting on the plant, N m/rad (0
+    /// without; module docs).
+    pub disturbance_position: f64,
+    /// k_v of that disturbance, N m s/rad (0 without).
+    pub disturbance_velocity: f64,
 }
 
 /// The most terms of ∫₀ʰ e^{Ns}ds = Σ_{j≥0} N^j h^{j+1}/(j+1)!; used only when
@@ -99,11 +113,18 @@ fn comparison_system(b: &HoldBounds, h: f64) -> (M3, M3) {
     let lm = b.lambda_min;
     let (sa_min, sa_max) = (b.a_min.sqrt(), b.a_max.sqrt());
     let r = (b.a_max / b.a_min).sqrt();
-    let coriolis = r * b.k_c * b.velocity_bound / lm;
+    // The velocity-proportional forces: Coriolis and the disturbance's k_v.
+    // (Written so that without a disturbance the figures are bit for bit those
+    // before it.)
+    let coriolis = r * b.k_c * b.velocity_bound / lm + r * b.disturbance_velocity / lm;
     // The plant's friction acts on q̇ − q̇_k only (module docs): N, not G.
     let friction = r * b.plant_damping / lm;
     let n: M3 = [
-        [coriolis + friction, sa_max * b.k_g / lm, 0.0],
+        [
+            coriolis + friction,
+            sa_max * (b.k_g + b.disturbance_position) / lm,
+            0.0,
+        ],
         [1.0 / sa_min, 0.0, 0.0],
         [0.0, 1.0, 0.0],
     ];
@@ -111,7 +132,7 @@ fn comparison_system(b: &HoldBounds, h: f64) -> (M3, M3) {
     let g: M3 = [
         [
             mu + coriolis,
-            sa_max * (b.held_position_gain + h * b.c_max) / lm,
+            sa_max * (b.held_position_gain + b.disturbance_position + h * b.c_max) / lm,
             sa_max * b.c_max / lm,
         ],
         [1.0 / sa_min, 0.0, 0.0],
@@ -324,6 +345,8 @@ mod tests {
             position_lipschitz: 300.0,
             c_max: 40.0,
             plant_damping,
+            disturbance_position: 0.0,
+            disturbance_velocity: 0.0,
         }
     }
 
@@ -343,6 +366,20 @@ mod tests {
         let (n0, g0) = comparison_system(&bounds(0.0), h);
         assert!(close(n[0][0] - n0[0][0], 1.5 * 6.0 / 0.02));
         assert_eq!(g, g0);
+        // A disturbance k₁ = 7, k_v = 2: k₁ beside k_g in N and b_h in G, r·k_v/λ_min
+        // beside the Coriolis term in both.
+        let disturbed = HoldBounds {
+            disturbance_position: 7.0,
+            disturbance_velocity: 2.0,
+            ..bounds(0.0)
+        };
+        let (nd, gd) = comparison_system(&disturbed, h);
+        assert!(close(nd[0][0] - n0[0][0], 1.5 * 2.0 / 0.02), "{nd:?}");
+        assert!(close(nd[0][1], 3.0 * 17.0 / 0.02));
+        assert!(close(gd[0][0] - g0[0][0], 1.5 * 2.0 / 0.02));
+        assert!(close(gd[0][1], 3.0 * (317.0 + h * 40.0) / 0.02));
+        assert_eq!((nd[1], nd[2], gd[1], gd[2]), (n0[1], n0[2], g0[1], g0[2]));
+        assert_eq!(gd[0][2], g0[0][2]);
     }
 }
 
@@ -360,9 +397,24 @@ pub(crate) mod test_support {
     /// [`zoh_radius`] of the plant m θ̈ = u_k − fθ̇: viscous friction f acting
     /// continuously, the controller's damping a held.
     pub(crate) fn zoh_radius_with_friction(m: f64, a: f64, b: f64, c: f64, f: f64, h: f64) -> f64 {
+        zoh_radius_perturbed(m, a, b, c, f, 0.0, h)
+    }
+
+    /// [`zoh_radius`] of the plant m θ̈ = u_k − fθ̇ − sθ: a force acting continuously
+    /// besides the held torque, f < 0 and s < 0 feeding energy in (a linear instance
+    /// of Arimoto–Miyazaki (21) with k₁ = |s|, k_v = |f|).
+    pub(crate) fn zoh_radius_perturbed(
+        m: f64,
+        a: f64,
+        b: f64,
+        c: f64,
+        f: f64,
+        s: f64,
+        h: f64,
+    ) -> f64 {
         let z = [
             [0.0, 1.0, 0.0, 0.0],
-            [0.0, -f / m, 0.0, 1.0 / m],
+            [-s / m, -f / m, 0.0, 1.0 / m],
             [1.0, 0.0, 0.0, 0.0],
             [0.0, 0.0, 0.0, 0.0],
         ];

@@ -1,7 +1,8 @@
 //! # The sampled-data certificate (issue #31, part 1): the longest control period
 //!
-//! **Setting.** PD or PID with exact gravity compensation, no Coulomb friction,
-//! motors or other disturbance (the plant's viscous friction F_v, exactly as stated,
+//! **Setting.** PD or PID with exact gravity compensation (the PID under a
+//! disturbance of (21) too: "Under a disturbance" below), no Coulomb friction or
+//! motors (the plant's viscous friction F_v, exactly as stated,
 //! is in the claim as damping: the held torque (S1) keeps the controller's K_D, the
 //! plant adds −F_vθ̇ between updates, and the proof below runs with A the loop's
 //! K_D + F_v as [`crate::laws::hold`], "Viscous friction on the plant", adapts it),
@@ -128,6 +129,41 @@
 //! term of V is a product of ‖θ̇‖ ≤ ζ_v/√a_m, ‖e‖, ‖ξ‖ with the bounds above), so
 //! V ≤ W₀e^{−qt/c̄}, and with (a) (θ̇, e, ξ) → 0 exponentially. ∎
 //!
+//! **Under a disturbance** (the PID only: under one the PD does not reach q_d; a
+//! bias b, a payload other than the nominal one or a payload range, the user's k₁,
+//! k₂ of (21); [`super::disturbance`], whose notation this follows). The plant is
+//! Mθ̈ + Corθ̇ + ĝ(θ) + f = u_k (+ F_vθ̇, in A as above) with f = d + g_r, the bias
+//! d = f(0, θ₀) constant (b plus (m − m̂)γ(θ₀) for the plant's payload m) and
+//! ‖g_r(θ, θ̇)‖ ≤ k₁‖e‖ + k_v‖θ̇‖, k_v = k₂λ̄ (‖p‖ = ‖Mθ̇‖ ≤ λ̄‖θ̇‖), k₁ the user's plus
+//! |m − m̂|_max·L_γ. gaintune's payload term holds for every θ (mean value theorem
+//! on the segment from θ₀, L_γ ≥ sup‖∂γ/∂θ‖); the user's k₁, k₂ are taken to hold on
+//! the claim's set {θ ∈ D, W ≤ W̄} (‖e‖ ≤ E, ‖θ̇‖ ≤ v̄, both reported). λ_min, λ̄, k_m,
+//! k_c hold for the plant's payload (the bounds are over the payload range, their
+//! extremes at its ends) and k_g for ĝ's (the nominal payload lies in the range).
+//! With ξ = η + C⁻¹d (η the controller's integral, ξ̂_k = η̂_k + C⁻¹d, so (i)–(iii)
+//! and w are unchanged) the held torque is u_k = ĝ(θ_k) − Aθ̇_k − Be_k − Cξ̂_k + d and
+//! Mθ̈ = −Corθ̇ − Aθ̇ − Be − Cξ + δ − g_r, δ as in (b). The claim holds with these
+//! changes, and its proof with them:
+//!
+//! - (a') The start is x(0) = (0, e₀, ξ₀), ξ₀ = C⁻¹d, and
+//!   V₀ = ½e₀ᵀBe₀ + e₀ᵀd + ½α·dᵀC⁻¹d + ε(dᵀC⁻¹Ae₀ + ½dᵀC⁻¹BC⁻¹d) = V(x(0)) replaces
+//!   W₀ (W̄ = V₀/(1 − κ)). V₀ is convex in d and d affine in the payload, so its
+//!   largest value over the range is at an end: the claim takes the larger of the
+//!   two ends' (with a rounding allowance, its terms can cancel). At θ̇ = 0 no term
+//!   of W or U has M, and (a)'s bounds with a_M for a_M + αλ̄ give W(x(0)) ≥
+//!   ½Σᵢdᵢe₀ᵢ² and V₀ ≥ (1 − κ)W(x(0)): |e₀ᵢ| ≤ ρᵢ < gᵢ, q0 lies in D.
+//! - (b') V̇ gains −(θ̇ + αe + εξ)ᵀg_r (Ẇ's (θ̇ + αe)ᵀMθ̈ and U̇'s ξᵀMθ̈), at most
+//!   (ζ_v/√a_m + αζ_e + εζ_ξ)(k₁ζ_e + k_vζ_v/√a_m): Q₀ loses k_v/a_m at (v, v),
+//!   αk₁ at (e, e), ½(k₁ + αk_v)/√a_m at (v, e), ½εk₁ at (ξ, e) and ½εk_v/√a_m at
+//!   (ξ, v) (each off-diagonal entry on both sides).
+//! - (c') |θ̈|_A gains ‖A^½M⁻¹g_r‖ ≤ (√a_M/λ_min)(k₁(ζ_k,e + Δ_e) + k_v(ζ_k,v +
+//!   Δ_v)/√a_m): N and G as [`crate::laws::hold`] extends them. δ is the law's own
+//!   terms and is unchanged, so are the pⱼ and rⱼ.
+//! - (d') is unchanged: ζ → 0 exponentially, so θ → q_d, θ̇ → 0 and η → −C⁻¹d.
+//!
+//! The integral term the controller holds is Cη̂ = Cξ̂ − d: its bound on the set
+//! (`sampled_data.integral_bound`) adds |dᵢ| at the range's worse end.
+//!
 //! **What it does not cover.** A velocity differenced from positions (a further
 //! delay), a computation delay between measuring and applying, a torque the drive
 //! does not deliver (the certificate's own torque assumption, checked on the
@@ -155,10 +191,10 @@ use super::GravityCompensatedGains;
 use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, exactly the plant's viscous friction stated (acting continuously; a plant with less or more is not covered), no Coulomb friction, motors or other disturbance; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, or for the PID the disturbance its certificate is under (a bias, a payload error within the range, k₁ and k₂ of Arimoto–Miyazaki (21), the user's taken to hold on the claim's set: W ≤ level, ‖q̇‖ ≤ velocity_bound); exactly the plant's viscous friction stated (acting continuously; a plant with less or more is not covered), no Coulomb friction or motors; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
 
 /// Why the claim does not apply to `task`'s loop, if it does not.
-fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
+fn not_applicable(report: &StabilityReport, task: &Task<'_>, integral: bool) -> Option<String> {
     if !report.conditions_hold {
         return Some("the continuous-time conditions do not all hold".to_string());
     }
@@ -177,12 +213,15 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>) -> Option<String> {
             "no target q_d: the claim is for the motion from rest at q0 to q_d".to_string(),
         );
     }
-    // The plant's viscous friction alone is in the claim, as damping (hold's doc).
-    if task
-        .disturbance
-        .is_some_and(|d| !d.is_viscous_friction_only())
-    {
-        return Some("the certificate is under a disturbance (a bias, payload error or range, or the user's k₁, k₂); the sampled-data claim assumes exact gravity compensation".to_string());
+    // The plant's viscous friction is in the claim as damping (hold's doc); the rest
+    // of a disturbance through (21), for the PID (module doc, "Under a disturbance").
+    if let Some(d) = task.disturbance.filter(|d| !d.is_viscous_friction_only()) {
+        if !integral {
+            return Some("the PD under a disturbance (a bias, payload error or range, or the user's k₁, k₂) does not reach q_d, and the sampled-data claim is for the motion to it".to_string());
+        }
+        if d.biases.is_empty() {
+            return Some("the disturbance's bias at the target is not known".to_string());
+        }
     }
     if task.motors.is_some() {
         return Some(
@@ -229,10 +268,12 @@ pub fn push_sampled_data(
     let loop_gains = super::region::with_viscous_damping(gains, viscous);
     let plant_damping = viscous.iter().copied().fold(0.0, f64::max);
     let gains = &loop_gains;
-    let point = match not_applicable(report, task) {
+    let disturbance = task.disturbance.filter(|d| !d.is_viscous_friction_only());
+    let point = match not_applicable(report, task, integral) {
         Some(reason) => Err(reason),
         None => {
             let q_d = task.q_d.unwrap_or_default();
+            let start_error: Vec<f64> = task.q0.iter().zip(q_d).map(|(a, b)| a - b).collect();
             let near = task
                 .model
                 .filter(|m| m.detail.domain_kind == BoundsDomain::Motion)
@@ -251,6 +292,13 @@ pub fn push_sampled_data(
                 start_level: super::region::start_level(gains, task.q0, q_d),
                 near: near.as_deref(),
                 plant_damping,
+                // Its viscous friction is the loop's damping above, not part of this.
+                disturbance: disturbance.map(|d| SampledDisturbance {
+                    k1: d.k1,
+                    k2: d.k2,
+                    biases: &d.biases,
+                    start_error: &start_error,
+                }),
             };
             max_period(&inputs).ok_or_else(|| {
                 "no α, ε and period pass the claim's conditions on these bounds (laws::arimoto::sampled)".to_string()
@@ -262,20 +310,27 @@ pub fn push_sampled_data(
     // is {θ ∈ D, W ≤ W̄} at the claim's own α, so the region's bound
     // √(2W̄·cᵢβᵢ/(α·dᵢ)) of ξ there, plus cᵢ·h·ρᵢ for an integral updated before the
     // command (ξ̂_k = ξ_k + σe_k, σ ≤ h, |eᵢ| ≤ ρᵢ = √(2W̄/dᵢ)).
+    // Under a disturbance the integral term is C(ξ − C⁻¹d) = Cξ − d: + |dᵢ| at the
+    // payload range's worse end, as on the continuous set.
     let integral_bound = ok.filter(|_| integral).map(|p| {
         let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
         let d = super::region::curvatures(gains, lambda_max, p.alpha);
+        let bias = disturbance.map_or_else(
+            || vec![0.0; gains.ki.len()],
+            |dist| dist.largest_bias(gains.ki.len()),
+        );
         super::region::pid_integral_bound(gains, lambda_max, p.alpha, p.level)
             .iter()
             .zip(&gains.ki)
             .zip(&d)
-            .map(|((v, c), d)| {
+            .zip(&bias)
+            .map(|(((v, c), d), b)| {
                 let reach = if *d > 0.0 {
                     (2.0 * p.level / d).sqrt()
                 } else {
                     f64::INFINITY
                 };
-                (v + c * p.period * reach).next_up()
+                (v + c * p.period * reach + b).next_up()
             })
             .collect()
     });
@@ -333,6 +388,27 @@ pub struct SampledInputs<'a> {
     /// (0 without). With friction `gains.kd` must be the loop's K_D + F_v
     /// ([`crate::laws::hold`], "Viscous friction on the plant").
     pub plant_damping: f64,
+    /// The disturbance of (21) the loop is under (module doc, "Under a disturbance");
+    /// `None`: exact gravity compensation. The PID only: with it the PD certifies
+    /// nothing.
+    pub disturbance: Option<SampledDisturbance<'a>>,
+}
+
+/// A disturbance f = d + g_r of Arimoto–Miyazaki (18)–(21) for the claim (module
+/// doc, "Under a disturbance"): ‖g_r(θ, θ̇)‖ ≤ k₁‖e‖ + k₂λ̄‖θ̇‖ on the claim's set, and
+/// the bias d at each case the start is checked at.
+#[derive(Debug, Clone, Copy)]
+pub struct SampledDisturbance<'a> {
+    /// k₁ of (21), N m/rad: the user's plus gaintune's payload term |m − m̂|·L_γ.
+    pub k1: f64,
+    /// k₂ of (21), 1/s (on ‖p‖ = ‖Mθ̇‖ ≤ λ̄‖θ̇‖: k_v = k₂λ̄ with the claim's λ̄).
+    pub k2: f64,
+    /// The bias d = f(0, θ₀) at each end of the payload range (one without a range),
+    /// N m per joint: d is affine in the payload and V(x(0)) convex in d, so the ends
+    /// bound every payload between.
+    pub biases: &'a [Vec<f64>],
+    /// e₀ = q0 − q_d, rad per joint.
+    pub start_error: &'a [f64],
 }
 
 /// A passing point of the claim: its free parameters and what they give.
@@ -372,6 +448,9 @@ struct Fixed {
     a_max: f64,
     b_max: f64,
     c_max: f64,
+    /// k₁ and k_v = k₂λ̄ of the disturbance (0 without).
+    k1: f64,
+    k_velocity: f64,
 }
 
 /// κ/ε of the claim at α: max(2λ̄/b_m, 2(a_M + αλ̄)²/(b_m·minᵢdᵢ)); None when some
@@ -437,7 +516,23 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
     if !(kappa < 1.0) {
         return None;
     }
-    let level = inputs.start_level / (1.0 - kappa);
+    // The disturbance's constants of (21) (0 without): k₁ and k_v = k₂λ̄.
+    let (k1, k_velocity) = match inputs.disturbance {
+        None => (0.0, 0.0),
+        Some(dist) => {
+            let kv = dist.k2 * lambda_max;
+            if !(inputs.integral
+                && dist.k1 >= 0.0
+                && dist.k1.is_finite()
+                && kv >= 0.0
+                && kv.is_finite())
+            {
+                return None;
+            }
+            (dist.k1, kv)
+        }
+    };
+    let level = start_value(inputs, alpha, epsilon)? / (1.0 - kappa);
     let d_min = min_entry(&d);
     let error_bound = (2.0 * level / d_min).sqrt();
     if let Some(near) = inputs.near {
@@ -481,7 +576,22 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
             / a_min;
     let ve = -0.5 * (alpha * sa_max + epsilon * lambda_max / sa_min);
     let ee = damping - epsilon * a_max;
-    let q0 = [[vv, ve, 0.0], [ve, ee, 0.0], [0.0, 0.0, epsilon * c_min]];
+    let mut q0 = [[vv, ve, 0.0], [ve, ee, 0.0], [0.0, 0.0, epsilon * c_min]];
+    // −(θ̇ + αe + εξ)ᵀg_r with ‖g_r‖ ≤ k₁‖e‖ + k_v‖θ̇‖, ‖θ̇‖ ≤ ζ_v/√a_m (module doc,
+    // "Under a disturbance", (b')).
+    if inputs.disturbance.is_some() {
+        q0[0][0] -= k_velocity / a_min;
+        q0[1][1] -= alpha * k1;
+        let cross_ve = 0.5 * (k1 + alpha * k_velocity) / sa_min;
+        q0[0][1] -= cross_ve;
+        q0[1][0] -= cross_ve;
+        let cross_xe = 0.5 * epsilon * k1;
+        q0[2][1] -= cross_xe;
+        q0[1][2] -= cross_xe;
+        let cross_xv = 0.5 * epsilon * k_velocity / sa_min;
+        q0[2][0] -= cross_xv;
+        q0[0][2] -= cross_xv;
+    }
     let p = [
         [1.0, alpha * sa_max, epsilon * sa_max],
         [1.0 / sa_min, alpha, epsilon],
@@ -510,7 +620,48 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
         a_max,
         b_max,
         c_max,
+        k1,
+        k_velocity,
     })
+}
+
+/// V(x(0)) at (α, ε) from rest at q0 with a zero integral: W₀ = ½e₀ᵀBe₀ under exact
+/// compensation (ξ(0) = 0, U = 0); under a disturbance, the largest over the biases d
+/// of W + εU at x(0) = (0, e₀, C⁻¹d) (module doc, "Under a disturbance", (a')), with
+/// a rounding allowance since its terms can cancel. None when the inputs do not fit.
+fn start_value(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<f64> {
+    let Some(dist) = inputs.disturbance else {
+        return Some(inputs.start_level);
+    };
+    let g = inputs.gains;
+    let n = g.kp.len();
+    if !(inputs.integral && dist.start_error.len() == n && !dist.biases.is_empty()) {
+        return None;
+    }
+    let mut worst = f64::NEG_INFINITY;
+    for bias in dist.biases {
+        if bias.len() != n {
+            return None;
+        }
+        let (mut sum, mut size) = (inputs.start_level, inputs.start_level.abs());
+        let joints = g.kd.iter().zip(&g.kp).zip(&g.ki);
+        for (((a, b), c), (e, d)) in joints.zip(dist.start_error.iter().zip(bias)) {
+            let (a, b, c, e, d) = (*a, *b, *c, *e, *d);
+            // W: e₀ᵀCξ₀ + ½αξ₀ᵀCξ₀; U: ξ₀ᵀA'e₀ + ½ξ₀ᵀBξ₀ (θ̇ = 0), ξ₀ = C⁻¹d.
+            for t in [
+                e * d,
+                0.5 * alpha * d * d / c,
+                epsilon * d * a * e / c,
+                0.5 * epsilon * b * d * d / (c * c),
+            ] {
+                sum += t;
+                size += t.abs();
+            }
+        }
+        worst = worst.max(sum + 1e-12 * size);
+    }
+    // V(x(0)) ≥ (1 − κ)W(x(0)) ≥ 0 (the claim's (a)).
+    worst.is_finite().then_some(worst.max(0.0))
 }
 
 /// Q(h) of the claim at `f` ([`hold::decay_matrix`]: b_h = b_M, b_δ = k_g + b_M, the
@@ -527,6 +678,8 @@ fn decay_matrix(inputs: &SampledInputs<'_>, f: &Fixed, h: f64) -> Option<M3> {
         position_lipschitz: inputs.k_g + f.b_max,
         c_max: f.c_max,
         plant_damping: inputs.plant_damping,
+        disturbance_position: f.k1,
+        disturbance_velocity: f.k_velocity,
     };
     hold::decay_matrix(&f.q0, &f.p, &bounds, h)
 }
@@ -610,7 +763,9 @@ pub fn max_period(inputs: &SampledInputs<'_>) -> Option<SampledPoint> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::laws::hold::test_support::{exact_limit, zoh_radius, zoh_radius_with_friction};
+    use crate::laws::hold::test_support::{
+        exact_limit, zoh_radius, zoh_radius_perturbed, zoh_radius_with_friction,
+    };
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64]) -> GravityCompensatedGains {
         GravityCompensatedGains {
@@ -632,6 +787,7 @@ mod tests {
             start_level: 0.5 * g.kp[0] * 0.25,
             near: None,
             plant_damping: 0.0,
+            disturbance: None,
         }
     }
 
@@ -696,6 +852,226 @@ mod tests {
     }
 
     #[test]
+    fn under_a_linear_disturbance_the_certified_period_keeps_the_exact_loop_stable() {
+        // One joint, m θ̈ = u_k − sθ − fθ̇ with |s| ≤ k₁ and |f| ≤ k_v = k₂λ̄ (a linear
+        // g_r of (21), either sign, the destabilising one included): at the certified
+        // period the exact ZOH loop is stable for every sign, and the claim's period
+        // shrinks as k₁ grows towards K_P (the continuous loop needs b > k₁ there).
+        let (m, a, b, c) = (1.0, 20.0, 250.0, 60.0);
+        let g = gains(&[b], &[a], &[c]);
+        let start = [0.5];
+        let biases = vec![vec![3.0], vec![-2.0]];
+        let mut last = f64::INFINITY;
+        for (k1, kv) in [
+            (0.0, 0.0),
+            (10.0, 0.0),
+            (10.0, 2.0),
+            (30.0, 2.0),
+            (50.0, 3.0),
+        ] {
+            let inputs = SampledInputs {
+                disturbance: Some(SampledDisturbance {
+                    k1,
+                    k2: kv / m,
+                    biases: &biases,
+                    start_error: &start,
+                }),
+                ..one_joint(&g, m, true)
+            };
+            let p = max_period(&inputs).expect("a period is certified");
+            eprintln!("k₁ {k1} k_v {kv}: h {:.3e}", p.period);
+            for s in [-k1, 0.0, k1] {
+                for f in [-kv, 0.0, kv] {
+                    let radius = zoh_radius_perturbed(m, a, b, c, f, s, p.period);
+                    assert!(
+                        radius < 1.0,
+                        "k₁ {k1} k_v {kv} s {s} f {f}: ρ = {radius} at h = {}",
+                        p.period
+                    );
+                }
+            }
+            assert!(p.period < last, "k₁ {k1} k_v {kv}: {} ≥ {last}", p.period);
+            last = p.period;
+        }
+        // A disturbance the continuous loop cannot bear (k₁ ≥ K_P: the spring beats
+        // the position gain) gets no period.
+        let inputs = SampledInputs {
+            disturbance: Some(SampledDisturbance {
+                k1: 260.0,
+                k2: 0.0,
+                biases: &biases,
+                start_error: &start,
+            }),
+            ..one_joint(&g, m, true)
+        };
+        assert_eq!(max_period(&inputs), None);
+    }
+
+    /// A pendulum with a point payload m at length l, I(m) θ̈ = u_k − (m₀l_c + ml)g·sinθ
+    /// − fθ̇ − b − g_u(θ, θ̇), under the PID with the compensation of the nominal
+    /// payload m̂, held at the certified period and integrated here (RK4, 16 steps an
+    /// interval; not the project's simulator) for the integral variant (i)–(iii), equal
+    /// or jittered intervals. g_u = s·κ₁·sin(e) − κ_v·θ̇ is a user's disturbance of
+    /// (21) that feeds energy in (its velocity part is anti-damping). Returns the
+    /// largest V(t)/V(0) − 1 of V = W + εU (the claim's (S2) in ξ = η + C⁻¹d), the
+    /// largest W(t)/W̄ and V(0)/W̄.
+    #[allow(clippy::too_many_arguments)]
+    fn held_disturbed_pendulum(
+        (i0, m0lc, l, f): (f64, f64, f64, f64),
+        (m, m_hat, bias, kappa1, kappa_v, sign): (f64, f64, f64, f64, f64, f64),
+        g: &GravityCompensatedGains,
+        (q_d, q0): (f64, f64),
+        p: &SampledPoint,
+        variant: u8,
+        jitter: bool,
+    ) -> (f64, f64, f64) {
+        const G0: f64 = 9.81;
+        let (a, b, c) = (g.kd[0], g.kp[0], g.ki[0]);
+        let loop_a = a + f;
+        let inertia = i0 + m * l * l;
+        let grav = |q: f64, mass: f64| (m0lc + mass * l) * G0 * q.sin();
+        let d = grav(q_d, m) - grav(q_d, m_hat) + bias;
+        let (alpha, eps) = (p.alpha, p.epsilon);
+        let w_u = |q: f64, v: f64, eta: f64| {
+            let (e, xi) = (q - q_d, eta + d / c);
+            let w = 0.5 * inertia * v * v
+                + alpha * e * inertia * v
+                + 0.5 * b * e * e
+                + e * c * xi
+                + 0.5 * alpha * c * xi * xi;
+            (w, xi * inertia * v + xi * loop_a * e + 0.5 * b * xi * xi)
+        };
+        let (mut q, mut v, mut eta) = (q0, 0.0, 0.0);
+        let (w0, u0) = w_u(q, v, eta);
+        let start = w0 + eps * u0;
+        let (mut rise, mut top) = (0.0f64, w0 / p.level);
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut t = 0.0;
+        while t < 3.0 {
+            let tau = if jitter {
+                seed ^= seed << 13;
+                seed ^= seed >> 7;
+                seed ^= seed << 17;
+                p.period * (0.05 + 0.95 * (seed >> 11) as f64 / (1u64 << 53) as f64)
+            } else {
+                p.period
+            };
+            let e_k = q - q_d;
+            let held_integral = if variant == 3 { eta + tau * e_k } else { eta };
+            let u = grav(q, m_hat) - a * v - b * e_k - c * held_integral;
+            let rhs = |q: f64, v: f64| {
+                let e = q - q_d;
+                let user = sign * kappa1 * e.sin() - kappa_v * v;
+                let eta_rate = if variant == 1 { e } else { e_k };
+                (
+                    v,
+                    (u - grav(q, m) - f * v - bias - user) / inertia,
+                    eta_rate,
+                )
+            };
+            let dt = tau / 16.0;
+            for _ in 0..16 {
+                let k1 = rhs(q, v);
+                let k2 = rhs(q + 0.5 * dt * k1.0, v + 0.5 * dt * k1.1);
+                let k3 = rhs(q + 0.5 * dt * k2.0, v + 0.5 * dt * k2.1);
+                let k4 = rhs(q + dt * k3.0, v + dt * k3.1);
+                q += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+                v += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+                eta += dt / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+                let (w, uu) = w_u(q, v, eta);
+                rise = rise.max((w + eps * uu) / start - 1.0);
+                top = top.max(w / p.level);
+            }
+            t += tau;
+        }
+        (rise, top, start / p.level)
+    }
+
+    #[test]
+    fn a_held_pendulum_under_a_payload_error_a_bias_and_k1_k2_keeps_v_non_increasing() {
+        // The claim under a disturbance (module doc, "Under a disturbance"), on a
+        // plant integrated here: a payload range [m_lo, m_hi] against the nominal m̂,
+        // a bias, the user's κ₁ sin e and an anti-damping κ_v: V = W + εU never rises
+        // and W stays under the reported W̄, at both ends of the range and between,
+        // for every integral variant, with jitter, with and without friction.
+        const G0: f64 = 9.81;
+        let (i0, m0lc, l) = (0.3, 1.0, 0.5);
+        let (m_lo, m_hi, m_hat) = (0.0, 1.0, 0.5);
+        let g = gains(&[60.0], &[8.0], &[20.0]);
+        for (q_d, q0, bias, kappa1, kappa_v, f) in [
+            (0.8, -0.4, 0.8, 0.0, 0.0, 0.0),
+            (0.8, -0.4, -0.5, 2.0, 0.3, 0.0),
+            (-1.2, 0.5, 0.3, 1.0, 0.5, 1.5),
+            (0.3, 0.35, 0.0, 3.0, 0.0, 0.0),
+        ] {
+            let loop_g = gains(&[60.0], &[8.0 + f], &[20.0]);
+            let start = [q0 - q_d];
+            let gamma = l * G0 * f64::sin(q_d);
+            let biases = vec![
+                vec![(m_lo - m_hat) * gamma + bias],
+                vec![(m_hi - m_hat) * gamma + bias],
+            ];
+            let lambda_max = i0 + m_hi * l * l;
+            let inputs = SampledInputs {
+                gains: &loop_g,
+                integral: true,
+                lambda_max,
+                lambda_min: i0 + m_lo * l * l,
+                k_m: 0.0,
+                k_c: 0.0,
+                k_g: (m0lc + m_hi * l) * G0,
+                start_level: 0.5 * 60.0 * start[0] * start[0],
+                near: None,
+                plant_damping: f,
+                disturbance: Some(SampledDisturbance {
+                    k1: (m_hi - m_hat).abs().max((m_lo - m_hat).abs()) * l * G0 + kappa1,
+                    k2: kappa_v / lambda_max,
+                    biases: &biases,
+                    start_error: &start,
+                }),
+            };
+            let p = max_period(&inputs).expect("a period");
+            for m in [m_lo, m_hat, m_hi, 0.8] {
+                for sign in [1.0, -1.0] {
+                    for variant in [1, 2, 3] {
+                        for jitter in [false, true] {
+                            let (rise, top, first) = held_disturbed_pendulum(
+                                (i0, m0lc, l, f),
+                                (m, m_hat, bias, kappa1, kappa_v, sign),
+                                &g,
+                                (q_d, q0),
+                                &p,
+                                variant,
+                                jitter,
+                            );
+                            let case = format!(
+                                "q_d {q_d} q0 {q0} b {bias} κ₁ {kappa1} κ_v {kappa_v} f {f} m {m} sign {sign} ({variant}) jitter {jitter}: h {:.3e}",
+                                p.period
+                            );
+                            assert!(first <= 1.0, "{case}: V(0) = {first}·W̄");
+                            assert!(top <= 1.0, "{case}: W reached {top}·W̄");
+                            assert!(rise <= 1e-9, "{case}: V rose by {rise} of V(0)");
+                        }
+                    }
+                }
+            }
+            // Without the disturbance's terms the same loop claims a longer period:
+            // the claim pays for what it covers.
+            let exact = max_period(&SampledInputs {
+                disturbance: None,
+                ..inputs
+            })
+            .expect("a period");
+            assert!(
+                exact.period > p.period || (bias == 0.0 && kappa1 == 0.0),
+                "{} vs {}",
+                exact.period,
+                p.period
+            );
+        }
+    }
+
+    #[test]
     fn the_point_reported_passes_the_check_at_its_own_period_and_shorter_ones() {
         let g = gains(&[258.2, 32.8], &[20.96, 1.40], &[67.99, 9.01]);
         let inputs = SampledInputs {
@@ -709,6 +1085,7 @@ mod tests {
             start_level: 0.5 * (258.2 * 0.25 + 32.8 * 0.25),
             near: None,
             plant_damping: 0.0,
+            disturbance: None,
         };
         let p = max_period(&inputs).expect("certified");
         for h in [p.period, 0.5 * p.period, 1e-3 * p.period] {
@@ -752,6 +1129,7 @@ mod tests {
             max_period(&SampledInputs {
                 near: Some(&near),
                 plant_damping: 0.0,
+                disturbance: None,
                 ..base
             }),
             None

@@ -380,6 +380,8 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
             position_lipschitz: b_bar_max,
             c_max,
             plant_damping: inputs.plant_damping,
+            disturbance_position: 0.0,
+            disturbance_velocity: 0.0,
         },
     })
 }
