@@ -24,7 +24,8 @@
 //!   √(2W₀·K_I,iβᵢ/(α·dᵢ)) (+ |dᵢ| under a bias; derivation in
 //!   `laws::arimoto::region`, "The integral on the set"), or the sampled loop's
 //!   bound `stability.sampled_data.integral_bound` (its set {W ≤ W̄} at the claim's
-//!   α, plus K_I,i·h·ρᵢ for an integral updated before the command) where that is
+//!   α, plus K_I,i·h·ρᵢ for an integral updated before the command, + |dᵢ| under a
+//!   bias or payload error) where that is
 //!   larger: every state the certificate covers, continuous or sampled, has
 //!   |K_I,i ηᵢ| ≤ Iᵢ, so the clamp never acts on a certified motion and the clamped
 //!   loop is the certified one (issue #31, part 4; the max is a review's finding). It is
