@@ -361,7 +361,9 @@ proptest! {
     /// Issue #31 for the PID with gravity compensation under a disturbance
     /// (`laws::arimoto::sampled`, "Under a disturbance"): planar 2R arms with a
     /// payload range [0, P] compensated at a nominal payload inside it, a constant
-    /// bias on the plant, with or without viscous friction. When the continuous
+    /// bias on the plant, with or without viscous friction, directly or through DC
+    /// motors without inductance ("Through DC motors": the voltage held, the
+    /// back-EMF acting continuously). When the continuous
     /// certificate holds (the disturbance may cost it: such draws are not the
     /// sampled claim's), the certified period h must certify a `check` at a rate just
     /// above 1/h and not at half of it; `simulate` at that rate with the plant at each
@@ -375,10 +377,17 @@ proptest! {
         (kd_rate, kp_excess, ki_share, reach) in (4.0f64..12.0, 1.5f64..6.0, 0.05f64..0.5, 0.1f64..0.6),
         (payload_top, nominal_share, bias_share) in (0.05f64..1.0, 0.0f64..1.0, -1.0f64..1.0),
         viscous in prop::option::of((0.0f64..1.0, 0.0f64..1.0)),
+        back_emf in prop::option::of(0.0f64..1.0),
     ) {
         let b = bounds(&robot);
         let (kp, kd, ki) = arimoto_pid_gains(&b, kd_rate, kp_excess, ki_share);
         let friction = viscous_friction(viscous, kd);
+        // DC motors without inductance, R = 1 Ω and N = 1, whose back-EMF damping
+        // ζ = K²/R is the drawn share of K_D ("Through DC motors").
+        let motors = back_emf.map_or(String::new(), |share| {
+            format!(r#", "motors": {{"resistance": 1, "torque_constant": {}}}"#, (share * kd).sqrt())
+        });
+        let friction = format!("{friction}{motors}");
         let nominal = nominal_share * payload_top;
         let mut with_payload: serde_json::Value = serde_json::from_str(&robot).expect("the arm's JSON");
         with_payload["payload"] = serde_json::json!({"mass": nominal, "range": [0.0, payload_top]});

@@ -129,17 +129,21 @@ fn a_controller_rate_must_be_positive_and_at_most_a_megahertz() {
 
 #[test]
 fn a_loop_outside_the_claim_has_no_period_and_says_why() {
-    // Through DC motors (examples/check_pid_motors.json) the claim, which holds the
-    // torque at the joints, does not apply; with a rate the certificate is then
-    // withheld.
-    let motors: Value =
-        serde_json::from_str(include_str!("../examples/check_pid_motors.json")).expect("JSON");
-    let v = common::answer(Kind::Check, &motors);
+    // The PD with Coulomb friction on the plant is certified to converge near q_d
+    // (its offset F_c/K_P), but Coulomb friction has no bound the claim can carry: no
+    // period, and with a rate the certificate is withheld.
+    let coulomb = json!({
+        "robot": {"preset": "pelican"},
+        "controller": {"law": "pd_gravity_compensation", "kp": 30, "kd": 5},
+        "q_d": [0.3141592653589793, 0.10471975511965977],
+        "friction": {"coulomb": [0.2, 0.1]}
+    });
+    let v = common::answer(Kind::Check, &coulomb);
     assert_eq!(v["certified"], true, "{}", v["reasons"]);
     assert_eq!(v["sampled_data"]["max_period"], Value::Null);
     let reason = v["sampled_data"]["reason"].as_str().expect("a reason");
-    assert!(reason.contains("motors"), "{reason}");
-    let at_rate = common::answer(Kind::Check, &with(motors, "controller_rate", json!(1000)));
+    assert!(reason.contains("Coulomb"), "{reason}");
+    let at_rate = common::answer(Kind::Check, &with(coulomb, "controller_rate", json!(1000)));
     assert_eq!(at_rate["certified"], false);
     assert!(
         at_rate["reasons"]
@@ -148,6 +152,50 @@ fn a_loop_outside_the_claim_has_no_period_and_says_why() {
             .contains(&json!("sampled.period_within_certified")),
         "{}",
         at_rate["reasons"]
+    );
+}
+
+#[test]
+fn dc_motors_without_inductance_get_a_period_with_the_back_emf_as_damping() {
+    // examples/check_pid_motors.json: the controller holds the voltage, the back-EMF
+    // −Gq̇ (ζ = (N K)²/R = 3.125 N m s/rad here, ten times K_D) acts continuously
+    // (laws::arimoto::sampled, "Through DC motors"). A check at the rate is
+    // certified, twice the period is not, and the held loop simulated at the
+    // certified rate (the simulator applies the back-EMF at the current velocity)
+    // settles.
+    let motors: Value =
+        serde_json::from_str(include_str!("../examples/check_pid_motors.json")).expect("JSON");
+    let v = common::answer(Kind::Check, &motors);
+    assert_eq!(v["certified"], true, "{}", v["reasons"]);
+    let h = v["sampled_data"]["max_period"]
+        .as_f64()
+        .unwrap_or_else(|| panic!("a period: {}", v["sampled_data"]));
+    let at_rate = common::answer(
+        Kind::Check,
+        &with(motors.clone(), "controller_rate", json!(1.0001 / h)),
+    );
+    assert_eq!(at_rate["certified"], true, "{}", at_rate["reasons"]);
+    let above = common::answer(
+        Kind::Check,
+        &with(motors.clone(), "controller_rate", json!(0.5 / h)),
+    );
+    assert_eq!(above["certified"], false, "{}", above["reasons"]);
+    let mut run = with(motors.clone(), "controller_rate", json!(1.0001 / h));
+    run["t_final"] = json!(10);
+    run["samples"] = json!(50);
+    let r = common::answer(Kind::Simulate, &run);
+    assert_eq!(r["status"], "settled", "{}", r["notes"]);
+    // With armature inductance the currents are states: the continuous certificate
+    // is withheld (arimoto.motor_inductance), and so is the period.
+    let mut lagging = motors;
+    lagging["motors"]["inductance"] = json!(0.001);
+    let l = common::answer(Kind::Check, &lagging);
+    assert_eq!(l["certified"], false);
+    assert_eq!(
+        l["sampled_data"]["max_period"],
+        Value::Null,
+        "{}",
+        l["sampled_data"]
     );
 }
 

@@ -29,7 +29,10 @@
 //! |xᵀK_D y| ≤ |x|_{A'}|y|_{A'}, so the pⱼ are unchanged. In the acceleration,
 //! −K_D q̇_k − F_v q̇ = −A'q̇_k − F_v(q̇ − q̇_k), and ‖A'^½M⁻¹F_v(q̇ − q̇_k)‖ ≤
 //! (√a_M f_M/λ_min)·Δ_v/√a_m: the term r·f_M/λ_min of N's first entry (and not of G,
-//! whose terms are in ζ_k). Without friction f_M = 0 and A' = K_D.
+//! whose terms are in ζ_k). Without friction f_M = 0 and A' = K_D. The back-EMF of DC
+//! motors without inductance, −Gq̇ at the current velocity with the voltage held, is
+//! such a damping too: F_v + G for F_v ([`super::arimoto::sampled`], "Through DC
+//! motors").
 //!
 //! **A disturbance of Arimoto–Miyazaki (21) on the plant** (the gravity-compensated
 //! laws only; [`super::arimoto::sampled`], "Under a disturbance"): a force g_r(θ, θ̇)

@@ -1,8 +1,9 @@
 //! # The sampled-data certificate (issue #31, part 1): the longest control period
 //!
 //! **Setting.** PD or PID with exact gravity compensation (the PID under a
-//! disturbance of (21) too: "Under a disturbance" below), no Coulomb friction or
-//! motors (the plant's viscous friction F_v, exactly as stated,
+//! disturbance of (21) too: "Under a disturbance" below), no Coulomb friction, DC
+//! motors only without inductance ("Through DC motors" below) (the plant's viscous
+//! friction F_v, exactly as stated,
 //! is in the claim as damping: the held torque (S1) keeps the controller's K_D, the
 //! plant adds −F_vθ̇ between updates, and the proof below runs with A the loop's
 //! K_D + F_v as [`crate::laws::hold`], "Viscous friction on the plant", adapts it),
@@ -137,7 +138,9 @@
 //! ‖g_r(θ, θ̇)‖ ≤ k₁‖e‖ + k_v‖θ̇‖, k_v = k₂λ̄ (‖p‖ = ‖Mθ̇‖ ≤ λ̄‖θ̇‖), k₁ the user's plus
 //! |m − m̂|_max·L_γ. gaintune's payload term holds for every θ (mean value theorem
 //! on the segment from θ₀, L_γ ≥ sup‖∂γ/∂θ‖); the user's k₁, k₂ are taken to hold on
-//! the claim's set {θ ∈ D, W ≤ W̄} (‖e‖ ≤ E, ‖θ̇‖ ≤ v̄, both reported). λ_min, λ̄, k_m,
+//! the claim's closed set S = {θ ∈ D, W ≤ W̄} (W̄ is `level`, v̄ `velocity_bound`; a
+//! note of the answer states α, W̄, E and v̄). Only the pointwise bound of g_r is
+//! used, so it may vary in time and depend on ξ; the bias d must be constant. λ_min, λ̄, k_m,
 //! k_c hold for the plant's payload (the bounds are over the payload range, their
 //! extremes at its ends) and k_g for ĝ's (the nominal payload lies in the range).
 //! With ξ = η + C⁻¹d (η the controller's integral, ξ̂_k = η̂_k + C⁻¹d, so (i)–(iii)
@@ -159,10 +162,30 @@
 //! - (c') |θ̈|_A gains ‖A^½M⁻¹g_r‖ ≤ (√a_M/λ_min)(k₁(ζ_k,e + Δ_e) + k_v(ζ_k,v +
 //!   Δ_v)/√a_m): N and G as [`crate::laws::hold`] extends them. δ is the law's own
 //!   terms and is unchanged, so are the pⱼ and rⱼ.
-//! - (d') is unchanged: ζ → 0 exponentially, so θ → q_d, θ̇ → 0 and η → −C⁻¹d.
+//! - (d') The user's constants hold on S, not on (d)'s larger S₁, so the invariance
+//!   runs on S itself: let t* be the supremum of the times up to which the state is
+//!   in S. On [0, t*] (c) holds, so V(t*) ≤ V₀ − q∫₀^{t*}‖ζ‖². If t* were finite, the
+//!   state would be on S's boundary at t*: |eᵢ| ≤ ρᵢ < gᵢ keeps θ inside D, so
+//!   W(t*) = W̄ and, by (a), V(t*) ≥ (1 − κ)W̄ = V₀. Then ζ ≡ 0 on [0, t*]: the state
+//!   sat at the equilibrium (θ = q_d, θ̇ = 0, ξ = 0, which the held loop keeps: δ =
+//!   0), where W = 0 < W̄ (V₀ > 0 whenever it is not the start), a contradiction.
+//!   So the state stays in S, and the rest of (d) gives ζ → 0 exponentially: θ → q_d,
+//!   θ̇ → 0 and η → −C⁻¹d.
 //!
 //! The integral term the controller holds is Cη̂ = Cξ̂ − d: its bound on the set
 //! (`sampled_data.integral_bound`) adds |dᵢ| at the range's worse end.
+//!
+//! **Through DC motors** (Arimoto–Miyazaki Sec. 3 without inductance, ε = 0, the
+//! only case with a continuous certificate; [`super::motors`]). The controller holds
+//! the voltage v_k = Γ⁻¹τ_c,k, τ_c,k the law's torque (S1) at the update, and the
+//! motor delivers τ = Γv_k − Gθ̇ = τ_c,k − Gθ̇ (G = diag ζ, the back-EMF's damping) at
+//! the current velocity: a viscous damping acting continuously, exactly as the
+//! plant's friction above. The claim runs with A the loop's K_D + F_v + G and f_M =
+//! maxᵢ(F_v,i + ζᵢ) ([`crate::laws::hold`], "Viscous friction on the plant", word for
+//! word with F_v + G for F_v), and the rotors' reflected inertia D is in M (the bounds
+//! are of M + D, Weyl; D is constant, so Cor, k_c and k_m are M's). It assumes, as
+//! the continuous certificate does, that the voltage is delivered (no saturation)
+//! and the motors are as stated (exactly: less or more back-EMF is not covered).
 //!
 //! **What it does not cover.** A velocity differenced from positions (a further
 //! delay), a computation delay between measuring and applying, a torque the drive
@@ -191,7 +214,7 @@ use super::GravityCompensatedGains;
 use crate::laws::hold::{self, M3, PIVOT_FLOOR, relative_pivot};
 
 /// What the claim covers and assumes (the report's `sampled_data.covers`).
-pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, or for the PID the disturbance its certificate is under (a bias, a payload error within the range, k₁ and k₂ of Arimoto–Miyazaki (21), the user's taken to hold on the claim's set: W ≤ level, ‖q̇‖ ≤ velocity_bound); exactly the plant's viscous friction stated (acting continuously; a plant with less or more is not covered), no Coulomb friction or motors; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
+pub const COVERS: &str = "a digital controller that measures q and q̇ at each update and holds the whole torque ĝ(q_k) − K_D q̇_k − K_P e_k − K_I ξ̂_k until the next (a zero-order hold, the gravity term included), every interval between updates at most max_period (jitter below it included), ξ̂ the continuous integral or a rectangular sum updated after the command, or before it with the interval that starts there (with equal intervals, control_toolbox's i_term, updated after the command, is the first); exact gravity compensation, or for the PID the disturbance its certificate is under (a bias, a payload error within the range, k₁ and k₂ of Arimoto–Miyazaki (21), the user's taken to hold on the claim's set: W ≤ level, ‖q̇‖ ≤ velocity_bound); exactly the plant's viscous friction stated (acting continuously; a plant with less or more is not covered); through DC motors without inductance, the voltage Γ⁻¹τ_c held and the back-EMF acting continuously as damping, exactly as stated; no Coulomb friction; not covered: a velocity differenced from positions, a delay between measuring and applying, an undelivered torque, control_toolbox's sum under jitter (laws::arimoto::sampled)";
 
 /// Why the claim does not apply to `task`'s loop, if it does not.
 fn not_applicable(report: &StabilityReport, task: &Task<'_>, integral: bool) -> Option<String> {
@@ -219,14 +242,19 @@ fn not_applicable(report: &StabilityReport, task: &Task<'_>, integral: bool) -> 
         if !integral {
             return Some("the PD under a disturbance (a bias, payload error or range, or the user's k₁, k₂) does not reach q_d, and the sampled-data claim is for the motion to it".to_string());
         }
-        if d.biases.is_empty() {
+        if d.biases.is_empty() || !d.biases.iter().flatten().all(|b| b.is_finite()) {
             return Some("the disturbance's bias at the target is not known".to_string());
         }
     }
-    if task.motors.is_some() {
+    // Through DC motors the claim holds the voltage with the back-EMF acting
+    // continuously (module doc, "Through DC motors"): without inductance only (with
+    // it the continuous certificate is withheld already, `arimoto.motor_inductance`).
+    if task
+        .motors
+        .is_some_and(|m| m.inductance.iter().any(|l| !(*l == 0.0)))
+    {
         return Some(
-            "DC motors between the command and the joints are not in the sampled-data claim"
-                .to_string(),
+            "DC motors with armature inductance: the currents are states the sampled-data claim does not have (the continuous certificate needs ε = 0 too)".to_string(),
         );
     }
     if task.friction.is_some_and(|f| f.has_coulomb()) {
@@ -259,12 +287,26 @@ pub fn push_sampled_data(
     task: &Task<'_>,
 ) {
     use crate::model::bounds::BoundsDomain;
-    // The loop's damping K_D + F_v and the plant's f_M ([`hold`], "Viscous friction
-    // on the plant").
-    let viscous = task
+    // The loop's damping K_D + F_v (+ G through DC motors) and the plant's f_M
+    // ([`hold`], "Viscous friction on the plant"; module doc, "Through DC motors").
+    let friction = task
         .friction
         .filter(|f| f.has_viscous())
         .map_or(&[][..], |f| f.viscous.as_slice());
+    let with_back_emf: Vec<f64>;
+    let viscous = match task.motors {
+        None => friction,
+        Some(m) => {
+            let zeta = m.back_emf_damping();
+            with_back_emf = (0..zeta.len().max(friction.len()))
+                .map(|i| {
+                    friction.get(i).copied().unwrap_or(0.0).max(0.0)
+                        + zeta.get(i).copied().unwrap_or(0.0)
+                })
+                .collect();
+            &with_back_emf
+        }
+    };
     let loop_gains = super::region::with_viscous_damping(gains, viscous);
     let plant_damping = viscous.iter().copied().fold(0.0, f64::max);
     let gains = &loop_gains;
@@ -346,6 +388,25 @@ pub fn push_sampled_data(
         covers: COVERS,
         reason: point.as_ref().err().cloned(),
     });
+    // The user's k₁, k₂ are taken on the sampled claim's set, which is not the
+    // continuous certificate's: say which (cold review, finding 2).
+    if let (Some(p), Some(d)) = (ok, disturbance.filter(|d| d.user_constants)) {
+        let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
+        let d_min = super::region::curvatures(gains, lambda_max, p.alpha)
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min);
+        report.notes.push(format!(
+            "sampled_data: the user's k₁ and k₂ of (21) (k₂ = {} 1/s; k₁ = {} N m/rad with gaintune's payload term) are taken to bound g on the sampled claim's set, W (29) at α = {:.6} at most W̄ = {} J, where ‖e‖ ≤ {} rad and ‖q̇‖ ≤ {} rad/s (‖p‖ ≤ {} N m s): the period rests on them there, not only on the continuous certificate's region",
+            crate::format::num(d.k2),
+            crate::format::num(d.k1),
+            p.alpha,
+            crate::format::num(p.level),
+            crate::format::num((2.0 * p.level / d_min).sqrt()),
+            crate::format::num(p.velocity_bound),
+            crate::format::num(lambda_max * p.velocity_bound),
+        ));
+    }
     if let Some(period) = task.controller_period {
         report.push_condition(Condition::greater(
             "sampled.period_within_certified",
@@ -658,7 +719,13 @@ fn start_value(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<f
                 size += t.abs();
             }
         }
-        worst = worst.max(sum + 1e-12 * size);
+        // Every end counts: a NaN or an overflow at one must fail the claim, not
+        // be passed over by max (cold review of the disturbed claim, finding 4).
+        let value = sum + 1e-12 * size;
+        if !value.is_finite() {
+            return None;
+        }
+        worst = worst.max(value);
     }
     // V(x(0)) ≥ (1 − κ)W(x(0)) ≥ 0 (the claim's (a)).
     worst.is_finite().then_some(worst.max(0.0))
@@ -715,7 +782,10 @@ fn longest_at(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Sa
 }
 
 /// The longest period the claim certifies, over a fixed grid of α and ε refined
-/// twice around the best point; None when no point passes. Deterministic: the same
+/// twice around the best point; None when no point passes. The h found can be the
+/// series' range (‖N‖_∞h ≤ 1, [`hold::decay_matrix`]) rather than Q(h)'s
+/// definiteness: in a cold review's 180 random cases, 44 stopped there (the claim
+/// then still held a little above h: conservative, not wrong). Deterministic: the same
 /// inputs give the same point on every machine (a fixed grid, no clock).
 pub fn max_period(inputs: &SampledInputs<'_>) -> Option<SampledPoint> {
     let mut best: Option<SampledPoint> = None;
@@ -907,6 +977,68 @@ mod tests {
         assert_eq!(max_period(&inputs), None);
     }
 
+    #[test]
+    fn the_disturbance_terms_of_q0_bound_the_exact_derivative_pointwise() {
+        // (b') alone, on one joint of constant inertia I under the continuous law at
+        // the current state (δ = 0, w = 0) and the g_r of (21) that raises V the most,
+        // g_r = −(k₁|e| + k_v|θ̇|)·sign(θ̇ + αe + εξ): V̇ = ∇V·ẋ, computed here from
+        // V = W + εU, must be at most −ζᵀQ₀ζ at every state of a grid. Without the
+        // disturbance's terms Q₀ is violated somewhere on the same grid (the test's
+        // power: a cold review found the held-loop tests blind to these terms).
+        let (inertia, a, b, c) = (0.4, 6.0, 80.0, 15.0);
+        let (k1, kv) = (12.0, 1.5);
+        let g = gains(&[b], &[a], &[c]);
+        let start = [0.6];
+        let biases = vec![vec![2.0], vec![-1.0]];
+        let inputs = SampledInputs {
+            disturbance: Some(SampledDisturbance {
+                k1,
+                k2: kv / inertia,
+                biases: &biases,
+                start_error: &start,
+            }),
+            ..one_joint(&g, inertia, true)
+        };
+        let p = max_period(&inputs).expect("a period");
+        let (alpha, eps) = (p.alpha, p.epsilon);
+        let q0 = fixed(&inputs, alpha, eps).expect("the point's figures").q0;
+        let q0_exact = fixed(
+            &SampledInputs {
+                disturbance: None,
+                ..inputs
+            },
+            alpha,
+            eps,
+        )
+        .expect("figures")
+        .q0;
+        let form = |q: &M3, z: [f64; 3]| -> f64 {
+            (0..3)
+                .map(|i| (0..3).map(|j| z[i] * q[i][j] * z[j]).sum::<f64>())
+                .sum()
+        };
+        let (mut worst, mut worst_exact) = (f64::NEG_INFINITY, f64::NEG_INFINITY);
+        let axis = |k: usize, top: f64| top * (k as f64 / 6.0 - 1.0);
+        for (i, j, k) in
+            (0..=12).flat_map(|i| (0..=12).flat_map(move |j| (0..=12).map(move |k| (i, j, k))))
+        {
+            let (v, e, xi) = (axis(i, 3.0), axis(j, 0.5), axis(k, 0.2));
+            let s = v + alpha * e + eps * xi;
+            let g_r = -(k1 * e.abs() + kv * v.abs()) * s.signum();
+            let acc = (-a * v - b * e - c * xi - g_r) / inertia;
+            let dv = inertia * v + alpha * e * inertia + eps * xi * inertia;
+            let de = alpha * inertia * v + b * e + c * xi + eps * xi * a;
+            let dxi = c * e + alpha * c * xi + eps * (inertia * v + a * e + b * xi);
+            let v_dot = dv * acc + de * v + dxi * e;
+            let z = [a.sqrt() * v.abs(), e.abs(), xi.abs()];
+            let scale = form(&q0, z).abs().max(1e-12);
+            worst = worst.max((v_dot + form(&q0, z)) / scale);
+            worst_exact = worst_exact.max((v_dot + form(&q0_exact, z)) / scale);
+        }
+        assert!(worst <= 1e-9, "V̇ exceeds −ζᵀQ₀ζ by {worst} of it");
+        assert!(worst_exact > 1e-3, "without the terms: {worst_exact}");
+    }
+
     /// A pendulum with a point payload m at length l, I(m) θ̈ = u_k − (m₀l_c + ml)g·sinθ
     /// − fθ̇ − b − g_u(θ, θ̇), under the PID with the compensation of the nominal
     /// payload m̂, held at the certified period and integrated here (RK4, 16 steps an
@@ -1031,6 +1163,8 @@ mod tests {
                 }),
             };
             let p = max_period(&inputs).expect("a period");
+            let kappa = p.epsilon * kappa_per_epsilon(&inputs, p.alpha).expect("κ");
+            let mut worst_start = 0.0f64;
             for m in [m_lo, m_hat, m_hi, 0.8] {
                 for sign in [1.0, -1.0] {
                     for variant in [1, 2, 3] {
@@ -1049,12 +1183,21 @@ mod tests {
                                 p.period
                             );
                             assert!(first <= 1.0, "{case}: V(0) = {first}·W̄");
+                            worst_start = worst_start.max(first);
                             assert!(top <= 1.0, "{case}: W reached {top}·W̄");
                             assert!(rise <= 1e-9, "{case}: V rose by {rise} of V(0)");
                         }
                     }
                 }
             }
+            // The claim's V₀ is the plant's V(x(0)) at the range's worse end, which
+            // the test computes on its own: W̄ = V₀/(1 − κ) exactly (a wrong sign
+            // of d in V₀ moves it by percents).
+            assert!(
+                (worst_start - (1.0 - kappa)).abs() <= 1e-9,
+                "V(0) at the worse end is {worst_start}·W̄, 1 − κ = {}",
+                1.0 - kappa
+            );
             // Without the disturbance's terms the same loop claims a longer period:
             // the claim pays for what it covers.
             let exact = max_period(&SampledInputs {
