@@ -1021,7 +1021,8 @@ fn the_exports_state_the_update_rate_the_certificate_needs() {
     );
     let mjcf = run("mujoco-model");
     assert!(
-        mjcf.contains("shorter than this timestep (1 ms): the sampled-data certificate does not cover a 1 ms update"),
+        mjcf.contains("shorter than this timestep (1 ms;")
+            && mjcf.contains("the sampled-data certificate does not cover a 1 ms update"),
         "{mjcf}"
     );
     // A saved response: its period as its word, no update_rate block.

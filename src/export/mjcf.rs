@@ -48,29 +48,54 @@
 //! Not written, and said in the header: contacts, a payload range (the nominal
 //! payload only).
 //!
-//! The timestep stays 1 ms, and the header says how it stands to the certified
-//! period (`stability.sampled_data.max_period`, issue #31 part 1): the sampled-data
-//! claim is about a digital controller that holds its torque on the continuous
-//! plant, and MuJoCo's step is an integrator's (its implicit-fast step treats the
-//! actuators' damping implicitly), which that claim neither covers nor refutes at any
-//! timestep; a timestep cut to the certified period (microseconds on a tuned 6-joint
-//! arm) would cost a million steps per simulated second and still not be the claim's
-//! loop. So the file says which: within the period, or not.
+//! The timestep is no longer than the certified period
+//! (`stability.sampled_data.max_period`, issue #31 parts 1–2) where that costs at
+//! most 10⁴ steps per simulated second: 1 ms when the period is at least that, the
+//! period rounded down to five digits when it lies in [0.1 ms, 1 ms) (MuJoCo then
+//! updates its actuators at a certified interval), and 1 ms otherwise (a tuned
+//! 6-joint arm's microseconds would cost a million steps per simulated second), which
+//! the header says the certificate does not cover. In every case the header adds that
+//! MuJoCo's step is an integrator's (its implicit-fast step treats the actuators'
+//! damping implicitly), not the claim's held torque on the continuous plant, which
+//! the claim neither covers nor refutes.
 
 use super::{Exported, actuator_elements, comment_text, header_lines, num, xml_attribute};
 
-/// MuJoCo's timestep, s.
+/// MuJoCo's timestep when the certified period allows it, s.
 const TIMESTEP: f64 = 0.001;
+
+/// The shortest timestep the export cuts to, to stay within the certified period, s
+/// (10⁴ steps per simulated second).
+const SHORTEST_TIMESTEP: f64 = 1e-4;
+
+/// The timestep the file writes (module doc), and its text.
+fn timestep(e: &Exported) -> (f64, String) {
+    match e.max_period {
+        Some(h) if (SHORTEST_TIMESTEP..TIMESTEP).contains(&h) => {
+            let text = crate::format::period_down(h);
+            match text.parse::<f64>() {
+                Ok(t) if t > 0.0 && t <= h => (t, text),
+                _ => (TIMESTEP, "0.001".to_string()),
+            }
+        }
+        _ => (TIMESTEP, "0.001".to_string()),
+    }
+}
 
 /// What the header says of the timestep against the certified controller period.
 fn timestep_line(e: &Exported) -> String {
+    let (step, text) = timestep(e);
     match e.max_period {
+        Some(h) if step < TIMESTEP => format!(
+            "The timestep ({text} s) is the certified controller period (stability.sampled_data, {} s) rounded down to five digits: MuJoCo updates its actuators at a certified interval, but its step is an integrator's, not the claim's held torque on the continuous plant.",
+            crate::format::num(h)
+        ),
         Some(h) if h >= TIMESTEP => format!(
             "The timestep (1 ms) is within the certified controller period {} s (stability.sampled_data); MuJoCo's step is an integrator's, not the claim's held torque on the continuous plant.",
             crate::format::period_down(h)
         ),
         Some(h) => format!(
-            "The certified controller period is {} s (stability.sampled_data), shorter than this timestep (1 ms): the sampled-data certificate does not cover a 1 ms update; MuJoCo's step is an integrator's in any case.",
+            "The certified controller period is {} s (stability.sampled_data), shorter than this timestep (1 ms; below 0.1 ms the export does not cut the step, which would cost over 10⁴ steps per simulated second): the sampled-data certificate does not cover a 1 ms update; MuJoCo's step is an integrator's in any case.",
             crate::format::period_down(h)
         ),
         None => "The timestep (1 ms) is not a certified period: no sampled-data period is certified for these gains (stability.sampled_data).".to_string(),
@@ -362,7 +387,8 @@ pub(super) fn write(e: &Exported, robot: &Robot<'_>) -> String {
     ));
     let g = model.gravity;
     out.push_str(&format!(
-        "  <option timestep=\"0.001\" integrator=\"implicitfast\" gravity=\"{} {} {}\"/>\n",
+        "  <option timestep=\"{}\" integrator=\"implicitfast\" gravity=\"{} {} {}\"/>\n",
+        timestep(e).1,
         num(g[0]),
         num(g[1]),
         num(g[2])
@@ -649,6 +675,55 @@ mod tests {
                 .collect(),
             max_period: None,
             controller_period: None,
+        }
+    }
+
+    #[test]
+    fn the_timestep_is_within_the_certified_period_where_that_costs_at_most_ten_thousand_steps_a_second()
+     {
+        // Issue #31, part 2: "a timestep no longer than the certified period", where
+        // MuJoCo can afford it.
+        let u = crate::model::urdf::read_urdf(DRAWN, None, nalgebra::Vector3::new(0.0, 0.0, -9.81))
+            .expect("reads");
+        for (period, expected) in [
+            (Some(2e-3), Some(1e-3)),
+            (Some(1e-3), Some(1e-3)),
+            (Some(3.282_671e-4), None),
+            (Some(1e-4), None),
+            (Some(5e-5), Some(1e-3)),
+            (None, Some(1e-3)),
+        ] {
+            let e = Exported {
+                max_period: period,
+                ..exported(&u.model, true)
+            };
+            let robot = Robot {
+                model: &u.model,
+                q0: &[0.0, 0.0],
+                q_d: &[0.1, 0.1],
+                u_max: &[10.0, 10.0],
+                source: "drawn",
+                geometry: Some(&u.geometry),
+                mesh_dir: None,
+                viscous: &[],
+                coulomb: &[],
+            };
+            let xml = write(&e, &robot);
+            let option = elements(&xml)
+                .into_iter()
+                .find(|el| el.0 == "option")
+                .expect("an option element");
+            let step: f64 = attr(&option, "timestep")
+                .and_then(|t| t.parse().ok())
+                .expect("a timestep");
+            match (expected, period) {
+                (Some(t), _) => assert_eq!(step, t, "{period:?}"),
+                (None, Some(h)) => {
+                    assert!(step <= h && step > 0.9999 * h, "{step} for {h}");
+                    assert!(xml.contains("rounded down to five digits"), "{xml}");
+                }
+                (None, None) => panic!("a case without a period expects 1 ms"),
+            }
         }
     }
 
