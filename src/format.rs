@@ -34,6 +34,11 @@ pub(crate) fn period_down(h: f64) -> String {
     if !(h.is_finite() && h > 0.0) {
         return format!("{h}");
     }
+    // Below the normal range 10^e underflows (a review: "infe-308"): the shortest
+    // text that reads back as h itself, which is not above it.
+    if h < f64::MIN_POSITIVE {
+        return format!("{h:e}");
+    }
     let e = h.log10().floor() as i32;
     let m = (h / 10f64.powi(e) * 1e4).floor() / 1e4;
     // log10's rounding can leave m at 10 or just under 1: write what is below h.
@@ -51,4 +56,29 @@ pub(crate) fn least_rate(h: f64) -> u64 {
     let r = (1.0 / h).ceil();
     let r = if 1.0 / r > h { r + 1.0 } else { r };
     r.min(u64::MAX as f64) as u64
+}
+
+#[cfg(test)]
+mod tests {
+    use super::period_down;
+
+    /// Regression (cold review of the MJCF timestep): below f64's normal range the
+    /// text was "infe-308"; every text must read back as a number not above h.
+    #[test]
+    fn a_period_is_written_down_as_a_number_not_above_it() {
+        for h in [
+            5e-324,
+            1e-310,
+            2.2e-308,
+            1e-4,
+            3.282_671e-4,
+            0.999_99e-3,
+            1.0,
+            7.128_3e-5,
+        ] {
+            let text = period_down(h);
+            let v: f64 = text.parse().unwrap_or_else(|_| panic!("{h}: {text:?}"));
+            assert!(v <= h && v > 0.0, "{h}: {text}");
+        }
+    }
 }

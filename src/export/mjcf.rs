@@ -21,8 +21,8 @@
 //!   PD), each force-limited to ±(u_max − G) as there;
 //! - `<keyframe><key name="tune">`: qpos = q0, and the controls q_d (a `<pid>` has two
 //!   per joint: the position target, then the velocity target 0);
-//! - `<option timestep="0.001" integrator="implicitfast">` (the actuators' damping
-//!   implicit) and the model's gravity.
+//! - `<option timestep integrator="implicitfast">` (the actuators' damping
+//!   implicit; the timestep below) and the model's gravity.
 //!
 //! What MuJoCo's compiler refuses as a URDF may give it is said in the header and
 //! handled by the compiler's own options, only for a file that needs them: a moving
@@ -75,7 +75,9 @@ fn timestep(e: &Exported) -> (f64, String) {
             let text = crate::format::period_down(h);
             match text.parse::<f64>() {
                 Ok(t) if t > 0.0 && t <= h => (t, text),
-                _ => (TIMESTEP, "0.001".to_string()),
+                // Never reached (a review's 26 million inputs); the shortest step is
+                // within any period of the range.
+                _ => (SHORTEST_TIMESTEP, "0.0001".to_string()),
             }
         }
         _ => (TIMESTEP, "0.001".to_string()),
@@ -86,9 +88,8 @@ fn timestep(e: &Exported) -> (f64, String) {
 fn timestep_line(e: &Exported) -> String {
     let (step, text) = timestep(e);
     match e.max_period {
-        Some(h) if step < TIMESTEP => format!(
-            "The timestep ({text} s) is the certified controller period (stability.sampled_data, {} s) rounded down to five digits: MuJoCo updates its actuators at a certified interval, but its step is an integrator's, not the claim's held torque on the continuous plant.",
-            crate::format::num(h)
+        Some(_) if step < TIMESTEP => format!(
+            "The timestep ({text} s) is the certified controller period (stability.sampled_data.max_period) rounded down to five digits: MuJoCo updates its actuators at a certified interval, but its step is an integrator's, not the claim's held torque on the continuous plant."
         ),
         Some(h) if h >= TIMESTEP => format!(
             "The timestep (1 ms) is within the certified controller period {} s (stability.sampled_data); MuJoCo's step is an integrator's, not the claim's held torque on the continuous plant.",
