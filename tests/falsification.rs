@@ -271,6 +271,52 @@ proptest! {
     }
 }
 
+/// The checks the sampled-data period tests share (issue #31), after the request
+/// `body`'s certificate: a period h is certified (`sampled`), a check at twice it is
+/// refused (when that rate is within the contract's 1 MHz), h is long enough to
+/// simulate for 20 s here (a run at more than 50 kHz costs minutes: such draws check
+/// the certificate's arithmetic only), and a check at 1.0001/h is certified. Returns
+/// that rate.
+fn certified_rate(
+    body: &str,
+    sampled: Option<&gaintune::laws::report::SampledData>,
+    label: &str,
+) -> Result<f64, TestCaseError> {
+    let h = sampled.and_then(|s| s.max_period);
+    prop_assert!(h.is_some(), "{body}: {sampled:?}");
+    let h = h.unwrap_or(0.0);
+    eprintln!("{label}: h = {h:.3e} s");
+    if 0.5 / h <= 1e6 {
+        let above = common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
+        prop_assert!(
+            above
+                .reasons
+                .iter()
+                .any(|r| r == "sampled.period_within_certified"),
+            "{body} at twice the period: {:?}",
+            above.reasons
+        );
+    }
+    prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
+    let rate = 1.0001 / h;
+    let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
+    prop_assert!(
+        at_rate.certified,
+        "{body} at {rate} Hz: {:?}",
+        at_rate.reasons
+    );
+    Ok(rate)
+}
+
+/// The largest ‖q̇‖ along a run's samples, rad/s.
+fn fastest_speed(r: &gaintune::sim::SimulationReport) -> f64 {
+    r.trajectory
+        .qdot
+        .iter()
+        .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
+        .fold(0.0, f64::max)
+}
+
 proptest! {
     #![proptest_config(config(3))]
 
@@ -306,26 +352,7 @@ proptest! {
         let report = common::check_json(&format!("{{{body}}}"));
         prop_assert!(report.certified, "{body}: {:?}", report.reasons);
         let sampled = report.sampled_data.clone();
-        let h = sampled.as_ref().and_then(|s| s.max_period);
-        prop_assert!(h.is_some(), "{body}: {sampled:?}");
-        let h = h.unwrap_or(0.0);
-        eprintln!("kasac sampled: h = {h:.3e} s");
-        // Twice the period is refused (a rate of 0.5/h within the contract's 1 MHz).
-        if 0.5 / h <= 1e6 {
-            let above =
-                common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
-            prop_assert!(
-                above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
-                "{body} at twice the period: {:?}",
-                above.reasons
-            );
-        }
-        // A run at more than 50 kHz costs minutes of 20 s: such cases check the
-        // certificate's arithmetic only, not the simulation.
-        prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
-        let rate = 1.0001 / h;
-        let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
-        prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);
+        let rate = certified_rate(&body, sampled.as_ref(), "kasac sampled")?;
         let r = simulate(&format!(
             r#"{{{body}, "controller_rate": {rate}, "t_final": 20, "samples": 400}}"#
         ));
@@ -345,12 +372,7 @@ proptest! {
             r.metrics.final_error
         );
         let v_bar = sampled.as_ref().and_then(|s| s.velocity_bound).unwrap_or(0.0);
-        let fastest = r
-            .trajectory
-            .qdot
-            .iter()
-            .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
-            .fold(0.0, f64::max);
+        let fastest = fastest_speed(&r);
         prop_assert!(fastest <= v_bar, "{body}: ‖q̇‖ reached {fastest} > v̄ = {v_bar}");
     }
 }
@@ -401,23 +423,7 @@ proptest! {
         let report = common::check_json(&format!("{{{body}}}"));
         prop_assume!(report.certified, "the disturbance costs the continuous certificate");
         let sampled = report.sampled_data.clone();
-        let h = sampled.as_ref().and_then(|s| s.max_period);
-        prop_assert!(h.is_some(), "{body}: {sampled:?}");
-        let h = h.unwrap_or(0.0);
-        eprintln!("disturbed sampled: h = {h:.3e} s");
-        if 0.5 / h <= 1e6 {
-            let above =
-                common::check_json(&format!(r#"{{{body}, "controller_rate": {}}}"#, 0.5 / h));
-            prop_assert!(
-                above.reasons.iter().any(|r| r == "sampled.period_within_certified"),
-                "{body} at twice the period: {:?}",
-                above.reasons
-            );
-        }
-        prop_assume!(h >= 2e-5, "too short to simulate for 20 s here");
-        let rate = 1.0001 / h;
-        let at_rate = common::check_json(&format!(r#"{{{body}, "controller_rate": {rate}}}"#));
-        prop_assert!(at_rate.certified, "{body} at {rate} Hz: {:?}", at_rate.reasons);
+        let rate = certified_rate(&body, sampled.as_ref(), "disturbed sampled")?;
         let v_bar = sampled.as_ref().and_then(|s| s.velocity_bound).unwrap_or(0.0);
         // The integral learns the bias and the payload's gravity error with the
         // loop's slow mode, time constant about K_P/K_I: the run lasts six of them
@@ -449,12 +455,7 @@ proptest! {
                 r.notes,
                 r.metrics.final_error
             );
-            let fastest = r
-                .trajectory
-                .qdot
-                .iter()
-                .map(|v| v.iter().map(|x| x * x).sum::<f64>().sqrt())
-                .fold(0.0, f64::max);
+            let fastest = fastest_speed(&r);
             prop_assert!(fastest <= v_bar, "{body} with {mass} kg: ‖q̇‖ reached {fastest} > v̄ = {v_bar}");
         }
     }

@@ -698,18 +698,7 @@ mod tests {
                 max_period: period,
                 ..exported(&u.model, true)
             };
-            let robot = Robot {
-                model: &u.model,
-                q0: &[0.0, 0.0],
-                q_d: &[0.1, 0.1],
-                u_max: &[10.0, 10.0],
-                source: "drawn",
-                geometry: Some(&u.geometry),
-                mesh_dir: None,
-                viscous: &[],
-                coulomb: &[],
-            };
-            let xml = write(&e, &robot);
+            let xml = write(&e, &drawn_robot(&u, None));
             let option = elements(&xml)
                 .into_iter()
                 .find(|el| el.0 == "option")
@@ -731,21 +720,26 @@ mod tests {
     fn drawn_xml(mesh_dir: Option<&str>) -> String {
         let u = crate::model::urdf::read_urdf(DRAWN, None, nalgebra::Vector3::new(0.0, 0.0, -9.81))
             .expect("reads");
-        let e = exported(&u.model, false);
-        write(
-            &e,
-            &Robot {
-                model: &u.model,
-                q0: &[0.0, 0.0],
-                q_d: &[0.1, 0.1],
-                u_max: &[10.0, 10.0],
-                source: "drawn",
-                geometry: Some(&u.geometry),
-                mesh_dir,
-                viscous: &[],
-                coulomb: &[],
-            },
-        )
+        write(&exported(&u.model, false), &drawn_robot(&u, mesh_dir))
+    }
+
+    /// The DRAWN arm as the export's robot: at rest at 0, aiming at 0.1 rad, no
+    /// friction.
+    fn drawn_robot<'a>(
+        u: &'a crate::model::urdf::UrdfModel,
+        mesh_dir: Option<&'a str>,
+    ) -> Robot<'a> {
+        Robot {
+            model: &u.model,
+            q0: &[0.0, 0.0],
+            q_d: &[0.1, 0.1],
+            u_max: &[10.0, 10.0],
+            source: "drawn",
+            geometry: Some(&u.geometry),
+            mesh_dir,
+            viscous: &[],
+            coulomb: &[],
+        }
     }
 
     /// (element name, its attributes) of every element, in order.

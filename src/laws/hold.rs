@@ -450,6 +450,43 @@ pub(crate) mod test_support {
             .fold(0.0, f64::max)
     }
 
+    /// The next update interval of a held-loop test: `period`, or with `jitter` a
+    /// xorshift draw of it times [0.05, 1) (every interval at most the period, as
+    /// the claims allow).
+    pub(crate) fn next_interval(seed: &mut u64, period: f64, jitter: bool) -> f64 {
+        if !jitter {
+            return period;
+        }
+        *seed ^= *seed << 13;
+        *seed ^= *seed >> 7;
+        *seed ^= *seed << 17;
+        period * (0.05 + 0.95 * (*seed >> 11) as f64 / (1u64 << 53) as f64)
+    }
+
+    /// One held interval of a one-joint test plant: (q, q̇, integral) integrated over
+    /// `tau` by 16 classical RK4 steps of (q̇, q̈, integral rate) = `rhs(q, q̇)` (the
+    /// held torque inside `rhs`; the integral enters nothing), calling `each` with
+    /// the state after every step.
+    pub(crate) fn held_interval(
+        x: &mut (f64, f64, f64),
+        tau: f64,
+        rhs: impl Fn(f64, f64) -> (f64, f64, f64),
+        mut each: impl FnMut(f64, f64, f64),
+    ) {
+        let (q, v, nu) = x;
+        let dt = tau / 16.0;
+        for _ in 0..16 {
+            let k1 = rhs(*q, *v);
+            let k2 = rhs(*q + 0.5 * dt * k1.0, *v + 0.5 * dt * k1.1);
+            let k3 = rhs(*q + 0.5 * dt * k2.0, *v + 0.5 * dt * k2.1);
+            let k4 = rhs(*q + dt * k3.0, *v + dt * k3.1);
+            *q += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
+            *v += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
+            *nu += dt / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+            each(*q, *v, *nu);
+        }
+    }
+
     /// The exact ZOH stability limit of [`zoh_radius`]'s loop above `from` (where it
     /// is stable): bisection of log h on [from, 10 s] for where the radius crosses 1.
     pub(crate) fn exact_limit(m: f64, a: f64, b: f64, c: f64, from: f64) -> f64 {

@@ -392,17 +392,13 @@ pub fn push_sampled_data(
     // continuous certificate's: say which (cold review, finding 2).
     if let (Some(p), Some(d)) = (ok, disturbance.filter(|d| d.user_constants)) {
         let lambda_max = task.bounds.mass_matrix_max_eigenvalue();
-        let d_min = super::region::curvatures(gains, lambda_max, p.alpha)
-            .iter()
-            .copied()
-            .fold(f64::INFINITY, f64::min);
         report.notes.push(format!(
             "sampled_data: the user's k₁ and k₂ of (21) (k₂ = {} 1/s; k₁ = {} N m/rad with gaintune's payload term) are taken to bound g on the sampled claim's set, W (29) at α = {:.6} at most W̄ = {} J, where ‖e‖ ≤ {} rad and ‖q̇‖ ≤ {} rad/s (‖p‖ ≤ {} N m s): the period rests on them there, not only on the continuous certificate's region",
             crate::format::num(d.k2),
             crate::format::num(d.k1),
             p.alpha,
             crate::format::num(p.level),
-            crate::format::num((2.0 * p.level / d_min).sqrt()),
+            crate::format::num(p.error_bound),
             crate::format::num(p.velocity_bound),
             crate::format::num(lambda_max * p.velocity_bound),
         ));
@@ -485,6 +481,8 @@ pub struct SampledPoint {
     pub level: f64,
     /// v̄, rad/s: the bound of ‖θ̇‖ on the set.
     pub velocity_bound: f64,
+    /// E = √(2W̄/minᵢdᵢ), rad: the bound of ‖e‖ on the set.
+    pub error_bound: f64,
     /// ξ̄, rad s: the bound of ‖ξ‖ on the set (0 for the PD).
     pub integral_bound: f64,
     /// The least pivot of Q(h)'s LDLᵀ, relative to its largest diagonal entry (> 0).
@@ -502,6 +500,7 @@ struct Fixed {
     epsilon: f64,
     level: f64,
     velocity_bound: f64,
+    error_bound: f64,
     integral_bound: f64,
     q0: M3,
     p: [[f64; 3]; 3],
@@ -674,6 +673,7 @@ fn fixed(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<Fixed> 
         epsilon,
         level,
         velocity_bound,
+        error_bound,
         integral_bound,
         q0,
         p,
@@ -708,7 +708,9 @@ fn start_value(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64) -> Option<f
         let joints = g.kd.iter().zip(&g.kp).zip(&g.ki);
         for (((a, b), c), (e, d)) in joints.zip(dist.start_error.iter().zip(bias)) {
             let (a, b, c, e, d) = (*a, *b, *c, *e, *d);
-            // W: e₀ᵀCξ₀ + ½αξ₀ᵀCξ₀; U: ξ₀ᵀA'e₀ + ½ξ₀ᵀBξ₀ (θ̇ = 0), ξ₀ = C⁻¹d.
+            // W: e₀ᵀCξ₀ + ½αξ₀ᵀCξ₀; U: ξ₀ᵀA'e₀ + ½ξ₀ᵀBξ₀ (θ̇ = 0), ξ₀ = C⁻¹d. (W's part
+            // is `disturbance::start_value`'s, written out term by term for the
+            // rounding allowance's magnitudes.)
             for t in [
                 e * d,
                 0.5 * alpha * d * d / c,
@@ -765,6 +767,7 @@ pub fn check(inputs: &SampledInputs<'_>, alpha: f64, epsilon: f64, h: f64) -> Op
         epsilon: f.epsilon,
         level: f.level,
         velocity_bound: f.velocity_bound,
+        error_bound: f.error_bound,
         integral_bound: f.integral_bound,
         margin,
     })
@@ -834,7 +837,8 @@ pub fn max_period(inputs: &SampledInputs<'_>) -> Option<SampledPoint> {
 mod tests {
     use super::*;
     use crate::laws::hold::test_support::{
-        exact_limit, zoh_radius, zoh_radius_perturbed, zoh_radius_with_friction,
+        exact_limit, held_interval, next_interval, zoh_radius, zoh_radius_perturbed,
+        zoh_radius_with_friction,
     };
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64]) -> GravityCompensatedGains {
@@ -858,6 +862,26 @@ mod tests {
             near: None,
             plant_damping: 0.0,
             disturbance: None,
+        }
+    }
+
+    /// `base` under a disturbance of (21) with k₁, k_v (k₂ = k_v/λ̄), the biases at the
+    /// payload range's ends and the start error.
+    fn disturbed<'a>(
+        base: SampledInputs<'a>,
+        k1: f64,
+        k_velocity: f64,
+        biases: &'a [Vec<f64>],
+        start_error: &'a [f64],
+    ) -> SampledInputs<'a> {
+        SampledInputs {
+            disturbance: Some(SampledDisturbance {
+                k1,
+                k2: k_velocity / base.lambda_max,
+                biases,
+                start_error,
+            }),
+            ..base
         }
     }
 
@@ -939,15 +963,7 @@ mod tests {
             (30.0, 2.0),
             (50.0, 3.0),
         ] {
-            let inputs = SampledInputs {
-                disturbance: Some(SampledDisturbance {
-                    k1,
-                    k2: kv / m,
-                    biases: &biases,
-                    start_error: &start,
-                }),
-                ..one_joint(&g, m, true)
-            };
+            let inputs = disturbed(one_joint(&g, m, true), k1, kv, &biases, &start);
             let p = max_period(&inputs).expect("a period is certified");
             eprintln!("k₁ {k1} k_v {kv}: h {:.3e}", p.period);
             for s in [-k1, 0.0, k1] {
@@ -965,15 +981,7 @@ mod tests {
         }
         // A disturbance the continuous loop cannot bear (k₁ ≥ K_P: the spring beats
         // the position gain) gets no period.
-        let inputs = SampledInputs {
-            disturbance: Some(SampledDisturbance {
-                k1: 260.0,
-                k2: 0.0,
-                biases: &biases,
-                start_error: &start,
-            }),
-            ..one_joint(&g, m, true)
-        };
+        let inputs = disturbed(one_joint(&g, m, true), 260.0, 0.0, &biases, &start);
         assert_eq!(max_period(&inputs), None);
     }
 
@@ -990,15 +998,7 @@ mod tests {
         let g = gains(&[b], &[a], &[c]);
         let start = [0.6];
         let biases = vec![vec![2.0], vec![-1.0]];
-        let inputs = SampledInputs {
-            disturbance: Some(SampledDisturbance {
-                k1,
-                k2: kv / inertia,
-                biases: &biases,
-                start_error: &start,
-            }),
-            ..one_joint(&g, inertia, true)
-        };
+        let inputs = disturbed(one_joint(&g, inertia, true), k1, kv, &biases, &start);
         let p = max_period(&inputs).expect("a period");
         let (alpha, eps) = (p.alpha, p.epsilon);
         let q0 = fixed(&inputs, alpha, eps).expect("the point's figures").q0;
@@ -1073,24 +1073,18 @@ mod tests {
                 + 0.5 * alpha * c * xi * xi;
             (w, xi * inertia * v + xi * loop_a * e + 0.5 * b * xi * xi)
         };
-        let (mut q, mut v, mut eta) = (q0, 0.0, 0.0);
-        let (w0, u0) = w_u(q, v, eta);
+        let mut x = (q0, 0.0, 0.0);
+        let (w0, u0) = w_u(x.0, x.1, x.2);
         let start = w0 + eps * u0;
         let (mut rise, mut top) = (0.0f64, w0 / p.level);
         let mut seed = 0x9e37_79b9_7f4a_7c15u64;
         let mut t = 0.0;
         while t < 3.0 {
-            let tau = if jitter {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                p.period * (0.05 + 0.95 * (seed >> 11) as f64 / (1u64 << 53) as f64)
-            } else {
-                p.period
-            };
+            let tau = next_interval(&mut seed, p.period, jitter);
+            let (q, eta) = (x.0, x.2);
             let e_k = q - q_d;
             let held_integral = if variant == 3 { eta + tau * e_k } else { eta };
-            let u = grav(q, m_hat) - a * v - b * e_k - c * held_integral;
+            let u = grav(q, m_hat) - a * x.1 - b * e_k - c * held_integral;
             let rhs = |q: f64, v: f64| {
                 let e = q - q_d;
                 let user = sign * kappa1 * e.sin() - kappa_v * v;
@@ -1101,19 +1095,11 @@ mod tests {
                     eta_rate,
                 )
             };
-            let dt = tau / 16.0;
-            for _ in 0..16 {
-                let k1 = rhs(q, v);
-                let k2 = rhs(q + 0.5 * dt * k1.0, v + 0.5 * dt * k1.1);
-                let k3 = rhs(q + 0.5 * dt * k2.0, v + 0.5 * dt * k2.1);
-                let k4 = rhs(q + dt * k3.0, v + dt * k3.1);
-                q += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-                v += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-                eta += dt / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+            held_interval(&mut x, tau, rhs, |q, v, eta| {
                 let (w, uu) = w_u(q, v, eta);
                 rise = rise.max((w + eps * uu) / start - 1.0);
                 top = top.max(w / p.level);
-            }
+            });
             t += tau;
         }
         (rise, top, start / p.level)

@@ -601,7 +601,9 @@ fn integral_bound(inputs: &SampledInputs<'_>, p: &SampledPoint) -> Vec<f64> {
 mod tests {
     use super::*;
     use crate::gains::Saturation;
-    use crate::laws::hold::test_support::{exact_limit, zoh_radius, zoh_radius_with_friction};
+    use crate::laws::hold::test_support::{
+        exact_limit, held_interval, next_interval, zoh_radius, zoh_radius_with_friction,
+    };
 
     fn gains(kp: &[f64], kd: &[f64], ki: &[f64], s_max: f64) -> SaturatedPidGains {
         SaturatedPidGains {
@@ -754,42 +756,28 @@ mod tests {
             let v2 = 0.5 * b * e * e + potential + e * c * z + 0.5 * alpha * c * z * z;
             (v1 + v2, z * inertia * v + z * loop_a * e)
         };
-        let (mut q, mut v, mut nu) = (q0, 0.0, 0.0);
-        let (v0, u0) = v_of(q, v, nu);
+        let mut x = (q0, 0.0, 0.0);
+        let (v0, u0) = v_of(x.0, x.1, x.2);
         let start = v0 + eps * u0;
         let (mut rise, mut top) = (0.0f64, v0 / p.level);
         let mut seed = 0x2545_f491_4f6c_dd1du64;
         let mut t = 0.0;
         while t < 4.0 {
-            let tau = if jitter {
-                seed ^= seed << 13;
-                seed ^= seed >> 7;
-                seed ^= seed << 17;
-                p.period * (0.05 + 0.95 * (seed >> 11) as f64 / (1u64 << 53) as f64)
-            } else {
-                p.period
-            };
+            let tau = next_interval(&mut seed, p.period, jitter);
+            let (q, nu) = (x.0, x.2);
             let e_k = q - q_d;
             let held_integral = if variant == 3 { nu + tau * s(e_k) } else { nu };
-            let u = -b * e_k - a * v - c * held_integral;
+            let u = -b * e_k - a * x.1 - c * held_integral;
             // ν̇: the continuous integral s(e) in (i), the held s(e_k) in (ii), (iii).
             let rhs = |q: f64, v: f64| {
                 let nu_rate = if variant == 1 { s(q - q_d) } else { s(e_k) };
                 (v, (u - grav(q) - f * v) / inertia, nu_rate)
             };
-            let dt = tau / 16.0;
-            for _ in 0..16 {
-                let k1 = rhs(q, v);
-                let k2 = rhs(q + 0.5 * dt * k1.0, v + 0.5 * dt * k1.1);
-                let k3 = rhs(q + 0.5 * dt * k2.0, v + 0.5 * dt * k2.1);
-                let k4 = rhs(q + dt * k3.0, v + dt * k3.1);
-                q += dt / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
-                v += dt / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
-                nu += dt / 6.0 * (k1.2 + 2.0 * k2.2 + 2.0 * k3.2 + k4.2);
+            held_interval(&mut x, tau, rhs, |q, v, nu| {
                 let (vv, uu) = v_of(q, v, nu);
                 rise = rise.max((vv + eps * uu) / start - 1.0);
                 top = top.max(vv / p.level);
-            }
+            });
             t += tau;
         }
         (rise, top, v0 / p.level)
