@@ -18,23 +18,28 @@
 //! - the law is PID plus the model's gravity g(q), so the PID's own output may use
 //!   what gravity leaves of the limit wherever the arm is in that box:
 //!   `u_clamp = ±(uᵢ − Gᵢ)`;
-//! - the integral term, for gains this export certified on the motion's box (the
-//!   PID's default), is clamped at its bound on the certified set,
-//!   `i_clamp = ±Iᵢ` with Iᵢ = `stability.torque_on_set.integral` =
-//!   √(2W₀·K_I,iβᵢ/(α·dᵢ)) (+ |dᵢ| under a bias; derivation in
-//!   `laws::arimoto::region`, "The integral on the set"), or the sampled loop's
-//!   bound `stability.sampled_data.integral_bound` (its set {W ≤ W̄} at the claim's
-//!   α, plus K_I,i·h·ρᵢ for an integral updated before the command, + |dᵢ| under a
-//!   bias or payload error) where that is
-//!   larger: every state the certificate covers, continuous or sampled, has
-//!   |K_I,i ηᵢ| ≤ Iᵢ, so the clamp never acts on a certified motion and the clamped
-//!   loop is the certified one (issue #31, part 4; the max is a review's finding). It is
-//!   often above uᵢ − Gᵢ (the set lets W₀ go into the integral): it stops windup
-//!   beyond the certified set, not within it. Without that bound (a full-turn
-//!   certificate, a saved response) `i_clamp = ±(uᵢ − Gᵢ)` as before: at rest at the
-//!   target the P and D terms vanish and the integral term is what the compensation
-//!   misses, which needs no more than that headroom; that clamp is not proved
-//!   inactive. control_toolbox clamps the integral *term*, in N m; MuJoCo clamps the
+//! - the integral term, for gains this export certified, is clamped at its bound
+//!   on the certified set: `i_clamp = ±Iᵢ` with Iᵢ the larger of
+//!   `stability.torque_on_set.integral` = √(2W₀·K_I,iβᵢ/(α·dᵢ)) (+ |dᵢ| under a
+//!   bias; derivation in `laws::arimoto::region`, "The integral on the set"; only on
+//!   the motion's box) and the sampled loop's bound
+//!   `stability.sampled_data.integral_bound` (its set {W ≤ W̄} at the claim's α, plus
+//!   K_I,i·h·ρᵢ for an integral updated before the command, + |dᵢ| under a bias or
+//!   payload error; on the motion's box or over the full turn), whichever the
+//!   answer has. Every state the certificate covers has |K_I,i ηᵢ| ≤ Iᵢ: the sampled
+//!   claim's held loop by its proof (`laws::arimoto::sampled`, (d)), and the
+//!   continuous loop too, since without the hold δ = w = 0 and V̇ ≤ −ζᵀQ₀ζ ≤
+//!   −ζᵀQ(h)ζ (Q₀ − Q(h) = ½Σⱼ(pⱼrⱼᵀ + rⱼpⱼᵀ) and pⱼ, rⱼ, ζ ≥ 0 entrywise), so the
+//!   same invariance holds. So the clamp never acts on a certified motion and the
+//!   clamped loop is the certified one (issue #31, part 4; the max is a review's
+//!   finding, the full turn's sampled bound another's). It is often above uᵢ − Gᵢ
+//!   (the set lets W₀ go into the integral): it stops windup beyond the certified
+//!   set, not within it. Without either bound (a saved response, or a certificate
+//!   with neither, e.g. no sampled claim over the full turn) `i_clamp = ±(uᵢ − Gᵢ)`
+//!   as before: at rest at the target the P and D terms vanish and the integral term
+//!   is what the compensation misses, which needs no more than that headroom; that
+//!   clamp is not proved inactive. control_toolbox clamps the integral *term*, in
+//!   N m; MuJoCo clamps the
 //!   integral *state*, so `imax = i_clamp/K_I,i`;
 //! - back-calculation anti-windup with T_t = √(T_i·T_d) = √(K_D/K_I) (Åström and
 //!   Hägglund's rule, control_toolbox's own default).
@@ -618,13 +623,19 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
     // With a certified controller period the exported controller is the sampled
     // loop, whose set is larger: the clamp is the larger of the two bounds (review
     // of issue #31, W2).
+    // A full-turn certificate has no `torque_on_set`, but its sampled claim's bound
+    // covers the continuous loop too (module doc): that bound alone then (review of
+    // issue #31, M3).
     let integral_bound: Option<Vec<f64>> = match label {
-        Label::Certified => bound_at("/stability/torque_on_set/integral").map(|c| {
-            match bound_at("/stability/sampled_data/integral_bound") {
-                Some(s) => c.iter().zip(&s).map(|(a, b)| a.max(*b)).collect(),
-                None => c,
+        Label::Certified => {
+            match (
+                bound_at("/stability/torque_on_set/integral"),
+                bound_at("/stability/sampled_data/integral_bound"),
+            ) {
+                (Some(c), Some(s)) => Some(c.iter().zip(&s).map(|(a, b)| a.max(*b)).collect()),
+                (c, s) => c.or(s),
             }
-        }),
+        }
         Label::AsGiven { .. } => None,
     };
     let joints = (0..kp.len())
@@ -662,9 +673,9 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
 }
 
 /// The update rate the certificate needs, as the exports state it (issue #31): for
-/// gains this export certified, the least rate 1/max_period rounded up to a whole
-/// hertz (ros2_control's `update_rate` is an integer), or that none is certified; for
-/// a saved response, its own statement, not re-checked.
+/// gains this export certified, the least whole rate whose period is below
+/// max_period (`format::least_rate`; ros2_control's `update_rate` is an integer), or
+/// that none is certified; for a saved response, its own statement, not re-checked.
 fn rate_lines(e: &Exported) -> Vec<String> {
     let certified = matches!(e.label, Label::Certified);
     match (e.max_period, certified) {
@@ -680,6 +691,7 @@ fn rate_lines(e: &Exported) -> Vec<String> {
                     "  update_rate below is the tune's controller_rate, {} Hz, at which its verification ran (the torque within u_max along the motion).",
                     update_rate(e).unwrap_or(0)
                 ),
+                None if crate::format::least_rate(h) as f64 > MAX_CONTROLLER_RATE => format!("  The tune's verification (the torque within u_max along the motion) ran in continuous time, not at this rate, which is above the {MAX_CONTROLLER_RATE:e} Hz a request's controller_rate may give: it cannot be verified at it here."),
                 None => "  The tune's verification (the torque within u_max along the motion) ran in continuous time, not at this rate: give the tune your controller_rate to verify at it.".into(),
             },
         ]
@@ -703,6 +715,9 @@ fn rate_lines(e: &Exported) -> Vec<String> {
     }
 }
 
+/// The contract's largest `controller_rate`, Hz (`contract::validation`).
+const MAX_CONTROLLER_RATE: f64 = 1e6;
+
 /// A least certified rate above this, Hz, gets a line saying no usual loop runs it.
 const FAST_RATE: u64 = 10_000;
 
@@ -721,7 +736,7 @@ fn update_rate(e: &Exported) -> Option<u64> {
             } else {
                 r.ceil()
             };
-            if rate.is_finite() && rate >= 1.0 && 1.0 / rate <= h {
+            if rate.is_finite() && rate >= 1.0 && 1.0 / rate < h {
                 rate as u64
             } else {
                 least
@@ -1298,8 +1313,19 @@ pub fn export_request_with(
                 .into_iter()
                 .map(|f| {
                     if f.pointer == "/certified" {
+                        // Not certified at the request's rate: the rate is a field
+                        // to change (review of issue #31, L5).
+                        let at_rate = c
+                            .doc
+                            .get("reasons")
+                            .and_then(Value::as_array)
+                            .is_some_and(|r| {
+                                r.iter().any(|x| {
+                                    x.as_str() == Some("sampled.period_within_certified")
+                                })
+                            });
                         FieldError::new(
-                            "",
+                            if at_rate { "/controller_rate" } else { "" },
                             format!(
                                 "the tune of this request is not certified (reasons {}): export writes certified gains only (the tune's response says why)",
                                 c.doc.get("reasons").map(Value::to_string).unwrap_or_default()
@@ -1554,7 +1580,7 @@ fn header_lines(e: &Exported) -> Vec<String> {
     );
     lines.push(
         if e.joints.iter().any(|j| j.integral_clamp != j.clamp) {
-            "  at its bound on the certified set (stability.torque_on_set.integral: never acts on a certified motion)."
+            "  at its bound on the certified set (stability.torque_on_set.integral or sampled_data.integral_bound, the larger: never acts on a certified motion)."
         } else {
             "  at the same headroom (not proved inactive: no bound of it on a certified set here)."
         }
@@ -1635,6 +1661,29 @@ fn actuator_elements(e: &Exported) -> String {
     out
 }
 
+/// The actuator fragment's lines on the timestep (review of issue #31, M4): MuJoCo
+/// updates an actuator once per step, holding its force over the step, so the
+/// user's `<option timestep>` is the controller period the certificate is about.
+fn fragment_timestep_lines(e: &Exported) -> Vec<String> {
+    let certified = matches!(e.label, Label::Certified);
+    match (e.max_period, certified) {
+        (Some(h), true) => vec![format!(
+            "Timestep: MuJoCo computes these actuators' forces once per step and holds them over it, so the certificate covers your model's <option timestep> up to {} s (stability.sampled_data.max_period; its claim: laws::arimoto::sampled); a longer timestep is not certified (MuJoCo's step is an integrator's in any case, not the claim's held torque on the continuous plant).",
+            crate::format::period_down(h)
+        )],
+        (None, true) => vec![
+            "Timestep: no update interval is certified for these gains (stability.sampled_data.reason): the certificate is for the continuous-time loop, which no MuJoCo timestep is.".into(),
+        ],
+        (Some(h), false) => vec![format!(
+            "Timestep: the response states max_period {} s (stability.sampled_data), not re-checked by this export; MuJoCo holds each actuator's force over a step, so that is the longest timestep it speaks for.",
+            crate::format::period_down(h)
+        )],
+        (None, false) => vec![
+            "Timestep: the response states no certified update interval (stability.sampled_data).".into(),
+        ],
+    }
+}
+
 /// The MuJoCo actuators, as a document to `<include>` in the robot's MJCF (its
 /// joints named as in the URDF): `<position>` for PD, `<pid>` for PID.
 fn mujoco(e: &Exported) -> String {
@@ -1642,7 +1691,10 @@ fn mujoco(e: &Exported) -> String {
     for line in header_lines(e) {
         out.push_str(&format!("  {}\n", comment_text(&line, true)));
     }
-    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = i_clamp/K_I (the header's Clamps). A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax. Gravity: gravcomp or qfrc_applied.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
+    for line in fragment_timestep_lines(e) {
+        out.push_str(&format!("  {}\n", comment_text(&line, true)));
+    }
+    out.push_str("  MuJoCo 4.1 (checked): position kp/kv; pid kp/ki/kv with imax clamping the\n  integral state (rad s), imax = i_clamp/K_I (the header's Clamps). A pid has two controls per\n  joint: ctrl[2k] the position target, ctrl[2k+1] the velocity target (keep 0).\n  Its only anti-windup is imax.\n  Gravity: give every body gravcomp=\"1\" and every joint actuatorgravcomp=\"true\" with\n  actuatorfrcrange=\"-u_max u_max\", so that the compensation goes through the actuators\n  and the total (compensation plus PID) is clamped at u_max, as gaintune simulated\n  (qfrc_applied or gravcomp alone bypass the limit); the format mujoco-model writes it so.\n-->\n<mujoco model=\"gaintune-actuators\">\n  <actuator>\n");
     out.push_str(&actuator_elements(e));
     out.push_str("  </actuator>\n</mujoco>\n");
     out
@@ -1674,17 +1726,20 @@ mod period_text_tests {
             update_rate(&exported(Some(2e-3), Some(1.0 / 800.0))),
             Some(800)
         );
-        assert_eq!(update_rate(&exported(Some(1e-3), None)), Some(1000));
+        // Strictly within (the condition is max_period > 1/controller_rate): a
+        // whole 1/h is one hertz too slow (review of issue #31, L5).
+        assert_eq!(update_rate(&exported(Some(1e-3), None)), Some(1001));
+        assert_eq!(update_rate(&exported(Some(1e-3), Some(1e-3))), Some(1001));
         assert_eq!(
             update_rate(&exported(Some(3.3776570946838597e-4), None)),
             Some(2961)
         );
         // A stated period longer than the certified one is not written.
-        assert_eq!(update_rate(&exported(Some(1e-3), Some(2e-3))), Some(1000));
+        assert_eq!(update_rate(&exported(Some(1e-3), Some(2e-3))), Some(1001));
         assert_eq!(update_rate(&exported(None, Some(1e-3))), None);
         for h in [1e-7, 3.1e-6, 0.0007, 0.013] {
             let r = update_rate(&exported(Some(h), None)).expect("a rate");
-            assert!(1.0 / r as f64 <= h, "{h}: {r}");
+            assert!(1.0 / (r as f64) < h, "{h}: {r}");
         }
     }
 

@@ -30,7 +30,7 @@ pub(crate) fn row(out: &mut String, label: &str, values: &[f64]) {
 
 /// A period h, s, written with 5 significant digits rounded down (a comment may not
 /// round a certified period up), e.g. `5.3687e-7`.
-pub(crate) fn period_down(h: f64) -> String {
+pub fn period_down(h: f64) -> String {
     if !(h.is_finite() && h > 0.0) {
         return format!("{h}");
     }
@@ -50,11 +50,14 @@ pub(crate) fn period_down(h: f64) -> String {
     }
 }
 
-/// ⌈1/h⌉ Hz, the least whole rate whose period 1/r is at most h (checked: the
-/// rounding of 1/h could leave 1/⌈1/h⌉ a hair above h).
+/// The least whole rate r, Hz, whose period 1/r is below h: ⌊1/h⌋ + 1 (checked:
+/// the rounding of 1/h could leave 1/r a hair at or above h). Strictly below,
+/// because `sampled.period_within_certified` is the strict `max_period >
+/// 1/controller_rate`: a YAML's `update_rate` of exactly 1/h would fail a `check` at
+/// that rate (review of issue #31, L5).
 pub(crate) fn least_rate(h: f64) -> u64 {
-    let r = (1.0 / h).ceil();
-    let r = if 1.0 / r > h { r + 1.0 } else { r };
+    let r = (1.0 / h).floor() + 1.0;
+    let r = if 1.0 / r >= h { r + 1.0 } else { r };
     r.min(u64::MAX as f64) as u64
 }
 

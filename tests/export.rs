@@ -651,6 +651,12 @@ fn a_request_export_refuses_what_it_cannot_run_as_a_certified_tune() {
             with(&|v| v["tuning"] = serde_json::json!({"max_simulations": 1})),
             "",
         ),
+        // Not certified at the request's 1 kHz (the Pelican's tunes need ~3 kHz and
+        // up): refused at the rate (review of issue #31, L5).
+        (
+            with(&|v| v["controller_rate"] = serde_json::json!(1000)),
+            "/controller_rate",
+        ),
     ] {
         let e = export(&doc, Format::Mujoco).expect_err("refused");
         assert_eq!(e.errors[0].pointer, pointer, "{doc}: {e}");
@@ -992,9 +998,9 @@ fn cli_stdout(args: &[&str]) -> String {
 }
 
 /// Issue #31, part 3: the ros2_control YAML states the update rate the certificate
-/// needs (controller_manager's `update_rate`, ⌈1/max_period⌉ Hz) for gains this
-/// export certified, and the MJCF header says how its 1 ms timestep stands to the
-/// period; a saved response's period is stated as its word.
+/// needs (controller_manager's `update_rate`, ⌊1/max_period⌋ + 1 Hz) for gains
+/// this export certified, and the complete MJCF's timestep is the certified period;
+/// a saved response's period is stated as its word.
 #[test]
 fn the_exports_state_the_update_rate_the_certificate_needs() {
     let request = format!(
@@ -1004,7 +1010,7 @@ fn the_exports_state_the_update_rate_the_certificate_needs() {
     let h = pid()["stability"]["sampled_data"]["max_period"]
         .as_f64()
         .expect("the Pelican tune has a certified period");
-    let rate = (1.0 / h).ceil() as u64;
+    let rate = (1.0 / h).floor() as u64 + 1;
     let run = |format: &str| cli_stdout(&["export", "--format", format, &request]);
     let yaml = run("ros2-control");
     assert!(
@@ -1019,12 +1025,16 @@ fn the_exports_state_the_update_rate_the_certificate_needs() {
         yaml.contains("beyond the 100-1000 Hz ros2_control loops"),
         "{yaml}"
     );
+    // The complete model's timestep is the period rounded down (review of issue
+    // #31, M1: the Pelican's 10 µs, 0.1 s of wall time per simulated second).
     let mjcf = run("mujoco-model");
+    let step = gaintune::format::period_down(h);
     assert!(
-        mjcf.contains("shorter than this timestep (1 ms;")
-            && mjcf.contains("the sampled-data certificate does not cover a 1 ms update"),
+        mjcf.contains(&format!("<option timestep=\"{step}\""))
+            && mjcf.contains("is the certified controller period (stability.sampled_data.max_period) rounded down"),
         "{mjcf}"
     );
+    assert!(step.parse::<f64>().expect("a number") <= h);
     // A saved response: its period as its word, no update_rate block.
     let saved = export(&pid(), Format::Ros2Control).expect("exports");
     assert!(!saved.contains("controller_manager:"), "{saved}");
@@ -1249,4 +1259,81 @@ async fn the_complete_model_carries_the_plants_friction_as_the_verification_ran_
         damping,
         vec![Some("0.2".to_string()), Some("0.1".to_string())]
     );
+}
+
+/// Review of issue #31, M3: a full-turn certificate (the Pelican's example tune has
+/// no `torque_on_set`) still bounds the integral on its sampled claim's set, which
+/// covers the continuous loop too (src/export.rs, "the integral term"): a certified
+/// export clamps the integral there, never at the headroom u_max − G, which the
+/// claim's set can exceed (joint 2 here). And M4: the actuator fragment states the
+/// longest timestep the certificate covers and how to route gravity through the
+/// actuators.
+#[test]
+fn a_full_turn_certified_export_clamps_the_integral_at_its_sampled_bound() {
+    let path = format!(
+        "{}/examples/tune_pelican_gravity_pid.json",
+        env!("CARGO_MANIFEST_DIR")
+    );
+    let request: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(path).expect("example")).expect("json");
+    let r = pid();
+    assert!(
+        r["stability"]["torque_on_set"].is_null(),
+        "full turn: {}",
+        r["stability"]
+    );
+    let bound: Vec<f64> = r["stability"]["sampled_data"]["integral_bound"]
+        .as_array()
+        .expect("the sampled claim's integral bound")
+        .iter()
+        .map(|x| x.as_f64().expect("number"))
+        .collect();
+    let yaml = export(&request, Format::Ros2Control).expect("exports");
+    assert!(
+        yaml.contains("certified: this export ran the tune"),
+        "{yaml}"
+    );
+    let blocks = gains_blocks(&yaml);
+    assert_eq!(blocks.len(), bound.len());
+    let mut above_headroom = false;
+    for (k, (_, entries)) in blocks.iter().enumerate() {
+        let value = |key: &str| -> f64 {
+            entries
+                .iter()
+                .find(|e| e.0 == key)
+                .and_then(|e| e.1.parse().ok())
+                .unwrap_or(f64::NAN)
+        };
+        assert_eq!(value("i_clamp_max"), bound[k], "joint {k}: {yaml}");
+        assert_eq!(value("i_clamp_min"), -bound[k]);
+        above_headroom |= bound[k] > value("u_clamp_max");
+    }
+    assert!(above_headroom, "the case the review found: {yaml}");
+    assert!(
+        yaml.contains("sampled_data.integral_bound, the larger: never acts"),
+        "{yaml}"
+    );
+    let xml = export(&request, Format::Mujoco).expect("exports");
+    let h = r["stability"]["sampled_data"]["max_period"]
+        .as_f64()
+        .expect("a period");
+    let h_text = gaintune::format::period_down(h);
+    assert!(
+        xml.contains(&format!("<option timestep> up to {h_text} s")),
+        "{xml}"
+    );
+    assert!(xml.contains("actuatorgravcomp=\"true\""), "{xml}");
+    let imax: Vec<f64> = elements(&xml, "pid")
+        .iter()
+        .map(|e| e["imax"].parse().expect("imax"))
+        .collect();
+    let ki: Vec<f64> = (0..2)
+        .map(|k| r["gains"]["ki"][k].as_f64().expect("ki"))
+        .collect();
+    for k in 0..2 {
+        assert!(
+            (imax[k] * ki[k] - bound[k]).abs() <= 1e-12 * bound[k],
+            "{xml}"
+        );
+    }
 }

@@ -200,9 +200,10 @@ proptest! {
     /// held between updates, as the claim) from the certified start and from the
     /// set's farthest starts at rest must settle (or, for a slow integral mode, be
     /// within a tenth of its start's error at 20 s), with or without viscous friction
-    /// on the plant (up to K_D: in the claim as damping acting continuously). The
-    /// sampled loop's Lyapunov function is V (S2), not W, so W's monotonicity is not
-    /// asked.
+    /// on the plant (up to K_D: in the claim as damping acting continuously), and
+    /// stay in the proof's set along the way: ‖q̇‖ ≤ v̄ (`velocity_bound`) and
+    /// |eᵢ| ≤ ρᵢ (review of issue #31, M5). The sampled loop's Lyapunov function is
+    /// V (S2), not W, so W's monotonicity is not asked.
     #[test]
     fn sampled_data_certificates_survive_their_period(
         robot in arm(),
@@ -246,10 +247,20 @@ proptest! {
             "{body} at twice the period: {:?}",
             above.reasons
         );
+        // The proof's set (review of issue #31, M5): ‖q̇‖ ≤ v̄ and |eᵢ| ≤ ρᵢ =
+        // √(2W̄/dᵢ), dᵢ = K_P − K_I/α − α²λ̄ (module doc, "Claim"), here with the
+        // full turn's λ̄ ≥ the claim's (a larger λ̄ only widens ρ).
+        let v_bar = sampled.as_ref().and_then(|s| s.velocity_bound).unwrap_or(0.0);
+        let level = sampled.as_ref().and_then(|s| s.level).unwrap_or(0.0);
+        let alpha = sampled.as_ref().and_then(|s| s.alpha).unwrap_or(0.0);
+        let ki_law = if pid { ki } else { 0.0 };
+        let d = kp - ki_law / alpha - alpha * alpha * b.lambda_max;
+        prop_assert!(d > 0.0 && level > 0.0 && v_bar > 0.0, "{body}: d {d}, W̄ {level}, v̄ {v_bar}");
+        let rho = (2.0 * level / d).sqrt();
         let kp_vec = [kp, kp];
         for start in farthest_rest_starts(&q0, &q_d, &kp_vec) {
             let run = format!(
-                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]{friction}, "controller_rate": {rate}, "t_final": 20, "samples": 20}}"#,
+                r#"{{"robot": {robot}, {gains}, "q_d": [{}, {}], "q0": [{}, {}]{friction}, "controller_rate": {rate}, "t_final": 20, "samples": 400}}"#,
                 q_d[0], q_d[1], start[0], start[1]
             );
             let r = simulate(&run);
@@ -267,6 +278,15 @@ proptest! {
                 r.notes,
                 r.metrics.final_error
             );
+            let fastest = fastest_speed(&r);
+            prop_assert!(fastest <= v_bar, "{run}: ‖q̇‖ reached {fastest} > v̄ = {v_bar}");
+            let farthest = r
+                .trajectory
+                .q
+                .iter()
+                .flat_map(|q| q.iter().zip(&q_d).map(|(a, b)| (a - b).abs()))
+                .fold(0.0, f64::max);
+            prop_assert!(farthest <= rho, "{run}: |e| reached {farthest} > ρ = {rho}");
         }
     }
 }

@@ -49,15 +49,19 @@
 //! payload only).
 //!
 //! The timestep is no longer than the certified period
-//! (`stability.sampled_data.max_period`, issue #31 parts 1–2) where that costs at
-//! most 10⁴ steps per simulated second: 1 ms when the period is at least that, the
-//! period rounded down to five digits when it lies in [0.1 ms, 1 ms) (MuJoCo then
-//! updates its actuators at a certified interval), and 1 ms otherwise (a tuned
-//! 6-joint arm's microseconds would cost a million steps per simulated second), which
-//! the header says the certificate does not cover. In every case the header adds that
-//! MuJoCo's step is an integrator's (its implicit-fast step treats the actuators'
-//! damping implicitly), not the claim's held torque on the continuous plant, which
-//! the claim neither covers nor refutes.
+//! (`stability.sampled_data.max_period`, issue #31 parts 1–2): 1 ms when the period
+//! is at least that, else the period rounded down to five digits, down to
+//! [`SHORTEST_TIMESTEP`] = 0.1 µs (10⁷ steps per simulated second; the tuned real
+//! arms' periods are 0.5–1 µs, whose models MuJoCo 4.1 runs at about 8.5 s of wall
+//! time per simulated second on the UR5: a review's measurement; the header says
+//! so). MuJoCo then updates its actuators at a certified interval. Only below that
+//! floor (a period no usual loop or simulator runs at) is the step 1 ms, which the
+//! header says the certificate does not cover. Every header adds that MuJoCo's step
+//! is an integrator's (its implicit-fast step treats the actuators' damping
+//! implicitly), not the claim's held torque on the continuous plant, which the claim
+//! neither covers nor refutes, and that a longer step the user edits in is not
+//! certified. (Until the review of issue #31, M1, the floor was 0.1 ms, so no tune
+//! gaintune certifies got a step within its period.)
 
 use super::{Exported, actuator_elements, comment_text, header_lines, num, xml_attribute};
 
@@ -65,8 +69,8 @@ use super::{Exported, actuator_elements, comment_text, header_lines, num, xml_at
 const TIMESTEP: f64 = 0.001;
 
 /// The shortest timestep the export cuts to, to stay within the certified period, s
-/// (10⁴ steps per simulated second).
-const SHORTEST_TIMESTEP: f64 = 1e-4;
+/// (10⁷ steps per simulated second; module doc).
+const SHORTEST_TIMESTEP: f64 = 1e-7;
 
 /// The timestep the file writes (module doc), and its text.
 fn timestep(e: &Exported) -> (f64, String) {
@@ -77,7 +81,7 @@ fn timestep(e: &Exported) -> (f64, String) {
                 Ok(t) if t > 0.0 && t <= h => (t, text),
                 // Never reached (a review's 26 million inputs); the shortest step is
                 // within any period of the range.
-                _ => (SHORTEST_TIMESTEP, "0.0001".to_string()),
+                _ => (SHORTEST_TIMESTEP, "1e-7".to_string()),
             }
         }
         _ => (TIMESTEP, "0.001".to_string()),
@@ -89,14 +93,15 @@ fn timestep_line(e: &Exported) -> String {
     let (step, text) = timestep(e);
     match e.max_period {
         Some(_) if step < TIMESTEP => format!(
-            "The timestep ({text} s) is the certified controller period (stability.sampled_data.max_period) rounded down to five digits: MuJoCo updates its actuators at a certified interval, but its step is an integrator's, not the claim's held torque on the continuous plant."
+            "The timestep ({text} s, {} steps per simulated second) is the certified controller period (stability.sampled_data.max_period) rounded down to five digits: MuJoCo updates its actuators at a certified interval (a longer timestep is not certified), but its step is an integrator's, not the claim's held torque on the continuous plant.",
+            crate::format::least_rate(step)
         ),
         Some(h) if h >= TIMESTEP => format!(
             "The timestep (1 ms) is within the certified controller period {} s (stability.sampled_data); MuJoCo's step is an integrator's, not the claim's held torque on the continuous plant.",
             crate::format::period_down(h)
         ),
         Some(h) => format!(
-            "The certified controller period is {} s (stability.sampled_data), shorter than this timestep (1 ms; below 0.1 ms the export does not cut the step, which would cost over 10⁴ steps per simulated second): the sampled-data certificate does not cover a 1 ms update; MuJoCo's step is an integrator's in any case.",
+            "The certified controller period is {} s (stability.sampled_data), shorter than this timestep (1 ms; below 1e-7 s the export does not cut the step, which would cost over 10^7 steps per simulated second): the sampled-data certificate does not cover a 1 ms update; MuJoCo's step is an integrator's in any case.",
             crate::format::period_down(h)
         ),
         None => "The timestep (1 ms) is not a certified period: no sampled-data period is certified for these gains (stability.sampled_data).".to_string(),
@@ -680,10 +685,9 @@ mod tests {
     }
 
     #[test]
-    fn the_timestep_is_within_the_certified_period_where_that_costs_at_most_ten_thousand_steps_a_second()
-     {
-        // Issue #31, part 2: "a timestep no longer than the certified period", where
-        // MuJoCo can afford it.
+    fn the_timestep_is_within_the_certified_period_down_to_a_tenth_of_a_microsecond() {
+        // Issue #31, part 2: "a timestep no longer than the certified period"; the
+        // review's M1: the tuned arms' microsecond periods too.
         let u = crate::model::urdf::read_urdf(DRAWN, None, nalgebra::Vector3::new(0.0, 0.0, -9.81))
             .expect("reads");
         for (period, expected) in [
@@ -691,7 +695,11 @@ mod tests {
             (Some(1e-3), Some(1e-3)),
             (Some(3.282_671e-4), None),
             (Some(1e-4), None),
-            (Some(5e-5), Some(1e-3)),
+            (Some(5e-5), None),
+            (Some(1.0236e-5), None),
+            (Some(5.368_702_917_378_128e-7), None),
+            (Some(1e-7), None),
+            (Some(9.9e-8), Some(1e-3)),
             (None, Some(1e-3)),
         ] {
             let e = Exported {
@@ -707,7 +715,18 @@ mod tests {
                 .and_then(|t| t.parse().ok())
                 .expect("a timestep");
             match (expected, period) {
-                (Some(t), _) => assert_eq!(step, t, "{period:?}"),
+                (Some(t), _) => {
+                    assert_eq!(step, t, "{period:?}");
+                    if period.is_some_and(|h| h < t) {
+                        // The whole line, read back (review of issue #31, L1: a
+                        // "10⁴" came out as "10?").
+                        assert!(
+                            xml.contains("below 1e-7 s the export does not cut the step, which would cost over 10^7 steps per simulated second"),
+                            "{xml}"
+                        );
+                        assert!(!xml.contains("10?"), "{xml}");
+                    }
+                }
                 (None, Some(h)) => {
                     assert!(step <= h && step > 0.9999 * h, "{step} for {h}");
                     assert!(xml.contains("rounded down to five digits"), "{xml}");

@@ -2,8 +2,9 @@
 (issue #31, part 2), as a user would: load it as it is, reset to its keyframe
 "tune", step. Checks that the arm comes to q_d with no code but that, and that its
 settling times and overshoot match gaintune's own verification of the same tune
-(DOPRI5 on the same model, continuous time) within what MuJoCo's 1 ms
-implicit-fast steps and its discrete integral explain: settling within
+(DOPRI5 on the same model, continuous time) within what MuJoCo's implicit-fast
+steps (the certified period rounded down, or 1 ms; read every ~1 ms) and its
+discrete integral explain: settling within
 max(0.03 s, 5 %) per joint (the 2 % band of the verification), overshoot within
 1 % of the step plus 10 % of itself, the final error inside the band, and the
 total actuator force within +-u_max at every step.
@@ -71,14 +72,19 @@ def main():
     pid = model.nu == 2 * model.njnt
     q_d = data.ctrl[0::2].copy() if pid else data.ctrl.copy()
     step = q_d - q0
+    # The timestep is the certified period (down to 0.1 us) or 1 ms: MuJoCo steps
+    # in chunks of about 1 ms, at whose ends the run is read (the resolution the
+    # settling tolerance below allows for).
+    chunk = max(1, int(round(1e-3 / model.opt.timestep)))
     steps = int(round(v["t_final"] / model.opt.timestep))
     last_out = np.zeros(model.njnt)
     peak = np.zeros(model.njnt)
     worst_force = 0.0
-    for k in range(steps):
-        mujoco.mj_step(model, data)
+    for k in range(0, steps, chunk):
+        n = min(chunk, steps - k)
+        mujoco.mj_step(model, data, nstep=n)
         e = data.qpos - q_d
-        t = (k + 1) * model.opt.timestep
+        t = (k + n) * model.opt.timestep
         out = np.abs(e) > band
         last_out[out] = t
         beyond = np.where(np.sign(step) * (data.qpos - q_d) > 0, np.abs(e), 0.0)
@@ -93,7 +99,8 @@ def main():
         assert abs(last_out[j] - settle_ref[j]) <= tol, (name, last_out[j], settle_ref[j])
         tol_o = 0.01 * abs(step[j]) + 0.1 * overshoot_ref[j]
         assert abs(peak[j] - overshoot_ref[j]) <= tol_o, (name, peak[j], overshoot_ref[j])
-    print(f"MuJoCo {mujoco.__version__} ran the exported {model.njnt}-joint model from its keyframe: "
+    print(f"MuJoCo {mujoco.__version__} ran the exported {model.njnt}-joint model from its keyframe "
+          f"(timestep {model.opt.timestep:.4e} s): "
           f"settling {np.round(last_out, 3).tolist()} s vs gaintune's {np.round(settle_ref, 3).tolist()} s, "
           f"overshoot {np.round(peak, 4).tolist()} vs {np.round(overshoot_ref, 4).tolist()} rad, "
           f"peak |actuator force|/u_max {worst_force:.3f}")
