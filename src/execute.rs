@@ -148,10 +148,37 @@ impl Outcome {
     /// sentence of the bounds search a clock ended ([`crate::robot::BoundsDetail`]'s
     /// `clock_cut`): the answer's top-level `clock_cut` (issue #28: the same request
     /// gives the same answer on every machine, or says why not).
+    /// A simulation's own time budget ending its run counts too (a review of issue
+    /// #31: a check's verification at a 242 kHz controller rate ran out of its 10 s
+    /// on a 2-core machine, and nothing said the clock had decided).
     pub fn clock_cut(&self) -> Option<String> {
-        self.answer
+        let mut cuts: Vec<String> = self
+            .answer
             .bounds_detail()
             .and_then(|d| d.clock_cut.clone())
+            .into_iter()
+            .collect();
+        if let Ok(value) = self.answer.to_value() {
+            let runs = [value.get("verification"), Some(&value)]
+                .into_iter()
+                .flatten()
+                .chain(
+                    value
+                        .get("payload_verifications")
+                        .and_then(serde_json::Value::as_array)
+                        .into_iter()
+                        .flatten(),
+                );
+            for run in runs {
+                if let Some(cut) = run.get("clock_cut").and_then(serde_json::Value::as_str) {
+                    let cut = format!("a simulation: {cut}");
+                    if !cuts.contains(&cut) {
+                        cuts.push(cut);
+                    }
+                }
+            }
+        }
+        (!cuts.is_empty()).then(|| cuts.join("; "))
     }
 
     /// The response document: the command's response with the provenance's keys

@@ -17,7 +17,20 @@
 //! box, and another task needs its own export):
 //! - the law is PID plus the model's gravity g(q), so the PID's own output may use
 //!   what gravity leaves of the limit wherever the arm is in that box:
-//!   `u_clamp = ±(uᵢ − Gᵢ)`;
+//!   `u_clamp = ±(uᵢ − Gᵢ)`; for gains this export certified, raised to Pᵢ (times
+//!   1 + [`RAISE_SLACK`], 10⁻³: Pᵢ is read at instants, and control_toolbox's
+//!   rectangular integral differs from the simulated one by O(K_I·h·e)) where
+//!   Pᵢ > uᵢ − Gᵢ, Pᵢ the feedback part's peak |u − ĝ(q)| on the
+//!   runs its tune verified (`verification.metrics.peak_feedback_torque`, each
+//!   payload end's too; `sim::observers::PeakFeedback`, at the updates under a
+//!   rate). Gravity can oppose the PID (on the tuned UR5's shoulder the PID part
+//!   peaks at 99.9 N m where the total is 84.1 N m), so uᵢ − Gᵢ alone could cut the
+//!   verified motion's command; raised, the clamp does not cut it as simulated (at
+//!   the instants read, with the slack for what lies between), the total there being
+//!   within u_max by the verification's torque check, and elsewhere, where |ĝᵢ(q)| ≤
+//!   Gᵢ, the total may exceed u_max on that joint by at most the raise (the header
+//!   names the joints; review of issue #31). Neither example tune needs it (the
+//!   UR5's shoulder peak is within its 118.5 N m headroom);
 //! - the integral term, for gains this export certified, is clamped at its bound
 //!   on the certified set: `i_clamp = ±Iᵢ` with Iᵢ the larger of
 //!   `stability.torque_on_set.integral` = √(2W₀·K_I,iβᵢ/(α·dᵢ)) (+ |dᵢ| under a
@@ -89,7 +102,8 @@
 //! Validation of what is written (both inputs): K_P, K_D and (PID) K_I finite, in
 //! [[`GAIN_FLOOR`], [`MAX_VALUE`]] (a PD response's K_I all 0); u_max in (0,
 //! [`MAX_VALUE`]], the gravity torque Gᵢ in [0, u_max,i), so that every clamp is finite,
-//! positive and at most u_max,i, imax = clamp/K_I ≤ 1e18 and T_t ≤ 1e9; joint names
+//! positive and at most u_max,i (a certified export's raised output clamp 1.001 times
+//! the verified peak, itself at most [`MAX_VALUE`]), imax = clamp/K_I ≤ 1e18 and T_t ≤ 1e9; joint names
 //! 1–[`MAX_JOINT_NAME`] characters of `A–Z a–z 0–9 _ - . /`, unique; `input_sha256`
 //! exactly 64 hex digits. Every string is escaped for its format all the same: YAML
 //! double-quoted scalars with `\` and `"` escaped, XML attributes with `& < > " '`
@@ -138,11 +152,17 @@ pub struct JointGains {
     pub kp: f64,
     pub ki: f64,
     pub kd: f64,
-    /// uᵢ − Gᵢ, N m (module doc): the PID output's clamp.
+    /// uᵢ − Gᵢ, or the verified runs' peak PID output where that is larger, N m
+    /// (module doc): the PID output's clamp.
     pub clamp: f64,
+    /// Whether [`Self::clamp`] was raised above uᵢ − Gᵢ to the verified peak.
+    pub clamp_raised: bool,
     /// The integral term's clamp, N m (module doc): the certified set's bound
     /// `torque_on_set.integral` for gains this export certified, else uᵢ − Gᵢ.
     pub integral_clamp: f64,
+    /// Whether [`Self::integral_clamp`] is a proved bound on the certified set (not
+    /// the headroom; never for a PD, which has no integral term).
+    pub integral_bounded: bool,
     /// √(K_D/K_I), s (0 for PD).
     pub tracking_time_constant: f64,
 }
@@ -638,10 +658,56 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
         }
         Label::AsGiven { .. } => None,
     };
+    // The PID output's peak on the runs the export's own tune verified (the plant
+    // at each payload end): the output clamp is raised to it where u_max − G would
+    // cut it, so that the clamped loop is the verified one (review of issue #31).
+    let verified_peak: Option<Vec<f64>> = match label {
+        Label::Certified => {
+            let runs = std::iter::once(doc.pointer("/verification")).chain(
+                doc.pointer("/payload_verifications")
+                    .and_then(Value::as_array)
+                    .into_iter()
+                    .flatten()
+                    .map(Some),
+            );
+            let mut peak: Option<Vec<f64>> = None;
+            for run in runs.flatten() {
+                let Some(p) = run
+                    .pointer("/metrics/peak_feedback_torque")
+                    .and_then(Value::as_array)
+                    .filter(|a| a.len() == kp.len())
+                    .and_then(|a| a.iter().map(Value::as_f64).collect::<Option<Vec<f64>>>())
+                    .filter(|v| {
+                        v.iter()
+                            .all(|x| x.is_finite() && *x >= 0.0 && *x <= MAX_VALUE)
+                    })
+                else {
+                    continue;
+                };
+                peak = Some(match peak {
+                    Some(q) => q.iter().zip(&p).map(|(a, b)| a.max(*b)).collect(),
+                    None => p,
+                });
+            }
+            peak
+        }
+        Label::AsGiven { .. } => None,
+    };
     let joints = (0..kp.len())
         .map(|i| {
-            let clamp = u_max[i] - gravity[i];
-            let integral_clamp = integral_bound.as_ref().map_or(clamp, |b| b[i]);
+            let headroom = u_max[i] - gravity[i];
+            let verified = verified_peak.as_ref().map_or(0.0, |p| p[i]);
+            // With a slack of 10⁻³ of it: the peak is read at instants (step ends
+            // and every 1 ms of the dense output, or the updates at a rate), and a
+            // controller's rectangular integral differs from the simulated one by
+            // O(K_I·h·e) (a review's finding).
+            let clamp = if verified > headroom {
+                verified * (1.0 + RAISE_SLACK)
+            } else {
+                headroom
+            };
+            let integral_clamp = integral_bound.as_ref().map_or(headroom, |b| b[i]);
+            let integral_bounded = pid && integral_bound.is_some();
             JointGains {
                 joint: names[i].clone(),
                 kp: kp[i],
@@ -649,7 +715,9 @@ fn read_fields(doc: &Value, label: Label) -> Result<Exported, InvalidInput> {
                 ki: if pid { ki[i] } else { 0.0 },
                 kd: kd[i],
                 clamp,
+                clamp_raised: clamp > headroom,
                 integral_clamp,
+                integral_bounded,
                 tracking_time_constant: if pid { (kd[i] / ki[i]).sqrt() } else { 0.0 },
             }
         })
@@ -687,10 +755,22 @@ fn rate_lines(e: &Exported) -> Vec<String> {
             ),
             "  The claim: laws::arimoto::sampled (the velocity measured, not differenced; no delay between measuring and applying; the plant's viscous friction exactly as the tune stated it, none if it stated none).".into(),
             match e.controller_period {
-                Some(_) => format!(
-                    "  update_rate below is the tune's controller_rate, {} Hz, at which its verification ran (the torque within u_max along the motion).",
-                    update_rate(e).unwrap_or(0)
-                ),
+                Some(t) => {
+                    let given = 1.0 / t;
+                    let written = update_rate(e).unwrap_or(0);
+                    if (written as f64 - given).abs() <= 1e-9 * given {
+                        format!(
+                            "  update_rate below is the tune's controller_rate, {written} Hz, at which its verification ran (the torque within u_max along the motion)."
+                        )
+                    } else {
+                        // A review's L5: a rate that is not a whole hertz (or one
+                        // outside the period) is not the verified one.
+                        format!(
+                            "  update_rate below, {written} Hz, is a whole rate within the certified period; the tune's verification ran at its controller_rate, {} Hz, not at it.",
+                            crate::format::num(given)
+                        )
+                    }
+                }
                 None if crate::format::least_rate(h) as f64 > MAX_CONTROLLER_RATE => format!("  The tune's verification (the torque within u_max along the motion) ran in continuous time, not at this rate, which is above the {MAX_CONTROLLER_RATE:e} Hz a request's controller_rate may give: it cannot be verified at it here."),
                 None => "  The tune's verification (the torque within u_max along the motion) ran in continuous time, not at this rate: give the tune your controller_rate to verify at it.".into(),
             },
@@ -714,6 +794,9 @@ fn rate_lines(e: &Exported) -> Vec<String> {
         ],
     }
 }
+
+/// The relative slack of a raised output clamp over the verified peak (module doc).
+pub const RAISE_SLACK: f64 = 1e-3;
 
 /// The contract's largest `controller_rate`, Hz (`contract::validation`).
 const MAX_CONTROLLER_RATE: f64 = 1e6;
@@ -1574,15 +1657,32 @@ fn header_lines(e: &Exported) -> Vec<String> {
         "The law is this PID plus the model's gravity torque g(q): add g(q) to the effort".into(),
     );
     lines.push("command outside the PID; these gains alone do not compensate gravity.".into());
+    let raised: Vec<&str> = e
+        .joints
+        .iter()
+        .filter(|j| j.clamp_raised)
+        .map(|j| j.joint.as_str())
+        .collect();
+    if raised.is_empty() {
+        lines.push(
+            "Clamps: the output at u_max minus the gravity torque sampled over this motion; the integral term"
+                .into(),
+        );
+    } else {
+        lines.push(format!(
+            "Clamps: the output at u_max minus the gravity torque sampled over this motion, raised on {} to 1.001 times the PID output's peak found on the verified runs (metrics.peak_feedback_torque of verification and payload_verifications, read at the simulation's step ends and every 1 ms, or at each update at a rate), which that would cut, so that the clamp does not cut the motion as verified; where |g(q)| is within the sampled gravity torque the total then exceeds u_max there by at most the raise, which the drive's own limit must take; the integral term",
+            raised.join(", ")
+        ));
+    }
+    // From the flag, not from the clamps' values: a raised output clamp differs
+    // from the headroom too (a review's finding).
     lines.push(
-        "Clamps: the output at u_max minus the gravity torque sampled over this motion; the integral term"
-            .into(),
-    );
-    lines.push(
-        if e.joints.iter().any(|j| j.integral_clamp != j.clamp) {
+        if !e.pid {
+            "  none (a PD has no integral term)."
+        } else if e.joints.iter().all(|j| j.integral_bounded) {
             "  at its bound on the certified set (stability.torque_on_set.integral or sampled_data.integral_bound, the larger: never acts on a certified motion)."
         } else {
-            "  at the same headroom (not proved inactive: no bound of it on a certified set here)."
+            "  at the headroom u_max minus that gravity torque (not proved inactive: no bound of it on a certified set here)."
         }
         .into(),
     );
@@ -1758,5 +1858,84 @@ mod period_text_tests {
             assert!(v <= h && v >= h * (1.0 - 2e-4), "{h} → {t}");
         }
         assert_eq!(period_text(5.368702917378128e-7), "5.3687e-7");
+    }
+}
+
+#[cfg(test)]
+mod clamp_tests {
+    use super::{Label, header_lines, read_fields};
+    use crate::execute::{Kind, execute};
+    use crate::work::WorkLimit;
+
+    /// Review of issue #31: where the PID output's verified peak exceeds u_max − G
+    /// (gravity opposing the PID), a certified export raises the output clamp to it,
+    /// so that the clamp never cuts the verified motion's command, and says on which
+    /// joints; elsewhere the clamp stays u_max − G. (The Pelican's example tune peaks
+    /// below its headroom on both joints: its response is edited here to a peak of
+    /// 14.9 N m on joint 2, above 15 − 0.36.)
+    #[test]
+    fn a_verified_pid_output_above_the_headroom_raises_the_output_clamp_to_it() {
+        let text = include_str!("../examples/tune_pelican_gravity_pid.json");
+        let (outcome, provenance) =
+            execute(Kind::Tune, text, &WorkLimit::none()).expect("a valid request");
+        let mut doc = outcome.to_json(&provenance);
+        let headroom = |doc: &serde_json::Value, i: usize| {
+            doc["tuning"]["u_max"][i].as_f64().expect("u_max")
+                - doc["tuning"]["gravity_torque_max"][i].as_f64().expect("G")
+        };
+        let e = read_fields(&doc, Label::Certified).expect("exports");
+        for (i, j) in e.joints.iter().enumerate() {
+            assert_eq!(j.clamp, headroom(&doc, i), "{j:?}");
+            assert!(!j.clamp_raised);
+        }
+        assert!(!header_lines(&e).iter().any(|l| l.contains("raised on")));
+        let peak = 14.9;
+        doc["verification"]["metrics"]["peak_feedback_torque"][1] = serde_json::json!(peak);
+        let e = read_fields(&doc, Label::Certified).expect("exports");
+        assert_eq!(e.joints[0].clamp, headroom(&doc, 0));
+        assert!(peak > headroom(&doc, 1));
+        assert_eq!(e.joints[1].clamp, peak * (1.0 + super::RAISE_SLACK));
+        assert!(e.joints[1].clamp_raised);
+        let name = &e.joints[1].joint;
+        assert!(
+            header_lines(&e).iter().any(|l| l.contains(&format!(
+                "raised on {name} to 1.001 times the PID output's peak"
+            ))),
+            "{:?}",
+            header_lines(&e)
+        );
+        assert!(
+            header_lines(&e)
+                .iter()
+                .any(|l| l.contains("never acts on a certified motion")),
+            "{:?}",
+            header_lines(&e)
+        );
+        // The cold review's C1: without an integral bound on the set, a raised
+        // output clamp must not make the header call the headroom a proved bound.
+        let mut unbounded = doc.clone();
+        unbounded["stability"]["sampled_data"]["integral_bound"] = serde_json::Value::Null;
+        unbounded["stability"]["torque_on_set"] = serde_json::Value::Null;
+        let e = read_fields(&unbounded, Label::Certified).expect("exports");
+        assert!(e.joints[1].clamp_raised && !e.joints[1].integral_bounded);
+        assert_eq!(e.joints[1].integral_clamp, headroom(&doc, 1));
+        let lines = header_lines(&e);
+        assert!(
+            !lines
+                .iter()
+                .any(|l| l.contains("never acts on a certified motion"))
+                && lines.iter().any(|l| l.contains("not proved inactive")),
+            "{lines:?}"
+        );
+        // A saved response's stated peak is its word: not read.
+        let e = read_fields(
+            &doc,
+            Label::AsGiven {
+                rechecked: Vec::new(),
+                not_rechecked: Vec::new(),
+            },
+        )
+        .expect("exports");
+        assert_eq!(e.joints[1].clamp, headroom(&doc, 1));
     }
 }

@@ -345,6 +345,12 @@ impl Phase<'_> {
         Self { at, ..*self }
     }
 
+    /// Whether the phase's own budget (not the request's deadline, not a cancel)
+    /// has run out: what a machine's speed decides.
+    pub fn own_budget_ran_out(&self) -> bool {
+        !self.by_request && self.at.is_some_and(|d| Instant::now() >= d)
+    }
+
     /// Whether the phase's deadline is the request's (so running out is a cut).
     pub fn bound_by_request(&self) -> bool {
         self.by_request

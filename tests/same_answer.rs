@@ -270,3 +270,46 @@ fn the_tuners_parallel_grid_gives_the_answer_of_one_thread() {
     );
     assert_eq!(one, two);
 }
+
+/// Review of issue #31 (falsification, finding 1): a simulation's own time budget
+/// that stops it decides, by the machine's speed, where the run ends, and the answer
+/// says so at its top level, as a bounds search's time limit does (a check's
+/// verification at a 242 kHz controller rate ran out of its 10 s on this machine
+/// with `clock_cut` null). A step budget is the same on every machine: no clock.
+#[test]
+fn a_simulation_stopped_by_its_time_budget_says_so_at_the_top_level() {
+    let mut request: serde_json::Value =
+        serde_json::from_str(include_str!("../examples/simulate_kasac_2r.json")).expect("JSON");
+    request["t_final"] = serde_json::json!(50);
+    request["budget"] = serde_json::json!({"time_limit": 0.001});
+    let v = answer(Kind::Simulate, &request);
+    assert_eq!(v["status"], "budget_exhausted", "{}", v["notes"]);
+    let clock = v["clock_cut"].as_str().expect("clock_cut");
+    assert!(
+        clock.contains("time budget (0.001 s, budget.time_limit)")
+            && clock.contains("this machine's speed decided"),
+        "{clock}"
+    );
+    let parsed = execute::parse_value(Kind::Simulate, &request).expect("valid");
+    let text = execute::run(&parsed, &WorkLimit::none())
+        .expect("runs")
+        .text();
+    assert!(
+        text.lines()
+            .nth(1)
+            .is_some_and(|l| l.contains("this machine's speed decided")),
+        "{text}"
+    );
+    // Ended by its step budget instead: the same on every machine, no clock_cut.
+    request["budget"] = serde_json::json!({"max_steps": 50});
+    let v = answer(Kind::Simulate, &request);
+    assert_eq!(v["status"], "budget_exhausted", "{}", v["notes"]);
+    assert!(v["clock_cut"].is_null(), "{}", v["clock_cut"]);
+    assert!(
+        v["notes"].as_array().expect("notes").iter().any(|n| n
+            .as_str()
+            .is_some_and(|n| n.contains("step budget (budget.max_steps, 50)"))),
+        "{}",
+        v["notes"]
+    );
+}

@@ -28,7 +28,13 @@ fn a_check_at_a_rate_within_the_certified_period_is_certified_and_one_above_it_i
         .as_f64()
         .expect("a period");
     assert!(h > 0.0 && h.is_finite());
-    assert_eq!(plain["sampled_data"]["min_rate"].as_f64(), Some(1.0 / h));
+    // min_rate is 1/h or the next floats up: a rate of exactly it passes the
+    // strict condition (a review's finding, below).
+    let min_rate = plain["sampled_data"]["min_rate"].as_f64().expect("a rate");
+    assert!(
+        1.0 / min_rate < h && min_rate <= (1.0 / h) * (1.0 + 1e-15),
+        "{min_rate} {h}"
+    );
     // Without a rate the period is informational: no condition.
     let ids: Vec<&str> = plain["conditions"]
         .as_array()
@@ -112,7 +118,17 @@ fn laws_without_a_sampled_data_claim_refuse_a_controller_rate_at_its_pointer() {
 
 #[test]
 fn a_controller_rate_must_be_positive_and_at_most_a_megahertz() {
-    for bad in [json!(0), json!(-100), json!(2e6), json!("fast")] {
+    // 5e-324 Hz and 1e-300 Hz: a period of ∞ or 1e300 s (a review: held u(0) for
+    // the whole run); below 1e-6 Hz is refused.
+    for bad in [
+        json!(0),
+        json!(-100),
+        json!(2e6),
+        json!("fast"),
+        json!(5e-324),
+        json!(1e-300),
+        json!(9e-7),
+    ] {
         let r = with(pelican_pid(), "controller_rate", bad.clone());
         let errors = match gaintune::execute::parse_value(Kind::Check, &r)
             .and_then(|p| gaintune::execute::run(&p, &gaintune::work::WorkLimit::none()))
@@ -663,5 +679,32 @@ fn a_urdf_with_viscous_damping_as_shipped_gets_a_period_and_coulomb_friction_non
             ),
         );
         assert_eq!(coulomb["sampled_data"]["max_period"], Value::Null);
+    }
+}
+
+/// Review of issue #31 (falsification, finding 2): a `controller_rate` of exactly the
+/// reported `min_rate` is certified, on the gravity laws and on Kasac's saturated PID
+/// (the condition is strict: `max_period > 1/controller_rate`).
+#[test]
+fn a_check_at_exactly_the_reported_min_rate_is_certified() {
+    // The published gains (examples/check_kasac_published.json) on the paper's arm
+    // as a model, whose bounds give the claim its λ_min and gravity bound.
+    let mut kasac: Value =
+        serde_json::from_str(include_str!("../examples/check_kasac_published.json")).expect("JSON");
+    kasac["robot"] = json!({"preset": "kasac_2r"});
+    for request in [pelican_pid(), kasac] {
+        let plain = common::answer(Kind::Check, &request);
+        let Some(rate) = plain["sampled_data"]["min_rate"].as_f64() else {
+            panic!("a period: {}", plain["sampled_data"]);
+        };
+        let at = common::answer(Kind::Check, &with(request, "controller_rate", json!(rate)));
+        let c = at["conditions"]
+            .as_array()
+            .expect("conditions")
+            .iter()
+            .find(|c| c["id"] == "sampled.period_within_certified")
+            .expect("the condition")
+            .clone();
+        assert_eq!(c["holds"], true, "{c}");
     }
 }

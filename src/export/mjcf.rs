@@ -94,7 +94,7 @@ fn timestep_line(e: &Exported) -> String {
     match e.max_period {
         Some(_) if step < TIMESTEP => format!(
             "The timestep ({text} s, {} steps per simulated second) is the certified controller period (stability.sampled_data.max_period) rounded down to five digits: MuJoCo updates its actuators at a certified interval (a longer timestep is not certified), but its step is an integrator's, not the claim's held torque on the continuous plant.",
-            crate::format::least_rate(step)
+            (1.0 / step).round()
         ),
         Some(h) if h >= TIMESTEP => format!(
             "The timestep (1 ms) is within the certified controller period {} s (stability.sampled_data); MuJoCo's step is an integrator's, not the claim's held torque on the continuous plant.",
@@ -675,7 +675,9 @@ mod tests {
                     ki: if pid { 1.0 } else { 0.0 },
                     kd: 1.0,
                     clamp: 5.0,
+                    clamp_raised: false,
                     integral_clamp: 5.0,
+                    integral_bounded: false,
                     tracking_time_constant: 1.0,
                 })
                 .collect(),

@@ -77,6 +77,27 @@ pub struct TorqueOnSet {
     pub set: &'static str,
 }
 
+/// The least f64 rate r with 1/r < h, for a period h > 0: 1/h, or the next floats up
+/// when 1/(1/h) rounds back to h or above (a review found a `controller_rate` of
+/// exactly the reported `min_rate` refused by the strict condition). None for a
+/// period that is not positive and finite.
+pub fn least_certified_rate(h: f64) -> Option<f64> {
+    if !(h.is_finite() && h > 0.0) {
+        return None;
+    }
+    let mut r = 1.0 / h;
+    for _ in 0..8 {
+        if !r.is_finite() {
+            return None;
+        }
+        if 1.0 / r < h {
+            return Some(r);
+        }
+        r = r.next_up();
+    }
+    None
+}
+
 /// The sampled-data certificate (issue #31; `laws::arimoto::sampled`): the longest
 /// interval between a digital controller's updates, the whole torque held in between
 /// (zero-order hold, gravity term included), for which the certificate still holds.
@@ -87,7 +108,9 @@ pub struct SampledData {
     /// The longest interval h between updates that the claim certifies, s (every
     /// sequence of intervals ≤ h, so jitter below it too); null when none is.
     pub max_period: Option<f64>,
-    /// 1/max_period, Hz: the least update rate certified.
+    /// The least update rate certified, Hz: 1/max_period, raised by the last bits
+    /// where needed so that a `controller_rate` of exactly it passes the strict
+    /// `sampled.period_within_certified` ([`least_certified_rate`]).
     pub min_rate: Option<f64>,
     /// The request's update interval 1/controller_rate, s, when it gives one.
     pub controller_period: Option<f64>,
@@ -315,6 +338,24 @@ impl From<&RobotBounds> for BoundsReport {
             method: b.method(),
             detail: None,
             reflected_inertia: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// The least certified rate's period is below h, and it is 1/h to a few ulps.
+    #[test]
+    fn the_least_certified_rate_is_just_above_one_over_the_period() {
+        let mut h = 1e-9;
+        while h < 10.0 {
+            let r = super::least_certified_rate(h).expect("a rate");
+            assert!(1.0 / r < h, "{h}: {r}");
+            assert!(r <= (1.0 / h) * (1.0 + 1e-15), "{h}: {r}");
+            h *= 1.000_37;
+        }
+        for bad in [0.0, -1.0, f64::NAN, f64::INFINITY, 5e-324] {
+            assert!(super::least_certified_rate(bad).is_none(), "{bad}");
         }
     }
 }

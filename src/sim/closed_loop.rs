@@ -493,6 +493,12 @@ impl Step<'_> {
         })
     }
 
+    /// (q, q̇, ν) at a point of the scan.
+    pub fn state_at<'p>(&self, point: &'p ScanPoint) -> (&'p [f64], &'p [f64], &'p [f64]) {
+        let (s, n) = (point.x.as_slice(), self.n);
+        (&s[..n], &s[n..2 * n], &s[2 * n..2 * n + self.k])
+    }
+
     /// The commanded torque at a point of the scan, N m per joint.
     pub fn torque_at(&self, point: &ScanPoint) -> Vec<f64> {
         let (s, n) = (point.x.as_slice(), self.n);

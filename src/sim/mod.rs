@@ -42,7 +42,7 @@ use crate::model::Model;
 use crate::model::dynamics::mass_matrix;
 use closed_loop::{Integrand, LoopController, Plant};
 use integrate::{Budget, StopReason};
-use observers::{PeakTorque, Resampled, StepResponse};
+use observers::{PeakFeedback, PeakTorque, Resampled, StepResponse};
 
 /// Which integrator, with its settings.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -171,6 +171,11 @@ pub struct Metrics {
     pub settling_time: Vec<Option<f64>>,
     pub final_error: Vec<f64>,
     pub peak_torque: Vec<f64>,
+    /// A gravity-compensated law's feedback part's peak |u − ĝ(q)| per joint, N m
+    /// ([`observers::PeakFeedback`]): what an exported PID's output clamp must let
+    /// through for the clamped loop to be the verified one. Absent for other laws.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub peak_feedback_torque: Option<Vec<f64>>,
     pub torque_limit_exceeded: bool,
 }
 
@@ -242,6 +247,13 @@ pub struct SimulationReport {
     pub integrator: IntegratorReport,
     pub trajectory: Trajectory,
     pub notes: Vec<String>,
+    /// When the run's own time budget (`budget.time_limit`, a check's or tune's
+    /// verification's default) stopped it before t_final: the sentence saying so,
+    /// which the answer's top-level `clock_cut` carries (the machine's speed decided
+    /// where the run ended, so the same request may end elsewhere on another).
+    /// Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_cut: Option<String>,
 }
 
 /// What the simulator asks of a control law's gains (issue #29: the simulator names
@@ -628,20 +640,36 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     let mut response = StepResponse::new(&problem.q0, &problem.q_d);
     let mut peak = PeakTorque::on_dense_output();
     let mut resampled = Resampled::uniform(problem.t_final, problem.samples);
-    let run = closed_loop::run(
-        &plant,
-        &mut controller,
-        &problem.q0,
-        &settings,
-        &[
-            &SaturatedErrorEnergy {
-                saturation: problem.saturation,
-                reads_integral_rate: problem.law.integral_rate_is(problem.saturation),
-            },
-            &KineticRate,
-        ],
-        &mut [&mut response, &mut peak, &mut resampled],
-    );
+    let mut feedback = problem
+        .law
+        .linear_gains()
+        .filter(|g| g.compensates_gravity)
+        .map(|g| PeakFeedback::new(g, &problem.q_d, problem.controller_rate.is_some()));
+    let integrands: [&dyn Integrand; 2] = [
+        &SaturatedErrorEnergy {
+            saturation: problem.saturation,
+            reads_integral_rate: problem.law.integral_rate_is(problem.saturation),
+        },
+        &KineticRate,
+    ];
+    let run = match feedback.as_mut() {
+        Some(f) => closed_loop::run(
+            &plant,
+            &mut controller,
+            &problem.q0,
+            &settings,
+            &integrands,
+            &mut [&mut response, &mut peak, &mut resampled, f],
+        ),
+        None => closed_loop::run(
+            &plant,
+            &mut controller,
+            &problem.q0,
+            &settings,
+            &integrands,
+            &mut [&mut response, &mut peak, &mut resampled],
+        ),
+    };
     let t_reached = run.t_end;
     let finished = run.stop == StopReason::Finished;
     let status = match run.stop {
@@ -659,6 +687,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
     };
     let torque_limit_exceeded = exceeds_limit(&peak, problem.u_max.as_deref());
     let mut notes = Vec::new();
+    let mut clock_cut = None;
     if !problem.plant.armature.is_empty() {
         notes.push(format!(
             "the simulated arm carries the rotors' reflected inertia N²J_m = {:?} on M's diagonal (motors.rotor_inertia)",
@@ -674,7 +703,19 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         )),
         StopReason::Budget => notes.push(match phase.cut_note() {
             Some(cut) => format!("stopped at t = {t_reached:.6} s: {cut}"),
-            None => format!("stopped at t = {t_reached:.6} s: the step or time budget ran out"),
+            None if phase.own_budget_ran_out() => {
+                let sentence = format!(
+                    "the run's time budget ({} s, budget.time_limit) stopped it at t = {t_reached:.6} s of {} s: this machine's speed decided where, and a faster one may go further",
+                    problem.time_limit.as_secs_f64(),
+                    problem.t_final
+                );
+                clock_cut = Some(sentence.clone());
+                format!("stopped at t = {t_reached:.6} s: {sentence}")
+            }
+            None => format!(
+                "stopped at t = {t_reached:.6} s: its step budget (budget.max_steps, {}) ran out",
+                problem.max_steps
+            ),
         }),
         StopReason::Finished => {}
     }
@@ -727,6 +768,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
             settling_time: response.settling_times(finished, &run.q),
             final_error: (0..n).map(|i| run.q[i] - problem.q_d[i]).collect(),
             peak_torque: peak,
+            peak_feedback_torque: feedback.map(|f| f.peak),
             torque_limit_exceeded,
         },
         bound_holds,
@@ -747,6 +789,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         },
         trajectory: resampled.trajectory,
         notes,
+        clock_cut,
     })
 }
 

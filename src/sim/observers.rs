@@ -65,6 +65,71 @@ impl Observer for PeakTorque {
     }
 }
 
+/// The largest |vᵢ| per joint of a gravity-compensated law's feedback part v = u −
+/// ĝ(q) = −K_D q̇ − K_P(q − q_d) − K_I ν (Arimoto–Miyazaki (24)), the PID's own
+/// output that an exported controller clamps (`export`: u_clamp; review of issue
+/// #31). In continuous time it is read where [`PeakTorque::on_dense_output`] reads
+/// the torque (step ends and the dense output every 1 ms); under a zero-order hold
+/// only at the updates (the start and right after each one), where it is computed
+/// and then held: between updates the state moves but the held v does not.
+#[derive(Debug, Clone)]
+pub struct PeakFeedback {
+    gains: super::closed_loop::LinearGains,
+    target: Vec<f64>,
+    held: bool,
+    started: bool,
+    pub peak: Vec<f64>,
+}
+
+impl PeakFeedback {
+    /// For the law's `gains` toward the constant `target`; `held` when the
+    /// controller updates at a rate (the torque held between updates).
+    pub fn new(gains: super::closed_loop::LinearGains, target: &[f64], held: bool) -> Self {
+        Self {
+            peak: vec![0.0; target.len()],
+            gains,
+            target: target.to_vec(),
+            held,
+            started: false,
+        }
+    }
+
+    fn take(&mut self, q: &[f64], qdot: &[f64], nu: &[f64]) {
+        let g = &self.gains;
+        for (i, p) in self.peak.iter_mut().enumerate() {
+            let at = |v: &[f64], k: usize| v.get(k).copied().unwrap_or(0.0);
+            let v = -at(&g.kd, i) * at(qdot, i)
+                - at(&g.kp, i) * (at(q, i) - at(&self.target, i))
+                - at(&g.ki, i) * at(nu, i);
+            *p = p.max(v.abs());
+        }
+    }
+}
+
+impl Observer for PeakFeedback {
+    fn observe(&mut self, s: &Sample<'_>) {
+        // Held: only the first observation (t = 0, after the first update) is at an
+        // update; the others are step ends, where the held v is an earlier one.
+        if !self.held || !self.started {
+            self.take(s.q, s.qdot, s.nu);
+        }
+        self.started = true;
+    }
+    fn after_update(&mut self, s: &Sample<'_>) {
+        self.take(s.q, s.qdot, s.nu);
+    }
+    fn step(&mut self, step: &Step<'_>) {
+        if !self.held {
+            let scan = step.scan();
+            let interior = scan.split_last().map_or(&[][..], |(_, rest)| rest);
+            for point in interior {
+                let (q, qdot, nu) = step.state_at(point);
+                self.take(q, qdot, nu);
+            }
+        }
+    }
+}
+
 /// A regulation run's step response against a constant target q_d: per joint, the
 /// overshoot max (qᵢ − q_d,ᵢ)·sign(Dᵢ) (Dᵢ = q_d,ᵢ − q₀,ᵢ; 0 when never past) and its
 /// settling time, the last time the joint entered its settling band

@@ -80,6 +80,11 @@ def main():
     last_out = np.zeros(model.njnt)
     peak = np.zeros(model.njnt)
     worst_force = 0.0
+    # The PID actuators' own force (gravcomp is added at the joint, not in it)
+    # against their forcerange, the export's output clamp: from t = 0 on.
+    mujoco.mj_forward(model, data)
+    clamp = model.actuator_forcerange[:, 1].copy()
+    pid_peak = np.abs(data.actuator_force).copy()
     for k in range(0, steps, chunk):
         n = min(chunk, steps - k)
         mujoco.mj_step(model, data, nstep=n)
@@ -90,9 +95,19 @@ def main():
         beyond = np.where(np.sign(step) * (data.qpos - q_d) > 0, np.abs(e), 0.0)
         peak = np.maximum(peak, beyond)
         worst_force = max(worst_force, float(np.max(np.abs(data.qfrc_actuator) / u_max)))
+        pid_peak = np.maximum(pid_peak, np.abs(data.actuator_force))
     final = np.abs(data.qpos - q_d)
     assert np.all(final <= band), (final, band)
     assert worst_force <= 1.0 + 1e-9, worst_force
+    # The output clamp did not cut the run where it was read (it is at least the
+    # verified peak of the PID part, src/export.rs): strictly below it, since MuJoCo
+    # clamps actuator_force to forcerange, so a binding clamp reads as equal (a
+    # review's finding: "<=" could not fail). MuJoCo's PID part peaks where
+    # gaintune's did (verification.metrics.peak_feedback_torque; its peak is at t = 0
+    # or read every ~1 ms here: within 2 % of u_max).
+    assert np.all(pid_peak < clamp * (1 - 1e-9)), (pid_peak, clamp)
+    ref_peak = np.array(v["metrics"]["peak_feedback_torque"], dtype=float)
+    assert np.all(np.abs(pid_peak - ref_peak) <= 0.02 * u_max), (pid_peak, ref_peak)
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) for j in range(model.njnt)]
     for j, name in enumerate(names):
         tol = max(0.03, 0.05 * settle_ref[j])
@@ -103,7 +118,9 @@ def main():
           f"(timestep {model.opt.timestep:.4e} s): "
           f"settling {np.round(last_out, 3).tolist()} s vs gaintune's {np.round(settle_ref, 3).tolist()} s, "
           f"overshoot {np.round(peak, 4).tolist()} vs {np.round(overshoot_ref, 4).tolist()} rad, "
-          f"peak |actuator force|/u_max {worst_force:.3f}")
+          f"peak |actuator force|/u_max {worst_force:.3f}, "
+          f"PID part's peak {np.round(pid_peak, 2).tolist()} vs gaintune's {np.round(ref_peak, 2).tolist()} N m "
+          f"(clamps {np.round(clamp, 2).tolist()})")
 
 
 def write_stand_in_mesh(path, size=0.05):

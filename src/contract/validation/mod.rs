@@ -203,21 +203,26 @@ fn reject_run_fields(c: &mut Checker, raw: &RawRequest, why: &str) {
     c.forbid("/budget", &raw.budget, why);
 }
 
-/// `controller_rate`, Hz: positive, finite, at most 1e6 (None inside: not given).
+/// `controller_rate`, Hz: finite, in [1e-6, 1e6] (None inside: not given). The
+/// floor keeps the period 1/rate finite and meaningful (a review: 5e-324 Hz, a period
+/// of ∞, held u(0) for the whole run).
 pub(super) fn controller_rate(c: &mut Checker, raw: &RawRequest) -> Option<Option<f64>> {
     match raw.controller_rate {
         None => Some(None),
         Some(r) => c
             .value("/controller_rate", r, Sign::Positive)
             .filter(|r| {
-                let ok = *r <= 1e6;
-                if !ok {
-                    c.push(
-                        "/controller_rate",
-                        format!("must be at most 1e6 Hz, got {r}"),
-                    );
+                let why = if *r > 1e6 {
+                    Some("must be at most 1e6 Hz")
+                } else if *r < 1e-6 {
+                    Some("must be at least 1e-6 Hz (an update every 11.6 days)")
+                } else {
+                    None
+                };
+                if let Some(why) = why {
+                    c.push("/controller_rate", format!("{why}, got {r}"));
                 }
-                ok
+                why.is_none()
             })
             .map(Some),
     }

@@ -378,7 +378,7 @@ pub fn push_sampled_data(
     });
     report.sampled_data = Some(SampledData {
         max_period: ok.map(|p| p.period),
-        min_rate: ok.map(|p| 1.0 / p.period),
+        min_rate: ok.and_then(|p| crate::laws::report::least_certified_rate(p.period)),
         controller_period: task.controller_period,
         alpha: ok.map(|p| p.alpha),
         epsilon: ok.map(|p| p.epsilon),

@@ -553,7 +553,7 @@ pub fn push_sampled_data(report: &mut StabilityReport, gains: &SaturatedPidGains
     let ok = computed.as_ref().ok();
     report.sampled_data = Some(SampledData {
         max_period: ok.map(|(p, _)| p.period),
-        min_rate: ok.map(|(p, _)| 1.0 / p.period),
+        min_rate: ok.and_then(|(p, _)| crate::laws::report::least_certified_rate(p.period)),
         controller_period: task.controller_period,
         alpha: ok.map(|(p, _)| p.alpha),
         epsilon: ok.map(|(p, _)| p.epsilon),
