@@ -159,7 +159,7 @@ impl Outcome {
             .into_iter()
             .collect();
         if let Ok(value) = self.answer.to_value() {
-            let runs = [value.get("verification"), Some(&value)]
+            let runs = [value.get("verification"), value.get("tuning"), Some(&value)]
                 .into_iter()
                 .flatten()
                 .chain(
@@ -171,7 +171,11 @@ impl Outcome {
                 );
             for run in runs {
                 if let Some(cut) = run.get("clock_cut").and_then(serde_json::Value::as_str) {
-                    let cut = format!("a simulation: {cut}");
+                    let cut = if cut.contains("candidates' simulations") {
+                        cut.to_string()
+                    } else {
+                        format!("a simulation: {cut}")
+                    };
                     if !cuts.contains(&cut) {
                         cuts.push(cut);
                     }

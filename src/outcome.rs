@@ -101,6 +101,11 @@ pub struct GravityTuningReport {
     /// certificate is in `reasons`). Null when one is chosen or none meets the aims.
     pub proposed: Option<usize>,
     pub candidates: Vec<GravityCandidateReport>,
+    /// When a candidate's simulation was stopped by its own time budget (30 s), so
+    /// that the machine's speed may have decided the search: the sentence, which the
+    /// answer's top-level `clock_cut` carries. Absent otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_cut: Option<String>,
 }
 
 /// One candidate of the search (figures are the worst over the payload ends).

@@ -72,6 +72,15 @@ fn run(arm: &Arm, law: LawName, u_max: &[f64]) -> GravityTuneResult {
 /// hash), so that a later `check` judges the gains on the same bounds: the bounds
 /// search is time-limited, so two searches on a loaded machine need not agree.
 fn run_recorded(arm: &Arm, law: LawName, u_max: &[f64]) -> (GravityTuneResult, String) {
+    run_recorded_with(arm, u_max, &GravityTuneSettings::new(law))
+}
+
+/// [`run_recorded`] with the tuner's `settings`.
+fn run_recorded_with(
+    arm: &Arm,
+    u_max: &[f64],
+    settings: &GravityTuneSettings,
+) -> (GravityTuneResult, String) {
     let robot =
         contract::bounds_request(&format!(r#"{{"robot": {}}}"#, robot_json(arm))).expect("robot");
     let (bounds, _) = robot.bounds().expect("bounds");
@@ -104,10 +113,7 @@ fn run_recorded(arm: &Arm, law: LawName, u_max: &[f64]) -> (GravityTuneResult, S
         model: None,
         controller_period: None,
     };
-    (
-        tune(&task, &GravityTuneSettings::new(law), &WorkLimit::none()),
-        recorded,
-    )
+    (tune(&task, settings, &WorkLimit::none()), recorded)
 }
 
 fn list(v: &[f64]) -> String {
@@ -502,4 +508,29 @@ fn candidates_carry_the_models_blockers_and_the_reasons_name_them() {
         "{:?}",
         r.reasons
     );
+}
+
+/// Review of issue #31: a candidate simulation stopped by its own time budget (the
+/// machine's speed deciding the search's figures) carries the run's sentence, which
+/// the tuning report's `clock_cut` and the answer's top-level one name; a budget of
+/// 1 ns stops every run at once.
+#[test]
+fn candidates_stopped_by_their_time_budget_say_so() {
+    let arm = ur5();
+    let mut settings = GravityTuneSettings::new(LawName::PdGravityCompensation);
+    settings.candidate_time_limit = std::time::Duration::from_nanos(1);
+    settings.max_simulations = 3;
+    let (r, _) = run_recorded_with(&arm, &arm.u_max, &settings);
+    assert!(!r.candidates.is_empty(), "{:?}", r.notes);
+    for c in &r.candidates {
+        let cut = c.clock_cut.as_deref().unwrap_or("");
+        assert!(cut.contains("this machine's speed decided"), "{cut:?}");
+        assert!(!c.simulated);
+    }
+    assert!(r.chosen.is_none());
+    // The default budget stops nothing here.
+    settings.candidate_time_limit = GravityTuneSettings::new(settings.law).candidate_time_limit;
+    let (r, _) = run_recorded_with(&arm, &arm.u_max, &settings);
+    assert!(!r.candidates.is_empty());
+    assert!(r.candidates.iter().all(|c| c.clock_cut.is_none()));
 }

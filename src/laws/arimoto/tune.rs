@@ -84,6 +84,10 @@ pub struct GravityTuneSettings {
     /// its verification's does (review of issue #28: a joint that left the band
     /// after settle_within + 1 s read as settled); `None`: settle_within + 1.
     pub run_t_final: Option<f64>,
+    /// Each candidate simulation's own time budget: a guard against a runaway run,
+    /// far above what a candidate of the contract's sizes takes. Default 30 s (not
+    /// in the contract); a run it stops is named in the tuning report's `clock_cut`.
+    pub candidate_time_limit: Duration,
 }
 
 impl GravityTuneSettings {
@@ -97,6 +101,7 @@ impl GravityTuneSettings {
             integral_ratio: 5.0,
             max_simulations: 60,
             run_t_final: None,
+            candidate_time_limit: Duration::from_secs(30),
         }
     }
 }
@@ -185,6 +190,9 @@ pub struct GravityCandidate {
     pub region_pending: bool,
     /// On the Pareto front of (margin ↑, index ↓) among the admissible.
     pub pareto: bool,
+    /// Its simulation was stopped by its own time budget (the machine's speed may
+    /// have decided its figures): the run's sentence.
+    pub clock_cut: Option<String>,
 }
 
 /// The tuner's result: every candidate, the chosen one, and why nothing was chosen.
@@ -416,6 +424,7 @@ fn verify(
     let mut torque = 0.0f64;
     let mut torque_joint = 0usize;
     let mut complete = true;
+    let mut clock_cut = None;
     for plant in task.plants {
         let problem = SimProblem {
             plant: plant.clone(),
@@ -456,7 +465,7 @@ fn verify(
             performance_bound: None,
             alpha: None,
             max_steps: 2_000_000,
-            time_limit: Duration::from_secs(30),
+            time_limit: settings.candidate_time_limit,
             limit: limit.clone(),
         };
         let problem = stiff_or_not(problem);
@@ -468,9 +477,11 @@ fn verify(
                 torque: f64::INFINITY,
                 torque_joint: 0,
                 complete: false,
+                clock_cut: None,
             };
         };
         complete &= matches!(report.status, Status::Settled | Status::NotSettled);
+        clock_cut = clock_cut.or(report.clock_cut.clone());
         let m = &report.metrics;
         index = index.max(if m.index.is_finite() {
             m.index
@@ -504,6 +515,7 @@ fn verify(
         torque,
         torque_joint,
         complete,
+        clock_cut,
     }
 }
 
@@ -516,6 +528,8 @@ struct Verified {
     torque: f64,
     torque_joint: usize,
     complete: bool,
+    /// A run's own time budget stopped it (`SimulationReport::clock_cut`).
+    clock_cut: Option<String>,
 }
 
 /// DOPRI5's stability boundary on the negative real axis, |hλ| ≈ 3.3 (Hairer–Wanner
@@ -647,6 +661,7 @@ pub fn tune(
             torque: torque_ratio,
             torque_joint,
             complete: simulated,
+            clock_cut,
         } = verify(task, settings, law, &gains, limit);
         // The torque aim is the headroom the request gives, not u_max itself (issue
         // #28: a chosen candidate at 0.99993 of u_max was certified on one run and
@@ -692,6 +707,7 @@ pub fn tune(
             admissible,
             region_pending,
             pareto: false,
+            clock_cut,
         };
         // The search's objective: the index, penalised when the aims are not met
         // (a blocker common to every candidate does not steer the search) by how far
