@@ -52,23 +52,41 @@ def close(a, b):
 
 def integral_clamp(response, certified, clamp):
     """The integral clamp a certified export writes (issue #31, part 4): the larger of
-    the integral's bounds on the continuous set and on the sampled loop's, when the
-    certificate has the first; else the headroom u_max - G."""
+    the integral's bounds on the continuous set and on the sampled loop's, or
+    whichever the certificate has (a full-turn one has only the sampled one); else
+    the headroom u_max - G."""
     stability = response["stability"]
     integral = (stability.get("torque_on_set") or {}).get("integral")
-    if not (certified and integral):
-        return clamp
     sampled = (stability.get("sampled_data") or {}).get("integral_bound")
-    return [max(a, b) for a, b in zip(integral, sampled)] if sampled else integral
+    if not certified or not (integral or sampled):
+        return clamp
+    if integral and sampled:
+        return [max(a, b) for a, b in zip(integral, sampled)]
+    return integral or sampled
+
+
+def output_clamp(response, certified, headroom):
+    """The PID output's clamp: u_max - G, raised for a certified export to 1.001 times
+    the verified runs' peak of the PID part where that is larger (src/export.rs)."""
+    if not certified:
+        return headroom
+    runs = [response["verification"]] + list(response.get("payload_verifications") or [])
+    peaks = [r["metrics"].get("peak_feedback_torque") for r in runs]
+    peaks = [p for p in peaks if p]
+    if not peaks:
+        return headroom
+    peak = [max(p[k] for p in peaks) for k in range(len(headroom))]
+    return [p * (1 + 1e-3) if p > h else h for p, h in zip(peak, headroom)]
 
 
 def check_yaml(text, response, joints):
     g = response["gains"]
     pid = response["law"] == "pid_gravity_compensation"
-    clamp = [u - gm for u, gm in zip(response["tuning"]["u_max"],
-                                     response["tuning"]["gravity_torque_max"])]
+    headroom = [u - gm for u, gm in zip(response["tuning"]["u_max"],
+                                        response["tuning"]["gravity_torque_max"])]
     doc = yaml.safe_load(text)
     certified = CERTIFIED in text
+    clamp = output_clamp(response, certified, headroom)
     sampled = response["stability"].get("sampled_data") or {}
     period = sampled.get("max_period")
     # Issue #31: a certified export states the update rate its certificate needs.
@@ -76,10 +94,10 @@ def check_yaml(text, response, joints):
         assert list(doc) == ["controller_manager", "gaintune_pid_controller"], list(doc)
         rate = doc["controller_manager"]["ros__parameters"]["update_rate"]
         assert rate == math.ceil(1.0 / period) or rate == math.ceil(1.0 / period) + 1, rate
-        assert 1.0 / rate <= period, (rate, period)
+        assert 1.0 / rate < period, (rate, period)
     else:
         assert list(doc) == ["gaintune_pid_controller"], list(doc)
-    i_clamp = integral_clamp(response, certified, clamp)
+    i_clamp = integral_clamp(response, certified, headroom)
     params = doc["gaintune_pid_controller"]["ros__parameters"]
     assert set(params) == {"dof_names", "command_interface", "reference_and_state_interfaces",
                            "gains"}, sorted(params)
@@ -104,9 +122,10 @@ def check_yaml(text, response, joints):
 def check_mujoco(text, response, joints):
     g = response["gains"]
     pid = response["law"] == "pid_gravity_compensation"
-    clamp = [u - gm for u, gm in zip(response["tuning"]["u_max"],
-                                     response["tuning"]["gravity_torque_max"])]
-    i_clamp = integral_clamp(response, CERTIFIED in text, clamp)
+    headroom = [u - gm for u, gm in zip(response["tuning"]["u_max"],
+                                        response["tuning"]["gravity_torque_max"])]
+    clamp = output_clamp(response, CERTIFIED in text, headroom)
+    i_clamp = integral_clamp(response, CERTIFIED in text, headroom)
     with tempfile.TemporaryDirectory() as tmp:
         with open(os.path.join(tmp, "actuators.xml"), "w") as f:
             f.write(text)
