@@ -313,3 +313,31 @@ fn a_simulation_stopped_by_its_time_budget_says_so_at_the_top_level() {
         v["notes"]
     );
 }
+
+/// The same for the task-space PID's run (its own report, `TaskSpaceRun::clock_cut`).
+#[test]
+fn a_task_space_run_stopped_by_its_time_budget_says_so_at_the_top_level() {
+    let mut request: serde_json::Value =
+        serde_json::from_str(include_str!("../examples/simulate_task_space_pelican.json"))
+            .expect("JSON");
+    request["t_final"] = serde_json::json!(200);
+    request["budget"] = serde_json::json!({"time_limit": 0.001});
+    let v = answer(Kind::Simulate, &request);
+    assert_eq!(
+        v["verification"]["status"], "budget_exhausted",
+        "{}",
+        v["notes"]
+    );
+    let clock = v["clock_cut"].as_str().expect("clock_cut");
+    assert!(
+        clock.contains("time budget (0.001 s)") && clock.contains("this machine's speed decided"),
+        "{clock}"
+    );
+    assert_eq!(
+        Some(clock),
+        v["verification"]["clock_cut"]
+            .as_str()
+            .map(|c| format!("a simulation: {c}"))
+            .as_deref()
+    );
+}

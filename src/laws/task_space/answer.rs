@@ -177,6 +177,11 @@ pub struct TaskSpaceRun {
     pub lyapunov: Option<TaskLyapunov>,
     pub trajectory: TaskTrajectory,
     pub notes: Vec<String>,
+    /// When the run's own time budget (`budget.time_limit`, or a tune candidate's
+    /// share of the request's time) stopped it: the sentence, which the answer's
+    /// top-level `clock_cut` carries (as `sim::SimulationReport::clock_cut`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_cut: Option<String>,
 }
 
 /// One bandwidth the tuner tried.
@@ -209,6 +214,10 @@ pub struct TaskTuning {
     pub omega: Option<f64>,
     /// Whether `omega` met every aim (else it is a proposal).
     pub admissible: bool,
+    /// When a candidate's run was stopped by its time budget (so that the search
+    /// may differ on another machine): how many, and the first one's sentence.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_cut: Option<String>,
 }
 
 /// Reads ‖e‖ and σ_min(J) on every step's dense output (every 1 ms), and catches a
@@ -419,6 +428,7 @@ fn simulate_for(
         && watch.crossed_at.is_none()
         && watch.sigma.0 > SINGULAR_FRACTION * sigma0;
     let mut notes = Vec::new();
+    let mut clock_cut = None;
     match run.stop {
         StopReason::Diverged => notes.push(format!(
             "diverged at t = {:.6} s: the state left |x| ≤ {DIVERGENCE_LIMIT:e} or became non-finite",
@@ -430,9 +440,19 @@ fn simulate_for(
         )),
         StopReason::Budget => notes.push(match phase.cut_note() {
             Some(cut) => format!("stopped at t = {:.6} s: {cut}", run.t_end),
+            None if phase.own_budget_ran_out() => {
+                let sentence = format!(
+                    "the run's time budget ({} s) stopped it at t = {:.6} s of {} s: this machine's speed decided where, and a faster one may go further",
+                    time_limit.as_secs_f64(),
+                    run.t_end,
+                    p.t_final
+                );
+                clock_cut = Some(sentence.clone());
+                format!("stopped at t = {:.6} s: {sentence}", run.t_end)
+            }
             None => format!(
-                "stopped at t = {:.6} s: the step or time budget ran out",
-                run.t_end
+                "stopped at t = {:.6} s: its step budget (budget.max_steps, {}) ran out",
+                run.t_end, p.max_steps
             ),
         }),
         StopReason::Finished => {}
@@ -592,6 +612,7 @@ fn simulate_for(
         lyapunov,
         trajectory: out,
         notes,
+        clock_cut,
     }
 }
 
@@ -706,6 +727,7 @@ fn tune(
         );
     }
     let mut candidates = Vec::new();
+    let mut cut_runs: Vec<String> = Vec::new();
     let mut best: Option<(f64, TaskSpaceGains, TaskSpaceRun, bool)> = None;
     let total = omegas.len();
     for (k, omega) in omegas.into_iter().enumerate() {
@@ -733,6 +755,9 @@ fn tune(
             .map_or(p.time_limit, |r| r / (total - k) as u32)
             .min(p.time_limit);
         let run = simulate_for(p, &gains, limit, share);
+        if let Some(cut) = &run.clock_cut {
+            cut_runs.push(cut.clone());
+        }
         let fraction = p.u_max.as_ref().map(|l| {
             run.peak_torque
                 .iter()
@@ -783,6 +808,12 @@ fn tune(
         candidates,
         omega: best.as_ref().map(|b| b.0),
         admissible: best.as_ref().is_some_and(|b| b.3),
+        clock_cut: cut_runs.first().map(|first| {
+            format!(
+                "{} of the tune's candidates' simulations were stopped by their time budget, so the search may differ on another machine (the first: {first})",
+                cut_runs.len()
+            )
+        }),
     };
     (best.map(|(_, g, r, _)| (g, r)), tuning)
 }
