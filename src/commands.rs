@@ -539,27 +539,15 @@ pub fn tune_gravity_within(
             chosen,
             proposed,
             candidates,
-            clock_cut: candidates_clock_cut(&result.candidates),
+            clock_cut: crate::sim::candidates_clock_cut(
+                result
+                    .candidates
+                    .iter()
+                    .filter_map(|c| c.clock_cut.as_ref()),
+            ),
         },
         notes,
     }
-}
-
-/// The tuning report's `clock_cut`: how many candidates' simulations their own time
-/// budget stopped, with the first one's sentence (a review of issue #31: such a cut
-/// changes the search's figures, and so possibly its choice, by the machine's speed).
-fn candidates_clock_cut(
-    candidates: &[crate::laws::arimoto::tune::GravityCandidate],
-) -> Option<String> {
-    let cut: Vec<&String> = candidates
-        .iter()
-        .filter_map(|c| c.clock_cut.as_ref())
-        .collect();
-    let first = cut.first()?;
-    Some(format!(
-        "{} of the tune's candidates' simulations were stopped by their time budget, so the search may differ on another machine (the first: {first})",
-        cut.len()
-    ))
 }
 
 /// For a `"motion"` tune (issue #28; `laws::arimoto::region`, "Tuning on the

@@ -152,34 +152,42 @@ impl Outcome {
     /// #31: a check's verification at a 242 kHz controller rate ran out of its 10 s
     /// on a 2-core machine, and nothing said the clock had decided).
     pub fn clock_cut(&self) -> Option<String> {
+        let value = self.answer.to_value().unwrap_or(serde_json::Value::Null);
+        self.clock_cut_of(&value)
+    }
+
+    /// [`Self::clock_cut`] read off the answer's own document `value` (so that
+    /// `to_json` serialises the answer once): the bounds search's sentence, then each
+    /// run's (`clock_cut` of the report itself, its verification and payload
+    /// verifications) and the tuning report's, which speaks for its candidates.
+    fn clock_cut_of(&self, value: &serde_json::Value) -> Option<String> {
+        use serde_json::Value;
         let mut cuts: Vec<String> = self
             .answer
             .bounds_detail()
             .and_then(|d| d.clock_cut.clone())
             .into_iter()
             .collect();
-        if let Ok(value) = self.answer.to_value() {
-            let runs = [value.get("verification"), value.get("tuning"), Some(&value)]
-                .into_iter()
-                .flatten()
-                .chain(
-                    value
-                        .get("payload_verifications")
-                        .and_then(serde_json::Value::as_array)
-                        .into_iter()
-                        .flatten(),
-                );
-            for run in runs {
-                if let Some(cut) = run.get("clock_cut").and_then(serde_json::Value::as_str) {
-                    let cut = if cut.contains("candidates' simulations") {
-                        cut.to_string()
-                    } else {
-                        format!("a simulation: {cut}")
-                    };
-                    if !cuts.contains(&cut) {
-                        cuts.push(cut);
-                    }
-                }
+        let runs = [Some(value), value.get("verification")]
+            .into_iter()
+            .flatten()
+            .chain(
+                value
+                    .get("payload_verifications")
+                    .and_then(Value::as_array)
+                    .into_iter()
+                    .flatten(),
+            )
+            .filter_map(|run| run.get("clock_cut").and_then(Value::as_str))
+            .map(|cut| format!("a simulation: {cut}"));
+        let tuning = value
+            .get("tuning")
+            .and_then(|t| t.get("clock_cut"))
+            .and_then(Value::as_str)
+            .map(str::to_string);
+        for cut in runs.chain(tuning) {
+            if !cuts.contains(&cut) {
+                cuts.push(cut);
             }
         }
         (!cuts.is_empty()).then(|| cuts.join("; "))
@@ -189,6 +197,7 @@ impl Outcome {
     /// (`input_sha256`, `gaintune_version`) and `clock_cut` added at its top level.
     pub fn to_json(&self, provenance: &Provenance) -> serde_json::Value {
         let mut value = self.answer.to_value().unwrap_or(serde_json::Value::Null);
+        let clock_cut = self.clock_cut_of(&value);
         if let Some(o) = value.as_object_mut() {
             o.insert(
                 "input_sha256".into(),
@@ -200,8 +209,7 @@ impl Outcome {
             );
             o.insert(
                 "clock_cut".into(),
-                self.clock_cut()
-                    .map_or(serde_json::Value::Null, serde_json::Value::String),
+                clock_cut.map_or(serde_json::Value::Null, serde_json::Value::String),
             );
         }
         value

@@ -119,6 +119,7 @@ use serde_json::Value;
 
 use crate::error::{FieldError, InvalidInput};
 use crate::execute::{self, Kind, Outcome, Provenance};
+use crate::laws::report::MAX_CONTROLLER_RATE;
 use crate::work::WorkLimit;
 
 /// Smallest K_P, K_D and (PID) K_I an export writes: with clamps ≤ [`MAX_VALUE`] it
@@ -797,9 +798,6 @@ fn rate_lines(e: &Exported) -> Vec<String> {
 
 /// The relative slack of a raised output clamp over the verified peak (module doc).
 pub const RAISE_SLACK: f64 = 1e-3;
-
-/// The contract's largest `controller_rate`, Hz (`contract::validation`).
-const MAX_CONTROLLER_RATE: f64 = 1e6;
 
 /// A least certified rate above this, Hz, gets a line saying no usual loop runs it.
 const FAST_RATE: u64 = 10_000;

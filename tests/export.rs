@@ -17,6 +17,15 @@ fn response(file: &str, law: &str) -> serde_json::Value {
     outcome.to_json(&provenance)
 }
 
+/// A number of a `gains` block ([`gains_blocks`]), NaN when absent or not a number.
+fn block_value(entries: &[(String, String)], key: &str) -> f64 {
+    entries
+        .iter()
+        .find(|e| e.0 == key)
+        .and_then(|e| e.1.parse().ok())
+        .unwrap_or(f64::NAN)
+}
+
 /// The YAML's `gains` blocks as (joint, [(key, value)]), read line by line: the
 /// exporter writes one key per line at fixed indents.
 fn gains_blocks(yaml: &str) -> Vec<(String, Vec<(String, String)>)> {
@@ -76,13 +85,7 @@ fn ros2_control_gains_have_exactly_the_pid_ros_keys_and_the_derived_clamps() {
                     "error_deadband"
                 ]
             );
-            let value = |key: &str| -> f64 {
-                entries
-                    .iter()
-                    .find(|e| e.0 == key)
-                    .and_then(|e| e.1.parse().ok())
-                    .unwrap_or(f64::NAN)
-            };
+            let value = |key: &str| block_value(entries, key);
             let gain = |g: &str| r["gains"][g][k].as_f64().expect("gain");
             assert_eq!(value("p"), gain("kp"));
             assert_eq!(value("d"), gain("kd"));
@@ -1297,13 +1300,7 @@ fn a_full_turn_certified_export_clamps_the_integral_at_its_sampled_bound() {
     assert_eq!(blocks.len(), bound.len());
     let mut above_headroom = false;
     for (k, (_, entries)) in blocks.iter().enumerate() {
-        let value = |key: &str| -> f64 {
-            entries
-                .iter()
-                .find(|e| e.0 == key)
-                .and_then(|e| e.1.parse().ok())
-                .unwrap_or(f64::NAN)
-        };
+        let value = |key: &str| block_value(entries, key);
         assert_eq!(value("i_clamp_max"), bound[k], "joint {k}: {yaml}");
         assert_eq!(value("i_clamp_min"), -bound[k]);
         above_headroom |= bound[k] > value("u_clamp_max");

@@ -20,6 +20,29 @@ fn with(mut request: Value, key: &str, value: Value) -> Value {
     request
 }
 
+/// A check of `request` at a rate just above 1/h is certified, and at half of it
+/// is not, by the rate's condition.
+fn assert_certified_within_its_period_only(request: &Value, h: f64) {
+    let at_rate = common::answer(
+        Kind::Check,
+        &with(request.clone(), "controller_rate", json!(1.0001 / h)),
+    );
+    assert_eq!(at_rate["certified"], true, "{}", at_rate["reasons"]);
+    let above = common::answer(
+        Kind::Check,
+        &with(request.clone(), "controller_rate", json!(0.5 / h)),
+    );
+    assert_eq!(above["certified"], false, "{}", above["reasons"]);
+    assert!(
+        above["reasons"]
+            .as_array()
+            .expect("reasons")
+            .contains(&json!("sampled.period_within_certified")),
+        "{}",
+        above["reasons"]
+    );
+}
+
 #[test]
 fn a_check_at_a_rate_within_the_certified_period_is_certified_and_one_above_it_is_not() {
     let plain = common::answer(Kind::Check, &pelican_pid());
@@ -186,16 +209,7 @@ fn dc_motors_without_inductance_get_a_period_with_the_back_emf_as_damping() {
     let h = v["sampled_data"]["max_period"]
         .as_f64()
         .unwrap_or_else(|| panic!("a period: {}", v["sampled_data"]));
-    let at_rate = common::answer(
-        Kind::Check,
-        &with(motors.clone(), "controller_rate", json!(1.0001 / h)),
-    );
-    assert_eq!(at_rate["certified"], true, "{}", at_rate["reasons"]);
-    let above = common::answer(
-        Kind::Check,
-        &with(motors.clone(), "controller_rate", json!(0.5 / h)),
-    );
-    assert_eq!(above["certified"], false, "{}", above["reasons"]);
+    assert_certified_within_its_period_only(&motors, h);
     let mut run = with(motors.clone(), "controller_rate", json!(1.0001 / h));
     run["t_final"] = json!(10);
     run["samples"] = json!(50);
@@ -232,23 +246,7 @@ fn a_pid_under_a_payload_range_and_a_bias_gets_a_period_that_a_check_at_its_rate
             .is_some_and(|c| c.contains("(21)")),
         "{sampled}"
     );
-    let at_rate = common::answer(
-        Kind::Check,
-        &with(disturbed.clone(), "controller_rate", json!(1.0001 / h)),
-    );
-    assert_eq!(at_rate["certified"], true, "{}", at_rate["reasons"]);
-    let above = common::answer(
-        Kind::Check,
-        &with(disturbed.clone(), "controller_rate", json!(0.5 / h)),
-    );
-    assert!(
-        above["reasons"]
-            .as_array()
-            .expect("reasons")
-            .contains(&json!("sampled.period_within_certified")),
-        "{}",
-        above["reasons"]
-    );
+    assert_certified_within_its_period_only(&disturbed, h);
     // The integral term holds the bias at the target: the bound on the set covers
     // the bias of each end of the range (b = [0.8, −0.3] plus the payload's gravity
     // error, which the pelican's first joint feels at q_d = [0.5, 0.4]).

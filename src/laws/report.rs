@@ -77,6 +77,10 @@ pub struct TorqueOnSet {
     pub set: &'static str,
 }
 
+/// The largest `controller_rate` a request may give, Hz (`contract::validation`;
+/// the exports say when a certificate needs more).
+pub const MAX_CONTROLLER_RATE: f64 = 1e6;
+
 /// The least f64 rate r with 1/r < h, for a period h > 0: 1/h, or the next floats up
 /// when 1/(1/h) rounds back to h or above (a review found a `controller_rate` of
 /// exactly the reported `min_rate` refused by the strict condition). None for a

@@ -162,6 +162,28 @@ impl Status {
     }
 }
 
+/// The sentence of a run its own time budget (`budget`, as the report names it)
+/// stopped at `t_reached` of `t_final`, s: a report's `clock_cut`
+/// ([`SimulationReport::clock_cut`], the task-space run's).
+pub(crate) fn time_budget_sentence(budget: &str, t_reached: f64, t_final: f64) -> String {
+    format!(
+        "the run's time budget ({budget}) stopped it at t = {t_reached:.6} s of {t_final} s: this machine's speed decided where, and a faster one may go further"
+    )
+}
+
+/// A tuning report's `clock_cut` from its candidates' runs' (`cuts`, in the order
+/// run): how many their time budget stopped, with the first one's sentence.
+pub(crate) fn candidates_clock_cut<'a>(
+    cuts: impl IntoIterator<Item = &'a String>,
+) -> Option<String> {
+    let cuts: Vec<&String> = cuts.into_iter().collect();
+    let first = cuts.first()?;
+    Some(format!(
+        "{} of the tune's candidates' simulations were stopped by their time budget, so the search may differ on another machine (the first: {first})",
+        cuts.len()
+    ))
+}
+
 #[derive(Debug, Clone, PartialEq, serde::Serialize, utoipa::ToSchema)]
 pub struct Metrics {
     pub i1: f64,
@@ -645,30 +667,26 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         .linear_gains()
         .filter(|g| g.compensates_gravity)
         .map(|g| PeakFeedback::new(g, &problem.q_d, problem.controller_rate.is_some()));
-    let integrands: [&dyn Integrand; 2] = [
-        &SaturatedErrorEnergy {
-            saturation: problem.saturation,
-            reads_integral_rate: problem.law.integral_rate_is(problem.saturation),
-        },
-        &KineticRate,
-    ];
-    let run = match feedback.as_mut() {
-        Some(f) => closed_loop::run(
+    let run = {
+        let mut observers: Vec<&mut dyn closed_loop::Observer> =
+            vec![&mut response, &mut peak, &mut resampled];
+        if let Some(f) = feedback.as_mut() {
+            observers.push(f);
+        }
+        closed_loop::run(
             &plant,
             &mut controller,
             &problem.q0,
             &settings,
-            &integrands,
-            &mut [&mut response, &mut peak, &mut resampled, f],
-        ),
-        None => closed_loop::run(
-            &plant,
-            &mut controller,
-            &problem.q0,
-            &settings,
-            &integrands,
-            &mut [&mut response, &mut peak, &mut resampled],
-        ),
+            &[
+                &SaturatedErrorEnergy {
+                    saturation: problem.saturation,
+                    reads_integral_rate: problem.law.integral_rate_is(problem.saturation),
+                },
+                &KineticRate,
+            ],
+            &mut observers,
+        )
     };
     let t_reached = run.t_end;
     let finished = run.stop == StopReason::Finished;
@@ -704,10 +722,10 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         StopReason::Budget => notes.push(match phase.cut_note() {
             Some(cut) => format!("stopped at t = {t_reached:.6} s: {cut}"),
             None if phase.own_budget_ran_out() => {
-                let sentence = format!(
-                    "the run's time budget ({} s, budget.time_limit) stopped it at t = {t_reached:.6} s of {} s: this machine's speed decided where, and a faster one may go further",
-                    problem.time_limit.as_secs_f64(),
-                    problem.t_final
+                let sentence = time_budget_sentence(
+                    &format!("{} s, budget.time_limit", problem.time_limit.as_secs_f64()),
+                    t_reached,
+                    problem.t_final,
                 );
                 clock_cut = Some(sentence.clone());
                 format!("stopped at t = {t_reached:.6} s: {sentence}")

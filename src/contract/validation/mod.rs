@@ -212,7 +212,7 @@ pub(super) fn controller_rate(c: &mut Checker, raw: &RawRequest) -> Option<Optio
         Some(r) => c
             .value("/controller_rate", r, Sign::Positive)
             .filter(|r| {
-                let why = if *r > 1e6 {
+                let why = if *r > crate::laws::report::MAX_CONTROLLER_RATE {
                     Some("must be at most 1e6 Hz")
                 } else if *r < 1e-6 {
                     Some("must be at least 1e-6 Hz (an update every 11.6 days)")

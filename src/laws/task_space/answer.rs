@@ -441,11 +441,10 @@ fn simulate_for(
         StopReason::Budget => notes.push(match phase.cut_note() {
             Some(cut) => format!("stopped at t = {:.6} s: {cut}", run.t_end),
             None if phase.own_budget_ran_out() => {
-                let sentence = format!(
-                    "the run's time budget ({} s) stopped it at t = {:.6} s of {} s: this machine's speed decided where, and a faster one may go further",
-                    time_limit.as_secs_f64(),
+                let sentence = crate::sim::time_budget_sentence(
+                    &format!("{} s", time_limit.as_secs_f64()),
                     run.t_end,
-                    p.t_final
+                    p.t_final,
                 );
                 clock_cut = Some(sentence.clone());
                 format!("stopped at t = {:.6} s: {sentence}", run.t_end)
@@ -808,12 +807,7 @@ fn tune(
         candidates,
         omega: best.as_ref().map(|b| b.0),
         admissible: best.as_ref().is_some_and(|b| b.3),
-        clock_cut: cut_runs.first().map(|first| {
-            format!(
-                "{} of the tune's candidates' simulations were stopped by their time budget, so the search may differ on another machine (the first: {first})",
-                cut_runs.len()
-            )
-        }),
+        clock_cut: crate::sim::candidates_clock_cut(&cut_runs),
     };
     (best.map(|(_, g, r, _)| (g, r)), tuning)
 }
