@@ -158,7 +158,7 @@ impl Outcome {
 
     /// [`Self::clock_cut`] read off the answer's own document `value` (so that
     /// `to_json` serialises the answer once): the bounds search's sentence, then each
-    /// run's (`clock_cut` of the report itself, its verification and payload
+    /// run's (`budget_cut` of the report itself, its verification and payload
     /// verifications) and the tuning report's, which speaks for its candidates.
     fn clock_cut_of(&self, value: &serde_json::Value) -> Option<String> {
         use serde_json::Value;
@@ -178,7 +178,7 @@ impl Outcome {
                     .into_iter()
                     .flatten(),
             )
-            .filter_map(|run| run.get("clock_cut").and_then(Value::as_str))
+            .filter_map(|run| run.get("budget_cut").and_then(Value::as_str))
             .map(|cut| format!("a simulation: {cut}"));
         let tuning = value
             .get("tuning")

@@ -291,9 +291,17 @@ fn a_simulation_stopped_by_its_time_budget_says_so_at_the_top_level() {
         "{clock}"
     );
     let parsed = execute::parse_value(Kind::Simulate, &request).expect("valid");
-    let text = execute::run(&parsed, &WorkLimit::none())
-        .expect("runs")
-        .text();
+    let outcome = execute::run(&parsed, &WorkLimit::none()).expect("runs");
+    // Regression (read-through of #31's change): the run's own sentence was also a
+    // top-level `clock_cut` of the simulate report, so the service's bytes, which
+    // splice the answer's `clock_cut` in, held the key twice.
+    let provenance = execute::Provenance {
+        input_sha256: execute::input_sha256(Kind::Simulate, &request),
+        gaintune_version: "test",
+    };
+    let bytes = String::from_utf8(outcome.to_json_bytes(&provenance)).expect("UTF-8");
+    assert_eq!(bytes.matches("\"clock_cut\"").count(), 1, "{bytes}");
+    let text = outcome.text();
     assert!(
         text.lines()
             .nth(1)
@@ -314,7 +322,7 @@ fn a_simulation_stopped_by_its_time_budget_says_so_at_the_top_level() {
     );
 }
 
-/// The same for the task-space PID's run (its own report, `TaskSpaceRun::clock_cut`).
+/// The same for the task-space PID's run (its own report, `TaskSpaceRun::budget_cut`).
 #[test]
 fn a_task_space_run_stopped_by_its_time_budget_says_so_at_the_top_level() {
     let mut request: serde_json::Value =
@@ -335,7 +343,7 @@ fn a_task_space_run_stopped_by_its_time_budget_says_so_at_the_top_level() {
     );
     assert_eq!(
         Some(clock),
-        v["verification"]["clock_cut"]
+        v["verification"]["budget_cut"]
             .as_str()
             .map(|c| format!("a simulation: {c}"))
             .as_deref()

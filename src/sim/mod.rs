@@ -164,7 +164,7 @@ impl Status {
 
 /// The sentence of a run its own time budget (`budget`, as the report names it)
 /// stopped at `t_reached` of `t_final`, s: a report's `clock_cut`
-/// ([`SimulationReport::clock_cut`], the task-space run's).
+/// ([`SimulationReport::budget_cut`], the task-space run's).
 pub(crate) fn time_budget_sentence(budget: &str, t_reached: f64, t_final: f64) -> String {
     format!(
         "the run's time budget ({budget}) stopped it at t = {t_reached:.6} s of {t_final} s: this machine's speed decided where, and a faster one may go further"
@@ -273,9 +273,11 @@ pub struct SimulationReport {
     /// verification's default) stopped it before t_final: the sentence saying so,
     /// which the answer's top-level `clock_cut` carries (the machine's speed decided
     /// where the run ended, so the same request may end elsewhere on another).
-    /// Absent otherwise.
+    /// Absent otherwise. Not named `clock_cut`: a `simulate` answer is this report,
+    /// and its top level gets the answer's `clock_cut` spliced in (a read-through
+    /// found the two keys in one object of the service's bytes).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub clock_cut: Option<String>,
+    pub budget_cut: Option<String>,
 }
 
 /// What the simulator asks of a control law's gains (issue #29: the simulator names
@@ -807,7 +809,7 @@ pub fn simulate(problem: &SimProblem) -> Result<SimulationReport, UnstableStep> 
         },
         trajectory: resampled.trajectory,
         notes,
-        clock_cut,
+        budget_cut: clock_cut,
     })
 }
 

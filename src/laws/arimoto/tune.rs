@@ -481,7 +481,7 @@ fn verify(
             };
         };
         complete &= matches!(report.status, Status::Settled | Status::NotSettled);
-        clock_cut = clock_cut.or(report.clock_cut.clone());
+        clock_cut = clock_cut.or(report.budget_cut.clone());
         let m = &report.metrics;
         index = index.max(if m.index.is_finite() {
             m.index
@@ -528,7 +528,7 @@ struct Verified {
     torque: f64,
     torque_joint: usize,
     complete: bool,
-    /// A run's own time budget stopped it (`SimulationReport::clock_cut`).
+    /// A run's own time budget stopped it (`SimulationReport::budget_cut`).
     clock_cut: Option<String>,
 }
 

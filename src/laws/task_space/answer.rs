@@ -179,9 +179,9 @@ pub struct TaskSpaceRun {
     pub notes: Vec<String>,
     /// When the run's own time budget (`budget.time_limit`, or a tune candidate's
     /// share of the request's time) stopped it: the sentence, which the answer's
-    /// top-level `clock_cut` carries (as `sim::SimulationReport::clock_cut`).
+    /// top-level `clock_cut` carries (as `sim::SimulationReport::budget_cut`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub clock_cut: Option<String>,
+    pub budget_cut: Option<String>,
 }
 
 /// One bandwidth the tuner tried.
@@ -611,7 +611,7 @@ fn simulate_for(
         lyapunov,
         trajectory: out,
         notes,
-        clock_cut,
+        budget_cut: clock_cut,
     }
 }
 
@@ -754,7 +754,7 @@ fn tune(
             .map_or(p.time_limit, |r| r / (total - k) as u32)
             .min(p.time_limit);
         let run = simulate_for(p, &gains, limit, share);
-        if let Some(cut) = &run.clock_cut {
+        if let Some(cut) = &run.budget_cut {
             cut_runs.push(cut.clone());
         }
         let fraction = p.u_max.as_ref().map(|l| {
